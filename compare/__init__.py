@@ -1,0 +1,1 @@
+"""Command line, experiment sweeps, results store, figures and gap analysis."""

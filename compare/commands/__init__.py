@@ -1,0 +1,1 @@
+"""One module per ``uavfog`` subcommand; each has ``register(subparsers)``."""

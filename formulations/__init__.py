@@ -1,0 +1,1 @@
+"""The problem itself: model, scenarios, grids, and exact/convex solvers."""
