@@ -1,0 +1,152 @@
+"""Shared pieces of the trajectory planners (MODEL.md section 6, INTERFACE.md "Planning a trajectory").
+
+Every planner (``formulations.paths_exact``, ``formulations.paths_euclid``,
+``formulations.paths_ompl``, ``heuristics.aco``) has the entry point
+``plan(grid, start, goal, *, settings=None, rng=None) -> PathResult`` with integer cells
+``start``/``goal`` = (x, y). This module holds the result type, the endpoint validation
+(InputError / InfeasibleError, fast on 1024^2 maps), the 8-neighbour move table with the
+no-corner-cutting rule, and the scoring of a polyline by the model's trajectory value.
+"""
+
+from __future__ import annotations
+
+import time
+import weakref
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import ndimage
+
+from formulations.errors import InfeasibleError, InputError
+from formulations.grid import Grid
+from formulations.model import TrajectoryValue, trajectory_value
+
+#: The 8 headings, counter-clockwise from +x: (dx, dy) of one grid move.
+STEPS = np.array([(1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1)], dtype=np.int64)
+#: Length of each move in cells (1 or sqrt 2).
+STEP_LENGTHS = np.hypot(STEPS[:, 0], STEPS[:, 1])
+
+
+@dataclass(frozen=True, kw_only=True)
+class PathResult:
+    """A planner's answer; the fields of the ``plan`` JSON (INTERFACE.md).
+
+    ``path`` is an (n, 2) array of points in the grid's length unit (cell centres for grid
+    paths). ``R``, ``length`` and ``turns`` are re-scored by ``model.trajectory_value``
+    (lengths in cells); ``R`` is None when the polyline is not a flyable path (the
+    Euclidean bound). ``lower_bound`` is a proven lower bound on R of every obstacle-free
+    path between the endpoints, or None.
+    """
+
+    planner: str
+    status: str
+    R: float | None
+    length: float | None
+    turns: int | None
+    path: np.ndarray
+    lower_bound: float | None
+    solve_time_s: float
+    seed: int | None = None
+    iterations: int | None = None
+    history: list[float] = field(default_factory=list)
+
+    def to_json(self) -> dict:
+        """The INTERFACE.md ``plan`` JSON object (plain Python types)."""
+        return {
+            "planner": self.planner,
+            "status": self.status,
+            "R": _plain(self.R),
+            "length": _plain(self.length),
+            "turns": None if self.turns is None else int(self.turns),
+            "path": np.asarray(self.path, dtype=float).reshape(-1, 2).tolist(),
+            "lower_bound": _plain(self.lower_bound),
+            "solve_time_s": float(self.solve_time_s),
+            "seed": self.seed,
+            "iterations": self.iterations,
+            "history": [float(h) for h in self.history],
+        }
+
+
+def _plain(x):
+    return None if x is None else float(x)
+
+
+def score(grid: Grid, points, phi: float) -> TrajectoryValue:
+    """Trajectory value R of a polyline in the grid's unit (paper eq. 3, MODEL.md section 6)."""
+    return trajectory_value(points, phi=phi, unit=grid.cell)
+
+
+def path_result(
+    grid: Grid, points, *, planner: str, status: str, phi: float, started: float, lower_bound=None, **extra
+) -> PathResult:
+    """A PathResult for a flyable polyline, with R/length/turns from the model."""
+    points = np.asarray(points, dtype=float).reshape(-1, 2)
+    value = score(grid, points, phi)
+    return PathResult(
+        planner=planner,
+        status=status,
+        R=value.R,
+        length=value.length,
+        turns=value.turns,
+        path=points,
+        lower_bound=lower_bound,
+        solve_time_s=time.perf_counter() - started,
+        **extra,
+    )
+
+
+def as_cell(cell, name: str) -> tuple[int, int]:
+    """An (x, y) integer cell from a pair; InputError naming ``name`` otherwise."""
+    try:
+        c = np.asarray(cell).reshape(-1)
+        if len(c) != 2 or not np.all(np.equal(np.mod(c, 1), 0)):
+            raise ValueError
+        return int(c[0]), int(c[1])
+    except (TypeError, ValueError):
+        raise InputError(f"{name}: expected an integer cell (x, y), got {cell!r}") from None
+
+
+def validate_endpoints(grid: Grid, start, goal) -> tuple[tuple[int, int], tuple[int, int]]:
+    """Check start and goal: inside the map and free (InputError), connected (InfeasibleError).
+
+    Reachability under the no-corner-cutting rule equals 4-connectivity: a diagonal move
+    needs both side cells free, and then the two 4-moves through a side cell exist too.
+    """
+    cells = {"start": as_cell(start, "start"), "goal": as_cell(goal, "goal")}
+    for name, c in cells.items():
+        if not grid.in_bounds(np.array(c)):
+            raise InputError(f"{name} cell {c} is outside the {grid.width}x{grid.height} map")
+        if grid.blocked[c]:
+            raise InputError(f"{name} cell {c} is blocked")
+    labels = components(grid)
+    if labels[cells["start"]] != labels[cells["goal"]]:
+        raise InfeasibleError(f"no path: goal cell {cells['goal']} is not reachable from start cell {cells['start']}")
+    return cells["start"], cells["goal"]
+
+
+_COMPONENTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def components(grid: Grid) -> np.ndarray:
+    """4-connected component label of every free cell (0 on blocked cells); cached per grid."""
+    if grid not in _COMPONENTS:
+        _COMPONENTS[grid] = ndimage.label(~grid.blocked)[0]
+    return _COMPONENTS[grid]
+
+
+def move_mask(grid: Grid) -> np.ndarray:
+    """``mask[x, y, h]``: the move from free cell (x, y) along heading h stays on free cells
+    and cuts no corner (a diagonal needs both side cells free; MODEL.md section 6)."""
+    free = np.pad(~grid.blocked, 1, constant_values=False)
+    w, h = grid.width, grid.height
+
+    def shifted(dx, dy):
+        return free[1 + dx : 1 + dx + w, 1 + dy : 1 + dy + h]
+
+    here = shifted(0, 0)
+    return np.stack([here & shifted(dx, dy) & shifted(dx, 0) & shifted(0, dy) for dx, dy in STEPS], axis=-1)
+
+
+def cell_centres(grid: Grid, cells) -> np.ndarray:
+    """Points of a grid path: the centres of its cells, in the grid's unit (INTERFACE.md)."""
+    return grid.centre(np.asarray(cells, dtype=np.int64).reshape(-1, 2))

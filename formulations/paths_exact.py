@@ -1,0 +1,162 @@
+"""Exact grid planner: the minimum of R over 8-connected grid paths (MODEL.md section 6).
+
+R of a grid path (paper eq. 3) is ``sum of step lengths + sum over turns (theta/180)^phi``.
+It is not additive over cells, but it is over moves once the heading is part of the
+state: the graph has a node per (cell, heading of the move that entered it), 8 headings,
+and an edge ``(c, h) -> (c + step[h'], h')`` for every move allowed by the
+no-corner-cutting rule, weighted ``|step[h']| + (theta(h, h') / 180)^phi`` (the model's
+value of the three-point polyline minus its first leg). The first move pays no turn: the
+search starts from all 8 heading states of the start cell at once (``min_only``), and the
+one whose heading equals the first move's enters it for free. The shortest path in this
+graph is the R-optimal walk, and that walk is simple: cutting a loop that returns to a
+cell removes at least 2 cells of length and changes one turn whose cost is at most 1, so
+U-turns (theta = 180) are left out of the graph.
+
+``octile=True`` drops the turns: plain shortest 8-connected path over cells with steps 1
+and sqrt 2, Moving AI's ``optimalLength``.
+
+Graphs are built vectorized, straight in CSR order (no sort), cached per grid (and phi),
+and searched with scipy's compiled Dijkstra; the heading-aware search is cut off at
+``limit`` = R of the octile-optimal path, an upper bound on the optimum.
+"""
+
+from __future__ import annotations
+
+import time
+import weakref
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import sparse
+from scipy.sparse import csgraph
+
+from formulations.grid import Grid
+from formulations.model import trajectory_value
+from formulations.paths import (
+    STEP_LENGTHS,
+    STEPS,
+    PathResult,
+    cell_centres,
+    move_mask,
+    path_result,
+    score,
+    validate_endpoints,
+)
+
+N_HEADINGS = len(STEPS)
+
+
+@dataclass(frozen=True, kw_only=True)
+class ExactSettings:
+    """``octile``: minimize pure 8-connected length (no turn cost); ``phi``: turn exponent of R."""
+
+    octile: bool = False
+    phi: float = 2.0
+
+
+_CELL_GRAPHS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_HEADING_GRAPHS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def cell_graph(grid: Grid) -> sparse.csr_matrix:
+    """Octile graph over cells ``x * height + y``: 8-neighbour moves without corner cutting."""
+    if grid not in _CELL_GRAPHS:
+        mask = move_mask(grid).reshape(-1, N_HEADINGS)
+        offsets = STEPS[:, 0] * grid.height + STEPS[:, 1]
+        rows, heads = np.nonzero(mask)
+        _CELL_GRAPHS[grid] = _csr(mask.sum(axis=1), rows + offsets[heads], STEP_LENGTHS[heads], mask.shape[0])
+    return _CELL_GRAPHS[grid]
+
+
+def heading_graph(grid: Grid, phi: float) -> sparse.csr_matrix:
+    """Graph over states ``cell * 8 + heading`` whose path weights are R (module docstring)."""
+    cache = _HEADING_GRAPHS.setdefault(grid, {})
+    if phi not in cache:
+        weights = move_weights(phi)
+        allowed = np.isfinite(weights)
+        moves = move_mask(grid).reshape(-1, N_HEADINGS)
+        out = moves[:, None, :] & allowed[None, :, :]  # (cell, h, h')
+        flat = np.flatnonzero(out)
+        cell, pair = np.divmod(flat, N_HEADINGS * N_HEADINGS)
+        new_heading = pair % N_HEADINGS
+        offsets = STEPS[:, 0] * grid.height + STEPS[:, 1]
+        targets = (cell + offsets[new_heading]) * N_HEADINGS + new_heading
+        n_states = moves.shape[0] * N_HEADINGS
+        cache[phi] = _csr(out.sum(axis=2).reshape(-1), targets, weights.reshape(-1)[pair], n_states)
+    return cache[phi]
+
+
+def move_weights(phi: float) -> np.ndarray:
+    """``w[h, h']`` = R of a move along h' after one along h, minus the first leg (paper eq. 3).
+
+    Computed by the model on the polyline ``-step[h], 0, step[h']``; U-turns are inf.
+    """
+    w = np.full((N_HEADINGS, N_HEADINGS), np.inf)
+    for h in range(N_HEADINGS):
+        for h2 in range(N_HEADINGS):
+            if (h2 - h) % N_HEADINGS != N_HEADINGS // 2:
+                value = trajectory_value([-STEPS[h], (0, 0), STEPS[h2]], phi=phi)
+                w[h, h2] = value.R - STEP_LENGTHS[h]
+    return w
+
+
+def _csr(row_counts, indices, data, n) -> sparse.csr_matrix:
+    """A CSR matrix from entries already in row order."""
+    indptr = np.concatenate([[0], np.cumsum(row_counts)]).astype(np.int64)
+    return sparse.csr_matrix((np.asarray(data, float), np.asarray(indices, np.int32), indptr), shape=(n, n))
+
+
+def octile_distances(grid: Grid, sources, *, limit: float = np.inf) -> np.ndarray:
+    """Octile distance from each source cell to every cell: array (len(sources), width, height).
+
+    inf where unreachable (or beyond ``limit``). The graph is symmetric, so this is also
+    the distance *to* the sources.
+    """
+    src = np.asarray(sources, dtype=np.int64).reshape(-1, 2)
+    idx = src[:, 0] * grid.height + src[:, 1]
+    dist = csgraph.dijkstra(cell_graph(grid), indices=idx, limit=limit)
+    return dist.reshape(len(src), grid.width, grid.height)
+
+
+def plan(grid: Grid, start, goal, *, settings: ExactSettings | None = None, rng=None) -> PathResult:
+    """The exact optimum (status "optimal") of R, or of octile length with ``settings.octile``.
+
+    ``rng`` is accepted for the common planner signature and unused (deterministic).
+    """
+    settings = settings or ExactSettings()
+    started = time.perf_counter()
+    start, goal = validate_endpoints(grid, start, goal)
+    cells = octile_path(grid, start, goal)
+    if not settings.octile:
+        upper_bound = score(grid, cell_centres(grid, cells), settings.phi).R
+        cells = heading_path(grid, start, goal, settings.phi, upper_bound=upper_bound)
+    return path_result(grid, cell_centres(grid, cells), planner="exact", status="optimal", phi=settings.phi, started=started)
+
+
+def octile_path(grid: Grid, start, goal) -> np.ndarray:
+    """Cells of a shortest octile path from start to goal (both reachable, validated)."""
+    h = grid.height
+    _, pred = csgraph.dijkstra(cell_graph(grid), indices=start[0] * h + start[1], return_predecessors=True)
+    nodes = _walk_back(pred, goal[0] * h + goal[1])
+    return np.stack(np.divmod(nodes, h), axis=1)
+
+
+def heading_path(grid: Grid, start, goal, phi: float, *, upper_bound: float) -> np.ndarray:
+    """Cells of an R-optimal grid path; the search stops beyond ``upper_bound`` (>= the optimum)."""
+    h = grid.height
+    sources = (start[0] * h + start[1]) * N_HEADINGS + np.arange(N_HEADINGS)
+    limit = upper_bound * (1 + 1e-9) + 1e-9
+    dist, pred, _ = csgraph.dijkstra(
+        heading_graph(grid, phi), indices=sources, min_only=True, return_predecessors=True, limit=limit
+    )
+    goal_states = (goal[0] * h + goal[1]) * N_HEADINGS + np.arange(N_HEADINGS)
+    states = _walk_back(pred, goal_states[np.argmin(dist[goal_states])])
+    return np.stack(np.divmod(states // N_HEADINGS, h), axis=1)
+
+
+def _walk_back(pred: np.ndarray, node: int) -> np.ndarray:
+    """Nodes from the search's source to ``node`` along the predecessor array."""
+    nodes = [int(node)]
+    while pred[nodes[-1]] >= 0:
+        nodes.append(int(pred[nodes[-1]]))
+    return np.array(nodes[::-1], dtype=np.int64)
