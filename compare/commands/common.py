@@ -1,0 +1,39 @@
+"""Argument parsing shared by subcommands: scenario files, positions, seeds."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from formulations import scenario as scenario_io
+from formulations.errors import InputError
+from formulations.model import Scenario
+
+
+def load_scenario(path: str) -> Scenario:
+    return scenario_io.load(path)
+
+
+def parse_point(text: str | None, option: str, scenario: Scenario | None = None) -> np.ndarray | None:
+    """``x,y`` -> array; with a scenario, checks that the point lies in the area and a free cell."""
+    if text is None:
+        return None
+    parts = text.split(",")
+    try:
+        point = np.array([float(v) for v in parts], dtype=float)
+    except ValueError:
+        point = np.zeros(0)
+    if point.shape != (2,) or not all(math.isfinite(v) for v in point):
+        raise InputError(f"{option}: expected two numbers 'x,y', got {text!r}")
+    if scenario is not None:
+        S = scenario.params.S
+        if not np.all((point >= 0) & (point < S)):
+            raise InputError(f"{option}: point {text} outside the area [0, {S:g})^2")
+        if not scenario.grid.is_free(scenario.grid.cell_of(point)):
+            raise InputError(f"{option}: point {text} lies in an obstacle cell")
+    return point
+
+
+def add_seed(parser) -> None:
+    parser.add_argument("--seed", type=int, default=None, help="random seed (default: fresh entropy)")
