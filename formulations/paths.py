@@ -10,6 +10,7 @@ no-corner-cutting rule, and the scoring of a polyline by the model's trajectory 
 
 from __future__ import annotations
 
+import math
 import time
 import weakref
 from dataclasses import dataclass, field
@@ -25,6 +26,8 @@ from formulations.model import TrajectoryValue, trajectory_value
 STEPS = np.array([(1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1)], dtype=np.int64)
 #: Length of each move in cells (1 or sqrt 2).
 STEP_LENGTHS = np.hypot(STEPS[:, 0], STEPS[:, 1])
+#: Slack (cells) by which touching tests are widened against rounding; errs on "blocked".
+_TOUCH = 1e-9
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -150,3 +153,74 @@ def move_mask(grid: Grid) -> np.ndarray:
 def cell_centres(grid: Grid, cells) -> np.ndarray:
     """Points of a grid path: the centres of its cells, in the grid's unit (INTERFACE.md)."""
     return grid.centre(np.asarray(cells, dtype=np.int64).reshape(-1, 2))
+
+
+class ClosedCells:
+    """Exact test whether a segment (cell units) meets a closed blocked cell or leaves the map.
+
+    Sweeping the axis along which the segment spans fewer grid lines: strip ``i`` (a
+    column ``[i, i+1]``, or a row) holds a part of the segment whose other coordinate lies
+    in ``[lo, hi]``, so the segment meets the closed cells ``j`` of that strip with
+    ``ceil(lo) - 1 <= j <= floor(hi)``; a prefix count of blocked cells along each strip
+    (the map padded by one blocked ring, as Python lists for speed inside OMPL's callbacks)
+    answers each strip in O(1).
+    """
+
+    def __init__(self, grid: Grid):
+        padded = np.pad(grid.blocked, 1, constant_values=True).astype(np.int64)
+        self.columns = _prefix_lists(padded)
+        self.rows = _prefix_lists(padded.T)
+        self.width, self.height = grid.width, grid.height
+
+    def hits(self, x0: float, y0: float, x1: float, y1: float) -> bool:
+        if abs(x1 - x0) <= abs(y1 - y0):
+            return _sweep(self.columns, self.height, x0, y0, x1, y1)
+        return _sweep(self.rows, self.width, y0, x0, y1, x1)
+
+
+_CLOSED_CELLS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def closed_cells(grid: Grid) -> ClosedCells:
+    """The grid's ClosedCells tester, cached per grid."""
+    if grid not in _CLOSED_CELLS:
+        _CLOSED_CELLS[grid] = ClosedCells(grid)
+    return _CLOSED_CELLS[grid]
+
+
+def _prefix_lists(padded: np.ndarray) -> list[list[int]]:
+    """``p[i][k]`` = blocked cells among the first k of padded strip i."""
+    return np.concatenate([np.zeros((padded.shape[0], 1), np.int64), np.cumsum(padded, axis=1)], axis=1).tolist()
+
+
+def _sweep(prefix: list[list[int]], n_across: int, u0: float, v0: float, u1: float, v1: float) -> bool:
+    """Closed-cell hit test of segment (u0, v0)-(u1, v1), strip by strip along u (see ClosedCells)."""
+    if u0 > u1:
+        u0, v0, u1, v1 = u1, v1, u0, v0
+    du = u1 - u0
+    slope = (v1 - v0) / du if du > 0 else 0.0
+    for i in range(math.ceil(u0 - _TOUCH) - 1, math.floor(u1 + _TOUCH) + 1):
+        if du > 0:
+            va = v0 + (max(i, u0) - u0) * slope
+            vb = v0 + (min(i + 1, u1) - u0) * slope
+        else:
+            va, vb = v0, v1
+        lo, hi = (va, vb) if va <= vb else (vb, va)
+        jlo = max(math.ceil(lo - _TOUCH) - 1, -1)
+        jhi = min(math.floor(hi + _TOUCH), n_across)
+        strip = prefix[i + 1]
+        if strip[jhi + 2] - strip[jlo + 1]:
+            return True
+    return False
+
+
+def shortcut(cells: ClosedCells, points: np.ndarray) -> np.ndarray:
+    """Greedy shortcut: from each kept vertex jump to the farthest later vertex it sees (closed test)."""
+    kept = [0]
+    while kept[-1] < len(points) - 1:
+        i = kept[-1]
+        j = len(points) - 1
+        while j > i + 1 and cells.hits(*points[i], *points[j]):
+            j -= 1
+        kept.append(j)
+    return points[kept]

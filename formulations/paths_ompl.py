@@ -30,14 +30,12 @@ from ompl import util as ou
 
 from formulations.errors import InputError, SolverError
 from formulations.grid import Grid
-from formulations.paths import PathResult, path_result, validate_endpoints
+from formulations.paths import ClosedCells, PathResult, closed_cells, path_result, shortcut, validate_endpoints
 
 ou.setLogLevel(ou.LogLevel.LOG_NONE)
 
 #: The planners of ``OmplSettings.planner``.
 PLANNERS = {"rrtstar": og.RRTstar, "bitstar": og.BITstar, "informedrrtstar": og.InformedRRTstar}
-#: Slack (cells) by which touching tests are widened against rounding; errs on "blocked".
-_TOUCH = 1e-9
 #: Extra wall time given to OMPL's simplifier, as a share of ``time_limit``.
 SIMPLIFY_SHARE = 0.1
 
@@ -53,55 +51,6 @@ class OmplSettings:
     iterations: int | None = None
     simplify: bool = True
     phi: float = 2.0
-
-
-class ClosedCells:
-    """Exact test whether a segment (cell units) meets a closed blocked cell or leaves the map.
-
-    Sweeping the axis along which the segment spans fewer grid lines: strip ``i`` (a
-    column ``[i, i+1]``, or a row) holds a part of the segment whose other coordinate lies
-    in ``[lo, hi]``, so the segment meets the closed cells ``j`` of that strip with
-    ``ceil(lo) - 1 <= j <= floor(hi)``; a prefix count of blocked cells along each strip
-    (the map padded by one blocked ring, as Python lists for speed inside OMPL's callbacks)
-    answers each strip in O(1).
-    """
-
-    def __init__(self, grid: Grid):
-        padded = np.pad(grid.blocked, 1, constant_values=True).astype(np.int64)
-        self.columns = _prefix_lists(padded)
-        self.rows = _prefix_lists(padded.T)
-        self.width, self.height = grid.width, grid.height
-
-    def hits(self, x0: float, y0: float, x1: float, y1: float) -> bool:
-        if abs(x1 - x0) <= abs(y1 - y0):
-            return _sweep(self.columns, self.height, x0, y0, x1, y1)
-        return _sweep(self.rows, self.width, y0, x0, y1, x1)
-
-
-def _prefix_lists(padded: np.ndarray) -> list[list[int]]:
-    """``p[i][k]`` = blocked cells among the first k of padded strip i."""
-    return np.concatenate([np.zeros((padded.shape[0], 1), np.int64), np.cumsum(padded, axis=1)], axis=1).tolist()
-
-
-def _sweep(prefix: list[list[int]], n_across: int, u0: float, v0: float, u1: float, v1: float) -> bool:
-    """Closed-cell hit test of segment (u0, v0)-(u1, v1), strip by strip along u (see ClosedCells)."""
-    if u0 > u1:
-        u0, v0, u1, v1 = u1, v1, u0, v0
-    du = u1 - u0
-    slope = (v1 - v0) / du if du > 0 else 0.0
-    for i in range(math.ceil(u0 - _TOUCH) - 1, math.floor(u1 + _TOUCH) + 1):
-        if du > 0:
-            va = v0 + (max(i, u0) - u0) * slope
-            vb = v0 + (min(i + 1, u1) - u0) * slope
-        else:
-            va, vb = v0, v1
-        lo, hi = (va, vb) if va <= vb else (vb, va)
-        jlo = max(math.ceil(lo - _TOUCH) - 1, -1)
-        jhi = min(math.floor(hi + _TOUCH), n_across)
-        strip = prefix[i + 1]
-        if strip[jhi + 2] - strip[jlo + 1]:
-            return True
-    return False
 
 
 def _make_motion_validator(cells: ClosedCells):
@@ -125,7 +74,7 @@ def plan(grid: Grid, start, goal, *, settings: OmplSettings | None = None, rng=N
     started = time.perf_counter()
     start, goal = validate_endpoints(grid, start, goal)
     seed = seed_from(rng)
-    cells = ClosedCells(grid)
+    cells = closed_cells(grid)
     points = _solve(grid, cells, np.array(start) + 0.5, np.array(goal) + 0.5, settings, seed)
     if points is None:
         return PathResult(
@@ -181,15 +130,3 @@ def _termination(settings: OmplSettings, share: float = 1.0) -> ob.PlannerTermin
         return budget[0] < 0 or time.perf_counter() > deadline
 
     return ob.PlannerTerminationCondition(done)
-
-
-def shortcut(cells: ClosedCells, points: np.ndarray) -> np.ndarray:
-    """Greedy shortcut: from each kept vertex jump to the farthest later vertex it sees (closed test)."""
-    kept = [0]
-    while kept[-1] < len(points) - 1:
-        i = kept[-1]
-        j = len(points) - 1
-        while j > i + 1 and cells.hits(*points[i], *points[j]):
-            j -= 1
-        kept.append(j)
-    return points[kept]
