@@ -30,6 +30,13 @@ SITES = ("MD", "UAV", "DC")
 MD, UAV, DC = 0, 1, 2
 LINK_MODELS = ("distance", "blocked", "nlos")
 
+#: Site fractions of integer sites -1..3 (row = site + 1): an out-of-range site gets none.
+_ONE_HOT = np.vstack([np.zeros(3), np.eye(3), np.zeros(3)])
+_ONE_HOT.setflags(write=False)
+
+#: Constraints on a sum (amount arrays with a trailing axis of length 1, named without index).
+BUDGETS = ("channel_budget", "uav_cpu_budget")
+
 #: Relative tolerance of every bound and budget check.
 TOL = 1e-9
 
@@ -166,7 +173,7 @@ class Decision:
         """Site fractions (..., n, 3): one-hot for integer sites."""
         if self.partial:
             return np.asarray(self.site, dtype=float)
-        return (np.asarray(self.site)[..., None] == np.arange(3)).astype(float)
+        return _ONE_HOT[np.clip(self.site, -1, 3) + 1]
 
     def __getitem__(self, index) -> "Decision":
         """The decision(s) at ``index`` of the population axis."""
@@ -194,32 +201,32 @@ class Decision:
 def decision_from_json(obj, scenario: Scenario, *, source: str = "decision") -> Decision:
     """Parse and shape-check an INTERFACE.md ``decision`` object (exit code 2 on error)."""
     if not isinstance(obj, dict):
-        raise InputError(f"{source}: expected a JSON object")
+        raise InputError(f"{source}: decision: expected a JSON object")
     n, K = scenario.n_tasks, scenario.K
     expected = {"site": n, "channels": n, "p_md": K, "f_md": K, "p_uav": n, "f_uav": n}
     values = {}
     for key, length in expected.items():
         if key not in obj:
-            raise InputError(f"{source}: missing field '{key}'")
+            raise InputError(f"{source}: decision.{key}: missing field")
         v = obj[key]
         if not isinstance(v, list) or len(v) != length:
-            raise InputError(f"{source}: field '{key}' must be a list of {length} entries")
+            raise InputError(f"{source}: decision.{key}: must be a list of {length} entries")
         values[key] = v
     site = values.pop("site")
     if all(isinstance(x, str) for x in site):
         bad = [x for x in site if x not in SITES]
         if bad:
-            raise InputError(f"{source}: field 'site' has unknown site {bad[0]!r} (expected MD, UAV or DC)")
+            raise InputError(f"{source}: decision.site: unknown site {bad[0]!r} (expected MD, UAV or DC)")
         site_arr = np.array([SITES.index(x) for x in site], dtype=np.int64).reshape(n)
     elif all(isinstance(x, list) and len(x) == 3 and all(_is_number(y) for y in x) for x in site):
         site_arr = np.array(site, dtype=float).reshape(n, 3)
     else:
-        raise InputError(f"{source}: field 'site' must list 'MD'|'UAV'|'DC' or [x_MD, x_UAV, x_DC] fractions per task")
+        raise InputError(f"{source}: decision.site: must list 'MD'|'UAV'|'DC' or [x_MD, x_UAV, x_DC] fractions per task")
     for key, v in values.items():
         if not all(_is_number(x) for x in v):
-            raise InputError(f"{source}: field '{key}' must hold numbers only")
+            raise InputError(f"{source}: decision.{key}: must hold numbers only")
         if not np.all(np.isfinite(np.array(v, dtype=float))):
-            raise InputError(f"{source}: field '{key}' must hold finite numbers")
+            raise InputError(f"{source}: decision.{key}: must hold finite numbers")
     return Decision(site=site_arr, **{k: np.array(v, dtype=float) for k, v in values.items()})
 
 
@@ -296,7 +303,8 @@ class SiteCosts:
     """Delay and energy of every task at every site, ``(..., n, 3)`` (MODEL.md section 4).
 
     Entries for a site whose variables are out of their domain (a zero frequency, zero
-    channels) are ``inf``; they only matter where that site is chosen.
+    channels) are ``inf`` or ``nan``; they only matter where that site is chosen, and
+    ``evaluate`` reports a chosen one as an infinite cost.
     """
 
     delay: np.ndarray
@@ -337,11 +345,7 @@ def site_costs(scenario: Scenario, decision: Decision, link: Links) -> SiteCosts
             ],
             axis=-1,
         )
-    return SiteCosts(delay=_nan_to_inf(delay), energy=_nan_to_inf(energy))
-
-
-def _nan_to_inf(a: np.ndarray) -> np.ndarray:
-    return np.where(np.isnan(a), np.inf, a)
+    return SiteCosts(delay=delay, energy=energy)
 
 
 @dataclass(frozen=True, eq=False)
@@ -369,7 +373,7 @@ class Evaluation:
         for name, amount in self.amounts.items():
             a = np.asarray(amount[index])
             for k in np.flatnonzero(a.reshape(-1) > TOL):
-                out.append(f"{name}[{k}]" if a.ndim else name)
+                out.append(name if name in BUDGETS else f"{name}[{k}]")
         return out
 
 
@@ -387,21 +391,28 @@ def evaluate(scenario: Scenario, decision: Decision, at=None, *, link: Links | N
     p = scenario.params
     x = decision.fractions
     costs = site_costs(scenario, decision, link)
-    used = x > 0
-    with np.errstate(invalid="ignore"):
-        delay = np.sum(np.where(used, x * costs.delay, 0.0), axis=-1)
-        energy = np.sum(np.where(used, x * costs.energy, 0.0), axis=-1)
+    delay = _weighted_sum(x, costs.delay)
+    energy = _weighted_sum(x, costs.energy)
     cost = delay + p.eps * energy
     amounts = constraint_amounts(scenario, decision, link, x)
-    violation = sum(np.sum(a, axis=-1) for a in amounts.values())
-    feasible = np.ones(violation.shape, dtype=bool)
-    for a in amounts.values():
-        feasible &= ~np.any(a > TOL, axis=-1)
+    stacked = np.concatenate(list(amounts.values()), axis=-1)
+    violation = np.sum(stacked, axis=-1)
+    feasible = ~np.any(stacked > TOL, axis=-1)
     objective = np.sum(cost, axis=-1)
     return Evaluation(
         objective=objective, delay=delay, energy=energy, cost=cost,
         amounts=amounts, violation=violation, feasible=feasible & np.isfinite(objective),
     )
+
+
+def _weighted_sum(x: np.ndarray, per_site: np.ndarray) -> np.ndarray:
+    """``sum_k x_k v_k`` over the sites with ``x_k > 0``; a chosen nan becomes inf."""
+    with np.errstate(invalid="ignore"):
+        weighted = x * per_site
+    np.copyto(weighted, 0.0, where=x == 0)
+    total = weighted.sum(axis=-1)
+    total[np.isnan(total)] = np.inf
+    return total
 
 
 def constraint_amounts(scenario: Scenario, decision: Decision, link: Links, x=None) -> dict:
@@ -434,14 +445,17 @@ def constraint_amounts(scenario: Scenario, decision: Decision, link: Links, x=No
 
 def _any_task_of_md(mask: np.ndarray, task_md: np.ndarray, K: int) -> np.ndarray:
     """(..., K): whether any task of MD j satisfies ``mask`` (..., n)."""
-    return np.any(mask[..., None, :] & (task_md[None, :] == np.arange(K)[:, None]), axis=-1)
+    membership = np.zeros((len(task_md), K))
+    membership[np.arange(len(task_md)), task_md] = 1.0
+    return (mask @ membership) > 0
 
 
 def _interval_amount(v, lo, hi, used) -> np.ndarray:
-    with np.errstate(invalid="ignore"):
-        out = np.maximum(lo - v, 0.0) + np.maximum(v - hi, 0.0)
-    out = np.where(np.isnan(v), 1.0, out / hi)
-    return np.where(used, out, 0.0)
+    """``(max(lo - v, 0) + max(v - hi, 0)) / hi`` where used (1 for NaN), else 0."""
+    out = (np.maximum(lo - v, 0.0) + np.maximum(v - hi, 0.0)) * (1.0 / hi)
+    out[np.isnan(v)] = 1.0
+    out[~used] = 0.0
+    return out
 
 
 def _budget_amount(v, used, budget) -> np.ndarray:

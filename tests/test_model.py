@@ -1,0 +1,232 @@
+"""The model evaluator against hand-worked formulas, a plain loop, and invariants."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from formulations.grid import grid_from_cells
+from formulations.model import DC, MD, UAV, Decision, Params, Scenario, evaluate, links, rate, site_costs
+from formulations.model import evaluate as evaluate_at
+from heuristics.common import random_decisions
+from tests.conftest import make_scenario
+
+# Explicit constants of the hand-worked case (MODEL.md sections 3-4, paper table).
+BETA0, H, B, N0_DBM = 1e-5, 50.0, 1e6, -174.0
+KAPPA_M, KAPPA_U, F_DC, R_B, P_B = 1e-27, 1e-28, 10e9, 2e6, 1.0
+EPS = 0.4
+
+
+def one_task_scenario(site_distance=300.0):
+    params = Params(S=1000.0, G=10, K=1, eps=EPS)
+    grid = grid_from_cells(10, 10, [], 100.0)
+    return Scenario(params=params, grid=grid, mds=[[100.0 + site_distance, 100.0]], uav_start=[100.0, 100.0],
+                    task_md=[0], s=[2e6], o=[3e5], c=[2e9])
+
+
+def hand_rate(C, p, d):
+    g = BETA0 / (H**2 + d**2)
+    n0 = 10 ** ((N0_DBM - 30) / 10)
+    return C * B * math.log2(1 + p * g / (C * B * n0))
+
+
+@pytest.mark.parametrize("site", [MD, UAV, DC])
+def test_hand_worked_costs_per_site(site):
+    scen = one_task_scenario()
+    C, p_md, f_md, p_u, f_u = 1.5, 0.05, 1.2e9, 0.06, 1.6e9
+    dec = Decision(site=[site], channels=[C], p_md=[p_md], f_md=[f_md], p_uav=[p_u], f_uav=[f_u])
+    ev = evaluate(scen, dec)
+    s, o, c, d = 2e6, 3e5, 2e9, 300.0
+    up, dl = s / hand_rate(C, p_md, d), o / hand_rate(C, p_u, d)
+    if site == MD:
+        D, E = c / f_md, KAPPA_M * c * f_md**2
+    elif site == UAV:
+        D = up + c / f_u + dl
+        E = p_md * up + KAPPA_U * c * f_u**2 + p_u * dl
+    else:
+        D = up + s / R_B + c / F_DC + o / R_B + dl
+        E = p_md * up + P_B * s / R_B + p_u * dl
+    assert ev.feasible
+    assert ev.delay[0] == pytest.approx(D, rel=1e-12)
+    assert ev.energy[0] == pytest.approx(E, rel=1e-12)
+    assert float(ev.objective) == pytest.approx(D + EPS * E, rel=1e-12)
+
+
+def loop_objective(scen, dec, q):
+    """A plain per-task loop over MODEL.md section 4, independent of the model's arrays."""
+    p = scen.params
+    n0 = 10 ** ((p.N0_dBm_Hz - 30) / 10)
+    total = 0.0
+    for i in range(scen.n_tasks):
+        j = int(scen.task_md[i])
+        d = math.dist(q, scen.mds[j])
+        g = p.beta0 / (p.h**2 + d**2)
+        s, o, c = scen.s[i], scen.o[i], scen.c[i]
+        x = dec.fractions[i]
+        cost = 0.0
+        if x[MD] > 0:
+            f = dec.f_md[j]
+            cost += x[MD] * (c / f + p.eps * p.kappa_md * c * f**2)
+        if x[UAV] > 0 or x[DC] > 0:
+            C = dec.channels[i]
+            up = s / (C * p.B * math.log2(1 + dec.p_md[j] * g / (C * p.B * n0)))
+            dl = o / (C * p.B * math.log2(1 + dec.p_uav[i] * g / (C * p.B * n0)))
+            radio = dec.p_md[j] * up + dec.p_uav[i] * dl
+            if x[UAV] > 0:
+                f = dec.f_uav[i]
+                cost += x[UAV] * (up + c / f + dl + p.eps * (radio + p.kappa_uav * c * f**2))
+            if x[DC] > 0:
+                cost += x[DC] * (up + s / p.R_b + c / p.f_dc + o / p.R_b + dl + p.eps * (radio + p.P_b * s / p.R_b))
+        total += cost
+    return total
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 10_000), preset=st.sampled_from(["paper", "small"]), partial=st.booleans())
+def test_population_matches_plain_loop(seed, preset, partial):
+    scen = make_scenario(preset, seed)
+    rng = np.random.default_rng(seed)
+    q = scen.uav_start
+    pop = random_decisions(scen, links(scen, q), rng, 8)
+    if partial:
+        frac = rng.dirichlet(np.ones(3), size=pop.site.shape) * np.eye(3)[pop.site].clip(0.2, 1)
+        frac = frac / frac.sum(-1, keepdims=True)
+        allowed = links(scen, q).can_offload[scen.task_md]
+        frac = np.where(allowed[None, :, None], frac, np.array([1.0, 0.0, 0.0]))
+        filled = dict(channels=np.where(pop.channels > 0, pop.channels, 0.5), p_uav=np.where(pop.p_uav > 0, pop.p_uav, 0.05),
+                      f_uav=np.where(pop.f_uav > 0, pop.f_uav, 1e9), p_md=np.where(pop.p_md > 0, pop.p_md, 0.05),
+                      f_md=np.where(pop.f_md > 0, pop.f_md, 1e9))
+        pop = Decision(site=frac, **filled)
+    ev = evaluate(scen, pop, q)
+    for k in range(8):
+        ref = loop_objective(scen, pop[k], q)
+        assert ev.objective[k] == pytest.approx(ref, rel=1e-12, abs=1e-300)
+        single = evaluate(scen, pop[k], q)
+        assert float(single.objective) == pytest.approx(ref, rel=1e-12, abs=1e-300)
+
+
+def test_costs_finite_and_positive():
+    for seed in range(10):
+        scen = make_scenario("paper", seed)
+        pop = random_decisions(scen, links(scen), np.random.default_rng(seed), 16)
+        ev = evaluate(scen, pop)
+        assert np.all(ev.feasible)
+        assert np.all(np.isfinite(ev.cost)) and np.all(ev.cost > 0)
+        assert np.all(ev.objective > 0)
+
+
+@settings(max_examples=50, deadline=None)
+@given(C=st.floats(0.05, 2.5), dC=st.floats(0.0, 1.0), p=st.floats(0.03, 0.07), dp=st.floats(0.0, 0.04),
+       d=st.floats(0.0, 3000.0))
+def test_more_channels_or_power_never_lengthen_a_transmission(C, dC, p, dp, d):
+    params = Params()
+    g = params.beta0 / (params.h**2 + d**2)
+    r = rate(C, p, g, params)
+    assert rate(C + dC, p, g, params) >= r * (1 - 1e-12)
+    assert rate(C, p + dp, g, params) >= r * (1 - 1e-12)
+
+
+def with_(dec, **changes):
+    values = {k: np.array(getattr(dec, k), copy=True) for k in ("site", "channels", "p_md", "f_md", "p_uav", "f_uav")}
+    for k, fn in changes.items():
+        fn(values[k])
+    return Decision(**values)
+
+
+def busiest_position(scen):
+    """The MD position from which the most tasks are in range (so budgets can bind)."""
+    counts = [links(scen, q).can_offload[scen.task_md].sum() for q in scen.mds]
+    return scen.mds[int(np.argmax(counts))]
+
+
+def test_every_bound_and_budget_is_reported():
+    scen = make_scenario("paper", 3, N_c=20.0)  # a budget that more than 8 tasks at C_max exceed
+    q = busiest_position(scen)
+    link = links(scen, q)
+    base = random_decisions(scen, link, np.random.default_rng(0), 1)[0]
+    evaluate = lambda scen, dec: evaluate_at(scen, dec, q)  # noqa: E731
+    assert evaluate(scen, base).violations() == []
+    p = scen.params
+    i_off = int(np.flatnonzero(base.site != MD)[0])
+    i_loc = int(np.flatnonzero(base.site == MD)[0])
+    j_off, j_loc = int(scen.task_md[i_off]), int(scen.task_md[i_loc])
+    cases = {
+        "channels": dict(channels=lambda a: a.__setitem__(i_off, p.C_max * 1.01)),
+        "p_md": dict(p_md=lambda a: a.__setitem__(j_off, p.p_md_min * 0.9)),
+        "f_md": dict(f_md=lambda a: a.__setitem__(j_loc, p.f_md_max * 1.1)),
+        "p_uav": dict(p_uav=lambda a: a.__setitem__(i_off, p.p_uav_max * 1.5)),
+        "site": dict(site=lambda a: a.__setitem__(i_loc, 7)),
+    }
+    for name, change in cases.items():
+        names = evaluate(scen, with_(base, **change)).violations()
+        assert any(v.startswith(name + "[") for v in names), (name, names)
+    # f_uav bound: put one offloadable task on the UAV with too low a frequency
+    uav_task = with_(base, site=lambda a: a.__setitem__(i_off, UAV), f_uav=lambda a: a.__setitem__(i_off, 0.5e9))
+    assert any(v.startswith("f_uav[") for v in evaluate(scen, uav_task).violations())
+    # channel budget: every offloaded task at C_max, with enough of them
+    off = np.flatnonzero(link.can_offload[scen.task_md])
+    many = with_(base, site=lambda a: a.__setitem__(off, DC), channels=lambda a: a.__setitem__(off, p.C_max),
+                 p_uav=lambda a: a.__setitem__(off, p.p_uav_min), p_md=lambda a: a.__setitem__(slice(None), p.p_md_min))
+    assert len(off) * p.C_max > p.N_c, "the position needs more than 8 offloadable tasks"
+    assert "channel_budget" in evaluate(scen, many).violations()
+    # UAV CPU budget: 11 UAV tasks at f_uav_min exceed F_U = 10 GHz
+    eleven = off[:11]
+    cpu = with_(many, site=lambda a: a.__setitem__(eleven, UAV), f_uav=lambda a: a.__setitem__(eleven, p.f_uav_min),
+                channels=lambda a: a.__setitem__(off, p.C_min))
+    assert evaluate(scen, cpu).violations() == ["uav_cpu_budget"]
+    # link: offloading from an MD out of range
+    far = np.flatnonzero(~link.can_offload[scen.task_md])
+    assert len(far)
+    k = int(far[0])
+    bad_link = with_(base, site=lambda a: a.__setitem__(k, DC), channels=lambda a: a.__setitem__(k, 0.1),
+                     p_uav=lambda a: a.__setitem__(k, 0.05), p_md=lambda a: a.__setitem__(int(scen.task_md[k]), 0.05))
+    assert f"link[{k}]" in evaluate(scen, bad_link).violations()
+
+
+def liang_barsky_hits(p0, p1, cell_lo, cell_hi):
+    """Does the open segment meet the open box? Independent clipping oracle."""
+    t0, t1 = 0.0, 1.0
+    d = np.subtract(p1, p0)
+    for k in range(2):
+        if d[k] == 0:
+            if not (cell_lo[k] < p0[k] < cell_hi[k]):
+                return False
+            continue
+        ta, tb = (cell_lo[k] - p0[k]) / d[k], (cell_hi[k] - p0[k]) / d[k]
+        t0, t1 = max(t0, min(ta, tb)), min(t1, max(ta, tb))
+    return t1 - t0 > 1e-9
+
+
+@settings(max_examples=200, deadline=None)
+@given(seed=st.integers(0, 100_000))
+def test_segment_traversal_matches_clipping_oracle(seed):
+    rng = np.random.default_rng(seed)
+    cells = rng.integers(0, 8, size=(rng.integers(1, 12), 2))
+    grid = grid_from_cells(8, 8, cells, 1.0)
+    p0, p1 = rng.uniform(0, 8, 2), rng.uniform(0, 8, 2)
+    expected = any(liang_barsky_hits(p0, p1, c, c + 1) for c in np.unique(cells, axis=0))
+    assert grid.segment_hits(p0, p1) == expected
+
+
+def test_link_models_blocked_and_nlos():
+    base = make_scenario("paper", 5)
+    res = {}
+    for model in ("distance", "blocked", "nlos"):
+        scen = Scenario(**{**base.__dict__, "params": base.params.with_(link_model=model)})
+        res[model] = links(scen)
+    assert np.all(res["distance"].los)
+    los = res["blocked"].los
+    assert not np.all(los), "scenario 5 should have some obstructed MDs"
+    in_range = res["distance"].can_offload
+    assert np.array_equal(res["blocked"].can_offload, in_range & los)
+    assert np.array_equal(res["nlos"].can_offload, in_range)
+    ratio = res["nlos"].gain / res["distance"].gain
+    assert np.allclose(ratio[los], 1.0) and np.allclose(ratio[~los], 10 ** (-20 / 10))
+
+
+def test_site_costs_shape_and_population_axis():
+    scen = make_scenario("small", 1)
+    pop = random_decisions(scen, links(scen), np.random.default_rng(1), 5)
+    sc = site_costs(scen, pop, links(scen))
+    assert sc.delay.shape == (5, scen.n_tasks, 3)

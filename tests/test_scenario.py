@@ -1,0 +1,148 @@
+"""Scenario generation, the JSON format and its validation, and the Moving AI loader."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from compare.cli import main
+from formulations import scenario as sc
+from formulations.errors import InputError
+from formulations.grid import load_movingai, load_movingai_scen
+
+BAD = Path(__file__).parent / "data" / "bad"
+
+
+@pytest.mark.parametrize("preset", ["paper", "small"])
+def test_same_seed_same_bytes_different_seed_differs(tmp_path, preset):
+    paths = []
+    for name, seed in (("a", 11), ("b", 11), ("c", 12)):
+        out = tmp_path / f"{name}.json"
+        assert main(["scenario", "--preset", preset, "--seed", str(seed), "--out", str(out)]) == 0
+        paths.append(out.read_bytes())
+    assert paths[0] == paths[1]
+    assert paths[0] != paths[2]
+
+
+def test_round_trip_is_exact(tmp_path):
+    scen = sc.generate(sc.preset_params("paper"), 4, preset="paper")
+    sc.save(scen, tmp_path / "s.json")
+    back = sc.load(tmp_path / "s.json")
+    assert sc.dumps(back) == sc.dumps(scen)
+    assert np.array_equal(back.grid.blocked, scen.grid.blocked)
+    assert np.array_equal(back.s, scen.s) and np.array_equal(back.mds, scen.mds)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_generation_follows_model_section_1_and_2(seed):
+    p = sc.preset_params("paper")
+    scen = sc.generate(p, seed, preset="paper")
+    n_obstacles = int(scen.grid.blocked.sum())
+    assert p.N_o_min <= n_obstacles <= p.N_o_max
+    assert scen.grid.blocked.shape == (100, 100) and scen.grid.cell == 100.0
+    assert np.all((scen.uav_start >= 0) & (scen.uav_start <= p.S / 2))
+    assert scen.grid.is_free(scen.grid.cell_of(scen.uav_start))
+    assert np.all(scen.grid.is_free(scen.grid.cell_of(scen.mds)))
+    assert len(scen.mds) == 50
+    assert np.array_equal(scen.c, 1000.0 * scen.s)
+    assert p.eps_min <= scen.params.eps <= p.eps_max
+    assert np.all(np.diff(scen.task_md) >= 0)
+
+
+def test_task_statistics_match_the_model():
+    """Over 200 paper batches: ~35 tasks per batch, mean input 1 Mbit, mean output 0.1 Mbit."""
+    scens = [sc.generate(sc.preset_params("paper"), seed) for seed in range(200)]
+    counts = np.array([s.n_tasks for s in scens])
+    s = np.concatenate([x.s for x in scens])
+    o = np.concatenate([x.o for x in scens])
+    assert abs(counts.mean() - 35.0) < 4 * np.sqrt(35.0 / 200)
+    assert abs(s.mean() / 1e6 - 1) < 4 / np.sqrt(len(s))
+    assert abs(o.mean() / 1e5 - 1) < 4 / np.sqrt(len(o))
+
+
+def test_small_preset_keeps_every_md_in_range():
+    from formulations.model import links
+
+    for seed in range(20):
+        scen = sc.generate(sc.preset_params("small"), seed)
+        assert scen.K == 3 and scen.params.G == 20
+        assert int(scen.grid.blocked.sum()) == 60
+        assert np.all(links(scen).can_offload)
+
+
+def test_eps_option_fixes_weight_without_changing_the_world():
+    p = sc.preset_params("paper")
+    a = sc.generate(p, 9)
+    b = sc.generate(p, 9, eps=0.3)
+    assert b.params.eps == 0.3
+    assert np.array_equal(a.s, b.s) and np.array_equal(a.mds, b.mds)
+
+
+def test_set_overrides_are_applied_and_checked():
+    p = sc.preset_params("small", sc.parse_set_option(["K=5", "link_model=blocked"]))
+    assert p.K == 5 and p.link_model == "blocked"
+    with pytest.raises(InputError, match="K"):
+        sc.preset_params("small", {"K": -1})
+    with pytest.raises(InputError, match="nope"):
+        sc.preset_params("small", {"nope": 1})
+
+
+BAD_FILES = sorted(BAD.glob("*.json"))
+
+
+def test_bad_corpus_is_large_enough():
+    assert len(BAD_FILES) >= 20
+
+
+@pytest.mark.parametrize("path", BAD_FILES, ids=lambda p: p.stem)
+def test_bad_scenario_rejected_with_exit_2_naming_the_field(path, tmp_path, capsys):
+    field = path.stem.split("--")[0]
+    decision = tmp_path / "d.json"
+    decision.write_text("{}")
+    code = main(["evaluate", str(path), str(decision), "--json"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
+    assert field in err, err
+    with pytest.raises(InputError):
+        sc.load(path)
+
+
+def test_map_scenario(movingai_dir, tmp_path):
+    out = tmp_path / "m.json"
+    assert main(["scenario", "--preset", "paper", "--seed", "1", "--map", str(movingai_dir / "Paris_0_256.map"),
+                 "--out", str(out)]) == 0
+    scen = sc.load(out)
+    grid = load_movingai(movingai_dir / "Paris_0_256.map")
+    assert scen.params.G == 256
+    assert np.array_equal(scen.grid.blocked, grid.blocked)
+
+
+def count_free_characters(path: Path) -> int:
+    lines = path.read_text().splitlines()
+    rows = lines[lines.index("map") + 1:]
+    return sum(ch in ".G" for row in rows for ch in row.strip())
+
+
+@pytest.mark.parametrize("name", ["Berlin_0_256", "Boston_0_256", "London_0_256", "Paris_0_256", "Berlin_0_512", "Boston_0_1024"])
+def test_movingai_loader_free_cells(movingai_dir, name):
+    path = movingai_dir / f"{name}.map"
+    grid = load_movingai(path)
+    side = int(name.rsplit("_", 1)[1])
+    assert (grid.width, grid.height) == (side, side)
+    assert grid.n_free == count_free_characters(path)
+    rows = load_movingai_scen(movingai_dir / f"{name}.map.scen")
+    starts = np.array([r.start for r in rows])
+    goals = np.array([r.goal for r in rows])
+    assert np.all(grid.is_free(starts)) and np.all(grid.is_free(goals))
+
+
+def test_movingai_loader_rejects_malformed(tmp_path):
+    bad = tmp_path / "bad.map"
+    bad.write_text("type octile\nheight 2\nwidth 3\nmap\n...\n..\n")
+    with pytest.raises(InputError, match="rows"):
+        load_movingai(bad)
+    bad.write_text("type octile\nheight 1\nwidth 3\nmap\n.X.\n")
+    with pytest.raises(InputError, match="unknown"):
+        load_movingai(bad)
