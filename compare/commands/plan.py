@@ -1,0 +1,109 @@
+"""``uavfog plan``: one trajectory planner on a scenario or a Moving AI map (INTERFACE.md).
+
+For a map, ``--from/--to`` are cells ``x,y`` and are required; for a scenario they are
+metres and default to the UAV start and the target MD (MODEL.md section 7). Points of the
+returned path are in the grid's unit: cells for maps, metres for scenarios. ``--octile``
+(exact planner only) minimizes pure octile length. ``--time-limit`` and
+``--ompl-planner`` apply to the OMPL planner; an OMPL run that finds no exact solution in
+time returns status "time_limit" and an empty path.
+"""
+
+from __future__ import annotations
+
+import importlib
+from pathlib import Path
+
+import numpy as np
+
+from compare.commands.common import add_seed
+from formulations.errors import InputError
+from formulations.grid import Grid, load_movingai
+from formulations.paths import validate_endpoints
+
+PLANNERS = {
+    "aco": "heuristics.aco",
+    "exact": "formulations.paths_exact",
+    "ompl": "formulations.paths_ompl",
+    "euclid": "formulations.paths_euclid",
+}
+OMPL_PLANNERS = ("rrtstar", "bitstar", "informedrrtstar")
+
+
+def register(sub) -> None:
+    from compare.cli import add_json_flag
+
+    p = sub.add_parser("plan", help="plan the UAV trajectory on a scenario or a Moving AI map")
+    p.add_argument("input", help="scenario file (JSON) or Moving AI map (.map)")
+    p.add_argument("--planner", required=True, choices=sorted(PLANNERS))
+    p.add_argument("--from", dest="from_", default=None, metavar="X,Y", help="start: cell (map) or metres (scenario)")
+    p.add_argument("--to", default=None, metavar="X,Y", help="goal: cell (map) or metres (scenario)")
+    p.add_argument("--octile", action="store_true", help="exact planner: pure 8-connected length, no turn cost")
+    p.add_argument("--time-limit", type=float, default=None, metavar="S", help="OMPL wall-clock limit (default 1 s)")
+    p.add_argument("--ompl-planner", default="rrtstar", choices=OMPL_PLANNERS)
+    add_seed(p)
+    add_json_flag(p)
+    p.set_defaults(func=run)
+
+
+def run(args) -> dict:
+    if args.octile and args.planner != "exact":
+        raise InputError("--octile: only the exact planner has an octile mode")
+    if args.time_limit is not None and not args.time_limit > 0:
+        raise InputError(f"--time-limit: must be > 0, got {args.time_limit}")
+    if (args.from_ is None) != (args.to is None):
+        raise InputError("--from/--to: give both or neither")
+    grid, start, goal, phi = _problem(args)
+    try:
+        validate_endpoints(grid, start, goal)
+    except InputError as exc:
+        raise InputError(f"{args.input}: --from/--to: {exc}") from None
+    module = importlib.import_module(PLANNERS[args.planner])
+    result = module.plan(grid, start, goal, settings=_settings(module, args, phi), rng=args.seed)
+    return result.to_json()
+
+
+def _problem(args) -> tuple[Grid, tuple[int, int], tuple[int, int], float]:
+    """Grid, start cell, goal cell and phi from a map or a scenario file."""
+    if Path(args.input).suffix == ".map":
+        grid = load_movingai(args.input)
+        if args.from_ is None:
+            raise InputError(f"{args.input}: --from/--to: a map needs start and goal cells")
+        return grid, _cell(args.from_, "--from"), _cell(args.to, "--to"), 2.0
+    from formulations import scenario as scenario_io
+
+    scen = scenario_io.load(args.input)
+    grid = scen.grid
+    if args.from_ is None:
+        points = scen.uav_start, scen.mds[scenario_io.target_md(scen)]
+    else:
+        points = _numbers(args.from_, "--from"), _numbers(args.to, "--to")
+    start, goal = (tuple(int(v) for v in grid.cell_of(p)) for p in points)
+    return grid, start, goal, scen.params.phi
+
+
+def _settings(module, args, phi: float):
+    if args.planner == "exact":
+        return module.ExactSettings(octile=args.octile, phi=phi)
+    if args.planner == "ompl":
+        limit = 1.0 if args.time_limit is None else args.time_limit
+        return module.OmplSettings(planner=args.ompl_planner, time_limit=limit, phi=phi)
+    if args.planner == "aco":
+        return module.AcoSettings(phi=phi)
+    return module.EuclidSettings(phi=phi)
+
+
+def _numbers(text: str, option: str) -> np.ndarray:
+    try:
+        values = np.array([float(v) for v in text.split(",")])
+    except ValueError:
+        values = np.zeros(0)
+    if values.shape != (2,) or not np.all(np.isfinite(values)):
+        raise InputError(f"{option}: expected two numbers 'x,y', got {text!r}")
+    return values
+
+
+def _cell(text: str, option: str) -> tuple[int, int]:
+    values = _numbers(text, option)
+    if not np.all(values == np.round(values)):
+        raise InputError(f"{option}: a map cell needs two integers 'x,y', got {text!r}")
+    return int(values[0]), int(values[1])

@@ -1,0 +1,216 @@
+"""Exact grid planner: Moving AI optimal lengths, brute force on tiny grids, turn behaviour.
+
+Also holds the helpers the other planner tests share (random ``paper`` grids, path checks).
+"""
+
+from __future__ import annotations
+
+import itertools
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from formulations import paths_exact as pe
+from formulations.errors import InfeasibleError, InputError
+from formulations.grid import Grid, load_movingai, load_movingai_scen
+from formulations.model import trajectory_value
+from formulations.paths import STEPS
+
+MOVINGAI = Path(__file__).resolve().parents[2] / "shared" / "data" / "movingai"
+
+
+# --------------------------------------------------------------------------------------
+# helpers shared by the planner tests
+# --------------------------------------------------------------------------------------
+
+
+def paper_grid(rng: np.random.Generator, size: int = 100) -> Grid:
+    """A ``paper`` obstacle grid (MODEL.md section 1): 20-30 % distinct random blocked cells."""
+    n = size * size
+    blocked = np.zeros(n, dtype=bool)
+    blocked[rng.choice(n, rng.integers(n // 5, 3 * n // 10 + 1), replace=False)] = True
+    return Grid(blocked.reshape(size, size), 1.0)
+
+
+def connected_pair(rng: np.random.Generator, grid: Grid, lo: float = 20, hi: float = 60):
+    """Random free start and goal cells, ``lo..hi`` cells apart, in one component."""
+    from formulations.paths import components
+
+    labels = components(grid)
+    free = np.argwhere(~grid.blocked)
+    while True:
+        s, g = free[rng.integers(len(free), size=2)]
+        if lo <= np.hypot(*(s - g)) <= hi and labels[tuple(s)] == labels[tuple(g)]:
+            return tuple(int(v) for v in s), tuple(int(v) for v in g)
+
+
+def assert_flyable(grid: Grid, points, start, goal):
+    """No segment touches a blocked cell (closed test = no corner cutting); ends at the centres."""
+    p = np.asarray(points, dtype=float)
+    assert np.allclose(p[0], grid.centre(np.array(start))) and np.allclose(p[-1], grid.centre(np.array(goal)))
+    if len(p) > 1:
+        assert not np.any(grid.segments_hit(p[:-1], p[1:], closed=True))
+
+
+def assert_grid_path(grid: Grid, points, start, goal):
+    """A flyable path of cell centres stepping between 8-neighbours."""
+    assert_flyable(grid, points, start, goal)
+    cells = np.asarray(points) / grid.cell - 0.5
+    assert np.allclose(cells, np.round(cells))
+    steps = np.abs(np.diff(np.round(cells), axis=0))
+    assert np.all(steps.max(axis=1) == 1)
+
+
+def assert_scored(result, grid: Grid, phi: float = 2.0):
+    """R, length and turns are the model's trajectory value of the returned path."""
+    value = trajectory_value(result.path, phi=phi, unit=grid.cell)
+    assert result.R == pytest.approx(value.R, abs=1e-9)
+    assert result.length == pytest.approx(value.length, abs=1e-9)
+    assert result.turns == value.turns
+
+
+# --------------------------------------------------------------------------------------
+# Moving AI optimal lengths (octile mode)
+# --------------------------------------------------------------------------------------
+
+
+def _rows(name: str):
+    return load_movingai(MOVINGAI / f"{name}.map"), load_movingai_scen(MOVINGAI / f"{name}.map.scen")
+
+
+@pytest.mark.parametrize("name", ["Berlin_0_256", "Boston_0_256", "Paris_0_256", "London_0_256"])
+def test_octile_distances_match_movingai_optimal_length(name):
+    grid, rows = _rows(name)
+    rows = rows[:300]
+    starts = np.array([r.start for r in rows])
+    goals = np.array([r.goal for r in rows])
+    expected = np.array([r.optimal_length for r in rows])
+    buckets = np.array([r.bucket for r in rows])
+    got = np.empty(len(rows))
+    for b in np.unique(buckets):  # one multi-source search per bucket, cut off at its lengths
+        k = np.flatnonzero(buckets == b)
+        dist = pe.octile_distances(grid, starts[k], limit=expected[k].max() + 1e-3)
+        got[k] = dist[np.arange(len(k)), goals[k, 0], goals[k, 1]]
+    assert len(rows) == 300
+    np.testing.assert_allclose(got, expected, atol=1e-6, rtol=0)
+
+
+def test_octile_plan_matches_movingai_on_berlin_512():
+    grid, rows = _rows("Berlin_0_512")
+    rows = rows[:: len(rows) // 50][:50]  # every bucket, short to long
+    for r in rows:
+        res = pe.plan(grid, r.start, r.goal, settings=pe.ExactSettings(octile=True))
+        assert res.length == pytest.approx(r.optimal_length, abs=1e-6)
+    assert_grid_path(grid, res.path, r.start, r.goal)
+    assert_scored(res, grid)
+
+
+# --------------------------------------------------------------------------------------
+# R mode against brute force
+# --------------------------------------------------------------------------------------
+
+
+def brute_force_min_r(grid: Grid, start, goal, phi: float) -> float:
+    """min R over all simple 8-connected cell paths without corner cutting (DFS enumeration)."""
+    best = np.inf
+
+    def free(c):
+        return 0 <= c[0] < grid.width and 0 <= c[1] < grid.height and not grid.blocked[c]
+
+    def extend(path, seen):
+        nonlocal best
+        if path[-1] == goal:
+            best = min(best, trajectory_value(grid.centre(np.array(path)), phi=phi).R)
+            return
+        x, y = path[-1]
+        for dx, dy in STEPS:
+            nxt = (x + dx, y + dy)
+            if nxt not in seen and free(nxt) and free((x + dx, y)) and free((x, y + dy)):
+                seen.add(nxt)
+                extend(path + [nxt], seen)
+                seen.discard(nxt)
+
+    extend([start], {start})
+    return best
+
+
+@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("phi", [2.0, 0.5])
+def test_heading_aware_r_equals_brute_force_on_tiny_grids(seed, phi):
+    rng = np.random.default_rng(seed)
+    width, height = (4, 3) if seed % 2 else (4, 4)
+    blocked = np.zeros((width, height), dtype=bool)
+    blocked.flat[rng.choice(width * height, 3 + seed % 3, replace=False)] = True
+    grid = Grid(blocked, 1.0)
+    free = [tuple(int(v) for v in c) for c in np.argwhere(~blocked)]
+    tried = 0
+    for start, goal in itertools.permutations(free, 2):
+        expected = brute_force_min_r(grid, start, goal, phi)
+        if not np.isfinite(expected):
+            with pytest.raises(InfeasibleError):
+                pe.plan(grid, start, goal, settings=pe.ExactSettings(phi=phi))
+            continue
+        res = pe.plan(grid, start, goal, settings=pe.ExactSettings(phi=phi))
+        assert res.R == pytest.approx(expected, abs=1e-9), (start, goal)
+        assert_grid_path(grid, res.path, start, goal)
+        assert_scored(res, grid, phi)
+        tried += 1
+    assert tried >= 10
+
+
+def test_r_is_at_least_octile_length_and_turns_never_pay_off_with_phi_zero():
+    rng = np.random.default_rng(11)
+    for _ in range(5):
+        grid = paper_grid(rng)
+        start, goal = connected_pair(rng, grid)
+        octile = pe.plan(grid, start, goal, settings=pe.ExactSettings(octile=True, phi=0.0))
+        heading = pe.plan(grid, start, goal, settings=pe.ExactSettings(phi=0.0))
+        # phi = 0: every turn costs exactly 1, so R = length + turns.
+        assert heading.R == pytest.approx(heading.length + heading.turns)
+        assert heading.R >= octile.length - 1e-9
+        assert heading.R <= octile.R + 1e-9
+        assert heading.turns <= octile.turns
+        assert_grid_path(grid, heading.path, start, goal)
+        phi2 = pe.plan(grid, start, goal)
+        assert octile.length - 1e-9 <= phi2.R <= trajectory_value(octile.path).R + 1e-9
+
+
+def test_heading_aware_r_on_512_map_is_fast_once_the_graph_is_built():
+    grid, rows = _rows("Berlin_0_512")
+    longest = max(rows, key=lambda r: r.optimal_length)
+    pe.plan(grid, longest.start, longest.goal)  # builds and caches the graphs
+    t = time.perf_counter()
+    res = pe.plan(grid, longest.start, longest.goal)
+    elapsed = time.perf_counter() - t
+    assert res.length >= longest.optimal_length - 1e-6
+    assert_grid_path(grid, res.path, longest.start, longest.goal)
+    assert elapsed < 1.5  # target 0.5 s; loose against slow CI machines
+
+
+# --------------------------------------------------------------------------------------
+# validation
+# --------------------------------------------------------------------------------------
+
+
+def test_endpoint_errors_name_the_endpoint():
+    blocked = np.zeros((5, 5), dtype=bool)
+    blocked[2, :] = True  # a wall splits the map
+    blocked[0, 0] = True
+    grid = Grid(blocked, 1.0)
+    with pytest.raises(InputError, match="start cell .* blocked"):
+        pe.plan(grid, (0, 0), (4, 4))
+    with pytest.raises(InputError, match="goal cell .* outside"):
+        pe.plan(grid, (1, 1), (5, 1))
+    with pytest.raises(InputError, match="start"):
+        pe.plan(grid, (-1, 1), (1, 2))
+    with pytest.raises(InfeasibleError, match="not reachable"):
+        pe.plan(grid, (1, 1), (4, 4))
+
+
+def test_diagonal_gap_is_not_a_passage():
+    # Two blocked cells touching at a corner: the diagonal between the free cells cuts it.
+    grid = Grid(np.array([[False, True], [True, False]]), 1.0)
+    with pytest.raises(InfeasibleError):
+        pe.plan(grid, (0, 0), (1, 1))
