@@ -1,0 +1,195 @@
+"""``exact``: the joint problem as a mixed-integer linear program, solved by HiGHS.
+
+The MILP is the relaxation of ``formulations.relax`` with the sites kept binary and the UAV
+compute perspective replaced by its tangent cuts (linear in ``x_UAV`` and ``F``), so it is
+a pure MILP with a proven dual bound (docs/formulations.md, section 5):
+
+    min  sum_i md_i x_MD,i + t_i + tU_i + dc_i x_DC,i
+    s.t. x_i in {0,1}^3 one-hot (UAV/DC only where the link allows),
+         t_i >= b_is o_i - slope_is C_i,  C_min o_i <= C_i <= l_{m-1} o_i,  o_i = x_UAV,i + x_DC,i,
+         tU_i >= (h(f0) - f0 h'(f0)) x_UAV,i + h'(f0) F_i  (tangents),  f_min x_UAV <= F <= f_max x_UAV,
+         sum C <= N_c, sum F <= F_U.
+
+Every feasible point of the continuous problem maps to a feasible MILP point of no larger
+cost, so the MILP's dual bound is a lower bound on S*(q). The incumbent's sites are then
+polished by ``formulations.nlp`` in the EXACT model (shared powers and frequencies) and
+re-evaluated; the gap ``objective - lower_bound`` is the stated tolerance, and it contains
+the discretization sandwich (staircase and cut width), reported as ``info["gap"]``.
+
+HiGHS is called through ``scipy.optimize.milp`` (the same HiGHS library as ``highspy``;
+``highspy.Highs()`` prints a banner on stdout, which would break ``--json``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.optimize import Bounds, LinearConstraint, milp
+
+from formulations import nlp, percell
+from formulations.model import MD, Decision, Scenario, links
+from formulations.relax import RelaxSettings, relaxation
+from formulations.result import IterationRecord, SolveResult, Stopwatch, certified
+
+#: Relative margin subtracted from HiGHS's dual bound (its feasibility tolerances are 1e-7).
+MILP_MARGIN = 1e-6
+
+
+@dataclass(frozen=True, kw_only=True)
+class ExactSettings:
+    """``time_limit`` in seconds (None: none); ``mip_rel_gap`` HiGHS's stopping gap;
+    ``optimality_gap``: status ``optimal`` needs a final certified gap at most this."""
+
+    time_limit: float | None = None
+    mip_rel_gap: float = 1e-7
+    optimality_gap: float = 1e-2
+    relax: RelaxSettings = RelaxSettings()
+
+
+def cli_settings(time_limit):
+    return ExactSettings(time_limit=time_limit)
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class MilpSolution:
+    """HiGHS's answer: ``status`` optimal/time_limit/error, sites (None without incumbent),
+    proven ``bound`` (margin applied; None without one), channels/f_uav of the incumbent."""
+
+    status: str
+    site: np.ndarray | None
+    bound: float | None
+    milp_objective: float | None
+    channels: np.ndarray | None
+    f_uav: np.ndarray | None
+    message: str
+
+
+def solve_milp(scenario: Scenario, pt: percell.PerTask, cu: percell.Cuts, *, time_limit=None, mip_rel_gap=1e-7) -> MilpSolution:
+    """Build and solve the MILP of the module doc (variables per task: xM, xU, xD, C, t, F, tU)."""
+    p = scenario.params
+    n = scenario.n_tasks
+    nv = 7
+    XM, XU, XD, CC, TT, FF, TU = range(nv)
+
+    def col(k):
+        return np.arange(n) * nv + k
+
+    rows, cols, vals, lo, hi = [], [], [], [], []
+    r = 0
+
+    def add(row_cols, row_vals, lower, upper):
+        nonlocal r
+        m = len(lower)
+        for cidx, v in zip(row_cols, row_vals):
+            rows.append(np.arange(r, r + m))
+            cols.append(np.asarray(cidx))
+            vals.append(np.broadcast_to(np.asarray(v, dtype=float), (m,)))
+        lo.append(np.asarray(lower, dtype=float))
+        hi.append(np.asarray(upper, dtype=float))
+        r += m
+
+    one, zero, inf = np.ones(n), np.zeros(n), np.full(n, np.inf)
+    add([col(XM), col(XU), col(XD)], [1, 1, 1], one, one)
+    add([col(CC), col(XU), col(XD)], [1, -p.C_min, -p.C_min], zero, inf)
+    add([col(CC), col(XU), col(XD)], [1, -cu.C_hi, -cu.C_hi], -inf, zero)
+    S = cu.slope.shape[1]
+    ti = np.repeat(np.arange(n), S)
+    bflat, sflat = cu.b.reshape(-1), cu.slope.reshape(-1)
+    add([ti * nv + TT, ti * nv + XU, ti * nv + XD, ti * nv + CC], [1, -bflat, -bflat, sflat], np.zeros(n * S), np.full(n * S, np.inf))
+    fmin, fmax, FU = p.f_uav_min / 1e9, p.f_uav_max / 1e9, p.F_U / 1e9
+    add([col(FF), col(XU)], [1, -fmin], zero, inf)
+    add([col(FF), col(XU)], [1, -fmax], -inf, zero)
+    T = len(cu.f0)
+    tj = np.repeat(np.arange(n), T)
+    icpt = (cu.tangent_value - cu.f0[None, :] * cu.tangent_slope).reshape(-1)
+    add([tj * nv + TU, tj * nv + XU, tj * nv + FF], [1, -icpt, -cu.tangent_slope.reshape(-1)], np.zeros(n * T), np.full(n * T, np.inf))
+    for k, budget in ((CC, p.N_c), (FF, FU)):  # sum C <= N_c, sum F <= F_U
+        rows.append(np.full(n, r))
+        cols.append(col(k))
+        vals.append(one)
+        lo.append([-np.inf])
+        hi.append([budget])
+        r += 1
+    A = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(r, n * nv))
+    cost = np.zeros(n * nv)
+    cost[col(XM)] = pt.md
+    cost[col(TT)] = 1.0
+    cost[col(TU)] = 1.0
+    cost[col(XD)] = pt.dc
+    can = pt.can.astype(float)
+    ub = np.full(n * nv, np.inf)
+    ub[col(XM)] = 1.0
+    ub[col(XU)] = can
+    ub[col(XD)] = can
+    ub[col(CC)] = p.C_max
+    ub[col(FF)] = fmax
+    integrality = np.zeros(n * nv)
+    integrality[np.concatenate([col(XM), col(XU), col(XD)])] = 1
+    options = {"disp": False, "mip_rel_gap": mip_rel_gap}
+    if time_limit is not None:
+        options["time_limit"] = float(time_limit)
+    res = milp(cost, constraints=LinearConstraint(A, np.concatenate(lo), np.concatenate(hi)),
+               integrality=integrality, bounds=Bounds(np.zeros(n * nv), ub), options=options)
+    status = {0: "optimal", 1: "time_limit"}.get(res.status, "error")
+    bound = getattr(res, "mip_dual_bound", None)
+    bound = None if bound is None or not np.isfinite(bound) else float(bound) - MILP_MARGIN * abs(float(bound))
+    if res.x is None:
+        return MilpSolution(status=status, site=None, bound=bound, milp_objective=None, channels=None, f_uav=None, message=str(res.message))
+    xs = res.x.reshape(n, nv)
+    site = np.argmax(xs[:, :3], axis=1)
+    return MilpSolution(status=status, site=site, bound=bound, milp_objective=float(res.fun), channels=xs[:, CC],
+                        f_uav=xs[:, FF] * 1e9, message=str(res.message))
+
+
+def incumbent_start(scenario: Scenario, sol: MilpSolution) -> Decision:
+    """An NLP start from the MILP incumbent: its channels and UAV frequencies, maximal powers."""
+    p = scenario.params
+    n, K = scenario.n_tasks, scenario.K
+    _, f_md = percell._compute_min(1.0, p.kappa_md, p.eps, p.f_md_min, p.f_md_max)
+    return Decision(site=sol.site, channels=np.clip(sol.channels, p.C_min, p.C_max), p_md=np.full(K, p.p_md_max),
+                    f_md=np.full(K, float(f_md)), p_uav=np.full(n, p.p_uav_max),
+                    f_uav=np.clip(sol.f_uav, p.f_uav_min, p.f_uav_max))
+
+
+def solve(scenario: Scenario, *, at=None, settings: ExactSettings | None = None, rng=None, callback=None) -> SolveResult:
+    """The MILP optimum's sites, polished by the NLP, with the proven lower bound.
+
+    ``lower_bound = max(relax's weak-duality bound, HiGHS's dual bound - margin)``. Status:
+    ``optimal`` when HiGHS proved optimality and the certified gap is at most
+    ``optimality_gap``; ``feasible`` when proved but wider; ``time_limit`` when HiGHS hit
+    the limit (incumbent and bound, or null when it has none); ``error`` otherwise.
+    """
+    clock = Stopwatch()
+    settings = settings or ExactSettings()
+    link = links(scenario, at)
+    rel = relaxation(scenario, link, settings.relax)
+    lb = rel.bound.value
+    remaining = None if settings.time_limit is None else max(settings.time_limit - clock.elapsed(), 1e-3)
+    sol = solve_milp(scenario, rel.per_task, rel.cuts, time_limit=remaining, mip_rel_gap=settings.mip_rel_gap)
+    if sol.bound is not None and sol.status != "error":
+        lb = max(lb, sol.bound)
+    info = {"milp_status": sol.status, "milp_message": sol.message, "milp_objective": sol.milp_objective,
+            "milp_bound": sol.bound, "relax_bound": rel.bound.value}
+    decision, objective, feasible = None, None, False
+    if sol.site is not None:
+        rep = nlp.polish_report(scenario, sol.site, link, incumbent_start(scenario, sol), rng=0)
+        decision = rep.decision
+        objective, feasible = certified(scenario, decision, link)
+        info["ipopt_success"] = rep.ipopt_success
+    if decision is not None and not feasible:
+        status = "error"
+    elif sol.status == "optimal":
+        gap = (objective - lb) / max(abs(lb), 1e-300)
+        info["gap"] = gap
+        status = "optimal" if gap <= settings.optimality_gap else "feasible"
+    else:
+        status = sol.status
+    if callback is not None and objective is not None:
+        callback(IterationRecord(iteration=1, best_objective=objective, n_evaluations=1, elapsed_s=clock.elapsed()))
+    return SolveResult(
+        method="exact", status=status, objective=objective, lower_bound=lb, decision=decision,
+        iterations=1, history=() if objective is None else (objective,), solve_time_s=clock.elapsed(),
+        n_evaluations=1, at=tuple(link.q.tolist()), info=info,
+    )
