@@ -1,0 +1,86 @@
+"""OMPL planners: exact closed-cell motion checks, flyable shortcut paths, seeds, the bound chain."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from formulations import paths_euclid as pu
+from formulations import paths_ompl as po
+from formulations.grid import load_movingai
+from formulations.paths import ClosedCells
+from tests.test_paths_exact import MOVINGAI, assert_flyable, assert_scored, connected_pair, paper_grid
+
+#: An iteration budget binds before the (generous) time limit, so runs are reproducible.
+BUDGET = dict(time_limit=30.0, iterations=8000)
+
+
+def test_closed_cells_agrees_with_the_grid_segment_test():
+    rng = np.random.default_rng(3)
+    grid = paper_grid(rng, size=40)
+    a = rng.uniform(0, 40, (3000, 2))
+    b = np.clip(np.where(rng.random((3000, 1)) < 0.5, a + rng.uniform(-3, 3, (3000, 2)), rng.uniform(0, 40, (3000, 2))), 0, 40)
+    a[:1000], b[:1000] = np.round(a[:1000] * 2) / 2, np.round(b[:1000] * 2) / 2  # centres, lines, corners
+    checker = ClosedCells(grid)
+    got = np.array([checker.hits(*p, *q) for p, q in zip(a, b)])
+    np.testing.assert_array_equal(got, grid.segments_hit(a, b, closed=True))
+
+
+@pytest.mark.parametrize("planner", sorted(po.PLANNERS))
+def test_paths_are_flyable_scored_and_above_the_euclidean_bound(planner):
+    rng = np.random.default_rng(8)
+    grid = paper_grid(rng, size=40)
+    start, goal = connected_pair(rng, grid, 10, 30)
+    res = po.plan(grid, start, goal, settings=po.OmplSettings(planner=planner, time_limit=1.0), rng=1)
+    assert res.status == "feasible"
+    assert_flyable(grid, res.path, start, goal)
+    assert_scored(res, grid)
+    assert pu.plan(grid, start, goal).length <= res.length + 1e-9
+
+
+def test_same_seed_same_path():
+    rng = np.random.default_rng(4)
+    grid = paper_grid(rng, size=50)
+    start, goal = connected_pair(rng, grid, 15, 40)
+    settings = po.OmplSettings(planner="rrtstar", **BUDGET)
+    first = po.plan(grid, start, goal, settings=settings, rng=12)
+    again = po.plan(grid, start, goal, settings=settings, rng=np.random.default_rng(12))
+    assert first.status == "feasible"
+    np.testing.assert_array_equal(first.path, again.path)
+    other = po.plan(grid, start, goal, settings=settings, rng=13)
+    assert not np.array_equal(first.path, other.path)
+
+
+def test_bound_chain_on_a_real_map_in_metres():
+    grid = load_movingai(MOVINGAI / "Paris_0_256.map")
+    from formulations.grid import Grid
+
+    grid = Grid(grid.blocked, 100.0)  # a scenario-like grid in metres
+    start, goal = connected_pair(np.random.default_rng(1), grid, 60, 100)
+    res = po.plan(grid, start, goal, settings=po.OmplSettings(planner="bitstar", time_limit=1.5), rng=2)
+    assert res.status == "feasible"
+    assert_flyable(grid, res.path, start, goal)
+    assert_scored(res, grid)
+    assert pu.plan(grid, start, goal).length <= res.length + 1e-9
+
+
+def test_no_output_and_no_leak_warning_at_exit():
+    code = (
+        "import numpy as np; from formulations.grid import Grid; from formulations import paths_ompl as po;"
+        "r = po.plan(Grid(np.zeros((10, 10), bool)), (1, 1), (8, 7), settings=po.OmplSettings(time_limit=0.2), rng=1);"
+        "assert r.status == 'feasible'"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout == "" and done.stderr == ""
+
+
+def test_unknown_planner_is_an_input_error():
+    from formulations.errors import InputError
+
+    grid = paper_grid(np.random.default_rng(0), size=10)
+    with pytest.raises(InputError, match="ompl planner"):
+        po.plan(grid, (0, 0), (1, 1), settings=po.OmplSettings(planner="prm"))
