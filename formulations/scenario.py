@@ -26,8 +26,9 @@ from formulations.model import LINK_MODELS, Params, Scenario
 FORMAT = "uavfog-scenario/1"
 
 #: The ``M`` (UAV mass, kg) of the presets, calibrated by ``scripts/calibrate_mass.py``
-#: (MODEL.md section 7).
-CALIBRATED_M = 1.0
+#: (MODEL.md section 7): median all-local cost 51.8427 / median eps T_end 0.5 L v_max^2
+#: 12101.4 over paper seeds 0..199.
+CALIBRATED_M = 0.00428403
 
 PRESETS: dict[str, Params] = {
     "paper": Params(M=CALIBRATED_M),
