@@ -1,0 +1,146 @@
+"""The results store: one SQLite row per finished run (issue 7, INTERFACE.md "Reproduction").
+
+Table ``runs``: ``key`` (PRIMARY KEY, ``compare.sweep.Run.key``), ``kind``, ``method``,
+``inputs`` (JSON: scenario spec and hash, settings, position or mission), ``outputs``
+(JSON: every number the run produced), ``wall_time_s`` and ``finished_at``. A row is
+written once, after its run completed, in its own transaction (``INSERT OR IGNORE``): a
+process killed at any moment leaves either the whole row or none, and a re-run skips the
+keys already present, so resuming never loses or duplicates a row. The database runs in
+WAL mode so figure scripts can read while a sweep writes.
+
+Table ``failures`` keeps the last error of a run that raised; failed keys are not
+"finished" and are retried by the next sweep.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sqlite3
+import time
+from pathlib import Path
+
+SCHEMA = """
+CREATE TABLE IF NOT EXISTS runs (
+    key TEXT PRIMARY KEY,
+    kind TEXT NOT NULL,
+    method TEXT NOT NULL,
+    inputs TEXT NOT NULL,
+    outputs TEXT NOT NULL,
+    wall_time_s REAL NOT NULL,
+    finished_at REAL NOT NULL
+);
+CREATE TABLE IF NOT EXISTS failures (
+    key TEXT PRIMARY KEY,
+    kind TEXT NOT NULL,
+    method TEXT NOT NULL,
+    inputs TEXT NOT NULL,
+    error TEXT NOT NULL,
+    failed_at REAL NOT NULL
+);
+"""
+
+
+def dumps(obj) -> str:
+    """Canonical JSON (sorted keys, no whitespace); non-finite floats become null."""
+    return json.dumps(_finite(obj), sort_keys=True, separators=(",", ":"), allow_nan=False)
+
+
+def _finite(obj):
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {str(k): _finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(v) for v in obj]
+    if hasattr(obj, "item") and hasattr(obj, "dtype"):  # numpy scalar
+        return _finite(obj.item())
+    if hasattr(obj, "tolist"):  # numpy array
+        return _finite(obj.tolist())
+    return obj
+
+
+class Store:
+    """An SQLite results store (a file, created with its tables on first use)."""
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._db = sqlite3.connect(self.path, timeout=60.0, isolation_level=None)
+        self._db.execute("PRAGMA journal_mode=WAL")
+        self._db.execute("PRAGMA synchronous=NORMAL")
+        self._db.executescript(SCHEMA)
+
+    def close(self) -> None:
+        self._db.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def finished(self, keys=None) -> set[str]:
+        """The keys with a row (all, or those among ``keys``)."""
+        rows = self._db.execute("SELECT key FROM runs").fetchall()
+        done = {r[0] for r in rows}
+        return done if keys is None else done & set(keys)
+
+    def add(self, key: str, kind: str, method: str, inputs: dict, outputs: dict, wall_time_s: float) -> bool:
+        """Write one finished run in one transaction; False if the key was already there."""
+        with _transaction(self._db):
+            cur = self._db.execute(
+                "INSERT OR IGNORE INTO runs (key, kind, method, inputs, outputs, wall_time_s, finished_at) VALUES (?, ?, ?, ?, ?, ?, ?)",
+                (key, kind, method, dumps(inputs), dumps(outputs), float(wall_time_s), time.time()),
+            )
+            self._db.execute("DELETE FROM failures WHERE key = ?", (key,))
+        return cur.rowcount == 1
+
+    def fail(self, key: str, kind: str, method: str, inputs: dict, error: str) -> None:
+        """Record (replace) the error of a run that raised; the key stays unfinished."""
+        with _transaction(self._db):
+            self._db.execute(
+                "INSERT OR REPLACE INTO failures (key, kind, method, inputs, error, failed_at) VALUES (?, ?, ?, ?, ?, ?)",
+                (key, kind, method, dumps(inputs), error, time.time()),
+            )
+
+    def get(self, keys) -> dict[str, dict]:
+        """``key -> {"key", "kind", "method", "inputs", "outputs", "wall_time_s"}`` for the finished keys."""
+        keys = list(dict.fromkeys(keys))
+        out = {}
+        for i in range(0, len(keys), 500):
+            chunk = keys[i:i + 500]
+            marks = ",".join("?" * len(chunk))
+            for row in self._db.execute(
+                f"SELECT key, kind, method, inputs, outputs, wall_time_s FROM runs WHERE key IN ({marks})", chunk,
+            ):
+                out[row[0]] = {"key": row[0], "kind": row[1], "method": row[2], "inputs": json.loads(row[3]),
+                               "outputs": json.loads(row[4]), "wall_time_s": row[5]}
+        return out
+
+    def rows(self) -> list[dict]:
+        """Every finished row, ordered by key."""
+        keys = [r[0] for r in self._db.execute("SELECT key FROM runs ORDER BY key")]
+        found = self.get(keys)
+        return [found[k] for k in keys]
+
+    def failures(self) -> dict[str, str]:
+        """``key -> error`` of the runs whose last attempt raised."""
+        return dict(self._db.execute("SELECT key, error FROM failures").fetchall())
+
+    def count(self) -> int:
+        return self._db.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
+
+
+class _transaction:
+    """``BEGIN IMMEDIATE`` ... ``COMMIT`` (``ROLLBACK`` on error) on an autocommit connection."""
+
+    def __init__(self, db: sqlite3.Connection):
+        self.db = db
+
+    def __enter__(self):
+        self.db.execute("BEGIN IMMEDIATE")
+
+    def __exit__(self, exc_type, exc, tb):
+        self.db.execute("ROLLBACK" if exc_type else "COMMIT")
+        return False

@@ -1,0 +1,354 @@
+"""Sweep runner: runs with stable keys, per-key random streams, joblib and Dask backends (issue 7).
+
+A ``Run`` is one call of one method: ``solve`` (an assignment method at a UAV position,
+``compare.commands.solve.METHODS``), ``plan`` (a trajectory planner from the UAV start to
+the target MD, ``compare.commands.plan.PLANNERS``) or ``mission`` (``heuristics.tdo``).
+Its key is the SHA-256 of the canonical JSON of its inputs: the hash of the scenario file
+bytes (``formulations.scenario.dumps``), the method, its full settings (every field of
+the method's settings dataclass, defaults included), the position or mission options and
+the root seed. The scenario itself is rebuilt in the worker from its spec (preset, seed,
+overrides), and its hash is checked against the key's.
+
+Random stream of a run (``run_seed``): the child of ``SeedSequence(root)`` at spawn key
+``(words of the run key)``, i.e. exactly the ``SeedSequence`` that ``spawn`` creates at
+that position of the tree; its first 63 bits are the run's integer seed. Streams of
+different keys are independent (SeedSequence's guarantee for distinct spawn keys), and a
+run gets the same stream however the sweep is ordered, split, resumed or distributed.
+
+Backends: ``local`` (joblib on ``jobs`` processes; in-process when ``jobs == 1``) and
+``dask`` (``dask.distributed.Client`` at ``scheduler``, or a ``LocalCluster``). Results are
+written to the store by the calling process as they arrive, one transaction per run.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import sys
+import time
+import traceback
+import typing
+from dataclasses import asdict, dataclass, fields, is_dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from compare.store import Store, dumps
+from formulations import scenario as scenario_io
+from formulations.model import Scenario
+
+KINDS = ("solve", "plan", "mission")
+#: Output fields that measure wall time: excluded when comparing two sweeps' rows.
+TIMING_FIELDS = frozenset({"solve_time_s", "wall_time_s", "elapsed_s"})
+
+
+class Unavailable(Exception):
+    """A method (module) this run needs is not built yet; the message names it."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class ScenarioSpec:
+    """How a worker rebuilds a scenario: ``generate(preset_params(preset, overrides), seed)``."""
+
+    preset: str
+    seed: int
+    overrides: tuple = ()  # sorted (name, value) pairs
+
+    def build(self) -> Scenario:
+        return _build(self)
+
+    def to_json(self) -> dict:
+        return {"preset": self.preset, "seed": self.seed, "overrides": dict(self.overrides)}
+
+
+def scenario_spec(preset: str, seed: int, **overrides) -> ScenarioSpec:
+    return ScenarioSpec(preset=preset, seed=int(seed), overrides=tuple(sorted(overrides.items())))
+
+
+@lru_cache(maxsize=256)
+def _build(spec: ScenarioSpec) -> Scenario:
+    params = scenario_io.preset_params(spec.preset, dict(spec.overrides))
+    return scenario_io.generate(params, spec.seed, preset=spec.preset)
+
+
+@lru_cache(maxsize=256)
+def scenario_hash(spec: ScenarioSpec) -> str:
+    """SHA-256 of the scenario file bytes (``formulations.scenario.dumps``)."""
+    return hashlib.sha256(scenario_io.dumps(_build(spec)).encode()).hexdigest()
+
+
+@dataclass(frozen=True, kw_only=True)
+class Run:
+    """One method call of a sweep; ``key`` identifies it in the store."""
+
+    kind: str
+    method: str
+    scenario: ScenarioSpec
+    scenario_hash: str
+    settings: dict
+    where: dict
+    root: int
+    key: str
+
+    def inputs(self) -> dict:
+        return {"kind": self.kind, "method": self.method, "scenario": self.scenario.to_json(),
+                "scenario_hash": self.scenario_hash, "settings": self.settings, "where": self.where, "root": self.root}
+
+    def __hash__(self):
+        return hash(self.key)
+
+
+def make_run(kind: str, method: str, spec: ScenarioSpec, *, root: int, settings: dict | None = None,
+             where: dict | None = None) -> Run:
+    """A run with its full settings resolved and its key computed; ``Unavailable`` if not built."""
+    if kind not in KINDS:
+        raise ValueError(f"unknown run kind {kind!r}")
+    module = method_module(kind, method)
+    full = asdict(build_settings(settings_class(module, kind), settings or {}))
+    h = scenario_hash(spec)
+    where = dict(where or {})
+    material = {"kind": kind, "method": method, "scenario_hash": h, "settings": full, "where": where, "root": int(root)}
+    key = hashlib.sha256(dumps(material).encode()).hexdigest()
+    return Run(kind=kind, method=method, scenario=spec, scenario_hash=h, settings=full, where=where, root=int(root), key=key)
+
+
+def run_seed(root: int, key: str) -> int:
+    """The run's integer seed: the SeedSequence child of ``root`` at spawn key = 4 words of ``key``."""
+    words = tuple(int(w) for w in np.frombuffer(bytes.fromhex(key[:32]), dtype=">u4"))
+    child = np.random.SeedSequence(int(root), spawn_key=words)
+    return int(child.generate_state(1, np.uint64)[0] >> np.uint64(1))
+
+
+# ---------------------------------------------------------------------------------------
+# Method registry (resolved lazily: methods land while the sweep code exists)
+# ---------------------------------------------------------------------------------------
+
+MISSION_MODULE = "heuristics.tdo"
+
+
+def module_name(kind: str, method: str) -> str:
+    if kind == "solve":
+        from compare.commands.solve import METHODS
+        table = METHODS
+    elif kind == "plan":
+        from compare.commands.plan import PLANNERS
+        table = PLANNERS
+    else:
+        table = {method: MISSION_MODULE}
+    if method not in table:
+        raise ValueError(f"unknown {kind} method {method!r}")
+    return table[method]
+
+
+def method_module(kind: str, method: str):
+    """The module of a method, or ``Unavailable("heuristics.ca missing")``."""
+    name = module_name(kind, method)
+    try:
+        return importlib.import_module(name)
+    except ModuleNotFoundError as exc:
+        if exc.name and name.startswith(exc.name):
+            raise Unavailable(f"{name} missing") from None
+        raise
+
+
+def settings_class(module, kind: str):
+    """The settings dataclass of a method: the type of its entry point's ``settings`` argument."""
+    entry = getattr(module, "plan" if kind == "plan" else "solve")
+    hint = typing.get_type_hints(entry).get("settings")
+    candidates = [t for t in typing.get_args(hint) or (hint,) if is_dataclass(t)]
+    if not candidates:
+        raise TypeError(f"{module.__name__}: cannot find the settings dataclass of {entry.__name__}")
+    return candidates[0]
+
+
+def build_settings(cls, values: dict):
+    """``cls(**values)`` where nested dataclass fields may be given as dicts (recursively)."""
+    hints = typing.get_type_hints(cls)
+    names = {f.name for f in fields(cls)}
+    unknown = set(values) - names
+    if unknown:
+        raise ValueError(f"{cls.__name__}: unknown settings {sorted(unknown)}")
+    kwargs = {}
+    for f in fields(cls):
+        if f.name not in values:
+            continue
+        value, typ = values[f.name], hints[f.name]
+        sub = [t for t in typing.get_args(typ) or (typ,) if is_dataclass(t)]
+        if isinstance(value, dict) and sub:
+            value = build_settings(sub[0], value)
+        elif isinstance(value, list):
+            value = tuple(value)
+        kwargs[f.name] = value
+    return cls(**kwargs)
+
+
+# ---------------------------------------------------------------------------------------
+# Execution of one run (in a worker)
+# ---------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Outcome:
+    key: str
+    outputs: dict | None
+    error: str | None
+    wall_time_s: float
+
+
+def execute(run: Run) -> Outcome:
+    """Run one method call; never raises (an exception becomes ``Outcome.error``)."""
+    started = time.perf_counter()
+    try:
+        outputs = _execute(run)
+        return Outcome(run.key, outputs, None, time.perf_counter() - started)
+    except Exception as exc:  # recorded in the store's failures table, retried next sweep
+        detail = traceback.format_exception_only(type(exc), exc)[-1].strip()
+        return Outcome(run.key, None, detail, time.perf_counter() - started)
+
+
+def _execute(run: Run) -> dict:
+    scen = run.scenario.build()
+    if scenario_hash(run.scenario) != run.scenario_hash:
+        raise RuntimeError("scenario rebuilt from its spec does not match the key's hash")
+    module = method_module(run.kind, run.method)
+    settings = build_settings(settings_class(module, run.kind), run.settings)
+    seed = run_seed(run.root, run.key)
+    if run.kind == "solve":
+        at = None if run.where.get("at") is None else np.asarray(run.where["at"], dtype=float)
+        result = module.solve(scen, at=at, settings=settings, rng=seed)
+        out = result.to_json()
+        out["n_evaluations"] = int(result.n_evaluations)
+        out["info"] = _jsonable(result.info)
+        return out
+    if run.kind == "plan":
+        from formulations.scenario import target_md
+
+        start = tuple(int(v) for v in scen.grid.cell_of(scen.uav_start))
+        goal = tuple(int(v) for v in scen.grid.cell_of(scen.mds[target_md(scen)]))
+        return module.plan(scen.grid, start, goal, settings=settings, rng=seed).to_json()
+    result = module.solve(scen, settings=settings, rng=seed)
+    return _jsonable(result.to_json() if hasattr(result, "to_json") else result)
+
+
+def _jsonable(obj):
+    """Keep what JSON can hold (numbers, strings, lists, dicts); drop the rest."""
+    if isinstance(obj, dict):
+        kept = {str(k): _jsonable(v) for k, v in obj.items()}
+        return {k: v for k, v in kept.items() if v is not _DROP}
+    if isinstance(obj, (list, tuple)):
+        return [v for v in map(_jsonable, obj) if v is not _DROP]
+    if obj is None or isinstance(obj, (bool, int, float, str)):
+        return obj
+    if isinstance(obj, (np.generic, np.ndarray)):
+        return obj.tolist()
+    return _DROP
+
+
+_DROP = object()
+
+
+# ---------------------------------------------------------------------------------------
+# Backends
+# ---------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, kw_only=True)
+class SweepStats:
+    total: int
+    resumed: int
+    done: int
+    failed: int
+    wall_time_s: float
+
+
+def run_sweep(runs, store: Store, *, backend: str = "local", jobs: int = 1, scheduler: str | None = None,
+              label: str = "sweep", progress: bool = True) -> SweepStats:
+    """Execute the runs whose keys the store lacks, writing each result as it arrives."""
+    started = time.perf_counter()
+    unique = {r.key: r for r in runs}
+    finished = store.finished(unique)
+    pending = [unique[k] for k in sorted(unique) if k not in finished]
+    bar = ProgressBar(label, len(unique), len(finished), enabled=progress)
+    done = failed = 0
+    for outcome in _outcomes(pending, backend, jobs, scheduler):
+        run = unique[outcome.key]
+        if outcome.error is None:
+            store.add(run.key, run.kind, run.method, run.inputs(), outcome.outputs, outcome.wall_time_s)
+            done += 1
+        else:
+            store.fail(run.key, run.kind, run.method, run.inputs(), outcome.error)
+            failed += 1
+        bar.update(done + failed, failed)
+    bar.close()
+    return SweepStats(total=len(unique), resumed=len(finished), done=done, failed=failed,
+                      wall_time_s=time.perf_counter() - started)
+
+
+def _outcomes(pending: list[Run], backend: str, jobs: int, scheduler: str | None):
+    if not pending:
+        return
+    if backend == "local":
+        if jobs == 1:
+            yield from map(execute, pending)
+            return
+        from joblib import Parallel, delayed
+
+        yield from Parallel(n_jobs=jobs, return_as="generator_unordered")(delayed(execute)(r) for r in pending)
+    elif backend == "dask":
+        yield from _dask_outcomes(pending, jobs, scheduler)
+    else:
+        raise ValueError(f"unknown backend {backend!r} (expected local or dask)")
+
+
+def _dask_outcomes(pending: list[Run], jobs: int, scheduler: str | None):
+    from dask.distributed import Client, LocalCluster, as_completed
+
+    cluster = None
+    if scheduler:
+        client = Client(scheduler)
+    else:
+        cluster = LocalCluster(n_workers=max(1, jobs), threads_per_worker=1, processes=jobs > 1,
+                               dashboard_address=None)
+        client = Client(cluster)
+    try:
+        futures = client.map(execute, pending, key=[f"uavfog-{r.key}" for r in pending], pure=False)
+        for future in as_completed(futures):
+            yield future.result()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+class ProgressBar:
+    """A plain ``\\r`` progress line on stderr."""
+
+    def __init__(self, label: str, total: int, resumed: int, *, enabled: bool = True):
+        self.label, self.total, self.resumed, self.enabled = label, total, resumed, enabled
+        self.started = time.perf_counter()
+        self._shown = -1.0
+        self.update(0, 0)
+
+    def update(self, n: int, failed: int) -> None:
+        """Redraw the line (at most 5 times a second, and always for the last run)."""
+        now = time.perf_counter()
+        if not self.enabled or (now - self._shown < 0.2 and self.resumed + n < self.total):
+            return
+        self._shown = now
+        done = self.resumed + n
+        width = 30
+        fill = int(width * done / self.total) if self.total else width
+        extra = f", {self.resumed} resumed" if self.resumed else ""
+        extra += f", {failed} failed" if failed else ""
+        print(f"\r{self.label} [{'#' * fill}{'.' * (width - fill)}] {done}/{self.total} runs{extra} "
+              f"{time.perf_counter() - self.started:.0f}s", end="", file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        if self.enabled:
+            print(file=sys.stderr, flush=True)
+
+
+def comparable(outputs: dict) -> dict:
+    """``outputs`` without wall-time fields (for comparing two sweeps' rows)."""
+    return {k: comparable(v) if isinstance(v, dict) else v for k, v in outputs.items() if k not in TIMING_FIELDS}
+
