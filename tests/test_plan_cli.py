@@ -1,0 +1,151 @@
+"""``uavfog plan`` (INTERFACE.md): JSON output on maps and scenarios, exit codes 2 and 3."""
+
+from __future__ import annotations
+
+import json
+import time
+
+import numpy as np
+import pytest
+
+import compare.cli as cli
+from tests.test_paths_exact import MOVINGAI
+
+BERLIN = str(MOVINGAI / "Berlin_0_256.map")
+BOSTON_1024 = str(MOVINGAI / "Boston_0_1024.map")
+
+
+@pytest.fixture(autouse=True)
+def plan_registered(monkeypatch):
+    """Until ``compare.commands.plan`` is in ``cli.COMMANDS``, register it for these tests."""
+    if "compare.commands.plan" not in cli.COMMANDS:
+        monkeypatch.setattr(cli, "COMMANDS", (*cli.COMMANDS, "compare.commands.plan"))
+
+
+def run(capsys, *argv):
+    code = cli.main(["plan", *argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_exact_on_a_map_prints_the_plan_json(capsys):
+    code, out, err = run(capsys, BERLIN, "--planner", "exact", "--from", "10,10", "--to", "60,40", "--json")
+    assert code == 0, err
+    obj = json.loads(out)
+    assert {"planner", "status", "R", "length", "turns", "path", "lower_bound", "solve_time_s"} <= obj.keys()
+    assert obj["status"] == "optimal" and obj["path"][0] == [10.5, 10.5] and obj["path"][-1] == [60.5, 40.5]
+    assert obj["R"] >= obj["length"] >= np.hypot(50, 30)
+
+
+def test_octile_flag_matches_a_movingai_row(capsys):
+    from formulations.grid import load_movingai_scen
+
+    row = load_movingai_scen(BERLIN + ".scen")[-1]
+    code, out, _ = run(
+        capsys, BERLIN, "--planner", "exact", "--octile", "--json",
+        "--from", "%d,%d" % row.start, "--to", "%d,%d" % row.goal,
+    )
+    assert code == 0
+    assert json.loads(out)["length"] == pytest.approx(row.optimal_length, abs=1e-6)
+
+
+def test_euclid_is_a_bound_below_aco(capsys):
+    args = (BERLIN, "--from", "10,10", "--to", "40,30", "--json")
+    _, out_e, _ = run(capsys, *args, "--planner", "euclid")
+    _, out_a, _ = run(capsys, *args, "--planner", "aco", "--seed", "3")
+    bound, aco_obj = json.loads(out_e), json.loads(out_a)
+    assert bound["status"] == "bound" and bound["lower_bound"] == bound["length"]
+    assert bound["lower_bound"] <= aco_obj["R"]
+
+
+def test_scenario_defaults_to_uav_start_and_target_md(capsys, tmp_path):
+    from formulations import scenario as sc
+
+    scen = sc.generate(sc.preset_params("small"), 4, preset="small")
+    path = tmp_path / "s.json"
+    sc.save(scen, path)
+    code, out, err = run(capsys, str(path), "--planner", "exact", "--json")
+    assert code == 0, err
+    obj = json.loads(out)
+    a = scen.params.a
+    start_cell, goal_cell = scen.grid.cell_of(scen.uav_start), scen.grid.cell_of(scen.mds[sc.target_md(scen)])
+    np.testing.assert_allclose(obj["path"][0], (start_cell + 0.5) * a)
+    np.testing.assert_allclose(obj["path"][-1], (goal_cell + 0.5) * a)
+
+
+def _first_blocked(map_path: str) -> np.ndarray:
+    from formulations.grid import load_movingai
+
+    return np.argwhere(load_movingai(map_path).blocked)[0]
+
+
+def _one_line_error(err: str):
+    assert err.count("\n") == 1 and err.startswith("uavfog: error:") and "Traceback" not in err
+
+
+@pytest.mark.parametrize(
+    "argv, fragment",
+    [
+        (["--from", "{blocked}", "--to", "10,10"], "start cell ({blocked}) is blocked"),
+        (["--from", "10,10", "--to", "10,300"], "goal cell (10, 300) is outside"),
+        (["--from", "10,10"], "give both"),
+        (["--from", "1.5,2", "--to", "10,10"], "--from"),
+    ],
+)
+def test_bad_endpoints_exit_2(capsys, argv, fragment):
+    blocked = "%d, %d" % tuple(_first_blocked(BERLIN))
+    argv = [a.format(blocked=blocked.replace(" ", "")) for a in argv]
+    fragment = fragment.format(blocked=blocked)
+    code, out, err = run(capsys, BERLIN, "--planner", "exact", *argv, "--json")
+    assert code == 2 and out == ""
+    _one_line_error(err)
+    assert fragment in err
+
+
+def test_unreachable_goal_exits_3_quickly(capsys, tmp_path):
+    rows = ["." * 8] * 3 + ["@@@@@@@@"] + ["..@@@@.."] + ["..@..@.."] + ["..@@@@.."] + ["." * 8]
+    path = tmp_path / "enclosed.map"
+    path.write_text("type octile\nheight 8\nwidth 8\nmap\n" + "\n".join(rows) + "\n")
+    code, _, err = run(capsys, str(path), "--planner", "aco", "--from", "0,0", "--to", "3,5", "--json")
+    assert code == 3
+    _one_line_error(err)
+    assert "not reachable" in err
+
+
+@pytest.mark.parametrize("planner", ["exact", "euclid", "ompl", "aco"])
+def test_errors_on_a_1024_map_take_under_a_second(capsys, planner):
+    blocked = "%d,%d" % tuple(_first_blocked(BOSTON_1024))
+    t = time.perf_counter()  # the whole command, map loading included
+    code, _, err = run(capsys, BOSTON_1024, "--planner", planner, "--from", "500,500", "--to", blocked, "--json")
+    assert code == 2 and "blocked" in err
+    assert time.perf_counter() - t < 1.0
+
+
+def test_unreachable_on_a_1024_map_takes_under_a_second(capsys):
+    from formulations.grid import load_movingai
+    from formulations.paths import components
+
+    grid = load_movingai(BOSTON_1024)
+    labels = components(grid)
+    sizes = np.bincount(labels.ravel())
+    sizes[0] = 0
+    small = np.argwhere(labels == np.argmin(np.where(sizes > 0, sizes, np.inf)))[0]
+    big = np.argwhere(labels == np.argmax(sizes))[0]
+    t = time.perf_counter()
+    code, _, err = run(capsys, BOSTON_1024, "--planner", "exact", "--from", "%d,%d" % tuple(big), "--to", "%d,%d" % tuple(small))
+    assert code == 3, err
+    assert time.perf_counter() - t < 1.0
+
+
+def test_malformed_map_exits_2(capsys, tmp_path):
+    path = tmp_path / "bad.map"
+    path.write_text("type octile\nheight 3\nwidth 4\nmap\n....\n..\n....\n")
+    code, _, err = run(capsys, str(path), "--planner", "exact", "--from", "0,0", "--to", "1,1")
+    assert code == 2
+    _one_line_error(err)
+    assert "bad.map" in err
+
+
+def test_octile_is_only_for_the_exact_planner(capsys):
+    code, _, err = run(capsys, BERLIN, "--planner", "aco", "--octile", "--from", "10,10", "--to", "12,12")
+    assert code == 2 and "--octile" in err
