@@ -44,7 +44,7 @@ class ExactSettings:
 
     time_limit: float | None = None
     mip_rel_gap: float = 1e-7
-    optimality_gap: float = 1e-2
+    optimality_gap: float = 1e-3
     relax: RelaxSettings = RelaxSettings()
 
 

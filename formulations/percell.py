@@ -26,8 +26,8 @@ import numpy as np
 
 from formulations.model import Links, Scenario, rate
 
-#: Golden-section iterations: the bracket shrinks by 0.618^64 ~ 4e-14.
-GOLDEN_ITERS = 64
+#: Golden-section iterations: the bracket shrinks by 0.618^48 ~ 1e-10.
+GOLDEN_ITERS = 48
 #: Relative safety margin subtracted from every certified bound (covers float64 rounding
 #: of sums of a few hundred positive terms and the bracket comparisons; docs, section 6).
 SAFETY = 1e-9
@@ -78,6 +78,9 @@ class PerTask:
     dc: np.ndarray
     can: np.ndarray
     c: np.ndarray
+    s: np.ndarray
+    o: np.ndarray
+    gain: np.ndarray
 
 
 def channel_levels(C_min: float, C_max: float, n_levels: int) -> np.ndarray:
@@ -129,7 +132,7 @@ def uav_compute_cost(scenario: Scenario, f):
     return scenario.c / f + p.eps * p.kappa_uav * scenario.c * f**2
 
 
-def per_task(scenario: Scenario, link: Links, n_levels: int = 1000) -> PerTask:
+def per_task(scenario: Scenario, link: Links, n_levels: int = 600) -> PerTask:
     """Every per-task piece at the position of ``link`` (see the module doc)."""
     p = scenario.params
     eps = p.eps
@@ -148,8 +151,17 @@ def per_task(scenario: Scenario, link: Links, n_levels: int = 1000) -> PerTask:
     return PerTask(
         eps=eps, levels=lv, md=md_lb, f_md=f_md,
         offload=up_lb + dn_lb, offload_ub=up_val + dn_val,
-        p_up=p_up, p_down=p_dn, dc=dc, can=can, c=scenario.c,
+        p_up=p_up, p_down=p_dn, dc=dc, can=can, c=scenario.c, s=scenario.s, o=scenario.o, gain=link.gain[j],
     )
+
+
+def offload_at(scenario: Scenario, pt: PerTask, rows: np.ndarray, C: np.ndarray):
+    """Lower bound and value of ``T(C) = min_p U + min_p W`` for tasks ``rows`` at channels ``C``."""
+    p = scenario.params
+    g, s, o = pt.gain[rows], pt.s[rows], pt.o[rows]
+    up_lb, up_val, _ = _radio_min(s, g, C, p.p_md_min, p.p_md_max, p.eps, p)
+    dn_lb, dn_val, _ = _radio_min(o, g, C, p.p_uav_min, p.p_uav_max, p.eps, p)
+    return up_lb + dn_lb, up_val + dn_val
 
 
 def offload_price(pt: PerTask, lam):
@@ -157,6 +169,42 @@ def offload_price(pt: PerTask, lam):
     vals = pt.offload[:, 1:] + np.asarray(lam, dtype=float)[..., None, None] * pt.levels[:-1]
     k = np.argmin(vals, axis=-1)
     return np.take_along_axis(vals, k[..., None], axis=-1)[..., 0], k
+
+
+def refined_offload_price(scenario: Scenario, pt: PerTask, lam: float, rounds: int = 2, split: int = 8):
+    """A certified lower bound on ``min_{C in [C_min, C_max]} T(C) + lam C`` per task (n,).
+
+    One-dimensional branch and bound on the staircase: an interval ``[a, b]`` has the bound
+    ``T_lb(b) + lam a``; ``UB`` is the best value ``T(l) + lam l`` seen at a level. Intervals
+    whose bound exceeds ``UB`` cannot hold the minimum and are dropped; the others are split
+    into ``split`` geometric pieces, ``rounds`` times. The result is the least bound of the
+    surviving intervals, so it stays a lower bound while the interval gap shrinks by
+    ``split^rounds``.
+    """
+    n = len(pt.can)
+    out = np.full(n, np.inf)
+    rows = np.flatnonzero(pt.can)
+    if not len(rows):
+        return out
+    lv = pt.levels
+    task = np.repeat(rows, len(lv) - 1)
+    a = np.tile(lv[:-1], len(rows))
+    b = np.tile(lv[1:], len(rows))
+    bound = pt.offload[rows, 1:].reshape(-1) + lam * a
+    ub = np.full(n, np.inf)
+    ub[rows] = np.min(pt.offload_ub[rows] + lam * lv, axis=1)
+    for _ in range(rounds):
+        keep = bound <= ub[task] * (1 + 1e-12)
+        task, a, b = task[keep], a[keep], b[keep]
+        grid = a[:, None] * (b / a)[:, None] ** (np.arange(split + 1) / split)
+        grid[:, 0], grid[:, -1] = a, b
+        t_rows = np.repeat(task, split)
+        lo_pts, hi_pts = grid[:, :-1].reshape(-1), grid[:, 1:].reshape(-1)
+        t_lb, t_val = offload_at(scenario, pt, t_rows, hi_pts)
+        np.minimum.at(ub, t_rows, t_val + lam * hi_pts)
+        task, a, b, bound = t_rows, lo_pts, hi_pts, t_lb + lam * lo_pts
+    np.minimum.at(out, task, bound)
+    return out
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -177,12 +225,12 @@ def lagrangian(scenario: Scenario, pt: PerTask, lam: float, mu: float) -> Lagran
     """Weak-duality bound (docs/formulations.md, section 4), valid for any ``lam, mu >= 0``:
 
     ``L = sum_i min(md_i, off_i(lam) + min(uav_i(mu), dc_i)) - lam N_c - mu F_U``, with
-    ``off_i(lam) = min_k T_lb(l_{k+1}) + lam l_k`` and ``uav_i(mu)`` the certified bound of
+    ``off_i(lam)`` the certified bound of ``min_C T(C) + lam C`` (``refined_offload_price``) and ``uav_i(mu)`` the certified bound of
     ``min_f h_U(f) + mu f``. A relative margin ``SAFETY`` covers float64 rounding.
     """
     p = scenario.params
     lam, mu = max(float(lam), 0.0), max(float(mu), 0.0)
-    off, _ = offload_price(pt, lam)
+    off = refined_offload_price(scenario, pt, lam)
     uav, _ = uav_compute_min(scenario, mu)
     options = np.stack([pt.md, off + uav, off + pt.dc], axis=-1)
     site = np.argmin(options, axis=-1)

@@ -32,7 +32,7 @@ from formulations.result import IterationRecord, SolveResult, Stopwatch
 class RelaxSettings:
     """``n_levels`` channel levels of the staircase, ``n_channel_cuts`` lines per task."""
 
-    n_levels: int = 1000
+    n_levels: int = 600
     n_channel_cuts: int = 128
     solver: str = "CLARABEL"
 
@@ -102,10 +102,7 @@ def relaxation(scenario: Scenario, link, settings: RelaxSettings | None = None) 
     ok = status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE)
     lam = float(budget_C.dual_value) if ok else 0.0
     mu = float(budget_F.dual_value) / 1e9 if ok else 0.0
-    bound = percell.lagrangian(scenario, pt, lam, mu)
-    if ok:
-        # Weak duality holds at any multipliers: keep the better of the solver's and zero.
-        bound = max(bound, percell.lagrangian(scenario, pt, 0.0, 0.0), key=lambda b: b.value)
+    bound = percell.lagrangian(scenario, pt, lam, mu)  # at zero multipliers if the solver failed
     return Relaxation(
         bound=bound, solver_objective=float(prob.value) if ok else None, solver_status=str(status),
         x=np.clip(x.value, 0, 1) if ok else None, channels=C.value if ok else None,
