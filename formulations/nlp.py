@@ -80,7 +80,7 @@ class _Layout:
 
 
 def _build(scenario: Scenario, site: np.ndarray, link: Links):
-    """The CasADi NLP solver for fixed sites, its bounds and layout."""
+    """The CasADi NLP solver for fixed sites, layout, bounds, budgets and objective function."""
     p = scenario.params
     lay = _Layout(scenario, site)
     z = ca.SX.sym("z", lay.size)
@@ -104,6 +104,8 @@ def _build(scenario: Scenario, site: np.ndarray, link: Links):
     if len(lay.U):
         cG = scenario.c[lay.U] / _F
         obj += ca.sum1(cG / fU + eps * p.kappa_uav * _F**3 * cG * fU**2)
+    D = np.flatnonzero(site == DC)
+    obj += float(np.sum((scenario.s[D] + scenario.o[D]) / p.R_b + scenario.c[D] / p.f_dc + eps * p.P_b * scenario.s[D] / p.R_b))
     constraints = ca.vertcat(ca.sum1(C) if len(lay.O) else 0, ca.sum1(fU) if len(lay.U) else 0)
     lbx = np.concatenate([np.full(len(lay.O), p.C_min), np.full(len(lay.O), p.p_uav_min / _P),
                           np.full(len(lay.J_up), p.p_md_min / _P), np.full(len(lay.J_loc), p.f_md_min / _F),
@@ -112,7 +114,7 @@ def _build(scenario: Scenario, site: np.ndarray, link: Links):
                           np.full(len(lay.J_up), p.p_md_max / _P), np.full(len(lay.J_loc), p.f_md_max / _F),
                           np.full(len(lay.U), p.f_uav_max / _F)])
     solver = ca.nlpsol("polish", "ipopt", {"x": z, "f": obj, "g": constraints}, _IPOPT)
-    return solver, lay, lbx, ubx, np.array([p.N_c, p.F_U / _F])
+    return solver, lay, lbx, ubx, np.array([p.N_c, p.F_U / _F]), ca.Function("S", [z], [obj])
 
 
 def _to_z(lay: _Layout, d: Decision) -> np.ndarray:
@@ -171,7 +173,7 @@ def polish_report(scenario: Scenario, site, link: Links, start: Decision | None 
                                                       f_md=start.f_md, p_uav=start.p_uav, f_uav=start.f_uav)))
     candidates = list(starts)
     success, status = [], []
-    solver, lay, lbx, ubx, ubg = _build(scenario, site, link) if scenario.n_tasks else (None, None, 0, 0, 0)
+    solver, lay, lbx, ubx, ubg, _ = _build(scenario, site, link) if scenario.n_tasks else (None,) * 6
     if solver is not None and lay.size:
         for d in starts:
             z0 = np.clip(_to_z(lay, d), lbx, ubx)
