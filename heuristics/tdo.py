@@ -29,13 +29,16 @@ the feasible set, so the optimum with these optimistic links ``B(I)`` satisfies
   smallest (delay falls and energy rises with p, p^U); f_j and f^U on ``n_levels`` boxes
   ``[f_k, f_k+1]`` where cost >= delay(f_k+1) + eps energy(f_k) (delay falls, energy rises
   with f). All costs come from ``model.site_costs``.
-- ``relax``: the certified weak-duality bound of ``formulations.relax.relaxation`` at the
-  optimistic links (tighter; costs one convex solve).
+- ``dual``: the weak-duality value of ``formulations.percell.lagrangian`` (budgets priced
+  by multipliers lam, mu >= 0; valid for any of them) at the optimistic links, the larger
+  of its values at (0, 0) and at the multipliers of the relaxation of the whole path.
+- ``relax``: the certified bound of ``formulations.relax.relaxation`` at the optimistic
+  links (one convex solve per interval).
 
-Both carry a relative safety margin against float rounding. The search uses the cheap
-bound of every interval first, the relax bound (if enabled) only for intervals the cheap
-one cannot discard, and a child interval inherits its parent's bound (a bound valid on I
-is valid on every sub-interval).
+All carry a relative safety margin against float rounding. The search bounds each new
+interval with the first kind of ``TdoSettings.bounds`` and moves to the next kind only for
+intervals the weaker one cannot discard; a child interval inherits its parent's bound (a
+bound valid on I is valid on every sub-interval).
 
 Why nothing better is skipped (proof)
 -------------------------------------
@@ -72,19 +75,21 @@ from formulations.result import SolveResult, make_rng
 #: Relative safety margin subtracted from the cheap bound (float rounding of ~n sums).
 SAFETY = 1e-9
 SEARCHES = ("bound", "scan")
-BOUNDS = ("cheap", "relax")
+BOUNDS = ("cheap", "dual", "relax")
 
 
 @dataclass(frozen=True, kw_only=True)
 class TdoSettings:
     """``search``: ``bound`` (exact branch and bound, ours) or ``scan`` (every slot, the
     paper's Algorithm 3); ``bounds``: which interval bounds the search uses, in order;
-    ``n_levels``: frequency boxes of the cheap bound; ``tdo=False`` stops at the path's end."""
+    ``n_levels``: frequency boxes of the cheap bound, ``n_dual_levels`` channel levels of
+    the dual bound; ``tdo=False`` stops at the path's end."""
 
     tdo: bool = True
     search: str = "bound"
-    bounds: tuple[str, ...] = ("cheap", "relax")
+    bounds: tuple[str, ...] = ("cheap", "dual")
     n_levels: int = 64
+    n_dual_levels: int = 100
 
     def __post_init__(self):
         if self.search not in SEARCHES:
@@ -224,15 +229,41 @@ def cheap_bound(scenario: Scenario, link: Links, n_levels: int = 64) -> float:
     return total - SAFETY * abs(total)
 
 
-def relax_bound(scenario: Scenario, link: Links) -> float:
-    """The certified relaxation bound (``formulations.relax``) at ``link``."""
-    from formulations import relax
+class Bounder:
+    """Interval bounds on S* (module doc) by kind, counted: ``cheap``; ``dual``: the weak-duality
+    value ``formulations.percell.lagrangian`` at the optimistic links (``n_dual_levels``
+    channel levels), the larger of its values at multipliers (0, 0) and at the multipliers of
+    the relaxation of the whole path (one convex solve, computed on first use); ``relax``:
+    ``formulations.relax.relaxation`` at the optimistic links."""
 
-    return float(relax.relaxation(scenario, link).bound.value)
+    def __init__(self, scenario: Scenario, slot_links: SlotLinks, settings: "TdoSettings"):
+        self.scenario, self.slot_links, self.settings = scenario, slot_links, settings
+        self.counts = {k: 0 for k in settings.bounds}
+        self._multipliers = None
 
+    def __call__(self, kind: str, t1: int, t2: int) -> float:
+        self.counts[kind] += 1
+        link = self.slot_links.optimistic(t1, t2)
+        if kind == "cheap":
+            return cheap_bound(self.scenario, link, self.settings.n_levels)
+        if kind == "relax":
+            return self._relaxation(link).bound.value
+        from formulations import percell
 
-def interval_bound(scenario: Scenario, link: Links, kind: str, n_levels: int) -> float:
-    return cheap_bound(scenario, link, n_levels) if kind == "cheap" else relax_bound(scenario, link)
+        pt = percell.per_task(self.scenario, link, self.settings.n_dual_levels)
+        return max(percell.lagrangian(self.scenario, pt, lam, mu).value for lam, mu in self.multipliers())
+
+    def multipliers(self) -> list[tuple[float, float]]:
+        if self._multipliers is None:
+            sl = self.slot_links
+            root = self._relaxation(sl.optimistic(0, len(sl.q) - 1)).bound
+            self._multipliers = [(0.0, 0.0), (root.lam, root.mu)]
+        return self._multipliers
+
+    def _relaxation(self, link: Links):
+        from formulations import relax
+
+        return relax.relaxation(self.scenario, link)
 
 
 # ---------------------------------------------------------------------------------------
@@ -301,14 +332,10 @@ def search(scenario: Scenario, slots: np.ndarray, solve_at: Callable, *, setting
     settings = settings or TdoSettings()
     s = _Solver(scenario, slots, solve_at, callback)
     T = len(slots) - 1
-    sl = SlotLinks.of(scenario, slots)
-    n_bounds = {k: 0 for k in settings.bounds}
+    bound = Bounder(scenario, SlotLinks.of(scenario, slots), settings)
 
     def bounded(t1, t2, level, inherited):
-        kind = settings.bounds[level]
-        n_bounds[kind] += 1
-        b = max(inherited, interval_bound(scenario, sl.optimistic(t1, t2), kind, settings.n_levels))
-        return b
+        return max(inherited, bound(settings.bounds[level], t1, t2))
 
     def discard(ell, t1):
         L_inc, t_inc = s.best
@@ -333,7 +360,7 @@ def search(scenario: Scenario, slots: np.ndarray, solve_at: Callable, *, setting
         for a, z in ((t1, mid), (mid + 1, t2)):
             bz = bounded(a, z, 0, b)
             heapq.heappush(heap, (stop_cost(scenario, bz, a), a, z, 0, bz))
-    return s.result(n_bounds)
+    return s.result(bound.counts)
 
 
 # ---------------------------------------------------------------------------------------

@@ -1,0 +1,79 @@
+"""``uavfog mission``: plan, fly and stop (INTERFACE.md "Mission", MODEL.md section 7).
+
+``--method ca|tdo|aco|ours`` picks one of the paper's combinations
+(``heuristics.mission.METHODS``); ``--planner``, ``--assign`` and ``--tdo/--no-tdo`` set or
+override its parts (default: straight, ca, TDO). ``--planner straight`` ignores obstacles
+(the paper's obstacle-free setting; see ``heuristics.mission``). ``--search scan`` runs
+the paper's every-slot Algorithm 3 instead of the exact bound search. Progress of long
+missions goes to stderr, at most once a second.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+from compare.commands.common import add_seed, load_scenario
+from formulations.errors import InputError
+from heuristics import mission, tdo
+
+
+def register(sub) -> None:
+    from compare.cli import add_json_flag
+
+    p = sub.add_parser("mission", help="plan a path to the target MD and choose the stop point (TDO)")
+    p.add_argument("scenario", help="scenario file (JSON)")
+    p.add_argument("--method", default=None, help=" | ".join(mission.METHODS) + " (a paper combination)")
+    p.add_argument("--planner", default=None, help=" | ".join(mission.PLANNERS) + " (default: straight)")
+    p.add_argument("--assign", default=None, help=" | ".join(mission.ASSIGNERS) + " (default: ca)")
+    p.add_argument("--tdo", dest="tdo", action="store_true", default=None, help="choose the stop by TDO (default)")
+    p.add_argument("--no-tdo", dest="tdo", action="store_false", help="stop at the path's end")
+    p.add_argument("--search", default="bound", help="bound (exact, few solves; default) | scan (every slot)")
+    add_seed(p)
+    add_json_flag(p)
+    p.set_defaults(func=run)
+
+
+def spec_from_args(args) -> mission.MissionSpec:
+    base = mission.MissionSpec(planner="straight", assign="ca", tdo=True)
+    if args.method is not None:
+        if args.method not in mission.METHODS:
+            raise InputError(f"--method: unknown method {args.method!r} (expected one of {', '.join(mission.METHODS)})")
+        base = mission.METHODS[args.method]
+    return mission.MissionSpec(
+        planner=base.planner if args.planner is None else args.planner,
+        assign=base.assign if args.assign is None else args.assign,
+        tdo=base.tdo if args.tdo is None else args.tdo,
+    )
+
+
+def run(args) -> dict:
+    spec = spec_from_args(args)
+    for value, table, option in ((spec.planner, mission.PLANNERS, "--planner"), (spec.assign, mission.ASSIGNERS, "--assign")):
+        if value not in table:
+            raise InputError(f"{option}: unknown choice {value!r} (expected one of {', '.join(table)})")
+    if args.search not in tdo.SEARCHES:
+        raise InputError(f"--search: unknown search {args.search!r} (expected one of {', '.join(tdo.SEARCHES)})")
+    scen = load_scenario(args.scenario)
+    progress = _Progress()
+    result = mission.run(scen, spec, tdo_settings=tdo.TdoSettings(search=args.search), rng=args.seed, callback=progress)
+    progress.close()
+    return result.to_json()
+
+
+class _Progress:
+    """Prints ``slot t / T_end, n solves, best L`` to stderr, at most once a second."""
+
+    def __init__(self, every_s: float = 1.0):
+        self.every_s, self.last, self.printed = every_s, time.perf_counter(), False
+
+    def __call__(self, record: tdo.TdoRecord) -> None:
+        now = time.perf_counter()
+        if now - self.last >= self.every_s:
+            self.last, self.printed = now, True
+            print(f"\rmission: {record.n_solves} solves (last slot {record.t}/{record.T_end}), best L {record.best_L:.6g} at slot {record.best_t}",
+                  end="", file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        if self.printed:
+            print(file=sys.stderr)
