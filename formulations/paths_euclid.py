@@ -1,24 +1,26 @@
 """Euclidean lower bound: the shortest path among the blocked cells (MODEL.md sections 6, 8).
 
-Every flyable path (a grid path or a grid-free polyline that touches no blocked cell)
-keeps out of the blocked cells' interiors, so the length of the shortest curve that only
-avoids those interiors (and stays in the map) is a lower bound on its length, hence on
-its R = length + turn costs >= length (paper eq. 3). Status "bound"; ``R`` is None since
-the bounding polyline grazes obstacle corners and is not itself flyable.
+A flyable path (a grid path or a grid-free polyline) touches no closed blocked cell and
+stays in the map (MODEL.md section 6). Its length is at least the *infimum* of the
+lengths of such paths, and R = length + turn costs >= length (paper eq. 3), so that
+infimum bounds R of every path, grid or grid-free. Status "bound"; ``R`` is None since the
+bounding polyline grazes obstacle corners (it is a limit of flyable paths, not one).
 
-The shortest such curve is a polyline whose bends are convex corners of the merged
-obstacles (the union of the blocked cells with the outside of the map): lattice points
-with exactly one blocked cell among their four, or two diagonal ones (a pinch the curve
-may pass through). These are exactly the convex vertices of the shapely
-``unary_union`` of the cell boxes, read straight off the lattice. The visibility graph
-over start, goal and those corners is searched with scipy's Dijkstra. Visibility is the
-grid's exact open-cell test (``Grid.segments_hit(closed=False)``), vectorized in chunks.
+The infimum is attained by a polyline that may touch the obstacle (the union of the
+blocked cells with the outside of the map) but not enter its interior, nor pass through
+a *pinch* (a lattice point between two diagonally blocked cells: near it the two free
+quadrants do not connect, so flyable paths cannot get through). Its bends are convex
+obstacle corners: lattice points with exactly one blocked cell among their four (the
+convex vertices of the shapely ``unary_union`` of the cell boxes, read straight off the
+lattice; a pinch is never a bend, as the free quadrants there are convex). The visibility
+graph over start, goal and those corners is searched with scipy's Dijkstra; visibility is
+the exact vectorized ``Sight`` test.
 
 Pruning (each step keeps the optimum): with ``U`` the length of a flyable path (the
-octile-optimal grid path, greedily shortcut), a corner ``v`` with
-``|s v| + |v g| > U`` and an edge ``u v`` with ``|s u| + |u v| + |v g| > U`` cannot be
-on a shortest path; and an edge of a shortest path is tangent to the obstacles at each
-corner it ends in (its line does not enter the blocked quadrants there).
+octile-optimal grid path, greedily shortcut), a corner ``v`` with ``|s v| + |v g| > U``
+and an edge ``u v`` with ``|s u| + |u v| + |v g| > U`` cannot be on a shortest path; and an
+edge of a shortest path is tangent to the obstacle at each corner it ends in (its line
+does not enter the corner's blocked quadrant).
 """
 
 from __future__ import annotations
@@ -37,7 +39,10 @@ from formulations.paths_exact import octile_path
 
 #: Segments tested per vectorized visibility call.
 CHUNK = 20000
-#: Slack (cells) against rounding in the open-cell test; errs on "free".
+#: Points per segment of the quick sampled pre-tests of ``Sight`` (a coarse, then a fine pass).
+SAMPLES = (16, 64)
+#: Slack (cells) against rounding in the sight test. Nodes have half-integer coordinates,
+#: so a segment either meets a lattice point exactly or misses it by >= 1 / (2 * span).
 _TOUCH = 1e-9
 
 
@@ -58,7 +63,7 @@ def plan(grid: Grid, start, goal, *, settings: EuclidSettings | None = None, rng
     corners, kinds = candidate_corners(grid, s, g, upper)
     nodes = np.vstack([s, g, corners])
     u, v = candidate_edges(nodes, np.concatenate([[0, 0], kinds]), upper)
-    seen = ~OpenCells(grid).hits(nodes[u], nodes[v])
+    seen = ~Sight(grid).blocked(nodes[u], nodes[v])
     u, v = u[seen], v[seen]
     w = np.hypot(*(nodes[u] - nodes[v]).T)
     graph = sparse.coo_matrix((w, (u, v)), shape=(len(nodes),) * 2).tocsr()
@@ -82,19 +87,24 @@ def upper_bound(grid: Grid, start, goal) -> float:
     return float(np.sum(np.hypot(*np.diff(shortcut(closed_cells(grid), centres), axis=0).T)))
 
 
-def corner_kinds(grid: Grid) -> np.ndarray:
-    """``kind[X, Y]`` for lattice point (X, Y): +1 or -1 if it is a convex obstacle corner, else 0.
-
-    The sign is ``sx * sy`` of the blocked quadrant(s) (sx, sy = +-1 the side of the blocked
-    cell); a pinch's two diagonal blocked cells share it. Outside the map counts as blocked.
-    """
+def _quadrants(grid: Grid):
+    """Blocked flags (int8) of the cells (+,+), (-,+), (+,-), (-,-) of every lattice point."""
     b = np.pad(grid.blocked, 1, constant_values=True).astype(np.int8)
-    ne, nw, se, sw = b[1:, 1:], b[:-1, 1:], b[1:, :-1], b[:-1, :-1]  # quadrants (+,+), (-,+), (+,-), (-,-)
-    n_blocked = ne + nw + se + sw
-    positive = (ne + sw == n_blocked) & (n_blocked >= 1)
-    negative = (nw + se == n_blocked) & (n_blocked >= 1)
-    single_or_pinch = (n_blocked == 1) | ((n_blocked == 2) & (positive | negative))
-    return np.where(single_or_pinch, np.where(positive, 1, -1), 0).astype(np.int8)
+    return b[1:, 1:], b[:-1, 1:], b[1:, :-1], b[:-1, :-1]
+
+
+def corner_kinds(grid: Grid) -> np.ndarray:
+    """``kind[X, Y]`` of lattice point (X, Y): ``sx * sy`` (+-1) of its one blocked cell
+    (on side sx, sy = +-1), 0 if it is not a convex obstacle corner. Outside counts as blocked."""
+    ne, nw, se, sw = _quadrants(grid)
+    single = ne + nw + se + sw == 1
+    return np.where(single, np.where(ne + sw == 1, 1, -1), 0).astype(np.int8)
+
+
+def pinches(grid: Grid) -> np.ndarray:
+    """``pinch[X, Y]``: exactly the two diagonal cells of lattice point (X, Y) are blocked."""
+    ne, nw, se, sw = _quadrants(grid)
+    return (ne + nw + se + sw == 2) & ((ne & sw) | (nw & se)).astype(bool)
 
 
 def candidate_corners(grid: Grid, s, g, upper: float) -> tuple[np.ndarray, np.ndarray]:
@@ -110,7 +120,7 @@ def candidate_edges(nodes: np.ndarray, kinds: np.ndarray, upper: float) -> tuple
 
     Ellipse: ``min(|s u| + |v g|, |s v| + |u g|) + |u v| <= upper``. Tangency at a corner of
     kind k: ``k * dx * dy <= 0`` for the edge direction (dx, dy), i.e. the edge's line
-    misses the blocked quadrants of that corner (kind 0, the endpoints, has no constraint).
+    misses the blocked quadrant of that corner (kind 0, the endpoints, has no constraint).
     """
     to_start = np.hypot(*(nodes - nodes[0]).T)
     to_goal = np.hypot(*(nodes - nodes[1]).T)
@@ -119,7 +129,7 @@ def candidate_edges(nodes: np.ndarray, kinds: np.ndarray, upper: float) -> tuple
         d = nodes[None, :, :] - nodes[rows, None, :]
         ends = np.minimum(to_start[rows, None] + to_goal[None, :], to_start[None, :] + to_goal[rows, None])
         turn = d[..., 0] * d[..., 1]
-        ok = (ends + np.hypot(d[..., 0], d[..., 1]) <= _slack(upper))
+        ok = ends + np.hypot(d[..., 0], d[..., 1]) <= _slack(upper)
         ok &= (kinds[rows, None] * turn <= 0) & (kinds[None, :] * turn <= 0)
         ok &= np.arange(len(nodes))[None, :] > rows[:, None]
         r, c = np.nonzero(ok)
@@ -132,84 +142,112 @@ def _slack(x: float) -> float:
     return x * (1 + 1e-9) + 1e-9
 
 
-class OpenCells:
-    """Vectorized exact test whether open segments (cell units, inside the map) enter the
-    interior of a blocked cell. Touching edges or corners and running along grid lines is
-    allowed (the bound's relaxation of MODEL.md section 6's no-corner-cutting rule).
+class Sight:
+    """Vectorized exact test whether segments (cell units, inside the map) are blocked for
+    the bound: they enter the interior of the obstacle (blocked cells, outside the map) or
+    meet a pinch. Touching obstacle edges and corners, or running along them, is allowed.
 
     Each segment is swept along the axis it spans fewer grid lines on: strip ``i`` (column
     or row ``(i, i+1)``) holds a part of positive length whose other coordinate covers
-    ``[lo, hi]``; its interior enters cells ``floor(lo) <= j <= ceil(hi) - 1`` of the
-    strip, counted in O(1) by prefix sums along the strip. Rounding slack errs on "free",
-    which keeps the bound valid.
+    ``[lo, hi]``; it enters cells ``floor(lo) <= j <= ceil(hi) - 1`` of the strip. A segment
+    lying on a grid line is inside the obstacle where both cells beside it are blocked.
+    Lattice points on the segment are checked against the pinches. Every count is O(1)
+    from prefix sums along the strips and lines. Segments with a sample point strictly
+    inside a blocked cell are blocked at once (most of them, on real maps).
     """
 
     def __init__(self, grid: Grid):
         padded = np.pad(grid.blocked, 1, constant_values=True)
-        self.columns, self.column_lines = _strip_prefixes(padded)
-        self.rows, self.row_lines = _strip_prefixes(padded.T)
-        self.width, self.height = grid.width, grid.height
+        self.padded = padded
+        pinch = pinches(grid)
+        self.sweeps = (_Sweep(padded, pinch), _Sweep(padded.T, pinch.T))
 
-    def hits(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    def blocked(self, a, b) -> np.ndarray:
         a, b = np.asarray(a, float).reshape(-1, 2), np.asarray(b, float).reshape(-1, 2)
         hit = np.zeros(len(a), dtype=bool)
+        for n_samples in SAMPLES:
+            open_ = np.flatnonzero(~hit)
+            hit[open_] = self._sampled_hit(a[open_], b[open_], n_samples)
         by_columns = np.abs(b[:, 0] - a[:, 0]) <= np.abs(b[:, 1] - a[:, 1])
-        sweeps = (
-            (by_columns, (self.columns, self.column_lines), self.height, 0),
-            (~by_columns, (self.rows, self.row_lines), self.width, 1),
-        )
-        for mask, prefix, n_across, axis in sweeps:
+        for axis, (mask, sweep) in enumerate(zip((by_columns & ~hit, ~by_columns & ~hit), self.sweeps)):
             index = np.flatnonzero(mask)
             u0, u1 = a[index, axis], b[index, axis]
             v0, v1 = a[index, 1 - axis], b[index, 1 - axis]
             swap = u0 > u1
-            u0, u1 = np.where(swap, u1, u0), np.where(swap, u0, u1)
-            v0, v1 = np.where(swap, v1, v0), np.where(swap, v0, v1)
+            u0, u1, v0, v1 = np.where(swap, u1, u0), np.where(swap, u0, u1), np.where(swap, v1, v0), np.where(swap, v0, v1)
             n_strips = (np.floor(u1) - np.floor(u0)).astype(np.int64) + 1
             order = np.argsort(n_strips)
             for chunk in np.array_split(order, max(1, -(-len(order) // CHUNK))):
-                hit[index[chunk]] = _sweep_open(prefix, n_across, u0[chunk], v0[chunk], u1[chunk], v1[chunk], n_strips[chunk])
+                hit[index[chunk]] = sweep.blocked(u0[chunk], v0[chunk], u1[chunk], v1[chunk], n_strips[chunk])
         return hit
 
 
-def _strip_prefixes(padded: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Prefix counts along each padded strip of blocked cells, and of grid-line pieces with
-    blocked cells on both sides (line u = m lies between padded strips m and m + 1)."""
-    both = padded[:-1] & padded[1:]
-    return tuple(
-        np.concatenate([np.zeros((a.shape[0], 1), np.int32), np.cumsum(a, axis=1, dtype=np.int32)], axis=1)
-        for a in (padded, both)
-    )
+    def _sampled_hit(self, a: np.ndarray, b: np.ndarray, n_samples: int) -> np.ndarray:
+        """Quick sure hits: one of ``n_samples`` points of the segment strictly inside a blocked cell."""
+        t = (np.arange(n_samples) + 0.5) / n_samples
+        p = a[:, None, :] + t[None, :, None] * (b - a)[:, None, :]
+        cell = np.floor(p)
+        strictly = np.all(np.abs(p - np.round(p)) > _TOUCH, axis=2)
+        cell = cell.astype(np.int64) + 1  # padded indices; p lies in the map
+        return np.any(strictly & self.padded[cell[..., 0], cell[..., 1]], axis=1)
 
 
-def _sweep_open(prefixes, n_across, u0, v0, u1, v1, n_strips) -> np.ndarray:
-    """OpenCells test of segments swept along u (see OpenCells), all strips at once.
+def _prefix(a: np.ndarray) -> np.ndarray:
+    """``p[i, k]`` = sum of ``a[i, :k]``."""
+    return np.concatenate([np.zeros((a.shape[0], 1), np.int32), np.cumsum(a, axis=1, dtype=np.int32)], axis=1)
 
-    A segment lying on a grid line ``u = m`` is inside the obstacles where the cells on
-    both sides of the line are blocked.
-    """
-    prefix, line_prefix = prefixes
-    if len(u0) == 0:
-        return np.zeros(0, dtype=bool)
-    k = np.arange(int(n_strips.max()))[None, :]
-    i = np.floor(u0)[:, None] + k
-    du = (u1 - u0)[:, None]
-    flat = du == 0
-    ua = np.maximum(i, u0[:, None])
-    ub = np.minimum(i + 1, u1[:, None])
-    with np.errstate(divide="ignore", invalid="ignore"):
-        slope = np.where(flat, 0.0, (v1 - v0)[:, None] / du)
-    va = np.where(flat, v0[:, None], v0[:, None] + (ua - u0[:, None]) * slope)
-    vb = np.where(flat, v1[:, None], v0[:, None] + (ub - u0[:, None]) * slope)
-    inside = np.where(flat, (i < u0[:, None]) & (u0[:, None] < i + 1), ub - ua > _TOUCH)
-    inside &= k < n_strips[:, None]
-    lo, hi = np.minimum(va, vb), np.maximum(va, vb)
-    jlo = np.clip(np.floor(lo + _TOUCH), -1, n_across).astype(np.int64)
-    jhi = np.clip(np.ceil(hi - _TOUCH) - 1, -1, n_across).astype(np.int64)
-    strip = np.clip(i, -1, prefix.shape[0] - 2).astype(np.int64) + 1
-    top = np.maximum(jhi, jlo - 1) + 2
-    count = prefix[strip, top] - prefix[strip, jlo + 1]
-    on_line = flat[:, 0] & (u0 == np.floor(u0))
-    line = np.clip(u0, 0, line_prefix.shape[0] - 1).astype(np.int64)
-    along = line_prefix[line, top[:, 0]] - line_prefix[line, jlo[:, 0] + 1]
-    return np.any(inside & (count > 0), axis=1) | (on_line & (along > 0))
+
+class _Sweep:
+    """Prefix counts for sweeping along the first axis (u) of a padded grid (see Sight)."""
+
+    def __init__(self, padded: np.ndarray, pinch: np.ndarray):
+        self.cells = _prefix(padded)  # strip i of the map is padded row i + 1
+        self.lines = _prefix(padded[:-1] & padded[1:])  # line u = m: both sides blocked, pieces j + 1
+        self.pinch = pinch  # lattice points (u, v)
+        self.pinch_lines = _prefix(pinch)
+        self.n_across = padded.shape[1] - 2
+
+    def blocked(self, u0, v0, u1, v1, n_strips) -> np.ndarray:
+        if len(u0) == 0:
+            return np.zeros(0, dtype=bool)
+        flat = u1 == u0
+        on_line = flat & (u0 == np.floor(u0))
+        return self._strips(u0, v0, u1, v1, n_strips, flat) | self._along_line(u0, v0, v1, on_line)
+
+    def _strips(self, u0, v0, u1, v1, n_strips, flat) -> np.ndarray:
+        """Interior parts in strips, and lattice points where the segment crosses a line u = i."""
+        n = self.n_across
+        k = np.arange(int(n_strips.max()))[None, :]
+        i = np.floor(u0)[:, None] + k
+        u0c, v0c, fl = u0[:, None], v0[:, None], flat[:, None]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            slope = np.where(fl, 0.0, (v1 - v0)[:, None] / (u1 - u0)[:, None])
+        ua, ub = np.maximum(i, u0c), np.minimum(i + 1, u1[:, None])
+        va = np.where(fl, v0c, v0c + (ua - u0c) * slope)
+        vb = np.where(fl, v1[:, None], v0c + (ub - u0c) * slope)
+        inside = np.where(fl, (i < u0c) & (u0c < i + 1), ub - ua > _TOUCH) & (k < n_strips[:, None])
+        lo, hi = np.minimum(va, vb), np.maximum(va, vb)
+        jlo = np.clip(np.floor(lo + _TOUCH), -1, n).astype(np.int64)
+        jhi = np.maximum(np.clip(np.ceil(hi - _TOUCH) - 1, -1, n).astype(np.int64), jlo - 1)
+        strip = np.clip(i, -1, self.cells.shape[0] - 2).astype(np.int64) + 1
+        count = self.cells[strip, jhi + 2] - self.cells[strip, jlo + 1]
+        # at a line u = i inside [u0, u1] (where va is v at u = i) the segment meets a
+        # lattice point if v is integral there; only those few are looked up
+        on_point = ~fl & (i >= u0c) & (i <= u1[:, None]) & (np.abs(va - np.round(va)) < _TOUCH)
+        row, col = np.nonzero(on_point)
+        pinched = np.zeros(len(u0), dtype=bool)
+        pinched[row[self.pinch[i[row, col].astype(np.int64), np.round(va[row, col]).astype(np.int64)]]] = True
+        return np.any(inside & (count > 0), axis=1) | pinched
+
+    def _along_line(self, u0, v0, v1, on_line) -> np.ndarray:
+        """Segments on a line u = m: obstacle on both sides, or a pinch among its lattice points."""
+        m = np.clip(u0, 0, self.lines.shape[0] - 1).astype(np.int64)
+        lo, hi = np.minimum(v0, v1), np.maximum(v0, v1)
+        jlo = np.floor(lo + _TOUCH).astype(np.int64)
+        jhi = np.maximum(np.ceil(hi - _TOUCH).astype(np.int64) - 1, jlo - 1)
+        inside = self.lines[m, np.clip(jhi + 2, 0, None)] - self.lines[m, np.clip(jlo + 1, 0, None)]
+        plo, phi_ = np.ceil(lo - _TOUCH).astype(np.int64), np.floor(hi + _TOUCH).astype(np.int64)
+        top = np.clip(phi_ + 1, 0, self.pinch_lines.shape[1] - 1)
+        bottom = np.clip(plo, 0, self.pinch_lines.shape[1] - 1)
+        pinched = self.pinch_lines[m, np.maximum(top, bottom)] - self.pinch_lines[m, bottom]
+        return on_line & ((inside > 0) | (pinched > 0))

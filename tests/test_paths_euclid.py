@@ -23,7 +23,7 @@ def _obstacle_union(grid: Grid):
     return union
 
 
-def test_open_cells_matches_shapely_interior_test():
+def test_sight_matches_shapely_interior_and_pinch_test():
     rng = np.random.default_rng(5)
     grid = paper_grid(rng, size=30)
     union = _obstacle_union(grid)
@@ -33,9 +33,12 @@ def test_open_cells_matches_shapely_interior_test():
     lattice = np.round(a[:500] * 2) / 2  # many segments along grid lines and through corners
     a[:500], b[:500] = lattice, np.round(b[:500] * 2) / 2
     b[500:600, 0] = a[500:600, 0] = np.round(a[500:600, 0])  # exactly on vertical lines
-    got = pu.OpenCells(grid).hits(a, b)
+    b[600:700, 1] = a[600:700, 1] = np.round(a[600:700, 1])  # exactly on horizontal lines
+    a[700:900], b[700:900] = np.round(a[700:900]), np.round(b[700:900])  # lattice to lattice
+    got = pu.Sight(grid).blocked(a, b)
     lines = shapely.linestrings(np.stack([a, b], axis=1))
-    expected = np.array([union.relate_pattern(line, "T********") for line in lines])
+    pinch_points = shapely.multipoints(np.argwhere(pu.pinches(grid)).astype(float))
+    expected = np.array([union.relate_pattern(line, "T********") or line.intersects(pinch_points) for line in lines])
     np.testing.assert_array_equal(got, expected)
 
 
@@ -53,8 +56,18 @@ def test_corners_are_the_convex_vertices_of_the_obstacle_union():
             for p, c, w in zip(pts, cross, turns_with_ring):
                 if c != 0 and w != is_hole and 0 <= p[0] <= grid.width and 0 <= p[1] <= grid.height:
                     convex.add((int(p[0]), int(p[1])))
+    pinch = {tuple(int(v) for v in c) for c in np.argwhere(pu.pinches(grid))}
     kinds = pu.corner_kinds(grid)
-    assert {tuple(int(v) for v in c) for c in np.argwhere(kinds != 0)} == convex
+    assert pinch and {tuple(int(v) for v in c) for c in np.argwhere(kinds != 0)} == convex - pinch
+
+
+def test_a_pinch_is_not_a_passage():
+    # Blocked (1, 1) and (2, 2) touch at (2, 2): the centres of (2, 1) and (1, 2) see each
+    # other only through that point, so the bound goes round a blocked cell.
+    blocked = np.zeros((4, 4), dtype=bool)
+    blocked[1, 1] = blocked[2, 2] = True
+    res = pu.plan(Grid(blocked, 1.0), (2, 1), (1, 2))
+    assert res.length > np.sqrt(2) + 0.5
 
 
 def test_straight_line_in_an_empty_map():
@@ -85,7 +98,7 @@ def test_bound_chain_on_paper_grids():
         bound = pu.plan(grid, start, goal)
         exact = pe.plan(grid, start, goal)
         assert np.hypot(*np.subtract(start, goal)) - 1e-9 <= bound.length <= exact.length + 1e-9
-        assert not np.any(pu.OpenCells(grid).hits(bound.path[:-1], bound.path[1:]))
+        assert not np.any(pu.Sight(grid).blocked(bound.path[:-1], bound.path[1:]))
 
 
 def test_bound_chain_on_a_real_map():
@@ -95,4 +108,4 @@ def test_bound_chain_on_a_real_map():
     exact = pe.plan(grid, start, goal, settings=pe.ExactSettings(octile=True))
     assert bound.length <= exact.length
     assert bound.length >= np.hypot(190, 170)
-    assert not np.any(pu.OpenCells(grid).hits(bound.path[:-1], bound.path[1:]))
+    assert not np.any(pu.Sight(grid).blocked(bound.path[:-1], bound.path[1:]))
