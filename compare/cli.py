@@ -21,6 +21,7 @@ COMMANDS = (
     "compare.commands.scenario",
     "compare.commands.evaluate",
     "compare.commands.solve",
+    "compare.commands.plan",
     "compare.commands.mission",
 )
 
