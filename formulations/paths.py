@@ -224,3 +224,53 @@ def shortcut(cells: ClosedCells, points: np.ndarray) -> np.ndarray:
             j -= 1
         kept.append(j)
     return points[kept]
+
+
+def tighten(grid: Grid, points: np.ndarray, *, rounds: int = 4, n_points: int = 96) -> np.ndarray:
+    """Pull a flyable polyline (cell units) taut: each round spreads about ``n_points`` points
+    along it and keeps the shortest sub-polyline through them whose every segment is
+    flyable (exact closed test, all pairs at once, then a DAG shortest path). The result is
+    never longer than the input and stays flyable."""
+    for _ in range(rounds):
+        dense = _densify(points, n_points)
+        i, j = np.triu_indices(len(dense), k=1)
+        free = ~grid.segments_hit(dense[i] * grid.cell, dense[j] * grid.cell, closed=True)
+        free |= j == i + 1  # the polyline's own pieces are flyable
+        best = _dag_shortest(dense, i[free], j[free])
+        if _length(best) >= _length(points) * (1 - 1e-9):
+            break
+        points = best
+    return points
+
+
+def _densify(points: np.ndarray, n_points: int) -> np.ndarray:
+    """The polyline with every segment split into pieces of at most ``length / n_points``."""
+    step = _length(points) / n_points
+    pieces = [points[:1]]
+    for a, b in zip(points[:-1], points[1:]):
+        k = max(1, int(np.ceil(np.hypot(*(b - a)) / step)))
+        pieces.append(a + (b - a) * (np.arange(1, k + 1) / k)[:, None])
+    return np.vstack(pieces)
+
+
+def _dag_shortest(points: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """Shortest path 0 -> last over the forward edges (i < j) given, by a DP in index order."""
+    n = len(points)
+    w = np.hypot(*(points[j] - points[i]).T)
+    dist, pred = np.full(n, np.inf), np.zeros(n, dtype=np.int64)
+    dist[0] = 0.0
+    order = np.argsort(j, kind="stable")
+    i, j, w = i[order], j[order], w[order]
+    bounds = np.searchsorted(j, np.arange(n + 1))
+    for v in range(1, n):
+        lo, hi = bounds[v], bounds[v + 1]
+        k = lo + int(np.argmin(dist[i[lo:hi]] + w[lo:hi]))
+        dist[v], pred[v] = dist[i[k]] + w[k], i[k]
+    path = [n - 1]
+    while path[-1] != 0:
+        path.append(int(pred[path[-1]]))
+    return points[path[::-1]]
+
+
+def _length(points: np.ndarray) -> float:
+    return float(np.sum(np.hypot(*np.diff(points, axis=0).T)))

@@ -6,9 +6,10 @@ corners included (no corner cutting, MODEL.md section 6). OMPL plans in a
 path-length objective; states are checked by the closed-cell test and every motion by an
 exact closed segment-vs-cells test (``ClosedCells``), never by sampling along the segment.
 The solution is simplified by OMPL's ``PathSimplifier`` (which uses the same motion
-validator; it gets ``SIMPLIFY_SHARE`` of the time limit on top) and then greedily shortcut (each vertex joined to the farthest later vertex it
-sees), re-verified with ``Grid.segments_hit(closed=True)`` and scored with R (paper eq. 3)
-by the model. Only exact solutions are returned (status "feasible"); when the budget ends
+validator; it gets ``SIMPLIFY_SHARE`` of the time limit on top), greedily shortcut (each
+vertex joined to the farthest later vertex it sees) and pulled taut (``paths.tighten``:
+the shortest flyable sub-polyline through points spread along it), re-verified with
+``Grid.segments_hit(closed=True)`` and scored with R (paper eq. 3) by the model. Only exact solutions are returned (status "feasible"); when the budget ends
 without one the status is "time_limit" and the path is empty.
 
 Reproducibility: OMPL's global seed is set from ``rng`` (``ou.RNG.setSeed``) before the
@@ -30,7 +31,7 @@ from ompl import util as ou
 
 from formulations.errors import InputError, SolverError
 from formulations.grid import Grid
-from formulations.paths import ClosedCells, PathResult, closed_cells, path_result, shortcut, validate_endpoints
+from formulations.paths import ClosedCells, PathResult, closed_cells, path_result, shortcut, tighten, validate_endpoints
 
 ou.setLogLevel(ou.LogLevel.LOG_NONE)
 
@@ -42,11 +43,12 @@ SIMPLIFY_SHARE = 0.1
 
 @dataclass(frozen=True, kw_only=True)
 class OmplSettings:
-    """``planner``: rrtstar | bitstar | informedrrtstar; ``time_limit`` in s (wall clock);
-    ``iterations``: optional planner-iteration budget (reproducible runs); ``simplify``:
-    OMPL simplifier before the greedy shortcut; ``phi``: turn exponent of R."""
+    """``planner``: bitstar (default: best in the benchmark) | rrtstar | informedrrtstar;
+    ``time_limit`` in s (wall clock); ``iterations``: optional planner-iteration budget
+    (reproducible runs); ``simplify``: OMPL simplifier before our shortcut and
+    tightening; ``phi``: turn exponent of R."""
 
-    planner: str = "rrtstar"
+    planner: str = "bitstar"
     time_limit: float = 1.0
     iterations: int | None = None
     simplify: bool = True
@@ -81,7 +83,7 @@ def plan(grid: Grid, start, goal, *, settings: OmplSettings | None = None, rng=N
             planner=f"ompl-{settings.planner}", status="time_limit", R=None, length=None, turns=None,
             path=np.zeros((0, 2)), lower_bound=None, solve_time_s=time.perf_counter() - started, seed=seed,
         )
-    points = shortcut(cells, points)
+    points = tighten(grid, shortcut(cells, points))
     if np.any(grid.segments_hit(points[:-1] * grid.cell, points[1:] * grid.cell, closed=True)):
         raise SolverError("ompl: the returned path touches a blocked cell")
     return path_result(

@@ -39,7 +39,7 @@ def register(sub) -> None:
     p.add_argument("--to", default=None, metavar="X,Y", help="goal: cell (map) or metres (scenario)")
     p.add_argument("--octile", action="store_true", help="exact planner: pure 8-connected length, no turn cost")
     p.add_argument("--time-limit", type=float, default=None, metavar="S", help="OMPL wall-clock limit (default 1 s)")
-    p.add_argument("--ompl-planner", default="rrtstar", choices=OMPL_PLANNERS)
+    p.add_argument("--ompl-planner", default="bitstar", choices=OMPL_PLANNERS)
     add_seed(p)
     add_json_flag(p)
     p.set_defaults(func=run)
