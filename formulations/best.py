@@ -89,14 +89,14 @@ def solve(scenario: Scenario, *, at=None, settings: BestSettings | None = None, 
             lb = max(lb, sol.bound)
         if sol.site is not None:
             consider(sol.site, incumbent_start(scenario, sol))
-    _local_search(scenario, link, rel, settings, lambda: (best["objective"] - lb) / abs(lb) if lb else np.inf,
+    _local_search(scenario, link, rel, settings, lambda: relative_gap(best["objective"], lb),
                   lambda: best["decision"], consider, clock)
     decision, objective = best["decision"], best["objective"]
     if decision is None:
         return SolveResult(method="best", status="time_limit" if timed_out else "error", objective=None, lower_bound=lb,
                            solve_time_s=clock.elapsed(), seed=seed, at=tuple(link.q.tolist()), info=info)
     objective, feasible = certified(scenario, decision, link)
-    gap = (objective - lb) / abs(lb) if lb else np.inf
+    gap = relative_gap(objective, lb)
     info["gap"] = gap
     status = "optimal" if feasible and gap <= settings.optimality_gap else ("feasible" if feasible else "error")
     if settings.variant == "partial":
@@ -106,6 +106,13 @@ def solve(scenario: Scenario, *, at=None, settings: BestSettings | None = None, 
         iterations=len(history), history=tuple(history), solve_time_s=clock.elapsed(), seed=seed,
         n_evaluations=best["evaluations"], at=tuple(link.q.tolist()), info=info,
     )
+
+
+def relative_gap(objective: float, lower_bound: float) -> float:
+    """``(objective - lower_bound) / lower_bound``; 0 when they are equal (an empty batch)."""
+    if objective <= lower_bound:
+        return 0.0
+    return (objective - lower_bound) / lower_bound if lower_bound > 0 else np.inf
 
 
 def _local_search(scenario, link, rel, settings, gap, incumbent, consider, clock) -> None:

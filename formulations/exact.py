@@ -25,10 +25,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse as sp
 from scipy.optimize import Bounds, LinearConstraint, milp
 
-from formulations import nlp, percell
+from formulations import nlp, percell, program
 from formulations.model import MD, Decision, Scenario, links
 from formulations.relax import RelaxSettings, relaxation
 from formulations.result import IterationRecord, SolveResult, Stopwatch, certified
@@ -67,80 +66,29 @@ class MilpSolution:
 
 
 def solve_milp(scenario: Scenario, pt: percell.PerTask, cu: percell.Cuts, *, time_limit=None, mip_rel_gap=1e-7) -> MilpSolution:
-    """Build and solve the MILP of the module doc (variables per task: xM, xU, xD, C, t, F, tU)."""
+    """Build (``formulations.program``) and solve the MILP of the module doc."""
     p = scenario.params
     n = scenario.n_tasks
-    nv = 7
-    XM, XU, XD, CC, TT, FF, TU = range(nv)
-
-    def col(k):
-        return np.arange(n) * nv + k
-
-    rows, cols, vals, lo, hi = [], [], [], [], []
-    r = 0
-
-    def add(row_cols, row_vals, lower, upper):
-        nonlocal r
-        m = len(lower)
-        for cidx, v in zip(row_cols, row_vals):
-            rows.append(np.arange(r, r + m))
-            cols.append(np.asarray(cidx))
-            vals.append(np.broadcast_to(np.asarray(v, dtype=float), (m,)))
-        lo.append(np.asarray(lower, dtype=float))
-        hi.append(np.asarray(upper, dtype=float))
-        r += m
-
-    one, zero, inf = np.ones(n), np.zeros(n), np.full(n, np.inf)
-    add([col(XM), col(XU), col(XD)], [1, 1, 1], one, one)
-    add([col(CC), col(XU), col(XD)], [1, -p.C_min, -p.C_min], zero, inf)
-    add([col(CC), col(XU), col(XD)], [1, -cu.C_hi, -cu.C_hi], -inf, zero)
-    S = cu.slope.shape[1]
-    ti = np.repeat(np.arange(n), S)
-    bflat, sflat = cu.b.reshape(-1), cu.slope.reshape(-1)
-    add([ti * nv + TT, ti * nv + XU, ti * nv + XD, ti * nv + CC], [1, -bflat, -bflat, sflat], np.zeros(n * S), np.full(n * S, np.inf))
-    fmin, fmax, FU = p.f_uav_min / 1e9, p.f_uav_max / 1e9, p.F_U / 1e9
-    add([col(FF), col(XU)], [1, -fmin], zero, inf)
-    add([col(FF), col(XU)], [1, -fmax], -inf, zero)
-    T = len(cu.f0)
-    tj = np.repeat(np.arange(n), T)
-    icpt = (cu.tangent_value - cu.f0[None, :] * cu.tangent_slope).reshape(-1)
-    add([tj * nv + TU, tj * nv + XU, tj * nv + FF], [1, -icpt, -cu.tangent_slope.reshape(-1)], np.zeros(n * T), np.full(n * T, np.inf))
-    for k, budget in ((CC, p.N_c), (FF, FU)):  # sum C <= N_c, sum F <= F_U
-        rows.append(np.full(n, r))
-        cols.append(col(k))
-        vals.append(one)
-        lo.append([-np.inf])
-        hi.append([budget])
-        r += 1
-    A = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(r, n * nv))
-    cost = np.zeros(n * nv)
-    cost[col(XM)] = pt.md
-    cost[col(TT)] = 1.0
-    cost[col(TU)] = 1.0
-    cost[col(XD)] = pt.dc
-    can = pt.can.astype(float)
-    ub = np.full(n * nv, np.inf)
-    ub[col(XM)] = 1.0
-    ub[col(XU)] = can
-    ub[col(XD)] = can
-    ub[col(CC)] = p.C_max
-    ub[col(FF)] = fmax
-    integrality = np.zeros(n * nv)
-    integrality[np.concatenate([col(XM), col(XU), col(XD)])] = 1
+    if n == 0:
+        return MilpSolution(status="optimal", site=np.zeros(0, dtype=np.int64), bound=0.0, milp_objective=0.0,
+                            channels=np.zeros(0), f_uav=np.zeros(0), message="empty batch")
+    lp = program.build(scenario, pt, cu, uav_tangents=True)
+    integrality = np.zeros(len(lp.cost))
+    integrality[np.concatenate([lp.col(program.XM), lp.col(program.XU), lp.col(program.XD)])] = 1
     options = {"disp": False, "mip_rel_gap": mip_rel_gap}
     if time_limit is not None:
         options["time_limit"] = float(time_limit)
-    res = milp(cost, constraints=LinearConstraint(A, np.concatenate(lo), np.concatenate(hi)),
-               integrality=integrality, bounds=Bounds(np.zeros(n * nv), ub), options=options)
+    res = milp(lp.cost, constraints=LinearConstraint(lp.A, lp.lo, lp.hi), integrality=integrality,
+               bounds=Bounds(np.zeros(len(lp.cost)), lp.ub), options=options)
     status = {0: "optimal", 1: "time_limit"}.get(res.status, "error")
     bound = getattr(res, "mip_dual_bound", None)
     bound = None if bound is None or not np.isfinite(bound) else float(bound) - MILP_MARGIN * abs(float(bound))
     if res.x is None:
         return MilpSolution(status=status, site=None, bound=bound, milp_objective=None, channels=None, f_uav=None, message=str(res.message))
-    xs = res.x.reshape(n, nv)
+    xs = res.x.reshape(n, program.NV)
     site = np.argmax(xs[:, :3], axis=1)
-    return MilpSolution(status=status, site=site, bound=bound, milp_objective=float(res.fun), channels=xs[:, CC],
-                        f_uav=xs[:, FF] * 1e9, message=str(res.message))
+    return MilpSolution(status=status, site=site, bound=bound, milp_objective=float(res.fun),
+                        channels=xs[:, program.CC], f_uav=xs[:, program.FF] * 1e9, message=str(res.message))
 
 
 def incumbent_start(scenario: Scenario, sol: MilpSolution) -> Decision:
@@ -181,7 +129,7 @@ def solve(scenario: Scenario, *, at=None, settings: ExactSettings | None = None,
     if decision is not None and not feasible:
         status = "error"
     elif sol.status == "optimal":
-        gap = (objective - lb) / max(abs(lb), 1e-300)
+        gap = 0.0 if objective <= lb else (objective - lb) / lb if lb > 0 else np.inf
         info["gap"] = gap
         status = "optimal" if gap <= settings.optimality_gap else "feasible"
     else:

@@ -21,9 +21,8 @@ from dataclasses import dataclass
 
 import cvxpy as cp
 import numpy as np
-import scipy.sparse as sp
 
-from formulations import percell
+from formulations import percell, program
 from formulations.model import Scenario, links
 from formulations.result import IterationRecord, SolveResult, Stopwatch
 
@@ -66,47 +65,41 @@ def relaxation(scenario: Scenario, link, settings: RelaxSettings | None = None) 
         return Relaxation(bound=percell.lagrangian(scenario, pt, 0.0, 0.0), solver_objective=0.0,
                           solver_status="optimal", x=np.zeros((0, 3)), channels=np.zeros(0),
                           f_uav=np.zeros(0), per_task=pt, cuts=cu)
-    can = pt.can.astype(float)
-    x = cp.Variable((n, 3), nonneg=True)
-    C = cp.Variable(n, nonneg=True)
-    t = cp.Variable(n, nonneg=True)
-    F = cp.Variable(n, nonneg=True)
-    d1 = cp.Variable(n, nonneg=True)
-    d2 = cp.Variable(n, nonneg=True)
-    xm, xu, xd = x[:, 0], x[:, 1], x[:, 2]
-    off = xu + xd
-    S = cu.slope.shape[1]
-    rep = sp.kron(sp.eye(n), np.ones((S, 1)), format="csr")  # (n S, n): task of each line
-    fmin, fmax, FU = p.f_uav_min / 1e9, p.f_uav_max / 1e9, p.F_U / 1e9
-    kap = p.kappa_uav * 1e27
-    cG = scenario.c / 1e9
-    budget_C = cp.sum(C) <= p.N_c
-    budget_F = cp.sum(F) <= FU
+    lp = program.build(scenario, pt, cu, uav_tangents=False)
+    z = cp.Variable(n * program.NV, nonneg=True)
+    fin_lo, fin_hi = np.isfinite(lp.lo), np.isfinite(lp.hi)
+    eq = fin_lo & fin_hi & (lp.lo == lp.hi)
+    upper = fin_hi & ~eq
+    budgets = np.zeros(len(lp.hi), dtype=bool)
+    budgets[-2:] = True
+    col = lp.col
+    xu, F, u1, u2 = z[col(program.XU)], z[col(program.FF)], z[col(program.U1)], z[col(program.U2)]
+    lower = fin_lo & ~eq
+    budget_rows = cp.Constant(lp.A[budgets]) @ z <= lp.hi[budgets]
     cons = [
-        cp.sum(x, axis=1) == 1, xu <= can, xd <= can,
-        C >= p.C_min * off, C <= cu.C_hi * off,
-        rep @ t >= cp.multiply(cu.b.reshape(-1), rep @ off) - cp.multiply(cu.slope.reshape(-1), rep @ C),
-        F >= fmin * xu, F <= fmax * xu,
-        cp.SOC(d1 + F, cp.vstack([2 * xu, d1 - F]), axis=0),   # d1 >= xu^2 / F
-        cp.SOC(d2 + xu, cp.vstack([2 * F, d2 - xu]), axis=0),  # d2 >= F^2 / xu
-        budget_C, budget_F,
+        lp.A[eq] @ z == lp.lo[eq],
+        lp.A[lower] @ z >= lp.lo[lower],
+        lp.A[upper & ~budgets] @ z <= lp.hi[upper & ~budgets],
+        budget_rows,
+        z <= np.where(np.isfinite(lp.ub), lp.ub, 1e6),
+        cp.SOC(u1 + F, cp.vstack([2 * xu, u1 - F]), axis=0),   # u1 >= x_UAV^2 / F
+        cp.SOC(u2 + xu, cp.vstack([2 * F, u2 - xu]), axis=0),  # u2 >= F^2 / x_UAV
     ]
-    md = np.where(np.isfinite(pt.md), pt.md, 0.0)
-    objective = md @ xm + cp.sum(t) + cG @ d1 + p.eps * kap * (cG @ d2) + pt.dc @ xd
-    prob = cp.Problem(cp.Minimize(objective), cons)
+    prob = cp.Problem(cp.Minimize(lp.cost @ z), cons)
     try:
         prob.solve(solver=settings.solver)
         status = prob.status
     except cp.error.SolverError as exc:
         status = f"solver_error: {exc}"
     ok = status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE)
-    lam = float(budget_C.dual_value) if ok else 0.0
-    mu = float(budget_F.dual_value) / 1e9 if ok else 0.0
+    duals = np.asarray(budget_rows.dual_value, dtype=float).reshape(-1) if ok else np.zeros(2)
+    lam, mu = float(duals[0]), float(duals[1]) / 1e9
     bound = percell.lagrangian(scenario, pt, lam, mu)  # at zero multipliers if the solver failed
     return Relaxation(
         bound=bound, solver_objective=float(prob.value) if ok else None, solver_status=str(status),
-        x=np.clip(x.value, 0, 1) if ok else None, channels=C.value if ok else None,
-        f_uav=F.value * 1e9 if ok else None, per_task=pt, cuts=cu,
+        x=np.clip(z.value.reshape(n, program.NV)[:, :3], 0, 1) if ok else None,
+        channels=z.value[col(program.CC)] if ok else None,
+        f_uav=z.value[col(program.FF)] * 1e9 if ok else None, per_task=pt, cuts=cu,
     )
 
 

@@ -1,0 +1,113 @@
+"""Soundness, the core of the project: no method's feasible objective is below the bound.
+
+On random ``small`` batches (hypothesis) and ``paper`` batches (fixed seeds, random UAV
+positions within range of some MDs): ``relax``'s certified lower bound is at most the
+objective of RAN, GA, PSO (integer and partial), CA, 50 random feasible decisions and
+``exact`` (whose own bound must also be below every one of them).
+"""
+
+import importlib
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from formulations import exact, relax
+from formulations.model import evaluate, links
+from heuristics.common import random_decisions
+from tests.conftest import make_scenario
+
+
+def _available(name):
+    try:
+        return importlib.import_module(f"heuristics.{name}")
+    except ModuleNotFoundError:
+        return None
+
+
+HEURISTICS = {name: mod for name in ("ran", "ga", "pso", "ca") if (mod := _available(name)) is not None}
+CHEAP = ("ran", "pso")
+
+
+def _position(scen, rng):
+    """A random free-cell position within R_comm of at least one MD."""
+    p = scen.params
+    for _ in range(10_000):
+        q = rng.uniform(0, p.S, 2)
+        if scen.grid.is_free(scen.grid.cell_of(q)) and np.any(np.hypot(*(scen.mds - q).T) <= p.R_comm):
+            return q
+    return scen.mds[0]
+
+
+def _objectives(scen, q, rng, methods, with_exact):
+    """Objective of every feasible decision that the methods return at q."""
+    link = links(scen, q)
+    out = {}
+    for name in methods:
+        mod = HEURISTICS.get(name)
+        if mod is None:
+            continue
+        res = mod.solve(scen, at=q, rng=int(rng.integers(1 << 31)))
+        if res.decision is not None and evaluate(scen, res.decision, q).feasible:
+            out[name] = res.objective
+    if "pso" in methods and "pso" in HEURISTICS:
+        res = HEURISTICS["pso"].solve(scen, at=q, rng=int(rng.integers(1 << 31)),
+                                      settings=HEURISTICS["pso"].PsoSettings(partial=True))
+        if evaluate(scen, res.decision, q).feasible:
+            out["pso_partial"] = res.objective
+    pop = random_decisions(scen, link, rng, 50)
+    ev = evaluate(scen, pop, link=link)
+    assert np.all(ev.feasible)
+    out["random50"] = float(ev.objective.min())
+    if with_exact:
+        res = exact.solve(scen, at=q)
+        assert res.status in ("optimal", "feasible")
+        out["exact"] = res.objective
+        out["exact_bound"] = res.lower_bound
+    return out
+
+
+def _check(scen, q, rng, methods, with_exact):
+    lb = relax.solve(scen, at=q).lower_bound
+    objs = _objectives(scen, q, rng, methods, with_exact)
+    bounds = {"relax": lb, **({"exact": objs.pop("exact_bound")} if with_exact else {})}
+    for bname, b in bounds.items():
+        for name, value in objs.items():
+            assert b <= value, f"{bname} bound {b} above {name} objective {value} (seed {scen.seed}, q {q})"
+
+
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(0, 10**7))
+def test_bound_below_cheap_methods_on_random_small_batches(seed):
+    scen = make_scenario("small", seed)
+    _check(scen, scen.uav_start, np.random.default_rng(seed), CHEAP, with_exact=False)
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_bound_below_every_method_and_exact_on_small_batches(seed):
+    scen = make_scenario("small", 1000 + seed)
+    _check(scen, scen.uav_start, np.random.default_rng(seed), tuple(HEURISTICS), with_exact=True)
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_bound_below_every_method_and_exact_on_paper_batches(seed):
+    scen = make_scenario("paper", seed)
+    rng = np.random.default_rng(seed)
+    _check(scen, _position(scen, rng), rng, tuple(HEURISTICS), with_exact=True)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", range(10, 40))
+def test_bound_below_every_method_and_exact_on_30_more_paper_batches(seed):
+    scen = make_scenario("paper", seed)
+    rng = np.random.default_rng(seed)
+    _check(scen, _position(scen, rng), rng, tuple(HEURISTICS), with_exact=True)
+
+
+@pytest.mark.slow
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(0, 10**7))
+def test_bound_below_every_method_and_exact_on_200_random_small_batches(seed):
+    scen = make_scenario("small", seed)
+    _check(scen, scen.uav_start, np.random.default_rng(seed), tuple(HEURISTICS), with_exact=True)
