@@ -84,3 +84,21 @@ def test_unknown_planner_is_an_input_error():
     grid = paper_grid(np.random.default_rng(0), size=10)
     with pytest.raises(InputError, match="ompl planner"):
         po.plan(grid, (0, 0), (1, 1), settings=po.OmplSettings(planner="prm"))
+
+
+def test_tighten_never_lengthens_and_stays_flyable():
+    from formulations.grid import Grid
+    from formulations.paths import tighten
+
+    rng = np.random.default_rng(6)
+    grid = paper_grid(rng, size=30)
+    grid = Grid(grid.blocked, 10.0)
+    start, goal = connected_pair(rng, grid, 10, 25)
+    from formulations import paths_exact as pe
+
+    cells = pe.plan(grid, start, goal, settings=pe.ExactSettings(octile=True)).path / grid.cell
+    taut = tighten(grid, cells)
+    length = lambda p: np.sum(np.hypot(*np.diff(p, axis=0).T))  # noqa: E731
+    assert length(taut) < length(cells) - 1e-6
+    assert length(taut) >= pu.plan(grid, start, goal).length / grid.cell - 1e-9
+    assert_flyable(grid, taut * grid.cell, start, goal)
