@@ -233,7 +233,8 @@ class Bounder:
     """Interval bounds on S* (module doc) by kind, counted: ``cheap``; ``dual``: the weak-duality
     value ``formulations.percell.lagrangian`` at the optimistic links (``n_dual_levels``
     channel levels), the larger of its values at multipliers (0, 0) and at the multipliers of
-    the relaxation of the whole path (one convex solve, computed on first use); ``relax``:
+    the relaxation of the whole path (one convex solve, computed on first use; skipped when
+    the budgets' price there is negligible, below 1e-6 of the bound); ``relax``:
     ``formulations.relax.relaxation`` at the optimistic links."""
 
     def __init__(self, scenario: Scenario, slot_links: SlotLinks, settings: "TdoSettings"):
@@ -257,7 +258,9 @@ class Bounder:
         if self._multipliers is None:
             sl = self.slot_links
             root = self._relaxation(sl.optimistic(0, len(sl.q) - 1)).bound
-            self._multipliers = [(0.0, 0.0), (root.lam, root.mu)]
+            p = self.scenario.params
+            priced = root.lam * p.N_c + root.mu * p.F_U > 1e-6 * abs(root.value)
+            self._multipliers = [(0.0, 0.0)] + ([(root.lam, root.mu)] if priced else [])
         return self._multipliers
 
     def _relaxation(self, link: Links):
