@@ -90,16 +90,47 @@ def channel_levels(C_min: float, C_max: float, n_levels: int) -> np.ndarray:
     return lv
 
 
+#: Certification of a golden bracket: widen by this share of the interval, then require the
+#: derivative's sign at the widened ends to exceed this relative size (docs, section 2).
+_WIDEN, _SIGN_TOL = 1e-7, 1e-9
+
+
+def certified_bracket(u, v, lo, hi, slope):
+    """A bracket that provably contains the minimiser of a function whose derivative changes
+    sign once (from - to +): ``[u, v]`` widened by ``_WIDEN (hi - lo)``, each end kept only
+    if the derivative's sign there is certain (``slope(x) -> (value, scale)``, the value
+    beyond ``_SIGN_TOL * scale``), else moved to the interval's end."""
+    lo, hi = np.broadcast_arrays(np.asarray(lo, dtype=float), np.asarray(hi, dtype=float))
+    w = _WIDEN * (hi - lo)
+    u2, v2 = np.maximum(lo, u - w), np.minimum(hi, v + w)
+    du, su = slope(u2)
+    dv, sv = slope(v2)
+    left_ok = (u2 <= lo) | (du < -_SIGN_TOL * su)
+    right_ok = (v2 >= hi) | (dv > _SIGN_TOL * sv)
+    return np.where(left_ok, u2, lo), np.where(right_ok, v2, hi)
+
+
 def _radio_min(bits, gain, C, p_lo, p_hi, eps, params):
     """``min_p bits (1 + eps p) / r(C, p)`` over ``[p_lo, p_hi]``: (lower bound, value, argmin).
 
-    The minimiser lies in the golden bracket ``[u, v]``; there the numerator is >= its value
-    at u and the rate <= its value at v, so ``bits (1 + eps u) / r(C, v)`` is a lower bound.
+    Strictly quasi-convex in p: the derivative has the sign of ``psi(p) = eps (1 + a p)
+    ln(1 + a p) - a (1 + eps p)``, ``a = g / (C B N0)``, and ``psi`` is increasing (docs,
+    section 2). On the certified bracket ``[u, v]`` the numerator is >= its value at u and
+    the rate <= its value at v, so ``bits (1 + eps u) / r(C, v)`` is a lower bound.
     """
     def fun(p):
         return bits * (1.0 + eps * p) / rate(C, p, gain, params)
 
-    u, v, x = golden_bracket(fun, np.full(np.broadcast(bits, C).shape, p_lo), p_hi)
+    a = gain / (C * params.B * params.N0)
+
+    def slope(p):
+        log_term = rate(C, p, gain, params) * np.log(2.0) / (C * params.B)  # ln(1 + a p)
+        pos, neg = eps * (1.0 + a * p) * log_term, a * (1.0 + eps * p)
+        return pos - neg, pos + neg
+
+    lo = np.full(np.broadcast(bits, C).shape, p_lo)
+    u, v, x = golden_bracket(fun, lo, p_hi)
+    u, v = certified_bracket(u, v, lo, p_hi, slope)
     lb = bits * (1.0 + eps * u) / rate(C, v, gain, params)
     return lb, fun(x), x
 
@@ -107,7 +138,7 @@ def _radio_min(bits, gain, C, p_lo, p_hi, eps, params):
 def _compute_min(c, kappa, eps, f_lo, f_hi, mu=0.0):
     """``min_f c/f + eps kappa c f^2 + mu f`` over ``[f_lo, f_hi]``: (lower bound, argmin).
 
-    Convex; on the bracket ``[u, v]`` the bound is ``c/v + eps kappa c u^2 + mu u``.
+    Convex; on the certified bracket ``[u, v]`` the bound is ``c/v + eps kappa c u^2 + mu u``.
     """
     c = np.asarray(c, dtype=float)
     mu = np.asarray(mu, dtype=float)
@@ -116,7 +147,13 @@ def _compute_min(c, kappa, eps, f_lo, f_hi, mu=0.0):
     def fun(f):
         return c / f + eps * kappa * c * f**2 + mu * f
 
-    u, v, x = golden_bracket(fun, np.full(shape, f_lo), np.full(shape, f_hi))
+    def slope(f):
+        pos, neg = 2.0 * eps * kappa * c * f + mu, c / f**2
+        return pos - neg, pos + neg
+
+    lo = np.full(shape, f_lo)
+    u, v, x = golden_bracket(fun, lo, np.full(shape, f_hi))
+    u, v = certified_bracket(u, v, lo, f_hi, slope)
     return c / v + eps * kappa * c * u**2 + mu * u, x
 
 

@@ -58,7 +58,7 @@ def test_per_task_pieces_agree_with_the_model():
             uav = percell.uav_compute_cost(scen, f_uav)[i]
             assert model[UAV] == pytest.approx(pt.offload_ub[i, k] + uav, rel=1e-12)
             assert model[DC] == pytest.approx(pt.offload_ub[i, k] + pt.dc[i], rel=1e-12)
-            assert model[MD] == pytest.approx(pt.md[i], rel=1e-9)
+            assert pt.md[i] <= model[MD] <= pt.md[i] * (1 + 1e-6)  # certified bracket is 1e-7 wide
             assert pt.offload[i, k] <= pt.offload_ub[i, k]
             checked += 1
     assert checked == 15
