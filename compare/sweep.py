@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import hashlib
 import importlib
+import json
 import sys
 import time
 import traceback
@@ -103,13 +104,43 @@ def make_run(kind: str, method: str, spec: ScenarioSpec, *, root: int, settings:
     """A run with its full settings resolved and its key computed; ``Unavailable`` if not built."""
     if kind not in KINDS:
         raise ValueError(f"unknown run kind {kind!r}")
-    module = method_module(kind, method)
-    full = asdict(build_settings(settings_class(module, kind), settings or {}))
-    h = scenario_hash(spec)
     where = dict(where or {})
+    full = full_settings(kind, method, where, settings or {})
+    h = scenario_hash(spec)
     material = {"kind": kind, "method": method, "scenario_hash": h, "settings": full, "where": where, "root": int(root)}
     key = hashlib.sha256(dumps(material).encode()).hexdigest()
     return Run(kind=kind, method=method, scenario=spec, scenario_hash=h, settings=full, where=where, root=int(root), key=key)
+
+
+def full_settings(kind: str, method: str, where: dict, values: dict) -> dict:
+    """Every settings field (defaults included) as JSON; a mission has three parts:
+    ``{"assign": <method's settings>, "tdo": TdoSettings, "planner": <planner's settings or {}>}``."""
+    if kind != "mission":
+        module = method_module(kind, method)
+        return _plain(asdict(build_settings(settings_class(module, kind), values)))
+    tdo = importlib.import_module(MISSION_MODULE) if _has(MISSION_MODULE) else None
+    if tdo is None:
+        raise Unavailable(f"{MISSION_MODULE} missing")
+    out = {"assign": full_settings("solve", method, {}, values.get("assign", {})),
+           "tdo": _plain(asdict(build_settings(tdo.TdoSettings, values.get("tdo", {})))), "planner": {}}
+    planner = where.get("planner", "straight")
+    if planner != "straight":
+        out["planner"] = full_settings("plan", planner, {}, values.get("planner", {}))
+    return out
+
+
+def _plain(obj):
+    return json.loads(dumps(obj))
+
+
+def _has(name: str) -> bool:
+    try:
+        importlib.import_module(name)
+        return True
+    except ModuleNotFoundError as exc:
+        if exc.name and name.startswith(exc.name):
+            return False
+        raise
 
 
 def run_seed(root: int, key: str) -> int:
@@ -210,9 +241,11 @@ def _execute(run: Run) -> dict:
     scen = run.scenario.build()
     if scenario_hash(run.scenario) != run.scenario_hash:
         raise RuntimeError("scenario rebuilt from its spec does not match the key's hash")
+    seed = run_seed(run.root, run.key)
+    if run.kind == "mission":
+        return _mission(run, scen, seed)
     module = method_module(run.kind, run.method)
     settings = build_settings(settings_class(module, run.kind), run.settings)
-    seed = run_seed(run.root, run.key)
     if run.kind == "solve":
         at = None if run.where.get("at") is None else np.asarray(run.where["at"], dtype=float)
         result = module.solve(scen, at=at, settings=settings, rng=seed)
@@ -220,14 +253,91 @@ def _execute(run: Run) -> dict:
         out["n_evaluations"] = int(result.n_evaluations)
         out["info"] = _jsonable(result.info)
         return out
-    if run.kind == "plan":
-        from formulations.scenario import target_md
+    return _plan(scen, module, settings, seed).to_json()
 
-        start = tuple(int(v) for v in scen.grid.cell_of(scen.uav_start))
-        goal = tuple(int(v) for v in scen.grid.cell_of(scen.mds[target_md(scen)]))
-        return module.plan(scen.grid, start, goal, settings=settings, rng=seed).to_json()
-    result = module.solve(scen, settings=settings, rng=seed)
-    return _jsonable(result.to_json() if hasattr(result, "to_json") else result)
+
+def _plan(scen: Scenario, module, settings, seed: int):
+    """A planner from the UAV start's cell to the target MD's cell (MODEL.md section 7)."""
+    from formulations.scenario import target_md
+
+    start = tuple(int(v) for v in scen.grid.cell_of(scen.uav_start))
+    goal = tuple(int(v) for v in scen.grid.cell_of(scen.mds[target_md(scen)]))
+    return module.plan(scen.grid, start, goal, settings=settings, rng=seed)
+
+
+def _mission(run: Run, scen: Scenario, seed: int) -> dict:
+    """A mission (MODEL.md section 7) of assignment method ``run.method`` on a path.
+
+    ``where``: ``planner`` ("straight": the segment from the UAV start to the target MD, or
+    a planner name: the UAV start, the planner's cell path, the target MD), ``stop``:
+
+    - ``end``: stop at the path's end (methods without TDO);
+    - ``tdo``: ``heuristics.tdo.solve`` (exact stop search), and the path's end with the same
+      seed, so ``tdo.L <= end.L`` holds run by run;
+    - ``profile``: S at ``profile_slots`` evenly spaced slots (and the end), then for every
+      factor f of ``m_factors`` the stop on those slots with ``M`` times f: a feasible stop
+      (an upper bound on the exact TDO's L) for every M from one set of solves, as S does
+      not depend on M. ``L(t)`` always comes from ``heuristics.tdo.stop_cost``.
+    """
+    from dataclasses import replace
+
+    from formulations.scenario import target_md
+
+    tdo = importlib.import_module(MISSION_MODULE)
+    assign = method_module("solve", run.method)
+    assign_settings = build_settings(settings_class(assign, "solve"), run.settings["assign"])
+    tdo_settings = build_settings(tdo.TdoSettings, run.settings["tdo"])
+    path = np.stack([scen.uav_start, scen.mds[target_md(scen)]])
+    out: dict = {}
+    planner = run.where.get("planner", "straight")
+    if planner != "straight":
+        module = method_module("plan", planner)
+        planned = _plan(scen, module, build_settings(settings_class(module, "plan"), run.settings["planner"]), seed)
+        out["path_R"] = planned.R
+        path = np.vstack([path[:1], planned.path, path[1:]])
+    stop = run.where.get("stop", "end")
+    if stop == "end":
+        out["end"] = _stop_json(tdo.solve(scen, path, assign=assign, assign_settings=assign_settings,
+                                          settings=replace(tdo_settings, tdo=False), rng=seed))
+    elif stop == "tdo":
+        out["end"] = _stop_json(tdo.solve(scen, path, assign=assign, assign_settings=assign_settings,
+                                          settings=replace(tdo_settings, tdo=False), rng=seed))
+        out["tdo"] = _stop_json(tdo.solve(scen, path, assign=assign, assign_settings=assign_settings,
+                                          settings=tdo_settings, rng=seed))
+    elif stop == "profile":
+        out["profile"] = _profile(tdo, scen, path, assign, assign_settings, seed,
+                                  int(run.where["profile_slots"]), run.where["m_factors"])
+    else:
+        raise ValueError(f"unknown mission stop {stop!r}")
+    return out
+
+
+def _stop_json(res) -> dict:
+    return {"L": float(res.L), "S": float(res.S), "t_stop": int(res.t_stop), "T_end": int(res.T_end),
+            "flight_energy": float(res.flight_energy), "n_solves": int(res.n_solves),
+            "stop": [float(v) for v in res.stop], "solve_time_s": float(res.elapsed_s)}
+
+
+def _profile(tdo, scen: Scenario, path, assign, assign_settings, seed: int, n_slots: int, factors) -> dict:
+    from dataclasses import replace
+
+    slots = tdo.slot_positions(path, scen.params.v_max, scen.params.L)
+    T_end = len(slots) - 1
+    ts = np.unique(np.round(np.linspace(0, T_end, max(n_slots, 2))).astype(int))
+    solve_at = tdo.slot_solver(assign, scen, settings=assign_settings, seed=seed)
+    S = np.array([_objective(solve_at(slots[t])) for t in ts])
+    by_factor = {}
+    for f in factors:
+        scen_f = replace(scen, params=scen.params.with_(M=scen.params.M * f))
+        L = np.array([tdo.stop_cost(scen_f, s, int(t)) for s, t in zip(S, ts)])
+        i = int(np.argmin(L))
+        by_factor[repr(float(f))] = {"L": float(L[i]), "t_stop": int(ts[i]), "L_end": float(L[-1])}
+    return {"t": ts.tolist(), "S": S.tolist(), "T_end": T_end, "by_factor": by_factor}
+
+
+def _objective(result) -> float:
+    ok = result.objective is not None and result.status in ("optimal", "feasible", "time_limit")
+    return float(result.objective) if ok else float("inf")
 
 
 def _jsonable(obj):
