@@ -70,7 +70,8 @@ from typing import Callable
 import numpy as np
 
 from formulations.model import Decision, Links, Scenario, links, site_costs
-from formulations.result import SolveResult, make_rng
+from formulations.errors import InfeasibleError
+from formulations.result import SolveResult, certified, make_rng
 
 #: Relative safety margin subtracted from the cheap bound (float rounding of ~n sums).
 SAFETY = 1e-9
@@ -274,21 +275,32 @@ class Bounder:
 # ---------------------------------------------------------------------------------------
 
 
+def _certified_objective(scenario: Scenario, res: SolveResult, q) -> float:
+    """The objective of a method's answer at q, re-evaluated by the model (+inf if it has
+    none or its decision is infeasible); a result without a decision is taken as given."""
+    if res.objective is None or res.status not in ("optimal", "feasible", "time_limit"):
+        return math.inf
+    if res.decision is None:
+        return float(res.objective)
+    objective, feasible = certified(scenario, res.decision, links(scenario, q))
+    return objective if feasible else math.inf
+
+
 class _Solver:
     """Solves slots through ``solve_at(q)`` once each, tracking the incumbent key (L, t)."""
 
     def __init__(self, scenario, slots, solve_at, callback):
         self.scenario, self.slots, self.solve_at, self.callback = scenario, slots, solve_at, callback
-        self.solved: dict[int, tuple[float, SolveResult]] = {}
+        self.solved: dict[int, tuple[float, SolveResult, float]] = {}
         self.best = (math.inf, math.inf)
         self.clock = time.perf_counter()
 
     def solve(self, t: int) -> float:
         if t not in self.solved:
             res = self.solve_at(self.slots[t])
-            S = res.objective if res.objective is not None and res.status in ("optimal", "feasible", "time_limit") else math.inf
+            S = _certified_objective(self.scenario, res, self.slots[t])
             Lt = stop_cost(self.scenario, float(S), t)
-            self.solved[t] = (Lt, res)
+            self.solved[t] = (Lt, res, S)
             self.best = min(self.best, (Lt, t))
             if self.callback is not None:
                 self.callback(TdoRecord(n_solves=len(self.solved), t=t, L=Lt, best_t=int(self.best[1]) if self.best[1] < math.inf else -1,
@@ -298,10 +310,10 @@ class _Solver:
     def result(self, n_bounds: dict) -> StopResult:
         Lt, t = self.best
         if not math.isfinite(Lt):
-            t = min(self.solved)  # every solved slot infeasible: report the first
+            raise InfeasibleError("no feasible assignment at any slot of the path")
         t = int(t)
-        Lt, res = self.solved[t]
-        return StopResult(t_stop=t, L=Lt, S=float(res.objective) if res.objective is not None else math.inf,
+        Lt, res, S = self.solved[t]
+        return StopResult(t_stop=t, L=Lt, S=S,
                           flight_energy=flight_energy(self.scenario, t), stop=self.slots[t], result=res,
                           T_end=len(self.slots) - 1, n_solves=len(self.solved), n_bounds=n_bounds,
                           solved={k: v[0] for k, v in self.solved.items()}, elapsed_s=time.perf_counter() - self.clock)
