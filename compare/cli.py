@@ -23,6 +23,7 @@ COMMANDS = (
     "compare.commands.solve",
     "compare.commands.plan",
     "compare.commands.mission",
+    "compare.commands.reproduce",
 )
 
 

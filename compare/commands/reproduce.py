@@ -1,0 +1,68 @@
+"""``uavfog reproduce``: the paper's experiments, figures, summary.json and report.md (INTERFACE.md).
+
+``--quick``: few runs and small budgets (minutes); default: the full run (50 runs per
+method, as the paper). ``--runs N`` overrides the number of scenarios. Hidden options for
+tests and partial runs: ``--tiny`` (the test profile), ``--only fig3,fig6`` and
+``--root-seed``. Exit codes: 0 success, 2 bad arguments, 1 a run or figure failed (the
+outputs are still written; failed runs are retried by the next invocation).
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from formulations.errors import InputError, SolverError
+
+BACKENDS = ("local", "dask")
+
+
+def register(sub) -> None:
+    from compare.cli import add_json_flag
+
+    p = sub.add_parser("reproduce", help="re-run the paper's experiments: figures, summary.json, report.md")
+    p.add_argument("--quick", action="store_true", help="few runs, small budgets (a few minutes)")
+    p.add_argument("--tiny", action="store_true", help=argparse.SUPPRESS)
+    p.add_argument("--runs", type=int, default=None, metavar="N", help="scenarios per method (default: 4 quick, 50 full)")
+    p.add_argument("--jobs", type=int, default=1, metavar="N", help="parallel workers (default 1)")
+    p.add_argument("--backend", default="local", help="local (joblib processes) | dask (dask.distributed)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="Dask scheduler address (default: a LocalCluster)")
+    p.add_argument("--db", default=None, metavar="FILE.sqlite", help="results store (default: OUT/results.sqlite)")
+    p.add_argument("--root-seed", type=int, default=2022, help=argparse.SUPPRESS)
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory (figures, CSVs, summary.json, report.md)")
+    p.add_argument("--only", default=None, help=argparse.SUPPRESS)
+    add_json_flag(p)
+    p.set_defaults(func=run)
+
+
+def run(args) -> dict:
+    from compare.reproduce import figure_module, reproduce
+
+    if args.quick and args.tiny:
+        raise InputError("--quick/--tiny: give at most one")
+    if args.runs is not None and args.runs < 1:
+        raise InputError(f"--runs: must be >= 1, got {args.runs}")
+    if args.jobs < 1:
+        raise InputError(f"--jobs: must be >= 1, got {args.jobs}")
+    if args.backend not in BACKENDS:
+        raise InputError(f"--backend: expected local or dask, got {args.backend!r}")
+    if args.scheduler and args.backend != "dask":
+        raise InputError("--scheduler: only with --backend dask")
+    only = None
+    if args.only:
+        only = [s.strip() for s in args.only.split(",") if s.strip()]
+        for name in only:
+            try:
+                figure_module(name)
+            except KeyError:
+                raise InputError(f"--only: unknown figure {name!r}") from None
+    profile = "tiny" if args.tiny else "quick" if args.quick else "full"
+    summary = reproduce(args.out, profile=profile, runs=args.runs, jobs=args.jobs, backend=args.backend,
+                        scheduler=args.scheduler, db=args.db, only=only, root=args.root_seed)
+    failed = summary["runs"]["failed"]
+    errors = {n: f["status"] for n, f in summary["figures"].items() if f["status"].startswith("error")}
+    if failed or errors:
+        raise SolverError(f"{failed} runs failed, figure errors: {errors or 'none'} (outputs written to {args.out}; re-run to retry)")
+    return {"out": args.out, "summary": f"{args.out}/summary.json", "report": f"{args.out}/report.md",
+            "wall_time_s": summary["wall_time_s"], "runs": summary["runs"],
+            "figures": {n: f["status"] for n, f in summary["figures"].items()},
+            "claims": {c["id"]: c.get("verdict", c.get("reason")) for c in summary["claims"]}}

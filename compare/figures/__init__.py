@@ -1,0 +1,198 @@
+"""The paper's figures (section V) and ours, one module per figure, and what they share.
+
+Every figure module has ``NAME``, ``TITLE``, ``runs(ctx) -> Plan`` (the runs it needs,
+tagged, plus the methods that are missing) and ``draw(ctx, plan, rows, out) ->
+FigureResult`` (PNG + the CSV it was drawn from, and its numbers for ``summary.json``),
+and runs alone: ``python -m compare.figures.<module> --out DIR`` (same store as
+``uavfog reproduce``). A figure whose methods are missing is skipped with a note, never
+faked.
+
+Profiles (``PROFILES``): ``tiny`` (tests: ``small`` preset, tiny budgets), ``quick`` and
+``full`` (``paper`` preset; full = 50 runs per method, as the paper). Scenario r of a
+sweep is ``generate(preset, seed_r)`` with ``seed_r`` from the r-th child of
+``SeedSequence(root).spawn``, shared by every figure, so methods are compared on the
+same batches.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from compare.sweep import Run, ScenarioSpec, Unavailable, make_run, scenario_spec
+
+#: Figure modules, in the paper's order, then ours.
+FIGURES = ("fig3_convergence", "fig4_assignment", "fig5_channels", "fig6_consumption",
+           "fig7_trajectory", "fig8_reduction", "fig_gap")
+
+#: MODEL.md section 7: M-dependent claims are also reported at M times these factors.
+M_FACTORS = (0.1, 0.3, 1.0, 3.0, 10.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Profile:
+    """Size of a reproduction: runs per method, preset, budgets (``"kind:method"`` -> settings).
+
+    ``slots``: slot positions per run in Fig. 6; ``profile_slots``: slots of the M-sweep
+    stop profile; ``sensitivity_runs``: scenarios of the M / link-model sensitivity.
+    """
+
+    name: str
+    runs: int
+    preset: str
+    slots: int
+    profile_slots: int
+    sensitivity_runs: int
+    settings: dict = field(default_factory=dict)
+
+    def budget(self, kind: str, method: str) -> dict:
+        return dict(self.settings.get(f"{kind}:{method}", {}))
+
+
+def _swarm(n: int, iterations: int) -> dict:
+    return {"n_particles": n, "termination": {"max_iterations": iterations}}
+
+
+_OMPL = {"iterations": 20000, "time_limit": 60.0}
+PROFILES = {
+    "tiny": Profile(name="tiny", runs=2, preset="small", slots=3, profile_slots=8, sensitivity_runs=1, settings={
+        "solve:pso": _swarm(8, 8), "solve:ca": _swarm(8, 8),
+        "solve:ga": {"pop_size": 8, "termination": {"max_iterations": 8}},
+        "plan:aco": {"n_ants": 4, "iterations": 5}, "plan:ompl": {"iterations": 2000, "time_limit": 30.0},
+        "mission:ca": {"assign": _swarm(8, 8), "planner": {"n_ants": 4, "iterations": 5}},
+        "mission:pso": {"assign": _swarm(8, 8)},
+        "mission:ga": {"assign": {"pop_size": 8, "termination": {"max_iterations": 8}}},
+    }),
+    "quick": Profile(name="quick", runs=4, preset="paper", slots=6, profile_slots=40, sensitivity_runs=2, settings={
+        "plan:aco": {"iterations": 50}, "plan:ompl": _OMPL,
+        "mission:ca": {"assign": _swarm(20, 30), "planner": {"iterations": 50}},
+        "mission:pso": {"assign": _swarm(20, 30)},
+    }),
+    "full": Profile(name="full", runs=50, preset="paper", slots=11, profile_slots=100, sensitivity_runs=10, settings={
+        "plan:ompl": _OMPL,
+        "mission:ca": {"assign": _swarm(20, 30)},
+        "mission:pso": {"assign": _swarm(20, 30)},
+    }),
+}
+
+
+@dataclass(frozen=True, kw_only=True)
+class Context:
+    """A sweep's profile and root seed."""
+
+    profile: Profile
+    root: int = 2022
+
+    def spec(self, r: int, **overrides) -> ScenarioSpec:
+        """Scenario r: seed from the r-th ``SeedSequence(root).spawn`` child."""
+        child = np.random.SeedSequence(self.root, spawn_key=(r,))
+        return scenario_spec(self.profile.preset, int(child.generate_state(1)[0]), **overrides)
+
+    def with_runs(self, runs: int) -> "Context":
+        return replace(self, profile=replace(self.profile, runs=runs))
+
+
+@dataclass
+class Plan:
+    """A figure's runs, each with tags (run index, method, slot, ...), and what is missing."""
+
+    ctx: Context
+    items: list = field(default_factory=list)  # (tags, Run)
+    missing: set = field(default_factory=set)
+
+    def add(self, tags: dict, kind: str, method: str, spec: ScenarioSpec, *, where=None, settings=None) -> Run | None:
+        """Add one run with the profile's budget (plus ``settings``); None if its method is missing."""
+        budget = self.ctx.profile.budget(kind, method)
+        for k, v in (settings or {}).items():
+            budget[k] = {**budget.get(k, {}), **v} if isinstance(v, dict) else v
+        try:
+            run = make_run(kind, method, spec, root=self.ctx.root, settings=budget, where=where)
+        except Unavailable as exc:
+            self.missing.add(str(exc))
+            return None
+        self.items.append((dict(tags, method=method), run))
+        return run
+
+    def runs(self) -> list[Run]:
+        return [run for _, run in self.items]
+
+
+@dataclass(kw_only=True)
+class FigureResult:
+    """What a figure produced: files, its numbers for ``summary.json``, notes."""
+
+    name: str
+    title: str
+    status: str = "ok"
+    files: list = field(default_factory=list)
+    claims: dict = field(default_factory=dict)
+    tables: dict = field(default_factory=dict)
+    notes: list = field(default_factory=list)
+
+    def to_json(self) -> dict:
+        return {"title": self.title, "status": self.status, "files": self.files, "notes": self.notes}
+
+
+def not_available(name: str, title: str, missing) -> FigureResult:
+    reason = "not available: " + ", ".join(sorted(missing))
+    return FigureResult(name=name, title=title, status=reason, notes=[reason])
+
+
+def joined(plan: Plan, rows: dict) -> list[tuple[dict, dict]]:
+    """``(tags, outputs)`` for every planned run that has a row."""
+    return [(tags, rows[run.key]["outputs"]) for tags, run in plan.items if run.key in rows]
+
+
+def spread(values) -> dict:
+    """Spread over runs: n, mean, std (ddof 1), min, quartiles, max of the finite values."""
+    v = np.asarray([x for x in values if x is not None and math.isfinite(x)], dtype=float)
+    if v.size == 0:
+        return {"n": 0}
+    q = np.percentile(v, [0, 25, 50, 75, 100])
+    return {"n": int(v.size), "mean": float(v.mean()), "std": float(v.std(ddof=1)) if v.size > 1 else 0.0,
+            "min": float(q[0]), "q25": float(q[1]), "median": float(q[2]), "q75": float(q[3]), "max": float(q[4])}
+
+
+def reduction(reference: float, value: float) -> float:
+    """Relative reduction ``(ref - value) / ref`` (paper Fig. 8's axis)."""
+    return (reference - value) / reference if reference else float("nan")
+
+
+def write_csv(path: Path, header, rows) -> str:
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(header)
+        w.writerows(rows)
+    return path.name
+
+
+def figure():
+    """A new matplotlib figure on the Agg backend."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt.subplots(figsize=(6.4, 4.2))
+
+
+def save(fig, path: Path) -> str:
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path.name
+
+
+def main(name: str, argv=None) -> int:
+    """``python -m compare.figures.<module>``: ``uavfog reproduce --only <name>`` (same options, same store)."""
+    import sys
+
+    from compare.cli import main as cli_main
+
+    return cli_main(["reproduce", "--only", name, *(sys.argv[1:] if argv is None else argv)])

@@ -1,0 +1,68 @@
+"""Fig. 4: assignment of 9 tasks by Algorithm 1 in the ``partial`` variant (site fractions).
+
+PSO with ``partial=True`` (MODEL.md section 5) on scenario 0 at the UAV start; the first
+9 tasks of the batch (fewer if the batch is smaller), labelled "j-i" (the i-th task of
+MD j, 1-based as in the paper), each a stacked bar of its MD / UAV / DC fractions.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from compare.figures import FigureResult, Plan, figure, joined, not_available, save, write_csv
+from formulations.model import SITES
+
+NAME = "fig4"
+TITLE = "Fig. 4: assignments of 9 tasks (partial variant of PSO)"
+N_TASKS = 9
+
+
+def runs(ctx) -> Plan:
+    plan = Plan(ctx)
+    plan.add({"run": 0}, "solve", "pso", ctx.spec(0), settings={"partial": True})
+    return plan
+
+
+def task_labels(task_md) -> list[str]:
+    """"j-i": the i-th task (1-based) of MD j (1-based), in batch order."""
+    seen: dict[int, int] = {}
+    labels = []
+    for j in task_md:
+        seen[int(j)] = seen.get(int(j), 0) + 1
+        labels.append(f"{int(j) + 1}-{seen[int(j)]}")
+    return labels
+
+
+def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
+    if plan.missing:
+        return not_available(NAME, TITLE, plan.missing)
+    found = joined(plan, rows)
+    if not found:
+        return not_available(NAME, TITLE, {"no finished run"})
+    (tags, o), = found
+    scen = plan.items[0][1].scenario.build()
+    frac = np.asarray(o["decision"]["site"], dtype=float).reshape(-1, 3)[:N_TASKS]
+    labels = task_labels(scen.task_md)[:N_TASKS]
+    table = [(lab, int(scen.task_md[i]) + 1, scen.s[i] / 1e6, *frac[i]) for i, lab in enumerate(labels)]
+    csv_name = write_csv(out / "fig4_assignment.csv", ("task", "md", "s_mbit", *(f"frac_{s}" for s in SITES)), table)
+    fig, ax = figure()
+    bottom = np.zeros(len(labels))
+    for k, (site, colour) in enumerate(zip(SITES, ("tab:green", "tab:orange", "tab:blue"))):
+        ax.bar(labels, frac[:, k], bottom=bottom, color=colour, label=site)
+        bottom += frac[:, k]
+    ax.set_xlabel("task (MD-index)")
+    ax.set_ylabel("fraction executed at")
+    ax.set_title(TITLE)
+    ax.legend()
+    png = save(fig, out / "fig4_assignment.png")
+    share = {site: float(frac[:, k].mean()) for k, site in enumerate(SITES)} if len(frac) else {}
+    return FigureResult(name=NAME, title=TITLE, files=[png, csv_name], tables={"fig4_mean_fractions": share},
+                        notes=[f"{len(labels)} tasks of scenario 0 (n = {scen.n_tasks}), objective {o['objective']:.6g}"])
+
+
+if __name__ == "__main__":
+    from compare.figures import main
+
+    raise SystemExit(main(NAME))

@@ -1,0 +1,65 @@
+"""Fig. 5: channels per task vs task size (CA's Gamma rule), for the batch closest to 36 tasks.
+
+CA on every scenario at the UAV start; the figure shows the offloaded tasks' channels
+``C_ij`` against ``s_ij`` (Mbit) for the run whose batch size is closest to 36 (the
+paper's figure), the other runs light in the background. CSV: every run's tasks.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from compare.figures import FigureResult, Plan, figure, joined, not_available, save, write_csv
+
+NAME = "fig5"
+TITLE = "Fig. 5: channel allocation vs task size (CA)"
+TARGET_TASKS = 36
+
+
+def runs(ctx) -> Plan:
+    plan = Plan(ctx)
+    for r in range(ctx.profile.runs):
+        plan.add({"run": r}, "solve", "ca", ctx.spec(r))
+    return plan
+
+
+def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
+    if plan.missing:
+        return not_available(NAME, TITLE, plan.missing)
+    specs = {tags["run"]: run.scenario for tags, run in plan.items}
+    table, per_run = [], {}
+    for tags, o in joined(plan, rows):
+        scen = specs[tags["run"]].build()
+        d = o["decision"]
+        C = np.asarray(d["channels"], dtype=float)
+        sites = d["site"]
+        per_run[tags["run"]] = (scen.s / 1e6, C, np.array([s != "MD" for s in sites], dtype=bool))
+        table += [(tags["run"], i, scen.s[i] / 1e6, C[i], sites[i]) for i in range(scen.n_tasks)]
+    if not per_run:
+        return not_available(NAME, TITLE, {"no finished run"})
+    csv_name = write_csv(out / "fig5_channels.csv", ("run", "task", "s_mbit", "channels", "site"), table)
+    shown = min(per_run, key=lambda r: (abs(len(per_run[r][0]) - TARGET_TASKS), r))
+    fig, ax = figure()
+    for r, (s, C, off) in per_run.items():
+        if r != shown:
+            ax.scatter(s[off], C[off], s=8, color="0.75")
+    s, C, off = per_run[shown]
+    ax.scatter(s[off], C[off], s=22, color="tab:red", label=f"run {shown}: {len(s)} tasks, {int(off.sum())} offloaded")
+    ax.set_xlabel("task size s (Mbit)")
+    ax.set_ylabel("channels C")
+    ax.set_title(TITLE)
+    ax.legend()
+    png = save(fig, out / "fig5_channels.png")
+    all_s = np.concatenate([v[0][v[2]] for v in per_run.values()])
+    all_C = np.concatenate([v[1][v[2]] for v in per_run.values()])
+    rho = float(np.corrcoef(all_s, all_C)[0, 1]) if len(all_s) > 2 and np.ptp(all_C) > 0 else None
+    return FigureResult(name=NAME, title=TITLE, files=[png, csv_name], tables={"fig5": {"shown_run": shown, "n_tasks": len(s),
+                        "corr_size_channels": rho}})
+
+
+if __name__ == "__main__":
+    from compare.figures import main
+
+    raise SystemExit(main(NAME))

@@ -1,0 +1,89 @@
+"""Fig. 6: total consumption of RAN, GA, PSO, CA and TDO across slots.
+
+Along the straight path from the UAV start to the target MD (``heuristics.tdo.slot_positions``,
+MODEL.md section 7), ``profile.slots`` evenly spaced slots t (from 0 to T_end) of every
+scenario; RAN, GA, PSO and CA solve the batch at ``q(t)`` and give ``S(q(t))``. TDO is the
+mission's ``L = min_t S_CA(q(t)) + eps t E_u`` (exact stop search), one value per run,
+drawn as a line. The x axis is the slot's share of the path, t / T_end.
+Claim (paper V-B-4): CA reduces the total consumption by up to 30 % compared to GA and
+PSO; ours: ``(S_GA - S_CA)/S_GA`` and ``(S_PSO - S_CA)/S_PSO`` over every (run, slot).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from compare.figures import FigureResult, Plan, figure, joined, not_available, reduction, save, spread, write_csv
+from compare.figures.fig8_reduction import add_base_missions
+
+NAME = "fig6"
+TITLE = "Fig. 6: total consumption across slots"
+METHODS = ("ran", "ga", "pso", "ca")
+
+
+def slot_indices(T_end: int, n: int) -> list[int]:
+    """``n`` evenly spaced slots 0 .. T_end (distinct)."""
+    return sorted({int(round(v)) for v in np.linspace(0, T_end, max(n, 2))})
+
+
+def runs(ctx) -> Plan:
+    from formulations.scenario import target_md
+
+    plan = Plan(ctx)
+    try:
+        from heuristics.tdo import slot_positions
+    except ModuleNotFoundError:
+        plan.missing.add("heuristics.tdo missing")
+        return plan
+    for r in range(ctx.profile.runs):
+        spec = ctx.spec(r)
+        scen = spec.build()
+        q = slot_positions(np.stack([scen.uav_start, scen.mds[target_md(scen)]]), scen.params.v_max, scen.params.L)
+        T_end = len(q) - 1
+        for k, t in enumerate(slot_indices(T_end, ctx.profile.slots)):
+            for m in METHODS:
+                plan.add({"run": r, "k": k, "t": t, "T_end": T_end}, "solve", m, spec, where={"at": q[t].tolist(), "slot": t})
+    add_base_missions(plan, ctx, only=("tdo",))
+    return plan
+
+
+def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
+    if any(m.startswith("heuristics.") and "tdo" not in m for m in plan.missing) or not plan.items:
+        return not_available(NAME, TITLE, plan.missing or {"no runs"})
+    S, table, tdo_L = {}, [], []
+    for tags, o in joined(plan, rows):
+        if "mission" in tags:
+            tdo_L.append((tags["run"], o["tdo"]["L"], o["tdo"]["t_stop"], o["tdo"]["T_end"]))
+            table.append((tags["run"], "", o["tdo"]["t_stop"], o["tdo"]["T_end"], "tdo", o["tdo"]["L"]))
+            continue
+        S[(tags["run"], tags["k"], tags["method"])] = o["objective"]
+        table.append((tags["run"], tags["k"], tags["t"], tags["T_end"], tags["method"], o["objective"]))
+    csv_name = write_csv(out / "fig6_consumption.csv", ("run", "slot_index", "t", "T_end", "method", "value"), table)
+    ks = sorted({k for _, k, _ in S})
+    x = np.linspace(0, 1, len(ks))
+    fig, ax = figure()
+    for m in METHODS:
+        ys = [np.nanmean([v for (r, k2, m2), v in S.items() if k2 == k and m2 == m and v is not None] or [np.nan]) for k in ks]
+        ax.plot(x, ys, marker="o", label=m.upper())
+    if tdo_L:
+        ax.axhline(np.mean([v for _, v, _, _ in tdo_L]), color="k", ls="--", label="TDO (L, mission)")
+    ax.set_xlabel("slot t / T_end along the straight path")
+    ax.set_ylabel("total consumption (mean over runs)")
+    ax.set_title(TITLE)
+    ax.legend()
+    png = save(fig, out / "fig6_consumption.png")
+    claims = {}
+    for ref in ("ga", "pso"):
+        red = [reduction(S[(r, k, ref)], S[(r, k, "ca")]) for (r, k, m) in S if m == ref and (r, k, "ca") in S
+               and S[(r, k, ref)] is not None and S[(r, k, "ca")] is not None]
+        claims[f"ca_vs_{ref}"] = spread(red)
+    notes = [] if tdo_L else ["TDO line not drawn: " + (", ".join(sorted(plan.missing)) or "no finished mission")]
+    return FigureResult(name=NAME, title=TITLE, files=[png, csv_name], claims={"ca": claims}, notes=notes)
+
+
+if __name__ == "__main__":
+    from compare.figures import main
+
+    raise SystemExit(main(NAME))

@@ -1,0 +1,66 @@
+"""Fig. 7: a trajectory on the grid: ACO (Algorithm 2), the exact grid planner and OMPL.
+
+Scenario 0: the three planners from the UAV start's cell to the target MD's cell
+(MODEL.md section 7), drawn together over the obstacle cells, in cell units; the table
+gives each path's trajectory value R (paper eq. 3) and the Euclidean lower bound
+(``formulations.paths_euclid``) where available.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from compare.figures import FigureResult, Plan, figure, joined, not_available, save, write_csv
+from formulations.scenario import target_md
+
+NAME = "fig7"
+TITLE = "Fig. 7: trajectory planning on the grid"
+PLANNERS = ("aco", "exact", "ompl")
+
+
+def runs(ctx) -> Plan:
+    plan = Plan(ctx)
+    for m in PLANNERS + ("euclid",):
+        plan.add({"run": 0}, "plan", m, ctx.spec(0))
+    return plan
+
+
+def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
+    drawn = [tags["method"] for tags, _ in plan.items if tags["method"] in PLANNERS]
+    if not drawn:
+        return not_available(NAME, TITLE, plan.missing or {"no planner"})
+    scen = plan.items[0][1].scenario.build()
+    a = scen.grid.cell
+    fig, ax = figure()
+    ax.imshow(scen.grid.blocked.T, origin="lower", cmap="Greys", extent=(0, scen.grid.width, 0, scen.grid.height),
+              interpolation="nearest", vmin=0, vmax=1.5)
+    table, values = [], {}
+    for (tags, o), colour in zip(joined(plan, rows), ("tab:red", "tab:blue", "tab:green", "tab:purple")):
+        m = tags["method"]
+        if m == "euclid":
+            values[m] = {"lower_bound": o.get("lower_bound"), "length": o.get("length")}
+            continue
+        pts = np.asarray(o["path"], dtype=float).reshape(-1, 2) / a
+        table += [(m, i, x * a, y * a) for i, (x, y) in enumerate(pts)]
+        values[m] = {"R": o.get("R"), "length": o.get("length"), "turns": o.get("turns"), "status": o.get("status")}
+        if len(pts):
+            ax.plot(pts[:, 0], pts[:, 1], color=colour, lw=1.6, label=f"{m.upper()} R={o['R']:.2f}" if o.get("R") else m)
+    start, goal = scen.uav_start / a, scen.mds[target_md(scen)] / a
+    ax.plot(*start, "k^", label="UAV start")
+    ax.plot(*goal, "k*", ms=10, label="target MD")
+    ax.set_xlabel("x (cells)")
+    ax.set_ylabel("y (cells)")
+    ax.set_title(TITLE)
+    ax.legend(fontsize=7, loc="best")
+    png = save(fig, out / "fig7_trajectory.png")
+    csv_name = write_csv(out / "fig7_trajectory.csv", ("planner", "vertex", "x_m", "y_m"), table)
+    notes = [f"not available: {m}" for m in sorted(plan.missing)]
+    return FigureResult(name=NAME, title=TITLE, files=[png, csv_name], tables={"fig7_paths": values}, notes=notes)
+
+
+if __name__ == "__main__":
+    from compare.figures import main
+
+    raise SystemExit(main(NAME))

@@ -1,0 +1,134 @@
+"""Fig. 8: relative reduction in the mission cost L vs RAN for CA, TDO and ACO, across eps.
+
+Missions (MODEL.md section 7, ``compare.sweep`` kind ``mission``) on every scenario r:
+RAN, GA, PSO (straight path, stop at its end), CA (straight path; stop at the end and
+TDO's exact stop search, same seed) and ACO (the ACO path, TDO on it). The figure shows
+``(L_RAN - L_phi) / L_RAN`` for phi in CA (no TDO), TDO, ACO against the run's eps, with
+means over eps bins. Claims (paper V-B-4/6): TDO reduces the total consumption by more
+than 45 %; ACO saves up to 25.56 % vs CA and 57.47 % vs RAN.
+
+M (UAV mass) is not given by the paper (MODEL.md section 7): on the first
+``profile.sensitivity_runs`` scenarios, for the ``distance`` and ``blocked`` link models,
+a stop profile (S at ``profile_slots`` slots, ``compare.sweep._profile``) gives the TDO and
+ACO reductions for M times each factor of ``M_FACTORS`` (TDO restricted to the profile's
+slots: a feasible stop, so its L is an upper bound on the exact TDO's).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from compare.figures import M_FACTORS, FigureResult, Plan, figure, joined, not_available, reduction, save, spread, write_csv
+
+NAME = "fig8"
+TITLE = "Fig. 8: relative reduction in L vs RAN, across eps"
+#: Base missions: name -> (assignment method, where).
+MISSIONS = {
+    "ran": ("ran", {"planner": "straight", "stop": "end"}),
+    "ga": ("ga", {"planner": "straight", "stop": "end"}),
+    "pso": ("pso", {"planner": "straight", "stop": "end"}),
+    "tdo": ("ca", {"planner": "straight", "stop": "tdo"}),
+    "aco": ("ca", {"planner": "aco", "stop": "tdo"}),
+}
+PROFILED = {"ran": ("ran", "straight"), "ca": ("ca", "straight"), "aco": ("ca", "aco")}
+LINK_MODELS = ("distance", "blocked")
+EPS_BINS = np.linspace(0.05, 1.0, 6)
+
+
+def add_base_missions(plan: Plan, ctx, only=tuple(MISSIONS)) -> None:
+    for r in range(ctx.profile.runs):
+        for name in only:
+            method, where = MISSIONS[name]
+            plan.add({"run": r, "mission": name}, "mission", method, ctx.spec(r), where=where)
+
+
+def runs(ctx) -> Plan:
+    plan = Plan(ctx)
+    add_base_missions(plan, ctx)
+    for r in range(min(ctx.profile.sensitivity_runs, ctx.profile.runs)):
+        for link in LINK_MODELS:
+            spec = ctx.spec(r) if link == "distance" else ctx.spec(r, link_model=link)
+            for name, (method, planner) in PROFILED.items():
+                plan.add({"run": r, "profile": name, "link": link}, "mission", method, spec,
+                         where={"planner": planner, "stop": "profile", "profile_slots": ctx.profile.profile_slots,
+                                "m_factors": list(M_FACTORS)})
+    return plan
+
+
+def mission_values(plan: Plan, rows: dict) -> dict:
+    """``run -> {"ran": L, "ga": L, "pso": L, "ca": L (end), "tdo": L, "aco": L, "aco_end": L, "eps": eps}``."""
+    out: dict = {}
+    eps = {tags["run"]: run.scenario for tags, run in plan.items}
+    for tags, o in joined(plan, rows):
+        if "mission" not in tags:
+            continue
+        v = out.setdefault(tags["run"], {"eps": eps[tags["run"]].build().params.eps})
+        name = tags["mission"]
+        if name == "tdo":
+            v["ca"], v["tdo"] = o["end"]["L"], o["tdo"]["L"]
+        elif name == "aco":
+            v["aco_end"], v["aco"] = o["end"]["L"], o["tdo"]["L"]
+        else:
+            v[name] = o["end"]["L"]
+    return out
+
+
+def pairs(values: dict, ref: str, method: str) -> list[float]:
+    return [reduction(v[ref], v[method]) for v in values.values() if ref in v and method in v]
+
+
+def sensitivity(plan: Plan, rows: dict) -> dict:
+    """``link -> factor -> {tdo_vs_ca, tdo_vs_ran, aco_vs_ca, aco_vs_ran}`` spreads (profile stops)."""
+    prof: dict = {}
+    for tags, o in joined(plan, rows):
+        if "profile" in tags:
+            prof.setdefault(tags["link"], {}).setdefault(tags["run"], {})[tags["profile"]] = o["profile"]["by_factor"]
+    table = {}
+    for link, by_run in prof.items():
+        table[link] = {}
+        for f in M_FACTORS:
+            fk = repr(float(f))
+            vals = {r: {"ran": p["ran"][fk]["L_end"], "ca": p["ca"][fk]["L_end"], "tdo": p["ca"][fk]["L"],
+                        "aco": p["aco"][fk]["L"]} for r, p in by_run.items() if {"ran", "ca", "aco"} <= set(p)}
+            table[link][fk] = {"tdo_vs_ca": spread(pairs(vals, "ca", "tdo")), "tdo_vs_ran": spread(pairs(vals, "ran", "tdo")),
+                               "aco_vs_ca": spread(pairs(vals, "ca", "aco")), "aco_vs_ran": spread(pairs(vals, "ran", "aco"))}
+    return table
+
+
+def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
+    if plan.missing:
+        return not_available(NAME, TITLE, plan.missing)
+    values = mission_values(plan, rows)
+    table = []
+    for r, v in sorted(values.items()):
+        table += [(r, v["eps"], m, v.get(m), reduction(v["ran"], v[m]) if "ran" in v and m in v else None)
+                  for m in ("ran", "ga", "pso", "ca", "tdo", "aco", "aco_end")]
+    csv_name = write_csv(out / "fig8_reduction.csv", ("run", "eps", "method", "L", "reduction_vs_ran"), table)
+    fig, ax = figure()
+    centres = (EPS_BINS[:-1] + EPS_BINS[1:]) / 2
+    for m, colour in (("ca", "tab:green"), ("tdo", "tab:blue"), ("aco", "tab:red")):
+        pts = np.array([(v["eps"], reduction(v["ran"], v[m])) for v in values.values() if "ran" in v and m in v]).reshape(-1, 2)
+        ax.scatter(pts[:, 0], pts[:, 1], s=10, color=colour, alpha=0.4)
+        idx = np.clip(np.digitize(pts[:, 0], EPS_BINS) - 1, 0, len(centres) - 1)
+        means = [pts[idx == b, 1].mean() if np.any(idx == b) else np.nan for b in range(len(centres))]
+        ax.plot(centres, means, marker="o", color=colour, label={"ca": "CA", "tdo": "TDO", "aco": "ACO"}[m])
+    ax.set_xlabel("weight eps")
+    ax.set_ylabel("(L_RAN - L) / L_RAN")
+    ax.set_title(TITLE)
+    ax.legend()
+    png = save(fig, out / "fig8_reduction.png")
+    claims = {
+        "tdo": {f"tdo_vs_{ref}": spread(pairs(values, ref, "tdo")) for ref in ("ca", "pso", "ga", "ran")},
+        "aco": {"aco_vs_ca": spread(pairs(values, "ca", "aco")), "aco_vs_ran": spread(pairs(values, "ran", "aco"))},
+    }
+    violations = [r for r, v in values.items() if "tdo" in v and "ca" in v and v["tdo"] > v["ca"] * (1 + 1e-12)]
+    return FigureResult(name=NAME, title=TITLE, files=[png, csv_name], claims=claims,
+                        tables={"sensitivity": sensitivity(plan, rows), "tdo_above_ca_runs": violations})
+
+
+if __name__ == "__main__":
+    from compare.figures import main
+
+    raise SystemExit(main(NAME))

@@ -1,0 +1,59 @@
+"""``uavfog reproduce``: plan every figure's runs, execute the missing ones, draw, report.
+
+1. Each figure module (``compare.figures.FIGURES``) lists its runs for the profile; runs
+   shared by figures (same key) are executed once.
+2. ``compare.sweep.run_sweep`` executes the runs the store lacks (joblib or Dask) and
+   writes each row as it finishes, so a killed reproduction resumes where it stopped.
+3. Each figure draws its PNG and CSV from the store's rows; ``compare.report`` writes
+   ``summary.json`` and ``report.md``.
+"""
+
+from __future__ import annotations
+
+import importlib
+import time
+import traceback
+from dataclasses import replace
+from pathlib import Path
+
+from compare import report
+from compare.figures import FIGURES, PROFILES, Context, FigureResult
+from compare.store import Store
+from compare.sweep import run_sweep
+
+
+def figure_module(name: str):
+    """A figure module by its file name (``fig3_convergence``) or ``NAME`` (``fig3``)."""
+    for module_name in FIGURES:
+        if name in (module_name, module_name.split("_")[0], "gap" if module_name == "fig_gap" else None):
+            return importlib.import_module(f"compare.figures.{module_name}")
+    raise KeyError(name)
+
+
+def reproduce(out, *, profile: str = "quick", runs: int | None = None, jobs: int = 1, backend: str = "local",
+              scheduler: str | None = None, db=None, only=None, root: int = 2022, progress: bool = True) -> dict:
+    """Run the reproduction into directory ``out``; returns the summary (also in ``out/summary.json``)."""
+    started = time.perf_counter()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    prof = PROFILES[profile] if runs is None else replace(PROFILES[profile], runs=runs)
+    ctx = Context(profile=prof, root=root)
+    modules = [figure_module(n) for n in (only or FIGURES)]
+    plans = {m.NAME: m.runs(ctx) for m in modules}
+    db_path = Path(db) if db else out / "results.sqlite"
+    with Store(db_path) as store:
+        all_runs = [r for plan in plans.values() for r in plan.runs()]
+        stats = run_sweep(all_runs, store, backend=backend, jobs=jobs, scheduler=scheduler,
+                          label=f"reproduce ({prof.name})", progress=progress)
+        rows = store.get(r.key for r in all_runs)
+    results = {}
+    for m in modules:
+        try:
+            results[m.NAME] = m.draw(ctx, plans[m.NAME], rows, out)
+        except Exception as exc:  # one broken figure must not hide the others; reported, exit 1
+            detail = traceback.format_exception_only(type(exc), exc)[-1].strip()
+            results[m.NAME] = FigureResult(name=m.NAME, title=m.TITLE, status=f"error: {detail}")
+    summary = report.build_summary(results, profile=prof, stats=stats, wall_time_s=time.perf_counter() - started,
+                                   db=str(db_path))
+    report.write(out, summary)
+    return summary
