@@ -8,8 +8,8 @@ Run: ``python benchmarks/bench_paths.py`` (needs ``networkx`` and ``pathfinding`
    rows of Berlin_0_512 and Boston_0_1024: lengths must agree with ``optimalLength``.
    Query times exclude every graph construction (ours is cached per grid; the A* graphs
    are built once); construction times are printed separately.
-2. Heading-aware R on Berlin_0_512 (the same 5 rows): graph construction once, then per
-   query.
+2. Heading-aware R on Berlin_0_512 (the same 5 rows), per query; the heading graph is
+   built inside each query (over the pruned corridor), only the cell graph is cached.
 3. ACO (200 iterations, paper parameters) vs the exact R on 20 random ``paper`` grids,
    start and goal 20-60 cells apart.
 4. OMPL (1 s, each planner) length vs the Euclidean lower bound on the same 20 grids.
@@ -106,11 +106,11 @@ def exact_speed(name: str) -> list[str]:
 
 def heading_speed() -> list[str]:
     grid, rows = longest_rows("Berlin_0_512")
-    _, build = timed(paths_exact.heading_graph, grid, 2.0)
+    paths_exact.cell_graph(grid)
     times = [timed(paths_exact.plan, grid, r.start, r.goal)[1] for r in rows]
     return [
-        f"Heading-aware R on Berlin_0_512 (5 longest rows): graph build {build:.2f} s once, "
-        f"query median {np.median(times):.3f} s, max {np.max(times):.3f} s (target <= 0.5 s)"
+        f"Heading-aware R on Berlin_0_512 (5 longest rows, corridor heading graph built inside each query): "
+        f"median {np.median(times):.3f} s, max {np.max(times):.3f} s (target <= 0.5 s)"
     ]
 
 

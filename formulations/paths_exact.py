@@ -12,12 +12,17 @@ graph is the R-optimal walk, and that walk is simple: cutting a loop that return
 cell removes at least 2 cells of length and changes one turn whose cost is at most 1, so
 U-turns (theta = 180) are left out of the graph.
 
+Pruning (exact): with ``U`` = R of the octile-optimal path (an upper bound on the optimum)
+and ``d_s``, ``d_g`` the octile distances from start and goal, a path through cell c has
+``R >= length >= d_s(c) + d_g(c)``, so the heading graph is built only over the cells with
+``d_s + d_g <= U``: a thin corridor around the near-shortest paths.
+
 ``octile=True`` drops the turns: plain shortest 8-connected path over cells with steps 1
 and sqrt 2, Moving AI's ``optimalLength``.
 
-Graphs are built vectorized, straight in CSR order (no sort), cached per grid (and phi),
-and searched with scipy's compiled Dijkstra; the heading-aware search is cut off at
-``limit`` = R of the octile-optimal path, an upper bound on the optimum.
+Graphs are built vectorized, straight in CSR order (no sort), and searched with scipy's
+compiled Dijkstra. The cell graph is cached per grid; the heading graph is built per
+query over the corridor (its construction is part of every query's time).
 """
 
 from __future__ import annotations
@@ -55,35 +60,32 @@ class ExactSettings:
 
 
 _CELL_GRAPHS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-_HEADING_GRAPHS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def cell_graph(grid: Grid) -> sparse.csr_matrix:
     """Octile graph over cells ``x * height + y``: 8-neighbour moves without corner cutting."""
     if grid not in _CELL_GRAPHS:
         mask = move_mask(grid).reshape(-1, N_HEADINGS)
-        offsets = STEPS[:, 0] * grid.height + STEPS[:, 1]
         rows, heads = np.nonzero(mask)
-        _CELL_GRAPHS[grid] = _csr(mask.sum(axis=1), rows + offsets[heads], STEP_LENGTHS[heads], mask.shape[0])
+        _CELL_GRAPHS[grid] = _csr(mask.sum(axis=1), rows + _offsets(grid)[heads], STEP_LENGTHS[heads], mask.shape[0])
     return _CELL_GRAPHS[grid]
 
 
-def heading_graph(grid: Grid, phi: float) -> sparse.csr_matrix:
-    """Graph over states ``cell * 8 + heading`` whose path weights are R (module docstring)."""
-    cache = _HEADING_GRAPHS.setdefault(grid, {})
-    if phi not in cache:
-        weights = move_weights(phi)
-        allowed = np.isfinite(weights)
-        moves = move_mask(grid).reshape(-1, N_HEADINGS)
-        out = moves[:, None, :] & allowed[None, :, :]  # (cell, h, h')
-        flat = np.flatnonzero(out)
-        cell, pair = np.divmod(flat, N_HEADINGS * N_HEADINGS)
-        new_heading = pair % N_HEADINGS
-        offsets = STEPS[:, 0] * grid.height + STEPS[:, 1]
-        targets = (cell + offsets[new_heading]) * N_HEADINGS + new_heading
-        n_states = moves.shape[0] * N_HEADINGS
-        cache[phi] = _csr(out.sum(axis=2).reshape(-1), targets, weights.reshape(-1)[pair], n_states)
-    return cache[phi]
+def heading_graph(grid: Grid, phi: float, cells: np.ndarray) -> sparse.csr_matrix:
+    """Graph over states ``k * 8 + heading`` of the free cells ``cells[k]`` (flat indices);
+    its path weights are R (module docstring). Moves leaving ``cells`` are dropped."""
+    weights = move_weights(phi)
+    index = np.full(grid.width * grid.height, -1, dtype=np.int64)
+    index[cells] = np.arange(len(cells))
+    moves = move_mask(grid).reshape(-1, N_HEADINGS)[cells]
+    neighbour = np.where(moves, index[np.where(moves, cells[:, None] + _offsets(grid), 0)], -1)
+    moves &= neighbour >= 0
+    out = moves[:, None, :] & np.isfinite(weights)[None, :, :]  # (cell, h, h')
+    flat = np.flatnonzero(out)
+    cell, pair = np.divmod(flat, N_HEADINGS * N_HEADINGS)
+    new_heading = pair % N_HEADINGS
+    targets = neighbour[cell, new_heading] * N_HEADINGS + new_heading
+    return _csr(out.sum(axis=2).reshape(-1), targets, weights.reshape(-1)[pair], len(cells) * N_HEADINGS)
 
 
 def move_weights(phi: float) -> np.ndarray:
@@ -98,6 +100,11 @@ def move_weights(phi: float) -> np.ndarray:
                 value = trajectory_value([-STEPS[h], (0, 0), STEPS[h2]], phi=phi)
                 w[h, h2] = value.R - STEP_LENGTHS[h]
     return w
+
+
+def _offsets(grid: Grid) -> np.ndarray:
+    """Flat-index offset of each heading's move."""
+    return STEPS[:, 0] * grid.height + STEPS[:, 1]
 
 
 def _csr(row_counts, indices, data, n) -> sparse.csr_matrix:
@@ -126,32 +133,46 @@ def plan(grid: Grid, start, goal, *, settings: ExactSettings | None = None, rng=
     settings = settings or ExactSettings()
     started = time.perf_counter()
     start, goal = validate_endpoints(grid, start, goal)
-    cells = octile_path(grid, start, goal)
+    from_start, pred = csgraph.dijkstra(cell_graph(grid), indices=_flat(grid, start), return_predecessors=True)
+    cells = _xy(grid, _walk_back(pred, _flat(grid, goal)))
     if not settings.octile:
         upper_bound = score(grid, cell_centres(grid, cells), settings.phi).R
-        cells = heading_path(grid, start, goal, settings.phi, upper_bound=upper_bound)
+        cells = heading_path(grid, start, goal, settings.phi, upper_bound=upper_bound, from_start=from_start)
     return path_result(grid, cell_centres(grid, cells), planner="exact", status="optimal", phi=settings.phi, started=started)
 
 
 def octile_path(grid: Grid, start, goal) -> np.ndarray:
     """Cells of a shortest octile path from start to goal (both reachable, validated)."""
-    h = grid.height
-    _, pred = csgraph.dijkstra(cell_graph(grid), indices=start[0] * h + start[1], return_predecessors=True)
-    nodes = _walk_back(pred, goal[0] * h + goal[1])
-    return np.stack(np.divmod(nodes, h), axis=1)
+    _, pred = csgraph.dijkstra(cell_graph(grid), indices=_flat(grid, start), return_predecessors=True)
+    return _xy(grid, _walk_back(pred, _flat(grid, goal)))
 
 
-def heading_path(grid: Grid, start, goal, phi: float, *, upper_bound: float) -> np.ndarray:
-    """Cells of an R-optimal grid path; the search stops beyond ``upper_bound`` (>= the optimum)."""
-    h = grid.height
-    sources = (start[0] * h + start[1]) * N_HEADINGS + np.arange(N_HEADINGS)
+def heading_path(grid: Grid, start, goal, phi: float, *, upper_bound: float, from_start=None) -> np.ndarray:
+    """Cells of an R-optimal grid path, given ``upper_bound`` >= the optimum (module docstring).
+
+    ``from_start``: octile distances from the start, if already known.
+    """
+    if from_start is None:
+        from_start = csgraph.dijkstra(cell_graph(grid), indices=_flat(grid, start))
+    from_goal = csgraph.dijkstra(cell_graph(grid), indices=_flat(grid, goal))
     limit = upper_bound * (1 + 1e-9) + 1e-9
+    corridor = np.flatnonzero(from_start + from_goal <= limit)
+    k_start, k_goal = np.searchsorted(corridor, [_flat(grid, start), _flat(grid, goal)])
+    sources = k_start * N_HEADINGS + np.arange(N_HEADINGS)
     dist, pred, _ = csgraph.dijkstra(
-        heading_graph(grid, phi), indices=sources, min_only=True, return_predecessors=True, limit=limit
+        heading_graph(grid, phi, corridor), indices=sources, min_only=True, return_predecessors=True, limit=limit
     )
-    goal_states = (goal[0] * h + goal[1]) * N_HEADINGS + np.arange(N_HEADINGS)
+    goal_states = k_goal * N_HEADINGS + np.arange(N_HEADINGS)
     states = _walk_back(pred, goal_states[np.argmin(dist[goal_states])])
-    return np.stack(np.divmod(states // N_HEADINGS, h), axis=1)
+    return _xy(grid, corridor[states // N_HEADINGS])
+
+
+def _flat(grid: Grid, cell) -> int:
+    return int(cell[0]) * grid.height + int(cell[1])
+
+
+def _xy(grid: Grid, flat: np.ndarray) -> np.ndarray:
+    return np.stack(np.divmod(flat, grid.height), axis=1)
 
 
 def _walk_back(pred: np.ndarray, node: int) -> np.ndarray:

@@ -177,10 +177,10 @@ def test_r_is_at_least_octile_length_and_turns_never_pay_off_with_phi_zero():
         assert octile.length - 1e-9 <= phi2.R <= trajectory_value(octile.path).R + 1e-9
 
 
-def test_heading_aware_r_on_512_map_is_fast_once_the_graph_is_built():
+def test_heading_aware_r_on_512_map_is_fast():
     grid, rows = _rows("Berlin_0_512")
     longest = max(rows, key=lambda r: r.optimal_length)
-    pe.plan(grid, longest.start, longest.goal)  # builds and caches the graphs
+    pe.cell_graph(grid)  # the cached cell graph; the heading graph is built inside the query
     t = time.perf_counter()
     res = pe.plan(grid, longest.start, longest.goal)
     elapsed = time.perf_counter() - t
