@@ -20,6 +20,8 @@ import sqlite3
 import time
 from pathlib import Path
 
+import numpy as np
+
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS runs (
     key TEXT PRIMARY KEY,
@@ -47,15 +49,14 @@ def dumps(obj) -> str:
 
 
 def _finite(obj):
+    """``obj`` with numpy values as Python ones and non-finite floats as None."""
     if isinstance(obj, float):
         return obj if math.isfinite(obj) else None
     if isinstance(obj, dict):
         return {str(k): _finite(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
         return [_finite(v) for v in obj]
-    if hasattr(obj, "item") and hasattr(obj, "dtype"):  # numpy scalar
-        return _finite(obj.item())
-    if hasattr(obj, "tolist"):  # numpy array
+    if isinstance(obj, (np.ndarray, np.generic)):
         return _finite(obj.tolist())
     return obj
 

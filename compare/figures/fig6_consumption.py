@@ -50,7 +50,8 @@ def runs(ctx) -> Plan:
 
 
 def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
-    if any(m.startswith("heuristics.") and "tdo" not in m for m in plan.missing) or not plan.items:
+    drawn = {tags["method"] for tags, _ in plan.items if "mission" not in tags}
+    if drawn != set(METHODS):
         return not_available(NAME, TITLE, plan.missing or {"no runs"})
     S, table, tdo_L = {}, [], []
     for tags, o in joined(plan, rows):
