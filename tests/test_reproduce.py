@@ -1,0 +1,189 @@
+"""``uavfog reproduce``: the tiny profile end to end, invariants, missing methods, SIGKILL resume."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from compare import reproduce as rep
+from compare import sweep
+from compare.figures import FIGURES, PROFILES, Context
+from compare.store import Store
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    out = tmp_path_factory.mktemp("tiny")
+    summary = rep.reproduce(out, profile="tiny", progress=False)
+    return out, summary
+
+
+def test_files_exist_and_csvs_parse(tiny):
+    out, summary = tiny
+    assert (out / "summary.json").exists() and (out / "report.md").exists()
+    assert json.loads((out / "summary.json").read_text()) == json.loads(json.dumps(summary))
+    for name, fig in summary["figures"].items():
+        assert fig["status"] == "ok", (name, fig)
+        assert {Path(f).suffix for f in fig["files"]} == {".png", ".csv"}
+        for f in fig["files"]:
+            path = out / f
+            assert path.stat().st_size > 0
+            if path.suffix == ".csv":
+                with open(path) as fh:
+                    rows = list(csv.reader(fh))
+                assert len(rows) >= 2 and all(len(r) == len(rows[0]) for r in rows)
+            else:
+                assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert summary["runs"]["failed"] == 0
+
+
+def test_every_claim_has_numbers(tiny):
+    _, summary = tiny
+    claims = {c["id"]: c for c in summary["claims"]}
+    assert set(claims) == {"convergence", "ca", "tdo", "aco"}
+    for c in claims.values():
+        assert c["available"], c
+        assert c["verdict"] in ("reproduced", "partly reproduced", "not reproduced")
+        leaves = [v for v in c["ours"].values()]
+        leaves = [x for v in leaves for x in (v.values() if "n" not in v else [v])]
+        assert leaves and all(x["n"] >= 1 and isinstance(x["mean"], float) for x in leaves)
+    sens = summary["sensitivity"]["by_link_model"]
+    assert set(sens) == {"distance", "blocked"}
+    assert all(set(v) == {repr(f) for f in (0.1, 0.3, 1.0, 3.0, 10.0)} for v in sens.values())
+    assert summary["gap"]["available"] and summary["gap"]["by_method"]["best"]["n"] >= 1
+
+
+def _store_rows(out):
+    with Store(out / "results.sqlite") as st:
+        return st.rows()
+
+
+def test_invariants_from_the_store(tiny):
+    """Recomputed from the raw rows, not from the summary."""
+    out, summary = tiny
+    rows = _store_rows(out)
+    by_scenario: dict = {}
+    for r in rows:
+        if r["kind"] == "solve" and not r["inputs"]["where"]:
+            by_scenario.setdefault(r["inputs"]["scenario_hash"], {})[r["method"]] = r["outputs"]
+    checked = 0
+    for outs in by_scenario.values():
+        if "best" not in outs:
+            continue
+        lb = outs["best"]["lower_bound"]
+        for m, o in outs.items():
+            if o.get("objective") is not None:
+                assert lb <= o["objective"] * (1 + 1e-9), (m, lb, o["objective"])
+                checked += 1
+        if outs.get("relax", {}).get("lower_bound") is not None:
+            assert outs["relax"]["lower_bound"] <= outs["best"]["objective"] * (1 + 1e-9)
+    assert checked >= 2 * 7
+    missions = [r["outputs"] for r in rows if r["kind"] == "mission" and r["inputs"]["where"].get("stop") == "tdo"]
+    assert len(missions) >= 4
+    for o in missions:
+        assert o["tdo"]["L"] <= o["end"]["L"]
+        assert 0 <= o["tdo"]["t_stop"] <= o["tdo"]["T_end"]
+    profiles = [r["outputs"]["profile"] for r in rows if r["inputs"]["where"].get("stop") == "profile"]
+    assert profiles and all(v["L"] <= v["L_end"] for p in profiles for v in p["by_factor"].values())
+    assert summary["invariants"] == {"lb_violations": [], "tdo_above_ca_runs": []}
+
+
+def test_second_run_resumes_everything(tiny, tmp_path):
+    out, first = tiny
+    again = rep.reproduce(tmp_path, profile="tiny", db=out / "results.sqlite", progress=False, only=["fig3", "fig8"])
+    assert again["runs"]["done"] == 0 and again["runs"]["resumed"] == again["runs"]["total"]
+
+
+def test_missing_method_is_reported_not_faked(tmp_path, monkeypatch):
+    real = sweep.method_module
+
+    def without_ca(kind, method):
+        if kind == "solve" and method == "ca":
+            raise sweep.Unavailable("heuristics.ca missing")
+        return real(kind, method)
+
+    monkeypatch.setattr(sweep, "method_module", without_ca)
+    summary = rep.reproduce(tmp_path, profile="tiny", runs=1, only=["fig5", "fig6", "fig3"], progress=False)
+    assert summary["figures"]["fig5"]["status"] == "not available: heuristics.ca missing"
+    assert summary["figures"]["fig6"]["status"] == "not available: heuristics.ca missing"
+    assert summary["figures"]["fig3"]["status"] == "ok"
+    claims = {c["id"]: c for c in summary["claims"]}
+    assert claims["ca"] == {**claims["ca"], "available": False, "reason": "not available: heuristics.ca missing"}
+    assert "ours" not in claims["ca"]
+    assert not (tmp_path / "fig5_channels.png").exists()
+    assert "not available: heuristics.ca missing" in (tmp_path / "report.md").read_text()
+
+
+def _count(db: Path) -> int:
+    try:
+        con = sqlite3.connect(db, timeout=1)
+        try:
+            return con.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
+        finally:
+            con.close()
+    except sqlite3.OperationalError:
+        return 0
+
+
+ONLY = "fig3,fig6,gap"
+
+
+def test_sigkill_then_resume_gives_the_uninterrupted_rows(tiny, tmp_path):
+    out, _ = tiny
+    cmd = [sys.executable, "-m", "compare", "reproduce", "--tiny", "--only", ONLY, "--out", str(tmp_path)]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    db = tmp_path / "results.sqlite"
+    deadline = time.time() + 120
+    while _count(db) < 5 and proc.poll() is None and time.time() < deadline:
+        time.sleep(0.02)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    killed_at = _count(db)
+    ctx = Context(profile=PROFILES["tiny"])
+    expected = {r.key for name in ONLY.split(",") for r in rep.figure_module(name).runs(ctx).runs()}
+    assert 5 <= killed_at < len(expected), "the kill must land part-way through the sweep"
+    done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    resumed = {r["key"]: sweep.comparable(r["outputs"]) for r in _store_rows(tmp_path)}
+    reference = {r["key"]: sweep.comparable(r["outputs"]) for r in _store_rows(out)}
+    assert set(resumed) == expected
+    assert resumed == {k: reference[k] for k in expected}
+
+
+def test_cli_rejects_bad_arguments(tmp_path):
+    from compare.cli import main
+
+    assert main(["reproduce", "--out", str(tmp_path), "--jobs", "0"]) == 2
+    assert main(["reproduce", "--out", str(tmp_path), "--backend", "spark"]) == 2
+    assert main(["reproduce", "--out", str(tmp_path), "--only", "fig99"]) == 2
+    assert main(["reproduce", "--out", str(tmp_path), "--scheduler", "tcp://x:1"]) == 2
+
+
+def test_every_figure_module_is_runnable_alone():
+    for name in FIGURES:
+        text = (ROOT / "compare" / "figures" / f"{name}.py").read_text()
+        assert 'if __name__ == "__main__":' in text
+
+
+@pytest.mark.slow
+def test_quick_reproduction(tmp_path):
+    started = time.time()
+    done = subprocess.run([sys.executable, "-m", "compare", "reproduce", "--quick", "--jobs", "2", "--out", str(tmp_path), "--json"],
+                          cwd=ROOT, capture_output=True, text=True, timeout=1800)
+    assert done.returncode == 0, done.stderr[-2000:]
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert all(f["status"] == "ok" for f in summary["figures"].values())
+    assert all(c["available"] for c in summary["claims"])
+    assert summary["invariants"] == {"lb_violations": [], "tdo_above_ca_runs": []}
+    print(f"quick reproduction: {time.time() - started:.0f} s")
