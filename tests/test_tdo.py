@@ -117,20 +117,13 @@ def test_fast_search_equals_scan_ca(seed, planner):
     _check_same(fast, brute)
 
 
-def _fake(scen, values):
+def _fake(slots, values):
     """An 'assignment method' returning fixed objectives per slot index (all above S*)."""
     def solve_at(q):
         t = int(np.flatnonzero(np.all(slots == q, axis=1))[0])
         return SolveResult(method="fake", status="feasible", objective=float(values[t]))
 
-    slots = None
-
-    def bind(s):
-        nonlocal slots
-        slots = s
-        return solve_at
-
-    return bind
+    return solve_at
 
 
 @pytest.mark.parametrize("plateau", [(0, 0), (17, 17), (30, 45), (80, 80)])
@@ -144,7 +137,7 @@ def test_ties_go_to_the_first_index(plateau):
     a, b = plateau
     a, b = min(a, n - 1), min(b, n - 1)
     values[a:b + 1] = top
-    solve_at = _fake(scen, values)(slots)
+    solve_at = _fake(slots, values)
     fast, brute = _both(scen, slots, solve_at, CHEAP)
     assert brute.t_stop == a
     _check_same(fast, brute)
@@ -153,7 +146,7 @@ def test_ties_go_to_the_first_index(plateau):
 def test_constant_objective_and_free_flight_stops_at_zero():
     scen = make_scenario("small", 1, L=3.0, M=0.0)
     slots = _slots(scen, "straight")
-    solve_at = _fake(scen, np.full(len(slots), 1e6))(slots)
+    solve_at = _fake(slots, np.full(len(slots), 1e6))
     fast, brute = _both(scen, slots, solve_at, CHEAP)
     assert fast.t_stop == brute.t_stop == 0
 
