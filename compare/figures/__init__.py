@@ -37,14 +37,18 @@ M_FACTORS = (0.1, 0.3, 1.0, 3.0, 10.0)
 class Profile:
     """Size of a reproduction: runs per method, preset, budgets (``"kind:method"`` -> settings).
 
-    ``slots``: slot positions per run in Fig. 6; ``profile_slots``: slots of the M-sweep
-    stop profile; ``sensitivity_runs``: scenarios of the M / link-model sensitivity.
+    ``slots``: slot positions per run in Fig. 6; ``stop_search``: how TDO (and ACO, which
+    runs TDO on its path) choose the stop: ``tdo`` (``heuristics.tdo``'s exact search) or
+    ``profile`` (the paper's Algorithm 3 scan restricted to ``profile_slots`` evenly spaced
+    slots and the path's end; ``compare.sweep._profile``); ``sensitivity_runs``: scenarios
+    of the M / link-model sensitivity, which always uses the profile.
     """
 
     name: str
     runs: int
     preset: str
     slots: int
+    stop_search: str
     profile_slots: int
     sensitivity_runs: int
     settings: dict = field(default_factory=dict)
@@ -58,8 +62,10 @@ def _swarm(n: int, iterations: int) -> dict:
 
 
 _OMPL = {"iterations": 20000, "time_limit": 60.0}
+#: The exact stop search costs minutes per mission on ``paper`` ACO paths (hundreds to
+#: thousands of slot solves), so ``quick`` and ``full`` scan a slot profile instead.
 PROFILES = {
-    "tiny": Profile(name="tiny", runs=2, preset="small", slots=3, profile_slots=8, sensitivity_runs=1, settings={
+    "tiny": Profile(name="tiny", runs=2, preset="small", slots=3, stop_search="tdo", profile_slots=8, sensitivity_runs=1, settings={
         "solve:pso": _swarm(8, 8), "solve:ca": _swarm(8, 8),
         "solve:ga": {"pop_size": 8, "termination": {"max_iterations": 8}},
         "plan:aco": {"n_ants": 4, "iterations": 5}, "plan:ompl": {"iterations": 2000, "time_limit": 30.0},
@@ -67,15 +73,13 @@ PROFILES = {
         "mission:pso": {"assign": _swarm(8, 8)},
         "mission:ga": {"assign": {"pop_size": 8, "termination": {"max_iterations": 8}}},
     }),
-    "quick": Profile(name="quick", runs=4, preset="paper", slots=6, profile_slots=40, sensitivity_runs=2, settings={
+    "quick": Profile(name="quick", runs=4, preset="paper", slots=6, stop_search="profile", profile_slots=40, sensitivity_runs=2, settings={
         "plan:aco": {"iterations": 50}, "plan:ompl": _OMPL,
         "mission:ca": {"assign": _swarm(20, 30), "planner": {"iterations": 50}},
         "mission:pso": {"assign": _swarm(20, 30)},
     }),
-    "full": Profile(name="full", runs=50, preset="paper", slots=11, profile_slots=100, sensitivity_runs=10, settings={
+    "full": Profile(name="full", runs=50, preset="paper", slots=11, stop_search="profile", profile_slots=200, sensitivity_runs=10, settings={
         "plan:ompl": _OMPL,
-        "mission:ca": {"assign": _swarm(20, 30)},
-        "mission:pso": {"assign": _swarm(20, 30)},
     }),
 }
 

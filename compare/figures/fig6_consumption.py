@@ -3,7 +3,7 @@
 Along the straight path from the UAV start to the target MD (``heuristics.tdo.slot_positions``,
 MODEL.md section 7), ``profile.slots`` evenly spaced slots t (from 0 to T_end) of every
 scenario; RAN, GA, PSO and CA solve the batch at ``q(t)`` and give ``S(q(t))``. TDO is the
-mission's ``L = min_t S_CA(q(t)) + eps t E_u`` (exact stop search), one value per run,
+mission's ``L = min_t S_CA(q(t)) + eps t E_u`` (``fig8_reduction.stops``), one value per run,
 drawn as a line. The x axis is the slot's share of the path, t / T_end.
 Claim (paper V-B-4): CA reduces the total consumption by up to 30 % compared to GA and
 PSO; ours: ``(S_GA - S_CA)/S_GA`` and ``(S_PSO - S_CA)/S_PSO`` over every (run, slot).
@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from compare.figures import FigureResult, Plan, figure, joined, not_available, reduction, save, spread, write_csv
-from compare.figures.fig8_reduction import add_base_missions
+from compare.figures.fig8_reduction import add_base_missions, stops
 
 NAME = "fig6"
 TITLE = "Fig. 6: total consumption across slots"
@@ -56,8 +56,9 @@ def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
     S, table, tdo_L = {}, [], []
     for tags, o in joined(plan, rows):
         if "mission" in tags:
-            tdo_L.append((tags["run"], o["tdo"]["L"], o["tdo"]["t_stop"], o["tdo"]["T_end"]))
-            table.append((tags["run"], "", o["tdo"]["t_stop"], o["tdo"]["T_end"], "tdo", o["tdo"]["L"]))
+            _, L, t_stop, T_end = stops(o)
+            tdo_L.append((tags["run"], L, t_stop, T_end))
+            table.append((tags["run"], "", t_stop, T_end, "tdo", L))
             continue
         S[(tags["run"], tags["k"], tags["method"])] = o["objective"]
         table.append((tags["run"], tags["k"], tags["t"], tags["T_end"], tags["method"], o["objective"]))

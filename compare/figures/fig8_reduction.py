@@ -2,7 +2,9 @@
 
 Missions (MODEL.md section 7, ``compare.sweep`` kind ``mission``) on every scenario r:
 RAN, GA, PSO (straight path, stop at its end), CA (straight path; stop at the end and
-TDO's exact stop search, same seed) and ACO (the ACO path, TDO on it). The figure shows
+TDO's stop, same seed) and ACO (the ACO path, TDO on it). TDO's stop comes from the
+profile's ``stop_search``: the exact search of ``heuristics.tdo`` or the slot-profile scan
+(M factor 1 of the profile's stops). The figure shows
 ``(L_RAN - L_phi) / L_RAN`` for phi in CA (no TDO), TDO, ACO against the run's eps, with
 means over eps bins. Claims (paper V-B-4/6): TDO reduces the total consumption by more
 than 45 %; ACO saves up to 25.56 % vs CA and 57.47 % vs RAN.
@@ -24,24 +26,38 @@ from compare.figures import M_FACTORS, FigureResult, Plan, figure, joined, not_a
 
 NAME = "fig8"
 TITLE = "Fig. 8: relative reduction in L vs RAN, across eps"
-#: Base missions: name -> (assignment method, where).
-MISSIONS = {
-    "ran": ("ran", {"planner": "straight", "stop": "end"}),
-    "ga": ("ga", {"planner": "straight", "stop": "end"}),
-    "pso": ("pso", {"planner": "straight", "stop": "end"}),
-    "tdo": ("ca", {"planner": "straight", "stop": "tdo"}),
-    "aco": ("ca", {"planner": "aco", "stop": "tdo"}),
-}
+#: Base missions: name -> (assignment method, planner); RAN, GA, PSO stop at the end.
+MISSIONS = {"ran": ("ran", "straight"), "ga": ("ga", "straight"), "pso": ("pso", "straight"),
+            "tdo": ("ca", "straight"), "aco": ("ca", "aco")}
 PROFILED = {"ran": ("ran", "straight"), "ca": ("ca", "straight"), "aco": ("ca", "aco")}
 LINK_MODELS = ("distance", "blocked")
 EPS_BINS = np.linspace(0.05, 1.0, 6)
 
 
+def profile_where(ctx, planner: str) -> dict:
+    return {"planner": planner, "stop": "profile", "profile_slots": ctx.profile.profile_slots, "m_factors": list(M_FACTORS)}
+
+
 def add_base_missions(plan: Plan, ctx, only=tuple(MISSIONS)) -> None:
     for r in range(ctx.profile.runs):
         for name in only:
-            method, where = MISSIONS[name]
+            method, planner = MISSIONS[name]
+            if name not in ("tdo", "aco"):
+                where = {"planner": planner, "stop": "end"}
+            elif ctx.profile.stop_search == "tdo":
+                where = {"planner": planner, "stop": "tdo"}
+            else:
+                where = profile_where(ctx, planner)
             plan.add({"run": r, "mission": name}, "mission", method, ctx.spec(r), where=where)
+
+
+def stops(outputs: dict) -> tuple[float, float, int, int]:
+    """``(L at the path's end, TDO's L, TDO's t_stop, T_end)`` of a TDO mission row (exact or profile, M x 1)."""
+    if "tdo" in outputs:
+        return outputs["end"]["L"], outputs["tdo"]["L"], outputs["tdo"]["t_stop"], outputs["tdo"]["T_end"]
+    p = outputs["profile"]
+    v = p["by_factor"][repr(1.0)]
+    return v["L_end"], v["L"], v["t_stop"], p["T_end"]
 
 
 def runs(ctx) -> Plan:
@@ -51,9 +67,7 @@ def runs(ctx) -> Plan:
         for link in LINK_MODELS:
             spec = ctx.spec(r) if link == "distance" else ctx.spec(r, link_model=link)
             for name, (method, planner) in PROFILED.items():
-                plan.add({"run": r, "profile": name, "link": link}, "mission", method, spec,
-                         where={"planner": planner, "stop": "profile", "profile_slots": ctx.profile.profile_slots,
-                                "m_factors": list(M_FACTORS)})
+                plan.add({"run": r, "profile": name, "link": link}, "mission", method, spec, where=profile_where(ctx, planner))
     return plan
 
 
@@ -67,9 +81,9 @@ def mission_values(plan: Plan, rows: dict) -> dict:
         v = out.setdefault(tags["run"], {"eps": eps[tags["run"]].build().params.eps})
         name = tags["mission"]
         if name == "tdo":
-            v["ca"], v["tdo"] = o["end"]["L"], o["tdo"]["L"]
+            v["ca"], v["tdo"] = stops(o)[:2]
         elif name == "aco":
-            v["aco_end"], v["aco"] = o["end"]["L"], o["tdo"]["L"]
+            v["aco_end"], v["aco"] = stops(o)[:2]
         else:
             v[name] = o["end"]["L"]
     return out
@@ -124,7 +138,9 @@ def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
         "aco": {"aco_vs_ca": spread(pairs(values, "ca", "aco")), "aco_vs_ran": spread(pairs(values, "ran", "aco"))},
     }
     violations = [r for r, v in values.items() if "tdo" in v and "ca" in v and v["tdo"] > v["ca"] * (1 + 1e-12)]
-    return FigureResult(name=NAME, title=TITLE, files=[png, csv_name], claims=claims,
+    search = {"tdo": "exact stop search (heuristics.tdo)",
+              "profile": f"scan of {ctx.profile.profile_slots} evenly spaced slots and the end"}[ctx.profile.stop_search]
+    return FigureResult(name=NAME, title=TITLE, files=[png, csv_name], claims=claims, notes=[f"TDO/ACO stop: {search}"],
                         tables={"sensitivity": sensitivity(plan, rows), "tdo_above_ca_runs": violations})
 
 
