@@ -22,7 +22,7 @@ def register(sub) -> None:
     p = sub.add_parser("reproduce", help="re-run the paper's experiments: figures, summary.json, report.md")
     p.add_argument("--quick", action="store_true", help="few runs, small budgets (a few minutes)")
     p.add_argument("--tiny", action="store_true", help=argparse.SUPPRESS)
-    p.add_argument("--runs", type=int, default=None, metavar="N", help="scenarios per method (default: 4 quick, 50 full)")
+    p.add_argument("--runs", type=int, default=None, metavar="N", help="scenarios per method (default: 10 quick, 50 full)")
     p.add_argument("--jobs", type=int, default=1, metavar="N", help="parallel workers (default 1)")
     p.add_argument("--backend", default="local", help="local (joblib processes) | dask (dask.distributed)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="Dask scheduler address (default: a LocalCluster)")

@@ -73,7 +73,7 @@ PROFILES = {
         "mission:pso": {"assign": _swarm(8, 8)},
         "mission:ga": {"assign": {"pop_size": 8, "termination": {"max_iterations": 8}}},
     }),
-    "quick": Profile(name="quick", runs=4, preset="paper", slots=6, stop_search="profile", profile_slots=40, sensitivity_runs=2, settings={
+    "quick": Profile(name="quick", runs=10, preset="paper", slots=6, stop_search="profile", profile_slots=40, sensitivity_runs=3, settings={
         "plan:aco": {"iterations": 50}, "plan:ompl": _OMPL,
         "mission:ca": {"assign": _swarm(20, 30), "planner": {"iterations": 50}},
         "mission:pso": {"assign": _swarm(20, 30)},

@@ -4,7 +4,9 @@ Along the straight path from the UAV start to the target MD (``heuristics.tdo.sl
 MODEL.md section 7), ``profile.slots`` evenly spaced slots t (from 0 to T_end) of every
 scenario; RAN, GA, PSO and CA solve the batch at ``q(t)`` and give ``S(q(t))``. TDO is the
 mission's ``L = min_t S_CA(q(t)) + eps t E_u`` (``fig8_reduction.stops``), one value per run,
-drawn as a line. The x axis is the slot's share of the path, t / T_end.
+drawn as a line next to S (left) and next to each method's cost of stopping at t,
+``L(t) = S(q(t)) + eps t E_u`` (right, ``heuristics.tdo.stop_cost``). The x axis is the
+slot's share of the path, t / T_end.
 Claim (paper V-B-4): CA reduces the total consumption by up to 30 % compared to GA and
 PSO; ours: ``(S_GA - S_CA)/S_GA`` and ``(S_PSO - S_CA)/S_PSO`` over every (run, slot).
 """
@@ -15,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from compare.figures import FigureResult, Plan, figure, joined, not_available, reduction, save, spread, write_csv
+from compare.figures import FigureResult, Plan, joined, not_available, reduction, save, spread, write_csv
 from compare.figures.fig8_reduction import add_base_missions, stops
 
 NAME = "fig6"
@@ -50,31 +52,39 @@ def runs(ctx) -> Plan:
 
 
 def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
+    from heuristics.tdo import stop_cost
+
     drawn = {tags["method"] for tags, _ in plan.items if "mission" not in tags}
     if drawn != set(METHODS):
         return not_available(NAME, TITLE, plan.missing or {"no runs"})
-    S, table, tdo_L = {}, [], []
+    scen = {tags["run"]: run.scenario.build() for tags, run in plan.items}
+    S, L, table, tdo_L = {}, {}, [], []
     for tags, o in joined(plan, rows):
         if "mission" in tags:
-            _, L, t_stop, T_end = stops(o)
-            tdo_L.append((tags["run"], L, t_stop, T_end))
-            table.append((tags["run"], "", t_stop, T_end, "tdo", L))
+            _, value, t_stop, T_end = stops(o)
+            tdo_L.append(value)
+            table.append((tags["run"], "", t_stop, T_end, "tdo", "", value))
             continue
-        S[(tags["run"], tags["k"], tags["method"])] = o["objective"]
-        table.append((tags["run"], tags["k"], tags["t"], tags["T_end"], tags["method"], o["objective"]))
-    csv_name = write_csv(out / "fig6_consumption.csv", ("run", "slot_index", "t", "T_end", "method", "value"), table)
+        key = (tags["run"], tags["k"], tags["method"])
+        S[key] = o["objective"]
+        L[key] = None if o["objective"] is None else stop_cost(scen[tags["run"]], o["objective"], tags["t"])
+        table.append((tags["run"], tags["k"], tags["t"], tags["T_end"], tags["method"], S[key], L[key]))
+    csv_name = write_csv(out / "fig6_consumption.csv", ("run", "slot_index", "t", "T_end", "method", "S", "L"), table)
     ks = sorted({k for _, k, _ in S})
     x = np.linspace(0, 1, len(ks))
-    fig, ax = figure()
-    for m in METHODS:
-        ys = [np.nanmean([v for (r, k2, m2), v in S.items() if k2 == k and m2 == m and v is not None] or [np.nan]) for k in ks]
-        ax.plot(x, ys, marker="o", label=m.upper())
-    if tdo_L:
-        ax.axhline(np.mean([v for _, v, _, _ in tdo_L]), color="k", ls="--", label="TDO (L, mission)")
-    ax.set_xlabel("slot t / T_end along the straight path")
-    ax.set_ylabel("total consumption (mean over runs)")
-    ax.set_title(TITLE)
-    ax.legend()
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4.2))
+    for ax, values, label in ((axes[0], S, "S(q(t)): batch cost at slot t"), (axes[1], L, "L(t) = S(q(t)) + eps t E_u")):
+        for m in METHODS:
+            ys = [np.mean([v for (r, k2, m2), v in values.items() if k2 == k and m2 == m and v is not None] or [np.nan]) for k in ks]
+            ax.plot(x, ys, marker="o", label=m.upper())
+        if tdo_L:
+            ax.axhline(np.mean(tdo_L), color="k", ls="--", label="TDO (its L)")
+        ax.set_xlabel("slot t / T_end along the straight path")
+        ax.set_ylabel(f"{label} (mean over runs)")
+        ax.legend(fontsize=8)
+    fig.suptitle(TITLE)
     png = save(fig, out / "fig6_consumption.png")
     claims = {}
     for ref in ("ga", "pso"):

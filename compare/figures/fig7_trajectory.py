@@ -37,7 +37,9 @@ def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
     ax.imshow(scen.grid.blocked.T, origin="lower", cmap="Greys", extent=(0, scen.grid.width, 0, scen.grid.height),
               interpolation="nearest", vmin=0, vmax=1.5)
     table, values = [], {}
-    for (tags, o), colour in zip(joined(plan, rows), ("tab:red", "tab:blue", "tab:green", "tab:purple")):
+    style = {"aco": {"color": "tab:red", "lw": 3.5, "alpha": 0.6}, "exact": {"color": "tab:blue", "lw": 1.6, "ls": "--"},
+             "ompl": {"color": "tab:green", "lw": 1.6}}
+    for tags, o in joined(plan, rows):
         m = tags["method"]
         if m == "euclid":
             values[m] = {"lower_bound": o.get("lower_bound"), "length": o.get("length")}
@@ -46,7 +48,7 @@ def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
         table += [(m, i, x * a, y * a) for i, (x, y) in enumerate(pts)]
         values[m] = {"R": o.get("R"), "length": o.get("length"), "turns": o.get("turns"), "status": o.get("status")}
         if len(pts):
-            ax.plot(pts[:, 0], pts[:, 1], color=colour, lw=1.6, label=f"{m.upper()} R={o['R']:.2f}" if o.get("R") else m)
+            ax.plot(pts[:, 0], pts[:, 1], **style[m], label=f"{m.upper()} R={o['R']:.2f}" if o.get("R") else m)
     start, goal = scen.uav_start / a, scen.mds[target_md(scen)] / a
     ax.plot(*start, "k^", label="UAV start")
     ax.plot(*goal, "k*", ms=10, label="target MD")
