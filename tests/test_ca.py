@@ -1,0 +1,96 @@
+"""CA: the Gamma channel rule (paper eq. 1, MODEL.md section 8) and its bounded projection."""
+
+import cvxpy as cp
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+from scipy.stats import gamma
+
+from formulations.model import MD, links
+from heuristics import ca
+from heuristics.encoding import offloaded_mask
+from heuristics.swarm import Termination
+from tests.conftest import make_scenario
+
+
+def test_gamma_weights_are_the_gamma_density_with_rate_beta():
+    s = np.linspace(0.01, 8, 50)
+    assert np.allclose(ca.gamma_weights(s, 2.0, 2.0), gamma.pdf(s, a=2.0, scale=0.5))
+    assert np.allclose(ca.gamma_weights(s, 3.0, 1.5), gamma.pdf(s, a=3.0, scale=1 / 1.5))
+    # alpha = beta = 2: w = 4 s exp(-2 s), largest at s = 1/2 Mbit
+    assert s[np.argmax(ca.gamma_weights(s, 2.0, 2.0))] == pytest.approx(0.5, abs=0.1)
+
+
+def reference_projection(v, lo, hi, total):
+    """argmin ||C - v||^2 s.t. lo <= C <= hi, sum C = total, as a QP in cvxpy (independent route)."""
+    c = cp.Variable(len(v))
+    cp.Problem(cp.Minimize(cp.sum_squares(c - v)), [c >= lo, c <= hi, cp.sum(c) == total]).solve(solver=cp.CLARABEL)
+    return c.value
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.floats(-2.0, 5.0), min_size=1, max_size=12), st.floats(0.0, 1.0), st.integers(0, 2**31))
+def test_projection_is_the_euclidean_projection(values, where, seed):
+    v = np.array(values)
+    lo, hi = 0.05, 2.5
+    total = len(v) * (lo + where * (hi - lo))
+    got = ca.project_onto_budget(v[None], np.ones((1, len(v)), bool), lo, hi, total)[0]
+    assert got.sum() == pytest.approx(total, abs=1e-9)
+    assert np.all(got >= lo - 1e-12) and np.all(got <= hi + 1e-12)
+    assert np.allclose(got, reference_projection(v, lo, hi, total), atol=1e-5)
+
+
+def test_projection_rows_masks_and_saturation():
+    rng = np.random.default_rng(0)
+    v = rng.uniform(0, 4, (6, 9))
+    used = rng.random((6, 9)) < 0.6
+    used[0] = False
+    used[1] = [True] * 3 + [False] * 6          # 3 * 2.5 < 10: all at the upper bound
+    got = ca.project_onto_budget(v, used, 0.05, 2.5, 10.0)
+    assert np.array_equal(got[~used], v[~used])
+    assert np.allclose(got[1, :3], 2.5)
+    for row in range(2, 6):
+        u = used[row]
+        if u.sum() * 2.5 >= 10.0:
+            assert got[row, u].sum() == pytest.approx(10.0)
+            assert np.allclose(got[row, u], reference_projection(v[row, u], 0.05, 2.5, 10.0), atol=1e-5)
+    # too many entries for the total: all at the lower bound
+    assert np.allclose(ca.project_onto_budget(np.ones((1, 5)), np.ones((1, 5), bool), 0.05, 2.5, 0.1), 0.05)
+
+
+def test_gamma_channels_use_the_whole_budget_over_offloaded_tasks():
+    scen = make_scenario("paper", 3)
+    rng = np.random.default_rng(1)
+    offloaded = rng.random((20, scen.n_tasks)) < 0.7
+    C = ca.gamma_channels(scen, offloaded)
+    p = scen.params
+    assert np.all(C[~offloaded] == 0)
+    assert np.all((C[offloaded] >= p.C_min - 1e-12) & (C[offloaded] <= p.C_max + 1e-12))
+    m = offloaded.sum(axis=1)
+    assert np.allclose(C.sum(axis=1), np.minimum(p.N_c, m * p.C_max))
+
+
+def test_gamma_channels_follow_the_weights_when_no_bound_binds():
+    """With weights whose shares stay inside the bounds the projection does nothing."""
+    scen = make_scenario("paper", 3)
+    offloaded = np.ones((1, scen.n_tasks), bool)
+    p = scen.params.with_(N_c=0.3 * scen.n_tasks, C_min=1e-6, C_max=100.0)
+    scen2 = type(scen)(**{**scen.__dict__, "params": p})
+    C = ca.gamma_channels(scen2, offloaded)[0]
+    w = ca.gamma_weights(scen.s / 1e6, 2.0, 2.0)
+    assert np.allclose(C, p.N_c * w / w.sum())
+
+
+def test_ca_decision_channels_are_the_rule_of_its_offloaded_tasks():
+    scen = make_scenario("paper", 7)
+    q = scen.mds[int(np.argmax(np.bincount(scen.task_md, minlength=scen.K)))]
+    res = ca.solve(scen, at=q, settings=ca.CaSettings(termination=Termination(max_iterations=10)), rng=4)
+    off = offloaded_mask(res.decision.site[None])
+    assert off.any()
+    assert np.allclose(res.decision.channels, ca.gamma_channels(scen, off)[0])
+    assert np.all(res.decision.site[~links(scen, q).can_offload[scen.task_md]] == MD)
+
+
+def test_ca_settings_extend_pso():
+    s = ca.CaSettings()
+    assert (s.alpha, s.beta, s.inertia, s.c1, s.c2) == (2.0, 2.0, 0.65, 2.0, 2.0)
