@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -13,13 +15,6 @@ from tests.test_paths_exact import MOVINGAI
 
 BERLIN = str(MOVINGAI / "Berlin_0_256.map")
 BOSTON_1024 = str(MOVINGAI / "Boston_0_1024.map")
-
-
-@pytest.fixture(autouse=True)
-def plan_registered(monkeypatch):
-    """Until ``compare.commands.plan`` is in ``cli.COMMANDS``, register it for these tests."""
-    if "compare.commands.plan" not in cli.COMMANDS:
-        monkeypatch.setattr(cli, "COMMANDS", (*cli.COMMANDS, "compare.commands.plan"))
 
 
 def run(capsys, *argv):
@@ -149,3 +144,14 @@ def test_malformed_map_exits_2(capsys, tmp_path):
 def test_octile_is_only_for_the_exact_planner(capsys):
     code, _, err = run(capsys, BERLIN, "--planner", "aco", "--octile", "--from", "10,10", "--to", "12,12")
     assert code == 2 and "--octile" in err
+
+
+def test_console_entry_point_exit_code_and_one_line_message(tmp_path):
+    path = tmp_path / "walled.map"
+    path.write_text("type octile\nheight 3\nwidth 3\nmap\n.@.\n.@.\n.@.\n")
+    done = subprocess.run(
+        [sys.executable, "-m", "compare", "plan", str(path), "--planner", "exact", "--from", "0,0", "--to", "2,2", "--json"],
+        capture_output=True, text=True, timeout=60,
+    )
+    assert done.returncode == 3 and done.stdout == ""
+    _one_line_error(done.stderr)
