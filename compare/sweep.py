@@ -268,8 +268,9 @@ def _plan(scen: Scenario, module, settings, seed: int):
 def _mission(run: Run, scen: Scenario, seed: int) -> dict:
     """A mission (MODEL.md section 7) of assignment method ``run.method`` on a path.
 
-    ``where``: ``planner`` ("straight": the segment from the UAV start to the target MD, or
-    a planner name: the UAV start, the planner's cell path, the target MD), ``stop``:
+    ``where``: ``planner`` (the flown path of ``heuristics.mission.flight_path``: "straight",
+    the segment from the UAV start to the target MD, or a planner name: the UAV start, the
+    planner's cell path, the target MD), ``stop``:
 
     - ``end``: stop at the path's end (methods without TDO);
     - ``tdo``: ``heuristics.tdo.solve`` (exact stop search), and the path's end with the same
@@ -281,34 +282,31 @@ def _mission(run: Run, scen: Scenario, seed: int) -> dict:
     """
     from dataclasses import replace
 
-    from formulations.scenario import target_md
+    from heuristics.mission import flight_path
 
     tdo = importlib.import_module(MISSION_MODULE)
     assign = method_module("solve", run.method)
     assign_settings = build_settings(settings_class(assign, "solve"), run.settings["assign"])
     tdo_settings = build_settings(tdo.TdoSettings, run.settings["tdo"])
-    path = np.stack([scen.uav_start, scen.mds[target_md(scen)]])
-    out: dict = {}
     planner = run.where.get("planner", "straight")
+    planner_settings = None
     if planner != "straight":
-        module = method_module("plan", planner)
-        planned = _plan(scen, module, build_settings(settings_class(module, "plan"), run.settings["planner"]), seed)
-        out["path_R"] = planned.R
-        path = np.vstack([path[:1], planned.path, path[1:]])
+        planner_settings = build_settings(settings_class(method_module("plan", planner), "plan"), run.settings["planner"])
+    flight = flight_path(scen, planner, settings=planner_settings, rng=seed)
+    path = flight.path
+    out: dict = {"path_R": flight.R, "path_length_m": flight.length_m, "crosses_obstacles": flight.crosses_obstacles}
     stop = run.where.get("stop", "end")
-    if stop == "end":
+    if stop not in ("end", "tdo", "profile"):
+        raise ValueError(f"unknown mission stop {stop!r}")
+    if stop in ("end", "tdo"):
         out["end"] = _stop_json(tdo.solve(scen, path, assign=assign, assign_settings=assign_settings,
                                           settings=replace(tdo_settings, tdo=False), rng=seed))
-    elif stop == "tdo":
-        out["end"] = _stop_json(tdo.solve(scen, path, assign=assign, assign_settings=assign_settings,
-                                          settings=replace(tdo_settings, tdo=False), rng=seed))
+    if stop == "tdo":
         out["tdo"] = _stop_json(tdo.solve(scen, path, assign=assign, assign_settings=assign_settings,
                                           settings=tdo_settings, rng=seed))
-    elif stop == "profile":
+    if stop == "profile":
         out["profile"] = _profile(tdo, scen, path, assign, assign_settings, seed,
                                   int(run.where["profile_slots"]), run.where["m_factors"])
-    else:
-        raise ValueError(f"unknown mission stop {stop!r}")
     return out
 
 
