@@ -37,8 +37,9 @@ from formulations.grid import Grid
 from formulations.paths import PathResult, cell_centres, closed_cells, score, shortcut, validate_endpoints
 from formulations.paths_exact import octile_path
 
-#: Segments tested per vectorized visibility call.
+#: Segments tested per vectorized visibility call, and their cap on segments x strips.
 CHUNK = 20000
+CHUNK_CELLS = 2_000_000
 #: Points per segment of the quick sampled pre-tests of ``Sight`` (a coarse, then a fine pass).
 SAMPLES = (16, 64)
 #: Slack (cells) against rounding in the sight test. Nodes have half-integer coordinates,
@@ -167,7 +168,8 @@ class Sight:
         hit = np.zeros(len(a), dtype=bool)
         for n_samples in SAMPLES:
             open_ = np.flatnonzero(~hit)
-            hit[open_] = self._sampled_hit(a[open_], b[open_], n_samples)
+            for chunk in _chunks(np.full(len(open_), n_samples), np.arange(len(open_))):
+                hit[open_[chunk]] = self._sampled_hit(a[open_[chunk]], b[open_[chunk]], n_samples)
         by_columns = np.abs(b[:, 0] - a[:, 0]) <= np.abs(b[:, 1] - a[:, 1])
         for axis, (mask, sweep) in enumerate(zip((by_columns & ~hit, ~by_columns & ~hit), self.sweeps)):
             index = np.flatnonzero(mask)
@@ -176,11 +178,9 @@ class Sight:
             swap = u0 > u1
             u0, u1, v0, v1 = np.where(swap, u1, u0), np.where(swap, u0, u1), np.where(swap, v1, v0), np.where(swap, v0, v1)
             n_strips = (np.floor(u1) - np.floor(u0)).astype(np.int64) + 1
-            order = np.argsort(n_strips)
-            for chunk in np.array_split(order, max(1, -(-len(order) // CHUNK))):
+            for chunk in _chunks(n_strips, np.argsort(n_strips)):
                 hit[index[chunk]] = sweep.blocked(u0[chunk], v0[chunk], u1[chunk], v1[chunk], n_strips[chunk])
         return hit
-
 
     def _sampled_hit(self, a: np.ndarray, b: np.ndarray, n_samples: int) -> np.ndarray:
         """Quick sure hits: one of ``n_samples`` points of the segment strictly inside a blocked cell."""
@@ -190,6 +190,17 @@ class Sight:
         strictly = np.all(np.abs(p - np.round(p)) > _TOUCH, axis=2)
         cell = cell.astype(np.int64) + 1  # padded indices; p lies in the map
         return np.any(strictly & self.padded[cell[..., 0], cell[..., 1]], axis=1)
+
+
+def _chunks(widths: np.ndarray, order: np.ndarray):
+    """Consecutive pieces of ``order`` (sorted by ``widths``) of at most ``CHUNK`` items and
+    ``CHUNK_CELLS`` items x widest width, so vectorized tests stay within memory."""
+    start = 0
+    while start < len(order):
+        widest = int(widths[order[min(start + CHUNK, len(order)) - 1]])
+        size = max(1, min(CHUNK, CHUNK_CELLS // max(widest, 1)))
+        yield order[start : start + size]
+        start += size
 
 
 def _prefix(a: np.ndarray) -> np.ndarray:
