@@ -25,8 +25,9 @@ from compare.sweep import run_sweep
 def figure_module(name: str):
     """A figure module by its file name (``fig3_convergence``) or ``NAME`` (``fig3``)."""
     for module_name in FIGURES:
-        if name in (module_name, module_name.split("_")[0], "gap" if module_name == "fig_gap" else None):
-            return importlib.import_module(f"compare.figures.{module_name}")
+        module = importlib.import_module(f"compare.figures.{module_name}")
+        if name in (module_name, module.NAME):
+            return module
     raise KeyError(name)
 
 

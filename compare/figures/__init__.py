@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import csv
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -95,9 +95,6 @@ class Context:
         """Scenario r: seed from the r-th ``SeedSequence(root).spawn`` child."""
         child = np.random.SeedSequence(self.root, spawn_key=(r,))
         return scenario_spec(self.profile.preset, int(child.generate_state(1)[0]), **overrides)
-
-    def with_runs(self, runs: int) -> "Context":
-        return replace(self, profile=replace(self.profile, runs=runs))
 
 
 @dataclass
