@@ -32,8 +32,10 @@ def figure_module(name: str):
 
 
 def reproduce(out, *, profile: str = "quick", runs: int | None = None, jobs: int = 1, backend: str = "local",
-              scheduler: str | None = None, db=None, only=None, root: int = 2022, progress: bool = True) -> dict:
-    """Run the reproduction into directory ``out``; returns the summary (also in ``out/summary.json``)."""
+              scheduler: str | None = None, db=None, only=None, root: int = 2022, progress: bool = True,
+              write_report: bool = True) -> dict:
+    """Run the reproduction into directory ``out``; returns the summary (also in ``out/summary.json``
+    and ``out/report.md`` unless ``write_report`` is False: a figure script run alone)."""
     started = time.perf_counter()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -56,5 +58,6 @@ def reproduce(out, *, profile: str = "quick", runs: int | None = None, jobs: int
             results[m.NAME] = FigureResult(name=m.NAME, title=m.TITLE, status=f"error: {detail}")
     summary = report.build_summary(results, profile=prof, stats=stats, wall_time_s=time.perf_counter() - started,
                                    db=str(db_path))
-    report.write(out, summary)
+    if write_report:
+        report.write(out, summary)
     return summary

@@ -170,10 +170,17 @@ def test_cli_rejects_bad_arguments(tmp_path):
     assert main(["reproduce", "--out", str(tmp_path), "--scheduler", "tcp://x:1"]) == 2
 
 
-def test_every_figure_module_is_runnable_alone():
+def test_a_figure_script_runs_alone_on_the_same_store(tiny, tmp_path):
+    out, _ = tiny
     for name in FIGURES:
-        text = (ROOT / "compare" / "figures" / f"{name}.py").read_text()
-        assert 'if __name__ == "__main__":' in text
+        assert 'if __name__ == "__main__":' in (ROOT / "compare" / "figures" / f"{name}.py").read_text()
+    done = subprocess.run([sys.executable, "-m", "compare.figures.fig4_assignment", "--tiny", "--db", str(out / "results.sqlite"),
+                           "--out", str(tmp_path), "--json"], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-2000:]
+    result = json.loads(done.stdout)
+    assert result["runs"] == {"total": 1, "resumed": 1, "done": 0, "failed": 0}
+    assert (tmp_path / "fig4_assignment.png").exists() and (tmp_path / "fig4_assignment.csv").exists()
+    assert not (tmp_path / "summary.json").exists()
 
 
 @pytest.mark.slow

@@ -2,8 +2,8 @@
 
 ``--quick``: few runs and small budgets (minutes); default: the full run (50 runs per
 method, as the paper). ``--runs N`` overrides the number of scenarios. Hidden options for
-tests and partial runs: ``--tiny`` (the test profile), ``--only fig3,fig6`` and
-``--root-seed``. Exit codes: 0 success, 2 bad arguments, 1 a run or figure failed (the
+tests and partial runs: ``--tiny`` (the test profile), ``--only fig3,fig6``, ``--root-seed``
+and ``--no-report`` (keep summary.json and report.md: what a figure script run alone uses). Exit codes: 0 success, 2 bad arguments, 1 a run or figure failed (the
 outputs are still written; failed runs are retried by the next invocation).
 """
 
@@ -30,6 +30,7 @@ def register(sub) -> None:
     p.add_argument("--root-seed", type=int, default=2022, help=argparse.SUPPRESS)
     p.add_argument("--out", required=True, metavar="DIR", help="output directory (figures, CSVs, summary.json, report.md)")
     p.add_argument("--only", default=None, help=argparse.SUPPRESS)
+    p.add_argument("--no-report", action="store_true", help=argparse.SUPPRESS)
     add_json_flag(p)
     p.set_defaults(func=run)
 
@@ -57,12 +58,13 @@ def run(args) -> dict:
                 raise InputError(f"--only: unknown figure {name!r}") from None
     profile = "tiny" if args.tiny else "quick" if args.quick else "full"
     summary = reproduce(args.out, profile=profile, runs=args.runs, jobs=args.jobs, backend=args.backend,
-                        scheduler=args.scheduler, db=args.db, only=only, root=args.root_seed)
+                        scheduler=args.scheduler, db=args.db, only=only, root=args.root_seed,
+                        write_report=not args.no_report)
     failed = summary["runs"]["failed"]
     errors = {n: f["status"] for n, f in summary["figures"].items() if f["status"].startswith("error")}
     if failed or errors:
         raise SolverError(f"{failed} runs failed, figure errors: {errors or 'none'} (outputs written to {args.out}; re-run to retry)")
-    return {"out": args.out, "summary": f"{args.out}/summary.json", "report": f"{args.out}/report.md",
-            "wall_time_s": summary["wall_time_s"], "runs": summary["runs"],
+    written = {} if args.no_report else {"summary": f"{args.out}/summary.json", "report": f"{args.out}/report.md"}
+    return {"out": args.out, **written, "wall_time_s": summary["wall_time_s"], "runs": summary["runs"],
             "figures": {n: f["status"] for n, f in summary["figures"].items()},
             "claims": {c["id"]: c.get("verdict", c.get("reason")) for c in summary["claims"]}}

@@ -191,9 +191,10 @@ def save(fig, path: Path) -> str:
 
 
 def main(name: str, argv=None) -> int:
-    """``python -m compare.figures.<module>``: ``uavfog reproduce --only <name>`` (same options, same store)."""
+    """``python -m compare.figures.<module>``: ``uavfog reproduce --only <name> --no-report``
+    (same options, same store; the reproduction's summary.json and report.md are left alone)."""
     import sys
 
     from compare.cli import main as cli_main
 
-    return cli_main(["reproduce", "--only", name, *(sys.argv[1:] if argv is None else argv)])
+    return cli_main(["reproduce", "--only", name, "--no-report", *(sys.argv[1:] if argv is None else argv)])
