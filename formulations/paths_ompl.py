@@ -110,14 +110,13 @@ def _solve(grid: Grid, cells: ClosedCells, start, goal, settings: OmplSettings, 
     a, b = space.allocState(), space.allocState()
     a[0], a[1], b[0], b[1] = *map(float, start), *map(float, goal)
     setup.setStartAndGoalStates(a, b)
-    status = setup.solve(_termination(settings))
+    setup.solve(_termination(settings))
     if not setup.haveExactSolutionPath():
         return None
     if settings.simplify:
         setup.simplifySolution(_termination(settings, share=SIMPLIFY_SHARE))
     path = setup.getSolutionPath()
     points = np.array([[path.getState(i)[0], path.getState(i)[1]] for i in range(path.getStateCount())])
-    del status, path, setup, info, space, bounds, a, b
     points[0], points[-1] = start, goal
     return points
 
