@@ -155,3 +155,24 @@ def test_console_entry_point_exit_code_and_one_line_message(tmp_path):
     )
     assert done.returncode == 3 and done.stdout == ""
     _one_line_error(done.stderr)
+
+
+def test_scenario_endpoints_are_metres(capsys, tmp_path):
+    from formulations import scenario as sc
+
+    scen = sc.generate(sc.preset_params("small"), 4, preset="small")
+    path = tmp_path / "s.json"
+    sc.save(scen, path)
+    a = scen.params.a
+    from formulations.paths import components
+
+    labels = components(scen.grid)
+    blocked = np.argwhere(scen.grid.blocked)[0]
+    free = np.argwhere(labels == np.bincount(labels[labels > 0]).argmax())[[0, -1]]
+    to_m = lambda c: "%g,%g" % tuple((c + 0.25) * a)  # noqa: E731
+    code, out, err = run(capsys, str(path), "--planner", "euclid", "--from", to_m(free[0]), "--to", to_m(free[1]), "--json")
+    assert code == 0, err
+    obj = json.loads(out)
+    assert obj["path"][0] == list((free[0] + 0.5) * a) and obj["path"][-1] == list((free[1] + 0.5) * a)
+    code, _, err = run(capsys, str(path), "--planner", "exact", "--from", to_m(blocked), "--to", to_m(free[0]))
+    assert code == 2 and "blocked" in err
