@@ -21,7 +21,7 @@ import numpy as np
 
 from formulations import nlp, percell
 from formulations.exact import ExactSettings, incumbent_start, solve_milp
-from formulations.model import MD, Decision, Scenario, links
+from formulations.model import Decision, Scenario, links
 from formulations.relax import RelaxSettings, relaxation
 from formulations.result import IterationRecord, SolveResult, Stopwatch, certified, make_rng
 from heuristics.common import allowed_sites, repair

@@ -28,7 +28,7 @@ import numpy as np
 from scipy.optimize import Bounds, LinearConstraint, milp
 
 from formulations import nlp, percell, program
-from formulations.model import MD, Decision, Scenario, links
+from formulations.model import Decision, Scenario, links
 from formulations.relax import RelaxSettings, relaxation
 from formulations.result import IterationRecord, SolveResult, Stopwatch, certified
 
@@ -67,7 +67,6 @@ class MilpSolution:
 
 def solve_milp(scenario: Scenario, pt: percell.PerTask, cu: percell.Cuts, *, time_limit=None, mip_rel_gap=1e-7) -> MilpSolution:
     """Build (``formulations.program``) and solve the MILP of the module doc."""
-    p = scenario.params
     n = scenario.n_tasks
     if n == 0:
         return MilpSolution(status="optimal", site=np.zeros(0, dtype=np.int64), bound=0.0, milp_objective=0.0,

@@ -166,7 +166,6 @@ def polish_report(scenario: Scenario, site, link: Links, start: Decision | None 
     """
     gen, _ = make_rng(rng)
     site = np.asarray(site, dtype=np.int64)
-    p = scenario.params
     starts = start_points(scenario, site, link, gen, extra_starts)
     if start is not None:
         starts.insert(0, normalize(scenario, Decision(site=site, channels=start.channels, p_md=start.p_md,

@@ -57,7 +57,6 @@ class Relaxation:
 def relaxation(scenario: Scenario, link, settings: RelaxSettings | None = None) -> Relaxation:
     """Build and solve the relaxation at ``link``'s position; certify by weak duality."""
     settings = settings or RelaxSettings()
-    p = scenario.params
     pt = percell.per_task(scenario, link, settings.n_levels)
     cu = percell.cuts(scenario, pt, settings.n_channel_cuts)
     n = scenario.n_tasks

@@ -23,30 +23,19 @@ target it cannot reach raises ``InfeasibleError`` (exit code 3).
 
 from __future__ import annotations
 
-import importlib
 from dataclasses import dataclass
 
 import numpy as np
 
-from formulations.errors import InputError
+from formulations import methods
 from formulations.model import Scenario, trajectory_value
 from formulations.paths import PathResult
 from formulations.result import Stopwatch, make_rng
 from formulations.scenario import target_md
 from heuristics import tdo as tdo_search
 
-PLANNERS = {
-    "straight": None,
-    "aco": "heuristics.aco",
-    "exact": "formulations.paths_exact",
-    "ompl": "formulations.paths_ompl",
-}
-ASSIGNERS = {
-    "pso": "heuristics.pso",
-    "ca": "heuristics.ca",
-    "exact": "formulations.exact",
-    "best": "formulations.best",
-}
+PLANNERS = {"straight": None, **{k: methods.PLANNERS[k] for k in ("aco", "exact", "ompl")}}
+ASSIGNERS = {k: methods.ASSIGNMENT[k] for k in ("pso", "ca", "exact", "best")}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -74,17 +63,6 @@ def method_name(spec: MissionSpec) -> str:
     return f"{spec.planner}+{spec.assign}+{'tdo' if spec.tdo else 'end'}"
 
 
-def _module(table: dict, name: str, option: str):
-    if name not in table:
-        raise InputError(f"{option}: unknown choice {name!r} (expected one of {', '.join(table)})")
-    try:
-        return importlib.import_module(table[name])
-    except ModuleNotFoundError as exc:
-        if exc.name == table[name]:
-            raise InputError(f"{option}: {name!r} is not available in this build") from None
-        raise
-
-
 @dataclass(frozen=True, kw_only=True, eq=False)
 class Flight:
     """The flown polyline (metres), its planner's R and the planner's answer (None if straight)."""
@@ -107,7 +85,7 @@ def flight_path(scenario: Scenario, planner: str, *, settings=None, rng=None) ->
         path = np.stack([scenario.uav_start, goal])
         R = trajectory_value(path, phi=p.phi, unit=grid.cell).R
     else:
-        module = _module(PLANNERS, planner, "--planner")
+        module = methods.load(PLANNERS, planner, "--planner")
         start_cell, goal_cell = grid.cell_of(scenario.uav_start), grid.cell_of(goal)
         planned = module.plan(grid, tuple(start_cell.tolist()), tuple(goal_cell.tolist()), settings=settings, rng=rng)
         path = np.vstack([scenario.uav_start, np.asarray(planned.path, dtype=float).reshape(-1, 2), goal])
@@ -160,7 +138,7 @@ def run(scenario: Scenario, spec: MissionSpec, *, tdo_settings: tdo_search.TdoSe
     gen, seed = make_rng(rng)
     if seed is None:
         seed = int(gen.integers(2**63 - 1))
-    assign = _module(ASSIGNERS, spec.assign, "--assign")
+    assign = methods.load(ASSIGNERS, spec.assign, "--assign")
     flight = flight_path(scenario, spec.planner, settings=planner_settings, rng=seed)
     base = tdo_settings or tdo_search.TdoSettings()
     settings = tdo_search.TdoSettings(**{**base.__dict__, "tdo": spec.tdo})

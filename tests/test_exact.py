@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from formulations import exact, nlp, relax
-from formulations.model import MD, evaluate, links
+from formulations.model import evaluate, links
 from heuristics.common import allowed_sites, max_uav_tasks
 from tests.conftest import make_scenario
 

@@ -1,6 +1,5 @@
 """Scenario generation, the JSON format and its validation, and the Moving AI loader."""
 
-import json
 from pathlib import Path
 
 import numpy as np

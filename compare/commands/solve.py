@@ -6,34 +6,18 @@ may offer ``cli_settings(time_limit)`` to build its settings from the command li
 
 from __future__ import annotations
 
-import importlib
 import sys
 
 from compare.commands.common import add_seed, load_scenario, parse_point
 from formulations.errors import InputError
+from formulations.methods import ASSIGNMENT, load
 
-METHODS = {
-    "ran": "heuristics.ran",
-    "ga": "heuristics.ga",
-    "pso": "heuristics.pso",
-    "ca": "heuristics.ca",
-    "relax": "formulations.relax",
-    "exact": "formulations.exact",
-    "nlp": "formulations.nlp",
-    "best": "formulations.best",
-}
+METHODS = ASSIGNMENT
 
 
 def method_module(name: str):
-    """The module implementing method ``name`` (InputError if unknown or not built)."""
-    if name not in METHODS:
-        raise InputError(f"--method: unknown method {name!r} (expected one of {', '.join(METHODS)})")
-    try:
-        return importlib.import_module(METHODS[name])
-    except ModuleNotFoundError as exc:
-        if exc.name == METHODS[name]:
-            raise InputError(f"--method: method {name!r} is not available in this build") from None
-        raise
+    """The module implementing assignment method ``name`` (InputError if unknown or not built)."""
+    return load(METHODS, name, "--method")
 
 
 def register(sub) -> None:
@@ -56,9 +40,19 @@ def run(args) -> dict:
     if args.time_limit is not None and not args.time_limit > 0:
         raise InputError(f"--time-limit: must be > 0, got {args.time_limit}")
     settings = module.cli_settings(args.time_limit) if hasattr(module, "cli_settings") else None
-    result = module.solve(scen, at=at, settings=settings, rng=args.seed, callback=_progress if not args.json else None)
+    result = module.solve(scen, at=at, settings=settings, rng=args.seed, callback=_Progress())
+    if result.iterations and result.iterations > 1:
+        print(file=sys.stderr)
     return result.to_json()
 
 
-def _progress(record) -> None:
-    print(f"\riteration {record.iteration}: best {record.best_objective:.6g}", end="", file=sys.stderr)
+class _Progress:
+    """Iteration progress on stderr (INTERFACE.md), at most about ten lines a second."""
+
+    def __init__(self):
+        self._last = -1.0
+
+    def __call__(self, record) -> None:
+        if record.elapsed_s - self._last >= 0.1:
+            self._last = record.elapsed_s
+            print(f"\riteration {record.iteration}: best {record.best_objective:.6g}", end="", file=sys.stderr)
