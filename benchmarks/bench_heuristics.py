@@ -32,13 +32,19 @@ from heuristics.swarm import Termination
 FULL = Termination(max_iterations=100, patience=10**6)
 
 
-def pymoo_pso(scen, seed: int, n_eval: int, **algo_options) -> tuple[float, float]:
-    """pymoo's PSO on our objective; returns (best objective, wall seconds)."""
+def timed(fn, *args, **kwargs):
+    """``fn(*args, **kwargs)``, its wall seconds and its CPU seconds (CPU time is robust to a busy machine)."""
+    wall, cpu = time.perf_counter(), time.process_time()
+    out = fn(*args, **kwargs)
+    return out, time.perf_counter() - wall, time.process_time() - cpu
+
+
+def pymoo_pso(scen, seed: int, n_eval: int, **algo_options) -> float:
+    """pymoo's PSO on our objective; returns its best objective."""
     from pymoo.algorithms.soo.nonconvex.pso import PSO
     from pymoo.core.problem import Problem as PymooProblem
     from pymoo.optimize import minimize
 
-    t0 = time.perf_counter()
     gen = np.random.default_rng(seed)
     problem = Problem(scen, links(scen), random_channels(scen, gen), gen)
     n = scen.n_tasks
@@ -51,7 +57,7 @@ def pymoo_pso(scen, seed: int, n_eval: int, **algo_options) -> tuple[float, floa
             out["F"] = problem.fitness(pso.sites_from_positions(x[:, :n], False), x[:, n:])[0]
 
     res = minimize(Objective(), PSO(pop_size=40, **algo_options), ("n_eval", n_eval), seed=seed, verbose=False)
-    return float(np.min(res.F)), time.perf_counter() - t0
+    return float(np.min(res.F))
 
 
 def first_within(history, rel: float) -> int:
@@ -69,15 +75,15 @@ def main() -> None:
     conv = {"pso_stop": [], "ga_stop": [], "pso_1pct": [], "ga_1pct": []}
     objectives = {"ran": [], "ga": [], "pso": [], "ca": []}
     for seed, scen in enumerate(scens):
-        ours = pso.solve(scen, rng=seed)
-        full = pso.solve(scen, settings=pso.PsoSettings(termination=FULL), rng=seed)
-        rows["ours"].append((ours.objective, ours.solve_time_s, ours.iterations, ours.n_evaluations))
-        rows["ours_full"].append((full.objective, full.solve_time_s, full.iterations, full.n_evaluations))
+        ours, t, c = timed(pso.solve, scen, rng=seed)
+        rows["ours"].append((ours.objective, t, c, ours.iterations, ours.n_evaluations))
+        full, t, c = timed(pso.solve, scen, settings=pso.PsoSettings(termination=FULL), rng=seed)
+        rows["ours_full"].append((full.objective, t, c, full.iterations, full.n_evaluations))
         for key, budget in (("", ours.n_evaluations), ("_full", full.n_evaluations)):
-            f, t = pymoo_pso(scen, seed, budget)
-            rows["pm_def" + key].append((f, t, budget // 40, budget))
-            f, t = pymoo_pso(scen, seed, budget, w=0.65, c1=2.0, c2=2.0, adaptive=False)
-            rows["pm_alg1" + key].append((f, t, budget // 40, budget))
+            f, t, c = timed(pymoo_pso, scen, seed, budget)
+            rows["pm_def" + key].append((f, t, c, budget // 40, budget))
+            f, t, c = timed(pymoo_pso, scen, seed, budget, w=0.65, c1=2.0, c2=2.0, adaptive=False)
+            rows["pm_alg1" + key].append((f, t, c, budget // 40, budget))
         g = ga.solve(scen, rng=seed)
         g_full = ga.solve(scen, settings=ga.GaSettings(termination=FULL), rng=seed)
         conv["pso_stop"].append(ours.iterations)
@@ -90,17 +96,19 @@ def main() -> None:
         objectives["ca"].append(ca.solve(scen, rng=seed).objective)
 
     print(f"## PSO vs pymoo PSO, {args.batches} paper batches (same objective, same evaluations)\n")
-    print("| run | median time ms | mean objective | mean obj / ours | batches ours better or equal | iterations (mean) | evaluations (mean) |")
-    print("|---|---|---|---|---|---|---|")
+    print("| run | median wall ms | median CPU ms | mean objective | mean obj / ours | batches ours better or equal | iterations (mean) | evaluations (mean) |")
+    print("|---|---|---|---|---|---|---|---|")
     labels = {"ours": "ours, default (xi rule)", "pm_def": "pymoo defaults, same evals", "pm_alg1": "pymoo Alg.1 constants, same evals",
               "ours_full": "ours, 100 iterations", "pm_def_full": "pymoo defaults, 4000 evals", "pm_alg1_full": "pymoo Alg.1 constants, 4000 evals"}
     for key, label in labels.items():
         a = np.array(rows[key])
         mine = np.array(rows["ours_full" if key.endswith("full") else "ours"])[:, 0]
-        print(f"| {label} | {np.median(a[:, 1]) * 1e3:.1f} | {a[:, 0].mean():.4f} | {np.mean(a[:, 0] / mine):.4f} | "
-              f"{int(np.sum(mine <= a[:, 0] * (1 + 1e-12)))}/{len(a)} | {a[:, 2].mean():.1f} | {a[:, 3].mean():.0f} |")
-    speed = np.median(np.array(rows["pm_def"])[:, 1]) / np.median(np.array(rows["ours"])[:, 1])
-    print(f"\npymoo (defaults) / ours median time ratio at equal evaluations: {speed:.2f}")
+        print(f"| {label} | {np.median(a[:, 1]) * 1e3:.1f} | {np.median(a[:, 2]) * 1e3:.1f} | {a[:, 0].mean():.4f} | "
+              f"{np.mean(a[:, 0] / mine):.4f} | {int(np.sum(mine <= a[:, 0] * (1 + 1e-12)))}/{len(a)} | "
+              f"{a[:, 3].mean():.1f} | {a[:, 4].mean():.0f} |")
+    for other in ("pm_def", "pm_alg1"):
+        ratio = np.median(np.array(rows[other])[:, 2]) / np.median(np.array(rows["ours"])[:, 2])
+        print(f"\n{labels[other]}: median CPU time / ours = {ratio:.1f}")
 
     print("\n## Iterations to converge (mean / median)\n")
     print("| method | xi rule stop | first within 1 % of the 100-iteration value |")
