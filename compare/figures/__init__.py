@@ -78,7 +78,7 @@ PROFILES = {
         "mission:ca": {"assign": _swarm(20, 30), "planner": {"iterations": 50}},
         "mission:pso": {"assign": _swarm(20, 30)},
     }),
-    "full": Profile(name="full", runs=50, preset="paper", slots=11, stop_search="profile", profile_slots=200, sensitivity_runs=10, settings={
+    "full": Profile(name="full", runs=50, preset="paper", slots=11, stop_search="profile", profile_slots=100, sensitivity_runs=10, settings={
         "plan:ompl": _OMPL,
     }),
 }
