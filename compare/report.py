@@ -120,9 +120,9 @@ def _fmt_spread(s: dict, pct: bool = True) -> str:
 def markdown(summary: dict) -> str:
     p = summary["profile"]
     lines = ["# Reproduction of the paper's section V", "",
-             f"Profile `{p['name']}`: {p['runs']} runs per method, preset `{p['preset']}`; "
-             f"{summary['runs']['total']} runs ({summary['runs']['resumed']} resumed from the store, "
-             f"{summary['runs']['failed']} failed); wall time {summary['wall_time_s']:.0f} s. Store: `{summary['db']}`.", "",
+             (f"Profile `{p['name']}`: {p['runs']} runs per method, preset `{p['preset']}`; "
+              f"{summary['runs']['total']} runs ({summary['runs']['resumed']} resumed from the store, "
+              f"{summary['runs']['failed']} failed); wall time {summary['wall_time_s']:.0f} s. Store: `{summary['db']}`."), "",
              "## Headline claims", "", "| claim | paper | ours | verdict |", "|---|---|---|---|"]
     for c in summary["claims"]:
         if not c["available"]:
@@ -135,14 +135,14 @@ def markdown(summary: dict) -> str:
         else:
             cell = "<br>".join(f"{k}: {_fmt_spread(v)}" for k, v in ours.items())
         lines.append(f"| {c['id']} | {c['paper']} | {cell} | {c['verdict']} |")
-    lines += ["", "Reductions are `(L_ref - L_method) / L_ref` per run (Fig. 8's axis); for CA, per run and slot of Fig. 6. "
-              "Verdict rules: `compare/report.py`.", "", "## How much depends on the UAV mass M (and the link model)", ""]
+    lines += ["", ("Reductions are `(L_ref - L_method) / L_ref` per run (Fig. 8's axis); for CA, per run and slot of Fig. 6. "
+                   "Verdict rules: `compare/report.py`."), "", "## How much depends on the UAV mass M (and the link model)", ""]
     sens = summary["sensitivity"]
     if not sens["available"]:
         lines.append(f"Not available: {sens.get('reason')}")
     else:
-        lines += [f"On {p['sensitivity_runs']} scenarios; TDO and ACO stop on a profile of evenly spaced slots "
-                  "(a feasible stop: an upper bound on the exact TDO's L). Medians over runs.", "",
+        lines += [(f"On {p['sensitivity_runs']} scenarios; TDO and ACO stop on a profile of evenly spaced slots "
+                   "(a feasible stop: an upper bound on the exact TDO's L). Medians over runs."), "",
                   "| link model | M factor | TDO vs CA | TDO vs RAN | ACO vs CA | ACO vs RAN |", "|---|---|---|---|---|---|"]
         for link, by_f in sens["by_link_model"].items():
             for f, v in by_f.items():
@@ -163,7 +163,7 @@ def markdown(summary: dict) -> str:
               f"- lower bound <= every method's objective: {_inv(inv['lb_violations'])}",
               f"- TDO's L <= CA's L (same run, same seed): {_inv(inv['tdo_above_ca_runs'])}", "",
               "## Figures", "", "| figure | status | files |", "|---|---|---|"]
-    for name, f in summary["figures"].items():
+    for f in summary["figures"].values():
         lines.append(f"| {f['title']} | {f['status']} | {', '.join(f'`{x}`' for x in f['files'])} |")
     notes = [f"- {name}: {n}" for name, f in summary["figures"].items() for n in f["notes"]]
     if notes:

@@ -53,7 +53,7 @@ def reproduce(out, *, profile: str = "quick", runs: int | None = None, jobs: int
     for m in modules:
         try:
             results[m.NAME] = m.draw(ctx, plans[m.NAME], rows, out)
-        except Exception as exc:  # one broken figure must not hide the others; reported, exit 1
+        except Exception as exc:  # noqa: BLE001 -- one broken figure must not hide the others; reported, exit 1
             detail = traceback.format_exception_only(type(exc), exc)[-1].strip()
             results[m.NAME] = FigureResult(name=m.NAME, title=m.TITLE, status=f"error: {detail}")
     summary = report.build_summary(results, profile=prof, stats=stats, wall_time_s=time.perf_counter() - started,

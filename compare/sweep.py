@@ -232,7 +232,7 @@ def execute(run: Run) -> Outcome:
     try:
         outputs = _execute(run)
         return Outcome(run.key, outputs, None, time.perf_counter() - started)
-    except Exception as exc:  # recorded in the store's failures table, retried next sweep
+    except Exception as exc:  # noqa: BLE001 -- recorded in the store's failures table, retried next sweep
         detail = traceback.format_exception_only(type(exc), exc)[-1].strip()
         return Outcome(run.key, None, detail, time.perf_counter() - started)
 

@@ -100,7 +100,7 @@ def test_invariants_from_the_store(tiny):
 
 
 def test_second_run_resumes_everything(tiny, tmp_path):
-    out, first = tiny
+    out, _ = tiny
     again = rep.reproduce(tmp_path, profile="tiny", db=out / "results.sqlite", progress=False, only=["fig3", "fig8"])
     assert again["runs"]["done"] == 0 and again["runs"]["resumed"] == again["runs"]["total"]
 
@@ -153,7 +153,7 @@ def test_sigkill_then_resume_gives_the_uninterrupted_rows(tiny, tmp_path):
     ctx = Context(profile=PROFILES["tiny"])
     expected = {r.key for name in ONLY.split(",") for r in rep.figure_module(name).runs(ctx).runs()}
     assert 5 <= killed_at < len(expected), "the kill must land part-way through the sweep"
-    done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, check=False, timeout=300)
     assert done.returncode == 0, done.stderr[-2000:]
     resumed = {r["key"]: sweep.comparable(r["outputs"]) for r in _store_rows(tmp_path)}
     reference = {r["key"]: sweep.comparable(r["outputs"]) for r in _store_rows(out)}
@@ -175,7 +175,7 @@ def test_a_figure_script_runs_alone_on_the_same_store(tiny, tmp_path):
     for name in FIGURES:
         assert 'if __name__ == "__main__":' in (ROOT / "compare" / "figures" / f"{name}.py").read_text()
     done = subprocess.run([sys.executable, "-m", "compare.figures.fig4_assignment", "--tiny", "--db", str(out / "results.sqlite"),
-                           "--out", str(tmp_path), "--json"], cwd=ROOT, capture_output=True, text=True, timeout=120)
+                           "--out", str(tmp_path), "--json"], cwd=ROOT, capture_output=True, text=True, check=False, timeout=120)
     assert done.returncode == 0, done.stderr[-2000:]
     result = json.loads(done.stdout)
     assert result["runs"] == {"total": 1, "resumed": 1, "done": 0, "failed": 0}
@@ -187,7 +187,7 @@ def test_a_figure_script_runs_alone_on_the_same_store(tiny, tmp_path):
 def test_quick_reproduction(tmp_path):
     started = time.time()
     done = subprocess.run([sys.executable, "-m", "compare", "reproduce", "--quick", "--jobs", "2", "--out", str(tmp_path), "--json"],
-                          cwd=ROOT, capture_output=True, text=True, timeout=1800)
+                          cwd=ROOT, capture_output=True, text=True, check=False, timeout=1800)
     assert done.returncode == 0, done.stderr[-2000:]
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert all(f["status"] == "ok" for f in summary["figures"].values())

@@ -35,10 +35,9 @@ def test_wal_mode_and_primary_key(tmp_path):
 
 def test_failed_transaction_leaves_no_row(tmp_path):
     with Store(tmp_path / "r.sqlite") as st:
-        with pytest.raises(RuntimeError):
-            with _transaction(st._db):
-                st._db.execute("INSERT INTO runs VALUES ('x', 'solve', 'ran', '{}', '{}', 0, 0)")
-                raise RuntimeError("killed mid-write")
+        with pytest.raises(RuntimeError), _transaction(st._db):
+            st._db.execute("INSERT INTO runs VALUES ('x', 'solve', 'ran', '{}', '{}', 0, 0)")
+            raise RuntimeError("killed mid-write")
         assert st.count() == 0
 
 

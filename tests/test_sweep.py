@@ -120,9 +120,9 @@ def test_joblib_and_dask_give_the_same_rows(tmp_path):
             rows[name] = _rows(st)
     from dask.distributed import LocalCluster
 
-    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as cluster:
-        with Store(tmp_path / "address.sqlite") as st:
-            sweep.run_sweep(runs, st, progress=False, backend="dask", scheduler=cluster.scheduler_address)
-            rows["address"] = _rows(st)
+    with (LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as cluster,
+          Store(tmp_path / "address.sqlite") as st):
+        sweep.run_sweep(runs, st, progress=False, backend="dask", scheduler=cluster.scheduler_address)
+        rows["address"] = _rows(st)
     assert len(rows["serial"]) == len(runs)
     assert rows["joblib"] == rows["serial"] == rows["dask"] == rows["address"]

@@ -14,7 +14,15 @@ from pathlib import Path
 
 import numpy as np
 
-from compare.figures import FigureResult, Plan, figure, not_available, save, spread, write_csv
+from compare.figures import (
+    FigureResult,
+    Plan,
+    figure,
+    not_available,
+    save,
+    spread,
+    write_csv,
+)
 
 NAME = "fig3"
 TITLE = "Fig. 3: convergence of PSO and GA"

@@ -11,7 +11,15 @@ from pathlib import Path
 
 import numpy as np
 
-from compare.figures import FigureResult, Plan, figure, joined, not_available, save, write_csv
+from compare.figures import (
+    FigureResult,
+    Plan,
+    figure,
+    joined,
+    not_available,
+    save,
+    write_csv,
+)
 from formulations.model import SITES
 
 NAME = "fig4"
@@ -41,7 +49,7 @@ def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
     found = joined(plan, rows)
     if not found:
         return not_available(NAME, TITLE, {"no finished run"})
-    (tags, o), = found
+    (_, o), = found
     scen = plan.items[0][1].scenario.build()
     frac = np.asarray(o["decision"]["site"], dtype=float).reshape(-1, 3)[:N_TASKS]
     labels = task_labels(scen.task_md)[:N_TASKS]

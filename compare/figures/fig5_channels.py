@@ -11,7 +11,15 @@ from pathlib import Path
 
 import numpy as np
 
-from compare.figures import FigureResult, Plan, figure, joined, not_available, save, write_csv
+from compare.figures import (
+    FigureResult,
+    Plan,
+    figure,
+    joined,
+    not_available,
+    save,
+    write_csv,
+)
 
 NAME = "fig5"
 TITLE = "Fig. 5: channel allocation vs task size (CA)"

@@ -17,7 +17,16 @@ from pathlib import Path
 
 import numpy as np
 
-from compare.figures import FigureResult, Plan, joined, not_available, reduction, save, spread, write_csv
+from compare.figures import (
+    FigureResult,
+    Plan,
+    joined,
+    not_available,
+    reduction,
+    save,
+    spread,
+    write_csv,
+)
 from compare.figures.fig8_reduction import add_base_missions, stops
 
 NAME = "fig6"
@@ -27,7 +36,7 @@ METHODS = ("ran", "ga", "pso", "ca")
 
 def slot_indices(T_end: int, n: int) -> list[int]:
     """``n`` evenly spaced slots 0 .. T_end (distinct)."""
-    return sorted({int(round(v)) for v in np.linspace(0, T_end, max(n, 2))})
+    return sorted({round(v) for v in np.linspace(0, T_end, max(n, 2))})
 
 
 def runs(ctx) -> Plan:

@@ -12,7 +12,15 @@ from pathlib import Path
 
 import numpy as np
 
-from compare.figures import FigureResult, Plan, figure, joined, not_available, save, write_csv
+from compare.figures import (
+    FigureResult,
+    Plan,
+    figure,
+    joined,
+    not_available,
+    save,
+    write_csv,
+)
 from formulations.scenario import target_md
 
 NAME = "fig7"

@@ -22,7 +22,18 @@ from pathlib import Path
 
 import numpy as np
 
-from compare.figures import M_FACTORS, FigureResult, Plan, figure, joined, not_available, reduction, save, spread, write_csv
+from compare.figures import (
+    M_FACTORS,
+    FigureResult,
+    Plan,
+    figure,
+    joined,
+    not_available,
+    reduction,
+    save,
+    spread,
+    write_csv,
+)
 
 NAME = "fig8"
 TITLE = "Fig. 8: relative reduction in L vs RAN, across eps"

@@ -12,7 +12,16 @@ from pathlib import Path
 
 import numpy as np
 
-from compare.figures import FigureResult, Plan, figure, joined, not_available, save, spread, write_csv
+from compare.figures import (
+    FigureResult,
+    Plan,
+    figure,
+    joined,
+    not_available,
+    save,
+    spread,
+    write_csv,
+)
 
 NAME = "gap"
 TITLE = "Gap of every method to the certified lower bound"
