@@ -132,6 +132,9 @@ def markdown(summary: dict) -> str:
         if c["id"] == "convergence":
             cell = "<br>".join(f"{m.upper()}: iterations {_fmt_spread(ours[m]['iterations'], False)}; "
                                f"within xi of final at {_fmt_spread(ours[m]['converged_at'], False)}" for m in ("pso", "ga"))
+            ratio = ours["final_pso_over_ga"]
+            if ratio.get("n"):
+                cell += f"<br>final S of PSO / GA: median {ratio['median']:.4f} [min {ratio['min']:.4f}, max {ratio['max']:.4f}]"
         else:
             cell = "<br>".join(f"{k}: {_fmt_spread(v)}" for k, v in ours.items())
         lines.append(f"| {c['id']} | {c['paper']} | {cell} | {c['verdict']} |")
