@@ -194,3 +194,20 @@ def test_quick_reproduction(tmp_path):
     assert all(c["available"] for c in summary["claims"])
     assert summary["invariants"] == {"lb_violations": [], "tdo_above_ca_runs": []}
     print(f"quick reproduction: {time.time() - started:.0f} s")
+
+
+def test_profile_stop_search_as_in_quick_and_full(tmp_path, monkeypatch):
+    """quick/full choose TDO's stop on a slot profile: same claims, invariant still holds."""
+    from dataclasses import replace
+
+    from compare import figures
+
+    monkeypatch.setitem(figures.PROFILES, "tiny", replace(PROFILES["tiny"], stop_search="profile"))
+    summary = rep.reproduce(tmp_path, profile="tiny", only=["fig6", "fig8"], progress=False)
+    assert summary["figures"]["fig6"]["status"] == summary["figures"]["fig8"]["status"] == "ok"
+    claims = {c["id"]: c for c in summary["claims"]}
+    assert claims["tdo"]["available"] and claims["aco"]["available"]
+    assert claims["tdo"]["ours"]["tdo_vs_ca"]["n"] == PROFILES["tiny"].runs
+    assert summary["invariants"]["tdo_above_ca_runs"] == []
+    stops = [r["inputs"]["where"]["stop"] for r in _store_rows(tmp_path) if r["kind"] == "mission"]
+    assert "tdo" not in stops and "profile" in stops
