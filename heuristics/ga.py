@@ -111,12 +111,12 @@ def solve(scenario: Scenario, *, at=None, settings: GaSettings | None = None, rn
     generation the selection, crossover, mutation and the repair's random choices.
     """
     settings = settings or GaSettings()
+    progress = Progress(settings.termination, callback)
     gen, seed = make_rng(rng)
     link = links(scenario, at)
     problem = Problem(scenario, link, random_channels(scenario, gen), gen)
     allowed = allowed_sites(scenario, link).astype(float)
     P = settings.pop_size
-    progress = Progress(settings.termination, callback)
 
     sites = random_sites(scenario, link, gen, P)
     reals = gen.random((P, problem.n_reals))

@@ -97,12 +97,12 @@ def run(scenario: Scenario, *, at, settings: PsoSettings, rng, callback: Callbac
     velocities, then per iteration r1, r2 and the repair's random choices.
     ``info["channels"]`` is the channel draw (used where no rule replaces it).
     """
+    progress = Progress(settings.termination, callback)
     gen, seed = make_rng(rng)
     link = links(scenario, at)
     problem = Problem(scenario, link, random_channels(scenario, gen), gen, channel_rule)
     n_site = scenario.n_tasks * (3 if settings.partial else 1)
     P, D = settings.n_particles, n_site + problem.n_reals
-    progress = Progress(settings.termination, callback)
 
     def fitness(x):
         return problem.fitness(sites_from_positions(x[:, :n_site], settings.partial), x[:, n_site:])
