@@ -6,7 +6,6 @@ Also holds the helpers the other planner tests share (random ``paper`` grids, pa
 from __future__ import annotations
 
 import itertools
-import time
 from pathlib import Path
 
 import numpy as np
@@ -177,16 +176,14 @@ def test_r_is_at_least_octile_length_and_turns_never_pay_off_with_phi_zero():
         assert octile.length - 1e-9 <= phi2.R <= trajectory_value(octile.path).R + 1e-9
 
 
-def test_heading_aware_r_on_512_map_is_fast():
+def test_heading_aware_r_on_512_map():
+    """Correct on a real 512^2 map (its speed is measured in benchmarks/bench_paths.py)."""
     grid, rows = _rows("Berlin_0_512")
     longest = max(rows, key=lambda r: r.optimal_length)
     pe.cell_graph(grid)  # the cached cell graph; the heading graph is built inside the query
-    t = time.perf_counter()
     res = pe.plan(grid, longest.start, longest.goal)
-    elapsed = time.perf_counter() - t
     assert res.length >= longest.optimal_length - 1e-6
     assert_grid_path(grid, res.path, longest.start, longest.goal)
-    assert elapsed < 1.5  # target 0.5 s; loose against slow CI machines
 
 
 # --------------------------------------------------------------------------------------

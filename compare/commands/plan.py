@@ -10,7 +10,6 @@ time returns status "time_limit" and an empty path.
 
 from __future__ import annotations
 
-import importlib
 from pathlib import Path
 
 import numpy as np
@@ -18,14 +17,9 @@ import numpy as np
 from compare.commands.common import add_seed
 from formulations.errors import InputError
 from formulations.grid import Grid, load_movingai
+from formulations.methods import PLANNERS, load
 from formulations.paths import validate_endpoints
 
-PLANNERS = {
-    "aco": "heuristics.aco",
-    "exact": "formulations.paths_exact",
-    "ompl": "formulations.paths_ompl",
-    "euclid": "formulations.paths_euclid",
-}
 OMPL_PLANNERS = ("rrtstar", "bitstar", "informedrrtstar")
 
 
@@ -57,7 +51,7 @@ def run(args) -> dict:
         validate_endpoints(grid, start, goal)
     except InputError as exc:
         raise InputError(f"{args.input}: --from/--to: {exc}") from None
-    module = importlib.import_module(PLANNERS[args.planner])
+    module = load(PLANNERS, args.planner, "--planner")
     result = module.plan(grid, start, goal, settings=_settings(module, args, phi), rng=args.seed)
     return result.to_json()
 
