@@ -4,7 +4,7 @@ Each claim has the paper's sentence and numbers, our spread over runs (n, mean, 
 min, quartiles, max: ``compare.figures.spread``) and a verdict by a stated rule:
 
 - "up to X" (CA, ACO): reproduced when our maximum reaches X;
-- "more than X" (TDO): reproduced when our median exceeds X;
+- "more than X" (TDO): reproduced when our median exceeds X (vs PSO and vs GA without TDO);
 - convergence (about 25 vs about 35 iterations): reproduced when PSO's median
   iteration count is below GA's (the paper's qualitative claim; the counts are shown).
 
@@ -146,11 +146,12 @@ def markdown(summary: dict) -> str:
     else:
         lines += [(f"On {p['sensitivity_runs']} scenarios; TDO and ACO stop on a profile of evenly spaced slots "
                    "(a feasible stop: an upper bound on the exact TDO's L). Medians over runs."), "",
-                  "| link model | M factor | TDO vs CA | TDO vs RAN | ACO vs CA | ACO vs RAN |", "|---|---|---|---|---|---|"]
+                  "| link model | M factor | TDO vs CA | TDO vs RAN | ACO vs CA | ACO vs RAN | path flown by TDO |",
+                  "|---|---|---|---|---|---|---|"]
         for link, by_f in sens["by_link_model"].items():
             for f, v in by_f.items():
                 lines.append(f"| {link} | {float(f):g} | " + " | ".join(_pct(v[k].get("median")) for k in
-                                                                         ("tdo_vs_ca", "tdo_vs_ran", "aco_vs_ca", "aco_vs_ran")) + " |")
+                                                                         ("tdo_vs_ca", "tdo_vs_ran", "aco_vs_ca", "aco_vs_ran", "tdo_flown")) + " |")
     lines += ["", "## Gap to the certified lower bound (ours)", ""]
     gap = summary["gap"]
     if not gap["available"]:

@@ -83,7 +83,8 @@ def runs(ctx) -> Plan:
 
 
 def mission_values(plan: Plan, rows: dict) -> dict:
-    """``run -> {"ran": L, "ga": L, "pso": L, "ca": L (end), "tdo": L, "aco": L, "aco_end": L, "eps": eps}``."""
+    """``run -> {"ran": L, "ga": L, "pso": L, "ca": L (end), "tdo": L, "aco": L, "aco_end": L, "eps": eps,
+    "tdo_flown", "aco_flown": t_stop / T_end}``."""
     out: dict = {}
     eps = {tags["run"]: run.scenario for tags, run in plan.items}
     for tags, o in joined(plan, rows):
@@ -91,10 +92,10 @@ def mission_values(plan: Plan, rows: dict) -> dict:
             continue
         v = out.setdefault(tags["run"], {"eps": eps[tags["run"]].build().params.eps})
         name = tags["mission"]
-        if name == "tdo":
-            v["ca"], v["tdo"] = stops(o)[:2]
-        elif name == "aco":
-            v["aco_end"], v["aco"] = stops(o)[:2]
+        if name in ("tdo", "aco"):
+            L_end, L, t_stop, T_end = stops(o)
+            v["ca" if name == "tdo" else "aco_end"], v[name] = L_end, L
+            v[f"{name}_flown"] = t_stop / T_end if T_end else 0.0
         else:
             v[name] = o["end"]["L"]
     return out
@@ -109,16 +110,19 @@ def sensitivity(plan: Plan, rows: dict) -> dict:
     prof: dict = {}
     for tags, o in joined(plan, rows):
         if "profile" in tags:
-            prof.setdefault(tags["link"], {}).setdefault(tags["run"], {})[tags["profile"]] = o["profile"]["by_factor"]
+            prof.setdefault(tags["link"], {}).setdefault(tags["run"], {})[tags["profile"]] = o["profile"]
     table = {}
     for link, by_run in prof.items():
         table[link] = {}
         for f in M_FACTORS:
             fk = repr(float(f))
-            vals = {r: {"ran": p["ran"][fk]["L_end"], "ca": p["ca"][fk]["L_end"], "tdo": p["ca"][fk]["L"],
-                        "aco": p["aco"][fk]["L"]} for r, p in by_run.items() if {"ran", "ca", "aco"} <= set(p)}
+            vals = {r: {"ran": p["ran"]["by_factor"][fk]["L_end"], "ca": p["ca"]["by_factor"][fk]["L_end"],
+                        "tdo": p["ca"]["by_factor"][fk]["L"], "aco": p["aco"]["by_factor"][fk]["L"],
+                        "flown": p["ca"]["by_factor"][fk]["t_stop"] / max(p["ca"]["T_end"], 1)}
+                    for r, p in by_run.items() if {"ran", "ca", "aco"} <= set(p)}
             table[link][fk] = {"tdo_vs_ca": spread(pairs(vals, "ca", "tdo")), "tdo_vs_ran": spread(pairs(vals, "ran", "tdo")),
-                               "aco_vs_ca": spread(pairs(vals, "ca", "aco")), "aco_vs_ran": spread(pairs(vals, "ran", "aco"))}
+                               "aco_vs_ca": spread(pairs(vals, "ca", "aco")), "aco_vs_ran": spread(pairs(vals, "ran", "aco")),
+                               "tdo_flown": spread([v["flown"] for v in vals.values()])}
     return table
 
 
@@ -145,8 +149,10 @@ def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
     ax.legend()
     png = save(fig, out / "fig8_reduction.png")
     claims = {
-        "tdo": {f"tdo_vs_{ref}": spread(pairs(values, ref, "tdo")) for ref in ("ca", "pso", "ga", "ran")},
-        "aco": {"aco_vs_ca": spread(pairs(values, "ca", "aco")), "aco_vs_ran": spread(pairs(values, "ran", "aco"))},
+        "tdo": {**{f"tdo_vs_{ref}": spread(pairs(values, ref, "tdo")) for ref in ("ca", "pso", "ga", "ran")},
+                "tdo_path_flown": spread([v["tdo_flown"] for v in values.values() if "tdo_flown" in v])},
+        "aco": {"aco_vs_ca": spread(pairs(values, "ca", "aco")), "aco_vs_ran": spread(pairs(values, "ran", "aco")),
+                "aco_path_flown": spread([v["aco_flown"] for v in values.values() if "aco_flown" in v])},
     }
     violations = [r for r, v in values.items() if "tdo" in v and "ca" in v and v["tdo"] > v["ca"] * (1 + 1e-12)]
     search = {"tdo": "exact stop search (heuristics.tdo)",
