@@ -157,7 +157,13 @@ def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
     violations = [r for r, v in values.items() if "tdo" in v and "ca" in v and v["tdo"] > v["ca"] * (1 + 1e-12)]
     search = {"tdo": "exact stop search (heuristics.tdo)",
               "profile": f"scan of {ctx.profile.profile_slots} evenly spaced slots and the end"}[ctx.profile.stop_search]
-    return FigureResult(name=NAME, title=TITLE, files=[png, csv_name], claims=claims, notes=[f"TDO/ACO stop: {search}"],
+    notes = [f"TDO/ACO stop: {search}"]
+    for m in ("tdo", "aco"):
+        flown = claims[m][f"{m}_path_flown"]
+        if flown.get("n"):
+            why = ": with this M its saving is mostly the flight it does not make" if flown["median"] < 0.1 else ""
+            notes.append(f"{m.upper()} stops after a median {100 * flown['median']:.1f} % of its path (max {100 * flown['max']:.1f} %){why}")
+    return FigureResult(name=NAME, title=TITLE, files=[png, csv_name], claims=claims, notes=notes,
                         tables={"sensitivity": sensitivity(plan, rows), "tdo_above_ca_runs": violations})
 
 
