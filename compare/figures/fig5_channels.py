@@ -2,7 +2,10 @@
 
 CA on every scenario at the UAV start; the figure shows the offloaded tasks' channels
 ``C_ij`` against ``s_ij`` (Mbit) for the run whose batch size is closest to 36 (the
-paper's figure), the other runs light in the background. CSV: every run's tasks.
+paper's figure), the other runs light in the background, and the Gamma rule itself
+(``heuristics.ca.gamma_channels``) for that batch as if all its tasks were offloaded: with
+few offloaded tasks every one gets ``C_max`` (``m C_max <= N_c``), so the rule's shape
+only shows when many tasks share the channels. CSV: every run's tasks, with both.
 """
 
 from __future__ import annotations
@@ -15,7 +18,6 @@ from compare.figures import (
     FigureResult,
     Plan,
     figure,
-    joined,
     not_available,
     save,
     write_csv,
@@ -37,24 +39,30 @@ def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
     if plan.missing:
         return not_available(NAME, TITLE, plan.missing)
     specs = {tags["run"]: run.scenario for tags, run in plan.items}
-    table, per_run = [], {}
-    for tags, o in joined(plan, rows):
-        scen = specs[tags["run"]].build()
-        d = o["decision"]
+    from heuristics.ca import gamma_channels
+
+    table, per_run, rule = [], {}, {}
+    for tags, run in plan.items:
+        if run.key not in rows:
+            continue
+        scen, d = specs[tags["run"]].build(), rows[run.key]["outputs"]["decision"]
         C = np.asarray(d["channels"], dtype=float)
         sites = d["site"]
+        rule[tags["run"]] = gamma_channels(scen, np.ones((1, scen.n_tasks), dtype=bool),
+                                           alpha=run.settings["alpha"], beta=run.settings["beta"])[0]
         per_run[tags["run"]] = (scen.s / 1e6, C, np.array([s != "MD" for s in sites], dtype=bool))
-        table += [(tags["run"], i, scen.s[i] / 1e6, C[i], sites[i]) for i in range(scen.n_tasks)]
+        table += [(tags["run"], i, scen.s[i] / 1e6, C[i], sites[i], rule[tags["run"]][i]) for i in range(scen.n_tasks)]
     if not per_run:
         return not_available(NAME, TITLE, {"no finished run"})
-    csv_name = write_csv(out / "fig5_channels.csv", ("run", "task", "s_mbit", "channels", "site"), table)
+    csv_name = write_csv(out / "fig5_channels.csv", ("run", "task", "s_mbit", "channels", "site", "rule_all_offloaded"), table)
     shown = min(per_run, key=lambda r: (abs(len(per_run[r][0]) - TARGET_TASKS), r))
     fig, ax = figure()
     for r, (s, C, off) in per_run.items():
         if r != shown:
             ax.scatter(s[off], C[off], s=8, color="0.75")
     s, C, off = per_run[shown]
-    ax.scatter(s[off], C[off], s=22, color="tab:red", label=f"run {shown}: {len(s)} tasks, {int(off.sum())} offloaded")
+    ax.scatter(s[off], C[off], s=22, color="tab:red", label=f"CA, run {shown}: {len(s)} tasks, {int(off.sum())} offloaded")
+    ax.scatter(s, rule[shown], s=14, marker="x", color="tab:blue", label=f"Gamma rule, all {len(s)} tasks offloaded")
     ax.set_xlabel("task size s (Mbit)")
     ax.set_ylabel("channels C")
     ax.set_title(TITLE)
@@ -63,8 +71,10 @@ def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
     all_s = np.concatenate([v[0][v[2]] for v in per_run.values()])
     all_C = np.concatenate([v[1][v[2]] for v in per_run.values()])
     rho = float(np.corrcoef(all_s, all_C)[0, 1]) if len(all_s) > 2 and np.ptp(all_C) > 0 else None
-    return FigureResult(name=NAME, title=TITLE, files=[png, csv_name], tables={"fig5": {"shown_run": shown, "n_tasks": len(s),
-                        "corr_size_channels": rho}})
+    c_max = specs[shown].build().params.C_max
+    at_max = float(np.mean(np.isclose(all_C, c_max))) if len(all_C) else None
+    return FigureResult(name=NAME, title=TITLE, files=[png, csv_name], tables={"fig5": {
+        "shown_run": shown, "n_tasks": len(s), "corr_size_channels": rho, "offloaded_share_at_C_max": at_max}})
 
 
 if __name__ == "__main__":
