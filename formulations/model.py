@@ -427,8 +427,8 @@ def constraint_amounts(scenario: Scenario, decision: Decision, link: Links, x=No
     offloaded = (x[..., UAV] + x[..., DC]) > 0
     on_uav = x[..., UAV] > 0
     local = x[..., MD] > 0
-    md_uploads = _any_task_of_md(offloaded, j, scenario.K)
-    md_computes = _any_task_of_md(local, j, scenario.K)
+    md_uploads = any_task_of_md(offloaded, j, scenario.K)
+    md_computes = any_task_of_md(local, j, scenario.K)
     amounts = {
         "site": _site_amount(decision),
         "p_md": _interval_amount(decision.p_md, p.p_md_min, p.p_md_max, md_uploads),
@@ -443,8 +443,8 @@ def constraint_amounts(scenario: Scenario, decision: Decision, link: Links, x=No
     return amounts
 
 
-def _any_task_of_md(mask: np.ndarray, task_md: np.ndarray, K: int) -> np.ndarray:
-    """(..., K): whether any task of MD j satisfies ``mask`` (..., n)."""
+def any_task_of_md(mask: np.ndarray, task_md: np.ndarray, K: int) -> np.ndarray:
+    """(..., K): whether any task of MD j satisfies ``mask`` (..., n) (one matrix product)."""
     membership = np.zeros((len(task_md), K))
     membership[np.arange(len(task_md)), task_md] = 1.0
     return (mask @ membership) > 0

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from formulations.model import DC, MD, UAV, Decision, Links, Scenario
+from formulations.model import DC, MD, UAV, Decision, Links, Scenario, any_task_of_md
 
 
 def allowed_sites(scenario: Scenario, link: Links) -> np.ndarray:
@@ -65,34 +65,42 @@ def repair(scenario: Scenario, link: Links, decision: Decision, rng: np.random.G
     frequencies are scaled into their budgets (``scale_into_budget``). 6. Entries the
     chosen sites do not use are set to 0 (INTERFACE.md convention).
     """
-    p = scenario.params
     can = link.can_offload[scenario.task_md]
     site = np.where(can, np.clip(np.asarray(decision.site, dtype=np.int64), MD, DC), MD)
     site = np.where(excess_tasks(site == UAV, max_uav_tasks(scenario), rng), DC, site)
     site = np.where(excess_tasks(site != MD, max_offloaded_tasks(scenario), rng), MD, site)
-    return normalize(scenario, Decision(
+    return normalize(scenario, clipped(scenario, decision, site))
+
+
+def clipped(scenario: Scenario, decision: Decision, site: np.ndarray) -> Decision:
+    """``decision`` with sites ``site`` and every continuous variable clipped into its bounds."""
+    p = scenario.params
+    return Decision(
         site=site,
         channels=np.clip(decision.channels, p.C_min, p.C_max),
         p_md=np.clip(decision.p_md, p.p_md_min, p.p_md_max),
         f_md=np.clip(decision.f_md, p.f_md_min, p.f_md_max),
         p_uav=np.clip(decision.p_uav, p.p_uav_min, p.p_uav_max),
         f_uav=np.clip(decision.f_uav, p.f_uav_min, p.f_uav_max),
-    ))
+    )
 
 
 def normalize(scenario: Scenario, decision: Decision) -> Decision:
-    """Scale channels and UAV frequencies into their budgets and zero unused entries."""
+    """Scale channels and UAV frequencies into their budgets and zero unused entries.
+
+    Works for integer sites and fractions alike: an entry is used when the share of the
+    task that needs it is positive (MODEL.md section 5, ``partial``).
+    """
     p = scenario.params
-    site = decision.site
-    offloaded = site != MD
-    on_uav = site == UAV
-    j = scenario.task_md
-    uploads = np.any(offloaded[..., None, :] & (j == np.arange(scenario.K)[:, None]), axis=-1)
-    computes = np.any(~offloaded[..., None, :] & (j == np.arange(scenario.K)[:, None]), axis=-1)
+    x = decision.fractions
+    offloaded = (x[..., UAV] + x[..., DC]) > 0
+    on_uav = x[..., UAV] > 0
+    uploads = any_task_of_md(offloaded, scenario.task_md, scenario.K)
+    computes = any_task_of_md(x[..., MD] > 0, scenario.task_md, scenario.K)
     channels = scale_into_budget(decision.channels, offloaded, p.C_min, p.N_c)
     f_uav = scale_into_budget(decision.f_uav, on_uav, p.f_uav_min, p.F_U)
     return Decision(
-        site=site,
+        site=decision.site,
         channels=np.where(offloaded, channels, 0.0),
         p_md=np.where(uploads, decision.p_md, 0.0),
         f_md=np.where(computes, decision.f_md, 0.0),

@@ -31,7 +31,7 @@ from typing import Callable
 import numpy as np
 
 from formulations.model import DC, MD, UAV, Decision, Links, Scenario, evaluate
-from heuristics.common import excess_tasks, max_offloaded_tasks, max_uav_tasks, repair, scale_into_budget
+from heuristics.common import allowed_sites, clipped, excess_tasks, max_offloaded_tasks, max_uav_tasks, normalize, repair
 
 ChannelRule = Callable[[Scenario, np.ndarray], np.ndarray]
 """``rule(scenario, offloaded (P, n) bool) -> channels (P, n)`` of the repaired candidates."""
@@ -80,32 +80,6 @@ def offloaded_mask(site: np.ndarray) -> np.ndarray:
     return site != MD
 
 
-def normalize_fractions(scenario: Scenario, decision: Decision) -> Decision:
-    """Scale channels and UAV frequencies into ``N_c`` and ``F_U`` and zero unused entries.
-
-    Works for integer sites and fractions alike: an entry is used when the share of the
-    task that needs it is positive (MODEL.md section 5, ``partial``).
-    """
-    p = scenario.params
-    x = decision.fractions
-    offloaded = (x[..., UAV] + x[..., DC]) > 0
-    on_uav = x[..., UAV] > 0
-    local = x[..., MD] > 0
-    of_md = scenario.task_md == np.arange(scenario.K)[:, None]
-    uploads = np.any(offloaded[..., None, :] & of_md, axis=-1)
-    computes = np.any(local[..., None, :] & of_md, axis=-1)
-    channels = scale_into_budget(decision.channels, offloaded, p.C_min, p.N_c)
-    f_uav = scale_into_budget(decision.f_uav, on_uav, p.f_uav_min, p.F_U)
-    return Decision(
-        site=decision.site,
-        channels=np.where(offloaded, channels, 0.0),
-        p_md=np.where(uploads, decision.p_md, 0.0),
-        f_md=np.where(computes, decision.f_md, 0.0),
-        p_uav=np.where(offloaded, decision.p_uav, 0.0),
-        f_uav=np.where(on_uav, f_uav, 0.0),
-    )
-
-
 def repair_fractions(scenario: Scenario, link: Links, decision: Decision, rng: np.random.Generator) -> Decision:
     """``heuristics.common.repair`` for the ``partial`` variant (fractions (P, n, 3)).
 
@@ -113,12 +87,10 @@ def repair_fractions(scenario: Scenario, link: Links, decision: Decision, rng: n
     no share runs on its MD; shares are renormalized to sum 1. 2. At most
     ``max_uav_tasks`` tasks with a UAV share: the UAV share of random excess tasks moves
     to the DC. 3. At most ``max_offloaded_tasks`` offloaded tasks: random excess run on
-    their MD. 4. Bounds clipped, budgets scaled, unused entries zeroed (``normalize_fractions``).
+    their MD. 4. Bounds clipped, budgets scaled, unused entries zeroed (``heuristics.common.normalize``).
     """
-    p = scenario.params
-    can = link.can_offload[scenario.task_md]
     x = np.maximum(np.asarray(decision.site, dtype=float), 0.0)
-    x = np.where(np.stack([np.ones_like(can), can, can], axis=-1), x, 0.0)
+    x = np.where(allowed_sites(scenario, link), x, 0.0)
     x[..., MD] = np.where(x.sum(axis=-1) > 0, x[..., MD], 1.0)
     x = x / x.sum(axis=-1, keepdims=True)
     move = excess_tasks(x[..., UAV] > 0, max_uav_tasks(scenario), rng)
@@ -126,14 +98,7 @@ def repair_fractions(scenario: Scenario, link: Links, decision: Decision, rng: n
     x[..., UAV] = np.where(move, 0.0, x[..., UAV])
     local = excess_tasks(offloaded_mask(x), max_offloaded_tasks(scenario), rng)
     x = np.where(local[..., None], np.eye(3)[MD], x)
-    return normalize_fractions(scenario, Decision(
-        site=x,
-        channels=np.clip(decision.channels, p.C_min, p.C_max),
-        p_md=np.clip(decision.p_md, p.p_md_min, p.p_md_max),
-        f_md=np.clip(decision.f_md, p.f_md_min, p.f_md_max),
-        p_uav=np.clip(decision.p_uav, p.p_uav_min, p.p_uav_max),
-        f_uav=np.clip(decision.f_uav, p.f_uav_min, p.f_uav_max),
-    ))
+    return normalize(scenario, clipped(scenario, decision, x))
 
 
 @dataclass(frozen=True, eq=False)
@@ -164,7 +129,7 @@ class Problem:
         d = fix(self.scenario, self.link, raw, self.rng)
         if self.channel_rule is None:
             return d
-        return normalize_fractions(self.scenario, replace(d, channels=self.channel_rule(self.scenario, offloaded_mask(d.site))))
+        return normalize(self.scenario, replace(d, channels=self.channel_rule(self.scenario, offloaded_mask(d.site))))
 
     def fitness(self, site: np.ndarray, reals: np.ndarray) -> tuple[np.ndarray, Decision]:
         """Objective ``S(q)`` of each repaired candidate (inf if the model finds it infeasible),

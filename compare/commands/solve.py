@@ -40,9 +40,9 @@ def run(args) -> dict:
     if args.time_limit is not None and not args.time_limit > 0:
         raise InputError(f"--time-limit: must be > 0, got {args.time_limit}")
     settings = module.cli_settings(args.time_limit) if hasattr(module, "cli_settings") else None
-    result = module.solve(scen, at=at, settings=settings, rng=args.seed, callback=_Progress())
-    if result.iterations and result.iterations > 1:
-        print(file=sys.stderr)
+    progress = _Progress()
+    result = module.solve(scen, at=at, settings=settings, rng=args.seed, callback=progress)
+    progress.close()
     return result.to_json()
 
 
@@ -50,9 +50,21 @@ class _Progress:
     """Iteration progress on stderr (INTERFACE.md), at most about ten lines a second."""
 
     def __init__(self):
-        self._last = -1.0
+        self._shown = -1.0
+        self._record = None
 
     def __call__(self, record) -> None:
-        if record.elapsed_s - self._last >= 0.1:
-            self._last = record.elapsed_s
-            print(f"\riteration {record.iteration}: best {record.best_objective:.6g}", end="", file=sys.stderr)
+        self._record = record
+        if record.elapsed_s - self._shown >= 0.1:
+            self._shown = record.elapsed_s
+            self._show(record)
+
+    def close(self) -> None:
+        """Show the last iteration and end the line."""
+        if self._record is not None and self._record.iteration > 1:
+            self._show(self._record)
+            print(file=sys.stderr)
+
+    @staticmethod
+    def _show(record) -> None:
+        print(f"\riteration {record.iteration}: best {record.best_objective:.6g}", end="", file=sys.stderr)
