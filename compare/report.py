@@ -56,7 +56,7 @@ def verdict(claim_id: str, ours: dict) -> str:
     return "reproduced" if all(results) else ("partly reproduced" if any(results) else "not reproduced")
 
 
-def build_summary(results: dict, *, profile, stats, wall_time_s: float, db: str) -> dict:
+def build_summary(results: dict, *, profile, stats, wall_time_s: float, db: str, compute_time_s: float) -> dict:
     """The ``summary.json`` object from the figures' results (``name -> FigureResult``)."""
     claims = []
     for c in CLAIMS:
@@ -84,6 +84,7 @@ def build_summary(results: dict, *, profile, stats, wall_time_s: float, db: str)
         "profile": {"name": profile.name, "runs": profile.runs, "preset": profile.preset,
                     "sensitivity_runs": min(profile.sensitivity_runs, profile.runs)},
         "wall_time_s": wall_time_s,
+        "compute_time_s": compute_time_s,
         "db": db,
         "runs": {"total": stats.total, "resumed": stats.resumed, "done": stats.done, "failed": stats.failed},
         "claims": claims,
@@ -122,7 +123,8 @@ def markdown(summary: dict) -> str:
     lines = ["# Reproduction of the paper's section V", "",
              (f"Profile `{p['name']}`: {p['runs']} runs per method, preset `{p['preset']}`; "
               f"{summary['runs']['total']} runs ({summary['runs']['resumed']} resumed from the store, "
-              f"{summary['runs']['failed']} failed); wall time {summary['wall_time_s']:.0f} s. Store: `{summary['db']}`."), "",
+              f"{summary['runs']['failed']} failed); wall time of this invocation {summary['wall_time_s']:.0f} s, "
+              f"compute time of all its runs (sum of their wall times) {summary['compute_time_s']:.0f} s. Store: `{summary['db']}`."), "",
              "## Headline claims", "", "| claim | paper | ours | verdict |", "|---|---|---|---|"]
     for c in summary["claims"]:
         if not c["available"]:

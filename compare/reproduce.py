@@ -57,7 +57,7 @@ def reproduce(out, *, profile: str = "quick", runs: int | None = None, jobs: int
             detail = traceback.format_exception_only(type(exc), exc)[-1].strip()
             results[m.NAME] = FigureResult(name=m.NAME, title=m.TITLE, status=f"error: {detail}")
     summary = report.build_summary(results, profile=prof, stats=stats, wall_time_s=time.perf_counter() - started,
-                                   db=str(db_path))
+                                   db=str(db_path), compute_time_s=sum(row["wall_time_s"] for row in rows.values()))
     if write_report:
         report.write(out, summary)
     return summary
