@@ -118,9 +118,8 @@ def full_settings(kind: str, method: str, where: dict, values: dict) -> dict:
     if kind != "mission":
         module = method_module(kind, method)
         return _plain(asdict(build_settings(settings_class(module, kind), values)))
-    tdo = importlib.import_module(MISSION_MODULE) if _has(MISSION_MODULE) else None
-    if tdo is None:
-        raise Unavailable(f"{MISSION_MODULE} missing")
+    tdo = require(MISSION_MODULE)
+    require(FLIGHT_MODULE)
     out = {"assign": full_settings("solve", method, {}, values.get("assign", {})),
            "tdo": _plain(asdict(build_settings(tdo.TdoSettings, values.get("tdo", {})))), "planner": {}}
     planner = where.get("planner", "straight")
@@ -131,16 +130,6 @@ def full_settings(kind: str, method: str, where: dict, values: dict) -> dict:
 
 def _plain(obj):
     return json.loads(dumps(obj))
-
-
-def _has(name: str) -> bool:
-    try:
-        importlib.import_module(name)
-        return True
-    except ModuleNotFoundError as exc:
-        if exc.name and name.startswith(exc.name):
-            return False
-        raise
 
 
 def run_seed(root: int, key: str) -> int:
@@ -155,6 +144,8 @@ def run_seed(root: int, key: str) -> int:
 # ---------------------------------------------------------------------------------------
 
 MISSION_MODULE = "heuristics.tdo"
+#: The flown path of a mission (``heuristics.mission.flight_path``).
+FLIGHT_MODULE = "heuristics.mission"
 
 
 def module_name(kind: str, method: str) -> str:
@@ -173,7 +164,11 @@ def module_name(kind: str, method: str) -> str:
 
 def method_module(kind: str, method: str):
     """The module of a method, or ``Unavailable("heuristics.ca missing")``."""
-    name = module_name(kind, method)
+    return require(module_name(kind, method))
+
+
+def require(name: str):
+    """Import module ``name``; ``Unavailable("<name> missing")`` if it does not exist (yet)."""
     try:
         return importlib.import_module(name)
     except ModuleNotFoundError as exc:
@@ -282,9 +277,8 @@ def _mission(run: Run, scen: Scenario, seed: int) -> dict:
     """
     from dataclasses import replace
 
-    from heuristics.mission import flight_path
-
-    tdo = importlib.import_module(MISSION_MODULE)
+    flight_path = require(FLIGHT_MODULE).flight_path
+    tdo = require(MISSION_MODULE)
     assign = method_module("solve", run.method)
     assign_settings = build_settings(settings_class(assign, "solve"), run.settings["assign"])
     tdo_settings = build_settings(tdo.TdoSettings, run.settings["tdo"])
