@@ -317,7 +317,7 @@ def _profile(tdo, scen: Scenario, path, assign, assign_settings, seed: int, n_sl
     T_end = len(slots) - 1
     ts = np.unique(np.round(np.linspace(0, T_end, max(n_slots, 2))).astype(int))
     solve_at = tdo.slot_solver(assign, scen, settings=assign_settings, seed=seed)
-    S = np.array([_objective(solve_at(slots[t])) for t in ts])
+    S = np.array([tdo.certified_objective(scen, solve_at(slots[t]), slots[t]) for t in ts])
     by_factor = {}
     for f in factors:
         scen_f = replace(scen, params=scen.params.with_(M=scen.params.M * f))
@@ -325,11 +325,6 @@ def _profile(tdo, scen: Scenario, path, assign, assign_settings, seed: int, n_sl
         i = int(np.argmin(L))
         by_factor[repr(float(f))] = {"L": float(L[i]), "t_stop": int(ts[i]), "L_end": float(L[-1])}
     return {"t": ts.tolist(), "S": S.tolist(), "T_end": T_end, "by_factor": by_factor}
-
-
-def _objective(result) -> float:
-    ok = result.objective is not None and result.status in ("optimal", "feasible", "time_limit")
-    return float(result.objective) if ok else float("inf")
 
 
 def _jsonable(obj):

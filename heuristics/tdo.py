@@ -275,7 +275,7 @@ class Bounder:
 # ---------------------------------------------------------------------------------------
 
 
-def _certified_objective(scenario: Scenario, res: SolveResult, q) -> float:
+def certified_objective(scenario: Scenario, res: SolveResult, q) -> float:
     """The objective of a method's answer at q, re-evaluated by the model (+inf if it has
     none or its decision is infeasible); a result without a decision is taken as given."""
     if res.objective is None or res.status not in ("optimal", "feasible", "time_limit"):
@@ -298,7 +298,7 @@ class _Solver:
     def solve(self, t: int) -> float:
         if t not in self.solved:
             res = self.solve_at(self.slots[t])
-            S = _certified_objective(self.scenario, res, self.slots[t])
+            S = certified_objective(self.scenario, res, self.slots[t])
             Lt = stop_cost(self.scenario, float(S), t)
             self.solved[t] = (Lt, res, S)
             self.best = min(self.best, (Lt, t))
