@@ -7,7 +7,9 @@ Run: ``python benchmarks/bench_paths.py`` (needs ``networkx`` and ``pathfinding`
    python-pathfinding A* (``DiagonalMovement.only_when_no_obstacle``) on the 5 longest
    rows of Berlin_0_512 and Boston_0_1024: lengths must agree with ``optimalLength``.
    Query times exclude every graph construction (ours is cached per grid; the A* graphs
-   are built once); construction times are printed separately.
+   are built once) and our per-grid one-time work (connected-component labels, the
+   numba-compiled A* kernel, cached on disk), done by one warm-up query; those times are
+   printed separately.
 2. Heading-aware R on Berlin_0_512 (the same 5 rows), per query; the heading graph is
    built inside each query (over the pruned corridor), only the cell graph is cached.
 3. ACO (200 iterations, paper parameters) vs the exact R on 20 random ``paper`` grids,
@@ -87,9 +89,11 @@ def pathfinding_astar(grid: Grid):
 def exact_speed(name: str) -> list[str]:
     grid, rows = longest_rows(name)
     _, build = timed(paths_exact.cell_graph, grid)
+    _, warm = timed(paths_exact.plan, grid, rows[-1].start, rows[-1].goal, settings=paths_exact.ExactSettings(octile=True))
     nx_query, nx_build = networkx_astar(grid)
     pf_query, pf_build = pathfinding_astar(grid)
-    lines = [f"{name}: graph build exact {build:.2f} s, networkx {nx_build:.2f} s, pathfinding {pf_build:.2f} s (excluded below)"]
+    lines = [f"{name}: graph build exact {build:.2f} s (+ first query {warm:.2f} s: per-grid component labels, "
+             f"A* kernel load), networkx {nx_build:.2f} s, pathfinding {pf_build:.2f} s (excluded below)"]
     lines.append(f"  {'optimal':>10} {'exact s':>8} {'nx A* s':>8} {'pf A* s':>8} {'x nx':>6} {'x pf':>6}  same length")
     ratios = []
     for r in rows:

@@ -20,18 +20,21 @@ and ``d_s``, ``d_g`` the octile distances from start and goal, a path through ce
 ``octile=True`` drops the turns: plain shortest 8-connected path over cells with steps 1
 and sqrt 2, Moving AI's ``optimalLength``.
 
-Graphs are built vectorized, straight in CSR order (no sort), and searched with scipy's
-compiled Dijkstra. The cell graph is cached per grid; the heading graph is built per
-query over the corridor (its construction is part of every query's time).
+Graphs are built vectorized, straight in CSR order (no sort). The cell graph is cached
+per grid; octile queries run A* on it (``octile_path``: a numba-compiled kernel, compiled
+once and cached on disk), the heading graph is built per query over the corridor (its
+construction is part of every query's time) and searched with scipy's compiled Dijkstra.
 """
 
 from __future__ import annotations
 
+import heapq
 import time
 import weakref
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from scipy import sparse
 from scipy.sparse import csgraph
 
@@ -133,29 +136,77 @@ def plan(grid: Grid, start, goal, *, settings: ExactSettings | None = None, rng=
     settings = settings or ExactSettings()
     started = time.perf_counter()
     start, goal = validate_endpoints(grid, start, goal)
-    from_start, pred = csgraph.dijkstra(cell_graph(grid), indices=_flat(grid, start), return_predecessors=True)
-    cells = _xy(grid, _walk_back(pred, _flat(grid, goal)))
+    cells = octile_path(grid, start, goal)
     if not settings.octile:
         upper_bound = score(grid, cell_centres(grid, cells), settings.phi).R
-        cells = heading_path(grid, start, goal, settings.phi, upper_bound=upper_bound, from_start=from_start)
+        cells = heading_path(grid, start, goal, settings.phi, upper_bound=upper_bound)
     return path_result(grid, cell_centres(grid, cells), planner="exact", status="optimal", phi=settings.phi, started=started)
 
 
 def octile_path(grid: Grid, start, goal) -> np.ndarray:
-    """Cells of a shortest octile path from start to goal (both reachable, validated)."""
-    _, pred = csgraph.dijkstra(cell_graph(grid), indices=_flat(grid, start), return_predecessors=True)
-    return _xy(grid, _walk_back(pred, _flat(grid, goal)))
+    """Cells of a shortest octile path from start to goal (both reachable, validated).
 
-
-def heading_path(grid: Grid, start, goal, phi: float, *, upper_bound: float, from_start=None) -> np.ndarray:
-    """Cells of an R-optimal grid path, given ``upper_bound`` >= the optimum (module docstring).
-
-    ``from_start``: octile distances from the start, if already known.
+    A* on the cell graph with the octile heuristic ``h = max(dx, dy) + (sqrt 2 - 1)
+    min(dx, dy)``: it is the exact distance on the obstacle-free 8-connected grid, so it
+    never overestimates and is consistent (``h(u) <= w(u, v) + h(v)`` on every move), and
+    A* with a closed set returns a shortest path (Hart, Nilsson, Raphael 1968).
     """
-    if from_start is None:
-        from_start = csgraph.dijkstra(cell_graph(grid), indices=_flat(grid, start))
-    from_goal = csgraph.dijkstra(cell_graph(grid), indices=_flat(grid, goal))
+    g = cell_graph(grid)
+    nodes = _astar(g.indptr, g.indices, g.data, grid.height, _flat(grid, start), _flat(grid, goal))
+    if len(nodes) == 0:
+        raise AssertionError("octile_path needs validated, mutually reachable endpoints")
+    return _xy(grid, nodes)
+
+
+@njit(cache=True)
+def _astar(indptr, indices, data, height, source, target):  # pragma: no cover - compiled
+    """A* over a CSR graph of cells ``x * height + y`` (see ``octile_path``); [] if unreachable."""
+    n = len(indptr) - 1
+    dist = np.full(n, np.inf)
+    pred = np.full(n, -1, dtype=np.int64)
+    closed = np.zeros(n, dtype=np.bool_)
+    tx, ty = target // height, target % height
+    dist[source] = 0.0
+    heap = [(_octile(source // height - tx, source % height - ty), source)]
+    while len(heap) > 0:
+        _, u = heapq.heappop(heap)
+        if closed[u]:
+            continue
+        closed[u] = True
+        if u == target:
+            break
+        for k in range(indptr[u], indptr[u + 1]):
+            v = indices[k]
+            d = dist[u] + data[k]
+            if not closed[v] and d < dist[v]:
+                dist[v] = d
+                pred[v] = u
+                heapq.heappush(heap, (d + _octile(v // height - tx, v % height - ty), np.int64(v)))
+    if not closed[target]:
+        return np.zeros(0, dtype=np.int64)
+    count = 1
+    node = target
+    while node != source:
+        node = pred[node]
+        count += 1
+    out = np.empty(count, dtype=np.int64)
+    node = target
+    for i in range(count - 1, -1, -1):
+        out[i] = node
+        node = pred[node]
+    return out
+
+
+@njit(cache=True, inline="always")
+def _octile(dx, dy):  # pragma: no cover - compiled
+    dx, dy = abs(dx), abs(dy)
+    return max(dx, dy) + (np.sqrt(2.0) - 1.0) * min(dx, dy)
+
+
+def heading_path(grid: Grid, start, goal, phi: float, *, upper_bound: float) -> np.ndarray:
+    """Cells of an R-optimal grid path, given ``upper_bound`` >= the optimum (module docstring)."""
     limit = upper_bound * (1 + 1e-9) + 1e-9
+    from_start, from_goal = csgraph.dijkstra(cell_graph(grid), indices=[_flat(grid, start), _flat(grid, goal)], limit=limit)
     corridor = np.flatnonzero(from_start + from_goal <= limit)
     k_start, k_goal = np.searchsorted(corridor, [_flat(grid, start), _flat(grid, goal)])
     sources = k_start * N_HEADINGS + np.arange(N_HEADINGS)
