@@ -1,8 +1,11 @@
 """Fig. 4: assignment of 9 tasks by Algorithm 1 in the ``partial`` variant (site fractions).
 
-PSO with ``partial=True`` (MODEL.md section 5) on scenario 0 at the UAV start; the first
-9 tasks of the batch (fewer if the batch is smaller), labelled "j-i" (the i-th task of
-MD j, 1-based as in the paper), each a stacked bar of its MD / UAV / DC fractions.
+PSO with ``partial=True`` (MODEL.md section 5) on scenario 0, with the UAV over the MD
+from which the most tasks are in range (at the UAV start most tasks cannot offload, and
+a bar chart of forced local tasks says nothing); the first 9 tasks that can offload there
+(then others, if fewer), labelled "j-i" (the i-th task of MD j, 1-based as in the paper),
+each a stacked bar of its MD / UAV / DC fractions. The partial optimum equals the integer
+one (docs/formulations.md): the mixed bars are PSO's answer, not the optimum's.
 """
 
 from __future__ import annotations
@@ -20,16 +23,30 @@ from compare.figures import (
     save,
     write_csv,
 )
-from formulations.model import SITES
+from formulations.model import SITES, links
 
 NAME = "fig4"
 TITLE = "Fig. 4: assignments of 9 tasks (partial variant of PSO)"
 N_TASKS = 9
 
 
+def busiest_position(scen) -> np.ndarray:
+    """The MD position from which the most tasks can offload."""
+    counts = [links(scen, q).can_offload[scen.task_md].sum() for q in scen.mds]
+    return scen.mds[int(np.argmax(counts))]
+
+
+def shown_tasks(scen, q) -> np.ndarray:
+    """Indices of the (up to) 9 tasks drawn: offloadable ones at q first, in batch order."""
+    can = links(scen, q).can_offload[scen.task_md]
+    return np.concatenate([np.flatnonzero(can), np.flatnonzero(~can)])[:N_TASKS]
+
+
 def runs(ctx) -> Plan:
     plan = Plan(ctx)
-    plan.add({"run": 0}, "solve", "pso", ctx.spec(0), settings={"partial": True})
+    spec = ctx.spec(0)
+    q = busiest_position(spec.build())
+    plan.add({"run": 0}, "solve", "pso", spec, where={"at": q.tolist()}, settings={"partial": True})
     return plan
 
 
@@ -50,10 +67,12 @@ def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
     if not found:
         return not_available(NAME, TITLE, {"no finished run"})
     (_, o), = found
-    scen = plan.items[0][1].scenario.build()
-    frac = np.asarray(o["decision"]["site"], dtype=float).reshape(-1, 3)[:N_TASKS]
-    labels = task_labels(scen.task_md)[:N_TASKS]
-    table = [(lab, int(scen.task_md[i]) + 1, scen.s[i] / 1e6, *frac[i]) for i, lab in enumerate(labels)]
+    run = plan.items[0][1]
+    scen = run.scenario.build()
+    shown = shown_tasks(scen, np.asarray(run.where["at"]))
+    frac = np.asarray(o["decision"]["site"], dtype=float).reshape(-1, 3)[shown]
+    labels = [task_labels(scen.task_md)[i] for i in shown]
+    table = [(lab, int(scen.task_md[i]) + 1, scen.s[i] / 1e6, *frac[k]) for k, (i, lab) in enumerate(zip(shown, labels))]
     csv_name = write_csv(out / "fig4_assignment.csv", ("task", "md", "s_mbit", *(f"frac_{s}" for s in SITES)), table)
     fig, ax = figure()
     bottom = np.zeros(len(labels))
@@ -67,7 +86,8 @@ def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
     png = save(fig, out / "fig4_assignment.png")
     share = {site: float(frac[:, k].mean()) for k, site in enumerate(SITES)} if len(frac) else {}
     return FigureResult(name=NAME, title=TITLE, files=[png, csv_name], tables={"fig4_mean_fractions": share},
-                        notes=[f"{len(labels)} tasks of scenario 0 (n = {scen.n_tasks}), objective {o['objective']:.6g}"])
+                        notes=[f"{len(labels)} tasks of scenario 0 (n = {scen.n_tasks}) with the UAV at "
+                               f"{np.round(run.where['at'], 1).tolist()}, objective {o['objective']:.6g}"])
 
 
 if __name__ == "__main__":
