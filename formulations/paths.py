@@ -21,6 +21,7 @@ from scipy import ndimage
 from formulations.errors import InfeasibleError, InputError
 from formulations.grid import Grid
 from formulations.model import TrajectoryValue, trajectory_value
+from formulations.result import json_number
 
 #: The 8 headings, counter-clockwise from +x: (dx, dy) of one grid move.
 STEPS = np.array([(1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1)], dtype=np.int64)
@@ -58,20 +59,16 @@ class PathResult:
         return {
             "planner": self.planner,
             "status": self.status,
-            "R": _plain(self.R),
-            "length": _plain(self.length),
+            "R": json_number(self.R),
+            "length": json_number(self.length),
             "turns": None if self.turns is None else int(self.turns),
             "path": np.asarray(self.path, dtype=float).reshape(-1, 2).tolist(),
-            "lower_bound": _plain(self.lower_bound),
+            "lower_bound": json_number(self.lower_bound),
             "solve_time_s": float(self.solve_time_s),
             "seed": self.seed,
             "iterations": self.iterations,
             "history": [float(h) for h in self.history],
         }
-
-
-def _plain(x):
-    return None if x is None else float(x)
 
 
 def score(grid: Grid, points, phi: float) -> TrajectoryValue:

@@ -65,8 +65,8 @@ class SolveResult:
         return {
             "method": self.method,
             "status": self.status,
-            "objective": _finite_or_none(self.objective),
-            "lower_bound": _finite_or_none(self.lower_bound),
+            "objective": json_number(self.objective),
+            "lower_bound": json_number(self.lower_bound),
             "decision": None if self.decision is None else self.decision.to_json(),
             "iterations": self.iterations,
             "history": [float(h) for h in self.history],
@@ -75,7 +75,8 @@ class SolveResult:
         }
 
 
-def _finite_or_none(v):
+def json_number(v):
+    """A float for JSON, or None for a missing or non-finite value (JSON has no inf/nan)."""
     return None if v is None or not np.isfinite(v) else float(v)
 
 
