@@ -218,19 +218,20 @@ def decision_from_json(obj, scenario: Scenario, *, source: str = "decision") -> 
         if bad:
             raise InputError(f"{source}: decision.site: unknown site {bad[0]!r} (expected MD, UAV or DC)")
         site_arr = np.array([SITES.index(x) for x in site], dtype=np.int64).reshape(n)
-    elif all(isinstance(x, list) and len(x) == 3 and all(_is_number(y) for y in x) for x in site):
+    elif all(isinstance(x, list) and len(x) == 3 and all(is_number(y) for y in x) for x in site):
         site_arr = np.array(site, dtype=float).reshape(n, 3)
     else:
         raise InputError(f"{source}: decision.site: must list 'MD'|'UAV'|'DC' or [x_MD, x_UAV, x_DC] fractions per task")
     for key, v in values.items():
-        if not all(_is_number(x) for x in v):
+        if not all(is_number(x) for x in v):
             raise InputError(f"{source}: decision.{key}: must hold numbers only")
         if not np.all(np.isfinite(np.array(v, dtype=float))):
             raise InputError(f"{source}: decision.{key}: must hold finite numbers")
     return Decision(site=site_arr, **{k: np.array(v, dtype=float) for k, v in values.items()})
 
 
-def _is_number(x) -> bool:
+def is_number(x) -> bool:
+    """A JSON number: int or float, not bool."""
     return isinstance(x, (int, float)) and not isinstance(x, bool)
 
 

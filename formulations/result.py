@@ -16,6 +16,8 @@ import numpy as np
 from formulations.model import Decision, Links, Scenario, evaluate
 
 STATUSES = ("optimal", "feasible", "bound", "infeasible", "time_limit", "error")
+#: Statuses whose ``objective`` belongs to a returned decision (to be re-certified).
+ANSWER_STATUSES = ("optimal", "feasible", "time_limit")
 
 
 @dataclass(frozen=True, kw_only=True)

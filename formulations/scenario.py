@@ -21,7 +21,7 @@ import numpy as np
 
 from formulations.errors import InputError
 from formulations.grid import Grid, grid_from_cells, load_movingai
-from formulations.model import LINK_MODELS, Params, Scenario
+from formulations.model import LINK_MODELS, Params, Scenario, is_number
 
 FORMAT = "uavfog-scenario/1"
 
@@ -244,17 +244,13 @@ def _check_param(key: str, value, where: str):
         if not _is_int(value):
             raise InputError(f"{where}: must be an integer, got {value!r}")
         value = int(value)
-    elif not _is_number(value) or not math.isfinite(value):
+    elif not is_number(value) or not math.isfinite(value):
         raise InputError(f"{where}: must be a finite number, got {value!r}")
     if key in _POSITIVE and not value > 0:
         raise InputError(f"{where}: must be > 0, got {value!r}")
     if key not in _ANY_SIGN and value < 0:
         raise InputError(f"{where}: must be >= 0, got {value!r}")
     return float(value) if key not in _INT_PARAMS else value
-
-
-def _is_number(x) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool)
 
 
 def _is_int(x) -> bool:
@@ -276,7 +272,7 @@ def _obstacle_cells(value, G: int) -> np.ndarray:
 
 
 def _point(value, where: str, S: float) -> np.ndarray:
-    if not (isinstance(value, list) and len(value) == 2 and all(_is_number(v) for v in value)):
+    if not (isinstance(value, list) and len(value) == 2 and all(is_number(v) for v in value)):
         raise InputError(f"{where}: must be a pair of numbers [x, y] in metres")
     if not all(math.isfinite(v) and 0 <= v < S for v in value):
         raise InputError(f"{where}: point {value} outside the area [0, {S:g})^2")
@@ -314,7 +310,7 @@ def _tasks(value, K: int):
             raise InputError(f"{where}.md: MD {task['md']} does not exist (K = {K})")
         for key in ("s", "o", "c"):
             v = task[key]
-            if not _is_number(v) or not math.isfinite(v):
+            if not is_number(v) or not math.isfinite(v):
                 raise InputError(f"{where}.{key}: must be a finite number")
             if key != "o" and not v > 0:
                 raise InputError(f"{where}.{key}: must be > 0, got {v}")

@@ -71,7 +71,7 @@ import numpy as np
 
 from formulations.model import Decision, Links, Scenario, links, site_costs
 from formulations.errors import InfeasibleError
-from formulations.result import SolveResult, certified, make_rng
+from formulations.result import ANSWER_STATUSES, SolveResult, certified, make_rng
 
 #: Relative safety margin subtracted from the cheap bound (float rounding of ~n sums).
 SAFETY = 1e-9
@@ -278,7 +278,7 @@ class Bounder:
 def certified_objective(scenario: Scenario, res: SolveResult, q) -> float:
     """The objective of a method's answer at q, re-evaluated by the model (+inf if it has
     none or its decision is infeasible); a result without a decision is taken as given."""
-    if res.objective is None or res.status not in ("optimal", "feasible", "time_limit"):
+    if res.objective is None or res.status not in ANSWER_STATUSES:
         return math.inf
     if res.decision is None:
         return float(res.objective)

@@ -22,6 +22,7 @@ from compare.figures import (
     spread,
     write_csv,
 )
+from formulations.result import ANSWER_STATUSES
 
 NAME = "gap"
 TITLE = "Gap of every method to the certified lower bound"
@@ -47,7 +48,7 @@ def gaps(plan: Plan, rows: dict) -> tuple[dict, dict, list]:
         r, m = tags["run"], tags["method"]
         if m in BOUNDS and o.get("lower_bound") is not None:
             lbs.setdefault(r, {})[m] = o["lower_bound"]
-        if m in METHODS and o.get("objective") is not None and o.get("status") in ("optimal", "feasible", "time_limit"):
+        if m in METHODS and o.get("objective") is not None and o.get("status") in ANSWER_STATUSES:
             obj.setdefault(r, {})[m] = o["objective"]
     lb = {r: next(v[b] for b in BOUNDS if b in v) for r, v in lbs.items()}
     violations = [(r, m, s, lb[r]) for r, ms in obj.items() if r in lb for m, s in ms.items() if s < lb[r] - TOL * abs(lb[r])]
