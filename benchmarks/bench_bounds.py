@@ -3,7 +3,7 @@
 On ``--batches`` paper batches, each at a random UAV position (a free cell within R_comm of
 at least one MD): the time of ``relax`` and ``exact``, exact's certified gap, and the gap
 ``(objective - lower_bound) / lower_bound`` of RAN, GA, PSO, CA (when present) and ``best``
-against the best proven lower bound of the batch. Also the MODEL.md section 9 calibration
+against the best proven lower bound of the batch. Also the docs/model.md section 10 calibration
 check: the share of the offloadable tasks (MD in range) per site in the exact optimum, for
 batches with eps >= 0.3 and at least one offloadable task.
 Prints a table (medians and maxima) on stdout.
@@ -12,7 +12,6 @@ Prints a table (medians and maxima) on stdout.
 from __future__ import annotations
 
 import argparse
-import importlib
 import sys
 from pathlib import Path
 
@@ -20,9 +19,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from formulations import best, exact, relax  # noqa: E402
-from formulations.model import links  # noqa: E402
-from formulations.scenario import generate, preset_params  # noqa: E402
+from formulations import registry
+from formulations.assignment import best, exact, relax  # noqa: E402
+from formulations.core.model import links  # noqa: E402
+from formulations.core.scenario import generate, preset_params  # noqa: E402
 
 
 def position(scen, rng):
@@ -35,13 +35,8 @@ def position(scen, rng):
 
 
 def heuristics():
-    out = {}
-    for name in ("ran", "ga", "pso", "ca"):
-        try:
-            out[name] = importlib.import_module(f"heuristics.{name}")
-        except ModuleNotFoundError:
-            pass
-    return out
+    """Every registered paper heuristic (formulations.registry)."""
+    return {name: registry.load("assignment", name) for name in registry.names("assignment", capability="paper")}
 
 
 def run(batches: int, seed: int, preset: str = "paper", overrides=None) -> dict:
@@ -99,7 +94,7 @@ def main(argv=None) -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="preset override, e.g. R_comm=8000")
     args = ap.parse_args(argv)
-    from formulations.scenario import parse_set_option
+    from formulations.core.scenario import parse_set_option
     print(table(run(args.batches, args.seed, overrides=parse_set_option(args.set) or None)))
 
 

@@ -5,7 +5,7 @@ On ``--batches`` seeded ``paper`` batches (UAV at its start):
 1. our PSO (Algorithm 1, default settings) against pymoo's PSO
    (``pymoo.algorithms.soo.nonconvex.pso.PSO``) on the same objective (the same unit-cube
    encoding, decode, repair, fixed channel draw and model evaluation,
-   ``heuristics.encoding.Problem``) with the same evaluation budget: the number of
+   ``heuristics.assignment.encoding.Problem``) with the same evaluation budget: the number of
    evaluations our PSO used, and the full 100 x 40. pymoo runs twice: its defaults
    (adaptive inertia) and Algorithm 1's constants (w = 0.65, c1 = c2 = 2, not adaptive);
 2. iterations to converge of our PSO and our GA: the iteration at which the xi rule
@@ -23,11 +23,11 @@ import time
 
 import numpy as np
 
-from formulations.model import links
-from formulations.scenario import generate, preset_params
-from heuristics import ca, ga, pso, ran
-from heuristics.encoding import Problem, random_channels
-from heuristics.swarm import Termination
+from formulations.core.model import links
+from formulations.core.scenario import generate, preset_params
+from heuristics.assignment import ca, ga, pso, ran
+from heuristics.assignment.encoding import Problem, random_channels
+from heuristics.assignment.swarm import Termination
 
 FULL = Termination(max_iterations=100, patience=10**6)
 

@@ -1,4 +1,4 @@
-"""Benchmark the mission (MODEL.md section 7): the exact TDO search vs the paper's
+"""Benchmark the mission (docs/model.md section 7): the exact TDO search vs the paper's
 every-slot scan (Algorithm 3) in the same run, and L of the paper's methods.
 
 For each ``paper`` mission (seed s = 0..N-1, slot length ``--slot-L``):
@@ -21,8 +21,8 @@ import json
 import time
 from concurrent.futures import ProcessPoolExecutor
 
-from formulations.scenario import generate, preset_params
-from heuristics import mission, tdo
+from formulations.core.scenario import generate, preset_params
+from formulations.mission import run as mission, tdo
 
 
 def one(seed: int, slot_L: float, do_scan: bool) -> dict:

@@ -18,9 +18,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from formulations import scenario as sc  # noqa: E402
-from formulations.model import evaluate, links  # noqa: E402
-from heuristics.common import random_decisions  # noqa: E402
+from formulations.core import scenario as sc  # noqa: E402
+from formulations.core.model import evaluate, links  # noqa: E402
+from formulations.core.feasibility import random_decisions  # noqa: E402
 from tests.test_model import loop_objective  # noqa: E402
 
 POPULATION = 64

@@ -27,12 +27,15 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from formulations import paths_euclid, paths_exact, paths_ompl  # noqa: E402
-from formulations.grid import Grid, load_movingai, load_movingai_scen  # noqa: E402
-from formulations.paths import components  # noqa: E402
-from heuristics import aco  # noqa: E402
+from formulations.paths import euclid as paths_euclid, exact as paths_exact
 
-MOVINGAI = Path(__file__).resolve().parents[2] / "shared" / "data" / "movingai"
+from heuristics.paths import ompl as paths_ompl  # noqa: E402
+from formulations.data import movingai_dir
+from formulations.core.grid import Grid, load_movingai, load_movingai_scen  # noqa: E402
+from formulations.paths.graph import components  # noqa: E402
+from heuristics.paths import aco  # noqa: E402
+
+MOVINGAI = movingai_dir()
 N_GRIDS = 20
 
 
@@ -119,7 +122,7 @@ def heading_speed() -> list[str]:
 
 
 def paper_instances(seed: int = 2022):
-    """20 ``paper`` grids (MODEL.md section 1) with connected start/goal 20-60 cells apart."""
+    """20 ``paper`` grids (docs/model.md section 1) with connected start/goal 20-60 cells apart."""
     rng = np.random.default_rng(seed)
     out = []
     while len(out) < N_GRIDS:

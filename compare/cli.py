@@ -1,9 +1,9 @@
-"""The ``uavfog`` command line (INTERFACE.md).
+"""The ``uavfog`` command line (docs/interface.md).
 
 Each subcommand lives in its own module under ``compare/commands/`` with a
 ``register(subparsers)`` function that adds its parser and sets ``func(args) -> dict``;
 ``main`` prints the returned object as JSON (``--json``) or as text, and maps the
-project's exceptions to the exit codes of INTERFACE.md: 2 bad input, 3 infeasible or no
+project's exceptions to the exit codes of docs/interface.md: 2 bad input, 3 infeasible or no
 path, 1 internal error, each with a one-line message on stderr.
 """
 
@@ -14,7 +14,7 @@ import importlib
 import json
 import sys
 
-from formulations.errors import InputError, UavfogError
+from formulations.core.errors import InputError, UavfogError
 
 #: Subcommand modules, in the order ``--help`` lists them.
 COMMANDS = (

@@ -9,7 +9,7 @@ min, quartiles, max: ``compare.figures.spread``) and a verdict by a stated rule:
   iteration count is below GA's (the paper's qualitative claim; the counts are shown).
 
 A claim whose figure could not run is present with ``"available": false`` and the reason
-(e.g. "not available: heuristics.tdo missing"), never with invented numbers.
+(e.g. "not available: formulations.mission.tdo missing"), never with invented numbers.
 """
 
 from __future__ import annotations

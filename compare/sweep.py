@@ -2,9 +2,9 @@
 
 A ``Run`` is one call of one method: ``solve`` (an assignment method at a UAV position,
 ``compare.commands.solve.METHODS``), ``plan`` (a trajectory planner from the UAV start to
-the target MD, ``compare.commands.plan.PLANNERS``) or ``mission`` (``heuristics.tdo``).
+the target MD, ``compare.commands.plan.PLANNERS``) or ``mission`` (``formulations.mission.tdo``).
 Its key is the SHA-256 of the canonical JSON of its inputs: the hash of the scenario file
-bytes (``formulations.scenario.dumps``), the method, its full settings (every field of
+bytes (``formulations.core.scenario.dumps``), the method, its full settings (every field of
 the method's settings dataclass, defaults included), the position or mission options and
 the root seed. The scenario itself is rebuilt in the worker from its spec (preset, seed,
 overrides), and its hash is checked against the key's.
@@ -28,15 +28,17 @@ import json
 import sys
 import time
 import traceback
-import typing
-from dataclasses import asdict, dataclass, fields, is_dataclass
+from dataclasses import asdict, dataclass
 from functools import lru_cache
 
 import numpy as np
 
 from compare.store import Store, dumps
-from formulations import scenario as scenario_io
-from formulations.model import Scenario
+from formulations import registry
+from formulations.core.errors import InputError
+from formulations.registry import build_settings
+from formulations.core import scenario as scenario_io
+from formulations.core.model import Scenario
 
 KINDS = ("solve", "plan", "mission")
 #: Output fields that measure wall time: excluded when comparing two sweeps' rows.
@@ -74,7 +76,7 @@ def _build(spec: ScenarioSpec) -> Scenario:
 
 @lru_cache(maxsize=256)
 def scenario_hash(spec: ScenarioSpec) -> str:
-    """SHA-256 of the scenario file bytes (``formulations.scenario.dumps``)."""
+    """SHA-256 of the scenario file bytes (``formulations.core.scenario.dumps``)."""
     return hashlib.sha256(scenario_io.dumps(_build(spec)).encode()).hexdigest()
 
 
@@ -116,8 +118,8 @@ def full_settings(kind: str, method: str, where: dict, values: dict) -> dict:
     """Every settings field (defaults included) as JSON; a mission has three parts:
     ``{"assign": <method's settings>, "tdo": TdoSettings, "planner": <planner's settings or {}>}``."""
     if kind != "mission":
-        module = method_module(kind, method)
-        return _plain(asdict(build_settings(settings_class(module, kind), values)))
+        settings = method_settings(kind, method, values)
+        return {} if settings is None else _plain(asdict(settings))
     tdo = require(MISSION_MODULE)
     require(FLIGHT_MODULE)
     out = {"assign": full_settings("solve", method, {}, values.get("assign", {})),
@@ -140,35 +142,31 @@ def run_seed(root: int, key: str) -> int:
 
 
 # ---------------------------------------------------------------------------------------
-# Method registry (resolved lazily: methods land while the sweep code exists)
+# Methods come from the one registry (formulations.registry)
 # ---------------------------------------------------------------------------------------
 
-MISSION_MODULE = "heuristics.tdo"
+REGISTRY_KIND = {"solve": "assignment", "plan": "planner"}
+MISSION_MODULE = "formulations.mission.tdo"
 #: The flown path of a mission (``heuristics.mission.flight_path``).
-FLIGHT_MODULE = "heuristics.mission"
+FLIGHT_MODULE = "formulations.mission.run"
 
 
-def module_name(kind: str, method: str) -> str:
-    if kind == "solve":
-        from compare.commands.solve import METHODS
-        table = METHODS
-    elif kind == "plan":
-        from compare.commands.plan import PLANNERS
-        table = PLANNERS
-    else:
-        table = {method: MISSION_MODULE}
-    if method not in table:
-        raise ValueError(f"unknown {kind} method {method!r}")
-    return table[method]
+def method_spec(kind: str, method: str) -> registry.MethodSpec:
+    """The registry's spec of a ``solve`` or ``plan`` method (InputError if unknown)."""
+    return registry.get(REGISTRY_KIND[kind], method)
 
 
 def method_module(kind: str, method: str):
-    """The module of a method, or ``Unavailable("heuristics.ca missing")``."""
-    return require(module_name(kind, method))
+    """The module of a method, or ``Unavailable("<module> missing")`` if it is not installed."""
+    spec = method_spec(kind, method)
+    try:
+        return spec.load()
+    except InputError:
+        raise Unavailable(f"{spec.module} missing") from None
 
 
 def require(name: str):
-    """Import module ``name``; ``Unavailable("<name> missing")`` if it does not exist (yet)."""
+    """Import module ``name``; ``Unavailable("<name> missing")`` if it does not exist."""
     try:
         return importlib.import_module(name)
     except ModuleNotFoundError as exc:
@@ -177,35 +175,10 @@ def require(name: str):
         raise
 
 
-def settings_class(module, kind: str):
-    """The settings dataclass of a method: the type of its entry point's ``settings`` argument."""
-    entry = getattr(module, "plan" if kind == "plan" else "solve")
-    hint = typing.get_type_hints(entry).get("settings")
-    candidates = [t for t in typing.get_args(hint) or (hint,) if is_dataclass(t)]
-    if not candidates:
-        raise TypeError(f"{module.__name__}: cannot find the settings dataclass of {entry.__name__}")
-    return candidates[0]
-
-
-def build_settings(cls, values: dict):
-    """``cls(**values)`` where nested dataclass fields may be given as dicts (recursively)."""
-    hints = typing.get_type_hints(cls)
-    names = {f.name for f in fields(cls)}
-    unknown = set(values) - names
-    if unknown:
-        raise ValueError(f"{cls.__name__}: unknown settings {sorted(unknown)}")
-    kwargs = {}
-    for f in fields(cls):
-        if f.name not in values:
-            continue
-        value, typ = values[f.name], hints[f.name]
-        sub = [t for t in typing.get_args(typ) or (typ,) if is_dataclass(t)]
-        if isinstance(value, dict) and sub:
-            value = build_settings(sub[0], value)
-        elif isinstance(value, list):
-            value = tuple(value)
-        kwargs[f.name] = value
-    return cls(**kwargs)
+def method_settings(kind: str, method: str, values: dict):
+    """The method's settings object from plain values (None for a method without settings)."""
+    method_module(kind, method)
+    return method_spec(kind, method).make_settings(values)
 
 
 # ---------------------------------------------------------------------------------------
@@ -240,7 +213,7 @@ def _execute(run: Run) -> dict:
     if run.kind == "mission":
         return _mission(run, scen, seed)
     module = method_module(run.kind, run.method)
-    settings = build_settings(settings_class(module, run.kind), run.settings)
+    settings = method_settings(run.kind, run.method, run.settings)
     if run.kind == "solve":
         at = None if run.where.get("at") is None else np.asarray(run.where["at"], dtype=float)
         result = module.solve(scen, at=at, settings=settings, rng=seed)
@@ -252,8 +225,8 @@ def _execute(run: Run) -> dict:
 
 
 def _plan(scen: Scenario, module, settings, seed: int):
-    """A planner from the UAV start's cell to the target MD's cell (MODEL.md section 7)."""
-    from formulations.scenario import target_md
+    """A planner from the UAV start's cell to the target MD's cell (docs/model.md section 7)."""
+    from formulations.core.scenario import target_md
 
     start = tuple(int(v) for v in scen.grid.cell_of(scen.uav_start))
     goal = tuple(int(v) for v in scen.grid.cell_of(scen.mds[target_md(scen)]))
@@ -261,31 +234,31 @@ def _plan(scen: Scenario, module, settings, seed: int):
 
 
 def _mission(run: Run, scen: Scenario, seed: int) -> dict:
-    """A mission (MODEL.md section 7) of assignment method ``run.method`` on a path.
+    """A mission (docs/model.md section 7) of assignment method ``run.method`` on a path.
 
     ``where``: ``planner`` (the flown path of ``heuristics.mission.flight_path``: "straight",
     the segment from the UAV start to the target MD, or a planner name: the UAV start, the
     planner's cell path, the target MD), ``stop``:
 
     - ``end``: stop at the path's end (methods without TDO);
-    - ``tdo``: ``heuristics.tdo.solve`` (exact stop search), and the path's end with the same
+    - ``tdo``: ``formulations.mission.tdo.solve`` (exact stop search), and the path's end with the same
       seed, so ``tdo.L <= end.L`` holds run by run;
     - ``profile``: S at ``profile_slots`` evenly spaced slots (and the end), then for every
       factor f of ``m_factors`` the stop on those slots with ``M`` times f: a feasible stop
       (an upper bound on the exact TDO's L) for every M from one set of solves, as S does
-      not depend on M. ``L(t)`` always comes from ``heuristics.tdo.stop_cost``.
+      not depend on M. ``L(t)`` always comes from ``formulations.mission.tdo.stop_cost``.
     """
     from dataclasses import replace
 
     flight_path = require(FLIGHT_MODULE).flight_path
     tdo = require(MISSION_MODULE)
     assign = method_module("solve", run.method)
-    assign_settings = build_settings(settings_class(assign, "solve"), run.settings["assign"])
+    assign_settings = method_settings("solve", run.method, run.settings["assign"])
     tdo_settings = build_settings(tdo.TdoSettings, run.settings["tdo"])
     planner = run.where.get("planner", "straight")
     planner_settings = None
     if planner != "straight":
-        planner_settings = build_settings(settings_class(method_module("plan", planner), "plan"), run.settings["planner"])
+        planner_settings = method_settings("plan", planner, run.settings["planner"])
     flight = flight_path(scen, planner, settings=planner_settings, rng=seed)
     path = flight.path
     out: dict = {"path_R": flight.R, "path_length_m": flight.length_m, "crosses_obstacles": flight.crosses_obstacles}

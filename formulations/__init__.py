@@ -1,1 +1,2 @@
-"""The problem itself: model, scenarios, grids, and exact/convex solvers."""
+"""The problem itself: the core (model, scenarios, grids, feasibility), the registry of
+methods, and our exact/convex solvers (assignment, paths, mission)."""

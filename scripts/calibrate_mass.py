@@ -1,17 +1,17 @@
-"""Calibrate the UAV mass M (MODEL.md section 7) and print the derivation.
+"""Calibrate the UAV mass M (docs/model.md section 7) and print the derivation.
 
-Choice of MODEL.md: M is such that, in the default (``paper``) preset, the median flight
+Choice of docs/model.md: M is such that, in the default (``paper``) preset, the median flight
 energy ``eps T_end E_u`` of a straight full path (UAV start -> target MD) equals the median
 all-local batch cost, over ``--seeds`` scenarios (seeds 0..N-1).
 
-- Flight: ``T_end = ceil(|q0 - w_target| / (v_max L))`` slots (``heuristics.tdo.slot_positions``),
+- Flight: ``T_end = ceil(|q0 - w_target| / (v_max L))`` slots (``formulations.mission.tdo.slot_positions``),
   ``E_u = 0.5 M L v_max^2``, so the flight energy is ``M * F`` with ``F = eps T_end 0.5 L v_max^2``
   (linear in M): median(M F) = M median(F).
 - All-local cost: every task on its MD, each MD at the frequency minimising
   ``c/f + eps kappa_M c f^2`` within ``[f_md_min, f_md_max]``: the stationary point
   ``f* = (2 eps kappa_M)^(-1/3)`` clipped to the bounds (the function is convex in f, so the
   clip is the minimiser; the same f for every MD because the cost per MD is
-  ``(sum c)(1/f + eps kappa_M f^2)``), costed by ``formulations.model.evaluate``.
+  ``(sum c)(1/f + eps kappa_M f^2)``), costed by ``formulations.core.model.evaluate``.
 
 Hence ``M = median(all-local) / median(F)``. Run: ``python scripts/calibrate_mass.py``.
 """
@@ -22,9 +22,9 @@ import argparse
 
 import numpy as np
 
-from formulations.model import MD, Decision, evaluate
-from formulations.scenario import generate, preset_params, target_md
-from heuristics import tdo
+from formulations.core.model import MD, Decision, evaluate
+from formulations.core.scenario import generate, preset_params, target_md
+from formulations.mission import tdo
 
 
 def all_local(scen) -> float:

@@ -1,19 +1,18 @@
-"""Shared fixtures: the shared/ folder beside the repository and seeded scenarios."""
+"""Shared fixtures: the Moving AI maps shipped in the package and seeded scenarios."""
 
 from pathlib import Path
 
 import pytest
 
-from formulations import scenario as sc
+from formulations.core import scenario as sc
+from formulations.data import movingai_dir as installed_maps
 
-REPO = Path(__file__).resolve().parents[1]
-SHARED = REPO.parent / "shared"
-MOVINGAI = SHARED / "data" / "movingai"
+MOVINGAI = installed_maps()
 
 
 @pytest.fixture(scope="session")
 def movingai_dir() -> Path:
-    assert MOVINGAI.is_dir(), f"shared data not found at {MOVINGAI}"
+    assert MOVINGAI.is_dir(), f"Moving AI maps not installed at {MOVINGAI}"
     return MOVINGAI
 
 

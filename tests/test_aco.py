@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from formulations import paths_exact as pe
-from formulations.errors import InfeasibleError, InputError
-from formulations.grid import Grid, load_movingai
-from heuristics import aco
+from formulations.paths import exact as pe
+from formulations.core.errors import InfeasibleError, InputError
+from formulations.core.grid import Grid, load_movingai
+from heuristics.paths import aco
 from tests.test_paths_exact import MOVINGAI, assert_grid_path, assert_scored, connected_pair, paper_grid
 
 FAST = aco.AcoSettings(iterations=25)

@@ -5,9 +5,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from formulations import best, exact, relax
-from formulations.model import MD, Decision, evaluate, links, site_costs
-from heuristics.common import excess_tasks, max_uav_tasks, scale_into_budget, uniform_continuous
+from formulations.assignment import best, exact, relax
+from formulations.core.model import MD, Decision, evaluate, links, site_costs
+from formulations.core.feasibility import excess_tasks, max_uav_tasks, scale_into_budget, uniform_continuous
 from tests.conftest import make_scenario
 from tests.test_bounds_soundness import _position
 

@@ -6,27 +6,21 @@ objective of RAN, GA, PSO (integer and partial), CA, 50 random feasible decision
 ``exact`` (whose own bound must also be below every one of them).
 """
 
-import importlib
 
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from formulations import exact, relax
-from formulations.model import evaluate, links
-from heuristics.common import random_decisions
+from formulations import registry
+from formulations.assignment import exact, relax
+from formulations.core.model import evaluate, links
+from formulations.core.feasibility import random_decisions
 from tests.conftest import make_scenario
 
 
-def _available(name):
-    try:
-        return importlib.import_module(f"heuristics.{name}")
-    except ModuleNotFoundError:
-        return None
-
-
-HEURISTICS = {name: mod for name in ("ran", "ga", "pso", "ca") if (mod := _available(name)) is not None}
+#: Every registered paper heuristic: one that cannot be imported fails the test, never drops out.
+HEURISTICS = {name: registry.load("assignment", name) for name in registry.names("assignment", capability="paper")}
 CHEAP = ("ran", "pso")
 
 

@@ -1,4 +1,4 @@
-"""CA: the Gamma channel rule (paper eq. 1, MODEL.md section 8) and its bounded projection."""
+"""CA: the Gamma channel rule (paper eq. 1, docs/model.md section 8) and its bounded projection."""
 
 import cvxpy as cp
 import numpy as np
@@ -6,10 +6,10 @@ import pytest
 from hypothesis import given, settings, strategies as st
 from scipy.stats import gamma
 
-from formulations.model import MD, links
-from heuristics import ca
-from heuristics.encoding import offloaded_mask
-from heuristics.swarm import Termination
+from formulations.core.model import MD, links
+from heuristics.assignment import ca
+from heuristics.assignment.encoding import offloaded_mask
+from heuristics.assignment.swarm import Termination
 from tests.conftest import make_scenario
 
 

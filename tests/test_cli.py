@@ -1,4 +1,4 @@
-"""The CLI contract (INTERFACE.md): JSON on stdout, exit codes, one-line errors."""
+"""The CLI contract (docs/interface.md): JSON on stdout, exit codes, one-line errors."""
 
 import json
 import subprocess
@@ -67,7 +67,7 @@ def test_bad_input_exit_codes(tmp_path, capsys, args, code, needle):
 
 
 def test_blocked_position_is_rejected(tmp_path, capsys):
-    from formulations import scenario as sc
+    from formulations.core import scenario as sc
 
     scen_path = tmp_path / "s.json"
     assert main(["scenario", "--preset", "small", "--seed", "3", "--out", str(scen_path)]) == 0

@@ -7,7 +7,9 @@ import sys
 
 import pytest
 
-from compare.commands.solve import METHODS
+from formulations import registry
+
+METHODS = registry.names("assignment")
 
 pytestmark = pytest.mark.filterwarnings("ignore")
 
@@ -32,7 +34,7 @@ def solve(scenario_file, method, *extra):
 @pytest.fixture(scope="module")
 def results(scenario_file):
     # the position of the first MD: its own tasks at least can be offloaded
-    from formulations import scenario as sc
+    from formulations.core import scenario as sc
 
     x, y = sc.load(scenario_file).mds[0]
     return {m: solve(scenario_file, m, "--at", f"{x},{y}") for m in METHODS}, f"{x},{y}"

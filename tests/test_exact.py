@@ -5,9 +5,9 @@ import itertools
 import numpy as np
 import pytest
 
-from formulations import exact, nlp, relax
-from formulations.model import evaluate, links
-from heuristics.common import allowed_sites, max_uav_tasks
+from formulations.assignment import exact, nlp, relax
+from formulations.core.model import evaluate, links
+from formulations.core.feasibility import allowed_sites, max_uav_tasks
 from tests.conftest import make_scenario
 
 

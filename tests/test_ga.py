@@ -2,10 +2,10 @@
 
 import numpy as np
 
-from formulations.model import MD, links
-from heuristics import encoding, ga
-from heuristics.common import allowed_sites
-from heuristics.swarm import Termination
+from formulations.core.model import MD, links
+from heuristics.assignment import encoding, ga
+from formulations.core.feasibility import allowed_sites
+from heuristics.assignment.swarm import Termination
 from tests.conftest import make_scenario
 
 

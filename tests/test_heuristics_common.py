@@ -14,11 +14,11 @@ from scipy.optimize import minimize
 from scipy.stats import wilcoxon
 
 from compare.cli import main
-from formulations.model import MD, Decision, evaluate, links
-from formulations.scenario import save
-from heuristics import ca, ga, pso, ran
-from heuristics.encoding import random_channels
-from heuristics.swarm import Termination
+from formulations.core.model import MD, Decision, evaluate, links
+from formulations.core.scenario import save
+from heuristics.assignment import ca, ga, pso, ran
+from heuristics.assignment.encoding import random_channels
+from heuristics.assignment.swarm import Termination
 from tests.conftest import make_scenario
 
 METHODS = {
@@ -117,7 +117,7 @@ def test_generator_is_used_not_global_state(name):
 
 def test_time_limit_stops_the_run():
     scen = make_scenario("paper", 1)
-    res = pso.solve(scen, settings=pso.PsoSettings(termination=Termination(time_limit_s=1e-9, patience=1000)), rng=1)
+    res = pso.solve(scen, settings=pso.PsoSettings(termination=Termination(time_limit=1e-9, patience=1000)), rng=1)
     assert res.iterations == 1 and res.info["stop_reason"] == "time_limit"
 
 

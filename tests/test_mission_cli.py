@@ -1,4 +1,4 @@
-"""``uavfog mission`` (INTERFACE.md "Mission"): JSON fields, the paper's combinations,
+"""``uavfog mission`` (docs/interface.md "Mission"): JSON fields, the paper's combinations,
 exit codes."""
 
 import dataclasses
@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from compare.cli import main
-from formulations import scenario as sc
-from formulations.grid import grid_from_cells
-from heuristics import tdo
+from formulations.core import scenario as sc
+from formulations.core.grid import grid_from_cells
+from formulations.mission import tdo
 from tests.conftest import make_scenario
 
 
@@ -68,7 +68,7 @@ def test_tdo_is_no_worse_than_flying_to_the_end_or_staying(tmp_path, capsys):
     assert with_tdo["L"] <= end["L"]
     assert end["t_stop"] == end["T_end"]
     # L(0): the same seeded method at the start
-    from heuristics import ca
+    from heuristics.assignment import ca
     S0 = ca.solve(scen, at=scen.uav_start, rng=4).objective
     assert with_tdo["L"] <= tdo.stop_cost(scen, S0, 0)
 

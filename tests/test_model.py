@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from formulations.grid import grid_from_cells
-from formulations.model import DC, MD, UAV, Decision, Params, Scenario, evaluate, links, rate, site_costs
-from formulations.model import evaluate as evaluate_at
-from heuristics.common import random_decisions
+from formulations.core.grid import grid_from_cells
+from formulations.core.model import DC, MD, UAV, Decision, Params, Scenario, evaluate, links, rate, site_costs
+from formulations.core.model import evaluate as evaluate_at
+from formulations.core.feasibility import random_decisions
 from tests.conftest import make_scenario
 
-# Explicit constants of the hand-worked case (MODEL.md sections 3-4, paper table).
+# Explicit constants of the hand-worked case (docs/model.md sections 3-4, paper table).
 BETA0, H, B, N0_DBM = 1e-5, 50.0, 1e6, -174.0
 KAPPA_M, KAPPA_U, F_DC, R_B, P_B = 1e-27, 1e-28, 10e9, 2e6, 1.0
 EPS = 0.4
@@ -54,7 +54,7 @@ def test_hand_worked_costs_per_site(site):
 
 
 def loop_objective(scen, dec, q):
-    """A plain per-task loop over MODEL.md section 4, independent of the model's arrays."""
+    """A plain per-task loop over docs/model.md section 4, independent of the model's arrays."""
     p = scen.params
     n0 = 10 ** ((p.N0_dBm_Hz - 30) / 10)
     total = 0.0

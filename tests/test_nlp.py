@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize_scalar
 
-from formulations import nlp, percell, relax
-from formulations.model import DC, MD, UAV, evaluate, links
+from formulations.assignment import nlp, percell, relax
+from formulations.core.model import DC, MD, UAV, evaluate, links
 from tests.conftest import make_scenario
 
 
@@ -111,7 +111,7 @@ def test_ipopt_from_many_starts_never_goes_below_the_bound(seed):
 def test_polish_never_worse_than_its_start():
     scen = make_scenario("paper", 8)
     link = links(scen, scen.mds[0])
-    from heuristics.common import random_decisions
+    from formulations.core.feasibility import random_decisions
     d = random_decisions(scen, link, np.random.default_rng(0), 1)[0]
     polished = nlp.polish(scen, d.site, link, d)
     assert evaluate(scen, polished, link=link).objective <= evaluate(scen, d, link=link).objective

@@ -7,9 +7,9 @@ import pytest
 import shapely
 from shapely.ops import unary_union
 
-from formulations import paths_euclid as pu
-from formulations import paths_exact as pe
-from formulations.grid import Grid, load_movingai
+from formulations.paths import euclid as pu
+from formulations.paths import exact as pe
+from formulations.core.grid import Grid, load_movingai
 from tests.test_paths_exact import MOVINGAI, connected_pair, paper_grid
 
 

@@ -11,13 +11,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from formulations import paths_exact as pe
-from formulations.errors import InfeasibleError, InputError
-from formulations.grid import Grid, load_movingai, load_movingai_scen
-from formulations.model import trajectory_value
-from formulations.paths import STEPS
+from formulations.paths import exact as pe
+from formulations.core.errors import InfeasibleError, InputError
+from formulations.data import movingai_dir
+from formulations.core.grid import Grid, load_movingai, load_movingai_scen
+from formulations.core.model import trajectory_value
+from formulations.paths.graph import STEPS
 
-MOVINGAI = Path(__file__).resolve().parents[2] / "shared" / "data" / "movingai"
+MOVINGAI = movingai_dir()
 
 
 # --------------------------------------------------------------------------------------
@@ -26,7 +27,7 @@ MOVINGAI = Path(__file__).resolve().parents[2] / "shared" / "data" / "movingai"
 
 
 def paper_grid(rng: np.random.Generator, size: int = 100) -> Grid:
-    """A ``paper`` obstacle grid (MODEL.md section 1): 20-30 % distinct random blocked cells."""
+    """A ``paper`` obstacle grid (docs/model.md section 1): 20-30 % distinct random blocked cells."""
     n = size * size
     blocked = np.zeros(n, dtype=bool)
     blocked[rng.choice(n, rng.integers(n // 5, 3 * n // 10 + 1), replace=False)] = True
@@ -35,7 +36,7 @@ def paper_grid(rng: np.random.Generator, size: int = 100) -> Grid:
 
 def connected_pair(rng: np.random.Generator, grid: Grid, lo: float = 20, hi: float = 60):
     """Random free start and goal cells, ``lo..hi`` cells apart, in one component."""
-    from formulations.paths import components
+    from formulations.paths.graph import components
 
     labels = components(grid)
     free = np.argwhere(~grid.blocked)

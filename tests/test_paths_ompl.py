@@ -8,10 +8,10 @@ import sys
 import numpy as np
 import pytest
 
-from formulations import paths_euclid as pu
-from formulations import paths_ompl as po
-from formulations.grid import load_movingai
-from formulations.paths import ClosedCells
+from formulations.paths import euclid as pu
+from heuristics.paths import ompl as po
+from formulations.core.grid import load_movingai
+from formulations.paths.graph import ClosedCells
 from tests.test_paths_exact import MOVINGAI, assert_flyable, assert_scored, connected_pair, paper_grid
 
 #: An iteration budget binds before the (generous) time limit, so runs are reproducible.
@@ -56,7 +56,7 @@ def test_same_seed_same_path():
 
 def test_bound_chain_on_a_real_map_in_metres():
     grid = load_movingai(MOVINGAI / "Paris_0_256.map")
-    from formulations.grid import Grid
+    from formulations.core.grid import Grid
 
     grid = Grid(grid.blocked, 100.0)  # a scenario-like grid in metres
     start, goal = connected_pair(np.random.default_rng(1), grid, 60, 100)
@@ -69,7 +69,7 @@ def test_bound_chain_on_a_real_map_in_metres():
 
 def test_no_output_and_no_leak_warning_at_exit():
     code = (
-        "import numpy as np; from formulations.grid import Grid; from formulations import paths_ompl as po;"
+        "import numpy as np; from formulations.core.grid import Grid; from heuristics.paths import ompl as po;"
         "r = po.plan(Grid(np.zeros((10, 10), bool)), (1, 1), (8, 7), settings=po.OmplSettings(time_limit=0.2), rng=1);"
         "assert r.status == 'feasible'"
     )
@@ -79,7 +79,7 @@ def test_no_output_and_no_leak_warning_at_exit():
 
 
 def test_unknown_planner_is_an_input_error():
-    from formulations.errors import InputError
+    from formulations.core.errors import InputError
 
     grid = paper_grid(np.random.default_rng(0), size=10)
     with pytest.raises(InputError, match="ompl planner"):
@@ -87,14 +87,14 @@ def test_unknown_planner_is_an_input_error():
 
 
 def test_tighten_never_lengthens_and_stays_flyable():
-    from formulations.grid import Grid
-    from formulations.paths import tighten
+    from formulations.core.grid import Grid
+    from formulations.paths.graph import tighten
 
     rng = np.random.default_rng(6)
     grid = paper_grid(rng, size=30)
     grid = Grid(grid.blocked, 10.0)
     start, goal = connected_pair(rng, grid, 10, 25)
-    from formulations import paths_exact as pe
+    from formulations.paths import exact as pe
 
     cells = pe.plan(grid, start, goal, settings=pe.ExactSettings(octile=True)).path / grid.cell
     taut = tighten(grid, cells)

@@ -1,4 +1,4 @@
-"""``uavfog plan`` (INTERFACE.md): JSON output on maps and scenarios, exit codes 2 and 3."""
+"""``uavfog plan`` (docs/interface.md): JSON output on maps and scenarios, exit codes 2 and 3."""
 
 from __future__ import annotations
 
@@ -33,7 +33,7 @@ def test_exact_on_a_map_prints_the_plan_json(capsys):
 
 
 def test_octile_flag_matches_a_movingai_row(capsys):
-    from formulations.grid import load_movingai_scen
+    from formulations.core.grid import load_movingai_scen
 
     row = load_movingai_scen(BERLIN + ".scen")[-1]
     code, out, _ = run(
@@ -54,7 +54,7 @@ def test_euclid_is_a_bound_below_aco(capsys):
 
 
 def test_scenario_defaults_to_uav_start_and_target_md(capsys, tmp_path):
-    from formulations import scenario as sc
+    from formulations.core import scenario as sc
 
     scen = sc.generate(sc.preset_params("small"), 4, preset="small")
     path = tmp_path / "s.json"
@@ -69,7 +69,7 @@ def test_scenario_defaults_to_uav_start_and_target_md(capsys, tmp_path):
 
 
 def _first_blocked(map_path: str) -> np.ndarray:
-    from formulations.grid import load_movingai
+    from formulations.core.grid import load_movingai
 
     return np.argwhere(load_movingai(map_path).blocked)[0]
 
@@ -117,8 +117,8 @@ def test_errors_on_a_1024_map_take_under_a_second(capsys, planner):
 
 
 def test_unreachable_on_a_1024_map_takes_under_a_second(capsys):
-    from formulations.grid import load_movingai
-    from formulations.paths import components
+    from formulations.core.grid import load_movingai
+    from formulations.paths.graph import components
 
     grid = load_movingai(BOSTON_1024)
     labels = components(grid)
@@ -158,13 +158,13 @@ def test_console_entry_point_exit_code_and_one_line_message(tmp_path):
 
 
 def test_scenario_endpoints_are_metres(capsys, tmp_path):
-    from formulations import scenario as sc
+    from formulations.core import scenario as sc
 
     scen = sc.generate(sc.preset_params("small"), 4, preset="small")
     path = tmp_path / "s.json"
     sc.save(scen, path)
     a = scen.params.a
-    from formulations.paths import components
+    from formulations.paths.graph import components
 
     labels = components(scen.grid)
     blocked = np.argwhere(scen.grid.blocked)[0]

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from formulations.model import DC, MD, UAV, links
-from heuristics import encoding, pso
-from heuristics.swarm import Termination
+from formulations.core.model import DC, MD, UAV, links
+from heuristics.assignment import encoding, pso
+from heuristics.assignment.swarm import Termination
 from tests.conftest import make_scenario
 
 

@@ -1,10 +1,10 @@
-"""RAN: random, feasible, reproducible (MODEL.md section 8)."""
+"""RAN: random, feasible, reproducible (docs/model.md section 8)."""
 
 import numpy as np
 import pytest
 
-from formulations.model import MD, evaluate, links
-from heuristics import ran
+from formulations.core.model import MD, evaluate, links
+from heuristics.assignment import ran
 from tests.conftest import make_scenario
 
 

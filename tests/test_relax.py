@@ -4,9 +4,9 @@ import cvxpy as cp
 import numpy as np
 import pytest
 
-from formulations import percell, relax
-from formulations.model import DC, MD, UAV, Decision, evaluate, links, site_costs
-from heuristics.common import random_decisions
+from formulations.assignment import percell, relax
+from formulations.core.model import DC, MD, UAV, Decision, evaluate, links, site_costs
+from formulations.core.feasibility import random_decisions
 from tests.conftest import make_scenario
 from tests.solver_helpers import PROBLEMS, applicable_solvers, solve_with
 
@@ -74,7 +74,7 @@ def test_offload_cost_is_nonincreasing_in_channels_and_powers_are_optimal():
     p = scen.params
     i, k = rows[0], 50
     grid = np.linspace(p.p_md_min, p.p_md_max, 2001)
-    from formulations.model import rate
+    from formulations.core.model import rate
     vals = scen.s[i] * (1 + p.eps * grid) / rate(pt.levels[k], grid, pt.gain[i], p)
     _, up_val, _ = percell._radio_min(scen.s[i], pt.gain[i], pt.levels[k], p.p_md_min, p.p_md_max, p.eps, p)
     assert up_val <= vals.min() * (1 + 1e-12)

@@ -110,19 +110,19 @@ def test_missing_method_is_reported_not_faked(tmp_path, monkeypatch):
 
     def without_ca(kind, method):
         if kind == "solve" and method == "ca":
-            raise sweep.Unavailable("heuristics.ca missing")
+            raise sweep.Unavailable("heuristics.assignment.ca missing")
         return real(kind, method)
 
     monkeypatch.setattr(sweep, "method_module", without_ca)
     summary = rep.reproduce(tmp_path, profile="tiny", runs=1, only=["fig5", "fig6", "fig3"], progress=False)
-    assert summary["figures"]["fig5"]["status"] == "not available: heuristics.ca missing"
-    assert summary["figures"]["fig6"]["status"] == "not available: heuristics.ca missing"
+    assert summary["figures"]["fig5"]["status"] == "not available: heuristics.assignment.ca missing"
+    assert summary["figures"]["fig6"]["status"] == "not available: heuristics.assignment.ca missing"
     assert summary["figures"]["fig3"]["status"] == "ok"
     claims = {c["id"]: c for c in summary["claims"]}
-    assert claims["ca"] == {**claims["ca"], "available": False, "reason": "not available: heuristics.ca missing"}
+    assert claims["ca"] == {**claims["ca"], "available": False, "reason": "not available: heuristics.assignment.ca missing"}
     assert "ours" not in claims["ca"]
     assert not (tmp_path / "fig5_channels.png").exists()
-    assert "not available: heuristics.ca missing" in (tmp_path / "report.md").read_text()
+    assert "not available: heuristics.assignment.ca missing" in (tmp_path / "report.md").read_text()
 
 
 def _count(db: Path) -> int:

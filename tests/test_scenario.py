@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from compare.cli import main
-from formulations import scenario as sc
-from formulations.errors import InputError
-from formulations.grid import load_movingai, load_movingai_scen
+from formulations.core import scenario as sc
+from formulations.core.errors import InputError
+from formulations.core.grid import load_movingai, load_movingai_scen
 
 BAD = Path(__file__).parent / "data" / "bad"
 
@@ -61,7 +61,7 @@ def test_task_statistics_match_the_model():
 
 
 def test_small_preset_keeps_every_md_in_range():
-    from formulations.model import links
+    from formulations.core.model import links
 
     for seed in range(20):
         scen = sc.generate(sc.preset_params("small"), seed)

@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 
 from compare import sweep
+from formulations import registry
 from compare.store import Store
-from formulations.scenario import dumps
-from heuristics import pso, ran
+from formulations.core.scenario import dumps
+from heuristics.assignment import pso, ran
 
 SWARM = {"n_particles": 6, "termination": {"max_iterations": 4}}
 
@@ -71,17 +72,17 @@ def test_execute_calls_the_method_with_the_run_seed():
         run = sweep.make_run("solve", method, spec, root=3, settings=settings)
         out = sweep.execute(run)
         assert out.error is None
-        built = sweep.build_settings(sweep.settings_class(module, "solve"), settings or {})
+        built = registry.build_settings(module.PsoSettings if method == "pso" else module.RanSettings, settings or {})
         direct = module.solve(spec.build(), settings=built, rng=sweep.run_seed(3, run.key))
         assert out.outputs["objective"] == direct.objective
         assert out.outputs["seed"] == sweep.run_seed(3, run.key)
 
 
 def test_build_settings_nested():
-    s = sweep.build_settings(pso.PsoSettings, SWARM)
+    s = registry.build_settings(pso.PsoSettings, SWARM)
     assert s.n_particles == 6 and s.termination.max_iterations == 4 and s.termination.xi == 0.01
     with pytest.raises(ValueError):
-        sweep.build_settings(pso.PsoSettings, {"no_such": 1})
+        registry.build_settings(pso.PsoSettings, {"no_such": 1})
 
 
 def test_resume_runs_only_what_is_missing(tmp_path):
@@ -106,9 +107,13 @@ def test_failed_run_is_recorded_and_retried(tmp_path):
 
 
 def test_unavailable_method_is_named(monkeypatch):
-    monkeypatch.setitem(__import__("compare.commands.solve", fromlist=["METHODS"]).METHODS, "ghost", "heuristics.ghost")
-    with pytest.raises(sweep.Unavailable, match="heuristics.ghost missing"):
-        sweep.make_run("solve", "ghost", sweep.scenario_spec("small", 0), root=1)
+    ghost = registry.MethodSpec(name="ghost", kind="assignment", module="heuristics.ghost", settings="GhostSettings")
+    registry.register(ghost)
+    try:
+        with pytest.raises(sweep.Unavailable, match="heuristics.ghost missing"):
+            sweep.make_run("solve", "ghost", sweep.scenario_spec("small", 0), root=1)
+    finally:
+        registry.unregister("assignment", "ghost")
 
 
 def test_joblib_and_dask_give_the_same_rows(tmp_path):

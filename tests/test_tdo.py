@@ -1,4 +1,4 @@
-"""TDO (heuristics.tdo): slot geometry, valid interval bounds, and the exact fast search
+"""TDO (formulations.mission.tdo): slot geometry, valid interval bounds, and the exact fast search
 against the paper's every-slot scan (Algorithm 3)."""
 
 import math
@@ -6,11 +6,12 @@ import math
 import numpy as np
 import pytest
 
-from formulations import exact
-from formulations.model import links
-from formulations.result import SolveResult
-from heuristics import ca, mission, ran, tdo
-from heuristics.swarm import Termination
+from formulations.assignment import exact
+from formulations.core.model import links
+from formulations.core.result import SolveResult
+from heuristics.assignment import ca, ran
+from formulations.mission import run as mission, tdo
+from heuristics.assignment.swarm import Termination
 from tests.conftest import make_scenario
 
 FAST_CA = ca.CaSettings(termination=Termination(max_iterations=8))

@@ -6,9 +6,9 @@ import math
 
 import numpy as np
 
-from formulations import scenario as scenario_io
-from formulations.errors import InputError
-from formulations.model import Scenario
+from formulations.core import scenario as scenario_io
+from formulations.core.errors import InputError
+from formulations.core.model import Scenario
 
 
 def load_scenario(path: str) -> Scenario:

@@ -1,4 +1,4 @@
-"""``uavfog evaluate``: the model's verdict on any decision (INTERFACE.md)."""
+"""``uavfog evaluate``: the model's verdict on any decision (docs/interface.md)."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 
 from compare.commands.common import load_scenario, parse_point
-from formulations.errors import InputError
-from formulations.model import SITES, decision_from_json, evaluate
+from formulations.core.errors import InputError
+from formulations.core.model import SITES, decision_from_json, evaluate
 
 
 def register(sub) -> None:

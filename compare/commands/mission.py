@@ -1,9 +1,9 @@
-"""``uavfog mission``: plan, fly and stop (INTERFACE.md "Mission", MODEL.md section 7).
+"""``uavfog mission``: plan, fly and stop (docs/interface.md "Mission", docs/model.md section 7).
 
 ``--method ca|tdo|aco|ours`` picks one of the paper's combinations
 (``heuristics.mission.METHODS``); ``--planner``, ``--assign`` and ``--tdo/--no-tdo`` set or
 override its parts (default: straight, ca, TDO). ``--planner straight`` ignores obstacles
-(the paper's obstacle-free setting; see ``heuristics.mission``). ``--search scan`` runs
+(the paper's obstacle-free setting; see ``formulations.mission.run``). ``--search scan`` runs
 the paper's every-slot Algorithm 3 instead of the exact bound search. Progress of long
 missions goes to stderr, at most once a second.
 """
@@ -14,8 +14,9 @@ import sys
 import time
 
 from compare.commands.common import add_seed, load_scenario
-from formulations.errors import InputError
-from heuristics import mission, tdo
+from formulations import registry
+from formulations.core.errors import InputError
+from formulations.mission import run as mission, tdo
 
 
 def register(sub) -> None:
@@ -24,8 +25,8 @@ def register(sub) -> None:
     p = sub.add_parser("mission", help="plan a path to the target MD and choose the stop point (TDO)")
     p.add_argument("scenario", help="scenario file (JSON)")
     p.add_argument("--method", default=None, help=" | ".join(mission.METHODS) + " (a paper combination)")
-    p.add_argument("--planner", default=None, help=" | ".join(mission.PLANNERS) + " (default: straight)")
-    p.add_argument("--assign", default=None, help=" | ".join(mission.ASSIGNERS) + " (default: ca)")
+    p.add_argument("--planner", default=None, help="straight | a registered planner (" + " | ".join(registry.names("planner")) + "); default: straight")
+    p.add_argument("--assign", default=None, help="a registered assignment method (" + " | ".join(registry.names("assignment")) + "); default: ca")
     p.add_argument("--tdo", dest="tdo", action="store_true", default=None, help="choose the stop by TDO (default)")
     p.add_argument("--no-tdo", dest="tdo", action="store_false", help="stop at the path's end")
     p.add_argument("--search", default="bound", help="bound (exact, few solves; default) | scan (every slot)")
@@ -49,9 +50,9 @@ def spec_from_args(args) -> mission.MissionSpec:
 
 def run(args) -> dict:
     spec = spec_from_args(args)
-    for value, table, option in ((spec.planner, mission.PLANNERS, "--planner"), (spec.assign, mission.ASSIGNERS, "--assign")):
-        if value not in table:
-            raise InputError(f"{option}: unknown choice {value!r} (expected one of {', '.join(table)})")
+    if spec.planner != mission.STRAIGHT:
+        registry.get("planner", spec.planner, "--planner")
+    registry.get("assignment", spec.assign, "--assign")
     if args.search not in tdo.SEARCHES:
         raise InputError(f"--search: unknown search {args.search!r} (expected one of {', '.join(tdo.SEARCHES)})")
     scen = load_scenario(args.scenario)

@@ -1,7 +1,7 @@
-"""``uavfog plan``: one trajectory planner on a scenario or a Moving AI map (INTERFACE.md).
+"""``uavfog plan``: one trajectory planner on a scenario or a Moving AI map (docs/interface.md).
 
 For a map, ``--from/--to`` are cells ``x,y`` and are required; for a scenario they are
-metres and default to the UAV start and the target MD (MODEL.md section 7). Points of the
+metres and default to the UAV start and the target MD (docs/model.md section 7). Points of the
 returned path are in the grid's unit: cells for maps, metres for scenarios. ``--octile``
 (exact planner only) minimizes pure octile length. ``--time-limit`` and
 ``--ompl-planner`` apply to the OMPL planner; an OMPL run that finds no exact solution in
@@ -10,15 +10,16 @@ time returns status "time_limit" and an empty path.
 
 from __future__ import annotations
 
+from dataclasses import fields
 from pathlib import Path
 
 import numpy as np
 
 from compare.commands.common import add_seed
-from formulations.errors import InputError
-from formulations.grid import Grid, load_movingai
-from formulations.methods import PLANNERS, load
-from formulations.paths import validate_endpoints
+from formulations.core.errors import InputError
+from formulations.core.grid import Grid, load_movingai
+from formulations import registry
+from formulations.paths.graph import validate_endpoints
 
 OMPL_PLANNERS = ("rrtstar", "bitstar", "informedrrtstar")
 
@@ -28,7 +29,7 @@ def register(sub) -> None:
 
     p = sub.add_parser("plan", help="plan the UAV trajectory on a scenario or a Moving AI map")
     p.add_argument("input", help="scenario file (JSON) or Moving AI map (.map)")
-    p.add_argument("--planner", required=True, choices=sorted(PLANNERS))
+    p.add_argument("--planner", required=True, help=" | ".join(registry.names("planner")))
     p.add_argument("--from", dest="from_", default=None, metavar="X,Y", help="start: cell (map) or metres (scenario)")
     p.add_argument("--to", default=None, metavar="X,Y", help="goal: cell (map) or metres (scenario)")
     p.add_argument("--octile", action="store_true", help="exact planner: pure 8-connected length, no turn cost")
@@ -51,8 +52,8 @@ def run(args) -> dict:
         validate_endpoints(grid, start, goal)
     except InputError as exc:
         raise InputError(f"{args.input}: --from/--to: {exc}") from None
-    module = load(PLANNERS, args.planner, "--planner")
-    result = module.plan(grid, start, goal, settings=_settings(module, args, phi), rng=args.seed)
+    spec = registry.get("planner", args.planner, "--planner")
+    result = spec.entry(grid, start, goal, settings=_settings(spec, args, phi), rng=args.seed)
     return result.to_json()
 
 
@@ -63,7 +64,7 @@ def _problem(args) -> tuple[Grid, tuple[int, int], tuple[int, int], float]:
         if args.from_ is None:
             raise InputError(f"{args.input}: --from/--to: a map needs start and goal cells")
         return grid, _cell(args.from_, "--from"), _cell(args.to, "--to"), 2.0
-    from formulations import scenario as scenario_io
+    from formulations.core import scenario as scenario_io
 
     scen = scenario_io.load(args.input)
     grid = scen.grid
@@ -75,15 +76,16 @@ def _problem(args) -> tuple[Grid, tuple[int, int], tuple[int, int], float]:
     return grid, start, goal, scen.params.phi
 
 
-def _settings(module, args, phi: float):
-    if args.planner == "exact":
-        return module.ExactSettings(octile=args.octile, phi=phi)
-    if args.planner == "ompl":
-        limit = 1.0 if args.time_limit is None else args.time_limit
-        return module.OmplSettings(planner=args.ompl_planner, time_limit=limit, phi=phi)
-    if args.planner == "aco":
-        return module.AcoSettings(phi=phi)
-    return module.EuclidSettings(phi=phi)
+def _settings(spec, args, phi: float):
+    """The planner's settings: its defaults with the scenario's ``phi``, and the options of
+    this command that its settings have (``--octile``, ``--ompl-planner``, ``--time-limit``)."""
+    cls = spec.settings_class()
+    if cls is None:
+        return None
+    names = {f.name for f in fields(cls)}
+    values = {"phi": phi, "octile": args.octile, "planner": args.ompl_planner}
+    values = {k: v for k, v in values.items() if k in names}
+    return spec.make_settings(values, time_limit=args.time_limit)
 
 
 def _numbers(text: str, option: str) -> np.ndarray:

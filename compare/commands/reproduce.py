@@ -1,4 +1,4 @@
-"""``uavfog reproduce``: the paper's experiments, figures, summary.json and report.md (INTERFACE.md).
+"""``uavfog reproduce``: the paper's experiments, figures, summary.json and report.md (docs/interface.md).
 
 ``--quick``: few runs and small budgets (minutes); default: the full run (50 runs per
 method, as the paper). ``--runs N`` overrides the number of scenarios. Hidden options for
@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import argparse
 
-from formulations.errors import InputError, SolverError
+from formulations.core.errors import InputError, SolverError
 
 BACKENDS = ("local", "dask")
 

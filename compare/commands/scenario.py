@@ -1,9 +1,9 @@
-"""``uavfog scenario``: write a seeded scenario file (INTERFACE.md "Scenarios")."""
+"""``uavfog scenario``: write a seeded scenario file (docs/interface.md "Scenarios")."""
 
 from __future__ import annotations
 
-from formulations import scenario as scenario_io
-from formulations.errors import InputError
+from formulations.core import scenario as scenario_io
+from formulations.core.errors import InputError
 
 
 def register(sub) -> None:

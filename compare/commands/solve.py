@@ -1,7 +1,7 @@
-"""``uavfog solve``: one assignment method on one batch at one position (INTERFACE.md).
+"""``uavfog solve``: one assignment method on one batch at one position (docs/interface.md).
 
-Every method is a module with ``solve(scenario, *, at, settings, rng, callback)``; a module
-may offer ``cli_settings(time_limit)`` to build its settings from the command line.
+Every method is a registered module with ``solve(scenario, *, at, settings, rng, callback)``
+(``formulations.registry``); its settings are built from the registry's spec.
 """
 
 from __future__ import annotations
@@ -9,15 +9,8 @@ from __future__ import annotations
 import sys
 
 from compare.commands.common import add_seed, load_scenario, parse_point
-from formulations.errors import InputError
-from formulations.methods import ASSIGNMENT, load
-
-METHODS = ASSIGNMENT
-
-
-def method_module(name: str):
-    """The module implementing assignment method ``name`` (InputError if unknown or not built)."""
-    return load(METHODS, name, "--method")
+from formulations.core.errors import InputError
+from formulations import registry
 
 
 def register(sub) -> None:
@@ -25,7 +18,7 @@ def register(sub) -> None:
 
     p = sub.add_parser("solve", help="solve one batch at one UAV position")
     p.add_argument("scenario", help="scenario file (JSON)")
-    p.add_argument("--method", required=True, help=" | ".join(METHODS))
+    p.add_argument("--method", required=True, help="a registered assignment method: " + " | ".join(registry.names("assignment")))
     p.add_argument("--at", default=None, metavar="X,Y", help="UAV position in metres (default: the UAV start)")
     p.add_argument("--time-limit", type=float, default=None, metavar="S", help="wall-clock limit for solvers that take one")
     add_seed(p)
@@ -34,20 +27,20 @@ def register(sub) -> None:
 
 
 def run(args) -> dict:
-    module = method_module(args.method)
+    spec = registry.get("assignment", args.method, "--method")
     scen = load_scenario(args.scenario)
     at = parse_point(args.at, "--at", scen)
     if args.time_limit is not None and not args.time_limit > 0:
         raise InputError(f"--time-limit: must be > 0, got {args.time_limit}")
-    settings = module.cli_settings(args.time_limit) if hasattr(module, "cli_settings") else None
+    settings = spec.make_settings(time_limit=args.time_limit)
     progress = _Progress()
-    result = module.solve(scen, at=at, settings=settings, rng=args.seed, callback=progress)
+    result = spec.entry(scen, at=at, settings=settings, rng=args.seed, callback=progress)
     progress.close()
     return result.to_json()
 
 
 class _Progress:
-    """Iteration progress on stderr (INTERFACE.md), at most about ten lines a second."""
+    """Iteration progress on stderr (docs/interface.md), at most about ten lines a second."""
 
     def __init__(self):
         self._shown = -1.0

@@ -29,7 +29,7 @@ from compare.sweep import Run, ScenarioSpec, Unavailable, make_run, scenario_spe
 FIGURES = ("fig3_convergence", "fig4_assignment", "fig5_channels", "fig6_consumption",
            "fig7_trajectory", "fig8_reduction", "fig_gap")
 
-#: MODEL.md section 7: M-dependent claims are also reported at M times these factors.
+#: docs/model.md section 7: M-dependent claims are also reported at M times these factors.
 M_FACTORS = (0.1, 0.3, 1.0, 3.0, 10.0)
 
 
@@ -38,7 +38,7 @@ class Profile:
     """Size of a reproduction: runs per method, preset, budgets (``"kind:method"`` -> settings).
 
     ``slots``: slot positions per run in Fig. 6; ``stop_search``: how TDO (and ACO, which
-    runs TDO on its path) choose the stop: ``tdo`` (``heuristics.tdo``'s exact search) or
+    runs TDO on its path) choose the stop: ``tdo`` (``formulations.mission.tdo``'s exact search) or
     ``profile`` (the paper's Algorithm 3 scan restricted to ``profile_slots`` evenly spaced
     slots and the path's end; ``compare.sweep._profile``); ``sensitivity_runs``: scenarios
     of the M / link-model sensitivity, which always uses the profile.

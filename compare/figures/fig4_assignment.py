@@ -1,6 +1,6 @@
 """Fig. 4: assignment of 9 tasks by Algorithm 1 in the ``partial`` variant (site fractions).
 
-PSO with ``partial=True`` (MODEL.md section 5) on scenario 0, with the UAV over the MD
+PSO with ``partial=True`` (docs/model.md section 5) on scenario 0, with the UAV over the MD
 from which the most tasks are in range (at the UAV start most tasks cannot offload, and
 a bar chart of forced local tasks says nothing); the first 9 tasks that can offload there
 (then others, if fewer), labelled "j-i" (the i-th task of MD j, 1-based as in the paper),
@@ -23,7 +23,7 @@ from compare.figures import (
     save,
     write_csv,
 )
-from formulations.model import SITES, links
+from formulations.core.model import SITES, links
 
 NAME = "fig4"
 TITLE = "Fig. 4: assignments of 9 tasks (partial variant of PSO)"

@@ -3,7 +3,7 @@
 CA on every scenario at the UAV start; the figure shows the offloaded tasks' channels
 ``C_ij`` against ``s_ij`` (Mbit) for the run whose batch size is closest to 36 (the
 paper's figure), the other runs light in the background, and the Gamma rule itself
-(``heuristics.ca.gamma_channels``) for that batch as if all its tasks were offloaded: with
+(``heuristics.assignment.ca.gamma_channels``) for that batch as if all its tasks were offloaded: with
 few offloaded tasks every one gets ``C_max`` (``m C_max <= N_c``), so the rule's shape
 only shows when many tasks share the channels. CSV: every run's tasks, with both.
 """
@@ -39,7 +39,7 @@ def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
     if plan.missing:
         return not_available(NAME, TITLE, plan.missing)
     specs = {tags["run"]: run.scenario for tags, run in plan.items}
-    from heuristics.ca import gamma_channels
+    from heuristics.assignment.ca import gamma_channels
 
     table, per_run, rule = [], {}, {}
     for tags, run in plan.items:

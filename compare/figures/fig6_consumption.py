@@ -1,11 +1,11 @@
 """Fig. 6: total consumption of RAN, GA, PSO, CA and TDO across slots.
 
-Along the straight path from the UAV start to the target MD (``heuristics.tdo.slot_positions``,
-MODEL.md section 7), ``profile.slots`` evenly spaced slots t (from 0 to T_end) of every
+Along the straight path from the UAV start to the target MD (``formulations.mission.tdo.slot_positions``,
+docs/model.md section 7), ``profile.slots`` evenly spaced slots t (from 0 to T_end) of every
 scenario; RAN, GA, PSO and CA solve the batch at ``q(t)`` and give ``S(q(t))``. TDO is the
 mission's ``L = min_t S_CA(q(t)) + eps t E_u`` (``fig8_reduction.stops``), one value per run,
 drawn as a line next to S (left) and next to each method's cost of stopping at t,
-``L(t) = S(q(t)) + eps t E_u`` (right, ``heuristics.tdo.stop_cost``). The x axis is the
+``L(t) = S(q(t)) + eps t E_u`` (right, ``formulations.mission.tdo.stop_cost``). The x axis is the
 slot's share of the path, t / T_end.
 Claim (paper V-B-4): CA reduces the total consumption by up to 30 % compared to GA and
 PSO; ours: ``(S_GA - S_CA)/S_GA`` and ``(S_PSO - S_CA)/S_PSO`` over every (run, slot).
@@ -40,13 +40,13 @@ def slot_indices(T_end: int, n: int) -> list[int]:
 
 
 def runs(ctx) -> Plan:
-    from formulations.scenario import target_md
+    from formulations.core.scenario import target_md
 
     plan = Plan(ctx)
     try:
-        from heuristics.tdo import slot_positions
+        from formulations.mission.tdo import slot_positions
     except ModuleNotFoundError:
-        plan.missing.add("heuristics.tdo missing")
+        plan.missing.add("formulations.mission.tdo missing")
         return plan
     for r in range(ctx.profile.runs):
         spec = ctx.spec(r)
@@ -61,7 +61,7 @@ def runs(ctx) -> Plan:
 
 
 def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
-    from heuristics.tdo import stop_cost
+    from formulations.mission.tdo import stop_cost
 
     drawn = {tags["method"] for tags, _ in plan.items if "mission" not in tags}
     if drawn != set(METHODS):

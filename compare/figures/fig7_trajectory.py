@@ -1,9 +1,9 @@
 """Fig. 7: a trajectory on the grid: ACO (Algorithm 2), the exact grid planner and OMPL.
 
 Scenario 0: the three planners from the UAV start's cell to the target MD's cell
-(MODEL.md section 7), drawn together over the obstacle cells, in cell units; the table
+(docs/model.md section 7), drawn together over the obstacle cells, in cell units; the table
 gives each path's trajectory value R (paper eq. 3) and the Euclidean lower bound
-(``formulations.paths_euclid``) where available.
+(``formulations.paths.euclid``) where available.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from compare.figures import (
     save,
     write_csv,
 )
-from formulations.scenario import target_md
+from formulations.core.scenario import target_md
 
 NAME = "fig7"
 TITLE = "Fig. 7: trajectory planning on the grid"

@@ -1,15 +1,15 @@
 """Fig. 8: relative reduction in the mission cost L vs RAN for CA, TDO and ACO, across eps.
 
-Missions (MODEL.md section 7, ``compare.sweep`` kind ``mission``) on every scenario r:
+Missions (docs/model.md section 7, ``compare.sweep`` kind ``mission``) on every scenario r:
 RAN, GA, PSO (straight path, stop at its end), CA (straight path; stop at the end and
 TDO's stop, same seed) and ACO (the ACO path, TDO on it). TDO's stop comes from the
-profile's ``stop_search``: the exact search of ``heuristics.tdo`` or the slot-profile scan
+profile's ``stop_search``: the exact search of ``formulations.mission.tdo`` or the slot-profile scan
 (M factor 1 of the profile's stops). The figure shows
 ``(L_RAN - L_phi) / L_RAN`` for phi in CA (no TDO), TDO, ACO against the run's eps, with
 means over eps bins. Claims (paper V-B-4/6): TDO reduces the total consumption by more
 than 45 %; ACO saves up to 25.56 % vs CA and 57.47 % vs RAN.
 
-M (UAV mass) is not given by the paper (MODEL.md section 7): on the first
+M (UAV mass) is not given by the paper (docs/model.md section 7): on the first
 ``profile.sensitivity_runs`` scenarios, for the ``distance`` and ``blocked`` link models,
 a stop profile (S at ``profile_slots`` slots, ``compare.sweep._profile``) gives the TDO and
 ACO reductions for M times each factor of ``M_FACTORS`` (TDO restricted to the profile's
@@ -155,7 +155,7 @@ def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
                 "aco_path_flown": spread([v["aco_flown"] for v in values.values() if "aco_flown" in v])},
     }
     violations = [r for r, v in values.items() if "tdo" in v and "ca" in v and v["tdo"] > v["ca"] * (1 + 1e-12)]
-    search = {"tdo": "exact stop search (heuristics.tdo)",
+    search = {"tdo": "exact stop search (formulations.mission.tdo)",
               "profile": f"scan of {ctx.profile.profile_slots} evenly spaced slots and the end"}[ctx.profile.stop_search]
     notes = [f"TDO/ACO stop: {search}"]
     for m in ("tdo", "aco"):

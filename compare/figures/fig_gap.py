@@ -2,7 +2,7 @@
 
 Every scenario r at the UAV start: RAN, GA, PSO, CA, NLP (CasADi + IPOPT), exact and best
 solve the batch; the lower bound LB is ``best``'s certified ``lower_bound`` (or, if best
-is missing, the relaxation's, ``formulations.relax``). The gap is ``(S - LB) / LB``; a
+is missing, the relaxation's, ``formulations.assignment.relax``). The gap is ``(S - LB) / LB``; a
 negative gap beyond rounding would be a bug (``lb_violations`` counts them).
 """
 
@@ -22,7 +22,7 @@ from compare.figures import (
     spread,
     write_csv,
 )
-from formulations.result import ANSWER_STATUSES
+from formulations.core.result import ANSWER_STATUSES
 
 NAME = "gap"
 TITLE = "Gap of every method to the certified lower bound"

@@ -9,7 +9,7 @@ import copy
 import json
 from pathlib import Path
 
-from formulations import scenario as sc
+from formulations.core import scenario as sc
 
 HERE = Path(__file__).parent / "bad"
 

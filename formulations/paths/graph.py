@@ -1,7 +1,7 @@
-"""Shared pieces of the trajectory planners (MODEL.md section 6, INTERFACE.md "Planning a trajectory").
+"""Shared pieces of the trajectory planners (docs/model.md section 6, docs/interface.md "Planning a trajectory").
 
-Every planner (``formulations.paths_exact``, ``formulations.paths_euclid``,
-``formulations.paths_ompl``, ``heuristics.aco``) has the entry point
+Every planner (``formulations.paths.exact``, ``formulations.paths.euclid``,
+``heuristics.paths.ompl``, ``heuristics.paths.aco``) has the entry point
 ``plan(grid, start, goal, *, settings=None, rng=None) -> PathResult`` with integer cells
 ``start``/``goal`` = (x, y). This module holds the result type, the endpoint validation
 (InputError / InfeasibleError, fast on 1024^2 maps), the 8-neighbour move table with the
@@ -18,10 +18,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import ndimage
 
-from formulations.errors import InfeasibleError, InputError
-from formulations.grid import Grid
-from formulations.model import TrajectoryValue, trajectory_value
-from formulations.result import json_number
+from formulations.core.errors import InfeasibleError, InputError
+from formulations.core.grid import Grid
+from formulations.core.model import TrajectoryValue, trajectory_value
+from formulations.core.result import json_number
 
 #: The 8 headings, counter-clockwise from +x: (dx, dy) of one grid move.
 STEPS = np.array([(1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1)], dtype=np.int64)
@@ -33,7 +33,7 @@ _TOUCH = 1e-9
 
 @dataclass(frozen=True, kw_only=True)
 class PathResult:
-    """A planner's answer; the fields of the ``plan`` JSON (INTERFACE.md).
+    """A planner's answer; the fields of the ``plan`` JSON (docs/interface.md).
 
     ``path`` is an (n, 2) array of points in the grid's length unit (cell centres for grid
     paths). ``R``, ``length`` and ``turns`` are re-scored by ``model.trajectory_value``
@@ -55,7 +55,7 @@ class PathResult:
     history: list[float] = field(default_factory=list)
 
     def to_json(self) -> dict:
-        """The INTERFACE.md ``plan`` JSON object (plain Python types)."""
+        """The docs/interface.md ``plan`` JSON object (plain Python types)."""
         return {
             "planner": self.planner,
             "status": self.status,
@@ -72,7 +72,7 @@ class PathResult:
 
 
 def score(grid: Grid, points, phi: float) -> TrajectoryValue:
-    """Trajectory value R of a polyline in the grid's unit (paper eq. 3, MODEL.md section 6)."""
+    """Trajectory value R of a polyline in the grid's unit (paper eq. 3, docs/model.md section 6)."""
     return trajectory_value(points, phi=phi, unit=grid.cell)
 
 
@@ -136,7 +136,7 @@ def components(grid: Grid) -> np.ndarray:
 
 def move_mask(grid: Grid) -> np.ndarray:
     """``mask[x, y, h]``: the move from free cell (x, y) along heading h stays on free cells
-    and cuts no corner (a diagonal needs both side cells free; MODEL.md section 6)."""
+    and cuts no corner (a diagonal needs both side cells free; docs/model.md section 6)."""
     free = np.pad(~grid.blocked, 1, constant_values=False)
     w, h = grid.width, grid.height
 
@@ -148,7 +148,7 @@ def move_mask(grid: Grid) -> np.ndarray:
 
 
 def cell_centres(grid: Grid, cells) -> np.ndarray:
-    """Points of a grid path: the centres of its cells, in the grid's unit (INTERFACE.md)."""
+    """Points of a grid path: the centres of its cells, in the grid's unit (docs/interface.md)."""
     return grid.centre(np.asarray(cells, dtype=np.int64).reshape(-1, 2))
 
 

@@ -1,0 +1,141 @@
+"""``best``: our solver (relaxation, rounding, exact MILP when small, NLP polish, local search).
+
+1. ``relax``: the certified weak-duality bound and its multipliers ``lam``, ``mu``.
+2. Rounding: each task's cheapest site under those prices (``LagrangeBound.site``),
+   repaired into the UAV/offload caps.
+3. When ``n_tasks <= exact_max_tasks``: the sites of the ``exact`` MILP optimum too.
+4. Every candidate site vector is polished by ``nlp.polish_report`` (exact model) and
+   re-evaluated; the best feasible one is kept.
+5. While the certified gap exceeds ``target_gap``: single-task site changes, tried in order
+   of their Lagrangian regret, each polished by the NLP; improvements are accepted.
+
+``lower_bound = max(relax bound, exact MILP bound)``; status ``optimal`` when the certified
+gap is at most ``optimality_gap``, ``feasible`` otherwise.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from formulations.assignment import nlp, percell
+from formulations.assignment.exact import ExactSettings, incumbent_start, solve_milp
+from formulations.core.model import Decision, Scenario, links
+from formulations.assignment.relax import RelaxSettings, relaxation
+from formulations.core.result import IterationRecord, SolveResult, Stopwatch, certified, make_rng
+from formulations.core.feasibility import allowed_sites, repair
+
+
+@dataclass(frozen=True, kw_only=True)
+class BestSettings:
+    """Defaults reach a median certified gap far below 1 % on ``paper`` batches."""
+
+    exact_max_tasks: int = 200
+    time_limit: float | None = None
+    target_gap: float = 1e-3
+    optimality_gap: float = 1e-3
+    max_moves: int = 20
+    variant: str = "integer"
+    relax: RelaxSettings = RelaxSettings()
+
+
+def as_partial(decision: Decision) -> Decision:
+    """The same decision in the ``partial`` variant's shape (one-hot site fractions).
+
+    The partial optimum equals the integer one (docs/formulations.md, section 7), so an
+    optimal integer decision is an optimal partial one.
+    """
+    return Decision(site=decision.fractions, channels=decision.channels, p_md=decision.p_md,
+                    f_md=decision.f_md, p_uav=decision.p_uav, f_uav=decision.f_uav)
+
+
+def solve(scenario: Scenario, *, at=None, settings: BestSettings | None = None, rng=None, callback=None) -> SolveResult:
+    """Our best decision at ``at`` with its certified lower bound (see the module doc)."""
+    clock = Stopwatch()
+    settings = settings or BestSettings()
+    gen, seed = make_rng(rng)
+    link = links(scenario, at)
+    rel = relaxation(scenario, link, settings.relax)
+    lb = rel.bound.value
+    info = {"relax_bound": lb, "relax_status": rel.solver_status}
+    history = []
+    best = {"objective": np.inf, "decision": None, "evaluations": 0}
+
+    def consider(site, start=None):
+        rep = nlp.polish_report(scenario, site, link, start, rng=gen, extra_starts=0)
+        best["evaluations"] += 1
+        if rep.feasible and rep.objective < best["objective"]:
+            best.update(objective=rep.objective, decision=rep.decision)
+        history.append(best["objective"])
+        if callback is not None:
+            callback(IterationRecord(iteration=len(history), best_objective=best["objective"],
+                                     n_evaluations=best["evaluations"], elapsed_s=clock.elapsed()))
+        return rep.feasible and rep.objective <= best["objective"]
+
+    rounded = repair(scenario, link, Decision.stack(nlp.start_points(scenario, rel.bound.site, link, gen, 0)[:1]), gen).site[0]
+    consider(rounded)
+    timed_out = False
+    if scenario.n_tasks <= settings.exact_max_tasks:
+        remaining = None if settings.time_limit is None else max(settings.time_limit - clock.elapsed(), 1e-3)
+        sol = solve_milp(scenario, rel.per_task, rel.cuts, time_limit=remaining, mip_rel_gap=ExactSettings().mip_rel_gap)
+        info["milp_status"] = sol.status
+        timed_out = sol.status == "time_limit"
+        if sol.bound is not None and sol.status != "error":
+            lb = max(lb, sol.bound)
+        if sol.site is not None:
+            consider(sol.site, incumbent_start(scenario, sol))
+    _local_search(scenario, link, rel, settings, lambda: relative_gap(best["objective"], lb),
+                  lambda: best["decision"], consider, clock)
+    decision, objective = best["decision"], best["objective"]
+    if decision is None:
+        return SolveResult(method="best", status="time_limit" if timed_out else "error", objective=None, lower_bound=lb,
+                           solve_time_s=clock.elapsed(), seed=seed, at=tuple(link.q.tolist()), info=info)
+    objective, feasible = certified(scenario, decision, link)
+    gap = relative_gap(objective, lb)
+    info["gap"] = gap
+    status = "optimal" if feasible and gap <= settings.optimality_gap else ("feasible" if feasible else "error")
+    if settings.variant == "partial":
+        decision = as_partial(decision)
+    return SolveResult(
+        method="best", status=status, objective=objective, lower_bound=lb, decision=decision,
+        iterations=len(history), history=tuple(history), solve_time_s=clock.elapsed(), seed=seed,
+        n_evaluations=best["evaluations"], at=tuple(link.q.tolist()), info=info,
+    )
+
+
+def relative_gap(objective: float, lower_bound: float) -> float:
+    """``(objective - lower_bound) / lower_bound``; 0 when they are equal (an empty batch)."""
+    if objective <= lower_bound:
+        return 0.0
+    return (objective - lower_bound) / lower_bound if lower_bound > 0 else np.inf
+
+
+def _local_search(scenario, link, rel, settings, gap, incumbent, consider, clock) -> None:
+    """Single-task site moves in order of Lagrangian regret, while the gap is too wide."""
+    pt = rel.per_task
+    off, _ = percell.offload_price(pt, rel.bound.lam)
+    uav, _ = percell.uav_compute_min(scenario, rel.bound.mu)
+    priced = np.stack([pt.md, off + uav, off + pt.dc], axis=-1)
+    priced = np.where(allowed_sites(scenario, link), priced, np.inf)
+    moves = 0
+    while gap() > settings.target_gap and moves < settings.max_moves:
+        if settings.time_limit is not None and clock.elapsed() > settings.time_limit:
+            return
+        site = incumbent().site
+        regret = priced - priced[np.arange(len(site)), site][:, None]
+        regret[np.arange(len(site)), site] = np.inf
+        order = np.argsort(regret, axis=None)
+        improved = False
+        for flat in order[: settings.max_moves - moves]:
+            i, k = np.unravel_index(flat, regret.shape)
+            if not np.isfinite(regret[i, k]):
+                break
+            moves += 1
+            trial = site.copy()
+            trial[i] = k
+            if consider(trial, incumbent()) and not np.array_equal(incumbent().site, site):
+                improved = True
+                break
+        if not improved:
+            return

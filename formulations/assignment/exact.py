@@ -1,0 +1,138 @@
+"""``exact``: the joint problem as a mixed-integer linear program, solved by HiGHS.
+
+The MILP is the relaxation of ``formulations.assignment.relax`` with the sites kept binary and the UAV
+compute perspective replaced by its tangent cuts (linear in ``x_UAV`` and ``F``), so it is
+a pure MILP with a proven dual bound (docs/formulations.md, section 5):
+
+    min  sum_i md_i x_MD,i + t_i + tU_i + dc_i x_DC,i
+    s.t. x_i in {0,1}^3 one-hot (UAV/DC only where the link allows),
+         t_i >= b_is o_i - slope_is C_i,  C_min o_i <= C_i <= l_{m-1} o_i,  o_i = x_UAV,i + x_DC,i,
+         tU_i >= (h(f0) - f0 h'(f0)) x_UAV,i + h'(f0) F_i  (tangents),  f_min x_UAV <= F <= f_max x_UAV,
+         sum C <= N_c, sum F <= F_U.
+
+Every feasible point of the continuous problem maps to a feasible MILP point of no larger
+cost, so the MILP's dual bound is a lower bound on S*(q). The incumbent's sites are then
+polished by ``formulations.assignment.nlp`` in the EXACT model (shared powers and frequencies) and
+re-evaluated; the gap ``objective - lower_bound`` is the stated tolerance, and it contains
+the discretization sandwich (staircase and cut width), reported as ``info["gap"]``.
+
+HiGHS is called through ``scipy.optimize.milp`` (the same HiGHS library as ``highspy``;
+``highspy.Highs()`` prints a banner on stdout, which would break ``--json``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import Bounds, LinearConstraint, milp
+
+from formulations.assignment import nlp, percell, program
+from formulations.core.model import Decision, Scenario, links
+from formulations.assignment.relax import RelaxSettings, relaxation
+from formulations.core.result import IterationRecord, SolveResult, Stopwatch, certified
+
+#: Relative margin subtracted from HiGHS's dual bound (its feasibility tolerances are 1e-7).
+MILP_MARGIN = 1e-6
+
+
+@dataclass(frozen=True, kw_only=True)
+class ExactSettings:
+    """``time_limit`` in seconds (None: none); ``mip_rel_gap`` HiGHS's stopping gap;
+    ``optimality_gap``: status ``optimal`` needs a final certified gap at most this."""
+
+    time_limit: float | None = None
+    mip_rel_gap: float = 1e-7
+    optimality_gap: float = 1e-3
+    relax: RelaxSettings = RelaxSettings()
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class MilpSolution:
+    """HiGHS's answer: ``status`` optimal/time_limit/error, sites (None without incumbent),
+    proven ``bound`` (margin applied; None without one), channels/f_uav of the incumbent."""
+
+    status: str
+    site: np.ndarray | None
+    bound: float | None
+    milp_objective: float | None
+    channels: np.ndarray | None
+    f_uav: np.ndarray | None
+    message: str
+
+
+def solve_milp(scenario: Scenario, pt: percell.PerTask, cu: percell.Cuts, *, time_limit=None, mip_rel_gap=1e-7) -> MilpSolution:
+    """Build (``formulations.assignment.program``) and solve the MILP of the module doc."""
+    n = scenario.n_tasks
+    if n == 0:
+        return MilpSolution(status="optimal", site=np.zeros(0, dtype=np.int64), bound=0.0, milp_objective=0.0,
+                            channels=np.zeros(0), f_uav=np.zeros(0), message="empty batch")
+    lp = program.build(scenario, pt, cu, uav_tangents=True)
+    integrality = np.zeros(len(lp.cost))
+    integrality[np.concatenate([lp.col(program.XM), lp.col(program.XU), lp.col(program.XD)])] = 1
+    options = {"disp": False, "mip_rel_gap": mip_rel_gap}
+    if time_limit is not None:
+        options["time_limit"] = float(time_limit)
+    res = milp(lp.cost, constraints=LinearConstraint(lp.A, lp.lo, lp.hi), integrality=integrality,
+               bounds=Bounds(np.zeros(len(lp.cost)), lp.ub), options=options)
+    status = {0: "optimal", 1: "time_limit"}.get(res.status, "error")
+    bound = getattr(res, "mip_dual_bound", None)
+    bound = None if bound is None or not np.isfinite(bound) else float(bound) - MILP_MARGIN * abs(float(bound))
+    if res.x is None:
+        return MilpSolution(status=status, site=None, bound=bound, milp_objective=None, channels=None, f_uav=None, message=str(res.message))
+    xs = res.x.reshape(n, program.NV)
+    site = np.argmax(xs[:, :3], axis=1)
+    return MilpSolution(status=status, site=site, bound=bound, milp_objective=float(res.fun),
+                        channels=xs[:, program.CC], f_uav=xs[:, program.FF] * 1e9, message=str(res.message))
+
+
+def incumbent_start(scenario: Scenario, sol: MilpSolution) -> Decision:
+    """An NLP start from the MILP incumbent: its channels and UAV frequencies, maximal powers."""
+    p = scenario.params
+    n, K = scenario.n_tasks, scenario.K
+    _, f_md = percell._compute_min(1.0, p.kappa_md, p.eps, p.f_md_min, p.f_md_max)
+    return Decision(site=sol.site, channels=np.clip(sol.channels, p.C_min, p.C_max), p_md=np.full(K, p.p_md_max),
+                    f_md=np.full(K, float(f_md)), p_uav=np.full(n, p.p_uav_max),
+                    f_uav=np.clip(sol.f_uav, p.f_uav_min, p.f_uav_max))
+
+
+def solve(scenario: Scenario, *, at=None, settings: ExactSettings | None = None, rng=None, callback=None) -> SolveResult:
+    """The MILP optimum's sites, polished by the NLP, with the proven lower bound.
+
+    ``lower_bound = max(relax's weak-duality bound, HiGHS's dual bound - margin)``. Status:
+    ``optimal`` when HiGHS proved optimality and the certified gap is at most
+    ``optimality_gap``; ``feasible`` when proved but wider; ``time_limit`` when HiGHS hit
+    the limit (incumbent and bound, or null when it has none); ``error`` otherwise.
+    """
+    clock = Stopwatch()
+    settings = settings or ExactSettings()
+    link = links(scenario, at)
+    rel = relaxation(scenario, link, settings.relax)
+    lb = rel.bound.value
+    remaining = None if settings.time_limit is None else max(settings.time_limit - clock.elapsed(), 1e-3)
+    sol = solve_milp(scenario, rel.per_task, rel.cuts, time_limit=remaining, mip_rel_gap=settings.mip_rel_gap)
+    if sol.bound is not None and sol.status != "error":
+        lb = max(lb, sol.bound)
+    info = {"milp_status": sol.status, "milp_message": sol.message, "milp_objective": sol.milp_objective,
+            "milp_bound": sol.bound, "relax_bound": rel.bound.value}
+    decision, objective, feasible = None, None, False
+    if sol.site is not None:
+        rep = nlp.polish_report(scenario, sol.site, link, incumbent_start(scenario, sol), rng=0)
+        decision = rep.decision
+        objective, feasible = certified(scenario, decision, link)
+        info["ipopt_success"] = rep.ipopt_success
+    if decision is not None and not feasible:
+        status = "error"
+    elif sol.status == "optimal":
+        gap = 0.0 if objective <= lb else (objective - lb) / lb if lb > 0 else np.inf
+        info["gap"] = gap
+        status = "optimal" if gap <= settings.optimality_gap else "feasible"
+    else:
+        status = sol.status
+    if callback is not None and objective is not None:
+        callback(IterationRecord(iteration=1, best_objective=objective, n_evaluations=1, elapsed_s=clock.elapsed()))
+    return SolveResult(
+        method="exact", status=status, objective=objective, lower_bound=lb, decision=decision,
+        iterations=1, history=() if objective is None else (objective,), solve_time_s=clock.elapsed(),
+        n_evaluations=1, at=tuple(link.q.tolist()), info=info,
+    )

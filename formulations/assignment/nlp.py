@@ -1,0 +1,224 @@
+"""``nlp``: every continuous variable of the exact model for FIXED sites, by CasADi + IPOPT.
+
+For a site vector x (integer, docs/model.md section 5) the problem left is
+
+    min  sum_{MD tasks} c/f_j + eps kappa_M c f_j^2
+       + sum_{offloaded} s (1 + eps p_j) / r(C, p_j) + o (1 + eps p^U) / r(C, p^U)
+       + sum_{UAV tasks} c/f^U + eps kappa_U c (f^U)^2 + sum_{DC tasks} dc
+    s.t. the bounds of docs/model.md section 4, sum C <= N_c, sum f^U <= F_U,
+
+with ``p_j``, ``f_j`` shared by the tasks of MD j (the exact model, not the relaxation). It is
+not convex in general (the shared power), so IPOPT runs from several starting points; each
+run's own success flag is checked, and every candidate is re-evaluated by
+``formulations.core.model.evaluate`` (the only judge of cost and feasibility). ``polish`` is the
+function other methods call.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from formulations.assignment import percell
+from formulations.core.model import DC, MD, UAV, Decision, Links, Scenario, evaluate, links
+from formulations.core.result import IterationRecord, SolveResult, Stopwatch, certified, make_rng
+from formulations.core.feasibility import normalize, repair
+
+_IPOPT = {
+    "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": 1e-11,
+    "ipopt.max_iter": 500, "ipopt.bound_relax_factor": 0.0, "ipopt.constr_viol_tol": 1e-10,
+    "ipopt.acceptable_tol": 1e-9, "ipopt.mu_strategy": "adaptive",
+}
+# Variable scales: channels as is, powers in 0.1 W, frequencies in GHz.
+_P, _F = 0.1, 1e9
+
+
+@dataclass(frozen=True, kw_only=True)
+class NlpSettings:
+    """``site``: the fixed sites (None: each task's cheapest site under the relaxation's
+    per-task costs, repaired into the budgets). ``extra_starts``: random starting points
+    added to the deterministic ones."""
+
+    site: tuple | None = None
+    extra_starts: int = 1
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class Polished:
+    """The best re-evaluated candidate and what IPOPT said about every start."""
+
+    decision: Decision
+    objective: float
+    feasible: bool
+    ipopt_success: tuple[bool, ...]
+    ipopt_status: tuple[str, ...]
+    objectives: tuple[float, ...]
+
+
+class _Layout:
+    """Index bookkeeping of the NLP vector z = [C_O, pU_O, p_J, f_L, fU_U] (scaled)."""
+
+    def __init__(self, scenario: Scenario, site: np.ndarray):
+        j = scenario.task_md
+        self.O = np.flatnonzero(site != MD)
+        self.U = np.flatnonzero(site == UAV)
+        self.L = np.flatnonzero(site == MD)
+        self.J_up = np.unique(j[self.O])
+        self.J_loc = np.unique(j[self.L])
+        sizes = [len(self.O), len(self.O), len(self.J_up), len(self.J_loc), len(self.U)]
+        self.offsets = np.concatenate([[0], np.cumsum(sizes)])
+        self.size = int(self.offsets[-1])
+
+    def block(self, k):
+        return slice(int(self.offsets[k]), int(self.offsets[k + 1]))
+
+
+def _build(scenario: Scenario, site: np.ndarray, link: Links):
+    """The CasADi NLP solver for fixed sites, layout, bounds, budgets and objective function."""
+    p = scenario.params
+    lay = _Layout(scenario, site)
+    z = ca.SX.sym("z", lay.size)
+    C, pU, pJ, fL, fU = (z[lay.block(k)] for k in range(5))
+    j = scenario.task_md
+    eps = p.eps
+    obj = 0
+    if len(lay.L):
+        col = np.searchsorted(lay.J_loc, j[lay.L])
+        cG = scenario.c[lay.L] / _F
+        f = ca.vertcat(*[fL[k] for k in col])
+        obj += ca.sum1(cG / f + eps * p.kappa_md * _F**3 * cG * f**2)
+    if len(lay.O):
+        col = np.searchsorted(lay.J_up, j[lay.O])
+        pm = ca.vertcat(*[pJ[k] for k in col]) * _P
+        g = link.gain[j[lay.O]]
+        bw = C * p.B
+        up = bw * ca.log(1 + pm * g / (bw * p.N0)) / np.log(2.0)
+        dn = bw * ca.log(1 + pU * _P * g / (bw * p.N0)) / np.log(2.0)
+        obj += ca.sum1(scenario.s[lay.O] * (1 + eps * pm) / up + scenario.o[lay.O] * (1 + eps * pU * _P) / dn)
+    if len(lay.U):
+        cG = scenario.c[lay.U] / _F
+        obj += ca.sum1(cG / fU + eps * p.kappa_uav * _F**3 * cG * fU**2)
+    D = np.flatnonzero(site == DC)
+    obj += float(np.sum((scenario.s[D] + scenario.o[D]) / p.R_b + scenario.c[D] / p.f_dc + eps * p.P_b * scenario.s[D] / p.R_b))
+    constraints = ca.vertcat(ca.sum1(C) if len(lay.O) else 0, ca.sum1(fU) if len(lay.U) else 0)
+    lbx = np.concatenate([np.full(len(lay.O), p.C_min), np.full(len(lay.O), p.p_uav_min / _P),
+                          np.full(len(lay.J_up), p.p_md_min / _P), np.full(len(lay.J_loc), p.f_md_min / _F),
+                          np.full(len(lay.U), p.f_uav_min / _F)])
+    ubx = np.concatenate([np.full(len(lay.O), p.C_max), np.full(len(lay.O), p.p_uav_max / _P),
+                          np.full(len(lay.J_up), p.p_md_max / _P), np.full(len(lay.J_loc), p.f_md_max / _F),
+                          np.full(len(lay.U), p.f_uav_max / _F)])
+    solver = ca.nlpsol("polish", "ipopt", {"x": z, "f": obj, "g": constraints}, _IPOPT)
+    return solver, lay, lbx, ubx, np.array([p.N_c, p.F_U / _F]), ca.Function("S", [z], [obj])
+
+
+def _to_z(lay: _Layout, d: Decision) -> np.ndarray:
+    return np.concatenate([d.channels[lay.O], d.p_uav[lay.O] / _P, d.p_md[lay.J_up] / _P,
+                           d.f_md[lay.J_loc] / _F, d.f_uav[lay.U] / _F])
+
+
+def _from_z(scenario: Scenario, site: np.ndarray, lay: _Layout, z: np.ndarray) -> Decision:
+    n, K = scenario.n_tasks, scenario.K
+    out = {k: np.zeros(n) for k in ("channels", "p_uav", "f_uav")}
+    out.update(p_md=np.zeros(K), f_md=np.zeros(K))
+    out["channels"][lay.O] = z[lay.block(0)]
+    out["p_uav"][lay.O] = z[lay.block(1)] * _P
+    out["p_md"][lay.J_up] = z[lay.block(2)] * _P
+    out["f_md"][lay.J_loc] = z[lay.block(3)] * _F
+    out["f_uav"][lay.U] = z[lay.block(4)] * _F
+    return Decision(site=site, **out)
+
+
+def start_points(scenario: Scenario, site: np.ndarray, link: Links, rng: np.random.Generator, extra: int = 1) -> list[Decision]:
+    """Deterministic starts (maximal powers, channels split in proportion to sqrt(s + o) and
+    equally, per-task optimal frequencies scaled into the budget) plus ``extra`` random ones."""
+    p = scenario.params
+    n, K = scenario.n_tasks, scenario.K
+    off = site != MD
+    _, f_md = percell._compute_min(1.0, p.kappa_md, p.eps, p.f_md_min, p.f_md_max)
+    _, f_uav = percell.uav_compute_min(scenario)
+    base = dict(p_md=np.full(K, p.p_md_max), f_md=np.full(K, float(f_md)), p_uav=np.full(n, p.p_uav_max), f_uav=f_uav)
+    weight = np.sqrt(scenario.s + scenario.o)
+    starts = []
+    for w in (weight, np.ones(n)):
+        share = p.N_c * w / max(np.sum(w[off]), 1e-300)
+        starts.append(Decision(site=site, channels=np.clip(share, p.C_min, p.C_max), **base))
+    for _ in range(extra):
+        starts.append(Decision(
+            site=site, channels=rng.uniform(p.C_min, p.C_max, n), p_md=rng.uniform(p.p_md_min, p.p_md_max, K),
+            f_md=rng.uniform(p.f_md_min, p.f_md_max, K), p_uav=rng.uniform(p.p_uav_min, p.p_uav_max, n),
+            f_uav=rng.uniform(p.f_uav_min, p.f_uav_max, n)))
+    return [normalize(scenario, d) for d in starts]
+
+
+def polish_report(scenario: Scenario, site, link: Links, start: Decision | None = None, *, rng=None, extra_starts: int = 1) -> Polished:
+    """Optimize the continuous variables for fixed ``site`` from several starts (see module doc).
+
+    Every IPOPT result is clipped into the bounds, scaled into the budgets (a change of the
+    order of IPOPT's constraint tolerance) and re-evaluated by the model; the best feasible
+    candidate wins. The starting points themselves are candidates too, so the result is
+    never worse than the best start.
+    """
+    gen, _ = make_rng(rng)
+    site = np.asarray(site, dtype=np.int64)
+    starts = start_points(scenario, site, link, gen, extra_starts)
+    if start is not None:
+        starts.insert(0, normalize(scenario, Decision(site=site, channels=start.channels, p_md=start.p_md,
+                                                      f_md=start.f_md, p_uav=start.p_uav, f_uav=start.f_uav)))
+    candidates = list(starts)
+    success, status = [], []
+    solver, lay, lbx, ubx, ubg, _ = _build(scenario, site, link) if scenario.n_tasks else (None,) * 6
+    if solver is not None and lay.size:
+        for d in starts:
+            z0 = np.clip(_to_z(lay, d), lbx, ubx)
+            sol = solver(x0=z0, lbx=lbx, ubx=ubx, lbg=-np.inf, ubg=ubg)
+            stats = solver.stats()
+            success.append(bool(stats["success"]))
+            status.append(str(stats["return_status"]))
+            z = np.clip(np.asarray(sol["x"]).reshape(-1), lbx, ubx)
+            cand = _from_z(scenario, site, lay, z)
+            candidates.append(normalize(scenario, cand))
+    pop = Decision.stack(candidates)
+    ev = evaluate(scenario, pop, link=link)
+    obj = np.where(ev.feasible, ev.objective, np.inf)
+    best = int(np.argmin(obj))
+    return Polished(decision=candidates[best], objective=float(ev.objective[best]), feasible=bool(ev.feasible[best]),
+                    ipopt_success=tuple(success), ipopt_status=tuple(status),
+                    objectives=tuple(float(v) for v in ev.objective[len(starts):]))
+
+
+def polish(scenario: Scenario, site, link: Links, start: Decision | None = None) -> Decision:
+    """The best continuous variables for fixed ``site`` (``polish_report(...).decision``)."""
+    return polish_report(scenario, site, link, start, rng=0).decision
+
+
+def default_sites(scenario: Scenario, link: Links) -> np.ndarray:
+    """Each task's cheapest site under its per-task optimal costs (budgets ignored), then
+    repaired into the UAV/offload caps (``formulations.core.feasibility.repair``, fixed seed)."""
+    pt = percell.per_task(scenario, link, n_levels=50)
+    uav, _ = percell.uav_compute_min(scenario)
+    off = pt.offload_ub[:, -1]
+    site = np.argmin(np.stack([pt.md, off + uav, off + pt.dc], axis=-1), axis=-1)
+    d = Decision.stack(start_points(scenario, site, link, np.random.default_rng(0), 0)[:1])
+    return repair(scenario, link, d, np.random.default_rng(0)).site[0]
+
+
+def solve(scenario: Scenario, *, at=None, settings: NlpSettings | None = None, rng=None, callback=None) -> SolveResult:
+    """IPOPT for fixed sites at ``at``; status ``feasible`` (a local optimum, no bound)."""
+    clock = Stopwatch()
+    settings = settings or NlpSettings()
+    gen, seed = make_rng(rng)
+    link = links(scenario, at)
+    site = default_sites(scenario, link) if settings.site is None else np.asarray(settings.site, dtype=np.int64)
+    rep = polish_report(scenario, site, link, rng=gen, extra_starts=settings.extra_starts)
+    objective, feasible = certified(scenario, rep.decision, link)
+    if callback is not None:
+        callback(IterationRecord(iteration=1, best_objective=objective, n_evaluations=len(rep.objectives), elapsed_s=clock.elapsed()))
+    ok = feasible and any(rep.ipopt_success) if rep.ipopt_success else feasible
+    return SolveResult(
+        method="nlp", status="feasible" if ok else "error", objective=objective, decision=rep.decision,
+        iterations=1, history=(objective,), solve_time_s=clock.elapsed(), seed=seed,
+        n_evaluations=len(rep.objectives), at=tuple(link.q.tolist()),
+        info={"ipopt_success": rep.ipopt_success, "ipopt_status": rep.ipopt_status},
+    )

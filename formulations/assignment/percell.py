@@ -1,0 +1,315 @@
+"""Per-task, per-site optimal continuous costs with certified lower bounds (docs/formulations.md).
+
+With the per-MD sharing of ``p_j`` and ``f_j`` relaxed to per-task copies, the cost of task
+i (docs/model.md section 4, ``D + eps E``) splits into one-dimensional pieces:
+
+- MD:      ``h_M(f) = c/f + eps kappa_M c f^2``, f in ``[f_md_min, f_md_max]``;
+- uplink:  ``U(C, p) = s (1 + eps p) / r(C, p)``, p in ``[p_md_min, p_md_max]``;
+- downlink ``W(C, p) = o (1 + eps p) / r(C, p)``, p in ``[p_uav_min, p_uav_max]``;
+- UAV:     ``h_U(f) = c/f + eps kappa_U c f^2`` (+ a price ``mu f`` in the Lagrangian);
+- DC:      the constant ``(s + o)/R_b + c/f_DC + eps P_b s/R_b``.
+
+Each piece is strictly quasi-convex in its variable (proof in docs/formulations.md), so a
+golden-section search keeps the minimiser inside a bracket ``[u, v]``; a certified lower
+bound on the minimum is then the piece's decreasing part evaluated at ``v`` plus (or times)
+its increasing part at ``u``. ``T(C) = min_p U + min_p W`` is non-increasing in C, which
+gives the channel-level staircase: on ``[l_k, l_{k+1}]``, ``T(C) >= T(l_{k+1})``.
+Rates come from ``formulations.core.model.rate``; tests check every piece against
+``formulations.core.model.site_costs``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from formulations.core.model import Links, Scenario, rate
+
+#: Golden-section iterations: the bracket shrinks by 0.618^48 ~ 1e-10.
+GOLDEN_ITERS = 48
+#: Relative safety margin subtracted from every certified bound (covers float64 rounding
+#: of sums of a few hundred positive terms and the bracket comparisons; docs, section 6).
+SAFETY = 1e-9
+_PHI = (np.sqrt(5.0) - 1.0) / 2.0
+
+
+def golden_bracket(fun, lo, hi, iters: int = GOLDEN_ITERS):
+    """Vectorized golden-section search on a strictly quasi-convex ``fun`` over ``[lo, hi]``.
+
+    Returns ``(u, v, x)``: a bracket that contains the minimiser and the best point found.
+    ``lo``/``hi`` broadcast to the shape of the problem.
+    """
+    a, b = np.broadcast_arrays(np.asarray(lo, dtype=float), np.asarray(hi, dtype=float))
+    a, b = a.copy(), b.copy()
+    x1 = b - _PHI * (b - a)
+    x2 = a + _PHI * (b - a)
+    f1, f2 = fun(x1), fun(x2)
+    for _ in range(iters):
+        left = f1 <= f2  # the minimiser is in [a, x2]: drop (x2, b]; else drop [a, x1)
+        a = np.where(left, a, x1)
+        b = np.where(left, x2, b)
+        kept, f_kept = np.where(left, x1, x2), np.where(left, f1, f2)
+        new = np.where(left, b - _PHI * (b - a), a + _PHI * (b - a))
+        f_new = fun(new)
+        x1, f1 = np.where(left, new, kept), np.where(left, f_new, f_kept)
+        x2, f2 = np.where(left, kept, new), np.where(left, f_kept, f_new)
+    x = np.where(f1 <= f2, x1, x2)
+    return np.minimum(a, x), np.maximum(b, x), x
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class PerTask:
+    """The per-task pieces at one UAV position, on the channel levels ``levels`` (m+1,).
+
+    ``md`` (n,) lower bound of ``min h_M``, ``f_md`` its minimiser; ``offload`` (n, m+1) lower
+    bound of ``T(l)`` (inf where the MD cannot offload), ``offload_ub`` the value at the found
+    powers, ``p_up``/``p_down`` those powers; ``dc`` (n,) the DC constant; ``can`` (n,) bool.
+    """
+
+    eps: float
+    levels: np.ndarray
+    md: np.ndarray
+    f_md: np.ndarray
+    offload: np.ndarray
+    offload_ub: np.ndarray
+    p_up: np.ndarray
+    p_down: np.ndarray
+    dc: np.ndarray
+    can: np.ndarray
+    c: np.ndarray
+    s: np.ndarray
+    o: np.ndarray
+    gain: np.ndarray
+
+
+def channel_levels(C_min: float, C_max: float, n_levels: int) -> np.ndarray:
+    """``n_levels + 1`` geometric levels ``l_0 = C_min < ... < l_m = C_max``."""
+    lv = np.geomspace(C_min, C_max, n_levels + 1)
+    lv[0], lv[-1] = C_min, C_max
+    return lv
+
+
+#: Certification of a golden bracket: widen by this share of the interval, then require the
+#: derivative's sign at the widened ends to exceed this relative size (docs, section 2).
+_WIDEN, _SIGN_TOL = 1e-7, 1e-9
+
+
+def certified_bracket(u, v, lo, hi, slope):
+    """A bracket that provably contains the minimiser of a function whose derivative changes
+    sign once (from - to +): ``[u, v]`` widened by ``_WIDEN (hi - lo)``, each end kept only
+    if the derivative's sign there is certain (``slope(x) -> (value, scale)``, the value
+    beyond ``_SIGN_TOL * scale``), else moved to the interval's end."""
+    lo, hi = np.broadcast_arrays(np.asarray(lo, dtype=float), np.asarray(hi, dtype=float))
+    w = _WIDEN * (hi - lo)
+    u2, v2 = np.maximum(lo, u - w), np.minimum(hi, v + w)
+    du, su = slope(u2)
+    dv, sv = slope(v2)
+    left_ok = (u2 <= lo) | (du < -_SIGN_TOL * su)
+    right_ok = (v2 >= hi) | (dv > _SIGN_TOL * sv)
+    return np.where(left_ok, u2, lo), np.where(right_ok, v2, hi)
+
+
+def _radio_min(bits, gain, C, p_lo, p_hi, eps, params):
+    """``min_p bits (1 + eps p) / r(C, p)`` over ``[p_lo, p_hi]``: (lower bound, value, argmin).
+
+    Strictly quasi-convex in p: the derivative has the sign of ``psi(p) = eps (1 + a p)
+    ln(1 + a p) - a (1 + eps p)``, ``a = g / (C B N0)``, and ``psi`` is increasing (docs,
+    section 2). On the certified bracket ``[u, v]`` the numerator is >= its value at u and
+    the rate <= its value at v, so ``bits (1 + eps u) / r(C, v)`` is a lower bound.
+    """
+    def fun(p):
+        return bits * (1.0 + eps * p) / rate(C, p, gain, params)
+
+    a = gain / (C * params.B * params.N0)
+
+    def slope(p):
+        log_term = rate(C, p, gain, params) * np.log(2.0) / (C * params.B)  # ln(1 + a p)
+        pos, neg = eps * (1.0 + a * p) * log_term, a * (1.0 + eps * p)
+        return pos - neg, pos + neg
+
+    lo = np.full(np.broadcast(bits, C).shape, p_lo)
+    u, v, x = golden_bracket(fun, lo, p_hi)
+    u, v = certified_bracket(u, v, lo, p_hi, slope)
+    lb = bits * (1.0 + eps * u) / rate(C, v, gain, params)
+    return lb, fun(x), x
+
+
+def _compute_min(c, kappa, eps, f_lo, f_hi, mu=0.0):
+    """``min_f c/f + eps kappa c f^2 + mu f`` over ``[f_lo, f_hi]``: (lower bound, argmin).
+
+    Convex; on the certified bracket ``[u, v]`` the bound is ``c/v + eps kappa c u^2 + mu u``.
+    """
+    c = np.asarray(c, dtype=float)
+    mu = np.asarray(mu, dtype=float)
+    shape = np.broadcast(c, mu).shape
+
+    def fun(f):
+        return c / f + eps * kappa * c * f**2 + mu * f
+
+    def slope(f):
+        pos, neg = 2.0 * eps * kappa * c * f + mu, c / f**2
+        return pos - neg, pos + neg
+
+    lo = np.full(shape, f_lo)
+    u, v, x = golden_bracket(fun, lo, np.full(shape, f_hi))
+    u, v = certified_bracket(u, v, lo, f_hi, slope)
+    return c / v + eps * kappa * c * u**2 + mu * u, x
+
+
+def uav_compute_min(scenario: Scenario, mu=0.0):
+    """Lower bound and argmin of ``c/f^U + eps kappa_U c (f^U)^2 + mu f^U`` per task (n,)."""
+    p = scenario.params
+    return _compute_min(scenario.c, p.kappa_uav, p.eps, p.f_uav_min, p.f_uav_max, mu)
+
+
+def uav_compute_cost(scenario: Scenario, f):
+    """``c/f + eps kappa_U c f^2`` at frequencies ``f`` (..., n) (UAV compute part of D + eps E)."""
+    p = scenario.params
+    return scenario.c / f + p.eps * p.kappa_uav * scenario.c * f**2
+
+
+def per_task(scenario: Scenario, link: Links, n_levels: int = 600) -> PerTask:
+    """Every per-task piece at the position of ``link`` (see the module doc)."""
+    p = scenario.params
+    eps = p.eps
+    lv = channel_levels(p.C_min, p.C_max, n_levels)
+    j = scenario.task_md
+    g = link.gain[j][:, None]
+    s, o = scenario.s[:, None], scenario.o[:, None]
+    can = link.can_offload[j]
+    shape = (scenario.n_tasks, len(lv))
+    up_lb, up_val, p_up, dn_lb, dn_val, p_dn = (np.full(shape, np.inf) for _ in range(6))
+    if np.any(can):
+        up_lb[can], up_val[can], p_up[can] = _radio_min(s[can], g[can], lv[None, :], p.p_md_min, p.p_md_max, eps, p)
+        dn_lb[can], dn_val[can], p_dn[can] = _radio_min(o[can], g[can], lv[None, :], p.p_uav_min, p.p_uav_max, eps, p)
+    md_lb, f_md = _compute_min(scenario.c, p.kappa_md, eps, p.f_md_min, p.f_md_max)
+    dc = (scenario.s + scenario.o) / p.R_b + scenario.c / p.f_dc + eps * p.P_b * scenario.s / p.R_b
+    return PerTask(
+        eps=eps, levels=lv, md=md_lb, f_md=f_md,
+        offload=up_lb + dn_lb, offload_ub=up_val + dn_val,
+        p_up=p_up, p_down=p_dn, dc=dc, can=can, c=scenario.c, s=scenario.s, o=scenario.o, gain=link.gain[j],
+    )
+
+
+def offload_at(scenario: Scenario, pt: PerTask, rows: np.ndarray, C: np.ndarray):
+    """Lower bound and value of ``T(C) = min_p U + min_p W`` for tasks ``rows`` at channels ``C``."""
+    p = scenario.params
+    g, s, o = pt.gain[rows], pt.s[rows], pt.o[rows]
+    up_lb, up_val, _ = _radio_min(s, g, C, p.p_md_min, p.p_md_max, p.eps, p)
+    dn_lb, dn_val, _ = _radio_min(o, g, C, p.p_uav_min, p.p_uav_max, p.eps, p)
+    return up_lb + dn_lb, up_val + dn_val
+
+
+def offload_price(pt: PerTask, lam):
+    """``min_k T_lb(l_{k+1}) + lam l_k`` per task (n,) and its level index k (the staircase)."""
+    vals = pt.offload[:, 1:] + np.asarray(lam, dtype=float)[..., None, None] * pt.levels[:-1]
+    k = np.argmin(vals, axis=-1)
+    return np.take_along_axis(vals, k[..., None], axis=-1)[..., 0], k
+
+
+def refined_offload_price(scenario: Scenario, pt: PerTask, lam: float, rounds: int = 2, split: int = 8):
+    """A certified lower bound on ``min_{C in [C_min, C_max]} T(C) + lam C`` per task (n,).
+
+    One-dimensional branch and bound on the staircase: an interval ``[a, b]`` has the bound
+    ``T_lb(b) + lam a``; ``UB`` is the best value ``T(l) + lam l`` seen at a level. Intervals
+    whose bound exceeds ``UB`` cannot hold the minimum and are dropped; the others are split
+    into ``split`` geometric pieces, ``rounds`` times. The result is the least bound of the
+    surviving intervals, so it stays a lower bound while the interval gap shrinks by
+    ``split^rounds``.
+    """
+    n = len(pt.can)
+    out = np.full(n, np.inf)
+    rows = np.flatnonzero(pt.can)
+    if not len(rows):
+        return out
+    lv = pt.levels
+    task = np.repeat(rows, len(lv) - 1)
+    a = np.tile(lv[:-1], len(rows))
+    b = np.tile(lv[1:], len(rows))
+    bound = pt.offload[rows, 1:].reshape(-1) + lam * a
+    ub = np.full(n, np.inf)
+    ub[rows] = np.min(pt.offload_ub[rows] + lam * lv, axis=1)
+    for _ in range(rounds):
+        keep = bound <= ub[task] * (1 + 1e-12)
+        task, a, b = task[keep], a[keep], b[keep]
+        grid = a[:, None] * (b / a)[:, None] ** (np.arange(split + 1) / split)
+        grid[:, 0], grid[:, -1] = a, b
+        t_rows = np.repeat(task, split)
+        lo_pts, hi_pts = grid[:, :-1].reshape(-1), grid[:, 1:].reshape(-1)
+        t_lb, t_val = offload_at(scenario, pt, t_rows, hi_pts)
+        np.minimum.at(ub, t_rows, t_val + lam * hi_pts)
+        task, a, b, bound = t_rows, lo_pts, hi_pts, t_lb + lam * lo_pts
+    np.minimum.at(out, task, bound)
+    return out
+
+
+@dataclass(frozen=True, kw_only=True)
+class LagrangeBound:
+    """A certified lower bound ``value`` from weak duality at multipliers ``lam``, ``mu``.
+
+    ``site`` (n,) is each task's best site under those prices (a rounding of the bound).
+    """
+
+    value: float
+    raw: float
+    lam: float
+    mu: float
+    site: np.ndarray
+
+
+def lagrangian(scenario: Scenario, pt: PerTask, lam: float, mu: float) -> LagrangeBound:
+    """Weak-duality bound (docs/formulations.md, section 4), valid for any ``lam, mu >= 0``:
+
+    ``L = sum_i min(md_i, off_i(lam) + min(uav_i(mu), dc_i)) - lam N_c - mu F_U``, with
+    ``off_i(lam)`` the certified bound of ``min_C T(C) + lam C`` (``refined_offload_price``) and ``uav_i(mu)`` the certified bound of
+    ``min_f h_U(f) + mu f``. A relative margin ``SAFETY`` covers float64 rounding.
+    """
+    p = scenario.params
+    lam, mu = max(float(lam), 0.0), max(float(mu), 0.0)
+    off = refined_offload_price(scenario, pt, lam)
+    uav, _ = uav_compute_min(scenario, mu)
+    options = np.stack([pt.md, off + uav, off + pt.dc], axis=-1)
+    site = np.argmin(options, axis=-1)
+    best = np.min(options, axis=-1)
+    raw = float(np.sum(best) - lam * p.N_c - mu * p.F_U)
+    margin = SAFETY * float(np.sum(np.abs(best)) + lam * p.N_c + mu * p.F_U)
+    return LagrangeBound(value=raw - margin, raw=raw, lam=lam, mu=mu, site=site)
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class Cuts:
+    """Linear under-estimators shared by ``relax`` and ``exact`` (docs/formulations.md, s. 3).
+
+    Channel cost of an offloaded task (o_i = x_UAV + x_DC): ``t_i >= b[i, s] o_i - slope[i, s]
+    C_i`` for every s, with ``C_min o_i <= C_i <= l_{m-1} o_i``; ``b[i, s] = min_k T_lb(l_{k+1})
+    + slope[i, s] l_k``, so every staircase point lies above every line. UAV compute (in GHz,
+    seconds): ``h_U(F/x) x >= (h(f0) - f0 h'(f0)) x + h'(f0) F`` at tangent points f0.
+    """
+
+    slope: np.ndarray
+    b: np.ndarray
+    C_hi: float
+    f0: np.ndarray
+    tangent_value: np.ndarray
+    tangent_slope: np.ndarray
+
+
+def cuts(scenario: Scenario, pt: PerTask, n_channel: int = 128, n_uav: int = 32) -> Cuts:
+    """Supporting lines of the channel staircase (per task, geometric slopes spanning its
+    chord slopes, plus slope 0) and tangents of the UAV compute cost (``n_uav`` points)."""
+    p = scenario.params
+    lv = pt.levels
+    T = np.where(pt.can[:, None], pt.offload, 0.0)
+    chord = (T[:, 1:-1] - T[:, 2:]) / np.diff(lv[:-1])
+    lo = np.maximum(np.min(chord, axis=1), 1e-12)
+    hi = np.maximum(np.max(chord, axis=1), lo * (1 + 1e-9))
+    frac = np.linspace(0.0, 1.0, n_channel - 1)
+    slope = np.concatenate([np.zeros((len(T), 1)), lo[:, None] * (hi / lo)[:, None] ** frac], axis=1)
+    b = np.min(T[:, None, 1:] + slope[:, :, None] * lv[None, None, :-1], axis=-1)
+    f0 = np.linspace(p.f_uav_min, p.f_uav_max, n_uav) / 1e9
+    c = scenario.c[:, None] / 1e9
+    kap = p.kappa_uav * 1e27
+    value = c / f0 + p.eps * kap * c * f0**2
+    deriv = -c / f0**2 + 2.0 * p.eps * kap * c * f0
+    return Cuts(slope=slope, b=b, C_hi=float(lv[-2]), f0=f0, tangent_value=value, tangent_slope=deriv)

@@ -1,0 +1,25 @@
+"""The project's exception types; the CLI maps them to exit codes (docs/interface.md)."""
+
+
+class UavfogError(Exception):
+    """Base class of every error uavfog raises on purpose."""
+
+    exit_code = 1
+
+
+class InputError(UavfogError, ValueError):
+    """Malformed or inconsistent input: a file, field or argument (exit code 2)."""
+
+    exit_code = 2
+
+
+class InfeasibleError(UavfogError):
+    """The input is well formed but has no solution: no path, no feasible decision (exit code 3)."""
+
+    exit_code = 3
+
+
+class SolverError(UavfogError):
+    """A solver failed or returned something the model rejects (exit code 1)."""
+
+    exit_code = 1

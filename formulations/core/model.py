@@ -1,0 +1,517 @@
+"""The model: the ONLY place where uavfog computes costs (docs/model.md sections 3-6).
+
+Every cost of the project comes from here: link gains and rates, task delay and energy,
+the batch cost S(q), constraint violations, and the trajectory value R. Evaluation is
+vectorized with numpy over tasks and over an optional leading population axis of
+candidate decisions, so a heuristic scores a whole swarm in one call.
+
+Conventions
+-----------
+- Sites are integers ``MD = 0``, ``UAV = 1``, ``DC = 2`` (``SITES`` names them). A
+  decision's ``site`` is either integer sites ``(..., n)`` or, for the ``partial``
+  variant (docs/model.md section 5), fractions ``(..., n, 3)`` summing to 1. Integer sites are
+  turned into one-hot fractions, so both variants are evaluated by the same code.
+- ``p_md`` and ``f_md`` are per MD ``(..., K)``; ``channels``, ``p_uav`` and ``f_uav`` are per
+  task ``(..., n)``. An entry that the chosen site does not use is ignored (docs/interface.md):
+  it is neither costed nor bound-checked. In the ``partial`` variant an entry is used when
+  the fraction that needs it is positive.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields, replace
+
+import numpy as np
+
+from formulations.core.errors import InputError
+from formulations.core.grid import Grid
+
+SITES = ("MD", "UAV", "DC")
+MD, UAV, DC = 0, 1, 2
+LINK_MODELS = ("distance", "blocked", "nlos")
+
+#: Site fractions of integer sites -1..3 (row = site + 1): an out-of-range site gets none.
+_ONE_HOT = np.vstack([np.zeros(3), np.eye(3), np.zeros(3)])
+_ONE_HOT.setflags(write=False)
+
+#: Constraints on a sum (amount arrays with a trailing axis of length 1, named without index).
+BUDGETS = ("channel_budget", "uav_cpu_budget")
+
+#: Relative tolerance of every bound and budget check.
+TOL = 1e-9
+
+
+@dataclass(frozen=True, kw_only=True)
+class Params:
+    """Every constant of docs/model.md; defaults are the ``paper`` preset (docs/model.md section 10).
+
+    Units are SI: m, s, J, W, Hz, bit, cycle. ``N_o_min``/``N_o_max`` and ``eps_min``/
+    ``eps_max`` are generation ranges; ``eps`` is the weight drawn for this scenario.
+    """
+
+    S: float = 10000.0
+    G: int = 100
+    h: float = 50.0
+    K: int = 50
+    N_c: float = 40.0
+    B: float = 1e6
+    N0_dBm_Hz: float = -174.0
+    beta0: float = 1e-5
+    R_comm: float = 3000.0
+    link_model: str = "distance"
+    nlos_loss_dB: float = 20.0
+    p_md_min: float = 0.030
+    p_md_max: float = 0.070
+    p_uav_min: float = 0.040
+    p_uav_max: float = 0.080
+    f_md_min: float = 0.5e9
+    f_md_max: float = 2.0e9
+    f_uav_min: float = 1.0e9
+    f_uav_max: float = 2.0e9
+    F_U: float = 10.0e9
+    f_dc: float = 10.0e9
+    kappa_md: float = 1e-27
+    kappa_uav: float = 1e-28
+    R_b: float = 2e6
+    P_b: float = 1.0
+    C_min: float = 0.05
+    C_max: float = 2.50
+    lam: float = 0.7
+    s_mean: float = 1e6
+    o_mean: float = 1e5
+    cycles_per_bit: float = 1000.0
+    N_o_min: int = 2000
+    N_o_max: int = 3000
+    eps_min: float = 0.05
+    eps_max: float = 1.00
+    v_max: float = 10.0
+    L: float = 0.1
+    M: float = 1.0
+    phi: float = 2.0
+    eps: float = 0.5
+
+    @property
+    def a(self) -> float:
+        """Cell side ``a = S / G`` (docs/model.md section 1)."""
+        return self.S / self.G
+
+    @property
+    def N0(self) -> float:
+        """Noise density in W/Hz: ``10^((N0_dBm_Hz - 30) / 10)``."""
+        return 10.0 ** ((self.N0_dBm_Hz - 30.0) / 10.0)
+
+    @classmethod
+    def names(cls) -> tuple[str, ...]:
+        return tuple(f.name for f in fields(cls))
+
+    def with_(self, **changes) -> "Params":
+        return replace(self, **changes)
+
+
+@dataclass(frozen=True, eq=False)
+class Scenario:
+    """One batch in one world (docs/model.md sections 1-2).
+
+    ``mds`` (K, 2) and ``uav_start`` (2,) in metres; tasks as parallel arrays: ``task_md``
+    (n,) the MD index of each task, ``s`` input bits, ``o`` output bits, ``c`` cycles.
+    """
+
+    params: Params
+    grid: Grid
+    mds: np.ndarray
+    uav_start: np.ndarray
+    task_md: np.ndarray
+    s: np.ndarray
+    o: np.ndarray
+    c: np.ndarray
+    preset: str = "custom"
+    seed: int | None = None
+
+    def __post_init__(self):
+        for name, dtype in (("mds", float), ("uav_start", float), ("task_md", np.int64), ("s", float), ("o", float), ("c", float)):
+            arr = np.array(getattr(self, name), dtype=dtype)
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+
+    @property
+    def n_tasks(self) -> int:
+        return len(self.task_md)
+
+    @property
+    def K(self) -> int:
+        return len(self.mds)
+
+
+@dataclass(frozen=True, eq=False)
+class Decision:
+    """A decision, or a population of them (leading axes ``...``).
+
+    ``site``: (..., n) integers in {MD, UAV, DC} or (..., n, 3) fractions (``partial``);
+    ``channels``, ``p_uav``, ``f_uav``: (..., n); ``p_md``, ``f_md``: (..., K).
+    """
+
+    site: np.ndarray
+    channels: np.ndarray
+    p_md: np.ndarray
+    f_md: np.ndarray
+    p_uav: np.ndarray
+    f_uav: np.ndarray
+
+    def __post_init__(self):
+        for name in ("channels", "p_md", "f_md", "p_uav", "f_uav"):
+            object.__setattr__(self, name, np.asarray(getattr(self, name), dtype=float))
+        partial = np.ndim(self.site) == self.channels.ndim + 1
+        object.__setattr__(self, "site", np.asarray(self.site, dtype=float if partial else np.int64))
+
+    @property
+    def partial(self) -> bool:
+        """True for the ``partial`` variant: sites are fractions (..., n, 3)."""
+        return self.site.ndim == self.channels.ndim + 1
+
+    @property
+    def fractions(self) -> np.ndarray:
+        """Site fractions (..., n, 3): one-hot for integer sites."""
+        if self.partial:
+            return np.asarray(self.site, dtype=float)
+        return _ONE_HOT[np.clip(self.site, -1, 3) + 1]
+
+    def __getitem__(self, index) -> "Decision":
+        """The decision(s) at ``index`` of the population axis."""
+        return Decision(**{f.name: getattr(self, f.name)[index] for f in fields(self)})
+
+    def to_json(self) -> dict:
+        """docs/interface.md ``decision`` object (one decision, no population axis)."""
+        site = [SITES[k] for k in self.site.tolist()] if not self.partial else self.site.tolist()
+        return {
+            "site": site,
+            "channels": self.channels.tolist(),
+            "p_md": self.p_md.tolist(),
+            "f_md": self.f_md.tolist(),
+            "p_uav": self.p_uav.tolist(),
+            "f_uav": self.f_uav.tolist(),
+        }
+
+    @classmethod
+    def stack(cls, decisions) -> "Decision":
+        """A population from a sequence of single decisions."""
+        decisions = list(decisions)
+        return cls(**{f.name: np.stack([getattr(d, f.name) for d in decisions]) for f in fields(cls)})
+
+
+def decision_from_json(obj, scenario: Scenario, *, source: str = "decision") -> Decision:
+    """Parse and shape-check an docs/interface.md ``decision`` object (exit code 2 on error)."""
+    if not isinstance(obj, dict):
+        raise InputError(f"{source}: decision: expected a JSON object")
+    n, K = scenario.n_tasks, scenario.K
+    expected = {"site": n, "channels": n, "p_md": K, "f_md": K, "p_uav": n, "f_uav": n}
+    values = {}
+    for key, length in expected.items():
+        if key not in obj:
+            raise InputError(f"{source}: decision.{key}: missing field")
+        v = obj[key]
+        if not isinstance(v, list) or len(v) != length:
+            raise InputError(f"{source}: decision.{key}: must be a list of {length} entries")
+        values[key] = v
+    site = values.pop("site")
+    if all(isinstance(x, str) for x in site):
+        bad = [x for x in site if x not in SITES]
+        if bad:
+            raise InputError(f"{source}: decision.site: unknown site {bad[0]!r} (expected MD, UAV or DC)")
+        site_arr = np.array([SITES.index(x) for x in site], dtype=np.int64).reshape(n)
+    elif all(isinstance(x, list) and len(x) == 3 and all(is_number(y) for y in x) for x in site):
+        site_arr = np.array(site, dtype=float).reshape(n, 3)
+    else:
+        raise InputError(f"{source}: decision.site: must list 'MD'|'UAV'|'DC' or [x_MD, x_UAV, x_DC] fractions per task")
+    for key, v in values.items():
+        if not all(is_number(x) for x in v):
+            raise InputError(f"{source}: decision.{key}: must hold numbers only")
+        if not np.all(np.isfinite(np.array(v, dtype=float))):
+            raise InputError(f"{source}: decision.{key}: must hold finite numbers")
+    return Decision(site=site_arr, **{k: np.array(v, dtype=float) for k, v in values.items()})
+
+
+def is_number(x) -> bool:
+    """A JSON number: int or float, not bool."""
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+# ---------------------------------------------------------------------------------------
+# Links (docs/model.md section 3)
+# ---------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class Links:
+    """The radio state of every MD seen from one UAV position ``q``.
+
+    ``distance`` horizontal metres, ``gain`` the channel gain (after NLoS loss),
+    ``can_offload`` whether MD j may offload at all, ``los`` whether the 2-D segment
+    q-w_j stays clear of obstacle cells.
+    """
+
+    q: np.ndarray
+    distance: np.ndarray
+    gain: np.ndarray
+    can_offload: np.ndarray
+    los: np.ndarray
+
+
+def links(scenario: Scenario, q=None) -> Links:
+    """Links at UAV position q (docs/model.md section 3).
+
+    ``g_j = beta0 / (h^2 + d_j^2)``; MD j can offload iff ``d_j <= R_comm`` and, under the
+    ``blocked`` link model, the segment q-w_j crosses no obstacle cell (exact traversal);
+    under ``nlos`` such a crossing costs ``nlos_loss_dB`` of gain instead.
+    """
+    p = scenario.params
+    q = np.asarray(scenario.uav_start if q is None else q, dtype=float).reshape(2)
+    d = np.hypot(*(scenario.mds - q).T) if scenario.K else np.zeros(0)
+    gain = p.beta0 / (p.h**2 + d**2)
+    in_range = d <= p.R_comm * (1 + TOL)
+    if p.link_model == "distance" or scenario.K == 0:
+        los = np.ones(scenario.K, dtype=bool)
+    else:
+        los = ~scenario.grid.segments_hit(np.broadcast_to(q, scenario.mds.shape), scenario.mds)
+    if p.link_model == "blocked":
+        can = in_range & los
+    else:
+        can = in_range
+    if p.link_model == "nlos":
+        gain = np.where(los, gain, gain * 10.0 ** (-p.nlos_loss_dB / 10.0))
+    elif p.link_model not in LINK_MODELS:
+        raise InputError(f"params.link_model: unknown link model {p.link_model!r} (expected one of {', '.join(LINK_MODELS)})")
+    return Links(q=q, distance=d, gain=gain, can_offload=can, los=los)
+
+
+def rate(channels, power, gain, params: Params):
+    """Shannon rate with C channels (docs/model.md section 3): ``r = C B log2(1 + p g / (C B N0))``.
+
+    Zero where ``C <= 0`` (the limit as C -> 0). Increasing in C and in p.
+    """
+    C = np.asarray(channels, dtype=float)
+    bw = np.where(C > 0, C, 1.0) * params.B
+    snr = np.asarray(power, dtype=float) * np.asarray(gain, dtype=float) / (bw * params.N0)
+    return np.where(C > 0, bw * np.log2(1.0 + snr), 0.0)
+
+
+# ---------------------------------------------------------------------------------------
+# Delay, energy and cost (docs/model.md sections 4-5)
+# ---------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class SiteCosts:
+    """Delay and energy of every task at every site, ``(..., n, 3)`` (docs/model.md section 4).
+
+    Entries for a site whose variables are out of their domain (a zero frequency, zero
+    channels) are ``inf`` or ``nan``; they only matter where that site is chosen, and
+    ``evaluate`` reports a chosen one as an infinite cost.
+    """
+
+    delay: np.ndarray
+    energy: np.ndarray
+
+
+def site_costs(scenario: Scenario, decision: Decision, link: Links) -> SiteCosts:
+    """Delay D and energy E of each task at MD, UAV and DC (docs/model.md section 4 table).
+
+    - MD:  ``D = c/f_j``, ``E = kappa_M c f_j^2``
+    - UAV: ``D = s/r + c/f^U + o/r^dl``, ``E = p_j s/r + kappa_U c (f^U)^2 + p^U o/r^dl``
+    - DC:  ``D = s/r + s/R_b + c/f_DC + o/R_b + o/r^dl``, ``E = p_j s/r + P_b s/R_b + p^U o/r^dl``
+
+    with ``r = rate(C, p_j, g_j)`` and ``r^dl = rate(C, p^U, g_j)``.
+    """
+    p = scenario.params
+    j = scenario.task_md
+    s, o, c = scenario.s, scenario.o, scenario.c
+    f_md = decision.f_md[..., j]
+    p_md = decision.p_md[..., j]
+    g = link.gain[j]
+    C = decision.channels
+    with np.errstate(divide="ignore", invalid="ignore"):
+        up = s / rate(C, p_md, g, p)
+        down = o / rate(C, decision.p_uav, g, p)
+        uav_compute = c / decision.f_uav
+        md_delay = c / f_md
+        backhaul = (s + o) / p.R_b
+        delay = np.stack(
+            [md_delay, up + uav_compute + down, up + backhaul + c / p.f_dc + down], axis=-1
+        )
+        radio_energy = p_md * up + decision.p_uav * down
+        energy = np.stack(
+            [
+                p.kappa_md * c * f_md**2,
+                radio_energy + p.kappa_uav * c * decision.f_uav**2,
+                radio_energy + p.P_b * s / p.R_b,
+            ],
+            axis=-1,
+        )
+    return SiteCosts(delay=delay, energy=energy)
+
+
+@dataclass(frozen=True, eq=False)
+class Evaluation:
+    """The model's verdict on a decision or a population (leading axes ``...``).
+
+    ``objective`` (...,) is ``S(q) = sum_ij [D_ij + eps E_ij]`` (docs/model.md section 4);
+    ``delay``, ``energy``, ``cost`` (..., n) per task, weighted by the site fractions;
+    ``amounts`` maps each named constraint to its violation amounts (..., m), relative to
+    the bound's scale and 0 where satisfied; ``violation`` (...,) is their sum and
+    ``feasible`` (...,) says that no amount exceeds ``TOL``.
+    """
+
+    objective: np.ndarray
+    delay: np.ndarray
+    energy: np.ndarray
+    cost: np.ndarray
+    amounts: dict
+    violation: np.ndarray
+    feasible: np.ndarray
+
+    def violations(self, index=()) -> list[str]:
+        """Named violations of the decision at population ``index`` (``()`` for a single one)."""
+        out = []
+        for name, amount in self.amounts.items():
+            a = np.asarray(amount[index])
+            for k in np.flatnonzero(a.reshape(-1) > TOL):
+                out.append(name if name in BUDGETS else f"{name}[{k}]")
+        return out
+
+
+def evaluate(scenario: Scenario, decision: Decision, at=None, *, link: Links | None = None) -> Evaluation:
+    """Evaluate a decision or a population at UAV position ``at`` (default: the start).
+
+    Objective: ``S(q) = sum_ij sum_k x_ijk (D_ijk + eps E_ijk)`` with x the site fractions
+    (one-hot for integer sites; docs/model.md sections 4-5). Constraints (docs/model.md sections 3-5):
+    ``x`` one-hot or a distribution; ``p_j``, ``f_j`` in their bounds for every MD that uses
+    them; ``C_ij`` in ``[C_min, C_max]``, ``p^U_ij`` in its bounds for offloaded tasks;
+    ``f^U_ij`` in its bounds for UAV tasks; ``sum C <= N_c``; ``sum f^U <= F_U``; offloading
+    only where the link allows it. Pass ``link`` to reuse links computed at ``at``.
+    """
+    link = links(scenario, at) if link is None else link
+    p = scenario.params
+    x = decision.fractions
+    costs = site_costs(scenario, decision, link)
+    delay = _weighted_sum(x, costs.delay)
+    energy = _weighted_sum(x, costs.energy)
+    cost = delay + p.eps * energy
+    amounts = constraint_amounts(scenario, decision, link, x)
+    stacked = np.concatenate(list(amounts.values()), axis=-1)
+    violation = np.sum(stacked, axis=-1)
+    feasible = ~np.any(stacked > TOL, axis=-1)
+    objective = np.sum(cost, axis=-1)
+    return Evaluation(
+        objective=objective, delay=delay, energy=energy, cost=cost,
+        amounts=amounts, violation=violation, feasible=feasible & np.isfinite(objective),
+    )
+
+
+def _weighted_sum(x: np.ndarray, per_site: np.ndarray) -> np.ndarray:
+    """``sum_k x_k v_k`` over the sites with ``x_k > 0``; a chosen nan becomes inf."""
+    with np.errstate(invalid="ignore"):
+        weighted = x * per_site
+    np.copyto(weighted, 0.0, where=x == 0)
+    total = weighted.sum(axis=-1)
+    total[np.isnan(total)] = np.inf
+    return total
+
+
+def constraint_amounts(scenario: Scenario, decision: Decision, link: Links, x=None) -> dict:
+    """Relative violation amount of every constraint (0 where satisfied), keyed by name.
+
+    Each amount is the distance outside the feasible interval divided by the interval's
+    scale (the upper bound), so amounts of different units are comparable.
+    """
+    p = scenario.params
+    x = decision.fractions if x is None else x
+    j = scenario.task_md
+    offloaded = (x[..., UAV] + x[..., DC]) > 0
+    on_uav = x[..., UAV] > 0
+    local = x[..., MD] > 0
+    md_uploads = any_task_of_md(offloaded, j, scenario.K)
+    md_computes = any_task_of_md(local, j, scenario.K)
+    amounts = {
+        "site": _site_amount(decision),
+        "p_md": _interval_amount(decision.p_md, p.p_md_min, p.p_md_max, md_uploads),
+        "f_md": _interval_amount(decision.f_md, p.f_md_min, p.f_md_max, md_computes),
+        "channels": _interval_amount(decision.channels, p.C_min, p.C_max, offloaded),
+        "p_uav": _interval_amount(decision.p_uav, p.p_uav_min, p.p_uav_max, offloaded),
+        "f_uav": _interval_amount(decision.f_uav, p.f_uav_min, p.f_uav_max, on_uav),
+        "channel_budget": _budget_amount(decision.channels, offloaded, p.N_c),
+        "uav_cpu_budget": _budget_amount(decision.f_uav, on_uav, p.F_U),
+        "link": np.where(offloaded & ~link.can_offload[j], 1.0, 0.0),
+    }
+    return amounts
+
+
+def any_task_of_md(mask: np.ndarray, task_md: np.ndarray, K: int) -> np.ndarray:
+    """(..., K): whether any task of MD j satisfies ``mask`` (..., n) (one matrix product)."""
+    membership = np.zeros((len(task_md), K))
+    membership[np.arange(len(task_md)), task_md] = 1.0
+    return (mask @ membership) > 0
+
+
+def _interval_amount(v, lo, hi, used) -> np.ndarray:
+    """``(max(lo - v, 0) + max(v - hi, 0)) / hi`` where used (1 for NaN), else 0."""
+    out = (np.maximum(lo - v, 0.0) + np.maximum(v - hi, 0.0)) * (1.0 / hi)
+    out[np.isnan(v)] = 1.0
+    out[~used] = 0.0
+    return out
+
+
+def _budget_amount(v, used, budget) -> np.ndarray:
+    total = np.sum(np.where(used, v, 0.0), axis=-1)
+    return np.maximum(total - budget, 0.0)[..., None] / budget
+
+
+def _site_amount(decision: Decision) -> np.ndarray:
+    """0 for valid site vectors: integers in {0, 1, 2}, or fractions in [0, 1] summing to 1."""
+    if decision.partial:
+        x = np.asarray(decision.site, dtype=float)
+        outside = np.sum(np.maximum(-x, 0.0) + np.maximum(x - 1.0, 0.0), axis=-1)
+        return outside + np.abs(np.sum(x, axis=-1) - 1.0)
+    s = np.asarray(decision.site)
+    return np.where((s >= 0) & (s <= 2), 0.0, 1.0)
+
+
+# ---------------------------------------------------------------------------------------
+# Trajectory value (docs/model.md section 6, paper eq. 3)
+# ---------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class TrajectoryValue:
+    """``R = length + turn_cost`` of a polyline; lengths in cells (docs/model.md section 6)."""
+
+    R: float
+    length: float
+    turns: int
+    turn_cost: float
+
+
+def turn_angles_deg(points) -> np.ndarray:
+    """Angle in degrees between successive headings of a polyline (zero-length legs dropped)."""
+    p = np.asarray(points, dtype=float).reshape(-1, 2)
+    legs = np.diff(p, axis=0)
+    legs = legs[np.hypot(legs[:, 0], legs[:, 1]) > 0]
+    if len(legs) < 2:
+        return np.zeros(0)
+    h = np.arctan2(legs[:, 1], legs[:, 0])
+    dh = np.abs(np.angle(np.exp(1j * np.diff(h))))
+    return np.degrees(dh)
+
+
+def trajectory_value(points, *, phi: float = 2.0, unit: float = 1.0) -> TrajectoryValue:
+    """Paper eq. (3): ``R = sum_t d_u(t) + sum_z (theta_z / 180)^phi``.
+
+    ``points`` is the polyline (grid cell centres or a grid-free path) in length units,
+    ``unit`` the cell side in those units, so step lengths are counted in cells. A turn
+    is a vertex where the heading changes (theta > 1e-9 degrees); collinear vertices cost
+    nothing.
+    """
+    p = np.asarray(points, dtype=float).reshape(-1, 2) / unit
+    length = float(np.sum(np.hypot(*np.diff(p, axis=0).T))) if len(p) > 1 else 0.0
+    theta = turn_angles_deg(p)
+    theta = theta[theta > 1e-9]
+    turn_cost = float(np.sum((theta / 180.0) ** phi))
+    return TrajectoryValue(R=length + turn_cost, length=length, turns=int(len(theta)), turn_cost=turn_cost)

@@ -1,0 +1,221 @@
+"""The one registry of methods: name -> spec -> entry point and settings (docs/architecture.md).
+
+Every assignment method is a module with ``solve(scenario, *, at, settings, rng,
+callback)``; every planner a module with ``plan(grid, start, goal, *, settings, rng)``
+(docs/interface.md "Python API"). The CLI, the missions, the sweeps, the figures and the
+tests read this table, so adding a method is one module plus one ``register`` call.
+
+Outside packages register theirs without editing uavfog, either by calling
+``register(MethodSpec(...))`` or through the entry-point group ``uavfog.methods``: each
+entry point names a ``MethodSpec`` (or an iterable of them, or a callable returning
+either), loaded the first time the registry is read::
+
+    [project.entry-points."uavfog.methods"]
+    greedy = "my_package.greedy:SPEC"
+
+Capabilities a spec may declare (``CAPABILITIES``): ``lower_bound`` (the result carries a
+proven lower bound on S*(q)), ``stochastic`` (the answer depends on ``rng``), ``exact``
+(status ``optimal`` means proven optimal), ``paper`` (one of the paper's algorithms). A
+method takes a time limit when its settings have a ``time_limit`` field, or a
+``termination`` whose settings have one (``with_time_limit``).
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.metadata
+from dataclasses import dataclass, field, fields, is_dataclass, replace
+
+from formulations.core.errors import InputError
+
+KINDS = ("assignment", "planner")
+ENTRY = {"assignment": "solve", "planner": "plan"}
+CAPABILITIES = frozenset({"lower_bound", "stochastic", "exact", "paper"})
+ENTRY_POINT_GROUP = "uavfog.methods"
+
+
+@dataclass(frozen=True, kw_only=True)
+class MethodSpec:
+    """One method: its name, kind, the module holding its entry point and its settings class.
+
+    ``module`` is a dotted module path; ``settings`` the name of its keyword-only settings
+    dataclass in that module (None: the method takes none). Modules are imported only
+    when the method is used, so a registry listing costs nothing.
+    """
+
+    name: str
+    kind: str
+    module: str
+    settings: str | None = None
+    capabilities: frozenset = field(default_factory=frozenset)
+    summary: str = ""
+
+    def __post_init__(self):
+        if self.kind not in KINDS:
+            raise ValueError(f"method {self.name!r}: kind must be one of {KINDS}, got {self.kind!r}")
+        unknown = set(self.capabilities) - CAPABILITIES
+        if unknown:
+            raise ValueError(f"method {self.name!r}: unknown capabilities {sorted(unknown)}")
+        object.__setattr__(self, "capabilities", frozenset(self.capabilities))
+
+    def load(self):
+        """The module of the entry point (InputError if it is not installed)."""
+        try:
+            return importlib.import_module(self.module)
+        except ModuleNotFoundError as exc:
+            if exc.name and self.module.startswith(exc.name):
+                raise InputError(f"method {self.name!r}: module {self.module} is not installed") from None
+            raise
+
+    @property
+    def entry(self):
+        """The entry point: ``module.solve`` (assignment) or ``module.plan`` (planner)."""
+        return getattr(self.load(), ENTRY[self.kind])
+
+    def settings_class(self):
+        """The settings dataclass, or None."""
+        return None if self.settings is None else getattr(self.load(), self.settings)
+
+    def make_settings(self, values: dict | None = None, *, time_limit: float | None = None):
+        """Settings from plain values (nested dataclasses as dicts), defaults elsewhere.
+
+        ``time_limit`` (seconds) goes where the settings keep theirs (``with_time_limit``);
+        InputError when the method takes none. Returns None for a method without settings
+        and no values.
+        """
+        cls = self.settings_class()
+        if cls is None:
+            if values:
+                raise InputError(f"method {self.name!r} takes no settings, got {sorted(values)}")
+            if time_limit is not None:
+                raise InputError(f"--time-limit: method {self.name!r} takes no time limit")
+            return None
+        settings = build_settings(cls, values or {})
+        return settings if time_limit is None else with_time_limit(settings, time_limit, method=self.name)
+
+
+def build_settings(cls, values: dict):
+    """``cls(**values)`` where nested dataclass fields may be given as dicts (recursively);
+    lists become tuples. InputError naming unknown keys."""
+    import typing
+
+    hints = typing.get_type_hints(cls)
+    names = {f.name for f in fields(cls)}
+    unknown = set(values) - names
+    if unknown:
+        raise InputError(f"{cls.__name__}: unknown settings {sorted(unknown)} (known: {sorted(names)})")
+    kwargs = {}
+    for f in fields(cls):
+        if f.name not in values:
+            continue
+        value, typ = values[f.name], hints[f.name]
+        sub = [t for t in typing.get_args(typ) or (typ,) if is_dataclass(t)]
+        if isinstance(value, dict) and sub:
+            value = build_settings(sub[0], value)
+        elif isinstance(value, list):
+            value = tuple(value)
+        kwargs[f.name] = value
+    return cls(**kwargs)
+
+
+def with_time_limit(settings, time_limit: float, *, method: str = "method"):
+    """``settings`` with ``time_limit`` set: its own field, or its ``termination``'s."""
+    names = {f.name for f in fields(settings)}
+    if "time_limit" in names:
+        return replace(settings, time_limit=time_limit)
+    if "termination" in names:
+        return replace(settings, termination=with_time_limit(settings.termination, time_limit, method=method))
+    raise InputError(f"--time-limit: method {method!r} takes no time limit")
+
+
+_TABLE: dict[tuple[str, str], MethodSpec] = {}
+_ENTRY_POINTS_LOADED = False
+
+
+def register(spec: MethodSpec, *, replace_existing: bool = False) -> MethodSpec:
+    """Add ``spec``; ValueError if its (kind, name) is taken and ``replace_existing`` is False."""
+    key = (spec.kind, spec.name)
+    if key in _TABLE and not replace_existing and _TABLE[key] != spec:
+        raise ValueError(f"a {spec.kind} method named {spec.name!r} is already registered ({_TABLE[key].module})")
+    _TABLE[key] = spec
+    return spec
+
+
+def unregister(kind: str, name: str) -> None:
+    """Remove a method (tests that register toy methods clean up with this)."""
+    _TABLE.pop((kind, name), None)
+
+
+def get(kind: str, name: str, option: str = "--method") -> MethodSpec:
+    """The spec of ``name``; InputError naming ``option`` and the choices if unknown."""
+    _load_entry_points()
+    spec = _TABLE.get((kind, name))
+    if spec is None:
+        raise InputError(f"{option}: unknown choice {name!r} (expected one of {', '.join(names(kind))})")
+    return spec
+
+
+def names(kind: str, *, capability: str | None = None) -> tuple[str, ...]:
+    """Registered names of ``kind`` in registration order (built-ins first)."""
+    return tuple(s.name for s in specs(kind) if capability is None or capability in s.capabilities)
+
+
+def specs(kind: str) -> tuple[MethodSpec, ...]:
+    if kind not in KINDS:
+        raise ValueError(f"kind must be one of {KINDS}, got {kind!r}")
+    _load_entry_points()
+    return tuple(s for (k, _), s in _TABLE.items() if k == kind)
+
+
+def load(kind: str, name: str, option: str = "--method"):
+    """The module of method ``name`` (InputError if unknown or not installed)."""
+    return get(kind, name, option).load()
+
+
+def _load_entry_points() -> None:
+    """Register what installed packages declare in ``uavfog.methods`` (once)."""
+    global _ENTRY_POINTS_LOADED
+    if _ENTRY_POINTS_LOADED:
+        return
+    _ENTRY_POINTS_LOADED = True
+    for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP):
+        try:
+            obj = ep.load()
+        except Exception as exc:  # a broken plug-in must not take the CLI down
+            raise InputError(f"entry point {ep.name!r} of {ENTRY_POINT_GROUP}: cannot load {ep.value}: {exc}") from None
+        if callable(obj) and not isinstance(obj, MethodSpec):
+            obj = obj()
+        for spec in (obj,) if isinstance(obj, MethodSpec) else tuple(obj):
+            if not isinstance(spec, MethodSpec):
+                raise InputError(f"entry point {ep.name!r} of {ENTRY_POINT_GROUP}: {ep.value} is not a MethodSpec")
+            register(spec, replace_existing=True)
+
+
+def _builtin(name, kind, module, settings, *caps, summary=""):
+    register(MethodSpec(name=name, kind=kind, module=module, settings=settings, capabilities=frozenset(caps), summary=summary))
+
+
+_builtin("ran", "assignment", "heuristics.assignment.ran", "RanSettings", "stochastic", "paper",
+         summary="random sites, channels, powers, frequencies (paper RAN)")
+_builtin("ga", "assignment", "heuristics.assignment.ga", "GaSettings", "stochastic", "paper",
+         summary="genetic algorithm, random channels (paper GA)")
+_builtin("pso", "assignment", "heuristics.assignment.pso", "PsoSettings", "stochastic", "paper",
+         summary="particle swarm, random channels (paper Algorithm 1)")
+_builtin("ca", "assignment", "heuristics.assignment.ca", "CaSettings", "stochastic", "paper",
+         summary="PSO with the Gamma channel rule (paper CA)")
+_builtin("relax", "assignment", "formulations.assignment.relax", "RelaxSettings", "lower_bound",
+         summary="convex relaxation: a certified lower bound and its rounding")
+_builtin("exact", "assignment", "formulations.assignment.exact", "ExactSettings", "lower_bound", "exact",
+         summary="MILP over channel levels (HiGHS), polished by the NLP")
+_builtin("nlp", "assignment", "formulations.assignment.nlp", "NlpSettings", "stochastic",
+         summary="CasADi/IPOPT over powers, frequencies and channels at fixed sites")
+_builtin("best", "assignment", "formulations.assignment.best", "BestSettings", "lower_bound", "exact",
+         summary="relaxation, rounding, exact and polish: the best certified answer")
+_builtin("aco", "planner", "heuristics.paths.aco", "AcoSettings", "stochastic", "paper",
+         summary="ant colony on the grid, objective R (paper Algorithm 2)")
+_builtin("exact", "planner", "formulations.paths.exact", "ExactSettings", "exact",
+         summary="exact minimum of R over 8-connected grid paths")
+_builtin("ompl", "planner", "heuristics.paths.ompl", "OmplSettings", "stochastic",
+         summary="OMPL grid-free planners (BIT*, RRT*, Informed RRT*)")
+_builtin("euclid", "planner", "formulations.paths.euclid", "EuclidSettings", "lower_bound", "exact",
+         summary="Euclidean shortest path among the obstacle cells: a lower bound on any path's length")

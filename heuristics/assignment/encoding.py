@@ -1,0 +1,139 @@
+"""How the population heuristics (PSO, CA, GA) encode, repair and score candidates.
+
+A candidate is a *site part* and a *real part*:
+
+- real part ``u`` in the unit cube ``[0, 1]^(2K + 2n)``, laid out as ``p_md`` (K),
+  ``f_md`` (K), ``p_uav`` (n), ``f_uav`` (n); each gene maps linearly onto its bounds
+  (docs/model.md section 4 table), ``v = lo + u (hi - lo)``, so every dimension has the same
+  scale for velocities and mutations;
+- site part: integer sites ``(P, n)`` (GA genes; PSO floors its positions first, see
+  ``heuristics.assignment.pso.sites_from_positions``), or fractions ``(P, n, 3)`` for the ``partial``
+  variant (docs/model.md section 5).
+
+Channels are not searched (paper, section V: "the other parameters are still randomly
+generated"): one draw ``C_ij ~ U[C_min, C_max]`` per task per solve, fixed for the whole
+run so fitness is a deterministic function of the candidate (``random_channels``). CA
+replaces them by a rule of the repaired sites (``heuristics.assignment.ca.gamma_channels``).
+
+Every candidate is repaired into the feasible set before it is scored, and the repaired
+decision is what is kept and returned: integer sites with ``formulations.core.feasibility.repair``
+(forbidden sites -> MD, at most ``floor(F_U / f_uav_min)`` UAV tasks, excess to the DC,
+bounds clipped, channels and UAV frequencies scaled into ``N_c`` and ``F_U``), fractions
+with ``repair_fractions`` (the same steps on fractions). The whole population is scored
+by one ``formulations.core.model.evaluate`` call.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import Callable
+
+import numpy as np
+
+from formulations.core.model import DC, MD, UAV, Decision, Links, Scenario, evaluate
+from formulations.core.feasibility import allowed_sites, clipped, excess_tasks, max_offloaded_tasks, max_uav_tasks, normalize, repair
+
+ChannelRule = Callable[[Scenario, np.ndarray], np.ndarray]
+"""``rule(scenario, offloaded (P, n) bool) -> channels (P, n)`` of the repaired candidates."""
+
+
+def random_channels(scenario: Scenario, rng: np.random.Generator) -> np.ndarray:
+    """One draw ``C_ij ~ U[C_min, C_max]`` per task (paper: channels random within bounds)."""
+    p = scenario.params
+    return rng.uniform(p.C_min, p.C_max, scenario.n_tasks)
+
+
+def real_bounds(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper bounds of the real genes: ``p_md``, ``f_md`` (K each), ``p_uav``, ``f_uav`` (n each)."""
+    p = scenario.params
+    K, n = scenario.K, scenario.n_tasks
+    lo = np.concatenate([np.full(K, p.p_md_min), np.full(K, p.f_md_min), np.full(n, p.p_uav_min), np.full(n, p.f_uav_min)])
+    hi = np.concatenate([np.full(K, p.p_md_max), np.full(K, p.f_md_max), np.full(n, p.p_uav_max), np.full(n, p.f_uav_max)])
+    return lo, hi
+
+
+def n_real_genes(scenario: Scenario) -> int:
+    return 2 * scenario.K + 2 * scenario.n_tasks
+
+
+def continuous(scenario: Scenario, u: np.ndarray) -> dict:
+    """Decode unit-cube reals ``u`` (P, 2K + 2n) into ``p_md``, ``f_md``, ``p_uav``, ``f_uav``."""
+    lo, hi = real_bounds(scenario)
+    v = lo + np.clip(u, 0.0, 1.0) * (hi - lo)
+    K, n = scenario.K, scenario.n_tasks
+    cut = np.cumsum([K, K, n])
+    p_md, f_md, p_uav, f_uav = np.split(v, cut, axis=-1)
+    return {"p_md": p_md, "f_md": f_md, "p_uav": p_uav, "f_uav": f_uav}
+
+
+def unit_reals(scenario: Scenario, decision: Decision) -> np.ndarray:
+    """The inverse of ``continuous``: a decision's powers and frequencies in unit-cube genes."""
+    lo, hi = real_bounds(scenario)
+    v = np.concatenate([decision.p_md, decision.f_md, decision.p_uav, decision.f_uav], axis=-1)
+    return np.clip((v - lo) / (hi - lo), 0.0, 1.0)
+
+
+def offloaded_mask(site: np.ndarray) -> np.ndarray:
+    """(P, n): tasks sent to the UAV or the DC (for fractions: any positive share of them)."""
+    if site.ndim == 3:
+        return (site[..., UAV] + site[..., DC]) > 0
+    return site != MD
+
+
+def repair_fractions(scenario: Scenario, link: Links, decision: Decision, rng: np.random.Generator) -> Decision:
+    """``formulations.core.feasibility.repair`` for the ``partial`` variant (fractions (P, n, 3)).
+
+    1. Negative shares and shares of sites the links forbid become 0; a task left with
+    no share runs on its MD; shares are renormalized to sum 1. 2. At most
+    ``max_uav_tasks`` tasks with a UAV share: the UAV share of random excess tasks moves
+    to the DC. 3. At most ``max_offloaded_tasks`` offloaded tasks: random excess run on
+    their MD. 4. Bounds clipped, budgets scaled, unused entries zeroed (``formulations.core.feasibility.normalize``).
+    """
+    x = np.maximum(np.asarray(decision.site, dtype=float), 0.0)
+    x = np.where(allowed_sites(scenario, link), x, 0.0)
+    x[..., MD] = np.where(x.sum(axis=-1) > 0, x[..., MD], 1.0)
+    x = x / x.sum(axis=-1, keepdims=True)
+    move = excess_tasks(x[..., UAV] > 0, max_uav_tasks(scenario), rng)
+    x[..., DC] += np.where(move, x[..., UAV], 0.0)
+    x[..., UAV] = np.where(move, 0.0, x[..., UAV])
+    local = excess_tasks(offloaded_mask(x), max_offloaded_tasks(scenario), rng)
+    x = np.where(local[..., None], np.eye(3)[MD], x)
+    return normalize(scenario, clipped(scenario, decision, x))
+
+
+@dataclass(frozen=True, eq=False)
+class Problem:
+    """One batch at one UAV position, as the population heuristics see it.
+
+    ``channels`` is the per-solve random draw (``random_channels``); ``channel_rule``, if
+    given, replaces it by a function of the repaired sites (CA). ``rng`` drives the
+    random choices of the repair.
+    """
+
+    scenario: Scenario
+    link: Links
+    channels: np.ndarray
+    rng: np.random.Generator
+    channel_rule: ChannelRule | None = None
+
+    @property
+    def n_reals(self) -> int:
+        return n_real_genes(self.scenario)
+
+    def decisions(self, site: np.ndarray, reals: np.ndarray) -> Decision:
+        """Decode and repair a population: integer sites (P, n) or fractions (P, n, 3)."""
+        P = len(reals)
+        raw = Decision(site=site, channels=np.broadcast_to(self.channels, (P, self.scenario.n_tasks)),
+                       **continuous(self.scenario, reals))
+        fix = repair_fractions if raw.partial else repair
+        d = fix(self.scenario, self.link, raw, self.rng)
+        if self.channel_rule is None:
+            return d
+        return normalize(self.scenario, replace(d, channels=self.channel_rule(self.scenario, offloaded_mask(d.site))))
+
+    def fitness(self, site: np.ndarray, reals: np.ndarray) -> tuple[np.ndarray, Decision]:
+        """Objective ``S(q)`` of each repaired candidate (inf if the model finds it infeasible),
+        and the repaired population; one ``evaluate`` call for the whole population."""
+        d = self.decisions(site, reals)
+        ev = evaluate(self.scenario, d, link=self.link)
+        return np.where(ev.feasible, ev.objective, np.inf), d

@@ -1,0 +1,120 @@
+"""PSO: the paper's Algorithm 1 (task assignment, power and frequency allocation).
+
+Particle (paper: ``s_m = (x_ij, p_j, f_j)``; docs/model.md section 8): a position ``X`` in the
+unit cube holding one site coordinate per task, then ``p_md``, ``f_md`` (per MD) and the
+UAV VMs' ``p_uav``, ``f_uav`` (per task), each real mapped linearly onto its bounds
+(``heuristics.assignment.encoding``). Site decoding: task i runs at ``min(floor(3 X_i), 2)``
+(MD | UAV | DC for ``X_i`` in [0, 1/3) | [1/3, 2/3) | [2/3, 1]); in the ``partial``
+variant each task has 3 coordinates and its site fractions are ``X_i / sum(X_i)``
+(all-zero -> MD). Every decoded particle is repaired into both budgets before it is
+scored (``heuristics.assignment.encoding.Problem``); channels are one random draw per solve.
+
+Update (Algorithm 1 lines 8-15, the standard inertia-weight PSO of [Zhang2015]):
+
+    V <- clip(IP V + AP1 r1 (pBest - X) + AP2 r2 (gBest - X), -v_max, v_max),
+    X <- clip(X + V, 0, 1)   (a velocity component pushing out of a wall is zeroed),
+
+``r1, r2 ~ U[0, 1]`` per particle and dimension, IP = 0.65, AP1 = AP2 = 2.0 (paper Table
+III). ``v_max`` (ours; the paper gives none) keeps the swarm bounded: with IP = 0.65 and
+AP1 + AP2 = 4 the unclamped update is outside the stable region. pBest_m is replaced when
+``fit(X_m) < fit(pBest_m)``; gBest is the best pBest. Deviation, so the whole swarm is
+scored by one model call: the update is synchronous (gBest is refreshed once per
+iteration, after all particles moved), not particle by particle as the pseudo-code's
+inner loop. Initial positions are uniform in the cube (paper: "uniformly sampling"),
+initial velocities uniform in ``[-v_max, v_max]``. Termination: ``heuristics.assignment.swarm.Termination``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from formulations.core.model import DC, Scenario, links
+from formulations.core.result import Callback, SolveResult, make_rng
+from heuristics.assignment.encoding import ChannelRule, Problem, random_channels
+from heuristics.assignment.swarm import Progress, Termination
+
+
+@dataclass(frozen=True, kw_only=True)
+class PsoSettings:
+    """Algorithm 1's parameters: paper Table III (IP, AP1, AP2, xi) and our choices."""
+
+    n_particles: int = 40
+    inertia: float = 0.65
+    c1: float = 2.0
+    c2: float = 2.0
+    v_max: float = 0.2
+    partial: bool = False
+    termination: Termination = Termination()
+
+
+def velocity(v, x, pbest, gbest, rng: np.random.Generator, *, inertia: float, c1: float, c2: float, v_max: float) -> np.ndarray:
+    """``clip(IP V + AP1 r1 (pBest - X) + AP2 r2 (gBest - X), -v_max, v_max)``, r ~ U[0, 1]."""
+    r1 = rng.random(x.shape)
+    r2 = rng.random(x.shape)
+    return np.clip(inertia * v + c1 * r1 * (pbest - x) + c2 * r2 * (gbest - x), -v_max, v_max)
+
+
+def move(x, v) -> tuple[np.ndarray, np.ndarray]:
+    """``X + V`` clipped to the unit cube; velocity components that hit a wall are zeroed."""
+    y = x + v
+    inside = (y >= 0.0) & (y <= 1.0)
+    return np.clip(y, 0.0, 1.0), np.where(inside, v, 0.0)
+
+
+def personal_best(x, fit, pbest, pbest_fit) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Algorithm 1 line 10: ``pBest_m <- X_m`` where ``fit(X_m) < fit(pBest_m)``; also the mask."""
+    better = fit < pbest_fit
+    return np.where(better[:, None], x, pbest), np.where(better, fit, pbest_fit), better
+
+
+def sites_from_positions(pos: np.ndarray, partial: bool) -> np.ndarray:
+    """Site coordinates -> integer sites ``min(floor(3 X), DC)`` (P, n), or fractions (P, n, 3)."""
+    if not partial:
+        return np.minimum(np.floor(3.0 * pos), DC).astype(np.int64)
+    x = pos.reshape(len(pos), -1, 3)
+    total = x.sum(axis=-1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(total > 0, x / total, np.eye(3)[0])
+
+
+def solve(scenario: Scenario, *, at=None, settings: PsoSettings | None = None, rng=None, callback: Callback | None = None) -> SolveResult:
+    """Algorithm 1 on one batch at UAV position ``at`` (default: the UAV start)."""
+    return run(scenario, at=at, settings=settings or PsoSettings(), rng=rng, callback=callback, method="pso")
+
+
+def run(scenario: Scenario, *, at, settings: PsoSettings, rng, callback: Callback | None, method: str,
+        channel_rule: ChannelRule | None = None) -> SolveResult:
+    """The PSO loop; ``channel_rule`` (CA) replaces the random channels of the repaired particles.
+
+    Draws from one generator, in order: the channels, the initial positions and
+    velocities, then per iteration r1, r2 and the repair's random choices.
+    ``info["channels"]`` is the channel draw (used where no rule replaces it).
+    """
+    progress = Progress(settings.termination, callback)
+    gen, seed = make_rng(rng)
+    link = links(scenario, at)
+    problem = Problem(scenario, link, random_channels(scenario, gen), gen, channel_rule)
+    n_site = scenario.n_tasks * (3 if settings.partial else 1)
+    P, D = settings.n_particles, n_site + problem.n_reals
+
+    def fitness(x):
+        return problem.fitness(sites_from_positions(x[:, :n_site], settings.partial), x[:, n_site:])
+
+    x = gen.random((P, D))
+    v = gen.uniform(-settings.v_max, settings.v_max, (P, D))
+    fit, decisions = fitness(x)
+    pbest, pbest_fit = x.copy(), fit
+    g = int(np.argmin(pbest_fit))
+    best = decisions[g]
+    while not progress.record(pbest_fit[g], P):
+        v = velocity(v, x, pbest, pbest[g], gen, inertia=settings.inertia, c1=settings.c1, c2=settings.c2, v_max=settings.v_max)
+        x, v = move(x, v)
+        fit, decisions = fitness(x)
+        best_fit = pbest_fit[g]
+        pbest, pbest_fit, _ = personal_best(x, fit, pbest, pbest_fit)
+        m = int(np.argmin(pbest_fit))
+        if pbest_fit[m] < best_fit:
+            g, best = m, decisions[m]
+    return progress.result(method, scenario, link, best, seed, {"channels": problem.channels.tolist()})

@@ -1,0 +1,82 @@
+"""What the iterative heuristics (PSO, CA, GA) share: termination, the per-iteration
+record keeping (history, evaluation count, callback) and the certified result.
+
+Iterations are counted from 1: iteration 1 scores the initial population, every later
+iteration scores one updated swarm or one offspring generation. ``history[k-1]`` is the
+best objective known after iteration k (non-increasing), and the callback receives one
+``IterationRecord`` per iteration, so ``len(history) == iterations``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from formulations.core.model import Decision, Links, Scenario
+from formulations.core.result import Callback, IterationRecord, SolveResult, Stopwatch, certified
+
+
+@dataclass(frozen=True, kw_only=True)
+class Termination:
+    """When a run stops (pymoo style: a separate object, inspected after every iteration).
+
+    The paper (Algorithm 1, Table III) stops "when the difference between results in two
+    consecutive iterations is smaller than a threshold xi = 0.01"; its pseudo-code
+    ``do ... while |gBest(n+1) - gBest(n)| < xi`` states the inverted condition. We
+    implement the prose: after iteration n >= patience + 1, stop when each of the last
+    ``patience`` improvements ``gBest(k-1) - gBest(k)`` (k = n - patience + 1 .. n) is below
+    ``xi`` (absolute, in the units of S). ``patience = 1`` is the literal reading. Every
+    run also stops after ``max_iterations`` iterations or once ``time_limit`` seconds have passed.
+    """
+
+    xi: float = 0.01
+    patience: int = 5
+    max_iterations: int = 100
+    time_limit: float | None = None
+
+    def __post_init__(self):
+        if self.patience < 1 or self.max_iterations < 1 or self.xi < 0:
+            raise ValueError("Termination needs patience >= 1, max_iterations >= 1, xi >= 0")
+
+    def reason(self, history, elapsed_s: float) -> str | None:
+        """Why to stop after the iterations in ``history``, or None to go on."""
+        n = len(history)
+        if n > self.patience and all(history[k - 1] - history[k] < self.xi for k in range(n - self.patience, n)):
+            return "converged"
+        if n >= self.max_iterations:
+            return "max_iterations"
+        if self.time_limit is not None and elapsed_s >= self.time_limit:
+            return "time_limit"
+        return None
+
+
+class Progress:
+    """History, evaluation count and callback of one run; ``record`` once per iteration."""
+
+    def __init__(self, termination: Termination, callback: Callback | None):
+        self.termination = termination
+        self.callback = callback
+        self.clock = Stopwatch()
+        self.history: list[float] = []
+        self.n_evaluations = 0
+        self.stop_reason: str | None = None
+
+    def record(self, best_objective: float, n_new_evaluations: int) -> bool:
+        """Log one iteration; True when the run must stop."""
+        self.history.append(float(best_objective))
+        self.n_evaluations += int(n_new_evaluations)
+        elapsed = self.clock.elapsed()
+        if self.callback is not None:
+            self.callback(IterationRecord(iteration=len(self.history), best_objective=self.history[-1],
+                                          n_evaluations=self.n_evaluations, elapsed_s=elapsed))
+        self.stop_reason = self.termination.reason(self.history, elapsed)
+        return self.stop_reason is not None
+
+    def result(self, method: str, scenario: Scenario, link: Links, decision: Decision, seed, info: dict) -> SolveResult:
+        """The run's answer, its objective re-evaluated by the model (``certified``)."""
+        objective, feasible = certified(scenario, decision, link)
+        return SolveResult(
+            method=method, status="feasible" if feasible else "error", objective=objective,
+            decision=decision, iterations=len(self.history), history=tuple(self.history),
+            solve_time_s=self.clock.elapsed(), seed=seed, n_evaluations=self.n_evaluations,
+            at=tuple(link.q.tolist()), info={"stop_reason": self.stop_reason, **info},
+        )

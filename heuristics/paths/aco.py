@@ -1,0 +1,142 @@
+"""ACO trajectory planning: the paper's Algorithm 2 on the 8-connected grid (docs/model.md sections 6, 8).
+
+Ants walk from the start cell to the goal cell over 8-neighbour moves (a diagonal needs
+both side cells free, docs/model.md section 6). Paper parameters (its algorithm table):
+evaporation ``rho = 0.25``, initial pheromone ``PH0 = 3.8`` on every edge, heuristic
+weight ``HV = 2.5`` (the exponent beta of the heuristic value), 200 iterations. Our
+choices, which the paper leaves open:
+
+- Pheromone lives on edges (cell, heading of the move), ``tau[c, h]``.
+- An ant at cell ``c`` that entered it along heading ``h`` picks move ``h'`` with
+  probability ``tau[c, h']^alpha * eta^beta`` (``alpha = 1``) among the free neighbours it
+  has not visited yet, so the paper's "choose again while the next cell is an obstacle"
+  loop becomes one bounded draw. The heuristic value is
+  ``eta = 1 / (1 + excess)``, ``excess = w(h, h') + d(next) - d(c) >= 0``: ``w`` is the
+  move's share of R (step length plus the turn cost (theta/180)^phi, from the model) and
+  ``d`` the exact octile distance to the goal, computed once by one Dijkstra.
+- Dead end (no unvisited free neighbour): the ant backtracks to the previous cell of its
+  path, the dead cell stays visited. Every ant thus does a randomized depth-first search,
+  reaches the goal within ``2 * n_free`` steps, and its path is simple (loop-erased by
+  construction).
+- Each ant's R is the model's trajectory value of its path (paper eq. 3). Update per
+  iteration (Ant System with an elitist ant): ``tau <- (1 - rho) tau``, then every ant
+  adds ``Q / R_k`` to its edges and the best-so-far ant adds ``Q / R_best`` once more;
+  ``Q`` = the octile distance start-goal, so a deposit is about 1. Pheromone is kept in
+  ``[tau_min, inf)``, ``tau_min = PH0 * min_ratio``, so no edge becomes unselectable.
+- Ants of an iteration walk simultaneously (numpy, one step of all ants at a time).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from formulations.core.grid import Grid
+from formulations.paths.graph import STEP_LENGTHS, STEPS, PathResult, cell_centres, move_mask, path_result, score, validate_endpoints
+from formulations.paths.exact import move_weights, octile_distances
+
+#: Heading index of "no move yet" (the first move pays no turn).
+NO_HEADING = len(STEPS)
+
+
+@dataclass(frozen=True, kw_only=True)
+class AcoSettings:
+    """Paper: ``rho``, ``ph0``, ``heuristic_weight`` (beta), ``iterations``. Ours: ``n_ants``,
+    ``alpha`` (pheromone exponent), ``min_ratio`` (pheromone floor / PH0), ``phi`` (R)."""
+
+    n_ants: int = 20
+    iterations: int = 200
+    rho: float = 0.25
+    ph0: float = 3.8
+    heuristic_weight: float = 2.5
+    alpha: float = 1.0
+    min_ratio: float = 0.01
+    phi: float = 2.0
+
+
+@dataclass(frozen=True)
+class _Colony:
+    """The walk's fixed data over flat cell indices ``x * height + y``."""
+
+    moves: np.ndarray  # (n_cells, 8) bool: move allowed
+    neighbour: np.ndarray  # (n_cells, 8) int: target cell (the cell itself where not allowed)
+    to_goal: np.ndarray  # (n_cells,) octile distance to the goal
+    move_cost: np.ndarray  # (9, 8): R share of move h' after heading h (row 8: first move)
+    start: int
+    goal: int
+
+
+def plan(grid: Grid, start, goal, *, settings: AcoSettings | None = None, rng=None) -> PathResult:
+    """Run Algorithm 2; status "feasible", the best path found, ``history`` = best R per iteration."""
+    settings = settings or AcoSettings()
+    started = time.perf_counter()
+    seed = rng if isinstance(rng, (int, np.integer)) else None
+    rng = np.random.default_rng(rng)
+    start, goal = validate_endpoints(grid, start, goal)
+    colony = _colony(grid, start, goal, settings.phi)
+    tau = np.full(colony.moves.shape, settings.ph0)
+    q = colony.to_goal[colony.start]
+    best_cells, best_heads, best_r, history = None, None, np.inf, []
+    for _ in range(settings.iterations):
+        walks = _walk(colony, tau, settings, rng)
+        values = [score(grid, cell_centres(grid, _xy(grid, cells)), settings.phi).R for cells, _ in walks]
+        k = int(np.argmin(values))
+        if values[k] < best_r:
+            best_cells, best_heads, best_r = *walks[k], values[k]
+        tau *= 1 - settings.rho
+        for (cells, heads), r in [*zip(walks, values), ((best_cells, best_heads), best_r)]:
+            np.add.at(tau, (cells[:-1], heads[1:]), q / r)
+        np.maximum(tau, settings.ph0 * settings.min_ratio, out=tau)
+        history.append(best_r)
+    return path_result(
+        grid, cell_centres(grid, _xy(grid, best_cells)), planner="aco", status="feasible", phi=settings.phi,
+        started=started, seed=None if seed is None else int(seed), iterations=settings.iterations, history=history,
+    )
+
+
+def _xy(grid: Grid, cells: np.ndarray) -> np.ndarray:
+    return np.stack(np.divmod(cells, grid.height), axis=1)
+
+
+def _colony(grid: Grid, start, goal, phi: float) -> _Colony:
+    moves = move_mask(grid).reshape(-1, len(STEPS))
+    cells = np.arange(moves.shape[0])
+    neighbour = np.where(moves, cells[:, None] + STEPS[:, 0] * grid.height + STEPS[:, 1], cells[:, None])
+    cost = np.vstack([move_weights(phi), STEP_LENGTHS])
+    to_goal = octile_distances(grid, [goal])[0].reshape(-1)
+    return _Colony(moves, neighbour, to_goal, cost, start[0] * grid.height + start[1], goal[0] * grid.height + goal[1])
+
+
+def _walk(colony: _Colony, tau: np.ndarray, settings: AcoSettings, rng: np.random.Generator):
+    """All ants' walks of one iteration: a list of (cells, headings) per ant, simple paths start -> goal."""
+    n_ants = settings.n_ants
+    n_cells = colony.moves.shape[0]
+    visited = np.zeros((n_ants, n_cells), dtype=bool)
+    visited[:, colony.start] = True
+    stack_cells = np.full((n_ants, n_cells + 1), colony.start, dtype=np.int64)
+    stack_heads = np.full((n_ants, n_cells + 1), NO_HEADING, dtype=np.int64)
+    depth = np.zeros(n_ants, dtype=np.int64)
+    walking = np.arange(n_ants)
+    while len(walking):
+        here = stack_cells[walking, depth[walking]]
+        heading = stack_heads[walking, depth[walking]]
+        nxt = colony.neighbour[here]
+        allowed = colony.moves[here] & ~visited[walking[:, None], nxt]
+        excess = colony.move_cost[heading] + colony.to_goal[nxt] - colony.to_goal[here][:, None]
+        weight = np.where(allowed, tau[here] ** settings.alpha * (1.0 + excess) ** -settings.heuristic_weight, 0.0)
+        cumulative = np.cumsum(weight, axis=1)
+        stuck = cumulative[:, -1] <= 0
+        draw = rng.random(len(walking)) * cumulative[:, -1]
+        choice = np.minimum(np.sum(cumulative <= draw[:, None], axis=1), len(STEPS) - 1)
+        movers, backers = walking[~stuck], walking[stuck]
+        target = nxt[~stuck, choice[~stuck]]
+        depth[movers] += 1
+        stack_cells[movers, depth[movers]] = target
+        stack_heads[movers, depth[movers]] = choice[~stuck]
+        visited[movers, target] = True
+        depth[backers] -= 1
+        walking = np.concatenate([movers[target != colony.goal], backers])
+        walking.sort()
+    return [(stack_cells[k, : depth[k] + 1].copy(), stack_heads[k, : depth[k] + 1].copy()) for k in range(n_ants)]
