@@ -2,9 +2,8 @@
 
 For a site vector x (integer, docs/model.md section 5) the problem left is
 
-    min  sum_{MD tasks} c/f_j + eps kappa_M c f_j^2
-       + sum_{offloaded} s (1 + eps p_j) / r(C, p_j) + o (1 + eps p^U) / r(C, p^U)
-       + sum_{UAV tasks} c/f^U + eps kappa_U c (f^U)^2 + sum_{DC tasks} dc
+    min  sum_ij D_ij + eps E_ij   at the fixed sites (the rows of ``formulations.core.costs``,
+                                  built as CasADi expressions by ``task_costs``)
     s.t. the bounds of docs/model.md section 4, sum C <= N_c, sum f^U <= F_U,
 
 with ``p_j``, ``f_j`` shared by the tasks of MD j (the exact model, not the relaxation). It is
@@ -22,6 +21,8 @@ import casadi as ca
 import numpy as np
 
 from formulations.assignment import percell
+from formulations.core import costs
+from formulations.core.costs import shannon_rate
 from formulations.core.model import DC, MD, UAV, Decision, Links, Scenario, evaluate, links
 from formulations.core.result import IterationRecord, SolveResult, Stopwatch, certified, make_rng
 from formulations.core.feasibility import normalize, repair
@@ -65,6 +66,7 @@ class _Layout:
         self.O = np.flatnonzero(site != MD)
         self.U = np.flatnonzero(site == UAV)
         self.L = np.flatnonzero(site == MD)
+        self.D = np.flatnonzero(site == DC)
         self.J_up = np.unique(j[self.O])
         self.J_loc = np.unique(j[self.L])
         sizes = [len(self.O), len(self.O), len(self.J_up), len(self.J_loc), len(self.U)]
@@ -75,33 +77,57 @@ class _Layout:
         return slice(int(self.offsets[k]), int(self.offsets[k + 1]))
 
 
+class _CasadiNamespace:
+    """The array namespace of ``formulations.core.costs`` for CasADi expressions."""
+
+    @staticmethod
+    def log2(x):
+        return ca.log(x) / np.log(2.0)
+
+
+def task_costs(scenario: Scenario, site: np.ndarray, link: Links, lay: _Layout, z):
+    """``D + eps E`` of every task (n,) at its fixed site as CasADi expressions of ``z``:
+    the rows of the cost table ``formulations.core.costs`` (tests/test_costs.py checks them
+    against the model)."""
+    p = scenario.params
+    C, pU, pJ, fL, fU = (z[lay.block(k)] for k in range(5))
+    j, s, o, c = scenario.task_md, scenario.s, scenario.o, scenario.c
+    out = [None] * scenario.n_tasks
+
+    def put(rows, values):
+        for k, row in enumerate(rows):
+            out[row] = values[k]
+
+    def pick(v, positions):
+        return ca.vertcat(*[v[int(k)] for k in positions])
+
+    if len(lay.L):
+        f_md = pick(fL, np.searchsorted(lay.J_loc, j[lay.L])) * _F
+        put(lay.L, costs.weighted(costs.md_cost(c[lay.L], f_md, p), p.eps))
+    for rows in (lay.U, lay.D):
+        if not len(rows):
+            continue
+        at = np.searchsorted(lay.O, rows)
+        ch, p_uav = pick(C, at), pick(pU, at) * _P
+        p_md = pick(pJ, np.searchsorted(lay.J_up, j[rows])) * _P
+        g = link.gain[j[rows]]
+        air = costs.radio(s[rows], o[rows], shannon_rate(ch, p_md, g, p, _CasadiNamespace),
+                          shannon_rate(ch, p_uav, g, p, _CasadiNamespace), p_md, p_uav)
+        if rows is lay.U:
+            row = costs.uav_cost(c[rows], air, fU * _F, p)
+        else:
+            row = costs.dc_cost(s[rows], o[rows], c[rows], air, p)
+        put(rows, costs.weighted(row, p.eps))
+    return ca.vertcat(*out)
+
+
 def _build(scenario: Scenario, site: np.ndarray, link: Links):
     """The CasADi NLP solver for fixed sites, layout, bounds, budgets and objective function."""
     p = scenario.params
     lay = _Layout(scenario, site)
     z = ca.SX.sym("z", lay.size)
-    C, pU, pJ, fL, fU = (z[lay.block(k)] for k in range(5))
-    j = scenario.task_md
-    eps = p.eps
-    obj = 0
-    if len(lay.L):
-        col = np.searchsorted(lay.J_loc, j[lay.L])
-        cG = scenario.c[lay.L] / _F
-        f = ca.vertcat(*[fL[k] for k in col])
-        obj += ca.sum1(cG / f + eps * p.kappa_md * _F**3 * cG * f**2)
-    if len(lay.O):
-        col = np.searchsorted(lay.J_up, j[lay.O])
-        pm = ca.vertcat(*[pJ[k] for k in col]) * _P
-        g = link.gain[j[lay.O]]
-        bw = C * p.B
-        up = bw * ca.log(1 + pm * g / (bw * p.N0)) / np.log(2.0)
-        dn = bw * ca.log(1 + pU * _P * g / (bw * p.N0)) / np.log(2.0)
-        obj += ca.sum1(scenario.s[lay.O] * (1 + eps * pm) / up + scenario.o[lay.O] * (1 + eps * pU * _P) / dn)
-    if len(lay.U):
-        cG = scenario.c[lay.U] / _F
-        obj += ca.sum1(cG / fU + eps * p.kappa_uav * _F**3 * cG * fU**2)
-    D = np.flatnonzero(site == DC)
-    obj += float(np.sum((scenario.s[D] + scenario.o[D]) / p.R_b + scenario.c[D] / p.f_dc + eps * p.P_b * scenario.s[D] / p.R_b))
+    obj = ca.sum1(task_costs(scenario, site, link, lay, z))
+    C, fU = z[lay.block(0)], z[lay.block(4)]
     constraints = ca.vertcat(ca.sum1(C) if len(lay.O) else 0, ca.sum1(fU) if len(lay.U) else 0)
     lbx = np.concatenate([np.full(len(lay.O), p.C_min), np.full(len(lay.O), p.p_uav_min / _P),
                           np.full(len(lay.J_up), p.p_md_min / _P), np.full(len(lay.J_loc), p.f_md_min / _F),

@@ -14,7 +14,8 @@ golden-section search keeps the minimiser inside a bracket ``[u, v]``; a certifi
 bound on the minimum is then the piece's decreasing part evaluated at ``v`` plus (or times)
 its increasing part at ``u``. ``T(C) = min_p U + min_p W`` is non-increasing in C, which
 gives the channel-level staircase: on ``[l_k, l_{k+1}]``, ``T(C) >= T(l_{k+1})``.
-Rates come from ``formulations.core.model.rate``; tests check every piece against
+Every piece and its derivative come from the cost table ``formulations.core.costs``
+(rates through ``formulations.core.model.rate``); tests check every piece against
 ``formulations.core.model.site_costs``.
 """
 
@@ -24,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from formulations.core import costs
 from formulations.core.model import Links, Scenario, rate
 
 #: Golden-section iterations: the bracket shrinks by 0.618^48 ~ 1e-10.
@@ -113,19 +115,17 @@ def certified_bracket(u, v, lo, hi, slope):
 def _radio_min(bits, gain, C, p_lo, p_hi, eps, params):
     """``min_p bits (1 + eps p) / r(C, p)`` over ``[p_lo, p_hi]``: (lower bound, value, argmin).
 
-    Strictly quasi-convex in p: the derivative has the sign of ``psi(p) = eps (1 + a p)
-    ln(1 + a p) - a (1 + eps p)``, ``a = g / (C B N0)``, and ``psi`` is increasing (docs,
-    section 2). On the certified bracket ``[u, v]`` the numerator is >= its value at u and
-    the rate <= its value at v, so ``bits (1 + eps u) / r(C, v)`` is a lower bound.
+    Strictly quasi-convex in p: the derivative has the sign of ``eps r - (1 + eps p) dr/dp``
+    (``costs.shannon_rate_slope``), i.e. of ``psi(p) = eps (1 + a p) ln(1 + a p) - a (1 + eps p)``,
+    ``a = g / (C B N0)``, and ``psi`` is increasing (docs, section 2). On the certified
+    bracket ``[u, v]`` the numerator is >= its value at u and the rate <= its value at v, so
+    ``bits (1 + eps u) / r(C, v)`` is a lower bound.
     """
     def fun(p):
         return bits * (1.0 + eps * p) / rate(C, p, gain, params)
 
-    a = gain / (C * params.B * params.N0)
-
     def slope(p):
-        log_term = rate(C, p, gain, params) * np.log(2.0) / (C * params.B)  # ln(1 + a p)
-        pos, neg = eps * (1.0 + a * p) * log_term, a * (1.0 + eps * p)
+        pos, neg = eps * rate(C, p, gain, params), (1.0 + eps * p) * costs.shannon_rate_slope(C, p, gain, params)
         return pos - neg, pos + neg
 
     lo = np.full(np.broadcast(bits, C).shape, p_lo)
@@ -138,23 +138,27 @@ def _radio_min(bits, gain, C, p_lo, p_hi, eps, params):
 def _compute_min(c, kappa, eps, f_lo, f_hi, mu=0.0):
     """``min_f c/f + eps kappa c f^2 + mu f`` over ``[f_lo, f_hi]``: (lower bound, argmin).
 
-    Convex; on the certified bracket ``[u, v]`` the bound is ``c/v + eps kappa c u^2 + mu u``.
+    Convex (``costs.compute``, ``costs.compute_slope``); on the certified bracket ``[u, v]``
+    the bound is ``c/v + eps kappa c u^2 + mu u``.
     """
     c = np.asarray(c, dtype=float)
     mu = np.asarray(mu, dtype=float)
     shape = np.broadcast(c, mu).shape
 
     def fun(f):
-        return c / f + eps * kappa * c * f**2 + mu * f
+        return costs.weighted(costs.compute(c, f, kappa), eps) + mu * f
 
     def slope(f):
-        pos, neg = 2.0 * eps * kappa * c * f + mu, c / f**2
+        rising, falling = costs.compute_slope(c, f, kappa, eps)
+        pos, neg = rising + mu, falling
         return pos - neg, pos + neg
 
     lo = np.full(shape, f_lo)
     u, v, x = golden_bracket(fun, lo, np.full(shape, f_hi))
     u, v = certified_bracket(u, v, lo, f_hi, slope)
-    return c / v + eps * kappa * c * u**2 + mu * u, x
+    falling, _ = costs.compute(c, v, kappa)
+    _, rising = costs.compute(c, u, kappa)
+    return falling + eps * rising + mu * u, x
 
 
 def uav_compute_min(scenario: Scenario, mu=0.0):
@@ -166,7 +170,7 @@ def uav_compute_min(scenario: Scenario, mu=0.0):
 def uav_compute_cost(scenario: Scenario, f):
     """``c/f + eps kappa_U c f^2`` at frequencies ``f`` (..., n) (UAV compute part of D + eps E)."""
     p = scenario.params
-    return scenario.c / f + p.eps * p.kappa_uav * scenario.c * f**2
+    return costs.weighted(costs.compute(scenario.c, f, p.kappa_uav), p.eps)
 
 
 def per_task(scenario: Scenario, link: Links, n_levels: int = 600) -> PerTask:
@@ -184,7 +188,7 @@ def per_task(scenario: Scenario, link: Links, n_levels: int = 600) -> PerTask:
         up_lb[can], up_val[can], p_up[can] = _radio_min(s[can], g[can], lv[None, :], p.p_md_min, p.p_md_max, eps, p)
         dn_lb[can], dn_val[can], p_dn[can] = _radio_min(o[can], g[can], lv[None, :], p.p_uav_min, p.p_uav_max, eps, p)
     md_lb, f_md = _compute_min(scenario.c, p.kappa_md, eps, p.f_md_min, p.f_md_max)
-    dc = (scenario.s + scenario.o) / p.R_b + scenario.c / p.f_dc + eps * p.P_b * scenario.s / p.R_b
+    dc = costs.weighted(costs.dc_cost(scenario.s, scenario.o, scenario.c, costs.NO_RADIO, p), eps)
     return PerTask(
         eps=eps, levels=lv, md=md_lb, f_md=f_md,
         offload=up_lb + dn_lb, offload_ub=up_val + dn_val,
@@ -310,6 +314,7 @@ def cuts(scenario: Scenario, pt: PerTask, n_channel: int = 128, n_uav: int = 32)
     f0 = np.linspace(p.f_uav_min, p.f_uav_max, n_uav) / 1e9
     c = scenario.c[:, None] / 1e9
     kap = p.kappa_uav * 1e27
-    value = c / f0 + p.eps * kap * c * f0**2
-    deriv = -c / f0**2 + 2.0 * p.eps * kap * c * f0
+    value = costs.weighted(costs.compute(c, f0, kap), p.eps)
+    rising, falling = costs.compute_slope(c, f0, kap, p.eps)
+    deriv = rising - falling
     return Cuts(slope=slope, b=b, C_hi=float(lv[-2]), f0=f0, tangent_value=value, tangent_slope=deriv)

@@ -1,7 +1,10 @@
 """The model: the ONLY place where uavfog computes costs (docs/model.md sections 3-6).
 
 Every cost of the project comes from here: link gains and rates, task delay and energy,
-the batch cost S(q), constraint violations, and the trajectory value R. Evaluation is
+the batch cost S(q), constraint violations, and the trajectory value R. The formulas of
+a task's delay and energy and of the rate are the cost table ``formulations.core.costs``
+(shared with the NLP's symbolic build); the link models are the objects of
+``formulations.core.links``. Evaluation is
 vectorized with numpy over tasks and over an optional leading population axis of
 candidate decisions, so a heuristic scores a whole swarm in one call.
 
@@ -23,12 +26,14 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
+from formulations.core import costs
+from formulations.core.costs import shannon_rate
 from formulations.core.errors import InputError
 from formulations.core.grid import Grid
+from formulations.core.links import LINK_MODELS, free_space_gain, link_model  # noqa: F401 (LINK_MODELS re-exported)
 
 SITES = ("MD", "UAV", "DC")
 MD, UAV, DC = 0, 1, 2
-LINK_MODELS = ("distance", "blocked", "nlos")
 
 #: Site fractions of integer sites -1..3 (row = site + 1): an out-of-range site gets none.
 _ONE_HOT = np.vstack([np.zeros(3), np.eye(3), np.zeros(3)])
@@ -259,39 +264,32 @@ class Links:
 def links(scenario: Scenario, q=None) -> Links:
     """Links at UAV position q (docs/model.md section 3).
 
-    ``g_j = beta0 / (h^2 + d_j^2)``; MD j can offload iff ``d_j <= R_comm`` and, under the
-    ``blocked`` link model, the segment q-w_j crosses no obstacle cell (exact traversal);
-    under ``nlos`` such a crossing costs ``nlos_loss_dB`` of gain instead.
+    ``g_j = free_space_gain(d_j)``; MD j is in range iff ``d_j <= R_comm``; the link model
+    ``params.link_model`` (``formulations.core.links``) then sets the gain and whether MD j
+    may offload, using the exact line-of-sight test only when it asks for it.
     """
     p = scenario.params
+    model = link_model(p.link_model)
     q = np.asarray(scenario.uav_start if q is None else q, dtype=float).reshape(2)
     d = np.hypot(*(scenario.mds - q).T) if scenario.K else np.zeros(0)
-    gain = p.beta0 / (p.h**2 + d**2)
     in_range = d <= p.R_comm * (1 + TOL)
-    if p.link_model == "distance" or scenario.K == 0:
-        los = np.ones(scenario.K, dtype=bool)
-    else:
+    if model.needs_los and scenario.K:
         los = ~scenario.grid.segments_hit(np.broadcast_to(q, scenario.mds.shape), scenario.mds)
-    if p.link_model == "blocked":
-        can = in_range & los
     else:
-        can = in_range
-    if p.link_model == "nlos":
-        gain = np.where(los, gain, gain * 10.0 ** (-p.nlos_loss_dB / 10.0))
-    elif p.link_model not in LINK_MODELS:
-        raise InputError(f"params.link_model: unknown link model {p.link_model!r} (expected one of {', '.join(LINK_MODELS)})")
+        los = np.ones(scenario.K, dtype=bool)
+    gain, can = model.apply(free_space_gain(p, d), in_range, los, p)
     return Links(q=q, distance=d, gain=gain, can_offload=can, los=los)
 
 
 def rate(channels, power, gain, params: Params):
-    """Shannon rate with C channels (docs/model.md section 3): ``r = C B log2(1 + p g / (C B N0))``.
+    """Shannon rate with C channels, ``costs.shannon_rate`` (docs/model.md section 3).
 
     Zero where ``C <= 0`` (the limit as C -> 0). Increasing in C and in p.
     """
     C = np.asarray(channels, dtype=float)
-    bw = np.where(C > 0, C, 1.0) * params.B
-    snr = np.asarray(power, dtype=float) * np.asarray(gain, dtype=float) / (bw * params.N0)
-    return np.where(C > 0, bw * np.log2(1.0 + snr), 0.0)
+    positive = C > 0
+    r = shannon_rate(np.where(positive, C, 1.0), np.asarray(power, dtype=float), np.asarray(gain, dtype=float), params)
+    return np.where(positive, r, 0.0)
 
 
 # ---------------------------------------------------------------------------------------
@@ -313,13 +311,9 @@ class SiteCosts:
 
 
 def site_costs(scenario: Scenario, decision: Decision, link: Links) -> SiteCosts:
-    """Delay D and energy E of each task at MD, UAV and DC (docs/model.md section 4 table).
-
-    - MD:  ``D = c/f_j``, ``E = kappa_M c f_j^2``
-    - UAV: ``D = s/r + c/f^U + o/r^dl``, ``E = p_j s/r + kappa_U c (f^U)^2 + p^U o/r^dl``
-    - DC:  ``D = s/r + s/R_b + c/f_DC + o/R_b + o/r^dl``, ``E = p_j s/r + P_b s/R_b + p^U o/r^dl``
-
-    with ``r = rate(C, p_j, g_j)`` and ``r^dl = rate(C, p^U, g_j)``.
+    """Delay D and energy E of each task at MD, UAV and DC: the rows of the cost table
+    ``formulations.core.costs`` (docs/model.md section 4) evaluated with numpy, with
+    ``r = rate(C, p_j, g_j)`` and ``r^dl = rate(C, p^U, g_j)``.
     """
     p = scenario.params
     j = scenario.task_md
@@ -329,23 +323,10 @@ def site_costs(scenario: Scenario, decision: Decision, link: Links) -> SiteCosts
     g = link.gain[j]
     C = decision.channels
     with np.errstate(divide="ignore", invalid="ignore"):
-        up = s / rate(C, p_md, g, p)
-        down = o / rate(C, decision.p_uav, g, p)
-        uav_compute = c / decision.f_uav
-        md_delay = c / f_md
-        backhaul = (s + o) / p.R_b
-        delay = np.stack(
-            [md_delay, up + uav_compute + down, up + backhaul + c / p.f_dc + down], axis=-1
-        )
-        radio_energy = p_md * up + decision.p_uav * down
-        energy = np.stack(
-            [
-                p.kappa_md * c * f_md**2,
-                radio_energy + p.kappa_uav * c * decision.f_uav**2,
-                radio_energy + p.P_b * s / p.R_b,
-            ],
-            axis=-1,
-        )
+        air = costs.radio(s, o, rate(C, p_md, g, p), rate(C, decision.p_uav, g, p), p_md, decision.p_uav)
+        rows = (costs.md_cost(c, f_md, p), costs.uav_cost(c, air, decision.f_uav, p), costs.dc_cost(s, o, c, air, p))
+        delay = np.stack([row[0] for row in rows], axis=-1)
+        energy = np.stack([row[1] for row in rows], axis=-1)
     return SiteCosts(delay=delay, energy=energy)
 
 
@@ -391,9 +372,9 @@ def evaluate(scenario: Scenario, decision: Decision, at=None, *, link: Links | N
     link = links(scenario, at) if link is None else link
     p = scenario.params
     x = decision.fractions
-    costs = site_costs(scenario, decision, link)
-    delay = _weighted_sum(x, costs.delay)
-    energy = _weighted_sum(x, costs.energy)
+    per_site = site_costs(scenario, decision, link)
+    delay = _weighted_sum(x, per_site.delay)
+    energy = _weighted_sum(x, per_site.energy)
     cost = delay + p.eps * energy
     amounts = constraint_amounts(scenario, decision, link, x)
     stacked = np.concatenate(list(amounts.values()), axis=-1)

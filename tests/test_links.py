@@ -1,0 +1,54 @@
+"""The properties every link model must keep, for every entry of ``LINK_MODELS``
+(formulations/core/links.py): the certified bounds use the free-space gain at the smallest
+distance as an optimistic link."""
+
+from dataclasses import replace
+from functools import lru_cache
+
+import numpy as np
+from hypothesis import given, settings, strategies as st
+
+from formulations.core.links import LINK_MODELS, free_space_gain
+from formulations.core.model import Params, links
+from tests.conftest import make_scenario
+
+
+@lru_cache(maxsize=None)
+def scenario(seed: int, link_model: str):
+    base = make_scenario("small", seed)
+    return replace(base, params=base.params.with_(link_model=link_model))
+
+
+@settings(max_examples=200, deadline=None)
+@given(d1=st.floats(0.0, 1e5), d2=st.floats(0.0, 1e5), h=st.floats(1.0, 500.0))
+def test_free_space_gain_is_non_increasing_in_distance(d1, d2, h):
+    params = Params(h=h)
+    near, far = min(d1, d2), max(d1, d2)
+    assert free_space_gain(params, near) >= free_space_gain(params, far)
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 3), model=st.sampled_from(sorted(LINK_MODELS)),
+       q1=st.tuples(st.floats(0.0, 1.0), st.floats(0.0, 1.0)), q2=st.tuples(st.floats(0.0, 1.0), st.floats(0.0, 1.0)))
+def test_free_space_gain_at_the_smaller_distance_bounds_every_model(seed, model, q1, q2):
+    scen = scenario(seed, model)
+    p = scen.params
+    at1, at2 = links(scen, np.array(q1) * p.S), links(scen, np.array(q2) * p.S)
+    for link in (at1, at2):
+        assert np.all(link.gain <= free_space_gain(p, link.distance))
+        assert not np.any(link.can_offload & (link.distance > p.R_comm * (1 + 1e-9)))
+    optimistic = free_space_gain(p, np.minimum(at1.distance, at2.distance))
+    assert np.all(optimistic >= at1.gain) and np.all(optimistic >= at2.gain)
+
+
+def test_obstacle_models_differ_from_distance_somewhere():
+    """The property test is not vacuous: the obstacle-aware models do cut links."""
+    seen = {m: False for m in LINK_MODELS if LINK_MODELS[m].needs_los}
+    for seed in range(4):
+        for model in seen:
+            scen = scenario(seed, model)
+            for q in scen.mds:
+                link = links(scen, q)
+                free = free_space_gain(scen.params, link.distance)
+                seen[model] |= bool(np.any(link.gain < free) or np.any(~link.can_offload & (link.distance <= scen.params.R_comm)))
+    assert all(seen.values()), seen
