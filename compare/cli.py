@@ -15,6 +15,7 @@ import json
 import sys
 
 from formulations.core.errors import InputError, UavfogError
+from formulations.core.result import json_value
 
 #: Subcommand modules, in the order ``--help`` lists them.
 COMMANDS = (
@@ -49,23 +50,13 @@ def add_json_flag(parser: argparse.ArgumentParser) -> None:
 
 def print_result(obj: dict, as_json: bool) -> None:
     if as_json:
-        json.dump(obj, sys.stdout, allow_nan=False, default=_json_default)
+        json.dump(json_value(obj), sys.stdout, allow_nan=False)
         sys.stdout.write("\n")
     else:
         for key, value in obj.items():
-            if isinstance(value, (list, dict)) and len(json.dumps(value, default=_json_default)) > 120:
+            if isinstance(value, (list, dict)) and len(json.dumps(json_value(value))) > 120:
                 value = f"<{type(value).__name__} of {len(value)}>"
             print(f"{key}: {value}")
-
-
-def _json_default(obj):
-    import numpy as np
-
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    raise TypeError(f"not JSON serializable: {type(obj).__name__}")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -19,7 +19,7 @@ import math
 from pathlib import Path
 
 from compare.figures import M_FACTORS
-from compare.store import _finite
+from formulations.core.result import json_value
 
 CLAIMS = (
     {"id": "convergence", "figure": "fig3", "paper": "PSO converges in about 25 iterations, GA in about 35",
@@ -100,7 +100,7 @@ def build_summary(results: dict, *, profile, stats, wall_time_s: float, db: str,
 def write(out: Path, summary: dict) -> tuple[Path, Path]:
     out = Path(out)
     js = out / "summary.json"
-    js.write_text(json.dumps(_finite(summary), indent=1, allow_nan=False) + "\n")
+    js.write_text(json.dumps(json_value(summary), indent=1, allow_nan=False) + "\n")
     md = out / "report.md"
     md.write_text(markdown(summary))
     return js, md

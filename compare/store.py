@@ -15,12 +15,11 @@ Table ``failures`` keeps the last error of a run that raised; failed keys are no
 from __future__ import annotations
 
 import json
-import math
 import sqlite3
 import time
 from pathlib import Path
 
-import numpy as np
+from formulations.core.result import json_value
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS runs (
@@ -45,20 +44,7 @@ CREATE TABLE IF NOT EXISTS failures (
 
 def dumps(obj) -> str:
     """Canonical JSON (sorted keys, no whitespace); non-finite floats become null."""
-    return json.dumps(_finite(obj), sort_keys=True, separators=(",", ":"), allow_nan=False)
-
-
-def _finite(obj):
-    """``obj`` with numpy values as Python ones and non-finite floats as None."""
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {str(k): _finite(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_finite(v) for v in obj]
-    if isinstance(obj, (np.ndarray, np.generic)):
-        return _finite(obj.tolist())
-    return obj
+    return json.dumps(json_value(obj), sort_keys=True, separators=(",", ":"), allow_nan=False)
 
 
 class Store:

@@ -23,9 +23,7 @@ written to the store by the calling process as they arrive, one transaction per 
 from __future__ import annotations
 
 import hashlib
-import importlib
 import json
-import sys
 import time
 import traceback
 from dataclasses import asdict, dataclass
@@ -33,12 +31,16 @@ from functools import lru_cache
 
 import numpy as np
 
+from compare.progress import Progress
 from compare.store import Store, dumps
 from formulations import registry
 from formulations.core.errors import InputError
 from formulations.registry import build_settings
 from formulations.core import scenario as scenario_io
 from formulations.core.model import Scenario
+from formulations.mission import tdo
+from formulations.mission.run import flight_path
+from formulations.core.result import json_value
 
 KINDS = ("solve", "plan", "mission")
 #: Output fields that measure wall time: excluded when comparing two sweeps' rows.
@@ -46,7 +48,7 @@ TIMING_FIELDS = frozenset({"solve_time_s", "wall_time_s", "elapsed_s"})
 
 
 class Unavailable(Exception):
-    """A method (module) this run needs is not built yet; the message names it."""
+    """A registered method whose module is not installed; the message names the module."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -103,7 +105,8 @@ class Run:
 
 def make_run(kind: str, method: str, spec: ScenarioSpec, *, root: int, settings: dict | None = None,
              where: dict | None = None) -> Run:
-    """A run with its full settings resolved and its key computed; ``Unavailable`` if not built."""
+    """A run with its full settings resolved and its key computed; ``Unavailable`` if its
+    method's module is not installed."""
     if kind not in KINDS:
         raise ValueError(f"unknown run kind {kind!r}")
     where = dict(where or {})
@@ -120,8 +123,6 @@ def full_settings(kind: str, method: str, where: dict, values: dict) -> dict:
     if kind != "mission":
         settings = method_settings(kind, method, values)
         return {} if settings is None else _plain(asdict(settings))
-    tdo = require(MISSION_MODULE)
-    require(FLIGHT_MODULE)
     out = {"assign": full_settings("solve", method, {}, values.get("assign", {})),
            "tdo": _plain(asdict(build_settings(tdo.TdoSettings, values.get("tdo", {})))), "planner": {}}
     planner = where.get("planner", "straight")
@@ -146,9 +147,6 @@ def run_seed(root: int, key: str) -> int:
 # ---------------------------------------------------------------------------------------
 
 REGISTRY_KIND = {"solve": "assignment", "plan": "planner"}
-MISSION_MODULE = "formulations.mission.tdo"
-#: The flown path of a mission (``heuristics.mission.flight_path``).
-FLIGHT_MODULE = "formulations.mission.run"
 
 
 def method_spec(kind: str, method: str) -> registry.MethodSpec:
@@ -163,16 +161,6 @@ def method_module(kind: str, method: str):
         return spec.load()
     except InputError:
         raise Unavailable(f"{spec.module} missing") from None
-
-
-def require(name: str):
-    """Import module ``name``; ``Unavailable("<name> missing")`` if it does not exist."""
-    try:
-        return importlib.import_module(name)
-    except ModuleNotFoundError as exc:
-        if exc.name and name.startswith(exc.name):
-            raise Unavailable(f"{name} missing") from None
-        raise
 
 
 def method_settings(kind: str, method: str, values: dict):
@@ -219,7 +207,7 @@ def _execute(run: Run) -> dict:
         result = module.solve(scen, at=at, settings=settings, rng=seed)
         out = result.to_json()
         out["n_evaluations"] = int(result.n_evaluations)
-        out["info"] = _jsonable(result.info)
+        out["info"] = json_value(result.info)
         return out
     return _plan(scen, module, settings, seed).to_json()
 
@@ -250,8 +238,6 @@ def _mission(run: Run, scen: Scenario, seed: int) -> dict:
     """
     from dataclasses import replace
 
-    flight_path = require(FLIGHT_MODULE).flight_path
-    tdo = require(MISSION_MODULE)
     assign = method_module("solve", run.method)
     assign_settings = method_settings("solve", run.method, run.settings["assign"])
     tdo_settings = build_settings(tdo.TdoSettings, run.settings["tdo"])
@@ -300,23 +286,6 @@ def _profile(tdo, scen: Scenario, path, assign, assign_settings, seed: int, n_sl
     return {"t": ts.tolist(), "S": S.tolist(), "T_end": T_end, "by_factor": by_factor}
 
 
-def _jsonable(obj):
-    """Keep what JSON can hold (numbers, strings, lists, dicts); drop the rest."""
-    if isinstance(obj, dict):
-        kept = {str(k): _jsonable(v) for k, v in obj.items()}
-        return {k: v for k, v in kept.items() if v is not _DROP}
-    if isinstance(obj, (list, tuple)):
-        return [v for v in map(_jsonable, obj) if v is not _DROP]
-    if obj is None or isinstance(obj, (bool, int, float, str)):
-        return obj
-    if isinstance(obj, (np.generic, np.ndarray)):
-        return obj.tolist()
-    return _DROP
-
-
-_DROP = object()
-
-
 # ---------------------------------------------------------------------------------------
 # Backends
 # ---------------------------------------------------------------------------------------
@@ -338,18 +307,17 @@ def run_sweep(runs, store: Store, *, backend: str = "local", jobs: int = 1, sche
     unique = {r.key: r for r in runs}
     finished = store.finished(unique)
     pending = [unique[k] for k in sorted(unique) if k not in finished]
-    bar = ProgressBar(label, len(unique), len(finished), enabled=progress)
     done = failed = 0
-    for outcome in _outcomes(pending, backend, jobs, scheduler):
-        run = unique[outcome.key]
-        if outcome.error is None:
-            store.add(run.key, run.kind, run.method, run.inputs(), outcome.outputs, outcome.wall_time_s)
-            done += 1
-        else:
-            store.fail(run.key, run.kind, run.method, run.inputs(), outcome.error)
-            failed += 1
-        bar.update(done + failed, failed)
-    bar.close()
+    with Progress(label, total=len(unique), initial=len(finished), unit="run", enabled=progress) as bar:
+        for outcome in _outcomes(pending, backend, jobs, scheduler):
+            run = unique[outcome.key]
+            if outcome.error is None:
+                store.add(run.key, run.kind, run.method, run.inputs(), outcome.outputs, outcome.wall_time_s)
+                done += 1
+            else:
+                store.fail(run.key, run.kind, run.method, run.inputs(), outcome.error)
+                failed += 1
+            bar.update(len(finished) + done + failed, f"{failed} failed" if failed else "")
     return SweepStats(total=len(unique), resumed=len(finished), done=done, failed=failed,
                       wall_time_s=time.perf_counter() - started)
 
@@ -388,34 +356,6 @@ def _dask_outcomes(pending: list[Run], jobs: int, scheduler: str | None):
         client.close()
         if cluster is not None:
             cluster.close()
-
-
-class ProgressBar:
-    """A plain ``\\r`` progress line on stderr."""
-
-    def __init__(self, label: str, total: int, resumed: int, *, enabled: bool = True):
-        self.label, self.total, self.resumed, self.enabled = label, total, resumed, enabled
-        self.started = time.perf_counter()
-        self._shown = -1.0
-        self.update(0, 0)
-
-    def update(self, n: int, failed: int) -> None:
-        """Redraw the line (at most 5 times a second, and always for the last run)."""
-        now = time.perf_counter()
-        if not self.enabled or (now - self._shown < 0.2 and self.resumed + n < self.total):
-            return
-        self._shown = now
-        done = self.resumed + n
-        width = 30
-        fill = int(width * done / self.total) if self.total else width
-        extra = f", {self.resumed} resumed" if self.resumed else ""
-        extra += f", {failed} failed" if failed else ""
-        print(f"\r{self.label} [{'#' * fill}{'.' * (width - fill)}] {done}/{self.total} runs{extra} "
-              f"{time.perf_counter() - self.started:.0f}s", end="", file=sys.stderr, flush=True)
-
-    def close(self) -> None:
-        if self.enabled:
-            print(file=sys.stderr, flush=True)
 
 
 def comparable(outputs: dict) -> dict:

@@ -88,7 +88,7 @@ class MethodSpec:
             if values:
                 raise InputError(f"method {self.name!r} takes no settings, got {sorted(values)}")
             if time_limit is not None:
-                raise InputError(f"--time-limit: method {self.name!r} takes no time limit")
+                raise InputError(f"method {self.name!r} takes no time limit")
             return None
         settings = build_settings(cls, values or {})
         return settings if time_limit is None else with_time_limit(settings, time_limit, method=self.name)
@@ -125,7 +125,7 @@ def with_time_limit(settings, time_limit: float, *, method: str = "method"):
         return replace(settings, time_limit=time_limit)
     if "termination" in names:
         return replace(settings, termination=with_time_limit(settings.termination, time_limit, method=method))
-    raise InputError(f"--time-limit: method {method!r} takes no time limit")
+    raise InputError(f"method {method!r} takes no time limit")
 
 
 _TABLE: dict[tuple[str, str], MethodSpec] = {}
@@ -146,12 +146,12 @@ def unregister(kind: str, name: str) -> None:
     _TABLE.pop((kind, name), None)
 
 
-def get(kind: str, name: str, option: str = "--method") -> MethodSpec:
-    """The spec of ``name``; InputError naming ``option`` and the choices if unknown."""
+def get(kind: str, name: str) -> MethodSpec:
+    """The spec of ``name``; InputError naming the choices if unknown (the CLI adds its option)."""
     _load_entry_points()
     spec = _TABLE.get((kind, name))
     if spec is None:
-        raise InputError(f"{option}: unknown choice {name!r} (expected one of {', '.join(names(kind))})")
+        raise InputError(f"unknown {kind} method {name!r} (expected one of {', '.join(names(kind))})")
     return spec
 
 
@@ -167,9 +167,9 @@ def specs(kind: str) -> tuple[MethodSpec, ...]:
     return tuple(s for (k, _), s in _TABLE.items() if k == kind)
 
 
-def load(kind: str, name: str, option: str = "--method"):
+def load(kind: str, name: str):
     """The module of method ``name`` (InputError if unknown or not installed)."""
-    return get(kind, name, option).load()
+    return get(kind, name).load()
 
 
 def _load_entry_points() -> None:

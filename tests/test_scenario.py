@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from compare.cli import main
+from compare.commands.scenario import parse_set_option
 from formulations.core import scenario as sc
 from formulations.core.errors import InputError
 from formulations.core.grid import load_movingai, load_movingai_scen
@@ -79,7 +80,7 @@ def test_eps_option_fixes_weight_without_changing_the_world():
 
 
 def test_set_overrides_are_applied_and_checked():
-    p = sc.preset_params("small", sc.parse_set_option(["K=5", "link_model=blocked"]))
+    p = sc.preset_params("small", parse_set_option(["K=5", "link_model=blocked"]))
     assert p.K == 5 and p.link_model == "blocked"
     with pytest.raises(InputError, match="K"):
         sc.preset_params("small", {"K": -1})

@@ -3,12 +3,22 @@
 from __future__ import annotations
 
 import math
+from contextlib import contextmanager
 
 import numpy as np
 
 from formulations.core import scenario as scenario_io
 from formulations.core.errors import InputError
 from formulations.core.model import Scenario
+
+
+@contextmanager
+def option(name: str):
+    """Report a library ``InputError`` as an error of command-line option ``name``."""
+    try:
+        yield
+    except InputError as exc:
+        raise InputError(f"{name}: {exc}") from None
 
 
 def load_scenario(path: str) -> Scenario:

@@ -5,11 +5,11 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import numpy as np
 
 from compare.commands.common import load_scenario, parse_point
 from formulations.core.errors import InputError
 from formulations.core.model import SITES, decision_from_json, evaluate
+from formulations.core.result import json_number
 
 
 def register(sub) -> None:
@@ -43,13 +43,8 @@ def run(args) -> dict:
     per_task = [
         {"task": k, "md": int(scen.task_md[k]),
          "site": SITES[int(decision.site[k])] if not decision.partial else decision.site[k].tolist(),
-         "delay": _num(ev.delay[k]), "energy": _num(ev.energy[k]), "cost": _num(ev.cost[k])}
+         "delay": json_number(ev.delay[k]), "energy": json_number(ev.energy[k]), "cost": json_number(ev.cost[k])}
         for k in range(scen.n_tasks)
     ]
-    return {"objective": _num(ev.objective), "feasible": bool(ev.feasible), "violations": ev.violations(),
+    return {"objective": json_number(ev.objective), "feasible": bool(ev.feasible), "violations": ev.violations(),
             "per_task": per_task}
-
-
-def _num(v):
-    v = float(v)
-    return v if np.isfinite(v) else None

@@ -5,15 +5,13 @@
 override its parts (default: straight, ca, TDO). ``--planner straight`` ignores obstacles
 (the paper's obstacle-free setting; see ``formulations.mission.run``). ``--search scan`` runs
 the paper's every-slot Algorithm 3 instead of the exact bound search. Progress of long
-missions goes to stderr, at most once a second.
+missions goes to stderr (``compare.progress``).
 """
 
 from __future__ import annotations
 
-import sys
-import time
-
-from compare.commands.common import add_seed, load_scenario
+from compare.commands.common import add_seed, load_scenario, option
+from compare.progress import Progress
 from formulations import registry
 from formulations.core.errors import InputError
 from formulations.mission import run as mission, tdo
@@ -51,30 +49,16 @@ def spec_from_args(args) -> mission.MissionSpec:
 def run(args) -> dict:
     spec = spec_from_args(args)
     if spec.planner != mission.STRAIGHT:
-        registry.get("planner", spec.planner, "--planner")
-    registry.get("assignment", spec.assign, "--assign")
+        with option("--planner"):
+            registry.get("planner", spec.planner)
+    with option("--assign"):
+        registry.get("assignment", spec.assign)
     if args.search not in tdo.SEARCHES:
         raise InputError(f"--search: unknown search {args.search!r} (expected one of {', '.join(tdo.SEARCHES)})")
     scen = load_scenario(args.scenario)
-    progress = _Progress()
-    result = mission.run(scen, spec, tdo_settings=tdo.TdoSettings(search=args.search), rng=args.seed, callback=progress)
-    progress.close()
+    with Progress("mission", unit="solve") as bar:
+        def show(record: tdo.TdoRecord):
+            bar.update(record.n_solves, f"last slot {record.t}/{record.T_end}, best L {record.best_L:.6g} at slot {record.best_t}")
+
+        result = mission.run(scen, spec, tdo_settings=tdo.TdoSettings(search=args.search), rng=args.seed, callback=show)
     return result.to_json()
-
-
-class _Progress:
-    """Prints ``slot t / T_end, n solves, best L`` to stderr, at most once a second."""
-
-    def __init__(self, every_s: float = 1.0):
-        self.every_s, self.last, self.printed = every_s, time.perf_counter(), False
-
-    def __call__(self, record: tdo.TdoRecord) -> None:
-        now = time.perf_counter()
-        if now - self.last >= self.every_s:
-            self.last, self.printed = now, True
-            print(f"\rmission: {record.n_solves} solves (last slot {record.t}/{record.T_end}), best L {record.best_L:.6g} at slot {record.best_t}",
-                  end="", file=sys.stderr, flush=True)
-
-    def close(self) -> None:
-        if self.printed:
-            print(file=sys.stderr)

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from compare.commands.common import add_seed
+from compare.commands.common import add_seed, option
 from formulations.core.errors import InputError
 from formulations.core.grid import Grid, load_movingai
 from formulations import registry
@@ -52,7 +52,8 @@ def run(args) -> dict:
         validate_endpoints(grid, start, goal)
     except InputError as exc:
         raise InputError(f"{args.input}: --from/--to: {exc}") from None
-    spec = registry.get("planner", args.planner, "--planner")
+    with option("--planner"):
+        spec = registry.get("planner", args.planner)
     result = spec.entry(grid, start, goal, settings=_settings(spec, args, phi), rng=args.seed)
     return result.to_json()
 
@@ -85,7 +86,8 @@ def _settings(spec, args, phi: float):
     names = {f.name for f in fields(cls)}
     values = {"phi": phi, "octile": args.octile, "planner": args.ompl_planner}
     values = {k: v for k, v in values.items() if k in names}
-    return spec.make_settings(values, time_limit=args.time_limit)
+    with option("--time-limit"):
+        return spec.make_settings(values, time_limit=args.time_limit)
 
 
 def _numbers(text: str, option: str) -> np.ndarray:

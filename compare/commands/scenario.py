@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import json
+
+from compare.commands.common import option
 from formulations.core import scenario as scenario_io
 from formulations.core.errors import InputError
 
@@ -21,7 +24,10 @@ def register(sub) -> None:
 
 
 def run(args) -> dict:
-    params = scenario_io.preset_params(args.preset, scenario_io.parse_set_option(args.set))
+    with option("--preset"):
+        scenario_io.preset_params(args.preset)
+    with option("--set"):
+        params = scenario_io.preset_params(args.preset, parse_set_option(args.set))
     if args.eps is not None and not args.eps >= 0:
         raise InputError(f"--eps: must be >= 0, got {args.eps}")
     if args.map:
@@ -31,3 +37,17 @@ def run(args) -> dict:
     scenario_io.save(scen, args.out)
     return {"out": args.out, "preset": scen.preset, "seed": scen.seed, "n_tasks": scen.n_tasks,
             "K": scen.K, "G": scen.params.G, "n_obstacles": int(scen.grid.blocked.sum()), "eps": scen.params.eps}
+
+
+def parse_set_option(items) -> dict:
+    """Parse ``--set key=value`` items; values are JSON literals or bare strings."""
+    out = {}
+    for item in items or ():
+        key, sep, raw = item.partition("=")
+        if not sep or not key:
+            raise InputError(f"expected key=value, got {item!r}")
+        try:
+            out[key] = json.loads(raw)
+        except json.JSONDecodeError:
+            out[key] = raw
+    return out

@@ -6,9 +6,8 @@ Every method is a registered module with ``solve(scenario, *, at, settings, rng,
 
 from __future__ import annotations
 
-import sys
-
-from compare.commands.common import add_seed, load_scenario, parse_point
+from compare.commands.common import add_seed, load_scenario, option, parse_point
+from compare.progress import Progress
 from formulations.core.errors import InputError
 from formulations import registry
 
@@ -27,37 +26,17 @@ def register(sub) -> None:
 
 
 def run(args) -> dict:
-    spec = registry.get("assignment", args.method, "--method")
+    with option("--method"):
+        spec = registry.get("assignment", args.method)
     scen = load_scenario(args.scenario)
     at = parse_point(args.at, "--at", scen)
     if args.time_limit is not None and not args.time_limit > 0:
         raise InputError(f"--time-limit: must be > 0, got {args.time_limit}")
-    settings = spec.make_settings(time_limit=args.time_limit)
-    progress = _Progress()
-    result = spec.entry(scen, at=at, settings=settings, rng=args.seed, callback=progress)
-    progress.close()
+    with option("--time-limit"):
+        settings = spec.make_settings(time_limit=args.time_limit)
+    with Progress(f"solve {spec.name}", unit="iteration") as bar:
+        def show(record):
+            bar.update(record.iteration, f"best {record.best_objective:.6g}")
+
+        result = spec.entry(scen, at=at, settings=settings, rng=args.seed, callback=show)
     return result.to_json()
-
-
-class _Progress:
-    """Iteration progress on stderr (docs/interface.md), at most about ten lines a second."""
-
-    def __init__(self):
-        self._shown = -1.0
-        self._record = None
-
-    def __call__(self, record) -> None:
-        self._record = record
-        if record.elapsed_s - self._shown >= 0.1:
-            self._shown = record.elapsed_s
-            self._show(record)
-
-    def close(self) -> None:
-        """Show the last iteration and end the line."""
-        if self._record is not None and self._record.iteration > 1:
-            self._show(self._record)
-            print(file=sys.stderr)
-
-    @staticmethod
-    def _show(record) -> None:
-        print(f"\riteration {record.iteration}: best {record.best_objective:.6g}", end="", file=sys.stderr)

@@ -43,22 +43,28 @@ def runs(ctx) -> Plan:
 def gaps(plan: Plan, rows: dict) -> tuple[dict, dict, list]:
     """``(run -> method -> objective, run -> lower bound, violations)``."""
     obj: dict = {}
-    lbs: dict = {}
     for tags, o in joined(plan, rows):
         r, m = tags["run"], tags["method"]
-        if m in BOUNDS and o.get("lower_bound") is not None:
-            lbs.setdefault(r, {})[m] = o["lower_bound"]
         if m in METHODS and o.get("objective") is not None and o.get("status") in ANSWER_STATUSES:
             obj.setdefault(r, {})[m] = o["objective"]
-    lb = {r: next(v[b] for b in BOUNDS if b in v) for r, v in lbs.items()}
+    lb = {r: next(v[b] for b in BOUNDS if b in v) for r, v in _bound_rows(plan, rows).items()}
     violations = [(r, m, s, lb[r]) for r, ms in obj.items() if r in lb for m, s in ms.items() if s < lb[r] - TOL * abs(lb[r])]
     return obj, lb, violations
 
 
+def _bound_rows(plan: Plan, rows: dict) -> dict:
+    """``run -> bound method -> lower bound`` of the finished bound runs."""
+    lbs: dict = {}
+    for tags, o in joined(plan, rows):
+        if tags["method"] in BOUNDS and o.get("lower_bound") is not None:
+            lbs.setdefault(tags["run"], {})[tags["method"]] = o["lower_bound"]
+    return lbs
+
+
 def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
-    if all(f"formulations.{b} missing" in plan.missing for b in BOUNDS):
-        return not_available(NAME, TITLE, plan.missing)
     obj, lb, violations = gaps(plan, rows)
+    if not lb:
+        return not_available(NAME, TITLE, plan.missing or {"no certified lower bound"})
     table = [(r, m, s, lb.get(r), (s - lb[r]) / lb[r] if r in lb else None) for r, ms in sorted(obj.items()) for m, s in ms.items()]
     csv_name = write_csv(out / "fig_gap.csv", ("run", "method", "objective", "lower_bound", "gap"), table)
     present = [m for m in METHODS if any(m in ms for ms in obj.values())]
@@ -69,8 +75,8 @@ def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
     ax.set_ylabel("(S - LB) / LB")
     ax.set_title(TITLE)
     png = save(fig, out / "fig_gap.png")
-    bound = next(b for b in BOUNDS if f"formulations.{b} missing" not in plan.missing)
-    notes = [f"lower bound from formulations.{bound}"] + [f"not available: {m}" for m in sorted(plan.missing)]
+    bound = next(b for b in BOUNDS if any(b in v for v in _bound_rows(plan, rows).values()))
+    notes = [f"lower bound from {bound}"] + [f"not available: {m}" for m in sorted(plan.missing)]
     return FigureResult(name=NAME, title=TITLE, files=[png, csv_name], notes=notes,
                         tables={"gap": {m: spread(v) for m, v in per.items()}, "lb_violations": violations,
                                 "lower_bound_source": bound})

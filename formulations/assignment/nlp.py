@@ -226,8 +226,9 @@ def default_sites(scenario: Scenario, link: Links) -> np.ndarray:
     uav, _ = percell.uav_compute_min(scenario)
     off = pt.offload_ub[:, -1]
     site = np.argmin(np.stack([pt.md, off + uav, off + pt.dc], axis=-1), axis=-1)
-    d = Decision.stack(start_points(scenario, site, link, np.random.default_rng(0), 0)[:1])
-    return repair(scenario, link, d, np.random.default_rng(0)).site[0]
+    gen, _ = make_rng(0)
+    d = Decision.stack(start_points(scenario, site, link, gen, 0)[:1])  # no random starts: gen untouched
+    return repair(scenario, link, d, gen).site[0]
 
 
 def solve(scenario: Scenario, *, at=None, settings: NlpSettings | None = None, rng=None, callback=None) -> SolveResult:

@@ -71,7 +71,7 @@ class SolveResult:
             "lower_bound": json_number(self.lower_bound),
             "decision": None if self.decision is None else self.decision.to_json(),
             "iterations": self.iterations,
-            "history": [float(h) for h in self.history],
+            "history": [json_number(h) for h in self.history],
             "solve_time_s": float(self.solve_time_s),
             "seed": self.seed,
         }
@@ -80,6 +80,32 @@ class SolveResult:
 def json_number(v):
     """A float for JSON, or None for a missing or non-finite value (JSON has no inf/nan)."""
     return None if v is None or not np.isfinite(v) else float(v)
+
+
+def json_value(obj):
+    """``obj`` as plain JSON data, the one result-to-JSON path of the project.
+
+    Dicts (keys as strings), lists (from tuples and numpy arrays), strings, bools, ints,
+    and every float through ``json_number`` (non-finite -> None); numpy scalars as Python
+    ones; an object with ``to_json()`` through it. Anything else is a TypeError.
+    """
+    if obj is None or isinstance(obj, (bool, str)):
+        return obj
+    if isinstance(obj, np.ndarray):
+        return json_value(obj.tolist())
+    if isinstance(obj, np.generic):
+        return json_value(obj.item())
+    if isinstance(obj, int):
+        return obj
+    if isinstance(obj, float):
+        return json_number(obj)
+    if isinstance(obj, dict):
+        return {str(k): json_value(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_value(v) for v in obj]
+    if hasattr(obj, "to_json"):
+        return json_value(obj.to_json())
+    raise TypeError(f"not JSON serializable: {type(obj).__name__}")
 
 
 def make_rng(rng) -> tuple[np.random.Generator, int | None]:

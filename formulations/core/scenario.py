@@ -21,7 +21,9 @@ import numpy as np
 
 from formulations.core.errors import InputError
 from formulations.core.grid import Grid, grid_from_cells, load_movingai
-from formulations.core.model import LINK_MODELS, Params, Scenario, is_number
+from formulations.core.links import LINK_MODELS
+from formulations.core.model import Params, Scenario, is_number
+from formulations.core.result import make_rng
 
 FORMAT = "uavfog-scenario/1"
 
@@ -49,29 +51,18 @@ _ORDERED = [("p_md_min", "p_md_max"), ("p_uav_min", "p_uav_max"), ("f_md_min", "
 
 
 def preset_params(preset: str, overrides: dict | None = None) -> Params:
-    """The parameters of a preset, with ``overrides`` (name -> value) applied and checked."""
+    """The parameters of a preset, with ``overrides`` (name -> value) applied and checked.
+
+    Errors name the preset or ``params.<name>``; the CLI adds its option names.
+    """
     if preset not in PRESETS:
-        raise InputError(f"--preset: unknown preset {preset!r} (expected one of {', '.join(PRESETS)})")
+        raise InputError(f"unknown preset {preset!r} (expected one of {', '.join(PRESETS)})")
     values = {f.name: getattr(PRESETS[preset], f.name) for f in fields(Params)}
     for key, value in (overrides or {}).items():
         if key not in values:
-            raise InputError(f"--set: unknown parameter {key!r}")
+            raise InputError(f"params.{key}: unknown parameter")
         values[key] = value
-    return _params_from_dict(values, "--set")
-
-
-def parse_set_option(items) -> dict:
-    """Parse ``--set key=value`` items; values are JSON literals or bare strings."""
-    out = {}
-    for item in items or ():
-        key, sep, raw = item.partition("=")
-        if not sep or not key:
-            raise InputError(f"--set: expected key=value, got {item!r}")
-        try:
-            out[key] = json.loads(raw)
-        except json.JSONDecodeError:
-            out[key] = raw
-    return out
+    return _params_from_dict(values, "params")
 
 
 def generate(params: Params, seed: int | None, *, preset: str = "custom", grid: Grid | None = None, eps: float | None = None) -> Scenario:
@@ -80,7 +71,7 @@ def generate(params: Params, seed: int | None, *, preset: str = "custom", grid: 
     ``grid``: use this obstacle grid (a Moving AI map, ``params.G`` must equal its side)
     instead of drawing obstacles. ``eps``: fix the weight instead of using the draw.
     """
-    rng = np.random.default_rng(seed)
+    rng, _ = make_rng(seed)
     G, S = params.G, params.S
     if grid is None:
         n_obstacles = int(rng.integers(params.N_o_min, params.N_o_max + 1))

@@ -85,7 +85,7 @@ def flight_path(scenario: Scenario, planner: str, *, settings=None, rng=None) ->
         path = np.stack([scenario.uav_start, goal])
         R = trajectory_value(path, phi=p.phi, unit=grid.cell).R
     else:
-        module = registry.load("planner", planner, "--planner")
+        module = registry.load("planner", planner)
         start_cell, goal_cell = grid.cell_of(scenario.uav_start), grid.cell_of(goal)
         planned = module.plan(grid, tuple(start_cell.tolist()), tuple(goal_cell.tolist()), settings=settings, rng=rng)
         path = np.vstack([scenario.uav_start, np.asarray(planned.path, dtype=float).reshape(-1, 2), goal])
@@ -138,7 +138,7 @@ def run(scenario: Scenario, spec: MissionSpec, *, tdo_settings: tdo_search.TdoSe
     gen, seed = make_rng(rng)
     if seed is None:
         seed = int(gen.integers(2**63 - 1))
-    assign = registry.load("assignment", spec.assign, "--assign")
+    assign = registry.load("assignment", spec.assign)
     flight = flight_path(scenario, spec.planner, settings=planner_settings, rng=seed)
     base = tdo_settings or tdo_search.TdoSettings()
     settings = tdo_search.TdoSettings(**{**base.__dict__, "tdo": spec.tdo})

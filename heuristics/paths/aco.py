@@ -35,6 +35,7 @@ import numpy as np
 
 from formulations.core.grid import Grid
 from formulations.paths.graph import STEP_LENGTHS, STEPS, PathResult, cell_centres, move_mask, path_result, score, validate_endpoints
+from formulations.core.result import make_rng
 from formulations.paths.exact import move_weights, octile_distances
 
 #: Heading index of "no move yet" (the first move pays no turn).
@@ -72,8 +73,7 @@ def plan(grid: Grid, start, goal, *, settings: AcoSettings | None = None, rng=No
     """Run Algorithm 2; status "feasible", the best path found, ``history`` = best R per iteration."""
     settings = settings or AcoSettings()
     started = time.perf_counter()
-    seed = rng if isinstance(rng, (int, np.integer)) else None
-    rng = np.random.default_rng(rng)
+    rng, seed = make_rng(rng)
     start, goal = validate_endpoints(grid, start, goal)
     colony = _colony(grid, start, goal, settings.phi)
     tau = np.full(colony.moves.shape, settings.ph0)
@@ -92,7 +92,7 @@ def plan(grid: Grid, start, goal, *, settings: AcoSettings | None = None, rng=No
         history.append(best_r)
     return path_result(
         grid, cell_centres(grid, _xy(grid, best_cells)), planner="aco", status="feasible", phi=settings.phi,
-        started=started, seed=None if seed is None else int(seed), iterations=settings.iterations, history=history,
+        started=started, seed=seed, iterations=settings.iterations, history=history,
     )
 
 

@@ -32,6 +32,7 @@ from ompl import util as ou
 from formulations.core.errors import InputError, SolverError
 from formulations.core.grid import Grid
 from formulations.paths.graph import ClosedCells, PathResult, closed_cells, path_result, shortcut, tighten, validate_endpoints
+from formulations.core.result import make_rng
 
 ou.setLogLevel(ou.LogLevel.LOG_NONE)
 
@@ -65,7 +66,7 @@ def _make_motion_validator(cells: ClosedCells):
 
 def seed_from(rng) -> int:
     """A positive 31-bit OMPL seed drawn from ``rng`` (None | int | Generator); 0 would mean random."""
-    return int(np.random.default_rng(rng).integers(1, 2**31 - 1))
+    return int(make_rng(rng)[0].integers(1, 2**31 - 1))
 
 
 def plan(grid: Grid, start, goal, *, settings: OmplSettings | None = None, rng=None) -> PathResult:

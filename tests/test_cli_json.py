@@ -1,0 +1,80 @@
+"""``--json`` never fails on non-finite numbers, and progress never garbles stderr."""
+
+import io
+import json
+
+import pytest
+
+from compare.cli import main
+from compare.progress import Progress
+
+
+def strict_json(text: str):
+    """Parse like a strict JSON reader: NaN and Infinity are not JSON."""
+    def reject(name):
+        raise AssertionError(f"non-JSON constant {name} in output")
+    return json.loads(text, parse_constant=reject)
+
+
+@pytest.fixture(scope="module")
+def noisy_scenario(tmp_path_factory):
+    """A batch where offloading is hopeless (noise at +30 dBm/Hz): every rate underflows,
+    so populations score inf and the search histories hold non-finite values."""
+    path = tmp_path_factory.mktemp("noisy") / "s.json"
+    assert main(["scenario", "--preset", "small", "--seed", "1", "--set", "N0_dBm_Hz=30", "--out", str(path)]) == 0
+    return path
+
+
+@pytest.mark.parametrize("method", ["ran", "pso", "ca"])
+def test_solve_json_maps_non_finite_numbers_to_null(noisy_scenario, capsys, method):
+    capsys.readouterr()
+    code = main(["solve", str(noisy_scenario), "--method", method, "--seed", "1", "--json"])
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    result = strict_json(out)
+    assert None in result["history"], "the case should exercise a non-finite history entry"
+    assert all(h is None or isinstance(h, float) for h in result["history"])
+
+
+def test_evaluate_json_maps_an_infinite_cost_to_null(noisy_scenario, tmp_path, capsys):
+    capsys.readouterr()
+    assert main(["solve", str(noisy_scenario), "--method", "ran", "--seed", "1", "--json"]) == 0
+    decision = strict_json(capsys.readouterr().out)["decision"]
+    decision["site"] = ["DC"] * len(decision["site"])
+    path = tmp_path / "d.json"
+    path.write_text(json.dumps(decision))
+    assert main(["evaluate", str(noisy_scenario), str(path), "--json"]) == 0
+    result = strict_json(capsys.readouterr().out)
+    assert result["objective"] is None and result["feasible"] is False
+
+
+class _Terminal(io.StringIO):
+    def isatty(self):
+        return True
+
+
+def test_progress_off_a_terminal_writes_one_final_line(capsys):
+    with Progress("work", total=3, unit="step") as bar:
+        for k in range(1, 4):
+            bar.update(k, f"at {k}")
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.endswith("\n") and "3/3" in err and "at 3" in err
+
+
+def test_progress_writes_nothing_when_the_work_fails_off_a_terminal(capsys):
+    with pytest.raises(RuntimeError):
+        with Progress("work", total=3) as bar:
+            bar.update(1)
+            raise RuntimeError("boom")
+    assert capsys.readouterr().err == ""
+
+
+def test_progress_line_is_ended_before_an_error_on_a_terminal(monkeypatch):
+    terminal = _Terminal()
+    monkeypatch.setattr("sys.stderr", terminal)
+    with pytest.raises(RuntimeError):
+        with Progress("work", total=100) as bar:
+            bar.update(5, "busy")
+            raise RuntimeError("boom")
+    shown = terminal.getvalue()
+    assert "work" in shown and shown.endswith(("\r", "\n")), repr(shown)
