@@ -14,14 +14,19 @@ TOY = registry.MethodSpec(name="toy", kind="assignment", module="tests.toy_metho
                           summary="everything local (test)")
 
 
+def registered(spec):
+    """Register ``spec`` for one test, then remove it."""
+    registry.register(spec)
+    try:
+        yield spec
+    finally:
+        registry.unregister(spec.kind, spec.name)
+    assert spec.name not in registry.names(spec.kind)
+
+
 @pytest.fixture
 def toy():
-    registry.register(TOY)
-    try:
-        yield TOY
-    finally:
-        registry.unregister("assignment", "toy")
-    assert "toy" not in registry.names("assignment")
+    yield from registered(TOY)
 
 
 def all_local_cost(scen, f):
@@ -68,11 +73,7 @@ TOY_PLANNER = registry.MethodSpec(name="toy", kind="planner", module="tests.toy_
 
 @pytest.fixture
 def toy_planner():
-    registry.register(TOY_PLANNER)
-    try:
-        yield TOY_PLANNER
-    finally:
-        registry.unregister("planner", "toy")
+    yield from registered(TOY_PLANNER)
 
 
 def test_toy_planner_runs_through_the_cli_and_a_sweep(toy_planner, tmp_path, capsys):

@@ -129,12 +129,10 @@ def _build(scenario: Scenario, site: np.ndarray, link: Links):
     obj = ca.sum1(task_costs(scenario, site, link, lay, z))
     C, fU = z[lay.block(0)], z[lay.block(4)]
     constraints = ca.vertcat(ca.sum1(C) if len(lay.O) else 0, ca.sum1(fU) if len(lay.U) else 0)
-    lbx = np.concatenate([np.full(len(lay.O), p.C_min), np.full(len(lay.O), p.p_uav_min / _P),
-                          np.full(len(lay.J_up), p.p_md_min / _P), np.full(len(lay.J_loc), p.f_md_min / _F),
-                          np.full(len(lay.U), p.f_uav_min / _F)])
-    ubx = np.concatenate([np.full(len(lay.O), p.C_max), np.full(len(lay.O), p.p_uav_max / _P),
-                          np.full(len(lay.J_up), p.p_md_max / _P), np.full(len(lay.J_loc), p.f_md_max / _F),
-                          np.full(len(lay.U), p.f_uav_max / _F)])
+    scaled = [(p.C_min, p.C_max), (p.p_uav_min / _P, p.p_uav_max / _P), (p.p_md_min / _P, p.p_md_max / _P),
+              (p.f_md_min / _F, p.f_md_max / _F), (p.f_uav_min / _F, p.f_uav_max / _F)]  # block by block
+    sizes = np.diff(lay.offsets)
+    lbx, ubx = (np.repeat([b[side] for b in scaled], sizes) for side in (0, 1))
     solver = ca.nlpsol("polish", "ipopt", {"x": z, "f": obj, "g": constraints}, _IPOPT)
     return solver, lay, lbx, ubx, np.array([p.N_c, p.F_U / _F]), ca.Function("S", [z], [obj])
 
