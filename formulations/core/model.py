@@ -29,6 +29,8 @@ from formulations.core.grid import Grid
 SITES = ("MD", "UAV", "DC")
 MD, UAV, DC = 0, 1, 2
 LINK_MODELS = ("distance", "blocked", "nlos")
+FLIGHT_MODELS = ("paper", "rotary")
+MD_LAYOUTS = ("uniform", "clustered")
 
 #: Site fractions of integer sites -1..3 (row = site + 1): an out-of-range site gets none.
 _ONE_HOT = np.vstack([np.zeros(3), np.eye(3), np.zeros(3)])
@@ -82,11 +84,23 @@ class Params:
     cycles_per_bit: float = 1000.0
     N_o_min: int = 2000
     N_o_max: int = 3000
+    md_layout: str = "uniform"
+    cluster_parents: int = 3
+    cluster_sigma: float = 500.0
     eps_min: float = 0.05
     eps_max: float = 1.00
     v_max: float = 10.0
     L: float = 0.1
     M: float = 1.0
+    flight_model: str = "paper"
+    P0: float = 79.86
+    P_i: float = 88.63
+    U_tip: float = 120.0
+    v0_hover: float = 4.03
+    d0: float = 0.6
+    rho_air: float = 1.225
+    rotor_solidity: float = 0.05
+    rotor_area: float = 0.503
     phi: float = 2.0
     eps: float = 0.5
 

@@ -4,10 +4,23 @@
 Generation draws, from one ``numpy.random.default_rng(seed)`` and in this order:
 the obstacle count ``N_o ~ UniformInt[N_o_min, N_o_max]`` and that many distinct cells
 (skipped for a Moving AI map); the UAV start, uniform in ``[0, S/2]^2`` until its cell is
-free; each MD's position, uniform in ``[0, S]^2`` until its cell is free; the task counts
-``N_j ~ Poisson(lam)``; inputs ``s ~ Exp(s_mean)``; outputs ``o ~ Exp(o_mean)``; and the
-weight ``eps ~ U[eps_min, eps_max]`` (drawn even when ``eps`` is given, so fixing the
-weight never changes the world). Work is ``c = cycles_per_bit * s``.
+free; the MD positions (below); the task counts ``N_j ~ Poisson(lam)``; inputs
+``s ~ Exp(s_mean)``; outputs ``o ~ Exp(o_mean)``; and the weight ``eps ~ U[eps_min, eps_max]``
+(drawn even when ``eps`` is given, so fixing the weight never changes the world). Work is
+``c = cycles_per_bit * s``.
+
+MD positions by ``md_layout`` (docs/model.md section 1):
+
+- ``uniform``: each MD in turn, a point uniform in ``[0, S]^2`` (one ``uniform(size=2)``
+  draw) until its cell is free;
+- ``clustered`` (a Thomas process): first all ``cluster_parents`` parents, uniform in
+  ``[0, S]^2`` (one ``uniform(size=(n, 2))`` draw; parents may lie in obstacles); then each
+  MD in turn: its parent ``integers(n)``, then ``parent + normal(0, cluster_sigma, size=2)``
+  until the point lies in ``[0, S)^2`` and in a free cell (the parent is kept on redraws).
+
+Files written before ``flight_model``, the rotary constants, ``md_layout``,
+``cluster_parents`` and ``cluster_sigma`` existed lack those keys; they load with the
+defaults of ``Params`` (``OPTIONAL_PARAMS``), which is what they were generated with.
 """
 
 from __future__ import annotations
@@ -21,7 +34,7 @@ import numpy as np
 
 from formulations.core.errors import InputError
 from formulations.core.grid import Grid, grid_from_cells, load_movingai
-from formulations.core.model import LINK_MODELS, Params, Scenario, is_number
+from formulations.core.model import FLIGHT_MODELS, LINK_MODELS, MD_LAYOUTS, Params, Scenario, is_number
 
 FORMAT = "uavfog-scenario/1"
 
@@ -35,13 +48,19 @@ PRESETS: dict[str, Params] = {
     "small": Params(S=2000.0, K=3, lam=1.0, G=20, N_o_min=60, N_o_max=60, M=CALIBRATED_M),
 }
 
-_INT_PARAMS = {"G", "K", "N_o_min", "N_o_max"}
-_STR_PARAMS = {"link_model"}
+_INT_PARAMS = {"G", "K", "N_o_min", "N_o_max", "cluster_parents"}
+#: String parameters and their accepted values.
+_STR_PARAMS = {"link_model": LINK_MODELS, "flight_model": FLIGHT_MODELS, "md_layout": MD_LAYOUTS}
+#: Parameters a scenario file may lack (added after ``uavfog-scenario/1`` files were first
+#: written); a missing one takes the ``Params`` default (module doc).
+OPTIONAL_PARAMS = frozenset({"flight_model", "P0", "P_i", "U_tip", "v0_hover", "d0", "rho_air", "rotor_solidity",
+                             "rotor_area", "md_layout", "cluster_parents", "cluster_sigma"})
 #: Parameters that must be > 0; every other number must be >= 0 unless listed in _ANY_SIGN.
 _POSITIVE = {
     "S", "G", "h", "N_c", "B", "beta0", "R_comm", "p_md_min", "p_md_max", "p_uav_min", "p_uav_max",
     "f_md_min", "f_md_max", "f_uav_min", "f_uav_max", "F_U", "f_dc", "kappa_md", "kappa_uav",
     "R_b", "P_b", "C_min", "C_max", "s_mean", "o_mean", "cycles_per_bit", "v_max", "L",
+    "U_tip", "v0_hover", "cluster_parents", "cluster_sigma",
 }
 _ANY_SIGN = {"N0_dBm_Hz"}
 _ORDERED = [("p_md_min", "p_md_max"), ("p_uav_min", "p_uav_max"), ("f_md_min", "f_md_max"),
@@ -91,7 +110,7 @@ def generate(params: Params, seed: int | None, *, preset: str = "custom", grid: 
     if grid.n_free == 0:
         raise InputError("grid: every cell is blocked")
     uav_start = _draw_free_point(rng, grid, S / 2)
-    mds = np.array([_draw_free_point(rng, grid, S) for _ in range(params.K)]).reshape(-1, 2)
+    mds = _draw_mds(rng, grid, params)
     counts = rng.poisson(params.lam, size=params.K)
     task_md = np.repeat(np.arange(params.K), counts)
     s = rng.exponential(params.s_mean, size=len(task_md))
@@ -109,6 +128,26 @@ def _draw_free_point(rng: np.random.Generator, grid: Grid, side: float, max_trie
         if grid.is_free(grid.cell_of(point)):
             return point
     raise InputError(f"grid: no free cell found in [0, {side:g}]^2 after {max_tries} draws")
+
+
+def _draw_mds(rng: np.random.Generator, grid: Grid, params: Params) -> np.ndarray:
+    """The K MD positions by ``params.md_layout`` (module doc: the draw order)."""
+    S = params.S
+    if params.md_layout == "uniform":
+        return np.array([_draw_free_point(rng, grid, S) for _ in range(params.K)]).reshape(-1, 2)
+    parents = rng.uniform(0.0, S, size=(params.cluster_parents, 2))
+    return np.array([_draw_near(rng, grid, parents[rng.integers(params.cluster_parents)], params.cluster_sigma, S)
+                     for _ in range(params.K)]).reshape(-1, 2)
+
+
+def _draw_near(rng: np.random.Generator, grid: Grid, centre: np.ndarray, sigma: float, side: float,
+               max_tries: int = 100_000) -> np.ndarray:
+    """``centre + N(0, sigma^2 I)`` redrawn until inside ``[0, side)^2`` and in a free cell."""
+    for _ in range(max_tries):
+        point = centre + rng.normal(0.0, sigma, size=2)
+        if np.all((point >= 0.0) & (point < side)) and grid.is_free(grid.cell_of(point)):
+            return point
+    raise InputError(f"params.cluster_sigma: no free cell found near parent {centre.tolist()} after {max_tries} draws")
 
 
 def scenario_from_map(map_path: str | Path, params: Params, seed: int | None, *, eps: float | None = None) -> Scenario:
@@ -223,7 +262,7 @@ def _params_from_dict(values: dict, where: str, *, require_all: bool = False) ->
             raise InputError(f"{where}.{key}: unknown parameter")
     if require_all:
         for key in names:
-            if key not in values:
+            if key not in values and key not in OPTIONAL_PARAMS:
                 raise InputError(f"{where}.{key}: missing parameter")
     checked = {key: _check_param(key, values[key], f"{where}.{key}") for key in values}
     for lo, hi in _ORDERED:
@@ -237,8 +276,8 @@ def _params_from_dict(values: dict, where: str, *, require_all: bool = False) ->
 
 def _check_param(key: str, value, where: str):
     if key in _STR_PARAMS:
-        if value not in LINK_MODELS:
-            raise InputError(f"{where}: must be one of {', '.join(LINK_MODELS)}, got {value!r}")
+        if not isinstance(value, str) or value not in _STR_PARAMS[key]:
+            raise InputError(f"{where}: must be one of {', '.join(_STR_PARAMS[key])}, got {value!r}")
         return value
     if key in _INT_PARAMS:
         if not _is_int(value):

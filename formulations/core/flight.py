@@ -1,0 +1,61 @@
+"""Flight energy of the mission (docs/model.md section 7), parameter ``flight_model``.
+
+- ``paper``: ``E_u = 0.5 M L v^2`` per slot (the paper's expression after its eq. 5), ``M``
+  the effective mass of the presets (break-even calibration, docs/model.md section 7).
+- ``rotary``: ``E_u = P(v) L``, the rotary-wing propulsion power of Zeng, Xu and Zhang
+  (IEEE TWC 2019, eq. 12):
+
+      P(V) = P0 (1 + 3 V^2 / U_tip^2)
+           + P_i ( sqrt(1 + V^4 / (4 v0^4)) - V^2 / (2 v0^2) )^(1/2)
+           + 0.5 d0 rho s A V^3
+
+  (blade profile, induced and parasite power), every constant a parameter: ``P0``,
+  ``P_i``, ``U_tip``, ``v0_hover``, ``d0``, ``rho_air``, ``rotor_solidity``, ``rotor_area``.
+
+The UAV always flies at ``v_max`` (docs/model.md section 6), so ``E_u`` is one number per
+scenario, and the mission's flight term of ``t`` slots is ``eps t E_u``; the mission cost of
+stopping at slot t is ``L(t) = S + eps t E_u`` (``mission_cost``). These are the only
+definitions of the flight energy; the stop searches and the global stop point use them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from formulations.core.model import FLIGHT_MODELS, Params
+
+
+def propulsion_power(params: Params, V):
+    """``P(V)`` in W of the rotary-wing model (module doc), vectorized over ``V`` (m/s).
+
+    The induced term uses ``sqrt(1 + x^2) - x = 1 / (sqrt(1 + x^2) + x)``,
+    ``x = V^2 / (2 v0^2)``, which is free of cancellation at high speed.
+    """
+    p = params
+    V = np.asarray(V, dtype=float)
+    x = V**2 / (2.0 * p.v0_hover**2)
+    blade = p.P0 * (1.0 + 3.0 * V**2 / p.U_tip**2)
+    induced = p.P_i * np.sqrt(1.0 / (np.sqrt(1.0 + x**2) + x))
+    parasite = 0.5 * p.d0 * p.rho_air * p.rotor_solidity * p.rotor_area * V**3
+    out = blade + induced + parasite
+    return float(out) if out.ndim == 0 else out
+
+
+def slot_energy(params: Params) -> float:
+    """``E_u``: energy (J) of one flying slot at ``v_max`` under ``params.flight_model``."""
+    p = params
+    if p.flight_model == "paper":
+        return 0.5 * p.M * p.L * p.v_max**2
+    if p.flight_model == "rotary":
+        return propulsion_power(p, p.v_max) * p.L
+    raise ValueError(f"flight_model must be one of {FLIGHT_MODELS}, got {p.flight_model!r}")
+
+
+def flight_energy(params: Params, t):
+    """The weighted flight term of ``t`` flying slots, ``eps t E_u`` (s-equivalent, like S)."""
+    return params.eps * t * slot_energy(params)
+
+
+def mission_cost(params: Params, S, t):
+    """``L(t) = S + eps t E_u``: stopping at slot t with batch cost S there (docs/model.md section 7)."""
+    return S + flight_energy(params, t)
