@@ -2,7 +2,7 @@
 
 A ``Run`` is one call of one method: ``solve`` (an assignment method at a UAV position,
 ``compare.commands.solve.METHODS``), ``plan`` (a trajectory planner from the UAV start to
-the target MD, ``compare.commands.plan.PLANNERS``) or ``mission`` (``formulations.mission.tdo``).
+the target MD, ``compare.commands.plan.PLANNERS``) or ``mission`` (``formulations.mission.run.run``).
 Its key is the SHA-256 of the canonical JSON of its inputs: the hash of the scenario file
 bytes (``formulations.core.scenario.dumps``), the method, its full settings (every field of
 the method's settings dataclass, defaults included), the position or mission options and
@@ -41,8 +41,10 @@ from formulations.core import scenario as scenario_io
 from formulations.core.model import Scenario
 
 KINDS = ("solve", "plan", "mission")
+#: How a mission run stops (``where["stop"]``): at the path's end, or by the TDO search.
+STOPS = ("end", "tdo")
 #: Output fields that measure wall time: excluded when comparing two sweeps' rows.
-TIMING_FIELDS = frozenset({"solve_time_s", "wall_time_s", "elapsed_s"})
+TIMING_FIELDS = frozenset({"solve_time_s", "wall_time_s", "elapsed_s", "search_time_s"})
 
 
 class Unavailable(Exception):
@@ -234,70 +236,27 @@ def _plan(scen: Scenario, module, settings, seed: int):
 
 
 def _mission(run: Run, scen: Scenario, seed: int) -> dict:
-    """A mission (docs/model.md section 7) of assignment method ``run.method`` on a path.
+    """A mission (docs/model.md section 7) of assignment method ``run.method``, by the one
+    mission entry point ``formulations.mission.run.run``; the row is ``MissionResult.to_json``.
 
-    ``where``: ``planner`` (the flown path of ``heuristics.mission.flight_path``: "straight",
-    the segment from the UAV start to the target MD, or a planner name: the UAV start, the
-    planner's cell path, the target MD), ``stop``:
-
-    - ``end``: stop at the path's end (methods without TDO);
-    - ``tdo``: ``formulations.mission.tdo.solve`` (exact stop search), and the path's end with the same
-      seed, so ``tdo.L <= end.L`` holds run by run;
-    - ``profile``: S at ``profile_slots`` evenly spaced slots (and the end), then for every
-      factor f of ``m_factors`` the stop on those slots with ``M`` times f: a feasible stop
-      (an upper bound on the exact TDO's L) for every M from one set of solves, as S does
-      not depend on M. ``L(t)`` always comes from ``formulations.mission.tdo.stop_cost``.
+    ``where``: ``planner`` ("straight", the segment from the UAV start to the target MD, or a
+    registered planner) and ``stop``: ``end`` (methods without TDO: stop at the path's end)
+    or ``tdo`` (the exact stop search, ``formulations.mission.tdo``). Every row carries
+    ``L_start`` and ``L_end`` (both endpoints are solved with the run's seed), so a TDO row
+    also gives its path's fly-to-the-end cost.
     """
-    from dataclasses import replace
-
-    flight_path = require(FLIGHT_MODULE).flight_path
+    mission = require(FLIGHT_MODULE)
     tdo = require(MISSION_MODULE)
-    assign = method_module("solve", run.method)
-    assign_settings = method_settings("solve", run.method, run.settings["assign"])
-    tdo_settings = build_settings(tdo.TdoSettings, run.settings["tdo"])
-    planner = run.where.get("planner", "straight")
-    planner_settings = None
-    if planner != "straight":
-        planner_settings = method_settings("plan", planner, run.settings["planner"])
-    flight = flight_path(scen, planner, settings=planner_settings, rng=seed)
-    path = flight.path
-    out: dict = {"path_R": flight.R, "path_length_m": flight.length_m, "crosses_obstacles": flight.crosses_obstacles}
     stop = run.where.get("stop", "end")
-    if stop not in ("end", "tdo", "profile"):
-        raise ValueError(f"unknown mission stop {stop!r}")
-    if stop in ("end", "tdo"):
-        out["end"] = _stop_json(tdo.solve(scen, path, assign=assign, assign_settings=assign_settings,
-                                          settings=replace(tdo_settings, tdo=False), rng=seed))
-    if stop == "tdo":
-        out["tdo"] = _stop_json(tdo.solve(scen, path, assign=assign, assign_settings=assign_settings,
-                                          settings=tdo_settings, rng=seed))
-    if stop == "profile":
-        out["profile"] = _profile(tdo, scen, path, assign, assign_settings, seed,
-                                  int(run.where["profile_slots"]), run.where["m_factors"])
-    return out
-
-
-def _stop_json(res) -> dict:
-    return {"L": float(res.L), "S": float(res.S), "t_stop": int(res.t_stop), "T_end": int(res.T_end),
-            "flight_energy": float(res.flight_energy), "n_solves": int(res.n_solves),
-            "stop": [float(v) for v in res.stop], "solve_time_s": float(res.elapsed_s)}
-
-
-def _profile(tdo, scen: Scenario, path, assign, assign_settings, seed: int, n_slots: int, factors) -> dict:
-    from dataclasses import replace
-
-    slots = tdo.slot_positions(path, scen.params.v_max, scen.params.L)
-    T_end = len(slots) - 1
-    ts = np.unique(np.round(np.linspace(0, T_end, max(n_slots, 2))).astype(int))
-    solve_at = tdo.slot_solver(assign, scen, settings=assign_settings, seed=seed)
-    S = np.array([tdo.certified_objective(scen, solve_at(slots[t]), slots[t]) for t in ts])
-    by_factor = {}
-    for f in factors:
-        scen_f = replace(scen, params=scen.params.with_(M=scen.params.M * f))
-        L = np.array([tdo.stop_cost(scen_f, s, int(t)) for s, t in zip(S, ts)])
-        i = int(np.argmin(L))
-        by_factor[repr(float(f))] = {"L": float(L[i]), "t_stop": int(ts[i]), "L_end": float(L[-1])}
-    return {"t": ts.tolist(), "S": S.tolist(), "T_end": T_end, "by_factor": by_factor}
+    if stop not in STOPS:
+        raise ValueError(f"unknown mission stop {stop!r} (expected one of {STOPS})")
+    planner = run.where.get("planner", "straight")
+    spec = mission.MissionSpec(planner=planner, assign=run.method, tdo=stop == "tdo")
+    planner_settings = None if planner == "straight" else method_settings("plan", planner, run.settings["planner"])
+    result = mission.run(scen, spec, tdo_settings=build_settings(tdo.TdoSettings, run.settings["tdo"]),
+                         assign_settings=method_settings("solve", run.method, run.settings["assign"]),
+                         planner_settings=planner_settings, rng=seed)
+    return result.to_json()
 
 
 def _jsonable(obj):

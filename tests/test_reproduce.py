@@ -92,10 +92,9 @@ def test_invariants_from_the_store(tiny):
     missions = [r["outputs"] for r in rows if r["kind"] == "mission" and r["inputs"]["where"].get("stop") == "tdo"]
     assert len(missions) >= 4
     for o in missions:
-        assert o["tdo"]["L"] <= o["end"]["L"]
-        assert 0 <= o["tdo"]["t_stop"] <= o["tdo"]["T_end"]
-    profiles = [r["outputs"]["profile"] for r in rows if r["inputs"]["where"].get("stop") == "profile"]
-    assert profiles and all(v["L"] <= v["L_end"] for p in profiles for v in p["by_factor"].values())
+        assert o["L"] <= min(o["L_start"], o["L_end"])
+        assert 0 <= o["t_stop"] <= o["T_end"]
+        assert o["stop_fraction"] == (o["t_stop"] / o["T_end"] if o["T_end"] else 0.0)
     assert summary["invariants"] == {"lb_violations": [], "tdo_above_ca_runs": []}
 
 
@@ -196,18 +195,16 @@ def test_quick_reproduction(tmp_path):
     print(f"quick reproduction: {time.time() - started:.0f} s")
 
 
-def test_profile_stop_search_as_in_quick_and_full(tmp_path, monkeypatch):
-    """quick/full choose TDO's stop on a slot profile: same claims, invariant still holds."""
+def test_quick_and_full_run_every_tdo_and_aco_mission_by_the_exact_search(tmp_path, monkeypatch):
+    """quick/full fly missions on longer slots (``mission_L``) and stop by the exact search."""
     from dataclasses import replace
 
     from compare import figures
 
-    monkeypatch.setitem(figures.PROFILES, "tiny", replace(PROFILES["tiny"], stop_search="profile"))
-    summary = rep.reproduce(tmp_path, profile="tiny", only=["fig6", "fig8"], progress=False)
-    assert summary["figures"]["fig6"]["status"] == summary["figures"]["fig8"]["status"] == "ok"
-    claims = {c["id"]: c for c in summary["claims"]}
-    assert claims["tdo"]["available"] and claims["aco"]["available"]
-    assert claims["tdo"]["ours"]["tdo_vs_ca"]["n"] == PROFILES["tiny"].runs
+    monkeypatch.setitem(figures.PROFILES, "tiny", replace(PROFILES["tiny"], mission_L=8.0))
+    summary = rep.reproduce(tmp_path, profile="tiny", only=["fig8"], progress=False)
+    assert summary["figures"]["fig8"]["status"] == "ok"
     assert summary["invariants"]["tdo_above_ca_runs"] == []
-    stops = [r["inputs"]["where"]["stop"] for r in _store_rows(tmp_path) if r["kind"] == "mission"]
-    assert "tdo" not in stops and "profile" in stops
+    missions = [r for r in _store_rows(tmp_path) if r["kind"] == "mission"]
+    assert {r["inputs"]["where"]["stop"] for r in missions} == {"end", "tdo"}
+    assert all(r["inputs"]["scenario"]["overrides"]["L"] == 8.0 for r in missions)

@@ -24,7 +24,7 @@ def _runs(n=2):
                 sweep.make_run("plan", "exact", spec, root=7),
                 sweep.make_run("mission", "ran", spec, root=7, where={"planner": "straight", "stop": "end"}),
                 sweep.make_run("mission", "pso", spec, root=7, settings={"assign": SWARM},
-                               where={"planner": "straight", "stop": "profile", "profile_slots": 4, "m_factors": [0.1, 1.0]})]
+                               where={"planner": "straight", "stop": "tdo"})]
     return out
 
 

@@ -54,7 +54,7 @@ def test_interval_bounds_are_below_every_slot_optimum(seed):
     slots = _slots(scen, "straight")
     sl = tdo.SlotLinks.of(scen, slots)
     settings = tdo.TdoSettings(bounds=("cheap", "dual", "relax"))
-    bounder = tdo.Bounder(scen, sl, settings)
+    bounder = tdo.Bounder(scen, sl, kinds=settings.bounds)
     T = len(slots) - 1
     for t1, t2 in [(0, T), (T // 3, T), (T // 2, T // 2)]:
         values = {k: bounder(k, t1, t2) for k in settings.bounds}
@@ -79,6 +79,20 @@ def test_optimistic_links_dominate_each_slot():
         assert np.all(opt.can_offload | ~lk.can_offload)
 
 
+def test_pieces_cut_the_path_where_an_md_enters_or_leaves_range():
+    scen = make_scenario("paper", 3, L=20.0)
+    slots = _slots(scen, "straight")
+    sl = tdo.SlotLinks.of(scen, slots)
+    pieces = sl.pieces()
+    assert pieces[0][0] == 0 and pieces[-1][1] == len(slots) - 1
+    assert all(b[0] == a[1] + 1 for a, b in zip(pieces, pieces[1:]))  # a partition, in order
+    in_range = np.hypot(*(scen.mds[None] - slots[:, None]).transpose(2, 0, 1)) <= scen.params.R_comm * (1 + 1e-9)
+    for t1, t2 in pieces:  # constant inside, different across a cut (brute force on the distances)
+        assert np.all(in_range[t1:t2 + 1] == in_range[t1])
+    assert all(np.any(in_range[b[0]] != in_range[a[1]]) for a, b in zip(pieces, pieces[1:]))
+    assert len(pieces) > 1
+
+
 # --- fast search == scan ----------------------------------------------------------------
 
 
@@ -94,6 +108,7 @@ def _check_same(fast, brute):
     assert fast.L == brute.L  # the same float: the same deterministic solve
     L_all = brute.solved
     assert fast.L <= L_all[0] and fast.L <= L_all[brute.T_end]
+    assert (fast.L_start, fast.L_end) == (L_all[0], L_all[brute.T_end]) == (brute.L_start, brute.L_end)
     assert fast.n_solves <= brute.n_solves
 
 
@@ -116,6 +131,25 @@ def test_fast_search_equals_scan_ca(seed, planner):
     solve_at = tdo.slot_solver(ca, scen, settings=FAST_CA, seed=11)
     fast, brute = _both(scen, slots, solve_at)
     _check_same(fast, brute)
+
+
+def _search_and_scan_ran(seed, M):
+    scen = make_scenario("paper", seed, L=25.0, M=M)  # 250 m slots (eps t E_u per metre as at 1 m)
+    slots = _slots(scen, "straight")
+    return _both(scen, slots, tdo.slot_solver(ran, scen, seed=seed))
+
+
+@pytest.mark.parametrize("M", [0.0, 2e-5, 3e-4, 3e-3])
+@pytest.mark.parametrize("seed", [1, 4])
+def test_fast_search_equals_scan_across_M(seed, M):
+    """Small M makes the stop interior (S* is a staircase along the path); the search must
+    still return the scan's t* and L. RAN is cheap, so every slot can be scanned."""
+    _check_same(*_search_and_scan_ran(seed, M))
+
+
+def test_interior_stops_occur_at_small_M():
+    stops = [_search_and_scan_ran(seed, 2e-5)[1] for seed in (1, 4)]
+    assert any(0 < b.t_stop < b.T_end for b in stops), [(b.t_stop, b.T_end) for b in stops]
 
 
 def _fake(slots, values):
@@ -155,7 +189,8 @@ def test_constant_objective_and_free_flight_stops_at_zero():
 def test_without_tdo_the_uav_stops_at_the_end():
     scen = make_scenario("small", 3, L=5.0)
     res = tdo.solve(scen, assign=ca, assign_settings=FAST_CA, settings=tdo.TdoSettings(tdo=False), rng=1)
-    assert res.t_stop == res.T_end and res.n_solves == 1
+    assert res.t_stop == res.T_end and res.n_solves == 2  # the end, and the start for L_start
+    assert res.L == res.L_end and res.stop_fraction == 1.0
     np.testing.assert_allclose(res.stop, scen.mds[np.argmax(np.bincount(scen.task_md, scen.c, scen.K))])
 
 

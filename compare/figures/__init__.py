@@ -37,19 +37,20 @@ M_FACTORS = (0.1, 0.3, 1.0, 3.0, 10.0)
 class Profile:
     """Size of a reproduction: runs per method, preset, budgets (``"kind:method"`` -> settings).
 
-    ``slots``: slot positions per run in Fig. 6; ``stop_search``: how TDO (and ACO, which
-    runs TDO on its path) choose the stop: ``tdo`` (``formulations.mission.tdo``'s exact search) or
-    ``profile`` (the paper's Algorithm 3 scan restricted to ``profile_slots`` evenly spaced
-    slots and the path's end; ``compare.sweep._profile``); ``sensitivity_runs``: scenarios
-    of the M / link-model sensitivity, which always uses the profile.
+    ``slots``: slot positions per run in Fig. 6; every TDO and ACO mission uses the exact
+    stop search (``formulations.mission.tdo.search``); ``mission_L``: the slot length ``L``
+    (s) of the missions (a scenario override; None keeps the preset's 0.1 s, 1 m per slot).
+    ``eps t E_u`` is the same at any ``L`` for the same distance flown (``E_u`` is
+    proportional to ``L``, ``t`` to ``1 / L``), so a longer slot only restricts the stops to
+    a coarser grid along the path; ``sensitivity_runs``: scenarios of the M / flight-model /
+    link-model sensitivity (separate mission runs with the scenario override).
     """
 
     name: str
     runs: int
     preset: str
     slots: int
-    stop_search: str
-    profile_slots: int
+    mission_L: float | None
     sensitivity_runs: int
     settings: dict = field(default_factory=dict)
 
@@ -62,10 +63,12 @@ def _swarm(n: int, iterations: int) -> dict:
 
 
 _OMPL = {"iterations": 20000, "time_limit": 60.0}
-#: The exact stop search costs minutes per mission on ``paper`` ACO paths (hundreds to
-#: thousands of slot solves), so ``quick`` and ``full`` scan a slot profile instead.
+#: With CA the exact search solves most slots of a path: its bound is on S*, and CA's
+#: objective lies a few % above S* while S* varies less than that within a range piece
+#: (docs/tdo.md "Cost"). At the model's 1 m slots that is thousands of CA solves per
+#: mission, so ``quick`` and ``full`` fly the missions with 50 m slots (``mission_L = 5 s``).
 PROFILES = {
-    "tiny": Profile(name="tiny", runs=2, preset="small", slots=3, stop_search="tdo", profile_slots=8, sensitivity_runs=1, settings={
+    "tiny": Profile(name="tiny", runs=2, preset="small", slots=3, mission_L=None, sensitivity_runs=1, settings={
         "solve:pso": _swarm(8, 8), "solve:ca": _swarm(8, 8),
         "solve:ga": {"pop_size": 8, "termination": {"max_iterations": 8}},
         "plan:aco": {"n_ants": 4, "iterations": 5}, "plan:ompl": {"iterations": 2000, "time_limit": 30.0},
@@ -73,12 +76,12 @@ PROFILES = {
         "mission:pso": {"assign": _swarm(8, 8)},
         "mission:ga": {"assign": {"pop_size": 8, "termination": {"max_iterations": 8}}},
     }),
-    "quick": Profile(name="quick", runs=10, preset="paper", slots=6, stop_search="profile", profile_slots=40, sensitivity_runs=3, settings={
+    "quick": Profile(name="quick", runs=10, preset="paper", slots=6, mission_L=5.0, sensitivity_runs=3, settings={
         "plan:aco": {"iterations": 50}, "plan:ompl": _OMPL,
         "mission:ca": {"assign": _swarm(20, 30), "planner": {"iterations": 50}},
         "mission:pso": {"assign": _swarm(20, 30)},
     }),
-    "full": Profile(name="full", runs=50, preset="paper", slots=11, stop_search="profile", profile_slots=100, sensitivity_runs=10, settings={
+    "full": Profile(name="full", runs=50, preset="paper", slots=11, mission_L=5.0, sensitivity_runs=10, settings={
         "plan:ompl": _OMPL,
     }),
 }
@@ -95,6 +98,12 @@ class Context:
         """Scenario r: seed from the r-th ``SeedSequence(root).spawn`` child."""
         child = np.random.SeedSequence(self.root, spawn_key=(r,))
         return scenario_spec(self.profile.preset, int(child.generate_state(1)[0]), **overrides)
+
+    def mission_spec(self, r: int, **overrides) -> ScenarioSpec:
+        """Scenario r for a mission run: ``spec`` with the profile's slot length ``mission_L``."""
+        if self.profile.mission_L is not None:
+            overrides = {"L": self.profile.mission_L, **overrides}
+        return self.spec(r, **overrides)
 
 
 @dataclass

@@ -3,17 +3,16 @@
 Missions (docs/model.md section 7, ``compare.sweep`` kind ``mission``) on every scenario r:
 RAN, GA, PSO (straight path, stop at its end), CA (straight path; stop at the end and
 TDO's stop, same seed) and ACO (the ACO path, TDO on it). TDO's stop comes from the
-profile's ``stop_search``: the exact search of ``formulations.mission.tdo`` or the slot-profile scan
-(M factor 1 of the profile's stops). The figure shows
+exact search of ``formulations.mission.tdo``; a TDO row's ``L_end`` is CA's cost (the same
+seeded CA at the path's end). The figure shows
 ``(L_RAN - L_phi) / L_RAN`` for phi in CA (no TDO), TDO, ACO against the run's eps, with
 means over eps bins. Claims (paper V-B-4/6): TDO reduces the total consumption by more
 than 45 %; ACO saves up to 25.56 % vs CA and 57.47 % vs RAN.
 
 M (UAV mass) is not given by the paper (docs/model.md section 7): on the first
 ``profile.sensitivity_runs`` scenarios, for the ``distance`` and ``blocked`` link models,
-a stop profile (S at ``profile_slots`` slots, ``compare.sweep._profile``) gives the TDO and
-ACO reductions for M times each factor of ``M_FACTORS`` (TDO restricted to the profile's
-slots: a feasible stop, so its L is an upper bound on the exact TDO's).
+separate mission runs with the scenario override ``M = factor x M`` give the TDO and ACO
+reductions: every factor of ``M_FACTORS`` under ``distance``, factor 1 under ``blocked``.
 """
 
 from __future__ import annotations
@@ -40,45 +39,39 @@ TITLE = "Fig. 8: relative reduction in L vs RAN, across eps"
 #: Base missions: name -> (assignment method, planner); RAN, GA, PSO stop at the end.
 MISSIONS = {"ran": ("ran", "straight"), "ga": ("ga", "straight"), "pso": ("pso", "straight"),
             "tdo": ("ca", "straight"), "aco": ("ca", "aco")}
-PROFILED = {"ran": ("ran", "straight"), "ca": ("ca", "straight"), "aco": ("ca", "aco")}
 LINK_MODELS = ("distance", "blocked")
 EPS_BINS = np.linspace(0.05, 1.0, 6)
 
 
-def profile_where(ctx, planner: str) -> dict:
-    return {"planner": planner, "stop": "profile", "profile_slots": ctx.profile.profile_slots, "m_factors": list(M_FACTORS)}
+def mission_where(name: str) -> dict:
+    method, planner = MISSIONS[name]
+    return {"planner": planner, "stop": "tdo" if name in ("tdo", "aco") else "end"}
 
 
 def add_base_missions(plan: Plan, ctx, only=tuple(MISSIONS)) -> None:
     for r in range(ctx.profile.runs):
         for name in only:
-            method, planner = MISSIONS[name]
-            if name not in ("tdo", "aco"):
-                where = {"planner": planner, "stop": "end"}
-            elif ctx.profile.stop_search == "tdo":
-                where = {"planner": planner, "stop": "tdo"}
-            else:
-                where = profile_where(ctx, planner)
-            plan.add({"run": r, "mission": name}, "mission", method, ctx.spec(r), where=where)
+            plan.add({"run": r, "mission": name}, "mission", MISSIONS[name][0], ctx.mission_spec(r), where=mission_where(name))
 
 
 def stops(outputs: dict) -> tuple[float, float, int, int]:
-    """``(L at the path's end, TDO's L, TDO's t_stop, T_end)`` of a TDO mission row (exact or profile, M x 1)."""
-    if "tdo" in outputs:
-        return outputs["end"]["L"], outputs["tdo"]["L"], outputs["tdo"]["t_stop"], outputs["tdo"]["T_end"]
-    p = outputs["profile"]
-    v = p["by_factor"][repr(1.0)]
-    return v["L_end"], v["L"], v["t_stop"], p["T_end"]
+    """``(L at the path's end, TDO's L, TDO's t_stop, T_end)`` of a TDO mission row."""
+    return outputs["L_end"], outputs["L"], outputs["t_stop"], outputs["T_end"]
 
 
 def runs(ctx) -> Plan:
+    from formulations.core.scenario import preset_params
+
     plan = Plan(ctx)
     add_base_missions(plan, ctx)
+    M = preset_params(ctx.profile.preset).M
     for r in range(min(ctx.profile.sensitivity_runs, ctx.profile.runs)):
         for link in LINK_MODELS:
-            spec = ctx.spec(r) if link == "distance" else ctx.spec(r, link_model=link)
-            for name, (method, planner) in PROFILED.items():
-                plan.add({"run": r, "profile": name, "link": link}, "mission", method, spec, where=profile_where(ctx, planner))
+            for f in M_FACTORS if link == "distance" else (1.0,):
+                spec = ctx.mission_spec(r, M=M * f, **({} if link == "distance" else {"link_model": link}))
+                for name in ("ran", "tdo", "aco"):
+                    plan.add({"run": r, "profile": name, "link": link, "factor": f}, "mission", MISSIONS[name][0], spec,
+                             where=mission_where(name))
     return plan
 
 
@@ -97,7 +90,7 @@ def mission_values(plan: Plan, rows: dict) -> dict:
             v["ca" if name == "tdo" else "aco_end"], v[name] = L_end, L
             v[f"{name}_flown"] = t_stop / T_end if T_end else 0.0
         else:
-            v[name] = o["end"]["L"]
+            v[name] = o["L"]
     return out
 
 
@@ -106,20 +99,22 @@ def pairs(values: dict, ref: str, method: str) -> list[float]:
 
 
 def sensitivity(plan: Plan, rows: dict) -> dict:
-    """``link -> factor -> {tdo_vs_ca, tdo_vs_ran, aco_vs_ca, aco_vs_ran}`` spreads (profile stops)."""
-    prof: dict = {}
+    """``link -> factor -> {tdo_vs_ca, tdo_vs_ran, aco_vs_ca, aco_vs_ran, tdo_flown}`` spreads
+    (mission runs at ``M`` times the factor)."""
+    rows_by: dict = {}
     for tags, o in joined(plan, rows):
         if "profile" in tags:
-            prof.setdefault(tags["link"], {}).setdefault(tags["run"], {})[tags["profile"]] = o["profile"]
+            rows_by.setdefault((tags["link"], repr(float(tags["factor"]))), {}).setdefault(tags["run"], {})[tags["profile"]] = o
     table = {}
-    for link, by_run in prof.items():
+    for link in {k[0] for k in rows_by}:
         table[link] = {}
         for f in M_FACTORS:
             fk = repr(float(f))
-            vals = {r: {"ran": p["ran"]["by_factor"][fk]["L_end"], "ca": p["ca"]["by_factor"][fk]["L_end"],
-                        "tdo": p["ca"]["by_factor"][fk]["L"], "aco": p["aco"]["by_factor"][fk]["L"],
-                        "flown": p["ca"]["by_factor"][fk]["t_stop"] / max(p["ca"]["T_end"], 1)}
-                    for r, p in by_run.items() if {"ran", "ca", "aco"} <= set(p)}
+            if (link, fk) not in rows_by:
+                continue
+            vals = {r: {"ran": p["ran"]["L"], "ca": p["tdo"]["L_end"], "tdo": p["tdo"]["L"], "aco": p["aco"]["L"],
+                        "flown": p["tdo"]["stop_fraction"]}
+                    for r, p in rows_by.get((link, fk), {}).items() if {"ran", "tdo", "aco"} <= set(p)}
             table[link][fk] = {"tdo_vs_ca": spread(pairs(vals, "ca", "tdo")), "tdo_vs_ran": spread(pairs(vals, "ran", "tdo")),
                                "aco_vs_ca": spread(pairs(vals, "ca", "aco")), "aco_vs_ran": spread(pairs(vals, "ran", "aco")),
                                "tdo_flown": spread([v["flown"] for v in vals.values()])}
@@ -155,9 +150,8 @@ def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
                 "aco_path_flown": spread([v["aco_flown"] for v in values.values() if "aco_flown" in v])},
     }
     violations = [r for r, v in values.items() if "tdo" in v and "ca" in v and v["tdo"] > v["ca"] * (1 + 1e-12)]
-    search = {"tdo": "exact stop search (formulations.mission.tdo)",
-              "profile": f"scan of {ctx.profile.profile_slots} evenly spaced slots and the end"}[ctx.profile.stop_search]
-    notes = [f"TDO/ACO stop: {search}"]
+    slot = "the model's 1 m slots" if ctx.profile.mission_L is None else f"slots of {ctx.profile.mission_L:g} s"
+    notes = [f"TDO/ACO stop: exact stop search (formulations.mission.tdo) on {slot}"]
     for m in ("tdo", "aco"):
         flown = claims[m][f"{m}_path_flown"]
         if flown.get("n"):

@@ -106,25 +106,20 @@ class MissionResult:
     solve_time_s: float
 
     def to_json(self) -> dict:
+        """The docs/interface.md mission object: the stop fields of ``StopResult.to_json``
+        (L, t_stop, stop, S_at_stop, flight_energy, T_end, stop_fraction, L_start, L_end,
+        n_assignment_solves, ...) plus the path, the method and the run's time and seed."""
         st = self.stop
         return {
-            "L": float(st.L),
-            "t_stop": int(st.t_stop),
-            "stop": [float(v) for v in st.stop],
-            "S_at_stop": float(st.S),
-            "flight_energy": float(st.flight_energy),
+            **st.to_json(),
             "path_R": float(self.flight.R),
             "method": method_name(self.spec),
             "solve_time_s": float(self.solve_time_s),
             "planner": self.spec.planner,
             "assign": self.spec.assign,
             "tdo": self.spec.tdo,
-            "T_end": int(st.T_end),
             "path_length_m": self.flight.length_m,
             "crosses_obstacles": self.flight.crosses_obstacles,
-            "n_assignment_solves": int(st.n_solves),
-            "n_bounds": dict(st.n_bounds),
-            "status": st.result.status,
             "seed": self.seed,
             "decision": None if st.result.decision is None else st.result.decision.to_json(),
         }
@@ -133,7 +128,11 @@ class MissionResult:
 def run(scenario: Scenario, spec: MissionSpec, *, tdo_settings: tdo_search.TdoSettings | None = None,
         assign_settings=None, planner_settings=None, rng=None, callback=None) -> MissionResult:
     """Plan, then find the stop (``formulations.mission.tdo.solve``); one seed drives the planner and
-    every slot's assignment solve (drawn once when ``rng`` is not an int)."""
+    every slot's assignment solve (drawn once when ``rng`` is not an int).
+
+    The one mission entry point: ``uavfog mission`` and the sweeps (``compare.sweep``) call it.
+    ``tdo_settings.tdo`` is overridden by ``spec.tdo``; ``assign_settings`` and
+    ``planner_settings`` are the methods' settings objects (None: their defaults)."""
     clock = Stopwatch()
     gen, seed = make_rng(rng)
     if seed is None:

@@ -1,0 +1,248 @@
+"""The stop searches of the mission (docs/model.md section 7, docs/tdo.md): the paper's
+every-slot scan (Algorithm 3), the end-only stop of methods without TDO, and the exact
+staircase branch and bound ``search``.
+
+Stopping at slot t costs ``L(t) = S_h(q(t)) + eps t E_u`` (``formulations.core.flight``),
+``S_h(q)`` the objective of assignment method h at q, re-evaluated by the model
+(``certified_objective``). ``t* = argmin_t L(t)``, the FIRST index among ties. Every slot is
+solved with the same seed, so a seeded heuristic is a deterministic function of q and the
+scan's answer is well defined; each slot is solved at most once.
+
+The staircase search
+--------------------
+The first intervals are the pieces of ``SlotLinks.pieces``: the slots where an MD enters or
+leaves range (or gains or loses line of sight) cut ``0..T_end`` into intervals on which only
+the rates change. Each piece is bounded (``formulations.mission.bounds``: the optimistic
+links of the piece, bounds tightened in the order of ``TdoSettings.bounds``); the two
+endpoints are solved first (every result reports ``L(0)`` and ``L(T_end)``), then the pieces
+are explored best-first by ``(ell, t1)``, ``ell(I) = b(I) + eps t1 E_u``. A popped interval
+is discarded if ``ell > L_inc``, or ``ell >= L_inc`` and ``t1 > t_inc`` (``(L_inc, t_inc)``
+the smallest key ``(L(t), t)`` solved so far); otherwise it is tightened with the next bound
+kind if one is left, solved if it is one slot, or split in halves, which inherit its bound.
+
+Why nothing better is skipped (proof)
+-------------------------------------
+Order slots by the key ``(L(t), t)``; the scan's answer ``t*`` is the lexicographic minimum
+of this key. For t in I = [t1, t2], ``S_h(q(t)) >= S*(q(t)) >= B(I) >= b(I)`` (h returns a
+feasible decision, certified by the model, so its objective is at least the optimum; an
+infeasible answer counts as +inf; ``B(I)`` the optimum at the optimistic links of I) and
+``eps t E_u >= eps t1 E_u`` (``E_u >= 0``); floating point addition and multiplication are
+monotone, so ``ell(I) = b(I) + eps t1 E_u <= L(t)`` holds for the computed numbers too. I is
+discarded only if ``ell(I) > L_inc`` or (``ell(I) >= L_inc`` and ``t1 > t_inc``); either way
+every t in I has key ``(L(t), t) > (L_inc, t_inc)``. The incumbent key only decreases, so
+each discarded slot's key exceeds the final incumbent's, while every slot not discarded is
+solved. The pieces partition ``0..T_end`` and each split partitions its interval, so every
+slot is either solved or in a discarded interval. Hence the final incumbent is the
+lexicographic minimum over all slots: the same ``t*`` and the same ``L(t*)`` (the same
+float: both come from ``stop_cost`` on the same deterministic solve). Ties are handled by
+the index condition, and the queue is ordered by ``(ell, t1)`` so earlier slots are
+explored first on equal bounds. Nothing in the proof uses how the intervals were formed:
+the pieces only make the bounds tight (within a piece ``can_offload`` is constant, so the
+optimistic links differ from the true ones in the gains alone).
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from formulations.core import flight
+from formulations.core.errors import InfeasibleError
+from formulations.core.model import Scenario, links
+from formulations.core.result import ANSWER_STATUSES, SolveResult, certified, json_number
+from formulations.mission.bounds import BOUNDS, Bounder
+from formulations.mission.slots import SlotLinks
+
+SEARCHES = ("bound", "scan")
+
+
+@dataclass(frozen=True, kw_only=True)
+class TdoSettings:
+    """``search``: ``bound`` (exact staircase branch and bound, ours) or ``scan`` (every
+    slot, the paper's Algorithm 3); ``bounds``: which interval bounds the search uses, in
+    order; ``n_levels``: frequency boxes of the cheap bound, ``n_dual_levels`` channel
+    levels of the dual bound; ``tdo=False`` stops at the path's end."""
+
+    tdo: bool = True
+    search: str = "bound"
+    bounds: tuple[str, ...] = ("cheap", "dual")
+    n_levels: int = 64
+    n_dual_levels: int = 100
+
+    def __post_init__(self):
+        if self.search not in SEARCHES:
+            raise ValueError(f"search must be one of {SEARCHES}, got {self.search!r}")
+        if not self.bounds or any(b not in BOUNDS for b in self.bounds):
+            raise ValueError(f"bounds must be a non-empty tuple of {BOUNDS}, got {self.bounds!r}")
+
+
+@dataclass(frozen=True, kw_only=True)
+class TdoRecord:
+    """What a callback sees after every assignment solve of the stop search."""
+
+    n_solves: int
+    t: int
+    L: float
+    best_t: int
+    best_L: float
+    T_end: int
+    elapsed_s: float
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class StopResult:
+    """The stop point: ``t_stop``, ``L = S + flight_energy`` at it, ``L(0)`` and ``L(T_end)``
+    (``L_start``, ``L_end``; every search solves both endpoints) and the search's work."""
+
+    t_stop: int
+    L: float
+    S: float
+    flight_energy: float
+    stop: np.ndarray
+    result: SolveResult
+    T_end: int
+    L_start: float
+    L_end: float
+    n_solves: int
+    n_bounds: dict
+    n_pieces: int = 1
+    solved: dict = field(default_factory=dict)
+    elapsed_s: float = 0.0
+
+    @property
+    def stop_fraction(self) -> float:
+        """``t* / T_end``; 0 when ``T_end = 0`` (a path of zero length: the UAV stays at its
+        start, which is also the end, so it does not fly)."""
+        return self.t_stop / self.T_end if self.T_end else 0.0
+
+    def to_json(self) -> dict:
+        """The stop fields of the docs/interface.md mission object."""
+        return {
+            "L": json_number(self.L), "t_stop": int(self.t_stop), "stop": [float(v) for v in self.stop],
+            "S_at_stop": json_number(self.S), "flight_energy": float(self.flight_energy), "T_end": int(self.T_end),
+            "stop_fraction": float(self.stop_fraction), "L_start": json_number(self.L_start),
+            "L_end": json_number(self.L_end), "n_assignment_solves": int(self.n_solves),
+            "n_bounds": dict(self.n_bounds), "n_pieces": int(self.n_pieces), "status": self.result.status,
+            "search_time_s": float(self.elapsed_s),
+        }
+
+
+def stop_cost(scenario: Scenario, S: float, t: int) -> float:
+    """``L(t) = S + eps t E_u`` (``formulations.core.flight.mission_cost``)."""
+    return flight.mission_cost(scenario.params, S, t)
+
+
+def certified_objective(scenario: Scenario, res: SolveResult, q) -> float:
+    """The objective of a method's answer at q, re-evaluated by the model (+inf if it has
+    none or its decision is infeasible); a result without a decision is taken as given."""
+    if res.objective is None or res.status not in ANSWER_STATUSES:
+        return math.inf
+    if res.decision is None:
+        return float(res.objective)
+    objective, feasible = certified(scenario, res.decision, links(scenario, q))
+    return objective if feasible else math.inf
+
+
+class _Solver:
+    """Solves slots through ``solve_at(q)`` once each, tracking the incumbent key (L, t)."""
+
+    def __init__(self, scenario, slots, solve_at, callback):
+        self.scenario, self.slots, self.solve_at, self.callback = scenario, slots, solve_at, callback
+        self.solved: dict[int, tuple[float, SolveResult, float]] = {}
+        self.best = (math.inf, math.inf)
+        self.clock = time.perf_counter()
+
+    @property
+    def T_end(self) -> int:
+        return len(self.slots) - 1
+
+    def solve(self, t: int) -> float:
+        if t not in self.solved:
+            res = self.solve_at(self.slots[t])
+            S = certified_objective(self.scenario, res, self.slots[t])
+            Lt = stop_cost(self.scenario, float(S), t)
+            self.solved[t] = (Lt, res, S)
+            self.best = min(self.best, (Lt, t))
+            if self.callback is not None:
+                self.callback(TdoRecord(n_solves=len(self.solved), t=t, L=Lt,
+                                        best_t=int(self.best[1]) if self.best[1] < math.inf else -1,
+                                        best_L=self.best[0], T_end=self.T_end, elapsed_s=time.perf_counter() - self.clock))
+        return self.solved[t][0]
+
+    def result(self, n_bounds: dict, *, stop: int | None = None, n_pieces: int = 1) -> StopResult:
+        """The incumbent (or slot ``stop``) as a ``StopResult``; solves both endpoints."""
+        L_start, L_end = self.solve(0), self.solve(self.T_end)
+        Lt, t = self.best if stop is None else (self.solved[stop][0], stop)
+        if not math.isfinite(Lt):
+            raise InfeasibleError("no feasible assignment at any slot of the path")
+        t = int(t)
+        Lt, res, S = self.solved[t]
+        return StopResult(t_stop=t, L=Lt, S=S, flight_energy=flight.flight_energy(self.scenario.params, t),
+                          stop=self.slots[t], result=res, T_end=self.T_end, L_start=L_start, L_end=L_end,
+                          n_solves=len(self.solved), n_bounds=n_bounds, n_pieces=n_pieces,
+                          solved={k: v[0] for k, v in self.solved.items()}, elapsed_s=time.perf_counter() - self.clock)
+
+
+def scan(scenario: Scenario, slots: np.ndarray, solve_at: Callable, *, callback=None) -> StopResult:
+    """The paper's Algorithm 3: solve every slot, ``t* = argmin L(t)`` (first index on ties)."""
+    s = _Solver(scenario, slots, solve_at, callback)
+    for t in range(len(slots)):
+        s.solve(t)
+    return s.result({})
+
+
+def end_only(scenario: Scenario, slots: np.ndarray, solve_at: Callable, *, callback=None) -> StopResult:
+    """Methods without TDO: stop at the path's end, ``t = T_end`` (``L(0)`` is solved too)."""
+    s = _Solver(scenario, slots, solve_at, callback)
+    s.solve(s.T_end)
+    return s.result({}, stop=s.T_end)
+
+
+def search(scenario: Scenario, slots: np.ndarray, solve_at: Callable, *, settings: TdoSettings | None = None,
+           callback=None, slot_links: SlotLinks | None = None) -> StopResult:
+    """The staircase branch and bound (module doc: the intervals, the bound, the proof).
+
+    Queue entries ``(ell, t1, t2, level, b)``: ``ell`` the interval's bound on L, ``level`` the
+    index in ``settings.bounds`` of the strongest bound computed for it so far, ``b`` its
+    bound on S.
+    """
+    settings = settings or TdoSettings()
+    s = _Solver(scenario, slots, solve_at, callback)
+    slot_links = slot_links or SlotLinks.of(scenario, slots)
+    bound = Bounder(scenario, slot_links, kinds=settings.bounds, n_levels=settings.n_levels,
+                    n_dual_levels=settings.n_dual_levels)
+    kinds = settings.bounds
+
+    def entry(t1, t2, level, inherited):
+        b = max(inherited, bound(kinds[level], t1, t2))
+        return (stop_cost(scenario, b, t1), t1, t2, level, b)
+
+    def discard(ell, t1):
+        L_inc, t_inc = s.best
+        return ell > L_inc or (ell >= L_inc and t1 > t_inc)
+
+    s.solve(0)
+    s.solve(s.T_end)
+    pieces = slot_links.pieces()
+    heap = [entry(t1, t2, 0, -math.inf) for t1, t2 in pieces]
+    heapq.heapify(heap)
+    while heap:
+        ell, t1, t2, level, b = heapq.heappop(heap)
+        if discard(ell, t1):
+            if ell > s.best[0]:
+                break  # every remaining entry has a bound >= ell
+            continue
+        if level + 1 < len(kinds):
+            heapq.heappush(heap, entry(t1, t2, level + 1, b))
+        elif t1 == t2:
+            s.solve(t1)
+        else:
+            mid = (t1 + t2) // 2
+            for a, z in ((t1, mid), (mid + 1, t2)):
+                heapq.heappush(heap, entry(a, z, 0, b))
+    return s.result(bound.counts, n_pieces=len(pieces))
