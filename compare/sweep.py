@@ -70,8 +70,9 @@ def scenario_spec(preset: str, seed: int, **overrides) -> ScenarioSpec:
 
 @lru_cache(maxsize=256)
 def _build(spec: ScenarioSpec) -> Scenario:
-    params = scenario_io.preset_params(spec.preset, dict(spec.overrides))
-    return scenario_io.generate(params, spec.seed, preset=spec.preset)
+    overrides = dict(spec.overrides)
+    params = scenario_io.preset_params(spec.preset, overrides)
+    return scenario_io.generate(params, spec.seed, preset=spec.preset, eps=scenario_io.fixed_eps(overrides, option="--set eps"))
 
 
 @lru_cache(maxsize=256)

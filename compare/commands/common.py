@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import math
 
 import numpy as np
@@ -35,5 +36,16 @@ def parse_point(text: str | None, option: str, scenario: Scenario | None = None)
     return point
 
 
+def seed_type(text: str) -> int:
+    """``--seed``: an integer >= 0 (what ``numpy.random.default_rng`` accepts)."""
+    try:
+        seed = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
+    if seed < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
+    return seed
+
+
 def add_seed(parser) -> None:
-    parser.add_argument("--seed", type=int, default=None, help="random seed (default: fresh entropy)")
+    parser.add_argument("--seed", type=seed_type, default=None, help="random seed >= 0 (default: fresh entropy)")

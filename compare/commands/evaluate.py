@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-import json
-from pathlib import Path
-
 import numpy as np
 
 from compare.commands.common import load_scenario, parse_point
 from formulations.core.errors import InputError
+from formulations.core.jsonfile import load_json
 from formulations.core.model import SITES, decision_from_json, evaluate
 
 
@@ -24,12 +22,7 @@ def register(sub) -> None:
 
 
 def read_decision_object(path: str) -> dict:
-    try:
-        obj = json.loads(Path(path).read_text())
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read decision: {exc.strerror}") from None
-    except ValueError as exc:
-        raise InputError(f"{path}: not valid JSON: {exc}") from None
+    obj = load_json(path, "decision")
     if isinstance(obj, dict) and isinstance(obj.get("decision"), dict):
         obj = obj["decision"]
     return obj

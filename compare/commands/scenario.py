@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from formulations.core import scenario as scenario_io
-from formulations.core.errors import InputError
+from compare.commands.common import seed_type
 
 
 def register(sub) -> None:
@@ -11,8 +11,8 @@ def register(sub) -> None:
 
     p = sub.add_parser("scenario", help="generate a scenario file from a preset and a seed")
     p.add_argument("--preset", default="paper", help="paper | small (default: paper)")
-    p.add_argument("--seed", type=int, required=True, help="random seed: same seed, same file")
-    p.add_argument("--eps", type=float, default=None, help="fix the weight eps instead of drawing it")
+    p.add_argument("--seed", type=seed_type, required=True, help="random seed >= 0: same seed, same file")
+    p.add_argument("--eps", type=float, default=None, help="fix the weight eps instead of drawing it (same as --set eps=X)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a parameter (repeatable)")
     p.add_argument("--map", default=None, metavar="FILE.map", help="take the obstacle grid from a Moving AI map")
     p.add_argument("--out", required=True, help="output file (JSON)")
@@ -21,13 +21,13 @@ def register(sub) -> None:
 
 
 def run(args) -> dict:
-    params = scenario_io.preset_params(args.preset, scenario_io.parse_set_option(args.set))
-    if args.eps is not None and not args.eps >= 0:
-        raise InputError(f"--eps: must be >= 0, got {args.eps}")
+    overrides = scenario_io.parse_set_option(args.set)
+    params = scenario_io.preset_params(args.preset, overrides)
+    eps = scenario_io.fixed_eps(overrides, args.eps)
     if args.map:
-        scen = scenario_io.scenario_from_map(args.map, params, args.seed, eps=args.eps)
+        scen = scenario_io.scenario_from_map(args.map, params, args.seed, eps=eps)
     else:
-        scen = scenario_io.generate(params, args.seed, preset=args.preset, eps=args.eps)
+        scen = scenario_io.generate(params, args.seed, preset=args.preset, eps=eps)
     scenario_io.save(scen, args.out)
     return {"out": args.out, "preset": scen.preset, "seed": scen.seed, "n_tasks": scen.n_tasks,
             "K": scen.K, "G": scen.params.G, "n_obstacles": int(scen.grid.blocked.sum()), "eps": scen.params.eps}

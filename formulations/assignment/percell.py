@@ -301,7 +301,9 @@ def cuts(scenario: Scenario, pt: PerTask, n_channel: int = 128, n_uav: int = 32)
     p = scenario.params
     lv = pt.levels
     T = np.where(pt.can[:, None], pt.offload, 0.0)
-    chord = (T[:, 1:-1] - T[:, 2:]) / np.diff(lv[:-1])
+    width = np.diff(lv[:-1])
+    drop = T[:, 1:-1] - T[:, 2:]
+    chord = np.divide(drop, width, out=np.zeros_like(drop), where=width > 0)  # C_min == C_max: one level
     lo = np.maximum(np.min(chord, axis=1), 1e-12)
     hi = np.maximum(np.max(chord, axis=1), lo * (1 + 1e-9))
     frac = np.linspace(0.0, 1.0, n_channel - 1)

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from formulations.core.errors import InputError
+from formulations.core.jsonfile import read_text
 
 #: Width of the band around a grid line inside which a point counts as lying on it.
 _ON_LINE = 1e-9
@@ -153,10 +154,7 @@ def load_movingai(path: str | Path) -> Grid:
     only ``.`` and ``@``). Row 0 of the file is y = 0. Cell size 1.
     """
     path = Path(path)
-    try:
-        lines = path.read_text().splitlines()
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read map: {exc.strerror}") from None
+    lines = read_text(path, "map").splitlines()
     header = {}
     i = 0
     while i < len(lines) and lines[i].strip() != "map":
@@ -197,10 +195,7 @@ class ScenRow:
 def load_movingai_scen(path: str | Path) -> list[ScenRow]:
     """Read a Moving AI ``.scen`` file (``version 1`` then tab-separated rows)."""
     path = Path(path)
-    try:
-        lines = path.read_text().splitlines()
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read scenario list: {exc.strerror}") from None
+    lines = read_text(path, "scenario list").splitlines()
     rows = []
     for k, line in enumerate(lines[1:], start=2):
         parts = line.split("\t") if "\t" in line else line.split()

@@ -445,10 +445,14 @@ def constraint_amounts(scenario: Scenario, decision: Decision, link: Links, x=No
 
 
 def any_task_of_md(mask: np.ndarray, task_md: np.ndarray, K: int) -> np.ndarray:
-    """(..., K): whether any task of MD j satisfies ``mask`` (..., n) (one matrix product)."""
-    membership = np.zeros((len(task_md), K))
-    membership[np.arange(len(task_md)), task_md] = 1.0
-    return (mask @ membership) > 0
+    """(..., K): whether any task of MD j satisfies ``mask`` (..., n); memory O(n + K) per decision."""
+    mask = np.asarray(mask, dtype=bool)
+    lead = mask.shape[:-1]
+    flat = mask.reshape(int(np.prod(lead)), len(task_md))
+    out = np.zeros((len(flat), K), dtype=bool)
+    rows, tasks = np.nonzero(flat)
+    out[rows, task_md[tasks]] = True
+    return out.reshape(lead + (K,))
 
 
 def _interval_amount(v, lo, hi, used) -> np.ndarray:

@@ -6,24 +6,34 @@ the obstacle count ``N_o ~ UniformInt[N_o_min, N_o_max]`` and that many distinct
 (skipped for a Moving AI map); the UAV start, uniform in ``[0, S/2]^2`` until its cell is
 free; each MD's position, uniform in ``[0, S]^2`` until its cell is free; the task counts
 ``N_j ~ Poisson(lam)``; inputs ``s ~ Exp(s_mean)``; outputs ``o ~ Exp(o_mean)``; and the
-weight ``eps ~ U[eps_min, eps_max]`` (drawn even when ``eps`` is given, so fixing the
-weight never changes the world). Work is ``c = cycles_per_bit * s``.
+weight ``eps ~ U[eps_min, eps_max]`` (drawn even when ``eps`` is fixed, so fixing the
+weight never changes the world). Work is ``c = cycles_per_bit * s``. The weight is fixed
+by ``generate(..., eps=X)``; ``fixed_eps`` merges the two ways a user fixes it
+(``--eps X`` and ``--set eps=X``).
 """
 
 from __future__ import annotations
 
 import json
 import math
-from dataclasses import fields
+import re
+from dataclasses import dataclass, fields
 from pathlib import Path
 
 import numpy as np
 
 from formulations.core.errors import InputError
+from formulations.core.jsonfile import load_json
 from formulations.core.grid import Grid, grid_from_cells, load_movingai
 from formulations.core.model import LINK_MODELS, Params, Scenario, is_number
 
 FORMAT = "uavfog-scenario/1"
+#: Largest grid side G (a 2048^2 grid already takes ~0.3 GB in the planners' move tables).
+MAX_G = 2048
+#: Largest MD count K.
+MAX_K = 100_000
+#: Largest expected task count ``K lam`` of a generated batch.
+MAX_TASKS = 1_000_000
 
 #: The ``M`` (UAV mass, kg) of the presets, calibrated by ``scripts/calibrate_mass.py``
 #: (docs/model.md section 7): median all-local cost 51.8427 / median eps T_end 0.5 L v_max^2
@@ -35,15 +45,101 @@ PRESETS: dict[str, Params] = {
     "small": Params(S=2000.0, K=3, lam=1.0, G=20, N_o_min=60, N_o_max=60, M=CALIBRATED_M),
 }
 
-_INT_PARAMS = {"G", "K", "N_o_min", "N_o_max"}
-_STR_PARAMS = {"link_model"}
-#: Parameters that must be > 0; every other number must be >= 0 unless listed in _ANY_SIGN.
-_POSITIVE = {
-    "S", "G", "h", "N_c", "B", "beta0", "R_comm", "p_md_min", "p_md_max", "p_uav_min", "p_uav_max",
-    "f_md_min", "f_md_max", "f_uav_min", "f_uav_max", "F_U", "f_dc", "kappa_md", "kappa_uav",
-    "R_b", "P_b", "C_min", "C_max", "s_mean", "o_mean", "cycles_per_bit", "v_max", "L",
+@dataclass(frozen=True)
+class Range:
+    """The values one parameter accepts (docs/model.md section 10, "accepted range").
+
+    A number in ``[lo, hi]`` (``lo`` excluded when ``lo_open``), a JSON integer when
+    ``integer``, or one of ``choices`` (strings). ``text()`` is the docs' notation.
+    """
+
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    integer: bool = False
+    choices: tuple[str, ...] = ()
+
+    def check(self, value, where: str):
+        """``value`` as the parameter's Python type, or InputError naming ``where`` and the range."""
+        if self.choices:
+            if value not in self.choices:
+                raise InputError(f"{where}: must be one of {', '.join(self.choices)}, got {value!r}")
+            return value
+        if self.integer and not _is_int(value):
+            raise InputError(f"{where}: must be an integer, got {value!r}")
+        if not self.integer and not (is_number(value) and math.isfinite(value)):
+            raise InputError(f"{where}: must be a finite number, got {value!r}")
+        too_low = self.lo is not None and (value <= self.lo if self.lo_open else value < self.lo)
+        if too_low or (self.hi is not None and value > self.hi):
+            raise InputError(f"{where}: must be {'an' if self.integer else 'in'} {self.text()}, got {value!r}")
+        return int(value) if self.integer else float(value)
+
+    def text(self) -> str:
+        """``(0, 1e7]``, ``integer in [1, 2048]``, ``a | b``."""
+        if self.choices:
+            return " | ".join(f"`{c}`" for c in self.choices)
+        interval = f"{'(' if self.lo_open else '['}{_num_text(self.lo)}, {_num_text(self.hi)}]"
+        return f"integer in {interval}" if self.integer else interval
+
+
+def _num_text(v: float | None) -> str:
+    """A bound as the docs write it: ``1e7``, ``0.001``, ``4194304`` (integers exactly)."""
+    short = re.sub(r"e\+?(-?)0*(\d)", r"e\1\2", f"{v:g}")
+    return str(int(v)) if float(short) != v and float(v).is_integer() else short
+
+
+def _positive(hi: float) -> Range:
+    return Range(lo=0.0, hi=hi, lo_open=True)
+
+
+#: Every parameter's accepted range: one line per parameter (docs/model.md section 10 lists
+#: the same ranges; tests/test_scenario.py checks that they agree). The caps keep every
+#: cost finite in float64 and every array within memory; pairs must also satisfy
+#: ``_ORDERED`` and ``N_o_max <= G^2``.
+RANGES: dict[str, Range] = {
+    "S": _positive(1e7),
+    "G": Range(lo=1, hi=MAX_G, integer=True),
+    "h": _positive(1e5),
+    "K": Range(lo=0, hi=MAX_K, integer=True),
+    "N_c": _positive(1e6),
+    "B": _positive(1e12),
+    "N0_dBm_Hz": Range(lo=-250.0, hi=0.0),
+    "beta0": _positive(1.0),
+    "R_comm": _positive(1e9),
+    "link_model": Range(choices=LINK_MODELS),
+    "nlos_loss_dB": Range(lo=0.0, hi=300.0),
+    "p_md_min": _positive(1e4),
+    "p_md_max": _positive(1e4),
+    "p_uav_min": _positive(1e4),
+    "p_uav_max": _positive(1e4),
+    "f_md_min": Range(lo=1e3, hi=1e13),
+    "f_md_max": Range(lo=1e3, hi=1e13),
+    "f_uav_min": Range(lo=1e3, hi=1e13),
+    "f_uav_max": Range(lo=1e3, hi=1e13),
+    "F_U": Range(lo=1e3, hi=1e14),
+    "f_dc": Range(lo=1e3, hi=1e14),
+    "kappa_md": _positive(1e-15),
+    "kappa_uav": _positive(1e-15),
+    "R_b": _positive(1e12),
+    "P_b": _positive(1e4),
+    "C_min": _positive(1e6),
+    "C_max": _positive(1e6),
+    "lam": Range(lo=0.0, hi=1e3),
+    "s_mean": _positive(1e12),
+    "o_mean": _positive(1e12),
+    "cycles_per_bit": _positive(1e6),
+    "N_o_min": Range(lo=0, hi=MAX_G**2, integer=True),
+    "N_o_max": Range(lo=0, hi=MAX_G**2, integer=True),
+    "eps_min": Range(lo=0.0, hi=1e6),
+    "eps_max": Range(lo=0.0, hi=1e6),
+    "v_max": Range(lo=1e-3, hi=1e4),
+    "L": Range(lo=1e-3, hi=1e4),
+    "M": Range(lo=0.0, hi=1e6),
+    "phi": Range(lo=0.0, hi=100.0),
+    "eps": Range(lo=0.0, hi=1e6),
 }
-_ANY_SIGN = {"N0_dBm_Hz"}
+#: A task's input and output bits and work (docs/model.md section 2); the caps keep costs finite.
+TASK_RANGES = {"s": _positive(1e15), "o": Range(lo=0.0, hi=1e15), "c": _positive(1e21)}
 _ORDERED = [("p_md_min", "p_md_max"), ("p_uav_min", "p_uav_max"), ("f_md_min", "f_md_max"),
             ("f_uav_min", "f_uav_max"), ("C_min", "C_max"), ("N_o_min", "N_o_max"), ("eps_min", "eps_max")]
 
@@ -74,12 +170,25 @@ def parse_set_option(items) -> dict:
     return out
 
 
+def fixed_eps(overrides: dict | None, eps: float | None = None, option: str = "--eps") -> float | None:
+    """The weight the user fixed: ``eps`` (``--eps``) or ``overrides["eps"]`` (``--set eps=``),
+    range-checked; None when neither is given (the weight is then drawn). Both given and
+    different is an InputError."""
+    chosen = [RANGES["eps"].check(v, where) for v, where in ((eps, option), ((overrides or {}).get("eps"), "--set eps"))
+              if v is not None]
+    if len(chosen) == 2 and chosen[0] != chosen[1]:
+        raise InputError(f"{option}: {chosen[0]} contradicts --set eps={chosen[1]}; give one")
+    return chosen[0] if chosen else None
+
+
 def generate(params: Params, seed: int | None, *, preset: str = "custom", grid: Grid | None = None, eps: float | None = None) -> Scenario:
     """Draw a scenario (docs/model.md sections 1-2) from ``default_rng(seed)``; see the module doc.
 
     ``grid``: use this obstacle grid (a Moving AI map, ``params.G`` must equal its side)
     instead of drawing obstacles. ``eps``: fix the weight instead of using the draw.
     """
+    if params.K * params.lam > MAX_TASKS:
+        raise InputError(f"params.K, params.lam: K lam = {params.K * params.lam:g} expected tasks exceed the maximum {MAX_TASKS}")
     rng = np.random.default_rng(seed)
     G, S = params.G, params.S
     if grid is None:
@@ -169,17 +278,7 @@ def save(scenario: Scenario, path: str | Path) -> None:
 
 def load(path: str | Path) -> Scenario:
     """Read and validate a scenario file; every problem is an ``InputError`` naming the field."""
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read scenario: {exc.strerror or exc}") from None
-    try:
-        obj = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise InputError(f"{path}: not valid JSON: {exc.msg} at line {exc.lineno}") from None
-    except ValueError as exc:
-        raise InputError(f"{path}: not valid JSON: {exc}") from None
+    obj = load_json(path, "scenario")
     try:
         return from_json_dict(obj)
     except InputError as exc:
@@ -236,21 +335,7 @@ def _params_from_dict(values: dict, where: str, *, require_all: bool = False) ->
 
 
 def _check_param(key: str, value, where: str):
-    if key in _STR_PARAMS:
-        if value not in LINK_MODELS:
-            raise InputError(f"{where}: must be one of {', '.join(LINK_MODELS)}, got {value!r}")
-        return value
-    if key in _INT_PARAMS:
-        if not _is_int(value):
-            raise InputError(f"{where}: must be an integer, got {value!r}")
-        value = int(value)
-    elif not is_number(value) or not math.isfinite(value):
-        raise InputError(f"{where}: must be a finite number, got {value!r}")
-    if key in _POSITIVE and not value > 0:
-        raise InputError(f"{where}: must be > 0, got {value!r}")
-    if key not in _ANY_SIGN and value < 0:
-        raise InputError(f"{where}: must be >= 0, got {value!r}")
-    return float(value) if key not in _INT_PARAMS else value
+    return RANGES[key].check(value, where)
 
 
 def _is_int(x) -> bool:
@@ -308,14 +393,6 @@ def _tasks(value, K: int):
             raise InputError(f"{where}.md: must be an integer MD index")
         if not 0 <= task["md"] < K:
             raise InputError(f"{where}.md: MD {task['md']} does not exist (K = {K})")
-        for key in ("s", "o", "c"):
-            v = task[key]
-            if not is_number(v) or not math.isfinite(v):
-                raise InputError(f"{where}.{key}: must be a finite number")
-            if key != "o" and not v > 0:
-                raise InputError(f"{where}.{key}: must be > 0, got {v}")
-            if key == "o" and v < 0:
-                raise InputError(f"{where}.o: must be >= 0, got {v}")
-        rows.append((task["md"], float(task["s"]), float(task["o"]), float(task["c"])))
+        rows.append((task["md"], *(TASK_RANGES[key].check(task[key], f"{where}.{key}") for key in ("s", "o", "c"))))
     arr = np.array(rows, dtype=float).reshape(-1, 4)
     return arr[:, 0].astype(np.int64), arr[:, 1], arr[:, 2], arr[:, 3]

@@ -70,12 +70,14 @@ from typing import Callable
 import numpy as np
 
 from formulations.core.model import Decision, Links, Scenario, links, site_costs
-from formulations.core.errors import InfeasibleError
+from formulations.core.errors import InfeasibleError, InputError
 from formulations.core.result import ANSWER_STATUSES, SolveResult, certified, make_rng
 
 #: Relative safety margin subtracted from the cheap bound (float rounding of ~n sums).
 SAFETY = 1e-9
 SEARCHES = ("bound", "scan")
+#: Most slots a mission may have (``T_end``); each slot holds K links.
+MAX_SLOTS = 1_000_000
 BOUNDS = ("cheap", "dual", "relax")
 
 
@@ -143,7 +145,11 @@ def slot_positions(path, v_max: float, L: float) -> np.ndarray:
     pts = pts[keep]
     arc = np.concatenate([[0.0], np.cumsum(legs[legs > 0])])
     step = v_max * L
-    T_end = int(math.ceil(arc[-1] / step * (1 - 1e-12))) if arc[-1] > 0 else 0
+    slots = arc[-1] / step * (1 - 1e-12) if arc[-1] > 0 else 0.0
+    if slots > MAX_SLOTS:
+        raise InputError(f"mission: the {arc[-1]:.6g} m path takes {slots:.3g} slots of v_max L = {step:.3g} m, "
+                         f"more than the maximum {MAX_SLOTS}; raise v_max or L")
+    T_end = int(math.ceil(slots))
     s = np.minimum(np.arange(T_end + 1) * step, arc[-1])
     if len(pts) == 1:
         return np.repeat(pts, T_end + 1, axis=0)

@@ -1,0 +1,228 @@
+"""Regressions of issue 15 (hostile inputs): each test names the item it guards."""
+
+import json
+import re
+import tracemalloc
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from compare.cli import main
+from formulations.core import scenario as sc
+from formulations.core.grid import Grid
+from formulations.core.model import Params, Scenario, any_task_of_md, links
+from formulations.core.feasibility import random_decisions
+from tests.conftest import make_scenario
+
+DOCS = Path(__file__).resolve().parents[1] / "docs"
+
+
+def cli(capsys, *argv):
+    """Run the CLI in-process: (exit code, stdout, stderr)."""
+    code = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def assert_input_error(code, err, *fragments):
+    assert code == 2, err
+    assert err.count("\n") == 1 and err.startswith("uavfog: error: "), err
+    for fragment in fragments:
+        assert fragment in err, err
+
+
+# ----- item 6: bad input exits 2 -------------------------------------------------------
+
+
+@pytest.fixture
+def small_file(tmp_path, capsys):
+    path = tmp_path / "s.json"
+    assert main(["scenario", "--preset", "small", "--seed", "1", "--out", str(path)]) == 0
+    capsys.readouterr()
+    return path
+
+
+def test_deep_nesting_is_an_input_error(tmp_path, small_file, capsys):
+    deep = tmp_path / "deep.json"
+    deep.write_text("[" * 100_000 + "]" * 100_000)
+    assert_input_error(*cli(capsys, "solve", deep, "--method", "ran")[::2], "nested too deeply")
+    assert_input_error(*cli(capsys, "evaluate", small_file, deep)[::2], "nested too deeply")
+
+
+def test_non_utf8_scenario_and_map_are_input_errors(tmp_path, capsys):
+    bad = tmp_path / "bad.json"
+    bad.write_bytes(b'\xff\xfe{"a": 1}')
+    assert_input_error(*cli(capsys, "solve", bad, "--method", "ran")[::2], "not UTF-8")
+    bad_map = tmp_path / "bad.map"
+    bad_map.write_bytes(b"type octile\nheight 2\nwidth 2\nmap\n\xff.\n..\n")
+    assert_input_error(*cli(capsys, "plan", bad_map, "--planner", "exact", "--from", "0,0", "--to", "1,1")[::2], "not UTF-8")
+
+
+def test_duplicate_json_key_is_rejected_by_name(small_file, tmp_path, capsys):
+    text = small_file.read_text().replace('"preset":', '"seed": 5, "preset":', 1)
+    dup = tmp_path / "dup.json"
+    dup.write_text(text)
+    assert_input_error(*cli(capsys, "solve", dup, "--method", "ran")[::2], "'seed' appears twice")
+
+
+def test_nan_constant_in_decision_is_rejected(small_file, tmp_path, capsys):
+    code, out, _ = cli(capsys, "solve", small_file, "--method", "ran", "--seed", "1", "--json")
+    assert code == 0
+    decision = json.loads(out)["decision"]
+    decision["site"] = [[0.5, 0.5, 0.0]] * len(decision["site"])
+    text = json.dumps(decision).replace("0.5", "NaN", 1)
+    path = tmp_path / "d.json"
+    path.write_text(text)
+    assert_input_error(*cli(capsys, "evaluate", small_file, path)[::2], "NaN")
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["--seed=-1"], "--seed"),
+    (["--seed", "1", "--eps", "inf"], "--eps"),
+    (["--seed", "1", "--eps", "-1"], "--eps"),
+    (["--seed", "1", "--set", "s_mean=1e308"], "s_mean"),
+    (["--seed", "1", "--set", "o_mean=1e308"], "o_mean"),
+    (["--seed", "1", "--set", "cycles_per_bit=1e308"], "cycles_per_bit"),
+    (["--seed", "1", "--set", "lam=1e308"], "lam"),
+    (["--seed", "1", "--set", "G=1000000"], "G"),
+    (["--seed", "1", "--set", "G=100000000000000000000"], "G"),
+    (["--seed", "1", "--set", "G=1e12"], "G"),
+    (["--seed", "1", "--set", "K=1e12"], "K"),
+    (["--seed", "1", "--set", "K=100000", "--set", "lam=100"], "K lam"),
+    (["--seed", "1", "--set", "N0_dBm_Hz=1e308"], "N0_dBm_Hz"),
+    (["--seed", "1", "--set", "h=1e308"], "h"),
+    (["--seed", "1", "--set", "N_c=1e308"], "N_c"),
+    (["--seed", "1", "--set", "f_uav_min=1e-300"], "f_uav_min"),
+    (["--seed", "1", "--set", "f_md_max=1e308"], "f_md_max"),
+    (["--seed", "1", "--set", "L=1e-300"], "L"),
+    (["--seed", "1", "--set", "v_max=1e-300"], "v_max"),
+    (["--seed", "1", "--set", "S=1e12"], "S"),
+])
+def test_scenario_arguments_out_of_range_exit_2(argv, fragment, tmp_path, capsys):
+    """Items 6 and 7: each value that used to crash (exit 1) or hang is rejected with its range."""
+    code, _, err = cli(capsys, "scenario", "--preset", "small", *argv, "--out", tmp_path / "x.json")
+    assert_input_error(code, err, fragment)
+
+
+def test_mission_with_too_many_slots_is_an_input_error(tmp_path, capsys):
+    """Item 7: the largest S with the smallest v_max and L would need ~1e10 slots."""
+    path = tmp_path / "s.json"
+    args = ["--set", "S=1e7", "--set", "v_max=0.001", "--set", "L=0.001", "--set", "K=2"]
+    assert main(["scenario", "--preset", "small", "--seed", "1", *args, "--out", str(path)]) == 0
+    capsys.readouterr()
+    assert_input_error(*cli(capsys, "mission", path, "--seed", "1")[::2], "slots")
+
+
+# ----- item 7: ranges, documented -------------------------------------------------------
+
+
+def test_every_parameter_has_a_range():
+    assert set(sc.RANGES) == set(Params.names())
+
+
+def test_docs_table_states_the_enforced_ranges():
+    """docs/model.md section 10 gives, for every parameter, exactly the range the code enforces."""
+    rows = {}
+    for line in (DOCS / "model.md").read_text().splitlines():
+        cells = re.split(r"(?<!\\)\|", line)
+        if line.startswith("| `") and len(cells) == 8:
+            for name in re.findall(r"`([^`]+)`", cells[1]):
+                rows[name] = cells[6].strip().replace("\\|", "|")
+    for name, rng in sc.RANGES.items():
+        assert name in rows, f"docs/model.md: no row for {name}"
+        assert rows[name].startswith(rng.text()), f"{name}: docs say {rows[name]!r}, code enforces {rng.text()!r}"
+        assert "to be enforced" not in rows[name]
+
+
+@pytest.mark.parametrize("name", sorted(sc.RANGES))
+def test_range_edges_are_accepted_and_beyond_rejected(name):
+    rng = sc.RANGES[name]
+    if rng.choices:
+        assert rng.check(rng.choices[0], name) == rng.choices[0]
+        with pytest.raises(sc.InputError):
+            rng.check("nope", name)
+        return
+    rng.check(rng.hi, name)
+    with pytest.raises(sc.InputError, match=re.escape(rng.text())):
+        rng.check(rng.hi * 2 if rng.hi > 0 else rng.hi + 1, name)
+    if rng.lo_open:
+        with pytest.raises(sc.InputError):
+            rng.check(rng.lo, name)
+    else:
+        rng.check(rng.lo, name)
+    for bad in (float("inf"), float("nan"), True, "1", None):
+        with pytest.raises(sc.InputError):
+            rng.check(bad, name)
+
+
+def test_any_task_of_md_matches_a_loop_and_stays_linear():
+    """Item 7: memory grows with tasks + MDs, not tasks x MDs (K = 100000 took 52 GiB)."""
+    rng = np.random.default_rng(0)
+    task_md = rng.integers(0, 7, size=40)
+    mask = rng.random((3, 2, 40)) < 0.3
+    expected = np.array([[[np.any(m[task_md == j]) for j in range(7)] for m in row] for row in mask])
+    assert np.array_equal(any_task_of_md(mask, task_md, 7), expected)
+    K, n = 100_000, 70_000
+    task_md = rng.integers(0, K, size=n)
+    tracemalloc.start()
+    any_task_of_md(rng.random(n) < 0.5, task_md, K)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert peak < 50e6
+
+
+def test_random_decision_for_100000_mds_fits_in_memory():
+    rng = np.random.default_rng(1)
+    params = sc.preset_params("paper", {"K": 100_000, "N_o_min": 0, "N_o_max": 0})
+    K, n = params.K, 70_000
+    scen = Scenario(params=params, grid=Grid(np.zeros((params.G, params.G), dtype=bool), params.a),
+                    mds=rng.uniform(0, params.S, (K, 2)), uav_start=np.array([1.0, 1.0]),
+                    task_md=rng.integers(0, K, n), s=np.full(n, 1e6), o=np.full(n, 1e5), c=np.full(n, 1e9))
+    tracemalloc.start()
+    random_decisions(scen, links(scen), rng, 1)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert peak < 500e6
+
+
+# ----- item 8: an explicit eps is kept ---------------------------------------------------
+
+
+def test_set_eps_is_kept_and_equals_eps_option(tmp_path, capsys):
+    a, b, c = (tmp_path / f"{k}.json" for k in "abc")
+    assert main(["scenario", "--preset", "small", "--seed", "3", "--set", "eps=0.3", "--out", str(a)]) == 0
+    assert main(["scenario", "--preset", "small", "--seed", "3", "--eps", "0.3", "--out", str(b)]) == 0
+    assert main(["scenario", "--preset", "small", "--seed", "3", "--out", str(c)]) == 0
+    capsys.readouterr()
+    fa, fb, fc = (json.loads(p.read_text()) for p in (a, b, c))
+    assert fa["params"]["eps"] == 0.3 and fa == fb
+    assert fc["params"]["eps"] != 0.3
+    assert fa["tasks"] == fc["tasks"] and fa["mds"] == fc["mds"]  # fixing the weight keeps the world
+    code, _, err = cli(capsys, "scenario", "--preset", "small", "--seed", "3", "--set", "eps=0.3", "--eps", "0.4",
+                       "--out", tmp_path / "d.json")
+    assert_input_error(code, err, "--eps")
+
+
+def test_sweep_overrides_keep_eps():
+    from compare.sweep import scenario_spec
+
+    assert scenario_spec("small", 3, eps=0.25).build().params.eps == 0.25
+
+
+# ----- item 2: C_min == C_max ----------------------------------------------------------
+
+
+def test_equal_channel_bounds_bound_below_exact_below_heuristic():
+    from formulations.assignment import best, exact, relax
+    from heuristics.assignment import ga
+
+    scen = make_scenario("small", 1, C_min=2.5)
+    lb = relax.solve(scen).lower_bound
+    ex = exact.solve(scen)
+    bs = best.solve(scen, rng=0)
+    heuristic = ga.solve(scen, rng=0)
+    assert ex.status == "optimal" and bs.status == "optimal"
+    assert lb <= ex.objective * (1 + 1e-9) and lb <= bs.objective * (1 + 1e-9)
+    assert ex.objective <= heuristic.objective * (1 + 1e-9)
+    assert np.all(ex.decision.channels[ex.decision.site != 0] == 2.5)
