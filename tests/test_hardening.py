@@ -214,15 +214,119 @@ def test_sweep_overrides_keep_eps():
 
 
 def test_equal_channel_bounds_bound_below_exact_below_heuristic():
-    from formulations.assignment import best, exact, relax
+    """Item 2: C_min == C_max (one channel level) used to divide by zero in percell.cuts."""
+    from formulations.assignment import exact
     from heuristics.assignment import ga
 
     scen = make_scenario("small", 1, C_min=2.5)
-    lb = relax.solve(scen).lower_bound
     ex = exact.solve(scen)
-    bs = best.solve(scen, rng=0)
     heuristic = ga.solve(scen, rng=0)
-    assert ex.status == "optimal" and bs.status == "optimal"
-    assert lb <= ex.objective * (1 + 1e-9) and lb <= bs.objective * (1 + 1e-9)
-    assert ex.objective <= heuristic.objective * (1 + 1e-9)
+    assert ex.status == "optimal"
+    assert ex.lower_bound <= ex.objective * (1 + 1e-9) <= heuristic.objective * (1 + 1e-9)
+    assert ex.info["relax_bound"] <= ex.objective
     assert np.all(ex.decision.channels[ex.decision.site != 0] == 2.5)
+
+
+# ----- item 1: start and goal in one cell ----------------------------------------------
+
+
+@pytest.mark.parametrize("planner", ["aco", "ompl", "exact"])
+def test_one_cell_plan_is_the_trivial_path(planner, capsys):
+    from formulations.data import movingai_map
+
+    code, out, err = cli(capsys, "plan", movingai_map("Boston_0_256"), "--planner", planner, "--from", "3,0",
+                         "--to", "3,0", "--seed", "1", "--json")
+    assert code == 0, err
+    res = json.loads(out)
+    assert res["path"] == [[3.5, 0.5]] and res["R"] == 0.0 and res["length"] == 0.0
+    assert res["status"] == "optimal"
+
+
+def _uav_in_target_cell(tmp_path) -> Path:
+    scen = make_scenario("small", 2)
+    target = sc.target_md(scen)
+    start = scen.grid.centre(scen.grid.cell_of(scen.mds[target])[None])[0] + 1.0
+    moved = Scenario(params=scen.params, grid=scen.grid, mds=scen.mds, uav_start=start, task_md=scen.task_md,
+                     s=scen.s, o=scen.o, c=scen.c, preset=scen.preset, seed=scen.seed)
+    path = tmp_path / "same_cell.json"
+    sc.save(moved, path)
+    return path
+
+
+@pytest.mark.parametrize("planner", ["aco", "ompl"])
+def test_mission_starting_in_the_target_cell(planner, tmp_path, capsys):
+    path = _uav_in_target_cell(tmp_path)
+    code, out, err = cli(capsys, "mission", path, "--planner", planner, "--assign", "ran", "--seed", "1", "--json")
+    assert code == 0, err
+    res = json.loads(out)
+    cell = make_scenario("small", 2).grid.cell
+    assert res["path_R"] == 0.0 and res["path_length_m"] <= 2 * np.sqrt(2) * cell
+
+
+def test_mission_without_a_planned_path_exits_3():
+    from formulations.core.errors import InfeasibleError
+    from formulations.mission.run import flight_path
+    from heuristics.paths import ompl
+
+    scen = make_scenario("paper", 3)
+    with pytest.raises(InfeasibleError, match="no path"):
+        flight_path(scen, "ompl", settings=ompl.OmplSettings(iterations=1), rng=1)
+
+
+# ----- items 3 and 4: OMPL reproducible by default, wall clock bounded ---------------------
+
+
+_OMPL_RUN = (
+    "import json, sys; import numpy as np; from formulations.core.grid import load_movingai;"
+    "from formulations.data import movingai_map; from heuristics.paths import ompl;"
+    "g = load_movingai(movingai_map('Boston_0_256'));"
+    "r = ompl.plan(g, (0, 0), (120, 90), settings=ompl.OmplSettings(iterations=600), rng=int(sys.argv[1]));"
+    "print(json.dumps([r.status, r.path.tolist()]))"
+)
+
+
+def _ompl_in_fresh_process(seed: int):
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-c", _OMPL_RUN, str(seed)], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    return json.loads(done.stdout)
+
+
+def test_ompl_same_seed_same_path_in_fresh_processes():
+    first, again = _ompl_in_fresh_process(7), _ompl_in_fresh_process(7)
+    assert first[0] == "feasible" and first == again
+    assert _ompl_in_fresh_process(8)[1] != first[1]
+
+
+def test_ompl_defaults_are_an_iteration_budget():
+    from heuristics.paths import ompl
+
+    assert ompl.OmplSettings().time_limit is None and ompl.OmplSettings().iterations >= 1
+
+
+def test_ompl_time_limit_bounds_the_call_and_is_reported():
+    import time
+
+    from formulations.core.grid import load_movingai
+    from formulations.data import movingai_map
+    from heuristics.paths import ompl
+
+    grid = load_movingai(movingai_map("Berlin_0_512"))
+    free = np.argwhere(~grid.blocked)
+    start, goal = tuple(free[0]), tuple(free[-1])
+    for limit in (0.01, 0.3):
+        clock = time.perf_counter()
+        res = ompl.plan(grid, start, goal, settings=ompl.OmplSettings(iterations=10**9, time_limit=limit), rng=1)
+        elapsed = time.perf_counter() - clock
+        assert res.status == "time_limit"
+        assert elapsed <= 1.1 * limit + 0.5 and res.solve_time_s <= elapsed
+
+
+@pytest.mark.parametrize("command", ["plan", "solve"])
+@pytest.mark.parametrize("limit", ["inf", "nan", "0", "-1"])
+def test_non_finite_time_limit_is_an_input_error(command, limit, small_file, capsys):
+    extra = ["--planner", "ompl"] if command == "plan" else ["--method", "ga"]
+    code, _, err = cli(capsys, command, small_file, *extra, f"--time-limit={limit}")
+    assert_input_error(code, err, "--time-limit")

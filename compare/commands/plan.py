@@ -4,12 +4,15 @@ For a map, ``--from/--to`` are cells ``x,y`` and are required; for a scenario th
 metres and default to the UAV start and the target MD (docs/model.md section 7). Points of the
 returned path are in the grid's unit: cells for maps, metres for scenarios. ``--octile``
 (exact planner only) minimizes pure octile length. ``--time-limit`` and
-``--ompl-planner`` apply to the OMPL planner; an OMPL run that finds no exact solution in
-time returns status "time_limit" and an empty path.
+``--ompl-planner`` apply to the OMPL planner, which by default stops on its iteration budget
+(reproducible); ``--time-limit`` adds a wall-clock limit for the whole call (not
+reproducible when it binds: status "time_limit"). An OMPL run without an exact solution
+returns an empty path (status "time_limit" or "iteration_limit").
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import fields
 from pathlib import Path
 
@@ -33,7 +36,7 @@ def register(sub) -> None:
     p.add_argument("--from", dest="from_", default=None, metavar="X,Y", help="start: cell (map) or metres (scenario)")
     p.add_argument("--to", default=None, metavar="X,Y", help="goal: cell (map) or metres (scenario)")
     p.add_argument("--octile", action="store_true", help="exact planner: pure 8-connected length, no turn cost")
-    p.add_argument("--time-limit", type=float, default=None, metavar="S", help="OMPL wall-clock limit (default 1 s)")
+    p.add_argument("--time-limit", type=float, default=None, metavar="S", help="OMPL wall-clock limit for the whole call (default: none, the reproducible iteration budget)")
     p.add_argument("--ompl-planner", default="bitstar", choices=OMPL_PLANNERS)
     add_seed(p)
     add_json_flag(p)
@@ -43,8 +46,8 @@ def register(sub) -> None:
 def run(args) -> dict:
     if args.octile and args.planner != "exact":
         raise InputError("--octile: only the exact planner has an octile mode")
-    if args.time_limit is not None and not args.time_limit > 0:
-        raise InputError(f"--time-limit: must be > 0, got {args.time_limit}")
+    if args.time_limit is not None and not (math.isfinite(args.time_limit) and args.time_limit > 0):
+        raise InputError(f"--time-limit: must be a finite number > 0, got {args.time_limit}")
     if (args.from_ is None) != (args.to is None):
         raise InputError("--from/--to: give both or neither")
     grid, start, goal, phi = _problem(args)

@@ -6,6 +6,7 @@ Every method is a registered module with ``solve(scenario, *, at, settings, rng,
 
 from __future__ import annotations
 
+import math
 import sys
 
 from compare.commands.common import add_seed, load_scenario, parse_point
@@ -30,8 +31,8 @@ def run(args) -> dict:
     spec = registry.get("assignment", args.method, "--method")
     scen = load_scenario(args.scenario)
     at = parse_point(args.at, "--at", scen)
-    if args.time_limit is not None and not args.time_limit > 0:
-        raise InputError(f"--time-limit: must be > 0, got {args.time_limit}")
+    if args.time_limit is not None and not (math.isfinite(args.time_limit) and args.time_limit > 0):
+        raise InputError(f"--time-limit: must be a finite number > 0, got {args.time_limit}")
     settings = spec.make_settings(time_limit=args.time_limit)
     progress = _Progress()
     result = spec.entry(scen, at=at, settings=settings, rng=args.seed, callback=progress)

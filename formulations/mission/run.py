@@ -18,7 +18,10 @@ the MD's position (the first and last legs stay inside the free start and goal c
 CA and TDO ("calculated based on the scenario where no obstacles are present, and the UAV
 moves along a straight-line trajectory"); ``crosses_obstacles`` in the result says whether
 that segment meets a blocked cell. Use a grid planner for an obstacle-aware mission; a
-target it cannot reach raises ``InfeasibleError`` (exit code 3).
+target it cannot reach raises ``InfeasibleError`` (exit code 3), and so does a planner that
+returns no path within its budget (OMPL's ``time_limit`` or ``iteration_limit`` without a
+path): a mission never flies a path nobody planned. The UAV starting in the target MD's
+cell flies the one-cell path (UAV start, cell centre, MD).
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from formulations import registry
+from formulations.core.errors import InfeasibleError
 from formulations.core.model import Scenario, trajectory_value
 from formulations.paths.graph import PathResult
 from formulations.core.result import Stopwatch, make_rng
@@ -88,6 +92,9 @@ def flight_path(scenario: Scenario, planner: str, *, settings=None, rng=None) ->
         module = registry.load("planner", planner, "--planner")
         start_cell, goal_cell = grid.cell_of(scenario.uav_start), grid.cell_of(goal)
         planned = module.plan(grid, tuple(start_cell.tolist()), tuple(goal_cell.tolist()), settings=settings, rng=rng)
+        if planned.R is None:
+            raise InfeasibleError(f"--planner {planner}: no path to the target MD within the planner's budget "
+                                  f"(status {planned.status}); raise its budget or use the exact planner")
         path = np.vstack([scenario.uav_start, np.asarray(planned.path, dtype=float).reshape(-1, 2), goal])
         R = float(planned.R)
     legs = np.hypot(*np.diff(path, axis=0).T)

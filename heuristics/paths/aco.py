@@ -69,12 +69,16 @@ class _Colony:
 
 
 def plan(grid: Grid, start, goal, *, settings: AcoSettings | None = None, rng=None) -> PathResult:
-    """Run Algorithm 2; status "feasible", the best path found, ``history`` = best R per iteration."""
+    """Run Algorithm 2; status "feasible", the best path found, ``history`` = best R per iteration
+    (start and goal in one cell: that cell, status "optimal", no iteration)."""
     settings = settings or AcoSettings()
     started = time.perf_counter()
     seed = rng if isinstance(rng, (int, np.integer)) else None
     rng = np.random.default_rng(rng)
     start, goal = validate_endpoints(grid, start, goal)
+    if start == goal:  # the one-cell path, R = 0: nothing to search
+        return path_result(grid, cell_centres(grid, [start]), planner="aco", status="optimal", phi=settings.phi,
+                           started=started, seed=None if seed is None else int(seed), iterations=0, history=[])
     colony = _colony(grid, start, goal, settings.phi)
     tau = np.full(colony.moves.shape, settings.ph0)
     q = colony.to_goal[colony.start]

@@ -6,16 +6,23 @@ corners included (no corner cutting, docs/model.md section 6). OMPL plans in a
 path-length objective; states are checked by the closed-cell test and every motion by an
 exact closed segment-vs-cells test (``ClosedCells``), never by sampling along the segment.
 The solution is simplified by OMPL's ``PathSimplifier`` (which uses the same motion
-validator; it gets ``SIMPLIFY_SHARE`` of the time limit on top), greedily shortcut (each
-vertex joined to the farthest later vertex it sees) and pulled taut (``paths.tighten``:
-the shortest flyable sub-polyline through points spread along it), re-verified with
-``Grid.segments_hit(closed=True)`` and scored with R (paper eq. 3) by the model. Only exact solutions are returned (status "feasible"); when the budget ends
-without one the status is "time_limit" and the path is empty.
+validator), greedily shortcut (each vertex joined to the farthest later vertex it sees) and
+pulled taut (``paths.tighten``: the shortest flyable sub-polyline through points spread
+along it), re-verified with ``Grid.segments_hit(closed=True)`` and scored with R (paper
+eq. 3) by the model. Only exact solutions are returned.
 
-Reproducibility: OMPL's global seed is set from ``rng`` (``ou.RNG.setSeed``) before the
-planner is built. With ``settings.iterations`` the run stops after that many planner
-iterations, so the same seed gives the same path; with only ``time_limit`` the samples
-are the same but where the run stops depends on machine speed.
+Budget and reproducibility: OMPL's global seed is set from ``rng`` (``ou.RNG.setSeed``)
+before the planner is built, and by default the run stops after ``iterations``
+termination checks of the planner (and as many for the simplifier), so the same seed
+gives the same path on any machine. ``time_limit`` (seconds, optional) adds a wall-clock
+deadline for the WHOLE call, setup included (the simplifier and our post-processing get
+the last ``SIMPLIFY_SHARE`` of it); where the run stops then depends on machine speed, so
+a run the clock cuts is not reproducible and says so: status ``time_limit``. Statuses:
+
+- ``feasible``: a path, found within the iteration budget (reproducible);
+- ``time_limit``: the deadline cut the run; the best path found by then, or an empty path;
+- ``iteration_limit``: the iteration budget ended without an exact solution (empty path).
+- start and goal in one cell: the trivial one-point path, status ``optimal`` (R = 0).
 """
 
 from __future__ import annotations
@@ -37,22 +44,31 @@ ou.setLogLevel(ou.LogLevel.LOG_NONE)
 
 #: The planners of ``OmplSettings.planner``.
 PLANNERS = {"rrtstar": og.RRTstar, "bitstar": og.BITstar, "informedrrtstar": og.InformedRRTstar}
-#: Extra wall time given to OMPL's simplifier, as a share of ``time_limit``.
+#: Share of ``time_limit`` kept for OMPL's simplifier and our post-processing.
 SIMPLIFY_SHARE = 0.1
 
 
 @dataclass(frozen=True, kw_only=True)
 class OmplSettings:
     """``planner``: bitstar (default: best in the benchmark) | rrtstar | informedrrtstar;
-    ``time_limit`` in s (wall clock); ``iterations``: optional planner-iteration budget
-    (reproducible runs); ``simplify``: OMPL simplifier before our shortcut and
-    tightening; ``phi``: turn exponent of R."""
+    ``iterations``: the planner's termination-check budget (deterministic, the default);
+    ``time_limit``: optional wall-clock limit in s for the whole call (not reproducible
+    when it binds); ``simplify``: OMPL simplifier before our shortcut and tightening;
+    ``phi``: turn exponent of R."""
 
     planner: str = "bitstar"
-    time_limit: float = 1.0
-    iterations: int | None = None
+    iterations: int | None = 20_000
+    time_limit: float | None = None
     simplify: bool = True
     phi: float = 2.0
+
+    def __post_init__(self):
+        if self.iterations is not None and not (isinstance(self.iterations, int) and self.iterations >= 1):
+            raise InputError(f"ompl iterations: must be an integer >= 1 or None, got {self.iterations!r}")
+        if self.time_limit is not None and not (math.isfinite(self.time_limit) and self.time_limit > 0):
+            raise InputError(f"ompl time_limit: must be a finite number > 0 or None, got {self.time_limit!r}")
+        if self.iterations is None and self.time_limit is None:
+            raise InputError("ompl: give an iteration budget, a time limit or both")
 
 
 def _make_motion_validator(cells: ClosedCells):
@@ -69,30 +85,66 @@ def seed_from(rng) -> int:
 
 
 def plan(grid: Grid, start, goal, *, settings: OmplSettings | None = None, rng=None) -> PathResult:
-    """Plan with OMPL; status "feasible" with the shortcut polyline, or "time_limit" without a path."""
+    """Plan with OMPL (see the module doc for the budget and the statuses)."""
     settings = settings or OmplSettings()
     if settings.planner not in PLANNERS:
         raise InputError(f"ompl planner: expected one of {sorted(PLANNERS)}, got {settings.planner!r}")
-    started = time.perf_counter()
+    budget = _Budget(settings.iterations, settings.time_limit)
     start, goal = validate_endpoints(grid, start, goal)
     seed = seed_from(rng)
+    planner = f"ompl-{settings.planner}"
+    if start == goal:
+        return path_result(grid, grid.centre(np.array([start])), planner=planner, status="optimal", phi=settings.phi,
+                           started=budget.started, seed=seed)
     cells = closed_cells(grid)
-    points = _solve(grid, cells, np.array(start) + 0.5, np.array(goal) + 0.5, settings, seed)
+    points = None if budget.late(budget.planning_end) else _solve(grid, cells, np.array(start) + 0.5, np.array(goal) + 0.5, settings, seed, budget)
     if points is None:
         return PathResult(
-            planner=f"ompl-{settings.planner}", status="time_limit", R=None, length=None, turns=None,
-            path=np.zeros((0, 2)), lower_bound=None, solve_time_s=time.perf_counter() - started, seed=seed,
+            planner=planner, status="time_limit" if budget.timed_out else "iteration_limit", R=None, length=None,
+            turns=None, path=np.zeros((0, 2)), lower_bound=None, solve_time_s=time.perf_counter() - budget.started, seed=seed,
         )
-    points = tighten(grid, shortcut(cells, points))
+    points = shortcut(cells, points)
+    if not budget.late(budget.end):
+        points = tighten(grid, points)
     if np.any(grid.segments_hit(points[:-1] * grid.cell, points[1:] * grid.cell, closed=True)):
         raise SolverError("ompl: the returned path touches a blocked cell")
     return path_result(
-        grid, points * grid.cell, planner=f"ompl-{settings.planner}", status="feasible", phi=settings.phi,
-        started=started, seed=seed,
+        grid, points * grid.cell, planner=planner, status="time_limit" if budget.timed_out else "feasible",
+        phi=settings.phi, started=budget.started, seed=seed,
     )
 
 
-def _solve(grid: Grid, cells: ClosedCells, start, goal, settings: OmplSettings, seed: int) -> np.ndarray | None:
+class _Budget:
+    """What stops one call: ``iterations`` termination checks per OMPL phase (planner,
+    simplifier), or the wall clock: the planner until ``planning_end`` (the first
+    ``1 - SIMPLIFY_SHARE`` of ``time_limit``), the rest until ``end``. Remembers whether
+    the clock fired (``timed_out``)."""
+
+    def __init__(self, iterations: int | None, time_limit: float | None):
+        self.started = time.perf_counter()
+        self.iterations = math.inf if iterations is None else iterations
+        limit = math.inf if time_limit is None else time_limit
+        self.planning_end = self.started + (1 - SIMPLIFY_SHARE) * limit
+        self.end = self.started + limit
+        self.timed_out = False
+
+    def late(self, deadline: float) -> bool:
+        """Whether ``deadline`` has passed (and then ``timed_out``)."""
+        self.timed_out |= time.perf_counter() > deadline
+        return self.timed_out
+
+    def condition(self, deadline: float) -> ob.PlannerTerminationCondition:
+        """A fresh termination condition: the full iteration budget, or ``deadline``."""
+        left = [self.iterations]
+
+        def done() -> bool:
+            left[0] -= 1
+            return left[0] < 0 or self.late(deadline)
+
+        return ob.PlannerTerminationCondition(done)
+
+
+def _solve(grid: Grid, cells: ClosedCells, start, goal, settings: OmplSettings, seed: int, budget: _Budget) -> np.ndarray | None:
     """Run the OMPL planner from ``start`` to ``goal`` (cell units); the exact solution's vertices or None."""
     ou.RNG.setSeed(seed)
     space = ob.RealVectorStateSpace(2)
@@ -110,24 +162,12 @@ def _solve(grid: Grid, cells: ClosedCells, start, goal, settings: OmplSettings, 
     a, b = space.allocState(), space.allocState()
     a[0], a[1], b[0], b[1] = *map(float, start), *map(float, goal)
     setup.setStartAndGoalStates(a, b)
-    setup.solve(_termination(settings))
+    setup.solve(budget.condition(budget.planning_end))
     if not setup.haveExactSolutionPath():
         return None
     if settings.simplify:
-        setup.simplifySolution(_termination(settings, share=SIMPLIFY_SHARE))
+        setup.simplifySolution(budget.condition(budget.end))
     path = setup.getSolutionPath()
     points = np.array([[path.getState(i)[0], path.getState(i)[1]] for i in range(path.getStateCount())])
     points[0], points[-1] = start, goal
     return points
-
-
-def _termination(settings: OmplSettings, share: float = 1.0) -> ob.PlannerTerminationCondition:
-    """Stop after ``share * time_limit`` seconds or ``iterations`` checks, whichever comes first."""
-    deadline = time.perf_counter() + share * settings.time_limit
-    budget = [settings.iterations if settings.iterations is not None else math.inf]
-
-    def done() -> bool:
-        budget[0] -= 1
-        return budget[0] < 0 or time.perf_counter() > deadline
-
-    return ob.PlannerTerminationCondition(done)
