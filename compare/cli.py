@@ -12,7 +12,9 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import os
 import sys
+import warnings
 
 from formulations.core.errors import InputError, UavfogError
 
@@ -70,10 +72,19 @@ def _json_default(obj):
 
 def main(argv: list[str] | None = None) -> int:
     try:
-        args = build_parser().parse_args(argv)
-        result = args.func(args)
-        print_result(result, getattr(args, "json", False))
+        with warnings.catch_warnings():
+            warnings.showwarning = _one_line_warning
+            args = build_parser().parse_args(argv)
+            result = args.func(args)
+            print_result(result, getattr(args, "json", False))
+            sys.stdout.flush()
         return 0
+    except BrokenPipeError:  # the reader closed stdout early (``uavfog ... | head``): stop quietly
+        _silence_stdout()
+        return 0
+    except RecursionError:
+        print("uavfog: error: input nested too deeply", file=sys.stderr)
+        return 2
     except UavfogError as exc:
         print(f"uavfog: error: {_one_line(exc)}", file=sys.stderr)
         return exc.exit_code
@@ -83,6 +94,20 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as exc:  # an internal error: still one line, exit 1
         print(f"uavfog: internal error: {type(exc).__name__}: {_one_line(exc)}", file=sys.stderr)
         return 1
+
+
+def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A warning as one stderr line, without the source line Python would print."""
+    print(f"uavfog: warning: {category.__name__}: {_one_line(message)}", file=sys.stderr)
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null, so the interpreter's final flush cannot raise again."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):  # stdout without a file descriptor (captured)
+        pass
 
 
 def _one_line(exc: BaseException) -> str:

@@ -125,7 +125,9 @@ def test_lower_bound_is_valid_at_any_multipliers():
             assert b <= best * (1 + 1e-6)  # the solver's multipliers are (near) the best ones
 
 
-def test_solver_failure_is_reported_as_error(monkeypatch):
+def test_solver_failure_still_reports_its_valid_bound(monkeypatch):
+    """Issue 15 item 9: a Clarabel failure (seen at eps = 0) leaves a proven bound at zero
+    multipliers: status "bound", the failure in info, never "error" with exit 0."""
     scen = make_scenario("paper", 1)
 
     def fail(self, *a, **k):
@@ -133,7 +135,19 @@ def test_solver_failure_is_reported_as_error(monkeypatch):
 
     monkeypatch.setattr(cp.Problem, "solve", fail)
     res = relax.solve(scen, at=scen.mds[0])
-    assert res.status == "error"
+    assert res.status == "bound" and res.info["solver_status"].startswith("solver_error")
     link = links(scen, scen.mds[0])
     pop = random_decisions(scen, link, np.random.default_rng(0), 20)
+    assert res.lower_bound <= evaluate(scen, pop, link=link).objective.min()
+
+
+def test_eps_zero_bound_is_reported_and_valid():
+    """Issue 15 item 9 on the instance that failed: paper seed 1 at eps = 0."""
+    from formulations.core import scenario as sc
+
+    scen = sc.generate(sc.preset_params("paper"), 1, eps=0.0)
+    res = relax.solve(scen)
+    assert res.status == "bound"
+    link = links(scen)
+    pop = random_decisions(scen, link, np.random.default_rng(0), 50)
     assert res.lower_bound <= evaluate(scen, pop, link=link).objective.min()

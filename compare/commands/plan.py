@@ -74,7 +74,7 @@ def _problem(args) -> tuple[Grid, tuple[int, int], tuple[int, int], float]:
     if args.from_ is None:
         points = scen.uav_start, scen.mds[scenario_io.target_md(scen)]
     else:
-        points = _numbers(args.from_, "--from"), _numbers(args.to, "--to")
+        points = _in_area(_numbers(args.from_, "--from"), "--from", scen), _in_area(_numbers(args.to, "--to"), "--to", scen)
     start, goal = (tuple(int(v) for v in grid.cell_of(p)) for p in points)
     return grid, start, goal, scen.params.phi
 
@@ -101,8 +101,18 @@ def _numbers(text: str, option: str) -> np.ndarray:
     return values
 
 
+def _in_area(point: np.ndarray, option: str, scen) -> np.ndarray:
+    """A scenario point must lie in ``[0, S)^2`` (docs/interface.md section 1)."""
+    S = scen.params.S
+    if not np.all((point >= 0) & (point < S)):
+        raise InputError(f"{option}: point {point.tolist()} outside the area [0, {S:g})^2")
+    return point
+
+
 def _cell(text: str, option: str) -> tuple[int, int]:
     values = _numbers(text, option)
     if not np.all(values == np.round(values)):
         raise InputError(f"{option}: a map cell needs two integers 'x,y', got {text!r}")
+    if not np.all(np.abs(values) < 2**31):
+        raise InputError(f"{option}: cell {text} outside any map")
     return int(values[0]), int(values[1])

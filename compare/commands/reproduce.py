@@ -10,6 +10,7 @@ outputs are still written; failed runs are retried by the next invocation).
 from __future__ import annotations
 
 import argparse
+import os
 
 from formulations.core.errors import InputError, SolverError
 
@@ -56,6 +57,7 @@ def run(args) -> dict:
                 figure_module(name)
             except KeyError:
                 raise InputError(f"--only: unknown figure {name!r}") from None
+    _check_outputs(args.out, args.db)
     profile = "tiny" if args.tiny else "quick" if args.quick else "full"
     summary = reproduce(args.out, profile=profile, runs=args.runs, jobs=args.jobs, backend=args.backend,
                         scheduler=args.scheduler, db=args.db, only=only, root=args.root_seed,
@@ -68,3 +70,24 @@ def run(args) -> dict:
     return {"out": args.out, **written, "wall_time_s": summary["wall_time_s"], "runs": summary["runs"],
             "figures": {n: f["status"] for n, f in summary["figures"].items()},
             "claims": {c["id"]: c.get("verdict", c.get("reason")) for c in summary["claims"]}}
+
+
+def _check_outputs(out: str, db: str | None) -> None:
+    """``--out`` must be (or become) a writable directory and ``--db`` a results store
+    (InputError, exit 2, before any run starts)."""
+    import sqlite3
+    from pathlib import Path
+
+    from compare.store import Store
+
+    try:
+        Path(out).mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"--out: {out}: cannot create the output directory: {exc.strerror or exc}") from None
+    if not os.access(out, os.W_OK):
+        raise InputError(f"--out: {out}: directory is not writable")
+    db = db or str(Path(out) / "results.sqlite")
+    try:
+        Store(db).close()
+    except (sqlite3.DatabaseError, OSError) as exc:
+        raise InputError(f"--db: {db}: not a usable results database ({exc})") from None

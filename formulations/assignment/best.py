@@ -3,7 +3,9 @@
 1. ``relax``: the certified weak-duality bound and its multipliers ``lam``, ``mu``.
 2. Rounding: each task's cheapest site under those prices (``LagrangeBound.site``),
    repaired into the UAV/offload caps.
-3. When ``n_tasks <= exact_max_tasks``: the sites of the ``exact`` MILP optimum too.
+3. When ``n_tasks <= exact_max_tasks``: the ``exact`` MILP optimum, polished exactly as
+   ``exact`` polishes it (``exact.polished_incumbent``), so ``best`` is never worse than
+   ``exact`` with the same settings.
 4. Every candidate site vector is polished by ``nlp.polish_report`` (exact model) and
    re-evaluated; the best feasible one is kept.
 5. While the certified gap exceeds ``target_gap``: single-task site changes, tried in order
@@ -15,12 +17,13 @@ gap is at most ``optimality_gap``, ``feasible`` otherwise.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
 
 from formulations.assignment import nlp, percell
-from formulations.assignment.exact import ExactSettings, incumbent_start, solve_milp
+from formulations.assignment.exact import ExactSettings, polished_incumbent, relax_within, solve_milp
 from formulations.core.model import Decision, Scenario, links
 from formulations.assignment.relax import RelaxSettings, relaxation
 from formulations.core.result import IterationRecord, SolveResult, Stopwatch, certified, make_rng
@@ -55,15 +58,16 @@ def solve(scenario: Scenario, *, at=None, settings: BestSettings | None = None, 
     clock = Stopwatch()
     settings = settings or BestSettings()
     gen, seed = make_rng(rng)
+    deadline = None if settings.time_limit is None else time.perf_counter() + settings.time_limit
     link = links(scenario, at)
-    rel = relaxation(scenario, link, settings.relax)
+    rel = relaxation(scenario, link, relax_within(settings, settings.time_limit))
     lb = rel.bound.value
     info = {"relax_bound": lb, "relax_status": rel.solver_status}
     history = []
     best = {"objective": np.inf, "decision": None, "evaluations": 0}
 
-    def consider(site, start=None):
-        rep = nlp.polish_report(scenario, site, link, start, rng=gen, extra_starts=0)
+    def consider(site, start=None, report=None):
+        rep = report or nlp.polish_report(scenario, site, link, start, rng=gen, extra_starts=0, deadline=deadline)
         best["evaluations"] += 1
         if rep.feasible and rep.objective < best["objective"]:
             best.update(objective=rep.objective, decision=rep.decision)
@@ -83,8 +87,8 @@ def solve(scenario: Scenario, *, at=None, settings: BestSettings | None = None, 
         timed_out = sol.status == "time_limit"
         if sol.bound is not None and sol.status != "error":
             lb = max(lb, sol.bound)
-        if sol.site is not None:
-            consider(sol.site, incumbent_start(scenario, sol))
+        if sol.site is not None:  # exactly exact's candidate, so best is never worse than exact
+            consider(sol.site, report=polished_incumbent(scenario, sol, link, deadline))
     _local_search(scenario, link, rel, settings, lambda: relative_gap(best["objective"], lb),
                   lambda: best["decision"], consider, clock)
     decision, objective = best["decision"], best["objective"]
@@ -95,6 +99,8 @@ def solve(scenario: Scenario, *, at=None, settings: BestSettings | None = None, 
     gap = relative_gap(objective, lb)
     info["gap"] = gap
     status = "optimal" if feasible and gap <= settings.optimality_gap else ("feasible" if feasible else "error")
+    if status == "feasible" and deadline is not None and time.perf_counter() > deadline:
+        status = "time_limit"
     if settings.variant == "partial":
         decision = as_partial(decision)
     return SolveResult(

@@ -22,7 +22,8 @@ HiGHS is called through ``scipy.optimize.milp`` (the same HiGHS library as ``hig
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import time
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.optimize import Bounds, LinearConstraint, milp
@@ -96,6 +97,17 @@ def incumbent_start(scenario: Scenario, sol: MilpSolution) -> Decision:
                     f_uav=np.clip(sol.f_uav, p.f_uav_min, p.f_uav_max))
 
 
+def polished_incumbent(scenario: Scenario, sol: MilpSolution, link, deadline: float | None = None) -> nlp.Polished:
+    """The MILP incumbent's sites polished by the NLP from ``incumbent_start`` and the NLP's
+    own starts, seeded with 0 (deterministic; ``best`` takes the same candidate)."""
+    return nlp.polish_report(scenario, sol.site, link, incumbent_start(scenario, sol), rng=0, deadline=deadline)
+
+
+def relax_within(settings, time_limit: float | None):
+    """``settings.relax`` with the caller's time limit, so the relaxation (setup) counts too."""
+    return settings.relax if time_limit is None else replace(settings.relax, time_limit=time_limit)
+
+
 def solve(scenario: Scenario, *, at=None, settings: ExactSettings | None = None, rng=None, callback=None) -> SolveResult:
     """The MILP optimum's sites, polished by the NLP, with the proven lower bound.
 
@@ -106,8 +118,9 @@ def solve(scenario: Scenario, *, at=None, settings: ExactSettings | None = None,
     """
     clock = Stopwatch()
     settings = settings or ExactSettings()
+    deadline = None if settings.time_limit is None else time.perf_counter() + settings.time_limit
     link = links(scenario, at)
-    rel = relaxation(scenario, link, settings.relax)
+    rel = relaxation(scenario, link, relax_within(settings, settings.time_limit))
     lb = rel.bound.value
     remaining = None if settings.time_limit is None else max(settings.time_limit - clock.elapsed(), 1e-3)
     sol = solve_milp(scenario, rel.per_task, rel.cuts, time_limit=remaining, mip_rel_gap=settings.mip_rel_gap)
@@ -117,7 +130,7 @@ def solve(scenario: Scenario, *, at=None, settings: ExactSettings | None = None,
             "milp_bound": sol.bound, "relax_bound": rel.bound.value}
     decision, objective, feasible = None, None, False
     if sol.site is not None:
-        rep = nlp.polish_report(scenario, sol.site, link, incumbent_start(scenario, sol), rng=0)
+        rep = polished_incumbent(scenario, sol, link, deadline)
         decision = rep.decision
         objective, feasible = certified(scenario, decision, link)
         info["ipopt_success"] = rep.ipopt_success
@@ -129,6 +142,8 @@ def solve(scenario: Scenario, *, at=None, settings: ExactSettings | None = None,
         status = "optimal" if gap <= settings.optimality_gap else "feasible"
     else:
         status = sol.status
+    if status == "feasible" and deadline is not None and time.perf_counter() > deadline:
+        status = "time_limit"  # not proven optimal, and the limit cut the relaxation or the polish
     if callback is not None and objective is not None:
         callback(IterationRecord(iteration=1, best_objective=objective, n_evaluations=1, elapsed_s=clock.elapsed()))
     return SolveResult(

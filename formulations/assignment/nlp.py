@@ -16,6 +16,7 @@ function other methods call.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import casadi as ca
@@ -39,10 +40,12 @@ _P, _F = 0.1, 1e9
 class NlpSettings:
     """``site``: the fixed sites (None: each task's cheapest site under the relaxation's
     per-task costs, repaired into the budgets). ``extra_starts``: random starting points
-    added to the deterministic ones."""
+    added to the deterministic ones. ``time_limit``: seconds for the whole call (IPOPT's
+    ``max_wall_time``; starts left when it ends are skipped; status ``time_limit``)."""
 
     site: tuple | None = None
     extra_starts: int = 1
+    time_limit: float | None = None
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -55,6 +58,7 @@ class Polished:
     ipopt_success: tuple[bool, ...]
     ipopt_status: tuple[str, ...]
     objectives: tuple[float, ...]
+    timed_out: bool = False
 
 
 class _Layout:
@@ -75,7 +79,7 @@ class _Layout:
         return slice(int(self.offsets[k]), int(self.offsets[k + 1]))
 
 
-def _build(scenario: Scenario, site: np.ndarray, link: Links):
+def _build(scenario: Scenario, site: np.ndarray, link: Links, max_wall_time: float | None = None):
     """The CasADi NLP solver for fixed sites, layout, bounds, budgets and objective function."""
     p = scenario.params
     lay = _Layout(scenario, site)
@@ -109,7 +113,8 @@ def _build(scenario: Scenario, site: np.ndarray, link: Links):
     ubx = np.concatenate([np.full(len(lay.O), p.C_max), np.full(len(lay.O), p.p_uav_max / _P),
                           np.full(len(lay.J_up), p.p_md_max / _P), np.full(len(lay.J_loc), p.f_md_max / _F),
                           np.full(len(lay.U), p.f_uav_max / _F)])
-    solver = ca.nlpsol("polish", "ipopt", {"x": z, "f": obj, "g": constraints}, _IPOPT)
+    options = _IPOPT if max_wall_time is None else {**_IPOPT, "ipopt.max_wall_time": max(max_wall_time, 1e-3)}
+    solver = ca.nlpsol("polish", "ipopt", {"x": z, "f": obj, "g": constraints}, options)
     return solver, lay, lbx, ubx, np.array([p.N_c, p.F_U / _F]), ca.Function("S", [z], [obj])
 
 
@@ -152,13 +157,15 @@ def start_points(scenario: Scenario, site: np.ndarray, link: Links, rng: np.rand
     return [normalize(scenario, d) for d in starts]
 
 
-def polish_report(scenario: Scenario, site, link: Links, start: Decision | None = None, *, rng=None, extra_starts: int = 1) -> Polished:
+def polish_report(scenario: Scenario, site, link: Links, start: Decision | None = None, *, rng=None, extra_starts: int = 1,
+                  deadline: float | None = None) -> Polished:
     """Optimize the continuous variables for fixed ``site`` from several starts (see module doc).
 
     Every IPOPT result is clipped into the bounds, scaled into the budgets (a change of the
     order of IPOPT's constraint tolerance) and re-evaluated by the model; the best feasible
     candidate wins. The starting points themselves are candidates too, so the result is
-    never worse than the best start.
+    never worse than the best start. ``deadline`` (``time.perf_counter`` time): IPOPT stops
+    there and later starts are skipped (``timed_out``).
     """
     gen, _ = make_rng(rng)
     site = np.asarray(site, dtype=np.int64)
@@ -168,14 +175,20 @@ def polish_report(scenario: Scenario, site, link: Links, start: Decision | None 
                                                       f_md=start.f_md, p_uav=start.p_uav, f_uav=start.f_uav)))
     candidates = list(starts)
     success, status = [], []
-    solver, lay, lbx, ubx, ubg, _ = _build(scenario, site, link) if scenario.n_tasks else (None,) * 6
+    wall = None if deadline is None else deadline - time.perf_counter()
+    solver, lay, lbx, ubx, ubg, _ = _build(scenario, site, link, wall) if scenario.n_tasks else (None,) * 6
+    timed_out = False
     if solver is not None and lay.size:
         for d in starts:
+            if deadline is not None and time.perf_counter() > deadline:
+                timed_out = True
+                break
             z0 = np.clip(_to_z(lay, d), lbx, ubx)
             sol = solver(x0=z0, lbx=lbx, ubx=ubx, lbg=-np.inf, ubg=ubg)
             stats = solver.stats()
             success.append(bool(stats["success"]))
             status.append(str(stats["return_status"]))
+            timed_out |= status[-1] == "Maximum_WallTime_Exceeded"
             z = np.clip(np.asarray(sol["x"]).reshape(-1), lbx, ubx)
             cand = _from_z(scenario, site, lay, z)
             candidates.append(normalize(scenario, cand))
@@ -185,7 +198,7 @@ def polish_report(scenario: Scenario, site, link: Links, start: Decision | None 
     best = int(np.argmin(obj))
     return Polished(decision=candidates[best], objective=float(ev.objective[best]), feasible=bool(ev.feasible[best]),
                     ipopt_success=tuple(success), ipopt_status=tuple(status),
-                    objectives=tuple(float(v) for v in ev.objective[len(starts):]))
+                    objectives=tuple(float(v) for v in ev.objective[len(starts):]), timed_out=timed_out)
 
 
 def polish(scenario: Scenario, site, link: Links, start: Decision | None = None) -> Decision:
@@ -205,19 +218,22 @@ def default_sites(scenario: Scenario, link: Links) -> np.ndarray:
 
 
 def solve(scenario: Scenario, *, at=None, settings: NlpSettings | None = None, rng=None, callback=None) -> SolveResult:
-    """IPOPT for fixed sites at ``at``; status ``feasible`` (a local optimum, no bound)."""
+    """IPOPT for fixed sites at ``at``; status ``feasible`` (a local optimum, no bound), or
+    ``time_limit`` when ``settings.time_limit`` cut it (the best re-evaluated candidate so far)."""
     clock = Stopwatch()
     settings = settings or NlpSettings()
     gen, seed = make_rng(rng)
     link = links(scenario, at)
     site = default_sites(scenario, link) if settings.site is None else np.asarray(settings.site, dtype=np.int64)
-    rep = polish_report(scenario, site, link, rng=gen, extra_starts=settings.extra_starts)
+    deadline = None if settings.time_limit is None else time.perf_counter() + settings.time_limit - clock.elapsed()
+    rep = polish_report(scenario, site, link, rng=gen, extra_starts=settings.extra_starts, deadline=deadline)
     objective, feasible = certified(scenario, rep.decision, link)
     if callback is not None:
         callback(IterationRecord(iteration=1, best_objective=objective, n_evaluations=len(rep.objectives), elapsed_s=clock.elapsed()))
     ok = feasible and any(rep.ipopt_success) if rep.ipopt_success else feasible
     return SolveResult(
-        method="nlp", status="feasible" if ok else "error", objective=objective, decision=rep.decision,
+        method="nlp", status=("time_limit" if rep.timed_out else "feasible") if feasible and (ok or rep.timed_out) else "error",
+        objective=objective, decision=rep.decision,
         iterations=1, history=(objective,), solve_time_s=clock.elapsed(), seed=seed,
         n_evaluations=len(rep.objectives), at=tuple(link.q.tolist()),
         info={"ipopt_success": rep.ipopt_success, "ipopt_status": rep.ipopt_status},

@@ -26,14 +26,20 @@ from formulations.assignment import percell, program
 from formulations.core.model import Scenario, links
 from formulations.core.result import IterationRecord, SolveResult, Stopwatch
 
+#: ``Relaxation.solver_status`` when the time limit cut the relaxation.
+TIME_LIMIT = "time_limit"
+
 
 @dataclass(frozen=True, kw_only=True)
 class RelaxSettings:
-    """``n_levels`` channel levels of the staircase, ``n_channel_cuts`` lines per task."""
+    """``n_levels`` channel levels of the staircase, ``n_channel_cuts`` lines per task;
+    ``time_limit``: seconds for the whole relaxation, setup included (Clarabel gets what is
+    left; the bound stays valid at whatever multipliers it reached, docs section 4)."""
 
     n_levels: int = 600
     n_channel_cuts: int = 128
     solver: str = "CLARABEL"
+    time_limit: float | None = None
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -53,6 +59,7 @@ class Relaxation:
 def relaxation(scenario: Scenario, link, settings: RelaxSettings | None = None) -> Relaxation:
     """Build and solve the relaxation at ``link``'s position; certify by weak duality."""
     settings = settings or RelaxSettings()
+    clock = Stopwatch()
     pt = percell.per_task(scenario, link, settings.n_levels)
     cu = percell.cuts(scenario, pt, settings.n_channel_cuts)
     n = scenario.n_tasks
@@ -81,15 +88,24 @@ def relaxation(scenario: Scenario, link, settings: RelaxSettings | None = None) 
         cp.SOC(u2 + xu, cp.vstack([2 * F, u2 - xu]), axis=0),  # u2 >= F^2 / x_UAV
     ]
     prob = cp.Problem(cp.Minimize(lp.cost @ z), cons)
-    try:
-        prob.solve(solver=settings.solver)
-        status = prob.status
-    except cp.error.SolverError as exc:
-        status = f"solver_error: {exc}"
+    left = None if settings.time_limit is None else settings.time_limit - clock.elapsed()
+    if left is not None and left <= 0:
+        status = TIME_LIMIT
+    else:
+        try:
+            prob.solve(solver=settings.solver, **({} if left is None else {"time_limit": left}))
+            status = prob.status
+        except cp.error.SolverError as exc:
+            status = f"solver_error: {exc}"
+        if left is not None and clock.elapsed() >= settings.time_limit and status not in (cp.OPTIMAL,):
+            status = TIME_LIMIT
     ok = status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE)
-    duals = np.asarray(budget_rows.dual_value, dtype=float).reshape(-1) if ok else np.zeros(2)
+    dual = budget_rows.dual_value
+    duals = np.nan_to_num(np.asarray(dual, dtype=float).reshape(-1)) if dual is not None else np.zeros(2)
     lam, mu = float(duals[0]), float(duals[1]) / 1e9
-    bound = percell.lagrangian(scenario, pt, lam, mu)  # at zero multipliers if the solver failed
+    bound = percell.lagrangian(scenario, pt, lam, mu)
+    if not ok:  # any multipliers >= 0 give a valid bound: keep the better of these and zero
+        bound = max(bound, percell.lagrangian(scenario, pt, 0.0, 0.0), key=lambda b: b.value)
     return Relaxation(
         bound=bound, solver_objective=float(prob.value) if ok else None, solver_status=str(status),
         x=np.clip(z.value.reshape(n, program.NV)[:, :3], 0, 1) if ok else None,
@@ -101,8 +117,10 @@ def relaxation(scenario: Scenario, link, settings: RelaxSettings | None = None) 
 def solve(scenario: Scenario, *, at=None, settings: RelaxSettings | None = None, rng=None, callback=None) -> SolveResult:
     """The certified lower bound at UAV position ``at`` (status ``bound``; no decision).
 
-    A solver failure gives status ``error``; its ``lower_bound`` is then the weak-duality
-    value at zero multipliers, which is still proven.
+    The bound is the weak-duality value at the solver's multipliers, valid for any of them
+    (module doc): when Clarabel fails (as it can at eps = 0) it is taken at zero
+    multipliers, still proven, so the status stays ``bound`` and ``info["solver_status"]``
+    says what happened; ``time_limit`` when the time limit cut the relaxation.
     """
     clock = Stopwatch()
     link = links(scenario, at)
@@ -110,9 +128,9 @@ def solve(scenario: Scenario, *, at=None, settings: RelaxSettings | None = None,
     lb = rel.bound.value
     if callback is not None:
         callback(IterationRecord(iteration=1, best_objective=lb, n_evaluations=0, elapsed_s=clock.elapsed()))
-    ok = rel.solver_objective is not None
+    status = "time_limit" if rel.solver_status == TIME_LIMIT else "bound" if np.isfinite(lb) else "error"
     return SolveResult(
-        method="relax", status="bound" if ok else "error", objective=None, lower_bound=lb,
+        method="relax", status=status, objective=None, lower_bound=lb,
         iterations=1, history=(lb,), solve_time_s=clock.elapsed(), at=tuple(link.q.tolist()),
         info={"solver_status": rel.solver_status, "solver_objective": rel.solver_objective,
               "lam": rel.bound.lam, "mu": rel.bound.mu},
