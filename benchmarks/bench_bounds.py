@@ -94,7 +94,7 @@ def main(argv=None) -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="preset override, e.g. R_comm=8000")
     args = ap.parse_args(argv)
-    from formulations.core.scenario import parse_set_option
+    from compare.commands.scenario import parse_set_option
     print(table(run(args.batches, args.seed, overrides=parse_set_option(args.set) or None)))
 
 

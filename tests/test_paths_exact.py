@@ -6,7 +6,6 @@ Also holds the helpers the other planner tests share (random ``paper`` grids, pa
 from __future__ import annotations
 
 import itertools
-from pathlib import Path
 
 import numpy as np
 import pytest

@@ -6,6 +6,8 @@ Every method is a registered module with ``solve(scenario, *, at, settings, rng,
 
 from __future__ import annotations
 
+import math
+
 from compare.commands.common import add_seed, load_scenario, option, parse_point
 from compare.progress import Progress
 from formulations.core.errors import InputError
@@ -30,8 +32,8 @@ def run(args) -> dict:
         spec = registry.get("assignment", args.method)
     scen = load_scenario(args.scenario)
     at = parse_point(args.at, "--at", scen)
-    if args.time_limit is not None and not args.time_limit > 0:
-        raise InputError(f"--time-limit: must be > 0, got {args.time_limit}")
+    if args.time_limit is not None and not (math.isfinite(args.time_limit) and args.time_limit > 0):
+        raise InputError(f"--time-limit: must be a finite number > 0, got {args.time_limit}")
     with option("--time-limit"):
         settings = spec.make_settings(time_limit=args.time_limit)
     with Progress(f"solve {spec.name}", unit="iteration") as bar:
