@@ -145,3 +145,92 @@ def test_movingai_loader_rejects_malformed(tmp_path):
     bad.write_text("type octile\nheight 1\nwidth 3\nmap\n.X.\n")
     with pytest.raises(InputError, match="unknown"):
         load_movingai(bad)
+
+
+# --- md_layout, flight_model and files written before them ---------------------------------
+
+
+def _uniform_reference(params, seed):
+    """The documented draw order of the uniform layout, re-implemented (docs/model.md section 1)."""
+    rng = np.random.default_rng(seed)
+    G = params.G
+    n = int(rng.integers(params.N_o_min, params.N_o_max + 1))
+    flat = rng.choice(G * G, size=n, replace=False)
+    blocked = np.zeros((G, G), dtype=bool)
+    blocked[flat // G, flat % G] = True
+
+    def free_point(side):
+        while True:
+            p = rng.uniform(0.0, side, size=2)
+            c = np.floor(p / params.a).astype(int)
+            if not blocked[c[0], c[1]]:
+                return p
+
+    start = free_point(params.S / 2)
+    mds = np.array([free_point(params.S) for _ in range(params.K)])
+    counts = rng.poisson(params.lam, size=params.K)
+    s = rng.exponential(params.s_mean, size=counts.sum())
+    return start, mds, counts, s
+
+
+@pytest.mark.parametrize("seed", [0, 3])
+def test_uniform_layout_keeps_the_documented_draws(seed):
+    params = sc.preset_params("paper")
+    scen = sc.generate(params, seed, preset="paper")
+    start, mds, counts, s = _uniform_reference(params, seed)
+    np.testing.assert_array_equal(scen.uav_start, start)
+    np.testing.assert_array_equal(scen.mds, mds)
+    np.testing.assert_array_equal(np.bincount(scen.task_md, minlength=params.K), counts)
+    np.testing.assert_array_equal(scen.s, s)
+
+
+def test_clustered_layout_is_deterministic_in_bounds_and_clustered():
+    params = sc.preset_params("paper", {"md_layout": "clustered"})
+    a, b = sc.generate(params, 5), sc.generate(params, 5)
+    assert sc.dumps(a) == sc.dumps(b)
+    assert sc.dumps(a) != sc.dumps(sc.generate(params, 6))
+    S = params.S
+    assert np.all((a.mds >= 0) & (a.mds < S))
+    assert np.all(a.grid.is_free(a.grid.cell_of(a.mds)))
+    # the parents are the first draws after the UAV start; every MD lies near one of them
+    rng = np.random.default_rng(5)
+    n = int(rng.integers(params.N_o_min, params.N_o_max + 1))
+    rng.choice(params.G**2, size=n, replace=False)
+    while True:
+        p = rng.uniform(0.0, S / 2, size=2)
+        if a.grid.is_free(a.grid.cell_of(p)):
+            break
+    parents = rng.uniform(0.0, S, size=(params.cluster_parents, 2))
+    d = np.min(np.hypot(*(a.mds[:, None] - parents[None]).transpose(2, 0, 1)), axis=1)
+    assert np.median(d) < 2 * params.cluster_sigma  # uniform MDs would be ~2 km from the nearest parent
+    uniform = sc.generate(sc.preset_params("paper"), 5)
+    assert np.median(np.min(np.hypot(*(uniform.mds[:, None] - parents[None]).transpose(2, 0, 1)), axis=1)) > np.median(d)
+    # the world apart from the MDs is the uniform layout's
+    np.testing.assert_array_equal(a.grid.blocked, uniform.grid.blocked)
+    np.testing.assert_array_equal(a.uav_start, uniform.uav_start)
+
+
+def test_a_file_written_before_the_new_parameters_still_loads(tmp_path):
+    import json
+
+    scen = sc.generate(sc.preset_params("paper"), 2, preset="paper")
+    obj = json.loads(sc.dumps(scen))
+    for key in sc.OPTIONAL_PARAMS:
+        del obj["params"][key]
+    path = tmp_path / "old.json"
+    path.write_text(json.dumps(obj))
+    old = sc.load(path)
+    assert sc.dumps(old) == sc.dumps(scen)  # the defaults are what it was generated with
+    # a key that always existed is still required
+    del obj["params"]["R_comm"]
+    path.write_text(json.dumps(obj))
+    with pytest.raises(InputError, match="R_comm: missing"):
+        sc.load(path)
+
+
+@pytest.mark.parametrize("key,value", [("flight_model", "jet"), ("md_layout", "ring"), ("md_layout", 3),
+                                       ("cluster_parents", 0), ("cluster_parents", 2.5), ("cluster_sigma", 0.0),
+                                       ("U_tip", 0.0), ("v0_hover", -1.0), ("P0", float("inf")), ("rotor_area", -0.1)])
+def test_new_parameters_are_validated(key, value):
+    with pytest.raises(InputError, match=key):
+        sc.preset_params("paper", {key: value})

@@ -38,10 +38,13 @@ from formulations.core.model import FLIGHT_MODELS, LINK_MODELS, MD_LAYOUTS, Para
 
 FORMAT = "uavfog-scenario/1"
 
-#: The ``M`` (UAV mass, kg) of the presets, calibrated by ``scripts/calibrate_mass.py``
-#: (docs/model.md section 7): median all-local cost 51.8427 / median eps T_end 0.5 L v_max^2
-#: 12101.4 over paper seeds 0..199.
-CALIBRATED_M = 0.00428403
+#: The effective mass ``M`` (kg) of the presets: break-even calibration of docs/model.md
+#: section 7 by ``scripts/calibrate_mass.py``, run 2026-12-16 over paper seeds
+#: 0..199 with the exact method at the start and at the target of the straight path:
+#: median G = S*(q(0)) - S*(q(T_end)) = 2.60875 / median eps T_end 0.5 L v_max^2 = 12101.4,
+#: bootstrap 90 % interval [1.702e-4, 2.491e-4] kg; 1.17e4 batches per flight under rotary.
+#: (The earlier rule, median flight energy = median all-local cost, gave 0.00428403.)
+CALIBRATED_M = 0.000215574
 
 PRESETS: dict[str, Params] = {
     "paper": Params(M=CALIBRATED_M),
