@@ -1,0 +1,474 @@
+"""The certified best stop point anywhere in the city (ours, docs/model.md section 9).
+
+TDO (``formulations.mission.tdo``) only stops on the path toward the target MD. Here the
+UAV may serve the batch from any reachable position:
+
+    L_glob = min over q of  L(q) = S*(q) + eps T(q) E_u,
+
+``q`` over the start ``q0`` (``T = 0``) and the centres of the free cells reachable from
+the start cell ``c0``, with
+
+    T(q) = ceil(l(q) / (v_max L)),   l(q) = |q0 - c0| + a * octile(c0, q)
+
+(docs/model.md section 9): the leg to the centre of the start cell, then the shortest
+8-connected grid path without corner cutting. ``E_u`` is TDO's flight energy of one slot.
+``S_h(q)`` is the objective of assignment method h at q (``best`` by default, certified),
+re-evaluated by the model; h is called with the same seed at every position, so a seeded
+heuristic is a function of q and "the brute-force answer" is well defined.
+
+The flight-length field
+-----------------------
+One exact single-source search: ``formulations.paths.exact.octile_distances`` (scipy's
+Dijkstra on the project's cached cell graph, the same no-corner-cutting moves as every
+planner) from ``c0``; cells it cannot reach are not candidates.
+
+Region bound
+------------
+A region is an axis-aligned box of cells (a quadtree node) holding at least one candidate;
+let ``[lo, hi]`` be the box spanned by the centres of its candidates. For MD j let
+``d-_j = dist(w_j, [lo, hi])`` (the nearest point of the box, ``clip(w_j, lo, hi)``) and
+take the links at that distance under the ``distance`` link model (``model.links`` at the
+nearest point): gain ``g+_j = beta0 / (h^2 + d-_j^2)``, offloading allowed iff
+``d-_j <= R_comm``. For every candidate q of the region ``d_j(q) >= d-_j``, the gain falls
+with distance, the ``nlos`` model only lowers gains and the ``blocked`` model only forbids
+links, so these links are at least as good as the true ones at every q of the region, under
+every link model (a single cell uses the exact ``model.links`` at its centre). Every delay
+and energy of docs/model.md section 4 is non-increasing in the gain and more offloading only
+enlarges the feasible set, so the optimum ``B(R)`` at the optimistic links satisfies
+``B(R) <= S*(q) <= S_h(q)`` for every q in R; TDO's bounds are lower bounds on ``B(R)``:
+``cheap`` (``tdo.cheap_bound``), ``dual`` (weak duality of
+``formulations.assignment.percell.lagrangian``, at multipliers (0, 0) and at those of the
+relaxation at the root region's links; valid at any multipliers) and ``relax``
+(``formulations.assignment.relax``). ``T`` is non-decreasing in ``l``, so
+``eps T(q) E_u >= eps T_min(R) E_u`` with ``T_min(R)`` the least ``T`` of R's candidates. Hence
+
+    ell(R) = b(R) + eps T_min(R) E_u <= L(q)   for every candidate q in R,
+
+for the computed floats too (rounding is monotone; the bounds carry relative safety margins).
+
+Why the answer is the brute-force scan's (proof)
+------------------------------------------------
+Give every candidate an index: -1 for ``q0``, ``x * G + y`` for cell (x, y); the brute-force
+answer is the lexicographic minimum of the key ``(L(q), index)``. ``q0`` is solved first.
+A region's ``first`` is the least index of its candidates. Let ``(L_inc, i_inc)`` be the
+least key solved so far. A region is discarded only if ``ell(R) > L_inc`` or
+(``ell(R) >= L_inc`` and ``first(R) > i_inc``): either way every candidate of R has a key
+``> (L_inc, i_inc)``. The incumbent key only decreases, so every discarded candidate's key
+exceeds the final incumbent's, and every candidate not discarded is solved (a region that
+is not discarded is tightened by the next bound kind, split into its quadrants, or, being
+one cell, solved). So the final incumbent is the lexicographic minimum over all candidates:
+the same stop and the same float ``L`` as the scan (both compute ``L`` from the same
+deterministic solve). The best-first queue is ordered by ``(ell, first)``, and the search
+stops as soon as the least ``ell`` left exceeds ``L_inc``.
+
+Certified lower bound: every candidate is either in a discarded (or left) region, with
+``L(q) >= ell(R)``, or solved, with ``L(q) >= lb(q) + eps T(q) E_u``, ``lb(q)`` the method's
+certified ``lower_bound`` on ``S*(q)`` when it has one (``best``), else the bound of the
+region that solved it. ``lower_bound`` is the minimum of these numbers, so
+``lower_bound <= L_glob``; with ``best`` at the optimum it is within best's own gap of
+``L_glob``. A run cut by ``time_limit`` reports status ``time_limit`` with the same valid
+bound (its open regions count as left).
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from formulations import registry
+from formulations.core.errors import InfeasibleError, InputError
+from formulations.core.model import Links, Scenario, links, trajectory_value
+from formulations.core.result import SolveResult, Stopwatch, make_rng
+from formulations.paths.exact import octile_distances, octile_path
+
+# What this search shares with TDO: the slot energy, the bounds, the seeded solver, the
+# re-certification (one import block, docs/model.md section 7).
+from formulations.mission.tdo import cheap_bound, certified_objective, movement_energy, slot_solver
+
+BOUNDS = ("cheap", "dual", "relax")
+METHOD = "global"
+
+
+@dataclass(frozen=True, kw_only=True)
+class GlobalSettings:
+    """``bounds``: the region bounds, tried in this order (module doc); ``n_levels``,
+    ``n_dual_levels``: as ``TdoSettings``; ``time_limit`` (s): the whole call, setup
+    included; a cut run has status ``time_limit`` and a valid ``lower_bound``."""
+
+    bounds: tuple[str, ...] = ("cheap", "dual")
+    n_levels: int = 64
+    n_dual_levels: int = 100
+    time_limit: float | None = None
+
+    def __post_init__(self):
+        if not self.bounds or any(b not in BOUNDS for b in self.bounds):
+            raise ValueError(f"bounds must be a non-empty tuple of {BOUNDS}, got {self.bounds!r}")
+
+
+# ---------------------------------------------------------------------------------------
+# The flight-length field (docs/model.md section 9)
+# ---------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class FlightField:
+    """``length[x, y] = l(q)`` (m) and ``slots[x, y] = T(q)`` at every candidate cell centre,
+    ``inf`` / -1 elsewhere (blocked or unreachable); ``start_cell = c0``."""
+
+    start_cell: tuple[int, int]
+    length: np.ndarray
+    slots: np.ndarray
+
+    @property
+    def candidates(self) -> np.ndarray:
+        return np.isfinite(self.length)
+
+
+def slots_for_length(length, v_max: float, L: float) -> np.ndarray:
+    """``T = ceil(l / (v_max L))``, with ``slot_positions``' rounding (a length a hair over a
+    whole number of slots, by float error, is not charged one more slot)."""
+    step = v_max * L
+    return np.ceil(np.asarray(length, dtype=float) / step * (1 - 1e-12)).astype(np.int64)
+
+
+def flight_field(scenario: Scenario) -> FlightField:
+    """``l(q) = |q0 - c0| + a octile(c0, q)`` and ``T(q)`` for every free cell reachable from
+    the start cell (one Dijkstra on the cell graph, ``octile_distances``)."""
+    grid, p = scenario.grid, scenario.params
+    c0 = grid.cell_of(scenario.uav_start)
+    lead = float(np.hypot(*(scenario.uav_start - grid.centre(c0))))
+    length = lead + grid.cell * octile_distances(grid, [c0])[0]
+    slots = np.where(np.isfinite(length), slots_for_length(np.where(np.isfinite(length), length, 0.0), p.v_max, p.L), -1)
+    return FlightField(start_cell=(int(c0[0]), int(c0[1])), length=length, slots=slots)
+
+
+def flight_cost(scenario: Scenario, slots) -> float:
+    """``eps T E_u``, the weighted flight energy of ``T`` slots (docs/model.md section 7)."""
+    return scenario.params.eps * slots * movement_energy(scenario)
+
+
+# ---------------------------------------------------------------------------------------
+# Region bounds
+# ---------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class Region:
+    """Cells ``[x0, x1) x [y0, y1)`` tightened to its candidates; ``first`` the least candidate
+    index, ``T_min`` the least T, ``bound`` the best lower bound on S* found, ``level`` the
+    index in ``settings.bounds`` of the strongest bound computed."""
+
+    x0: int
+    x1: int
+    y0: int
+    y1: int
+    first: int
+    T_min: int
+    bound: float
+    level: int
+
+    @property
+    def is_cell(self) -> bool:
+        return self.x1 - self.x0 == 1 and self.y1 - self.y0 == 1
+
+
+def region_links(scenario: Scenario, free_space: Scenario, lo, hi) -> Links:
+    """Links no worse than at any point of the box ``[lo, hi]`` (m), under every link model
+    (module doc): per MD j the ``distance``-model links at the box's point nearest ``w_j``."""
+    near = np.clip(scenario.mds, lo, hi)
+    rows = [links(free_space, near[j]) for j in range(scenario.K)]
+    pick = np.arange(scenario.K)
+    return Links(q=np.asarray(lo, dtype=float), distance=np.array([r.distance[j] for j, r in zip(pick, rows)]),
+                 gain=np.array([r.gain[j] for j, r in zip(pick, rows)]),
+                 can_offload=np.array([r.can_offload[j] for j, r in zip(pick, rows)], dtype=bool),
+                 los=np.ones(scenario.K, dtype=bool))
+
+
+class RegionBounder:
+    """Lower bounds on S* over a region by kind (module doc), counted in ``counts``."""
+
+    def __init__(self, scenario: Scenario, settings: GlobalSettings, root_link: Links):
+        self.scenario, self.settings, self.root_link = scenario, settings, root_link
+        self.free_space = replace(scenario, params=scenario.params.with_(link_model="distance"))
+        self.counts = {k: 0 for k in settings.bounds}
+        self._multipliers = None
+
+    def link(self, region: Region) -> Links:
+        a = self.scenario.grid.cell
+        if region.is_cell:
+            return links(self.scenario, (np.array([region.x0, region.y0]) + 0.5) * a)
+        lo = (np.array([region.x0, region.y0]) + 0.5) * a
+        hi = (np.array([region.x1, region.y1]) - 0.5) * a
+        return region_links(self.scenario, self.free_space, lo, hi)
+
+    def __call__(self, kind: str, region: Region) -> float:
+        self.counts[kind] += 1
+        link = self.link(region)
+        if kind == "cheap":
+            return cheap_bound(self.scenario, link, self.settings.n_levels)
+        if kind == "relax":
+            return _relaxation(self.scenario, link).bound.value
+        from formulations.assignment import percell
+
+        pt = percell.per_task(self.scenario, link, self.settings.n_dual_levels)
+        return max(percell.lagrangian(self.scenario, pt, lam, mu).value for lam, mu in self.multipliers())
+
+    def multipliers(self) -> list[tuple[float, float]]:
+        """(0, 0) and the budget prices of the relaxation at the root links (if they matter)."""
+        if self._multipliers is None:
+            root = _relaxation(self.scenario, self.root_link).bound
+            p = self.scenario.params
+            priced = root.lam * p.N_c + root.mu * p.F_U > 1e-6 * abs(root.value)
+            self._multipliers = [(0.0, 0.0)] + ([(root.lam, root.mu)] if priced else [])
+        return self._multipliers
+
+
+def _relaxation(scenario: Scenario, link: Links):
+    from formulations.assignment import relax
+
+    return relax.relaxation(scenario, link)
+
+
+# ---------------------------------------------------------------------------------------
+# The search
+# ---------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, kw_only=True)
+class GlobalRecord:
+    """What a callback sees after every assignment solve."""
+
+    n_solves: int
+    cell: tuple[int, int] | None
+    L: float
+    best_L: float
+    n_regions: int
+    elapsed_s: float
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class GlobalResult:
+    """The global stop (docs/model.md section 9); ``to_json`` is the ``mission`` JSON of
+    docs/interface.md with ``method = "global"`` plus ``lower_bound`` and ``path``.
+
+    ``stop_cell`` is None when the best stop is the start ``q0`` itself."""
+
+    L: float
+    lower_bound: float
+    S: float
+    flight_energy: float
+    t_stop: int
+    stop: np.ndarray
+    stop_cell: tuple[int, int] | None
+    path: np.ndarray
+    path_R: float
+    path_length_m: float
+    result: SolveResult
+    assign: str
+    status: str
+    n_candidates: int
+    n_solves: int
+    n_regions: int
+    n_bounds: dict
+    seed: int
+    solve_time_s: float
+    solved: dict = field(default_factory=dict)
+
+    def to_json(self) -> dict:
+        return {
+            "L": float(self.L),
+            "t_stop": int(self.t_stop),
+            "stop": [float(v) for v in self.stop],
+            "S_at_stop": float(self.S),
+            "flight_energy": float(self.flight_energy),
+            "path_R": float(self.path_R),
+            "method": METHOD,
+            "solve_time_s": float(self.solve_time_s),
+            "lower_bound": float(self.lower_bound),
+            "path": np.asarray(self.path, dtype=float).reshape(-1, 2).tolist(),
+            "stop_cell": None if self.stop_cell is None else list(self.stop_cell),
+            "assign": self.assign,
+            "path_length_m": float(self.path_length_m),
+            "n_candidates": int(self.n_candidates),
+            "n_assignment_solves": int(self.n_solves),
+            "n_regions": int(self.n_regions),
+            "n_bounds": dict(self.n_bounds),
+            "status": self.status,
+            "assign_status": self.result.status,
+            "seed": self.seed,
+            "decision": None if self.result.decision is None else self.result.decision.to_json(),
+        }
+
+
+class _Search:
+    """The best-first branch and bound of the module doc."""
+
+    def __init__(self, scenario, field_, solve_at, settings, clock, callback):
+        self.scenario, self.field, self.solve_at, self.settings = scenario, field_, solve_at, settings
+        self.clock, self.callback = clock, callback
+        self.height = scenario.grid.height
+        self.candidates = field_.candidates
+        self.solved: dict[int, tuple[float, SolveResult, float, float]] = {}  # index -> (L, res, S, lb)
+        self.best = (math.inf, math.inf)
+        self.lower = math.inf  # least bound of the regions discarded or left
+        self.n_regions = 0
+        self.pushed = 0  # heap tie-breaker after (ell, first)
+        self.heap: list = []
+        root_box = self.tight(0, scenario.grid.width, 0, self.height)
+        self.bounder = None
+        if root_box is not None:
+            root = Region(*root_box, bound=-math.inf, level=-1)
+            self.bounder = RegionBounder(scenario, settings, self._root_link(root))
+            self.push(self.bounded(root, 0))
+
+    def _root_link(self, root: Region) -> Links:
+        a = self.scenario.grid.cell
+        lo = (np.array([root.x0, root.y0]) + 0.5) * a
+        hi = (np.array([root.x1, root.y1]) - 0.5) * a
+        return region_links(self.scenario, replace(self.scenario, params=self.scenario.params.with_(link_model="distance")), lo, hi)
+
+    # -- regions ------------------------------------------------------------------------
+
+    def tight(self, x0, x1, y0, y1):
+        """The box shrunk to its candidates, with ``first`` and ``T_min``; None if it has none."""
+        sub = self.candidates[x0:x1, y0:y1]
+        xs, ys = np.flatnonzero(sub.any(axis=1)), np.flatnonzero(sub.any(axis=0))
+        if len(xs) == 0:
+            return None
+        k = int(np.argmax(sub.ravel()))
+        first = (x0 + k // sub.shape[1]) * self.height + y0 + k % sub.shape[1]
+        T = self.field.slots[x0:x1, y0:y1][sub]
+        return x0 + int(xs[0]), x0 + int(xs[-1]) + 1, y0 + int(ys[0]), y0 + int(ys[-1]) + 1, first, int(T.min())
+
+    def children(self, r: Region):
+        xm, ym = (r.x0 + r.x1 + 1) // 2, (r.y0 + r.y1 + 1) // 2
+        xs = [(r.x0, xm), (xm, r.x1)] if r.x1 - r.x0 > 1 else [(r.x0, r.x1)]
+        ys = [(r.y0, ym), (ym, r.y1)] if r.y1 - r.y0 > 1 else [(r.y0, r.y1)]
+        for x0, x1 in xs:
+            for y0, y1 in ys:
+                box = self.tight(x0, x1, y0, y1)
+                if box is not None:
+                    yield Region(*box, bound=r.bound, level=-1)
+
+    def bounded(self, r: Region, level: int) -> Region:
+        self.n_regions += level == 0
+        b = max(r.bound, self.bounder(self.settings.bounds[level], r))
+        return replace(r, bound=b, level=level)
+
+    def ell(self, r: Region) -> float:
+        return r.bound + flight_cost(self.scenario, r.T_min)
+
+    def push(self, r: Region) -> None:
+        self.pushed += 1
+        heapq.heappush(self.heap, (self.ell(r), r.first, self.pushed, r))
+
+    def discard(self, ell: float, first: int) -> bool:
+        L_inc, i_inc = self.best
+        return ell > L_inc or (ell >= L_inc and first > i_inc)
+
+    # -- candidates ---------------------------------------------------------------------
+
+    def solve(self, index: int, q, T: int, region_bound: float) -> None:
+        res = self.solve_at(q)
+        S = float(certified_objective(self.scenario, res, q))
+        flight = flight_cost(self.scenario, T)
+        Lq = S + flight
+        lb = res.lower_bound if res.lower_bound is not None and math.isfinite(res.lower_bound) else -math.inf
+        self.solved[index] = (Lq, res, S, max(lb, region_bound) + flight)
+        self.best = min(self.best, (Lq, index))
+        if self.callback is not None:
+            cell = None if index < 0 else (index // self.height, index % self.height)
+            self.callback(GlobalRecord(n_solves=len(self.solved), cell=cell, L=Lq, best_L=self.best[0],
+                                       n_regions=self.n_regions, elapsed_s=self.clock.elapsed()))
+
+    def run(self) -> bool:
+        """Search until done (True) or out of time (False)."""
+        limit = self.settings.time_limit
+        while self.heap:
+            if limit is not None and self.clock.elapsed() >= limit:
+                return False
+            ell, first, _, r = heapq.heappop(self.heap)
+            if self.discard(ell, first):
+                self.lower = min(self.lower, ell)
+                if ell > self.best[0]:
+                    break  # every region left has a bound >= ell
+                continue
+            if r.level + 1 < len(self.settings.bounds):
+                self.push(self.bounded(r, r.level + 1))
+            elif r.is_cell:
+                q = self.scenario.grid.centre(np.array([r.x0, r.y0]))
+                self.solve(r.first, q, r.T_min, r.bound)
+            else:
+                for child in self.children(r):
+                    self.push(self.bounded(child, 0))
+        return True
+
+    def lower_bound(self) -> float:
+        left = min((e[0] for e in self.heap), default=math.inf)
+        return min(self.lower, left, min((v[3] for v in self.solved.values()), default=math.inf))
+
+
+def solve(scenario: Scenario, *, assign: str = "best", assign_settings=None, settings: GlobalSettings | None = None,
+          rng=None, callback=None) -> GlobalResult:
+    """``L_glob`` and its stop by branch and bound over quadtree regions (module doc).
+
+    ``assign``: a registered assignment method (``best``: certified; any other gives a
+    heuristic mission). ``rng`` gives the one seed used at every position (drawn once from
+    ``make_rng`` when not an int). Raises ``InfeasibleError`` if the method finds no
+    feasible assignment anywhere.
+    """
+    clock = Stopwatch()
+    settings = settings or GlobalSettings()
+    module = registry.load("assignment", assign, "--assign")
+    gen, seed = make_rng(rng)
+    if seed is None:
+        seed = int(gen.integers(2**63 - 1))
+    field_ = flight_field(scenario)
+    search = _Search(scenario, field_, slot_solver(module, scenario, settings=assign_settings, seed=seed), settings, clock, callback)
+    search.solve(-1, scenario.uav_start, 0, cheap_bound(scenario, links(scenario), settings.n_levels))
+    finished = search.run()
+    L, index = search.best
+    if not math.isfinite(L):
+        raise InfeasibleError(f"no feasible assignment by {assign!r} at any reachable position")
+    return _result(scenario, field_, search, int(index), assign, seed, "optimal" if finished else "time_limit", clock)
+
+
+def _result(scenario, field_, search: _Search, index: int, assign, seed, status, clock) -> GlobalResult:
+    grid, p = scenario.grid, scenario.params
+    Lq, res, S, _ = search.solved[index]
+    if index < 0:
+        cell, T, path = None, 0, scenario.uav_start[None, :]
+    else:
+        cell = (index // grid.height, index % grid.height)
+        T = int(field_.slots[cell])
+        path = np.vstack([scenario.uav_start, grid.centre(octile_path(grid, field_.start_cell, cell))])
+    legs = np.hypot(*np.diff(path, axis=0).T)
+    R = trajectory_value(path, phi=p.phi, unit=grid.cell).R if len(path) > 1 else 0.0
+    return GlobalResult(
+        L=Lq, lower_bound=search.lower_bound(), S=S, flight_energy=flight_cost(scenario, T), t_stop=T,
+        stop=np.asarray(path[-1], dtype=float), stop_cell=cell, path=path, path_R=float(R), path_length_m=float(legs.sum()),
+        result=res, assign=assign, status=status, n_candidates=int(field_.candidates.sum()) + 1,
+        n_solves=len(search.solved), n_regions=search.n_regions, n_bounds=dict(search.bounder.counts) if search.bounder else {},
+        seed=seed, solve_time_s=clock.elapsed(), solved={k: v[0] for k, v in search.solved.items()},
+    )
+
+
+def brute_force(scenario: Scenario, *, assign: str = "best", assign_settings=None, rng=None) -> tuple[float, int, dict]:
+    """The scan the search must agree with: ``(L_glob, index, {index: L})`` over q0 (index -1)
+    and every candidate cell (index ``x G + y``), the least key ``(L, index)``."""
+    module = registry.load("assignment", assign, "--assign")
+    gen, seed = make_rng(rng)
+    if seed is None:
+        seed = int(gen.integers(2**63 - 1))
+    solve_at = slot_solver(module, scenario, settings=assign_settings, seed=seed)
+    field_ = flight_field(scenario)
+    grid = scenario.grid
+    values = {-1: float(certified_objective(scenario, solve_at(scenario.uav_start), scenario.uav_start))}
+    for x, y in zip(*np.nonzero(field_.candidates)):
+        q = grid.centre(np.array([x, y]))
+        values[int(x) * grid.height + int(y)] = float(certified_objective(scenario, solve_at(q), q)) + flight_cost(scenario, int(field_.slots[x, y]))
+    L, index = min((v, k) for k, v in values.items())
+    return L, index, values
