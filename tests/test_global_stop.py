@@ -219,3 +219,41 @@ def test_search_equals_brute_force_with_best(seed):
     scen = make_scenario("small", seed, **FIVE, M=preset_params("small").M / 10)
     res, _ = check_against_scan(scen, "best")
     assert res.lower_bound == pytest.approx(res.L, rel=2e-3)
+
+
+# --- the command line ------------------------------------------------------------------
+
+
+def _cli(capsys, *args):
+    import json
+
+    from compare.cli import main
+
+    code = main(["mission", *args])
+    out, err = capsys.readouterr()
+    return code, (json.loads(out) if code == 0 else None), err
+
+
+def test_cli_global_mission_json(tmp_path, capsys):
+    from formulations.core import scenario as sc
+
+    scen = make_scenario("small", 8, **EIGHT)
+    path = tmp_path / "s.json"
+    sc.save(scen, path)
+    code, out, _ = _cli(capsys, str(path), "--method", "global", "--assign", "ran", "--seed", "2", "--json")
+    assert code == 0
+    for key in ("L", "t_stop", "stop", "S_at_stop", "flight_energy", "path_R", "method", "solve_time_s", "lower_bound", "path"):
+        assert key in out
+    expected = gs.solve(sc.load(path), assign="ran", rng=2)
+    assert out["method"] == "global" and out["L"] == expected.L and out["stop"] == expected.stop.tolist()
+    assert out["lower_bound"] <= out["L"]
+
+
+@pytest.mark.parametrize("extra", [["--planner", "exact"], ["--no-tdo"], ["--search", "scan"], ["--assign", "nope"]])
+def test_cli_global_rejects_options_it_does_not_use(tmp_path, capsys, extra):
+    from formulations.core import scenario as sc
+
+    path = tmp_path / "s.json"
+    sc.save(make_scenario("small", 8, **EIGHT), path)
+    code, _, err = _cli(capsys, str(path), "--method", "global", *extra, "--json")
+    assert code == 2 and len(err.strip().splitlines()) == 1

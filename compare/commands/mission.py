@@ -4,8 +4,11 @@
 (``heuristics.mission.METHODS``); ``--planner``, ``--assign`` and ``--tdo/--no-tdo`` set or
 override its parts (default: straight, ca, TDO). ``--planner straight`` ignores obstacles
 (the paper's obstacle-free setting; see ``formulations.mission.run``). ``--search scan`` runs
-the paper's every-slot Algorithm 3 instead of the exact bound search. Progress of long
-missions goes to stderr, at most once a second.
+the paper's every-slot Algorithm 3 instead of the exact bound search. ``--method global``
+is ours (docs/model.md section 9, ``formulations.mission.global_stop``): the certified best
+stop over every reachable free cell, with ``--assign`` the leaf solver (default ``best``);
+it takes no planner, TDO or search option. Progress of long missions goes to stderr, at
+most once a second.
 """
 
 from __future__ import annotations
@@ -16,7 +19,7 @@ import time
 from compare.commands.common import add_seed, load_scenario
 from formulations import registry
 from formulations.core.errors import InputError
-from formulations.mission import run as mission, tdo
+from formulations.mission import global_stop, run as mission, tdo
 
 
 def register(sub) -> None:
@@ -24,12 +27,12 @@ def register(sub) -> None:
 
     p = sub.add_parser("mission", help="plan a path to the target MD and choose the stop point (TDO)")
     p.add_argument("scenario", help="scenario file (JSON)")
-    p.add_argument("--method", default=None, help=" | ".join(mission.METHODS) + " (a paper combination)")
+    p.add_argument("--method", default=None, help=" | ".join(mission.METHODS) + " (a paper combination) | global (best stop anywhere)")
     p.add_argument("--planner", default=None, help="straight | a registered planner (" + " | ".join(registry.names("planner")) + "); default: straight")
     p.add_argument("--assign", default=None, help="a registered assignment method (" + " | ".join(registry.names("assignment")) + "); default: ca")
     p.add_argument("--tdo", dest="tdo", action="store_true", default=None, help="choose the stop by TDO (default)")
     p.add_argument("--no-tdo", dest="tdo", action="store_false", help="stop at the path's end")
-    p.add_argument("--search", default="bound", help="bound (exact, few solves; default) | scan (every slot)")
+    p.add_argument("--search", default=None, help="bound (exact, few solves; default) | scan (every slot)")
     add_seed(p)
     add_json_flag(p)
     p.set_defaults(func=run)
@@ -39,7 +42,7 @@ def spec_from_args(args) -> mission.MissionSpec:
     base = mission.MissionSpec(planner="straight", assign="ca", tdo=True)
     if args.method is not None:
         if args.method not in mission.METHODS:
-            raise InputError(f"--method: unknown method {args.method!r} (expected one of {', '.join(mission.METHODS)})")
+            raise InputError(f"--method: unknown method {args.method!r} (expected one of {', '.join(mission.METHODS)}, {global_stop.METHOD})")
         base = mission.METHODS[args.method]
     return mission.MissionSpec(
         planner=base.planner if args.planner is None else args.planner,
@@ -49,6 +52,9 @@ def spec_from_args(args) -> mission.MissionSpec:
 
 
 def run(args) -> dict:
+    if args.method == global_stop.METHOD:
+        return run_global(args)
+    args.search = args.search or "bound"
     spec = spec_from_args(args)
     if spec.planner != mission.STRAIGHT:
         registry.get("planner", spec.planner, "--planner")
@@ -62,18 +68,39 @@ def run(args) -> dict:
     return result.to_json()
 
 
+def run_global(args) -> dict:
+    """``--method global``: ``global_stop.solve`` with the ``--assign`` leaf solver."""
+    for option, value in (("--planner", args.planner), ("--tdo/--no-tdo", args.tdo), ("--search", args.search)):
+        if value is not None:
+            raise InputError(f"{option}: not used by --method global (it searches every reachable cell)")
+    assign = args.assign or "best"
+    registry.get("assignment", assign, "--assign")
+    scen = load_scenario(args.scenario)
+    progress = _Progress(describe=_describe_global)
+    result = global_stop.solve(scen, assign=assign, rng=args.seed, callback=progress)
+    progress.close()
+    return result.to_json()
+
+
+def _describe_tdo(record: tdo.TdoRecord) -> str:
+    return f"{record.n_solves} solves (last slot {record.t}/{record.T_end}), best L {record.best_L:.6g} at slot {record.best_t}"
+
+
+def _describe_global(record: global_stop.GlobalRecord) -> str:
+    return f"{record.n_solves} cells solved, {record.n_regions} regions bounded, best L {record.best_L:.6g}"
+
+
 class _Progress:
-    """Prints ``slot t / T_end, n solves, best L`` to stderr, at most once a second."""
+    """Prints the search's state (``describe(record)``) to stderr, at most once a second."""
 
-    def __init__(self, every_s: float = 1.0):
-        self.every_s, self.last, self.printed = every_s, time.perf_counter(), False
+    def __init__(self, every_s: float = 1.0, describe=_describe_tdo):
+        self.every_s, self.last, self.printed, self.describe = every_s, time.perf_counter(), False, describe
 
-    def __call__(self, record: tdo.TdoRecord) -> None:
+    def __call__(self, record) -> None:
         now = time.perf_counter()
         if now - self.last >= self.every_s:
             self.last, self.printed = now, True
-            print(f"\rmission: {record.n_solves} solves (last slot {record.t}/{record.T_end}), best L {record.best_L:.6g} at slot {record.best_t}",
-                  end="", file=sys.stderr, flush=True)
+            print(f"\rmission: {self.describe(record)}", end="", file=sys.stderr, flush=True)
 
     def close(self) -> None:
         if self.printed:
