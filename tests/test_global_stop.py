@@ -257,3 +257,26 @@ def test_cli_global_rejects_options_it_does_not_use(tmp_path, capsys, extra):
     sc.save(make_scenario("small", 8, **EIGHT), path)
     code, _, err = _cli(capsys, str(path), "--method", "global", *extra, "--json")
     assert code == 2 and len(err.strip().splitlines()) == 1
+
+
+def test_time_limit_cuts_the_search_with_a_valid_bound():
+    scen = make_scenario("small", 5, **EIGHT, M=preset_params("small").M / 1000)
+    full = gs.solve(scen, assign="ran", rng=0)
+    cut = gs.solve(scen, assign="ran", rng=0, settings=gs.GlobalSettings(time_limit=0.0))
+    assert cut.status == "time_limit" and full.status == "optimal"
+    assert cut.n_solves == 1 and cut.stop_cell is None  # only q0, solved before the loop
+    assert cut.lower_bound <= full.L <= cut.L
+
+
+def test_empty_batch_stays_at_the_start():
+    scen = make_scenario("small", 1, **EIGHT, lam=0.0)
+    res = gs.solve(scen, assign="ran", rng=0)
+    assert scen.n_tasks == 0 and res.L == 0.0 and res.stop_cell is None and res.t_stop == 0
+
+
+def test_summary_counts_missions_below_the_global_optimum():
+    from compare.figures.fig_global import summarize
+
+    rows = [{"layout": "uniform", "L_glob": 10.0, "tdo": d, "tdo_rel": d / 10.0} for d in (0.5, -0.2, 0.0, -1.0)]
+    out = summarize(rows, methods=("tdo",))["uniform"]["tdo"]
+    assert out["n_below"] == 2 and out["max_below_rel"] == pytest.approx(-0.1) and out["diff"]["n"] == 4
