@@ -24,6 +24,9 @@ EIGHT = dict(S=800.0, G=8, N_o_min=10, N_o_max=10)
 #: A 5 x 5 version for scans with the certified ``best`` (about 1 s per cell).
 FIVE = dict(S=500.0, G=5, N_o_min=3, N_o_max=3)
 FAST_CA = ca.CaSettings(termination=Termination(max_iterations=8))
+#: The solver-free bound only: RAN's objective is far above S*, so the dual bound would
+#: rarely prune more, and it costs ~0.1 s a region.
+CHEAP = gs.GlobalSettings(bounds=("cheap",))
 
 
 def reference_lengths(scen) -> np.ndarray:
@@ -72,8 +75,8 @@ def scan(scen, assign, settings=None, rng=0):
     return min(keys), dict((k, v) for v, k in keys)
 
 
-def check_against_scan(scen, assign, settings=None):
-    res = gs.solve(scen, assign=assign, assign_settings=settings, rng=0)
+def check_against_scan(scen, assign, settings=None, search=None):
+    res = gs.solve(scen, assign=assign, assign_settings=settings, settings=search, rng=0)
     (L, index), values = scan(scen, assign, settings)
     assert res.L == pytest.approx(L, rel=1e-12, abs=1e-12)
     expected_cell = None if index < 0 else (index // scen.grid.height, index % scen.grid.height)
@@ -140,19 +143,19 @@ def test_region_links_are_optimistic_at_every_cell_of_the_region(link_model):
 def test_search_equals_brute_force_with_a_seeded_heuristic(seed):
     # the proof holds for any method that is a function of q; RAN is fast enough to scan
     scen = make_scenario("small", seed, **EIGHT)
-    res, values = check_against_scan(scen, "ran")
+    res, values = check_against_scan(scen, "ran", search=None if seed == 0 else CHEAP)
     assert res.n_solves <= len(values)
 
 
 def test_search_equals_brute_force_at_cheap_flight():
     # M / 1000: flight nearly free, the stop is wherever CA's S is lowest
     scen = make_scenario("small", 5, **EIGHT, M=preset_params("small").M / 1000)
-    check_against_scan(scen, "ca", FAST_CA)
+    check_against_scan(scen, "ca", FAST_CA, search=CHEAP)
 
 
 def test_search_is_deterministic_for_a_seed():
     scen = make_scenario("small", 6, **EIGHT)
-    a, b = gs.solve(scen, assign="ran", rng=3), gs.solve(scen, assign="ran", rng=3)
+    a, b = gs.solve(scen, assign="ran", rng=3, settings=CHEAP), gs.solve(scen, assign="ran", rng=3, settings=CHEAP)
     ja, jb = a.to_json(), b.to_json()
     ja.pop("solve_time_s"), jb.pop("solve_time_s")
     assert ja == jb
@@ -160,7 +163,7 @@ def test_search_is_deterministic_for_a_seed():
 
 def test_result_path_reaches_the_stop_with_length_l():
     scen = make_scenario("small", 7, **EIGHT, M=preset_params("small").M / 1000)
-    res = gs.solve(scen, assign="ran", rng=0)
+    res = gs.solve(scen, assign="ran", rng=0, settings=CHEAP)
     assert res.stop_cell is not None
     np.testing.assert_allclose(res.path[0], scen.uav_start)
     np.testing.assert_allclose(res.path[-1], res.stop)
@@ -260,9 +263,9 @@ def test_cli_global_rejects_options_it_does_not_use(tmp_path, capsys, extra):
 
 
 def test_time_limit_cuts_the_search_with_a_valid_bound():
-    scen = make_scenario("small", 5, **EIGHT, M=preset_params("small").M / 1000)
-    full = gs.solve(scen, assign="ran", rng=0)
-    cut = gs.solve(scen, assign="ran", rng=0, settings=gs.GlobalSettings(time_limit=0.0))
+    scen = make_scenario("small", 5, **EIGHT)
+    full = gs.solve(scen, assign="ran", rng=0, settings=CHEAP)
+    cut = gs.solve(scen, assign="ran", rng=0, settings=gs.GlobalSettings(bounds=("cheap",), time_limit=0.0))
     assert cut.status == "time_limit" and full.status == "optimal"
     assert cut.n_solves == 1 and cut.stop_cell is None  # only q0, solved before the loop
     assert cut.lower_bound <= full.L <= cut.L
