@@ -14,15 +14,14 @@ from formulations.core.model import Scenario, links
 from formulations.core.scenario import preset_params
 from formulations.mission import global_stop as gs
 from formulations.mission.tdo import movement_energy
-from formulations.paths.graph import STEPS
 from heuristics.assignment import ca
 from heuristics.assignment.swarm import Termination
 from tests.conftest import make_scenario
 
 #: An 8 x 8 version of the ``small`` preset (cells of 100 m): ~55 candidates.
-EIGHT = dict(S=800.0, G=8, N_o_min=10, N_o_max=10)
+EIGHT = {"S": 800.0, "G": 8, "N_o_min": 10, "N_o_max": 10}
 #: A 5 x 5 version for scans with the certified ``best`` (about 1 s per cell).
-FIVE = dict(S=500.0, G=5, N_o_min=3, N_o_max=3)
+FIVE = {"S": 500.0, "G": 5, "N_o_min": 3, "N_o_max": 3}
 FAST_CA = ca.CaSettings(termination=Termination(max_iterations=8))
 #: The solver-free bound only: RAN's objective is far above S*, so the dual bound would
 #: rarely prune more, and it costs ~0.1 s a region.
@@ -34,7 +33,7 @@ def reference_lengths(scen) -> np.ndarray:
     both side cells are free, from the start cell, plus the leg from q0 to its centre."""
     blocked, a = scen.grid.blocked, scen.grid.cell
     W, H = blocked.shape
-    free = lambda x, y: 0 <= x < W and 0 <= y < H and not blocked[x, y]  # noqa: E731
+    free = lambda x, y: 0 <= x < W and 0 <= y < H and not blocked[x, y]
     c0 = tuple(int(v) for v in np.floor(scen.uav_start / a))
     dist = np.full((W, H), np.inf)
     dist[c0] = 0.0
@@ -72,7 +71,7 @@ def scan(scen, assign, settings=None, rng=0):
     for x, y in zip(*np.nonzero(np.isfinite(lengths))):
         T = math.ceil(lengths[x, y] / (p.v_max * p.L) - 1e-9)
         keys.append((S((np.array([x, y]) + 0.5) * a) + E * T, int(x) * scen.grid.height + int(y)))
-    return min(keys), dict((k, v) for v, k in keys)
+    return min(keys), {k: v for v, k in keys}
 
 
 def check_against_scan(scen, assign, settings=None, search=None):

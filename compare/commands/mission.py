@@ -19,7 +19,8 @@ import time
 from compare.commands.common import add_seed, load_scenario
 from formulations import registry
 from formulations.core.errors import InputError
-from formulations.mission import global_stop, run as mission, tdo
+from formulations.mission import global_stop, tdo
+from formulations.mission import run as mission
 
 
 def register(sub) -> None:

@@ -79,14 +79,19 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from formulations import registry
-from formulations.core.errors import InfeasibleError, InputError
+from formulations.core.errors import InfeasibleError
 from formulations.core.model import Links, Scenario, links, trajectory_value
 from formulations.core.result import SolveResult, Stopwatch, make_rng
-from formulations.paths.exact import octile_distances, octile_path
 
 # What this search shares with TDO: the slot energy, the bounds, the seeded solver, the
 # re-certification (one import block, docs/model.md section 7).
-from formulations.mission.tdo import cheap_bound, certified_objective, movement_energy, slot_solver
+from formulations.mission.tdo import (
+    certified_objective,
+    cheap_bound,
+    movement_energy,
+    slot_solver,
+)
+from formulations.paths.exact import octile_distances, octile_path
 
 BOUNDS = ("cheap", "dual", "relax")
 METHOD = "global"
