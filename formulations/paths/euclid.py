@@ -12,27 +12,43 @@ a *pinch* (a lattice point between two diagonally blocked cells: near it the two
 quadrants do not connect, so flyable paths cannot get through). Its bends are convex
 obstacle corners: lattice points with exactly one blocked cell among their four (the
 convex vertices of the shapely ``unary_union`` of the cell boxes, read straight off the
-lattice; a pinch is never a bend, as the free quadrants there are convex). The visibility
-graph over start, goal and those corners is searched with scipy's Dijkstra; visibility is
-the exact vectorized ``Sight`` test.
+lattice; a pinch is never a bend, as the free quadrants there are convex). An edge of a
+shortest path is tangent to the obstacle at each corner it ends in (its line does not
+enter the corner's blocked quadrant).
 
-Pruning (each step keeps the optimum): with ``U`` the length of a flyable path (the
-octile-optimal grid path, greedily shortcut), a corner ``v`` with ``|s v| + |v g| > U``
-and an edge ``u v`` with ``|s u| + |u v| + |v g| > U`` cannot be on a shortest path; and an
-edge of a shortest path is tangent to the obstacle at each corner it ends in (its line
-does not enter the corner's blocked quadrant).
+``method="graph"`` (default): the *reduced visibility graph* of the map, the mutually
+visible corner pairs whose segment is tangent at both ends, is built once per grid
+(``visibility_graph``, cached weakly on the ``Grid`` object; an all-pairs sweep in a
+numba kernel, the tangency test first, then the exact sight test with early exit). A
+query links start and goal to the corners they see (tangent at the corner) and runs A*
+with the straight-line distance to the goal as heuristic (consistent: the triangle
+inequality), a numba kernel too. Every shortest path in the visibility graph over
+start, goal and the corners uses only such edges, so the two searches have the same
+optimum.
+
+``method="dense"``: the per-query reference it replaced (kept for the benchmark and the
+tests; slow on 1024^2 maps): with ``U`` the length of a flyable path (the octile-optimal
+grid path, greedily shortcut), only corners ``v`` with ``|s v| + |v g| <= U`` and edges
+``u v`` with ``|s u| + |u v| + |v g| <= U`` can be on a shortest path; the tangent edges
+among them are tested with the vectorized ``Sight`` and searched with scipy's Dijkstra.
+
+Both use the same exact visibility semantics (``Sight``; ``segments_blocked`` is its
+scalar, compiled twin).
 """
 
 from __future__ import annotations
 
+import heapq
 import time
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from scipy import sparse
 from scipy.sparse import csgraph
 
-from formulations.core.errors import SolverError
+from formulations.core.errors import InputError, SolverError
 from formulations.core.grid import Grid
 from formulations.paths.graph import PathResult, cell_centres, closed_cells, score, shortcut, validate_endpoints
 from formulations.paths.exact import octile_path
@@ -42,16 +58,30 @@ CHUNK = 20000
 CHUNK_CELLS = 2_000_000
 #: Points per segment of the quick sampled pre-tests of ``Sight`` (a coarse, then a fine pass).
 SAMPLES = (16, 64)
+#: Slack (in slope) by which the cone scan's blocked intervals are shrunk (``_cone_scan``).
+SCAN_SLACK = 1e-12
+#: Half-width (in slope) of the cut a pinch makes in the cone scan's open slopes.
+PINCH_SLACK = 1e-9
 #: Slack (cells) against rounding in the sight test. Nodes have half-integer coordinates,
 #: so a segment either meets a lattice point exactly or misses it by >= 1 / (2 * span).
 _TOUCH = 1e-9
 
 
+METHODS = ("graph", "dense")
+
+
 @dataclass(frozen=True, kw_only=True)
 class EuclidSettings:
-    """No tunable parameters; ``phi`` is kept for the common planner signature (unused by the bound)."""
+    """``method``: ``"graph"`` (per-grid reduced visibility graph + A*) or ``"dense"``
+    (the per-query reference, module docstring). ``phi`` is kept for the common planner
+    signature (unused by the bound)."""
 
     phi: float = 2.0
+    method: str = "graph"
+
+    def __post_init__(self):
+        if self.method not in METHODS:
+            raise InputError(f"euclid: method must be one of {', '.join(METHODS)}, got {self.method!r}")
 
 
 def plan(grid: Grid, start, goal, *, settings: EuclidSettings | None = None, rng=None) -> PathResult:
@@ -60,7 +90,429 @@ def plan(grid: Grid, start, goal, *, settings: EuclidSettings | None = None, rng
     started = time.perf_counter()
     start, goal = validate_endpoints(grid, start, goal)
     s, g = np.array(start) + 0.5, np.array(goal) + 0.5
-    upper = upper_bound(grid, start, goal)
+    search = _graph_path if settings.method == "graph" else _dense_path
+    points = search(grid, s, g) * grid.cell
+    length = score(grid, points, settings.phi).length
+    return PathResult(
+        planner="euclid", status="bound", R=None, length=length, turns=None, path=points,
+        lower_bound=length, solve_time_s=time.perf_counter() - started,
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class VisibilityGraph:
+    """A grid's convex corners (cell units), their kinds, the reduced visibility graph
+    over them (CSR, both directions) and the compiled sight test's prefix tables."""
+
+    corners: np.ndarray
+    kinds: np.ndarray
+    indptr: np.ndarray
+    indices: np.ndarray
+    tables: tuple
+    build_time_s: float
+
+    @property
+    def n_edges(self) -> int:
+        """Undirected edges."""
+        return len(self.indices) // 2
+
+
+_GRAPHS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def visibility_graph(grid: Grid) -> VisibilityGraph:
+    """The grid's reduced visibility graph (module docstring), built once and cached per grid."""
+    if grid not in _GRAPHS:
+        started = time.perf_counter()
+        kinds = corner_kinds(grid)
+        xy = np.argwhere(kinds != 0)
+        corners, corner_kind = xy.astype(float), kinds[tuple(xy.T)].astype(np.int64)
+        tables = _tables(grid)
+        u, v = _bitangent_pairs(grid, corners, corner_kind, tables)
+        indptr, indices = _symmetric_csr(u, v, len(corners))
+        _GRAPHS[grid] = VisibilityGraph(corners=corners, kinds=corner_kind, indptr=indptr, indices=indices,
+                                        tables=tables, build_time_s=time.perf_counter() - started)
+    return _GRAPHS[grid]
+
+
+def _symmetric_csr(u: np.ndarray, v: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    rows, cols = np.concatenate([u, v]), np.concatenate([v, u])
+    order = np.argsort(rows, kind="stable")
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=n))]).astype(np.int64)
+    return indptr, cols[order].astype(np.int64)
+
+
+def _graph_path(grid: Grid, s: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """Shortest polyline s -> g (cell units) over the cached visibility graph, by A*."""
+    vg = visibility_graph(grid)
+    from_start = np.flatnonzero(_seen_corners(s, vg.corners, vg.kinds, *vg.tables))
+    to_goal = _seen_corners(g, vg.corners, vg.kinds, *vg.tables)
+    direct = not segments_blocked(grid, s, g)[0]
+    order = _astar(vg.indptr, vg.indices, vg.corners, s, g, from_start, to_goal, direct)
+    if len(order) == 0:
+        raise SolverError("euclid: goal not reached in the visibility graph although a grid path exists")
+    points = np.vstack([s, vg.corners[order[1:-1]], g])
+    if np.any(segments_blocked(grid, points[:-1], points[1:])):
+        raise SolverError("euclid: the visibility graph holds a blocked edge")
+    return points
+
+
+def segments_blocked(grid: Grid, a, b) -> np.ndarray:
+    """``Sight(grid).blocked(a, b)`` by the compiled scalar test (tables cached per grid)."""
+    a, b = np.asarray(a, float).reshape(-1, 2), np.asarray(b, float).reshape(-1, 2)
+    return _blocked_many(a, b, *_tables(grid))
+
+
+_TABLES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _tables(grid: Grid) -> tuple:
+    """``sight_tables(grid)``, cached per grid."""
+    if grid not in _TABLES:
+        _TABLES[grid] = sight_tables(grid)
+    return _TABLES[grid]
+
+
+def sight_tables(grid: Grid) -> tuple:
+    """Prefix tables of ``Sight``'s two sweeps (cells, both-sides-blocked lines, pinches, pinch
+    lines), for the compiled test: axis 0 sweeps columns, axis 1 rows (the transposes)."""
+    padded = np.pad(grid.blocked, 1, constant_values=True)
+    pinch = pinches(grid)
+    out = []
+    for p, q in ((padded, pinch), (padded.T, pinch.T)):
+        p, q = np.ascontiguousarray(p), np.ascontiguousarray(q)
+        out += [_prefix(p), _prefix(p[:-1] & p[1:]), q, _prefix(q)]
+    return tuple(out)
+
+
+@njit(cache=True)
+def _sweep_blocked(u0, v0, u1, v1, cells, lines, pinch, pinch_lines):  # pragma: no cover - compiled
+    """Scalar ``_Sweep.blocked`` for one segment, strip by strip from its low end, with early exit."""
+    if u0 > u1:
+        u0, v0, u1, v1 = u1, v1, u0, v0
+    n = cells.shape[1] - 3
+    flat = u1 == u0
+    if flat and u0 == np.floor(u0):
+        m = min(max(int(u0), 0), lines.shape[0] - 1)
+        lo, hi = min(v0, v1), max(v0, v1)
+        jlo = int(np.floor(lo + _TOUCH))
+        jhi = max(int(np.ceil(hi - _TOUCH)) - 1, jlo - 1)
+        if lines[m, max(jhi + 2, 0)] - lines[m, max(jlo + 1, 0)] > 0:
+            return True
+        last = pinch_lines.shape[1] - 1
+        top = min(max(int(np.floor(hi + _TOUCH)) + 1, 0), last)
+        bottom = min(max(int(np.ceil(lo - _TOUCH)), 0), last)
+        if pinch_lines[m, max(top, bottom)] - pinch_lines[m, bottom] > 0:
+            return True
+    f0 = np.floor(u0)
+    slope = 0.0 if flat else (v1 - v0) / (u1 - u0)
+    for k in range(int(np.floor(u1) - f0) + 1):
+        i = f0 + k
+        ua, ub = max(i, u0), min(i + 1, u1)
+        if flat:
+            va, vb = v0, v1
+            inside = i < u0 < i + 1
+        else:
+            va, vb = v0 + (ua - u0) * slope, v0 + (ub - u0) * slope
+            inside = ub - ua > _TOUCH
+        if inside:
+            lo, hi = min(va, vb), max(va, vb)
+            jlo = min(max(np.floor(lo + _TOUCH), -1), n)
+            jhi = max(min(max(np.ceil(hi - _TOUCH) - 1, -1), n), jlo - 1)
+            strip = int(min(max(i, -1), cells.shape[0] - 2)) + 1
+            if cells[strip, int(jhi) + 2] - cells[strip, int(jlo) + 1] > 0:
+                return True
+        if not flat and i >= u0 and i <= u1:
+            r = np.round(va)
+            if abs(va - r) < _TOUCH and pinch[int(i), int(r)]:
+                return True
+    return False
+
+
+@njit(cache=True)
+def _blocked(ax, ay, bx, by, c0, l0, p0, q0, c1, l1, p1, q1):  # pragma: no cover - compiled
+    """``Sight``'s verdict on segment a-b: sweep the axis it spans fewer grid lines on."""
+    if abs(bx - ax) <= abs(by - ay):
+        return _sweep_blocked(ax, ay, bx, by, c0, l0, p0, q0)
+    return _sweep_blocked(ay, ax, by, bx, c1, l1, p1, q1)
+
+
+@njit(cache=True)
+def _blocked_many(a, b, c0, l0, p0, q0, c1, l1, p1, q1):  # pragma: no cover - compiled
+    out = np.zeros(len(a), dtype=np.bool_)
+    for k in range(len(a)):
+        out[k] = _blocked(a[k, 0], a[k, 1], b[k, 0], b[k, 1], c0, l0, p0, q0, c1, l1, p1, q1)
+    return out
+
+
+def _bitangent_pairs(grid: Grid, corners: np.ndarray, kinds: np.ndarray, tables: tuple) -> tuple[np.ndarray, np.ndarray]:
+    """Pairs (u < v) of corners whose segment is tangent at both ends and not blocked.
+
+    The candidates v of a corner u come from a conservative *cone scan* in each of the
+    four directions (``_cone_scan``: a superset of the corners u sees); each candidate
+    then passes the tangency test and the exact sight test.
+    """
+    views = tuple(_oriented(grid, corners, view) for view in range(4))
+    return _scan_pairs(corners, kinds, views)
+
+
+def _oriented(grid: Grid, corners: np.ndarray, view: int) -> tuple:
+    """The map seen from one scan direction (``view`` 0: +y, 1: -y, 2: +x, 3: -x) as the +y
+    scan sees it: the blocked runs of every local cell row (``_runs``), the corners' local
+    coordinates, the corners bucketed by local lattice row (CSR ``ptr``, ``xs`` sorted
+    within each row, ``ids`` the corner indices), ``flip`` = -1 where local dx has the
+    opposite sign of the tangency test's ``dx * dy`` (views 1 and 3), else 1, and the
+    pinches bucketed the same way (``pinch_ptr``, ``pinch_xs``)."""
+    padded = np.pad(grid.blocked, 1, constant_values=True)
+    w, h = grid.width, grid.height
+    x, y = corners[:, 0], corners[:, 1]
+    local, lx, ly, flip = {
+        0: (padded, x, y, 1), 1: (padded[:, ::-1], x, h - y, -1),
+        2: (padded.T, y, x, 1), 3: (padded.T[:, ::-1], y, w - x, -1),
+    }[view]
+    order = np.lexsort((lx, ly))
+    n_rows = local.shape[1] - 1  # lattice rows 0 .. local height
+    ptr = np.concatenate([[0], np.cumsum(np.bincount(ly[order].astype(np.int64), minlength=n_rows))]).astype(np.int64)
+    starts, ends = _runs(np.ascontiguousarray(local.T))
+    px, py = np.argwhere(pinches(grid)).astype(float).T
+    plx, ply = {0: (px, py), 1: (px, h - py), 2: (py, px), 3: (py, w - px)}[view]
+    porder = np.lexsort((plx, ply))
+    pptr = np.concatenate([[0], np.cumsum(np.bincount(ply[porder].astype(np.int64), minlength=n_rows))]).astype(np.int64)
+    return (starts, ends, np.stack([lx, ly], axis=1), ptr, lx[order].copy(), order.astype(np.int64), flip,
+            pptr, plx[porder].copy())
+
+
+def _runs(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For padded rows ``rows[y + 1, x + 1]``: ``first[y + 1, k]`` = padded index of the first
+    blocked cell at or after padded index k (``len`` if none), ``last[y + 1, k]`` = the last
+    padded index of the blocked run containing k (for blocked k)."""
+    n = rows.shape[1]
+    index = np.arange(n)
+    first = np.minimum.accumulate(np.where(rows, index, n)[:, ::-1], axis=1)[:, ::-1]
+    next_free = np.minimum.accumulate(np.where(rows, n, index)[:, ::-1], axis=1)[:, ::-1]
+    return first.astype(np.int32), (next_free - 1).astype(np.int32)
+
+
+@njit(cache=True)
+def _scan_pairs(xy, kinds, views):  # pragma: no cover - compiled
+    """``_bitangent_pairs``: every corner's cone scans, then the tangency test at the far end."""
+    cap = 1 << 16
+    us, vs = np.empty(cap, np.int64), np.empty(cap, np.int64)
+    m = 0
+    n = len(xy)
+    stamp = np.full(n, -1, dtype=np.int64)
+    buf = np.empty(2 * n + 2, dtype=np.int64)  # a corner can fall in two touching intervals
+    for view in range(4):
+        first, last, lxy, ptr, xs, ids, flip, pinch_ptr, pinch_xs = views[view]
+        stamp[:] = -1
+        for i in range(n):
+            # tangency at i: k * dx * dy <= 0 keeps one half of the cone (module docstring)
+            right = kinds[i] * flip < 0
+            count = _cone_scan(lxy[i, 0], lxy[i, 1], 0.0 if right else -1.0, 1.0 if right else 0.0,
+                               first, last, ptr, xs, ids, pinch_ptr, pinch_xs, buf)
+            for k in range(count):
+                j = buf[k]
+                if j <= i or stamp[j] == i:
+                    continue
+                stamp[j] = i
+                dx, dy = xy[j, 0] - xy[i, 0], xy[j, 1] - xy[i, 1]
+                if view >= 2 and abs(dx) == abs(dy):
+                    continue  # on a diagonal: the +-y scans have it
+                turn = dx * dy
+                if kinds[i] * turn > 0 or kinds[j] * turn > 0:
+                    continue
+                if m == cap:
+                    cap *= 2
+                    us, vs = _grown(us, cap), _grown(vs, cap)
+                us[m], vs[m] = i, j
+                m += 1
+    return us[:m], vs[:m]
+
+
+@njit(cache=True)
+def _cone_scan(ox, oy, slope_lo, slope_hi, first, last, ptr, xs, ids, pinch_ptr, pinch_xs, out):  # pragma: no cover - compiled
+    """Corners that lattice point (ox, oy) may see with slope ``dx / dy`` in
+    ``[slope_lo, slope_hi]`` (within [-1, 1]), ``dy > 0`` (local coordinates): a superset of
+    the visible ones, written to ``out``; their count.
+
+    Row by row (lattice lines y = oy + r), the open directions are kept as closed intervals
+    of slopes. A run of blocked cells in the cell row between the lines r - 1 and r
+    (columns ox + c1 .. ox + c2 + 1) is entered by the rays whose slope lies strictly
+    between the least and the greatest slope of its corners, ``(min(c1/(r-1), c1/r),
+    max((c2+1)/(r-1), (c2+1)/r))`` (for r = 1: c/0 = -inf or +inf by sign; a run through
+    the origin's column blocks the vertical ray too, as it lies between two blocked cells),
+    and a run reaching the map's edge extends to infinity. That open interval, shrunk by
+    ``SCAN_SLACK`` against rounding, is removed, and so are the slopes within
+    ``PINCH_SLACK`` of every pinch on line r (a ray through it is blocked beyond it). For
+    lattice targets this is ``Sight`` exactly: two different slopes ``p/q``, ``p'/q'`` of
+    lattice points seen from a lattice point differ by at least ``1/(q q')``, about 1e-7 on
+    a 2048^2 map, far more than either slack, so no slack lets through a ray that enters a
+    cell or meets a pinch, nor cuts one that grazes a cell; targets are matched with a
+    margin of ``SCAN_SLACK * r``, below the pinch cut (tests compare the graph with
+    ``Sight`` on all tangent pairs).
+    """
+    n_padded, height = first.shape[1], first.shape[0] - 2
+    size = 2 * n_padded + 8
+    lo, hi = np.empty(size), np.empty(size)
+    new_lo, new_hi = np.empty(size), np.empty(size)
+    lo[0], hi[0] = slope_lo, slope_hi
+    n_open, count = 1, 0
+    r = 0
+    x0 = int(ox) + 1  # padded column of the cell right of the origin
+    while n_open > 0:
+        r += 1
+        row = int(oy) + r  # padded index of the cell row between the lines r - 1 and r
+        if row > height:
+            break
+        n_new = 0
+        for k in range(n_open):
+            cur, top = lo[k], hi[k]
+            left = max(int(np.floor(min(cur * (r - 1), cur * r))) - 1 + x0, 0)
+            right = min(int(np.ceil(max(top * (r - 1), top * r))) + 1 + x0, n_padded - 1)
+            x = first[row, left]
+            while x <= right:
+                end = last[row, x]
+                c_lo, c_hi = x - x0, end - x0 + 1  # the run's columns, relative to the origin
+                if r == 1:
+                    a = float(c_lo) if c_lo >= 0 else -np.inf
+                    b = np.inf if c_hi > 0 else float(c_hi)
+                else:
+                    a = min(c_lo / (r - 1), c_lo / r)
+                    b = max(c_hi / (r - 1), c_hi / r)
+                if x == 0:
+                    a = -np.inf
+                if end == n_padded - 1:
+                    b = np.inf
+                a, b = a + SCAN_SLACK, b - SCAN_SLACK
+                x = first[row, end + 1] if end + 1 < n_padded else n_padded
+                if b <= cur:
+                    continue
+                if a > top:
+                    break
+                if a >= cur:
+                    new_lo[n_new], new_hi[n_new] = cur, a
+                    n_new += 1
+                cur = max(cur, b)
+                if cur > top:
+                    break
+            if cur <= top:
+                new_lo[n_new], new_hi[n_new] = cur, top
+                n_new += 1
+        lo, new_lo = new_lo, lo
+        hi, new_hi = new_hi, hi
+        n_open = n_new
+        line = int(oy) + r
+        for p in range(pinch_ptr[line], pinch_ptr[line + 1]):
+            slope = (pinch_xs[p] - ox) / r
+            n_open = _cut(lo, hi, n_open, slope - PINCH_SLACK, slope + PINCH_SLACK)
+        start, stop = ptr[line], ptr[line + 1]
+        for k in range(n_open):
+            left_x = ox + lo[k] * r - SCAN_SLACK * r
+            right_x = ox + hi[k] * r + SCAN_SLACK * r
+            j = start + np.searchsorted(xs[start:stop], left_x)
+            while j < stop and xs[j] <= right_x:
+                out[count] = ids[j]
+                count += 1
+                j += 1
+    return count
+
+
+@njit(cache=True)
+def _cut(lo, hi, n_open, left, right):  # pragma: no cover - compiled
+    """Remove the slopes in ``(left, right)`` from the sorted closed intervals
+    ``lo[:n_open], hi[:n_open]`` in place (arrays with room for one more); the new count."""
+    k = 0
+    while k < n_open:
+        if hi[k] <= left:
+            k += 1
+            continue
+        if lo[k] >= right:
+            break
+        keeps_left, keeps_right = lo[k] <= left, hi[k] >= right
+        if keeps_left and keeps_right:
+            lo[k + 2 : n_open + 1], hi[k + 2 : n_open + 1] = lo[k + 1 : n_open].copy(), hi[k + 1 : n_open].copy()
+            lo[k + 1], hi[k + 1], hi[k] = right, hi[k], left
+            return n_open + 1
+        if keeps_left:
+            hi[k] = left
+        elif keeps_right:
+            lo[k] = right
+        else:
+            lo[k : n_open - 1], hi[k : n_open - 1] = lo[k + 1 : n_open].copy(), hi[k + 1 : n_open].copy()
+            n_open -= 1
+            continue
+        k += 1
+    return n_open
+
+
+@njit(cache=True)
+def _grown(a, cap):  # pragma: no cover - compiled
+    out = np.empty(cap, a.dtype)
+    out[: len(a)] = a
+    return out
+
+
+@njit(cache=True)
+def _seen_corners(p, xy, kinds, c0, l0, p0, q0, c1, l1, p1, q1):  # pragma: no cover - compiled
+    """Corners that point p sees along a segment tangent at the corner."""
+    out = np.zeros(len(xy), dtype=np.bool_)
+    for j in range(len(xy)):
+        if kinds[j] * (xy[j, 0] - p[0]) * (xy[j, 1] - p[1]) > 0:
+            continue
+        out[j] = not _blocked(p[0], p[1], xy[j, 0], xy[j, 1], c0, l0, p0, q0, c1, l1, p1, q1)
+    return out
+
+
+@njit(cache=True)
+def _astar(indptr, indices, xy, s, g, from_start, to_goal, direct):  # pragma: no cover - compiled
+    """A* from node n (start) to node n + 1 (goal) over corners 0..n-1: the start's edges are
+    ``from_start``, the goal's ``to_goal`` (mask), the corners' the CSR graph; weights are
+    Euclidean lengths, the heuristic the distance to the goal. Nodes of the path, or []."""
+    n = len(xy)
+    pts = np.empty((n + 2, 2))
+    pts[:n] = xy
+    pts[n] = s
+    pts[n + 1] = g
+    dist = np.full(n + 2, np.inf)
+    pred = np.full(n + 2, -1, dtype=np.int64)
+    closed = np.zeros(n + 2, dtype=np.bool_)
+    dist[n] = 0.0
+    heap = [(np.hypot(s[0] - g[0], s[1] - g[1]), np.int64(n))]
+    while len(heap) > 0:
+        _, u = heapq.heappop(heap)
+        if closed[u]:
+            continue
+        closed[u] = True
+        if u == n + 1:
+            break
+        if u == n:
+            targets = from_start
+            to_g = direct
+        else:
+            targets = indices[indptr[u] : indptr[u + 1]]
+            to_g = to_goal[u]
+        for k in range(len(targets) + 1):
+            v = targets[k] if k < len(targets) else n + 1
+            if v == n + 1 and not to_g:
+                continue
+            if closed[v]:
+                continue
+            d = dist[u] + np.hypot(pts[v, 0] - pts[u, 0], pts[v, 1] - pts[u, 1])
+            if d < dist[v]:
+                dist[v] = d
+                pred[v] = u
+                heapq.heappush(heap, (d + np.hypot(pts[v, 0] - g[0], pts[v, 1] - g[1]), np.int64(v)))
+    if not closed[n + 1]:
+        return np.zeros(0, dtype=np.int64)
+    order = [np.int64(n + 1)]
+    while order[-1] != n:
+        order.append(pred[order[-1]])
+    return np.array(order[::-1])
+
+
+def _dense_path(grid: Grid, s: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """Shortest polyline s -> g (cell units) over the pruned per-query visibility graph."""
+    upper = upper_bound(grid, tuple((s - 0.5).astype(int)), tuple((g - 0.5).astype(int)))
     corners, kinds = candidate_corners(grid, s, g, upper)
     nodes = np.vstack([s, g, corners])
     u, v = candidate_edges(nodes, np.concatenate([[0, 0], kinds]), upper)
@@ -74,12 +526,7 @@ def plan(grid: Grid, start, goal, *, settings: EuclidSettings | None = None, rng
     order = [1]
     while order[-1] != 0:
         order.append(int(pred[order[-1]]))
-    points = nodes[order[::-1]] * grid.cell
-    length = score(grid, points, settings.phi).length
-    return PathResult(
-        planner="euclid", status="bound", R=None, length=length, turns=None, path=points,
-        lower_bound=length, solve_time_s=time.perf_counter() - started,
-    )
+    return nodes[order[::-1]]
 
 
 def upper_bound(grid: Grid, start, goal) -> float:
