@@ -1,4 +1,5 @@
-"""Euclidean lower bound: exact visibility semantics, known geometry, and the bound chain."""
+"""Euclidean lower bound: exact visibility semantics, known geometry, the bound chain, and
+the per-grid visibility graph against the per-query reference (``method="dense"``)."""
 
 from __future__ import annotations
 
@@ -9,7 +10,8 @@ from shapely.ops import unary_union
 
 from formulations.paths import euclid as pu
 from formulations.paths import exact as pe
-from formulations.core.grid import Grid, load_movingai
+from formulations.core.grid import Grid, load_movingai, load_movingai_scen
+from formulations.data import MAPS, movingai_map, movingai_scen
 from tests.test_paths_exact import MOVINGAI, connected_pair, paper_grid
 
 
@@ -36,6 +38,7 @@ def test_sight_matches_shapely_interior_and_pinch_test():
     b[600:700, 1] = a[600:700, 1] = np.round(a[600:700, 1])  # exactly on horizontal lines
     a[700:900], b[700:900] = np.round(a[700:900]), np.round(b[700:900])  # lattice to lattice
     got = pu.Sight(grid).blocked(a, b)
+    np.testing.assert_array_equal(pu.segments_blocked(grid, a, b), got)  # the compiled twin
     lines = shapely.linestrings(np.stack([a, b], axis=1))
     pinch_points = shapely.multipoints(np.argwhere(pu.pinches(grid)).astype(float))
     expected = np.array([union.relate_pattern(line, "T********") or line.intersects(pinch_points) for line in lines])
@@ -109,3 +112,126 @@ def test_bound_chain_on_a_real_map():
     assert bound.length <= exact.length
     assert bound.length >= np.hypot(190, 170)
     assert not np.any(pu.Sight(grid).blocked(bound.path[:-1], bound.path[1:]))
+
+
+DENSE = pu.EuclidSettings(method="dense")
+
+
+def _pinched_grid(rng, size):
+    """A random grid with many pinches (diagonal pairs) and long straight walls."""
+    grid = paper_grid(rng, size=size)
+    blocked = grid.blocked.copy()
+    for _ in range(size // 4):
+        x, y = rng.integers(1, size - 2, size=2)
+        blocked[x, y] = blocked[x + 1, y + 1] = True
+        blocked[x + 1, y] = blocked[x, y + 1] = False
+    x = rng.integers(2, size - 2)
+    blocked[x, : size // 2] = True
+    return Grid(blocked, 1.0)
+
+
+def _brute_force_pairs(grid: Grid) -> set:
+    """All corner pairs tangent at both ends and unblocked by ``Sight`` (vectorized, no scan)."""
+    kinds = pu.corner_kinds(grid)
+    xy = np.argwhere(kinds != 0)
+    k = kinds[tuple(xy.T)].astype(int)
+    i, j = np.triu_indices(len(xy), k=1)
+    turn = np.prod(xy[j] - xy[i], axis=1)
+    tangent = (k[i] * turn <= 0) & (k[j] * turn <= 0)
+    i, j = i[tangent], j[tangent]
+    seen = ~pu.Sight(grid).blocked(xy[i].astype(float), xy[j].astype(float))
+    return {(tuple(xy[a]), tuple(xy[b])) for a, b in zip(i[seen], j[seen])}
+
+
+def _graph_pairs(grid: Grid) -> set:
+    vg = pu.visibility_graph(grid)
+    rows = np.repeat(np.arange(len(vg.corners)), np.diff(vg.indptr))
+    c = vg.corners.astype(int)
+    return {tuple(sorted((tuple(c[a]), tuple(c[b])))) for a, b in zip(rows, vg.indices) if a < b}
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_visibility_graph_is_every_visible_tangent_corner_pair(seed):
+    rng = np.random.default_rng(100 + seed)
+    grid = _pinched_grid(rng, int(rng.integers(12, 40)))
+    assert pu.pinches(grid).any()
+    expected = {tuple(sorted(p)) for p in _brute_force_pairs(grid)}
+    assert _graph_pairs(grid) == expected
+
+
+def test_visibility_graph_is_cached_per_grid():
+    grid = paper_grid(np.random.default_rng(4), size=20)
+    assert pu.visibility_graph(grid) is pu.visibility_graph(grid)
+    assert pu.visibility_graph(Grid(grid.blocked.copy(), 1.0)) is not pu.visibility_graph(grid)
+
+
+def test_graph_equals_the_dense_reference_on_random_grids():
+    rng = np.random.default_rng(31)
+    for _ in range(12):
+        grid = _pinched_grid(rng, int(rng.integers(15, 45)))
+        for _ in range(3):
+            start, goal = connected_pair(rng, grid, 2, grid.width)
+            new, old = pu.plan(grid, start, goal), pu.plan(grid, start, goal, settings=DENSE)
+            assert abs(new.length - old.length) <= 1e-9
+            assert not np.any(pu.Sight(grid).blocked(new.path[:-1], new.path[1:]))
+
+
+def test_equal_endpoints_give_zero():
+    grid = paper_grid(np.random.default_rng(6), size=20)
+    cell = tuple(int(v) for v in np.argwhere(~grid.blocked)[0])
+    assert pu.plan(grid, cell, cell).length == 0.0
+
+
+def test_unknown_method_is_an_input_error():
+    from formulations.core.errors import InputError
+
+    with pytest.raises(InputError):
+        pu.EuclidSettings(method="polyanya")
+
+
+def _scen_rows(name: str, k: int):
+    rows = sorted(load_movingai_scen(movingai_scen(name)), key=lambda r: r.optimal_length)
+    return [rows[i] for i in np.linspace(0, len(rows) - 1, k).astype(int)]
+
+
+def test_never_above_optimal_length_on_berlin_256_rows():
+    grid = load_movingai(movingai_map("Berlin_0_256"))
+    for row in _scen_rows("Berlin_0_256", 60):
+        res = pu.plan(grid, row.start, row.goal)
+        assert np.hypot(*np.subtract(row.start, row.goal)) - 1e-9 <= res.length <= row.optimal_length + 1e-9
+
+
+def test_never_above_exact_or_ompl_paths():
+    from heuristics.paths import ompl as po
+
+    rng = np.random.default_rng(8)
+    for _ in range(3):
+        grid = paper_grid(rng, size=40)
+        start, goal = connected_pair(rng, grid, 10, 30)
+        bound = pu.plan(grid, start, goal).length
+        assert bound <= pe.plan(grid, start, goal).length + 1e-9
+        assert bound <= pe.plan(grid, start, goal, settings=pe.ExactSettings(octile=True)).length + 1e-9
+        ompl = po.plan(grid, start, goal, settings=po.OmplSettings(time_limit=30.0, iterations=8000), rng=1)
+        assert ompl.length is not None and bound <= ompl.length + 1e-9
+
+
+@pytest.mark.slow
+def test_visibility_graph_of_a_city_map_is_every_visible_tangent_pair():
+    grid = load_movingai(movingai_map("Paris_0_256"))
+    assert _graph_pairs(grid) == {tuple(sorted(p)) for p in _brute_force_pairs(grid)}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", MAPS)
+def test_never_above_optimal_length_on_every_map(name):
+    grid = load_movingai(movingai_map(name))
+    for row in _scen_rows(name, 150):
+        assert pu.plan(grid, row.start, row.goal).length <= row.optimal_length + 1e-9
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["Boston_0_256", "London_0_256"])
+def test_graph_equals_the_dense_reference_on_city_rows(name):
+    grid = load_movingai(movingai_map(name))
+    for row in _scen_rows(name, 8):
+        assert abs(pu.plan(grid, row.start, row.goal).length - pu.plan(grid, row.start, row.goal, settings=DENSE).length) <= 1e-9
