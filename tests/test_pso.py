@@ -95,3 +95,24 @@ def test_forbidden_sites_are_never_chosen(preset):
     res = pso.solve(scen, rng=1)
     can = links(scen).can_offload[scen.task_md]
     assert np.all(res.decision.site[~can] == MD)
+
+
+def test_relative_xi_scales_the_stall_threshold_with_the_objective():
+    # improvements of 0.5 per iteration on an objective near 1000: absolute xi = 0.01 goes on,
+    # a relative xi of 1e-3 (threshold about 1.0) counts them as stalled; near 10 the same
+    # relative xi (threshold 0.01) goes on as well.
+    big = [1000.0 - 0.5 * k for k in range(7)]
+    small = [10.0 - 0.5 * k for k in range(7)]
+    assert Termination().reason(big, 0.0) is None
+    assert Termination(xi_relative=1e-3).reason(big, 0.0) == "converged"
+    assert Termination(xi_relative=1e-3).reason(small, 0.0) is None
+    assert Termination().xi_relative is None  # the paper's absolute xi stays the default
+    with pytest.raises(ValueError):
+        Termination(xi_relative=-1.0)
+
+
+def test_relative_xi_reaches_the_solver():
+    scen = make_scenario("small", 3)
+    loose = pso.solve(scen, settings=pso.PsoSettings(termination=Termination(xi_relative=1.0, patience=1)), rng=2)
+    # every improvement of a positive S is below 1.0 * S: the run stops after the first update
+    assert loose.info["stop_reason"] == "converged" and loose.iterations == 2

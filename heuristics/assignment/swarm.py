@@ -26,21 +26,32 @@ class Termination:
     ``patience`` improvements ``gBest(k-1) - gBest(k)`` (k = n - patience + 1 .. n) is below
     ``xi`` (absolute, in the units of S). ``patience = 1`` is the literal reading. Every
     run also stops after ``max_iterations`` iterations or once ``time_limit`` seconds have passed.
+
+    ``xi_relative`` (ours, off by default): the threshold becomes ``xi_relative * |gBest(k-1)|``
+    instead of ``xi``, so the stop does not depend on the size of S (a batch of 1000 MDs has
+    an S about 20 times that of the paper's 50).
     """
 
     xi: float = 0.01
     patience: int = 5
     max_iterations: int = 100
     time_limit: float | None = None
+    xi_relative: float | None = None
 
     def __post_init__(self):
-        if self.patience < 1 or self.max_iterations < 1 or self.xi < 0:
-            raise ValueError("Termination needs patience >= 1, max_iterations >= 1, xi >= 0")
+        if self.patience < 1 or self.max_iterations < 1 or self.xi < 0 or (self.xi_relative or 0) < 0:
+            raise ValueError("Termination needs patience >= 1, max_iterations >= 1, xi >= 0, xi_relative >= 0")
+
+    def threshold(self, previous: float) -> float:
+        """The improvement below which an iteration counts as stalled: ``xi``, or ``xi_relative * |previous|``."""
+        return self.xi if self.xi_relative is None else self.xi_relative * abs(previous)
 
     def reason(self, history, elapsed_s: float) -> str | None:
         """Why to stop after the iterations in ``history``, or None to go on."""
         n = len(history)
-        if n > self.patience and all(history[k - 1] - history[k] < self.xi for k in range(n - self.patience, n)):
+        if n > self.patience and all(
+            history[k - 1] - history[k] < self.threshold(history[k - 1]) for k in range(n - self.patience, n)
+        ):
             return "converged"
         if n >= self.max_iterations:
             return "max_iterations"
