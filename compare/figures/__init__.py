@@ -27,7 +27,7 @@ from compare.sweep import Run, ScenarioSpec, Unavailable, make_run, scenario_spe
 
 #: Figure modules, in the paper's order, then ours.
 FIGURES = ("fig3_convergence", "fig4_assignment", "fig5_channels", "fig6_consumption",
-           "fig7_trajectory", "fig8_reduction", "fig_gap")
+           "fig7_trajectory", "fig8_reduction", "fig_gap", "fig_scale")
 
 #: docs/model.md section 7: M-dependent claims are also reported at M times these factors.
 M_FACTORS = (0.1, 0.3, 1.0, 3.0, 10.0)
