@@ -198,7 +198,7 @@ def test_never_above_optimal_length_on_berlin_256_rows():
     grid = load_movingai(movingai_map("Berlin_0_256"))
     for row in _scen_rows("Berlin_0_256", 60):
         res = pu.plan(grid, row.start, row.goal)
-        assert np.hypot(*np.subtract(row.start, row.goal)) - 1e-9 <= res.length <= row.optimal_length + 1e-9
+        assert np.hypot(*np.subtract(row.start, row.goal)) - 1e-9 <= res.length <= row.optimal_length + 1e-8  # scen lengths are rounded to 8 decimals
 
 
 def test_never_above_exact_or_ompl_paths():
@@ -226,7 +226,7 @@ def test_visibility_graph_of_a_city_map_is_every_visible_tangent_pair():
 def test_never_above_optimal_length_on_every_map(name):
     grid = load_movingai(movingai_map(name))
     for row in _scen_rows(name, 150):
-        assert pu.plan(grid, row.start, row.goal).length <= row.optimal_length + 1e-9
+        assert pu.plan(grid, row.start, row.goal).length <= row.optimal_length + 1e-8  # scen lengths are rounded to 8 decimals
 
 
 @pytest.mark.slow
