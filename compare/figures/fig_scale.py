@@ -6,7 +6,8 @@ RAN, GA, PSO, CA, NLP, the relaxation, exact and best solve each batch. The gap 
 method is ``(S - LB) / LB`` with LB the largest certified ``lower_bound`` among relax,
 exact and best on that batch. Times are the methods' own ``solve_time_s``; peak memory
 needs a fresh process per run and is measured by ``benchmarks/bench_scale.py``, which
-runs the same batches (``batches``).
+runs the same batches (``batches``). ``summary.json`` gets the spreads as the tables
+``scale_solve_time_s`` and ``scale_gap`` (method -> K -> spread).
 """
 
 from __future__ import annotations
@@ -97,7 +98,7 @@ def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
              "LB = max lower_bound of relax, exact, best; peak memory: benchmarks/bench_scale.py"]
     notes += [f"not available: {m}" for m in sorted(plan.missing)]
     return FigureResult(name=NAME, title=TITLE, files=[png, csv_name], notes=notes,
-                        tables={"solve_time_s": _keyed(times), "gap": _keyed(gaps)})
+                        tables={"scale_solve_time_s": _keyed(times), "scale_gap": _keyed(gaps)})
 
 
 def _keyed(values: dict) -> dict:
