@@ -226,6 +226,8 @@ def euclid_maps(old_timeout: float, pyvisgraph_timeout: float, n_check: int) -> 
                 line += f" {t:8.3f} {t / t_new:7.1f} {length:10.3f}"
             lines.append(line)
         lines.append(check_rows(name, grid, rows, n_check))
+        print("\n".join(lines), flush=True)
+        lines = []
     return lines
 
 
@@ -323,9 +325,7 @@ def main(argv=None) -> None:
     only = set(args.only.split(","))
     lines = []
     if "euclid" in only:
-        lines += euclid_maps(args.old_timeout, args.pyvisgraph_timeout, args.check_rows)
-        print("\n".join(lines), flush=True)
-        lines = []
+        euclid_maps(args.old_timeout, args.pyvisgraph_timeout, args.check_rows)  # prints map by map
     if "exact" in only:
         lines.append("Exact octile planner vs A* (query times, graphs prebuilt)")
         for name in ("Berlin_0_512", "Boston_0_1024"):
