@@ -330,3 +330,126 @@ def test_non_finite_time_limit_is_an_input_error(command, limit, small_file, cap
     extra = ["--planner", "ompl"] if command == "plan" else ["--method", "ga"]
     code, _, err = cli(capsys, command, small_file, *extra, f"--time-limit={limit}")
     assert_input_error(code, err, "--time-limit")
+
+
+# ----- item 4: every limit is reported ----------------------------------------------------
+
+
+@pytest.mark.parametrize("method", ["ga", "pso", "ca"])
+def test_swarm_cut_by_the_limit_says_time_limit(method):
+    from formulations import registry
+
+    spec = registry.get("assignment", method)
+    scen = make_scenario("small", 1)
+    res = spec.entry(scen, settings=spec.make_settings(time_limit=1e-9), rng=0)
+    assert res.status == "time_limit" and res.info["stop_reason"] == "time_limit"
+    assert res.decision is not None  # still a certified decision
+    unlimited = spec.entry(scen, settings=spec.make_settings({"termination": {"max_iterations": 3}}), rng=0)
+    assert unlimited.status == "feasible"
+
+
+@pytest.mark.parametrize("method", ["ga", "pso", "ca", "relax", "exact", "nlp", "best"])
+def test_every_limited_method_takes_a_time_limit(method):
+    from formulations import registry
+
+    assert registry.get("assignment", method).make_settings(time_limit=2.0) is not None
+
+
+def test_relax_cut_before_the_solver_keeps_a_valid_bound():
+    from formulations.assignment import exact, relax
+
+    scen = make_scenario("small", 1)
+    cut = relax.solve(scen, settings=relax.RelaxSettings(time_limit=1e-9))
+    assert cut.status == "time_limit"
+    assert cut.lower_bound <= exact.solve(scen).objective
+
+
+def _timed(method: str, scen, limit: float):
+    import time
+
+    from formulations import registry
+
+    spec = registry.get("assignment", method)
+    clock = time.perf_counter()
+    res = spec.entry(scen, settings=spec.make_settings(time_limit=limit), rng=0)
+    return res, time.perf_counter() - clock
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("method", ["relax", "exact", "best"])
+def test_limit_holds_at_3000_mds(method):
+    """Item 4: at K = 3000 (--set R_comm=8000) a 5 s limit overran to 11.7-17.5 s. The
+    per-task setup cannot be interrupted, so this checks 10 % + 0.5 s plus that setup."""
+    import time
+
+    from formulations.assignment import percell
+
+    scen = make_scenario("paper", 1, K=3000, R_comm=8000.0)
+    clock = time.perf_counter()
+    percell.cuts(scen, percell.per_task(scen, links(scen)))
+    setup = time.perf_counter() - clock
+    res, elapsed = _timed(method, scen, 5.0)
+    assert elapsed <= 1.1 * 5.0 + 0.5 + setup, (elapsed, setup)
+    assert res.status in ("time_limit", "optimal", "bound")
+
+
+# ----- item 10: best is never worse than exact -------------------------------------------------
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_best_never_worse_than_exact_on_small_batches(seed):
+    from formulations.assignment import best, exact
+
+    scen = make_scenario("small", seed, K=4)
+    ex, bs = exact.solve(scen), best.solve(scen, rng=seed)
+    assert bs.objective <= ex.objective + 1e-12 * abs(ex.objective)
+
+
+@pytest.mark.slow
+def test_best_never_worse_than_exact_reported_case():
+    """The reported batch: K = 500, R_comm = 8000, seed 11 (best 499.433 vs exact 499.426)."""
+    from formulations.assignment import best, exact
+
+    scen = make_scenario("paper", 11, K=500, R_comm=8000.0)
+    ex, bs = exact.solve(scen), best.solve(scen, rng=11)
+    assert bs.objective <= ex.objective + 1e-12 * abs(ex.objective)
+
+
+# ----- item 11: cosmetics -----------------------------------------------------------------------
+
+
+def test_far_point_is_a_range_error_not_a_wrapped_cell(small_file, capsys):
+    code, _, err = cli(capsys, "plan", small_file, "--planner", "exact", "--from", "1e300,0", "--to", "0,0")
+    assert_input_error(code, err, "outside the area")
+    assert "9223372036854775808" not in err
+
+
+def test_broken_pipe_exits_quietly(small_file):
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen([sys.executable, "-m", "compare", "solve", str(small_file), "--method", "ran", "--seed", "1",
+                             "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.close()  # the reader goes away before the answer is written
+    err = proc.stderr.read()
+    proc.wait(timeout=120)
+    assert proc.returncode == 0 and b"Traceback" not in err and b"BrokenPipe" not in err, err
+
+
+def test_warnings_are_one_line(capsys):
+    from compare import cli as cli_module
+
+    cli_module._one_line_warning(RuntimeWarning("overflow\nencountered"), RuntimeWarning, "x.py", 3)
+    assert capsys.readouterr().err == "uavfog: warning: RuntimeWarning: overflow encountered\n"
+
+
+@pytest.mark.parametrize("argv", [["--db", "DB"], ["--out-file"], ["--out", "/proc/no/such"]])
+def test_reproduce_bad_outputs_exit_2(argv, tmp_path, capsys):
+    db = tmp_path / "not.sqlite"
+    db.write_text("hello")
+    out_file = tmp_path / "a_file"
+    out_file.write_text("")
+    args = {"--db": ["--db", str(db), "--out", str(tmp_path / "o")], "--out-file": ["--out", str(out_file)],
+            "--out": argv}[argv[0]]
+    code, _, err = cli(capsys, "reproduce", "--tiny", "--only", "fig3", *args)
+    assert_input_error(code, err, argv[0][:5])

@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 
 from compare.commands.common import load_scenario, parse_point
-from formulations.core.errors import InputError
 from formulations.core.jsonfile import load_json
 from formulations.core.model import SITES, decision_from_json, evaluate
 
