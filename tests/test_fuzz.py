@@ -58,7 +58,9 @@ _NUMBERS = st.one_of(
     st.sampled_from([0, -1, 1, 2**63, 10**30, -(10**30), 1e308, -1e308, 1e-308, 5e-324, 0.5, 1e12]),
     st.integers(min_value=-(10**20), max_value=10**20),
 )
-_RAW = st.sampled_from(["NaN", "Infinity", "-Infinity"])  # non-JSON constants, spliced into the text
+#: Spliced into the text: non-JSON constants, and integer literals beyond float64 (or beyond
+#: Python's 4300-digit int parsing limit).
+_RAW = st.sampled_from(["NaN", "Infinity", "-Infinity", "1" + "0" * 400, "-" + "9" * 5000, "1e400"])
 _DEEP = st.integers(min_value=1, max_value=3000).map(lambda d: json.loads("[" * min(d, 900) + "]" * min(d, 900)))
 VALUES = st.one_of(_NUMBERS, st.none(), st.booleans(), st.text(max_size=5), st.just([]), st.just({}),
                    st.lists(_NUMBERS, max_size=3), _DEEP)
@@ -90,6 +92,8 @@ def mutated(draw, base: dict, fields: list):
                 parent = parent[k]
             parent[key]
         except (KeyError, IndexError, TypeError):
+            continue
+        if not isinstance(parent, (dict, list)):  # an earlier mutation replaced the container
             continue
         action = draw(st.sampled_from(["delete", "value", "value", "raw", "extra"]))
         if action == "delete":
@@ -174,6 +178,7 @@ def test_fuzz_decision_files_deep(text):
 _SET_TEXT = st.one_of(
     _NUMBERS.map(lambda v: json.dumps(v) if not isinstance(v, float) or math.isfinite(v) else str(v)),
     st.sampled_from(["nan", "inf", "-inf", "NaN", "Infinity", "true", "null", '"x"', "[1]", "{}", "", "1e999",
+                     "1" + "0" * 400, "9" * 5000, "[" * 5000,
                      "distance", "nlos", "0x10", " 1"]),
     st.text(max_size=6),
 )

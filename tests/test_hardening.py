@@ -66,6 +66,19 @@ def test_duplicate_json_key_is_rejected_by_name(small_file, tmp_path, capsys):
     assert_input_error(*cli(capsys, "solve", dup, "--method", "ran")[::2], "'seed' appears twice")
 
 
+@pytest.mark.parametrize("literal", ["1" + "0" * 400, "9" * 5000])
+def test_integer_literal_beyond_float64_is_a_range_error(literal, small_file, tmp_path, capsys):
+    """Found by the fuzz suite: a 400-digit integer overflowed math.isfinite, a 5000-digit one
+    hit Python's int-parsing limit (both exit 1)."""
+    text = re.sub(r'"S": ?[0-9.]+', f'"S": {literal}', small_file.read_text(), count=1)
+    path = tmp_path / "big.json"
+    path.write_text(text)
+    assert_input_error(*cli(capsys, "solve", path, "--method", "ran")[::2], "params.S")
+    code, _, err = cli(capsys, "scenario", "--preset", "small", "--seed", "1", "--set", f"S={literal}",
+                       "--out", tmp_path / "x.json")
+    assert_input_error(code, err, "S")
+
+
 def test_nan_constant_in_decision_is_rejected(small_file, tmp_path, capsys):
     code, out, _ = cli(capsys, "solve", small_file, "--method", "ran", "--seed", "1", "--json")
     assert code == 0

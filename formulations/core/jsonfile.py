@@ -27,15 +27,27 @@ def read_text(path: str | Path, what: str) -> str:
 
 
 def parse_json(text: str, source: str):
-    """``json.loads`` that rejects repeated keys, NaN/Infinity and deep nesting (InputError)."""
+    """``json.loads`` that rejects repeated keys, NaN/Infinity and deep nesting (InputError);
+    an integer literal too long for float64 becomes a float (``inf`` beyond 1.8e308), so
+    the range checks reject it with their own message."""
     try:
-        return json.loads(text, object_pairs_hook=_unique_keys, parse_constant=_no_constant)
+        return loads(text)
     except json.JSONDecodeError as exc:
         raise InputError(f"{source}: not valid JSON: {exc.msg} at line {exc.lineno}") from None
     except RecursionError:
         raise InputError(f"{source}: not valid JSON: nested too deeply") from None
     except ValueError as exc:
         raise InputError(f"{source}: not valid JSON: {exc}") from None
+
+
+def loads(text: str):
+    """The strict parse of ``parse_json`` without the error translation (ValueError)."""
+    return json.loads(text, object_pairs_hook=_unique_keys, parse_constant=_no_constant, parse_int=_int)
+
+
+def _int(digits: str):
+    """An integer literal; beyond float64's range a float (an inf) rather than a huge int."""
+    return int(digits) if len(digits.lstrip("-")) <= 300 else float(digits)
 
 
 def load_json(path: str | Path, what: str):

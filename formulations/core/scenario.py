@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from formulations.core.errors import InputError
+from formulations.core import jsonfile
 from formulations.core.jsonfile import load_json
 from formulations.core.grid import Grid, grid_from_cells, load_movingai
 from formulations.core.model import LINK_MODELS, Params, Scenario, is_number
@@ -164,8 +165,8 @@ def parse_set_option(items) -> dict:
         if not sep or not key:
             raise InputError(f"--set: expected key=value, got {item!r}")
         try:
-            out[key] = json.loads(raw)
-        except json.JSONDecodeError:
+            out[key] = jsonfile.loads(raw)
+        except (ValueError, RecursionError):
             out[key] = raw
     return out
 
