@@ -33,14 +33,18 @@ def figure_module(name: str):
 
 def reproduce(out, *, profile: str = "quick", runs: int | None = None, jobs: int = 1, backend: str = "local",
               scheduler: str | None = None, db=None, only=None, root: int = 2022, progress: bool = True,
-              write_report: bool = True) -> dict:
+              write_report: bool = True, methods=None, extra_methods=()) -> dict:
     """Run the reproduction into directory ``out``; returns the summary (also in ``out/summary.json``
-    and ``out/report.md`` unless ``write_report`` is False: a figure script run alone)."""
+    and ``out/report.md`` unless ``write_report`` is False: a figure script run alone).
+
+    ``methods`` (replacing the gap figure's list) and ``extra_methods`` (added to it) name
+    registered assignment methods (``compare.figures.Context``, docs/plugins.md)."""
     started = time.perf_counter()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     prof = PROFILES[profile] if runs is None else replace(PROFILES[profile], runs=runs)
-    ctx = Context(profile=prof, root=root)
+    ctx = Context(profile=prof, root=root, methods=None if methods is None else tuple(methods),
+                  extra_methods=tuple(extra_methods))
     modules = [figure_module(n) for n in (only or FIGURES)]
     plans = {m.NAME: m.runs(ctx) for m in modules}
     db_path = Path(db) if db else out / "results.sqlite"

@@ -29,10 +29,24 @@ def register(sub) -> None:
     p.add_argument("--db", default=None, metavar="FILE.sqlite", help="results store (default: OUT/results.sqlite)")
     p.add_argument("--root-seed", type=int, default=2022, help=argparse.SUPPRESS)
     p.add_argument("--out", required=True, metavar="DIR", help="output directory (figures, CSVs, summary.json, report.md)")
+    p.add_argument("--methods", default=None, metavar="A,B,...",
+                   help="registered assignment methods the gap figure compares (default: ran,ga,pso,ca,nlp,exact,best)")
+    p.add_argument("--extra-method", action="append", default=[], metavar="NAME",
+                   help="add a registered assignment method (e.g. your own, docs/plugins.md) to the gap figure; repeatable")
     p.add_argument("--only", default=None, help=argparse.SUPPRESS)
     p.add_argument("--no-report", action="store_true", help=argparse.SUPPRESS)
     add_json_flag(p)
     p.set_defaults(func=run)
+
+
+def method_names(items, option: str) -> tuple[str, ...]:
+    """Registered assignment method names (InputError naming ``option`` for an unknown one)."""
+    from formulations import registry
+
+    names = tuple(dict.fromkeys(s.strip() for s in items if s.strip()))
+    for name in names:
+        registry.get("assignment", name, option)
+    return names
 
 
 def run(args) -> dict:
@@ -56,10 +70,12 @@ def run(args) -> dict:
                 figure_module(name)
             except KeyError:
                 raise InputError(f"--only: unknown figure {name!r}") from None
+    methods = None if args.methods is None else method_names(args.methods.split(","), "--methods")
+    extra = method_names(",".join(args.extra_method).split(","), "--extra-method")
     profile = "tiny" if args.tiny else "quick" if args.quick else "full"
     summary = reproduce(args.out, profile=profile, runs=args.runs, jobs=args.jobs, backend=args.backend,
                         scheduler=args.scheduler, db=args.db, only=only, root=args.root_seed,
-                        write_report=not args.no_report)
+                        write_report=not args.no_report, methods=methods, extra_methods=extra)
     failed = summary["runs"]["failed"]
     errors = {n: f["status"] for n, f in summary["figures"].items() if f["status"].startswith("error")}
     if failed or errors:

@@ -86,10 +86,22 @@ PROFILES = {
 
 @dataclass(frozen=True, kw_only=True)
 class Context:
-    """A sweep's profile and root seed."""
+    """A sweep's profile and root seed, and the assignment methods compared by the gap figure.
+
+    ``methods``: the gap figure's methods instead of its own list (None: ``fig_gap.METHODS``);
+    ``extra_methods``: registered methods added to them, e.g. an outside method registered
+    with ``formulations.registry.register`` or the ``uavfog.methods`` entry points
+    (docs/plugins.md).
+    """
 
     profile: Profile
     root: int = 2022
+    methods: tuple[str, ...] | None = None
+    extra_methods: tuple[str, ...] = ()
+
+    def compared(self, default: tuple[str, ...]) -> tuple[str, ...]:
+        """The methods a comparison figure runs: ``methods`` (or ``default``) then the extras, once each."""
+        return tuple(dict.fromkeys((default if self.methods is None else self.methods) + self.extra_methods))
 
     def spec(self, r: int, **overrides) -> ScenarioSpec:
         """Scenario r: seed from the r-th ``SeedSequence(root).spawn`` child."""
