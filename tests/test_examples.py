@@ -1,0 +1,111 @@
+"""The examples (examples/, docs/plugins.md) run as a user runs them, in a subprocess with a
+temporary output folder, and their outputs are checked against the model and independent
+oracles (Moving AI's published optimal lengths, TDO's end-of-path candidate, the bounds)."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import sqlite3
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from formulations import registry
+from formulations.assignment import relax
+from formulations.core import scenario as sc
+from formulations.core.model import decision_from_json, evaluate, trajectory_value
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLES = ROOT / "examples"
+
+
+def run_example(args, cwd: Path, timeout: float = 600) -> subprocess.CompletedProcess:
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg"}
+    proc = subprocess.run([sys.executable, *map(str, args)], cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
+    assert proc.returncode == 0, f"exit {proc.returncode}\nstdout:\n{proc.stdout}\nstderr:\n{proc.stderr}"
+    return proc
+
+
+def test_greedy_gap_figure(tmp_path):
+    out = tmp_path / "gap"
+    run_example([EXAMPLES / "greedy" / "gap_figure.py", "--out", out], tmp_path)
+    assert (out / "fig_gap.png").stat().st_size > 0
+    with open(out / "fig_gap.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert {m: sum(r["method"] == m for r in rows) for m in ("greedy", "pso", "ca")} == {"greedy": 20, "pso": 20, "ca": 20}
+    for r in rows:
+        S, lb = float(r["objective"]), float(r["lower_bound"])
+        assert S >= lb * (1 - 1e-7) and float(r["gap"]) == pytest.approx((S - lb) / lb)
+    # every greedy objective is the model's value of the decision in the store
+    with sqlite3.connect(out / "results.sqlite") as db:
+        stored = [(json.loads(i), json.loads(o)) for i, o in db.execute("SELECT inputs, outputs FROM runs WHERE method = 'greedy'")]
+    assert len(stored) == 20
+    csv_objectives = sorted(float(r["objective"]) for r in rows if r["method"] == "greedy")
+    model_objectives = []
+    for inputs, outputs in stored:
+        spec = inputs["scenario"]
+        scen = sc.generate(sc.preset_params(spec["preset"], spec["overrides"]), spec["seed"], preset=spec["preset"])
+        model_objectives.append(float(evaluate(scen, decision_from_json(outputs["decision"], scen)).objective))
+    assert sorted(model_objectives) == pytest.approx(csv_objectives, rel=1e-12)
+    # the bound is the relaxation's, recomputed here for one batch
+    inputs = stored[0][0]["scenario"]
+    scen = sc.generate(sc.preset_params(inputs["preset"], inputs["overrides"]), inputs["seed"], preset=inputs["preset"])
+    lb = relax.solve(scen).lower_bound
+    assert any(float(r["lower_bound"]) == pytest.approx(lb, rel=1e-9) for r in rows)
+
+
+def test_users_pytest_file_passes(tmp_path):
+    proc = run_example(["-m", "pytest", "-q", "-p", "no:cacheprovider", EXAMPLES / "greedy" / "test_greedy.py"], tmp_path)
+    assert " passed" in proc.stdout and "failed" not in proc.stdout and "error" not in proc.stdout.lower()
+
+
+def test_greedy_plugin_pyproject_names_the_spec(monkeypatch):
+    meta = tomllib.loads((EXAMPLES / "greedy" / "pyproject.toml").read_text())
+    value = meta["project"]["entry-points"][registry.ENTRY_POINT_GROUP]["greedy"]
+    module, attr = value.split(":")
+    assert module in meta["tool"]["setuptools"]["py-modules"]
+    monkeypatch.syspath_prepend(str(EXAMPLES / "greedy"))
+    spec = getattr(__import__(module), attr)
+    assert isinstance(spec, registry.MethodSpec) and spec.name == "greedy" and spec.module == module
+    assert spec.settings_class() is not None
+
+
+def test_movingai_paths(tmp_path):
+    out = tmp_path / "movingai"
+    run_example([EXAMPLES / "movingai_paths.py", "--out", out], tmp_path)
+    assert (out / "movingai_paths.png").stat().st_size > 0
+    rows = json.loads((out / "movingai_paths.json").read_text())["rows"]
+    assert len(rows) == 3
+    for row in rows:
+        # Moving AI's own optimal octile length is an independent oracle for the exact planner
+        assert row["octile"]["length"] == pytest.approx(row["optimal_length"], abs=1e-6)
+        exact, aco, ompl, lb = row["exact"], row["aco"], row["ompl"], row["euclid"]["lower_bound"]
+        assert exact["R"] <= aco["R"] + 1e-9  # exact is R-optimal over grid paths
+        flown = [r for r in (exact, aco, ompl, row["octile"]) if r["R"] is not None]
+        for r in flown:
+            assert lb <= r["length"] + 1e-9 and r["length"] <= r["R"] + 1e-9
+            assert trajectory_value(np.asarray(r["path"]), phi=2.0).R == pytest.approx(r["R"], rel=1e-9)
+
+
+def test_mission(tmp_path):
+    out = tmp_path / "mission"
+    proc = run_example([EXAMPLES / "mission_tdo.py", "--out", out], tmp_path)
+    assert (out / "mission.png").stat().st_size > 0
+    res = json.loads((out / "mission.json").read_text())
+    scen = sc.load(out / "scenario.json")
+    for r in res.values():
+        assert r["L"] == pytest.approx(r["S_at_stop"] + r["flight_energy"], rel=1e-12)
+        decision = decision_from_json(r["decision"], scen)
+        assert float(evaluate(scen, decision, at=r["stop"]).objective) == pytest.approx(r["S_at_stop"], rel=1e-9)
+    assert res["ca"]["t_stop"] == res["ca"]["T_end"]
+    assert res["tdo"]["L"] <= res["ca"]["L"] + 1e-9  # the path's end is one of TDO's candidates
+    if "global" in res:
+        assert res["global"]["lower_bound"] <= res["global"]["L"] + 1e-9  # its certificate
+    else:
+        assert "global stop: not available" in proc.stdout
