@@ -1,7 +1,9 @@
 """``uavfog reproduce``: the paper's experiments, figures, summary.json and report.md (docs/interface.md).
 
 ``--quick``: few runs and small budgets (minutes); default: the full run (50 runs per
-method, as the paper). ``--runs N`` overrides the number of scenarios. Hidden options for
+method, as the paper). ``--runs N`` overrides the number of scenarios. ``--methods`` and
+``--extra-method`` choose the registered assignment methods of the gap figure (outside
+methods included, docs/plugins.md). Hidden options for
 tests and partial runs: ``--tiny`` (the test profile), ``--only fig3,fig6``, ``--root-seed``
 and ``--no-report`` (keep summary.json and report.md: what a figure script run alone uses). Exit codes: 0 success, 2 bad arguments, 1 a run or figure failed (the
 outputs are still written; failed runs are retried by the next invocation).
