@@ -1,8 +1,8 @@
 """Sweep runner: runs with stable keys, per-key random streams, joblib and Dask backends (issue 7).
 
-A ``Run`` is one call of one method: ``solve`` (an assignment method at a UAV position,
-``compare.commands.solve.METHODS``), ``plan`` (a trajectory planner from the UAV start to
-the target MD, ``compare.commands.plan.PLANNERS``) or ``mission`` (``formulations.mission.tdo``).
+A ``Run`` is one call of one method of the registry (``formulations.registry``): ``solve``
+(an assignment method at a UAV position), ``plan`` (a trajectory planner from the UAV start
+to the target MD) or ``mission`` (``formulations.mission.tdo``).
 Its key is the SHA-256 of the canonical JSON of its inputs: the hash of the scenario file
 bytes (``formulations.core.scenario.dumps``), the method, its full settings (every field of
 the method's settings dataclass, defaults included), the position or mission options and

@@ -1,7 +1,7 @@
 """``uavfog mission``: plan, fly and stop (docs/interface.md "Mission", docs/model.md section 7).
 
 ``--method ca|tdo|aco|ours`` picks one of the paper's combinations
-(``heuristics.mission.METHODS``); ``--planner``, ``--assign`` and ``--tdo/--no-tdo`` set or
+(``formulations.mission.run.METHODS``); ``--planner``, ``--assign`` and ``--tdo/--no-tdo`` set or
 override its parts (default: straight, ca, TDO). ``--planner straight`` ignores obstacles
 (the paper's obstacle-free setting; see ``formulations.mission.run``). ``--search scan`` runs
 the paper's every-slot Algorithm 3 instead of the exact bound search. Progress of long
