@@ -24,7 +24,9 @@ def test_gamma_weights_are_the_gamma_density_with_rate_beta():
 def reference_projection(v, lo, hi, total):
     """argmin ||C - v||^2 s.t. lo <= C <= hi, sum C = total, as a QP in cvxpy (independent route)."""
     c = cp.Variable(len(v))
-    cp.Problem(cp.Minimize(cp.sum_squares(c - v)), [c >= lo, c <= hi, cp.sum(c) == total]).solve(solver=cp.CLARABEL)
+    problem = cp.Problem(cp.Minimize(cp.sum_squares(c - v)), [c >= lo, c <= hi, cp.sum(c) == total])
+    # tight tolerances: at Clarabel's defaults an entry at a bound can be off by ~3e-5
+    problem.solve(solver=cp.CLARABEL, tol_gap_abs=1e-12, tol_gap_rel=1e-12, tol_feas=1e-12, tol_ktratio=1e-10)
     return c.value
 
 
