@@ -427,7 +427,7 @@ def solve(scenario: Scenario, *, assign: str = "best", assign_settings=None, set
     """
     clock = Stopwatch()
     settings = settings or GlobalSettings()
-    module = registry.load("assignment", assign, "--assign")
+    module = registry.load("assignment", assign)
     gen, seed = make_rng(rng)
     if seed is None:
         seed = int(gen.integers(2**63 - 1))
@@ -464,7 +464,7 @@ def _result(scenario, field_, search: _Search, index: int, assign, seed, status,
 def brute_force(scenario: Scenario, *, assign: str = "best", assign_settings=None, rng=None) -> tuple[float, int, dict]:
     """The scan the search must agree with: ``(L_glob, index, {index: L})`` over q0 (index -1)
     and every candidate cell (index ``x G + y``), the least key ``(L, index)``."""
-    module = registry.load("assignment", assign, "--assign")
+    module = registry.load("assignment", assign)
     gen, seed = make_rng(rng)
     if seed is None:
         seed = int(gen.integers(2**63 - 1))
