@@ -17,8 +17,9 @@ import tempfile
 from pathlib import Path
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
+from hypothesis.control import currently_in_test_context
 
 from compare.cli import main
 from formulations.core import scenario as sc
@@ -39,6 +40,8 @@ def run_cli(*argv) -> tuple[int, str, str]:
     out, err = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
         code = main([str(a) for a in argv])
+    if currently_in_test_context():
+        event(f"{argv[0]} exit {code}")  # the exit-code mix, in --hypothesis-show-statistics
     return code, out.getvalue(), err.getvalue()
 
 
@@ -209,4 +212,36 @@ def test_fuzz_set_values(pairs):
 @DEEP
 @given(_PAIRS)
 def test_fuzz_set_values_deep(pairs):
+    _fuzz_set(pairs, ("ran", "ga", "relax", "exact"))
+
+
+# ----- accepted extremes: values inside the documented ranges must compute ---------------
+
+
+@st.composite
+def _edge(draw, name: str):
+    """A value of ``name``'s accepted range: an end, just inside an open end, or between."""
+    rng = sc.RANGES[name]
+    if rng.choices:
+        return json.dumps(draw(st.sampled_from(rng.choices)))
+    lo = rng.lo * (1 + 1e-9) + (1e-300 if rng.lo == 0 else 0) if rng.lo_open else rng.lo
+    value = draw(st.one_of(st.sampled_from([lo, rng.hi]), st.floats(min_value=lo, max_value=rng.hi)))
+    return str(int(value)) if rng.integer else repr(float(value))
+
+
+_NOT_SHAPE = sorted(set(sc.RANGES) - {"K", "G", "N_o_min", "N_o_max", "lam", "S"})  # the tiny world stays tiny
+_EDGE_PAIRS = st.lists(st.sampled_from(_NOT_SHAPE).flatmap(lambda n: st.tuples(st.just(n), _edge(n))),
+                       min_size=1, max_size=4, unique_by=lambda p: p[0])
+
+
+@FAST
+@given(_EDGE_PAIRS)
+def test_fuzz_accepted_extremes(pairs):
+    _fuzz_set(pairs, ("ran",))
+
+
+@pytest.mark.slow
+@DEEP
+@given(_EDGE_PAIRS)
+def test_fuzz_accepted_extremes_deep(pairs):
     _fuzz_set(pairs, ("ran", "ga", "relax", "exact"))

@@ -291,7 +291,7 @@ def rate(channels, power, gain, params: Params):
     C = np.asarray(channels, dtype=float)
     bw = np.where(C > 0, C, 1.0) * params.B
     snr = np.asarray(power, dtype=float) * np.asarray(gain, dtype=float) / (bw * params.N0)
-    return np.where(C > 0, bw * np.log2(1.0 + snr), 0.0)
+    return np.where(C > 0, bw * (np.log1p(snr) / np.log(2.0)), 0.0)  # log1p: no underflow to 0 at tiny SNR
 
 
 # ---------------------------------------------------------------------------------------

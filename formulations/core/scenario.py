@@ -94,25 +94,26 @@ def _positive(hi: float) -> Range:
 
 
 #: Every parameter's accepted range: one line per parameter (docs/model.md section 10 lists
-#: the same ranges; tests/test_scenario.py checks that they agree). The caps keep every
-#: cost finite in float64 and every array within memory; pairs must also satisfy
+#: the same ranges; tests/test_hardening.py checks that they agree). The ends keep every
+#: cost finite and non-zero rates representable in float64 (no underflow to a zero rate or
+#: a zero drawn task) and every array within memory; pairs must also satisfy
 #: ``_ORDERED`` and ``N_o_max <= G^2``.
 RANGES: dict[str, Range] = {
-    "S": _positive(1e7),
+    "S": Range(lo=1.0, hi=1e7),
     "G": Range(lo=1, hi=MAX_G, integer=True),
-    "h": _positive(1e5),
+    "h": Range(lo=1e-3, hi=1e5),
     "K": Range(lo=0, hi=MAX_K, integer=True),
     "N_c": _positive(1e6),
-    "B": _positive(1e12),
+    "B": Range(lo=1.0, hi=1e12),
     "N0_dBm_Hz": Range(lo=-250.0, hi=0.0),
-    "beta0": _positive(1.0),
+    "beta0": Range(lo=1e-20, hi=1.0),
     "R_comm": _positive(1e9),
     "link_model": Range(choices=LINK_MODELS),
     "nlos_loss_dB": Range(lo=0.0, hi=300.0),
-    "p_md_min": _positive(1e4),
-    "p_md_max": _positive(1e4),
-    "p_uav_min": _positive(1e4),
-    "p_uav_max": _positive(1e4),
+    "p_md_min": Range(lo=1e-6, hi=1e4),
+    "p_md_max": Range(lo=1e-6, hi=1e4),
+    "p_uav_min": Range(lo=1e-6, hi=1e4),
+    "p_uav_max": Range(lo=1e-6, hi=1e4),
     "f_md_min": Range(lo=1e3, hi=1e13),
     "f_md_max": Range(lo=1e3, hi=1e13),
     "f_uav_min": Range(lo=1e3, hi=1e13),
@@ -121,14 +122,14 @@ RANGES: dict[str, Range] = {
     "f_dc": Range(lo=1e3, hi=1e14),
     "kappa_md": _positive(1e-15),
     "kappa_uav": _positive(1e-15),
-    "R_b": _positive(1e12),
+    "R_b": Range(lo=1.0, hi=1e12),
     "P_b": _positive(1e4),
-    "C_min": _positive(1e6),
-    "C_max": _positive(1e6),
+    "C_min": Range(lo=1e-6, hi=1e6),
+    "C_max": Range(lo=1e-6, hi=1e6),
     "lam": Range(lo=0.0, hi=1e3),
-    "s_mean": _positive(1e12),
-    "o_mean": _positive(1e12),
-    "cycles_per_bit": _positive(1e6),
+    "s_mean": Range(lo=1.0, hi=1e12),
+    "o_mean": Range(lo=1.0, hi=1e12),
+    "cycles_per_bit": Range(lo=1e-3, hi=1e6),
     "N_o_min": Range(lo=0, hi=MAX_G**2, integer=True),
     "N_o_max": Range(lo=0, hi=MAX_G**2, integer=True),
     "eps_min": Range(lo=0.0, hi=1e6),
