@@ -84,9 +84,7 @@ class _Layout:
 class _CasadiNamespace:
     """The array namespace of ``formulations.core.costs`` for CasADi expressions."""
 
-    @staticmethod
-    def log2(x):
-        return ca.log(x) / np.log(2.0)
+    log1p = staticmethod(ca.log1p)
 
 
 def task_costs(scenario: Scenario, site: np.ndarray, link: Links, lay: _Layout, z):

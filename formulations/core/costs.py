@@ -1,6 +1,6 @@
 """The cost table of docs/model.md sections 3-4, written once over an array namespace.
 
-Every function here is plain arithmetic on its arguments plus ``xp.log2``, so the same
+Every function here is plain arithmetic on its arguments plus ``xp.log1p``, so the same
 expressions evaluate numbers (``xp = numpy``: ``formulations.core.model`` over tasks and a
 population axis) and build symbolic expressions (``xp`` a CasADi shim:
 ``formulations.assignment.nlp``). ``tests/test_costs.py`` checks the two against each other.
@@ -23,7 +23,7 @@ def shannon_rate(channels, power, gain, params, xp=np):
     Increasing in C and in p, and in the gain g.
     """
     bw = channels * params.B
-    return bw * xp.log2(1.0 + power * gain / (bw * params.N0))
+    return bw * (xp.log1p(power * gain / (bw * params.N0)) / np.log(2.0))  # log1p: no underflow to 0 at tiny SNR
 
 
 def shannon_rate_slope(channels, power, gain, params):
