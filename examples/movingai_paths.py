@@ -53,7 +53,7 @@ def main() -> None:
         results = {name: plan(name, grid, row, seed=k) for name in SETTINGS}
         records.append({"bucket": row.bucket, "start": list(row.start), "goal": list(row.goal),
                         "optimal_length": row.optimal_length, **{n: r.to_json() for n, r in results.items()}})
-        fmt = lambda v: f"{v:9.3f}" if v is not None else "        -"  # noqa: E731
+        fmt = lambda v: f"{v:9.3f}" if v is not None else "        -"
         print(f"{row.bucket:>6} {row.optimal_length:9.3f} {fmt(results['octile'].length)} {fmt(results['exact'].R)} "
               f"{fmt(results['aco'].R)} {fmt(results['ompl'].R)} {results['euclid'].lower_bound:10.3f}")
         ax.imshow(grid.blocked.T, origin="lower", cmap="Greys", interpolation="nearest",

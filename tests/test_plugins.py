@@ -125,7 +125,7 @@ def test_solve_finds_entry_point_method_in_subprocess(toy_site, small_file):
     scen, path = small_file
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(toy_site), str(ROOT)])}
     proc = subprocess.run([sys.executable, "-m", "compare", "solve", str(path), "--method", "byo_toy_b", "--json"],
-                          capture_output=True, text=True, env=env, timeout=300)
+                          check=False, capture_output=True, text=True, env=env, timeout=300)
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout)
     out["method"] = "byo_toy"  # the second spec names the same module, whose result says byo_toy

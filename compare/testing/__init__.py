@@ -33,13 +33,32 @@ import numpy as np
 
 from formulations import registry
 from formulations.core import scenario as scenario_io
-from formulations.core.model import BUDGETS, LINK_MODELS, TOL, Scenario, decision_from_json, evaluate
+from formulations.core.model import (
+    BUDGETS,
+    LINK_MODELS,
+    TOL,
+    Scenario,
+    decision_from_json,
+    evaluate,
+)
 from formulations.core.result import SolveResult
 
 __all__ = [
-    "PRESETS", "LINK_MODELS", "make_scenario", "scenarios", "describe", "solve_with", "certified_bound",
-    "GapRow", "GapReport", "gaps", "assert_feasible", "assert_objective_reevaluated", "assert_within_bound",
+    "LINK_MODELS",
+    "PRESETS",
+    "GapReport",
+    "GapRow",
+    "assert_feasible",
+    "assert_objective_reevaluated",
     "assert_same_seed_same_answer",
+    "assert_within_bound",
+    "certified_bound",
+    "describe",
+    "gap",
+    "gaps",
+    "make_scenario",
+    "scenarios",
+    "solve_with",
 ]
 
 PRESETS = tuple(scenario_io.PRESETS)

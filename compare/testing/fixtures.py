@@ -14,7 +14,7 @@ import pytest
 
 from compare.testing import LINK_MODELS, make_scenario
 
-__all__ = ["link_model", "scenario_factory", "small_scenario", "paper_scenario", "SMALL_SEEDS", "PAPER_SEEDS"]
+__all__ = ["PAPER_SEEDS", "SMALL_SEEDS", "link_model", "paper_scenario", "scenario_factory", "small_scenario"]
 
 #: Seeds of the parametrized scenario fixtures.
 SMALL_SEEDS = (0, 1, 2)

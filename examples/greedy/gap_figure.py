@@ -15,10 +15,10 @@ import argparse
 import csv
 from pathlib import Path
 
+import greedy
+
 from compare.reproduce import reproduce
 from formulations import registry
-
-import greedy
 
 COMPARED = ("greedy", "pso", "ca")
 

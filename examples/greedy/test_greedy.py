@@ -16,7 +16,7 @@ from compare.testing import (
     assert_within_bound,
     make_scenario,
 )
-from compare.testing.fixtures import link_model, paper_scenario, small_scenario  # noqa: F401 (pytest fixtures)
+from compare.testing.fixtures import *  # pytest fixtures: link_model, small_scenario, paper_scenario
 
 
 def test_feasible_and_exactly_evaluated_on_small_batches(small_scenario):
