@@ -44,11 +44,13 @@ def register(sub) -> None:
 
 def method_names(items, option: str) -> tuple[str, ...]:
     """Registered assignment method names (InputError naming ``option`` for an unknown one)."""
+    from compare.commands.common import option as as_option
     from formulations import registry
 
     names = tuple(dict.fromkeys(s.strip() for s in items if s.strip()))
-    for name in names:
-        registry.get("assignment", name, option)
+    with as_option(option):
+        for name in names:
+            registry.get("assignment", name)
     return names
 
 

@@ -190,7 +190,7 @@ def certified_bound(scenario: Scenario, *, at=None, bound: str = "best") -> floa
     """A proven lower bound on ``S*(q)``: the ``lower_bound`` of the registered method ``bound``
     (``best``: relaxation and exact MILP, the tightest; ``relax``: the convex relaxation, faster).
     Cached per scenario content, position and bound."""
-    spec = registry.get("assignment", bound, "bound")
+    spec = registry.get("assignment", bound)
     if "lower_bound" not in spec.capabilities:
         raise ValueError(f"bound: method {bound!r} gives no certified lower bound")
     q = None if at is None else tuple(float(v) for v in np.asarray(at, dtype=float).reshape(2))
