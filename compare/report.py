@@ -1,12 +1,20 @@
-"""``summary.json`` and ``report.md``: the paper's headline claims next to ours (issue 7).
+"""``summary.json`` and ``report.md``: the paper's headline claims next to ours (issues 7, 12).
 
 Each claim has the paper's sentence and numbers, our spread over runs (n, mean, std,
-min, quartiles, max: ``compare.figures.spread``) and a verdict by a stated rule:
+min, quartiles, max: ``compare.figures.spread``) and a verdict with its reason
+(``judge``), by a stated rule:
 
-- "up to X" (CA, ACO): reproduced when our maximum reaches X;
-- "more than X" (TDO): reproduced when our median exceeds X (vs PSO and vs GA without TDO);
+- "up to X" (CA, ACO): the saving holds when our maximum reaches X;
+- "more than X" (TDO, against CA without TDO, the paper's comparison): it holds when our
+  median exceeds X;
 - convergence (about 25 vs about 35 iterations): reproduced when PSO's median
-  iteration count is below GA's (the paper's qualitative claim; the counts are shown).
+  iteration count is below GA's (the paper's qualitative claim; the counts are shown);
+- TDO and ACO are M-dependent (docs/model.md section 7): their saving vs CA grows with M
+  without limit when the UAV does not fly (the saving is then the flight CA makes and
+  TDO skips). So a TDO/ACO claim is "reproduced" only if its saving holds **and** the
+  median mission stops inside its path, ``0 < median t*/T_end < 1``; a median stop
+  fraction of 0 gives "not reproduced" because the mission does not fly, of 1 because
+  it flies to the end (TDO's stop changes nothing).
 
 A claim whose figure could not run is present with ``"available": false`` and the reason
 (e.g. "not available: formulations.mission.tdo missing"), never with invented numbers.
@@ -18,7 +26,6 @@ import json
 import math
 from pathlib import Path
 
-from compare.figures import M_FACTORS
 from compare.store import _finite
 
 CLAIMS = (
@@ -27,33 +34,70 @@ CLAIMS = (
     {"id": "ca", "figure": "fig6", "paper": "CA reduces the total consumption by up to 30 % compared to GA and PSO",
      "paper_values": {"ca_vs_ga": 0.30, "ca_vs_pso": 0.30}},
     {"id": "tdo", "figure": "fig8", "paper": "TDO (on top of CA) reduces the total consumption by more than 45 %",
-     "paper_values": {"reduction": 0.45}, "depends_on_M": True},
+     "paper_values": {"tdo_vs_ca": 0.45}, "depends_on_M": True},
     {"id": "aco", "figure": "fig8", "paper": "ACO saves up to 25.56 % compared to CA and 57.47 % compared to RAN",
      "paper_values": {"aco_vs_ca": 0.2556, "aco_vs_ran": 0.5747}, "depends_on_M": True},
 )
+#: The claimed savings: claim -> [(our spread, statistic, paper's number)].
+CHECKS = {"ca": [("ca_vs_ga", "max", 0.30), ("ca_vs_pso", "max", 0.30)],
+          "tdo": [("tdo_vs_ca", "median", 0.45)],
+          "aco": [("aco_vs_ca", "max", 0.2556), ("aco_vs_ran", "max", 0.5747)]}
+#: Claims whose saving counts only while the median mission stops inside its path.
+STOPPED = ("tdo", "aco")
 
 
 def verdict(claim_id: str, ours: dict) -> str:
-    """The rule of the module doc, or "no data"."""
-    def stat(name, key):
-        v = ours.get(name, {})
-        return v.get(key) if isinstance(v, dict) else None
+    """``judge``'s verdict alone."""
+    return judge(claim_id, ours)[0]
 
+
+def judge(claim_id: str, ours: dict) -> tuple[str, str]:
+    """``(verdict, reason)`` by the rules of the module doc; verdict "no data" when a
+    needed spread is empty."""
     if claim_id == "convergence":
-        p, g = stat("pso", "iterations"), stat("ga", "iterations")
-        if not p or not g or p.get("n", 0) == 0 or g.get("n", 0) == 0:
-            return "no data"
-        return "reproduced" if p["median"] < g["median"] else "not reproduced"
-    checks = {"ca": [("ca_vs_ga", "max", 0.30), ("ca_vs_pso", "max", 0.30)],
-              "tdo": [("tdo_vs_pso", "median", 0.45), ("tdo_vs_ga", "median", 0.45)],
-              "aco": [("aco_vs_ca", "max", 0.2556), ("aco_vs_ran", "max", 0.5747)]}[claim_id]
-    results = []
-    for name, key, target in checks:
+        return _convergence(ours)
+    checks = []
+    for name, key, target in CHECKS[claim_id]:
         v = ours.get(name, {})
         if v.get("n", 0) == 0:
-            return "no data"
-        results.append(v[key] >= target if key == "max" else v[key] > target)
-    return "reproduced" if all(results) else ("partly reproduced" if any(results) else "not reproduced")
+            return "no data", f"no {name} values"
+        holds = v[key] >= target if key == "max" else v[key] > target
+        checks.append((holds, f"{name} {key} {_pct(v[key])} {'>=' if key == 'max' else '>'} {_pct(target)}: {'yes' if holds else 'no'}"))
+    saving = "reproduced" if all(h for h, _ in checks) else ("partly reproduced" if any(h for h, _ in checks) else "not reproduced")
+    why = "; ".join(text for _, text in checks)
+    if claim_id not in STOPPED:
+        return saving, why
+    frac = ours.get(f"{claim_id}_stop_fraction", {})
+    if frac.get("n", 0) == 0:
+        return "no data", f"no {claim_id}_stop_fraction values"
+    where = _stop_regime(frac["median"])
+    endpoint = ours.get(f"{claim_id}_vs_better_endpoint", {})
+    endpoint_text = (f"; saving vs the better endpoint min(L(0), L(T_end)): median {_pct(endpoint['median'])}"
+                     if endpoint.get("n") else "")
+    if where is None:
+        return saving, f"{why}; the median mission stops at {_pct(frac['median'])} of its path{endpoint_text}"
+    held = " (the saving alone would pass)" if saving != "not reproduced" else ""
+    return "not reproduced", f"{where}{held}; {why}{endpoint_text}"
+
+
+def _stop_regime(median_fraction: float) -> str | None:
+    """Why a median stop fraction outside (0, 1) voids a TDO/ACO saving; None inside."""
+    if median_fraction <= 0:
+        return ("mission does not fly: the median mission stops at its start (median t*/T_end = 0), so the saving "
+                "vs CA is the flight CA makes and TDO skips, which grows with M without limit")
+    if median_fraction >= 1:
+        return ("flies to the end: the median mission stops at its path's end (median t*/T_end = 1), so TDO's stop "
+                "choice changes nothing at this M")
+    return None
+
+
+def _convergence(ours: dict) -> tuple[str, str]:
+    p, g = (ours.get(m, {}).get("iterations") for m in ("pso", "ga"))
+    if not p or not g or p.get("n", 0) == 0 or g.get("n", 0) == 0:
+        return "no data", "no iteration counts"
+    faster = p["median"] < g["median"]
+    return ("reproduced" if faster else "not reproduced"), (f"median iterations PSO {p['median']:g} "
+                                                           f"{'<' if faster else '>='} GA {g['median']:g}")
 
 
 def build_summary(results: dict, *, profile, stats, wall_time_s: float, db: str, compute_time_s: float) -> dict:
@@ -65,16 +109,12 @@ def build_summary(results: dict, *, profile, stats, wall_time_s: float, db: str,
         if fig is None or fig.status != "ok" or c["id"] not in fig.claims:
             entry.update(available=False, reason=fig.status if fig is not None and fig.status != "ok" else "not run")
         else:
-            entry.update(available=True, ours=fig.claims[c["id"]], verdict=verdict(c["id"], fig.claims[c["id"]]))
+            v, why = judge(c["id"], fig.claims[c["id"]])
+            entry.update(available=True, ours=fig.claims[c["id"]], verdict=v, why=why)
         claims.append(entry)
     tables = {}
     for fig in results.values():
         tables.update(fig.tables)
-    fig8 = results.get("fig8")
-    sens = {"m_factors": list(M_FACTORS), "available": bool(fig8 and fig8.status == "ok"),
-            "by_link_model": tables.pop("sensitivity", {})}
-    if not sens["available"]:
-        sens["reason"] = fig8.status if fig8 is not None else "not run"
     invariants = {
         "lb_violations": tables.pop("lb_violations", None),
         "tdo_above_ca_runs": tables.pop("tdo_above_ca_runs", None),
@@ -88,13 +128,22 @@ def build_summary(results: dict, *, profile, stats, wall_time_s: float, db: str,
         "db": db,
         "runs": {"total": stats.total, "resumed": stats.resumed, "done": stats.done, "failed": stats.failed},
         "claims": claims,
-        "sensitivity": sens,
+        "mass": _section(results, "mass", tables.pop("mass", None)),
+        "channels": _section(results, "channels", tables.pop("channels", None)),
         "gap": {"available": "gap" in tables, "by_method": tables.pop("gap", {}),
                 "lower_bound_source": tables.pop("lower_bound_source", None)},
         "invariants": invariants,
         "tables": tables,
         "figures": {name: fig.to_json() for name, fig in results.items()},
     }
+
+
+def _section(results: dict, name: str, table: dict | None) -> dict:
+    """A figure's table for ``summary.json``, or why it is not there."""
+    if table is not None:
+        return {"available": True, **table}
+    fig = results.get(name)
+    return {"available": False, "reason": fig.status if fig is not None and fig.status != "ok" else "not run"}
 
 
 def write(out: Path, summary: dict) -> tuple[Path, Path]:
@@ -139,21 +188,11 @@ def markdown(summary: dict) -> str:
                 cell += f"<br>final S of PSO / GA: median {ratio['median']:.4f} [min {ratio['min']:.4f}, max {ratio['max']:.4f}]"
         else:
             cell = "<br>".join(f"{k}: {_fmt_spread(v)}" for k, v in ours.items())
-        lines.append(f"| {c['id']} | {c['paper']} | {cell} | {c['verdict']} |")
+        why = f"<br>({c['why']})" if c.get("why") else ""
+        lines.append(f"| {c['id']} | {c['paper']} | {cell} | **{c['verdict']}**{why} |")
     lines += ["", ("Reductions are `(L_ref - L_method) / L_ref` per run (Fig. 8's axis); for CA, per run and slot of Fig. 6. "
-                   "Verdict rules: `compare/report.py`."), "", "## How much depends on the UAV mass M (and the link model)", ""]
-    sens = summary["sensitivity"]
-    if not sens["available"]:
-        lines.append(f"Not available: {sens.get('reason')}")
-    else:
-        lines += [(f"On {p['sensitivity_runs']} scenarios; TDO and ACO stop on a profile of evenly spaced slots "
-                   "(a feasible stop: an upper bound on the exact TDO's L). Medians over runs."), "",
-                  "| link model | M factor | TDO vs CA | TDO vs RAN | ACO vs CA | ACO vs RAN | path flown by TDO |",
-                  "|---|---|---|---|---|---|---|"]
-        for link, by_f in sens["by_link_model"].items():
-            for f, v in by_f.items():
-                lines.append(f"| {link} | {float(f):g} | " + " | ".join(_pct(v[k].get("median")) for k in
-                                                                         ("tdo_vs_ca", "tdo_vs_ran", "aco_vs_ca", "aco_vs_ran", "tdo_flown")) + " |")
+                   "Verdict rules: `compare/report.py`."), ""]
+    lines += _stops_section(summary["claims"]) + _mass_section(summary["mass"]) + _channels_section(summary["channels"])
     lines += ["", "## Gap to the certified lower bound (ours)", ""]
     gap = summary["gap"]
     if not gap["available"]:
@@ -175,6 +214,90 @@ def markdown(summary: dict) -> str:
     if notes:
         lines += ["", "## Notes", "", *notes]
     return "\n".join(lines) + "\n"
+
+
+def _median_cell(s: dict) -> str:
+    return "-" if not s or not s.get("n") else f"{_pct(s['median'])}"
+
+
+def _stops_section(claims) -> list[str]:
+    """Where TDO and ACO stop at the preset's M, with both savings."""
+    lines = ["## Where TDO and ACO stop (preset M)", "",
+             "| mission | stop fraction t*/T_end: median [q25, q75] (n) | saving vs CA: median | saving vs better endpoint: median |",
+             "|---|---|---|---|"]
+    for c in claims:
+        if c["id"] not in STOPPED or not c["available"]:
+            continue
+        o, m = c["ours"], c["id"]
+        f = o.get(f"{m}_stop_fraction", {})
+        frac = "no data" if not f.get("n") else f"{_pct(f['median'])} [{_pct(f['q25'])}, {_pct(f['q75'])}] (n={f['n']})"
+        lines.append(f"| {m.upper()} | {frac} | {_median_cell(o.get(f'{m}_vs_ca'))} | {_median_cell(o.get(f'{m}_vs_better_endpoint'))} |")
+    return lines + ["", ("The saving vs the better endpoint `1 - L(t*) / min(L(0), L(T_end))` (docs/model.md section 7) "
+                         "cannot be inflated by the choice of M; the saving vs CA (which flies to the end) can."), ""]
+
+
+MASS_COLUMNS = ("tdo_stop_fraction", "tdo_vs_ca", "tdo_vs_better_endpoint", "aco_stop_fraction", "aco_vs_ca", "aco_vs_better_endpoint")
+
+
+def _mass_section(mass: dict) -> list[str]:
+    lines = ["## How much depends on M, the flight model, the MD layout and the link model", ""]
+    if not mass["available"]:
+        return lines + [f"Not available: {mass.get('reason')}", ""]
+    search = {"tdo": "the exact stop search", "profile": "a profile of evenly spaced slots (an upper bound on the exact TDO's L)"}
+    lines += [(f"On {mass['runs']} scenarios; TDO and ACO stop by {search.get(mass['stop_search'], mass['stop_search'])}. "
+               f"Medians over runs; the preset's (calibrated) M = {mass['M_preset']:.4g} kg (`M x 1`)."), "",
+              "| variant | M (kg) | TDO stop fraction | TDO vs CA | TDO vs better endpoint | ACO stop fraction | ACO vs CA | ACO vs better endpoint |",
+              "|---|---|---|---|---|---|---|---|"]
+    for name, v in mass["by_variant"].items():
+        M = mass["M"].get(name)
+        lines.append(f"| {name} | {'-' if M is None else f'{M:.4g}'} | " + " | ".join(_median_cell(v.get(k)) for k in MASS_COLUMNS) + " |")
+    rot = mass["rotary"]
+    if rot["available"]:
+        e = rot["E_u_J"]
+        frac = mass["by_variant"].get("rotary", {}).get("tdo_stop_fraction", {})
+        lines += ["", (f"Under `flight_model = rotary` one slot of flight costs {e['median']:.3g} J (median), "
+                       f"{rot['factor']:.3g} times the flight energy of a slot at the preset's M: the preset's M describes a "
+                       f"rotary-wing UAV that serves about {rot['factor']:.3g} batches per flight "
+                       f"(rotary-equivalent M = {mass['M']['rotary']:.4g} kg). A physical UAV that serves one batch should not "
+                       f"fly at all: TDO's median stop fraction under `rotary` is {_median_cell(frac)}.")]
+    for k, why in mass["rejected"].items():
+        lines += ["", f"Variant not run ({k}): {why}."]
+    lines += ["", "### MD layout", "", "| layout | G / S*(q0) | TDO stop fraction | TDO vs CA | TDO vs better endpoint | ACO stop fraction | ACO vs CA | ACO vs better endpoint |",
+              "|---|---|---|---|---|---|---|---|"]
+    for label, v in mass["layout"].items():
+        lines.append(f"| {label} | " + " | ".join(_median_cell(v.get(k)) for k in ("G_over_S",) + MASS_COLUMNS) + " |")
+    return lines + ["", "`G = S*(q0) - S*(q_end)` (exact method at the start and at the target): what flying to the end can gain.", ""]
+
+
+def _mean_max(s: dict) -> str:
+    return "-" if not s or not s.get("n") else f"{_pct(s['mean'])} / {_pct(s['max'])}"
+
+
+def _channels_section(ch: dict) -> list[str]:
+    lines = ["## Channel regime: when the budget binds, and what CA gains there", ""]
+    if not ch["available"]:
+        return lines + [f"Not available: {ch.get('reason')}", ""]
+    lines += [(f"{ch['runs']} scenarios per cell, batch at the UAV start. Binds: the exact optimum's `sum C >= N_c (1 - {ch['bind_tol']:g})`. "
+               "Savings `(S_ref - S) / S_ref`, mean / max."), "",
+              "| N_c | R_comm (m) | n | budget binds | CA vs PSO | CA vs GA | CA vs PSO where binding | exact vs PSO |",
+              "|---|---|---|---|---|---|---|---|"]
+    for v in ch["grid"].values():
+        lines.append(f"| {v['N_c']} | {v['R_comm']} | {v['n']} | {_pct(v['binding_share'])} | {_mean_max(v['ca_vs_pso'])} | "
+                     f"{_mean_max(v['ca_vs_ga'])} | {_mean_max(v['ca_vs_pso_binding'])} | {_mean_max(v['exact_vs_pso'])} |")
+    pooled, cmp = ch["pooled"], ch["comparison"]
+    lines += ["", (f"All cells: the budget binds in {pooled['n_binding']} of {pooled['n']} batches; where it binds CA vs PSO "
+                   f"{_mean_max(pooled['ca_vs_pso_binding'])}, CA vs GA {_mean_max(pooled['ca_vs_ga_binding'])}; "
+                   f"exact vs PSO {_mean_max(pooled['exact_vs_pso'])} (the most any channel rule could save over PSO).")]
+    if cmp["available"]:
+        lo, hi = cmp["independent"]["ca_vs_pso_binding_mean"]
+        verdict = "confirmed" if cmp["confirmed"] else "not confirmed"
+        lines += ["", (f"Independent measurement (issue 12): where the budget binds CA is {_pct(-hi)}-{_pct(-lo)} worse than PSO "
+                       f"on average, and exact vs PSO never exceeds {_pct(cmp['independent']['exact_vs_pso_max'])}, so the paper's "
+                       f"'up to 30 %' is above what any allocation can reach. Ours: CA vs PSO where binding, mean "
+                       f"{_pct(cmp['ca_vs_pso_binding_mean'])} ({'CA worse' if cmp['ca_worse_than_pso_where_binding'] else 'CA better'}); "
+                       f"exact vs PSO max {_pct(cmp['exact_vs_pso_max'])} "
+                       f"({'below' if cmp['paper_30pct_above_any_allocation'] else 'reaches'} 30 %): **{verdict}**.")]
+    return lines + [""]
 
 
 def _inv(v) -> str:

@@ -58,10 +58,53 @@ def test_every_claim_has_numbers(tiny):
         leaves = [v for v in c["ours"].values()]
         leaves = [x for v in leaves for x in (v.values() if "n" not in v else [v])]
         assert leaves and all(x["n"] >= 1 and isinstance(x["mean"], float) for x in leaves)
-    sens = summary["sensitivity"]["by_link_model"]
-    assert set(sens) == {"distance", "blocked"}
-    assert all(set(v) == {repr(f) for f in (0.1, 0.3, 1.0, 3.0, 10.0)} for v in sens.values())
+    for m in ("tdo", "aco"):
+        assert set(claims[m]["ours"]) >= {f"{m}_vs_ca", f"{m}_vs_better_endpoint", f"{m}_stop_fraction"}
+        assert claims[m]["why"]
     assert summary["gap"]["available"] and summary["gap"]["by_method"]["best"]["n"] >= 1
+
+
+def test_mass_section_names_every_variant(tiny):
+    """Every variant of fig_mass is in the table or named as not run (never dropped silently)."""
+    from compare.figures.fig_mass import VARIANTS
+
+    _, summary = tiny
+    mass = summary["mass"]
+    assert mass["available"] and mass["M_preset"] > 0
+    rejected = {k.split("=")[0] for k in mass["rejected"]}
+    for name, (overrides, factor) in VARIANTS.items():
+        if set(overrides) & rejected:
+            assert name not in mass["by_variant"]
+            continue
+        v = mass["by_variant"][name]
+        assert all(v[f"{m}_stop_fraction"]["n"] == PROFILES["tiny"].sensitivity_runs for m in ("tdo", "aco")), name
+        assert 0 <= v["tdo_stop_fraction"]["min"] <= v["tdo_stop_fraction"]["max"] <= 1
+    swept = [mass["M"][f"M x {f:g}"] for f in (0.1, 0.3, 1.0, 3.0, 10.0)]
+    assert swept == sorted(swept) and mass["M"]["M x 1"] == mass["M_preset"]
+    assert "G_over_S" in mass["layout"]["uniform"]
+
+
+def test_channel_regime_from_the_store(tiny):
+    """Recomputed from the raw rows: exact <= every heuristic (the exact optimum is a bound on
+    the batch), sum C <= N_c, and the summary's binding counts."""
+    from compare.figures.fig_channel_regime import BIND_TOL, N_CS, R_COMMS
+
+    out, summary = tiny
+    ch = summary["channels"]
+    assert ch["available"] and set(ch["grid"]) == {f"{n}/{r}" for n in N_CS for r in R_COMMS}
+    rows = {r["key"]: r["outputs"] for r in _store_rows(out)}
+    by: dict = {}
+    for tags, run in rep.figure_module("channels").runs(Context(profile=PROFILES["tiny"])).items:
+        by.setdefault((tags["N_c"], tags["R_comm"], tags["run"]), {})[tags["method"]] = rows[run.key]
+    n_binding = 0
+    for (n_c, _, _), outs in by.items():
+        assert set(outs) == {"exact", "ca", "pso", "ga"}
+        for m in ("ca", "pso", "ga"):
+            assert outs["exact"]["objective"] <= outs[m]["objective"] * (1 + 1e-9), m
+            assert sum(outs[m]["decision"]["channels"]) <= n_c * (1 + 1e-9)
+        n_binding += sum(outs["exact"]["decision"]["channels"]) >= n_c * (1 - BIND_TOL)
+    assert len(by) == len(N_CS) * len(R_COMMS) * PROFILES["tiny"].channel_runs
+    assert ch["pooled"]["n"] == len(by) and ch["pooled"]["n_binding"] == n_binding
 
 
 def _store_rows(out):
@@ -94,8 +137,6 @@ def test_invariants_from_the_store(tiny):
     for o in missions:
         assert o["tdo"]["L"] <= o["end"]["L"]
         assert 0 <= o["tdo"]["t_stop"] <= o["tdo"]["T_end"]
-    profiles = [r["outputs"]["profile"] for r in rows if r["inputs"]["where"].get("stop") == "profile"]
-    assert profiles and all(v["L"] <= v["L_end"] for p in profiles for v in p["by_factor"].values())
     assert summary["invariants"] == {"lb_violations": [], "tdo_above_ca_runs": []}
 
 
@@ -203,11 +244,16 @@ def test_profile_stop_search_as_in_quick_and_full(tmp_path, monkeypatch):
     from compare import figures
 
     monkeypatch.setitem(figures.PROFILES, "tiny", replace(PROFILES["tiny"], stop_search="profile"))
-    summary = rep.reproduce(tmp_path, profile="tiny", only=["fig6", "fig8"], progress=False)
+    summary = rep.reproduce(tmp_path, profile="tiny", only=["fig6", "fig8", "mass"], progress=False)
     assert summary["figures"]["fig6"]["status"] == summary["figures"]["fig8"]["status"] == "ok"
+    assert summary["figures"]["mass"]["status"] == "ok"
+    # one profile per mission gives every M factor
+    assert all(summary["mass"]["by_variant"][f"M x {f:g}"]["tdo_stop_fraction"]["n"] == 1 for f in (0.1, 0.3, 1.0, 3.0, 10.0))
     claims = {c["id"]: c for c in summary["claims"]}
     assert claims["tdo"]["available"] and claims["aco"]["available"]
     assert claims["tdo"]["ours"]["tdo_vs_ca"]["n"] == PROFILES["tiny"].runs
     assert summary["invariants"]["tdo_above_ca_runs"] == []
     stops = [r["inputs"]["where"]["stop"] for r in _store_rows(tmp_path) if r["kind"] == "mission"]
     assert "tdo" not in stops and "profile" in stops
+    profiles = [r["outputs"]["profile"] for r in _store_rows(tmp_path) if r["inputs"]["where"].get("stop") == "profile"]
+    assert profiles and all(v["L"] <= v["L_end"] for p in profiles for v in p["by_factor"].values())

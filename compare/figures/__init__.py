@@ -24,10 +24,11 @@ from pathlib import Path
 import numpy as np
 
 from compare.sweep import Run, ScenarioSpec, Unavailable, make_run, scenario_spec
+from formulations.core.errors import InputError
 
 #: Figure modules, in the paper's order, then ours.
 FIGURES = ("fig3_convergence", "fig4_assignment", "fig5_channels", "fig6_consumption",
-           "fig7_trajectory", "fig8_reduction", "fig_gap")
+           "fig7_trajectory", "fig8_reduction", "fig_gap", "fig_mass", "fig_channel_regime")
 
 #: docs/model.md section 7: M-dependent claims are also reported at M times these factors.
 M_FACTORS = (0.1, 0.3, 1.0, 3.0, 10.0)
@@ -41,7 +42,9 @@ class Profile:
     runs TDO on its path) choose the stop: ``tdo`` (``formulations.mission.tdo``'s exact search) or
     ``profile`` (the paper's Algorithm 3 scan restricted to ``profile_slots`` evenly spaced
     slots and the path's end; ``compare.sweep._profile``); ``sensitivity_runs``: scenarios
-    of the M / link-model sensitivity, which always uses the profile.
+    of the mission regime (``fig_mass``: M sweep, flight model, MD layout, link model);
+    ``channel_runs``: scenarios per (N_c, R_comm) cell of the channel regime
+    (``fig_channel_regime``).
     """
 
     name: str
@@ -51,6 +54,7 @@ class Profile:
     stop_search: str
     profile_slots: int
     sensitivity_runs: int
+    channel_runs: int
     settings: dict = field(default_factory=dict)
 
     def budget(self, kind: str, method: str) -> dict:
@@ -65,7 +69,7 @@ _OMPL = {"iterations": 20000, "time_limit": 60.0}
 #: The exact stop search costs minutes per mission on ``paper`` ACO paths (hundreds to
 #: thousands of slot solves), so ``quick`` and ``full`` scan a slot profile instead.
 PROFILES = {
-    "tiny": Profile(name="tiny", runs=2, preset="small", slots=3, stop_search="tdo", profile_slots=8, sensitivity_runs=1, settings={
+    "tiny": Profile(name="tiny", runs=2, preset="small", slots=3, stop_search="tdo", profile_slots=8, sensitivity_runs=1, channel_runs=1, settings={
         "solve:pso": _swarm(8, 8), "solve:ca": _swarm(8, 8),
         "solve:ga": {"pop_size": 8, "termination": {"max_iterations": 8}},
         "plan:aco": {"n_ants": 4, "iterations": 5}, "plan:ompl": {"iterations": 2000, "time_limit": 30.0},
@@ -73,12 +77,12 @@ PROFILES = {
         "mission:pso": {"assign": _swarm(8, 8)},
         "mission:ga": {"assign": {"pop_size": 8, "termination": {"max_iterations": 8}}},
     }),
-    "quick": Profile(name="quick", runs=10, preset="paper", slots=6, stop_search="profile", profile_slots=40, sensitivity_runs=3, settings={
+    "quick": Profile(name="quick", runs=10, preset="paper", slots=6, stop_search="profile", profile_slots=40, sensitivity_runs=3, channel_runs=5, settings={
         "plan:aco": {"iterations": 50}, "plan:ompl": _OMPL,
         "mission:ca": {"assign": _swarm(20, 30), "planner": {"iterations": 50}},
         "mission:pso": {"assign": _swarm(20, 30)},
     }),
-    "full": Profile(name="full", runs=50, preset="paper", slots=11, stop_search="profile", profile_slots=100, sensitivity_runs=10, settings={
+    "full": Profile(name="full", runs=50, preset="paper", slots=11, stop_search="profile", profile_slots=100, sensitivity_runs=10, channel_runs=20, settings={
         "plan:ompl": _OMPL,
     }),
 }
@@ -104,9 +108,13 @@ class Plan:
     ctx: Context
     items: list = field(default_factory=list)  # (tags, Run)
     missing: set = field(default_factory=set)
+    #: Scenario overrides the model does not accept (yet): ``"name=value" -> reason``; the
+    #: runs that need them are left out and the figure says so.
+    rejected: dict = field(default_factory=dict)
 
     def add(self, tags: dict, kind: str, method: str, spec: ScenarioSpec, *, where=None, settings=None) -> Run | None:
-        """Add one run with the profile's budget (plus ``settings``); None if its method is missing."""
+        """Add one run with the profile's budget (plus ``settings``); None if its method is
+        missing or its scenario's overrides are rejected (``rejected``)."""
         budget = self.ctx.profile.budget(kind, method)
         for k, v in (settings or {}).items():
             budget[k] = {**budget.get(k, {}), **v} if isinstance(v, dict) else v
@@ -114,6 +122,11 @@ class Plan:
             run = make_run(kind, method, spec, root=self.ctx.root, settings=budget, where=where)
         except Unavailable as exc:
             self.missing.add(str(exc))
+            return None
+        except InputError as exc:
+            if not spec.overrides:
+                raise
+            self.rejected[", ".join(f"{k}={v!r}" for k, v in spec.overrides)] = str(exc)
             return None
         self.items.append((dict(tags, method=method), run))
         return run
@@ -161,6 +174,63 @@ def spread(values) -> dict:
 def reduction(reference: float, value: float) -> float:
     """Relative reduction ``(ref - value) / ref`` (paper Fig. 8's axis)."""
     return (reference - value) / reference if reference else float("nan")
+
+
+# ---------------------------------------------------------------------------------------
+# A mission row's stop: the one place that reads stop numbers from the store
+# ---------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, kw_only=True)
+class StopNumbers:
+    """A TDO/ACO mission's stop (docs/model.md section 7): ``L = L(t*)``, ``t_stop = t*``,
+    ``T_end``, ``stop_fraction = t*/T_end``, ``L_start = L(0)`` (None when the row lacks
+    it), ``L_end = L(T_end)`` (what the same method without TDO pays on this path) and
+    ``flight_end = eps T_end E_u`` (the flight to the end; None when the row lacks it)."""
+
+    L: float
+    t_stop: int
+    T_end: int
+    stop_fraction: float
+    L_start: float | None
+    L_end: float
+    flight_end: float | None
+
+    def saving_vs_end(self) -> float:
+        """``1 - L(t*) / L(T_end)``: against flying to the end (CA's mission on the same path)."""
+        return reduction(self.L_end, self.L)
+
+    def saving_vs_better_endpoint(self) -> float | None:
+        """``1 - L(t*) / min(L(0), L(T_end))`` (docs/model.md section 7): cannot be inflated by M."""
+        return None if self.L_start is None else reduction(min(self.L_start, self.L_end), self.L)
+
+
+def stop_numbers(outputs: dict, factor: float = 1.0) -> StopNumbers:
+    """The stop of a mission row with a TDO stop.
+
+    Rows of the mission entry point carry every number in ``outputs["tdo"]`` (``L``,
+    ``t_stop``, ``T_end``, ``stop_fraction``, ``L_start``, ``L_end``) and the end stop's
+    ``flight_energy`` in ``outputs["end"]``. Older rows: an exact search (``tdo`` and
+    ``end``; ``L(0)`` known only when ``t* = 0``) or a slot profile (``profile``; S at
+    t = 0 is its first entry), read at ``M`` times ``factor`` (a profile holds every M
+    factor; an exact search is at its scenario's M and ``factor`` must be 1).
+    """
+    if "profile" in outputs:
+        p = outputs["profile"]
+        v = p["by_factor"][repr(float(factor))]
+        return StopNumbers(L=v["L"], t_stop=v["t_stop"], T_end=p["T_end"], stop_fraction=_fraction(v["t_stop"], p["T_end"]),
+                           L_start=p["S"][0] if p["t"][0] == 0 else None, L_end=v["L_end"], flight_end=v["L_end"] - p["S"][-1])
+    if factor != 1.0:
+        raise ValueError("an exact stop search is at its scenario's M: read it with factor 1")
+    tdo, end = outputs["tdo"], outputs.get("end", {})
+    L_start = tdo.get("L_start", tdo["L"] if tdo["t_stop"] == 0 else None)
+    return StopNumbers(L=tdo["L"], t_stop=tdo["t_stop"], T_end=tdo["T_end"],
+                       stop_fraction=tdo.get("stop_fraction", _fraction(tdo["t_stop"], tdo["T_end"])),
+                       L_start=L_start, L_end=tdo.get("L_end", end.get("L")), flight_end=end.get("flight_energy"))
+
+
+def _fraction(t: int, T_end: int) -> float:
+    return t / T_end if T_end else 0.0
 
 
 def write_csv(path: Path, header, rows) -> str:

@@ -2,11 +2,12 @@
 
 Along the straight path from the UAV start to the target MD (``formulations.mission.tdo.slot_positions``,
 docs/model.md section 7), ``profile.slots`` evenly spaced slots t (from 0 to T_end) of every
-scenario; RAN, GA, PSO and CA solve the batch at ``q(t)`` and give ``S(q(t))``. TDO is the
-mission's ``L = min_t S_CA(q(t)) + eps t E_u`` (``fig8_reduction.stops``), one value per run,
-drawn as a line next to S (left) and next to each method's cost of stopping at t,
-``L(t) = S(q(t)) + eps t E_u`` (right, ``formulations.mission.tdo.stop_cost``). The x axis is the
-slot's share of the path, t / T_end.
+scenario, at the preset's (calibrated) M; RAN, GA, PSO and CA solve the batch at ``q(t)``
+and give ``S(q(t))`` (left) and each method's cost of stopping at t,
+``L(t) = S(q(t)) + eps t E_u`` (right, ``formulations.mission.tdo.stop_cost``). TDO is the
+mission's stop ``t* = argmin_t S_CA(q(t)) + eps t E_u`` (``compare.figures.stop_numbers``):
+each run's ``(t*/T_end, L(t*))`` is marked on the right, and the median stop fraction is
+a vertical line on both panels. The x axis is the slot's share of the path, t / T_end.
 Claim (paper V-B-4): CA reduces the total consumption by up to 30 % compared to GA and
 PSO; ours: ``(S_GA - S_CA)/S_GA`` and ``(S_PSO - S_CA)/S_PSO`` over every (run, slot).
 """
@@ -25,9 +26,10 @@ from compare.figures import (
     reduction,
     save,
     spread,
+    stop_numbers,
     write_csv,
 )
-from compare.figures.fig8_reduction import add_base_missions, stops
+from compare.figures.fig8_reduction import add_base_missions
 
 NAME = "fig6"
 TITLE = "Fig. 6: total consumption across slots"
@@ -67,12 +69,12 @@ def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
     if drawn != set(METHODS):
         return not_available(NAME, TITLE, plan.missing or {"no runs"})
     scen = {tags["run"]: run.scenario.build() for tags, run in plan.items}
-    S, L, table, tdo_L = {}, {}, [], []
+    S, L, table, tdo = {}, {}, [], []
     for tags, o in joined(plan, rows):
         if "mission" in tags:
-            _, value, t_stop, T_end = stops(o)
-            tdo_L.append(value)
-            table.append((tags["run"], "", t_stop, T_end, "tdo", "", value))
+            stop = stop_numbers(o)
+            tdo.append(stop)
+            table.append((tags["run"], "", stop.t_stop, stop.T_end, "tdo", "", stop.L))
             continue
         key = (tags["run"], tags["k"], tags["method"])
         S[key] = o["objective"]
@@ -88,11 +90,15 @@ def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
         for m in METHODS:
             ys = [np.mean([v for (r, k2, m2), v in values.items() if k2 == k and m2 == m and v is not None] or [np.nan]) for k in ks]
             ax.plot(x, ys, marker="o", label=m.upper())
-        if tdo_L:
-            ax.axhline(np.mean(tdo_L), color="k", ls="--", label="TDO (its L)")
+        if tdo:
+            ax.axvline(np.median([t.stop_fraction for t in tdo]), color="k", ls=":", label="TDO stop (median t*/T_end)")
         ax.set_xlabel("slot t / T_end along the straight path")
         ax.set_ylabel(f"{label} (mean over runs)")
         ax.legend(fontsize=8)
+    if tdo:
+        axes[1].scatter([t.stop_fraction for t in tdo], [t.L for t in tdo], marker="x", color="k", zorder=3,
+                        label="TDO: (t*/T_end, L(t*)) of each run")
+        axes[1].legend(fontsize=8)
     fig.suptitle(TITLE)
     png = save(fig, out / "fig6_consumption.png")
     claims = {}
@@ -100,7 +106,7 @@ def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
         red = [reduction(S[(r, k, ref)], S[(r, k, "ca")]) for (r, k, m) in S if m == ref and (r, k, "ca") in S
                and S[(r, k, ref)] is not None and S[(r, k, "ca")] is not None]
         claims[f"ca_vs_{ref}"] = spread(red)
-    notes = [] if tdo_L else ["TDO line not drawn: " + (", ".join(sorted(plan.missing)) or "no finished mission")]
+    notes = [] if tdo else ["TDO line not drawn: " + (", ".join(sorted(plan.missing)) or "no finished mission")]
     return FigureResult(name=NAME, title=TITLE, files=[png, csv_name], claims={"ca": claims}, notes=notes)
 
 

@@ -1,19 +1,17 @@
 """Fig. 8: relative reduction in the mission cost L vs RAN for CA, TDO and ACO, across eps.
 
-Missions (docs/model.md section 7, ``compare.sweep`` kind ``mission``) on every scenario r:
-RAN, GA, PSO (straight path, stop at its end), CA (straight path; stop at the end and
-TDO's stop, same seed) and ACO (the ACO path, TDO on it). TDO's stop comes from the
-profile's ``stop_search``: the exact search of ``formulations.mission.tdo`` or the slot-profile scan
-(M factor 1 of the profile's stops). The figure shows
+Missions (docs/model.md section 7, ``compare.sweep`` kind ``mission``) on every scenario r,
+at the preset's (calibrated) M: RAN, GA, PSO (straight path, stop at its end), CA
+(straight path; stop at the end and TDO's stop, same seed) and ACO (the ACO path, TDO on
+it). TDO's stop comes from the profile's ``stop_search``: the exact search of
+``formulations.mission.tdo`` or the slot-profile scan (M factor 1 of the profile's stops);
+every stop number is read by ``compare.figures.stop_numbers``. The figure shows
 ``(L_RAN - L_phi) / L_RAN`` for phi in CA (no TDO), TDO, ACO against the run's eps, with
 means over eps bins. Claims (paper V-B-4/6): TDO reduces the total consumption by more
-than 45 %; ACO saves up to 25.56 % vs CA and 57.47 % vs RAN.
-
-M (UAV mass) is not given by the paper (docs/model.md section 7): on the first
-``profile.sensitivity_runs`` scenarios, for the ``distance`` and ``blocked`` link models,
-a stop profile (S at ``profile_slots`` slots, ``compare.sweep._profile``) gives the TDO and
-ACO reductions for M times each factor of ``M_FACTORS`` (TDO restricted to the profile's
-slots: a feasible stop, so its L is an upper bound on the exact TDO's).
+than 45 %; ACO saves up to 25.56 % vs CA and 57.47 % vs RAN. With each: the saving
+against the better endpoint ``min(L(0), L(T_end))`` of the mission's own path and the
+stop fraction ``t*/T_end`` (what the verdict of ``compare.report`` needs). How these
+numbers move with M, the flight model, the MD layout and the link model: ``fig_mass``.
 """
 
 from __future__ import annotations
@@ -32,6 +30,7 @@ from compare.figures import (
     reduction,
     save,
     spread,
+    stop_numbers,
     write_csv,
 )
 
@@ -40,8 +39,6 @@ TITLE = "Fig. 8: relative reduction in L vs RAN, across eps"
 #: Base missions: name -> (assignment method, planner); RAN, GA, PSO stop at the end.
 MISSIONS = {"ran": ("ran", "straight"), "ga": ("ga", "straight"), "pso": ("pso", "straight"),
             "tdo": ("ca", "straight"), "aco": ("ca", "aco")}
-PROFILED = {"ran": ("ran", "straight"), "ca": ("ca", "straight"), "aco": ("ca", "aco")}
-LINK_MODELS = ("distance", "blocked")
 EPS_BINS = np.linspace(0.05, 1.0, 6)
 
 
@@ -49,42 +46,29 @@ def profile_where(ctx, planner: str) -> dict:
     return {"planner": planner, "stop": "profile", "profile_slots": ctx.profile.profile_slots, "m_factors": list(M_FACTORS)}
 
 
+def stop_where(ctx, planner: str) -> dict:
+    """Where of a TDO/ACO mission: the exact stop search or the slot profile (``profile.stop_search``)."""
+    return {"planner": planner, "stop": "tdo"} if ctx.profile.stop_search == "tdo" else profile_where(ctx, planner)
+
+
 def add_base_missions(plan: Plan, ctx, only=tuple(MISSIONS)) -> None:
     for r in range(ctx.profile.runs):
         for name in only:
             method, planner = MISSIONS[name]
-            if name not in ("tdo", "aco"):
-                where = {"planner": planner, "stop": "end"}
-            elif ctx.profile.stop_search == "tdo":
-                where = {"planner": planner, "stop": "tdo"}
-            else:
-                where = profile_where(ctx, planner)
+            where = stop_where(ctx, planner) if name in ("tdo", "aco") else {"planner": planner, "stop": "end"}
             plan.add({"run": r, "mission": name}, "mission", method, ctx.spec(r), where=where)
-
-
-def stops(outputs: dict) -> tuple[float, float, int, int]:
-    """``(L at the path's end, TDO's L, TDO's t_stop, T_end)`` of a TDO mission row (exact or profile, M x 1)."""
-    if "tdo" in outputs:
-        return outputs["end"]["L"], outputs["tdo"]["L"], outputs["tdo"]["t_stop"], outputs["tdo"]["T_end"]
-    p = outputs["profile"]
-    v = p["by_factor"][repr(1.0)]
-    return v["L_end"], v["L"], v["t_stop"], p["T_end"]
 
 
 def runs(ctx) -> Plan:
     plan = Plan(ctx)
     add_base_missions(plan, ctx)
-    for r in range(min(ctx.profile.sensitivity_runs, ctx.profile.runs)):
-        for link in LINK_MODELS:
-            spec = ctx.spec(r) if link == "distance" else ctx.spec(r, link_model=link)
-            for name, (method, planner) in PROFILED.items():
-                plan.add({"run": r, "profile": name, "link": link}, "mission", method, spec, where=profile_where(ctx, planner))
     return plan
 
 
 def mission_values(plan: Plan, rows: dict) -> dict:
-    """``run -> {"ran": L, "ga": L, "pso": L, "ca": L (end), "tdo": L, "aco": L, "aco_end": L, "eps": eps,
-    "tdo_flown", "aco_flown": t_stop / T_end}``."""
+    """``run -> {"ran", "ga", "pso": L at the end, "ca": CA's L at the straight path's end,
+    "tdo", "aco": TDO's L on its path, "aco_end": L at the ACO path's end, "eps",
+    "tdo_stop", "aco_stop": StopNumbers}``."""
     out: dict = {}
     eps = {tags["run"]: run.scenario for tags, run in plan.items}
     for tags, o in joined(plan, rows):
@@ -93,9 +77,8 @@ def mission_values(plan: Plan, rows: dict) -> dict:
         v = out.setdefault(tags["run"], {"eps": eps[tags["run"]].build().params.eps})
         name = tags["mission"]
         if name in ("tdo", "aco"):
-            L_end, L, t_stop, T_end = stops(o)
-            v["ca" if name == "tdo" else "aco_end"], v[name] = L_end, L
-            v[f"{name}_flown"] = t_stop / T_end if T_end else 0.0
+            stop = stop_numbers(o)
+            v["ca" if name == "tdo" else "aco_end"], v[name], v[f"{name}_stop"] = stop.L_end, stop.L, stop
         else:
             v[name] = o["end"]["L"]
     return out
@@ -105,25 +88,11 @@ def pairs(values: dict, ref: str, method: str) -> list[float]:
     return [reduction(v[ref], v[method]) for v in values.values() if ref in v and method in v]
 
 
-def sensitivity(plan: Plan, rows: dict) -> dict:
-    """``link -> factor -> {tdo_vs_ca, tdo_vs_ran, aco_vs_ca, aco_vs_ran}`` spreads (profile stops)."""
-    prof: dict = {}
-    for tags, o in joined(plan, rows):
-        if "profile" in tags:
-            prof.setdefault(tags["link"], {}).setdefault(tags["run"], {})[tags["profile"]] = o["profile"]
-    table = {}
-    for link, by_run in prof.items():
-        table[link] = {}
-        for f in M_FACTORS:
-            fk = repr(float(f))
-            vals = {r: {"ran": p["ran"]["by_factor"][fk]["L_end"], "ca": p["ca"]["by_factor"][fk]["L_end"],
-                        "tdo": p["ca"]["by_factor"][fk]["L"], "aco": p["aco"]["by_factor"][fk]["L"],
-                        "flown": p["ca"]["by_factor"][fk]["t_stop"] / max(p["ca"]["T_end"], 1)}
-                    for r, p in by_run.items() if {"ran", "ca", "aco"} <= set(p)}
-            table[link][fk] = {"tdo_vs_ca": spread(pairs(vals, "ca", "tdo")), "tdo_vs_ran": spread(pairs(vals, "ran", "tdo")),
-                               "aco_vs_ca": spread(pairs(vals, "ca", "aco")), "aco_vs_ran": spread(pairs(vals, "ran", "aco")),
-                               "tdo_flown": spread([v["flown"] for v in vals.values()])}
-    return table
+def stop_claims(values: dict, name: str) -> dict:
+    """``<name>_vs_better_endpoint`` and ``<name>_stop_fraction`` spreads of TDO or ACO."""
+    stops = [v[f"{name}_stop"] for v in values.values() if f"{name}_stop" in v]
+    return {f"{name}_vs_better_endpoint": spread([s.saving_vs_better_endpoint() for s in stops]),
+            f"{name}_stop_fraction": spread([s.stop_fraction for s in stops])}
 
 
 def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
@@ -150,21 +119,21 @@ def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
     png = save(fig, out / "fig8_reduction.png")
     claims = {
         "tdo": {**{f"tdo_vs_{ref}": spread(pairs(values, ref, "tdo")) for ref in ("ca", "pso", "ga", "ran")},
-                "tdo_path_flown": spread([v["tdo_flown"] for v in values.values() if "tdo_flown" in v])},
+                **stop_claims(values, "tdo")},
         "aco": {"aco_vs_ca": spread(pairs(values, "ca", "aco")), "aco_vs_ran": spread(pairs(values, "ran", "aco")),
-                "aco_path_flown": spread([v["aco_flown"] for v in values.values() if "aco_flown" in v])},
+                **stop_claims(values, "aco")},
     }
     violations = [r for r, v in values.items() if "tdo" in v and "ca" in v and v["tdo"] > v["ca"] * (1 + 1e-12)]
     search = {"tdo": "exact stop search (formulations.mission.tdo)",
               "profile": f"scan of {ctx.profile.profile_slots} evenly spaced slots and the end"}[ctx.profile.stop_search]
     notes = [f"TDO/ACO stop: {search}"]
     for m in ("tdo", "aco"):
-        flown = claims[m][f"{m}_path_flown"]
+        flown = claims[m][f"{m}_stop_fraction"]
         if flown.get("n"):
-            why = ": with this M its saving is mostly the flight it does not make" if flown["median"] < 0.1 else ""
-            notes.append(f"{m.upper()} stops after a median {100 * flown['median']:.1f} % of its path (max {100 * flown['max']:.1f} %){why}")
+            notes.append(f"{m.upper()} stops after a median {100 * flown['median']:.1f} % of its path "
+                         f"(q25 {100 * flown['q25']:.1f} %, q75 {100 * flown['q75']:.1f} %, max {100 * flown['max']:.1f} %)")
     return FigureResult(name=NAME, title=TITLE, files=[png, csv_name], claims=claims, notes=notes,
-                        tables={"sensitivity": sensitivity(plan, rows), "tdo_above_ca_runs": violations})
+                        tables={"tdo_above_ca_runs": violations})
 
 
 if __name__ == "__main__":

@@ -1,0 +1,228 @@
+"""Ours: the mission's regime. Where TDO and ACO stop, and what they save, against M.
+
+The stop and both savings depend on the flight energy per slot ``E_u`` (docs/model.md
+section 7), i.e. on the effective mass M the paper does not give. On the first
+``profile.sensitivity_runs`` scenarios, TDO (CA, straight path) and ACO (CA, ACO path)
+missions run in these variants:
+
+- ``M x f`` for f in ``M_FACTORS``: M times f, f = 1 being the preset's (calibrated) M;
+- ``rotary``: ``flight_model = rotary`` (the rotary-wing propulsion power of section 7);
+- ``clustered``: ``md_layout = clustered`` (section 1's hotspot case), with ``uniform``
+  (= ``M x 1``) next to it;
+- ``blocked``: ``link_model = blocked``.
+
+Per variant: the median stop fraction ``t*/T_end``, the saving vs CA (TDO's or ACO's L
+against CA's mission, which flies the straight path to its end; the paper's comparison)
+and the saving vs the better endpoint ``min(L(0), L(T_end))`` of the mission's own path
+(``compare.figures.StopNumbers``). For ``uniform`` and ``clustered``, also
+``G / S* = (S*(q0) - S*(q_end)) / S*(q0)`` with the ``exact`` method at the start and at
+the target (what flying to the end can gain). The rotary-equivalent mass is
+``M x E_u(rotary) / E_u(M)`` from the two variants' flights to the end on the same
+scenario: it is also the number of batches per flight at which the preset's M describes
+a rotary UAV (section 7's "batches per flight").
+
+Each stop search follows ``profile.stop_search``: one slot profile gives every M factor
+from one set of solves; the exact search runs once per variant (M as a scenario
+override). A variant whose scenario parameter the model does not accept yet is left out
+and named (``Plan.rejected``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from compare.figures import (
+    M_FACTORS,
+    FigureResult,
+    Plan,
+    joined,
+    not_available,
+    reduction,
+    save,
+    spread,
+    stop_numbers,
+    write_csv,
+)
+from compare.figures.fig8_reduction import MISSIONS, stop_where
+from formulations.core.errors import InputError
+from formulations.core.result import ANSWER_STATUSES
+
+NAME = "mass"
+TITLE = "Stop fraction and savings of TDO and ACO against the UAV mass M"
+STOPPED = ("tdo", "aco")
+#: Variant name -> (scenario overrides, M factor).
+VARIANTS = {**{f"M x {f:g}": ({}, f) for f in M_FACTORS},
+            "rotary": ({"flight_model": "rotary"}, 1.0),
+            "clustered": ({"md_layout": "clustered"}, 1.0),
+            "blocked": ({"link_model": "blocked"}, 1.0)}
+CALIBRATED = "M x 1"
+LAYOUTS = {"uniform": CALIBRATED, "clustered": "clustered"}
+
+
+def preset_M(ctx) -> float:
+    from formulations.core.scenario import preset_params
+
+    return preset_params(ctx.profile.preset).M
+
+
+def variant_spec(ctx, r: int, name: str):
+    """``(scenario spec, factor to read the row at)`` of variant ``name`` on scenario r."""
+    overrides, f = VARIANTS[name]
+    if ctx.profile.stop_search == "tdo" and f != 1.0:
+        return ctx.spec(r, **overrides, M=preset_M(ctx) * f), 1.0
+    return ctx.spec(r, **overrides), f
+
+
+def runs(ctx) -> Plan:
+    from formulations.core.scenario import target_md
+
+    plan = Plan(ctx)
+    for r in range(min(ctx.profile.sensitivity_runs, ctx.profile.runs)):
+        for name in VARIANTS:
+            spec, factor = variant_spec(ctx, r, name)
+            for mission in STOPPED:
+                method, planner = MISSIONS[mission]
+                plan.add({"run": r, "variant": name, "mission": mission, "factor": factor}, "mission", method, spec,
+                         where=stop_where(ctx, planner))
+        for name in LAYOUTS.values():
+            spec, _ = variant_spec(ctx, r, name)
+            try:
+                scen = spec.build()
+            except InputError:
+                continue  # the variant's missions are already in plan.rejected
+            for end, q in (("start", scen.uav_start), ("end", scen.mds[target_md(scen)])):
+                plan.add({"run": r, "variant": name, "G": end}, "solve", "exact", spec, where={"at": np.asarray(q).tolist()})
+    return plan
+
+
+def collect(plan: Plan, rows: dict) -> dict:
+    """``variant -> run -> {"tdo", "aco": StopNumbers, "S_start", "S_end": exact S*, "eps"}``."""
+    out: dict = {}
+    for tags, run in plan.items:
+        if run.key not in rows:
+            continue
+        o = rows[run.key]["outputs"]
+        v = out.setdefault(tags["variant"], {}).setdefault(tags["run"], {"eps": run.scenario.build().params.eps})
+        if "G" in tags:
+            if o.get("objective") is not None and o.get("status") in ANSWER_STATUSES:
+                v[f"S_{tags['G']}"] = o["objective"]
+        else:
+            v[tags["mission"]] = stop_numbers(o, tags["factor"])
+    return out
+
+
+def per_run(v: dict) -> dict:
+    """One run's numbers: stop fractions, savings vs CA and vs the better endpoint, G / S*."""
+    out = {}
+    ca = v["tdo"].L_end if "tdo" in v else None
+    for m in STOPPED:
+        if m in v:
+            out[f"{m}_stop_fraction"] = v[m].stop_fraction
+            out[f"{m}_vs_ca"] = None if ca is None else reduction(ca, v[m].L)
+            out[f"{m}_vs_better_endpoint"] = v[m].saving_vs_better_endpoint()
+    if "S_start" in v and "S_end" in v:
+        out["G_over_S"] = reduction(v["S_start"], v["S_end"])
+    return out
+
+
+def summarise(values: dict) -> dict:
+    """``variant -> quantity -> spread`` over runs."""
+    table = {}
+    for name, by_run in values.items():
+        numbers = [per_run(v) for v in by_run.values()]
+        keys = sorted({k for n in numbers for k in n})
+        table[name] = {k: spread([n.get(k) for n in numbers]) for k in keys}
+    return table
+
+
+def rotary_equivalent(values: dict) -> dict:
+    """Median over runs of ``E_u(rotary) / E_u(M)`` (flights to the end, same scenario) and
+    the rotary flight energy per slot ``E_u = flight_end / (eps T_end)`` in J."""
+    ratio, per_slot = [], []
+    for r, v in values.get("rotary", {}).items():
+        paper = values.get(CALIBRATED, {}).get(r, {}).get("tdo")
+        rot = v.get("tdo")
+        if rot is None or rot.flight_end is None or not rot.T_end:
+            continue
+        per_slot.append(rot.flight_end / (v["eps"] * rot.T_end) if v["eps"] else None)
+        if paper is not None and paper.flight_end:
+            ratio.append(rot.flight_end / paper.flight_end)
+    if not ratio:
+        return {"available": False}
+    return {"available": True, "factor": float(np.median(ratio)), "E_u_J": spread(per_slot)}
+
+
+def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
+    if plan.missing:
+        return not_available(NAME, TITLE, plan.missing)
+    M0 = preset_M(ctx)
+    values = collect(plan, rows)
+    table = summarise(values)
+    rotary = rotary_equivalent(values)
+    M_of = {name: M0 * f for name, (ov, f) in VARIANTS.items()}
+    M_of.pop("rotary")
+    if rotary["available"]:
+        M_of["rotary"] = M0 * rotary["factor"]  # the M at which the paper's flight costs what the rotary one does
+    csv_rows = []
+    for name, by_run in values.items():
+        for r, v in sorted(by_run.items()):
+            nums = per_run(v)
+            for m in STOPPED:
+                if m in v:
+                    s = v[m]
+                    csv_rows.append((name, r, M_of.get(name), m, s.t_stop, s.T_end, s.stop_fraction, s.L, s.L_start, s.L_end,
+                                     nums[f"{m}_vs_ca"], nums[f"{m}_vs_better_endpoint"], nums.get("G_over_S")))
+    csv_name = write_csv(out / "fig_mass.csv", ("variant", "run", "M", "mission", "t_stop", "T_end", "stop_fraction", "L",
+                                                "L_start", "L_end", "saving_vs_ca", "saving_vs_better_endpoint", "G_over_S"), csv_rows)
+    png = _plot(table, M_of, M0, rotary, out)
+    notes = [f"variant not run: {k}: {why}" for k, why in sorted(plan.rejected.items())]
+    if not rotary["available"]:
+        notes.append("rotary-equivalent M not available (no rotary missions)")
+    layout = {label: table.get(name, {}) for label, name in LAYOUTS.items()}
+    mass = {"M_preset": M0, "factors": list(M_FACTORS), "M": {k: M_of[k] for k in M_of}, "by_variant": table,
+            "rotary": rotary, "layout": layout, "rejected": dict(plan.rejected),
+            "runs": min(ctx.profile.sensitivity_runs, ctx.profile.runs), "stop_search": ctx.profile.stop_search}
+    return FigureResult(name=NAME, title=TITLE, files=[png, csv_name], notes=notes, tables={"mass": mass})
+
+
+def _median(table: dict, name: str, key: str) -> float:
+    s = table.get(name, {}).get(key, {})
+    return s["median"] if s.get("n") else np.nan
+
+
+def _plot(table: dict, M_of: dict, M0: float, rotary: dict, out: Path) -> str:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.4))
+    swept = [n for n in VARIANTS if not VARIANTS[n][0] and n in table]
+    x = [M_of[n] for n in swept]
+    series = ((axes[0], "tdo_stop_fraction", "TDO", "tab:blue", "-"), (axes[0], "aco_stop_fraction", "ACO", "tab:red", "-"),
+              (axes[1], "tdo_vs_ca", "TDO vs CA", "tab:blue", "-"), (axes[1], "tdo_vs_better_endpoint", "TDO vs better endpoint", "tab:blue", "--"),
+              (axes[1], "aco_vs_ca", "ACO vs CA", "tab:red", "-"), (axes[1], "aco_vs_better_endpoint", "ACO vs better endpoint", "tab:red", "--"))
+    for ax, key, label, colour, ls in series:
+        ax.plot(x, [_median(table, n, key) for n in swept], marker="o", color=colour, ls=ls, label=label)
+        if "rotary" in M_of and "rotary" in table:
+            ax.scatter([M_of["rotary"]], [_median(table, "rotary", key)], marker="*", s=120, color=colour, zorder=3)
+    for ax in axes:
+        ax.set_xscale("log")
+        ax.axvline(M0, color="k", ls=":", label=f"calibrated M = {M0:.3g} kg")
+        if "rotary" in M_of:
+            ax.axvline(M_of["rotary"], color="tab:purple", ls="-.", label=f"rotary-equivalent M = {M_of['rotary']:.3g} kg (stars)")
+        ax.set_xlabel("effective UAV mass M (kg)")
+        ax.legend(fontsize=7)
+    axes[0].set_ylabel("median stop fraction t*/T_end")
+    axes[0].set_ylim(-0.05, 1.05)
+    axes[1].set_ylabel("median saving (1 - L / L_ref)")
+    fig.suptitle(TITLE)
+    return save(fig, out / "fig_mass.png")
+
+
+if __name__ == "__main__":
+    from compare.figures import main
+
+    raise SystemExit(main(NAME))

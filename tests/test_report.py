@@ -1,0 +1,230 @@
+"""Verdict rules and report sections of ``compare.report`` on synthetic summaries (issue 12).
+
+The rules must not be winnable by the choice of M: a TDO/ACO saving counts only while the
+median mission stops strictly inside its path.
+"""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from compare import report
+from compare.figures import FigureResult, StopNumbers, spread, stop_numbers
+from compare.figures import fig_channel_regime as channels
+from compare.figures import fig_mass
+
+
+def tdo(saving_vs_ca, stop_fraction, endpoint=None) -> dict:
+    out = {"tdo_vs_ca": spread(saving_vs_ca), "tdo_stop_fraction": spread(stop_fraction)}
+    if endpoint is not None:
+        out["tdo_vs_better_endpoint"] = spread(endpoint)
+    return out
+
+
+def aco(vs_ca, vs_ran, stop_fraction) -> dict:
+    return {"aco_vs_ca": spread(vs_ca), "aco_vs_ran": spread(vs_ran), "aco_stop_fraction": spread(stop_fraction)}
+
+
+# --- TDO / ACO: the stop-regime gate -------------------------------------------------------
+
+
+def test_saving_inflated_by_M_is_not_reproduced():
+    """A big saving vs CA from a mission that does not fly: the flight CA makes and TDO skips."""
+    verdict, why = report.judge("tdo", tdo([0.6, 0.7, 0.8, 0.9, 0.95], [0.0, 0.0, 0.0, 0.02, 0.3], endpoint=[0, 0, 0, 0.01, 0.02]))
+    assert verdict == "not reproduced"
+    assert why.startswith("mission does not fly") and "would pass" in why
+
+
+def test_interior_stop_with_saving_above_the_paper_is_reproduced():
+    verdict, why = report.judge("tdo", tdo([0.46, 0.5, 0.55, 0.6], [0.2, 0.4, 0.6, 0.8]))
+    assert verdict == "reproduced"
+    assert "does not fly" not in why and "flies to the end" not in why
+
+
+def test_interior_stop_with_saving_below_the_paper_is_not_reproduced():
+    verdict, why = report.judge("tdo", tdo([0.05, 0.1, 0.2], [0.3, 0.5, 0.7]))
+    assert verdict == "not reproduced"
+    assert "does not fly" not in why and "tdo_vs_ca median" in why
+
+
+def test_flies_to_the_end():
+    verdict, why = report.judge("tdo", tdo([0.0, 0.0, 0.01], [1.0, 1.0, 0.9]))
+    assert (verdict, why.split(":")[0]) == ("not reproduced", "flies to the end")
+    # even a large ACO saving does not count when ACO flies to the end of its (shorter) path
+    verdict, why = report.judge("aco", aco([0.3, 0.4], [0.6, 0.7], [1.0, 1.0]))
+    assert verdict == "not reproduced" and why.startswith("flies to the end")
+
+
+def test_aco_rules():
+    assert report.verdict("aco", aco([0.1, 0.3], [0.5, 0.6], [0.3, 0.5])) == "reproduced"
+    assert report.verdict("aco", aco([0.1, 0.3], [0.4, 0.5], [0.3, 0.5])) == "partly reproduced"
+    assert report.verdict("aco", aco([0.1, 0.2], [0.4, 0.5], [0.3, 0.5])) == "not reproduced"
+    assert report.judge("aco", aco([0.1, 0.3], [0.5, 0.6], [0.0, 0.0, 0.5]))[1].startswith("mission does not fly")
+
+
+def test_the_gate_is_strict_at_both_ends():
+    assert report.verdict("tdo", tdo([0.5, 0.6], [0.0, 1e-3, 1e-3])) == "reproduced"
+    assert report.verdict("tdo", tdo([0.5, 0.6], [0.0, 0.0, 1e-3])) == "not reproduced"
+    assert report.verdict("tdo", tdo([0.5, 0.6], [1.0, 1.0, 1 - 1e-3])) == "not reproduced"
+    assert report.verdict("tdo", tdo([0.5, 0.6], [1.0, 1 - 1e-3, 1 - 1e-3])) == "reproduced"
+
+
+def test_missing_numbers_give_no_data():
+    assert report.judge("tdo", {"tdo_vs_ca": spread([0.5])}) == ("no data", "no tdo_stop_fraction values")
+    assert report.verdict("tdo", tdo([], [0.5])) == "no data"
+    assert report.verdict("aco", {}) == "no data"
+
+
+def synthetic_missions(M: float, n_runs: int = 7) -> list[StopNumbers]:
+    """Missions on a staircase S(t) (an MD enters range at 60 % of the path) with flight
+    cost ``M t``; t* is the first minimiser of ``L(t) = S(t) + M t`` (docs/model.md section 7)."""
+    out = []
+    for r in range(n_runs):
+        T = 100 + 10 * r
+        t = np.arange(T + 1)
+        S = 40.0 - 3.0 * (t >= int(0.6 * T)) - 0.002 * t
+        L = S + M * t
+        i = int(np.argmin(L))
+        out.append(StopNumbers(L=float(L[i]), t_stop=i, T_end=T, stop_fraction=i / T, L_start=float(L[0]),
+                               L_end=float(L[-1]), flight_end=M * T))
+    return out
+
+
+def test_no_M_wins_the_tdo_claim_without_an_interior_stop():
+    """Sweep M over five decades: the saving vs CA grows towards 1 as M grows; the verdict
+    is "reproduced" only where the median stop is interior, never at the large-M end; the
+    saving vs the better endpoint is >= 0 (t* minimises over both endpoints) and never above
+    the saving vs CA."""
+    seen = []
+    for M in np.geomspace(1e-4, 10, 21):
+        stops = synthetic_missions(M)
+        ours = {"tdo_vs_ca": spread([s.saving_vs_end() for s in stops]),
+                "tdo_stop_fraction": spread([s.stop_fraction for s in stops]),
+                "tdo_vs_better_endpoint": spread([s.saving_vs_better_endpoint() for s in stops])}
+        verdict, why = report.judge("tdo", ours)
+        med = ours["tdo_stop_fraction"]["median"]
+        assert verdict != "reproduced" or 0 < med < 1
+        for s in stops:
+            assert -1e-12 <= s.saving_vs_better_endpoint() <= s.saving_vs_end() + 1e-12
+        seen.append((ours["tdo_vs_ca"]["median"], verdict, why))
+    assert seen[-1][0] > 0.9 and seen[-1][1] == "not reproduced" and seen[-1][2].startswith("mission does not fly")
+    assert seen[0][1] == "not reproduced" and seen[0][2].startswith("flies to the end")
+    # on this staircase the saving vs CA passes 45 % only once the mission no longer flies
+    inflated = [(v, why) for s, v, why in seen if s > 0.45]
+    assert inflated and all(v == "not reproduced" and why.startswith("mission does not fly") for v, why in inflated)
+
+
+# --- CA and convergence: the existing rules ----------------------------------------------------
+
+
+def test_ca_rules():
+    assert report.verdict("ca", {"ca_vs_ga": spread([0.1, 0.31]), "ca_vs_pso": spread([0.2, 0.30])}) == "reproduced"
+    assert report.verdict("ca", {"ca_vs_ga": spread([0.1, 0.31]), "ca_vs_pso": spread([0.2, 0.25])}) == "partly reproduced"
+    assert report.verdict("ca", {"ca_vs_ga": spread([0.1, 0.2]), "ca_vs_pso": spread([0.02])}) == "not reproduced"
+    assert report.verdict("ca", {"ca_vs_ga": spread([]), "ca_vs_pso": spread([0.5])}) == "no data"
+
+
+def test_convergence_rule():
+    it = lambda v: {"iterations": spread(v)}  # noqa: E731
+    assert report.verdict("convergence", {"pso": it([24, 25, 26]), "ga": it([34, 35, 36])}) == "reproduced"
+    assert report.verdict("convergence", {"pso": it([35, 36]), "ga": it([34, 35, 36])}) == "not reproduced"
+    assert report.verdict("convergence", {"pso": it([]), "ga": it([34])}) == "no data"
+
+
+# --- the stop accessor ---------------------------------------------------------------------------
+
+
+def test_stop_numbers_reads_every_row_format():
+    new = {"tdo": {"L": 8.0, "t_stop": 30, "T_end": 120, "stop_fraction": 0.25, "L_start": 10.0, "L_end": 12.0,
+                   "S_at_stop": 7.0, "flight_energy": 1.0}, "end": {"L": 12.0, "flight_energy": 4.0, "t_stop": 120, "T_end": 120}}
+    s = stop_numbers(new)
+    assert (s.L, s.stop_fraction, s.L_start, s.L_end, s.flight_end) == (8.0, 0.25, 10.0, 12.0, 4.0)
+    assert s.saving_vs_end() == pytest.approx(1 / 3) and s.saving_vs_better_endpoint() == pytest.approx(0.2)
+    exact = {"tdo": {"L": 8.0, "t_stop": 30, "T_end": 120}, "end": {"L": 12.0, "flight_energy": 4.0}}
+    s = stop_numbers(exact)
+    assert s.stop_fraction == 0.25 and s.L_start is None and s.saving_vs_better_endpoint() is None
+    at_start = {"tdo": {"L": 9.0, "t_stop": 0, "T_end": 120}, "end": {"L": 12.0, "flight_energy": 4.0}}
+    assert stop_numbers(at_start).L_start == 9.0 and stop_numbers(at_start).saving_vs_better_endpoint() == 0.0
+    profile = {"profile": {"t": [0, 60, 120], "S": [10.0, 9.0, 8.0], "T_end": 120,
+                           "by_factor": {"1.0": {"L": 9.5, "t_stop": 60, "L_end": 10.0}, "3.0": {"L": 10.0, "t_stop": 0, "L_end": 14.0}}}}
+    s1, s3 = stop_numbers(profile), stop_numbers(profile, 3.0)
+    assert (s1.stop_fraction, s1.L_start, s1.flight_end) == (0.5, 10.0, 2.0)
+    assert (s3.stop_fraction, s3.L_end, s3.flight_end) == (0.0, 14.0, 6.0)
+    with pytest.raises(ValueError):
+        stop_numbers(exact, 3.0)
+
+
+# --- the regime tables --------------------------------------------------------------------------
+
+
+def stop(L, t, T, L0, LT, F):
+    return StopNumbers(L=L, t_stop=t, T_end=T, stop_fraction=t / T, L_start=L0, L_end=LT, flight_end=F)
+
+
+def test_mass_tables_and_rotary_equivalent():
+    values = {"M x 1": {0: {"eps": 0.5, "tdo": stop(9, 50, 100, 10, 12, 2.0), "aco": stop(8, 40, 80, 10, 11, 1.6),
+                            "S_start": 10.0, "S_end": 9.0}},
+              "rotary": {0: {"eps": 0.5, "tdo": stop(10, 0, 100, 10, 600, 590.0), "aco": stop(10, 0, 80, 10, 500, 472.0)}}}
+    table = fig_mass.summarise(values)
+    assert table["M x 1"]["tdo_vs_ca"]["median"] == pytest.approx(0.25)
+    assert table["M x 1"]["aco_vs_ca"]["median"] == pytest.approx(1 - 8 / 12)
+    assert table["M x 1"]["tdo_vs_better_endpoint"]["median"] == pytest.approx(0.1)
+    assert table["M x 1"]["G_over_S"]["median"] == pytest.approx(0.1)
+    assert table["rotary"]["tdo_stop_fraction"]["median"] == 0.0 and "G_over_S" not in table["rotary"]
+    rot = fig_mass.rotary_equivalent(values)
+    assert rot["factor"] == pytest.approx(295.0) and rot["E_u_J"]["median"] == pytest.approx(590 / (0.5 * 100))
+    assert fig_mass.rotary_equivalent({"M x 1": values["M x 1"]}) == {"available": False}
+
+
+def batch(n_c, sum_c, exact, ca, pso, ga):
+    return channels.with_savings({"run": 0, "N_c": n_c, "R_comm": 3000, "sum_C": sum_c,
+                                  "exact": exact, "ca": ca, "pso": pso, "ga": ga})
+
+
+def test_channel_regime_binding_and_comparison():
+    assert batch(5, 5 * (1 - 1e-7), 60, 66, 62, 61)["binds"]
+    assert not batch(5, 5 * (1 - 1e-5), 60, 66, 62, 61)["binds"]
+    worse = [batch(5, 5.0, 60, 63, 61, 62), batch(10, 10.0, 50, 52, 51, 53), batch(40, 22.5, 57, 57.5, 60, 61)]
+    pooled = channels.cell(worse)
+    assert (pooled["n"], pooled["n_binding"]) == (3, 2) and pooled["binding_share"] == pytest.approx(2 / 3)
+    assert pooled["ca_vs_pso_binding"]["mean"] < 0 < pooled["ca_vs_pso"]["max"]
+    cmp = channels.comparison(pooled)
+    assert cmp["confirmed"] and cmp["exact_vs_pso_max"] == pytest.approx(1 - 57 / 60)
+    better = channels.comparison(channels.cell([batch(5, 5.0, 60, 61, 62, 62)]))
+    assert better["available"] and not better["confirmed"] and not better["ca_worse_than_pso_where_binding"]
+    assert not channels.comparison(channels.cell([batch(40, 20.0, 60, 61, 62, 62)]))["available"]
+    far = channels.comparison(channels.cell([batch(5, 5.0, 40, 62, 61, 62)]))
+    assert not far["confirmed"] and not far["paper_30pct_above_any_allocation"]
+
+
+# --- summary.json and report.md from synthetic figure results ----------------------------------------
+
+
+def test_summary_and_markdown_from_synthetic_figures():
+    inflated = {**tdo([0.6, 0.7, 0.8], [0.0, 0.0, 0.1], endpoint=[0.0, 0.0, 0.01]), "tdo_vs_pso": spread([0.6])}
+    values = {"M x 1": {0: {"eps": 0.5, "tdo": stop(9, 50, 100, 10, 12, 2.0), "aco": stop(8, 40, 80, 10, 11, 1.6),
+                            "S_start": 10.0, "S_end": 9.0}}}
+    mass = {"M_preset": 0.002, "factors": [1.0], "M": {"M x 1": 0.002}, "by_variant": fig_mass.summarise(values),
+            "rotary": {"available": False}, "layout": {"uniform": fig_mass.summarise(values)["M x 1"], "clustered": {}},
+            "rejected": {"md_layout='clustered'": "--set: unknown parameter 'md_layout'"}, "runs": 1, "stop_search": "tdo"}
+    bs = [batch(5, 5.0, 60, 63, 61, 62)]
+    ch = {"runs": 1, "bind_tol": 1e-6, "grid": {"5/3000": {"N_c": 5, "R_comm": 3000, **channels.cell(bs)}},
+          "pooled": channels.cell(bs), "comparison": channels.comparison(channels.cell(bs))}
+    results = {"fig8": FigureResult(name="fig8", title="Fig. 8", claims={"tdo": inflated, "aco": aco([0.3], [0.6], [0.4])}),
+               "mass": FigureResult(name="mass", title="mass", tables={"mass": mass}),
+               "channels": FigureResult(name="channels", title="channels", tables={"channels": ch})}
+    profile = SimpleNamespace(name="synthetic", runs=3, preset="paper", sensitivity_runs=1)
+    stats = SimpleNamespace(total=0, resumed=0, done=0, failed=0)
+    summary = report.build_summary(results, profile=profile, stats=stats, wall_time_s=0.0, db="x", compute_time_s=0.0)
+    claims = {c["id"]: c for c in summary["claims"]}
+    assert claims["tdo"]["verdict"] == "not reproduced" and claims["tdo"]["why"].startswith("mission does not fly")
+    assert claims["aco"]["verdict"] == "reproduced"
+    assert not claims["ca"]["available"] and not claims["convergence"]["available"]
+    assert summary["mass"]["available"] and summary["channels"]["available"] and summary["channels"]["comparison"]["confirmed"]
+    md = report.markdown(summary)
+    assert "mission does not fly" in md and "md_layout='clustered'" in md and "**confirmed**" in md
+    empty = report.build_summary({}, profile=profile, stats=stats, wall_time_s=0.0, db="x", compute_time_s=0.0)
+    assert empty["mass"] == {"available": False, "reason": "not run"} and "Not available: not run" in report.markdown(empty)
