@@ -290,13 +290,15 @@ def _channels_section(ch: dict) -> list[str]:
                    f"exact vs PSO {_mean_max(pooled['exact_vs_pso'])} (the most any channel rule could save over PSO).")]
     if cmp["available"]:
         lo, hi = cmp["independent"]["ca_vs_pso_binding_mean"]
-        verdict = "confirmed" if cmp["confirmed"] else "not confirmed"
+        verdict = cmp["verdict"]
         lines += ["", (f"Independent measurement (issue 12): where the budget binds CA is {_pct(-hi)}-{_pct(-lo)} worse than PSO "
                        f"on average, and exact vs PSO never exceeds {_pct(cmp['independent']['exact_vs_pso_max'])}, so the paper's "
                        f"'up to 30 %' is above what any allocation can reach. Ours: CA vs PSO where binding, mean "
-                       f"{_pct(cmp['ca_vs_pso_binding_mean'])} ({'CA worse' if cmp['ca_worse_than_pso_where_binding'] else 'CA better'}); "
+                       f"{_pct(cmp['ca_vs_pso_binding_mean'])} ({'CA worse' if cmp['ca_worse_than_pso_where_binding'] else 'CA better'}"
+                       f"{', inside' if cmp['ca_vs_pso_binding_in_independent_range'] else ', outside'} the independent range); "
                        f"exact vs PSO max {_pct(cmp['exact_vs_pso_max'])} "
-                       f"({'below' if cmp['paper_30pct_above_any_allocation'] else 'reaches'} 30 %): **{verdict}**.")]
+                       f"({'below' if cmp['paper_30pct_above_any_allocation'] else 'reaches'} 30 %; "
+                       f"{'within' if cmp['exact_vs_pso_max_below_independent'] else 'above'} the independent 21.7 %): **{verdict}**.")]
     return lines + [""]
 
 

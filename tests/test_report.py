@@ -192,12 +192,13 @@ def test_channel_regime_binding_and_comparison():
     assert (pooled["n"], pooled["n_binding"]) == (3, 2) and pooled["binding_share"] == pytest.approx(2 / 3)
     assert pooled["ca_vs_pso_binding"]["mean"] < 0 < pooled["ca_vs_pso"]["max"]
     cmp = channels.comparison(pooled)
-    assert cmp["confirmed"] and cmp["exact_vs_pso_max"] == pytest.approx(1 - 57 / 60)
+    assert cmp["verdict"] == "confirmed" and cmp["exact_vs_pso_max"] == pytest.approx(1 - 57 / 60)
     better = channels.comparison(channels.cell([batch(5, 5.0, 60, 61, 62, 62)]))
-    assert better["available"] and not better["confirmed"] and not better["ca_worse_than_pso_where_binding"]
+    assert better["verdict"] == "partly confirmed" and not better["ca_worse_than_pso_where_binding"]
     assert not channels.comparison(channels.cell([batch(40, 20.0, 60, 61, 62, 62)]))["available"]
     far = channels.comparison(channels.cell([batch(5, 5.0, 40, 62, 61, 62)]))
-    assert not far["confirmed"] and not far["paper_30pct_above_any_allocation"]
+    assert far["verdict"] == "partly confirmed" and not far["paper_30pct_above_any_allocation"]
+    assert channels.comparison(channels.cell([batch(5, 5.0, 40, 60, 62, 62)]))["verdict"] == "refuted"
 
 
 # --- summary.json and report.md from synthetic figure results ----------------------------------------
@@ -223,7 +224,7 @@ def test_summary_and_markdown_from_synthetic_figures():
     assert claims["tdo"]["verdict"] == "not reproduced" and claims["tdo"]["why"].startswith("mission does not fly")
     assert claims["aco"]["verdict"] == "reproduced"
     assert not claims["ca"]["available"] and not claims["convergence"]["available"]
-    assert summary["mass"]["available"] and summary["channels"]["available"] and summary["channels"]["comparison"]["confirmed"]
+    assert summary["mass"]["available"] and summary["channels"]["available"] and summary["channels"]["comparison"]["verdict"] == "confirmed"
     md = report.markdown(summary)
     assert "mission does not fly" in md and "md_layout='clustered'" in md and "**confirmed**" in md
     empty = report.build_summary({}, profile=profile, stats=stats, wall_time_s=0.0, db="x", compute_time_s=0.0)

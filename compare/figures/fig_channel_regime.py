@@ -90,18 +90,22 @@ def cell(bs: list[dict]) -> dict:
 
 
 def comparison(pooled: dict) -> dict:
-    """Our numbers against the independent measurement, and whether they confirm it."""
+    """Our numbers against the independent measurement: its two findings, (a) CA is worse
+    than PSO on average where the budget binds, (b) exact vs PSO stays below the paper's
+    30 % (so no allocation reaches "up to 30 %"); ``verdict`` "confirmed" (both hold),
+    "partly confirmed" (one) or "refuted" (neither)."""
     ca = pooled["ca_vs_pso_binding"]
     ex = pooled["exact_vs_pso"]
     if not ca.get("n") or not ex.get("n"):
         return {"available": False}
     lo, hi = INDEPENDENT["ca_vs_pso_binding_mean"]
-    ca_worse = ca["mean"] < 0
-    below = ex["max"] < PAPER_CA_SAVING
+    findings = (ca["mean"] < 0, ex["max"] < PAPER_CA_SAVING)
+    verdict = "confirmed" if all(findings) else ("partly confirmed" if any(findings) else "refuted")
     return {"available": True, "independent": INDEPENDENT, "ca_vs_pso_binding_mean": ca["mean"],
             "ca_vs_pso_binding_in_independent_range": lo <= ca["mean"] <= hi, "exact_vs_pso_max": ex["max"],
-            "ca_worse_than_pso_where_binding": ca_worse, "paper_30pct_above_any_allocation": below,
-            "confirmed": bool(ca_worse and below)}
+            "exact_vs_pso_max_below_independent": ex["max"] <= INDEPENDENT["exact_vs_pso_max"],
+            "ca_worse_than_pso_where_binding": findings[0], "paper_30pct_above_any_allocation": findings[1],
+            "verdict": verdict}
 
 
 def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
