@@ -122,7 +122,7 @@ def build_summary(results: dict, *, profile, stats, wall_time_s: float, db: str,
     return {
         "format": "uavfog-reproduce/1",
         "profile": {"name": profile.name, "runs": profile.runs, "preset": profile.preset,
-                    "sensitivity_runs": min(profile.sensitivity_runs, profile.runs)},
+                    "sensitivity_runs": min(profile.sensitivity_runs, profile.runs), "channel_runs": profile.channel_runs},
         "wall_time_s": wall_time_s,
         "compute_time_s": compute_time_s,
         "db": db,

@@ -217,7 +217,7 @@ def test_summary_and_markdown_from_synthetic_figures():
     results = {"fig8": FigureResult(name="fig8", title="Fig. 8", claims={"tdo": inflated, "aco": aco([0.3], [0.6], [0.4])}),
                "mass": FigureResult(name="mass", title="mass", tables={"mass": mass}),
                "channels": FigureResult(name="channels", title="channels", tables={"channels": ch})}
-    profile = SimpleNamespace(name="synthetic", runs=3, preset="paper", sensitivity_runs=1)
+    profile = SimpleNamespace(name="synthetic", runs=3, preset="paper", sensitivity_runs=1, channel_runs=1)
     stats = SimpleNamespace(total=0, resumed=0, done=0, failed=0)
     summary = report.build_summary(results, profile=profile, stats=stats, wall_time_s=0.0, db="x", compute_time_s=0.0)
     claims = {c["id"]: c for c in summary["claims"]}
