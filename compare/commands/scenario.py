@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-import json
-
 from compare.commands.common import option, seed_type
 from formulations.core import scenario as scenario_io
+from formulations.core import jsonfile
 from formulations.core.errors import InputError
 
 
@@ -47,7 +46,7 @@ def parse_set_option(items) -> dict:
         if not sep or not key:
             raise InputError(f"expected key=value, got {item!r}")
         try:
-            out[key] = json.loads(raw)
-        except json.JSONDecodeError:
+            out[key] = jsonfile.loads(raw)
+        except (ValueError, RecursionError):
             out[key] = raw
     return out
