@@ -24,10 +24,11 @@ from pathlib import Path
 import numpy as np
 
 from compare.sweep import Run, ScenarioSpec, Unavailable, make_run, scenario_spec
+from formulations.core.errors import InputError
 
 #: Figure modules, in the paper's order, then ours.
 FIGURES = ("fig3_convergence", "fig4_assignment", "fig5_channels", "fig6_consumption",
-           "fig7_trajectory", "fig8_reduction", "fig_gap", "fig_scale")
+           "fig7_trajectory", "fig8_reduction", "fig_gap", "fig_scale", "fig_mass", "fig_channel_regime")
 
 #: docs/model.md section 7: M-dependent claims are also reported at M times these factors.
 M_FACTORS = (0.1, 0.3, 1.0, 3.0, 10.0)
@@ -42,8 +43,9 @@ class Profile:
     (s) of the missions (a scenario override; None keeps the preset's 0.1 s, 1 m per slot).
     ``eps t E_u`` is the same at any ``L`` for the same distance flown (``E_u`` is
     proportional to ``L``, ``t`` to ``1 / L``), so a longer slot only restricts the stops to
-    a coarser grid along the path; ``sensitivity_runs``: scenarios of the M / flight-model /
-    link-model sensitivity (separate mission runs with the scenario override).
+    a coarser grid along the path; ``sensitivity_runs``: scenarios of the mission regime
+    (``fig_mass``: M sweep, flight model, MD layout, link model); ``channel_runs``:
+    scenarios per (N_c, R_comm) cell of the channel regime (``fig_channel_regime``).
     """
 
     name: str
@@ -52,6 +54,7 @@ class Profile:
     slots: int
     mission_L: float | None
     sensitivity_runs: int
+    channel_runs: int
     settings: dict = field(default_factory=dict)
 
     def budget(self, kind: str, method: str) -> dict:
@@ -68,7 +71,7 @@ _OMPL = {"iterations": 20000, "time_limit": 60.0}
 #: (docs/tdo.md "Cost"). At the model's 1 m slots that is thousands of CA solves per
 #: mission, so ``quick`` and ``full`` fly the missions with 50 m slots (``mission_L = 5 s``).
 PROFILES = {
-    "tiny": Profile(name="tiny", runs=2, preset="small", slots=3, mission_L=None, sensitivity_runs=1, settings={
+    "tiny": Profile(name="tiny", runs=2, preset="small", slots=3, mission_L=None, sensitivity_runs=1, channel_runs=1, settings={
         "solve:pso": _swarm(8, 8), "solve:ca": _swarm(8, 8),
         "solve:ga": {"pop_size": 8, "termination": {"max_iterations": 8}},
         "plan:aco": {"n_ants": 4, "iterations": 5}, "plan:ompl": {"iterations": 2000, "time_limit": 30.0},
@@ -76,12 +79,12 @@ PROFILES = {
         "mission:pso": {"assign": _swarm(8, 8)},
         "mission:ga": {"assign": {"pop_size": 8, "termination": {"max_iterations": 8}}},
     }),
-    "quick": Profile(name="quick", runs=10, preset="paper", slots=6, mission_L=5.0, sensitivity_runs=3, settings={
+    "quick": Profile(name="quick", runs=10, preset="paper", slots=6, mission_L=5.0, sensitivity_runs=3, channel_runs=5, settings={
         "plan:aco": {"iterations": 50}, "plan:ompl": _OMPL,
         "mission:ca": {"assign": _swarm(20, 30), "planner": {"iterations": 50}},
         "mission:pso": {"assign": _swarm(20, 30)},
     }),
-    "full": Profile(name="full", runs=50, preset="paper", slots=11, mission_L=5.0, sensitivity_runs=10, settings={
+    "full": Profile(name="full", runs=50, preset="paper", slots=11, mission_L=5.0, sensitivity_runs=10, channel_runs=20, settings={
         "plan:ompl": _OMPL,
     }),
 }
@@ -125,9 +128,13 @@ class Plan:
     ctx: Context
     items: list = field(default_factory=list)  # (tags, Run)
     missing: set = field(default_factory=set)
+    #: Scenario overrides the model does not accept (yet): ``"name=value" -> reason``; the
+    #: runs that need them are left out and the figure says so.
+    rejected: dict = field(default_factory=dict)
 
     def add(self, tags: dict, kind: str, method: str, spec: ScenarioSpec, *, where=None, settings=None) -> Run | None:
-        """Add one run with the profile's budget (plus ``settings``); None if its method is missing."""
+        """Add one run with the profile's budget (plus ``settings``); None if its method is
+        missing or its scenario's overrides are rejected (``rejected``)."""
         budget = self.ctx.profile.budget(kind, method)
         for k, v in (settings or {}).items():
             budget[k] = {**budget.get(k, {}), **v} if isinstance(v, dict) else v
@@ -135,6 +142,11 @@ class Plan:
             run = make_run(kind, method, spec, root=self.ctx.root, settings=budget, where=where)
         except Unavailable as exc:
             self.missing.add(str(exc))
+            return None
+        except InputError as exc:
+            if not spec.overrides:
+                raise
+            self.rejected[", ".join(f"{k}={v!r}" for k, v in spec.overrides)] = str(exc)
             return None
         self.items.append((dict(tags, method=method), run))
         return run
@@ -182,6 +194,41 @@ def spread(values) -> dict:
 def reduction(reference: float, value: float) -> float:
     """Relative reduction ``(ref - value) / ref`` (paper Fig. 8's axis)."""
     return (reference - value) / reference if reference else float("nan")
+
+
+# ---------------------------------------------------------------------------------------
+# A mission row's stop: the one place that reads stop numbers from the store
+# ---------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, kw_only=True)
+class StopNumbers:
+    """A TDO/ACO mission's stop (docs/model.md section 7): ``L = L(t*)``, ``t_stop = t*``,
+    ``T_end``, ``stop_fraction = t*/T_end``, ``L_start = L(0)`` and ``L_end = L(T_end)``
+    (what the same method without TDO pays on this path)."""
+
+    L: float
+    t_stop: int
+    T_end: int
+    stop_fraction: float
+    L_start: float
+    L_end: float
+
+    def saving_vs_end(self) -> float:
+        """``1 - L(t*) / L(T_end)``: against flying to the end (CA's mission on the same path)."""
+        return reduction(self.L_end, self.L)
+
+    def saving_vs_better_endpoint(self) -> float:
+        """``1 - L(t*) / min(L(0), L(T_end))`` (docs/model.md section 7): cannot be inflated by M."""
+        return reduction(min(self.L_start, self.L_end), self.L)
+
+
+def stop_numbers(outputs: dict) -> StopNumbers:
+    """The stop of a mission row (``MissionResult.to_json``, docs/interface.md ``mission``):
+    every stop number sits at the top level of the row; ``outputs["tdo"]`` says whether TDO
+    chose the stop (else it is the path's end)."""
+    return StopNumbers(L=outputs["L"], t_stop=outputs["t_stop"], T_end=outputs["T_end"],
+                       stop_fraction=outputs["stop_fraction"], L_start=outputs["L_start"], L_end=outputs["L_end"])
 
 
 def write_csv(path: Path, header, rows) -> str:
