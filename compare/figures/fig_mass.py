@@ -37,7 +37,6 @@ from compare.figures import (
     M_FACTORS,
     FigureResult,
     Plan,
-    joined,
     not_available,
     reduction,
     save,
