@@ -19,7 +19,8 @@ def strict_json(text: str):
 @pytest.fixture(scope="module")
 def noisy_scenario(tmp_path_factory):
     """A batch where offloading is hopeless (noise at 0 dBm/Hz, the top of its accepted
-    range): rates underflow, so random decisions score inf (the issue's ``N0_dBm_Hz=0``)."""
+    range; the issue's ``N0_dBm_Hz=0``). Since the rate uses log1p, solves stay finite; an
+    all-DC decision for out-of-range MDs still costs inf (the evaluate test below)."""
     path = tmp_path_factory.mktemp("noisy") / "s.json"
     assert main(["scenario", "--preset", "small", "--seed", "1", "--set", "N0_dBm_Hz=0", "--out", str(path)]) == 0
     return path
@@ -32,9 +33,14 @@ def test_solve_json_maps_non_finite_numbers_to_null(noisy_scenario, capsys, meth
     out, err = capsys.readouterr()
     assert code == 0, err
     result = strict_json(out)
-    if method == "ran":  # one random decision: its infinite cost is the whole history
-        assert None in result["history"], "the case should exercise a non-finite history entry"
     assert all(h is None or isinstance(h, float) for h in result["history"])
+
+
+def test_json_value_maps_every_non_finite_number_to_null():
+    from formulations.core.result import json_value
+
+    assert json_value({"a": [1.0, float("inf"), float("-inf"), float("nan")], "b": (2, None)}) == {
+        "a": [1.0, None, None, None], "b": [2, None]}
 
 
 def test_evaluate_json_maps_an_infinite_cost_to_null(noisy_scenario, tmp_path, capsys):

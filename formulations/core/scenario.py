@@ -131,7 +131,7 @@ RANGES: dict[str, Range] = {
     "N0_dBm_Hz": Range(lo=-250.0, hi=0.0),
     "beta0": Range(lo=1e-20, hi=1.0),
     "R_comm": _positive(1e9),
-    "link_model": Range(choices=LINK_MODELS),
+    "link_model": Range(choices=tuple(LINK_MODELS)),
     "nlos_loss_dB": Range(lo=0.0, hi=300.0),
     "p_md_min": Range(lo=1e-6, hi=1e4),
     "p_md_max": Range(lo=1e-6, hi=1e4),
