@@ -70,6 +70,8 @@ _OMPL = {"iterations": 20000, "time_limit": 60.0}
 #: objective lies a few % above S* while S* varies less than that within a range piece
 #: (docs/tdo.md "Cost"). At the model's 1 m slots that is thousands of CA solves per
 #: mission, so ``quick`` and ``full`` fly the missions with 50 m slots (``mission_L = 5 s``).
+#: ``quick`` keeps 2 scenarios per regime variant and per channel cell: a TDO/ACO mission
+#: costs 10-200 s on 2 loaded cores and an exact solve at R_comm = 8000 up to ~40 s.
 PROFILES = {
     "tiny": Profile(name="tiny", runs=2, preset="small", slots=3, mission_L=None, sensitivity_runs=1, channel_runs=1, settings={
         "solve:pso": _swarm(8, 8), "solve:ca": _swarm(8, 8),
@@ -79,7 +81,7 @@ PROFILES = {
         "mission:pso": {"assign": _swarm(8, 8)},
         "mission:ga": {"assign": {"pop_size": 8, "termination": {"max_iterations": 8}}},
     }),
-    "quick": Profile(name="quick", runs=10, preset="paper", slots=6, mission_L=5.0, sensitivity_runs=3, channel_runs=5, settings={
+    "quick": Profile(name="quick", runs=10, preset="paper", slots=6, mission_L=5.0, sensitivity_runs=2, channel_runs=2, settings={
         "plan:aco": {"iterations": 50}, "plan:ompl": _OMPL,
         "mission:ca": {"assign": _swarm(20, 30), "planner": {"iterations": 50}},
         "mission:pso": {"assign": _swarm(20, 30)},
