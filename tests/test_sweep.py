@@ -18,12 +18,13 @@ def _runs(n=2):
     out = []
     for i in range(n):
         spec = sweep.scenario_spec("small", i)
+        flown = sweep.scenario_spec("small", i, L=5.0)  # 50 m slots, as the reproduction flies
         out += [sweep.make_run("solve", "ran", spec, root=7),
                 sweep.make_run("solve", "pso", spec, root=7, settings=SWARM),
                 sweep.make_run("solve", "ca", spec, root=7, settings=SWARM, where={"at": [500.0, 500.0]}),
                 sweep.make_run("plan", "exact", spec, root=7),
-                sweep.make_run("mission", "ran", spec, root=7, where={"planner": "straight", "stop": "end"}),
-                sweep.make_run("mission", "pso", spec, root=7, settings={"assign": SWARM},
+                sweep.make_run("mission", "ran", flown, root=7, where={"planner": "straight", "stop": "end"}),
+                sweep.make_run("mission", "pso", flown, root=7, settings={"assign": SWARM},
                                where={"planner": "straight", "stop": "tdo"})]
     return out
 
