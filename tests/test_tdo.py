@@ -113,7 +113,7 @@ def _check_same(fast, brute):
 
 
 @pytest.mark.parametrize("planner", ["straight", "exact"])
-@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("seed", [0, pytest.param(1, marks=pytest.mark.slow), pytest.param(2, marks=pytest.mark.slow)])
 def test_fast_search_equals_scan_ran(seed, planner):
     scen = make_scenario("small", seed, L=1.0)
     slots = _slots(scen, planner)
