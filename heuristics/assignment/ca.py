@@ -43,27 +43,43 @@ def project_onto_budget(values, used, lower: float, upper: float, total: float) 
 
     The projection is ``clip(C + tau, lower, upper)`` with ``tau`` solving
     ``g(tau) = sum clip(C + tau) = total``; ``g`` is piecewise linear and non-decreasing with
-    breakpoints ``lower - C_i`` and ``upper - C_i``, so ``tau`` is found exactly by
-    evaluating ``g`` at every breakpoint and interpolating in the bracketing segment. If
+    breakpoints ``a_i = lower - C_i`` (entry i leaves ``lower``) and ``b_i = upper - C_i``
+    (it reaches ``upper``). With the breakpoints of a row sorted, ``g`` at the k-th one is
+
+        g(t_k) = lower #{a_i > t_k} + upper #{b_i <= t_k} + sum_{a_i <= t_k < b_i} (C_i + t_k),
+
+    cumulative counts and sums of the sorted events (O(n log n) per row); ``tau`` is found
+    exactly by interpolating in the segment where ``g`` crosses ``total``. If
     ``m upper <= total`` every used entry is ``upper``; if ``m lower >= total`` every used
     entry is ``lower``. Unused entries are returned unchanged. Rows (..., n).
     """
     v = np.asarray(values, dtype=float)
     used = np.broadcast_to(np.asarray(used, dtype=bool), v.shape)
-    if v.shape[-1] == 0:
+    n = v.shape[-1]
+    if n == 0:
         return v.copy()
-    bp = np.concatenate([lower - v, upper - v], axis=-1)
-    on = np.concatenate([used, used], axis=-1)
-    g = np.sum(np.where(used[..., None, :], np.clip(v[..., None, :] + bp[..., :, None], lower, upper), 0.0), axis=-1)
-    i_lo = np.argmax(np.where(on & (g <= total), bp, -np.inf), axis=-1, keepdims=True)
-    i_hi = np.argmin(np.where(on & (g >= total), bp, np.inf), axis=-1, keepdims=True)
-    all_lower = ~np.take_along_axis(on & (g <= total), i_lo, -1)
-    all_upper = ~np.take_along_axis(on & (g >= total), i_hi, -1)
-    t_lo, t_hi = np.take_along_axis(bp, i_lo, -1), np.take_along_axis(bp, i_hi, -1)
+    m = used.sum(axis=-1, keepdims=True)
+    bp = np.concatenate([np.where(used, lower - v, np.inf), np.where(used, upper - v, np.inf)], axis=-1)
+    order = np.argsort(bp, axis=-1, kind="stable")
+    t = np.take_along_axis(bp, order, -1)
+    live = np.isfinite(t)
+    enters = (order < n) & live
+    leaves = (order >= n) & live
+    c = np.take_along_axis(np.concatenate([v, v], axis=-1), order, -1)
+    n_in, n_out = np.cumsum(enters, axis=-1), np.cumsum(leaves, axis=-1)
+    s_mid = np.cumsum(np.where(enters, c, 0.0), axis=-1) - np.cumsum(np.where(leaves, c, 0.0), axis=-1)
+    t_live = np.where(live, t, 0.0)
+    g = lower * (m - n_in) + upper * n_out + s_mid + t_live * (n_in - n_out)
+    g = np.where(live, g, np.inf)
+    i_hi = np.minimum(np.argmax(g >= total, axis=-1)[..., None], 2 * n - 1)
+    i_lo = np.maximum(i_hi - 1, 0)
+    t_lo, t_hi = np.take_along_axis(t_live, i_lo, -1), np.take_along_axis(t_live, i_hi, -1)
     g_lo, g_hi = np.take_along_axis(g, i_lo, -1), np.take_along_axis(g, i_hi, -1)
-    slope = np.where(g_hi > g_lo, (t_hi - t_lo) / np.where(g_hi > g_lo, g_hi - g_lo, 1.0), 0.0)
-    C = np.clip(v + t_lo + (total - g_lo) * slope, lower, upper)
-    C = np.where(all_upper, upper, np.where(all_lower, lower, C))
+    with np.errstate(invalid="ignore"):  # rows whose answer is all-lower / all-upper / unused
+        slope = np.where(g_hi > g_lo, (t_hi - t_lo) / np.where(g_hi > g_lo, g_hi - g_lo, 1.0), 0.0)
+        tau = np.where(g_lo >= total, t_lo, t_lo + (total - g_lo) * slope)
+    C = np.minimum(np.maximum(v + tau, lower), upper)
+    C = np.where(m * upper <= total, upper, np.where(m * lower >= total, lower, C))
     return np.where(used, C, v)
 
 
