@@ -69,11 +69,12 @@ _OMPL = {"iterations": 20000, "time_limit": 60.0}
 #: With CA the exact search solves most slots of a path: its bound is on S*, and CA's
 #: objective lies a few % above S* while S* varies less than that within a range piece
 #: (docs/tdo.md "Cost"). At the model's 1 m slots that is thousands of CA solves per
-#: mission, so ``quick`` and ``full`` fly the missions with 50 m slots (``mission_L = 5 s``).
+#: mission, so ``quick`` and ``full`` fly the missions with 50 m slots (``mission_L = 5 s``)
+#: and ``tiny`` (the test suite's end-to-end run) with 10 m slots.
 #: ``quick`` keeps 2 scenarios per regime variant and per channel cell: a TDO/ACO mission
 #: costs 10-200 s on 2 loaded cores and an exact solve at R_comm = 8000 up to ~40 s.
 PROFILES = {
-    "tiny": Profile(name="tiny", runs=2, preset="small", slots=3, mission_L=None, sensitivity_runs=1, channel_runs=1, settings={
+    "tiny": Profile(name="tiny", runs=2, preset="small", slots=3, mission_L=1.0, sensitivity_runs=1, channel_runs=1, settings={
         "solve:pso": _swarm(8, 8), "solve:ca": _swarm(8, 8),
         "solve:ga": {"pop_size": 8, "termination": {"max_iterations": 8}},
         "plan:aco": {"n_ants": 4, "iterations": 5}, "plan:ompl": {"iterations": 2000, "time_limit": 30.0},
