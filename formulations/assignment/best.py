@@ -11,7 +11,9 @@
 5. While the certified gap exceeds ``target_gap``: single-task site changes, tried in order
    of their Lagrangian regret, each polished by the NLP; improvements are accepted.
 
-``lower_bound = max(relax bound, exact MILP bound)``; status ``optimal`` when the certified
+``lower_bound = max(relax bound, exact MILP bound)``; ``info`` carries the relaxation's bound
+and its multipliers (``relax_lam``, ``relax_mu``: valid prices for the weak-duality bound at
+nearby positions, ``formulations.mission.global_stop``); status ``optimal`` when the certified
 gap is at most ``optimality_gap``, ``feasible`` otherwise.
 """
 
@@ -62,7 +64,7 @@ def solve(scenario: Scenario, *, at=None, settings: BestSettings | None = None, 
     link = links(scenario, at)
     rel = relaxation(scenario, link, relax_within(settings, settings.time_limit))
     lb = rel.bound.value
-    info = {"relax_bound": lb, "relax_status": rel.solver_status}
+    info = {"relax_bound": lb, "relax_status": rel.solver_status, "relax_lam": rel.bound.lam, "relax_mu": rel.bound.mu}
     history = []
     best = {"objective": np.inf, "decision": None, "evaluations": 0}
 

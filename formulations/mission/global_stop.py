@@ -37,8 +37,10 @@ and energy of docs/model.md section 4 is non-increasing in the gain and more off
 enlarges the feasible set, so the optimum ``B(R)`` at the optimistic links satisfies
 ``B(R) <= S*(q) <= S_h(q)`` for every q in R; TDO's bounds are lower bounds on ``B(R)``:
 ``cheap`` (``tdo.cheap_bound``), ``dual`` (weak duality of
-``formulations.assignment.percell.lagrangian``, at multipliers (0, 0) and at those of the
-relaxation at the root region's links; valid at any multipliers) and ``relax``
+``formulations.assignment.percell.lagrangian``, valid at any multipliers ``lam, mu >= 0``:
+the largest of its values at (0, 0), at the multipliers of the relaxation at the root
+region's links and at those of the relaxation at the incumbent stop, the last tried first;
+near the incumbent these make it almost the relaxation's bound) and ``relax``
 (``formulations.assignment.relax``). ``T`` is non-decreasing in ``l``, so
 ``eps T(q) E_u >= eps T_min(R) E_u`` with ``T_min(R)`` the least ``T`` of R's candidates. Hence
 
@@ -100,12 +102,13 @@ METHOD = "global"
 @dataclass(frozen=True, kw_only=True)
 class GlobalSettings:
     """``bounds``: the region bounds, tried in this order (module doc); ``n_levels``,
-    ``n_dual_levels``: as ``TdoSettings``; ``time_limit`` (s): the whole call, setup
+    ``n_dual_levels``: as ``TdoSettings`` (the dual's refined offload price makes its bound
+    the same at 32 levels as at 100 on paper batches, at a third of the cost); ``time_limit`` (s): the whole call, setup
     included; a cut run has status ``time_limit`` and a valid ``lower_bound``."""
 
     bounds: tuple[str, ...] = ("cheap", "dual")
     n_levels: int = 64
-    n_dual_levels: int = 100
+    n_dual_levels: int = 32
     time_limit: float | None = None
 
     def __post_init__(self):
@@ -200,6 +203,7 @@ class RegionBounder:
         self.free_space = replace(scenario, params=scenario.params.with_(link_model="distance"))
         self.counts = {k: 0 for k in settings.bounds}
         self._multipliers = None
+        self.learned: list[tuple[float, float]] = []
 
     def link(self, region: Region) -> Links:
         a = self.scenario.grid.cell
@@ -209,7 +213,11 @@ class RegionBounder:
         hi = (np.array([region.x1, region.y1]) - 0.5) * a
         return region_links(self.scenario, self.free_space, lo, hi)
 
-    def __call__(self, kind: str, region: Region) -> float:
+    def __call__(self, kind: str, region: Region, enough: float = math.inf) -> float:
+        """A lower bound of kind ``kind`` on S* over ``region``. ``dual`` tries the
+        multipliers newest first (the incumbent's, the root's, (0, 0)) and stops at the first
+        value above ``enough`` (the search discards the region then anyway); it returns the
+        largest value it computed, valid at any multipliers."""
         self.counts[kind] += 1
         link = self.link(region)
         if kind == "cheap":
@@ -219,16 +227,34 @@ class RegionBounder:
         from formulations.assignment import percell
 
         pt = percell.per_task(self.scenario, link, self.settings.n_dual_levels)
-        return max(percell.lagrangian(self.scenario, pt, lam, mu).value for lam, mu in self.multipliers())
+        bound = -math.inf
+        for lam, mu in reversed(self.multipliers()):
+            bound = max(bound, percell.lagrangian(self.scenario, pt, lam, mu).value)
+            if bound > enough:
+                break
+        return bound
 
     def multipliers(self) -> list[tuple[float, float]]:
-        """(0, 0) and the budget prices of the relaxation at the root links (if they matter)."""
+        """(0, 0), the budget prices of the relaxation at the root links (if they matter) and
+        those at the incumbent stop (``learn``)."""
         if self._multipliers is None:
             root = _relaxation(self.scenario, self.root_link).bound
             p = self.scenario.params
             priced = root.lam * p.N_c + root.mu * p.F_U > 1e-6 * abs(root.value)
             self._multipliers = [(0.0, 0.0)] + ([(root.lam, root.mu)] if priced else [])
-        return self._multipliers
+        return self._multipliers + self.learned
+
+    def learn(self, scenario: Scenario, res: SolveResult, q) -> None:
+        """Price the budgets as the relaxation at the new incumbent stop q does: its
+        multipliers (from ``res.info`` when the method reports them, as ``best`` does, else
+        one relaxation at q). Near q they make the dual bound almost the relaxation's."""
+        info = res.info or {}
+        if "relax_lam" in info and "relax_mu" in info:
+            lam, mu = float(info["relax_lam"]), float(info["relax_mu"])
+        else:
+            bound = _relaxation(scenario, links(scenario, q)).bound
+            lam, mu = bound.lam, bound.mu
+        self.learned = [(lam, mu)] if (lam, mu) != (0.0, 0.0) else []
 
 
 def _relaxation(scenario: Scenario, link: Links):
@@ -360,7 +386,8 @@ class _Search:
 
     def bounded(self, r: Region, level: int) -> Region:
         self.n_regions += level == 0
-        b = max(r.bound, self.bounder(self.settings.bounds[level], r))
+        enough = self.best[0] - flight_cost(self.scenario, r.T_min)
+        b = max(r.bound, self.bounder(self.settings.bounds[level], r, enough))
         return replace(r, bound=b, level=level)
 
     def ell(self, r: Region) -> float:
@@ -383,6 +410,8 @@ class _Search:
         Lq = S + flight
         lb = res.lower_bound if res.lower_bound is not None and math.isfinite(res.lower_bound) else -math.inf
         self.solved[index] = (Lq, res, S, max(lb, region_bound) + flight)
+        if (Lq, index) < self.best and math.isfinite(Lq) and self.bounder is not None and "dual" in self.settings.bounds:
+            self.bounder.learn(self.scenario, res, q)
         self.best = min(self.best, (Lq, index))
         if self.callback is not None:
             cell = None if index < 0 else (index // self.height, index % self.height)
