@@ -130,6 +130,7 @@ def build_summary(results: dict, *, profile, stats, wall_time_s: float, db: str,
         "claims": claims,
         "mass": _section(results, "mass", tables.pop("mass", None)),
         "channels": _section(results, "channels", tables.pop("channels", None)),
+        "global": _section(results, "global", tables.pop("global", None)),
         "gap": {"available": "gap" in tables, "by_method": tables.pop("gap", {}),
                 "lower_bound_source": tables.pop("lower_bound_source", None)},
         "invariants": invariants,
@@ -193,6 +194,7 @@ def markdown(summary: dict) -> str:
     lines += ["", ("Reductions are `(L_ref - L_method) / L_ref` per run (Fig. 8's axis); for CA, per run and slot of Fig. 6. "
                    "Verdict rules: `compare/report.py`."), ""]
     lines += _stops_section(summary["claims"]) + _mass_section(summary["mass"]) + _channels_section(summary["channels"])
+    lines += _global_section(summary.get("global", {"available": False, "reason": "not run"}))
     lines += ["", "## Gap to the certified lower bound (ours)", ""]
     gap = summary["gap"]
     if not gap["available"]:
@@ -299,6 +301,38 @@ def _channels_section(ch: dict) -> list[str]:
                        f"({'below' if cmp['paper_30pct_above_any_allocation'] else 'reaches'} 30 %; "
                        f"{'within' if cmp['exact_vs_pso_max_below_independent'] else 'above'} the independent 21.7 %): **{verdict}**.")]
     return lines + [""]
+
+
+GLOBAL_MISSIONS = ("ca", "tdo", "aco", "ours")
+
+
+def _global_section(g: dict) -> list[str]:
+    """Every mission's ``L - L_glob`` per MD layout, and how often and how far it falls below."""
+    lines = ["## Every mission against the global stop L_glob (ours, docs/model.md section 9)", ""]
+    if not g["available"]:
+        return lines + [f"Not available: {g.get('reason')}", ""]
+    slot = "the model's 1 m slots" if g["mission_L"] is None else f"slots of {g['mission_L']:g} s"
+    share = g.get("solved_share", {})
+    lines += [(f"On {g['runs']} scenarios per MD layout, {slot}. `L_glob` = the best stop over the start and every reachable "
+               "free cell centre (branch and bound with `best`, certified"
+               + (f"; median {_pct(share['median'])} of the candidate cells solved" if share.get("n") else "") + "). "
+               "`L - L_glob`: median relative difference [q25, q75] (absolute median); below: missions with `L < L_glob` "
+               "(possible only for a stop between cell centres or a path through obstacles), the largest shortfall and how many "
+               "of them fly through an obstacle."), "",
+              "| layout | mission | n | L - L_glob (relative): median [q25, q75] | absolute median | max | below L_glob | largest shortfall | through obstacles |",
+              "|---|---|---|---|---|---|---|---|---|"]
+    for layout, by_m in g["by_layout"].items():
+        for m in GLOBAL_MISSIONS:
+            v = by_m.get(m)
+            if not v or not v["rel"].get("n"):
+                continue
+            r, d = v["rel"], v["diff"]
+            lines.append(f"| {layout} | {m.upper()} | {v['n']} | {_pct(r['median'])} [{_pct(r['q25'])}, {_pct(r['q75'])}] | "
+                         f"{d['median']:.4g} | {_pct(r['max'])} | {v['n_below']} of {v['n']} | "
+                         f"{_pct(v['max_below_rel']) if v['n_below'] else '-'} | {v['n_below_crossing'] if v['n_below'] else '-'} |")
+    bad = g["lb_above_L"]
+    lines += ["", f"- certified lower bound <= L_glob: {'holds in every run' if not bad else f'VIOLATED in {len(bad)} runs: {bad[:5]}'}", ""]
+    return lines
 
 
 def _inv(v) -> str:

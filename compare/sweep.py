@@ -38,13 +38,14 @@ from formulations.core.errors import InputError
 from formulations.registry import build_settings
 from formulations.core import scenario as scenario_io
 from formulations.core.model import Scenario
+from formulations.mission import global_stop, tdo
 from formulations.mission import run as mission
-from formulations.mission import tdo
 from formulations.core.result import json_value
 
 KINDS = ("solve", "plan", "mission")
-#: How a mission run stops (``where["stop"]``): at the path's end, or by the TDO search.
-STOPS = ("end", "tdo")
+#: How a mission run stops (``where["stop"]``): at the path's end, by the TDO search on the
+#: planned path, or anywhere in the city (``global``: ``formulations.mission.global_stop``).
+STOPS = ("end", "tdo", "global")
 #: Output fields that measure wall time: excluded when comparing two sweeps' rows.
 TIMING_FIELDS = frozenset({"solve_time_s", "wall_time_s", "elapsed_s", "search_time_s"})
 
@@ -122,10 +123,15 @@ def make_run(kind: str, method: str, spec: ScenarioSpec, *, root: int, settings:
 
 def full_settings(kind: str, method: str, where: dict, values: dict) -> dict:
     """Every settings field (defaults included) as JSON; a mission has three parts:
-    ``{"assign": <method's settings>, "tdo": TdoSettings, "planner": <planner's settings or {}>}``."""
+    ``{"assign": <method's settings>, "tdo": TdoSettings, "planner": <planner's settings or {}>}``,
+    a ``global`` mission two: ``{"assign": ..., "global": GlobalSettings}`` (it plans its own
+    grid path)."""
     if kind != "mission":
         settings = method_settings(kind, method, values)
         return {} if settings is None else _plain(asdict(settings))
+    if where.get("stop") == "global":
+        return {"assign": full_settings("solve", method, {}, values.get("assign", {})),
+                "global": _plain(asdict(build_settings(global_stop.GlobalSettings, values.get("global", {}))))}
     out = {"assign": full_settings("solve", method, {}, values.get("assign", {})),
            "tdo": _plain(asdict(build_settings(tdo.TdoSettings, values.get("tdo", {})))), "planner": {}}
     planner = where.get("planner", "straight")
@@ -232,11 +238,17 @@ def _mission(run: Run, scen: Scenario, seed: int) -> dict:
     registered planner) and ``stop``: ``end`` (methods without TDO: stop at the path's end)
     or ``tdo`` (the exact stop search, ``formulations.mission.tdo``). Every row carries
     ``L_start`` and ``L_end`` (both endpoints are solved with the run's seed), so a TDO row
-    also gives its path's fly-to-the-end cost.
+    also gives its path's fly-to-the-end cost. ``stop = global``: the best stop anywhere
+    (``formulations.mission.global_stop.solve``, no planner); the row is
+    ``GlobalResult.to_json`` (``L``, ``lower_bound``, ``stop_cell``, ``path``, ...).
     """
     stop = run.where.get("stop", "end")
     if stop not in STOPS:
         raise ValueError(f"unknown mission stop {stop!r} (expected one of {STOPS})")
+    if stop == "global":
+        result = global_stop.solve(scen, assign=run.method, assign_settings=method_settings("solve", run.method, run.settings["assign"]),
+                                   settings=build_settings(global_stop.GlobalSettings, run.settings["global"]), rng=seed)
+        return json_value(result.to_json())
     planner = run.where.get("planner", "straight")
     spec = mission.MissionSpec(planner=planner, assign=run.method, tdo=stop == "tdo")
     planner_settings = None if planner == "straight" else method_settings("plan", planner, run.settings["planner"])

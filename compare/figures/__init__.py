@@ -28,7 +28,7 @@ from formulations.core.errors import InputError
 
 #: Figure modules, in the paper's order, then ours.
 FIGURES = ("fig3_convergence", "fig4_assignment", "fig5_channels", "fig6_consumption",
-           "fig7_trajectory", "fig8_reduction", "fig_gap", "fig_scale", "fig_mass", "fig_channel_regime")
+           "fig7_trajectory", "fig8_reduction", "fig_gap", "fig_scale", "fig_mass", "fig_channel_regime", "fig_global")
 
 #: docs/model.md section 7: M-dependent claims are also reported at M times these factors.
 M_FACTORS = (0.1, 0.3, 1.0, 3.0, 10.0)
@@ -45,7 +45,9 @@ class Profile:
     proportional to ``L``, ``t`` to ``1 / L``), so a longer slot only restricts the stops to
     a coarser grid along the path; ``sensitivity_runs``: scenarios of the mission regime
     (``fig_mass``: M sweep, flight model, MD layout, link model); ``channel_runs``:
-    scenarios per (N_c, R_comm) cell of the channel regime (``fig_channel_regime``).
+    scenarios per (N_c, R_comm) cell of the channel regime (``fig_channel_regime``);
+    ``global_runs``: scenarios per MD layout on which every mission is compared with the
+    global stop (``fig_global``), ``global_lattice``: the S*(q) field figure's lattice side.
     """
 
     name: str
@@ -55,6 +57,8 @@ class Profile:
     mission_L: float | None
     sensitivity_runs: int
     channel_runs: int
+    global_runs: int
+    global_lattice: int
     settings: dict = field(default_factory=dict)
 
     def budget(self, kind: str, method: str) -> dict:
@@ -71,9 +75,10 @@ _OMPL = {"iterations": 20000, "time_limit": 60.0}
 #: (docs/tdo.md "Cost"). At the model's 1 m slots that is thousands of CA solves per
 #: mission, so ``quick`` and ``full`` fly the missions with 50 m slots (``mission_L = 5 s``).
 #: ``quick`` keeps 2 scenarios per regime variant and per channel cell: a TDO/ACO mission
-#: costs 10-200 s on 2 loaded cores and an exact solve at R_comm = 8000 up to ~40 s.
+#: costs 10-200 s on 2 loaded cores and an exact solve at R_comm = 8000 up to ~40 s; and 2
+#: scenarios per MD layout against the global stop (~20-60 s each) with a 6 x 6 field lattice.
 PROFILES = {
-    "tiny": Profile(name="tiny", runs=2, preset="small", slots=3, mission_L=None, sensitivity_runs=1, channel_runs=1, settings={
+    "tiny": Profile(name="tiny", runs=2, preset="small", slots=3, mission_L=None, sensitivity_runs=1, channel_runs=1, global_runs=1, global_lattice=3, settings={
         "solve:pso": _swarm(8, 8), "solve:ca": _swarm(8, 8),
         "solve:ga": {"pop_size": 8, "termination": {"max_iterations": 8}},
         "plan:aco": {"n_ants": 4, "iterations": 5}, "plan:ompl": {"iterations": 2000, "time_limit": 30.0},
@@ -81,12 +86,12 @@ PROFILES = {
         "mission:pso": {"assign": _swarm(8, 8)},
         "mission:ga": {"assign": {"pop_size": 8, "termination": {"max_iterations": 8}}},
     }),
-    "quick": Profile(name="quick", runs=10, preset="paper", slots=6, mission_L=5.0, sensitivity_runs=2, channel_runs=2, settings={
+    "quick": Profile(name="quick", runs=10, preset="paper", slots=6, mission_L=5.0, sensitivity_runs=2, channel_runs=2, global_runs=2, global_lattice=6, settings={
         "plan:aco": {"iterations": 50}, "plan:ompl": _OMPL,
         "mission:ca": {"assign": _swarm(20, 30), "planner": {"iterations": 50}},
         "mission:pso": {"assign": _swarm(20, 30)},
     }),
-    "full": Profile(name="full", runs=50, preset="paper", slots=11, mission_L=5.0, sensitivity_runs=10, channel_runs=20, settings={
+    "full": Profile(name="full", runs=50, preset="paper", slots=11, mission_L=5.0, sensitivity_runs=10, channel_runs=20, global_runs=10, global_lattice=12, settings={
         "plan:ompl": _OMPL,
     }),
 }

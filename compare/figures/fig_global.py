@@ -1,43 +1,63 @@
-"""Ours: the S*(q) field over the map and every mission's distance to L_glob (docs/model.md section 9).
+"""Ours: every mission's distance to the global optimum L_glob, and the S*(q) field (docs/model.md section 9).
 
-Standalone (not yet in ``FIGURES``: the sweep has no run kind for the global stop, so it
-does not go through the store): ``python -m compare.figures.fig_global --out DIR
-[--preset paper] [--seed 1] [--lattice 10] [--runs 0]``.
+On the first ``profile.global_runs`` scenarios, for the ``uniform`` and ``clustered``
+``md_layout`` (docs/model.md section 1; the scenarios and keys of ``fig_mass``'s ``M x 1``
+and ``clustered`` variants, on the profile's ``mission_L`` slots):
 
-- ``fig_global.png`` / ``fig_global_field.csv``: ``L(q) = S*(q) + eps T(q) E_u`` (``best``)
-  on a ``lattice x lattice`` set of reachable cells and at every cell the branch and bound
-  solved, over the obstacles and the MDs, with the TDO stop (straight path, CA), the ACO
-  path and its stop, and the global stop with its grid path.
-- ``differences(scenarios)`` / ``fig_global_differences.csv`` (``--runs N`` scenarios per
-  layout): per mission, ``L_method - L_glob`` for CA, TDO, ACO and ours. The paper's
-  straight-path TDO ignores obstacles and stops between cell centres, so it can come out
-  below ``L_glob``; ``summarize`` counts how often and by how much.
+- the global stop: mission kind ``stop = global`` with ``best`` at every candidate
+  (``formulations.mission.global_stop``): ``L_glob``, its certified ``lower_bound``;
+- the paper's missions (``formulations.mission.run.METHODS``): CA (straight path, CA, its
+  end: the ``L_end`` of the TDO row, as in Fig. 8), TDO (straight path, CA, TDO), ACO (ACO
+  path, CA, TDO) and ours (exact grid path, ``best``, TDO).
+
+Per mission ``L_m - L_glob`` and ``(L_m - L_glob) / L_glob`` (``differences``), and per
+layout and method their spread and how often and by how much a mission comes out BELOW
+``L_glob`` (``summarize``). ``L_glob`` is the optimum over the start and the free cell
+centres reached by grid paths; a mission that stops between cell centres on its own path
+(every TDO stop) or flies straight through obstacles (``straight``, the paper's TDO) is not
+in that set, so it can be below; ``n_below_crossing`` counts the shortfalls whose path
+crosses an obstacle. Invariant: ``lower_bound <= L_glob`` (``lb_above_L``).
+
+The field figure (``fig_global.png`` / ``fig_global_field.csv``), on scenario 0 (uniform):
+``L(q) = S(q) + eps T(q) E_u`` with ``best``'s ``S`` (``solve`` runs) on a
+``global_lattice x global_lattice`` set of reachable cells, over the obstacles and the MDs,
+with the TDO stop, the ACO path and its stop, and the global stop with its grid path.
 """
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
 import numpy as np
 
-from compare.figures import figure, save, spread, write_csv
-from formulations.core.scenario import generate, preset_params, target_md
+from compare.figures import FigureResult, Plan, figure, not_available, save, spread, write_csv
+from compare.figures.fig8_reduction import mission_where
+from compare.figures.fig_mass import variant_spec
+from formulations.core.scenario import target_md
 from formulations.mission import global_stop as gs
-from formulations.mission import run as mission
-from formulations.mission.tdo import certified_objective, slot_solver
 
-NAME = "fig_global"
-TITLE = "The mission cost L(q) over the map: TDO, ACO and the global stop"
+NAME = "global"
+TITLE = "Every mission's distance to the global stop L_glob, and the mission cost L(q) over the map"
 MISSIONS = ("ca", "tdo", "aco", "ours")
-#: Layouts of the difference table; ``clustered`` needs ``md_layout`` (docs/model.md section 1).
-LAYOUTS = ("uniform", "clustered")
+#: The mission runs: name -> (assignment method, where); CA is the TDO row's ``L_end``.
+RUNS = {"global": ("best", {"stop": "global"}), "tdo": ("ca", mission_where("tdo")),
+        "aco": ("ca", mission_where("aco")), "ours": ("best", {"planner": "exact", "stop": "tdo"})}
+#: Layout -> ``fig_mass`` variant (same scenario files, so the same run keys).
+LAYOUTS = {"uniform": "M x 1", "clustered": "clustered"}
+#: Relative tolerance of "below L_glob" (float noise of two certified objectives).
+TOL = 1e-9
+
+
+def global_runs(ctx) -> int:
+    return min(ctx.profile.global_runs, ctx.profile.runs)
 
 
 def lattice_cells(field: gs.FlightField, n: int) -> list[tuple[int, int]]:
     """Up to ``n x n`` evenly spaced candidate cells (the nearest candidate to each lattice point)."""
     W, H = field.length.shape
     cand = np.argwhere(field.candidates)
+    if n <= 0 or not len(cand):
+        return []
     cells = set()
     for x in np.linspace(0, W - 1, n):
         for y in np.linspace(0, H - 1, n):
@@ -46,116 +66,161 @@ def lattice_cells(field: gs.FlightField, n: int) -> list[tuple[int, int]]:
     return sorted(cells)
 
 
-def field_rows(scen, glob: gs.GlobalResult, n: int, seed: int) -> list[tuple]:
-    """``(x, y, S, T, L, source)`` on the lattice (``best`` with the search's seed) and at the solved cells."""
-    from formulations import registry
+def runs(ctx) -> Plan:
+    plan = Plan(ctx)
+    for r in range(global_runs(ctx)):
+        for layout, variant in LAYOUTS.items():
+            spec = variant_spec(ctx, r, variant)
+            for name, (method, where) in RUNS.items():
+                plan.add({"run": r, "layout": layout, "mission": name}, "mission", method, spec, where=where)
+    if global_runs(ctx) and ctx.profile.global_lattice:
+        spec = variant_spec(ctx, 0, LAYOUTS["uniform"])
+        scen = spec.build()
+        for cell in lattice_cells(gs.flight_field(scen), ctx.profile.global_lattice):
+            plan.add({"run": 0, "layout": "uniform", "lattice": cell}, "solve", "best", spec,
+                     where={"at": scen.grid.centre(np.array(cell)).tolist()})
+    return plan
 
-    field = gs.flight_field(scen)
-    solve_at = slot_solver(registry.load("assignment", glob.assign), scen, seed=glob.seed)
-    H = scen.grid.height
-    rows = []
-    solved = {(k // H, k % H): v for k, v in glob.solved.items() if k >= 0}
-    for cell in lattice_cells(field, n):
-        if cell in solved:
+
+def collect(plan: Plan, rows: dict) -> tuple[dict, list]:
+    """``(layout, run) -> {mission name: row outputs}`` and the lattice ``(cell, outputs)``."""
+    missions: dict = {}
+    lattice = []
+    for tags, run in plan.items:
+        if run.key not in rows:
             continue
-        q = scen.grid.centre(np.array(cell))
-        S = certified_objective(scen, solve_at(q), q)
-        T = int(field.slots[cell])
-        rows.append((*cell, S, T, S + gs.flight_cost(scen, T), "lattice"))
-    for cell, L in solved.items():
-        T = int(field.slots[cell])
-        rows.append((*cell, L - gs.flight_cost(scen, T), T, L, "search"))
-    return rows
+        o = rows[run.key]["outputs"]
+        if "lattice" in tags:
+            lattice.append((tuple(tags["lattice"]), o))
+        else:
+            missions.setdefault((tags["layout"], tags["run"]), {})[tags["mission"]] = o
+    return missions, lattice
 
 
-def draw_field(scen, glob, rows, tdo_res, aco_res, out: Path) -> str:
-    a = scen.grid.cell
-    fig, ax = figure()
-    ax.imshow(scen.grid.blocked.T, origin="lower", cmap="Greys", extent=(0, scen.grid.width, 0, scen.grid.height),
-              interpolation="nearest", vmin=0, vmax=1.5)
-    xy = np.array([(r[0] + 0.5, r[1] + 0.5) for r in rows])
-    L = np.array([r[4] for r in rows])
-    sc = ax.scatter(xy[:, 0], xy[:, 1], c=L, cmap="viridis", s=18, marker="s")
-    fig.colorbar(sc, ax=ax, label="L(q) = S*(q) + eps T(q) E_u")
-    ax.plot(*(scen.mds / a).T, "o", ms=3, color="tab:orange", label="MDs")
-    ax.plot(*(scen.mds[target_md(scen)] / a), "*", ms=10, color="tab:orange", mec="k", label="target MD")
-    ax.plot(*(scen.uav_start / a), "k^", label="UAV start")
-    ax.plot(*(np.stack([scen.uav_start, scen.mds[target_md(scen)]]) / a).T, ":", color="k", lw=0.8)
-    ax.plot(*(tdo_res.stop.stop / a), "D", color="tab:red", label=f"TDO stop L={tdo_res.stop.L:.4g}")
-    ax.plot(*(aco_res.flight.path / a).T, color="tab:purple", lw=1.0, alpha=0.7, label="ACO path")
-    ax.plot(*(aco_res.stop.stop / a), "s", color="tab:purple", label=f"ACO stop L={aco_res.stop.L:.4g}")
-    ax.plot(*(glob.path / a).T, color="tab:cyan", lw=1.6)
-    ax.plot(*(glob.stop / a), "P", ms=10, color="tab:cyan", mec="k", label=f"global stop L={glob.L:.4g}")
-    ax.set_xlabel("x (cells)")
-    ax.set_ylabel("y (cells)")
-    ax.set_title(TITLE, fontsize=9)
-    ax.legend(fontsize=6, loc="best")
-    return save(fig, out / "fig_global.png")
+def mission_L(outputs: dict) -> dict:
+    """``{mission: L}`` of one scenario's rows: CA is the TDO row's ``L_end`` (straight path, CA, its end)."""
+    out = {}
+    if "tdo" in outputs:
+        out["ca"], out["tdo"] = outputs["tdo"]["L_end"], outputs["tdo"]["L"]
+    for m in ("aco", "ours"):
+        if m in outputs:
+            out[m] = outputs[m]["L"]
+    return out
 
 
-def differences(scenarios, *, layout: str = "uniform", methods=MISSIONS, rng: int = 0) -> list[dict]:
-    """Per mission: ``L_glob`` (``best``), its lower bound, and ``L_m - L_glob`` for each mission
-    method (``formulations.mission.run.METHODS``), all with seed ``rng``."""
+def differences(missions: dict, methods=MISSIONS) -> list[dict]:
+    """One row per (layout, run) with a global stop: ``L_glob``, ``lower_bound``, and per
+    method ``L_m - L_glob`` (``m``), relative (``m_rel``) and whether its path crosses an
+    obstacle (``m_crosses``)."""
     rows = []
-    for r, scen in enumerate(scenarios):
-        glob = gs.solve(scen, rng=rng)
-        row = {"run": r, "layout": layout, "seed": scen.seed, "L_glob": glob.L, "lower_bound": glob.lower_bound}
+    for (layout, r), outputs in sorted(missions.items()):
+        if "global" not in outputs:
+            continue
+        g = outputs["global"]
+        row = {"layout": layout, "run": r, "L_glob": g["L"], "lower_bound": g["lower_bound"],
+               "n_candidates": g["n_candidates"], "n_solves": g["n_assignment_solves"]}
+        L = mission_L(outputs)
         for m in methods:
-            L = mission.run(scen, mission.METHODS[m], rng=rng).stop.L
-            row[m] = L - glob.L
-            row[f"{m}_rel"] = (L - glob.L) / glob.L if glob.L else float("nan")
+            if m not in L:
+                continue
+            row[m] = L[m] - g["L"]
+            row[f"{m}_rel"] = row[m] / g["L"] if g["L"] else float("nan")
+            source = outputs["tdo" if m == "ca" else m]
+            row[f"{m}_crosses"] = bool(source.get("crosses_obstacles", False))
         rows.append(row)
     return rows
 
 
-def summarize(rows, methods=MISSIONS, tol: float = 1e-9) -> dict:
-    """Per layout and method: the spread of ``L_m - L_glob`` (absolute and relative) and how many
-    missions came out below ``L_glob`` (possible only for paths that ignore obstacles or stop
-    between cell centres), with the largest such shortfall."""
+def summarize(rows, methods=MISSIONS, tol: float = TOL) -> dict:
+    """Per layout and method: the spread of ``L_m - L_glob`` (absolute and relative), how many
+    missions came out below ``L_glob`` (``n_below``, of ``n``), the largest shortfall
+    (``max_below_rel``, a negative fraction of ``L_glob``; 0 if none) and how many of the
+    shortfalls fly a path through an obstacle (``n_below_crossing``)."""
     out: dict = {}
     for layout in sorted({r["layout"] for r in rows}):
         mine = [r for r in rows if r["layout"] == layout]
         for m in methods:
-            below = [r[f"{m}_rel"] for r in mine if r[m] < -tol * abs(r["L_glob"])]
-            out.setdefault(layout, {})[m] = {"diff": spread(r[m] for r in mine), "rel": spread(r[f"{m}_rel"] for r in mine),
-                                             "n_below": len(below), "max_below_rel": min(below, default=0.0)}
+            have = [r for r in mine if m in r]
+            below = [r for r in have if r[m] < -tol * abs(r["L_glob"])]
+            out.setdefault(layout, {})[m] = {
+                "diff": spread(r[m] for r in have), "rel": spread(r[f"{m}_rel"] for r in have), "n": len(have),
+                "n_below": len(below), "max_below_rel": min((r[f"{m}_rel"] for r in below), default=0.0),
+                "n_below_crossing": sum(bool(r.get(f"{m}_crosses")) for r in below)}
     return out
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=TITLE)
-    ap.add_argument("--out", default=".")
-    ap.add_argument("--preset", default="paper")
-    ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--lattice", type=int, default=10)
-    ap.add_argument("--runs", type=int, default=0, help="scenarios per layout for the difference table (0: none)")
-    args = ap.parse_args(argv)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    scen = generate(preset_params(args.preset), args.seed, preset=args.preset)
-    glob = gs.solve(scen, rng=args.seed)
-    rows = field_rows(scen, glob, args.lattice, args.seed)
-    tdo_res = mission.run(scen, mission.METHODS["tdo"], rng=args.seed)
-    aco_res = mission.run(scen, mission.METHODS["aco"], rng=args.seed)
-    files = [draw_field(scen, glob, rows, tdo_res, aco_res, out),
-             write_csv(out / "fig_global_field.csv", ("x", "y", "S", "T", "L", "source"), rows)]
-    if args.runs:
-        table = []
-        for layout in LAYOUTS:
-            try:
-                params = preset_params(args.preset, None if layout == "uniform" else {"md_layout": layout})
-            except ValueError as exc:  # md_layout not implemented yet (docs/model.md section 1, planned)
-                print(f"{layout}: skipped ({exc})")
-                continue
-            scens = [generate(params, s, preset=args.preset) for s in range(args.runs)]
-            table += differences(scens, layout=layout, rng=args.seed)
-        header = list(table[0]) if table else ["run"]
-        files.append(write_csv(out / "fig_global_differences.csv", header, [[r[k] for k in header] for r in table]))
-        print(summarize(table))
-    print({"files": files, "L_glob": glob.L, "lower_bound": glob.lower_bound, "stop_cell": glob.stop_cell,
-           "tdo_L": tdo_res.stop.L, "aco_L": aco_res.stop.L})
-    return 0
+def lb_above_L(rows) -> list:
+    """``(layout, run)`` where the certified lower bound exceeds ``L_glob`` (must be empty)."""
+    return [(r["layout"], r["run"]) for r in rows if r["lower_bound"] > r["L_glob"] * (1 + TOL)]
+
+
+def field_rows(scen, lattice, glob: dict) -> list[tuple]:
+    """``(x, y, S, T, L, source)`` at the lattice cells (``best``'s objective) and the global stop."""
+    field = gs.flight_field(scen)
+    rows = []
+    for cell, o in lattice:
+        if o.get("objective") is None:
+            continue
+        T = int(field.slots[cell])
+        rows.append((*cell, o["objective"], T, o["objective"] + gs.flight_cost(scen, T), "lattice"))
+    if glob.get("stop_cell") is not None:
+        rows.append((*glob["stop_cell"], glob["S_at_stop"], glob["t_stop"], glob["L"], "global"))
+    return rows
+
+
+def draw_field(scen, rows, outputs: dict, out: Path) -> str:
+    a = scen.grid.cell
+    fig, ax = figure()
+    ax.imshow(scen.grid.blocked.T, origin="lower", cmap="Greys", extent=(0, scen.grid.width, 0, scen.grid.height),
+              interpolation="nearest", vmin=0, vmax=1.5)
+    if rows:
+        xy = np.array([(r[0] + 0.5, r[1] + 0.5) for r in rows])
+        sc = ax.scatter(xy[:, 0], xy[:, 1], c=[r[4] for r in rows], cmap="viridis", s=18, marker="s")
+        fig.colorbar(sc, ax=ax, label="L(q) = S(q) + eps T(q) E_u (best)")
+    target = scen.mds[target_md(scen)]
+    ax.plot(*(scen.mds / a).T, "o", ms=3, color="tab:orange", label="MDs")
+    ax.plot(*(target / a), "*", ms=10, color="tab:orange", mec="k", label="target MD")
+    ax.plot(*(scen.uav_start / a), "k^", label="UAV start")
+    ax.plot(*(np.stack([scen.uav_start, target]) / a).T, ":", color="k", lw=0.8)
+    if "tdo" in outputs:
+        ax.plot(*(np.asarray(outputs["tdo"]["stop"]) / a), "D", color="tab:red", label=f"TDO stop L={outputs['tdo']['L']:.5g}")
+    if "aco" in outputs:
+        if outputs["aco"].get("path"):
+            ax.plot(*(np.asarray(outputs["aco"]["path"]) / a).T, color="tab:purple", lw=1.0, alpha=0.7, label="ACO path")
+        ax.plot(*(np.asarray(outputs["aco"]["stop"]) / a), "s", color="tab:purple", label=f"ACO stop L={outputs['aco']['L']:.5g}")
+    g = outputs["global"]
+    ax.plot(*(np.asarray(g["path"]).reshape(-1, 2) / a).T, color="tab:cyan", lw=1.6)
+    ax.plot(*(np.asarray(g["stop"]) / a), "P", ms=10, color="tab:cyan", mec="k", label=f"global stop L={g['L']:.5g}")
+    ax.set_xlabel("x (cells)")
+    ax.set_ylabel("y (cells)")
+    ax.set_title("L(q) over the map: TDO stop, ACO path, global stop", fontsize=9)
+    ax.legend(fontsize=6, loc="best")
+    return save(fig, out / "fig_global.png")
+
+
+def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
+    if plan.missing:
+        return not_available(NAME, TITLE, plan.missing)
+    missions, lattice = collect(plan, rows)
+    table = differences(missions)
+    if not table:
+        return FigureResult(name=NAME, title=TITLE, status="no global stop rows", notes=["no global stop rows"])
+    header = ["layout", "run", "L_glob", "lower_bound", "n_candidates", "n_solves"] + [
+        f"{m}{s}" for m in MISSIONS for s in ("", "_rel", "_crosses")]
+    files = [write_csv(out / "fig_global_differences.csv", header, [[r.get(k) for k in header] for r in table])]
+    first = missions.get(("uniform", 0), {})
+    if "global" in first:
+        scen = variant_spec(ctx, 0, LAYOUTS["uniform"]).build()
+        field = field_rows(scen, lattice, first["global"])
+        files = [draw_field(scen, field, first, out),
+                 write_csv(out / "fig_global_field.csv", ("x", "y", "S", "T", "L", "source"), field)] + files
+    notes = [f"variant not run: {k}: {why}" for k, why in sorted(plan.rejected.items())]
+    summary = {"runs": global_runs(ctx), "mission_L": ctx.profile.mission_L, "by_layout": summarize(table),
+               "lb_above_L": lb_above_L(table), "solved_share": spread(r["n_solves"] / r["n_candidates"] for r in table)}
+    return FigureResult(name=NAME, title=TITLE, files=files, notes=notes, tables={"global": summary})
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    from compare.figures import main
+
+    raise SystemExit(main(NAME))

@@ -115,7 +115,8 @@ class MissionResult:
     def to_json(self) -> dict:
         """The docs/interface.md mission object: the stop fields of ``StopResult.to_json``
         (L, t_stop, stop, S_at_stop, flight_energy, T_end, stop_fraction, L_start, L_end,
-        n_assignment_solves, ...) plus the path, the method and the run's time and seed."""
+        n_assignment_solves, ...) plus the path (its R, length and the flown polyline ``path``),
+        the method and the run's time and seed."""
         st = self.stop
         return {
             **st.to_json(),
@@ -126,6 +127,7 @@ class MissionResult:
             "assign": self.spec.assign,
             "tdo": self.spec.tdo,
             "path_length_m": self.flight.length_m,
+            "path": np.asarray(self.flight.path, dtype=float).reshape(-1, 2).tolist(),
             "crosses_obstacles": self.flight.crosses_obstacles,
             "seed": self.seed,
             "decision": None if st.result.decision is None else st.result.decision.to_json(),
