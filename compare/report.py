@@ -313,7 +313,7 @@ def _global_section(g: dict) -> list[str]:
         return lines + [f"Not available: {g.get('reason')}", ""]
     slot = "the model's 1 m slots" if g["mission_L"] is None else f"slots of {g['mission_L']:g} s"
     share = g.get("solved_share", {})
-    lines += [(f"On {g['runs']} scenarios per MD layout, {slot}. `L_glob` = the best stop over the start and every reachable "
+    lines += [(f"On {g['runs']} scenario{'s' if g['runs'] != 1 else ''} per MD layout, {slot}. `L_glob` = the best stop over the start and every reachable "
                "free cell centre (branch and bound with `best`, certified"
                + (f"; median {_pct(share['median'])} of the candidate cells solved" if share.get("n") else "") + "). "
                "`L - L_glob`: median relative difference [q25, q75] (absolute median); below: missions with `L < L_glob` "
