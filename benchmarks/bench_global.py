@@ -3,7 +3,8 @@
 Targets (issue "certified best stop point anywhere in the city"):
 
 - ``paper`` preset, 100 x 100 grid: median <= 30 s per mission on 2 cores, at most 5 % of
-  the free cells solved; printed per mission with the regions bounded;
+  the free cells solved; printed per mission with the regions bounded and the speed-up over
+  the scan, estimated as candidates x the time of one ``best`` solve at the stop;
 - the same answer as the brute-force scan of every reachable free cell with ``best``
   (``global_stop.brute_force``, the named peer) on ``paper`` missions on a coarsened grid
   (``--coarse-G``, same S, obstacle counts scaled by ``(G / 100)^2``), with the time ratio.
@@ -33,21 +34,34 @@ def scenario(seed: int, G: int, M_factor: float):
     return generate(preset_params("paper", overrides), seed, preset="paper")
 
 
+def leaf_time(scen, q, seed: int) -> float:
+    """Wall time of one ``best`` solve at q: the scan of the 100 x 100 grid (about 7,000 such
+    solves, over an hour) is estimated as candidates x this, not run."""
+    from formulations.assignment import best
+
+    t0 = time.perf_counter()
+    best.solve(scen, at=q, rng=seed)
+    return time.perf_counter() - t0
+
+
 def paper_part(seeds, M_factor) -> list[dict]:
     rows = []
     print(f"paper preset, 100 x 100, M x {M_factor:g}, leaf solver best (load {os.getloadavg()[0]:.1f})")
-    print("| seed | n tasks | candidates | cells solved | % | regions | bounds | stop cell | T | L | lower bound | time s |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("| seed | n tasks | candidates | cells solved | % | regions | bounds | stop cell | T | L | lower bound | time s | est. scan s | ratio |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for seed in seeds:
         scen = scenario(seed, 100, M_factor)
         res = gs.solve(scen, rng=seed)
         frac = 100 * res.n_solves / res.n_candidates
-        rows.append({"seed": seed, "time_s": res.solve_time_s, "frac": frac})
+        scan_s = res.n_candidates * leaf_time(scen, res.stop, seed)
+        rows.append({"seed": seed, "time_s": res.solve_time_s, "frac": frac, "ratio": scan_s / res.solve_time_s})
         print(f"| {seed} | {scen.n_tasks} | {res.n_candidates} | {res.n_solves} | {frac:.2f} | {res.n_regions} | {res.n_bounds} "
-              f"| {res.stop_cell or 'q0'} | {res.t_stop} | {res.L:.6g} | {res.lower_bound:.6g} | {res.solve_time_s:.1f} |", flush=True)
+              f"| {res.stop_cell or 'q0'} | {res.t_stop} | {res.L:.6g} | {res.lower_bound:.6g} | {res.solve_time_s:.1f} "
+              f"| {scan_s:.0f} | {scan_s / res.solve_time_s:.0f} |", flush=True)
     times = [r["time_s"] for r in rows]
     print(f"\nmedian {statistics.median(times):.1f} s per mission (target <= 30 s), max cells solved {max(r['frac'] for r in rows):.2f} % "
-          f"(target <= 5 %), load now {os.getloadavg()[0]:.1f}\n")
+          f"(target <= 5 %), median estimated speed-up over the scan {statistics.median(r['ratio'] for r in rows):.0f}x, "
+          f"load now {os.getloadavg()[0]:.1f}\n")
     return rows
 
 
