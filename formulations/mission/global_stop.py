@@ -40,8 +40,7 @@ enlarges the feasible set, so the optimum ``B(R)`` at the optimistic links satis
 ``formulations.assignment.percell.lagrangian``, valid at any multipliers ``lam, mu >= 0``:
 the largest of its values at (0, 0), at the multipliers of the relaxation at the root
 region's links and at those of the relaxation at the incumbent stop, the last tried first;
-near the incumbent these make it almost the relaxation's bound; once they are known a
-region of several cells is priced by them alone) and ``relax``
+near the incumbent these make it almost the relaxation's bound) and ``relax``
 (``formulations.assignment.relax``). ``T`` is non-decreasing in ``l``, so
 ``eps T(q) E_u >= eps T_min(R) E_u`` with ``T_min(R)`` the least ``T`` of R's candidates. Hence
 
@@ -218,10 +217,7 @@ class RegionBounder:
         """A lower bound of kind ``kind`` on S* over ``region``. ``dual`` tries the
         multipliers newest first (the incumbent's, the root's, (0, 0)) and stops at the first
         value above ``enough`` (the search discards the region then anyway); it returns the
-        largest value it computed, valid at any multipliers. Once the incumbent's are known,
-        a region of several cells gets those alone (the others rarely raise its bound, and a
-        split is cheaper than trying them everywhere); a single cell, the last step before a
-        solve, gets them all."""
+        largest value it computed, valid at any multipliers."""
         self.counts[kind] += 1
         link = self.link(region)
         if kind == "cheap":
@@ -232,10 +228,7 @@ class RegionBounder:
 
         pt = percell.per_task(self.scenario, link, self.settings.n_dual_levels)
         bound = -math.inf
-        prices = self.multipliers()
-        if self.learned and not region.is_cell:
-            prices = self.learned
-        for lam, mu in reversed(prices):
+        for lam, mu in reversed(self.multipliers()):
             bound = max(bound, percell.lagrangian(self.scenario, pt, lam, mu).value)
             if bound > enough:
                 break
