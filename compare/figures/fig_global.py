@@ -175,7 +175,7 @@ def draw_field(scen, rows, outputs: dict, out: Path) -> str:
               interpolation="nearest", vmin=0, vmax=1.5)
     if rows:
         xy = np.array([(r[0] + 0.5, r[1] + 0.5) for r in rows])
-        sc = ax.scatter(xy[:, 0], xy[:, 1], c=[r[4] for r in rows], cmap="viridis", s=18, marker="s")
+        sc = ax.scatter(xy[:, 0], xy[:, 1], c=[r[4] for r in rows], cmap="viridis", s=40, marker="s", edgecolors="none")
         fig.colorbar(sc, ax=ax, label="L(q) = S(q) + eps T(q) E_u (best)")
     target = scen.mds[target_md(scen)]
     ax.plot(*(scen.mds / a).T, "o", ms=3, color="tab:orange", label="MDs")
