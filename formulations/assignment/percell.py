@@ -97,19 +97,94 @@ def channel_levels(C_min: float, C_max: float, n_levels: int) -> np.ndarray:
 _WIDEN, _SIGN_TOL = 1e-7, 1e-9
 
 
-def certified_bracket(u, v, lo, hi, slope):
-    """A bracket that provably contains the minimiser of a function whose derivative changes
-    sign once (from - to +): ``[u, v]`` widened by ``_WIDEN (hi - lo)``, each end kept only
-    if the derivative's sign there is certain (``slope(x) -> (value, scale)``, the value
-    beyond ``_SIGN_TOL * scale``), else moved to the interval's end."""
+def certified_ends(u, v, lo, hi, slope):
+    """``[u, v]`` widened by ``_WIDEN (hi - lo)`` and whether each widened end is certain:
+    the derivative's sign there (``slope(x) -> (value, scale)``) is beyond ``_SIGN_TOL *
+    scale``, negative on the left and positive on the right, or the end is the interval's."""
     lo, hi = np.broadcast_arrays(np.asarray(lo, dtype=float), np.asarray(hi, dtype=float))
     w = _WIDEN * (hi - lo)
     u2, v2 = np.maximum(lo, u - w), np.minimum(hi, v + w)
-    du, su = slope(u2)
-    dv, sv = slope(v2)
-    left_ok = (u2 <= lo) | (du < -_SIGN_TOL * su)
-    right_ok = (v2 >= hi) | (dv > _SIGN_TOL * sv)
+    left_ok, right_ok = u2 <= lo, v2 >= hi
+    if not np.all(left_ok):
+        du, su = slope(u2)
+        left_ok = left_ok | (du < -_SIGN_TOL * su)
+    if not np.all(right_ok):
+        dv, sv = slope(v2)
+        right_ok = right_ok | (dv > _SIGN_TOL * sv)
+    return u2, v2, left_ok, right_ok
+
+
+def certified_bracket(u, v, lo, hi, slope):
+    """A bracket that provably contains the minimiser of a function whose derivative changes
+    sign once (from - to +): ``certified_ends``, an uncertain end moved to the interval's end."""
+    lo, hi = np.broadcast_arrays(np.asarray(lo, dtype=float), np.asarray(hi, dtype=float))
+    u2, v2, left_ok, right_ok = certified_ends(u, v, lo, hi, slope)
     return np.where(left_ok, u2, lo), np.where(right_ok, v2, hi)
+
+
+def bracket_from_guesses(guesses, fun, slope, lo, hi):
+    """Certified brackets (1-D arrays) around cheap guesses of the minimiser, golden search
+    where none is certain. ``guesses`` are functions ``idx -> candidates at entries idx``,
+    tried in order on the entries not yet certified; a candidate ``x`` (clipped to
+    ``[lo, hi]``) is accepted when both ends of ``certified_ends(x, x)`` are certain, which
+    proves the minimiser within ``_WIDEN (hi - lo)`` of it. ``fun(t, idx)``, ``slope(t, idx)``
+    evaluate at entries ``idx``. Returns ``(u, v, x)`` like ``golden_bracket``."""
+    u, v, x = lo.copy(), hi.copy(), hi.copy()
+    todo = np.arange(len(lo))
+    for guess in guesses:
+        if not len(todo):
+            break
+        t_lo, t_hi = lo[todo], hi[todo]
+        cand = guess(todo)
+        cand = np.clip(np.where(np.isnan(cand), t_lo, cand), t_lo, t_hi)
+        cu, cv, left_ok, right_ok = certified_ends(cand, cand, t_lo, t_hi, lambda t, ix=todo: slope(t, ix))
+        ok = left_ok & right_ok
+        done = todo[ok]
+        u[done], v[done], x[done] = cu[ok], cv[ok], cand[ok]
+        todo = todo[~ok]
+    if len(todo):
+        t_lo, t_hi = lo[todo], hi[todo]
+        gu, gv, gx = golden_bracket(lambda t: fun(t, todo), t_lo, t_hi)
+        u[todo], v[todo] = certified_bracket(gu, gv, t_lo, t_hi, lambda t: slope(t, todo))
+        x[todo] = gx
+    return u, v, x
+
+
+def lambert_w0(z: np.ndarray, iters: int = 8) -> np.ndarray:
+    """Principal branch of Lambert W (``w e^w = z``, ``w >= -1``) for real ``z >= -1/e``.
+
+    Halley's iteration from the branch-point series ``-1 + q - q^2/3``, ``q = sqrt(2 (e z + 1))``
+    (below 1) or ``log1p(z)``; ``scipy.special.lambertw`` is complex-valued and ~10x slower.
+    Callers certify what they use it for, so an inaccurate entry costs time, never validity.
+    """
+    z = np.asarray(z, dtype=float)
+    q = np.sqrt(np.maximum(2.0 * (np.e * z + 1.0), 0.0))
+    w = np.where(z < 1.0, -1.0 + q - q * q / 3.0, np.log1p(np.maximum(z, 0.0)))
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        for _ in range(iters):
+            ew = np.exp(w)
+            r = w * ew - z
+            w1 = w + 1.0
+            step = r / (ew * w1 - (w + 2.0) * r / (2.0 * w1))
+            w = np.where(w1 > 0, w - step, w)
+    return w
+
+
+def radio_argmin(gain, C, eps, params):
+    """The unconstrained minimiser of ``(1 + eps p) / r(C, p)`` over ``p >= 0`` (closed form).
+
+    ``psi(p) = eps (1 + a p) ln(1 + a p) - a (1 + eps p)`` (module doc of ``_radio_min``) is
+    zero where ``y = 1 + a p`` solves ``y ln y - y = k``, ``k = a / eps - 1 > -1``: with
+    ``y = e^(t + 1)``, ``t e^t = k / e``, so ``t = W0(k / e)`` (Lambert W, principal branch,
+    ``t > -1`` so ``y > 1``) and ``p* = expm1(1 + t) / a``. At ``eps = 0`` the cost falls in
+    p everywhere (``p* = inf``).
+    """
+    a = gain / (C * params.B * params.N0)
+    if eps == 0:
+        return np.full(np.shape(a), np.inf)
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        t = lambert_w0((a / eps - 1.0) / np.e)
+        return np.expm1(1.0 + t) / a
 
 
 def _radio_min(bits, gain, C, p_lo, p_hi, eps, params):
@@ -117,22 +192,32 @@ def _radio_min(bits, gain, C, p_lo, p_hi, eps, params):
 
     Strictly quasi-convex in p: the derivative has the sign of ``eps r - (1 + eps p) dr/dp``
     (``costs.shannon_rate_slope``), i.e. of ``psi(p) = eps (1 + a p) ln(1 + a p) - a (1 + eps p)``,
-    ``a = g / (C B N0)``, and ``psi`` is increasing (docs, section 2). On the certified
-    bracket ``[u, v]`` the numerator is >= its value at u and the rate <= its value at v, so
-    ``bits (1 + eps u) / r(C, v)`` is a lower bound.
+    ``a = g / (C B N0)``, and ``psi`` is increasing (docs, section 2). The minimiser is
+    ``p_hi`` (usual: full power) or ``radio_argmin`` clipped to the interval, certified by
+    ``bracket_from_guesses`` (golden search where neither is certain). On the
+    certified bracket ``[u, v]`` the numerator is >= its value at u and the rate <= its value
+    at v, so ``bits (1 + eps u) / r(C, v)`` is a lower bound.
     """
-    def fun(p):
-        return bits * (1.0 + eps * p) / rate(C, p, gain, params)
+    shape = np.broadcast(bits, gain, C).shape
+    bits, gain, C = (np.broadcast_to(np.asarray(t, dtype=float), shape).reshape(-1) for t in (bits, gain, C))
 
-    def slope(p):
-        pos, neg = eps * rate(C, p, gain, params), (1.0 + eps * p) * costs.shannon_rate_slope(C, p, gain, params)
+    def fun(p, idx=()):
+        return bits[idx] * (1.0 + eps * p) / rate(C[idx], p, gain[idx], params)
+
+    def slope(p, idx=()):
+        c, g = C[idx], gain[idx]
+        pos, neg = eps * rate(c, p, g, params), (1.0 + eps * p) * costs.shannon_rate_slope(c, p, g, params)
         return pos - neg, pos + neg
 
-    lo = np.full(np.broadcast(bits, C).shape, p_lo)
-    u, v, x = golden_bracket(fun, lo, p_hi)
-    u, v = certified_bracket(u, v, lo, p_hi, slope)
-    lb = bits * (1.0 + eps * u) / rate(C, v, gain, params)
-    return lb, fun(x), x
+    lo, hi = np.full(bits.shape, float(p_lo)), np.full(bits.shape, float(p_hi))
+    guesses = (lambda idx: hi[idx], lambda idx: radio_argmin(gain[idx], C[idx], eps, params))
+    u, v, x = bracket_from_guesses(guesses, fun, slope, lo, hi)
+    r_v = rate(C, v, gain, params)
+    lb = bits * (1.0 + eps * u) / r_v
+    value = bits * (1.0 + eps * x) / r_v  # x == v at full power, the usual case
+    moved = np.flatnonzero(x != v)
+    value[moved] = fun(x[moved], moved)
+    return lb.reshape(shape), value.reshape(shape), x.reshape(shape)
 
 
 def _compute_min(c, kappa, eps, f_lo, f_hi, mu=0.0):
@@ -299,6 +384,49 @@ class Cuts:
     tangent_slope: np.ndarray
 
 
+#: Elements of the temporary array per block of ``_support_brute`` (bounds its memory).
+_BLOCK = 1 << 21
+
+
+def _support_brute(T, lv, slope):
+    """``min_k T[i, k] + slope[i, s] lv[k]`` over every k, in blocks of rows (bounded memory)."""
+    n, m = T.shape
+    b = np.empty(slope.shape)
+    step = max(1, _BLOCK // max(1, slope.shape[1] * m))
+    for i in range(0, n, step):
+        rows = slice(i, i + step)
+        b[rows] = np.min(T[rows, None, :] + slope[rows, :, None] * lv[None, None, :], axis=-1)
+    return b
+
+
+def staircase_support(T: np.ndarray, lv: np.ndarray, slope: np.ndarray) -> np.ndarray:
+    """``b[i, s] = min_k T[i, k] + slope[i, s] lv[k]`` (T (n, m), lv (m,) increasing, slope (n, S)).
+
+    Where row i is convex (its chord slopes ``(T[k+1] - T[k]) / (lv[k+1] - lv[k])`` are
+    non-decreasing), ``T[k] + s lv[k]`` changes by ``width_k (chord_k + s)`` from k to k+1, so
+    it is unimodal and least at the first k with ``chord_k >= -s`` (``searchsorted``); that
+    k and its two neighbours are evaluated with the same arithmetic as the full minimum, so
+    rounding near a tie cannot pick a worse level. Other rows take the full minimum.
+    """
+    n, m = T.shape
+    if m < 3:
+        return _support_brute(T, lv, slope)
+    with np.errstate(invalid="ignore"):
+        chord = np.diff(T, axis=1) / np.diff(lv)
+    convex = np.all(np.isfinite(chord), axis=1) & np.all(np.diff(chord, axis=1) >= 0, axis=1)
+    b = np.empty(slope.shape)
+    rows = np.flatnonzero(convex)
+    if len(rows):
+        first = np.stack([np.searchsorted(chord[i], -slope[i], side="left") for i in rows])
+        cand = np.clip(first[:, :, None] + np.arange(-1, 2), 0, m - 1)
+        vals = np.take_along_axis(T[rows], cand.reshape(len(rows), -1), axis=1).reshape(cand.shape)
+        b[rows] = np.min(vals + slope[rows, :, None] * lv[cand], axis=-1)
+    other = np.flatnonzero(~convex)
+    if len(other):
+        b[other] = _support_brute(T[other], lv, slope[other])
+    return b
+
+
 def cuts(scenario: Scenario, pt: PerTask, n_channel: int = 128, n_uav: int = 32) -> Cuts:
     """Supporting lines of the channel staircase (per task, geometric slopes spanning its
     chord slopes, plus slope 0) and tangents of the UAV compute cost (``n_uav`` points)."""
@@ -312,7 +440,7 @@ def cuts(scenario: Scenario, pt: PerTask, n_channel: int = 128, n_uav: int = 32)
     hi = np.maximum(np.max(chord, axis=1), lo * (1 + 1e-9))
     frac = np.linspace(0.0, 1.0, n_channel - 1)
     slope = np.concatenate([np.zeros((len(T), 1)), lo[:, None] * (hi / lo)[:, None] ** frac], axis=1)
-    b = np.min(T[:, None, 1:] + slope[:, :, None] * lv[None, None, :-1], axis=-1)
+    b = staircase_support(T[:, 1:], lv[:-1], slope)
     f0 = np.linspace(p.f_uav_min, p.f_uav_max, n_uav) / 1e9
     c = scenario.c[:, None] / 1e9
     kap = p.kappa_uav * 1e27
