@@ -21,7 +21,7 @@ Every piece and its derivative come from the cost table ``formulations.core.cost
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -220,30 +220,54 @@ def _radio_min(bits, gain, C, p_lo, p_hi, eps, params):
     return lb.reshape(shape), value.reshape(shape), x.reshape(shape)
 
 
+def compute_argmin(c, kappa, eps, mu, iters: int = 30):
+    """The minimiser over ``f > 0`` of ``c/f + eps kappa c f^2 + mu f``: the root of the
+    increasing convex ``g(f) = 2 eps kappa c f^3 + mu f^2 - c`` (``costs.compute_slope`` times
+    ``f^2``), by Newton's method from ``min(cbrt(1 / (2 eps kappa)), sqrt(c / mu))``, where
+    each term alone gives a root, so the start is right of the root and Newton descends to
+    it monotonically (stopping when no step exceeds 1e-15 f). ``inf`` when ``eps kappa = mu = 0``."""
+    c, mu = np.broadcast_arrays(np.asarray(c, dtype=float), np.asarray(mu, dtype=float))
+    ek = eps * kappa
+    with np.errstate(divide="ignore", invalid="ignore"):
+        f = np.minimum(np.cbrt(1.0 / (2.0 * ek)) if ek > 0 else np.inf, np.sqrt(c / mu))
+        finite = np.isfinite(f)
+        f, cf, mf = f[finite], c[finite], mu[finite]
+        for _ in range(iters):
+            f2 = f * f
+            step = (2.0 * ek * cf * f2 * f + mf * f2 - cf) / (6.0 * ek * cf * f2 + 2.0 * mf * f)
+            f = f - step
+            if not np.any(np.abs(step) > 1e-15 * f):
+                break
+    out = np.full(c.shape, np.inf)
+    out[finite] = f
+    return out
+
+
 def _compute_min(c, kappa, eps, f_lo, f_hi, mu=0.0):
     """``min_f c/f + eps kappa c f^2 + mu f`` over ``[f_lo, f_hi]``: (lower bound, argmin).
 
-    Convex (``costs.compute``, ``costs.compute_slope``); on the certified bracket ``[u, v]``
-    the bound is ``c/v + eps kappa c u^2 + mu u``.
+    Convex (``costs.compute``, ``costs.compute_slope``); the minimiser is ``compute_argmin``
+    clipped to the interval, certified by ``bracket_from_guesses`` (golden search where it
+    fails); on the certified bracket ``[u, v]`` the bound is ``c/v + eps kappa c u^2 + mu u``.
     """
-    c = np.asarray(c, dtype=float)
-    mu = np.asarray(mu, dtype=float)
-    shape = np.broadcast(c, mu).shape
+    c, mu = np.broadcast_arrays(np.asarray(c, dtype=float), np.asarray(mu, dtype=float))
+    shape = c.shape
+    c, mu = c.reshape(-1), mu.reshape(-1)
 
-    def fun(f):
-        return costs.weighted(costs.compute(c, f, kappa), eps) + mu * f
+    def fun(f, idx):
+        return costs.weighted(costs.compute(c[idx], f, kappa), eps) + mu[idx] * f
 
-    def slope(f):
-        rising, falling = costs.compute_slope(c, f, kappa, eps)
-        pos, neg = rising + mu, falling
+    def slope(f, idx):
+        rising, falling = costs.compute_slope(c[idx], f, kappa, eps)
+        pos, neg = rising + mu[idx], falling
         return pos - neg, pos + neg
 
-    lo = np.full(shape, f_lo)
-    u, v, x = golden_bracket(fun, lo, np.full(shape, f_hi))
-    u, v = certified_bracket(u, v, lo, f_hi, slope)
+    lo, hi = np.full(c.shape, float(f_lo)), np.full(c.shape, float(f_hi))
+    guess = (lambda idx: compute_argmin(c[idx], kappa, eps, mu[idx]),)
+    u, v, x = bracket_from_guesses(guess, fun, slope, lo, hi)
     falling, _ = costs.compute(c, v, kappa)
     _, rising = costs.compute(c, u, kappa)
-    return falling + eps * rising + mu * u, x
+    return (falling + eps * rising + mu * u).reshape(shape), x.reshape(shape)
 
 
 def uav_compute_min(scenario: Scenario, mu=0.0):
@@ -366,6 +390,66 @@ def lagrangian(scenario: Scenario, pt: PerTask, lam: float, mu: float) -> Lagran
     return LagrangeBound(value=raw - margin, raw=raw, lam=lam, mu=mu, site=site)
 
 
+def staircase_dual(scenario: Scenario, pt: PerTask, lams: np.ndarray, mus: np.ndarray,
+                   stairs: Staircase | None = None) -> np.ndarray:
+    """The staircase dual on the grid ``lams x mus`` (a (len(lams), len(mus)) array):
+
+    ``D(lam, mu) = sum_i min(md_i, off_i(lam) + min(uav_i(mu), dc_i)) - lam N_c - mu F_U``
+    with the plain staircase price ``off_i(lam) = min_k T_lb(l_{k+1}) + lam l_k``
+    (``staircase_support``; ``offload_price``) instead of ``lagrangian``'s refined one: a
+    lower bound too, cheaper, and concave in ``(lam, mu)`` (a sum of minima of concave
+    functions minus a linear term). No safety margin: it chooses multipliers, it is not reported.
+    ``stairs``: ``offload_stairs(pt)``, prepared once for repeated calls.
+    """
+    p = scenario.params
+    lams, mus = np.asarray(lams, dtype=float), np.asarray(mus, dtype=float)
+    rows = np.flatnonzero(pt.can)
+    fixed_md = float(np.sum(pt.md[~pt.can]))
+    stairs = stairs or offload_stairs(pt)
+    off = stairs.support(np.broadcast_to(lams, (len(rows), len(lams)))).T
+    uav, _ = uav_compute_min(scenario, mus[:, None])
+    md, dc = pt.md[rows], pt.dc[rows]
+    fixed = np.minimum(md, off + dc)  # (lams, rows)
+    via_uav = off[:, None, :] + uav[None, :, rows]  # (lams, mus, rows)
+    total = np.sum(np.minimum(fixed[:, None, :], via_uav), axis=-1) + fixed_md
+    return total - lams[:, None] * p.N_c - mus[None, :] * p.F_U
+
+
+def offload_stairs(pt: PerTask) -> Staircase:
+    """The staircase ``T_lb(l_{k+1})`` over ``l_k`` of the tasks that can offload."""
+    return Staircase(pt.offload[pt.can, 1:], pt.levels[:-1])
+
+
+#: Grid points per coordinate and zoom rounds of ``improve_multipliers``.
+DUAL_POINTS, DUAL_ROUNDS = 17, 6
+
+
+def improve_multipliers(scenario: Scenario, pt: PerTask, lam: float, mu: float,
+                        points: int = DUAL_POINTS, rounds: int = DUAL_ROUNDS):
+    """Multipliers at least as good as ``(lam, mu)`` for ``staircase_dual`` (concave): a grid
+    of ``points x points`` over ``[lam / 2, 2 lam] x [mu / 2, 2 mu]`` (from 0 to ``max_i md_i /
+    C_min`` resp. ``max_i md_i / f_U,min`` for a zero start: beyond those nothing is
+    offloaded, resp. sent to the UAV), zoomed ``rounds`` times onto the cells around its best
+    point. Returns the best pair evaluated, the start included. Any pair gives a valid bound
+    through ``lagrangian``; this only chooses one (docs/formulations.md, section 4).
+    """
+    p = scenario.params
+    if not np.any(pt.can):
+        return lam, mu
+    top = float(np.max(pt.md, initial=0.0))
+    ranges = [(x / 2, 2 * x) if x > 0 else (0.0, top / scale) for x, scale in ((lam, p.C_min), (mu, p.f_uav_min))]
+    stairs = offload_stairs(pt)
+    best_value, best = float(staircase_dual(scenario, pt, [lam], [mu], stairs)[0, 0]), (lam, mu)
+    for _ in range(rounds):
+        grids = [np.linspace(lo, hi, points) for lo, hi in ranges]
+        values = staircase_dual(scenario, pt, *grids, stairs)
+        a, b = np.unravel_index(np.argmax(values), values.shape)
+        if values[a, b] > best_value:
+            best_value, best = float(values[a, b]), (float(grids[0][a]), float(grids[1][b]))
+        ranges = [(g[max(j - 1, 0)], g[min(j + 1, points - 1)]) for g, j in ((grids[0], a), (grids[1], b))]
+    return best
+
+
 @dataclass(frozen=True, kw_only=True, eq=False)
 class Cuts:
     """Linear under-estimators shared by ``relax`` and ``exact`` (docs/formulations.md, s. 3).
@@ -399,8 +483,9 @@ def _support_brute(T, lv, slope):
     return b
 
 
-def staircase_support(T: np.ndarray, lv: np.ndarray, slope: np.ndarray) -> np.ndarray:
-    """``b[i, s] = min_k T[i, k] + slope[i, s] lv[k]`` (T (n, m), lv (m,) increasing, slope (n, S)).
+class Staircase:
+    """Rows ``T`` (n, m) over increasing levels ``lv`` (m,), prepared for
+    ``support(slope) = min_k T[i, k] + slope[i, s] lv[k]`` (n, S).
 
     Where row i is convex (its chord slopes ``(T[k+1] - T[k]) / (lv[k+1] - lv[k])`` are
     non-decreasing), ``T[k] + s lv[k]`` changes by ``width_k (chord_k + s)`` from k to k+1, so
@@ -408,23 +493,40 @@ def staircase_support(T: np.ndarray, lv: np.ndarray, slope: np.ndarray) -> np.nd
     k and its two neighbours are evaluated with the same arithmetic as the full minimum, so
     rounding near a tie cannot pick a worse level. Other rows take the full minimum.
     """
-    n, m = T.shape
-    if m < 3:
-        return _support_brute(T, lv, slope)
-    with np.errstate(invalid="ignore"):
-        chord = np.diff(T, axis=1) / np.diff(lv)
-    convex = np.all(np.isfinite(chord), axis=1) & np.all(np.diff(chord, axis=1) >= 0, axis=1)
-    b = np.empty(slope.shape)
-    rows = np.flatnonzero(convex)
-    if len(rows):
-        first = np.stack([np.searchsorted(chord[i], -slope[i], side="left") for i in rows])
-        cand = np.clip(first[:, :, None] + np.arange(-1, 2), 0, m - 1)
-        vals = np.take_along_axis(T[rows], cand.reshape(len(rows), -1), axis=1).reshape(cand.shape)
-        b[rows] = np.min(vals + slope[rows, :, None] * lv[cand], axis=-1)
-    other = np.flatnonzero(~convex)
-    if len(other):
-        b[other] = _support_brute(T[other], lv, slope[other])
-    return b
+
+    def __init__(self, T: np.ndarray, lv: np.ndarray):
+        self.T, self.lv = T, lv
+        n, m = T.shape
+        with np.errstate(invalid="ignore"):
+            self.chord = np.diff(T, axis=1) / np.diff(lv)
+        self.convex = np.zeros(n, dtype=bool) if m < 3 else (
+            np.all(np.isfinite(self.chord), axis=1) & np.all(np.diff(self.chord, axis=1) >= 0, axis=1))
+
+    def support(self, slope: np.ndarray) -> np.ndarray:
+        T, lv, m = self.T, self.lv, self.T.shape[1]
+        b = np.empty(slope.shape)
+        rows = np.flatnonzero(self.convex)
+        if len(rows):
+            first = np.stack([np.searchsorted(self.chord[i], -slope[i], side="left") for i in rows])
+            cand = np.clip(first[:, :, None] + np.arange(-1, 2), 0, m - 1)
+            vals = np.take_along_axis(T[rows], cand.reshape(len(rows), -1), axis=1).reshape(cand.shape)
+            b[rows] = np.min(vals + slope[rows, :, None] * lv[cand], axis=-1)
+        other = np.flatnonzero(~self.convex)
+        if len(other):
+            b[other] = _support_brute(T[other], lv, slope[other])
+        return b
+
+
+def staircase_support(T: np.ndarray, lv: np.ndarray, slope: np.ndarray) -> np.ndarray:
+    """``b[i, s] = min_k T[i, k] + slope[i, s] lv[k]`` (``Staircase``)."""
+    return Staircase(T, lv).support(slope)
+
+
+def thinned(cu: Cuts, n_lines: int) -> Cuts:
+    """``cu`` with about ``n_lines`` of its channel lines per task (evenly spaced in the slope
+    order, slope 0 and the steepest kept): still valid under-estimators, a smaller program."""
+    keep = np.unique(np.round(np.linspace(0, cu.slope.shape[1] - 1, max(2, n_lines))).astype(int))
+    return replace(cu, slope=cu.slope[:, keep], b=cu.b[:, keep])
 
 
 def cuts(scenario: Scenario, pt: PerTask, n_channel: int = 128, n_uav: int = 32) -> Cuts:

@@ -8,10 +8,13 @@ The relaxation (cvxpy, solved by Clarabel), in channels, GHz and seconds, per ta
          t_i >= b_is o_i - slope_is C_i (channel staircase lines), C_min o_i <= C_i <= l_{m-1} o_i,
          f_min x_UAV,i <= F_i <= f_max x_UAV,i,  sum C <= N_c  (lam),  sum F <= F_U  (mu).
 
-The number reported is not Clarabel's objective: it is the weak-duality value
-``percell.lagrangian`` recomputed in float64 at Clarabel's multipliers ``lam``, ``mu`` of the
-two budgets. Weak duality holds for any ``lam, mu >= 0``, so solver tolerances cannot make
-it invalid (docs, section 4). Valid for the integer problem and the ``partial`` variant
+The program carries ``n_conic_cuts`` of the ``n_channel_cuts`` staircase lines (``exact``
+gets them all) and finite caps on its epigraph variables (``epigraph_caps``). The number
+reported is not Clarabel's objective: it is the weak-duality value ``percell.lagrangian``
+recomputed in float64 at multipliers ``lam``, ``mu`` of the two budgets: Clarabel's (zero
+when it fails), improved by ``percell.improve_multipliers``, a search of the concave
+staircase dual started there. Weak duality holds for any ``lam, mu >= 0``, so neither
+solver tolerances nor the search can make it invalid (docs, section 4). Valid for the integer problem and the ``partial`` variant
 (whose optimum equals the integer one, docs section 7).
 """
 
@@ -32,12 +35,17 @@ TIME_LIMIT = "time_limit"
 
 @dataclass(frozen=True, kw_only=True)
 class RelaxSettings:
-    """``n_levels`` channel levels of the staircase, ``n_channel_cuts`` lines per task;
-    ``time_limit``: seconds for the whole relaxation, setup included (Clarabel gets what is
-    left; the bound stays valid at whatever multipliers it reached, docs section 4)."""
+    """``n_levels`` channel levels of the staircase, ``n_channel_cuts`` lines per task (the
+    cuts handed to ``exact``/``best``'s MILP), ``n_conic_cuts`` of them in the conic program;
+    ``improve``: search the staircase dual from the solver's multipliers
+    (``percell.improve_multipliers``); ``time_limit``: seconds for the whole relaxation,
+    setup included (Clarabel gets what is left; the bound stays valid at whatever
+    multipliers it reached, docs section 4)."""
 
     n_levels: int = 600
     n_channel_cuts: int = 128
+    n_conic_cuts: int = 16
+    improve: bool = True
     solver: str = "CLARABEL"
     time_limit: float | None = None
 
@@ -56,6 +64,19 @@ class Relaxation:
     cuts: percell.Cuts
 
 
+def epigraph_caps(scenario: Scenario, lp: program.LinearProgram, cu: percell.Cuts) -> np.ndarray:
+    """``lp.ub`` with finite caps on the epigraph variables that no optimum reaches beyond:
+    ``t_i <= max_s b_is`` (the lines at ``C >= C_min``, ``o <= 1``), ``u1 = x^2/F <= 1/f_min``
+    and ``u2 = F^2/x <= f_max^2`` (``f_min x <= F <= f_max x``, GHz). Finite, well-scaled
+    boxes keep Clarabel's iterates on the problem's scale."""
+    p = scenario.params
+    ub = lp.ub.copy()
+    ub[lp.col(program.TT)] = np.max(cu.b, axis=1)
+    ub[lp.col(program.U1)] = 1e9 / p.f_uav_min
+    ub[lp.col(program.U2)] = (p.f_uav_max / 1e9) ** 2
+    return ub
+
+
 def relaxation(scenario: Scenario, link, settings: RelaxSettings | None = None) -> Relaxation:
     """Build and solve the relaxation at ``link``'s position; certify by weak duality."""
     settings = settings or RelaxSettings()
@@ -67,7 +88,8 @@ def relaxation(scenario: Scenario, link, settings: RelaxSettings | None = None) 
         return Relaxation(bound=percell.lagrangian(scenario, pt, 0.0, 0.0), solver_objective=0.0,
                           solver_status="optimal", x=np.zeros((0, 3)), channels=np.zeros(0),
                           f_uav=np.zeros(0), per_task=pt, cuts=cu)
-    lp = program.build(scenario, pt, cu, uav_tangents=False)
+    conic = percell.thinned(cu, settings.n_conic_cuts)
+    lp = program.build(scenario, pt, conic, uav_tangents=False)
     z = cp.Variable(n * program.NV, nonneg=True)
     fin_lo, fin_hi = np.isfinite(lp.lo), np.isfinite(lp.hi)
     eq = fin_lo & fin_hi & (lp.lo == lp.hi)
@@ -83,7 +105,7 @@ def relaxation(scenario: Scenario, link, settings: RelaxSettings | None = None) 
         lp.A[lower] @ z >= lp.lo[lower],
         lp.A[upper & ~budgets] @ z <= lp.hi[upper & ~budgets],
         budget_rows,
-        z <= np.where(np.isfinite(lp.ub), lp.ub, 1e6),
+        z <= epigraph_caps(scenario, lp, conic),
         cp.SOC(u1 + F, cp.vstack([2 * xu, u1 - F]), axis=0),   # u1 >= x_UAV^2 / F
         cp.SOC(u2 + xu, cp.vstack([2 * F, u2 - xu]), axis=0),  # u2 >= F^2 / x_UAV
     ]
@@ -102,10 +124,11 @@ def relaxation(scenario: Scenario, link, settings: RelaxSettings | None = None) 
     ok = status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE)
     dual = budget_rows.dual_value
     duals = np.nan_to_num(np.asarray(dual, dtype=float).reshape(-1)) if dual is not None else np.zeros(2)
-    lam, mu = float(duals[0]), float(duals[1]) / 1e9
-    bound = percell.lagrangian(scenario, pt, lam, mu)
-    if not ok:  # any multipliers >= 0 give a valid bound: keep the better of these and zero
-        bound = max(bound, percell.lagrangian(scenario, pt, 0.0, 0.0), key=lambda b: b.value)
+    solver_pair = (max(float(duals[0]), 0.0), max(float(duals[1]) / 1e9, 0.0))
+    pairs = [solver_pair] if ok else [solver_pair, (0.0, 0.0)]  # any pair >= 0 gives a valid bound
+    if settings.improve and (settings.time_limit is None or clock.elapsed() < settings.time_limit):
+        pairs = [percell.improve_multipliers(scenario, pt, *pairs[-1])]
+    bound = max((percell.lagrangian(scenario, pt, lam, mu) for lam, mu in pairs), key=lambda b: b.value)
     return Relaxation(
         bound=bound, solver_objective=float(prob.value) if ok else None, solver_status=str(status),
         x=np.clip(z.value.reshape(n, program.NV)[:, :3], 0, 1) if ok else None,
