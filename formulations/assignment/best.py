@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from formulations.assignment import nlp, percell
-from formulations.assignment.exact import ExactSettings, polished_incumbent, relax_within, solve_milp
+from formulations.assignment.exact import ExactSettings, milp_cuts, polished_incumbent, relax_within, solve_milp
 from formulations.core.model import Decision, Scenario, links
 from formulations.assignment.relax import RelaxSettings, relaxation
 from formulations.core.result import IterationRecord, SolveResult, Stopwatch, certified, make_rng
@@ -82,7 +82,7 @@ def solve(scenario: Scenario, *, at=None, settings: BestSettings | None = None, 
     timed_out = False
     if scenario.n_tasks <= settings.exact_max_tasks:
         remaining = None if settings.time_limit is None else max(settings.time_limit - clock.elapsed(), 1e-3)
-        sol = solve_milp(scenario, rel.per_task, rel.cuts, time_limit=remaining, mip_rel_gap=ExactSettings().mip_rel_gap)
+        sol = solve_milp(scenario, rel.per_task, milp_cuts(rel), time_limit=remaining, mip_rel_gap=ExactSettings().mip_rel_gap)
         info["milp_status"] = sol.status
         timed_out = sol.status == "time_limit"
         if sol.bound is not None and sol.status != "error":

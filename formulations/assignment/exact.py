@@ -2,7 +2,8 @@
 
 The MILP is the relaxation of ``formulations.assignment.relax`` with the sites kept binary and the UAV
 compute perspective replaced by its tangent cuts (linear in ``x_UAV`` and ``F``), so it is
-a pure MILP with a proven dual bound (docs/formulations.md, section 5):
+a pure MILP with a proven dual bound (docs/formulations.md, section 5). Per task it carries
+the ``n_milp_cuts`` staircase lines nearest to the relaxation's channel price (``milp_cuts``):
 
     min  sum_i md_i x_MD,i + t_i + tU_i + dc_i x_DC,i
     s.t. x_i in {0,1}^3 one-hot (UAV/DC only where the link allows),
@@ -40,11 +41,13 @@ MILP_MARGIN = 1e-6
 @dataclass(frozen=True, kw_only=True)
 class ExactSettings:
     """``time_limit`` in seconds (None: none); ``mip_rel_gap`` HiGHS's stopping gap;
-    ``optimality_gap``: status ``optimal`` needs a final certified gap at most this."""
+    ``optimality_gap``: status ``optimal`` needs a final certified gap at most this;
+    ``n_milp_cuts``: staircase lines per task in the MILP (``milp_cuts``)."""
 
     time_limit: float | None = None
     mip_rel_gap: float = 1e-7
     optimality_gap: float = 1e-3
+    n_milp_cuts: int = 16
     relax: RelaxSettings = RelaxSettings()
 
 
@@ -87,6 +90,13 @@ def solve_milp(scenario: Scenario, pt: percell.PerTask, cu: percell.Cuts, *, tim
                         channels=xs[:, program.CC], f_uav=xs[:, program.FF] * 1e9, message=str(res.message))
 
 
+def milp_cuts(rel, n_lines: int = ExactSettings.n_milp_cuts) -> percell.Cuts:
+    """The relaxation's cuts with, per task, the ``n_lines`` staircase lines nearest to its
+    channel price ``lam`` (``percell.near_price``): where the budgeted channels sit. Any
+    subset of valid lines keeps the MILP a relaxation, so its dual bound stays valid."""
+    return percell.near_price(rel.cuts, rel.bound.lam, n_lines)
+
+
 def incumbent_start(scenario: Scenario, sol: MilpSolution) -> Decision:
     """An NLP start from the MILP incumbent: its channels and UAV frequencies, maximal powers."""
     p = scenario.params
@@ -123,7 +133,8 @@ def solve(scenario: Scenario, *, at=None, settings: ExactSettings | None = None,
     rel = relaxation(scenario, link, relax_within(settings, settings.time_limit))
     lb = rel.bound.value
     remaining = None if settings.time_limit is None else max(settings.time_limit - clock.elapsed(), 1e-3)
-    sol = solve_milp(scenario, rel.per_task, rel.cuts, time_limit=remaining, mip_rel_gap=settings.mip_rel_gap)
+    sol = solve_milp(scenario, rel.per_task, milp_cuts(rel, settings.n_milp_cuts), time_limit=remaining,
+                     mip_rel_gap=settings.mip_rel_gap)
     if sol.bound is not None and sol.status != "error":
         lb = max(lb, sol.bound)
     info = {"milp_status": sol.status, "milp_message": sol.message, "milp_objective": sol.milp_objective,

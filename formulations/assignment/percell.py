@@ -529,6 +529,20 @@ def thinned(cu: Cuts, n_lines: int) -> Cuts:
     return replace(cu, slope=cu.slope[:, keep], b=cu.b[:, keep])
 
 
+def near_price(cu: Cuts, lam: float, n_lines: int) -> Cuts:
+    """``cu`` with, per task, slope 0 and the ``n_lines`` lines whose slopes are nearest to
+    ``lam`` in log scale: at channel price ``lam`` a task's channel sits where the staircase
+    falls at rate ``lam``, so those lines carry the model there; all stay valid lines."""
+    S = cu.slope.shape[1]
+    if n_lines + 1 >= S:
+        return cu
+    with np.errstate(divide="ignore"):
+        dist = np.abs(np.log(cu.slope[:, 1:]) - np.log(max(float(lam), 1e-300)))
+    nearest = np.sort(np.argsort(dist, axis=1, kind="stable")[:, :n_lines], axis=1) + 1
+    keep = np.concatenate([np.zeros((len(nearest), 1), dtype=int), nearest], axis=1)
+    return replace(cu, slope=np.take_along_axis(cu.slope, keep, axis=1), b=np.take_along_axis(cu.b, keep, axis=1))
+
+
 def cuts(scenario: Scenario, pt: PerTask, n_channel: int = 128, n_uav: int = 32) -> Cuts:
     """Supporting lines of the channel staircase (per task, geometric slopes spanning its
     chord slopes, plus slope 0) and tangents of the UAV compute cost (``n_uav`` points)."""

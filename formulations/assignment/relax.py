@@ -44,7 +44,7 @@ class RelaxSettings:
 
     n_levels: int = 600
     n_channel_cuts: int = 128
-    n_conic_cuts: int = 16
+    n_conic_cuts: int = 8
     improve: bool = True
     solver: str = "CLARABEL"
     time_limit: float | None = None
