@@ -79,3 +79,53 @@ def test_cuts_support_lines_equal_the_definition():
     cu = percell.cuts(scen, pt, n_channel=24)
     T = np.where(pt.can[:, None], pt.offload, 0.0)
     assert np.array_equal(cu.b, _support_brute(T[:, 1:], pt.levels[:-1], cu.slope))
+
+
+def _paper_pieces(seed, n_levels=60):
+    scen = make_scenario("paper", seed)
+    return scen, percell.per_task(scen, links(scen, scen.mds[scen.task_md[0]]), n_levels)
+
+
+def test_staircase_dual_matches_its_definition():
+    scen, pt = _paper_pieces(4)
+    p = scen.params
+    lams, mus = np.array([0.0, 0.03, 0.4]), np.array([0.0, 1e-10, 2e-9])
+    grid = percell.staircase_dual(scen, pt, lams, mus)
+    for a, lam in enumerate(lams):
+        off, _ = percell.offload_price(pt, lam)
+        for b, mu in enumerate(mus):
+            uav, _ = percell.uav_compute_min(scen, mu)
+            direct = np.sum(np.minimum(pt.md, off + np.minimum(uav, pt.dc))) - lam * p.N_c - mu * p.F_U
+            assert grid[a, b] == pytest.approx(direct, rel=1e-12)
+
+
+@pytest.mark.parametrize("seed", [0, 5])
+def test_improved_multipliers_reach_the_dual_maximum(seed):
+    scen, pt = _paper_pieces(seed)
+    lam, mu = percell.improve_multipliers(scen, pt, 0.0, 0.0)
+    found = percell.staircase_dual(scen, pt, [lam], [mu])[0, 0]
+    # brute force: the concave dual on a fine grid around the found point and over the whole range
+    top = np.max(pt.md)
+    wide = percell.staircase_dual(scen, pt, np.linspace(0, top / scen.params.C_min, 201),
+                                  np.linspace(0, top / scen.params.f_uav_min, 201))
+    near = percell.staircase_dual(scen, pt, np.linspace(0.9 * lam, 1.1 * lam + 1e-9, 81),
+                                  np.linspace(0.9 * mu, 1.1 * mu + 1e-18, 81))
+    assert found >= wide.max() - 1e-9 * abs(found)
+    assert found >= near.max() - 1e-6 * abs(found)
+    # and the certified value there is a lower bound no smaller than at the start (0, 0)
+    assert percell.lagrangian(scen, pt, lam, mu).value >= percell.lagrangian(scen, pt, 0.0, 0.0).value
+
+
+def test_lines_near_the_price_are_a_subset_holding_the_nearest():
+    scen, pt = _paper_pieces(2)
+    cu = percell.cuts(scen, pt)
+    lam = 0.07
+    near = percell.near_price(cu, lam, 10)
+    assert near.slope.shape == (len(pt.can), 11)
+    assert np.all(near.slope[:, 0] == 0)
+    for i in range(len(pt.can)):
+        sel = set(near.slope[i].tolist())
+        assert sel <= set(cu.slope[i].tolist())
+        nearest = cu.slope[i, 1 + np.argmin(np.abs(np.log(cu.slope[i, 1:] / lam)))]
+        assert nearest in sel
+        assert np.array_equal(near.b[i], cu.b[i, np.searchsorted(cu.slope[i], near.slope[i])])

@@ -130,18 +130,21 @@ def bracket_from_guesses(guesses, fun, slope, lo, hi):
     proves the minimiser within ``_WIDEN (hi - lo)`` of it. ``fun(t, idx)``, ``slope(t, idx)``
     evaluate at entries ``idx``. Returns ``(u, v, x)`` like ``golden_bracket``."""
     u, v, x = lo.copy(), hi.copy(), hi.copy()
-    todo = np.arange(len(lo))
+    todo = slice(None)  # every entry (a slice: no copies) until a guess certifies some
     for guess in guesses:
-        if not len(todo):
+        if isinstance(todo, np.ndarray) and not len(todo):
             break
         t_lo, t_hi = lo[todo], hi[todo]
         cand = guess(todo)
         cand = np.clip(np.where(np.isnan(cand), t_lo, cand), t_lo, t_hi)
         cu, cv, left_ok, right_ok = certified_ends(cand, cand, t_lo, t_hi, lambda t, ix=todo: slope(t, ix))
         ok = left_ok & right_ok
+        todo = np.arange(len(lo))[todo]
         done = todo[ok]
         u[done], v[done], x[done] = cu[ok], cv[ok], cand[ok]
         todo = todo[~ok]
+    if not isinstance(todo, np.ndarray):
+        todo = np.arange(len(lo))
     if len(todo):
         t_lo, t_hi = lo[todo], hi[todo]
         gu, gv, gx = golden_bracket(lambda t: fun(t, todo), t_lo, t_hi)

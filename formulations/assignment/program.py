@@ -41,10 +41,12 @@ class LinearProgram:
         return np.arange(self.n) * NV + k
 
 
-def build(scenario: Scenario, pt: PerTask, cu: Cuts, *, uav_tangents: bool) -> LinearProgram:
-    """The rows, bounds and costs of the module doc."""
+def build(scenario: Scenario, pt: PerTask, cu: Cuts, *, uav_tangents: bool, tasks: np.ndarray | None = None) -> LinearProgram:
+    """The rows, bounds and costs of the module doc, for the tasks ``tasks`` (default all;
+    variable block j of the program is task ``tasks[j]``)."""
     p = scenario.params
-    n = scenario.n_tasks
+    sel = np.arange(scenario.n_tasks) if tasks is None else np.asarray(tasks)
+    n = len(sel)
     rows, cols, vals, lo, hi = [], [], [], [], []
     r = 0
 
@@ -65,15 +67,15 @@ def build(scenario: Scenario, pt: PerTask, cu: Cuts, *, uav_tangents: bool) -> L
     add(tasks, [(CC, 1), (XU, -p.C_min), (XD, -p.C_min)], 0, np.inf)
     add(tasks, [(CC, 1), (XU, -cu.C_hi), (XD, -cu.C_hi)], -np.inf, 0)
     ts = np.repeat(tasks, cu.slope.shape[1])
-    b, s = cu.b.reshape(-1), cu.slope.reshape(-1)
+    b, s = cu.b[sel].reshape(-1), cu.slope[sel].reshape(-1)
     add(ts, [(TT, 1), (XU, -b), (XD, -b), (CC, s)], 0, np.inf)
     fmin, fmax, FU = p.f_uav_min / 1e9, p.f_uav_max / 1e9, p.F_U / 1e9
     add(tasks, [(FF, 1), (XU, -fmin)], 0, np.inf)
     add(tasks, [(FF, 1), (XU, -fmax)], -np.inf, 0)
     if uav_tangents:
         tt = np.repeat(tasks, len(cu.f0))
-        icpt = (cu.tangent_value - cu.f0[None, :] * cu.tangent_slope).reshape(-1)
-        add(tt, [(U1, 1), (XU, -icpt), (FF, -cu.tangent_slope.reshape(-1))], 0, np.inf)
+        icpt = (cu.tangent_value[sel] - cu.f0[None, :] * cu.tangent_slope[sel]).reshape(-1)
+        add(tt, [(U1, 1), (XU, -icpt), (FF, -cu.tangent_slope[sel].reshape(-1))], 0, np.inf)
     for k, budget in ((CC, p.N_c), (FF, FU)):
         rows.append(np.full(n, r))
         cols.append(tasks * NV + k)
@@ -84,16 +86,16 @@ def build(scenario: Scenario, pt: PerTask, cu: Cuts, *, uav_tangents: bool) -> L
     A = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(r, n * NV))
     lp = LinearProgram(A=A, lo=np.concatenate(lo), hi=np.concatenate(hi), ub=np.full(n * NV, np.inf),
                        cost=np.zeros(n * NV), n=n)
-    can = pt.can.astype(float)
+    can = pt.can[sel].astype(float)
     lp.ub[lp.col(XM)] = 1.0
     lp.ub[lp.col(XU)] = can
     lp.ub[lp.col(XD)] = can
     lp.ub[lp.col(CC)] = p.C_max
     lp.ub[lp.col(FF)] = fmax
-    lp.cost[lp.col(XM)] = pt.md
+    lp.cost[lp.col(XM)] = pt.md[sel]
     lp.cost[lp.col(TT)] = 1.0
-    lp.cost[lp.col(XD)] = pt.dc
-    cG = scenario.c / 1e9
+    lp.cost[lp.col(XD)] = pt.dc[sel]
+    cG = scenario.c[sel] / 1e9
     if uav_tangents:
         lp.cost[lp.col(U1)] = 1.0
         lp.ub[lp.col(U2)] = 0.0

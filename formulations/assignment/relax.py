@@ -4,7 +4,7 @@ The relaxation (cvxpy, solved by Clarabel), in channels, GHz and seconds, per ta
 ``o_i = x_UAV + x_DC``:
 
     min  sum_i  md_i x_MD,i + t_i + c_i x_UAV,i^2 / F_i + eps kappa_U' c_i F_i^2 / x_UAV,i + dc_i x_DC,i
-    s.t. x_i in the simplex (x_UAV = x_DC = 0 where the MD cannot offload),
+    s.t. x_i in the simplex (tasks whose MD cannot offload stay on it and are left out),
          t_i >= b_is o_i - slope_is C_i (channel staircase lines), C_min o_i <= C_i <= l_{m-1} o_i,
          f_min x_UAV,i <= F_i <= f_max x_UAV,i,  sum C <= N_c  (lam),  sum F <= F_U  (mu).
 
@@ -64,14 +64,14 @@ class Relaxation:
     cuts: percell.Cuts
 
 
-def epigraph_caps(scenario: Scenario, lp: program.LinearProgram, cu: percell.Cuts) -> np.ndarray:
+def epigraph_caps(scenario: Scenario, lp: program.LinearProgram, cu: percell.Cuts, rows: np.ndarray) -> np.ndarray:
     """``lp.ub`` with finite caps on the epigraph variables that no optimum reaches beyond:
-    ``t_i <= max_s b_is`` (the lines at ``C >= C_min``, ``o <= 1``), ``u1 = x^2/F <= 1/f_min``
+    for the program's tasks ``rows``: ``t_i <= max_s b_is`` (the lines at ``C >= C_min``, ``o <= 1``), ``u1 = x^2/F <= 1/f_min``
     and ``u2 = F^2/x <= f_max^2`` (``f_min x <= F <= f_max x``, GHz). Finite, well-scaled
     boxes keep Clarabel's iterates on the problem's scale."""
     p = scenario.params
     ub = lp.ub.copy()
-    ub[lp.col(program.TT)] = np.max(cu.b, axis=1)
+    ub[lp.col(program.TT)] = np.max(cu.b[rows], axis=1)
     ub[lp.col(program.U1)] = 1e9 / p.f_uav_min
     ub[lp.col(program.U2)] = (p.f_uav_max / 1e9) ** 2
     return ub
@@ -84,13 +84,16 @@ def relaxation(scenario: Scenario, link, settings: RelaxSettings | None = None) 
     pt = percell.per_task(scenario, link, settings.n_levels)
     cu = percell.cuts(scenario, pt, settings.n_channel_cuts)
     n = scenario.n_tasks
-    if n == 0:
-        return Relaxation(bound=percell.lagrangian(scenario, pt, 0.0, 0.0), solver_objective=0.0,
-                          solver_status="optimal", x=np.zeros((0, 3)), channels=np.zeros(0),
-                          f_uav=np.zeros(0), per_task=pt, cuts=cu)
+    rows = np.flatnonzero(pt.can)  # the others stay on their MD: x_MD = 1 is their only choice
+    x, channels, f_uav = np.zeros((n, 3)), np.zeros(n), np.zeros(n)
+    x[:, 0] = 1.0
+    fixed = float(np.sum(pt.md[~pt.can]))
+    if not len(rows):
+        return Relaxation(bound=percell.lagrangian(scenario, pt, 0.0, 0.0), solver_objective=fixed,
+                          solver_status="optimal", x=x, channels=channels, f_uav=f_uav, per_task=pt, cuts=cu)
     conic = percell.thinned(cu, settings.n_conic_cuts)
-    lp = program.build(scenario, pt, conic, uav_tangents=False)
-    z = cp.Variable(n * program.NV, nonneg=True)
+    lp = program.build(scenario, pt, conic, uav_tangents=False, tasks=rows)
+    z = cp.Variable(len(rows) * program.NV, nonneg=True)
     fin_lo, fin_hi = np.isfinite(lp.lo), np.isfinite(lp.hi)
     eq = fin_lo & fin_hi & (lp.lo == lp.hi)
     upper = fin_hi & ~eq
@@ -105,7 +108,7 @@ def relaxation(scenario: Scenario, link, settings: RelaxSettings | None = None) 
         lp.A[lower] @ z >= lp.lo[lower],
         lp.A[upper & ~budgets] @ z <= lp.hi[upper & ~budgets],
         budget_rows,
-        z <= epigraph_caps(scenario, lp, conic),
+        z <= epigraph_caps(scenario, lp, conic, rows),
         cp.SOC(u1 + F, cp.vstack([2 * xu, u1 - F]), axis=0),   # u1 >= x_UAV^2 / F
         cp.SOC(u2 + xu, cp.vstack([2 * F, u2 - xu]), axis=0),  # u2 >= F^2 / x_UAV
     ]
@@ -129,11 +132,12 @@ def relaxation(scenario: Scenario, link, settings: RelaxSettings | None = None) 
     if settings.improve and (settings.time_limit is None or clock.elapsed() < settings.time_limit):
         pairs = [percell.improve_multipliers(scenario, pt, *pairs[-1])]
     bound = max((percell.lagrangian(scenario, pt, lam, mu) for lam, mu in pairs), key=lambda b: b.value)
+    if ok:
+        x[rows] = np.clip(z.value.reshape(len(rows), program.NV)[:, :3], 0, 1)
+        channels[rows], f_uav[rows] = z.value[col(program.CC)], z.value[col(program.FF)] * 1e9
     return Relaxation(
-        bound=bound, solver_objective=float(prob.value) if ok else None, solver_status=str(status),
-        x=np.clip(z.value.reshape(n, program.NV)[:, :3], 0, 1) if ok else None,
-        channels=z.value[col(program.CC)] if ok else None,
-        f_uav=z.value[col(program.FF)] * 1e9 if ok else None, per_task=pt, cuts=cu,
+        bound=bound, solver_objective=float(prob.value) + fixed if ok else None, solver_status=str(status),
+        x=x if ok else None, channels=channels if ok else None, f_uav=f_uav if ok else None, per_task=pt, cuts=cu,
     )
 
 
