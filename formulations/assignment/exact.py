@@ -47,7 +47,7 @@ class ExactSettings:
     time_limit: float | None = None
     mip_rel_gap: float = 1e-7
     optimality_gap: float = 1e-3
-    n_milp_cuts: int = 16
+    n_milp_cuts: int = 8
     relax: RelaxSettings = RelaxSettings()
 
 

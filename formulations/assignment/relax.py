@@ -144,10 +144,11 @@ def relaxation(scenario: Scenario, link, settings: RelaxSettings | None = None) 
 def solve(scenario: Scenario, *, at=None, settings: RelaxSettings | None = None, rng=None, callback=None) -> SolveResult:
     """The certified lower bound at UAV position ``at`` (status ``bound``; no decision).
 
-    The bound is the weak-duality value at the solver's multipliers, valid for any of them
-    (module doc): when Clarabel fails (as it can at eps = 0) it is taken at zero
-    multipliers, still proven, so the status stays ``bound`` and ``info["solver_status"]``
-    says what happened; ``time_limit`` when the time limit cut the relaxation.
+    The bound is the weak-duality value at the solver's multipliers improved by the dual
+    search, valid for any of them (module doc): when Clarabel fails (as it can at eps = 0)
+    the search starts from zero multipliers, still proven, so the status stays ``bound`` and
+    ``info["solver_status"]`` says what happened; ``time_limit`` when the time limit cut the
+    relaxation.
     """
     clock = Stopwatch()
     link = links(scenario, at)
