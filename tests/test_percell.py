@@ -129,3 +129,14 @@ def test_lines_near_the_price_are_a_subset_holding_the_nearest():
         nearest = cu.slope[i, 1 + np.argmin(np.abs(np.log(cu.slope[i, 1:] / lam)))]
         assert nearest in sel
         assert np.array_equal(near.b[i], cu.b[i, np.searchsorted(cu.slope[i], near.slope[i])])
+
+
+@pytest.mark.parametrize("seed", [1, 6])
+def test_lagrangian_refines_only_where_it_can_matter(seed):
+    scen, pt = _paper_pieces(seed, 80)
+    p = scen.params
+    for lam, mu in ((0.0, 0.0), (0.05, 1e-10), (0.6, 3e-9)):
+        off = percell.refined_offload_price(scen, pt, lam)  # every task refined
+        uav, _ = percell.uav_compute_min(scen, mu)
+        full = np.sum(np.minimum(pt.md, off + np.minimum(uav, pt.dc))) - lam * p.N_c - mu * p.F_U
+        assert percell.lagrangian(scen, pt, lam, mu).raw == pytest.approx(full, rel=1e-12)

@@ -324,8 +324,10 @@ def offload_price(pt: PerTask, lam):
     return np.take_along_axis(vals, k[..., None], axis=-1)[..., 0], k
 
 
-def refined_offload_price(scenario: Scenario, pt: PerTask, lam: float, rounds: int = 2, split: int = 8):
-    """A certified lower bound on ``min_{C in [C_min, C_max]} T(C) + lam C`` per task (n,).
+def refined_offload_price(scenario: Scenario, pt: PerTask, lam: float, rounds: int = 2, split: int = 8,
+                          tasks: np.ndarray | None = None):
+    """A certified lower bound on ``min_{C in [C_min, C_max]} T(C) + lam C`` per task (n,),
+    for the offloadable ``tasks`` (default all; inf elsewhere).
 
     One-dimensional branch and bound on the staircase: an interval ``[a, b]`` has the bound
     ``T_lb(b) + lam a``; ``UB`` is the best value ``T(l) + lam l`` seen at a level. Intervals
@@ -336,7 +338,7 @@ def refined_offload_price(scenario: Scenario, pt: PerTask, lam: float, rounds: i
     """
     n = len(pt.can)
     out = np.full(n, np.inf)
-    rows = np.flatnonzero(pt.can)
+    rows = np.flatnonzero(pt.can) if tasks is None else np.asarray(tasks, dtype=np.int64)
     if not len(rows):
         return out
     lv = pt.levels
@@ -378,13 +380,19 @@ def lagrangian(scenario: Scenario, pt: PerTask, lam: float, mu: float) -> Lagran
     """Weak-duality bound (docs/formulations.md, section 4), valid for any ``lam, mu >= 0``:
 
     ``L = sum_i min(md_i, off_i(lam) + min(uav_i(mu), dc_i)) - lam N_c - mu F_U``, with
-    ``off_i(lam)`` the certified bound of ``min_C T(C) + lam C`` (``refined_offload_price``) and ``uav_i(mu)`` the certified bound of
-    ``min_f h_U(f) + mu f``. A relative margin ``SAFETY`` covers float64 rounding.
+    ``off_i(lam)`` a certified bound of ``min_C T(C) + lam C`` and ``uav_i(mu)`` the certified
+    bound of ``min_f h_U(f) + mu f``. ``off_i`` is the staircase price (``offload_price``),
+    sharpened by ``refined_offload_price`` (the larger of the two valid bounds) for the
+    contested tasks, those with ``md_i > off_i + min(uav_i, dc_i)``: elsewhere the minimum is
+    ``md_i`` and a larger ``off_i`` cannot change it. A relative margin ``SAFETY`` covers
+    float64 rounding.
     """
     p = scenario.params
     lam, mu = max(float(lam), 0.0), max(float(mu), 0.0)
-    off = refined_offload_price(scenario, pt, lam)
+    off, _ = offload_price(pt, lam)
     uav, _ = uav_compute_min(scenario, mu)
+    contested = np.flatnonzero(pt.can & (pt.md > off + np.minimum(uav, pt.dc)))
+    off[contested] = np.maximum(off[contested], refined_offload_price(scenario, pt, lam, tasks=contested)[contested])
     options = np.stack([pt.md, off + uav, off + pt.dc], axis=-1)
     site = np.argmin(options, axis=-1)
     best = np.min(options, axis=-1)
