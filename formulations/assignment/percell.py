@@ -21,7 +21,7 @@ Every piece and its derivative come from the cost table ``formulations.core.cost
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -97,19 +97,97 @@ def channel_levels(C_min: float, C_max: float, n_levels: int) -> np.ndarray:
 _WIDEN, _SIGN_TOL = 1e-7, 1e-9
 
 
-def certified_bracket(u, v, lo, hi, slope):
-    """A bracket that provably contains the minimiser of a function whose derivative changes
-    sign once (from - to +): ``[u, v]`` widened by ``_WIDEN (hi - lo)``, each end kept only
-    if the derivative's sign there is certain (``slope(x) -> (value, scale)``, the value
-    beyond ``_SIGN_TOL * scale``), else moved to the interval's end."""
+def certified_ends(u, v, lo, hi, slope):
+    """``[u, v]`` widened by ``_WIDEN (hi - lo)`` and whether each widened end is certain:
+    the derivative's sign there (``slope(x) -> (value, scale)``) is beyond ``_SIGN_TOL *
+    scale``, negative on the left and positive on the right, or the end is the interval's."""
     lo, hi = np.broadcast_arrays(np.asarray(lo, dtype=float), np.asarray(hi, dtype=float))
     w = _WIDEN * (hi - lo)
     u2, v2 = np.maximum(lo, u - w), np.minimum(hi, v + w)
-    du, su = slope(u2)
-    dv, sv = slope(v2)
-    left_ok = (u2 <= lo) | (du < -_SIGN_TOL * su)
-    right_ok = (v2 >= hi) | (dv > _SIGN_TOL * sv)
+    left_ok, right_ok = u2 <= lo, v2 >= hi
+    if not np.all(left_ok):
+        du, su = slope(u2)
+        left_ok = left_ok | (du < -_SIGN_TOL * su)
+    if not np.all(right_ok):
+        dv, sv = slope(v2)
+        right_ok = right_ok | (dv > _SIGN_TOL * sv)
+    return u2, v2, left_ok, right_ok
+
+
+def certified_bracket(u, v, lo, hi, slope):
+    """A bracket that provably contains the minimiser of a function whose derivative changes
+    sign once (from - to +): ``certified_ends``, an uncertain end moved to the interval's end."""
+    lo, hi = np.broadcast_arrays(np.asarray(lo, dtype=float), np.asarray(hi, dtype=float))
+    u2, v2, left_ok, right_ok = certified_ends(u, v, lo, hi, slope)
     return np.where(left_ok, u2, lo), np.where(right_ok, v2, hi)
+
+
+def bracket_from_guesses(guesses, fun, slope, lo, hi):
+    """Certified brackets (1-D arrays) around cheap guesses of the minimiser, golden search
+    where none is certain. ``guesses`` are functions ``idx -> candidates at entries idx``,
+    tried in order on the entries not yet certified; a candidate ``x`` (clipped to
+    ``[lo, hi]``) is accepted when both ends of ``certified_ends(x, x)`` are certain, which
+    proves the minimiser within ``_WIDEN (hi - lo)`` of it. ``fun(t, idx)``, ``slope(t, idx)``
+    evaluate at entries ``idx``. Returns ``(u, v, x)`` like ``golden_bracket``."""
+    u, v, x = lo.copy(), hi.copy(), hi.copy()
+    todo = slice(None)  # every entry (a slice: no copies) until a guess certifies some
+    for guess in guesses:
+        if isinstance(todo, np.ndarray) and not len(todo):
+            break
+        t_lo, t_hi = lo[todo], hi[todo]
+        cand = guess(todo)
+        cand = np.clip(np.where(np.isnan(cand), t_lo, cand), t_lo, t_hi)
+        cu, cv, left_ok, right_ok = certified_ends(cand, cand, t_lo, t_hi, lambda t, ix=todo: slope(t, ix))
+        ok = left_ok & right_ok
+        todo = np.arange(len(lo))[todo]
+        done = todo[ok]
+        u[done], v[done], x[done] = cu[ok], cv[ok], cand[ok]
+        todo = todo[~ok]
+    if not isinstance(todo, np.ndarray):
+        todo = np.arange(len(lo))
+    if len(todo):
+        t_lo, t_hi = lo[todo], hi[todo]
+        gu, gv, gx = golden_bracket(lambda t: fun(t, todo), t_lo, t_hi)
+        u[todo], v[todo] = certified_bracket(gu, gv, t_lo, t_hi, lambda t: slope(t, todo))
+        x[todo] = gx
+    return u, v, x
+
+
+def lambert_w0(z: np.ndarray, iters: int = 8) -> np.ndarray:
+    """Principal branch of Lambert W (``w e^w = z``, ``w >= -1``) for real ``z >= -1/e``.
+
+    Halley's iteration from the branch-point series ``-1 + q - q^2/3``, ``q = sqrt(2 (e z + 1))``
+    (below 1) or ``log1p(z)``; ``scipy.special.lambertw`` is complex-valued and ~10x slower.
+    Callers certify what they use it for, so an inaccurate entry costs time, never validity.
+    """
+    z = np.asarray(z, dtype=float)
+    q = np.sqrt(np.maximum(2.0 * (np.e * z + 1.0), 0.0))
+    w = np.where(z < 1.0, -1.0 + q - q * q / 3.0, np.log1p(np.maximum(z, 0.0)))
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        for _ in range(iters):
+            ew = np.exp(w)
+            r = w * ew - z
+            w1 = w + 1.0
+            step = r / (ew * w1 - (w + 2.0) * r / (2.0 * w1))
+            w = np.where(w1 > 0, w - step, w)
+    return w
+
+
+def radio_argmin(gain, C, eps, params):
+    """The unconstrained minimiser of ``(1 + eps p) / r(C, p)`` over ``p >= 0`` (closed form).
+
+    ``psi(p) = eps (1 + a p) ln(1 + a p) - a (1 + eps p)`` (module doc of ``_radio_min``) is
+    zero where ``y = 1 + a p`` solves ``y ln y - y = k``, ``k = a / eps - 1 > -1``: with
+    ``y = e^(t + 1)``, ``t e^t = k / e``, so ``t = W0(k / e)`` (Lambert W, principal branch,
+    ``t > -1`` so ``y > 1``) and ``p* = expm1(1 + t) / a``. At ``eps = 0`` the cost falls in
+    p everywhere (``p* = inf``).
+    """
+    a = gain / (C * params.B * params.N0)
+    if eps == 0:
+        return np.full(np.shape(a), np.inf)
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        t = lambert_w0((a / eps - 1.0) / np.e)
+        return np.expm1(1.0 + t) / a
 
 
 def _radio_min(bits, gain, C, p_lo, p_hi, eps, params):
@@ -117,48 +195,82 @@ def _radio_min(bits, gain, C, p_lo, p_hi, eps, params):
 
     Strictly quasi-convex in p: the derivative has the sign of ``eps r - (1 + eps p) dr/dp``
     (``costs.shannon_rate_slope``), i.e. of ``psi(p) = eps (1 + a p) ln(1 + a p) - a (1 + eps p)``,
-    ``a = g / (C B N0)``, and ``psi`` is increasing (docs, section 2). On the certified
-    bracket ``[u, v]`` the numerator is >= its value at u and the rate <= its value at v, so
-    ``bits (1 + eps u) / r(C, v)`` is a lower bound.
+    ``a = g / (C B N0)``, and ``psi`` is increasing (docs, section 2). The minimiser is
+    ``p_hi`` (usual: full power) or ``radio_argmin`` clipped to the interval, certified by
+    ``bracket_from_guesses`` (golden search where neither is certain). On the
+    certified bracket ``[u, v]`` the numerator is >= its value at u and the rate <= its value
+    at v, so ``bits (1 + eps u) / r(C, v)`` is a lower bound.
     """
-    def fun(p):
-        return bits * (1.0 + eps * p) / rate(C, p, gain, params)
+    shape = np.broadcast(bits, gain, C).shape
+    bits, gain, C = (np.broadcast_to(np.asarray(t, dtype=float), shape).reshape(-1) for t in (bits, gain, C))
 
-    def slope(p):
-        pos, neg = eps * rate(C, p, gain, params), (1.0 + eps * p) * costs.shannon_rate_slope(C, p, gain, params)
+    def fun(p, idx=()):
+        return bits[idx] * (1.0 + eps * p) / rate(C[idx], p, gain[idx], params)
+
+    def slope(p, idx=()):
+        c, g = C[idx], gain[idx]
+        pos, neg = eps * rate(c, p, g, params), (1.0 + eps * p) * costs.shannon_rate_slope(c, p, g, params)
         return pos - neg, pos + neg
 
-    lo = np.full(np.broadcast(bits, C).shape, p_lo)
-    u, v, x = golden_bracket(fun, lo, p_hi)
-    u, v = certified_bracket(u, v, lo, p_hi, slope)
-    lb = bits * (1.0 + eps * u) / rate(C, v, gain, params)
-    return lb, fun(x), x
+    lo, hi = np.full(bits.shape, float(p_lo)), np.full(bits.shape, float(p_hi))
+    guesses = (lambda idx: hi[idx], lambda idx: radio_argmin(gain[idx], C[idx], eps, params))
+    u, v, x = bracket_from_guesses(guesses, fun, slope, lo, hi)
+    r_v = rate(C, v, gain, params)
+    lb = bits * (1.0 + eps * u) / r_v
+    value = bits * (1.0 + eps * x) / r_v  # x == v at full power, the usual case
+    moved = np.flatnonzero(x != v)
+    value[moved] = fun(x[moved], moved)
+    return lb.reshape(shape), value.reshape(shape), x.reshape(shape)
+
+
+def compute_argmin(c, kappa, eps, mu, iters: int = 30):
+    """The minimiser over ``f > 0`` of ``c/f + eps kappa c f^2 + mu f``: the root of the
+    increasing convex ``g(f) = 2 eps kappa c f^3 + mu f^2 - c`` (``costs.compute_slope`` times
+    ``f^2``), by Newton's method from ``min(cbrt(1 / (2 eps kappa)), sqrt(c / mu))``, where
+    each term alone gives a root, so the start is right of the root and Newton descends to
+    it monotonically (stopping when no step exceeds 1e-15 f). ``inf`` when ``eps kappa = mu = 0``."""
+    c, mu = np.broadcast_arrays(np.asarray(c, dtype=float), np.asarray(mu, dtype=float))
+    ek = eps * kappa
+    with np.errstate(divide="ignore", invalid="ignore"):
+        f = np.minimum(np.cbrt(1.0 / (2.0 * ek)) if ek > 0 else np.inf, np.sqrt(c / mu))
+        finite = np.isfinite(f)
+        f, cf, mf = f[finite], c[finite], mu[finite]
+        for _ in range(iters):
+            f2 = f * f
+            step = (2.0 * ek * cf * f2 * f + mf * f2 - cf) / (6.0 * ek * cf * f2 + 2.0 * mf * f)
+            f = f - step
+            if not np.any(np.abs(step) > 1e-15 * f):
+                break
+    out = np.full(c.shape, np.inf)
+    out[finite] = f
+    return out
 
 
 def _compute_min(c, kappa, eps, f_lo, f_hi, mu=0.0):
     """``min_f c/f + eps kappa c f^2 + mu f`` over ``[f_lo, f_hi]``: (lower bound, argmin).
 
-    Convex (``costs.compute``, ``costs.compute_slope``); on the certified bracket ``[u, v]``
-    the bound is ``c/v + eps kappa c u^2 + mu u``.
+    Convex (``costs.compute``, ``costs.compute_slope``); the minimiser is ``compute_argmin``
+    clipped to the interval, certified by ``bracket_from_guesses`` (golden search where it
+    fails); on the certified bracket ``[u, v]`` the bound is ``c/v + eps kappa c u^2 + mu u``.
     """
-    c = np.asarray(c, dtype=float)
-    mu = np.asarray(mu, dtype=float)
-    shape = np.broadcast(c, mu).shape
+    c, mu = np.broadcast_arrays(np.asarray(c, dtype=float), np.asarray(mu, dtype=float))
+    shape = c.shape
+    c, mu = c.reshape(-1), mu.reshape(-1)
 
-    def fun(f):
-        return costs.weighted(costs.compute(c, f, kappa), eps) + mu * f
+    def fun(f, idx):
+        return costs.weighted(costs.compute(c[idx], f, kappa), eps) + mu[idx] * f
 
-    def slope(f):
-        rising, falling = costs.compute_slope(c, f, kappa, eps)
-        pos, neg = rising + mu, falling
+    def slope(f, idx):
+        rising, falling = costs.compute_slope(c[idx], f, kappa, eps)
+        pos, neg = rising + mu[idx], falling
         return pos - neg, pos + neg
 
-    lo = np.full(shape, f_lo)
-    u, v, x = golden_bracket(fun, lo, np.full(shape, f_hi))
-    u, v = certified_bracket(u, v, lo, f_hi, slope)
+    lo, hi = np.full(c.shape, float(f_lo)), np.full(c.shape, float(f_hi))
+    guess = (lambda idx: compute_argmin(c[idx], kappa, eps, mu[idx]),)
+    u, v, x = bracket_from_guesses(guess, fun, slope, lo, hi)
     falling, _ = costs.compute(c, v, kappa)
     _, rising = costs.compute(c, u, kappa)
-    return falling + eps * rising + mu * u, x
+    return (falling + eps * rising + mu * u).reshape(shape), x.reshape(shape)
 
 
 def uav_compute_min(scenario: Scenario, mu=0.0):
@@ -212,8 +324,10 @@ def offload_price(pt: PerTask, lam):
     return np.take_along_axis(vals, k[..., None], axis=-1)[..., 0], k
 
 
-def refined_offload_price(scenario: Scenario, pt: PerTask, lam: float, rounds: int = 2, split: int = 8):
-    """A certified lower bound on ``min_{C in [C_min, C_max]} T(C) + lam C`` per task (n,).
+def refined_offload_price(scenario: Scenario, pt: PerTask, lam: float, rounds: int = 2, split: int = 8,
+                          tasks: np.ndarray | None = None):
+    """A certified lower bound on ``min_{C in [C_min, C_max]} T(C) + lam C`` per task (n,),
+    for the offloadable ``tasks`` (default all; inf elsewhere).
 
     One-dimensional branch and bound on the staircase: an interval ``[a, b]`` has the bound
     ``T_lb(b) + lam a``; ``UB`` is the best value ``T(l) + lam l`` seen at a level. Intervals
@@ -224,7 +338,7 @@ def refined_offload_price(scenario: Scenario, pt: PerTask, lam: float, rounds: i
     """
     n = len(pt.can)
     out = np.full(n, np.inf)
-    rows = np.flatnonzero(pt.can)
+    rows = np.flatnonzero(pt.can) if tasks is None else np.asarray(tasks, dtype=np.int64)
     if not len(rows):
         return out
     lv = pt.levels
@@ -266,19 +380,85 @@ def lagrangian(scenario: Scenario, pt: PerTask, lam: float, mu: float) -> Lagran
     """Weak-duality bound (docs/formulations.md, section 4), valid for any ``lam, mu >= 0``:
 
     ``L = sum_i min(md_i, off_i(lam) + min(uav_i(mu), dc_i)) - lam N_c - mu F_U``, with
-    ``off_i(lam)`` the certified bound of ``min_C T(C) + lam C`` (``refined_offload_price``) and ``uav_i(mu)`` the certified bound of
-    ``min_f h_U(f) + mu f``. A relative margin ``SAFETY`` covers float64 rounding.
+    ``off_i(lam)`` a certified bound of ``min_C T(C) + lam C`` and ``uav_i(mu)`` the certified
+    bound of ``min_f h_U(f) + mu f``. ``off_i`` is the staircase price (``offload_price``),
+    sharpened by ``refined_offload_price`` (the larger of the two valid bounds) for the
+    contested tasks, those with ``md_i > off_i + min(uav_i, dc_i)``: elsewhere the minimum is
+    ``md_i`` and a larger ``off_i`` cannot change it. A relative margin ``SAFETY`` covers
+    float64 rounding.
     """
     p = scenario.params
     lam, mu = max(float(lam), 0.0), max(float(mu), 0.0)
-    off = refined_offload_price(scenario, pt, lam)
+    off, _ = offload_price(pt, lam)
     uav, _ = uav_compute_min(scenario, mu)
+    contested = np.flatnonzero(pt.can & (pt.md > off + np.minimum(uav, pt.dc)))
+    off[contested] = np.maximum(off[contested], refined_offload_price(scenario, pt, lam, tasks=contested)[contested])
     options = np.stack([pt.md, off + uav, off + pt.dc], axis=-1)
     site = np.argmin(options, axis=-1)
     best = np.min(options, axis=-1)
     raw = float(np.sum(best) - lam * p.N_c - mu * p.F_U)
     margin = SAFETY * float(np.sum(np.abs(best)) + lam * p.N_c + mu * p.F_U)
     return LagrangeBound(value=raw - margin, raw=raw, lam=lam, mu=mu, site=site)
+
+
+def staircase_dual(scenario: Scenario, pt: PerTask, lams: np.ndarray, mus: np.ndarray,
+                   stairs: Staircase | None = None) -> np.ndarray:
+    """The staircase dual on the grid ``lams x mus`` (a (len(lams), len(mus)) array):
+
+    ``D(lam, mu) = sum_i min(md_i, off_i(lam) + min(uav_i(mu), dc_i)) - lam N_c - mu F_U``
+    with the plain staircase price ``off_i(lam) = min_k T_lb(l_{k+1}) + lam l_k``
+    (``staircase_support``; ``offload_price``) instead of ``lagrangian``'s refined one: a
+    lower bound too, cheaper, and concave in ``(lam, mu)`` (a sum of minima of concave
+    functions minus a linear term). No safety margin: it chooses multipliers, it is not reported.
+    ``stairs``: ``offload_stairs(pt)``, prepared once for repeated calls.
+    """
+    p = scenario.params
+    lams, mus = np.asarray(lams, dtype=float), np.asarray(mus, dtype=float)
+    rows = np.flatnonzero(pt.can)
+    fixed_md = float(np.sum(pt.md[~pt.can]))
+    stairs = stairs or offload_stairs(pt)
+    off = stairs.support(np.broadcast_to(lams, (len(rows), len(lams)))).T
+    uav, _ = uav_compute_min(scenario, mus[:, None])
+    md, dc = pt.md[rows], pt.dc[rows]
+    fixed = np.minimum(md, off + dc)  # (lams, rows)
+    via_uav = off[:, None, :] + uav[None, :, rows]  # (lams, mus, rows)
+    total = np.sum(np.minimum(fixed[:, None, :], via_uav), axis=-1) + fixed_md
+    return total - lams[:, None] * p.N_c - mus[None, :] * p.F_U
+
+
+def offload_stairs(pt: PerTask) -> Staircase:
+    """The staircase ``T_lb(l_{k+1})`` over ``l_k`` of the tasks that can offload."""
+    return Staircase(pt.offload[pt.can, 1:], pt.levels[:-1])
+
+
+#: Grid points per coordinate and zoom rounds of ``improve_multipliers``.
+DUAL_POINTS, DUAL_ROUNDS = 17, 6
+
+
+def improve_multipliers(scenario: Scenario, pt: PerTask, lam: float, mu: float,
+                        points: int = DUAL_POINTS, rounds: int = DUAL_ROUNDS):
+    """Multipliers at least as good as ``(lam, mu)`` for ``staircase_dual`` (concave): a grid
+    of ``points x points`` over ``[lam / 2, 2 lam] x [mu / 2, 2 mu]`` (from 0 to ``max_i md_i /
+    C_min`` resp. ``max_i md_i / f_U,min`` for a zero start: beyond those nothing is
+    offloaded, resp. sent to the UAV), zoomed ``rounds`` times onto the cells around its best
+    point. Returns the best pair evaluated, the start included. Any pair gives a valid bound
+    through ``lagrangian``; this only chooses one (docs/formulations.md, section 4).
+    """
+    p = scenario.params
+    if not np.any(pt.can):
+        return lam, mu
+    top = float(np.max(pt.md, initial=0.0))
+    ranges = [(x / 2, 2 * x) if x > 0 else (0.0, top / scale) for x, scale in ((lam, p.C_min), (mu, p.f_uav_min))]
+    stairs = offload_stairs(pt)
+    best_value, best = float(staircase_dual(scenario, pt, [lam], [mu], stairs)[0, 0]), (lam, mu)
+    for _ in range(rounds):
+        grids = [np.linspace(lo, hi, points) for lo, hi in ranges]
+        values = staircase_dual(scenario, pt, *grids, stairs)
+        a, b = np.unravel_index(np.argmax(values), values.shape)
+        if values[a, b] > best_value:
+            best_value, best = float(values[a, b]), (float(grids[0][a]), float(grids[1][b]))
+        ranges = [(g[max(j - 1, 0)], g[min(j + 1, points - 1)]) for g, j in ((grids[0], a), (grids[1], b))]
+    return best
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -299,6 +479,81 @@ class Cuts:
     tangent_slope: np.ndarray
 
 
+#: Elements of the temporary array per block of ``_support_brute`` (bounds its memory).
+_BLOCK = 1 << 21
+
+
+def _support_brute(T, lv, slope):
+    """``min_k T[i, k] + slope[i, s] lv[k]`` over every k, in blocks of rows (bounded memory)."""
+    n, m = T.shape
+    b = np.empty(slope.shape)
+    step = max(1, _BLOCK // max(1, slope.shape[1] * m))
+    for i in range(0, n, step):
+        rows = slice(i, i + step)
+        b[rows] = np.min(T[rows, None, :] + slope[rows, :, None] * lv[None, None, :], axis=-1)
+    return b
+
+
+class Staircase:
+    """Rows ``T`` (n, m) over increasing levels ``lv`` (m,), prepared for
+    ``support(slope) = min_k T[i, k] + slope[i, s] lv[k]`` (n, S).
+
+    Where row i is convex (its chord slopes ``(T[k+1] - T[k]) / (lv[k+1] - lv[k])`` are
+    non-decreasing), ``T[k] + s lv[k]`` changes by ``width_k (chord_k + s)`` from k to k+1, so
+    it is unimodal and least at the first k with ``chord_k >= -s`` (``searchsorted``); that
+    k and its two neighbours are evaluated with the same arithmetic as the full minimum, so
+    rounding near a tie cannot pick a worse level. Other rows take the full minimum.
+    """
+
+    def __init__(self, T: np.ndarray, lv: np.ndarray):
+        self.T, self.lv = T, lv
+        n, m = T.shape
+        with np.errstate(invalid="ignore"):
+            self.chord = np.diff(T, axis=1) / np.diff(lv)
+        self.convex = np.zeros(n, dtype=bool) if m < 3 else (
+            np.all(np.isfinite(self.chord), axis=1) & np.all(np.diff(self.chord, axis=1) >= 0, axis=1))
+
+    def support(self, slope: np.ndarray) -> np.ndarray:
+        T, lv, m = self.T, self.lv, self.T.shape[1]
+        b = np.empty(slope.shape)
+        rows = np.flatnonzero(self.convex)
+        if len(rows):
+            first = np.stack([np.searchsorted(self.chord[i], -slope[i], side="left") for i in rows])
+            cand = np.clip(first[:, :, None] + np.arange(-1, 2), 0, m - 1)
+            vals = np.take_along_axis(T[rows], cand.reshape(len(rows), -1), axis=1).reshape(cand.shape)
+            b[rows] = np.min(vals + slope[rows, :, None] * lv[cand], axis=-1)
+        other = np.flatnonzero(~self.convex)
+        if len(other):
+            b[other] = _support_brute(T[other], lv, slope[other])
+        return b
+
+
+def staircase_support(T: np.ndarray, lv: np.ndarray, slope: np.ndarray) -> np.ndarray:
+    """``b[i, s] = min_k T[i, k] + slope[i, s] lv[k]`` (``Staircase``)."""
+    return Staircase(T, lv).support(slope)
+
+
+def thinned(cu: Cuts, n_lines: int) -> Cuts:
+    """``cu`` with about ``n_lines`` of its channel lines per task (evenly spaced in the slope
+    order, slope 0 and the steepest kept): still valid under-estimators, a smaller program."""
+    keep = np.unique(np.round(np.linspace(0, cu.slope.shape[1] - 1, max(2, n_lines))).astype(int))
+    return replace(cu, slope=cu.slope[:, keep], b=cu.b[:, keep])
+
+
+def near_price(cu: Cuts, lam: float, n_lines: int) -> Cuts:
+    """``cu`` with, per task, slope 0 and the ``n_lines`` lines whose slopes are nearest to
+    ``lam`` in log scale: at channel price ``lam`` a task's channel sits where the staircase
+    falls at rate ``lam``, so those lines carry the model there; all stay valid lines."""
+    S = cu.slope.shape[1]
+    if n_lines + 1 >= S:
+        return cu
+    with np.errstate(divide="ignore"):
+        dist = np.abs(np.log(cu.slope[:, 1:]) - np.log(max(float(lam), 1e-300)))
+    nearest = np.sort(np.argsort(dist, axis=1, kind="stable")[:, :n_lines], axis=1) + 1
+    keep = np.concatenate([np.zeros((len(nearest), 1), dtype=int), nearest], axis=1)
+    return replace(cu, slope=np.take_along_axis(cu.slope, keep, axis=1), b=np.take_along_axis(cu.b, keep, axis=1))
+
+
 def cuts(scenario: Scenario, pt: PerTask, n_channel: int = 128, n_uav: int = 32) -> Cuts:
     """Supporting lines of the channel staircase (per task, geometric slopes spanning its
     chord slopes, plus slope 0) and tangents of the UAV compute cost (``n_uav`` points)."""
@@ -312,7 +567,7 @@ def cuts(scenario: Scenario, pt: PerTask, n_channel: int = 128, n_uav: int = 32)
     hi = np.maximum(np.max(chord, axis=1), lo * (1 + 1e-9))
     frac = np.linspace(0.0, 1.0, n_channel - 1)
     slope = np.concatenate([np.zeros((len(T), 1)), lo[:, None] * (hi / lo)[:, None] ** frac], axis=1)
-    b = np.min(T[:, None, 1:] + slope[:, :, None] * lv[None, None, :-1], axis=-1)
+    b = staircase_support(T[:, 1:], lv[:-1], slope)
     f0 = np.linspace(p.f_uav_min, p.f_uav_max, n_uav) / 1e9
     c = scenario.c[:, None] / 1e9
     kap = p.kappa_uav * 1e27
