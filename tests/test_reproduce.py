@@ -64,6 +64,22 @@ def test_every_claim_has_numbers(tiny):
     assert summary["gap"]["available"] and summary["gap"]["by_method"]["best"]["n"] >= 1
 
 
+def test_fig6_flight_term_is_that_of_the_slots_own_length(tiny):
+    """``L(t) - S(t) = eps t E_u`` with E_u of the solve's slot length (the preset's L), not of
+    the missions' ``mission_L`` slots that the TDO marks fly on."""
+    from formulations.core import flight
+
+    out, _ = tiny
+    ctx = Context(profile=PROFILES["tiny"])
+    assert ctx.profile.mission_L is not None and ctx.profile.mission_L != ctx.spec(0).build().params.L
+    with open(out / "fig6_consumption.csv") as fh:
+        rows = [r for r in csv.DictReader(fh) if r["method"] != "tdo" and r["S"]]
+    assert rows
+    for r in rows:
+        params = ctx.spec(int(r["run"])).build().params
+        assert float(r["L"]) == pytest.approx(float(r["S"]) + flight.flight_energy(params, int(r["t"])), rel=1e-12)
+
+
 def test_mass_section_names_every_variant(tiny):
     """Every variant of fig_mass is in the table or named as not run (never dropped silently)."""
     from compare.figures.fig_mass import VARIANTS

@@ -78,9 +78,9 @@ _OMPL = {"iterations": 20000, "time_limit": 60.0}
 #: ``quick`` keeps 2 scenarios per regime variant and per channel cell: a TDO/ACO mission
 #: costs 10-200 s on 2 loaded cores and an exact solve at R_comm = 8000 up to ~40 s; and 2
 #: scenarios per MD layout against the global stop (~20-60 s each) with a 6 x 6 field lattice.
-#: ``full`` is sized for the 60-minute budget on 2 cores (issue 12): 20 scenarios per point of
-#: the paper's figures, 5 per regime variant, channel cell and MD layout, the paper's own
-#: budgets (CA: 40 particles, 100 iterations) in every mission.
+#: ``full``: 50 scenarios per point of the paper's figures (as the paper), 10 per regime
+#: variant and MD layout, 20 per channel cell, the paper's own budgets (CA: 40 particles,
+#: 100 iterations) in every mission; within the 60-minute budget on 2 cores (issue 12).
 PROFILES = {
     "tiny": Profile(name="tiny", runs=2, preset="small", slots=3, mission_L=1.0, sensitivity_runs=1, channel_runs=1, global_runs=1, global_lattice=3, settings={
         "solve:pso": _swarm(8, 8), "solve:ca": _swarm(8, 8),
@@ -95,7 +95,7 @@ PROFILES = {
         "mission:ca": {"assign": _swarm(20, 30), "planner": {"iterations": 50}},
         "mission:pso": {"assign": _swarm(20, 30)},
     }),
-    "full": Profile(name="full", runs=20, preset="paper", slots=11, mission_L=5.0, sensitivity_runs=5, channel_runs=5, global_runs=5, global_lattice=12, settings={
+    "full": Profile(name="full", runs=50, preset="paper", slots=11, mission_L=5.0, sensitivity_runs=10, channel_runs=20, global_runs=10, global_lattice=12, settings={
         "plan:ompl": _OMPL,
     }),
 }

@@ -68,7 +68,8 @@ def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
     drawn = {tags["method"] for tags, _ in plan.items if "mission" not in tags}
     if drawn != set(METHODS):
         return not_available(NAME, TITLE, plan.missing or {"no runs"})
-    scen = {tags["run"]: run.scenario.build() for tags, run in plan.items}
+    # the slots' own scenarios (the preset's L): the missions fly on profile.mission_L slots
+    scen = {tags["run"]: run.scenario.build() for tags, run in plan.items if "mission" not in tags}
     S, L, table, tdo = {}, {}, [], []
     for tags, o in joined(plan, rows):
         if "mission" in tags:
