@@ -71,14 +71,14 @@ def project_onto_budget(values, used, lower: float, upper: float, total: float) 
     t_live = np.where(live, t, 0.0)
     g = lower * (m - n_in) + upper * n_out + s_mid + t_live * (n_in - n_out)
     g = np.where(live, g, np.inf)
-    i_hi = np.minimum(np.argmax(g >= total, axis=-1)[..., None], 2 * n - 1)
+    i_hi = np.argmax(g >= total, axis=-1)[..., None]
     i_lo = np.maximum(i_hi - 1, 0)
     t_lo, t_hi = np.take_along_axis(t_live, i_lo, -1), np.take_along_axis(t_live, i_hi, -1)
     g_lo, g_hi = np.take_along_axis(g, i_lo, -1), np.take_along_axis(g, i_hi, -1)
     with np.errstate(invalid="ignore"):  # rows whose answer is all-lower / all-upper / unused
         slope = np.where(g_hi > g_lo, (t_hi - t_lo) / np.where(g_hi > g_lo, g_hi - g_lo, 1.0), 0.0)
         tau = np.where(g_lo >= total, t_lo, t_lo + (total - g_lo) * slope)
-    C = np.minimum(np.maximum(v + tau, lower), upper)
+    C = np.clip(v + tau, lower, upper)
     C = np.where(m * upper <= total, upper, np.where(m * lower >= total, lower, C))
     return np.where(used, C, v)
 
