@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from formulations.core.model import DC, MD, UAV, Decision, Links, Scenario, any_task_of_md
+from formulations.core.model import DC, MD, UAV, Decision, Links, Scenario, any_task_of_md, site_masks
 
 
 def allowed_sites(scenario: Scenario, link: Links) -> np.ndarray:
@@ -42,7 +42,7 @@ def scale_into_budget(values: np.ndarray, used: np.ndarray, lower: float, budget
     slack = total - m * lower
     with np.errstate(divide="ignore", invalid="ignore"):
         factor = np.where(total > budget, (budget - m * lower) / slack, 1.0)
-    factor = np.clip(np.nan_to_num(factor, nan=1.0), 0.0, 1.0)
+    factor = np.clip(np.where(np.isnan(factor), 1.0, factor), 0.0, 1.0)  # +-inf clip to 1 and 0
     return np.where(used, lower + (values - lower) * factor, values)
 
 
@@ -92,11 +92,9 @@ def normalize(scenario: Scenario, decision: Decision) -> Decision:
     task that needs it is positive (docs/model.md section 5, ``partial``).
     """
     p = scenario.params
-    x = decision.fractions
-    offloaded = (x[..., UAV] + x[..., DC]) > 0
-    on_uav = x[..., UAV] > 0
+    offloaded, on_uav, local = site_masks(decision)
     uploads = any_task_of_md(offloaded, scenario.task_md, scenario.K)
-    computes = any_task_of_md(x[..., MD] > 0, scenario.task_md, scenario.K)
+    computes = any_task_of_md(local, scenario.task_md, scenario.K)
     channels = scale_into_budget(decision.channels, offloaded, p.C_min, p.N_c)
     f_uav = scale_into_budget(decision.f_uav, on_uav, p.f_uav_min, p.F_U)
     return Decision(

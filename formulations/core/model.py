@@ -295,6 +295,20 @@ def links(scenario: Scenario, q=None) -> Links:
     return Links(q=q, distance=d, gain=gain, can_offload=can, los=los)
 
 
+def with_gains(link: Links, gain) -> Links:
+    """``link`` with the gains ``gain`` (..., K) in place of its own; ``can_offload`` and ``los`` kept.
+
+    Leading axes of ``gain`` broadcast against a population's: ``evaluate(scenario, d,
+    link=with_gains(link, G[:, None, :]))`` scores a population d (P, ...) at T gain vectors
+    G (T, K) in one call, objective (T, P). The gains must be ones the link model could
+    produce with this ``can_offload`` (formulations.mission: the slots of one range piece).
+    """
+    gain = np.asarray(gain, dtype=float)
+    if gain.shape[-1:] != link.gain.shape:
+        raise ValueError(f"with_gains: gain has {gain.shape[-1:]} MDs, the link {link.gain.shape}")
+    return Links(q=link.q, distance=link.distance, gain=gain, can_offload=link.can_offload, los=link.los)
+
+
 def rate(channels, power, gain, params: Params):
     """Shannon rate with C channels, ``costs.shannon_rate`` (docs/model.md section 3).
 
@@ -329,19 +343,24 @@ def site_costs(scenario: Scenario, decision: Decision, link: Links) -> SiteCosts
     ``formulations.core.costs`` (docs/model.md section 4) evaluated with numpy, with
     ``r = rate(C, p_j, g_j)`` and ``r^dl = rate(C, p^U, g_j)``.
     """
+    rows = _site_rows(scenario, decision, link)
+    delay = np.stack(np.broadcast_arrays(*(row[0] for row in rows)), axis=-1)
+    energy = np.stack(np.broadcast_arrays(*(row[1] for row in rows)), axis=-1)
+    return SiteCosts(delay=delay, energy=energy)
+
+
+def _site_rows(scenario: Scenario, decision: Decision, link: Links) -> tuple:
+    """The three rows ``(delay, energy)`` of ``site_costs`` (MD, UAV, DC), unstacked."""
     p = scenario.params
     j = scenario.task_md
     s, o, c = scenario.s, scenario.o, scenario.c
     f_md = decision.f_md[..., j]
     p_md = decision.p_md[..., j]
-    g = link.gain[j]
+    g = link.gain[..., j]
     C = decision.channels
     with np.errstate(divide="ignore", invalid="ignore"):
         air = costs.radio(s, o, rate(C, p_md, g, p), rate(C, decision.p_uav, g, p), p_md, decision.p_uav)
-        rows = (costs.md_cost(c, f_md, p), costs.uav_cost(c, air, decision.f_uav, p), costs.dc_cost(s, o, c, air, p))
-        delay = np.stack([row[0] for row in rows], axis=-1)
-        energy = np.stack([row[1] for row in rows], axis=-1)
-    return SiteCosts(delay=delay, energy=energy)
+        return costs.md_cost(c, f_md, p), costs.uav_cost(c, air, decision.f_uav, p), costs.dc_cost(s, o, c, air, p)
 
 
 @dataclass(frozen=True, eq=False)
@@ -384,12 +403,8 @@ def evaluate(scenario: Scenario, decision: Decision, at=None, *, link: Links | N
     only where the link allows it. Pass ``link`` to reuse links computed at ``at``.
     """
     link = links(scenario, at) if link is None else link
-    p = scenario.params
-    x = decision.fractions
-    per_site = site_costs(scenario, decision, link)
-    delay = _weighted_sum(x, per_site.delay)
-    energy = _weighted_sum(x, per_site.energy)
-    cost = delay + p.eps * energy
+    x = decision.fractions if decision.partial else None
+    delay, energy, cost = task_costs(scenario, decision, link, x)
     amounts = constraint_amounts(scenario, decision, link, x)
     stacked = np.concatenate(list(amounts.values()), axis=-1)
     violation = np.sum(stacked, axis=-1)
@@ -399,6 +414,32 @@ def evaluate(scenario: Scenario, decision: Decision, at=None, *, link: Links | N
         objective=objective, delay=delay, energy=energy, cost=cost,
         amounts=amounts, violation=violation, feasible=feasible & np.isfinite(objective),
     )
+
+
+def task_costs(scenario: Scenario, decision: Decision, link: Links, x=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per task (..., n): delay ``sum_k x_k D_k``, energy ``sum_k x_k E_k`` and cost
+    ``delay + eps energy`` (docs/model.md sections 4-5), the terms of ``evaluate``'s objective."""
+    if decision.partial:
+        x = decision.fractions if x is None else x
+        per_site = site_costs(scenario, decision, link)
+        delay, energy = _weighted_sum(x, per_site.delay), _weighted_sum(x, per_site.energy)
+    else:  # one-hot x: sum_k x_k v_k is the chosen row's value (the zeros add exactly)
+        rows = _site_rows(scenario, decision, link)
+        delay, energy = (_chosen(decision.site, [row[k] for row in rows]) for k in (0, 1))
+    return delay, energy, delay + scenario.params.eps * energy
+
+
+def objective(scenario: Scenario, decision: Decision, link: Links) -> np.ndarray:
+    """``S(q) = sum_i cost_i``, ``evaluate``'s objective (the same floats) without its constraint check."""
+    return np.sum(task_costs(scenario, decision, link)[2], axis=-1)
+
+
+def _chosen(site: np.ndarray, rows) -> np.ndarray:
+    """The value of the chosen row (MD, UAV, DC) per task; a chosen nan becomes inf, and a
+    site outside {MD, UAV, DC} (one-hot row of zeros) gives 0, as in ``_weighted_sum``."""
+    out = np.select([site == MD, site == UAV, site == DC], list(np.broadcast_arrays(*rows)), 0.0)
+    out[np.isnan(out)] = np.inf
+    return out
 
 
 def _weighted_sum(x: np.ndarray, per_site: np.ndarray) -> np.ndarray:
@@ -418,11 +459,8 @@ def constraint_amounts(scenario: Scenario, decision: Decision, link: Links, x=No
     scale (the upper bound), so amounts of different units are comparable.
     """
     p = scenario.params
-    x = decision.fractions if x is None else x
     j = scenario.task_md
-    offloaded = (x[..., UAV] + x[..., DC]) > 0
-    on_uav = x[..., UAV] > 0
-    local = x[..., MD] > 0
+    offloaded, on_uav, local = site_masks(decision, x)
     md_uploads = any_task_of_md(offloaded, j, scenario.K)
     md_computes = any_task_of_md(local, j, scenario.K)
     amounts = {
@@ -439,23 +477,29 @@ def constraint_amounts(scenario: Scenario, decision: Decision, link: Links, x=No
     return amounts
 
 
+def site_masks(decision: Decision, x=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(..., n) bool: offloaded (a positive UAV or DC share), on the UAV, local (a positive
+    MD share); for integer sites read off the sites (an invalid site is none of them)."""
+    if decision.partial or x is not None:
+        x = decision.fractions if x is None else x
+        return (x[..., UAV] + x[..., DC]) > 0, x[..., UAV] > 0, x[..., MD] > 0
+    site = decision.site
+    return (site == UAV) | (site == DC), site == UAV, site == MD
+
+
 def any_task_of_md(mask: np.ndarray, task_md: np.ndarray, K: int) -> np.ndarray:
-    """(..., K): whether any task of MD j satisfies ``mask`` (..., n); memory O(n + K) per decision."""
+    """(..., K): whether any task of MD j satisfies ``mask`` (..., n): the count of such
+    tasks, ``mask @ A`` with A (n, K) the task-MD incidence, is positive (exact in float)."""
     mask = np.asarray(mask, dtype=bool)
-    lead = mask.shape[:-1]
-    flat = mask.reshape(int(np.prod(lead)), len(task_md))
-    out = np.zeros((len(flat), K), dtype=bool)
-    rows, tasks = np.nonzero(flat)
-    out[rows, task_md[tasks]] = True
-    return out.reshape(lead + (K,))
+    incidence = np.zeros((len(task_md), K))
+    incidence[np.arange(len(task_md)), task_md] = 1.0
+    return (mask.astype(float) @ incidence) > 0
 
 
 def _interval_amount(v, lo, hi, used) -> np.ndarray:
     """``(max(lo - v, 0) + max(v - hi, 0)) / hi`` where used (1 for NaN), else 0."""
     out = (np.maximum(lo - v, 0.0) + np.maximum(v - hi, 0.0)) * (1.0 / hi)
-    out[np.isnan(v)] = 1.0
-    out[~used] = 0.0
-    return out
+    return np.where(used, np.where(np.isnan(v), 1.0, out), 0.0)
 
 
 def _budget_amount(v, used, budget) -> np.ndarray:

@@ -46,6 +46,7 @@ from __future__ import annotations
 import heapq
 import math
 import time
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -73,10 +74,14 @@ class TdoSettings:
     bounds: tuple[str, ...] = ("cheap", "dual")
     n_levels: int = 64
     n_dual_levels: int = 100
+    replay: bool = True
+    jobs: int = 1
 
     def __post_init__(self):
         if self.search not in SEARCHES:
             raise ValueError(f"search must be one of {SEARCHES}, got {self.search!r}")
+        if self.jobs < 1:
+            raise ValueError(f"jobs must be >= 1, got {self.jobs!r}")
         if not self.bounds or any(b not in BOUNDS for b in self.bounds):
             raise ValueError(f"bounds must be a non-empty tuple of {BOUNDS}, got {self.bounds!r}")
 
@@ -113,6 +118,7 @@ class StopResult:
     n_pieces: int = 1
     solved: dict = field(default_factory=dict)
     elapsed_s: float = 0.0
+    n_replayed: int = 0
 
     @property
     def stop_fraction(self) -> float:
@@ -127,7 +133,8 @@ class StopResult:
             "S_at_stop": json_number(self.S), "flight_energy": float(self.flight_energy), "T_end": int(self.T_end),
             "stop_fraction": float(self.stop_fraction), "L_start": json_number(self.L_start),
             "L_end": json_number(self.L_end), "n_assignment_solves": int(self.n_solves),
-            "n_bounds": dict(self.n_bounds), "n_pieces": int(self.n_pieces), "status": self.result.status,
+            "n_bounds": dict(self.n_bounds), "n_pieces": int(self.n_pieces), "n_replayed": int(self.n_replayed),
+            "status": self.result.status,
             "search_time_s": float(self.elapsed_s),
         }
 
@@ -148,12 +155,59 @@ def certified_objective(scenario: Scenario, res: SolveResult, q) -> float:
     return objective if feasible else math.inf
 
 
-class _Solver:
-    """Solves slots through ``solve_at(q)`` once each, tracking the incumbent key (L, t)."""
+class _SlotWork:
+    """One unit of a search's work, picklable for worker processes: solve the slot ``r``
+    of an interval ``[t1, t2]`` (its midpoint) and, for a replayable method, certify that
+    run over the interval (``replay.certify``) with the batched objective of its answer at
+    the certified slots. ``(t1, t2) -> (r, result, ok, S)``; ``ok`` and ``S`` None for a
+    single slot or a run that cannot be replayed."""
 
-    def __init__(self, scenario, slots, solve_at, callback):
-        self.scenario, self.slots, self.solve_at, self.callback = scenario, slots, solve_at, callback
+    def __init__(self, scenario, slots, solve_at, replay, gains):
+        self.scenario, self.slots, self.solve_at, self.replay, self.gains = scenario, slots, solve_at, replay, gains
+
+    def __call__(self, job: tuple[int, int]):
+        t1, t2 = job
+        r = (t1 + t2) // 2
+        if self.replay is None:
+            return r, self.solve_at(self.slots[r]), None, None
+        res, trace = self.replay.traced(self.slots[r])
+        if t1 == t2 or trace is None:
+            return r, res, None, None
+        gains = self.gains[t1:t2 + 1]
+        link = links(self.scenario, self.slots[r])
+        ok = self.replay.certify(trace, self.scenario, link, gains, center=r - t1)
+        S = np.full(len(ok), math.nan)
+        if np.any(ok):
+            S[ok] = self.replay.replayed_objectives(trace, self.scenario, link, gains[ok])
+        return r, res, ok, S
+
+
+_WORK: _SlotWork | None = None
+
+
+def _init_worker(work: _SlotWork):
+    global _WORK
+    _WORK = work
+
+
+def _run_in_worker(job):
+    return _WORK(job)
+
+
+class _Solver:
+    """Solves slots once each through a ``_SlotWork``, tracking the incumbent key (L, t).
+
+    With a ``replay`` (module doc, "Replay"), every solve is traced and ``integrate``
+    resolves the slots of an interval where the trace of its midpoint is certified to repeat.
+    """
+
+    def __init__(self, scenario, slots, solve_at, callback, slot_links: SlotLinks | None = None, *, replay=True):
+        self.scenario, self.slots, self.callback = scenario, slots, callback
+        self.replay = getattr(solve_at, "replay", None) if replay and slot_links is not None else None
+        self.work = (_SlotWork(scenario, slots, None, self.replay, slot_links.gain) if self.replay is not None
+                     else _SlotWork(scenario, slots, solve_at, None, None))
         self.solved: dict[int, tuple[float, SolveResult, float]] = {}
+        self.replayed: dict[int, tuple[float, float]] = {}
         self.best = (math.inf, math.inf)
         self.clock = time.perf_counter()
 
@@ -161,31 +215,87 @@ class _Solver:
     def T_end(self) -> int:
         return len(self.slots) - 1
 
+    def _record(self, t: int, Lt: float):
+        self.best = min(self.best, (Lt, t))
+        if self.callback is not None:
+            self.callback(TdoRecord(n_solves=len(self.solved), t=t, L=Lt,
+                                    best_t=int(self.best[1]) if self.best[1] < math.inf else -1,
+                                    best_L=self.best[0], T_end=self.T_end, elapsed_s=time.perf_counter() - self.clock))
+
     def solve(self, t: int) -> float:
         if t not in self.solved:
-            res = self.solve_at(self.slots[t])
-            S = certified_objective(self.scenario, res, self.slots[t])
-            Lt = stop_cost(self.scenario, float(S), t)
-            self.solved[t] = (Lt, res, S)
-            self.best = min(self.best, (Lt, t))
-            if self.callback is not None:
-                self.callback(TdoRecord(n_solves=len(self.solved), t=t, L=Lt,
-                                        best_t=int(self.best[1]) if self.best[1] < math.inf else -1,
-                                        best_L=self.best[0], T_end=self.T_end, elapsed_s=time.perf_counter() - self.clock))
+            self.integrate(t, t, self.work((t, t)))
         return self.solved[t][0]
 
+    def integrate(self, t1: int, t2: int, out) -> list[tuple[int, int]] | None:
+        """Take in a ``_SlotWork`` result for ``[t1, t2]``: the solved midpoint and, with a
+        certificate, the replayed slots; returns the maximal runs of slots of the interval
+        left unresolved (None when there is no certificate).
+
+        At a certified slot the method's answer is the midpoint's decision X, so
+        ``L(t) = stop_cost(certified(X, links(q(t))), t)``: the same floats the scan computes.
+        Such a slot is discarded where its batched L, lowered by ``REPLAY_MARGIN``, exceeds
+        the incumbent; the others are evaluated one by one (``certified``) in increasing
+        order of it.
+        """
+        r, res, ok, S_batch = out
+        if r not in self.solved:
+            S = certified_objective(self.scenario, res, self.slots[r])
+            Lt = stop_cost(self.scenario, float(S), r)
+            self.solved[r] = (Lt, res, S)
+            self._record(r, Lt)
+        if ok is None:
+            return None
+        ts = np.arange(t1, t2 + 1)
+        known = np.array([t in self.solved or t in self.replayed for t in ts.tolist()])
+        fresh = ok & ~known
+        low = np.array([stop_cost(self.scenario, S_b, t) for t, S_b in zip(ts[fresh].tolist(), S_batch[fresh].tolist())])
+        low -= REPLAY_MARGIN * np.abs(low)
+        for k in np.lexsort((ts[fresh], low)).tolist():
+            t = int(ts[fresh][k])
+            if low[k] > self.best[0]:
+                self.replayed[t] = (float(low[k]), math.nan)
+                continue
+            S, feasible = certified(self.scenario, res.decision, links(self.scenario, self.slots[t]))
+            S = S if feasible else math.inf
+            Lt = stop_cost(self.scenario, S, t)
+            self.replayed[t] = (Lt, S)
+            self._record(t, Lt)
+        return _runs(ts[~ok & ~known])
+
     def result(self, n_bounds: dict, *, stop: int | None = None, n_pieces: int = 1) -> StopResult:
-        """The incumbent (or slot ``stop``) as a ``StopResult``; solves both endpoints."""
+        """The incumbent (or slot ``stop``) as a ``StopResult``; solves both endpoints.
+
+        A replayed stop is solved at the end, and its solve must give the replayed L."""
         L_start, L_end = self.solve(0), self.solve(self.T_end)
         Lt, t = self.best if stop is None else (self.solved[stop][0], stop)
         if not math.isfinite(Lt):
             raise InfeasibleError("no feasible assignment at any slot of the path")
         t = int(t)
+        if t not in self.solved:
+            self.solve(t)
+            if self.solved[t][0] != Lt:
+                raise RuntimeError(f"tdo: the replay of slot {t} gave L = {Lt!r}, its solve {self.solved[t][0]!r}")
         Lt, res, S = self.solved[t]
         return StopResult(t_stop=t, L=Lt, S=S, flight_energy=flight.flight_energy(self.scenario.params, t),
                           stop=self.slots[t], result=res, T_end=self.T_end, L_start=L_start, L_end=L_end,
                           n_solves=len(self.solved), n_bounds=n_bounds, n_pieces=n_pieces,
-                          solved={k: v[0] for k, v in self.solved.items()}, elapsed_s=time.perf_counter() - self.clock)
+                          solved={k: v[0] for k, v in self.solved.items()}, elapsed_s=time.perf_counter() - self.clock,
+                          n_replayed=len(self.replayed))
+
+
+#: Relative amount by which a batched replayed L is lowered before it may discard a slot.
+REPLAY_MARGIN = 1e-9
+
+
+def _runs(ts: np.ndarray) -> list[tuple[int, int]]:
+    """Maximal runs of consecutive integers in the sorted ``ts``, as ``(first, last)``."""
+    if len(ts) == 0:
+        return []
+    cut = np.flatnonzero(np.diff(ts) > 1)
+    starts = np.concatenate([[0], cut + 1])
+    ends = np.concatenate([cut, [len(ts) - 1]])
+    return [(int(ts[a]), int(ts[b])) for a, b in zip(starts, ends)]
 
 
 def scan(scenario: Scenario, slots: np.ndarray, solve_at: Callable, *, callback=None) -> StopResult:
@@ -209,11 +319,13 @@ def search(scenario: Scenario, slots: np.ndarray, solve_at: Callable, *, setting
 
     Queue entries ``(ell, t1, t2, level, b)``: ``ell`` the interval's bound on L, ``level`` the
     index in ``settings.bounds`` of the strongest bound computed for it so far, ``b`` its
-    bound on S.
+    bound on S. Work is done in batches of up to ``settings.jobs`` slot solves (one per
+    popped interval, module doc "Replay"), run in that many processes and taken in, in
+    pop order, so a run's answer and work do not depend on the timing of its workers.
     """
     settings = settings or TdoSettings()
-    s = _Solver(scenario, slots, solve_at, callback)
     slot_links = slot_links or SlotLinks.of(scenario, slots)
+    s = _Solver(scenario, slots, solve_at, callback, slot_links, replay=settings.replay)
     bound = Bounder(scenario, slot_links, kinds=settings.bounds, n_levels=settings.n_levels,
                     n_dual_levels=settings.n_dual_levels)
     kinds = settings.bounds
@@ -226,23 +338,42 @@ def search(scenario: Scenario, slots: np.ndarray, solve_at: Callable, *, setting
         L_inc, t_inc = s.best
         return ell > L_inc or (ell >= L_inc and t1 > t_inc)
 
-    s.solve(0)
-    s.solve(s.T_end)
-    pieces = slot_links.pieces()
-    heap = [entry(t1, t2, 0, -math.inf) for t1, t2 in pieces]
-    heapq.heapify(heap)
-    while heap:
-        ell, t1, t2, level, b = heapq.heappop(heap)
-        if discard(ell, t1):
-            if ell > s.best[0]:
-                break  # every remaining entry has a bound >= ell
-            continue
-        if level + 1 < len(kinds):
-            heapq.heappush(heap, entry(t1, t2, level + 1, b))
-        elif t1 == t2:
-            s.solve(t1)
-        else:
-            mid = (t1 + t2) // 2
-            for a, z in ((t1, mid), (mid + 1, t2)):
-                heapq.heappush(heap, entry(a, z, 0, b))
-    return s.result(bound.counts, n_pieces=len(pieces))
+    pool = None
+    if settings.jobs > 1 and s.replay is not None:
+        pool = ProcessPoolExecutor(settings.jobs, initializer=_init_worker, initargs=(s.work,))
+    run = (lambda jobs: list(pool.map(_run_in_worker, jobs))) if pool else (lambda jobs: [s.work(j) for j in jobs])
+    try:
+        for job, out in zip(ends := [(0, 0), (s.T_end, s.T_end)], run(ends)):
+            s.integrate(*job, out)
+        pieces = slot_links.pieces()
+        heap = [entry(t1, t2, 0, -math.inf) for t1, t2 in pieces]
+        heapq.heapify(heap)
+        batch: list[tuple[int, int, float]] = []
+        while heap or batch:
+            if heap and len(batch) < settings.jobs:
+                ell, t1, t2, level, b = heapq.heappop(heap)
+                if discard(ell, t1):
+                    if ell > s.best[0]:
+                        heap = []  # every remaining entry has a bound >= ell
+                    continue
+                if level + 1 < len(kinds):
+                    heapq.heappush(heap, entry(t1, t2, level + 1, b))
+                elif t1 == t2 or (s.replay is not None and t2 - t1 >= 2):
+                    batch.append((t1, t2, b))
+                else:
+                    mid = (t1 + t2) // 2
+                    for a, z in ((t1, mid), (mid + 1, t2)):
+                        heapq.heappush(heap, entry(a, z, 0, b))
+                continue
+            for (t1, t2, b), out in zip(batch, run([(t1, t2) for t1, t2, _ in batch])):
+                left = s.integrate(t1, t2, out)
+                if left is None and t1 < t2:  # no certificate: split as without a replay
+                    mid = (t1 + t2) // 2
+                    left = [(t1, mid), (mid + 1, t2)]
+                for a, z in left or ():
+                    heapq.heappush(heap, entry(a, z, 0, b))
+            batch = []
+        return s.result(bound.counts, n_pieces=len(pieces))
+    finally:
+        if pool is not None:
+            pool.shutdown(cancel_futures=True)

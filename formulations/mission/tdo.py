@@ -52,11 +52,16 @@ def flight_energy(scenario: Scenario, t: int) -> float:
 
 def slot_solver(module, scenario: Scenario, *, settings=None, seed: int) -> Callable:
     """``q -> module.solve(scenario, at=q, settings=settings, rng=seed)``: the same seed at every
-    slot, so a seeded heuristic is a deterministic function of q (what ``search`` needs)."""
+    slot, so a seeded heuristic is a deterministic function of q (what ``search`` needs).
+
+    ``solve_at.replay`` is ``module.replayer(scenario, settings=, seed=)`` for methods whose
+    runs can be replayed along a piece (PSO, CA: ``heuristics.assignment.replay``), else None."""
 
     def solve_at(q):
         return module.solve(scenario, at=q, settings=settings, rng=seed)
 
+    make_replay = getattr(module, "replayer", None)
+    solve_at.replay = make_replay(scenario, settings=settings, seed=seed) if make_replay is not None else None
     return solve_at
 
 

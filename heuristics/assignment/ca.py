@@ -95,8 +95,18 @@ def gamma_channels(scenario: Scenario, offloaded: np.ndarray, *, alpha: float = 
     return np.where(offloaded, C, 0.0)
 
 
-def solve(scenario: Scenario, *, at=None, settings: CaSettings | None = None, rng=None, callback: Callback | None = None) -> SolveResult:
-    """CA on one batch at UAV position ``at`` (default: the UAV start)."""
+def solve(scenario: Scenario, *, at=None, settings: CaSettings | None = None, rng=None, callback: Callback | None = None,
+          on_scored=None) -> SolveResult:
+    """CA on one batch at UAV position ``at`` (default: the UAV start); ``on_scored``: ``pso.run``."""
     settings = settings or CaSettings()
     rule = partial(gamma_channels, alpha=settings.alpha, beta=settings.beta)
-    return pso.run(scenario, at=at, settings=settings, rng=rng, callback=callback, method="ca", channel_rule=rule)
+    return pso.run(scenario, at=at, settings=settings, rng=rng, callback=callback, method="ca", channel_rule=rule,
+                   on_scored=on_scored)
+
+
+def replayer(scenario: Scenario, *, settings: CaSettings | None = None, seed: int):
+    """The traced solves of this method at fixed ``seed``, replayable along a range piece
+    (``heuristics.assignment.replay``; used by the stop search, docs/tdo.md)."""
+    from heuristics.assignment.replay import SwarmReplay
+
+    return SwarmReplay(solve, scenario, settings=settings or CaSettings(), seed=seed)

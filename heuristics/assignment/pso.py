@@ -69,6 +69,14 @@ def personal_best(x, fit, pbest, pbest_fit) -> tuple[np.ndarray, np.ndarray, np.
     return np.where(better[:, None], x, pbest), np.where(better, fit, pbest_fit), better
 
 
+def leader(pbest_fit, best_fit) -> tuple[int, bool]:
+    """The swarm's leader after an update: the first particle of least personal best
+    ``m = argmin pBest_fit`` and whether it beats the known best, ``pBest_fit[m] < best_fit``
+    (then gBest moves to it; otherwise it stays, even on a tie)."""
+    m = int(np.argmin(pbest_fit))
+    return m, bool(pbest_fit[m] < best_fit)
+
+
 def sites_from_positions(pos: np.ndarray, partial: bool) -> np.ndarray:
     """Site coordinates -> integer sites ``min(floor(3 X), DC)`` (P, n), or fractions (P, n, 3)."""
     if not partial:
@@ -79,18 +87,22 @@ def sites_from_positions(pos: np.ndarray, partial: bool) -> np.ndarray:
         return np.where(total > 0, x / total, np.eye(3)[0])
 
 
-def solve(scenario: Scenario, *, at=None, settings: PsoSettings | None = None, rng=None, callback: Callback | None = None) -> SolveResult:
-    """Algorithm 1 on one batch at UAV position ``at`` (default: the UAV start)."""
-    return run(scenario, at=at, settings=settings or PsoSettings(), rng=rng, callback=callback, method="pso")
+def solve(scenario: Scenario, *, at=None, settings: PsoSettings | None = None, rng=None, callback: Callback | None = None,
+          on_scored=None) -> SolveResult:
+    """Algorithm 1 on one batch at UAV position ``at`` (default: the UAV start); ``on_scored``: ``run``."""
+    return run(scenario, at=at, settings=settings or PsoSettings(), rng=rng, callback=callback, method="pso",
+               on_scored=on_scored)
 
 
 def run(scenario: Scenario, *, at, settings: PsoSettings, rng, callback: Callback | None, method: str,
-        channel_rule: ChannelRule | None = None) -> SolveResult:
+        channel_rule: ChannelRule | None = None, on_scored=None) -> SolveResult:
     """The PSO loop; ``channel_rule`` (CA) replaces the random channels of the repaired particles.
 
     Draws from one generator, in order: the channels, the initial positions and
     velocities, then per iteration r1, r2 and the repair's random choices.
     ``info["channels"]`` is the channel draw (used where no rule replaces it).
+    ``on_scored(decisions, fit)``, if given, sees every scored population (repaired
+    decisions (P, ...) and fitness (P,)), in order (``heuristics.assignment.replay``).
     """
     progress = Progress(settings.termination, callback)
     gen, seed = make_rng(rng)
@@ -100,7 +112,10 @@ def run(scenario: Scenario, *, at, settings: PsoSettings, rng, callback: Callbac
     P, D = settings.n_particles, n_site + problem.n_reals
 
     def fitness(x):
-        return problem.fitness(sites_from_positions(x[:, :n_site], settings.partial), x[:, n_site:])
+        fit, decisions = problem.fitness(sites_from_positions(x[:, :n_site], settings.partial), x[:, n_site:])
+        if on_scored is not None:
+            on_scored(decisions, fit)
+        return fit, decisions
 
     x = gen.random((P, D))
     v = gen.uniform(-settings.v_max, settings.v_max, (P, D))
@@ -114,7 +129,15 @@ def run(scenario: Scenario, *, at, settings: PsoSettings, rng, callback: Callbac
         fit, decisions = fitness(x)
         best_fit = pbest_fit[g]
         pbest, pbest_fit, _ = personal_best(x, fit, pbest, pbest_fit)
-        m = int(np.argmin(pbest_fit))
-        if pbest_fit[m] < best_fit:
+        m, improved = leader(pbest_fit, best_fit)
+        if improved:
             g, best = m, decisions[m]
     return progress.result(method, scenario, link, best, seed, {"channels": problem.channels.tolist()})
+
+
+def replayer(scenario: Scenario, *, settings: PsoSettings | None = None, seed: int):
+    """The traced solves of this method at fixed ``seed``, replayable along a range piece
+    (``heuristics.assignment.replay``; used by the stop search, docs/tdo.md)."""
+    from heuristics.assignment.replay import SwarmReplay
+
+    return SwarmReplay(solve, scenario, settings=settings or PsoSettings(), seed=seed)
