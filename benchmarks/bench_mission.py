@@ -1,14 +1,18 @@
-"""Benchmark the exact TDO search (the staircase branch and bound, docs/tdo.md) against its
-named peer, the paper's every-slot scan (Algorithm 3), in the same run.
+"""Benchmark the exact TDO search (staircase branch and bound with CA replay, docs/tdo.md)
+against its named peer, the paper's every-slot scan (Algorithm 3), in the same run.
 
-For each ``paper`` mission (seed s = 0..N-1) at the calibrated M: CA on the straight path,
-the same seed at every slot, slot length ``--slot-L`` (default 0.1 s, i.e. the model's 1 m
-slots at v_max = 10 m/s). Prints per mission T_end, the range pieces, t* and L of both,
-solves of both, time of both, and the solve ratio and time ratio (scan / search), with the
-machine load. ``--ca-particles``/``--ca-iterations`` shrink CA's budget (the scan at 1 m
-is thousands of CA solves per mission).
+For each ``paper`` mission (seed s = 0..N-1) at the calibrated M: CA (default settings) on
+the straight path, the same seed at every slot, slot length ``--slot-L`` (default 0.1 s,
+the model's 1 m slots at v_max = 10 m/s).
 
-Run: ``python benchmarks/bench_mission.py [--missions 6] [--slot-L 0.1] [--jobs 2]``.
+Phase 1 runs the searches one mission at a time, each on ``--search-jobs`` worker
+processes (``TdoSettings.jobs``); phase 2 runs the scans, ``--jobs`` missions at a time
+(one process each: the scan is the paper's sequential loop). Prints per mission T_end,
+the range pieces, t* and L of both, the assignment solves of both, the slots the search
+replayed, the times, the solve ratio and the time ratio (scan / search), and the machine
+load before and after each phase. ``--no-scan`` skips phase 2 (then no ratios).
+
+Run: ``python benchmarks/bench_mission.py [--missions 6] [--slot-L 0.1] [--search-jobs 2] [--jobs 2]``.
 """
 
 from __future__ import annotations
@@ -25,52 +29,60 @@ from formulations.core.scenario import generate, preset_params
 from formulations.mission import run as mission, tdo
 
 
-def one(seed: int, slot_L: float, ca_settings: dict) -> dict:
+def one(seed: int, slot_L: float, search: str, jobs: int) -> dict:
+    """One mission with the given search; the mission JSON without the decision, plus wall time."""
     scen = generate(preset_params("paper", {"L": slot_L}), seed, preset="paper")
-    settings = registry.get("assignment", "ca").make_settings(ca_settings)
-    row = {"seed": seed, "n_tasks": scen.n_tasks, "eps": scen.params.eps}
-    for search in ("bound", "scan"):
-        t0 = time.perf_counter()
-        res = mission.run(scen, mission.METHODS["tdo"], tdo_settings=tdo.TdoSettings(search=search),
-                          assign_settings=settings, rng=seed)
-        row[search] = {**{k: v for k, v in res.to_json().items() if k != "decision"}, "time_s": time.perf_counter() - t0}
-    return row
+    settings = registry.get("assignment", "ca").make_settings({})
+    t0 = time.perf_counter()
+    res = mission.run(scen, mission.METHODS["tdo"], tdo_settings=tdo.TdoSettings(search=search, jobs=jobs),
+                      assign_settings=settings, rng=seed)
+    row = {k: v for k, v in res.to_json().items() if k != "decision"}
+    return {**row, "time_s": time.perf_counter() - t0, "n_tasks": scen.n_tasks}
+
+
+def _load() -> float:
+    return os.getloadavg()[0]
 
 
 def main(argv=None) -> list[dict]:
     ap = argparse.ArgumentParser(description="exact TDO search vs the every-slot scan")
     ap.add_argument("--missions", type=int, default=6)
     ap.add_argument("--slot-L", type=float, default=0.1, help="slot length L in s (model: 0.1, 1 m per slot)")
-    ap.add_argument("--ca-particles", type=int, default=None)
-    ap.add_argument("--ca-iterations", type=int, default=None)
-    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--search-jobs", type=int, default=2, help="worker processes of each search")
+    ap.add_argument("--jobs", type=int, default=2, help="scans run at the same time")
+    ap.add_argument("--no-scan", action="store_true", help="time the searches only")
     ap.add_argument("--json", default=None, help="also write the rows to this file")
     args = ap.parse_args(argv)
-    ca = {}
-    if args.ca_particles:
-        ca["n_particles"] = args.ca_particles
-    if args.ca_iterations:
-        ca["termination"] = {"max_iterations": args.ca_iterations}
     seeds = list(range(args.missions))
-    load0 = os.getloadavg()[0]
-    with ProcessPoolExecutor(args.jobs) as pool:
-        rows = list(pool.map(one, seeds, [args.slot_L] * len(seeds), [ca] * len(seeds)))
+    loads = [_load()]
+    rows = [{"seed": s, "search": one(s, args.slot_L, "bound", args.search_jobs)} for s in seeds]
+    loads.append(_load())
+    if not args.no_scan:
+        with ProcessPoolExecutor(args.jobs) as pool:
+            for row, scan in zip(rows, pool.map(one, seeds, [args.slot_L] * len(seeds), ["scan"] * len(seeds),
+                                                [1] * len(seeds))):
+                row["scan"] = scan
+        loads.append(_load())
     print(f"paper missions at M = {preset_params('paper').M:g} kg, slot L = {args.slot_L} s "
-          f"({10 * args.slot_L:g} m per slot), CA {ca or 'default settings'}; load {load0:.1f} -> {os.getloadavg()[0]:.1f}\n")
-    print("| seed | T_end | pieces | scan t* | search t* | same | stop fraction | scan solves | search solves | "
-          "solve ratio | scan s | search s | time ratio |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+          f"({10 * args.slot_L:g} m per slot), CA default settings; searches on {args.search_jobs} workers, "
+          f"one mission at a time; scans {args.jobs} at a time; load " + " -> ".join(f"{x:.1f}" for x in loads) + "\n")
+    print("| seed | T_end | pieces | scan t* | search t* | same t* and L | stop fraction | scan solves | "
+          "search solves | replayed slots | solve ratio | scan s | search s | time ratio |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
-        sc, se = r["scan"], r["bound"]
-        same = "yes" if (sc["t_stop"], sc["L"]) == (se["t_stop"], se["L"]) else "NO"
-        cols = [r["seed"], se["T_end"], se["n_pieces"], sc["t_stop"], se["t_stop"], same, f"{se['stop_fraction']:.3f}",
-                sc["n_assignment_solves"], se["n_assignment_solves"],
-                f"{sc['n_assignment_solves'] / se['n_assignment_solves']:.2f}", f"{sc['time_s']:.1f}",
-                f"{se['time_s']:.1f}", f"{sc['time_s'] / se['time_s']:.2f}"]
+        se, sc = r["search"], r.get("scan")
+        same = "-" if sc is None else ("yes" if (sc["t_stop"], sc["L"]) == (se["t_stop"], se["L"]) else "NO")
+        cols = [r["seed"], se["T_end"], se["n_pieces"], sc["t_stop"] if sc else "-", se["t_stop"], same,
+                f"{se['stop_fraction']:.3f}", sc["n_assignment_solves"] if sc else "-", se["n_assignment_solves"],
+                se["n_replayed"], f"{sc['n_assignment_solves'] / se['n_assignment_solves']:.0f}" if sc else "-",
+                f"{sc['time_s']:.0f}" if sc else "-", f"{se['time_s']:.1f}",
+                f"{sc['time_s'] / se['time_s']:.0f}" if sc else "-"]
         print("| " + " | ".join(str(c) for c in cols) + " |")
-    print(f"\nmedian search time {statistics.median(r['bound']['time_s'] for r in rows):.1f} s, "
-          f"scan {statistics.median(r['scan']['time_s'] for r in rows):.1f} s; same t* and L in "
-          f"{sum((r['scan']['t_stop'], r['scan']['L']) == (r['bound']['t_stop'], r['bound']['L']) for r in rows)}/{len(rows)}")
+    print(f"\nmedian search time {statistics.median(r['search']['time_s'] for r in rows):.1f} s")
+    if not args.no_scan:
+        print(f"median scan time {statistics.median(r['scan']['time_s'] for r in rows):.0f} s; same t* and L in "
+              f"{sum((r['scan']['t_stop'], r['scan']['L']) == (r['search']['t_stop'], r['search']['L']) for r in rows)}"
+              f"/{len(rows)}")
     if args.json:
         with open(args.json, "w") as f:
             json.dump(rows, f, indent=1)

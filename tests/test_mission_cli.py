@@ -81,6 +81,9 @@ def test_scan_and_bound_search_agree_on_the_cli(tmp_path, capsys):
     assert (fast["t_stop"], fast["L"]) == (brute["t_stop"], brute["L"])
     assert brute["n_assignment_solves"] == brute["T_end"] + 1
     assert fast["n_assignment_solves"] <= brute["n_assignment_solves"]
+    assert brute["n_replayed"] == 0 and fast["n_replayed"] + fast["n_assignment_solves"] <= fast["T_end"] + 1
+    _, parallel, _ = _mission(capsys, path, "--assign", "pso", "--seed", "2", "--jobs", "2")
+    assert (parallel["t_stop"], parallel["L"], parallel["decision"]) == (fast["t_stop"], fast["L"], fast["decision"])
 
 
 def _enclosed(seed):
@@ -111,7 +114,8 @@ def test_enclosed_target_exits_3(tmp_path):
     assert code == 0
 
 
-@pytest.mark.parametrize("args", [["--planner", "teleport"], ["--assign", "oracle"], ["--method", "magic"], ["--search", "guess"]])
+@pytest.mark.parametrize("args", [["--planner", "teleport"], ["--assign", "oracle"], ["--method", "magic"], ["--search", "guess"],
+                                  ["--jobs", "0"], ["--method", "global", "--jobs", "2"]])
 def test_bad_options_exit_2(tmp_path, capsys, args):
     path = _write(tmp_path, make_scenario("small", 1))
     assert main(["mission", path, *args, "--json"]) == 2

@@ -32,6 +32,8 @@ def register(sub) -> None:
     p.add_argument("--tdo", dest="tdo", action="store_true", default=None, help="choose the stop by TDO (default)")
     p.add_argument("--no-tdo", dest="tdo", action="store_false", help="stop at the path's end")
     p.add_argument("--search", default=None, help="bound (exact, few solves; default) | scan (every slot)")
+    p.add_argument("--jobs", type=int, default=None, metavar="N",
+                   help="worker processes of the bound search (default 1; the same stop for any N)")
     add_seed(p)
     add_json_flag(p)
     p.set_defaults(func=run)
@@ -62,18 +64,23 @@ def run(args) -> dict:
         registry.get("assignment", spec.assign)
     if args.search not in tdo.SEARCHES:
         raise InputError(f"--search: unknown search {args.search!r} (expected one of {', '.join(tdo.SEARCHES)})")
+    jobs = 1 if args.jobs is None else args.jobs
+    if jobs < 1:
+        raise InputError(f"--jobs: must be at least 1, got {jobs}")
     scen = load_scenario(args.scenario)
     with Progress("mission", unit="solve") as bar:
         def show(record: tdo.TdoRecord):
             bar.update(record.n_solves, f"last slot {record.t}/{record.T_end}, best L {record.best_L:.6g} at slot {record.best_t}")
 
-        result = mission.run(scen, spec, tdo_settings=tdo.TdoSettings(search=args.search), rng=args.seed, callback=show)
+        result = mission.run(scen, spec, tdo_settings=tdo.TdoSettings(search=args.search, jobs=jobs), rng=args.seed,
+                             callback=show)
     return result.to_json()
 
 
 def run_global(args) -> dict:
     """``--method global``: ``global_stop.solve`` with the ``--assign`` leaf solver."""
-    for name, value in (("--planner", args.planner), ("--tdo/--no-tdo", args.tdo), ("--search", args.search)):
+    for name, value in (("--planner", args.planner), ("--tdo/--no-tdo", args.tdo), ("--search", args.search),
+                        ("--jobs", args.jobs)):
         if value is not None:
             raise InputError(f"{name}: not used by --method global (it searches every reachable cell)")
     assign = args.assign or "best"

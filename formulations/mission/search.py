@@ -39,6 +39,19 @@ the index condition, and the queue is ordered by ``(ell, t1)`` so earlier slots 
 explored first on equal bounds. Nothing in the proof uses how the intervals were formed:
 the pieces only make the bounds tight (within a piece ``can_offload`` is constant, so the
 optimistic links differ from the true ones in the gains alone).
+
+Replay
+------
+For a method with a replay (PSO, CA: ``heuristics.assignment.replay``, docs/tdo.md) a popped
+interval of at least 3 slots that no bound discards is not split: its midpoint r is solved
+with a trace, and at every slot t where the trace is certified to repeat, the method's
+answer is r's decision X, so ``L(t) = stop_cost(certified(X, links(q(t))), t)``, the float
+the scan computes at t (the same function of the same decision). Such a slot is discarded
+if its batched value lowered by ``REPLAY_MARGIN`` (relative; batched and single
+evaluations differ by ulps) exceeds ``L_inc`` (then ``L(t) > L_inc``), and evaluated
+exactly otherwise; the uncertified slots go back on the queue as maximal runs with the
+interval's bound. Every slot is still solved, replayed exactly or discarded with a key
+above the incumbent, so the proof above holds unchanged.
 """
 
 from __future__ import annotations
@@ -320,8 +333,9 @@ def search(scenario: Scenario, slots: np.ndarray, solve_at: Callable, *, setting
     Queue entries ``(ell, t1, t2, level, b)``: ``ell`` the interval's bound on L, ``level`` the
     index in ``settings.bounds`` of the strongest bound computed for it so far, ``b`` its
     bound on S. Work is done in batches of up to ``settings.jobs`` slot solves (one per
-    popped interval, module doc "Replay"), run in that many processes and taken in, in
-    pop order, so a run's answer and work do not depend on the timing of its workers.
+    popped interval, module doc "Replay"), run in that many processes (``solve_at`` must
+    then be picklable, as ``tdo.SlotSolver`` is) and taken in, in pop order, so a run's
+    answer and work do not depend on the timing of its workers.
     """
     settings = settings or TdoSettings()
     slot_links = slot_links or SlotLinks.of(scenario, slots)
@@ -339,11 +353,12 @@ def search(scenario: Scenario, slots: np.ndarray, solve_at: Callable, *, setting
         return ell > L_inc or (ell >= L_inc and t1 > t_inc)
 
     pool = None
-    if settings.jobs > 1 and s.replay is not None:
+    if settings.jobs > 1:
         pool = ProcessPoolExecutor(settings.jobs, initializer=_init_worker, initargs=(s.work,))
     run = (lambda jobs: list(pool.map(_run_in_worker, jobs))) if pool else (lambda jobs: [s.work(j) for j in jobs])
     try:
-        for job, out in zip(ends := [(0, 0), (s.T_end, s.T_end)], run(ends)):
+        ends = [(0, 0), (s.T_end, s.T_end)]
+        for job, out in zip(ends, run(ends)):
             s.integrate(*job, out)
         pieces = slot_links.pieces()
         heap = [entry(t1, t2, 0, -math.inf) for t1, t2 in pieces]

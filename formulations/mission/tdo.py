@@ -14,8 +14,6 @@ parts, which live in focused modules:
 
 from __future__ import annotations
 
-from typing import Callable
-
 import numpy as np
 
 from formulations.core import flight
@@ -37,7 +35,7 @@ from formulations.mission.slots import SlotLinks, slot_positions
 
 __all__ = ["BOUNDS", "SAFETY", "SEARCHES", "Bounder", "SlotLinks", "StopResult", "TdoRecord", "TdoSettings",
            "certified_objective", "cheap_bound", "end_only", "flight_energy", "movement_energy", "scan", "search",
-           "slot_positions", "slot_solver", "solve", "stop_cost"]
+           "SlotSolver", "slot_positions", "slot_solver", "solve", "stop_cost"]
 
 
 def movement_energy(scenario: Scenario) -> float:
@@ -50,19 +48,26 @@ def flight_energy(scenario: Scenario, t: int) -> float:
     return flight.flight_energy(scenario.params, t)
 
 
-def slot_solver(module, scenario: Scenario, *, settings=None, seed: int) -> Callable:
-    """``q -> module.solve(scenario, at=q, settings=settings, rng=seed)``: the same seed at every
-    slot, so a seeded heuristic is a deterministic function of q (what ``search`` needs).
+class SlotSolver:
+    """``q -> solve(scenario, at=q, settings=settings, rng=seed)``: the same seed at every slot,
+    so a seeded heuristic is a deterministic function of q (what ``search`` needs). Picklable
+    (it holds the module's functions, not the module), so a parallel search can ship it.
 
-    ``solve_at.replay`` is ``module.replayer(scenario, settings=, seed=)`` for methods whose
-    runs can be replayed along a piece (PSO, CA: ``heuristics.assignment.replay``), else None."""
+    ``replay`` is ``module.replayer(scenario, settings=, seed=)`` for methods whose runs can be
+    replayed along a piece (PSO, CA: ``heuristics.assignment.replay``), else None."""
 
-    def solve_at(q):
-        return module.solve(scenario, at=q, settings=settings, rng=seed)
+    def __init__(self, module, scenario: Scenario, *, settings=None, seed: int):
+        self.solve, self.scenario, self.settings, self.seed = module.solve, scenario, settings, seed
+        make_replay = getattr(module, "replayer", None)
+        self.replay = make_replay(scenario, settings=settings, seed=seed) if make_replay is not None else None
 
-    make_replay = getattr(module, "replayer", None)
-    solve_at.replay = make_replay(scenario, settings=settings, seed=seed) if make_replay is not None else None
-    return solve_at
+    def __call__(self, q):
+        return self.solve(self.scenario, at=q, settings=self.settings, rng=self.seed)
+
+
+def slot_solver(module, scenario: Scenario, *, settings=None, seed: int) -> SlotSolver:
+    """The slot solver of ``module`` at fixed ``seed`` (``SlotSolver``)."""
+    return SlotSolver(module, scenario, settings=settings, seed=seed)
 
 
 def solve(scenario: Scenario, path=None, *, assign=None, assign_settings=None, settings: TdoSettings | None = None,
