@@ -170,6 +170,7 @@ def test_parallel_search_is_exact_and_deterministic():
     assert (runs[0].t_stop, runs[0].L) == (brute.t_stop, brute.L)
 
 
+@pytest.mark.slow
 def test_search_without_a_replayable_run_still_equals_the_scan():
     scen = make_scenario("small", 2, L=1.0, M=0.0005)
     settings = ca.CaSettings(termination=Termination(max_iterations=12, xi_relative=1e-4))

@@ -3,9 +3,10 @@
 1. ``relax``: the certified weak-duality bound and its multipliers ``lam``, ``mu``.
 2. Rounding: each task's cheapest site under those prices (``LagrangeBound.site``),
    repaired into the UAV/offload caps.
-3. When ``n_tasks <= exact_max_tasks``: the ``exact`` MILP optimum, polished exactly as
-   ``exact`` polishes it (``exact.polished_incumbent``), so ``best`` is never worse than
-   ``exact`` with the same settings.
+3. When ``n_tasks <= exact_max_tasks`` (default 1000; a K = 1000 ``paper`` batch has 683
+   tasks): the ``exact`` MILP optimum, polished exactly as ``exact`` polishes it
+   (``exact.polished_incumbent``), so ``best`` is never worse than ``exact`` with the same
+   settings. Above it ``best`` skips the MILP and may end a little above ``exact``.
 4. Every candidate site vector is polished by ``nlp.polish_report`` (exact model) and
    re-evaluated; the best feasible one is kept.
 5. While the certified gap exceeds ``target_gap``: single-task site changes, tried in order
@@ -36,7 +37,7 @@ from formulations.core.feasibility import allowed_sites, repair
 class BestSettings:
     """Defaults reach a median certified gap far below 1 % on ``paper`` batches."""
 
-    exact_max_tasks: int = 200
+    exact_max_tasks: int = 1000
     time_limit: float | None = None
     target_gap: float = 1e-3
     optimality_gap: float = 1e-3

@@ -488,12 +488,17 @@ def site_masks(decision: Decision, x=None) -> tuple[np.ndarray, np.ndarray, np.n
 
 
 def any_task_of_md(mask: np.ndarray, task_md: np.ndarray, K: int) -> np.ndarray:
-    """(..., K): whether any task of MD j satisfies ``mask`` (..., n): the count of such
-    tasks, ``mask @ A`` with A (n, K) the task-MD incidence, is positive (exact in float)."""
+    """(..., K): whether any task of MD j satisfies ``mask`` (..., n): an OR over each MD's
+    tasks (``logical_or.reduceat`` on the tasks sorted by MD); memory O(n + K) per decision."""
     mask = np.asarray(mask, dtype=bool)
-    incidence = np.zeros((len(task_md), K))
-    incidence[np.arange(len(task_md)), task_md] = 1.0
-    return (mask.astype(float) @ incidence) > 0
+    out = np.zeros(mask.shape[:-1] + (K,), dtype=bool)
+    if len(task_md) == 0:
+        return out
+    order = np.argsort(task_md, kind="stable")
+    md = task_md[order]
+    starts = np.flatnonzero(np.concatenate([[True], md[1:] != md[:-1]]))
+    out[..., md[starts]] = np.logical_or.reduceat(mask[..., order], starts, axis=-1)
+    return out
 
 
 def _interval_amount(v, lo, hi, used) -> np.ndarray:
