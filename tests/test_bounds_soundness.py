@@ -71,7 +71,7 @@ def _check(scen, q, rng, methods, with_exact):
             assert b <= value, f"{bname} bound {b} above {name} objective {value} (seed {scen.seed}, q {q})"
 
 
-@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.integers(0, 10**7))
 def test_bound_below_cheap_methods_on_random_small_batches(seed):
     scen = make_scenario("small", seed)

@@ -135,7 +135,7 @@ def brute_force_min_r(grid: Grid, start, goal, phi: float) -> float:
     return best
 
 
-@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("seed", [0, 1, 2, 3, pytest.param(4, marks=pytest.mark.slow), pytest.param(5, marks=pytest.mark.slow)])
 @pytest.mark.parametrize("phi", [2.0, 0.5])
 def test_heading_aware_r_equals_brute_force_on_tiny_grids(seed, phi):
     rng = np.random.default_rng(seed)
