@@ -181,10 +181,10 @@ class _SlotWork:
     def __call__(self, job: tuple[int, int]):
         t1, t2 = job
         r = (t1 + t2) // 2
-        if self.replay is None:
+        if self.replay is None or t1 == t2:  # a single slot needs no trace
             return r, self.solve_at(self.slots[r]), None, None
         res, trace = self.replay.traced(self.slots[r])
-        if t1 == t2 or trace is None:
+        if trace is None:
             return r, res, None, None
         gains = self.gains[t1:t2 + 1]
         link = links(self.scenario, self.slots[r])
@@ -210,15 +210,14 @@ def _run_in_worker(job):
 class _Solver:
     """Solves slots once each through a ``_SlotWork``, tracking the incumbent key (L, t).
 
-    With a ``replay`` (module doc, "Replay"), every solve is traced and ``integrate``
-    resolves the slots of an interval where the trace of its midpoint is certified to repeat.
+    With a ``replay`` (module doc, "Replay"), an interval's midpoint is solved with a trace
+    and ``integrate`` resolves the slots where that trace is certified to repeat.
     """
 
     def __init__(self, scenario, slots, solve_at, callback, slot_links: SlotLinks | None = None, *, replay=True):
         self.scenario, self.slots, self.callback = scenario, slots, callback
         self.replay = getattr(solve_at, "replay", None) if replay and slot_links is not None else None
-        self.work = (_SlotWork(scenario, slots, None, self.replay, slot_links.gain) if self.replay is not None
-                     else _SlotWork(scenario, slots, solve_at, None, None))
+        self.work = _SlotWork(scenario, slots, solve_at, self.replay, slot_links.gain if self.replay is not None else None)
         self.solved: dict[int, tuple[float, SolveResult, float]] = {}
         self.replayed: dict[int, tuple[float, float]] = {}
         self.best = (math.inf, math.inf)
@@ -269,8 +268,7 @@ class _Solver:
             if low[k] > self.best[0]:
                 self.replayed[t] = (float(low[k]), math.nan)
                 continue
-            S, feasible = certified(self.scenario, res.decision, links(self.scenario, self.slots[t]))
-            S = S if feasible else math.inf
+            S = certified_objective(self.scenario, res, self.slots[t])  # res.decision is X
             Lt = stop_cost(self.scenario, S, t)
             self.replayed[t] = (Lt, S)
             self._record(t, Lt)
