@@ -282,17 +282,33 @@ def links(scenario: Scenario, q=None) -> Links:
     ``params.link_model`` (``formulations.core.links``) then sets the gain and whether MD j
     may offload, using the exact line-of-sight test only when it asks for it.
     """
+    q = np.asarray(scenario.uav_start if q is None else q, dtype=float).reshape(2)
+    d, gain, can, los = link_table(scenario, q[None])
+    return Links(q=q, distance=d[0], gain=gain[0], can_offload=can[0], los=los[0])
+
+
+#: Most UAV-MD segments tested for line of sight in one call of ``link_table``.
+LOS_CHUNK = 4096
+
+
+def link_table(scenario: Scenario, qs) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``links`` at T positions qs (T, 2) at once: distance, gain, can_offload and los, each
+    (T, K), row t the same values as ``links(scenario, qs[t])`` (elementwise formulas)."""
     p = scenario.params
     model = link_model(p.link_model)
-    q = np.asarray(scenario.uav_start if q is None else q, dtype=float).reshape(2)
-    d = np.hypot(*(scenario.mds - q).T) if scenario.K else np.zeros(0)
+    qs = np.asarray(qs, dtype=float).reshape(-1, 2)
+    T, K = len(qs), scenario.K
+    d = np.hypot(scenario.mds[None, :, 0] - qs[:, None, 0], scenario.mds[None, :, 1] - qs[:, None, 1])
     in_range = d <= p.R_comm * (1 + TOL)
-    if model.needs_los and scenario.K:
-        los = ~scenario.grid.segments_hit(np.broadcast_to(q, scenario.mds.shape), scenario.mds)
-    else:
-        los = np.ones(scenario.K, dtype=bool)
+    los = np.ones((T, K), dtype=bool)
+    if model.needs_los and K:
+        rows = max(1, LOS_CHUNK // K)
+        for a in range(0, T, rows):
+            q = qs[a:a + rows]
+            start = np.repeat(q, K, axis=0)
+            los[a:a + rows] = ~scenario.grid.segments_hit(start, np.tile(scenario.mds, (len(q), 1))).reshape(len(q), K)
     gain, can = model.apply(free_space_gain(p, d), in_range, los, p)
-    return Links(q=q, distance=d, gain=gain, can_offload=can, los=los)
+    return d, gain, can, los
 
 
 def with_gains(link: Links, gain) -> Links:
@@ -424,8 +440,7 @@ def task_costs(scenario: Scenario, decision: Decision, link: Links, x=None) -> t
         per_site = site_costs(scenario, decision, link)
         delay, energy = _weighted_sum(x, per_site.delay), _weighted_sum(x, per_site.energy)
     else:  # one-hot x: sum_k x_k v_k is the chosen row's value (the zeros add exactly)
-        rows = _site_rows(scenario, decision, link)
-        delay, energy = (_chosen(decision.site, [row[k] for row in rows]) for k in (0, 1))
+        delay, energy = _chosen_costs(scenario, decision, link)
     return delay, energy, delay + scenario.params.eps * energy
 
 
@@ -434,12 +449,45 @@ def objective(scenario: Scenario, decision: Decision, link: Links) -> np.ndarray
     return np.sum(task_costs(scenario, decision, link)[2], axis=-1)
 
 
-def _chosen(site: np.ndarray, rows) -> np.ndarray:
-    """The value of the chosen row (MD, UAV, DC) per task; a chosen nan becomes inf, and a
-    site outside {MD, UAV, DC} (one-hot row of zeros) gives 0, as in ``_weighted_sum``."""
-    out = np.select([site == MD, site == UAV, site == DC], list(np.broadcast_arrays(*rows)), 0.0)
-    out[np.isnan(out)] = np.inf
-    return out
+def _chosen_costs(scenario: Scenario, decision: Decision, link: Links) -> tuple[np.ndarray, np.ndarray]:
+    """Delay and energy (..., n) of the chosen row (MD, UAV, DC) of each task with integer
+    sites: the cost table's rows (``_site_rows``' formulas) evaluated only where chosen.
+
+    The MD row does not depend on the link and the radio terms and the UAV and DC rows are
+    computed only at the offloaded entries of the decisions, for every leading index of
+    the gains (a population at T gain vectors, ``with_gains``, shares one MD row). Every
+    entry is the same float as the full table's; a chosen nan becomes inf, and a site
+    outside {MD, UAV, DC} costs 0, as in ``_weighted_sum``.
+    """
+    p = scenario.params
+    j = scenario.task_md
+    s, o, c = scenario.s, scenario.o, scenario.c
+    g = link.gain[..., j]
+    own = [decision.site, decision.channels, decision.p_md[..., j], decision.p_uav, decision.f_uav, decision.f_md[..., j]]
+    lead = np.broadcast_shapes(g.shape, *(v.shape for v in own))
+    tail = lead[len(lead) - max(v.ndim for v in own):]  # the decisions' axes; the gains may add leading ones
+    site, C, p_md, p_uav, f_uav, f_md = (np.broadcast_to(v, tail) for v in own)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        md = [np.where(site == MD, v, 0.0) for v in costs.md_cost(c, f_md, p)]
+        delay, energy = (_nan_to_inf(np.broadcast_to(v, lead).copy()) for v in md)
+        at = np.nonzero((site == UAV) | (site == DC))
+        if len(at[0]):
+            rows = (slice(None),) * (len(lead) - len(tail)) + at
+            C_, p_md_, p_uav_, f_uav_, site_ = (v[at] for v in (C, p_md, p_uav, f_uav, site))
+            s_, o_, c_ = (np.broadcast_to(v, tail)[at] for v in (s, o, c))
+            g_ = np.broadcast_to(g, lead)[rows]
+            air = costs.radio(s_, o_, rate(C_, p_md_, g_, p), rate(C_, p_uav_, g_, p), p_md_, p_uav_)
+            uav, dc = costs.uav_cost(c_, air, f_uav_, p), costs.dc_cost(s_, o_, c_, air, p)
+            on_uav = site_ == UAV
+            delay[rows] = _nan_to_inf(np.where(on_uav, uav[0], dc[0]))
+            energy[rows] = _nan_to_inf(np.where(on_uav, uav[1], dc[1]))
+    return delay, energy
+
+
+def _nan_to_inf(v: np.ndarray) -> np.ndarray:
+    """``v`` with its nan entries set to inf (a chosen cost that is undefined is infinite)."""
+    v[np.isnan(v)] = np.inf
+    return v
 
 
 def _weighted_sum(x: np.ndarray, per_site: np.ndarray) -> np.ndarray:
@@ -494,10 +542,13 @@ def any_task_of_md(mask: np.ndarray, task_md: np.ndarray, K: int) -> np.ndarray:
     out = np.zeros(mask.shape[:-1] + (K,), dtype=bool)
     if len(task_md) == 0:
         return out
-    order = np.argsort(task_md, kind="stable")
-    md = task_md[order]
+    if np.all(task_md[1:] >= task_md[:-1]):  # already grouped by MD (every generated scenario)
+        md = task_md
+    else:
+        order = np.argsort(task_md, kind="stable")
+        md, mask = task_md[order], mask[..., order]
     starts = np.flatnonzero(np.concatenate([[True], md[1:] != md[:-1]]))
-    out[..., md[starts]] = np.logical_or.reduceat(mask[..., order], starts, axis=-1)
+    out[..., md[starts]] = np.logical_or.reduceat(mask, starts, axis=-1)
     return out
 
 

@@ -59,6 +59,7 @@ from __future__ import annotations
 import heapq
 import math
 import time
+from collections import deque
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from typing import Callable
@@ -181,8 +182,10 @@ class _SlotWork:
     def __call__(self, job: tuple[int, int]):
         t1, t2 = job
         r = (t1 + t2) // 2
-        if self.replay is None or t1 == t2:  # a single slot needs no trace
+        if self.replay is None:
             return r, self.solve_at(self.slots[r]), None, None
+        if t1 == t2:  # a single slot needs no trace
+            return r, self.replay(self.slots[r]), None, None
         res, trace = self.replay.traced(self.slots[r])
         if trace is None:
             return r, res, None, None
@@ -234,9 +237,11 @@ class _Solver:
                                     best_t=int(self.best[1]) if self.best[1] < math.inf else -1,
                                     best_L=self.best[0], T_end=self.T_end, elapsed_s=time.perf_counter() - self.clock))
 
-    def solve(self, t: int) -> float:
+    def solve(self, t: int, *, fresh: bool = False) -> float:
+        """L(t), solving slot t if it was not; ``fresh``: by ``solve_at`` itself, without the
+        replay's shared state (the confirmation of a replayed stop)."""
         if t not in self.solved:
-            self.integrate(t, t, self.work((t, t)))
+            self.integrate(t, t, (t, self.work.solve_at(self.slots[t]), None, None) if fresh else self.work((t, t)))
         return self.solved[t][0]
 
     def integrate(self, t1: int, t2: int, out) -> list[tuple[int, int]] | None:
@@ -284,7 +289,7 @@ class _Solver:
             raise InfeasibleError("no feasible assignment at any slot of the path")
         t = int(t)
         if t not in self.solved:
-            self.solve(t)
+            self.solve(t, fresh=True)
             if self.solved[t][0] != Lt:
                 raise RuntimeError(f"tdo: the replay of slot {t} gave L = {Lt!r}, its solve {self.solved[t][0]!r}")
         Lt, res, S = self.solved[t]
@@ -330,10 +335,12 @@ def search(scenario: Scenario, slots: np.ndarray, solve_at: Callable, *, setting
 
     Queue entries ``(ell, t1, t2, level, b)``: ``ell`` the interval's bound on L, ``level`` the
     index in ``settings.bounds`` of the strongest bound computed for it so far, ``b`` its
-    bound on S. Work is done in batches of up to ``settings.jobs`` slot solves (one per
-    popped interval, module doc "Replay"), run in that many processes (``solve_at`` must
-    then be picklable, as ``tdo.SlotSolver`` is) and taken in, in pop order, so a run's
-    answer and work do not depend on the timing of its workers.
+    bound on S. Slot solves (one per popped interval, module doc "Replay") run in
+    ``settings.jobs`` processes (``solve_at`` must then be picklable, as ``tdo.SlotSolver``
+    is), up to ``jobs`` at a time: the next interval is popped as soon as the oldest
+    running solve is taken in, and solves are taken in in the order they were started, so
+    the intervals chosen, and with them a run's answer and work, do not depend on the
+    timing of its workers. Slot 0 is solved in this process before the workers start.
     """
     settings = settings or TdoSettings()
     slot_links = slot_links or SlotLinks.of(scenario, slots)
@@ -350,20 +357,18 @@ def search(scenario: Scenario, slots: np.ndarray, solve_at: Callable, *, setting
         L_inc, t_inc = s.best
         return ell > L_inc or (ell >= L_inc and t1 > t_inc)
 
+    s.solve(0)  # in this process, before the workers fork: they inherit what it loaded (compiled kernels)
     pool = None
     if settings.jobs > 1:
         pool = ProcessPoolExecutor(settings.jobs, initializer=_init_worker, initargs=(s.work,))
-    run = (lambda jobs: list(pool.map(_run_in_worker, jobs))) if pool else (lambda jobs: [s.work(j) for j in jobs])
+    dispatch = (lambda job: pool.submit(_run_in_worker, job)) if pool else s.work
     try:
-        ends = [(0, 0), (s.T_end, s.T_end)]
-        for job, out in zip(ends, run(ends)):
-            s.integrate(*job, out)
+        pending = deque([(s.T_end, s.T_end, -math.inf, dispatch((s.T_end, s.T_end)))])
         pieces = slot_links.pieces()
         heap = [entry(t1, t2, 0, -math.inf) for t1, t2 in pieces]
         heapq.heapify(heap)
-        batch: list[tuple[int, int, float]] = []
-        while heap or batch:
-            if heap and len(batch) < settings.jobs:
+        while heap or pending:
+            if heap and len(pending) < settings.jobs:
                 ell, t1, t2, level, b = heapq.heappop(heap)
                 if discard(ell, t1):
                     if ell > s.best[0]:
@@ -371,21 +376,22 @@ def search(scenario: Scenario, slots: np.ndarray, solve_at: Callable, *, setting
                     continue
                 if level + 1 < len(kinds):
                     heapq.heappush(heap, entry(t1, t2, level + 1, b))
+                elif t1 == t2 and any(job[:2] == (t1, t2) for job in pending):
+                    continue  # the end slot, still running
                 elif t1 == t2 or (s.replay is not None and t2 - t1 >= 2):
-                    batch.append((t1, t2, b))
+                    pending.append((t1, t2, b, dispatch((t1, t2))))
                 else:
                     mid = (t1 + t2) // 2
                     for a, z in ((t1, mid), (mid + 1, t2)):
                         heapq.heappush(heap, entry(a, z, 0, b))
                 continue
-            for (t1, t2, b), out in zip(batch, run([(t1, t2) for t1, t2, _ in batch])):
-                left = s.integrate(t1, t2, out)
-                if left is None and t1 < t2:  # no certificate: split as without a replay
-                    mid = (t1 + t2) // 2
-                    left = [(t1, mid), (mid + 1, t2)]
-                for a, z in left or ():
-                    heapq.heappush(heap, entry(a, z, 0, b))
-            batch = []
+            t1, t2, b, out = pending.popleft()
+            left = s.integrate(t1, t2, out.result() if pool else out)
+            if left is None and t1 < t2:  # no certificate: split as without a replay
+                mid = (t1 + t2) // 2
+                left = [(t1, mid), (mid + 1, t2)]
+            for a, z in left or ():
+                heapq.heappush(heap, entry(a, z, 0, b))
         return s.result(bound.counts, n_pieces=len(pieces))
     finally:
         if pool is not None:

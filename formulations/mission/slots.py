@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from formulations.core.errors import InputError
-from formulations.core.model import Links, Scenario, links
+from formulations.core.model import Links, Scenario, link_table
 
 #: Most slots a mission may have (``T_end``); each slot holds K links.
 MAX_SLOTS = 1_000_000
@@ -61,13 +61,8 @@ class SlotLinks:
 
     @classmethod
     def of(cls, scenario: Scenario, slots: np.ndarray) -> "SlotLinks":
-        ls = [links(scenario, q) for q in slots]
-        shape = (len(slots), scenario.K)
-
-        def stack(name):
-            return np.array([getattr(l, name) for l in ls]).reshape(shape)
-
-        return cls(q=slots, gain=stack("gain"), can=stack("can_offload"), distance=stack("distance"), los=stack("los"))
+        distance, gain, can, los = link_table(scenario, slots)
+        return cls(q=slots, gain=gain, can=can, distance=distance, los=los)
 
     def optimistic(self, t1: int, t2: int) -> Links:
         """Links no worse than at any slot of [t1, t2]: max gain, offloading if ever allowed."""

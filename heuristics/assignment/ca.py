@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from functools import partial
 
 import numpy as np
+from numba import njit
 from scipy.special import gamma as gamma_fn
 
 from formulations.core.model import Scenario
@@ -48,39 +49,73 @@ def project_onto_budget(values, used, lower: float, upper: float, total: float) 
 
         g(t_k) = lower #{a_i > t_k} + upper #{b_i <= t_k} + sum_{a_i <= t_k < b_i} (C_i + t_k),
 
-    cumulative counts and sums of the sorted events (O(n log n) per row); ``tau`` is found
-    exactly by interpolating in the segment where ``g`` crosses ``total``. If
-    ``m upper <= total`` every used entry is ``upper``; if ``m lower >= total`` every used
-    entry is ``lower``. Unused entries are returned unchanged. Rows (..., n).
+    running counts and sums over the sorted events (O(n log n) per row, ``_project_rows``);
+    ``tau`` is found exactly by interpolating in the segment where ``g`` first reaches
+    ``total``. If ``m upper <= total`` every used entry is ``upper``; if ``m lower >= total``
+    every used entry is ``lower``. Unused entries are returned unchanged. Rows (..., n).
     """
     v = np.asarray(values, dtype=float)
     used = np.broadcast_to(np.asarray(used, dtype=bool), v.shape)
-    n = v.shape[-1]
-    if n == 0:
+    if v.shape[-1] == 0:
         return v.copy()
-    m = used.sum(axis=-1, keepdims=True)
-    bp = np.concatenate([np.where(used, lower - v, np.inf), np.where(used, upper - v, np.inf)], axis=-1)
-    order = np.argsort(bp, axis=-1, kind="stable")
-    t = np.take_along_axis(bp, order, -1)
-    live = np.isfinite(t)
-    enters = (order < n) & live
-    leaves = (order >= n) & live
-    c = np.take_along_axis(np.concatenate([v, v], axis=-1), order, -1)
-    n_in, n_out = np.cumsum(enters, axis=-1), np.cumsum(leaves, axis=-1)
-    s_mid = np.cumsum(np.where(enters, c, 0.0), axis=-1) - np.cumsum(np.where(leaves, c, 0.0), axis=-1)
-    t_live = np.where(live, t, 0.0)
-    g = lower * (m - n_in) + upper * n_out + s_mid + t_live * (n_in - n_out)
-    g = np.where(live, g, np.inf)
-    i_hi = np.argmax(g >= total, axis=-1)[..., None]
-    i_lo = np.maximum(i_hi - 1, 0)
-    t_lo, t_hi = np.take_along_axis(t_live, i_lo, -1), np.take_along_axis(t_live, i_hi, -1)
-    g_lo, g_hi = np.take_along_axis(g, i_lo, -1), np.take_along_axis(g, i_hi, -1)
-    with np.errstate(invalid="ignore"):  # rows whose answer is all-lower / all-upper / unused
-        slope = np.where(g_hi > g_lo, (t_hi - t_lo) / np.where(g_hi > g_lo, g_hi - g_lo, 1.0), 0.0)
-        tau = np.where(g_lo >= total, t_lo, t_lo + (total - g_lo) * slope)
-    C = np.clip(v + tau, lower, upper)
-    C = np.where(m * upper <= total, upper, np.where(m * lower >= total, lower, C))
-    return np.where(used, C, v)
+    rows = np.ascontiguousarray(v.reshape(-1, v.shape[-1]))
+    out = _project_rows(rows, np.ascontiguousarray(used.reshape(rows.shape)), float(lower), float(upper), float(total))
+    return out.reshape(v.shape)
+
+
+@njit(cache=True)
+def _project_rows(v, used, lower, upper, total):  # pragma: no cover - compiled
+    """``project_onto_budget`` on rows (R, n): per row, the stable sort of the 2n breakpoints,
+    the running ``g(t_k)`` up to the first ``g >= total``, the interpolated ``tau``."""
+    R, n = v.shape
+    out = v.copy()
+    bp = np.empty(2 * n)
+    t_live = np.empty(2 * n)
+    g = np.empty(2 * n)
+    for i in range(R):
+        m = 0
+        for k in range(n):
+            if used[i, k]:
+                m += 1
+                bp[k], bp[n + k] = lower - v[i, k], upper - v[i, k]
+            else:
+                bp[k], bp[n + k] = np.inf, np.inf
+        order = np.argsort(bp, kind="mergesort")
+        n_in = n_out = 0
+        sum_in = sum_out = 0.0
+        hit = -1
+        for j in range(2 * n):
+            o = order[j]
+            t = bp[o]
+            live = np.isfinite(t)
+            if live:
+                if o < n:
+                    n_in += 1
+                    sum_in += v[i, o]
+                else:
+                    n_out += 1
+                    sum_out += v[i, o - n]
+            t_live[j] = t if live else 0.0
+            g[j] = (lower * (m - n_in) + upper * n_out + (sum_in - sum_out) + t_live[j] * (n_in - n_out)
+                    if live else np.inf)
+            if g[j] >= total:
+                hit = j
+                break
+        i_hi = max(hit, 0)
+        i_lo = max(i_hi - 1, 0)
+        t_lo, t_hi, g_lo, g_hi = t_live[i_lo], t_live[i_hi], g[i_lo], g[i_hi]
+        slope = (t_hi - t_lo) / (g_hi - g_lo) if g_hi > g_lo else 0.0
+        tau = t_lo if g_lo >= total else t_lo + (total - g_lo) * slope
+        for k in range(n):
+            if not used[i, k]:
+                continue
+            if m * upper <= total:
+                out[i, k] = upper
+            elif m * lower >= total:
+                out[i, k] = lower
+            else:
+                out[i, k] = min(max(v[i, k] + tau, lower), upper)
+    return out
 
 
 def gamma_channels(scenario: Scenario, offloaded: np.ndarray, *, alpha: float = 2.0, beta: float = 2.0) -> np.ndarray:
@@ -96,12 +131,12 @@ def gamma_channels(scenario: Scenario, offloaded: np.ndarray, *, alpha: float = 
 
 
 def solve(scenario: Scenario, *, at=None, settings: CaSettings | None = None, rng=None, callback: Callback | None = None,
-          on_scored=None) -> SolveResult:
-    """CA on one batch at UAV position ``at`` (default: the UAV start); ``on_scored``: ``pso.run``."""
+          on_scored=None, memo=None) -> SolveResult:
+    """CA on one batch at UAV position ``at`` (default: the UAV start); ``on_scored``, ``memo``: ``pso.run``."""
     settings = settings or CaSettings()
     rule = partial(gamma_channels, alpha=settings.alpha, beta=settings.beta)
     return pso.run(scenario, at=at, settings=settings, rng=rng, callback=callback, method="ca", channel_rule=rule,
-                   on_scored=on_scored)
+                   on_scored=on_scored, memo=memo)
 
 
 def replayer(scenario: Scenario, *, settings: CaSettings | None = None, seed: int):

@@ -25,7 +25,8 @@ by one ``formulations.core.model.evaluate`` call.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from collections import OrderedDict
+from dataclasses import dataclass, fields, replace
 from typing import Callable
 
 import numpy as np
@@ -101,13 +102,65 @@ def repair_fractions(scenario: Scenario, link: Links, decision: Decision, rng: n
     return normalize(scenario, clipped(scenario, decision, x))
 
 
+class DecodeMemo:
+    """Repaired populations already decoded, for runs that repeat each other's candidates
+    (seeded swarm runs at the slots of one range piece: the stop search, docs/tdo.md).
+
+    ``Problem.decisions`` is a deterministic function of the links' ``can_offload``, the
+    channel draw, the generator's state and the candidates (the gains do not enter it), and
+    it leaves the generator in a state fixed by the same inputs. The memo maps exactly these
+    inputs to the repaired population and that final state, so a hit returns what decoding
+    would return and moves the generator as decoding would. One memo serves one scenario
+    and one channel rule (its owner's: ``heuristics.assignment.replay.SwarmReplay``); it
+    keeps the most recent entries up to ``max_bytes``.
+    """
+
+    def __init__(self, max_bytes: int = 256 * 2**20):
+        self.max_bytes, self.n_bytes, self.hits, self.misses = max_bytes, 0, 0, 0
+        self._entries: OrderedDict = OrderedDict()
+
+    @staticmethod
+    def key(problem: "Problem", site: np.ndarray, reals: np.ndarray) -> tuple:
+        arrays = (problem.link.can_offload, problem.channels, np.asarray(site), np.asarray(reals))
+        return (_frozen(problem.rng.bit_generator.state),) + tuple((a.shape, a.dtype.str, a.tobytes()) for a in arrays)
+
+    def get(self, key):
+        hit = self._entries.get(key)
+        if hit is None:
+            self.misses += 1
+            return None
+        self.hits += 1
+        self._entries.move_to_end(key)
+        return hit[:2]
+
+    def put(self, key, decision: Decision, state: dict):
+        size = 0
+        for f in fields(Decision):
+            getattr(decision, f.name).flags.writeable = False  # shared by every run that hits it
+            size += getattr(decision, f.name).nbytes
+        self._entries[key] = (decision, state, size)
+        self.n_bytes += size
+        while self.n_bytes > self.max_bytes and len(self._entries) > 1:
+            self.n_bytes -= self._entries.popitem(last=False)[1][2]
+
+
+def _frozen(state):
+    """A generator state (nested dicts, ints, arrays) as a hashable value."""
+    if isinstance(state, dict):
+        return tuple((k, _frozen(v)) for k, v in sorted(state.items()))
+    if isinstance(state, np.ndarray):
+        return (state.dtype.str, state.tobytes())
+    return state
+
+
 @dataclass(frozen=True, eq=False)
 class Problem:
     """One batch at one UAV position, as the population heuristics see it.
 
     ``channels`` is the per-solve random draw (``random_channels``); ``channel_rule``, if
     given, replaces it by a function of the repaired sites (CA). ``rng`` drives the
-    random choices of the repair.
+    random choices of the repair. ``memo`` (``DecodeMemo``), if given, is consulted before
+    decoding and filled after.
     """
 
     scenario: Scenario
@@ -115,6 +168,7 @@ class Problem:
     channels: np.ndarray
     rng: np.random.Generator
     channel_rule: ChannelRule | None = None
+    memo: DecodeMemo | None = None
 
     @property
     def n_reals(self) -> int:
@@ -122,6 +176,19 @@ class Problem:
 
     def decisions(self, site: np.ndarray, reals: np.ndarray) -> Decision:
         """Decode and repair a population: integer sites (P, n) or fractions (P, n, 3)."""
+        if self.memo is None:
+            return self._decode(site, reals)
+        key = self.memo.key(self, site, reals)
+        hit = self.memo.get(key)
+        if hit is not None:
+            decision, state = hit
+            self.rng.bit_generator.state = state
+            return decision
+        decision = self._decode(site, reals)
+        self.memo.put(key, decision, self.rng.bit_generator.state)
+        return decision
+
+    def _decode(self, site: np.ndarray, reals: np.ndarray) -> Decision:
         P = len(reals)
         raw = Decision(site=site, channels=np.broadcast_to(self.channels, (P, self.scenario.n_tasks)),
                        **continuous(self.scenario, reals))

@@ -88,14 +88,14 @@ def sites_from_positions(pos: np.ndarray, partial: bool) -> np.ndarray:
 
 
 def solve(scenario: Scenario, *, at=None, settings: PsoSettings | None = None, rng=None, callback: Callback | None = None,
-          on_scored=None) -> SolveResult:
-    """Algorithm 1 on one batch at UAV position ``at`` (default: the UAV start); ``on_scored``: ``run``."""
+          on_scored=None, memo=None) -> SolveResult:
+    """Algorithm 1 on one batch at UAV position ``at`` (default: the UAV start); ``on_scored``, ``memo``: ``run``."""
     return run(scenario, at=at, settings=settings or PsoSettings(), rng=rng, callback=callback, method="pso",
-               on_scored=on_scored)
+               on_scored=on_scored, memo=memo)
 
 
 def run(scenario: Scenario, *, at, settings: PsoSettings, rng, callback: Callback | None, method: str,
-        channel_rule: ChannelRule | None = None, on_scored=None) -> SolveResult:
+        channel_rule: ChannelRule | None = None, on_scored=None, memo=None) -> SolveResult:
     """The PSO loop; ``channel_rule`` (CA) replaces the random channels of the repaired particles.
 
     Draws from one generator, in order: the channels, the initial positions and
@@ -103,11 +103,12 @@ def run(scenario: Scenario, *, at, settings: PsoSettings, rng, callback: Callbac
     ``info["channels"]`` is the channel draw (used where no rule replaces it).
     ``on_scored(decisions, fit)``, if given, sees every scored population (repaired
     decisions (P, ...) and fitness (P,)), in order (``heuristics.assignment.replay``).
+    ``memo`` (``encoding.DecodeMemo``) reuses the decoded populations of earlier runs.
     """
     progress = Progress(settings.termination, callback)
     gen, seed = make_rng(rng)
     link = links(scenario, at)
-    problem = Problem(scenario, link, random_channels(scenario, gen), gen, channel_rule)
+    problem = Problem(scenario, link, random_channels(scenario, gen), gen, channel_rule, memo)
     n_site = scenario.n_tasks * (3 if settings.partial else 1)
     P, D = settings.n_particles, n_site + problem.n_reals
 

@@ -49,7 +49,7 @@ import numpy as np
 from formulations.core.model import Decision, Links, Scenario, objective, with_gains
 from formulations.core.result import SolveResult
 from heuristics.assignment import pso
-from heuristics.assignment.encoding import offloaded_mask
+from heuristics.assignment.encoding import DecodeMemo, offloaded_mask
 
 #: Relative margin by which a certified comparison must hold (float rounding of the run's
 #: sums is about 1e-15 of S; batched and single evaluations differ by ulps).
@@ -154,16 +154,18 @@ def replayable(settings: pso.PsoSettings) -> bool:
     return term.time_limit is None and term.xi_relative is None
 
 
-def traced(solve, scenario: Scenario, q, *, settings: pso.PsoSettings, seed: int) -> tuple[SolveResult, Trace | None]:
-    """``solve(scenario, at=q, settings=settings, rng=seed)`` (pso.solve or ca.solve) and its
-    trace (None when the run cannot be replayed: ``replayable``, or a non-finite fitness)."""
+def traced(solve, scenario: Scenario, q, *, settings: pso.PsoSettings, seed: int,
+           memo: DecodeMemo | None = None) -> tuple[SolveResult, Trace | None]:
+    """``solve(scenario, at=q, settings=settings, rng=seed, memo=memo)`` (pso.solve or
+    ca.solve) and its trace (None when the run cannot be replayed: ``replayable``, or a
+    non-finite fitness)."""
     pops, fits = [], []
 
     def on_scored(decisions, fit):
         pops.append(decisions)
         fits.append(np.asarray(fit, dtype=float).copy())
 
-    res = solve(scenario, at=q, settings=settings, rng=seed, on_scored=on_scored)
+    res = solve(scenario, at=q, settings=settings, rng=seed, on_scored=on_scored, memo=memo)
     if not replayable(settings) or res.decision is None:
         return res, None
     fit = np.stack(fits)
@@ -257,13 +259,22 @@ def replayed_objectives(trace: Trace, scenario: Scenario, link: Links, gains: np
 class SwarmReplay:
     """The ``replay`` of a slot solver (``formulations.mission.tdo.slot_solver``): the
     seeded solves of one module at every slot, traced, with ``certify`` and
-    ``replayed_objectives`` for the stop search (``formulations.mission.search``)."""
+    ``replayed_objectives`` for the stop search (``formulations.mission.search``).
+
+    Its solves share one ``encoding.DecodeMemo`` (per process): runs at the slots of a
+    piece start from the same swarm and repeat each other's candidates until their
+    comparisons part, and those candidates are decoded once."""
 
     certify = staticmethod(certify)
     replayed_objectives = staticmethod(replayed_objectives)
 
     def __init__(self, solve, scenario: Scenario, *, settings: pso.PsoSettings, seed: int):
         self.solve, self.scenario, self.settings, self.seed = solve, scenario, settings, seed
+        self.memo = DecodeMemo()
+
+    def __call__(self, q) -> SolveResult:
+        """The solve at q (no trace)."""
+        return self.solve(self.scenario, at=q, settings=self.settings, rng=self.seed, memo=self.memo)
 
     def traced(self, q) -> tuple[SolveResult, Trace | None]:
-        return traced(self.solve, self.scenario, q, settings=self.settings, seed=self.seed)
+        return traced(self.solve, self.scenario, q, settings=self.settings, seed=self.seed, memo=self.memo)
