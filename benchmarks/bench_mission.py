@@ -44,6 +44,20 @@ def _load() -> float:
     return os.getloadavg()[0]
 
 
+def machine_reference(repeats: int = 3) -> float:
+    """Seconds of one fixed piece of work, best of ``repeats``: CA (default settings, seed 0)
+    on paper mission 0 at the UAV start, in this process. Printed before and after each
+    run, so times measured on a machine whose speed drifts can be compared."""
+    scen = generate(preset_params("paper", {"L": 0.1}), 0, preset="paper")
+    solve = registry.load("assignment", "ca").solve
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        solve(scen, rng=0)
+        times.append(time.perf_counter() - t0)
+    return min(times)
+
+
 def main(argv=None) -> list[dict]:
     ap = argparse.ArgumentParser(description="exact TDO search vs the every-slot scan")
     ap.add_argument("--missions", type=int, default=6)
@@ -54,6 +68,7 @@ def main(argv=None) -> list[dict]:
     ap.add_argument("--json", default=None, help="also write the rows to this file")
     args = ap.parse_args(argv)
     seeds = list(range(args.missions))
+    reference = [machine_reference()]
     loads = [_load()]
     rows = [{"seed": s, "search": one(s, args.slot_L, "bound", args.search_jobs)} for s in seeds]
     loads.append(_load())
@@ -63,6 +78,7 @@ def main(argv=None) -> list[dict]:
                                                 [1] * len(seeds))):
                 row["scan"] = scan
         loads.append(_load())
+    reference.append(machine_reference())
     print(f"paper missions at M = {preset_params('paper').M:g} kg, slot L = {args.slot_L} s "
           f"({10 * args.slot_L:g} m per slot), CA default settings; searches on {args.search_jobs} workers, "
           f"one mission at a time; scans {args.jobs} at a time; load " + " -> ".join(f"{x:.1f}" for x in loads) + "\n")
@@ -78,7 +94,8 @@ def main(argv=None) -> list[dict]:
                 f"{sc['time_s']:.0f}" if sc else "-", f"{se['time_s']:.1f}",
                 f"{sc['time_s'] / se['time_s']:.0f}" if sc else "-"]
         print("| " + " | ".join(str(c) for c in cols) + " |")
-    print(f"\nmedian search time {statistics.median(r['search']['time_s'] for r in rows):.1f} s")
+    print(f"\nmedian search time {statistics.median(r['search']['time_s'] for r in rows):.1f} s; machine reference "
+          f"(one CA solve, paper mission 0 at its start) {reference[0]:.3f} s before, {reference[1]:.3f} s after")
     if not args.no_scan:
         print(f"median scan time {statistics.median(r['scan']['time_s'] for r in rows):.0f} s; same t* and L in "
               f"{sum((r['scan']['t_stop'], r['scan']['L']) == (r['search']['t_stop'], r['search']['L']) for r in rows)}"

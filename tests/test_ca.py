@@ -96,3 +96,28 @@ def test_ca_decision_channels_are_the_rule_of_its_offloaded_tasks():
 def test_ca_settings_extend_pso():
     s = ca.CaSettings()
     assert (s.alpha, s.beta, s.inertia, s.c1, s.c2) == (2.0, 2.0, 0.65, 2.0, 2.0)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**31), st.integers(1, 4), st.integers(1, 10), st.sampled_from([0.5, 4.0, 10.0, 25.0]))
+def test_projection_with_tied_breakpoints_per_row(seed, rows, n, total):
+    """Entries drawn from a few values (tied breakpoints, entries on a bound), each row with
+    its own mask, against the QP of each row."""
+    rng = np.random.default_rng(seed)
+    lo, hi = 0.05, 2.5
+    v = rng.choice([0.05, 1.0, 1.0, 2.5, 3.0, -1.0], (rows, n))
+    used = rng.random((rows, n)) < 0.7
+    got = ca.project_onto_budget(v, used, lo, hi, total)
+    assert np.array_equal(got[~used], v[~used])
+    for r in range(rows):
+        u = used[r]
+        m = int(u.sum())
+        if m == 0:
+            continue
+        if m * hi <= total:
+            assert np.all(got[r, u] == hi)
+        elif m * lo >= total:
+            assert np.all(got[r, u] == lo)
+        else:
+            assert got[r, u].sum() == pytest.approx(total, abs=1e-9)
+            assert np.allclose(got[r, u], reference_projection(v[r, u], lo, hi, total), atol=1e-5)

@@ -9,7 +9,7 @@ import numpy as np
 from hypothesis import given, settings, strategies as st
 
 from formulations.core.links import LINK_MODELS, free_space_gain
-from formulations.core.model import Params, links
+from formulations.core.model import Params, link_table, links
 from tests.conftest import make_scenario
 
 
@@ -52,3 +52,25 @@ def test_obstacle_models_differ_from_distance_somewhere():
                 free = free_space_gain(scen.params, link.distance)
                 seen[model] |= bool(np.any(link.gain < free) or np.any(~link.can_offload & (link.distance <= scen.params.R_comm)))
     assert all(seen.values()), seen
+
+
+@settings(max_examples=20, deadline=None)
+@given(seed=st.integers(0, 3), model=st.sampled_from(sorted(LINK_MODELS)), n=st.integers(1, 40),
+       chunk=st.integers(1, 300))
+def test_link_table_rows_are_the_links_at_each_position(seed, model, n, chunk):
+    """``link_table`` at T positions, its line-of-sight tests cut into chunks of any size,
+    gives row by row what ``links`` gives at one position."""
+    import formulations.core.model as model_module
+
+    scen = scenario(seed, model)
+    qs = np.random.default_rng(seed * 1000 + n).random((n, 2)) * scen.params.S
+    saved = model_module.LOS_CHUNK
+    model_module.LOS_CHUNK = chunk
+    try:
+        table = link_table(scen, qs)
+    finally:
+        model_module.LOS_CHUNK = saved
+    for t, q in enumerate(qs):
+        one = links(scen, q)
+        for got, want in zip(table, (one.distance, one.gain, one.can_offload, one.los)):
+            assert np.array_equal(got[t], want)

@@ -230,3 +230,31 @@ def test_site_costs_shape_and_population_axis():
     pop = random_decisions(scen, links(scen), np.random.default_rng(1), 5)
     sc = site_costs(scen, pop, links(scen))
     assert sc.delay.shape == (5, scen.n_tasks, 3)
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), preset=st.sampled_from(["paper", "small"]), n_gains=st.sampled_from([0, 1, 4]))
+def test_chosen_rows_equal_the_one_hot_sum_of_the_full_table(seed, preset, n_gains):
+    """Integer sites are costed at their chosen row only (``_chosen_costs``); the partial
+    route weights the full three-row table (``site_costs``) by the one-hot fractions. Both
+    must give the same floats, for raw decisions with invalid sites, zero channels, powers
+    and frequencies (inf and nan costs), and at a leading axis of gain vectors."""
+    from formulations.core.model import task_costs, with_gains
+
+    scen = make_scenario(preset, seed % 50)
+    rng = np.random.default_rng(seed)
+    P, n, K = 7, scen.n_tasks, scen.K
+    link = links(scen, rng.random(2) * scen.params.S)
+    if n_gains:
+        link = with_gains(link, link.gain * rng.uniform(0.5, 2.0, (n_gains, 1, K)))
+
+    def values(shape, lo, hi):
+        v = rng.uniform(lo, hi, shape)
+        return np.where(rng.random(shape) < 0.1, 0.0, v)
+
+    d = Decision(site=rng.integers(-1, 4, (P, n)), channels=values((P, n), 0.05, 2.5), p_md=values((P, K), 0.01, 0.2),
+                 f_md=values((P, K), 1e8, 1e9), p_uav=values((P, n), 0.01, 1.0), f_uav=values((P, n), 1e8, 3e9))
+    one_hot = Decision(site=d.fractions, channels=d.channels, p_md=d.p_md, f_md=d.f_md, p_uav=d.p_uav, f_uav=d.f_uav)
+    for got, want in zip(task_costs(scen, d, link), task_costs(scen, one_hot, link)):
+        assert got.shape == want.shape == ((n_gains,) if n_gains else ()) + (P, n)
+        assert np.array_equal(got, want)

@@ -181,3 +181,54 @@ def test_search_without_a_replayable_run_still_equals_the_scan():
 def test_jobs_must_be_positive():
     with pytest.raises(ValueError, match="jobs"):
         tdo.TdoSettings(jobs=0)
+
+
+# --- the decode memo ---------------------------------------------------------------------
+
+
+def _run_fields(res):
+    return (res.objective, res.iterations, res.history, res.n_evaluations, res.info["stop_reason"])
+
+
+@pytest.mark.parametrize("module,settings", [(ca, FAST_CA), (pso, pso.PsoSettings(termination=Termination(max_iterations=12)))])
+def test_runs_sharing_a_decode_memo_are_the_runs_without_it(module, settings):
+    """Runs at the slots of a piece, in any order, through one memo (and through a memo too
+    small to keep more than a few populations) return exactly what plain runs return; the
+    memo is hit, and what it holds cannot be written through."""
+    from heuristics.assignment.encoding import DecodeMemo
+
+    scen = make_scenario("small", 6, L=0.4)
+    slots, sl = _straight(scen)
+    t1, t2 = _longest_piece(sl)
+    ts = [t1, t2, (t1 + t2) // 2, t1 + 1, (t1 + t2) // 2]
+    plain = [module.solve(scen, at=slots[t], settings=settings, rng=6) for t in ts]
+    big = DecodeMemo()
+    for memo in (big, DecodeMemo(max_bytes=3 * 10**4)):
+        shared = [module.solve(scen, at=slots[t], settings=settings, rng=6, memo=memo) for t in ts]
+        for a, b in zip(plain, shared):
+            assert _same_decision(a.decision, b.decision) and _run_fields(a) == _run_fields(b)
+        assert memo.n_bytes <= memo.max_bytes or len(memo) == 1
+    assert big.hits > 0 and len(big) > 1
+    with pytest.raises(ValueError):
+        shared[0].decision.channels[0] = 1.0
+
+
+def test_a_memo_hit_moves_the_generator_as_decoding_does():
+    from functools import partial
+
+    from heuristics.assignment.encoding import DecodeMemo, Problem, random_channels
+
+    scen = make_scenario("paper", 1)
+    link = links(scen)
+    x = np.random.default_rng(3).random((40, scen.n_tasks + 2 * scen.K + 2 * scen.n_tasks))
+    x[:, :scen.n_tasks] = 0.5  # every task on the UAV: the repair draws to move the excess to the DC
+    sites = pso.sites_from_positions(x[:, :scen.n_tasks], False)
+    memo = DecodeMemo()
+    outs = []
+    for use in (None, memo, memo):
+        gen = np.random.default_rng(11)
+        problem = Problem(scen, link, random_channels(scen, gen), gen, partial(ca.gamma_channels), use)
+        outs.append((problem.decisions(sites, x[:, scen.n_tasks:]), gen.random(3)))
+    assert memo.hits == 1 and memo.misses == 1
+    for d, after in outs[1:]:
+        assert _same_decision(d, outs[0][0]) and np.array_equal(after, outs[0][1])

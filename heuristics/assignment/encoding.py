@@ -119,6 +119,9 @@ class DecodeMemo:
         self.max_bytes, self.n_bytes, self.hits, self.misses = max_bytes, 0, 0, 0
         self._entries: OrderedDict = OrderedDict()
 
+    def __len__(self) -> int:
+        return len(self._entries)
+
     @staticmethod
     def key(problem: "Problem", site: np.ndarray, reals: np.ndarray) -> tuple:
         arrays = (problem.link.can_offload, problem.channels, np.asarray(site), np.asarray(reals))
