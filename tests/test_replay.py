@@ -194,7 +194,7 @@ def _run_fields(res):
 def test_runs_sharing_a_decode_memo_are_the_runs_without_it(module, settings):
     """Runs at the slots of a piece, in any order, through one memo (and through a memo too
     small to keep more than a few populations) return exactly what plain runs return; the
-    memo is hit, and what it holds cannot be written through."""
+    memo is hit, what it holds cannot be written, and a result's arrays are its own."""
     from heuristics.assignment.encoding import DecodeMemo
 
     scen = make_scenario("small", 6, L=0.4)
@@ -209,8 +209,13 @@ def test_runs_sharing_a_decode_memo_are_the_runs_without_it(module, settings):
             assert _same_decision(a.decision, b.decision) and _run_fields(a) == _run_fields(b)
         assert memo.n_bytes <= memo.max_bytes or len(memo) == 1
     assert big.hits > 0 and len(big) > 1
+    entry = next(iter(big._entries.values()))[0]
     with pytest.raises(ValueError):
-        shared[0].decision.channels[0] = 1.0
+        entry.channels[0, 0] = 1.0
+    owned = module.solve(scen, at=slots[ts[0]], settings=settings, rng=6, memo=big).decision
+    owned.channels[0] = 1.0  # a result owns its arrays: writing them leaves the memo intact
+    assert _same_decision(module.solve(scen, at=slots[ts[0]], settings=settings, rng=6, memo=big).decision,
+                          plain[0].decision)
 
 
 def test_a_memo_hit_moves_the_generator_as_decoding_does():

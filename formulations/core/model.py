@@ -210,6 +210,10 @@ class Decision:
             "f_uav": self.f_uav.tolist(),
         }
 
+    def copy(self) -> "Decision":
+        """The decision with its own writable copies of every array."""
+        return Decision(**{f.name: np.array(getattr(self, f.name)) for f in fields(self)})
+
     @classmethod
     def stack(cls, decisions) -> "Decision":
         """A population from a sequence of single decisions."""

@@ -83,13 +83,14 @@ class Progress:
         return self.stop_reason is not None
 
     def result(self, method: str, scenario: Scenario, link: Links, decision: Decision, seed, info: dict) -> SolveResult:
-        """The run's answer, its objective re-evaluated by the model (``certified``); status
+        """The run's answer (its own copy: the population it came from may be shared, as a
+        ``DecodeMemo``'s is), its objective re-evaluated by the model (``certified``); status
         ``time_limit`` when the time limit stopped the run, ``feasible`` when it ended otherwise."""
         objective, feasible = certified(scenario, decision, link)
         status = ("time_limit" if self.stop_reason == "time_limit" else "feasible") if feasible else "error"
         return SolveResult(
             method=method, status=status, objective=objective,
-            decision=decision, iterations=len(self.history), history=tuple(self.history),
+            decision=decision.copy(), iterations=len(self.history), history=tuple(self.history),
             solve_time_s=self.clock.elapsed(), seed=seed, n_evaluations=self.n_evaluations,
             at=tuple(link.q.tolist()), info={"stop_reason": self.stop_reason, **info},
         )
