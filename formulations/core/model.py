@@ -374,13 +374,17 @@ def _site_rows(scenario: Scenario, decision: Decision, link: Links) -> tuple:
     p = scenario.params
     j = scenario.task_md
     s, o, c = scenario.s, scenario.o, scenario.c
-    f_md = decision.f_md[..., j]
-    p_md = decision.p_md[..., j]
-    g = link.gain[..., j]
-    C = decision.channels
     with np.errstate(divide="ignore", invalid="ignore"):
-        air = costs.radio(s, o, rate(C, p_md, g, p), rate(C, decision.p_uav, g, p), p_md, decision.p_uav)
-        return costs.md_cost(c, f_md, p), costs.uav_cost(c, air, decision.f_uav, p), costs.dc_cost(s, o, c, air, p)
+        uav, dc = _offloaded_rows(s, o, c, decision.channels, decision.p_md[..., j], decision.p_uav, decision.f_uav,
+                                  link.gain[..., j], p)
+        return costs.md_cost(c, decision.f_md[..., j], p), uav, dc
+
+
+def _offloaded_rows(s, o, c, C, p_md, p_uav, f_uav, g, p: Params) -> tuple:
+    """The UAV and DC rows ``(delay, energy)`` of the cost table, with ``r = rate(C, p_j, g_j)``
+    and ``r^dl = rate(C, p^U, g_j)``, on arrays of tasks (any matching shapes)."""
+    air = costs.radio(s, o, rate(C, p_md, g, p), rate(C, p_uav, g, p), p_md, p_uav)
+    return costs.uav_cost(c, air, f_uav, p), costs.dc_cost(s, o, c, air, p)
 
 
 @dataclass(frozen=True, eq=False)
@@ -455,7 +459,7 @@ def objective(scenario: Scenario, decision: Decision, link: Links) -> np.ndarray
 
 def _chosen_costs(scenario: Scenario, decision: Decision, link: Links) -> tuple[np.ndarray, np.ndarray]:
     """Delay and energy (..., n) of the chosen row (MD, UAV, DC) of each task with integer
-    sites: the cost table's rows (``_site_rows``' formulas) evaluated only where chosen.
+    sites: the cost table's rows (``costs.md_cost``, ``_offloaded_rows``) evaluated only where chosen.
 
     The MD row does not depend on the link and the radio terms and the UAV and DC rows are
     computed only at the offloaded entries of the decisions, for every leading index of
@@ -480,8 +484,7 @@ def _chosen_costs(scenario: Scenario, decision: Decision, link: Links) -> tuple[
             C_, p_md_, p_uav_, f_uav_, site_ = (v[at] for v in (C, p_md, p_uav, f_uav, site))
             s_, o_, c_ = (np.broadcast_to(v, tail)[at] for v in (s, o, c))
             g_ = np.broadcast_to(g, lead)[rows]
-            air = costs.radio(s_, o_, rate(C_, p_md_, g_, p), rate(C_, p_uav_, g_, p), p_md_, p_uav_)
-            uav, dc = costs.uav_cost(c_, air, f_uav_, p), costs.dc_cost(s_, o_, c_, air, p)
+            uav, dc = _offloaded_rows(s_, o_, c_, C_, p_md_, p_uav_, f_uav_, g_, p)
             on_uav = site_ == UAV
             delay[rows] = _nan_to_inf(np.where(on_uav, uav[0], dc[0]))
             energy[rows] = _nan_to_inf(np.where(on_uav, uav[1], dc[1]))
