@@ -11,8 +11,6 @@ from formulations import registry
 
 METHODS = registry.names("assignment")
 
-pytestmark = pytest.mark.filterwarnings("ignore")
-
 
 @pytest.fixture(scope="module")
 def scenario_file(tmp_path_factory):

@@ -1,5 +1,0 @@
-"""Deprecated alias of :mod:`formulations.assignment.exact` (kept for one release; docs/interface.md)."""
-
-from formulations.core._alias import alias
-
-alias(__name__, "formulations.assignment.exact")

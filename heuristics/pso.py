@@ -1,5 +1,0 @@
-"""Deprecated alias of :mod:`heuristics.assignment.pso` (kept for one release; docs/interface.md)."""
-
-from formulations.core._alias import alias
-
-alias(__name__, "heuristics.assignment.pso")
