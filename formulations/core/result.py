@@ -1,23 +1,70 @@
-"""The result of solving one batch at one UAV position, shared by every assignment method.
+"""The result protocol shared by every answer, and the result of one assignment solve.
 
-Its fields are those of docs/interface.md's ``solve`` JSON; ``X``, ``F`` and ``exec_time`` are
-pymoo-style aliases. ``certified`` re-evaluates a decision with the model: a solver's
-status is never trusted alone.
+``Result`` is the one base of every result class (``SolveResult`` here, ``PathResult`` in
+``formulations.paths.graph``, the mission results): a ``status`` from the one list
+``STATUSES``, a ``message`` saying why in words (as scipy's ``OptimizeResult.message``;
+the status's meaning when the method gives none) and ``to_json`` written once, over the
+class's ``JSON_FIELDS``. ``SolveResult``'s fields are those of docs/interface.md's
+``solve`` JSON; ``X``, ``F`` and ``exec_time`` are pymoo-style aliases. ``certified``
+re-evaluates a decision with the model: a solver's status is never trusted alone.
 """
 
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import Callable, ClassVar
 
 import numpy as np
 
 from formulations.core.model import Decision, Links, Scenario, evaluate
 
-STATUSES = ("optimal", "feasible", "bound", "infeasible", "time_limit", "error")
+#: Every status a result may have, with its meaning (the default ``message``).
+STATUS_MEANINGS = {
+    "optimal": "proven optimal (certified gap within tolerance)",
+    "feasible": "a feasible answer, not proven optimal",
+    "bound": "a proven lower bound, no decision",
+    "infeasible": "no feasible answer exists",
+    "time_limit": "the time limit stopped the method (the best answer found by then, if any)",
+    "iteration_limit": "the iteration budget ended without an answer",
+    "error": "the method failed (see the message)",
+}
+STATUSES = tuple(STATUS_MEANINGS)
 #: Statuses whose ``objective`` belongs to a returned decision (to be re-certified).
 ANSWER_STATUSES = ("optimal", "feasible", "time_limit")
+
+
+def check_status(status: str) -> str:
+    """``status`` if it is one of ``STATUSES``, else a ValueError naming the valid ones."""
+    if status not in STATUS_MEANINGS:
+        raise ValueError(f"unknown status {status!r}: expected one of {', '.join(STATUSES)}")
+    return status
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class Result:
+    """Base of every result: ``status`` checked against ``STATUSES``, ``message`` (why, in
+    words; defaults to the status's meaning) and ``to_json``.
+
+    A subclass lists its JSON object in ``JSON_FIELDS``: an attribute name, or a pair
+    ``(json_key, attribute)`` where the key differs; properties count as attributes. Each
+    value goes through ``json_value`` (non-finite floats -> null, arrays -> lists).
+    """
+
+    status: str
+    message: str = ""
+
+    JSON_FIELDS: ClassVar[tuple] = ("status", "message")
+
+    def __post_init__(self):
+        check_status(self.status)
+        if not self.message:
+            object.__setattr__(self, "message", STATUS_MEANINGS[self.status])
+
+    def to_json(self) -> dict:
+        """The result's JSON object (docs/interface.md), plain Python types."""
+        pairs = (f if isinstance(f, tuple) else (f, f) for f in self.JSON_FIELDS)
+        return {key: json_value(getattr(self, attr)) for key, attr in pairs}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -31,11 +78,10 @@ class IterationRecord:
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
-class SolveResult:
+class SolveResult(Result):
     """One method's answer for one batch at one position (docs/interface.md ``solve``)."""
 
     method: str
-    status: str
     objective: float | None
     lower_bound: float | None = None
     decision: Decision | None = None
@@ -47,9 +93,8 @@ class SolveResult:
     at: tuple[float, float] | None = None
     info: dict = field(default_factory=dict)
 
-    def __post_init__(self):
-        if self.status not in STATUSES:
-            raise ValueError(f"unknown status {self.status!r}")
+    JSON_FIELDS: ClassVar[tuple] = ("method", "status", "message", "objective", "lower_bound", "decision",
+                                    "iterations", "history", "solve_time_s", "seed")
 
     @property
     def X(self) -> Decision | None:
@@ -62,19 +107,6 @@ class SolveResult:
     @property
     def exec_time(self) -> float:
         return self.solve_time_s
-
-    def to_json(self) -> dict:
-        return {
-            "method": self.method,
-            "status": self.status,
-            "objective": json_number(self.objective),
-            "lower_bound": json_number(self.lower_bound),
-            "decision": None if self.decision is None else self.decision.to_json(),
-            "iterations": self.iterations,
-            "history": [json_number(h) for h in self.history],
-            "solve_time_s": float(self.solve_time_s),
-            "seed": self.seed,
-        }
 
 
 def json_number(v):

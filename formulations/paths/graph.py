@@ -14,6 +14,7 @@ import math
 import time
 import weakref
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 from scipy import ndimage
@@ -21,7 +22,7 @@ from scipy import ndimage
 from formulations.core.errors import InfeasibleError, InputError
 from formulations.core.grid import Grid
 from formulations.core.model import TrajectoryValue, trajectory_value
-from formulations.core.result import json_number
+from formulations.core.result import Result
 
 #: The 8 headings, counter-clockwise from +x: (dx, dy) of one grid move.
 STEPS = np.array([(1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1)], dtype=np.int64)
@@ -31,19 +32,18 @@ STEP_LENGTHS = np.hypot(STEPS[:, 0], STEPS[:, 1])
 _TOUCH = 1e-9
 
 
-@dataclass(frozen=True, kw_only=True)
-class PathResult:
+@dataclass(frozen=True, kw_only=True, eq=False)
+class PathResult(Result):
     """A planner's answer; the fields of the ``plan`` JSON (docs/interface.md).
 
-    ``path`` is an (n, 2) array of points in the grid's length unit (cell centres for grid
-    paths). ``R``, ``length`` and ``turns`` are re-scored by ``model.trajectory_value``
+    ``path`` is an (n, 2) float array of points in the grid's length unit (cell centres for
+    grid paths). ``R``, ``length`` and ``turns`` are re-scored by ``model.trajectory_value``
     (lengths in cells); ``R`` is None when the polyline is not a flyable path (the
     Euclidean bound). ``lower_bound`` is a proven lower bound on R of every obstacle-free
-    path between the endpoints, or None.
+    path between the endpoints, or None. ``status`` and ``message``: ``Result``.
     """
 
     planner: str
-    status: str
     R: float | None
     length: float | None
     turns: int | None
@@ -54,21 +54,12 @@ class PathResult:
     iterations: int | None = None
     history: list[float] = field(default_factory=list)
 
-    def to_json(self) -> dict:
-        """The docs/interface.md ``plan`` JSON object (plain Python types)."""
-        return {
-            "planner": self.planner,
-            "status": self.status,
-            "R": json_number(self.R),
-            "length": json_number(self.length),
-            "turns": None if self.turns is None else int(self.turns),
-            "path": np.asarray(self.path, dtype=float).reshape(-1, 2).tolist(),
-            "lower_bound": json_number(self.lower_bound),
-            "solve_time_s": float(self.solve_time_s),
-            "seed": self.seed,
-            "iterations": self.iterations,
-            "history": [float(h) for h in self.history],
-        }
+    JSON_FIELDS: ClassVar[tuple] = ("planner", "status", "message", "R", "length", "turns", "path", "lower_bound",
+                                    "solve_time_s", "seed", "iterations", "history")
+
+    def __post_init__(self):
+        super().__post_init__()
+        object.__setattr__(self, "path", np.asarray(self.path, dtype=float).reshape(-1, 2))
 
 
 def score(grid: Grid, points, phi: float) -> TrajectoryValue:

@@ -1,0 +1,57 @@
+"""The result protocol (formulations.core.result.Result): one status list, a message in
+words, one to_json; every result class of the project follows it."""
+
+import json
+
+import numpy as np
+import pytest
+
+from formulations.core.grid import Grid
+from formulations.core.result import STATUS_MEANINGS, STATUSES, Result, SolveResult
+from formulations.paths.graph import PathResult
+from heuristics.paths import ompl
+
+
+def test_every_status_has_a_meaning_and_an_unknown_one_is_refused():
+    assert set(STATUSES) == set(STATUS_MEANINGS) and all(STATUS_MEANINGS[s] for s in STATUSES)
+    with pytest.raises(ValueError, match="unknown status 'done'"):
+        SolveResult(method="x", status="done", objective=None)
+    with pytest.raises(ValueError, match="unknown status 'iteration_cap'"):
+        PathResult(planner="p", status="iteration_cap", R=None, length=None, turns=None, path=np.zeros((0, 2)),
+                   lower_bound=None, solve_time_s=0.0)
+
+
+@pytest.mark.parametrize("cls", [SolveResult, PathResult])
+def test_result_classes_share_the_base(cls):
+    assert issubclass(cls, Result)
+    assert {"status", "message"} <= set(cls.JSON_FIELDS)
+
+
+def test_message_defaults_to_the_status_meaning_and_keeps_a_given_one():
+    res = SolveResult(method="x", status="bound", objective=None)
+    assert res.message == STATUS_MEANINGS["bound"] and res.to_json()["message"] == res.message
+    res = SolveResult(method="x", status="error", objective=None, message="solver crashed: code 7")
+    assert res.to_json()["message"] == "solver crashed: code 7"
+
+
+def test_to_json_is_plain_json_with_null_for_non_finite_numbers():
+    res = SolveResult(method="x", status="feasible", objective=np.float64(np.inf), history=(np.inf, 2.0),
+                      iterations=np.int64(3), solve_time_s=0.5, seed=1)
+    obj = res.to_json()
+    assert json.loads(json.dumps(obj, allow_nan=False)) == obj
+    assert obj["objective"] is None and obj["history"] == [None, 2.0] and obj["iterations"] == 3
+    path = PathResult(planner="p", status="feasible", R=1.0, length=1.0, turns=np.int64(0), path=[[0, 0], [1, 0]],
+                      lower_bound=None, solve_time_s=0.0)
+    obj = path.to_json()
+    assert obj["path"] == [[0.0, 0.0], [1.0, 0.0]] and all(isinstance(v, float) for v in obj["path"][0])
+    assert json.loads(json.dumps(obj, allow_nan=False)) == obj
+
+
+def test_ompl_without_a_path_reports_a_listed_status():
+    """Three walls and a budget of one termination check: no path, and the status OMPL
+    gives for it ("iteration_limit") is one of STATUSES (it was outside the list)."""
+    blocked = np.zeros((40, 40), dtype=bool)
+    blocked[10, 1:] = blocked[20, :39] = blocked[30, 1:] = True
+    res = ompl.plan(Grid(blocked, cell=1.0), (0, 0), (39, 39), settings=ompl.OmplSettings(iterations=1), rng=1)
+    assert res.path.shape == (0, 2) and res.status == "iteration_limit" and res.status in STATUSES
+    assert res.to_json()["message"] == STATUS_MEANINGS["iteration_limit"]
