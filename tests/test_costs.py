@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from formulations.assignment import nlp
-from formulations.core.links import LINK_MODELS
+from formulations.core.links import names as link_model_names
 from formulations.core.model import DC, MD, UAV, Decision, links, site_costs
 from tests.conftest import make_scenario
 
@@ -23,7 +23,7 @@ def uniform_decision(scen, site, rng):
                     p_uav=rng.uniform(p.p_uav_min, p.p_uav_max, n), f_uav=rng.uniform(p.f_uav_min, p.f_uav_max, n))
 
 
-@pytest.mark.parametrize("link_model", list(LINK_MODELS))
+@pytest.mark.parametrize("link_model", list(link_model_names()))
 @pytest.mark.parametrize("seed", range(3))
 def test_nlp_expressions_match_the_model_per_task_and_site(link_model, seed):
     scen = make_scenario("paper", seed, R_comm=20000.0, link_model=link_model)

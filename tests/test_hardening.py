@@ -11,11 +11,10 @@ import pytest
 from compare.cli import main
 from formulations.core import scenario as sc
 from formulations.core.grid import Grid
-from formulations.core.model import Params, Scenario, any_task_of_md, links
+from formulations.core.model import Scenario, any_task_of_md, links
 from formulations.core.feasibility import random_decisions
 from tests.conftest import make_scenario
 
-DOCS = Path(__file__).resolve().parents[1] / "docs"
 
 
 def cli(capsys, *argv):
@@ -128,24 +127,6 @@ def test_mission_with_too_many_slots_is_an_input_error(tmp_path, capsys):
 
 
 # ----- item 7: ranges, documented -------------------------------------------------------
-
-
-def test_every_parameter_has_a_range():
-    assert set(sc.RANGES) == set(Params.names())
-
-
-def test_docs_table_states_the_enforced_ranges():
-    """docs/model.md section 10 gives, for every parameter, exactly the range the code enforces."""
-    rows = {}
-    for line in (DOCS / "model.md").read_text().splitlines():
-        cells = re.split(r"(?<!\\)\|", line)
-        if line.startswith("| `") and len(cells) == 8:
-            for name in re.findall(r"`([^`]+)`", cells[1]):
-                rows[name] = cells[6].strip().replace("\\|", "|")
-    for name, rng in sc.RANGES.items():
-        assert name in rows, f"docs/model.md: no row for {name}"
-        assert rows[name].startswith(rng.text()), f"{name}: docs say {rows[name]!r}, code enforces {rng.text()!r}"
-        assert "to be enforced" not in rows[name]
 
 
 @pytest.mark.parametrize("name", sorted(sc.RANGES))

@@ -1,4 +1,4 @@
-"""The properties every link model must keep, for every entry of ``LINK_MODELS``
+"""The properties every link model must keep, for every registered link model
 (formulations/core/links.py): the certified bounds use the free-space gain at the smallest
 distance as an optimistic link."""
 
@@ -8,7 +8,8 @@ from functools import lru_cache
 import numpy as np
 from hypothesis import given, settings, strategies as st
 
-from formulations.core.links import LINK_MODELS, free_space_gain
+from formulations.core.links import free_space_gain, link_model
+from formulations.core.links import names as link_model_names
 from formulations.core.model import Params, link_table, links
 from tests.conftest import make_scenario
 
@@ -28,7 +29,7 @@ def test_free_space_gain_is_non_increasing_in_distance(d1, d2, h):
 
 
 @settings(max_examples=60, deadline=None)
-@given(seed=st.integers(0, 3), model=st.sampled_from(sorted(LINK_MODELS)),
+@given(seed=st.integers(0, 3), model=st.sampled_from(sorted(link_model_names())),
        q1=st.tuples(st.floats(0.0, 1.0), st.floats(0.0, 1.0)), q2=st.tuples(st.floats(0.0, 1.0), st.floats(0.0, 1.0)))
 def test_free_space_gain_at_the_smaller_distance_bounds_every_model(seed, model, q1, q2):
     scen = scenario(seed, model)
@@ -43,7 +44,7 @@ def test_free_space_gain_at_the_smaller_distance_bounds_every_model(seed, model,
 
 def test_obstacle_models_differ_from_distance_somewhere():
     """The property test is not vacuous: the obstacle-aware models do cut links."""
-    seen = {m: False for m in LINK_MODELS if LINK_MODELS[m].needs_los}
+    seen = {m: False for m in link_model_names() if link_model(m).needs_los}
     for seed in range(4):
         for model in seen:
             scen = scenario(seed, model)
@@ -55,7 +56,7 @@ def test_obstacle_models_differ_from_distance_somewhere():
 
 
 @settings(max_examples=20, deadline=None)
-@given(seed=st.integers(0, 3), model=st.sampled_from(sorted(LINK_MODELS)), n=st.integers(1, 40),
+@given(seed=st.integers(0, 3), model=st.sampled_from(sorted(link_model_names())), n=st.integers(1, 40),
        chunk=st.integers(1, 300))
 def test_link_table_rows_are_the_links_at_each_position(seed, model, n, chunk):
     """``link_table`` at T positions, its line-of-sight tests cut into chunks of any size,

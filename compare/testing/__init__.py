@@ -33,9 +33,9 @@ import numpy as np
 
 from formulations import registry
 from formulations.core import scenario as scenario_io
+from formulations.core import links
 from formulations.core.model import (
     BUDGETS,
-    LINK_MODELS,
     TOL,
     Scenario,
     decision_from_json,
@@ -62,6 +62,8 @@ __all__ = [
 ]
 
 PRESETS = tuple(scenario_io.PRESETS)
+#: The built-in link models (docs/model.md section 3), which the fixtures run through.
+LINK_MODELS = links.BUILTIN
 #: Result fields that measure wall time (differ between two identical runs).
 TIMING_FIELDS = frozenset({"solve_time_s"})
 #: Relative slack of ``objective >= lower bound`` (the bounds carry their own safety margins).

@@ -17,15 +17,28 @@ Together: the free-space gain at the smallest distance over a region or a slot i
 with offloading allowed wherever it is in range, is an optimistic link for every model
 (``formulations.mission.tdo`` interval bounds, ``formulations.paths.euclid``).
 
-Adding a link model is one class here and one entry in ``LINK_MODELS``
-(docs/architecture.md).
+Link models are registered like methods (docs/architecture.md): the three built-ins here,
+others by ``register_link_model(model)`` or through the entry-point group
+``uavfog.link_models`` of an installed package, each entry point naming a ``LinkModel``
+instance (or a ``LinkModel`` subclass, or an iterable of either), loaded the first time the
+table is read::
+
+    [project.entry-points."uavfog.link_models"]
+    rician = "my_package.links:Rician"
+
+``params.link_model`` accepts every registered name (``names()``).
 """
 
 from __future__ import annotations
 
+import importlib.metadata
+import warnings
+
 import numpy as np
 
 from formulations.core.errors import InputError
+
+ENTRY_POINT_GROUP = "uavfog.link_models"
 
 
 def free_space_gain(params, distance):
@@ -77,13 +90,64 @@ class Nlos(LinkModel):
         return np.where(los, gain, gain * 10.0 ** (-params.nlos_loss_dB / 10.0)), in_range
 
 
-#: The link models by name (the values ``params.link_model`` accepts).
-LINK_MODELS: dict[str, LinkModel] = {m.name: m for m in (Distance(), Blocked(), Nlos())}
+#: The link models of this package (docs/model.md section 3), in the order the docs list them.
+BUILTIN = ("distance", "blocked", "nlos")
+
+_TABLE: dict[str, LinkModel] = {}
+_ENTRY_POINTS_LOADED = False
+
+
+def register_link_model(model, *, replace_existing: bool = False) -> LinkModel:
+    """Add a link model (a ``LinkModel`` instance, or a subclass, instantiated) under its
+    ``name``; InputError if it is not one, or its name is taken and ``replace_existing`` is
+    False. It must keep the module's two properties (the certified bounds rely on them)."""
+    if isinstance(model, type) and issubclass(model, LinkModel):
+        model = model()
+    if not isinstance(model, LinkModel) or not isinstance(model.name, str) or not model.name:
+        raise InputError(f"link model: expected a LinkModel with a name, got {model!r}")
+    known = _TABLE.get(model.name)
+    if known is not None and not replace_existing and type(known) is not type(model):
+        raise InputError(f"link model {model.name!r} is already registered ({type(known).__module__})")
+    _TABLE[model.name] = model
+    return model
+
+
+def unregister_link_model(name: str) -> None:
+    """Remove a link model (tests that register one clean up with this)."""
+    _TABLE.pop(name, None)
+
+
+def names() -> tuple[str, ...]:
+    """Every registered link model's name: the built-ins first, then plug-ins."""
+    _load_entry_points()
+    return tuple(_TABLE)
 
 
 def link_model(name: str) -> LinkModel:
     """The link model called ``name`` (exit code 2 for an unknown one)."""
+    _load_entry_points()
     try:
-        return LINK_MODELS[name]
+        return _TABLE[name]
     except KeyError:
-        raise InputError(f"params.link_model: unknown link model {name!r} (expected one of {', '.join(LINK_MODELS)})") from None
+        raise InputError(f"params.link_model: unknown link model {name!r} (expected one of {', '.join(_TABLE)})") from None
+
+
+def _load_entry_points() -> None:
+    """Register what installed packages declare in ``uavfog.link_models`` (once). A broken
+    entry point is a one-line warning naming it; only a scenario using it then fails."""
+    global _ENTRY_POINTS_LOADED
+    if _ENTRY_POINTS_LOADED:
+        return
+    _ENTRY_POINTS_LOADED = True
+    for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP):
+        try:
+            obj = ep.load()
+            for model in obj if isinstance(obj, (list, tuple)) else (obj,):
+                register_link_model(model, replace_existing=True)
+        except Exception as exc:  # a broken plug-in must not take every command down
+            dist = ep.dist.name if ep.dist is not None else "an unknown distribution"
+            warnings.warn(f"link model entry point {ep.name!r} ({ep.value}) of {dist} skipped: {exc}", stacklevel=2)
+
+
+for _builtin in (Distance, Blocked, Nlos):
+    register_link_model(_builtin)

@@ -30,7 +30,7 @@ from formulations.core import costs
 from formulations.core.costs import shannon_rate
 from formulations.core.errors import InputError
 from formulations.core.grid import Grid
-from formulations.core.links import LINK_MODELS, free_space_gain, link_model  # noqa: F401 (LINK_MODELS re-exported)
+from formulations.core.links import free_space_gain, link_model
 
 SITES = ("MD", "UAV", "DC")
 MD, UAV, DC = 0, 1, 2

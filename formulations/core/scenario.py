@@ -32,13 +32,15 @@ import math
 import re
 from dataclasses import dataclass, fields
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
 from formulations.core.errors import InputError
 from formulations.core.jsonfile import load_json
 from formulations.core.grid import Grid, grid_from_cells, load_movingai
-from formulations.core.links import LINK_MODELS
+from formulations.core.links import BUILTIN as BUILTIN_LINK_MODELS
+from formulations.core.links import names as link_model_names
 from formulations.core.model import FLIGHT_MODELS, MD_LAYOUTS, Params, Scenario, is_number
 from formulations.core.result import make_rng
 
@@ -63,18 +65,14 @@ PRESETS: dict[str, Params] = {
     "small": Params(S=2000.0, K=3, lam=1.0, G=20, N_o_min=60, N_o_max=60, M=CALIBRATED_M),
 }
 
-#: Parameters a scenario file may lack (added after ``uavfog-scenario/1`` files were first
-#: written); a missing one takes the ``Params`` default (module doc).
-OPTIONAL_PARAMS = frozenset({"flight_model", "P0", "P_i", "U_tip", "v0_hover", "d0", "rho_air", "rotor_solidity",
-                             "rotor_area", "md_layout", "cluster_parents", "cluster_sigma"})
-
-
 @dataclass(frozen=True)
 class Range:
     """The values one parameter accepts (docs/model.md section 10, "accepted range").
 
     A number in ``[lo, hi]`` (``lo`` excluded when ``lo_open``), a JSON integer when
-    ``integer``, or one of ``choices`` (strings). ``text()`` is the docs' notation.
+    ``integer``, or one of ``choices`` (strings). ``registered``, when set, returns the
+    names accepted at run time (``choices`` are then the built-in ones the docs list, and
+    plug-ins add the rest: link models). ``text()`` is the docs' notation.
     """
 
     lo: float | None = None
@@ -82,12 +80,14 @@ class Range:
     lo_open: bool = False
     integer: bool = False
     choices: tuple[str, ...] = ()
+    registered: Callable[[], tuple[str, ...]] | None = None
 
     def check(self, value, where: str):
         """``value`` as the parameter's Python type, or InputError naming ``where`` and the range."""
         if self.choices:
-            if value not in self.choices:
-                raise InputError(f"{where}: must be one of {', '.join(self.choices)}, got {value!r}")
+            allowed = self.registered() if self.registered else self.choices
+            if value not in allowed:
+                raise InputError(f"{where}: must be one of {', '.join(allowed)}, got {value!r}")
             return value
         if self.integer and not _is_int(value):
             raise InputError(f"{where}: must be an integer, got {value!r}")
@@ -99,15 +99,15 @@ class Range:
         return int(value) if self.integer else float(value)
 
     def text(self) -> str:
-        """``(0, 1e7]``, ``integer in [1, 2048]``, ``a | b``."""
+        """``(0, 1e7]``, ``integer in [1, 2048]``, ``a | b`` (``, or a registered one``)."""
         if self.choices:
-            return " | ".join(f"`{c}`" for c in self.choices)
-        interval = f"{'(' if self.lo_open else '['}{_num_text(self.lo)}, {_num_text(self.hi)}]"
+            return " | ".join(f"`{c}`" for c in self.choices) + (", or a registered one" if self.registered else "")
+        interval = f"{'(' if self.lo_open else '['}{num_text(self.lo)}, {num_text(self.hi)}]"
         return f"integer in {interval}" if self.integer else interval
 
 
-def _num_text(v: float | None) -> str:
-    """A bound as the docs write it: ``1e7``, ``0.001``, ``4194304`` (integers exactly)."""
+def num_text(v: float | None) -> str:
+    """A number as the docs write it: ``1e7``, ``0.001``, ``4194304`` (integers exactly)."""
     short = re.sub(r"e\+?(-?)0*(\d)", r"e\1\2", f"{v:g}")
     return str(int(v)) if float(short) != v and float(v).is_integer() else short
 
@@ -116,71 +116,99 @@ def _positive(hi: float) -> Range:
     return Range(lo=0.0, hi=hi, lo_open=True)
 
 
-#: Every parameter's accepted range: one line per parameter (docs/model.md section 10 lists
-#: the same ranges; tests/test_hardening.py checks that they agree). The ends keep every
-#: cost finite and non-zero rates representable in float64 (no underflow to a zero rate or
-#: a zero drawn task) and every array within memory; pairs must also satisfy
-#: ``_ORDERED`` and ``N_o_max <= G^2``.
-RANGES: dict[str, Range] = {
-    "S": Range(lo=1.0, hi=1e7),
-    "G": Range(lo=1, hi=MAX_G, integer=True),
-    "h": Range(lo=1e-3, hi=1e5),
-    "K": Range(lo=0, hi=MAX_K, integer=True),
-    "N_c": _positive(1e6),
-    "B": Range(lo=1.0, hi=1e12),
-    "N0_dBm_Hz": Range(lo=-250.0, hi=0.0),
-    "beta0": Range(lo=1e-20, hi=1.0),
-    "R_comm": _positive(1e9),
-    "link_model": Range(choices=tuple(LINK_MODELS)),
-    "nlos_loss_dB": Range(lo=0.0, hi=300.0),
-    "p_md_min": Range(lo=1e-6, hi=1e4),
-    "p_md_max": Range(lo=1e-6, hi=1e4),
-    "p_uav_min": Range(lo=1e-6, hi=1e4),
-    "p_uav_max": Range(lo=1e-6, hi=1e4),
-    "f_md_min": Range(lo=1e3, hi=1e13),
-    "f_md_max": Range(lo=1e3, hi=1e13),
-    "f_uav_min": Range(lo=1e3, hi=1e13),
-    "f_uav_max": Range(lo=1e3, hi=1e13),
-    "F_U": Range(lo=1e3, hi=1e14),
-    "f_dc": Range(lo=1e3, hi=1e14),
-    "kappa_md": _positive(1e-15),
-    "kappa_uav": _positive(1e-15),
-    "R_b": Range(lo=1.0, hi=1e12),
-    "P_b": _positive(1e4),
-    "C_min": Range(lo=1e-6, hi=1e6),
-    "C_max": Range(lo=1e-6, hi=1e6),
-    "lam": Range(lo=0.0, hi=1e3),
-    "s_mean": Range(lo=1.0, hi=1e12),
-    "o_mean": Range(lo=1.0, hi=1e12),
-    "cycles_per_bit": Range(lo=1e-3, hi=1e6),
-    "N_o_min": Range(lo=0, hi=MAX_G**2, integer=True),
-    "N_o_max": Range(lo=0, hi=MAX_G**2, integer=True),
-    "eps_min": Range(lo=0.0, hi=1e6),
-    "eps_max": Range(lo=0.0, hi=1e6),
-    "v_max": Range(lo=1e-3, hi=1e4),
-    "L": Range(lo=1e-3, hi=1e4),
-    "M": Range(lo=0.0, hi=1e6),
-    "phi": Range(lo=0.0, hi=100.0),
-    "eps": Range(lo=0.0, hi=1e6),
-    "flight_model": Range(choices=FLIGHT_MODELS),
-    "P0": Range(lo=0.0, hi=1e6),
-    "P_i": Range(lo=0.0, hi=1e6),
-    "U_tip": _positive(1e4),
-    "v0_hover": _positive(1e3),
-    "d0": Range(lo=0.0, hi=1e3),
-    "rho_air": Range(lo=0.0, hi=1e3),
-    "rotor_solidity": Range(lo=0.0, hi=1e3),
-    "rotor_area": Range(lo=0.0, hi=1e4),
-    "md_layout": Range(choices=MD_LAYOUTS),
-    "cluster_parents": Range(lo=1, hi=MAX_K, integer=True),
-    "cluster_sigma": _positive(1e7),
-}
+@dataclass(frozen=True)
+class Param:
+    """One row of the parameter table (docs/model.md section 10): the name, its accepted
+    range, unit, symbol and meaning; ``note`` a rule beyond the range; ``optional``: a
+    scenario file may lack it (it came after the first ``uavfog-scenario/1`` files, which
+    load with its default); ``shown``: the ``paper`` column when it is not the default.
+    The default itself is the ``Params`` field's (one place; ``tests/test_param_table.py``
+    checks that the rows are ``Params``'s fields, in order)."""
+
+    name: str
+    range: Range
+    unit: str = "-"
+    symbol: str = ""
+    doc: str = ""
+    note: str = ""
+    optional: bool = False
+    shown: str = ""
+
+
+_ROTARY = "rotary flight (section 7)"
+
+#: The parameter table, in ``Params`` order: the one source of ``RANGES``,
+#: ``OPTIONAL_PARAMS`` and docs/model.md section 10 (``scripts/param_table.py`` writes it).
+#: The ranges' ends keep every cost finite and non-zero rates representable in float64 (no
+#: underflow to a zero rate or a zero drawn task) and every array within memory; pairs must
+#: also satisfy ``_ORDERED`` and ``N_o_max <= G^2``.
+PARAMETERS: tuple[Param, ...] = (
+    Param("S", Range(lo=1.0, hi=1e7), "m", "S", "side of the square area"),
+    Param("G", Range(lo=1, hi=MAX_G, integer=True), "cells per side", "G", "grid side; cell side a = S / G"),
+    Param("h", Range(lo=1e-3, hi=1e5), "m", "h", "UAV altitude"),
+    Param("K", Range(lo=0, hi=MAX_K, integer=True), "MDs", "K", "mobile devices", note="K lam <= 1e6 when generated"),
+    Param("N_c", _positive(1e6), "channels", "N_c", "channels shared by the offloaded tasks"),
+    Param("B", Range(lo=1.0, hi=1e12), "Hz", "B", "bandwidth of one channel"),
+    Param("N0_dBm_Hz", Range(lo=-250.0, hi=0.0), "dBm/Hz", "N0", "noise density"),
+    Param("beta0", Range(lo=1e-20, hi=1.0), "- (gain at 1 m)", "beta0", "channel gain at the reference distance"),
+    Param("R_comm", _positive(1e9), "m", "R_comm", "offloading range (horizontal)"),
+    Param("link_model", Range(choices=BUILTIN_LINK_MODELS, registered=link_model_names), "", "",
+          "link model (section 3)"),
+    Param("nlos_loss_dB", Range(lo=0.0, hi=300.0), "dB", "", "gain lost by a blocked link under `nlos`"),
+    Param("p_md_min", Range(lo=1e-6, hi=1e4), "W", "p_j min", "MD transmit power, lower bound"),
+    Param("p_md_max", Range(lo=1e-6, hi=1e4), "W", "p_j max", "MD transmit power, upper bound"),
+    Param("p_uav_min", Range(lo=1e-6, hi=1e4), "W", "p^U min", "UAV transmit power, lower bound"),
+    Param("p_uav_max", Range(lo=1e-6, hi=1e4), "W", "p^U max", "UAV transmit power, upper bound"),
+    Param("f_md_min", Range(lo=1e3, hi=1e13), "Hz", "f_j min", "MD CPU frequency, lower bound"),
+    Param("f_md_max", Range(lo=1e3, hi=1e13), "Hz", "f_j max", "MD CPU frequency, upper bound"),
+    Param("f_uav_min", Range(lo=1e3, hi=1e13), "Hz", "f^U min", "UAV CPU frequency per task, lower bound"),
+    Param("f_uav_max", Range(lo=1e3, hi=1e13), "Hz", "f^U max", "UAV CPU frequency per task, upper bound"),
+    Param("F_U", Range(lo=1e3, hi=1e14), "Hz", "F_U", "UAV CPU budget"),
+    Param("f_dc", Range(lo=1e3, hi=1e14), "Hz", "f_DC", "data-centre CPU frequency"),
+    Param("kappa_md", _positive(1e-15), "J/(cycle Hz^2)", "kappa_M", "MD energy coefficient"),
+    Param("kappa_uav", _positive(1e-15), "J/(cycle Hz^2)", "kappa_U", "UAV energy coefficient"),
+    Param("R_b", Range(lo=1.0, hi=1e12), "bit/s", "R_b", "backhaul rate UAV <-> DC, each way"),
+    Param("P_b", _positive(1e4), "W", "P_b", "UAV transmit power on the backhaul"),
+    Param("C_min", Range(lo=1e-6, hi=1e6), "channels", "", "channels of one offloaded task, lower bound"),
+    Param("C_max", Range(lo=1e-6, hi=1e6), "channels", "", "channels of one offloaded task, upper bound"),
+    Param("lam", Range(lo=0.0, hi=1e3), "tasks per MD", "lambda", "mean of the Poisson task count"),
+    Param("s_mean", Range(lo=1.0, hi=1e12), "bit", "E[s]", "mean input size"),
+    Param("o_mean", Range(lo=1.0, hi=1e12), "bit", "E[o]", "mean output size"),
+    Param("cycles_per_bit", Range(lo=1e-3, hi=1e6), "cycle/bit", "c/s", "work per input bit"),
+    Param("N_o_min", Range(lo=0, hi=MAX_G**2, integer=True), "cells", "N_o min", "obstacle count, lower end"),
+    Param("N_o_max", Range(lo=0, hi=MAX_G**2, integer=True), "cells", "N_o max", "obstacle count, upper end",
+          note="<= G^2"),
+    Param("md_layout", Range(choices=MD_LAYOUTS), "", "", "MD placement (section 1)", optional=True),
+    Param("cluster_parents", Range(lo=1, hi=MAX_K, integer=True), "parents", "", "cluster centres of `clustered`",
+          optional=True),
+    Param("cluster_sigma", _positive(1e7), "m", "sigma", "cluster spread of `clustered`", optional=True),
+    Param("eps_min", Range(lo=0.0, hi=1e6), "s/J", "eps min", "weight of energy, lower end of its draw"),
+    Param("eps_max", Range(lo=0.0, hi=1e6), "s/J", "eps max", "weight of energy, upper end of its draw"),
+    Param("v_max", Range(lo=1e-3, hi=1e4), "m/s", "v_max", "UAV speed"),
+    Param("L", Range(lo=1e-3, hi=1e4), "s", "L", "slot length"),
+    Param("M", Range(lo=0.0, hi=1e6), "kg", "M", "effective mass (break-even calibration, section 7)"),
+    Param("flight_model", Range(choices=FLIGHT_MODELS), "", "", "flight energy model (section 7)", optional=True),
+    Param("P0", Range(lo=0.0, hi=1e6), "W", "P0", f"blade profile power, {_ROTARY}", optional=True),
+    Param("P_i", Range(lo=0.0, hi=1e6), "W", "P_i", f"induced power in hover, {_ROTARY}", optional=True),
+    Param("U_tip", _positive(1e4), "m/s", "U_tip", f"rotor tip speed, {_ROTARY}", optional=True),
+    Param("v0_hover", _positive(1e3), "m/s", "v0", f"mean induced velocity in hover, {_ROTARY}", optional=True),
+    Param("d0", Range(lo=0.0, hi=1e3), "-", "d0", f"fuselage drag ratio, {_ROTARY}", optional=True),
+    Param("rho_air", Range(lo=0.0, hi=1e3), "kg/m^3", "rho", f"air density, {_ROTARY}", optional=True),
+    Param("rotor_solidity", Range(lo=0.0, hi=1e3), "-", "s", f"rotor solidity, {_ROTARY}", optional=True),
+    Param("rotor_area", Range(lo=0.0, hi=1e4), "m^2", "A", f"rotor disc area, {_ROTARY}", optional=True),
+    Param("phi", Range(lo=0.0, hi=100.0), "-", "phi", "turn cost of the trajectory value (section 6)"),
+    Param("eps", Range(lo=0.0, hi=1e6), "s/J", "eps", "weight of energy of this scenario",
+          shown="drawn from [eps_min, eps_max]"),
+)
+
+#: Every parameter's accepted range (from ``PARAMETERS``).
+RANGES: dict[str, Range] = {p.name: p.range for p in PARAMETERS}
+#: Parameters a scenario file may lack; a missing one takes the ``Params`` default (module doc).
+OPTIONAL_PARAMS = frozenset(p.name for p in PARAMETERS if p.optional)
 #: A task's input and output bits and work (docs/model.md section 2); the caps keep costs finite.
 TASK_RANGES = {"s": _positive(1e15), "o": Range(lo=0.0, hi=1e15), "c": _positive(1e21)}
 _ORDERED = [("p_md_min", "p_md_max"), ("p_uav_min", "p_uav_max"), ("f_md_min", "f_md_max"),
             ("f_uav_min", "f_uav_max"), ("C_min", "C_max"), ("N_o_min", "N_o_max"), ("eps_min", "eps_max")]
-
-
 def preset_params(preset: str, overrides: dict | None = None) -> Params:
     """The parameters of a preset, with ``overrides`` (name -> value) applied and checked.
 

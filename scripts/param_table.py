@@ -1,0 +1,73 @@
+"""Write docs/model.md section 10's parameter table from the one parameter table
+(``formulations.core.scenario.PARAMETERS``, the ``paper`` and ``small`` presets).
+
+Run ``python scripts/param_table.py`` after changing a parameter: it rewrites the table
+between the markers in docs/model.md; ``--check`` only reports (exit 1) whether the doc
+differs. ``tests/test_param_table.py`` runs the check.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from formulations.core.scenario import _ORDERED, PARAMETERS, PRESETS, Param, num_text
+
+DOC = Path(__file__).resolve().parents[1] / "docs" / "model.md"
+BEGIN = "<!-- parameter table: written by scripts/param_table.py, do not edit by hand -->"
+END = "<!-- end of the parameter table -->"
+HEADER = ("| name | symbol | meaning | unit | `paper` | `small` | accepted range |\n"
+          "|---|---|---|---|---|---|---|")
+
+
+def value_text(value) -> str:
+    """A default as the table writes it: numbers as in the ranges, names in backticks."""
+    return f"`{value}`" if isinstance(value, str) else num_text(value)
+
+
+def range_text(param: Param) -> str:
+    """The accepted range, the order of a min/max pair and the row's own rule."""
+    rules = [f"<= `{hi}`" for lo, hi in _ORDERED if lo == param.name]
+    rules += [f">= `{lo}`" for lo, hi in _ORDERED if hi == param.name]
+    text = ", ".join([param.range.text(), *rules, *([param.note] if param.note else [])])
+    return text.replace("|", "\\|")
+
+
+def row(param: Param) -> str:
+    """One table row: the ``small`` cell is empty where the preset equals ``paper``."""
+    paper, small = (getattr(PRESETS[p], param.name) for p in ("paper", "small"))
+    cells = [f"`{param.name}`", param.symbol, param.doc, param.unit, param.shown or value_text(paper),
+             "" if small == paper else value_text(small), range_text(param)]
+    return "| " + " | ".join(cells) + " |"
+
+
+def table() -> str:
+    """The whole table, markers included."""
+    return "\n".join([BEGIN, HEADER, *(row(p) for p in PARAMETERS), END])
+
+
+def with_table(doc: str) -> str:
+    """``doc`` with the text between the markers replaced by ``table()``."""
+    head, rest = doc.split(BEGIN, 1)
+    _, tail = rest.split(END, 1)
+    return head + table() + tail
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--check", action="store_true", help="exit 1 if docs/model.md differs, write nothing")
+    args = ap.parse_args(argv)
+    doc = DOC.read_text()
+    new = with_table(doc)
+    if args.check:
+        if new != doc:
+            print(f"{DOC}: the parameter table is out of date; run python scripts/param_table.py", file=sys.stderr)
+            return 1
+        return 0
+    DOC.write_text(new)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
