@@ -52,10 +52,10 @@ class MethodSpec:
 
     def __post_init__(self):
         if self.kind not in KINDS:
-            raise ValueError(f"method {self.name!r}: kind must be one of {KINDS}, got {self.kind!r}")
+            raise InputError(f"method {self.name!r}: kind must be one of {KINDS}, got {self.kind!r}")
         unknown = set(self.capabilities) - CAPABILITIES
         if unknown:
-            raise ValueError(f"method {self.name!r}: unknown capabilities {sorted(unknown)}")
+            raise InputError(f"method {self.name!r}: unknown capabilities {sorted(unknown)} (known: {sorted(CAPABILITIES)})")
         object.__setattr__(self, "capabilities", frozenset(self.capabilities))
 
     def load(self):
@@ -133,10 +133,10 @@ _ENTRY_POINTS_LOADED = False
 
 
 def register(spec: MethodSpec, *, replace_existing: bool = False) -> MethodSpec:
-    """Add ``spec``; ValueError if its (kind, name) is taken and ``replace_existing`` is False."""
+    """Add ``spec``; InputError if its (kind, name) is taken and ``replace_existing`` is False."""
     key = (spec.kind, spec.name)
     if key in _TABLE and not replace_existing and _TABLE[key] != spec:
-        raise ValueError(f"a {spec.kind} method named {spec.name!r} is already registered ({_TABLE[key].module})")
+        raise InputError(f"a {spec.kind} method named {spec.name!r} is already registered ({_TABLE[key].module})")
     _TABLE[key] = spec
     return spec
 
@@ -162,7 +162,7 @@ def names(kind: str, *, capability: str | None = None) -> tuple[str, ...]:
 
 def specs(kind: str) -> tuple[MethodSpec, ...]:
     if kind not in KINDS:
-        raise ValueError(f"kind must be one of {KINDS}, got {kind!r}")
+        raise InputError(f"kind must be one of {KINDS}, got {kind!r}")
     _load_entry_points()
     return tuple(s for (k, _), s in _TABLE.items() if k == kind)
 

@@ -5,8 +5,9 @@ from the UAV start to the target MD,
 
 - ``G_s = S*(q(0)) - S*(q(T_end))``: what flying to the end gains, ``S*`` the ``exact``
   method's objective (certified gap <= 1e-3) at the start and at the target;
-- ``F_s(M) = eps T_end E_u(M)`` with ``E_u = 0.5 M L v_max^2`` (``flight_model = paper``):
-  what it costs, linear in M, ``F_s(M) = M u_s`` with ``u_s = eps T_end 0.5 L v_max^2``;
+- ``F_s(M) = eps T_end E_u(M)``, the flight term of ``formulations.core.flight`` under
+  ``flight_model = paper`` (``E_u = 0.5 M L v_max^2``, the one definition of the flight
+  energy): what it costs, linear in M, ``F_s(M) = M u_s`` with ``u_s = F_s(1)``;
 
 M solves ``median_s F_s(M) = median_s G_s``. Because ``M > 0`` scales every ``F_s`` by the
 same factor, ``median_s (M u_s) = M median_s u_s`` exactly (a positive scaling commutes
@@ -31,13 +32,23 @@ import numpy as np
 from joblib import Parallel, delayed
 
 from formulations.assignment import exact
-from formulations.core.flight import propulsion_power
+from formulations.core import flight
 from formulations.core.scenario import generate, preset_params, target_md
 from formulations.mission.slots import slot_positions
 
 
+def paper_flight(params, M: float = 1.0):
+    """``params`` under the paper's flight model (linear in M) with mass ``M``."""
+    return params.with_(flight_model="paper", M=M)
+
+
+def unit_flight_energy(params, T_end: int) -> float:
+    """``u = F(1)``: the weighted flight term of ``T_end`` slots per kg (``flight.flight_energy``)."""
+    return float(flight.flight_energy(paper_flight(params), T_end))
+
+
 def gain_and_unit(seed: int, preset: str = "paper") -> dict:
-    """One seed: ``S*`` at the start and at the target, ``G``, and ``u = eps T_end 0.5 L v_max^2``."""
+    """One seed: ``S*`` at the start and at the target, ``G``, and ``u`` (``unit_flight_energy``)."""
     scen = generate(preset_params(preset), seed, preset=preset)
     if scen.n_tasks == 0:
         return {"seed": seed, "empty": True}
@@ -49,7 +60,7 @@ def gain_and_unit(seed: int, preset: str = "paper") -> dict:
         res = exact.solve(scen, at=q, rng=seed)
         S.append(float(res.objective))
     return {"seed": seed, "empty": False, "S0": S[0], "S_end": S[1], "G": S[0] - S[1], "T_end": T_end,
-            "eps": p.eps, "u": p.eps * T_end * 0.5 * p.L * p.v_max**2}
+            "eps": p.eps, "u": unit_flight_energy(p, T_end)}
 
 
 def break_even(G: np.ndarray, u: np.ndarray) -> float:
@@ -80,20 +91,20 @@ def main(argv=None) -> float:
     M = break_even(G, u)
     lo, hi = bootstrap(G, u)
     p = preset_params(args.preset)
-    E_u = 0.5 * M * p.L * p.v_max**2
-    P = propulsion_power(p, p.v_max)
+    E_u = flight.slot_energy(paper_flight(p, M))
+    P = flight.propulsion_power(p, p.v_max)
     print(f"preset {args.preset}, seeds 0..{args.seeds - 1} ({len(used)} with tasks), {time.perf_counter() - started:.0f} s")
     print(f"G = S*(q(0)) - S*(q(T_end)): median {np.median(G):.6g} (quartiles {np.percentile(G, 25):.4g} .. "
           f"{np.percentile(G, 75):.4g}; {np.mean(G < 0):.0%} of seeds negative); median G / S*(q(0)) "
           f"{np.median(G / np.array([r['S0'] for r in used])):.3g}")
-    print(f"u = eps T_end 0.5 L v_max^2 (flight energy per kg): median {np.median(u):.6g} "
+    print(f"u = eps T_end E_u(1 kg) (flight energy per kg): median {np.median(u):.6g} "
           f"(quartiles {np.percentile(u, 25):.4g} .. {np.percentile(u, 75):.4g})")
     print(f"M = median G / median u = {np.median(G):.6g} / {np.median(u):.6g} = {M:.6g} kg; "
           f"bootstrap 90 % interval [{lo:.4g}, {hi:.4g}] kg (2000 resamples of the seeds)")
     print(f"check: median flight energy at M = {np.median(M * u):.6g}")
     print(f"E_u(M) = {E_u:.4g} J per slot; rotary P(v_max) L = {P * p.L:.4g} J per slot: "
-          f"{P * p.L / E_u:.4g} batches per flight (interval {P * p.L / (0.5 * hi * p.L * p.v_max**2):.4g} .. "
-          f"{P * p.L / (0.5 * lo * p.L * p.v_max**2):.4g})")
+          f"{P * p.L / E_u:.4g} batches per flight (interval {P * p.L / flight.slot_energy(paper_flight(p, hi)):.4g} .. "
+          f"{P * p.L / flight.slot_energy(paper_flight(p, lo)):.4g})")
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(rows, fh, indent=1)

@@ -49,3 +49,26 @@ def test_slot_energy_by_model():
         assert flight.mission_cost(q, 2.0, 7) == 2.0 + flight.flight_energy(q, 7)
     with pytest.raises(ValueError):
         flight.slot_energy(p.with_(flight_model="jet"))
+
+
+def _calibrate_mass():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "scripts" / "calibrate_mass.py"
+    spec = importlib.util.spec_from_file_location("calibrate_mass", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_calibrate_mass_prices_flight_with_the_flight_module(monkeypatch):
+    """scripts/calibrate_mass.py has no flight energy of its own: with the one definition
+    (``flight.slot_energy``) replaced, the per-kg unit it calibrates against follows it."""
+    script = _calibrate_mass()
+    with monkeypatch.context() as patch:
+        patch.setattr(flight, "slot_energy", lambda params: 3.0 * params.M)
+        row = script.gain_and_unit(1, "small")
+    assert row["u"] == pytest.approx(row["eps"] * row["T_end"] * 3.0, rel=1e-12)
+    p = Params(eps=0.4)
+    assert script.unit_flight_energy(p, 7) == pytest.approx(0.4 * 7 * 0.5 * p.L * p.v_max**2, rel=1e-12)

@@ -89,3 +89,25 @@ def test_toy_planner_runs_through_the_cli_and_a_sweep(toy_planner, tmp_path, cap
     outcome = sweep.execute(sweep.make_run("plan", "toy", sweep.scenario_spec("small", 4), root=1))
     assert outcome.error is None, outcome.error
     assert outcome.outputs["R"] == pytest.approx(results["toy"]["R"], rel=1e-12)
+
+
+def test_bad_specs_and_settings_are_input_errors():
+    """A bad spec, a taken name or bad settings values are bad input (exit 2 in the CLI), not
+    an internal error."""
+    from formulations.core.errors import InputError
+    from formulations.mission import global_stop, tdo
+    from heuristics.assignment import ga, swarm
+
+    bad = [lambda: registry.MethodSpec(name="x", kind="solver", module="m"),
+           lambda: registry.MethodSpec(name="x", kind="assignment", module="m", capabilities={"fast"}),
+           lambda: registry.register(registry.MethodSpec(name="ran", kind="assignment", module="elsewhere")),
+           lambda: registry.names("solver"),
+           lambda: ga.GaSettings(n_elites=-1),
+           lambda: swarm.Termination(patience=0),
+           lambda: tdo.TdoSettings(jobs=0),
+           lambda: tdo.TdoSettings(search="everywhere"),
+           lambda: global_stop.GlobalSettings(bounds=())]
+    for make in bad:
+        with pytest.raises(InputError):
+            make()
+

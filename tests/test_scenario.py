@@ -235,3 +235,13 @@ def test_a_file_written_before_the_new_parameters_still_loads(tmp_path):
 def test_new_parameters_are_validated(key, value):
     with pytest.raises(InputError, match=key):
         sc.preset_params("paper", {key: value})
+
+
+def test_params_defaults_are_the_paper_preset():
+    """The Params docstring says its defaults are the paper preset: every field, M included."""
+    from dataclasses import fields
+
+    from formulations.core.model import Params
+
+    paper = sc.preset_params("paper")
+    assert {f.name: getattr(Params(), f.name) for f in fields(Params)} == {f.name: getattr(paper, f.name) for f in fields(Params)}

@@ -77,9 +77,10 @@ BOUND_TOL = 1e-7
 
 def make_scenario(preset: str = "small", seed: int = 0, *, link_model: str = "distance", **overrides) -> Scenario:
     """``generate(preset_params(preset, overrides), seed)``: the scenario ``uavfog scenario
-    --preset PRESET --seed SEED --set link_model=...`` writes (same seed, same scenario)."""
+    --preset PRESET --seed SEED --set link_model=... --set KEY=VALUE`` writes (same seed,
+    same scenario). ``eps=X`` fixes the weight, as ``--set eps=X`` does (it is drawn otherwise)."""
     params = scenario_io.preset_params(preset, {"link_model": link_model, **overrides})
-    return scenario_io.generate(params, int(seed), preset=preset)
+    return scenario_io.generate(params, int(seed), preset=preset, eps=params.eps if "eps" in overrides else None)
 
 
 def scenarios(seeds, preset: str = "small", *, link_model: str = "distance", **overrides) -> list[Scenario]:

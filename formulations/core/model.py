@@ -48,6 +48,16 @@ BUDGETS = ("channel_budget", "uav_cpu_budget")
 TOL = 1e-9
 
 
+#: The effective mass ``M`` (kg), the default of ``Params.M`` and so of both presets:
+#: break-even calibration of docs/model.md section 7 by ``scripts/calibrate_mass.py``, run
+#: 2026-12-16 over paper seeds 0..199 with the exact method at the start and at the target
+#: of the straight path: median G = S*(q(0)) - S*(q(T_end)) = 2.60875 / median
+#: eps T_end 0.5 L v_max^2 = 12101.4, bootstrap 90 % interval [1.702e-4, 2.491e-4] kg;
+#: 1.17e4 batches per flight under rotary. (The earlier rule, median flight energy =
+#: median all-local cost, gave 0.00428403.)
+CALIBRATED_M = 0.000215574
+
+
 @dataclass(frozen=True, kw_only=True)
 class Params:
     """Every constant of docs/model.md; defaults are the ``paper`` preset (docs/model.md section 10).
@@ -96,7 +106,7 @@ class Params:
     eps_max: float = 1.00
     v_max: float = 10.0
     L: float = 0.1
-    M: float = 1.0
+    M: float = CALIBRATED_M
     flight_model: str = "paper"
     P0: float = 79.86
     P_i: float = 88.63

@@ -52,17 +52,10 @@ MAX_K = 100_000
 #: Largest expected task count ``K lam`` of a generated batch.
 MAX_TASKS = 1_000_000
 
-#: The effective mass ``M`` (kg) of the presets: break-even calibration of docs/model.md
-#: section 7 by ``scripts/calibrate_mass.py``, run 2026-12-16 over paper seeds
-#: 0..199 with the exact method at the start and at the target of the straight path:
-#: median G = S*(q(0)) - S*(q(T_end)) = 2.60875 / median eps T_end 0.5 L v_max^2 = 12101.4,
-#: bootstrap 90 % interval [1.702e-4, 2.491e-4] kg; 1.17e4 batches per flight under rotary.
-#: (The earlier rule, median flight energy = median all-local cost, gave 0.00428403.)
-CALIBRATED_M = 0.000215574
-
+#: The presets (docs/model.md section 10): ``paper`` is the ``Params`` defaults.
 PRESETS: dict[str, Params] = {
-    "paper": Params(M=CALIBRATED_M),
-    "small": Params(S=2000.0, K=3, lam=1.0, G=20, N_o_min=60, N_o_max=60, M=CALIBRATED_M),
+    "paper": Params(),
+    "small": Params(S=2000.0, K=3, lam=1.0, G=20, N_o_min=60, N_o_max=60),
 }
 
 @dataclass(frozen=True)

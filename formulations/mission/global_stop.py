@@ -82,7 +82,7 @@ import numpy as np
 
 from formulations import registry
 from formulations.core import flight
-from formulations.core.errors import InfeasibleError
+from formulations.core.errors import InfeasibleError, InputError
 from formulations.core.model import Links, Scenario, links, trajectory_value
 from formulations.core.result import SolveResult, Stopwatch, make_rng
 
@@ -113,7 +113,7 @@ class GlobalSettings:
 
     def __post_init__(self):
         if not self.bounds or any(b not in BOUNDS for b in self.bounds):
-            raise ValueError(f"bounds must be a non-empty tuple of {BOUNDS}, got {self.bounds!r}")
+            raise InputError(f"bounds must be a non-empty tuple of {BOUNDS}, got {self.bounds!r}")
 
 
 # ---------------------------------------------------------------------------------------

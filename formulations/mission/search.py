@@ -67,7 +67,7 @@ from typing import Callable
 import numpy as np
 
 from formulations.core import flight
-from formulations.core.errors import InfeasibleError
+from formulations.core.errors import InfeasibleError, InputError
 from formulations.core.model import Scenario, links
 from formulations.core.result import ANSWER_STATUSES, SolveResult, certified, json_number
 from formulations.mission.bounds import BOUNDS, Bounder
@@ -93,11 +93,11 @@ class TdoSettings:
 
     def __post_init__(self):
         if self.search not in SEARCHES:
-            raise ValueError(f"search must be one of {SEARCHES}, got {self.search!r}")
+            raise InputError(f"search must be one of {SEARCHES}, got {self.search!r}")
         if self.jobs < 1:
-            raise ValueError(f"jobs must be >= 1, got {self.jobs!r}")
+            raise InputError(f"jobs must be >= 1, got {self.jobs!r}")
         if not self.bounds or any(b not in BOUNDS for b in self.bounds):
-            raise ValueError(f"bounds must be a non-empty tuple of {BOUNDS}, got {self.bounds!r}")
+            raise InputError(f"bounds must be a non-empty tuple of {BOUNDS}, got {self.bounds!r}")
 
 
 @dataclass(frozen=True, kw_only=True)

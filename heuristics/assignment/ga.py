@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from formulations.core.errors import InputError
 from formulations.core.model import Scenario, links
 from formulations.core.result import Callback, SolveResult, make_rng
 from formulations.core.feasibility import allowed_sites, random_sites
@@ -48,7 +49,7 @@ class GaSettings:
 
     def __post_init__(self):
         if not 0 <= self.n_elites < self.pop_size or self.tournament_size < 1:
-            raise ValueError("GaSettings needs 0 <= n_elites < pop_size and tournament_size >= 1")
+            raise InputError("GaSettings needs 0 <= n_elites < pop_size and tournament_size >= 1")
 
 
 def tournament(fit: np.ndarray, n_select: int, size: int, rng: np.random.Generator) -> np.ndarray:

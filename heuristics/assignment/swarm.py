@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from formulations.core.errors import InputError
 from formulations.core.model import Decision, Links, Scenario
 from formulations.core.result import Callback, IterationRecord, SolveResult, Stopwatch, certified
 
@@ -40,7 +41,7 @@ class Termination:
 
     def __post_init__(self):
         if self.patience < 1 or self.max_iterations < 1 or self.xi < 0 or (self.xi_relative or 0) < 0:
-            raise ValueError("Termination needs patience >= 1, max_iterations >= 1, xi >= 0, xi_relative >= 0")
+            raise InputError("Termination needs patience >= 1, max_iterations >= 1, xi >= 0, xi_relative >= 0")
 
     def threshold(self, previous: float) -> float:
         """The improvement below which an iteration counts as stalled: ``xi``, or ``xi_relative * |previous|``."""
