@@ -9,7 +9,7 @@ from formulations.paths import exact as pe
 from formulations.core.errors import InfeasibleError, InputError
 from formulations.core.grid import Grid, load_movingai
 from heuristics.paths import aco
-from tests.test_paths_exact import MOVINGAI, assert_grid_path, assert_scored, connected_pair, paper_grid
+from tests.support import MOVINGAI, assert_grid_path, assert_scored, connected_pair, paper_grid
 
 FAST = aco.AcoSettings(iterations=25)
 

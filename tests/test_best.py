@@ -8,14 +8,14 @@ import pytest
 from formulations.assignment import best, exact, relax
 from formulations.core.model import MD, Decision, evaluate, links, site_costs
 from formulations.core.feasibility import excess_tasks, max_uav_tasks, scale_into_budget, uniform_continuous
-from tests.conftest import make_scenario
-from tests.test_bounds_soundness import _position
+from compare.testing import make_scenario
+from tests.support import random_position
 
 
 @pytest.mark.parametrize("seed", range(3))
 def test_best_is_certified_within_one_percent_and_not_worse_than_exact(seed):
     scen = make_scenario("paper", seed)
-    q = _position(scen, np.random.default_rng(seed))
+    q = random_position(scen, np.random.default_rng(seed))
     res = best.solve(scen, at=q, rng=seed)
     ev = evaluate(scen, res.decision, q)
     assert ev.feasible and res.objective == pytest.approx(float(ev.objective), rel=1e-15)
@@ -35,8 +35,11 @@ def test_best_with_binding_budgets_is_within_one_percent():
 
 def test_best_time_limit_never_claims_optimality():
     scen = make_scenario("paper", 1, R_comm=8000.0)
-    res = best.solve(scen, at=np.array([5000.0, 5000.0]), settings=best.BestSettings(time_limit=1e-3), rng=0)
-    assert res.status != "optimal" or (res.objective - res.lower_bound) <= 1e-3 * res.lower_bound
+    q = np.array([5000.0, 5000.0])
+    res = best.solve(scen, at=q, settings=best.BestSettings(time_limit=1e-3), rng=0)
+    assert res.status == "time_limit"  # 1 ms cannot certify a paper batch with binding budgets
+    ev = evaluate(scen, res.decision, q)  # best always holds an incumbent (its heuristic start)
+    assert ev.feasible and res.objective == pytest.approx(float(ev.objective), rel=1e-12)
     assert res.lower_bound <= res.objective
 
 

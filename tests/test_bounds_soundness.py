@@ -16,7 +16,8 @@ from formulations import registry
 from formulations.assignment import exact, relax
 from formulations.core.model import evaluate, links
 from formulations.core.feasibility import random_decisions
-from tests.conftest import make_scenario
+from compare.testing import make_scenario
+from tests.support import random_position
 
 
 #: Every registered paper heuristic: one that cannot be imported fails the test, never drops out.
@@ -24,32 +25,27 @@ HEURISTICS = {name: registry.load("assignment", name) for name in registry.names
 CHEAP = ("ran", "pso")
 
 
-def _position(scen, rng):
-    """A random free-cell position within R_comm of at least one MD."""
-    p = scen.params
-    for _ in range(10_000):
-        q = rng.uniform(0, p.S, 2)
-        if scen.grid.is_free(scen.grid.cell_of(q)) and np.any(np.hypot(*(scen.mds - q).T) <= p.R_comm):
-            return q
-    return scen.mds[0]
+def _feasible_objective(scen, q, name, res) -> float:
+    """The objective of a heuristic's answer, which must be a feasible decision (every paper
+    heuristic returns one): an infeasible or missing one fails, it is never dropped."""
+    assert res.decision is not None, f"{name} returned no decision (seed {scen.seed}, q {q})"
+    ev = evaluate(scen, res.decision, q)
+    assert ev.feasible, f"{name} returned an infeasible decision (seed {scen.seed}, q {q})"
+    assert res.objective == pytest.approx(float(ev.objective), rel=1e-9)
+    return res.objective
 
 
 def _objectives(scen, q, rng, methods, with_exact):
-    """Objective of every feasible decision that the methods return at q."""
+    """Objective of the decision each method returns at q (each must be feasible)."""
     link = links(scen, q)
     out = {}
     for name in methods:
-        mod = HEURISTICS.get(name)
-        if mod is None:
-            continue
-        res = mod.solve(scen, at=q, rng=int(rng.integers(1 << 31)))
-        if res.decision is not None and evaluate(scen, res.decision, q).feasible:
-            out[name] = res.objective
-    if "pso" in methods and "pso" in HEURISTICS:
+        res = HEURISTICS[name].solve(scen, at=q, rng=int(rng.integers(1 << 31)))
+        out[name] = _feasible_objective(scen, q, name, res)
+    if "pso" in methods:
         res = HEURISTICS["pso"].solve(scen, at=q, rng=int(rng.integers(1 << 31)),
                                       settings=HEURISTICS["pso"].PsoSettings(partial=True))
-        if evaluate(scen, res.decision, q).feasible:
-            out["pso_partial"] = res.objective
+        out["pso_partial"] = _feasible_objective(scen, q, "pso partial", res)
     pop = random_decisions(scen, link, rng, 50)
     ev = evaluate(scen, pop, link=link)
     assert np.all(ev.feasible)
@@ -88,7 +84,7 @@ def test_bound_below_every_method_and_exact_on_small_batches(seed):
 def test_bound_below_every_method_and_exact_on_paper_batches(seed):
     scen = make_scenario("paper", seed)
     rng = np.random.default_rng(seed)
-    _check(scen, _position(scen, rng), rng, tuple(HEURISTICS), with_exact=True)
+    _check(scen, random_position(scen, rng), rng, tuple(HEURISTICS), with_exact=True)
 
 
 @pytest.mark.slow
@@ -96,7 +92,7 @@ def test_bound_below_every_method_and_exact_on_paper_batches(seed):
 def test_bound_below_every_method_and_exact_on_30_more_paper_batches(seed):
     scen = make_scenario("paper", seed)
     rng = np.random.default_rng(seed)
-    _check(scen, _position(scen, rng), rng, tuple(HEURISTICS), with_exact=True)
+    _check(scen, random_position(scen, rng), rng, tuple(HEURISTICS), with_exact=True)
 
 
 @pytest.mark.slow

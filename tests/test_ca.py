@@ -10,7 +10,7 @@ from formulations.core.model import MD, links
 from heuristics.assignment import ca
 from heuristics.assignment.encoding import offloaded_mask
 from heuristics.assignment.swarm import Termination
-from tests.conftest import make_scenario
+from compare.testing import make_scenario
 
 
 def test_gamma_weights_are_the_gamma_density_with_rate_beta():

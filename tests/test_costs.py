@@ -12,7 +12,7 @@ import pytest
 from formulations.assignment import nlp
 from formulations.core.links import names as link_model_names
 from formulations.core.model import DC, MD, UAV, Decision, links, site_costs
-from tests.conftest import make_scenario
+from compare.testing import make_scenario
 
 
 def uniform_decision(scen, site, rng):

@@ -8,7 +8,7 @@ import pytest
 from formulations.assignment import exact, nlp, relax
 from formulations.core.model import evaluate, links
 from formulations.core.feasibility import allowed_sites, max_uav_tasks
-from tests.conftest import make_scenario
+from compare.testing import make_scenario
 
 
 def _brute_force(scen, link):
@@ -73,9 +73,15 @@ def test_exact_is_feasible_and_bounded_on_paper_batches(seed):
 
 def test_time_limit_is_reported_never_as_optimal():
     scen = make_scenario("paper", 1, R_comm=8000.0)
-    res = exact.solve(scen, at=np.array([5000.0, 5000.0]), settings=exact.ExactSettings(time_limit=1e-3))
+    q = np.array([5000.0, 5000.0])
+    res = exact.solve(scen, at=q, settings=exact.ExactSettings(time_limit=1e-3))
     assert res.status == "time_limit"
-    if res.objective is not None:
+    # the limit may strike before or after an incumbent: either no answer at all, or a certified one
+    if res.decision is None:
+        assert res.objective is None
+    else:
+        ev = evaluate(scen, res.decision, q)
+        assert ev.feasible and res.objective == pytest.approx(float(ev.objective), rel=1e-12)
         assert res.lower_bound <= res.objective
     js = res.to_json()
     assert js["status"] == "time_limit"

@@ -5,6 +5,7 @@ oracles (Moving AI's published optimal lengths, TDO's end-of-path candidate, the
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import os
 import sqlite3
@@ -73,7 +74,8 @@ def test_greedy_plugin_pyproject_names_the_spec(monkeypatch):
     monkeypatch.syspath_prepend(str(EXAMPLES / "greedy"))
     spec = getattr(__import__(module), attr)
     assert isinstance(spec, registry.MethodSpec) and spec.name == "greedy" and spec.module == module
-    assert spec.settings_class() is not None
+    cls = spec.settings_class()
+    assert dataclasses.is_dataclass(cls) and isinstance(spec.make_settings(), cls)
 
 
 def test_movingai_paths(tmp_path):
@@ -105,7 +107,5 @@ def test_mission(tmp_path):
         assert float(evaluate(scen, decision, at=r["stop"]).objective) == pytest.approx(r["S_at_stop"], rel=1e-9)
     assert res["ca"]["t_stop"] == res["ca"]["T_end"]
     assert res["tdo"]["L"] <= res["ca"]["L"] + 1e-9  # the path's end is one of TDO's candidates
-    if "global" in res:
-        assert res["global"]["lower_bound"] <= res["global"]["L"] + 1e-9  # its certificate
-    else:
-        assert "global stop: not available" in proc.stdout
+    assert "global" in res, proc.stdout  # this uavfog has the global stop
+    assert res["global"]["lower_bound"] <= res["global"]["L"] + 1e-9  # its certificate

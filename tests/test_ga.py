@@ -6,7 +6,7 @@ from formulations.core.model import MD, links
 from heuristics.assignment import encoding, ga
 from formulations.core.feasibility import allowed_sites
 from heuristics.assignment.swarm import Termination
-from tests.conftest import make_scenario
+from compare.testing import make_scenario
 
 
 def test_tournament_returns_the_best_contestant():

@@ -15,14 +15,13 @@ from formulations.core.scenario import preset_params
 from formulations.mission import global_stop as gs
 from formulations.mission.tdo import movement_energy
 from heuristics.assignment import ca
-from heuristics.assignment.swarm import Termination
-from tests.conftest import make_scenario
+from compare.testing import make_scenario
+from tests.support import FAST_CA
 
 #: An 8 x 8 version of the ``small`` preset (cells of 100 m): ~55 candidates.
 EIGHT = {"S": 800.0, "G": 8, "N_o_min": 10, "N_o_max": 10}
 #: A 5 x 5 version for scans with the certified ``best`` (about 1 s per cell).
 FIVE = {"S": 500.0, "G": 5, "N_o_min": 3, "N_o_max": 3}
-FAST_CA = ca.CaSettings(termination=Termination(max_iterations=8))
 #: The solver-free bound only: RAN's objective is far above S*, so the dual bound would
 #: rarely prune more, and it costs ~0.1 s a region.
 CHEAP = gs.GlobalSettings(bounds=("cheap",))

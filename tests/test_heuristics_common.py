@@ -19,7 +19,7 @@ from formulations.core.scenario import save
 from heuristics.assignment import ca, ga, pso, ran
 from heuristics.assignment.encoding import random_channels
 from heuristics.assignment.swarm import Termination
-from tests.conftest import make_scenario
+from compare.testing import make_scenario
 
 METHODS = {
     "pso": (pso, pso.PsoSettings),

@@ -11,7 +11,7 @@ from hypothesis import given, settings, strategies as st
 from formulations.core.links import free_space_gain, link_model
 from formulations.core.links import names as link_model_names
 from formulations.core.model import Params, link_table, links
-from tests.conftest import make_scenario
+from compare.testing import make_scenario
 
 
 @lru_cache(maxsize=None)

@@ -13,7 +13,7 @@ from compare.cli import main
 from formulations.core import scenario as sc
 from formulations.core.grid import grid_from_cells
 from formulations.mission import tdo
-from tests.conftest import make_scenario
+from compare.testing import make_scenario
 
 
 def _write(tmp_path, scen, name="s.json"):
@@ -100,7 +100,7 @@ def _enclosed(seed):
     return dataclasses.replace(scen, grid=grid_from_cells(g.width, g.height, np.unique(cells, axis=0), g.cell))
 
 
-def test_enclosed_target_exits_3(tmp_path):
+def test_enclosed_target_exits_3(tmp_path, capsys):
     scen = next(s for s in map(_enclosed, range(50)) if s is not None)
     path = _write(tmp_path, scen)
     proc = subprocess.run([sys.executable, "-m", "compare", "mission", path, "--planner", "exact", "--json"],
@@ -112,6 +112,7 @@ def test_enclosed_target_exits_3(tmp_path):
     # the straight planner ignores obstacles (the paper's obstacle-free setting) and says so
     code = main(["mission", path, "--planner", "straight", "--no-tdo", "--seed", "0", "--json"])
     assert code == 0
+    assert json.loads(capsys.readouterr().out)["crosses_obstacles"] is True  # it flies through the ring
 
 
 @pytest.mark.parametrize("args", [["--planner", "teleport"], ["--assign", "oracle"], ["--method", "magic"], ["--search", "guess"],

@@ -10,7 +10,7 @@ from formulations.core.grid import grid_from_cells
 from formulations.core.model import DC, MD, UAV, Decision, Params, Scenario, evaluate, links, rate, site_costs
 from formulations.core.model import evaluate as evaluate_at
 from formulations.core.feasibility import random_decisions
-from tests.conftest import make_scenario
+from compare.testing import make_scenario
 
 # Explicit constants of the hand-worked case (docs/model.md sections 3-4, paper table).
 BETA0, H, B, N0_DBM = 1e-5, 50.0, 1e6, -174.0

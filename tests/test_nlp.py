@@ -10,7 +10,7 @@ from scipy.optimize import minimize_scalar
 
 from formulations.assignment import nlp, percell, relax
 from formulations.core.model import DC, MD, UAV, evaluate, links
-from tests.conftest import make_scenario
+from compare.testing import make_scenario
 
 
 def _single_task(seed, **overrides):

@@ -12,7 +12,7 @@ from formulations.paths import euclid as pu
 from formulations.paths import exact as pe
 from formulations.core.grid import Grid, load_movingai, load_movingai_scen
 from formulations.data import MAPS, movingai_map, movingai_scen
-from tests.test_paths_exact import MOVINGAI, connected_pair, paper_grid
+from tests.support import MOVINGAI, connected_pair, paper_grid
 
 
 def _obstacle_union(grid: Grid):

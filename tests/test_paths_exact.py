@@ -1,7 +1,4 @@
-"""Exact grid planner: Moving AI optimal lengths, brute force on tiny grids, turn behaviour.
-
-Also holds the helpers the other planner tests share (random ``paper`` grids, path checks).
-"""
+"""Exact grid planner: Moving AI optimal lengths, brute force on tiny grids, turn behaviour."""
 
 from __future__ import annotations
 
@@ -12,63 +9,10 @@ import pytest
 
 from formulations.paths import exact as pe
 from formulations.core.errors import InfeasibleError, InputError
-from formulations.data import movingai_dir
 from formulations.core.grid import Grid, load_movingai, load_movingai_scen
 from formulations.core.model import trajectory_value
 from formulations.paths.graph import STEPS
-
-MOVINGAI = movingai_dir()
-
-
-# --------------------------------------------------------------------------------------
-# helpers shared by the planner tests
-# --------------------------------------------------------------------------------------
-
-
-def paper_grid(rng: np.random.Generator, size: int = 100) -> Grid:
-    """A ``paper`` obstacle grid (docs/model.md section 1): 20-30 % distinct random blocked cells."""
-    n = size * size
-    blocked = np.zeros(n, dtype=bool)
-    blocked[rng.choice(n, rng.integers(n // 5, 3 * n // 10 + 1), replace=False)] = True
-    return Grid(blocked.reshape(size, size), 1.0)
-
-
-def connected_pair(rng: np.random.Generator, grid: Grid, lo: float = 20, hi: float = 60):
-    """Random free start and goal cells, ``lo..hi`` cells apart, in one component."""
-    from formulations.paths.graph import components
-
-    labels = components(grid)
-    free = np.argwhere(~grid.blocked)
-    while True:
-        s, g = free[rng.integers(len(free), size=2)]
-        if lo <= np.hypot(*(s - g)) <= hi and labels[tuple(s)] == labels[tuple(g)]:
-            return tuple(int(v) for v in s), tuple(int(v) for v in g)
-
-
-def assert_flyable(grid: Grid, points, start, goal):
-    """No segment touches a blocked cell (closed test = no corner cutting); ends at the centres."""
-    p = np.asarray(points, dtype=float)
-    assert np.allclose(p[0], grid.centre(np.array(start))) and np.allclose(p[-1], grid.centre(np.array(goal)))
-    if len(p) > 1:
-        assert not np.any(grid.segments_hit(p[:-1], p[1:], closed=True))
-
-
-def assert_grid_path(grid: Grid, points, start, goal):
-    """A flyable path of cell centres stepping between 8-neighbours."""
-    assert_flyable(grid, points, start, goal)
-    cells = np.asarray(points) / grid.cell - 0.5
-    assert np.allclose(cells, np.round(cells))
-    steps = np.abs(np.diff(np.round(cells), axis=0))
-    assert np.all(steps.max(axis=1) == 1)
-
-
-def assert_scored(result, grid: Grid, phi: float = 2.0):
-    """R, length and turns are the model's trajectory value of the returned path."""
-    value = trajectory_value(result.path, phi=phi, unit=grid.cell)
-    assert result.R == pytest.approx(value.R, abs=1e-9)
-    assert result.length == pytest.approx(value.length, abs=1e-9)
-    assert result.turns == value.turns
-
+from tests.support import MOVINGAI, assert_grid_path, assert_scored, connected_pair, paper_grid
 
 # --------------------------------------------------------------------------------------
 # Moving AI optimal lengths (octile mode)
@@ -99,11 +43,12 @@ def test_octile_distances_match_movingai_optimal_length(name):
 def test_octile_plan_matches_movingai_on_berlin_512():
     grid, rows = _rows("Berlin_0_512")
     rows = rows[:: len(rows) // 50][:50]  # every bucket, short to long
+    assert len(rows) == 50
     for r in rows:
         res = pe.plan(grid, r.start, r.goal, settings=pe.ExactSettings(octile=True))
         assert res.length == pytest.approx(r.optimal_length, abs=1e-6)
-    assert_grid_path(grid, res.path, r.start, r.goal)
-    assert_scored(res, grid)
+        assert_grid_path(grid, res.path, r.start, r.goal)
+        assert_scored(res, grid)
 
 
 # --------------------------------------------------------------------------------------

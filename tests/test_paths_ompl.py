@@ -12,7 +12,7 @@ from formulations.paths import euclid as pu
 from heuristics.paths import ompl as po
 from formulations.core.grid import load_movingai
 from formulations.paths.graph import ClosedCells
-from tests.test_paths_exact import MOVINGAI, assert_flyable, assert_scored, connected_pair, paper_grid
+from tests.support import MOVINGAI, assert_flyable, assert_scored, connected_pair, paper_grid
 
 #: The default kind of budget: iterations only, so runs are reproducible.
 BUDGET = dict(iterations=8000)

@@ -7,7 +7,7 @@ from scipy.special import lambertw
 
 from formulations.assignment import percell
 from formulations.core.model import links, rate
-from tests.conftest import make_scenario
+from compare.testing import make_scenario
 
 
 def test_lambert_w0_matches_scipy():

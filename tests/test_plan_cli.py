@@ -5,13 +5,12 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
 
 import compare.cli as cli
-from tests.test_paths_exact import MOVINGAI
+from tests.support import MOVINGAI
 
 BERLIN = str(MOVINGAI / "Berlin_0_256.map")
 BOSTON_1024 = str(MOVINGAI / "Boston_0_1024.map")
@@ -108,15 +107,16 @@ def test_unreachable_goal_exits_3_quickly(capsys, tmp_path):
 
 
 @pytest.mark.parametrize("planner", ["exact", "euclid", "ompl", "aco"])
-def test_errors_on_a_1024_map_take_under_a_second(capsys, planner):
+def test_blocked_endpoint_on_a_1024_map_exits_2(capsys, planner):
+    """(How fast: benchmarks/bench_limits.py.)"""
     blocked = "%d,%d" % tuple(_first_blocked(BOSTON_1024))
-    t = time.perf_counter()  # the whole command, map loading included
     code, _, err = run(capsys, BOSTON_1024, "--planner", planner, "--from", "500,500", "--to", blocked, "--json")
     assert code == 2 and "blocked" in err
-    assert time.perf_counter() - t < 1.0
+    _one_line_error(err)
 
 
-def test_unreachable_on_a_1024_map_takes_under_a_second(capsys):
+def test_unreachable_on_a_1024_map_exits_3(capsys):
+    """(How fast: benchmarks/bench_limits.py.)"""
     from formulations.core.grid import load_movingai
     from formulations.paths.graph import components
 
@@ -126,10 +126,10 @@ def test_unreachable_on_a_1024_map_takes_under_a_second(capsys):
     sizes[0] = 0
     small = np.argwhere(labels == np.argmin(np.where(sizes > 0, sizes, np.inf)))[0]
     big = np.argwhere(labels == np.argmax(sizes))[0]
-    t = time.perf_counter()
     code, _, err = run(capsys, BOSTON_1024, "--planner", "exact", "--from", "%d,%d" % tuple(big), "--to", "%d,%d" % tuple(small))
     assert code == 3, err
-    assert time.perf_counter() - t < 1.0
+    _one_line_error(err)
+    assert "not reachable" in err
 
 
 def test_malformed_map_exits_2(capsys, tmp_path):

@@ -6,7 +6,7 @@ import pytest
 from formulations.core.model import DC, MD, UAV, links
 from heuristics.assignment import encoding, pso
 from heuristics.assignment.swarm import Termination
-from tests.conftest import make_scenario
+from compare.testing import make_scenario
 
 
 def test_defaults_are_the_papers():
@@ -66,8 +66,8 @@ def test_converged_stop_follows_the_xi_rule():
     scen = make_scenario("paper", 4)
     res = pso.solve(scen, rng=2)
     h, patience = np.array(res.history), pso.PsoSettings().termination.patience
-    if res.info["stop_reason"] == "converged":
-        assert np.all(-np.diff(h)[-patience:] < 0.01)
+    assert res.info["stop_reason"] == "converged" and len(h) < pso.PsoSettings().termination.max_iterations
+    assert np.all(-np.diff(h)[-patience:] < 0.01)
     # it did not stop earlier: before the last iteration some window had an improvement >= xi
     for n in range(patience + 1, len(h)):
         assert np.any(-np.diff(h[: n])[-patience:] >= 0.01)

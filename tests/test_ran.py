@@ -5,7 +5,7 @@ import pytest
 
 from formulations.core.model import MD, evaluate, links
 from heuristics.assignment import ran
-from tests.conftest import make_scenario
+from compare.testing import make_scenario
 
 
 @pytest.mark.parametrize("preset", ["paper", "small"])

@@ -7,7 +7,7 @@ import pytest
 from formulations.assignment import percell, relax
 from formulations.core.model import DC, MD, UAV, Decision, evaluate, links, site_costs
 from formulations.core.feasibility import random_decisions
-from tests.conftest import make_scenario
+from compare.testing import make_scenario
 from tests.solver_helpers import PROBLEMS, applicable_solvers, solve_with
 
 

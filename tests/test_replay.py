@@ -14,9 +14,9 @@ from formulations.mission import search as stop_search, tdo
 from formulations.mission.slots import SlotLinks
 from heuristics.assignment import ca, pso, replay
 from heuristics.assignment.swarm import Termination
-from tests.conftest import make_scenario
+from compare.testing import make_scenario
+from tests.support import REPLAY_CA, REPLAY_PSO
 
-FAST_CA = ca.CaSettings(termination=Termination(max_iterations=12))
 FIELDS = [f.name for f in dataclasses.fields(Decision)]
 
 
@@ -81,7 +81,7 @@ def test_site_masks_and_md_incidence_match_their_definitions():
 # --- traces ------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("module,settings", [(ca, FAST_CA), (pso, pso.PsoSettings()), (ca, ca.CaSettings())])
+@pytest.mark.parametrize("module,settings", [(ca, REPLAY_CA), (pso, pso.PsoSettings()), (ca, ca.CaSettings())])
 @pytest.mark.parametrize("seed", [0, 3])
 def test_the_replayed_bookkeeping_finds_the_runs_answer(module, settings, seed):
     scen = make_scenario("paper", seed)
@@ -124,7 +124,7 @@ def test_a_flipped_outcome_is_caught():
     t1, t2 = _longest_piece(sl)
     t2 = min(t2, t1 + 200)
     r = (t1 + t2) // 2
-    res, trace = replay.traced(ca.solve, scen, slots[r], settings=FAST_CA, seed=2)
+    res, trace = replay.traced(ca.solve, scen, slots[r], settings=REPLAY_CA, seed=2)
     c = trace.comparisons
     gap = np.abs(trace.fitness[c.a] - trace.fitness[c.b] - c.threshold)
     k = int(np.argmax(np.where(c.a != c.b, gap, -1.0)))  # the clearest recorded comparison
@@ -146,8 +146,8 @@ def _search_and_scan(scen, module, settings, seed, tdo_settings):
 
 
 @pytest.mark.parametrize("module,settings,seed", [
-    (ca, FAST_CA, 6), (pso, pso.PsoSettings(termination=Termination(max_iterations=12)), 6),
-    pytest.param(ca, FAST_CA, 0, marks=pytest.mark.slow)])
+    (ca, REPLAY_CA, 6), (pso, REPLAY_PSO, 6),
+    pytest.param(ca, REPLAY_CA, 0, marks=pytest.mark.slow)])
 def test_search_with_replay_equals_the_scan_at_fine_slots(module, settings, seed):
     scen = make_scenario("small", seed, L=0.4, M=0.0005)
     fast, brute = _search_and_scan(scen, module, settings, seed, tdo.TdoSettings())
@@ -160,7 +160,7 @@ def test_search_with_replay_equals_the_scan_at_fine_slots(module, settings, seed
 def test_parallel_search_is_exact_and_deterministic():
     scen = make_scenario("small", 6, L=0.4, M=0.0005)
     slots, sl = _straight(scen)
-    solve_at = tdo.slot_solver(ca, scen, settings=FAST_CA, seed=6)
+    solve_at = tdo.slot_solver(ca, scen, settings=REPLAY_CA, seed=6)
     runs = [stop_search.search(scen, slots, solve_at, settings=tdo.TdoSettings(jobs=j), slot_links=sl)
             for j in (2, 2, 1)]
     untimed = [{k: v for k, v in r.to_json().items() if k != "search_time_s"} for r in runs]
@@ -190,7 +190,7 @@ def _run_fields(res):
     return (res.objective, res.iterations, res.history, res.n_evaluations, res.info["stop_reason"])
 
 
-@pytest.mark.parametrize("module,settings", [(ca, FAST_CA), (pso, pso.PsoSettings(termination=Termination(max_iterations=12)))])
+@pytest.mark.parametrize("module,settings", [(ca, REPLAY_CA), (pso, REPLAY_PSO)])
 def test_runs_sharing_a_decode_memo_are_the_runs_without_it(module, settings):
     """Runs at the slots of a piece, in any order, through one memo (and through a memo too
     small to keep more than a few populations) return exactly what plain runs return; the

@@ -48,6 +48,13 @@ def test_files_exist_and_csvs_parse(tiny):
     assert summary["runs"]["failed"] == 0
 
 
+def _stat_leaves(value) -> list[dict]:
+    """The statistics (dicts with ``n``) inside a nested claim metric."""
+    if "n" in value:
+        return [value]
+    return [leaf for inner in value.values() for leaf in _stat_leaves(inner)]
+
+
 def test_every_claim_has_numbers(tiny):
     _, summary = tiny
     claims = {c["id"]: c for c in summary["claims"]}
@@ -55,9 +62,10 @@ def test_every_claim_has_numbers(tiny):
     for c in claims.values():
         assert c["available"], c
         assert c["verdict"] in ("reproduced", "partly reproduced", "not reproduced")
-        leaves = [v for v in c["ours"].values()]
-        leaves = [x for v in leaves for x in (v.values() if "n" not in v else [v])]
-        assert leaves and all(x["n"] >= 1 and isinstance(x["mean"], float) for x in leaves)
+        assert c["ours"], c
+        for name, metric in c["ours"].items():  # every metric has numbers, at any depth
+            leaves = _stat_leaves(metric)
+            assert leaves and all(x["n"] >= 1 and isinstance(x["mean"], float) for x in leaves), (c["id"], name)
     for m in ("tdo", "aco"):
         assert set(claims[m]["ours"]) >= {f"{m}_vs_ca", f"{m}_vs_better_endpoint", f"{m}_stop_fraction"}
         assert claims[m]["why"]

@@ -11,10 +11,9 @@ from formulations.core.model import links
 from formulations.core.result import SolveResult
 from heuristics.assignment import ca, ran
 from formulations.mission import run as mission, tdo
-from heuristics.assignment.swarm import Termination
-from tests.conftest import make_scenario
+from compare.testing import make_scenario
+from tests.support import FAST_CA
 
-FAST_CA = ca.CaSettings(termination=Termination(max_iterations=8))
 CHEAP = tdo.TdoSettings(bounds=("cheap",))
 
 

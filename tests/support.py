@@ -1,0 +1,82 @@
+"""Helpers shared by the test modules (one place; test modules never import each other).
+
+The scenario factory is ``compare.testing.make_scenario`` (the one users get); here live
+the shipped Moving AI maps, random ``paper`` grids and the path checks of the planner
+tests, random UAV positions, and the cheap heuristic settings of the mission tests.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from formulations.core.grid import Grid
+from formulations.core.model import trajectory_value
+from formulations.data import movingai_dir
+from heuristics.assignment import ca, pso
+from heuristics.assignment.swarm import Termination
+
+#: The Moving AI maps shipped in the package.
+MOVINGAI = movingai_dir()
+
+#: CA stopped after 8 iterations: the stop and global searches solve many positions, and
+#: their tests compare two searches run with the same settings, not CA's quality.
+FAST_CA = ca.CaSettings(termination=Termination(max_iterations=8))
+#: 12 iterations: runs long enough for the replay tests to have steps worth replaying.
+REPLAY_CA = ca.CaSettings(termination=Termination(max_iterations=12))
+REPLAY_PSO = pso.PsoSettings(termination=Termination(max_iterations=12))
+
+
+def paper_grid(rng: np.random.Generator, size: int = 100) -> Grid:
+    """A ``paper`` obstacle grid (docs/model.md section 1): 20-30 % distinct random blocked cells."""
+    n = size * size
+    blocked = np.zeros(n, dtype=bool)
+    blocked[rng.choice(n, rng.integers(n // 5, 3 * n // 10 + 1), replace=False)] = True
+    return Grid(blocked.reshape(size, size), 1.0)
+
+
+def connected_pair(rng: np.random.Generator, grid: Grid, lo: float = 20, hi: float = 60):
+    """Random free start and goal cells, ``lo..hi`` cells apart, in one component."""
+    from formulations.paths.graph import components
+
+    labels = components(grid)
+    free = np.argwhere(~grid.blocked)
+    while True:
+        s, g = free[rng.integers(len(free), size=2)]
+        if lo <= np.hypot(*(s - g)) <= hi and labels[tuple(s)] == labels[tuple(g)]:
+            return tuple(int(v) for v in s), tuple(int(v) for v in g)
+
+
+def assert_flyable(grid: Grid, points, start, goal):
+    """No segment touches a blocked cell (closed test = no corner cutting); ends at the centres."""
+    p = np.asarray(points, dtype=float)
+    assert np.allclose(p[0], grid.centre(np.array(start))) and np.allclose(p[-1], grid.centre(np.array(goal)))
+    if len(p) > 1:
+        assert not np.any(grid.segments_hit(p[:-1], p[1:], closed=True))
+
+
+def assert_grid_path(grid: Grid, points, start, goal):
+    """A flyable path of cell centres stepping between 8-neighbours."""
+    assert_flyable(grid, points, start, goal)
+    cells = np.asarray(points) / grid.cell - 0.5
+    assert np.allclose(cells, np.round(cells))
+    steps = np.abs(np.diff(np.round(cells), axis=0))
+    assert np.all(steps.max(axis=1) == 1)
+
+
+def assert_scored(result, grid: Grid, phi: float = 2.0):
+    """R, length and turns are the model's trajectory value of the returned path."""
+    value = trajectory_value(result.path, phi=phi, unit=grid.cell)
+    assert result.R == pytest.approx(value.R, abs=1e-9)
+    assert result.length == pytest.approx(value.length, abs=1e-9)
+    assert result.turns == value.turns
+
+
+def random_position(scen, rng: np.random.Generator) -> np.ndarray:
+    """A random free-cell position within R_comm of at least one MD (10,000 draws, else MD 0's)."""
+    p = scen.params
+    for _ in range(10_000):
+        q = rng.uniform(0, p.S, 2)
+        if scen.grid.is_free(scen.grid.cell_of(q)) and np.any(np.hypot(*(scen.mds - q).T) <= p.R_comm):
+            return q
+    return scen.mds[0]
