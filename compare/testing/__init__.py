@@ -37,6 +37,7 @@ from formulations.core import links
 from formulations.core.model import (
     BUDGETS,
     TOL,
+    Decision,
     Scenario,
     decision_from_json,
     evaluate,
@@ -122,16 +123,57 @@ def solve_with(method, scenario: Scenario, *, seed=0, at=None, settings=None) ->
 
 
 def _parts(result) -> tuple[str, str, float | None, object, object]:
-    """``(method, status, objective, decision or JSON decision, at)`` of a result or its JSON."""
+    """``(method, status, objective, decision or JSON decision, at)`` of a result or its JSON;
+    AssertionError for anything else (None, a string, ...)."""
     if isinstance(result, SolveResult):
         return result.method, result.status, result.objective, result.decision, result.at
     if isinstance(result, dict):
         return result.get("method", "?"), result.get("status", "?"), result.get("objective"), result.get("decision"), None
-    raise TypeError(f"not a result: {type(result).__name__} (expected a SolveResult or its JSON object)")
+    raise AssertionError(f"not a result: {type(result).__name__} {result!r:.80} (expected a SolveResult or its JSON object)")
+
+
+def _result_json(name: str, result) -> dict:
+    """The JSON object of a result (AssertionError if it is not one)."""
+    _parts(result)
+    return result if isinstance(result, dict) else result.to_json()
+
+
+def _number(name: str, where: str, value) -> float:
+    """``value`` as a float; AssertionError naming the method if it is not a real number."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise AssertionError(f"{name} on {where}: objective {value!r:.80} is not a number")
+    return float(value)
 
 
 def _decision(scenario: Scenario, decision):
     return decision_from_json(decision, scenario, source="result") if isinstance(decision, dict) else decision
+
+
+def _evaluated(scenario: Scenario, name: str, decision, at):
+    """The model's evaluation of a result's decision at ``at``; a decision the model cannot
+    read (wrong type, shapes or values) is an AssertionError naming the method, never the
+    model's own IndexError/ValueError/TypeError."""
+    where = f"{name} on {describe(scenario)}"
+    try:
+        decision = _decision(scenario, decision)
+        _check_shapes(scenario, decision, where)
+        return evaluate(scenario, decision, at=at)
+    except (ValueError, IndexError, TypeError, AttributeError, KeyError) as exc:
+        raise AssertionError(f"{where}: the model cannot read the returned decision ({type(exc).__name__}: {exc})") from None
+
+
+def _check_shapes(scenario: Scenario, decision, where: str) -> None:
+    """One decision for this batch: per-task arrays (n,), per-MD arrays (K,), sites (n,) or (n, 3)."""
+    if not isinstance(decision, Decision):
+        raise AssertionError(f"{where}: decision is a {type(decision).__name__}, not a Decision")
+    n, K = scenario.n_tasks, scenario.K
+    expected = {"site": ((n,), (n, 3)), "channels": ((n,),), "p_uav": ((n,),), "f_uav": ((n,),),
+                "p_md": ((K,),), "f_md": ((K,),)}
+    for key, shapes in expected.items():
+        shape = np.shape(getattr(decision, key))
+        if shape not in shapes:
+            raise AssertionError(f"{where}: decision.{key} has shape {shape}, expected "
+                                 + " or ".join(map(str, shapes)) + f" ({n} tasks, {K} MDs)")
 
 
 def _position(scenario: Scenario, at, result_at):
@@ -162,7 +204,7 @@ def assert_feasible(scenario: Scenario, result, *, at=None) -> None:
     where = describe(scenario)
     if decision is None:
         raise AssertionError(f"{name} on {where}: no decision returned (status {status!r})")
-    ev = evaluate(scenario, _decision(scenario, decision), at=_position(scenario, at, result_at))
+    ev = _evaluated(scenario, name, decision, _position(scenario, at, result_at))
     problems = _violation_details(ev)
     if not math.isfinite(float(ev.objective)):
         problems.append("objective is not finite (a zero frequency or rate at a chosen site?)")
@@ -177,9 +219,10 @@ def assert_objective_reevaluated(scenario: Scenario, result, *, at=None, rel_tol
     where = describe(scenario)
     if decision is None or objective is None:
         raise AssertionError(f"{name} on {where}: no decision or no objective to re-evaluate (status {status!r})")
-    model = float(evaluate(scenario, _decision(scenario, decision), at=_position(scenario, at, result_at)).objective)
-    if not math.isclose(float(objective), model, rel_tol=rel_tol, abs_tol=0.0):
-        diff = abs(float(objective) - model) / abs(model) if model else math.inf
+    objective = _number(name, where, objective)
+    model = float(_evaluated(scenario, name, decision, _position(scenario, at, result_at)).objective)
+    if not math.isclose(objective, model, rel_tol=rel_tol, abs_tol=0.0):
+        diff = abs(objective - model) / abs(model) if model else math.inf
         raise AssertionError(f"{name} on {where}: reports objective {objective:.10g} but the model gives "
                              f"{model:.10g} for its decision (relative difference {diff:.3g} > {rel_tol:g})")
 
@@ -269,7 +312,8 @@ def gaps(method, seeds, *, preset: str = "small", link_model: str = "distance", 
         result = solve_with(method, scen, seed=seed, at=at, settings=settings)
         assert_feasible(scen, result, at=at)
         assert_objective_reevaluated(scen, result, at=at)
-        S = float(evaluate(scen, _decision(scen, result.decision), at=_position(scen, at, result.at)).objective)
+        _, _, _, decision, result_at = _parts(result)
+        S = float(_evaluated(scen, name, decision, _position(scen, at, result_at)).objective)
         lb = certified_bound(scen, at=at, bound=bound)
         report.rows.append(GapRow(seed=int(seed), objective=S, lower_bound=lb, gap=gap(S, lb)))
     return report
@@ -316,15 +360,22 @@ def _first_difference(a, b, path: str = "") -> str | None:
             if d:
                 return d
         return None
-    return None if a == b else f"{path}: {a!r} vs {b!r}"
+    return None if _same_value(a, b) else f"{path}: {a!r} vs {b!r}"
+
+
+def _same_value(a, b) -> bool:
+    """Equal, or both NaN (a deterministic method may answer NaN twice)."""
+    if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
+        return True
+    return a == b
 
 
 def assert_same_seed_same_answer(method, scenario: Scenario, *, seed: int = 0, at=None, settings=None) -> None:
     """Two calls with ``rng=seed`` give the same result JSON except timing (docs/interface.md
     section 8); the message names the first differing field."""
     name, _, _ = _resolve(method)
-    first = solve_with(method, scenario, seed=seed, at=at, settings=settings).to_json()
-    second = solve_with(method, scenario, seed=seed, at=at, settings=settings).to_json()
+    first = _result_json(name, solve_with(method, scenario, seed=seed, at=at, settings=settings))
+    second = _result_json(name, solve_with(method, scenario, seed=seed, at=at, settings=settings))
     diff = _first_difference(first, second)
     if diff:
         raise AssertionError(f"{name} on {describe(scenario)}: rng={seed} twice gave different answers: {diff}")
