@@ -29,7 +29,7 @@ from heuristics.assignment import ca, ga, pso, ran
 from heuristics.assignment.encoding import Problem, random_channels
 from heuristics.assignment.swarm import Termination
 
-FULL = Termination(max_iterations=100, patience=10**6)
+FULL = dict(max_iterations=100, termination=Termination(patience=10**6))
 
 
 def timed(fn, *args, **kwargs):
@@ -77,7 +77,7 @@ def main() -> None:
     for seed, scen in enumerate(scens):
         ours, t, c = timed(pso.solve, scen, rng=seed)
         rows["ours"].append((ours.objective, t, c, ours.iterations, ours.n_evaluations))
-        full, t, c = timed(pso.solve, scen, settings=pso.PsoSettings(termination=FULL), rng=seed)
+        full, t, c = timed(pso.solve, scen, settings=pso.PsoSettings(**FULL), rng=seed)
         rows["ours_full"].append((full.objective, t, c, full.iterations, full.n_evaluations))
         for key, budget in (("", ours.n_evaluations), ("_full", full.n_evaluations)):
             f, t, c = timed(pymoo_pso, scen, seed, budget)
@@ -85,7 +85,7 @@ def main() -> None:
             f, t, c = timed(pymoo_pso, scen, seed, budget, w=0.65, c1=2.0, c2=2.0, adaptive=False)
             rows["pm_alg1" + key].append((f, t, c, budget // 40, budget))
         g = ga.solve(scen, rng=seed)
-        g_full = ga.solve(scen, settings=ga.GaSettings(termination=FULL), rng=seed)
+        g_full = ga.solve(scen, settings=ga.GaSettings(**FULL), rng=seed)
         conv["pso_stop"].append(ours.iterations)
         conv["ga_stop"].append(g.iterations)
         conv["pso_1pct"].append(first_within(full.history, 0.01))

@@ -293,7 +293,7 @@ def ompl_gap(instances, recorder: Recorder) -> list[str]:
         bounds.append(res.length)
     lines = [f"OMPL (1 s) length vs Euclidean bound on {len(bounds)} paper grids (target within 0.5 %):"]
     for planner in sorted(paths_ompl.PLANNERS):
-        settings = paths_ompl.OmplSettings(planner=planner, iterations=None, time_limit=1.0)
+        settings = paths_ompl.OmplSettings(planner=planner, max_iterations=None, time_limit=1.0)
         gaps = []
         for k, ((grid, s, g), bound) in enumerate(zip(instances, bounds)):
             res = paths_ompl.plan(grid, s, g, settings=settings, rng=k)

@@ -35,10 +35,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from compare.figures import PROFILES, Context, fig_scale  # noqa: E402
 from formulations import registry  # noqa: E402
 
-#: Diagnostic PSO variants: name -> Termination overrides.
-PSO_VARIANTS = {"pso-100": {"xi": 0.0}}
+#: Diagnostic PSO variants: name -> settings overrides.
+PSO_VARIANTS = {"pso-100": {"termination": {"xi": 0.0}}}
 #: With ``--long-pso`` also: 1000 iterations.
-LONG_PSO = {"pso-1000": {"xi": 0.0, "max_iterations": 1000}}
+LONG_PSO = {"pso-1000": {"termination": {"xi": 0.0}, "max_iterations": 1000}}
 
 
 def _status_kb(field: str) -> int:
@@ -51,9 +51,9 @@ def _status_kb(field: str) -> int:
 
 def measure(task: tuple) -> dict:
     """Run one method on one batch in this (fresh) process; its result, time and peak memory."""
-    method, spec, seed, termination = task
+    method, spec, seed, overrides = task
     base = registry.get("assignment", method.split("-")[0])
-    settings = base.make_settings({"termination": termination} if termination else {})
+    settings = base.make_settings(overrides or {})
     module = base.load()
     scen = spec.build()
     with open("/proc/self/clear_refs", "w") as fh:

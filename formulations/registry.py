@@ -16,8 +16,8 @@ either), loaded the first time the registry is read::
 Capabilities a spec may declare (``CAPABILITIES``): ``lower_bound`` (the result carries a
 proven lower bound on S*(q)), ``stochastic`` (the answer depends on ``rng``), ``exact``
 (status ``optimal`` means proven optimal), ``paper`` (one of the paper's algorithms). A
-method takes a time limit when its settings have a ``time_limit`` field, or a
-``termination`` whose settings have one (``with_time_limit``).
+method takes a time limit when its settings have a top-level ``time_limit`` field
+(seconds, the whole call); an iteration budget is always ``max_iterations``.
 """
 
 from __future__ import annotations
@@ -119,13 +119,10 @@ def build_settings(cls, values: dict):
 
 
 def with_time_limit(settings, time_limit: float, *, method: str = "method"):
-    """``settings`` with ``time_limit`` set: its own field, or its ``termination``'s."""
-    names = {f.name for f in fields(settings)}
-    if "time_limit" in names:
-        return replace(settings, time_limit=time_limit)
-    if "termination" in names:
-        return replace(settings, termination=with_time_limit(settings.termination, time_limit, method=method))
-    raise InputError(f"method {method!r} takes no time limit")
+    """``settings`` with its top-level ``time_limit`` set (InputError when it has none)."""
+    if "time_limit" not in {f.name for f in fields(settings)}:
+        raise InputError(f"method {method!r} takes no time limit")
+    return replace(settings, time_limit=time_limit)
 
 
 _TABLE: dict[tuple[str, str], MethodSpec] = {}

@@ -22,7 +22,7 @@ from tests.conftest import make_scenario
 EIGHT = {"S": 800.0, "G": 8, "N_o_min": 10, "N_o_max": 10}
 #: A 5 x 5 version for scans with the certified ``best`` (about 1 s per cell).
 FIVE = {"S": 500.0, "G": 5, "N_o_min": 3, "N_o_max": 3}
-FAST_CA = ca.CaSettings(termination=Termination(max_iterations=8))
+FAST_CA = ca.CaSettings(max_iterations=8)
 #: The solver-free bound only: RAN's objective is far above S*, so the dual bound would
 #: rarely prune more, and it costs ~0.1 s a region.
 CHEAP = gs.GlobalSettings(bounds=("cheap",))

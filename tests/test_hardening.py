@@ -283,7 +283,7 @@ def test_mission_without_a_planned_path_exits_3():
 
     scen = make_scenario("paper", 3)
     with pytest.raises(InfeasibleError, match="no path"):
-        flight_path(scen, "ompl", settings=ompl.OmplSettings(iterations=1), rng=1)
+        flight_path(scen, "ompl", settings=ompl.OmplSettings(max_iterations=1), rng=1)
 
 
 # ----- items 3 and 4: OMPL reproducible by default, wall clock bounded ---------------------
@@ -293,7 +293,7 @@ _OMPL_RUN = (
     "import json, sys; import numpy as np; from formulations.core.grid import load_movingai;"
     "from formulations.data import movingai_map; from heuristics.paths import ompl;"
     "g = load_movingai(movingai_map('Boston_0_256'));"
-    "r = ompl.plan(g, (0, 0), (120, 90), settings=ompl.OmplSettings(iterations=600), rng=int(sys.argv[1]));"
+    "r = ompl.plan(g, (0, 0), (120, 90), settings=ompl.OmplSettings(max_iterations=600), rng=int(sys.argv[1]));"
     "print(json.dumps([r.status, r.path.tolist()]))"
 )
 
@@ -316,7 +316,7 @@ def test_ompl_same_seed_same_path_in_fresh_processes():
 def test_ompl_defaults_are_an_iteration_budget():
     from heuristics.paths import ompl
 
-    assert ompl.OmplSettings().time_limit is None and ompl.OmplSettings().iterations >= 1
+    assert ompl.OmplSettings().time_limit is None and ompl.OmplSettings().max_iterations >= 1
 
 
 def test_ompl_time_limit_bounds_the_call_and_is_reported():
@@ -331,7 +331,7 @@ def test_ompl_time_limit_bounds_the_call_and_is_reported():
     start, goal = tuple(free[0]), tuple(free[-1])
     for limit in (0.01, 0.3):
         clock = time.perf_counter()
-        res = ompl.plan(grid, start, goal, settings=ompl.OmplSettings(iterations=10**9, time_limit=limit), rng=1)
+        res = ompl.plan(grid, start, goal, settings=ompl.OmplSettings(max_iterations=10**9, time_limit=limit), rng=1)
         elapsed = time.perf_counter() - clock
         assert res.status == "time_limit"
         assert elapsed <= 1.1 * limit + 0.5 and res.solve_time_s <= elapsed
@@ -357,7 +357,7 @@ def test_swarm_cut_by_the_limit_says_time_limit(method):
     res = spec.entry(scen, settings=spec.make_settings(time_limit=1e-9), rng=0)
     assert res.status == "time_limit" and res.info["stop_reason"] == "time_limit"
     assert res.decision is not None  # still a certified decision
-    unlimited = spec.entry(scen, settings=spec.make_settings({"termination": {"max_iterations": 3}}), rng=0)
+    unlimited = spec.entry(scen, settings=spec.make_settings({"max_iterations": 3}), rng=0)
     assert unlimited.status == "feasible"
 
 

@@ -31,7 +31,7 @@ METHODS = {
 
 def quick(name, iterations=15):
     module, make = METHODS[name]
-    return module, make(termination=Termination(max_iterations=iterations))
+    return module, make(max_iterations=iterations)
 
 
 def position(scen, seed):
@@ -117,7 +117,7 @@ def test_generator_is_used_not_global_state(name):
 
 def test_time_limit_stops_the_run():
     scen = make_scenario("paper", 1)
-    res = pso.solve(scen, settings=pso.PsoSettings(termination=Termination(time_limit=1e-9, patience=1000)), rng=1)
+    res = pso.solve(scen, settings=pso.PsoSettings(time_limit=1e-9, termination=Termination(patience=1000)), rng=1)
     assert res.iterations == 1 and res.info["stop_reason"] == "time_limit"
 
 

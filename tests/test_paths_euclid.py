@@ -211,7 +211,7 @@ def test_never_above_exact_or_ompl_paths():
         bound = pu.plan(grid, start, goal).length
         assert bound <= pe.plan(grid, start, goal).length + 1e-9
         assert bound <= pe.plan(grid, start, goal, settings=pe.ExactSettings(octile=True)).length + 1e-9
-        ompl = po.plan(grid, start, goal, settings=po.OmplSettings(time_limit=30.0, iterations=8000), rng=1)
+        ompl = po.plan(grid, start, goal, settings=po.OmplSettings(time_limit=30.0, max_iterations=8000), rng=1)
         assert ompl.length is not None and bound <= ompl.length + 1e-9
 
 

@@ -15,7 +15,7 @@ from formulations.paths.graph import ClosedCells
 from tests.test_paths_exact import MOVINGAI, assert_flyable, assert_scored, connected_pair, paper_grid
 
 #: The default kind of budget: iterations only, so runs are reproducible.
-BUDGET = dict(iterations=8000)
+BUDGET = dict(max_iterations=8000)
 
 
 def test_closed_cells_agrees_with_the_grid_segment_test():
@@ -34,7 +34,7 @@ def test_paths_are_flyable_scored_and_above_the_euclidean_bound(planner):
     rng = np.random.default_rng(8)
     grid = paper_grid(rng, size=40)
     start, goal = connected_pair(rng, grid, 10, 30)
-    res = po.plan(grid, start, goal, settings=po.OmplSettings(planner=planner, iterations=3000), rng=1)
+    res = po.plan(grid, start, goal, settings=po.OmplSettings(planner=planner, max_iterations=3000), rng=1)
     assert res.status == "feasible"
     assert_flyable(grid, res.path, start, goal)
     assert_scored(res, grid)
@@ -60,7 +60,7 @@ def test_bound_chain_on_a_real_map_in_metres():
 
     grid = Grid(grid.blocked, 100.0)  # a scenario-like grid in metres
     start, goal = connected_pair(np.random.default_rng(1), grid, 60, 100)
-    res = po.plan(grid, start, goal, settings=po.OmplSettings(planner="bitstar", iterations=5000), rng=2)
+    res = po.plan(grid, start, goal, settings=po.OmplSettings(planner="bitstar", max_iterations=5000), rng=2)
     assert res.status == "feasible"
     assert_flyable(grid, res.path, start, goal)
     assert_scored(res, grid)
@@ -70,7 +70,7 @@ def test_bound_chain_on_a_real_map_in_metres():
 def test_no_output_and_no_leak_warning_at_exit():
     code = (
         "import numpy as np; from formulations.core.grid import Grid; from heuristics.paths import ompl as po;"
-        "r = po.plan(Grid(np.zeros((10, 10), bool)), (1, 1), (8, 7), settings=po.OmplSettings(iterations=500), rng=1);"
+        "r = po.plan(Grid(np.zeros((10, 10), bool)), (1, 1), (8, 7), settings=po.OmplSettings(max_iterations=500), rng=1);"
         "assert r.status == 'feasible'"
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)

@@ -12,7 +12,7 @@ from tests.conftest import make_scenario
 def test_defaults_are_the_papers():
     s = pso.PsoSettings()
     assert (s.inertia, s.c1, s.c2, s.n_particles) == (0.65, 2.0, 2.0, 40)
-    assert (s.termination.xi, s.termination.max_iterations) == (0.01, 100)
+    assert (s.termination.xi, s.max_iterations) == (0.01, 100)
 
 
 def test_velocity_is_the_inertia_weight_rule():
@@ -56,7 +56,7 @@ def test_one_model_call_per_iteration(monkeypatch):
     real = encoding.evaluate
     monkeypatch.setattr(encoding, "evaluate", lambda *a, **k: calls.append(a[1].channels.shape) or real(*a, **k))
     scen = make_scenario("paper", 2)
-    res = pso.solve(scen, settings=pso.PsoSettings(termination=Termination(max_iterations=9, patience=100)), rng=0)
+    res = pso.solve(scen, settings=pso.PsoSettings(max_iterations=9, termination=Termination(patience=100)), rng=0)
     assert res.iterations == 9 and len(calls) == 9
     assert all(shape == (40, scen.n_tasks) for shape in calls)
     assert res.n_evaluations == 9 * 40
@@ -77,8 +77,8 @@ def test_more_iterations_never_worse_same_seed():
     """Same seed, longer run: the draws of the first iterations are identical, so the
     history of the short run is a prefix of the long one's."""
     scen = make_scenario("paper", 8)
-    short = pso.solve(scen, settings=pso.PsoSettings(termination=Termination(max_iterations=10, patience=100)), rng=5)
-    long = pso.solve(scen, settings=pso.PsoSettings(termination=Termination(max_iterations=40, patience=100)), rng=5)
+    short = pso.solve(scen, settings=pso.PsoSettings(max_iterations=10, termination=Termination(patience=100)), rng=5)
+    long = pso.solve(scen, settings=pso.PsoSettings(max_iterations=40, termination=Termination(patience=100)), rng=5)
     assert long.history[:10] == short.history
     assert long.objective <= short.objective
 
@@ -103,9 +103,9 @@ def test_relative_xi_scales_the_stall_threshold_with_the_objective():
     # relative xi (threshold 0.01) goes on as well.
     big = [1000.0 - 0.5 * k for k in range(7)]
     small = [10.0 - 0.5 * k for k in range(7)]
-    assert Termination().reason(big, 0.0) is None
-    assert Termination(xi_relative=1e-3).reason(big, 0.0) == "converged"
-    assert Termination(xi_relative=1e-3).reason(small, 0.0) is None
+    assert not Termination().converged(big)
+    assert Termination(xi_relative=1e-3).converged(big)
+    assert not Termination(xi_relative=1e-3).converged(small)
     assert Termination().xi_relative is None  # the paper's absolute xi stays the default
     with pytest.raises(ValueError):
         Termination(xi_relative=-1.0)

@@ -16,7 +16,7 @@ from heuristics.assignment import ca, pso, replay
 from heuristics.assignment.swarm import Termination
 from tests.conftest import make_scenario
 
-FAST_CA = ca.CaSettings(termination=Termination(max_iterations=12))
+FAST_CA = ca.CaSettings(max_iterations=12)
 FIELDS = [f.name for f in dataclasses.fields(Decision)]
 
 
@@ -93,8 +93,8 @@ def test_the_replayed_bookkeeping_finds_the_runs_answer(module, settings, seed):
 
 def test_runs_that_depend_on_more_than_the_position_are_not_traced():
     scen = make_scenario("small", 1)
-    for term in (Termination(xi_relative=1e-4), Termination(time_limit=60.0)):
-        res, trace = replay.traced(ca.solve, scen, None, settings=ca.CaSettings(termination=term), seed=1)
+    for settings in (ca.CaSettings(termination=Termination(xi_relative=1e-4)), ca.CaSettings(time_limit=60.0)):
+        res, trace = replay.traced(ca.solve, scen, None, settings=settings, seed=1)
         assert trace is None and res.decision is not None
 
 
@@ -146,7 +146,7 @@ def _search_and_scan(scen, module, settings, seed, tdo_settings):
 
 
 @pytest.mark.parametrize("module,settings,seed", [
-    (ca, FAST_CA, 6), (pso, pso.PsoSettings(termination=Termination(max_iterations=12)), 6),
+    (ca, FAST_CA, 6), (pso, pso.PsoSettings(max_iterations=12), 6),
     pytest.param(ca, FAST_CA, 0, marks=pytest.mark.slow)])
 def test_search_with_replay_equals_the_scan_at_fine_slots(module, settings, seed):
     scen = make_scenario("small", seed, L=0.4, M=0.0005)
@@ -173,7 +173,7 @@ def test_parallel_search_is_exact_and_deterministic():
 @pytest.mark.slow
 def test_search_without_a_replayable_run_still_equals_the_scan():
     scen = make_scenario("small", 2, L=1.0, M=0.0005)
-    settings = ca.CaSettings(termination=Termination(max_iterations=12, xi_relative=1e-4))
+    settings = ca.CaSettings(max_iterations=12, termination=Termination(xi_relative=1e-4))
     fast, brute = _search_and_scan(scen, ca, settings, 3, tdo.TdoSettings())
     assert (fast.t_stop, fast.L) == (brute.t_stop, brute.L) and fast.n_replayed == 0
 
@@ -190,7 +190,7 @@ def _run_fields(res):
     return (res.objective, res.iterations, res.history, res.n_evaluations, res.info["stop_reason"])
 
 
-@pytest.mark.parametrize("module,settings", [(ca, FAST_CA), (pso, pso.PsoSettings(termination=Termination(max_iterations=12)))])
+@pytest.mark.parametrize("module,settings", [(ca, FAST_CA), (pso, pso.PsoSettings(max_iterations=12))])
 def test_runs_sharing_a_decode_memo_are_the_runs_without_it(module, settings):
     """Runs at the slots of a piece, in any order, through one memo (and through a memo too
     small to keep more than a few populations) return exactly what plain runs return; the

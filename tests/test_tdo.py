@@ -14,7 +14,7 @@ from formulations.mission import run as mission, tdo
 from heuristics.assignment.swarm import Termination
 from tests.conftest import make_scenario
 
-FAST_CA = ca.CaSettings(termination=Termination(max_iterations=8))
+FAST_CA = ca.CaSettings(max_iterations=8)
 CHEAP = tdo.TdoSettings(bounds=("cheap",))
 
 

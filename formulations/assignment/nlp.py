@@ -30,9 +30,11 @@ from formulations.core.feasibility import normalize, repair
 
 _IPOPT = {
     "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": 1e-11,
-    "ipopt.max_iter": 500, "ipopt.bound_relax_factor": 0.0, "ipopt.constr_viol_tol": 1e-10,
+    "ipopt.bound_relax_factor": 0.0, "ipopt.constr_viol_tol": 1e-10,
     "ipopt.acceptable_tol": 1e-9, "ipopt.mu_strategy": "adaptive",
 }
+#: IPOPT's iteration budget per start (``NlpSettings.max_iterations``, IPOPT's ``max_iter``).
+MAX_ITERATIONS = 500
 # Variable scales: channels as is, powers in 0.1 W, frequencies in GHz.
 _P, _F = 0.1, 1e9
 
@@ -41,11 +43,13 @@ _P, _F = 0.1, 1e9
 class NlpSettings:
     """``site``: the fixed sites (None: each task's cheapest site under the relaxation's
     per-task costs, repaired into the budgets). ``extra_starts``: random starting points
-    added to the deterministic ones. ``time_limit``: seconds for the whole call (IPOPT's
+    added to the deterministic ones. ``max_iterations``: IPOPT's iteration budget per start
+    (its ``max_iter``). ``time_limit``: seconds for the whole call (IPOPT's
     ``max_wall_time``; starts left when it ends are skipped; status ``time_limit``)."""
 
     site: tuple | None = None
     extra_starts: int = 1
+    max_iterations: int = MAX_ITERATIONS
     time_limit: float | None = None
 
 
@@ -123,7 +127,8 @@ def task_costs(scenario: Scenario, site: np.ndarray, link: Links, lay: _Layout, 
     return ca.vertcat(*out)
 
 
-def _build(scenario: Scenario, site: np.ndarray, link: Links, max_wall_time: float | None = None):
+def _build(scenario: Scenario, site: np.ndarray, link: Links, max_wall_time: float | None = None,
+           max_iterations: int = MAX_ITERATIONS):
     """The CasADi NLP solver for fixed sites, layout, bounds, budgets and objective function."""
     p = scenario.params
     lay = _Layout(scenario, site)
@@ -135,7 +140,9 @@ def _build(scenario: Scenario, site: np.ndarray, link: Links, max_wall_time: flo
               (p.f_md_min / _F, p.f_md_max / _F), (p.f_uav_min / _F, p.f_uav_max / _F)]  # block by block
     sizes = np.diff(lay.offsets)
     lbx, ubx = (np.repeat([b[side] for b in scaled], sizes) for side in (0, 1))
-    options = _IPOPT if max_wall_time is None else {**_IPOPT, "ipopt.max_wall_time": max(max_wall_time, 1e-3)}
+    options = {**_IPOPT, "ipopt.max_iter": int(max_iterations)}
+    if max_wall_time is not None:
+        options["ipopt.max_wall_time"] = max(max_wall_time, 1e-3)
     solver = ca.nlpsol("polish", "ipopt", {"x": z, "f": obj, "g": constraints}, options)
     return solver, lay, lbx, ubx, np.array([p.N_c, p.F_U / _F]), ca.Function("S", [z], [obj])
 
@@ -180,14 +187,14 @@ def start_points(scenario: Scenario, site: np.ndarray, link: Links, rng: np.rand
 
 
 def polish_report(scenario: Scenario, site, link: Links, start: Decision | None = None, *, rng=None, extra_starts: int = 1,
-                  deadline: float | None = None) -> Polished:
+                  deadline: float | None = None, max_iterations: int = MAX_ITERATIONS) -> Polished:
     """Optimize the continuous variables for fixed ``site`` from several starts (see module doc).
 
     Every IPOPT result is clipped into the bounds, scaled into the budgets (a change of the
     order of IPOPT's constraint tolerance) and re-evaluated by the model; the best feasible
     candidate wins. The starting points themselves are candidates too, so the result is
     never worse than the best start. ``deadline`` (``time.perf_counter`` time): IPOPT stops
-    there and later starts are skipped (``timed_out``).
+    there and later starts are skipped (``timed_out``). ``max_iterations``: IPOPT's per start.
     """
     gen, _ = make_rng(rng)
     site = np.asarray(site, dtype=np.int64)
@@ -198,7 +205,7 @@ def polish_report(scenario: Scenario, site, link: Links, start: Decision | None 
     candidates = list(starts)
     success, status = [], []
     wall = None if deadline is None else deadline - time.perf_counter()
-    solver, lay, lbx, ubx, ubg, _ = _build(scenario, site, link, wall) if scenario.n_tasks else (None,) * 6
+    solver, lay, lbx, ubx, ubg, _ = _build(scenario, site, link, wall, max_iterations) if scenario.n_tasks else (None,) * 6
     timed_out = False
     if solver is not None and lay.size:
         for d in starts:
@@ -249,7 +256,8 @@ def solve(scenario: Scenario, *, at=None, settings: NlpSettings | None = None, r
     link = links(scenario, at)
     site = default_sites(scenario, link) if settings.site is None else np.asarray(settings.site, dtype=np.int64)
     deadline = None if settings.time_limit is None else time.perf_counter() + settings.time_limit - clock.elapsed()
-    rep = polish_report(scenario, site, link, rng=gen, extra_starts=settings.extra_starts, deadline=deadline)
+    rep = polish_report(scenario, site, link, rng=gen, extra_starts=settings.extra_starts, deadline=deadline,
+                        max_iterations=settings.max_iterations)
     objective, feasible = certified(scenario, rep.decision, link)
     if callback is not None:
         callback(IterationRecord(iteration=1, best_objective=objective, n_evaluations=len(rep.objectives), elapsed_s=clock.elapsed()))

@@ -30,7 +30,7 @@ from formulations.core.model import Scenario, links
 from formulations.core.result import Callback, SolveResult, make_rng
 from formulations.core.feasibility import allowed_sites, random_sites
 from heuristics.assignment.encoding import Problem, random_channels
-from heuristics.assignment.swarm import Progress, Termination
+from heuristics.assignment.swarm import Progress, Termination, check_budgets
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -45,10 +45,13 @@ class GaSettings:
     mutation_sigma: float = 0.1
     n_elites: int = 2
     termination: Termination = Termination()
+    max_iterations: int = 100
+    time_limit: float | None = None
 
     def __post_init__(self):
         if not 0 <= self.n_elites < self.pop_size or self.tournament_size < 1:
             raise ValueError("GaSettings needs 0 <= n_elites < pop_size and tournament_size >= 1")
+        check_budgets("GaSettings", self.max_iterations, self.time_limit)
 
 
 def tournament(fit: np.ndarray, n_select: int, size: int, rng: np.random.Generator) -> np.ndarray:
@@ -106,7 +109,7 @@ def solve(scenario: Scenario, *, at=None, settings: GaSettings | None = None, rn
     generation the selection, crossover, mutation and the repair's random choices.
     """
     settings = settings or GaSettings()
-    progress = Progress(settings.termination, callback)
+    progress = Progress(settings, callback)
     gen, seed = make_rng(rng)
     link = links(scenario, at)
     problem = Problem(scenario, link, random_channels(scenario, gen), gen)

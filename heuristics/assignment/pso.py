@@ -33,7 +33,7 @@ import numpy as np
 from formulations.core.model import DC, Scenario, links
 from formulations.core.result import Callback, SolveResult, make_rng
 from heuristics.assignment.encoding import ChannelRule, Problem, random_channels
-from heuristics.assignment.swarm import Progress, Termination
+from heuristics.assignment.swarm import Progress, Termination, check_budgets
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -47,6 +47,11 @@ class PsoSettings:
     v_max: float = 0.2
     partial: bool = False
     termination: Termination = Termination()
+    max_iterations: int = 100
+    time_limit: float | None = None
+
+    def __post_init__(self):
+        check_budgets(type(self).__name__, self.max_iterations, self.time_limit)
 
 
 def velocity(v, x, pbest, gbest, rng: np.random.Generator, *, inertia: float, c1: float, c2: float, v_max: float) -> np.ndarray:
@@ -105,7 +110,7 @@ def run(scenario: Scenario, *, at, settings: PsoSettings, rng, callback: Callbac
     decisions (P, ...) and fitness (P,)), in order (``heuristics.assignment.replay``).
     ``memo`` (``encoding.DecodeMemo``) reuses the decoded populations of earlier runs.
     """
-    progress = Progress(settings.termination, callback)
+    progress = Progress(settings, callback)
     gen, seed = make_rng(rng)
     link = links(scenario, at)
     problem = Problem(scenario, link, random_channels(scenario, gen), gen, channel_rule, memo)

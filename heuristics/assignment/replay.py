@@ -98,7 +98,7 @@ def _argmin_tests(pb: np.ndarray, m: int) -> list[tuple[int, int, float, bool]]:
 
 
 def _termination_tests(hist: list[int], flat: np.ndarray, settings: pso.PsoSettings, stop_reason: str):
-    """The tests of ``Termination.reason`` (absolute xi) that kept the run going and stopped it.
+    """The tests of ``Termination.converged`` (absolute xi) that kept the run going and stopped it.
 
     After n iterations (n > patience) the run goes on iff some of the last ``patience``
     drops ``h(i-1) - h(i)`` is ``>= xi``: the recorded drop with the largest margin is the
@@ -150,8 +150,7 @@ def comparisons(fit: np.ndarray, settings: pso.PsoSettings, stop_reason: str) ->
 def replayable(settings: pso.PsoSettings) -> bool:
     """Runs whose comparisons this module can certify: no time limit (the clock is not a
     function of q) and the absolute ``xi`` of the paper (not ``xi_relative``)."""
-    term = settings.termination
-    return term.time_limit is None and term.xi_relative is None
+    return settings.time_limit is None and settings.termination.xi_relative is None
 
 
 def traced(solve, scenario: Scenario, q, *, settings: pso.PsoSettings, seed: int,

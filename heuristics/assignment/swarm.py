@@ -24,8 +24,10 @@ class Termination:
     ``do ... while |gBest(n+1) - gBest(n)| < xi`` states the inverted condition. We
     implement the prose: after iteration n >= patience + 1, stop when each of the last
     ``patience`` improvements ``gBest(k-1) - gBest(k)`` (k = n - patience + 1 .. n) is below
-    ``xi`` (absolute, in the units of S). ``patience = 1`` is the literal reading. Every
-    run also stops after ``max_iterations`` iterations or once ``time_limit`` seconds have passed.
+    ``xi`` (absolute, in the units of S). ``patience = 1`` is the literal reading. The
+    budgets are the method's own settings: every run also stops after its settings'
+    ``max_iterations`` iterations or once their ``time_limit`` seconds have passed
+    (``Progress``).
 
     ``xi_relative`` (ours, off by default): the threshold becomes ``xi_relative * |gBest(k-1)|``
     instead of ``xi``, so the stop does not depend on the size of S (a batch of 1000 MDs has
@@ -34,37 +36,50 @@ class Termination:
 
     xi: float = 0.01
     patience: int = 5
-    max_iterations: int = 100
-    time_limit: float | None = None
     xi_relative: float | None = None
 
     def __post_init__(self):
-        if self.patience < 1 or self.max_iterations < 1 or self.xi < 0 or (self.xi_relative or 0) < 0:
-            raise ValueError("Termination needs patience >= 1, max_iterations >= 1, xi >= 0, xi_relative >= 0")
+        if self.patience < 1 or self.xi < 0 or (self.xi_relative or 0) < 0:
+            raise ValueError("Termination needs patience >= 1, xi >= 0, xi_relative >= 0")
 
     def threshold(self, previous: float) -> float:
         """The improvement below which an iteration counts as stalled: ``xi``, or ``xi_relative * |previous|``."""
         return self.xi if self.xi_relative is None else self.xi_relative * abs(previous)
 
-    def reason(self, history, elapsed_s: float) -> str | None:
-        """Why to stop after the iterations in ``history``, or None to go on."""
+    def converged(self, history) -> bool:
+        """True when the last ``patience`` improvements in ``history`` are all below the threshold."""
         n = len(history)
-        if n > self.patience and all(
+        return n > self.patience and all(
             history[k - 1] - history[k] < self.threshold(history[k - 1]) for k in range(n - self.patience, n)
-        ):
-            return "converged"
-        if n >= self.max_iterations:
-            return "max_iterations"
-        if self.time_limit is not None and elapsed_s >= self.time_limit:
-            return "time_limit"
-        return None
+        )
+
+
+def stop_reason(settings, history, elapsed_s: float) -> str | None:
+    """Why a run with ``settings`` (``termination``, ``max_iterations``, ``time_limit``)
+    stops after the iterations in ``history``, or None to go on."""
+    if settings.termination.converged(history):
+        return "converged"
+    if len(history) >= settings.max_iterations:
+        return "max_iterations"
+    if settings.time_limit is not None and elapsed_s >= settings.time_limit:
+        return "time_limit"
+    return None
+
+
+def check_budgets(name: str, max_iterations, time_limit) -> None:
+    """ValueError unless ``max_iterations >= 1`` and ``time_limit`` is None or > 0."""
+    if not (isinstance(max_iterations, int) and max_iterations >= 1):
+        raise ValueError(f"{name} needs max_iterations >= 1, got {max_iterations!r}")
+    if time_limit is not None and not time_limit > 0:
+        raise ValueError(f"{name} needs time_limit > 0 or None, got {time_limit!r}")
 
 
 class Progress:
-    """History, evaluation count and callback of one run; ``record`` once per iteration."""
+    """History, evaluation count and callback of one run; ``record`` once per iteration.
+    ``settings``: the method's (``termination``, ``max_iterations``, ``time_limit``)."""
 
-    def __init__(self, termination: Termination, callback: Callback | None):
-        self.termination = termination
+    def __init__(self, settings, callback: Callback | None):
+        self.settings = settings
         self.callback = callback
         self.clock = Stopwatch()
         self.history: list[float] = []
@@ -79,7 +94,7 @@ class Progress:
         if self.callback is not None:
             self.callback(IterationRecord(iteration=len(self.history), best_objective=self.history[-1],
                                           n_evaluations=self.n_evaluations, elapsed_s=elapsed))
-        self.stop_reason = self.termination.reason(self.history, elapsed)
+        self.stop_reason = stop_reason(self.settings, self.history, elapsed)
         return self.stop_reason is not None
 
     def result(self, method: str, scenario: Scenario, link: Links, decision: Decision, seed, info: dict) -> SolveResult:

@@ -44,11 +44,14 @@ NO_HEADING = len(STEPS)
 
 @dataclass(frozen=True, kw_only=True)
 class AcoSettings:
-    """Paper: ``rho``, ``ph0``, ``heuristic_weight`` (beta), ``iterations``. Ours: ``n_ants``,
-    ``alpha`` (pheromone exponent), ``min_ratio`` (pheromone floor / PH0), ``phi`` (R)."""
+    """Paper: ``rho``, ``ph0``, ``heuristic_weight`` (beta), ``max_iterations`` (its 200
+    iterations). Ours: ``n_ants``, ``alpha`` (pheromone exponent), ``min_ratio`` (pheromone
+    floor / PH0), ``phi`` (R), ``time_limit`` (s, the whole call: the colony stops after
+    the first iteration that ends past it, status ``time_limit``)."""
 
     n_ants: int = 20
-    iterations: int = 200
+    max_iterations: int = 200
+    time_limit: float | None = None
     rho: float = 0.25
     ph0: float = 3.8
     heuristic_weight: float = 2.5
@@ -83,7 +86,8 @@ def plan(grid: Grid, start, goal, *, settings: AcoSettings | None = None, rng=No
     tau = np.full(colony.moves.shape, settings.ph0)
     q = colony.to_goal[colony.start]
     best_cells, best_heads, best_r, history = None, None, np.inf, []
-    for _ in range(settings.iterations):
+    timed_out = False
+    while len(history) < settings.max_iterations and not timed_out:
         walks = _walk(colony, tau, settings, rng)
         values = [score(grid, cell_centres(grid, _xy(grid, cells)), settings.phi).R for cells, _ in walks]
         k = int(np.argmin(values))
@@ -94,9 +98,10 @@ def plan(grid: Grid, start, goal, *, settings: AcoSettings | None = None, rng=No
             np.add.at(tau, (cells[:-1], heads[1:]), q / r)
         np.maximum(tau, settings.ph0 * settings.min_ratio, out=tau)
         history.append(best_r)
+        timed_out = settings.time_limit is not None and time.perf_counter() - started >= settings.time_limit
     return path_result(
-        grid, cell_centres(grid, _xy(grid, best_cells)), planner="aco", status="feasible", phi=settings.phi,
-        started=started, seed=seed, iterations=settings.iterations, history=history,
+        grid, cell_centres(grid, _xy(grid, best_cells)), planner="aco", status="time_limit" if timed_out else "feasible",
+        phi=settings.phi, started=started, seed=seed, iterations=len(history), history=history,
     )
 
 

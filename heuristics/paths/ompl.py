@@ -12,7 +12,7 @@ along it), re-verified with ``Grid.segments_hit(closed=True)`` and scored with R
 eq. 3) by the model. Only exact solutions are returned.
 
 Budget and reproducibility: OMPL's global seed is set from ``rng`` (``ou.RNG.setSeed``)
-before the planner is built, and by default the run stops after ``iterations``
+before the planner is built, and by default the run stops after ``max_iterations``
 termination checks of the planner (and as many for the simplifier), so the same seed
 gives the same path on any machine. ``time_limit`` (seconds, optional) adds a wall-clock
 deadline for the WHOLE call, setup included (the simplifier and our post-processing get
@@ -52,23 +52,23 @@ SIMPLIFY_SHARE = 0.1
 @dataclass(frozen=True, kw_only=True)
 class OmplSettings:
     """``planner``: bitstar (default: best in the benchmark) | rrtstar | informedrrtstar;
-    ``iterations``: the planner's termination-check budget (deterministic, the default);
+    ``max_iterations``: the planner's termination-check budget (deterministic, the default);
     ``time_limit``: optional wall-clock limit in s for the whole call (not reproducible
     when it binds); ``simplify``: OMPL simplifier before our shortcut and tightening;
     ``phi``: turn exponent of R."""
 
     planner: str = "bitstar"
-    iterations: int | None = 20_000
+    max_iterations: int | None = 20_000
     time_limit: float | None = None
     simplify: bool = True
     phi: float = 2.0
 
     def __post_init__(self):
-        if self.iterations is not None and not (isinstance(self.iterations, int) and self.iterations >= 1):
-            raise InputError(f"ompl iterations: must be an integer >= 1 or None, got {self.iterations!r}")
+        if self.max_iterations is not None and not (isinstance(self.max_iterations, int) and self.max_iterations >= 1):
+            raise InputError(f"ompl max_iterations: must be an integer >= 1 or None, got {self.max_iterations!r}")
         if self.time_limit is not None and not (math.isfinite(self.time_limit) and self.time_limit > 0):
             raise InputError(f"ompl time_limit: must be a finite number > 0 or None, got {self.time_limit!r}")
-        if self.iterations is None and self.time_limit is None:
+        if self.max_iterations is None and self.time_limit is None:
             raise InputError("ompl: give an iteration budget, a time limit or both")
 
 
@@ -90,7 +90,7 @@ def plan(grid: Grid, start, goal, *, settings: OmplSettings | None = None, rng=N
     settings = settings or OmplSettings()
     if settings.planner not in PLANNERS:
         raise InputError(f"ompl planner: expected one of {sorted(PLANNERS)}, got {settings.planner!r}")
-    budget = _Budget(settings.iterations, settings.time_limit)
+    budget = _Budget(settings.max_iterations, settings.time_limit)
     start, goal = validate_endpoints(grid, start, goal)
     seed = seed_from(rng)
     planner = f"ompl-{settings.planner}"
@@ -116,7 +116,7 @@ def plan(grid: Grid, start, goal, *, settings: OmplSettings | None = None, rng=N
 
 
 class _Budget:
-    """What stops one call: ``iterations`` termination checks per OMPL phase (planner,
+    """What stops one call: ``max_iterations`` termination checks per OMPL phase (planner,
     simplifier), or the wall clock: the planner until ``planning_end`` (the first
     ``1 - SIMPLIFY_SHARE`` of ``time_limit``), the rest until ``end``. Remembers whether
     the clock fired (``timed_out``)."""
