@@ -73,7 +73,7 @@ def main_bench(repeats: int) -> None:
         for _ in range(repeats):
             clock = time.perf_counter()
             res = ompl.plan(berlin, tuple(free[0]), tuple(free[-1]),
-                            settings=ompl.OmplSettings(iterations=10**9, time_limit=limit), rng=1)
+                            settings=ompl.OmplSettings(max_iterations=10**9, time_limit=limit), rng=1)
             walls.append(time.perf_counter() - clock)
         print(f"ompl time_limit {limit} s: status {res.status}, wall max {max(walls):.3f} s "
               f"(target <= {1.1 * limit + 0.5:.3f} s)")

@@ -14,17 +14,16 @@ from formulations.core.grid import Grid
 from formulations.core.model import trajectory_value
 from formulations.data import movingai_dir
 from heuristics.assignment import ca, pso
-from heuristics.assignment.swarm import Termination
 
 #: The Moving AI maps shipped in the package.
 MOVINGAI = movingai_dir()
 
 #: CA stopped after 8 iterations: the stop and global searches solve many positions, and
 #: their tests compare two searches run with the same settings, not CA's quality.
-FAST_CA = ca.CaSettings(termination=Termination(max_iterations=8))
+FAST_CA = ca.CaSettings(max_iterations=8)
 #: 12 iterations: runs long enough for the replay tests to have steps worth replaying.
-REPLAY_CA = ca.CaSettings(termination=Termination(max_iterations=12))
-REPLAY_PSO = pso.PsoSettings(termination=Termination(max_iterations=12))
+REPLAY_CA = ca.CaSettings(max_iterations=12)
+REPLAY_PSO = pso.PsoSettings(max_iterations=12)
 
 
 def paper_grid(rng: np.random.Generator, size: int = 100) -> Grid:

@@ -280,7 +280,7 @@ _OMPL_RUN = (
     "import json, sys; import numpy as np; from formulations.core.grid import load_movingai;"
     "from formulations.data import movingai_map; from heuristics.paths import ompl;"
     "g = load_movingai(movingai_map('Boston_0_256'));"
-    "r = ompl.plan(g, (0, 0), (120, 90), settings=ompl.OmplSettings(iterations=600), rng=int(sys.argv[1]));"
+    "r = ompl.plan(g, (0, 0), (120, 90), settings=ompl.OmplSettings(max_iterations=600), rng=int(sys.argv[1]));"
     "print(json.dumps([r.status, r.path.tolist()]))"
 )
 
@@ -303,7 +303,7 @@ def test_ompl_same_seed_same_path_in_fresh_processes():
 def test_ompl_defaults_are_an_iteration_budget():
     from heuristics.paths import ompl
 
-    assert ompl.OmplSettings().time_limit is None and ompl.OmplSettings().iterations >= 1
+    assert ompl.OmplSettings().time_limit is None and ompl.OmplSettings().max_iterations >= 1
 
 
 def test_ompl_time_limit_stops_the_call_and_is_reported():
@@ -318,7 +318,7 @@ def test_ompl_time_limit_stops_the_call_and_is_reported():
     start, goal = tuple(free[0]), tuple(free[-1])
     for limit in (0.01, 0.3):  # how closely the limit holds is measured in benchmarks/bench_limits.py
         clock = time.perf_counter()
-        res = ompl.plan(grid, start, goal, settings=ompl.OmplSettings(iterations=10**9, time_limit=limit), rng=1)
+        res = ompl.plan(grid, start, goal, settings=ompl.OmplSettings(max_iterations=10**9, time_limit=limit), rng=1)
         elapsed = time.perf_counter() - clock
         # 10^9 termination checks would run for hours: only the limit can have stopped it
         assert res.status == "time_limit" and res.solve_time_s <= elapsed
@@ -345,7 +345,7 @@ def test_swarm_cut_by_the_limit_says_time_limit(method):
     assert res.status == "time_limit" and res.info["stop_reason"] == "time_limit"
     ev = evaluate(scen, res.decision, res.at)  # still a certified decision
     assert ev.feasible and res.objective == pytest.approx(float(ev.objective), rel=1e-12)
-    unlimited = spec.entry(scen, settings=spec.make_settings({"termination": {"max_iterations": 3}}), rng=0)
+    unlimited = spec.entry(scen, settings=spec.make_settings({"max_iterations": 3}), rng=0)
     assert unlimited.status == "feasible"
 
 
