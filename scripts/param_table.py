@@ -12,7 +12,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from formulations.core.scenario import _ORDERED, PARAMETERS, PRESETS, Param, num_text
+from formulations.core.scenario import ORDERED_PAIRS, PARAMETERS, PRESETS, Param, num_text
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "model.md"
 BEGIN = "<!-- parameter table: written by scripts/param_table.py, do not edit by hand -->"
@@ -28,8 +28,8 @@ def value_text(value) -> str:
 
 def range_text(param: Param) -> str:
     """The accepted range, the order of a min/max pair and the row's own rule."""
-    rules = [f"<= `{hi}`" for lo, hi in _ORDERED if lo == param.name]
-    rules += [f">= `{lo}`" for lo, hi in _ORDERED if hi == param.name]
+    rules = [f"<= `{hi}`" for lo, hi in ORDERED_PAIRS if lo == param.name]
+    rules += [f">= `{lo}`" for lo, hi in ORDERED_PAIRS if hi == param.name]
     text = ", ".join([param.range.text(), *rules, *([param.note] if param.note else [])])
     return text.replace("|", "\\|")
 

@@ -134,7 +134,7 @@ _ROTARY = "rotary flight (section 7)"
 #: ``OPTIONAL_PARAMS`` and docs/model.md section 10 (``scripts/param_table.py`` writes it).
 #: The ranges' ends keep every cost finite and non-zero rates representable in float64 (no
 #: underflow to a zero rate or a zero drawn task) and every array within memory; pairs must
-#: also satisfy ``_ORDERED`` and ``N_o_max <= G^2``.
+#: also satisfy ``ORDERED_PAIRS`` and ``N_o_max <= G^2``.
 PARAMETERS: tuple[Param, ...] = (
     Param("S", Range(lo=1.0, hi=1e7), "m", "S", "side of the square area"),
     Param("G", Range(lo=1, hi=MAX_G, integer=True), "cells per side", "G", "grid side; cell side a = S / G"),
@@ -200,8 +200,11 @@ RANGES: dict[str, Range] = {p.name: p.range for p in PARAMETERS}
 OPTIONAL_PARAMS = frozenset(p.name for p in PARAMETERS if p.optional)
 #: A task's input and output bits and work (docs/model.md section 2); the caps keep costs finite.
 TASK_RANGES = {"s": _positive(1e15), "o": Range(lo=0.0, hi=1e15), "c": _positive(1e21)}
-_ORDERED = [("p_md_min", "p_md_max"), ("p_uav_min", "p_uav_max"), ("f_md_min", "f_md_max"),
-            ("f_uav_min", "f_uav_max"), ("C_min", "C_max"), ("N_o_min", "N_o_max"), ("eps_min", "eps_max")]
+#: Pairs (lower, upper) of parameters that must be ordered, lower <= upper.
+ORDERED_PAIRS = [("p_md_min", "p_md_max"), ("p_uav_min", "p_uav_max"), ("f_md_min", "f_md_max"),
+                 ("f_uav_min", "f_uav_max"), ("C_min", "C_max"), ("N_o_min", "N_o_max"), ("eps_min", "eps_max")]
+
+
 def preset_params(preset: str, overrides: dict | None = None) -> Params:
     """The parameters of a preset, with ``overrides`` (name -> value) applied and checked.
 
@@ -392,7 +395,7 @@ def _params_from_dict(values: dict, where: str, *, require_all: bool = False) ->
             if key not in values and key not in OPTIONAL_PARAMS:
                 raise InputError(f"{where}.{key}: missing parameter")
     checked = {key: _check_param(key, values[key], f"{where}.{key}") for key in values}
-    for lo, hi in _ORDERED:
+    for lo, hi in ORDERED_PAIRS:
         if lo in checked and hi in checked and checked[lo] > checked[hi]:
             raise InputError(f"{where}.{lo}: {checked[lo]} exceeds {hi} = {checked[hi]}")
     params = Params(**checked)
