@@ -27,6 +27,7 @@ COMMANDS = (
     "compare.commands.plan",
     "compare.commands.mission",
     "compare.commands.reproduce",
+    "compare.commands.bench",
 )
 
 

@@ -1,0 +1,60 @@
+"""``bench export``: the set as plain files for tools outside uavfog (docs/bench.md "Export").
+
+``DIR/scenarios/<id>.json``: an assignment or mission instance's ``uavfog-scenario/1`` file
+(byte for byte what ``uavfog scenario`` writes for its recipe; its SHA-256 is the
+instance's), or a path instance's ``uavfog-bench-path/1`` object ``{"map", "start",
+"goal", "phi", "optimal_length"}`` naming ``DIR/maps/<map>.map`` (the shipped Moving AI
+file, whose SHA-256 is the instance's). ``DIR/best-known/<id>.json``: the certificate's
+answer in the answer format (``compare.bench.answers``). ``DIR/index.csv`` and
+``DIR/index.json``: per instance ``id, family, kind, position, bound, best_known, gap,
+solved, scenario, sha256``.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+from compare.bench.answers import PATH_PHI
+from compare.bench.instances import scenario_bytes, sha256
+from compare.bench.verify import certificate_answer
+from formulations.core.errors import InputError
+from formulations.core.result import json_value
+
+PATH_FORMAT = "uavfog-bench-path/1"
+INDEX_FIELDS = ("id", "family", "kind", "position", "bound", "best_known", "gap", "solved", "scenario", "sha256")
+
+
+def export(entries, out: str | Path) -> dict:
+    """Write the files of the module doc; InputError if a recipe no longer hashes as released."""
+    out = Path(out)
+    for sub in ("scenarios", "maps", "best-known"):
+        (out / sub).mkdir(parents=True, exist_ok=True)
+    index = [_write_instance(e, out) for e in entries]
+    (out / "index.json").write_text(json.dumps(json_value(index), indent=1) + "\n")
+    with open(out / "index.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=INDEX_FIELDS)
+        w.writeheader()
+        for row in index:
+            w.writerow({**row, "position": "" if row["position"] is None else " ".join(map(repr, row["position"]))})
+    return {"out": str(out), "instances": len(index), "index": str(out / "index.csv")}
+
+
+def _write_instance(entry, out: Path) -> dict:
+    inst, c = entry.instance, entry.certificate
+    data = scenario_bytes(inst)
+    if sha256(data) != entry.sha256:
+        raise InputError(f"{inst.id}: the recipe's scenario no longer hashes as released (run bench verify)")
+    if inst.kind == "path":
+        (out / "maps" / f"{inst.recipe['map']}.map").write_bytes(data)
+        obj = {"format": PATH_FORMAT, "map": f"maps/{inst.recipe['map']}.map", "start": inst.recipe["start"],
+               "goal": inst.recipe["goal"], "phi": PATH_PHI, "optimal_length": inst.recipe["optimal_length"]}
+        (out / "scenarios" / f"{inst.id}.json").write_text(json.dumps(obj) + "\n")
+    else:
+        (out / "scenarios" / f"{inst.id}.json").write_bytes(data)
+    answer = {"instance": inst.id, **certificate_answer(entry)}
+    (out / "best-known" / f"{inst.id}.json").write_text(json.dumps(json_value(answer)) + "\n")
+    return {"id": inst.id, "family": inst.family, "kind": inst.kind,
+            "position": inst.recipe.get("at"), "bound": c["bound"], "best_known": c["value"], "gap": c["gap"],
+            "solved": c["solved"], "scenario": f"scenarios/{inst.id}.json", "sha256": entry.sha256}

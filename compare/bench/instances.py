@@ -1,0 +1,184 @@
+"""The instances of ``uavfog-bench/1``: families, recipes, and the scenario a recipe rebuilds.
+
+An instance is ``(id, family, kind, recipe)``; ``kind`` says what an answer is:
+
+- ``assignment``: a decision at one UAV position. Recipe ``{"preset", "seed",
+  "overrides", "at"}``: the scenario is ``uavfog scenario --preset P --seed S --set k=v``
+  (``generate(preset_params(P, overrides), S)``, the weight fixed when ``eps`` is among the
+  overrides, docs/interface.md "Scenarios") and ``at`` the position in metres;
+- ``path``: a grid path between two cells of a shipped Moving AI map. Recipe ``{"map",
+  "scen_row", "start", "goal", "optimal_length"}`` (a row of the map's ``.map.scen``);
+- ``mission``: the global stop point (docs/model.md section 9). Recipe ``{"preset",
+  "seed", "overrides"}``.
+
+``scenario_bytes`` is what the instance's SHA-256 hashes: the ``uavfog-scenario/1`` file
+bytes (``formulations.core.scenario.dumps``) or the ``.map`` file bytes. ``definitions``
+builds the version's instance list from the family table below; the released set file
+(``compare.bench.release``) stores the result, so the table is the build's input only.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from formulations.core import scenario as scenario_io
+from formulations.core.errors import InputError
+from formulations.core.grid import Grid, load_movingai, load_movingai_scen
+from formulations.core.model import Scenario
+from formulations.data import movingai_map, movingai_scen
+
+KINDS = ("assignment", "path", "mission")
+
+
+@dataclass(frozen=True)
+class Instance:
+    """One instance of the set; ``recipe`` is a plain JSON object (module doc)."""
+
+    id: str
+    family: str
+    kind: str
+    recipe: dict
+
+    def position(self):
+        """The UAV position of an assignment instance (metres), else None."""
+        return None if self.kind != "assignment" else np.asarray(self.recipe["at"], dtype=float)
+
+
+# ---------------------------------------------------------------------------------------
+# Rebuilding an instance
+# ---------------------------------------------------------------------------------------
+
+
+def build_scenario(recipe: dict) -> Scenario:
+    """The scenario of an assignment or mission recipe, exactly as ``uavfog scenario`` makes it."""
+    overrides = dict(recipe.get("overrides", {}))
+    params = scenario_io.preset_params(recipe["preset"], overrides)
+    eps = scenario_io.fixed_eps(overrides, option="recipe.overrides.eps")
+    return scenario_io.generate(params, int(recipe["seed"]), preset=recipe["preset"], eps=eps)
+
+
+@lru_cache(maxsize=8)
+def map_grid(name: str) -> Grid:
+    """The obstacle grid of a shipped Moving AI map (cached: path instances share maps)."""
+    return load_movingai(movingai_map(name))
+
+
+def scenario_bytes(inst: Instance) -> bytes:
+    """The bytes the instance's ``sha256`` hashes (module doc)."""
+    if inst.kind == "path":
+        return movingai_map(inst.recipe["map"]).read_bytes()
+    return scenario_io.dumps(build_scenario(inst.recipe)).encode()
+
+
+def sha256(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+# ---------------------------------------------------------------------------------------
+# The families of version 1 (docs/bench.md lists what each stresses)
+# ---------------------------------------------------------------------------------------
+
+#: Seed of the drawn positions: the position of instance seed s is drawn from
+#: ``default_rng([POSITION_SEED, s])``; the drawn point is stored in the recipe.
+POSITION_SEED = 20261217
+
+#: Assignment families: name -> (seed base, overrides, instances at the start, at drawn points).
+ASSIGNMENT_FAMILIES = {
+    "paper": (0, {}, 8, 8),
+    "clustered": (100, {"md_layout": "clustered"}, 8, 8),
+    "blocked": (200, {"link_model": "blocked"}, 6, 6),
+    "nlos": (300, {"link_model": "nlos"}, 6, 6),
+    "channel-tight": (400, {"N_c": 10, "R_comm": 5000}, 6, 6),
+}
+#: The ``eps`` family: fixed weights, two instances at the start and one at a drawn point each.
+EPS_VALUES = (0.0, 0.1, 1.0, 10.0)
+EPS_SEED = 500
+#: The ``scale`` family: K MDs with R_comm = 8000, two instances at the start each.
+SCALE_K = (200, 500, 1000)
+SCALE_SEED = 600
+#: Path rows per shipped map, spread over the later (longer) half of its ``.map.scen``.
+PATH_ROWS = {"Berlin_0_256": 5, "Boston_0_256": 5, "London_0_256": 5, "Paris_0_256": 5,
+             "Berlin_0_512": 3, "Boston_0_1024": 2}
+#: Mission families: name -> (seed base, overrides, instances).
+MISSION_FAMILIES = {"mission-uniform": (700, {}, 4), "mission-clustered": (800, {"md_layout": "clustered"}, 4)}
+
+FAMILIES = (*ASSIGNMENT_FAMILIES, "eps", "scale", "paths", *MISSION_FAMILIES)
+
+
+def drawn_position(scenario: Scenario, seed: int) -> list[float]:
+    """A uniform point of ``[0, S)^2`` in a free cell, from ``default_rng([POSITION_SEED, seed])``."""
+    rng = np.random.default_rng([POSITION_SEED, seed])
+    grid, S = scenario.grid, scenario.params.S
+    while True:
+        point = rng.uniform(0.0, S, size=2)
+        if grid.is_free(grid.cell_of(point)):
+            return [float(v) for v in point]
+
+
+def _assignment(family: str, seed: int, overrides: dict, drawn: bool, label: str | None = None) -> Instance:
+    """An assignment instance; its id is ``<label>-s<seed>-start`` or ``-q`` (a drawn point)."""
+    recipe = {"preset": "paper", "seed": seed, "overrides": dict(overrides)}
+    scen = build_scenario(recipe)
+    recipe["at"] = drawn_position(scen, seed) if drawn else [float(v) for v in scen.uav_start]
+    where = "q" if drawn else "start"
+    return Instance(id=f"{label or family}-s{seed}-{where}", family=family, kind="assignment", recipe=recipe)
+
+
+def _assignment_family(family: str, base: int, overrides: dict, n_start: int, n_drawn: int) -> list[Instance]:
+    return ([_assignment(family, base + k, overrides, False) for k in range(n_start)]
+            + [_assignment(family, base + n_start + k, overrides, True) for k in range(n_drawn)])
+
+
+def _eps_family() -> list[Instance]:
+    return [_assignment("eps", EPS_SEED + 10 * k + j, {"eps": eps}, drawn, label=f"eps{eps:g}")
+            for k, eps in enumerate(EPS_VALUES) for j, drawn in enumerate((False, False, True))]
+
+
+def _scale_family() -> list[Instance]:
+    return [_assignment("scale", SCALE_SEED + 10 * k + j, {"K": K, "R_comm": 8000}, False, label=f"scale-K{K}")
+            for k, K in enumerate(SCALE_K) for j in range(2)]
+
+
+def _path_family() -> list[Instance]:
+    out = []
+    for name, n in PATH_ROWS.items():
+        rows = load_movingai_scen(movingai_scen(name))
+        for index in np.unique(np.round(np.linspace(0.5, 1.0, n) * (len(rows) - 1)).astype(int)):
+            row = rows[int(index)]
+            recipe = {"map": name, "scen_row": int(index), "start": list(row.start), "goal": list(row.goal),
+                      "optimal_length": row.optimal_length}
+            out.append(Instance(id=f"path-{name}-r{int(index)}", family="paths", kind="path", recipe=recipe))
+    return out
+
+
+def _mission_family(family: str, base: int, overrides: dict, n: int) -> list[Instance]:
+    return [Instance(id=f"{family}-s{base + k}", family=family, kind="mission",
+                     recipe={"preset": "paper", "seed": base + k, "overrides": dict(overrides)}) for k in range(n)]
+
+
+def definitions() -> list[Instance]:
+    """Every instance of version 1, in the set's order (the build's input)."""
+    out = []
+    for family, (base, overrides, n_start, n_drawn) in ASSIGNMENT_FAMILIES.items():
+        out += _assignment_family(family, base, overrides, n_start, n_drawn)
+    out += _eps_family() + _scale_family() + _path_family()
+    for family, (base, overrides, n) in MISSION_FAMILIES.items():
+        out += _mission_family(family, base, overrides, n)
+    ids = [i.id for i in out]
+    if len(set(ids)) != len(ids):
+        raise AssertionError("instance ids must be unique")
+    return out
+
+
+def select(instances, family: str | None) -> list[Instance]:
+    """The instances of ``family`` (all when None); InputError naming the families otherwise."""
+    if family is None:
+        return list(instances)
+    chosen = [i for i in instances if i.family == family]
+    if not chosen:
+        raise InputError(f"--family: unknown family {family!r} (expected one of {', '.join(FAMILIES)})")
+    return chosen

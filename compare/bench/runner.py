@@ -1,0 +1,150 @@
+"""``bench run``: every instance solved by one registered method, resumable through the store.
+
+An assignment method answers the ``assignment`` instances (at the instance's position) and
+the ``mission`` instances (``formulations.mission.global_stop`` with it as the assignment
+method); a planner answers the ``path`` instances. Each call is one row of the results
+store (``compare.store``) under the key ``sha256(version, instance id, scenario hash,
+method, full settings, root seed)``, its outputs the answer object, the method's status and
+its wall time; a re-run skips the keys already there (like ``reproduce``). The random
+stream of a call is ``compare.sweep.run_seed(root, key)``. A method that raises on an
+instance gives a row whose reason is the error. Every answer is then judged by
+``compare.bench.answers`` (the model), never by the method's own status.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import time
+import traceback
+from dataclasses import asdict
+
+import numpy as np
+
+from compare.bench import VERSION
+from compare.bench.answers import invalid, judge
+from compare.bench.board import Row, make_row
+from compare.bench.instances import build_scenario, map_grid
+from compare.bench.release import Entry
+from compare.progress import Progress
+from compare.store import Store, dumps
+from compare.sweep import run_seed
+from formulations import registry
+from formulations.core.errors import InputError
+
+KIND_OF = {"assignment": ("assignment", "mission"), "planner": ("path",)}
+
+
+def resolve(method: str) -> registry.MethodSpec:
+    """The registry spec of ``method``: ``NAME`` (an assignment method, else a planner) or
+    ``assignment:NAME`` / ``planner:NAME`` (``planner:exact`` is the exact planner);
+    InputError naming the choices when unknown."""
+    kind, sep, name = method.partition(":")
+    if sep:
+        if kind not in KIND_OF:
+            raise InputError(f"{method!r}: the prefix must be assignment: or planner:")
+        return registry.get(kind, name)
+    for kind in KIND_OF:
+        if method in registry.names(kind):
+            return registry.get(kind, method)
+    return registry.get("assignment", method)  # raises the InputError naming the choices
+
+
+def applicable(entries, method: str) -> list[Entry]:
+    """The entries a method can answer (module doc)."""
+    kinds = KIND_OF[resolve(method).kind]
+    return [e for e in entries if e.instance.kind in kinds]
+
+
+def full_settings(method: str, values: dict) -> dict:
+    """Every settings field of ``method`` (defaults included) as plain JSON."""
+    settings = resolve(method).make_settings(values)
+    return {} if settings is None else json_plain(asdict(settings))
+
+
+def json_plain(obj):
+    import json
+
+    return json.loads(dumps(obj))
+
+
+def run_key(entry: Entry, method: str, settings: dict, root: int) -> str:
+    material = {"bench": VERSION, "id": entry.instance.id, "sha256": entry.sha256, "method": method,
+                "settings": settings, "root": int(root)}
+    return hashlib.sha256(dumps(material).encode()).hexdigest()
+
+
+def solve_one(entry: Entry, method: str, options: dict, seed: int) -> dict:
+    """Run the method on one instance: ``{"answer", "status", "time_s", "error"}`` (never raises)."""
+    spec = resolve(method)
+    inst = entry.instance
+    try:
+        made = spec.make_settings(options)
+        if inst.kind == "path":
+            grid = map_grid(inst.recipe["map"])
+            started = time.perf_counter()
+            res = spec.entry(grid, tuple(inst.recipe["start"]), tuple(inst.recipe["goal"]), settings=made, rng=seed)
+            elapsed = time.perf_counter() - started
+            cells = grid.cell_of(np.asarray(res.path, dtype=float)).tolist()
+            return {"answer": {"path": cells}, "status": res.status, "time_s": elapsed, "error": None}
+        scen = build_scenario(inst.recipe)
+        started = time.perf_counter()
+        if inst.kind == "assignment":
+            res = spec.entry(scen, at=inst.position(), settings=made, rng=seed)
+            elapsed = time.perf_counter() - started
+            answer = None if res.decision is None else {"decision": res.decision.to_json()}
+            return {"answer": answer, "status": res.status, "time_s": elapsed, "error": None}
+        from formulations.mission import global_stop
+
+        res = global_stop.solve(scen, assign=spec.name, assign_settings=made, rng=seed)
+        elapsed = time.perf_counter() - started
+        decision = None if res.result.decision is None else res.result.decision.to_json()
+        answer = {"stop_cell": None if res.stop_cell is None else list(res.stop_cell), "decision": decision}
+        return {"answer": answer, "status": res.status, "time_s": elapsed, "error": None}
+    except Exception as exc:  # noqa: BLE001 -- a method failing on an instance is a row saying why
+        return {"answer": None, "status": "error", "time_s": None,
+                "error": traceback.format_exception_only(type(exc), exc)[-1].strip()}
+
+
+def run(entries, method: str, store: Store, *, options: dict | None = None, root: int = 1, jobs: int = 1,
+        progress: bool = True) -> list[Row]:
+    """Solve every applicable entry (resuming from ``store``) and judge the answers."""
+    todo = applicable(entries, method)
+    settings = full_settings(method, options or {})
+    keys = {run_key(e, method, settings, root): e for e in todo}
+    done = store.finished(keys)
+    pending = [(k, e) for k, e in keys.items() if k not in done]
+    with Progress(f"bench run {method}", total=len(keys), initial=len(done), unit="instance", enabled=progress) as bar:
+        for key, out in _outcomes(pending, method, options or {}, root, jobs):
+            e = keys[key]
+            store.add(key, "bench", method, {"id": e.instance.id, "sha256": e.sha256, "settings": settings, "root": root},
+                      out, out["time_s"] or 0.0)
+            done.add(key)
+            bar.update(len(done), e.instance.id)
+    found = store.get(keys)
+    return [row_of(keys[k], method, found[k]["outputs"]) for k in keys]
+
+
+def row_of(entry: Entry, method: str, outputs: dict) -> Row:
+    """The judged row of one stored call."""
+    if outputs.get("error"):
+        verdict = invalid(f"error: {outputs['error']}")
+    elif outputs.get("answer") is None:
+        verdict = invalid(f"no answer (status {outputs.get('status')})")
+    else:
+        verdict = judge(entry.instance, outputs["answer"])
+    return make_row(entry, method, verdict, outputs.get("time_s"))
+
+
+def _call(key: str, entry: Entry, method: str, options: dict, root: int):
+    return key, solve_one(entry, method, options, run_seed(root, key))
+
+
+def _outcomes(pending, method: str, options: dict, root: int, jobs: int):
+    if jobs == 1:
+        for key, entry in pending:
+            yield _call(key, entry, method, options, root)
+        return
+    from joblib import Parallel, delayed
+
+    yield from Parallel(n_jobs=jobs, return_as="generator_unordered")(
+        delayed(_call)(k, e, method, options, root) for k, e in pending)

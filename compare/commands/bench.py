@@ -1,0 +1,175 @@
+"""``uavfog bench``: the benchmark set ``uavfog-bench/1`` (docs/bench.md, docs/interface.md).
+
+``list``, ``export``, ``run``, ``score``, ``verify`` and ``build``; every one reads the
+released set file unless ``--set FILE`` names another (a rebuilt one).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from compare.commands.common import option
+from formulations.core.errors import InputError, SolverError
+
+
+def register(sub) -> None:
+    from compare.cli import add_json_flag
+
+    p = sub.add_parser("bench", help="the benchmark set uavfog-bench/1: list, export, run, score, verify, build")
+    actions = p.add_subparsers(dest="action", required=True, parser_class=type(p))
+
+    def action(name, help_text, func):
+        a = actions.add_parser(name, help=help_text)
+        a.add_argument("--set", dest="set_file", default=None, metavar="FILE", help="a set file (default: the released one)")
+        add_json_flag(a)
+        a.set_defaults(func=func)
+        return a
+
+    a = action("list", "the instances, families and certificate status", run_list)
+    a.add_argument("--family", default=None, help="only this family")
+    a = action("export", "every scenario as JSON, an index and the best-known answers", run_export)
+    a.add_argument("--out", required=True, metavar="DIR")
+    a = action("run", "solve every instance with a registered method and score it", run_method)
+    a.add_argument("--method", required=True, help="a registered assignment method or planner (plug-ins included); planner:NAME for a planner that shares an assignment method's name")
+    a.add_argument("--family", default=None, help="only this family")
+    a.add_argument("--jobs", type=int, default=1, metavar="N", help="parallel workers (default 1)")
+    a.add_argument("--option", action="append", default=[], metavar="K=V",
+                   help="a setting of the method (repeatable; nested with dots: relax.n_levels=300)")
+    a.add_argument("--seed", type=int, default=1, metavar="ROOT", help="root seed of the runs' streams (default 1)")
+    a.add_argument("--db", default=None, metavar="FILE.sqlite", help="results store (default: OUT/results.sqlite)")
+    a.add_argument("--out", required=True, metavar="DIR")
+    a = action("score", "score answers written by an outside tool", run_score)
+    a.add_argument("--answers", required=True, metavar="DIR", help="one <id>.json answer per instance")
+    a.add_argument("--name", default=None, help="the method's name in the table (default: the folder's name)")
+    a.add_argument("--family", default=None, help="only this family")
+    a.add_argument("--out", required=True, metavar="DIR")
+    a = action("verify", "recompute every certificate; exit 1 listing any mismatch", run_verify)
+    a.add_argument("--family", default=None, help="only this family")
+    a.add_argument("--deep", action="store_true", help="also re-run the procedures behind the bounds (minutes)")
+    a = action("build", "regenerate the whole set and the table of certificate times", run_build)
+    a.add_argument("--out", required=True, metavar="FILE.json", help="the set file to write")
+    a.add_argument("--table", required=True, metavar="FILE.csv", help="the certificate times table")
+    a.add_argument("--family", default=None, help=argparse.SUPPRESS)
+    a.add_argument("--jobs", type=int, default=1, metavar="N", help="parallel workers (default 1)")
+
+
+def _entries(args):
+    from compare.bench import instances, release
+
+    entries = release.load(args.set_file)
+    ids = instances.select([e.instance for e in entries], getattr(args, "family", None))
+    chosen = {i.id for i in ids}
+    return [e for e in entries if e.instance.id in chosen]
+
+
+def run_list(args) -> dict:
+    from compare.bench import VERSION
+
+    entries = _entries(args)
+    families: dict[str, dict] = {}
+    for e in entries:
+        f = families.setdefault(e.instance.family, {"kind": e.instance.kind, "instances": 0, "solved": 0})
+        f["instances"] += 1
+        f["solved"] += bool(e.certificate["solved"])
+    rows = [{"id": e.instance.id, "family": e.instance.family, "kind": e.instance.kind,
+             "bound": e.certificate["bound"], "best_known": e.certificate["value"], "gap": e.certificate["gap"],
+             "solved": e.certificate["solved"]} for e in entries]
+    return {"version": VERSION, "n_instances": len(entries), "n_solved": sum(r["solved"] for r in rows),
+            "families": families, "instances": rows}
+
+
+def run_export(args) -> dict:
+    from compare.bench.export import export
+
+    return export(_entries(args), _out_dir(args.out))
+
+
+def run_method(args) -> dict:
+    from compare.bench import board, runner
+    from compare.commands.scenario import parse_set_option
+    from compare.store import Store
+
+    if args.jobs < 1:
+        raise InputError(f"--jobs: must be >= 1, got {args.jobs}")
+    with option("--method"):
+        runner.resolve(args.method)
+    with option("--option"):
+        options = nested(parse_set_option(args.option))
+        runner.full_settings(args.method, options)
+    entries = runner.applicable(_entries(args), args.method)
+    if not entries:
+        raise InputError(f"--family: {args.method!r} answers none of the chosen instances")
+    out = _out_dir(args.out)
+    with Store(args.db or out / "results.sqlite") as store:
+        rows = runner.run(entries, args.method, store, options=options, root=args.seed, jobs=args.jobs)
+    written = board.write_outputs(rows, out, reference=reference_rows(), title=f"uavfog-bench/1: {args.method}")
+    return {"method": args.method, "instances": len(rows), **written}
+
+
+def run_score(args) -> dict:
+    from compare.bench import board
+    from compare.bench.score import score
+
+    answers = Path(args.answers)
+    if not answers.is_dir():
+        raise InputError(f"--answers: {answers}: not a directory")
+    name = args.name or answers.resolve().name
+    rows = score(_entries(args), answers, name)
+    written = board.write_outputs(rows, _out_dir(args.out), reference=reference_rows(), title=f"uavfog-bench/1: {name}")
+    return {"method": name, "instances": len(rows), "feasible": sum(r.feasible for r in rows), **written}
+
+
+def run_verify(args) -> dict:
+    from compare.bench.verify import verify
+
+    entries = _entries(args)
+    failed = verify(entries, deep=args.deep)
+    if failed:
+        listing = "; ".join(f"{i}: {' / '.join(m)}" for i, m in failed.items())
+        raise SolverError(f"{len(failed)} of {len(entries)} certificates do not recompute: {listing}")
+    return {"verified": len(entries), "deep": args.deep, "mismatches": 0}
+
+
+def run_build(args) -> dict:
+    from compare.bench.build import build
+
+    if args.jobs < 1:
+        raise InputError(f"--jobs: must be >= 1, got {args.jobs}")
+    return build(args.out, table=args.table, jobs=args.jobs, family=args.family)
+
+
+def nested(values: dict) -> dict:
+    """``{"relax.n_levels": 300}`` -> ``{"relax": {"n_levels": 300}}``."""
+    out: dict = {}
+    for key, value in values.items():
+        *parents, leaf = key.split(".")
+        node = out
+        for p in parents:
+            node = node.setdefault(p, {})
+            if not isinstance(node, dict):
+                raise InputError(f"{key}: {p} is both a value and a group")
+        node[leaf] = value
+    return out
+
+
+def reference_rows():
+    """The released leaderboard's rows (the paper's heuristics and ours), for the profile."""
+    from importlib import resources
+
+    from compare.bench.board import row_from_json
+
+    path = Path(str(resources.files("compare.bench") / "data" / "uavfog-bench-1-board.json"))
+    if not path.is_file():
+        return []
+    return [row_from_json(r) for r in json.loads(path.read_text())]
+
+
+def _out_dir(out: str) -> Path:
+    path = Path(out)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"--out: {out}: cannot create the output directory: {exc.strerror or exc}") from None
+    return path
