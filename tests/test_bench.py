@@ -67,6 +67,12 @@ def test_verify_whole_set():
     assert verify(ENTRIES) == {}
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("family", ["eps", "paths"])
+def test_deep_verify_reruns_the_proofs_and_gets_the_stored_bounds(family):
+    assert verify([e for e in ENTRIES if e.instance.family == family], deep=True) == {}
+
+
 def tampered(entry, **changes):
     cert = {**entry.certificate, **changes}
     return replace(entry, certificate=cert)
@@ -84,11 +90,17 @@ def test_verify_catches_a_changed_value_bound_multiplier_or_recipe():
     assert mismatches(moved) == ["sha256: the recipe's scenario bytes hash differently"]
 
 
-@pytest.mark.parametrize("family", ["channel-tight", "mission-clustered"])
-def test_export_is_uavfog_scenario_byte_for_byte(family, tmp_path):
-    entry = next(e for e in ENTRIES if e.instance.family == family)
-    out = tmp_path / "export"
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory):
+    out = tmp_path_factory.mktemp("bench") / "export"
     assert main(["bench", "export", "--out", str(out), "--json"]) == 0
+    return out
+
+
+@pytest.mark.parametrize("family", ["channel-tight", "mission-clustered"])
+def test_export_is_uavfog_scenario_byte_for_byte(family, exported, tmp_path):
+    entry = next(e for e in ENTRIES if e.instance.family == family)
+    out = exported
     exported = (out / "scenarios" / f"{entry.instance.id}.json").read_bytes()
     r = entry.instance.recipe
     sets = [f"--set={k}={json.dumps(v)}" for k, v in r["overrides"].items()]
@@ -98,6 +110,26 @@ def test_export_is_uavfog_scenario_byte_for_byte(family, tmp_path):
     assert hashlib.sha256(exported).hexdigest() == entry.sha256
     index = json.loads((out / "index.json").read_text())
     assert [row["id"] for row in index] == [e.instance.id for e in ENTRIES]
+
+
+def test_scoring_the_exported_best_known_answers_reproduces_the_certificates(exported, tmp_path):
+    out = tmp_path / "score"
+    assert main(["bench", "score", "--answers", str(exported / "best-known"), "--family", "mission-uniform",
+                 "--out", str(out), "--json"]) == 0
+    rows = json.loads((out / "rows.json").read_text())
+    assert len(rows) == 4 and all(r["feasible"] and r["gap_best"] == 0.0 for r in rows)
+    assert (out / "profile.png").stat().st_size > 0
+
+
+def test_verify_exits_1_naming_a_tampered_certificate(tmp_path, capsys):
+    entries = [e for e in ENTRIES if e.instance.family == "eps"]
+    bad = tampered(entries[1], value=entries[1].certificate["value"] * 1.001)
+    path = tmp_path / "set.json"
+    path.write_text(release.dumps([entries[0], bad, *entries[2:]], built={}))
+    assert main(["bench", "verify", "--set", str(path), "--json"]) == 1
+    captured = capsys.readouterr()
+    assert captured.out == "" and bad.instance.id in captured.err and entries[0].instance.id not in captured.err
+    assert main(["bench", "verify", "--set", str(path), "--family", "paper"]) == 2  # not in this set
 
 
 def write(path, obj):

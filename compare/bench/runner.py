@@ -120,8 +120,15 @@ def run(entries, method: str, store: Store, *, options: dict | None = None, root
                       out, out["time_s"] or 0.0)
             done.add(key)
             bar.update(len(done), e.instance.id)
+    return stored_rows(todo, method, store, options=options, root=root)
+
+
+def stored_rows(entries, method: str, store: Store, *, options: dict | None = None, root: int = 1) -> list[Row]:
+    """The judged rows of the calls already in ``store`` (no solving), in the entries' order."""
+    settings = full_settings(method, options or {})
+    keys = {run_key(e, method, settings, root): e for e in applicable(entries, method)}
     found = store.get(keys)
-    return [row_of(keys[k], method, found[k]["outputs"]) for k in keys]
+    return [row_of(keys[k], method, found[k]["outputs"]) for k in keys if k in found]
 
 
 def row_of(entry: Entry, method: str, outputs: dict) -> Row:
