@@ -108,21 +108,26 @@ def _pct(g: float) -> str:
 # ---------------------------------------------------------------------------------------
 
 
+#: Left end of the profile's axis ``tau - 1``: answers within it of the best-known value count as equal to it.
+PROFILE_FLOOR = 1e-7
+
+
 def profile(rows, taus=None) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    """``(taus, {method: rho(taus)})`` over the instances each method was scored on."""
+    """``(taus, {method: rho(taus)})`` over the instances each method was scored on; the
+    default ``taus`` are ``1 + geomspace(PROFILE_FLOOR, largest finite excess)``."""
     by_method: dict[str, list[float]] = {}
     for r in rows:
         ratio = math.inf if r.objective is None else max(r.objective / r.best_known, 1.0) if r.best_known > 0 else 1.0
         by_method.setdefault(r.method, []).append(ratio)
     if taus is None:
-        finite = [v for vs in by_method.values() for v in vs if math.isfinite(v)]
-        top = max(finite, default=1.0)
-        taus = np.geomspace(1.0, max(top * 1.05, 1.0 + 1e-3), 200)
+        top = max((v for vs in by_method.values() for v in vs if math.isfinite(v)), default=1.0) - 1.0
+        taus = 1.0 + np.geomspace(PROFILE_FLOOR, max(top * 1.05, 10 * PROFILE_FLOOR), 300)
     return taus, {m: np.array([np.mean(np.array(v) <= t) for t in taus]) for m, v in by_method.items()}
 
 
 def plot_profile(rows, path: str | Path, title: str) -> Path:
-    """The performance-profile figure (PNG) and its CSV beside it (``<stem>.csv``)."""
+    """The performance-profile figure (PNG) and its CSV beside it (``<stem>.csv``). The axis
+    is ``tau - 1`` on a log scale (ratios here are close to 1)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -131,14 +136,14 @@ def plot_profile(rows, path: str | Path, title: str) -> Path:
     taus, rho = profile(rows)
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     for method, values in rho.items():
-        ax.step(taus, values, where="post", label=method)
+        ax.step(taus - 1.0, values, where="post", label=method)
     ax.set_xscale("log")
-    ax.set_xlabel("tau (objective / best-known value)")
+    ax.set_xlabel("tau - 1 (objective / best-known value - 1)")
     ax.set_ylabel("fraction of instances within tau")
     ax.set_ylim(0, 1.02)
     ax.set_title(title)
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(loc="lower right", fontsize="small")
+    ax.legend(loc="upper left", fontsize="small")
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=120)
@@ -147,7 +152,7 @@ def plot_profile(rows, path: str | Path, title: str) -> Path:
         w = csv.writer(fh)
         w.writerow(["tau", *rho])
         for k, t in enumerate(taus):
-            w.writerow([f"{t:.6g}", *(f"{v[k]:.6g}" for v in rho.values())])
+            w.writerow([f"{t:.10g}", *(f"{v[k]:.6g}" for v in rho.values())])
     return path
 
 
