@@ -187,4 +187,7 @@ def test_bench_run_cli_writes_rows_table_and_profile(toy, tmp_path):
 def test_run_rejects_an_unknown_method_and_option(toy, tmp_path):
     assert main(["bench", "run", "--method", "nope", "--out", str(tmp_path)]) == 2
     assert main(["bench", "run", "--method", "toy", "--option", "colour=red", "--out", str(tmp_path)]) == 2
+    assert main(["bench", "run", "--method", "sketch:exact", "--out", str(tmp_path)]) == 2
     assert "toy" in registry.names("assignment")
+    assert runner.resolve("exact").kind == "assignment" and runner.resolve("planner:exact").kind == "planner"
+    assert {e.instance.kind for e in runner.applicable(ENTRIES, "planner:exact")} == {"path"}

@@ -40,7 +40,7 @@ CERT_SEED = 0
 
 
 def certify(inst: Instance) -> dict:
-    """The certificate of ``inst`` (module doc), with ``time_s`` its CPU-independent wall time."""
+    """The certificate of ``inst`` (module doc), with ``time_s`` its wall time (s)."""
     started = time.perf_counter()
     cert = {"assignment": _assignment, "path": _path, "mission": _mission}[inst.kind](inst)
     cert["time_s"] = time.perf_counter() - started

@@ -14,6 +14,7 @@ instance gives a row whose reason is the error. Every answer is then judged by
 from __future__ import annotations
 
 import hashlib
+import json
 import time
 import traceback
 from dataclasses import asdict
@@ -62,8 +63,6 @@ def full_settings(method: str, values: dict) -> dict:
 
 
 def json_plain(obj):
-    import json
-
     return json.loads(dumps(obj))
 
 
