@@ -1,0 +1,29 @@
+"""Gymnasium environments of the uavfog problem, with the certified optimum in ``info``
+(docs/envs.md): ``uavfog/Stop-v0`` (where to serve the batch) and ``uavfog/Assign-v0``
+(the sites of one batch).
+
+Importing this package registers both ids. Gymnasium 1.x no longer loads third-party
+plug-ins by entry point, so make them either way::
+
+    gymnasium.make("uavfog.envs:uavfog/Stop-v0")   # gymnasium imports uavfog.envs first
+    import uavfog.envs; gymnasium.make("uavfog/Stop-v0")
+"""
+
+from __future__ import annotations
+
+import gymnasium
+
+ENV_IDS = {
+    "uavfog/Stop-v0": "uavfog.envs.stop:StopEnv",
+    "uavfog/Assign-v0": "uavfog.envs.assign:AssignEnv",
+}
+
+
+def register_envs() -> None:
+    """Register the ids of ``ENV_IDS`` that are not registered yet (idempotent)."""
+    for env_id, entry_point in ENV_IDS.items():
+        if env_id not in gymnasium.registry:
+            gymnasium.register(id=env_id, entry_point=entry_point)
+
+
+register_envs()

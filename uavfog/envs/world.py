@@ -1,0 +1,114 @@
+"""What both environments share (docs/envs.md): drawing an episode's scenario, the grid's
+move table, and the per-scenario cache of the solves the model makes.
+
+Scenarios are the project's (``formulations.core.scenario.generate``, docs/model.md
+sections 1-2): an episode draws one ``scenario_seed`` from the environment's
+``np_random`` and generates the scenario of that seed, so ``uavfog scenario --preset P
+--seed <scenario_seed>`` writes the same scenario to a file. Seeds whose batch does not fit
+the environment (empty, or more tasks than ``Assign-v0`` can observe) are skipped by drawing
+the next seed.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass
+
+import numpy as np
+
+from formulations.core.errors import InputError
+from formulations.core.model import Scenario
+from formulations.core.scenario import PRESETS, dumps, generate, preset_params
+
+#: The eight grid moves (dx, dy) of docs/model.md section 6, counter-clockwise from east;
+#: action 8 of ``Stop-v0`` is "stop".
+MOVES = np.array([(1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1)], dtype=np.int64)
+#: Length of each move in cells.
+MOVE_CELLS = np.hypot(MOVES[:, 0], MOVES[:, 1])
+#: Largest scenario seed drawn (scenario seeds are in ``[0, SEED_MAX)``).
+SEED_MAX = 2**31 - 1
+#: Scenario seeds tried before a reset gives up (a preset whose batches never fit).
+MAX_DRAWS = 1000
+#: The scenario options of both environments (constructor keywords and ``reset`` options).
+SCENARIO_KEYS = ("preset", "overrides", "link_model", "md_layout", "flight_model")
+
+
+def scenario_spec(base: dict, options: dict | None) -> tuple[str, dict]:
+    """The preset and the parameter overrides of an episode: the environment's ``base``
+    (constructor) values updated by ``options`` (``reset``); ``link_model``, ``md_layout`` and
+    ``flight_model`` are shorthands for overrides of those parameters."""
+    merged = {**base, **{k: v for k, v in (options or {}).items() if k in SCENARIO_KEYS}}
+    preset = merged.get("preset") or "small"
+    if preset not in PRESETS:
+        raise InputError(f"preset: unknown preset {preset!r} (expected one of {', '.join(PRESETS)})")
+    overrides = dict(merged.get("overrides") or {})
+    for key in ("link_model", "md_layout", "flight_model"):
+        if merged.get(key) is not None:
+            overrides[key] = merged[key]
+    return preset, overrides
+
+
+def draw_scenario(rng: np.random.Generator, preset: str, overrides: dict, *, max_tasks: int | None = None,
+                  scenario_seed: int | None = None) -> Scenario:
+    """The episode's scenario: ``scenario_seed`` if given, else the first seed drawn from
+    ``rng`` whose batch has between 1 and ``max_tasks`` tasks (module doc)."""
+    params = preset_params(preset, overrides)
+    if scenario_seed is not None:
+        return generate(params, int(scenario_seed), preset=preset)
+    for _ in range(MAX_DRAWS):
+        scen = generate(params, int(rng.integers(SEED_MAX)), preset=preset)
+        if 0 < scen.n_tasks <= (max_tasks if max_tasks is not None else scen.n_tasks):
+            return scen
+    raise InputError(f"preset {preset}: no batch with 1..{max_tasks} tasks in {MAX_DRAWS} scenario seeds")
+
+
+def scenario_key(scenario: Scenario) -> str:
+    """A hash of the scenario file's bytes: equal keys, equal scenarios (``scenario.dumps``)."""
+    return hashlib.sha256(dumps(scenario).encode()).hexdigest()
+
+
+def move_table(blocked: np.ndarray) -> np.ndarray:
+    """``allowed[x, y, k]``: move k of ``MOVES`` from free cell (x, y) stays on the map, ends
+    in a free cell and, if diagonal, cuts no corner (both side cells free; docs/model.md
+    section 6). Blocked cells allow nothing."""
+    W, H = blocked.shape
+    free = np.zeros((W + 2, H + 2), dtype=bool)
+    free[1:-1, 1:-1] = ~blocked
+
+    def free_at(dx, dy):
+        return free[1 + dx:W + 1 + dx, 1 + dy:H + 1 + dy]
+
+    here = free_at(0, 0)
+    allowed = np.zeros((W, H, len(MOVES)), dtype=bool)
+    for k, (dx, dy) in enumerate(MOVES.tolist()):
+        ok = here & free_at(dx, dy)
+        if dx and dy:
+            ok &= free_at(dx, 0) & free_at(0, dy)
+        allowed[:, :, k] = ok
+    return allowed
+
+
+@dataclass
+class ScenarioCache:
+    """Solves of one scenario, kept across episodes (same scenario, same numbers): the
+    certificate (``certificate``), and the assignment solves by position (``solves``)."""
+
+    certificate: object = None
+    solves: dict = None
+
+    def __post_init__(self):
+        self.solves = {} if self.solves is None else self.solves
+
+
+class Caches:
+    """At most ``size`` scenarios' ``ScenarioCache``, the least recently used dropped first."""
+
+    def __init__(self, size: int = 256):
+        self.size, self._items = size, {}
+
+    def get(self, key: str) -> ScenarioCache:
+        item = self._items.pop(key, None) or ScenarioCache()
+        self._items[key] = item
+        if len(self._items) > self.size:
+            self._items.pop(next(iter(self._items)))
+        return item
