@@ -1,0 +1,169 @@
+"""Baselines and a learner on ``uavfog/Stop-v0`` against the certified optimum (docs/envs.md).
+
+Policies: random (uniform over allowed actions), "fly to the target MD and stop" (the
+paper's CA mission on the grid), TDO (the stop search on the straight path, with ``best``),
+stop at once, and tabular Q-learning (numpy only) over a coarse discretisation of the
+observation. Each is scored by its gap ``L / L_glob - 1`` to the certified global stop on
+held-out scenario seeds. Writes ``envs_baselines.csv`` (one row per policy and seed),
+``envs_learning.csv`` (the learner's held-out mean L and gap after every block of
+training episodes) and ``envs_learning.png`` (that curve, with the certified optimum
+``mean L_glob`` as a line) to ``--out``.
+
+    python examples/envs_baselines.py --out docs/figures       # ~ a few minutes on a CPU
+    python examples/envs_baselines.py --out /tmp/x --quick     # a smoke run
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+from pathlib import Path
+
+import numpy as np
+
+from uavfog.envs import baselines
+from uavfog.envs.stop import STOP, StopEnv
+
+#: Reset seeds of the held-out evaluation and of the training scenarios (disjoint ranges).
+HELD_OUT, TRAIN = 10_000, 0
+
+
+def discretise(obs: np.ndarray) -> int:
+    """A state index of the observation: elapsed slots (5 levels), the direction (8
+    octants, or "here") and distance (4 levels) to the target MD, and eps (3 levels)."""
+    elapsed = 0 if obs[2] == 0 else 1 + min(int(obs[2] * 20), 3)
+    v = obs[4:6]
+    dist = float(np.hypot(*v))
+    direction = 8 if dist < 0.05 else int(((np.arctan2(v[1], v[0]) + np.pi / 8) % (2 * np.pi)) // (np.pi / 4))
+    level = int(np.searchsorted([0.05, 0.15, 0.3], dist, side="right"))
+    eps = min(int(obs[3] * 3), 2)
+    return ((elapsed * 9 + direction) * 4 + level) * 3 + eps
+
+
+N_STATES = 5 * 9 * 4 * 3
+
+
+class QPolicy:
+    """Greedy (or epsilon-greedy, from ``rng``) in the Q table over the allowed actions."""
+
+    def __init__(self, Q, explore: float = 0.0, rng=None):
+        self.Q, self.explore, self.rng = Q, explore, rng
+
+    def act(self, obs, info) -> int:
+        allowed = np.flatnonzero(info["action_mask"])
+        if self.explore and self.rng.random() < self.explore:
+            return int(self.rng.choice(allowed))
+        q = self.Q[discretise(obs), allowed]
+        return int(allowed[int(np.argmax(q))])
+
+
+def q_learning_episode(env, Q, *, seed, explore, rng, alpha) -> float:
+    """One training episode (undiscounted, sparse return ``-L``); returns L."""
+    obs, info = env.reset(seed=seed)
+    policy = QPolicy(Q, explore, rng)
+    while True:
+        s, a = discretise(obs), policy.act(obs, info)
+        obs, reward, terminated, truncated, info = env.step(a)
+        target = reward if terminated or truncated else reward + Q[discretise(obs), np.flatnonzero(info["action_mask"])].max()
+        Q[s, a] += alpha * (target - Q[s, a])
+        if terminated or truncated:
+            return info["L"]
+
+
+def evaluate(env, make_policy, seeds) -> list[dict]:
+    return [baselines.run_episode(env, make_policy, seed=int(s)) for s in seeds]
+
+
+def stop_at_once(env):
+    return baselines.PathPolicy(np.array(env.unwrapped._cell0)[None])
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", type=Path, required=True)
+    ap.add_argument("--preset", default="small")
+    ap.add_argument("--held-out", type=int, default=30, help="held-out scenario seeds")
+    ap.add_argument("--train-scenarios", type=int, default=40)
+    ap.add_argument("--episodes", type=int, default=600)
+    ap.add_argument("--block", type=int, default=50, help="training episodes between evaluations")
+    ap.add_argument("--quick", action="store_true", help="4 held-out seeds, 40 episodes")
+    args = ap.parse_args(argv)
+    if args.quick:
+        args.held_out, args.train_scenarios, args.episodes, args.block = 4, 4, 40, 20
+    args.out.mkdir(parents=True, exist_ok=True)
+    rng = np.random.default_rng(0)
+    held_out = HELD_OUT + np.arange(args.held_out)
+    evaluator = StopEnv(preset=args.preset)
+    trainer = StopEnv(preset=args.preset, certificate=False)
+    policies = {
+        "random": lambda env: baselines.RandomPolicy(rng),
+        "fly to target (CA)": baselines.target_policy,
+        "TDO (best)": baselines.tdo_policy,
+        "stop at once": stop_at_once,
+    }
+    rows = []
+    for name, make in policies.items():
+        rows += [{"policy": name, "seed": int(s), **pick(info)} for s, info in zip(held_out, evaluate(evaluator, make, held_out))]
+    # Q-learning: Q starts at the mean return of random warm-up episodes (neither optimistic nor pessimistic)
+    warm = [baselines.run_episode(trainer, policies["random"], seed=int(TRAIN + k % args.train_scenarios))["L"] for k in range(20)]
+    Q = np.full((N_STATES, STOP + 1), -float(np.mean(warm)))
+    curve = []
+    for episode in range(args.episodes + 1):
+        if episode % args.block == 0:
+            infos = evaluate(evaluator, lambda env: QPolicy(Q), held_out)
+            curve.append({"episodes": episode, "mean_L": float(np.mean([i["L"] for i in infos])),
+                          "mean_gap": float(np.mean([i["gap"] for i in infos])),
+                          "mean_L_glob": float(np.mean([i["L_glob"] for i in infos])),
+                          "mean_lower_bound": float(np.mean([i["lower_bound"] for i in infos]))})
+            print(f"episode {episode}: held-out mean L {curve[-1]['mean_L']:.4f}, mean gap {100 * curve[-1]['mean_gap']:.2f} %", flush=True)
+        if episode < args.episodes:
+            explore = max(0.05, 1.0 - episode / (0.6 * args.episodes))
+            q_learning_episode(trainer, Q, seed=int(TRAIN + rng.integers(args.train_scenarios)), explore=explore, rng=rng, alpha=0.1)
+    rows += [{"policy": "Q-learning", "seed": int(s), **pick(info)} for s, info in zip(held_out, infos)]
+    write_csv(args.out / "envs_baselines.csv", rows)
+    write_csv(args.out / "envs_learning.csv", curve)
+    plot(args.out / "envs_learning.png", curve, rows)
+    print(table(rows))
+
+
+def pick(info: dict) -> dict:
+    return {k: info[k] for k in ("scenario_seed", "L", "L_glob", "lower_bound", "gap", "certified_gap", "t_stop")}
+
+
+def write_csv(path: Path, rows: list[dict]) -> None:
+    with open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+
+
+def table(rows: list[dict]) -> str:
+    """The docs/envs.md table: mean and max gap per policy, and how often it hits L_glob."""
+    lines = ["| policy | mean gap to L_glob | max gap | episodes at the optimum (gap <= 1e-9) |", "|---|---|---|---|"]
+    for name in dict.fromkeys(r["policy"] for r in rows):
+        gaps = np.array([r["gap"] for r in rows if r["policy"] == name])
+        lines.append(f"| {name} | {100 * gaps.mean():.2f} % | {100 * gaps.max():.2f} % | {int((gaps <= 1e-9).sum())}/{len(gaps)} |")
+    return "\n".join(lines)
+
+
+def plot(path: Path, curve: list[dict], rows: list[dict]) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    x = [c["episodes"] for c in curve]
+    ax.plot(x, [c["mean_L"] for c in curve], "o-", label="Q-learning (greedy), held-out mean L")
+    ax.axhline(curve[-1]["mean_L_glob"], color="k", lw=1.5, label="certified optimum, mean L_glob")
+    for name, style in (("fly to target (CA)", ":"), ("random", "--")):
+        ax.axhline(np.mean([r["L"] for r in rows if r["policy"] == name]), ls=style, color="grey", lw=1, label=name)
+    ax.set_xlabel("training episodes")
+    ax.set_ylabel("mean mission cost L (s-equivalent)")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,92 @@
+"""Baseline policies of ``uavfog/Stop-v0`` (docs/envs.md "Baselines"), each ``policy(env)``
+returning an object with ``act(obs, info) -> action`` for the episode that ``env`` has just
+reset (``env`` unwrapped, or any wrapper of a ``StopEnv``).
+
+- ``RandomPolicy``: uniform over the actions ``info["action_mask"]`` allows (stop included);
+- ``TargetPolicy``: the paper's CA mission on the grid: fly a shortest grid path to the cell
+  of the target MD (docs/model.md section 7) and stop there;
+- ``TdoPolicy``: the paper's TDO with the certified assignment: the stop search on the
+  straight segment to the target (``formulations.mission.tdo.solve`` with ``best``) gives
+  the stop point ``q(t*)``; stop at once when ``t* = 0``, else fly a shortest grid path to
+  the reachable free cell nearest ``q(t*)`` (the straight segment ignores obstacles, so
+  ``q(t*)`` may lie in a blocked cell) and stop there.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from formulations import registry
+from formulations.core.scenario import target_md
+from formulations.mission import tdo
+from formulations.paths.exact import octile_distances, octile_path
+from uavfog.envs.stop import STOP
+from uavfog.envs.world import MOVES
+
+
+class RandomPolicy:
+    """Uniform over the allowed actions (``info["action_mask"]``), from ``rng``."""
+
+    def __init__(self, rng):
+        self.rng = rng
+
+    def act(self, obs, info) -> int:
+        return int(self.rng.choice(np.flatnonzero(info["action_mask"])))
+
+
+class PathPolicy:
+    """Follow a list of grid cells from the UAV's start cell, then stop."""
+
+    def __init__(self, cells):
+        cells = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
+        steps = np.diff(cells, axis=0)
+        self.actions = [int(np.flatnonzero((MOVES == s).all(axis=1))[0]) for s in steps] + [STOP]
+        self.k = 0
+
+    def act(self, obs, info) -> int:
+        self.k += 1
+        return self.actions[self.k - 1]
+
+
+def path_to(env, goal_cell) -> PathPolicy:
+    """The policy flying a shortest grid path from the start cell to ``goal_cell`` and stopping."""
+    start = np.array(env.unwrapped._cell0)
+    goal = np.asarray(goal_cell, dtype=np.int64)
+    if np.array_equal(start, goal):
+        return PathPolicy(start[None])
+    return PathPolicy(octile_path(env.unwrapped.scenario.grid, tuple(start.tolist()), tuple(goal.tolist())))
+
+
+def nearest_reachable_cell(env, point) -> np.ndarray:
+    """The reachable free cell whose centre is nearest ``point`` (ties: lowest index)."""
+    scen = env.unwrapped.scenario
+    grid = scen.grid
+    reach = np.isfinite(octile_distances(grid, [env.unwrapped._cell0])[0])
+    cells = np.argwhere(reach)
+    d = np.hypot(*(grid.centre(cells) - np.asarray(point)).T)
+    return cells[int(np.argmin(d))]
+
+
+def target_policy(env) -> PathPolicy:
+    """``TargetPolicy``: to the target MD's cell (module doc)."""
+    scen = env.unwrapped.scenario
+    return path_to(env, nearest_reachable_cell(env, scen.mds[target_md(scen)]))
+
+
+def tdo_policy(env) -> PathPolicy:
+    """``TdoPolicy``: to the TDO stop with ``best`` (module doc)."""
+    base = env.unwrapped
+    res = tdo.solve(base.scenario, assign=registry.load("assignment", "best"), rng=base.solver_seed)
+    if res.t_stop == 0:
+        return PathPolicy(np.array(base._cell0)[None])
+    return path_to(env, nearest_reachable_cell(env, res.stop))
+
+
+def run_episode(env, make_policy, *, seed=None, options=None) -> dict:
+    """One episode of ``make_policy(env)`` after ``env.reset(seed, options)``; the final info."""
+    obs, info = env.reset(seed=seed, options=options)
+    policy = make_policy(env)
+    while True:
+        obs, _, terminated, truncated, info = env.step(policy.act(obs, info))
+        if terminated or truncated:
+            return info
