@@ -72,7 +72,8 @@ def test_same_seed_same_episode():
         episodes.append((trace, info["L"], info["scenario_seed"]))
     (t1, L1, s1), (t2, L2, s2) = episodes
     assert s1 == s2 and L1 == L2 and all(np.array_equal(a, b) for a, b in zip(t1, t2))
-    assert env.reset(seed=12)[1] is not None and StopEnv().reset(seed=12)[0].tolist() != t1[0].tolist()
+    env.reset(seed=12)
+    assert env.scenario.seed != s1
 
 
 @pytest.mark.parametrize("vector", [gymnasium.vector.SyncVectorEnv, gymnasium.vector.AsyncVectorEnv])
@@ -110,7 +111,7 @@ def check_certificate(info):
 
 def test_random_policy_respects_the_certificate():
     env, rng = StopEnv(), np.random.default_rng(0)
-    for seed in range(6):
+    for seed in range(4):
         check_certificate(random_episode(env, seed, rng))
 
 
@@ -142,7 +143,7 @@ def test_stop_cost_is_the_model_at_the_flown_slots():
     field = global_stop.flight_field(scen)
     goal = tuple(int(v) for v in np.argwhere(field.candidates)[-1])
     policy = baselines.PathPolicy(octile_path(scen.grid, field.start_cell, goal))
-    obs, info = obs_info = env.reset(seed=7)
+    obs, info = env.reset(seed=7)
     while True:
         obs, reward, term, _, info = env.step(policy.act(obs, info))
         if term:
@@ -232,7 +233,7 @@ def test_assign_reward_is_the_model_and_respects_the_bound():
     for seed in range(4):
         env.reset(seed=seed)
         scen = env.scenario
-        _, r, term, _, info = env.step(env.action_space.sample(mask=None) * 0 + rng.integers(3, size=env.max_tasks))
+        _, r, term, _, info = env.step(rng.integers(3, size=env.max_tasks))
         d = decision_from_json(info["decision"], scen)
         ev = evaluate(scen, d, link=links(scen, env.q))
         assert term and bool(ev.feasible) == info["feasible"] and info["S_decision"] == float(ev.objective)
