@@ -44,7 +44,8 @@ N_STATES = 5 * 9 * 4 * 3
 
 
 class QPolicy:
-    """Greedy (or epsilon-greedy, from ``rng``) in the Q table over the allowed actions."""
+    """Greedy (or epsilon-greedy, from ``rng``) in the Q table over the allowed actions;
+    among equal values "stop" first, then the higher action index."""
 
     def __init__(self, Q, explore: float = 0.0, rng=None):
         self.Q, self.explore, self.rng = Q, explore, rng
@@ -53,8 +54,8 @@ class QPolicy:
         allowed = np.flatnonzero(info["action_mask"])
         if self.explore and self.rng.random() < self.explore:
             return int(self.rng.choice(allowed))
-        q = self.Q[discretise(obs), allowed]
-        return int(allowed[int(np.argmax(q))])
+        q = self.Q[discretise(obs), allowed[::-1]]
+        return int(allowed[::-1][int(np.argmax(q))])  # ties go to "stop" (last): an unseen state serves the batch
 
 
 def q_learning_episode(env, Q, *, seed, explore, rng, alpha) -> float:
@@ -84,7 +85,7 @@ def main(argv=None) -> None:
     ap.add_argument("--preset", default="small")
     ap.add_argument("--held-out", type=int, default=30, help="held-out scenario seeds")
     ap.add_argument("--train-scenarios", type=int, default=40)
-    ap.add_argument("--episodes", type=int, default=600)
+    ap.add_argument("--episodes", type=int, default=600, help="training episodes (0: the baselines only)")
     ap.add_argument("--block", type=int, default=50, help="training episodes between evaluations")
     ap.add_argument("--quick", action="store_true", help="4 held-out seeds, 40 episodes")
     args = ap.parse_args(argv)
@@ -104,6 +105,10 @@ def main(argv=None) -> None:
     rows = []
     for name, make in policies.items():
         rows += [{"policy": name, "seed": int(s), **pick(info)} for s, info in zip(held_out, evaluate(evaluator, make, held_out))]
+    if args.episodes == 0:  # baselines only
+        write_csv(args.out / "envs_baselines.csv", rows)
+        print(table(rows))
+        return
     # Q-learning: Q starts at the mean return of random warm-up episodes (neither optimistic nor pessimistic)
     warm = [baselines.run_episode(trainer, policies["random"], seed=int(TRAIN + k % args.train_scenarios))["L"] for k in range(20)]
     Q = np.full((N_STATES, STOP + 1), -float(np.mean(warm)))

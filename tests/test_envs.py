@@ -266,3 +266,16 @@ def test_example_quick_run(tmp_path):
         L, L_glob, lb = float(row["L"]), float(row["L_glob"]), float(row["lower_bound"])
         assert lb <= L_glob <= L and float(row["gap"]) == pytest.approx(L / L_glob - 1)
     assert (tmp_path / "envs_learning.png").stat().st_size > 0
+
+
+def test_bad_options_are_input_errors_naming_the_key():
+    from formulations.core.errors import InputError
+
+    with pytest.raises(InputError, match="reward"):
+        StopEnv(reward="dense")
+    with pytest.raises(InputError, match="completion"):
+        AssignEnv(completion="exact")
+    with pytest.raises(InputError, match="'presett'"):
+        StopEnv(certificate=False).reset(seed=0, options={"presett": "paper"})
+    with pytest.raises(InputError, match="params.link_model"):
+        StopEnv(certificate=False).reset(seed=0, options={"link_model": "fog"})

@@ -30,6 +30,7 @@ import numpy as np
 from gymnasium import spaces
 
 from formulations.assignment import nlp
+from formulations.core.errors import InputError
 from formulations.core.feasibility import allowed_sites
 from formulations.core.model import MD, Decision, evaluate, links
 from formulations.core.result import certified
@@ -63,11 +64,11 @@ class AssignEnv(gym.Env):
                  position: str = "start", completion: str = "closed_form", certificate: bool = True,
                  solver_seed: int = 0, render_mode: str | None = None):
         if completion not in COMPLETIONS:
-            raise ValueError(f"completion must be one of {COMPLETIONS}, got {completion!r}")
+            raise InputError(f"completion: must be one of {COMPLETIONS}, got {completion!r}")
         if position not in POSITIONS:
-            raise ValueError(f"position must be one of {POSITIONS}, got {position!r}")
+            raise InputError(f"position: must be one of {POSITIONS}, got {position!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+            raise InputError(f"render_mode: must be None or 'rgb_array', got {render_mode!r}")
         self._base = {"preset": preset, "overrides": overrides, "link_model": link_model, "md_layout": md_layout,
                       "flight_model": flight_model}
         self.max_tasks = max_tasks if max_tasks is not None else default_max_tasks(*scenario_spec(self._base, None))
@@ -81,13 +82,13 @@ class AssignEnv(gym.Env):
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
         options = options or {}
+        preset, overrides = scenario_spec(self._base, options)
         scenario = options.get("scenario")
         if scenario is None:
-            preset, overrides = scenario_spec(self._base, options)
             scenario = draw_scenario(self.np_random, preset, overrides, max_tasks=self.max_tasks,
                                      scenario_seed=options.get("scenario_seed"))
         if not 0 < scenario.n_tasks <= self.max_tasks:
-            raise ValueError(f"the batch has {scenario.n_tasks} tasks; Assign-v0 takes 1..{self.max_tasks}")
+            raise InputError(f"scenario: the batch has {scenario.n_tasks} tasks; Assign-v0 takes 1..{self.max_tasks}")
         self.scenario = scenario
         self._cache = self.caches.get(scenario_key(scenario))
         self.q = self._draw_position()

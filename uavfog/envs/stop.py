@@ -23,6 +23,7 @@ from gymnasium import spaces
 
 from formulations import registry
 from formulations.core import flight
+from formulations.core.errors import InputError
 from formulations.core.scenario import target_md
 from formulations.mission import global_stop
 from formulations.mission.search import certified_objective
@@ -52,9 +53,9 @@ class StopEnv(gym.Env):
                  slot_cap: int | None = None, patch_radius: int = 2, work_map: int = 8, solver_seed: int = 0,
                  render_mode: str | None = None):
         if reward not in REWARDS:
-            raise ValueError(f"reward must be one of {REWARDS}, got {reward!r}")
+            raise InputError(f"reward: must be one of {REWARDS}, got {reward!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+            raise InputError(f"render_mode: must be None or 'rgb_array', got {render_mode!r}")
         registry.get("assignment", assign)
         self._base = {"preset": preset, "overrides": overrides, "link_model": link_model, "md_layout": md_layout,
                       "flight_model": flight_model}
@@ -71,9 +72,9 @@ class StopEnv(gym.Env):
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
         options = options or {}
+        preset, overrides = scenario_spec(self._base, options)
         scenario = options.get("scenario")
         if scenario is None:
-            preset, overrides = scenario_spec(self._base, options)
             scenario = draw_scenario(self.np_random, preset, overrides, scenario_seed=options.get("scenario_seed"))
         self._start_episode(scenario)
         return self._observation(), self._step_info()

@@ -33,10 +33,17 @@ MAX_DRAWS = 1000
 SCENARIO_KEYS = ("preset", "overrides", "link_model", "md_layout", "flight_model")
 
 
+#: Every key ``reset(options=...)`` accepts: the scenario options, a seed, or a scenario.
+RESET_KEYS = SCENARIO_KEYS + ("scenario_seed", "scenario")
+
+
 def scenario_spec(base: dict, options: dict | None) -> tuple[str, dict]:
     """The preset and the parameter overrides of an episode: the environment's ``base``
     (constructor) values updated by ``options`` (``reset``); ``link_model``, ``md_layout`` and
     ``flight_model`` are shorthands for overrides of those parameters."""
+    unknown = sorted(set(options or {}) - set(RESET_KEYS))
+    if unknown:
+        raise InputError(f"reset options: unknown key {unknown[0]!r} (expected one of {', '.join(RESET_KEYS)})")
     merged = {**base, **{k: v for k, v in (options or {}).items() if k in SCENARIO_KEYS}}
     preset = merged.get("preset") or "small"
     if preset not in PRESETS:
