@@ -2,7 +2,7 @@
 
 Policies: random (uniform over allowed actions), "fly to the target MD and stop" (the
 paper's CA mission on the grid), TDO (the stop search on the straight path, with ``best``),
-stop at once, and tabular Q-learning (numpy only) over a coarse discretisation of the
+stop at once, and tabular Double Q-learning (numpy only) over a coarse discretisation of the
 observation. Each is scored by its gap ``L / L_glob - 1`` to the certified global stop on
 held-out scenario seeds. Writes ``envs_baselines.csv`` (one row per policy and seed),
 ``envs_learning.csv`` (the learner's held-out mean L and gap after every block of
@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from formulations.core.scenario import preset_params
 from uavfog.envs import baselines
 from uavfog.envs.stop import STOP, StopEnv
 
@@ -58,16 +59,41 @@ class QPolicy:
         return int(allowed[::-1][int(np.argmax(q))])  # ties go to "stop" (last): an unseen state serves the batch
 
 
-def q_learning_episode(env, Q, *, seed, explore, rng, alpha) -> float:
+class DoubleQ:
+    """Double Q-learning (van Hasselt 2010): two tables, each updated toward the other's
+    value of its own greedy action, so the max over noisy estimates does not inflate the
+    value of moving on; step size 1/n per (state, action) (sample means: the returns of
+    different scenarios share a state). ``Q`` (their mean) drives the policy."""
+
+    def __init__(self, init: float):
+        self.tables = np.full((2, N_STATES, STOP + 1), init)
+        self.counts = np.zeros((2, N_STATES, STOP + 1))
+
+    @property
+    def Q(self) -> np.ndarray:
+        return self.tables.mean(axis=0)
+
+    def update(self, rng, s, a, reward, next_s, next_allowed) -> None:
+        k = int(rng.integers(2))
+        this, other = self.tables[k], self.tables[1 - k]
+        target = reward
+        if next_s is not None:
+            target += other[next_s, next_allowed[int(np.argmax(this[next_s, next_allowed]))]]
+        self.counts[k, s, a] += 1
+        this[s, a] += (target - this[s, a]) / self.counts[k, s, a]
+
+
+def q_learning_episode(env, learner: DoubleQ, *, seed, explore, rng) -> float:
     """One training episode (undiscounted, sparse return ``-L``); returns L."""
     obs, info = env.reset(seed=seed)
-    policy = QPolicy(Q, explore, rng)
+    policy = QPolicy(learner.Q, explore, rng)
     while True:
         s, a = discretise(obs), policy.act(obs, info)
         obs, reward, terminated, truncated, info = env.step(a)
-        target = reward if terminated or truncated else reward + Q[discretise(obs), np.flatnonzero(info["action_mask"])].max()
-        Q[s, a] += alpha * (target - Q[s, a])
-        if terminated or truncated:
+        done = terminated or truncated
+        learner.update(rng, s, a, reward, None if done else discretise(obs), np.flatnonzero(info["action_mask"]))
+        policy.Q = learner.Q
+        if done:
             return info["L"]
 
 
@@ -83,6 +109,7 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, required=True)
     ap.add_argument("--preset", default="small")
+    ap.add_argument("--M-factor", type=float, default=1.0, help="the effective mass M times this (docs/model.md section 7)")
     ap.add_argument("--held-out", type=int, default=30, help="held-out scenario seeds")
     ap.add_argument("--train-scenarios", type=int, default=40)
     ap.add_argument("--episodes", type=int, default=600, help="training episodes (0: the baselines only)")
@@ -94,8 +121,9 @@ def main(argv=None) -> None:
     args.out.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(0)
     held_out = HELD_OUT + np.arange(args.held_out)
-    evaluator = StopEnv(preset=args.preset)
-    trainer = StopEnv(preset=args.preset, certificate=False)
+    overrides = {"M": preset_params(args.preset).M * args.M_factor}
+    evaluator = StopEnv(preset=args.preset, overrides=overrides)
+    trainer = StopEnv(preset=args.preset, overrides=overrides, certificate=False)
     policies = {
         "random": lambda env: baselines.RandomPolicy(rng),
         "fly to target (CA)": baselines.target_policy,
@@ -111,10 +139,11 @@ def main(argv=None) -> None:
         return
     # Q-learning: Q starts at the mean return of random warm-up episodes (neither optimistic nor pessimistic)
     warm = [baselines.run_episode(trainer, policies["random"], seed=int(TRAIN + k % args.train_scenarios))["L"] for k in range(20)]
-    Q = np.full((N_STATES, STOP + 1), -float(np.mean(warm)))
+    learner = DoubleQ(-float(np.mean(warm)))
     curve = []
     for episode in range(args.episodes + 1):
         if episode % args.block == 0:
+            Q = learner.Q
             infos = evaluate(evaluator, lambda env: QPolicy(Q), held_out)
             curve.append({"episodes": episode, "mean_L": float(np.mean([i["L"] for i in infos])),
                           "mean_gap": float(np.mean([i["gap"] for i in infos])),
@@ -123,7 +152,7 @@ def main(argv=None) -> None:
             print(f"episode {episode}: held-out mean L {curve[-1]['mean_L']:.4f}, mean gap {100 * curve[-1]['mean_gap']:.2f} %", flush=True)
         if episode < args.episodes:
             explore = max(0.05, 1.0 - episode / (0.6 * args.episodes))
-            q_learning_episode(trainer, Q, seed=int(TRAIN + rng.integers(args.train_scenarios)), explore=explore, rng=rng, alpha=0.1)
+            q_learning_episode(trainer, learner, seed=int(TRAIN + rng.integers(args.train_scenarios)), explore=explore, rng=rng)
     rows += [{"policy": "Q-learning", "seed": int(s), **pick(info)} for s, info in zip(held_out, infos)]
     write_csv(args.out / "envs_baselines.csv", rows)
     write_csv(args.out / "envs_learning.csv", curve)
