@@ -1,20 +1,23 @@
-"""``summary.json`` and ``report.md``: the paper's headline claims next to ours (issues 7, 12).
+"""``summary.json`` and ``report.md``: the paper's headline claims next to ours.
 
 Each claim has the paper's sentence and numbers, our spread over runs (n, mean, std,
-min, quartiles, max: ``compare.figures.spread``) and a verdict with its reason
-(``judge``), by a stated rule:
+min, quartiles, max: ``compare.figures.spread``) and a verdict with its reason as
+sentences (``judge``). One rule, whatever the number of runs (quick or full):
 
-- "up to X" (CA, ACO): the saving holds when our maximum reaches X;
-- "more than X" (TDO, against CA without TDO, the paper's comparison): it holds when our
-  median exceeds X;
-- convergence (about 25 vs about 35 iterations): reproduced when PSO's median
-  iteration count is below GA's (the paper's qualitative claim; the counts are shown);
-- TDO and ACO are M-dependent (docs/model.md section 7): their saving vs CA grows with M
-  without limit when the UAV does not fly (the saving is then the flight CA makes and
-  TDO skips). So a TDO/ACO claim is "reproduced" only if its saving holds **and** the
-  median mission stops inside its path, ``0 < median t*/T_end < 1``; a median stop
-  fraction of 0 gives "not reproduced" because the mission does not fly, of 1 because
-  it flies to the end (TDO's stop changes nothing).
+- **reproduced**: the paper's numbers are reached. Convergence ("about 25 vs about 35
+  iterations"): PSO's and GA's median iteration counts are each within ``COUNT_TOLERANCE``
+  (20 %) of the paper's, and PSO's is below GA's. A saving "up to X" (CA, ACO): our largest
+  saving reaches X; "more than X" (TDO): our median saving exceeds X; every saving of the
+  claim must.
+- **holds in kind**: the paper's ordering holds but its numbers do not: PSO's median count is
+  below GA's; every compared pair's median saving is positive (the method is better in
+  the typical run).
+- **not reproduced**: otherwise.
+
+TDO and ACO are M-dependent (docs/model.md section 7): their saving vs CA grows with M
+without limit when the UAV does not fly (the saving is then the flight CA makes and TDO
+skips). So a TDO/ACO claim is "not reproduced" whatever its saving unless the median
+mission stops inside its path, ``0 < median t*/T_end < 1``.
 
 A claim whose figure could not run is present with ``"available": false`` and the reason
 (e.g. "not available: formulations.mission.tdo missing"), never with invented numbers.
@@ -44,6 +47,9 @@ CHECKS = {"ca": [("ca_vs_ga", "max", 0.30), ("ca_vs_pso", "max", 0.30)],
           "aco": [("aco_vs_ca", "max", 0.2556), ("aco_vs_ran", "max", 0.5747)]}
 #: Claims whose saving counts only while the median mission stops inside its path.
 STOPPED = ("tdo", "aco")
+#: "About N iterations": a median count within this fraction of N.
+COUNT_TOLERANCE = 0.20
+VERDICTS = ("reproduced", "holds in kind", "not reproduced")
 
 
 def verdict(claim_id: str, ours: dict) -> str:
@@ -52,52 +58,83 @@ def verdict(claim_id: str, ours: dict) -> str:
 
 
 def judge(claim_id: str, ours: dict) -> tuple[str, str]:
-    """``(verdict, reason)`` by the rules of the module doc; verdict "no data" when a
+    """``(verdict, reason)`` by the one rule of the module doc; verdict "no data" when a
     needed spread is empty."""
     if claim_id == "convergence":
         return _convergence(ours)
-    checks = []
-    for name, key, target in CHECKS[claim_id]:
+    reached, in_kind, sentences = [], [], []
+    for name, statistic, target in CHECKS[claim_id]:
         v = ours.get(name, {})
         if v.get("n", 0) == 0:
-            return "no data", f"no {name} values"
-        holds = v[key] >= target if key == "max" else v[key] > target
-        checks.append((holds, f"{name} {key} {_pct(v[key])} {'>=' if key == 'max' else '>'} {_pct(target)}: {'yes' if holds else 'no'}"))
-    saving = "reproduced" if all(h for h, _ in checks) else ("partly reproduced" if any(h for h, _ in checks) else "not reproduced")
-    why = "; ".join(text for _, text in checks)
+            return "no data", f"No {_pair(name)} values."
+        value = v[statistic]
+        reached.append(value >= target if statistic == "max" else value > target)
+        in_kind.append(v["median"] > 0)
+        sentences.append(_saving_sentence(name, statistic, value, target, v["median"]))
+    level = "reproduced" if all(reached) else "holds in kind" if all(in_kind) else "not reproduced"
+    why = " ".join(sentences)
     if claim_id not in STOPPED:
-        return saving, why
+        return level, why
     frac = ours.get(f"{claim_id}_stop_fraction", {})
     if frac.get("n", 0) == 0:
-        return "no data", f"no {claim_id}_stop_fraction values"
-    where = _stop_regime(frac["median"])
+        return "no data", f"No {claim_id.upper()} stop fractions."
     endpoint = ours.get(f"{claim_id}_vs_better_endpoint", {})
-    endpoint_text = (f"; saving vs the better endpoint min(L(0), L(T_end)): median {_pct(endpoint['median'])}"
-                     if endpoint.get("n") else "")
+    endpoint_text = (f" Against the better endpoint min(L(0), L(T_end)) of its own path the median saving is "
+                     f"{_pct(endpoint['median'])}." if endpoint.get("n") else "")
+    where = _stop_regime(frac["median"])
     if where is None:
-        return saving, f"{why}; the median mission stops at {_pct(frac['median'])} of its path{endpoint_text}"
-    held = " (the saving alone would pass)" if saving != "not reproduced" else ""
-    return "not reproduced", f"{where}{held}; {why}{endpoint_text}"
+        return level, f"{why} The median mission stops at {_pct(frac['median'])} of its path.{endpoint_text}"
+    held = " The saving alone would pass." if level != "not reproduced" else ""
+    return "not reproduced", f"{where}{held} {why}{endpoint_text}"
+
+
+def _pair(name: str) -> str:
+    """``"ca_vs_ga"`` -> ``"CA over GA"``."""
+    method, _, ref = name.partition("_vs_")
+    return f"{method.upper()} over {ref.upper()}"
+
+
+def _saving_sentence(name: str, statistic: str, value: float, target: float, median: float) -> str:
+    method, _, ref = name.partition("_vs_")
+    what = "largest" if statistic == "max" else "median"
+    reached = value >= target if statistic == "max" else value > target
+    verb = "reaching" if reached else "below"
+    sentence = f"{method.upper()}'s {what} saving over {ref.upper()} is {_pct(value)}, {verb} the paper's {_pct(target)}"
+    if statistic == "max" and not reached:
+        kind = "better" if median > 0 else "not better"
+        sentence += f"; its median saving is {_pct(median)} ({kind} in the typical run)"
+    elif statistic == "median" and not reached and median <= 0:
+        sentence += " (not better in the typical run)"
+    return sentence + "."
 
 
 def _stop_regime(median_fraction: float) -> str | None:
     """Why a median stop fraction outside (0, 1) voids a TDO/ACO saving; None inside."""
     if median_fraction <= 0:
-        return ("mission does not fly: the median mission stops at its start (median t*/T_end = 0), so the saving "
-                "vs CA is the flight CA makes and TDO skips, which grows with M without limit")
+        return ("The median mission does not fly: it stops at its start (median t*/T_end = 0), so the saving over CA "
+                "is the flight CA makes and TDO skips, which grows with M without limit.")
     if median_fraction >= 1:
-        return ("flies to the end: the median mission stops at its path's end (median t*/T_end = 1), so TDO's stop "
-                "choice changes nothing at this M")
+        return ("The median mission flies to the end of its path (median t*/T_end = 1), so TDO's stop choice changes "
+                "nothing at this M.")
     return None
 
 
 def _convergence(ours: dict) -> tuple[str, str]:
     p, g = (ours.get(m, {}).get("iterations") for m in ("pso", "ga"))
     if not p or not g or p.get("n", 0) == 0 or g.get("n", 0) == 0:
-        return "no data", "no iteration counts"
-    faster = p["median"] < g["median"]
-    return ("reproduced" if faster else "not reproduced"), (f"median iterations PSO {p['median']:g} "
-                                                           f"{'<' if faster else '>='} GA {g['median']:g}")
+        return "no data", "No iteration counts."
+    paper = {"PSO": 25, "GA": 35}
+    ours_med = {"PSO": p["median"], "GA": g["median"]}
+    faster = ours_med["PSO"] < ours_med["GA"]
+    off = [m for m in paper if abs(ours_med[m] - paper[m]) > COUNT_TOLERANCE * paper[m]]
+    first = (f"PSO stops after a median {ours_med['PSO']:g} iterations and GA after {ours_med['GA']:g} "
+             f"(the paper: about 25 and 35).")
+    if not faster:
+        return "not reproduced", f"{first} PSO is not faster than GA."
+    if off:
+        return "holds in kind", (f"{first} PSO is faster, as in the paper, but {' and '.join(off)}'s count is more than "
+                                 f"{100 * COUNT_TOLERANCE:.0f} % off the paper's.")
+    return "reproduced", f"{first} PSO is faster and both counts are within {100 * COUNT_TOLERANCE:.0f} % of the paper's."
 
 
 def build_summary(results: dict, *, profile, stats, wall_time_s: float, db: str, compute_time_s: float) -> dict:
@@ -126,7 +163,8 @@ def build_summary(results: dict, *, profile, stats, wall_time_s: float, db: str,
         "wall_time_s": wall_time_s,
         "compute_time_s": compute_time_s,
         "db": db,
-        "runs": {"total": stats.total, "resumed": stats.resumed, "done": stats.done, "failed": stats.failed},
+        "runs": {"total": stats.total, "resumed": stats.resumed, "done": stats.done, "failed": stats.failed,
+                 "first_failure": None if stats.first_failure is None else stats.first_failure.sentence()},
         "claims": claims,
         "mass": _section(results, "mass", tables.pop("mass", None)),
         "channels": _section(results, "channels", tables.pop("channels", None)),
@@ -192,7 +230,11 @@ def markdown(summary: dict) -> str:
         why = f"<br>({c['why']})" if c.get("why") else ""
         lines.append(f"| {c['id']} | {c['paper']} | {cell} | **{c['verdict']}**{why} |")
     lines += ["", ("Reductions are `(L_ref - L_method) / L_ref` per run (Fig. 8's axis); for CA, per run and slot of Fig. 6. "
-                   "Verdict rules: `compare/report.py`."), ""]
+                   f"Verdicts, the same rule at any number of runs: **reproduced** when the paper's numbers are reached "
+                   f"(an iteration count within {100 * COUNT_TOLERANCE:.0f} % of the paper's, a saving at least the paper's); "
+                   "**holds in kind** when the paper's ordering holds but not its numbers (PSO faster than GA, a positive "
+                   "median saving); else **not reproduced**. A TDO/ACO saving counts only if the median mission stops "
+                   "inside its path."), ""]
     lines += _stops_section(summary["claims"]) + _mass_section(summary["mass"]) + _channels_section(summary["channels"])
     lines += _global_section(summary.get("global", {"available": False, "reason": "not run"}))
     lines += ["", "## Gap to the certified lower bound (ours)", ""]
@@ -292,7 +334,7 @@ def _channels_section(ch: dict) -> list[str]:
     if cmp["available"]:
         lo, hi = cmp["independent"]["ca_vs_pso_binding_mean"]
         verdict = cmp["verdict"]
-        lines += ["", (f"Independent measurement (issue 12): where the budget binds CA is {_pct(-hi)}-{_pct(-lo)} worse than PSO "
+        lines += ["", (f"Independent measurement (the same model, B = 1 MHz): where the budget binds CA is {_pct(-hi)}-{_pct(-lo)} worse than PSO "
                        f"on average, and exact vs PSO never exceeds {_pct(cmp['independent']['exact_vs_pso_max'])}, so the paper's "
                        f"'up to 30 %' is above what any allocation can reach. Ours: CA vs PSO where binding, mean "
                        f"{_pct(cmp['ca_vs_pso_binding_mean'])} ({'CA worse' if cmp['ca_worse_than_pso_where_binding'] else 'CA better'}"

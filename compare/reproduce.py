@@ -19,7 +19,8 @@ from pathlib import Path
 from compare import report
 from compare.figures import FIGURES, PROFILES, Context, FigureResult
 from compare.store import Store
-from compare.sweep import run_sweep
+from compare.sweep import run_sweep, used_specs
+from formulations.core.errors import InputError
 
 
 def figure_module(name: str):
@@ -33,35 +34,63 @@ def figure_module(name: str):
 
 def reproduce(out, *, profile: str = "quick", runs: int | None = None, jobs: int = 1, backend: str = "local",
               scheduler: str | None = None, db=None, only=None, root: int = 2022, progress: bool = True,
-              write_report: bool = True, methods=None, extra_methods=()) -> dict:
+              write_report: bool = True, methods=None, extra_methods=(), options=None, image_format: str = "png") -> dict:
     """Run the reproduction into directory ``out``; returns the summary (also in ``out/summary.json``
     and ``out/report.md`` unless ``write_report`` is False: a figure script run alone).
 
-    ``methods`` (replacing the gap figure's list) and ``extra_methods`` (added to it) name
-    registered assignment methods (``compare.figures.Context``, docs/plugins.md)."""
+    ``methods`` (replacing the gap figure's list and restricting every other figure to
+    those that need no other assignment method) and ``extra_methods`` (added to the gap
+    figure's) name registered assignment methods; ``options``: ``{(kind, method): settings}``
+    for every run of that method (``compare.figures.Context``, docs/plugins.md)."""
     started = time.perf_counter()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     prof = PROFILES[profile] if runs is None else replace(PROFILES[profile], runs=runs)
     ctx = Context(profile=prof, root=root, methods=None if methods is None else tuple(methods),
-                  extra_methods=tuple(extra_methods))
+                  extra_methods=tuple(extra_methods), options=dict(options or {}), image_format=image_format)
     modules = [figure_module(n) for n in (only or FIGURES)]
-    plans = {m.NAME: m.runs(ctx) for m in modules}
+    plans, results = plan_figures(ctx, modules)
+    all_runs = [r for plan in plans.values() for r in plan.runs()]
+    check_options_used(ctx, all_runs)
     db_path = Path(db) if db else out / "results.sqlite"
     with Store(db_path) as store:
-        all_runs = [r for plan in plans.values() for r in plan.runs()]
         stats = run_sweep(all_runs, store, backend=backend, jobs=jobs, scheduler=scheduler,
                           label=f"reproduce ({prof.name})", progress=progress)
         rows = store.get(r.key for r in all_runs)
-    results = {}
     for m in modules:
+        if m.NAME not in plans:
+            continue
         try:
             results[m.NAME] = m.draw(ctx, plans[m.NAME], rows, out)
         except Exception as exc:  # noqa: BLE001 -- one broken figure must not hide the others; reported, exit 1
             detail = traceback.format_exception_only(type(exc), exc)[-1].strip()
             results[m.NAME] = FigureResult(name=m.NAME, title=m.TITLE, status=f"error: {detail}")
+    results = {m.NAME: results[m.NAME] for m in modules}
     summary = report.build_summary(results, profile=prof, stats=stats, wall_time_s=time.perf_counter() - started,
                                    db=str(db_path), compute_time_s=sum(row["wall_time_s"] for row in rows.values()))
     if write_report:
         report.write(out, summary)
     return summary
+
+
+def plan_figures(ctx: Context, modules) -> tuple[dict, dict]:
+    """``(name -> Plan, name -> FigureResult)``: the plans of the figures that run and, for
+    those ``ctx.methods`` leaves out (``Context.unchosen``), a "skipped" result naming why."""
+    plans, skipped = {}, {}
+    for m in modules:
+        plan = m.runs(ctx)
+        left_out = None if getattr(m, "COMPARES_CHOSEN_METHODS", False) else ctx.unchosen(plan)
+        if left_out:
+            reason = f"skipped: needs {', '.join(left_out)}, not in --methods"
+            skipped[m.NAME] = FigureResult(name=m.NAME, title=m.TITLE, status=reason, notes=[reason])
+        else:
+            plans[m.NAME] = plan
+    return plans, skipped
+
+
+def check_options_used(ctx: Context, runs) -> None:
+    """InputError if an ``--option`` names a method that no planned run uses (it would be ignored)."""
+    used = {(s.kind, s.name) for s in used_specs(runs)}
+    for kind, name in ctx.options:
+        if (kind, name) not in used:
+            raise InputError(f"--option {name}.*: no run of the chosen figures uses the {kind} method {name!r}")

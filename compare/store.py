@@ -1,4 +1,4 @@
-"""The results store: one SQLite row per finished run (issue 7, docs/interface.md "Reproduction").
+"""The results store: one SQLite row per finished run (docs/interface.md "Reproduction").
 
 Table ``runs``: ``key`` (PRIMARY KEY, ``compare.sweep.Run.key``), ``kind``, ``method``,
 ``inputs`` (JSON: scenario spec and hash, settings, position or mission), ``outputs``

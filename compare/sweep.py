@@ -1,4 +1,4 @@
-"""Sweep runner: runs with stable keys, per-key random streams, joblib and Dask backends (issue 7).
+"""Sweep runner: runs with stable keys, per-key random streams, joblib and Dask backends.
 
 A ``Run`` is one call of one method of the registry (``formulations.registry``): ``solve``
 (an assignment method at a UAV position), ``plan`` (a trajectory planner from the UAV start
@@ -18,12 +18,21 @@ run gets the same stream however the sweep is ordered, split, resumed or distrib
 Backends: ``local`` (joblib on ``jobs`` processes; in-process when ``jobs == 1``) and
 ``dask`` (``dask.distributed.Client`` at ``scheduler``, or a ``LocalCluster``). Results are
 written to the store by the calling process as they arrive, one transaction per run.
+
+Methods registered at run time (``formulations.registry.register`` in a script, not an
+entry point) exist only in the calling process, so the specs of every method the pending
+runs use travel with each run (``shipped_specs``) and a worker registers them before it
+executes it (``execute_with``); a worker imports a method's module by its name, so a
+method whose module is ``__main__`` (or is not importable by name) is refused before the
+first run (``check_importable``), with the fix.
 """
 
 from __future__ import annotations
 
 import hashlib
+import importlib.util
 import json
+import sys
 import time
 import traceback
 from dataclasses import asdict, dataclass
@@ -185,10 +194,15 @@ def method_settings(kind: str, method: str, values: dict):
 
 @dataclass(frozen=True)
 class Outcome:
+    """What one run gave: its outputs, or its error and whether a re-run can change it
+    (``retryable``: the machine ran out of memory or a file/OS call failed; any other error
+    comes from the run's inputs and seed, which a re-run repeats)."""
+
     key: str
     outputs: dict | None
     error: str | None
     wall_time_s: float
+    retryable: bool = False
 
 
 def execute(run: Run) -> Outcome:
@@ -199,7 +213,44 @@ def execute(run: Run) -> Outcome:
         return Outcome(run.key, outputs, None, time.perf_counter() - started)
     except Exception as exc:  # noqa: BLE001 -- recorded in the store's failures table, retried next sweep
         detail = traceback.format_exception_only(type(exc), exc)[-1].strip()
-        return Outcome(run.key, None, detail, time.perf_counter() - started)
+        return Outcome(run.key, None, detail, time.perf_counter() - started, retryable=isinstance(exc, (MemoryError, OSError)))
+
+
+def execute_with(specs: tuple[registry.MethodSpec, ...], run: Run) -> Outcome:
+    """``execute`` in a worker process, after registering the caller's ``specs`` there
+    (methods registered at run time exist only in the process that registered them)."""
+    for spec in specs:
+        registry.register(spec, replace_existing=True)
+    return execute(run)
+
+
+def used_specs(runs) -> tuple[registry.MethodSpec, ...]:
+    """The registry specs of every method the runs call: assignment methods (``solve`` and
+    the missions' ``method``) and planners (``plan`` and the missions' ``planner``)."""
+    names = {}
+    for run in runs:
+        kind = "assignment" if run.kind == "mission" else REGISTRY_KIND[run.kind]
+        names[(kind, run.method)] = None
+        planner = run.where.get("planner", "straight") if run.kind == "mission" else "straight"
+        if planner != "straight":
+            names[("planner", planner)] = None
+    return tuple(registry.get(kind, name) for kind, name in names)
+
+
+def check_importable(specs) -> None:
+    """InputError (before any run) naming a method whose module a worker process cannot
+    import by name: one defined in the ``__main__`` script, or one not on ``sys.path``."""
+    for spec in specs:
+        module = sys.modules.get(spec.module)
+        if spec.module.split(".")[0] == "__main__" or (module is not None and module.__spec__ is None):
+            where = "the script you ran (__main__)"
+        elif importlib.util.find_spec(spec.module) is None:
+            where = f"module {spec.module}, which is not on sys.path"
+        else:
+            continue
+        raise InputError(f"{spec.kind} method {spec.name!r} is defined in {where}, which a worker process cannot import: "
+                         f"move it into a module file on sys.path (e.g. {spec.name}.py next to the script) and register "
+                         f"MethodSpec(module=\"{spec.name}\", ...), or run with --jobs 1")
 
 
 def _execute(run: Run) -> dict:
@@ -264,24 +315,47 @@ def _mission(run: Run, scen: Scenario, seed: int) -> dict:
 
 
 @dataclass(frozen=True, kw_only=True)
+class Failure:
+    """A failed run: which method, its error line, and whether a re-run can fix it."""
+
+    kind: str
+    method: str
+    error: str
+    retryable: bool
+
+    def sentence(self) -> str:
+        fix = ("a re-run retries it" if self.retryable else
+               "a re-run fails the same way (same inputs, same seed): fix the method, its settings or its installation")
+        return f"first failure: {self.kind} {self.method!r}: {self.error}; {fix}"
+
+
+@dataclass(frozen=True, kw_only=True)
 class SweepStats:
     total: int
     resumed: int
     done: int
     failed: int
     wall_time_s: float
+    first_failure: Failure | None = None
 
 
 def run_sweep(runs, store: Store, *, backend: str = "local", jobs: int = 1, scheduler: str | None = None,
               label: str = "sweep", progress: bool = True) -> SweepStats:
-    """Execute the runs whose keys the store lacks, writing each result as it arrives."""
+    """Execute the runs whose keys the store lacks, writing each result as it arrives.
+
+    Out of process (``jobs > 1`` or ``dask``) every run carries the specs of the methods the
+    pending runs use; InputError before the first run if a worker could not import one."""
     started = time.perf_counter()
     unique = {r.key: r for r in runs}
     finished = store.finished(unique)
     pending = [unique[k] for k in sorted(unique) if k not in finished]
+    specs = used_specs(pending)
+    if pending and (backend != "local" or jobs > 1):
+        check_importable(specs)
     done = failed = 0
+    first = None
     with Progress(label, total=len(unique), initial=len(finished), unit="run", enabled=progress) as bar:
-        for outcome in _outcomes(pending, backend, jobs, scheduler):
+        for outcome in _outcomes(pending, specs, backend, jobs, scheduler):
             run = unique[outcome.key]
             if outcome.error is None:
                 store.add(run.key, run.kind, run.method, run.inputs(), outcome.outputs, outcome.wall_time_s)
@@ -289,12 +363,13 @@ def run_sweep(runs, store: Store, *, backend: str = "local", jobs: int = 1, sche
             else:
                 store.fail(run.key, run.kind, run.method, run.inputs(), outcome.error)
                 failed += 1
+                first = first or Failure(kind=run.kind, method=run.method, error=outcome.error, retryable=outcome.retryable)
             bar.update(len(finished) + done + failed, f"{failed} failed" if failed else "")
     return SweepStats(total=len(unique), resumed=len(finished), done=done, failed=failed,
-                      wall_time_s=time.perf_counter() - started)
+                      wall_time_s=time.perf_counter() - started, first_failure=first)
 
 
-def _outcomes(pending: list[Run], backend: str, jobs: int, scheduler: str | None):
+def _outcomes(pending: list[Run], specs: tuple, backend: str, jobs: int, scheduler: str | None):
     if not pending:
         return
     if backend == "local":
@@ -303,14 +378,14 @@ def _outcomes(pending: list[Run], backend: str, jobs: int, scheduler: str | None
             return
         from joblib import Parallel, delayed
 
-        yield from Parallel(n_jobs=jobs, return_as="generator_unordered")(delayed(execute)(r) for r in pending)
+        yield from Parallel(n_jobs=jobs, return_as="generator_unordered")(delayed(execute_with)(specs, r) for r in pending)
     elif backend == "dask":
-        yield from _dask_outcomes(pending, jobs, scheduler)
+        yield from _dask_outcomes(pending, specs, jobs, scheduler)
     else:
         raise ValueError(f"unknown backend {backend!r} (expected local or dask)")
 
 
-def _dask_outcomes(pending: list[Run], jobs: int, scheduler: str | None):
+def _dask_outcomes(pending: list[Run], specs: tuple, jobs: int, scheduler: str | None):
     from dask.distributed import Client, LocalCluster, as_completed
 
     cluster = None
@@ -321,7 +396,7 @@ def _dask_outcomes(pending: list[Run], jobs: int, scheduler: str | None):
                                dashboard_address=None)
         client = Client(cluster)
     try:
-        futures = client.map(execute, pending, key=[f"uavfog-{r.key}" for r in pending], pure=False)
+        futures = client.map(execute_with, [specs] * len(pending), pending, key=[f"uavfog-{r.key}" for r in pending], pure=False)
         for future in as_completed(futures):
             yield future.result()
     finally:

@@ -1,4 +1,4 @@
-"""Verdict rules and report sections of ``compare.report`` on synthetic summaries (issue 12).
+"""Verdict rules and report sections of ``compare.report`` on synthetic summaries.
 
 The rules must not be winnable by the choice of M: a TDO/ACO saving counts only while the
 median mission stops strictly inside its path.
@@ -35,7 +35,7 @@ def test_saving_inflated_by_M_is_not_reproduced():
     """A big saving vs CA from a mission that does not fly: the flight CA makes and TDO skips."""
     verdict, why = report.judge("tdo", tdo([0.6, 0.7, 0.8, 0.9, 0.95], [0.0, 0.0, 0.0, 0.02, 0.3], endpoint=[0, 0, 0, 0.01, 0.02]))
     assert verdict == "not reproduced"
-    assert why.startswith("mission does not fly") and "would pass" in why
+    assert why.startswith("The median mission does not fly") and "would pass" in why
 
 
 def test_interior_stop_with_saving_above_the_paper_is_reproduced():
@@ -44,25 +44,27 @@ def test_interior_stop_with_saving_above_the_paper_is_reproduced():
     assert "does not fly" not in why and "flies to the end" not in why
 
 
-def test_interior_stop_with_saving_below_the_paper_is_not_reproduced():
+def test_interior_stop_with_a_positive_saving_below_the_paper_holds_in_kind():
     verdict, why = report.judge("tdo", tdo([0.05, 0.1, 0.2], [0.3, 0.5, 0.7]))
-    assert verdict == "not reproduced"
-    assert "does not fly" not in why and "tdo_vs_ca median" in why
+    assert verdict == "holds in kind"
+    assert report.verdict("tdo", tdo([-0.01, 0.0, 0.2], [0.3, 0.5, 0.7])) == "not reproduced"
+    assert "does not fly" not in why and "TDO's median saving over CA is 10.0 %, below the paper's 45.0 %." in why
 
 
 def test_flies_to_the_end():
     verdict, why = report.judge("tdo", tdo([0.0, 0.0, 0.01], [1.0, 1.0, 0.9]))
-    assert (verdict, why.split(":")[0]) == ("not reproduced", "flies to the end")
+    assert verdict == "not reproduced" and why.startswith("The median mission flies to the end")
     # even a large ACO saving does not count when ACO flies to the end of its (shorter) path
     verdict, why = report.judge("aco", aco([0.3, 0.4], [0.6, 0.7], [1.0, 1.0]))
-    assert verdict == "not reproduced" and why.startswith("flies to the end")
+    assert verdict == "not reproduced" and why.startswith("The median mission flies to the end")
 
 
 def test_aco_rules():
     assert report.verdict("aco", aco([0.1, 0.3], [0.5, 0.6], [0.3, 0.5])) == "reproduced"
-    assert report.verdict("aco", aco([0.1, 0.3], [0.4, 0.5], [0.3, 0.5])) == "partly reproduced"
-    assert report.verdict("aco", aco([0.1, 0.2], [0.4, 0.5], [0.3, 0.5])) == "not reproduced"
-    assert report.judge("aco", aco([0.1, 0.3], [0.5, 0.6], [0.0, 0.0, 0.5]))[1].startswith("mission does not fly")
+    assert report.verdict("aco", aco([0.1, 0.3], [0.4, 0.5], [0.3, 0.5])) == "holds in kind"
+    assert report.verdict("aco", aco([0.1, 0.2], [0.4, 0.5], [0.3, 0.5])) == "holds in kind"
+    assert report.verdict("aco", aco([-0.1, -0.05, 0.3], [0.4, 0.5], [0.3, 0.5])) == "not reproduced"
+    assert report.judge("aco", aco([0.1, 0.3], [0.5, 0.6], [0.0, 0.0, 0.5]))[1].startswith("The median mission does not fly")
 
 
 def test_the_gate_is_strict_at_both_ends():
@@ -73,7 +75,7 @@ def test_the_gate_is_strict_at_both_ends():
 
 
 def test_missing_numbers_give_no_data():
-    assert report.judge("tdo", {"tdo_vs_ca": spread([0.5])}) == ("no data", "no tdo_stop_fraction values")
+    assert report.judge("tdo", {"tdo_vs_ca": spread([0.5])}) == ("no data", "No TDO stop fractions.")
     assert report.verdict("tdo", tdo([], [0.5])) == "no data"
     assert report.verdict("aco", {}) == "no data"
 
@@ -110,21 +112,29 @@ def test_no_M_wins_the_tdo_claim_without_an_interior_stop():
         for s in stops:
             assert -1e-12 <= s.saving_vs_better_endpoint() <= s.saving_vs_end() + 1e-12
         seen.append((ours["tdo_vs_ca"]["median"], verdict, why))
-    assert seen[-1][0] > 0.9 and seen[-1][1] == "not reproduced" and seen[-1][2].startswith("mission does not fly")
-    assert seen[0][1] == "not reproduced" and seen[0][2].startswith("flies to the end")
+    assert seen[-1][0] > 0.9 and seen[-1][1] == "not reproduced" and seen[-1][2].startswith("The median mission does not fly")
+    assert seen[0][1] == "not reproduced" and seen[0][2].startswith("The median mission flies to the end")
     # on this staircase the saving vs CA passes 45 % only once the mission no longer flies
     inflated = [(v, why) for s, v, why in seen if s > 0.45]
-    assert inflated and all(v == "not reproduced" and why.startswith("mission does not fly") for v, why in inflated)
+    assert inflated and all(v == "not reproduced" and why.startswith("The median mission does not fly") for v, why in inflated)
 
 
-# --- CA and convergence: the existing rules ----------------------------------------------------
+# --- CA and convergence: one rule at any number of runs -----------------------------------------
 
 
 def test_ca_rules():
     assert report.verdict("ca", {"ca_vs_ga": spread([0.1, 0.31]), "ca_vs_pso": spread([0.2, 0.30])}) == "reproduced"
-    assert report.verdict("ca", {"ca_vs_ga": spread([0.1, 0.31]), "ca_vs_pso": spread([0.2, 0.25])}) == "partly reproduced"
-    assert report.verdict("ca", {"ca_vs_ga": spread([0.1, 0.2]), "ca_vs_pso": spread([0.02])}) == "not reproduced"
+    assert report.verdict("ca", {"ca_vs_ga": spread([0.1, 0.31]), "ca_vs_pso": spread([0.2, 0.25])}) == "holds in kind"
+    assert report.verdict("ca", {"ca_vs_ga": spread([0.1, 0.2]), "ca_vs_pso": spread([0.02])}) == "holds in kind"
+    assert report.verdict("ca", {"ca_vs_ga": spread([-0.1, 0.0, 0.2]), "ca_vs_pso": spread([0.02])}) == "not reproduced"
     assert report.verdict("ca", {"ca_vs_ga": spread([]), "ca_vs_pso": spread([0.5])}) == "no data"
+
+
+def test_ca_reason_is_sentences_with_the_numbers():
+    _, why = report.judge("ca", {"ca_vs_ga": spread([0.01, 0.09, 0.093]), "ca_vs_pso": spread([0.2, 0.31])})
+    assert why.startswith("CA's largest saving over GA is 9.3 %, below the paper's 30.0 %; its median saving is 9.0 % (better in the typical run).")
+    assert "CA's largest saving over PSO is 31.0 %, reaching the paper's 30.0 %." in why
+    assert ">=" not in why and ": no" not in why
 
 
 def test_convergence_rule():
@@ -132,6 +142,20 @@ def test_convergence_rule():
     assert report.verdict("convergence", {"pso": it([24, 25, 26]), "ga": it([34, 35, 36])}) == "reproduced"
     assert report.verdict("convergence", {"pso": it([35, 36]), "ga": it([34, 35, 36])}) == "not reproduced"
     assert report.verdict("convergence", {"pso": it([]), "ga": it([34])}) == "no data"
+    # faster but the counts far from the paper's (the quick run's 47 vs 52): in kind, not reproduced
+    assert report.verdict("convergence", {"pso": it([47]), "ga": it([52])}) == "holds in kind"
+    assert report.verdict("convergence", {"pso": it([29]), "ga": it([42])}) == "reproduced"  # both within 20 %
+    assert report.verdict("convergence", {"pso": it([31]), "ga": it([42])}) == "holds in kind"
+
+
+@pytest.mark.parametrize("copies", [1, 5])
+def test_the_rule_does_not_depend_on_the_number_of_runs(copies):
+    """The same per-run values repeated (a quick and a full run of the same distribution)
+    get the same verdict for every claim."""
+    it = lambda v: {"iterations": spread(v * copies)}  # noqa: E731
+    assert report.verdict("convergence", {"pso": it([40, 47, 50]), "ga": it([50, 52, 60])}) == "holds in kind"
+    assert report.verdict("ca", {"ca_vs_ga": spread([0.01, 0.09] * copies), "ca_vs_pso": spread([0.02, 0.1] * copies)}) == "holds in kind"
+    assert report.verdict("tdo", tdo([0.02, 0.05, 0.1] * copies, [0.3, 0.5, 0.6] * copies)) == "holds in kind"
 
 
 # --- the stop accessor ---------------------------------------------------------------------------
@@ -237,14 +261,14 @@ def test_summary_and_markdown_from_synthetic_figures():
                "mass": FigureResult(name="mass", title="mass", tables={"mass": mass}),
                "channels": FigureResult(name="channels", title="channels", tables={"channels": ch})}
     profile = SimpleNamespace(name="synthetic", runs=3, preset="paper", sensitivity_runs=1, channel_runs=1)
-    stats = SimpleNamespace(total=0, resumed=0, done=0, failed=0)
+    stats = SimpleNamespace(total=0, resumed=0, done=0, failed=0, first_failure=None)
     summary = report.build_summary(results, profile=profile, stats=stats, wall_time_s=0.0, db="x", compute_time_s=0.0)
     claims = {c["id"]: c for c in summary["claims"]}
-    assert claims["tdo"]["verdict"] == "not reproduced" and claims["tdo"]["why"].startswith("mission does not fly")
+    assert claims["tdo"]["verdict"] == "not reproduced" and claims["tdo"]["why"].startswith("The median mission does not fly")
     assert claims["aco"]["verdict"] == "reproduced"
     assert not claims["ca"]["available"] and not claims["convergence"]["available"]
     assert summary["mass"]["available"] and summary["channels"]["available"] and summary["channels"]["comparison"]["verdict"] == "confirmed"
     md = report.markdown(summary)
-    assert "mission does not fly" in md and "md_layout='clustered'" in md and "**confirmed**" in md
+    assert "mission does not fly" in md and "issue" not in md and "md_layout='clustered'" in md and "**confirmed**" in md
     empty = report.build_summary({}, profile=profile, stats=stats, wall_time_s=0.0, db="x", compute_time_s=0.0)
     assert empty["mass"] == {"available": False, "reason": "not run"} and "Not available: not run" in report.markdown(empty)

@@ -80,7 +80,7 @@ _OMPL = {"iterations": 20000, "time_limit": 60.0}
 #: scenarios per MD layout against the global stop (~20-60 s each) with a 6 x 6 field lattice.
 #: ``full``: 50 scenarios per point of the paper's figures (as the paper), 10 per regime
 #: variant and MD layout, 20 per channel cell, the paper's own budgets (CA: 40 particles,
-#: 100 iterations) in every mission; within the 60-minute budget on 2 cores (issue 12).
+#: 100 iterations) in every mission; within the 60-minute budget on 2 cores.
 PROFILES = {
     "tiny": Profile(name="tiny", runs=2, preset="small", slots=3, mission_L=1.0, sensitivity_runs=1, channel_runs=1, global_runs=1, global_lattice=3, settings={
         "solve:pso": _swarm(8, 8), "solve:ca": _swarm(8, 8),
@@ -103,22 +103,50 @@ PROFILES = {
 
 @dataclass(frozen=True, kw_only=True)
 class Context:
-    """A sweep's profile and root seed, and the assignment methods compared by the gap figure.
+    """A sweep's profile and root seed, the methods compared, the users' settings, the image format.
 
-    ``methods``: the gap figure's methods instead of its own list (None: ``fig_gap.METHODS``);
-    ``extra_methods``: registered methods added to them, e.g. an outside method registered
-    with ``formulations.registry.register`` or the ``uavfog.methods`` entry points
-    (docs/plugins.md).
+    ``methods``: the gap figure's methods instead of its own list (None: ``fig_gap.METHODS``),
+    and a filter of the other figures: one runs only if every assignment method its runs
+    use is among ``methods`` and ``extra_methods`` (``chosen``);
+    ``extra_methods``: registered methods added to the gap figure's, e.g. an outside method
+    registered with ``formulations.registry.register`` or the ``uavfog.methods`` entry points
+    (docs/plugins.md); ``options``: ``{(kind, method): settings}`` (``--option``) applied to every
+    run of that method after the profile's budget; ``image_format``: ``png``, ``svg`` or ``pdf``.
     """
 
     profile: Profile
     root: int = 2022
     methods: tuple[str, ...] | None = None
     extra_methods: tuple[str, ...] = ()
+    options: dict = field(default_factory=dict)
+    image_format: str = "png"
 
     def compared(self, default: tuple[str, ...]) -> tuple[str, ...]:
         """The methods a comparison figure runs: ``methods`` (or ``default``) then the extras, once each."""
         return tuple(dict.fromkeys((default if self.methods is None else self.methods) + self.extra_methods))
+
+    def unchosen(self, plan: "Plan") -> tuple[str, ...] | None:
+        """The assignment methods ``plan`` uses that ``methods`` leaves out (None: no filter,
+        or a plan that uses none of the chosen methods: all of its methods)."""
+        if self.methods is None:
+            return None
+        used = tuple(dict.fromkeys(run.method for run in plan.runs() if run.kind in ("solve", "mission")))
+        chosen = set(self.methods) | set(self.extra_methods)
+        left_out = tuple(m for m in used if m not in chosen)
+        return left_out if len(left_out) < len(used) else used or ("no assignment method",)
+
+    def user_settings(self, kind: str, method: str, where: dict | None) -> dict:
+        """The ``--option`` settings of a run: its method's (a mission: ``assign`` and ``planner``)."""
+        where = where or {}
+        if kind == "solve":
+            return self.options.get(("assignment", method), {})
+        if kind == "plan":
+            return self.options.get(("planner", method), {})
+        out = {"assign": self.options.get(("assignment", method), {})}
+        planner = where.get("planner", "straight")
+        if planner != "straight" and where.get("stop") != "global":
+            out["planner"] = self.options.get(("planner", planner), {})
+        return {k: v for k, v in out.items() if v}
 
     def spec(self, r: int, **overrides) -> ScenarioSpec:
         """Scenario r: seed from the r-th ``SeedSequence(root).spawn`` child."""
@@ -146,9 +174,8 @@ class Plan:
     def add(self, tags: dict, kind: str, method: str, spec: ScenarioSpec, *, where=None, settings=None) -> Run | None:
         """Add one run with the profile's budget (plus ``settings``); None if its method is
         missing or its scenario's overrides are rejected (``rejected``)."""
-        budget = self.ctx.profile.budget(kind, method)
-        for k, v in (settings or {}).items():
-            budget[k] = {**budget.get(k, {}), **v} if isinstance(v, dict) else v
+        budget = merged(merged(self.ctx.profile.budget(kind, method), settings or {}),
+                        self.ctx.user_settings(kind, method, where))
         try:
             run = make_run(kind, method, spec, root=self.ctx.root, settings=budget, where=where)
         except Unavailable as exc:
@@ -164,6 +191,14 @@ class Plan:
 
     def runs(self) -> list[Run]:
         return [run for _, run in self.items]
+
+
+def merged(base: dict, extra: dict) -> dict:
+    """``base`` updated by ``extra``, nested dicts merged key by key (a new dict)."""
+    out = dict(base)
+    for k, v in extra.items():
+        out[k] = merged(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
 
 
 @dataclass(kw_only=True)
@@ -260,20 +295,13 @@ def figure():
     return plt.subplots(figsize=(6.4, 4.2))
 
 
-def save(fig, path: Path) -> str:
+def save(fig, path: Path, image_format: str = "png", **layout) -> str:
+    """Write ``fig`` as ``path`` with the suffix of ``image_format`` (png, svg, pdf); the file name.
+    ``layout``: arguments of ``tight_layout`` (e.g. ``rect`` to keep room for a legend)."""
     import matplotlib.pyplot as plt
 
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    path = Path(path).with_suffix(f".{image_format}")
+    fig.tight_layout(**layout)
+    fig.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(fig)
     return path.name
-
-
-def main(name: str, argv=None) -> int:
-    """``python -m compare.figures.<module>``: ``uavfog reproduce --only <name> --no-report``
-    (same options, same store; the reproduction's summary.json and report.md are left alone)."""
-    import sys
-
-    from compare.cli import main as cli_main
-
-    return cli_main(["reproduce", "--only", name, "--no-report", *(sys.argv[1:] if argv is None else argv)])

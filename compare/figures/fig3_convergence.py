@@ -62,14 +62,14 @@ def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
             continue
         width = max(len(h) for _, h, _, _ in data[m])
         rel = np.array([np.pad(np.asarray(h) / h[-1], (0, width - len(h)), mode="edge") for _, h, _, _ in data[m]])
-        for row in rel:
-            ax.plot(np.arange(1, width + 1), row, color=colour, alpha=0.15, lw=0.7)
+        for i, row in enumerate(rel):
+            ax.plot(np.arange(1, width + 1), row, color=colour, alpha=0.15, lw=0.7, label=f"{m.upper()}: one run" if i == 0 else None)
         ax.plot(np.arange(1, width + 1), rel.mean(axis=0), color=colour, lw=2, label=f"{m.upper()} (mean of {len(rel)})")
     ax.set_xlabel("iteration")
     ax.set_ylabel("best S / final S")
     ax.set_title(TITLE)
     ax.legend()
-    png = save(fig, out / "fig3_convergence.png")
+    png = save(fig, out / "fig3_convergence.png", ctx.image_format)
     ours = {m: {"iterations": spread([d[2] for d in data[m]]), "converged_at": spread([d[3] for d in data[m]])} for m in METHODS}
     finals = {m: {r: h[-1] for r, h, _, _ in data[m]} for m in METHODS}
     common = sorted(set(finals["pso"]) & set(finals["ga"]))
@@ -78,6 +78,6 @@ def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
 
 
 if __name__ == "__main__":
-    from compare.figures import main
+    from compare.figures.script import main
 
     raise SystemExit(main(NAME))

@@ -82,8 +82,8 @@ def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
     ax.set_xlabel("task (MD-index)")
     ax.set_ylabel("fraction executed at")
     ax.set_title(TITLE)
-    ax.legend()
-    png = save(fig, out / "fig4_assignment.png")
+    ax.legend(title="executed at", loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
+    png = save(fig, out / "fig4_assignment.png", ctx.image_format)
     share = {site: float(frac[:, k].mean()) for k, site in enumerate(SITES)} if len(frac) else {}
     return FigureResult(name=NAME, title=TITLE, files=[png, csv_name], tables={"fig4_mean_fractions": share},
                         notes=[f"{len(labels)} tasks of scenario 0 (n = {scen.n_tasks}) with the UAV at "
@@ -91,6 +91,6 @@ def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
 
 
 if __name__ == "__main__":
-    from compare.figures import main
+    from compare.figures.script import main
 
     raise SystemExit(main(NAME))

@@ -57,17 +57,19 @@ def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
     csv_name = write_csv(out / "fig5_channels.csv", ("run", "task", "s_mbit", "channels", "site", "rule_all_offloaded"), table)
     shown = min(per_run, key=lambda r: (abs(len(per_run[r][0]) - TARGET_TASKS), r))
     fig, ax = figure()
-    for r, (s, C, off) in per_run.items():
-        if r != shown:
-            ax.scatter(s[off], C[off], s=8, color="0.75")
+    others = [r for r in per_run if r != shown]
+    for r in others:
+        s, C, off = per_run[r]
+        ax.scatter(s[off], C[off], s=8, color="0.75",
+                   label=f"CA, the other {len(others)} runs: offloaded tasks" if r == others[0] else None)
     s, C, off = per_run[shown]
     ax.scatter(s[off], C[off], s=22, color="tab:red", label=f"CA, run {shown}: {len(s)} tasks, {int(off.sum())} offloaded")
     ax.scatter(s, rule[shown], s=14, marker="x", color="tab:blue", label=f"Gamma rule, all {len(s)} tasks offloaded")
     ax.set_xlabel("task size s (Mbit)")
     ax.set_ylabel("channels C")
     ax.set_title(TITLE)
-    ax.legend()
-    png = save(fig, out / "fig5_channels.png")
+    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.15), ncol=2, frameon=False)
+    png = save(fig, out / "fig5_channels.png", ctx.image_format)
     all_s = np.concatenate([v[0][v[2]] for v in per_run.values()])
     all_C = np.concatenate([v[1][v[2]] for v in per_run.values()])
     rho = float(np.corrcoef(all_s, all_C)[0, 1]) if len(all_s) > 2 and np.ptp(all_C) > 0 else None
@@ -78,6 +80,6 @@ def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
 
 
 if __name__ == "__main__":
-    from compare.figures import main
+    from compare.figures.script import main
 
     raise SystemExit(main(NAME))

@@ -63,14 +63,19 @@ def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
     ax.set_xlabel("x (cells)")
     ax.set_ylabel("y (cells)")
     ax.set_title(TITLE)
-    ax.legend(fontsize=7, loc="best")
-    png = save(fig, out / "fig7_trajectory.png")
+    from matplotlib.patches import Patch
+
+    handles, labels = ax.get_legend_handles_labels()
+    handles.append(Patch(color="0.45"))
+    labels.append("obstacle cell")
+    ax.legend(handles, labels, fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0), frameon=False)
+    png = save(fig, out / "fig7_trajectory.png", ctx.image_format)
     csv_name = write_csv(out / "fig7_trajectory.csv", ("planner", "vertex", "x_m", "y_m"), table)
     notes = [f"not available: {m}" for m in sorted(plan.missing)]
     return FigureResult(name=NAME, title=TITLE, files=[png, csv_name], tables={"fig7_paths": values}, notes=notes)
 
 
 if __name__ == "__main__":
-    from compare.figures import main
+    from compare.figures.script import main
 
     raise SystemExit(main(NAME))

@@ -99,15 +99,17 @@ def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
     centres = (EPS_BINS[:-1] + EPS_BINS[1:]) / 2
     for m, colour in (("ca", "tab:green"), ("tdo", "tab:blue"), ("aco", "tab:red")):
         pts = np.array([(v["eps"], reduction(v["ran"], v[m])) for v in values.values() if "ran" in v and m in v]).reshape(-1, 2)
-        ax.scatter(pts[:, 0], pts[:, 1], s=10, color=colour, alpha=0.4)
+        name = {"ca": "CA", "tdo": "TDO", "aco": "ACO"}[m]
+        ax.scatter(pts[:, 0], pts[:, 1], s=10, color=colour, alpha=0.4, label=f"{name}: one run")
         idx = np.clip(np.digitize(pts[:, 0], EPS_BINS) - 1, 0, len(centres) - 1)
         means = [pts[idx == b, 1].mean() if np.any(idx == b) else np.nan for b in range(len(centres))]
-        ax.plot(centres, means, marker="o", color=colour, label={"ca": "CA", "tdo": "TDO", "aco": "ACO"}[m])
+        ax.plot(centres, means, marker="o", color=colour, label=f"{name}: mean per eps bin")
     ax.set_xlabel("weight eps")
     ax.set_ylabel("(L_RAN - L) / L_RAN")
-    ax.set_title(TITLE)
-    ax.legend()
-    png = save(fig, out / "fig8_reduction.png")
+    ax.set_title(f"{TITLE} ({len(values)} runs)", fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, ncol=2)
+    png = save(fig, out / "fig8_reduction.png", ctx.image_format)
     claims = {
         "tdo": {**{f"tdo_vs_{ref}": spread(pairs(values, ref, "tdo")) for ref in ("ca", "pso", "ga", "ran")},
                 **stop_claims(values, "tdo")},
@@ -127,6 +129,6 @@ def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
 
 
 if __name__ == "__main__":
-    from compare.figures import main
+    from compare.figures.script import main
 
     raise SystemExit(main(NAME))

@@ -39,7 +39,7 @@ R_COMMS = (3000, 5000, 8000)
 METHODS = ("exact", "ca", "pso", "ga")
 #: Relative slack of "the budget binds" in the exact optimum.
 BIND_TOL = 1e-6
-#: The independent measurement quoted in issue 12 (B = 1 MHz): where the budget binds, CA
+#: An independent measurement of the same model (B = 1 MHz): where the budget binds, CA
 #: is 1-5 % worse than PSO on average; exact vs PSO never exceeds 21.7 %.
 INDEPENDENT = {"ca_vs_pso_binding_mean": (-0.05, -0.01), "exact_vs_pso_max": 0.217}
 PAPER_CA_SAVING = 0.30
@@ -117,13 +117,13 @@ def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
     grid = {f"{n_c}/{r_comm}": {"N_c": n_c, "R_comm": r_comm, **cell([b for b in bs if (b["N_c"], b["R_comm"]) == (n_c, r_comm)])}
             for n_c in N_CS for r_comm in R_COMMS}
     pooled = cell(bs)
-    png = _plot(grid, out)
+    png = _plot(grid, out, ctx.image_format)
     return FigureResult(name=NAME, title=TITLE, files=[png, csv_name],
                         tables={"channels": {"runs": ctx.profile.channel_runs, "bind_tol": BIND_TOL, "grid": grid,
                                              "pooled": pooled, "comparison": comparison(pooled)}})
 
 
-def _plot(grid: dict, out: Path) -> str:
+def _plot(grid: dict, out: Path, image_format: str) -> str:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -154,7 +154,7 @@ def _plot(grid: dict, out: Path) -> str:
         ax.set_title(label, fontsize=10)
         fig.colorbar(im, ax=ax, shrink=0.8)
     fig.suptitle(TITLE, fontsize=11)
-    return save(fig, out / "fig_channel_regime.png")
+    return save(fig, out / "fig_channel_regime.png", image_format)
 
 
 def _outline():
@@ -164,6 +164,6 @@ def _outline():
 
 
 if __name__ == "__main__":
-    from compare.figures import main
+    from compare.figures.script import main
 
     raise SystemExit(main(NAME))

@@ -18,7 +18,8 @@ centres reached by grid paths; a mission that stops between cell centres on its 
 in that set, so it can be below; ``n_below_crossing`` counts the shortfalls whose path
 crosses an obstacle. Invariant: ``lower_bound <= L_glob`` (``lb_above_L``).
 
-The field figure (``fig_global.png`` / ``fig_global_field.csv``), on scenario 0 (uniform):
+The figure ``fig_global.png``: left, every mission's ``(L - L_glob) / L_glob`` per MD layout
+(``fig_global_differences.csv``); right, the field (``fig_global_field.csv``) on scenario 0 (uniform):
 ``L(q) = S(q) + eps T(q) E_u`` with ``best``'s ``S`` (``solve`` runs) on a
 ``global_lattice x global_lattice`` set of reachable cells, over the obstacles and the MDs,
 with the TDO stop, the ACO path and its stop, and the global stop with its grid path.
@@ -30,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from compare.figures import FigureResult, Plan, figure, not_available, save, spread, write_csv
+from compare.figures import FigureResult, Plan, not_available, save, spread, write_csv
 from compare.figures.fig8_reduction import mission_where
 from compare.figures.fig_mass import variant_spec
 from formulations.core.scenario import target_md
@@ -168,34 +169,86 @@ def field_rows(scen, lattice, glob: dict) -> list[tuple]:
     return rows
 
 
-def draw_field(scen, rows, outputs: dict, out: Path) -> str:
+LAYOUT_COLOURS = {"uniform": "tab:blue", "clustered": "tab:orange"}
+
+
+def draw_comparison(ax, table: list[dict]) -> None:
+    """Per mission and MD layout: ``(L - L_glob) / L_glob`` of every scenario (dots) with its
+    box (quartiles, median), 0 = the global stop."""
+    rng = np.random.default_rng(0)  # jitter of the dots only
+    layouts = [lay for lay in LAYOUTS if any(r["layout"] == lay for r in table)]
+    width = 0.8 / max(len(layouts), 1)
+    for j, layout in enumerate(layouts):
+        mine = [r for r in table if r["layout"] == layout]
+        offset = (j - (len(layouts) - 1) / 2) * width
+        for i, m in enumerate(MISSIONS):
+            rel = np.array([100 * r[f"{m}_rel"] for r in mine if f"{m}_rel" in r])
+            if not len(rel):
+                continue
+            ax.boxplot(rel, positions=[i + offset], widths=0.8 * width, showfliers=False,
+                       medianprops={"color": LAYOUT_COLOURS[layout]})
+            ax.scatter(i + offset + rng.uniform(-0.25, 0.25, len(rel)) * width, rel, s=12, color=LAYOUT_COLOURS[layout],
+                       alpha=0.7, zorder=3, label=f"{layout} MDs ({len(mine)} scenarios)" if i == 0 else None)
+    ax.axhline(0, color="tab:cyan", lw=1.2, label="L = L_glob (global stop)")
+    ax.set_xticks(range(len(MISSIONS)), [m.upper() for m in MISSIONS])
+    ax.set_ylabel("(L - L_glob) / L_glob (%)")
+    ax.set_title("Every mission against the global stop L_glob\n(dots: scenarios; box: quartiles, line: median)", fontsize=9)
+    ax.grid(axis="y", alpha=0.3)
+    ax.legend(fontsize=7, loc="upper right")
+
+
+def draw_field(ax, fig, scen, rows, outputs: dict) -> None:
+    """The L(q) field (lattice cells) over the obstacles and the MDs, with the TDO stop, the
+    ACO path and stop, and the global stop and its grid path; the legend under the map."""
     a = scen.grid.cell
-    fig, ax = figure()
     ax.imshow(scen.grid.blocked.T, origin="lower", cmap="Greys", extent=(0, scen.grid.width, 0, scen.grid.height),
               interpolation="nearest", vmin=0, vmax=1.5)
     if rows:
         xy = np.array([(r[0] + 0.5, r[1] + 0.5) for r in rows])
-        sc = ax.scatter(xy[:, 0], xy[:, 1], c=[r[4] for r in rows], cmap="viridis", s=40, marker="s", edgecolors="none")
-        fig.colorbar(sc, ax=ax, label="L(q) = S(q) + eps T(q) E_u (best)")
+        sc = ax.scatter(xy[:, 0], xy[:, 1], c=[r[4] for r in rows], cmap="viridis", s=40, marker="s", edgecolors="none",
+                        label="L(q) at a lattice cell (colour scale)")
+        fig.colorbar(sc, ax=ax, label="L(q) = S(q) + eps T(q) E_u (best)", fraction=0.046, pad=0.03)
     target = scen.mds[target_md(scen)]
     ax.plot(*(scen.mds / a).T, "o", ms=3, color="tab:orange", label="MDs")
     ax.plot(*(target / a), "*", ms=10, color="tab:orange", mec="k", label="target MD")
     ax.plot(*(scen.uav_start / a), "k^", label="UAV start")
-    ax.plot(*(np.stack([scen.uav_start, target]) / a).T, ":", color="k", lw=0.8)
+    ax.plot(*(np.stack([scen.uav_start, target]) / a).T, ":", color="k", lw=0.8, label="straight path (CA, TDO)")
     if "tdo" in outputs:
-        ax.plot(*(np.asarray(outputs["tdo"]["stop"]) / a), "D", color="tab:red", label=f"TDO stop L={outputs['tdo']['L']:.5g}")
+        ax.plot(*(np.asarray(outputs["tdo"]["stop"]) / a), "D", color="tab:red", label=f"TDO stop, L = {outputs['tdo']['L']:.5g}")
     if "aco" in outputs:
         if outputs["aco"].get("path"):
             ax.plot(*(np.asarray(outputs["aco"]["path"]) / a).T, color="tab:purple", lw=1.0, alpha=0.7, label="ACO path")
-        ax.plot(*(np.asarray(outputs["aco"]["stop"]) / a), "s", color="tab:purple", label=f"ACO stop L={outputs['aco']['L']:.5g}")
+        ax.plot(*(np.asarray(outputs["aco"]["stop"]) / a), "s", color="tab:purple", label=f"ACO stop, L = {outputs['aco']['L']:.5g}")
     g = outputs["global"]
-    ax.plot(*(np.asarray(g["path"]).reshape(-1, 2) / a).T, color="tab:cyan", lw=1.6)
-    ax.plot(*(np.asarray(g["stop"]) / a), "P", ms=10, color="tab:cyan", mec="k", label=f"global stop L={g['L']:.5g}")
+    ax.plot(*(np.asarray(g["path"]).reshape(-1, 2) / a).T, color="tab:cyan", lw=1.6, label="global stop's grid path")
+    ax.plot(*(np.asarray(g["stop"]) / a), "P", ms=10, color="tab:cyan", mec="k", label=f"global stop, L_glob = {g['L']:.5g}")
     ax.set_xlabel("x (cells)")
     ax.set_ylabel("y (cells)")
-    ax.set_title("L(q) over the map: TDO stop, ACO path, global stop", fontsize=9)
-    ax.legend(fontsize=6, loc="best")
-    return save(fig, out / "fig_global.png")
+    ax.set_title("L(q) over the map (scenario 0, uniform MDs)", fontsize=9)
+    from matplotlib.patches import Patch
+
+    handles, labels = ax.get_legend_handles_labels()
+    handles.append(Patch(color="0.45"))
+    labels.append("obstacle cell")
+    ax.legend(handles, labels, fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2, frameon=False)
+
+
+def draw_figure(table: list[dict], scen, field: list, first: dict, out: Path, image_format: str) -> str:
+    """``fig_global``: the comparison with L_glob (left) next to the L(q) map (right)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax_cmp, ax_map) = plt.subplots(1, 2, figsize=(12.5, 6.2), gridspec_kw={"width_ratios": [1, 1.2]})
+    draw_comparison(ax_cmp, table)
+    if scen is None:
+        ax_map.axis("off")
+        ax_map.text(0.5, 0.5, "no global stop on scenario 0: map not drawn", ha="center", va="center")
+    else:
+        draw_field(ax_map, fig, scen, field, first)
+    fig.suptitle(TITLE, fontsize=10)
+    return save(fig, out / "fig_global.png", image_format)
 
 
 def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
@@ -207,13 +260,14 @@ def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
         return FigureResult(name=NAME, title=TITLE, status="no global stop rows", notes=["no global stop rows"])
     header = ["layout", "run", "L_glob", "lower_bound", "n_candidates", "n_solves"] + [
         f"{m}{s}" for m in MISSIONS for s in ("", "_rel", "_crosses")]
-    files = [write_csv(out / "fig_global_differences.csv", header, [[r.get(k) for k in header] for r in table])]
+    csvs = [write_csv(out / "fig_global_differences.csv", header, [[r.get(k) for k in header] for r in table])]
     first = missions.get(("uniform", 0), {})
+    scen, field = None, []
     if "global" in first:
         scen = variant_spec(ctx, 0, LAYOUTS["uniform"]).build()
         field = field_rows(scen, lattice, first["global"])
-        files = [draw_field(scen, field, first, out),
-                 write_csv(out / "fig_global_field.csv", ("x", "y", "S", "T", "L", "source"), field)] + files
+        csvs.insert(0, write_csv(out / "fig_global_field.csv", ("x", "y", "S", "T", "L", "source"), field))
+    files = [draw_figure(table, scen, field, first, out, ctx.image_format)] + csvs
     notes = [f"variant not run: {k}: {why}" for k, why in sorted(plan.rejected.items())]
     summary = {"runs": global_runs(ctx), "mission_L": ctx.profile.mission_L, "by_layout": summarize(table),
                "lb_above_L": lb_above_L(table), "solved_share": spread(r["n_solves"] / r["n_candidates"] for r in table)}
@@ -221,6 +275,6 @@ def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
 
 
 if __name__ == "__main__":
-    from compare.figures import main
+    from compare.figures.script import main
 
     raise SystemExit(main(NAME))

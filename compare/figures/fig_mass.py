@@ -170,7 +170,7 @@ def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
                                      nums[f"{m}_vs_ca"], nums[f"{m}_vs_better_endpoint"], nums.get("G_over_S")))
     csv_name = write_csv(out / "fig_mass.csv", ("variant", "run", "M", "mission", "t_stop", "T_end", "stop_fraction", "L",
                                                 "L_start", "L_end", "saving_vs_ca", "saving_vs_better_endpoint", "G_over_S"), csv_rows)
-    png = _plot(table, M_of, M0, rotary, out)
+    png = _plot(table, M_of, M0, rotary, out, ctx.image_format)
     notes = [f"variant not run: {k}: {why}" for k, why in sorted(plan.rejected.items())]
     if not rotary["available"]:
         notes.append("rotary-equivalent M not available (no rotary missions)")
@@ -186,7 +186,7 @@ def _median(table: dict, name: str, key: str) -> float:
     return s["median"] if s.get("n") else np.nan
 
 
-def _plot(table: dict, M_of: dict, M0: float, rotary: dict, out: Path) -> str:
+def _plot(table: dict, M_of: dict, M0: float, rotary: dict, out: Path, image_format: str) -> str:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -213,10 +213,10 @@ def _plot(table: dict, M_of: dict, M0: float, rotary: dict, out: Path) -> str:
     axes[0].set_ylim(-0.05, 1.05)
     axes[1].set_ylabel("median saving (1 - L / L_ref)")
     fig.suptitle(TITLE)
-    return save(fig, out / "fig_mass.png")
+    return save(fig, out / "fig_mass.png", image_format)
 
 
 if __name__ == "__main__":
-    from compare.figures import main
+    from compare.figures.script import main
 
     raise SystemExit(main(NAME))

@@ -1,4 +1,4 @@
-"""Ours: how every method's time and gap grow with the batch (not in the paper; issue 14).
+"""Ours: how every method's time and gap grow with the batch (not in the paper).
 
 Batches of K MDs (``K`` in ``SIZES[profile]``, a few scenarios each, ``R_comm = 8000`` m so
 that most MDs are in range and the UAV's and the DC's budgets bind) at the UAV start:
@@ -84,16 +84,24 @@ def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
     fig.set_size_inches(10.0, 4.2)
     ax.remove()
     ax_t, ax_g = fig.subplots(1, 2)
-    for m in METHODS:
+    from matplotlib.ticker import NullLocator
+
+    sizes = sorted({row[0] for row in data})
+    for i, m in enumerate(METHODS):
+        # distinct markers, and best dotted over exact: their gaps often coincide
+        style = {"marker": "os^vDPX*"[i % 8], "ls": ":" if m == "best" else "-", "lw": 2.2 if m == "best" else 1.4}
         for axis, values, floor in ((ax_t, times, 1e-4), (ax_g, gaps, 1e-7)):
             ks = [k for k, sp in values.get(m, {}).items() if sp.get("n")]
             if ks:
-                axis.plot(ks, [max(values[m][k]["median"], floor) for k in ks], marker="o", label=m.upper())
-    ax_t.set(xscale="log", yscale="log", xlabel="K (MDs)", ylabel="solve time, median (s)")
-    ax_g.set(xscale="log", yscale="log", xlabel="K (MDs)", ylabel="(S - LB) / LB, median")
+                axis.plot(ks, [max(values[m][k]["median"], floor) for k in ks], label=m.upper(), **style)
+    for axis, label in ((ax_t, "solve time, median (s)"), (ax_g, "(S - LB) / LB, median (1e-7 and below: solved)")):
+        axis.set(xscale="log", yscale="log", xlabel="K (MDs)", ylabel=label)
+        axis.set_xticks(sizes, [str(k) for k in sizes])
+        axis.xaxis.set_minor_locator(NullLocator())
+        axis.grid(alpha=0.3)
     ax_t.legend(fontsize=7, ncol=2)
     fig.suptitle(TITLE, fontsize=10)
-    png = save(fig, out / "fig_scale.png")
+    png = save(fig, out / "fig_scale.png", ctx.image_format)
     notes = [f"K in {SIZES[ctx.profile.name][0]}, {SIZES[ctx.profile.name][1]} scenarios each, R_comm = {R_COMM:g} m; "
              "LB = max lower_bound of relax, exact, best; peak memory: benchmarks/bench_scale.py"]
     notes += [f"not available: {m}" for m in sorted(plan.missing)]
@@ -107,6 +115,6 @@ def _keyed(values: dict) -> dict:
 
 
 if __name__ == "__main__":
-    from compare.figures import main
+    from compare.figures.script import main
 
     raise SystemExit(main(NAME))
