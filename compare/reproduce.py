@@ -75,13 +75,12 @@ def reproduce(out, *, profile: str = "quick", runs: int | None = None, jobs: int
 
 def plan_figures(ctx: Context, modules) -> tuple[dict, dict]:
     """``(name -> Plan, name -> FigureResult)``: the plans of the figures that run and, for
-    those ``ctx.methods`` leaves out (``Context.unchosen``), a "skipped" result naming why."""
+    those ``ctx.methods`` leaves out (``Context.skip_reason``), a "skipped" result naming why."""
     plans, skipped = {}, {}
     for m in modules:
         plan = m.runs(ctx)
-        left_out = None if getattr(m, "COMPARES_CHOSEN_METHODS", False) else ctx.unchosen(plan)
-        if left_out:
-            reason = f"skipped: needs {', '.join(left_out)}, not in --methods"
+        reason = None if getattr(m, "COMPARES_CHOSEN_METHODS", False) else ctx.skip_reason(plan)
+        if reason:
             skipped[m.NAME] = FigureResult(name=m.NAME, title=m.TITLE, status=reason, notes=[reason])
         else:
             plans[m.NAME] = plan

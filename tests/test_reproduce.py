@@ -54,7 +54,7 @@ def test_every_claim_has_numbers(tiny):
     assert set(claims) == {"convergence", "ca", "tdo", "aco"}
     for c in claims.values():
         assert c["available"], c
-        assert c["verdict"] in ("reproduced", "partly reproduced", "not reproduced")
+        assert c["verdict"] in ("reproduced", "holds in kind", "not reproduced")
         leaves = [v for v in c["ours"].values()]
         leaves = [x for v in leaves for x in (v.values() if "n" not in v else [v])]
         assert leaves and all(x["n"] >= 1 and isinstance(x["mean"], float) for x in leaves)
@@ -267,3 +267,112 @@ def test_quick_and_full_run_every_tdo_and_aco_mission_by_the_exact_search(tmp_pa
     missions = [r for r in _store_rows(tmp_path) if r["kind"] == "mission"]
     assert {r["inputs"]["where"]["stop"] for r in missions} == {"end", "tdo"}
     assert all(r["inputs"]["scenario"]["overrides"]["L"] == 8.0 for r in missions)
+
+
+# --- --methods restricts the work, --option reaches the settings, --format, the CSVs ----------------
+
+
+def test_methods_restrict_the_planned_and_stored_runs(tmp_path):
+    """``--methods pso`` plans only the figures whose assignment methods are all chosen (and
+    the gap figure with pso and its bound): the store holds exactly those runs."""
+    from compare.figures import fig_gap
+
+    modules = [rep.figure_module(n) for n in FIGURES]
+    everything, _ = rep.plan_figures(Context(profile=PROFILES["tiny"]), modules)
+    plans, skipped = rep.plan_figures(Context(profile=PROFILES["tiny"], methods=("pso",)), modules)
+    assert set(plans) == {"fig4", "gap"} and set(skipped) == set(everything) - {"fig4", "gap"}
+    assert all(s.status.startswith("skipped:") for s in skipped.values())
+    planned = {r.key: r for p in plans.values() for r in p.runs()}
+    assert {r.method for r in planned.values()} == {"pso", "relax"}
+    assert len(planned) == 1 + PROFILES["tiny"].runs * 2
+    assert len(planned) < sum(len(p.runs()) for p in everything.values()) / 20
+    assert fig_gap.COMPARES_CHOSEN_METHODS
+    summary = rep.reproduce(tmp_path, profile="tiny", methods=("pso",), progress=False)
+    assert summary["runs"]["total"] == len(planned) and summary["runs"]["failed"] == 0
+    stored = _store_rows(tmp_path)
+    assert {r["key"] for r in stored} == set(planned)
+    assert summary["figures"]["fig3"]["status"] == "skipped: also needs ga, not in --methods"
+    assert summary["figures"]["fig7"]["status"].startswith("skipped: runs none of --methods")
+
+
+def test_option_reaches_the_settings_of_the_figure_runs(tiny, tmp_path, capsys):
+    """``--option pso.n_particles=3`` changes the stored settings (and so the key) of the
+    figure's PSO run; a bad key, a bad value and an unused method exit 2 naming why."""
+    from compare.figures.script import main
+
+    out, _ = tiny
+    db = str(tmp_path / "opt.sqlite")
+    assert main("fig4", ["--tiny", "--db", db, "--out", str(tmp_path), "--option", "pso.n_particles=3",
+                         "--option", "pso.termination.max_iterations=2"]) == 0
+    (row,) = [r for r in Store(db).rows()]
+    assert row["inputs"]["settings"]["n_particles"] == 3 and row["inputs"]["settings"]["termination"]["max_iterations"] == 2
+    assert row["inputs"]["settings"]["partial"] is True  # the figure's own setting stays
+    assert row["outputs"]["iterations"] <= 2
+    default = rep.figure_module("fig4").runs(Context(profile=PROFILES["tiny"])).runs()[0]
+    assert row["key"] != default.key
+    capsys.readouterr()
+    assert main("fig4", ["--tiny", "--db", db, "--out", str(tmp_path), "--option", "pso.n_particle=3"]) == 2
+    err = capsys.readouterr().err
+    assert "n_particle" in err and "valid keys" in err and "n_particles" in err and len(err.strip().splitlines()) == 1
+    assert main("fig4", ["--tiny", "--db", db, "--out", str(tmp_path), "--option", "pso.n_particles=many"]) == 2
+    assert "expects int" in capsys.readouterr().err
+    assert main("fig4", ["--tiny", "--db", db, "--out", str(tmp_path), "--option", "ga.pop_size=4"]) == 2
+    assert "no run of the chosen figures uses" in capsys.readouterr().err
+    assert main("fig4", ["--tiny", "--db", db, "--out", str(tmp_path), "--option", "n_particles=4"]) == 2
+
+
+def test_figure_format_svg_and_pdf_keep_the_csv(tiny, tmp_path):
+    from compare.figures.script import main
+
+    out, _ = tiny
+    for fmt, magic in (("svg", b"<?xml"), ("pdf", b"%PDF")):
+        dest = tmp_path / fmt
+        assert main("fig4", ["--tiny", "--db", str(out / "results.sqlite"), "--out", str(dest), "--format", fmt]) == 0
+        assert (dest / f"fig4_assignment.{fmt}").read_bytes()[:len(magic)] == magic
+        assert (dest / "fig4_assignment.csv").exists() and not (dest / "fig4_assignment.png").exists()
+
+
+def test_fig6_csv_is_relative_to_cas_cost_at_the_start(tiny):
+    out, _ = tiny
+    with open(out / "fig6_consumption.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    start = {r["run"]: float(r["L"]) for r in rows if r["method"] == "ca" and r["slot_index"] == "0"}
+    assert start
+    for r in rows:
+        if r["method"] == "tdo":
+            assert float(r["L_rel"]) == pytest.approx(float(r["L"]) / float(r["L0_ca"]), rel=1e-12)
+            assert float(r["L"]) <= float(r["L0_ca"]) * (1 + 1e-12)  # TDO never pays more than stopping at once
+        elif r["S"]:
+            assert float(r["L0_ca"]) == start[r["run"]]
+            assert float(r["L_rel"]) == pytest.approx(float(r["L"]) / start[r["run"]], rel=1e-12)
+            assert float(r["S_rel"]) == pytest.approx(float(r["S"]) / start[r["run"]], rel=1e-12)
+
+
+def test_fig_gap_marks_solved_runs(tiny):
+    from compare.figures.fig_gap import SOLVED
+
+    out, _ = tiny
+    with open(out / "fig_gap.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert rows and all(r["solved"] == str(float(r["gap"]) < SOLVED) for r in rows)
+    assert all(r["bound"] in ("best", "relax") for r in rows)
+
+
+def test_figure_modules_do_not_import_the_command_line():
+    """Layers: the figure scripts' parser is ``compare.figures.script``, below ``compare.cli``."""
+    import ast
+
+    for path in (ROOT / "compare" / "figures").glob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else (
+                [node.module or ""] if isinstance(node, ast.ImportFrom) else [])
+            assert not any(n.startswith(("compare.cli", "compare.commands")) for n in names), (path.name, names)
+
+
+def test_no_issue_numbers_in_what_a_user_reads(tiny):
+    import re
+
+    out, _ = tiny
+    texts = [(out / "report.md").read_text(), (ROOT / "docs" / "interface.md").read_text()]
+    texts += [p.read_text() for p in (ROOT / "compare" / "figures").glob("*.py")]
+    assert not any(re.search(r"\bissues? \d+", t) for t in texts)

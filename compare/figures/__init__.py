@@ -125,15 +125,18 @@ class Context:
         """The methods a comparison figure runs: ``methods`` (or ``default``) then the extras, once each."""
         return tuple(dict.fromkeys((default if self.methods is None else self.methods) + self.extra_methods))
 
-    def unchosen(self, plan: "Plan") -> tuple[str, ...] | None:
-        """The assignment methods ``plan`` uses that ``methods`` leaves out (None: no filter,
-        or a plan that uses none of the chosen methods: all of its methods)."""
+    def skip_reason(self, plan: "Plan") -> str | None:
+        """Why ``methods`` leaves the figure of ``plan`` out, or None: it runs when every
+        assignment method of its runs is chosen (``methods`` or ``extra_methods``) and at
+        least one is."""
         if self.methods is None:
             return None
         used = tuple(dict.fromkeys(run.method for run in plan.runs() if run.kind in ("solve", "mission")))
         chosen = set(self.methods) | set(self.extra_methods)
-        left_out = tuple(m for m in used if m not in chosen)
-        return left_out if len(left_out) < len(used) else used or ("no assignment method",)
+        left_out = [m for m in used if m not in chosen]
+        if len(left_out) == len(used):
+            return f"skipped: runs none of --methods (it runs {', '.join(used) or 'planners only'})"
+        return f"skipped: also needs {', '.join(left_out)}, not in --methods" if left_out else None
 
     def user_settings(self, kind: str, method: str, where: dict | None) -> dict:
         """The ``--option`` settings of a run: its method's (a mission: ``assign`` and ``planner``)."""

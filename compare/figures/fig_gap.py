@@ -125,7 +125,8 @@ def _plot(per: dict, present: list, bound: str, n_runs: int, path: Path, image_f
     ax.set_xlim(-0.6, len(present) - 0.4)
     ax.set_ylabel(f"gap (S - LB) / LB, LB = {bound}'s certified bound")
     ax.set_title(f"Gap of every method to the certified lower bound of {bound} ({n_runs} runs)", fontsize=10)
-    ax.legend(fontsize=7, loc="upper right")
+    if labelled:
+        ax.legend(fontsize=7, loc="upper right")
     return save(fig, path, image_format)
 
 
