@@ -132,7 +132,8 @@ def _convergence(ours: dict) -> tuple[str, str]:
     if not faster:
         return "not reproduced", f"{first} PSO is not faster than GA."
     if off:
-        return "holds in kind", (f"{first} PSO is faster, as in the paper, but {' and '.join(off)}'s count is more than "
+        counts = "both counts are" if len(off) == 2 else f"{off[0]}'s count is"
+        return "holds in kind", (f"{first} PSO is faster, as in the paper, but {counts} more than "
                                  f"{100 * COUNT_TOLERANCE:.0f} % off the paper's.")
     return "reproduced", f"{first} PSO is faster and both counts are within {100 * COUNT_TOLERANCE:.0f} % of the paper's."
 
@@ -226,8 +227,8 @@ def markdown(summary: dict) -> str:
             if ratio.get("n"):
                 cell += f"<br>final S of PSO / GA: median {ratio['median']:.4f} [min {ratio['min']:.4f}, max {ratio['max']:.4f}]"
         else:
-            cell = "<br>".join(f"{k}: {_fmt_spread(v)}" for k, v in ours.items())
-        why = f"<br>({c['why']})" if c.get("why") else ""
+            cell = "<br>".join(f"{_label(k)}: {_fmt_spread(v)}" for k, v in ours.items())
+        why = f"<br>{c['why']}" if c.get("why") else ""
         lines.append(f"| {c['id']} | {c['paper']} | {cell} | **{c['verdict']}**{why} |")
     lines += ["", ("Reductions are `(L_ref - L_method) / L_ref` per run (Fig. 8's axis); for CA, per run and slot of Fig. 6. "
                    f"Verdicts, the same rule at any number of runs: **reproduced** when the paper's numbers are reached "
@@ -258,6 +259,15 @@ def markdown(summary: dict) -> str:
     if notes:
         lines += ["", "## Notes", "", *notes]
     return "\n".join(lines) + "\n"
+
+
+def _label(name: str) -> str:
+    """A spread's name as a reader's label: ``tdo_vs_ca`` -> "TDO over CA", ``tdo_stop_fraction`` -> "TDO stop fraction t*/T_end"."""
+    if name.endswith("_stop_fraction"):
+        return f"{name.split('_')[0].upper()} stop fraction t*/T_end"
+    if name.endswith("_vs_better_endpoint"):
+        return f"{name.split('_')[0].upper()} over the better endpoint"
+    return _pair(name) if "_vs_" in name else name
 
 
 def _median_cell(s: dict) -> str:

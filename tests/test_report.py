@@ -145,7 +145,9 @@ def test_convergence_rule():
     # faster but the counts far from the paper's (the quick run's 47 vs 52): in kind, not reproduced
     assert report.verdict("convergence", {"pso": it([47]), "ga": it([52])}) == "holds in kind"
     assert report.verdict("convergence", {"pso": it([29]), "ga": it([42])}) == "reproduced"  # both within 20 %
-    assert report.verdict("convergence", {"pso": it([31]), "ga": it([42])}) == "holds in kind"
+    assert report.judge("convergence", {"pso": it([31]), "ga": it([42])}) == ("holds in kind", (
+        "PSO stops after a median 31 iterations and GA after 42 (the paper: about 25 and 35). PSO is faster, as in the "
+        "paper, but PSO's count is more than 20 % off the paper's."))
 
 
 @pytest.mark.parametrize("copies", [1, 5])
