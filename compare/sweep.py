@@ -242,8 +242,10 @@ def check_importable(specs) -> None:
     import by name: one defined in the ``__main__`` script, or one not on ``sys.path``."""
     for spec in specs:
         module = sys.modules.get(spec.module)
-        if spec.module.split(".")[0] == "__main__" or (module is not None and module.__spec__ is None):
+        if spec.module.split(".")[0] == "__main__":
             where = "the script you ran (__main__)"
+        elif module is not None and module.__spec__ is None:
+            where = f"module {spec.module}, which exists only in this process (no file)"
         elif importlib.util.find_spec(spec.module) is None:
             where = f"module {spec.module}, which is not on sys.path"
         else:

@@ -107,7 +107,7 @@ class Context:
 
     ``methods``: the gap figure's methods instead of its own list (None: ``fig_gap.METHODS``),
     and a filter of the other figures: one runs only if every assignment method its runs
-    use is among ``methods`` and ``extra_methods`` (``chosen``);
+    use is among ``methods`` and ``extra_methods`` (``skip_reason``);
     ``extra_methods``: registered methods added to the gap figure's, e.g. an outside method
     registered with ``formulations.registry.register`` or the ``uavfog.methods`` entry points
     (docs/plugins.md); ``options``: ``{(kind, method): settings}`` (``--option``) applied to every
