@@ -201,7 +201,9 @@ def _plot(table: dict, M_of: dict, M0: float, rotary: dict, out: Path, image_for
     for ax, key, label, colour, ls in series:
         ax.plot(x, [_median(table, n, key) for n in swept], marker="o", color=colour, ls=ls, label=label)
         if "rotary" in M_of and "rotary" in table:
-            ax.scatter([M_of["rotary"]], [_median(table, "rotary", key)], marker="*", s=120, color=colour, zorder=3)
+            # TDO's star larger and under ACO's: at the rotary M both often sit on the same point
+            ax.scatter([M_of["rotary"]], [_median(table, "rotary", key)], marker="*", s=260 if label.startswith("TDO") else 90,
+                       color=colour, zorder=3 if label.startswith("TDO") else 4)
     for ax in axes:
         ax.set_xscale("log")
         ax.axvline(M0, color="k", ls=":", label=f"calibrated M = {M0:.3g} kg")

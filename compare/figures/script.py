@@ -227,7 +227,7 @@ class _Parser(argparse.ArgumentParser):
     """argparse that reports a usage error as an InputError (exit 2, one line)."""
 
     def error(self, message):
-        raise InputError(f"{self.prog}: {message}")
+        raise InputError(message)
 
 
 def main(name: str, argv=None) -> int:
