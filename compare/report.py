@@ -11,7 +11,8 @@ sentences (``judge``). One rule, whatever the number of runs (quick or full):
   claim must.
 - **holds in kind**: the paper's ordering holds but its numbers do not: PSO's median count is
   below GA's; every compared pair's median saving is positive (the method is better in
-  the typical run).
+  the typical run) and its claimed statistic reaches at least ``KIND_FRACTION`` (half) of the
+  paper's number (the same order of size: a 3 % saving is not a 45 % saving "in kind").
 - **not reproduced**: otherwise.
 
 TDO and ACO are M-dependent (docs/model.md section 7): their saving vs CA grows with M
@@ -49,6 +50,8 @@ CHECKS = {"ca": [("ca_vs_ga", "max", 0.30), ("ca_vs_pso", "max", 0.30)],
 STOPPED = ("tdo", "aco")
 #: "About N iterations": a median count within this fraction of N.
 COUNT_TOLERANCE = 0.20
+#: A saving holds "in kind" from this fraction of the paper's number on.
+KIND_FRACTION = 0.5
 VERDICTS = ("reproduced", "holds in kind", "not reproduced")
 
 
@@ -69,7 +72,7 @@ def judge(claim_id: str, ours: dict) -> tuple[str, str]:
             return "no data", f"No {_pair(name)} values."
         value = v[statistic]
         reached.append(value >= target if statistic == "max" else value > target)
-        in_kind.append(v["median"] > 0)
+        in_kind.append(v["median"] > 0 and value >= KIND_FRACTION * target)
         sentences.append(_saving_sentence(name, statistic, value, target, v["median"]))
     level = "reproduced" if all(reached) else "holds in kind" if all(in_kind) else "not reproduced"
     why = " ".join(sentences)
@@ -233,8 +236,9 @@ def markdown(summary: dict) -> str:
     lines += ["", ("Reductions are `(L_ref - L_method) / L_ref` per run (Fig. 8's axis); for CA, per run and slot of Fig. 6. "
                    f"Verdicts, the same rule at any number of runs: **reproduced** when the paper's numbers are reached "
                    f"(an iteration count within {100 * COUNT_TOLERANCE:.0f} % of the paper's, a saving at least the paper's); "
-                   "**holds in kind** when the paper's ordering holds but not its numbers (PSO faster than GA, a positive "
-                   "median saving); else **not reproduced**. A TDO/ACO saving counts only if the median mission stops "
+                   "**holds in kind** when the paper's ordering holds but not its numbers (PSO faster than GA; a positive "
+                   f"median saving whose claimed statistic reaches at least {100 * KIND_FRACTION:.0f} % of the paper's); "
+                   "else **not reproduced**. A TDO/ACO saving counts only if the median mission stops "
                    "inside its path."), ""]
     lines += _stops_section(summary["claims"]) + _mass_section(summary["mass"]) + _channels_section(summary["channels"])
     lines += _global_section(summary.get("global", {"available": False, "reason": "not run"}))

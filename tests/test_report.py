@@ -44,9 +44,10 @@ def test_interior_stop_with_saving_above_the_paper_is_reproduced():
     assert "does not fly" not in why and "flies to the end" not in why
 
 
-def test_interior_stop_with_a_positive_saving_below_the_paper_holds_in_kind():
+def test_interior_stop_with_a_positive_saving_below_the_paper_holds_in_kind_from_half_of_it():
+    assert report.verdict("tdo", tdo([0.05, 0.3, 0.4], [0.3, 0.5, 0.7])) == "holds in kind"  # median 30 % >= 22.5 %
     verdict, why = report.judge("tdo", tdo([0.05, 0.1, 0.2], [0.3, 0.5, 0.7]))
-    assert verdict == "holds in kind"
+    assert verdict == "not reproduced"  # median 10 %: positive, but under half the paper's 45 %
     assert report.verdict("tdo", tdo([-0.01, 0.0, 0.2], [0.3, 0.5, 0.7])) == "not reproduced"
     assert "does not fly" not in why and "TDO's median saving over CA is 10.0 %, below the paper's 45.0 %." in why
 
@@ -63,6 +64,8 @@ def test_aco_rules():
     assert report.verdict("aco", aco([0.1, 0.3], [0.5, 0.6], [0.3, 0.5])) == "reproduced"
     assert report.verdict("aco", aco([0.1, 0.3], [0.4, 0.5], [0.3, 0.5])) == "holds in kind"
     assert report.verdict("aco", aco([0.1, 0.2], [0.4, 0.5], [0.3, 0.5])) == "holds in kind"
+    # a largest saving below half the paper's 25.56 % is not the same claim in kind
+    assert report.verdict("aco", aco([0.05, 0.12], [0.4, 0.5], [0.3, 0.5])) == "not reproduced"
     assert report.verdict("aco", aco([-0.1, -0.05, 0.3], [0.4, 0.5], [0.3, 0.5])) == "not reproduced"
     assert report.judge("aco", aco([0.1, 0.3], [0.5, 0.6], [0.0, 0.0, 0.5]))[1].startswith("The median mission does not fly")
 
@@ -125,7 +128,9 @@ def test_no_M_wins_the_tdo_claim_without_an_interior_stop():
 def test_ca_rules():
     assert report.verdict("ca", {"ca_vs_ga": spread([0.1, 0.31]), "ca_vs_pso": spread([0.2, 0.30])}) == "reproduced"
     assert report.verdict("ca", {"ca_vs_ga": spread([0.1, 0.31]), "ca_vs_pso": spread([0.2, 0.25])}) == "holds in kind"
-    assert report.verdict("ca", {"ca_vs_ga": spread([0.1, 0.2]), "ca_vs_pso": spread([0.02])}) == "holds in kind"
+    assert report.verdict("ca", {"ca_vs_ga": spread([0.1, 0.2]), "ca_vs_pso": spread([0.02, 0.16])}) == "holds in kind"
+    # the full run's numbers (largest savings 13.3 % / 17.2 % against the paper's 30 %): not the claim in kind
+    assert report.verdict("ca", {"ca_vs_ga": spread([0.01, 0.133]), "ca_vs_pso": spread([0.02, 0.172])}) == "not reproduced"
     assert report.verdict("ca", {"ca_vs_ga": spread([-0.1, 0.0, 0.2]), "ca_vs_pso": spread([0.02])}) == "not reproduced"
     assert report.verdict("ca", {"ca_vs_ga": spread([]), "ca_vs_pso": spread([0.5])}) == "no data"
 
@@ -156,8 +161,10 @@ def test_the_rule_does_not_depend_on_the_number_of_runs(copies):
     get the same verdict for every claim."""
     it = lambda v: {"iterations": spread(v * copies)}  # noqa: E731
     assert report.verdict("convergence", {"pso": it([40, 47, 50]), "ga": it([50, 52, 60])}) == "holds in kind"
-    assert report.verdict("ca", {"ca_vs_ga": spread([0.01, 0.09] * copies), "ca_vs_pso": spread([0.02, 0.1] * copies)}) == "holds in kind"
-    assert report.verdict("tdo", tdo([0.02, 0.05, 0.1] * copies, [0.3, 0.5, 0.6] * copies)) == "holds in kind"
+    assert report.verdict("ca", {"ca_vs_ga": spread([0.01, 0.19] * copies), "ca_vs_pso": spread([0.02, 0.2] * copies)}) == "holds in kind"
+    assert report.verdict("ca", {"ca_vs_ga": spread([0.01, 0.09] * copies), "ca_vs_pso": spread([0.02, 0.1] * copies)}) == "not reproduced"
+    assert report.verdict("tdo", tdo([0.02, 0.25, 0.3] * copies, [0.3, 0.5, 0.6] * copies)) == "holds in kind"
+    assert report.verdict("tdo", tdo([0.02, 0.05, 0.1] * copies, [0.3, 0.5, 0.6] * copies)) == "not reproduced"
 
 
 # --- the stop accessor ---------------------------------------------------------------------------
