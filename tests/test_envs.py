@@ -101,6 +101,21 @@ def test_vector_envs_match_single_envs(vector):
         assert L_vec[k] == info["L"]
 
 
+def test_assign_under_async_vector_env_matches_single_envs():
+    seeds = [0, 1]
+    venv = gymnasium.vector.AsyncVectorEnv([lambda: AssignEnv(certificate=False) for _ in seeds])
+    try:
+        venv.reset(seed=seeds)
+        action = np.ones((2, venv.single_action_space.shape[0]), dtype=np.int64)
+        _, rewards, terminated, _, _ = venv.step(action)
+    finally:
+        venv.close()
+    for k, seed in enumerate(seeds):
+        single = AssignEnv(certificate=False)
+        single.reset(seed=seed)
+        assert terminated[k] and rewards[k] == single.step(action[k])[1]
+
+
 # -- Stop-v0 against the model and the certificate ----------------------------------------
 
 
