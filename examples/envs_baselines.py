@@ -101,10 +101,6 @@ def evaluate(env, make_policy, seeds) -> list[dict]:
     return [baselines.run_episode(env, make_policy, seed=int(s)) for s in seeds]
 
 
-def stop_at_once(env):
-    return baselines.PathPolicy(np.array(env.unwrapped._cell0)[None])
-
-
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, required=True)
@@ -128,7 +124,7 @@ def main(argv=None) -> None:
         "random": lambda env: baselines.RandomPolicy(rng),
         "fly to target (CA)": baselines.target_policy,
         "TDO (best)": baselines.tdo_policy,
-        "stop at once": stop_at_once,
+        "stop at once": baselines.stop_at_once,
     }
     rows = []
     for name, make in policies.items():

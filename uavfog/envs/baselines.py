@@ -1,15 +1,17 @@
 """Baseline policies of ``uavfog/Stop-v0`` (docs/envs.md "Baselines"), each ``policy(env)``
-returning an object with ``act(obs, info) -> action`` for the episode that ``env`` has just
+returning an object with ``act(obs, info) -> action`` (``RandomPolicy(rng)`` instead takes
+the generator) for the episode that ``env`` has just
 reset (``env`` unwrapped, or any wrapper of a ``StopEnv``).
 
 - ``RandomPolicy``: uniform over the actions ``info["action_mask"]`` allows (stop included);
-- ``TargetPolicy``: the paper's CA mission on the grid: fly a shortest grid path to the cell
+- ``target_policy``: the paper's CA mission on the grid: fly a shortest grid path to the cell
   of the target MD (docs/model.md section 7) and stop there;
-- ``TdoPolicy``: the paper's TDO with the certified assignment: the stop search on the
+- ``tdo_policy``: the paper's TDO with the certified assignment: the stop search on the
   straight segment to the target (``formulations.mission.tdo.solve`` with ``best``) gives
   the stop point ``q(t*)``; stop at once when ``t* = 0``, else fly a shortest grid path to
   the reachable free cell nearest ``q(t*)`` (the straight segment ignores obstacles, so
-  ``q(t*)`` may lie in a blocked cell) and stop there.
+  ``q(t*)`` may lie in a blocked cell) and stop there;
+- ``stop_at_once``: serve the batch from the start ``q0``.
 """
 
 from __future__ import annotations
@@ -68,18 +70,23 @@ def nearest_reachable_cell(env, point) -> np.ndarray:
 
 
 def target_policy(env) -> PathPolicy:
-    """``TargetPolicy``: to the target MD's cell (module doc)."""
+    """To the target MD's cell (module doc)."""
     scen = env.unwrapped.scenario
     return path_to(env, nearest_reachable_cell(env, scen.mds[target_md(scen)]))
 
 
 def tdo_policy(env) -> PathPolicy:
-    """``TdoPolicy``: to the TDO stop with ``best`` (module doc)."""
+    """To the TDO stop with ``best`` (module doc)."""
     base = env.unwrapped
     res = tdo.solve(base.scenario, assign=registry.load("assignment", "best"), rng=base.solver_seed)
     if res.t_stop == 0:
         return PathPolicy(np.array(base._cell0)[None])
     return path_to(env, nearest_reachable_cell(env, res.stop))
+
+
+def stop_at_once(env) -> PathPolicy:
+    """Serve the batch from ``q0``: "stop" first."""
+    return PathPolicy(np.array(env.unwrapped._cell0)[None])
 
 
 def run_episode(env, make_policy, *, seed=None, options=None) -> dict:

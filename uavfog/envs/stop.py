@@ -213,7 +213,7 @@ def occupancy_patches(blocked: np.ndarray, radius: int) -> np.ndarray:
     return np.ascontiguousarray(windows.reshape(blocked.shape[0], blocked.shape[1], k * k))
 
 
-def work_map(scenario, size: int) -> np.ndarray:
+def work_fractions(scenario, size: int) -> np.ndarray:
     """The batch's work ``c`` summed over a ``size x size`` coarse grid of the area (by the
     cell of each task's MD), as fractions of the total (docs/envs.md)."""
     w = scenario.mds[scenario.task_md]
@@ -230,7 +230,7 @@ def static_observation(scenario, patch_radius: int, size: int) -> np.ndarray:
     n_patch = (2 * patch_radius + 1) ** 2
     obs = np.zeros(6 + n_patch + size * size, dtype=np.float32)
     obs[3] = min(p.eps / p.eps_max, 1.0) if p.eps_max > 0 else 0.0
-    obs[6 + n_patch:] = work_map(scenario, size).ravel()
+    obs[6 + n_patch:] = work_fractions(scenario, size).ravel()
     return obs
 
 
