@@ -1,4 +1,6 @@
-"""Argument parsing shared by subcommands: scenario files, positions, seeds."""
+"""Argument parsing shared by subcommands: ``--json``, scenario files, positions, seeds,
+time limits and ``--option KEY=VALUE`` (``compare.options``). Commands import this module,
+never ``compare.cli``."""
 
 from __future__ import annotations
 
@@ -8,9 +10,31 @@ from contextlib import contextmanager
 
 import numpy as np
 
-from formulations.core import scenario as scenario_io
+from compare import actions
+from compare import options as method_options
 from formulations.core.errors import InputError
 from formulations.core.model import Scenario
+
+
+def add_json_flag(parser: argparse.ArgumentParser) -> None:
+    """Every subcommand takes ``--json``: exactly one JSON object on stdout."""
+    parser.add_argument("--json", action="store_true", help="print exactly one JSON object on stdout")
+
+
+def add_option_flag(parser: argparse.ArgumentParser, flag: str = "--option", what: str = "the method's") -> None:
+    """A repeatable ``KEY=VALUE`` flag setting fields of a settings dataclass (``compare.options``)."""
+    parser.add_argument(flag, action="append", default=[], metavar="KEY=VALUE",
+                        help=f"set one of {what} settings (repeatable; dots reach nested ones, e.g. "
+                             "termination.max_iterations=20; `uavfog methods` lists them)")
+
+
+def option_values(items, flag: str = "--option") -> dict:
+    """The parsed ``KEY=VALUE`` items of ``flag`` (nested by dots)."""
+    return method_options.parse_items(items, flag)
+
+
+def check_time_limit(value: float | None, flag: str = "--time-limit") -> float | None:
+    return actions.check_time_limit(value, flag)
 
 
 @contextmanager
@@ -23,7 +47,8 @@ def option(name: str):
 
 
 def load_scenario(path: str) -> Scenario:
-    return scenario_io.load(path)
+    """A scenario file (a Moving AI map is refused, naming the commands that take one)."""
+    return actions.load_scenario(path)
 
 
 def parse_point(text: str | None, option: str, scenario: Scenario | None = None) -> np.ndarray | None:

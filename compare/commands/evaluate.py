@@ -1,38 +1,29 @@
-"""``uavfog evaluate``: the model's verdict on any decision (docs/interface.md)."""
+"""``uavfog evaluate``: the model's verdict on any decision (docs/interface.md).
+The verdict is ``compare.actions.evaluate``."""
 
 from __future__ import annotations
 
-
-
-from compare.commands.common import load_scenario, parse_point
-from formulations.core.jsonfile import load_json
-from formulations.core.model import SITES, decision_from_json, evaluate
+from compare import actions
+from compare.commands import output
+from compare.commands.common import add_json_flag, load_scenario, parse_point
+from formulations.core.model import SITES
 from formulations.core.result import json_number
 
 
 def register(sub) -> None:
-    from compare.cli import add_json_flag
-
     p = sub.add_parser("evaluate", help="evaluate a decision (or a solve result) on a scenario")
     p.add_argument("scenario", help="scenario file (JSON)")
     p.add_argument("decision", help="decision JSON: a decision object, or a solve result holding one")
     p.add_argument("--at", default=None, metavar="X,Y", help="UAV position in metres (default: the UAV start)")
     add_json_flag(p)
-    p.set_defaults(func=run)
-
-
-def read_decision_object(path: str) -> dict:
-    obj = load_json(path, "decision")
-    if isinstance(obj, dict) and isinstance(obj.get("decision"), dict):
-        obj = obj["decision"]
-    return obj
+    p.set_defaults(func=run, summarize=summarize)
 
 
 def run(args) -> dict:
     scen = load_scenario(args.scenario)
     at = parse_point(args.at, "--at", scen)
-    decision = decision_from_json(read_decision_object(args.decision), scen, source=args.decision)
-    ev = evaluate(scen, decision, at)
+    decision = actions.as_decision(scen, args.decision)
+    ev = actions.evaluate(scen, decision, at)
     per_task = [
         {"task": k, "md": int(scen.task_md[k]),
          "site": SITES[int(decision.site[k])] if not decision.partial else decision.site[k].tolist(),
@@ -41,3 +32,15 @@ def run(args) -> dict:
     ]
     return {"objective": json_number(ev.objective), "feasible": bool(ev.feasible), "violations": ev.violations(),
             "per_task": per_task}
+
+
+def summarize(obj: dict) -> list[str]:
+    """Objective, feasibility, violations, then the per-task table."""
+    sites = {"site": [t["site"] for t in obj["per_task"]]}
+    head = output.rows([
+        ("objective", output.number(obj["objective"])), ("feasible", output.number(obj["feasible"])),
+        ("violations", ", ".join(obj["violations"]) or "none"), ("sites", output.site_counts(sites)),
+    ])
+    body = [[t["task"], t["md"], t["site"] if isinstance(t["site"], str) else output.short(t["site"]),
+             t["delay"], t["energy"], t["cost"]] for t in obj["per_task"]]
+    return head + [""] + output.table(["task", "MD", "site", "delay s", "energy J", "cost"], body)

@@ -13,7 +13,10 @@ missions goes to stderr (``compare.progress``).
 
 from __future__ import annotations
 
-from compare.commands.common import add_seed, load_scenario, option
+from compare import actions
+from compare import options as method_options
+from compare.commands import output
+from compare.commands.common import add_json_flag, add_option_flag, add_seed, load_scenario, option, option_values
 from compare.progress import Progress
 from formulations import registry
 from formulations.core.errors import InputError
@@ -22,8 +25,6 @@ from formulations.mission import run as mission
 
 
 def register(sub) -> None:
-    from compare.cli import add_json_flag
-
     p = sub.add_parser("mission", help="plan a path to the target MD and choose the stop point (TDO)")
     p.add_argument("scenario", help="scenario file (JSON)")
     p.add_argument("--method", default=None, help=" | ".join(mission.METHODS) + " (a paper combination) | global (best stop anywhere)")
@@ -34,22 +35,22 @@ def register(sub) -> None:
     p.add_argument("--search", default=None, help="bound (exact, few solves; default) | scan (every slot)")
     p.add_argument("--jobs", type=int, default=None, metavar="N",
                    help="worker processes of the bound search (default 1; the same stop for any N)")
+    add_option_flag(p, "--assign-option", "the assignment method's")
+    add_option_flag(p, "--planner-option", "the planner's")
+    add_option_flag(p, "--stop-option", "the stop search's (TdoSettings; GlobalSettings with --method global)")
     add_seed(p)
     add_json_flag(p)
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, summarize=output.mission_summary)
 
 
 def spec_from_args(args) -> mission.MissionSpec:
-    base = mission.MissionSpec(planner="straight", assign="ca", tdo=True)
-    if args.method is not None:
-        if args.method not in mission.METHODS:
-            raise InputError(f"--method: unknown method {args.method!r} (expected one of {', '.join(mission.METHODS)}, {global_stop.METHOD})")
-        base = mission.METHODS[args.method]
-    return mission.MissionSpec(
-        planner=base.planner if args.planner is None else args.planner,
-        assign=base.assign if args.assign is None else args.assign,
-        tdo=base.tdo if args.tdo is None else args.tdo,
-    )
+    return actions.mission_spec(args.method, planner=args.planner, assign=args.assign, tdo=args.tdo)
+
+
+def assign_settings(args, name: str):
+    """``--assign-option`` items as the assignment method's settings."""
+    return method_options.method_settings(registry.get("assignment", name), option_values(args.assign_option, "--assign-option"),
+                                          option="--assign-option")
 
 
 def run(args) -> dict:
@@ -68,28 +69,33 @@ def run(args) -> dict:
     if jobs < 1:
         raise InputError(f"--jobs: must be at least 1, got {jobs}")
     scen = load_scenario(args.scenario)
+    planner_settings = actions.planner_settings_for(spec.planner, option_values(args.planner_option, "--planner-option"), "--planner-option")
+    stop = {"search": args.search, "jobs": jobs, **option_values(args.stop_option, "--stop-option")}
+    tdo_settings = method_options.build(tdo.TdoSettings, stop, "--stop-option")
     with Progress("mission", unit="solve") as bar:
         def show(record: tdo.TdoRecord):
             bar.update(record.n_solves, f"last slot {record.t}/{record.T_end}, best L {record.best_L:.6g} at slot {record.best_t}")
 
-        result = mission.run(scen, spec, tdo_settings=tdo.TdoSettings(search=args.search, jobs=jobs), rng=args.seed,
-                             callback=show)
+        result = mission.run(scen, spec, tdo_settings=tdo_settings, assign_settings=assign_settings(args, spec.assign),
+                             planner_settings=planner_settings, rng=args.seed, callback=show)
     return result.to_json()
 
 
 def run_global(args) -> dict:
     """``--method global``: ``global_stop.solve`` with the ``--assign`` leaf solver."""
     for name, value in (("--planner", args.planner), ("--tdo/--no-tdo", args.tdo), ("--search", args.search),
-                        ("--jobs", args.jobs)):
+                        ("--jobs", args.jobs), ("--planner-option", args.planner_option or None)):
         if value is not None:
             raise InputError(f"{name}: not used by --method global (it searches every reachable cell)")
     assign = args.assign or "best"
     with option("--assign"):
         registry.get("assignment", assign)
     scen = load_scenario(args.scenario)
+    settings = method_options.build(global_stop.GlobalSettings, option_values(args.stop_option, "--stop-option"), "--stop-option")
     with Progress("global stop", unit="cell") as bar:
         def show(record: global_stop.GlobalRecord):
             bar.update(record.n_solves, f"{record.n_regions} regions bounded, best L {record.best_L:.6g}")
 
-        result = global_stop.solve(scen, assign=assign, rng=args.seed, callback=show)
+        result = global_stop.solve(scen, assign=assign, assign_settings=assign_settings(args, assign), settings=settings,
+                                   rng=args.seed, callback=show)
     return result.to_json()

@@ -7,29 +7,30 @@ returned path are in the grid's unit: cells for maps, metres for scenarios. ``--
 ``--ompl-planner`` apply to the OMPL planner, which by default stops on its iteration budget
 (reproducible); ``--time-limit`` adds a wall-clock limit for the whole call (not
 reproducible when it binds: status "time_limit"). An OMPL run without an exact solution
-returns an empty path (status "time_limit" or "iteration_limit").
+returns an empty path (status "time_limit" or "iteration_limit"). ``--option KEY=VALUE``
+sets any field of the planner's settings. The work is ``compare.actions.plan``.
 """
 
 from __future__ import annotations
 
-import math
-from dataclasses import fields
 from pathlib import Path
 
 import numpy as np
 
-from compare.commands.common import add_seed, option
-from formulations.core.errors import InputError
-from formulations.core.grid import Grid, load_movingai
+from compare import actions
+from compare.commands import output
+from compare.commands.common import add_json_flag, add_option_flag, add_seed, check_time_limit, option, option_values
+from compare.options import describe
 from formulations import registry
+from formulations.core import scenario as scenario_io
+from formulations.core.errors import InputError
+from formulations.core.grid import load_movingai
 from formulations.paths.graph import validate_endpoints
 
 OMPL_PLANNERS = ("rrtstar", "bitstar", "informedrrtstar")
 
 
 def register(sub) -> None:
-    from compare.cli import add_json_flag
-
     p = sub.add_parser("plan", help="plan the UAV trajectory on a scenario or a Moving AI map")
     p.add_argument("input", help="scenario file (JSON) or Moving AI map (.map)")
     p.add_argument("--planner", required=True, help=" | ".join(registry.names("planner")))
@@ -38,59 +39,52 @@ def register(sub) -> None:
     p.add_argument("--octile", action="store_true", help="exact planner: pure 8-connected length, no turn cost")
     p.add_argument("--time-limit", type=float, default=None, metavar="S", help="OMPL wall-clock limit for the whole call (default: none, the reproducible iteration budget)")
     p.add_argument("--ompl-planner", default="bitstar", choices=OMPL_PLANNERS)
+    add_option_flag(p, what="the planner's")
     add_seed(p)
     add_json_flag(p)
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, summarize=summarize)
 
 
 def run(args) -> dict:
     if args.octile and args.planner != "exact":
         raise InputError("--octile: only the exact planner has an octile mode")
-    if args.time_limit is not None and not (math.isfinite(args.time_limit) and args.time_limit > 0):
-        raise InputError(f"--time-limit: must be a finite number > 0, got {args.time_limit}")
+    time_limit = check_time_limit(args.time_limit)
     if (args.from_ is None) != (args.to is None):
         raise InputError("--from/--to: give both or neither")
-    grid, start, goal, phi = _problem(args)
+    where, start, goal = _problem(args)
     try:
-        validate_endpoints(grid, start, goal)
+        grid, first, last, _ = actions.plan_problem(where, start, goal)
+        validate_endpoints(grid, first, last)
     except InputError as exc:
         raise InputError(f"{args.input}: --from/--to: {exc}") from None
     with option("--planner"):
         spec = registry.get("planner", args.planner)
-    result = spec.entry(grid, start, goal, settings=_settings(spec, args, phi), rng=args.seed)
+    with option("--time-limit"):
+        spec.make_settings(time_limit=time_limit)
+    values = {**_command_settings(spec, args), **option_values(args.option)}
+    result = actions.plan(where, spec.name, start=start, goal=goal, options=values, time_limit=time_limit,
+                          seed=args.seed, option="--option")
     return result.to_json()
 
 
-def _problem(args) -> tuple[Grid, tuple[int, int], tuple[int, int], float]:
-    """Grid, start cell, goal cell and phi from a map or a scenario file."""
+def _problem(args):
+    """The grid (a map) or the scenario, and the start and goal as given (cells or metres)."""
     if Path(args.input).suffix == ".map":
         grid = load_movingai(args.input)
         if args.from_ is None:
             raise InputError(f"{args.input}: --from/--to: a map needs start and goal cells")
-        return grid, _cell(args.from_, "--from"), _cell(args.to, "--to"), 2.0
-    from formulations.core import scenario as scenario_io
-
+        return grid, _cell(args.from_, "--from"), _cell(args.to, "--to")
     scen = scenario_io.load(args.input)
-    grid = scen.grid
     if args.from_ is None:
-        points = scen.uav_start, scen.mds[scenario_io.target_md(scen)]
-    else:
-        points = _in_area(_numbers(args.from_, "--from"), "--from", scen), _in_area(_numbers(args.to, "--to"), "--to", scen)
-    start, goal = (tuple(int(v) for v in grid.cell_of(p)) for p in points)
-    return grid, start, goal, scen.params.phi
+        return scen, None, None
+    return scen, _numbers(args.from_, "--from"), _numbers(args.to, "--to")
 
 
-def _settings(spec, args, phi: float):
-    """The planner's settings: its defaults with the scenario's ``phi``, and the options of
-    this command that its settings have (``--octile``, ``--ompl-planner``, ``--time-limit``)."""
-    cls = spec.settings_class()
-    if cls is None:
-        return None
-    names = {f.name for f in fields(cls)}
-    values = {"phi": phi, "octile": args.octile, "planner": args.ompl_planner}
-    values = {k: v for k, v in values.items() if k in names}
-    with option("--time-limit"):
-        return spec.make_settings(values, time_limit=args.time_limit)
+def _command_settings(spec, args) -> dict:
+    """``--octile`` and ``--ompl-planner`` as settings, where the planner's settings have them."""
+    keys = {i.key for i in describe(spec.settings_class())}
+    values = {"octile": args.octile, "planner": args.ompl_planner}
+    return {k: v for k, v in values.items() if k in keys}
 
 
 def _numbers(text: str, option: str) -> np.ndarray:
@@ -103,14 +97,6 @@ def _numbers(text: str, option: str) -> np.ndarray:
     return values
 
 
-def _in_area(point: np.ndarray, option: str, scen) -> np.ndarray:
-    """A scenario point must lie in ``[0, S)^2`` (docs/interface.md section 1)."""
-    S = scen.params.S
-    if not np.all((point >= 0) & (point < S)):
-        raise InputError(f"{option}: point {point.tolist()} outside the area [0, {S:g})^2")
-    return point
-
-
 def _cell(text: str, option: str) -> tuple[int, int]:
     values = _numbers(text, option)
     if not np.all(values == np.round(values)):
@@ -118,3 +104,14 @@ def _cell(text: str, option: str) -> tuple[int, int]:
     if not np.all(np.abs(values) < 2**31):
         raise InputError(f"{option}: cell {text} outside any map")
     return int(values[0]), int(values[1])
+
+
+def summarize(obj: dict) -> list[str]:
+    """Planner, status, R, length, turns, bound, the path's ends, work and time."""
+    return output.rows([
+        ("planner", obj["planner"]), ("status", obj["status"]), ("R", output.number(obj["R"])),
+        ("length", output.number(obj["length"])), ("turns", output.number(obj["turns"])),
+        ("lower bound", output.number(obj["lower_bound"])), ("path", output.short(obj["path"]) if obj["path"] else "none"),
+        ("iterations", output.number(obj.get("iterations"))), ("time", output.seconds(obj["solve_time_s"])),
+        ("seed", output.number(obj.get("seed"))),
+    ])

@@ -14,14 +14,13 @@ from __future__ import annotations
 import argparse
 import os
 
+from compare.commands.common import add_json_flag
 from formulations.core.errors import InputError, SolverError
 
 BACKENDS = ("local", "dask")
 
 
 def register(sub) -> None:
-    from compare.cli import add_json_flag
-
     p = sub.add_parser("reproduce", help="re-run the paper's experiments: figures, summary.json, report.md")
     p.add_argument("--quick", action="store_true", help="few runs, small budgets (a few minutes)")
     p.add_argument("--tiny", action="store_true", help=argparse.SUPPRESS)

@@ -1,16 +1,17 @@
-"""``uavfog scenario``: write a seeded scenario file (docs/interface.md "Scenarios")."""
+"""``uavfog scenario``: write a seeded scenario file (docs/interface.md "Scenarios").
+The scenario itself is ``compare.actions.make_scenario``."""
 
 from __future__ import annotations
 
-from compare.commands.common import option, seed_type
-from formulations.core import scenario as scenario_io
+from compare import actions
+from compare.commands import output
+from compare.commands.common import add_json_flag, option, seed_type
 from formulations.core import jsonfile
+from formulations.core import scenario as scenario_io
 from formulations.core.errors import InputError
 
 
 def register(sub) -> None:
-    from compare.cli import add_json_flag
-
     p = sub.add_parser("scenario", help="generate a scenario file from a preset and a seed")
     p.add_argument("--preset", default="paper", help="paper | small (default: paper)")
     p.add_argument("--seed", type=seed_type, required=True, help="random seed >= 0: same seed, same file")
@@ -19,7 +20,7 @@ def register(sub) -> None:
     p.add_argument("--map", default=None, metavar="FILE.map", help="take the obstacle grid from a Moving AI map")
     p.add_argument("--out", required=True, help="output file (JSON)")
     add_json_flag(p)
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, summarize=summarize)
 
 
 def run(args) -> dict:
@@ -27,12 +28,8 @@ def run(args) -> dict:
         scenario_io.preset_params(args.preset)
     with option("--set"):
         overrides = parse_set_option(args.set)
-        params = scenario_io.preset_params(args.preset, overrides)
-    eps = scenario_io.fixed_eps(overrides, args.eps)
-    if args.map:
-        scen = scenario_io.scenario_from_map(args.map, params, args.seed, eps=eps)
-    else:
-        scen = scenario_io.generate(params, args.seed, preset=args.preset, eps=eps)
+        scenario_io.preset_params(args.preset, overrides)
+    scen = actions.make_scenario(args.preset, args.seed, eps=args.eps, overrides=overrides, map_path=args.map)
     scenario_io.save(scen, args.out)
     return {"out": args.out, "preset": scen.preset, "seed": scen.seed, "n_tasks": scen.n_tasks,
             "K": scen.K, "G": scen.params.G, "n_obstacles": int(scen.grid.blocked.sum()), "eps": scen.params.eps}
@@ -50,3 +47,11 @@ def parse_set_option(items) -> dict:
         except (ValueError, RecursionError):
             out[key] = raw
     return out
+
+
+def summarize(obj: dict) -> list[str]:
+    return output.rows([
+        ("written", obj["out"]), ("preset", obj["preset"]), ("seed", output.number(obj["seed"])),
+        ("tasks", output.number(obj["n_tasks"])), ("MDs (K)", output.number(obj["K"])),
+        ("grid", f"{obj['G']} x {obj['G']} cells, {obj['n_obstacles']} blocked"), ("eps", output.number(obj["eps"])),
+    ])

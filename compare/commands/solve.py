@@ -1,30 +1,30 @@
 """``uavfog solve``: one assignment method on one batch at one position (docs/interface.md).
 
 Every method is a registered module with ``solve(scenario, *, at, settings, rng, callback)``
-(``formulations.registry``); its settings are built from the registry's spec.
+(``formulations.registry``); its settings are its defaults with ``--option KEY=VALUE`` and
+``--time-limit`` applied (``compare.options``). The work is ``compare.actions.solve``.
 """
 
 from __future__ import annotations
 
-import math
-
-from compare.commands.common import add_seed, load_scenario, option, parse_point
+from compare import actions
+from compare.commands import output
+from compare.commands.common import (add_json_flag, add_option_flag, add_seed, check_time_limit, load_scenario, option,
+                                     option_values, parse_point)
 from compare.progress import Progress
-from formulations.core.errors import InputError
 from formulations import registry
 
 
 def register(sub) -> None:
-    from compare.cli import add_json_flag
-
     p = sub.add_parser("solve", help="solve one batch at one UAV position")
     p.add_argument("scenario", help="scenario file (JSON)")
     p.add_argument("--method", required=True, help="a registered assignment method: " + " | ".join(registry.names("assignment")))
     p.add_argument("--at", default=None, metavar="X,Y", help="UAV position in metres (default: the UAV start)")
     p.add_argument("--time-limit", type=float, default=None, metavar="S", help="wall-clock limit for solvers that take one")
+    add_option_flag(p)
     add_seed(p)
     add_json_flag(p)
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, summarize=summarize)
 
 
 def run(args) -> dict:
@@ -32,13 +32,26 @@ def run(args) -> dict:
         spec = registry.get("assignment", args.method)
     scen = load_scenario(args.scenario)
     at = parse_point(args.at, "--at", scen)
-    if args.time_limit is not None and not (math.isfinite(args.time_limit) and args.time_limit > 0):
-        raise InputError(f"--time-limit: must be a finite number > 0, got {args.time_limit}")
+    time_limit = check_time_limit(args.time_limit)
+    values = option_values(args.option)
     with option("--time-limit"):
-        settings = spec.make_settings(time_limit=args.time_limit)
+        spec.make_settings(time_limit=time_limit)
     with Progress(f"solve {spec.name}", unit="iteration") as bar:
         def show(record):
             bar.update(record.iteration, f"best {record.best_objective:.6g}")
 
-        result = spec.entry(scen, at=at, settings=settings, rng=args.seed, callback=show)
+        result = actions.solve(scen, spec.name, at=at, options=values, time_limit=time_limit, seed=args.seed,
+                               callback=show, option="--option")
     return result.to_json()
+
+
+def summarize(obj: dict) -> list[str]:
+    """Method, status, objective, bound and gap, where the tasks run, work and time."""
+    return output.rows([
+        ("method", obj["method"]), ("status", obj["status"]),
+        ("objective", output.number(obj["objective"])), ("lower bound", output.number(obj["lower_bound"])),
+        ("gap", output.gap(obj["objective"], obj["lower_bound"])),
+        ("sites", output.site_counts(obj["decision"])),
+        ("iterations", output.number(obj["iterations"])), ("time", output.seconds(obj["solve_time_s"])),
+        ("seed", output.number(obj["seed"])),
+    ])

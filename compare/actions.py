@@ -1,0 +1,240 @@
+"""What the subcommands do, as library functions (docs/interface.md "Python API").
+
+The CLI (``compare.commands``) parses its arguments, calls these and prints; ``import
+uavfog`` calls the same functions, so a command and its Python call give the same answer
+for the same inputs and seed. Errors name the parameter (``at``, ``time_limit``,
+``options``); the CLI checks its own options first, so its messages name the option.
+Each function logs one INFO line saying what it runs (``formulations.core.log``).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from compare import options as method_options
+from formulations import registry
+from formulations.core import scenario as scenario_io
+from formulations.core.errors import InputError
+from formulations.core.grid import Grid
+from formulations.core.jsonfile import load_json
+from formulations.core.log import get_logger
+from formulations.core.model import Decision, Evaluation, Scenario, decision_from_json
+from formulations.core.model import evaluate as model_evaluate
+from formulations.core.result import SolveResult
+from formulations.mission import global_stop
+from formulations.mission import run as mission_run
+from formulations.mission import search as stop_search
+from formulations.paths.graph import PathResult, validate_endpoints
+
+log = get_logger(__name__)
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """A scenario file; a Moving AI map is refused with the commands that take one."""
+    if Path(path).suffix == ".map":
+        raise InputError(f"{path}: this is a Moving AI map, not a scenario: use `uavfog plan {path}` "
+                         f"or `uavfog scenario --map {path}`")
+    return scenario_io.load(path)
+
+
+def as_scenario(scenario: Scenario | str | Path) -> Scenario:
+    return scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+
+
+def make_scenario(preset: str = "paper", seed: int | None = None, *, eps: float | None = None,
+                  overrides: dict | None = None, map_path: str | Path | None = None) -> Scenario:
+    """A seeded scenario from a preset, parameter overrides and an optional Moving AI map
+    (docs/interface.md section 2): same arguments, same scenario."""
+    params = scenario_io.preset_params(preset, overrides)
+    eps = scenario_io.fixed_eps(overrides, eps)
+    if map_path is not None:
+        scen = scenario_io.scenario_from_map(map_path, params, seed, eps=eps)
+    else:
+        scen = scenario_io.generate(params, seed, preset=preset, eps=eps)
+    log.info("scenario %s, seed %s: %d tasks, K=%d MDs, %dx%d grid with %d blocked cells, eps %g",
+             scen.preset, scen.seed, scen.n_tasks, scen.K, scen.params.G, scen.params.G,
+             int(scen.grid.blocked.sum()), scen.params.eps)
+    return scen
+
+
+def check_time_limit(time_limit: float | None, name: str = "time_limit") -> float | None:
+    if time_limit is None:
+        return None
+    if isinstance(time_limit, bool) or not isinstance(time_limit, (int, float)) or not (math.isfinite(time_limit) and time_limit > 0):
+        raise InputError(f"{name}: must be a finite number > 0, got {time_limit}")
+    return float(time_limit)
+
+
+def check_point(scenario: Scenario, point, name: str = "at") -> np.ndarray | None:
+    """A position in metres inside the area and in a free cell (docs/interface.md section 1)."""
+    if point is None:
+        return None
+    q = np.asarray(point, dtype=float)
+    if q.shape != (2,) or not np.all(np.isfinite(q)):
+        raise InputError(f"{name}: expected two finite numbers (x, y), got {point!r}")
+    S = scenario.params.S
+    if not np.all((q >= 0) & (q < S)):
+        raise InputError(f"{name}: point {q.tolist()} outside the area [0, {S:g})^2")
+    if not scenario.grid.is_free(scenario.grid.cell_of(q)):
+        raise InputError(f"{name}: point {q.tolist()} lies in an obstacle cell")
+    return q
+
+
+def solve(scenario: Scenario, method: str = "best", *, at=None, options: dict | None = None,
+          time_limit: float | None = None, seed=None, callback=None, option: str = "options") -> SolveResult:
+    """One registered assignment method on one batch at one UAV position (default: the start)."""
+    spec = registry.get("assignment", method)
+    q = check_point(scenario, at)
+    settings = method_options.method_settings(spec, options, time_limit=check_time_limit(time_limit), option=option)
+    where = scenario.uav_start if q is None else q
+    log.info("solve: %s on %d tasks, K=%d MDs, UAV at (%.6g, %.6g), seed %s, settings %s",
+             spec.name, scenario.n_tasks, scenario.K, where[0], where[1], seed, settings)
+    result = spec.entry(scenario, at=q, settings=settings, rng=seed, callback=callback)
+    log.info("solve: %s: status %s, objective %s, lower bound %s, %d iterations, %.3g s", spec.name, result.status,
+             result.objective, result.lower_bound, result.iterations or 0, result.solve_time_s)
+    return result
+
+
+def plan_problem(where: Grid | Scenario, start=None, goal=None) -> tuple[Grid, tuple[int, int], tuple[int, int], float]:
+    """Grid, start cell, goal cell and phi: a grid takes cells (required), a scenario metres
+    (default: the UAV start and the target MD, docs/model.md section 7)."""
+    if isinstance(where, Grid):
+        if start is None or goal is None:
+            raise InputError("start/goal: a map needs start and goal cells")
+        return where, _cell(start, "start"), _cell(goal, "goal"), 2.0
+    if (start is None) != (goal is None):
+        raise InputError("start/goal: give both or neither")
+    grid = where.grid
+    if start is None:
+        points = where.uav_start, where.mds[scenario_io.target_md(where)]
+    else:
+        points = _in_area(start, "start", where), _in_area(goal, "goal", where)
+    first, last = (tuple(int(v) for v in grid.cell_of(p)) for p in points)
+    return grid, first, last, where.params.phi
+
+
+def plan(where: Grid | Scenario, planner: str, *, start=None, goal=None, options: dict | None = None,
+         time_limit: float | None = None, seed=None, option: str = "options") -> PathResult:
+    """One registered planner between two cells of a grid, or from the UAV start to the
+    target MD of a scenario (``plan_problem``). The planner's ``phi`` is the scenario's
+    (2 on a map) unless ``options`` set it."""
+    grid, first, last, phi = plan_problem(where, start, goal)
+    validate_endpoints(grid, first, last)
+    spec = registry.get("planner", planner)
+    cls = spec.settings_class()
+    derived = {"phi": phi} if cls is not None and "phi" in {i.key for i in method_options.describe(cls)} else {}
+    settings = method_options.method_settings(spec, {**derived, **method_options.nested(options, option)},
+                                              time_limit=check_time_limit(time_limit), option=option)
+    log.info("plan: %s from cell %s to cell %s on a %dx%d grid with %d blocked cells, seed %s, settings %s",
+             spec.name, first, last, grid.width, grid.height, int(grid.blocked.sum()), seed, settings)
+    result = spec.entry(grid, first, last, settings=settings, rng=seed)
+    log.info("plan: %s: status %s, R %s, length %s, %.3g s", spec.name, result.status, result.R, result.length,
+             result.solve_time_s)
+    return result
+
+
+def mission_spec(method: str | None = None, *, planner: str | None = None, assign: str | None = None,
+                 tdo: bool | None = None) -> mission_run.MissionSpec:
+    """A paper combination (``method``) with its parts overridden; default straight, ca, TDO."""
+    base = mission_run.MissionSpec(planner="straight", assign="ca", tdo=True)
+    if method is not None:
+        if method not in mission_run.METHODS:
+            raise InputError(f"--method: unknown method {method!r} (expected one of {', '.join(mission_run.METHODS)}, {global_stop.METHOD})")
+        base = mission_run.METHODS[method]
+    return mission_run.MissionSpec(planner=base.planner if planner is None else planner,
+                                   assign=base.assign if assign is None else assign,
+                                   tdo=base.tdo if tdo is None else tdo)
+
+
+def mission(scenario: Scenario, method: str | None = "tdo", *, planner: str | None = None, assign: str | None = None,
+            tdo: bool | None = None, search: str = "bound", jobs: int = 1, seed=None,
+            assign_options: dict | None = None, planner_options: dict | None = None,
+            stop_options: dict | None = None, callback=None):
+    """A mission (``formulations.mission.run``): ``MissionResult``; ``method="global"``: the
+    certified best stop anywhere (``formulations.mission.global_stop``): ``GlobalResult``."""
+    if method == global_stop.METHOD:
+        if planner is not None or tdo is not None or planner_options:
+            raise InputError("planner/tdo: not used by the global method (it searches every reachable cell)")
+        name = assign or "best"
+        assign_settings = method_options.method_settings(registry.get("assignment", name), assign_options, option="assign_options")
+        settings = method_options.build(global_stop.GlobalSettings, stop_options, "stop_options")
+        log.info("mission: global stop, assignment %s on %d tasks, settings %s, %s", name, scenario.n_tasks, assign_settings, settings)
+        return global_stop.solve(scenario, assign=name, assign_settings=assign_settings, settings=settings, rng=seed,
+                                 callback=callback)
+    spec = mission_spec(method, planner=planner, assign=assign, tdo=tdo)
+    assign_settings = method_options.method_settings(registry.get("assignment", spec.assign), assign_options, option="assign_options")
+    planner_settings = planner_settings_for(spec.planner, planner_options, "planner_options")
+    tdo_settings = method_options.build(stop_search.TdoSettings, {"search": search, "jobs": jobs, **method_options.nested(stop_options)},
+                                        "stop_options")
+    log.info("mission: %s (planner %s, assignment %s, %s) on %d tasks; %s, %s, %s", mission_run.method_name(spec),
+             spec.planner, spec.assign, "TDO stop" if spec.tdo else "stop at the path's end", scenario.n_tasks,
+             assign_settings, planner_settings, tdo_settings)
+    return mission_run.run(scenario, spec, tdo_settings=tdo_settings, assign_settings=assign_settings,
+                           planner_settings=planner_settings, rng=seed, callback=callback)
+
+
+def planner_settings_for(planner: str, values: dict | None, option: str):
+    """A mission planner's settings from ``values`` (None: its defaults); the straight path takes none."""
+    if planner == mission_run.STRAIGHT:
+        if values:
+            raise InputError(f"{option}: the straight path takes no settings")
+        return None
+    spec = registry.get("planner", planner)
+    return method_options.method_settings(spec, values, option=option) if values else None
+
+
+def decision_object(path: str | Path) -> dict:
+    """A decision JSON file: a decision object, or a solve result holding one."""
+    obj = load_json(path, "decision")
+    if isinstance(obj, dict) and isinstance(obj.get("decision"), dict):
+        obj = obj["decision"]
+    return obj
+
+
+def as_decision(scenario: Scenario, decision: Decision | SolveResult | dict | str | Path) -> Decision:
+    """A decision from a ``Decision``, a solve result, a decision object (docs/interface.md
+    section 3, or a solve result's JSON holding one) or a file holding either."""
+    source = "decision"
+    if isinstance(decision, SolveResult):
+        if decision.decision is None:
+            raise InputError(f"decision: the {decision.method} result holds no decision (status {decision.status})")
+        return decision.decision
+    if isinstance(decision, (str, Path)):
+        source, decision = str(decision), decision_object(decision)
+    elif isinstance(decision, dict) and isinstance(decision.get("decision"), dict):
+        decision = decision["decision"]
+    if isinstance(decision, Decision):
+        return decision
+    return decision_from_json(decision, scenario, source=source)
+
+
+def evaluate(scenario: Scenario, decision: Decision | SolveResult | dict | str | Path, at=None) -> Evaluation:
+    """The model's verdict (docs/model.md section 4) on a decision (``as_decision``) at ``at``
+    (metres; default: the UAV start)."""
+    decision = as_decision(scenario, decision)
+    q = check_point(scenario, at)
+    log.info("evaluate: a decision of %d tasks at %s", scenario.n_tasks, "the UAV start" if q is None else tuple(q.tolist()))
+    return model_evaluate(scenario, decision, q)
+
+
+def _cell(value, name: str) -> tuple[int, int]:
+    cell = np.asarray(value, dtype=float)
+    if cell.shape != (2,) or not np.all(np.isfinite(cell)) or not np.all(cell == np.round(cell)):
+        raise InputError(f"{name}: a map cell needs two integers (x, y), got {value!r}")
+    if not np.all(np.abs(cell) < 2**31):
+        raise InputError(f"{name}: cell {value!r} outside any map")
+    return int(cell[0]), int(cell[1])
+
+
+def _in_area(point, name: str, scenario: Scenario) -> np.ndarray:
+    """A scenario point must lie in ``[0, S)^2`` (docs/interface.md section 1)."""
+    q = np.asarray(point, dtype=float)
+    if q.shape != (2,) or not np.all(np.isfinite(q)):
+        raise InputError(f"{name}: expected two finite numbers (x, y), got {point!r}")
+    S = scenario.params.S
+    if not np.all((q >= 0) & (q < S)):
+        raise InputError(f"{name}: point {q.tolist()} outside the area [0, {S:g})^2")
+    return q
