@@ -6,6 +6,7 @@ import json
 import pytest
 
 from compare.cli import main
+from compare import progress
 from compare.progress import Progress
 
 
@@ -60,12 +61,19 @@ class _Terminal(io.StringIO):
         return True
 
 
-def test_progress_off_a_terminal_writes_one_final_line(capsys):
-    with Progress("work", total=3, unit="step") as bar:
-        for k in range(1, 4):
-            bar.update(k, f"at {k}")
-    err = capsys.readouterr().err
+def test_progress_off_a_terminal_writes_nothing_unless_asked(capsys, monkeypatch):
+    def work():
+        with Progress("work", total=3, unit="step") as bar:
+            for k in range(1, 4):
+                bar.update(k, f"at {k}")
+        return capsys.readouterr().err
+
+    assert work() == ""
+    monkeypatch.setattr(progress, "_mode", "on")  # the CLI's --progress
+    err = work()
     assert err.count("\n") == 1 and err.endswith("\n") and "3/3" in err and "at 3" in err
+    monkeypatch.setattr(progress, "_mode", "off")  # the CLI's -q
+    assert work() == ""
 
 
 def test_progress_writes_nothing_when_the_work_fails_off_a_terminal(capsys):

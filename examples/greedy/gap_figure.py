@@ -15,7 +15,7 @@ import argparse
 import csv
 from pathlib import Path
 
-import greedy
+import uavfog_greedy as greedy
 
 from compare.reproduce import reproduce
 from formulations import registry

@@ -7,7 +7,7 @@ what the method reports; ``compare.testing.fixtures`` gives seeded scenarios for
 ``small`` and ``paper`` presets under each link model.
 """
 
-import greedy
+import uavfog_greedy as greedy
 
 from compare.testing import (
     assert_feasible,

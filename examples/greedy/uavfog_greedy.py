@@ -39,5 +39,5 @@ def solve(scenario, *, at=None, settings=None, rng=None, callback=None):
                        seed=seed, n_evaluations=3, at=tuple(link.q.tolist()))
 
 
-SPEC = MethodSpec(name="greedy", kind="assignment", module="greedy", settings="GreedySettings",
+SPEC = MethodSpec(name="greedy", kind="assignment", module="uavfog_greedy", settings="GreedySettings",
                   summary="each task at its cheapest site, continuous variables fixed (examples/greedy)")
