@@ -149,28 +149,36 @@ def mission_spec(method: str | None = None, *, planner: str | None = None, assig
                                    tdo=base.tdo if tdo is None else tdo)
 
 
+#: How ``mission`` names its three groups of options in errors (the CLI passes its flags).
+MISSION_OPTIONS = ("assign_options", "planner_options", "stop_options")
+
+
 def mission(scenario: Scenario, method: str | None = "tdo", *, planner: str | None = None, assign: str | None = None,
             tdo: bool | None = None, search: str = "bound", jobs: int = 1, seed=None,
             assign_options: dict | None = None, planner_options: dict | None = None,
-            stop_options: dict | None = None, callback=None):
+            stop_options: dict | None = None, callback=None, names: tuple[str, str, str] = MISSION_OPTIONS):
     """A mission (``formulations.mission.run``): ``MissionResult``; ``method="global"``: the
-    certified best stop anywhere (``formulations.mission.global_stop``): ``GlobalResult``."""
+    certified best stop anywhere (``formulations.mission.global_stop``): ``GlobalResult``.
+    ``*_options`` set the assignment method's, the planner's and the stop search's settings
+    (``TdoSettings``; ``GlobalSettings`` for ``global``)."""
+    assign_name, planner_name, stop_name = names
     if method == global_stop.METHOD:
         if planner is not None or tdo is not None or planner_options:
             raise InputError("planner/tdo: not used by the global method (it searches every reachable cell)")
         name = assign or "best"
-        assign_settings = method_options.method_settings(registry.get("assignment", name), assign_options, option="assign_options")
-        settings = method_options.build(global_stop.GlobalSettings, stop_options, "stop_options")
-        log.info("mission: global stop, assignment %s on %d tasks, settings %s, %s", name, scenario.n_tasks, assign_settings, settings)
+        assign_settings = method_options.method_settings(registry.get("assignment", name), assign_options, option=assign_name)
+        settings = method_options.build(global_stop.GlobalSettings, stop_options, stop_name)
+        log.info("mission: global stop, assignment %s on %d tasks, seed %s, %s, %s", name, scenario.n_tasks, seed,
+                 assign_settings, settings)
         return global_stop.solve(scenario, assign=name, assign_settings=assign_settings, settings=settings, rng=seed,
                                  callback=callback)
     spec = mission_spec(method, planner=planner, assign=assign, tdo=tdo)
-    assign_settings = method_options.method_settings(registry.get("assignment", spec.assign), assign_options, option="assign_options")
-    planner_settings = planner_settings_for(spec.planner, planner_options, "planner_options")
-    tdo_settings = method_options.build(stop_search.TdoSettings, {"search": search, "jobs": jobs, **method_options.nested(stop_options)},
-                                        "stop_options")
-    log.info("mission: %s (planner %s, assignment %s, %s) on %d tasks; %s, %s, %s", mission_run.method_name(spec),
-             spec.planner, spec.assign, "TDO stop" if spec.tdo else "stop at the path's end", scenario.n_tasks,
+    assign_settings = method_options.method_settings(registry.get("assignment", spec.assign), assign_options, option=assign_name)
+    planner_settings = planner_settings_for(spec.planner, planner_options, planner_name)
+    tdo_settings = method_options.build(stop_search.TdoSettings,
+                                        {"search": search, "jobs": jobs, **method_options.nested(stop_options, stop_name)}, stop_name)
+    log.info("mission: %s (planner %s, assignment %s, %s) on %d tasks, seed %s; %s, %s, %s", mission_run.method_name(spec),
+             spec.planner, spec.assign, "TDO stop" if spec.tdo else "stop at the path's end", scenario.n_tasks, seed,
              assign_settings, planner_settings, tdo_settings)
     return mission_run.run(scenario, spec, tdo_settings=tdo_settings, assign_settings=assign_settings,
                            planner_settings=planner_settings, rng=seed, callback=callback)

@@ -254,6 +254,8 @@ def _as(value, typ):
 
 
 def _unknown_key(cls, prefix: str, key: str, option: str, method: str | None) -> str:
+    if not fields(cls):
+        return f"{option}: {f'method {method!r}' if method else cls.__name__} takes no settings, got {prefix}{key}"
     close = difflib.get_close_matches(key, [f.name for f in fields(cls)], n=1)
     where = f" of method {method!r}" if method else f" of {cls.__name__}"
     hint = f" (did you mean {prefix}{close[0]}?)" if close else ""

@@ -14,7 +14,6 @@ missions goes to stderr (``compare.progress``).
 from __future__ import annotations
 
 from compare import actions
-from compare import options as method_options
 from compare.commands import output
 from compare.commands.common import add_json_flag, add_option_flag, add_seed, load_scenario, option, option_values
 from compare.progress import Progress
@@ -47,10 +46,12 @@ def spec_from_args(args) -> mission.MissionSpec:
     return actions.mission_spec(args.method, planner=args.planner, assign=args.assign, tdo=args.tdo)
 
 
-def assign_settings(args, name: str):
-    """``--assign-option`` items as the assignment method's settings."""
-    return method_options.method_settings(registry.get("assignment", name), option_values(args.assign_option, "--assign-option"),
-                                          option="--assign-option")
+def mission_options(args) -> dict:
+    """``--assign-option``, ``--planner-option``, ``--stop-option`` for ``compare.actions.mission``."""
+    return {"assign_options": option_values(args.assign_option, "--assign-option"),
+            "planner_options": option_values(args.planner_option, "--planner-option"),
+            "stop_options": option_values(args.stop_option, "--stop-option"),
+            "names": ("--assign-option", "--planner-option", "--stop-option")}
 
 
 def run(args) -> dict:
@@ -69,15 +70,12 @@ def run(args) -> dict:
     if jobs < 1:
         raise InputError(f"--jobs: must be at least 1, got {jobs}")
     scen = load_scenario(args.scenario)
-    planner_settings = actions.planner_settings_for(spec.planner, option_values(args.planner_option, "--planner-option"), "--planner-option")
-    stop = {"search": args.search, "jobs": jobs, **option_values(args.stop_option, "--stop-option")}
-    tdo_settings = method_options.build(tdo.TdoSettings, stop, "--stop-option")
     with Progress("mission", unit="solve") as bar:
         def show(record: tdo.TdoRecord):
             bar.update(record.n_solves, f"last slot {record.t}/{record.T_end}, best L {record.best_L:.6g} at slot {record.best_t}")
 
-        result = mission.run(scen, spec, tdo_settings=tdo_settings, assign_settings=assign_settings(args, spec.assign),
-                             planner_settings=planner_settings, rng=args.seed, callback=show)
+        result = actions.mission(scen, args.method, planner=spec.planner, assign=spec.assign, tdo=spec.tdo,
+                                 search=args.search, jobs=jobs, seed=args.seed, callback=show, **mission_options(args))
     return result.to_json()
 
 
@@ -91,11 +89,9 @@ def run_global(args) -> dict:
     with option("--assign"):
         registry.get("assignment", assign)
     scen = load_scenario(args.scenario)
-    settings = method_options.build(global_stop.GlobalSettings, option_values(args.stop_option, "--stop-option"), "--stop-option")
     with Progress("global stop", unit="cell") as bar:
         def show(record: global_stop.GlobalRecord):
             bar.update(record.n_solves, f"{record.n_regions} regions bounded, best L {record.best_L:.6g}")
 
-        result = global_stop.solve(scen, assign=assign, assign_settings=assign_settings(args, assign), settings=settings,
-                                   rng=args.seed, callback=show)
+        result = actions.mission(scen, global_stop.METHOD, assign=assign, seed=args.seed, callback=show, **mission_options(args))
     return result.to_json()

@@ -32,7 +32,10 @@ from scipy.optimize import Bounds, LinearConstraint, milp
 from formulations.assignment import nlp, percell, program
 from formulations.core.model import Decision, Scenario, links
 from formulations.assignment.relax import RelaxSettings, relaxation
+from formulations.core.log import get_logger, solver_output
 from formulations.core.result import IterationRecord, SolveResult, Stopwatch, certified
+
+log = get_logger(__name__)
 
 #: Relative margin subtracted from HiGHS's dual bound (its feasibility tolerances are 1e-7).
 MILP_MARGIN = 1e-6
@@ -74,12 +77,13 @@ def solve_milp(scenario: Scenario, pt: percell.PerTask, cu: percell.Cuts, *, tim
     lp = program.build(scenario, pt, cu, uav_tangents=True)
     integrality = np.zeros(len(lp.cost))
     integrality[np.concatenate([lp.col(program.XM), lp.col(program.XU), lp.col(program.XD)])] = 1
-    options = {"disp": False, "mip_rel_gap": mip_rel_gap}
+    options = {"disp": solver_output(log), "mip_rel_gap": mip_rel_gap}
     if time_limit is not None:
         options["time_limit"] = float(time_limit)
     res = milp(lp.cost, constraints=LinearConstraint(lp.A, lp.lo, lp.hi), integrality=integrality,
                bounds=Bounds(np.zeros(len(lp.cost)), lp.ub), options=options)
     status = {0: "optimal", 1: "time_limit"}.get(res.status, "error")
+    log.debug("MILP of %d tasks (HiGHS): %s, %s", n, status, res.message)
     bound = getattr(res, "mip_dual_bound", None)
     bound = None if bound is None or not np.isfinite(bound) else float(bound) - MILP_MARGIN * abs(float(bound))
     if res.x is None:

@@ -27,6 +27,9 @@ from formulations.core.costs import shannon_rate
 from formulations.core.model import DC, MD, UAV, Decision, Links, Scenario, evaluate, links
 from formulations.core.result import IterationRecord, SolveResult, Stopwatch, certified, make_rng
 from formulations.core.feasibility import normalize, repair
+from formulations.core.log import get_logger, solver_output
+
+log = get_logger(__name__)
 
 _IPOPT = {
     "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": 1e-11,
@@ -136,6 +139,8 @@ def _build(scenario: Scenario, site: np.ndarray, link: Links, max_wall_time: flo
     sizes = np.diff(lay.offsets)
     lbx, ubx = (np.repeat([b[side] for b in scaled], sizes) for side in (0, 1))
     options = _IPOPT if max_wall_time is None else {**_IPOPT, "ipopt.max_wall_time": max(max_wall_time, 1e-3)}
+    if solver_output(log):
+        options = {**options, "ipopt.print_level": 5, "print_time": True}
     solver = ca.nlpsol("polish", "ipopt", {"x": z, "f": obj, "g": constraints}, options)
     return solver, lay, lbx, ubx, np.array([p.N_c, p.F_U / _F]), ca.Function("S", [z], [obj])
 

@@ -26,11 +26,14 @@ import cvxpy as cp
 import numpy as np
 
 from formulations.assignment import percell, program
+from formulations.core.log import get_logger, solver_output
 from formulations.core.model import Scenario, links
 from formulations.core.result import IterationRecord, SolveResult, Stopwatch
 
 #: ``Relaxation.solver_status`` when the time limit cut the relaxation.
 TIME_LIMIT = "time_limit"
+
+log = get_logger(__name__)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -118,12 +121,13 @@ def relaxation(scenario: Scenario, link, settings: RelaxSettings | None = None) 
         status = TIME_LIMIT
     else:
         try:
-            prob.solve(solver=settings.solver, **({} if left is None else {"time_limit": left}))
+            prob.solve(solver=settings.solver, verbose=solver_output(log), **({} if left is None else {"time_limit": left}))
             status = prob.status
         except cp.error.SolverError as exc:
             status = f"solver_error: {exc}"
         if left is not None and clock.elapsed() >= settings.time_limit and status not in (cp.OPTIMAL,):
             status = TIME_LIMIT
+    log.debug("relaxation of %d tasks: %s status %s after %.3g s", scenario.n_tasks, settings.solver, status, clock.elapsed())
     ok = status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE)
     dual = budget_rows.dual_value
     duals = np.nan_to_num(np.asarray(dual, dtype=float).reshape(-1)) if dual is not None else np.zeros(2)

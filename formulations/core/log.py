@@ -4,7 +4,7 @@ Every module logs to ``logging.getLogger("uavfog.<module>")`` (``get_logger(__na
 so ``logging.getLogger("uavfog")`` controls them all: INFO says what is being solved, with
 which method, settings and size; DEBUG what happens inside a solver. Library code never
 adds handlers or sets levels; the CLI does (``-v``, ``-vv``, ``-q``), a notebook or script
-may (``logging.basicConfig(level=logging.INFO)``). A solver prints its own log (Clarabel,
+may (with the standard ``logging`` set-up, at INFO). A solver prints its own log (Clarabel,
 HiGHS, IPOPT, OMPL) when its module's logger is enabled for DEBUG (``solver_output``).
 """
 

@@ -39,9 +39,11 @@ from ompl import util as ou
 from formulations.core.errors import InputError, SolverError
 from formulations.core.grid import Grid
 from formulations.paths.graph import ClosedCells, PathResult, closed_cells, path_result, shortcut, tighten, validate_endpoints
+from formulations.core.log import get_logger, solver_output
 from formulations.core.result import make_rng
 
-ou.setLogLevel(ou.LogLevel.LOG_NONE)
+log = get_logger(__name__)
+ou.setLogLevel(ou.LogLevel.LOG_NONE)  # plan() switches it on under DEBUG (uavfog -vv)
 
 #: The planners of ``OmplSettings.planner``.
 PLANNERS = {"rrtstar": og.RRTstar, "bitstar": og.BITstar, "informedrrtstar": og.InformedRRTstar}
@@ -88,6 +90,7 @@ def seed_from(rng) -> int:
 def plan(grid: Grid, start, goal, *, settings: OmplSettings | None = None, rng=None) -> PathResult:
     """Plan with OMPL (see the module doc for the budget and the statuses)."""
     settings = settings or OmplSettings()
+    ou.setLogLevel(ou.LogLevel.LOG_DEBUG if solver_output(log) else ou.LogLevel.LOG_NONE)
     if settings.planner not in PLANNERS:
         raise InputError(f"ompl planner: expected one of {sorted(PLANNERS)}, got {settings.planner!r}")
     budget = _Budget(settings.iterations, settings.time_limit)
