@@ -62,13 +62,7 @@ def parse_point(text: str | None, option: str, scenario: Scenario | None = None)
         point = np.zeros(0)
     if point.shape != (2,) or not all(math.isfinite(v) for v in point):
         raise InputError(f"{option}: expected two numbers 'x,y', got {text!r}")
-    if scenario is not None:
-        S = scenario.params.S
-        if not np.all((point >= 0) & (point < S)):
-            raise InputError(f"{option}: point {text} outside the area [0, {S:g})^2")
-        if not scenario.grid.is_free(scenario.grid.cell_of(point)):
-            raise InputError(f"{option}: point {text} lies in an obstacle cell")
-    return point
+    return point if scenario is None else actions.check_point(scenario, point, option)
 
 
 def seed_type(text: str) -> int:
