@@ -3,7 +3,7 @@
 ``--option KEY=VALUE`` (``solve``, ``plan``) and ``--assign-option``, ``--planner-option``,
 ``--stop-option`` (``mission``) set fields of the method's settings dataclass
 (``formulations.registry``): ``KEY`` is a field name, dots reach into a nested settings
-dataclass (``termination.max_iterations=20``); ``VALUE`` is a JSON literal (``20``,
+dataclass (``relax.n_levels=300``, ``termination.patience=3``); ``VALUE`` is a JSON literal (``20``,
 ``0.5``, ``true``, ``null``, ``[1, 2]``, ``"text"``), else a Python literal (``True``,
 ``None``, ``(1, 2)``), else the bare text as a string (``solver=HIGHS``). Every value is
 checked against the field's type (int, float, bool, str, tuple, optional, nested settings)
@@ -54,7 +54,7 @@ def parse_items(items, option: str = "--option") -> dict:
         key, sep, raw = item.partition("=")
         key = key.strip()
         if not sep or not key or any(not part for part in key.split(".")):
-            raise InputError(f"{option}: expected KEY=VALUE (KEY may be dotted, e.g. termination.max_iterations=20), got {item!r}")
+            raise InputError(f"{option}: expected KEY=VALUE (KEY may be dotted, e.g. relax.n_levels=300), got {item!r}")
         _put(values, key.split("."), parse_value(raw), option)
     return values
 

@@ -68,11 +68,11 @@ def test_values_are_json_then_python_literals_then_text():
 
 def test_each_field_type_is_checked():
     spec = registry.get("assignment", "pso")
-    s = options.method_settings(spec, {"n_particles": 7, "inertia": 1, "partial": True, "termination": {"time_limit": None}})
-    assert (s.n_particles, s.inertia, s.partial, s.termination.time_limit) == (7, 1.0, True, None)
+    s = options.method_settings(spec, {"n_particles": 7, "inertia": 1, "partial": True, "termination": {"xi_relative": None}})
+    assert (s.n_particles, s.inertia, s.partial, s.termination.xi_relative) == (7, 1.0, True, None)
     assert isinstance(s.inertia, float)
     for bad in ({"n_particles": 7.5}, {"n_particles": True}, {"inertia": "fast"}, {"partial": 1},
-                {"termination": 3}, {"termination.time_limit": "soon"}, {"inertia": float("nan")}):
+                {"termination": 3}, {"termination.xi_relative": "soon"}, {"inertia": float("nan")}):
         with pytest.raises(InputError):
             options.method_settings(spec, bad)
 
@@ -95,8 +95,8 @@ def test_tuples_and_optional_fields():
 def test_describe_flattens_nested_settings_with_their_defaults():
     rows = {i.key: (i.type, i.default) for i in options.describe(PsoSettings)}
     assert rows["n_particles"] == ("int", PsoSettings().n_particles)
-    assert rows["termination.max_iterations"] == ("int", PsoSettings().termination.max_iterations)
-    assert rows["termination.time_limit"] == ("float | None", None)
+    assert rows["termination.patience"] == ("int", PsoSettings().termination.patience)
+    assert rows["termination.xi_relative"] == ("float | None", None)
     assert "termination" not in rows
 
 
@@ -108,7 +108,7 @@ def test_describe_flattens_nested_settings_with_their_defaults():
 def test_option_changes_the_result_and_the_same_options_repeat_it(paper, capsys):
     base = cli_json(capsys, "solve", paper, "--method", "pso", "--seed", "1")
     argv = ("solve", paper, "--method", "pso", "--seed", "1", "--option", "n_particles=3", "--option",
-            "termination.max_iterations=2")
+            "max_iterations=2")
     small_swarm = cli_json(capsys, *argv)
     assert small_swarm["iterations"] == 2 and len(small_swarm["history"]) == 2
     assert base["iterations"] != 2
@@ -117,7 +117,7 @@ def test_option_changes_the_result_and_the_same_options_repeat_it(paper, capsys)
 
 
 def test_planner_option_reaches_aco(small, capsys):
-    res = cli_json(capsys, "plan", small, "--planner", "aco", "--seed", "2", "--option", "iterations=3", "--option", "n_ants=2")
+    res = cli_json(capsys, "plan", small, "--planner", "aco", "--seed", "2", "--option", "max_iterations=3", "--option", "n_ants=2")
     assert res["iterations"] == 3 and len(res["history"]) == 3
 
 
@@ -130,13 +130,13 @@ def test_option_octile_is_the_octile_flag(small, capsys):
 def test_mission_assign_option_reaches_the_assignment(paper, capsys):
     argv = ("mission", paper, "--method", "ca", "--seed", "3")
     base = cli_json(capsys, *argv)
-    weak = cli_json(capsys, *argv, "--assign-option", "n_particles=1", "--assign-option", "termination.max_iterations=1")
+    weak = cli_json(capsys, *argv, "--assign-option", "n_particles=1", "--assign-option", "max_iterations=1")
     assert weak["S_at_stop"] != base["S_at_stop"]
 
 
 @pytest.mark.parametrize("argv, fragments", [
-    (["solve", "{s}", "--method", "pso", "--option", "n_particle=3"], ["unknown setting n_particle", "did you mean n_particles", "termination.max_iterations"]),
-    (["solve", "{s}", "--method", "pso", "--option", "termination.max_iter=3"], ["did you mean termination.max_iterations"]),
+    (["solve", "{s}", "--method", "pso", "--option", "n_particle=3"], ["unknown setting n_particle", "did you mean n_particles", "termination.patience"]),
+    (["solve", "{s}", "--method", "pso", "--option", "termination.patienc=3"], ["did you mean termination.patience"]),
     (["solve", "{s}", "--method", "pso", "--option", "n_particles=many"], ["n_particles: expected int, got 'many'"]),
     (["solve", "{s}", "--method", "pso", "--option", "n_particles"], ["expected KEY=VALUE"]),
     (["solve", "{s}", "--method", "ran", "--option", "x=1"], ["takes no settings"]),
@@ -144,7 +144,7 @@ def test_mission_assign_option_reaches_the_assignment(paper, capsys):
     (["mission", "{s}", "--assign-option", "n_particles=0.5"], ["--assign-option: n_particles: expected int"]),
     (["mission", "{s}", "--stop-option", "jobs=0"], ["--stop-option", "jobs"]),
     (["mission", "{s}", "--stop-option", "serach=scan"], ["did you mean search"]),
-    (["mission", "{s}", "--planner-option", "iterations=2"], ["--planner-option: the straight path takes no settings"]),
+    (["mission", "{s}", "--planner-option", "max_iterations=2"], ["--planner-option: the straight path takes no settings"]),
 ])
 def test_bad_options_exit_2_naming_the_key(small, capsys, argv, fragments):
     code, out, err = cli(capsys, *[a.format(s=small) for a in argv])
@@ -161,7 +161,7 @@ def test_methods_json_lists_every_registered_method_with_its_defaults(capsys):
     listed = cli_json(capsys, "methods")["methods"]
     assert [(m["kind"], m["name"]) for m in listed] == [(k, n) for k in registry.KINDS for n in registry.names(k)]
     pso = next(m for m in listed if m["name"] == "pso")
-    assert {s["key"]: s["default"] for s in pso["settings"]}["termination.max_iterations"] == PsoSettings().termination.max_iterations
+    assert {s["key"]: s["default"] for s in pso["settings"]}["termination.patience"] == PsoSettings().termination.patience
     assert set(pso["capabilities"]) == set(registry.get("assignment", "pso").capabilities)
     planners = cli_json(capsys, "methods", "--kind", "planner")["methods"]
     assert {m["kind"] for m in planners} == {"planner"} and len(planners) == len(registry.names("planner"))

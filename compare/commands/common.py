@@ -25,7 +25,7 @@ def add_option_flag(parser: argparse.ArgumentParser, flag: str = "--option", wha
     """A repeatable ``KEY=VALUE`` flag setting fields of a settings dataclass (``compare.options``)."""
     parser.add_argument(flag, action="append", default=[], metavar="KEY=VALUE",
                         help=f"set one of {what} settings (repeatable; dots reach nested ones, e.g. "
-                             "termination.max_iterations=20; `uavfog methods` lists them)")
+                             "termination.patience=3; `uavfog methods` lists them)")
 
 
 def option_values(items, flag: str = "--option") -> dict:

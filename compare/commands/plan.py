@@ -109,7 +109,7 @@ def _cell(text: str, option: str) -> tuple[int, int]:
 def summarize(obj: dict) -> list[str]:
     """Planner, status, R, length, turns, bound, the path's ends, work and time."""
     return output.rows([
-        ("planner", obj["planner"]), ("status", obj["status"]), ("R", output.number(obj["R"])),
+        ("planner", obj["planner"]), ("status", obj["status"]), ("message", obj.get("message") or None), ("R", output.number(obj["R"])),
         ("length", output.number(obj["length"])), ("turns", output.number(obj["turns"])),
         ("lower bound", output.number(obj["lower_bound"])), ("path", output.short(obj["path"]) if obj["path"] else "none"),
         ("iterations", output.number(obj.get("iterations"))), ("time", output.seconds(obj["solve_time_s"])),

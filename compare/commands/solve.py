@@ -48,7 +48,7 @@ def run(args) -> dict:
 def summarize(obj: dict) -> list[str]:
     """Method, status, objective, bound and gap, where the tasks run, work and time."""
     return output.rows([
-        ("method", obj["method"]), ("status", obj["status"]),
+        ("method", obj["method"]), ("status", obj["status"]), ("message", obj.get("message") or None),
         ("objective", output.number(obj["objective"])), ("lower bound", output.number(obj["lower_bound"])),
         ("gap", output.gap(obj["objective"], obj["lower_bound"])),
         ("sites", output.site_counts(obj["decision"])),
