@@ -19,6 +19,7 @@ import importlib
 import json
 import logging
 import os
+import re
 import sys
 import warnings
 
@@ -41,9 +42,16 @@ COMMANDS = (
 
 
 class _Parser(argparse.ArgumentParser):
-    """argparse that reports a usage error as an InputError (exit 2, one line)."""
+    """argparse that reports a usage error as an InputError (exit 2, one line); an unknown
+    subcommand gets the closest one (``uavfog slove``: did you mean solve?)."""
 
     def error(self, message):
+        typo = re.search(r"invalid choice: '([^']*)'", message)
+        if typo and self._subparsers is not None:
+            names = list(self._subparsers._group_actions[0].choices)
+            close = difflib.get_close_matches(typo.group(1), names, n=1)
+            if close:
+                message = f"unknown command {typo.group(1)!r} (did you mean {close[0]}?)"
         raise InputError(f"{self.prog}: {message}")
 
 

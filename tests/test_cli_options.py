@@ -234,3 +234,8 @@ def test_a_typo_is_an_unknown_option_not_a_missing_one(small, capsys):
     assert_exit_2(code, err, "unknown option --sed", "did you mean --seed?")
     code, _, err = cli(capsys, "solve", small, "--meth", "ca", "--json")  # an abbreviation argparse accepts
     assert code == 0, err
+
+
+def test_a_typod_command_gets_the_closest_one(capsys):
+    code, _, err = cli(capsys, "slove", "s.json")
+    assert_exit_2(code, err, "unknown command 'slove'", "did you mean solve?")
