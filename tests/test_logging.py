@@ -93,15 +93,16 @@ def test_vv_shows_debug_lines_and_the_solvers_own_log_but_stdout_stays_one_objec
 
 
 def test_quiet_process_writes_nothing_on_stderr(files):
-    proc = run("mission", files / "s.json", "--method", "tdo", "--seed", "1", "--json", "-q", "--progress", cwd=files)
+    proc = run("mission", files / "s.json", "--method", "ca", "--seed", "1", "--json", "-q", "--progress", cwd=files)
     assert proc.returncode == 0 and proc.stderr == "", proc.stderr
 
 
-def test_progress_flag_shows_progress_off_a_terminal(files):
-    plain = run("solve", files / "s.json", "--method", "ca", "--seed", "1", "--json", cwd=files)
-    asked = run("solve", files / "s.json", "--method", "ca", "--seed", "1", "--json", "--progress", cwd=files)
-    assert plain.returncode == asked.returncode == 0
-    assert plain.stderr == "" and "solve ca" in asked.stderr and "iteration" in asked.stderr
+def test_progress_flag_shows_progress_off_a_terminal(capsys, files):
+    argv = ["solve", files / "s.json", "--method", "ca", "--seed", "1", "--json"]
+    code, _, plain = in_process(capsys, argv)
+    code_asked, _, asked = in_process(capsys, [*argv, "--progress"])
+    assert code == code_asked == 0
+    assert plain == "" and "solve ca" in asked and "iteration" in asked
 
 
 def test_library_code_configures_no_logging(tmp_path):
