@@ -239,3 +239,15 @@ def test_a_typo_is_an_unknown_option_not_a_missing_one(small, capsys):
 def test_a_typod_command_gets_the_closest_one(capsys):
     code, _, err = cli(capsys, "slove", "s.json")
     assert_exit_2(code, err, "unknown command 'slove'", "did you mean solve?")
+
+
+def test_reproduce_summary_lists_each_figure_with_its_files_and_the_runs():
+    from compare.commands.output import reproduce_summary
+
+    obj = {"out": "o", "summary": "o/summary.json", "report": "o/report.md", "wall_time_s": 3.0,
+           "runs": {"total": 5, "resumed": 2, "done": 3, "failed": 0}, "figures": {"fig3": "ok", "gap": "skipped"},
+           "files": {"fig3": ["o/fig3_convergence.png", "o/fig3_convergence.csv"]}, "claims": {"ca": "holds"}}
+    text = "\n".join(reproduce_summary(obj))
+    assert "5 total, 3 done, 2 resumed, 0 failed" in text
+    assert "fig3    ok       o/fig3_convergence.png, o/fig3_convergence.csv" in text and "gap     skipped  -" in text
+    assert "ca     holds" in text and "{" not in text

@@ -133,3 +133,22 @@ def mission_summary(obj: dict) -> list[str]:
         ("solves", number(obj["n_assignment_solves"]) + (f" ({obj['n_replayed']} replayed)" if obj.get("n_replayed") else "")),
         ("time", seconds(obj["solve_time_s"])), ("seed", number(obj["seed"])),
     ])
+
+
+def reproduce_summary(obj: dict) -> list[str]:
+    """``uavfog reproduce``: where the outputs went, the runs, each figure with its files, the claims."""
+    runs = obj.get("runs", {})
+    head = rows([
+        ("output folder", obj.get("out")), ("summary", obj.get("summary")), ("report", obj.get("report")),
+        ("runs", ", ".join(f"{runs[k]} {k}" for k in ("total", "done", "resumed", "failed") if k in runs) or None),
+        ("wall time", seconds(obj.get("wall_time_s"))),
+    ])
+    files = obj.get("files", {})
+    figures = [[name, status, ", ".join(files.get(name, ())) or "-"] for name, status in obj.get("figures", {}).items()]
+    claims = [[claim, verdict] for claim, verdict in obj.get("claims", {}).items()]
+    out = head
+    if figures:
+        out += ["", *table(["figure", "status", "files"], figures)]
+    if claims:
+        out += ["", *table(["claim", "verdict"], claims)]
+    return out

@@ -10,6 +10,7 @@ and whether a re-run can fix it).
 
 from __future__ import annotations
 
+from compare.commands import output
 from compare.commands.common import add_json_flag
 
 
@@ -22,7 +23,7 @@ def register(sub) -> None:
                    help="only these figures (fig3 ... fig8, gap, scale, mass, channels, global, or their module names)")
     p.add_argument("--no-report", action="store_true", help="do not write summary.json and report.md")
     add_json_flag(p)
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, summarize=output.reproduce_summary)
 
 
 def run(args) -> dict:
