@@ -21,6 +21,7 @@ from dataclasses import asdict
 
 import numpy as np
 
+from compare import options as method_options
 from compare.bench import VERSION
 from compare.bench.answers import invalid, judge
 from compare.bench.board import Row, make_row
@@ -57,8 +58,9 @@ def applicable(entries, method: str) -> list[Entry]:
 
 
 def full_settings(method: str, values: dict) -> dict:
-    """Every settings field of ``method`` (defaults included) as plain JSON."""
-    settings = resolve(method).make_settings(values)
+    """Every settings field of ``method`` (defaults included) as plain JSON; ``values`` are
+    checked by ``compare.options`` (InputError naming ``--option`` and the key)."""
+    settings = method_options.method_settings(resolve(method), values)
     return {} if settings is None else json_plain(asdict(settings))
 
 
@@ -77,7 +79,7 @@ def solve_one(entry: Entry, method: str, options: dict, seed: int) -> dict:
     spec = resolve(method)
     inst = entry.instance
     try:
-        made = spec.make_settings(options)
+        made = method_options.method_settings(spec, options)
         if inst.kind == "path":
             grid = map_grid(inst.recipe["map"])
             started = time.perf_counter()

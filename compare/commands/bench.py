@@ -10,13 +10,11 @@ import argparse
 import json
 from pathlib import Path
 
-from compare.commands.common import option
+from compare.commands.common import add_json_flag, add_option_flag, option, option_values
 from formulations.core.errors import InputError, SolverError
 
 
 def register(sub) -> None:
-    from compare.cli import add_json_flag
-
     p = sub.add_parser("bench", help="the benchmark set uavfog-bench/1: list, export, run, score, verify, build")
     actions = p.add_subparsers(dest="action", required=True, parser_class=type(p))
 
@@ -35,8 +33,7 @@ def register(sub) -> None:
     a.add_argument("--method", required=True, help="a registered assignment method or planner (plug-ins included); planner:NAME for a planner that shares an assignment method's name")
     a.add_argument("--family", default=None, help="only this family")
     a.add_argument("--jobs", type=int, default=1, metavar="N", help="parallel workers (default 1)")
-    a.add_argument("--option", action="append", default=[], metavar="K=V",
-                   help="a setting of the method (repeatable; nested with dots: relax.n_levels=300)")
+    add_option_flag(a)
     a.add_argument("--seed", type=int, default=1, metavar="ROOT", help="root seed of the runs' streams (default 1)")
     a.add_argument("--db", default=None, metavar="FILE.sqlite", help="results store (default: OUT/results.sqlite)")
     a.add_argument("--out", required=True, metavar="DIR")
@@ -88,16 +85,14 @@ def run_export(args) -> dict:
 
 def run_method(args) -> dict:
     from compare.bench import board, runner
-    from compare.commands.scenario import parse_set_option
     from compare.store import Store
 
     if args.jobs < 1:
         raise InputError(f"--jobs: must be >= 1, got {args.jobs}")
     with option("--method"):
         runner.resolve(args.method)
-    with option("--option"):
-        options = nested(parse_set_option(args.option))
-        runner.full_settings(args.method, options)
+    options = option_values(args.option)
+    runner.full_settings(args.method, options)
     entries = runner.applicable(_entries(args), args.method)
     if not entries:
         raise InputError(f"--family: {args.method!r} answers none of the chosen instances")
@@ -138,20 +133,6 @@ def run_build(args) -> dict:
     if args.jobs < 1:
         raise InputError(f"--jobs: must be >= 1, got {args.jobs}")
     return build(args.out, table=args.table, jobs=args.jobs, family=args.family)
-
-
-def nested(values: dict) -> dict:
-    """``{"relax.n_levels": 300}`` -> ``{"relax": {"n_levels": 300}}``."""
-    out: dict = {}
-    for key, value in values.items():
-        *parents, leaf = key.split(".")
-        node = out
-        for p in parents:
-            node = node.setdefault(p, {})
-            if not isinstance(node, dict):
-                raise InputError(f"{key}: {p} is both a value and a group")
-        node[leaf] = value
-    return out
 
 
 def reference_rows():
