@@ -83,20 +83,21 @@ def test_ctrl_c_exits_130(tmp_path):
 
 
 def test_the_uavfog_console_script_runs_this_checkout(tmp_path):
-    """The installed console script (``[project.scripts] uavfog = compare.cli:main``), run
+    """The installed console script (``[project.scripts] uavfog``, which runs ``compare.cli``), run
     from a folder outside the clone: `--help` exits 0, and `scenario` + `solve` give the
     answer the library gives. A ``sitecustomize`` records which ``compare.cli`` it ran, so
     the test knows it exercised this checkout. Without the script on PATH (uavfog not
     installed in this environment) the same commands run as ``python -m compare``, the
     module the script calls, and the test says so in its output."""
+    import importlib
     import tomllib
 
     from compare.testing import make_scenario
     from formulations.core import scenario as sc
     from heuristics.assignment import ca
 
-    meta = tomllib.loads((ROOT / "pyproject.toml").read_text())
-    assert meta["project"]["scripts"]["uavfog"] == "compare.cli:main"
+    module, function = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["scripts"]["uavfog"].split(":")
+    assert callable(getattr(importlib.import_module(module), function))
     trace = tmp_path / "trace"
     hooks = tmp_path / "hooks"
     hooks.mkdir()
