@@ -34,7 +34,7 @@ import numpy as np
 from compare.progress import Progress
 from compare.store import Store, dumps
 from formulations import registry
-from formulations.core.errors import InputError
+from formulations.core.errors import InputError, MethodError
 from formulations.registry import build_settings
 from formulations.core import scenario as scenario_io
 from formulations.core.model import Scenario
@@ -163,13 +163,17 @@ def method_spec(kind: str, method: str) -> registry.MethodSpec:
     return registry.get(REGISTRY_KIND[kind], method)
 
 
-def method_module(kind: str, method: str):
-    """The module of a method, or ``Unavailable("<module> missing")`` if it is not installed."""
+def method_module(kind: str, method: str) -> registry.Method:
+    """A method with its entry point behind the gate (``registry.Method``: every answer a
+    sweep stores is vetted), or ``Unavailable("<module> missing")`` if it is not installed."""
     spec = method_spec(kind, method)
     try:
-        return spec.load()
+        spec.load()
+    except MethodError as exc:
+        raise Unavailable(str(exc)) from None
     except InputError:
         raise Unavailable(f"{spec.module} missing") from None
+    return registry.Method(spec)
 
 
 def method_settings(kind: str, method: str, values: dict):

@@ -24,9 +24,11 @@ from __future__ import annotations
 
 import importlib
 import importlib.metadata
+import warnings
 from dataclasses import dataclass, field, fields, is_dataclass, replace
+from functools import partial
 
-from formulations.core.errors import InputError
+from formulations.core.errors import InputError, MethodError, UavfogError
 
 KINDS = ("assignment", "planner")
 ENTRY = {"assignment": "solve", "planner": "plan"}
@@ -59,18 +61,33 @@ class MethodSpec:
         object.__setattr__(self, "capabilities", frozenset(self.capabilities))
 
     def load(self):
-        """The module of the entry point (InputError if it is not installed)."""
+        """The module of the entry point (InputError if it is not installed, MethodError
+        if importing it fails)."""
         try:
             return importlib.import_module(self.module)
         except ModuleNotFoundError as exc:
             if exc.name and self.module.startswith(exc.name):
                 raise InputError(f"method {self.name!r}: module {self.module} is not installed") from None
+            raise MethodError(f"method {self.name!r}: importing {self.module} failed: {exc}") from None
+        except UavfogError:
             raise
+        except Exception as exc:  # noqa: BLE001 -- a broken module is its method's error
+            raise MethodError(f"method {self.name!r}: importing {self.module} failed: {type(exc).__name__}: {exc}") from None
 
     @property
     def entry(self):
-        """The entry point: ``module.solve`` (assignment) or ``module.plan`` (planner)."""
-        return getattr(self.load(), ENTRY[self.kind])
+        """The entry point as every caller must call it: ``module.solve`` (assignment) or
+        ``module.plan`` (planner) behind the gate (``formulations.gate``): what the method
+        raises or returns is checked and re-certified by the model, and a failure is this
+        method's ``MethodError``. Picklable (a parallel sweep or search ships it)."""
+        return partial(_ENTRIES[self.kind], self)
+
+    def raw_entry(self):
+        """The module's own function, unchecked: for the gate only."""
+        function = getattr(self.load(), ENTRY[self.kind], None)
+        if not callable(function):
+            raise MethodError(f"method {self.name!r}: module {self.module} has no function {ENTRY[self.kind]}()")
+        return function
 
     def settings_class(self):
         """The settings dataclass, or None."""
@@ -92,6 +109,43 @@ class MethodSpec:
             return None
         settings = build_settings(cls, values or {})
         return settings if time_limit is None else with_time_limit(settings, time_limit, method=self.name)
+
+
+def _solve(spec: MethodSpec, scenario, **kwargs):
+    """An assignment method's ``solve(scenario, at=, settings=, rng=, callback=)``, vetted."""
+    from formulations import gate
+
+    result = gate.call(spec, spec.raw_entry(), scenario, **kwargs)
+    return gate.vet(spec, scenario, kwargs.get("at"), result)
+
+
+def _plan(spec: MethodSpec, grid, start, goal, **kwargs):
+    """A planner's ``plan(grid, start, goal, settings=, rng=)``, vetted (R with the
+    settings' turn exponent ``phi``, the default 2 without settings)."""
+    from formulations import gate
+
+    result = gate.call(spec, spec.raw_entry(), grid, start, goal, **kwargs)
+    phi = getattr(kwargs.get("settings"), "phi", 2.0)
+    return gate.vet_path(spec, grid, tuple(int(v) for v in start), tuple(int(v) for v in goal), result, phi=phi)
+
+
+_ENTRIES = {"assignment": _solve, "planner": _plan}
+
+
+class Method:
+    """A method as the missions and benchmarks use it (``load``): its ``solve``/``plan``
+    is ``spec.entry`` (behind the gate), any other attribute its module's (``replayer``,
+    the settings classes)."""
+
+    def __init__(self, spec: MethodSpec):
+        self.spec = spec
+
+    def __getattr__(self, name):
+        if name == "spec" or name.startswith("__"):
+            raise AttributeError(name)
+        if name == ENTRY[self.spec.kind]:
+            return self.spec.entry
+        return getattr(self.spec.load(), name)
 
 
 def build_settings(cls, values: dict):
@@ -148,6 +202,9 @@ def get(kind: str, name: str) -> MethodSpec:
     _load_entry_points()
     spec = _TABLE.get((kind, name))
     if spec is None:
+        broken = [f"plug-in {d!r}: {why}" for (d, ep), why in BROKEN.items() if ep == name]
+        if broken:
+            raise InputError(f"{kind} method {name!r} is not available: its entry point is broken ({'; '.join(broken)})")
         raise InputError(f"unknown {kind} method {name!r} (expected one of {', '.join(names(kind))})")
     return spec
 
@@ -164,28 +221,64 @@ def specs(kind: str) -> tuple[MethodSpec, ...]:
     return tuple(s for (k, _), s in _TABLE.items() if k == kind)
 
 
-def load(kind: str, name: str):
-    """The module of method ``name`` (InputError if unknown or not installed)."""
-    return get(kind, name).load()
+def load(kind: str, name: str) -> Method:
+    """Method ``name`` with its entry point behind the gate (``Method``; InputError if
+    unknown or not installed)."""
+    spec = get(kind, name)
+    spec.load()
+    return Method(spec)
+
+
+class PluginWarning(UserWarning):
+    """A broken entry point of ``uavfog.methods``: skipped, every other method still works."""
+
+
+#: Entry points that could not be loaded: ``(distribution, entry point name) -> reason``.
+BROKEN: dict[tuple[str, str], str] = {}
 
 
 def _load_entry_points() -> None:
-    """Register what installed packages declare in ``uavfog.methods`` (once)."""
+    """Register what installed packages declare in ``uavfog.methods`` (once).
+
+    A broken entry point (its import fails, it names something that is not a
+    ``MethodSpec``, a factory raises or returns something else) is one ``PluginWarning``
+    naming the distribution and the entry point, is skipped, and is kept in ``BROKEN``:
+    only a command that asks for a method of that name fails (``get``), with the reason.
+    """
     global _ENTRY_POINTS_LOADED
     if _ENTRY_POINTS_LOADED:
         return
     _ENTRY_POINTS_LOADED = True
     for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP):
+        dist = getattr(getattr(ep, "dist", None), "name", None) or "unknown distribution"
         try:
-            obj = ep.load()
-        except Exception as exc:  # a broken plug-in must not take the CLI down
-            raise InputError(f"entry point {ep.name!r} of {ENTRY_POINT_GROUP}: cannot load {ep.value}: {exc}") from None
-        if callable(obj) and not isinstance(obj, MethodSpec):
-            obj = obj()
-        for spec in (obj,) if isinstance(obj, MethodSpec) else tuple(obj):
-            if not isinstance(spec, MethodSpec):
-                raise InputError(f"entry point {ep.name!r} of {ENTRY_POINT_GROUP}: {ep.value} is not a MethodSpec")
+            found = _entry_point_specs(ep)
+        except Exception as exc:  # noqa: BLE001 -- a broken plug-in must not take the CLI down
+            reason = " ".join(f"{type(exc).__name__}: {exc}".split())
+            BROKEN[(dist, ep.name)] = reason
+            warnings.warn(f"plug-in {dist!r}, entry point {ep.name!r} ({ep.value}) of {ENTRY_POINT_GROUP} skipped: {reason}",
+                          PluginWarning, stacklevel=2)
+            continue
+        for spec in found:
             register(spec, replace_existing=True)
+
+
+def _entry_point_specs(ep) -> tuple[MethodSpec, ...]:
+    """The specs entry point ``ep`` names: a MethodSpec, an iterable of them, or a
+    callable returning either; TypeError for anything else."""
+    obj = ep.load()
+    if callable(obj) and not isinstance(obj, MethodSpec):
+        obj = obj()
+    if isinstance(obj, MethodSpec):
+        return (obj,)
+    try:
+        specs_ = tuple(obj)
+    except TypeError:
+        raise TypeError(f"{ep.value} is a {type(obj).__name__}, not a MethodSpec or an iterable of them") from None
+    bad = [s for s in specs_ if not isinstance(s, MethodSpec)]
+    if bad or not specs_:
+        raise TypeError(f"{ep.value} gives {type(bad[0]).__name__ if bad else 'nothing'}, not a MethodSpec")
+    return specs_
 
 
 def _builtin(name, kind, module, settings, *caps, summary=""):

@@ -13,6 +13,13 @@ class InputError(UavfogError, ValueError):
     exit_code = 2
 
 
+class MethodError(InputError):
+    """A method (a plug-in, or one of ours) failed the gate: it raised, exited, or returned
+    a result the model rejects (``formulations.gate``). Exit code 2, naming the method."""
+
+    exit_code = 2
+
+
 class InfeasibleError(UavfogError):
     """The input is well formed but has no solution: no path, no feasible decision (exit code 3)."""
 
