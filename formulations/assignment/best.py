@@ -63,7 +63,7 @@ def solve(scenario: Scenario, *, at=None, settings: BestSettings | None = None, 
     gen, seed = make_rng(rng)
     deadline = None if settings.time_limit is None else time.perf_counter() + settings.time_limit
     link = links(scenario, at)
-    rel = relaxation(scenario, link, relax_within(settings, settings.time_limit))
+    rel = relaxation(scenario, link, relax_within(settings, settings.time_limit), method="best")
     lb = rel.bound.value
     info = {"relax_bound": lb, "relax_status": rel.solver_status, "relax_lam": rel.bound.lam, "relax_mu": rel.bound.mu}
     history = []

@@ -130,7 +130,7 @@ def solve(scenario: Scenario, *, at=None, settings: ExactSettings | None = None,
     settings = settings or ExactSettings()
     deadline = None if settings.time_limit is None else time.perf_counter() + settings.time_limit
     link = links(scenario, at)
-    rel = relaxation(scenario, link, relax_within(settings, settings.time_limit))
+    rel = relaxation(scenario, link, relax_within(settings, settings.time_limit), method="exact")
     lb = rel.bound.value
     remaining = None if settings.time_limit is None else max(settings.time_limit - clock.elapsed(), 1e-3)
     sol = solve_milp(scenario, rel.per_task, milp_cuts(rel, settings.n_milp_cuts), time_limit=remaining,

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from formulations.assignment import percell
+from formulations.assignment import fits, percell
 from formulations.core import costs
 from formulations.core.costs import shannon_rate
 from formulations.core.model import DC, MD, UAV, Decision, Links, Scenario, evaluate, links
@@ -247,6 +247,12 @@ def default_sites(scenario: Scenario, link: Links) -> np.ndarray:
     return repair(scenario, link, d, gen).site[0]
 
 
+def _setup(scenario: Scenario, link: Links, settings: NlpSettings) -> None:
+    """The set-up before IPOPT's first iteration (what ``fits`` times on a sample)."""
+    site = default_sites(scenario, link) if settings.site is None else np.asarray(settings.site, dtype=np.int64)[:scenario.n_tasks]
+    _build(scenario, site, link, None, settings.max_iterations)
+
+
 def solve(scenario: Scenario, *, at=None, settings: NlpSettings | None = None, rng=None, callback=None) -> SolveResult:
     """IPOPT for fixed sites at ``at``; status ``feasible`` (a local optimum, no bound), or
     ``time_limit`` when ``settings.time_limit`` cut it (the best re-evaluated candidate so far)."""
@@ -254,6 +260,8 @@ def solve(scenario: Scenario, *, at=None, settings: NlpSettings | None = None, r
     settings = settings or NlpSettings()
     gen, seed = make_rng(rng)
     link = links(scenario, at)
+    fits.refuse_unless_fits("nlp", scenario, settings.time_limit, clock.elapsed(), lambda sub: _setup(sub, link, settings),
+                            "the default sites' per-task staircases and the CasADi problem")
     site = default_sites(scenario, link) if settings.site is None else np.asarray(settings.site, dtype=np.int64)
     deadline = None if settings.time_limit is None else time.perf_counter() + settings.time_limit - clock.elapsed()
     rep = polish_report(scenario, site, link, rng=gen, extra_starts=settings.extra_starts, deadline=deadline,

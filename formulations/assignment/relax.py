@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import cvxpy as cp
 import numpy as np
 
-from formulations.assignment import percell, program
+from formulations.assignment import fits, percell, program
 from formulations.core.model import Scenario, links
 from formulations.core.result import IterationRecord, SolveResult, Stopwatch
 
@@ -77,10 +77,14 @@ def epigraph_caps(scenario: Scenario, lp: program.LinearProgram, cu: percell.Cut
     return ub
 
 
-def relaxation(scenario: Scenario, link, settings: RelaxSettings | None = None) -> Relaxation:
-    """Build and solve the relaxation at ``link``'s position; certify by weak duality."""
+def relaxation(scenario: Scenario, link, settings: RelaxSettings | None = None, *, method: str = "relax") -> Relaxation:
+    """Build and solve the relaxation at ``link``'s position; certify by weak duality.
+    Under a time limit, a set-up that cannot fit it is refused up front (``fits``; the
+    error names ``method``)."""
     settings = settings or RelaxSettings()
     clock = Stopwatch()
+    fits.refuse_unless_fits(method, scenario, settings.time_limit, 0.0, lambda sub: _setup(sub, link, settings),
+                            f"per-task staircases of {settings.n_levels} levels, their cuts and the program")
     pt = percell.per_task(scenario, link, settings.n_levels)
     cu = percell.cuts(scenario, pt, settings.n_channel_cuts)
     n = scenario.n_tasks
@@ -139,6 +143,13 @@ def relaxation(scenario: Scenario, link, settings: RelaxSettings | None = None) 
         bound=bound, solver_objective=float(prob.value) + fixed if ok else None, solver_status=str(status),
         x=x if ok else None, channels=channels if ok else None, f_uav=f_uav if ok else None, per_task=pt, cuts=cu,
     )
+
+
+def _setup(scenario: Scenario, link, settings: RelaxSettings) -> None:
+    """The relaxation's set-up before its solver (what ``fits`` times on a sample)."""
+    pt = percell.per_task(scenario, link, settings.n_levels)
+    cu = percell.cuts(scenario, pt, settings.n_channel_cuts)
+    program.build(scenario, pt, percell.thinned(cu, settings.n_conic_cuts), uav_tangents=False, tasks=np.flatnonzero(pt.can))
 
 
 def solve(scenario: Scenario, *, at=None, settings: RelaxSettings | None = None, rng=None, callback=None) -> SolveResult:

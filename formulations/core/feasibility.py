@@ -17,6 +17,15 @@ def allowed_sites(scenario: Scenario, link: Links) -> np.ndarray:
     return np.stack([np.ones_like(can), can, can], axis=-1)
 
 
+def all_local(scenario: Scenario) -> Decision:
+    """Every task on its MD at the MD's highest frequency: feasible whatever the links and
+    budgets (docs/model.md section 3), the answer a method cut by its time limit before
+    its first population falls back to."""
+    n, K, p = scenario.n_tasks, scenario.K, scenario.params
+    return Decision(site=np.full(n, MD), channels=np.zeros(n), p_md=np.full(K, p.p_md_min), f_md=np.full(K, p.f_md_max),
+                    p_uav=np.zeros(n), f_uav=np.zeros(n))
+
+
 def max_uav_tasks(scenario: Scenario) -> int:
     """``floor(F_U / f_uav_min)``: more UAV tasks cannot meet ``sum f^U <= F_U``."""
     p = scenario.params

@@ -223,15 +223,27 @@ def shortcut(cells: ClosedCells, points: np.ndarray) -> np.ndarray:
     return points[kept]
 
 
-def tighten(grid: Grid, points: np.ndarray, *, rounds: int = 4, n_points: int = 96) -> np.ndarray:
+#: Segment pairs tested between two looks at ``tighten``'s deadline.
+TIGHTEN_CHUNK = 64
+
+
+def tighten(grid: Grid, points: np.ndarray, *, rounds: int = 4, n_points: int = 96,
+            deadline: float = math.inf) -> np.ndarray:
     """Pull a flyable polyline (cell units) taut: each round spreads about ``n_points`` points
     along it and keeps the shortest sub-polyline through them whose every segment is
-    flyable (exact closed test, all pairs at once, then a DAG shortest path). The result is
-    never longer than the input and stays flyable."""
+    flyable (exact closed test over all pairs, then a DAG shortest path). The result is
+    never longer than the input and stays flyable. ``deadline`` (``time.perf_counter``
+    time): checked every ``TIGHTEN_CHUNK`` pair tests; a round it cuts is dropped and the
+    polyline of the rounds before is returned."""
     for _ in range(rounds):
         dense = _densify(points, n_points)
         i, j = np.triu_indices(len(dense), k=1)
-        free = ~grid.segments_hit(dense[i] * grid.cell, dense[j] * grid.cell, closed=True)
+        free = np.zeros(len(i), dtype=bool)
+        for lo in range(0, len(i), TIGHTEN_CHUNK):
+            if time.perf_counter() > deadline:
+                return points
+            k = slice(lo, lo + TIGHTEN_CHUNK)
+            free[k] = ~grid.segments_hit(dense[i[k]] * grid.cell, dense[j[k]] * grid.cell, closed=True)
         free |= j == i + 1  # the polyline's own pieces are flyable
         best = _dag_shortest(dense, i[free], j[free])
         if _length(best) >= _length(points) * (1 - 1e-9):

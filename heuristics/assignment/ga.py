@@ -115,6 +115,9 @@ def solve(scenario: Scenario, *, at=None, settings: GaSettings | None = None, rn
     problem = Problem(scenario, link, random_channels(scenario, gen), gen)
     allowed = allowed_sites(scenario, link).astype(float)
     P = settings.pop_size
+    cut = progress.too_slow(scenario, link, P)
+    if cut is not None:
+        return progress.result("ga", scenario, link, cut, seed, {"channels": problem.channels.tolist()})
 
     sites = random_sites(scenario, link, gen, P)
     reals = gen.random((P, problem.n_reals))

@@ -116,6 +116,9 @@ def run(scenario: Scenario, *, at, settings: PsoSettings, rng, callback: Callbac
     problem = Problem(scenario, link, random_channels(scenario, gen), gen, channel_rule, memo)
     n_site = scenario.n_tasks * (3 if settings.partial else 1)
     P, D = settings.n_particles, n_site + problem.n_reals
+    cut = progress.too_slow(scenario, link, P)
+    if cut is not None:
+        return progress.result(method, scenario, link, cut, seed, {"channels": problem.channels.tolist()})
 
     def fitness(x):
         fit, decisions = problem.fitness(sites_from_positions(x[:, :n_site], settings.partial), x[:, n_site:])

@@ -11,8 +11,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from formulations.core.model import Decision, Links, Scenario
+from formulations.core.feasibility import all_local
+from formulations.core.model import Decision, Links, Scenario, evaluate
 from formulations.core.result import Callback, IterationRecord, SolveResult, Stopwatch, certified
+
+
+#: Scoring (decoding, repairing, evaluating) a population of P costs up to about this
+#: times P model calls on one decision (measured 1.5-4.5 in CPU time, up to 7 in wall time
+#: on a busy machine, 5,000-100,000 MDs, 40 particles): the safety factor of ``too_slow``.
+POPULATION_COST = 8.0
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -54,14 +61,16 @@ class Termination:
         )
 
 
-def stop_reason(settings, history, elapsed_s: float) -> str | None:
+def stop_reason(settings, history, elapsed_s: float, next_iteration_s: float = 0.0) -> str | None:
     """Why a run with ``settings`` (``termination``, ``max_iterations``, ``time_limit``)
-    stops after the iterations in ``history``, or None to go on."""
+    stops after the iterations in ``history``, or None to go on. The time limit stops
+    the run when the next iteration, expected to take ``next_iteration_s`` (as long as the
+    last one), would end past it, so a run ends within its limit."""
     if settings.termination.converged(history):
         return "converged"
     if len(history) >= settings.max_iterations:
         return "max_iterations"
-    if settings.time_limit is not None and elapsed_s >= settings.time_limit:
+    if settings.time_limit is not None and elapsed_s + next_iteration_s >= settings.time_limit:
         return "time_limit"
     return None
 
@@ -85,6 +94,26 @@ class Progress:
         self.history: list[float] = []
         self.n_evaluations = 0
         self.stop_reason: str | None = None
+        self._last_record_s = 0.0
+
+    def too_slow(self, scenario: Scenario, link: Links, population: int) -> Decision | None:
+        """Under a time limit, before the first population is scored: time one model call
+        on the all-local decision (``feasibility.all_local``); if ``population`` such
+        calls would end past the limit, that decision (the run is cut before it starts:
+        ``result`` gives status ``time_limit``), else None. Without a limit: None, nothing
+        is evaluated (the run's draws are the same with and without a limit)."""
+        if self.settings.time_limit is None:
+            return None
+        fallback = all_local(scenario)
+        before = self.clock.elapsed()
+        evaluate(scenario, fallback, link=link)
+        after = self.clock.elapsed()
+        self._last_record_s = after
+        if after + POPULATION_COST * population * (after - before) < self.settings.time_limit:
+            return None
+        self.stop_reason = "time_limit"
+        self.n_evaluations = 1
+        return fallback
 
     def record(self, best_objective: float, n_new_evaluations: int) -> bool:
         """Log one iteration; True when the run must stop."""
@@ -94,7 +123,8 @@ class Progress:
         if self.callback is not None:
             self.callback(IterationRecord(iteration=len(self.history), best_objective=self.history[-1],
                                           n_evaluations=self.n_evaluations, elapsed_s=elapsed))
-        self.stop_reason = stop_reason(self.settings, self.history, elapsed)
+        last, self._last_record_s = elapsed - self._last_record_s, elapsed
+        self.stop_reason = stop_reason(self.settings, self.history, elapsed, last)
         return self.stop_reason is not None
 
     def result(self, method: str, scenario: Scenario, link: Links, decision: Decision, seed, info: dict) -> SolveResult:

@@ -106,7 +106,8 @@ def plan(grid: Grid, start, goal, *, settings: OmplSettings | None = None, rng=N
         )
     points = shortcut(cells, points)
     if not budget.late(budget.end):
-        points = tighten(grid, points)
+        points = tighten(grid, points, deadline=budget.end)
+        budget.late(budget.end)
     if np.any(grid.segments_hit(points[:-1] * grid.cell, points[1:] * grid.cell, closed=True)):
         raise SolverError("ompl: the returned path touches a blocked cell")
     return path_result(
