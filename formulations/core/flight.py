@@ -33,9 +33,10 @@ def propulsion_power(params: Params, V):
     """
     p = params
     V = np.asarray(V, dtype=float)
-    x = V**2 / (2.0 * p.v0_hover**2)
-    blade = p.P0 * (1.0 + 3.0 * V**2 / p.U_tip**2)
-    induced = p.P_i * np.sqrt(1.0 / (np.sqrt(1.0 + x**2) + x))
+    with np.errstate(over="ignore", divide="ignore"):  # extreme U_tip, v0_hover: inf terms, never NaN
+        x = V**2 / (2.0 * p.v0_hover**2)
+        blade = p.P0 * (1.0 + 3.0 * (V / p.U_tip) ** 2) if p.P0 > 0 else np.zeros_like(V)  # P0 = 0: no 0 * inf
+        induced = p.P_i * np.sqrt(1.0 / (np.sqrt(1.0 + x**2) + x))
     parasite = 0.5 * p.d0 * p.rho_air * p.rotor_solidity * p.rotor_area * V**3
     out = blade + induced + parasite
     return float(out) if out.ndim == 0 else out
@@ -52,8 +53,13 @@ def slot_energy(params: Params) -> float:
 
 
 def flight_energy(params: Params, t):
-    """The weighted flight term of ``t`` flying slots, ``eps t E_u`` (s-equivalent, like S)."""
-    return params.eps * t * slot_energy(params)
+    """The weighted flight term of ``t`` flying slots, ``eps t E_u`` (s-equivalent, like S):
+    0 where ``eps t = 0`` (no flight, or no energy weight) even when ``E_u`` is inf (the
+    rotary model at an extreme ``U_tip``), never ``0 * inf``; scalar for a scalar ``t``."""
+    w = params.eps * np.asarray(t, dtype=float)
+    with np.errstate(invalid="ignore"):
+        out = np.where(w == 0, 0.0, w * slot_energy(params))
+    return float(out) if out.ndim == 0 else out
 
 
 def mission_cost(params: Params, S, t):

@@ -256,14 +256,54 @@ def _draw_mds(rng: np.random.Generator, grid: Grid, params: Params) -> np.ndarra
                      for _ in range(params.K)]).reshape(-1, 2)
 
 
+#: Plain redraws of a clustered MD before ``_draw_near`` samples the square exactly, and
+#: the chance of the square under the MD's normal below which it does so at once.
+NEAR_TRIES = 100
+MIN_IN_SQUARE = 1e-3
+#: Truncated draws per call (the first free one is kept).
+NEAR_BATCH = 64
+
+
 def _draw_near(rng: np.random.Generator, grid: Grid, centre: np.ndarray, sigma: float, side: float,
                max_tries: int = 100_000) -> np.ndarray:
-    """``centre + N(0, sigma^2 I)`` redrawn until inside ``[0, side)^2`` and in a free cell."""
-    for _ in range(max_tries):
+    """``centre + N(0, sigma^2 I)`` redrawn until inside ``[0, side)^2`` and in a free cell.
+
+    After ``NEAR_TRIES`` plain draws, or at once when the square has a chance below
+    ``MIN_IN_SQUARE`` (a ``sigma`` far above ``side``), each coordinate is drawn from the normal truncated to ``[0, side)`` (the same
+    conditional distribution, with no rejection for the square), then redrawn only on the
+    free-cell test. InputError when even that finds no free cell (a ``sigma`` far below a
+    cell around a parent inside an obstacle): no free point has a representable chance."""
+    from scipy.special import ndtr
+
+    a, b = (0.0 - centre) / sigma, (side - centre) / sigma
+    in_square = float(np.prod(ndtr(b) - ndtr(a)))
+    for _ in range(NEAR_TRIES if in_square >= MIN_IN_SQUARE else 0):
         point = centre + rng.normal(0.0, sigma, size=2)
         if np.all((point >= 0.0) & (point < side)) and grid.is_free(grid.cell_of(point)):
             return point
-    raise InputError(f"params.cluster_sigma: no free cell found near parent {centre.tolist()} after {max_tries} draws")
+    below = np.nextafter(side, 0.0)
+    for _ in range(max_tries // NEAR_BATCH):
+        points = np.minimum(centre + sigma * _truncated_normal(rng, a, b, (NEAR_BATCH, 2)), below)
+        free = grid.is_free(grid.cell_of(points))
+        if np.any(free):
+            return points[int(np.argmax(free))]
+    raise InputError(f"params.cluster_sigma: {sigma:g} leaves no free cell a representable chance near parent "
+                     f"{centre.tolist()} (it lies in an obstacle); use a larger cluster_sigma or another seed")
+
+
+def _truncated_normal(rng: np.random.Generator, a, b, size) -> np.ndarray:
+    """Standard normal draws truncated to ``[a, b]`` per coordinate, by the inverse CDF
+    (mirrored so the interval sits on the precise left side of ``ndtr``); an interval so
+    deep in the tail that its CDF underflows gives its end nearest to 0."""
+    from scipy.special import ndtr, ndtri
+
+    flip = np.asarray(a) > 0
+    lo, hi = np.where(flip, -np.asarray(b), a), np.where(flip, -np.asarray(a), b)
+    top = ndtr(hi)
+    u = rng.uniform(ndtr(lo), top, size)
+    with np.errstate(divide="ignore"):
+        z = np.where(top > 0, np.clip(ndtri(u), lo, hi), hi)
+    return np.where(flip, -z, z)
 
 
 def scenario_from_map(map_path: str | Path, params: Params, seed: int | None, *, eps: float | None = None) -> Scenario:
