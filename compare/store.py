@@ -10,6 +10,10 @@ WAL mode so figure scripts can read while a sweep writes.
 
 Table ``failures`` keeps the last error of a run that raised; failed keys are not
 "finished" and are retried by the next sweep.
+
+A file that is not a sound SQLite database (garbage, truncated, a corrupt page behind a
+valid header) is an ``InputError`` naming it: opening runs ``PRAGMA quick_check``, and any
+later "malformed" error of a query is reported the same way.
 """
 
 from __future__ import annotations
@@ -19,6 +23,7 @@ import sqlite3
 import time
 from pathlib import Path
 
+from formulations.core.errors import InputError
 from formulations.core.result import json_value
 
 SCHEMA = """
@@ -53,10 +58,18 @@ class Store:
     def __init__(self, path: str | Path):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._db = sqlite3.connect(self.path, timeout=60.0, isolation_level=None)
-        self._db.execute("PRAGMA journal_mode=WAL")
-        self._db.execute("PRAGMA synchronous=NORMAL")
-        self._db.executescript(SCHEMA)
+        with self.checked():
+            self._db = sqlite3.connect(self.path, timeout=60.0, isolation_level=None)
+            problems = [r[0] for r in self._db.execute("PRAGMA quick_check").fetchall()]
+            if problems != ["ok"]:
+                raise sqlite3.DatabaseError(f"database disk image is malformed ({problems[0]})")
+            self._db.execute("PRAGMA journal_mode=WAL")
+            self._db.execute("PRAGMA synchronous=NORMAL")
+            self._db.executescript(SCHEMA)
+
+    def checked(self):
+        """A context that reports a damaged database file as an InputError naming it."""
+        return _Damaged(self.path)
 
     def close(self) -> None:
         self._db.close()
@@ -69,13 +82,14 @@ class Store:
 
     def finished(self, keys=None) -> set[str]:
         """The keys with a row (all, or those among ``keys``)."""
-        rows = self._db.execute("SELECT key FROM runs").fetchall()
+        with self.checked():
+            rows = self._db.execute("SELECT key FROM runs").fetchall()
         done = {r[0] for r in rows}
         return done if keys is None else done & set(keys)
 
     def add(self, key: str, kind: str, method: str, inputs: dict, outputs: dict, wall_time_s: float) -> bool:
         """Write one finished run in one transaction; False if the key was already there."""
-        with _transaction(self._db):
+        with self.checked(), _transaction(self._db):
             cur = self._db.execute(
                 "INSERT OR IGNORE INTO runs (key, kind, method, inputs, outputs, wall_time_s, finished_at) VALUES (?, ?, ?, ?, ?, ?, ?)",
                 (key, kind, method, dumps(inputs), dumps(outputs), float(wall_time_s), time.time()),
@@ -85,7 +99,7 @@ class Store:
 
     def fail(self, key: str, kind: str, method: str, inputs: dict, error: str) -> None:
         """Record (replace) the error of a run that raised; the key stays unfinished."""
-        with _transaction(self._db):
+        with self.checked(), _transaction(self._db):
             self._db.execute(
                 "INSERT OR REPLACE INTO failures (key, kind, method, inputs, error, failed_at) VALUES (?, ?, ?, ?, ?, ?)",
                 (key, kind, method, dumps(inputs), error, time.time()),
@@ -95,6 +109,11 @@ class Store:
         """``key -> {"key", "kind", "method", "inputs", "outputs", "wall_time_s"}`` for the finished keys."""
         keys = list(dict.fromkeys(keys))
         out = {}
+        with self.checked():
+            self._get_into(out, keys)
+        return out
+
+    def _get_into(self, out: dict, keys: list) -> None:
         for i in range(0, len(keys), 500):
             chunk = keys[i:i + 500]
             marks = ",".join("?" * len(chunk))
@@ -103,20 +122,38 @@ class Store:
             ):
                 out[row[0]] = {"key": row[0], "kind": row[1], "method": row[2], "inputs": json.loads(row[3]),
                                "outputs": json.loads(row[4]), "wall_time_s": row[5]}
-        return out
 
     def rows(self) -> list[dict]:
         """Every finished row, ordered by key."""
-        keys = [r[0] for r in self._db.execute("SELECT key FROM runs ORDER BY key")]
+        with self.checked():
+            keys = [r[0] for r in self._db.execute("SELECT key FROM runs ORDER BY key")]
         found = self.get(keys)
         return [found[k] for k in keys]
 
     def failures(self) -> dict[str, str]:
         """``key -> error`` of the runs whose last attempt raised."""
-        return dict(self._db.execute("SELECT key, error FROM failures").fetchall())
+        with self.checked():
+            return dict(self._db.execute("SELECT key, error FROM failures").fetchall())
 
     def count(self) -> int:
-        return self._db.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
+        with self.checked():
+            return self._db.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
+
+
+class _Damaged:
+    """Map ``sqlite3.DatabaseError`` proper (malformed image, not a database; not its
+    subclasses such as a locked database) to an InputError naming the file."""
+
+    def __init__(self, path: Path):
+        self.path = path
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        if exc_type is sqlite3.DatabaseError:
+            raise InputError(f"{self.path}: not a sound results store ({exc}); move it aside or pass another --db") from None
+        return False
 
 
 class _transaction:

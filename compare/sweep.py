@@ -35,6 +35,7 @@ from compare.progress import Progress
 from compare.store import Store, dumps
 from formulations import registry
 from formulations.core.errors import InputError, MethodError
+from formulations.core.jobs import check_jobs
 from formulations.registry import build_settings
 from formulations.core import scenario as scenario_io
 from formulations.core.model import Scenario
@@ -278,7 +279,9 @@ class SweepStats:
 
 def run_sweep(runs, store: Store, *, backend: str = "local", jobs: int = 1, scheduler: str | None = None,
               label: str = "sweep", progress: bool = True) -> SweepStats:
-    """Execute the runs whose keys the store lacks, writing each result as it arrives."""
+    """Execute the runs whose keys the store lacks, writing each result as it arrives
+    (``jobs``: ``formulations.core.jobs.check_jobs``)."""
+    check_jobs(jobs, "jobs")
     started = time.perf_counter()
     unique = {r.key: r for r in runs}
     finished = store.finished(unique)

@@ -15,6 +15,7 @@ import argparse
 import os
 
 from formulations.core.errors import InputError, SolverError
+from formulations.core.jobs import check_jobs
 
 BACKENDS = ("local", "dask")
 
@@ -61,8 +62,7 @@ def run(args) -> dict:
         raise InputError("--quick/--tiny: give at most one")
     if args.runs is not None and args.runs < 1:
         raise InputError(f"--runs: must be >= 1, got {args.runs}")
-    if args.jobs < 1:
-        raise InputError(f"--jobs: must be >= 1, got {args.jobs}")
+    check_jobs(args.jobs)
     if args.backend not in BACKENDS:
         raise InputError(f"--backend: expected local or dask, got {args.backend!r}")
     if args.scheduler and args.backend != "dask":

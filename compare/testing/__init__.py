@@ -313,7 +313,8 @@ def _first_difference(a, b, path: str = "") -> str | None:
             if d:
                 return d
         return None
-    return None if a == b else f"{path}: {a!r} vs {b!r}"
+    both_nan = isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b)
+    return None if a == b or both_nan else f"{path}: {a!r} vs {b!r}"
 
 
 def assert_same_seed_same_answer(method, scenario: Scenario, *, seed: int = 0, at=None, settings=None) -> None:

@@ -164,10 +164,15 @@ def load_movingai(path: str | Path) -> Grid:
         elif parts:
             raise InputError(f"{path}: line {i + 1}: malformed header line {lines[i]!r}")
         i += 1
+    if header.get("type", "octile") != "octile":
+        raise InputError(f"{path}: map type {header['type']!r} is not supported (only 'type octile')")
     try:
         height, width = int(header["height"]), int(header["width"])
     except (KeyError, ValueError):
         raise InputError(f"{path}: header must give integer 'height' and 'width' before 'map'") from None
+    for name, value in (("height", height), ("width", width)):
+        if value < 1:
+            raise InputError(f"{path}: {name} must be a positive integer, got {value}")
     rows = [r.rstrip("\r\n") for r in lines[i + 1 : i + 1 + height]]
     if i >= len(lines) or len(rows) != height or any(len(r) != width for r in rows):
         raise InputError(f"{path}: expected {height} rows of {width} characters after 'map'")

@@ -356,6 +356,13 @@ def dumps(scenario: Scenario) -> str:
 
 
 def save(scenario: Scenario, path: str | Path) -> None:
+    """Write ``scenario`` to ``path``, after checking that ``load`` would accept it (a map
+    scenario whose preset needs more cells than the map has, say): what a later command
+    would refuse is refused here, InputError naming the file and the field."""
+    try:
+        from_json_dict(json.loads(dumps(scenario)))
+    except InputError as exc:
+        raise InputError(f"{path}: refusing to write a scenario that would not load back: {exc}") from None
     try:
         Path(path).write_text(dumps(scenario))
     except OSError as exc:

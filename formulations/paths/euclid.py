@@ -50,7 +50,7 @@ from scipy.sparse import csgraph
 
 from formulations.core.errors import InputError, SolverError
 from formulations.core.grid import Grid
-from formulations.paths.graph import PathResult, cell_centres, closed_cells, score, shortcut, validate_endpoints
+from formulations.paths.graph import PathResult, cell_centres, closed_cells, path_result, score, shortcut, validate_endpoints
 from formulations.paths.exact import octile_path
 
 #: Segments tested per vectorized visibility call, and their cap on segments x strips.
@@ -85,10 +85,14 @@ class EuclidSettings:
 
 
 def plan(grid: Grid, start, goal, *, settings: EuclidSettings | None = None, rng=None) -> PathResult:
-    """Euclidean shortest-path length (status "bound", ``lower_bound = length``); ``rng`` unused."""
+    """Euclidean shortest-path length (status "bound", ``lower_bound = length``); ``rng`` unused.
+    Start and goal in one cell: that cell's centre, R = 0, status "optimal" (docs/interface.md)."""
     settings = settings or EuclidSettings()
     started = time.perf_counter()
     start, goal = validate_endpoints(grid, start, goal)
+    if start == goal:
+        return path_result(grid, grid.centre(np.array([start])), planner="euclid", status="optimal", phi=settings.phi,
+                           started=started, lower_bound=0.0)
     s, g = np.array(start) + 0.5, np.array(goal) + 0.5
     search = _graph_path if settings.method == "graph" else _dense_path
     points = search(grid, s, g) * grid.cell
