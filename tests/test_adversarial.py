@@ -301,3 +301,212 @@ def test_help_and_scenario_survive_broken_entry_points(tmp_path, argv):
     assert proc.returncode == 0, proc.stderr
     assert "Traceback" not in proc.stderr
     assert len([line for line in proc.stderr.splitlines() if "warning" in line]) == len(BROKEN_ENTRY_POINTS)
+
+
+# ---------------------------------------------------------------------------------------
+# Parameters at the ends of their documented ranges
+# ---------------------------------------------------------------------------------------
+
+
+def _edge_values():
+    """Every numeric parameter at each end of its range (a tiny positive for an open 0)."""
+    for name, r in sc.RANGES.items():
+        if r.choices:
+            continue
+        for v in (1e-300 if r.lo_open and r.lo == 0 else r.lo, r.hi):
+            yield name, v
+
+
+def test_no_parameter_end_makes_a_nan():
+    """Each parameter alone at either end of its range (rotary constants under the rotary
+    model): the scenario is generated or refused with an InputError, and then the
+    all-local decision (always feasible) has a finite-or-inf, never NaN, objective and a
+    feasible verdict, and the flight terms of 0 and 3 slots are never NaN (0 of 0 slots)."""
+    import warnings
+
+    from formulations.core.errors import InputError
+    from formulations.core.feasibility import all_local
+    from formulations.core.flight import flight_energy
+
+    rotary = {"P0", "P_i", "U_tip", "v0_hover", "d0", "rho_air", "rotor_solidity", "rotor_area"}
+    checked = 0
+    for name, value in _edge_values():
+        over = {name: value, **({"flight_model": "rotary"} if name in rotary else {})}
+        try:
+            scen = sc.generate(sc.preset_params("small", over), 1, preset="small")
+        except InputError:
+            continue
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            ev = evaluate(scen, all_local(scen))
+            f0, f3 = flight_energy(scen.params, 0), flight_energy(scen.params, 3)
+        assert bool(ev.feasible) and not np.isnan(float(ev.objective)), (name, value)
+        assert f0 == 0.0 and not np.isnan(f3), (name, value)
+        checked += 1
+    assert checked > 60
+
+
+def test_rotary_with_a_vanishing_tip_speed_stops_at_once(tmp_path, capsys):
+    """U_tip = 1e-200: E_u is inf, so flying is never worth it: the mission stops at slot 0
+    with L = S there (it exited 3 "no feasible assignment" on NaN)."""
+    scen = sc.generate(sc.preset_params("small", {"flight_model": "rotary", "U_tip": 1e-200}), 1, preset="small")
+    path = tmp_path / "rotary.json"
+    sc.save(scen, path)
+    code, out, err = _cli(["mission", path, "--assign", "ran", "--seed", "1", "--json"], capsys)
+    assert code == 0, err
+    res = json.loads(out)
+    assert res["t_stop"] == 0 and res["flight_energy"] == 0.0 and res["L"] == pytest.approx(res["S_at_stop"])
+
+
+@pytest.mark.parametrize("sigma", [1e7, 1e-300])
+def test_clustered_mds_at_the_ends_of_cluster_sigma(sigma):
+    """Every MD of a clustered layout lies in the square and in a free cell, at both ends."""
+    scen = sc.generate(sc.preset_params("small", {"md_layout": "clustered", "cluster_sigma": sigma}), 1, preset="small")
+    S = scen.params.S
+    assert np.all((scen.mds >= 0) & (scen.mds < S))
+    assert np.all(scen.grid.is_free(scen.grid.cell_of(scen.mds)))
+
+
+def test_truncated_normal_is_the_conditional_normal():
+    """The clustered sampler's fallback: moments of the standard normal truncated to [2, 3]
+    (a known closed form) and a tail so deep its CDF underflows (its nearest end)."""
+    from scipy.stats import truncnorm
+
+    from formulations.core.scenario import _truncated_normal
+
+    z = _truncated_normal(np.random.default_rng(0), np.array([2.0, -3.0]), np.array([3.0, -2.0]), (200_000, 2))
+    assert z[:, 0].mean() == pytest.approx(truncnorm.mean(2, 3), abs=5e-3)
+    assert z[:, 1].mean() == pytest.approx(truncnorm.mean(-3, -2), abs=5e-3)
+    deep = _truncated_normal(np.random.default_rng(0), np.array([60.0]), np.array([61.0]), (3, 1))
+    assert np.all(deep == 60.0)
+
+
+def test_same_seed_comparison_takes_nan_for_nan():
+    from compare.testing import _first_difference
+
+    assert _first_difference({"x": [float("nan")]}, {"x": [float("nan")]}) is None
+    assert _first_difference({"x": [1.0]}, {"x": [float("nan")]}) is not None
+
+
+# ---------------------------------------------------------------------------------------
+# Inputs: maps, results stores, --jobs, the Euclidean planner's trivial case
+# ---------------------------------------------------------------------------------------
+
+
+def _map(tmp_path, header: str, rows: list[str]) -> Path:
+    path = tmp_path / "m.map"
+    path.write_text(header + "map\n" + "".join(r + "\n" for r in rows))
+    return path
+
+
+@pytest.mark.parametrize("header,rows,reason", [
+    ("type octile\nheight 3\nwidth 3\n", ["...", ".@.", "..."], "3000 obstacles do not fit in a 3x3 grid"),
+    ("type hex\nheight 3\nwidth 3\n", ["...", "...", "..."], "map type 'hex' is not supported"),
+    ("type octile\nheight -3\nwidth 3\n", [], "height must be a positive integer, got -3"),
+])
+def test_scenario_refuses_a_map_at_write_time(tmp_path, capsys, header, rows, reason):
+    out = tmp_path / "s.json"
+    code, stdout, err = _cli(["scenario", "--preset", "paper", "--seed", "1", "--map", _map(tmp_path, header, rows),
+                              "--out", out], capsys)
+    assert code == 2 and stdout == "" and not out.exists()
+    assert reason in _one_error_line(err)
+
+
+def _store_with_a_bad_page(path: Path) -> None:
+    from compare.store import Store
+
+    with Store(path) as store:
+        for i in range(300):
+            store.add(f"k{i:04d}", "solve", "pso", {"pad": "x" * 200}, {"o": i}, 0.1)
+    db = sqlite3.connect(path)
+    page = db.execute("PRAGMA page_size").fetchone()[0]
+    db.execute("PRAGMA wal_checkpoint(TRUNCATE)")
+    db.close()
+    data = bytearray(path.read_bytes())
+    data[2 * page: 2 * page + 64] = b"\xff" * 64  # a table page; the file header (page 1) intact
+    path.write_bytes(bytes(data))
+    assert data[:16] == b"SQLite format 3\x00"
+
+
+def test_a_store_with_one_corrupt_page_is_a_one_line_input_error(tmp_path, capsys):
+    db = tmp_path / "results.sqlite"
+    _store_with_a_bad_page(db)
+    code, out, err = _cli(["reproduce", "--tiny", "--only", "gap", "--no-report", "--db", db, "--out", tmp_path / "r"],
+                          capsys)
+    assert code == 2 and out == ""
+    assert str(db) in _one_error_line(err)
+
+
+def test_jobs_beyond_the_cap_are_refused(tmp_path, capsys):
+    from formulations.core.jobs import max_jobs
+
+    code, out, err = _cli(["reproduce", "--tiny", "--jobs", 10**9, "--out", tmp_path], capsys)
+    assert code == 2 and out == ""
+    assert f"[1, {max_jobs()}]" in _one_error_line(err)
+
+
+def test_euclid_with_start_equal_goal_is_optimal_at_zero(tmp_path, capsys):
+    path = _map(tmp_path, "type octile\nheight 3\nwidth 3\n", ["...", ".@.", "..."])
+    code, out, err = _cli(["plan", path, "--planner", "euclid", "--from", "0,0", "--to", "0,0", "--json"], capsys)
+    assert code == 0, err
+    res = json.loads(out)
+    assert (res["status"], res["R"], res["lower_bound"], res["path"]) == ("optimal", 0.0, 0.0, [[0.5, 0.5]])
+
+
+# ---------------------------------------------------------------------------------------
+# Limits on large inputs (wall clock: slow)
+# ---------------------------------------------------------------------------------------
+
+
+def test_a_set_up_that_cannot_fit_is_refused_before_it_starts():
+    """relax at 3,000 MDs with a limit far below its measured set-up: one InputError, raised
+    after timing a 256-task sample (not after the set-up)."""
+    from formulations.core.errors import InputError
+
+    scen = sc.generate(sc.preset_params("paper", {"K": 3000, "R_comm": 8000.0}), 1, preset="paper")
+    spec = registry.get("assignment", "relax")
+    with pytest.raises(InputError, match="cannot hold the set-up"):
+        spec.entry(scen, settings=spec.make_settings(time_limit=1e-3), rng=0)
+
+
+@pytest.fixture(scope="module")
+def k100k():
+    return sc.generate(sc.preset_params("paper", {"K": 100_000}), 1, preset="paper")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("method", ["ga", "pso", "ca", "relax", "exact", "nlp", "best"])
+def test_every_method_at_100000_mds_keeps_a_5_s_limit(k100k, method):
+    """A 5 s limit at K = 100,000 (70,000 tasks) bounds the whole call, set-up and gate
+    included, within the limit + 2 s: an answer with status time_limit (certified by the
+    gate), or a one-line refusal up front when the set-up cannot fit (InputError).
+    (Reading the 9 MB scenario and printing a 70,000-task decision are the CLI's, not the
+    method's.)"""
+    from formulations.core.errors import InputError
+
+    spec = registry.get("assignment", method)
+    started = time.perf_counter()
+    try:
+        res = spec.entry(k100k, settings=spec.make_settings(time_limit=5.0), rng=0)
+        assert res.status in ("time_limit", "feasible", "bound", "optimal")
+    except InputError as exc:
+        assert "cannot hold the set-up" in str(exc)
+    assert time.perf_counter() - started <= 5 + 2, method
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("planner", ["bitstar", "rrtstar", "informedrrtstar"])
+def test_ompl_keeps_its_limit_on_a_1024_map_corner_to_corner(planner):
+    """BIT* at --time-limit 2 on Boston_0_1024 ran 15.8 s (its post-processing ignored the
+    deadline); every planner now ends within the limit + 2 s."""
+    from formulations.core.grid import load_movingai
+    from formulations.data import movingai_dir
+
+    grid = load_movingai(movingai_dir() / "Boston_0_1024.map")
+    spec = registry.get("planner", "ompl")
+    for seed in range(3):
+        started = time.perf_counter()
+        res = spec.entry(grid, (0, 0), (1023, 1023), settings=spec.make_settings({"planner": planner}, time_limit=2.0),
+                         rng=seed)
+        assert time.perf_counter() - started <= 4.0, (planner, seed)
+        assert res.status in ("time_limit", "feasible")
