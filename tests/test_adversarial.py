@@ -510,3 +510,19 @@ def test_ompl_keeps_its_limit_on_a_1024_map_corner_to_corner(planner):
                          rng=seed)
         assert time.perf_counter() - started <= 4.0, (planner, seed)
         assert res.status in ("time_limit", "feasible")
+
+
+def test_a_plugins_wrong_answers_never_reach_the_gap_figure(bad_site, tmp_path, capsys):
+    """``reproduce --extra-method`` with a plug-in that reports 10x below the model: its
+    runs fail the gate (recorded as failed, exit 1), none is drawn, and no gap is negative
+    (it drew -81.7 %)."""
+    import csv
+
+    out = tmp_path / "gap"
+    code, _, err = _cli(["reproduce", "--tiny", "--only", "gap", "--no-report", "--methods", "ca",
+                         "--extra-method", "advx_low_objective", "--out", out, "--json"], capsys)
+    assert code == 1 and "advx_low_objective" in err
+    with open(out / "fig_gap.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert rows and {r["method"] for r in rows} == {"ca"}
+    assert all(float(r["gap"]) >= 0 for r in rows)
