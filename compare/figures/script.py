@@ -27,6 +27,7 @@ from pathlib import Path
 from compare import options as method_options
 from formulations import registry
 from formulations.core.errors import InputError, SolverError, UavfogError
+from formulations.core.jobs import check_jobs
 
 BACKENDS = ("local", "dask")
 FORMATS = ("png", "svg", "pdf")
@@ -113,8 +114,7 @@ def reproduce_from(args, *, only=None, write_report: bool = True) -> dict:
         raise InputError("--quick/--tiny: give at most one")
     if args.runs is not None and args.runs < 1:
         raise InputError(f"--runs: must be >= 1, got {args.runs}")
-    if args.jobs < 1:
-        raise InputError(f"--jobs: must be >= 1, got {args.jobs}")
+    check_jobs(args.jobs)
     if args.backend not in BACKENDS:
         raise InputError(f"--backend: expected local or dask, got {args.backend!r}")
     if args.scheduler and args.backend != "dask":
