@@ -8,11 +8,19 @@ import pytest
 import shapely
 from shapely.ops import unary_union
 
+from formulations.core import cache
 from formulations.paths import euclid as pu
 from formulations.paths import exact as pe
 from formulations.core.grid import Grid, load_movingai, load_movingai_scen
 from formulations.data import MAPS, movingai_map, movingai_scen
 from tests.test_paths_exact import MOVINGAI, connected_pair, paper_grid
+
+
+@pytest.fixture(autouse=True)
+def private_cache(tmp_path, monkeypatch):
+    """Every test here builds its graphs (or reads a cache it wrote itself) in a fresh folder."""
+    monkeypatch.setenv(cache.ENV_VAR, str(tmp_path))
+    return tmp_path
 
 
 def _obstacle_union(grid: Grid):
@@ -235,3 +243,60 @@ def test_graph_equals_the_dense_reference_on_city_rows(name):
     grid = load_movingai(movingai_map(name))
     for row in _scen_rows(name, 8):
         assert abs(pu.plan(grid, row.start, row.goal).length - pu.plan(grid, row.start, row.goal, settings=DENSE).length) <= 1e-9
+
+
+def _disk_grid(monkeypatch, seed: int = 7, size: int = 40) -> Grid:
+    """A random grid whose graph goes to the disk cache (threshold lowered for the test)."""
+    monkeypatch.setattr(pu, "DISK_MIN_CELLS", 0)
+    return paper_grid(np.random.default_rng(seed), size=size)
+
+
+def _same_graph(a: pu.VisibilityGraph, b: pu.VisibilityGraph) -> None:
+    for name in ("corners", "kinds", "indptr", "indices"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+        assert getattr(a, name).dtype == getattr(b, name).dtype
+
+
+def test_disk_cached_graph_gives_the_fresh_graph_and_bound(monkeypatch, private_cache):
+    grid = _disk_grid(monkeypatch)
+    fresh = pu.visibility_graph(grid)
+    entry = private_cache / pu.DISK_FOLDER / f"{pu.graph_key(grid)}.npz"
+    assert entry.is_file()  # under $UAVFOG_CACHE_DIR, named by the map's content hash
+    same_map = Grid(grid.blocked.copy(), grid.cell)
+    monkeypatch.setattr(pu, "_bitangent_pairs", lambda *a: pytest.fail("rebuilt although the cache holds the graph"))
+    _same_graph(pu.visibility_graph(same_map), fresh)
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        start, goal = connected_pair(rng, grid, 5, 30)
+        assert pu.plan(same_map, start, goal).length == pu.plan(grid, start, goal).length
+
+
+def test_another_map_gets_another_entry(monkeypatch):
+    a, b = _disk_grid(monkeypatch, seed=7), _disk_grid(monkeypatch, seed=8)
+    assert pu.graph_key(a) != pu.graph_key(b)
+    assert pu.graph_key(a) != pu.graph_key(Grid(a.blocked.T.copy()))  # same bytes count, other map
+
+
+@pytest.mark.parametrize("damage", ["garbage", "truncated", "wrong arrays"])
+def test_a_corrupt_cache_entry_is_ignored_and_rebuilt(monkeypatch, private_cache, damage):
+    grid = _disk_grid(monkeypatch)
+    fresh = pu.visibility_graph(grid)
+    entry = private_cache / pu.DISK_FOLDER / f"{pu.graph_key(grid)}.npz"
+    data = entry.read_bytes()
+    if damage == "garbage":
+        entry.write_bytes(b"not a cache entry")
+    elif damage == "truncated":
+        entry.write_bytes(data[: len(data) // 2])
+    else:
+        np.savez(entry, indptr=np.zeros(3, np.int64), indices=np.array([5], np.int64))
+    rebuilt = pu.visibility_graph(Grid(grid.blocked.copy(), grid.cell))
+    _same_graph(rebuilt, fresh)
+    stored = cache.load_arrays(pu.DISK_FOLDER, pu.graph_key(grid), ("indptr", "indices"))
+    assert stored is not None  # the entry was written again, whole
+    np.testing.assert_array_equal(stored["indptr"], fresh.indptr)
+    np.testing.assert_array_equal(stored["indices"], fresh.indices)
+
+
+def test_small_grids_stay_off_disk(private_cache):
+    pu.visibility_graph(paper_grid(np.random.default_rng(1), size=20))
+    assert not (private_cache / pu.DISK_FOLDER).exists() or not any((private_cache / pu.DISK_FOLDER).iterdir())

@@ -3,14 +3,20 @@
 Nothing the program writes at run time lands inside the installed package: compiled
 kernels (numba's cache) and per-map tables go under one user cache folder,
 ``$UAVFOG_CACHE_DIR`` if set, else the platform's user cache folder for ``uavfog``
-(platformdirs: ``~/.cache/uavfog`` on Linux).
+(platformdirs: ``~/.cache/uavfog`` on Linux). Entries are ``.npz`` files named by the
+SHA-256 of what they were computed from (``content_key``), written atomically and ignored
+when unreadable (``load_arrays``, ``store_arrays``).
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
+import tempfile
+import zipfile
 from pathlib import Path
 
+import numpy as np
 import platformdirs
 
 ENV_VAR = "UAVFOG_CACHE_DIR"
@@ -23,3 +29,41 @@ def user_cache_dir(*parts: str) -> Path:
     path = Path(root, *parts)
     path.mkdir(parents=True, exist_ok=True)
     return path
+
+
+def content_key(*parts: bytes | str) -> str:
+    """SHA-256 (hex) of the parts in order, each prefixed by its length (so no two part
+    lists share a key): the name of a cache entry derived from what it was computed from."""
+    digest = hashlib.sha256()
+    for part in parts:
+        data = part.encode() if isinstance(part, str) else bytes(part)
+        digest.update(len(data).to_bytes(8, "little"))
+        digest.update(data)
+    return digest.hexdigest()
+
+
+def load_arrays(folder: str, key: str, names: tuple[str, ...]) -> dict[str, np.ndarray] | None:
+    """The arrays ``names`` of the entry ``key`` in ``user_cache_dir(folder)``, or None if the
+    entry is missing, unreadable, corrupt or lacks one of them (the caller then rebuilds)."""
+    try:
+        path = user_cache_dir(folder) / f"{key}.npz"
+        with np.load(path, allow_pickle=False) as stored:
+            return {name: stored[name] for name in names}
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
+        return None
+
+
+def store_arrays(folder: str, key: str, arrays: dict[str, np.ndarray]) -> None:
+    """Write the entry ``key`` atomically (a temporary file in the same folder, then
+    ``os.replace``), so a reader sees the old entry, the new one or none; a folder that
+    cannot be written leaves the cache empty (the tables are rebuilt next time)."""
+    tmp = None
+    try:
+        folder_path = user_cache_dir(folder)
+        fd, tmp = tempfile.mkstemp(dir=folder_path, prefix=f".{key}.", suffix=".tmp")
+        with os.fdopen(fd, "wb") as out:
+            np.savez(out, **arrays)
+        os.replace(tmp, folder_path / f"{key}.npz")
+    except OSError:
+        if tmp is not None and os.path.exists(tmp):
+            os.unlink(tmp)

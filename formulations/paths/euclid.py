@@ -18,8 +18,10 @@ enter the corner's blocked quadrant).
 
 ``method="graph"`` (default): the *reduced visibility graph* of the map, the mutually
 visible corner pairs whose segment is tangent at both ends, is built once per grid
-(``visibility_graph``, cached weakly on the ``Grid`` object; an all-pairs sweep in a
-numba kernel, the tangency test first, then the exact sight test with early exit). A
+(``visibility_graph``, cached weakly on the ``Grid`` object and, for maps of 256 x 256
+cells or more, on disk in the user cache folder keyed by the SHA-256 of the obstacle
+grid; an all-pairs sweep in a numba kernel, the tangency test first, then the exact sight
+test with early exit). A
 query links start and goal to the corners they see (tangent at the corner) and runs A*
 with the straight-line distance to the goal as heuristic (consistent: the triangle
 inequality), a numba kernel too. Every shortest path in the visibility graph over
@@ -48,6 +50,7 @@ from numba import njit
 from scipy import sparse
 from scipy.sparse import csgraph
 
+from formulations.core import cache
 from formulations.core.errors import InputError, SolverError
 from formulations.core.grid import Grid
 from formulations.paths.graph import PathResult, cell_centres, closed_cells, score, shortcut, validate_endpoints
@@ -119,20 +122,57 @@ class VisibilityGraph:
 
 _GRAPHS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
+#: Grids with at least this many cells keep their graph's edges on disk, in
+#: ``user_cache_dir(DISK_FOLDER)`` (smaller ones build in milliseconds).
+DISK_MIN_CELLS = 256 * 256
+DISK_FOLDER = "euclid"
+#: Bumped whenever the graph a grid gets changes (the key of every stored entry includes it).
+GRAPH_FORMAT = "reduced-visibility-graph-v1"
+
 
 def visibility_graph(grid: Grid) -> VisibilityGraph:
-    """The grid's reduced visibility graph (module docstring), built once and cached per grid."""
+    """The grid's reduced visibility graph (module docstring), built once and cached per grid
+    object; for grids of at least ``DISK_MIN_CELLS`` cells its edges are also kept on disk,
+    keyed by the SHA-256 of the obstacle grid (``graph_key``), so a later process on the
+    same map loads them instead of building them (``build_time_s`` is then the load time)."""
     if grid not in _GRAPHS:
         started = time.perf_counter()
         kinds = corner_kinds(grid)
         xy = np.argwhere(kinds != 0)
         corners, corner_kind = xy.astype(float), kinds[tuple(xy.T)].astype(np.int64)
         tables = _tables(grid)
-        u, v = _bitangent_pairs(grid, corners, corner_kind, tables)
-        indptr, indices = _symmetric_csr(u, v, len(corners))
-        _GRAPHS[grid] = VisibilityGraph(corners=corners, kinds=corner_kind, indptr=indptr, indices=indices,
+        key = graph_key(grid) if grid.blocked.size >= DISK_MIN_CELLS else None
+        edges = None if key is None else _stored_edges(key, len(corners))
+        if edges is None:
+            edges = _symmetric_csr(*_bitangent_pairs(grid, corners, corner_kind, tables), len(corners))
+            if key is not None:
+                cache.store_arrays(DISK_FOLDER, key, {"indptr": edges[0], "indices": edges[1]})
+        _GRAPHS[grid] = VisibilityGraph(corners=corners, kinds=corner_kind, indptr=edges[0], indices=edges[1],
                                         tables=tables, build_time_s=time.perf_counter() - started)
     return _GRAPHS[grid]
+
+
+def graph_key(grid: Grid) -> str:
+    """The disk cache's name for the grid's graph: SHA-256 of ``GRAPH_FORMAT``, the shape and
+    the obstacle bytes (the graph is a function of ``blocked`` alone, in cell units)."""
+    blocked = np.ascontiguousarray(grid.blocked, dtype=bool)
+    return cache.content_key(GRAPH_FORMAT, f"{blocked.shape}", blocked.tobytes())
+
+
+def _stored_edges(key: str, n_corners: int) -> tuple[np.ndarray, np.ndarray] | None:
+    """The CSR edges stored under ``key`` if they are well formed for ``n_corners`` corners
+    (else None: the caller rebuilds and overwrites the entry)."""
+    stored = cache.load_arrays(DISK_FOLDER, key, ("indptr", "indices"))
+    if stored is None:
+        return None
+    indptr, indices = stored["indptr"], stored["indices"]
+    well_formed = (
+        indptr.dtype == np.int64 and indices.dtype == np.int64 and indptr.shape == (n_corners + 1,)
+        and indices.ndim == 1 and indptr[0] == 0 and indptr[-1] == len(indices)
+        and bool(np.all(np.diff(indptr) >= 0))
+        and (len(indices) == 0 or (indices.min() >= 0 and indices.max() < n_corners))
+    )
+    return (indptr, indices) if well_formed else None
 
 
 def _symmetric_csr(u: np.ndarray, v: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
