@@ -83,7 +83,7 @@ import numpy as np
 from formulations import registry
 from formulations.core import flight
 from formulations.core.errors import InfeasibleError
-from formulations.core.model import Links, Scenario, links, trajectory_value
+from formulations.core.model import Links, Scenario, link_table, links, trajectory_value
 from formulations.core.result import SolveResult, Stopwatch, make_rng
 
 # What this search shares with TDO: the slot energy, the bounds, the seeded solver, the
@@ -187,12 +187,9 @@ def region_links(scenario: Scenario, free_space: Scenario, lo, hi) -> Links:
     """Links no worse than at any point of the box ``[lo, hi]`` (m), under every link model
     (module doc): per MD j the ``distance``-model links at the box's point nearest ``w_j``."""
     near = np.clip(scenario.mds, lo, hi)
-    rows = [links(free_space, near[j]) for j in range(scenario.K)]
-    pick = np.arange(scenario.K)
-    return Links(q=np.asarray(lo, dtype=float), distance=np.array([r.distance[j] for j, r in zip(pick, rows)]),
-                 gain=np.array([r.gain[j] for j, r in zip(pick, rows)]),
-                 can_offload=np.array([r.can_offload[j] for j, r in zip(pick, rows)], dtype=bool),
-                 los=np.ones(scenario.K, dtype=bool))
+    d, gain, can, _ = link_table(free_space, near)  # row j: the links at near[j]; MD j's is its diagonal
+    return Links(q=np.asarray(lo, dtype=float), distance=d.diagonal().copy(), gain=gain.diagonal().copy(),
+                 can_offload=can.diagonal().copy(), los=np.ones(scenario.K, dtype=bool))
 
 
 class RegionBounder:
