@@ -12,14 +12,25 @@ the range pieces, t* and L of both, the assignment solves of both, the slots the
 replayed, the times, the solve ratio and the time ratio (scan / search), and the machine
 load before and after each phase. ``--no-scan`` skips phase 2 (then no ratios).
 
-Run: ``python benchmarks/bench_mission.py [--missions 6] [--slot-L 0.1] [--search-jobs 2] [--jobs 2]``.
+``--regimes`` runs the regimes of docs/model.md instead (MD layout uniform / clustered x link
+model distance / blocked / nlos x flight model paper / rotary, ``all`` or a comma list such
+as ``clustered/nlos/paper``): per regime the median search solves, replayed slots, wall
+and CPU seconds (this process and its workers, ``resource.getrusage``) over ``--missions``
+missions, the ratio to the uniform/distance/paper median, and, on the first
+``--scan-missions`` missions only (the scan is slow: thousands of CA solves), the scan's
+solves and CPU seconds and whether both give the same t* and float L.
+
+Run: ``python benchmarks/bench_mission.py [--missions 6] [--slot-L 0.1] [--search-jobs 2] [--jobs 2]
+[--regimes all --scan-missions 1]``.
 """
 
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import os
+import resource
 import statistics
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -29,15 +40,64 @@ from formulations.core.scenario import generate, preset_params
 from formulations.mission import run as mission, tdo
 
 
-def one(seed: int, slot_L: float, search: str, jobs: int) -> dict:
-    """One mission with the given search; the mission JSON without the decision, plus wall time."""
-    scen = generate(preset_params("paper", {"L": slot_L}), seed, preset="paper")
+REGIMES = tuple("/".join(r) for r in itertools.product(("uniform", "clustered"), ("distance", "blocked", "nlos"),
+                                                         ("paper", "rotary")))
+REFERENCE = "uniform/distance/paper"
+
+
+def _cpu() -> float:
+    """CPU seconds of this process and of its finished children (the search's workers)."""
+    own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
+def one(seed: int, slot_L: float, search: str, jobs: int, regime: str = REFERENCE) -> dict:
+    """One mission with the given search in a regime ``layout/link/flight``; the mission JSON
+    without the decision, plus wall and CPU time."""
+    layout, link, flight_model = regime.split("/")
+    overrides = {"L": slot_L, "md_layout": layout, "link_model": link, "flight_model": flight_model}
+    scen = generate(preset_params("paper", overrides), seed, preset="paper")
     settings = registry.get("assignment", "ca").make_settings({})
-    t0 = time.perf_counter()
+    t0, cpu0 = time.perf_counter(), _cpu()
     res = mission.run(scen, mission.METHODS["tdo"], tdo_settings=tdo.TdoSettings(search=search, jobs=jobs),
                       assign_settings=settings, rng=seed)
     row = {k: v for k, v in res.to_json().items() if k != "decision"}
-    return {**row, "time_s": time.perf_counter() - t0, "n_tasks": scen.n_tasks}
+    return {**row, "time_s": time.perf_counter() - t0, "cpu_s": _cpu() - cpu0, "n_tasks": scen.n_tasks}
+
+
+def regimes(names: list[str], args) -> list[dict]:
+    """The regime table (module doc): searches one mission at a time, then the scans of the
+    first ``args.scan_missions`` missions ``args.jobs`` at a time."""
+    seeds = list(range(args.missions))
+    out = []
+    for name in names:
+        searches = [one(s, args.slot_L, "bound", args.search_jobs, name) for s in seeds]
+        scan_seeds = seeds[:args.scan_missions]
+        with ProcessPoolExecutor(max(1, args.jobs)) as pool:
+            scans = list(pool.map(one, scan_seeds, [args.slot_L] * len(scan_seeds), ["scan"] * len(scan_seeds),
+                                  [1] * len(scan_seeds), [name] * len(scan_seeds)))
+        out.append({"regime": name, "searches": searches, "scans": scans, "load": _load()})
+        print(f"{name}: " + ", ".join(f"seed {s}: {r['n_assignment_solves']} solves, {r['time_s']:.1f} s, "
+                                      f"{r['cpu_s']:.1f} s CPU" for s, r in zip(seeds, searches)), flush=True)
+    med = {r["regime"]: statistics.median(x["time_s"] for x in r["searches"]) for r in out}
+    ref = med.get(REFERENCE)
+    print(f"\nregimes at slot L = {args.slot_L} s, {args.missions} paper missions each, searches on {args.search_jobs} "
+          f"workers; scans of the first {args.scan_missions} missions\n")
+    print("| regime | median solves | median replayed | median search s | median search CPU s | x uniform/distance/paper | "
+          "scan solves / search solves | scan CPU s / search CPU s | same t* and L | load |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for r in out:
+        se, sc = r["searches"], r["scans"]
+        pairs = list(zip(sc, se))
+        ratio = "-" if ref is None else f"{med[r['regime']] / ref:.1f}"
+        same = f"{sum((a['t_stop'], a['L']) == (b['t_stop'], b['L']) for a, b in pairs)}/{len(pairs)}" if pairs else "-"
+        solve_ratio = ", ".join(f"{a['n_assignment_solves']}/{b['n_assignment_solves']}" for a, b in pairs) or "-"
+        cpu_ratio = ", ".join(f"{a['cpu_s'] / b['cpu_s']:.0f}" for a, b in pairs) or "-"
+        print(f"| {r['regime']} | {statistics.median(x['n_assignment_solves'] for x in se):.0f} | "
+              f"{statistics.median(x['n_replayed'] for x in se):.0f} | {med[r['regime']]:.1f} | "
+              f"{statistics.median(x['cpu_s'] for x in se):.1f} | {ratio} | {solve_ratio} | {cpu_ratio} | {same} | "
+              f"{r['load']:.1f} |")
+    return out
 
 
 def _load() -> float:
@@ -66,7 +126,19 @@ def main(argv=None) -> list[dict]:
     ap.add_argument("--jobs", type=int, default=2, help="scans run at the same time")
     ap.add_argument("--no-scan", action="store_true", help="time the searches only")
     ap.add_argument("--json", default=None, help="also write the rows to this file")
+    ap.add_argument("--regimes", default=None, help="'all' or a comma list of layout/link/flight regimes")
+    ap.add_argument("--scan-missions", type=int, default=1, help="missions per regime also scanned (--regimes)")
     args = ap.parse_args(argv)
+    if args.regimes:
+        names = list(REGIMES) if args.regimes == "all" else args.regimes.split(",")
+        unknown = [n for n in names if n not in REGIMES]
+        if unknown:
+            ap.error(f"unknown regimes {unknown}; expected some of {', '.join(REGIMES)}")
+        rows = regimes(names, args)
+        if args.json:
+            with open(args.json, "w") as f:
+                json.dump(rows, f, indent=1)
+        return rows
     seeds = list(range(args.missions))
     reference = [machine_reference()]
     loads = [_load()]

@@ -157,6 +157,21 @@ def test_search_with_replay_equals_the_scan_at_fine_slots(module, settings, seed
     assert _same_decision(fast.result.decision, brute.result.decision)
 
 
+@pytest.mark.parametrize("link_model,md_layout,flight_model", [
+    ("nlos", "clustered", "paper"),
+    pytest.param("blocked", "uniform", "paper", marks=pytest.mark.slow),
+    pytest.param("nlos", "uniform", "rotary", marks=pytest.mark.slow)])
+def test_search_equals_the_scan_in_every_regime(link_model, md_layout, flight_model):
+    """Under ``nlos`` a run may be certified across line-of-sight changes (same
+    ``can_offload``): the search still gives the scan's stop, float for float."""
+    M = 0.0005 if flight_model == "paper" else None
+    overrides = dict(L=0.4, link_model=link_model, md_layout=md_layout, flight_model=flight_model)
+    scen = make_scenario("small", 6, **overrides, **({"M": M} if M else {}))
+    fast, brute = _search_and_scan(scen, ca, FAST_CA, 6, tdo.TdoSettings())
+    assert (fast.t_stop, fast.L, fast.S, fast.L_start, fast.L_end) == (brute.t_stop, brute.L, brute.S, brute.L_start, brute.L_end)
+    assert fast.n_solves < brute.n_solves
+
+
 def test_parallel_search_is_exact_and_deterministic():
     scen = make_scenario("small", 6, L=0.4, M=0.0005)
     slots, sl = _straight(scen)

@@ -43,14 +43,20 @@ optimistic links differ from the true ones in the gains alone).
 Replay
 ------
 For a method with a replay (PSO, CA: ``heuristics.assignment.replay``, docs/tdo.md) a popped
-interval of at least 3 slots that no bound discards is not split: its midpoint r is solved
+interval of at least 2 slots that no bound discards is not split: its midpoint r is solved
 with a trace, and at every slot t where the trace is certified to repeat, the method's
 answer is r's decision X, so ``L(t) = stop_cost(certified(X, links(q(t))), t)``, the float
 the scan computes at t (the same function of the same decision). Such a slot is discarded
 if its batched value lowered by ``REPLAY_MARGIN`` (relative; batched and single
 evaluations differ by ulps) exceeds ``L_inc`` (then ``L(t) > L_inc``), and evaluated
 exactly otherwise; the uncertified slots go back on the queue as maximal runs with the
-interval's bound. Every slot is still solved, replayed exactly or discarded with a key
+interval's bound. The run is certified over a *span* around the interval: the unresolved
+slots on either side with the midpoint's ``can_offload`` (``SlotLinks.offload_runs``), since
+the replay needs a constant ``can_offload`` only, not constant links: under ``nlos`` a
+line-of-sight change cuts a piece (its gain jumps) but a run often goes the same way across
+it. Certified slots of the span outside the interval are resolved like those inside; a
+queued interval whose slots were resolved so is trimmed to its unresolved runs when popped
+(they keep its bound). Every slot is still solved, replayed exactly or discarded with a key
 above the incumbent, so the proof above holds unchanged.
 """
 
@@ -172,15 +178,17 @@ def certified_objective(scenario: Scenario, res: SolveResult, q) -> float:
 class _SlotWork:
     """One unit of a search's work, picklable for worker processes: solve the slot ``r``
     of an interval ``[t1, t2]`` (its midpoint) and, for a replayable method, certify that
-    run over the interval (``replay.certify``) with the batched objective of its answer at
-    the certified slots. ``(t1, t2) -> (r, result, ok, S)``; ``ok`` and ``S`` None for a
-    single slot or a run that cannot be replayed."""
+    run over the span ``[s1, s2]`` around it (default the interval itself; all slots of a
+    span share ``can_offload``, module doc "Replay") with the batched objective of its
+    answer at the certified slots. ``(t1, t2[, s1, s2]) -> (r, result, ok, S)``, ``ok`` and
+    ``S`` over the span; None for a single slot or a run that cannot be replayed."""
 
     def __init__(self, scenario, slots, solve_at, replay, gains):
         self.scenario, self.slots, self.solve_at, self.replay, self.gains = scenario, slots, solve_at, replay, gains
 
-    def __call__(self, job: tuple[int, int]):
-        t1, t2 = job
+    def __call__(self, job: tuple[int, ...]):
+        t1, t2 = job[:2]
+        s1, s2 = job[2:] if len(job) == 4 else (t1, t2)
         r = (t1 + t2) // 2
         if self.replay is None:
             return r, self.solve_at(self.slots[r]), None, None
@@ -189,9 +197,9 @@ class _SlotWork:
         res, trace = self.replay.traced(self.slots[r])
         if trace is None:
             return r, res, None, None
-        gains = self.gains[t1:t2 + 1]
+        gains = self.gains[s1:s2 + 1]
         link = links(self.scenario, self.slots[r])
-        ok = self.replay.certify(trace, self.scenario, link, gains, center=r - t1)
+        ok = self.replay.certify(trace, self.scenario, link, gains, center=r - s1)
         S = np.full(len(ok), math.nan)
         if np.any(ok):
             S[ok] = self.replay.replayed_objectives(trace, self.scenario, link, gains[ok])
@@ -223,6 +231,7 @@ class _Solver:
         self.work = _SlotWork(scenario, slots, solve_at, self.replay, slot_links.gain if self.replay is not None else None)
         self.solved: dict[int, tuple[float, SolveResult, float]] = {}
         self.replayed: dict[int, tuple[float, float]] = {}
+        self.resolved = np.zeros(len(slots), dtype=bool)  # solved, replayed or discarded
         self.best = (math.inf, math.inf)
         self.clock = time.perf_counter()
 
@@ -245,9 +254,9 @@ class _Solver:
         return self.solved[t][0]
 
     def integrate(self, t1: int, t2: int, out) -> list[tuple[int, int]] | None:
-        """Take in a ``_SlotWork`` result for ``[t1, t2]``: the solved midpoint and, with a
-        certificate, the replayed slots; returns the maximal runs of slots of the interval
-        left unresolved (None when there is no certificate).
+        """Take in a ``_SlotWork`` result whose certificate covers ``[t1, t2]`` (its span): the
+        solved midpoint and, with a certificate, the replayed slots; returns the maximal runs
+        of slots of the span left unresolved (None when there is no certificate).
 
         At a certified slot the method's answer is the midpoint's decision X, so
         ``L(t) = stop_cost(certified(X, links(q(t))), t)``: the same floats the scan computes.
@@ -260,12 +269,14 @@ class _Solver:
             S = certified_objective(self.scenario, res, self.slots[r])
             Lt = stop_cost(self.scenario, float(S), r)
             self.solved[r] = (Lt, res, S)
+            self.resolved[r] = True
             self._record(r, Lt)
         if ok is None:
             return None
         ts = np.arange(t1, t2 + 1)
-        known = np.array([t in self.solved or t in self.replayed for t in ts.tolist()])
+        known = self.resolved[t1:t2 + 1].copy()  # solved, replayed or in a discarded interval
         fresh = ok & ~known
+        self.resolved[ts[fresh]] = True
         low = np.array([stop_cost(self.scenario, S_b, t) for t, S_b in zip(ts[fresh].tolist(), S_batch[fresh].tolist())])
         low -= REPLAY_MARGIN * np.abs(low)
         for k in np.lexsort((ts[fresh], low)).tolist():
@@ -278,6 +289,23 @@ class _Solver:
             self.replayed[t] = (Lt, S)
             self._record(t, Lt)
         return _runs(ts[~ok & ~known])
+
+    def unresolved_runs(self, t1: int, t2: int) -> list[tuple[int, int]]:
+        """Maximal runs of the slots of ``[t1, t2]`` neither solved, replayed nor discarded."""
+        return _runs(t1 + np.flatnonzero(~self.resolved[t1:t2 + 1]))
+
+    def span(self, t1: int, t2: int, offload_run: np.ndarray) -> tuple[int, int]:
+        """``[s1, s2] ⊇ [t1, t2]``: extended on both sides over the unresolved slots whose
+        ``offload_run`` (the index of the run of constant ``can_offload`` a slot lies in) is
+        that of the interval's midpoint, where a run traced at the midpoint may be certified."""
+        run = offload_run[(t1 + t2) // 2]
+        open_ = ~self.resolved & (offload_run == run)
+        s1, s2 = t1, t2
+        while s1 > 0 and open_[s1 - 1]:
+            s1 -= 1
+        while s2 < self.T_end and open_[s2 + 1]:
+            s2 += 1
+        return s1, s2
 
     def result(self, n_bounds: dict, *, stop: int | None = None, n_pieces: int = 1) -> StopResult:
         """The incumbent (or slot ``stop``) as a ``StopResult``; solves both endpoints.
@@ -363,35 +391,45 @@ def search(scenario: Scenario, slots: np.ndarray, solve_at: Callable, *, setting
         pool = ProcessPoolExecutor(settings.jobs, initializer=_init_worker, initargs=(s.work,))
     dispatch = (lambda job: pool.submit(_run_in_worker, job)) if pool else s.work
     try:
-        pending = deque([(s.T_end, s.T_end, -math.inf, dispatch((s.T_end, s.T_end)))])
+        pending = deque([(s.T_end, s.T_end, (s.T_end, s.T_end), -math.inf, dispatch((s.T_end, s.T_end)))])
         pieces = slot_links.pieces()
+        offload_run = slot_links.offload_runs()
         heap = [entry(t1, t2, 0, -math.inf) for t1, t2 in pieces]
         heapq.heapify(heap)
         while heap or pending:
             if heap and len(pending) < settings.jobs:
                 ell, t1, t2, level, b = heapq.heappop(heap)
                 if discard(ell, t1):
+                    s.resolved[t1:t2 + 1] = True
                     if ell > s.best[0]:
                         heap = []  # every remaining entry has a bound >= ell
+                    continue
+                runs = s.unresolved_runs(t1, t2)
+                if runs != [(t1, t2)]:  # slots replayed from a run of a neighbouring interval
+                    for a, z in runs:
+                        heapq.heappush(heap, (stop_cost(scenario, b, a), a, z, level, b))
                     continue
                 if level + 1 < len(kinds):
                     heapq.heappush(heap, entry(t1, t2, level + 1, b))
                 elif t1 == t2 and any(job[:2] == (t1, t2) for job in pending):
                     continue  # the end slot, still running
-                elif t1 == t2 or (s.replay is not None and t2 - t1 >= 2):
-                    pending.append((t1, t2, b, dispatch((t1, t2))))
+                elif t1 == t2 or s.replay is not None:
+                    job = (t1, t2) if t1 == t2 else (t1, t2, *s.span(t1, t2, offload_run))
+                    pending.append((t1, t2, job[-2:], b, dispatch(job)))
                 else:
                     mid = (t1 + t2) // 2
                     for a, z in ((t1, mid), (mid + 1, t2)):
                         heapq.heappush(heap, entry(a, z, 0, b))
                 continue
-            t1, t2, b, out = pending.popleft()
-            left = s.integrate(t1, t2, out.result() if pool else out)
+            t1, t2, (s1, s2), b, out = pending.popleft()
+            left = s.integrate(s1, s2, out.result() if pool else out)
             if left is None and t1 < t2:  # no certificate: split as without a replay
                 mid = (t1 + t2) // 2
                 left = [(t1, mid), (mid + 1, t2)]
             for a, z in left or ():
-                heapq.heappush(heap, entry(a, z, 0, b))
+                a, z = max(a, t1), min(z, t2)  # the span's other slots are still queued in their own intervals
+                if a <= z:
+                    heapq.heappush(heap, entry(a, z, 0, b))
         return s.result(bound.counts, n_pieces=len(pieces))
     finally:
         if pool is not None:

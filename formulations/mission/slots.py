@@ -78,6 +78,14 @@ class SlotLinks:
         step = np.any(self.can[1:] != self.can[:-1], axis=1) | np.any(self.los[1:] != self.los[:-1], axis=1)
         return np.flatnonzero(step) + 1
 
+    def offload_runs(self) -> np.ndarray:
+        """(T+1,) int: for every slot the index of the maximal run of slots with the same
+        ``can_offload`` it lies in (a run of one or more pieces: under ``nlos`` a line-of-sight
+        change cuts a piece but leaves ``can_offload`` unchanged)."""
+        if len(self.q) < 2 or self.can.shape[1] == 0:
+            return np.zeros(len(self.q), dtype=np.int64)
+        return np.concatenate([[0], np.cumsum(np.any(self.can[1:] != self.can[:-1], axis=1))]).astype(np.int64)
+
     def pieces(self) -> list[tuple[int, int]]:
         """``[(t1, t2), ...]``: maximal slot intervals covering ``0..T_end`` on which
         ``can_offload`` and ``los`` are constant (module doc: the staircase)."""
