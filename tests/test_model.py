@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from formulations.core.grid import grid_from_cells
+from formulations.core.grid import Grid, grid_from_cells
 from formulations.core.model import DC, MD, UAV, Decision, Params, Scenario, evaluate, links, rate, site_costs
 from formulations.core.model import evaluate as evaluate_at
 from formulations.core.feasibility import random_decisions
@@ -207,6 +207,30 @@ def test_segment_traversal_matches_clipping_oracle(seed):
     p0, p1 = rng.uniform(0, 8, 2), rng.uniform(0, 8, 2)
     expected = any(liang_barsky_hits(p0, p1, c, c + 1) for c in np.unique(cells, axis=0))
     assert grid.segment_hits(p0, p1) == expected
+
+
+def _open_hits_by_crossings(grid, p0, p1):
+    """The vectorized crossing-parameter traversal (every piece's cell from its midpoint),
+    which the compiled line-of-sight kernel replaced: a reference for it."""
+    from formulations.core.grid import _MIN_PIECE, _crossing_parameters
+
+    a, b = p0 / grid.cell, p1 / grid.cell
+    t = _crossing_parameters(a, b)
+    mids = 0.5 * (t[:, 1:] + t[:, :-1])
+    pts = a[:, None, :] + mids[..., None] * (b - a)[:, None, :]
+    return np.any(((t[:, 1:] - t[:, :-1]) > _MIN_PIECE) & ~grid.is_free(np.floor(pts).astype(np.int64)), axis=1)
+
+
+def test_compiled_line_of_sight_equals_the_crossing_traversal():
+    rng = np.random.default_rng(11)
+    for size, cell in ((5, 1.0), (40, 100.0), (97, 0.37)):
+        grid = Grid(rng.random((size, size)) < 0.3, cell)
+        a = rng.uniform(-0.2, size + 0.2, (4000, 2)) * cell
+        b = rng.uniform(-0.2, size + 0.2, (4000, 2)) * cell
+        a[:1000], b[:1000] = np.round(a[:1000] / cell * 2) / 2 * cell, np.round(b[:1000] / cell * 2) / 2 * cell
+        b[1000:2000, 0] = a[1000:2000, 0]  # vertical
+        b[2000:3000] = a[2000:3000] + rng.integers(-3, 4, (1000, 2)) * cell  # through lattice points
+        np.testing.assert_array_equal(grid.segments_hit(a, b), _open_hits_by_crossings(grid, a, b))
 
 
 def test_link_models_blocked_and_nlos():

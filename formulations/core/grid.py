@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from numba import njit
 
 from formulations.core.errors import InputError
 from formulations.core.jsonfile import read_text
@@ -92,18 +93,19 @@ class Grid:
         a = np.atleast_2d(np.asarray(p0, dtype=float)) / self.cell
         b = np.atleast_2d(np.asarray(p1, dtype=float)) / self.cell
         a, b = np.broadcast_arrays(a, b)
+        if not closed:  # the line of sight of every link table: compiled, same pieces and cells
+            return _open_hits(np.ascontiguousarray(a), np.ascontiguousarray(b), self.blocked, _MIN_PIECE)
         t = _crossing_parameters(a, b)
         d = b - a
         mids = 0.5 * (t[:, 1:] + t[:, :-1])
         real_piece = (t[:, 1:] - t[:, :-1]) > _MIN_PIECE
         pts = a[:, None, :] + mids[..., None] * d[:, None, :]
         hit = np.any(real_piece & self._blocked_at(np.floor(pts).astype(np.int64)), axis=1)
-        if closed:
-            cross = a[:, None, :] + t[..., None] * d[:, None, :]
-            for dx in (-_ON_LINE, _ON_LINE):
-                for dy in (-_ON_LINE, _ON_LINE):
-                    shifted = np.floor(cross + np.array([dx, dy])).astype(np.int64)
-                    hit |= np.any(self._blocked_at(shifted), axis=1)
+        cross = a[:, None, :] + t[..., None] * d[:, None, :]
+        for dx in (-_ON_LINE, _ON_LINE):
+            for dy in (-_ON_LINE, _ON_LINE):
+                shifted = np.floor(cross + np.array([dx, dy])).astype(np.int64)
+                hit |= np.any(self._blocked_at(shifted), axis=1)
         return hit
 
     def segment_hits(self, p0, p1, *, closed: bool = False) -> bool:
@@ -113,6 +115,61 @@ class Grid:
     def _blocked_at(self, cells: np.ndarray) -> np.ndarray:
         """Blocked-or-outside test for integer cells; outside the grid counts as blocked."""
         return ~self.is_free(cells)
+
+
+@njit(cache=True)
+def _open_hits(a, b, blocked, min_piece):  # pragma: no cover - compiled
+    """``segments_hit(closed=False)`` for segments a->b in cell units: the same crossing
+    parameters as ``_crossing_parameters`` (per axis already in order, merged instead of
+    sorted), the same piece midpoints, the same cell lookups; early exit at the first hit."""
+    W, H = blocked.shape
+    n = a.shape[0]
+    out = np.zeros(n, dtype=np.bool_)
+    tx = np.empty(W + H + 4)
+    ty = np.empty(W + H + 4)
+    for i in range(n):
+        ax, ay, bx, by = a[i, 0], a[i, 1], b[i, 0], b[i, 1]
+        dx, dy = bx - ax, by - ay
+        nx = _axis_params(ax, bx, dx, tx)
+        ny = _axis_params(ay, by, dy, ty)
+        prev = 0.0
+        jx, jy = 0, 0
+        while True:
+            if jx < nx and (jy >= ny or tx[jx] <= ty[jy]):
+                cur = tx[jx]
+                jx += 1
+            elif jy < ny:
+                cur = ty[jy]
+                jy += 1
+            else:
+                cur = 1.0
+            if cur - prev > min_piece:
+                mid = 0.5 * (cur + prev)
+                cx, cy = np.floor(ax + mid * dx), np.floor(ay + mid * dy)
+                if cx < 0 or cy < 0 or cx >= W or cy >= H or blocked[int(cx), int(cy)]:
+                    out[i] = True
+                    break
+            if cur == 1.0 and jx >= nx and jy >= ny:
+                break
+            prev = cur
+    return out
+
+
+@njit(cache=True)
+def _axis_params(a, b, d, out):  # pragma: no cover - compiled
+    """The parameters in (0, 1) where a + t d crosses an integer line, increasing; their count."""
+    if d == 0:
+        return 0
+    lo = np.floor(min(a, b))
+    n_lines = int(np.floor(max(a, b)) - lo + 1)
+    m = 0
+    for k in range(n_lines):
+        kk = k if d > 0 else n_lines - 1 - k
+        t = (lo + kk - a) / d
+        if t > 0 and t < 1:
+            out[m] = t
+            m += 1
+    return m
 
 
 def _crossing_parameters(a: np.ndarray, b: np.ndarray) -> np.ndarray:
