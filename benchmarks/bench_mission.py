@@ -80,22 +80,23 @@ def regimes(names: list[str], args) -> list[dict]:
         print(f"{name}: " + ", ".join(f"seed {s}: {r['n_assignment_solves']} solves, {r['time_s']:.1f} s, "
                                       f"{r['cpu_s']:.1f} s CPU" for s, r in zip(seeds, searches)), flush=True)
     med = {r["regime"]: statistics.median(x["time_s"] for x in r["searches"]) for r in out}
-    ref = med.get(REFERENCE)
+    med_cpu = {r["regime"]: statistics.median(x["cpu_s"] for x in r["searches"]) for r in out}
+    ref, ref_cpu = med.get(REFERENCE), med_cpu.get(REFERENCE)
     print(f"\nregimes at slot L = {args.slot_L} s, {args.missions} paper missions each, searches on {args.search_jobs} "
           f"workers; scans of the first {args.scan_missions} missions\n")
-    print("| regime | median solves | median replayed | median search s | median search CPU s | x uniform/distance/paper | "
+    print("| regime | median solves | median replayed | median search s | median search CPU s | x uniform/distance/paper (wall, CPU) | "
           "scan solves / search solves | scan CPU s / search CPU s | same t* and L | load |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for r in out:
         se, sc = r["searches"], r["scans"]
         pairs = list(zip(sc, se))
-        ratio = "-" if ref is None else f"{med[r['regime']] / ref:.1f}"
+        ratio = "-" if ref is None else f"{med[r['regime']] / ref:.1f}, {med_cpu[r['regime']] / ref_cpu:.1f}"
         same = f"{sum((a['t_stop'], a['L']) == (b['t_stop'], b['L']) for a, b in pairs)}/{len(pairs)}" if pairs else "-"
         solve_ratio = ", ".join(f"{a['n_assignment_solves']}/{b['n_assignment_solves']}" for a, b in pairs) or "-"
         cpu_ratio = ", ".join(f"{a['cpu_s'] / b['cpu_s']:.0f}" for a, b in pairs) or "-"
         print(f"| {r['regime']} | {statistics.median(x['n_assignment_solves'] for x in se):.0f} | "
               f"{statistics.median(x['n_replayed'] for x in se):.0f} | {med[r['regime']]:.1f} | "
-              f"{statistics.median(x['cpu_s'] for x in se):.1f} | {ratio} | {solve_ratio} | {cpu_ratio} | {same} | "
+              f"{med_cpu[r['regime']]:.1f} | {ratio} | {solve_ratio} | {cpu_ratio} | {same} | "
               f"{r['load']:.1f} |")
     return out
 
