@@ -21,12 +21,15 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from formulations.assignment import percell
+from formulations.assignment import fits, percell
 from formulations.core import costs
 from formulations.core.costs import shannon_rate
 from formulations.core.model import DC, MD, UAV, Decision, Links, Scenario, evaluate, links
 from formulations.core.result import IterationRecord, SolveResult, Stopwatch, certified, make_rng
 from formulations.core.feasibility import normalize, repair
+from formulations.core.log import get_logger, solver_output
+
+log = get_logger(__name__)
 
 _IPOPT = {
     "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": 1e-11,
@@ -143,6 +146,8 @@ def _build(scenario: Scenario, site: np.ndarray, link: Links, max_wall_time: flo
     options = {**_IPOPT, "ipopt.max_iter": int(max_iterations)}
     if max_wall_time is not None:
         options["ipopt.max_wall_time"] = max(max_wall_time, 1e-3)
+    if solver_output(log):
+        options = {**options, "ipopt.print_level": 5, "print_time": True}
     solver = ca.nlpsol("polish", "ipopt", {"x": z, "f": obj, "g": constraints}, options)
     return solver, lay, lbx, ubx, np.array([p.N_c, p.F_U / _F]), ca.Function("S", [z], [obj])
 
@@ -247,6 +252,12 @@ def default_sites(scenario: Scenario, link: Links) -> np.ndarray:
     return repair(scenario, link, d, gen).site[0]
 
 
+def _setup(scenario: Scenario, link: Links, settings: NlpSettings) -> None:
+    """The set-up before IPOPT's first iteration (what ``fits`` times on a sample)."""
+    site = default_sites(scenario, link) if settings.site is None else np.asarray(settings.site, dtype=np.int64)[:scenario.n_tasks]
+    _build(scenario, site, link, None, settings.max_iterations)
+
+
 def solve(scenario: Scenario, *, at=None, settings: NlpSettings | None = None, rng=None, callback=None) -> SolveResult:
     """IPOPT for fixed sites at ``at``; status ``feasible`` (a local optimum, no bound), or
     ``time_limit`` when ``settings.time_limit`` cut it (the best re-evaluated candidate so far)."""
@@ -254,6 +265,8 @@ def solve(scenario: Scenario, *, at=None, settings: NlpSettings | None = None, r
     settings = settings or NlpSettings()
     gen, seed = make_rng(rng)
     link = links(scenario, at)
+    fits.refuse_unless_fits("nlp", scenario, settings.time_limit, clock.elapsed(), lambda sub: _setup(sub, link, settings),
+                            "the default sites' per-task staircases and the CasADi problem")
     site = default_sites(scenario, link) if settings.site is None else np.asarray(settings.site, dtype=np.int64)
     deadline = None if settings.time_limit is None else time.perf_counter() + settings.time_limit - clock.elapsed()
     rep = polish_report(scenario, site, link, rng=gen, extra_starts=settings.extra_starts, deadline=deadline,

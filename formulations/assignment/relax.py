@@ -25,12 +25,15 @@ from dataclasses import dataclass
 import cvxpy as cp
 import numpy as np
 
-from formulations.assignment import percell, program
+from formulations.assignment import fits, percell, program
+from formulations.core.log import get_logger, solver_output
 from formulations.core.model import Scenario, links
 from formulations.core.result import IterationRecord, SolveResult, Stopwatch
 
 #: ``Relaxation.solver_status`` when the time limit cut the relaxation.
 TIME_LIMIT = "time_limit"
+
+log = get_logger(__name__)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -77,10 +80,14 @@ def epigraph_caps(scenario: Scenario, lp: program.LinearProgram, cu: percell.Cut
     return ub
 
 
-def relaxation(scenario: Scenario, link, settings: RelaxSettings | None = None) -> Relaxation:
-    """Build and solve the relaxation at ``link``'s position; certify by weak duality."""
+def relaxation(scenario: Scenario, link, settings: RelaxSettings | None = None, *, method: str = "relax") -> Relaxation:
+    """Build and solve the relaxation at ``link``'s position; certify by weak duality.
+    Under a time limit, a set-up that cannot fit it is refused up front (``fits``; the
+    error names ``method``)."""
     settings = settings or RelaxSettings()
     clock = Stopwatch()
+    fits.refuse_unless_fits(method, scenario, settings.time_limit, 0.0, lambda sub: _setup(sub, link, settings),
+                            f"per-task staircases of {settings.n_levels} levels, their cuts and the program")
     pt = percell.per_task(scenario, link, settings.n_levels)
     cu = percell.cuts(scenario, pt, settings.n_channel_cuts)
     n = scenario.n_tasks
@@ -118,12 +125,13 @@ def relaxation(scenario: Scenario, link, settings: RelaxSettings | None = None) 
         status = TIME_LIMIT
     else:
         try:
-            prob.solve(solver=settings.solver, **({} if left is None else {"time_limit": left}))
+            prob.solve(solver=settings.solver, verbose=solver_output(log), **({} if left is None else {"time_limit": left}))
             status = prob.status
         except cp.error.SolverError as exc:
             status = f"solver_error: {exc}"
         if left is not None and clock.elapsed() >= settings.time_limit and status not in (cp.OPTIMAL,):
             status = TIME_LIMIT
+    log.debug("relaxation of %d tasks: %s status %s after %.3g s", scenario.n_tasks, settings.solver, status, clock.elapsed())
     ok = status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE)
     dual = budget_rows.dual_value
     duals = np.nan_to_num(np.asarray(dual, dtype=float).reshape(-1)) if dual is not None else np.zeros(2)
@@ -139,6 +147,13 @@ def relaxation(scenario: Scenario, link, settings: RelaxSettings | None = None) 
         bound=bound, solver_objective=float(prob.value) + fixed if ok else None, solver_status=str(status),
         x=x if ok else None, channels=channels if ok else None, f_uav=f_uav if ok else None, per_task=pt, cuts=cu,
     )
+
+
+def _setup(scenario: Scenario, link, settings: RelaxSettings) -> None:
+    """The relaxation's set-up before its solver (what ``fits`` times on a sample)."""
+    pt = percell.per_task(scenario, link, settings.n_levels)
+    cu = percell.cuts(scenario, pt, settings.n_channel_cuts)
+    program.build(scenario, pt, percell.thinned(cu, settings.n_conic_cuts), uav_tangents=False, tasks=np.flatnonzero(pt.can))
 
 
 def solve(scenario: Scenario, *, at=None, settings: RelaxSettings | None = None, rng=None, callback=None) -> SolveResult:
