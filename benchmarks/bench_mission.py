@@ -34,7 +34,7 @@ def one(seed: int, slot_L: float, search: str, jobs: int) -> dict:
     scen = generate(preset_params("paper", {"L": slot_L}), seed, preset="paper")
     settings = registry.get("assignment", "ca").make_settings({})
     t0 = time.perf_counter()
-    res = mission.run(scen, mission.METHODS["tdo"], tdo_settings=tdo.TdoSettings(search=search, jobs=jobs),
+    res = mission.run(scen, mission.METHODS["tdo"], settings=tdo.TdoSettings(search=search, jobs=jobs),
                       assign_settings=settings, rng=seed)
     row = {k: v for k, v in res.to_json().items() if k != "decision"}
     return {**row, "time_s": time.perf_counter() - t0, "n_tasks": scen.n_tasks}

@@ -43,9 +43,8 @@ from formulations.mission import run as mission
 from formulations.core.result import json_value
 
 KINDS = ("solve", "plan", "mission")
-#: How a mission run stops (``where["stop"]``): at the path's end, by the TDO search on the
-#: planned path, or anywhere in the city (``global``: ``formulations.mission.global_stop``).
-STOPS = ("end", "tdo", "global")
+#: How a mission run stops (``where["stop"]``): the stop kinds of ``formulations.mission.run``.
+STOPS = mission.STOPS
 #: Output fields that measure wall time: excluded when comparing two sweeps' rows.
 TIMING_FIELDS = frozenset({"solve_time_s", "wall_time_s", "elapsed_s", "search_time_s"})
 
@@ -123,7 +122,7 @@ def make_run(kind: str, method: str, spec: ScenarioSpec, *, root: int, settings:
 
 def full_settings(kind: str, method: str, where: dict, values: dict) -> dict:
     """Every settings field (defaults included) as JSON; a mission has three parts:
-    ``{"assign": <method's settings>, "tdo": TdoSettings, "planner": <planner's settings or {}>}``,
+    ``{"assign": <method's settings>, "search": TdoSettings, "planner": <planner's settings or {}>}``,
     a ``global`` mission two: ``{"assign": ..., "global": GlobalSettings}`` (it plans its own
     grid path)."""
     if kind != "mission":
@@ -133,7 +132,7 @@ def full_settings(kind: str, method: str, where: dict, values: dict) -> dict:
         return {"assign": full_settings("solve", method, {}, values.get("assign", {})),
                 "global": _plain(asdict(build_settings(global_stop.GlobalSettings, values.get("global", {}))))}
     out = {"assign": full_settings("solve", method, {}, values.get("assign", {})),
-           "tdo": _plain(asdict(build_settings(tdo.TdoSettings, values.get("tdo", {})))), "planner": {}}
+           "search": _plain(asdict(build_settings(tdo.TdoSettings, values.get("search", {})))), "planner": {}}
     planner = where.get("planner", "straight")
     if planner != "straight":
         out["planner"] = full_settings("plan", planner, {}, values.get("planner", {}))
@@ -235,27 +234,24 @@ def _mission(run: Run, scen: Scenario, seed: int) -> dict:
     mission entry point ``formulations.mission.run.run``; the row is ``MissionResult.to_json``.
 
     ``where``: ``planner`` ("straight", the segment from the UAV start to the target MD, or a
-    registered planner) and ``stop``: ``end`` (methods without TDO: stop at the path's end)
-    or ``tdo`` (the exact stop search, ``formulations.mission.tdo``). Every row carries
-    ``L_start`` and ``L_end`` (both endpoints are solved with the run's seed), so a TDO row
-    also gives its path's fly-to-the-end cost. ``stop = global``: the best stop anywhere
-    (``formulations.mission.global_stop.solve``, no planner); the row is
-    ``GlobalResult.to_json`` (``L``, ``lower_bound``, ``stop_cell``, ``path``, ...).
+    registered planner) and ``stop``: ``end`` (methods without TDO: stop at the path's end),
+    ``search`` (the exact stop search, ``formulations.mission.tdo``) or ``global`` (the best
+    stop anywhere, no planner; the row is ``GlobalResult.to_json``: ``L``, ``lower_bound``,
+    ``stop_cell``, ``path``, ...). Every path row carries ``L_start`` and ``L_end`` (both
+    endpoints are solved with the run's seed), so a search row also gives its path's
+    fly-to-the-end cost.
     """
     stop = run.where.get("stop", "end")
     if stop not in STOPS:
         raise ValueError(f"unknown mission stop {stop!r} (expected one of {STOPS})")
-    if stop == "global":
-        result = global_stop.solve(scen, assign=run.method, assign_settings=method_settings("solve", run.method, run.settings["assign"]),
-                                   settings=build_settings(global_stop.GlobalSettings, run.settings["global"]), rng=seed)
-        return json_value(result.to_json())
-    planner = run.where.get("planner", "straight")
-    spec = mission.MissionSpec(planner=planner, assign=run.method, tdo=stop == "tdo")
-    planner_settings = None if planner == "straight" else method_settings("plan", planner, run.settings["planner"])
-    result = mission.run(scen, spec, tdo_settings=build_settings(tdo.TdoSettings, run.settings["tdo"]),
-                         assign_settings=method_settings("solve", run.method, run.settings["assign"]),
+    planner = None if stop == "global" else run.where.get("planner", mission.STRAIGHT)
+    spec = mission.MissionSpec(planner=planner, assign=run.method, stop=stop)
+    settings = build_settings(global_stop.GlobalSettings if stop == "global" else tdo.TdoSettings,
+                              run.settings["global" if stop == "global" else "search"])
+    planner_settings = None if planner in (None, mission.STRAIGHT) else method_settings("plan", planner, run.settings["planner"])
+    result = mission.run(scen, spec, settings=settings, assign_settings=method_settings("solve", run.method, run.settings["assign"]),
                          planner_settings=planner_settings, rng=seed)
-    return result.to_json()
+    return json_value(result.to_json())
 
 
 # ---------------------------------------------------------------------------------------

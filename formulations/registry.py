@@ -15,7 +15,12 @@ either), loaded the first time the registry is read::
 
 Capabilities a spec may declare (``CAPABILITIES``): ``lower_bound`` (the result carries a
 proven lower bound on S*(q)), ``stochastic`` (the answer depends on ``rng``), ``exact``
-(status ``optimal`` means proven optimal), ``paper`` (one of the paper's algorithms). A
+(status ``optimal`` means proven optimal), ``paper`` (one of the paper's algorithms),
+``replay`` (an assignment method whose module has ``replayer(scenario, *, settings, seed,
+callback=None)``: the stop search replays its seeded runs along a range piece instead of
+solving every slot; the contract is ``heuristics.assignment.replay``'s, docs/tdo.md
+"Declaring replay"), ``bound_only`` (the method returns a bound, no decision or path: a
+mission cannot use it, ``formulations.mission.run``). A
 method takes a time limit when its settings have a ``time_limit`` field, or a
 ``termination`` whose settings have one (``with_time_limit``).
 """
@@ -30,7 +35,7 @@ from formulations.core.errors import InputError
 
 KINDS = ("assignment", "planner")
 ENTRY = {"assignment": "solve", "planner": "plan"}
-CAPABILITIES = frozenset({"lower_bound", "stochastic", "exact", "paper"})
+CAPABILITIES = frozenset({"lower_bound", "stochastic", "exact", "paper", "replay", "bound_only"})
 ENTRY_POINT_GROUP = "uavfog.methods"
 
 
@@ -155,9 +160,11 @@ def get(kind: str, name: str) -> MethodSpec:
     return spec
 
 
-def names(kind: str, *, capability: str | None = None) -> tuple[str, ...]:
-    """Registered names of ``kind`` in registration order (built-ins first)."""
-    return tuple(s.name for s in specs(kind) if capability is None or capability in s.capabilities)
+def names(kind: str, *, capability: str | None = None, without: str | None = None) -> tuple[str, ...]:
+    """Registered names of ``kind`` in registration order (built-ins first), those declaring
+    ``capability`` (if given) and not ``without`` (if given)."""
+    return tuple(s.name for s in specs(kind) if (capability is None or capability in s.capabilities)
+                 and (without is None or without not in s.capabilities))
 
 
 def specs(kind: str) -> tuple[MethodSpec, ...]:
@@ -199,11 +206,11 @@ _builtin("ran", "assignment", "heuristics.assignment.ran", "RanSettings", "stoch
          summary="random sites, channels, powers, frequencies (paper RAN)")
 _builtin("ga", "assignment", "heuristics.assignment.ga", "GaSettings", "stochastic", "paper",
          summary="genetic algorithm, random channels (paper GA)")
-_builtin("pso", "assignment", "heuristics.assignment.pso", "PsoSettings", "stochastic", "paper",
+_builtin("pso", "assignment", "heuristics.assignment.pso", "PsoSettings", "stochastic", "paper", "replay",
          summary="particle swarm, random channels (paper Algorithm 1)")
-_builtin("ca", "assignment", "heuristics.assignment.ca", "CaSettings", "stochastic", "paper",
+_builtin("ca", "assignment", "heuristics.assignment.ca", "CaSettings", "stochastic", "paper", "replay",
          summary="PSO with the Gamma channel rule (paper CA)")
-_builtin("relax", "assignment", "formulations.assignment.relax", "RelaxSettings", "lower_bound",
+_builtin("relax", "assignment", "formulations.assignment.relax", "RelaxSettings", "lower_bound", "bound_only",
          summary="convex relaxation: a certified lower bound and its rounding")
 _builtin("exact", "assignment", "formulations.assignment.exact", "ExactSettings", "lower_bound", "exact",
          summary="MILP over channel levels (HiGHS), polished by the NLP")
@@ -217,5 +224,5 @@ _builtin("exact", "planner", "formulations.paths.exact", "ExactSettings", "exact
          summary="exact minimum of R over 8-connected grid paths")
 _builtin("ompl", "planner", "heuristics.paths.ompl", "OmplSettings", "stochastic",
          summary="OMPL grid-free planners (BIT*, RRT*, Informed RRT*)")
-_builtin("euclid", "planner", "formulations.paths.euclid", "EuclidSettings", "lower_bound", "exact",
+_builtin("euclid", "planner", "formulations.paths.euclid", "EuclidSettings", "lower_bound", "exact", "bound_only",
          summary="Euclidean shortest path among the obstacle cells: a lower bound on any path's length")

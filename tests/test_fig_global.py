@@ -92,7 +92,7 @@ def test_a_global_mission_run_is_the_global_stop_with_the_runs_seed():
     ctx = Context(profile=PROFILES["tiny"])
     spec = ctx.mission_spec(0, N_o_min=6, N_o_max=6, G=5, S=1000.0)
     run = sweep.make_run("mission", "ran", spec, root=ctx.root, where={"stop": "global"})
-    tdo_run = sweep.make_run("mission", "ran", spec, root=ctx.root, where={"stop": "tdo"})
+    tdo_run = sweep.make_run("mission", "ran", spec, root=ctx.root, where={"stop": "search"})
     assert run.key != tdo_run.key and set(run.settings) == {"assign", "global"}
     out = sweep.execute(run)
     assert out.error is None, out.error

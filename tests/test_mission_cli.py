@@ -63,8 +63,8 @@ def _decision(tmp_path, out):
 def test_tdo_is_no_worse_than_flying_to_the_end_or_staying(tmp_path, capsys):
     scen = make_scenario("small", 5, L=2.0)
     path = _write(tmp_path, scen)
-    _, with_tdo, _ = _mission(capsys, path, "--planner", "straight", "--assign", "ca", "--tdo", "--seed", "4")
-    _, end, _ = _mission(capsys, path, "--planner", "straight", "--assign", "ca", "--no-tdo", "--seed", "4")
+    _, with_tdo, _ = _mission(capsys, path, "--planner", "straight", "--assign", "ca", "--stop", "search", "--seed", "4")
+    _, end, _ = _mission(capsys, path, "--planner", "straight", "--assign", "ca", "--stop", "end", "--seed", "4")
     assert with_tdo["L"] <= end["L"]
     assert end["t_stop"] == end["T_end"]
     # L(0): the same seeded method at the start
@@ -110,7 +110,7 @@ def test_enclosed_target_exits_3(tmp_path):
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "not reachable" in lines[0]
     # the straight planner ignores obstacles (the paper's obstacle-free setting) and says so
-    code = main(["mission", path, "--planner", "straight", "--no-tdo", "--seed", "0", "--json"])
+    code = main(["mission", path, "--planner", "straight", "--stop", "end", "--seed", "0", "--json"])
     assert code == 0
 
 

@@ -134,7 +134,7 @@ def test_solve_finds_entry_point_method_in_subprocess(toy_site, small_file):
 
 def test_mission_assigns_with_entry_point_method(toy_site, small_file, capsys):
     scen, path = small_file
-    assert cli_main(["mission", str(path), "--assign", "byo_toy", "--no-tdo", "--seed", "1", "--json"]) == 0
+    assert cli_main(["mission", str(path), "--assign", "byo_toy", "--stop", "end", "--seed", "1", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["assign"] == "byo_toy" and out["status"] == "feasible" and out["t_stop"] == out["T_end"]
     assert out["decision"]["site"] == ["MD"] * scen.n_tasks

@@ -85,7 +85,7 @@ def test_site_masks_and_md_incidence_match_their_definitions():
 @pytest.mark.parametrize("seed", [0, 3])
 def test_the_replayed_bookkeeping_finds_the_runs_answer(module, settings, seed):
     scen = make_scenario("paper", seed)
-    res, trace = replay.traced(module.solve, scen, scen.uav_start, settings=settings, seed=seed)
+    res, trace = replay.traced(module.solve, scen, scen.uav_start, settings=settings, seed=seed, comparisons=pso.comparisons)
     assert len(trace.fitness) == res.iterations * settings.n_particles
     assert _same_decision(trace.decision, res.decision)
     assert trace.fitness[trace.best] == min(res.history)
@@ -94,7 +94,7 @@ def test_the_replayed_bookkeeping_finds_the_runs_answer(module, settings, seed):
 def test_runs_that_depend_on_more_than_the_position_are_not_traced():
     scen = make_scenario("small", 1)
     for term in (Termination(xi_relative=1e-4), Termination(time_limit=60.0)):
-        res, trace = replay.traced(ca.solve, scen, None, settings=ca.CaSettings(termination=term), seed=1)
+        res, trace = replay.traced(ca.solve, scen, None, settings=ca.CaSettings(termination=term), seed=1, comparisons=pso.comparisons)
         assert trace is None and res.decision is not None
 
 
@@ -106,7 +106,7 @@ def test_certified_slots_repeat_the_run_exactly(seed):
     t1, t2 = _longest_piece(sl)
     t1, t2 = max(t1, (t1 + t2) // 2 - 150), min(t2, (t1 + t2) // 2 + 150)
     r = (t1 + t2) // 2
-    res, trace = replay.traced(ca.solve, scen, slots[r], settings=ca.CaSettings(), seed=seed)
+    res, trace = replay.traced(ca.solve, scen, slots[r], settings=ca.CaSettings(), seed=seed, comparisons=pso.comparisons)
     ok = replay.certify(trace, scen, links(scen, slots[r]), sl.gain[t1:t2 + 1], center=r - t1)
     assert ok[r - t1] and ok.sum() > 10  # not vacuous
     certified = t1 + np.flatnonzero(ok)
@@ -124,7 +124,7 @@ def test_a_flipped_outcome_is_caught():
     t1, t2 = _longest_piece(sl)
     t2 = min(t2, t1 + 200)
     r = (t1 + t2) // 2
-    res, trace = replay.traced(ca.solve, scen, slots[r], settings=FAST_CA, seed=2)
+    res, trace = replay.traced(ca.solve, scen, slots[r], settings=FAST_CA, seed=2, comparisons=pso.comparisons)
     c = trace.comparisons
     gap = np.abs(trace.fitness[c.a] - trace.fitness[c.b] - c.threshold)
     k = int(np.argmax(np.where(c.a != c.b, gap, -1.0)))  # the clearest recorded comparison
@@ -140,7 +140,7 @@ def test_a_flipped_outcome_is_caught():
 
 def _search_and_scan(scen, module, settings, seed, tdo_settings):
     slots, sl = _straight(scen)
-    solve_at = tdo.slot_solver(module, scen, settings=settings, seed=seed)
+    solve_at = tdo.slot_solver(module.__name__.rsplit(".", 1)[-1], scen, settings=settings, seed=seed)
     fast = stop_search.search(scen, slots, solve_at, settings=tdo_settings, slot_links=sl)
     return fast, tdo.scan(scen, slots, solve_at)
 
@@ -160,7 +160,7 @@ def test_search_with_replay_equals_the_scan_at_fine_slots(module, settings, seed
 def test_parallel_search_is_exact_and_deterministic():
     scen = make_scenario("small", 6, L=0.4, M=0.0005)
     slots, sl = _straight(scen)
-    solve_at = tdo.slot_solver(ca, scen, settings=FAST_CA, seed=6)
+    solve_at = tdo.slot_solver("ca", scen, settings=FAST_CA, seed=6)
     runs = [stop_search.search(scen, slots, solve_at, settings=tdo.TdoSettings(jobs=j), slot_links=sl)
             for j in (2, 2, 1)]
     untimed = [{k: v for k, v in r.to_json().items() if k != "search_time_s"} for r in runs]

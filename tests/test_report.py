@@ -146,7 +146,7 @@ def test_stop_numbers_reads_the_flat_mission_row():
 
     scen = generate(preset_params("small", {"L": 8.0}), 3, preset="small")
     for tdo_on in (True, False):
-        spec = mission.MissionSpec(planner="straight", assign="ca", tdo=tdo_on)
+        spec = mission.MissionSpec(planner="straight", assign="ca", stop="search" if tdo_on else "end")
         row = mission.run(scen, spec, assign_settings=None, rng=5).to_json()
         s = stop_numbers(row)
         assert (s.L, s.t_stop, s.T_end, s.L_start, s.L_end) == (row["L"], row["t_stop"], row["T_end"], row["L_start"], row["L_end"])

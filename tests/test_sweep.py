@@ -25,7 +25,7 @@ def _runs(n=2):
                 sweep.make_run("plan", "exact", spec, root=7),
                 sweep.make_run("mission", "ran", flown, root=7, where={"planner": "straight", "stop": "end"}),
                 sweep.make_run("mission", "pso", flown, root=7, settings={"assign": SWARM},
-                               where={"planner": "straight", "stop": "tdo"})]
+                               where={"planner": "straight", "stop": "search"})]
     return out
 
 

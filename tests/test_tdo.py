@@ -117,7 +117,7 @@ def _check_same(fast, brute):
 def test_fast_search_equals_scan_ran(seed, planner):
     scen = make_scenario("small", seed, L=1.0)
     slots = _slots(scen, planner)
-    solve_at = tdo.slot_solver(ran, scen, seed=seed)
+    solve_at = tdo.slot_solver("ran", scen, seed=seed)
     for bounds in (("cheap",), ("cheap", "dual")):
         fast, brute = _both(scen, slots, solve_at, tdo.TdoSettings(bounds=bounds))
         _check_same(fast, brute)
@@ -128,7 +128,7 @@ def test_fast_search_equals_scan_ran(seed, planner):
 def test_fast_search_equals_scan_ca(seed, planner):
     scen = make_scenario("small", seed, L=2.0, M=0.0005)
     slots = _slots(scen, planner)
-    solve_at = tdo.slot_solver(ca, scen, settings=FAST_CA, seed=11)
+    solve_at = tdo.slot_solver("ca", scen, settings=FAST_CA, seed=11)
     fast, brute = _both(scen, slots, solve_at)
     _check_same(fast, brute)
 
@@ -136,7 +136,7 @@ def test_fast_search_equals_scan_ca(seed, planner):
 def _search_and_scan_ran(seed, M):
     scen = make_scenario("paper", seed, L=25.0, M=M)  # 250 m slots (eps t E_u per metre as at 1 m)
     slots = _slots(scen, "straight")
-    return _both(scen, slots, tdo.slot_solver(ran, scen, seed=seed))
+    return _both(scen, slots, tdo.slot_solver("ran", scen, seed=seed))
 
 
 @pytest.mark.parametrize("M", [0.0, 2e-5, 3e-4, 3e-3])
@@ -188,7 +188,7 @@ def test_constant_objective_and_free_flight_stops_at_zero():
 
 def test_without_tdo_the_uav_stops_at_the_end():
     scen = make_scenario("small", 3, L=5.0)
-    res = tdo.solve(scen, assign=ca, assign_settings=FAST_CA, settings=tdo.TdoSettings(tdo=False), rng=1)
+    res = tdo.solve(scen, assign="ca", assign_settings=FAST_CA, stop="end", rng=1)
     assert res.t_stop == res.T_end and res.n_solves == 2  # the end, and the start for L_start
     assert res.L == res.L_end and res.stop_fraction == 1.0
     np.testing.assert_allclose(res.stop, scen.mds[np.argmax(np.bincount(scen.task_md, scen.c, scen.K))])
@@ -196,8 +196,8 @@ def test_without_tdo_the_uav_stops_at_the_end():
 
 def test_solve_is_reproducible_and_consistent():
     scen = make_scenario("small", 6, L=2.0)
-    a = tdo.solve(scen, assign=ca, assign_settings=FAST_CA, rng=5)
-    b = tdo.solve(scen, assign=ca, assign_settings=FAST_CA, rng=5)
+    a = tdo.solve(scen, assign="ca", assign_settings=FAST_CA, rng=5)
+    b = tdo.solve(scen, assign="ca", assign_settings=FAST_CA, rng=5)
     assert (a.t_stop, a.L) == (b.t_stop, b.L)
     assert a.L == a.S + a.flight_energy
     assert a.flight_energy == tdo.flight_energy(scen, a.t_stop)
@@ -208,6 +208,6 @@ def test_solve_is_reproducible_and_consistent():
 def test_fast_search_equals_scan_paper(seed):
     scen = make_scenario("paper", seed, L=2.0)
     slots = _slots(scen, "straight")
-    solve_at = tdo.slot_solver(ca, scen, settings=FAST_CA, seed=seed)
+    solve_at = tdo.slot_solver("ca", scen, settings=FAST_CA, seed=seed)
     fast, brute = _both(scen, slots, solve_at)
     _check_same(fast, brute)

@@ -1,17 +1,20 @@
-"""``uavfog mission``: plan, fly and stop (docs/interface.md "Mission", docs/model.md section 7).
+"""``uavfog mission``: plan, fly and stop (docs/interface.md "Mission", docs/model.md sections 7-9).
 
-``--method ca|tdo|aco|ours`` picks one of the paper's combinations
-(``formulations.mission.run.METHODS``); ``--planner``, ``--assign`` and ``--tdo/--no-tdo`` set or
-override its parts (default: straight, ca, TDO). ``--planner straight`` ignores obstacles
-(the paper's obstacle-free setting; see ``formulations.mission.run``). ``--search scan`` runs
-the paper's every-slot Algorithm 3 instead of the exact bound search. ``--method global``
-is ours (docs/model.md section 9, ``formulations.mission.global_stop``): the certified best
-stop over every reachable free cell, with ``--assign`` the leaf solver (default ``best``);
-it takes no planner, TDO or search option. Progress of long
-missions goes to stderr (``compare.progress``).
+Everything goes through the one mission entry point ``formulations.mission.run.run``.
+``--method ca|tdo|aco|ours|global`` picks one of its combinations
+(``formulations.mission.run.METHODS``); ``--planner``, ``--assign`` and ``--stop`` set or
+override its parts (default: the paper's TDO, ``run.DEFAULT``). ``--planner straight``
+ignores obstacles (the paper's obstacle-free setting; see ``formulations.mission.run``).
+``--search scan`` runs the paper's every-slot Algorithm 3 instead of the exact bound search.
+``--stop global`` (``--method global`` with ``best``) is the certified best stop over every
+reachable free cell (docs/model.md section 9); it takes no planner, search or jobs option.
+``--time-limit S`` bounds the whole call. Progress of long missions goes to stderr
+(``compare.progress``).
 """
 
 from __future__ import annotations
+
+import math
 
 from compare.commands.common import add_seed, load_scenario, option
 from compare.progress import Progress
@@ -24,72 +27,78 @@ from formulations.mission import run as mission
 def register(sub) -> None:
     from compare.cli import add_json_flag
 
-    p = sub.add_parser("mission", help="plan a path to the target MD and choose the stop point (TDO)")
+    p = sub.add_parser("mission", help="plan a path to the target MD and choose the stop point (TDO or global)")
     p.add_argument("scenario", help="scenario file (JSON)")
-    p.add_argument("--method", default=None, help=" | ".join(mission.METHODS) + " (a paper combination) | global (best stop anywhere)")
-    p.add_argument("--planner", default=None, help="straight | a registered planner (" + " | ".join(registry.names("planner")) + "); default: straight")
-    p.add_argument("--assign", default=None, help="a registered assignment method (" + " | ".join(registry.names("assignment")) + "); default: ca")
-    p.add_argument("--tdo", dest="tdo", action="store_true", default=None, help="choose the stop by TDO (default)")
-    p.add_argument("--no-tdo", dest="tdo", action="store_false", help="stop at the path's end")
+    p.add_argument("--method", default=None, help=" | ".join(mission.METHODS) + " (a combination; default tdo)")
+    p.add_argument("--planner", default=None, help=" | ".join(mission.usable("planner")) + f" (default {mission.DEFAULT.planner})")
+    p.add_argument("--assign", default=None, help=" | ".join(mission.usable("assignment")) + f" (default {mission.DEFAULT.assign})")
+    p.add_argument("--stop", default=None, help=" | ".join(mission.STOPS) + " (path end, stop search on the path, "
+                   f"best stop anywhere; default {mission.DEFAULT.stop})")
     p.add_argument("--search", default=None, help="bound (exact, few solves; default) | scan (every slot)")
     p.add_argument("--jobs", type=int, default=None, metavar="N",
-                   help="worker processes of the bound search (default 1; the same stop for any N)")
+                   help=f"worker processes of the bound search (1 to {mission.MAX_JOBS}, default 1; the same stop for any N)")
+    p.add_argument("--time-limit", type=float, default=None, metavar="S",
+                   help="wall-clock limit of the whole mission: the best answer so far, status time_limit")
     add_seed(p)
     add_json_flag(p)
     p.set_defaults(func=run)
 
 
 def spec_from_args(args) -> mission.MissionSpec:
-    base = mission.MissionSpec(planner="straight", assign="ca", tdo=True)
+    """The combination of ``--method`` (default ``run.DEFAULT``) with the parts overridden."""
+    base = mission.DEFAULT
     if args.method is not None:
         if args.method not in mission.METHODS:
-            raise InputError(f"--method: unknown method {args.method!r} (expected one of {', '.join(mission.METHODS)}, {global_stop.METHOD})")
+            raise InputError(f"--method: unknown method {args.method!r} (expected one of {', '.join(mission.METHODS)})")
         base = mission.METHODS[args.method]
-    return mission.MissionSpec(
-        planner=base.planner if args.planner is None else args.planner,
-        assign=base.assign if args.assign is None else args.assign,
-        tdo=base.tdo if args.tdo is None else args.tdo,
-    )
+    stop = base.stop if args.stop is None else args.stop
+    if stop not in mission.STOPS:
+        raise InputError(f"--stop: unknown stop kind {stop!r} (expected one of {', '.join(mission.STOPS)})")
+    if args.method is not None and (stop == "global") != (base.stop == "global"):
+        raise InputError(f"--stop: {stop!r} contradicts --method {args.method} (stop {base.stop!r})")
+    if stop == "global":
+        for name, value in (("--planner", args.planner), ("--search", args.search), ("--jobs", args.jobs)):
+            if value is not None:
+                raise InputError(f"{name}: not used by the global stop (it searches every reachable cell)")
+        planner = None
+    else:
+        planner = args.planner or base.planner or mission.DEFAULT.planner
+    if args.assign is not None:
+        assign = args.assign
+    elif stop == base.stop:
+        assign = base.assign
+    else:
+        assign = (mission.METHODS["global"] if stop == "global" else mission.DEFAULT).assign
+    return mission.MissionSpec(planner=planner, assign=assign, stop=stop)
 
 
 def run(args) -> dict:
-    if args.method == global_stop.METHOD:
-        return run_global(args)
-    args.search = args.search or "bound"
     spec = spec_from_args(args)
-    if spec.planner != mission.STRAIGHT:
+    if spec.planner not in (None, mission.STRAIGHT):
         with option("--planner"):
             registry.get("planner", spec.planner)
     with option("--assign"):
         registry.get("assignment", spec.assign)
-    if args.search not in tdo.SEARCHES:
-        raise InputError(f"--search: unknown search {args.search!r} (expected one of {', '.join(tdo.SEARCHES)})")
+    search = args.search or "bound"
+    if search not in tdo.SEARCHES:
+        raise InputError(f"--search: unknown search {search!r} (expected one of {', '.join(tdo.SEARCHES)})")
+    if args.time_limit is not None and not (math.isfinite(args.time_limit) and args.time_limit > 0):
+        raise InputError(f"--time-limit: must be a finite number > 0, got {args.time_limit}")
     jobs = 1 if args.jobs is None else args.jobs
-    if jobs < 1:
-        raise InputError(f"--jobs: must be at least 1, got {jobs}")
     scen = load_scenario(args.scenario)
-    with Progress("mission", unit="solve") as bar:
-        def show(record: tdo.TdoRecord):
+    mission.check(scen, spec, jobs=jobs)
+    settings = tdo.TdoSettings(search=search, jobs=jobs) if spec.stop == "search" else None
+    with Progress("mission" if spec.stop != "global" else "global stop", unit="solve") as bar:
+        result = mission.run(scen, spec, settings=settings, rng=args.seed, time_limit=args.time_limit,
+                             callback=_progress(bar))
+    return result.to_json()
+
+
+def _progress(bar):
+    def show(record):
+        if isinstance(record, global_stop.GlobalRecord):
+            bar.update(record.n_solves, f"{record.n_regions} regions bounded, best L {record.best_L:.6g}")
+        else:
             bar.update(record.n_solves, f"last slot {record.t}/{record.T_end}, best L {record.best_L:.6g} at slot {record.best_t}")
 
-        result = mission.run(scen, spec, tdo_settings=tdo.TdoSettings(search=args.search, jobs=jobs), rng=args.seed,
-                             callback=show)
-    return result.to_json()
-
-
-def run_global(args) -> dict:
-    """``--method global``: ``global_stop.solve`` with the ``--assign`` leaf solver."""
-    for name, value in (("--planner", args.planner), ("--tdo/--no-tdo", args.tdo), ("--search", args.search),
-                        ("--jobs", args.jobs)):
-        if value is not None:
-            raise InputError(f"{name}: not used by --method global (it searches every reachable cell)")
-    assign = args.assign or "best"
-    with option("--assign"):
-        registry.get("assignment", assign)
-    scen = load_scenario(args.scenario)
-    with Progress("global stop", unit="cell") as bar:
-        def show(record: global_stop.GlobalRecord):
-            bar.update(record.n_solves, f"{record.n_regions} regions bounded, best L {record.best_L:.6g}")
-
-        result = global_stop.solve(scen, assign=assign, rng=args.seed, callback=show)
-    return result.to_json()
+    return show

@@ -236,7 +236,7 @@ class StopNumbers:
 
 def stop_numbers(outputs: dict) -> StopNumbers:
     """The stop of a mission row (``MissionResult.to_json``, docs/interface.md ``mission``):
-    every stop number sits at the top level of the row; ``outputs["tdo"]`` says whether TDO
+    every stop number sits at the top level of the row; ``outputs["stop_kind"]`` says whether TDO
     chose the stop (else it is the path's end)."""
     return StopNumbers(L=outputs["L"], t_stop=outputs["t_stop"], T_end=outputs["T_end"],
                        stop_fraction=outputs["stop_fraction"], L_start=outputs["L_start"], L_end=outputs["L_end"])

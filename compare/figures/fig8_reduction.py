@@ -43,7 +43,7 @@ EPS_BINS = np.linspace(0.05, 1.0, 6)
 
 def mission_where(name: str) -> dict:
     method, planner = MISSIONS[name]
-    return {"planner": planner, "stop": "tdo" if name in ("tdo", "aco") else "end"}
+    return {"planner": planner, "stop": "search" if name in ("tdo", "aco") else "end"}
 
 
 def add_base_missions(plan: Plan, ctx, only=tuple(MISSIONS)) -> None:

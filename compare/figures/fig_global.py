@@ -41,7 +41,7 @@ TITLE = "Every mission's distance to the global stop L_glob, and the mission cos
 MISSIONS = ("ca", "tdo", "aco", "ours")
 #: The mission runs: name -> (assignment method, where); CA is the TDO row's ``L_end``.
 RUNS = {"global": ("best", {"stop": "global"}), "tdo": ("ca", mission_where("tdo")),
-        "aco": ("ca", mission_where("aco")), "ours": ("best", {"planner": "exact", "stop": "tdo"})}
+        "aco": ("ca", mission_where("aco")), "ours": ("best", {"planner": "exact", "stop": "search"})}
 #: Layout -> ``fig_mass`` variant (same scenario files, so the same run keys).
 LAYOUTS = {"uniform": "M x 1", "clustered": "clustered"}
 #: Relative tolerance of "below L_glob" (float noise of two certified objectives).

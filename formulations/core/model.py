@@ -315,6 +315,22 @@ def link_table(scenario: Scenario, qs) -> tuple[np.ndarray, np.ndarray, np.ndarr
     return d, gain, can, los
 
 
+def own_links(scenario: Scenario, qs) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """MD j's link seen from its own UAV position ``qs[j]`` (K, 2): distance, gain,
+    can_offload and los, each (K,), entry j the same values as ``links(scenario, qs[j])``'s
+    entry j (the diagonal of ``link_table``, in O(K))."""
+    p = scenario.params
+    model = link_model(p.link_model)
+    qs = np.asarray(qs, dtype=float).reshape(-1, 2)
+    d = np.hypot(scenario.mds[:, 0] - qs[:, 0], scenario.mds[:, 1] - qs[:, 1])
+    in_range = d <= p.R_comm * (1 + TOL)
+    los = np.ones(len(d), dtype=bool)
+    if model.needs_los and len(d):
+        los = ~scenario.grid.segments_hit(qs, scenario.mds)
+    gain, can = model.apply(free_space_gain(p, d), in_range, los, p)
+    return d, gain, can, los
+
+
 def with_gains(link: Links, gain) -> Links:
     """``link`` with the gains ``gain`` (..., K) in place of its own; ``can_offload`` and ``los`` kept.
 

@@ -68,8 +68,10 @@ Certified lower bound: every candidate is either in a discarded (or left) region
 certified ``lower_bound`` on ``S*(q)`` when it has one (``best``), else the bound of the
 region that solved it. ``lower_bound`` is the minimum of these numbers, so
 ``lower_bound <= L_glob``; with ``best`` at the optimum it is within best's own gap of
-``L_glob``. A run cut by ``time_limit`` reports status ``time_limit`` with the same valid
-bound (its open regions count as left).
+``L_glob``. ``status`` is the assignment status at the stop (``optimal`` only from a method
+that proves it, as ``best``), or ``time_limit`` for a run cut by its time limit, which
+reports the best stop solved so far with the same valid bound (its open regions count as
+left).
 """
 
 from __future__ import annotations
@@ -80,11 +82,12 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from formulations import registry
 from formulations.core import flight
 from formulations.core.errors import InfeasibleError
-from formulations.core.model import Links, Scenario, links, trajectory_value
+from formulations.core.model import Links, Scenario, links, own_links, trajectory_value
 from formulations.core.result import SolveResult, Stopwatch, make_rng
+from formulations.mission.bounds import BOUNDS
+from formulations.mission.deadline import NEVER, Deadline, Expired
 
 # What this search shares with TDO: the slot energy, the bounds, the seeded solver, the
 # re-certification (one import block, docs/model.md section 7).
@@ -95,7 +98,6 @@ from formulations.mission.tdo import (
 )
 from formulations.paths.exact import octile_distances, octile_path
 
-BOUNDS = ("cheap", "dual", "relax")
 METHOD = "global"
 
 
@@ -185,21 +187,18 @@ class Region:
 
 def region_links(scenario: Scenario, free_space: Scenario, lo, hi) -> Links:
     """Links no worse than at any point of the box ``[lo, hi]`` (m), under every link model
-    (module doc): per MD j the ``distance``-model links at the box's point nearest ``w_j``."""
-    near = np.clip(scenario.mds, lo, hi)
-    rows = [links(free_space, near[j]) for j in range(scenario.K)]
-    pick = np.arange(scenario.K)
-    return Links(q=np.asarray(lo, dtype=float), distance=np.array([r.distance[j] for j, r in zip(pick, rows)]),
-                 gain=np.array([r.gain[j] for j, r in zip(pick, rows)]),
-                 can_offload=np.array([r.can_offload[j] for j, r in zip(pick, rows)], dtype=bool),
+    (module doc): per MD j the ``distance``-model links at the box's point nearest ``w_j``
+    (``model.own_links``: O(K))."""
+    distance, gain, can, _ = own_links(free_space, np.clip(scenario.mds, lo, hi))
+    return Links(q=np.asarray(lo, dtype=float), distance=distance, gain=gain, can_offload=can,
                  los=np.ones(scenario.K, dtype=bool))
 
 
 class RegionBounder:
     """Lower bounds on S* over a region by kind (module doc), counted in ``counts``."""
 
-    def __init__(self, scenario: Scenario, settings: GlobalSettings, root_link: Links):
-        self.scenario, self.settings, self.root_link = scenario, settings, root_link
+    def __init__(self, scenario: Scenario, settings: GlobalSettings, root_link: Links, deadline: Deadline = NEVER):
+        self.scenario, self.settings, self.root_link, self.deadline = scenario, settings, root_link, deadline
         self.free_space = replace(scenario, params=scenario.params.with_(link_model="distance"))
         self.counts = {k: 0 for k in settings.bounds}
         self._multipliers = None
@@ -223,7 +222,7 @@ class RegionBounder:
         if kind == "cheap":
             return cheap_bound(self.scenario, link, self.settings.n_levels)
         if kind == "relax":
-            return _relaxation(self.scenario, link).bound.value
+            return _relaxation(self.scenario, link, self.deadline).bound.value
         from formulations.assignment import percell
 
         pt = percell.per_task(self.scenario, link, self.settings.n_dual_levels)
@@ -238,7 +237,7 @@ class RegionBounder:
         """(0, 0), the budget prices of the relaxation at the root links (if they matter) and
         those at the incumbent stop (``learn``)."""
         if self._multipliers is None:
-            root = _relaxation(self.scenario, self.root_link).bound
+            root = _relaxation(self.scenario, self.root_link, self.deadline).bound
             p = self.scenario.params
             priced = root.lam * p.N_c + root.mu * p.F_U > 1e-6 * abs(root.value)
             self._multipliers = [(0.0, 0.0)] + ([(root.lam, root.mu)] if priced else [])
@@ -252,15 +251,18 @@ class RegionBounder:
         if "relax_lam" in info and "relax_mu" in info:
             lam, mu = float(info["relax_lam"]), float(info["relax_mu"])
         else:
-            bound = _relaxation(scenario, links(scenario, q)).bound
+            bound = _relaxation(scenario, links(scenario, q), self.deadline).bound
             lam, mu = bound.lam, bound.mu
         self.learned = [(lam, mu)] if (lam, mu) != (0.0, 0.0) else []
 
 
-def _relaxation(scenario: Scenario, link: Links):
+def _relaxation(scenario: Scenario, link: Links, deadline: Deadline = NEVER):
+    """The relaxation at ``link``, within the time left (its bound is valid at whatever
+    multipliers it reached, ``formulations.assignment.relax``)."""
     from formulations.assignment import relax
 
-    return relax.relaxation(scenario, link)
+    left = deadline.remaining()
+    return relax.relaxation(scenario, link, None if left is None else relax.RelaxSettings(time_limit=max(left, 1e-3)))
 
 
 # ---------------------------------------------------------------------------------------
@@ -316,7 +318,8 @@ class GlobalResult:
             "S_at_stop": float(self.S),
             "flight_energy": float(self.flight_energy),
             "path_R": float(self.path_R),
-            "method": METHOD,
+            "method": METHOD if self.assign == "best" else f"{self.assign}+global",
+            "stop_kind": "global",
             "solve_time_s": float(self.solve_time_s),
             "lower_bound": float(self.lower_bound),
             "path": np.asarray(self.path, dtype=float).reshape(-1, 2).tolist(),
@@ -337,9 +340,9 @@ class GlobalResult:
 class _Search:
     """The best-first branch and bound of the module doc."""
 
-    def __init__(self, scenario, field_, solve_at, settings, clock, callback):
+    def __init__(self, scenario, field_, solve_at, settings, clock, callback, deadline: Deadline = NEVER):
         self.scenario, self.field, self.solve_at, self.settings = scenario, field_, solve_at, settings
-        self.clock, self.callback = clock, callback
+        self.clock, self.callback, self.deadline = clock, callback, deadline
         self.height = scenario.grid.height
         self.candidates = field_.candidates
         self.solved: dict[int, tuple[float, SolveResult, float, float]] = {}  # index -> (L, res, S, lb)
@@ -352,7 +355,7 @@ class _Search:
         self.bounder = None
         if root_box is not None:
             root = Region(*root_box, bound=-math.inf, level=-1)
-            self.bounder = RegionBounder(scenario, settings, self._root_link(root))
+            self.bounder = RegionBounder(scenario, settings, self._root_link(root), deadline)
             self.push(self.bounded(root, 0))
 
     def _root_link(self, root: Region) -> Links:
@@ -403,8 +406,8 @@ class _Search:
 
     # -- candidates ---------------------------------------------------------------------
 
-    def solve(self, index: int, q, T: int, region_bound: float) -> None:
-        res = self.solve_at(q)
+    def solve(self, index: int, q, T: int, region_bound: float, *, last: bool = False) -> None:
+        res = self.solve_at.last(q) if last else self.solve_at(q)
         S = float(certified_objective(self.scenario, res, q))
         flight = flight_cost(self.scenario, T)
         Lq = S + flight
@@ -419,11 +422,18 @@ class _Search:
                                        n_regions=self.n_regions, elapsed_s=self.clock.elapsed()))
 
     def run(self) -> bool:
-        """Search until done (True) or out of time (False)."""
-        limit = self.settings.time_limit
+        """Search until done (True) or out of time (False: the deadline passed, or a solve
+        raised ``Expired``)."""
+        try:
+            self._loop()
+        except Expired:
+            return False
+        return True
+
+    def _loop(self) -> None:
         while self.heap:
-            if limit is not None and self.clock.elapsed() >= limit:
-                return False
+            if self.deadline.expired():
+                raise Expired
             ell, first, _, r = heapq.heappop(self.heap)
             if self.discard(ell, first):
                 self.lower = min(self.lower, ell)
@@ -438,7 +448,6 @@ class _Search:
             else:
                 for child in self.children(r):
                     self.push(self.bounded(child, 0))
-        return True
 
     def lower_bound(self) -> float:
         left = min((e[0] for e in self.heap), default=math.inf)
@@ -446,28 +455,37 @@ class _Search:
 
 
 def solve(scenario: Scenario, *, assign: str = "best", assign_settings=None, settings: GlobalSettings | None = None,
-          rng=None, callback=None) -> GlobalResult:
+          rng=None, callback=None, deadline: Deadline = NEVER) -> GlobalResult:
     """``L_glob`` and its stop by branch and bound over quadtree regions (module doc).
 
     ``assign``: a registered assignment method (``best``: certified; any other gives a
     heuristic mission). ``rng`` gives the one seed used at every position (drawn once from
-    ``make_rng`` when not an int). Raises ``InfeasibleError`` if the method finds no
-    feasible assignment anywhere.
+    ``make_rng`` when not an int). The search stops at the earlier of ``deadline`` and
+    ``settings.time_limit`` (from the call). Raises ``InfeasibleError`` if the method finds
+    no feasible assignment anywhere.
     """
     clock = Stopwatch()
     settings = settings or GlobalSettings()
-    module = registry.load("assignment", assign)
+    if settings.time_limit is not None:
+        own = Deadline(settings.time_limit)
+        deadline = own if deadline.at is None or own.at < deadline.at else deadline
     gen, seed = make_rng(rng)
     if seed is None:
         seed = int(gen.integers(2**63 - 1))
     field_ = flight_field(scenario)
-    search = _Search(scenario, field_, slot_solver(module, scenario, settings=assign_settings, seed=seed), settings, clock, callback)
-    search.solve(-1, scenario.uav_start, 0, cheap_bound(scenario, links(scenario), settings.n_levels))
+    solve_at = slot_solver(assign, scenario, settings=assign_settings, seed=seed, deadline=deadline)
+    search = _Search(scenario, field_, solve_at, settings, clock, callback, deadline)
+    q0_bound = cheap_bound(scenario, links(scenario), settings.n_levels)
+    try:
+        search.solve(-1, scenario.uav_start, 0, q0_bound)
+    except Expired:
+        search.solve(-1, scenario.uav_start, 0, q0_bound, last=True)
     finished = search.run()
     L, index = search.best
     if not math.isfinite(L):
         raise InfeasibleError(f"no feasible assignment by {assign!r} at any reachable position")
-    return _result(scenario, field_, search, int(index), assign, seed, "optimal" if finished else "time_limit", clock)
+    status = search.solved[int(index)][1].status if finished else "time_limit"
+    return _result(scenario, field_, search, int(index), assign, seed, status, clock)
 
 
 def _result(scenario, field_, search: _Search, index: int, assign, seed, status, clock) -> GlobalResult:
@@ -493,11 +511,10 @@ def _result(scenario, field_, search: _Search, index: int, assign, seed, status,
 def brute_force(scenario: Scenario, *, assign: str = "best", assign_settings=None, rng=None) -> tuple[float, int, dict]:
     """The scan the search must agree with: ``(L_glob, index, {index: L})`` over q0 (index -1)
     and every candidate cell (index ``x G + y``), the least key ``(L, index)``."""
-    module = registry.load("assignment", assign)
     gen, seed = make_rng(rng)
     if seed is None:
         seed = int(gen.integers(2**63 - 1))
-    solve_at = slot_solver(module, scenario, settings=assign_settings, seed=seed)
+    solve_at = slot_solver(assign, scenario, settings=assign_settings, seed=seed)
     field_ = flight_field(scenario)
     grid = scenario.grid
     values = {-1: float(certified_objective(scenario, solve_at(scenario.uav_start), scenario.uav_start))}

@@ -1,18 +1,28 @@
-"""The full mission (docs/model.md sections 7-8): plan a path to the target MD, fly it, stop by TDO.
+"""The one mission entry point (docs/model.md sections 7-9, docs/interface.md "mission"):
+``run(scenario, spec, ...)`` plans a path to the target MD, flies it and stops, for every
+stop kind, and is what ``uavfog mission``, the sweeps (``compare.sweep``) and the
+environments call.
 
-A mission is a planner, an assignment method and whether TDO picks the stop
-(``formulations.mission.tdo``); without TDO the UAV stops at the path's end. The paper's methods
-(docs/model.md section 8) are the combinations in ``METHODS``:
+A mission is a ``MissionSpec``: a planner, an assignment method and a stop kind
+(``STOPS``):
 
-- ``ca``:   straight path, CA, no TDO (fly to the end);
-- ``tdo``:  straight path, CA, TDO;
-- ``aco``:  ACO path around the obstacles, CA, TDO;
-- ``ours``: exact grid path, ``best`` assignment, TDO.
+- ``end``: stop at the planned path's end (the paper's methods without TDO);
+- ``search``: the stop search on the planned path (``formulations.mission.tdo``: TDO, the
+  paper's Algorithm 3, by the exact bound search or the scan);
+- ``global``: the certified best stop over every reachable free cell
+  (``formulations.mission.global_stop``, docs/model.md section 9); it flies its own
+  8-connected grid path to the stop, so it takes no planner (``planner`` None).
+
+The paper's methods (docs/model.md section 8) and ours are the combinations in ``METHODS``:
+``ca`` (straight, CA, end), ``tdo`` (straight, CA, search: the paper's TDO), ``aco`` (ACO
+path, CA, search), ``ours`` (exact grid path, ``best``, search) and ``global`` (``best``,
+global). ``DEFAULT`` (the paper's TDO) is the CLI's default.
 
 The flown polyline runs from the UAV start to the target MD's position. A grid planner
 plans between their cells; the flown path is the UAV start, the planned cell centres, and
 the MD's position (the first and last legs stay inside the free start and goal cells).
-``path_R`` is the planner's trajectory value R (paper eq. 3) of its planned path.
+``path_R`` is the planner's trajectory value R (paper eq. 3) of its planned path. The
+planner runs with the scenario's ``phi`` unless its settings are given.
 
 ``straight`` flies the segment start -> target and IGNORES obstacles, as the paper does for
 CA and TDO ("calculated based on the scenario where no obstacles are present, and the UAV
@@ -22,49 +32,83 @@ target it cannot reach raises ``InfeasibleError`` (exit code 3), and so does a p
 returns no path within its budget (OMPL's ``time_limit`` or ``iteration_limit`` without a
 path): a mission never flies a path nobody planned. The UAV starting in the target MD's
 cell flies the one-cell path (UAV start, cell centre, MD).
+
+Refused up front (``InputError``, exit code 2): a method that declares ``bound_only`` (a bound
+with no decision or path, e.g. ``relax``, ``euclid``), an empty batch (one rule for every
+stop kind: there is no target MD and nothing to serve) and ``jobs`` outside ``1..MAX_JOBS``.
+
+``time_limit`` (seconds) bounds the whole call: the planner gets what is left as its own
+limit when it takes one, then the stop search or the global search stops at the deadline
+(``formulations.mission.deadline``) with the best answer solved so far and status
+``time_limit``.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
 from formulations import registry
-from formulations.core.errors import InfeasibleError
+from formulations.core.errors import InfeasibleError, InputError
 from formulations.core.model import Scenario, trajectory_value
-from formulations.paths.graph import PathResult
 from formulations.core.result import Stopwatch, make_rng
 from formulations.core.scenario import target_md
-from formulations.mission import tdo as tdo_search
+from formulations.mission import global_stop
+from formulations.mission import tdo as stop_search
+from formulations.mission.deadline import Deadline
+from formulations.paths.graph import PathResult
 
 #: The straight segment start -> target (the paper's TDO path); other planners come from the registry.
 STRAIGHT = "straight"
+#: How a mission stops (module doc).
+STOPS = ("end", "search", "global")
+#: Most worker processes of a stop search (``jobs``); more cannot help on any machine we know
+#: and would only fork until the process limit.
+MAX_JOBS = 256
 
 
 @dataclass(frozen=True, kw_only=True)
 class MissionSpec:
-    """One combination: planner, assignment method, TDO on/off."""
+    """One combination: planner (None for ``global``), assignment method, stop kind."""
 
-    planner: str
+    planner: str | None
     assign: str
-    tdo: bool
+    stop: str
+
+    def __post_init__(self):
+        if self.stop not in STOPS:
+            raise InputError(f"stop: unknown stop kind {self.stop!r} (expected one of {', '.join(STOPS)})")
+        if self.stop == "global" and self.planner is not None:
+            raise InputError(f"planner: not used by the global stop (it flies its own grid path), got {self.planner!r}")
+        if self.stop != "global" and self.planner is None:
+            raise InputError(f"planner: a {self.stop!r} mission needs a planner ({STRAIGHT} or a registered one)")
 
 
 METHODS = {
-    "ca": MissionSpec(planner="straight", assign="ca", tdo=False),
-    "tdo": MissionSpec(planner="straight", assign="ca", tdo=True),
-    "aco": MissionSpec(planner="aco", assign="ca", tdo=True),
-    "ours": MissionSpec(planner="exact", assign="best", tdo=True),
+    "ca": MissionSpec(planner=STRAIGHT, assign=stop_search.DEFAULT_ASSIGN, stop="end"),
+    "tdo": MissionSpec(planner=STRAIGHT, assign=stop_search.DEFAULT_ASSIGN, stop="search"),
+    "aco": MissionSpec(planner="aco", assign=stop_search.DEFAULT_ASSIGN, stop="search"),
+    "ours": MissionSpec(planner="exact", assign="best", stop="search"),
+    "global": MissionSpec(planner=None, assign="best", stop="global"),
 }
+#: The mission when nothing is chosen: the paper's TDO.
+DEFAULT = METHODS["tdo"]
 
 
 def method_name(spec: MissionSpec) -> str:
-    """The paper's name of a combination, else ``planner+assign+tdo|end``."""
+    """The paper's name of a combination, else ``planner+assign+stop`` (``assign+global``)."""
     for name, s in METHODS.items():
         if s == spec:
             return name
-    return f"{spec.planner}+{spec.assign}+{'tdo' if spec.tdo else 'end'}"
+    return "+".join(p for p in (spec.planner, spec.assign, spec.stop) if p is not None)
+
+
+def usable(kind: str) -> tuple[str, ...]:
+    """The registered methods of ``kind`` a mission can use: those not ``bound_only``
+    (plus ``straight`` for planners)."""
+    names = registry.names(kind, without="bound_only")
+    return (STRAIGHT, *names) if kind == "planner" else names
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -79,17 +123,36 @@ class Flight:
     plan: PathResult | None
 
 
-def flight_path(scenario: Scenario, planner: str, *, settings=None, rng=None) -> Flight:
-    """Plan the path from the UAV start to the target MD (module doc)."""
+def planner_settings_for(scenario: Scenario, planner: str, settings=None, *, time_limit: float | None = None):
+    """The planner's settings: ``settings``, or its defaults with the scenario's ``phi``
+    (as ``uavfog plan``); with ``time_limit`` as its own limit when it takes one."""
+    spec = registry.get("planner", planner)
+    cls = spec.settings_class()
+    if cls is None:
+        return settings
+    if settings is None:
+        settings = cls(**({"phi": scenario.params.phi} if "phi" in {f.name for f in fields(cls)} else {}))
+    if time_limit is None:
+        return settings
+    try:
+        return registry.with_time_limit(settings, time_limit, method=planner)
+    except InputError:
+        return settings  # a planner without a time limit runs to its end
+
+
+def flight_path(scenario: Scenario, planner: str, *, settings=None, rng=None, time_limit: float | None = None) -> Flight:
+    """Plan the path from the UAV start to the target MD (module doc); ``settings`` None: the
+    planner's defaults with the scenario's ``phi``."""
     p = scenario.params
     grid = scenario.grid
     goal = scenario.mds[target_md(scenario)]
-    if planner == "straight":
+    if planner == STRAIGHT:
         planned = None
         path = np.stack([scenario.uav_start, goal])
         R = trajectory_value(path, phi=p.phi, unit=grid.cell).R
     else:
         module = registry.load("planner", planner)
+        settings = planner_settings_for(scenario, planner, settings, time_limit=time_limit)
         start_cell, goal_cell = grid.cell_of(scenario.uav_start), grid.cell_of(goal)
         planned = module.plan(grid, tuple(start_cell.tolist()), tuple(goal_cell.tolist()), settings=settings, rng=rng)
         if planned.R is None:
@@ -104,19 +167,28 @@ def flight_path(scenario: Scenario, planner: str, *, settings=None, rng=None) ->
 
 @dataclass(frozen=True, kw_only=True, eq=False)
 class MissionResult:
-    """A mission's answer: the docs/interface.md ``mission`` JSON via ``to_json``."""
+    """A path mission's answer (stop kinds ``end``, ``search``): the docs/interface.md
+    ``mission`` JSON via ``to_json``. (``global`` answers a ``global_stop.GlobalResult``.)"""
 
     spec: MissionSpec
     flight: Flight
-    stop: tdo_search.StopResult
+    stop: stop_search.StopResult
     seed: int
     solve_time_s: float
+
+    @property
+    def L(self) -> float:
+        return self.stop.L
+
+    @property
+    def status(self) -> str:
+        return self.stop.status
 
     def to_json(self) -> dict:
         """The docs/interface.md mission object: the stop fields of ``StopResult.to_json``
         (L, t_stop, stop, S_at_stop, flight_energy, T_end, stop_fraction, L_start, L_end,
-        n_assignment_solves, ...) plus the path (its R, length and the flown polyline ``path``),
-        the method and the run's time and seed."""
+        n_assignment_solves, status, ...) plus the path (its R, length and the flown polyline
+        ``path``), the method and the run's time and seed."""
         st = self.stop
         return {
             **st.to_json(),
@@ -125,7 +197,7 @@ class MissionResult:
             "solve_time_s": float(self.solve_time_s),
             "planner": self.spec.planner,
             "assign": self.spec.assign,
-            "tdo": self.spec.tdo,
+            "stop_kind": self.spec.stop,
             "path_length_m": self.flight.length_m,
             "path": np.asarray(self.flight.path, dtype=float).reshape(-1, 2).tolist(),
             "crosses_obstacles": self.flight.crosses_obstacles,
@@ -134,22 +206,48 @@ class MissionResult:
         }
 
 
-def run(scenario: Scenario, spec: MissionSpec, *, tdo_settings: tdo_search.TdoSettings | None = None,
-        assign_settings=None, planner_settings=None, rng=None, callback=None) -> MissionResult:
-    """Plan, then find the stop (``formulations.mission.tdo.solve``); one seed drives the planner and
-    every slot's assignment solve (drawn once when ``rng`` is not an int).
+def check(scenario: Scenario, spec: MissionSpec, *, jobs: int = 1) -> None:
+    """What ``run`` refuses up front (module doc), as ``InputError`` naming the field."""
+    for kind, name, option in (("assignment", spec.assign, "assign"), ("planner", spec.planner, "planner")):
+        if name is None or name == STRAIGHT:
+            continue
+        if "bound_only" in registry.get(kind, name).capabilities:
+            raise InputError(f"{option}: {name!r} returns a bound, not a {'decision' if kind == 'assignment' else 'path'}; "
+                             f"a mission can use {', '.join(usable(kind))}")
+    if not isinstance(jobs, int) or not 1 <= jobs <= MAX_JOBS:
+        raise InputError(f"jobs: must be an integer from 1 to {MAX_JOBS}, got {jobs!r}")
+    if scenario.n_tasks == 0:
+        raise InputError("tasks: the batch is empty, so there is no target MD and nothing to serve")
 
-    The one mission entry point: ``uavfog mission`` and the sweeps (``compare.sweep``) call it.
-    ``tdo_settings.tdo`` is overridden by ``spec.tdo``; ``assign_settings`` and
-    ``planner_settings`` are the methods' settings objects (None: their defaults)."""
+
+def run(scenario: Scenario, spec: MissionSpec = DEFAULT, *, settings=None, assign_settings=None, planner_settings=None,
+        rng=None, time_limit: float | None = None, jobs: int | None = None, callback=None):
+    """The mission ``spec`` on ``scenario`` (module doc); returns a ``MissionResult`` (stop
+    ``end``, ``search``) or a ``global_stop.GlobalResult`` (stop ``global``), both with ``L``,
+    ``status`` and ``to_json()`` (the docs/interface.md ``mission`` object).
+
+    ``settings``: the stop's settings (``tdo.TdoSettings`` for ``search``,
+    ``global_stop.GlobalSettings`` for ``global``; None: defaults); ``assign_settings``,
+    ``planner_settings``: the methods' settings objects (None: their defaults, the planner's
+    with the scenario's ``phi``). One seed (``rng``, drawn once when not an int) drives the
+    planner and every assignment solve. ``time_limit``: seconds for the whole call (module
+    doc); ``jobs``: worker processes of the stop search (None: ``settings.jobs``).
+    ``callback``: a ``TdoRecord`` (path stops) or ``GlobalRecord`` (global) per solve."""
     clock = Stopwatch()
+    deadline = Deadline(time_limit)
+    search_settings = settings if spec.stop == "search" and settings is not None else stop_search.TdoSettings()
+    if jobs is not None:
+        check(scenario, spec, jobs=jobs)
+        search_settings = stop_search.TdoSettings(**{**search_settings.__dict__, "jobs": jobs})
+    else:
+        check(scenario, spec, jobs=search_settings.jobs)
     gen, seed = make_rng(rng)
     if seed is None:
         seed = int(gen.integers(2**63 - 1))
-    assign = registry.load("assignment", spec.assign)
-    flight = flight_path(scenario, spec.planner, settings=planner_settings, rng=seed)
-    base = tdo_settings or tdo_search.TdoSettings()
-    settings = tdo_search.TdoSettings(**{**base.__dict__, "tdo": spec.tdo})
-    stop = tdo_search.solve(scenario, flight.path, assign=assign, assign_settings=assign_settings,
-                            settings=settings, rng=seed, callback=callback)
+    if spec.stop == "global":
+        return global_stop.solve(scenario, assign=spec.assign, assign_settings=assign_settings, settings=settings,
+                                 rng=seed, callback=callback, deadline=deadline)
+    flight = flight_path(scenario, spec.planner, settings=planner_settings, rng=seed, time_limit=deadline.remaining())
+    stop = stop_search.solve(scenario, flight.path, assign=spec.assign, assign_settings=assign_settings,
+                             settings=search_settings, stop=spec.stop, rng=seed, callback=callback, deadline=deadline)
     return MissionResult(spec=spec, flight=flight, stop=stop, seed=seed, solve_time_s=clock.elapsed())

@@ -71,19 +71,21 @@ from formulations.core.errors import InfeasibleError
 from formulations.core.model import Scenario, links
 from formulations.core.result import ANSWER_STATUSES, SolveResult, certified, json_number
 from formulations.mission.bounds import BOUNDS, Bounder
-from formulations.mission.slots import SlotLinks
+from formulations.mission.deadline import NEVER, Deadline, Expired
+from formulations.mission.slots import SlotLinks, count_pieces
 
 SEARCHES = ("bound", "scan")
 
 
 @dataclass(frozen=True, kw_only=True)
 class TdoSettings:
-    """``search``: ``bound`` (exact staircase branch and bound, ours) or ``scan`` (every
-    slot, the paper's Algorithm 3); ``bounds``: which interval bounds the search uses, in
-    order; ``n_levels``: frequency boxes of the cheap bound, ``n_dual_levels`` channel
-    levels of the dual bound; ``tdo=False`` stops at the path's end."""
+    """The stop search's settings (the mission's stop kind ``search``,
+    ``formulations.mission.run``): ``search``: ``bound`` (exact staircase branch and bound,
+    ours) or ``scan`` (every slot, the paper's Algorithm 3); ``bounds``: which interval
+    bounds the search uses, in order; ``n_levels``: frequency boxes of the cheap bound,
+    ``n_dual_levels`` channel levels of the dual bound; ``replay``: replay the runs of a
+    method that declares it (docs/tdo.md); ``jobs``: worker processes."""
 
-    tdo: bool = True
     search: str = "bound"
     bounds: tuple[str, ...] = ("cheap", "dual")
     n_levels: int = 64
@@ -133,6 +135,12 @@ class StopResult:
     solved: dict = field(default_factory=dict)
     elapsed_s: float = 0.0
     n_replayed: int = 0
+    finished: bool = True
+
+    @property
+    def status(self) -> str:
+        """The assignment status at the stop, ``time_limit`` when the time limit cut the search."""
+        return self.result.status if self.finished else "time_limit"
 
     @property
     def stop_fraction(self) -> float:
@@ -148,7 +156,7 @@ class StopResult:
             "stop_fraction": float(self.stop_fraction), "L_start": json_number(self.L_start),
             "L_end": json_number(self.L_end), "n_assignment_solves": int(self.n_solves),
             "n_bounds": dict(self.n_bounds), "n_pieces": int(self.n_pieces), "n_replayed": int(self.n_replayed),
-            "status": self.result.status,
+            "status": self.status, "assign_status": self.result.status,
             "search_time_s": float(self.elapsed_s),
         }
 
@@ -279,10 +287,14 @@ class _Solver:
             self._record(t, Lt)
         return _runs(ts[~ok & ~known])
 
-    def result(self, n_bounds: dict, *, stop: int | None = None, n_pieces: int = 1) -> StopResult:
+    def result(self, n_bounds: dict, *, stop: int | None = None, n_pieces: int = 1, finished: bool = True) -> StopResult:
         """The incumbent (or slot ``stop``) as a ``StopResult``; solves both endpoints.
 
-        A replayed stop is solved at the end, and its solve must give the replayed L."""
+        A replayed stop is solved at the end, and its solve must give the replayed L. A search
+        cut by its deadline (``finished`` False) solves nothing more, except slot ``stop``
+        (or slot 0) by ``solve_at.last`` when nothing was solved: the best answer so far."""
+        if not finished:
+            return self._cut(n_bounds, stop=stop, n_pieces=n_pieces)
         L_start, L_end = self.solve(0), self.solve(self.T_end)
         Lt, t = self.best if stop is None else (self.solved[stop][0], stop)
         if not math.isfinite(Lt):
@@ -299,6 +311,25 @@ class _Solver:
                           solved={k: v[0] for k, v in self.solved.items()}, elapsed_s=time.perf_counter() - self.clock,
                           n_replayed=len(self.replayed))
 
+    def _cut(self, n_bounds: dict, *, stop: int | None, n_pieces: int) -> StopResult:
+        """``result`` of a search its deadline cut: the best slot solved (not replayed)."""
+        want = 0 if stop is None else stop
+        if (stop is not None and stop not in self.solved) or not self.solved:
+            self.integrate(want, want, (want, self.work.solve_at.last(self.slots[want]), None, None))
+        if stop is None:
+            Lt, t = min((v[0], k) for k, v in self.solved.items())
+        else:
+            Lt, t = self.solved[stop][0], stop
+        if not math.isfinite(Lt):
+            raise InfeasibleError("no feasible assignment at any slot solved within the time limit")
+        _, res, S = self.solved[t]
+        ends = [self.solved[k][0] if k in self.solved else math.nan for k in (0, self.T_end)]
+        return StopResult(t_stop=t, L=Lt, S=S, flight_energy=flight.flight_energy(self.scenario.params, t),
+                          stop=self.slots[t], result=res, T_end=self.T_end, L_start=ends[0], L_end=ends[1],
+                          n_solves=len(self.solved), n_bounds=n_bounds, n_pieces=n_pieces,
+                          solved={k: v[0] for k, v in self.solved.items()}, elapsed_s=time.perf_counter() - self.clock,
+                          n_replayed=len(self.replayed), finished=False)
+
 
 #: Relative amount by which a batched replayed L is lowered before it may discard a slot.
 REPLAY_MARGIN = 1e-9
@@ -314,23 +345,38 @@ def _runs(ts: np.ndarray) -> list[tuple[int, int]]:
     return [(int(ts[a]), int(ts[b])) for a, b in zip(starts, ends)]
 
 
-def scan(scenario: Scenario, slots: np.ndarray, solve_at: Callable, *, callback=None) -> StopResult:
-    """The paper's Algorithm 3: solve every slot, ``t* = argmin L(t)`` (first index on ties)."""
+def scan(scenario: Scenario, slots: np.ndarray, solve_at: Callable, *, callback=None,
+         deadline: Deadline = NEVER) -> StopResult:
+    """The paper's Algorithm 3: solve every slot, ``t* = argmin L(t)`` (first index on ties).
+    Cut by ``deadline`` (``solve_at`` raising ``Expired``): the best slot solved."""
     s = _Solver(scenario, slots, solve_at, callback)
-    for t in range(len(slots)):
-        s.solve(t)
-    return s.result({})
+    n_pieces = count_pieces(scenario, slots)
+    try:
+        for t in range(len(slots)):
+            if deadline.expired():
+                raise Expired
+            s.solve(t)
+    except Expired:
+        return s.result({}, n_pieces=n_pieces, finished=False)
+    return s.result({}, n_pieces=n_pieces)
 
 
-def end_only(scenario: Scenario, slots: np.ndarray, solve_at: Callable, *, callback=None) -> StopResult:
+def end_only(scenario: Scenario, slots: np.ndarray, solve_at: Callable, *, callback=None,
+             deadline: Deadline = NEVER) -> StopResult:
     """Methods without TDO: stop at the path's end, ``t = T_end`` (``L(0)`` is solved too)."""
     s = _Solver(scenario, slots, solve_at, callback)
-    s.solve(s.T_end)
-    return s.result({}, stop=s.T_end)
+    n_pieces = count_pieces(scenario, slots)
+    try:
+        s.solve(s.T_end)
+        if deadline.expired():
+            raise Expired
+        return s.result({}, stop=s.T_end, n_pieces=n_pieces)
+    except Expired:
+        return s.result({}, stop=s.T_end, n_pieces=n_pieces, finished=False)
 
 
 def search(scenario: Scenario, slots: np.ndarray, solve_at: Callable, *, settings: TdoSettings | None = None,
-           callback=None, slot_links: SlotLinks | None = None) -> StopResult:
+           callback=None, slot_links: SlotLinks | None = None, deadline: Deadline = NEVER) -> StopResult:
     """The staircase branch and bound (module doc: the intervals, the bound, the proof).
 
     Queue entries ``(ell, t1, t2, level, b)``: ``ell`` the interval's bound on L, ``level`` the
@@ -341,6 +387,8 @@ def search(scenario: Scenario, slots: np.ndarray, solve_at: Callable, *, setting
     running solve is taken in, and solves are taken in in the order they were started, so
     the intervals chosen, and with them a run's answer and work, do not depend on the
     timing of its workers. Slot 0 is solved in this process before the workers start.
+    Past ``deadline`` (checked before each interval is taken; a running solve raises
+    ``Expired``) it returns the best slot solved, ``finished`` False.
     """
     settings = settings or TdoSettings()
     slot_links = slot_links or SlotLinks.of(scenario, slots)
@@ -357,17 +405,22 @@ def search(scenario: Scenario, slots: np.ndarray, solve_at: Callable, *, setting
         L_inc, t_inc = s.best
         return ell > L_inc or (ell >= L_inc and t1 > t_inc)
 
-    s.solve(0)  # in this process, before the workers fork: they inherit what it loaded (compiled kernels)
+    pieces = slot_links.pieces()
+    try:
+        s.solve(0)  # in this process, before the workers fork: they inherit what it loaded (compiled kernels)
+    except Expired:
+        return s.result(bound.counts, n_pieces=len(pieces), finished=False)
     pool = None
     if settings.jobs > 1:
         pool = ProcessPoolExecutor(settings.jobs, initializer=_init_worker, initargs=(s.work,))
     dispatch = (lambda job: pool.submit(_run_in_worker, job)) if pool else s.work
     try:
         pending = deque([(s.T_end, s.T_end, -math.inf, dispatch((s.T_end, s.T_end)))])
-        pieces = slot_links.pieces()
         heap = [entry(t1, t2, 0, -math.inf) for t1, t2 in pieces]
         heapq.heapify(heap)
         while heap or pending:
+            if deadline.expired():
+                raise Expired
             if heap and len(pending) < settings.jobs:
                 ell, t1, t2, level, b = heapq.heappop(heap)
                 if discard(ell, t1):
@@ -393,6 +446,8 @@ def search(scenario: Scenario, slots: np.ndarray, solve_at: Callable, *, setting
             for a, z in left or ():
                 heapq.heappush(heap, entry(a, z, 0, b))
         return s.result(bound.counts, n_pieces=len(pieces))
+    except Expired:
+        return s.result(bound.counts, n_pieces=len(pieces), finished=False)
     finally:
         if pool is not None:
             pool.shutdown(cancel_futures=True)

@@ -84,3 +84,20 @@ class SlotLinks:
         starts = [0, *self.breakpoints().tolist()]
         ends = [s - 1 for s in starts[1:]] + [len(self.q) - 1]
         return list(zip(starts, ends))
+
+
+def count_pieces(scenario: Scenario, slots: np.ndarray, chunk: int = 4096) -> int:
+    """``len(SlotLinks.of(scenario, slots).pieces())`` without holding the links of every slot
+    (``link_table`` on ``chunk`` slots at a time): 1 plus the slots where ``can_offload`` or
+    ``los`` of some MD changes."""
+    count, previous = 1, None
+    for a in range(0, len(slots), chunk):
+        _, _, can, los = link_table(scenario, slots[a:a + chunk])
+        state = np.concatenate([can, los], axis=1)
+        if previous is not None:
+            state = np.concatenate([previous, state])
+        if state.shape[1]:
+            count += int(np.count_nonzero(np.any(state[1:] != state[:-1], axis=1)))
+        previous = state[-1:]
+    return count
+

@@ -1,5 +1,7 @@
-"""TDO, the paper's Algorithm 3 (travel distance optimisation), with an exact fast search:
-the mission's stop point (docs/model.md section 7, docs/tdo.md).
+"""The stop search on a planned path (the mission's stop kinds ``search`` and ``end``): TDO,
+the paper's Algorithm 3 (travel distance optimisation), with an exact fast search
+(docs/model.md section 7, docs/tdo.md). The paper's method ``tdo`` (``formulations.mission.run.METHODS``)
+is the straight path with this search.
 
 This module is the stop search's entry point (``solve``) and keeps the public names of the
 parts, which live in focused modules:
@@ -14,11 +16,16 @@ parts, which live in focused modules:
 
 from __future__ import annotations
 
+from dataclasses import fields
+
 import numpy as np
 
+from formulations import registry
 from formulations.core import flight
+from formulations.core.errors import InputError
 from formulations.core.model import Scenario
 from formulations.core.result import make_rng
+from formulations.core.scenario import target_md
 from formulations.mission.bounds import BOUNDS, SAFETY, Bounder, cheap_bound
 from formulations.mission.search import (
     SEARCHES,
@@ -31,9 +38,15 @@ from formulations.mission.search import (
     search,
     stop_cost,
 )
+from formulations.mission.deadline import NEVER, Deadline
 from formulations.mission.slots import SlotLinks, slot_positions
 
-__all__ = ["BOUNDS", "SAFETY", "SEARCHES", "Bounder", "SlotLinks", "StopResult", "TdoRecord", "TdoSettings",
+#: The assignment method of the paper's TDO (CA), the default of every path mission.
+DEFAULT_ASSIGN = "ca"
+#: The stop kinds on a planned path: the stop search, or the path's end.
+PATH_STOPS = ("search", "end")
+
+__all__ = ["DEFAULT_ASSIGN", "PATH_STOPS", "BOUNDS", "SAFETY", "SEARCHES", "Bounder", "SlotLinks", "StopResult", "TdoRecord", "TdoSettings",
            "certified_objective", "cheap_bound", "end_only", "flight_energy", "movement_energy", "scan", "search",
            "SlotSolver", "slot_positions", "slot_solver", "solve", "stop_cost"]
 
@@ -51,38 +64,82 @@ def flight_energy(scenario: Scenario, t: int) -> float:
 class SlotSolver:
     """``q -> solve(scenario, at=q, settings=settings, rng=seed)``: the same seed at every slot,
     so a seeded heuristic is a deterministic function of q (what ``search`` needs). Picklable
-    (it holds the module's functions, not the module), so a parallel search can ship it.
+    (it holds the method's functions, not its module), so a parallel search can ship it.
 
-    ``replay`` is ``module.replayer(scenario, settings=, seed=)`` for methods whose runs can be
-    replayed along a piece (PSO, CA: ``heuristics.assignment.replay``), else None."""
+    ``replay`` is the method's ``replayer(scenario, settings=, seed=, callback=)`` when its spec
+    declares the ``replay`` capability (``formulations.registry``; docs/tdo.md "Declaring
+    replay"), else None. With a ``deadline`` (``formulations.mission.deadline``) every solve
+    gets ``deadline.tick`` as its callback, and a method that takes a time limit gets the
+    time left as its own; ``last`` solves once more within what is left (the answer of a
+    search that was cut before it had one)."""
 
-    def __init__(self, module, scenario: Scenario, *, settings=None, seed: int):
-        self.solve, self.scenario, self.settings, self.seed = module.solve, scenario, settings, seed
-        make_replay = getattr(module, "replayer", None)
-        self.replay = make_replay(scenario, settings=settings, seed=seed) if make_replay is not None else None
+    def __init__(self, spec: registry.MethodSpec, scenario: Scenario, *, settings=None, seed: int,
+                 deadline: Deadline = NEVER):
+        if spec.kind != "assignment":
+            raise ValueError(f"slot_solver: {spec.name!r} is a {spec.kind}, not an assignment method")
+        self.solve, self.scenario, self.settings, self.seed = spec.entry, scenario, settings, seed
+        self.deadline = deadline
+        self.limited = deadline.at is not None and _takes_time_limit(spec, settings)
+        self.spec_settings = spec.settings_class()
+        callback = None if deadline.at is None else deadline.tick
+        self.replay = (spec.load().replayer(scenario, settings=settings, seed=seed, callback=callback)
+                       if "replay" in spec.capabilities else None)
 
     def __call__(self, q):
-        return self.solve(self.scenario, at=q, settings=self.settings, rng=self.seed)
+        if self.deadline.at is None:
+            return self.solve(self.scenario, at=q, settings=self.settings, rng=self.seed)
+        settings = self._within(self.deadline.remaining()) if self.replay is None else self.settings
+        return self.solve(self.scenario, at=q, settings=settings, rng=self.seed, callback=self.deadline.tick)
+
+    def last(self, q):
+        """The solve at q with no more than the time left as its limit (methods that take one)."""
+        return self.solve(self.scenario, at=q, settings=self._within(self.deadline.remaining() or 0.0), rng=self.seed)
+
+    def _within(self, seconds: float | None):
+        if not self.limited or seconds is None:
+            return self.settings
+        settings = self.settings if self.settings is not None else self.spec_settings()
+        own = _time_limit(settings)
+        return registry.with_time_limit(settings, seconds if own is None else min(own, seconds))
 
 
-def slot_solver(module, scenario: Scenario, *, settings=None, seed: int) -> SlotSolver:
-    """The slot solver of ``module`` at fixed ``seed`` (``SlotSolver``)."""
-    return SlotSolver(module, scenario, settings=settings, seed=seed)
+def _takes_time_limit(spec: registry.MethodSpec, settings) -> bool:
+    cls = spec.settings_class()
+    if cls is None:
+        return False
+    try:
+        registry.with_time_limit(settings if settings is not None else cls(), 1.0)
+    except InputError:
+        return False
+    return True
 
 
-def solve(scenario: Scenario, path=None, *, assign=None, assign_settings=None, settings: TdoSettings | None = None,
-          rng=None, callback=None) -> StopResult:
+def _time_limit(settings) -> float | None:
+    """The time limit a settings object holds (its own field or its ``termination``'s)."""
+    names = {f.name for f in fields(settings)}
+    if "time_limit" in names:
+        return settings.time_limit
+    return _time_limit(settings.termination) if "termination" in names else None
+
+
+def slot_solver(assign: str, scenario: Scenario, *, settings=None, seed: int, deadline: Deadline = NEVER) -> SlotSolver:
+    """The slot solver of the registered assignment method ``assign`` at fixed ``seed`` (``SlotSolver``)."""
+    return SlotSolver(registry.get("assignment", assign), scenario, settings=settings, seed=seed, deadline=deadline)
+
+
+def solve(scenario: Scenario, path=None, *, assign: str = DEFAULT_ASSIGN, assign_settings=None,
+          settings: TdoSettings | None = None, stop: str = "search", rng=None, callback=None,
+          deadline: Deadline = NEVER) -> StopResult:
     """The mission's stop point on ``path`` (default: the straight segment from the UAV
-    start to the target MD) with assignment module ``assign`` (default ``heuristics.assignment.ca``).
+    start to the target MD) with the registered assignment method ``assign``.
 
-    ``rng`` gives the one seed used at every slot (drawn once from ``make_rng`` when not an
-    int). With ``settings.tdo`` False only the path's end (and its start, for ``L_start``)
-    is solved (methods without TDO).
+    ``stop``: ``search`` (the stop search of ``settings.search``) or ``end`` (only the path's
+    end, and its start for ``L_start``, are solved: methods without TDO). ``rng`` gives the
+    one seed used at every slot (drawn once from ``make_rng`` when not an int). Past
+    ``deadline`` the best slot solved so far, status ``time_limit``.
     """
-    from formulations.core.scenario import target_md
-
-    if assign is None:
-        from heuristics.assignment import ca as assign
+    if stop not in PATH_STOPS:
+        raise ValueError(f"stop must be one of {PATH_STOPS}, got {stop!r}")
     settings = settings or TdoSettings()
     gen, seed = make_rng(rng)
     if seed is None:
@@ -90,9 +147,9 @@ def solve(scenario: Scenario, path=None, *, assign=None, assign_settings=None, s
     if path is None:
         path = np.stack([scenario.uav_start, scenario.mds[target_md(scenario)]])
     slots = slot_positions(path, scenario.params.v_max, scenario.params.L)
-    solve_at = slot_solver(assign, scenario, settings=assign_settings, seed=seed)
-    if not settings.tdo:
-        return end_only(scenario, slots, solve_at, callback=callback)
+    solve_at = slot_solver(assign, scenario, settings=assign_settings, seed=seed, deadline=deadline)
+    if stop == "end":
+        return end_only(scenario, slots, solve_at, callback=callback, deadline=deadline)
     if settings.search == "scan":
-        return scan(scenario, slots, solve_at, callback=callback)
-    return search(scenario, slots, solve_at, settings=settings, callback=callback)
+        return scan(scenario, slots, solve_at, callback=callback, deadline=deadline)
+    return search(scenario, slots, solve_at, settings=settings, callback=callback, deadline=deadline)

@@ -22,7 +22,7 @@ from scipy.special import gamma as gamma_fn
 
 from formulations.core.model import Scenario
 from formulations.core.result import Callback, SolveResult
-from heuristics.assignment import pso
+from heuristics.assignment import pso, replay
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -139,9 +139,8 @@ def solve(scenario: Scenario, *, at=None, settings: CaSettings | None = None, rn
                    on_scored=on_scored, memo=memo)
 
 
-def replayer(scenario: Scenario, *, settings: CaSettings | None = None, seed: int):
-    """The traced solves of this method at fixed ``seed``, replayable along a range piece
-    (``heuristics.assignment.replay``; used by the stop search, docs/tdo.md)."""
-    from heuristics.assignment.replay import SwarmReplay
-
-    return SwarmReplay(solve, scenario, settings=settings or CaSettings(), seed=seed)
+def replayer(scenario: Scenario, *, settings: CaSettings | None = None, seed: int, callback=None) -> replay.TracedReplay:
+    """The traced solves of this method at fixed ``seed`` (the ``replay`` capability,
+    ``heuristics.assignment.replay``: CA is a PSO run, so its comparisons are ``pso.comparisons``)."""
+    return replay.TracedReplay(solve, scenario, settings=settings or CaSettings(), seed=seed,
+                               comparisons=pso.comparisons, callback=callback)

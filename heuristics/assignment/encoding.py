@@ -111,7 +111,7 @@ class DecodeMemo:
     it leaves the generator in a state fixed by the same inputs. The memo maps exactly these
     inputs to the repaired population and that final state, so a hit returns what decoding
     would return and moves the generator as decoding would. One memo serves one scenario
-    and one channel rule (its owner's: ``heuristics.assignment.replay.SwarmReplay``); it
+    and one channel rule (its owner's: ``heuristics.assignment.replay.TracedReplay``); it
     keeps the most recent entries up to ``max_bytes``.
     """
 

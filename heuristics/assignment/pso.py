@@ -32,6 +32,7 @@ import numpy as np
 
 from formulations.core.model import DC, Scenario, links
 from formulations.core.result import Callback, SolveResult, make_rng
+from heuristics.assignment import replay
 from heuristics.assignment.encoding import ChannelRule, Problem, random_channels
 from heuristics.assignment.swarm import Progress, Termination
 
@@ -136,9 +137,66 @@ def run(scenario: Scenario, *, at, settings: PsoSettings, rng, callback: Callbac
     return progress.result(method, scenario, link, best, seed, {"channels": problem.channels.tolist()})
 
 
-def replayer(scenario: Scenario, *, settings: PsoSettings | None = None, seed: int):
-    """The traced solves of this method at fixed ``seed``, replayable along a range piece
-    (``heuristics.assignment.replay``; used by the stop search, docs/tdo.md)."""
-    from heuristics.assignment.replay import SwarmReplay
+def replayable(settings: PsoSettings) -> bool:
+    """Runs that are a function of their comparisons' outcomes: no time limit (the clock is
+    not a function of q) and the absolute ``xi`` of the paper (not ``xi_relative``)."""
+    term = settings.termination
+    return term.time_limit is None and term.xi_relative is None
 
-    return SwarmReplay(solve, scenario, settings=settings or PsoSettings(), seed=seed)
+
+def _termination_tests(hist: list[int], flat: np.ndarray, settings: PsoSettings, stop_reason: str):
+    """The tests of ``Termination.reason`` (absolute xi) that kept the run going and stopped it.
+
+    After n iterations (n > patience) the run goes on iff some of the last ``patience``
+    drops ``h(i-1) - h(i)`` is ``>= xi``: the recorded drop with the largest margin is the
+    test kept; the last iteration stopped on ``converged`` needs every drop ``< xi``.
+    """
+    term = settings.termination
+    tests = []
+    n_iter = len(hist)
+    for n in range(term.patience + 1, n_iter + 1):
+        window = [(hist[i - 1], hist[i]) for i in range(n - term.patience, n)]
+        if n == n_iter:
+            if stop_reason == "converged":
+                tests += [(a, b, term.xi, True) for a, b in window]
+            continue
+        a, b = max(window, key=lambda ab: flat[ab[0]] - flat[ab[1]])
+        tests.append((a, b, term.xi, False))
+    return tests
+
+
+def comparisons(fit: np.ndarray, settings: PsoSettings, stop_reason: str) -> tuple[replay.Comparisons, int] | None:
+    """The comparisons of a run of ``run`` from its fitness matrix ``fit`` (iterations, P),
+    replaying its bookkeeping (``personal_best``, ``leader``, the termination test) on
+    candidate indices, and the flat index of its answer; None if the run is not
+    ``replayable`` (the contract of ``heuristics.assignment.replay``)."""
+    if not replayable(settings):
+        return None
+    n_iter, P = fit.shape
+    flat = fit.reshape(-1)
+    pb = np.arange(P)
+    g = int(np.argmin(flat[pb]))
+    tests = replay.argmin_tests(pb, g)
+    best = int(pb[g])
+    hist = [best]
+    for k in range(1, n_iter):
+        cand = k * P + np.arange(P)
+        pb_new, _, better = personal_best(cand[:, None], flat[cand], pb[:, None], flat[pb])
+        tests += list(zip(cand.tolist(), pb.tolist(), [0.0] * P, better.tolist()))
+        pb = pb_new[:, 0]
+        m, improved = leader(flat[pb], flat[best])
+        if improved:
+            tests += replay.argmin_tests(pb, m) + [(pb[m], best, 0.0, True)]
+            best = int(pb[m])
+        else:
+            tests += [(l_pb, best, 0.0, False) for l_pb in pb.tolist() if l_pb != best]
+        hist.append(best)
+    tests += _termination_tests(hist, flat, settings, stop_reason)
+    return replay.as_comparisons(tests), best
+
+
+def replayer(scenario: Scenario, *, settings: PsoSettings | None = None, seed: int, callback=None) -> replay.TracedReplay:
+    """The traced solves of this method at fixed ``seed`` (the ``replay`` capability,
+    ``heuristics.assignment.replay``; used by the stop search, docs/tdo.md)."""
+    return replay.TracedReplay(solve, scenario, settings=settings or PsoSettings(), seed=seed, comparisons=comparisons,
+                               callback=callback)

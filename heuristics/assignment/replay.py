@@ -1,27 +1,33 @@
-"""Replaying a seeded swarm run (PSO, CA) at other UAV positions instead of solving there
-(docs/tdo.md, "Replaying CA along a range piece").
+"""Replaying a seeded run at other UAV positions instead of solving there (docs/tdo.md,
+"Replaying CA along a range piece" and "Declaring replay").
 
-A run of ``heuristics.assignment.pso.run`` with a fixed seed is a deterministic program in
-which the UAV position enters in two ways only: ``can_offload`` (the repair's forbidden
-sites; constant on a range piece of a path) and the gains, through the fitness of the
-scored candidates. Everything else (the channel draw, the initial swarm, r1 and r2, the
-repair's random choices, the Gamma channel rule) depends on the positions of the
-particles alone. The fitness values steer the run through comparisons only:
+What a method must provide (the ``replay`` capability of ``formulations.registry``): a
+``solve(scenario, *, at, settings, rng, on_scored, memo)`` that reports every population it
+scores, ``on_scored(decisions, fitness)``, and a ``comparisons(fit, settings, stop_reason)``
+that lists, from the fitness matrix of one run (scored populations x candidates), every
+comparison ``F[a] - F[b] < threshold`` through which the fitness steered the run, with its
+outcome, and the flat index of the returned candidate (None when the run is not a
+deterministic function of those outcomes, e.g. under a time limit). Its module's
+``replayer(scenario, *, settings, seed, callback=None)`` returns a ``TracedReplay`` over the
+two (``callback``: passed to every solve). PSO and
+CA (``heuristics.assignment.pso.comparisons``) are the built-in ones.
 
-- personal best: ``F(X_m) < F(pBest_m)`` for every particle and iteration;
-- the leader (``pso.leader``): the first particle of least personal best, and whether it
-  beats the known best;
-- termination (``swarm.Termination``, absolute ``xi``): ``h(k-1) - h(k) < xi`` over the last
-  ``patience`` iterations, ``h`` the best objective after each iteration.
+A run with a fixed seed is a deterministic program in which the UAV position enters in two
+ways only: ``can_offload`` (the repair's forbidden sites; constant on a range piece of a
+path) and the gains, through the fitness of the scored candidates. Everything else (for
+PSO: the channel draw, the initial swarm, r1 and r2, the repair's random choices, the Gamma
+channel rule) depends on the positions of the particles alone, and the fitness values steer
+the run through the recorded comparisons only (for PSO: personal bests, the leader, the
+termination test).
 
 Claim. Let a run at q record its scored candidates ``c_1..c_N`` and every comparison
 ``F(a) - F(b) < theta`` with its outcome. If at q' (same ``can_offload``) every recorded
 comparison has the same outcome, the run at q' returns the same decision. Proof by
-induction over the iterations: the state (positions, velocities, personal bests, leader,
-generator state) after iteration k is the same at q and q' if the outcomes so far are;
-the next draws, moves and repairs then produce the same candidates, whose comparisons have
-the same outcomes by assumption; the termination tests stop both runs at the same
-iteration, and both return the leader's decision.
+induction over the iterations: the state (for PSO: positions, velocities, personal bests,
+leader, generator state) after iteration k is the same at q and q' if the outcomes so far
+are; the next draws, moves and repairs then produce the same candidates, whose comparisons
+have the same outcomes by assumption; the termination tests stop both runs at the same
+iteration, and both return the same candidate's decision.
 
 Certificate over slots. ``certify`` decides the recorded comparisons at every slot of an
 interval of one piece from the model's costs, with a relative margin ``MARGIN`` for the
@@ -43,12 +49,12 @@ decide, leaves its slots uncertified: those are solved or replayed from another 
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
+from typing import Callable
 
 import numpy as np
 
 from formulations.core.model import Decision, Links, Scenario, objective, with_gains
 from formulations.core.result import SolveResult
-from heuristics.assignment import pso
 from heuristics.assignment.encoding import DecodeMemo, offloaded_mask
 
 #: Relative margin by which a certified comparison must hold (float rounding of the run's
@@ -92,86 +98,47 @@ class Trace:
         return self.population[self.best]
 
 
-def _argmin_tests(pb: np.ndarray, m: int) -> list[tuple[int, int, float, bool]]:
-    """``m = argmin F[pb]`` (first index): ``F[pb_m] < F[pb_l]`` for l < m, not ``F[pb_l] < F[pb_m]`` for l > m."""
+#: ``comparisons(fit, settings, stop_reason) -> (Comparisons, best) | None`` (module doc).
+RecordComparisons = Callable[[np.ndarray, object, str], "tuple[Comparisons, int] | None"]
+
+
+def argmin_tests(pb: np.ndarray, m: int) -> list[tuple[int, int, float, bool]]:
+    """``m = argmin F[pb]`` (first index) as tests ``(a, b, threshold, outcome)``:
+    ``F[pb_m] < F[pb_l]`` for l < m, not ``F[pb_l] < F[pb_m]`` for l > m."""
     return [(pb[m], pb[l], 0.0, True) if l < m else (pb[l], pb[m], 0.0, False) for l in range(len(pb)) if l != m]
 
 
-def _termination_tests(hist: list[int], flat: np.ndarray, settings: pso.PsoSettings, stop_reason: str):
-    """The tests of ``Termination.reason`` (absolute xi) that kept the run going and stopped it.
-
-    After n iterations (n > patience) the run goes on iff some of the last ``patience``
-    drops ``h(i-1) - h(i)`` is ``>= xi``: the recorded drop with the largest margin is the
-    test kept; the last iteration stopped on ``converged`` needs every drop ``< xi``.
-    """
-    term = settings.termination
-    tests = []
-    n_iter = len(hist)
-    for n in range(term.patience + 1, n_iter + 1):
-        window = [(hist[i - 1], hist[i]) for i in range(n - term.patience, n)]
-        if n == n_iter:
-            if stop_reason == "converged":
-                tests += [(a, b, term.xi, True) for a, b in window]
-            continue
-        a, b = max(window, key=lambda ab: flat[ab[0]] - flat[ab[1]])
-        tests.append((a, b, term.xi, False))
-    return tests
-
-
-def comparisons(fit: np.ndarray, settings: pso.PsoSettings, stop_reason: str) -> tuple[Comparisons, int]:
-    """The comparisons of a PSO run from its fitness matrix ``fit`` (iterations, P), replaying
-    ``pso.run``'s bookkeeping on candidate indices, and the flat index of its answer."""
-    n_iter, P = fit.shape
-    flat = fit.reshape(-1)
-    pb = np.arange(P)
-    g = int(np.argmin(flat[pb]))
-    tests = _argmin_tests(pb, g)
-    best = int(pb[g])
-    hist = [best]
-    for k in range(1, n_iter):
-        cand = k * P + np.arange(P)
-        pb_new, _, better = pso.personal_best(cand[:, None], flat[cand], pb[:, None], flat[pb])
-        tests += list(zip(cand.tolist(), pb.tolist(), [0.0] * P, better.tolist()))
-        pb = pb_new[:, 0]
-        m, improved = pso.leader(flat[pb], flat[best])
-        if improved:
-            tests += _argmin_tests(pb, m) + [(pb[m], best, 0.0, True)]
-            best = int(pb[m])
-        else:
-            tests += [(l_pb, best, 0.0, False) for l_pb in pb.tolist() if l_pb != best]
-        hist.append(best)
-    tests += _termination_tests(hist, flat, settings, stop_reason)
-    a, b, thr, out = (np.array(col) for col in zip(*tests)) if tests else (np.zeros(0, int),) * 2 + (np.zeros(0),
-                                                                                                    np.zeros(0, bool))
+def as_comparisons(tests: list[tuple[int, int, float, bool]]) -> Comparisons:
+    """A list of tests ``(a, b, threshold, outcome)`` as ``Comparisons``."""
+    if not tests:
+        return Comparisons(a=np.zeros(0, np.int64), b=np.zeros(0, np.int64), threshold=np.zeros(0),
+                           outcome=np.zeros(0, bool))
+    a, b, thr, out = (np.array(col) for col in zip(*tests))
     return Comparisons(a=a.astype(np.int64), b=b.astype(np.int64), threshold=thr.astype(float),
-                       outcome=out.astype(bool)), best
+                       outcome=out.astype(bool))
 
 
-def replayable(settings: pso.PsoSettings) -> bool:
-    """Runs whose comparisons this module can certify: no time limit (the clock is not a
-    function of q) and the absolute ``xi`` of the paper (not ``xi_relative``)."""
-    term = settings.termination
-    return term.time_limit is None and term.xi_relative is None
-
-
-def traced(solve, scenario: Scenario, q, *, settings: pso.PsoSettings, seed: int,
-           memo: DecodeMemo | None = None) -> tuple[SolveResult, Trace | None]:
-    """``solve(scenario, at=q, settings=settings, rng=seed, memo=memo)`` (pso.solve or
-    ca.solve) and its trace (None when the run cannot be replayed: ``replayable``, or a
-    non-finite fitness)."""
+def traced(solve, scenario: Scenario, q, *, settings, seed: int, comparisons: RecordComparisons,
+           memo: DecodeMemo | None = None, callback=None) -> tuple[SolveResult, Trace | None]:
+    """``solve(scenario, at=q, settings=settings, rng=seed, callback=, on_scored=, memo=memo)`` and its
+    trace, the comparisons from ``comparisons(fit, settings, stop_reason)`` (None when the
+    run cannot be replayed, as a non-finite fitness or an answer without a decision)."""
     pops, fits = [], []
 
     def on_scored(decisions, fit):
         pops.append(decisions)
         fits.append(np.asarray(fit, dtype=float).copy())
 
-    res = solve(scenario, at=q, settings=settings, rng=seed, on_scored=on_scored, memo=memo)
-    if not replayable(settings) or res.decision is None:
+    res = solve(scenario, at=q, settings=settings, rng=seed, callback=callback, on_scored=on_scored, memo=memo)
+    if res.decision is None or not fits:
         return res, None
     fit = np.stack(fits)
     if not np.all(np.isfinite(fit)):
         return res, None
-    tests, best = comparisons(fit, settings, res.info.get("stop_reason"))
+    recorded = comparisons(fit, settings, res.info.get("stop_reason"))
+    if recorded is None:
+        return res, None
+    tests, best = recorded
     population = Decision(**{f.name: np.concatenate([getattr(d, f.name) for d in pops]) for f in fields(Decision)})
     return res, Trace(result=res, population=population, fitness=fit.reshape(-1), comparisons=tests, best=best)
 
@@ -256,10 +223,11 @@ def replayed_objectives(trace: Trace, scenario: Scenario, link: Links, gains: np
     return objective(scenario, d, with_gains(link, np.asarray(gains, dtype=float)[:, None, :]))[:, 0]
 
 
-class SwarmReplay:
-    """The ``replay`` of a slot solver (``formulations.mission.tdo.slot_solver``): the
-    seeded solves of one module at every slot, traced, with ``certify`` and
-    ``replayed_objectives`` for the stop search (``formulations.mission.search``).
+class TracedReplay:
+    """The replay of one method at fixed ``seed`` (module doc): what the stop search
+    (``formulations.mission.search``) calls, through ``formulations.mission.tdo.SlotSolver``.
+    ``solve`` and ``comparisons`` are the method's (module doc, what a method provides);
+    ``callback`` goes to every solve (the mission's deadline, ``formulations.mission.deadline``).
 
     Its solves share one ``encoding.DecodeMemo`` (per process): runs at the slots of a
     piece start from the same swarm and repeat each other's candidates until their
@@ -268,13 +236,17 @@ class SwarmReplay:
     certify = staticmethod(certify)
     replayed_objectives = staticmethod(replayed_objectives)
 
-    def __init__(self, solve, scenario: Scenario, *, settings: pso.PsoSettings, seed: int):
+    def __init__(self, solve, scenario: Scenario, *, settings, seed: int, comparisons: RecordComparisons,
+                 callback=None):
         self.solve, self.scenario, self.settings, self.seed = solve, scenario, settings, seed
+        self.comparisons, self.callback = comparisons, callback
         self.memo = DecodeMemo()
 
     def __call__(self, q) -> SolveResult:
         """The solve at q (no trace)."""
-        return self.solve(self.scenario, at=q, settings=self.settings, rng=self.seed, memo=self.memo)
+        return self.solve(self.scenario, at=q, settings=self.settings, rng=self.seed, callback=self.callback,
+                          memo=self.memo)
 
     def traced(self, q) -> tuple[SolveResult, Trace | None]:
-        return traced(self.solve, self.scenario, q, settings=self.settings, seed=self.seed, memo=self.memo)
+        return traced(self.solve, self.scenario, q, settings=self.settings, seed=self.seed,
+                      comparisons=self.comparisons, memo=self.memo, callback=self.callback)

@@ -1,0 +1,41 @@
+"""The time limit of a mission (``formulations.mission.run.run(time_limit=)``), shared by its
+parts: the planner, the stop search and the global search (docs/interface.md "mission").
+
+A ``Deadline`` is a point on the system's monotonic clock (the same clock in the worker
+processes of a parallel search). Every assignment solve of a mission after the first one gets
+``Deadline.tick`` as its progress callback: a run still going when the deadline passes raises
+``Expired`` at its next iteration, and the search reports the best answer solved so far with
+status ``time_limit``. The first solve gets the remaining time as its own time limit instead
+(when the method takes one), so a mission always has an answer.
+"""
+
+from __future__ import annotations
+
+import time
+
+
+class Expired(Exception):
+    """Raised by ``Deadline.tick`` (a solve's callback) once the deadline has passed."""
+
+
+class Deadline:
+    """``limit`` seconds from now (None: no limit)."""
+
+    def __init__(self, limit: float | None):
+        self.at = None if limit is None else time.monotonic() + float(limit)
+
+    def remaining(self) -> float | None:
+        """Seconds left (at least 0), None without a limit."""
+        return None if self.at is None else max(0.0, self.at - time.monotonic())
+
+    def expired(self) -> bool:
+        return self.at is not None and time.monotonic() >= self.at
+
+    def tick(self, record=None) -> None:
+        """A solve's progress callback: raises ``Expired`` past the deadline."""
+        if self.expired():
+            raise Expired
+
+
+#: No limit.
+NEVER = Deadline(None)
