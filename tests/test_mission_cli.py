@@ -32,8 +32,8 @@ def _mission(capsys, *args):
 def test_mission_json_is_consistent(tmp_path, capsys, method):
     scen = make_scenario("small", 3, L=2.0)
     path = _write(tmp_path, scen)
-    code, out, _ = _mission(capsys, path, "--method", method, "--seed", "1")
-    assert code == 0
+    code, out, err = _mission(capsys, path, "--method", method, "--seed", "1")
+    assert code == 0, err
     for key in ("L", "t_stop", "stop", "S_at_stop", "flight_energy", "path_R", "method", "solve_time_s"):
         assert key in out
     assert out["method"] == method

@@ -171,14 +171,15 @@ def test_a_time_limit_cuts_the_global_search_through_the_entry_point():
     ("tdo, K = 1000 clustered", dict(K=1000, md_layout="clustered", cluster_sigma=1e-300), "tdo"),
     ("global, eps = 0", dict(eps=0.0), "global"),
 ])
-def test_slow_missions_end_within_their_time_limit(tmp_path, capsys, name, overrides, method):
-    path = tmp_path / "s.json"
-    sc.save(make_scenario("paper", 1, **overrides), path)
+def test_slow_missions_end_within_their_time_limit(name, overrides, method):
+    """Missions that ran for 80-90 s (issue 26) end within the limit plus 2 s, with an answer."""
+    scen = make_scenario("paper", 1, **overrides)
+    mission.run(make_scenario("small", 1), mission.METHODS[method], rng=0)  # compiled kernels, loaded modules
     started = time.perf_counter()
-    code, out, _ = _cli(capsys, str(path), "--method", method, "--time-limit", "5", "--seed", "0")
+    res = mission.run(scen, mission.METHODS[method], rng=0, time_limit=5.0)
     wall = time.perf_counter() - started
-    assert code == 0 and out["status"] == "time_limit" and math.isfinite(out["L"])
-    assert wall <= 5 + 2, f"{name}: {wall:.1f} s"
+    assert res.status == "time_limit" and math.isfinite(res.L)
+    assert wall <= 5.0 + 2.0, f"{name}: {wall:.1f} s"
 
 
 # --- the planner's phi (issue 27, bug 1) -----------------------------------------------
@@ -206,7 +207,7 @@ def test_every_search_mode_reports_the_paths_range_pieces():
     scan = tdo.solve(scen, assign="ran", settings=tdo.TdoSettings(search="scan"), rng=1)
     bound = tdo.solve(scen, assign="ran", rng=1)
     end = tdo.solve(scen, assign="ran", stop="end", rng=1)
-    assert scan.n_pieces == bound.n_pieces == end.n_pieces == pieces
+    assert scan.n_pieces == bound.n_pieces == pieces and end.n_pieces is None
 
 
 # --- replay as a declared capability ---------------------------------------------------

@@ -31,6 +31,7 @@ import numpy as np
 
 from formulations.assignment import percell, relax
 from formulations.core.model import Decision, Links, Scenario, site_costs
+from formulations.mission.deadline import NEVER, Deadline
 from formulations.mission.slots import SlotLinks
 
 #: Relative safety margin subtracted from the cheap bound (float rounding of ~n sums).
@@ -78,17 +79,24 @@ class Bounder:
     ``dual`` evaluates ``percell.lagrangian`` at the optimistic links (``n_dual_levels``
     channel levels) at multipliers (0, 0) and at those of the relaxation of the whole path
     (one convex solve, computed on first use; skipped when the budgets' price there is
-    negligible, below 1e-6 of the bound).
+    negligible, below 1e-6 of the bound). Its relaxations get the time left before
+    ``deadline`` as their limit (their bounds stay valid at any multipliers).
     """
 
     def __init__(self, scenario: Scenario, slot_links: SlotLinks, *, kinds=("cheap", "dual"),
-                 n_levels: int = 64, n_dual_levels: int = 100):
+                 n_levels: int = 64, n_dual_levels: int = 100, deadline: Deadline = NEVER):
         if not kinds or any(k not in BOUNDS for k in kinds):
             raise ValueError(f"bounds must be a non-empty tuple of {BOUNDS}, got {kinds!r}")
         self.scenario, self.slot_links = scenario, slot_links
         self.n_levels, self.n_dual_levels = n_levels, n_dual_levels
         self.counts = {k: 0 for k in kinds}
         self._multipliers = None
+        self.deadline = deadline
+
+    def relaxation(self, link: Links):
+        """``relax.relaxation`` at ``link`` within the time left."""
+        left = self.deadline.remaining()
+        return relax.relaxation(self.scenario, link, None if left is None else relax.RelaxSettings(time_limit=max(left, 1e-3)))
 
     def __call__(self, kind: str, t1: int, t2: int) -> float:
         """A lower bound of kind ``kind`` on ``S*(q(t))`` for every t in [t1, t2]."""
@@ -100,14 +108,14 @@ class Bounder:
         if kind == "cheap":
             return cheap_bound(self.scenario, link, self.n_levels)
         if kind == "relax":
-            return relax.relaxation(self.scenario, link).bound.value
+            return self.relaxation(link).bound.value
         pt = percell.per_task(self.scenario, link, self.n_dual_levels)
         return max(percell.lagrangian(self.scenario, pt, lam, mu).value for lam, mu in self.multipliers())
 
     def multipliers(self) -> list[tuple[float, float]]:
         if self._multipliers is None:
             sl = self.slot_links
-            root = relax.relaxation(self.scenario, sl.optimistic(0, len(sl.q) - 1)).bound
+            root = self.relaxation(sl.optimistic(0, len(sl.q) - 1)).bound
             p = self.scenario.params
             priced = root.lam * p.N_c + root.mu * p.F_U > 1e-6 * abs(root.value)
             self._multipliers = [(0.0, 0.0)] + ([(root.lam, root.mu)] if priced else [])

@@ -131,7 +131,7 @@ class StopResult:
     L_end: float
     n_solves: int
     n_bounds: dict
-    n_pieces: int = 1
+    n_pieces: int | None = 1
     solved: dict = field(default_factory=dict)
     elapsed_s: float = 0.0
     n_replayed: int = 0
@@ -155,7 +155,7 @@ class StopResult:
             "S_at_stop": json_number(self.S), "flight_energy": float(self.flight_energy), "T_end": int(self.T_end),
             "stop_fraction": float(self.stop_fraction), "L_start": json_number(self.L_start),
             "L_end": json_number(self.L_end), "n_assignment_solves": int(self.n_solves),
-            "n_bounds": dict(self.n_bounds), "n_pieces": int(self.n_pieces), "n_replayed": int(self.n_replayed),
+            "n_bounds": dict(self.n_bounds), "n_pieces": None if self.n_pieces is None else int(self.n_pieces), "n_replayed": int(self.n_replayed),
             "status": self.status, "assign_status": self.result.status,
             "search_time_s": float(self.elapsed_s),
         }
@@ -287,7 +287,8 @@ class _Solver:
             self._record(t, Lt)
         return _runs(ts[~ok & ~known])
 
-    def result(self, n_bounds: dict, *, stop: int | None = None, n_pieces: int = 1, finished: bool = True) -> StopResult:
+    def result(self, n_bounds: dict, *, stop: int | None = None, n_pieces: int | None = 1,
+               finished: bool = True) -> StopResult:
         """The incumbent (or slot ``stop``) as a ``StopResult``; solves both endpoints.
 
         A replayed stop is solved at the end, and its solve must give the replayed L. A search
@@ -311,7 +312,7 @@ class _Solver:
                           solved={k: v[0] for k, v in self.solved.items()}, elapsed_s=time.perf_counter() - self.clock,
                           n_replayed=len(self.replayed))
 
-    def _cut(self, n_bounds: dict, *, stop: int | None, n_pieces: int) -> StopResult:
+    def _cut(self, n_bounds: dict, *, stop: int | None, n_pieces: int | None) -> StopResult:
         """``result`` of a search its deadline cut: the best slot solved (not replayed)."""
         want = 0 if stop is None else stop
         if (stop is not None and stop not in self.solved) or not self.solved:
@@ -350,8 +351,9 @@ def scan(scenario: Scenario, slots: np.ndarray, solve_at: Callable, *, callback=
     """The paper's Algorithm 3: solve every slot, ``t* = argmin L(t)`` (first index on ties).
     Cut by ``deadline`` (``solve_at`` raising ``Expired``): the best slot solved."""
     s = _Solver(scenario, slots, solve_at, callback)
-    n_pieces = count_pieces(scenario, slots)
+    n_pieces = None
     try:
+        n_pieces = count_pieces(scenario, slots, deadline=deadline)
         for t in range(len(slots)):
             if deadline.expired():
                 raise Expired
@@ -363,16 +365,16 @@ def scan(scenario: Scenario, slots: np.ndarray, solve_at: Callable, *, callback=
 
 def end_only(scenario: Scenario, slots: np.ndarray, solve_at: Callable, *, callback=None,
              deadline: Deadline = NEVER) -> StopResult:
-    """Methods without TDO: stop at the path's end, ``t = T_end`` (``L(0)`` is solved too)."""
+    """Methods without TDO: stop at the path's end, ``t = T_end`` (``L(0)`` is solved too);
+    ``n_pieces`` None (no search looks at the pieces)."""
     s = _Solver(scenario, slots, solve_at, callback)
-    n_pieces = count_pieces(scenario, slots)
     try:
         s.solve(s.T_end)
         if deadline.expired():
             raise Expired
-        return s.result({}, stop=s.T_end, n_pieces=n_pieces)
+        return s.result({}, stop=s.T_end, n_pieces=None)
     except Expired:
-        return s.result({}, stop=s.T_end, n_pieces=n_pieces, finished=False)
+        return s.result({}, stop=s.T_end, n_pieces=None, finished=False)
 
 
 def search(scenario: Scenario, slots: np.ndarray, solve_at: Callable, *, settings: TdoSettings | None = None,
@@ -391,10 +393,13 @@ def search(scenario: Scenario, slots: np.ndarray, solve_at: Callable, *, setting
     ``Expired``) it returns the best slot solved, ``finished`` False.
     """
     settings = settings or TdoSettings()
-    slot_links = slot_links or SlotLinks.of(scenario, slots)
+    try:
+        slot_links = slot_links or SlotLinks.of(scenario, slots, deadline=deadline)
+    except Expired:  # cut before the pieces were known: the best answer is slot 0's
+        return _Solver(scenario, slots, solve_at, callback).result({}, n_pieces=None, finished=False)
     s = _Solver(scenario, slots, solve_at, callback, slot_links, replay=settings.replay)
     bound = Bounder(scenario, slot_links, kinds=settings.bounds, n_levels=settings.n_levels,
-                    n_dual_levels=settings.n_dual_levels)
+                    n_dual_levels=settings.n_dual_levels, deadline=deadline)
     kinds = settings.bounds
 
     def entry(t1, t2, level, inherited):

@@ -22,6 +22,7 @@ import numpy as np
 
 from formulations.core.errors import InputError
 from formulations.core.model import Links, Scenario, link_table
+from formulations.mission.deadline import NEVER, Deadline
 
 #: Most slots a mission may have (``T_end``); each slot holds K links.
 MAX_SLOTS = 1_000_000
@@ -60,8 +61,14 @@ class SlotLinks:
     los: np.ndarray
 
     @classmethod
-    def of(cls, scenario: Scenario, slots: np.ndarray) -> "SlotLinks":
-        distance, gain, can, los = link_table(scenario, slots)
+    def of(cls, scenario: Scenario, slots: np.ndarray, *, deadline: Deadline = NEVER, chunk: int = 16384) -> "SlotLinks":
+        """``link_table`` at every slot, ``chunk`` slots at a time; ``Expired`` once ``deadline``
+        has passed between two chunks (a mission's time limit, ``formulations.mission.deadline``)."""
+        parts = []
+        for a in range(0, max(len(slots), 1), chunk):
+            deadline.tick()
+            parts.append(link_table(scenario, slots[a:a + chunk]))
+        distance, gain, can, los = (np.concatenate(col) for col in zip(*parts))
         return cls(q=slots, gain=gain, can=can, distance=distance, los=los)
 
     def optimistic(self, t1: int, t2: int) -> Links:
@@ -86,12 +93,13 @@ class SlotLinks:
         return list(zip(starts, ends))
 
 
-def count_pieces(scenario: Scenario, slots: np.ndarray, chunk: int = 4096) -> int:
+def count_pieces(scenario: Scenario, slots: np.ndarray, chunk: int = 4096, *, deadline: Deadline = NEVER) -> int:
     """``len(SlotLinks.of(scenario, slots).pieces())`` without holding the links of every slot
-    (``link_table`` on ``chunk`` slots at a time): 1 plus the slots where ``can_offload`` or
-    ``los`` of some MD changes."""
+    (``link_table`` on ``chunk`` slots at a time, ``Expired`` past ``deadline`` between two):
+    1 plus the slots where ``can_offload`` or ``los`` of some MD changes."""
     count, previous = 1, None
     for a in range(0, len(slots), chunk):
+        deadline.tick()
         _, _, can, los = link_table(scenario, slots[a:a + chunk])
         state = np.concatenate([can, los], axis=1)
         if previous is not None:
