@@ -20,9 +20,9 @@ proven lower bound on S*(q)), ``stochastic`` (the answer depends on ``rng``), ``
 callback=None)``: the stop search replays its seeded runs along a range piece instead of
 solving every slot; the contract is ``heuristics.assignment.replay``'s, docs/tdo.md
 "Declaring replay"), ``bound_only`` (the method returns a bound, no decision or path: a
-mission cannot use it, ``formulations.mission.run``). A
-method takes a time limit when its settings have a ``time_limit`` field, or a
-``termination`` whose settings have one (``with_time_limit``).
+mission cannot use it, ``formulations.mission.run``). A method takes a time limit when its
+settings have a top-level ``time_limit`` field (seconds, the whole call); an iteration
+budget is always ``max_iterations``.
 """
 
 from __future__ import annotations
@@ -124,13 +124,10 @@ def build_settings(cls, values: dict):
 
 
 def with_time_limit(settings, time_limit: float, *, method: str = "method"):
-    """``settings`` with ``time_limit`` set: its own field, or its ``termination``'s."""
-    names = {f.name for f in fields(settings)}
-    if "time_limit" in names:
-        return replace(settings, time_limit=time_limit)
-    if "termination" in names:
-        return replace(settings, termination=with_time_limit(settings.termination, time_limit, method=method))
-    raise InputError(f"method {method!r} takes no time limit")
+    """``settings`` with its top-level ``time_limit`` set (InputError when it has none)."""
+    if "time_limit" not in {f.name for f in fields(settings)}:
+        raise InputError(f"method {method!r} takes no time limit")
+    return replace(settings, time_limit=time_limit)
 
 
 _TABLE: dict[tuple[str, str], MethodSpec] = {}

@@ -79,13 +79,14 @@ from __future__ import annotations
 import heapq
 import math
 from dataclasses import dataclass, field, replace
+from typing import ClassVar
 
 import numpy as np
 
 from formulations.core import flight
 from formulations.core.errors import InfeasibleError
 from formulations.core.model import Links, Scenario, links, own_links, trajectory_value
-from formulations.core.result import SolveResult, Stopwatch, make_rng
+from formulations.core.result import Result, SolveResult, Stopwatch, make_rng
 from formulations.mission.bounds import BOUNDS
 from formulations.mission.deadline import NEVER, Deadline, Expired
 
@@ -283,9 +284,11 @@ class GlobalRecord:
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
-class GlobalResult:
+class GlobalResult(Result):
     """The global stop (docs/model.md section 9); ``to_json`` is the ``mission`` JSON of
-    docs/interface.md with ``method = "global"`` plus ``lower_bound`` and ``path``.
+    docs/interface.md for ``stop_kind = "global"``, with ``lower_bound`` and ``path``.
+    ``status``: the assignment status at the stop, ``time_limit`` for a cut search
+    (the result protocol, ``formulations.core.result.Result``).
 
     ``stop_cell`` is None when the best stop is the start ``q0`` itself."""
 
@@ -301,7 +304,6 @@ class GlobalResult:
     path_length_m: float
     result: SolveResult
     assign: str
-    status: str
     n_candidates: int
     n_solves: int
     n_regions: int
@@ -310,31 +312,27 @@ class GlobalResult:
     solve_time_s: float
     solved: dict = field(default_factory=dict)
 
-    def to_json(self) -> dict:
-        return {
-            "L": float(self.L),
-            "t_stop": int(self.t_stop),
-            "stop": [float(v) for v in self.stop],
-            "S_at_stop": float(self.S),
-            "flight_energy": float(self.flight_energy),
-            "path_R": float(self.path_R),
-            "method": METHOD if self.assign == "best" else f"{self.assign}+global",
-            "stop_kind": "global",
-            "solve_time_s": float(self.solve_time_s),
-            "lower_bound": float(self.lower_bound),
-            "path": np.asarray(self.path, dtype=float).reshape(-1, 2).tolist(),
-            "stop_cell": None if self.stop_cell is None else list(self.stop_cell),
-            "assign": self.assign,
-            "path_length_m": float(self.path_length_m),
-            "n_candidates": int(self.n_candidates),
-            "n_assignment_solves": int(self.n_solves),
-            "n_regions": int(self.n_regions),
-            "n_bounds": dict(self.n_bounds),
-            "status": self.status,
-            "assign_status": self.result.status,
-            "seed": self.seed,
-            "decision": None if self.result.decision is None else self.result.decision.to_json(),
-        }
+    JSON_FIELDS: ClassVar[tuple] = (
+        "L", "t_stop", "stop", ("S_at_stop", "S"), "flight_energy", "path_R", "method", "stop_kind", "solve_time_s",
+        "lower_bound", "path", "stop_cell", "assign", "path_length_m", "n_candidates",
+        ("n_assignment_solves", "n_solves"), "n_regions", "n_bounds", "status", "message", "assign_status", "seed",
+        "decision")
+
+    @property
+    def method(self) -> str:
+        return METHOD if self.assign == "best" else f"{self.assign}+global"
+
+    @property
+    def stop_kind(self) -> str:
+        return "global"
+
+    @property
+    def assign_status(self) -> str:
+        return self.result.status
+
+    @property
+    def decision(self):
+        return self.result.decision
 
 
 class _Search:
@@ -485,10 +483,11 @@ def solve(scenario: Scenario, *, assign: str = "best", assign_settings=None, set
     if not math.isfinite(L):
         raise InfeasibleError(f"no feasible assignment by {assign!r} at any reachable position")
     status = search.solved[int(index)][1].status if finished else "time_limit"
-    return _result(scenario, field_, search, int(index), assign, seed, status, clock)
+    message = "" if finished else "the time limit cut the global search: the best stop solved by then, lower_bound valid"
+    return _result(scenario, field_, search, int(index), assign, seed, status, clock, message)
 
 
-def _result(scenario, field_, search: _Search, index: int, assign, seed, status, clock) -> GlobalResult:
+def _result(scenario, field_, search: _Search, index: int, assign, seed, status, clock, message="") -> GlobalResult:
     grid, p = scenario.grid, scenario.params
     Lq, res, S, _ = search.solved[index]
     if index < 0:
@@ -502,7 +501,7 @@ def _result(scenario, field_, search: _Search, index: int, assign, seed, status,
     return GlobalResult(
         L=Lq, lower_bound=search.lower_bound(), S=S, flight_energy=flight_cost(scenario, T), t_stop=T,
         stop=np.asarray(path[-1], dtype=float), stop_cell=cell, path=path, path_R=float(R), path_length_m=float(legs.sum()),
-        result=res, assign=assign, status=status, n_candidates=int(field_.candidates.sum()) + 1,
+        result=res, assign=assign, status=status, message=message, n_candidates=int(field_.candidates.sum()) + 1,
         n_solves=len(search.solved), n_regions=search.n_regions, n_bounds=dict(search.bounder.counts) if search.bounder else {},
         seed=seed, solve_time_s=clock.elapsed(), solved={k: v[0] for k, v in search.solved.items()},
     )

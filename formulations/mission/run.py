@@ -46,13 +46,14 @@ limit when it takes one, then the stop search or the global search stops at the 
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
+from typing import ClassVar
 
 import numpy as np
 
 from formulations import registry
 from formulations.core.errors import InfeasibleError, InputError
 from formulations.core.model import Scenario, trajectory_value
-from formulations.core.result import Stopwatch, make_rng
+from formulations.core.result import Result, Stopwatch, make_rng
 from formulations.core.scenario import target_md
 from formulations.mission import global_stop
 from formulations.mission import tdo as stop_search
@@ -166,44 +167,72 @@ def flight_path(scenario: Scenario, planner: str, *, settings=None, rng=None, ti
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
-class MissionResult:
+class MissionResult(Result):
     """A path mission's answer (stop kinds ``end``, ``search``): the docs/interface.md
-    ``mission`` JSON via ``to_json``. (``global`` answers a ``global_stop.GlobalResult``.)"""
+    ``mission`` JSON via ``to_json``: the stop's fields (``StopResult``: L, t_stop, stop,
+    S_at_stop, flight_energy, T_end, stop_fraction, L_start, L_end, n_assignment_solves,
+    status, message, ...) plus the path (its R, length and the flown polyline ``path``), the
+    method and the run's time and seed. ``status`` and ``message`` are the stop's.
+    (``global`` answers a ``global_stop.GlobalResult``.)"""
 
+    status: str = ""
     spec: MissionSpec
     flight: Flight
     stop: stop_search.StopResult
     seed: int
     solve_time_s: float
 
+    JSON_FIELDS: ClassVar[tuple] = (
+        ("path_R", "path_R"), "method", "solve_time_s", "planner", "assign", "stop_kind", "path_length_m", "path",
+        "crosses_obstacles", "seed", "decision")
+
+    def __post_init__(self):
+        object.__setattr__(self, "status", self.stop.status)
+        object.__setattr__(self, "message", self.message or self.stop.message)
+        super().__post_init__()
+
+    def to_json(self) -> dict:
+        return {**self.stop.to_json(), **super().to_json()}
+
     @property
     def L(self) -> float:
         return self.stop.L
 
     @property
-    def status(self) -> str:
-        return self.stop.status
+    def path_R(self) -> float:
+        return self.flight.R
 
-    def to_json(self) -> dict:
-        """The docs/interface.md mission object: the stop fields of ``StopResult.to_json``
-        (L, t_stop, stop, S_at_stop, flight_energy, T_end, stop_fraction, L_start, L_end,
-        n_assignment_solves, status, ...) plus the path (its R, length and the flown polyline
-        ``path``), the method and the run's time and seed."""
-        st = self.stop
-        return {
-            **st.to_json(),
-            "path_R": float(self.flight.R),
-            "method": method_name(self.spec),
-            "solve_time_s": float(self.solve_time_s),
-            "planner": self.spec.planner,
-            "assign": self.spec.assign,
-            "stop_kind": self.spec.stop,
-            "path_length_m": self.flight.length_m,
-            "path": np.asarray(self.flight.path, dtype=float).reshape(-1, 2).tolist(),
-            "crosses_obstacles": self.flight.crosses_obstacles,
-            "seed": self.seed,
-            "decision": None if st.result.decision is None else st.result.decision.to_json(),
-        }
+    @property
+    def method(self) -> str:
+        return method_name(self.spec)
+
+    @property
+    def planner(self) -> str | None:
+        return self.spec.planner
+
+    @property
+    def assign(self) -> str:
+        return self.spec.assign
+
+    @property
+    def stop_kind(self) -> str:
+        return self.spec.stop
+
+    @property
+    def path_length_m(self) -> float:
+        return self.flight.length_m
+
+    @property
+    def path(self) -> np.ndarray:
+        return np.asarray(self.flight.path, dtype=float).reshape(-1, 2)
+
+    @property
+    def crosses_obstacles(self) -> bool:
+        return self.flight.crosses_obstacles
+
+    @property
+    def decision(self):
+        return self.stop.result.decision
 
 
 def check(scenario: Scenario, spec: MissionSpec, *, jobs: int = 1) -> None:

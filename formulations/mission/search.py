@@ -62,14 +62,14 @@ import time
 from collections import deque
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import Callable, ClassVar
 
 import numpy as np
 
 from formulations.core import flight
 from formulations.core.errors import InfeasibleError
 from formulations.core.model import Scenario, links
-from formulations.core.result import ANSWER_STATUSES, SolveResult, certified, json_number
+from formulations.core.result import ANSWER_STATUSES, Result, SolveResult, certified
 from formulations.mission.bounds import BOUNDS, Bounder
 from formulations.mission.deadline import NEVER, Deadline, Expired
 from formulations.mission.slots import SlotLinks, count_pieces
@@ -116,10 +116,15 @@ class TdoRecord:
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
-class StopResult:
+class StopResult(Result):
     """The stop point: ``t_stop``, ``L = S + flight_energy`` at it, ``L(0)`` and ``L(T_end)``
-    (``L_start``, ``L_end``; every search solves both endpoints) and the search's work."""
+    (``L_start``, ``L_end``; every search solves both endpoints) and the search's work.
 
+    ``status`` (the result protocol, ``formulations.core.result.Result``): the assignment
+    status at the stop, ``time_limit`` when the time limit cut the search (``finished``
+    False); ``message`` says which."""
+
+    status: str = ""
     t_stop: int
     L: float
     S: float
@@ -137,28 +142,29 @@ class StopResult:
     n_replayed: int = 0
     finished: bool = True
 
+    JSON_FIELDS: ClassVar[tuple] = (
+        "L", "t_stop", "stop", ("S_at_stop", "S"), "flight_energy", "T_end", "stop_fraction", "L_start", "L_end",
+        ("n_assignment_solves", "n_solves"), "n_bounds", "n_pieces", "n_replayed", "status", "message",
+        "assign_status", ("search_time_s", "elapsed_s"))
+
+    def __post_init__(self):
+        if not self.status:
+            object.__setattr__(self, "status", self.result.status if self.finished else "time_limit")
+        if not self.message:
+            object.__setattr__(self, "message", self.result.message if self.finished else
+                               "the time limit cut the stop search: the best slot solved by then")
+        super().__post_init__()
+
     @property
-    def status(self) -> str:
-        """The assignment status at the stop, ``time_limit`` when the time limit cut the search."""
-        return self.result.status if self.finished else "time_limit"
+    def assign_status(self) -> str:
+        """The assignment method's own status at the stop."""
+        return self.result.status
 
     @property
     def stop_fraction(self) -> float:
         """``t* / T_end``; 0 when ``T_end = 0`` (a path of zero length: the UAV stays at its
         start, which is also the end, so it does not fly)."""
         return self.t_stop / self.T_end if self.T_end else 0.0
-
-    def to_json(self) -> dict:
-        """The stop fields of the docs/interface.md mission object."""
-        return {
-            "L": json_number(self.L), "t_stop": int(self.t_stop), "stop": [float(v) for v in self.stop],
-            "S_at_stop": json_number(self.S), "flight_energy": float(self.flight_energy), "T_end": int(self.T_end),
-            "stop_fraction": float(self.stop_fraction), "L_start": json_number(self.L_start),
-            "L_end": json_number(self.L_end), "n_assignment_solves": int(self.n_solves),
-            "n_bounds": dict(self.n_bounds), "n_pieces": None if self.n_pieces is None else int(self.n_pieces), "n_replayed": int(self.n_replayed),
-            "status": self.status, "assign_status": self.result.status,
-            "search_time_s": float(self.elapsed_s),
-        }
 
 
 def stop_cost(scenario: Scenario, S: float, t: int) -> float:

@@ -43,6 +43,8 @@ from formulations.mission.slots import SlotLinks, slot_positions
 
 #: The assignment method of the paper's TDO (CA), the default of every path mission.
 DEFAULT_ASSIGN = "ca"
+#: The least time limit handed to a solve (s): time limits must be positive.
+MIN_TIME_LIMIT = 1e-3
 #: The stop kinds on a planned path: the stop search, or the path's end.
 PATH_STOPS = ("search", "end")
 
@@ -100,6 +102,7 @@ class SlotSolver:
             return self.settings
         settings = self.settings if self.settings is not None else self.spec_settings()
         own = _time_limit(settings)
+        seconds = max(seconds, MIN_TIME_LIMIT)
         return registry.with_time_limit(settings, seconds if own is None else min(own, seconds))
 
 
@@ -115,11 +118,8 @@ def _takes_time_limit(spec: registry.MethodSpec, settings) -> bool:
 
 
 def _time_limit(settings) -> float | None:
-    """The time limit a settings object holds (its own field or its ``termination``'s)."""
-    names = {f.name for f in fields(settings)}
-    if "time_limit" in names:
-        return settings.time_limit
-    return _time_limit(settings.termination) if "termination" in names else None
+    """The time limit a settings object holds (its top-level ``time_limit``)."""
+    return settings.time_limit if "time_limit" in {f.name for f in fields(settings)} else None
 
 
 def slot_solver(assign: str, scenario: Scenario, *, settings=None, seed: int, deadline: Deadline = NEVER) -> SlotSolver:

@@ -34,7 +34,7 @@ from formulations.core.model import DC, Scenario, links
 from formulations.core.result import Callback, SolveResult, make_rng
 from heuristics.assignment import replay
 from heuristics.assignment.encoding import ChannelRule, Problem, random_channels
-from heuristics.assignment.swarm import Progress, Termination
+from heuristics.assignment.swarm import Progress, Termination, check_budgets
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -48,6 +48,11 @@ class PsoSettings:
     v_max: float = 0.2
     partial: bool = False
     termination: Termination = Termination()
+    max_iterations: int = 100
+    time_limit: float | None = None
+
+    def __post_init__(self):
+        check_budgets(type(self).__name__, self.max_iterations, self.time_limit)
 
 
 def velocity(v, x, pbest, gbest, rng: np.random.Generator, *, inertia: float, c1: float, c2: float, v_max: float) -> np.ndarray:
@@ -106,7 +111,7 @@ def run(scenario: Scenario, *, at, settings: PsoSettings, rng, callback: Callbac
     decisions (P, ...) and fitness (P,)), in order (``heuristics.assignment.replay``).
     ``memo`` (``encoding.DecodeMemo``) reuses the decoded populations of earlier runs.
     """
-    progress = Progress(settings.termination, callback)
+    progress = Progress(settings, callback)
     gen, seed = make_rng(rng)
     link = links(scenario, at)
     problem = Problem(scenario, link, random_channels(scenario, gen), gen, channel_rule, memo)
@@ -140,12 +145,11 @@ def run(scenario: Scenario, *, at, settings: PsoSettings, rng, callback: Callbac
 def replayable(settings: PsoSettings) -> bool:
     """Runs that are a function of their comparisons' outcomes: no time limit (the clock is
     not a function of q) and the absolute ``xi`` of the paper (not ``xi_relative``)."""
-    term = settings.termination
-    return term.time_limit is None and term.xi_relative is None
+    return settings.time_limit is None and settings.termination.xi_relative is None
 
 
 def _termination_tests(hist: list[int], flat: np.ndarray, settings: PsoSettings, stop_reason: str):
-    """The tests of ``Termination.reason`` (absolute xi) that kept the run going and stopped it.
+    """The tests of ``Termination.converged`` (absolute xi) that kept the run going and stopped it.
 
     After n iterations (n > patience) the run goes on iff some of the last ``patience``
     drops ``h(i-1) - h(i)`` is ``>= xi``: the recorded drop with the largest margin is the
