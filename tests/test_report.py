@@ -188,7 +188,7 @@ def test_stop_numbers_reads_the_flat_mission_row():
             assert s.L <= min(s.L_start, s.L_end) and s.saving_vs_better_endpoint() >= 0 and s.saving_vs_end() >= 0
         else:
             assert (s.t_stop, s.stop_fraction, s.L) == (s.T_end, 1.0, s.L_end) and s.saving_vs_end() == 0
-    flat = {"L": 8.0, "t_stop": 30, "T_end": 120, "stop_fraction": 0.25, "L_start": 10.0, "L_end": 12.0, "tdo": True}
+    flat = {"L": 8.0, "t_stop": 30, "T_end": 120, "stop_fraction": 0.25, "L_start": 10.0, "L_end": 12.0, "stop_kind": "search"}
     s = stop_numbers(flat)
     assert s.saving_vs_end() == pytest.approx(1 / 3) and s.saving_vs_better_endpoint() == pytest.approx(0.2)
 

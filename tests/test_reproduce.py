@@ -148,7 +148,7 @@ def test_invariants_from_the_store(tiny):
         if outs.get("relax", {}).get("lower_bound") is not None:
             assert outs["relax"]["lower_bound"] <= outs["best"]["objective"] * (1 + 1e-9)
     assert checked >= 2 * 7
-    missions = [r["outputs"] for r in rows if r["kind"] == "mission" and r["inputs"]["where"].get("stop") == "tdo"]
+    missions = [r["outputs"] for r in rows if r["kind"] == "mission" and r["inputs"]["where"].get("stop") == "search"]
     assert len(missions) >= 4
     for o in missions:
         assert o["L"] <= min(o["L_start"], o["L_end"])
@@ -265,7 +265,7 @@ def test_quick_and_full_run_every_tdo_and_aco_mission_by_the_exact_search(tmp_pa
     assert summary["figures"]["fig8"]["status"] == "ok"
     assert summary["invariants"]["tdo_above_ca_runs"] == []
     missions = [r for r in _store_rows(tmp_path) if r["kind"] == "mission"]
-    assert {r["inputs"]["where"]["stop"] for r in missions} == {"end", "tdo"}
+    assert {r["inputs"]["where"]["stop"] for r in missions} == {"end", "search"}
     assert all(r["inputs"]["scenario"]["overrides"]["L"] == 8.0 for r in missions)
 
 
