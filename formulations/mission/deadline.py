@@ -2,11 +2,12 @@
 parts: the planner, the stop search and the global search (docs/interface.md "mission").
 
 A ``Deadline`` is a point on the system's monotonic clock (the same clock in the worker
-processes of a parallel search). Every assignment solve of a mission after the first one gets
-``Deadline.tick`` as its progress callback: a run still going when the deadline passes raises
-``Expired`` at its next iteration, and the search reports the best answer solved so far with
-status ``time_limit``. The first solve gets the remaining time as its own time limit instead
-(when the method takes one), so a mission always has an answer.
+processes of a parallel search). Every assignment solve of a mission gets ``Deadline.tick``
+as its progress callback: a run still going when the deadline passes raises ``Expired`` at
+its next iteration, and the search reports the best answer solved so far with status
+``time_limit``. A method that takes a time limit and is not replayed also gets the time
+left as its own limit (``tdo.SlotSolver``); a search cut before any answer solves once more
+within what is left (``SlotSolver.last``), so a mission always has an answer.
 """
 
 from __future__ import annotations
