@@ -316,7 +316,7 @@ def test_option_reaches_the_settings_of_the_figure_runs(tiny, tmp_path, capsys):
     err = capsys.readouterr().err
     assert "n_particle" in err and "valid keys" in err and "n_particles" in err and len(err.strip().splitlines()) == 1
     assert main("fig4", ["--tiny", "--db", db, "--out", str(tmp_path), "--option", "pso.n_particles=many"]) == 2
-    assert "expects int" in capsys.readouterr().err
+    assert "n_particles: expected int" in capsys.readouterr().err
     assert main("fig4", ["--tiny", "--db", db, "--out", str(tmp_path), "--option", "ga.pop_size=4"]) == 2
     assert "no run of the chosen figures uses" in capsys.readouterr().err
     assert main("fig4", ["--tiny", "--db", db, "--out", str(tmp_path), "--option", "n_particles=4"]) == 2

@@ -1,9 +1,9 @@
 """``uavfog mission``: plan, fly and stop (docs/interface.md "Mission", docs/model.md sections 7-9).
 
-Everything goes through the one mission entry point ``formulations.mission.run.run``.
-``--method ca|tdo|aco|ours|global`` picks one of its combinations
-(``formulations.mission.run.METHODS``); ``--planner``, ``--assign`` and ``--stop`` set or
-override its parts (default: the paper's TDO, ``run.DEFAULT``). ``--planner straight``
+Everything goes through ``compare.actions.mission`` and so the one mission entry point
+``formulations.mission.run.run``. ``--method ca|tdo|aco|ours|global`` picks one of its
+combinations (``formulations.mission.run.METHODS``); ``--planner``, ``--assign`` and ``--stop``
+set or override its parts (default: the paper's TDO, ``run.DEFAULT``). ``--planner straight``
 ignores obstacles (the paper's obstacle-free setting; see ``formulations.mission.run``).
 ``--search scan`` runs the paper's every-slot Algorithm 3 instead of the exact bound search.
 ``--stop global`` (``--method global`` with ``best``) is the certified best stop over every
@@ -16,7 +16,9 @@ from __future__ import annotations
 
 import math
 
-from compare.commands.common import add_seed, load_scenario, option
+from compare import actions
+from compare.commands import output
+from compare.commands.common import add_json_flag, add_option_flag, add_seed, load_scenario, option, option_values
 from compare.progress import Progress
 from formulations import registry
 from formulations.core.errors import InputError
@@ -25,13 +27,13 @@ from formulations.mission import run as mission
 
 
 def register(sub) -> None:
-    from compare.cli import add_json_flag
-
     p = sub.add_parser("mission", help="plan a path to the target MD and choose the stop point (TDO or global)")
     p.add_argument("scenario", help="scenario file (JSON)")
     p.add_argument("--method", default=None, help=" | ".join(mission.METHODS) + " (a combination; default tdo)")
-    p.add_argument("--planner", default=None, help=" | ".join(mission.usable("planner")) + f" (default {mission.DEFAULT.planner})")
-    p.add_argument("--assign", default=None, help=" | ".join(mission.usable("assignment")) + f" (default {mission.DEFAULT.assign})")
+    p.add_argument("--planner", default=None,
+                   help=" | ".join(mission.usable("planner")) + f" (default {mission.DEFAULT.planner})")
+    p.add_argument("--assign", default=None,
+                   help=" | ".join(mission.usable("assignment")) + f" (default {mission.DEFAULT.assign})")
     p.add_argument("--stop", default=None, help=" | ".join(mission.STOPS) + " (path end, stop search on the path, "
                    f"best stop anywhere; default {mission.DEFAULT.stop})")
     p.add_argument("--search", default=None, help="bound (exact, few solves; default) | scan (every slot)")
@@ -39,37 +41,33 @@ def register(sub) -> None:
                    help=f"worker processes of the bound search (1 to {mission.MAX_JOBS}, default 1; the same stop for any N)")
     p.add_argument("--time-limit", type=float, default=None, metavar="S",
                    help="wall-clock limit of the whole mission: the best answer so far, status time_limit")
+    add_option_flag(p, "--assign-option", "the assignment method's")
+    add_option_flag(p, "--planner-option", "the planner's")
+    add_option_flag(p, "--stop-option", "the stop search's (TdoSettings; GlobalSettings with --stop global)")
     add_seed(p)
     add_json_flag(p)
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, summarize=output.mission_summary)
 
 
 def spec_from_args(args) -> mission.MissionSpec:
-    """The combination of ``--method`` (default ``run.DEFAULT``) with the parts overridden."""
-    base = mission.DEFAULT
-    if args.method is not None:
-        if args.method not in mission.METHODS:
-            raise InputError(f"--method: unknown method {args.method!r} (expected one of {', '.join(mission.METHODS)})")
-        base = mission.METHODS[args.method]
-    stop = base.stop if args.stop is None else args.stop
-    if stop not in mission.STOPS:
-        raise InputError(f"--stop: unknown stop kind {stop!r} (expected one of {', '.join(mission.STOPS)})")
-    if args.method is not None and (stop == "global") != (base.stop == "global"):
-        raise InputError(f"--stop: {stop!r} contradicts --method {args.method} (stop {base.stop!r})")
-    if stop == "global":
-        for name, value in (("--planner", args.planner), ("--search", args.search), ("--jobs", args.jobs)):
+    """The combination of ``--method`` with the parts overridden (``actions.mission_spec``)."""
+    with option("--stop" if args.stop is not None else "--method"):
+        spec = actions.mission_spec(args.method, planner=None, assign=args.assign, stop=args.stop)
+    if spec.stop == "global":
+        for name, value in (("--planner", args.planner), ("--search", args.search), ("--jobs", args.jobs),
+                            ("--planner-option", args.planner_option or None)):
             if value is not None:
                 raise InputError(f"{name}: not used by the global stop (it searches every reachable cell)")
-        planner = None
-    else:
-        planner = args.planner or base.planner or mission.DEFAULT.planner
-    if args.assign is not None:
-        assign = args.assign
-    elif stop == base.stop:
-        assign = base.assign
-    else:
-        assign = (mission.METHODS["global"] if stop == "global" else mission.DEFAULT).assign
-    return mission.MissionSpec(planner=planner, assign=assign, stop=stop)
+        return spec
+    return mission.MissionSpec(planner=args.planner or spec.planner, assign=spec.assign, stop=spec.stop)
+
+
+def mission_options(args) -> dict:
+    """``--assign-option``, ``--planner-option``, ``--stop-option`` for ``compare.actions.mission``."""
+    return {"assign_options": option_values(args.assign_option, "--assign-option"),
+            "planner_options": option_values(args.planner_option, "--planner-option"),
+            "stop_options": option_values(args.stop_option, "--stop-option"),
+            "names": ("--assign-option", "--planner-option", "--stop-option")}
 
 
 def run(args) -> dict:
@@ -87,10 +85,10 @@ def run(args) -> dict:
     jobs = 1 if args.jobs is None else args.jobs
     scen = load_scenario(args.scenario)
     mission.check(scen, spec, jobs=jobs)
-    settings = tdo.TdoSettings(search=search, jobs=jobs) if spec.stop == "search" else None
     with Progress("mission" if spec.stop != "global" else "global stop", unit="solve") as bar:
-        result = mission.run(scen, spec, settings=settings, rng=args.seed, time_limit=args.time_limit,
-                             callback=_progress(bar))
+        result = actions.mission(scen, None, planner=spec.planner, assign=spec.assign, stop=spec.stop, search=search,
+                                 jobs=jobs, seed=args.seed, time_limit=args.time_limit, callback=_progress(bar),
+                                 **mission_options(args))
     return result.to_json()
 
 

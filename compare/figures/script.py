@@ -22,11 +22,9 @@ import argparse
 import json
 import os
 import sys
-import types
-import typing
-from dataclasses import fields, is_dataclass
 from pathlib import Path
 
+from compare import options as method_options
 from formulations import registry
 from formulations.core.errors import InputError, SolverError, UavfogError
 
@@ -76,14 +74,14 @@ def parse_options(items) -> dict:
         if not sep or not dot or not path:
             raise InputError(f"--option {item!r}: expected METHOD.KEY=VALUE, e.g. pso.n_particles=20")
         spec = _method(name, item)
-        value = _value(text)
+        value = method_options.parse_value(text)
         cls = spec.settings_class()
         if cls is None:
             raise InputError(f"--option {item!r}: method {name!r} takes no settings")
         nested = value
         for part in reversed(path.split(".")):
             nested = {part: nested}
-        _check(cls, nested, f"--option {item!r}")
+        method_options.build(cls, nested, f"--option {item!r}", method=spec.name)  # the checks of compare.options
         _merge_into(out.setdefault((spec.kind, spec.name), {}), nested)
     return out
 
@@ -94,58 +92,6 @@ def _method(name: str, item: str) -> registry.MethodSpec:
             return registry.get(kind, name)
     choices = ", ".join(dict.fromkeys(registry.names("assignment") + registry.names("planner")))
     raise InputError(f"--option {item!r}: unknown method {name!r} (expected one of {choices})")
-
-
-def _value(text: str):
-    try:
-        return json.loads(text)
-    except ValueError:
-        return text
-
-
-def _check(cls, values: dict, where: str) -> None:
-    """Keys of ``values`` are fields of dataclass ``cls`` (recursively) and leaves have the
-    field's type (int, float, bool, str, a tuple, an Optional of those)."""
-    known = {f.name for f in fields(cls)}
-    hints = typing.get_type_hints(cls)
-    for key, value in values.items():
-        if key not in known:
-            raise InputError(f"{where}: {cls.__name__} has no setting {key!r} (valid keys: {', '.join(sorted(known))})")
-        typ = hints[key]
-        sub = [t for t in typing.get_args(typ) or (typ,) if is_dataclass(t)]
-        if isinstance(value, dict) and sub:
-            _check(sub[0], value, where)
-        elif not _fits(value, typ):
-            raise InputError(f"{where}: {cls.__name__}.{key} expects {_type_name(typ)}, got {value!r}")
-    registry.build_settings(cls, values)
-
-
-def _fits(value, typ) -> bool:
-    args = typing.get_args(typ)
-    origin = typing.get_origin(typ)
-    if typ is typing.Any:
-        return True
-    if origin in (typing.Union, types.UnionType):
-        return any(_fits(value, a) for a in args)
-    if origin is typing.Literal:
-        return value in args
-    if typ is type(None):
-        return value is None
-    if typ is bool:
-        return isinstance(value, bool)
-    if typ is int:
-        return isinstance(value, int) and not isinstance(value, bool)
-    if typ is float:
-        return isinstance(value, (int, float)) and not isinstance(value, bool)
-    if origin in (tuple, list) or typ in (tuple, list):
-        return isinstance(value, list)
-    if isinstance(typ, type):
-        return isinstance(value, typ)
-    return True
-
-
-def _type_name(typ) -> str:
-    return getattr(typ, "__name__", None) or str(typ).replace("typing.", "")
 
 
 def _merge_into(target: dict, values: dict) -> None:
