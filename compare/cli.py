@@ -38,6 +38,7 @@ COMMANDS = (
     "compare.commands.mission",
     "compare.commands.reproduce",
     "compare.commands.methods",
+    "compare.commands.bench",
 )
 
 

@@ -43,7 +43,8 @@ import numpy as np
 from compare.progress import Progress
 from compare.store import Store, dumps
 from formulations import registry
-from formulations.core.errors import InputError
+from formulations.core.errors import InputError, MethodError
+from formulations.core.jobs import check_jobs
 from formulations.registry import build_settings
 from formulations.core import scenario as scenario_io
 from formulations.core.model import Scenario
@@ -171,13 +172,17 @@ def method_spec(kind: str, method: str) -> registry.MethodSpec:
     return registry.get(REGISTRY_KIND[kind], method)
 
 
-def method_module(kind: str, method: str):
-    """The module of a method, or ``Unavailable("<module> missing")`` if it is not installed."""
+def method_module(kind: str, method: str) -> registry.Method:
+    """A method with its entry point behind the gate (``registry.Method``: every answer a
+    sweep stores is vetted), or ``Unavailable("<module> missing")`` if it is not installed."""
     spec = method_spec(kind, method)
     try:
-        return spec.load()
+        spec.load()
+    except MethodError as exc:
+        raise Unavailable(str(exc)) from None
     except InputError:
         raise Unavailable(f"{spec.module} missing") from None
+    return registry.Method(spec)
 
 
 def method_settings(kind: str, method: str, values: dict):
@@ -339,10 +344,12 @@ class SweepStats:
 
 def run_sweep(runs, store: Store, *, backend: str = "local", jobs: int = 1, scheduler: str | None = None,
               label: str = "sweep", progress: bool = True) -> SweepStats:
-    """Execute the runs whose keys the store lacks, writing each result as it arrives.
+    """Execute the runs whose keys the store lacks, writing each result as it arrives
+    (``jobs``: ``formulations.core.jobs.check_jobs``).
 
     Out of process (``jobs > 1`` or ``dask``) every run carries the specs of the methods the
     pending runs use; InputError before the first run if a worker could not import one."""
+    check_jobs(jobs, "jobs")
     started = time.perf_counter()
     unique = {r.key: r for r in runs}
     finished = store.finished(unique)

@@ -30,7 +30,7 @@ from formulations.core import costs
 from formulations.core.costs import shannon_rate
 from formulations.core.errors import InputError
 from formulations.core.grid import Grid
-from formulations.core.links import LINK_MODELS, free_space_gain, link_model  # noqa: F401 (LINK_MODELS re-exported)
+from formulations.core.links import free_space_gain, link_model
 
 SITES = ("MD", "UAV", "DC")
 MD, UAV, DC = 0, 1, 2
@@ -46,6 +46,16 @@ BUDGETS = ("channel_budget", "uav_cpu_budget")
 
 #: Relative tolerance of every bound and budget check.
 TOL = 1e-9
+
+
+#: The effective mass ``M`` (kg), the default of ``Params.M`` and so of both presets:
+#: break-even calibration of docs/model.md section 7 by ``scripts/calibrate_mass.py``, run
+#: 2026-12-16 over paper seeds 0..199 with the exact method at the start and at the target
+#: of the straight path: median G = S*(q(0)) - S*(q(T_end)) = 2.60875 / median
+#: eps T_end 0.5 L v_max^2 = 12101.4, bootstrap 90 % interval [1.702e-4, 2.491e-4] kg;
+#: 1.17e4 batches per flight under rotary. (The earlier rule, median flight energy =
+#: median all-local cost, gave 0.00428403.)
+CALIBRATED_M = 0.000215574
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -96,7 +106,7 @@ class Params:
     eps_max: float = 1.00
     v_max: float = 10.0
     L: float = 0.1
-    M: float = 1.0
+    M: float = CALIBRATED_M
     flight_model: str = "paper"
     P0: float = 79.86
     P_i: float = 88.63

@@ -32,13 +32,15 @@ import math
 import re
 from dataclasses import dataclass, fields
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
 from formulations.core.errors import InputError
 from formulations.core.jsonfile import load_json
 from formulations.core.grid import Grid, grid_from_cells, load_movingai
-from formulations.core.links import LINK_MODELS
+from formulations.core.links import BUILTIN as BUILTIN_LINK_MODELS
+from formulations.core.links import names as link_model_names
 from formulations.core.model import FLIGHT_MODELS, MD_LAYOUTS, Params, Scenario, is_number
 from formulations.core.result import make_rng
 
@@ -50,31 +52,20 @@ MAX_K = 100_000
 #: Largest expected task count ``K lam`` of a generated batch.
 MAX_TASKS = 1_000_000
 
-#: The effective mass ``M`` (kg) of the presets: break-even calibration of docs/model.md
-#: section 7 by ``scripts/calibrate_mass.py``, run 2026-12-16 over paper seeds
-#: 0..199 with the exact method at the start and at the target of the straight path:
-#: median G = S*(q(0)) - S*(q(T_end)) = 2.60875 / median eps T_end 0.5 L v_max^2 = 12101.4,
-#: bootstrap 90 % interval [1.702e-4, 2.491e-4] kg; 1.17e4 batches per flight under rotary.
-#: (The earlier rule, median flight energy = median all-local cost, gave 0.00428403.)
-CALIBRATED_M = 0.000215574
-
+#: The presets (docs/model.md section 10): ``paper`` is the ``Params`` defaults.
 PRESETS: dict[str, Params] = {
-    "paper": Params(M=CALIBRATED_M),
-    "small": Params(S=2000.0, K=3, lam=1.0, G=20, N_o_min=60, N_o_max=60, M=CALIBRATED_M),
+    "paper": Params(),
+    "small": Params(S=2000.0, K=3, lam=1.0, G=20, N_o_min=60, N_o_max=60),
 }
-
-#: Parameters a scenario file may lack (added after ``uavfog-scenario/1`` files were first
-#: written); a missing one takes the ``Params`` default (module doc).
-OPTIONAL_PARAMS = frozenset({"flight_model", "P0", "P_i", "U_tip", "v0_hover", "d0", "rho_air", "rotor_solidity",
-                             "rotor_area", "md_layout", "cluster_parents", "cluster_sigma"})
-
 
 @dataclass(frozen=True)
 class Range:
     """The values one parameter accepts (docs/model.md section 10, "accepted range").
 
     A number in ``[lo, hi]`` (``lo`` excluded when ``lo_open``), a JSON integer when
-    ``integer``, or one of ``choices`` (strings). ``text()`` is the docs' notation.
+    ``integer``, or one of ``choices`` (strings). ``registered``, when set, returns the
+    names accepted at run time (``choices`` are then the built-in ones the docs list, and
+    plug-ins add the rest: link models). ``text()`` is the docs' notation.
     """
 
     lo: float | None = None
@@ -82,12 +73,14 @@ class Range:
     lo_open: bool = False
     integer: bool = False
     choices: tuple[str, ...] = ()
+    registered: Callable[[], tuple[str, ...]] | None = None
 
     def check(self, value, where: str):
         """``value`` as the parameter's Python type, or InputError naming ``where`` and the range."""
         if self.choices:
-            if value not in self.choices:
-                raise InputError(f"{where}: must be one of {', '.join(self.choices)}, got {value!r}")
+            allowed = self.registered() if self.registered else self.choices
+            if value not in allowed:
+                raise InputError(f"{where}: must be one of {', '.join(allowed)}, got {value!r}")
             return value
         if self.integer and not _is_int(value):
             raise InputError(f"{where}: must be an integer, got {value!r}")
@@ -99,15 +92,15 @@ class Range:
         return int(value) if self.integer else float(value)
 
     def text(self) -> str:
-        """``(0, 1e7]``, ``integer in [1, 2048]``, ``a | b``."""
+        """``(0, 1e7]``, ``integer in [1, 2048]``, ``a | b`` (``, or a registered one``)."""
         if self.choices:
-            return " | ".join(f"`{c}`" for c in self.choices)
-        interval = f"{'(' if self.lo_open else '['}{_num_text(self.lo)}, {_num_text(self.hi)}]"
+            return " | ".join(f"`{c}`" for c in self.choices) + (", or a registered one" if self.registered else "")
+        interval = f"{'(' if self.lo_open else '['}{num_text(self.lo)}, {num_text(self.hi)}]"
         return f"integer in {interval}" if self.integer else interval
 
 
-def _num_text(v: float | None) -> str:
-    """A bound as the docs write it: ``1e7``, ``0.001``, ``4194304`` (integers exactly)."""
+def num_text(v: float | None) -> str:
+    """A number as the docs write it: ``1e7``, ``0.001``, ``4194304`` (integers exactly)."""
     short = re.sub(r"e\+?(-?)0*(\d)", r"e\1\2", f"{v:g}")
     return str(int(v)) if float(short) != v and float(v).is_integer() else short
 
@@ -116,69 +109,100 @@ def _positive(hi: float) -> Range:
     return Range(lo=0.0, hi=hi, lo_open=True)
 
 
-#: Every parameter's accepted range: one line per parameter (docs/model.md section 10 lists
-#: the same ranges; tests/test_hardening.py checks that they agree). The ends keep every
-#: cost finite and non-zero rates representable in float64 (no underflow to a zero rate or
-#: a zero drawn task) and every array within memory; pairs must also satisfy
-#: ``_ORDERED`` and ``N_o_max <= G^2``.
-RANGES: dict[str, Range] = {
-    "S": Range(lo=1.0, hi=1e7),
-    "G": Range(lo=1, hi=MAX_G, integer=True),
-    "h": Range(lo=1e-3, hi=1e5),
-    "K": Range(lo=0, hi=MAX_K, integer=True),
-    "N_c": _positive(1e6),
-    "B": Range(lo=1.0, hi=1e12),
-    "N0_dBm_Hz": Range(lo=-250.0, hi=0.0),
-    "beta0": Range(lo=1e-20, hi=1.0),
-    "R_comm": _positive(1e9),
-    "link_model": Range(choices=tuple(LINK_MODELS)),
-    "nlos_loss_dB": Range(lo=0.0, hi=300.0),
-    "p_md_min": Range(lo=1e-6, hi=1e4),
-    "p_md_max": Range(lo=1e-6, hi=1e4),
-    "p_uav_min": Range(lo=1e-6, hi=1e4),
-    "p_uav_max": Range(lo=1e-6, hi=1e4),
-    "f_md_min": Range(lo=1e3, hi=1e13),
-    "f_md_max": Range(lo=1e3, hi=1e13),
-    "f_uav_min": Range(lo=1e3, hi=1e13),
-    "f_uav_max": Range(lo=1e3, hi=1e13),
-    "F_U": Range(lo=1e3, hi=1e14),
-    "f_dc": Range(lo=1e3, hi=1e14),
-    "kappa_md": _positive(1e-15),
-    "kappa_uav": _positive(1e-15),
-    "R_b": Range(lo=1.0, hi=1e12),
-    "P_b": _positive(1e4),
-    "C_min": Range(lo=1e-6, hi=1e6),
-    "C_max": Range(lo=1e-6, hi=1e6),
-    "lam": Range(lo=0.0, hi=1e3),
-    "s_mean": Range(lo=1.0, hi=1e12),
-    "o_mean": Range(lo=1.0, hi=1e12),
-    "cycles_per_bit": Range(lo=1e-3, hi=1e6),
-    "N_o_min": Range(lo=0, hi=MAX_G**2, integer=True),
-    "N_o_max": Range(lo=0, hi=MAX_G**2, integer=True),
-    "eps_min": Range(lo=0.0, hi=1e6),
-    "eps_max": Range(lo=0.0, hi=1e6),
-    "v_max": Range(lo=1e-3, hi=1e4),
-    "L": Range(lo=1e-3, hi=1e4),
-    "M": Range(lo=0.0, hi=1e6),
-    "phi": Range(lo=0.0, hi=100.0),
-    "eps": Range(lo=0.0, hi=1e6),
-    "flight_model": Range(choices=FLIGHT_MODELS),
-    "P0": Range(lo=0.0, hi=1e6),
-    "P_i": Range(lo=0.0, hi=1e6),
-    "U_tip": _positive(1e4),
-    "v0_hover": _positive(1e3),
-    "d0": Range(lo=0.0, hi=1e3),
-    "rho_air": Range(lo=0.0, hi=1e3),
-    "rotor_solidity": Range(lo=0.0, hi=1e3),
-    "rotor_area": Range(lo=0.0, hi=1e4),
-    "md_layout": Range(choices=MD_LAYOUTS),
-    "cluster_parents": Range(lo=1, hi=MAX_K, integer=True),
-    "cluster_sigma": _positive(1e7),
-}
+@dataclass(frozen=True)
+class Param:
+    """One row of the parameter table (docs/model.md section 10): the name, its accepted
+    range, unit, symbol and meaning; ``note`` a rule beyond the range; ``optional``: a
+    scenario file may lack it (it came after the first ``uavfog-scenario/1`` files, which
+    load with its default); ``shown``: the ``paper`` column when it is not the default.
+    The default itself is the ``Params`` field's (one place; ``tests/test_param_table.py``
+    checks that the rows are ``Params``'s fields, in order)."""
+
+    name: str
+    range: Range
+    unit: str = "-"
+    symbol: str = ""
+    doc: str = ""
+    note: str = ""
+    optional: bool = False
+    shown: str = ""
+
+
+_ROTARY = "rotary flight (section 7)"
+
+#: The parameter table, in ``Params`` order: the one source of ``RANGES``,
+#: ``OPTIONAL_PARAMS`` and docs/model.md section 10 (``scripts/param_table.py`` writes it).
+#: The ranges' ends keep every cost finite and non-zero rates representable in float64 (no
+#: underflow to a zero rate or a zero drawn task) and every array within memory; pairs must
+#: also satisfy ``ORDERED_PAIRS`` and ``N_o_max <= G^2``.
+PARAMETERS: tuple[Param, ...] = (
+    Param("S", Range(lo=1.0, hi=1e7), "m", "S", "side of the square area"),
+    Param("G", Range(lo=1, hi=MAX_G, integer=True), "cells per side", "G", "grid side; cell side a = S / G"),
+    Param("h", Range(lo=1e-3, hi=1e5), "m", "h", "UAV altitude"),
+    Param("K", Range(lo=0, hi=MAX_K, integer=True), "MDs", "K", "mobile devices", note="K lam <= 1e6 when generated"),
+    Param("N_c", _positive(1e6), "channels", "N_c", "channels shared by the offloaded tasks"),
+    Param("B", Range(lo=1.0, hi=1e12), "Hz", "B", "bandwidth of one channel"),
+    Param("N0_dBm_Hz", Range(lo=-250.0, hi=0.0), "dBm/Hz", "N0", "noise density"),
+    Param("beta0", Range(lo=1e-20, hi=1.0), "- (gain at 1 m)", "beta0", "channel gain at the reference distance"),
+    Param("R_comm", _positive(1e9), "m", "R_comm", "offloading range (horizontal)"),
+    Param("link_model", Range(choices=BUILTIN_LINK_MODELS, registered=link_model_names), "", "",
+          "link model (section 3)"),
+    Param("nlos_loss_dB", Range(lo=0.0, hi=300.0), "dB", "", "gain lost by a blocked link under `nlos`"),
+    Param("p_md_min", Range(lo=1e-6, hi=1e4), "W", "p_j min", "MD transmit power, lower bound"),
+    Param("p_md_max", Range(lo=1e-6, hi=1e4), "W", "p_j max", "MD transmit power, upper bound"),
+    Param("p_uav_min", Range(lo=1e-6, hi=1e4), "W", "p^U min", "UAV transmit power, lower bound"),
+    Param("p_uav_max", Range(lo=1e-6, hi=1e4), "W", "p^U max", "UAV transmit power, upper bound"),
+    Param("f_md_min", Range(lo=1e3, hi=1e13), "Hz", "f_j min", "MD CPU frequency, lower bound"),
+    Param("f_md_max", Range(lo=1e3, hi=1e13), "Hz", "f_j max", "MD CPU frequency, upper bound"),
+    Param("f_uav_min", Range(lo=1e3, hi=1e13), "Hz", "f^U min", "UAV CPU frequency per task, lower bound"),
+    Param("f_uav_max", Range(lo=1e3, hi=1e13), "Hz", "f^U max", "UAV CPU frequency per task, upper bound"),
+    Param("F_U", Range(lo=1e3, hi=1e14), "Hz", "F_U", "UAV CPU budget"),
+    Param("f_dc", Range(lo=1e3, hi=1e14), "Hz", "f_DC", "data-centre CPU frequency"),
+    Param("kappa_md", _positive(1e-15), "J/(cycle Hz^2)", "kappa_M", "MD energy coefficient"),
+    Param("kappa_uav", _positive(1e-15), "J/(cycle Hz^2)", "kappa_U", "UAV energy coefficient"),
+    Param("R_b", Range(lo=1.0, hi=1e12), "bit/s", "R_b", "backhaul rate UAV <-> DC, each way"),
+    Param("P_b", _positive(1e4), "W", "P_b", "UAV transmit power on the backhaul"),
+    Param("C_min", Range(lo=1e-6, hi=1e6), "channels", "", "channels of one offloaded task, lower bound"),
+    Param("C_max", Range(lo=1e-6, hi=1e6), "channels", "", "channels of one offloaded task, upper bound"),
+    Param("lam", Range(lo=0.0, hi=1e3), "tasks per MD", "lambda", "mean of the Poisson task count"),
+    Param("s_mean", Range(lo=1.0, hi=1e12), "bit", "E[s]", "mean input size"),
+    Param("o_mean", Range(lo=1.0, hi=1e12), "bit", "E[o]", "mean output size"),
+    Param("cycles_per_bit", Range(lo=1e-3, hi=1e6), "cycle/bit", "c/s", "work per input bit"),
+    Param("N_o_min", Range(lo=0, hi=MAX_G**2, integer=True), "cells", "N_o min", "obstacle count, lower end"),
+    Param("N_o_max", Range(lo=0, hi=MAX_G**2, integer=True), "cells", "N_o max", "obstacle count, upper end",
+          note="<= G^2"),
+    Param("md_layout", Range(choices=MD_LAYOUTS), "", "", "MD placement (section 1)", optional=True),
+    Param("cluster_parents", Range(lo=1, hi=MAX_K, integer=True), "parents", "", "cluster centres of `clustered`",
+          optional=True),
+    Param("cluster_sigma", _positive(1e7), "m", "sigma", "cluster spread of `clustered`", optional=True),
+    Param("eps_min", Range(lo=0.0, hi=1e6), "s/J", "eps min", "weight of energy, lower end of its draw"),
+    Param("eps_max", Range(lo=0.0, hi=1e6), "s/J", "eps max", "weight of energy, upper end of its draw"),
+    Param("v_max", Range(lo=1e-3, hi=1e4), "m/s", "v_max", "UAV speed"),
+    Param("L", Range(lo=1e-3, hi=1e4), "s", "L", "slot length"),
+    Param("M", Range(lo=0.0, hi=1e6), "kg", "M", "effective mass (break-even calibration, section 7)"),
+    Param("flight_model", Range(choices=FLIGHT_MODELS), "", "", "flight energy model (section 7)", optional=True),
+    Param("P0", Range(lo=0.0, hi=1e6), "W", "P0", f"blade profile power, {_ROTARY}", optional=True),
+    Param("P_i", Range(lo=0.0, hi=1e6), "W", "P_i", f"induced power in hover, {_ROTARY}", optional=True),
+    Param("U_tip", _positive(1e4), "m/s", "U_tip", f"rotor tip speed, {_ROTARY}", optional=True),
+    Param("v0_hover", _positive(1e3), "m/s", "v0", f"mean induced velocity in hover, {_ROTARY}", optional=True),
+    Param("d0", Range(lo=0.0, hi=1e3), "-", "d0", f"fuselage drag ratio, {_ROTARY}", optional=True),
+    Param("rho_air", Range(lo=0.0, hi=1e3), "kg/m^3", "rho", f"air density, {_ROTARY}", optional=True),
+    Param("rotor_solidity", Range(lo=0.0, hi=1e3), "-", "s", f"rotor solidity, {_ROTARY}", optional=True),
+    Param("rotor_area", Range(lo=0.0, hi=1e4), "m^2", "A", f"rotor disc area, {_ROTARY}", optional=True),
+    Param("phi", Range(lo=0.0, hi=100.0), "-", "phi", "turn cost of the trajectory value (section 6)"),
+    Param("eps", Range(lo=0.0, hi=1e6), "s/J", "eps", "weight of energy of this scenario",
+          shown="drawn from [eps_min, eps_max]"),
+)
+
+#: Every parameter's accepted range (from ``PARAMETERS``).
+RANGES: dict[str, Range] = {p.name: p.range for p in PARAMETERS}
+#: Parameters a scenario file may lack; a missing one takes the ``Params`` default (module doc).
+OPTIONAL_PARAMS = frozenset(p.name for p in PARAMETERS if p.optional)
 #: A task's input and output bits and work (docs/model.md section 2); the caps keep costs finite.
 TASK_RANGES = {"s": _positive(1e15), "o": Range(lo=0.0, hi=1e15), "c": _positive(1e21)}
-_ORDERED = [("p_md_min", "p_md_max"), ("p_uav_min", "p_uav_max"), ("f_md_min", "f_md_max"),
-            ("f_uav_min", "f_uav_max"), ("C_min", "C_max"), ("N_o_min", "N_o_max"), ("eps_min", "eps_max")]
+#: Pairs (lower, upper) of parameters that must be ordered, lower <= upper.
+ORDERED_PAIRS = [("p_md_min", "p_md_max"), ("p_uav_min", "p_uav_max"), ("f_md_min", "f_md_max"),
+                 ("f_uav_min", "f_uav_max"), ("C_min", "C_max"), ("N_o_min", "N_o_max"), ("eps_min", "eps_max")]
 
 
 def preset_params(preset: str, overrides: dict | None = None) -> Params:
@@ -256,14 +280,54 @@ def _draw_mds(rng: np.random.Generator, grid: Grid, params: Params) -> np.ndarra
                      for _ in range(params.K)]).reshape(-1, 2)
 
 
+#: Plain redraws of a clustered MD before ``_draw_near`` samples the square exactly, and
+#: the chance of the square under the MD's normal below which it does so at once.
+NEAR_TRIES = 100
+MIN_IN_SQUARE = 1e-3
+#: Truncated draws per call (the first free one is kept).
+NEAR_BATCH = 64
+
+
 def _draw_near(rng: np.random.Generator, grid: Grid, centre: np.ndarray, sigma: float, side: float,
                max_tries: int = 100_000) -> np.ndarray:
-    """``centre + N(0, sigma^2 I)`` redrawn until inside ``[0, side)^2`` and in a free cell."""
-    for _ in range(max_tries):
+    """``centre + N(0, sigma^2 I)`` redrawn until inside ``[0, side)^2`` and in a free cell.
+
+    After ``NEAR_TRIES`` plain draws, or at once when the square has a chance below
+    ``MIN_IN_SQUARE`` (a ``sigma`` far above ``side``), each coordinate is drawn from the normal truncated to ``[0, side)`` (the same
+    conditional distribution, with no rejection for the square), then redrawn only on the
+    free-cell test. InputError when even that finds no free cell (a ``sigma`` far below a
+    cell around a parent inside an obstacle): no free point has a representable chance."""
+    from scipy.special import ndtr
+
+    a, b = (0.0 - centre) / sigma, (side - centre) / sigma
+    in_square = float(np.prod(ndtr(b) - ndtr(a)))
+    for _ in range(NEAR_TRIES if in_square >= MIN_IN_SQUARE else 0):
         point = centre + rng.normal(0.0, sigma, size=2)
         if np.all((point >= 0.0) & (point < side)) and grid.is_free(grid.cell_of(point)):
             return point
-    raise InputError(f"params.cluster_sigma: no free cell found near parent {centre.tolist()} after {max_tries} draws")
+    below = np.nextafter(side, 0.0)
+    for _ in range(max_tries // NEAR_BATCH):
+        points = np.minimum(centre + sigma * _truncated_normal(rng, a, b, (NEAR_BATCH, 2)), below)
+        free = grid.is_free(grid.cell_of(points))
+        if np.any(free):
+            return points[int(np.argmax(free))]
+    raise InputError(f"params.cluster_sigma: {sigma:g} leaves no free cell a representable chance near parent "
+                     f"{centre.tolist()} (it lies in an obstacle); use a larger cluster_sigma or another seed")
+
+
+def _truncated_normal(rng: np.random.Generator, a, b, size) -> np.ndarray:
+    """Standard normal draws truncated to ``[a, b]`` per coordinate, by the inverse CDF
+    (mirrored so the interval sits on the precise left side of ``ndtr``); an interval so
+    deep in the tail that its CDF underflows gives its end nearest to 0."""
+    from scipy.special import ndtr, ndtri
+
+    flip = np.asarray(a) > 0
+    lo, hi = np.where(flip, -np.asarray(b), a), np.where(flip, -np.asarray(a), b)
+    top = ndtr(hi)
+    u = rng.uniform(ndtr(lo), top, size)
+    with np.errstate(divide="ignore"):
+        z = np.where(top > 0, np.clip(ndtri(u), lo, hi), hi)
+    return np.where(flip, -z, z)
 
 
 def scenario_from_map(map_path: str | Path, params: Params, seed: int | None, *, eps: float | None = None) -> Scenario:
@@ -316,6 +380,13 @@ def dumps(scenario: Scenario) -> str:
 
 
 def save(scenario: Scenario, path: str | Path) -> None:
+    """Write ``scenario`` to ``path``, after checking that ``load`` would accept it (a map
+    scenario whose preset needs more cells than the map has, say): what a later command
+    would refuse is refused here, InputError naming the file and the field."""
+    try:
+        from_json_dict(json.loads(dumps(scenario)))
+    except InputError as exc:
+        raise InputError(f"{path}: refusing to write a scenario that would not load back: {exc}") from None
     try:
         Path(path).write_text(dumps(scenario))
     except OSError as exc:
@@ -371,7 +442,7 @@ def _params_from_dict(values: dict, where: str, *, require_all: bool = False) ->
             if key not in values and key not in OPTIONAL_PARAMS:
                 raise InputError(f"{where}.{key}: missing parameter")
     checked = {key: _check_param(key, values[key], f"{where}.{key}") for key in values}
-    for lo, hi in _ORDERED:
+    for lo, hi in ORDERED_PAIRS:
         if lo in checked and hi in checked and checked[lo] > checked[hi]:
             raise InputError(f"{where}.{lo}: {checked[lo]} exceeds {hi} = {checked[hi]}")
     params = Params(**checked)

@@ -84,7 +84,7 @@ from typing import ClassVar
 import numpy as np
 
 from formulations.core import flight
-from formulations.core.errors import InfeasibleError
+from formulations.core.errors import InfeasibleError, InputError
 from formulations.core.model import Links, Scenario, links, own_links, trajectory_value
 from formulations.core.result import Result, SolveResult, Stopwatch, make_rng
 from formulations.mission.bounds import BOUNDS
@@ -116,7 +116,7 @@ class GlobalSettings:
 
     def __post_init__(self):
         if not self.bounds or any(b not in BOUNDS for b in self.bounds):
-            raise ValueError(f"bounds must be a non-empty tuple of {BOUNDS}, got {self.bounds!r}")
+            raise InputError(f"bounds must be a non-empty tuple of {BOUNDS}, got {self.bounds!r}")
 
 
 # ---------------------------------------------------------------------------------------

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from formulations.core.errors import InputError
 from formulations.core.model import Scenario, links
 from formulations.core.result import Callback, SolveResult, make_rng
 from formulations.core.feasibility import allowed_sites, random_sites
@@ -50,7 +51,7 @@ class GaSettings:
 
     def __post_init__(self):
         if not 0 <= self.n_elites < self.pop_size or self.tournament_size < 1:
-            raise ValueError("GaSettings needs 0 <= n_elites < pop_size and tournament_size >= 1")
+            raise InputError("GaSettings needs 0 <= n_elites < pop_size and tournament_size >= 1")
         check_budgets("GaSettings", self.max_iterations, self.time_limit)
 
 
@@ -115,6 +116,9 @@ def solve(scenario: Scenario, *, at=None, settings: GaSettings | None = None, rn
     problem = Problem(scenario, link, random_channels(scenario, gen), gen)
     allowed = allowed_sites(scenario, link).astype(float)
     P = settings.pop_size
+    cut = progress.too_slow(scenario, link, P)
+    if cut is not None:
+        return progress.result("ga", scenario, link, cut, seed, {"channels": problem.channels.tolist()})
 
     sites = random_sites(scenario, link, gen, P)
     reals = gen.random((P, problem.n_reals))
