@@ -223,7 +223,7 @@ def test_a_plugin_that_exits_is_one_line_in_a_fresh_process(tmp_path, small_path
     assert "'advx_exits'" in _one_error_line(proc.stderr)
 
 
-@pytest.mark.parametrize("argv", [["mission", "{path}", "--assign", "advx_low_objective", "--no-tdo"],
+@pytest.mark.parametrize("argv", [["mission", "{path}", "--assign", "advx_low_objective", "--stop", "end"],
                                   ["mission", "{path}", "--assign", "advx_high_bound", "--method", "global"]])
 def test_missions_see_only_vetted_answers(bad_site, small_path, capsys, argv):
     _, path = small_path

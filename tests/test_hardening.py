@@ -268,7 +268,7 @@ def test_mission_without_a_planned_path_exits_3(tmp_path, capsys, monkeypatch):
     sc.save(make_scenario("paper", 3), path)
     budget = next(f.name for f in fields(ompl.OmplSettings) if "iter" in f.name)  # the iteration budget
     monkeypatch.setitem(ompl.OmplSettings.__init__.__kwdefaults__, budget, 1)
-    code, out, err = cli(capsys, "mission", path, "--planner", "ompl", "--no-tdo", "--seed", "1", "--json")
+    code, out, err = cli(capsys, "mission", path, "--planner", "ompl", "--stop", "end", "--seed", "1", "--json")
     assert code == 3 and out == "", err
     assert err.count("\n") == 1 and err.startswith("uavfog: error: ") and "no path" in err, err
 

@@ -105,7 +105,7 @@ from compare.store import Store
 spec = sweep.scenario_spec("small", 2, link_model="halved")
 plain = sweep.scenario_spec("small", 2)
 runs = [sweep.make_run("solve", "exact", s, root=3) for s in (spec, plain)]
-runs.append(sweep.make_run("mission", "ca", spec, root=3, where={"planner": "straight", "stop": "tdo"}))
+runs.append(sweep.make_run("mission", "ca", spec, root=3, where={"planner": "straight", "stop": "search"}))
 with Store(sys.argv[1]) as store:
     stats = sweep.run_sweep(runs, store, jobs=2, progress=False)
     rows = store.get([r.key for r in runs])
