@@ -21,7 +21,7 @@ from formulations.mission import run as mission
 from formulations.mission import tdo
 from formulations.mission.slots import SlotLinks, count_pieces, slot_positions
 from formulations.paths import exact
-from tests.conftest import make_scenario
+from compare.testing import make_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 EIGHT = {"S": 800.0, "G": 8, "N_o_min": 10, "N_o_max": 10}

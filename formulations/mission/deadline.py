@@ -14,9 +14,13 @@ from __future__ import annotations
 
 import time
 
+from formulations.core.errors import UavfogError
 
-class Expired(Exception):
-    """Raised by ``Deadline.tick`` (a solve's callback) once the deadline has passed."""
+
+class Expired(UavfogError):
+    """Raised by ``Deadline.tick`` (a solve's callback) once the deadline has passed; the
+    mission's searches catch it (a ``UavfogError``, so the gate around a method's call,
+    ``formulations.gate``, passes it through)."""
 
 
 class Deadline:
