@@ -59,7 +59,7 @@ def one(seed: int, slot_L: float, search: str, jobs: int, regime: str = REFERENC
     scen = generate(preset_params("paper", overrides), seed, preset="paper")
     settings = registry.get("assignment", "ca").make_settings({})
     t0, cpu0 = time.perf_counter(), _cpu()
-    res = mission.run(scen, mission.METHODS["tdo"], tdo_settings=tdo.TdoSettings(search=search, jobs=jobs),
+    res = mission.run(scen, mission.METHODS["tdo"], settings=tdo.TdoSettings(search=search, jobs=jobs),
                       assign_settings=settings, rng=seed)
     row = {k: v for k, v in res.to_json().items() if k != "decision"}
     return {**row, "time_s": time.perf_counter() - t0, "cpu_s": _cpu() - cpu0, "n_tasks": scen.n_tasks}

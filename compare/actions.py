@@ -137,16 +137,30 @@ def plan(where: Grid | Scenario, planner: str, *, start=None, goal=None, options
 
 
 def mission_spec(method: str | None = None, *, planner: str | None = None, assign: str | None = None,
-                 tdo: bool | None = None) -> mission_run.MissionSpec:
-    """A paper combination (``method``) with its parts overridden; default straight, ca, TDO."""
-    base = mission_run.MissionSpec(planner="straight", assign="ca", tdo=True)
+                 stop: str | None = None) -> mission_run.MissionSpec:
+    """A combination of ``formulations.mission.run.METHODS`` (``method``; None: ``run.DEFAULT``,
+    the paper's TDO) with its parts overridden. ``stop`` may switch a path method between
+    ``end`` and ``search``; switching to or from ``global`` contradicts an explicit ``method``.
+    A switch of stop kind takes that kind's default assignment unless ``assign`` is given."""
+    base = mission_run.DEFAULT
     if method is not None:
         if method not in mission_run.METHODS:
-            raise InputError(f"--method: unknown method {method!r} (expected one of {', '.join(mission_run.METHODS)}, {global_stop.METHOD})")
+            raise InputError(f"method: unknown method {method!r} (expected one of {', '.join(mission_run.METHODS)})")
         base = mission_run.METHODS[method]
-    return mission_run.MissionSpec(planner=base.planner if planner is None else planner,
-                                   assign=base.assign if assign is None else assign,
-                                   tdo=base.tdo if tdo is None else tdo)
+    stop = base.stop if stop is None else stop
+    if stop not in mission_run.STOPS:
+        raise InputError(f"stop: unknown stop kind {stop!r} (expected one of {', '.join(mission_run.STOPS)})")
+    if method is not None and (stop == "global") != (base.stop == "global"):
+        raise InputError(f"stop: {stop!r} contradicts method {method!r} (stop {base.stop!r})")
+    if stop == "global":
+        if planner is not None:
+            raise InputError("planner: not used by the global stop (it searches every reachable cell)")
+    else:
+        planner = planner or base.planner or mission_run.DEFAULT.planner
+    if assign is None:
+        assign = base.assign if stop == base.stop else (mission_run.METHODS["global"] if stop == "global"
+                                                         else mission_run.DEFAULT).assign
+    return mission_run.MissionSpec(planner=None if stop == "global" else planner, assign=assign, stop=stop)
 
 
 #: How ``mission`` names its three groups of options in errors (the CLI passes its flags).
@@ -154,34 +168,32 @@ MISSION_OPTIONS = ("assign_options", "planner_options", "stop_options")
 
 
 def mission(scenario: Scenario, method: str | None = "tdo", *, planner: str | None = None, assign: str | None = None,
-            tdo: bool | None = None, search: str = "bound", jobs: int = 1, seed=None,
+            stop: str | None = None, search: str = "bound", jobs: int = 1, seed=None, time_limit: float | None = None,
             assign_options: dict | None = None, planner_options: dict | None = None,
             stop_options: dict | None = None, callback=None, names: tuple[str, str, str] = MISSION_OPTIONS):
-    """A mission (``formulations.mission.run``): ``MissionResult``; ``method="global"``: the
-    certified best stop anywhere (``formulations.mission.global_stop``): ``GlobalResult``.
-    ``*_options`` set the assignment method's, the planner's and the stop search's settings
-    (``TdoSettings``; ``GlobalSettings`` for ``global``)."""
+    """A mission through the one entry point ``formulations.mission.run.run``: a
+    ``MissionResult`` (stop ``end``, ``search``) or a ``GlobalResult`` (stop ``global``).
+    ``*_options`` set the assignment method's, the planner's and the stop's settings
+    (``TdoSettings``; ``GlobalSettings`` for ``global``); ``time_limit`` (s) bounds the whole call."""
     assign_name, planner_name, stop_name = names
-    if method == global_stop.METHOD:
-        if planner is not None or tdo is not None or planner_options:
-            raise InputError("planner/tdo: not used by the global method (it searches every reachable cell)")
-        name = assign or "best"
-        assign_settings = method_options.method_settings(registry.get("assignment", name), assign_options, option=assign_name)
-        settings = method_options.build(global_stop.GlobalSettings, stop_options, stop_name)
-        log.info("mission: global stop, assignment %s on %d tasks, seed %s, %s, %s", name, scenario.n_tasks, seed,
-                 assign_settings, settings)
-        return global_stop.solve(scenario, assign=name, assign_settings=assign_settings, settings=settings, rng=seed,
-                                 callback=callback)
-    spec = mission_spec(method, planner=planner, assign=assign, tdo=tdo)
+    spec = mission_spec(method, planner=planner, assign=assign, stop=stop)
+    time_limit = check_time_limit(time_limit)
     assign_settings = method_options.method_settings(registry.get("assignment", spec.assign), assign_options, option=assign_name)
-    planner_settings = planner_settings_for(spec.planner, planner_options, planner_name)
-    tdo_settings = method_options.build(stop_search.TdoSettings,
-                                        {"search": search, "jobs": jobs, **method_options.nested(stop_options, stop_name)}, stop_name)
-    log.info("mission: %s (planner %s, assignment %s, %s) on %d tasks, seed %s; %s, %s, %s", mission_run.method_name(spec),
-             spec.planner, spec.assign, "TDO stop" if spec.tdo else "stop at the path's end", scenario.n_tasks, seed,
-             assign_settings, planner_settings, tdo_settings)
-    return mission_run.run(scenario, spec, tdo_settings=tdo_settings, assign_settings=assign_settings,
-                           planner_settings=planner_settings, rng=seed, callback=callback)
+    if spec.stop == "global":
+        if planner_options:
+            raise InputError(f"{planner_name}: not used by the global stop (it searches every reachable cell)")
+        planner_settings = None
+        settings = method_options.build(global_stop.GlobalSettings, stop_options, stop_name)
+    else:
+        planner_settings = planner_settings_for(spec.planner, planner_options, planner_name)
+        settings = method_options.build(stop_search.TdoSettings,
+                                        {"search": search, "jobs": jobs, **method_options.nested(stop_options, stop_name)},
+                                        stop_name)
+    log.info("mission: %s (planner %s, assignment %s, stop %s) on %d tasks, seed %s, time limit %s; %s, %s, %s",
+             mission_run.method_name(spec), spec.planner, spec.assign, spec.stop, scenario.n_tasks, seed, time_limit,
+             assign_settings, planner_settings, settings)
+    return mission_run.run(scenario, spec, settings=settings, assign_settings=assign_settings,
+                           planner_settings=planner_settings, rng=seed, time_limit=time_limit, callback=callback)
 
 
 def planner_settings_for(planner: str, values: dict | None, option: str):

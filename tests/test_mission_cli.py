@@ -32,8 +32,8 @@ def _mission(capsys, *args):
 def test_mission_json_is_consistent(tmp_path, capsys, method):
     scen = make_scenario("small", 3, L=2.0)
     path = _write(tmp_path, scen)
-    code, out, _ = _mission(capsys, path, "--method", method, "--seed", "1")
-    assert code == 0
+    code, out, err = _mission(capsys, path, "--method", method, "--seed", "1")
+    assert code == 0, err
     for key in ("L", "t_stop", "stop", "S_at_stop", "flight_energy", "path_R", "method", "solve_time_s"):
         assert key in out
     assert out["method"] == method
@@ -63,8 +63,8 @@ def _decision(tmp_path, out):
 def test_tdo_is_no_worse_than_flying_to_the_end_or_staying(tmp_path, capsys):
     scen = make_scenario("small", 5, L=2.0)
     path = _write(tmp_path, scen)
-    _, with_tdo, _ = _mission(capsys, path, "--planner", "straight", "--assign", "ca", "--tdo", "--seed", "4")
-    _, end, _ = _mission(capsys, path, "--planner", "straight", "--assign", "ca", "--no-tdo", "--seed", "4")
+    _, with_tdo, _ = _mission(capsys, path, "--planner", "straight", "--assign", "ca", "--stop", "search", "--seed", "4")
+    _, end, _ = _mission(capsys, path, "--planner", "straight", "--assign", "ca", "--stop", "end", "--seed", "4")
     assert with_tdo["L"] <= end["L"]
     assert end["t_stop"] == end["T_end"]
     # L(0): the same seeded method at the start
@@ -110,7 +110,7 @@ def test_enclosed_target_exits_3(tmp_path, capsys):
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "not reachable" in lines[0]
     # the straight planner ignores obstacles (the paper's obstacle-free setting) and says so
-    code = main(["mission", path, "--planner", "straight", "--no-tdo", "--seed", "0", "--json"])
+    code = main(["mission", path, "--planner", "straight", "--stop", "end", "--seed", "0", "--json"])
     assert code == 0
     assert json.loads(capsys.readouterr().out)["crosses_obstacles"] is True  # it flies through the ring
 

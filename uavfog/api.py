@@ -48,16 +48,18 @@ def plan(where: Scenario | Grid | PathLike, planner: str = "exact", *, start=Non
 
 
 def mission(scen: Scenario | PathLike, method: str | None = "tdo", *, planner: str | None = None,
-            assign: str | None = None, tdo: bool | None = None, search: str = "bound", jobs: int = 1,
-            seed: int | None = None, assign_options: dict | None = None, planner_options: dict | None = None,
-            stop_options: dict | None = None) -> MissionResult | GlobalResult:
-    """A mission (``uavfog mission``): a paper combination (``method``) or ``planner``/
-    ``assign``/``tdo`` (``method=None``: straight, ca, TDO); ``method="global"``: the certified
-    best stop anywhere. ``*_options`` set the assignment method's, the planner's and the stop
-    search's settings (``TdoSettings``, or ``GlobalSettings`` for ``global``)."""
-    return actions.mission(actions.as_scenario(scen), method, planner=planner, assign=assign, tdo=tdo, search=search,
-                           jobs=jobs, seed=seed, assign_options=assign_options, planner_options=planner_options,
-                           stop_options=stop_options)
+            assign: str | None = None, stop: str | None = None, search: str = "bound", jobs: int = 1,
+            seed: int | None = None, time_limit: float | None = None, assign_options: dict | None = None,
+            planner_options: dict | None = None, stop_options: dict | None = None) -> MissionResult | GlobalResult:
+    """A mission (``uavfog mission``): a combination (``method``: ``ca``, ``tdo``, ``aco``,
+    ``ours``, ``global``; None: the paper's TDO) with ``planner``/``assign``/``stop``
+    (``end``, ``search``, ``global``) overridden, through ``formulations.mission.run.run``.
+    ``time_limit`` (s) bounds the whole call (status ``time_limit``, the best answer so far).
+    ``*_options`` set the assignment method's, the planner's and the stop's settings
+    (``TdoSettings``, or ``GlobalSettings`` for ``global``)."""
+    return actions.mission(actions.as_scenario(scen), method, planner=planner, assign=assign, stop=stop, search=search,
+                           jobs=jobs, seed=seed, time_limit=time_limit, assign_options=assign_options,
+                           planner_options=planner_options, stop_options=stop_options)
 
 
 def evaluate(scen: Scenario | PathLike, decision: Decision | SolveResult | dict | PathLike, at=None) -> Evaluation:

@@ -119,7 +119,8 @@ def mission_summary(obj: dict) -> list[str]:
     """``uavfog mission``: the combination, the stop slot and L with its parts, the path, the work."""
     parts = f"S {number(obj['S_at_stop'])} + flight energy {number(obj['flight_energy'])}"
     slot = f"{obj['t_stop']}" + (f" of {obj['T_end']} ({100 * obj['stop_fraction']:.3g} % of the way)" if "T_end" in obj else "")
-    how = obj.get("planner"), obj.get("assign"), ("TDO stop" if obj.get("tdo") else "path end") if "tdo" in obj else None
+    how = obj.get("planner"), obj.get("assign"), {"search": "stop search (TDO)", "end": "path end",
+                                                  "global": "global stop"}.get(obj.get("stop_kind"))
     return rows([
         ("method", obj["method"]), ("parts", ", ".join(h for h in how if h) or None), ("status", obj["status"]),
         ("L", number(obj["L"])), ("L parts", parts),

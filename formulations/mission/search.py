@@ -68,28 +68,30 @@ import time
 from collections import deque
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import Callable, ClassVar
 
 import numpy as np
 
 from formulations.core import flight
 from formulations.core.errors import InfeasibleError, InputError
 from formulations.core.model import Scenario, links
-from formulations.core.result import ANSWER_STATUSES, SolveResult, certified, json_number
+from formulations.core.result import ANSWER_STATUSES, Result, SolveResult, certified
 from formulations.mission.bounds import BOUNDS, Bounder
-from formulations.mission.slots import SlotLinks
+from formulations.mission.deadline import NEVER, Deadline, Expired
+from formulations.mission.slots import SlotLinks, count_pieces
 
 SEARCHES = ("bound", "scan")
 
 
 @dataclass(frozen=True, kw_only=True)
 class TdoSettings:
-    """``search``: ``bound`` (exact staircase branch and bound, ours) or ``scan`` (every
-    slot, the paper's Algorithm 3); ``bounds``: which interval bounds the search uses, in
-    order; ``n_levels``: frequency boxes of the cheap bound, ``n_dual_levels`` channel
-    levels of the dual bound; ``tdo=False`` stops at the path's end."""
+    """The stop search's settings (the mission's stop kind ``search``,
+    ``formulations.mission.run``): ``search``: ``bound`` (exact staircase branch and bound,
+    ours) or ``scan`` (every slot, the paper's Algorithm 3); ``bounds``: which interval
+    bounds the search uses, in order; ``n_levels``: frequency boxes of the cheap bound,
+    ``n_dual_levels`` channel levels of the dual bound; ``replay``: replay the runs of a
+    method that declares it (docs/tdo.md); ``jobs``: worker processes."""
 
-    tdo: bool = True
     search: str = "bound"
     bounds: tuple[str, ...] = ("cheap", "dual")
     n_levels: int = 64
@@ -120,10 +122,15 @@ class TdoRecord:
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
-class StopResult:
+class StopResult(Result):
     """The stop point: ``t_stop``, ``L = S + flight_energy`` at it, ``L(0)`` and ``L(T_end)``
-    (``L_start``, ``L_end``; every search solves both endpoints) and the search's work."""
+    (``L_start``, ``L_end``; every search solves both endpoints) and the search's work.
 
+    ``status`` (the result protocol, ``formulations.core.result.Result``): the assignment
+    status at the stop, ``time_limit`` when the time limit cut the search (``finished``
+    False); ``message`` says which."""
+
+    status: str = ""
     t_stop: int
     L: float
     S: float
@@ -135,28 +142,35 @@ class StopResult:
     L_end: float
     n_solves: int
     n_bounds: dict
-    n_pieces: int = 1
+    n_pieces: int | None = 1
     solved: dict = field(default_factory=dict)
     elapsed_s: float = 0.0
     n_replayed: int = 0
+    finished: bool = True
+
+    JSON_FIELDS: ClassVar[tuple] = (
+        "L", "t_stop", "stop", ("S_at_stop", "S"), "flight_energy", "T_end", "stop_fraction", "L_start", "L_end",
+        ("n_assignment_solves", "n_solves"), "n_bounds", "n_pieces", "n_replayed", "status", "message",
+        "assign_status", ("search_time_s", "elapsed_s"))
+
+    def __post_init__(self):
+        if not self.status:
+            object.__setattr__(self, "status", self.result.status if self.finished else "time_limit")
+        if not self.message:
+            object.__setattr__(self, "message", self.result.message if self.finished else
+                               "the time limit cut the stop search: the best slot solved by then")
+        super().__post_init__()
+
+    @property
+    def assign_status(self) -> str:
+        """The assignment method's own status at the stop."""
+        return self.result.status
 
     @property
     def stop_fraction(self) -> float:
         """``t* / T_end``; 0 when ``T_end = 0`` (a path of zero length: the UAV stays at its
         start, which is also the end, so it does not fly)."""
         return self.t_stop / self.T_end if self.T_end else 0.0
-
-    def to_json(self) -> dict:
-        """The stop fields of the docs/interface.md mission object."""
-        return {
-            "L": json_number(self.L), "t_stop": int(self.t_stop), "stop": [float(v) for v in self.stop],
-            "S_at_stop": json_number(self.S), "flight_energy": float(self.flight_energy), "T_end": int(self.T_end),
-            "stop_fraction": float(self.stop_fraction), "L_start": json_number(self.L_start),
-            "L_end": json_number(self.L_end), "n_assignment_solves": int(self.n_solves),
-            "n_bounds": dict(self.n_bounds), "n_pieces": int(self.n_pieces), "n_replayed": int(self.n_replayed),
-            "status": self.result.status,
-            "search_time_s": float(self.elapsed_s),
-        }
 
 
 def stop_cost(scenario: Scenario, S: float, t: int) -> float:
@@ -307,10 +321,15 @@ class _Solver:
             s2 += 1
         return s1, s2
 
-    def result(self, n_bounds: dict, *, stop: int | None = None, n_pieces: int = 1) -> StopResult:
+    def result(self, n_bounds: dict, *, stop: int | None = None, n_pieces: int | None = 1,
+               finished: bool = True) -> StopResult:
         """The incumbent (or slot ``stop``) as a ``StopResult``; solves both endpoints.
 
-        A replayed stop is solved at the end, and its solve must give the replayed L."""
+        A replayed stop is solved at the end, and its solve must give the replayed L. A search
+        cut by its deadline (``finished`` False) solves nothing more, except slot ``stop``
+        (or slot 0) by ``solve_at.last`` when nothing was solved: the best answer so far."""
+        if not finished:
+            return self._cut(n_bounds, stop=stop, n_pieces=n_pieces)
         L_start, L_end = self.solve(0), self.solve(self.T_end)
         Lt, t = self.best if stop is None else (self.solved[stop][0], stop)
         if not math.isfinite(Lt):
@@ -327,6 +346,25 @@ class _Solver:
                           solved={k: v[0] for k, v in self.solved.items()}, elapsed_s=time.perf_counter() - self.clock,
                           n_replayed=len(self.replayed))
 
+    def _cut(self, n_bounds: dict, *, stop: int | None, n_pieces: int | None) -> StopResult:
+        """``result`` of a search its deadline cut: the best slot solved (not replayed)."""
+        want = 0 if stop is None else stop
+        if (stop is not None and stop not in self.solved) or not self.solved:
+            self.integrate(want, want, (want, self.work.solve_at.last(self.slots[want]), None, None))
+        if stop is None:
+            Lt, t = min((v[0], k) for k, v in self.solved.items())
+        else:
+            Lt, t = self.solved[stop][0], stop
+        if not math.isfinite(Lt):
+            raise InfeasibleError("no feasible assignment at any slot solved within the time limit")
+        _, res, S = self.solved[t]
+        ends = [self.solved[k][0] if k in self.solved else math.nan for k in (0, self.T_end)]
+        return StopResult(t_stop=t, L=Lt, S=S, flight_energy=flight.flight_energy(self.scenario.params, t),
+                          stop=self.slots[t], result=res, T_end=self.T_end, L_start=ends[0], L_end=ends[1],
+                          n_solves=len(self.solved), n_bounds=n_bounds, n_pieces=n_pieces,
+                          solved={k: v[0] for k, v in self.solved.items()}, elapsed_s=time.perf_counter() - self.clock,
+                          n_replayed=len(self.replayed), finished=False)
+
 
 #: Relative amount by which a batched replayed L is lowered before it may discard a slot.
 REPLAY_MARGIN = 1e-9
@@ -342,23 +380,39 @@ def _runs(ts: np.ndarray) -> list[tuple[int, int]]:
     return [(int(ts[a]), int(ts[b])) for a, b in zip(starts, ends)]
 
 
-def scan(scenario: Scenario, slots: np.ndarray, solve_at: Callable, *, callback=None) -> StopResult:
-    """The paper's Algorithm 3: solve every slot, ``t* = argmin L(t)`` (first index on ties)."""
+def scan(scenario: Scenario, slots: np.ndarray, solve_at: Callable, *, callback=None,
+         deadline: Deadline = NEVER) -> StopResult:
+    """The paper's Algorithm 3: solve every slot, ``t* = argmin L(t)`` (first index on ties).
+    Cut by ``deadline`` (``solve_at`` raising ``Expired``): the best slot solved."""
     s = _Solver(scenario, slots, solve_at, callback)
-    for t in range(len(slots)):
-        s.solve(t)
-    return s.result({})
+    n_pieces = None
+    try:
+        n_pieces = count_pieces(scenario, slots, deadline=deadline)
+        for t in range(len(slots)):
+            if deadline.expired():
+                raise Expired
+            s.solve(t)
+    except Expired:
+        return s.result({}, n_pieces=n_pieces, finished=False)
+    return s.result({}, n_pieces=n_pieces)
 
 
-def end_only(scenario: Scenario, slots: np.ndarray, solve_at: Callable, *, callback=None) -> StopResult:
-    """Methods without TDO: stop at the path's end, ``t = T_end`` (``L(0)`` is solved too)."""
+def end_only(scenario: Scenario, slots: np.ndarray, solve_at: Callable, *, callback=None,
+             deadline: Deadline = NEVER) -> StopResult:
+    """Methods without TDO: stop at the path's end, ``t = T_end`` (``L(0)`` is solved too);
+    ``n_pieces`` None (no search looks at the pieces)."""
     s = _Solver(scenario, slots, solve_at, callback)
-    s.solve(s.T_end)
-    return s.result({}, stop=s.T_end)
+    try:
+        s.solve(s.T_end)
+        if deadline.expired():
+            raise Expired
+        return s.result({}, stop=s.T_end, n_pieces=None)
+    except Expired:
+        return s.result({}, stop=s.T_end, n_pieces=None, finished=False)
 
 
 def search(scenario: Scenario, slots: np.ndarray, solve_at: Callable, *, settings: TdoSettings | None = None,
-           callback=None, slot_links: SlotLinks | None = None) -> StopResult:
+           callback=None, slot_links: SlotLinks | None = None, deadline: Deadline = NEVER) -> StopResult:
     """The staircase branch and bound (module doc: the intervals, the bound, the proof).
 
     Queue entries ``(ell, t1, t2, level, b)``: ``ell`` the interval's bound on L, ``level`` the
@@ -369,12 +423,17 @@ def search(scenario: Scenario, slots: np.ndarray, solve_at: Callable, *, setting
     running solve is taken in, and solves are taken in in the order they were started, so
     the intervals chosen, and with them a run's answer and work, do not depend on the
     timing of its workers. Slot 0 is solved in this process before the workers start.
+    Past ``deadline`` (checked before each interval is taken; a running solve raises
+    ``Expired``) it returns the best slot solved, ``finished`` False.
     """
     settings = settings or TdoSettings()
-    slot_links = slot_links or SlotLinks.of(scenario, slots)
+    try:
+        slot_links = slot_links or SlotLinks.of(scenario, slots, deadline=deadline)
+    except Expired:  # cut before the pieces were known: the best answer is slot 0's
+        return _Solver(scenario, slots, solve_at, callback).result({}, n_pieces=None, finished=False)
     s = _Solver(scenario, slots, solve_at, callback, slot_links, replay=settings.replay)
     bound = Bounder(scenario, slot_links, kinds=settings.bounds, n_levels=settings.n_levels,
-                    n_dual_levels=settings.n_dual_levels)
+                    n_dual_levels=settings.n_dual_levels, deadline=deadline)
     kinds = settings.bounds
 
     def entry(t1, t2, level, inherited):
@@ -385,18 +444,23 @@ def search(scenario: Scenario, slots: np.ndarray, solve_at: Callable, *, setting
         L_inc, t_inc = s.best
         return ell > L_inc or (ell >= L_inc and t1 > t_inc)
 
-    s.solve(0)  # in this process, before the workers fork: they inherit what it loaded (compiled kernels)
+    pieces = slot_links.pieces()
+    try:
+        s.solve(0)  # in this process, before the workers fork: they inherit what it loaded (compiled kernels)
+    except Expired:
+        return s.result(bound.counts, n_pieces=len(pieces), finished=False)
     pool = None
     if settings.jobs > 1:
         pool = ProcessPoolExecutor(settings.jobs, initializer=_init_worker, initargs=(s.work,))
     dispatch = (lambda job: pool.submit(_run_in_worker, job)) if pool else s.work
     try:
         pending = deque([(s.T_end, s.T_end, (s.T_end, s.T_end), -math.inf, dispatch((s.T_end, s.T_end)))])
-        pieces = slot_links.pieces()
         offload_run = slot_links.offload_runs()
         heap = [entry(t1, t2, 0, -math.inf) for t1, t2 in pieces]
         heapq.heapify(heap)
         while heap or pending:
+            if deadline.expired():
+                raise Expired
             if heap and len(pending) < settings.jobs:
                 ell, t1, t2, level, b = heapq.heappop(heap)
                 if discard(ell, t1):
@@ -431,6 +495,8 @@ def search(scenario: Scenario, slots: np.ndarray, solve_at: Callable, *, setting
                 if a <= z:
                     heapq.heappush(heap, entry(a, z, 0, b))
         return s.result(bound.counts, n_pieces=len(pieces))
+    except Expired:
+        return s.result(bound.counts, n_pieces=len(pieces), finished=False)
     finally:
         if pool is not None:
             pool.shutdown(cancel_futures=True)

@@ -78,7 +78,7 @@ def target_policy(env) -> PathPolicy:
 def tdo_policy(env) -> PathPolicy:
     """To the TDO stop with ``best`` (module doc)."""
     base = env.unwrapped
-    res = tdo.solve(base.scenario, assign=registry.load("assignment", "best"), rng=base.solver_seed)
+    res = tdo.solve(base.scenario, assign="best", rng=base.solver_seed)
     if res.t_stop == 0:
         return PathPolicy(np.array(base._cell0)[None])
     return path_to(env, nearest_reachable_cell(env, res.stop))

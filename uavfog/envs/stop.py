@@ -160,7 +160,7 @@ class StopEnv(gym.Env):
         (cached per scenario and cell; the method runs with ``solver_seed``, as the certificate's)."""
         key = (self.assign, cell)
         if key not in self._cache.solves:
-            solve_at = slot_solver(registry.load("assignment", self.assign), self.scenario, seed=self.solver_seed)
+            solve_at = slot_solver(self.assign, self.scenario, seed=self.solver_seed)
             res = solve_at(q)
             self._cache.solves[key] = (float(certified_objective(self.scenario, res, q)), res.status)
         return self._cache.solves[key]
