@@ -15,7 +15,7 @@ from formulations.mission.slots import SlotLinks
 from heuristics.assignment import ca, pso, replay
 from heuristics.assignment.swarm import Termination
 from compare.testing import make_scenario
-from tests.support import REPLAY_CA, REPLAY_PSO
+from tests.support import FAST_CA, REPLAY_CA, REPLAY_PSO
 
 FIELDS = [f.name for f in dataclasses.fields(Decision)]
 
