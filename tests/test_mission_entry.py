@@ -11,6 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from formulations.core.jobs import max_jobs
+
 from compare.cli import main
 from formulations import registry
 from formulations.core import scenario as sc
@@ -101,7 +103,7 @@ def test_usable_methods_exclude_the_bounds():
     assert {"ca", "best"} <= set(mission.usable("assignment")) and {"straight", "exact"} <= set(mission.usable("planner"))
 
 
-@pytest.mark.parametrize("jobs", [0, mission.MAX_JOBS + 1, 1_000_000_000])
+@pytest.mark.parametrize("jobs", [0, max_jobs() + 1, 1_000_000_000])
 def test_jobs_outside_the_documented_range_are_refused(jobs):
     with pytest.raises(InputError, match="jobs"):
         mission.run(make_scenario("small", 8, **EIGHT), mission.METHODS["tdo"], jobs=jobs, rng=0)

@@ -38,7 +38,7 @@ def register(sub) -> None:
                    f"best stop anywhere; default {mission.DEFAULT.stop})")
     p.add_argument("--search", default=None, help="bound (exact, few solves; default) | scan (every slot)")
     p.add_argument("--jobs", type=int, default=None, metavar="N",
-                   help=f"worker processes of the bound search (1 to {mission.MAX_JOBS}, default 1; the same stop for any N)")
+                   help="worker processes of the bound search (1 to 4 per core, default 1; the same stop for any N)")
     p.add_argument("--time-limit", type=float, default=None, metavar="S",
                    help="wall-clock limit of the whole mission: the best answer so far, status time_limit")
     add_option_flag(p, "--assign-option", "the assignment method's")

@@ -35,7 +35,8 @@ cell flies the one-cell path (UAV start, cell centre, MD).
 
 Refused up front (``InputError``, exit code 2): a method that declares ``bound_only`` (a bound
 with no decision or path, e.g. ``relax``, ``euclid``), an empty batch (one rule for every
-stop kind: there is no target MD and nothing to serve) and ``jobs`` outside ``1..MAX_JOBS``.
+stop kind: there is no target MD and nothing to serve) and ``jobs`` outside ``1..max_jobs()``
+(``formulations.core.jobs``: 4 per usable core).
 
 ``time_limit`` (seconds) bounds the whole call: the planner gets what is left as its own
 limit when it takes one, then the stop search or the global search stops at the deadline
@@ -52,6 +53,7 @@ import numpy as np
 
 from formulations import registry
 from formulations.core.errors import InfeasibleError, InputError
+from formulations.core.jobs import check_jobs
 from formulations.core.model import Scenario, trajectory_value
 from formulations.core.result import Result, Stopwatch, make_rng
 from formulations.core.scenario import target_md
@@ -66,7 +68,6 @@ STRAIGHT = "straight"
 STOPS = ("end", "search", "global")
 #: Most worker processes of a stop search (``jobs``); more cannot help on any machine we know
 #: and would only fork until the process limit.
-MAX_JOBS = 256
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -243,8 +244,7 @@ def check(scenario: Scenario, spec: MissionSpec, *, jobs: int = 1) -> None:
         if "bound_only" in registry.get(kind, name).capabilities:
             raise InputError(f"{option}: {name!r} returns a bound, not a {'decision' if kind == 'assignment' else 'path'}; "
                              f"a mission can use {', '.join(usable(kind))}")
-    if not isinstance(jobs, int) or not 1 <= jobs <= MAX_JOBS:
-        raise InputError(f"jobs: must be an integer from 1 to {MAX_JOBS}, got {jobs!r}")
+    check_jobs(jobs, "jobs")
     if scenario.n_tasks == 0:
         raise InputError("tasks: the batch is empty, so there is no target MD and nothing to serve")
 
