@@ -72,12 +72,7 @@ def check_point(scenario: Scenario, point, name: str = "at") -> np.ndarray | Non
     """A position in metres inside the area and in a free cell (docs/interface.md section 1)."""
     if point is None:
         return None
-    q = np.asarray(point, dtype=float)
-    if q.shape != (2,) or not np.all(np.isfinite(q)):
-        raise InputError(f"{name}: expected two finite numbers (x, y), got {point!r}")
-    S = scenario.params.S
-    if not np.all((q >= 0) & (q < S)):
-        raise InputError(f"{name}: point {q.tolist()} outside the area [0, {S:g})^2")
+    q = _in_area(point, name, scenario)
     if not scenario.grid.is_free(scenario.grid.cell_of(q)):
         raise InputError(f"{name}: point {q.tolist()} lies in an obstacle cell")
     return q

@@ -7,6 +7,8 @@ tests, random UAV positions, and the cheap heuristic settings of the mission tes
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -79,3 +81,17 @@ def random_position(scen, rng: np.random.Generator) -> np.ndarray:
         if scen.grid.is_free(scen.grid.cell_of(q)) and np.any(np.hypot(*(scen.mds - q).T) <= p.R_comm):
             return q
     return scen.mds[0]
+
+
+def dist_info(site: Path, dist: str, version: str = "0.1", *, entry_points: str | None = None,
+              record: list[str] | None = None) -> Path:
+    """``site/DIST-VERSION.dist-info`` as an installed distribution has it: METADATA, and
+    ``entry_points.txt`` (its text) and ``RECORD`` (the files it owns) when given."""
+    info = site / f"{dist.replace('-', '_')}-{version}.dist-info"
+    info.mkdir(parents=True)
+    (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {dist}\nVersion: {version}\n")
+    if entry_points is not None:
+        (info / "entry_points.txt").write_text(entry_points)
+    if record is not None:
+        (info / "RECORD").write_text("".join(f"{f},,\n" for f in (*record, f"{info.name}/METADATA", f"{info.name}/RECORD")))
+    return info

@@ -26,6 +26,7 @@ from compare.cli import main as cli_main
 from formulations import registry
 from formulations.core import scenario as sc
 from formulations.core.model import MD, UAV, Decision, evaluate
+from tests.support import dist_info
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -110,13 +111,10 @@ def _write_site(root: Path, *, broken: bool) -> Path:
         specs.append(f"    MethodSpec(name='advx_{name}', kind='assignment', module='advx_pkg.{name}', capabilities={caps}),")
     (pkg / "specs.py").write_text("from formulations.registry import MethodSpec\n\nSPECS = (\n" + "\n".join(specs) + "\n)\n")
     (pkg / "broken.py").write_text(BROKEN_MODULE)
-    info = site / "advx_pkg-0.1.dist-info"
-    info.mkdir()
-    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: advx-pkg\nVersion: 0.1\n")
     eps = ["[uavfog.methods]", "bad = advx_pkg.specs:SPECS"]
     if broken:
         eps += [f"{name} = {value}" for name, value in BROKEN_ENTRY_POINTS.items()]
-    (info / "entry_points.txt").write_text("\n".join(eps) + "\n")
+    dist_info(site, "advx-pkg", entry_points="\n".join(eps) + "\n")
     return site
 
 

@@ -18,6 +18,7 @@ from formulations import registry
 from formulations.core.errors import InputError
 from formulations.data import movingai_dir
 from heuristics.assignment.pso import PsoSettings
+from tests.support import dist_info
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -169,10 +170,7 @@ def test_methods_json_lists_every_registered_method_with_its_defaults(capsys):
 
 def test_methods_lists_the_example_plugin_from_its_entry_point(tmp_path):
     """The example's pyproject entry point, as an installed distribution would declare it."""
-    info = tmp_path / "uavfog_greedy_example-0.1.0.dist-info"
-    info.mkdir()
-    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: uavfog-greedy-example\nVersion: 0.1.0\n")
-    (info / "entry_points.txt").write_text("[uavfog.methods]\ngreedy = uavfog_greedy:SPEC\n")
+    dist_info(tmp_path, "uavfog-greedy-example", "0.1.0", entry_points="[uavfog.methods]\ngreedy = uavfog_greedy:SPEC\n")
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), str(ROOT / "examples" / "greedy"), str(tmp_path)])}
     proc = subprocess.run([sys.executable, "-m", "uavfog", "methods", "--kind", "assignment", "--json"], cwd=tmp_path,
                           env=env, capture_output=True, text=True, timeout=300)

@@ -16,6 +16,7 @@ import pytest
 
 import uavfog
 from compare.cli import main
+from tests.support import dist_info
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("uavfog", "compare", "heuristics", "formulations")
@@ -91,10 +92,7 @@ def fake_distribution(site: Path, package: str, dist: str = "foo") -> None:
     """``site/package/__init__.py`` owned (RECORD) by distribution ``dist`` 1.0."""
     (site / package).mkdir(parents=True)
     (site / package / "__init__.py").write_text("VALUE = 'not uavfog'\n")
-    info = site / f"{dist}-1.0.dist-info"
-    info.mkdir()
-    (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {dist}\nVersion: 1.0\n")
-    (info / "RECORD").write_text(f"{package}/__init__.py,,\n{info.name}/METADATA,,\n{info.name}/RECORD,,\n")
+    dist_info(site, dist, "1.0", record=[f"{package}/__init__.py"])
 
 
 @pytest.mark.parametrize("package", ["formulations", "compare"])

@@ -16,6 +16,7 @@ import pytest
 
 from formulations.core import links
 from formulations.core.errors import InputError
+from tests.support import dist_info
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -50,10 +51,7 @@ def link_site(tmp_path):
     pkg.mkdir(parents=True)
     (pkg / "__init__.py").write_text("")
     (pkg / "links.py").write_text(textwrap.dedent(HALVED))
-    info = site / "byo_link_pkg-0.1.dist-info"
-    info.mkdir()
-    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: byo-link-pkg\nVersion: 0.1\n")
-    (info / "entry_points.txt").write_text(ENTRY_POINTS)
+    dist_info(site, "byo-link-pkg", entry_points=ENTRY_POINTS)
     return site
 
 

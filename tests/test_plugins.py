@@ -23,6 +23,7 @@ from formulations.core import scenario as sc
 from formulations.core.model import MD, Decision, evaluate, links
 from formulations.core.result import SolveResult
 from heuristics.assignment import ran
+from tests.support import dist_info
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -80,10 +81,7 @@ def toy_site(tmp_path, monkeypatch):
     pkg.mkdir(parents=True)
     (pkg / "__init__.py").write_text("")
     (pkg / "toy.py").write_text(textwrap.dedent(TOY_MODULE))
-    info = site / "byo_toy_pkg-0.1.dist-info"
-    info.mkdir()
-    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: byo-toy-pkg\nVersion: 0.1\n")
-    (info / "entry_points.txt").write_text(ENTRY_POINTS)
+    dist_info(site, "byo-toy-pkg", entry_points=ENTRY_POINTS)
     monkeypatch.syspath_prepend(str(site))
     monkeypatch.setattr(registry, "_ENTRY_POINTS_LOADED", False)
     yield site

@@ -36,7 +36,7 @@ from formulations.core.model import MD, Decision, evaluate, links
 from formulations.core.result import certified
 from formulations.core.scenario import preset_params
 from formulations.mission.search import certified_objective
-from uavfog.envs.world import Caches, draw_scenario, scenario_key, scenario_spec
+from uavfog.envs.world import Caches, episode_scenario, scenario_key, scenario_spec
 
 COMPLETIONS = ("closed_form", "nlp")
 POSITIONS = ("start", "random")
@@ -81,12 +81,7 @@ class AssignEnv(gym.Env):
 
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
-        options = options or {}
-        preset, overrides = scenario_spec(self._base, options)
-        scenario = options.get("scenario")
-        if scenario is None:
-            scenario = draw_scenario(self.np_random, preset, overrides, max_tasks=self.max_tasks,
-                                     scenario_seed=options.get("scenario_seed"))
+        scenario = episode_scenario(self.np_random, self._base, options, max_tasks=self.max_tasks)
         if not 0 < scenario.n_tasks <= self.max_tasks:
             raise InputError(f"scenario: the batch has {scenario.n_tasks} tasks; Assign-v0 takes 1..{self.max_tasks}")
         self.scenario = scenario

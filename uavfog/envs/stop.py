@@ -28,7 +28,7 @@ from formulations.core.scenario import target_md
 from formulations.mission import global_stop
 from formulations.mission.search import certified_objective
 from formulations.mission.tdo import slot_solver
-from uavfog.envs.world import MOVE_CELLS, MOVES, Caches, draw_scenario, move_table, scenario_key, scenario_spec
+from uavfog.envs.world import MOVE_CELLS, MOVES, Caches, episode_scenario, move_table, scenario_key
 
 STOP = len(MOVES)
 REWARDS = ("sparse", "flight")
@@ -71,11 +71,7 @@ class StopEnv(gym.Env):
 
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
-        options = options or {}
-        preset, overrides = scenario_spec(self._base, options)
-        scenario = options.get("scenario")
-        if scenario is None:
-            scenario = draw_scenario(self.np_random, preset, overrides, scenario_seed=options.get("scenario_seed"))
+        scenario = episode_scenario(self.np_random, self._base, options)
         self._start_episode(scenario)
         return self._observation(), self._step_info()
 

@@ -55,6 +55,18 @@ def scenario_spec(base: dict, options: dict | None) -> tuple[str, dict]:
     return preset, overrides
 
 
+def episode_scenario(rng: np.random.Generator, base: dict, options: dict | None, *,
+                     max_tasks: int | None = None) -> Scenario:
+    """The scenario of an episode that ``reset(options=...)`` starts: ``options["scenario"]``
+    as is, else drawn (``draw_scenario``) from the preset and overrides of ``scenario_spec``."""
+    options = options or {}
+    preset, overrides = scenario_spec(base, options)
+    scenario = options.get("scenario")
+    if scenario is not None:
+        return scenario
+    return draw_scenario(rng, preset, overrides, max_tasks=max_tasks, scenario_seed=options.get("scenario_seed"))
+
+
 def draw_scenario(rng: np.random.Generator, preset: str, overrides: dict, *, max_tasks: int | None = None,
                   scenario_seed: int | None = None) -> Scenario:
     """The episode's scenario: ``scenario_seed`` if given, else the first seed drawn from
