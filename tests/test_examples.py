@@ -78,6 +78,7 @@ def test_greedy_plugin_pyproject_names_the_spec(monkeypatch):
     assert dataclasses.is_dataclass(cls) and isinstance(spec.make_settings(), cls)
 
 
+@pytest.mark.slow  # 36 s (OMPL and ACO on a 256 x 256 map): keeps the default run under 10 minutes
 def test_movingai_paths(tmp_path):
     out = tmp_path / "movingai"
     run_example([EXAMPLES / "movingai_paths.py", "--out", out], tmp_path)

@@ -11,12 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from formulations.core.jobs import max_jobs
-
 from compare.cli import main
 from formulations import registry
 from formulations.core import scenario as sc
 from formulations.core.errors import InputError
+from formulations.core.jobs import max_jobs
 from formulations.core.scenario import target_md
 from formulations.mission import global_stop as gs
 from formulations.mission import run as mission
@@ -114,6 +113,16 @@ def test_cli_refuses_a_billion_jobs(tmp_path, capsys):
     sc.save(make_scenario("small", 8, **EIGHT), path)
     code, _, err = _cli(capsys, str(path), "--jobs", "1000000000", "--seed", "0")
     assert code == 2 and "jobs" in err
+
+
+@pytest.mark.parametrize("overrides,what", [({"G": 1024}, "flight field"), ({"K": 2000, "R_comm": 8000}, "bound at the start")])
+def test_a_global_search_whose_setup_cannot_fit_its_limit_is_refused_up_front(overrides, what):
+    """The flight field over every cell and the start's bound over every task cannot be cut:
+    under a limit they cannot meet, the global search refuses before starting them."""
+    scen = make_scenario("paper", 1, **overrides)
+    with pytest.raises(InputError, match=what):
+        mission.run(scen, mission.METHODS["global"], time_limit=1e-3)
+    gs.refuse_unless_the_setup_fits(scen, gs.Deadline(None), gs.GlobalSettings().n_levels)  # no limit: nothing refused
 
 
 def test_region_links_are_each_mds_own_links_at_the_nearest_point():

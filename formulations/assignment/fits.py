@@ -40,5 +40,5 @@ def refuse_unless_fits(method: str, scenario: Scenario, time_limit: float | None
     setup(first_tasks(scenario, SAMPLE))
     estimate = SAFETY * clock.elapsed() * n / SAMPLE
     if elapsed_s + clock.elapsed() + estimate > time_limit:
-        raise InputError(f"{method}: --time-limit {time_limit:g} s cannot hold the set-up of {n} tasks ({what}: about "
+        raise InputError(f"{method}: --time-limit {time_limit:.3g} s cannot hold the set-up of {n} tasks ({what}: about "
                          f"{estimate:.3g} s, timed on {SAMPLE} tasks); raise the limit or use a heuristic (ga, pso, ca)")

@@ -84,7 +84,9 @@ from typing import ClassVar
 import numpy as np
 
 from formulations.core import flight
+from formulations.assignment import fits
 from formulations.core.errors import InfeasibleError, InputError
+from formulations.core.grid import Grid
 from formulations.core.model import Links, Scenario, links, own_links, trajectory_value
 from formulations.core.result import Result, SolveResult, Stopwatch, make_rng
 from formulations.mission.bounds import BOUNDS
@@ -154,6 +156,41 @@ def flight_field(scenario: Scenario) -> FlightField:
     length = lead + grid.cell * octile_distances(grid, [c0])[0]
     slots = np.where(np.isfinite(length), slots_for_length(np.where(np.isfinite(length), length, 0.0), p.v_max, p.L), -1)
     return FlightField(start_cell=(int(c0[0]), int(c0[1])), length=length, slots=slots)
+
+
+#: Side of the square of cells the flight field's set-up is timed on under a time limit.
+FIELD_SAMPLE = 128
+#: The set-up grows faster than the cells (caches): measured 1.1, 2.0 and 3.8 times the
+#: linear extrapolation at 256^2, 1024^2 and 2048^2 cells, below (cells / sample)^1.25.
+FIELD_GROWTH = 1.25
+
+
+def refuse_unless_the_setup_fits(scenario: Scenario, deadline: Deadline, n_levels: int) -> None:
+    """Under a deadline, the two set-up steps no deadline can cut (the flight field's
+    Dijkstra over every cell, and the cheap bound at the start over every task) are timed
+    on a sample (``FIELD_SAMPLE`` x ``FIELD_SAMPLE`` cells of the grid; ``fits.SAMPLE``
+    tasks), extrapolated (cells to the power ``FIELD_GROWTH``, tasks linearly; times
+    ``fits.SAFETY``) and refused with one line
+    (InputError, exit 2) when they could not end before the deadline (docs/interface.md
+    "mission": ``--time-limit``)."""
+    if deadline.at is None:
+        return
+    grid = scenario.grid
+    n_cells = grid.width * grid.height
+    if n_cells > FIELD_SAMPLE ** 2:
+        blocked = grid.blocked[:FIELD_SAMPLE, :FIELD_SAMPLE]
+        free = np.argwhere(~blocked)
+        if len(free):
+            octile_distances(Grid(blocked, grid.cell), free[:1])  # the first call may compile: time a second
+            clock = Stopwatch()
+            octile_distances(Grid(blocked.copy(), grid.cell), free[:1])  # a new grid: its cell graph is built again
+            estimate = fits.SAFETY * clock.elapsed() * (n_cells / FIELD_SAMPLE ** 2) ** FIELD_GROWTH
+            if estimate > deadline.remaining():
+                raise InputError(f"global: --time-limit cannot hold the flight field over {grid.width} x {grid.height} "
+                                 f"cells (about {estimate:.3g} s, timed on {FIELD_SAMPLE} x {FIELD_SAMPLE}); "
+                                 "raise the limit or use a coarser city")
+    fits.refuse_unless_fits("global", scenario, deadline.remaining(), 0.0,
+                            lambda sample: cheap_bound(sample, links(sample), n_levels), "the bound at the start")
 
 
 def flight_cost(scenario: Scenario, slots) -> float:
@@ -470,6 +507,7 @@ def solve(scenario: Scenario, *, assign: str = "best", assign_settings=None, set
     gen, seed = make_rng(rng)
     if seed is None:
         seed = int(gen.integers(2**63 - 1))
+    refuse_unless_the_setup_fits(scenario, deadline, settings.n_levels)
     field_ = flight_field(scenario)
     solve_at = slot_solver(assign, scenario, settings=assign_settings, seed=seed, deadline=deadline)
     search = _Search(scenario, field_, solve_at, settings, clock, callback, deadline)
