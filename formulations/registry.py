@@ -28,12 +28,11 @@ budget is always ``max_iterations``.
 from __future__ import annotations
 
 import importlib
-import importlib.metadata
-import warnings
 from dataclasses import dataclass, field, fields, is_dataclass, replace
 from functools import partial
 
 from formulations.core.errors import InputError, MethodError, UavfogError
+from formulations.core.plugins import load_entry_points
 
 KINDS = ("assignment", "planner")
 ENTRY = {"assignment": "solve", "planner": "plan"}
@@ -236,10 +235,6 @@ def load(kind: str, name: str) -> Method:
     return Method(spec)
 
 
-class PluginWarning(UserWarning):
-    """A broken entry point of ``uavfog.methods``: skipped, every other method still works."""
-
-
 #: Entry points that could not be loaded: ``(distribution, entry point name) -> reason``.
 BROKEN: dict[tuple[str, str], str] = {}
 
@@ -249,25 +244,20 @@ def _load_entry_points() -> None:
 
     A broken entry point (its import fails, it names something that is not a
     ``MethodSpec``, a factory raises or returns something else) is one ``PluginWarning``
-    naming the distribution and the entry point, is skipped, and is kept in ``BROKEN``:
-    only a command that asks for a method of that name fails (``get``), with the reason.
+    naming the distribution and the entry point (``formulations.core.plugins``), is
+    skipped, and is kept in ``BROKEN``: only a command that asks for a method of that name
+    fails (``get``), with the reason.
     """
     global _ENTRY_POINTS_LOADED
     if _ENTRY_POINTS_LOADED:
         return
     _ENTRY_POINTS_LOADED = True
-    for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP):
-        dist = getattr(getattr(ep, "dist", None), "name", None) or "unknown distribution"
-        try:
-            found = _entry_point_specs(ep)
-        except Exception as exc:  # noqa: BLE001 -- a broken plug-in must not take the CLI down
-            reason = " ".join(f"{type(exc).__name__}: {exc}".split())
-            BROKEN[(dist, ep.name)] = reason
-            warnings.warn(f"plug-in {dist!r}, entry point {ep.name!r} ({ep.value}) of {ENTRY_POINT_GROUP} skipped: {reason}",
-                          PluginWarning, stacklevel=2)
-            continue
-        for spec in found:
+
+    def take(ep) -> None:
+        for spec in _entry_point_specs(ep):
             register(spec, replace_existing=True)
+
+    BROKEN.update(load_entry_points(ENTRY_POINT_GROUP, take))
 
 
 def _entry_point_specs(ep) -> tuple[MethodSpec, ...]:

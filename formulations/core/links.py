@@ -31,12 +31,10 @@ table is read::
 
 from __future__ import annotations
 
-import importlib.metadata
-import warnings
-
 import numpy as np
 
 from formulations.core.errors import InputError
+from formulations.core.plugins import load_entry_points
 
 ENTRY_POINT_GROUP = "uavfog.link_models"
 
@@ -133,20 +131,20 @@ def link_model(name: str) -> LinkModel:
 
 
 def _load_entry_points() -> None:
-    """Register what installed packages declare in ``uavfog.link_models`` (once). A broken
-    entry point is a one-line warning naming it; only a scenario using it then fails."""
+    """Register what installed packages declare in ``uavfog.link_models`` (once): a model
+    or a list/tuple of them. A broken entry point is one ``PluginWarning`` naming it
+    (``formulations.core.plugins``); only a scenario using it then fails."""
     global _ENTRY_POINTS_LOADED
     if _ENTRY_POINTS_LOADED:
         return
     _ENTRY_POINTS_LOADED = True
-    for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP):
-        try:
-            obj = ep.load()
-            for model in obj if isinstance(obj, (list, tuple)) else (obj,):
-                register_link_model(model, replace_existing=True)
-        except Exception as exc:  # a broken plug-in must not take every command down
-            dist = ep.dist.name if ep.dist is not None else "an unknown distribution"
-            warnings.warn(f"link model entry point {ep.name!r} ({ep.value}) of {dist} skipped: {exc}", stacklevel=2)
+
+    def take(ep) -> None:
+        obj = ep.load()
+        for model in obj if isinstance(obj, (list, tuple)) else (obj,):
+            register_link_model(model, replace_existing=True)
+
+    load_entry_points(ENTRY_POINT_GROUP, take)
 
 
 for _builtin in (Distance, Blocked, Nlos):
