@@ -25,7 +25,7 @@ import warnings
 
 from compare import progress
 from compare.commands.output import render
-from formulations.core.errors import InputError, UavfogError
+from formulations.core.errors import InputError, UavfogError, one_line
 from formulations.core.log import ROOT as LOGGER
 from formulations.core.result import json_value
 
@@ -154,13 +154,13 @@ def main(argv: list[str] | None = None, *, version: str | None = None) -> int:
         print("uavfog: error: input nested too deeply", file=sys.stderr)
         return 2
     except UavfogError as exc:
-        print(f"uavfog: error: {_one_line(exc)}", file=sys.stderr)
+        print(f"uavfog: error: {one_line(exc)}", file=sys.stderr)
         return exc.exit_code
     except KeyboardInterrupt:
         print("uavfog: interrupted", file=sys.stderr)
         return 130
     except Exception as exc:  # an internal error: still one line, exit 1
-        print(f"uavfog: internal error: {type(exc).__name__}: {_one_line(exc)}", file=sys.stderr)
+        print(f"uavfog: internal error: {type(exc).__name__}: {one_line(exc)}", file=sys.stderr)
         return 1
     finally:
         _remove_logging(handler)
@@ -251,7 +251,7 @@ def _flush_c_stdio() -> None:
 
 def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
     """A warning as one stderr line, without the source line Python would print."""
-    print(f"uavfog: warning: {category.__name__}: {_one_line(message)}", file=sys.stderr)
+    print(f"uavfog: warning: {category.__name__}: {one_line(message)}", file=sys.stderr)
 
 
 def _no_warning(*args, **kwargs) -> None:
@@ -266,9 +266,6 @@ def _silence_stdout() -> None:
     except (OSError, ValueError, AttributeError):  # stdout without a file descriptor (captured)
         pass
 
-
-def _one_line(exc: BaseException) -> str:
-    return " ".join(str(exc).split()) or type(exc).__name__
 
 
 if __name__ == "__main__":

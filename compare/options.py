@@ -23,7 +23,7 @@ from dataclasses import MISSING, dataclass, fields, is_dataclass, replace
 
 from formulations import registry
 from formulations.core import jsonfile
-from formulations.core.errors import InputError
+from formulations.core.errors import InputError, one_line
 
 
 @dataclass(frozen=True)
@@ -114,7 +114,7 @@ def build(cls, values: dict | None, option: str = "--option", *, method: str | N
     try:
         return registry.build_settings(cls, checked)
     except (ValueError, TypeError) as exc:  # the dataclass's own checks (__post_init__)
-        raise InputError(f"{option}: {_one_line(exc)}") from None
+        raise InputError(f"{option}: {one_line(exc)}") from None
 
 
 def method_settings(spec: registry.MethodSpec, values: dict | None, *, time_limit: float | None = None,
@@ -131,7 +131,7 @@ def method_settings(spec: registry.MethodSpec, values: dict | None, *, time_limi
     except InputError:
         raise
     except (ValueError, TypeError) as exc:
-        raise InputError(f"{option}: {_one_line(exc)}") from None
+        raise InputError(f"{option}: {one_line(exc)}") from None
 
 
 def _default(f):
@@ -145,7 +145,7 @@ def _construct(make, base, values: dict, option: str):
     try:
         return make(base, **values) if base is not None else make(**values)
     except (ValueError, TypeError) as exc:
-        raise InputError(f"{option}: {_one_line(exc)}") from None
+        raise InputError(f"{option}: {one_line(exc)}") from None
 
 
 def describe(cls) -> list[SettingInfo]:
@@ -262,6 +262,3 @@ def _unknown_key(cls, prefix: str, key: str, option: str, method: str | None) ->
     valid = ", ".join(prefix + i.key for i in describe(cls)) or "none"
     return f"{option}: unknown setting {prefix}{key}{where}{hint}; valid keys: {valid}"
 
-
-def _one_line(exc: BaseException) -> str:
-    return " ".join(str(exc).split()) or type(exc).__name__

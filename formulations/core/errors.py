@@ -30,3 +30,9 @@ class SolverError(UavfogError):
     """A solver failed or returned something the model rejects (exit code 1)."""
 
     exit_code = 1
+
+
+def one_line(exc) -> str:
+    """``exc`` (an exception or a message) as one line: its words joined by single spaces,
+    or its type's name when it says nothing (the CLI's one-line messages)."""
+    return " ".join(str(exc).split()) or type(exc).__name__
