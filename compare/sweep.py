@@ -92,7 +92,7 @@ def _build(spec: ScenarioSpec) -> Scenario:
 @lru_cache(maxsize=256)
 def scenario_hash(spec: ScenarioSpec) -> str:
     """SHA-256 of the scenario file bytes (``formulations.core.scenario.dumps``)."""
-    return hashlib.sha256(scenario_io.dumps(_build(spec)).encode()).hexdigest()
+    return scenario_io.content_hash(_build(spec))
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -25,7 +25,6 @@ Only numpy and uavfog are imported here; the pytest fixtures live in
 
 from __future__ import annotations
 
-import hashlib
 import math
 from dataclasses import dataclass, field
 
@@ -240,7 +239,7 @@ def certified_bound(scenario: Scenario, *, at=None, bound: str = "best") -> floa
     if "lower_bound" not in spec.capabilities:
         raise ValueError(f"bound: method {bound!r} gives no certified lower bound")
     q = None if at is None else tuple(float(v) for v in np.asarray(at, dtype=float).reshape(2))
-    key = (hashlib.sha256(scenario_io.dumps(scenario).encode()).hexdigest(), q, bound)
+    key = (scenario_io.content_hash(scenario), q, bound)
     if key not in _BOUNDS:
         result = spec.entry(scenario, at=q, settings=None, rng=0)
         if result.lower_bound is None or not math.isfinite(result.lower_bound):

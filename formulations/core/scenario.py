@@ -27,6 +27,7 @@ fixes it (``--eps X`` and ``--set eps=X``).
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import re
@@ -377,6 +378,12 @@ def dumps(scenario: Scenario) -> str:
     obj = to_json_dict(scenario)
     body = ",\n".join(f" {json.dumps(k)}: {json.dumps(v, separators=(',', ':'), allow_nan=False)}" for k, v in obj.items())
     return "{\n" + body + "\n}\n"
+
+
+def content_hash(scenario: Scenario) -> str:
+    """SHA-256 (hex) of the scenario file's bytes (``dumps``): equal hashes, equal scenarios.
+    What the results store, the environments' caches and ``compare.testing`` key on."""
+    return hashlib.sha256(dumps(scenario).encode()).hexdigest()
 
 
 def save(scenario: Scenario, path: str | Path) -> None:

@@ -36,7 +36,7 @@ from formulations.core.model import MD, Decision, evaluate, links
 from formulations.core.result import certified
 from formulations.core.scenario import preset_params
 from formulations.mission.search import certified_objective
-from uavfog.envs.world import Caches, episode_scenario, scenario_key, scenario_spec
+from uavfog.envs.world import Caches, episode_scenario, scenario_spec
 
 COMPLETIONS = ("closed_form", "nlp")
 POSITIONS = ("start", "random")
@@ -85,7 +85,7 @@ class AssignEnv(gym.Env):
         if not 0 < scenario.n_tasks <= self.max_tasks:
             raise InputError(f"scenario: the batch has {scenario.n_tasks} tasks; Assign-v0 takes 1..{self.max_tasks}")
         self.scenario = scenario
-        self._cache = self.caches.get(scenario_key(scenario))
+        self._cache = self.caches.get(scenario)
         self.q = self._draw_position()
         self.link = links(scenario, self.q)
         return self._observation(), {"action_mask": self.action_mask()}

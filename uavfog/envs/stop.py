@@ -28,7 +28,7 @@ from formulations.core.scenario import target_md
 from formulations.mission import global_stop
 from formulations.mission.search import certified_objective
 from formulations.mission.tdo import slot_solver
-from uavfog.envs.world import MOVE_CELLS, MOVES, Caches, episode_scenario, move_table, scenario_key
+from uavfog.envs.world import MOVE_CELLS, MOVES, Caches, episode_scenario, move_table
 
 STOP = len(MOVES)
 REWARDS = ("sparse", "flight")
@@ -79,7 +79,7 @@ class StopEnv(gym.Env):
         """Per-scenario tables (move masks, patches, the static part of the observation)."""
         self.scenario = scenario
         p, grid = scenario.params, scenario.grid
-        self._cache = self.caches.get(scenario_key(scenario))
+        self._cache = self.caches.get(scenario)
         self._cell0 = tuple(int(v) for v in grid.cell_of(scenario.uav_start))
         self._lead = float(np.hypot(*(scenario.uav_start - grid.centre(np.array(self._cell0)))))
         self._step_m = p.v_max * p.L

@@ -11,14 +11,13 @@ the next seed.
 
 from __future__ import annotations
 
-import hashlib
 from dataclasses import dataclass
 
 import numpy as np
 
 from formulations.core.errors import InputError
 from formulations.core.model import Scenario
-from formulations.core.scenario import PRESETS, dumps, generate, preset_params
+from formulations.core.scenario import PRESETS, content_hash, generate, preset_params
 
 #: The eight grid moves (dx, dy) of docs/model.md section 6, counter-clockwise from east;
 #: action 8 of ``Stop-v0`` is "stop".
@@ -81,11 +80,6 @@ def draw_scenario(rng: np.random.Generator, preset: str, overrides: dict, *, max
     raise InputError(f"preset {preset}: no batch with 1..{max_tasks} tasks in {MAX_DRAWS} scenario seeds")
 
 
-def scenario_key(scenario: Scenario) -> str:
-    """A hash of the scenario file's bytes: equal keys, equal scenarios (``scenario.dumps``)."""
-    return hashlib.sha256(dumps(scenario).encode()).hexdigest()
-
-
 def move_table(blocked: np.ndarray) -> np.ndarray:
     """``allowed[x, y, k]``: move k of ``MOVES`` from free cell (x, y) stays on the map, ends
     in a free cell and, if diagonal, cuts no corner (both side cells free; docs/model.md
@@ -120,12 +114,14 @@ class ScenarioCache:
 
 
 class Caches:
-    """At most ``size`` scenarios' ``ScenarioCache``, the least recently used dropped first."""
+    """At most ``size`` scenarios' ``ScenarioCache`` (keyed by the scenario file's hash,
+    ``content_hash``), the least recently used dropped first."""
 
     def __init__(self, size: int = 256):
         self.size, self._items = size, {}
 
-    def get(self, key: str) -> ScenarioCache:
+    def get(self, scenario: Scenario) -> ScenarioCache:
+        key = content_hash(scenario)
         item = self._items.pop(key, None) or ScenarioCache()
         self._items[key] = item
         if len(self._items) > self.size:
