@@ -12,6 +12,7 @@ from pathlib import Path
 
 from compare.commands.common import add_json_flag, add_option_flag, option, option_values
 from formulations.core.errors import InputError, SolverError
+from formulations.core.jobs import check_jobs
 
 
 def register(sub) -> None:
@@ -87,8 +88,7 @@ def run_method(args) -> dict:
     from compare.bench import board, runner
     from compare.store import Store
 
-    if args.jobs < 1:
-        raise InputError(f"--jobs: must be >= 1, got {args.jobs}")
+    check_jobs(args.jobs)
     with option("--method"):
         runner.resolve(args.method)
     options = option_values(args.option)
@@ -130,8 +130,7 @@ def run_verify(args) -> dict:
 def run_build(args) -> dict:
     from compare.bench.build import build
 
-    if args.jobs < 1:
-        raise InputError(f"--jobs: must be >= 1, got {args.jobs}")
+    check_jobs(args.jobs)
     return build(args.out, table=args.table, jobs=args.jobs, family=args.family)
 
 
