@@ -282,3 +282,16 @@ def test_chosen_rows_equal_the_one_hot_sum_of_the_full_table(seed, preset, n_gai
     for got, want in zip(task_costs(scen, d, link), task_costs(scen, one_hot, link)):
         assert got.shape == want.shape == ((n_gains,) if n_gains else ()) + (P, n)
         assert np.array_equal(got, want)
+
+
+@pytest.mark.parametrize("n", [0, 1, 7, 8, 9, 43, 128, 129, 200, 1000, 2503, 70001])
+def test_compiled_pairwise_sum_is_numpys_sum(n):
+    """The compiled kernels sum in numpy's order, so their floats are numpy's: rows of
+    mixed magnitudes and signs, with zeros, summed both ways must be the same floats."""
+    from formulations.core.feasibility import pairwise_sum
+
+    rng = np.random.default_rng(n)
+    x = rng.standard_normal((20, n)) * np.exp(5 * rng.standard_normal((20, n)))
+    x = np.where(rng.random((20, n)) < 0.3, 0.0, x)
+    got = np.array([0.0 + pairwise_sum(row, 0, n) for row in x])
+    assert np.array_equal(got, x.sum(axis=-1))

@@ -7,8 +7,9 @@ All functions work on populations (leading axis P) so heuristics stay vectorized
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
-from formulations.core.model import DC, MD, UAV, Decision, Links, Scenario, any_task_of_md, site_masks
+from formulations.core.model import DC, MD, UAV, Decision, Links, Scenario, _as_rows, site_masks
 
 
 def allowed_sites(scenario: Scenario, link: Links) -> np.ndarray:
@@ -43,16 +44,93 @@ def scale_into_budget(values: np.ndarray, used: np.ndarray, lower: float, budget
 
     ``v' = lower + (v - lower) (budget - m lower) / (sum v - m lower)`` for rows whose used
     sum exceeds the budget (m used entries, all >= lower, ``m lower <= budget``); other rows
-    are returned unchanged. Order and bounds are preserved.
+    are returned unchanged. Order and bounds are preserved. Compiled (``_budget_factor``);
+    the floats are numpy's (``sum v`` in numpy's pairwise order).
     """
-    v = np.where(used, values, 0.0)
-    m = used.sum(axis=-1, keepdims=True)
-    total = v.sum(axis=-1, keepdims=True)
-    slack = total - m * lower
-    with np.errstate(divide="ignore", invalid="ignore"):
-        factor = np.where(total > budget, (budget - m * lower) / slack, 1.0)
-    factor = np.clip(np.where(np.isnan(factor), 1.0, factor), 0.0, 1.0)  # +-inf clip to 1 and 0
-    return np.where(used, lower + (values - lower) * factor, values)
+    values = np.asarray(values, dtype=float)
+    shape = np.broadcast_shapes(values.shape, np.shape(used))
+    v, u = (_as_rows(np.broadcast_to(a, shape)) for a in (values, np.asarray(used, dtype=bool)))
+    return _scaled_rows(v, u, float(lower), float(budget)).reshape(shape)
+
+
+@njit(cache=True)
+def _scaled_rows(v, used, lower, budget):  # pragma: no cover - compiled
+    """``scale_into_budget`` on rows (R, n)."""
+    out = v.copy()
+    for r in range(v.shape[0]):
+        factor = _budget_factor(v[r], used[r], lower, budget)
+        for i in range(v.shape[1]):
+            if used[r, i]:
+                out[r, i] = lower + (v[r, i] - lower) * factor
+    return out
+
+
+@njit(cache=True)
+def _budget_factor(v, used, lower, budget):  # pragma: no cover - compiled
+    """The factor of ``scale_into_budget`` for one row: ``(budget - m lower) / (sum v - m
+    lower)`` when the used sum exceeds the budget, else 1; nan -> 1, clipped to [0, 1]."""
+    masked = np.where(used, v, 0.0)
+    m = float(np.sum(used))
+    total = 0.0 + pairwise_sum(masked, 0, len(masked))
+    factor = (budget - m * lower) / (total - m * lower) if total > budget else 1.0
+    if np.isnan(factor):
+        return 1.0
+    return min(max(factor, 0.0), 1.0)
+
+
+@njit(cache=True)
+def pairwise_sum(a, lo, n):  # pragma: no cover - compiled
+    """numpy's pairwise summation of ``a[lo:lo + n]`` (``_block_sum`` up to 128 entries, the
+    sum of the two halves above, the first a multiple of 8 long): ``0.0 + pairwise_sum(a,
+    0, len(a))`` is the float of ``np.sum(a)`` (numpy adds the pairwise sum to 0;
+    ``tests/test_model.py``), so compiled sums keep numpy's floats. The halves are walked
+    with an explicit stack (numba does not cache recursive functions)."""
+    if n <= 128:
+        return _block_sum(a, lo, n)
+    seg_lo, seg_n, split = np.empty(128, np.int64), np.empty(128, np.int64), np.empty(128, np.bool_)
+    sums = np.empty(128)
+    top, n_sums = 1, 0
+    seg_lo[0], seg_n[0], split[0] = lo, n, False
+    while top:
+        top -= 1
+        s_lo, s_n = seg_lo[top], seg_n[top]
+        if split[top]:  # both halves are summed: combine them
+            n_sums -= 1
+            sums[n_sums - 1] = sums[n_sums - 1] + sums[n_sums]
+        elif s_n <= 128:
+            sums[n_sums] = _block_sum(a, s_lo, s_n)
+            n_sums += 1
+        else:
+            half = s_n // 2
+            half -= half % 8
+            seg_lo[top], seg_n[top], split[top] = s_lo, s_n, True
+            seg_lo[top + 1], seg_n[top + 1], split[top + 1] = s_lo + half, s_n - half, False
+            seg_lo[top + 2], seg_n[top + 2], split[top + 2] = s_lo, half, False
+            top += 3
+    return sums[0]
+
+
+@njit(cache=True)
+def _block_sum(a, lo, n):  # pragma: no cover - compiled
+    """numpy's sum of at most 128 entries: in order below 8, else 8 running sums added as
+    ``((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))``, then the rest in order."""
+    if n < 8:
+        res = 0.0
+        for i in range(n):
+            res += a[lo + i]
+        return res
+    r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+    r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+    i = 8
+    while i < n - n % 8:
+        r0, r1, r2, r3 = r0 + a[lo + i], r1 + a[lo + i + 1], r2 + a[lo + i + 2], r3 + a[lo + i + 3]
+        r4, r5, r6, r7 = r4 + a[lo + i + 4], r5 + a[lo + i + 5], r6 + a[lo + i + 6], r7 + a[lo + i + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[lo + i]
+        i += 1
+    return res
 
 
 def excess_tasks(mask: np.ndarray, cap: int, rng: np.random.Generator) -> np.ndarray:
@@ -98,22 +176,45 @@ def normalize(scenario: Scenario, decision: Decision) -> Decision:
     """Scale channels and UAV frequencies into their budgets and zero unused entries.
 
     Works for integer sites and fractions alike: an entry is used when the share of the
-    task that needs it is positive (docs/model.md section 5, ``partial``).
+    task that needs it is positive (docs/model.md section 5, ``partial``). One compiled pass
+    per decision (``_normalized_rows``), the floats of ``scale_into_budget``.
     """
     p = scenario.params
-    offloaded, on_uav, local = site_masks(decision)
-    uploads = any_task_of_md(offloaded, scenario.task_md, scenario.K)
-    computes = any_task_of_md(local, scenario.task_md, scenario.K)
-    channels = scale_into_budget(decision.channels, offloaded, p.C_min, p.N_c)
-    f_uav = scale_into_budget(decision.f_uav, on_uav, p.f_uav_min, p.F_U)
-    return Decision(
-        site=decision.site,
-        channels=np.where(offloaded, channels, 0.0),
-        p_md=np.where(uploads, decision.p_md, 0.0),
-        f_md=np.where(computes, decision.f_md, 0.0),
-        p_uav=np.where(offloaded, decision.p_uav, 0.0),
-        f_uav=np.where(on_uav, f_uav, 0.0),
-    )
+    masks = site_masks(decision)
+    lead = np.broadcast_shapes(*(m.shape[:-1] for m in masks), *(getattr(decision, name).shape[:-1] for name in
+                                                                     ("channels", "p_md", "f_md", "p_uav", "f_uav")))
+    n, K = scenario.n_tasks, scenario.K
+    rows = [_as_rows(np.broadcast_to(a, lead + a.shape[-1:])) for a in
+            (*masks, decision.channels, decision.p_md, decision.f_md, decision.p_uav, decision.f_uav)]
+    out = _normalized_rows(*rows, np.asarray(scenario.task_md, dtype=np.int64), K, float(p.C_min), float(p.N_c),
+                           float(p.f_uav_min), float(p.F_U))
+    channels, p_md, f_md, p_uav, f_uav = (v.reshape(lead + v.shape[-1:]) for v in out)
+    return Decision(site=decision.site, channels=channels, p_md=p_md, f_md=f_md, p_uav=p_uav, f_uav=f_uav)
+
+
+@njit(cache=True)
+def _normalized_rows(offloaded, on_uav, local, channels, p_md, f_md, p_uav, f_uav, task_md, K, C_min, N_c, f_min,
+                     F_U):  # pragma: no cover - compiled
+    """``normalize`` on rows (R, n | K): ``p_md`` where an MD uploads a task, ``f_md`` where
+    it computes one, channels and ``p_uav`` where offloaded, ``f_uav`` where on the UAV (the
+    two scaled into their budgets), 0 elsewhere."""
+    R, n = offloaded.shape
+    C_out, pu_out, fu_out = np.zeros((R, n)), np.zeros((R, n)), np.zeros((R, n))
+    pm_out, fm_out = np.zeros((R, K)), np.zeros((R, K))
+    for r in range(R):
+        fc = _budget_factor(channels[r], offloaded[r], C_min, N_c)
+        ff = _budget_factor(f_uav[r], on_uav[r], f_min, F_U)
+        for i in range(n):
+            j = task_md[i]
+            if offloaded[r, i]:
+                C_out[r, i] = C_min + (channels[r, i] - C_min) * fc
+                pu_out[r, i] = p_uav[r, i]
+                pm_out[r, j] = p_md[r, j]
+            if on_uav[r, i]:
+                fu_out[r, i] = f_min + (f_uav[r, i] - f_min) * ff
+            if local[r, i]:
+                fm_out[r, j] = f_md[r, j]
+    return C_out, pm_out, fm_out, pu_out, fu_out
 
 
 def uniform_continuous(scenario: Scenario, rng: np.random.Generator, size: int) -> dict:

@@ -22,9 +22,11 @@ Conventions
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields, replace
 
 import numpy as np
+from numba import njit
 
 from formulations.core import costs
 from formulations.core.costs import shannon_rate
@@ -474,7 +476,7 @@ def task_costs(scenario: Scenario, decision: Decision, link: Links, x=None) -> t
         per_site = site_costs(scenario, decision, link)
         delay, energy = _weighted_sum(x, per_site.delay), _weighted_sum(x, per_site.energy)
     else:  # one-hot x: sum_k x_k v_k is the chosen row's value (the zeros add exactly)
-        delay, energy = _chosen_costs(scenario, decision, link)
+        return _chosen_costs(scenario, decision, link)
     return delay, energy, delay + scenario.params.eps * energy
 
 
@@ -483,44 +485,103 @@ def objective(scenario: Scenario, decision: Decision, link: Links) -> np.ndarray
     return np.sum(task_costs(scenario, decision, link)[2], axis=-1)
 
 
-def _chosen_costs(scenario: Scenario, decision: Decision, link: Links) -> tuple[np.ndarray, np.ndarray]:
-    """Delay and energy (..., n) of the chosen row (MD, UAV, DC) of each task with integer
-    sites: the cost table's rows (``costs.md_cost``, ``_offloaded_rows``) evaluated only where chosen.
+def _chosen_costs(scenario: Scenario, decision: Decision, link: Links) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Delay, energy and cost ``delay + eps energy`` (..., n) of the chosen row (MD, UAV, DC)
+    of each task with integer sites: the cost table's rows (``costs.md_cost``,
+    ``costs.uav_cost``, ``costs.dc_cost`` with ``rate``) evaluated only where chosen.
 
-    The MD row does not depend on the link and the radio terms and the UAV and DC rows are
-    computed only at the offloaded entries of the decisions, for every leading index of
-    the gains (a population at T gain vectors, ``with_gains``, shares one MD row). Every
-    entry is the same float as the full table's; a chosen nan becomes inf, and a site
-    outside {MD, UAV, DC} costs 0, as in ``_weighted_sum``.
+    Two compiled passes over the tasks of every (gain vector, decision) pair of the leading
+    axes (a population at T gain vectors, ``with_gains``, is one call): the first gathers the
+    arguments ``p g / (C B N0)`` of the rates' ``log1p`` at the offloaded entries, numpy's
+    ``log1p`` takes them (so the rates are numpy's floats on every machine), the second
+    finishes the rows, the same operations in the same order as the table's numpy
+    expressions (no fused multiply-add), so every entry is the same float as the full
+    table's (``tests/test_model.py``: against ``site_costs``, with nan and inf entries). A
+    chosen nan becomes inf, and a site outside {MD, UAV, DC} costs 0, as in ``_weighted_sum``.
     """
     p = scenario.params
-    j = scenario.task_md
-    s, o, c = scenario.s, scenario.o, scenario.c
-    g = link.gain[..., j]
-    own = [decision.site, decision.channels, decision.p_md[..., j], decision.p_uav, decision.f_uav, decision.f_md[..., j]]
-    lead = np.broadcast_shapes(g.shape, *(v.shape for v in own))
-    tail = lead[len(lead) - max(v.ndim for v in own):]  # the decisions' axes; the gains may add leading ones
-    site, C, p_md, p_uav, f_uav, f_md = (np.broadcast_to(v, tail) for v in own)
+    dec_lead = np.broadcast_shapes(*(getattr(decision, f.name).shape[:-1] for f in fields(Decision)))
+    lead = np.broadcast_shapes(link.gain.shape[:-1], dec_lead)
+    rows = [_as_rows(np.broadcast_to(v, dec_lead + v.shape[-1:]))
+            for v in (decision.site, decision.channels, decision.p_md, decision.p_uav, decision.f_uav, decision.f_md)]
+    gain = _as_rows(link.gain)
+    gi, di = (np.broadcast_to(np.arange(math.prod(shape)).reshape(shape), lead).reshape(-1)
+              for shape in (link.gain.shape[:-1], dec_lead))
+    j, s, o, c = scenario.task_md, scenario.s, scenario.o, scenario.c
+    site, C, p_md, p_uav = rows[:4]
+    x_up, x_down = _rate_arguments(site, C, p_md, p_uav, gain, gi, di, j, p.B * 1.0, p.N0)
     with np.errstate(divide="ignore", invalid="ignore"):
-        md = [np.where(site == MD, v, 0.0) for v in costs.md_cost(c, f_md, p)]
-        delay, energy = (_nan_to_inf(np.broadcast_to(v, lead).copy()) for v in md)
-        at = np.nonzero((site == UAV) | (site == DC))
-        if len(at[0]):
-            rows = (slice(None),) * (len(lead) - len(tail)) + at
-            C_, p_md_, p_uav_, f_uav_, site_ = (v[at] for v in (C, p_md, p_uav, f_uav, site))
-            s_, o_, c_ = (np.broadcast_to(v, tail)[at] for v in (s, o, c))
-            g_ = np.broadcast_to(g, lead)[rows]
-            uav, dc = _offloaded_rows(s_, o_, c_, C_, p_md_, p_uav_, f_uav_, g_, p)
-            on_uav = site_ == UAV
-            delay[rows] = _nan_to_inf(np.where(on_uav, uav[0], dc[0]))
-            energy[rows] = _nan_to_inf(np.where(on_uav, uav[1], dc[1]))
-    return delay, energy
+        log_up, log_down = np.log1p(x_up), np.log1p(x_down)
+    out = _chosen_rows(*rows, gain, gi, di, j, s, o, c, log_up, log_down, np.array(
+        [p.B, p.kappa_md, p.kappa_uav, p.R_b, p.f_dc, p.P_b, p.eps, np.log(2.0)], dtype=float))
+    return tuple(v.reshape(lead + (len(j),)) for v in out)
 
 
-def _nan_to_inf(v: np.ndarray) -> np.ndarray:
-    """``v`` with its nan entries set to inf (a chosen cost that is undefined is infinite)."""
-    v[np.isnan(v)] = np.inf
-    return v
+def _as_rows(v: np.ndarray) -> np.ndarray:
+    """``v`` (..., m) as a C-contiguous (rows, m) array (a view when it is one already)."""
+    return np.ascontiguousarray(v.reshape(math.prod(v.shape[:-1]), v.shape[-1]))
+
+
+@njit(cache=True, error_model="numpy")
+def _rate_arguments(site, C, p_md, p_uav, gain, gi, di, task_md, B, N0):  # pragma: no cover - compiled
+    """``p g / (C B N0)`` of the uplink (``p_md``) and downlink (``p_uav``) rates at the
+    offloaded entries, in the order ``_chosen_rows`` reads them; ``C <= 0`` counts as 1
+    (``rate``: its rate is set to 0 afterwards)."""
+    R, n = len(gi), len(task_md)
+    count = 0
+    for r in range(R):
+        for i in range(n):
+            if site[di[r], i] == 1 or site[di[r], i] == 2:
+                count += 1
+    up, down = np.empty(count), np.empty(count)
+    k = 0
+    for r in range(R):
+        d, g = di[r], gi[r]
+        for i in range(n):
+            if site[d, i] == 1 or site[d, i] == 2:
+                Ci = C[d, i] if C[d, i] > 0 else 1.0
+                gj = gain[g, task_md[i]]
+                up[k] = p_md[d, task_md[i]] * gj / (Ci * B * N0)
+                down[k] = p_uav[d, i] * gj / (Ci * B * N0)
+                k += 1
+    return up, down
+
+
+@njit(cache=True, error_model="numpy")
+def _chosen_rows(site, C, p_md, p_uav, f_uav, f_md, gain, gi, di, task_md, s, o, c, log_up, log_down,
+                 k):  # pragma: no cover - compiled
+    """The rows of ``_chosen_costs`` (R, n) -> delay, energy, cost; ``k`` the constants
+    ``B, kappa_md, kappa_uav, R_b, f_dc, P_b, eps, ln 2``."""
+    B, kappa_md, kappa_uav, R_b, f_dc, P_b, eps, ln2 = k[0], k[1], k[2], k[3], k[4], k[5], k[6], k[7]
+    R, n = len(gi), len(task_md)
+    delay, energy, cost = np.empty((R, n)), np.empty((R, n)), np.empty((R, n))
+    m = 0
+    for r in range(R):
+        d = di[r]
+        for i in range(n):
+            where = site[d, i]
+            if where == 0:  # costs.md_cost
+                f = f_md[d, task_md[i]]
+                de, en = c[i] / f, kappa_md * c[i] * (f * f)
+            elif where == 1 or where == 2:  # rate, costs.radio, costs.uav_cost | costs.dc_cost
+                Ci = C[d, i]
+                bw = (Ci if Ci > 0 else 1.0) * B
+                r_up = bw * (log_up[m] / ln2) if Ci > 0 else 0.0
+                r_down = bw * (log_down[m] / ln2) if Ci > 0 else 0.0
+                m += 1
+                up, down = s[i] / r_up, o[i] / r_down
+                radio = p_md[d, task_md[i]] * up + p_uav[d, i] * down
+                if where == 1:
+                    fu = f_uav[d, i]
+                    de, en = up + c[i] / fu + down, radio + kappa_uav * c[i] * (fu * fu)
+                else:
+                    de, en = up + (s[i] + o[i]) / R_b + c[i] / f_dc + down, radio + P_b * s[i] / R_b
+            else:
+                de, en = 0.0, 0.0
+            de = np.inf if np.isnan(de) else de
+            en = np.inf if np.isnan(en) else en
+            delay[r, i], energy[r, i], cost[r, i] = de, en, de + eps * en
+    return delay, energy, cost
 
 
 def _weighted_sum(x: np.ndarray, per_site: np.ndarray) -> np.ndarray:
@@ -570,18 +631,19 @@ def site_masks(decision: Decision, x=None) -> tuple[np.ndarray, np.ndarray, np.n
 
 def any_task_of_md(mask: np.ndarray, task_md: np.ndarray, K: int) -> np.ndarray:
     """(..., K): whether any task of MD j satisfies ``mask`` (..., n): an OR over each MD's
-    tasks (``logical_or.reduceat`` on the tasks sorted by MD); memory O(n + K) per decision."""
+    tasks, one compiled pass over the tasks of every decision; memory O(K) per decision."""
     mask = np.asarray(mask, dtype=bool)
-    out = np.zeros(mask.shape[:-1] + (K,), dtype=bool)
-    if len(task_md) == 0:
-        return out
-    if np.all(task_md[1:] >= task_md[:-1]):  # already grouped by MD (every generated scenario)
-        md = task_md
-    else:
-        order = np.argsort(task_md, kind="stable")
-        md, mask = task_md[order], mask[..., order]
-    starts = np.flatnonzero(np.concatenate([[True], md[1:] != md[:-1]]))
-    out[..., md[starts]] = np.logical_or.reduceat(mask, starts, axis=-1)
+    return _any_per_md(_as_rows(mask), np.asarray(task_md, dtype=np.int64), int(K)).reshape(mask.shape[:-1] + (K,))
+
+
+@njit(cache=True)
+def _any_per_md(mask, task_md, K):  # pragma: no cover - compiled
+    """``any_task_of_md`` on rows (R, n) -> (R, K)."""
+    out = np.zeros((mask.shape[0], K), dtype=np.bool_)
+    for r in range(mask.shape[0]):
+        for i in range(mask.shape[1]):
+            if mask[r, i]:
+                out[r, task_md[i]] = True
     return out
 
 
