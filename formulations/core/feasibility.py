@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from formulations.core.model import DC, MD, UAV, Decision, Links, Scenario, _as_rows, site_masks
+from formulations.core.model import DC, MD, UAV, Decision, Links, Scenario, as_rows, lead_rows, site_masks
 
 
 def allowed_sites(scenario: Scenario, link: Links) -> np.ndarray:
@@ -49,7 +49,7 @@ def scale_into_budget(values: np.ndarray, used: np.ndarray, lower: float, budget
     """
     values = np.asarray(values, dtype=float)
     shape = np.broadcast_shapes(values.shape, np.shape(used))
-    v, u = (_as_rows(np.broadcast_to(a, shape)) for a in (values, np.asarray(used, dtype=bool)))
+    v, u = (as_rows(np.broadcast_to(a, shape)) for a in (values, np.asarray(used, dtype=bool)))
     return _scaled_rows(v, u, float(lower), float(budget)).reshape(shape)
 
 
@@ -184,7 +184,7 @@ def normalize(scenario: Scenario, decision: Decision) -> Decision:
     lead = np.broadcast_shapes(*(m.shape[:-1] for m in masks), *(getattr(decision, name).shape[:-1] for name in
                                                                      ("channels", "p_md", "f_md", "p_uav", "f_uav")))
     n, K = scenario.n_tasks, scenario.K
-    rows = [_as_rows(np.broadcast_to(a, lead + a.shape[-1:])) for a in
+    rows = [lead_rows(a, lead) for a in
             (*masks, decision.channels, decision.p_md, decision.f_md, decision.p_uav, decision.f_uav)]
     out = _normalized_rows(*rows, np.asarray(scenario.task_md, dtype=np.int64), K, float(p.C_min), float(p.N_c),
                            float(p.f_uav_min), float(p.F_U))

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields, replace
+from functools import lru_cache
 
 import numpy as np
 from numba import njit
@@ -500,24 +501,48 @@ def _chosen_costs(scenario: Scenario, decision: Decision, link: Links) -> tuple[
     chosen nan becomes inf, and a site outside {MD, UAV, DC} costs 0, as in ``_weighted_sum``.
     """
     p = scenario.params
-    dec_lead = np.broadcast_shapes(*(getattr(decision, f.name).shape[:-1] for f in fields(Decision)))
-    lead = np.broadcast_shapes(link.gain.shape[:-1], dec_lead)
-    rows = [_as_rows(np.broadcast_to(v, dec_lead + v.shape[-1:]))
-            for v in (decision.site, decision.channels, decision.p_md, decision.p_uav, decision.f_uav, decision.f_md)]
-    gain = _as_rows(link.gain)
-    gi, di = (np.broadcast_to(np.arange(math.prod(shape)).reshape(shape), lead).reshape(-1)
-              for shape in (link.gain.shape[:-1], dec_lead))
+    own = (decision.site, decision.channels, decision.p_md, decision.p_uav, decision.f_uav, decision.f_md)
+    dec_lead = own[0].shape[:-1]
+    if any(v.shape[:-1] != dec_lead for v in own[1:]):
+        dec_lead = np.broadcast_shapes(*(v.shape[:-1] for v in own))
+    g_lead = link.gain.shape[:-1]
+    lead = np.broadcast_shapes(g_lead, dec_lead) if g_lead else dec_lead
+    site, C, p_md, p_uav, f_uav, f_md = (lead_rows(v, dec_lead) for v in own)
+    gain, gi, di = as_rows(link.gain), _row_index(g_lead, lead), _row_index(dec_lead, lead)
     j, s, o, c = scenario.task_md, scenario.s, scenario.o, scenario.c
-    site, C, p_md, p_uav = rows[:4]
-    x_up, x_down = _rate_arguments(site, C, p_md, p_uav, gain, gi, di, j, p.B * 1.0, p.N0)
+    B, N0, constants = _cost_constants(p)
+    x_up, x_down = _rate_arguments(site, C, p_md, p_uav, gain, gi, di, j, B, N0)
     with np.errstate(divide="ignore", invalid="ignore"):
         log_up, log_down = np.log1p(x_up), np.log1p(x_down)
-    out = _chosen_rows(*rows, gain, gi, di, j, s, o, c, log_up, log_down, np.array(
-        [p.B, p.kappa_md, p.kappa_uav, p.R_b, p.f_dc, p.P_b, p.eps, np.log(2.0)], dtype=float))
+    out = _chosen_rows(site, C, p_md, p_uav, f_uav, f_md, gain, gi, di, j, s, o, c, log_up, log_down, constants)
     return tuple(v.reshape(lead + (len(j),)) for v in out)
 
 
-def _as_rows(v: np.ndarray) -> np.ndarray:
+@lru_cache(maxsize=16)
+def _cost_constants(p: Params) -> tuple[float, float, np.ndarray]:
+    """``B``, ``N0`` and the constants of ``_chosen_rows`` (``B, kappa_md, kappa_uav, R_b,
+    f_dc, P_b, eps, ln 2``) of one parameter set."""
+    constants = np.array([p.B, p.kappa_md, p.kappa_uav, p.R_b, p.f_dc, p.P_b, p.eps, np.log(2.0)], dtype=float)
+    constants.setflags(write=False)
+    return float(p.B), float(p.N0), constants
+
+
+def _row_index(shape: tuple, lead: tuple) -> np.ndarray:
+    """(prod(lead),): the row of an array with leading axes ``shape`` that each index of the
+    leading axes ``lead`` (which ``shape`` broadcasts to) reads."""
+    if shape == lead:
+        return np.arange(math.prod(lead))
+    if not shape:
+        return np.zeros(math.prod(lead), dtype=np.int64)
+    return np.broadcast_to(np.arange(math.prod(shape)).reshape(shape), lead).reshape(-1)
+
+
+def lead_rows(v: np.ndarray, lead: tuple) -> np.ndarray:
+    """``v`` (..., m) broadcast to the leading axes ``lead``, as rows (``as_rows``)."""
+    return as_rows(v if v.shape[:-1] == lead else np.broadcast_to(v, lead + v.shape[-1:]))
+
+
+def as_rows(v: np.ndarray) -> np.ndarray:
     """``v`` (..., m) as a C-contiguous (rows, m) array (a view when it is one already)."""
     return np.ascontiguousarray(v.reshape(math.prod(v.shape[:-1]), v.shape[-1]))
 
@@ -601,22 +626,63 @@ def constraint_amounts(scenario: Scenario, decision: Decision, link: Links, x=No
     scale (the upper bound), so amounts of different units are comparable.
     """
     p = scenario.params
-    j = scenario.task_md
-    offloaded, on_uav, local = site_masks(decision, x)
-    md_uploads = any_task_of_md(offloaded, j, scenario.K)
-    md_computes = any_task_of_md(local, j, scenario.K)
-    amounts = {
+    masks = site_masks(decision, x)
+    offloaded, on_uav, _ = masks
+    fields_ = (decision.p_md, decision.f_md, decision.channels, decision.p_uav, decision.f_uav)
+    lead = np.broadcast_shapes(*(v.shape[:-1] for v in masks + fields_))
+    bounds = np.array([p.p_md_min, p.p_md_max, p.f_md_min, p.f_md_max, p.C_min, p.C_max, p.p_uav_min, p.p_uav_max,
+                       p.f_uav_min, p.f_uav_max], dtype=float)
+    out = _amount_rows(*(lead_rows(v, lead) for v in masks + fields_), np.asarray(scenario.task_md, dtype=np.int64),
+                       np.asarray(link.can_offload, dtype=bool), bounds)
+    p_md, f_md, channels, p_uav, f_uav, link_ = (v.reshape(lead + v.shape[-1:]) for v in out)
+    return {
         "site": _site_amount(decision),
-        "p_md": _interval_amount(decision.p_md, p.p_md_min, p.p_md_max, md_uploads),
-        "f_md": _interval_amount(decision.f_md, p.f_md_min, p.f_md_max, md_computes),
-        "channels": _interval_amount(decision.channels, p.C_min, p.C_max, offloaded),
-        "p_uav": _interval_amount(decision.p_uav, p.p_uav_min, p.p_uav_max, offloaded),
-        "f_uav": _interval_amount(decision.f_uav, p.f_uav_min, p.f_uav_max, on_uav),
+        "p_md": p_md, "f_md": f_md, "channels": channels, "p_uav": p_uav, "f_uav": f_uav,
         "channel_budget": _budget_amount(decision.channels, offloaded, p.N_c),
         "uav_cpu_budget": _budget_amount(decision.f_uav, on_uav, p.F_U),
-        "link": np.where(offloaded & ~link.can_offload[j], 1.0, 0.0),
+        "link": link_,
     }
-    return amounts
+
+
+@njit(cache=True)
+def _amount_rows(offloaded, on_uav, local, p_md, f_md, channels, p_uav, f_uav, task_md, can_offload,
+                 b):  # pragma: no cover - compiled
+    """The interval amounts of ``constraint_amounts`` on rows (R, n | K): ``p_md`` of the MDs
+    that upload a task, ``f_md`` of those that compute one, channels and ``p_uav`` of the
+    offloaded tasks, ``f_uav`` of the UAV tasks (``_interval_amount_of``; ``b`` their bounds,
+    lo and hi in that order), and ``link``: 1 where a task is offloaded but its MD may not."""
+    R, n = offloaded.shape
+    K = p_md.shape[1]
+    uploads, computes = np.zeros((R, K), dtype=np.bool_), np.zeros((R, K), dtype=np.bool_)
+    a_C, a_pu, a_fu, a_link = np.zeros((R, n)), np.zeros((R, n)), np.zeros((R, n)), np.zeros((R, n))
+    a_pm, a_fm = np.zeros((R, K)), np.zeros((R, K))
+    for r in range(R):
+        for i in range(n):
+            if offloaded[r, i]:
+                uploads[r, task_md[i]] = True
+                a_C[r, i] = _interval_amount_of(channels[r, i], b[4], b[5])
+                a_pu[r, i] = _interval_amount_of(p_uav[r, i], b[6], b[7])
+                if not can_offload[task_md[i]]:
+                    a_link[r, i] = 1.0
+            if on_uav[r, i]:
+                a_fu[r, i] = _interval_amount_of(f_uav[r, i], b[8], b[9])
+            if local[r, i]:
+                computes[r, task_md[i]] = True
+        for k in range(K):
+            if uploads[r, k]:
+                a_pm[r, k] = _interval_amount_of(p_md[r, k], b[0], b[1])
+            if computes[r, k]:
+                a_fm[r, k] = _interval_amount_of(f_md[r, k], b[2], b[3])
+    return a_pm, a_fm, a_C, a_pu, a_fu, a_link
+
+
+@njit(cache=True)
+def _interval_amount_of(v, lo, hi):  # pragma: no cover - compiled
+    """The amount of one used entry: ``(max(lo - v, 0) + max(v - hi, 0)) * (1 / hi)``, 1 for nan."""
+    if np.isnan(v):
+        return 1.0
+    below, above = lo - v, v - hi
+    return ((below if below > 0.0 else 0.0) + (above if above > 0.0 else 0.0)) * (1.0 / hi)
 
 
 def site_masks(decision: Decision, x=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -633,7 +699,7 @@ def any_task_of_md(mask: np.ndarray, task_md: np.ndarray, K: int) -> np.ndarray:
     """(..., K): whether any task of MD j satisfies ``mask`` (..., n): an OR over each MD's
     tasks, one compiled pass over the tasks of every decision; memory O(K) per decision."""
     mask = np.asarray(mask, dtype=bool)
-    return _any_per_md(_as_rows(mask), np.asarray(task_md, dtype=np.int64), int(K)).reshape(mask.shape[:-1] + (K,))
+    return _any_per_md(as_rows(mask), np.asarray(task_md, dtype=np.int64), int(K)).reshape(mask.shape[:-1] + (K,))
 
 
 @njit(cache=True)
@@ -645,12 +711,6 @@ def _any_per_md(mask, task_md, K):  # pragma: no cover - compiled
             if mask[r, i]:
                 out[r, task_md[i]] = True
     return out
-
-
-def _interval_amount(v, lo, hi, used) -> np.ndarray:
-    """``(max(lo - v, 0) + max(v - hi, 0)) / hi`` where used (1 for NaN), else 0."""
-    out = (np.maximum(lo - v, 0.0) + np.maximum(v - hi, 0.0)) * (1.0 / hi)
-    return np.where(used, np.where(np.isnan(v), 1.0, out), 0.0)
 
 
 def _budget_amount(v, used, budget) -> np.ndarray:
