@@ -29,6 +29,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from formulations.core.model import DC, Scenario, links
 from formulations.core.result import Callback, SolveResult, make_rng
@@ -56,10 +57,25 @@ class PsoSettings:
 
 
 def velocity(v, x, pbest, gbest, rng: np.random.Generator, *, inertia: float, c1: float, c2: float, v_max: float) -> np.ndarray:
-    """``clip(IP V + AP1 r1 (pBest - X) + AP2 r2 (gBest - X), -v_max, v_max)``, r ~ U[0, 1]."""
+    """``clip(IP V + AP1 r1 (pBest - X) + AP2 r2 (gBest - X), -v_max, v_max)``, r ~ U[0, 1]
+    (compiled: ``_velocity_rows``, numpy's floats)."""
     r1 = rng.random(x.shape)
     r2 = rng.random(x.shape)
-    return np.clip(inertia * v + c1 * r1 * (pbest - x) + c2 * r2 * (gbest - x), -v_max, v_max)
+    v, x, pbest = (np.ascontiguousarray(a, dtype=float) for a in np.broadcast_arrays(v, x, pbest))
+    gbest = np.ascontiguousarray(np.broadcast_to(np.asarray(gbest, dtype=float), x.shape))
+    return _velocity_rows(v.reshape(-1), x.reshape(-1), pbest.reshape(-1), gbest.reshape(-1), r1.reshape(-1),
+                          r2.reshape(-1), float(inertia), float(c1), float(c2), float(v_max)).reshape(x.shape)
+
+
+@njit(cache=True)
+def _velocity_rows(v, x, pbest, gbest, r1, r2, inertia, c1, c2, v_max):  # pragma: no cover - compiled
+    """``velocity`` entrywise, in numpy's order of operations:
+    ``((IP v + (c1 r1) (pBest - x)) + (c2 r2) (gBest - x))`` clipped to ``[-v_max, v_max]``."""
+    out = np.empty_like(v)
+    for i in range(len(v)):
+        u = inertia * v[i] + c1 * r1[i] * (pbest[i] - x[i]) + c2 * r2[i] * (gbest[i] - x[i])
+        out[i] = -v_max if u < -v_max else (v_max if u > v_max else u)
+    return out
 
 
 def move(x, v) -> tuple[np.ndarray, np.ndarray]:
