@@ -199,23 +199,24 @@ def comparisons(fit: np.ndarray, settings: PsoSettings, stop_reason: str) -> tup
     flat = fit.reshape(-1)
     pb = np.arange(P)
     g = int(np.argmin(flat[pb]))
-    tests = replay.argmin_tests(pb, g)
+    parts = [replay.argmin_tests(pb, g)]
     best = int(pb[g])
     hist = [best]
     for k in range(1, n_iter):
         cand = k * P + np.arange(P)
         pb_new, _, better = personal_best(cand[:, None], flat[cand], pb[:, None], flat[pb])
-        tests += list(zip(cand.tolist(), pb.tolist(), [0.0] * P, better.tolist()))
+        parts.append(replay.Comparisons.of(cand, pb, 0.0, better))
         pb = pb_new[:, 0]
         m, improved = leader(flat[pb], flat[best])
         if improved:
-            tests += replay.argmin_tests(pb, m) + [(pb[m], best, 0.0, True)]
+            parts += [replay.argmin_tests(pb, m), replay.Comparisons.of([pb[m]], [best], 0.0, True)]
             best = int(pb[m])
         else:
-            tests += [(l_pb, best, 0.0, False) for l_pb in pb.tolist() if l_pb != best]
+            others = pb[pb != best]
+            parts.append(replay.Comparisons.of(others, np.full(len(others), best), 0.0, False))
         hist.append(best)
-    tests += _termination_tests(hist, flat, settings, stop_reason)
-    return replay.as_comparisons(tests), best
+    parts.append(replay.as_comparisons(_termination_tests(hist, flat, settings, stop_reason)))
+    return replay.Comparisons.concat(parts), best
 
 
 def replayer(scenario: Scenario, *, settings: PsoSettings | None = None, seed: int, callback=None) -> replay.TracedReplay:

@@ -80,6 +80,18 @@ class Comparisons:
     def take(self, index) -> "Comparisons":
         return Comparisons(a=self.a[index], b=self.b[index], threshold=self.threshold[index], outcome=self.outcome[index])
 
+    @classmethod
+    def of(cls, a, b, threshold, outcome) -> "Comparisons":
+        """Tests from index arrays ``a``, ``b`` and ``threshold``, ``outcome`` (broadcast to them)."""
+        a, b = np.asarray(a, dtype=np.int64).reshape(-1), np.asarray(b, dtype=np.int64).reshape(-1)
+        return cls(a=a, b=b, threshold=np.broadcast_to(np.asarray(threshold, dtype=float), a.shape).copy(),
+                   outcome=np.broadcast_to(np.asarray(outcome, dtype=bool), a.shape).copy())
+
+    @classmethod
+    def concat(cls, parts) -> "Comparisons":
+        """The tests of ``parts``, in order."""
+        return cls(**{f.name: np.concatenate([getattr(c, f.name) for c in parts]) for f in fields(cls)})
+
 
 @dataclass(frozen=True, eq=False)
 class Trace:
@@ -102,20 +114,21 @@ class Trace:
 RecordComparisons = Callable[[np.ndarray, object, str], "tuple[Comparisons, int] | None"]
 
 
-def argmin_tests(pb: np.ndarray, m: int) -> list[tuple[int, int, float, bool]]:
-    """``m = argmin F[pb]`` (first index) as tests ``(a, b, threshold, outcome)``:
-    ``F[pb_m] < F[pb_l]`` for l < m, not ``F[pb_l] < F[pb_m]`` for l > m."""
-    return [(pb[m], pb[l], 0.0, True) if l < m else (pb[l], pb[m], 0.0, False) for l in range(len(pb)) if l != m]
+def argmin_tests(pb: np.ndarray, m: int) -> Comparisons:
+    """``m = argmin F[pb]`` (first index) as tests: ``F[pb_m] < F[pb_l]`` for l < m, not
+    ``F[pb_l] < F[pb_m]`` for l > m (in the order of l)."""
+    pb = np.asarray(pb, dtype=np.int64)
+    l = np.delete(np.arange(len(pb)), m)
+    before = l < m
+    return Comparisons.of(np.where(before, pb[m], pb[l]), np.where(before, pb[l], pb[m]), 0.0, before)
 
 
 def as_comparisons(tests: list[tuple[int, int, float, bool]]) -> Comparisons:
     """A list of tests ``(a, b, threshold, outcome)`` as ``Comparisons``."""
     if not tests:
-        return Comparisons(a=np.zeros(0, np.int64), b=np.zeros(0, np.int64), threshold=np.zeros(0),
-                           outcome=np.zeros(0, bool))
+        return Comparisons.of([], [], [], [])
     a, b, thr, out = (np.array(col) for col in zip(*tests))
-    return Comparisons(a=a.astype(np.int64), b=b.astype(np.int64), threshold=thr.astype(float),
-                       outcome=out.astype(bool))
+    return Comparisons.of(a, b, thr, out)
 
 
 def traced(solve, scenario: Scenario, q, *, settings, seed: int, comparisons: RecordComparisons,
