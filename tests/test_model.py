@@ -295,3 +295,50 @@ def test_compiled_pairwise_sum_is_numpys_sum(n):
     x = np.where(rng.random((20, n)) < 0.3, 0.0, x)
     got = np.array([0.0 + pairwise_sum(row, 0, n) for row in x])
     assert np.array_equal(got, x.sum(axis=-1))
+
+
+def _numpy_scale_into_budget(values, used, lower, budget):
+    """The numpy expression of ``scale_into_budget`` (its definition, docs/model.md section 8)."""
+    v = np.where(used, values, 0.0)
+    m = used.sum(axis=-1, keepdims=True)
+    total = v.sum(axis=-1, keepdims=True)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        factor = np.where(total > budget, (budget - m * lower) / (total - m * lower), 1.0)
+    factor = np.clip(np.where(np.isnan(factor), 1.0, factor), 0.0, 1.0)
+    return np.where(used, lower + (values - lower) * factor, values)
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 10_000), n=st.sampled_from([1, 5, 43, 300]))
+def test_compiled_repair_steps_give_the_numpy_expressions_floats(seed, n):
+    """``scale_into_budget``, ``normalize`` and ``clipped`` are compiled; they must give the
+    floats of their numpy expressions (so every stored result stays valid), for rows over,
+    at and under the budget, with nan entries and invalid sites."""
+    from formulations.core.feasibility import clipped, normalize, scale_into_budget
+
+    rng = np.random.default_rng(seed)
+    scen = make_scenario("paper", seed % 20)
+    p, K = scen.params, scen.K
+    values = rng.uniform(0.0, 3.0, (6, n)) * rng.choice([0.1, 1.0, 50.0], (6, 1))
+    values[rng.random((6, n)) < 0.05] = np.nan
+    used = rng.random((6, n)) < 0.7
+    for lower, budget in ((0.05, 40.0), (p.f_uav_min, p.F_U), (0.5, 2.0)):
+        got = scale_into_budget(values, used, lower, budget)
+        assert np.array_equal(got, _numpy_scale_into_budget(values, used, lower, budget), equal_nan=True)
+    n = scen.n_tasks
+    d = Decision(site=rng.integers(-1, 4, (6, n)), channels=rng.uniform(0, 3, (6, n)), p_md=rng.uniform(0, 0.1, (6, K)),
+                 f_md=rng.uniform(0, 3e9, (6, K)), p_uav=rng.uniform(0, 0.1, (6, n)), f_uav=rng.uniform(0, 3e9, (6, n)))
+    d.channels[0, 0] = np.nan
+    c = clipped(scen, d, d.site)
+    assert np.array_equal(c.channels, np.clip(d.channels, p.C_min, p.C_max), equal_nan=True)
+    assert np.array_equal(c.f_md, np.clip(d.f_md, p.f_md_min, p.f_md_max))
+    got = normalize(scen, d)
+    offloaded, on_uav, local = (d.site == 1) | (d.site == 2), d.site == 1, d.site == 0
+    onehot = np.eye(K, dtype=bool)[scen.task_md]  # (n, K)
+    uploads, computes = (np.any(mask[:, :, None] & onehot, axis=1) for mask in (offloaded, local))
+    want = {"channels": np.where(offloaded, _numpy_scale_into_budget(d.channels, offloaded, p.C_min, p.N_c), 0.0),
+            "f_uav": np.where(on_uav, _numpy_scale_into_budget(d.f_uav, on_uav, p.f_uav_min, p.F_U), 0.0),
+            "p_uav": np.where(offloaded, d.p_uav, 0.0), "p_md": np.where(uploads, d.p_md, 0.0),
+            "f_md": np.where(computes, d.f_md, 0.0)}
+    for name, w in want.items():
+        assert np.array_equal(getattr(got, name), w, equal_nan=True), name

@@ -22,9 +22,11 @@ def test_velocity_is_the_inertia_weight_rule():
     r1, r2 = g.random((5, 7)), g.random((5, 7))
     want = 0.65 * v + 2.0 * r1 * (pb - x) + 2.0 * r2 * (gb - x)
     got = pso.velocity(v, x, pb, gb, np.random.default_rng(1), inertia=0.65, c1=2.0, c2=2.0, v_max=np.inf)
-    assert np.allclose(got, want)
+    assert np.array_equal(got, want)  # the same floats as the rule in numpy
     clamped = pso.velocity(v, x, pb, gb, np.random.default_rng(1), inertia=0.65, c1=2.0, c2=2.0, v_max=0.1)
-    assert np.allclose(clamped, np.clip(want, -0.1, 0.1))
+    assert np.array_equal(clamped, np.clip(want, -0.1, 0.1))
+    one_leader = pso.velocity(v, x, pb, gb[2], np.random.default_rng(1), inertia=0.65, c1=2.0, c2=2.0, v_max=np.inf)
+    assert np.array_equal(one_leader, 0.65 * v + 2.0 * r1 * (pb - x) + 2.0 * r2 * (gb[2] - x))
 
 
 def test_move_stays_in_the_cube_and_stops_at_walls():

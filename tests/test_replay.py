@@ -159,7 +159,7 @@ def test_search_with_replay_equals_the_scan_at_fine_slots(module, settings, seed
 
 
 @pytest.mark.parametrize("link_model,md_layout,flight_model", [
-    ("nlos", "clustered", "paper"),
+    ("nlos", "clustered", "paper"), ("distance", "clustered", "paper"),
     pytest.param("blocked", "uniform", "paper", marks=pytest.mark.slow),
     pytest.param("nlos", "uniform", "rotary", marks=pytest.mark.slow)])
 def test_search_equals_the_scan_in_every_regime(link_model, md_layout, flight_model):

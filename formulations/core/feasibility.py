@@ -160,16 +160,31 @@ def repair(scenario: Scenario, link: Links, decision: Decision, rng: np.random.G
 
 
 def clipped(scenario: Scenario, decision: Decision, site: np.ndarray) -> Decision:
-    """``decision`` with sites ``site`` and every continuous variable clipped into its bounds."""
+    """``decision`` with sites ``site`` and every continuous variable clipped into its bounds
+    (``np.clip``'s floats: nan stays nan)."""
     p = scenario.params
     return Decision(
         site=site,
-        channels=np.clip(decision.channels, p.C_min, p.C_max),
-        p_md=np.clip(decision.p_md, p.p_md_min, p.p_md_max),
-        f_md=np.clip(decision.f_md, p.f_md_min, p.f_md_max),
-        p_uav=np.clip(decision.p_uav, p.p_uav_min, p.p_uav_max),
-        f_uav=np.clip(decision.f_uav, p.f_uav_min, p.f_uav_max),
+        channels=_clip(decision.channels, p.C_min, p.C_max),
+        p_md=_clip(decision.p_md, p.p_md_min, p.p_md_max),
+        f_md=_clip(decision.f_md, p.f_md_min, p.f_md_max),
+        p_uav=_clip(decision.p_uav, p.p_uav_min, p.p_uav_max),
+        f_uav=_clip(decision.f_uav, p.f_uav_min, p.f_uav_max),
     )
+
+
+def _clip(v, lo: float, hi: float) -> np.ndarray:
+    """``np.clip(v, lo, hi)`` for float arrays, compiled (a kernel call instead of numpy's wrapper)."""
+    v = np.asarray(v, dtype=float)
+    return _clipped_entries(np.ascontiguousarray(v).reshape(-1), float(lo), float(hi)).reshape(v.shape)
+
+
+@njit(cache=True)
+def _clipped_entries(v, lo, hi):  # pragma: no cover - compiled
+    out = np.empty_like(v)
+    for i in range(len(v)):
+        out[i] = lo if v[i] < lo else (hi if v[i] > hi else v[i])
+    return out
 
 
 def normalize(scenario: Scenario, decision: Decision) -> Decision:

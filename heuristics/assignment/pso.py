@@ -61,20 +61,25 @@ def velocity(v, x, pbest, gbest, rng: np.random.Generator, *, inertia: float, c1
     (compiled: ``_velocity_rows``, numpy's floats)."""
     r1 = rng.random(x.shape)
     r2 = rng.random(x.shape)
-    v, x, pbest = (np.ascontiguousarray(a, dtype=float) for a in np.broadcast_arrays(v, x, pbest))
-    gbest = np.ascontiguousarray(np.broadcast_to(np.asarray(gbest, dtype=float), x.shape))
-    return _velocity_rows(v.reshape(-1), x.reshape(-1), pbest.reshape(-1), gbest.reshape(-1), r1.reshape(-1),
-                          r2.reshape(-1), float(inertia), float(c1), float(c2), float(v_max)).reshape(x.shape)
+    x = np.ascontiguousarray(x, dtype=float)
+    rows = x.reshape(-1, x.shape[-1])
+    v, pbest = (np.ascontiguousarray(np.broadcast_to(a, x.shape), dtype=float).reshape(rows.shape) for a in (v, pbest))
+    gbest = np.ascontiguousarray(gbest, dtype=float).reshape(-1, x.shape[-1])
+    return _velocity_rows(v, rows, pbest, gbest, r1.reshape(rows.shape), r2.reshape(rows.shape), float(inertia),
+                          float(c1), float(c2), float(v_max)).reshape(x.shape)
 
 
 @njit(cache=True)
 def _velocity_rows(v, x, pbest, gbest, r1, r2, inertia, c1, c2, v_max):  # pragma: no cover - compiled
-    """``velocity`` entrywise, in numpy's order of operations:
-    ``((IP v + (c1 r1) (pBest - x)) + (c2 r2) (gBest - x))`` clipped to ``[-v_max, v_max]``."""
+    """``velocity`` on rows (P, D) (``gbest``: one row, or one per particle), in numpy's order
+    of operations: ``((IP v + (c1 r1) (pBest - x)) + (c2 r2) (gBest - x))`` clipped to
+    ``[-v_max, v_max]``."""
     out = np.empty_like(v)
-    for i in range(len(v)):
-        u = inertia * v[i] + c1 * r1[i] * (pbest[i] - x[i]) + c2 * r2[i] * (gbest[i] - x[i])
-        out[i] = -v_max if u < -v_max else (v_max if u > v_max else u)
+    for r in range(x.shape[0]):
+        g = gbest[r % gbest.shape[0]]
+        for i in range(x.shape[1]):
+            u = inertia * v[r, i] + c1 * r1[r, i] * (pbest[r, i] - x[r, i]) + c2 * r2[r, i] * (g[i] - x[r, i])
+            out[r, i] = -v_max if u < -v_max else (v_max if u > v_max else u)
     return out
 
 

@@ -84,8 +84,9 @@ class Comparisons:
     def of(cls, a, b, threshold, outcome) -> "Comparisons":
         """Tests from index arrays ``a``, ``b`` and ``threshold``, ``outcome`` (broadcast to them)."""
         a, b = np.asarray(a, dtype=np.int64).reshape(-1), np.asarray(b, dtype=np.int64).reshape(-1)
-        return cls(a=a, b=b, threshold=np.broadcast_to(np.asarray(threshold, dtype=float), a.shape).copy(),
-                   outcome=np.broadcast_to(np.asarray(outcome, dtype=bool), a.shape).copy())
+        threshold, outcome = np.asarray(threshold, dtype=float), np.asarray(outcome, dtype=bool)
+        return cls(a=a, b=b, threshold=np.full(a.shape, threshold) if threshold.ndim == 0 else threshold.reshape(-1),
+                   outcome=np.full(a.shape, outcome) if outcome.ndim == 0 else outcome.reshape(-1))
 
     @classmethod
     def concat(cls, parts) -> "Comparisons":
