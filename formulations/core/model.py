@@ -5,8 +5,13 @@ the batch cost S(q), constraint violations, and the trajectory value R. The form
 a task's delay and energy and of the rate are the cost table ``formulations.core.costs``
 (shared with the NLP's symbolic build); the link models are the objects of
 ``formulations.core.links``. Evaluation is
-vectorized with numpy over tasks and over an optional leading population axis of
-candidate decisions, so a heuristic scores a whole swarm in one call.
+vectorized over tasks and over an optional leading population axis of candidate
+decisions, so a heuristic scores a whole swarm in one call. The hot paths of integer-site
+decisions (the chosen cost rows, the constraint amounts, ``any_task_of_md``) are compiled
+kernels that repeat the cost table's numpy expressions operation for operation (rates
+through numpy's ``log1p``), so they give numpy's floats: the tests check them against the
+full table (``site_costs``, which evaluates ``formulations.core.costs`` with numpy), so a
+formula changed in the table and not in a kernel fails them.
 
 Conventions
 -----------

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 from collections import OrderedDict
 from dataclasses import dataclass, fields, replace
+from functools import lru_cache
 from typing import Callable
 
 import numpy as np
@@ -46,11 +47,19 @@ def random_channels(scenario: Scenario, rng: np.random.Generator) -> np.ndarray:
 
 def real_bounds(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
     """Lower and upper bounds of the real genes: ``p_md``, ``f_md`` (K each), ``p_uav``, ``f_uav`` (n each)."""
-    p = scenario.params
-    K, n = scenario.K, scenario.n_tasks
+    lo, hi, _ = _gene_scale(scenario.params, scenario.K, scenario.n_tasks)
+    return lo.copy(), hi.copy()
+
+
+@lru_cache(maxsize=32)
+def _gene_scale(p, K: int, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``lo``, ``hi`` and ``hi - lo`` of the real genes (read-only), per parameter set and size."""
     lo = np.concatenate([np.full(K, p.p_md_min), np.full(K, p.f_md_min), np.full(n, p.p_uav_min), np.full(n, p.f_uav_min)])
     hi = np.concatenate([np.full(K, p.p_md_max), np.full(K, p.f_md_max), np.full(n, p.p_uav_max), np.full(n, p.f_uav_max)])
-    return lo, hi
+    span = hi - lo
+    for a in (lo, hi, span):
+        a.setflags(write=False)
+    return lo, hi, span
 
 
 def n_real_genes(scenario: Scenario) -> int:
@@ -59,12 +68,10 @@ def n_real_genes(scenario: Scenario) -> int:
 
 def continuous(scenario: Scenario, u: np.ndarray) -> dict:
     """Decode unit-cube reals ``u`` (P, 2K + 2n) into ``p_md``, ``f_md``, ``p_uav``, ``f_uav``."""
-    lo, hi = real_bounds(scenario)
-    v = lo + np.clip(u, 0.0, 1.0) * (hi - lo)
     K, n = scenario.K, scenario.n_tasks
-    cut = np.cumsum([K, K, n])
-    p_md, f_md, p_uav, f_uav = np.split(v, cut, axis=-1)
-    return {"p_md": p_md, "f_md": f_md, "p_uav": p_uav, "f_uav": f_uav}
+    lo, _, span = _gene_scale(scenario.params, K, n)
+    v = lo + np.clip(u, 0.0, 1.0) * span
+    return {"p_md": v[..., :K], "f_md": v[..., K:2 * K], "p_uav": v[..., 2 * K:2 * K + n], "f_uav": v[..., 2 * K + n:]}
 
 
 def unit_reals(scenario: Scenario, decision: Decision) -> np.ndarray:
