@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from formulations.core.model import DC, MD, UAV, Decision, Links, Scenario, as_rows, lead_rows, site_masks
+from formulations.core.model import DC, MD, UAV, Decision, Links, Scenario, as_rows, lead_rows, read_only, site_masks
 
 
 def allowed_sites(scenario: Scenario, link: Links) -> np.ndarray:
@@ -176,7 +176,7 @@ def clipped(scenario: Scenario, decision: Decision, site: np.ndarray) -> Decisio
 def _clip(v, lo: float, hi: float) -> np.ndarray:
     """``np.clip(v, lo, hi)`` for float arrays, compiled (a kernel call instead of numpy's wrapper)."""
     v = np.asarray(v, dtype=float)
-    return _clipped_entries(np.ascontiguousarray(v).reshape(-1), float(lo), float(hi)).reshape(v.shape)
+    return _clipped_entries(read_only(np.ascontiguousarray(v).reshape(-1)), float(lo), float(hi)).reshape(v.shape)
 
 
 @njit(cache=True)
@@ -201,7 +201,7 @@ def normalize(scenario: Scenario, decision: Decision) -> Decision:
     n, K = scenario.n_tasks, scenario.K
     rows = [lead_rows(a, lead) for a in
             (*masks, decision.channels, decision.p_md, decision.f_md, decision.p_uav, decision.f_uav)]
-    out = _normalized_rows(*rows, np.asarray(scenario.task_md, dtype=np.int64), K, float(p.C_min), float(p.N_c),
+    out = _normalized_rows(*rows, read_only(scenario.task_md), K, float(p.C_min), float(p.N_c),
                            float(p.f_uav_min), float(p.F_U))
     channels, p_md, f_md, p_uav, f_uav = (v.reshape(lead + v.shape[-1:]) for v in out)
     return Decision(site=decision.site, channels=channels, p_md=p_md, f_md=f_md, p_uav=p_uav, f_uav=f_uav)

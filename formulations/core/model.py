@@ -513,12 +513,12 @@ def _chosen_costs(scenario: Scenario, decision: Decision, link: Links) -> tuple[
     g_lead = link.gain.shape[:-1]
     lead = np.broadcast_shapes(g_lead, dec_lead) if g_lead else dec_lead
     site, C, p_md, p_uav, f_uav, f_md = (lead_rows(v, dec_lead) for v in own)
-    gain, gi, di = as_rows(link.gain), _row_index(g_lead, lead), _row_index(dec_lead, lead)
-    j, s, o, c = scenario.task_md, scenario.s, scenario.o, scenario.c
+    gain, gi, di = as_rows(link.gain), read_only(_row_index(g_lead, lead)), read_only(_row_index(dec_lead, lead))
+    j, s, o, c = (read_only(v) for v in (scenario.task_md, scenario.s, scenario.o, scenario.c))
     B, N0, constants = _cost_constants(p)
     x_up, x_down = _rate_arguments(site, C, p_md, p_uav, gain, gi, di, j, B, N0)
     with np.errstate(divide="ignore", invalid="ignore"):
-        log_up, log_down = np.log1p(x_up), np.log1p(x_down)
+        log_up, log_down = read_only(np.log1p(x_up)), read_only(np.log1p(x_down))
     out = _chosen_rows(site, C, p_md, p_uav, f_uav, f_md, gain, gi, di, j, s, o, c, log_up, log_down, constants)
     return tuple(v.reshape(lead + (len(j),)) for v in out)
 
@@ -539,7 +539,7 @@ def _row_index(shape: tuple, lead: tuple) -> np.ndarray:
         return np.arange(math.prod(lead))
     if not shape:
         return np.zeros(math.prod(lead), dtype=np.int64)
-    return np.broadcast_to(np.arange(math.prod(shape)).reshape(shape), lead).reshape(-1)
+    return np.ascontiguousarray(np.broadcast_to(np.arange(math.prod(shape)).reshape(shape), lead).reshape(-1))
 
 
 def lead_rows(v: np.ndarray, lead: tuple) -> np.ndarray:
@@ -548,8 +548,17 @@ def lead_rows(v: np.ndarray, lead: tuple) -> np.ndarray:
 
 
 def as_rows(v: np.ndarray) -> np.ndarray:
-    """``v`` (..., m) as a C-contiguous (rows, m) array (a view when it is one already)."""
-    return np.ascontiguousarray(v.reshape(math.prod(v.shape[:-1]), v.shape[-1]))
+    """``v`` (..., m) as a read-only C-contiguous (rows, m) array (a view when it is one
+    already; ``read_only``)."""
+    return read_only(np.ascontiguousarray(v.reshape(math.prod(v.shape[:-1]), v.shape[-1])))
+
+
+def read_only(v: np.ndarray) -> np.ndarray:
+    """A read-only view of ``v``. The compiled kernels take their inputs read-only, so each is
+    compiled once whether its arrays come writable or read-only (a ``DecodeMemo``'s)."""
+    view = v.view()
+    view.flags.writeable = False
+    return view
 
 
 @njit(cache=True, error_model="numpy")
@@ -637,8 +646,8 @@ def constraint_amounts(scenario: Scenario, decision: Decision, link: Links, x=No
     lead = np.broadcast_shapes(*(v.shape[:-1] for v in masks + fields_))
     bounds = np.array([p.p_md_min, p.p_md_max, p.f_md_min, p.f_md_max, p.C_min, p.C_max, p.p_uav_min, p.p_uav_max,
                        p.f_uav_min, p.f_uav_max], dtype=float)
-    out = _amount_rows(*(lead_rows(v, lead) for v in masks + fields_), np.asarray(scenario.task_md, dtype=np.int64),
-                       np.asarray(link.can_offload, dtype=bool), bounds)
+    out = _amount_rows(*(lead_rows(v, lead) for v in masks + fields_), read_only(scenario.task_md),
+                       read_only(np.asarray(link.can_offload, dtype=bool)), read_only(bounds))
     p_md, f_md, channels, p_uav, f_uav, link_ = (v.reshape(lead + v.shape[-1:]) for v in out)
     return {
         "site": _site_amount(decision),
@@ -704,7 +713,7 @@ def any_task_of_md(mask: np.ndarray, task_md: np.ndarray, K: int) -> np.ndarray:
     """(..., K): whether any task of MD j satisfies ``mask`` (..., n): an OR over each MD's
     tasks, one compiled pass over the tasks of every decision; memory O(K) per decision."""
     mask = np.asarray(mask, dtype=bool)
-    return _any_per_md(as_rows(mask), np.asarray(task_md, dtype=np.int64), int(K)).reshape(mask.shape[:-1] + (K,))
+    return _any_per_md(as_rows(mask), read_only(np.asarray(task_md, dtype=np.int64)), int(K)).reshape(mask.shape[:-1] + (K,))
 
 
 @njit(cache=True)
