@@ -1,3 +1,3 @@
-from compare.cli import main
+from compare.cli import main, process_start
 
-raise SystemExit(main())
+raise SystemExit(main(started=process_start()))

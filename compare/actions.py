@@ -32,12 +32,13 @@ from formulations.paths.graph import PathResult, validate_endpoints
 log = get_logger(__name__)
 
 
-def load_scenario(path: str | Path) -> Scenario:
-    """A scenario file; a Moving AI map is refused with the commands that take one."""
+def load_scenario(path: str | Path, *, time_limit: float | None = None) -> Scenario:
+    """A scenario file; a Moving AI map is refused with the commands that take one.
+    ``time_limit`` (s): refused (``jsonfile.OutOfTime``) when reading takes longer."""
     if Path(path).suffix == ".map":
         raise InputError(f"{path}: this is a Moving AI map, not a scenario: use `uavfog plan {path}` "
                          f"or `uavfog scenario --map {path}`")
-    return scenario_io.load(path)
+    return scenario_io.load(path, time_limit=time_limit)
 
 
 def as_scenario(scenario: Scenario | str | Path) -> Scenario:

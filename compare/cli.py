@@ -21,6 +21,7 @@ import logging
 import os
 import re
 import sys
+import time
 import warnings
 
 from compare import progress
@@ -120,15 +121,38 @@ def build_parser(version: str | None = None) -> argparse.ArgumentParser:
 
 def print_result(obj: dict, as_json: bool, summarize=None) -> None:
     """Exactly one JSON object (``--json``), else the command's summary or ``render``."""
-    if as_json:
-        json.dump(json_value(obj), sys.stdout, allow_nan=False)
-        sys.stdout.write("\n")
+    if as_json:  # one ``dumps`` (json's C encoder; ``json.dump`` encodes in Python, piece by piece)
+        sys.stdout.write(json.dumps(json_value(obj), allow_nan=False) + "\n")
     else:
         lines = summarize(obj) if summarize is not None else render(obj)
         sys.stdout.write("\n".join(lines) + "\n")
 
 
-def main(argv: list[str] | None = None, *, version: str | None = None) -> int:
+#: A process start further back than this is not this command's (a kernel clock read
+#: differently): ``process_start`` then falls back to now.
+MAX_START_UP_S = 60.0
+
+
+def process_start() -> float:
+    """When this process started, on the ``time.monotonic`` clock: the kernel's start time of
+    the process (Linux ``/proc/self/stat``, in clock ticks since boot), else now. Where a
+    command's ``--time-limit`` starts (docs/interface.md "Time limits"): the interpreter's
+    start-up and the imports count against it."""
+    now = time.monotonic()
+    try:
+        with open("/proc/self/stat", "rb") as f:
+            ticks = int(f.read().rsplit(b")", 1)[1].split()[19])
+        age = time.clock_gettime(time.CLOCK_BOOTTIME) - ticks / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError, AttributeError):
+        return now
+    return now - age if 0.0 <= age <= MAX_START_UP_S else now
+
+
+def main(argv: list[str] | None = None, *, version: str | None = None, started: float | None = None) -> int:
+    """Run one command; exit code (module doc). ``started`` (``time.monotonic``): where its
+    ``--time-limit`` starts; the console scripts pass ``process_start()``, an in-process
+    call defaults to now."""
+    started = time.monotonic() if started is None else started
     handler = None
     try:
         with warnings.catch_warnings():
@@ -142,6 +166,7 @@ def main(argv: list[str] | None = None, *, version: str | None = None) -> int:
                 warnings.showwarning = _no_warning
             handler = _configure_logging(log_level(verbose, quiet))
             progress.configure("off" if quiet else "on" if args.progress_top or args.progress_sub else "auto")
+            args.started = started
             with _solver_logs_on_stderr(verbose >= 2):
                 result = args.func(args)
             print_result(result, getattr(args, "json", False), getattr(args, "summarize", None))

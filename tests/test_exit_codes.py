@@ -30,7 +30,7 @@ def test_an_internal_error_exits_1_with_one_line(tmp_path):
         from compare.cli import main
         from formulations.core import scenario
 
-        def broken(path):
+        def broken(path, **kwargs):
             raise ZeroDivisionError("boom")
 
         scenario.load = broken

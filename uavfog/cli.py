@@ -7,6 +7,8 @@ import uavfog
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The command line (``argv`` None: ``sys.argv``, whose time limits start at the process start)."""
     from compare.cli import main as run
+    from compare.cli import process_start
 
-    return run(argv, version=uavfog.__version__)
+    return run(argv, version=uavfog.__version__, started=process_start() if argv is None else None)

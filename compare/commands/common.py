@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import time
 from contextlib import contextmanager
 
 import numpy as np
@@ -13,6 +14,7 @@ import numpy as np
 from compare import actions
 from compare import options as method_options
 from formulations.core.errors import InputError
+from formulations.core.jsonfile import OutOfTime
 from formulations.core.model import Scenario
 
 
@@ -37,6 +39,21 @@ def check_time_limit(value: float | None, flag: str = "--time-limit") -> float |
     return actions.check_time_limit(value, flag)
 
 
+def time_left(args, flag: str = "--time-limit") -> float | None:
+    """What is left of ``args.time_limit`` (``flag``) after what the command has spent since
+    ``args.started`` (``time.monotonic``; the process start, ``compare.cli.process_start``):
+    what the method or mission gets, so the whole call ends within the limit
+    (docs/interface.md "Time limits"). None without a limit; InputError when nothing is left."""
+    limit = check_time_limit(args.time_limit, flag)
+    if limit is None:
+        return None
+    spent = time.monotonic() - args.started
+    if spent >= limit:
+        raise InputError(f"{flag}: the {limit:g} s were spent before the method could start ({spent:.3g} s since "
+                         "the process started: start-up, imports, reading the input); raise the limit")
+    return limit - spent
+
+
 @contextmanager
 def option(name: str):
     """Report a library ``InputError`` as an error of command-line option ``name``."""
@@ -46,9 +63,15 @@ def option(name: str):
         raise InputError(f"{name}: {exc}") from None
 
 
-def load_scenario(path: str) -> Scenario:
-    """A scenario file (a Moving AI map is refused, naming the commands that take one)."""
-    return actions.load_scenario(path)
+def load_scenario(path: str, args=None) -> Scenario:
+    """A scenario file (a Moving AI map is refused, naming the commands that take one); with
+    ``args`` of a command that has ``--time-limit``, read within what is left of it
+    (``time_left``), else refused naming the limit."""
+    limit = None if args is None else time_left(args)
+    try:
+        return actions.load_scenario(path, time_limit=limit)
+    except OutOfTime as exc:
+        raise OutOfTime(f"--time-limit {args.time_limit:g} s: {exc}") from None
 
 
 def parse_point(text: str | None, option: str, scenario: Scenario | None = None) -> np.ndarray | None:

@@ -17,7 +17,7 @@ from __future__ import annotations
 from compare import actions
 from compare.commands import output
 from compare.commands.common import (add_json_flag, add_option_flag, add_seed, check_time_limit, load_scenario, option,
-                                     option_values)
+                                     option_values, time_left)
 from compare.progress import Progress
 from formulations import registry
 from formulations.core.errors import InputError
@@ -79,13 +79,13 @@ def run(args) -> dict:
     search = args.search or "bound"
     if search not in tdo.SEARCHES:
         raise InputError(f"--search: unknown search {search!r} (expected one of {', '.join(tdo.SEARCHES)})")
-    time_limit = check_time_limit(args.time_limit)
+    check_time_limit(args.time_limit)
     jobs = 1 if args.jobs is None else args.jobs
-    scen = load_scenario(args.scenario)
+    scen = load_scenario(args.scenario, args)
     mission.check(scen, spec, jobs=jobs)
     with Progress("mission" if spec.stop != "global" else "global stop", unit="solve") as bar:
         result = actions.mission(scen, None, planner=spec.planner, assign=spec.assign, stop=spec.stop, search=search,
-                                 jobs=jobs, seed=args.seed, time_limit=time_limit, callback=_progress(bar),
+                                 jobs=jobs, seed=args.seed, time_limit=time_left(args), callback=_progress(bar),
                                  **mission_options(args))
     return result.to_json()
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 from compare import actions
 from compare.commands import output
 from compare.commands.common import (add_json_flag, add_option_flag, add_seed, check_time_limit, load_scenario, option,
-                                     option_values, parse_point)
+                                     option_values, parse_point, time_left)
 from compare.progress import Progress
 from formulations import registry
 
@@ -30,17 +30,16 @@ def register(sub) -> None:
 def run(args) -> dict:
     with option("--method"):
         spec = registry.get("assignment", args.method)
-    scen = load_scenario(args.scenario)
-    at = parse_point(args.at, "--at", scen)
-    time_limit = check_time_limit(args.time_limit)
     values = option_values(args.option)
     with option("--time-limit"):
-        spec.make_settings(time_limit=time_limit)
+        spec.make_settings(time_limit=check_time_limit(args.time_limit))
+    scen = load_scenario(args.scenario, args)
+    at = parse_point(args.at, "--at", scen)
     with Progress(f"solve {spec.name}", unit="iteration") as bar:
         def show(record):
             bar.update(record.iteration, f"best {record.best_objective:.6g}")
 
-        result = actions.solve(scen, spec.name, at=at, options=values, time_limit=time_limit, seed=args.seed,
+        result = actions.solve(scen, spec.name, at=at, options=values, time_limit=time_left(args), seed=args.seed,
                                callback=show, option="--option")
     return result.to_json()
 

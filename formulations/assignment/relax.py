@@ -22,7 +22,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import cvxpy as cp
 import numpy as np
 
 from formulations.assignment import fits, percell, program
@@ -88,6 +87,7 @@ def relaxation(scenario: Scenario, link, settings: RelaxSettings | None = None, 
     clock = Stopwatch()
     fits.refuse_unless_fits(method, scenario, settings.time_limit, 0.0, lambda sub: _setup(sub, link, settings),
                             f"per-task staircases of {settings.n_levels} levels, their cuts and the program")
+    import cvxpy as cp  # here, not at the top: a second of import that only a relaxation needs
     pt = percell.per_task(scenario, link, settings.n_levels)
     cu = percell.cuts(scenario, pt, settings.n_channel_cuts)
     n = scenario.n_tasks

@@ -119,12 +119,14 @@ def json_value(obj):
 
     Dicts (keys as strings), lists (from tuples and numpy arrays), strings, bools, ints,
     and every float through ``json_number`` (non-finite -> None); numpy scalars as Python
-    ones; an object with ``to_json()`` through it. Anything else is a TypeError.
+    ones; an object with ``to_json()`` through it. Anything else is a TypeError. Numeric
+    arrays and lists of plain scalars are converted in bulk (``_array_value``,
+    ``_list_value``): a decision of 100,000 tasks in milliseconds.
     """
     if obj is None or isinstance(obj, (bool, str)):
         return obj
     if isinstance(obj, np.ndarray):
-        return json_value(obj.tolist())
+        return _array_value(obj)
     if isinstance(obj, np.generic):
         return json_value(obj.item())
     if isinstance(obj, int):
@@ -134,10 +136,44 @@ def json_value(obj):
     if isinstance(obj, dict):
         return {str(k): json_value(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
-        return [json_value(v) for v in obj]
+        return _list_value(obj)
     if hasattr(obj, "to_json"):
         return json_value(obj.to_json())
     raise TypeError(f"not JSON serializable: {type(obj).__name__}")
+
+
+def _array_value(arr: np.ndarray):
+    """A numpy array as nested lists: bools and integers as they are, floats with the
+    non-finite entries as None; other dtypes element by element."""
+    if arr.dtype.kind in "biu":
+        return arr.tolist()
+    if arr.dtype.kind == "f":
+        finite = np.isfinite(arr)
+        if finite.all():
+            return arr.tolist()
+        out = arr.astype(object)
+        out[~finite] = None
+        return out.tolist()
+    return json_value(arr.tolist())
+
+
+#: Types a list may hold to be copied as it is (``_list_value``); floats need a finiteness check.
+_PLAIN_TYPES = frozenset({type(None), bool, int, str})
+
+
+def _list_value(items):
+    """A list or tuple as a list: copied at once when it holds only plain scalars (finite
+    floats included), else element by element through ``json_value``."""
+    kinds = set(map(type, items))
+    if kinds <= _PLAIN_TYPES or (kinds <= _PLAIN_TYPES | {float} and _finite_floats(items, kinds)):
+        return list(items)
+    return [json_value(v) for v in items]
+
+
+def _finite_floats(items, kinds: set) -> bool:
+    """Whether every float of ``items`` (a list of plain scalars, ``kinds`` its types) is finite."""
+    floats = items if kinds == {float} else [v for v in items if type(v) is float]
+    return bool(np.isfinite(np.array(floats, dtype=float)).all())
 
 
 def make_rng(rng) -> tuple[np.random.Generator, int | None]:

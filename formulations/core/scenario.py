@@ -32,6 +32,8 @@ import json
 import math
 import re
 from dataclasses import dataclass, fields
+from itertools import chain
+from operator import itemgetter
 from pathlib import Path
 from typing import Callable
 
@@ -87,10 +89,15 @@ class Range:
             raise InputError(f"{where}: must be an integer, got {value!r}")
         if not self.integer and not (is_number(value) and math.isfinite(value)):
             raise InputError(f"{where}: must be a finite number, got {value!r}")
-        too_low = self.lo is not None and (value <= self.lo if self.lo_open else value < self.lo)
-        if too_low or (self.hi is not None and value > self.hi):
+        if not self.within(value):
             raise InputError(f"{where}: must be {'an' if self.integer else 'in'} {self.text()}, got {value!r}")
         return int(value) if self.integer else float(value)
+
+    def within(self, value):
+        """Whether the number ``value`` lies in ``[lo, hi]`` (``lo`` excluded when ``lo_open``);
+        elementwise for an array (nan is never within)."""
+        low = True if self.lo is None else (value > self.lo if self.lo_open else value >= self.lo)
+        return low & (True if self.hi is None else value <= self.hi)
 
     def text(self) -> str:
         """``(0, 1e7]``, ``integer in [1, 2048]``, ``a | b`` (``, or a registered one``)."""
@@ -400,9 +407,11 @@ def save(scenario: Scenario, path: str | Path) -> None:
         raise InputError(f"{path}: cannot write scenario: {exc.strerror}") from None
 
 
-def load(path: str | Path) -> Scenario:
-    """Read and validate a scenario file; every problem is an ``InputError`` naming the field."""
-    obj = load_json(path, "scenario")
+def load(path: str | Path, *, time_limit: float | None = None) -> Scenario:
+    """Read and validate a scenario file; every problem is an ``InputError`` naming the field.
+    ``time_limit`` (seconds): ``jsonfile.OutOfTime`` (an InputError) naming the file when
+    reading it takes longer (``jsonfile.load_json``)."""
+    obj = load_json(path, "scenario", time_limit=time_limit)
     try:
         return from_json_dict(obj)
     except InputError as exc:
@@ -469,15 +478,42 @@ def _is_int(x) -> bool:
 def _obstacle_cells(value, G: int) -> np.ndarray:
     if not isinstance(value, list):
         raise InputError("obstacles: must be a list of [col, row] pairs")
-    for k, cell in enumerate(value):
-        if not (isinstance(cell, list) and len(cell) == 2 and all(_is_int(v) for v in cell)):
-            raise InputError(f"obstacles[{k}]: must be a pair of integers [col, row]")
-        if not all(0 <= v < G for v in cell):
-            raise InputError(f"obstacles[{k}]: cell {cell} outside the {G}x{G} grid")
-    cells = np.array(value, dtype=np.int64).reshape(-1, 2)
+    cells = _json_rows(value, 2, _INTEGERS, np.int64)
+    if cells is None or not np.all((cells >= 0) & (cells < G)):
+        cells = np.array([_obstacle_cell(cell, f"obstacles[{k}]", G) for k, cell in enumerate(value)],
+                         dtype=np.int64).reshape(-1, 2)
     if len(np.unique(cells, axis=0)) != len(cells):
         raise InputError("obstacles: a cell is listed twice")
     return cells
+
+
+def _obstacle_cell(cell, where: str, G: int) -> list:
+    if not (isinstance(cell, list) and len(cell) == 2 and all(_is_int(v) for v in cell)):
+        raise InputError(f"{where}: must be a pair of integers [col, row]")
+    if not all(0 <= v < G for v in cell):
+        raise InputError(f"{where}: cell {cell} outside the {G}x{G} grid")
+    return cell
+
+
+#: The exact types ``json.loads`` gives a JSON integer and a JSON number (a bool is neither).
+_INTEGERS = frozenset({int})
+_NUMBERS = frozenset({int, float})
+
+
+def _json_rows(value: list, width: int, kinds: frozenset, dtype) -> np.ndarray | None:
+    """``value`` as an (n, width) array of ``dtype`` when it is a list of lists of ``width``
+    entries whose types are exactly ``kinds`` (what the JSON parser gives), checked in bulk;
+    None otherwise, and the caller checks entry by entry, for the message naming the first
+    bad one (the only path for other Python types, e.g. numpy scalars)."""
+    if set(map(type, value)) - {list} or set(map(len, value)) - {width}:
+        return None
+    flat = list(chain.from_iterable(value))
+    if set(map(type, flat)) - kinds:
+        return None
+    try:
+        return np.array(flat, dtype=dtype).reshape(-1, width)
+    except OverflowError:  # an integer beyond int64: the entry-by-entry check names it
+        return None
 
 
 def _point(value, where: str, S: float) -> np.ndarray:
@@ -491,7 +527,10 @@ def _point(value, where: str, S: float) -> np.ndarray:
 def _points(value, where: str, S: float) -> np.ndarray:
     if not isinstance(value, list):
         raise InputError(f"{where}: must be a list of [x, y] points")
-    return np.array([_point(v, f"{where}[{k}]", S) for k, v in enumerate(value)], dtype=float).reshape(-1, 2)
+    points = _json_rows(value, 2, _NUMBERS, float)
+    if points is None or not np.all(np.isfinite(points) & (points >= 0) & (points < S)):
+        points = np.array([_point(v, f"{where}[{k}]", S) for k, v in enumerate(value)], dtype=float)
+    return points.reshape(-1, 2)
 
 
 def _require_free(grid: Grid, points: np.ndarray, where: str) -> None:
@@ -502,21 +541,54 @@ def _require_free(grid: Grid, points: np.ndarray, where: str) -> None:
         raise InputError(f"{label}: point {points[k].tolist()} lies in an obstacle cell")
 
 
+#: The fields of a task object, in the order of the checks and of ``_tasks``'s columns.
+TASK_FIELDS = ("md", "s", "o", "c")
+
+
 def _tasks(value, K: int):
+    """The task list as columns ``task_md, s, o, c``: checked in bulk when every task is a
+    plain JSON object (``_task_columns``), else task by task (``_task_row``), which names
+    the first bad one; both accept and reject the same lists."""
     if not isinstance(value, list):
         raise InputError("tasks: must be a list of task objects")
-    rows = []
-    for k, task in enumerate(value):
-        where = f"tasks[{k}]"
-        if not isinstance(task, dict):
-            raise InputError(f"{where}: must be an object with md, s, o, c")
-        for key in ("md", "s", "o", "c"):
-            if key not in task:
-                raise InputError(f"{where}.{key}: missing field")
-        if not _is_int(task["md"]):
-            raise InputError(f"{where}.md: must be an integer MD index")
-        if not 0 <= task["md"] < K:
-            raise InputError(f"{where}.md: MD {task['md']} does not exist (K = {K})")
-        rows.append((task["md"], *(TASK_RANGES[key].check(task[key], f"{where}.{key}") for key in ("s", "o", "c"))))
-    arr = np.array(rows, dtype=float).reshape(-1, 4)
-    return arr[:, 0].astype(np.int64), arr[:, 1], arr[:, 2], arr[:, 3]
+    columns = _task_columns(value, K)
+    if columns is None:
+        rows = np.array([_task_row(task, f"tasks[{k}]", K) for k, task in enumerate(value)], dtype=float).reshape(-1, 4)
+        columns = (rows[:, 0].astype(np.int64), rows[:, 1], rows[:, 2], rows[:, 3])
+    return columns
+
+
+def _task_columns(value: list, K: int):
+    """``_tasks``'s columns when every task is an object with the four fields of exact JSON
+    types, every MD index exists and every number lies in ``TASK_RANGES``; None otherwise."""
+    if set(map(type, value)) - {dict}:
+        return None
+    try:
+        columns = tuple(zip(*map(itemgetter(*TASK_FIELDS), value))) or ((),) * 4
+    except KeyError:
+        return None
+    if set(map(type, columns[0])) - _INTEGERS or set(map(type, chain(*columns[1:]))) - _NUMBERS:
+        return None
+    try:
+        md = np.array(columns[0], dtype=np.int64)
+    except OverflowError:
+        return None
+    numbers = [np.array(col, dtype=float) for col in columns[1:]]
+    if not np.all((md >= 0) & (md < K)):
+        return None
+    if not all(np.all(np.isfinite(v) & TASK_RANGES[key].within(v)) for key, v in zip(TASK_FIELDS[1:], numbers)):
+        return None
+    return (md, *numbers)
+
+
+def _task_row(task, where: str, K: int) -> tuple:
+    if not isinstance(task, dict):
+        raise InputError(f"{where}: must be an object with md, s, o, c")
+    for key in TASK_FIELDS:
+        if key not in task:
+            raise InputError(f"{where}.{key}: missing field")
+    if not _is_int(task["md"]):
+        raise InputError(f"{where}.md: must be an integer MD index")
+    if not 0 <= task["md"] < K:
+        raise InputError(f"{where}.md: MD {task['md']} does not exist (K = {K})")
+    return (task["md"], *(TASK_RANGES[key].check(task[key], f"{where}.{key}") for key in TASK_FIELDS[1:]))

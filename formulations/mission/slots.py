@@ -26,6 +26,14 @@ from formulations.mission.deadline import NEVER, Deadline
 
 #: Most slots a mission may have (``T_end``); each slot holds K links.
 MAX_SLOTS = 1_000_000
+#: Most links (slots x MDs) of one ``link_table`` call: its arrays stay near 30 MB each and
+#: a deadline is checked between two calls (K = 100,000: 40 slots a call).
+CHUNK_LINKS = 1 << 22
+
+
+def slot_chunk(scenario: Scenario) -> int:
+    """Slots per ``link_table`` call: ``CHUNK_LINKS`` links, at least one slot."""
+    return max(1, CHUNK_LINKS // max(scenario.K, 1))
 
 
 def slot_positions(path, v_max: float, L: float) -> np.ndarray:
@@ -61,9 +69,11 @@ class SlotLinks:
     los: np.ndarray
 
     @classmethod
-    def of(cls, scenario: Scenario, slots: np.ndarray, *, deadline: Deadline = NEVER, chunk: int = 16384) -> "SlotLinks":
-        """``link_table`` at every slot, ``chunk`` slots at a time; ``Expired`` once ``deadline``
-        has passed between two chunks (a mission's time limit, ``formulations.mission.deadline``)."""
+    def of(cls, scenario: Scenario, slots: np.ndarray, *, deadline: Deadline = NEVER, chunk: int | None = None) -> "SlotLinks":
+        """``link_table`` at every slot, ``chunk`` slots at a time (default ``slot_chunk``);
+        ``Expired`` once ``deadline`` has passed between two chunks (a mission's time limit,
+        ``formulations.mission.deadline``)."""
+        chunk = chunk or slot_chunk(scenario)
         parts = []
         for a in range(0, max(len(slots), 1), chunk):
             deadline.tick()
@@ -101,10 +111,11 @@ class SlotLinks:
         return list(zip(starts, ends))
 
 
-def count_pieces(scenario: Scenario, slots: np.ndarray, chunk: int = 4096, *, deadline: Deadline = NEVER) -> int:
+def count_pieces(scenario: Scenario, slots: np.ndarray, chunk: int | None = None, *, deadline: Deadline = NEVER) -> int:
     """``len(SlotLinks.of(scenario, slots).pieces())`` without holding the links of every slot
-    (``link_table`` on ``chunk`` slots at a time, ``Expired`` past ``deadline`` between two):
-    1 plus the slots where ``can_offload`` or ``los`` of some MD changes."""
+    (``link_table`` on ``chunk`` slots at a time, default ``slot_chunk``; ``Expired`` past
+    ``deadline`` between two): 1 plus the slots where ``can_offload`` or ``los`` of some MD changes."""
+    chunk = chunk or slot_chunk(scenario)
     count, previous = 1, None
     for a in range(0, len(slots), chunk):
         deadline.tick()
