@@ -524,3 +524,291 @@ def test_a_plugins_wrong_answers_never_reach_the_gap_figure(bad_site, tmp_path, 
         rows = list(csv.DictReader(fh))
     assert rows and {r["method"] for r in rows} == {"ca"}
     assert all(float(r["gap"]) >= 0 for r in rows)
+
+
+# ---------------------------------------------------------------------------------------
+# Limits of the whole process: what the CLI spends before the method, and how fast it reads
+# ---------------------------------------------------------------------------------------
+
+
+def test_the_method_gets_what_is_left_of_the_limit():
+    """``time_left``: the limit less the time since ``args.started``; nothing left (or
+    less than nothing) is one InputError naming the option; no limit, no arithmetic."""
+    import argparse
+
+    from compare.commands.common import time_left
+    from formulations.core.errors import InputError
+
+    now = time.monotonic()
+    left = time_left(argparse.Namespace(time_limit=5.0, started=now - 3.0))
+    assert 2.0 - (time.monotonic() - now) - 1e-9 <= left <= 2.0
+    assert time_left(argparse.Namespace(time_limit=None, started=now - 100.0)) is None
+    for spent in (5.0, 6.0):
+        with pytest.raises(InputError, match="^--time-limit: the 5 s were spent before the method could start"):
+            time_left(argparse.Namespace(time_limit=5.0, started=now - spent))
+
+
+def test_the_limit_starts_when_the_process_started():
+    """In a fresh process, ``process_start`` lies before the first line of the program ran
+    (the interpreter's start-up counts against a limit) and not before the parent started it."""
+    code = ("import time; first = time.monotonic()\n"
+            "from compare.cli import process_start\n"
+            "print(first - process_start())")
+    launched = time.monotonic()
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                          env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert 0.0 <= float(proc.stdout) <= time.monotonic() - launched
+
+
+class _Int(int):
+    """A JSON integer of another type than the parser's: the bulk checks leave it to the
+    entry-by-entry ones, which accept it."""
+
+
+class _Float(float):
+    """A JSON number of another type than the parser's (see ``_Int``)."""
+
+
+def _retyped(value):
+    """``value`` with every int and float replaced by ``_Int``/``_Float`` (bools kept)."""
+    if isinstance(value, dict):
+        return {k: _retyped(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_retyped(v) for v in value]
+    if isinstance(value, bool) or value is None or isinstance(value, str):
+        return value
+    return _Int(value) if isinstance(value, int) else _Float(value)
+
+
+SCENARIO_FIELDS = ("mds", "uav_start", "task_md", "s", "o", "c")
+
+
+@pytest.mark.parametrize("preset", ["small", "paper"])
+def test_the_bulk_load_is_the_entry_by_entry_load(preset):
+    """The bulk checks of mds, obstacles and tasks (the parser's own types) and the
+    entry-by-entry ones (any other number type) give the same scenario, field by field,
+    and both give back the generated one (round trip)."""
+    scen = sc.generate(sc.preset_params(preset), 3, preset=preset)
+    obj = json.loads(sc.dumps(scen))
+    bulk, by_entry = sc.from_json_dict(obj), sc.from_json_dict(_retyped(obj))
+    for other in (by_entry, scen):
+        assert other.params == bulk.params and (other.preset, other.seed) == (bulk.preset, bulk.seed)
+        assert np.array_equal(other.grid.blocked, bulk.grid.blocked)
+        for name in SCENARIO_FIELDS:
+            mine, theirs = getattr(bulk, name), getattr(other, name)
+            assert mine.dtype == theirs.dtype and np.array_equal(mine, theirs), name
+
+
+#: A bad entry that is not the first one, and the one line naming it (docs/interface.md).
+BAD_ENTRIES = [
+    (lambda o: o["mds"][1].__setitem__(0, True), "mds[1]: must be a pair of numbers [x, y] in metres"),
+    (lambda o: o["mds"][2].__setitem__(1, 2000.0), "mds[2]: point [{x}, 2000.0] outside the area [0, 2000)^2"),
+    (lambda o: o["obstacles"][3].__setitem__(0, 1.0), "obstacles[3]: must be a pair of integers [col, row]"),
+    (lambda o: o["obstacles"][4].__setitem__(1, 20), "obstacles[4]: cell [{c}, 20] outside the 20x20 grid"),
+    (lambda o: o["obstacles"].append(list(o["obstacles"][0])), "obstacles: a cell is listed twice"),
+    (lambda o: o["tasks"][2].__setitem__("md", 3), "tasks[2].md: MD 3 does not exist (K = 3)"),
+    (lambda o: o["tasks"][2].__setitem__("md", 10**30), f"tasks[2].md: MD {10**30} does not exist (K = 3)"),
+    (lambda o: o["tasks"][1].__setitem__("s", 0), "tasks[1].s: must be in (0, 1e15], got 0"),
+    (lambda o: o["tasks"][1].__setitem__("o", "1"), "tasks[1].o: must be a finite number, got '1'"),
+    (lambda o: o["tasks"][1].pop("c"), "tasks[1].c: missing field"),
+    (lambda o: o["tasks"].__setitem__(1, [1, 2]), "tasks[1]: must be an object with md, s, o, c"),
+]
+
+
+@pytest.mark.parametrize("case", range(len(BAD_ENTRIES)))
+def test_a_bad_entry_is_named_as_before(case):
+    scen = sc.generate(sc.preset_params("small"), 1, preset="small")
+    obj = json.loads(sc.dumps(scen))
+    obj["tasks"] = obj["tasks"] * 2  # at least 3 tasks, so the bad one is not the first
+    from formulations.core.errors import InputError
+
+    mutate, message = BAD_ENTRIES[case]
+    mutate(obj)
+    expected = message.format(x=obj["mds"][2][0], c=obj["obstacles"][4][0])
+    with pytest.raises(InputError) as info:
+        sc.from_json_dict(obj)
+    assert str(info.value) == expected
+
+
+def test_a_file_not_read_within_its_limit_is_refused_naming_it(small_path):
+    """``load(path, time_limit=)``: past the limit while parsing, one InputError naming the
+    file and the limit; within it, the same scenario as without one."""
+    from formulations.core.jsonfile import OutOfTime
+
+    scen, path = small_path
+    with pytest.raises(OutOfTime, match=f"^{path}: the scenario could not be read within 1e-09 s$"):
+        sc.load(path, time_limit=1e-9)
+    assert sc.dumps(sc.load(path, time_limit=600.0)) == sc.dumps(scen)
+
+
+def _json_value_by_element(obj):
+    """The element-by-element conversion ``json_value`` replaced, as the oracle."""
+    if isinstance(obj, np.ndarray):
+        return _json_value_by_element(obj.tolist())
+    if isinstance(obj, np.generic):
+        return _json_value_by_element(obj.item())
+    if isinstance(obj, float):
+        return obj if np.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {str(k): _json_value_by_element(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_json_value_by_element(v) for v in obj]
+    return obj
+
+
+def test_json_value_in_bulk_is_the_element_by_element_value():
+    from formulations.core.result import json_value
+
+    rng = np.random.default_rng(0)
+    floats = rng.normal(size=(6, 5))
+    floats[rng.random(floats.shape) < 0.3] = np.inf
+    floats[0, 0], floats[1, 2] = np.nan, -np.inf
+    cases = [floats, floats[0], floats.astype(np.float32), rng.integers(-5, 5, size=(3, 4)), rng.random(4) < 0.5,
+             floats.tolist(), floats[0].tolist(), [1, 2.5, "a", None, True, np.inf], (1.5, -np.inf), [np.float64(2.0)],
+             {"a": floats[1], 3: [np.int64(4), float("nan")]}, np.zeros((0, 3)), [], np.array(["x", "y"])]
+    for case in cases:
+        assert json.dumps(json_value(case)) == json.dumps(_json_value_by_element(case))
+
+
+def _random_map(seed: int, side: int = 48):
+    """A seeded random obstacle grid (a fresh object: no cached graphs) with two far free cells."""
+    from formulations.core.grid import Grid
+
+    blocked = np.random.default_rng(seed).random((side, side)) < 0.2
+    blocked[:2, :2] = blocked[-2:, -2:] = False
+    return Grid(blocked, 1.0), (0, 0), (side - 1, side - 1)
+
+
+def test_exact_cut_before_the_heading_search_returns_the_octile_path(monkeypatch):
+    """A heading search predicted not to fit: the octile-optimal path, status time_limit,
+    certified by the gate, and never better than the R optimum of the same call unlimited."""
+    from formulations.paths import exact
+    from formulations.paths.graph import cell_centres, score
+
+    grid, start, goal = _random_map(1)
+    spec = registry.get("planner", "exact")
+    best = spec.entry(grid, start, goal, settings=spec.make_settings())
+    monkeypatch.setattr(exact, "HEADING_COST", 1e12)
+    cut = spec.entry(grid, start, goal, settings=spec.make_settings(time_limit=60.0))
+    octile = score(grid, cell_centres(grid, exact.octile_path(grid, start, goal)), 2.0)
+    assert best.status == "optimal" and cut.status == "time_limit"
+    assert cut.R == pytest.approx(octile.R) and cut.R >= best.R - 1e-9
+
+
+def test_euclid_cut_by_its_limit_is_the_straight_line_bound():
+    """The graph build cut by the deadline: the straight-line distance between the cell
+    centres, status time_limit, no path; a valid bound (below the full one), and nothing cached."""
+    from formulations.paths import euclid
+
+    spec = registry.get("planner", "euclid")
+    spec.entry(*_random_map(2), settings=spec.make_settings())  # the kernels compiled in this process
+    grid, start, goal = _random_map(3)
+    cut = spec.entry(grid, start, goal, settings=spec.make_settings(time_limit=1e-9))
+    assert grid not in euclid._GRAPHS
+    full = spec.entry(grid, start, goal, settings=spec.make_settings())
+    assert (cut.status, cut.R, len(cut.path)) == ("time_limit", None, 0)
+    assert cut.lower_bound == pytest.approx(np.hypot(goal[0] - start[0], goal[1] - start[1]))
+    assert cut.lower_bound <= full.lower_bound + 1e-9
+
+
+def test_a_kernel_that_must_compile_first_is_refused_under_a_short_limit(monkeypatch):
+    """Compiling cannot be cut: below the compile time, kernels not cached are refused up
+    front naming the planner; a long enough limit, no limit or cached kernels are not."""
+    from formulations.core import cache
+    from formulations.core.errors import InputError
+    from formulations.paths import exact
+
+    exact.octile_path(*_random_map(4))  # compiled in this process
+    assert cache.kernels_cached(exact._astar)
+    cache.refuse_unless_compiled("exact", 1.0, exact.COMPILE_S, exact._astar)
+    monkeypatch.setattr(cache, "kernels_cached", lambda *kernels: False)
+    cache.refuse_unless_compiled("exact", None, exact.COMPILE_S, exact._astar)
+    cache.refuse_unless_compiled("exact", exact.COMPILE_S, exact.COMPILE_S, exact._astar)
+    with pytest.raises(InputError, match="^exact: --time-limit 1 s cannot hold compiling its kernels"):
+        cache.refuse_unless_compiled("exact", 1.0, exact.COMPILE_S, exact._astar)
+
+
+# ---------------------------------------------------------------------------------------
+# Whole processes under --time-limit on large inputs (wall clock: slow; the assert leaves
+# 4 s of slack for a loaded machine, the issue's bound is 2 s: docs/interface.md)
+# ---------------------------------------------------------------------------------------
+
+SLACK_S = 4.0
+
+
+def _timed(argv, **env) -> tuple[subprocess.CompletedProcess, float]:
+    started = time.monotonic()
+    proc = subprocess.run([sys.executable, "-m", "compare", *map(str, argv)], check=False, capture_output=True,
+                          text=True, env={**os.environ, "PYTHONPATH": str(ROOT), **env}, timeout=600)
+    return proc, time.monotonic() - started
+
+
+def _answer_or_refusal(proc: subprocess.CompletedProcess, as_json: bool, statuses) -> None:
+    """Exit 0 with a status of ``statuses``, or exit 2 with one error line."""
+    if proc.returncode == 2:
+        assert proc.stdout == "" and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+        return
+    assert proc.returncode == 0, proc.stderr
+    status = json.loads(proc.stdout)["status"] if as_json else \
+        next(line.split()[1] for line in proc.stdout.splitlines() if line.startswith("status"))
+    assert status in statuses, proc.stdout[:500]
+
+
+@pytest.fixture(scope="module")
+def k100k_file(k100k, tmp_path_factory):
+    path = tmp_path_factory.mktemp("k100k") / "k100k.json"
+    sc.save(k100k, path)
+    return path
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("as_json", [False, True], ids=["text", "json"])
+@pytest.mark.parametrize("method", ["ga", "pso", "ca", "relax", "exact", "nlp", "best", "ran"])
+def test_a_solve_process_keeps_a_5_s_limit_at_100000_mds(k100k_file, method, as_json):
+    """``uavfog solve`` at K = 100,000 (70,000 tasks), --time-limit 5, as a whole process:
+    start-up, reading 9 MB and printing the decision included (they took 14 s and 8 s)."""
+    proc, wall = _timed(["solve", k100k_file, "--method", method, "--time-limit", 5, "--seed", 1,
+                         *(["--json"] if as_json else [])])
+    assert wall <= 5 + SLACK_S, (method, wall)
+    _answer_or_refusal(proc, as_json, ("time_limit", "feasible", "bound", "optimal"))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("as_json", [False, True], ids=["text", "json"])
+def test_a_mission_process_keeps_a_5_s_limit_at_100000_mds(k100k_file, as_json):
+    """The default mission at K = 100,000 ran 50-80 s and 22 GB (the links of 6,176 slots
+    in one call)."""
+    proc, wall = _timed(["mission", k100k_file, "--time-limit", 5, "--seed", 1, *(["--json"] if as_json else [])])
+    assert wall <= 5 + SLACK_S, wall
+    _answer_or_refusal(proc, as_json, ("time_limit", "feasible", "optimal"))
+
+
+@pytest.mark.slow
+def test_a_file_of_2_5_million_tasks_is_refused_within_the_limit(k100k, tmp_path):
+    """pso on 2.5 M tasks (a 200 MB file; reading it alone takes 15 s or more): one line,
+    exit 2, within the limit (it ran past 60 s)."""
+    obj = sc.to_json_dict(k100k)
+    obj["tasks"] = obj["tasks"] * 36
+    path = tmp_path / "big.json"
+    path.write_text(json.dumps(obj))
+    proc, wall = _timed(["solve", path, "--method", "pso", "--time-limit", 5, "--seed", 1])
+    assert wall <= 5 + SLACK_S, wall
+    assert proc.returncode == 2 and "could not be read within" in _one_error_line(proc.stderr)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("limit", [2, 5])
+@pytest.mark.parametrize("planner", ["exact", "euclid", "aco"])
+def test_a_plan_process_keeps_its_limit_on_a_1024_map_corner_to_corner(planner, limit, tmp_path):
+    """Boston_0_1024 corner to corner with a cold map cache (``UAVFOG_CACHE_DIR`` empty;
+    numba's kernels where they are, ``NUMBA_CACHE_DIR``): the answer so far (status
+    time_limit), the full answer, or a one-line refusal up front (kernels to compile)."""
+    from formulations.core import cache
+    from formulations.data import movingai_dir
+
+    numba_dir = os.environ.get("NUMBA_CACHE_DIR") or str(cache.cache_root() / "numba")
+    proc, wall = _timed(["plan", movingai_dir() / "Boston_0_1024.map", "--planner", planner, "--from", "0,0",
+                         "--to", "1023,1023", "--time-limit", limit, "--seed", 1, "--json"],
+                        UAVFOG_CACHE_DIR=str(tmp_path), NUMBA_CACHE_DIR=numba_dir)
+    assert wall <= limit + SLACK_S, (planner, limit, wall)
+    _answer_or_refusal(proc, True, ("time_limit", "optimal", "feasible", "bound"))

@@ -71,7 +71,7 @@ def load_scenario(path: str, args=None) -> Scenario:
     try:
         return actions.load_scenario(path, time_limit=limit)
     except OutOfTime as exc:
-        raise OutOfTime(f"--time-limit {args.time_limit:g} s: {exc}") from None
+        raise OutOfTime(f"--time-limit {args.time_limit:g} s: {exc}; raise the limit") from None
 
 
 def parse_point(text: str | None, option: str, scenario: Scenario | None = None) -> np.ndarray | None:

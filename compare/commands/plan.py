@@ -3,11 +3,12 @@
 For a map, ``--from/--to`` are cells ``x,y`` and are required; for a scenario they are
 metres and default to the UAV start and the target MD (docs/model.md section 7). Points of the
 returned path are in the grid's unit: cells for maps, metres for scenarios. ``--octile``
-(exact planner only) minimizes pure octile length. ``--time-limit`` and
-``--ompl-planner`` apply to the OMPL planner, which by default stops on its iteration budget
-(reproducible); ``--time-limit`` adds a wall-clock limit for the whole call (not
-reproducible when it binds: status "time_limit"). An OMPL run without an exact solution
-returns an empty path (status "time_limit" or "iteration_limit"). ``--option KEY=VALUE``
+(exact planner only) minimizes pure octile length. ``--ompl-planner`` applies to the OMPL
+planner, which by default stops on its iteration budget (reproducible). ``--time-limit``
+bounds the whole call, start-up and reading the input included (every planner; the planner
+gets what is left, ``common.time_left``; not reproducible when it binds: status
+"time_limit" with the answer so far). An OMPL run without an exact solution returns an
+empty path (status "time_limit" or "iteration_limit"). ``--option KEY=VALUE``
 sets any field of the planner's settings. The work is ``compare.actions.plan``.
 """
 
@@ -19,10 +20,10 @@ import numpy as np
 
 from compare import actions
 from compare.commands import output
-from compare.commands.common import add_json_flag, add_option_flag, add_seed, check_time_limit, option, option_values
+from compare.commands.common import (add_json_flag, add_option_flag, add_seed, check_time_limit, load_scenario, option,
+                                     option_values, time_left)
 from compare.options import describe
 from formulations import registry
-from formulations.core import scenario as scenario_io
 from formulations.core.errors import InputError
 from formulations.core.grid import load_movingai
 from formulations.paths.graph import validate_endpoints
@@ -37,7 +38,8 @@ def register(sub) -> None:
     p.add_argument("--from", dest="from_", default=None, metavar="X,Y", help="start: cell (map) or metres (scenario)")
     p.add_argument("--to", default=None, metavar="X,Y", help="goal: cell (map) or metres (scenario)")
     p.add_argument("--octile", action="store_true", help="exact planner: pure 8-connected length, no turn cost")
-    p.add_argument("--time-limit", type=float, default=None, metavar="S", help="OMPL wall-clock limit for the whole call (default: none, the reproducible iteration budget)")
+    p.add_argument("--time-limit", type=float, default=None, metavar="S",
+                   help="wall-clock limit of the whole call: the answer so far, status time_limit (default: none)")
     p.add_argument("--ompl-planner", default="bitstar", choices=OMPL_PLANNERS)
     add_option_flag(p, what="the planner's")
     add_seed(p)
@@ -48,21 +50,20 @@ def register(sub) -> None:
 def run(args) -> dict:
     if args.octile and args.planner != "exact":
         raise InputError("--octile: only the exact planner has an octile mode")
-    time_limit = check_time_limit(args.time_limit)
     if (args.from_ is None) != (args.to is None):
         raise InputError("--from/--to: give both or neither")
+    with option("--planner"):
+        spec = registry.get("planner", args.planner)
+    with option("--time-limit"):
+        spec.make_settings(time_limit=check_time_limit(args.time_limit))
     where, start, goal = _problem(args)
     try:
         grid, first, last, _ = actions.plan_problem(where, start, goal)
         validate_endpoints(grid, first, last)
     except InputError as exc:
         raise InputError(f"{args.input}: --from/--to: {exc}") from None
-    with option("--planner"):
-        spec = registry.get("planner", args.planner)
-    with option("--time-limit"):
-        spec.make_settings(time_limit=time_limit)
     values = {**_command_settings(spec, args), **option_values(args.option)}
-    result = actions.plan(where, spec.name, start=start, goal=goal, options=values, time_limit=time_limit,
+    result = actions.plan(where, spec.name, start=start, goal=goal, options=values, time_limit=time_left(args),
                           seed=args.seed, option="--option")
     return result.to_json()
 
@@ -74,7 +75,7 @@ def _problem(args):
         if args.from_ is None:
             raise InputError(f"{args.input}: --from/--to: a map needs start and goal cells")
         return grid, _cell(args.from_, "--from"), _cell(args.to, "--to")
-    scen = scenario_io.load(args.input)
+    scen = load_scenario(args.input, args)
     if args.from_ is None:
         return scen, None, None
     return scen, _numbers(args.from_, "--from"), _numbers(args.to, "--to")

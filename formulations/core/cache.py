@@ -8,6 +8,8 @@ kernels (numba's cache) and per-map tables go under one user cache folder,
 ``formulations`` is imported, before any of our modules compiles a kernel). Per-map tables
 are ``.npz`` files named by the SHA-256 of what they were computed from (``content_key``),
 written atomically and ignored when unreadable (``load_arrays``, ``store_arrays``).
+``kernels_cached`` tells whether kernels are compiled already: a planner under a short time
+limit refuses up front when compiling them would not fit.
 """
 
 from __future__ import annotations
@@ -21,6 +23,8 @@ from pathlib import Path
 
 import numpy as np
 import platformdirs
+
+from formulations.core.errors import InputError
 
 ENV_VAR = "UAVFOG_CACHE_DIR"
 
@@ -88,3 +92,31 @@ def store_arrays(folder: str, key: str, arrays: dict[str, np.ndarray]) -> None:
     except OSError:
         if tmp is not None and os.path.exists(tmp):
             os.unlink(tmp)
+
+
+def kernels_cached(*kernels) -> bool:
+    """Whether every numba kernel (a ``cache=True`` dispatcher) is compiled in this process
+    or has an entry for its current source in numba's disk cache. numba has no public call
+    for the latter; its cache index is read through the dispatcher, and a numba whose cache
+    cannot be read that way counts as cached (nothing is refused on a guess)."""
+    for kernel in kernels:
+        if kernel.signatures:
+            continue
+        try:
+            index = kernel._cache._cache_file._load_index()
+        except (AttributeError, OSError, ValueError, EOFError):
+            continue
+        if not index:
+            return False
+    return True
+
+
+def refuse_unless_compiled(method: str, time_limit: float | None, compile_s: float, *kernels) -> None:
+    """InputError naming ``method`` when ``time_limit`` is below ``compile_s`` (the kernels'
+    cold compile time) and some kernel is not compiled yet (``kernels_cached``): compiling
+    cannot be cut, so it would run past the limit. Nothing happens without a limit."""
+    if time_limit is None or time_limit >= compile_s or kernels_cached(*kernels):
+        return
+    raise InputError(f"{method}: --time-limit {time_limit:.3g} s cannot hold compiling its kernels, which are not "
+                     f"cached yet (about {compile_s:g} s, once per install); run it once without a limit, "
+                     "or give one of at least that")

@@ -36,6 +36,14 @@ among them are tested with the vectorized ``Sight`` and searched with scipy's Di
 
 Both use the same exact visibility semantics (``Sight``; ``segments_blocked`` is its
 scalar, compiled twin).
+
+Time limit (``time_limit``, seconds for the whole call; ``graph`` only): the graph's corner
+scan runs ``SCAN_CHUNK`` corners per compiled call and the deadline is checked between two
+calls and before the query. A graph cut by it is not kept; the answer is then the
+straight-line distance between the cell centres, a weaker but valid lower bound on the
+length (status ``time_limit``, no path). The kernels compile once per install (about 20 s,
+``COMPILE_S``), which no deadline can cut: below that limit, with the kernels not in
+numba's cache yet (``cache.kernels_cached``), the call is refused up front (InputError).
 """
 
 from __future__ import annotations
@@ -51,6 +59,7 @@ from scipy import sparse
 from scipy.sparse import csgraph
 
 from formulations.core import cache
+from formulations.core.cache import refuse_unless_compiled
 from formulations.core.errors import InputError, SolverError
 from formulations.core.grid import Grid
 from formulations.paths.graph import PathResult, cell_centres, closed_cells, path_result, score, shortcut, validate_endpoints
@@ -65,6 +74,11 @@ SAMPLES = (16, 64)
 SCAN_SLACK = 1e-12
 #: Half-width (in slope) of the cut a pinch makes in the cone scan's open slopes.
 PINCH_SLACK = 1e-9
+#: Seconds to compile the kernels on a cold cache (measured about 21 s on 2 cores, 2026): a
+#: time limit below this with kernels not cached is refused (module doc "Time limit").
+COMPILE_S = 30.0
+#: Corners per call of the compiled corner scan (``_scan_view``); a deadline is checked between two.
+SCAN_CHUNK = 2048
 #: Slack (cells) against rounding in the sight test. Nodes have half-integer coordinates,
 #: so a segment either meets a lattice point exactly or misses it by >= 1 / (2 * span).
 _TOUCH = 1e-9
@@ -81,10 +95,15 @@ class EuclidSettings:
 
     phi: float = 2.0
     method: str = "graph"
+    time_limit: float | None = None
 
     def __post_init__(self):
         if self.method not in METHODS:
             raise InputError(f"euclid: method must be one of {', '.join(METHODS)}, got {self.method!r}")
+        if self.time_limit is not None and not self.time_limit > 0:
+            raise InputError(f"EuclidSettings needs time_limit > 0 or None, got {self.time_limit!r}")
+        if self.time_limit is not None and self.method != "graph":
+            raise InputError(f"euclid: method {self.method!r} takes no time limit (method 'graph' does)")
 
 
 def plan(grid: Grid, start, goal, *, settings: EuclidSettings | None = None, rng=None) -> PathResult:
@@ -97,8 +116,15 @@ def plan(grid: Grid, start, goal, *, settings: EuclidSettings | None = None, rng
         return path_result(grid, grid.centre(np.array([start])), planner="euclid", status="optimal", phi=settings.phi,
                            started=started, lower_bound=0.0)
     s, g = np.array(start) + 0.5, np.array(goal) + 0.5
-    search = _graph_path if settings.method == "graph" else _dense_path
-    points = search(grid, s, g) * grid.cell
+    refuse_unless_compiled("euclid", settings.time_limit, COMPILE_S, _seen_corners, _astar, _blocked_many)
+    deadline = None if settings.time_limit is None else started + settings.time_limit
+    points = _graph_path(grid, s, g, deadline) if settings.method == "graph" else _dense_path(grid, s, g)
+    if points is None:
+        straight = float(np.hypot(*(g - s))) * grid.cell
+        return PathResult(planner="euclid", status="time_limit", R=None, length=None, turns=None, path=np.zeros((0, 2)),
+                          lower_bound=straight, solve_time_s=time.perf_counter() - started,
+                          message="the time limit cut the visibility graph: the straight-line distance is the bound")
+    points = points * grid.cell
     length = score(grid, points, settings.phi).length
     return PathResult(
         planner="euclid", status="bound", R=None, length=length, turns=None, path=points,
@@ -134,11 +160,13 @@ DISK_FOLDER = "euclid"
 GRAPH_FORMAT = "reduced-visibility-graph-v1"
 
 
-def visibility_graph(grid: Grid) -> VisibilityGraph:
+def visibility_graph(grid: Grid, deadline: float | None = None) -> VisibilityGraph | None:
     """The grid's reduced visibility graph (module docstring), built once and cached per grid
     object; for grids of at least ``DISK_MIN_CELLS`` cells its edges are also kept on disk,
     keyed by the SHA-256 of the obstacle grid (``graph_key``), so a later process on the
-    same map loads them instead of building them (``build_time_s`` is then the load time)."""
+    same map loads them instead of building them (``build_time_s`` is then the load time).
+    None when ``deadline`` (``time.perf_counter`` time) passed during the build (nothing kept);
+    InputError up front when the scan kernel would have to compile first (module doc)."""
     if grid not in _GRAPHS:
         started = time.perf_counter()
         kinds = corner_kinds(grid)
@@ -148,7 +176,12 @@ def visibility_graph(grid: Grid) -> VisibilityGraph:
         key = graph_key(grid) if grid.blocked.size >= DISK_MIN_CELLS else None
         edges = None if key is None else _stored_edges(key, len(corners))
         if edges is None:
-            edges = _symmetric_csr(*_bitangent_pairs(grid, corners, corner_kind, tables), len(corners))
+            if deadline is not None:
+                refuse_unless_compiled("euclid", deadline - time.perf_counter(), COMPILE_S, _scan_view)
+            pairs = _bitangent_pairs(grid, corners, corner_kind, deadline)
+            if pairs is None:
+                return None
+            edges = _symmetric_csr(*pairs, len(corners))
             if key is not None:
                 cache.store_arrays(DISK_FOLDER, key, {"indptr": edges[0], "indices": edges[1]})
         _GRAPHS[grid] = VisibilityGraph(corners=corners, kinds=corner_kind, indptr=edges[0], indices=edges[1],
@@ -186,9 +219,12 @@ def _symmetric_csr(u: np.ndarray, v: np.ndarray, n: int) -> tuple[np.ndarray, np
     return indptr, cols[order].astype(np.int64)
 
 
-def _graph_path(grid: Grid, s: np.ndarray, g: np.ndarray) -> np.ndarray:
-    """Shortest polyline s -> g (cell units) over the cached visibility graph, by A*."""
-    vg = visibility_graph(grid)
+def _graph_path(grid: Grid, s: np.ndarray, g: np.ndarray, deadline: float | None = None) -> np.ndarray | None:
+    """Shortest polyline s -> g (cell units) over the cached visibility graph, by A*; None
+    when ``deadline`` passed before the query (``visibility_graph``)."""
+    vg = visibility_graph(grid, deadline)
+    if vg is None or _passed(deadline):
+        return None
     from_start = np.flatnonzero(_seen_corners(s, vg.corners, vg.kinds, *vg.tables))
     to_goal = _seen_corners(g, vg.corners, vg.kinds, *vg.tables)
     direct = not segments_blocked(grid, s, g)[0]
@@ -289,15 +325,30 @@ def _blocked_many(a, b, c0, l0, p0, q0, c1, l1, p1, q1):  # pragma: no cover - c
     return out
 
 
-def _bitangent_pairs(grid: Grid, corners: np.ndarray, kinds: np.ndarray, tables: tuple) -> tuple[np.ndarray, np.ndarray]:
+def _bitangent_pairs(grid: Grid, corners: np.ndarray, kinds: np.ndarray,
+                     deadline: float | None = None) -> tuple[np.ndarray, np.ndarray] | None:
     """Pairs (u < v) of corners whose segment is tangent at both ends and not blocked.
 
     The candidates v of a corner u come from a conservative *cone scan* in each of the
     four directions (``_cone_scan``: a superset of the corners u sees); each candidate
-    then passes the tangency test and the exact sight test.
+    then passes the tangency test and the exact sight test. ``SCAN_CHUNK`` corners of one
+    direction per compiled call, in the order of one sweep over all (the same pairs in the
+    same order); None once ``deadline`` has passed between two calls.
     """
-    views = tuple(_oriented(grid, corners, view) for view in range(4))
-    return _scan_pairs(corners, kinds, views)
+    us, vs = [np.zeros(0, np.int64)], [np.zeros(0, np.int64)]
+    for view in range(4):
+        tables = _oriented(grid, corners, view)
+        for lo in range(0, len(corners), SCAN_CHUNK):
+            if _passed(deadline):
+                return None
+            u, v = _scan_view(corners, kinds, view, tables, lo, min(lo + SCAN_CHUNK, len(corners)))
+            us.append(u)
+            vs.append(v)
+    return np.concatenate(us), np.concatenate(vs)
+
+
+def _passed(deadline: float | None) -> bool:
+    return deadline is not None and time.perf_counter() > deadline
 
 
 def _oriented(grid: Grid, corners: np.ndarray, view: int) -> tuple:
@@ -338,38 +389,37 @@ def _runs(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 @njit(cache=True)
-def _scan_pairs(xy, kinds, views):  # pragma: no cover - compiled
-    """``_bitangent_pairs``: every corner's cone scans, then the tangency test at the far end."""
+def _scan_view(xy, kinds, view, tables, lo, hi):  # pragma: no cover - compiled
+    """``_bitangent_pairs`` for corners ``lo..hi-1`` in direction ``view`` (``tables`` its
+    ``_oriented``): their cone scans, then the tangency test at the far end."""
     cap = 1 << 16
     us, vs = np.empty(cap, np.int64), np.empty(cap, np.int64)
     m = 0
     n = len(xy)
     stamp = np.full(n, -1, dtype=np.int64)
     buf = np.empty(2 * n + 2, dtype=np.int64)  # a corner can fall in two touching intervals
-    for view in range(4):
-        first, last, lxy, ptr, xs, ids, flip, pinch_ptr, pinch_xs = views[view]
-        stamp[:] = -1
-        for i in range(n):
-            # tangency at i: k * dx * dy <= 0 keeps one half of the cone (module docstring)
-            right = kinds[i] * flip < 0
-            count = _cone_scan(lxy[i, 0], lxy[i, 1], 0.0 if right else -1.0, 1.0 if right else 0.0,
-                               first, last, ptr, xs, ids, pinch_ptr, pinch_xs, buf)
-            for k in range(count):
-                j = buf[k]
-                if j <= i or stamp[j] == i:
-                    continue
-                stamp[j] = i
-                dx, dy = xy[j, 0] - xy[i, 0], xy[j, 1] - xy[i, 1]
-                if view >= 2 and abs(dx) == abs(dy):
-                    continue  # on a diagonal: the +-y scans have it
-                turn = dx * dy
-                if kinds[i] * turn > 0 or kinds[j] * turn > 0:
-                    continue
-                if m == cap:
-                    cap *= 2
-                    us, vs = _grown(us, cap), _grown(vs, cap)
-                us[m], vs[m] = i, j
-                m += 1
+    first, last, lxy, ptr, xs, ids, flip, pinch_ptr, pinch_xs = tables
+    for i in range(lo, hi):
+        # tangency at i: k * dx * dy <= 0 keeps one half of the cone (module docstring)
+        right = kinds[i] * flip < 0
+        count = _cone_scan(lxy[i, 0], lxy[i, 1], 0.0 if right else -1.0, 1.0 if right else 0.0,
+                           first, last, ptr, xs, ids, pinch_ptr, pinch_xs, buf)
+        for k in range(count):
+            j = buf[k]
+            if j <= i or stamp[j] == i:
+                continue
+            stamp[j] = i
+            dx, dy = xy[j, 0] - xy[i, 0], xy[j, 1] - xy[i, 1]
+            if view >= 2 and abs(dx) == abs(dy):
+                continue  # on a diagonal: the +-y scans have it
+            turn = dx * dy
+            if kinds[i] * turn > 0 or kinds[j] * turn > 0:
+                continue
+            if m == cap:
+                cap *= 2
+                us, vs = _grown(us, cap), _grown(vs, cap)
+            us[m], vs[m] = i, j
+            m += 1
     return us[:m], vs[:m]
 
 

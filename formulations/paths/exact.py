@@ -20,6 +20,14 @@ and ``d_s``, ``d_g`` the octile distances from start and goal, a path through ce
 ``octile=True`` drops the turns: plain shortest 8-connected path over cells with steps 1
 and sqrt 2, Moving AI's ``optimalLength``.
 
+Time limit (``time_limit``, seconds for the whole call): the search's phases are compiled
+calls that cannot be cut, so the deadline is checked between them. The octile-optimal path
+(A*) comes first and is the answer so far; the heading search starts only when it is
+predicted to end in time (``HEADING_COST`` times the corridor search before it), else the
+octile path is returned with status ``time_limit`` (and an empty path when the limit passed
+before A* ended). Compiling the A* kernel (once per install, ``COMPILE_S``) cannot be cut:
+below that limit, with the kernel not in numba's cache yet, the call is refused up front.
+
 Graphs are built vectorized, straight in CSR order (no sort). The cell graph is cached
 per grid; octile queries run A* on it (``octile_path``: a numba-compiled kernel, compiled
 once and cached on disk), the heading graph is built per query over the corridor (its
@@ -38,6 +46,8 @@ from numba import njit
 from scipy import sparse
 from scipy.sparse import csgraph
 
+from formulations.core.cache import refuse_unless_compiled
+from formulations.core.errors import InputError
 from formulations.core.grid import Grid
 from formulations.core.model import trajectory_value
 from formulations.paths.graph import (
@@ -54,12 +64,27 @@ from formulations.paths.graph import (
 N_HEADINGS = len(STEPS)
 
 
+#: Seconds to compile the A* kernel on a cold cache (measured about 3 s on 2 cores, 2026): a
+#: time limit below this with the kernel not cached is refused (module doc "Time limit").
+COMPILE_S = 6.0
+#: The heading search (its graph and Dijkstra) in units of the corridor's two-source
+#: Dijkstra just before it, a margin over the measured ratio (0.1-0.9 on the Moving AI
+#: street maps, 256 to 1024 cells a side): it starts only if that much time is left.
+HEADING_COST = 2.0
+
+
 @dataclass(frozen=True, kw_only=True)
 class ExactSettings:
-    """``octile``: minimize pure 8-connected length (no turn cost); ``phi``: turn exponent of R."""
+    """``octile``: minimize pure 8-connected length (no turn cost); ``phi``: turn exponent of R;
+    ``time_limit``: seconds for the whole call (module doc), None for none."""
 
     octile: bool = False
     phi: float = 2.0
+    time_limit: float | None = None
+
+    def __post_init__(self):
+        if self.time_limit is not None and not self.time_limit > 0:
+            raise InputError(f"ExactSettings needs time_limit > 0 or None, got {self.time_limit!r}")
 
 
 _CELL_GRAPHS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
@@ -135,12 +160,29 @@ def plan(grid: Grid, start, goal, *, settings: ExactSettings | None = None, rng=
     """
     settings = settings or ExactSettings()
     started = time.perf_counter()
+    deadline = None if settings.time_limit is None else started + settings.time_limit
     start, goal = validate_endpoints(grid, start, goal)
+    refuse_unless_compiled("exact", settings.time_limit, COMPILE_S, _astar)
+    cell_graph(grid)
+    if _passed(deadline):
+        return PathResult(planner="exact", status="time_limit", R=None, length=None, turns=None, path=np.zeros((0, 2)),
+                          lower_bound=None, solve_time_s=time.perf_counter() - started,
+                          message="the time limit passed while the cell graph was built: no path")
     cells = octile_path(grid, start, goal)
     if not settings.octile:
         upper_bound = score(grid, cell_centres(grid, cells), settings.phi).R
-        cells = heading_path(grid, start, goal, settings.phi, upper_bound=upper_bound)
-    return path_result(grid, cell_centres(grid, cells), planner="exact", status="optimal", phi=settings.phi, started=started)
+        turned = heading_path(grid, start, goal, settings.phi, upper_bound=upper_bound, deadline=deadline)
+        if turned is None:
+            return path_result(grid, cell_centres(grid, cells), planner="exact", status="time_limit", phi=settings.phi,
+                               started=started, message="the time limit left no room for the heading search: "
+                                                        "the octile-optimal path, not proven R-optimal")
+        cells = turned
+    status = "time_limit" if _passed(deadline) else "optimal"
+    return path_result(grid, cell_centres(grid, cells), planner="exact", status=status, phi=settings.phi, started=started)
+
+
+def _passed(deadline: float | None) -> bool:
+    return deadline is not None and time.perf_counter() > deadline
 
 
 def octile_path(grid: Grid, start, goal) -> np.ndarray:
@@ -203,10 +245,16 @@ def _octile(dx, dy):  # pragma: no cover - compiled
     return max(dx, dy) + (np.sqrt(2.0) - 1.0) * min(dx, dy)
 
 
-def heading_path(grid: Grid, start, goal, phi: float, *, upper_bound: float) -> np.ndarray:
-    """Cells of an R-optimal grid path, given ``upper_bound`` >= the optimum (module docstring)."""
+def heading_path(grid: Grid, start, goal, phi: float, *, upper_bound: float, deadline: float | None = None) -> np.ndarray | None:
+    """Cells of an R-optimal grid path, given ``upper_bound`` >= the optimum (module docstring);
+    None when the heading search is not predicted to end by ``deadline`` (``time.perf_counter``
+    time; module doc "Time limit")."""
     limit = upper_bound * (1 + 1e-9) + 1e-9
+    clock = time.perf_counter()
     from_start, from_goal = csgraph.dijkstra(cell_graph(grid), indices=[_flat(grid, start), _flat(grid, goal)], limit=limit)
+    now = time.perf_counter()
+    if deadline is not None and now + HEADING_COST * (now - clock) > deadline:
+        return None
     corridor = np.flatnonzero(from_start + from_goal <= limit)
     k_start, k_goal = np.searchsorted(corridor, [_flat(grid, start), _flat(grid, goal)])
     sources = k_start * N_HEADINGS + np.arange(N_HEADINGS)

@@ -46,8 +46,9 @@ NO_HEADING = len(STEPS)
 class AcoSettings:
     """Paper: ``rho``, ``ph0``, ``heuristic_weight`` (beta), ``max_iterations`` (its 200
     iterations). Ours: ``n_ants``, ``alpha`` (pheromone exponent), ``min_ratio`` (pheromone
-    floor / PH0), ``phi`` (R), ``time_limit`` (s, the whole call: the colony stops after
-    the first iteration that ends past it, status ``time_limit``)."""
+    floor / PH0), ``phi`` (R), ``time_limit`` (s, the whole call: after at least one
+    iteration, the colony stops when another as long as the last would end past it, status
+    ``time_limit``)."""
 
     n_ants: int = 20
     max_iterations: int = 200
@@ -88,6 +89,7 @@ def plan(grid: Grid, start, goal, *, settings: AcoSettings | None = None, rng=No
     best_cells, best_heads, best_r, history = None, None, np.inf, []
     timed_out = False
     while len(history) < settings.max_iterations and not timed_out:
+        iteration_start = time.perf_counter()
         walks = _walk(colony, tau, settings, rng)
         values = [score(grid, cell_centres(grid, _xy(grid, cells)), settings.phi).R for cells, _ in walks]
         k = int(np.argmin(values))
@@ -98,7 +100,9 @@ def plan(grid: Grid, start, goal, *, settings: AcoSettings | None = None, rng=No
             np.add.at(tau, (cells[:-1], heads[1:]), q / r)
         np.maximum(tau, settings.ph0 * settings.min_ratio, out=tau)
         history.append(best_r)
-        timed_out = settings.time_limit is not None and time.perf_counter() - started >= settings.time_limit
+        now = time.perf_counter()
+        elapsed, last = now - started, now - iteration_start
+        timed_out = settings.time_limit is not None and elapsed + last >= settings.time_limit
     return path_result(
         grid, cell_centres(grid, _xy(grid, best_cells)), planner="aco", status="time_limit" if timed_out else "feasible",
         phi=settings.phi, started=started, seed=seed, iterations=len(history), history=history,
