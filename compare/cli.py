@@ -39,6 +39,7 @@ COMMANDS = (
     "compare.commands.reproduce",
     "compare.commands.methods",
     "compare.commands.bench",
+    "compare.commands.cache",
 )
 
 

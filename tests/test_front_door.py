@@ -12,6 +12,7 @@ import sys
 import tomllib
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import uavfog
@@ -202,3 +203,69 @@ def test_no_lower_layer_imports_uavfog(package):
 def test_commands_never_import_the_cli():
     offenders = [p.name for p in (ROOT / "compare" / "commands").glob("*.py") if "compare.cli" in imports_of(p)]
     assert offenders == []
+
+
+# ---------------------------------------------------------------------------------------
+# uavfog cache
+# ---------------------------------------------------------------------------------------
+
+
+def test_cache_lists_its_parts_and_clear_empties_them(tmp_path, monkeypatch):
+    from formulations.core import cache
+    monkeypatch.setenv("UAVFOG_CACHE_DIR", str(tmp_path / "c"))
+    assert cache.cache_contents() == {"folder": str(tmp_path / "c"), "parts": {}}
+    cache.store_arrays("euclid", "k1", {"a": np.arange(3)})
+    cache.store_arrays("euclid", "k2", {"a": np.arange(4)})
+    (tmp_path / "c" / "numba" / "sub").mkdir(parents=True)
+    (tmp_path / "c" / "numba" / "sub" / "x.nbi").write_bytes(b"12345")
+    parts = cache.cache_contents()["parts"]
+    assert parts["euclid"]["files"] == 2 and parts["euclid"]["bytes"] == sum(
+        p.stat().st_size for p in (tmp_path / "c" / "euclid").iterdir())
+    assert parts["numba"] == {"files": 1, "bytes": 5}
+    assert cache.clear_cache() == 3
+    assert cache.cache_contents()["parts"] == {} and (tmp_path / "c").is_dir()
+    assert cache.load_arrays("euclid", "k1", ("a",)) is None
+
+
+COUNT_COMPILES = """
+import sys, numba.core.event as ev
+compiled = []
+class Count(ev.Listener):
+    def on_start(self, event):
+        compiled.append(event.data['dispatcher'].py_func.__qualname__)
+    def on_end(self, event):
+        pass
+ev.register("numba:compile", Count())
+from compare.cli import main
+for argv in COMMANDS:
+    try:
+        main(argv)
+    except SystemExit as exc:
+        assert not exc.code, (argv, exc.code)
+print(sorted(set(compiled)))
+"""
+
+
+@pytest.mark.slow
+def test_cache_warm_compiles_every_kernel_the_commands_use(tmp_path):
+    """After ``uavfog cache --warm`` in an empty cache, plans with every compiled planner and
+    missions with every stop kind and link model compile nothing."""
+    from formulations.core.scenario import generate, preset_params, save
+    from formulations.data import movingai_map
+    env = {**{k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}, "UAVFOG_CACHE_DIR": str(tmp_path / "c")}
+    warm = subprocess.run([sys.executable, "-m", "compare", "cache", "--warm", "--json"], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=900, env=env)
+    assert warm.returncode == 0, warm.stderr
+    assert json.loads(warm.stdout)["parts"]["numba"]["files"] > 0
+    commands = []
+    for link_model in ("distance", "blocked", "nlos"):
+        path = tmp_path / f"{link_model}.json"
+        save(generate(preset_params("paper", {"link_model": link_model}), 3, preset="paper"), path)
+        commands += [["mission", str(path), "--method", m, "--seed", "1", "-q"] for m in ("tdo", "ours", "global")]
+    boston = str(movingai_map("Boston_0_256"))
+    commands += [["plan", boston, "--planner", p, "--from", "5,14", "--to", "254,254", "-q", *extra]
+                 for p, extra in (("euclid", []), ("exact", []), ("exact", ["--octile"]))]
+    proc = subprocess.run([sys.executable, "-c", f"COMMANDS = {commands!r}\n" + COUNT_COMPILES], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=900, env=env)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip().splitlines()[-1] == "[]", proc.stdout[-2000:]

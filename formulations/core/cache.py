@@ -88,3 +88,30 @@ def store_arrays(folder: str, key: str, arrays: dict[str, np.ndarray]) -> None:
     except OSError:
         if tmp is not None and os.path.exists(tmp):
             os.unlink(tmp)
+
+
+def cache_contents() -> dict:
+    """The user cache folder and, per subfolder (``numba``, the per-map tables), its number
+    of files and their bytes; a missing folder counts as empty."""
+    root = cache_root()
+    parts = {}
+    if root.is_dir():
+        for folder in sorted(p for p in root.iterdir() if p.is_dir()):
+            files = [f for f in folder.rglob("*") if f.is_file()]
+            parts[folder.name] = {"files": len(files), "bytes": sum(f.stat().st_size for f in files)}
+    return {"folder": str(root), "parts": parts}
+
+
+def clear_cache() -> int:
+    """Remove every file under the user cache folder (the folder itself stays); the number
+    of files removed. Everything in it is rebuilt or recompiled when next needed."""
+    root = cache_root()
+    removed = 0
+    if root.is_dir():
+        for path in sorted(root.rglob("*"), key=lambda p: len(p.parts), reverse=True):
+            if path.is_dir():
+                path.rmdir()
+            else:
+                path.unlink()
+                removed += 1
+    return removed

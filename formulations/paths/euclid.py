@@ -505,8 +505,11 @@ def _shift(a, start, stop, by):  # pragma: no cover - compiled
 
 @njit(cache=True)
 def _grown(a, cap):  # pragma: no cover - compiled
+    """``a`` copied into a new array of length ``cap``; element by element (a slice
+    assignment compiles numba's shape-mismatch message, seconds of first-call time)."""
     out = np.empty(cap, a.dtype)
-    out[: len(a)] = a
+    for i in range(len(a)):
+        out[i] = a[i]
     return out
 
 
@@ -528,9 +531,9 @@ def _astar(indptr, indices, xy, s, g, from_start, to_goal, direct):  # pragma: n
     Euclidean lengths, the heuristic the distance to the goal. Nodes of the path, or []."""
     n = len(xy)
     pts = np.empty((n + 2, 2))
-    pts[:n] = xy
-    pts[n] = s
-    pts[n + 1] = g
+    for i in range(n):  # element by element, as in _grown
+        pts[i, 0], pts[i, 1] = xy[i, 0], xy[i, 1]
+    pts[n, 0], pts[n, 1], pts[n + 1, 0], pts[n + 1, 1] = s[0], s[1], g[0], g[1]
     dist = np.full(n + 2, np.inf)
     pred = np.full(n + 2, -1, dtype=np.int64)
     closed = np.zeros(n + 2, dtype=np.bool_)
