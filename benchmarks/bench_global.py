@@ -2,7 +2,7 @@
 
 Targets (issues "certified best stop point anywhere in the city" and "fast in every regime"):
 
-- ``paper`` preset, 100 x 100 grid: median <= 30 s per mission on 2 cores, at most 5 % of
+- ``paper`` preset, 100 x 100 grid: median <= 5 s per mission on 2 cores, at most 5 % of
   the free cells solved; printed per mission with the regions bounded and the speed-up over
   the scan, estimated as candidates x the time of one ``best`` solve at the stop;
 - the same answer as the brute-force scan of every reachable free cell with ``best``

@@ -1,3 +1,4 @@
 from compare.cli import main
+from formulations.core.version import version
 
-raise SystemExit(main())
+raise SystemExit(main(version=version()))

@@ -23,6 +23,8 @@ import sqlite3
 from datetime import datetime, timezone
 from pathlib import Path
 
+from formulations.core.version import version
+
 #: OMPL's ``PlannerStatus`` descriptions in enum order, then ours.
 STATUS = ("Unknown status", "Invalid start", "Invalid goal", "Unrecognized goal type", "Timeout",
           "Approximate solution", "Exact solution", "Crash", "Abort", "Infeasible", "Lower bound")
@@ -51,15 +53,6 @@ CREATE TABLE IF NOT EXISTS progress
 """
 
 
-def _version() -> str:
-    from importlib.metadata import PackageNotFoundError, version
-
-    try:
-        return "uavfog " + version("uavfog")
-    except PackageNotFoundError:
-        return "uavfog"
-
-
 class BenchmarkDatabase:
     """An ``ompl_benchmark_statistics``-compatible SQLite file (created or appended to)."""
 
@@ -80,7 +73,7 @@ class BenchmarkDatabase:
         cur = self.conn.execute(
             "INSERT INTO experiments (name, totaltime, timelimit, memorylimit, runcount, version, hostname, cpuinfo, "
             "date, seed, setup) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-            (name, totaltime, timelimit, memorylimit, runcount, _version(), platform.node(), platform.processor(),
+            (name, totaltime, timelimit, memorylimit, runcount, "uavfog " + version(), platform.node(), platform.processor(),
              datetime.now(timezone.utc).isoformat(timespec="seconds"), seed, json.dumps(setup or {}, sort_keys=True)))
         return int(cur.lastrowid)
 

@@ -75,8 +75,9 @@ def test_a_users_numba_cache_dir_is_honoured(tmp_path):
 def test_version_is_pyprojects_in_python_and_on_the_command_line(tmp_path):
     version = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["version"]
     assert uavfog.__version__ == version
-    proc = python("--version", cwd=tmp_path, args=("-m", "uavfog"))
-    assert proc.returncode == 0 and proc.stdout.strip() == f"uavfog {version}", proc.stderr
+    for module in ("uavfog", "compare"):
+        proc = python("--version", cwd=tmp_path, args=("-m", module))
+        assert proc.returncode == 0 and proc.stdout.strip() == f"uavfog {version}", (module, proc.stderr)
 
 
 def test_console_script_is_the_front_door():

@@ -20,9 +20,10 @@ import importlib
 from typing import TYPE_CHECKING
 
 from uavfog._install import InstallError, require_sound_install
-from uavfog._version import version as _version
 
 require_sound_install()
+
+from formulations.core.version import version as _version  # noqa: E402 (after the install check)
 
 __version__ = _version()
 

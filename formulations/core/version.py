@@ -3,7 +3,7 @@
 Running from a source tree (a clone, or an editable install pointing at one) the version is
 the ``pyproject.toml`` next to the packages, so it cannot go stale when that file changes
 without a reinstall; otherwise it is the installed distribution's metadata, which the same
-``pyproject.toml`` wrote at install time. This module imports nothing of uavfog's.
+``pyproject.toml`` wrote at install time. This module imports nothing of uavfog's; `uavfog.__version__` and `python -m compare --version` read it.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import tomllib
 from pathlib import Path
 
 DISTRIBUTION = "uavfog"
-PYPROJECT = Path(__file__).resolve().parent.parent / "pyproject.toml"
+PYPROJECT = Path(__file__).resolve().parents[2] / "pyproject.toml"
 
 
 def version() -> str:
