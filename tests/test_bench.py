@@ -175,6 +175,18 @@ def test_run_scores_a_toy_plugin_and_resumes(toy, tmp_path):
         assert row.gap_bound >= 0 and row.objective >= entry.certificate["bound"]
 
 
+@pytest.mark.slow
+def test_run_with_two_workers_runs_a_method_registered_at_run_time(toy, tmp_path):
+    """The workers' registries lack ``toy`` (no entry point): its spec travels with each
+    instance, and two workers give the rows of one."""
+    entries = [e for e in ENTRIES if e.instance.family == "eps"][:4]
+    with Store(tmp_path / "one.sqlite") as one, Store(tmp_path / "two.sqlite") as two:
+        serial = runner.run(entries, "toy", one, progress=False)
+        parallel = runner.run(entries, "toy", two, jobs=2, progress=False)
+    assert [(r.id, r.objective, r.feasible) for r in parallel] == [(r.id, r.objective, r.feasible) for r in serial]
+    assert all(r.feasible for r in parallel)
+
+
 def test_bench_run_cli_writes_rows_table_and_profile(toy, tmp_path):
     out = tmp_path / "out"
     assert main(["bench", "run", "--method", "toy", "--family", "eps", "--option", "frequency=2e9",

@@ -29,7 +29,7 @@ from compare.bench.instances import build_scenario, map_grid
 from compare.bench.release import Entry
 from compare.progress import Progress
 from compare.store import Store, dumps
-from compare.sweep import run_seed
+from compare.sweep import check_importable, run_seed
 from formulations import registry
 from formulations.core.errors import InputError
 
@@ -143,7 +143,12 @@ def row_of(entry: Entry, method: str, outputs: dict) -> Row:
     return make_row(entry, method, verdict, outputs.get("time_s"))
 
 
-def _call(key: str, entry: Entry, method: str, options: dict, root: int):
+def _call(key: str, entry: Entry, method: str, options: dict, root: int, specs: tuple = ()):
+    """One instance; in a worker process the caller's ``specs`` are registered first (a
+    method registered at run time exists only in the process that registered it, as in
+    ``compare.sweep``)."""
+    for spec in specs:
+        registry.register(spec, replace_existing=True)
     return key, solve_one(entry, method, options, run_seed(root, key))
 
 
@@ -154,5 +159,7 @@ def _outcomes(pending, method: str, options: dict, root: int, jobs: int):
         return
     from joblib import Parallel, delayed
 
+    specs = (resolve(method),)
+    check_importable(specs)
     yield from Parallel(n_jobs=jobs, return_as="generator_unordered")(
-        delayed(_call)(k, e, method, options, root) for k, e in pending)
+        delayed(_call)(k, e, method, options, root, specs) for k, e in pending)
