@@ -48,7 +48,14 @@ def _missions() -> None:
             actions.mission(scenario, method, seed=0)
 
 
-WORKLOADS = {"paths": _paths, "missions": _missions}
+def _solves() -> None:
+    """The model's and the heuristics' kernels as every assignment method calls them."""
+    scenario = generate(preset_params("small", {"K": 6}), 0, preset="small")
+    for method in ("ran", "ga", "pso", "ca", "best"):
+        actions.solve(scenario, method, seed=0)
+
+
+WORKLOADS = {"paths": _paths, "missions": _missions, "solves": _solves}
 
 
 def _timed(name: str) -> float:

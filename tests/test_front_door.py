@@ -249,8 +249,9 @@ print(sorted(set(compiled)))
 
 @pytest.mark.slow
 def test_cache_warm_compiles_every_kernel_the_commands_use(tmp_path):
-    """After ``uavfog cache --warm`` in an empty cache, plans with every compiled planner and
-    missions with every stop kind and link model compile nothing."""
+    """After ``uavfog cache --warm`` in an empty cache, plans with every compiled planner,
+    solves with every heuristic and missions with every stop kind and link model compile
+    nothing."""
     from formulations.core.scenario import generate, preset_params, save
     from formulations.data import movingai_map
     env = {**{k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}, "UAVFOG_CACHE_DIR": str(tmp_path / "c")}
@@ -263,6 +264,7 @@ def test_cache_warm_compiles_every_kernel_the_commands_use(tmp_path):
         path = tmp_path / f"{link_model}.json"
         save(generate(preset_params("paper", {"link_model": link_model}), 3, preset="paper"), path)
         commands += [["mission", str(path), "--method", m, "--seed", "1", "-q"] for m in ("tdo", "ours", "global")]
+        commands += [["solve", str(path), "--method", m, "--seed", "1", "-q"] for m in ("ran", "ga", "pso", "ca", "best")]
     boston = str(movingai_map("Boston_0_256"))
     commands += [["plan", boston, "--planner", p, "--from", "5,14", "--to", "254,254", "-q", *extra]
                  for p, extra in (("euclid", []), ("exact", []), ("exact", ["--octile"]))]
