@@ -40,6 +40,7 @@ COMMANDS = (
     "compare.commands.reproduce",
     "compare.commands.methods",
     "compare.commands.bench",
+    "compare.commands.cache",
 )
 
 

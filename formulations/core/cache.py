@@ -118,5 +118,32 @@ def refuse_unless_compiled(method: str, time_limit: float | None, compile_s: flo
     if time_limit is None or time_limit >= compile_s or kernels_cached(*kernels):
         return
     raise InputError(f"{method}: --time-limit {time_limit:.3g} s cannot hold compiling its kernels, which are not "
-                     f"cached yet (about {compile_s:g} s, once per install); run it once without a limit, "
-                     "or give one of at least that")
+                     f"cached yet (about {compile_s:g} s, once per install); run `uavfog cache --warm` first, "
+                     "or give a limit of at least that")
+
+
+def cache_contents() -> dict:
+    """The user cache folder and, per subfolder (``numba``, the per-map tables), its number
+    of files and their bytes; a missing folder counts as empty."""
+    root = cache_root()
+    parts = {}
+    if root.is_dir():
+        for folder in sorted(p for p in root.iterdir() if p.is_dir()):
+            files = [f for f in folder.rglob("*") if f.is_file()]
+            parts[folder.name] = {"files": len(files), "bytes": sum(f.stat().st_size for f in files)}
+    return {"folder": str(root), "parts": parts}
+
+
+def clear_cache() -> int:
+    """Remove every file under the user cache folder (the folder itself stays); the number
+    of files removed. Everything in it is rebuilt or recompiled when next needed."""
+    root = cache_root()
+    removed = 0
+    if root.is_dir():
+        for path in sorted(root.rglob("*"), key=lambda p: len(p.parts), reverse=True):
+            if path.is_dir():
+                path.rmdir()
+            else:
+                path.unlink()
+                removed += 1
+    return removed
