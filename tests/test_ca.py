@@ -121,3 +121,29 @@ def test_projection_with_tied_breakpoints_per_row(seed, rows, n, total):
         else:
             assert got[r, u].sum() == pytest.approx(total, abs=1e-9)
             assert np.allclose(got[r, u], reference_projection(v[r, u], lo, hi, total), atol=1e-5)
+
+
+def _numpy_gamma_channels(scen, offloaded, alpha=2.0, beta=2.0):
+    """The numpy expression of ``gamma_channels`` (paper eq. 1, docs/model.md section 8)."""
+    p = scen.params
+    w = np.where(offloaded, ca.gamma_weights(scen.s / 1e6, alpha, beta), 0.0)
+    total = w.sum(axis=-1, keepdims=True)
+    m = offloaded.sum(axis=-1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        share = np.where(total > 0, w / total, 1.0 / np.maximum(m, 1))
+    return np.where(offloaded, ca.project_onto_budget(p.N_c * share, offloaded, p.C_min, p.C_max, p.N_c), 0.0)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_compiled_gamma_channels_give_the_numpy_expressions_floats(seed):
+    """The compiled rule is the numpy expression float for float: rows with no, few, most
+    and all tasks offloaded, leading axes, and a budget that no bound binds."""
+    scen = make_scenario("paper", seed)
+    rng = np.random.default_rng(seed)
+    n = scen.n_tasks
+    offloaded = rng.random((3, 7, n)) < rng.choice([0.0, 0.1, 0.5, 0.9, 1.0], (3, 7, 1))
+    for s in (scen, type(scen)(**{**scen.__dict__, "params": scen.params.with_(N_c=0.3 * n, C_min=1e-6, C_max=100.0)})):
+        for alpha, beta in ((2.0, 2.0), (3.5, 0.7)):
+            got = ca.gamma_channels(s, offloaded, alpha=alpha, beta=beta)
+            assert got.shape == offloaded.shape
+            assert np.array_equal(got, _numpy_gamma_channels(s, offloaded, alpha, beta))

@@ -288,7 +288,7 @@ def test_chosen_rows_equal_the_one_hot_sum_of_the_full_table(seed, preset, n_gai
 def test_compiled_pairwise_sum_is_numpys_sum(n):
     """The compiled kernels sum in numpy's order, so their floats are numpy's: rows of
     mixed magnitudes and signs, with zeros, summed both ways must be the same floats."""
-    from formulations.core.feasibility import pairwise_sum
+    from formulations.core.model import pairwise_sum
 
     rng = np.random.default_rng(n)
     x = rng.standard_normal((20, n)) * np.exp(5 * rng.standard_normal((20, n)))
@@ -342,3 +342,88 @@ def test_compiled_repair_steps_give_the_numpy_expressions_floats(seed, n):
             "f_md": np.where(computes, d.f_md, 0.0)}
     for name, w in want.items():
         assert np.array_equal(getattr(got, name), w, equal_nan=True), name
+
+
+def _numpy_excess_tasks(mask, cap, rng):
+    """The numpy expression of ``excess_tasks``: the masked tasks of rank ``>= cap`` among the
+    row's keys, keys drawn only when some row has more than ``cap``."""
+    if not np.any(mask.sum(axis=-1) > cap):
+        return np.zeros_like(mask)
+    keys = np.where(mask, rng.random(mask.shape), np.inf)
+    return mask & (np.argsort(np.argsort(keys, axis=-1), axis=-1) >= cap)
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 10_000), n=st.sampled_from([0, 1, 5, 43, 300]), cap=st.integers(0, 12))
+def test_compiled_excess_tasks_are_the_numpy_expressions_choice(seed, n, cap):
+    """Same generator state in, the same tasks chosen and the same state out, as numpy's
+    ``argsort`` of the keys; also when two keys of a row are equal (numpy's order decides)."""
+    from formulations.core.feasibility import excess_tasks
+
+    mask = np.random.default_rng(seed).random((4, 3, n)) < 0.6
+    a, b = np.random.default_rng(seed + 1), np.random.default_rng(seed + 1)
+    assert np.array_equal(excess_tasks(mask, cap, a), _numpy_excess_tasks(mask, cap, b))
+    assert a.bit_generator.state == b.bit_generator.state
+
+    class Tied:  # a generator whose keys repeat within every row
+        def random(self, shape):
+            return np.floor(np.random.default_rng(seed).random(shape) * 3) / 3
+
+    assert np.array_equal(excess_tasks(mask, cap, Tied()), _numpy_excess_tasks(mask, cap, Tied()))
+
+
+@settings(max_examples=20, deadline=None)
+@given(seed=st.integers(0, 10_000))
+def test_compiled_repair_is_normalize_of_clipped(seed):
+    """The repair's last step clips and normalizes in one compiled pass: the floats of
+    ``normalize(clipped(...))``'s numpy expressions, on a population with out-of-bound and
+    nan entries, a broadcast channel row and leading axes."""
+    from formulations.core.feasibility import _site_normalized
+
+    rng = np.random.default_rng(seed)
+    scen = make_scenario("paper", seed % 20)
+    p, n, K = scen.params, scen.n_tasks, scen.K
+    shape = (2, 5)
+    d = Decision(site=rng.integers(-1, 4, shape + (n,)), channels=rng.uniform(-1, 4, n), p_md=rng.uniform(-0.1, 0.3, shape + (K,)),
+                 f_md=rng.uniform(0, 4e9, shape + (K,)), p_uav=rng.uniform(-0.1, 0.3, shape + (n,)), f_uav=rng.uniform(0, 4e9, shape + (n,)))
+    d.f_uav[0, 0, 0] = d.p_md[1, 2, 0] = np.nan
+    got = _site_normalized(scen, d, d.site, clip=True)
+    c = {name: np.broadcast_to(np.clip(getattr(d, name), lo, hi), shape + getattr(d, name).shape[-1:]) for name, lo, hi in
+         (("channels", p.C_min, p.C_max), ("p_md", p.p_md_min, p.p_md_max), ("f_md", p.f_md_min, p.f_md_max),
+          ("p_uav", p.p_uav_min, p.p_uav_max), ("f_uav", p.f_uav_min, p.f_uav_max))}
+    offloaded, on_uav, local = (d.site == 1) | (d.site == 2), d.site == 1, d.site == 0
+    onehot = np.eye(K, dtype=bool)[scen.task_md]
+    uploads, computes = (np.any(mask[..., None] & onehot, axis=-2) for mask in (offloaded, local))
+    want = {"channels": np.where(offloaded, _numpy_scale_into_budget(c["channels"], offloaded, p.C_min, p.N_c), 0.0),
+            "f_uav": np.where(on_uav, _numpy_scale_into_budget(c["f_uav"], on_uav, p.f_uav_min, p.F_U), 0.0),
+            "p_uav": np.where(offloaded, c["p_uav"], 0.0), "p_md": np.where(uploads, c["p_md"], 0.0),
+            "f_md": np.where(computes, c["f_md"], 0.0)}
+    assert np.array_equal(got.site, d.site)
+    for name, w in want.items():
+        assert np.array_equal(getattr(got, name), w, equal_nan=True), name
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_scored_objective_is_evaluates_objective_where_feasible(seed):
+    """The heuristics' compiled score is ``evaluate``'s objective where it finds a decision
+    feasible and inf elsewhere, float for float: repaired candidates (feasible) and raw ones
+    breaking every kind of constraint (sites, bounds, budgets, forbidden links, nan)."""
+    from formulations.core.feasibility import repair
+    from formulations.core.model import scored_objective
+
+    scen = make_scenario("paper", seed)
+    rng = np.random.default_rng(seed)
+    n, K, P = scen.n_tasks, scen.K, 60
+    link = links(scen, scen.mds[seed])
+    raw = Decision(site=rng.integers(-1, 4, (P, n)) * (rng.random((P, n)) < 0.5), channels=rng.uniform(0.0, 3.0, (P, n)),
+                   p_md=rng.uniform(0.0, 0.12, (P, K)), f_md=rng.uniform(0.0, 3e9, (P, K)), p_uav=rng.uniform(0.0, 0.12, (P, n)),
+                   f_uav=rng.uniform(0.0, 3e9, (P, n)))
+    raw.f_uav[3, :] = np.nan
+    raw.channels[4, :] = np.nan
+    repaired = repair(scen, link, raw, rng)
+    for d in (raw, repaired, random_decisions(scen, link, rng, P)):
+        ev = evaluate(scen, d, link=link)
+        want = np.where(ev.feasible, ev.objective, np.inf)
+        assert np.array_equal(scored_objective(scen, d, link), want)
+        assert np.array_equal(scored_objective(scen, d[0], link), want[0])
+    assert np.isinf(scored_objective(scen, raw, link)).any() and np.isfinite(scored_objective(scen, repaired, link)).all()

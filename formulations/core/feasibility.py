@@ -6,10 +6,13 @@ All functions work on populations (leading axis P) so heuristics stay vectorized
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 from numba import njit
 
-from formulations.core.model import DC, MD, UAV, Decision, Links, Scenario, as_rows, lead_rows, read_only, site_masks
+from formulations.core.model import (DC, MD, UAV, Decision, Links, Scenario, as_rows, lead_rows, pairwise_sum, read_only,
+                                     site_masks)
 
 
 def allowed_sites(scenario: Scenario, link: Links) -> np.ndarray:
@@ -78,68 +81,63 @@ def _budget_factor(v, used, lower, budget):  # pragma: no cover - compiled
     return min(max(factor, 0.0), 1.0)
 
 
-@njit(cache=True)
-def pairwise_sum(a, lo, n):  # pragma: no cover - compiled
-    """numpy's pairwise summation of ``a[lo:lo + n]`` (``_block_sum`` up to 128 entries, the
-    sum of the two halves above, the first a multiple of 8 long): ``0.0 + pairwise_sum(a,
-    0, len(a))`` is the float of ``np.sum(a)`` (numpy adds the pairwise sum to 0;
-    ``tests/test_model.py``), so compiled sums keep numpy's floats. The halves are walked
-    with an explicit stack (numba does not cache recursive functions)."""
-    if n <= 128:
-        return _block_sum(a, lo, n)
-    seg_lo, seg_n, split = np.empty(128, np.int64), np.empty(128, np.int64), np.empty(128, np.bool_)
-    sums = np.empty(128)
-    top, n_sums = 1, 0
-    seg_lo[0], seg_n[0], split[0] = lo, n, False
-    while top:
-        top -= 1
-        s_lo, s_n = seg_lo[top], seg_n[top]
-        if split[top]:  # both halves are summed: combine them
-            n_sums -= 1
-            sums[n_sums - 1] = sums[n_sums - 1] + sums[n_sums]
-        elif s_n <= 128:
-            sums[n_sums] = _block_sum(a, s_lo, s_n)
-            n_sums += 1
-        else:
-            half = s_n // 2
-            half -= half % 8
-            seg_lo[top], seg_n[top], split[top] = s_lo, s_n, True
-            seg_lo[top + 1], seg_n[top + 1], split[top + 1] = s_lo + half, s_n - half, False
-            seg_lo[top + 2], seg_n[top + 2], split[top + 2] = s_lo, half, False
-            top += 3
-    return sums[0]
-
-
-@njit(cache=True)
-def _block_sum(a, lo, n):  # pragma: no cover - compiled
-    """numpy's sum of at most 128 entries: in order below 8, else 8 running sums added as
-    ``((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))``, then the rest in order."""
-    if n < 8:
-        res = 0.0
-        for i in range(n):
-            res += a[lo + i]
-        return res
-    r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
-    r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
-    i = 8
-    while i < n - n % 8:
-        r0, r1, r2, r3 = r0 + a[lo + i], r1 + a[lo + i + 1], r2 + a[lo + i + 2], r3 + a[lo + i + 3]
-        r4, r5, r6, r7 = r4 + a[lo + i + 4], r5 + a[lo + i + 5], r6 + a[lo + i + 6], r7 + a[lo + i + 7]
-        i += 8
-    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
-    while i < n:
-        res += a[lo + i]
-        i += 1
-    return res
-
-
 def excess_tasks(mask: np.ndarray, cap: int, rng: np.random.Generator) -> np.ndarray:
-    """A random choice of the tasks in ``mask`` beyond the first ``cap`` of each row."""
-    if not np.any(mask.sum(axis=-1) > cap):
+    """A random choice of the tasks in ``mask`` beyond the first ``cap`` of each row: keys
+    ``rng.random`` on the masked tasks (drawn only when some row has more than ``cap``), each
+    task's rank in the ``argsort`` of its row's keys, the masked tasks of rank ``>= cap``.
+
+    Compiled (``_excess_rows``): the masked tasks of a row in the stable order of their keys
+    (the others' keys are inf, so they come after them), which is ``argsort``'s whenever the
+    masked keys of a row are distinct; with two equal keys (where ``argsort``'s order is its
+    own) the ranks are numpy's expression's."""
+    mask = np.asarray(mask, dtype=bool)
+    rows = as_rows(mask)
+    if _most_per_row(rows) <= cap:
         return np.zeros_like(mask)
-    keys = np.where(mask, rng.random(mask.shape), np.inf)
-    rank = np.argsort(np.argsort(keys, axis=-1), axis=-1)
+    keys = rng.random(mask.shape)
+    out, tied = _excess_rows(rows, read_only(np.ascontiguousarray(keys).reshape(rows.shape)), int(cap))
+    return _ranked_excess(mask, keys, cap) if tied else out.reshape(mask.shape)
+
+
+def _ranked_excess(mask: np.ndarray, keys: np.ndarray, cap: int) -> np.ndarray:
+    """``excess_tasks`` by numpy's ``argsort`` of the masked keys."""
+    rank = np.argsort(np.argsort(np.where(mask, keys, np.inf), axis=-1), axis=-1)
     return mask & (rank >= cap)
+
+
+@njit(cache=True)
+def _most_per_row(mask):  # pragma: no cover - compiled
+    """The largest number of True entries in a row of ``mask`` (R, n)."""
+    most = 0
+    for r in range(mask.shape[0]):
+        count = 0
+        for i in range(mask.shape[1]):
+            count += mask[r, i]
+        most = max(most, count)
+    return most
+
+
+@njit(cache=True)
+def _excess_rows(mask, keys, cap):  # pragma: no cover - compiled
+    """``excess_tasks`` on rows (R, n), and whether some row has two equal masked keys."""
+    R, n = mask.shape
+    out = np.zeros((R, n), dtype=np.bool_)
+    index, values = np.empty(n, np.int64), np.empty(n)
+    for r in range(R):
+        m = 0
+        for i in range(n):
+            if mask[r, i]:
+                index[m], values[m] = i, keys[r, i]
+                m += 1
+        if m <= cap:
+            continue
+        order = np.argsort(values[:m], kind="mergesort")
+        for k in range(m):
+            if k > 0 and values[order[k]] == values[order[k - 1]]:
+                return out, True
+            if k >= cap:
+                out[r, index[order[k]]] = True
+    return out, False
 
 
 def repair(scenario: Scenario, link: Links, decision: Decision, rng: np.random.Generator) -> Decision:
@@ -156,7 +154,7 @@ def repair(scenario: Scenario, link: Links, decision: Decision, rng: np.random.G
     site = np.where(can, np.clip(np.asarray(decision.site, dtype=np.int64), MD, DC), MD)
     site = np.where(excess_tasks(site == UAV, max_uav_tasks(scenario), rng), DC, site)
     site = np.where(excess_tasks(site != MD, max_offloaded_tasks(scenario), rng), MD, site)
-    return normalize(scenario, clipped(scenario, decision, site))
+    return _site_normalized(scenario, decision, site, clip=True)
 
 
 def clipped(scenario: Scenario, decision: Decision, site: np.ndarray) -> Decision:
@@ -194,6 +192,8 @@ def normalize(scenario: Scenario, decision: Decision) -> Decision:
     task that needs it is positive (docs/model.md section 5, ``partial``). One compiled pass
     per decision (``_normalized_rows``), the floats of ``scale_into_budget``.
     """
+    if not decision.partial:
+        return _site_normalized(scenario, decision, decision.site, clip=False)
     p = scenario.params
     masks = site_masks(decision)
     lead = np.broadcast_shapes(*(m.shape[:-1] for m in masks), *(getattr(decision, name).shape[:-1] for name in
@@ -205,6 +205,58 @@ def normalize(scenario: Scenario, decision: Decision) -> Decision:
                            float(p.f_uav_min), float(p.F_U))
     channels, p_md, f_md, p_uav, f_uav = (v.reshape(lead + v.shape[-1:]) for v in out)
     return Decision(site=decision.site, channels=channels, p_md=p_md, f_md=f_md, p_uav=p_uav, f_uav=f_uav)
+
+
+def _site_normalized(scenario: Scenario, decision: Decision, site: np.ndarray, *, clip: bool) -> Decision:
+    """``normalize`` of ``decision`` with integer sites ``site``, its continuous variables
+    first clipped into their bounds if ``clip`` (``normalize(clipped(...))``, the same
+    floats), in one compiled pass (``_site_normalized_rows``)."""
+    values = (decision.channels, decision.p_md, decision.f_md, decision.p_uav, decision.f_uav)
+    lead = site.shape[:-1]
+    if any(v.shape[:-1] != lead for v in values):
+        lead = np.broadcast_shapes(lead, *(v.shape[:-1] for v in values))
+    rows = [lead_rows(a, lead) for a in (site, *values)]
+    out = _site_normalized_rows(*rows, read_only(scenario.task_md), scenario.K, _repair_constants(scenario.params), clip)
+    channels, p_md, f_md, p_uav, f_uav = (v.reshape(lead + v.shape[-1:]) for v in out)
+    return Decision(site=site, channels=channels, p_md=p_md, f_md=f_md, p_uav=p_uav, f_uav=f_uav)
+
+
+@lru_cache(maxsize=16)
+def _repair_constants(p) -> np.ndarray:
+    """The bounds of ``clipped`` (channels, ``p_md``, ``f_md``, ``p_uav``, ``f_uav``: lo, hi)
+    and ``normalize``'s ``C_min, N_c, f_uav_min, F_U`` of one parameter set (read-only)."""
+    b = np.array([p.C_min, p.C_max, p.p_md_min, p.p_md_max, p.f_md_min, p.f_md_max, p.p_uav_min, p.p_uav_max,
+                  p.f_uav_min, p.f_uav_max, p.C_min, p.N_c, p.f_uav_min, p.F_U], dtype=float)
+    b.setflags(write=False)
+    return b
+
+
+@njit(cache=True)
+def _site_normalized_rows(site, channels, p_md, f_md, p_uav, f_uav, task_md, K, b, clip):  # pragma: no cover - compiled
+    """``_site_normalized`` on rows (R, n | K): the site masks (offloaded: UAV or DC, on the
+    UAV, local), the five arrays clipped (``_clipped_entries``'s rule) or copied, then
+    ``_normalized_rows``; ``b`` from ``_repair_constants``."""
+    R, n = site.shape
+    offloaded, on_uav, local = np.empty((R, n), np.bool_), np.empty((R, n), np.bool_), np.empty((R, n), np.bool_)
+    for r in range(R):
+        for i in range(n):
+            s = site[r, i]
+            offloaded[r, i], on_uav[r, i], local[r, i] = s == UAV or s == DC, s == UAV, s == MD
+    return _normalized_rows(offloaded, on_uav, local, _clipped_copy(channels, b[0], b[1], clip),
+                            _clipped_copy(p_md, b[2], b[3], clip), _clipped_copy(f_md, b[4], b[5], clip),
+                            _clipped_copy(p_uav, b[6], b[7], clip), _clipped_copy(f_uav, b[8], b[9], clip), task_md, K,
+                            b[10], b[11], b[12], b[13])
+
+
+@njit(cache=True)
+def _clipped_copy(v, lo, hi, clip):  # pragma: no cover - compiled
+    """A copy of the rows ``v``, clipped into ``[lo, hi]`` as ``np.clip`` does (nan stays) if ``clip``."""
+    out = np.empty(v.shape)
+    for r in range(v.shape[0]):
+        for i in range(v.shape[1]):
+            x = v[r, i]
+            out[r, i] = (lo if x < lo else (hi if x > hi else x)) if clip else x
+    return out
 
 
 @njit(cache=True)

@@ -474,6 +474,144 @@ def evaluate(scenario: Scenario, decision: Decision, at=None, *, link: Links | N
     )
 
 
+def scored_objective(scenario: Scenario, decision: Decision, link: Links) -> np.ndarray:
+    """``evaluate``'s objective where it finds the decision feasible, inf elsewhere (the same
+    floats): how the population heuristics score candidates. For integer sites at one
+    position, the costs of ``_chosen_costs`` and one compiled pass (``_scored_rows``) that sums
+    them in numpy's order and checks every constraint amount of ``constraint_amounts``
+    against ``TOL`` without building them."""
+    if decision.partial or link.gain.ndim != 1:
+        ev = evaluate(scenario, decision, link=link)
+        return np.where(ev.feasible, ev.objective, np.inf)
+    cost = _chosen_costs(scenario, decision, link)[2]
+    lead, p = cost.shape[:-1], scenario.params
+    rows = [lead_rows(v, lead) for v in (decision.site, decision.channels, decision.p_md, decision.f_md, decision.p_uav,
+                                         decision.f_uav)]
+    b = _amount_bounds(p)
+    out = _scored_rows(as_rows(cost), *rows, read_only(scenario.task_md),
+                       read_only(np.asarray(link.can_offload, dtype=bool)), b)
+    return out.reshape(lead)
+
+
+@lru_cache(maxsize=16)
+def _amount_bounds(p: Params) -> np.ndarray:
+    """The bounds of ``_amount_rows`` (lo, hi of ``p_md``, ``f_md``, ``C``, ``p_uav``, ``f_uav``),
+    then the budgets ``N_c``, ``F_U`` and ``TOL`` (read-only)."""
+    b = np.array([p.p_md_min, p.p_md_max, p.f_md_min, p.f_md_max, p.C_min, p.C_max, p.p_uav_min, p.p_uav_max,
+                  p.f_uav_min, p.f_uav_max, p.N_c, p.F_U, TOL], dtype=float)
+    b.setflags(write=False)
+    return b
+
+
+@njit(cache=True)
+def _scored_rows(cost, site, channels, p_md, f_md, p_uav, f_uav, task_md, can_offload, b):  # pragma: no cover - compiled
+    """``scored_objective`` on rows (R, n | K): per row ``0 + sum cost`` (``pairwise_sum``),
+    inf if it is not finite or some amount of ``constraint_amounts`` exceeds ``TOL`` (a site
+    outside {MD, UAV, DC}; an interval amount of a used entry, ``_interval_amount_of``; a
+    forbidden offload; a budget ``max(sum - budget, 0) / budget``, nan kept as numpy does)."""
+    R, n = cost.shape
+    K = p_md.shape[1]
+    tol = b[12]
+    out = np.empty(R)
+    uploads, computes = np.empty(K, dtype=np.bool_), np.empty(K, dtype=np.bool_)
+    used_C, used_f = np.empty(n), np.empty(n)
+    for r in range(R):
+        total = 0.0 + _row_sum(cost[r], n)
+        bad = not np.isfinite(total)
+        for k in range(K):
+            uploads[k], computes[k] = False, False
+        for i in range(n):
+            s = site[r, i]
+            used_C[i], used_f[i] = 0.0, 0.0
+            if s < 0 or s > 2:
+                bad = True
+            if s == 1 or s == 2:
+                uploads[task_md[i]] = True
+                used_C[i] = channels[r, i]
+                bad = bad or _interval_amount_of(channels[r, i], b[4], b[5]) > tol
+                bad = bad or _interval_amount_of(p_uav[r, i], b[6], b[7]) > tol
+                bad = bad or not can_offload[task_md[i]]
+            if s == 1:
+                used_f[i] = f_uav[r, i]
+                bad = bad or _interval_amount_of(f_uav[r, i], b[8], b[9]) > tol
+            if s == 0:
+                computes[task_md[i]] = True
+        for k in range(K):
+            bad = bad or (uploads[k] and _interval_amount_of(p_md[r, k], b[0], b[1]) > tol)
+            bad = bad or (computes[k] and _interval_amount_of(f_md[r, k], b[2], b[3]) > tol)
+        bad = bad or _budget_excess(_row_sum(used_C, n), b[10]) > tol or _budget_excess(_row_sum(used_f, n), b[11]) > tol
+        out[r] = np.inf if bad else total
+    return out
+
+
+@njit(cache=True)
+def pairwise_sum(a, lo, n):  # pragma: no cover - compiled
+    """numpy's pairwise summation of ``a[lo:lo + n]`` (``_block_sum`` up to 128 entries, the
+    sum of the two halves above, the first a multiple of 8 long): ``0.0 + pairwise_sum(a,
+    0, len(a))`` is the float of ``np.sum(a)`` (numpy adds the pairwise sum to 0;
+    ``tests/test_model.py``), so compiled sums keep numpy's floats. The halves are walked
+    with an explicit stack (numba does not cache recursive functions)."""
+    if n <= 128:
+        return _block_sum(a, lo, n)
+    seg_lo, seg_n, split = np.empty(128, np.int64), np.empty(128, np.int64), np.empty(128, np.bool_)
+    sums = np.empty(128)
+    top, n_sums = 1, 0
+    seg_lo[0], seg_n[0], split[0] = lo, n, False
+    while top:
+        top -= 1
+        s_lo, s_n = seg_lo[top], seg_n[top]
+        if split[top]:  # both halves are summed: combine them
+            n_sums -= 1
+            sums[n_sums - 1] = sums[n_sums - 1] + sums[n_sums]
+        elif s_n <= 128:
+            sums[n_sums] = _block_sum(a, s_lo, s_n)
+            n_sums += 1
+        else:
+            half = s_n // 2
+            half -= half % 8
+            seg_lo[top], seg_n[top], split[top] = s_lo, s_n, True
+            seg_lo[top + 1], seg_n[top + 1], split[top + 1] = s_lo + half, s_n - half, False
+            seg_lo[top + 2], seg_n[top + 2], split[top + 2] = s_lo, half, False
+            top += 3
+    return sums[0]
+
+
+@njit(cache=True)
+def _block_sum(a, lo, n):  # pragma: no cover - compiled
+    """numpy's sum of at most 128 entries: in order below 8, else 8 running sums added as
+    ``((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))``, then the rest in order."""
+    if n < 8:
+        res = 0.0
+        for i in range(n):
+            res += a[lo + i]
+        return res
+    r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+    r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+    i = 8
+    while i < n - n % 8:
+        r0, r1, r2, r3 = r0 + a[lo + i], r1 + a[lo + i + 1], r2 + a[lo + i + 2], r3 + a[lo + i + 3]
+        r4, r5, r6, r7 = r4 + a[lo + i + 4], r5 + a[lo + i + 5], r6 + a[lo + i + 6], r7 + a[lo + i + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[lo + i]
+        i += 1
+    return res
+
+
+@njit(cache=True)
+def _row_sum(a, n):  # pragma: no cover - compiled
+    """``np.sum`` of a row of ``n`` entries (numpy's pairwise order, ``pairwise_sum``)."""
+    return 0.0 + pairwise_sum(a, 0, n)
+
+
+@njit(cache=True)
+def _budget_excess(total, budget):  # pragma: no cover - compiled
+    """``np.maximum(total - budget, 0) / budget`` (nan stays nan)."""
+    excess = total - budget
+    return (excess if (excess > 0.0 or np.isnan(excess)) else 0.0) / budget
+
+
 def task_costs(scenario: Scenario, decision: Decision, link: Links, x=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per task (..., n): delay ``sum_k x_k D_k``, energy ``sum_k x_k E_k`` and cost
     ``delay + eps energy`` (docs/model.md sections 4-5), the terms of ``evaluate``'s objective."""

@@ -20,7 +20,7 @@ import numpy as np
 from numba import njit
 from scipy.special import gamma as gamma_fn
 
-from formulations.core.model import Scenario
+from formulations.core.model import Scenario, as_rows, pairwise_sum, read_only
 from formulations.core.result import Callback, SolveResult
 from heuristics.assignment import pso, replay
 
@@ -119,15 +119,47 @@ def _project_rows(v, used, lower, upper, total):  # pragma: no cover - compiled
 
 
 def gamma_channels(scenario: Scenario, offloaded: np.ndarray, *, alpha: float = 2.0, beta: float = 2.0) -> np.ndarray:
-    """CA's channels (P, n) for the offloaded tasks (P, n) of each candidate; 0 elsewhere."""
+    """CA's channels (P, n) for the offloaded tasks (P, n) of each candidate; 0 elsewhere.
+
+    Per row: the weights ``w`` of the offloaded tasks (0 elsewhere), the shares ``w / sum w``
+    (``1 / m`` each when the sum is not positive), ``N_c`` times them projected onto the budget
+    (``project_onto_budget``). One compiled pass (``_gamma_rows``) with numpy's floats: the
+    weights from ``gamma_weights``, ``sum w`` in numpy's pairwise order."""
     p = scenario.params
-    w = np.where(offloaded, gamma_weights(scenario.s / 1e6, alpha, beta), 0.0)
-    total = w.sum(axis=-1, keepdims=True)
-    m = offloaded.sum(axis=-1, keepdims=True)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        share = np.where(total > 0, w / total, 1.0 / np.maximum(m, 1))
-    C = project_onto_budget(p.N_c * share, offloaded, p.C_min, p.C_max, p.N_c)
-    return np.where(offloaded, C, 0.0)
+    off = np.asarray(offloaded, dtype=bool)
+    if off.shape[-1] == 0:
+        return np.zeros(off.shape)
+    rows = as_rows(off)
+    w = read_only(np.ascontiguousarray(gamma_weights(scenario.s / 1e6, alpha, beta), dtype=float))
+    C = _gamma_rows(rows, w, float(p.N_c), float(p.C_min), float(p.C_max))
+    return C.reshape(off.shape)
+
+
+@njit(cache=True)
+def _gamma_rows(offloaded, weights, N_c, C_min, C_max):  # pragma: no cover - compiled
+    """``gamma_channels`` on rows (R, n): ``np.where(offloaded, weights, 0)``, its sum, the
+    shares, ``N_c`` times them through ``_project_rows``, 0 where not offloaded."""
+    R, n = offloaded.shape
+    values = np.empty((R, n))
+    w = np.empty(n)
+    for r in range(R):
+        m = 0
+        for i in range(n):
+            if offloaded[r, i]:
+                w[i] = weights[i]
+                m += 1
+            else:
+                w[i] = 0.0
+        total = 0.0 + pairwise_sum(w, 0, n)
+        for i in range(n):
+            share = w[i] / total if total > 0 else 1.0 / max(m, 1)
+            values[r, i] = N_c * share
+    C = _project_rows(values, offloaded, C_min, C_max, N_c)
+    for r in range(R):
+        for i in range(n):
+            if not offloaded[r, i]:
+                C[r, i] = 0.0
+    return C
 
 
 def solve(scenario: Scenario, *, at=None, settings: CaSettings | None = None, rng=None, callback: Callback | None = None,

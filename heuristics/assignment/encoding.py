@@ -32,7 +32,7 @@ from typing import Callable
 
 import numpy as np
 
-from formulations.core.model import DC, MD, UAV, Decision, Links, Scenario, evaluate
+from formulations.core.model import DC, MD, UAV, Decision, Links, Scenario, scored_objective
 from formulations.core.feasibility import allowed_sites, clipped, excess_tasks, max_offloaded_tasks, max_uav_tasks, normalize, repair
 
 ChannelRule = Callable[[Scenario, np.ndarray], np.ndarray]
@@ -210,7 +210,6 @@ class Problem:
 
     def fitness(self, site: np.ndarray, reals: np.ndarray) -> tuple[np.ndarray, Decision]:
         """Objective ``S(q)`` of each repaired candidate (inf if the model finds it infeasible),
-        and the repaired population; one ``evaluate`` call for the whole population."""
+        and the repaired population; one ``scored_objective`` call for the whole population."""
         d = self.decisions(site, reals)
-        ev = evaluate(self.scenario, d, link=self.link)
-        return np.where(ev.feasible, ev.objective, np.inf), d
+        return scored_objective(self.scenario, d, self.link), d
