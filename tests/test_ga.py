@@ -51,8 +51,8 @@ def test_mutation_respects_links_and_rate():
 
 def test_one_model_call_per_generation_and_evaluation_count(monkeypatch):
     calls = []
-    real = encoding.evaluate
-    monkeypatch.setattr(encoding, "evaluate", lambda *a, **k: calls.append(len(a[1].channels)) or real(*a, **k))
+    real = encoding.scored_objective
+    monkeypatch.setattr(encoding, "scored_objective", lambda *a, **k: calls.append(len(a[1].channels)) or real(*a, **k))
     scen = make_scenario("paper", 2)
     s = ga.GaSettings(max_iterations=7, termination=Termination(patience=100))
     res = ga.solve(scen, settings=s, rng=0)

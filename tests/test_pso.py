@@ -55,8 +55,8 @@ def test_sites_from_positions():
 
 def test_one_model_call_per_iteration(monkeypatch):
     calls = []
-    real = encoding.evaluate
-    monkeypatch.setattr(encoding, "evaluate", lambda *a, **k: calls.append(a[1].channels.shape) or real(*a, **k))
+    real = encoding.scored_objective
+    monkeypatch.setattr(encoding, "scored_objective", lambda *a, **k: calls.append(a[1].channels.shape) or real(*a, **k))
     scen = make_scenario("paper", 2)
     res = pso.solve(scen, settings=pso.PsoSettings(max_iterations=9, termination=Termination(patience=100)), rng=0)
     assert res.iterations == 9 and len(calls) == 9
