@@ -67,18 +67,22 @@ def one(seed: int, slot_L: float, search: str, jobs: int, regime: str = REFERENC
 
 def regimes(names: list[str], args) -> list[dict]:
     """The regime table (module doc): searches one mission at a time, then the scans of the
-    first ``args.scan_missions`` missions ``args.jobs`` at a time."""
+    first ``args.scan_missions`` missions of every regime, ``args.jobs`` at a time."""
     seeds = list(range(args.missions))
     out = []
     for name in names:
         searches = [one(s, args.slot_L, "bound", args.search_jobs, name) for s in seeds]
-        scan_seeds = seeds[:args.scan_missions]
-        with ProcessPoolExecutor(max(1, args.jobs)) as pool:
-            scans = list(pool.map(one, scan_seeds, [args.slot_L] * len(scan_seeds), ["scan"] * len(scan_seeds),
-                                  [1] * len(scan_seeds), [name] * len(scan_seeds)))
-        out.append({"regime": name, "searches": searches, "scans": scans, "load": _load()})
+        out.append({"regime": name, "searches": searches, "scans": [], "load": _load()})
         print(f"{name}: " + ", ".join(f"seed {s}: {r['n_assignment_solves']} solves, {r['time_s']:.1f} s, "
                                       f"{r['cpu_s']:.1f} s CPU" for s, r in zip(seeds, searches)), flush=True)
+    scans = [(row, s) for row in out for s in seeds[:args.scan_missions]]
+    with ProcessPoolExecutor(max(1, args.jobs)) as pool:  # every regime's scans in one pool
+        for (row, s), scan in zip(scans, pool.map(one, [s for _, s in scans], [args.slot_L] * len(scans),
+                                                   ["scan"] * len(scans), [1] * len(scans),
+                                                   [row["regime"] for row, _ in scans])):
+            row["scans"].append(scan)
+            print(f"{row['regime']} seed {s} scan: {scan['n_assignment_solves']} solves, {scan['cpu_s']:.0f} s CPU",
+                  flush=True)
     med = {r["regime"]: statistics.median(x["time_s"] for x in r["searches"]) for r in out}
     med_cpu = {r["regime"]: statistics.median(x["cpu_s"] for x in r["searches"]) for r in out}
     ref, ref_cpu = med.get(REFERENCE), med_cpu.get(REFERENCE)
