@@ -83,6 +83,19 @@ def random_position(scen, rng: np.random.Generator) -> np.ndarray:
     return scen.mds[0]
 
 
+def installed_package(site: Path, package: str, modules: dict[str, str], dist: str, *, entry_points: str) -> Path:
+    """``site/package`` (an empty ``__init__.py`` and ``modules``: file stem -> source) and
+    the ``.dist-info`` of distribution ``dist`` declaring ``entry_points``: a plug-in as pip
+    installs it. Returns ``site``."""
+    pkg = site / package
+    pkg.mkdir(parents=True)
+    (pkg / "__init__.py").write_text("")
+    for stem, source in modules.items():
+        (pkg / f"{stem}.py").write_text(source)
+    dist_info(site, dist, entry_points=entry_points)
+    return site
+
+
 def dist_info(site: Path, dist: str, version: str = "0.1", *, entry_points: str | None = None,
               record: list[str] | None = None) -> Path:
     """``site/DIST-VERSION.dist-info`` as an installed distribution has it: METADATA, and

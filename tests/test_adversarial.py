@@ -26,7 +26,7 @@ from compare.cli import main as cli_main
 from formulations import registry
 from formulations.core import scenario as sc
 from formulations.core.model import MD, UAV, Decision, evaluate
-from tests.support import dist_info
+from tests.support import installed_package
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -96,26 +96,19 @@ def factory_none():
 
 
 def _write_site(root: Path, *, broken: bool) -> Path:
-    site = root / "site"
-    pkg = site / "advx_pkg"
-    pkg.mkdir(parents=True)
-    (pkg / "__init__.py").write_text("")
-    (pkg / "common.py").write_text(COMMON)
+    modules = {"common": COMMON, "broken": BROKEN_MODULE}
     specs = []
     for name, body in BAD_SOLVES.items():
-        (pkg / f"{name}.py").write_text(
-            "from advx_pkg.common import *  # noqa: F403\n\n\n"
-            "def solve(scenario, *, at=None, settings=None, rng=None, callback=None):\n"
-            + textwrap.indent(body, "    ") + "\n")
+        modules[name] = ("from advx_pkg.common import *  # noqa: F403\n\n\n"
+                         "def solve(scenario, *, at=None, settings=None, rng=None, callback=None):\n"
+                         + textwrap.indent(body, "    ") + "\n")
         caps = "frozenset({'lower_bound'})" if name in DECLARES_BOUND else "frozenset()"
         specs.append(f"    MethodSpec(name='advx_{name}', kind='assignment', module='advx_pkg.{name}', capabilities={caps}),")
-    (pkg / "specs.py").write_text("from formulations.registry import MethodSpec\n\nSPECS = (\n" + "\n".join(specs) + "\n)\n")
-    (pkg / "broken.py").write_text(BROKEN_MODULE)
+    modules["specs"] = "from formulations.registry import MethodSpec\n\nSPECS = (\n" + "\n".join(specs) + "\n)\n"
     eps = ["[uavfog.methods]", "bad = advx_pkg.specs:SPECS"]
     if broken:
         eps += [f"{name} = {value}" for name, value in BROKEN_ENTRY_POINTS.items()]
-    dist_info(site, "advx-pkg", entry_points="\n".join(eps) + "\n")
-    return site
+    return installed_package(root / "site", "advx_pkg", modules, "advx-pkg", entry_points="\n".join(eps) + "\n")
 
 
 def _site_fixture(tmp_path, monkeypatch, *, broken: bool):

@@ -16,7 +16,7 @@ import pytest
 
 from formulations.core import links
 from formulations.core.errors import InputError
-from tests.support import dist_info
+from tests.support import installed_package
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -46,13 +46,8 @@ broken = byo_link_pkg.links:broken
 @pytest.fixture
 def link_site(tmp_path):
     """A site directory with package ``byo_link_pkg`` and its ``.dist-info`` declaring it."""
-    site = tmp_path / "site"
-    pkg = site / "byo_link_pkg"
-    pkg.mkdir(parents=True)
-    (pkg / "__init__.py").write_text("")
-    (pkg / "links.py").write_text(textwrap.dedent(HALVED))
-    dist_info(site, "byo-link-pkg", entry_points=ENTRY_POINTS)
-    return site
+    return installed_package(tmp_path / "site", "byo_link_pkg", {"links": textwrap.dedent(HALVED)}, "byo-link-pkg",
+                             entry_points=ENTRY_POINTS)
 
 
 def _python(site: Path, *args: str, cwd: Path) -> subprocess.CompletedProcess:

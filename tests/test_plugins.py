@@ -23,7 +23,7 @@ from formulations.core import scenario as sc
 from formulations.core.model import MD, Decision, evaluate, links
 from formulations.core.result import SolveResult
 from heuristics.assignment import ran
-from tests.support import dist_info
+from tests.support import installed_package
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -76,12 +76,8 @@ more = byo_toy_pkg.toy:more_specs
 def toy_site(tmp_path, monkeypatch):
     """A site directory holding package ``byo_toy_pkg`` and its ``.dist-info`` (METADATA and
     entry_points.txt), on sys.path, with the registry's entry points to be read afresh."""
-    site = tmp_path / "site"
-    pkg = site / "byo_toy_pkg"
-    pkg.mkdir(parents=True)
-    (pkg / "__init__.py").write_text("")
-    (pkg / "toy.py").write_text(textwrap.dedent(TOY_MODULE))
-    dist_info(site, "byo-toy-pkg", entry_points=ENTRY_POINTS)
+    site = installed_package(tmp_path / "site", "byo_toy_pkg", {"toy": textwrap.dedent(TOY_MODULE)}, "byo-toy-pkg",
+                             entry_points=ENTRY_POINTS)
     monkeypatch.syspath_prepend(str(site))
     monkeypatch.setattr(registry, "_ENTRY_POINTS_LOADED", False)
     yield site
