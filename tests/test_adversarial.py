@@ -25,7 +25,7 @@ import pytest
 from compare.cli import main as cli_main
 from formulations import registry
 from formulations.core import scenario as sc
-from formulations.core.model import MD, UAV, Decision, evaluate
+from formulations.core.model import MD, Decision, evaluate
 from tests.support import installed_package
 
 ROOT = Path(__file__).resolve().parents[1]
