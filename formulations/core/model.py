@@ -782,10 +782,8 @@ def constraint_amounts(scenario: Scenario, decision: Decision, link: Links, x=No
     offloaded, on_uav, _ = masks
     fields_ = (decision.p_md, decision.f_md, decision.channels, decision.p_uav, decision.f_uav)
     lead = np.broadcast_shapes(*(v.shape[:-1] for v in masks + fields_))
-    bounds = np.array([p.p_md_min, p.p_md_max, p.f_md_min, p.f_md_max, p.C_min, p.C_max, p.p_uav_min, p.p_uav_max,
-                       p.f_uav_min, p.f_uav_max], dtype=float)
     out = _amount_rows(*(lead_rows(v, lead) for v in masks + fields_), read_only(scenario.task_md),
-                       read_only(np.asarray(link.can_offload, dtype=bool)), read_only(bounds))
+                       read_only(np.asarray(link.can_offload, dtype=bool)), _amount_bounds(p))
     p_md, f_md, channels, p_uav, f_uav, link_ = (v.reshape(lead + v.shape[-1:]) for v in out)
     return {
         "site": _site_amount(decision),
