@@ -172,17 +172,10 @@ def clipped(scenario: Scenario, decision: Decision, site: np.ndarray) -> Decisio
 
 
 def _clip(v, lo: float, hi: float) -> np.ndarray:
-    """``np.clip(v, lo, hi)`` for float arrays, compiled (a kernel call instead of numpy's wrapper)."""
+    """``np.clip(v, lo, hi)`` for float arrays, compiled (a kernel call instead of numpy's
+    wrapper): all entries as one row of ``_clipped_copy``."""
     v = np.asarray(v, dtype=float)
-    return _clipped_entries(read_only(np.ascontiguousarray(v).reshape(-1)), float(lo), float(hi)).reshape(v.shape)
-
-
-@njit(cache=True)
-def _clipped_entries(v, lo, hi):  # pragma: no cover - compiled
-    out = np.empty_like(v)
-    for i in range(len(v)):
-        out[i] = lo if v[i] < lo else (hi if v[i] > hi else v[i])
-    return out
+    return _clipped_copy(read_only(np.ascontiguousarray(v).reshape(1, -1)), float(lo), float(hi), True).reshape(v.shape)
 
 
 def normalize(scenario: Scenario, decision: Decision) -> Decision:
@@ -234,7 +227,7 @@ def _repair_constants(p) -> np.ndarray:
 @njit(cache=True)
 def _site_normalized_rows(site, channels, p_md, f_md, p_uav, f_uav, task_md, K, b, clip):  # pragma: no cover - compiled
     """``_site_normalized`` on rows (R, n | K): the site masks (offloaded: UAV or DC, on the
-    UAV, local), the five arrays clipped (``_clipped_entries``'s rule) or copied, then
+    UAV, local), the five arrays clipped (``_clipped_copy``) or copied, then
     ``_normalized_rows``; ``b`` from ``_repair_constants``."""
     R, n = site.shape
     offloaded, on_uav, local = np.empty((R, n), np.bool_), np.empty((R, n), np.bool_), np.empty((R, n), np.bool_)
