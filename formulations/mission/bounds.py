@@ -31,7 +31,7 @@ import numpy as np
 
 from formulations.assignment import percell, relax
 from formulations.core.model import Decision, Links, Scenario, site_costs
-from formulations.mission.deadline import NEVER, Deadline
+from formulations.core.deadline import NEVER, Deadline
 from formulations.mission.slots import SlotLinks
 
 #: Relative safety margin subtracted from the cheap bound (float rounding of ~n sums).

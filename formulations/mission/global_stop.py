@@ -90,7 +90,7 @@ from formulations.core.grid import Grid
 from formulations.core.model import Links, Scenario, links, own_links, trajectory_value
 from formulations.core.result import Result, SolveResult, Stopwatch, make_rng
 from formulations.mission.bounds import BOUNDS
-from formulations.mission.deadline import NEVER, Deadline, Expired
+from formulations.core.deadline import NEVER, Deadline, Expired
 
 # What this search shares with TDO: the slot energy, the bounds, the seeded solver, the
 # re-certification (one import block, docs/model.md section 7).

@@ -40,7 +40,7 @@ stop kind: there is no target MD and nothing to serve) and ``jobs`` outside ``1.
 
 ``time_limit`` (seconds) bounds the whole call: the planner gets what is left as its own
 limit when it takes one, then the stop search or the global search stops at the deadline
-(``formulations.mission.deadline``) with the best answer solved so far and status
+(``formulations.core.deadline``) with the best answer solved so far and status
 ``time_limit``.
 """
 
@@ -59,7 +59,7 @@ from formulations.core.result import Result, Stopwatch, make_rng
 from formulations.core.scenario import target_md
 from formulations.mission import global_stop
 from formulations.mission import tdo as stop_search
-from formulations.mission.deadline import Deadline
+from formulations.core.deadline import Deadline
 from formulations.paths.graph import PathResult
 
 #: The straight segment start -> target (the paper's TDO path); other planners come from the registry.

@@ -77,7 +77,7 @@ from formulations.core.errors import InfeasibleError, InputError
 from formulations.core.model import Scenario, links
 from formulations.core.result import ANSWER_STATUSES, Result, SolveResult, certified
 from formulations.mission.bounds import BOUNDS, Bounder
-from formulations.mission.deadline import NEVER, Deadline, Expired
+from formulations.core.deadline import NEVER, Deadline, Expired
 from formulations.mission.slots import SlotLinks, count_pieces
 
 SEARCHES = ("bound", "scan")

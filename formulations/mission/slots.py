@@ -22,7 +22,7 @@ import numpy as np
 
 from formulations.core.errors import InputError
 from formulations.core.model import Links, Scenario, link_table
-from formulations.mission.deadline import NEVER, Deadline
+from formulations.core.deadline import NEVER, Deadline
 
 #: Most slots a mission may have (``T_end``); each slot holds K links.
 MAX_SLOTS = 1_000_000
@@ -72,7 +72,7 @@ class SlotLinks:
     def of(cls, scenario: Scenario, slots: np.ndarray, *, deadline: Deadline = NEVER, chunk: int | None = None) -> "SlotLinks":
         """``link_table`` at every slot, ``chunk`` slots at a time (default ``slot_chunk``);
         ``Expired`` once ``deadline`` has passed between two chunks (a mission's time limit,
-        ``formulations.mission.deadline``)."""
+        ``formulations.core.deadline``)."""
         chunk = chunk or slot_chunk(scenario)
         parts = []
         for a in range(0, max(len(slots), 1), chunk):

@@ -38,7 +38,7 @@ from formulations.mission.search import (
     search,
     stop_cost,
 )
-from formulations.mission.deadline import NEVER, Deadline
+from formulations.core.deadline import NEVER, Deadline
 from formulations.mission.slots import SlotLinks, slot_positions
 
 #: The assignment method of the paper's TDO (CA), the default of every path mission.
@@ -70,7 +70,7 @@ class SlotSolver:
 
     ``replay`` is the method's ``replayer(scenario, settings=, seed=, callback=)`` when its spec
     declares the ``replay`` capability (``formulations.registry``; docs/tdo.md "Declaring
-    replay"), else None. With a ``deadline`` (``formulations.mission.deadline``) every solve
+    replay"), else None. With a ``deadline`` (``formulations.core.deadline``) every solve
     gets ``deadline.tick`` as its callback, and a method that takes a time limit gets the
     time left as its own; ``last`` solves once more within what is left (the answer of a
     search that was cut before it had one)."""

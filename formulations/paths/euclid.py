@@ -60,6 +60,7 @@ from scipy.sparse import csgraph
 
 from formulations.core import cache
 from formulations.core.cache import refuse_unless_compiled
+from formulations.core.deadline import NEVER, Deadline, check_time_limit
 from formulations.core.errors import InputError, SolverError
 from formulations.core.grid import Grid
 from formulations.paths.graph import PathResult, cell_centres, closed_cells, path_result, score, shortcut, validate_endpoints
@@ -100,8 +101,7 @@ class EuclidSettings:
     def __post_init__(self):
         if self.method not in METHODS:
             raise InputError(f"euclid: method must be one of {', '.join(METHODS)}, got {self.method!r}")
-        if self.time_limit is not None and not self.time_limit > 0:
-            raise InputError(f"EuclidSettings needs time_limit > 0 or None, got {self.time_limit!r}")
+        check_time_limit("EuclidSettings", self.time_limit)
         if self.time_limit is not None and self.method != "graph":
             raise InputError(f"euclid: method {self.method!r} takes no time limit (method 'graph' does)")
 
@@ -117,7 +117,7 @@ def plan(grid: Grid, start, goal, *, settings: EuclidSettings | None = None, rng
                            started=started, lower_bound=0.0)
     s, g = np.array(start) + 0.5, np.array(goal) + 0.5
     refuse_unless_compiled("euclid", settings.time_limit, COMPILE_S, _seen_corners, _astar, _blocked_many)
-    deadline = None if settings.time_limit is None else started + settings.time_limit
+    deadline = Deadline(settings.time_limit)
     points = _graph_path(grid, s, g, deadline) if settings.method == "graph" else _dense_path(grid, s, g)
     if points is None:
         straight = float(np.hypot(*(g - s))) * grid.cell
@@ -160,12 +160,12 @@ DISK_FOLDER = "euclid"
 GRAPH_FORMAT = "reduced-visibility-graph-v1"
 
 
-def visibility_graph(grid: Grid, deadline: float | None = None) -> VisibilityGraph | None:
+def visibility_graph(grid: Grid, deadline: Deadline = NEVER) -> VisibilityGraph | None:
     """The grid's reduced visibility graph (module docstring), built once and cached per grid
     object; for grids of at least ``DISK_MIN_CELLS`` cells its edges are also kept on disk,
     keyed by the SHA-256 of the obstacle grid (``graph_key``), so a later process on the
     same map loads them instead of building them (``build_time_s`` is then the load time).
-    None when ``deadline`` (``time.perf_counter`` time) passed during the build (nothing kept);
+    None when ``deadline`` passed during the build (nothing kept);
     InputError up front when the scan kernel would have to compile first (module doc)."""
     if grid not in _GRAPHS:
         started = time.perf_counter()
@@ -176,8 +176,7 @@ def visibility_graph(grid: Grid, deadline: float | None = None) -> VisibilityGra
         key = graph_key(grid) if grid.blocked.size >= DISK_MIN_CELLS else None
         edges = None if key is None else _stored_edges(key, len(corners))
         if edges is None:
-            if deadline is not None:
-                refuse_unless_compiled("euclid", deadline - time.perf_counter(), COMPILE_S, _scan_view)
+            refuse_unless_compiled("euclid", deadline.remaining(), COMPILE_S, _scan_view)
             pairs = _bitangent_pairs(grid, corners, corner_kind, deadline)
             if pairs is None:
                 return None
@@ -219,11 +218,11 @@ def _symmetric_csr(u: np.ndarray, v: np.ndarray, n: int) -> tuple[np.ndarray, np
     return indptr, cols[order].astype(np.int64)
 
 
-def _graph_path(grid: Grid, s: np.ndarray, g: np.ndarray, deadline: float | None = None) -> np.ndarray | None:
+def _graph_path(grid: Grid, s: np.ndarray, g: np.ndarray, deadline: Deadline = NEVER) -> np.ndarray | None:
     """Shortest polyline s -> g (cell units) over the cached visibility graph, by A*; None
     when ``deadline`` passed before the query (``visibility_graph``)."""
     vg = visibility_graph(grid, deadline)
-    if vg is None or _passed(deadline):
+    if vg is None or deadline.expired():
         return None
     from_start = np.flatnonzero(_seen_corners(s, vg.corners, vg.kinds, *vg.tables))
     to_goal = _seen_corners(g, vg.corners, vg.kinds, *vg.tables)
@@ -326,7 +325,7 @@ def _blocked_many(a, b, c0, l0, p0, q0, c1, l1, p1, q1):  # pragma: no cover - c
 
 
 def _bitangent_pairs(grid: Grid, corners: np.ndarray, kinds: np.ndarray,
-                     deadline: float | None = None) -> tuple[np.ndarray, np.ndarray] | None:
+                     deadline: Deadline = NEVER) -> tuple[np.ndarray, np.ndarray] | None:
     """Pairs (u < v) of corners whose segment is tangent at both ends and not blocked.
 
     The candidates v of a corner u come from a conservative *cone scan* in each of the
@@ -339,16 +338,12 @@ def _bitangent_pairs(grid: Grid, corners: np.ndarray, kinds: np.ndarray,
     for view in range(4):
         tables = _oriented(grid, corners, view)
         for lo in range(0, len(corners), SCAN_CHUNK):
-            if _passed(deadline):
+            if deadline.expired():
                 return None
             u, v = _scan_view(corners, kinds, view, tables, lo, min(lo + SCAN_CHUNK, len(corners)))
             us.append(u)
             vs.append(v)
     return np.concatenate(us), np.concatenate(vs)
-
-
-def _passed(deadline: float | None) -> bool:
-    return deadline is not None and time.perf_counter() > deadline
 
 
 def _oriented(grid: Grid, corners: np.ndarray, view: int) -> tuple:

@@ -47,7 +47,7 @@ from scipy import sparse
 from scipy.sparse import csgraph
 
 from formulations.core.cache import refuse_unless_compiled
-from formulations.core.errors import InputError
+from formulations.core.deadline import NEVER, Deadline, check_time_limit
 from formulations.core.grid import Grid
 from formulations.core.model import trajectory_value
 from formulations.paths.graph import (
@@ -83,8 +83,7 @@ class ExactSettings:
     time_limit: float | None = None
 
     def __post_init__(self):
-        if self.time_limit is not None and not self.time_limit > 0:
-            raise InputError(f"ExactSettings needs time_limit > 0 or None, got {self.time_limit!r}")
+        check_time_limit("ExactSettings", self.time_limit)
 
 
 _CELL_GRAPHS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
@@ -160,11 +159,11 @@ def plan(grid: Grid, start, goal, *, settings: ExactSettings | None = None, rng=
     """
     settings = settings or ExactSettings()
     started = time.perf_counter()
-    deadline = None if settings.time_limit is None else started + settings.time_limit
+    deadline = Deadline(settings.time_limit)
     start, goal = validate_endpoints(grid, start, goal)
     refuse_unless_compiled("exact", settings.time_limit, COMPILE_S, _astar)
     cell_graph(grid)
-    if _passed(deadline):
+    if deadline.expired():
         return PathResult(planner="exact", status="time_limit", R=None, length=None, turns=None, path=np.zeros((0, 2)),
                           lower_bound=None, solve_time_s=time.perf_counter() - started,
                           message="the time limit passed while the cell graph was built: no path")
@@ -177,12 +176,8 @@ def plan(grid: Grid, start, goal, *, settings: ExactSettings | None = None, rng=
                                started=started, message="the time limit left no room for the heading search: "
                                                         "the octile-optimal path, not proven R-optimal")
         cells = turned
-    status = "time_limit" if _passed(deadline) else "optimal"
+    status = "time_limit" if deadline.expired() else "optimal"
     return path_result(grid, cell_centres(grid, cells), planner="exact", status=status, phi=settings.phi, started=started)
-
-
-def _passed(deadline: float | None) -> bool:
-    return deadline is not None and time.perf_counter() > deadline
 
 
 def octile_path(grid: Grid, start, goal) -> np.ndarray:
@@ -245,15 +240,14 @@ def _octile(dx, dy):  # pragma: no cover - compiled
     return max(dx, dy) + (np.sqrt(2.0) - 1.0) * min(dx, dy)
 
 
-def heading_path(grid: Grid, start, goal, phi: float, *, upper_bound: float, deadline: float | None = None) -> np.ndarray | None:
+def heading_path(grid: Grid, start, goal, phi: float, *, upper_bound: float, deadline: Deadline = NEVER) -> np.ndarray | None:
     """Cells of an R-optimal grid path, given ``upper_bound`` >= the optimum (module docstring);
-    None when the heading search is not predicted to end by ``deadline`` (``time.perf_counter``
-    time; module doc "Time limit")."""
+    None when the heading search is not predicted to end by ``deadline`` (module doc "Time limit")."""
     limit = upper_bound * (1 + 1e-9) + 1e-9
     clock = time.perf_counter()
     from_start, from_goal = csgraph.dijkstra(cell_graph(grid), indices=[_flat(grid, start), _flat(grid, goal)], limit=limit)
-    now = time.perf_counter()
-    if deadline is not None and now + HEADING_COST * (now - clock) > deadline:
+    left = deadline.remaining()
+    if left is not None and HEADING_COST * (time.perf_counter() - clock) > left:
         return None
     corridor = np.flatnonzero(from_start + from_goal <= limit)
     k_start, k_goal = np.searchsorted(corridor, [_flat(grid, start), _flat(grid, goal)])

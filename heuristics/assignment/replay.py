@@ -241,7 +241,7 @@ class TracedReplay:
     """The replay of one method at fixed ``seed`` (module doc): what the stop search
     (``formulations.mission.search``) calls, through ``formulations.mission.tdo.SlotSolver``.
     ``solve`` and ``comparisons`` are the method's (module doc, what a method provides);
-    ``callback`` goes to every solve (the mission's deadline, ``formulations.mission.deadline``).
+    ``callback`` goes to every solve (the mission's deadline, ``formulations.core.deadline``).
 
     Its solves share one ``encoding.DecodeMemo`` (per process): runs at the slots of a
     piece start from the same swarm and repeat each other's candidates until their

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from formulations.core.deadline import check_time_limit
 from formulations.core.errors import InputError
 from formulations.core.feasibility import all_local
 from formulations.core.model import Decision, Links, Scenario, evaluate
@@ -80,8 +81,7 @@ def check_budgets(name: str, max_iterations, time_limit) -> None:
     """InputError unless ``max_iterations >= 1`` and ``time_limit`` is None or > 0."""
     if not (isinstance(max_iterations, int) and max_iterations >= 1):
         raise InputError(f"{name} needs max_iterations >= 1, got {max_iterations!r}")
-    if time_limit is not None and not time_limit > 0:
-        raise InputError(f"{name} needs time_limit > 0 or None, got {time_limit!r}")
+    check_time_limit(name, time_limit)
 
 
 class Progress:
