@@ -11,7 +11,6 @@ code, are the ones the commands later ask for. The workloads run in separate pro
 
 from __future__ import annotations
 
-import time
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
@@ -19,6 +18,7 @@ import numpy as np
 from compare import actions
 from compare.progress import Progress
 from formulations.core.grid import Grid
+from formulations.core.result import Stopwatch
 from formulations.core.scenario import generate, preset_params
 
 
@@ -59,9 +59,9 @@ WORKLOADS = {"paths": _paths, "missions": _missions, "solves": _solves}
 
 
 def _timed(name: str) -> float:
-    start = time.perf_counter()
+    clock = Stopwatch()
     WORKLOADS[name]()
-    return time.perf_counter() - start
+    return clock.elapsed()
 
 
 def warm(jobs: int = 2) -> dict[str, float]:
