@@ -108,3 +108,86 @@ def dist_info(site: Path, dist: str, version: str = "0.1", *, entry_points: str 
     if record is not None:
         (info / "RECORD").write_text("".join(f"{f},,\n" for f in (*record, f"{info.name}/METADATA", f"{info.name}/RECORD")))
     return info
+
+
+def continuous_optimum(scen, site, link, *, starts: int = 4, rng=0) -> float:
+    """``min`` of the model's objective over the continuous variables at fixed integer sites
+    ``site``: an oracle independent of uavfog's solvers (no percell, NLP or MILP code).
+
+    scipy's SLSQP from ``starts`` points of the unit cube (its corner of largest values
+    first, then uniform draws), the variables mapped linearly onto their bounds: channels
+    and UAV powers of offloaded tasks, UAV frequencies of UAV tasks, powers of MDs with an
+    offloaded task, frequencies of MDs with a local task; the two budgets are linear
+    constraints. The objective is ``formulations.core.model.objective``; each SLSQP answer is
+    clipped into the cube and kept only if ``evaluate`` finds it feasible. inf when none is.
+    """
+    from scipy.optimize import minimize
+
+    from formulations.core.model import MD, UAV, Decision, evaluate, objective
+
+    site = np.asarray(site, dtype=np.int64)
+    p, n, K = scen.params, scen.n_tasks, scen.K
+    off, on_uav = np.flatnonzero(site != MD), np.flatnonzero(site == UAV)
+    md_off = np.unique(scen.task_md[off])
+    md_local = np.unique(scen.task_md[site == MD])
+    blocks = [(off, "channels", p.C_min, p.C_max), (off, "p_uav", p.p_uav_min, p.p_uav_max),
+              (on_uav, "f_uav", p.f_uav_min, p.f_uav_max), (md_off, "p_md", p.p_md_min, p.p_md_max),
+              (md_local, "f_md", p.f_md_min, p.f_md_max)]
+    sizes = {"channels": n, "p_uav": n, "f_uav": n, "p_md": K, "f_md": K}
+    cuts = np.cumsum([0] + [len(idx) for idx, *_ in blocks])
+
+    def decision(z):
+        """The decision(s) of unit-cube point(s) ``z`` (dim,) or (m, dim)."""
+        lead = z.shape[:-1]
+        values = {name: np.zeros(lead + (size,)) for name, size in sizes.items()}
+        for (idx, name, lo, hi), a, b in zip(blocks, cuts[:-1], cuts[1:]):
+            values[name][..., idx] = lo + np.clip(z[..., a:b], 0.0, 1.0) * (hi - lo)
+        return Decision(site=np.broadcast_to(site, lead + (n,)), **values)
+
+    def value_and_gradient(z):
+        """The objective at ``z`` and its one-sided difference gradient (stepping away from
+        the nearer face of the cube), in one population call."""
+        step = np.where(z > 0.5, -1e-7, 1e-7)
+        points = np.vstack([z, z + np.diag(step)])
+        values = objective(scen, decision(points), link)
+        return float(values[0]), (values[1:] - values[0]) / step
+
+    def budget(block, total):
+        """``total - sum`` of one block's values >= 0: linear in ``z``, with its gradient."""
+        a, b = cuts[block], cuts[block + 1]
+        lo, hi = blocks[block][2], blocks[block][3]
+        gradient = np.zeros(int(cuts[-1]))
+        gradient[a:b] = -(hi - lo)
+        return {"type": "ineq", "fun": lambda z: total - np.sum(lo + z[a:b] * (hi - lo)), "jac": lambda z: gradient}
+
+    dim = int(cuts[-1])
+    if dim == 0:
+        d = decision(np.zeros(0))
+        return float(objective(scen, d, link)) if bool(evaluate(scen, d, link=link).feasible) else np.inf
+    gen = np.random.default_rng(rng)
+    best = np.inf
+    for z0 in [np.ones(dim)] + [gen.uniform(size=dim) for _ in range(starts - 1)]:
+        sol = minimize(value_and_gradient, z0, jac=True, method="SLSQP",
+                       bounds=[(0.0, 1.0)] * dim, constraints=[budget(0, p.N_c), budget(2, p.F_U)],
+                       options={"ftol": 1e-13, "maxiter": 500})
+        d = decision(sol.x)
+        ev = evaluate(scen, d, link=link)
+        if bool(ev.feasible):
+            best = min(best, float(ev.objective))
+    return best
+
+
+def site_brute_force(scen, link, *, starts: int = 4) -> float:
+    """min over every allowed integer site vector (at most ``floor(F_U / f_uav_min)`` UAV
+    tasks) of ``continuous_optimum``: the batch optimum by enumeration, for tiny batches."""
+    import itertools
+
+    from formulations.core.feasibility import allowed_sites, max_uav_tasks
+
+    allowed = [np.flatnonzero(a) for a in allowed_sites(scen, link)]
+    best = np.inf
+    for site in itertools.product(*allowed):
+        site = np.array(site, dtype=np.int64)
+        if np.sum(site == 1) <= max_uav_tasks(scen):
+            best = min(best, continuous_optimum(scen, site, link, starts=starts))
+    return best

@@ -48,14 +48,14 @@ def test_projection_rows_masks_and_saturation():
     used = rng.random((6, 9)) < 0.6
     used[0] = False
     used[1] = [True] * 3 + [False] * 6          # 3 * 2.5 < 10: all at the upper bound
+    used[2:, :4] = True                          # >= 4 * 2.5 = 10: the budget is met with equality
     got = ca.project_onto_budget(v, used, 0.05, 2.5, 10.0)
     assert np.array_equal(got[~used], v[~used])
     assert np.allclose(got[1, :3], 2.5)
     for row in range(2, 6):
         u = used[row]
-        if u.sum() * 2.5 >= 10.0:
-            assert got[row, u].sum() == pytest.approx(10.0)
-            assert np.allclose(got[row, u], reference_projection(v[row, u], 0.05, 2.5, 10.0), atol=1e-5)
+        assert got[row, u].sum() == pytest.approx(10.0)
+        assert np.allclose(got[row, u], reference_projection(v[row, u], 0.05, 2.5, 10.0), atol=1e-5)
     # too many entries for the total: all at the lower bound
     assert np.allclose(ca.project_onto_budget(np.ones((1, 5)), np.ones((1, 5), bool), 0.05, 2.5, 0.1), 0.05)
 

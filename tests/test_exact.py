@@ -1,28 +1,12 @@
 """The exact MILP: brute force agreement on small batches, bounds, time limits, failures."""
 
-import itertools
-
 import numpy as np
 import pytest
 
-from formulations.assignment import exact, nlp, relax
+from formulations.assignment import exact, relax
 from formulations.core.model import evaluate, links
-from formulations.core.feasibility import allowed_sites, max_uav_tasks
 from compare.testing import make_scenario
-
-
-def _brute_force(scen, link):
-    """min over every allowed site vector (each polished by the NLP) of the model objective."""
-    allowed = allowed_sites(scen, link)
-    best = np.inf
-    for site in itertools.product(*[np.flatnonzero(a) for a in allowed]):
-        site = np.array(site)
-        if np.sum(site == 1) > max_uav_tasks(scen):
-            continue
-        rep = nlp.polish_report(scen, site, link, rng=0)
-        if rep.feasible:
-            best = min(best, rep.objective)
-    return best
+from tests.support import site_brute_force
 
 
 def _small_batches(count, max_tasks=4):
@@ -37,26 +21,21 @@ def _small_batches(count, max_tasks=4):
 
 @pytest.mark.parametrize("scen", _small_batches(6, max_tasks=3), ids=lambda s: f"seed{s.seed}")
 def test_exact_agrees_with_brute_force_on_small_batches(scen):
-    link = links(scen)
     res = exact.solve(scen)
-    brute = _brute_force(scen, link)
+    brute = site_brute_force(scen, links(scen))
     assert res.status == "optimal"
     assert res.lower_bound <= brute
-    assert res.objective >= brute * (1 - 1e-9)
-    # within exact's stated tolerance: its own certified gap, which is at most optimality_gap
-    assert res.objective - brute <= res.objective - res.lower_bound + 1e-12
-    assert (res.objective - res.lower_bound) / res.lower_bound <= exact.ExactSettings().optimality_gap
-    assert relax.solve(scen).lower_bound <= res.objective
+    assert res.objective == pytest.approx(brute, rel=1e-6)
+    assert relax.solve(scen).lower_bound <= brute
 
 
 def test_exact_with_tight_budgets_agrees_with_brute_force():
     # budgets that bind: 2 channels and 3 GHz of UAV CPU for 4 tasks
     scen = next(s for s in (make_scenario("small", k, N_c=2.0, F_U=3e9) for k in range(100)) if s.n_tasks == 4)
-    link = links(scen)
     res = exact.solve(scen)
-    brute = _brute_force(scen, link)
-    assert res.lower_bound <= brute <= res.objective * (1 + 1e-9)
-    assert (res.objective - brute) / brute <= exact.ExactSettings().optimality_gap
+    brute = site_brute_force(scen, links(scen))
+    assert res.lower_bound <= brute
+    assert res.objective == pytest.approx(brute, rel=1e-6)
 
 
 @pytest.mark.parametrize("seed", range(3))

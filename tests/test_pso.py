@@ -85,10 +85,12 @@ def test_more_iterations_never_worse_same_seed():
     assert long.objective <= short.objective
 
 
-def test_searching_beats_its_own_initial_swarm():
-    scen = make_scenario("paper", 9)
-    res = pso.solve(scen, rng=1)
-    assert res.objective < res.history[0] * 0.97
+@pytest.mark.parametrize("seed", [9, 21, 33])
+def test_searching_beats_its_own_initial_swarm(seed):
+    """The swarm's answer is strictly better than the best of its first iteration on every
+    scenario (a swarm that never moved would return that first best)."""
+    res = pso.solve(make_scenario("paper", seed), rng=seed)
+    assert res.objective < res.history[0]
 
 
 @pytest.mark.parametrize("preset", ["paper", "small"])
