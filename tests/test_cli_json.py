@@ -27,14 +27,33 @@ def noisy_scenario(tmp_path_factory):
     return path
 
 
-@pytest.mark.parametrize("method", ["ran", "pso", "ca"])
-def test_solve_json_maps_non_finite_numbers_to_null(noisy_scenario, capsys, method):
-    capsys.readouterr()
-    code = main(["solve", str(noisy_scenario), "--method", method, "--seed", "1", "--json"])
-    out, err = capsys.readouterr()
+def test_solve_json_maps_non_finite_numbers_to_null(tmp_path, capsys, monkeypatch):
+    """A result that carries inf and -inf (a first iteration with no feasible candidate, a
+    bound of -inf) prints them as null through ``solve --json``; the built-in methods' own
+    numbers stay finite on every accepted scenario, so a plug-in reports them here."""
+    from dataclasses import replace
+
+    from formulations import registry
+    from tests import toy_method
+
+    real = toy_method.solve
+    monkeypatch.setattr(toy_method, "solve", lambda *a, **k: replace(
+        real(*a, **k), lower_bound=float("-inf"), history=(float("inf"), real(*a, **k).objective)))
+    spec = registry.MethodSpec(name="toy_unbounded", kind="assignment", module="tests.toy_method",
+                               settings="ToySettings", capabilities={"lower_bound"})
+    registry.register(spec)
+    try:
+        path = tmp_path / "s.json"
+        assert main(["scenario", "--preset", "small", "--seed", "1", "--out", str(path)]) == 0
+        capsys.readouterr()
+        code = main(["solve", str(path), "--method", spec.name, "--json"])
+        out, err = capsys.readouterr()
+    finally:
+        registry.unregister("assignment", spec.name)
     assert code == 0, err
     result = strict_json(out)
-    assert all(h is None or isinstance(h, float) for h in result["history"])
+    assert result["lower_bound"] is None and result["history"][0] is None
+    assert isinstance(result["history"][1], float) and isinstance(result["objective"], float)
 
 
 def test_json_value_maps_every_non_finite_number_to_null():
