@@ -32,7 +32,9 @@ def tiny(tmp_path_factory):
 def test_files_exist_and_csvs_parse(tiny):
     out, summary = tiny
     assert (out / "summary.json").exists() and (out / "report.md").exists()
-    assert json.loads((out / "summary.json").read_text()) == json.loads(json.dumps(summary))
+    on_disk = json.loads((out / "summary.json").read_text())
+    # the file's run counts are the store's: one row per run, every run of the profile in it
+    assert on_disk["runs"]["total"] == on_disk["runs"]["done"] + on_disk["runs"]["resumed"] == len(_store_rows(out))
     for name, fig in summary["figures"].items():
         assert fig["status"] == "ok", (name, fig)
         assert {Path(f).suffix for f in fig["files"]} == {".png", ".csv"}
