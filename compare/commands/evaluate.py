@@ -6,7 +6,7 @@ from __future__ import annotations
 from compare import actions
 from compare.commands import output
 from compare.commands.common import add_json_flag, load_scenario, parse_point
-from formulations.core.model import SITES
+from formulations.core.model import SITES, unit_notes
 from formulations.core.result import json_number
 
 
@@ -31,15 +31,16 @@ def run(args) -> dict:
         for k in range(scen.n_tasks)
     ]
     return {"objective": json_number(ev.objective), "feasible": bool(ev.feasible), "violations": ev.violations(),
-            "per_task": per_task}
+            "notes": unit_notes(scen, decision, ev), "per_task": per_task}
 
 
 def summarize(obj: dict) -> list[str]:
-    """Objective, feasibility, violations, then the per-task table."""
+    """Objective, feasibility, violations and their unit notes, then the per-task table."""
     sites = {"site": [t["site"] for t in obj["per_task"]]}
     head = output.rows([
         ("objective", output.number(obj["objective"])), ("feasible", output.number(obj["feasible"])),
-        ("violations", ", ".join(obj["violations"]) or "none"), ("sites", output.site_counts(sites)),
+        ("violations", ", ".join(obj["violations"]) or "none"), ("notes", "; ".join(obj["notes"]) or None),
+        ("sites", output.site_counts(sites)),
     ])
     body = [[t["task"], t["md"], t["site"] if isinstance(t["site"], str) else output.short(t["site"]),
              t["delay"], t["energy"], t["cost"]] for t in obj["per_task"]]

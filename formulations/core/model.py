@@ -239,8 +239,19 @@ class Decision:
         return cls(**{f.name: np.stack([getattr(d, f.name) for d in decisions]) for f in fields(cls)})
 
 
+#: The letters of a compact ``site`` string, one per task (the benchmark set's storage): ``M``
+#: (MD), ``U`` (UAV), ``D`` (DC), in the order of ``SITES``.
+SITE_LETTERS = "MUD"
+
+
 def decision_from_json(obj, scenario: Scenario, *, source: str = "decision") -> Decision:
-    """Parse and shape-check an docs/interface.md ``decision`` object (exit code 2 on error)."""
+    """Parse and shape-check a docs/interface.md ``decision`` object (InputError, exit 2).
+
+    Besides lists of the expected lengths it takes what MATLAB's and Octave's ``jsonencode``
+    write for them: a single value where a list of one entry is expected (``site`` of one
+    task, ``p_md`` of one MD, a one-task site given as its ``[x_MD, x_UAV, x_DC]`` row), and
+    ``site`` as one string of ``SITE_LETTERS`` (the compact form of the benchmark set file).
+    Numbers must be finite (an integer too large for a float is not)."""
     if not isinstance(obj, dict):
         raise InputError(f"{source}: decision: expected a JSON object")
     n, K = scenario.n_tasks, scenario.K
@@ -249,26 +260,56 @@ def decision_from_json(obj, scenario: Scenario, *, source: str = "decision") -> 
     for key, length in expected.items():
         if key not in obj:
             raise InputError(f"{source}: decision.{key}: missing field")
-        v = obj[key]
-        if not isinstance(v, list) or len(v) != length:
-            raise InputError(f"{source}: decision.{key}: must be a list of {length} entries")
-        values[key] = v
-    site = values.pop("site")
-    if all(isinstance(x, str) for x in site):
-        bad = [x for x in site if x not in SITES]
-        if bad:
-            raise InputError(f"{source}: decision.site: unknown site {bad[0]!r} (expected MD, UAV or DC)")
-        site_arr = np.array([SITES.index(x) for x in site], dtype=np.int64).reshape(n)
-    elif all(isinstance(x, list) and len(x) == 3 and all(is_number(y) for y in x) for x in site):
-        site_arr = np.array(site, dtype=float).reshape(n, 3)
-    else:
-        raise InputError(f"{source}: decision.site: must list 'MD'|'UAV'|'DC' or [x_MD, x_UAV, x_DC] fractions per task")
+        values[key] = _entries(obj[key], length, f"{source}: decision.{key}", row=3 if key == "site" else None)
+    site = _sites(values.pop("site"), n, f"{source}: decision.site")
+    arrays = {}
     for key, v in values.items():
         if not all(is_number(x) for x in v):
             raise InputError(f"{source}: decision.{key}: must hold numbers only")
-        if not np.all(np.isfinite(np.array(v, dtype=float))):
-            raise InputError(f"{source}: decision.{key}: must hold finite numbers")
-    return Decision(site=site_arr, **{k: np.array(v, dtype=float) for k, v in values.items()})
+        arrays[key] = _finite(v, f"{source}: decision.{key}")
+    return Decision(site=site, **arrays)
+
+
+def _entries(value, length: int, where: str, row: int | None = None) -> list:
+    """``value`` as a list of ``length`` entries: a single value (or, with ``row``, a flat
+    row of ``row`` numbers) stands for a list of one entry; a ``site`` string of
+    ``SITE_LETTERS`` for one site per letter."""
+    if row is not None and isinstance(value, str) and not (length == 1 and value in SITES):
+        bad = sorted(set(value) - set(SITE_LETTERS))
+        if bad or len(value) != length:
+            raise InputError(f"{where}: a site string needs one letter of {SITE_LETTERS} per task ({length} tasks), "
+                             f"got {len(value)} letters" + (f" including {bad[0]!r}" if bad else ""))
+        return [SITES[SITE_LETTERS.index(c)] for c in value]
+    if length == 1 and not isinstance(value, list):
+        return [value]
+    if length == 1 and row is not None and isinstance(value, list) and len(value) == row and all(map(is_number, value)):
+        return [value]
+    if not isinstance(value, list) or len(value) != length:
+        raise InputError(f"{where}: must be a list of {length} entries")
+    return value
+
+
+def _sites(site: list, n: int, where: str) -> np.ndarray:
+    """Integer sites (n,) from site names, or fractions (n, 3) from ``[x_MD, x_UAV, x_DC]`` rows."""
+    if all(isinstance(x, str) for x in site):
+        bad = [x for x in site if x not in SITES]
+        if bad:
+            raise InputError(f"{where}: unknown site {bad[0]!r} (expected MD, UAV or DC)")
+        return np.array([SITES.index(x) for x in site], dtype=np.int64).reshape(n)
+    if all(isinstance(x, list) and len(x) == 3 and all(is_number(y) for y in x) for x in site):
+        return _finite(site, where).reshape(n, 3)
+    raise InputError(f"{where}: must list 'MD'|'UAV'|'DC' or [x_MD, x_UAV, x_DC] fractions per task")
+
+
+def _finite(values: list, where: str) -> np.ndarray:
+    """JSON numbers as a float array; InputError unless every one is finite as a float."""
+    try:
+        arr = np.array(values, dtype=float)
+    except OverflowError:
+        arr = np.array([np.inf])
+    if not np.all(np.isfinite(arr)):
+        raise InputError(f"{where}: must hold finite numbers")
+    return arr
 
 
 def is_number(x) -> bool:
@@ -448,6 +489,35 @@ class Evaluation:
             for k in np.flatnonzero(a.reshape(-1) > TOL):
                 out.append(name if name in BUDGETS else f"{name}[{k}]")
         return out
+
+
+#: Each bounded decision field: its unit and the ``Params`` fields of its bounds (docs/model.md section 4).
+FIELD_BOUNDS = {"p_md": ("W", "p_md_min", "p_md_max"), "f_md": ("Hz", "f_md_min", "f_md_max"),
+                "p_uav": ("W", "p_uav_min", "p_uav_max"), "f_uav": ("Hz", "f_uav_min", "f_uav_max")}
+
+#: The scale factors of a value given in a prefixed unit instead of the SI one, and the prefix.
+UNIT_SLIPS = {1e9: "G", 1e6: "M", 1e3: "k", 1e-3: "m", 1e-6: "u", 1e-9: "n"}
+
+
+def unit_notes(scenario: Scenario, decision: Decision, ev: Evaluation, index=()) -> list[str]:
+    """Words on violations that look like a unit slip: per field of ``FIELD_BOUNDS``, when its
+    first violated entry (at population ``index``) lies in its bounds once multiplied by a
+    factor of ``UNIT_SLIPS`` (a frequency in GHz, a power in mW), the unit it must be in.
+    The verdict itself (amounts, feasibility, objective) is ``ev``'s, unchanged."""
+    p = scenario.params
+    notes = []
+    for name, (unit, lo_name, hi_name) in FIELD_BOUNDS.items():
+        violated = np.flatnonzero(np.asarray(ev.amounts[name][index]).reshape(-1) > TOL)
+        if not len(violated):
+            continue
+        k = int(violated[0])
+        value = float(np.asarray(getattr(decision, name)[index]).reshape(-1)[k])
+        lo, hi = getattr(p, lo_name), getattr(p, hi_name)
+        slip = next(((f, prefix) for f, prefix in UNIT_SLIPS.items() if lo <= value * f <= hi), None)
+        if slip is not None:
+            notes.append(f"{name} is in {unit}: {name}[{k}] = {value:g} is within [{lo:g}, {hi:g}] {unit} only "
+                         f"times {slip[0]:g} (given in {slip[1]}{unit}?)")
+    return notes
 
 
 def evaluate(scenario: Scenario, decision: Decision, at=None, *, link: Links | None = None) -> Evaluation:
