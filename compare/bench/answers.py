@@ -8,9 +8,13 @@ certificates' answers included), so a method's own claim is never trusted. Answe
   solve`` result works as is);
 - ``path``: ``{"path": [[x, y], ...]}``, the grid cells from the start cell to the goal
   cell, each step one of the 8 moves without corner cutting (docs/model.md section 6);
-- ``mission``: ``{"stop_cell": [x, y] | null, "decision": {...}}``: the stop (a cell
-  centre reachable from the start, or null for the UAV start itself) and the decision
+- ``mission``: ``{"stop_cell": [x, y] | null | [], "decision": {...}}``: the stop (a cell
+  centre reachable from the start, or null or ``[]`` for the UAV start itself: MATLAB's
+  ``jsonencode`` writes ``NaN`` as null and an empty matrix as ``[]``) and the decision
   there; the value is ``L(q) = S(q) + eps T(q) E_u`` (docs/model.md section 9).
+
+Cells and indices are 0-based (cell ``[x, y]`` is column x, row y); a decision is read by
+``formulations.core.model.decision_from_json``, the reader of ``uavfog evaluate``.
 
 A malformed or infeasible answer is a ``Verdict`` with ``objective`` None and a one-line
 ``reason`` starting ``malformed:`` (not an answer object of the instance's kind) or
@@ -25,7 +29,7 @@ import numpy as np
 
 from compare.bench.instances import Instance, build_scenario, map_grid
 from formulations.core.errors import InputError
-from formulations.core.model import SITES, Decision, decision_from_json, evaluate, links
+from formulations.core.model import SITE_LETTERS, SITES, Decision, decision_from_json, evaluate, links, unit_notes
 from formulations.mission.global_stop import flight_cost, flight_field
 from formulations.paths.graph import STEPS, cell_centres, move_mask, score
 
@@ -70,17 +74,25 @@ def judge_decision(scen, obj, at, flight: float = 0.0) -> Verdict:
     decision = decision_from_json(obj, scen)
     ev = evaluate(scen, decision, link=links(scen, at))
     if not bool(ev.feasible):
-        names = ev.violations()
-        return invalid("infeasible: " + (", ".join(names[:5]) + (" ..." if len(names) > 5 else "") if names else "objective not finite"))
+        return invalid("infeasible: " + violation_text(scen, decision, ev))
     return Verdict(objective=float(ev.objective) + flight, feasible=True)
+
+
+def violation_text(scen, decision: Decision, ev) -> str:
+    """The first five violated constraints by name, then any unit-slip note of the model."""
+    names = ev.violations()
+    if not names:
+        return "objective not finite"
+    notes = unit_notes(scen, decision, ev)
+    return ", ".join(names[:5]) + (" ..." if len(names) > 5 else "") + "".join(f"; {n}" for n in notes)
 
 
 def judge_mission(scen, answer: dict) -> Verdict:
     """A stop cell (or null: the start) and the decision there, valued ``S(q) + eps T E_u``."""
     if "stop_cell" not in answer:
-        return invalid("malformed: stop_cell: missing field (a cell [x, y] or null for the UAV start)")
+        return invalid("malformed: stop_cell: missing field (a cell [x, y], or null or [] for the UAV start)")
     cell = answer["stop_cell"]
-    if cell is None:
+    if cell is None or cell == []:
         return judge_decision(scen, answer.get("decision"), scen.uav_start)
     cell = _cell(cell, "stop_cell")
     field_ = flight_field(scen)
@@ -92,16 +104,19 @@ def judge_mission(scen, answer: dict) -> Verdict:
 
 def judge_path(inst: Instance, cells) -> Verdict:
     """A grid path of a path instance: endpoints, free cells, allowed moves; value R (phi 2)."""
+    if isinstance(cells, list) and len(cells) == 2 and not any(isinstance(c, list) for c in cells):
+        cells = [cells]  # a one-cell path as jsonencode writes a 1 x 2 matrix
     if not isinstance(cells, list) or len(cells) < 1:
         return invalid("malformed: path: expected a list of [x, y] cells")
-    path = np.array([_cell(c, f"path[{k}]") for k, c in enumerate(cells)], dtype=np.int64)
+    path = [_cell(c, f"path[{k}]") for k, c in enumerate(cells)]
     grid = map_grid(inst.recipe["map"])
     start, goal = tuple(inst.recipe["start"]), tuple(inst.recipe["goal"])
-    if tuple(path[0]) != start or tuple(path[-1]) != goal:
+    if path[0] != start or path[-1] != goal:
         return invalid(f"infeasible: path: must run from the start cell {list(start)} to the goal cell {list(goal)}")
-    inside = (path[:, 0] >= 0) & (path[:, 0] < grid.width) & (path[:, 1] >= 0) & (path[:, 1] < grid.height)
-    if not np.all(inside):
-        return invalid(f"infeasible: path[{int(np.flatnonzero(~inside)[0])}]: outside the {grid.width}x{grid.height} map")
+    outside = next((k for k, (x, y) in enumerate(path) if not (0 <= x < grid.width and 0 <= y < grid.height)), None)
+    if outside is not None:
+        return invalid(f"infeasible: path[{outside}]: outside the {grid.width}x{grid.height} map")
+    path = np.array(path, dtype=np.int64)
     steps = np.diff(path, axis=0)
     heading = np.array([_heading(s) for s in steps], dtype=np.int64)
     if np.any(heading < 0):
@@ -131,16 +146,13 @@ def _cell(value, where: str) -> tuple[int, int]:
 # Compact decisions (the certificates' storage)
 # ---------------------------------------------------------------------------------------
 
-_LETTERS = "MUD"  # MD, UAV, DC: the site indices of formulations.core.model
-
-
 def compact_decision(decision: Decision) -> dict:
     """A decision with its sites as one string of ``M``/``U``/``D`` (integer sites only)."""
     obj = decision.to_json()
-    obj["site"] = "".join(_LETTERS[SITES.index(s)] for s in obj["site"])
+    obj["site"] = "".join(SITE_LETTERS[SITES.index(s)] for s in obj["site"])
     return obj
 
 
 def expand_decision(obj: dict) -> dict:
     """The docs/interface.md decision object of a compact one."""
-    return {**obj, "site": [SITES[_LETTERS.index(c)] for c in obj["site"]]}
+    return {**obj, "site": [SITES[SITE_LETTERS.index(c)] for c in obj["site"]]}
