@@ -13,7 +13,8 @@ Table ``failures`` keeps the last error of a run that raised; failed keys are no
 
 A file that is not a sound SQLite database (garbage, truncated, a corrupt page behind a
 valid header) is an ``InputError`` naming it: opening runs ``PRAGMA quick_check``, and any
-later "malformed" error of a query is reported the same way.
+later "malformed" error of a query is reported the same way; so is a path that cannot be
+opened as a database at all (a folder, a folder that cannot be created or written).
 """
 
 from __future__ import annotations
@@ -57,8 +58,8 @@ class Store:
 
     def __init__(self, path: str | Path):
         self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        with self.checked():
+        with self.checked(), _unusable(self.path):
+            self.path.parent.mkdir(parents=True, exist_ok=True)
             self._db = sqlite3.connect(self.path, timeout=60.0, isolation_level=None)
             problems = [r[0] for r in self._db.execute("PRAGMA quick_check").fetchall()]
             if problems != ["ok"]:
@@ -153,6 +154,23 @@ class _Damaged:
     def __exit__(self, exc_type, exc, tb):
         if exc_type is sqlite3.DatabaseError:
             raise InputError(f"{self.path}: not a sound results store ({exc}); move it aside or pass another --db") from None
+        return False
+
+
+class _unusable:
+    """Map a store that cannot be opened at all (a folder, a path that cannot be created or
+    written: ``sqlite3.OperationalError``, ``OSError``) to an InputError naming the file."""
+
+    def __init__(self, path: Path):
+        self.path = path
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        if exc_type is not None and issubclass(exc_type, (sqlite3.OperationalError, OSError)):
+            what = "a folder, not a file" if self.path.is_dir() else getattr(exc, "strerror", None) or exc
+            raise InputError(f"{self.path}: cannot open the results store ({what})") from None
         return False
 
 

@@ -88,19 +88,32 @@ def _summary(method: str, family: str, group: list[Row]) -> dict:
             "solved": int(np.sum(gaps <= SOLVED_GAP)), "median_time_s": float(np.median(times)) if times else None}
 
 
+#: The leaderboard's columns as people read them (``leaderboard.md``, the text output of
+#: ``bench run`` and ``bench score``): gaps in percent, times in seconds. JSON keeps fractions.
+BOARD_HEADER = ("method", "family", "instances", "feasible", "median gap (%)", "worst gap (%)", "solved",
+                "median time (s)")
+
+
+def board_cells(line: dict) -> list:
+    """One leaderboard line under ``BOARD_HEADER``: gaps as percent with 3 significant digits
+    (``inf`` when some answer has no value: infeasible, malformed or missing; a JSON null is
+    that inf), the median time with 3 (blank without times)."""
+    t = line["median_time_s"]
+    return [line["method"], line["family"], line["instances"], line["feasible"], _percent(line["median_gap"]),
+            _percent(line["worst_gap"]), line["solved"], "" if t is None else f"{t:.3g}"]
+
+
 def markdown(lines: list[dict]) -> str:
-    """The leaderboard as a markdown table (gaps in percent; an infeasible answer's gap is inf)."""
-    out = ["| method | family | instances | feasible | median gap | worst gap | solved | median time (s) |",
-           "|---|---|---:|---:|---:|---:|---:|---:|"]
+    """The leaderboard as a markdown table (``BOARD_HEADER``, ``board_cells``), families in
+    alphabetical order and each method's ``all`` line last."""
+    out = ["| " + " | ".join(BOARD_HEADER) + " |", "|---|---|---:|---:|---:|---:|---:|---:|"]
     for ln in sorted(lines, key=lambda d: (d["family"] == "all", d["family"], d["method"])):
-        t = "" if ln["median_time_s"] is None else f"{ln['median_time_s']:.3g}"
-        out.append(f"| {ln['method']} | {ln['family']} | {ln['instances']} | {ln['feasible']} | {_pct(ln['median_gap'])} "
-                   f"| {_pct(ln['worst_gap'])} | {ln['solved']} | {t} |")
+        out.append("| " + " | ".join(map(str, board_cells(ln))) + " |")
     return "\n".join(out) + "\n"
 
 
-def _pct(g: float) -> str:
-    return "inf" if not math.isfinite(g) else f"{100 * g:.3g} %"
+def _percent(g: float | None) -> str:
+    return "inf" if g is None or not math.isfinite(g) else f"{100 * g:.3g}"
 
 
 # ---------------------------------------------------------------------------------------

@@ -10,7 +10,8 @@ import argparse
 import json
 from pathlib import Path
 
-from compare.commands.common import add_json_flag, add_option_flag, option, option_values
+from compare.commands import output
+from compare.commands.common import add_json_flag, add_option_flag, option, option_values, seed_type
 from formulations.core.errors import InputError, SolverError
 from formulations.core.jobs import check_jobs
 
@@ -19,26 +20,26 @@ def register(sub) -> None:
     p = sub.add_parser("bench", help="the benchmark set uavfog-bench/1: list, export, run, score, verify, build")
     actions = p.add_subparsers(dest="action", required=True, parser_class=type(p))
 
-    def action(name, help_text, func):
+    def action(name, help_text, func, summarize=None):
         a = actions.add_parser(name, help=help_text)
         a.add_argument("--set", dest="set_file", default=None, metavar="FILE", help="a set file (default: the released one)")
         add_json_flag(a)
-        a.set_defaults(func=func)
+        a.set_defaults(func=func, summarize=summarize)
         return a
 
     a = action("list", "the instances, families and certificate status", run_list)
     a.add_argument("--family", default=None, help="only this family")
     a = action("export", "every scenario as JSON, an index and the best-known answers", run_export)
     a.add_argument("--out", required=True, metavar="DIR")
-    a = action("run", "solve every instance with a registered method and score it", run_method)
+    a = action("run", "solve every instance with a registered method and score it", run_method, board_summary)
     a.add_argument("--method", required=True, help="a registered assignment method or planner (plug-ins included); planner:NAME for a planner that shares an assignment method's name")
     a.add_argument("--family", default=None, help="only this family")
     a.add_argument("--jobs", type=int, default=1, metavar="N", help="parallel workers (default 1)")
     add_option_flag(a)
-    a.add_argument("--seed", type=int, default=1, metavar="ROOT", help="root seed of the runs' streams (default 1)")
+    a.add_argument("--seed", type=seed_type, default=1, metavar="ROOT", help="root seed >= 0 of the runs' streams (default 1)")
     a.add_argument("--db", default=None, metavar="FILE.sqlite", help="results store (default: OUT/results.sqlite)")
     a.add_argument("--out", required=True, metavar="DIR")
-    a = action("score", "score answers written by an outside tool", run_score)
+    a = action("score", "score answers written by an outside tool", run_score, board_summary)
     a.add_argument("--answers", required=True, metavar="DIR", help="one <id>.json answer per instance")
     a.add_argument("--name", default=None, help="the method's name in the table (default: the folder's name)")
     a.add_argument("--family", default=None, help="only this family")
@@ -97,7 +98,9 @@ def run_method(args) -> dict:
     if not entries:
         raise InputError(f"--family: {args.method!r} answers none of the chosen instances")
     out = _out_dir(args.out)
-    with Store(args.db or out / "results.sqlite") as store:
+    with option("--db"):
+        store = Store(args.db or out / "results.sqlite")
+    with store:
         rows = runner.run(entries, args.method, store, options=options, root=args.seed, jobs=args.jobs)
     written = board.write_outputs(rows, out, reference=reference_rows(), title=f"uavfog-bench/1: {args.method}")
     return {"method": args.method, "instances": len(rows), **written}
@@ -114,6 +117,16 @@ def run_score(args) -> dict:
     rows = score(_entries(args), answers, name)
     written = board.write_outputs(rows, _out_dir(args.out), reference=reference_rows(), title=f"uavfog-bench/1: {name}")
     return {"method": name, "instances": len(rows), "feasible": sum(r.feasible for r in rows), **written}
+
+
+def board_summary(obj: dict) -> list[str]:
+    """``bench run`` and ``bench score`` as text: what was scored, the files written, then each
+    method's ``all`` line of the leaderboard as ``leaderboard.md`` shows it (gaps in percent)."""
+    from compare.bench import board
+
+    keys = ("method", "instances", "feasible", "rows", "leaderboard", "profile")
+    head = output.rows([(k, output.number(obj[k])) for k in keys if k in obj])
+    return head + ["", *output.table(list(board.BOARD_HEADER), [board.board_cells(ln) for ln in obj["summary"]])]
 
 
 def run_verify(args) -> dict:

@@ -152,8 +152,6 @@ def reproduce_from(args, *, only=None, write_report: bool = True) -> dict:
 def _check_outputs(out: str, db: str | None) -> None:
     """``--out`` must be (or become) a writable directory and ``--db`` a results store
     (InputError, exit 2, before any run starts)."""
-    import sqlite3
-
     from compare.store import Store
 
     try:
@@ -165,8 +163,8 @@ def _check_outputs(out: str, db: str | None) -> None:
     db = db or str(Path(out) / "results.sqlite")
     try:
         Store(db).close()
-    except (sqlite3.DatabaseError, OSError) as exc:
-        raise InputError(f"--db: {db}: not a usable results database ({exc})") from None
+    except InputError as exc:
+        raise InputError(f"--db: {exc}") from None
 
 
 class _Parser(argparse.ArgumentParser):
