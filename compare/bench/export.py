@@ -5,15 +5,18 @@
 instance's), or a path instance's ``uavfog-bench-path/1`` object ``{"map", "start",
 "goal", "phi", "optimal_length"}`` naming ``DIR/maps/<map>.map`` (the shipped Moving AI
 file, whose SHA-256 is the instance's). ``DIR/best-known/<id>.json``: the certificate's
-answer in the answer format (``compare.bench.answers``). ``DIR/index.csv`` and
-``DIR/index.json``: per instance ``id, family, kind, position, bound, best_known, gap,
-solved, scenario, sha256``.
+answer in the answer format (``compare.bench.answers``). ``DIR/index.json``: per instance
+``id, family, kind, position, bound, best_known, gap, solved, scenario, sha256``;
+``DIR/index.csv`` the same with the position as two columns ``x, y`` (one value per
+field). ``DIR/README.md``: what the files hold, their units and 0-based indices, the answer
+format and the command that scores a folder of answers (``data/export-README.md``).
 """
 
 from __future__ import annotations
 
 import csv
 import json
+from importlib import resources
 from pathlib import Path
 
 from compare.bench.answers import PATH_PHI
@@ -24,6 +27,9 @@ from formulations.core.result import json_value
 
 PATH_FORMAT = "uavfog-bench-path/1"
 INDEX_FIELDS = ("id", "family", "kind", "position", "bound", "best_known", "gap", "solved", "scenario", "sha256")
+#: ``index.csv``'s columns: ``INDEX_FIELDS`` with the position as ``x, y`` (metres; blank
+#: for path and mission instances).
+CSV_FIELDS = tuple(c for f in INDEX_FIELDS for c in (("x", "y") if f == "position" else (f,)))
 
 
 def export(entries, out: str | Path) -> dict:
@@ -34,11 +40,18 @@ def export(entries, out: str | Path) -> dict:
     index = [_write_instance(e, out) for e in entries]
     (out / "index.json").write_text(json.dumps(json_value(index), indent=1) + "\n")
     with open(out / "index.csv", "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=INDEX_FIELDS)
+        w = csv.DictWriter(fh, fieldnames=CSV_FIELDS)
         w.writeheader()
         for row in index:
-            w.writerow({**row, "position": "" if row["position"] is None else " ".join(map(repr, row["position"]))})
+            w.writerow(csv_row(row))
+    (out / "README.md").write_text(resources.files("compare.bench").joinpath("data", "export-README.md").read_text())
     return {"out": str(out), "instances": len(index), "index": str(out / "index.csv")}
+
+
+def csv_row(row: dict) -> dict:
+    """An ``index.json`` row under ``CSV_FIELDS``: the position split into ``x`` and ``y``."""
+    x, y = ("", "") if row["position"] is None else map(repr, row["position"])
+    return {**{k: v for k, v in row.items() if k != "position"}, "x": x, "y": y}
 
 
 def _write_instance(entry, out: Path) -> dict:
