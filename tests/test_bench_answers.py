@@ -9,6 +9,7 @@ judged feasible may beat it); the list form of the same decision; the index's JS
 
 from __future__ import annotations
 
+import copy
 import csv
 import json
 import math
@@ -188,7 +189,7 @@ def mutated(draw, answer):
         elif action == "wrap" and key in (parent if isinstance(parent, dict) else range(len(parent))):
             parent[key] = [parent[key]]
         elif isinstance(parent, dict) or key < len(parent):
-            parent[key] = draw(st.sampled_from(ODD_VALUES))
+            parent[key] = copy.deepcopy(draw(st.sampled_from(ODD_VALUES)))  # later mutations may edit it
     text = json.dumps(answer)
     if draw(st.booleans()):
         text = draw(st.sampled_from(TEXT_EDITS))(text, draw(st.integers(0, 10**6)))
