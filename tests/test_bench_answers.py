@@ -412,3 +412,16 @@ def test_the_export_index_has_one_value_per_field_and_a_readme(tmp_path):
     readme = (out / "README.md").read_text()
     assert "0-based" in readme and "uavfog bench score" in readme and "fclose(fid)" in readme
 
+
+
+def test_the_profile_ranks_an_answer_above_a_best_known_zero_as_never_equal():
+    """A best-known value of 0 (nothing to serve) is met only by an objective of 0; a
+    positive objective there never counts as within any tau, and a missing answer neither."""
+    def row(method, objective):
+        return board.Row(id="empty", family="f", kind="assignment", method=method, objective=objective,
+                         feasible=objective is not None, bound=0.0, best_known=0.0, gap_bound=None, gap_best=None,
+                         time_s=None, reason="")
+
+    taus, rho = board.profile([row("exact", 0.0), row("worse", 0.5), row("none", None)])
+    assert np.all(rho["exact"] == 1.0) and np.all(rho["worse"] == 0.0) and np.all(rho["none"] == 0.0)
+    assert board.performance_ratio(3.0, 2.0) == 1.5 and board.performance_ratio(1.0, 2.0) == 1.0

@@ -130,12 +130,22 @@ def profile(rows, taus=None) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     default ``taus`` are ``1 + geomspace(PROFILE_FLOOR, largest finite excess)``."""
     by_method: dict[str, list[float]] = {}
     for r in rows:
-        ratio = math.inf if r.objective is None else max(r.objective / r.best_known, 1.0) if r.best_known > 0 else 1.0
-        by_method.setdefault(r.method, []).append(ratio)
+        by_method.setdefault(r.method, []).append(performance_ratio(r.objective, r.best_known))
     if taus is None:
         top = max((v for vs in by_method.values() for v in vs if math.isfinite(v)), default=1.0) - 1.0
         taus = 1.0 + np.geomspace(PROFILE_FLOOR, max(top * 1.05, 10 * PROFILE_FLOOR), 300)
     return taus, {m: np.array([np.mean(np.array(v) <= t) for t in taus]) for m, v in by_method.items()}
+
+
+def performance_ratio(objective: float | None, best_known: float) -> float:
+    """``objective / best_known``, at least 1; inf for no answer. A best-known value of 0 (a
+    batch with nothing to serve: every cost is >= 0) is met only by an objective of 0 (ratio
+    1); any other answer is infinitely worse (ratio inf), never "as good"."""
+    if objective is None:
+        return math.inf
+    if objective <= best_known:
+        return 1.0
+    return objective / best_known if best_known > 0 else math.inf
 
 
 def plot_profile(rows, path: str | Path, title: str) -> Path:
