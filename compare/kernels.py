@@ -17,6 +17,7 @@ import numpy as np
 
 from compare import actions
 from compare.progress import Progress
+from formulations.core import cache
 from formulations.core.grid import Grid
 from formulations.core.result import Stopwatch
 from formulations.core.scenario import generate, preset_params
@@ -65,11 +66,12 @@ def _timed(name: str) -> float:
 
 
 def warm(jobs: int = 2) -> dict[str, float]:
-    """Run every workload once, each in its own worker process, ``jobs`` at a time; the
-    seconds each took (compiling, or loading what an earlier warm-up compiled)."""
+    """Run every workload once, each in its own worker process, ``jobs`` at a time, under
+    the cache's warm-up lock (``cache.warming``: a ``cache --clear`` meanwhile is refused);
+    the seconds each took (compiling, or loading what an earlier warm-up compiled)."""
     names = sorted(WORKLOADS)
     seconds = {}
-    with Progress("compiling kernels", total=len(names), unit="workload") as bar, \
+    with cache.warming(), Progress("compiling kernels", total=len(names), unit="workload") as bar, \
             ProcessPoolExecutor(max(1, min(jobs, len(names)))) as pool:
         for name, took in zip(names, pool.map(_timed, names)):
             seconds[name] = took

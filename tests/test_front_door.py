@@ -215,17 +215,16 @@ def test_cache_lists_its_parts_and_clear_empties_them(tmp_path, monkeypatch):
     from formulations.core import cache
     monkeypatch.setenv("UAVFOG_CACHE_DIR", str(tmp_path / "c"))
     assert cache.cache_contents() == {"folder": str(tmp_path / "c"), "parts": {}}
-    cache.store_arrays("euclid", "k1", {"a": np.arange(3)})
-    cache.store_arrays("euclid", "k2", {"a": np.arange(4)})
-    (tmp_path / "c" / "numba" / "sub").mkdir(parents=True)
-    (tmp_path / "c" / "numba" / "sub" / "x.nbi").write_bytes(b"12345")
+    cache.put("euclid", "k1", {"a": np.arange(3)})
+    cache.put("euclid", "k2", {"a": np.arange(4)})
+    (cache.user_cache_dir("numba", "sub") / "x.nbi").write_bytes(b"12345")
     parts = cache.cache_contents()["parts"]
     assert parts["euclid"]["files"] == 2 and parts["euclid"]["bytes"] == sum(
-        p.stat().st_size for p in (tmp_path / "c" / "euclid").iterdir())
+        p.stat().st_size for p in (tmp_path / "c" / "euclid").iterdir() if p.name != cache.MARKER)
     assert parts["numba"] == {"files": 1, "bytes": 5}
     assert cache.clear_cache() == 3
-    assert cache.cache_contents()["parts"] == {} and (tmp_path / "c").is_dir()
-    assert cache.load_arrays("euclid", "k1", ("a",)) is None
+    assert cache.cache_contents()["parts"] == {"euclid": {"files": 0, "bytes": 0}, "numba": {"files": 0, "bytes": 0}}
+    assert cache.get("euclid", "k1", ("a",)) is None
 
 
 COUNT_COMPILES = """

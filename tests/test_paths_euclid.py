@@ -289,12 +289,55 @@ def test_a_corrupt_cache_entry_is_ignored_and_rebuilt(monkeypatch, private_cache
         entry.write_bytes(data[: len(data) // 2])
     else:
         np.savez(entry, indptr=np.zeros(3, np.int64), indices=np.array([5], np.int64))
+    _assert_rebuilt_whole(grid, fresh)
+
+
+def _assert_rebuilt_whole(grid: Grid, fresh: pu.VisibilityGraph) -> None:
+    """A new Grid object of the same map gets the fresh graph, and its entry is whole again."""
     rebuilt = pu.visibility_graph(Grid(grid.blocked.copy(), grid.cell))
     _same_graph(rebuilt, fresh)
-    stored = cache.load_arrays(pu.DISK_FOLDER, pu.graph_key(grid), ("indptr", "indices"))
+    stored = cache.get(pu.DISK_FOLDER, pu.graph_key(grid), ("indptr", "indices"))
     assert stored is not None  # the entry was written again, whole
     np.testing.assert_array_equal(stored["indptr"], fresh.indptr)
     np.testing.assert_array_equal(stored["indices"], fresh.indices)
+
+
+def _edited_entry(entry, edit) -> None:
+    """Rewrite the entry with ``edit(indptr, indices) -> (indptr, indices)`` applied and every
+    other array (its digest included) kept as it was: a well-formed entry that lies."""
+    with np.load(entry) as stored:
+        arrays = {name: stored[name] for name in stored.files}
+    arrays["indptr"], arrays["indices"] = edit(arrays["indptr"], arrays["indices"])
+    np.savez(entry, **arrays)
+
+
+def _without_first_corner_edges(indptr, indices):
+    """Drop every edge of corner 0, both directions: still a symmetric, well-formed CSR."""
+    keep = np.ones(len(indices), dtype=bool)
+    keep[indptr[0]:indptr[1]] = False
+    rows = np.repeat(np.arange(len(indptr) - 1), np.diff(indptr))
+    keep &= indices != 0
+    counts = np.bincount(rows[keep], minlength=len(indptr) - 1)
+    return np.concatenate([[0], np.cumsum(counts)]).astype(np.int64), indices[keep]
+
+
+@pytest.mark.parametrize("edit", [
+    pytest.param(lambda indptr, indices: (np.zeros_like(indptr), indices[:0]), id="emptied"),
+    pytest.param(_without_first_corner_edges, id="some edges dropped"),
+])
+def test_a_well_formed_entry_that_lost_edges_is_rebuilt_not_trusted(monkeypatch, private_cache, edit):
+    """Edges emptied made the planner fail ("goal not reached in the visibility graph"), and
+    dropped edges would lengthen the shortest path: a bound that is not one. The entry's
+    digest no longer matches its arrays, so the graph is rebuilt and the bound is the fresh one."""
+    grid = _disk_grid(monkeypatch)
+    fresh = pu.visibility_graph(grid)
+    _edited_entry(private_cache / pu.DISK_FOLDER / f"{pu.graph_key(grid)}.npz", edit)
+    rng = np.random.default_rng(3)
+    pairs = [connected_pair(rng, grid, 5, 30) for _ in range(5)]
+    bounds = [pu.plan(grid, s, g).lower_bound for s, g in pairs]  # the fresh graph, held in memory
+    loaded = Grid(grid.blocked.copy(), grid.cell)  # a new object: its graph comes from the disk
+    assert [pu.plan(loaded, s, g).lower_bound for s, g in pairs] == bounds
+    _assert_rebuilt_whole(grid, fresh)
 
 
 def test_small_grids_stay_off_disk(private_cache):

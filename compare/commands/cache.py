@@ -3,7 +3,8 @@
 Prints the folder (``$UAVFOG_CACHE_DIR``, else the platform's user cache folder) and what
 it holds: numba's compiled kernels and the per-map tables (the euclid planner's
 visibility graphs). ``--warm`` compiles every kernel now (``compare.kernels``), so no later
-command pays numba's first-call compilation; ``--clear`` empties the folder first.
+command pays numba's first-call compilation; ``--clear`` first empties uavfog's own parts
+of the folder, nothing else (``formulations.core.cache.clear_cache``).
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from formulations.core.jobs import check_jobs
 def register(sub) -> None:
     p = sub.add_parser("cache", help="show, warm (compile every kernel now) or clear the user cache folder")
     p.add_argument("--warm", action="store_true", help="compile every numba kernel into the cache now")
-    p.add_argument("--clear", action="store_true", help="remove everything in the cache folder (before --warm)")
+    p.add_argument("--clear", action="store_true", help="empty uavfog's parts of the cache folder, nothing else (before --warm)")
     p.add_argument("--jobs", type=int, default=2, help="worker processes of --warm (default 2)")
     add_json_flag(p)
     p.set_defaults(func=run, summarize=summarize)

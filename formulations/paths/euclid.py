@@ -182,7 +182,7 @@ def visibility_graph(grid: Grid, deadline: Deadline = NEVER) -> VisibilityGraph 
                 return None
             edges = _symmetric_csr(*pairs, len(corners))
             if key is not None:
-                cache.store_arrays(DISK_FOLDER, key, {"indptr": edges[0], "indices": edges[1]})
+                cache.put(DISK_FOLDER, key, {"indptr": edges[0], "indices": edges[1]})
         _GRAPHS[grid] = VisibilityGraph(corners=corners, kinds=corner_kind, indptr=edges[0], indices=edges[1],
                                         tables=tables, build_time_s=time.perf_counter() - started)
     return _GRAPHS[grid]
@@ -198,7 +198,7 @@ def graph_key(grid: Grid) -> str:
 def _stored_edges(key: str, n_corners: int) -> tuple[np.ndarray, np.ndarray] | None:
     """The CSR edges stored under ``key`` if they are well formed for ``n_corners`` corners
     (else None: the caller rebuilds and overwrites the entry)."""
-    stored = cache.load_arrays(DISK_FOLDER, key, ("indptr", "indices"))
+    stored = cache.get(DISK_FOLDER, key, ("indptr", "indices"))
     if stored is None:
         return None
     indptr, indices = stored["indptr"], stored["indices"]
