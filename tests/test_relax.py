@@ -151,3 +151,30 @@ def test_eps_zero_bound_is_reported_and_valid():
     link = links(scen)
     pop = random_decisions(scen, link, np.random.default_rng(0), 50)
     assert res.lower_bound <= evaluate(scen, pop, link=link).objective.min()
+
+
+@pytest.mark.parametrize("method, key", [("relax", "solver"), ("exact", "relax.solver"), ("best", "relax.solver")])
+@pytest.mark.parametrize("solver", ["NOSUCH", "GUROBI", "HIGHS"])
+def test_a_solver_that_cannot_take_the_relaxation_is_bad_input(capsys, tmp_path, method, key, solver):
+    """``--option solver=NOSUCH`` (or GUROBI, not installed; or HiGHS, installed but with no
+    cone support) exited 0 with "a proven lower bound" at zero multipliers: exit 2 naming
+    the installed solvers that can take the program, which do give the bound."""
+    from compare.cli import main
+    from formulations.core import scenario as sc
+
+    path = tmp_path / "s.json"
+    sc.save(make_scenario("small", seed=1), path)
+    assert main(["solve", str(path), "--method", method, "--option", f"{key}={solver}", "--json"]) == 2
+    out, err = capsys.readouterr()
+    usable = relax.conic_solvers()
+    assert out == "" and err.count("\n") == 1 and f"{key}: {solver!r} is not installed" in err
+    assert err.rstrip().endswith(f"installed solvers that can: {', '.join(usable)}")
+    assert solver not in usable
+
+
+def test_every_solver_named_as_usable_gives_a_bound_in_any_case():
+    scen = make_scenario("small", seed=1)
+    assert "CLARABEL" in relax.conic_solvers()
+    for name in relax.conic_solvers():
+        res = relax.solve(scen, settings=relax.RelaxSettings(solver=name.lower()))
+        assert res.status == "bound" and res.info["solver_status"] in ("optimal", "optimal_inaccurate"), name

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from formulations.assignment import fits, percell, program
+from formulations.core.errors import InputError
 from formulations.core.log import get_logger, solver_output
 from formulations.core.model import Scenario, links
 from formulations.core.result import IterationRecord, SolveResult, Stopwatch
@@ -85,9 +86,11 @@ def relaxation(scenario: Scenario, link, settings: RelaxSettings | None = None, 
     error names ``method``)."""
     settings = settings or RelaxSettings()
     clock = Stopwatch()
+    import cvxpy as cp  # here, not at the top: a second of import that only a relaxation needs
+
+    check_solver(settings.solver, f"{method}: {'solver' if method == 'relax' else 'relax.solver'}")
     fits.refuse_unless_fits(method, scenario, settings.time_limit, 0.0, lambda sub: _setup(sub, link, settings),
                             f"per-task staircases of {settings.n_levels} levels, their cuts and the program")
-    import cvxpy as cp  # here, not at the top: a second of import that only a relaxation needs
     pt = percell.per_task(scenario, link, settings.n_levels)
     cu = percell.cuts(scenario, pt, settings.n_channel_cuts)
     n = scenario.n_tasks
@@ -147,6 +150,24 @@ def relaxation(scenario: Scenario, link, settings: RelaxSettings | None = None, 
         bound=bound, solver_objective=float(prob.value) + fixed if ok else None, solver_status=str(status),
         x=x if ok else None, channels=channels if ok else None, f_uav=f_uav if ok else None, per_task=pt, cuts=cu,
     )
+
+
+def conic_solvers() -> list[str]:
+    """The installed cvxpy solvers that take the relaxation (a second-order-cone program)."""
+    from cvxpy.constraints import SOC
+    from cvxpy.reductions.solvers.defines import INSTALLED_CONIC_SOLVERS, SOLVER_MAP_CONIC
+
+    return [name for name in INSTALLED_CONIC_SOLVERS if SOC in SOLVER_MAP_CONIC[name].SUPPORTED_CONSTRAINTS]
+
+
+def check_solver(solver: str, setting: str = "relax: solver") -> None:
+    """InputError naming ``setting`` and the installed solvers that can (``conic_solvers``)
+    when ``solver`` (cvxpy's name, any case) is unknown, not installed or cannot take a cone
+    program: a bound at zero multipliers would otherwise pass for the relaxation's."""
+    usable = conic_solvers()
+    if str(solver).upper() not in usable:
+        raise InputError(f"{setting}: {solver!r} is not installed or cannot solve the relaxation "
+                         f"(a second-order-cone program); installed solvers that can: {', '.join(usable)}")
 
 
 def _setup(scenario: Scenario, link, settings: RelaxSettings) -> None:
