@@ -102,3 +102,28 @@ def test_tighten_never_lengthens_and_stays_flyable():
     assert length(taut) < length(cells) - 1e-6
     assert length(taut) >= pu.plan(grid, start, goal).length / grid.cell - 1e-9
     assert_flyable(grid, taut * grid.cell, start, goal)
+
+
+def test_the_printed_seed_replays_the_run(capsys, tmp_path):
+    """``--seed 1`` printed ``"seed": 1016164991`` (OMPL's own seed), and that seed gave
+    another path. The printed seed is the run's: given back, the same R and path; a run
+    without ``--seed`` prints a drawn one that replays it too."""
+    import json
+
+    from compare.cli import main
+    from compare.testing import make_scenario
+    from formulations.core import scenario as sc
+
+    path = tmp_path / "s.json"
+    sc.save(make_scenario("small", seed=2), path)
+
+    def plan(*seed):
+        assert main(["plan", str(path), "--planner", "ompl", "--option", "max_iterations=2000", *seed, "--json"]) == 0
+        return json.loads(capsys.readouterr().out)
+
+    first = plan("--seed", "1")
+    assert first["seed"] == 1 and first["status"] == "feasible"
+    unseeded = plan()
+    for run in (first, unseeded):
+        again = plan("--seed", str(run["seed"]))
+        assert (again["R"], again["path"], again["seed"]) == (run["R"], run["path"], run["seed"])

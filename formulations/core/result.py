@@ -182,6 +182,14 @@ def make_rng(rng) -> tuple[np.random.Generator, int | None]:
     return np.random.default_rng(rng), seed
 
 
+def replay_seed(rng) -> int:
+    """The integer seed of a run that takes ``rng`` (None | int | Generator): the int itself,
+    else one drawn from ``rng`` (fresh entropy for None). A method that derives everything
+    from it and reports it can be replayed with ``--seed`` of the reported value."""
+    gen, seed = make_rng(rng)
+    return int(gen.integers(2**63 - 1)) if seed is None else seed
+
+
 def certified(scenario: Scenario, decision: Decision, link: Links) -> tuple[float, bool]:
     """Objective and feasibility of one decision, re-evaluated by the model."""
     ev = evaluate(scenario, decision, link=link)

@@ -55,7 +55,7 @@ from formulations import registry
 from formulations.core.errors import InfeasibleError, InputError
 from formulations.core.jobs import check_jobs
 from formulations.core.model import Scenario, trajectory_value
-from formulations.core.result import Result, Stopwatch, make_rng
+from formulations.core.result import Result, Stopwatch, replay_seed
 from formulations.core.scenario import target_md
 from formulations.mission import global_stop
 from formulations.mission import tdo as stop_search
@@ -270,9 +270,7 @@ def run(scenario: Scenario, spec: MissionSpec = DEFAULT, *, settings=None, assig
         search_settings = stop_search.TdoSettings(**{**search_settings.__dict__, "jobs": jobs})
     else:
         check(scenario, spec, jobs=search_settings.jobs)
-    gen, seed = make_rng(rng)
-    if seed is None:
-        seed = int(gen.integers(2**63 - 1))
+    seed = replay_seed(rng)
     if spec.stop == "global":
         return global_stop.solve(scenario, assign=spec.assign, assign_settings=assign_settings, settings=settings,
                                  rng=seed, callback=callback, deadline=deadline)

@@ -11,9 +11,12 @@ pulled taut (``paths.tighten``: the shortest flyable sub-polyline through points
 along it), re-verified with ``Grid.segments_hit(closed=True)`` and scored with R (paper
 eq. 3) by the model. Only exact solutions are returned.
 
-Budget and reproducibility: OMPL's global seed is set from ``rng`` (``ou.RNG.setSeed``)
-before the planner is built, and by default the run stops after ``max_iterations``
-termination checks of the planner (and as many for the simplifier), so the same seed
+Budget and reproducibility: the run's seed is ``rng`` when it is an int, one drawn from
+fresh entropy when it is None (``replay_seed``), and is the ``seed`` the result reports;
+OMPL's global seed is derived from it (``seed_from``, ``ou.RNG.setSeed``) before the
+planner is built, so the reported seed, given back as ``rng``, replays the run (a
+Generator ``rng`` gives OMPL's seed directly and reports none). By default the run stops after
+``max_iterations`` termination checks of the planner (and as many for the simplifier), so the same seed
 gives the same path on any machine. ``time_limit`` (seconds, optional) adds a wall-clock
 deadline for the WHOLE call, setup included (the simplifier and our post-processing get
 the last ``SIMPLIFY_SHARE`` of it); where the run stops then depends on machine speed, so
@@ -40,7 +43,7 @@ from formulations.core.errors import InputError, SolverError
 from formulations.core.grid import Grid
 from formulations.paths.graph import ClosedCells, PathResult, closed_cells, path_result, shortcut, tighten, validate_endpoints
 from formulations.core.log import get_logger, solver_output
-from formulations.core.result import make_rng
+from formulations.core.result import make_rng, replay_seed
 
 log = get_logger(__name__)
 ou.setLogLevel(ou.LogLevel.LOG_NONE)  # plan() switches it on under DEBUG (uavfog -vv)
@@ -95,13 +98,14 @@ def plan(grid: Grid, start, goal, *, settings: OmplSettings | None = None, rng=N
         raise InputError(f"ompl planner: expected one of {sorted(PLANNERS)}, got {settings.planner!r}")
     budget = _Budget(settings.max_iterations, settings.time_limit)
     start, goal = validate_endpoints(grid, start, goal)
-    seed = seed_from(rng)
+    seed = replay_seed(None) if rng is None else make_rng(rng)[1]
+    ompl_seed = seed_from(rng if seed is None else seed)
     planner = f"ompl-{settings.planner}"
     if start == goal:
         return path_result(grid, grid.centre(np.array([start])), planner=planner, status="optimal", phi=settings.phi,
                            started=budget.started, seed=seed)
     cells = closed_cells(grid)
-    points = None if budget.late(budget.planning_end) else _solve(grid, cells, np.array(start) + 0.5, np.array(goal) + 0.5, settings, seed, budget)
+    points = None if budget.late(budget.planning_end) else _solve(grid, cells, np.array(start) + 0.5, np.array(goal) + 0.5, settings, ompl_seed, budget)
     if points is None:
         return PathResult(
             planner=planner, status="time_limit" if budget.timed_out else "iteration_limit", R=None, length=None,
@@ -149,9 +153,9 @@ class _Budget:
         return ob.PlannerTerminationCondition(done)
 
 
-def _solve(grid: Grid, cells: ClosedCells, start, goal, settings: OmplSettings, seed: int, budget: _Budget) -> np.ndarray | None:
+def _solve(grid: Grid, cells: ClosedCells, start, goal, settings: OmplSettings, ompl_seed: int, budget: _Budget) -> np.ndarray | None:
     """Run the OMPL planner from ``start`` to ``goal`` (cell units); the exact solution's vertices or None."""
-    ou.RNG.setSeed(seed)
+    ou.RNG.setSeed(ompl_seed)
     space = ob.RealVectorStateSpace(2)
     bounds = ob.RealVectorBounds(2)
     bounds.setLow(0.0)
