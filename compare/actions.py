@@ -18,12 +18,13 @@ from compare import options as method_options
 from formulations import registry
 from formulations.core import scenario as scenario_io
 from formulations.core.errors import InputError
-from formulations.core.grid import Grid
+from formulations.core.grid import Grid, load_movingai
 from formulations.core.jsonfile import load_json
 from formulations.core.log import get_logger
 from formulations.core.model import Decision, Evaluation, Scenario, decision_from_json
 from formulations.core.model import evaluate as model_evaluate
 from formulations.core.result import SolveResult
+from formulations.data import shipped_map
 from formulations.mission import global_stop
 from formulations.mission import run as mission_run
 from formulations.mission import search as stop_search
@@ -32,10 +33,28 @@ from formulations.paths.graph import PathResult, validate_endpoints
 log = get_logger(__name__)
 
 
+def map_source(path: str | Path) -> Path:
+    """What a map argument names: the file ``path`` when it exists, else the shipped map of
+    that name (``Boston_0_256``, with or without ``.map``: ``formulations.data.shipped_map``),
+    else ``path`` as given (reading it then says what is wrong)."""
+    given = Path(path)
+    return given if given.exists() else shipped_map(path) or given
+
+
+def is_map(path: str | Path) -> bool:
+    """Whether a file argument is a Moving AI map (a ``.map`` file, or a shipped map's name)."""
+    return map_source(path).suffix == ".map"
+
+
+def load_map(path: str | Path) -> Grid:
+    """The grid of a Moving AI map file or shipped map (``map_source``)."""
+    return load_movingai(map_source(path))
+
+
 def load_scenario(path: str | Path, *, time_limit: float | None = None) -> Scenario:
-    """A scenario file; a Moving AI map is refused with the commands that take one.
+    """A scenario file; a Moving AI map (``is_map``) is refused with the commands that take one.
     ``time_limit`` (s): refused (``jsonfile.OutOfTime``) when reading takes longer."""
-    if Path(path).suffix == ".map":
+    if is_map(path):
         raise InputError(f"{path}: this is a Moving AI map, not a scenario: use `uavfog plan {path}` "
                          f"or `uavfog scenario --map {path}`")
     return scenario_io.load(path, time_limit=time_limit)
@@ -52,7 +71,7 @@ def make_scenario(preset: str = "paper", seed: int | None = None, *, eps: float 
     params = scenario_io.preset_params(preset, overrides)
     eps = scenario_io.fixed_eps(overrides, eps)
     if map_path is not None:
-        scen = scenario_io.scenario_from_map(map_path, params, seed, eps=eps)
+        scen = scenario_io.scenario_from_map(map_source(map_path), params, seed, eps=eps)
     else:
         scen = scenario_io.generate(params, seed, preset=preset, eps=eps)
     log.info("scenario %s, seed %s: %d tasks, K=%d MDs, %dx%d grid with %d blocked cells, eps %g",

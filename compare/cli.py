@@ -36,6 +36,7 @@ COMMANDS = (
     "compare.commands.evaluate",
     "compare.commands.solve",
     "compare.commands.plan",
+    "compare.commands.maps",
     "compare.commands.mission",
     "compare.commands.reproduce",
     "compare.commands.methods",

@@ -176,3 +176,58 @@ def test_scenario_endpoints_are_metres(capsys, tmp_path):
     assert obj["path"][0] == list((free[0] + 0.5) * a) and obj["path"][-1] == list((free[1] + 0.5) * a)
     code, _, err = run(capsys, str(path), "--planner", "exact", "--from", to_m(blocked), "--to", to_m(free[0]))
     assert code == 2 and "blocked" in err
+
+
+# ---------------------------------------------------------------------------------------
+# Shipped maps by name
+# ---------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("name", ["Berlin_0_256", "Berlin_0_256.map"])
+def test_a_shipped_map_can_be_named_where_a_map_file_is_taken(capsys, tmp_path, monkeypatch, name):
+    """``plan Boston_0_256`` said "cannot read scenario", ``plan Boston_0_256.map`` "cannot
+    read map": a shipped map's name (with or without ``.map``) is that map, for ``plan``,
+    ``scenario --map`` and ``uavfog.plan``, when no such file is in the working folder."""
+    import uavfog
+
+    monkeypatch.chdir(tmp_path)
+    argv = ["--planner", "exact", "--from", "10,10", "--to", "60,40", "--json"]
+    by_name = run(capsys, name, *argv)
+    by_file = run(capsys, BERLIN, *argv)
+    assert by_name[0] == 0 and json.loads(by_name[1])["path"] == json.loads(by_file[1])["path"]
+    assert uavfog.plan(name, "exact", start=(10, 10), goal=(60, 40)).R == json.loads(by_file[1])["R"]
+    assert cli.main(["scenario", "--map", name, "--seed", "1", "--out", "a.json"]) == 0
+    assert cli.main(["scenario", "--map", BERLIN, "--seed", "1", "--out", "b.json"]) == 0
+    capsys.readouterr()
+    assert (tmp_path / "a.json").read_bytes() == (tmp_path / "b.json").read_bytes()
+
+
+def test_a_file_in_the_working_folder_comes_before_a_shipped_name(capsys, tmp_path, monkeypatch):
+    """A scenario file named like a map is the scenario; a name no map has is still an error."""
+    from compare.testing import make_scenario
+    from formulations.core import scenario as sc
+
+    monkeypatch.chdir(tmp_path)
+    sc.save(make_scenario("small", seed=1), tmp_path / "Berlin_0_256")
+    code, out, _ = run(capsys, "Berlin_0_256", "--planner", "exact", "--json")
+    assert code == 0 and json.loads(out)["path"][0] != [0.5, 0.5]  # metres of the scenario, not map cells
+    code, _, err = run(capsys, "Nowhere_0_256", "--planner", "exact")
+    assert code == 2 and "cannot read" in err
+
+
+def test_solve_given_a_shipped_map_name_says_it_is_a_map(capsys):
+    assert cli.main(["solve", "Boston_0_256", "--method", "ran"]) == 2
+    assert "this is a Moving AI map, not a scenario" in capsys.readouterr().err
+
+
+def test_maps_lists_every_shipped_map_with_its_size(capsys):
+    from formulations.core.grid import load_movingai
+    from formulations.data import MAPS
+
+    assert cli.main(["maps", "--json"]) == 0
+    listed = json.loads(capsys.readouterr().out)["maps"]
+    assert [m["name"] for m in listed] == list(MAPS)
+    for m in listed:
+        grid = load_movingai(m["file"])
+        assert (m["width"], m["height"], m["blocked"]) == (grid.width, grid.height, int(grid.blocked.sum()))
+        assert m["scenarios"] > 0

@@ -6,12 +6,11 @@ an object is (a scenario path, a Moving AI ``.map`` for ``plan``, a decision fil
 from __future__ import annotations
 
 import os
-from pathlib import Path
 
 from compare import actions
 from formulations import registry
 from formulations.core import scenario as scenario_io
-from formulations.core.grid import Grid, load_movingai
+from formulations.core.grid import Grid
 from formulations.core.model import Decision, Evaluation, Scenario
 from formulations.core.result import SolveResult
 from formulations.mission.global_stop import GlobalResult
@@ -43,7 +42,7 @@ def plan(where: Scenario | Grid | PathLike, planner: str = "exact", *, start=Non
     """One planner (``uavfog plan``): on a grid or ``.map`` between cells ``start`` and ``goal``;
     on a scenario between points in metres, default the UAV start and the target MD."""
     if isinstance(where, (str, os.PathLike)):
-        where = load_movingai(where) if Path(where).suffix == ".map" else actions.load_scenario(where)
+        where = actions.load_map(where) if actions.is_map(where) else actions.load_scenario(where)
     return actions.plan(where, planner, start=start, goal=goal, options=options, time_limit=time_limit, seed=seed)
 
 

@@ -14,7 +14,6 @@ sets any field of the planner's settings. The work is ``compare.actions.plan``.
 
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 
@@ -25,7 +24,6 @@ from compare.commands.common import (add_json_flag, add_option_flag, add_seed, c
 from compare.options import describe
 from formulations import registry
 from formulations.core.errors import InputError
-from formulations.core.grid import load_movingai
 from formulations.paths.graph import validate_endpoints
 
 OMPL_PLANNERS = ("rrtstar", "bitstar", "informedrrtstar")
@@ -33,7 +31,7 @@ OMPL_PLANNERS = ("rrtstar", "bitstar", "informedrrtstar")
 
 def register(sub) -> None:
     p = sub.add_parser("plan", help="plan the UAV trajectory on a scenario or a Moving AI map")
-    p.add_argument("input", help="scenario file (JSON) or Moving AI map (.map)")
+    p.add_argument("input", help="scenario file (JSON), Moving AI map (.map) or a shipped map's name (uavfog maps)")
     p.add_argument("--planner", required=True, help=" | ".join(registry.names("planner")))
     p.add_argument("--from", dest="from_", default=None, metavar="X,Y", help="start: cell (map) or metres (scenario)")
     p.add_argument("--to", default=None, metavar="X,Y", help="goal: cell (map) or metres (scenario)")
@@ -70,8 +68,8 @@ def run(args) -> dict:
 
 def _problem(args):
     """The grid (a map) or the scenario, and the start and goal as given (cells or metres)."""
-    if Path(args.input).suffix == ".map":
-        grid = load_movingai(args.input)
+    if actions.is_map(args.input):
+        grid = actions.load_map(args.input)
         if args.from_ is None:
             raise InputError(f"{args.input}: --from/--to: a map needs start and goal cells")
         return grid, _cell(args.from_, "--from"), _cell(args.to, "--to")

@@ -17,7 +17,7 @@ def register(sub) -> None:
     p.add_argument("--seed", type=seed_type, required=True, help="random seed >= 0: same seed, same file")
     p.add_argument("--eps", type=float, default=None, help="fix the weight eps instead of drawing it (same as --set eps=X)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a parameter (repeatable)")
-    p.add_argument("--map", default=None, metavar="FILE.map", help="take the obstacle grid from a Moving AI map")
+    p.add_argument("--map", default=None, metavar="FILE.map", help="take the obstacle grid from a Moving AI map (a file, or a shipped map's name: uavfog maps)")
     p.add_argument("--out", required=True, help="output file (JSON)")
     add_json_flag(p)
     p.set_defaults(func=run, summarize=summarize)

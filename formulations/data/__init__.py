@@ -1,7 +1,9 @@
 """Data shipped with uavfog: the Moving AI street maps (``movingai/``, see its README).
 
 ``movingai_map("Boston_0_256")`` and ``movingai_scen(...)`` give the installed files' paths,
-so tests, benchmarks, figures and examples read them from the package, never from outside.
+so tests, benchmarks, figures and examples read them from the package, never from outside;
+``shipped_map`` resolves what a user types on the command line (``Boston_0_256`` or
+``Boston_0_256.map``) to the shipped file.
 """
 
 from __future__ import annotations
@@ -28,3 +30,11 @@ def movingai_map(name: str) -> Path:
 def movingai_scen(name: str) -> Path:
     """Path of the scenario file of the shipped map ``name``."""
     return movingai_map(name).with_name(f"{name}.map.scen")
+
+
+def shipped_map(name: str | Path) -> Path | None:
+    """The shipped map a bare name stands for (``Boston_0_256`` or ``Boston_0_256.map``, no
+    folder part), else None."""
+    text = str(name)
+    stem = text.removesuffix(".map")
+    return movingai_map(stem) if stem in MAPS and Path(text).name == text else None
