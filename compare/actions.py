@@ -160,7 +160,8 @@ def mission_spec(method: str | None = None, *, planner: str | None = None, assig
     base = mission_run.DEFAULT
     if method is not None:
         if method not in mission_run.METHODS:
-            raise InputError(f"method: unknown method {method!r} (expected one of {', '.join(mission_run.METHODS)})")
+            raise InputError(f"method: unknown method {method!r} (expected one of {', '.join(mission_run.METHODS)})"
+                             f"{_mission_part_hint(method)}")
         base = mission_run.METHODS[method]
     stop = base.stop if stop is None else stop
     if stop not in mission_run.STOPS:
@@ -176,6 +177,16 @@ def mission_spec(method: str | None = None, *, planner: str | None = None, assig
         assign = base.assign if stop == base.stop else (mission_run.METHODS["global"] if stop == "global"
                                                          else mission_run.DEFAULT).assign
     return mission_run.MissionSpec(planner=None if stop == "global" else planner, assign=assign, stop=stop)
+
+
+def _mission_part_hint(name: str) -> str:
+    """For a ``--method`` that names a mission's part instead of a combination: which
+    option takes it (an assignment method is ``--assign``, a planner ``--planner``)."""
+    for kind, flag in (("assignment", "assign"), ("planner", "planner")):
+        if name in mission_run.usable(kind):
+            return (f"; {name!r} is {'an assignment method' if kind == 'assignment' else 'a planner'}: give it as "
+                    f"--{flag} {name} ({flag}={name!r} in Python), e.g. --method {mission_run.method_name(mission_run.DEFAULT)} --{flag} {name}")
+    return ""
 
 
 #: How ``mission`` names its three groups of options in errors (the CLI passes its flags).

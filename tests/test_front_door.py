@@ -174,7 +174,7 @@ def test_uavfog_functions_give_the_commands_answers(tmp_path, capsys):
 
     flown = uavfog.mission(scen, "ca", seed=3)
     assert type(flown).__name__ == "MissionResult"
-    assert flown.stop.L == cli_json(capsys, "mission", path, "--method", "ca", "--seed", "3")["L"]
+    assert flown.L == cli_json(capsys, "mission", path, "--method", "ca", "--seed", "3")["L"]
 
 
 def test_uavfog_methods_lists_the_registry():

@@ -121,3 +121,23 @@ def test_bad_options_exit_2(tmp_path, capsys, args):
     path = _write(tmp_path, make_scenario("small", 1))
     assert main(["mission", path, *args, "--json"]) == 2
     assert capsys.readouterr().out == ""
+
+
+@pytest.mark.parametrize("name, flag", [("pso", "--assign"), ("best", "--assign"), ("ompl", "--planner")])
+def test_a_method_that_is_a_missions_part_points_at_its_option(tmp_path, capsys, name, flag):
+    """``mission --method pso`` listed the combinations and no hint at ``--assign``; the
+    hint's command is one that runs."""
+    path = _write(tmp_path, make_scenario("small", 3))
+    code, _, err = _mission(capsys, path, "--method", name)
+    assert code == 2 and err.count("\n") == 1
+    assert f"give it as {flag} {name}" in err and f"e.g. --method tdo {flag} {name}" in err
+    code, out, err = _mission(capsys, path, "--method", "tdo", flag, name, "--seed", "1",
+                              *(["--planner-option", "max_iterations=500"] if name == "ompl" else []))
+    assert code == 0, err
+    assert out[flag.removeprefix("--")] == name or out["planner"].startswith(name)
+
+
+def test_an_unknown_method_gets_no_part_hint(tmp_path, capsys):
+    path = _write(tmp_path, make_scenario("small", 3))
+    code, _, err = _mission(capsys, path, "--method", "nosuch")
+    assert code == 2 and "give it as" not in err

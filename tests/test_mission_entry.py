@@ -165,8 +165,8 @@ def test_a_time_limit_returns_the_best_slot_solved_with_status_time_limit():
     full = mission.run(scen, spec, settings=scan, assign_settings=settings, rng=2)
     cut = mission.run(scen, spec, settings=scan, assign_settings=settings, rng=2, time_limit=1e-6)
     assert full.status == "feasible" and cut.status == "time_limit"
-    assert cut.stop.n_solves < full.stop.n_solves and cut.L >= full.L
-    assert cut.L == min(cut.stop.solved.values())
+    assert cut.stop_result.n_solves < full.stop_result.n_solves and cut.L >= full.L
+    assert cut.L == min(cut.stop_result.solved.values())
 
 
 def test_a_time_limit_cuts_the_global_search_through_the_entry_point():

@@ -55,3 +55,53 @@ def test_ompl_without_a_path_reports_a_listed_status():
     res = ompl.plan(Grid(blocked, cell=1.0), (0, 0), (39, 39), settings=ompl.OmplSettings(max_iterations=1), rng=1)
     assert res.path.shape == (0, 2) and res.status == "iteration_limit" and res.status in STATUSES
     assert res.to_json()["message"] == STATUS_MEANINGS["iteration_limit"]
+
+
+def _all_result_classes() -> set[type]:
+    """Every Result subclass the library defines (after importing the modules that hold them)."""
+    import formulations.mission.global_stop  # noqa: F401
+    import formulations.mission.run  # noqa: F401
+
+    found, todo = set(), [Result]
+    while todo:
+        for sub in todo.pop().__subclasses__():
+            if sub.__module__.split(".")[0] in ("formulations", "heuristics", "compare", "uavfog"):
+                found.add(sub)
+            todo.append(sub)
+    return found
+
+
+@pytest.fixture(scope="module")
+def one_of_each():
+    """A real result of every class: a solve, a plan, a path mission (and its stop), a global one."""
+    import uavfog
+    from compare.testing import make_scenario
+
+    scen = make_scenario("small", seed=3)
+    tdo = uavfog.mission(scen, "tdo", seed=1)
+    return [uavfog.solve(scen, "ca", seed=1), uavfog.plan(scen, "exact"), tdo, tdo.stop_result,
+            uavfog.mission(scen, "global", assign="ca", seed=1)]
+
+
+def test_every_json_key_is_an_attribute_with_the_same_value(one_of_each):
+    """``uavfog.mission(scen, "tdo").t_stop`` was an AttributeError although the JSON has
+    ``t_stop`` (and ``stop`` was the search's result, not the stop position): every key of
+    every result class's JSON is an attribute whose value is the JSON's."""
+    from formulations.core.result import json_value
+
+    assert {type(r) for r in one_of_each} == _all_result_classes()  # a new class must be added above
+    for result in one_of_each:
+        for key, value in result.to_json().items():
+            assert hasattr(result, key), (type(result).__name__, key)
+            assert json_value(getattr(result, key)) == value, (type(result).__name__, key)
+
+
+def test_a_json_key_that_would_hide_another_attribute_is_refused():
+    from dataclasses import dataclass
+
+    with pytest.raises(TypeError, match="the key 'objective' names 'lower_bound'"):
+        @dataclass(frozen=True, kw_only=True, eq=False)
+        class Clash(Result):  # noqa: F841
+            objective: float = 0.0
+            lower_bound: float = 0.0
+            JSON_FIELDS = ("status", ("objective", "lower_bound"))

@@ -4,13 +4,15 @@
 ``formulations.paths.graph``, the mission results): a ``status`` from the one list
 ``STATUSES``, a ``message`` saying why in words (as scipy's ``OptimizeResult.message``;
 the status's meaning when the method gives none) and ``to_json`` written once, over the
-class's ``JSON_FIELDS``. ``SolveResult``'s fields are those of docs/interface.md's
+class's ``JSON_FIELDS``; every JSON key is also an attribute of the object, with the same
+value (``result.t_stop`` is ``result.to_json()["t_stop"]`` before JSON conversion). ``SolveResult``'s fields are those of docs/interface.md's
 ``solve`` JSON; ``X``, ``F`` and ``exec_time`` are pymoo-style aliases. ``certified``
 re-evaluates a decision with the model: a solver's status is never trusted alone.
 """
 
 from __future__ import annotations
 
+import operator
 import time
 from dataclasses import dataclass, field
 from typing import Callable, ClassVar
@@ -47,14 +49,28 @@ class Result:
     words; defaults to the status's meaning) and ``to_json``.
 
     A subclass lists its JSON object in ``JSON_FIELDS``: an attribute name, or a pair
-    ``(json_key, attribute)`` where the key differs; properties count as attributes. Each
-    value goes through ``json_value`` (non-finite floats -> null, arrays -> lists).
+    ``(json_key, attribute)`` where the key differs (the attribute may be dotted,
+    ``"stop_result.t_stop"``); properties count as attributes. Each value goes through
+    ``json_value`` (non-finite floats -> null, arrays -> lists). The key of a pair becomes a
+    read-only property of the class giving that attribute, so the Python object answers to
+    every name of its JSON; a pair whose key the class already uses for something else is a
+    TypeError when the class is defined.
     """
 
     status: str
     message: str = ""
 
     JSON_FIELDS: ClassVar[tuple] = ("status", "message")
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        for key, attr in json_pairs(cls.JSON_FIELDS):
+            if key == attr:
+                continue
+            if key in vars(cls) or key in vars(cls).get("__annotations__", {}):
+                raise TypeError(f"{cls.__name__}.JSON_FIELDS: the key {key!r} names {attr!r}, but "
+                                f"{cls.__name__}.{key} is another attribute")
+            setattr(cls, key, property(operator.attrgetter(attr), doc=f"``{attr}`` (the JSON key ``{key}``)."))
 
     def __post_init__(self):
         check_status(self.status)
@@ -63,8 +79,12 @@ class Result:
 
     def to_json(self) -> dict:
         """The result's JSON object (docs/interface.md), plain Python types."""
-        pairs = (f if isinstance(f, tuple) else (f, f) for f in self.JSON_FIELDS)
-        return {key: json_value(getattr(self, attr)) for key, attr in pairs}
+        return {key: json_value(operator.attrgetter(attr)(self)) for key, attr in json_pairs(self.JSON_FIELDS)}
+
+
+def json_pairs(fields: tuple) -> list[tuple[str, str]]:
+    """``JSON_FIELDS`` as ``(json_key, attribute)`` pairs."""
+    return [f if isinstance(f, tuple) else (f, f) for f in fields]
 
 
 @dataclass(frozen=True, kw_only=True)

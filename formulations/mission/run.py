@@ -55,7 +55,7 @@ from formulations import registry
 from formulations.core.errors import InfeasibleError, InputError
 from formulations.core.jobs import check_jobs
 from formulations.core.model import Scenario, trajectory_value
-from formulations.core.result import Result, Stopwatch, replay_seed
+from formulations.core.result import Result, Stopwatch, json_pairs, replay_seed
 from formulations.core.scenario import target_md
 from formulations.mission import global_stop
 from formulations.mission import tdo as stop_search
@@ -170,34 +170,30 @@ def flight_path(scenario: Scenario, planner: str, *, settings=None, rng=None, ti
 @dataclass(frozen=True, kw_only=True, eq=False)
 class MissionResult(Result):
     """A path mission's answer (stop kinds ``end``, ``search``): the docs/interface.md
-    ``mission`` JSON via ``to_json``: the stop's fields (``StopResult``: L, t_stop, stop,
-    S_at_stop, flight_energy, T_end, stop_fraction, L_start, L_end, n_assignment_solves,
-    status, message, ...) plus the path (its R, length and the flown polyline ``path``), the
-    method and the run's time and seed. ``status`` and ``message`` are the stop's.
-    (``global`` answers a ``global_stop.GlobalResult``.)"""
+    ``mission`` JSON via ``to_json``: the stop's fields (``stop_result``, a ``StopResult``: L,
+    t_stop, stop, S_at_stop, flight_energy, T_end, stop_fraction, L_start, L_end,
+    n_assignment_solves, status, message, ...) plus the path (its R, length and the flown
+    polyline ``path``), the method and the run's time and seed; each JSON key is also an
+    attribute (``mission.t_stop``, ``mission.stop``: the stop position). ``status`` and
+    ``message`` are the stop's. (``global`` answers a ``global_stop.GlobalResult``.)"""
 
     status: str = ""
     spec: MissionSpec
     flight: Flight
-    stop: stop_search.StopResult
+    stop_result: stop_search.StopResult
     seed: int
     solve_time_s: float
 
     JSON_FIELDS: ClassVar[tuple] = (
-        ("path_R", "path_R"), "method", "solve_time_s", "planner", "assign", "stop_kind", "path_length_m", "path",
+        *(key if key in ("status", "message") else (key, f"stop_result.{attr}")
+          for key, attr in json_pairs(stop_search.StopResult.JSON_FIELDS)),
+        "path_R", "method", "solve_time_s", "planner", "assign", "stop_kind", "path_length_m", "path",
         "crosses_obstacles", "seed", "decision")
 
     def __post_init__(self):
-        object.__setattr__(self, "status", self.stop.status)
-        object.__setattr__(self, "message", self.message or self.stop.message)
+        object.__setattr__(self, "status", self.stop_result.status)
+        object.__setattr__(self, "message", self.message or self.stop_result.message)
         super().__post_init__()
-
-    def to_json(self) -> dict:
-        return {**self.stop.to_json(), **super().to_json()}
-
-    @property
-    def L(self) -> float:
-        return self.stop.L
 
     @property
     def path_R(self) -> float:
@@ -233,7 +229,7 @@ class MissionResult(Result):
 
     @property
     def decision(self):
-        return self.stop.result.decision
+        return self.stop_result.result.decision
 
 
 def check(scenario: Scenario, spec: MissionSpec, *, jobs: int = 1) -> None:
@@ -277,4 +273,4 @@ def run(scenario: Scenario, spec: MissionSpec = DEFAULT, *, settings=None, assig
     flight = flight_path(scenario, spec.planner, settings=planner_settings, rng=seed, time_limit=deadline.remaining())
     stop = stop_search.solve(scenario, flight.path, assign=spec.assign, assign_settings=assign_settings,
                              settings=search_settings, stop=spec.stop, rng=seed, callback=callback, deadline=deadline)
-    return MissionResult(spec=spec, flight=flight, stop=stop, seed=seed, solve_time_s=clock.elapsed())
+    return MissionResult(spec=spec, flight=flight, stop_result=stop, seed=seed, solve_time_s=clock.elapsed())
