@@ -31,6 +31,7 @@ import math
 from pathlib import Path
 
 from formulations.core.result import json_value
+from formulations.mission import run as mission_run
 
 CLAIMS = (
     {"id": "convergence", "figure": "fig3", "paper": "PSO converges in about 25 iterations, GA in about 35",
@@ -225,7 +226,8 @@ def markdown(summary: dict) -> str:
         ours = c["ours"]
         if c["id"] == "convergence":
             cell = "<br>".join(f"{m.upper()}: iterations {_fmt_spread(ours[m]['iterations'], False)}; "
-                               f"within xi of final at {_fmt_spread(ours[m]['converged_at'], False)}" for m in ("pso", "ga"))
+                               f"best S within xi of the run's final S from iteration "
+                               f"{_fmt_spread(ours[m]['converged_at'], False)}" for m in ("pso", "ga"))
             ratio = ours["final_pso_over_ga"]
             if ratio.get("n"):
                 cell += f"<br>final S of PSO / GA: median {ratio['median']:.4f} [min {ratio['min']:.4f}, max {ratio['max']:.4f}]"
@@ -239,7 +241,9 @@ def markdown(summary: dict) -> str:
                    "**holds in kind** when the paper's ordering holds but not its numbers (PSO faster than GA; a positive "
                    f"median saving whose claimed statistic reaches at least {100 * KIND_FRACTION:.0f} % of the paper's); "
                    "else **not reproduced**. A TDO/ACO saving counts only if the median mission stops "
-                   "inside its path."), ""]
+                   "inside its path. Convergence: xi is PSO's and GA's termination tolerance (`termination.xi`, an "
+                   "absolute change of the best S; a run stops after `termination.patience` iterations that improve "
+                   "it by less)."), ""]
     lines += _stops_section(summary["claims"]) + _mass_section(summary["mass"]) + _channels_section(summary["channels"])
     lines += _global_section(summary.get("global", {"available": False, "reason": "not run"}))
     lines += ["", "## Gap to the certified lower bound (ours)", ""]
@@ -346,20 +350,17 @@ def _channels_section(ch: dict) -> list[str]:
                    f"{_mean_max(pooled['ca_vs_pso_binding'])}, CA vs GA {_mean_max(pooled['ca_vs_ga_binding'])}; "
                    f"exact vs PSO {_mean_max(pooled['exact_vs_pso'])} (the most any channel rule could save over PSO).")]
     if cmp["available"]:
-        lo, hi = cmp["independent"]["ca_vs_pso_binding_mean"]
-        verdict = cmp["verdict"]
-        lines += ["", (f"Independent measurement (the same model, B = 1 MHz): where the budget binds CA is {_pct(-hi)}-{_pct(-lo)} worse than PSO "
-                       f"on average, and exact vs PSO never exceeds {_pct(cmp['independent']['exact_vs_pso_max'])}, so the paper's "
-                       f"'up to 30 %' is above what any allocation can reach. Ours: CA vs PSO where binding, mean "
-                       f"{_pct(cmp['ca_vs_pso_binding_mean'])} ({'CA worse' if cmp['ca_worse_than_pso_where_binding'] else 'CA better'}"
-                       f"{', inside' if cmp['ca_vs_pso_binding_in_independent_range'] else ', outside'} the independent range); "
-                       f"exact vs PSO max {_pct(cmp['exact_vs_pso_max'])} "
-                       f"({'below' if cmp['paper_30pct_above_any_allocation'] else 'reaches'} 30 %; "
-                       f"{'within' if cmp['exact_vs_pso_max_below_independent'] else 'above'} the independent 21.7 %): **{verdict}**.")]
+        lines += ["", (f"The paper's 'up to 30 %' of CA over PSO: where the budget binds, CA's mean saving over PSO is "
+                       f"{_pct(cmp['ca_vs_pso_binding_mean'])} ({'CA better' if cmp['ca_better_than_pso_where_binding'] else 'CA worse'}); "
+                       f"the exact optimum, the most any channel allocation can save over PSO, saves at most "
+                       f"{_pct(cmp['exact_vs_pso_max'])}, so 30 % is "
+                       f"{'within reach' if cmp['paper_30pct_reachable'] else 'out of reach of any allocation'} in this grid of N_c and R_comm.")]
     return lines + [""]
 
 
 GLOBAL_MISSIONS = ("ca", "tdo", "aco", "ours")
+#: How the report names a mission's stop kind.
+STOP_WORDS = {"end": "at the path's end", "search": "by the stop search along the path (TDO)"}
 
 
 def _global_section(g: dict) -> list[str]:
@@ -386,6 +387,9 @@ def _global_section(g: dict) -> list[str]:
             lines.append(f"| {layout} | {m.upper()} | {v['n']} | {_pct(r['median'])} [{_pct(r['q25'])}, {_pct(r['q75'])}] | "
                          f"{d['median']:.4g} | {_pct(r['max'])} | {v['n_below']} of {v['n']} | "
                          f"{_pct(v['max_below_rel']) if v['n_below'] else '-'} | {v['n_below_crossing'] if v['n_below'] else '-'} |")
+    lines += ["", "Missions (docs/interface.md section 6): " + "; ".join(
+        f"{m.upper()} = planner {mission_run.METHODS[m].planner}, assignment {mission_run.METHODS[m].assign}, "
+        f"stop {STOP_WORDS[mission_run.METHODS[m].stop]}" for m in GLOBAL_MISSIONS) + "."]
     bad = g["lb_above_L"]
     lines += ["", f"- certified lower bound <= L_glob: {'holds in every run' if not bad else f'VIOLATED in {len(bad)} runs: {bad[:5]}'}", ""]
     return lines

@@ -300,3 +300,34 @@ def test_builtin_methods_pass_the_helpers(link_model):
     t.assert_same_seed_same_answer("ca", scen, seed=2, settings={"n_particles": 8})
     report = t.assert_within_bound("ca", [2], 100, link_model=link_model)
     assert report.rows[0].gap >= 0
+
+
+def test_the_building_blocks_do_what_plugins_md_says():
+    """docs/plugins.md's table of random_decisions, repair, all_local, allowed_sites and
+    the Decision indexing a plug-in author relies on, against the model."""
+    import numpy as np
+
+    from compare.testing import make_scenario
+    from formulations.core import feasibility as fz
+    from formulations.core.model import Decision, evaluate, links
+    from formulations.core.result import make_rng
+
+    scen = make_scenario("paper", 1)
+    link, (gen, _) = links(scen, None), make_rng(1)
+    pop = fz.random_decisions(scen, link, gen, 5)
+    assert pop.site.shape == (5, scen.n_tasks) and pop.p_md.shape == (5, scen.K)
+    ev = evaluate(scen, pop, link=link)
+    assert np.shape(ev.objective) == (5,) and bool(np.all(ev.feasible))
+    assert pop[2].site.shape == (scen.n_tasks,) and pop[1:3].site.shape == (2, scen.n_tasks)
+    np.testing.assert_array_equal(Decision.stack([pop[0], pop[1]]).site, pop.site[:2])
+    n, K = scen.n_tasks, scen.K
+    wild = Decision(site=np.full(n, 2), channels=np.full(n, 9.0), p_md=np.ones(K), f_md=np.full(K, 1e12),
+                    p_uav=np.ones(n), f_uav=np.full(n, 1e12))
+    kept = wild.copy()
+    fixed = fz.repair(scen, link, wild, gen)
+    assert bool(evaluate(scen, fixed, link=link).feasible)
+    np.testing.assert_array_equal(wild.site, kept.site)  # the input is not changed
+    assert bool(evaluate(scen, fz.all_local(scen), link=link).feasible)
+    allowed = fz.allowed_sites(scen, link)
+    assert allowed.shape == (n, 3) and allowed[:, 0].all()
+    assert bool(np.all(allowed[np.arange(n), fixed.site]))

@@ -6,6 +6,8 @@ median mission stops strictly inside its path.
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -15,6 +17,8 @@ from compare import report
 from compare.figures import FigureResult, StopNumbers, spread, stop_numbers
 from compare.figures import fig_channel_regime as channels
 from compare.figures import fig_mass
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def tdo(saving_vs_ca, stop_fraction, endpoint=None) -> dict:
@@ -245,13 +249,25 @@ def test_channel_regime_binding_and_comparison():
     assert (pooled["n"], pooled["n_binding"]) == (3, 2) and pooled["binding_share"] == pytest.approx(2 / 3)
     assert pooled["ca_vs_pso_binding"]["mean"] < 0 < pooled["ca_vs_pso"]["max"]
     cmp = channels.comparison(pooled)
-    assert cmp["verdict"] == "confirmed" and cmp["exact_vs_pso_max"] == pytest.approx(1 - 57 / 60)
+    assert not cmp["ca_better_than_pso_where_binding"] and not cmp["paper_30pct_reachable"]
+    assert cmp["exact_vs_pso_max"] == pytest.approx(1 - 57 / 60)
     better = channels.comparison(channels.cell([batch(5, 5.0, 60, 61, 62, 62)]))
-    assert better["verdict"] == "partly confirmed" and not better["ca_worse_than_pso_where_binding"]
+    assert better["ca_better_than_pso_where_binding"] and not better["paper_30pct_reachable"]
     assert not channels.comparison(channels.cell([batch(40, 20.0, 60, 61, 62, 62)]))["available"]
     far = channels.comparison(channels.cell([batch(5, 5.0, 40, 62, 61, 62)]))
-    assert far["verdict"] == "partly confirmed" and not far["paper_30pct_above_any_allocation"]
-    assert channels.comparison(channels.cell([batch(5, 5.0, 40, 60, 62, 62)]))["verdict"] == "refuted"
+    assert far["paper_30pct_reachable"] and far["exact_vs_pso_max"] == pytest.approx(1 - 40 / 61)
+
+
+def test_the_report_quotes_no_number_it_did_not_measure():
+    """report.md had an unsourced "Independent measurement (B = 1 MHz)" with its own
+    numbers, undefined "within xi of final" and "OURS": every number of the channel sentence
+    is ours, xi and every mission name are defined."""
+    summary = json.loads((ROOT / "docs" / "fullrun" / "summary.json").read_text())
+    md = report.markdown(summary)
+    assert "ndependent" not in md and "21.7" not in md
+    assert "xi is PSO's and GA's termination tolerance (`termination.xi`" in md
+    assert "OURS = planner exact, assignment best, stop by the stop search" in md
+    assert md == (ROOT / "docs" / "fullrun" / "report.md").read_text()  # the committed report is this code's
 
 
 # --- summary.json and report.md from synthetic figure results ----------------------------------------
@@ -276,8 +292,8 @@ def test_summary_and_markdown_from_synthetic_figures():
     assert claims["tdo"]["verdict"] == "not reproduced" and claims["tdo"]["why"].startswith("The median mission does not fly")
     assert claims["aco"]["verdict"] == "reproduced"
     assert not claims["ca"]["available"] and not claims["convergence"]["available"]
-    assert summary["mass"]["available"] and summary["channels"]["available"] and summary["channels"]["comparison"]["verdict"] == "confirmed"
+    assert summary["mass"]["available"] and summary["channels"]["available"] and not summary["channels"]["comparison"]["paper_30pct_reachable"]
     md = report.markdown(summary)
-    assert "mission does not fly" in md and "issue" not in md and "md_layout='clustered'" in md and "**confirmed**" in md
+    assert "mission does not fly" in md and "issue" not in md and "md_layout='clustered'" in md and "out of reach of any allocation" in md
     empty = report.build_summary({}, profile=profile, stats=stats, wall_time_s=0.0, db="x", compute_time_s=0.0)
     assert empty["mass"] == {"available": False, "reason": "not run"} and "Not available: not run" in report.markdown(empty)

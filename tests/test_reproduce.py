@@ -385,3 +385,21 @@ def test_no_issue_numbers_in_what_a_user_reads(tiny):
     texts = [(out / "report.md").read_text(), (ROOT / "docs" / "interface.md").read_text()]
     texts += [p.read_text() for p in (ROOT / "compare" / "figures").glob("*.py")]
     assert not any(re.search(r"\bissues? \d+", t) for t in texts)
+
+
+def test_fig5_says_in_how_many_runs_the_channel_budget_binds(tiny):
+    """Fig. 5's points all sat at C = 2.5 unexplained: the figure counts the runs whose
+    offloaded channels use the whole budget N_c, from its own CSV's decisions."""
+    import csv
+
+    out, summary = tiny
+    table = summary["tables"]["fig5"]
+    runs = {}
+    with open(out / "fig5_channels.csv") as f:
+        for row in csv.DictReader(f):
+            used, most = runs.get(row["run"], (0.0, 0))
+            runs[row["run"]] = (used + float(row["channels"]), most + (row["site"] != "MD"))
+    n_c = rep.figure_module("fig5").runs(Context(profile=PROFILES["tiny"])).items[0][1].scenario.build().params.N_c
+    assert table["runs_budget_binds"] == sum(used >= n_c * (1 - 1e-6) for used, _ in runs.values())
+    assert table["most_offloaded"] == max(most for _, most in runs.values())
+

@@ -39,9 +39,7 @@ R_COMMS = (3000, 5000, 8000)
 METHODS = ("exact", "ca", "pso", "ga")
 #: Relative slack of "the budget binds" in the exact optimum.
 BIND_TOL = 1e-6
-#: An independent measurement of the same model (B = 1 MHz): where the budget binds, CA
-#: is 1-5 % worse than PSO on average; exact vs PSO never exceeds 21.7 %.
-INDEPENDENT = {"ca_vs_pso_binding_mean": (-0.05, -0.01), "exact_vs_pso_max": 0.217}
+#: The paper's claim: CA saves "up to 30 %" over PSO (section V-B-2).
 PAPER_CA_SAVING = 0.30
 
 
@@ -90,22 +88,16 @@ def cell(bs: list[dict]) -> dict:
 
 
 def comparison(pooled: dict) -> dict:
-    """Our numbers against the independent measurement: its two findings, (a) CA is worse
-    than PSO on average where the budget binds, (b) exact vs PSO stays below the paper's
-    30 % (so no allocation reaches "up to 30 %"); ``verdict`` "confirmed" (both hold),
-    "partly confirmed" (one) or "refuted" (neither)."""
+    """Our numbers against the paper's "up to 30 %": (a) where the budget binds (where a
+    channel rule can matter), is CA on average better than PSO; (b) does the exact optimum,
+    the most any channel allocation could save over PSO, reach 30 % anywhere.
+    ``paper_30pct_reachable`` is (b); the report states both."""
     ca = pooled["ca_vs_pso_binding"]
     ex = pooled["exact_vs_pso"]
     if not ca.get("n") or not ex.get("n"):
         return {"available": False}
-    lo, hi = INDEPENDENT["ca_vs_pso_binding_mean"]
-    findings = (ca["mean"] < 0, ex["max"] < PAPER_CA_SAVING)
-    verdict = "confirmed" if all(findings) else ("partly confirmed" if any(findings) else "refuted")
-    return {"available": True, "independent": INDEPENDENT, "ca_vs_pso_binding_mean": ca["mean"],
-            "ca_vs_pso_binding_in_independent_range": lo <= ca["mean"] <= hi, "exact_vs_pso_max": ex["max"],
-            "exact_vs_pso_max_below_independent": ex["max"] <= INDEPENDENT["exact_vs_pso_max"],
-            "ca_worse_than_pso_where_binding": findings[0], "paper_30pct_above_any_allocation": findings[1],
-            "verdict": verdict}
+    return {"available": True, "ca_vs_pso_binding_mean": ca["mean"], "ca_better_than_pso_where_binding": ca["mean"] > 0,
+            "exact_vs_pso_max": ex["max"], "paper_30pct_reachable": ex["max"] >= PAPER_CA_SAVING}
 
 
 def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
