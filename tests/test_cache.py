@@ -68,7 +68,7 @@ def test_clear_empties_uavfogs_parts_and_nothing_else(tmp_path, monkeypatch, cap
     code, out, _ = _clear(capsys)
     assert code == 0 and out["removed_files"] == 3
     assert out["parts"] == {"kernels": {"files": 0, "bytes": 0}, "tables": {"files": 0, "bytes": 0}}
-    assert _untouched(files) and cache.is_marked(tmp_path / "tables")
+    assert _untouched(files) and cache.is_part(tmp_path / "tables")
     assert cache.get("tables", "k1", ("a",)) is None
 
 
@@ -108,6 +108,27 @@ def test_clear_removes_a_link_in_a_part_without_following_it(tmp_path, monkeypat
     assert code == 0 and out["removed_files"] == 2
     assert (outside / "keep.txt").read_text() == "keep" and not os.path.lexists(part / "folder-link")
     assert (tmp_path / "c" / "root-link").is_symlink()  # not a part: left alone
+
+
+def test_a_cache_folder_reached_through_a_link_is_cleared_as_itself(tmp_path, monkeypatch, capsys):
+    (tmp_path / "real").mkdir()
+    (tmp_path / "link").symlink_to(tmp_path / "real", target_is_directory=True)
+    monkeypatch.setenv(cache.ENV_VAR, str(tmp_path / "link"))
+    cache.put("tables", "k1", {"a": np.arange(3)})
+    code, out, _ = _clear(capsys)
+    assert code == 0 and out["removed_files"] == 1 and cache.get("tables", "k1", ("a",)) is None
+
+
+def test_a_part_that_is_a_link_is_neither_listed_nor_followed(tmp_path, monkeypatch, capsys):
+    """A marked folder elsewhere, linked into the cache, is not a part: clearing leaves it."""
+    monkeypatch.setenv(cache.ENV_VAR, str(tmp_path / "elsewhere"))
+    cache.put("tables", "k1", {"a": np.arange(3)})
+    monkeypatch.setenv(cache.ENV_VAR, str(tmp_path / "c"))
+    cache.put("mine", "k2", {"a": np.arange(3)})
+    (tmp_path / "c" / "tables").symlink_to(tmp_path / "elsewhere" / "tables", target_is_directory=True)
+    code, out, _ = _clear(capsys)
+    assert code == 0 and out["removed_files"] == 1 and set(out["parts"]) == {"mine"}
+    assert (tmp_path / "elsewhere" / "tables" / "k1.npz").is_file()
 
 
 def test_a_cache_path_that_is_a_file_or_a_link_to_one_is_one_line_exit_2(tmp_path, monkeypatch, capsys):
@@ -207,7 +228,7 @@ def test_numba_uses_the_marked_part_of_a_writable_cache(tmp_path):
     env.update({"PYTHONPATH": str(ROOT), cache.ENV_VAR: str(tmp_path)})
     proc = subprocess.run([sys.executable, "-c", KERNEL_FOLDER], capture_output=True, text=True, env=env, check=True)
     assert json.loads(proc.stdout)["numba"] == str(tmp_path / cache.NUMBA_PART) and proc.stderr == ""
-    assert cache.is_marked(tmp_path / cache.NUMBA_PART)
+    assert cache.is_part(tmp_path / cache.NUMBA_PART)
 
 
 # ---------------------------------------------------------------------------------------

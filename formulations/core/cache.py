@@ -122,11 +122,16 @@ def _make_part(folder: Path) -> None:
 
 
 def is_marked(folder: Path) -> bool:
-    """Whether ``folder`` (not a symbolic link) carries uavfog's marker."""
+    """Whether ``folder`` carries uavfog's marker (ROOT may be a link to a folder)."""
     try:
-        return not folder.is_symlink() and folder.is_dir() and (folder / MARKER).read_text() == MARKER_TEXT
+        return folder.is_dir() and (folder / MARKER).read_text() == MARKER_TEXT
     except (OSError, UnicodeDecodeError):
         return False
+
+
+def is_part(folder: Path) -> bool:
+    """Whether ``folder`` is a part uavfog created: marked, and not a link (a link is never followed)."""
+    return not folder.is_symlink() and is_marked(folder)
 
 
 def use_user_numba_cache() -> None:
@@ -265,7 +270,7 @@ def _parts(root: Path) -> list[Path]:
     """uavfog's parts in ``root``, by name."""
     if not is_marked(root):
         return []
-    return sorted((p for p in root.iterdir() if is_marked(p)), key=lambda p: p.name)
+    return sorted((p for p in root.iterdir() if is_part(p)), key=lambda p: p.name)
 
 
 def _part_files(part: Path) -> list[Path]:
