@@ -89,6 +89,8 @@ def test_nothing_is_written_into_someone_elses_folder(tmp_path, monkeypatch):
     monkeypatch.setenv(cache.ENV_VAR, str(tmp_path))
     cache.put("tables", "k1", {"a": np.arange(3)})
     assert cache.get("tables", "k1", ("a",)) is None
+    with cache.warming():
+        pass
     assert sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*") if p.is_file()) == sorted(
         p.relative_to(tmp_path) for p in files)
 

@@ -57,7 +57,7 @@ from formulations.core.log import get_logger
 log = get_logger(__name__)
 
 ENV_VAR = "UAVFOG_CACHE_DIR"
-#: The file that marks a part as uavfog's (https://bford.info/cachedir/: backup tools skip it).
+#: The file that marks ROOT and each part as uavfog's (https://bford.info/cachedir/: backup tools skip it).
 MARKER = "CACHEDIR.TAG"
 MARKER_TEXT = ("Signature: 8a477f597d28d172789f06886806bc55\n"
                "# This folder is a cache written by uavfog; `uavfog cache --clear` empties it.\n")
@@ -344,10 +344,11 @@ def _exclusive(root: Path):
 @contextlib.contextmanager
 def warming():
     """The shared lock of the user cache folder while kernels compile into it (module doc
-    "Locks"); a folder that cannot hold the lock file is used without it."""
+    "Locks"); a folder that is not uavfog's (nothing is written into it) or cannot hold the
+    lock file is used without it."""
     lock = fasteners.InterProcessReaderWriterLock(str(cache_root() / LOCK_FILE))
     try:
-        acquired = lock.acquire_read_lock()
+        acquired = is_marked(cache_root()) and lock.acquire_read_lock()
     except OSError:
         acquired = False
     try:
