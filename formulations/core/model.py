@@ -39,6 +39,7 @@ from formulations.core.costs import shannon_rate
 from formulations.core.errors import InputError
 from formulations.core.grid import Grid
 from formulations.core.links import free_space_gain, link_model
+from formulations.core.ranges import is_number
 
 SITES = ("MD", "UAV", "DC")
 MD, UAV, DC = 0, 1, 2
@@ -269,11 +270,6 @@ def decision_from_json(obj, scenario: Scenario, *, source: str = "decision") -> 
         if not np.all(np.isfinite(np.array(v, dtype=float))):
             raise InputError(f"{source}: decision.{key}: must hold finite numbers")
     return Decision(site=site_arr, **{k: np.array(v, dtype=float) for k, v in values.items()})
-
-
-def is_number(x) -> bool:
-    """A JSON number: int or float, not bool."""
-    return isinstance(x, (int, float)) and not isinstance(x, bool)
 
 
 # ---------------------------------------------------------------------------------------

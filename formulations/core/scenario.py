@@ -30,12 +30,10 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import re
 from dataclasses import dataclass, fields
 from itertools import chain
 from operator import itemgetter
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
@@ -45,6 +43,7 @@ from formulations.core.grid import Grid, grid_from_cells, load_movingai
 from formulations.core.links import BUILTIN as BUILTIN_LINK_MODELS
 from formulations.core.links import names as link_model_names
 from formulations.core.model import FLIGHT_MODELS, MD_LAYOUTS, Params, Scenario, is_number
+from formulations.core.ranges import Range, is_int, num_text
 from formulations.core.result import make_rng
 
 FORMAT = "uavfog-scenario/1"
@@ -60,58 +59,6 @@ PRESETS: dict[str, Params] = {
     "paper": Params(),
     "small": Params(S=2000.0, K=3, lam=1.0, G=20, N_o_min=60, N_o_max=60),
 }
-
-@dataclass(frozen=True)
-class Range:
-    """The values one parameter accepts (docs/model.md section 10, "accepted range").
-
-    A number in ``[lo, hi]`` (``lo`` excluded when ``lo_open``), a JSON integer when
-    ``integer``, or one of ``choices`` (strings). ``registered``, when set, returns the
-    names accepted at run time (``choices`` are then the built-in ones the docs list, and
-    plug-ins add the rest: link models). ``text()`` is the docs' notation.
-    """
-
-    lo: float | None = None
-    hi: float | None = None
-    lo_open: bool = False
-    integer: bool = False
-    choices: tuple[str, ...] = ()
-    registered: Callable[[], tuple[str, ...]] | None = None
-
-    def check(self, value, where: str):
-        """``value`` as the parameter's Python type, or InputError naming ``where`` and the range."""
-        if self.choices:
-            allowed = self.registered() if self.registered else self.choices
-            if value not in allowed:
-                raise InputError(f"{where}: must be one of {', '.join(allowed)}, got {value!r}")
-            return value
-        if self.integer and not _is_int(value):
-            raise InputError(f"{where}: must be an integer, got {value!r}")
-        if not self.integer and not (is_number(value) and math.isfinite(value)):
-            raise InputError(f"{where}: must be a finite number, got {value!r}")
-        if not self.within(value):
-            raise InputError(f"{where}: must be {'an' if self.integer else 'in'} {self.text()}, got {value!r}")
-        return int(value) if self.integer else float(value)
-
-    def within(self, value):
-        """Whether the number ``value`` lies in ``[lo, hi]`` (``lo`` excluded when ``lo_open``);
-        elementwise for an array (nan is never within)."""
-        low = True if self.lo is None else (value > self.lo if self.lo_open else value >= self.lo)
-        return low & (True if self.hi is None else value <= self.hi)
-
-    def text(self) -> str:
-        """``(0, 1e7]``, ``integer in [1, 2048]``, ``a | b`` (``, or a registered one``)."""
-        if self.choices:
-            return " | ".join(f"`{c}`" for c in self.choices) + (", or a registered one" if self.registered else "")
-        interval = f"{'(' if self.lo_open else '['}{num_text(self.lo)}, {num_text(self.hi)}]"
-        return f"integer in {interval}" if self.integer else interval
-
-
-def num_text(v: float | None) -> str:
-    """A number as the docs write it: ``1e7``, ``0.001``, ``4194304`` (integers exactly)."""
-    short = re.sub(r"e\+?(-?)0*(\d)", r"e\1\2", f"{v:g}")
-    return str(int(v)) if float(short) != v and float(v).is_integer() else short
-
 
 def _positive(hi: float) -> Range:
     return Range(lo=0.0, hi=hi, lo_open=True)
@@ -430,7 +377,7 @@ def from_json_dict(obj) -> Scenario:
     if not isinstance(obj["preset"], str):
         raise InputError("preset: must be a string")
     seed = obj["seed"]
-    if seed is not None and not _is_int(seed):
+    if seed is not None and not is_int(seed):
         raise InputError("seed: must be an integer or null")
     if not isinstance(obj["params"], dict):
         raise InputError("params: must be an object")
@@ -471,10 +418,6 @@ def _check_param(key: str, value, where: str):
     return RANGES[key].check(value, where)
 
 
-def _is_int(x) -> bool:
-    return isinstance(x, int) and not isinstance(x, bool)
-
-
 def _obstacle_cells(value, G: int) -> np.ndarray:
     if not isinstance(value, list):
         raise InputError("obstacles: must be a list of [col, row] pairs")
@@ -488,7 +431,7 @@ def _obstacle_cells(value, G: int) -> np.ndarray:
 
 
 def _obstacle_cell(cell, where: str, G: int) -> list:
-    if not (isinstance(cell, list) and len(cell) == 2 and all(_is_int(v) for v in cell)):
+    if not (isinstance(cell, list) and len(cell) == 2 and all(is_int(v) for v in cell)):
         raise InputError(f"{where}: must be a pair of integers [col, row]")
     if not all(0 <= v < G for v in cell):
         raise InputError(f"{where}: cell {cell} outside the {G}x{G} grid")
@@ -587,7 +530,7 @@ def _task_row(task, where: str, K: int) -> tuple:
     for key in TASK_FIELDS:
         if key not in task:
             raise InputError(f"{where}.{key}: missing field")
-    if not _is_int(task["md"]):
+    if not is_int(task["md"]):
         raise InputError(f"{where}.md: must be an integer MD index")
     if not 0 <= task["md"] < K:
         raise InputError(f"{where}.md: MD {task['md']} does not exist (K = {K})")
