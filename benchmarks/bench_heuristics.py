@@ -27,9 +27,9 @@ from formulations.core.model import links
 from formulations.core.scenario import generate, preset_params
 from heuristics.assignment import ca, ga, pso, ran
 from heuristics.assignment.encoding import Problem, random_channels
-from heuristics.assignment.swarm import Termination
+from formulations.core.termination import Termination
 
-FULL = dict(max_iterations=100, termination=Termination(patience=10**6))
+FULL = dict(termination=Termination(max_iterations=100, patience=10**6))
 
 
 def timed(fn, *args, **kwargs):

@@ -29,6 +29,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from compare.cli import main  # noqa: E402
 from formulations.core.grid import load_movingai  # noqa: E402
+from formulations.core.termination import Termination  # noqa: E402
 from formulations.data import movingai_map  # noqa: E402
 from formulations.paths.graph import components  # noqa: E402
 from heuristics.paths import ompl  # noqa: E402
@@ -73,7 +74,7 @@ def main_bench(repeats: int) -> None:
         for _ in range(repeats):
             clock = time.perf_counter()
             res = ompl.plan(berlin, tuple(free[0]), tuple(free[-1]),
-                            settings=ompl.OmplSettings(max_iterations=10**9, time_limit=limit), rng=1)
+                            settings=ompl.OmplSettings(termination=Termination(max_iterations=10**9, time_limit=limit)), rng=1)
             walls.append(time.perf_counter() - clock)
         print(f"ompl time_limit {limit} s: status {res.status}, wall max {max(walls):.3f} s "
               f"(target <= {1.1 * limit + 0.5:.3f} s)")

@@ -46,6 +46,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from compare.planner_arena import BenchmarkDatabase  # noqa: E402
 from formulations.core.grid import Grid, load_movingai, load_movingai_scen  # noqa: E402
+from formulations.core.termination import Termination  # noqa: E402
 from formulations.data import MAPS, movingai_dir, movingai_map, movingai_scen  # noqa: E402
 from formulations.paths import euclid as paths_euclid, exact as paths_exact  # noqa: E402
 from heuristics.paths import ompl as paths_ompl  # noqa: E402
@@ -293,7 +294,7 @@ def ompl_gap(instances, recorder: Recorder) -> list[str]:
         bounds.append(res.length)
     lines = [f"OMPL (1 s) length vs Euclidean bound on {len(bounds)} paper grids (target within 0.5 %):"]
     for planner in sorted(paths_ompl.PLANNERS):
-        settings = paths_ompl.OmplSettings(planner=planner, max_iterations=None, time_limit=1.0)
+        settings = paths_ompl.OmplSettings(planner=planner, termination=Termination(time_limit=1.0))
         gaps = []
         for k, ((grid, s, g), bound) in enumerate(zip(instances, bounds)):
             res = paths_ompl.plan(grid, s, g, settings=settings, rng=k)

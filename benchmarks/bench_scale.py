@@ -10,7 +10,7 @@ including the C/C++ solvers' memory (HiGHS, IPOPT), which ``tracemalloc`` would 
 Times are the methods' own ``solve_time_s``. The gap is ``(S - LB) / LB``, LB the largest
 certified lower bound of relax, exact and best on the batch.
 
-PSO's stop (``heuristics.assignment.swarm.Termination``: absolute xi = 0.01 over 5
+PSO's stop (``formulations.core.termination.Termination``: absolute xi = 0.01 over 5
 iterations) is diagnosed by extra PSO runs per batch with the same seed: ``pso-100``
 (xi = 0: all 100 iterations) and, with ``--long-pso``, ``pso-1000`` (xi = 0, 1000
 iterations); their gaps show whether stopping later would help. ``--sizes`` and
@@ -38,7 +38,7 @@ from formulations import registry  # noqa: E402
 #: Diagnostic PSO variants: name -> settings overrides.
 PSO_VARIANTS = {"pso-100": {"termination": {"xi": 0.0}}}
 #: With ``--long-pso`` also: 1000 iterations.
-LONG_PSO = {"pso-1000": {"termination": {"xi": 0.0}, "max_iterations": 1000}}
+LONG_PSO = {"pso-1000": {"termination": {"xi": 0.0, "max_iterations": 1000}}}
 
 
 def _status_kb(field: str) -> int:

@@ -9,7 +9,6 @@ Each function logs one INFO line saying what it runs (``formulations.core.log``)
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +23,7 @@ from formulations.core.log import get_logger
 from formulations.core.model import Decision, Evaluation, Scenario, decision_from_json
 from formulations.core.model import evaluate as model_evaluate
 from formulations.core.result import SolveResult
+from formulations.core.termination import check_time_limit
 from formulations.mission import global_stop
 from formulations.mission import run as mission_run
 from formulations.mission import search as stop_search
@@ -61,14 +61,6 @@ def make_scenario(preset: str = "paper", seed: int | None = None, *, eps: float 
     return scen
 
 
-def check_time_limit(time_limit: float | None, name: str = "time_limit") -> float | None:
-    if time_limit is None:
-        return None
-    if isinstance(time_limit, bool) or not isinstance(time_limit, (int, float)) or not (math.isfinite(time_limit) and time_limit > 0):
-        raise InputError(f"{name}: must be a finite number > 0, got {time_limit}")
-    return float(time_limit)
-
-
 def check_point(scenario: Scenario, point, name: str = "at") -> np.ndarray | None:
     """A position in metres inside the area and in a free cell (docs/interface.md section 1)."""
     if point is None:
@@ -84,7 +76,7 @@ def solve(scenario: Scenario, method: str = "best", *, at=None, options: dict | 
     """One registered assignment method on one batch at one UAV position (default: the start)."""
     spec = registry.get("assignment", method)
     q = check_point(scenario, at)
-    settings = method_options.method_settings(spec, options, time_limit=check_time_limit(time_limit), option=option)
+    settings = method_options.method_settings(spec, options, time_limit=time_limit, option=option)
     where = scenario.uav_start if q is None else q
     log.info("solve: %s on %d tasks, K=%d MDs, UAV at (%.6g, %.6g), seed %s, settings %s",
              spec.name, scenario.n_tasks, scenario.K, where[0], where[1], seed, settings)
@@ -123,7 +115,7 @@ def plan(where: Grid | Scenario, planner: str, *, start=None, goal=None, options
     cls = spec.settings_class()
     derived = {"phi": phi} if cls is not None and "phi" in {i.key for i in method_options.describe(cls)} else {}
     settings = method_options.method_settings(spec, {**derived, **method_options.nested(options, option)},
-                                              time_limit=check_time_limit(time_limit), option=option)
+                                              time_limit=time_limit, option=option)
     log.info("plan: %s from cell %s to cell %s on a %dx%d grid with %d blocked cells, seed %s, settings %s",
              spec.name, first, last, grid.width, grid.height, int(grid.blocked.sum()), seed, settings)
     result = spec.entry(grid, first, last, settings=settings, rng=seed)

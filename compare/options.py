@@ -3,13 +3,16 @@
 ``--option KEY=VALUE`` (``solve``, ``plan``) and ``--assign-option``, ``--planner-option``,
 ``--stop-option`` (``mission``) set fields of the method's settings dataclass
 (``formulations.registry``): ``KEY`` is a field name, dots reach into a nested settings
-dataclass (``relax.n_levels=300``, ``termination.patience=3``); ``VALUE`` is a JSON literal (``20``,
-``0.5``, ``true``, ``null``, ``[1, 2]``, ``"text"``), else a Python literal (``True``,
-``None``, ``(1, 2)``), else the bare text as a string (``solver=HIGHS``). Every value is
-checked against the field's type (int, float, bool, str, tuple, optional, nested settings)
-before the dataclass is built: an unknown key or a value of the wrong type is an
-``InputError`` (exit 2) naming the option, the key and the valid keys (with a close match
-when there is one). The same checks apply to ``options={...}`` of ``import uavfog``.
+dataclass (``relax.n_levels=300``, ``termination.patience=3``; of a nested group only the
+fields the method uses, ``formulations.core.settings.uses``); ``VALUE`` is a JSON literal
+(``20``, ``0.5``, ``true``, ``null``, ``[1, 2]``, ``"text"``), else a Python literal
+(``True``, ``None``, ``(1, 2)``), else the bare text as a string (``solver=SCS``). Every
+value is checked against the field's type (int, float, bool, str, tuple, optional, nested
+settings) before the dataclass is built, and the dataclass checks its range when it is
+built (``formulations.core.settings``): an unknown key, a value of the wrong type or out of
+range is an ``InputError`` (exit 2) naming the option and the key (for an unknown key the
+valid keys, with the one most likely meant: ``closest_key``). The same checks apply to
+``options={...}`` of ``import uavfog``.
 """
 
 from __future__ import annotations
@@ -19,20 +22,24 @@ import difflib
 import math
 import types
 import typing
-from dataclasses import MISSING, dataclass, fields, is_dataclass, replace
+from dataclasses import dataclass, fields, is_dataclass, replace
 
 from formulations import registry
 from formulations.core import jsonfile
+from formulations.core import settings as settings_rules
 from formulations.core.errors import InputError, one_line
+from formulations.core.settings import SettingError
 
 
 @dataclass(frozen=True)
 class SettingInfo:
-    """One settings field, nested fields flattened to a dotted ``key``."""
+    """One settings field, nested fields flattened to a dotted ``key``; ``range``: what it
+    accepts (``formulations.core.settings.accepted``)."""
 
     key: str
     type: str
     default: object
+    range: str = ""
 
 
 def parse_value(text: str):
@@ -84,24 +91,31 @@ def _put(values: dict, path: list[str], value, option: str) -> None:
     _put(inner, rest, value, option)
 
 
-def check_values(cls, values: dict, option: str = "--option", *, method: str | None = None, prefix: str = "") -> dict:
-    """``values`` checked against the fields of dataclass ``cls`` (module doc); returns them
-    converted (ints for float fields become floats, lists become tuples), a nested group as
-    its field's default with the given keys replaced."""
+def check_values(cls, values: dict, option: str = "--option", *, method: str | None = None, prefix: str = "",
+                 root=None, allowed=None) -> dict:
+    """``values`` checked against the fields of dataclass ``cls`` (module doc; ``allowed``:
+    the field names a nested group offers, None for all); returns them converted (ints for
+    float fields become floats, lists become tuples), a nested group as its field's default
+    with the given keys replaced. Messages name keys from the top (``root``, default
+    ``cls``) with ``prefix``."""
+    root = cls if root is None else root
     hints = typing.get_type_hints(cls)
-    defaults = {f.name: _default(f) for f in fields(cls)}
+    by_name = {f.name: f for f in fields(cls) if allowed is None or f.name in allowed}
     out = {}
     for key, value in values.items():
-        if key not in defaults:
-            raise InputError(_unknown_key(cls, prefix, key, option, method))
+        if key not in by_name:
+            raise InputError(_unknown_key(root, f"{prefix}{key}", option, method))
         typ = hints[key]
         group = _dataclass_of(typ)
         if group is not None and isinstance(value, dict):
-            inner = check_values(group, value, option, method=method, prefix=f"{prefix}{key}.")
-            base = defaults[key]
-            out[key] = _construct(replace, base, inner, option) if is_dataclass(base) else _construct(group, None, inner, option)
+            f = by_name[key]
+            inner = check_values(group, value, option, method=method, prefix=f"{prefix}{key}.", root=root,
+                                 allowed=settings_rules.uses(f))
+            base = settings_rules.default_of(f)
+            out[key] = (_construct(replace, base, inner, option, f"{prefix}{key}.") if is_dataclass(base)
+                        else _construct(group, None, inner, option, f"{prefix}{key}."))
         elif group is not None and value is not None and not is_dataclass(value):
-            keys = ", ".join(f"{prefix}{key}.{i.key}" for i in describe(group))
+            keys = ", ".join(i.key for i in describe(root) if i.key.startswith(f"{prefix}{key}."))
             raise InputError(f"{option}: {prefix}{key} is a group of settings: set its keys ({keys})")
         else:
             out[key] = _coerce(value, typ, f"{prefix}{key}", option)
@@ -111,10 +125,7 @@ def check_values(cls, values: dict, option: str = "--option", *, method: str | N
 def build(cls, values: dict | None, option: str = "--option", *, method: str | None = None):
     """The dataclass ``cls`` from checked ``values`` (defaults elsewhere)."""
     checked = check_values(cls, nested(values, option), option, method=method)
-    try:
-        return registry.build_settings(cls, checked)
-    except (ValueError, TypeError) as exc:  # the dataclass's own checks (__post_init__)
-        raise InputError(f"{option}: {one_line(exc)}") from None
+    return _construct(lambda **given: registry.build_settings(cls, given), None, checked, option)
 
 
 def method_settings(spec: registry.MethodSpec, values: dict | None, *, time_limit: float | None = None,
@@ -122,48 +133,61 @@ def method_settings(spec: registry.MethodSpec, values: dict | None, *, time_limi
     """The settings of a registered method from checked ``values`` and a time limit
     (``MethodSpec.make_settings``); None for a method without settings and no values."""
     values = nested(values, option)
+    time_limit = spec.time_limit(time_limit)
     cls = spec.settings_class()
     if cls is None and values:
         raise InputError(f"{option}: method {spec.name!r} takes no settings, got {', '.join(sorted(values))}")
     checked = {} if cls is None else check_values(cls, values, option, method=spec.name)
     try:
         return spec.make_settings(checked, time_limit=time_limit)
+    except SettingError as exc:
+        raise InputError(f"{option}: {exc.key}: {exc.reason}") from None
     except InputError:
         raise
     except (ValueError, TypeError) as exc:
         raise InputError(f"{option}: {one_line(exc)}") from None
 
 
-def _default(f):
-    if f.default is not MISSING:
-        return f.default
-    return f.default_factory() if f.default_factory is not MISSING else None
-
-
-def _construct(make, base, values: dict, option: str):
-    """``replace(base, **values)`` or ``cls(**values)``; the dataclass's own checks as InputError."""
+def _construct(make, base, values: dict, option: str, prefix: str = ""):
+    """``make(base, **values)`` (``replace``, ``build_settings``) or ``make(**values)``;
+    what the settings refuse as InputError naming ``option`` and the dotted key."""
     try:
         return make(base, **values) if base is not None else make(**values)
-    except (ValueError, TypeError) as exc:
+    except SettingError as exc:
+        raise InputError(f"{option}: {prefix}{exc.key}: {exc.reason}") from None
+    except (ValueError, TypeError) as exc:  # a plug-in's own checks (__post_init__)
         raise InputError(f"{option}: {one_line(exc)}") from None
 
 
 def describe(cls) -> list[SettingInfo]:
-    """Every field of dataclass ``cls`` with its type and default, nested groups flattened."""
+    """Every field of dataclass ``cls`` with its type, default and range, nested groups
+    flattened to the fields the method uses (``formulations.core.settings.uses``)."""
     if cls is None:
         return []
     hints = typing.get_type_hints(cls)
     out = []
     for f in fields(cls):
-        default = _default(f)
+        default = settings_rules.default_of(f)
         group = _dataclass_of(hints[f.name])
         if group is not None and (default is None or is_dataclass(default)):
+            offered = settings_rules.uses(f)
             for inner in describe(group):
+                if offered is not None and inner.key.split(".")[0] not in offered:
+                    continue
                 value = _dotted(default, inner.key) if is_dataclass(default) else inner.default
-                out.append(SettingInfo(f"{f.name}.{inner.key}", inner.type, value))
+                needed = inner.key in f.metadata.get("needs", ())
+                text = settings_rules.accepted(_field(group, inner.key), required=True) if needed else inner.range
+                text = "; ".join([text, *(r.text for r in settings_rules.nested_rules(f, inner.key))])
+                kind = inner.type.removesuffix(" | None") if needed else inner.type
+                out.append(SettingInfo(f"{f.name}.{inner.key}", kind, value, text))
         else:
-            out.append(SettingInfo(f.name, type_name(hints[f.name]), default))
+            out.append(SettingInfo(f.name, type_name(hints[f.name]), default, settings_rules.accepted(f)))
     return out
+
+
+def _field(cls, key: str):
+    """The field of dataclass ``cls`` named by the one-part ``key``."""
+    return next(f for f in fields(cls) if f.name == key)
 
 
 def _dotted(obj, key: str):
@@ -253,12 +277,27 @@ def _as(value, typ):
     raise _Mismatch
 
 
-def _unknown_key(cls, prefix: str, key: str, option: str, method: str | None) -> str:
+def _unknown_key(cls, key: str, option: str, method: str | None) -> str:
+    where = f"method {method!r}" if method else cls.__name__
     if not fields(cls):
-        return f"{option}: {f'method {method!r}' if method else cls.__name__} takes no settings, got {prefix}{key}"
-    close = difflib.get_close_matches(key, [f.name for f in fields(cls)], n=1)
-    where = f" of method {method!r}" if method else f" of {cls.__name__}"
-    hint = f" (did you mean {prefix}{close[0]}?)" if close else ""
-    valid = ", ".join(prefix + i.key for i in describe(cls)) or "none"
-    return f"{option}: unknown setting {prefix}{key}{where}{hint}; valid keys: {valid}"
+        return f"{option}: {where} takes no settings, got {key}"
+    valid = [i.key for i in describe(cls)]
+    close = closest_key(key, valid)
+    hint = f" (did you mean {close}?)" if close else ""
+    return f"{option}: unknown setting {key} of {where}{hint}; valid keys: {', '.join(valid) or 'none'}"
 
+
+def closest_key(key: str, valid: list[str]) -> str | None:
+    """The valid dotted key ``key`` most likely meant: one whose last part is ``key``'s last
+    part (``patience`` -> ``termination.patience``), else the closest whole key, else the
+    key whose last part is closest to ``key``'s."""
+    last = key.rsplit(".", 1)[-1]
+    same = [v for v in valid if v.rsplit(".", 1)[-1] == last]
+    if same:
+        return same[0]
+    whole = difflib.get_close_matches(key, valid, n=1)
+    if whole:
+        return whole[0]
+    tails = {v.rsplit(".", 1)[-1]: v for v in reversed(valid)}
+    near = difflib.get_close_matches(last, list(tails), n=1)
+    return tails[near[0]] if near else None

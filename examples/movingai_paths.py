@@ -25,8 +25,8 @@ from formulations.data import movingai_map, movingai_scen
 
 MAP = "Boston_0_256"
 BUCKETS = (10, 20, 30)
-SETTINGS = {"exact": {}, "octile": {"octile": True}, "aco": {"n_ants": 10, "max_iterations": 30},
-            "ompl": {"max_iterations": 5000, "time_limit": 10.0}, "euclid": {}}
+SETTINGS = {"exact": {}, "octile": {"octile": True}, "aco": {"n_ants": 10, "termination": {"max_iterations": 30}},
+            "ompl": {"termination": {"max_iterations": 5000, "time_limit": 10.0}}, "euclid": {}}
 COLOURS = {"exact": "tab:blue", "aco": "tab:orange", "ompl": "tab:green", "euclid": "black"}
 
 

@@ -20,19 +20,25 @@ proven lower bound on S*(q)), ``stochastic`` (the answer depends on ``rng``), ``
 callback=None)``: the stop search replays its seeded runs along a range piece instead of
 solving every slot; the contract is ``heuristics.assignment.replay``'s, docs/tdo.md
 "Declaring replay"), ``bound_only`` (the method returns a bound, no decision or path: a
-mission cannot use it, ``formulations.mission.run``). A method takes a time limit when its
-settings have a top-level ``time_limit`` field (seconds, the whole call); an iteration
-budget is always ``max_iterations``.
+mission cannot use it, ``formulations.mission.run``). A method's settings derive from
+``formulations.core.settings.Settings`` (every field with its range, checked where the
+settings are made); what stops it is their ``termination``
+(``formulations.core.termination``): a method takes a time limit when that reads
+``time_limit`` (seconds, the whole call), and an iteration budget is always
+``termination.max_iterations``. Before a method runs, ``check_allocation`` refuses
+settings that would allocate more than the cap on this problem.
 """
 
 from __future__ import annotations
 
 import importlib
-from dataclasses import dataclass, field, fields, is_dataclass, replace
+from dataclasses import dataclass, field, fields, is_dataclass
 from functools import partial
 
 from formulations.core.errors import InputError, MethodError, UavfogError
 from formulations.core.plugins import load_entry_points
+from formulations.core.settings import check_allocation, problem_sizes
+from formulations.core.termination import check_time_limit, takes_time_limit, with_time_limit
 
 KINDS = ("assignment", "planner")
 ENTRY = {"assignment": "solve", "planner": "plan"}
@@ -100,25 +106,41 @@ class MethodSpec:
     def make_settings(self, values: dict | None = None, *, time_limit: float | None = None):
         """Settings from plain values (nested dataclasses as dicts), defaults elsewhere.
 
-        ``time_limit`` (seconds) goes where the settings keep theirs (``with_time_limit``);
-        InputError when the method takes none. Returns None for a method without settings
-        and no values.
+        ``time_limit`` (seconds) becomes ``termination.time_limit``
+        (``termination.with_time_limit``); InputError when the method takes none. Returns
+        None for a method without settings and no values.
         """
+        time_limit = self.time_limit(time_limit)
         cls = self.settings_class()
         if cls is None:
             if values:
                 raise InputError(f"method {self.name!r} takes no settings, got {sorted(values)}")
-            if time_limit is not None:
-                raise InputError(f"method {self.name!r} takes no time limit")
             return None
         settings = build_settings(cls, values or {})
         return settings if time_limit is None else with_time_limit(settings, time_limit, method=self.name)
+
+    def check_allocation(self, settings, sizes: dict[str, int]) -> None:
+        """What ``settings`` (None: the defaults) would allocate on a problem of ``sizes``,
+        refused above the cap (``formulations.core.settings.check_allocation``)."""
+        cls = self.settings_class()
+        if settings is None and cls is not None:
+            settings = cls()
+        check_allocation(settings, sizes, f"method {self.name!r}")
+
+    def time_limit(self, value, name: str = "time_limit") -> float | None:
+        """``value`` checked as this method's time limit (``termination.check_time_limit``,
+        errors naming ``name``); InputError when the method takes none."""
+        value = check_time_limit(value, name)
+        if value is not None and not takes_time_limit(self.settings_class()):
+            raise InputError(f"{name}: method {self.name!r} takes no time limit")
+        return value
 
 
 def _solve(spec: MethodSpec, scenario, **kwargs):
     """An assignment method's ``solve(scenario, at=, settings=, rng=, callback=)``, vetted."""
     from formulations import gate
 
+    spec.check_allocation(kwargs.get("settings"), problem_sizes(scenario=scenario))
     result = gate.call(spec, spec.raw_entry(), scenario, **kwargs)
     return gate.vet(spec, scenario, kwargs.get("at"), result)
 
@@ -128,6 +150,7 @@ def _plan(spec: MethodSpec, grid, start, goal, **kwargs):
     settings' turn exponent ``phi``, the default 2 without settings)."""
     from formulations import gate
 
+    spec.check_allocation(kwargs.get("settings"), problem_sizes(grid=grid))
     result = gate.call(spec, spec.raw_entry(), grid, start, goal, **kwargs)
     phi = getattr(kwargs.get("settings"), "phi", 2.0)
     return gate.vet_path(spec, grid, tuple(int(v) for v in start), tuple(int(v) for v in goal), result, phi=phi)
@@ -174,13 +197,6 @@ def build_settings(cls, values: dict):
             value = tuple(value)
         kwargs[f.name] = value
     return cls(**kwargs)
-
-
-def with_time_limit(settings, time_limit: float, *, method: str = "method"):
-    """``settings`` with its top-level ``time_limit`` set (InputError when it has none)."""
-    if "time_limit" not in {f.name for f in fields(settings)}:
-        raise InputError(f"method {method!r} takes no time limit")
-    return replace(settings, time_limit=time_limit)
 
 
 _TABLE: dict[tuple[str, str], MethodSpec] = {}

@@ -2,30 +2,40 @@
 
 The scenario factory is ``compare.testing.make_scenario`` (the one users get); here live
 the shipped Moving AI maps, random ``paper`` grids and the path checks of the planner
-tests, random UAV positions, and the cheap heuristic settings of the mission tests.
+tests, random UAV positions, the cheap heuristic settings of the mission tests, the
+command line run in this process (``run_cli``) and the repository's scripts as modules
+(``load_script``).
 """
 
 from __future__ import annotations
 
+import contextlib
+import importlib.util
+import io
+import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from compare.cli import main
 from formulations.core.grid import Grid
 from formulations.core.model import trajectory_value
+from formulations.core.termination import Termination
 from formulations.data import movingai_dir
 from heuristics.assignment import ca, pso
 
 #: The Moving AI maps shipped in the package.
 MOVINGAI = movingai_dir()
+#: The repository's scripts (``scripts/``).
+SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
 
 #: CA stopped after 8 iterations: the stop and global searches solve many positions, and
 #: their tests compare two searches run with the same settings, not CA's quality.
-FAST_CA = ca.CaSettings(max_iterations=8)
+FAST_CA = ca.CaSettings(termination=Termination(max_iterations=8, patience=5))
 #: 12 iterations: runs long enough for the replay tests to have steps worth replaying.
-REPLAY_CA = ca.CaSettings(max_iterations=12)
-REPLAY_PSO = pso.PsoSettings(max_iterations=12)
+REPLAY_CA = ca.CaSettings(termination=Termination(max_iterations=12, patience=5))
+REPLAY_PSO = pso.PsoSettings(termination=Termination(max_iterations=12, patience=5))
 
 
 def paper_grid(rng: np.random.Generator, size: int = 100) -> Grid:
@@ -108,3 +118,21 @@ def dist_info(site: Path, dist: str, version: str = "0.1", *, entry_points: str 
     if record is not None:
         (info / "RECORD").write_text("".join(f"{f},,\n" for f in (*record, f"{info.name}/METADATA", f"{info.name}/RECORD")))
     return info
+
+
+def load_script(name: str):
+    """The module ``scripts/NAME.py``, its folder on ``sys.path`` as when it is run."""
+    if str(SCRIPTS) not in sys.path:
+        sys.path.insert(0, str(SCRIPTS))
+    spec = importlib.util.spec_from_file_location(name, SCRIPTS / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def run_cli(*argv) -> tuple[int, str, str]:
+    """``uavfog ARGV`` in this process (``compare.cli.main``): exit code, stdout, stderr."""
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main([str(a) for a in argv])
+    return code, out.getvalue(), err.getvalue()

@@ -8,15 +8,16 @@ import pytest
 from formulations.paths import exact as pe
 from formulations.core.errors import InfeasibleError, InputError
 from formulations.core.grid import Grid, load_movingai
+from formulations.core.termination import Termination
 from heuristics.paths import aco
 from tests.support import MOVINGAI, assert_grid_path, assert_scored, connected_pair, paper_grid
 
-FAST = aco.AcoSettings(max_iterations=25)
+FAST = aco.AcoSettings(termination=Termination(max_iterations=25))
 
 
 def test_defaults_are_the_papers_parameters():
     s = aco.AcoSettings()
-    assert (s.rho, s.ph0, s.heuristic_weight, s.max_iterations) == (0.25, 3.8, 2.5, 200)
+    assert (s.rho, s.ph0, s.heuristic_weight, s.termination.max_iterations) == (0.25, 3.8, 2.5, 200)
 
 
 def test_exact_r_is_a_lower_bound_on_aco_paths_of_paper_grids():
@@ -38,14 +39,14 @@ def test_turn_cost_exponent_reaches_the_objective():
     rng = np.random.default_rng(2)
     grid = paper_grid(rng, size=40)
     start, goal = connected_pair(rng, grid, 15, 30)
-    res = aco.plan(grid, start, goal, settings=aco.AcoSettings(max_iterations=10, phi=0.0), rng=0)
+    res = aco.plan(grid, start, goal, settings=aco.AcoSettings(termination=Termination(max_iterations=10), phi=0.0), rng=0)
     assert res.R == pytest.approx(res.length + res.turns)
 
 
 def test_on_a_real_map():
     grid = load_movingai(MOVINGAI / "Boston_0_256.map")
     start, goal = connected_pair(np.random.default_rng(0), grid, 40, 80)
-    res = aco.plan(grid, start, goal, settings=aco.AcoSettings(max_iterations=10), rng=1)
+    res = aco.plan(grid, start, goal, settings=aco.AcoSettings(termination=Termination(max_iterations=10)), rng=1)
     assert_grid_path(grid, res.path, start, goal)
     assert pe.plan(grid, start, goal).R <= res.R + 1e-9
 
@@ -58,8 +59,8 @@ def test_same_seed_same_path_and_history():
     again = aco.plan(grid, start, goal, settings=FAST, rng=np.random.default_rng(5))
     np.testing.assert_array_equal(first.path, again.path)
     assert first.history == again.history and first.seed == 5
-    other = aco.plan(grid, start, goal, settings=aco.AcoSettings(max_iterations=1), rng=6)
-    single = aco.plan(grid, start, goal, settings=aco.AcoSettings(max_iterations=1), rng=5)
+    other = aco.plan(grid, start, goal, settings=aco.AcoSettings(termination=Termination(max_iterations=1)), rng=6)
+    single = aco.plan(grid, start, goal, settings=aco.AcoSettings(termination=Termination(max_iterations=1)), rng=5)
     assert not np.array_equal(other.path, single.path)
 
 
@@ -68,7 +69,7 @@ def test_dead_ends_are_left_by_backtracking():
     blocked = np.zeros((9, 9), dtype=bool)
     blocked[1::2, :8] = True
     grid = Grid(blocked, 1.0)
-    res = aco.plan(grid, (0, 0), (8, 0), settings=aco.AcoSettings(max_iterations=5), rng=0)
+    res = aco.plan(grid, (0, 0), (8, 0), settings=aco.AcoSettings(termination=Termination(max_iterations=5)), rng=0)
     assert_grid_path(grid, res.path, (0, 0), (8, 0))
     assert res.R == pytest.approx(pe.plan(grid, (0, 0), (8, 0)).R)  # the only simple path
 

@@ -8,6 +8,7 @@ import pytest
 from formulations.assignment import best, exact, relax
 from formulations.core.model import MD, Decision, evaluate, links, site_costs
 from formulations.core.feasibility import excess_tasks, max_uav_tasks, scale_into_budget, uniform_continuous
+from formulations.core.termination import Termination
 from compare.testing import make_scenario
 from tests.support import random_position
 
@@ -36,7 +37,7 @@ def test_best_with_binding_budgets_is_within_one_percent():
 def test_best_time_limit_never_claims_optimality():
     scen = make_scenario("paper", 1, R_comm=8000.0)
     q = np.array([5000.0, 5000.0])
-    res = best.solve(scen, at=q, settings=best.BestSettings(time_limit=1e-3), rng=0)
+    res = best.solve(scen, at=q, settings=best.BestSettings(termination=Termination(time_limit=1e-3)), rng=0)
     assert res.status == "time_limit"  # 1 ms cannot certify a paper batch with binding budgets
     ev = evaluate(scen, res.decision, q)  # best always holds an incumbent (its heuristic start)
     assert ev.feasible and res.objective == pytest.approx(float(ev.objective), rel=1e-12)

@@ -9,7 +9,7 @@ from scipy.stats import gamma
 from formulations.core.model import MD, links
 from heuristics.assignment import ca
 from heuristics.assignment.encoding import offloaded_mask
-from heuristics.assignment.swarm import Termination
+from formulations.core.termination import Termination
 from compare.testing import make_scenario
 
 
@@ -86,7 +86,7 @@ def test_gamma_channels_follow_the_weights_when_no_bound_binds():
 def test_ca_decision_channels_are_the_rule_of_its_offloaded_tasks():
     scen = make_scenario("paper", 7)
     q = scen.mds[int(np.argmax(np.bincount(scen.task_md, minlength=scen.K)))]
-    res = ca.solve(scen, at=q, settings=ca.CaSettings(max_iterations=10), rng=4)
+    res = ca.solve(scen, at=q, settings=ca.CaSettings(termination=Termination(max_iterations=10, patience=5)), rng=4)
     off = offloaded_mask(res.decision.site[None])
     assert off.any()
     assert np.allclose(res.decision.channels, ca.gamma_channels(scen, off)[0])

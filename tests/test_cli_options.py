@@ -96,7 +96,8 @@ def test_tuples_and_optional_fields():
 def test_describe_flattens_nested_settings_with_their_defaults():
     rows = {i.key: (i.type, i.default) for i in options.describe(PsoSettings)}
     assert rows["n_particles"] == ("int", PsoSettings().n_particles)
-    assert rows["termination.patience"] == ("int", PsoSettings().termination.patience)
+    assert rows["termination.patience"] == ("int | None", PsoSettings().termination.patience)
+    assert rows["termination.max_iterations"] == ("int", PsoSettings().termination.max_iterations)
     assert rows["termination.xi_relative"] == ("float | None", None)
     assert "termination" not in rows
 
@@ -109,7 +110,7 @@ def test_describe_flattens_nested_settings_with_their_defaults():
 def test_option_changes_the_result_and_the_same_options_repeat_it(paper, capsys):
     base = cli_json(capsys, "solve", paper, "--method", "pso", "--seed", "1")
     argv = ("solve", paper, "--method", "pso", "--seed", "1", "--option", "n_particles=3", "--option",
-            "max_iterations=2")
+            "termination.max_iterations=2")
     small_swarm = cli_json(capsys, *argv)
     assert small_swarm["iterations"] == 2 and len(small_swarm["history"]) == 2
     assert base["iterations"] != 2
@@ -118,7 +119,7 @@ def test_option_changes_the_result_and_the_same_options_repeat_it(paper, capsys)
 
 
 def test_planner_option_reaches_aco(small, capsys):
-    res = cli_json(capsys, "plan", small, "--planner", "aco", "--seed", "2", "--option", "max_iterations=3", "--option", "n_ants=2")
+    res = cli_json(capsys, "plan", small, "--planner", "aco", "--seed", "2", "--option", "termination.max_iterations=3", "--option", "n_ants=2")
     assert res["iterations"] == 3 and len(res["history"]) == 3
 
 
@@ -131,7 +132,7 @@ def test_option_octile_is_the_octile_flag(small, capsys):
 def test_mission_assign_option_reaches_the_assignment(paper, capsys):
     argv = ("mission", paper, "--method", "ca", "--seed", "3")
     base = cli_json(capsys, *argv)
-    weak = cli_json(capsys, *argv, "--assign-option", "n_particles=1", "--assign-option", "max_iterations=1")
+    weak = cli_json(capsys, *argv, "--assign-option", "n_particles=1", "--assign-option", "termination.max_iterations=1")
     assert weak["S_at_stop"] != base["S_at_stop"]
 
 
@@ -145,7 +146,7 @@ def test_mission_assign_option_reaches_the_assignment(paper, capsys):
     (["mission", "{s}", "--assign-option", "n_particles=0.5"], ["--assign-option: n_particles: expected int"]),
     (["mission", "{s}", "--stop-option", "jobs=0"], ["--stop-option", "jobs"]),
     (["mission", "{s}", "--stop-option", "serach=scan"], ["did you mean search"]),
-    (["mission", "{s}", "--planner-option", "max_iterations=2"], ["--planner-option: the straight path takes no settings"]),
+    (["mission", "{s}", "--planner-option", "termination.max_iterations=2"], ["--planner-option: the straight path takes no settings"]),
 ])
 def test_bad_options_exit_2_naming_the_key(small, capsys, argv, fragments):
     code, out, err = cli(capsys, *[a.format(s=small) for a in argv])
@@ -176,7 +177,8 @@ def test_methods_lists_the_example_plugin_from_its_entry_point(tmp_path):
                           env=env, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     greedy = next(m for m in json.loads(proc.stdout)["methods"] if m["name"] == "greedy")
-    assert greedy["module"] == "uavfog_greedy" and greedy["settings"] == [{"key": "channel_share", "type": "float", "default": 1.0}]
+    assert greedy["module"] == "uavfog_greedy" and greedy["settings"] == [
+        {"key": "channel_share", "type": "float", "default": 1.0, "range": "(0, 10]"}]
 
 
 def test_methods_human_output_is_a_table(capsys):

@@ -8,6 +8,7 @@ import pytest
 from formulations.assignment import exact, nlp, relax
 from formulations.core.model import evaluate, links
 from formulations.core.feasibility import allowed_sites, max_uav_tasks
+from formulations.core.termination import Termination
 from compare.testing import make_scenario
 
 
@@ -74,7 +75,7 @@ def test_exact_is_feasible_and_bounded_on_paper_batches(seed):
 def test_time_limit_is_reported_never_as_optimal():
     scen = make_scenario("paper", 1, R_comm=8000.0)
     q = np.array([5000.0, 5000.0])
-    res = exact.solve(scen, at=q, settings=exact.ExactSettings(time_limit=1e-3))
+    res = exact.solve(scen, at=q, settings=exact.ExactSettings(termination=Termination(time_limit=1e-3)))
     assert res.status == "time_limit"
     # the limit may strike before or after an incumbent: either no answer at all, or a certified one
     if res.decision is None:

@@ -161,10 +161,10 @@ def test_uavfog_functions_give_the_commands_answers(tmp_path, capsys):
     scen = uavfog.scenario("small", seed=4, out=tmp_path / "same.json")
     assert (tmp_path / "same.json").read_bytes() == path.read_bytes()
 
-    res = uavfog.solve(scen, "pso", options={"n_particles": 8, "termination.patience": 9, "max_iterations": 4}, seed=2)
+    res = uavfog.solve(scen, "pso", options={"n_particles": 8, "termination.patience": 9, "termination.max_iterations": 4}, seed=2)
     assert type(res).__name__ == "SolveResult" and res.iterations == 4
     got = cli_json(capsys, "solve", path, "--method", "pso", "--option", "n_particles=8",
-                   "--option", "termination.patience=9", "--option", "max_iterations=4", "--seed", "2")
+                   "--option", "termination.patience=9", "--option", "termination.max_iterations=4", "--seed", "2")
     assert without_time(got) == without_time(json.loads(json.dumps(res.to_json())))
     assert uavfog.evaluate(path, res).objective == res.objective  # the model re-evaluates the decision
 

@@ -5,7 +5,7 @@ import numpy as np
 from formulations.core.model import MD, links
 from heuristics.assignment import encoding, ga
 from formulations.core.feasibility import allowed_sites
-from heuristics.assignment.swarm import Termination
+from formulations.core.termination import Termination
 from compare.testing import make_scenario
 
 
@@ -54,7 +54,7 @@ def test_one_model_call_per_generation_and_evaluation_count(monkeypatch):
     real = encoding.scored_objective
     monkeypatch.setattr(encoding, "scored_objective", lambda *a, **k: calls.append(len(a[1].channels)) or real(*a, **k))
     scen = make_scenario("paper", 2)
-    s = ga.GaSettings(max_iterations=7, termination=Termination(patience=100))
+    s = ga.GaSettings(termination=Termination(max_iterations=7, patience=100))
     res = ga.solve(scen, settings=s, rng=0)
     assert res.iterations == 7 and calls == [40] + [38] * 6
     assert res.n_evaluations == 40 + 6 * 38

@@ -9,9 +9,11 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from formulations.core.errors import InputError
 from formulations.core.grid import grid_from_cells
 from formulations.core.model import Scenario, links
 from formulations.core.scenario import preset_params
+from formulations.core.termination import Termination
 from formulations.mission import global_stop as gs
 from formulations.mission.tdo import movement_energy
 from heuristics.assignment import ca
@@ -261,9 +263,14 @@ def test_cli_global_rejects_options_it_does_not_use(tmp_path, capsys, extra):
 
 
 def test_time_limit_cuts_the_search_with_a_valid_bound():
+    """A limit that passes before the search's loop (0 is refused: a call that may not run
+    has no answer, docs/interface.md section 10) leaves the answer at q0 and a valid bound."""
     scen = make_scenario("small", 5, **EIGHT)
+    with pytest.raises(InputError, match="time_limit: must be in"):
+        gs.GlobalSettings(bounds=("cheap",), termination=Termination(time_limit=0.0))
     full = gs.solve(scen, assign="ran", rng=0, settings=CHEAP)
-    cut = gs.solve(scen, assign="ran", rng=0, settings=gs.GlobalSettings(bounds=("cheap",), time_limit=0.0))
+    cut = gs.solve(scen, assign="ran", rng=0, settings=gs.GlobalSettings(bounds=("cheap",),
+                                                                          termination=Termination(time_limit=1e-9)))
     assert cut.status == "time_limit" and full.status == full.result.status  # ran's own status at the stop
     assert cut.n_solves == 1 and cut.stop_cell is None  # only q0, solved before the loop
     assert cut.lower_bound <= full.L <= cut.L

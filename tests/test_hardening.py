@@ -257,18 +257,13 @@ def test_mission_starting_in_the_target_cell(planner, tmp_path, capsys):
     assert res["path_R"] == 0.0 and res["path_length_m"] <= 2 * np.sqrt(2) * cell
 
 
-def test_mission_without_a_planned_path_exits_3(tmp_path, capsys, monkeypatch):
+def test_mission_without_a_planned_path_exits_3(tmp_path, capsys):
     """OMPL with a budget of one termination check returns no path: `mission` exits 3 with
     one line, and does not fly an unplanned path."""
-    from dataclasses import fields
-
-    from heuristics.paths import ompl
-
     path = tmp_path / "paper.json"
     sc.save(make_scenario("paper", 3), path)
-    budget = next(f.name for f in fields(ompl.OmplSettings) if "iter" in f.name)  # the iteration budget
-    monkeypatch.setitem(ompl.OmplSettings.__init__.__kwdefaults__, budget, 1)
-    code, out, err = cli(capsys, "mission", path, "--planner", "ompl", "--stop", "end", "--seed", "1", "--json")
+    code, out, err = cli(capsys, "mission", path, "--planner", "ompl", "--stop", "end", "--seed", "1",
+                         "--planner-option", "termination.max_iterations=1", "--json")
     assert code == 3 and out == "", err
     assert err.count("\n") == 1 and err.startswith("uavfog: error: ") and "no path" in err, err
 
@@ -279,8 +274,9 @@ def test_mission_without_a_planned_path_exits_3(tmp_path, capsys, monkeypatch):
 _OMPL_RUN = (
     "import json, sys; import numpy as np; from formulations.core.grid import load_movingai;"
     "from formulations.data import movingai_map; from heuristics.paths import ompl;"
+    "from formulations.core.termination import Termination;"
     "g = load_movingai(movingai_map('Boston_0_256'));"
-    "r = ompl.plan(g, (0, 0), (120, 90), settings=ompl.OmplSettings(max_iterations=600), rng=int(sys.argv[1]));"
+    "r = ompl.plan(g, (0, 0), (120, 90), settings=ompl.OmplSettings(termination=Termination(max_iterations=600)), rng=int(sys.argv[1]));"
     "print(json.dumps([r.status, r.path.tolist()]))"
 )
 
@@ -303,7 +299,8 @@ def test_ompl_same_seed_same_path_in_fresh_processes():
 def test_ompl_defaults_are_an_iteration_budget():
     from heuristics.paths import ompl
 
-    assert ompl.OmplSettings().time_limit is None and ompl.OmplSettings().max_iterations >= 1
+    stop = ompl.OmplSettings().termination
+    assert stop.time_limit is None and stop.max_iterations >= 1
 
 
 def test_ompl_time_limit_stops_the_call_and_is_reported():
@@ -311,6 +308,7 @@ def test_ompl_time_limit_stops_the_call_and_is_reported():
 
     from formulations.core.grid import load_movingai
     from formulations.data import movingai_map
+    from formulations.core.termination import Termination
     from heuristics.paths import ompl
 
     grid = load_movingai(movingai_map("Berlin_0_512"))
@@ -318,7 +316,7 @@ def test_ompl_time_limit_stops_the_call_and_is_reported():
     start, goal = tuple(free[0]), tuple(free[-1])
     for limit in (0.01, 0.3):  # how closely the limit holds is measured in benchmarks/bench_limits.py
         clock = time.perf_counter()
-        res = ompl.plan(grid, start, goal, settings=ompl.OmplSettings(max_iterations=10**9, time_limit=limit), rng=1)
+        res = ompl.plan(grid, start, goal, settings=ompl.OmplSettings(termination=Termination(max_iterations=10**9, time_limit=limit)), rng=1)
         elapsed = time.perf_counter() - clock
         # 10^9 termination checks would run for hours: only the limit can have stopped it
         assert res.status == "time_limit" and res.solve_time_s <= elapsed
@@ -345,7 +343,7 @@ def test_swarm_cut_by_the_limit_says_time_limit(method):
     assert res.status == "time_limit" and res.info["stop_reason"] == "time_limit"
     ev = evaluate(scen, res.decision, res.at)  # still a certified decision
     assert ev.feasible and res.objective == pytest.approx(float(ev.objective), rel=1e-12)
-    unlimited = spec.entry(scen, settings=spec.make_settings({"max_iterations": 3}), rng=0)
+    unlimited = spec.entry(scen, settings=spec.make_settings({"termination": {"max_iterations": 3}}), rng=0)
     assert unlimited.status == "feasible"
 
 
@@ -358,9 +356,10 @@ def test_every_limited_method_takes_a_time_limit(method):
 
 def test_relax_cut_before_the_solver_keeps_a_valid_bound():
     from formulations.assignment import exact, relax
+    from formulations.core.termination import Termination
 
     scen = make_scenario("small", 1)
-    cut = relax.solve(scen, settings=relax.RelaxSettings(time_limit=1e-9))
+    cut = relax.solve(scen, settings=relax.RelaxSettings(termination=Termination(time_limit=1e-9)))
     assert cut.status == "time_limit"
     assert cut.lower_bound <= exact.solve(scen).objective
 

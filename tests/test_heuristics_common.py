@@ -19,7 +19,7 @@ from formulations.core.feasibility import all_local
 from formulations.core.scenario import save
 from heuristics.assignment import ca, ga, pso, ran
 from heuristics.assignment.encoding import random_channels
-from heuristics.assignment.swarm import Termination
+from formulations.core.termination import Termination
 from compare.testing import make_scenario
 
 METHODS = {
@@ -32,7 +32,7 @@ METHODS = {
 
 def quick(name, iterations=15):
     module, make = METHODS[name]
-    return module, make(max_iterations=iterations)
+    return module, make(termination=Termination(max_iterations=iterations, patience=5))
 
 
 def position(scen, seed):
@@ -118,7 +118,7 @@ def test_generator_is_used_not_global_state(name):
 
 def test_time_limit_stops_the_run():
     scen = make_scenario("paper", 1)
-    res = pso.solve(scen, settings=pso.PsoSettings(time_limit=1e-9, termination=Termination(patience=1000)), rng=1)
+    res = pso.solve(scen, settings=pso.PsoSettings(termination=Termination(max_iterations=100, time_limit=1e-9, patience=1000)), rng=1)
     assert res.iterations == 0 and res.info["stop_reason"] == "time_limit" and res.status == "time_limit"
     # cut before its first population: the all-local decision, certified by the model
     assert np.array_equal(res.decision.site, all_local(scen).site)
@@ -128,8 +128,8 @@ def test_time_limit_stops_the_run():
 def test_a_limit_that_never_binds_changes_nothing():
     """The time limit's probe draws nothing: the same seed gives the same run."""
     scen = make_scenario("small", 2)
-    free = pso.solve(scen, settings=pso.PsoSettings(max_iterations=6), rng=3)
-    limited = pso.solve(scen, settings=pso.PsoSettings(max_iterations=6, time_limit=1e6), rng=3)
+    free = pso.solve(scen, settings=pso.PsoSettings(termination=Termination(max_iterations=6, patience=5)), rng=3)
+    limited = pso.solve(scen, settings=pso.PsoSettings(termination=Termination(max_iterations=6, patience=5, time_limit=1e6)), rng=3)
     assert free.history == limited.history and np.array_equal(free.decision.channels, limited.decision.channels)
 
 

@@ -26,7 +26,7 @@ from compare.testing import make_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 EIGHT = {"S": 800.0, "G": 8, "N_o_min": 10, "N_o_max": 10}
-FAST_CA = {"max_iterations": 8}
+FAST_CA = {"termination": {"max_iterations": 8}}
 
 
 def _cli(capsys, *args):
@@ -231,7 +231,7 @@ def test_replay_is_used_iff_the_spec_declares_it():
                                           settings="PsoSettings"))
     try:
         assert tdo.slot_solver("pso_undeclared", scen, seed=0).replay is None
-        settings = registry.get("assignment", "pso").make_settings({"max_iterations": 8})
+        settings = registry.get("assignment", "pso").make_settings({"termination": {"max_iterations": 8}})
         plain = tdo.solve(scen, assign="pso_undeclared", assign_settings=settings, rng=6)
         replayed = tdo.solve(scen, assign="pso", assign_settings=settings, rng=6)
     finally:

@@ -12,6 +12,7 @@ from formulations.core import cache
 from formulations.paths import euclid as pu
 from formulations.paths import exact as pe
 from formulations.core.grid import Grid, load_movingai, load_movingai_scen
+from formulations.core.termination import Termination
 from formulations.data import MAPS, movingai_map, movingai_scen
 from tests.support import MOVINGAI, connected_pair, paper_grid
 
@@ -219,7 +220,7 @@ def test_never_above_exact_or_ompl_paths():
         bound = pu.plan(grid, start, goal).length
         assert bound <= pe.plan(grid, start, goal).length + 1e-9
         assert bound <= pe.plan(grid, start, goal, settings=pe.ExactSettings(octile=True)).length + 1e-9
-        ompl = po.plan(grid, start, goal, settings=po.OmplSettings(time_limit=30.0, max_iterations=8000), rng=1)
+        ompl = po.plan(grid, start, goal, settings=po.OmplSettings(termination=Termination(time_limit=30.0, max_iterations=8000)), rng=1)
         assert ompl.length is not None and bound <= ompl.length + 1e-9
 
 

@@ -11,11 +11,12 @@ import pytest
 from formulations.paths import euclid as pu
 from heuristics.paths import ompl as po
 from formulations.core.grid import load_movingai
+from formulations.core.termination import Termination
 from formulations.paths.graph import ClosedCells
 from tests.support import MOVINGAI, assert_flyable, assert_scored, connected_pair, paper_grid
 
 #: The default kind of budget: iterations only, so runs are reproducible.
-BUDGET = dict(max_iterations=8000)
+BUDGET = dict(termination=Termination(max_iterations=8000))
 
 
 def test_closed_cells_agrees_with_the_grid_segment_test():
@@ -34,7 +35,7 @@ def test_paths_are_flyable_scored_and_above_the_euclidean_bound(planner):
     rng = np.random.default_rng(8)
     grid = paper_grid(rng, size=40)
     start, goal = connected_pair(rng, grid, 10, 30)
-    res = po.plan(grid, start, goal, settings=po.OmplSettings(planner=planner, max_iterations=3000), rng=1)
+    res = po.plan(grid, start, goal, settings=po.OmplSettings(planner=planner, termination=Termination(max_iterations=3000)), rng=1)
     assert res.status == "feasible"
     assert_flyable(grid, res.path, start, goal)
     assert_scored(res, grid)
@@ -60,7 +61,7 @@ def test_bound_chain_on_a_real_map_in_metres():
 
     grid = Grid(grid.blocked, 100.0)  # a scenario-like grid in metres
     start, goal = connected_pair(np.random.default_rng(1), grid, 60, 100)
-    res = po.plan(grid, start, goal, settings=po.OmplSettings(planner="bitstar", max_iterations=5000), rng=2)
+    res = po.plan(grid, start, goal, settings=po.OmplSettings(planner="bitstar", termination=Termination(max_iterations=5000)), rng=2)
     assert res.status == "feasible"
     assert_flyable(grid, res.path, start, goal)
     assert_scored(res, grid)
@@ -70,7 +71,8 @@ def test_bound_chain_on_a_real_map_in_metres():
 def test_no_output_and_no_leak_warning_at_exit():
     code = (
         "import numpy as np; from formulations.core.grid import Grid; from heuristics.paths import ompl as po;"
-        "r = po.plan(Grid(np.zeros((10, 10), bool)), (1, 1), (8, 7), settings=po.OmplSettings(max_iterations=500), rng=1);"
+        "from formulations.core.termination import Termination;"
+        "r = po.plan(Grid(np.zeros((10, 10), bool)), (1, 1), (8, 7), settings=po.OmplSettings(termination=Termination(max_iterations=500)), rng=1);"
         "assert r.status == 'feasible'"
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
@@ -82,7 +84,7 @@ def test_unknown_planner_is_an_input_error():
     from formulations.core.errors import InputError
 
     grid = paper_grid(np.random.default_rng(0), size=10)
-    with pytest.raises(InputError, match="ompl planner"):
+    with pytest.raises(InputError, match="planner: must be one of"):
         po.plan(grid, (0, 0), (1, 1), settings=po.OmplSettings(planner="prm"))
 
 

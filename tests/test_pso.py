@@ -1,18 +1,20 @@
 """PSO (Algorithm 1): update rules, decoding, termination, one model call per iteration."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from formulations.core.model import DC, MD, UAV, links
 from heuristics.assignment import encoding, pso
-from heuristics.assignment.swarm import Termination
+from formulations.core.termination import Termination
 from compare.testing import make_scenario
 
 
 def test_defaults_are_the_papers():
     s = pso.PsoSettings()
     assert (s.inertia, s.c1, s.c2, s.n_particles) == (0.65, 2.0, 2.0, 40)
-    assert (s.termination.xi, s.max_iterations) == (0.01, 100)
+    assert (s.termination.xi, s.termination.max_iterations) == (0.01, 100)
 
 
 def test_velocity_is_the_inertia_weight_rule():
@@ -58,7 +60,7 @@ def test_one_model_call_per_iteration(monkeypatch):
     real = encoding.scored_objective
     monkeypatch.setattr(encoding, "scored_objective", lambda *a, **k: calls.append(a[1].channels.shape) or real(*a, **k))
     scen = make_scenario("paper", 2)
-    res = pso.solve(scen, settings=pso.PsoSettings(max_iterations=9, termination=Termination(patience=100)), rng=0)
+    res = pso.solve(scen, settings=pso.PsoSettings(termination=Termination(max_iterations=9, patience=100)), rng=0)
     assert res.iterations == 9 and len(calls) == 9
     assert all(shape == (40, scen.n_tasks) for shape in calls)
     assert res.n_evaluations == 9 * 40
@@ -68,7 +70,7 @@ def test_converged_stop_follows_the_xi_rule():
     scen = make_scenario("paper", 4)
     res = pso.solve(scen, rng=2)
     h, patience = np.array(res.history), pso.PsoSettings().termination.patience
-    assert res.info["stop_reason"] == "converged" and len(h) < pso.PsoSettings().max_iterations
+    assert res.info["stop_reason"] == "converged" and len(h) < pso.PsoSettings().termination.max_iterations
     assert np.all(-np.diff(h)[-patience:] < 0.01)
     # it did not stop earlier: before the last iteration some window had an improvement >= xi
     for n in range(patience + 1, len(h)):
@@ -79,8 +81,8 @@ def test_more_iterations_never_worse_same_seed():
     """Same seed, longer run: the draws of the first iterations are identical, so the
     history of the short run is a prefix of the long one's."""
     scen = make_scenario("paper", 8)
-    short = pso.solve(scen, settings=pso.PsoSettings(max_iterations=10, termination=Termination(patience=100)), rng=5)
-    long = pso.solve(scen, settings=pso.PsoSettings(max_iterations=40, termination=Termination(patience=100)), rng=5)
+    short = pso.solve(scen, settings=pso.PsoSettings(termination=Termination(max_iterations=10, patience=100)), rng=5)
+    long = pso.solve(scen, settings=pso.PsoSettings(termination=Termination(max_iterations=40, patience=100)), rng=5)
     assert long.history[:10] == short.history
     assert long.objective <= short.objective
 
@@ -105,16 +107,19 @@ def test_relative_xi_scales_the_stall_threshold_with_the_objective():
     # relative xi (threshold 0.01) goes on as well.
     big = [1000.0 - 0.5 * k for k in range(7)]
     small = [10.0 - 0.5 * k for k in range(7)]
-    assert not Termination().converged(big)
-    assert Termination(xi_relative=1e-3).converged(big)
-    assert not Termination(xi_relative=1e-3).converged(small)
-    assert Termination().xi_relative is None  # the paper's absolute xi stays the default
+    paper = pso.PsoSettings().termination
+    assert paper.xi_relative is None  # the paper's absolute xi stays the default
+    relative = dataclasses.replace(paper, xi_relative=1e-3)
+    assert not paper.converged(big)
+    assert relative.converged(big)
+    assert not relative.converged(small)
+    assert not Termination(xi_relative=1e-3).converged(big)  # without a patience there is no convergence test
     with pytest.raises(ValueError):
         Termination(xi_relative=-1.0)
 
 
 def test_relative_xi_reaches_the_solver():
     scen = make_scenario("small", 3)
-    loose = pso.solve(scen, settings=pso.PsoSettings(termination=Termination(xi_relative=1.0, patience=1)), rng=2)
+    loose = pso.solve(scen, settings=pso.PsoSettings(termination=Termination(max_iterations=100, xi_relative=1.0, patience=1)), rng=2)
     # every improvement of a positive S is below 1.0 * S: the run stops after the first update
     assert loose.info["stop_reason"] == "converged" and loose.iterations == 2

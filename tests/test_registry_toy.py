@@ -96,14 +96,15 @@ def test_bad_specs_and_settings_are_input_errors():
     an internal error."""
     from formulations.core.errors import InputError
     from formulations.mission import global_stop, tdo
-    from heuristics.assignment import ga, swarm
+    from formulations.core.termination import Termination
+    from heuristics.assignment import ga
 
     bad = [lambda: registry.MethodSpec(name="x", kind="solver", module="m"),
            lambda: registry.MethodSpec(name="x", kind="assignment", module="m", capabilities={"fast"}),
            lambda: registry.register(registry.MethodSpec(name="ran", kind="assignment", module="elsewhere")),
            lambda: registry.names("solver"),
            lambda: ga.GaSettings(n_elites=-1),
-           lambda: swarm.Termination(patience=0),
+           lambda: Termination(patience=0),
            lambda: tdo.TdoSettings(jobs=0),
            lambda: tdo.TdoSettings(search="everywhere"),
            lambda: global_stop.GlobalSettings(bounds=())]

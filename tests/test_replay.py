@@ -13,7 +13,7 @@ from formulations.core.scenario import target_md
 from formulations.mission import search as stop_search, tdo
 from formulations.mission.slots import SlotLinks
 from heuristics.assignment import ca, pso, replay
-from heuristics.assignment.swarm import Termination
+from formulations.core.termination import Termination
 from compare.testing import make_scenario
 from tests.support import FAST_CA, REPLAY_CA, REPLAY_PSO
 
@@ -93,7 +93,8 @@ def test_the_replayed_bookkeeping_finds_the_runs_answer(module, settings, seed):
 
 def test_runs_that_depend_on_more_than_the_position_are_not_traced():
     scen = make_scenario("small", 1)
-    for settings in (ca.CaSettings(termination=Termination(xi_relative=1e-4)), ca.CaSettings(time_limit=60.0)):
+    for settings in (ca.CaSettings(termination=Termination(max_iterations=100, patience=5, xi_relative=1e-4)),
+                     ca.CaSettings(termination=Termination(max_iterations=100, patience=5, time_limit=60.0))):
         res, trace = replay.traced(ca.solve, scen, None, settings=settings, seed=1,
                                    comparisons=pso.comparisons)
         assert trace is None and res.decision is not None
@@ -189,7 +190,7 @@ def test_parallel_search_is_exact_and_deterministic():
 @pytest.mark.slow
 def test_search_without_a_replayable_run_still_equals_the_scan():
     scen = make_scenario("small", 2, L=1.0, M=0.0005)
-    settings = ca.CaSettings(max_iterations=12, termination=Termination(xi_relative=1e-4))
+    settings = ca.CaSettings(termination=Termination(max_iterations=12, patience=5, xi_relative=1e-4))
     fast, brute = _search_and_scan(scen, ca, settings, 3, tdo.TdoSettings())
     assert (fast.t_stop, fast.L) == (brute.t_stop, brute.L) and fast.n_replayed == 0
 

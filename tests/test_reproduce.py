@@ -311,9 +311,9 @@ def test_option_reaches_the_settings_of_the_figure_runs(tiny, tmp_path, capsys):
     out, _ = tiny
     db = str(tmp_path / "opt.sqlite")
     assert main("fig4", ["--tiny", "--db", db, "--out", str(tmp_path), "--option", "pso.n_particles=3",
-                         "--option", "pso.max_iterations=2", "--option", "pso.termination.patience=1"]) == 0
+                         "--option", "pso.termination.max_iterations=2", "--option", "pso.termination.patience=1"]) == 0
     (row,) = [r for r in Store(db).rows()]
-    assert row["inputs"]["settings"]["n_particles"] == 3 and row["inputs"]["settings"]["max_iterations"] == 2
+    assert row["inputs"]["settings"]["n_particles"] == 3 and row["inputs"]["settings"]["termination"]["max_iterations"] == 2
     assert row["inputs"]["settings"]["termination"]["patience"] == 1
     assert row["inputs"]["settings"]["partial"] is True  # the figure's own setting stays
     assert row["outputs"]["iterations"] <= 2

@@ -8,6 +8,7 @@ import pytest
 
 from formulations.core.grid import Grid
 from formulations.core.result import STATUS_MEANINGS, STATUSES, Result, SolveResult
+from formulations.core.termination import Termination
 from formulations.paths.graph import PathResult
 from heuristics.paths import ompl
 
@@ -52,6 +53,6 @@ def test_ompl_without_a_path_reports_a_listed_status():
     gives for it ("iteration_limit") is one of STATUSES (it was outside the list)."""
     blocked = np.zeros((40, 40), dtype=bool)
     blocked[10, 1:] = blocked[20, :39] = blocked[30, 1:] = True
-    res = ompl.plan(Grid(blocked, cell=1.0), (0, 0), (39, 39), settings=ompl.OmplSettings(max_iterations=1), rng=1)
+    res = ompl.plan(Grid(blocked, cell=1.0), (0, 0), (39, 39), settings=ompl.OmplSettings(termination=Termination(max_iterations=1)), rng=1)
     assert res.path.shape == (0, 2) and res.status == "iteration_limit" and res.status in STATUSES
     assert res.to_json()["message"] == STATUS_MEANINGS["iteration_limit"]

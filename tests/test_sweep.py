@@ -11,7 +11,7 @@ from compare.store import Store
 from formulations.core.scenario import dumps
 from heuristics.assignment import pso, ran
 
-SWARM = {"n_particles": 6, "max_iterations": 4}
+SWARM = {"n_particles": 6, "termination": {"max_iterations": 4}}
 
 
 def _runs(n=2):
@@ -81,7 +81,7 @@ def test_execute_calls_the_method_with_the_run_seed():
 
 def test_build_settings_nested():
     s = registry.build_settings(pso.PsoSettings, SWARM)
-    assert s.n_particles == 6 and s.max_iterations == 4 and s.termination.xi == 0.01
+    assert s.n_particles == 6 and s.termination.max_iterations == 4 and s.termination.xi == 0.01
     with pytest.raises(ValueError):
         registry.build_settings(pso.PsoSettings, {"no_such": 1})
 

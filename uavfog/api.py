@@ -33,7 +33,7 @@ def scenario(preset: str = "paper", seed: int | None = None, *, eps: float | Non
 def solve(scen: Scenario | PathLike, method: str = "best", *, at=None, options: dict | None = None,
           seed: int | None = None, time_limit: float | None = None) -> SolveResult:
     """One assignment method at UAV position ``at`` (metres; default the start), its settings
-    the defaults with ``options`` applied (``{"max_iterations": 20, "termination.patience": 3}`` or nested
+    the defaults with ``options`` applied (``{"termination.max_iterations": 20, "n_particles": 10}`` or nested
     dicts; ``uavfog.methods()`` lists them) (``uavfog solve``)."""
     return actions.solve(actions.as_scenario(scen), method, at=at, options=options, time_limit=time_limit, seed=seed)
 

@@ -16,6 +16,7 @@ from compare import options as method_options
 from formulations.core.errors import InputError
 from formulations.core.jsonfile import OutOfTime
 from formulations.core.model import Scenario
+from formulations.core.termination import check_time_limit
 
 
 def add_json_flag(parser: argparse.ArgumentParser) -> None:
@@ -33,10 +34,6 @@ def add_option_flag(parser: argparse.ArgumentParser, flag: str = "--option", wha
 def option_values(items, flag: str = "--option") -> dict:
     """The parsed ``KEY=VALUE`` items of ``flag`` (nested by dots)."""
     return method_options.parse_items(items, flag)
-
-
-def check_time_limit(value: float | None, flag: str = "--time-limit") -> float | None:
-    return actions.check_time_limit(value, flag)
 
 
 def time_left(args, flag: str = "--time-limit") -> float | None:

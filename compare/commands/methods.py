@@ -1,8 +1,9 @@
 """``uavfog methods``: every registered method, built-in or plug-in (docs/interface.md).
 
 For each: name, kind, summary, capabilities, module, and its settings (nested settings
-flattened to dotted keys, as ``--option`` takes them) with their types and defaults. A
-plug-in whose module is not importable is listed with ``settings_error`` instead.
+flattened to dotted keys, as ``--option`` takes them) with their types, defaults and
+accepted ranges (``formulations.core.settings``). A plug-in whose module is not importable
+is listed with ``settings_error`` instead.
 """
 
 from __future__ import annotations
@@ -35,7 +36,7 @@ def method_entry(spec: registry.MethodSpec) -> dict:
         entry["settings_error"] = " ".join(str(exc).split())
         return entry
     entry["settings_class"] = None if cls is None else cls.__name__
-    entry["settings"] = [{"key": i.key, "type": i.type, "default": i.default} for i in describe(cls)]
+    entry["settings"] = [{"key": i.key, "type": i.type, "default": i.default, "range": i.range} for i in describe(cls)]
     return entry
 
 
@@ -51,6 +52,7 @@ def summarize(obj: dict) -> list[str]:
         elif not m["settings"]:
             lines.append("  no settings")
         else:
-            lines += output.table(["setting", "type", "default"],
-                                  [[s["key"], s["type"], output.short(s["default"])] for s in m["settings"]], "  ")
+            lines += output.table(["setting", "type", "default", "range"],
+                                  [[s["key"], s["type"], output.short(s["default"]), s["range"] or "-"]
+                                   for s in m["settings"]], "  ")
     return lines

@@ -16,11 +16,12 @@ from __future__ import annotations
 
 from compare import actions
 from compare.commands import output
-from compare.commands.common import (add_json_flag, add_option_flag, add_seed, check_time_limit, load_scenario, option,
-                                     option_values, time_left)
+from compare.commands.common import (add_json_flag, add_option_flag, add_seed, load_scenario, option, option_values,
+                                     time_left)
 from compare.progress import Progress
 from formulations import registry
 from formulations.core.errors import InputError
+from formulations.core.termination import check_time_limit
 from formulations.mission import global_stop, tdo
 from formulations.mission import run as mission
 
@@ -79,7 +80,7 @@ def run(args) -> dict:
     search = args.search or "bound"
     if search not in tdo.SEARCHES:
         raise InputError(f"--search: unknown search {search!r} (expected one of {', '.join(tdo.SEARCHES)})")
-    check_time_limit(args.time_limit)
+    check_time_limit(args.time_limit, "--time-limit")
     jobs = 1 if args.jobs is None else args.jobs
     scen = load_scenario(args.scenario, args)
     mission.check(scen, spec, jobs=jobs)

@@ -20,8 +20,8 @@ import numpy as np
 
 from compare import actions
 from compare.commands import output
-from compare.commands.common import (add_json_flag, add_option_flag, add_seed, check_time_limit, load_scenario, option,
-                                     option_values, time_left)
+from compare.commands.common import (add_json_flag, add_option_flag, add_seed, load_scenario, option, option_values,
+                                     time_left)
 from compare.options import describe
 from formulations import registry
 from formulations.core.errors import InputError
@@ -54,8 +54,7 @@ def run(args) -> dict:
         raise InputError("--from/--to: give both or neither")
     with option("--planner"):
         spec = registry.get("planner", args.planner)
-    with option("--time-limit"):
-        spec.make_settings(time_limit=check_time_limit(args.time_limit))
+    spec.time_limit(args.time_limit, "--time-limit")
     where, start, goal = _problem(args)
     try:
         grid, first, last, _ = actions.plan_problem(where, start, goal)

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 from compare import actions
 from compare.commands import output
-from compare.commands.common import (add_json_flag, add_option_flag, add_seed, check_time_limit, load_scenario, option,
-                                     option_values, parse_point, time_left)
+from compare.commands.common import (add_json_flag, add_option_flag, add_seed, load_scenario, option, option_values,
+                                     parse_point, time_left)
 from compare.progress import Progress
 from formulations import registry
 
@@ -31,8 +31,7 @@ def run(args) -> dict:
     with option("--method"):
         spec = registry.get("assignment", args.method)
     values = option_values(args.option)
-    with option("--time-limit"):
-        spec.make_settings(time_limit=check_time_limit(args.time_limit))
+    spec.time_limit(args.time_limit, "--time-limit")
     scen = load_scenario(args.scenario, args)
     at = parse_point(args.at, "--at", scen)
     with Progress(f"solve {spec.name}", unit="iteration") as bar:

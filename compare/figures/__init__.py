@@ -65,11 +65,16 @@ class Profile:
         return dict(self.settings.get(f"{kind}:{method}", {}))
 
 
+def _budget(iterations: int, **others) -> dict:
+    """Settings with ``termination.max_iterations = iterations`` and ``others``."""
+    return {**others, "termination": {"max_iterations": iterations}}
+
+
 def _swarm(n: int, iterations: int) -> dict:
-    return {"n_particles": n, "max_iterations": iterations}
+    return _budget(iterations, n_particles=n)
 
 
-_OMPL = {"max_iterations": 20000, "time_limit": 60.0}
+_OMPL = {"termination": {"max_iterations": 20000, "time_limit": 60.0}}
 #: With CA the exact search solves most slots of a path: its bound is on S*, and CA's
 #: objective lies a few % above S* while S* varies less than that within a range piece
 #: (docs/tdo.md "Cost"). At the model's 1 m slots that is thousands of CA solves per
@@ -84,15 +89,15 @@ _OMPL = {"max_iterations": 20000, "time_limit": 60.0}
 PROFILES = {
     "tiny": Profile(name="tiny", runs=2, preset="small", slots=3, mission_L=1.0, sensitivity_runs=1, channel_runs=1, global_runs=1, global_lattice=3, settings={
         "solve:pso": _swarm(8, 8), "solve:ca": _swarm(8, 8),
-        "solve:ga": {"pop_size": 8, "max_iterations": 8},
-        "plan:aco": {"n_ants": 4, "max_iterations": 5}, "plan:ompl": {"max_iterations": 2000, "time_limit": 30.0},
-        "mission:ca": {"assign": _swarm(8, 8), "planner": {"n_ants": 4, "max_iterations": 5}},
+        "solve:ga": _budget(8, pop_size=8),
+        "plan:aco": _budget(5, n_ants=4), "plan:ompl": {"termination": {"max_iterations": 2000, "time_limit": 30.0}},
+        "mission:ca": {"assign": _swarm(8, 8), "planner": _budget(5, n_ants=4)},
         "mission:pso": {"assign": _swarm(8, 8)},
-        "mission:ga": {"assign": {"pop_size": 8, "max_iterations": 8}},
+        "mission:ga": {"assign": _budget(8, pop_size=8)},
     }),
     "quick": Profile(name="quick", runs=10, preset="paper", slots=6, mission_L=5.0, sensitivity_runs=2, channel_runs=2, global_runs=2, global_lattice=6, settings={
-        "plan:aco": {"max_iterations": 50}, "plan:ompl": _OMPL,
-        "mission:ca": {"assign": _swarm(20, 30), "planner": {"max_iterations": 50}},
+        "plan:aco": _budget(50), "plan:ompl": _OMPL,
+        "mission:ca": {"assign": _swarm(20, 30), "planner": _budget(50)},
         "mission:pso": {"assign": _swarm(20, 30)},
     }),
     "full": Profile(name="full", runs=50, preset="paper", slots=11, mission_L=5.0, sensitivity_runs=10, channel_runs=20, global_runs=10, global_lattice=12, settings={

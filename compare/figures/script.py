@@ -10,10 +10,11 @@ reverse).
 ``--option METHOD.KEY=VALUE`` (repeatable) sets a field of a method's settings dataclass in
 every run of that method (an assignment method's ``solve`` runs and the missions it
 assigns, or a planner's runs), after the profile's budget: ``pso.n_particles=20``,
-``ga.max_iterations=50``, ``pso.termination.xi=0.001``, ``aco.max_iterations=10``. A name that is both an
+``ga.termination.max_iterations=50``, ``pso.termination.xi=0.001``,
+``aco.termination.max_iterations=10``. A name that is both an
 assignment method and a planner (``exact``) means the assignment method. VALUE is read as
 JSON (``20``, ``0.5``, ``true``, ``null``), else as a string; the key and the value's type
-are checked against the dataclass (``formulations.registry.build_settings``).
+are checked against the dataclass and its ranges (``compare.options``).
 """
 
 from __future__ import annotations

@@ -12,13 +12,16 @@ import numpy as np
 
 from formulations.core.feasibility import allowed_sites, repair
 from formulations.core.model import Decision, evaluate, links
+from formulations.core.ranges import Range
 from formulations.core.result import SolveResult, Stopwatch, certified, make_rng
+from formulations.core.settings import Settings, setting
 from formulations.registry import MethodSpec
 
 
 @dataclass(frozen=True, kw_only=True)
-class GreedySettings:
-    channel_share: float = 1.0  # channels per task = channel_share * N_c / n, within [C_min, C_max]
+class GreedySettings(Settings):
+    # channels per task = channel_share * N_c / n, within [C_min, C_max]
+    channel_share: float = setting(1.0, Range(lo=0.0, hi=10.0, lo_open=True))
 
 
 def solve(scenario, *, at=None, settings=None, rng=None, callback=None):

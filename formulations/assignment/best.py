@@ -26,24 +26,35 @@ from dataclasses import dataclass
 import numpy as np
 
 from formulations.assignment import nlp, percell
-from formulations.assignment.exact import ExactSettings, milp_cuts, polished_incumbent, relax_within, solve_milp
+from formulations.assignment.exact import (OPTIMAL_GAP, OPTIMALITY_GAP, ExactSettings, milp_cuts, polished_incumbent,
+                                           relax_within, solve_milp)
 from formulations.core.model import Decision, Scenario, links
 from formulations.assignment.relax import RelaxSettings, relaxation
 from formulations.core.result import IterationRecord, SolveResult, Stopwatch, certified, make_rng
 from formulations.core.feasibility import allowed_sites, repair
+from formulations.core.ranges import Range
+from formulations.core.scenario import MAX_TASKS
+from formulations.core.settings import Settings, setting
+from formulations.core.termination import TIMED, Termination
 
 
 @dataclass(frozen=True, kw_only=True)
-class BestSettings:
-    """Defaults reach a median certified gap far below 1 % on ``paper`` batches."""
+class BestSettings(Settings):
+    """Defaults reach a median certified gap far below 1 % on ``paper`` batches.
+    ``exact_max_tasks``: the largest batch solved by the MILP (step 3; 0: never);
+    ``target_gap``: the local search stops once the certified gap is at most this;
+    ``optimality_gap``: status ``optimal`` needs a final certified gap at most this;
+    ``max_moves``: the local search's budget of site changes; ``variant``: the shape of
+    the returned decision (``integer`` sites or one-hot ``partial`` fractions);
+    ``termination.time_limit``: seconds for the whole call."""
 
-    exact_max_tasks: int = 1000
-    time_limit: float | None = None
-    target_gap: float = 1e-3
-    optimality_gap: float = 1e-3
-    max_moves: int = 20
-    variant: str = "integer"
-    relax: RelaxSettings = RelaxSettings()
+    exact_max_tasks: int = setting(1000, Range(lo=0, hi=MAX_TASKS, integer=True))
+    termination: Termination = setting(Termination(), uses=TIMED)
+    target_gap: float = setting(1e-3, Range(lo=0.0, hi=1.0))
+    optimality_gap: float = setting(OPTIMAL_GAP, OPTIMALITY_GAP)
+    max_moves: int = setting(20, Range(lo=0, hi=100_000, integer=True))
+    variant: str = setting("integer", Range(choices=("integer", "partial")))
+    relax: RelaxSettings = setting(RelaxSettings())
 
 
 def as_partial(decision: Decision) -> Decision:
@@ -61,9 +72,10 @@ def solve(scenario: Scenario, *, at=None, settings: BestSettings | None = None, 
     clock = Stopwatch()
     settings = settings or BestSettings()
     gen, seed = make_rng(rng)
-    deadline = None if settings.time_limit is None else time.perf_counter() + settings.time_limit
+    time_limit = settings.termination.time_limit
+    deadline = None if time_limit is None else time.perf_counter() + time_limit
     link = links(scenario, at)
-    rel = relaxation(scenario, link, relax_within(settings, settings.time_limit), method="best")
+    rel = relaxation(scenario, link, relax_within(settings, time_limit), method="best")
     lb = rel.bound.value
     info = {"relax_bound": lb, "relax_status": rel.solver_status, "relax_lam": rel.bound.lam, "relax_mu": rel.bound.mu}
     history = []
@@ -84,7 +96,7 @@ def solve(scenario: Scenario, *, at=None, settings: BestSettings | None = None, 
     consider(rounded)
     timed_out = False
     if scenario.n_tasks <= settings.exact_max_tasks:
-        remaining = None if settings.time_limit is None else max(settings.time_limit - clock.elapsed(), 1e-3)
+        remaining = None if time_limit is None else max(time_limit - clock.elapsed(), 1e-3)
         sol = solve_milp(scenario, rel.per_task, milp_cuts(rel), time_limit=remaining, mip_rel_gap=ExactSettings().mip_rel_gap)
         info["milp_status"] = sol.status
         timed_out = sol.status == "time_limit"
@@ -129,7 +141,7 @@ def _local_search(scenario, link, rel, settings, gap, incumbent, consider, clock
     priced = np.where(allowed_sites(scenario, link), priced, np.inf)
     moves = 0
     while gap() > settings.target_gap and moves < settings.max_moves:
-        if settings.time_limit is not None and clock.elapsed() > settings.time_limit:
+        if settings.termination.time_limit is not None and clock.elapsed() > settings.termination.time_limit:
             return
         site = incumbent().site
         regret = priced - priced[np.arange(len(site)), site][:, None]

@@ -24,7 +24,7 @@ HiGHS is called through ``scipy.optimize.milp`` (the same HiGHS library as ``hig
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import Bounds, LinearConstraint, milp
@@ -34,6 +34,9 @@ from formulations.core.model import Decision, Scenario, links
 from formulations.assignment.relax import RelaxSettings, relaxation
 from formulations.core.log import get_logger, solver_output
 from formulations.core.result import IterationRecord, SolveResult, Stopwatch, certified
+from formulations.core.ranges import Range
+from formulations.core.settings import Settings, setting
+from formulations.core.termination import TIMED, Termination, with_time_limit
 
 log = get_logger(__name__)
 
@@ -41,17 +44,25 @@ log = get_logger(__name__)
 MILP_MARGIN = 1e-6
 
 
-@dataclass(frozen=True, kw_only=True)
-class ExactSettings:
-    """``time_limit`` in seconds (None: none); ``mip_rel_gap`` HiGHS's stopping gap;
-    ``optimality_gap``: status ``optimal`` needs a final certified gap at most this;
-    ``n_milp_cuts``: staircase lines per task in the MILP (``milp_cuts``)."""
+#: The widest certified gap ``(objective - lower_bound) / lower_bound`` a status
+#: ``optimal`` may have: the top of ``optimality_gap``'s range (and its default).
+OPTIMAL_GAP = 1e-3
+#: What ``optimality_gap`` accepts (``exact``, ``best``).
+OPTIMALITY_GAP = Range(lo=0.0, hi=OPTIMAL_GAP)
 
-    time_limit: float | None = None
-    mip_rel_gap: float = 1e-7
-    optimality_gap: float = 1e-3
-    n_milp_cuts: int = 8
-    relax: RelaxSettings = RelaxSettings()
+
+@dataclass(frozen=True, kw_only=True)
+class ExactSettings(Settings):
+    """``termination.time_limit`` in seconds (None: none); ``mip_rel_gap`` HiGHS's stopping
+    gap; ``optimality_gap``: status ``optimal`` needs a final certified gap at most this;
+    ``n_milp_cuts``: staircase lines per task in the MILP (``milp_cuts``); ``relax``: the
+    relaxation's settings."""
+
+    termination: Termination = setting(Termination(), uses=TIMED)
+    mip_rel_gap: float = setting(1e-7, Range(lo=0.0, hi=1.0))
+    optimality_gap: float = setting(OPTIMAL_GAP, OPTIMALITY_GAP)
+    n_milp_cuts: int = setting(8, Range(lo=1, hi=10_000, integer=True), scales="tasks")
+    relax: RelaxSettings = setting(RelaxSettings())
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -119,7 +130,7 @@ def polished_incumbent(scenario: Scenario, sol: MilpSolution, link, deadline: fl
 
 def relax_within(settings, time_limit: float | None):
     """``settings.relax`` with the caller's time limit, so the relaxation (setup) counts too."""
-    return settings.relax if time_limit is None else replace(settings.relax, time_limit=time_limit)
+    return settings.relax if time_limit is None else with_time_limit(settings.relax, time_limit)
 
 
 def solve(scenario: Scenario, *, at=None, settings: ExactSettings | None = None, rng=None, callback=None) -> SolveResult:
@@ -132,11 +143,12 @@ def solve(scenario: Scenario, *, at=None, settings: ExactSettings | None = None,
     """
     clock = Stopwatch()
     settings = settings or ExactSettings()
-    deadline = None if settings.time_limit is None else time.perf_counter() + settings.time_limit
+    time_limit = settings.termination.time_limit
+    deadline = None if time_limit is None else time.perf_counter() + time_limit
     link = links(scenario, at)
-    rel = relaxation(scenario, link, relax_within(settings, settings.time_limit), method="exact")
+    rel = relaxation(scenario, link, relax_within(settings, time_limit), method="exact")
     lb = rel.bound.value
-    remaining = None if settings.time_limit is None else max(settings.time_limit - clock.elapsed(), 1e-3)
+    remaining = None if time_limit is None else max(time_limit - clock.elapsed(), 1e-3)
     sol = solve_milp(scenario, rel.per_task, milp_cuts(rel, settings.n_milp_cuts), time_limit=remaining,
                      mip_rel_gap=settings.mip_rel_gap)
     if sol.bound is not None and sol.status != "error":

@@ -24,10 +24,14 @@ import numpy as np
 from formulations.assignment import fits, percell
 from formulations.core import costs
 from formulations.core.costs import shannon_rate
+from formulations.core.errors import InputError
 from formulations.core.model import DC, MD, UAV, Decision, Links, Scenario, evaluate, links
 from formulations.core.result import IterationRecord, SolveResult, Stopwatch, certified, make_rng
 from formulations.core.feasibility import normalize, repair
 from formulations.core.log import get_logger, solver_output
+from formulations.core.ranges import Range, is_int
+from formulations.core.settings import Rule, Settings, setting
+from formulations.core.termination import BUDGETED, Termination
 
 log = get_logger(__name__)
 
@@ -36,24 +40,33 @@ _IPOPT = {
     "ipopt.bound_relax_factor": 0.0, "ipopt.constr_viol_tol": 1e-10,
     "ipopt.acceptable_tol": 1e-9, "ipopt.mu_strategy": "adaptive",
 }
-#: IPOPT's iteration budget per start (``NlpSettings.max_iterations``, IPOPT's ``max_iter``).
+#: IPOPT's iteration budget per start (``NlpSettings.termination.max_iterations``, IPOPT's ``max_iter``).
 MAX_ITERATIONS = 500
+#: IPOPT's return status when that budget ended a start.
+BUDGET_ENDED = "Maximum_Iterations_Exceeded"
+#: The message of a solve whose every start ended on the budget: its answer is still the
+#: best candidate the model certified (the starting points are candidates too).
+BUDGET_MESSAGE = ("IPOPT's iteration budget (termination.max_iterations) ended every start before convergence: "
+                  "the best certified candidate")
 # Variable scales: channels as is, powers in 0.1 W, frequencies in GHz.
 _P, _F = 0.1, 1e9
 
 
 @dataclass(frozen=True, kw_only=True)
-class NlpSettings:
+class NlpSettings(Settings):
     """``site``: the fixed sites (None: each task's cheapest site under the relaxation's
     per-task costs, repaired into the budgets). ``extra_starts``: random starting points
-    added to the deterministic ones. ``max_iterations``: IPOPT's iteration budget per start
-    (its ``max_iter``). ``time_limit``: seconds for the whole call (IPOPT's
-    ``max_wall_time``; starts left when it ends are skipped; status ``time_limit``)."""
+    added to the deterministic ones (each one IPOPT run). ``termination.max_iterations``:
+    IPOPT's iteration budget per start (its ``max_iter``); ``termination.time_limit``:
+    seconds for the whole call (IPOPT's ``max_wall_time``; starts left when it ends are
+    skipped; status ``time_limit``)."""
 
-    site: tuple | None = None
-    extra_starts: int = 1
-    max_iterations: int = MAX_ITERATIONS
-    time_limit: float | None = None
+    site: tuple | None = setting(None, none="the cheapest site of each task", rules=(
+        Rule("a tuple of sites 0 (MD) | 1 (UAV) | 2 (DC)",
+             lambda s: s.site is None or all(is_int(v) and 0 <= v <= 2 for v in s.site)),))
+    extra_starts: int = setting(1, Range(lo=0, hi=100, integer=True))
+    termination: Termination = setting(Termination(max_iterations=MAX_ITERATIONS), uses=BUDGETED,
+                                       needs=("max_iterations",))
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -255,28 +268,35 @@ def default_sites(scenario: Scenario, link: Links) -> np.ndarray:
 def _setup(scenario: Scenario, link: Links, settings: NlpSettings) -> None:
     """The set-up before IPOPT's first iteration (what ``fits`` times on a sample)."""
     site = default_sites(scenario, link) if settings.site is None else np.asarray(settings.site, dtype=np.int64)[:scenario.n_tasks]
-    _build(scenario, site, link, None, settings.max_iterations)
+    _build(scenario, site, link, None, settings.termination.max_iterations)
 
 
 def solve(scenario: Scenario, *, at=None, settings: NlpSettings | None = None, rng=None, callback=None) -> SolveResult:
-    """IPOPT for fixed sites at ``at``; status ``feasible`` (a local optimum, no bound), or
-    ``time_limit`` when ``settings.time_limit`` cut it (the best re-evaluated candidate so far)."""
+    """IPOPT for fixed sites at ``at``; status ``feasible`` (a local optimum, no bound, or the
+    best certified candidate when the iteration budget ended every start, ``BUDGET_MESSAGE``),
+    or ``time_limit`` when ``settings.termination.time_limit`` cut it (the best re-evaluated
+    candidate so far); ``error`` when no start converged otherwise."""
     clock = Stopwatch()
     settings = settings or NlpSettings()
+    time_limit = settings.termination.time_limit
+    if settings.site is not None and len(settings.site) != scenario.n_tasks:
+        raise InputError(f"site: one site per task ({scenario.n_tasks}), got {len(settings.site)}")
     gen, seed = make_rng(rng)
     link = links(scenario, at)
-    fits.refuse_unless_fits("nlp", scenario, settings.time_limit, clock.elapsed(), lambda sub: _setup(sub, link, settings),
+    fits.refuse_unless_fits("nlp", scenario, time_limit, clock.elapsed(), lambda sub: _setup(sub, link, settings),
                             "the default sites' per-task staircases and the CasADi problem")
     site = default_sites(scenario, link) if settings.site is None else np.asarray(settings.site, dtype=np.int64)
-    deadline = None if settings.time_limit is None else time.perf_counter() + settings.time_limit - clock.elapsed()
+    deadline = None if time_limit is None else time.perf_counter() + time_limit - clock.elapsed()
     rep = polish_report(scenario, site, link, rng=gen, extra_starts=settings.extra_starts, deadline=deadline,
-                        max_iterations=settings.max_iterations)
+                        max_iterations=settings.termination.max_iterations)
     objective, feasible = certified(scenario, rep.decision, link)
     if callback is not None:
         callback(IterationRecord(iteration=1, best_objective=objective, n_evaluations=len(rep.objectives), elapsed_s=clock.elapsed()))
     ok = feasible and any(rep.ipopt_success) if rep.ipopt_success else feasible
+    budget_cut = feasible and not ok and BUDGET_ENDED in rep.ipopt_status
     return SolveResult(
-        method="nlp", status=("time_limit" if rep.timed_out else "feasible") if feasible and (ok or rep.timed_out) else "error",
+        method="nlp", status=("time_limit" if rep.timed_out else "feasible") if feasible and (ok or rep.timed_out or budget_cut)
+        else "error", message=BUDGET_MESSAGE if budget_cut and not rep.timed_out else "",
         objective=objective, decision=rep.decision,
         iterations=1, history=(objective,), solve_time_s=clock.elapsed(), seed=seed,
         n_evaluations=len(rep.objectives), at=tuple(link.q.tolist()),

@@ -28,6 +28,9 @@ from formulations.assignment import fits, percell, program
 from formulations.core.log import get_logger, solver_output
 from formulations.core.model import Scenario, links
 from formulations.core.result import IterationRecord, SolveResult, Stopwatch
+from formulations.core.ranges import Range
+from formulations.core.settings import Rule, Settings, setting
+from formulations.core.termination import TIMED, Termination
 
 #: ``Relaxation.solver_status`` when the time limit cut the relaxation.
 TIME_LIMIT = "time_limit"
@@ -35,21 +38,38 @@ TIME_LIMIT = "time_limit"
 log = get_logger(__name__)
 
 
+#: The conic solver the relaxation uses unless told otherwise (a dependency: always installed).
+DEFAULT_SOLVER = "CLARABEL"
+
+
+def conic_solvers() -> tuple[str, ...]:
+    """The installed cvxpy solvers that take second-order cones (the relaxation's cones)."""
+    import cvxpy as cp
+    from cvxpy.reductions.solvers.defines import SOLVER_MAP_CONIC
+
+    return tuple(n for n in cp.installed_solvers() if n in SOLVER_MAP_CONIC
+                 and cp.SOC in SOLVER_MAP_CONIC[n].SUPPORTED_CONSTRAINTS)
+
+
 @dataclass(frozen=True, kw_only=True)
-class RelaxSettings:
+class RelaxSettings(Settings):
     """``n_levels`` channel levels of the staircase, ``n_channel_cuts`` lines per task (the
     cuts handed to ``exact``/``best``'s MILP), ``n_conic_cuts`` of them in the conic program;
     ``improve``: search the staircase dual from the solver's multipliers
-    (``percell.improve_multipliers``); ``time_limit``: seconds for the whole relaxation,
-    setup included (Clarabel gets what is left; the bound stays valid at whatever
-    multipliers it reached, docs section 4)."""
+    (``percell.improve_multipliers``); ``solver``: the conic solver;
+    ``termination.time_limit``: seconds for the whole relaxation, setup included (the
+    solver gets what is left; the bound stays valid at whatever multipliers it reached,
+    docs section 4)."""
 
-    n_levels: int = 600
-    n_channel_cuts: int = 128
-    n_conic_cuts: int = 8
-    improve: bool = True
-    solver: str = "CLARABEL"
-    time_limit: float | None = None
+    n_levels: int = setting(600, Range(lo=2, hi=100_000, integer=True), scales="tasks")
+    n_channel_cuts: int = setting(128, Range(lo=2, hi=10_000, integer=True), scales="tasks")
+    n_conic_cuts: int = setting(8, Range(lo=1, hi=10_000, integer=True), scales="tasks")
+    improve: bool = setting(True)
+    solver: str = setting(DEFAULT_SOLVER, rules=(
+        Rule(f"{DEFAULT_SOLVER} or another installed cvxpy solver of second-order cones",
+             lambda s: s.solver == DEFAULT_SOLVER or s.solver in conic_solvers(),
+             detail=lambda: "installed: " + ", ".join(conic_solvers())),))
+    termination: Termination = setting(Termination(), uses=TIMED)
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -84,8 +104,9 @@ def relaxation(scenario: Scenario, link, settings: RelaxSettings | None = None, 
     Under a time limit, a set-up that cannot fit it is refused up front (``fits``; the
     error names ``method``)."""
     settings = settings or RelaxSettings()
+    time_limit = settings.termination.time_limit
     clock = Stopwatch()
-    fits.refuse_unless_fits(method, scenario, settings.time_limit, 0.0, lambda sub: _setup(sub, link, settings),
+    fits.refuse_unless_fits(method, scenario, time_limit, 0.0, lambda sub: _setup(sub, link, settings),
                             f"per-task staircases of {settings.n_levels} levels, their cuts and the program")
     import cvxpy as cp  # here, not at the top: a second of import that only a relaxation needs
     pt = percell.per_task(scenario, link, settings.n_levels)
@@ -120,7 +141,7 @@ def relaxation(scenario: Scenario, link, settings: RelaxSettings | None = None, 
         cp.SOC(u2 + xu, cp.vstack([2 * F, u2 - xu]), axis=0),  # u2 >= F^2 / x_UAV
     ]
     prob = cp.Problem(cp.Minimize(lp.cost @ z), cons)
-    left = None if settings.time_limit is None else settings.time_limit - clock.elapsed()
+    left = None if time_limit is None else time_limit - clock.elapsed()
     if left is not None and left <= 0:
         status = TIME_LIMIT
     else:
@@ -129,7 +150,7 @@ def relaxation(scenario: Scenario, link, settings: RelaxSettings | None = None, 
             status = prob.status
         except cp.error.SolverError as exc:
             status = f"solver_error: {exc}"
-        if left is not None and clock.elapsed() >= settings.time_limit and status not in (cp.OPTIMAL,):
+        if left is not None and clock.elapsed() >= time_limit and status not in (cp.OPTIMAL,):
             status = TIME_LIMIT
     log.debug("relaxation of %d tasks: %s status %s after %.3g s", scenario.n_tasks, settings.solver, status, clock.elapsed())
     ok = status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE)
@@ -137,7 +158,7 @@ def relaxation(scenario: Scenario, link, settings: RelaxSettings | None = None, 
     duals = np.nan_to_num(np.asarray(dual, dtype=float).reshape(-1)) if dual is not None else np.zeros(2)
     solver_pair = (max(float(duals[0]), 0.0), max(float(duals[1]) / 1e9, 0.0))
     pairs = [solver_pair] if ok else [solver_pair, (0.0, 0.0)]  # any pair >= 0 gives a valid bound
-    if settings.improve and (settings.time_limit is None or clock.elapsed() < settings.time_limit):
+    if settings.improve and (time_limit is None or clock.elapsed() < time_limit):
         pairs = [percell.improve_multipliers(scenario, pt, *pairs[-1])]
     bound = max((percell.lagrangian(scenario, pt, lam, mu) for lam, mu in pairs), key=lambda b: b.value)
     if ok:

@@ -1,7 +1,7 @@
 """The end of a time limit: a mission's (``formulations.mission.run.run(time_limit=)``),
 shared by its parts: the planner, the stop search and the global search (docs/interface.md
 "mission"), and a planner's own (``formulations.paths.exact``, ``euclid``), checked between
-its compiled phases. ``check_time_limit`` is the one check of a settings' ``time_limit``.
+its compiled phases. What a time limit accepts is ``formulations.core.termination``'s.
 
 A ``Deadline`` is a point on the system's monotonic clock (the same clock in the worker
 processes of a parallel search). Every assignment solve of a mission gets ``Deadline.tick``
@@ -16,13 +16,7 @@ from __future__ import annotations
 
 import time
 
-from formulations.core.errors import InputError, UavfogError
-
-
-def check_time_limit(name: str, time_limit) -> None:
-    """InputError unless ``time_limit`` is None or > 0 (``name``: the settings it belongs to)."""
-    if time_limit is not None and not time_limit > 0:
-        raise InputError(f"{name} needs time_limit > 0 or None, got {time_limit!r}")
+from formulations.core.errors import UavfogError
 
 
 class Expired(UavfogError):

@@ -32,11 +32,27 @@ import numpy as np
 from formulations.assignment import percell, relax
 from formulations.core.model import Decision, Links, Scenario, site_costs
 from formulations.core.deadline import NEVER, Deadline
+from formulations.core.ranges import Range
+from formulations.core.settings import Rule, setting
+from formulations.core.termination import with_time_limit
 from formulations.mission.slots import SlotLinks
 
 #: Relative safety margin subtracted from the cheap bound (float rounding of ~n sums).
 SAFETY = 1e-9
 BOUNDS = ("cheap", "dual", "relax")
+
+
+def bounds_setting(default: tuple[str, ...]):
+    """The stop searches' ``bounds``: which interval bounds, in order."""
+    return setting(default, rules=(Rule(f"a non-empty tuple of {' | '.join(BOUNDS)}", lambda s: isinstance(s.bounds, tuple)
+                                        and bool(s.bounds) and all(b in BOUNDS for b in s.bounds)),))
+
+
+def levels_setting(default: int, lowest: int):
+    """A stop search's ``n_levels`` (cheap bound: frequency boxes, ``lowest`` 1) or
+    ``n_dual_levels`` (dual bound: channel levels, ``lowest`` 2); each level costs memory
+    per task."""
+    return setting(default, Range(lo=lowest, hi=10_000, integer=True), scales="genes")
 
 
 def cheap_bound(scenario: Scenario, link: Links, n_levels: int = 64) -> float:
@@ -96,7 +112,7 @@ class Bounder:
     def relaxation(self, link: Links):
         """``relax.relaxation`` at ``link`` within the time left."""
         left = self.deadline.remaining()
-        return relax.relaxation(self.scenario, link, None if left is None else relax.RelaxSettings(time_limit=max(left, 1e-3)))
+        return relax.relaxation(self.scenario, link, None if left is None else with_time_limit(relax.RelaxSettings(), max(left, 1e-3)))
 
     def __call__(self, kind: str, t1: int, t2: int) -> float:
         """A lower bound of kind ``kind`` on ``S*(q(t))`` for every t in [t1, t2]."""

@@ -89,8 +89,10 @@ from formulations.core.errors import InfeasibleError, InputError
 from formulations.core.grid import Grid
 from formulations.core.model import Links, Scenario, links, own_links, trajectory_value
 from formulations.core.result import Result, SolveResult, Stopwatch, make_rng
-from formulations.mission.bounds import BOUNDS
+from formulations.mission.bounds import bounds_setting, levels_setting
 from formulations.core.deadline import NEVER, Deadline, Expired
+from formulations.core.settings import Settings, setting
+from formulations.core.termination import TIMED, Termination, with_time_limit
 
 # What this search shares with TDO: the slot energy, the bounds, the seeded solver, the
 # re-certification (one import block, docs/model.md section 7).
@@ -105,20 +107,17 @@ METHOD = "global"
 
 
 @dataclass(frozen=True, kw_only=True)
-class GlobalSettings:
+class GlobalSettings(Settings):
     """``bounds``: the region bounds, tried in this order (module doc); ``n_levels``,
     ``n_dual_levels``: as ``TdoSettings`` (the dual's refined offload price makes its bound
-    the same at 32 levels as at 100 on paper batches, at a third of the cost); ``time_limit`` (s): the whole call, setup
-    included; a cut run has status ``time_limit`` and a valid ``lower_bound``."""
+    the same at 32 levels as at 100 on paper batches, at a third of the cost);
+    ``termination.time_limit`` (s): the whole call, setup included; a cut run has status
+    ``time_limit`` and a valid ``lower_bound``."""
 
-    bounds: tuple[str, ...] = ("cheap", "dual")
-    n_levels: int = 64
-    n_dual_levels: int = 32
-    time_limit: float | None = None
-
-    def __post_init__(self):
-        if not self.bounds or any(b not in BOUNDS for b in self.bounds):
-            raise InputError(f"bounds must be a non-empty tuple of {BOUNDS}, got {self.bounds!r}")
+    bounds: tuple[str, ...] = bounds_setting(("cheap", "dual"))
+    n_levels: int = levels_setting(64, 1)
+    n_dual_levels: int = levels_setting(32, 2)
+    termination: Termination = setting(Termination(), uses=TIMED)
 
 
 # ---------------------------------------------------------------------------------------
@@ -300,7 +299,7 @@ def _relaxation(scenario: Scenario, link: Links, deadline: Deadline = NEVER):
     from formulations.assignment import relax
 
     left = deadline.remaining()
-    return relax.relaxation(scenario, link, None if left is None else relax.RelaxSettings(time_limit=max(left, 1e-3)))
+    return relax.relaxation(scenario, link, None if left is None else with_time_limit(relax.RelaxSettings(), max(left, 1e-3)))
 
 
 # ---------------------------------------------------------------------------------------
@@ -496,13 +495,13 @@ def solve(scenario: Scenario, *, assign: str = "best", assign_settings=None, set
     ``assign``: a registered assignment method (``best``: certified; any other gives a
     heuristic mission). ``rng`` gives the one seed used at every position (drawn once from
     ``make_rng`` when not an int). The search stops at the earlier of ``deadline`` and
-    ``settings.time_limit`` (from the call). Raises ``InfeasibleError`` if the method finds
+    ``settings.termination.time_limit`` (from the call). Raises ``InfeasibleError`` if the method finds
     no feasible assignment anywhere.
     """
     clock = Stopwatch()
     settings = settings or GlobalSettings()
-    if settings.time_limit is not None:
-        own = Deadline(settings.time_limit)
+    if settings.termination.time_limit is not None:
+        own = Deadline(settings.termination.time_limit)
         deadline = own if deadline.at is None or own.at < deadline.at else deadline
     gen, seed = make_rng(rng)
     if seed is None:

@@ -46,7 +46,7 @@ limit when it takes one, then the stop search or the global search stops at the 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from typing import ClassVar
 
 import numpy as np
@@ -60,6 +60,8 @@ from formulations.core.scenario import target_md
 from formulations.mission import global_stop
 from formulations.mission import tdo as stop_search
 from formulations.core.deadline import Deadline
+from formulations.core.settings import check_allocation, problem_sizes
+from formulations.core.termination import takes_time_limit, with_time_limit
 from formulations.paths.graph import PathResult
 
 #: The straight segment start -> target (the paper's TDO path); other planners come from the registry.
@@ -134,12 +136,9 @@ def planner_settings_for(scenario: Scenario, planner: str, settings=None, *, tim
         return settings
     if settings is None:
         settings = cls(**({"phi": scenario.params.phi} if "phi" in {f.name for f in fields(cls)} else {}))
-    if time_limit is None:
-        return settings
-    try:
-        return registry.with_time_limit(settings, time_limit, method=planner)
-    except InputError:
+    if time_limit is None or not takes_time_limit(cls):
         return settings  # a planner without a time limit runs to its end
+    return with_time_limit(settings, time_limit, method=planner)
 
 
 def flight_path(scenario: Scenario, planner: str, *, settings=None, rng=None, time_limit: float | None = None) -> Flight:
@@ -267,9 +266,11 @@ def run(scenario: Scenario, spec: MissionSpec = DEFAULT, *, settings=None, assig
     search_settings = settings if spec.stop == "search" and settings is not None else stop_search.TdoSettings()
     if jobs is not None:
         check(scenario, spec, jobs=jobs)
-        search_settings = stop_search.TdoSettings(**{**search_settings.__dict__, "jobs": jobs})
+        search_settings = replace(search_settings, jobs=jobs)
     else:
         check(scenario, spec, jobs=search_settings.jobs)
+    stop_settings = (settings or global_stop.GlobalSettings()) if spec.stop == "global" else search_settings
+    check_allocation(stop_settings, problem_sizes(scenario=scenario), f"stop {spec.stop!r}")
     gen, seed = make_rng(rng)
     if seed is None:
         seed = int(gen.integers(2**63 - 1))

@@ -73,10 +73,13 @@ from typing import Callable, ClassVar
 import numpy as np
 
 from formulations.core import flight
-from formulations.core.errors import InfeasibleError, InputError
+from formulations.core.errors import InfeasibleError
+from formulations.core.jobs import JOBS_PER_CORE, max_jobs
 from formulations.core.model import Scenario, links
 from formulations.core.result import ANSWER_STATUSES, Result, SolveResult, certified
-from formulations.mission.bounds import BOUNDS, Bounder
+from formulations.core.ranges import Range, is_int
+from formulations.core.settings import Rule, Settings, setting
+from formulations.mission.bounds import Bounder, bounds_setting, levels_setting
 from formulations.core.deadline import NEVER, Deadline, Expired
 from formulations.mission.slots import SlotLinks, count_pieces
 
@@ -84,28 +87,23 @@ SEARCHES = ("bound", "scan")
 
 
 @dataclass(frozen=True, kw_only=True)
-class TdoSettings:
+class TdoSettings(Settings):
     """The stop search's settings (the mission's stop kind ``search``,
     ``formulations.mission.run``): ``search``: ``bound`` (exact staircase branch and bound,
     ours) or ``scan`` (every slot, the paper's Algorithm 3); ``bounds``: which interval
     bounds the search uses, in order; ``n_levels``: frequency boxes of the cheap bound,
     ``n_dual_levels`` channel levels of the dual bound; ``replay``: replay the runs of a
-    method that declares it (docs/tdo.md); ``jobs``: worker processes."""
+    method that declares it (docs/tdo.md); ``jobs``: worker processes (at most
+    ``formulations.core.jobs.max_jobs()``). The search stops at the mission's deadline."""
 
-    search: str = "bound"
-    bounds: tuple[str, ...] = ("cheap", "dual")
-    n_levels: int = 64
-    n_dual_levels: int = 100
-    replay: bool = True
-    jobs: int = 1
-
-    def __post_init__(self):
-        if self.search not in SEARCHES:
-            raise InputError(f"search must be one of {SEARCHES}, got {self.search!r}")
-        if self.jobs < 1:
-            raise InputError(f"jobs must be >= 1, got {self.jobs!r}")
-        if not self.bounds or any(b not in BOUNDS for b in self.bounds):
-            raise InputError(f"bounds must be a non-empty tuple of {BOUNDS}, got {self.bounds!r}")
+    search: str = setting("bound", Range(choices=SEARCHES))
+    bounds: tuple[str, ...] = bounds_setting(("cheap", "dual"))
+    n_levels: int = levels_setting(64, 1)
+    n_dual_levels: int = levels_setting(100, 2)
+    replay: bool = setting(True)
+    jobs: int = setting(1, rules=(Rule(f"an integer in [1, {JOBS_PER_CORE} per usable core]",
+                                       lambda s: is_int(s.jobs) and 1 <= s.jobs <= max_jobs(),
+                                       detail=lambda: f"{max_jobs()} on this machine"),))
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -16,13 +16,10 @@ parts, which live in focused modules:
 
 from __future__ import annotations
 
-from dataclasses import fields
-
 import numpy as np
 
 from formulations import registry
 from formulations.core import flight
-from formulations.core.errors import InputError
 from formulations.core.model import Scenario
 from formulations.core.result import make_rng
 from formulations.core.scenario import target_md
@@ -39,6 +36,7 @@ from formulations.mission.search import (
     stop_cost,
 )
 from formulations.core.deadline import NEVER, Deadline
+from formulations.core.termination import takes_time_limit, time_limit_of, with_time_limit
 from formulations.mission.slots import SlotLinks, slot_positions
 
 #: The assignment method of the paper's TDO (CA), the default of every path mission.
@@ -81,7 +79,7 @@ class SlotSolver:
             raise ValueError(f"slot_solver: {spec.name!r} is a {spec.kind}, not an assignment method")
         self.solve, self.scenario, self.settings, self.seed = spec.entry, scenario, settings, seed
         self.deadline = deadline
-        self.limited = deadline.at is not None and _takes_time_limit(spec, settings)
+        self.limited = deadline.at is not None and takes_time_limit(spec.settings_class())
         self.spec_settings = spec.settings_class()
         callback = None if deadline.at is None else deadline.tick
         self.replay = (spec.load().replayer(scenario, settings=settings, seed=seed, callback=callback)
@@ -101,25 +99,9 @@ class SlotSolver:
         if not self.limited or seconds is None:
             return self.settings
         settings = self.settings if self.settings is not None else self.spec_settings()
-        own = _time_limit(settings)
+        own = time_limit_of(settings)
         seconds = max(seconds, MIN_TIME_LIMIT)
-        return registry.with_time_limit(settings, seconds if own is None else min(own, seconds))
-
-
-def _takes_time_limit(spec: registry.MethodSpec, settings) -> bool:
-    cls = spec.settings_class()
-    if cls is None:
-        return False
-    try:
-        registry.with_time_limit(settings if settings is not None else cls(), 1.0)
-    except InputError:
-        return False
-    return True
-
-
-def _time_limit(settings) -> float | None:
-    """The time limit a settings object holds (its top-level ``time_limit``)."""
-    return settings.time_limit if "time_limit" in {f.name for f in fields(settings)} else None
+        return with_time_limit(settings, seconds if own is None else min(own, seconds))
 
 
 def slot_solver(assign: str, scenario: Scenario, *, settings=None, seed: int, deadline: Deadline = NEVER) -> SlotSolver:

@@ -37,7 +37,7 @@ among them are tested with the vectorized ``Sight`` and searched with scipy's Di
 Both use the same exact visibility semantics (``Sight``; ``segments_blocked`` is its
 scalar, compiled twin).
 
-Time limit (``time_limit``, seconds for the whole call; ``graph`` only): the graph's corner
+Time limit (``termination.time_limit``, seconds for the whole call; ``graph`` only): the graph's corner
 scan runs ``SCAN_CHUNK`` corners per compiled call and the deadline is checked between two
 calls and before the query. A graph cut by it is not kept; the answer is then the
 straight-line distance between the cell centres, a weaker but valid lower bound on the
@@ -60,9 +60,13 @@ from scipy.sparse import csgraph
 
 from formulations.core import cache
 from formulations.core.cache import refuse_unless_compiled
-from formulations.core.deadline import NEVER, Deadline, check_time_limit
-from formulations.core.errors import InputError, SolverError
+from formulations.core.deadline import NEVER, Deadline
+from formulations.core.errors import SolverError
 from formulations.core.grid import Grid
+from formulations.core.ranges import Range
+from formulations.core.scenario import RANGES
+from formulations.core.settings import Rule, Settings, setting
+from formulations.core.termination import TIMED, Termination
 from formulations.paths.graph import PathResult, cell_centres, closed_cells, path_result, score, shortcut, validate_endpoints
 from formulations.paths.exact import octile_path
 
@@ -89,21 +93,17 @@ METHODS = ("graph", "dense")
 
 
 @dataclass(frozen=True, kw_only=True)
-class EuclidSettings:
+class EuclidSettings(Settings):
     """``method``: ``"graph"`` (per-grid reduced visibility graph + A*) or ``"dense"``
-    (the per-query reference, module docstring). ``phi`` is kept for the common planner
-    signature (unused by the bound)."""
+    (the per-query reference, module docstring; it takes no time limit). ``phi`` is kept
+    for the common planner signature (unused by the bound); ``termination.time_limit``:
+    seconds for the whole call."""
 
-    phi: float = 2.0
-    method: str = "graph"
-    time_limit: float | None = None
-
-    def __post_init__(self):
-        if self.method not in METHODS:
-            raise InputError(f"euclid: method must be one of {', '.join(METHODS)}, got {self.method!r}")
-        check_time_limit("EuclidSettings", self.time_limit)
-        if self.time_limit is not None and self.method != "graph":
-            raise InputError(f"euclid: method {self.method!r} takes no time limit (method 'graph' does)")
+    phi: float = setting(2.0, RANGES["phi"])
+    method: str = setting("graph", Range(choices=METHODS))
+    termination: Termination = setting(Termination(), uses=TIMED, rules=(
+        Rule("null with method dense", key="termination.time_limit",
+             holds=lambda s: s.termination.time_limit is None or s.method == "graph"),))
 
 
 def plan(grid: Grid, start, goal, *, settings: EuclidSettings | None = None, rng=None) -> PathResult:
@@ -116,8 +116,8 @@ def plan(grid: Grid, start, goal, *, settings: EuclidSettings | None = None, rng
         return path_result(grid, grid.centre(np.array([start])), planner="euclid", status="optimal", phi=settings.phi,
                            started=started, lower_bound=0.0)
     s, g = np.array(start) + 0.5, np.array(goal) + 0.5
-    refuse_unless_compiled("euclid", settings.time_limit, COMPILE_S, _seen_corners, _astar, _blocked_many)
-    deadline = Deadline(settings.time_limit)
+    refuse_unless_compiled("euclid", settings.termination.time_limit, COMPILE_S, _seen_corners, _astar, _blocked_many)
+    deadline = Deadline(settings.termination.time_limit)
     points = _graph_path(grid, s, g, deadline) if settings.method == "graph" else _dense_path(grid, s, g)
     if points is None:
         straight = float(np.hypot(*(g - s))) * grid.cell

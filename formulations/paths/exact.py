@@ -20,7 +20,7 @@ and ``d_s``, ``d_g`` the octile distances from start and goal, a path through ce
 ``octile=True`` drops the turns: plain shortest 8-connected path over cells with steps 1
 and sqrt 2, Moving AI's ``optimalLength``.
 
-Time limit (``time_limit``, seconds for the whole call): the search's phases are compiled
+Time limit (``termination.time_limit``, seconds for the whole call): the search's phases are compiled
 calls that cannot be cut, so the deadline is checked between them. The octile-optimal path
 (A*) comes first and is the answer so far; the heading search starts only when it is
 predicted to end in time (``HEADING_COST`` times the corridor search before it), else the
@@ -47,9 +47,12 @@ from scipy import sparse
 from scipy.sparse import csgraph
 
 from formulations.core.cache import refuse_unless_compiled
-from formulations.core.deadline import NEVER, Deadline, check_time_limit
+from formulations.core.deadline import NEVER, Deadline
 from formulations.core.grid import Grid
 from formulations.core.model import trajectory_value
+from formulations.core.scenario import RANGES
+from formulations.core.settings import Settings, setting
+from formulations.core.termination import TIMED, Termination
 from formulations.paths.graph import (
     STEP_LENGTHS,
     STEPS,
@@ -74,16 +77,13 @@ HEADING_COST = 2.0
 
 
 @dataclass(frozen=True, kw_only=True)
-class ExactSettings:
+class ExactSettings(Settings):
     """``octile``: minimize pure 8-connected length (no turn cost); ``phi``: turn exponent of R;
-    ``time_limit``: seconds for the whole call (module doc), None for none."""
+    ``termination.time_limit``: seconds for the whole call (module doc), None for none."""
 
-    octile: bool = False
-    phi: float = 2.0
-    time_limit: float | None = None
-
-    def __post_init__(self):
-        check_time_limit("ExactSettings", self.time_limit)
+    octile: bool = setting(False)
+    phi: float = setting(2.0, RANGES["phi"])
+    termination: Termination = setting(Termination(), uses=TIMED)
 
 
 _CELL_GRAPHS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
@@ -159,9 +159,9 @@ def plan(grid: Grid, start, goal, *, settings: ExactSettings | None = None, rng=
     """
     settings = settings or ExactSettings()
     started = time.perf_counter()
-    deadline = Deadline(settings.time_limit)
+    deadline = Deadline(settings.termination.time_limit)
     start, goal = validate_endpoints(grid, start, goal)
-    refuse_unless_compiled("exact", settings.time_limit, COMPILE_S, _astar)
+    refuse_unless_compiled("exact", settings.termination.time_limit, COMPILE_S, _astar)
     cell_graph(grid)
     if deadline.expired():
         return PathResult(planner="exact", status="time_limit", R=None, length=None, turns=None, path=np.zeros((0, 2)),

@@ -22,15 +22,20 @@ from scipy.special import gamma as gamma_fn
 
 from formulations.core.model import Scenario, as_rows, pairwise_sum, read_only
 from formulations.core.result import Callback, SolveResult
+from formulations.core.ranges import Range
+from formulations.core.settings import setting
 from heuristics.assignment import pso, replay
+
+#: The Gamma rule's shape and rate.
+GAMMA = Range(lo=0.0, hi=20.0, lo_open=True)
 
 
 @dataclass(frozen=True, kw_only=True)
 class CaSettings(pso.PsoSettings):
     """PSO's settings plus the Gamma rule's shape ``alpha`` and rate ``beta`` (paper: 2, 2)."""
 
-    alpha: float = 2.0
-    beta: float = 2.0
+    alpha: float = setting(2.0, GAMMA)
+    beta: float = setting(2.0, GAMMA)
 
 
 def gamma_weights(s_mbit, alpha: float, beta: float) -> np.ndarray:

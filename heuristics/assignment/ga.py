@@ -26,33 +26,35 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from formulations.core.errors import InputError
 from formulations.core.model import Scenario, links
 from formulations.core.result import Callback, SolveResult, make_rng
 from formulations.core.feasibility import allowed_sites, random_sites
+from formulations.core.ranges import Range
+from formulations.core.settings import Rule, Settings, setting
+from formulations.core.termination import CONVERGING, Termination
 from heuristics.assignment.encoding import Problem, random_channels
-from heuristics.assignment.swarm import Progress, Termination, check_budgets
+from heuristics.assignment.swarm import Progress
+
+#: The largest population (``pop_size``), as PSO's swarm.
+MAX_POPULATION = 100_000
 
 
 @dataclass(frozen=True, kw_only=True)
-class GaSettings:
-    """Our GA defaults (the paper gives none); population as large as PSO's swarm."""
+class GaSettings(Settings):
+    """Our GA defaults (the paper gives none); population as large as PSO's swarm, stopped
+    as PSO (``termination``)."""
 
-    pop_size: int = 40
-    tournament_size: int = 2
-    crossover_rate: float = 0.9
-    blend_alpha: float = 0.5
-    mutation_rate: float = 1.0
-    mutation_sigma: float = 0.1
-    n_elites: int = 2
-    termination: Termination = Termination()
-    max_iterations: int = 100
-    time_limit: float | None = None
-
-    def __post_init__(self):
-        if not 0 <= self.n_elites < self.pop_size or self.tournament_size < 1:
-            raise InputError("GaSettings needs 0 <= n_elites < pop_size and tournament_size >= 1")
-        check_budgets("GaSettings", self.max_iterations, self.time_limit)
+    pop_size: int = setting(40, Range(lo=1, hi=MAX_POPULATION, integer=True), scales="genes")
+    tournament_size: int = setting(2, Range(lo=1, hi=64, integer=True),
+                                   rules=(Rule("at most pop_size", lambda s: s.tournament_size <= s.pop_size),))
+    crossover_rate: float = setting(0.9, Range(lo=0.0, hi=1.0))
+    blend_alpha: float = setting(0.5, Range(lo=0.0, hi=10.0))
+    mutation_rate: float = setting(1.0, Range(lo=0.0, hi=100.0))
+    mutation_sigma: float = setting(0.1, Range(lo=0.0, hi=10.0))
+    n_elites: int = setting(2, Range(lo=0, hi=MAX_POPULATION - 1, integer=True),
+                            rules=(Rule("below pop_size", lambda s: s.n_elites < s.pop_size),))
+    termination: Termination = setting(Termination(max_iterations=100, patience=5), uses=CONVERGING,
+                                       needs=("max_iterations",))
 
 
 def tournament(fit: np.ndarray, n_select: int, size: int, rng: np.random.Generator) -> np.ndarray:

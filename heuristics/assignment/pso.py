@@ -21,7 +21,8 @@ AP1 + AP2 = 4 the unclamped update is outside the stable region. pBest_m is repl
 scored by one model call: the update is synchronous (gBest is refreshed once per
 iteration, after all particles moved), not particle by particle as the pseudo-code's
 inner loop. Initial positions are uniform in the cube (paper: "uniformly sampling"),
-initial velocities uniform in ``[-v_max, v_max]``. Termination: ``heuristics.assignment.swarm.Termination``.
+initial velocities uniform in ``[-v_max, v_max]``. Termination: ``settings.termination``
+(``formulations.core.termination.Termination``: the paper's xi = 0.01, 100 iterations).
 """
 
 from __future__ import annotations
@@ -33,27 +34,30 @@ from numba import njit
 
 from formulations.core.model import DC, Scenario, links
 from formulations.core.result import Callback, SolveResult, make_rng
+from formulations.core.ranges import Range
+from formulations.core.settings import Settings, setting
+from formulations.core.termination import CONVERGING, Termination
 from heuristics.assignment import replay
 from heuristics.assignment.encoding import ChannelRule, Problem, random_channels
-from heuristics.assignment.swarm import Progress, Termination, check_budgets
+from heuristics.assignment.swarm import Progress
+
+#: The weights of the velocity update (IP, AP1, AP2).
+WEIGHT = Range(lo=0.0, hi=10.0)
 
 
 @dataclass(frozen=True, kw_only=True)
-class PsoSettings:
-    """Algorithm 1's parameters: paper Table III (IP, AP1, AP2, xi) and our choices."""
+class PsoSettings(Settings):
+    """Algorithm 1's parameters: paper Table III (IP, AP1, AP2, xi) and our choices;
+    ``termination``: 100 iterations, or 5 iterations in a row improving by less than xi."""
 
-    n_particles: int = 40
-    inertia: float = 0.65
-    c1: float = 2.0
-    c2: float = 2.0
-    v_max: float = 0.2
-    partial: bool = False
-    termination: Termination = Termination()
-    max_iterations: int = 100
-    time_limit: float | None = None
-
-    def __post_init__(self):
-        check_budgets(type(self).__name__, self.max_iterations, self.time_limit)
+    n_particles: int = setting(40, Range(lo=1, hi=100_000, integer=True), scales="genes")
+    inertia: float = setting(0.65, WEIGHT)
+    c1: float = setting(2.0, WEIGHT)
+    c2: float = setting(2.0, WEIGHT)
+    v_max: float = setting(0.2, Range(lo=0.0, hi=1.0, lo_open=True))
+    partial: bool = setting(False)
+    termination: Termination = setting(Termination(max_iterations=100, patience=5), uses=CONVERGING,
+                                       needs=("max_iterations",))
 
 
 def velocity(v, x, pbest, gbest, rng: np.random.Generator, *, inertia: float, c1: float, c2: float, v_max: float) -> np.ndarray:
@@ -169,7 +173,7 @@ def run(scenario: Scenario, *, at, settings: PsoSettings, rng, callback: Callbac
 def replayable(settings: PsoSettings) -> bool:
     """Runs that are a function of their comparisons' outcomes: no time limit (the clock is
     not a function of q) and the absolute ``xi`` of the paper (not ``xi_relative``)."""
-    return settings.time_limit is None and settings.termination.xi_relative is None
+    return settings.termination.time_limit is None and settings.termination.xi_relative is None
 
 
 def _termination_tests(hist: list[int], flat: np.ndarray, settings: PsoSettings, stop_reason: str):
@@ -181,6 +185,8 @@ def _termination_tests(hist: list[int], flat: np.ndarray, settings: PsoSettings,
     """
     term = settings.termination
     tests = []
+    if term.patience is None:
+        return tests
     n_iter = len(hist)
     for n in range(term.patience + 1, n_iter + 1):
         window = [(hist[i - 1], hist[i]) for i in range(n - term.patience, n)]

@@ -34,6 +34,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from formulations.core.grid import Grid
+from formulations.core.ranges import Range
+from formulations.core.scenario import RANGES
+from formulations.core.settings import Settings, setting
+from formulations.core.termination import BUDGETED, Termination
 from formulations.paths.graph import STEP_LENGTHS, STEPS, PathResult, cell_centres, move_mask, path_result, score, validate_endpoints
 from formulations.core.result import make_rng
 from formulations.paths.exact import move_weights, octile_distances
@@ -43,22 +47,25 @@ NO_HEADING = len(STEPS)
 
 
 @dataclass(frozen=True, kw_only=True)
-class AcoSettings:
-    """Paper: ``rho``, ``ph0``, ``heuristic_weight`` (beta), ``max_iterations`` (its 200
-    iterations). Ours: ``n_ants``, ``alpha`` (pheromone exponent), ``min_ratio`` (pheromone
-    floor / PH0), ``phi`` (R), ``time_limit`` (s, the whole call: after at least one
-    iteration, the colony stops when another as long as the last would end past it, status
-    ``time_limit``)."""
+class AcoSettings(Settings):
+    """Paper: ``rho``, ``ph0``, ``heuristic_weight`` (beta), ``termination.max_iterations``
+    (its 200 iterations). Ours: ``n_ants``, ``alpha`` (pheromone exponent), ``min_ratio``
+    (pheromone floor / PH0), ``phi`` (R), ``termination.time_limit`` (s, the whole call:
+    after at least one iteration, the colony stops when another as long as the last would
+    end past it, status ``time_limit``). ``heuristic_weight`` is at least 1: below it the
+    ants' walks approach random depth-first searches, whose length grows with the map's
+    free cells, not with the path; ``ph0`` in [1e-3, 1e6] and ``min_ratio`` at least 1e-6
+    keep ``tau^alpha eta^beta`` a finite, non-zero float (a zero weight on every move
+    broke the walk)."""
 
-    n_ants: int = 20
-    max_iterations: int = 200
-    time_limit: float | None = None
-    rho: float = 0.25
-    ph0: float = 3.8
-    heuristic_weight: float = 2.5
-    alpha: float = 1.0
-    min_ratio: float = 0.01
-    phi: float = 2.0
+    n_ants: int = setting(20, Range(lo=1, hi=10_000, integer=True), scales="cells")
+    termination: Termination = setting(Termination(max_iterations=200), uses=BUDGETED, needs=("max_iterations",))
+    rho: float = setting(0.25, Range(lo=0.0, hi=1.0))
+    ph0: float = setting(3.8, Range(lo=1e-3, hi=1e6))
+    heuristic_weight: float = setting(2.5, Range(lo=1.0, hi=20.0))
+    alpha: float = setting(1.0, Range(lo=0.0, hi=10.0))
+    min_ratio: float = setting(0.01, Range(lo=1e-6, hi=1.0))
+    phi: float = setting(2.0, RANGES["phi"])
 
 
 @dataclass(frozen=True)
@@ -88,7 +95,7 @@ def plan(grid: Grid, start, goal, *, settings: AcoSettings | None = None, rng=No
     q = colony.to_goal[colony.start]
     best_cells, best_heads, best_r, history = None, None, np.inf, []
     timed_out = False
-    while len(history) < settings.max_iterations and not timed_out:
+    while len(history) < settings.termination.max_iterations and not timed_out:
         iteration_start = time.perf_counter()
         walks = _walk(colony, tau, settings, rng)
         values = [score(grid, cell_centres(grid, _xy(grid, cells)), settings.phi).R for cells, _ in walks]
@@ -102,7 +109,7 @@ def plan(grid: Grid, start, goal, *, settings: AcoSettings | None = None, rng=No
         history.append(best_r)
         now = time.perf_counter()
         elapsed, last = now - started, now - iteration_start
-        timed_out = settings.time_limit is not None and elapsed + last >= settings.time_limit
+        timed_out = settings.termination.time_limit is not None and elapsed + last >= settings.termination.time_limit
     return path_result(
         grid, cell_centres(grid, _xy(grid, best_cells)), planner="aco", status="time_limit" if timed_out else "feasible",
         phi=settings.phi, started=started, seed=seed, iterations=len(history), history=history,

@@ -12,9 +12,9 @@ along it), re-verified with ``Grid.segments_hit(closed=True)`` and scored with R
 eq. 3) by the model. Only exact solutions are returned.
 
 Budget and reproducibility: OMPL's global seed is set from ``rng`` (``ou.RNG.setSeed``)
-before the planner is built, and by default the run stops after ``max_iterations``
+before the planner is built, and by default the run stops after ``termination.max_iterations``
 termination checks of the planner (and as many for the simplifier), so the same seed
-gives the same path on any machine. ``time_limit`` (seconds, optional) adds a wall-clock
+gives the same path on any machine. ``termination.time_limit`` (seconds, optional) adds a wall-clock
 deadline for the WHOLE call, setup included (the simplifier and our post-processing get
 the last ``SIMPLIFY_SHARE`` of it); where the run stops then depends on machine speed, so
 a run the clock cuts is not reproducible and says so: status ``time_limit``. Statuses:
@@ -36,8 +36,12 @@ from ompl import base as ob
 from ompl import geometric as og
 from ompl import util as ou
 
-from formulations.core.errors import InputError, SolverError
+from formulations.core.errors import SolverError
 from formulations.core.grid import Grid
+from formulations.core.ranges import Range
+from formulations.core.scenario import RANGES
+from formulations.core.settings import Rule, Settings, setting
+from formulations.core.termination import BUDGETED, Termination
 from formulations.paths.graph import ClosedCells, PathResult, closed_cells, path_result, shortcut, tighten, validate_endpoints
 from formulations.core.log import get_logger, solver_output
 from formulations.core.result import make_rng
@@ -47,31 +51,25 @@ ou.setLogLevel(ou.LogLevel.LOG_NONE)  # plan() switches it on under DEBUG (uavfo
 
 #: The planners of ``OmplSettings.planner``.
 PLANNERS = {"rrtstar": og.RRTstar, "bitstar": og.BITstar, "informedrrtstar": og.InformedRRTstar}
-#: Share of ``time_limit`` kept for OMPL's simplifier and our post-processing.
+#: Share of ``termination.time_limit`` kept for OMPL's simplifier and our post-processing.
 SIMPLIFY_SHARE = 0.1
 
 
 @dataclass(frozen=True, kw_only=True)
-class OmplSettings:
+class OmplSettings(Settings):
     """``planner``: bitstar (default: best in the benchmark) | rrtstar | informedrrtstar;
-    ``max_iterations``: the planner's termination-check budget (deterministic, the default);
-    ``time_limit``: optional wall-clock limit in s for the whole call (not reproducible
-    when it binds); ``simplify``: OMPL simplifier before our shortcut and tightening;
-    ``phi``: turn exponent of R."""
+    ``termination.max_iterations``: the planner's termination-check budget (deterministic,
+    the default; None: none); ``termination.time_limit``: optional wall-clock limit in s
+    for the whole call (not reproducible when it binds); one of the two at least;
+    ``simplify``: OMPL simplifier before our shortcut and tightening; ``phi``: turn
+    exponent of R."""
 
-    planner: str = "bitstar"
-    max_iterations: int | None = 20_000
-    time_limit: float | None = None
-    simplify: bool = True
-    phi: float = 2.0
-
-    def __post_init__(self):
-        if self.max_iterations is not None and not (isinstance(self.max_iterations, int) and self.max_iterations >= 1):
-            raise InputError(f"ompl max_iterations: must be an integer >= 1 or None, got {self.max_iterations!r}")
-        if self.time_limit is not None and not (math.isfinite(self.time_limit) and self.time_limit > 0):
-            raise InputError(f"ompl time_limit: must be a finite number > 0 or None, got {self.time_limit!r}")
-        if self.max_iterations is None and self.time_limit is None:
-            raise InputError("ompl: give an iteration budget, a time limit or both")
+    planner: str = setting("bitstar", Range(choices=tuple(PLANNERS)))
+    termination: Termination = setting(Termination(max_iterations=20_000), uses=BUDGETED, rules=(
+        Rule("set when termination.time_limit is null", key="termination.max_iterations",
+             holds=lambda s: s.termination.max_iterations is not None or s.termination.time_limit is not None),))
+    simplify: bool = setting(True)
+    phi: float = setting(2.0, RANGES["phi"])
 
 
 def _make_motion_validator(cells: ClosedCells):
@@ -91,9 +89,7 @@ def plan(grid: Grid, start, goal, *, settings: OmplSettings | None = None, rng=N
     """Plan with OMPL (see the module doc for the budget and the statuses)."""
     settings = settings or OmplSettings()
     ou.setLogLevel(ou.LogLevel.LOG_DEBUG if solver_output(log) else ou.LogLevel.LOG_NONE)
-    if settings.planner not in PLANNERS:
-        raise InputError(f"ompl planner: expected one of {sorted(PLANNERS)}, got {settings.planner!r}")
-    budget = _Budget(settings.max_iterations, settings.time_limit)
+    budget = _Budget(settings.termination.max_iterations, settings.termination.time_limit)
     start, goal = validate_endpoints(grid, start, goal)
     seed = seed_from(rng)
     planner = f"ompl-{settings.planner}"
