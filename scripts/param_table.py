@@ -8,10 +8,10 @@ differs. ``tests/test_param_table.py`` runs the check.
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
+import marked_table
 from formulations.core.scenario import ORDERED_PAIRS, PARAMETERS, PRESETS, Param, num_text
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "model.md"
@@ -47,26 +47,9 @@ def table() -> str:
     return "\n".join([BEGIN, HEADER, *(row(p) for p in PARAMETERS), END])
 
 
-def with_table(doc: str) -> str:
-    """``doc`` with the text between the markers replaced by ``table()``."""
-    head, rest = doc.split(BEGIN, 1)
-    _, tail = rest.split(END, 1)
-    return head + table() + tail
-
-
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--check", action="store_true", help="exit 1 if docs/model.md differs, write nothing")
-    args = ap.parse_args(argv)
-    doc = DOC.read_text()
-    new = with_table(doc)
-    if args.check:
-        if new != doc:
-            print(f"{DOC}: the parameter table is out of date; run python scripts/param_table.py", file=sys.stderr)
-            return 1
-        return 0
-    DOC.write_text(new)
-    return 0
+TABLE = marked_table.MarkedTable(DOC, BEGIN, END, table, "param_table.py", __doc__.splitlines()[0])
+#: ``doc`` with its table rewritten; the command line (write, or ``--check``).
+with_table, main = TABLE.with_table, TABLE.main
 
 
 if __name__ == "__main__":

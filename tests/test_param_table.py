@@ -2,21 +2,18 @@
 fields of ``Params`` in order, and docs/model.md section 10 is what scripts/param_table.py
 writes from it."""
 
-import importlib.util
 from dataclasses import fields
 from pathlib import Path
 
 from formulations.core import scenario as sc
 from formulations.core.model import Params
+from tests.support import load_script
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def _script():
-    spec = importlib.util.spec_from_file_location("param_table", ROOT / "scripts" / "param_table.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("param_table")
 
 
 def test_rows_are_the_params_fields_in_order():
