@@ -32,7 +32,10 @@ settings.register_profile("fuzz-deep", max_examples=400, deadline=None,
 FAST, DEEP = settings.get_profile("fuzz-fast"), settings.get_profile("fuzz-deep")
 
 #: A tiny world: 2 MDs on an 8x8 grid, so every accepted case solves in milliseconds.
-BASE = sc.to_json_dict(sc.generate(sc.preset_params("small", {"K": 2, "G": 8, "N_o_min": 3, "N_o_max": 6}), 4))
+TINY_WORLD = {"K": 2, "G": 8, "N_o_min": 3, "N_o_max": 6}
+BASE = sc.to_json_dict(sc.generate(sc.preset_params("small", TINY_WORLD), 4))
+#: ``TINY_WORLD`` as ``uavfog scenario`` options.
+TINY_SETS = [a for key, value in TINY_WORLD.items() for a in ("--set", f"{key}={value}")]
 _DECISION_KEYS = ("site", "channels", "p_md", "f_md", "p_uav", "f_uav")
 
 
@@ -187,13 +190,19 @@ _SET_TEXT = st.one_of(
 )
 
 
+def _tiny_scenario(pairs: list[tuple[str, str]], path: Path) -> tuple[int, str, str]:
+    """``uavfog scenario`` of the tiny world with ``--set KEY=VALUE`` of ``pairs`` into ``path``
+    (a clean exit checked)."""
+    sets = [a for key, value in pairs for a in ("--set", f"{key}={value}")]
+    code, out, err = run_cli("scenario", "--preset", "small", "--seed", "1", *TINY_SETS, *sets, "--out", path, "--json")
+    assert_clean(code, out, err)
+    return code, out, err
+
+
 def _fuzz_set(pairs: list[tuple[str, str]], methods: tuple[str, ...]) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "s.json"
-        sets = [a for key, value in pairs for a in ("--set", f"{key}={value}")]
-        base = ["--set", "K=2", "--set", "G=8", "--set", "N_o_min=3", "--set", "N_o_max=6"]
-        code, out, err = run_cli("scenario", "--preset", "small", "--seed", "1", *base, *sets, "--out", path, "--json")
-        assert_clean(code, out, err)
+        code, _, _ = _tiny_scenario(pairs, path)
         if code == 0:
             for method in methods:
                 assert_clean(*run_cli("solve", path, "--method", method, "--seed", "0", "--json"))
@@ -234,14 +243,45 @@ _EDGE_PAIRS = st.lists(st.sampled_from(_NOT_SHAPE).flatmap(lambda n: st.tuples(s
                        min_size=1, max_size=4, unique_by=lambda p: p[0])
 
 
+def _unordered(pairs) -> list[str]:
+    """The parameters of ``pairs`` whose ``ORDERED_PAIRS`` rule (lower <= upper) they break,
+    against the tiny world's other values: the one rule between two in-range values."""
+    values = {**sc.preset_params("small", TINY_WORLD).__dict__, **{k: json.loads(v) for k, v in pairs}}
+    return [name for lo, hi in sc.ORDERED_PAIRS if values[lo] > values[hi] for name in (lo, hi)]
+
+
+def _sparse_cluster(pairs, err: str) -> bool:
+    """The documented refusal of a draw, not of a range: a ``clustered`` layout whose
+    ``cluster_sigma`` leaves a parent in an obstacle no free cell within reach."""
+    return dict(pairs).get("md_layout") == '"clustered"' and err.startswith("uavfog: error: params.cluster_sigma:")
+
+
+def _fuzz_accepted(pairs: list[tuple[str, str]], methods: tuple[str, ...]) -> None:
+    """In-range values compute: the scenario is written (exit 0) unless they break an order
+    rule, then the refusal names it; every method then solves it (exit 0)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "s.json"
+        code, _, err = _tiny_scenario(pairs, path)
+        broken = _unordered(pairs)
+        if broken:
+            assert code == 2 and any(name in err for name in broken), err
+            return
+        if code == 2 and _sparse_cluster(pairs, err):
+            return
+        assert code == 0, err
+        for method in methods:
+            code, out, err = run_cli("solve", path, "--method", method, "--seed", "0", "--json")
+            assert code == 0, (method, err)
+
+
 @FAST
 @given(_EDGE_PAIRS)
 def test_fuzz_accepted_extremes(pairs):
-    _fuzz_set(pairs, ("ran",))
+    _fuzz_accepted(pairs, ("ran",))
 
 
 @pytest.mark.slow
 @DEEP
 @given(_EDGE_PAIRS)
 def test_fuzz_accepted_extremes_deep(pairs):
-    _fuzz_set(pairs, ("ran", "ga", "relax", "exact"))
+    _fuzz_accepted(pairs, ("ran", "ga", "relax", "exact"))
