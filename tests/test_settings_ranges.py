@@ -437,3 +437,19 @@ def test_an_iteration_budget_that_ends_every_ipopt_start_still_answers():
 def test_fixed_sites_need_one_site_per_task():
     with pytest.raises(InputError, match=f"site: one site per task \\({TINY.n_tasks}\\)"):
         uavfog.solve(TINY, "nlp", options={"site": [0] * (TINY.n_tasks + 1)})
+
+
+def test_a_newly_registered_method_is_covered_without_editing_this_file():
+    """The toy plug-in (tests/toy_method.py), registered, is among the owners and its
+    setting refuses what lies outside its range."""
+    spec = registry.MethodSpec(name="toy-ranges", kind="assignment", module="tests.toy_method", settings="ToySettings")
+    registry.register(spec)
+    try:
+        toy = next(o for o in owners() if o[2] == "toy-ranges")
+        for key, f, required in leaves(toy[3]):
+            for value in outside(key, f, required):
+                with pytest.raises(InputError, match=key):
+                    through_api("assignment", "toy-ranges", {key: value})
+        assert_computes(toy, in_range_options(toy[3], lambda key, f, required: end_of(f, key, True)))
+    finally:
+        registry.unregister("assignment", "toy-ranges")

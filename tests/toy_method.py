@@ -11,14 +11,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from formulations.core.model import MD, Decision, links
+from formulations.core.ranges import Range
 from formulations.core.result import SolveResult, Stopwatch, certified, make_rng
+from formulations.core.settings import Settings, setting
 
 
 @dataclass(frozen=True, kw_only=True)
-class ToySettings:
+class ToySettings(Settings):
     """``frequency``: the CPU frequency of every MD (Hz), clipped into its bounds."""
 
-    frequency: float = 1.0e9
+    frequency: float = setting(1.0e9, Range(lo=1e3, hi=1e13))
 
 
 def solve(scenario, *, at=None, settings: ToySettings | None = None, rng=None, callback=None) -> SolveResult:

@@ -9,15 +9,17 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
+from formulations.core.scenario import RANGES
+from formulations.core.settings import Settings, setting
 from formulations.paths.exact import octile_path
 from formulations.paths.graph import cell_centres, path_result, validate_endpoints
 
 
 @dataclass(frozen=True, kw_only=True)
-class ToyPlannerSettings:
+class ToyPlannerSettings(Settings):
     """``phi``: the turn exponent of R (docs/model.md section 6)."""
 
-    phi: float = 2.0
+    phi: float = setting(2.0, RANGES["phi"])
 
 
 def plan(grid, start, goal, *, settings: ToyPlannerSettings | None = None, rng=None):
