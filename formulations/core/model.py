@@ -39,6 +39,7 @@ from formulations.core.costs import shannon_rate
 from formulations.core.errors import InputError
 from formulations.core.grid import Grid
 from formulations.core.links import free_space_gain, link_model
+from formulations.core.ranges import is_number
 
 SITES = ("MD", "UAV", "DC")
 MD, UAV, DC = 0, 1, 2
@@ -310,11 +311,6 @@ def _finite(values: list, where: str) -> np.ndarray:
     if not np.all(np.isfinite(arr)):
         raise InputError(f"{where}: must hold finite numbers")
     return arr
-
-
-def is_number(x) -> bool:
-    """A JSON number: int or float, not bool."""
-    return isinstance(x, (int, float)) and not isinstance(x, bool)
 
 
 # ---------------------------------------------------------------------------------------
