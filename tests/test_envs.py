@@ -187,7 +187,7 @@ def test_flight_shaping_has_the_same_return():
     assert returns["flight"][0] == pytest.approx(-returns["flight"][1], rel=1e-12)
 
 
-def test_action_mask_is_the_grid_rule_and_refused_moves_stay():
+def test_action_mask_is_the_grid_rule_and_a_refused_move_serves_the_batch_there():
     env = StopEnv(certificate=False, refused_cost=0.25)
     rng = np.random.default_rng(3)
     refused = 0
@@ -200,12 +200,15 @@ def test_action_mask_is_the_grid_rule_and_refused_moves_stay():
                 ok = bool(grid.is_free((x + dx, y + dy)) and (not (dx and dy) or (grid.is_free((x + dx, y)) and grid.is_free((x, y + dy)))))
                 assert info["action_mask"][k] == ok
             assert info["action_mask"][STOP] == 1
+            assert np.array_equal(env.action_masks(), info["action_mask"].astype(bool))
             blocked = np.flatnonzero(info["action_mask"] == 0)
-            if len(blocked):
-                before = obs
+            if len(blocked) and rng.random() < 0.3:
+                here, slots = env.position, env._slots
                 obs, r, term, trunc, info = env.step(int(rng.choice(blocked)))
-                assert np.array_equal(obs, before) and r == -0.25 and info["refused"] and not (term or trunc)
+                assert info["refused"] and info["forced_stop"] and term and not trunc
+                assert np.array_equal(info["stop"], here) and info["t_stop"] == slots and r == -info["L"] - 0.25
                 refused += 1
+                break
             obs, _, term, _, info = env.step(int(rng.choice(np.flatnonzero(info["action_mask"][:STOP]))))
             if term:
                 break
@@ -294,3 +297,9 @@ def test_bad_options_are_input_errors_naming_the_key():
         StopEnv(certificate=False).reset(seed=0, options={"presett": "paper"})
     with pytest.raises(InputError, match="params.link_model"):
         StopEnv(certificate=False).reset(seed=0, options={"link_model": "fog"})
+    for key, value in (("refused_cost", -1.0), ("refused_cost", float("nan")), ("slot_cap", 0), ("patch_radius", -1),
+                       ("work_map", 0), ("stop_cost", "cheap"), ("scenario_pool", 0), ("render_mode", "human")):
+        with pytest.raises(InputError, match=key):
+            StopEnv(certificate=False, **{key: value})
+    with pytest.raises(InputError, match="max_tasks"):
+        AssignEnv(max_tasks=0)

@@ -1,9 +1,10 @@
 """``uavfog/Assign-v0``: the sites of one batch (docs/envs.md, docs/model.md sections 4-5).
 
 An episode is one step: the observation lists the batch's tasks (padded to ``max_tasks``
-rows with a validity column), the action gives every task's site (``MD = 0``, ``UAV = 1``,
-``DC = 2``; entries of padding rows are ignored), and the continuous variables are completed
-by a fixed rule (``completion``):
+rows with a validity column, flattened row by row), the action gives every task's site
+(``MD = 0``, ``UAV = 1``, ``DC = 2``; one entry per row, entries of padding rows are
+ignored; an action outside the space raises, ``uavfog.envs.rules``), and the continuous
+variables are completed by a fixed rule (``completion``):
 
 - ``closed_form`` (default, fast): the NLP's deterministic starting points
   (``formulations.assignment.nlp.start_points``: maximal powers, the per-task optimal
@@ -25,7 +26,6 @@ from __future__ import annotations
 
 import math
 
-import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
@@ -36,6 +36,7 @@ from formulations.core.model import MD, Decision, evaluate, links
 from formulations.core.result import certified
 from formulations.core.scenario import preset_params
 from formulations.mission.search import certified_objective
+from uavfog.envs.rules import UavfogEnv, check_render_mode, checked_count
 from uavfog.envs.world import Caches, episode_scenario, scenario_spec
 
 COMPLETIONS = ("closed_form", "nlp")
@@ -53,7 +54,7 @@ def default_max_tasks(preset: str, overrides: dict | None) -> int:
     return max(1, math.ceil(mean + 5.0 * math.sqrt(mean)))
 
 
-class AssignEnv(gym.Env):
+class AssignEnv(UavfogEnv):
     """The one-batch assignment environment (module doc; docs/envs.md). ``reset(options=...)``
     may change the scenario options as for ``Stop-v0`` (the batch must still fit ``max_tasks``)."""
 
@@ -67,15 +68,15 @@ class AssignEnv(gym.Env):
             raise InputError(f"completion: must be one of {COMPLETIONS}, got {completion!r}")
         if position not in POSITIONS:
             raise InputError(f"position: must be one of {POSITIONS}, got {position!r}")
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise InputError(f"render_mode: must be None or 'rgb_array', got {render_mode!r}")
+        check_render_mode(render_mode, self.metadata["render_modes"])
         self._base = {"preset": preset, "overrides": overrides, "link_model": link_model, "md_layout": md_layout,
                       "flight_model": flight_model}
-        self.max_tasks = max_tasks if max_tasks is not None else default_max_tasks(*scenario_spec(self._base, None))
+        self.max_tasks = (checked_count("max_tasks", max_tasks, 1) if max_tasks is not None
+                          else default_max_tasks(*scenario_spec(self._base, None)))
         self.position, self.completion, self.certificate = position, completion, certificate
         self.solver_seed, self.render_mode = solver_seed, render_mode
         self.caches = Caches()
-        self.observation_space = spaces.Box(0.0, 1.0, shape=(self.max_tasks, len(FEATURES)), dtype=np.float32)
+        self.observation_space = spaces.Box(0.0, 1.0, shape=(self.max_tasks * len(FEATURES),), dtype=np.float32)
         self.action_space = spaces.MultiDiscrete(np.full(self.max_tasks, 3))
         self.scenario = None
 
@@ -99,6 +100,7 @@ class AssignEnv(gym.Env):
         return scen.grid.centre(free[int(self.np_random.integers(len(free)))])
 
     def _observation(self) -> np.ndarray:
+        """(max_tasks * 8,): the task rows of docs/envs.md, row by row (entry ``8 i + f``)."""
         scen, link, p = self.scenario, self.link, self.scenario.params
         n, j = scen.n_tasks, scen.task_md
         obs = np.zeros((self.max_tasks, len(FEATURES)), dtype=np.float32)
@@ -110,7 +112,7 @@ class AssignEnv(gym.Env):
         obs[:n, 5] = link.can_offload[j]
         obs[:n, 6] = link.los[j]
         obs[:n, 7] = min(p.eps / p.eps_max, 1.0) if p.eps_max > 0 else 0.0
-        return obs
+        return obs.reshape(-1)
 
     def action_mask(self) -> np.ndarray:
         """(max_tasks, 3) int8: the sites the links allow per task (padding rows: MD only)."""
@@ -121,7 +123,7 @@ class AssignEnv(gym.Env):
 
     def step(self, action):
         scen, link = self.scenario, self.link
-        site = np.asarray(action, dtype=np.int64).reshape(-1)[:scen.n_tasks]
+        site = self.checked(action)[:scen.n_tasks]
         decision = self.complete(site)
         S, feasible = certified(scen, decision, link)
         executed = decision if feasible else self.complete(np.full(scen.n_tasks, MD))

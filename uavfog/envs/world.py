@@ -1,5 +1,6 @@
-"""What both environments share (docs/envs.md): drawing an episode's scenario, the grid's
-move table, and the per-scenario cache of the solves the model makes.
+"""What both environments share (docs/envs.md): drawing an episode's scenario (or taking
+one from a fixed pool of training scenarios), the grid's move table, and the per-scenario
+cache of the solves the model makes and of the environments' tables.
 
 Scenarios are the project's (``formulations.core.scenario.generate``, docs/model.md
 sections 1-2): an episode draws one ``scenario_seed`` from the environment's
@@ -11,6 +12,7 @@ the next seed.
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,6 +30,8 @@ MOVE_CELLS = np.hypot(MOVES[:, 0], MOVES[:, 1])
 SEED_MAX = 2**31 - 1
 #: Scenario seeds tried before a reset gives up (a preset whose batches never fit).
 MAX_DRAWS = 1000
+#: Largest ``scenario_pool``.
+MAX_POOL = 100_000
 #: The scenario options of both environments (constructor keywords and ``reset`` options).
 SCENARIO_KEYS = ("preset", "overrides", "link_model", "md_layout", "flight_model")
 
@@ -55,14 +59,17 @@ def scenario_spec(base: dict, options: dict | None) -> tuple[str, dict]:
 
 
 def episode_scenario(rng: np.random.Generator, base: dict, options: dict | None, *,
-                     max_tasks: int | None = None) -> Scenario:
+                     max_tasks: int | None = None, pool: "ScenarioPool | None" = None) -> Scenario:
     """The scenario of an episode that ``reset(options=...)`` starts: ``options["scenario"]``
-    as is, else drawn (``draw_scenario``) from the preset and overrides of ``scenario_spec``."""
+    as is, else that of ``options["scenario_seed"]``, else one of ``pool`` (when given), else
+    drawn (``draw_scenario``) from the preset and overrides of ``scenario_spec``."""
     options = options or {}
     preset, overrides = scenario_spec(base, options)
     scenario = options.get("scenario")
     if scenario is not None:
         return scenario
+    if pool is not None and options.get("scenario_seed") is None:
+        return pool.draw(rng, preset, overrides, max_tasks=max_tasks)
     return draw_scenario(rng, preset, overrides, max_tasks=max_tasks, scenario_seed=options.get("scenario_seed"))
 
 
@@ -103,27 +110,64 @@ def move_table(blocked: np.ndarray) -> np.ndarray:
 
 @dataclass
 class ScenarioCache:
-    """Solves of one scenario, kept across episodes (same scenario, same numbers): the
-    certificate (``certificate``), and the assignment solves by position (``solves``)."""
+    """What one scenario's episodes share, kept across episodes (same scenario, same
+    numbers): the certificate (``certificate``), the assignment solves by position
+    (``solves``) and the environment's per-scenario tables by name (``tables``)."""
 
     certificate: object = None
     solves: dict = None
+    tables: dict = None
 
     def __post_init__(self):
         self.solves = {} if self.solves is None else self.solves
+        self.tables = {} if self.tables is None else self.tables
 
 
 class Caches:
     """At most ``size`` scenarios' ``ScenarioCache`` (keyed by the scenario file's hash,
-    ``content_hash``), the least recently used dropped first."""
+    ``content_hash``, computed once per scenario object), the least recently used dropped first."""
 
     def __init__(self, size: int = 256):
         self.size, self._items = size, {}
+        self._keys = weakref.WeakKeyDictionary()
 
     def get(self, scenario: Scenario) -> ScenarioCache:
-        key = content_hash(scenario)
+        key = self._keys.get(scenario)
+        if key is None:
+            key = self._keys[scenario] = content_hash(scenario)
         item = self._items.pop(key, None) or ScenarioCache()
         self._items[key] = item
         if len(self._items) > self.size:
             self._items.pop(next(iter(self._items)))
         return item
+
+
+class ScenarioPool:
+    """A fixed pool of training scenarios (docs/envs.md "Fast training"): the first ``size``
+    scenario seeds from 0 whose batch has 1..``max_tasks`` tasks, each generated once
+    (``draw``: one of them, uniformly from the environment's generator)."""
+
+    def __init__(self, size: int):
+        if isinstance(size, bool) or not isinstance(size, (int, np.integer)) or not 1 <= size <= MAX_POOL:
+            raise InputError(f"scenario_pool: must be None or an integer in 1..{MAX_POOL}, got {size!r}")
+        self.size = int(size)
+        self._scenarios: dict = {}
+
+    def draw(self, rng: np.random.Generator, preset: str, overrides: dict, *, max_tasks: int | None = None) -> Scenario:
+        key = (preset, repr(sorted(overrides.items())), max_tasks)
+        if key not in self._scenarios:
+            self._scenarios[key] = self._fill(preset, overrides, max_tasks)
+        pool = self._scenarios[key]
+        return pool[int(rng.integers(len(pool)))]
+
+    def _fill(self, preset: str, overrides: dict, max_tasks: int | None) -> list[Scenario]:
+        params = preset_params(preset, overrides)
+        pool = []
+        for seed in range(self.size * MAX_DRAWS):
+            scen = generate(params, seed, preset=preset)
+            if 0 < scen.n_tasks <= (max_tasks if max_tasks is not None else scen.n_tasks):
+                pool.append(scen)
+                if len(pool) == self.size:
+                    return pool
+        raise InputError(f"preset {preset}: fewer than {self.size} batches with 1..{max_tasks} tasks "
+                         f"in {self.size * MAX_DRAWS} scenario seeds")
