@@ -164,14 +164,15 @@ def test_random_actions_over_ten_thousand_steps_never_beat_L_glob_on_small_world
 
 @settings(max_examples=80, deadline=None)
 @given(actions=st.lists(st.integers(0, STOP), min_size=1, max_size=40), scenario_seed=st.sampled_from(TINY_SEEDS),
-       reward=st.sampled_from(["sparse", "flight"]))
+       reward=st.sampled_from(["sparse", "flight", "dense"]))
 def test_no_action_sequence_beats_L_glob(tiny_env, actions, scenario_seed, reward):
     tiny_env.reward_mode = reward
     try:
         total, _, info = play(tiny_env, actions, scenario_seed=scenario_seed)
     finally:
         tiny_env.reward_mode = "sparse"
-    assert total <= -info["L_glob"] * (1 - 1e-12) if reward == "flight" else total <= -info["L_glob"]
+    # shaped rewards add up to -L up to the rounding of their sum
+    assert total <= -info["L_glob"] * (1 - 1e-12) if reward != "sparse" else total <= -info["L_glob"]
 
 
 @pytest.mark.parametrize("scenario_seed", TINY_SEEDS)

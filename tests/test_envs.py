@@ -171,20 +171,24 @@ def test_stop_cost_is_the_model_at_the_flown_slots():
     assert info["S"] == pytest.approx(S, rel=1e-12) and reward == pytest.approx(-(S + eps_TE), rel=1e-12)
 
 
-def test_flight_shaping_has_the_same_return():
+@pytest.mark.parametrize("stop_cost", ["solve", "field"])
+def test_every_reward_mode_has_the_same_return(stop_cost):
     returns = {}
-    for mode in ("sparse", "flight"):
-        env = StopEnv(reward=mode, certificate=False)
+    for mode in ("sparse", "flight", "dense"):
+        env = StopEnv(reward=mode, stop_cost=stop_cost, certificate=False)
         env.reset(seed=5)
-        total = 0.0
+        total, rewards = 0.0, []
         for a in (0, 0, 1, 2, 2, STOP):
             _, r, term, _, info = env.step(a)
             total += r
+            rewards.append(r)
             if term:
                 break
-        returns[mode] = (total, info["L"])
-    assert returns["sparse"][0] == -returns["sparse"][1]
-    assert returns["flight"][0] == pytest.approx(-returns["flight"][1], rel=1e-12)
+        returns[mode] = (total, info["L"], rewards)
+    assert returns["sparse"][0] == -returns["sparse"][1] and returns["sparse"][2][:-1] == [0.0] * (len(returns["sparse"][2]) - 1)
+    for mode in ("flight", "dense"):
+        assert returns[mode][0] == pytest.approx(-returns[mode][1], rel=1e-12) and returns[mode][1] == returns["sparse"][1]
+    assert returns["dense"][2][0] < 0 and returns["dense"][2][-1] == 0.0  # the first step pays the cost of its state
 
 
 def test_action_mask_is_the_grid_rule_and_a_refused_move_serves_the_batch_there():
@@ -290,7 +294,7 @@ def test_bad_options_are_input_errors_naming_the_key():
     from formulations.core.errors import InputError
 
     with pytest.raises(InputError, match="reward"):
-        StopEnv(reward="dense")
+        StopEnv(reward="shaped")
     with pytest.raises(InputError, match="completion"):
         AssignEnv(completion="exact")
     with pytest.raises(InputError, match="'presett'"):

@@ -38,7 +38,7 @@ from uavfog.envs.rules import UavfogEnv, check_render_mode, checked_count, servi
 from uavfog.envs.world import MOVE_CELLS, MOVES, Caches, ScenarioPool, episode_scenario, move_table
 
 STOP = len(MOVES)
-REWARDS = ("sparse", "flight")
+REWARDS = ("sparse", "flight", "dense")
 STOP_COSTS = ("solve", "field")
 #: The least default slot cap: the slots of 2 G cells of straight flight.
 CAP_CELLS_PER_SIDE = 2.0
@@ -101,6 +101,7 @@ class StopEnv(UavfogEnv):
         self._cells = 0.0
         self._moved = False
         self._slots = 0
+        self._paid = 0.0
         self._path = [scenario.uav_start.copy()]
 
     def tables(self) -> dict:
@@ -137,15 +138,10 @@ class StopEnv(UavfogEnv):
         self._cells += MOVE_CELLS[a]
         self._moved = True
         self._path.append(self.position)
-        slots = global_stop.slots_for_length(self.flown_length, self.scenario.params.v_max, self.scenario.params.L)
-        reward = 0.0
-        if self.reward_mode == "flight":
-            reward = -(flight.flight_energy(self.scenario.params, int(slots)) - flight.flight_energy(self.scenario.params, self._slots))
-        self._slots = int(slots)
+        self._slots = int(global_stop.slots_for_length(self.flown_length, self.scenario.params.v_max, self.scenario.params.L))
         if self._slots >= self._cap:
-            obs, stop_reward, terminated, truncated, info = self._finish(forced=True)
-            return obs, reward + stop_reward, terminated, truncated, info
-        return self._observation(), reward, False, False, self._step_info()
+            return self._finish(forced=True)
+        return self._observation(), self._pay(self.cost_so_far()), False, False, self._step_info()
 
     def action_mask(self) -> np.ndarray:
         """(9,) int8: the moves the grid allows from the UAV's cell, and "stop" (always 1)."""
@@ -190,9 +186,26 @@ class StopEnv(UavfogEnv):
             info.update(self.field_optimum_info(L))
         if self.certificate:
             info.update(certificate_info(self.certificate_of_scenario(), L))
-        penalty = self.refused_cost if refused else 0.0
-        reward = (-L if self.reward_mode == "sparse" else -S) - penalty
+        reward = self._pay(L) - (self.refused_cost if refused else 0.0)
         return self._observation(), reward, True, False, info
+
+    def cost_so_far(self) -> float:
+        """What the ``reward`` mode has charged by now (docs/envs.md "Reward"): nothing
+        (``sparse``), the flight term ``eps T E_u`` (``flight``), or the whole cost
+        ``S(q) + eps T E_u`` of stopping here (``dense``)."""
+        if self.reward_mode == "sparse":
+            return 0.0
+        flight_term = float(flight.flight_energy(self.scenario.params, self._slots))
+        if self.reward_mode == "flight":
+            return flight_term
+        S = self.batch_cost(self.position, (self._x, self._y) if self._moved else None)[0]
+        return float(flight.mission_cost(self.scenario.params, S, self._slots))
+
+    def _pay(self, cost: float) -> float:
+        """The reward that brings the charge from what was paid to ``cost``: the rewards of an
+        episode add up to minus its final ``L``."""
+        reward, self._paid = self._paid - cost, cost
+        return reward
 
     def batch_cost(self, q, cell) -> tuple[float, str, dict | None]:
         """``S(q)`` by ``stop_cost`` (module doc), its status and (field) the decision's JSON.
