@@ -1,16 +1,18 @@
 """Benchmark the Gymnasium environments (docs/envs.md "Speed", ``uavfog.envs``).
 
-- Steps per second of ``Stop-v0`` without the final solve (target: >= 10,000 on the
-  ``paper`` preset, one core): random moves among all 8 (refused ones included) with a slot
-  cap no episode reaches, on the raw environment and through ``gymnasium.make`` (its
-  order-enforcing and passive-checker wrappers), counted in CPU time of this process;
-- the time of a reset (a new scenario each time: generation and the per-scenario tables);
-- the time of the final solve (action "stop") without the certificate (one ``best`` solve
-  at the stop) and with it (plus the certified global stop point, ``global_stop.solve``),
-  on the first episode of a scenario (nothing cached), and again (cached);
+- Training steps per second of ``Stop-v0`` (a random policy over the allowed actions,
+  "stop" included, episode after episode with resets, through ``gymnasium.make``):
+  * without the final solves: the fast path (``stop_cost="field"``, ``certificate=False``)
+    on a warm ``scenario_pool`` (every field cached), and with a new scenario every episode
+    (the closed-form field computed at each reset);
+  * with the final solves (``stop_cost="solve"``: a ``best`` solve at each new (scenario,
+    stop cell)), without and with the certificate (the certified global stop point once per
+    scenario);
+  each for ``--seconds`` seconds of wall time, counted in wall and CPU time;
+- the time of one closed-form field (every reachable cell of a scenario);
 - ``Assign-v0``: a reset and a step with the ``closed_form`` and the ``nlp`` completion.
 
-Run: ``python benchmarks/bench_envs.py [--preset paper] [--steps 100000] [--solve-seeds 2]``.
+Run: ``python benchmarks/bench_envs.py [--preset small] [--seconds 30] [--solve-presets small]``.
 The machine is shared: the load (``os.getloadavg``) is printed with the numbers.
 """
 
@@ -18,71 +20,72 @@ from __future__ import annotations
 
 import argparse
 import os
-import statistics
 import time
 
 import gymnasium
 import numpy as np
 
-import uavfog.envs  # noqa: F401 (registers the ids)
+from uavfog.envs import baselines, field
 from uavfog.envs.assign import AssignEnv
-from uavfog.envs.stop import STOP, StopEnv
+
+ENV_ID = "uavfog.envs:uavfog/Stop-v0"
 
 
-def steps_per_second(env, n_steps: int, seed: int = 0) -> float:
-    """Random moves (never "stop") per CPU second."""
-    env.reset(seed=seed)
-    actions = np.random.default_rng(seed).integers(STOP, size=n_steps).tolist()
-    t0 = time.process_time()
-    for a in actions:
-        env.step(a)
-    return n_steps / (time.process_time() - t0)
+def training_rate(env, seconds: float, seed: int = 0) -> dict:
+    """Steps of the random policy in ``seconds`` of wall time: steps per wall and CPU second."""
+    rng = np.random.default_rng(seed)
+    policy = baselines.RandomPolicy(rng)
+    steps = episodes = 0
+    load, wall, cpu = os.getloadavg()[0], time.perf_counter(), time.process_time()
+    while time.perf_counter() - wall < seconds:
+        obs, info = env.reset(seed=int(rng.integers(2**31)))
+        while True:
+            obs, _, terminated, truncated, info = env.step(policy.act(obs, info))
+            steps += 1
+            if terminated or truncated:
+                break
+        episodes += 1
+    wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+    return {"steps": steps, "episodes": episodes, "wall": steps / wall, "cpu": steps / cpu, "load": load}
 
 
-def timed(fn) -> float:
-    t0 = time.perf_counter()
-    fn()
-    return time.perf_counter() - t0
-
-
-def final_solve(preset: str, seed: int, certificate: bool) -> tuple[float, float]:
-    """Wall time of "stop" after two moves, first (nothing cached) and second time."""
-    env = StopEnv(preset=preset, certificate=certificate)
-    times = []
-    for _ in range(2):
-        env.reset(seed=seed)
-        env.step(0)
-        env.step(0)
-        times.append(timed(lambda: env.step(STOP)))
-    return times[0], times[1]
+def show(label: str, r: dict) -> None:
+    print(f"{label}: {r['wall']:,.0f} steps/s wall, {r['cpu']:,.0f} steps/s CPU ({r['steps']} steps, "
+          f"{r['episodes']} episodes, load {r['load']:.1f})", flush=True)
 
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--preset", default="paper")
-    ap.add_argument("--steps", type=int, default=100_000)
-    ap.add_argument("--resets", type=int, default=10)
-    ap.add_argument("--solve-seeds", type=int, default=2)
+    ap.add_argument("--preset", default="small", help="preset of the fast-path measures")
+    ap.add_argument("--seconds", type=float, default=30.0, help="wall time of each steps/s measure")
+    ap.add_argument("--pool", type=int, default=20, help="scenario_pool of the warm measure")
+    ap.add_argument("--solve-presets", default="small", help="presets of the measures with final solves (comma list)")
     args = ap.parse_args(argv)
     print(f"preset {args.preset}, load {os.getloadavg()[0]:.1f}")
-    raw = StopEnv(preset=args.preset, certificate=False, slot_cap=10**9)
-    made = gymnasium.make("uavfog/Stop-v0", preset=args.preset, certificate=False, slot_cap=10**9)
-    print(f"Stop-v0 steps/s (CPU), raw env: {steps_per_second(raw, args.steps):,.0f}")
-    print(f"Stop-v0 steps/s (CPU), gymnasium.make: {steps_per_second(made, args.steps):,.0f}")
-    resets = [timed(lambda s=s: raw.reset(seed=s)) for s in range(args.resets)]
-    print(f"Stop-v0 reset: median {1e3 * statistics.median(resets):.1f} ms (max {1e3 * max(resets):.1f} ms)")
-    for certificate in (False, True):
-        for seed in range(args.solve_seeds):
-            first, again = final_solve(args.preset, seed, certificate)
-            print(f"Stop-v0 final solve, certificate {certificate}, seed {seed}: {first:.2f} s first, {1e3 * again:.1f} ms cached")
+    warm = gymnasium.make(ENV_ID, preset=args.preset, stop_cost="field", certificate=False, scenario_pool=args.pool)
+    training_rate(warm, min(args.seconds, 60.0))  # fills the pool's fields
+    show(f"Stop-v0 without final solves, warm scenario_pool={args.pool}", training_rate(warm, args.seconds))
+    fresh = gymnasium.make(ENV_ID, preset=args.preset, stop_cost="field", certificate=False)
+    show("Stop-v0 without final solves, a new scenario every episode (field at each reset)", training_rate(fresh, args.seconds))
+    env = fresh.unwrapped
+    t0 = time.perf_counter()
+    for seed in range(5):
+        env.reset(seed=100 + seed)
+        field.compute(env.scenario, env.cost_field()["field"].positions)
+    print(f"closed-form field of one scenario ({args.preset}): {1e3 * (time.perf_counter() - t0) / 5:.1f} ms "
+          f"({len(env.cost_field()['field'].positions)} positions)")
+    for preset in filter(None, args.solve_presets.split(",")):
+        for certificate in (False, True):
+            made = gymnasium.make(ENV_ID, preset=preset, certificate=certificate)
+            show(f"Stop-v0 with final solves ({preset}, best at each new stop cell, certificate {certificate})",
+                 training_rate(made, args.seconds))
     for completion in ("closed_form", "nlp"):
-        env = AssignEnv(preset=args.preset, completion=completion, certificate=False)
-        reset = timed(lambda: env.reset(seed=0))
-        step = timed(lambda: env.step(env.action_space.sample()))
-        print(f"Assign-v0 ({completion}): reset {1e3 * reset:.1f} ms, step {1e3 * step:.1f} ms")
-    env = AssignEnv(preset=args.preset)
-    env.reset(seed=0)
-    print(f"Assign-v0 step with the certificate (best at the position): {timed(lambda: env.step(env.action_space.sample())):.2f} s")
+        a = AssignEnv(preset=args.preset, completion=completion, certificate=False)
+        t0 = time.perf_counter()
+        a.reset(seed=0)
+        t1 = time.perf_counter()
+        a.step(a.action_space.sample())
+        print(f"Assign-v0 ({completion}): reset {1e3 * (t1 - t0):.1f} ms, step {1e3 * (time.perf_counter() - t1):.1f} ms")
 
 
 if __name__ == "__main__":

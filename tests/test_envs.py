@@ -57,6 +57,37 @@ def test_make_by_module_id_in_a_fresh_interpreter():
     assert run("-c", code).stdout.split() == ["uavfog/Stop-v0", "uavfog/Assign-v0"]
 
 
+WORKERS = """
+import sys
+import gymnasium
+
+if __name__ == "__main__":
+    import uavfog.envs  # not run by a spawned worker
+    env_id = sys.argv[1]
+    make = lambda: gymnasium.make(env_id, stop_cost="field", certificate=False)
+    venv = gymnasium.vector.AsyncVectorEnv([make, make], context="spawn")
+    try:
+        venv.reset(seed=[0, 1])
+        print("rewards", venv.step([8, 8])[1].tolist())
+    finally:
+        venv.close()
+"""
+
+
+@pytest.mark.slow
+def test_worker_processes_make_the_module_id(tmp_path):
+    """docs/envs.md "Vector environments": spawned workers find ``uavfog.envs:...`` (and
+    not the plain id, which only the parent registered)."""
+    script = tmp_path / "workers.py"
+    script.write_text(WORKERS)
+    rewards = run(script, "uavfog.envs:uavfog/Stop-v0").stdout.split("rewards")[1]
+    assert all(r < 0 for r in json.loads(rewards))
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    plain = subprocess.run([sys.executable, str(script), "uavfog/Stop-v0"], cwd=tmp_path, env=env, capture_output=True,
+                           text=True, timeout=300, check=False)
+    assert plain.returncode != 0 and "NamespaceNotFound" in plain.stderr
+
+
 def test_same_seed_same_episode():
     env = StopEnv()
     actions = [0, 1, 2, 2, 5, STOP]

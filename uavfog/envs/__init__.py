@@ -7,6 +7,12 @@ plug-ins by entry point, so make them either way::
 
     gymnasium.make("uavfog.envs:uavfog/Stop-v0")   # gymnasium imports uavfog.envs first
     import uavfog.envs; gymnasium.make("uavfog/Stop-v0")
+
+Vector environments with worker processes (stable-baselines3's ``SubprocVecEnv``,
+``AsyncVectorEnv``) need the first form: a worker does not run an ``import uavfog.envs``
+that sits under ``if __name__ == "__main__":`` or in a notebook, and Gymnasium then raises
+``NamespaceNotFound`` for the plain id. A new environment adds one line to ``ENV_IDS`` and
+subclasses ``uavfog.envs.rules.UavfogEnv`` (its rules: docs/envs.md).
 """
 
 from __future__ import annotations
