@@ -233,6 +233,19 @@ def test_field_values_are_the_model_cost_of_a_complete_feasible_decision():
         assert env.cost_field()["field"].fallbacks == 0
 
 
+def test_a_decision_the_model_rejects_falls_back_to_all_local(monkeypatch):
+    from formulations.core.feasibility import all_local
+
+    env = StopEnv(stop_cost="field", certificate=False)
+    env.reset(seed=0)
+    scen = env.scenario
+    positions = np.vstack([scen.uav_start, scen.grid.centre(np.array([[3, 4], [10, 10]]))])
+    monkeypatch.setattr(field, "choose_sites", lambda scenario, pos, table: np.full((len(pos), scenario.n_tasks), 7))
+    f = field.compute(scen, positions)
+    assert f.fallbacks == len(positions) and np.all(f.site == 0)
+    assert [float(evaluate(scen, all_local(scen), at=q).objective) for q in positions] == f.S.tolist()
+
+
 def test_field_is_never_below_the_certified_bound_and_best_is_close():
     from formulations.assignment import best
 

@@ -80,13 +80,20 @@ def weights(scenario: Scenario) -> np.ndarray:
     return np.sqrt(scenario.s + scenario.o)
 
 
-def choose_sites(scenario: Scenario, gain: np.ndarray, can: np.ndarray) -> np.ndarray:
-    """Steps 2-3 of the module doc at P positions (gains and ``can_offload`` (P, K)): sites (P, n)."""
+def row_link(table: tuple, positions: np.ndarray, k: int, can_offload=None) -> Links:
+    """The ``Links`` of row k of ``model.link_table``'s (distance, gain, can_offload, los)."""
+    distance, gain, can, los = table
+    return Links(q=positions[k], distance=distance[k], gain=gain[k], can_offload=can[k] if can_offload is None else can_offload,
+                 los=los[k])
+
+
+def choose_sites(scenario: Scenario, positions: np.ndarray, table: tuple) -> np.ndarray:
+    """Steps 2-3 of the module doc at P positions (their ``model.link_table``): sites (P, n)."""
     p, n = scenario.params, scenario.n_tasks
+    _, gain, can, _ = table
     values = fixed_values(scenario)
     uniform = Decision.stack([Decision(site=np.full(n, k), **values) for k in (MD, UAV, DC)])
-    link = Links(q=np.zeros(2), distance=np.zeros(scenario.K), gain=gain[0], can_offload=can[0], los=can[0])
-    cost = task_costs(scenario, uniform, with_gains(link, gain[:, None, :]))[2]  # (P, 3, n)
+    cost = task_costs(scenario, uniform, with_gains(row_link(table, positions, 0), gain[:, None, :]))[2]  # (P, 3, n)
     offload_ok = can[:, scenario.task_md] & (values["channels"] >= p.C_min)[None, :]
     md = cost[:, MD]
     uav = np.where(offload_ok, cost[:, UAV], np.inf)
@@ -125,16 +132,16 @@ def compute(scenario: Scenario, positions: np.ndarray) -> CostField:
     """The field at ``positions`` (P, 2), in one vectorized pass (module doc)."""
     positions = np.asarray(positions, dtype=float).reshape(-1, 2)
     P, n = len(positions), scenario.n_tasks
-    distance, gain, can, los = link_table(scenario, positions)
-    site = choose_sites(scenario, gain, can) if n else np.zeros((P, 0), dtype=np.int64)
+    table = link_table(scenario, positions)
+    _, gain, can, _ = table
+    site = choose_sites(scenario, positions, table) if n else np.zeros((P, 0), dtype=np.int64)
     decisions = completed(scenario, site)
     S = np.empty(P)
     fallbacks = 0
     patterns, group = np.unique(can, axis=0, return_inverse=True)
     for g in range(len(patterns)):
         rows = np.flatnonzero(group.reshape(-1) == g)
-        link = Links(q=positions[rows[0]], distance=distance[rows[0]], gain=gain[rows[0]], can_offload=patterns[g],
-                     los=los[rows[0]])
+        link = row_link(table, positions, rows[0], patterns[g])
         ev = evaluate(scenario, decisions[rows], link=with_gains(link, gain[rows]))
         S[rows] = np.where(ev.feasible, ev.objective, np.nan)
     bad = np.flatnonzero(~np.isfinite(S))
