@@ -53,6 +53,17 @@ def test_every_action_outside_the_space_raises_through_gymnasium_make(env_id):
     env.step(env.action_space.sample())  # the environment still takes actions of its space
 
 
+def test_every_form_of_an_action_in_the_space_is_taken():
+    from uavfog.envs.rules import checked_action
+
+    for action in (3, np.int64(3), np.int8(3), np.array(3), np.array(3, dtype=np.uint8)):
+        assert checked_action(spaces.Discrete(9), action) == 3
+    space = spaces.MultiDiscrete(np.full(4, 3))
+    for action in ([0, 1, 2, 1], (0, 1, 2, 1), np.array([0, 1, 2, 1], dtype=np.int32)):
+        got = checked_action(space, action)
+        assert got.dtype == np.int64 and got.tolist() == [0, 1, 2, 1]
+
+
 def test_stop_v0_negative_moves_never_leave_the_map():
     """The old failure: step(-1) six times then "stop" served the batch off the map."""
     env = StopEnv(certificate=False, stop_cost="field")
