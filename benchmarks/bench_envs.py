@@ -9,7 +9,10 @@
     stop cell)), without and with the certificate (the certified global stop point once per
     scenario);
   each for ``--seconds`` seconds of wall time, counted in wall and CPU time;
-- the time of one closed-form field (every reachable cell of a scenario);
+- the time of one closed-form field (every reachable cell of a scenario), and its values
+  against ``best``'s objective at ``--compare-cells`` random positions of ``--compare-seeds``
+  scenarios per preset (``S_field / S_best``: how much the fast path's stop cost is above
+  the certified method's);
 - ``Assign-v0``: a reset and a step with the ``closed_form`` and the ``nlp`` completion.
 
 Run: ``python benchmarks/bench_envs.py [--preset small] [--seconds 30] [--solve-presets small]``.
@@ -25,8 +28,10 @@ import time
 import gymnasium
 import numpy as np
 
+from formulations.assignment import best
 from uavfog.envs import baselines, field
 from uavfog.envs.assign import AssignEnv
+from uavfog.envs.stop import StopEnv
 
 ENV_ID = "uavfog.envs:uavfog/Stop-v0"
 
@@ -54,12 +59,27 @@ def show(label: str, r: dict) -> None:
           f"{r['episodes']} episodes, load {r['load']:.1f})", flush=True)
 
 
+def field_against_best(preset: str, seeds: int, cells: int) -> np.ndarray:
+    """``S_field / S_best`` at ``q0`` and ``cells`` random reachable cells of each scenario."""
+    env, rng, ratios = StopEnv(preset=preset, stop_cost="field", certificate=False), np.random.default_rng(0), []
+    for seed in range(seeds):
+        env.reset(seed=seed)
+        f = env.cost_field()["field"]
+        for k in [0, *rng.choice(np.arange(1, len(f.positions)), size=cells, replace=False)]:
+            res = best.solve(env.scenario, at=f.positions[k], rng=0)
+            ratios.append(f.S[k] / res.objective)
+    return np.array(ratios)
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--preset", default="small", help="preset of the fast-path measures")
     ap.add_argument("--seconds", type=float, default=30.0, help="wall time of each steps/s measure")
     ap.add_argument("--pool", type=int, default=20, help="scenario_pool of the warm measure")
     ap.add_argument("--solve-presets", default="small", help="presets of the measures with final solves (comma list)")
+    ap.add_argument("--compare-presets", default="small,paper", help="presets of the field-against-best comparison")
+    ap.add_argument("--compare-seeds", type=int, default=5)
+    ap.add_argument("--compare-cells", type=int, default=4)
     args = ap.parse_args(argv)
     print(f"preset {args.preset}, load {os.getloadavg()[0]:.1f}")
     warm = gymnasium.make(ENV_ID, preset=args.preset, stop_cost="field", certificate=False, scenario_pool=args.pool)
@@ -74,6 +94,10 @@ def main(argv=None) -> None:
         field.compute(env.scenario, env.cost_field()["field"].positions)
     print(f"closed-form field of one scenario ({args.preset}): {1e3 * (time.perf_counter() - t0) / 5:.1f} ms "
           f"({len(env.cost_field()['field'].positions)} positions)")
+    for preset in filter(None, args.compare_presets.split(",")):
+        r = field_against_best(preset, args.compare_seeds, args.compare_cells)
+        print(f"S_field / S_best ({preset}, {len(r)} positions of {args.compare_seeds} scenarios): median {np.median(r):.5f}, "
+              f"max {r.max():.5f}, min {r.min():.5f}, equal to best within 1e-9 at {int((np.abs(r - 1) <= 1e-9).sum())}", flush=True)
     for preset in filter(None, args.solve_presets.split(",")):
         for certificate in (False, True):
             made = gymnasium.make(ENV_ID, preset=preset, certificate=certificate)
