@@ -251,7 +251,7 @@ def test_a_decision_the_model_rejects_falls_back_to_all_local(monkeypatch):
     env.reset(seed=0)
     scen = env.scenario
     positions = np.vstack([scen.uav_start, scen.grid.centre(np.array([[3, 4], [10, 10]]))])
-    monkeypatch.setattr(field, "choose_sites", lambda scenario, pos, table: np.full((len(pos), scenario.n_tasks), 7))
+    monkeypatch.setattr(field, "choose_sites", lambda scenario, pos, table, values: np.full((len(pos), scenario.n_tasks), 7))
     f = field.compute(scen, positions)
     assert f.fallbacks == len(positions) and np.all(f.site == 0)
     assert [float(evaluate(scen, all_local(scen), at=q).objective) for q in positions] == f.S.tolist()

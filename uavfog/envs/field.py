@@ -87,11 +87,11 @@ def row_link(table: tuple, positions: np.ndarray, k: int, can_offload=None) -> L
                  los=los[k])
 
 
-def choose_sites(scenario: Scenario, positions: np.ndarray, table: tuple) -> np.ndarray:
-    """Steps 2-3 of the module doc at P positions (their ``model.link_table``): sites (P, n)."""
+def choose_sites(scenario: Scenario, positions: np.ndarray, table: tuple, values: dict) -> np.ndarray:
+    """Steps 2-3 of the module doc at P positions (their ``model.link_table``; ``values``:
+    ``fixed_values``): sites (P, n)."""
     p, n = scenario.params, scenario.n_tasks
     _, gain, can, _ = table
-    values = fixed_values(scenario)
     uniform = Decision.stack([Decision(site=np.full(n, k), **values) for k in (MD, UAV, DC)])
     cost = task_costs(scenario, uniform, with_gains(row_link(table, positions, 0), gain[:, None, :]))[2]  # (P, 3, n)
     offload_ok = can[:, scenario.task_md] & (values["channels"] >= p.C_min)[None, :]
@@ -110,12 +110,12 @@ def choose_sites(scenario: Scenario, positions: np.ndarray, table: tuple) -> np.
     return np.where(on_uav, UAV, np.where(dc < md, DC, MD)).astype(np.int64)
 
 
-def completed(scenario: Scenario, site: np.ndarray) -> Decision:
+def completed(scenario: Scenario, site: np.ndarray, values: dict | None = None) -> Decision:
     """Step 4 of the module doc: the decisions of sites (..., n), channels shared among the
-    offloaded tasks, normalized."""
+    offloaded tasks, normalized; ``values``: ``fixed_values(scenario)`` when known."""
     p = scenario.params
     site = np.asarray(site, dtype=np.int64)
-    values = fixed_values(scenario)
+    values = fixed_values(scenario) if values is None else values
     off = site != MD
     w = np.where(off, weights(scenario), 0.0)
     total = np.sum(w, axis=-1, keepdims=True)
@@ -134,8 +134,9 @@ def compute(scenario: Scenario, positions: np.ndarray) -> CostField:
     P, n = len(positions), scenario.n_tasks
     table = link_table(scenario, positions)
     _, gain, can, _ = table
-    site = choose_sites(scenario, positions, table) if n else np.zeros((P, 0), dtype=np.int64)
-    decisions = completed(scenario, site)
+    values = fixed_values(scenario)
+    site = choose_sites(scenario, positions, table, values) if n else np.zeros((P, 0), dtype=np.int64)
+    decisions = completed(scenario, site, values)
     S = np.empty(P)
     fallbacks = 0
     patterns, group = np.unique(can, axis=0, return_inverse=True)

@@ -214,7 +214,9 @@ class StopEnv(UavfogEnv):
         if self.stop_cost == "field":
             f = self.cost_field()
             k = 0 if cell is None else int(f["index"][cell])
-            return float(f["field"].S[k]), "feasible", field.completed(self.scenario, f["field"].site[k]).to_json()
+            if k not in f["decisions"]:
+                f["decisions"][k] = field.completed(self.scenario, f["field"].site[k], f["values"]).to_json()
+            return float(f["field"].S[k]), "feasible", {key: list(v) for key, v in f["decisions"][k].items()}
         key = (self.assign, cell)
         if key not in self._cache.solves:
             solve_at = slot_solver(self.assign, self.scenario, seed=self.solver_seed)
@@ -225,7 +227,8 @@ class StopEnv(UavfogEnv):
     def cost_field(self) -> dict:
         """The closed-form field over ``q0`` and every reachable cell (``uavfog.envs.field``,
         cached per scenario and on disk), the row of each cell (``index``), and the exact
-        optimum of this environment's stop cost over every stop (``L_opt``, ``opt_cell``)."""
+        optimum of this environment's stop cost over every stop (``L_opt``, ``opt_cell``), and
+        the decisions' JSON by row, made when first served."""
         tables = self._cache.tables
         if "field" not in tables:
             scen, ff = self.scenario, self.tables()["flight"]
@@ -236,7 +239,8 @@ class StopEnv(UavfogEnv):
             L = np.concatenate([[f.S[0]], f.S[1:] + flight.flight_energy(scen.params, ff.slots[tuple(cells.T)])])
             best = int(np.argmin(L))
             tables["field"] = {"field": f, "index": index, "L_opt": float(L[best]),
-                               "opt_cell": (-1, -1) if best == 0 else tuple(int(v) for v in cells[best - 1])}
+                               "opt_cell": (-1, -1) if best == 0 else tuple(int(v) for v in cells[best - 1]),
+                               "values": field.fixed_values(scen), "decisions": {}}
         return tables["field"]
 
     def field_optimum_info(self, L: float) -> dict:
