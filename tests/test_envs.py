@@ -57,6 +57,37 @@ def test_make_by_module_id_in_a_fresh_interpreter():
     assert run("-c", code).stdout.split() == ["uavfog/Stop-v0", "uavfog/Assign-v0"]
 
 
+WORKERS = """
+import sys
+import gymnasium
+
+if __name__ == "__main__":
+    import uavfog.envs  # not run by a spawned worker
+    env_id = sys.argv[1]
+    make = lambda: gymnasium.make(env_id, stop_cost="field", certificate=False)
+    venv = gymnasium.vector.AsyncVectorEnv([make, make], context="spawn")
+    try:
+        venv.reset(seed=[0, 1])
+        print("rewards", venv.step([8, 8])[1].tolist())
+    finally:
+        venv.close()
+"""
+
+
+@pytest.mark.slow
+def test_worker_processes_make_the_module_id(tmp_path):
+    """docs/envs.md "Vector environments": spawned workers find ``uavfog.envs:...`` (and
+    not the plain id, which only the parent registered)."""
+    script = tmp_path / "workers.py"
+    script.write_text(WORKERS)
+    rewards = run(script, "uavfog.envs:uavfog/Stop-v0").stdout.split("rewards")[1]
+    assert all(r < 0 for r in json.loads(rewards))
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    plain = subprocess.run([sys.executable, str(script), "uavfog/Stop-v0"], cwd=tmp_path, env=env, capture_output=True,
+                           text=True, timeout=300, check=False)
+    assert plain.returncode != 0 and "NamespaceNotFound" in plain.stderr
+
+
 def test_same_seed_same_episode():
     env = StopEnv()
     actions = [0, 1, 2, 2, 5, STOP]
@@ -171,23 +202,27 @@ def test_stop_cost_is_the_model_at_the_flown_slots():
     assert info["S"] == pytest.approx(S, rel=1e-12) and reward == pytest.approx(-(S + eps_TE), rel=1e-12)
 
 
-def test_flight_shaping_has_the_same_return():
+@pytest.mark.parametrize("stop_cost", ["solve", "field"])
+def test_every_reward_mode_has_the_same_return(stop_cost):
     returns = {}
-    for mode in ("sparse", "flight"):
-        env = StopEnv(reward=mode, certificate=False)
+    for mode in ("sparse", "flight", "dense"):
+        env = StopEnv(reward=mode, stop_cost=stop_cost, certificate=False)
         env.reset(seed=5)
-        total = 0.0
+        total, rewards = 0.0, []
         for a in (0, 0, 1, 2, 2, STOP):
             _, r, term, _, info = env.step(a)
             total += r
+            rewards.append(r)
             if term:
                 break
-        returns[mode] = (total, info["L"])
-    assert returns["sparse"][0] == -returns["sparse"][1]
-    assert returns["flight"][0] == pytest.approx(-returns["flight"][1], rel=1e-12)
+        returns[mode] = (total, info["L"], rewards)
+    assert returns["sparse"][0] == -returns["sparse"][1] and returns["sparse"][2][:-1] == [0.0] * (len(returns["sparse"][2]) - 1)
+    for mode in ("flight", "dense"):
+        assert returns[mode][0] == pytest.approx(-returns[mode][1], rel=1e-12) and returns[mode][1] == returns["sparse"][1]
+    assert returns["dense"][2][0] < 0 and returns["dense"][2][-1] == 0.0  # the first step pays the cost of its state
 
 
-def test_action_mask_is_the_grid_rule_and_refused_moves_stay():
+def test_action_mask_is_the_grid_rule_and_a_refused_move_serves_the_batch_there():
     env = StopEnv(certificate=False, refused_cost=0.25)
     rng = np.random.default_rng(3)
     refused = 0
@@ -200,12 +235,15 @@ def test_action_mask_is_the_grid_rule_and_refused_moves_stay():
                 ok = bool(grid.is_free((x + dx, y + dy)) and (not (dx and dy) or (grid.is_free((x + dx, y)) and grid.is_free((x, y + dy)))))
                 assert info["action_mask"][k] == ok
             assert info["action_mask"][STOP] == 1
+            assert np.array_equal(env.action_masks(), info["action_mask"].astype(bool))
             blocked = np.flatnonzero(info["action_mask"] == 0)
-            if len(blocked):
-                before = obs
+            if len(blocked) and rng.random() < 0.3:
+                here, slots = env.position, env._slots
                 obs, r, term, trunc, info = env.step(int(rng.choice(blocked)))
-                assert np.array_equal(obs, before) and r == -0.25 and info["refused"] and not (term or trunc)
+                assert info["refused"] and info["forced_stop"] and term and not trunc
+                assert np.array_equal(info["stop"], here) and info["t_stop"] == slots and r == -info["L"] - 0.25
                 refused += 1
+                break
             obs, _, term, _, info = env.step(int(rng.choice(np.flatnonzero(info["action_mask"][:STOP]))))
             if term:
                 break
@@ -287,10 +325,16 @@ def test_bad_options_are_input_errors_naming_the_key():
     from formulations.core.errors import InputError
 
     with pytest.raises(InputError, match="reward"):
-        StopEnv(reward="dense")
+        StopEnv(reward="shaped")
     with pytest.raises(InputError, match="completion"):
         AssignEnv(completion="exact")
     with pytest.raises(InputError, match="'presett'"):
         StopEnv(certificate=False).reset(seed=0, options={"presett": "paper"})
     with pytest.raises(InputError, match="params.link_model"):
         StopEnv(certificate=False).reset(seed=0, options={"link_model": "fog"})
+    for key, value in (("refused_cost", -1.0), ("refused_cost", float("nan")), ("slot_cap", 0), ("patch_radius", -1),
+                       ("work_map", 0), ("stop_cost", "cheap"), ("scenario_pool", 0), ("render_mode", "human")):
+        with pytest.raises(InputError, match=key):
+            StopEnv(certificate=False, **{key: value})
+    with pytest.raises(InputError, match="max_tasks"):
+        AssignEnv(max_tasks=0)
