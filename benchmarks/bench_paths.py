@@ -26,7 +26,7 @@ Run: ``python benchmarks/bench_paths.py [--db FILE] [--only euclid]`` (needs ``n
 4. OMPL (1 s, each planner) length vs the Euclidean lower bound on the same 20 grids.
 
 ``--db FILE`` also writes sections 3 and 4 as an OMPL benchmark database
-(``compare.planner_arena``: one experiment per grid; exact, euclid, ACO and every OMPL
+(``benchmarks.planner_arena``: one experiment per grid; exact, euclid, ACO and every OMPL
 planner with the same run fields), to be opened in Planner Arena.
 """
 
@@ -44,7 +44,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from compare.planner_arena import BenchmarkDatabase  # noqa: E402
+from benchmarks.planner_arena import BenchmarkDatabase  # noqa: E402
 from formulations.core.grid import Grid, load_movingai, load_movingai_scen  # noqa: E402
 from formulations.core.termination import Termination  # noqa: E402
 from formulations.data import MAPS, movingai_dir, movingai_map, movingai_scen  # noqa: E402

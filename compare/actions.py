@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from compare import options as method_options
+from formulations import options as method_options
 from formulations import registry
 from formulations.core import scenario as scenario_io
 from formulations.core.errors import InputError

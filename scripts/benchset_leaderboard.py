@@ -1,11 +1,11 @@
 """Measure the leaderboard of docs/bench.md on the released set uavfog-bench/1.
 
-Runs each method through ``compare.bench.runner`` (one results store, resumable), then
+Runs each method through ``compare.benchset.runner`` (one results store, resumable), then
 writes the rows shipped as the profile's reference
-(``compare/bench/data/uavfog-bench-1-board.json``), the performance-profile figure and its
+(``compare/benchset/data/uavfog-bench-1-board.json``), the performance-profile figure and its
 CSV (``docs/figures/bench_profile.png``, ``.csv``) and prints the markdown table.
 
-    python scripts/bench_leaderboard.py --db /tmp/board.sqlite --jobs 2 \
+    python scripts/benchset_leaderboard.py --db /tmp/board.sqlite --jobs 2 \
         --methods ran,ga,pso,ca,nlp,best,exact --planners aco,planner:exact --mission-methods best
 """
 
@@ -19,7 +19,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from compare.bench import board, release, runner  # noqa: E402
+from compare.benchset import board, release, runner  # noqa: E402
 from compare.store import Store  # noqa: E402
 from formulations.core.result import json_value  # noqa: E402
 

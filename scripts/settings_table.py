@@ -1,5 +1,5 @@
 """Write docs/interface.md section 10's table of method settings from the settings
-dataclasses themselves (``compare.options.describe``: every key, type, default and
+dataclasses themselves (``formulations.options.describe``: every key, type, default and
 accepted range, ``formulations.core.settings``).
 
 Run ``python scripts/settings_table.py`` after changing a setting: it rewrites the table
@@ -16,7 +16,7 @@ import sys
 from pathlib import Path
 
 import marked_table
-from compare.options import describe
+from formulations.options import describe
 from formulations import registry
 from formulations.mission.global_stop import GlobalSettings
 from formulations.mission.search import TdoSettings

@@ -11,10 +11,10 @@ from dataclasses import replace
 
 import pytest
 
-from compare.bench import SOLVED_GAP, instances, release, runner
-from compare.bench.answers import expand_decision, judge
-from compare.bench.score import score
-from compare.bench.verify import certificate_answer, mismatches, verify
+from compare.benchset import SOLVED_GAP, instances, release, runner
+from compare.benchset.answers import expand_decision, judge
+from compare.benchset.score import score
+from compare.benchset.verify import certificate_answer, mismatches, verify
 from compare.cli import main
 from compare.store import Store
 from formulations import registry

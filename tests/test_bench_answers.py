@@ -22,12 +22,12 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from compare.bench import board, release
-from compare.bench.answers import judge
-from compare.bench.export import CSV_FIELDS
-from compare.bench.instances import build_scenario
-from compare.bench.score import score
-from compare.bench.verify import certificate_answer
+from compare.benchset import board, release
+from compare.benchset.answers import judge
+from compare.benchset.export import CSV_FIELDS
+from compare.benchset.instances import build_scenario
+from compare.benchset.score import score
+from compare.benchset.verify import certificate_answer
 from compare.cli import main
 from compare.store import Store
 from compare.testing import make_scenario

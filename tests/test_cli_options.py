@@ -1,5 +1,5 @@
 """``--option KEY=VALUE`` reaches the method's settings, is checked against their types
-(compare.options), and the CLI's messages and human output (docs/interface.md)."""
+(formulations.options), and the CLI's messages and human output (docs/interface.md)."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from compare import options
+from formulations import options
 from compare.cli import main
 from formulations import registry
 from formulations.core.errors import InputError

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from compare.bench import release
+from compare.benchset import release
 
 ROOT = Path(__file__).resolve().parents[1]
 OCTAVE = shutil.which("octave")

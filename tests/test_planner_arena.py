@@ -6,7 +6,7 @@ import sqlite3
 
 import numpy as np
 
-from compare.planner_arena import RUN_COLUMNS, STATUS, BenchmarkDatabase
+from benchmarks.planner_arena import RUN_COLUMNS, STATUS, BenchmarkDatabase
 from formulations.core.grid import Grid
 from formulations.paths import euclid, exact
 

@@ -56,7 +56,7 @@ OWNERS = owners()
 
 def leaves(cls, prefix: str = "", offered=None, needs=()):
     """``(dotted key, field, required)`` of every key ``--option`` takes, as
-    ``compare.options.describe`` flattens them (``required``: a nested field the method
+    ``formulations.options.describe`` flattens them (``required``: a nested field the method
     cannot do without)."""
     for f in dataclasses.fields(cls):
         if offered is not None and f.name not in offered:

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from compare.bench.instances import Instance, build_scenario, map_grid
+from compare.benchset.instances import Instance, build_scenario, map_grid
 from formulations.core.errors import InputError
 from formulations.core.model import SITE_LETTERS, SITES, Decision, decision_from_json, evaluate, links, unit_notes
 from formulations.mission.global_stop import flight_cost, flight_field

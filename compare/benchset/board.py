@@ -22,9 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
-from compare.bench import SOLVED_GAP
-from compare.bench.answers import Verdict
-from compare.bench.release import Entry
+from compare.benchset import SOLVED_GAP
+from compare.benchset.answers import Verdict
+from compare.benchset.release import Entry
 from formulations.core.result import json_value
 
 ROW_FIELDS = ("id", "family", "kind", "method", "objective", "feasible", "bound", "best_known", "gap_bound",

@@ -13,9 +13,9 @@ import platform
 import time
 from pathlib import Path
 
-from compare.bench import instances as bench_instances
-from compare.bench.certify import certify
-from compare.bench.release import Entry, dumps
+from compare.benchset import instances as bench_instances
+from compare.benchset.certify import certify
+from compare.benchset.release import Entry, dumps
 from compare.progress import Progress
 
 

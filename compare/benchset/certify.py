@@ -24,9 +24,9 @@ import time
 
 import numpy as np
 
-from compare.bench import SOLVED_GAP
-from compare.bench.answers import PATH_PHI, compact_decision, judge_decision
-from compare.bench.instances import Instance, build_scenario, map_grid
+from compare.benchset import SOLVED_GAP
+from compare.benchset.answers import PATH_PHI, compact_decision, judge_decision
+from compare.benchset.instances import Instance, build_scenario, map_grid
 from formulations.assignment import best, exact, percell
 from formulations.assignment.best import relative_gap
 from formulations.assignment.relax import RelaxSettings

@@ -5,7 +5,7 @@
 instance's), or a path instance's ``uavfog-bench-path/1`` object ``{"map", "start",
 "goal", "phi", "optimal_length"}`` naming ``DIR/maps/<map>.map`` (the shipped Moving AI
 file, whose SHA-256 is the instance's). ``DIR/best-known/<id>.json``: the certificate's
-answer in the answer format (``compare.bench.answers``). ``DIR/index.json``: per instance
+answer in the answer format (``compare.benchset.answers``). ``DIR/index.json``: per instance
 ``id, family, kind, position, bound, best_known, gap, solved, scenario, sha256``;
 ``DIR/index.csv`` the same with the position as two columns ``x, y`` (one value per
 field). ``DIR/README.md``: what the files hold, their units and 0-based indices, the answer
@@ -19,9 +19,9 @@ import json
 from importlib import resources
 from pathlib import Path
 
-from compare.bench.answers import PATH_PHI
-from compare.bench.instances import scenario_bytes, sha256
-from compare.bench.verify import certificate_answer
+from compare.benchset.answers import PATH_PHI
+from compare.benchset.instances import scenario_bytes, sha256
+from compare.benchset.verify import certificate_answer
 from formulations.core.errors import InputError
 from formulations.core.result import json_value
 
@@ -44,7 +44,7 @@ def export(entries, out: str | Path) -> dict:
         w.writeheader()
         for row in index:
             w.writerow(csv_row(row))
-    (out / "README.md").write_text(resources.files("compare.bench").joinpath("data", "export-README.md").read_text())
+    (out / "README.md").write_text(resources.files("compare.benchset").joinpath("data", "export-README.md").read_text())
     return {"out": str(out), "instances": len(index), "index": str(out / "index.csv")}
 
 

@@ -14,7 +14,7 @@ An instance is ``(id, family, kind, recipe)``; ``kind`` says what an answer is:
 ``scenario_bytes`` is what the instance's SHA-256 hashes: the ``uavfog-scenario/1`` file
 bytes (``formulations.core.scenario.dumps``) or the ``.map`` file bytes. ``definitions``
 builds the version's instance list from the family table below; the released set file
-(``compare.bench.release``) stores the result, so the table is the build's input only.
+(``compare.benchset.release``) stores the result, so the table is the build's input only.
 """
 
 from __future__ import annotations

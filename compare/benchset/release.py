@@ -1,8 +1,8 @@
-"""The released set file ``compare/bench/data/uavfog-bench-1.json`` (docs/bench.md "Set file").
+"""The released set file ``compare/benchset/data/uavfog-bench-1.json`` (docs/bench.md "Set file").
 
 One JSON object: ``format`` (``uavfog-bench/1``), ``solved_gap``, ``built`` (what built
 it), ``instances``: per instance ``id``, ``family``, ``kind``, ``recipe``, ``sha256`` (of
-``instances.scenario_bytes``) and ``certificate`` (``compare.bench.certify``). Written with
+``instances.scenario_bytes``) and ``certificate`` (``compare.benchset.certify``). Written with
 one instance per line, so a diff shows which instance changed.
 """
 
@@ -13,8 +13,8 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-from compare.bench import SOLVED_GAP, VERSION
-from compare.bench.instances import Instance
+from compare.benchset import SOLVED_GAP, VERSION
+from compare.benchset.instances import Instance
 from formulations.core.errors import InputError
 from formulations.core.jsonfile import load_json
 from formulations.core.result import json_value
@@ -38,7 +38,7 @@ class Entry:
 
 def released_path() -> Path:
     """The set file shipped with the package."""
-    return Path(str(resources.files("compare.bench") / "data" / FILE_NAME))
+    return Path(str(resources.files("compare.benchset") / "data" / FILE_NAME))
 
 
 def load(path: str | Path | None = None) -> list[Entry]:

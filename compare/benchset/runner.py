@@ -8,7 +8,7 @@ method, full settings, root seed)``, its outputs the answer object, the method's
 its wall time; a re-run skips the keys already there (like ``reproduce``). The random
 stream of a call is ``compare.sweep.run_seed(root, key)``. A method that raises on an
 instance gives a row whose reason is the error. Every answer is then judged by
-``compare.bench.answers`` (the model), never by the method's own status.
+``compare.benchset.answers`` (the model), never by the method's own status.
 """
 
 from __future__ import annotations
@@ -21,12 +21,12 @@ from dataclasses import asdict
 
 import numpy as np
 
-from compare import options as method_options
-from compare.bench import VERSION
-from compare.bench.answers import invalid, judge
-from compare.bench.board import Row, make_row
-from compare.bench.instances import build_scenario, map_grid
-from compare.bench.release import Entry
+from formulations import options as method_options
+from compare.benchset import VERSION
+from compare.benchset.answers import invalid, judge
+from compare.benchset.board import Row, make_row
+from compare.benchset.instances import build_scenario, map_grid
+from compare.benchset.release import Entry
 from compare.progress import Progress
 from compare.store import Store, dumps
 from compare.sweep import check_importable, run_seed
@@ -59,7 +59,7 @@ def applicable(entries, method: str) -> list[Entry]:
 
 def full_settings(method: str, values: dict) -> dict:
     """Every settings field of ``method`` (defaults included) as plain JSON; ``values`` are
-    checked by ``compare.options`` (InputError naming ``--option`` and the key)."""
+    checked by ``formulations.options`` (InputError naming ``--option`` and the key)."""
     settings = method_options.method_settings(resolve(method), values)
     return {} if settings is None else json_plain(asdict(settings))
 

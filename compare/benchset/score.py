@@ -4,7 +4,7 @@
 tool's own time in seconds: a finite number >= 0, or null or ``[]`` for none). A missing
 file, a file that is not strict JSON (read as every input file is,
 ``formulations.core.jsonfile``: no repeated key, no ``NaN``), a malformed ``time_s`` or an
-answer the model rejects is a row saying why (``compare.bench.board``), never an error of
+answer the model rejects is a row saying why (``compare.benchset.board``), never an error of
 the command.
 """
 
@@ -13,8 +13,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from compare.bench.answers import invalid, judge
-from compare.bench.board import Row, make_row
+from compare.benchset.answers import invalid, judge
+from compare.benchset.board import Row, make_row
 from formulations.core.errors import InputError
 from formulations.core.jsonfile import load_json
 from formulations.core.model import is_number

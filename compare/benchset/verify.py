@@ -2,7 +2,7 @@
 
 Per instance, from the stored data alone: the SHA-256 of the scenario bytes its recipe
 generates; the best-known answer's value and feasibility by the model
-(``compare.bench.answers``); ``bound <= value``, the stored gap and ``solved`` flag; for an
+(``compare.benchset.answers``); ``bound <= value``, the stored gap and ``solved`` flag; for an
 assignment the weak-duality bound ``L(lam, mu)`` recomputed in float64 from the stored
 multipliers, and ``bound >= L`` (equal when the bound's source is the Lagrangian); for a
 path ``euclid_bound <= octile optimum <= value`` and our octile optimum against Moving AI's
@@ -14,11 +14,11 @@ from __future__ import annotations
 
 import math
 
-from compare.bench import SOLVED_GAP
-from compare.bench.answers import expand_decision, judge
-from compare.bench.certify import deep_bound, lagrangian_value
-from compare.bench.instances import build_scenario, scenario_bytes, sha256
-from compare.bench.release import Entry
+from compare.benchset import SOLVED_GAP
+from compare.benchset.answers import expand_decision, judge
+from compare.benchset.certify import deep_bound, lagrangian_value
+from compare.benchset.instances import build_scenario, scenario_bytes, sha256
+from compare.benchset.release import Entry
 from formulations.assignment.best import relative_gap
 
 #: Relative tolerance of a recomputed value or bound (float64 sums in another order, other BLAS).
@@ -30,7 +30,7 @@ MOVINGAI_ATOL = 1e-6
 
 
 def certificate_answer(entry: Entry) -> dict:
-    """The certificate's best-known answer as an answer object (``compare.bench.answers``)."""
+    """The certificate's best-known answer as an answer object (``compare.benchset.answers``)."""
     c = entry.certificate
     if entry.instance.kind == "path":
         return {"path": c["path"]}

@@ -55,7 +55,7 @@ def register(sub) -> None:
 
 
 def _entries(args):
-    from compare.bench import instances, release
+    from compare.benchset import instances, release
 
     entries = release.load(args.set_file)
     ids = instances.select([e.instance for e in entries], getattr(args, "family", None))
@@ -64,7 +64,7 @@ def _entries(args):
 
 
 def run_list(args) -> dict:
-    from compare.bench import VERSION
+    from compare.benchset import VERSION
 
     entries = _entries(args)
     families: dict[str, dict] = {}
@@ -80,13 +80,13 @@ def run_list(args) -> dict:
 
 
 def run_export(args) -> dict:
-    from compare.bench.export import export
+    from compare.benchset.export import export
 
     return export(_entries(args), _out_dir(args.out))
 
 
 def run_method(args) -> dict:
-    from compare.bench import board, runner
+    from compare.benchset import board, runner
     from compare.store import Store
 
     check_jobs(args.jobs)
@@ -107,8 +107,8 @@ def run_method(args) -> dict:
 
 
 def run_score(args) -> dict:
-    from compare.bench import board
-    from compare.bench.score import score
+    from compare.benchset import board
+    from compare.benchset.score import score
 
     answers = Path(args.answers)
     if not answers.is_dir():
@@ -122,7 +122,7 @@ def run_score(args) -> dict:
 def board_summary(obj: dict) -> list[str]:
     """``bench run`` and ``bench score`` as text: what was scored, the files written, then each
     method's ``all`` line of the leaderboard as ``leaderboard.md`` shows it (gaps in percent)."""
-    from compare.bench import board
+    from compare.benchset import board
 
     keys = ("method", "instances", "feasible", "rows", "leaderboard", "profile")
     head = output.rows([(k, output.number(obj[k])) for k in keys if k in obj])
@@ -130,7 +130,7 @@ def board_summary(obj: dict) -> list[str]:
 
 
 def run_verify(args) -> dict:
-    from compare.bench.verify import verify
+    from compare.benchset.verify import verify
 
     entries = _entries(args)
     failed = verify(entries, deep=args.deep)
@@ -141,7 +141,7 @@ def run_verify(args) -> dict:
 
 
 def run_build(args) -> dict:
-    from compare.bench.build import build
+    from compare.benchset.build import build
 
     check_jobs(args.jobs)
     return build(args.out, table=args.table, jobs=args.jobs, family=args.family)
@@ -151,9 +151,9 @@ def reference_rows():
     """The released leaderboard's rows (the paper's heuristics and ours), for the profile."""
     from importlib import resources
 
-    from compare.bench.board import row_from_json
+    from compare.benchset.board import row_from_json
 
-    path = Path(str(resources.files("compare.bench") / "data" / "uavfog-bench-1-board.json"))
+    path = Path(str(resources.files("compare.benchset") / "data" / "uavfog-bench-1-board.json"))
     if not path.is_file():
         return []
     return [row_from_json(r) for r in json.loads(path.read_text())]

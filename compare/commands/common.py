@@ -1,5 +1,5 @@
 """Argument parsing shared by subcommands: ``--json``, scenario files, positions, seeds,
-time limits and ``--option KEY=VALUE`` (``compare.options``). Commands import this module,
+time limits and ``--option KEY=VALUE`` (``formulations.options``). Commands import this module,
 never ``compare.cli``."""
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from contextlib import contextmanager
 import numpy as np
 
 from compare import actions
-from compare import options as method_options
+from formulations import options as method_options
 from formulations.core.errors import InputError
 from formulations.core.jsonfile import OutOfTime
 from formulations.core.model import Scenario
@@ -25,7 +25,7 @@ def add_json_flag(parser: argparse.ArgumentParser) -> None:
 
 
 def add_option_flag(parser: argparse.ArgumentParser, flag: str = "--option", what: str = "the method's") -> None:
-    """A repeatable ``KEY=VALUE`` flag setting fields of a settings dataclass (``compare.options``)."""
+    """A repeatable ``KEY=VALUE`` flag setting fields of a settings dataclass (``formulations.options``)."""
     parser.add_argument(flag, action="append", default=[], metavar="KEY=VALUE",
                         help=f"set one of {what} settings (repeatable; dots reach nested ones, e.g. "
                              "termination.patience=3; `uavfog methods` lists them)")

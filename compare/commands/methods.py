@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from compare.commands import output
 from compare.commands.common import add_json_flag
-from compare.options import describe
+from formulations.options import describe
 from formulations import registry
 from formulations.core.errors import InputError
 

@@ -21,7 +21,7 @@ from compare import actions
 from compare.commands import output
 from compare.commands.common import (add_json_flag, add_option_flag, add_seed, load_scenario, option, option_values,
                                      time_left)
-from compare.options import describe
+from formulations.options import describe
 from formulations import registry
 from formulations.core.errors import InputError
 from formulations.paths.graph import validate_endpoints

@@ -2,7 +2,7 @@
 
 Every method is a registered module with ``solve(scenario, *, at, settings, rng, callback)``
 (``formulations.registry``); its settings are its defaults with ``--option KEY=VALUE`` and
-``--time-limit`` applied (``compare.options``). The work is ``compare.actions.solve``.
+``--time-limit`` applied (``formulations.options``). The work is ``compare.actions.solve``.
 """
 
 from __future__ import annotations

@@ -14,7 +14,7 @@ assigns, or a planner's runs), after the profile's budget: ``pso.n_particles=20`
 ``aco.termination.max_iterations=10``. A name that is both an
 assignment method and a planner (``exact``) means the assignment method. VALUE is read as
 JSON (``20``, ``0.5``, ``true``, ``null``), else as a string; the key and the value's type
-are checked against the dataclass and its ranges (``compare.options``).
+are checked against the dataclass and its ranges (``formulations.options``).
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ import os
 import sys
 from pathlib import Path
 
-from compare import options as method_options
+from formulations import options as method_options
 from formulations import registry
 from formulations.core.errors import InputError, SolverError, UavfogError
 from formulations.core.jobs import check_jobs
@@ -83,7 +83,7 @@ def parse_options(items) -> dict:
         nested = value
         for part in reversed(path.split(".")):
             nested = {part: nested}
-        method_options.build(cls, nested, f"--option {item!r}", method=spec.name)  # the checks of compare.options
+        method_options.build(cls, nested, f"--option {item!r}", method=spec.name)  # the checks of formulations.options
         _merge_into(out.setdefault((spec.kind, spec.name), {}), nested)
     return out
 
