@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from compare import report
-from compare import reproduce as rep
+from compare.figures import reproduce as rep
 from compare import sweep
 from compare.figures import PROFILES, Context, FigureResult
 from compare.figures import fig_global

@@ -108,7 +108,7 @@ def test_progress_flag_shows_progress_off_a_terminal(capsys, files):
 def test_library_code_configures_no_logging(tmp_path):
     """Importing and running the library adds no handler and sets no level anywhere."""
     code = ("import logging, uavfog\n"
-            "import compare.cli, compare.sweep, compare.reproduce\n"
+            "import compare.cli, compare.sweep, compare.figures.reproduce\n"
             "s = uavfog.scenario('small', seed=1)\n"
             "uavfog.solve(s, 'relax')\n"
             "loggers = [logging.getLogger(n) for n in logging.root.manager.loggerDict if n.startswith('uavfog')]\n"

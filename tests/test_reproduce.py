@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from compare import reproduce as rep
+from compare.figures import reproduce as rep
 from compare import sweep
 from compare.figures import FIGURES, PROFILES, Context
 from compare.store import Store

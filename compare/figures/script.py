@@ -2,10 +2,10 @@
 
 ``add_arguments(parser)`` adds them (docs/interface.md section 7), ``reproduce_from(args,
 only=..., write_report=...)`` checks them (InputError, exit 2, before any run) and runs
-``compare.reproduce.reproduce``, and ``main(name)`` is ``python -m compare.figures.NAME``:
+``compare.figures.reproduce.reproduce``, and ``main(name)`` is ``python -m compare.figures.NAME``:
 the same options, one figure, the same store, ``summary.json`` and ``report.md`` left
-alone. This module sits below the command line (``compare.cli`` imports it, never the
-reverse).
+alone. This module sits above ``compare.figures.reproduce`` and below the command line
+(``compare.commands.reproduce`` imports it, never the reverse).
 
 ``--option METHOD.KEY=VALUE`` (repeatable) sets a field of a method's settings dataclass in
 every run of that method (an assignment method's ``solve`` runs and the missions it
@@ -25,6 +25,7 @@ import os
 import sys
 from pathlib import Path
 
+from compare.figures.reproduce import figure_module, reproduce
 from formulations import options as method_options
 from formulations import registry
 from formulations.core.errors import InputError, SolverError, UavfogError
@@ -109,8 +110,6 @@ def reproduce_from(args, *, only=None, write_report: bool = True) -> dict:
 
     SolverError (exit 1) after the outputs are written if a run or a figure failed, naming
     the first failed run's reason and whether a re-run can fix it."""
-    from compare.reproduce import figure_module, reproduce
-
     if args.quick and args.tiny:
         raise InputError("--quick/--tiny: give at most one")
     if args.runs is not None and args.runs < 1:
@@ -178,8 +177,6 @@ class _Parser(argparse.ArgumentParser):
 def main(name: str, argv=None) -> int:
     """``python -m compare.figures.<module>``: one figure, the reproduction's options and store;
     exit 0, 2 (bad arguments), 1 (a run or the figure failed), one line on stderr."""
-    from compare.reproduce import figure_module
-
     module = figure_module(name)
     parser = _Parser(prog=f"python -m compare.figures.{module.__name__.rsplit('.', 1)[-1]}", description=module.TITLE)
     add_arguments(parser)

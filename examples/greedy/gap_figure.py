@@ -17,7 +17,7 @@ from pathlib import Path
 
 import uavfog_greedy as greedy
 
-from compare.reproduce import reproduce
+from compare.figures.reproduce import reproduce
 from formulations import registry
 
 COMPARED = ("greedy", "pso", "ca")
