@@ -1,4 +1,4 @@
-"""Bounds benchmark (issue 4): ``python benchmarks/bench_bounds.py [--batches 20] [--seed 0]``.
+"""Bounds benchmark: ``python benchmarks/bench_bounds.py [--batches 20] [--seed 0]``.
 
 On ``--batches`` paper batches, each at a random UAV position (a free cell within R_comm of
 at least one MD): the time of ``relax`` and ``exact``, exact's certified gap, and the gap

@@ -1,4 +1,4 @@
-"""Benchmark of the paper's heuristics (issue 3): ``python benchmarks/bench_heuristics.py``.
+"""Benchmark of the paper's heuristics: ``python benchmarks/bench_heuristics.py``.
 
 On ``--batches`` seeded ``paper`` batches (UAV at its start):
 

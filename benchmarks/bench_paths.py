@@ -1,4 +1,4 @@
-"""Trajectory planners benchmark (issue 5): speed of the exact planner, quality of ACO and OMPL.
+"""Trajectory planners benchmark: speed of the exact planner, quality of ACO and OMPL.
 
 Run: ``python benchmarks/bench_paths.py [--db FILE] [--only euclid]`` (needs ``networkx``,
 ``pathfinding`` and ``pyvisgraph``, the ``benchmark`` extra). Sections:
@@ -316,7 +316,7 @@ SECTIONS = ("euclid", "exact", "heading", "aco", "ompl")
 
 
 def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(description="Trajectory planners benchmark (issues 5 and 14)")
+    ap = argparse.ArgumentParser(description="Trajectory planners benchmark: the exact planner's speed, ACO's and OMPL's quality")
     ap.add_argument("--db", type=Path, help="write sections aco and ompl as an OMPL benchmark database")
     ap.add_argument("--only", default=",".join(SECTIONS), help=f"comma-separated sections of {', '.join(SECTIONS)}")
     ap.add_argument("--old-timeout", type=float, default=300.0)

@@ -1,4 +1,4 @@
-"""Scale benchmark (issue 14): ``python benchmarks/bench_scale.py [--quick] [--json FILE]``.
+"""Scale benchmark: ``python benchmarks/bench_scale.py [--quick] [--json FILE]``.
 
 The batches of ``compare.figures.fig_scale`` (K in {50, 100, 200, 500, 1000} MDs, 5
 scenarios each, ``R_comm = 8000`` m, at the UAV start; ``--quick``: K in {50, 100, 200} x 2):

@@ -30,7 +30,7 @@ def _clear(capsys) -> tuple[int, dict | None, str]:
 
 
 def _someone_elses_folder(folder: Path) -> dict[Path, bytes]:
-    """A folder of a user's files (the issue's notes and thesis, a sub-folder, a link)."""
+    """A folder of a user's files (notes and a thesis, a sub-folder, a link)."""
     files = {folder / "notes.txt": b"my notes", folder / "thesis.tex": b"\\documentclass{book}",
              folder / "numba" / "mine.py": b"print(1)", folder / "euclid" / "proof.md": b"qed"}
     for path, data in files.items():

@@ -20,7 +20,7 @@ def strict_json(text: str):
 @pytest.fixture(scope="module")
 def noisy_scenario(tmp_path_factory):
     """A batch where offloading is hopeless (noise at 0 dBm/Hz, the top of its accepted
-    range; the issue's ``N0_dBm_Hz=0``). Since the rate uses log1p, solves stay finite; an
+    range: ``N0_dBm_Hz=0``). Since the rate uses log1p, solves stay finite; an
     all-DC decision for out-of-range MDs still costs inf (the evaluate test below)."""
     path = tmp_path_factory.mktemp("noisy") / "s.json"
     assert main(["scenario", "--preset", "small", "--seed", "1", "--set", "N0_dBm_Hz=0", "--out", str(path)]) == 0

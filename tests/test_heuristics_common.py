@@ -1,4 +1,4 @@
-"""Properties every population heuristic (PSO, partial PSO, CA, GA) must have (issue 3).
+"""Properties every population heuristic (PSO, partial PSO, CA, GA) must have.
 
 Feasibility and certified objectives on random scenarios, determinism, histories,
 callbacks, a paired statistical test against RAN, and PSO against an independent

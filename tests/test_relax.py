@@ -126,7 +126,7 @@ def test_lower_bound_is_valid_at_any_multipliers():
 
 
 def test_solver_failure_still_reports_its_valid_bound(monkeypatch):
-    """Issue 15 item 9: a Clarabel failure (seen at eps = 0) leaves a proven bound at zero
+    """A Clarabel failure (seen at eps = 0) leaves a proven bound at zero
     multipliers: status "bound", the failure in info, never "error" with exit 0."""
     scen = make_scenario("paper", 1)
 
@@ -142,7 +142,7 @@ def test_solver_failure_still_reports_its_valid_bound(monkeypatch):
 
 
 def test_eps_zero_bound_is_reported_and_valid():
-    """Issue 15 item 9 on the instance that failed: paper seed 1 at eps = 0."""
+    """The instance where Clarabel failed: paper seed 1 at eps = 0, its bound reported and valid."""
     from formulations.core import scenario as sc
 
     scen = sc.generate(sc.preset_params("paper"), 1, eps=0.0)

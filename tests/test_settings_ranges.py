@@ -4,7 +4,7 @@ settings are made (``formulations.core.settings``, docs/interface.md section 10)
 The methods are read from the registry, so a new method is covered without editing this
 file: each numeric or named field has a range, every value outside it is refused with an
 ``InputError`` naming the key (through ``import uavfog`` for all, through the command line
-for a sample and for each reproduction of the issues), and values inside it compute on a
+for a sample and for each reproduction of a reported failure), and values inside it compute on a
 small scenario: the range ends, and values hypothesis draws.
 """
 
@@ -177,8 +177,8 @@ def assert_refused(code: int, out: str, err: str, *fragments: str) -> None:
         assert fragment in err, err
 
 
-#: Issues 36 and 37 as reported (a traceback, exit 1, "raised ValueError" or a run past its
-#: limit), each refused up front now; old keys name the new one.
+#: Failures as reported (a traceback, exit 1, "raised ValueError" or a run past its limit),
+#: each refused up front; old keys name the new one.
 REPRODUCTIONS = [
     (["solve", "{s}", "--method", "pso", "--option", "n_particles=-3"], ["--option: n_particles", "[1, 100000]"]),
     (["solve", "{s}", "--method", "pso", "--option", "n_particles=0"], ["n_particles", "[1, 100000]"]),
