@@ -1,5 +1,7 @@
 """The exact MILP: brute force agreement on small batches, bounds, time limits, failures."""
 
+import time
+
 import numpy as np
 import pytest
 
@@ -7,6 +9,7 @@ from formulations.assignment import exact, relax
 from formulations.core.model import evaluate, links
 from formulations.core.termination import Termination
 from compare.testing import make_scenario
+from heuristics.assignment import ran
 from tests.support import site_brute_force
 
 
@@ -51,20 +54,37 @@ def test_exact_is_feasible_and_bounded_on_paper_batches(seed):
     assert res.info["milp_bound"] <= res.info["milp_objective"] * (1 + 1e-9)
 
 
-def test_time_limit_is_reported_never_as_optimal():
+def test_a_limit_before_any_incumbent_is_time_limit_without_an_answer():
+    """1 ms cannot hold a paper batch's relaxation and MILP: no incumbent, status
+    ``time_limit``, objective and decision null, and the bound reached still below a
+    feasible answer (RAN's)."""
     scen = make_scenario("paper", 1, R_comm=8000.0)
     q = np.array([5000.0, 5000.0])
     res = exact.solve(scen, at=q, settings=exact.ExactSettings(termination=Termination(time_limit=1e-3)))
-    assert res.status == "time_limit"
-    # the limit may strike before or after an incumbent: either no answer at all, or a certified one
-    if res.decision is None:
-        assert res.objective is None
-    else:
-        ev = evaluate(scen, res.decision, q)
-        assert ev.feasible and res.objective == pytest.approx(float(ev.objective), rel=1e-12)
-        assert res.lower_bound <= res.objective
-    js = res.to_json()
-    assert js["status"] == "time_limit"
+    assert res.status == "time_limit" and res.decision is None and res.objective is None
+    assert res.lower_bound <= ran.solve(scen, at=q, rng=0).objective
+    assert res.to_json()["status"] == "time_limit"
+
+
+def test_a_limit_that_passes_after_the_incumbent_is_time_limit_with_it_certified(monkeypatch):
+    """The limit passes while the incumbent is polished (the polish then waits past the
+    deadline): status ``time_limit``, never ``optimal``, with the polished decision certified
+    by the model and below it the proven bound."""
+    polish = exact.polished_incumbent
+
+    def polish_past_the_deadline(scenario, sol, link, deadline=None):
+        polished = polish(scenario, sol, link, deadline)
+        time.sleep(max(0.0, deadline - time.perf_counter()) + 0.01)
+        return polished
+
+    monkeypatch.setattr(exact, "polished_incumbent", polish_past_the_deadline)
+    scen = make_scenario("small", 3)
+    q = scen.mds[0]
+    settings = exact.ExactSettings(optimality_gap=0.0, termination=Termination(time_limit=3.0))
+    res = exact.solve(scen, at=q, settings=settings)
+    ev = evaluate(scen, res.decision, q)
+    assert res.status == "time_limit" and ev.feasible
+    assert res.objective == pytest.approx(float(ev.objective), rel=1e-12) and res.lower_bound <= res.objective
 
 
 def test_milp_failure_is_reported_as_error(monkeypatch):
