@@ -1,6 +1,6 @@
 """Benchmark the global stop (docs/model.md section 9, ``formulations.mission.global_stop``).
 
-Targets (issues "certified best stop point anywhere in the city" and "fast in every regime"):
+Targets (a certified best stop point anywhere in the city, fast in every regime):
 
 - ``paper`` preset, 100 x 100 grid: median <= 5 s per mission on 2 cores, at most 5 % of
   the free cells solved; printed per mission with the regions bounded and the speed-up over
@@ -74,7 +74,7 @@ def paper_part(seeds, M_factor) -> list[dict]:
 def timed_solve(scen, seed: int):
     """``global_stop.solve`` and the CPU seconds it took in this process."""
     cpu = time.process_time()
-    res = gs.solve(scen, rng=seed)
+    res = gs.solve(scen, seed=seed)
     return res, time.process_time() - cpu
 
 
@@ -104,7 +104,7 @@ def coarse_part(seeds, G, M_factor) -> list[dict]:
         scen = scenario(seed, G, M_factor)
         res, cpu = timed_solve(scen, seed)
         t0, cpu0 = time.perf_counter(), time.process_time()
-        L, index, values = gs.brute_force(scen, rng=seed)
+        L, index, values = gs.brute_force(scen, seed=seed)
         scan_s, scan_cpu = time.perf_counter() - t0, time.process_time() - cpu0
         got = -1 if res.stop_cell is None else res.stop_cell[0] * scen.grid.height + res.stop_cell[1]
         same = res.L == L and (got == index or values[got] == L)

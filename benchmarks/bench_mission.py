@@ -38,6 +38,7 @@ from concurrent.futures import ProcessPoolExecutor
 from formulations import registry
 from formulations.core.scenario import generate, preset_params
 from formulations.mission import run as mission, tdo
+from formulations.mission.request import resolve_mission
 
 
 REGIMES = tuple("/".join(r) for r in itertools.product(("uniform", "clustered"), ("distance", "blocked", "nlos"),
@@ -59,8 +60,9 @@ def one(seed: int, slot_L: float, search: str, jobs: int, regime: str = REFERENC
     scen = generate(preset_params("paper", overrides), seed, preset="paper")
     settings = registry.get("assignment", "ca").make_settings({})
     t0, cpu0 = time.perf_counter(), _cpu()
-    res = mission.run(scen, mission.METHODS["tdo"], settings=tdo.TdoSettings(search=search, jobs=jobs),
-                      assign_settings=settings, rng=seed)
+    request = resolve_mission(scen, "tdo", stop_options=tdo.TdoSettings(search=search, jobs=jobs),
+                              assign_options=settings, seed=seed)
+    res = mission.run(request)
     row = {k: v for k, v in res.to_json().items() if k != "decision"}
     return {**row, "time_s": time.perf_counter() - t0, "cpu_s": _cpu() - cpu0, "n_tasks": scen.n_tasks}
 

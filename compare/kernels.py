@@ -15,12 +15,14 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-from compare import actions
 from compare.progress import Progress
+from formulations import request as requests
 from formulations.core import cache
 from formulations.core.grid import Grid
 from formulations.core.result import Stopwatch
 from formulations.core.scenario import generate, preset_params
+from formulations.mission import run as mission
+from formulations.mission.request import resolve_mission
 
 
 def _small_grid() -> Grid:
@@ -36,7 +38,7 @@ def _paths() -> None:
     without the turn cost (exact)."""
     grid = _small_grid()
     for planner, options in (("euclid", None), ("exact", None), ("exact", {"octile": True})):
-        actions.plan(grid, planner, start=(0, 0), goal=(23, 23), options=options, seed=0)
+        requests.plan(requests.resolve_plan(grid, planner, start=(0, 0), goal=(23, 23), options=options, seed=0))
 
 
 def _missions() -> None:
@@ -46,14 +48,14 @@ def _missions() -> None:
     for link_model in ("distance", "nlos"):
         scenario = generate(preset_params("small", {"K": 6, "link_model": link_model}), 0, preset="small")
         for method in ("tdo", "global"):
-            actions.mission(scenario, method, seed=0)
+            mission.run(resolve_mission(scenario, method, seed=0))
 
 
 def _solves() -> None:
     """The model's and the heuristics' kernels as every assignment method calls them."""
     scenario = generate(preset_params("small", {"K": 6}), 0, preset="small")
     for method in ("ran", "ga", "pso", "ca", "best"):
-        actions.solve(scenario, method, seed=0)
+        requests.solve(requests.resolve_solve(scenario, method, seed=0))
 
 
 WORKLOADS = {"paths": _paths, "missions": _missions, "solves": _solves}

@@ -31,7 +31,7 @@ import math
 from pathlib import Path
 
 from formulations.core.result import json_value
-from formulations.mission import run as mission_run
+from formulations.mission.request import METHODS
 
 CLAIMS = (
     {"id": "convergence", "figure": "fig3", "paper": "PSO converges in about 25 iterations, GA in about 35",
@@ -388,8 +388,8 @@ def _global_section(g: dict) -> list[str]:
                          f"{d['median']:.4g} | {_pct(r['max'])} | {v['n_below']} of {v['n']} | "
                          f"{_pct(v['max_below_rel']) if v['n_below'] else '-'} | {v['n_below_crossing'] if v['n_below'] else '-'} |")
     lines += ["", "Missions (docs/interface.md section 6): " + "; ".join(
-        f"{m.upper()} = planner {mission_run.METHODS[m].planner}, assignment {mission_run.METHODS[m].assign}, "
-        f"stop {STOP_WORDS[mission_run.METHODS[m].stop]}" for m in GLOBAL_MISSIONS) + "."]
+        f"{m.upper()} = planner {METHODS[m].planner}, assignment {METHODS[m].assign}, "
+        f"stop {STOP_WORDS[METHODS[m].stop]}" for m in GLOBAL_MISSIONS) + "."]
     bad = g["lb_above_L"]
     lines += ["", f"- certified lower bound <= L_glob: {'holds in every run' if not bad else f'VIOLATED in {len(bad)} runs: {bad[:5]}'}", ""]
     return lines

@@ -21,7 +21,7 @@ written to the store by the calling process as they arrive, one transaction per 
 
 Methods registered at run time (``formulations.registry.register`` in a script, not an
 entry point) exist only in the calling process, so the specs of every method the pending
-runs use travel with each run (``shipped_specs``) and a worker registers them before it
+runs use travel with each run (``used_specs``) and a worker registers them before it
 executes it (``execute_with``); a worker imports a method's module by its name, so a
 method whose module is ``__main__`` (or is not importable by name) is refused before the
 first run (``check_importable``), with the fix.
@@ -48,13 +48,14 @@ from formulations.core.jobs import check_jobs
 from formulations.registry import build_settings
 from formulations.core import scenario as scenario_io
 from formulations.core.model import Scenario
-from formulations.mission import global_stop, tdo
-from formulations.mission import run as mission
+from formulations import request as requests
 from formulations.core.result import json_value
+from formulations.mission import run as mission
+from formulations.mission.global_stop import GlobalSettings
+from formulations.mission.request import STRAIGHT, MissionSpec, resolve_mission
+from formulations.mission.search import TdoSettings
 
 KINDS = ("solve", "plan", "mission")
-#: How a mission run stops (``where["stop"]``): the stop kinds of ``formulations.mission.run``.
-STOPS = mission.STOPS
 #: Output fields that measure wall time: excluded when comparing two sweeps' rows.
 TIMING_FIELDS = frozenset({"solve_time_s", "wall_time_s", "elapsed_s", "search_time_s"})
 
@@ -140,9 +141,9 @@ def full_settings(kind: str, method: str, where: dict, values: dict) -> dict:
         return {} if settings is None else _plain(asdict(settings))
     if where.get("stop") == "global":
         return {"assign": full_settings("solve", method, {}, values.get("assign", {})),
-                "global": _plain(asdict(build_settings(global_stop.GlobalSettings, values.get("global", {}))))}
+                "global": _plain(asdict(build_settings(GlobalSettings, values.get("global", {}))))}
     out = {"assign": full_settings("solve", method, {}, values.get("assign", {})),
-           "search": _plain(asdict(build_settings(tdo.TdoSettings, values.get("search", {})))), "planner": {}}
+           "search": _plain(asdict(build_settings(TdoSettings, values.get("search", {})))), "planner": {}}
     planner = where.get("planner", "straight")
     if planner != "straight":
         out["planner"] = full_settings("plan", planner, {}, values.get("planner", {}))
@@ -266,25 +267,16 @@ def _execute(run: Run) -> dict:
     seed = run_seed(run.root, run.key)
     if run.kind == "mission":
         return _mission(run, scen, seed)
-    module = method_module(run.kind, run.method)
     settings = method_settings(run.kind, run.method, run.settings)
     if run.kind == "solve":
-        at = None if run.where.get("at") is None else np.asarray(run.where["at"], dtype=float)
-        result = module.solve(scen, at=at, settings=settings, rng=seed)
+        request = requests.resolve_solve(scen, run.method, at=run.where.get("at"), options=settings, seed=seed,
+                                         free_cell=False)
+        result = requests.solve(request)
         out = result.to_json()
         out["n_evaluations"] = int(result.n_evaluations)
         out["info"] = json_value(result.info)
         return out
-    return _plan(scen, module, settings, seed).to_json()
-
-
-def _plan(scen: Scenario, module, settings, seed: int):
-    """A planner from the UAV start's cell to the target MD's cell (docs/model.md section 7)."""
-    from formulations.core.scenario import target_md
-
-    start = tuple(int(v) for v in scen.grid.cell_of(scen.uav_start))
-    goal = tuple(int(v) for v in scen.grid.cell_of(scen.mds[target_md(scen)]))
-    return module.plan(scen.grid, start, goal, settings=settings, rng=seed)
+    return requests.plan(requests.resolve_plan(scen, run.method, options=settings, seed=seed)).to_json()
 
 
 def _mission(run: Run, scen: Scenario, seed: int) -> dict:
@@ -300,16 +292,14 @@ def _mission(run: Run, scen: Scenario, seed: int) -> dict:
     fly-to-the-end cost.
     """
     stop = run.where.get("stop", "end")
-    if stop not in STOPS:
-        raise ValueError(f"unknown mission stop {stop!r} (expected one of {STOPS})")
-    planner = None if stop == "global" else run.where.get("planner", mission.STRAIGHT)
-    spec = mission.MissionSpec(planner=planner, assign=run.method, stop=stop)
-    settings = build_settings(global_stop.GlobalSettings if stop == "global" else tdo.TdoSettings,
-                              run.settings["global" if stop == "global" else "search"])
-    planner_settings = None if planner in (None, mission.STRAIGHT) else method_settings("plan", planner, run.settings["planner"])
-    result = mission.run(scen, spec, settings=settings, assign_settings=method_settings("solve", run.method, run.settings["assign"]),
-                         planner_settings=planner_settings, rng=seed)
-    return json_value(result.to_json())
+    planner = None if stop == "global" else run.where.get("planner", STRAIGHT)
+    spec = MissionSpec(planner=planner, assign=run.method, stop=stop)
+    stop_settings = build_settings(GlobalSettings if stop == "global" else TdoSettings,
+                                   run.settings["global" if stop == "global" else "search"])
+    planner_settings = None if planner in (None, STRAIGHT) else method_settings("plan", planner, run.settings["planner"])
+    request = resolve_mission(scen, spec, seed=seed, stop_options=stop_settings, planner_options=planner_settings,
+                              assign_options=method_settings("solve", run.method, run.settings["assign"]))
+    return json_value(mission.run(request).to_json())
 
 
 # ---------------------------------------------------------------------------------------

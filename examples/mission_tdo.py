@@ -27,7 +27,7 @@ import numpy as np
 
 from compare.cli import main as uavfog
 from formulations.core import scenario as sc
-from formulations.mission import run as mission
+import uavfog as uavfog_api
 
 PRESET, SEED = "small", 2
 
@@ -52,7 +52,7 @@ def main() -> None:
     out.mkdir(parents=True, exist_ok=True)
     scen = sc.generate(sc.preset_params(PRESET), SEED, preset=PRESET)
     sc.save(scen, out / "scenario.json")
-    results = {name: mission.run(scen, mission.METHODS[name], rng=SEED).to_json() for name in ("ca", "tdo")}
+    results = {name: uavfog_api.mission(scen, name, seed=SEED).to_json() for name in ("ca", "tdo")}
     glob = global_stop(out / "scenario.json")
     if glob is None:
         print("global stop: not available in this uavfog (no formulations.mission.global_stop); skipped")

@@ -301,3 +301,22 @@ def closest_key(key: str, valid: list[str]) -> str | None:
     tails = {v.rsplit(".", 1)[-1]: v for v in reversed(valid)}
     near = difflib.get_close_matches(last, list(tails), n=1)
     return tails[near[0]] if near else None
+
+
+def settings_from(spec: registry.MethodSpec, options, label: str = "options", *, defaults: dict | None = None):
+    """The method's settings from ``options``: a dict of values, ``KEY=VALUE`` texts, or a
+    settings object taken as it is (checked when it was made); ``defaults``: values taken
+    where the settings have the key, before ``options``."""
+    if options is not None and not isinstance(options, (dict, list, tuple)):
+        return options
+    values = option_values(options, label)
+    given = {}
+    if defaults:
+        keys = {i.key for i in describe(spec.settings_class())}
+        given = {k: v for k, v in defaults.items() if k in keys}
+    return method_settings(spec, {**given, **nested(values, label)}, option=label)
+
+
+def option_values(options, label: str) -> dict | None:
+    """Setting values from a dict, or from ``KEY=VALUE`` texts (``parse_items``)."""
+    return parse_items(options, label) if isinstance(options, (list, tuple)) else options

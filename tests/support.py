@@ -12,6 +12,9 @@ from __future__ import annotations
 import contextlib
 import importlib.util
 import io
+import json
+import os
+import subprocess
 import sys
 from pathlib import Path
 
@@ -23,12 +26,15 @@ from formulations.core.grid import Grid
 from formulations.core.model import trajectory_value
 from formulations.core.termination import Termination
 from formulations.data import movingai_dir
+from formulations.mission import run as mission
+from formulations.mission.request import resolve_mission
 from heuristics.assignment import ca, pso
 
 #: The Moving AI maps shipped in the package.
 MOVINGAI = movingai_dir()
-#: The repository's scripts (``scripts/``).
-SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
+#: The repository and its scripts (``scripts/``).
+ROOT = Path(__file__).resolve().parents[1]
+SCRIPTS = ROOT / "scripts"
 
 #: CA stopped after 8 iterations: the stop and global searches solve many positions, and
 #: their tests compare two searches run with the same settings, not CA's quality.
@@ -219,3 +225,31 @@ def run_cli(*argv) -> tuple[int, str, str]:
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
         code = main([str(a) for a in argv])
     return code, out.getvalue(), err.getvalue()
+
+
+def run_cli_json(*argv) -> tuple[int, dict | None, str]:
+    """``run_cli(*ARGV, "--json")``: exit code, stdout read as the one JSON object (None on a
+    non-zero exit), stderr."""
+    code, out, err = run_cli(*argv, "--json")
+    return code, (json.loads(out) if code == 0 else None), err
+
+
+def run_process(*args, cwd=None, site: Path | None = None, timeout: float = 300,
+                ok: bool = False) -> subprocess.CompletedProcess:
+    """``python ARGS`` in a fresh process (``-m uavfog ...`` for the command line, ``-c CODE``,
+    a script), from ``cwd`` (default: the repository), with the repository and ``site`` (a
+    folder of installed plug-ins) on ``PYTHONPATH`` and matplotlib on ``Agg``. ``ok``: assert
+    it exits 0, showing its output when it does not."""
+    paths = [str(site)] if site else []
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([*paths, str(ROOT)]), "MPLBACKEND": "Agg"}
+    proc = subprocess.run([sys.executable, *map(str, args)], cwd=ROOT if cwd is None else cwd, env=env,
+                          capture_output=True, text=True, timeout=timeout, check=False)
+    if ok:
+        assert proc.returncode == 0, f"exit {proc.returncode}\nstdout:\n{proc.stdout}\nstderr:\n{proc.stderr}"
+    return proc
+
+
+def fly(scenario, method=None, **inputs):
+    """A mission through its request: ``resolve_mission(scenario, method, **inputs)`` run by
+    the one entry point ``formulations.mission.run.run``."""
+    return mission.run(resolve_mission(scenario, method, **inputs))

@@ -1,4 +1,4 @@
-"""Trust nothing from outside (issue 26): plug-ins that misbehave in every way the gate
+"""Trust nothing from outside: plug-ins that misbehave in every way the gate
 knows (formulations.gate), broken entry points, parameters at the edges of their documented
 ranges, a corrupt results store, bad map inputs, and time limits on large inputs.
 
@@ -22,11 +22,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from compare.cli import main as cli_main
 from formulations import registry
 from formulations.core import scenario as sc
 from formulations.core.model import MD, Decision, evaluate
-from tests.support import installed_package
+from tests.support import installed_package, run_cli, run_process
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -148,11 +147,6 @@ def small_path(tmp_path_factory):
     return scen, path
 
 
-def _cli(argv, capsys) -> tuple[int, str, str]:
-    code = cli_main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return code, out, err
-
 
 def _one_error_line(err: str) -> str:
     lines = [line for line in err.splitlines() if line.strip()]
@@ -160,12 +154,6 @@ def _one_error_line(err: str) -> str:
     assert lines[0].startswith("uavfog: error: ") and "Traceback" not in err, err
     return lines[0]
 
-
-def _subprocess(argv, site: Path | None = None, timeout: float = 600) -> subprocess.CompletedProcess:
-    paths = [str(site)] if site else []
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([*paths, str(ROOT)])}
-    return subprocess.run([sys.executable, "-m", "compare", *map(str, argv)], check=False, capture_output=True,
-                          text=True, env=env, timeout=timeout)
 
 
 # ---------------------------------------------------------------------------------------
@@ -188,7 +176,7 @@ GATE_FAILURES = {
 def test_a_misbehaving_plugin_is_its_own_one_line_error(bad_site, small_path, capsys, name):
     scen, path = small_path
     assert scen.n_tasks == 5
-    code, out, err = _cli(["solve", path, "--method", f"advx_{name}", "--json"], capsys)
+    code, out, err = run_cli("solve", path, "--method", f"advx_{name}", "--json")
     assert code == 2 and out == ""
     line = _one_error_line(err)
     assert f"'advx_{name}'" in line and GATE_FAILURES[name] in line, line
@@ -196,7 +184,7 @@ def test_a_misbehaving_plugin_is_its_own_one_line_error(bad_site, small_path, ca
 
 def test_an_undeclared_lower_bound_is_dropped_and_the_answer_certified(bad_site, small_path, capsys):
     scen, path = small_path
-    code, out, err = _cli(["solve", path, "--method", "advx_undeclared_bound", "--json"], capsys)
+    code, out, err = run_cli("solve", path, "--method", "advx_undeclared_bound", "--json")
     assert code == 0, err
     res = json.loads(out)
     n, K = scen.n_tasks, scen.K
@@ -209,7 +197,7 @@ def test_an_undeclared_lower_bound_is_dropped_and_the_answer_certified(bad_site,
 def test_a_plugin_that_exits_is_one_line_in_a_fresh_process(tmp_path, small_path):
     site = _write_site(tmp_path, broken=False)
     _, path = small_path
-    proc = _subprocess(["solve", path, "--method", "advx_exits"], site)
+    proc = run_process("-m", "compare", "solve", path, "--method", "advx_exits", site=site, timeout=600)
     assert proc.returncode == 2 and proc.stdout == ""
     assert "'advx_exits'" in _one_error_line(proc.stderr)
 
@@ -218,7 +206,7 @@ def test_a_plugin_that_exits_is_one_line_in_a_fresh_process(tmp_path, small_path
                                   ["mission", "{path}", "--assign", "advx_high_bound", "--method", "global"]])
 def test_missions_see_only_vetted_answers(bad_site, small_path, capsys, argv):
     _, path = small_path
-    code, out, err = _cli([a.format(path=path) for a in argv], capsys)
+    code, out, err = run_cli(*[a.format(path=path) for a in argv])
     assert code == 2 and out == ""
     assert "'advx_" in _one_error_line(err)
 
@@ -267,7 +255,7 @@ def test_a_planner_answer_is_re_scored_and_checked(small_path):
 
 def test_broken_entry_points_are_warnings_and_the_rest_works(broken_site, small_path, capsys):
     _, path = small_path
-    code, out, err = _cli(["solve", path, "--method", "ran", "--seed", "1", "--json"], capsys)
+    code, out, err = run_cli("solve", path, "--method", "ran", "--seed", "1", "--json")
     assert code == 0 and json.loads(out)["status"] == "feasible"
     warned = [line for line in err.splitlines() if "warning" in line]
     assert len(warned) == len(BROKEN_ENTRY_POINTS), err
@@ -279,7 +267,7 @@ def test_broken_entry_points_are_warnings_and_the_rest_works(broken_site, small_
 @pytest.mark.parametrize("name", sorted(BROKEN_ENTRY_POINTS))
 def test_asking_for_a_broken_entry_point_names_the_reason(broken_site, small_path, capsys, name):
     _, path = small_path
-    code, out, err = _cli(["solve", path, "--method", name], capsys)
+    code, out, err = run_cli("solve", path, "--method", name)
     assert code == 2 and out == ""
     error = [line for line in err.splitlines() if line.startswith("uavfog: error:")]
     assert len(error) == 1 and f"'{name}'" in error[0] and "broken" in error[0] and "advx-pkg" in error[0], err
@@ -288,7 +276,7 @@ def test_asking_for_a_broken_entry_point_names_the_reason(broken_site, small_pat
 @pytest.mark.parametrize("argv", [["--help"], ["scenario", "--preset", "small", "--seed", "1", "--out", "{tmp}/s.json"]])
 def test_help_and_scenario_survive_broken_entry_points(tmp_path, argv):
     site = _write_site(tmp_path, broken=True)
-    proc = _subprocess([a.format(tmp=tmp_path) for a in argv], site)
+    proc = run_process("-m", "compare", *[a.format(tmp=tmp_path) for a in argv], site=site, timeout=600)
     assert proc.returncode == 0, proc.stderr
     assert "Traceback" not in proc.stderr
     assert len([line for line in proc.stderr.splitlines() if "warning" in line]) == len(BROKEN_ENTRY_POINTS)
@@ -343,7 +331,7 @@ def test_rotary_with_a_vanishing_tip_speed_stops_at_once(tmp_path, capsys):
     scen = sc.generate(sc.preset_params("small", {"flight_model": "rotary", "U_tip": 1e-200}), 1, preset="small")
     path = tmp_path / "rotary.json"
     sc.save(scen, path)
-    code, out, err = _cli(["mission", path, "--assign", "ran", "--seed", "1", "--json"], capsys)
+    code, out, err = run_cli("mission", path, "--assign", "ran", "--seed", "1", "--json")
     assert code == 0, err
     res = json.loads(out)
     assert res["t_stop"] == 0 and res["flight_energy"] == 0.0 and res["L"] == pytest.approx(res["S_at_stop"])
@@ -397,8 +385,8 @@ def _map(tmp_path, header: str, rows: list[str]) -> Path:
 ])
 def test_scenario_refuses_a_map_at_write_time(tmp_path, capsys, header, rows, reason):
     out = tmp_path / "s.json"
-    code, stdout, err = _cli(["scenario", "--preset", "paper", "--seed", "1", "--map", _map(tmp_path, header, rows),
-                              "--out", out], capsys)
+    code, stdout, err = run_cli("scenario", "--preset", "paper", "--seed", "1", "--map", _map(tmp_path, header, rows),
+                              "--out", out)
     assert code == 2 and stdout == "" and not out.exists()
     assert reason in _one_error_line(err)
 
@@ -422,8 +410,7 @@ def _store_with_a_bad_page(path: Path) -> None:
 def test_a_store_with_one_corrupt_page_is_a_one_line_input_error(tmp_path, capsys):
     db = tmp_path / "results.sqlite"
     _store_with_a_bad_page(db)
-    code, out, err = _cli(["reproduce", "--tiny", "--only", "gap", "--no-report", "--db", db, "--out", tmp_path / "r"],
-                          capsys)
+    code, out, err = run_cli("reproduce", "--tiny", "--only", "gap", "--no-report", "--db", db, "--out", tmp_path / "r")
     assert code == 2 and out == ""
     assert str(db) in _one_error_line(err)
 
@@ -431,14 +418,14 @@ def test_a_store_with_one_corrupt_page_is_a_one_line_input_error(tmp_path, capsy
 def test_jobs_beyond_the_cap_are_refused(tmp_path, capsys):
     from formulations.core.jobs import max_jobs
 
-    code, out, err = _cli(["reproduce", "--tiny", "--jobs", 10**9, "--out", tmp_path], capsys)
+    code, out, err = run_cli("reproduce", "--tiny", "--jobs", 10**9, "--out", tmp_path)
     assert code == 2 and out == ""
     assert f"[1, {max_jobs()}]" in _one_error_line(err)
 
 
 def test_euclid_with_start_equal_goal_is_optimal_at_zero(tmp_path, capsys):
     path = _map(tmp_path, "type octile\nheight 3\nwidth 3\n", ["...", ".@.", "..."])
-    code, out, err = _cli(["plan", path, "--planner", "euclid", "--from", "0,0", "--to", "0,0", "--json"], capsys)
+    code, out, err = run_cli("plan", path, "--planner", "euclid", "--from", "0,0", "--to", "0,0", "--json")
     assert code == 0, err
     res = json.loads(out)
     assert (res["status"], res["R"], res["lower_bound"], res["path"]) == ("optimal", 0.0, 0.0, [[0.5, 0.5]])
@@ -510,8 +497,8 @@ def test_a_plugins_wrong_answers_never_reach_the_gap_figure(bad_site, tmp_path, 
     import csv
 
     out = tmp_path / "gap"
-    code, _, err = _cli(["reproduce", "--tiny", "--only", "gap", "--no-report", "--methods", "ca",
-                         "--extra-method", "advx_low_objective", "--out", out, "--json"], capsys)
+    code, _, err = run_cli("reproduce", "--tiny", "--only", "gap", "--no-report", "--methods", "ca",
+                         "--extra-method", "advx_low_objective", "--out", out, "--json")
     assert code == 1 and "advx_low_objective" in err
     with open(out / "fig_gap.csv") as fh:
         rows = list(csv.DictReader(fh))
@@ -525,20 +512,18 @@ def test_a_plugins_wrong_answers_never_reach_the_gap_figure(bad_site, tmp_path, 
 
 
 def test_the_method_gets_what_is_left_of_the_limit():
-    """``time_left``: the limit less the time since ``args.started``; nothing left (or
-    less than nothing) is one InputError naming the option; no limit, no arithmetic."""
-    import argparse
-
-    from compare.commands.common import time_left
+    """``Deadline.left``: the limit less the time since ``since``; nothing left (or less
+    than nothing) is one InputError naming the input; no limit, no arithmetic."""
+    from formulations.core.deadline import Deadline
     from formulations.core.errors import InputError
 
     now = time.monotonic()
-    left = time_left(argparse.Namespace(time_limit=5.0, started=now - 3.0))
+    left = Deadline(5.0, since=now - 3.0).left("--time-limit")
     assert 2.0 - (time.monotonic() - now) - 1e-9 <= left <= 2.0
-    assert time_left(argparse.Namespace(time_limit=None, started=now - 100.0)) is None
+    assert Deadline(None, since=now - 100.0).left("--time-limit") is None
     for spent in (5.0, 6.0):
         with pytest.raises(InputError, match="^--time-limit: the 5 s were spent before the method could start"):
-            time_left(argparse.Namespace(time_limit=5.0, started=now - spent))
+            Deadline(5.0, since=now - spent).left("--time-limit")
 
 
 def test_the_limit_starts_when_the_process_started():
@@ -723,7 +708,7 @@ def test_a_kernel_that_must_compile_first_is_refused_under_a_short_limit(monkeyp
 
 # ---------------------------------------------------------------------------------------
 # Whole processes under --time-limit on large inputs (wall clock: slow; the assert leaves
-# 4 s of slack for a loaded machine, the issue's bound is 2 s: docs/interface.md)
+# 4 s of slack for a loaded machine, the documented bound is 2 s: docs/interface.md)
 # ---------------------------------------------------------------------------------------
 
 SLACK_S = 4.0

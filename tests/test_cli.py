@@ -1,17 +1,12 @@
 """The CLI contract (docs/interface.md): JSON on stdout, exit codes, one-line errors."""
 
 import json
-import subprocess
-import sys
 
 import pytest
 
 from compare.cli import main
+from tests.support import run_cli
 
-
-def run_cli(*args):
-    proc = subprocess.run([sys.executable, "-m", "compare", *args], capture_output=True, text=True, timeout=120)
-    return proc.returncode, proc.stdout, proc.stderr
 
 
 def test_quick_start_pipeline(tmp_path):

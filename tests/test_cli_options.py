@@ -18,21 +18,16 @@ from formulations import registry
 from formulations.core.errors import InputError
 from formulations.data import movingai_dir
 from heuristics.assignment.pso import PsoSettings
-from tests.support import dist_info
+from tests.support import dist_info, run_cli, run_cli_json
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def cli(capsys, *argv):
-    code = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return code, out, err
 
-
-def cli_json(capsys, *argv) -> dict:
-    code, out, err = cli(capsys, *argv, "--json")
+def cli_json(*argv) -> dict:
+    code, obj, err = run_cli_json(*argv)
     assert code == 0, err
-    return json.loads(out)
+    return obj
 
 
 @pytest.fixture(scope="module")
@@ -108,31 +103,31 @@ def test_describe_flattens_nested_settings_with_their_defaults():
 
 
 def test_option_changes_the_result_and_the_same_options_repeat_it(paper, capsys):
-    base = cli_json(capsys, "solve", paper, "--method", "pso", "--seed", "1")
+    base = cli_json("solve", paper, "--method", "pso", "--seed", "1")
     argv = ("solve", paper, "--method", "pso", "--seed", "1", "--option", "n_particles=3", "--option",
             "termination.max_iterations=2")
-    small_swarm = cli_json(capsys, *argv)
+    small_swarm = cli_json(*argv)
     assert small_swarm["iterations"] == 2 and len(small_swarm["history"]) == 2
     assert base["iterations"] != 2
     assert small_swarm["objective"] != base["objective"]
-    assert cli_json(capsys, *argv)["objective"] == small_swarm["objective"]  # same seed, same options, same answer
+    assert cli_json(*argv)["objective"] == small_swarm["objective"]  # same seed, same options, same answer
 
 
 def test_planner_option_reaches_aco(small, capsys):
-    res = cli_json(capsys, "plan", small, "--planner", "aco", "--seed", "2", "--option", "termination.max_iterations=3", "--option", "n_ants=2")
+    res = cli_json("plan", small, "--planner", "aco", "--seed", "2", "--option", "termination.max_iterations=3", "--option", "n_ants=2")
     assert res["iterations"] == 3 and len(res["history"]) == 3
 
 
 def test_option_octile_is_the_octile_flag(small, capsys):
-    flag = cli_json(capsys, "plan", small, "--planner", "exact", "--octile")
-    option = cli_json(capsys, "plan", small, "--planner", "exact", "--option", "octile=true")
+    flag = cli_json("plan", small, "--planner", "exact", "--octile")
+    option = cli_json("plan", small, "--planner", "exact", "--option", "octile=true")
     assert flag["path"] == option["path"] and flag["R"] == option["R"]
 
 
 def test_mission_assign_option_reaches_the_assignment(paper, capsys):
     argv = ("mission", paper, "--method", "ca", "--seed", "3")
-    base = cli_json(capsys, *argv)
-    weak = cli_json(capsys, *argv, "--assign-option", "n_particles=1", "--assign-option", "termination.max_iterations=1")
+    base = cli_json(*argv)
+    weak = cli_json(*argv, "--assign-option", "n_particles=1", "--assign-option", "termination.max_iterations=1")
     assert weak["S_at_stop"] != base["S_at_stop"]
 
 
@@ -149,7 +144,7 @@ def test_mission_assign_option_reaches_the_assignment(paper, capsys):
     (["mission", "{s}", "--planner-option", "termination.max_iterations=2"], ["--planner-option: the straight path takes no settings"]),
 ])
 def test_bad_options_exit_2_naming_the_key(small, capsys, argv, fragments):
-    code, out, err = cli(capsys, *[a.format(s=small) for a in argv])
+    code, out, err = run_cli(*[a.format(s=small) for a in argv])
     assert_exit_2(code, err, *fragments)
     assert out == ""
 
@@ -160,12 +155,12 @@ def test_bad_options_exit_2_naming_the_key(small, capsys, argv, fragments):
 
 
 def test_methods_json_lists_every_registered_method_with_its_defaults(capsys):
-    listed = cli_json(capsys, "methods")["methods"]
+    listed = cli_json("methods")["methods"]
     assert [(m["kind"], m["name"]) for m in listed] == [(k, n) for k in registry.KINDS for n in registry.names(k)]
     pso = next(m for m in listed if m["name"] == "pso")
     assert {s["key"]: s["default"] for s in pso["settings"]}["termination.patience"] == PsoSettings().termination.patience
     assert set(pso["capabilities"]) == set(registry.get("assignment", "pso").capabilities)
-    planners = cli_json(capsys, "methods", "--kind", "planner")["methods"]
+    planners = cli_json("methods", "--kind", "planner")["methods"]
     assert {m["kind"] for m in planners} == {"planner"} and len(planners) == len(registry.names("planner"))
 
 
@@ -182,7 +177,7 @@ def test_methods_lists_the_example_plugin_from_its_entry_point(tmp_path):
 
 
 def test_methods_human_output_is_a_table(capsys):
-    code, out, err = cli(capsys, "methods", "--kind", "planner")
+    code, out, err = run_cli("methods", "--kind", "planner")
     assert code == 0, err
     assert out.splitlines()[0].split() == ["kind", "name", "capabilities", "summary"]
     assert "<" not in out and "iterations" in out
@@ -194,16 +189,16 @@ def test_methods_human_output_is_a_table(capsys):
 
 
 def test_human_output_shows_what_matters(small, capsys):
-    res = cli_json(capsys, "solve", small, "--method", "relax")
-    code, out, _ = cli(capsys, "solve", small, "--method", "relax")
+    res = cli_json("solve", small, "--method", "relax")
+    code, out, _ = run_cli("solve", small, "--method", "relax")
     assert code == 0 and "lower bound" in out and f"{res['lower_bound']:.6g}" in out and "status       bound" in out
-    best = cli_json(capsys, "solve", small, "--method", "ca", "--seed", "1")
-    code, out, _ = cli(capsys, "solve", small, "--method", "ca", "--seed", "1")
+    best = cli_json("solve", small, "--method", "ca", "--seed", "1")
+    code, out, _ = run_cli("solve", small, "--method", "ca", "--seed", "1")
     sites = [best["decision"]["site"].count(s) for s in ("MD", "UAV", "DC")]
     assert f"objective    {best['objective']:.6g}" in out and f"MD {sites[0]}, UAV {sites[1]}, DC {sites[2]}" in out
-    code, out, _ = cli(capsys, "plan", small, "--planner", "exact")
+    code, out, _ = run_cli("plan", small, "--planner", "exact")
     assert "R " in out and "turns" in out and "points, from" in out
-    code, out, _ = cli(capsys, "mission", small, "--method", "ca", "--seed", "1")
+    code, out, _ = run_cli("mission", small, "--method", "ca", "--seed", "1")
     assert "stop slot" in out and "L parts" in out
     for text in (out,):
         assert "<list of" not in text and "<dict of" not in text
@@ -222,22 +217,22 @@ def test_a_map_given_for_a_scenario_names_the_right_commands(capsys, command):
     map_file = movingai_dir() / "Berlin_0_256.map"
     argv = {"solve": ["solve", map_file, "--method", "ca"], "evaluate": ["evaluate", map_file, map_file],
             "mission": ["mission", map_file]}[command]
-    code, out, err = cli(capsys, *argv)
+    code, out, err = run_cli(*argv)
     assert_exit_2(code, err, "Moving AI map", f"uavfog plan {map_file}", f"uavfog scenario --map {map_file}")
 
 
 def test_a_typo_is_an_unknown_option_not_a_missing_one(small, capsys):
-    code, _, err = cli(capsys, "solve", small, "--metod", "ca")
+    code, _, err = run_cli("solve", small, "--metod", "ca")
     assert_exit_2(code, err, "unknown option --metod", "did you mean --method?")
     assert "required" not in err
-    code, _, err = cli(capsys, "solve", small, "--method", "ca", "--sed", "1")
+    code, _, err = run_cli("solve", small, "--method", "ca", "--sed", "1")
     assert_exit_2(code, err, "unknown option --sed", "did you mean --seed?")
-    code, _, err = cli(capsys, "solve", small, "--meth", "ca", "--json")  # an abbreviation argparse accepts
+    code, _, err = run_cli("solve", small, "--meth", "ca", "--json")  # an abbreviation argparse accepts
     assert code == 0, err
 
 
 def test_a_typod_command_gets_the_closest_one(capsys):
-    code, _, err = cli(capsys, "slove", "s.json")
+    code, _, err = run_cli("slove", "s.json")
     assert_exit_2(code, err, "unknown command 'slove'", "did you mean solve?")
 
 

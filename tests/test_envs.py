@@ -4,8 +4,6 @@ envs, and their numbers against the model and the certified global stop point.""
 from __future__ import annotations
 
 import json
-import os
-import subprocess
 import sys
 import warnings
 from pathlib import Path
@@ -16,7 +14,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 from formulations.core import scenario as sc
-from formulations.core.model import MD, decision_from_json, evaluate, links
+from formulations.core.model import MD, UAV, decision_from_json, evaluate, links
 from formulations.mission import global_stop
 from formulations.paths.exact import octile_path
 from uavfog.envs import baselines
@@ -26,13 +24,6 @@ from uavfog.envs.world import MOVES
 
 ROOT = Path(__file__).resolve().parents[1]
 
-
-def run(*args, timeout=300) -> subprocess.CompletedProcess:
-    env = {**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg"}
-    proc = subprocess.run([sys.executable, *map(str, args)], cwd=ROOT, env=env, capture_output=True, text=True,
-                          timeout=timeout, check=False)
-    assert proc.returncode == 0, proc.stderr
-    return proc
 
 
 def random_episode(env, seed, rng):
@@ -54,12 +45,13 @@ def test_make_by_module_id_in_a_fresh_interpreter():
     """Gymnasium 1.x loads no plug-ins by entry point: the ``module:id`` form imports us."""
     code = ("import gymnasium; e = gymnasium.make('uavfog.envs:uavfog/Stop-v0', certificate=False); e.reset(seed=0);"
             "a = gymnasium.make('uavfog/Assign-v0', certificate=False); a.reset(seed=0); print(e.spec.id, a.spec.id)")
-    assert run("-c", code).stdout.split() == ["uavfog/Stop-v0", "uavfog/Assign-v0"]
+    assert run_process("-c", code, ok=True).stdout.split() == ["uavfog/Stop-v0", "uavfog/Assign-v0"]
 
 
 WORKERS = """
 import sys
 import gymnasium
+from tests.support import run_process
 
 if __name__ == "__main__":
     import uavfog.envs  # not run by a spawned worker
@@ -80,11 +72,9 @@ def test_worker_processes_make_the_module_id(tmp_path):
     not the plain id, which only the parent registered)."""
     script = tmp_path / "workers.py"
     script.write_text(WORKERS)
-    rewards = run(script, "uavfog.envs:uavfog/Stop-v0").stdout.split("rewards")[1]
+    rewards = run_process(script, "uavfog.envs:uavfog/Stop-v0", ok=True).stdout.split("rewards")[1]
     assert all(r < 0 for r in json.loads(rewards))
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    plain = subprocess.run([sys.executable, str(script), "uavfog/Stop-v0"], cwd=tmp_path, env=env, capture_output=True,
-                           text=True, timeout=300, check=False)
+    plain = run_process(script, "uavfog/Stop-v0", cwd=tmp_path)
     assert plain.returncode != 0 and "NamespaceNotFound" in plain.stderr
 
 
@@ -172,8 +162,8 @@ def test_L_glob_equals_the_global_mission_command(tmp_path):
     env = StopEnv()
     info = baselines.run_episode(env, baselines.target_policy, seed=2)
     path = tmp_path / "scen.json"
-    run("-m", "compare", "scenario", "--preset", "small", "--seed", info["scenario_seed"], "--out", path)
-    cli = json.loads(run("-m", "compare", "mission", path, "--method", "global", "--seed", env.solver_seed, "--json").stdout)
+    run_process("-m", "compare", "scenario", "--preset", "small", "--seed", info["scenario_seed"], "--out", path, ok=True)
+    cli = json.loads(run_process("-m", "compare", "mission", path, "--method", "global", "--seed", env.solver_seed, "--json", ok=True).stdout)
     assert info["L_glob"] == pytest.approx(cli["L"], rel=1e-12)
     assert info["lower_bound"] == pytest.approx(cli["lower_bound"], rel=1e-12)
 
@@ -291,9 +281,21 @@ def test_assign_reward_is_the_model_and_respects_the_bound():
         ev = evaluate(scen, d, link=links(scen, env.q))
         assert term and bool(ev.feasible) == info["feasible"] and info["S_decision"] == float(ev.objective)
         assert -r == info["S"] >= info["lower_bound"] * (1 - 1e-9)
-        if not info["feasible"]:
-            env.reset(seed=seed)
-            assert env.step(np.full(env.max_tasks, MD))[1] == r
+
+
+def test_an_infeasible_assignment_is_not_run_and_pays_the_all_local_cost():
+    """Every MD out of ``R_comm`` at the start: offloading every task is a site the links
+    forbid, so the decision is infeasible, is not executed, and the reward is the all-local
+    batch's (docs/envs.md)."""
+    env = AssignEnv(overrides={"R_comm": 150.0}, certificate=False)
+    for seed in range(3):
+        env.reset(seed=seed)
+        assert not env.action_mask()[:env.scenario.n_tasks, UAV].any()
+        _, r, _, _, info = env.step(np.full(env.max_tasks, UAV))
+        assert not info["feasible"]
+        env.reset(seed=seed)
+        _, local, _, _, fallback = env.step(np.full(env.max_tasks, MD))
+        assert fallback["feasible"] and local == r == -fallback["S"]
 
 
 def test_assign_best_sites_reach_the_bound_gap():
@@ -313,8 +315,9 @@ def test_assign_best_sites_reach_the_bound_gap():
 def test_example_quick_run(tmp_path):
     import csv
 
-    run(ROOT / "examples" / "envs_baselines.py", "--out", tmp_path, "--quick", timeout=900)
+    run_process(ROOT / "examples" / "envs_baselines.py", "--out", tmp_path, "--quick", timeout=900, ok=True)
     rows = list(csv.DictReader(open(tmp_path / "envs_baselines.csv")))
+    assert rows
     for row in rows:
         L, L_glob, lb = float(row["L"]), float(row["L_glob"]), float(row["lower_bound"])
         assert lb <= L_glob <= L and float(row["gap"]) == pytest.approx(L / L_glob - 1)

@@ -7,10 +7,8 @@ from __future__ import annotations
 import csv
 import dataclasses
 import json
-import os
 import sqlite3
 import subprocess
-import sys
 import tomllib
 from pathlib import Path
 
@@ -21,21 +19,16 @@ from formulations import registry
 from formulations.assignment import relax
 from formulations.core import scenario as sc
 from formulations.core.model import decision_from_json, evaluate, trajectory_value
+from tests.support import run_process
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
 
 
-def run_example(args, cwd: Path, timeout: float = 600) -> subprocess.CompletedProcess:
-    env = {**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg"}
-    proc = subprocess.run([sys.executable, *map(str, args)], cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout, check=False)
-    assert proc.returncode == 0, f"exit {proc.returncode}\nstdout:\n{proc.stdout}\nstderr:\n{proc.stderr}"
-    return proc
-
 
 def test_greedy_gap_figure(tmp_path):
     out = tmp_path / "gap"
-    run_example([EXAMPLES / "greedy" / "gap_figure.py", "--out", out], tmp_path)
+    run_process(EXAMPLES / "greedy" / "gap_figure.py", "--out", out, cwd=tmp_path, timeout=600, ok=True)
     assert (out / "fig_gap.png").stat().st_size > 0
     with open(out / "fig_gap.csv") as fh:
         rows = list(csv.DictReader(fh))
@@ -62,7 +55,7 @@ def test_greedy_gap_figure(tmp_path):
 
 
 def test_users_pytest_file_passes(tmp_path):
-    proc = run_example(["-m", "pytest", "-q", "-p", "no:cacheprovider", EXAMPLES / "greedy" / "test_greedy.py"], tmp_path)
+    proc = run_process("-m", "pytest", "-q", "-p", "no:cacheprovider", EXAMPLES / "greedy" / "test_greedy.py", cwd=tmp_path, timeout=600, ok=True)
     assert " passed" in proc.stdout and "failed" not in proc.stdout and "error" not in proc.stdout.lower()
 
 
@@ -81,7 +74,7 @@ def test_greedy_plugin_pyproject_names_the_spec(monkeypatch):
 @pytest.mark.slow  # 36 s (OMPL and ACO on a 256 x 256 map): keeps the default run under 10 minutes
 def test_movingai_paths(tmp_path):
     out = tmp_path / "movingai"
-    run_example([EXAMPLES / "movingai_paths.py", "--out", out], tmp_path)
+    run_process(EXAMPLES / "movingai_paths.py", "--out", out, cwd=tmp_path, timeout=600, ok=True)
     assert (out / "movingai_paths.png").stat().st_size > 0
     rows = json.loads((out / "movingai_paths.json").read_text())["rows"]
     assert len(rows) == 3
@@ -98,7 +91,7 @@ def test_movingai_paths(tmp_path):
 
 def test_mission(tmp_path):
     out = tmp_path / "mission"
-    proc = run_example([EXAMPLES / "mission_tdo.py", "--out", out], tmp_path)
+    proc = run_process(EXAMPLES / "mission_tdo.py", "--out", out, cwd=tmp_path, timeout=600, ok=True)
     assert (out / "mission.png").stat().st_size > 0
     res = json.loads((out / "mission.json").read_text())
     scen = sc.load(out / "scenario.json")

@@ -13,20 +13,17 @@ import sys
 import textwrap
 import time
 from pathlib import Path
+from tests.support import run_process
 
 ROOT = Path(__file__).resolve().parents[1]
 ENV = {**os.environ, "PYTHONPATH": str(ROOT)}
 
 
-def _python(code: str, cwd: Path, timeout: float = 300) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-c", textwrap.dedent(code)], capture_output=True, text=True, env=ENV,
-                          cwd=cwd, timeout=timeout)
-
 
 def test_an_internal_error_exits_1_with_one_line(tmp_path):
     """A bug inside uavfog (here: scenario loading raising ZeroDivisionError) is exit 1 and
     one stderr line naming the exception, nothing on stdout, no traceback."""
-    proc = _python("""
+    proc = run_process("-c", textwrap.dedent("""
         from compare.cli import main
         from formulations.core import scenario
 
@@ -35,7 +32,7 @@ def test_an_internal_error_exits_1_with_one_line(tmp_path):
 
         scenario.load = broken
         raise SystemExit(main(["solve", "s.json", "--method", "ran", "--json"]))
-    """, tmp_path)
+    """), cwd=tmp_path)
     assert proc.returncode == 1, proc.stderr
     assert proc.stdout == ""
     assert proc.stderr == "uavfog: internal error: ZeroDivisionError: boom\n"
@@ -44,7 +41,7 @@ def test_an_internal_error_exits_1_with_one_line(tmp_path):
 def test_reproduce_exits_1_when_runs_fail(tmp_path):
     """Every run of the sweep failing (an internal path patched to raise): `reproduce`
     still writes its summary, counts the failures there and exits 1 with one line."""
-    proc = _python("""
+    proc = run_process("-c", textwrap.dedent("""
         from compare import sweep
         from compare.cli import main
 
@@ -53,7 +50,7 @@ def test_reproduce_exits_1_when_runs_fail(tmp_path):
 
         sweep._execute = broken
         raise SystemExit(main(["reproduce", "--tiny", "--only", "gap", "--jobs", "1", "--out", "out"]))
-    """, tmp_path)
+    """), cwd=tmp_path)
     assert proc.returncode == 1, proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert lines[-1].startswith("uavfog: error: ") and "failed" in lines[-1], proc.stderr

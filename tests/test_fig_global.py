@@ -97,7 +97,7 @@ def test_a_global_mission_run_is_the_global_stop_with_the_runs_seed():
     out = sweep.execute(run)
     assert out.error is None, out.error
     scen = spec.build()
-    L, index, _ = gs.brute_force(scen, assign="ran", rng=sweep.run_seed(run.root, run.key))
+    L, index, _ = gs.brute_force(scen, assign="ran", seed=sweep.run_seed(run.root, run.key))
     assert out.outputs["L"] == L and out.outputs["method"] == "ran+global" and out.outputs["stop_kind"] == "global"
     cell = out.outputs["stop_cell"]
     assert (-1 if cell is None else cell[0] * scen.grid.height + cell[1]) == index

@@ -1,4 +1,4 @@
-"""Fuzzing the command line (issue 15): hostile scenario files, decision files and ``--set``
+"""Fuzzing the command line: hostile scenario files, decision files and ``--set``
 values, run in-process through ``compare.cli.main``. Every case must end with exit code 0,
 2 or 3, and a non-zero exit with exactly one line ``uavfog: error: ...`` on stderr: never
 exit 1, a traceback or a hang.
@@ -9,8 +9,6 @@ Two hypothesis profiles: ``FAST`` (the default run, well under a minute) and ``D
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 import math
 import tempfile
@@ -24,6 +22,7 @@ from hypothesis.control import currently_in_test_context
 from compare.cli import main
 from formulations.core import scenario as sc
 from formulations.core.model import Params
+from tests.support import run_cli
 
 settings.register_profile("fuzz-fast", max_examples=40, deadline=None, derandomize=True,
                           suppress_health_check=[HealthCheck.too_slow])
@@ -39,13 +38,12 @@ TINY_SETS = [a for key, value in TINY_WORLD.items() for a in ("--set", f"{key}={
 _DECISION_KEYS = ("site", "channels", "p_md", "f_md", "p_uav", "f_uav")
 
 
-def run_cli(*argv) -> tuple[int, str, str]:
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        code = main([str(a) for a in argv])
+def fuzz_cli(*argv) -> tuple[int, str, str]:
+    """``run_cli`` with its exit code counted in hypothesis's statistics."""
+    code, out, err = run_cli(*argv)
     if currently_in_test_context():
         event(f"{argv[0]} exit {code}")  # the exit-code mix, in --hypothesis-show-statistics
-    return code, out.getvalue(), err.getvalue()
+    return code, out, err
 
 
 def assert_clean(code: int, out: str, err: str) -> None:
@@ -129,7 +127,7 @@ def _fuzz_scenario(text: str, methods: tuple[str, ...]) -> None:
         path = Path(tmp) / "s.json"
         path.write_text(text)
         for method in methods:
-            assert_clean(*run_cli("solve", path, "--method", method, "--seed", "0", "--json"))
+            assert_clean(*fuzz_cli("solve", path, "--method", method, "--seed", "0", "--json"))
 
 
 @FAST
@@ -150,7 +148,7 @@ def test_fuzz_scenario_files_deep(text):
 with tempfile.TemporaryDirectory() as _tmp:
     _scen = Path(_tmp) / "s.json"
     _scen.write_text(json.dumps(BASE))
-    _code, _out, _err = run_cli("solve", _scen, "--method", "ran", "--seed", "1", "--json")
+    _code, _out, _err = fuzz_cli("solve", _scen, "--method", "ran", "--seed", "1", "--json")
     assert _code == 0, _err
     DECISION = json.loads(_out)["decision"]
 DECISION_FIELDS = list(_paths(DECISION))
@@ -163,7 +161,7 @@ def _fuzz_decision(text: str) -> None:
         scen, dec = Path(tmp) / "s.json", Path(tmp) / "d.json"
         scen.write_text(json.dumps(BASE))
         dec.write_text(text)
-        assert_clean(*run_cli("evaluate", scen, dec, "--json"))
+        assert_clean(*fuzz_cli("evaluate", scen, dec, "--json"))
 
 
 @FAST
@@ -194,7 +192,7 @@ def _tiny_scenario(pairs: list[tuple[str, str]], path: Path) -> tuple[int, str, 
     """``uavfog scenario`` of the tiny world with ``--set KEY=VALUE`` of ``pairs`` into ``path``
     (a clean exit checked)."""
     sets = [a for key, value in pairs for a in ("--set", f"{key}={value}")]
-    code, out, err = run_cli("scenario", "--preset", "small", "--seed", "1", *TINY_SETS, *sets, "--out", path, "--json")
+    code, out, err = fuzz_cli("scenario", "--preset", "small", "--seed", "1", *TINY_SETS, *sets, "--out", path, "--json")
     assert_clean(code, out, err)
     return code, out, err
 
@@ -205,7 +203,7 @@ def _fuzz_set(pairs: list[tuple[str, str]], methods: tuple[str, ...]) -> None:
         code, _, _ = _tiny_scenario(pairs, path)
         if code == 0:
             for method in methods:
-                assert_clean(*run_cli("solve", path, "--method", method, "--seed", "0", "--json"))
+                assert_clean(*fuzz_cli("solve", path, "--method", method, "--seed", "0", "--json"))
 
 
 _PAIRS = st.lists(st.tuples(st.sampled_from(Params.names()), _SET_TEXT), min_size=1, max_size=3)
@@ -270,7 +268,7 @@ def _fuzz_accepted(pairs: list[tuple[str, str]], methods: tuple[str, ...]) -> No
             return
         assert code == 0, err
         for method in methods:
-            code, out, err = run_cli("solve", path, "--method", method, "--seed", "0", "--json")
+            code, out, err = fuzz_cli("solve", path, "--method", method, "--seed", "0", "--json")
             assert code == 0, (method, err)
 
 

@@ -18,7 +18,7 @@ from formulations.mission import global_stop as gs
 from formulations.mission.tdo import movement_energy
 from heuristics.assignment import ca
 from compare.testing import make_scenario
-from tests.support import FAST_CA
+from tests.support import FAST_CA, run_cli_json
 
 #: An 8 x 8 version of the ``small`` preset (cells of 100 m): ~55 candidates.
 EIGHT = {"S": 800.0, "G": 8, "N_o_min": 10, "N_o_max": 10}
@@ -76,7 +76,7 @@ def scan(scen, assign, settings=None, rng=0):
 
 
 def check_against_scan(scen, assign, settings=None, search=None):
-    res = gs.solve(scen, assign=assign, assign_settings=settings, settings=search, rng=0)
+    res = gs.solve(scen, assign=assign, assign_settings=settings, settings=search, seed=0)
     (L, index), values = scan(scen, assign, settings)
     assert res.L == pytest.approx(L, rel=1e-12, abs=1e-12)
     expected_cell = None if index < 0 else (index // scen.grid.height, index % scen.grid.height)
@@ -155,7 +155,7 @@ def test_search_equals_brute_force_at_cheap_flight():
 
 def test_search_is_deterministic_for_a_seed():
     scen = make_scenario("small", 6, **EIGHT)
-    a, b = gs.solve(scen, assign="ran", rng=3, settings=CHEAP), gs.solve(scen, assign="ran", rng=3, settings=CHEAP)
+    a, b = gs.solve(scen, assign="ran", seed=3, settings=CHEAP), gs.solve(scen, assign="ran", seed=3, settings=CHEAP)
     ja, jb = a.to_json(), b.to_json()
     ja.pop("solve_time_s"), jb.pop("solve_time_s")
     assert ja == jb
@@ -163,7 +163,7 @@ def test_search_is_deterministic_for_a_seed():
 
 def test_result_path_reaches_the_stop_with_length_l():
     scen = make_scenario("small", 7, **EIGHT, M=preset_params("small").M / 1000)
-    res = gs.solve(scen, assign="ran", rng=0, settings=CHEAP)
+    res = gs.solve(scen, assign="ran", seed=0, settings=CHEAP)
     assert res.stop_cell is not None
     np.testing.assert_allclose(res.path[0], scen.uav_start)
     np.testing.assert_allclose(res.path[-1], res.stop)
@@ -227,15 +227,6 @@ def test_search_equals_brute_force_with_best(seed):
 # --- the command line ------------------------------------------------------------------
 
 
-def _cli(capsys, *args):
-    import json
-
-    from compare.cli import main
-
-    code = main(["mission", *args])
-    out, err = capsys.readouterr()
-    return code, (json.loads(out) if code == 0 else None), err
-
 
 def test_cli_global_mission_json(tmp_path, capsys):
     from formulations.core import scenario as sc
@@ -243,11 +234,11 @@ def test_cli_global_mission_json(tmp_path, capsys):
     scen = make_scenario("small", 8, **EIGHT)
     path = tmp_path / "s.json"
     sc.save(scen, path)
-    code, out, _ = _cli(capsys, str(path), "--method", "global", "--assign", "ran", "--seed", "2", "--json")
+    code, out, _ = run_cli_json("mission", str(path), "--method", "global", "--assign", "ran", "--seed", "2", "--json")
     assert code == 0
     for key in ("L", "t_stop", "stop", "S_at_stop", "flight_energy", "path_R", "method", "solve_time_s", "lower_bound", "path"):
         assert key in out
-    expected = gs.solve(sc.load(path), assign="ran", rng=2)
+    expected = gs.solve(sc.load(path), assign="ran", seed=2)
     assert out["method"] == "ran+global" and out["L"] == expected.L and out["stop"] == expected.stop.tolist()
     assert out["lower_bound"] <= out["L"]
 
@@ -258,7 +249,7 @@ def test_cli_global_rejects_options_it_does_not_use(tmp_path, capsys, extra):
 
     path = tmp_path / "s.json"
     sc.save(make_scenario("small", 8, **EIGHT), path)
-    code, _, err = _cli(capsys, str(path), "--method", "global", *extra, "--json")
+    code, _, err = run_cli_json("mission", str(path), "--method", "global", *extra, "--json")
     assert code == 2 and len(err.strip().splitlines()) == 1
 
 
@@ -268,8 +259,8 @@ def test_time_limit_cuts_the_search_with_a_valid_bound():
     scen = make_scenario("small", 5, **EIGHT)
     with pytest.raises(InputError, match="time_limit: must be in"):
         gs.GlobalSettings(bounds=("cheap",), termination=Termination(time_limit=0.0))
-    full = gs.solve(scen, assign="ran", rng=0, settings=CHEAP)
-    cut = gs.solve(scen, assign="ran", rng=0, settings=gs.GlobalSettings(bounds=("cheap",),
+    full = gs.solve(scen, assign="ran", seed=0, settings=CHEAP)
+    cut = gs.solve(scen, assign="ran", seed=0, settings=gs.GlobalSettings(bounds=("cheap",),
                                                                           termination=Termination(time_limit=1e-9)))
     assert cut.status == "time_limit" and full.status == full.result.status  # ran's own status at the stop
     assert cut.n_solves == 1 and cut.stop_cell is None  # only q0, solved before the loop

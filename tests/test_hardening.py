@@ -1,4 +1,5 @@
-"""Regressions of issue 15 (hostile inputs): each test names the item it guards."""
+"""Hostile inputs to the command line and the library: each is refused with a one-line
+error and its exit code, or computes, never a crash, a hang or a silently wrong answer."""
 
 import json
 import re
@@ -14,14 +15,9 @@ from formulations.core.grid import Grid
 from formulations.core.model import Scenario, any_task_of_md, evaluate, links
 from formulations.core.feasibility import random_decisions
 from compare.testing import make_scenario
+from tests.support import run_cli
 
 
-
-def cli(capsys, *argv):
-    """Run the CLI in-process: (exit code, stdout, stderr)."""
-    code = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def assert_input_error(code, err, *fragments):
@@ -45,24 +41,24 @@ def small_file(tmp_path, capsys):
 def test_deep_nesting_is_an_input_error(tmp_path, small_file, capsys):
     deep = tmp_path / "deep.json"
     deep.write_text("[" * 100_000 + "]" * 100_000)
-    assert_input_error(*cli(capsys, "solve", deep, "--method", "ran")[::2], "nested too deeply")
-    assert_input_error(*cli(capsys, "evaluate", small_file, deep)[::2], "nested too deeply")
+    assert_input_error(*run_cli("solve", deep, "--method", "ran")[::2], "nested too deeply")
+    assert_input_error(*run_cli("evaluate", small_file, deep)[::2], "nested too deeply")
 
 
 def test_non_utf8_scenario_and_map_are_input_errors(tmp_path, capsys):
     bad = tmp_path / "bad.json"
     bad.write_bytes(b'\xff\xfe{"a": 1}')
-    assert_input_error(*cli(capsys, "solve", bad, "--method", "ran")[::2], "not UTF-8")
+    assert_input_error(*run_cli("solve", bad, "--method", "ran")[::2], "not UTF-8")
     bad_map = tmp_path / "bad.map"
     bad_map.write_bytes(b"type octile\nheight 2\nwidth 2\nmap\n\xff.\n..\n")
-    assert_input_error(*cli(capsys, "plan", bad_map, "--planner", "exact", "--from", "0,0", "--to", "1,1")[::2], "not UTF-8")
+    assert_input_error(*run_cli("plan", bad_map, "--planner", "exact", "--from", "0,0", "--to", "1,1")[::2], "not UTF-8")
 
 
 def test_duplicate_json_key_is_rejected_by_name(small_file, tmp_path, capsys):
     text = small_file.read_text().replace('"preset":', '"seed": 5, "preset":', 1)
     dup = tmp_path / "dup.json"
     dup.write_text(text)
-    assert_input_error(*cli(capsys, "solve", dup, "--method", "ran")[::2], "'seed' appears twice")
+    assert_input_error(*run_cli("solve", dup, "--method", "ran")[::2], "'seed' appears twice")
 
 
 @pytest.mark.parametrize("literal", ["1" + "0" * 400, "9" * 5000])
@@ -72,21 +68,21 @@ def test_integer_literal_beyond_float64_is_a_range_error(literal, small_file, tm
     text = re.sub(r'"S": ?[0-9.]+', f'"S": {literal}', small_file.read_text(), count=1)
     path = tmp_path / "big.json"
     path.write_text(text)
-    assert_input_error(*cli(capsys, "solve", path, "--method", "ran")[::2], "params.S")
-    code, _, err = cli(capsys, "scenario", "--preset", "small", "--seed", "1", "--set", f"S={literal}",
+    assert_input_error(*run_cli("solve", path, "--method", "ran")[::2], "params.S")
+    code, _, err = run_cli("scenario", "--preset", "small", "--seed", "1", "--set", f"S={literal}",
                        "--out", tmp_path / "x.json")
     assert_input_error(code, err, "S")
 
 
 def test_nan_constant_in_decision_is_rejected(small_file, tmp_path, capsys):
-    code, out, _ = cli(capsys, "solve", small_file, "--method", "ran", "--seed", "1", "--json")
+    code, out, _ = run_cli("solve", small_file, "--method", "ran", "--seed", "1", "--json")
     assert code == 0
     decision = json.loads(out)["decision"]
     decision["site"] = [[0.5, 0.5, 0.0]] * len(decision["site"])
     text = json.dumps(decision).replace("0.5", "NaN", 1)
     path = tmp_path / "d.json"
     path.write_text(text)
-    assert_input_error(*cli(capsys, "evaluate", small_file, path)[::2], "NaN")
+    assert_input_error(*run_cli("evaluate", small_file, path)[::2], "NaN")
 
 
 @pytest.mark.parametrize("argv, fragment", [
@@ -112,18 +108,18 @@ def test_nan_constant_in_decision_is_rejected(small_file, tmp_path, capsys):
     (["--seed", "1", "--set", "S=1e12"], "S"),
 ])
 def test_scenario_arguments_out_of_range_exit_2(argv, fragment, tmp_path, capsys):
-    """Items 6 and 7: each value that used to crash (exit 1) or hang is rejected with its range."""
-    code, _, err = cli(capsys, "scenario", "--preset", "small", *argv, "--out", tmp_path / "x.json")
+    """Out-of-range scenario values (one that would crash or hang) are rejected with their range."""
+    code, _, err = run_cli("scenario", "--preset", "small", *argv, "--out", tmp_path / "x.json")
     assert_input_error(code, err, fragment)
 
 
 def test_mission_with_too_many_slots_is_an_input_error(tmp_path, capsys):
-    """Item 7: the largest S with the smallest v_max and L would need ~1e10 slots."""
+    """The largest S with the smallest v_max and L would need ~1e10 slots."""
     path = tmp_path / "s.json"
     args = ["--set", "S=1e7", "--set", "v_max=0.001", "--set", "L=0.001", "--set", "K=2"]
     assert main(["scenario", "--preset", "small", "--seed", "1", *args, "--out", str(path)]) == 0
     capsys.readouterr()
-    assert_input_error(*cli(capsys, "mission", path, "--seed", "1")[::2], "slots")
+    assert_input_error(*run_cli("mission", path, "--seed", "1")[::2], "slots")
 
 
 # ----- item 7: ranges, documented -------------------------------------------------------
@@ -193,7 +189,7 @@ def test_set_eps_is_kept_and_equals_eps_option(tmp_path, capsys):
     assert fa["params"]["eps"] == 0.3 and fa == fb
     assert fc["params"]["eps"] != 0.3
     assert fa["tasks"] == fc["tasks"] and fa["mds"] == fc["mds"]  # fixing the weight keeps the world
-    code, _, err = cli(capsys, "scenario", "--preset", "small", "--seed", "3", "--set", "eps=0.3", "--eps", "0.4",
+    code, _, err = run_cli("scenario", "--preset", "small", "--seed", "3", "--set", "eps=0.3", "--eps", "0.4",
                        "--out", tmp_path / "d.json")
     assert_input_error(code, err, "--eps")
 
@@ -228,7 +224,7 @@ def test_equal_channel_bounds_bound_below_exact_below_heuristic():
 def test_one_cell_plan_is_the_trivial_path(planner, capsys):
     from formulations.data import movingai_map
 
-    code, out, err = cli(capsys, "plan", movingai_map("Boston_0_256"), "--planner", planner, "--from", "3,0",
+    code, out, err = run_cli("plan", movingai_map("Boston_0_256"), "--planner", planner, "--from", "3,0",
                          "--to", "3,0", "--seed", "1", "--json")
     assert code == 0, err
     res = json.loads(out)
@@ -250,7 +246,7 @@ def _uav_in_target_cell(tmp_path) -> Path:
 @pytest.mark.parametrize("planner", ["aco", "ompl"])
 def test_mission_starting_in_the_target_cell(planner, tmp_path, capsys):
     path = _uav_in_target_cell(tmp_path)
-    code, out, err = cli(capsys, "mission", path, "--planner", planner, "--assign", "ran", "--seed", "1", "--json")
+    code, out, err = run_cli("mission", path, "--planner", planner, "--assign", "ran", "--seed", "1", "--json")
     assert code == 0, err
     res = json.loads(out)
     cell = make_scenario("small", 2).grid.cell
@@ -262,7 +258,7 @@ def test_mission_without_a_planned_path_exits_3(tmp_path, capsys):
     one line, and does not fly an unplanned path."""
     path = tmp_path / "paper.json"
     sc.save(make_scenario("paper", 3), path)
-    code, out, err = cli(capsys, "mission", path, "--planner", "ompl", "--stop", "end", "--seed", "1",
+    code, out, err = run_cli("mission", path, "--planner", "ompl", "--stop", "end", "--seed", "1",
                          "--planner-option", "termination.max_iterations=1", "--json")
     assert code == 3 and out == "", err
     assert err.count("\n") == 1 and err.startswith("uavfog: error: ") and "no path" in err, err
@@ -326,7 +322,7 @@ def test_ompl_time_limit_stops_the_call_and_is_reported():
 @pytest.mark.parametrize("limit", ["inf", "nan", "0", "-1"])
 def test_non_finite_time_limit_is_an_input_error(command, limit, small_file, capsys):
     extra = ["--planner", "ompl"] if command == "plan" else ["--method", "ga"]
-    code, _, err = cli(capsys, command, small_file, *extra, f"--time-limit={limit}")
+    code, _, err = run_cli(command, small_file, *extra, f"--time-limit={limit}")
     assert_input_error(code, err, "--time-limit")
 
 
@@ -419,7 +415,7 @@ def test_best_never_worse_than_exact_reported_case():
 
 
 def test_far_point_is_a_range_error_not_a_wrapped_cell(small_file, capsys):
-    code, _, err = cli(capsys, "plan", small_file, "--planner", "exact", "--from", "1e300,0", "--to", "0,0")
+    code, _, err = run_cli("plan", small_file, "--planner", "exact", "--from", "1e300,0", "--to", "0,0")
     assert_input_error(code, err, "outside the area")
     assert "9223372036854775808" not in err
 
@@ -451,5 +447,5 @@ def test_reproduce_bad_outputs_exit_2(argv, tmp_path, capsys):
     out_file.write_text("")
     args = {"--db": ["--db", str(db), "--out", str(tmp_path / "o")], "--out-file": ["--out", str(out_file)],
             "--out": argv}[argv[0]]
-    code, _, err = cli(capsys, "reproduce", "--tiny", "--only", "fig3", *args)
+    code, _, err = run_cli("reproduce", "--tiny", "--only", "fig3", *args)
     assert_input_error(code, err, argv[0][:5])

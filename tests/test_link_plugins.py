@@ -5,8 +5,6 @@ sweep whose workers are fresh processes, and ``register_link_model`` guards its 
 from __future__ import annotations
 
 import json
-import os
-import subprocess
 import sys
 import textwrap
 from pathlib import Path
@@ -16,7 +14,7 @@ import pytest
 
 from formulations.core import links
 from formulations.core.errors import InputError
-from tests.support import installed_package
+from tests.support import installed_package, run_process
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -50,10 +48,6 @@ def link_site(tmp_path):
                              entry_points=ENTRY_POINTS)
 
 
-def _python(site: Path, *args: str, cwd: Path) -> subprocess.CompletedProcess:
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(site), str(ROOT)])}
-    return subprocess.run([sys.executable, *args], capture_output=True, text=True, env=env, cwd=cwd, timeout=300)
-
 
 SOLVE = """
 import contextlib, io, json
@@ -81,7 +75,7 @@ def test_entry_point_link_model_works_in_solve(link_site, tmp_path):
     it (its objective is the model's under the halved gains); the broken entry point next
     to it is a warning naming it, not a failure."""
     (tmp_path / "solve_it.py").write_text(SOLVE)
-    proc = _python(link_site, "solve_it.py", cwd=tmp_path)
+    proc = run_process("solve_it.py", site=link_site, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     checked = json.loads(proc.stdout.splitlines()[-1])
     assert checked["code"] == 0 and checked["link_model"] == "halved" and checked["halved"]
@@ -112,7 +106,7 @@ def test_entry_point_link_model_works_in_a_sweep_with_worker_processes(link_site
     """Two joblib workers (fresh interpreters) find the plug-in through its entry point: no
     failed run, and the halved gains cost more than the free-space ones on the same batch."""
     (tmp_path / "sweep_it.py").write_text(SWEEP)
-    proc = _python(link_site, "sweep_it.py", str(tmp_path / "runs.db"), cwd=tmp_path)
+    proc = run_process("sweep_it.py", str(tmp_path / "runs.db"), site=link_site, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     result = json.loads(proc.stdout.splitlines()[-1])
     assert result["failed"] == 0, result["failures"]

@@ -13,27 +13,24 @@ from pathlib import Path
 import pytest
 
 from compare.cli import main
+from tests.support import run_process
 
 ROOT = Path(__file__).resolve().parents[1]
 LIBRARY = ("formulations", "heuristics", "compare", "uavfog")
 
 
-def run(*argv, cwd: Path) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "uavfog", *map(str, argv)], cwd=cwd, capture_output=True, text=True,
-                          timeout=300, env={**os.environ, "PYTHONPATH": str(ROOT)})
-
 
 @pytest.fixture(scope="module")
 def files(tmp_path_factory):
     """A small scenario and a solve result of it."""
-    from compare import actions
+    import uavfog
     from formulations.core import scenario as sc
     from formulations.core.result import json_value
 
     d = tmp_path_factory.mktemp("log")
-    scen = actions.make_scenario("small", 2)
+    scen = uavfog.scenario("small", 2)
     sc.save(scen, d / "s.json")
-    (d / "r.json").write_text(json.dumps(json_value(actions.solve(scen, "ca", seed=1).to_json())))
+    (d / "r.json").write_text(json.dumps(json_value(uavfog.solve(scen, "ca", seed=1).to_json())))
     return d
 
 
@@ -77,14 +74,14 @@ def test_an_error_still_shows_under_q(capsys, files):
 
 
 def test_v_in_a_real_process(files):
-    proc = run("solve", files / "s.json", "--method", "ca", "--seed", "1", "-v", "--json", cwd=files)
+    proc = run_process("-m", "uavfog", "solve", files / "s.json", "--method", "ca", "--seed", "1", "-v", "--json", cwd=files)
     assert proc.returncode == 0, proc.stderr
     assert "uavfog: info: solve: ca" in proc.stderr
     json.loads(proc.stdout)  # stdout is the one JSON object
 
 
 def test_vv_shows_debug_lines_and_the_solvers_own_log_but_stdout_stays_one_object(files):
-    proc = run("-vv", "solve", files / "s.json", "--method", "exact", "--json", cwd=files)
+    proc = run_process("-m", "uavfog", "-vv", "solve", files / "s.json", "--method", "exact", "--json", cwd=files)
     assert proc.returncode == 0, proc.stderr
     assert len(proc.stdout.splitlines()) == 1 and json.loads(proc.stdout)["method"] == "exact"
     assert re.search(r"^uavfog: debug: formulations\.assignment\.(relax|exact): ", proc.stderr, re.M), proc.stderr[:2000]
@@ -93,7 +90,7 @@ def test_vv_shows_debug_lines_and_the_solvers_own_log_but_stdout_stays_one_objec
 
 
 def test_quiet_process_writes_nothing_on_stderr(files):
-    proc = run("mission", files / "s.json", "--method", "ca", "--seed", "1", "--json", "-q", "--progress", cwd=files)
+    proc = run_process("-m", "uavfog", "mission", files / "s.json", "--method", "ca", "--seed", "1", "--json", "-q", "--progress", cwd=files)
     assert proc.returncode == 0 and proc.stderr == "", proc.stderr
 
 

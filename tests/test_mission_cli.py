@@ -14,6 +14,7 @@ from formulations.core import scenario as sc
 from formulations.core.grid import grid_from_cells
 from formulations.mission import tdo
 from compare.testing import make_scenario
+from tests.support import run_cli_json
 
 
 def _write(tmp_path, scen, name="s.json"):
@@ -22,17 +23,12 @@ def _write(tmp_path, scen, name="s.json"):
     return str(path)
 
 
-def _mission(capsys, *args):
-    code = main(["mission", *args, "--json"])
-    out, err = capsys.readouterr()
-    return code, (json.loads(out) if code == 0 else None), err
-
 
 @pytest.mark.parametrize("method", ["ca", "tdo", "aco", "ours"])
 def test_mission_json_is_consistent(tmp_path, capsys, method):
     scen = make_scenario("small", 3, L=2.0)
     path = _write(tmp_path, scen)
-    code, out, err = _mission(capsys, path, "--method", method, "--seed", "1")
+    code, out, err = run_cli_json("mission", path, "--method", method, "--seed", "1")
     assert code == 0, err
     for key in ("L", "t_stop", "stop", "S_at_stop", "flight_energy", "path_R", "method", "solve_time_s"):
         assert key in out
@@ -63,8 +59,8 @@ def _decision(tmp_path, out):
 def test_tdo_is_no_worse_than_flying_to_the_end_or_staying(tmp_path, capsys):
     scen = make_scenario("small", 5, L=2.0)
     path = _write(tmp_path, scen)
-    _, with_tdo, _ = _mission(capsys, path, "--planner", "straight", "--assign", "ca", "--stop", "search", "--seed", "4")
-    _, end, _ = _mission(capsys, path, "--planner", "straight", "--assign", "ca", "--stop", "end", "--seed", "4")
+    _, with_tdo, _ = run_cli_json("mission", path, "--planner", "straight", "--assign", "ca", "--stop", "search", "--seed", "4")
+    _, end, _ = run_cli_json("mission", path, "--planner", "straight", "--assign", "ca", "--stop", "end", "--seed", "4")
     assert with_tdo["L"] <= end["L"]
     assert end["t_stop"] == end["T_end"]
     # L(0): the same seeded method at the start
@@ -76,13 +72,13 @@ def test_tdo_is_no_worse_than_flying_to_the_end_or_staying(tmp_path, capsys):
 def test_scan_and_bound_search_agree_on_the_cli(tmp_path, capsys):
     scen = make_scenario("small", 2, L=4.0)
     path = _write(tmp_path, scen)
-    _, fast, _ = _mission(capsys, path, "--assign", "pso", "--seed", "2")
-    _, brute, _ = _mission(capsys, path, "--assign", "pso", "--seed", "2", "--search", "scan")
+    _, fast, _ = run_cli_json("mission", path, "--assign", "pso", "--seed", "2")
+    _, brute, _ = run_cli_json("mission", path, "--assign", "pso", "--seed", "2", "--search", "scan")
     assert (fast["t_stop"], fast["L"]) == (brute["t_stop"], brute["L"])
     assert brute["n_assignment_solves"] == brute["T_end"] + 1
     assert fast["n_assignment_solves"] <= brute["n_assignment_solves"]
     assert brute["n_replayed"] == 0 and fast["n_replayed"] + fast["n_assignment_solves"] <= fast["T_end"] + 1
-    _, parallel, _ = _mission(capsys, path, "--assign", "pso", "--seed", "2", "--jobs", "2")
+    _, parallel, _ = run_cli_json("mission", path, "--assign", "pso", "--seed", "2", "--jobs", "2")
     assert (parallel["t_stop"], parallel["L"], parallel["decision"]) == (fast["t_stop"], fast["L"], fast["decision"])
 
 
@@ -128,10 +124,10 @@ def test_a_method_that_is_a_missions_part_points_at_its_option(tmp_path, capsys,
     """``mission --method pso`` listed the combinations and no hint at ``--assign``; the
     hint's command is one that runs."""
     path = _write(tmp_path, make_scenario("small", 3))
-    code, _, err = _mission(capsys, path, "--method", name)
+    code, _, err = run_cli_json("mission", path, "--method", name)
     assert code == 2 and err.count("\n") == 1
     assert f"give it as {flag} {name}" in err and f"e.g. --method tdo {flag} {name}" in err
-    code, out, err = _mission(capsys, path, "--method", "tdo", flag, name, "--seed", "1",
+    code, out, err = run_cli_json("mission", path, "--method", "tdo", flag, name, "--seed", "1",
                               *(["--planner-option", "max_iterations=500"] if name == "ompl" else []))
     assert code == 0, err
     assert out[flag.removeprefix("--")] == name or out["planner"].startswith(name)
@@ -139,5 +135,5 @@ def test_a_method_that_is_a_missions_part_points_at_its_option(tmp_path, capsys,
 
 def test_an_unknown_method_gets_no_part_hint(tmp_path, capsys):
     path = _write(tmp_path, make_scenario("small", 3))
-    code, _, err = _mission(capsys, path, "--method", "nosuch")
+    code, _, err = run_cli_json("mission", path, "--method", "nosuch")
     assert code == 2 and "give it as" not in err

@@ -11,7 +11,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from compare.cli import main
 from formulations import registry
 from formulations.core import scenario as sc
 from formulations.core.errors import InputError
@@ -20,19 +19,16 @@ from formulations.core.scenario import target_md
 from formulations.mission import global_stop as gs
 from formulations.mission import run as mission
 from formulations.mission import tdo
+from formulations.mission.request import DEFAULT, METHODS, STOPS, STRAIGHT, MissionSpec, resolve_mission, usable
 from formulations.mission.slots import SlotLinks, count_pieces, slot_positions
 from formulations.paths import exact
 from compare.testing import make_scenario
+from tests.support import fly, run_cli_json
 
 ROOT = Path(__file__).resolve().parents[1]
 EIGHT = {"S": 800.0, "G": 8, "N_o_min": 10, "N_o_max": 10}
 FAST_CA = {"termination": {"max_iterations": 8}}
 
-
-def _cli(capsys, *args):
-    code = main(["mission", *args, "--json"])
-    out, err = capsys.readouterr()
-    return code, (json.loads(out) if code == 0 else None), err
 
 
 def _untimed(row: dict) -> dict:
@@ -46,43 +42,43 @@ def test_cli_global_is_the_entry_points_global(tmp_path, capsys):
     scen = make_scenario("small", 8, **EIGHT)
     path = tmp_path / "s.json"
     sc.save(scen, path)
-    code, out, _ = _cli(capsys, str(path), "--method", "global", "--assign", "ran", "--seed", "3")
-    spec = mission.MissionSpec(planner=None, assign="ran", stop="global")
-    assert code == 0 and _untimed(out) == _untimed(mission.run(sc.load(path), spec, rng=3).to_json())
+    code, out, _ = run_cli_json("mission", str(path), "--method", "global", "--assign", "ran", "--seed", "3")
+    spec = MissionSpec(planner=None, assign="ran", stop="global")
+    assert code == 0 and _untimed(out) == _untimed(fly(sc.load(path), spec, seed=3).to_json())
     assert out["stop_kind"] == "global"
 
 
-@pytest.mark.parametrize("stop", mission.STOPS)
+@pytest.mark.parametrize("stop", STOPS)
 def test_every_stop_kind_runs_through_run(stop):
     scen = make_scenario("small", 8, **EIGHT)
-    spec = mission.MissionSpec(planner=None if stop == "global" else mission.STRAIGHT, assign="ran", stop=stop)
-    res = mission.run(scen, spec, rng=1)
-    direct = (gs.solve(scen, assign="ran", rng=1) if stop == "global"
-              else tdo.solve(scen, assign="ran", stop=stop, rng=1))
+    spec = MissionSpec(planner=None if stop == "global" else STRAIGHT, assign="ran", stop=stop)
+    res = fly(scen, spec, seed=1)
+    direct = (gs.solve(scen, assign="ran", seed=1) if stop == "global"
+              else tdo.solve(scen, assign="ran", stop=stop, seed=1))
     assert res.L == direct.L and res.to_json()["stop_kind"] == stop
 
 
 def test_the_default_mission_is_the_papers_tdo():
-    assert mission.DEFAULT == mission.METHODS["tdo"] and mission.DEFAULT.assign == tdo.DEFAULT_ASSIGN
+    assert DEFAULT == METHODS["tdo"] and DEFAULT.assign == tdo.DEFAULT_ASSIGN
 
 
 # --- refused up front ------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("stop", mission.STOPS)
+@pytest.mark.parametrize("stop", STOPS)
 def test_an_empty_batch_is_refused_for_every_stop_kind(stop):
     scen = make_scenario("small", 1, **EIGHT, lam=0.0)
     assert scen.n_tasks == 0
-    spec = mission.MissionSpec(planner=None if stop == "global" else mission.STRAIGHT, assign="ran", stop=stop)
+    spec = MissionSpec(planner=None if stop == "global" else STRAIGHT, assign="ran", stop=stop)
     with pytest.raises(InputError, match="tasks: the batch is empty"):
-        mission.run(scen, spec, rng=0)
+        fly(scen, spec, seed=0)
 
 
 @pytest.mark.parametrize("extra", [["--method", "tdo"], ["--method", "global"], ["--method", "ca"]])
 def test_cli_exits_2_on_an_empty_batch(tmp_path, capsys, extra):
     path = tmp_path / "s.json"
     sc.save(make_scenario("small", 1, **EIGHT, lam=0.0), path)
-    code, _, err = _cli(capsys, str(path), *extra, "--seed", "0")
+    code, _, err = run_cli_json("mission", str(path), *extra, "--seed", "0")
     assert code == 2 and "batch is empty" in err and len(err.strip().splitlines()) == 1
 
 
@@ -91,27 +87,27 @@ def test_cli_exits_2_on_an_empty_batch(tmp_path, capsys, extra):
 def test_bound_only_methods_are_refused_naming_the_usable_ones(tmp_path, capsys, extra):
     path = tmp_path / "s.json"
     sc.save(make_scenario("small", 8, **EIGHT), path)
-    code, _, err = _cli(capsys, str(path), *extra, "--seed", "0")
+    code, _, err = run_cli_json("mission", str(path), *extra, "--seed", "0")
     kind = "planner" if "--planner" in extra else "assignment"
     assert code == 2 and len(err.strip().splitlines()) == 1
-    assert all(name in err for name in mission.usable(kind))
+    assert all(name in err for name in usable(kind))
 
 
 def test_usable_methods_exclude_the_bounds():
-    assert "relax" not in mission.usable("assignment") and "euclid" not in mission.usable("planner")
-    assert {"ca", "best"} <= set(mission.usable("assignment")) and {"straight", "exact"} <= set(mission.usable("planner"))
+    assert "relax" not in usable("assignment") and "euclid" not in usable("planner")
+    assert {"ca", "best"} <= set(usable("assignment")) and {"straight", "exact"} <= set(usable("planner"))
 
 
 @pytest.mark.parametrize("jobs", [0, max_jobs() + 1, 1_000_000_000])
 def test_jobs_outside_the_documented_range_are_refused(jobs):
     with pytest.raises(InputError, match="jobs"):
-        mission.run(make_scenario("small", 8, **EIGHT), mission.METHODS["tdo"], jobs=jobs, rng=0)
+        fly(make_scenario("small", 8, **EIGHT), METHODS["tdo"], jobs=jobs, seed=0)
 
 
 def test_cli_refuses_a_billion_jobs(tmp_path, capsys):
     path = tmp_path / "s.json"
     sc.save(make_scenario("small", 8, **EIGHT), path)
-    code, _, err = _cli(capsys, str(path), "--jobs", "1000000000", "--seed", "0")
+    code, _, err = run_cli_json("mission", str(path), "--jobs", "1000000000", "--seed", "0")
     assert code == 2 and "jobs" in err
 
 
@@ -121,12 +117,12 @@ def test_a_global_search_whose_setup_cannot_fit_its_limit_is_refused_up_front(ov
     under a limit they cannot meet, the global search refuses before starting them."""
     scen = make_scenario("paper", 1, **overrides)
     with pytest.raises(InputError, match=what):
-        mission.run(scen, mission.METHODS["global"], time_limit=1e-3)
+        fly(scen, METHODS["global"], time_limit=1e-3)
     gs.refuse_unless_the_setup_fits(scen, gs.Deadline(None), gs.GlobalSettings().n_levels)  # no limit: nothing refused
 
 
 def test_region_links_are_each_mds_own_links_at_the_nearest_point():
-    """The O(K) region links (issue 26: K = 100,000 held K x K links) against one
+    """The O(K) region links (K = 100,000 would hold K x K links) against one
     ``model.links`` call per MD, under a link model that needs line of sight."""
     from dataclasses import replace
 
@@ -148,9 +144,9 @@ def test_region_links_are_each_mds_own_links_at_the_nearest_point():
 
 def test_global_status_is_the_assignment_status_at_the_stop():
     scen = make_scenario("small", 8, **EIGHT)
-    heuristic = mission.run(scen, mission.MissionSpec(planner=None, assign="ran", stop="global"), rng=0)
+    heuristic = fly(scen, MissionSpec(planner=None, assign="ran", stop="global"), seed=0)
     assert heuristic.status == heuristic.result.status == "feasible"
-    certified = mission.run(scen, mission.METHODS["global"], rng=0)
+    certified = fly(scen, METHODS["global"], seed=0)
     assert certified.status == certified.result.status
 
 
@@ -159,11 +155,11 @@ def test_global_status_is_the_assignment_status_at_the_stop():
 
 def test_a_time_limit_returns_the_best_slot_solved_with_status_time_limit():
     scen = make_scenario("small", 3, L=0.5)
-    spec = mission.MissionSpec(planner=mission.STRAIGHT, assign="ca", stop="search")
+    spec = MissionSpec(planner=STRAIGHT, assign="ca", stop="search")
     scan = tdo.TdoSettings(search="scan")
     settings = registry.get("assignment", "ca").make_settings(FAST_CA)
-    full = mission.run(scen, spec, settings=scan, assign_settings=settings, rng=2)
-    cut = mission.run(scen, spec, settings=scan, assign_settings=settings, rng=2, time_limit=1e-6)
+    full = fly(scen, spec, stop_options=scan, assign_options=settings, seed=2)
+    cut = fly(scen, spec, stop_options=scan, assign_options=settings, seed=2, time_limit=1e-6)
     assert full.status == "feasible" and cut.status == "time_limit"
     assert cut.stop_result.n_solves < full.stop_result.n_solves and cut.L >= full.L
     assert cut.L == min(cut.stop_result.solved.values())
@@ -171,8 +167,8 @@ def test_a_time_limit_returns_the_best_slot_solved_with_status_time_limit():
 
 def test_a_time_limit_cuts_the_global_search_through_the_entry_point():
     scen = make_scenario("small", 5, **EIGHT)
-    cut = mission.run(scen, mission.MissionSpec(planner=None, assign="ran", stop="global"), rng=0, time_limit=1e-6)
-    full = mission.run(scen, mission.MissionSpec(planner=None, assign="ran", stop="global"), rng=0)
+    cut = fly(scen, MissionSpec(planner=None, assign="ran", stop="global"), seed=0, time_limit=1e-6)
+    full = fly(scen, MissionSpec(planner=None, assign="ran", stop="global"), seed=0)
     assert cut.status == "time_limit" and cut.lower_bound <= full.L <= cut.L
 
 
@@ -182,17 +178,17 @@ def test_a_time_limit_cuts_the_global_search_through_the_entry_point():
     ("global, eps = 0", dict(eps=0.0), "global"),
 ])
 def test_slow_missions_end_within_their_time_limit(name, overrides, method):
-    """Missions that ran for 80-90 s (issue 26) end within the limit plus 2 s, with an answer."""
+    """Missions that take 80-90 s unlimited end within a 5 s limit plus 2 s, with an answer."""
     scen = make_scenario("paper", 1, **overrides)
-    mission.run(make_scenario("small", 1), mission.METHODS[method], rng=0)  # compiled kernels, loaded modules
+    fly(make_scenario("small", 1), METHODS[method], seed=0)  # compiled kernels, loaded modules
     started = time.perf_counter()
-    res = mission.run(scen, mission.METHODS[method], rng=0, time_limit=5.0)
+    res = fly(scen, METHODS[method], seed=0, time_limit=5.0)
     wall = time.perf_counter() - started
     assert res.status == "time_limit" and math.isfinite(res.L)
     assert wall <= 5.0 + 2.0, f"{name}: {wall:.1f} s"
 
 
-# --- the planner's phi (issue 27, bug 1) -----------------------------------------------
+# --- the planner's phi -----------------------------------------------------------------
 
 
 def test_a_mission_plans_with_the_scenarios_phi():
@@ -202,10 +198,10 @@ def test_a_mission_plans_with_the_scenarios_phi():
     goal = tuple(grid.cell_of(scen.mds[target_md(scen)]).tolist())
     with_phi = exact.plan(grid, start, goal, settings=exact.ExactSettings(phi=6.0)).R
     assert with_phi != exact.plan(grid, start, goal).R  # the scenario's phi matters here
-    assert mission.flight_path(scen, "exact", rng=0).R == with_phi
+    assert mission.flight_path(resolve_mission(scen, MissionSpec(planner="exact", assign="ca", stop="end"), seed=0)).R == with_phi
 
 
-# --- range pieces (issue 25) -----------------------------------------------------------
+# --- range pieces ----------------------------------------------------------------------
 
 
 def test_every_search_mode_reports_the_paths_range_pieces():
@@ -214,9 +210,9 @@ def test_every_search_mode_reports_the_paths_range_pieces():
     pieces = len(SlotLinks.of(scen, slots).pieces())
     assert pieces > 1
     assert count_pieces(scen, slots, chunk=7) == pieces
-    scan = tdo.solve(scen, assign="ran", settings=tdo.TdoSettings(search="scan"), rng=1)
-    bound = tdo.solve(scen, assign="ran", rng=1)
-    end = tdo.solve(scen, assign="ran", stop="end", rng=1)
+    scan = tdo.solve(scen, assign="ran", settings=tdo.TdoSettings(search="scan"), seed=1)
+    bound = tdo.solve(scen, assign="ran", seed=1)
+    end = tdo.solve(scen, assign="ran", stop="end", seed=1)
     assert scan.n_pieces == bound.n_pieces == pieces and end.n_pieces is None
 
 
@@ -232,8 +228,8 @@ def test_replay_is_used_iff_the_spec_declares_it():
     try:
         assert tdo.slot_solver("pso_undeclared", scen, seed=0).replay is None
         settings = registry.get("assignment", "pso").make_settings({"termination": {"max_iterations": 8}})
-        plain = tdo.solve(scen, assign="pso_undeclared", assign_settings=settings, rng=6)
-        replayed = tdo.solve(scen, assign="pso", assign_settings=settings, rng=6)
+        plain = tdo.solve(scen, assign="pso_undeclared", assign_settings=settings, seed=6)
+        replayed = tdo.solve(scen, assign="pso", assign_settings=settings, seed=6)
     finally:
         registry.unregister("assignment", "pso_undeclared")
     assert plain.n_replayed == 0 < replayed.n_replayed

@@ -179,12 +179,13 @@ def test_stop_numbers_reads_the_flat_mission_row():
     the row's own; TDO's L is <= both endpoints (t* minimises L over every slot, both ends
     included), so both savings are >= 0; without TDO the stop is the path's end."""
     from formulations.core.scenario import generate, preset_params
-    from formulations.mission import run as mission
+    from formulations.mission.request import MissionSpec
+    from tests.support import fly
 
     scen = generate(preset_params("small", {"L": 8.0}), 3, preset="small")
     for tdo_on in (True, False):
-        spec = mission.MissionSpec(planner="straight", assign="ca", stop="search" if tdo_on else "end")
-        row = mission.run(scen, spec, assign_settings=None, rng=5).to_json()
+        spec = MissionSpec(planner="straight", assign="ca", stop="search" if tdo_on else "end")
+        row = fly(scen, spec, seed=5).to_json()
         s = stop_numbers(row)
         assert (s.L, s.t_stop, s.T_end, s.L_start, s.L_end) == (row["L"], row["t_stop"], row["T_end"], row["L_start"], row["L_end"])
         assert s.stop_fraction == pytest.approx(s.t_stop / s.T_end)

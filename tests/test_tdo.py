@@ -11,6 +11,7 @@ from formulations.core.model import links
 from formulations.core.result import SolveResult
 from heuristics.assignment import ca, ran
 from formulations.mission import run as mission, tdo
+from formulations.mission.request import MissionSpec, resolve_mission
 from compare.testing import make_scenario
 from tests.support import FAST_CA
 
@@ -18,7 +19,7 @@ CHEAP = tdo.TdoSettings(bounds=("cheap",))
 
 
 def _slots(scen, planner):
-    flight = mission.flight_path(scen, planner, rng=0)
+    flight = mission.flight_path(resolve_mission(scen, MissionSpec(planner=planner, assign="ca", stop="end"), seed=0))
     return tdo.slot_positions(flight.path, scen.params.v_max, scen.params.L)
 
 
@@ -187,7 +188,7 @@ def test_constant_objective_and_free_flight_stops_at_zero():
 
 def test_without_tdo_the_uav_stops_at_the_end():
     scen = make_scenario("small", 3, L=5.0)
-    res = tdo.solve(scen, assign="ca", assign_settings=FAST_CA, stop="end", rng=1)
+    res = tdo.solve(scen, assign="ca", assign_settings=FAST_CA, stop="end", seed=1)
     assert res.t_stop == res.T_end and res.n_solves == 2  # the end, and the start for L_start
     assert res.L == res.L_end and res.stop_fraction == 1.0
     np.testing.assert_allclose(res.stop, scen.mds[np.argmax(np.bincount(scen.task_md, scen.c, scen.K))])
@@ -195,8 +196,8 @@ def test_without_tdo_the_uav_stops_at_the_end():
 
 def test_solve_is_reproducible_and_consistent():
     scen = make_scenario("small", 6, L=2.0)
-    a = tdo.solve(scen, assign="ca", assign_settings=FAST_CA, rng=5)
-    b = tdo.solve(scen, assign="ca", assign_settings=FAST_CA, rng=5)
+    a = tdo.solve(scen, assign="ca", assign_settings=FAST_CA, seed=5)
+    b = tdo.solve(scen, assign="ca", assign_settings=FAST_CA, seed=5)
     assert (a.t_stop, a.L) == (b.t_stop, b.L)
     assert a.L == a.S + a.flight_energy
     assert a.flight_energy == tdo.flight_energy(scen, a.t_stop)

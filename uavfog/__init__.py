@@ -7,7 +7,7 @@
     uavfog.evaluate(scen, res).objective == res.objective
 
 The functions (``uavfog.api``) are the ones behind the CLI's subcommands
-(``compare.actions``), so a call and its command give the same answer for the same seed
+(``formulations.request``, ``formulations.mission.request``), so a call and its command give the same answer for the same seed
 (docs/interface.md "Python API"). Importing uavfog first checks that ``formulations``,
 ``heuristics`` and ``compare`` are its own packages (``uavfog._install``): a foreign
 package of one of those names raises ``InstallError`` with one line naming the

@@ -31,7 +31,10 @@ from compare.progress import Progress
 from compare.store import Store, dumps
 from compare.sweep import check_importable, run_seed
 from formulations import registry
+from formulations import request as requests
 from formulations.core.errors import InputError
+from formulations.mission import run as mission
+from formulations.mission.request import resolve_mission
 
 KIND_OF = {"assignment": ("assignment", "mission"), "planner": ("path",)}
 
@@ -79,24 +82,26 @@ def solve_one(entry: Entry, method: str, options: dict, seed: int) -> dict:
     spec = resolve(method)
     inst = entry.instance
     try:
-        made = method_options.method_settings(spec, options)
         if inst.kind == "path":
             grid = map_grid(inst.recipe["map"])
+            request = requests.resolve_plan(grid, spec.name, start=tuple(inst.recipe["start"]),
+                                            goal=tuple(inst.recipe["goal"]), options=options, seed=seed)
             started = time.perf_counter()
-            res = spec.entry(grid, tuple(inst.recipe["start"]), tuple(inst.recipe["goal"]), settings=made, rng=seed)
+            res = requests.plan(request)
             elapsed = time.perf_counter() - started
             cells = grid.cell_of(np.asarray(res.path, dtype=float)).tolist()
             return {"answer": {"path": cells}, "status": res.status, "time_s": elapsed, "error": None}
         scen = build_scenario(inst.recipe)
-        started = time.perf_counter()
         if inst.kind == "assignment":
-            res = spec.entry(scen, at=inst.position(), settings=made, rng=seed)
+            request = requests.resolve_solve(scen, spec.name, at=inst.position(), options=options, seed=seed)
+            started = time.perf_counter()
+            res = requests.solve(request)
             elapsed = time.perf_counter() - started
             answer = None if res.decision is None else {"decision": res.decision.to_json()}
             return {"answer": answer, "status": res.status, "time_s": elapsed, "error": None}
-        from formulations.mission import global_stop
-
-        res = global_stop.solve(scen, assign=spec.name, assign_settings=made, rng=seed)
+        request = resolve_mission(scen, "global", assign=spec.name, assign_options=options, seed=seed)
+        started = time.perf_counter()
+        res = mission.run(request)
         elapsed = time.perf_counter() - started
         decision = None if res.result.decision is None else res.result.decision.to_json()
         answer = {"stop_cell": None if res.stop_cell is None else list(res.stop_cell), "decision": decision}

@@ -11,8 +11,8 @@ import json
 from pathlib import Path
 
 from compare.commands import output
-from compare.commands.common import add_json_flag, add_option_flag, option, option_values, seed_type
-from formulations.core.errors import InputError, SolverError
+from compare.commands.common import add_json_flag, add_option_flag, option_values, seed_type
+from formulations.core.errors import InputError, SolverError, named
 from formulations.core.jobs import check_jobs
 
 
@@ -90,7 +90,7 @@ def run_method(args) -> dict:
     from compare.store import Store
 
     check_jobs(args.jobs)
-    with option("--method"):
+    with named("--method"):
         runner.resolve(args.method)
     options = option_values(args.option)
     runner.full_settings(args.method, options)
@@ -98,7 +98,7 @@ def run_method(args) -> dict:
     if not entries:
         raise InputError(f"--family: {args.method!r} answers none of the chosen instances")
     out = _out_dir(args.out)
-    with option("--db"):
+    with named("--db"):
         store = Store(args.db or out / "results.sqlite")
     with store:
         rows = runner.run(entries, args.method, store, options=options, root=args.seed, jobs=args.jobs)

@@ -1,11 +1,13 @@
 """``uavfog evaluate``: the model's verdict on any decision (docs/interface.md).
-The verdict is ``compare.actions.evaluate``."""
+The verdict is ``formulations.request.evaluate``."""
 
 from __future__ import annotations
 
-from compare import actions
 from compare.commands import output
-from compare.commands.common import add_json_flag, load_scenario, parse_point
+from compare.commands.common import add_json_flag
+from formulations import request as requests
+from formulations.core.errors import Labels
+from formulations.sources import as_decision, load_scenario
 from formulations.core.model import SITES, unit_notes
 from formulations.core.result import json_number
 
@@ -21,9 +23,8 @@ def register(sub) -> None:
 
 def run(args) -> dict:
     scen = load_scenario(args.scenario)
-    at = parse_point(args.at, "--at", scen)
-    decision = actions.as_decision(scen, args.decision)
-    ev = actions.evaluate(scen, decision, at)
+    decision = as_decision(scen, args.decision)
+    ev = requests.evaluate(scen, decision, args.at, labels=Labels({"at": "--at"}))
     per_task = [
         {"task": k, "md": int(scen.task_md[k]),
          "site": SITES[int(decision.site[k])] if not decision.partial else decision.site[k].tolist(),

@@ -1,9 +1,10 @@
 """``uavfog mission``: plan, fly and stop (docs/interface.md "Mission", docs/model.md sections 7-9).
 
-Everything goes through ``compare.actions.mission`` and so the one mission entry point
-``formulations.mission.run.run``. ``--method ca|tdo|aco|ours|global`` picks one of its
-combinations (``formulations.mission.run.METHODS``); ``--planner``, ``--assign`` and ``--stop``
-set or override its parts (default: the paper's TDO, ``run.DEFAULT``). ``--planner straight``
+The command hands what was typed to the one mission request
+(``formulations.mission.request.resolve_mission``) and runs it through the one mission entry
+point ``formulations.mission.run.run``. ``--method ca|tdo|aco|ours|global`` picks one of its
+combinations (``formulations.mission.request.METHODS``); ``--planner``, ``--assign`` and
+``--stop`` set or override its parts (default: the paper's TDO, ``request.DEFAULT``). ``--planner straight``
 ignores obstacles (the paper's obstacle-free setting; see ``formulations.mission.run``).
 ``--search scan`` runs the paper's every-slot Algorithm 3 instead of the exact bound search.
 ``--stop global`` (``--method global`` with ``best``) is the certified best stop over every
@@ -14,28 +15,31 @@ reachable free cell (docs/model.md section 9); it takes no planner, search or jo
 
 from __future__ import annotations
 
-from compare import actions
 from compare.commands import output
-from compare.commands.common import (add_json_flag, add_option_flag, add_seed, load_scenario, option, option_values,
-                                     time_left)
+from compare.commands.common import add_json_flag, add_option_flag, add_seed
 from compare.progress import Progress
-from formulations import registry
-from formulations.core.errors import InputError
-from formulations.core.termination import check_time_limit
-from formulations.mission import global_stop, tdo
+from formulations.mission import global_stop
 from formulations.mission import run as mission
+from formulations.mission.request import DEFAULT, METHODS, STOPS, resolve_mission, usable
+from formulations.core.errors import Labels
+
+#: How the mission request names its inputs on the command line.
+FLAGS = Labels({"method": "--method", "planner": "--planner", "assign": "--assign", "stop": "--stop",
+                "search": "--search", "jobs": "--jobs", "time_limit": "--time-limit",
+                "assign_options": "--assign-option", "planner_options": "--planner-option",
+                "stop_options": "--stop-option"})
 
 
 def register(sub) -> None:
     p = sub.add_parser("mission", help="plan a path to the target MD and choose the stop point (TDO or global)")
     p.add_argument("scenario", help="scenario file (JSON)")
-    p.add_argument("--method", default=None, help=" | ".join(mission.METHODS) + " (a combination; default tdo)")
+    p.add_argument("--method", default=None, help=" | ".join(METHODS) + " (a combination; default tdo)")
     p.add_argument("--planner", default=None,
-                   help=" | ".join(mission.usable("planner")) + f" (default {mission.DEFAULT.planner})")
+                   help=" | ".join(usable("planner")) + f" (default {DEFAULT.planner})")
     p.add_argument("--assign", default=None,
-                   help=" | ".join(mission.usable("assignment")) + f" (default {mission.DEFAULT.assign})")
-    p.add_argument("--stop", default=None, help=" | ".join(mission.STOPS) + " (path end, stop search on the path, "
-                   f"best stop anywhere; default {mission.DEFAULT.stop})")
+                   help=" | ".join(usable("assignment")) + f" (default {DEFAULT.assign})")
+    p.add_argument("--stop", default=None, help=" | ".join(STOPS) + " (path end, stop search on the path, "
+                   f"best stop anywhere; default {DEFAULT.stop})")
     p.add_argument("--search", default=None, help="bound (exact, few solves; default) | scan (every slot)")
     p.add_argument("--jobs", type=int, default=None, metavar="N",
                    help="worker processes of the bound search (1 to 4 per core, default 1; the same stop for any N)")
@@ -49,46 +53,14 @@ def register(sub) -> None:
     p.set_defaults(func=run, summarize=output.mission_summary)
 
 
-def spec_from_args(args) -> mission.MissionSpec:
-    """The combination of ``--method`` with the parts overridden (``actions.mission_spec``)."""
-    with option("--stop" if args.stop is not None else "--method"):
-        spec = actions.mission_spec(args.method, planner=None, assign=args.assign, stop=args.stop)
-    if spec.stop == "global":
-        for name, value in (("--planner", args.planner), ("--search", args.search), ("--jobs", args.jobs),
-                            ("--planner-option", args.planner_option or None)):
-            if value is not None:
-                raise InputError(f"{name}: not used by the global stop (it searches every reachable cell)")
-        return spec
-    return mission.MissionSpec(planner=args.planner or spec.planner, assign=spec.assign, stop=spec.stop)
-
-
-def mission_options(args) -> dict:
-    """``--assign-option``, ``--planner-option``, ``--stop-option`` for ``compare.actions.mission``."""
-    return {"assign_options": option_values(args.assign_option, "--assign-option"),
-            "planner_options": option_values(args.planner_option, "--planner-option"),
-            "stop_options": option_values(args.stop_option, "--stop-option"),
-            "names": ("--assign-option", "--planner-option", "--stop-option")}
-
-
 def run(args) -> dict:
-    spec = spec_from_args(args)
-    if spec.planner not in (None, mission.STRAIGHT):
-        with option("--planner"):
-            registry.get("planner", spec.planner)
-    with option("--assign"):
-        registry.get("assignment", spec.assign)
-    search = args.search or "bound"
-    if search not in tdo.SEARCHES:
-        raise InputError(f"--search: unknown search {search!r} (expected one of {', '.join(tdo.SEARCHES)})")
-    check_time_limit(args.time_limit, "--time-limit")
-    jobs = 1 if args.jobs is None else args.jobs
-    scen = load_scenario(args.scenario, args)
-    mission.check(scen, spec, jobs=jobs)
-    with Progress("mission" if spec.stop != "global" else "global stop", unit="solve") as bar:
-        result = actions.mission(scen, None, planner=spec.planner, assign=spec.assign, stop=spec.stop, search=search,
-                                 jobs=jobs, seed=args.seed, time_limit=time_left(args), callback=_progress(bar),
-                                 **mission_options(args))
-    return result.to_json()
+    label = "global stop" if "global" in (args.method, args.stop) else "mission"
+    with Progress(label, unit="solve") as bar:
+        request = resolve_mission(args.scenario, args.method, planner=args.planner, assign=args.assign, stop=args.stop,
+                                  search=args.search, jobs=args.jobs, seed=args.seed, time_limit=args.time_limit,
+                                  started=args.started, assign_options=args.assign_option,
+                                  planner_options=args.planner_option, stop_options=args.stop_option, labels=FLAGS)
+        return mission.run(request, callback=_progress(bar)).to_json()
 
 
 def _progress(bar):

@@ -6,27 +6,25 @@ returned path are in the grid's unit: cells for maps, metres for scenarios. ``--
 (exact planner only) minimizes pure octile length. ``--ompl-planner`` applies to the OMPL
 planner, which by default stops on its iteration budget (reproducible). ``--time-limit``
 bounds the whole call, start-up and reading the input included (every planner; the planner
-gets what is left, ``common.time_left``; not reproducible when it binds: status
+gets what is left; not reproducible when it binds: status
 "time_limit" with the answer so far). An OMPL run without an exact solution returns an
 empty path (status "time_limit" or "iteration_limit"). ``--option KEY=VALUE``
-sets any field of the planner's settings. The work is ``compare.actions.plan``.
+sets any field of the planner's settings. The command hands what was typed to the one plan
+request (``formulations.request.resolve_plan``) and runs it.
 """
 
 from __future__ import annotations
 
-
-import numpy as np
-
-from compare import actions
 from compare.commands import output
-from compare.commands.common import (add_json_flag, add_option_flag, add_seed, load_scenario, option, option_values,
-                                     time_left)
-from formulations.options import describe
+from compare.commands.common import add_json_flag, add_option_flag, add_seed
 from formulations import registry
-from formulations.core.errors import InputError
-from formulations.paths.graph import validate_endpoints
+from formulations import request as requests
+from formulations.core.errors import InputError, Labels
 
 OMPL_PLANNERS = ("rrtstar", "bitstar", "informedrrtstar")
+#: How the plan request names its inputs on the command line.
+FLAGS = Labels({"planner": "--planner", "start": "--from", "goal": "--to", "endpoints": "--from/--to",
+                "options": "--option", "time_limit": "--time-limit"})
 
 
 def register(sub) -> None:
@@ -48,60 +46,10 @@ def register(sub) -> None:
 def run(args) -> dict:
     if args.octile and args.planner != "exact":
         raise InputError("--octile: only the exact planner has an octile mode")
-    if (args.from_ is None) != (args.to is None):
-        raise InputError("--from/--to: give both or neither")
-    with option("--planner"):
-        spec = registry.get("planner", args.planner)
-    spec.time_limit(args.time_limit, "--time-limit")
-    where, start, goal = _problem(args)
-    try:
-        grid, first, last, _ = actions.plan_problem(where, start, goal)
-        validate_endpoints(grid, first, last)
-    except InputError as exc:
-        raise InputError(f"{args.input}: --from/--to: {exc}") from None
-    values = {**_command_settings(spec, args), **option_values(args.option)}
-    result = actions.plan(where, spec.name, start=start, goal=goal, options=values, time_limit=time_left(args),
-                          seed=args.seed, option="--option")
-    return result.to_json()
-
-
-def _problem(args):
-    """The grid (a map) or the scenario, and the start and goal as given (cells or metres)."""
-    if actions.is_map(args.input):
-        grid = actions.load_map(args.input)
-        if args.from_ is None:
-            raise InputError(f"{args.input}: --from/--to: a map needs start and goal cells")
-        return grid, _cell(args.from_, "--from"), _cell(args.to, "--to")
-    scen = load_scenario(args.input, args)
-    if args.from_ is None:
-        return scen, None, None
-    return scen, _numbers(args.from_, "--from"), _numbers(args.to, "--to")
-
-
-def _command_settings(spec, args) -> dict:
-    """``--octile`` and ``--ompl-planner`` as settings, where the planner's settings have them."""
-    keys = {i.key for i in describe(spec.settings_class())}
-    values = {"octile": args.octile, "planner": args.ompl_planner}
-    return {k: v for k, v in values.items() if k in keys}
-
-
-def _numbers(text: str, option: str) -> np.ndarray:
-    try:
-        values = np.array([float(v) for v in text.split(",")])
-    except ValueError:
-        values = np.zeros(0)
-    if values.shape != (2,) or not np.all(np.isfinite(values)):
-        raise InputError(f"{option}: expected two numbers 'x,y', got {text!r}")
-    return values
-
-
-def _cell(text: str, option: str) -> tuple[int, int]:
-    values = _numbers(text, option)
-    if not np.all(values == np.round(values)):
-        raise InputError(f"{option}: a map cell needs two integers 'x,y', got {text!r}")
-    if not np.all(np.abs(values) < 2**31):
-        raise InputError(f"{option}: cell {text} outside any map")
-    return int(values[0]), int(values[1])
+    request = requests.resolve_plan(args.input, args.planner, start=args.from_, goal=args.to, options=args.option,
+                                    defaults={"octile": args.octile, "planner": args.ompl_planner}, seed=args.seed,
+                                    time_limit=args.time_limit, started=args.started, labels=FLAGS)
+    return requests.plan(request).to_json()
 
 
 def summarize(obj: dict) -> list[str]:

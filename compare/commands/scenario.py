@@ -1,14 +1,14 @@
 """``uavfog scenario``: write a seeded scenario file (docs/interface.md "Scenarios").
-The scenario itself is ``compare.actions.make_scenario``."""
+The scenario itself is ``formulations.sources.make_scenario``."""
 
 from __future__ import annotations
 
-from compare import actions
 from compare.commands import output
-from compare.commands.common import add_json_flag, option, seed_type
+from compare.commands.common import add_json_flag, seed_type
 from formulations.core import jsonfile
 from formulations.core import scenario as scenario_io
-from formulations.core.errors import InputError
+from formulations.core.errors import InputError, named
+from formulations.sources import make_scenario
 
 
 def register(sub) -> None:
@@ -24,12 +24,12 @@ def register(sub) -> None:
 
 
 def run(args) -> dict:
-    with option("--preset"):
+    with named("--preset"):
         scenario_io.preset_params(args.preset)
-    with option("--set"):
+    with named("--set"):
         overrides = parse_set_option(args.set)
         scenario_io.preset_params(args.preset, overrides)
-    scen = actions.make_scenario(args.preset, args.seed, eps=args.eps, overrides=overrides, map_path=args.map)
+    scen = make_scenario(args.preset, args.seed, eps=args.eps, overrides=overrides, map_path=args.map)
     scenario_io.save(scen, args.out)
     return {"out": args.out, "preset": scen.preset, "seed": scen.seed, "n_tasks": scen.n_tasks,
             "K": scen.K, "G": scen.params.G, "n_obstacles": int(scen.grid.blocked.sum()), "eps": scen.params.eps}

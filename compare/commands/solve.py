@@ -1,18 +1,23 @@
 """``uavfog solve``: one assignment method on one batch at one position (docs/interface.md).
 
-Every method is a registered module with ``solve(scenario, *, at, settings, rng, callback)``
-(``formulations.registry``); its settings are its defaults with ``--option KEY=VALUE`` and
-``--time-limit`` applied (``formulations.options``). The work is ``compare.actions.solve``.
+The command hands what was typed to the one solve request (``formulations.request``:
+``resolve_solve``, with the flags that name each input in errors) and runs it; every
+method is a registered module with ``solve(scenario, *, at, settings, rng, callback)``
+(``formulations.registry``), its settings its defaults with ``--option KEY=VALUE`` applied
+and ``--time-limit`` counting from the process start.
 """
 
 from __future__ import annotations
 
-from compare import actions
 from compare.commands import output
-from compare.commands.common import (add_json_flag, add_option_flag, add_seed, load_scenario, option, option_values,
-                                     parse_point, time_left)
+from compare.commands.common import add_json_flag, add_option_flag, add_seed
 from compare.progress import Progress
 from formulations import registry
+from formulations import request as requests
+from formulations.core.errors import Labels
+
+#: How the solve request names its inputs on the command line.
+FLAGS = Labels({"method": "--method", "at": "--at", "options": "--option", "time_limit": "--time-limit"})
 
 
 def register(sub) -> None:
@@ -28,19 +33,17 @@ def register(sub) -> None:
 
 
 def run(args) -> dict:
-    with option("--method"):
-        spec = registry.get("assignment", args.method)
-    values = option_values(args.option)
-    spec.time_limit(args.time_limit, "--time-limit")
-    scen = load_scenario(args.scenario, args)
-    at = parse_point(args.at, "--at", scen)
-    with Progress(f"solve {spec.name}", unit="iteration") as bar:
-        def show(record):
-            bar.update(record.iteration, f"best {record.best_objective:.6g}")
+    with Progress(f"solve {args.method}", unit="iteration") as bar:
+        request = requests.resolve_solve(args.scenario, args.method, at=args.at, options=args.option, seed=args.seed,
+                                         time_limit=args.time_limit, started=args.started, labels=FLAGS)
+        return requests.solve(request, callback=_progress(bar)).to_json()
 
-        result = actions.solve(scen, spec.name, at=at, options=values, time_limit=time_left(args), seed=args.seed,
-                               callback=show, option="--option")
-    return result.to_json()
+
+def _progress(bar):
+    def show(record):
+        bar.update(record.iteration, f"best {record.best_objective:.6g}")
+
+    return show
 
 
 def summarize(obj: dict) -> list[str]:

@@ -1,4 +1,5 @@
-"""The end of a time limit: a mission's (``formulations.mission.run.run(time_limit=)``),
+"""The end of a time limit: a request's (``formulations.request``, a mission's
+``formulations.mission.request``: it counts from the call, or the process start),
 shared by its parts: the planner, the stop search and the global search (docs/interface.md
 "mission"), and a planner's own (``formulations.paths.exact``, ``euclid``), checked between
 its compiled phases. What a time limit accepts is ``formulations.core.termination``'s.
@@ -16,7 +17,7 @@ from __future__ import annotations
 
 import time
 
-from formulations.core.errors import UavfogError
+from formulations.core.errors import InputError, UavfogError
 
 
 class Expired(UavfogError):
@@ -26,14 +27,27 @@ class Expired(UavfogError):
 
 
 class Deadline:
-    """``limit`` seconds from now (None: no limit)."""
+    """``limit`` seconds from ``since`` (``time.monotonic``; None: now), None: no limit.
+    ``limit`` is taken as checked (``termination.check_time_limit``: where it is made)."""
 
-    def __init__(self, limit: float | None):
-        self.at = None if limit is None else time.monotonic() + float(limit)
+    def __init__(self, limit: float | None, *, since: float | None = None):
+        self.limit = limit
+        self.since = time.monotonic() if since is None else since
+        self.at = None if limit is None else self.since + float(limit)
 
     def remaining(self) -> float | None:
         """Seconds left (at least 0), None without a limit."""
         return None if self.at is None else max(0.0, self.at - time.monotonic())
+
+    def left(self, name: str = "time_limit") -> float | None:
+        """What a method starting now gets: the seconds left, None without a limit;
+        InputError naming ``name`` when nothing is left."""
+        left = self.remaining()
+        if left is None or left > 0.0:
+            return left
+        raise InputError(f"{name}: the {self.limit:g} s were spent before the method could start "
+                         f"({time.monotonic() - self.since:.3g} s since the limit started: start-up, imports, "
+                         "reading the input); raise the limit")
 
     def expired(self) -> bool:
         return self.at is not None and time.monotonic() >= self.at

@@ -1,5 +1,7 @@
 """The project's exception types; the CLI maps them to exit codes (docs/interface.md)."""
 
+from contextlib import contextmanager
+
 
 class UavfogError(Exception):
     """Base class of every error uavfog raises on purpose."""
@@ -36,3 +38,31 @@ def one_line(exc) -> str:
     """``exc`` (an exception or a message) as one line: its words joined by single spaces,
     or its type's name when it says nothing (the CLI's one-line messages)."""
     return " ".join(str(exc).split()) or type(exc).__name__
+
+
+@contextmanager
+def named(label: str | None):
+    """An ``InputError`` raised inside reported as an error of the input ``label``
+    (``label: message``; None: as it is). The command line names its options this way."""
+    try:
+        yield
+    except InputError as exc:
+        if label is None:
+            raise
+        raise InputError(f"{label}: {exc}") from None
+
+
+class Labels:
+    """How errors name each input: ``Labels({"at": "--at"})["at"]`` is ``"--at"``; an input
+    not given is named by its own key (the Python parameter's name). The command line
+    passes its flags."""
+
+    def __init__(self, names: dict[str, str] | None = None):
+        self._names = dict(names or {})
+
+    def __getitem__(self, key: str) -> str:
+        return self._names.get(key, key)
+
+
+#: The Python parameters' names.
+PARAMETERS = Labels()

@@ -88,7 +88,7 @@ from formulations.assignment import fits
 from formulations.core.errors import InfeasibleError, InputError
 from formulations.core.grid import Grid
 from formulations.core.model import Links, Scenario, links, own_links, trajectory_value
-from formulations.core.result import Result, SolveResult, Stopwatch, make_rng
+from formulations.core.result import Result, SolveResult, Stopwatch
 from formulations.mission.bounds import bounds_setting, levels_setting
 from formulations.core.deadline import NEVER, Deadline, Expired
 from formulations.core.settings import Settings, setting
@@ -489,12 +489,11 @@ class _Search:
 
 
 def solve(scenario: Scenario, *, assign: str = "best", assign_settings=None, settings: GlobalSettings | None = None,
-          rng=None, callback=None, deadline: Deadline = NEVER) -> GlobalResult:
+          seed: int, callback=None, deadline: Deadline = NEVER) -> GlobalResult:
     """``L_glob`` and its stop by branch and bound over quadtree regions (module doc).
 
     ``assign``: a registered assignment method (``best``: certified; any other gives a
-    heuristic mission). ``rng`` gives the one seed used at every position (drawn once from
-    ``make_rng`` when not an int). The search stops at the earlier of ``deadline`` and
+    heuristic mission). ``seed``: the one seed used at every position. The search stops at the earlier of ``deadline`` and
     ``settings.termination.time_limit`` (from the call). Raises ``InfeasibleError`` if the method finds
     no feasible assignment anywhere.
     """
@@ -503,9 +502,6 @@ def solve(scenario: Scenario, *, assign: str = "best", assign_settings=None, set
     if settings.termination.time_limit is not None:
         own = Deadline(settings.termination.time_limit)
         deadline = own if deadline.at is None or own.at < deadline.at else deadline
-    gen, seed = make_rng(rng)
-    if seed is None:
-        seed = int(gen.integers(2**63 - 1))
     refuse_unless_the_setup_fits(scenario, deadline, settings.n_levels)
     field_ = flight_field(scenario)
     solve_at = slot_solver(assign, scenario, settings=assign_settings, seed=seed, deadline=deadline)
@@ -544,12 +540,10 @@ def _result(scenario, field_, search: _Search, index: int, assign, seed, status,
     )
 
 
-def brute_force(scenario: Scenario, *, assign: str = "best", assign_settings=None, rng=None) -> tuple[float, int, dict]:
+def brute_force(scenario: Scenario, *, assign: str = "best", assign_settings=None, seed: int) -> tuple[float, int, dict]:
     """The scan the search must agree with: ``(L_glob, index, {index: L})`` over q0 (index -1)
-    and every candidate cell (index ``x G + y``), the least key ``(L, index)``."""
-    gen, seed = make_rng(rng)
-    if seed is None:
-        seed = int(gen.integers(2**63 - 1))
+    and every candidate cell (index ``x G + y``), the least key ``(L, index)``, with the
+    assignment method at ``seed`` everywhere."""
     solve_at = slot_solver(assign, scenario, settings=assign_settings, seed=seed)
     field_ = flight_field(scenario)
     grid = scenario.grid

@@ -1,10 +1,11 @@
 """The one mission entry point (docs/model.md sections 7-9, docs/interface.md "mission"):
-``run(scenario, spec, ...)`` plans a path to the target MD, flies it and stops, for every
-stop kind, and is what ``uavfog mission``, the sweeps (``compare.sweep``) and the
-environments call.
+``run(request)`` plans a path to the target MD, flies it and stops, for every stop kind, and
+is what ``uavfog mission``, ``import uavfog``, the sweeps (``compare.sweep``), the benchmark
+set and the environments call, with a request ``formulations.mission.request.resolve_mission``
+made and checked.
 
-A mission is a ``MissionSpec``: a planner, an assignment method and a stop kind
-(``STOPS``):
+A mission is a ``MissionSpec`` (``formulations.mission.request``): a planner, an assignment
+method and a stop kind (``STOPS``):
 
 - ``end``: stop at the planned path's end (the paper's methods without TDO);
 - ``search``: the stop search on the planned path (``formulations.mission.tdo``: TDO, the
@@ -16,13 +17,13 @@ A mission is a ``MissionSpec``: a planner, an assignment method and a stop kind
 The paper's methods (docs/model.md section 8) and ours are the combinations in ``METHODS``:
 ``ca`` (straight, CA, end), ``tdo`` (straight, CA, search: the paper's TDO), ``aco`` (ACO
 path, CA, search), ``ours`` (exact grid path, ``best``, search) and ``global`` (``best``,
-global). ``DEFAULT`` (the paper's TDO) is the CLI's default.
+global). ``DEFAULT`` (the paper's TDO) is the default.
 
 The flown polyline runs from the UAV start to the target MD's position. A grid planner
 plans between their cells; the flown path is the UAV start, the planned cell centres, and
 the MD's position (the first and last legs stay inside the free start and goal cells).
 ``path_R`` is the planner's trajectory value R (paper eq. 3) of its planned path. The
-planner runs with the scenario's ``phi`` unless its settings are given.
+planner runs with the scenario's ``phi`` unless its options set another.
 
 ``straight`` flies the segment start -> target and IGNORES obstacles, as the paper does for
 CA and TDO ("calculated based on the scenario where no obstacles are present, and the UAV
@@ -33,86 +34,31 @@ returns no path within its budget (OMPL's ``time_limit`` or ``iteration_limit`` 
 path): a mission never flies a path nobody planned. The UAV starting in the target MD's
 cell flies the one-cell path (UAV start, cell centre, MD).
 
-Refused up front (``InputError``, exit code 2): a method that declares ``bound_only`` (a bound
-with no decision or path, e.g. ``relax``, ``euclid``), an empty batch (one rule for every
-stop kind: there is no target MD and nothing to serve) and ``jobs`` outside ``1..max_jobs()``
-(``formulations.core.jobs``: 4 per usable core).
-
-``time_limit`` (seconds) bounds the whole call: the planner gets what is left as its own
-limit when it takes one, then the stop search or the global search stops at the deadline
-(``formulations.core.deadline``) with the best answer solved so far and status
-``time_limit``.
+What the request refuses up front is ``resolve_mission``'s. Its deadline bounds the whole
+call: the planner gets what is left as its own limit when it takes one, then the stop
+search or the global search stops at the deadline (``formulations.core.deadline``) with the
+best answer solved so far and status ``time_limit``.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
 
-from formulations import registry
-from formulations.core.errors import InfeasibleError, InputError
-from formulations.core.jobs import check_jobs
-from formulations.core.model import Scenario, trajectory_value
-from formulations.core.result import Result, Stopwatch, json_pairs, replay_seed
-from formulations.core.scenario import target_md
+from formulations.core.errors import InfeasibleError
+from formulations.core.log import get_logger
+from formulations.core.model import trajectory_value
+from formulations.core.result import Result, Stopwatch, json_pairs
+from formulations.core.termination import takes_time_limit
 from formulations.mission import global_stop
-from formulations.mission import tdo as stop_search
-from formulations.core.deadline import Deadline
-from formulations.core.settings import check_allocation, problem_sizes
-from formulations.core.termination import takes_time_limit, with_time_limit
+from formulations.mission import tdo
+from formulations.mission.request import STRAIGHT, MissionRequest, MissionSpec, method_name
 from formulations.paths.graph import PathResult
+from formulations.request import within
 
-#: The straight segment start -> target (the paper's TDO path); other planners come from the registry.
-STRAIGHT = "straight"
-#: How a mission stops (module doc).
-STOPS = ("end", "search", "global")
-#: Most worker processes of a stop search (``jobs``); more cannot help on any machine we know
-#: and would only fork until the process limit.
-
-
-@dataclass(frozen=True, kw_only=True)
-class MissionSpec:
-    """One combination: planner (None for ``global``), assignment method, stop kind."""
-
-    planner: str | None
-    assign: str
-    stop: str
-
-    def __post_init__(self):
-        if self.stop not in STOPS:
-            raise InputError(f"stop: unknown stop kind {self.stop!r} (expected one of {', '.join(STOPS)})")
-        if self.stop == "global" and self.planner is not None:
-            raise InputError(f"planner: not used by the global stop (it flies its own grid path), got {self.planner!r}")
-        if self.stop != "global" and self.planner is None:
-            raise InputError(f"planner: a {self.stop!r} mission needs a planner ({STRAIGHT} or a registered one)")
-
-
-METHODS = {
-    "ca": MissionSpec(planner=STRAIGHT, assign=stop_search.DEFAULT_ASSIGN, stop="end"),
-    "tdo": MissionSpec(planner=STRAIGHT, assign=stop_search.DEFAULT_ASSIGN, stop="search"),
-    "aco": MissionSpec(planner="aco", assign=stop_search.DEFAULT_ASSIGN, stop="search"),
-    "ours": MissionSpec(planner="exact", assign="best", stop="search"),
-    "global": MissionSpec(planner=None, assign="best", stop="global"),
-}
-#: The mission when nothing is chosen: the paper's TDO.
-DEFAULT = METHODS["tdo"]
-
-
-def method_name(spec: MissionSpec) -> str:
-    """The paper's name of a combination, else ``planner+assign+stop`` (``assign+global``)."""
-    for name, s in METHODS.items():
-        if s == spec:
-            return name
-    return "+".join(p for p in (spec.planner, spec.assign, spec.stop) if p is not None)
-
-
-def usable(kind: str) -> tuple[str, ...]:
-    """The registered methods of ``kind`` a mission can use: those not ``bound_only``
-    (plus ``straight`` for planners)."""
-    names = registry.names(kind, without="bound_only")
-    return (STRAIGHT, *names) if kind == "planner" else names
+log = get_logger(__name__)
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -127,39 +73,25 @@ class Flight:
     plan: PathResult | None
 
 
-def planner_settings_for(scenario: Scenario, planner: str, settings=None, *, time_limit: float | None = None):
-    """The planner's settings: ``settings``, or its defaults with the scenario's ``phi``
-    (as ``uavfog plan``); with ``time_limit`` as its own limit when it takes one."""
-    spec = registry.get("planner", planner)
-    cls = spec.settings_class()
-    if cls is None:
-        return settings
-    if settings is None:
-        settings = cls(**({"phi": scenario.params.phi} if "phi" in {f.name for f in fields(cls)} else {}))
-    if time_limit is None or not takes_time_limit(cls):
-        return settings  # a planner without a time limit runs to its end
-    return with_time_limit(settings, time_limit, method=planner)
-
-
-def flight_path(scenario: Scenario, planner: str, *, settings=None, rng=None, time_limit: float | None = None) -> Flight:
-    """Plan the path from the UAV start to the target MD (module doc); ``settings`` None: the
-    planner's defaults with the scenario's ``phi``."""
-    p = scenario.params
-    grid = scenario.grid
-    goal = scenario.mds[target_md(scenario)]
+def flight_path(request: MissionRequest) -> Flight:
+    """Fly from the UAV start to the target MD (module doc): the straight segment, or the
+    planner's path between the request's cells with what is left of the deadline as the
+    planner's own limit when it takes one."""
+    scenario, planner = request.scenario, request.spec.planner
+    grid, start, goal = scenario.grid, request.starts[0], request.target
     if planner == STRAIGHT:
         planned = None
-        path = np.stack([scenario.uav_start, goal])
-        R = trajectory_value(path, phi=p.phi, unit=grid.cell).R
+        path = np.stack([start, goal])
+        R = trajectory_value(path, phi=scenario.params.phi, unit=grid.cell).R
     else:
-        module = registry.load("planner", planner)
-        settings = planner_settings_for(scenario, planner, settings, time_limit=time_limit)
-        start_cell, goal_cell = grid.cell_of(scenario.uav_start), grid.cell_of(goal)
-        planned = module.plan(grid, tuple(start_cell.tolist()), tuple(goal_cell.tolist()), settings=settings, rng=rng)
+        settings = request.planner_settings
+        if settings is not None and takes_time_limit(type(settings)):
+            settings = within(settings, request.deadline, request.labels["time_limit"], planner)
+        planned = request.planner_spec.entry(grid, *request.cells, settings=settings, rng=request.seed)
         if planned.R is None:
             raise InfeasibleError(f"--planner {planner}: no path to the target MD within the planner's budget "
                                   f"(status {planned.status}); raise its budget or use the exact planner")
-        path = np.vstack([scenario.uav_start, np.asarray(planned.path, dtype=float).reshape(-1, 2), goal])
+        path = np.vstack([start, np.asarray(planned.path, dtype=float).reshape(-1, 2), goal])
         R = float(planned.R)
     legs = np.hypot(*np.diff(path, axis=0).T)
     crosses = bool(np.any(grid.segments_hit(path[:-1], path[1:])))
@@ -179,13 +111,13 @@ class MissionResult(Result):
     status: str = ""
     spec: MissionSpec
     flight: Flight
-    stop_result: stop_search.StopResult
+    stop_result: tdo.StopResult
     seed: int
     solve_time_s: float
 
     JSON_FIELDS: ClassVar[tuple] = (
         *(key if key in ("status", "message") else (key, f"stop_result.{attr}")
-          for key, attr in json_pairs(stop_search.StopResult.JSON_FIELDS)),
+          for key, attr in json_pairs(tdo.StopResult.JSON_FIELDS)),
         "path_R", "method", "solve_time_s", "planner", "assign", "stop_kind", "path_length_m", "path",
         "crosses_obstacles", "seed", "decision")
 
@@ -231,47 +163,39 @@ class MissionResult(Result):
         return self.stop_result.result.decision
 
 
-def check(scenario: Scenario, spec: MissionSpec, *, jobs: int = 1) -> None:
-    """What ``run`` refuses up front (module doc), as ``InputError`` naming the field."""
-    for kind, name, option in (("assignment", spec.assign, "assign"), ("planner", spec.planner, "planner")):
-        if name is None or name == STRAIGHT:
-            continue
-        if "bound_only" in registry.get(kind, name).capabilities:
-            raise InputError(f"{option}: {name!r} returns a bound, not a {'decision' if kind == 'assignment' else 'path'}; "
-                             f"a mission can use {', '.join(usable(kind))}")
-    check_jobs(jobs, "jobs")
-    if scenario.n_tasks == 0:
-        raise InputError("tasks: the batch is empty, so there is no target MD and nothing to serve")
-
-
-def run(scenario: Scenario, spec: MissionSpec = DEFAULT, *, settings=None, assign_settings=None, planner_settings=None,
-        rng=None, time_limit: float | None = None, jobs: int | None = None, callback=None):
-    """The mission ``spec`` on ``scenario`` (module doc); returns a ``MissionResult`` (stop
-    ``end``, ``search``) or a ``global_stop.GlobalResult`` (stop ``global``), both with ``L``,
-    ``status`` and ``to_json()`` (the docs/interface.md ``mission`` object).
-
-    ``settings``: the stop's settings (``tdo.TdoSettings`` for ``search``,
-    ``global_stop.GlobalSettings`` for ``global``; None: defaults); ``assign_settings``,
-    ``planner_settings``: the methods' settings objects (None: their defaults, the planner's
-    with the scenario's ``phi``). One seed (``rng``, drawn once when not an int) drives the
-    planner and every assignment solve. ``time_limit``: seconds for the whole call (module
-    doc); ``jobs``: worker processes of the stop search (None: ``settings.jobs``).
+def run(request: MissionRequest, *, callback=None):
+    """The mission of ``request`` (module doc) by its stop kind's flight (``FLIGHTS``): a
+    ``MissionResult`` (stop ``end``, ``search``) or a ``global_stop.GlobalResult`` (stop
+    ``global``), both with ``L``, ``status`` and ``to_json()`` (the docs/interface.md
+    ``mission`` object). The request's seed drives the planner and every assignment solve.
     ``callback``: a ``TdoRecord`` (path stops) or ``GlobalRecord`` (global) per solve."""
+    spec = request.spec
+    log.info("mission: %s (planner %s, assignment %s, stop %s) on %d tasks, seed %s, time limit %s; %s, %s, %s",
+             method_name(spec), spec.planner, spec.assign, spec.stop, request.scenario.n_tasks, request.seed,
+             request.deadline.limit, request.assign_settings, request.planner_settings, request.stop_settings)
+    result = FLIGHTS[spec.stop](request, callback)
+    log.info("mission: %s: status %s, L %s, %.3g s", method_name(spec), result.status, result.L, result.solve_time_s)
+    return result
+
+
+def fly_path(request: MissionRequest, callback=None) -> MissionResult:
+    """Stops ``end`` and ``search``: the planned path (``flight_path``), then the stop on it
+    (``formulations.mission.tdo.solve``)."""
     clock = Stopwatch()
-    deadline = Deadline(time_limit)
-    search_settings = settings if spec.stop == "search" and settings is not None else stop_search.TdoSettings()
-    if jobs is not None:
-        check(scenario, spec, jobs=jobs)
-        search_settings = replace(search_settings, jobs=jobs)
-    else:
-        check(scenario, spec, jobs=search_settings.jobs)
-    stop_settings = (settings or global_stop.GlobalSettings()) if spec.stop == "global" else search_settings
-    check_allocation(stop_settings, problem_sizes(scenario=scenario), f"stop {spec.stop!r}")
-    seed = replay_seed(rng)
-    if spec.stop == "global":
-        return global_stop.solve(scenario, assign=spec.assign, assign_settings=assign_settings, settings=settings,
-                                 rng=seed, callback=callback, deadline=deadline)
-    flight = flight_path(scenario, spec.planner, settings=planner_settings, rng=seed, time_limit=deadline.remaining())
-    stop = stop_search.solve(scenario, flight.path, assign=spec.assign, assign_settings=assign_settings,
-                             settings=search_settings, stop=spec.stop, rng=seed, callback=callback, deadline=deadline)
-    return MissionResult(spec=spec, flight=flight, stop_result=stop, seed=seed, solve_time_s=clock.elapsed())
+    spec = request.spec
+    flight = flight_path(request)
+    stop = tdo.solve(request.scenario, flight.path, assign=spec.assign, assign_settings=request.assign_settings,
+                     settings=request.stop_settings, stop=spec.stop, seed=request.seed, callback=callback,
+                     deadline=request.deadline)
+    return MissionResult(spec=spec, flight=flight, stop_result=stop, seed=request.seed, solve_time_s=clock.elapsed())
+
+
+def fly_global(request: MissionRequest, callback=None) -> global_stop.GlobalResult:
+    """Stop ``global``: the certified best stop anywhere (``formulations.mission.global_stop``)."""
+    return global_stop.solve(request.scenario, assign=request.spec.assign, assign_settings=request.assign_settings,
+                             settings=request.stop_settings, seed=request.seed, callback=callback,
+                             deadline=request.deadline)
+
+
+#: How each stop kind (``STOPS``) flies its request.
+FLIGHTS = {"end": fly_path, "search": fly_path, "global": fly_global}

@@ -1,6 +1,6 @@
 """The stop search on a planned path (the mission's stop kinds ``search`` and ``end``): TDO,
 the paper's Algorithm 3 (travel distance optimisation), with an exact fast search
-(docs/model.md section 7, docs/tdo.md). The paper's method ``tdo`` (``formulations.mission.run.METHODS``)
+(docs/model.md section 7, docs/tdo.md). The paper's method ``tdo`` (``formulations.mission.request.METHODS``)
 is the straight path with this search.
 
 This module is the stop search's entry point (``solve``) and keeps the public names of the
@@ -21,7 +21,6 @@ import numpy as np
 from formulations import registry
 from formulations.core import flight
 from formulations.core.model import Scenario
-from formulations.core.result import make_rng
 from formulations.core.scenario import target_md
 from formulations.mission.bounds import BOUNDS, SAFETY, Bounder, cheap_bound
 from formulations.mission.search import (
@@ -43,10 +42,8 @@ from formulations.mission.slots import SlotLinks, slot_positions
 DEFAULT_ASSIGN = "ca"
 #: The least time limit handed to a solve (s): time limits must be positive.
 MIN_TIME_LIMIT = 1e-3
-#: The stop kinds on a planned path: the stop search, or the path's end.
-PATH_STOPS = ("search", "end")
 
-__all__ = ["DEFAULT_ASSIGN", "PATH_STOPS", "BOUNDS", "SAFETY", "SEARCHES", "Bounder", "SlotLinks", "StopResult", "TdoRecord", "TdoSettings",
+__all__ = ["DEFAULT_ASSIGN", "BOUNDS", "SAFETY", "SEARCHES", "Bounder", "SlotLinks", "StopResult", "TdoRecord", "TdoSettings",
            "certified_objective", "cheap_bound", "end_only", "flight_energy", "movement_energy", "scan", "search",
            "SlotSolver", "slot_positions", "slot_solver", "solve", "stop_cost"]
 
@@ -110,22 +107,17 @@ def slot_solver(assign: str, scenario: Scenario, *, settings=None, seed: int, de
 
 
 def solve(scenario: Scenario, path=None, *, assign: str = DEFAULT_ASSIGN, assign_settings=None,
-          settings: TdoSettings | None = None, stop: str = "search", rng=None, callback=None,
+          settings: TdoSettings | None = None, stop: str = "search", seed: int, callback=None,
           deadline: Deadline = NEVER) -> StopResult:
     """The mission's stop point on ``path`` (default: the straight segment from the UAV
     start to the target MD) with the registered assignment method ``assign``.
 
     ``stop``: ``search`` (the stop search of ``settings.search``) or ``end`` (only the path's
-    end, and its start for ``L_start``, are solved: methods without TDO). ``rng`` gives the
-    one seed used at every slot (drawn once from ``make_rng`` when not an int). Past
-    ``deadline`` the best slot solved so far, status ``time_limit``.
+    end, and its start for ``L_start``, are solved: methods without TDO), as a
+    ``MissionSpec`` holds it. ``seed``: the one seed used at every slot. Past ``deadline``
+    the best slot solved so far, status ``time_limit``.
     """
-    if stop not in PATH_STOPS:
-        raise ValueError(f"stop must be one of {PATH_STOPS}, got {stop!r}")
     settings = settings or TdoSettings()
-    gen, seed = make_rng(rng)
-    if seed is None:
-        seed = int(gen.integers(2**63 - 1))
     if path is None:
         path = np.stack([scenario.uav_start, scenario.mds[target_md(scenario)]])
     slots = slot_positions(path, scenario.params.v_max, scenario.params.L)

@@ -29,6 +29,7 @@ import math
 import numpy as np
 from gymnasium import spaces
 
+from formulations import request as requests
 from formulations.assignment import nlp
 from formulations.core.errors import InputError
 from formulations.core.feasibility import allowed_sites
@@ -149,9 +150,7 @@ class AssignEnv(UavfogEnv):
         ``S_best`` (re-evaluated) and the gaps of ``S`` to both (cached per position)."""
         key = (CERTIFIED, tuple(self.q.tolist()))
         if key not in self._cache.solves:
-            from formulations import registry
-
-            res = registry.load("assignment", CERTIFIED).solve(self.scenario, at=self.q, rng=self.solver_seed)
+            res = requests.solve(requests.resolve_solve(self.scenario, CERTIFIED, at=self.q, seed=self.solver_seed))
             self._cache.solves[key] = (float(res.lower_bound), float(certified_objective(self.scenario, res, self.q)))
         lb, best = self._cache.solves[key]
         return {"lower_bound": lb, "S_best": best, "gap": float(S / best - 1.0) if best > 0 else float(S - best),

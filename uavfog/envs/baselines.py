@@ -7,7 +7,7 @@ reset (``env`` unwrapped, or any wrapper of a ``StopEnv``).
 - ``target_policy``: the paper's CA mission on the grid: fly a shortest grid path to the cell
   of the target MD (docs/model.md section 7) and stop there;
 - ``tdo_policy``: the paper's TDO with the certified assignment: the stop search on the
-  straight segment to the target (``formulations.mission.tdo.solve`` with ``best``) gives
+  straight segment to the target (the mission straight + ``best`` + search) gives
   the stop point ``q(t*)``; stop at once when ``t* = 0``, else fly a shortest grid path to
   the reachable free cell nearest ``q(t*)`` (the straight segment ignores obstacles, so
   ``q(t*)`` may lie in a blocked cell) and stop there;
@@ -18,9 +18,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from formulations import registry
 from formulations.core.scenario import target_md
-from formulations.mission import tdo
+from formulations.mission import run as mission
+from formulations.mission.request import STRAIGHT, MissionSpec, resolve_mission
 from formulations.paths.exact import octile_distances, octile_path
 from uavfog.envs.stop import STOP
 from uavfog.envs.world import MOVES
@@ -78,7 +78,8 @@ def target_policy(env) -> PathPolicy:
 def tdo_policy(env) -> PathPolicy:
     """To the TDO stop with ``best`` (module doc)."""
     base = env.unwrapped
-    res = tdo.solve(base.scenario, assign="best", rng=base.solver_seed)
+    spec = MissionSpec(planner=STRAIGHT, assign="best", stop="search")
+    res = mission.run(resolve_mission(base.scenario, spec, seed=base.solver_seed))
     if res.t_stop == 0:
         return PathPolicy(np.array(base._cell0)[None])
     return path_to(env, nearest_reachable_cell(env, res.stop))

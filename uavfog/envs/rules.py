@@ -24,7 +24,7 @@ from gymnasium import spaces
 
 from formulations import registry
 from formulations.core.errors import InputError
-from formulations.mission.run import usable
+from formulations.mission.request import usable
 
 
 def checked_action(space: spaces.Space, action):

@@ -31,6 +31,8 @@ from formulations.core import flight
 from formulations.core.errors import InputError
 from formulations.core.scenario import target_md
 from formulations.mission import global_stop
+from formulations.mission import run as mission
+from formulations.mission.request import resolve_mission
 from formulations.mission.search import certified_objective
 from formulations.mission.tdo import slot_solver
 from uavfog.envs import field
@@ -253,7 +255,8 @@ class StopEnv(UavfogEnv):
     def certificate_of_scenario(self) -> global_stop.GlobalResult:
         """The certified global stop point of the episode's scenario (computed once per scenario)."""
         if self._cache.certificate is None:
-            self._cache.certificate = global_stop.solve(self.scenario, assign=CERTIFIED, rng=self.solver_seed)
+            request = resolve_mission(self.scenario, "global", assign=CERTIFIED, seed=self.solver_seed)
+            self._cache.certificate = mission.run(request)
         return self._cache.certificate
 
     # -- observation, info, render ------------------------------------------------------------
