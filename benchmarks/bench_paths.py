@@ -110,7 +110,7 @@ def pathfinding_astar(grid: Grid):
 def exact_speed(name: str) -> list[str]:
     grid, rows = longest_rows(name)
     _, build = timed(paths_exact.cell_graph, grid)
-    _, warm = timed(paths_exact.plan, grid, rows[-1].start, rows[-1].goal, settings=paths_exact.ExactSettings(octile=True))
+    _, warm = timed(paths_exact.plan, grid, rows[-1].start, rows[-1].goal, settings=paths_exact.ExactPathSettings(octile=True))
     nx_query, nx_build = networkx_astar(grid)
     pf_query, pf_build = pathfinding_astar(grid)
     lines = [f"{name}: graph build exact {build:.2f} s (+ first query {warm:.2f} s: per-grid component labels, "
@@ -118,7 +118,7 @@ def exact_speed(name: str) -> list[str]:
     lines.append(f"  {'optimal':>10} {'exact s':>8} {'nx A* s':>8} {'pf A* s':>8} {'x nx':>6} {'x pf':>6}  same length")
     ratios = []
     for r in rows:
-        ours, t_ours = timed(paths_exact.plan, grid, r.start, r.goal, settings=paths_exact.ExactSettings(octile=True))
+        ours, t_ours = timed(paths_exact.plan, grid, r.start, r.goal, settings=paths_exact.ExactPathSettings(octile=True))
         nx_len, t_nx = timed(nx_query, r.start, r.goal)
         pf_len, t_pf = timed(pf_query, r.start, r.goal)
         same = all(abs(v - r.optimal_length) < 1e-6 for v in (ours.length, nx_len, pf_len))
@@ -274,7 +274,7 @@ def aco_gap(instances, recorder: Recorder) -> list[str]:
     for k, (grid, s, g) in enumerate(instances):
         exact = paths_exact.plan(grid, s, g)
         res, t = timed(aco.plan, grid, s, g, rng=k)
-        recorder.add(k, exact, paths_exact.ExactSettings())
+        recorder.add(k, exact, paths_exact.ExactPathSettings())
         recorder.add(k, res, aco.AcoSettings())
         gaps.append(res.R / exact.R - 1)
         times.append(t)

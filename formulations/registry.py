@@ -316,7 +316,7 @@ _builtin("best", "assignment", "formulations.assignment.best", "BestSettings", "
          summary="relaxation, rounding, exact and polish: the best certified answer")
 _builtin("aco", "planner", "heuristics.paths.aco", "AcoSettings", "stochastic", "paper",
          summary="ant colony on the grid, objective R (paper Algorithm 2)")
-_builtin("exact", "planner", "formulations.paths.exact", "ExactSettings", "exact",
+_builtin("exact", "planner", "formulations.paths.exact", "ExactPathSettings", "exact",
          summary="exact minimum of R over 8-connected grid paths")
 _builtin("ompl", "planner", "heuristics.paths.ompl", "OmplSettings", "stochastic",
          summary="OMPL grid-free planners (BIT*, RRT*, Informed RRT*)")

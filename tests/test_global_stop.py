@@ -15,7 +15,7 @@ from formulations.core.model import Scenario, links
 from formulations.core.scenario import preset_params
 from formulations.core.termination import Termination
 from formulations.mission import global_stop as gs
-from formulations.mission.tdo import movement_energy
+from formulations.core.flight import slot_energy
 from heuristics.assignment import ca
 from compare.testing import make_scenario
 from tests.support import FAST_CA, run_cli_json
@@ -62,7 +62,7 @@ def scan(scen, assign, settings=None, rng=0):
 
     module = registry.load("assignment", assign)
     a, p = scen.grid.cell, scen.params
-    E = p.eps * movement_energy(scen)
+    E = p.eps * slot_energy(scen.params)
     lengths = reference_lengths(scen)
 
     def S(q):
@@ -169,7 +169,7 @@ def test_result_path_reaches_the_stop_with_length_l():
     np.testing.assert_allclose(res.path[-1], res.stop)
     assert res.path_length_m == pytest.approx(reference_lengths(scen)[res.stop_cell], rel=1e-12)
     assert res.t_stop == math.ceil(res.path_length_m / (scen.params.v_max * scen.params.L) - 1e-9)
-    assert res.flight_energy == pytest.approx(scen.params.eps * res.t_stop * movement_energy(scen))
+    assert res.flight_energy == pytest.approx(scen.params.eps * res.t_stop * slot_energy(scen.params))
     assert res.L == pytest.approx(res.S + res.flight_energy)
     assert not np.any(scen.grid.segments_hit(res.path[1:-1], res.path[2:], closed=True))
 

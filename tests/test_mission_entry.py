@@ -196,7 +196,7 @@ def test_a_mission_plans_with_the_scenarios_phi():
     grid = scen.grid
     start = tuple(grid.cell_of(scen.uav_start).tolist())
     goal = tuple(grid.cell_of(scen.mds[target_md(scen)]).tolist())
-    with_phi = exact.plan(grid, start, goal, settings=exact.ExactSettings(phi=6.0)).R
+    with_phi = exact.plan(grid, start, goal, settings=exact.ExactPathSettings(phi=6.0)).R
     assert with_phi != exact.plan(grid, start, goal).R  # the scenario's phi matters here
     assert mission.flight_path(resolve_mission(scen, MissionSpec(planner="exact", assign="ca", stop="end"), seed=0)).R == with_phi
 

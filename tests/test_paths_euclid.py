@@ -117,7 +117,7 @@ def test_bound_chain_on_a_real_map():
     grid = load_movingai(MOVINGAI / "Berlin_0_256.map")
     start, goal = (10, 10), (200, 180)
     bound = pu.plan(grid, start, goal)
-    exact = pe.plan(grid, start, goal, settings=pe.ExactSettings(octile=True))
+    exact = pe.plan(grid, start, goal, settings=pe.ExactPathSettings(octile=True))
     assert bound.length <= exact.length
     assert bound.length >= np.hypot(190, 170)
     assert not np.any(pu.Sight(grid).blocked(bound.path[:-1], bound.path[1:]))
@@ -219,7 +219,7 @@ def test_never_above_exact_or_ompl_paths():
         start, goal = connected_pair(rng, grid, 10, 30)
         bound = pu.plan(grid, start, goal).length
         assert bound <= pe.plan(grid, start, goal).length + 1e-9
-        assert bound <= pe.plan(grid, start, goal, settings=pe.ExactSettings(octile=True)).length + 1e-9
+        assert bound <= pe.plan(grid, start, goal, settings=pe.ExactPathSettings(octile=True)).length + 1e-9
         ompl = po.plan(grid, start, goal, settings=po.OmplSettings(termination=Termination(time_limit=30.0, max_iterations=8000)), rng=1)
         assert ompl.length is not None and bound <= ompl.length + 1e-9
 

@@ -45,7 +45,7 @@ def test_octile_plan_matches_movingai_on_berlin_512():
     rows = rows[:: len(rows) // 50][:50]  # every bucket, short to long
     assert len(rows) == 50
     for r in rows:
-        res = pe.plan(grid, r.start, r.goal, settings=pe.ExactSettings(octile=True))
+        res = pe.plan(grid, r.start, r.goal, settings=pe.ExactPathSettings(octile=True))
         assert res.length == pytest.approx(r.optimal_length, abs=1e-6)
         assert_grid_path(grid, res.path, r.start, r.goal)
         assert_scored(res, grid)
@@ -94,9 +94,9 @@ def test_heading_aware_r_equals_brute_force_on_tiny_grids(seed, phi):
         expected = brute_force_min_r(grid, start, goal, phi)
         if not np.isfinite(expected):
             with pytest.raises(InfeasibleError):
-                pe.plan(grid, start, goal, settings=pe.ExactSettings(phi=phi))
+                pe.plan(grid, start, goal, settings=pe.ExactPathSettings(phi=phi))
             continue
-        res = pe.plan(grid, start, goal, settings=pe.ExactSettings(phi=phi))
+        res = pe.plan(grid, start, goal, settings=pe.ExactPathSettings(phi=phi))
         assert res.R == pytest.approx(expected, abs=1e-9), (start, goal)
         assert_grid_path(grid, res.path, start, goal)
         assert_scored(res, grid, phi)
@@ -109,8 +109,8 @@ def test_r_is_at_least_octile_length_and_turns_never_pay_off_with_phi_zero():
     for _ in range(5):
         grid = paper_grid(rng)
         start, goal = connected_pair(rng, grid)
-        octile = pe.plan(grid, start, goal, settings=pe.ExactSettings(octile=True, phi=0.0))
-        heading = pe.plan(grid, start, goal, settings=pe.ExactSettings(phi=0.0))
+        octile = pe.plan(grid, start, goal, settings=pe.ExactPathSettings(octile=True, phi=0.0))
+        heading = pe.plan(grid, start, goal, settings=pe.ExactPathSettings(phi=0.0))
         # phi = 0: every turn costs exactly 1, so R = length + turns.
         assert heading.R == pytest.approx(heading.length + heading.turns)
         assert heading.R >= octile.length - 1e-9

@@ -98,7 +98,7 @@ def test_tighten_never_lengthens_and_stays_flyable():
     start, goal = connected_pair(rng, grid, 10, 25)
     from formulations.paths import exact as pe
 
-    cells = pe.plan(grid, start, goal, settings=pe.ExactSettings(octile=True)).path / grid.cell
+    cells = pe.plan(grid, start, goal, settings=pe.ExactPathSettings(octile=True)).path / grid.cell
     taut = tighten(grid, cells)
     length = lambda p: np.sum(np.hypot(*np.diff(p, axis=0).T))  # noqa: E731
     assert length(taut) < length(cells) - 1e-6

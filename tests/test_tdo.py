@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from formulations.assignment import exact
+from formulations.core import flight
 from formulations.core.model import links
 from formulations.core.result import SolveResult
 from heuristics.assignment import ca, ran
@@ -200,7 +201,7 @@ def test_solve_is_reproducible_and_consistent():
     b = tdo.solve(scen, assign="ca", assign_settings=FAST_CA, seed=5)
     assert (a.t_stop, a.L) == (b.t_stop, b.L)
     assert a.L == a.S + a.flight_energy
-    assert a.flight_energy == tdo.flight_energy(scen, a.t_stop)
+    assert a.flight_energy == flight.flight_energy(scen.params, a.t_stop)
 
 
 @pytest.mark.slow

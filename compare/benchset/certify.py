@@ -76,8 +76,8 @@ def _assignment(inst: Instance) -> dict:
 def _path(inst: Instance) -> dict:
     grid = map_grid(inst.recipe["map"])
     start, goal = inst.recipe["start"], inst.recipe["goal"]
-    octile = exact_planner.plan(grid, start, goal, settings=exact_planner.ExactSettings(octile=True))
-    opt = exact_planner.plan(grid, start, goal, settings=exact_planner.ExactSettings(phi=PATH_PHI))
+    octile = exact_planner.plan(grid, start, goal, settings=exact_planner.ExactPathSettings(octile=True))
+    opt = exact_planner.plan(grid, start, goal, settings=exact_planner.ExactPathSettings(phi=PATH_PHI))
     bound = euclid.plan(grid, start, goal)
     cells = grid.cell_of(np.asarray(opt.path)).tolist()
     return {
@@ -110,5 +110,5 @@ def deep_bound(inst: Instance) -> float:
     if inst.kind == "path":
         grid = map_grid(inst.recipe["map"])
         return float(exact_planner.plan(grid, inst.recipe["start"], inst.recipe["goal"],
-                                        settings=exact_planner.ExactSettings(phi=PATH_PHI)).R)
+                                        settings=exact_planner.ExactPathSettings(phi=PATH_PHI)).R)
     return float(global_stop.solve(build_scenario(inst.recipe), assign="best", rng=CERT_SEED).lower_bound)

@@ -19,7 +19,6 @@ from __future__ import annotations
 import numpy as np
 
 from formulations import registry
-from formulations.core import flight
 from formulations.core.model import Scenario
 from formulations.core.scenario import target_md
 from formulations.mission.bounds import BOUNDS, SAFETY, Bounder, cheap_bound
@@ -44,18 +43,8 @@ DEFAULT_ASSIGN = "ca"
 MIN_TIME_LIMIT = 1e-3
 
 __all__ = ["DEFAULT_ASSIGN", "BOUNDS", "SAFETY", "SEARCHES", "Bounder", "SlotLinks", "StopResult", "TdoRecord", "TdoSettings",
-           "certified_objective", "cheap_bound", "end_only", "flight_energy", "movement_energy", "scan", "search",
+           "certified_objective", "cheap_bound", "end_only", "scan", "search",
            "SlotSolver", "slot_positions", "slot_solver", "solve", "stop_cost"]
-
-
-def movement_energy(scenario: Scenario) -> float:
-    """``E_u``, the energy of one flying slot (``formulations.core.flight.slot_energy``)."""
-    return flight.slot_energy(scenario.params)
-
-
-def flight_energy(scenario: Scenario, t: int) -> float:
-    """The weighted flight term of t slots, ``eps t E_u`` (``formulations.core.flight.flight_energy``)."""
-    return flight.flight_energy(scenario.params, t)
 
 
 class SlotSolver:

@@ -77,7 +77,7 @@ HEADING_COST = 2.0
 
 
 @dataclass(frozen=True, kw_only=True)
-class ExactSettings(Settings):
+class ExactPathSettings(Settings):
     """``octile``: minimize pure 8-connected length (no turn cost); ``phi``: turn exponent of R;
     ``termination.time_limit``: seconds for the whole call (module doc), None for none."""
 
@@ -152,12 +152,12 @@ def octile_distances(grid: Grid, sources, *, limit: float = np.inf) -> np.ndarra
     return dist.reshape(len(src), grid.width, grid.height)
 
 
-def plan(grid: Grid, start, goal, *, settings: ExactSettings | None = None, rng=None) -> PathResult:
+def plan(grid: Grid, start, goal, *, settings: ExactPathSettings | None = None, rng=None) -> PathResult:
     """The exact optimum (status "optimal") of R, or of octile length with ``settings.octile``.
 
     ``rng`` is accepted for the common planner signature and unused (deterministic).
     """
-    settings = settings or ExactSettings()
+    settings = settings or ExactPathSettings()
     started = time.perf_counter()
     deadline = Deadline(settings.termination.time_limit)
     start, goal = validate_endpoints(grid, start, goal)

@@ -33,7 +33,7 @@ from formulations.core.ranges import Range
 from formulations.core.settings import Rule, Settings, setting
 from formulations.core.termination import CONVERGING, Termination
 from heuristics.assignment.encoding import Problem, random_channels
-from heuristics.assignment.swarm import Progress
+from heuristics.assignment.swarm import RunLog
 
 #: The largest population (``pop_size``), as PSO's swarm.
 MAX_POPULATION = 100_000
@@ -112,15 +112,15 @@ def solve(scenario: Scenario, *, at=None, settings: GaSettings | None = None, rn
     generation the selection, crossover, mutation and the repair's random choices.
     """
     settings = settings or GaSettings()
-    progress = Progress(settings, callback)
+    run_log = RunLog(settings, callback)
     gen, seed = make_rng(rng)
     link = links(scenario, at)
     problem = Problem(scenario, link, random_channels(scenario, gen), gen)
     allowed = allowed_sites(scenario, link).astype(float)
     P = settings.pop_size
-    cut = progress.too_slow(scenario, link, P)
+    cut = run_log.too_slow(scenario, link, P)
     if cut is not None:
-        return progress.result("ga", scenario, link, cut, seed, {"channels": problem.channels.tolist()})
+        return run_log.result("ga", scenario, link, cut, seed, {"channels": problem.channels.tolist()})
 
     sites = random_sites(scenario, link, gen, P)
     reals = gen.random((P, problem.n_reals))
@@ -128,7 +128,7 @@ def solve(scenario: Scenario, *, at=None, settings: GaSettings | None = None, rn
     g = int(np.argmin(fit))
     best_fit, best = fit[g], decisions[g]
     n_children = P - settings.n_elites
-    while not progress.record(best_fit, len(fit) if not progress.history else n_children):
+    while not run_log.record(best_fit, len(fit) if not run_log.history else n_children):
         child_sites, child_reals = offspring(sites, reals, fit, allowed, n_children, settings, gen)
         child_fit, decisions = problem.fitness(child_sites, child_reals)
         m = int(np.argmin(child_fit))
@@ -138,4 +138,4 @@ def solve(scenario: Scenario, *, at=None, settings: GaSettings | None = None, rn
         sites = np.concatenate([sites[elite], child_sites])
         reals = np.concatenate([reals[elite], child_reals])
         fit = np.concatenate([fit[elite], child_fit])
-    return progress.result("ga", scenario, link, best, seed, {"channels": problem.channels.tolist()})
+    return run_log.result("ga", scenario, link, best, seed, {"channels": problem.channels.tolist()})

@@ -39,7 +39,7 @@ from formulations.core.settings import Settings, setting
 from formulations.core.termination import CONVERGING, Termination
 from heuristics.assignment import replay
 from heuristics.assignment.encoding import ChannelRule, Problem, random_channels
-from heuristics.assignment.swarm import Progress
+from heuristics.assignment.swarm import RunLog
 
 #: The weights of the velocity update (IP, AP1, AP2).
 WEIGHT = Range(lo=0.0, hi=10.0)
@@ -136,15 +136,15 @@ def run(scenario: Scenario, *, at, settings: PsoSettings, rng, callback: Callbac
     decisions (P, ...) and fitness (P,)), in order (``heuristics.assignment.replay``).
     ``memo`` (``encoding.DecodeMemo``) reuses the decoded populations of earlier runs.
     """
-    progress = Progress(settings, callback)
+    run_log = RunLog(settings, callback)
     gen, seed = make_rng(rng)
     link = links(scenario, at)
     problem = Problem(scenario, link, random_channels(scenario, gen), gen, channel_rule, memo)
     n_site = scenario.n_tasks * (3 if settings.partial else 1)
     P, D = settings.n_particles, n_site + problem.n_reals
-    cut = progress.too_slow(scenario, link, P)
+    cut = run_log.too_slow(scenario, link, P)
     if cut is not None:
-        return progress.result(method, scenario, link, cut, seed, {"channels": problem.channels.tolist()})
+        return run_log.result(method, scenario, link, cut, seed, {"channels": problem.channels.tolist()})
 
     def fitness(x):
         fit, decisions = problem.fitness(sites_from_positions(x[:, :n_site], settings.partial), x[:, n_site:])
@@ -158,7 +158,7 @@ def run(scenario: Scenario, *, at, settings: PsoSettings, rng, callback: Callbac
     pbest, pbest_fit = x.copy(), fit
     g = int(np.argmin(pbest_fit))
     best = decisions[g]
-    while not progress.record(pbest_fit[g], P):
+    while not run_log.record(pbest_fit[g], P):
         v = velocity(v, x, pbest, pbest[g], gen, inertia=settings.inertia, c1=settings.c1, c2=settings.c2, v_max=settings.v_max)
         x, v = move(x, v)
         fit, decisions = fitness(x)
@@ -167,7 +167,7 @@ def run(scenario: Scenario, *, at, settings: PsoSettings, rng, callback: Callbac
         m, improved = leader(pbest_fit, best_fit)
         if improved:
             g, best = m, decisions[m]
-    return progress.result(method, scenario, link, best, seed, {"channels": problem.channels.tolist()})
+    return run_log.result(method, scenario, link, best, seed, {"channels": problem.channels.tolist()})
 
 
 def replayable(settings: PsoSettings) -> bool:

@@ -21,7 +21,7 @@ from formulations.core.result import Callback, IterationRecord, SolveResult, Sto
 POPULATION_COST = 8.0
 
 
-class Progress:
+class RunLog:
     """History, evaluation count and callback of one run; ``record`` once per iteration.
     ``settings``: the method's (its ``termination``)."""
 
