@@ -31,7 +31,7 @@ import math
 from pathlib import Path
 
 from formulations.core.result import json_value
-from formulations.mission.request import METHODS
+from formulations.mission.request import combinations
 
 CLAIMS = (
     {"id": "convergence", "figure": "fig3", "paper": "PSO converges in about 25 iterations, GA in about 35",
@@ -387,9 +387,10 @@ def _global_section(g: dict) -> list[str]:
             lines.append(f"| {layout} | {m.upper()} | {v['n']} | {_pct(r['median'])} [{_pct(r['q25'])}, {_pct(r['q75'])}] | "
                          f"{d['median']:.4g} | {_pct(r['max'])} | {v['n_below']} of {v['n']} | "
                          f"{_pct(v['max_below_rel']) if v['n_below'] else '-'} | {v['n_below_crossing'] if v['n_below'] else '-'} |")
+    named = combinations()
     lines += ["", "Missions (docs/interface.md section 6): " + "; ".join(
-        f"{m.upper()} = planner {METHODS[m].planner}, assignment {METHODS[m].assign}, "
-        f"stop {STOP_WORDS[METHODS[m].stop]}" for m in GLOBAL_MISSIONS) + "."]
+        f"{m.upper()} = planner {named[m].planner}, assignment {named[m].assign}, "
+        f"stop {STOP_WORDS[named[m].stop]}" for m in GLOBAL_MISSIONS) + "."]
     bad = g["lb_above_L"]
     lines += ["", f"- certified lower bound <= L_glob: {'holds in every run' if not bad else f'VIOLATED in {len(bad)} runs: {bad[:5]}'}", ""]
     return lines

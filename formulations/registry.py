@@ -219,7 +219,7 @@ def unregister(kind: str, name: str) -> None:
 
 def get(kind: str, name: str) -> MethodSpec:
     """The spec of ``name``; InputError naming the choices if unknown (the CLI adds its option)."""
-    _load_entry_points()
+    load_plugins()
     spec = _TABLE.get((kind, name))
     if spec is None:
         broken = [f"plug-in {d!r}: {why}" for (d, ep), why in BROKEN.items() if ep == name]
@@ -239,7 +239,7 @@ def names(kind: str, *, capability: str | None = None, without: str | None = Non
 def specs(kind: str) -> tuple[MethodSpec, ...]:
     if kind not in KINDS:
         raise InputError(f"kind must be one of {KINDS}, got {kind!r}")
-    _load_entry_points()
+    load_plugins()
     return tuple(s for (k, _), s in _TABLE.items() if k == kind)
 
 
@@ -255,7 +255,7 @@ def load(kind: str, name: str) -> Method:
 BROKEN: dict[tuple[str, str], str] = {}
 
 
-def _load_entry_points() -> None:
+def load_plugins() -> None:
     """Register what installed packages declare in ``uavfog.methods`` (once).
 
     A broken entry point (its import fails, it names something that is not a
@@ -298,14 +298,6 @@ def _builtin(name, kind, module, settings, *caps, summary=""):
     register(MethodSpec(name=name, kind=kind, module=module, settings=settings, capabilities=frozenset(caps), summary=summary))
 
 
-_builtin("ran", "assignment", "heuristics.assignment.ran", "RanSettings", "stochastic", "paper",
-         summary="random sites, channels, powers, frequencies (paper RAN)")
-_builtin("ga", "assignment", "heuristics.assignment.ga", "GaSettings", "stochastic", "paper",
-         summary="genetic algorithm, random channels (paper GA)")
-_builtin("pso", "assignment", "heuristics.assignment.pso", "PsoSettings", "stochastic", "paper", "replay",
-         summary="particle swarm, random channels (paper Algorithm 1)")
-_builtin("ca", "assignment", "heuristics.assignment.ca", "CaSettings", "stochastic", "paper", "replay",
-         summary="PSO with the Gamma channel rule (paper CA)")
 _builtin("relax", "assignment", "formulations.assignment.relax", "RelaxSettings", "lower_bound", "bound_only",
          summary="convex relaxation: a certified lower bound and its rounding")
 _builtin("exact", "assignment", "formulations.assignment.exact", "ExactSettings", "lower_bound", "exact",
@@ -314,11 +306,7 @@ _builtin("nlp", "assignment", "formulations.assignment.nlp", "NlpSettings", "sto
          summary="CasADi/IPOPT over powers, frequencies and channels at fixed sites")
 _builtin("best", "assignment", "formulations.assignment.best", "BestSettings", "lower_bound", "exact",
          summary="relaxation, rounding, exact and polish: the best certified answer")
-_builtin("aco", "planner", "heuristics.paths.aco", "AcoSettings", "stochastic", "paper",
-         summary="ant colony on the grid, objective R (paper Algorithm 2)")
 _builtin("exact", "planner", "formulations.paths.exact", "ExactPathSettings", "exact",
          summary="exact minimum of R over 8-connected grid paths")
-_builtin("ompl", "planner", "heuristics.paths.ompl", "OmplSettings", "stochastic",
-         summary="OMPL grid-free planners (BIT*, RRT*, Informed RRT*)")
 _builtin("euclid", "planner", "formulations.paths.euclid", "EuclidSettings", "lower_bound", "exact", "bound_only",
          summary="Euclidean shortest path among the obstacle cells: a lower bound on any path's length")

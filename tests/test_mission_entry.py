@@ -19,11 +19,11 @@ from formulations.core.scenario import target_md
 from formulations.mission import global_stop as gs
 from formulations.mission import run as mission
 from formulations.mission import tdo
-from formulations.mission.request import DEFAULT, METHODS, STOPS, STRAIGHT, MissionSpec, resolve_mission, usable
+from formulations.mission.request import STOPS, STRAIGHT, MissionSpec, combinations, default, resolve_mission, usable
 from formulations.mission.slots import SlotLinks, count_pieces, slot_positions
 from formulations.paths import exact
 from compare.testing import make_scenario
-from tests.support import fly, run_cli_json
+from tests.support import fly, run_cli_json, run_process
 
 ROOT = Path(__file__).resolve().parents[1]
 EIGHT = {"S": 800.0, "G": 8, "N_o_min": 10, "N_o_max": 10}
@@ -58,8 +58,43 @@ def test_every_stop_kind_runs_through_run(stop):
     assert res.L == direct.L and res.to_json()["stop_kind"] == stop
 
 
-def test_the_default_mission_is_the_papers_tdo():
-    assert DEFAULT == METHODS["tdo"] and DEFAULT.assign == tdo.DEFAULT_ASSIGN
+def test_the_default_mission_is_the_papers_tdo_registered_by_the_heuristics():
+    """formulations' own combinations name only its methods; the paper's come with the
+    heuristics' entry point, which makes TDO (straight path, CA, the stop search) the default."""
+    from formulations.mission import request
+    from heuristics import methods
+
+    assert default() == combinations()["tdo"] == MissionSpec(planner=STRAIGHT, assign="ca", stop="search")
+    own = {name: spec for name, spec in request._COMBINATIONS.items() if name in ("ours", "global")}
+    assert all(registry.get("assignment", s.assign).module.startswith("formulations.") for s in own.values())
+    assert {s.name for s in methods.SPECS} >= {"ran", "ga", "pso", "ca", "aco", "ompl"}
+    assert not any(spec.module.startswith("heuristics.") for spec in registry.specs("assignment")
+                   if spec not in methods.SPECS)
+
+
+#: A mission run where the heuristics cannot be imported: formulations alone.
+_WITHOUT_HEURISTICS = r"""
+import sys
+sys.modules["heuristics"] = None
+from formulations import registry
+from formulations.mission import run
+from formulations.mission.request import combinations, default, resolve_mission
+print(default(), sorted(combinations()), [n for k in registry.KINDS for n in registry.names(k)], sep="\n")
+res = run.run(resolve_mission(sys.argv[1], seed=0))
+print(res.status, res.to_json()["method"])
+"""
+
+
+def test_formulations_runs_its_own_default_mission_without_the_heuristics(tmp_path):
+    """Without the heuristics the default is ``ours`` (formulations' methods only) and it runs."""
+    path = tmp_path / "s.json"
+    sc.save(make_scenario("small", 4, **EIGHT), path)
+    proc = run_process("-c", _WITHOUT_HEURISTICS, path, ok=True)
+    spec, names, methods, flown = proc.stdout.strip().splitlines()
+    assert spec == repr(MissionSpec(planner="exact", assign="best", stop="search"))
+    assert names == repr(["global", "ours"])
+    assert not set(eval(methods)) & {"ran", "ga", "pso", "ca", "aco", "ompl"}
+    assert flown.split()[1] == "ours"
 
 
 # --- refused up front ------------------------------------------------------------------
@@ -101,7 +136,7 @@ def test_usable_methods_exclude_the_bounds():
 @pytest.mark.parametrize("jobs", [0, max_jobs() + 1, 1_000_000_000])
 def test_jobs_outside_the_documented_range_are_refused(jobs):
     with pytest.raises(InputError, match="jobs"):
-        fly(make_scenario("small", 8, **EIGHT), METHODS["tdo"], jobs=jobs, seed=0)
+        fly(make_scenario("small", 8, **EIGHT), combinations()["tdo"], jobs=jobs, seed=0)
 
 
 def test_cli_refuses_a_billion_jobs(tmp_path, capsys):
@@ -117,7 +152,7 @@ def test_a_global_search_whose_setup_cannot_fit_its_limit_is_refused_up_front(ov
     under a limit they cannot meet, the global search refuses before starting them."""
     scen = make_scenario("paper", 1, **overrides)
     with pytest.raises(InputError, match=what):
-        fly(scen, METHODS["global"], time_limit=1e-3)
+        fly(scen, combinations()["global"], time_limit=1e-3)
     gs.refuse_unless_the_setup_fits(scen, gs.Deadline(None), gs.GlobalSettings().n_levels)  # no limit: nothing refused
 
 
@@ -146,7 +181,7 @@ def test_global_status_is_the_assignment_status_at_the_stop():
     scen = make_scenario("small", 8, **EIGHT)
     heuristic = fly(scen, MissionSpec(planner=None, assign="ran", stop="global"), seed=0)
     assert heuristic.status == heuristic.result.status == "feasible"
-    certified = fly(scen, METHODS["global"], seed=0)
+    certified = fly(scen, combinations()["global"], seed=0)
     assert certified.status == certified.result.status
 
 
@@ -180,9 +215,9 @@ def test_a_time_limit_cuts_the_global_search_through_the_entry_point():
 def test_slow_missions_end_within_their_time_limit(name, overrides, method):
     """Missions that take 80-90 s unlimited end within a 5 s limit plus 2 s, with an answer."""
     scen = make_scenario("paper", 1, **overrides)
-    fly(make_scenario("small", 1), METHODS[method], seed=0)  # compiled kernels, loaded modules
+    fly(make_scenario("small", 1), combinations()[method], seed=0)  # compiled kernels, loaded modules
     started = time.perf_counter()
-    res = fly(scen, METHODS[method], seed=0, time_limit=5.0)
+    res = fly(scen, combinations()[method], seed=0, time_limit=5.0)
     wall = time.perf_counter() - started
     assert res.status == "time_limit" and math.isfinite(res.L)
     assert wall <= 5.0 + 2.0, f"{name}: {wall:.1f} s"

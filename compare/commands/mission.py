@@ -3,8 +3,8 @@
 The command hands what was typed to the one mission request
 (``formulations.mission.request.resolve_mission``) and runs it through the one mission entry
 point ``formulations.mission.run.run``. ``--method ca|tdo|aco|ours|global`` picks one of its
-combinations (``formulations.mission.request.METHODS``); ``--planner``, ``--assign`` and
-``--stop`` set or override its parts (default: the paper's TDO, ``request.DEFAULT``). ``--planner straight``
+combinations (``formulations.mission.request.combinations``); ``--planner``, ``--assign``
+and ``--stop`` set or override its parts (default: the paper's TDO, ``request.default()``). ``--planner straight``
 ignores obstacles (the paper's obstacle-free setting; see ``formulations.mission.run``).
 ``--search scan`` runs the paper's every-slot Algorithm 3 instead of the exact bound search.
 ``--stop global`` (``--method global`` with ``best``) is the certified best stop over every
@@ -20,7 +20,7 @@ from compare.commands.common import add_json_flag, add_option_flag, add_seed
 from compare.progress import Progress
 from formulations.mission import global_stop
 from formulations.mission import run as mission
-from formulations.mission.request import DEFAULT, METHODS, STOPS, resolve_mission, usable
+from formulations.mission.request import STOPS, combinations, default, method_name, resolve_mission, usable
 from formulations.core.errors import Labels
 
 #: How the mission request names its inputs on the command line.
@@ -33,13 +33,13 @@ FLAGS = Labels({"method": "--method", "planner": "--planner", "assign": "--assig
 def register(sub) -> None:
     p = sub.add_parser("mission", help="plan a path to the target MD and choose the stop point (TDO or global)")
     p.add_argument("scenario", help="scenario file (JSON)")
-    p.add_argument("--method", default=None, help=" | ".join(METHODS) + " (a combination; default tdo)")
-    p.add_argument("--planner", default=None,
-                   help=" | ".join(usable("planner")) + f" (default {DEFAULT.planner})")
-    p.add_argument("--assign", default=None,
-                   help=" | ".join(usable("assignment")) + f" (default {DEFAULT.assign})")
+    base = default()
+    p.add_argument("--method", default=None,
+                   help=" | ".join(combinations()) + f" (a combination; default {method_name(base)})")
+    p.add_argument("--planner", default=None, help=" | ".join(usable("planner")) + f" (default {base.planner})")
+    p.add_argument("--assign", default=None, help=" | ".join(usable("assignment")) + f" (default {base.assign})")
     p.add_argument("--stop", default=None, help=" | ".join(STOPS) + " (path end, stop search on the path, "
-                   f"best stop anywhere; default {DEFAULT.stop})")
+                   f"best stop anywhere; default {base.stop})")
     p.add_argument("--search", default=None, help="bound (exact, few solves; default) | scan (every slot)")
     p.add_argument("--jobs", type=int, default=None, metavar="N",
                    help="worker processes of the bound search (1 to 4 per core, default 1; the same stop for any N)")

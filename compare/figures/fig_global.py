@@ -6,7 +6,7 @@ and ``clustered`` variants, on the profile's ``mission_L`` slots):
 
 - the global stop: mission kind ``stop = global`` with ``best`` at every candidate
   (``formulations.mission.global_stop``): ``L_glob``, its certified ``lower_bound``;
-- the paper's missions (``formulations.mission.request.METHODS``): CA (straight path, CA, its
+- the paper's missions (``formulations.mission.request.combinations()``): CA (straight path, CA, its
   end: the ``L_end`` of the TDO row, as in Fig. 8), TDO (straight path, CA, TDO), ACO (ACO
   path, CA, TDO) and ours (exact grid path, ``best``, TDO).
 

@@ -5,8 +5,10 @@ A mission is a ``MissionSpec``: a planner, an assignment method and a stop kind
 (``STOPS``): ``end`` (stop at the planned path's end), ``search`` (the stop search on the
 planned path, ``formulations.mission.tdo``) or ``global`` (the certified best stop over
 every reachable free cell, ``formulations.mission.global_stop``; it flies its own grid
-path, so it takes no planner). The paper's combinations and ours are ``METHODS`` (``ca``,
-``tdo``, ``aco``, ``ours``, ``global``); ``DEFAULT`` is the paper's TDO.
+path, so it takes no planner). Named combinations are ``combinations()``: ours (``ours``,
+``global``) and those other packages register (``register_combination``; the paper's
+``ca``, ``tdo``, ``aco`` by ``heuristics.methods``); ``default()`` is the paper's TDO where
+the heuristics are installed, else ``ours``.
 
 ``resolve_mission`` makes a ``MissionRequest`` from what a user gives (a combination's
 name or a ``MissionSpec``, its parts overridden; the parts' options as
@@ -37,7 +39,6 @@ from formulations.core.settings import check_allocation, problem_sizes
 from formulations.core.termination import check_time_limit
 from formulations.mission.global_stop import GlobalSettings
 from formulations.mission.search import TdoSettings
-from formulations.mission.tdo import DEFAULT_ASSIGN
 from formulations.positions import mission_ends
 from formulations.sources import read_scenario
 
@@ -74,20 +75,42 @@ def check_planner(planner: str | None, stop: str, label: str = "planner") -> Non
         raise InputError(f"{label}: a {stop!r} mission needs a planner ({STRAIGHT} or a registered one)")
 
 
-METHODS = {
-    "ca": MissionSpec(planner=STRAIGHT, assign=DEFAULT_ASSIGN, stop="end"),
-    "tdo": MissionSpec(planner=STRAIGHT, assign=DEFAULT_ASSIGN, stop="search"),
-    "aco": MissionSpec(planner="aco", assign=DEFAULT_ASSIGN, stop="search"),
+#: The combinations of ``formulations``'s own methods; other packages add theirs with
+#: ``register_combination`` (the paper's, by ``heuristics.methods``).
+_COMBINATIONS = {
     "ours": MissionSpec(planner="exact", assign="best", stop="search"),
     "global": MissionSpec(planner=None, assign="best", stop="global"),
 }
-#: The mission when nothing is chosen: the paper's TDO.
-DEFAULT = METHODS["tdo"]
+#: The name of the mission when nothing is chosen (``default``).
+_default_name = "ours"
+
+
+def register_combination(name: str, spec: MissionSpec, *, default: bool = False) -> None:
+    """Add a named combination (``default``: the mission when nothing is chosen)."""
+    global _default_name
+    _COMBINATIONS[name] = spec
+    if default:
+        _default_name = name
+
+
+def combinations() -> dict[str, MissionSpec]:
+    """Every named combination, those of the installed packages first (the registry's
+    entry points register them when it loads them, ``registry.load_plugins``)."""
+    registry.load_plugins()
+    own = ("ours", "global")
+    return {**{k: v for k, v in _COMBINATIONS.items() if k not in own}, **{k: _COMBINATIONS[k] for k in own}}
+
+
+def default() -> MissionSpec:
+    """The mission when nothing is chosen: the paper's TDO where the heuristics are
+    installed (they declare it), else ``ours``, which ``formulations`` runs by itself."""
+    registry.load_plugins()
+    return _COMBINATIONS[_default_name]
 
 
 def method_name(spec: MissionSpec) -> str:
-    """The paper's name of a combination, else ``planner+assign+stop`` (``assign+global``)."""
-    for name, s in METHODS.items():
+    """The name of a registered combination, else ``planner+assign+stop`` (``assign+global``)."""
+    for name, s in combinations().items():
         if s == spec:
             return name
     return "+".join(p for p in (spec.planner, spec.assign, spec.stop) if p is not None)
@@ -122,7 +145,7 @@ class MissionRequest:
     labels: Labels = PARAMETERS
 
 
-def resolve_mission(scenario: Scenario | str | Path, method: str | MissionSpec | None = "tdo", *,
+def resolve_mission(scenario: Scenario | str | Path, method: str | MissionSpec | None = None, *,
                     planner: str | None = None, assign: str | None = None, stop: str | None = None,
                     search: str | None = None, jobs: int | None = None, seed=None, time_limit: float | None = None,
                     started: float | None = None, assign_options=None, planner_options=None, stop_options=None,
@@ -151,17 +174,18 @@ def resolve_mission(scenario: Scenario | str | Path, method: str | MissionSpec |
 
 def combination(method: str | MissionSpec | None = None, *, planner: str | None = None, assign: str | None = None,
                 stop: str | None = None, labels: Labels = PARAMETERS) -> MissionSpec:
-    """A combination of ``METHODS`` (``method``: a name or a ``MissionSpec``; None:
-    ``DEFAULT``, the paper's TDO) with its parts overridden. ``stop`` may switch a path method
+    """A combination (``method``: a name of ``combinations()`` or a ``MissionSpec``; None:
+    ``default()``) with its parts overridden. ``stop`` may switch a path method
     between ``end`` and ``search``; switching to or from ``global`` contradicts an explicit
     ``method``. A switch of stop kind takes that kind's default assignment unless ``assign``
     is given."""
-    base = DEFAULT if method is None else method if isinstance(method, MissionSpec) else None
+    named = combinations()
+    base = default() if method is None else method if isinstance(method, MissionSpec) else None
     if base is None:
-        if method not in METHODS:
-            raise InputError(f"{labels['method']}: unknown method {method!r} (expected one of {', '.join(METHODS)})"
+        if method not in named:
+            raise InputError(f"{labels['method']}: unknown method {method!r} (expected one of {', '.join(named)})"
                              f"{_part_hint(method)}")
-        base = METHODS[method]
+        base = named[method]
     stop = base.stop if stop is None else stop
     check_stop(stop, labels["stop"])
     if method is not None and (stop == "global") != (base.stop == "global"):
@@ -169,9 +193,9 @@ def combination(method: str | MissionSpec | None = None, *, planner: str | None 
     if stop == "global":
         check_planner(planner, stop, labels["planner"])
     if assign is None:
-        assign = base.assign if stop == base.stop else (METHODS["global"] if stop == "global" else DEFAULT).assign
+        assign = base.assign if stop == base.stop else (named["global"] if stop == "global" else default()).assign
     if stop != "global":
-        planner = planner or base.planner or DEFAULT.planner
+        planner = planner or base.planner or default().planner
     return MissionSpec(planner=planner, assign=assign, stop=stop)
 
 
@@ -181,7 +205,7 @@ def _part_hint(name: str) -> str:
     for kind, flag in (("assignment", "assign"), ("planner", "planner")):
         if name in usable(kind):
             return (f"; {name!r} is {'an assignment method' if kind == 'assignment' else 'a planner'}: give it as "
-                    f"--{flag} {name} ({flag}={name!r} in Python), e.g. --method {method_name(DEFAULT)} --{flag} {name}")
+                    f"--{flag} {name} ({flag}={name!r} in Python), e.g. --method {method_name(default())} --{flag} {name}")
     return ""
 
 

@@ -14,10 +14,10 @@ method and a stop kind (``STOPS``):
   (``formulations.mission.global_stop``, docs/model.md section 9); it flies its own
   8-connected grid path to the stop, so it takes no planner (``planner`` None).
 
-The paper's methods (docs/model.md section 8) and ours are the combinations in ``METHODS``:
-``ca`` (straight, CA, end), ``tdo`` (straight, CA, search: the paper's TDO), ``aco`` (ACO
-path, CA, search), ``ours`` (exact grid path, ``best``, search) and ``global`` (``best``,
-global). ``DEFAULT`` (the paper's TDO) is the default.
+The named combinations are ``request.combinations()``: ours, ``ours`` (exact grid path,
+``best``, search) and ``global`` (``best``, global), and the paper's (docs/model.md section 8,
+registered by ``heuristics.methods``): ``ca`` (straight, CA, end), ``tdo`` (straight, CA,
+search: the paper's TDO, the default ``request.default()``) and ``aco`` (ACO path, CA, search).
 
 The flown polyline runs from the UAV start to the target MD's position. A grid planner
 plans between their cells; the flown path is the UAV start, the planned cell centres, and

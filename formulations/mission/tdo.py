@@ -1,7 +1,7 @@
 """The stop search on a planned path (the mission's stop kinds ``search`` and ``end``): TDO,
 the paper's Algorithm 3 (travel distance optimisation), with an exact fast search
-(docs/model.md section 7, docs/tdo.md). The paper's method ``tdo`` (``formulations.mission.request.METHODS``)
-is the straight path with this search.
+(docs/model.md section 7, docs/tdo.md). The paper's method ``tdo`` (a combination of ``formulations.mission.request.combinations()``,
+registered by ``heuristics.methods``) is the straight path with this search.
 
 This module is the stop search's entry point (``solve``) and keeps the public names of the
 parts, which live in focused modules:
@@ -37,12 +37,10 @@ from formulations.core.deadline import NEVER, Deadline
 from formulations.core.termination import takes_time_limit, time_limit_of, with_time_limit
 from formulations.mission.slots import SlotLinks, slot_positions
 
-#: The assignment method of the paper's TDO (CA), the default of every path mission.
-DEFAULT_ASSIGN = "ca"
 #: The least time limit handed to a solve (s): time limits must be positive.
 MIN_TIME_LIMIT = 1e-3
 
-__all__ = ["DEFAULT_ASSIGN", "BOUNDS", "SAFETY", "SEARCHES", "Bounder", "SlotLinks", "StopResult", "TdoRecord", "TdoSettings",
+__all__ = ["BOUNDS", "SAFETY", "SEARCHES", "Bounder", "SlotLinks", "StopResult", "TdoRecord", "TdoSettings",
            "certified_objective", "cheap_bound", "end_only", "scan", "search",
            "SlotSolver", "slot_positions", "slot_solver", "solve", "stop_cost"]
 
@@ -95,7 +93,7 @@ def slot_solver(assign: str, scenario: Scenario, *, settings=None, seed: int, de
     return SlotSolver(registry.get("assignment", assign), scenario, settings=settings, seed=seed, deadline=deadline)
 
 
-def solve(scenario: Scenario, path=None, *, assign: str = DEFAULT_ASSIGN, assign_settings=None,
+def solve(scenario: Scenario, path=None, *, assign: str, assign_settings=None,
           settings: TdoSettings | None = None, stop: str = "search", seed: int, callback=None,
           deadline: Deadline = NEVER) -> StopResult:
     """The mission's stop point on ``path`` (default: the straight segment from the UAV
