@@ -2,10 +2,12 @@
 RAN, GA, PSO (Algorithm 1) and CA for assignment, ACO (Algorithm 2) and OMPL's planners,
 and the paper's missions made of them.
 
-``SPECS`` is registered through the entry-point group ``uavfog.methods`` that every
-plug-in uses (this distribution declares it in ``pyproject.toml``), so ``formulations``
-names no heuristic: its registry holds its own methods, and this package adds its own.
-Loading it also registers the paper's combinations (docs/model.md section 8): ``ca``
+Importing this module registers ``SPECS`` (``compare`` imports it, so the command line, the
+library API and the sweeps know them), and the entry-point group ``uavfog.methods`` that
+every plug-in uses names it too (this distribution declares it in ``pyproject.toml``), so
+an installed uavfog gives them to ``formulations`` alone: ``formulations`` names no
+heuristic, its registry holds its own methods and this package adds its own. It also
+registers the paper's combinations (docs/model.md section 8): ``ca``
 (straight path, CA, its end), ``tdo`` (straight path, CA, the stop search: the paper's TDO,
 the default mission) and ``aco`` (ACO path, CA, the stop search).
 """
@@ -13,7 +15,7 @@ the default mission) and ``aco`` (ACO path, CA, the stop search).
 from __future__ import annotations
 
 from formulations.mission.request import STRAIGHT, MissionSpec, register_combination
-from formulations.registry import MethodSpec
+from formulations.registry import MethodSpec, register
 
 
 def _spec(name: str, kind: str, module: str, settings: str, *capabilities: str, summary: str) -> MethodSpec:
@@ -35,6 +37,9 @@ SPECS = (
     _spec("ompl", "planner", "paths.ompl", "OmplSettings", "stochastic",
           summary="OMPL grid-free planners (BIT*, RRT*, Informed RRT*)"),
 )
+
+for _spec_ in SPECS:
+    register(_spec_)
 
 #: The assignment method of the paper's missions.
 PAPER_ASSIGN = "ca"
