@@ -5,10 +5,12 @@ A method's ``solve``/``plan`` is called only through ``registry.MethodSpec.entry
 calls it and hands the result to ``vet`` (assignment) or ``vet_path`` (planner). Nothing a
 method reports is trusted: the decision is checked against the scenario's shapes and site
 codes, re-evaluated by the model (``formulations.core.result.certified``: objective in
-float64, feasibility with the named violations), its status must agree with that, and a
+float64, feasibility with the named violations), its status must agree with that, a
 lower bound is kept only from a method whose spec declares ``lower_bound`` and only when it
-does not exceed the certified objective. A result that fails raises ``MethodError``
-(exit 2) naming the method and what failed; so does a method that raises or exits.
+does not exceed the certified objective, and ``optimal`` stands only from a method that
+declares ``exact`` with a certified gap within ``formulations.core.result.OPTIMALITY_TOLERANCE``
+(else it is read as ``feasible``). A result that fails raises ``MethodError`` (exit 2)
+naming the method and what failed; so does a method that raises or exits.
 
 This module sits above ``formulations.core`` (it reads the planners' ``PathResult``), next
 to the registry that calls it.
@@ -25,12 +27,14 @@ import numpy as np
 from formulations.core.errors import MethodError, UavfogError
 from formulations.core.grid import Grid
 from formulations.core.model import SITES, Decision, Scenario, evaluate, links
-from formulations.core.result import ANSWER_STATUSES, STATUSES, SolveResult, certified
+from formulations.core.result import ANSWER_STATUSES, STATUSES, SolveResult, certified, optimality_shortfall
 from formulations.paths.graph import PathResult, score
 
 #: Relative tolerance of a reported objective, R or length against the model's value, and
 #: of a lower bound above the certified objective (float64 sums in another order).
 REL_TOL = 1e-6
+#: How a note and the message begin when the gate reads an ``optimal`` as ``feasible``.
+DEMOTED = "status 'optimal' read as 'feasible'"
 #: Statuses a planner may report (docs/interface.md ``plan``).
 PATH_STATUSES = ("optimal", "feasible", "bound", "time_limit", "iteration_limit")
 #: Path statuses that come with a flyable path.
@@ -59,7 +63,9 @@ def vet(spec, scenario: Scenario, at, result) -> SolveResult:
 
     Returns the result with ``objective`` the model's value of its decision, ``at`` the
     position solved, the lower bound dropped when the spec does not declare ``lower_bound``
-    (noted in ``info["gate"]``) and a non-``exact`` method's ``optimal`` read as ``feasible``.
+    (noted in ``info["gate"]``), and ``optimal`` read as ``feasible`` (noted, and said in
+    ``message``) from a method without ``exact`` or when the certified gap of the kept
+    lower bound exceeds ``OPTIMALITY_TOLERANCE``.
     """
     fail = _failer(spec)
     if not isinstance(result, SolveResult):
@@ -93,12 +99,25 @@ def vet(spec, scenario: Scenario, at, result) -> SolveResult:
             lower_bound = None
         elif objective is not None and math.isfinite(objective) and lower_bound > objective + REL_TOL * max(1.0, abs(objective)):
             fail(f"lower_bound {lower_bound:.9g} exceeds the certified objective {objective:.9g}")
-    if status == "optimal" and "exact" not in spec.capabilities:
-        notes.append("status 'optimal' read as 'feasible': the method does not declare the capability 'exact'")
+    demoted = _uncertified(spec, status, objective, lower_bound)
+    if demoted:
+        notes.append(demoted)
         status = "feasible"
     info = {**result.info, "gate": notes} if notes else result.info
-    return replace(result, method=spec.name, status=status, objective=objective, lower_bound=lower_bound,
-                   at=tuple(float(v) for v in link.q), info=info)
+    return replace(result, method=spec.name, status=status, message=demoted or result.message, objective=objective,
+                   lower_bound=lower_bound, at=tuple(float(v) for v in link.q), info=info)
+
+
+def _uncertified(spec, status: str, objective, lower_bound) -> str:
+    """Why a status ``optimal`` cannot stand (read as ``feasible``), or "": it needs the
+    capability ``exact`` and a certified gap within ``OPTIMALITY_TOLERANCE``
+    (``within_tolerance``), whatever the method's settings allowed."""
+    if status != "optimal":
+        return ""
+    if "exact" not in spec.capabilities:
+        return f"{DEMOTED}: the method does not declare the capability 'exact'"
+    why = optimality_shortfall(objective, lower_bound)
+    return f"{DEMOTED}: {why}" if why else ""
 
 
 def vet_path(spec, grid: Grid, start, goal, result, *, phi: float = 2.0) -> PathResult:

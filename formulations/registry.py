@@ -15,7 +15,8 @@ either), loaded the first time the registry is read::
 
 Capabilities a spec may declare (``CAPABILITIES``): ``lower_bound`` (the result carries a
 proven lower bound on S*(q)), ``stochastic`` (the answer depends on ``rng``), ``exact``
-(status ``optimal`` means proven optimal), ``paper`` (one of the paper's algorithms),
+(status ``optimal`` means proven optimal; the gate keeps it only with ``lower_bound`` and a
+certified gap within ``formulations.core.result.OPTIMALITY_TOLERANCE``), ``paper`` (one of the paper's algorithms),
 ``replay`` (an assignment method whose module has ``replayer(scenario, *, settings, seed,
 callback=None)``: the stop search replays its seeded runs along a range piece instead of
 solving every slot; the contract is ``heuristics.assignment.replay``'s, docs/tdo.md

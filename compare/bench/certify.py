@@ -28,9 +28,9 @@ from compare.bench import SOLVED_GAP
 from compare.bench.answers import PATH_PHI, compact_decision, judge_decision
 from compare.bench.instances import Instance, build_scenario, map_grid
 from formulations.assignment import best, exact, percell
-from formulations.assignment.best import relative_gap
 from formulations.assignment.relax import RelaxSettings
 from formulations.core.model import links
+from formulations.core.result import relative_gap
 from formulations.mission import global_stop
 from formulations.paths import euclid
 from formulations.paths import exact as exact_planner

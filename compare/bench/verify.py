@@ -19,7 +19,7 @@ from compare.bench.answers import expand_decision, judge
 from compare.bench.certify import deep_bound, lagrangian_value
 from compare.bench.instances import build_scenario, scenario_bytes, sha256
 from compare.bench.release import Entry
-from formulations.assignment.best import relative_gap
+from formulations.core.result import relative_gap
 
 #: Relative tolerance of a recomputed value or bound (float64 sums in another order, other BLAS).
 RTOL = 1e-9

@@ -15,7 +15,8 @@
 ``lower_bound = max(relax bound, exact MILP bound)``; ``info`` carries the relaxation's bound
 and its multipliers (``relax_lam``, ``relax_mu``: valid prices for the weak-duality bound at
 nearby positions, ``formulations.mission.global_stop``); status ``optimal`` when the certified
-gap is at most ``optimality_gap``, ``feasible`` otherwise.
+gap is at most both ``optimality_gap`` and ``OPTIMALITY_TOLERANCE``
+(``formulations.core.result``), ``feasible`` otherwise.
 """
 
 from __future__ import annotations
@@ -29,7 +30,8 @@ from formulations.assignment import nlp, percell
 from formulations.assignment.exact import ExactSettings, milp_cuts, polished_incumbent, relax_within, solve_milp
 from formulations.core.model import Decision, Scenario, links
 from formulations.assignment.relax import RelaxSettings, relaxation
-from formulations.core.result import IterationRecord, SolveResult, Stopwatch, certified, make_rng
+from formulations.core.result import (IterationRecord, SolveResult, Stopwatch, certified, make_rng, certified_status,
+                                     relative_gap)
 from formulations.core.feasibility import allowed_sites, repair
 
 
@@ -101,23 +103,16 @@ def solve(scenario: Scenario, *, at=None, settings: BestSettings | None = None, 
     objective, feasible = certified(scenario, decision, link)
     gap = relative_gap(objective, lb)
     info["gap"] = gap
-    status = "optimal" if feasible and gap <= settings.optimality_gap else ("feasible" if feasible else "error")
+    status, message = certified_status(objective, lb, settings.optimality_gap) if feasible else ("error", "")
     if status == "feasible" and deadline is not None and time.perf_counter() > deadline:
-        status = "time_limit"
+        status, message = "time_limit", ""
     if settings.variant == "partial":
         decision = as_partial(decision)
     return SolveResult(
-        method="best", status=status, objective=objective, lower_bound=lb, decision=decision,
+        method="best", status=status, message=message, objective=objective, lower_bound=lb, decision=decision,
         iterations=len(history), history=tuple(history), solve_time_s=clock.elapsed(), seed=seed,
         n_evaluations=best["evaluations"], at=tuple(link.q.tolist()), info=info,
     )
-
-
-def relative_gap(objective: float, lower_bound: float) -> float:
-    """``(objective - lower_bound) / lower_bound``; 0 when they are equal (an empty batch)."""
-    if objective <= lower_bound:
-        return 0.0
-    return (objective - lower_bound) / lower_bound if lower_bound > 0 else np.inf
 
 
 def _local_search(scenario, link, rel, settings, gap, incumbent, consider, clock) -> None:

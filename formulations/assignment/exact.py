@@ -33,7 +33,7 @@ from formulations.assignment import nlp, percell, program
 from formulations.core.model import Decision, Scenario, links
 from formulations.assignment.relax import RelaxSettings, relaxation
 from formulations.core.log import get_logger, solver_output
-from formulations.core.result import IterationRecord, SolveResult, Stopwatch, certified
+from formulations.core.result import IterationRecord, SolveResult, Stopwatch, certified, certified_status, relative_gap
 
 log = get_logger(__name__)
 
@@ -44,7 +44,8 @@ MILP_MARGIN = 1e-6
 @dataclass(frozen=True, kw_only=True)
 class ExactSettings:
     """``time_limit`` in seconds (None: none); ``mip_rel_gap`` HiGHS's stopping gap;
-    ``optimality_gap``: status ``optimal`` needs a final certified gap at most this;
+    ``optimality_gap``: status ``optimal`` needs a final certified gap at most this, and
+    never more than ``OPTIMALITY_TOLERANCE`` (``formulations.core.result``) whatever it is;
     ``n_milp_cuts``: staircase lines per task in the MILP (``milp_cuts``)."""
 
     time_limit: float | None = None
@@ -126,8 +127,8 @@ def solve(scenario: Scenario, *, at=None, settings: ExactSettings | None = None,
     """The MILP optimum's sites, polished by the NLP, with the proven lower bound.
 
     ``lower_bound = max(relax's weak-duality bound, HiGHS's dual bound - margin)``. Status:
-    ``optimal`` when HiGHS proved optimality and the certified gap is at most
-    ``optimality_gap``; ``feasible`` when proved but wider; ``time_limit`` when HiGHS hit
+    ``optimal`` when HiGHS proved optimality and the certified gap is at most both
+    ``optimality_gap`` and ``OPTIMALITY_TOLERANCE``; ``feasible`` when proved but wider; ``time_limit`` when HiGHS hit
     the limit (incumbent and bound, or null when it has none); ``error`` otherwise.
     """
     clock = Stopwatch()
@@ -143,7 +144,7 @@ def solve(scenario: Scenario, *, at=None, settings: ExactSettings | None = None,
         lb = max(lb, sol.bound)
     info = {"milp_status": sol.status, "milp_message": sol.message, "milp_objective": sol.milp_objective,
             "milp_bound": sol.bound, "relax_bound": rel.bound.value}
-    decision, objective, feasible = None, None, False
+    decision, objective, feasible, message = None, None, False, ""
     if sol.site is not None:
         rep = polished_incumbent(scenario, sol, link, deadline)
         decision = rep.decision
@@ -152,17 +153,16 @@ def solve(scenario: Scenario, *, at=None, settings: ExactSettings | None = None,
     if decision is not None and not feasible:
         status = "error"
     elif sol.status == "optimal":
-        gap = 0.0 if objective <= lb else (objective - lb) / lb if lb > 0 else np.inf
-        info["gap"] = gap
-        status = "optimal" if gap <= settings.optimality_gap else "feasible"
+        info["gap"] = relative_gap(objective, lb)
+        status, message = certified_status(objective, lb, settings.optimality_gap)
     else:
         status = sol.status
     if status == "feasible" and deadline is not None and time.perf_counter() > deadline:
-        status = "time_limit"  # not proven optimal, and the limit cut the relaxation or the polish
+        status, message = "time_limit", ""  # not proven optimal, and the limit cut the relaxation or the polish
     if callback is not None and objective is not None:
         callback(IterationRecord(iteration=1, best_objective=objective, n_evaluations=1, elapsed_s=clock.elapsed()))
     return SolveResult(
-        method="exact", status=status, objective=objective, lower_bound=lb, decision=decision,
+        method="exact", status=status, message=message, objective=objective, lower_bound=lb, decision=decision,
         iterations=1, history=() if objective is None else (objective,), solve_time_s=clock.elapsed(),
         n_evaluations=1, at=tuple(link.q.tolist()), info=info,
     )

@@ -11,6 +11,7 @@ re-evaluates a decision with the model: a solver's status is never trusted alone
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Callable, ClassVar
@@ -32,6 +33,54 @@ STATUS_MEANINGS = {
 STATUSES = tuple(STATUS_MEANINGS)
 #: Statuses whose ``objective`` belongs to a returned decision (to be re-certified).
 ANSWER_STATUSES = ("optimal", "feasible", "time_limit")
+#: The certified relative gap within which an answer may have status ``optimal``, whatever a
+#: method's settings say (docs/interface.md section 4; ``within_tolerance``).
+OPTIMALITY_TOLERANCE = 1e-3
+
+
+def relative_gap(objective: float, lower_bound: float) -> float:
+    """``(objective - lower_bound) / lower_bound``; 0 when the objective is not above the
+    bound (equal, as for an empty batch), inf when it is and the bound is ``<= 0``."""
+    if objective <= lower_bound:
+        return 0.0
+    return (objective - lower_bound) / lower_bound if lower_bound > 0 else math.inf
+
+
+def within_tolerance(objective: float | None, lower_bound: float | None) -> bool:
+    """Whether ``lower_bound`` certifies ``objective`` as optimal: ``(objective -
+    lower_bound) / lower_bound <= OPTIMALITY_TOLERANCE`` for a positive bound; for a bound
+    ``<= 0`` (a relative gap is undefined there) the absolute rule ``objective <=
+    lower_bound``, the relative rule's limit as the bound falls to 0, so a weaker bound never
+    certifies more. False without both numbers or for a non-finite one."""
+    return not optimality_shortfall(objective, lower_bound)
+
+
+def optimality_shortfall(objective: float | None, lower_bound: float | None,
+                         optimality_gap: float = OPTIMALITY_TOLERANCE) -> str:
+    """Why ``lower_bound`` does not certify ``objective`` as optimal, in words; "" when it
+    does: within ``OPTIMALITY_TOLERANCE`` (the rule of ``within_tolerance``) and within a
+    method's own ``optimality_gap``, which can tighten the tolerance but never loosen it."""
+    if objective is None or lower_bound is None:
+        return "there is no lower bound to certify it"
+    if not (math.isfinite(objective) and math.isfinite(lower_bound)):
+        return f"objective {objective!r} and lower bound {lower_bound!r} are not both finite"
+    gap = relative_gap(objective, lower_bound)
+    if gap > OPTIMALITY_TOLERANCE and lower_bound <= 0:
+        return f"a lower bound {lower_bound:.9g} <= 0 certifies only an objective at or below it, not {objective:.9g}"
+    if gap > OPTIMALITY_TOLERANCE:
+        return (f"the certified gap {gap:.3g} (objective {objective:.9g}, lower bound {lower_bound:.9g}) exceeds the "
+                f"tolerance {OPTIMALITY_TOLERANCE:g}")
+    if gap > optimality_gap:
+        return f"the certified gap {gap:.3g} exceeds optimality_gap {optimality_gap:g}"
+    return ""
+
+
+def certified_status(objective: float | None, lower_bound: float | None,
+                     optimality_gap: float = OPTIMALITY_TOLERANCE) -> tuple[str, str]:
+    """``("optimal", "")`` when ``lower_bound`` certifies ``objective`` (``optimality_shortfall``
+    is empty), else ``("feasible", "not proven optimal: <why>")``: a status and its message."""
+    why = optimality_shortfall(objective, lower_bound, optimality_gap)
+    return ("feasible", f"not proven optimal: {why}") if why else ("optimal", "")
 
 
 def check_status(status: str) -> str:

@@ -69,9 +69,10 @@ certified ``lower_bound`` on ``S*(q)`` when it has one (``best``), else the boun
 region that solved it. ``lower_bound`` is the minimum of these numbers, so
 ``lower_bound <= L_glob``; with ``best`` at the optimum it is within best's own gap of
 ``L_glob``. ``status`` is the assignment status at the stop (``optimal`` only from a method
-that proves it, as ``best``), or ``time_limit`` for a run cut by its time limit, which
-reports the best stop solved so far with the same valid bound (its open regions count as
-left).
+that proves it, as ``best``, and only when ``L_glob`` is within
+``formulations.core.result.OPTIMALITY_TOLERANCE`` of ``lower_bound``: else ``feasible``), or
+``time_limit`` for a run cut by its time limit, which reports the best stop solved so far
+with the same valid bound (its open regions count as left).
 """
 
 from __future__ import annotations
@@ -88,7 +89,7 @@ from formulations.assignment import fits
 from formulations.core.errors import InfeasibleError, InputError
 from formulations.core.grid import Grid
 from formulations.core.model import Links, Scenario, links, own_links, trajectory_value
-from formulations.core.result import Result, SolveResult, Stopwatch, make_rng
+from formulations.core.result import Result, SolveResult, Stopwatch, certified_status, make_rng
 from formulations.mission.bounds import BOUNDS
 from formulations.core.deadline import NEVER, Deadline, Expired
 
@@ -324,8 +325,9 @@ class GlobalRecord:
 class GlobalResult(Result):
     """The global stop (docs/model.md section 9); ``to_json`` is the ``mission`` JSON of
     docs/interface.md for ``stop_kind = "global"``, with ``lower_bound`` and ``path``.
-    ``status``: the assignment status at the stop, ``time_limit`` for a cut search
-    (the result protocol, ``formulations.core.result.Result``).
+    ``status``: ``stop_status`` (the assignment status at the stop, ``optimal`` only within
+    the tolerance of ``lower_bound``; ``time_limit`` for a cut search; the result protocol,
+    ``formulations.core.result.Result``).
 
     ``stop_cell`` is None when the best stop is the start ``q0`` itself."""
 
@@ -520,14 +522,24 @@ def solve(scenario: Scenario, *, assign: str = "best", assign_settings=None, set
     L, index = search.best
     if not math.isfinite(L):
         raise InfeasibleError(f"no feasible assignment by {assign!r} at any reachable position")
-    status = search.solved[int(index)][1].status if finished else "time_limit"
-    message = "" if finished else "the time limit cut the global search: the best stop solved by then, lower_bound valid"
-    return _result(scenario, field_, search, int(index), assign, seed, status, clock, message)
+    return _result(scenario, field_, search, int(index), assign, seed, finished, clock)
 
 
-def _result(scenario, field_, search: _Search, index: int, assign, seed, status, clock, message="") -> GlobalResult:
+def stop_status(res: SolveResult, L: float, lower_bound: float, finished: bool) -> tuple[str, str]:
+    """The global stop's ``(status, message)``: ``time_limit`` for a cut search, else the
+    assignment status at the stop, where ``optimal`` stands only when ``L`` is within
+    ``OPTIMALITY_TOLERANCE`` of the search's ``lower_bound`` (``within_tolerance``: the other
+    solved positions' bounds count too), else it is ``feasible`` and the message says why."""
+    if not finished:
+        return "time_limit", "the time limit cut the global search: the best stop solved by then, lower_bound valid"
+    return certified_status(L, lower_bound) if res.status == "optimal" else (res.status, "")
+
+
+def _result(scenario, field_, search: _Search, index: int, assign, seed, finished: bool, clock) -> GlobalResult:
     grid, p = scenario.grid, scenario.params
     Lq, res, S, _ = search.solved[index]
+    lower_bound = search.lower_bound()
+    status, message = stop_status(res, Lq, lower_bound, finished)
     if index < 0:
         cell, T, path = None, 0, scenario.uav_start[None, :]
     else:
@@ -537,7 +549,7 @@ def _result(scenario, field_, search: _Search, index: int, assign, seed, status,
     legs = np.hypot(*np.diff(path, axis=0).T)
     R = trajectory_value(path, phi=p.phi, unit=grid.cell).R if len(path) > 1 else 0.0
     return GlobalResult(
-        L=Lq, lower_bound=search.lower_bound(), S=S, flight_energy=flight_cost(scenario, T), t_stop=T,
+        L=Lq, lower_bound=lower_bound, S=S, flight_energy=flight_cost(scenario, T), t_stop=T,
         stop=np.asarray(path[-1], dtype=float), stop_cell=cell, path=path, path_R=float(R), path_length_m=float(legs.sum()),
         result=res, assign=assign, status=status, message=message, n_candidates=int(field_.candidates.sum()) + 1,
         n_solves=len(search.solved), n_regions=search.n_regions, n_bounds=dict(search.bounder.counts) if search.bounder else {},
