@@ -8,6 +8,10 @@ multipliers, and ``bound >= L`` (equal when the bound's source is the Lagrangian
 path ``euclid_bound <= octile optimum <= value`` and our octile optimum against Moving AI's
 ``optimalLength``. ``deep``: also re-run the deterministic procedure behind the bound
 (``certify.deep_bound``: ``exact``, the exact planner, the global stop) and compare.
+
+Only the release's own bytes (``release.RELEASED_SHA256``) are trusted for the bounds that
+no stored number recomputes (the MILP's, the global stop's): ``bench verify`` verifies
+every other set file deep (``compare.commands.bench``).
 """
 
 from __future__ import annotations
@@ -19,8 +23,11 @@ from compare.bench.answers import expand_decision, judge
 from compare.bench.certify import deep_bound, lagrangian_value
 from compare.bench.instances import build_scenario, scenario_bytes, sha256
 from compare.bench.release import Entry
+from formulations.core.errors import InputError
 from formulations.core.result import relative_gap
 
+#: How ``answers.judge`` begins the reason of an answer that is not of its instance's shape.
+MALFORMED = "malformed: "
 #: Relative tolerance of a recomputed value or bound (float64 sums in another order, other BLAS).
 RTOL = 1e-9
 #: Relative tolerance of a re-run procedure's bound (solver iterations on another machine).
@@ -53,6 +60,8 @@ def mismatches(entry: Entry, *, deep: bool = False) -> list[str]:
         return out
     scen = None if inst.kind == "path" else build_scenario(inst.recipe)
     verdict = judge(inst, certificate_answer(entry), scen)
+    if verdict.reason.startswith(MALFORMED):
+        raise InputError(f"certificate: {verdict.reason.removeprefix(MALFORMED)}")
     if not verdict.feasible:
         out.append(f"answer: {verdict.reason}")
     elif not close(verdict.objective, c["value"]):
@@ -96,10 +105,15 @@ def _path_bounds(c) -> list[str]:
 
 
 def verify(entries, *, deep: bool = False, progress=None) -> dict[str, list[str]]:
-    """``id -> mismatches`` for the entries that fail (empty dict: every certificate holds)."""
+    """``id -> mismatches`` for the entries that fail (empty dict: every certificate holds).
+    An entry whose data cannot be recomputed at all (its certificate's answer does not fit
+    the scenario, its recipe is refused) is an InputError naming the instance."""
     failed = {}
     for k, entry in enumerate(entries):
-        found = mismatches(entry, deep=deep)
+        try:
+            found = mismatches(entry, deep=deep)
+        except InputError as exc:
+            raise InputError(f"instance {entry.instance.id!r}: {exc}") from None
         if found:
             failed[entry.instance.id] = found
         if progress is not None:

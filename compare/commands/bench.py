@@ -13,6 +13,9 @@ from pathlib import Path
 from compare.commands.common import add_json_flag, add_option_flag, option, option_values
 from formulations.core.errors import InputError, SolverError
 from formulations.core.jobs import check_jobs
+from formulations.core.log import get_logger
+
+log = get_logger(__name__)
 
 
 def register(sub) -> None:
@@ -45,7 +48,9 @@ def register(sub) -> None:
     a.add_argument("--out", required=True, metavar="DIR")
     a = action("verify", "recompute every certificate; exit 1 listing any mismatch", run_verify)
     a.add_argument("--family", default=None, help="only this family")
-    a.add_argument("--deep", action="store_true", help="also re-run the procedures behind the bounds (minutes)")
+    a.add_argument("--deep", action="store_true",
+                   help="also re-run the procedures behind the bounds (minutes); always for a set file that is not "
+                        "the release byte for byte")
     a = action("build", "regenerate the whole set and the table of certificate times", run_build)
     a.add_argument("--out", required=True, metavar="FILE.json", help="the set file to write")
     a.add_argument("--table", required=True, metavar="FILE.csv", help="the certificate times table")
@@ -53,10 +58,12 @@ def register(sub) -> None:
     a.add_argument("--jobs", type=int, default=1, metavar="N", help="parallel workers (default 1)")
 
 
-def _entries(args):
+def _entries(args, set_file=None):
+    """The entries of ``--set`` (or the released file) in ``--family``; ``set_file``: the
+    ``release.SetFile`` when the caller has read it already."""
     from compare.bench import instances, release
 
-    entries = release.load(args.set_file)
+    entries = (set_file or release.read(args.set_file)).entries
     ids = instances.select([e.instance for e in entries], getattr(args, "family", None))
     chosen = {i.id for i in ids}
     return [e for e in entries if e.instance.id in chosen]
@@ -117,14 +124,30 @@ def run_score(args) -> dict:
 
 
 def run_verify(args) -> dict:
+    """Every certificate recomputed; deep (every bound re-proved) unless the file is the
+    release, byte for byte (``release.RELEASED_SHA256``), which is then said."""
+    from compare.bench import VERSION, release
     from compare.bench.verify import verify
+    from compare.progress import Progress
 
-    entries = _entries(args)
-    failed = verify(entries, deep=args.deep)
+    set_file = release.read(args.set_file)
+    entries = _entries(args, set_file)
+    deep = args.deep or not set_file.released
+    unreleased = "" if set_file.released else (f"{set_file.path} is not the released {VERSION} set (SHA-256 "
+                                               f"{set_file.sha256}): an unreleased set, every certificate re-proved")
+    if unreleased:
+        log.info(unreleased)
+    with Progress("bench verify", total=len(entries), unit="instance") as bar:
+        try:
+            failed = verify(entries, deep=deep, progress=bar.update)
+        except InputError as exc:
+            raise InputError(f"{set_file.path}: {exc}") from None
     if failed:
         listing = "; ".join(f"{i}: {' / '.join(m)}" for i, m in failed.items())
-        raise SolverError(f"{len(failed)} of {len(entries)} certificates do not recompute: {listing}")
-    return {"verified": len(entries), "deep": args.deep, "mismatches": 0}
+        raise SolverError(f"{len(failed)} of {len(entries)} certificates do not recompute"
+                          f"{' (' + unreleased + ')' if unreleased else ''}: {listing}")
+    return {"verified": len(entries), "deep": deep, "released": set_file.released, "sha256": set_file.sha256,
+            "mismatches": 0}
 
 
 def run_build(args) -> dict:
