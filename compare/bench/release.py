@@ -84,7 +84,7 @@ def read(path: str | Path | None = None) -> SetFile:
         raise InputError(f"{path}: not a {VERSION} set file")
     entries, first = [], {}
     for k, item in enumerate(obj["instances"]):
-        where = f"instances[{k}]" + (f" (id {item['id']!r})" if isinstance(item, dict) and isinstance(item.get("id"), str) else "")
+        where = _instance_name(k, item)
         try:
             entry = checked_entry(item)
         except InputError as exc:
@@ -94,6 +94,12 @@ def read(path: str | Path | None = None) -> SetFile:
         first[entry.instance.id] = k
         entries.append(entry)
     return SetFile(path=path, entries=entries, sha256=hashlib.sha256(text.encode("utf-8")).hexdigest())
+
+
+def _instance_name(k: int, item) -> str:
+    """``instances[k] (id 'x')``, or ``instances[k]`` for an entry without a string id."""
+    name = item.get("id") if isinstance(item, dict) else None
+    return f"instances[{k}]" + (f" (id {name!r})" if isinstance(name, str) else "")
 
 
 def load(path: str | Path | None = None) -> list[Entry]:
@@ -153,7 +159,7 @@ def _object(fields: dict):
     """An object holding every key of ``fields`` (name -> check); other keys are allowed."""
     def check(value, where: str) -> None:
         if not isinstance(value, dict):
-            raise InputError(f"{where}: must be an object, got {type(value).__name__}")
+            raise InputError(f"{where + ': ' if where else ''}must be an object, got {type(value).__name__}")
         for key, field_check in fields.items():
             if key not in value:
                 raise InputError(f"{where + '.' if where else ''}{key}: missing field")
