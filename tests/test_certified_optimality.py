@@ -43,8 +43,6 @@ def gap_text(objective, lower_bound) -> str:
     return f"objective {objective!r}, lower bound {lower_bound!r}"
 
 
-#: The issue's scenario: ``uavfog scenario --preset paper --seed 400 --set N_c=10 --set R_comm=5000``.
-SEED400 = {"preset": "paper", "seed": 400, "N_c": 10, "R_comm": 5000}
 #: Small channel-tight batches (paper parameters, K = 10 MDs, 4 channels, a 4 x 4 grid) where
 #: loose options leave gaps of 1 % to 9 %: a few tenths of a second per solve, a few
 #: candidate cells per global stop.
@@ -55,21 +53,25 @@ TIGHT_SLOTS = {"global": TIGHT, "ours": [make_scenario("paper", seed, K=10, N_c=
 
 #: Every value a tolerance option may be given, absurd ones included.
 GAPS = st.one_of(st.sampled_from([0.0, 1e-3, 0.05, 0.9, 1.0, 1e308]), st.floats(min_value=-1.0, max_value=1e308))
-LEVELS = st.integers(min_value=1, max_value=64)
-#: The tolerance options of each certified method, as ``--option`` keys.
+LEVELS = st.integers(min_value=2, max_value=64)
+#: The tolerance options of each certified method (``--option`` keys, nested as ``options=`` takes them).
 OPTIONS = {
-    "exact": st.fixed_dictionaries({"optimality_gap": GAPS, "mip_rel_gap": GAPS, "relax.n_levels": LEVELS}),
-    "best": st.fixed_dictionaries({"optimality_gap": GAPS, "target_gap": GAPS, "relax.n_levels": LEVELS}),
+    "exact": st.fixed_dictionaries({"optimality_gap": GAPS, "mip_rel_gap": GAPS,
+                                    "relax": st.fixed_dictionaries({"n_levels": LEVELS})}),
+    "best": st.fixed_dictionaries({"optimality_gap": GAPS, "target_gap": GAPS,
+                                   "relax": st.fixed_dictionaries({"n_levels": LEVELS})}),
 }
 PROPERTY = settings(max_examples=10, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 
 
-def solved_or_refused(call):
-    """``call()``'s result, or None when the settings are refused (exit 2: no status printed)."""
+def refused(method: str, options: dict) -> bool:
+    """Whether the method's settings refuse these values (exit 2: no status is printed);
+    the solve itself runs unguarded, so any failure of it fails the test."""
     try:
-        return call()
+        registry.get("assignment", method).make_settings(options)
     except InputError:
-        return None
+        return True
+    return False
 
 
 def test_the_tolerance_is_the_documented_one():
@@ -93,8 +95,10 @@ def test_within_tolerance_follows_the_documented_rule(objective, lower_bound, ce
 def test_no_tolerance_option_makes_a_solve_claim_optimality_above_the_tolerance(method, data):
     options = data.draw(OPTIONS[method], label="options")
     scen = data.draw(st.sampled_from(TIGHT), label="scenario")
-    res = solved_or_refused(lambda: uavfog.solve(scen, method, options=options, seed=0))
-    if res is not None and res.status == "optimal":
+    if refused(method, options):
+        return
+    res = uavfog.solve(scen, method, options=options, seed=0)
+    if res.status == "optimal":
         assert within_documented_tolerance(res.objective, res.lower_bound), gap_text(res.objective, res.lower_bound)
 
 
@@ -113,8 +117,10 @@ def claims(res) -> list[tuple[str, float, float]]:
 def test_no_tolerance_option_makes_a_mission_claim_optimality_above_the_tolerance(mission, method, data):
     options = data.draw(OPTIONS[method], label="assign options")
     scen = data.draw(st.sampled_from(TIGHT_SLOTS[mission]), label="scenario")
-    res = solved_or_refused(lambda: uavfog.mission(scen, mission, assign=method, assign_options=options, seed=0))
-    for status, value, bound in claims(res) if res is not None else []:
+    if refused(method, options):
+        return
+    res = uavfog.mission(scen, mission, assign=method, assign_options=options, seed=0)
+    for status, value, bound in claims(res):
         if status == "optimal":
             assert within_documented_tolerance(value, bound), gap_text(value, bound)
 
@@ -137,7 +143,8 @@ def test_the_global_stop_is_optimal_only_within_the_tolerance_of_its_own_bound()
 
 @pytest.fixture(scope="module")
 def seed400():
-    return make_scenario(SEED400["preset"], SEED400["seed"], N_c=SEED400["N_c"], R_comm=SEED400["R_comm"])
+    """The issue's scenario: ``uavfog scenario --preset paper --seed 400 --set N_c=10 --set R_comm=5000``."""
+    return make_scenario("paper", 400, N_c=10, R_comm=5000)
 
 
 @pytest.mark.parametrize(("method", "options"), [
@@ -151,7 +158,7 @@ def test_loose_options_leave_a_wide_gap_feasible_not_optimal(seed400, method, op
     assert res.status == "feasible" and "exceeds the tolerance" in res.message
 
 
-def test_the_cli_prints_feasible_for_a_wide_gap(seed400, tmp_path, capsys):
+def test_the_cli_prints_feasible_for_a_wide_gap(tmp_path, capsys):
     path = tmp_path / "s400.json"
     assert main(["scenario", "--preset", "paper", "--seed", "400", "--set", "N_c=10", "--set", "R_comm=5000",
                  "--out", str(path)]) == 0

@@ -128,8 +128,9 @@ def solve(scenario: Scenario, *, at=None, settings: ExactSettings | None = None,
 
     ``lower_bound = max(relax's weak-duality bound, HiGHS's dual bound - margin)``. Status:
     ``optimal`` when HiGHS proved optimality and the certified gap is at most both
-    ``optimality_gap`` and ``OPTIMALITY_TOLERANCE``; ``feasible`` when proved but wider; ``time_limit`` when HiGHS hit
-    the limit (incumbent and bound, or null when it has none); ``error`` otherwise.
+    ``optimality_gap`` and ``OPTIMALITY_TOLERANCE``; ``feasible`` when proved but wider
+    (the message gives the gap); ``time_limit`` when HiGHS hit the limit (incumbent and
+    bound, or null when it has none); ``error`` otherwise.
     """
     clock = Stopwatch()
     settings = settings or ExactSettings()

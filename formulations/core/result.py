@@ -61,7 +61,7 @@ def optimality_shortfall(objective: float | None, lower_bound: float | None,
     does: within ``OPTIMALITY_TOLERANCE`` (the rule of ``within_tolerance``) and within a
     method's own ``optimality_gap``, which can tighten the tolerance but never loosen it."""
     if objective is None or lower_bound is None:
-        return "there is no lower bound to certify it"
+        return "an objective and a lower bound are both needed to certify it"
     if not (math.isfinite(objective) and math.isfinite(lower_bound)):
         return f"objective {objective!r} and lower bound {lower_bound!r} are not both finite"
     gap = relative_gap(objective, lower_bound)
