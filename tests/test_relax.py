@@ -167,8 +167,8 @@ def test_a_solver_that_cannot_take_the_relaxation_is_bad_input(capsys, tmp_path,
     assert main(["solve", str(path), "--method", method, "--option", f"{key}={solver}", "--json"]) == 2
     out, err = capsys.readouterr()
     usable = relax.conic_solvers()
-    assert out == "" and err.count("\n") == 1 and f"{key}: {solver!r} is not installed" in err
-    assert err.rstrip().endswith(f"installed solvers that can: {', '.join(usable)}")
+    assert out == "" and err.count("\n") == 1 and f"{key.split('.')[-1]}: must be" in err and repr(solver) in err
+    assert f"(installed: {', '.join(usable)})" in err
     assert solver not in usable
 
 
