@@ -2,14 +2,15 @@
 RAN, GA, PSO (Algorithm 1) and CA for assignment, ACO (Algorithm 2) and OMPL's planners,
 and the paper's missions made of them.
 
-Importing this module registers ``SPECS`` (``compare`` imports it, so the command line, the
-library API and the sweeps know them), and the entry-point group ``uavfog.methods`` that
-every plug-in uses names it too (this distribution declares it in ``pyproject.toml``), so
-an installed uavfog gives them to ``formulations`` alone: ``formulations`` names no
-heuristic, its registry holds its own methods and this package adds its own. It also
-registers the paper's combinations (docs/model.md section 8): ``ca``
-(straight path, CA, its end), ``tdo`` (straight path, CA, the stop search: the paper's TDO,
-the default mission) and ``aco`` (ACO path, CA, the stop search).
+Importing this module registers ``SPECS``: ``compare``, ``uavfog.api`` and ``uavfog.envs``
+import it, so the command line, the library API, the sweeps and the environments know them
+in any source tree. The entry-point group ``uavfog.methods`` that every plug-in uses names
+it too (this distribution declares it in ``pyproject.toml``), so an installed uavfog gives
+them to code that imports ``formulations`` alone. ``formulations`` names no heuristic: its
+registry holds its own methods and this package adds its own. It also registers the
+paper's combinations (docs/model.md section 8): ``ca`` (straight path, CA, its end),
+``tdo`` (straight path, CA, the stop search: the paper's TDO, the default mission) and
+``aco`` (ACO path, CA, the stop search).
 """
 
 from __future__ import annotations

@@ -97,6 +97,25 @@ def test_formulations_runs_its_own_default_mission_without_the_heuristics(tmp_pa
     assert flown.split()[1] == "ours"
 
 
+#: Which assignment methods the command line, the library API and the environments know
+#: when no installed distribution declares an entry point.
+_WITHOUT_ENTRY_POINTS = r"""
+import importlib.metadata, sys
+importlib.metadata.entry_points = lambda **_: ()
+module = __import__(sys.argv[1], fromlist=["_"])
+from formulations import registry
+from formulations.mission.request import default
+print(sorted(registry.names("assignment")), default().assign)
+"""
+
+
+@pytest.mark.parametrize("front", ["compare", "uavfog.api", "uavfog.envs.rules"])
+def test_the_fronts_know_the_papers_methods_without_entry_points(front):
+    proc = run_process("-c", _WITHOUT_ENTRY_POINTS, front, ok=True)
+    assert proc.stdout.split("]")[0] + "]" == repr(sorted(registry.names("assignment")))
+    assert proc.stdout.split()[-1] == "ca"
+
+
 # --- refused up front ------------------------------------------------------------------
 
 

@@ -21,6 +21,7 @@ from formulations.mission.request import resolve_mission
 from formulations.mission.run import MissionResult
 from formulations.paths.graph import PathResult
 from formulations.sources import make_scenario
+from heuristics import methods as _paper_methods  # noqa: F401  (registers the paper's methods)
 
 PathLike = str | os.PathLike
 

@@ -25,6 +25,7 @@ from gymnasium import spaces
 from formulations import registry
 from formulations.core.errors import InputError
 from formulations.mission.request import usable
+from heuristics import methods as _paper_methods  # noqa: F401  (registers the paper's methods)
 
 
 def checked_action(space: spaces.Space, action):
