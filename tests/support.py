@@ -234,14 +234,15 @@ def run_cli_json(*argv) -> tuple[int, dict | None, str]:
     return code, (json.loads(out) if code == 0 else None), err
 
 
-def run_process(*args, cwd=None, site: Path | None = None, timeout: float = 300,
+def run_process(*args, cwd=None, paths=(), env: dict | None = None, timeout: float = 300,
                 ok: bool = False) -> subprocess.CompletedProcess:
     """``python ARGS`` in a fresh process (``-m uavfog ...`` for the command line, ``-c CODE``,
-    a script), from ``cwd`` (default: the repository), with the repository and ``site`` (a
-    folder of installed plug-ins) on ``PYTHONPATH`` and matplotlib on ``Agg``. ``ok``: assert
-    it exits 0, showing its output when it does not."""
-    paths = [str(site)] if site else []
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([*paths, str(ROOT)]), "MPLBACKEND": "Agg"}
+    a script), from ``cwd`` (default: the repository), with ``paths`` (folders of installed
+    plug-ins or example packages) and the repository on ``PYTHONPATH``, matplotlib on
+    ``Agg`` and ``env``'s variables set. ``ok``: assert it exits 0, showing its output when
+    it does not."""
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([*map(str, paths), str(ROOT)]), "MPLBACKEND": "Agg",
+           **(env or {})}
     proc = subprocess.run([sys.executable, *map(str, args)], cwd=ROOT if cwd is None else cwd, env=env,
                           capture_output=True, text=True, timeout=timeout, check=False)
     if ok:

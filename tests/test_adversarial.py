@@ -27,7 +27,6 @@ from formulations.core import scenario as sc
 from formulations.core.model import MD, Decision, evaluate
 from tests.support import installed_package, run_cli, run_process
 
-ROOT = Path(__file__).resolve().parents[1]
 
 # ---------------------------------------------------------------------------------------
 # A distribution of misbehaving methods, found through importlib.metadata
@@ -197,7 +196,7 @@ def test_an_undeclared_lower_bound_is_dropped_and_the_answer_certified(bad_site,
 def test_a_plugin_that_exits_is_one_line_in_a_fresh_process(tmp_path, small_path):
     site = _write_site(tmp_path, broken=False)
     _, path = small_path
-    proc = run_process("-m", "compare", "solve", path, "--method", "advx_exits", site=site, timeout=600)
+    proc = run_process("-m", "compare", "solve", path, "--method", "advx_exits", paths=[site], timeout=600)
     assert proc.returncode == 2 and proc.stdout == ""
     assert "'advx_exits'" in _one_error_line(proc.stderr)
 
@@ -276,7 +275,7 @@ def test_asking_for_a_broken_entry_point_names_the_reason(broken_site, small_pat
 @pytest.mark.parametrize("argv", [["--help"], ["scenario", "--preset", "small", "--seed", "1", "--out", "{tmp}/s.json"]])
 def test_help_and_scenario_survive_broken_entry_points(tmp_path, argv):
     site = _write_site(tmp_path, broken=True)
-    proc = run_process("-m", "compare", *[a.format(tmp=tmp_path) for a in argv], site=site, timeout=600)
+    proc = run_process("-m", "compare", *[a.format(tmp=tmp_path) for a in argv], paths=[site], timeout=600)
     assert proc.returncode == 0, proc.stderr
     assert "Traceback" not in proc.stderr
     assert len([line for line in proc.stderr.splitlines() if "warning" in line]) == len(BROKEN_ENTRY_POINTS)
@@ -533,8 +532,7 @@ def test_the_limit_starts_when_the_process_started():
             "from compare.cli import process_start\n"
             "print(first - process_start())")
     launched = time.monotonic()
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
-                          env={**os.environ, "PYTHONPATH": str(ROOT)})
+    proc = run_process("-c", code, ok=True)
     assert 0.0 <= float(proc.stdout) <= time.monotonic() - launched
 
 
@@ -716,8 +714,7 @@ SLACK_S = 4.0
 
 def _timed(argv, **env) -> tuple[subprocess.CompletedProcess, float]:
     started = time.monotonic()
-    proc = subprocess.run([sys.executable, "-m", "compare", *map(str, argv)], check=False, capture_output=True,
-                          text=True, env={**os.environ, "PYTHONPATH": str(ROOT), **env}, timeout=600)
+    proc = run_process("-m", "compare", *argv, env=env, timeout=600)
     return proc, time.monotonic() - started
 
 

@@ -137,13 +137,13 @@ def test_the_global_stop_is_optimal_only_within_the_tolerance_of_its_own_bound()
 
 
 # ---------------------------------------------------------------------------------------
-# The issue's reproductions
+# Loose options on a scenario where they leave a wide gap
 # ---------------------------------------------------------------------------------------
 
 
 @pytest.fixture(scope="module")
 def seed400():
-    """The issue's scenario: ``uavfog scenario --preset paper --seed 400 --set N_c=10 --set R_comm=5000``."""
+    """A scenario where loose options leave a wide gap: ``uavfog scenario --preset paper --seed 400 --set N_c=10 --set R_comm=5000``."""
     return make_scenario("paper", 400, N_c=10, R_comm=5000)
 
 
@@ -153,8 +153,8 @@ def seed400():
     ("best", {"target_gap": 1.0, "relax.n_levels": 2}),
 ])
 def test_loose_options_leave_a_wide_gap_feasible_not_optimal(seed400, method, options):
-    """The issue's options within their ranges (``optimality_gap=1e308`` is refused since
-    every setting has a range): the gap they leave is reported, never called optimal."""
+    """Loose options within their ranges (``optimality_gap=1e308`` is refused: every
+    setting has a range): the gap they leave is reported, never called optimal."""
     res = uavfog.solve(seed400, method, options=options)
     assert not within_documented_tolerance(res.objective, res.lower_bound)  # the options did widen the gap
     assert res.status == "feasible" and "exceeds the tolerance" in res.message

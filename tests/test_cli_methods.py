@@ -2,12 +2,11 @@
 an objective that ``uavfog evaluate`` reproduces, and bounds below every objective."""
 
 import json
-import subprocess
-import sys
 
 import pytest
 
 from formulations import registry
+from tests.support import run_process
 
 METHODS = registry.names("assignment")
 
@@ -15,14 +14,12 @@ METHODS = registry.names("assignment")
 @pytest.fixture(scope="module")
 def scenario_file(tmp_path_factory):
     path = tmp_path_factory.mktemp("cli") / "s.json"
-    subprocess.run([sys.executable, "-m", "compare", "scenario", "--preset", "paper", "--seed", "21", "--out", str(path)],
-                   check=True, capture_output=True)
+    run_process("-m", "compare", "scenario", "--preset", "paper", "--seed", "21", "--out", path, ok=True)
     return path
 
 
 def solve(scenario_file, method, *extra):
-    proc = subprocess.run([sys.executable, "-m", "compare", "solve", str(scenario_file), "--method", method,
-                           "--seed", "3", "--json", *extra], capture_output=True, text=True, timeout=300)
+    proc = run_process("-m", "compare", "solve", scenario_file, "--method", method, "--seed", "3", "--json", *extra)
     assert proc.returncode == 0, proc.stderr
     lines = proc.stdout.splitlines()
     assert len(lines) == 1, f"{method} printed more than one line on stdout: {proc.stdout[:300]!r}"
@@ -48,8 +45,7 @@ def test_method_json_is_certified_by_evaluate(method, results, scenario_file, tm
         return
     path = tmp_path / "r.json"
     path.write_text(json.dumps(r))
-    proc = subprocess.run([sys.executable, "-m", "compare", "evaluate", str(scenario_file), str(path), "--at", at, "--json"],
-                          capture_output=True, text=True, timeout=120)
+    proc = run_process("-m", "compare", "evaluate", scenario_file, path, "--at", at, "--json", timeout=120)
     ev = json.loads(proc.stdout)
     assert ev["feasible"], ev["violations"]
     assert ev["objective"] == pytest.approx(r["objective"], rel=1e-12)

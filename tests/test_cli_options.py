@@ -5,9 +5,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -18,7 +15,7 @@ from formulations import registry
 from formulations.core.errors import InputError
 from formulations.data import movingai_dir
 from heuristics.assignment.pso import PsoSettings
-from tests.support import dist_info, run_cli, run_cli_json
+from tests.support import dist_info, run_cli, run_cli_json, run_process
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -167,10 +164,8 @@ def test_methods_json_lists_every_registered_method_with_its_defaults(capsys):
 def test_methods_lists_the_example_plugin_from_its_entry_point(tmp_path):
     """The example's pyproject entry point, as an installed distribution would declare it."""
     dist_info(tmp_path, "uavfog-greedy-example", "0.1.0", entry_points="[uavfog.methods]\ngreedy = uavfog_greedy:SPEC\n")
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), str(ROOT / "examples" / "greedy"), str(tmp_path)])}
-    proc = subprocess.run([sys.executable, "-m", "uavfog", "methods", "--kind", "assignment", "--json"], cwd=tmp_path,
-                          env=env, capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 0, proc.stderr
+    proc = run_process("-m", "uavfog", "methods", "--kind", "assignment", "--json", cwd=tmp_path,
+                       paths=[ROOT / "examples" / "greedy", tmp_path], ok=True)
     greedy = next(m for m in json.loads(proc.stdout)["methods"] if m["name"] == "greedy")
     assert greedy["module"] == "uavfog_greedy" and greedy["settings"] == [
         {"key": "channel_share", "type": "float", "default": 1.0, "range": "(0, 10]"}]

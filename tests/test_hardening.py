@@ -15,7 +15,7 @@ from formulations.core.grid import Grid
 from formulations.core.model import Scenario, any_task_of_md, evaluate, links
 from formulations.core.feasibility import random_decisions
 from compare.testing import make_scenario
-from tests.support import run_cli
+from tests.support import run_cli, run_process
 
 
 
@@ -278,12 +278,7 @@ _OMPL_RUN = (
 
 
 def _ompl_in_fresh_process(seed: int):
-    import subprocess
-    import sys
-
-    done = subprocess.run([sys.executable, "-c", _OMPL_RUN, str(seed)], capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, done.stderr
-    return json.loads(done.stdout)
+    return json.loads(run_process("-c", _OMPL_RUN, seed, ok=True).stdout)
 
 
 def test_ompl_same_seed_same_path_in_fresh_processes():

@@ -75,7 +75,7 @@ def test_entry_point_link_model_works_in_solve(link_site, tmp_path):
     it (its objective is the model's under the halved gains); the broken entry point next
     to it is a warning naming it, not a failure."""
     (tmp_path / "solve_it.py").write_text(SOLVE)
-    proc = run_process("solve_it.py", site=link_site, cwd=tmp_path)
+    proc = run_process("solve_it.py", paths=[link_site], cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     checked = json.loads(proc.stdout.splitlines()[-1])
     assert checked["code"] == 0 and checked["link_model"] == "halved" and checked["halved"]
@@ -106,7 +106,7 @@ def test_entry_point_link_model_works_in_a_sweep_with_worker_processes(link_site
     """Two joblib workers (fresh interpreters) find the plug-in through its entry point: no
     failed run, and the halved gains cost more than the free-space ones on the same batch."""
     (tmp_path / "sweep_it.py").write_text(SWEEP)
-    proc = run_process("sweep_it.py", str(tmp_path / "runs.db"), site=link_site, cwd=tmp_path)
+    proc = run_process("sweep_it.py", str(tmp_path / "runs.db"), paths=[link_site], cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     result = json.loads(proc.stdout.splitlines()[-1])
     assert result["failed"] == 0, result["failures"]

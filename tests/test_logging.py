@@ -4,10 +4,7 @@ only, and progress off a terminal only when asked (docs/interface.md "Logging").
 from __future__ import annotations
 
 import json
-import os
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -111,9 +108,7 @@ def test_library_code_configures_no_logging(tmp_path):
             "loggers = [logging.getLogger(n) for n in logging.root.manager.loggerDict if n.startswith('uavfog')]\n"
             "print(len(logging.root.handlers), sum(len(l.handlers) for l in loggers), "
             "sorted({l.level for l in loggers}))\n")
-    proc = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=300,
-                          env={**os.environ, "PYTHONPATH": str(ROOT)})
-    assert proc.returncode == 0, proc.stderr
+    proc = run_process("-c", code, cwd=tmp_path, ok=True)
     assert proc.stdout.split() == ["0", "0", "[0]"]
 
 

@@ -3,8 +3,6 @@ exit codes."""
 
 import dataclasses
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -14,7 +12,7 @@ from formulations.core import scenario as sc
 from formulations.core.grid import grid_from_cells
 from formulations.mission import tdo
 from compare.testing import make_scenario
-from tests.support import run_cli_json
+from tests.support import run_cli_json, run_process
 
 
 def _write(tmp_path, scen, name="s.json"):
@@ -99,8 +97,7 @@ def _enclosed(seed):
 def test_enclosed_target_exits_3(tmp_path, capsys):
     scen = next(s for s in map(_enclosed, range(50)) if s is not None)
     path = _write(tmp_path, scen)
-    proc = subprocess.run([sys.executable, "-m", "compare", "mission", path, "--planner", "exact", "--json"],
-                          capture_output=True, text=True, timeout=120)
+    proc = run_process("-m", "compare", "mission", path, "--planner", "exact", "--json", timeout=120)
     assert proc.returncode == 3
     assert proc.stdout == ""
     lines = proc.stderr.strip().splitlines()

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -13,7 +11,7 @@ from heuristics.paths import ompl as po
 from formulations.core.grid import load_movingai
 from formulations.core.termination import Termination
 from formulations.paths.graph import ClosedCells
-from tests.support import MOVINGAI, assert_flyable, assert_scored, connected_pair, paper_grid
+from tests.support import MOVINGAI, assert_flyable, assert_scored, connected_pair, paper_grid, run_process
 
 #: The default kind of budget: iterations only, so runs are reproducible.
 BUDGET = dict(termination=Termination(max_iterations=8000))
@@ -75,7 +73,7 @@ def test_no_output_and_no_leak_warning_at_exit():
         "r = po.plan(Grid(np.zeros((10, 10), bool)), (1, 1), (8, 7), settings=po.OmplSettings(termination=Termination(max_iterations=500)), rng=1);"
         "assert r.status == 'feasible'"
     )
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    done = run_process("-c", code, timeout=60)
     assert done.returncode == 0, done.stderr
     assert done.stdout == "" and done.stderr == ""
 

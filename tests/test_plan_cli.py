@@ -3,14 +3,12 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
 import compare.cli as cli
-from tests.support import MOVINGAI
+from tests.support import MOVINGAI, run_process
 
 BERLIN = str(MOVINGAI / "Berlin_0_256.map")
 BOSTON_1024 = str(MOVINGAI / "Boston_0_1024.map")
@@ -149,10 +147,8 @@ def test_octile_is_only_for_the_exact_planner(capsys):
 def test_console_entry_point_exit_code_and_one_line_message(tmp_path):
     path = tmp_path / "walled.map"
     path.write_text("type octile\nheight 3\nwidth 3\nmap\n.@.\n.@.\n.@.\n")
-    done = subprocess.run(
-        [sys.executable, "-m", "compare", "plan", str(path), "--planner", "exact", "--from", "0,0", "--to", "2,2", "--json"],
-        capture_output=True, text=True, timeout=60,
-    )
+    done = run_process("-m", "compare", "plan", path, "--planner", "exact", "--from", "0,0", "--to", "2,2", "--json",
+                       timeout=60)
     assert done.returncode == 3 and done.stdout == ""
     _one_line_error(done.stderr)
 

@@ -5,8 +5,6 @@ refused before the first run, and a sweep with failures names the first failure'
 from __future__ import annotations
 
 import csv
-import os
-import subprocess
 import sys
 import textwrap
 from pathlib import Path
@@ -18,6 +16,7 @@ from compare.figures import script
 from compare.store import Store
 from formulations import registry
 from formulations.core.errors import InputError, SolverError
+from tests.support import run_process
 
 ROOT = Path(__file__).resolve().parents[1]
 TOY = (ROOT / "tests" / "toy_method.py").read_text()
@@ -112,10 +111,8 @@ def _driver(tmp_path, module, extra=""):
 
 
 def _reproduce(tmp_path, driver, *options):
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    return subprocess.run([sys.executable, str(driver), "reproduce", "--tiny", "--jobs", "2", "--only", "gap", "--runs", "1",
-                           "--methods", "ran", "--extra-method", "biggest", "--out", str(tmp_path / "out"), *options],
-                          cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
+    return run_process(driver, "reproduce", "--tiny", "--jobs", "2", "--only", "gap", "--runs", "1", "--methods", "ran",
+                       "--extra-method", "biggest", "--out", tmp_path / "out", *options, cwd=tmp_path, timeout=600)
 
 
 @pytest.mark.slow

@@ -5,11 +5,8 @@ from __future__ import annotations
 
 import csv
 import json
-import os
-import subprocess
 import sys
 import textwrap
-from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -23,9 +20,8 @@ from formulations.core import scenario as sc
 from formulations.core.model import MD, Decision, evaluate, links
 from formulations.core.result import SolveResult
 from heuristics.assignment import ran
-from tests.support import installed_package
+from tests.support import installed_package, run_process
 
-ROOT = Path(__file__).resolve().parents[1]
 
 # ---------------------------------------------------------------------------------------
 # A distribution on disk declaring [uavfog.methods], found through importlib.metadata
@@ -117,9 +113,7 @@ def test_solve_finds_entry_point_method_in_process(toy_site, small_file, capsys)
 
 def test_solve_finds_entry_point_method_in_subprocess(toy_site, small_file):
     scen, path = small_file
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(toy_site), str(ROOT)])}
-    proc = subprocess.run([sys.executable, "-m", "compare", "solve", str(path), "--method", "byo_toy_b", "--json"],
-                          check=False, capture_output=True, text=True, env=env, timeout=300)
+    proc = run_process("-m", "compare", "solve", path, "--method", "byo_toy_b", "--json", paths=[toy_site])
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout)
     out["method"] = "byo_toy"  # the second spec names the same module, whose result says byo_toy

@@ -18,6 +18,7 @@ from compare.figures import reproduce as rep
 from compare import sweep
 from compare.figures import FIGURES, PROFILES, Context
 from compare.store import Store
+from tests.support import run_process
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -242,8 +243,8 @@ def test_a_figure_script_runs_alone_on_the_same_store(tiny, tmp_path):
     out, _ = tiny
     for name in FIGURES:
         assert 'if __name__ == "__main__":' in (ROOT / "compare" / "figures" / f"{name}.py").read_text()
-    done = subprocess.run([sys.executable, "-m", "compare.figures.fig4_assignment", "--tiny", "--db", str(out / "results.sqlite"),
-                           "--out", str(tmp_path), "--json"], cwd=ROOT, capture_output=True, text=True, check=False, timeout=120)
+    done = run_process("-m", "compare.figures.fig4_assignment", "--tiny", "--db", out / "results.sqlite",
+                       "--out", tmp_path, "--json", timeout=120)
     assert done.returncode == 0, done.stderr[-2000:]
     result = json.loads(done.stdout)
     assert result["runs"] == {"total": 1, "resumed": 1, "done": 0, "failed": 0}
@@ -254,8 +255,7 @@ def test_a_figure_script_runs_alone_on_the_same_store(tiny, tmp_path):
 @pytest.mark.slow
 def test_quick_reproduction(tmp_path):
     started = time.time()
-    done = subprocess.run([sys.executable, "-m", "compare", "reproduce", "--quick", "--jobs", "2", "--out", str(tmp_path), "--json"],
-                          cwd=ROOT, capture_output=True, text=True, check=False, timeout=1800)
+    done = run_process("-m", "compare", "reproduce", "--quick", "--jobs", "2", "--out", tmp_path, "--json", timeout=1800)
     assert done.returncode == 0, done.stderr[-2000:]
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert all(f["status"] == "ok" for f in summary["figures"].values())
