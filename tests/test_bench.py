@@ -11,7 +11,7 @@ from dataclasses import replace
 
 import pytest
 
-from compare.benchset import SOLVED_GAP, instances, release, runner
+from compare.benchset import SOLVED_GAP, certify, instances, release, runner
 from compare.benchset.answers import expand_decision, judge
 from compare.benchset.score import score
 from compare.benchset.verify import certificate_answer, mismatches, verify
@@ -71,6 +71,17 @@ def test_verify_whole_set():
 @pytest.mark.parametrize("family", ["eps", "paths"])
 def test_deep_verify_reruns_the_proofs_and_gets_the_stored_bounds(family):
     assert verify([e for e in ENTRIES if e.instance.family == family], deep=True) == {}
+
+
+def test_a_mission_certificate_and_its_deep_bound_agree():
+    """A small mission instance: its certificate (the global stop) has its bound below its
+    value, and the deep re-run of the proof derives the same bound."""
+    inst = instances.Instance(id="mission-tiny", family="mission-uniform", kind="mission",
+                              recipe={"preset": "small", "seed": 8,
+                                      "overrides": {"S": 800.0, "G": 8, "N_o_min": 10, "N_o_max": 10}})
+    cert = certify.certify(inst)
+    assert cert["bound"] <= cert["value"] and cert["proof"]["procedure"] == "mission.global_stop"
+    assert certify.deep_bound(inst) == cert["bound"]
 
 
 def tampered(entry, **changes):

@@ -91,7 +91,7 @@ def _path(inst: Instance) -> dict:
 
 def _mission(inst: Instance) -> dict:
     scen = build_scenario(inst.recipe)
-    res = global_stop.solve(scen, assign="best", rng=CERT_SEED)
+    res = global_stop.solve(scen, assign="best", seed=CERT_SEED)
     gap = relative_gap(res.L, res.lower_bound)
     return {
         "value": float(res.L), "stop_cell": None if res.stop_cell is None else list(res.stop_cell),
@@ -111,4 +111,4 @@ def deep_bound(inst: Instance) -> float:
         grid = map_grid(inst.recipe["map"])
         return float(exact_planner.plan(grid, inst.recipe["start"], inst.recipe["goal"],
                                         settings=exact_planner.ExactPathSettings(phi=PATH_PHI)).R)
-    return float(global_stop.solve(build_scenario(inst.recipe), assign="best", rng=CERT_SEED).lower_bound)
+    return float(global_stop.solve(build_scenario(inst.recipe), assign="best", seed=CERT_SEED).lower_bound)
