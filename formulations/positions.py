@@ -67,6 +67,4 @@ def endpoint_cells(scenario: Scenario, start=None, goal=None, labels: Labels = P
 def mission_ends(scenario: Scenario) -> tuple[np.ndarray, np.ndarray, tuple[tuple[int, int], tuple[int, int]]]:
     """Where a mission flies: the UAV start positions (``(U, 2)``), the target MD's position
     (docs/model.md section 7) and the cells a planner runs between."""
-    target = scenario.mds[target_md(scenario)]
-    cells = tuple(tuple(int(v) for v in scenario.grid.cell_of(p)) for p in (scenario.uav_start, target))
-    return scenario.uav_start[None, :], target, cells
+    return scenario.uav_start[None, :], scenario.mds[target_md(scenario)], endpoint_cells(scenario)
