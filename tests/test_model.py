@@ -308,6 +308,24 @@ def _numpy_scale_into_budget(values, used, lower, budget):
     return np.where(used, lower + (values - lower) * factor, values)
 
 
+def test_a_row_of_used_entries_at_the_lower_bound_over_the_budget_is_scaled_as_numpy_does():
+    """More used entries than the budget holds at the lower bound (``m lower > budget``), every
+    one at ``lower``: the factor's denominator is 0, numpy's -inf clips to 0 and the entries
+    stay at ``lower`` (the nlp starts of a large batch before its repair); no error."""
+    from formulations.core.feasibility import normalize, scale_into_budget
+
+    values = np.array([[0.5, 0.5, 0.5, 0.5, 0.5, 2.0], [0.5, 0.5, 0.5, 0.5, 0.5, 0.5]])
+    used = np.array([[True] * 5 + [False], [True] * 6])
+    got = scale_into_budget(values, used, 0.5, 2.0)
+    assert np.array_equal(got, _numpy_scale_into_budget(values, used, 0.5, 2.0)) and np.array_equal(got, values)
+    scen = make_scenario("paper", 1, N_c=1.0)
+    p, n = scen.params, scen.n_tasks
+    assert n * p.C_min > p.N_c
+    d = Decision(site=np.full(n, UAV), channels=np.full(n, p.C_min), p_md=np.full(scen.K, p.p_md_max),
+                 f_md=np.full(scen.K, p.f_md_max), p_uav=np.full(n, p.p_uav_max), f_uav=np.full(n, p.f_uav_min))
+    assert np.array_equal(normalize(scen, d).channels, np.full(n, p.C_min))
+
+
 @settings(max_examples=30, deadline=None)
 @given(seed=st.integers(0, 10_000), n=st.sampled_from([1, 5, 43, 300]))
 def test_compiled_repair_steps_give_the_numpy_expressions_floats(seed, n):

@@ -68,10 +68,12 @@ def _scaled_rows(v, used, lower, budget):  # pragma: no cover - compiled
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _budget_factor(v, used, lower, budget):  # pragma: no cover - compiled
     """The factor of ``scale_into_budget`` for one row: ``(budget - m lower) / (sum v - m
-    lower)`` when the used sum exceeds the budget, else 1; nan -> 1, clipped to [0, 1]."""
+    lower)`` when the used sum exceeds the budget, else 1; nan -> 1, clipped to [0, 1]. A
+    zero denominator (every used entry at ``lower``, ``m lower > budget``) divides as numpy
+    does (-inf, so 0)."""
     masked = np.where(used, v, 0.0)
     m = float(np.sum(used))
     total = 0.0 + pairwise_sum(masked, 0, len(masked))
