@@ -13,8 +13,8 @@ import numpy as np
 
 from compare import actions
 from compare import options as method_options
+from formulations.core.deadline import OutOfTime
 from formulations.core.errors import InputError
-from formulations.core.jsonfile import OutOfTime
 from formulations.core.model import Scenario
 
 

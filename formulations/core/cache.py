@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 import platformdirs
 
-from formulations.core.errors import InputError
+from formulations.core.deadline import OutOfTime
 
 ENV_VAR = "UAVFOG_CACHE_DIR"
 
@@ -112,14 +112,14 @@ def kernels_cached(*kernels) -> bool:
 
 
 def refuse_unless_compiled(method: str, time_limit: float | None, compile_s: float, *kernels) -> None:
-    """InputError naming ``method`` when ``time_limit`` is below ``compile_s`` (the kernels'
+    """``OutOfTime`` naming ``method`` when ``time_limit`` is below ``compile_s`` (the kernels'
     cold compile time) and some kernel is not compiled yet (``kernels_cached``): compiling
     cannot be cut, so it would run past the limit. Nothing happens without a limit."""
     if time_limit is None or time_limit >= compile_s or kernels_cached(*kernels):
         return
-    raise InputError(f"{method}: --time-limit {time_limit:.3g} s cannot hold compiling its kernels, which are not "
-                     f"cached yet (about {compile_s:g} s, once per install); run `uavfog cache --warm` first, "
-                     "or give a limit of at least that")
+    raise OutOfTime(f"{method}: --time-limit {time_limit:.3g} s cannot hold compiling its kernels, which are not "
+                    f"cached yet (about {compile_s:g} s, once per install); run `uavfog cache --warm` first, "
+                    "or give a limit of at least that")
 
 
 def cache_contents() -> dict:

@@ -1,15 +1,18 @@
 """The end of a time limit: a mission's (``formulations.mission.run.run(time_limit=)``),
 shared by its parts: the planner, the stop search and the global search (docs/interface.md
 "mission"), and a planner's own (``formulations.paths.exact``, ``euclid``), checked between
-its compiled phases. ``check_time_limit`` is the one check of a settings' ``time_limit``.
+its compiled phases. ``check_time_limit`` is the one check of a settings' ``time_limit``;
+``OutOfTime`` the one refusal of work a limit cannot hold.
 
 A ``Deadline`` is a point on the system's monotonic clock (the same clock in the worker
-processes of a parallel search). Every assignment solve of a mission gets ``Deadline.tick``
-as its progress callback: a run still going when the deadline passes raises ``Expired`` at
-its next iteration, and the search reports the best answer solved so far with status
-``time_limit``. A method that takes a time limit and is not replayed also gets the time
-left as its own limit (``tdo.SlotSolver``); a search cut before any answer solves once more
-within what is left (``SlotSolver.last``), so a mission always has an answer.
+processes of a parallel search). An assignment solve of a mission that takes a time limit
+and is not replayed gets the time left as its own limit; every other one gets
+``Deadline.tick`` as its progress callback: a run still going when the deadline passes
+raises ``Expired`` at its next iteration (``tdo.SlotSolver``), and the search reports the
+best answer solved so far with status ``time_limit``. A solve or a bound whose set-up the
+time left cannot hold (``OutOfTime``) counts as ``Expired``. A search cut before any answer
+solves once more within what is left (``SlotSolver.last``); when even that cannot start,
+the mission is refused (``OutOfTime``, exit 2): there is nothing to answer.
 """
 
 from __future__ import annotations
@@ -23,6 +26,11 @@ def check_time_limit(name: str, time_limit) -> None:
     """InputError unless ``time_limit`` is None or > 0 (``name``: the settings it belongs to)."""
     if time_limit is not None and not time_limit > 0:
         raise InputError(f"{name} needs time_limit > 0 or None, got {time_limit!r}")
+
+
+class OutOfTime(InputError):
+    """A time limit too short for work that cannot be cut (reading an input file, a method's
+    set-up, compiling a kernel): refused before or while it runs (exit 2)."""
 
 
 class Expired(UavfogError):

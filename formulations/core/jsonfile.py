@@ -5,7 +5,7 @@ that are not UTF-8, text that is not JSON, a key repeated inside one object (JSO
 it, but the later value would silently win), the non-standard constants ``NaN`` and
 ``Infinity``, and nesting too deep for the parser. ``load_json(..., time_limit=S)`` stops
 reading at ``S`` seconds (checked at every JSON object the parser builds) with an
-``InputError`` too: a file too large to read within a command's time limit is refused
+``OutOfTime`` (``formulations.core.deadline``, an ``InputError`` too): a file too large to read within a command's time limit is refused
 within it (docs/interface.md "Time limits").
 """
 
@@ -15,6 +15,7 @@ import json
 import time
 from pathlib import Path
 
+from formulations.core.deadline import OutOfTime
 from formulations.core.errors import InputError
 
 
@@ -28,10 +29,6 @@ def read_text(path: str | Path, what: str) -> str:
         return data.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise InputError(f"{path}: {what} is not UTF-8 text (byte {exc.start})") from None
-
-
-class OutOfTime(InputError):
-    """Reading an input file passed its time limit (``load_json(..., time_limit=)``)."""
 
 
 def parse_json(text: str, source: str, *, deadline: float | None = None):
