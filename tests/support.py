@@ -2,7 +2,8 @@
 
 The scenario factory is ``compare.testing.make_scenario`` (the one users get); here live
 the shipped Moving AI maps, random ``paper`` grids and the path checks of the planner
-tests, random UAV positions, and the cheap heuristic settings of the mission tests.
+tests, random UAV positions, the cheap heuristic settings of the mission tests, and a
+deadline that passes after a given number of looks (``PassesAfter``).
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from formulations.core.deadline import Deadline
 from formulations.core.grid import Grid
 from formulations.core.model import trajectory_value
 from formulations.data import movingai_dir
@@ -26,6 +28,23 @@ FAST_CA = ca.CaSettings(max_iterations=8)
 #: 12 iterations: runs long enough for the replay tests to have steps worth replaying.
 REPLAY_CA = ca.CaSettings(max_iterations=12)
 REPLAY_PSO = pso.PsoSettings(max_iterations=12)
+
+
+class PassesAfter(Deadline):
+    """A deadline that has passed from its ``looks``-th look on (``expired``, ``tick`` and
+    ``remaining`` look): a cut at a chosen point of a run, the same on any machine.
+    ``remaining`` is an hour until then, 0 after; ``seen`` counts the looks."""
+
+    def __init__(self, looks: int):
+        super().__init__(3600.0)
+        self.looks, self.seen = looks, 0
+
+    def expired(self) -> bool:
+        self.seen += 1
+        return self.seen >= self.looks
+
+    def remaining(self) -> float:
+        return 0.0 if self.expired() else 3600.0
 
 
 def paper_grid(rng: np.random.Generator, size: int = 100) -> Grid:

@@ -9,7 +9,7 @@ from formulations.paths import exact as pe
 from formulations.core.errors import InfeasibleError, InputError
 from formulations.core.grid import Grid, load_movingai
 from heuristics.paths import aco
-from tests.support import MOVINGAI, assert_grid_path, assert_scored, connected_pair, paper_grid
+from tests.support import MOVINGAI, PassesAfter, assert_grid_path, assert_scored, connected_pair, paper_grid
 
 FAST = aco.AcoSettings(max_iterations=25)
 
@@ -90,3 +90,65 @@ def test_paper_iterations_close_the_gap_to_the_exact_optimum():
         start, goal = connected_pair(rng, grid)
         gaps.append(aco.plan(grid, start, goal, rng=k).R / pe.plan(grid, start, goal).R - 1)
     assert np.median(gaps) <= 0.02
+
+
+# --- time limit and float range ---------------------------------------------------------
+
+
+def test_a_limit_that_passes_before_any_ant_arrives_gives_no_path():
+    """The walk looks at the deadline before every step: a limit already passed when the
+    first walk starts leaves no ant at the goal, so no path (not one full iteration)."""
+    rng = np.random.default_rng(4)
+    grid = paper_grid(rng)
+    start, goal = connected_pair(rng, grid)
+    res = aco.plan(grid, start, goal, settings=aco.AcoSettings(time_limit=1e-9), rng=0)
+    assert res.status == "time_limit" and res.R is None and len(res.path) == 0 and res.iterations == 0
+
+
+def test_a_walk_cut_by_its_deadline_keeps_the_ants_that_arrived():
+    """Every returned walk ends at the goal; a deadline that never passes inside the walk
+    gives the uncut walk, draw for draw."""
+    rng = np.random.default_rng(5)
+    grid = paper_grid(rng, size=40)
+    start, goal = connected_pair(rng, grid, 15, 30)
+    settings = aco.AcoSettings(n_ants=12)
+    colony = aco._colony(grid, start, goal, settings.phi)
+    tau = np.full(colony.moves.shape, settings.ph0)
+    free = aco._walk(colony, tau, settings, np.random.default_rng(1))
+    assert len(free) == settings.n_ants
+    longest = max(len(cells) for cells, _ in free)
+    assert aco._walk(colony, tau, settings, np.random.default_rng(1), PassesAfter(1)) == []
+    late = aco._walk(colony, tau, settings, np.random.default_rng(1), PassesAfter(10 * longest))
+    assert len(late) == settings.n_ants and all(np.array_equal(a[0], b[0]) for a, b in zip(late, free))
+    for looks in (longest // 3, longest // 2, longest):
+        cut = aco._walk(colony, tau, settings, np.random.default_rng(1), PassesAfter(looks))
+        assert len(cut) < settings.n_ants and all(cells[-1] == colony.goal for cells, _ in cut)
+
+
+@pytest.mark.parametrize("scale", [1e300, 1e-300])
+def test_move_weights_beyond_the_float_range_keep_their_proportions(scale):
+    """Pheromone near the float limits (PH0 = 1e308, or tiny) overflows or underflows the
+    products tau^alpha eta^beta; the draw's proportions must be those of unscaled
+    pheromone, on the allowed moves only (it hung with PH0 = 1e308: inf sums picked
+    moves that are not allowed)."""
+    rng = np.random.default_rng(0)
+    tau = rng.uniform(0.5, 2.0, (6, 8))
+    excess = rng.uniform(0.0, 3.0, (6, 8))
+    allowed = rng.random((6, 8)) < 0.6
+    allowed[:, 0] = True
+    for alpha in (1.0, 3.0):
+        plain = aco._cumulative_weights(tau, excess, allowed, alpha, 2.5)
+        huge = aco._cumulative_weights(tau * scale, excess, allowed, alpha, 2.5)
+        assert np.all(np.isfinite(huge)) and np.all(huge[:, -1] > 0)
+        np.testing.assert_allclose(huge / huge[:, -1:], plain / plain[:, -1:], rtol=1e-9, atol=1e-12)
+        assert np.all(np.diff(np.concatenate([np.zeros((6, 1)), huge], axis=1), axis=1)[~allowed] == 0)
+
+
+def test_a_huge_initial_pheromone_still_plans_simple_paths():
+    """PH0 = 1e308 on an open grid, where several moves toward the goal carry the full
+    pheromone and their sum overflows (the colony never finished)."""
+    grid = Grid(np.zeros((10, 10), dtype=bool), 1.0)
+    res = aco.plan(grid, (0, 0), (9, 9), settings=aco.AcoSettings(ph0=1e308, max_iterations=3), rng=0)
+    assert res.status == "feasible" and res.iterations == 3
+    assert_grid_path(grid, res.path, (0, 0), (9, 9))
+    assert pe.plan(grid, (0, 0), (9, 9)).R <= res.R + 1e-9

@@ -63,7 +63,8 @@ from formulations.core.cache import refuse_unless_compiled
 from formulations.core.deadline import NEVER, Deadline, check_time_limit
 from formulations.core.errors import InputError, SolverError
 from formulations.core.grid import Grid
-from formulations.paths.graph import PathResult, cell_centres, closed_cells, path_result, score, shortcut, validate_endpoints
+from formulations.paths.graph import (PathResult, cell_centres, closed_cells, no_path, path_result, score, shortcut,
+                                      validate_endpoints)
 from formulations.paths.exact import octile_path
 
 #: Segments tested per vectorized visibility call, and their cap on segments x strips.
@@ -121,9 +122,8 @@ def plan(grid: Grid, start, goal, *, settings: EuclidSettings | None = None, rng
     points = _graph_path(grid, s, g, deadline) if settings.method == "graph" else _dense_path(grid, s, g)
     if points is None:
         straight = float(np.hypot(*(g - s))) * grid.cell
-        return PathResult(planner="euclid", status="time_limit", R=None, length=None, turns=None, path=np.zeros((0, 2)),
-                          lower_bound=straight, solve_time_s=time.perf_counter() - started,
-                          message="the time limit cut the visibility graph: the straight-line distance is the bound")
+        return no_path("euclid", status="time_limit", started=started, lower_bound=straight,
+                       message="the time limit cut the visibility graph: the straight-line distance is the bound")
     points = points * grid.cell
     length = score(grid, points, settings.phi).length
     return PathResult(

@@ -56,6 +56,7 @@ from formulations.paths.graph import (
     PathResult,
     cell_centres,
     move_mask,
+    no_path,
     path_result,
     score,
     validate_endpoints,
@@ -164,9 +165,8 @@ def plan(grid: Grid, start, goal, *, settings: ExactSettings | None = None, rng=
     refuse_unless_compiled("exact", settings.time_limit, COMPILE_S, _astar)
     cell_graph(grid)
     if deadline.expired():
-        return PathResult(planner="exact", status="time_limit", R=None, length=None, turns=None, path=np.zeros((0, 2)),
-                          lower_bound=None, solve_time_s=time.perf_counter() - started,
-                          message="the time limit passed while the cell graph was built: no path")
+        return no_path("exact", status="time_limit", started=started,
+                       message="the time limit passed while the cell graph was built: no path")
     cells = octile_path(grid, start, goal)
     if not settings.octile:
         upper_bound = score(grid, cell_centres(grid, cells), settings.phi).R

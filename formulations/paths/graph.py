@@ -86,6 +86,13 @@ def path_result(
     )
 
 
+def no_path(planner: str, *, status: str, started: float, lower_bound=None, **extra) -> PathResult:
+    """A PathResult without a path (R, length and turns None, an empty ``path``): a planner
+    stopped before it found one, with ``lower_bound`` where it has one."""
+    return PathResult(planner=planner, status=status, R=None, length=None, turns=None, path=np.zeros((0, 2)),
+                      lower_bound=lower_bound, solve_time_s=time.perf_counter() - started, **extra)
+
+
 def as_cell(cell, name: str) -> tuple[int, int]:
     """An (x, y) integer cell from a pair; InputError naming ``name`` otherwise."""
     try:

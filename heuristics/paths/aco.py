@@ -24,6 +24,16 @@ choices, which the paper leaves open:
   ``Q`` = the octile distance start-goal, so a deposit is about 1. Pheromone is kept in
   ``[tau_min, inf)``, ``tau_min = PH0 * min_ratio``, so no edge becomes unselectable.
 - Ants of an iteration walk simultaneously (numpy, one step of all ants at a time).
+- The move weights are computed as products while they stay in float range; an ant's
+  row whose products overflow (a huge ``PH0``) or all underflow is computed from their
+  logarithms relative to its largest weight (the same proportions), so an ant with a free
+  neighbour always draws one of them.
+
+Time limit (``time_limit``, seconds for the whole call): the walk looks at the deadline
+before every step; when it has passed, the ants still walking are dropped and the run
+answers the best path of the ants that arrived (this iteration's included), status
+``time_limit``, or no path when none did. Between iterations the colony stops when another
+iteration as long as the last would end past the deadline.
 """
 
 from __future__ import annotations
@@ -33,8 +43,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from formulations.core.deadline import NEVER, Deadline
 from formulations.core.grid import Grid
-from formulations.paths.graph import STEP_LENGTHS, STEPS, PathResult, cell_centres, move_mask, path_result, score, validate_endpoints
+from formulations.paths.graph import (STEP_LENGTHS, STEPS, PathResult, cell_centres, move_mask, no_path, path_result, score,
+                                      validate_endpoints)
 from formulations.core.result import make_rng
 from formulations.paths.exact import move_weights, octile_distances
 
@@ -46,9 +58,8 @@ NO_HEADING = len(STEPS)
 class AcoSettings:
     """Paper: ``rho``, ``ph0``, ``heuristic_weight`` (beta), ``max_iterations`` (its 200
     iterations). Ours: ``n_ants``, ``alpha`` (pheromone exponent), ``min_ratio`` (pheromone
-    floor / PH0), ``phi`` (R), ``time_limit`` (s, the whole call: after at least one
-    iteration, the colony stops when another as long as the last would end past it, status
-    ``time_limit``)."""
+    floor / PH0), ``phi`` (R), ``time_limit`` (s, the whole call, module doc: status
+    ``time_limit`` when it stops the colony)."""
 
     n_ants: int = 20
     max_iterations: int = 200
@@ -75,9 +86,11 @@ class _Colony:
 
 def plan(grid: Grid, start, goal, *, settings: AcoSettings | None = None, rng=None) -> PathResult:
     """Run Algorithm 2; status "feasible", the best path found, ``history`` = best R per iteration
-    (start and goal in one cell: that cell, status "optimal", no iteration)."""
+    (start and goal in one cell: that cell, status "optimal", no iteration). Cut by
+    ``settings.time_limit`` (module doc): status ``time_limit``, the best path so far or none."""
     settings = settings or AcoSettings()
     started = time.perf_counter()
+    deadline = Deadline(settings.time_limit)
     rng, seed = make_rng(rng)
     start, goal = validate_endpoints(grid, start, goal)
     if start == goal:  # the one-cell path, R = 0: nothing to search
@@ -90,19 +103,26 @@ def plan(grid: Grid, start, goal, *, settings: AcoSettings | None = None, rng=No
     timed_out = False
     while len(history) < settings.max_iterations and not timed_out:
         iteration_start = time.perf_counter()
-        walks = _walk(colony, tau, settings, rng)
-        values = [score(grid, cell_centres(grid, _xy(grid, cells)), settings.phi).R for cells, _ in walks]
-        k = int(np.argmin(values))
-        if values[k] < best_r:
-            best_cells, best_heads, best_r = *walks[k], values[k]
+        walks = _walk(colony, tau, settings, rng, deadline)
+        if walks:
+            values = [score(grid, cell_centres(grid, _xy(grid, cells)), settings.phi).R for cells, _ in walks]
+            k = int(np.argmin(values))
+            if values[k] < best_r:
+                best_cells, best_heads, best_r = *walks[k], values[k]
+        if len(walks) < settings.n_ants:  # the deadline passed during the walk
+            timed_out = True
+            history += [best_r] if walks else []
+            break
         tau *= 1 - settings.rho
         for (cells, heads), r in [*zip(walks, values), ((best_cells, best_heads), best_r)]:
             np.add.at(tau, (cells[:-1], heads[1:]), q / r)
         np.maximum(tau, settings.ph0 * settings.min_ratio, out=tau)
         history.append(best_r)
-        now = time.perf_counter()
-        elapsed, last = now - started, now - iteration_start
-        timed_out = settings.time_limit is not None and elapsed + last >= settings.time_limit
+        left = deadline.remaining()
+        timed_out = left is not None and left <= time.perf_counter() - iteration_start
+    if best_cells is None:
+        return no_path("aco", status="time_limit", started=started, seed=seed, iterations=len(history), history=history,
+                       message="the time limit passed before any ant reached the goal: no path")
     return path_result(
         grid, cell_centres(grid, _xy(grid, best_cells)), planner="aco", status="time_limit" if timed_out else "feasible",
         phi=settings.phi, started=started, seed=seed, iterations=len(history), history=history,
@@ -122,8 +142,10 @@ def _colony(grid: Grid, start, goal, phi: float) -> _Colony:
     return _Colony(moves, neighbour, to_goal, cost, start[0] * grid.height + start[1], goal[0] * grid.height + goal[1])
 
 
-def _walk(colony: _Colony, tau: np.ndarray, settings: AcoSettings, rng: np.random.Generator):
-    """All ants' walks of one iteration: a list of (cells, headings) per ant, simple paths start -> goal."""
+def _walk(colony: _Colony, tau: np.ndarray, settings: AcoSettings, rng: np.random.Generator,
+          deadline: Deadline = NEVER):
+    """All ants' walks of one iteration: a list of (cells, headings) per ant, simple paths
+    start -> goal; once ``deadline`` has passed, only the ants that arrived (module doc)."""
     n_ants = settings.n_ants
     n_cells = colony.moves.shape[0]
     visited = np.zeros((n_ants, n_cells), dtype=bool)
@@ -132,14 +154,13 @@ def _walk(colony: _Colony, tau: np.ndarray, settings: AcoSettings, rng: np.rando
     stack_heads = np.full((n_ants, n_cells + 1), NO_HEADING, dtype=np.int64)
     depth = np.zeros(n_ants, dtype=np.int64)
     walking = np.arange(n_ants)
-    while len(walking):
+    while len(walking) and not deadline.expired():
         here = stack_cells[walking, depth[walking]]
         heading = stack_heads[walking, depth[walking]]
         nxt = colony.neighbour[here]
         allowed = colony.moves[here] & ~visited[walking[:, None], nxt]
         excess = colony.move_cost[heading] + colony.to_goal[nxt] - colony.to_goal[here][:, None]
-        weight = np.where(allowed, tau[here] ** settings.alpha * (1.0 + excess) ** -settings.heuristic_weight, 0.0)
-        cumulative = np.cumsum(weight, axis=1)
+        cumulative = _cumulative_weights(tau[here], excess, allowed, settings.alpha, settings.heuristic_weight)
         stuck = cumulative[:, -1] <= 0
         draw = rng.random(len(walking)) * cumulative[:, -1]
         choice = np.minimum(np.sum(cumulative <= draw[:, None], axis=1), len(STEPS) - 1)
@@ -152,4 +173,24 @@ def _walk(colony: _Colony, tau: np.ndarray, settings: AcoSettings, rng: np.rando
         depth[backers] -= 1
         walking = np.concatenate([movers[target != colony.goal], backers])
         walking.sort()
-    return [(stack_cells[k, : depth[k] + 1].copy(), stack_heads[k, : depth[k] + 1].copy()) for k in range(n_ants)]
+    arrived = np.flatnonzero(stack_cells[np.arange(n_ants), depth] == colony.goal)
+    return [(stack_cells[k, : depth[k] + 1].copy(), stack_heads[k, : depth[k] + 1].copy()) for k in arrived.tolist()]
+
+
+def _cumulative_weights(tau, excess, allowed, alpha: float, beta: float) -> np.ndarray:
+    """Per row (one ant's 8 moves) the running sums of ``tau^alpha (1 + excess)^-beta`` over
+    the ``allowed`` moves (0 elsewhere). A row with an allowed move whose products leave the
+    float range (an overflow to inf or nan, or every product 0) is computed from the
+    logarithms instead, relative to the row's largest weight (the same proportions, module
+    doc); where even those are not finite (pheromone 0 or inf on every move), the moves
+    with the largest weight share the draw equally."""
+    with np.errstate(over="ignore", under="ignore", invalid="ignore"):
+        cumulative = np.cumsum(np.where(allowed, tau ** alpha * (1.0 + excess) ** -beta, 0.0), axis=1)
+    total = cumulative[:, -1]
+    bad = allowed.any(axis=1) & ~(np.isfinite(total) & (total > 0))
+    if np.any(bad):
+        with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+            log_w = np.where(allowed[bad], alpha * np.log(tau[bad]) - beta * np.log1p(excess[bad]), -np.inf)
+            weight = np.exp(log_w - np.max(log_w, axis=1, keepdims=True))
+        cumulative[bad] = np.cumsum(np.where(np.isnan(weight), allowed[bad], weight), axis=1)
+    return cumulative

@@ -38,7 +38,8 @@ from ompl import util as ou
 
 from formulations.core.errors import InputError, SolverError
 from formulations.core.grid import Grid
-from formulations.paths.graph import ClosedCells, PathResult, closed_cells, path_result, shortcut, tighten, validate_endpoints
+from formulations.paths.graph import (ClosedCells, PathResult, closed_cells, no_path, path_result, shortcut, tighten,
+                                      validate_endpoints)
 from formulations.core.log import get_logger, solver_output
 from formulations.core.result import make_rng
 
@@ -103,10 +104,8 @@ def plan(grid: Grid, start, goal, *, settings: OmplSettings | None = None, rng=N
     cells = closed_cells(grid)
     points = None if budget.late(budget.planning_end) else _solve(grid, cells, np.array(start) + 0.5, np.array(goal) + 0.5, settings, seed, budget)
     if points is None:
-        return PathResult(
-            planner=planner, status="time_limit" if budget.timed_out else "iteration_limit", R=None, length=None,
-            turns=None, path=np.zeros((0, 2)), lower_bound=None, solve_time_s=time.perf_counter() - budget.started, seed=seed,
-        )
+        return no_path(planner, status="time_limit" if budget.timed_out else "iteration_limit", started=budget.started,
+                       seed=seed)
     points = shortcut(cells, points)
     if not budget.late(budget.end):
         points = tighten(grid, points, deadline=budget.end)
