@@ -176,9 +176,15 @@ def build_settings(cls, values: dict):
     return cls(**kwargs)
 
 
+def takes_time_limit(settings_class) -> bool:
+    """Whether settings of this class (None: a method without settings) keep a top-level
+    ``time_limit``, the field ``with_time_limit`` sets."""
+    return settings_class is not None and "time_limit" in {f.name for f in fields(settings_class)}
+
+
 def with_time_limit(settings, time_limit: float, *, method: str = "method"):
     """``settings`` with its top-level ``time_limit`` set (InputError when it has none)."""
-    if "time_limit" not in {f.name for f in fields(settings)}:
+    if not takes_time_limit(type(settings)):
         raise InputError(f"method {method!r} takes no time limit")
     return replace(settings, time_limit=time_limit)
 

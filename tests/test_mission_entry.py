@@ -176,6 +176,36 @@ def test_a_time_limit_cuts_the_global_search_through_the_entry_point():
     assert cut.status == "time_limit" and cut.lower_bound <= full.L <= cut.L
 
 
+def test_a_missions_time_limit_reaches_its_grid_planner():
+    """The planner gets what is left of the mission's limit as its own (the smaller of the
+    two when its settings hold one); nothing left is ``OutOfTime`` (it was swallowed, and
+    the planner ran without a limit); a planner without a time limit runs to its end."""
+    from formulations.core.deadline import OutOfTime
+    from heuristics.paths.aco import AcoSettings
+
+    scen = make_scenario("small", 2, phi=3.0)
+    assert mission.planner_settings_for(scen, "aco", time_limit=2.5) == AcoSettings(phi=3.0, time_limit=2.5)
+    own = AcoSettings(time_limit=1.0)
+    assert mission.planner_settings_for(scen, "aco", own, time_limit=2.5).time_limit == 1.0
+    assert mission.planner_settings_for(scen, "exact", time_limit=0.5).time_limit == 0.5
+    for planner in ("aco", "exact"):
+        with pytest.raises(OutOfTime, match=f"before the {planner} planner could start"):
+            mission.planner_settings_for(scen, planner, time_limit=0.0)
+
+
+def test_a_planner_cut_before_any_path_ends_the_mission():
+    """Under a mission's limit the planner keeps its own smaller one (it was overwritten by
+    the mission's): ACO cut before its first ant arrives has no path to fly (exit 3)."""
+    from formulations.core.errors import InfeasibleError
+    from heuristics.paths.aco import AcoSettings
+
+    scen = make_scenario("paper", 1)
+    spec = mission.MissionSpec(planner="aco", assign="ca", stop="search")
+    with pytest.raises(InfeasibleError, match="no path to the target MD within the planner's budget"):
+        mission.run(scen, spec, assign_settings=registry.get("assignment", "ca").make_settings(FAST_CA),
+                    planner_settings=AcoSettings(time_limit=1e-9), rng=0, time_limit=60.0)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("name,overrides,method", [
     ("tdo, K = 1000 clustered", dict(K=1000, md_layout="clustered", cluster_sigma=1e-300), "tdo"),

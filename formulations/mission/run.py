@@ -59,7 +59,7 @@ from formulations.core.result import Result, Stopwatch, make_rng
 from formulations.core.scenario import target_md
 from formulations.mission import global_stop
 from formulations.mission import tdo as stop_search
-from formulations.core.deadline import Deadline
+from formulations.core.deadline import Deadline, OutOfTime
 from formulations.paths.graph import PathResult
 
 #: The straight segment start -> target (the paper's TDO path); other planners come from the registry.
@@ -127,19 +127,23 @@ class Flight:
 
 def planner_settings_for(scenario: Scenario, planner: str, settings=None, *, time_limit: float | None = None):
     """The planner's settings: ``settings``, or its defaults with the scenario's ``phi``
-    (as ``uavfog plan``); with ``time_limit`` as its own limit when it takes one."""
+    (as ``uavfog plan``); with ``time_limit`` (what is left of the mission's) as its own limit
+    when it takes one, the smaller of the two when ``settings`` hold one too (a planner
+    without a time limit runs to its end). No time left: ``OutOfTime``, the planner cannot
+    start."""
     spec = registry.get("planner", planner)
     cls = spec.settings_class()
     if cls is None:
         return settings
     if settings is None:
         settings = cls(**({"phi": scenario.params.phi} if "phi" in {f.name for f in fields(cls)} else {}))
-    if time_limit is None:
+    if time_limit is None or not registry.takes_time_limit(cls):
         return settings
-    try:
-        return registry.with_time_limit(settings, time_limit, method=planner)
-    except InputError:
-        return settings  # a planner without a time limit runs to its end
+    if not time_limit > 0:
+        raise OutOfTime(f"--time-limit: the mission's time was spent before the {planner} planner could start; "
+                        "raise the limit")
+    own = settings.time_limit
+    return registry.with_time_limit(settings, time_limit if own is None else min(own, time_limit), method=planner)
 
 
 def flight_path(scenario: Scenario, planner: str, *, settings=None, rng=None, time_limit: float | None = None) -> Flight:
