@@ -9,8 +9,11 @@ import pytest
 from scipy.optimize import minimize_scalar
 
 from formulations.assignment import nlp, percell, relax
+from formulations.core.deadline import Deadline
 from formulations.core.model import DC, MD, UAV, evaluate, links
+from formulations.core.result import Stopwatch
 from compare.testing import make_scenario
+from tests.support import PassesAfter
 
 
 def _single_task(seed, **overrides):
@@ -24,11 +27,11 @@ def test_casadi_objective_agrees_with_the_model():
     link = links(scen, np.array([5000.0, 5000.0]))
     rng = np.random.default_rng(0)
     site = rng.integers(0, 3, scen.n_tasks)
-    _, lay, lbx, ubx, _, objective = nlp._build(scen, site, link)
+    problem = nlp._build(scen, site, link)
     for d in nlp.start_points(scen, site, link, rng, 3):
-        z = np.clip(nlp._to_z(lay, d), lbx, ubx)
-        model = float(evaluate(scen, nlp._from_z(scen, site, lay, z), link=link).objective)
-        assert float(objective(z)) == pytest.approx(model, rel=1e-12)
+        z = np.clip(nlp._to_z(problem.lay, d), problem.lbx, problem.ubx)
+        model = float(evaluate(scen, nlp._from_z(scen, site, problem.lay, z), link=link).objective)
+        assert float(problem.objective(z)) == pytest.approx(model, rel=1e-12)
 
 
 @pytest.mark.parametrize("seed", range(4))
@@ -124,3 +127,53 @@ def test_nlp_method_reports_ipopt_and_is_feasible():
     assert res.status == "feasible"
     assert all(res.info["ipopt_success"])
     assert res.objective == pytest.approx(float(evaluate(scen, res.decision, scen.mds[1]).objective), rel=1e-15)
+
+
+# --- time limit -------------------------------------------------------------------------
+
+
+def _offloading(seed=2):
+    scen = make_scenario("paper", seed, R_comm=8000.0)
+    link = links(scen, np.array([5000.0, 5000.0]))
+    site = np.where(link.can_offload[scen.task_md], DC, MD)
+    return scen, link, site
+
+
+def test_a_deadline_that_never_passes_changes_nothing():
+    scen, link, site = _offloading()
+    free = nlp.polish_report(scen, site, link, rng=3, extra_starts=2)
+    limited = nlp.polish_report(scen, site, link, rng=3, extra_starts=2, deadline=Deadline(3600.0))
+    assert free.ipopt_status == limited.ipopt_status and free.objectives == limited.objectives
+    assert free.objective == limited.objective and np.array_equal(free.decision.channels, limited.decision.channels)
+    assert not limited.timed_out
+
+
+def test_ipopt_stops_at_the_deadline_inside_a_start():
+    """IPOPT's iteration callback looks at the deadline: passed after the build and the
+    first start's look, IPOPT stops at its next iteration and no other start runs."""
+    scen, link, site = _offloading()
+    rep = nlp.polish_report(scen, site, link, rng=0, extra_starts=5, deadline=PassesAfter(4))
+    assert rep.timed_out and rep.ipopt_status == (nlp.STOPPED,)
+    assert rep.feasible and rep.objective == float(evaluate(scen, rep.decision, link=link).objective)
+
+
+def test_a_build_expected_to_end_past_the_deadline_is_not_started(monkeypatch):
+    """The CasADi build cannot be cut: expected (as long per task as the last one timed) to
+    end past the deadline, it is not started, and the starts are the answer."""
+    scen, link, site = _offloading()
+    nlp.polish_report(scen, site, link, rng=0, deadline=Deadline(3600.0))
+    assert 0 < nlp.BUILDS.per_task * scen.n_tasks < 3600.0  # the build just timed
+    monkeypatch.setattr(nlp.BUILDS, "per_task", 7200.0 / scen.n_tasks)
+    rep = nlp.polish_report(scen, site, link, rng=0, deadline=Deadline(3600.0))
+    assert rep.timed_out and rep.ipopt_status == ()
+    assert rep.feasible  # the best of the deterministic starts
+
+
+def test_a_huge_number_of_starts_is_drawn_one_by_one_within_the_limit():
+    """``extra_starts=10**12`` drew every start before the first IPOPT run (and never
+    ended); they are drawn as they are tried, so the limit ends the call."""
+    scen, link, site = _offloading()
+    clock = Stopwatch()
+    rep = nlp.polish_report(scen, site, link, rng=0, extra_starts=10**12, deadline=Deadline(1.0))
+    assert rep.timed_out and clock.elapsed() < 10.0
+    assert rep.feasible and len(rep.ipopt_status) >= 1

@@ -20,16 +20,16 @@ gap is at most ``optimality_gap``, ``feasible`` otherwise.
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 
 import numpy as np
 
 from formulations.assignment import nlp, percell
-from formulations.assignment.exact import ExactSettings, milp_cuts, polished_incumbent, relax_within, solve_milp
+from formulations.assignment.exact import ExactSettings, milp_cuts, milp_limit, polished_incumbent, relax_within, solve_milp
 from formulations.core.model import Decision, Scenario, links
 from formulations.assignment.relax import RelaxSettings, relaxation
 from formulations.core.result import IterationRecord, SolveResult, Stopwatch, certified, make_rng
+from formulations.core.deadline import Deadline
 from formulations.core.feasibility import allowed_sites, repair
 
 
@@ -61,31 +61,34 @@ def solve(scenario: Scenario, *, at=None, settings: BestSettings | None = None, 
     clock = Stopwatch()
     settings = settings or BestSettings()
     gen, seed = make_rng(rng)
-    deadline = None if settings.time_limit is None else time.perf_counter() + settings.time_limit
+    deadline = Deadline(settings.time_limit)
     link = links(scenario, at)
     rel = relaxation(scenario, link, relax_within(settings, settings.time_limit), method="best")
     lb = rel.bound.value
     info = {"relax_bound": lb, "relax_status": rel.solver_status, "relax_lam": rel.bound.lam, "relax_mu": rel.bound.mu}
     history = []
-    best = {"objective": np.inf, "decision": None, "evaluations": 0}
+    best = {"objective": np.inf, "decision": None, "evaluations": 0, "polish_s": 0.0}
 
     def consider(site, start=None, report=None):
-        rep = report or nlp.polish_report(scenario, site, link, start, rng=gen, extra_starts=0, deadline=deadline)
+        if report is None:
+            polish = Stopwatch()
+            report = nlp.polish_report(scenario, site, link, start, rng=gen, extra_starts=0, deadline=deadline)
+            best["polish_s"] = polish.elapsed()
         best["evaluations"] += 1
-        if rep.feasible and rep.objective < best["objective"]:
-            best.update(objective=rep.objective, decision=rep.decision)
+        if report.feasible and report.objective < best["objective"]:
+            best.update(objective=report.objective, decision=report.decision)
         history.append(best["objective"])
         if callback is not None:
             callback(IterationRecord(iteration=len(history), best_objective=best["objective"],
                                      n_evaluations=best["evaluations"], elapsed_s=clock.elapsed()))
-        return rep.feasible and rep.objective <= best["objective"]
+        return report.feasible and report.objective <= best["objective"]
 
     rounded = repair(scenario, link, Decision.stack(nlp.start_points(scenario, rel.bound.site, link, gen, 0)[:1]), gen).site[0]
     consider(rounded)
     timed_out = False
     if scenario.n_tasks <= settings.exact_max_tasks:
-        remaining = None if settings.time_limit is None else max(settings.time_limit - clock.elapsed(), 1e-3)
-        sol = solve_milp(scenario, rel.per_task, milp_cuts(rel), time_limit=remaining, mip_rel_gap=ExactSettings().mip_rel_gap)
+        sol = solve_milp(scenario, rel.per_task, milp_cuts(rel), time_limit=milp_limit(deadline),
+                         mip_rel_gap=ExactSettings().mip_rel_gap)
         info["milp_status"] = sol.status
         timed_out = sol.status == "time_limit"
         if sol.bound is not None and sol.status != "error":
@@ -93,7 +96,7 @@ def solve(scenario: Scenario, *, at=None, settings: BestSettings | None = None, 
         if sol.site is not None:  # exactly exact's candidate, so best is never worse than exact
             consider(sol.site, report=polished_incumbent(scenario, sol, link, deadline))
     _local_search(scenario, link, rel, settings, lambda: relative_gap(best["objective"], lb),
-                  lambda: best["decision"], consider, clock)
+                  lambda: best["decision"], consider, lambda: _room_for(best["polish_s"], deadline))
     decision, objective = best["decision"], best["objective"]
     if decision is None:
         return SolveResult(method="best", status="time_limit" if timed_out else "error", objective=None, lower_bound=lb,
@@ -102,7 +105,7 @@ def solve(scenario: Scenario, *, at=None, settings: BestSettings | None = None, 
     gap = relative_gap(objective, lb)
     info["gap"] = gap
     status = "optimal" if feasible and gap <= settings.optimality_gap else ("feasible" if feasible else "error")
-    if status == "feasible" and deadline is not None and time.perf_counter() > deadline:
+    if status == "feasible" and deadline.expired():
         status = "time_limit"
     if settings.variant == "partial":
         decision = as_partial(decision)
@@ -120,8 +123,15 @@ def relative_gap(objective: float, lower_bound: float) -> float:
     return (objective - lower_bound) / lower_bound if lower_bound > 0 else np.inf
 
 
-def _local_search(scenario, link, rel, settings, gap, incumbent, consider, clock) -> None:
-    """Single-task site moves in order of Lagrangian regret, while the gap is too wide."""
+def _room_for(seconds: float, deadline: Deadline) -> bool:
+    """Whether work expected to take ``seconds`` (as long as the last polish) ends before ``deadline``."""
+    left = deadline.remaining()
+    return left is None or seconds < left
+
+
+def _local_search(scenario, link, rel, settings, gap, incumbent, consider, room) -> None:
+    """Single-task site moves in order of Lagrangian regret, while the gap is too wide and
+    ``room()`` says another polish fits the time limit."""
     pt = rel.per_task
     off, _ = percell.offload_price(pt, rel.bound.lam)
     uav, _ = percell.uav_compute_min(scenario, rel.bound.mu)
@@ -129,8 +139,6 @@ def _local_search(scenario, link, rel, settings, gap, incumbent, consider, clock
     priced = np.where(allowed_sites(scenario, link), priced, np.inf)
     moves = 0
     while gap() > settings.target_gap and moves < settings.max_moves:
-        if settings.time_limit is not None and clock.elapsed() > settings.time_limit:
-            return
         site = incumbent().site
         regret = priced - priced[np.arange(len(site)), site][:, None]
         regret[np.arange(len(site)), site] = np.inf
@@ -138,7 +146,7 @@ def _local_search(scenario, link, rel, settings, gap, incumbent, consider, clock
         improved = False
         for flat in order[: settings.max_moves - moves]:
             i, k = np.unravel_index(flat, regret.shape)
-            if not np.isfinite(regret[i, k]):
+            if not np.isfinite(regret[i, k]) or not room():
                 break
             moves += 1
             trial = site.copy()

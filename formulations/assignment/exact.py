@@ -23,7 +23,6 @@ HiGHS is called through ``scipy.optimize.milp`` (the same HiGHS library as ``hig
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -32,6 +31,7 @@ from scipy.optimize import Bounds, LinearConstraint, milp
 from formulations.assignment import nlp, percell, program
 from formulations.core.model import Decision, Scenario, links
 from formulations.assignment.relax import RelaxSettings, relaxation
+from formulations.core.deadline import NEVER, Deadline
 from formulations.core.log import get_logger, solver_output
 from formulations.core.result import IterationRecord, SolveResult, Stopwatch, certified
 
@@ -111,10 +111,16 @@ def incumbent_start(scenario: Scenario, sol: MilpSolution) -> Decision:
                     f_uav=np.clip(sol.f_uav, p.f_uav_min, p.f_uav_max))
 
 
-def polished_incumbent(scenario: Scenario, sol: MilpSolution, link, deadline: float | None = None) -> nlp.Polished:
+def polished_incumbent(scenario: Scenario, sol: MilpSolution, link, deadline: Deadline = NEVER) -> nlp.Polished:
     """The MILP incumbent's sites polished by the NLP from ``incumbent_start`` and the NLP's
     own starts, seeded with 0 (deterministic; ``best`` takes the same candidate)."""
     return nlp.polish_report(scenario, sol.site, link, incumbent_start(scenario, sol), rng=0, deadline=deadline)
+
+
+def milp_limit(deadline: Deadline) -> float | None:
+    """HiGHS's time limit: what is left before ``deadline`` (at least 1 ms), None without one."""
+    left = deadline.remaining()
+    return None if left is None else max(left, 1e-3)
 
 
 def relax_within(settings, time_limit: float | None):
@@ -132,12 +138,11 @@ def solve(scenario: Scenario, *, at=None, settings: ExactSettings | None = None,
     """
     clock = Stopwatch()
     settings = settings or ExactSettings()
-    deadline = None if settings.time_limit is None else time.perf_counter() + settings.time_limit
+    deadline = Deadline(settings.time_limit)
     link = links(scenario, at)
     rel = relaxation(scenario, link, relax_within(settings, settings.time_limit), method="exact")
     lb = rel.bound.value
-    remaining = None if settings.time_limit is None else max(settings.time_limit - clock.elapsed(), 1e-3)
-    sol = solve_milp(scenario, rel.per_task, milp_cuts(rel, settings.n_milp_cuts), time_limit=remaining,
+    sol = solve_milp(scenario, rel.per_task, milp_cuts(rel, settings.n_milp_cuts), time_limit=milp_limit(deadline),
                      mip_rel_gap=settings.mip_rel_gap)
     if sol.bound is not None and sol.status != "error":
         lb = max(lb, sol.bound)
@@ -157,7 +162,7 @@ def solve(scenario: Scenario, *, at=None, settings: ExactSettings | None = None,
         status = "optimal" if gap <= settings.optimality_gap else "feasible"
     else:
         status = sol.status
-    if status == "feasible" and deadline is not None and time.perf_counter() > deadline:
+    if status == "feasible" and deadline.expired():
         status = "time_limit"  # not proven optimal, and the limit cut the relaxation or the polish
     if callback is not None and objective is not None:
         callback(IterationRecord(iteration=1, best_objective=objective, n_evaluations=1, elapsed_s=clock.elapsed()))

@@ -15,7 +15,7 @@ function other methods call.
 
 from __future__ import annotations
 
-import time
+import itertools
 from dataclasses import dataclass
 
 import casadi as ca
@@ -26,6 +26,7 @@ from formulations.core import costs
 from formulations.core.costs import shannon_rate
 from formulations.core.model import DC, MD, UAV, Decision, Links, Scenario, evaluate, links
 from formulations.core.result import IterationRecord, SolveResult, Stopwatch, certified, make_rng
+from formulations.core.deadline import NEVER, Deadline
 from formulations.core.feasibility import normalize, repair
 from formulations.core.log import get_logger, solver_output
 
@@ -47,8 +48,8 @@ class NlpSettings:
     """``site``: the fixed sites (None: each task's cheapest site under the relaxation's
     per-task costs, repaired into the budgets). ``extra_starts``: random starting points
     added to the deterministic ones. ``max_iterations``: IPOPT's iteration budget per start
-    (its ``max_iter``). ``time_limit``: seconds for the whole call (IPOPT's
-    ``max_wall_time``; starts left when it ends are skipped; status ``time_limit``)."""
+    (its ``max_iter``). ``time_limit``: seconds for the whole call (``polish_report``: IPOPT
+    stops at the deadline, starts left then are skipped; status ``time_limit``)."""
 
     site: tuple | None = None
     extra_starts: int = 1
@@ -130,9 +131,57 @@ def task_costs(scenario: Scenario, site: np.ndarray, link: Links, lay: _Layout, 
     return ca.vertcat(*out)
 
 
-def _build(scenario: Scenario, site: np.ndarray, link: Links, max_wall_time: float | None = None,
-           max_iterations: int = MAX_ITERATIONS):
-    """The CasADi NLP solver for fixed sites, layout, bounds, budgets and objective function."""
+class _StopAt(ca.Callback):
+    """IPOPT's iteration callback: asks it to stop (``User_Requested_Stop``) once
+    ``deadline`` has passed, so every start ends by the one deadline of the call."""
+
+    def __init__(self, deadline: Deadline, nx: int, ng: int):
+        ca.Callback.__init__(self)
+        self.deadline, self.nx, self.ng = deadline, nx, ng
+        self.construct("stop_at_deadline", {})
+
+    def get_n_in(self):
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i):
+        return "stop"
+
+    def get_sparsity_in(self, i):
+        size = {"f": 1, "x": self.nx, "lam_x": self.nx, "g": self.ng, "lam_g": self.ng}.get(ca.nlpsol_out(i))
+        return ca.Sparsity(0, 0) if size is None else ca.Sparsity.dense(size)
+
+    def eval(self, arg):
+        return [float(self.deadline.expired())]
+
+
+#: IPOPT's status when ``_StopAt`` stopped it.
+STOPPED = "User_Requested_Stop"
+
+
+@dataclass(frozen=True, eq=False)
+class _Problem:
+    """The CasADi NLP of fixed sites: its IPOPT ``solver``, layout, variable bounds, budgets
+    and objective function; ``stop``: the solver's ``_StopAt`` (held here: CasADi keeps no
+    reference to a Python callback), None without a deadline."""
+
+    solver: ca.Function
+    lay: _Layout
+    lbx: np.ndarray
+    ubx: np.ndarray
+    ubg: np.ndarray
+    objective: ca.Function
+    stop: _StopAt | None
+
+
+def _build(scenario: Scenario, site: np.ndarray, link: Links, deadline: Deadline = NEVER,
+           max_iterations: int = MAX_ITERATIONS) -> _Problem:
+    """The CasADi NLP for fixed sites; with a ``deadline``, IPOPT stops there (``_StopAt``)."""
     p = scenario.params
     lay = _Layout(scenario, site)
     z = ca.SX.sym("z", lay.size)
@@ -144,12 +193,14 @@ def _build(scenario: Scenario, site: np.ndarray, link: Links, max_wall_time: flo
     sizes = np.diff(lay.offsets)
     lbx, ubx = (np.repeat([b[side] for b in scaled], sizes) for side in (0, 1))
     options = {**_IPOPT, "ipopt.max_iter": int(max_iterations)}
-    if max_wall_time is not None:
-        options["ipopt.max_wall_time"] = max(max_wall_time, 1e-3)
+    stop = None if deadline.at is None else _StopAt(deadline, lay.size, constraints.numel())
+    if stop is not None:
+        options["iteration_callback"] = stop
     if solver_output(log):
         options = {**options, "ipopt.print_level": 5, "print_time": True}
     solver = ca.nlpsol("polish", "ipopt", {"x": z, "f": obj, "g": constraints}, options)
-    return solver, lay, lbx, ubx, np.array([p.N_c, p.F_U / _F]), ca.Function("S", [z], [obj])
+    return _Problem(solver=solver, lay=lay, lbx=lbx, ubx=ubx, ubg=np.array([p.N_c, p.F_U / _F]),
+                    objective=ca.Function("S", [z], [obj]), stop=stop)
 
 
 def _to_z(lay: _Layout, d: Decision) -> np.ndarray:
@@ -171,7 +222,13 @@ def _from_z(scenario: Scenario, site: np.ndarray, lay: _Layout, z: np.ndarray) -
 
 def start_points(scenario: Scenario, site: np.ndarray, link: Links, rng: np.random.Generator, extra: int = 1) -> list[Decision]:
     """Deterministic starts (maximal powers, channels split in proportion to sqrt(s + o) and
-    equally, per-task optimal frequencies scaled into the budget) plus ``extra`` random ones."""
+    equally, per-task optimal frequencies scaled into the budget) plus ``extra`` random ones
+    (``random_start``)."""
+    return [*fixed_starts(scenario, site), *(random_start(scenario, site, rng) for _ in range(extra))]
+
+
+def fixed_starts(scenario: Scenario, site: np.ndarray) -> list[Decision]:
+    """The deterministic starts of ``start_points``."""
     p = scenario.params
     n, K = scenario.n_tasks, scenario.K
     off = site != MD
@@ -183,56 +240,93 @@ def start_points(scenario: Scenario, site: np.ndarray, link: Links, rng: np.rand
     for w in (weight, np.ones(n)):
         share = p.N_c * w / max(np.sum(w[off]), 1e-300)
         starts.append(Decision(site=site, channels=np.clip(share, p.C_min, p.C_max), **base))
-    for _ in range(extra):
-        starts.append(Decision(
-            site=site, channels=rng.uniform(p.C_min, p.C_max, n), p_md=rng.uniform(p.p_md_min, p.p_md_max, K),
-            f_md=rng.uniform(p.f_md_min, p.f_md_max, K), p_uav=rng.uniform(p.p_uav_min, p.p_uav_max, n),
-            f_uav=rng.uniform(p.f_uav_min, p.f_uav_max, n)))
     return [normalize(scenario, d) for d in starts]
 
 
+def random_start(scenario: Scenario, site: np.ndarray, rng: np.random.Generator) -> Decision:
+    """One random start: every continuous variable uniform within its bounds, normalized."""
+    p = scenario.params
+    n, K = scenario.n_tasks, scenario.K
+    return normalize(scenario, Decision(
+        site=site, channels=rng.uniform(p.C_min, p.C_max, n), p_md=rng.uniform(p.p_md_min, p.p_md_max, K),
+        f_md=rng.uniform(p.f_md_min, p.f_md_max, K), p_uav=rng.uniform(p.p_uav_min, p.p_uav_max, n),
+        f_uav=rng.uniform(p.f_uav_min, p.f_uav_max, n)))
+
+
+class _BuildClock:
+    """What a CasADi build is expected to take: the seconds per task of the last build this
+    process timed (``record``), or before the first one ``fits.estimate`` on a sample."""
+
+    def __init__(self):
+        self.per_task: float | None = None
+
+    def expected(self, scenario: Scenario, site: np.ndarray, link: Links) -> float:
+        if self.per_task is None:
+            return fits.estimate(scenario, lambda sub: _build(sub, site[:sub.n_tasks], link))
+        return self.per_task * scenario.n_tasks
+
+    def record(self, n_tasks: int, seconds: float) -> None:
+        self.per_task = seconds / max(n_tasks, 1)
+
+
+#: The builds of this process (``polish_report`` under a deadline).
+BUILDS = _BuildClock()
+
+
 def polish_report(scenario: Scenario, site, link: Links, start: Decision | None = None, *, rng=None, extra_starts: int = 1,
-                  deadline: float | None = None, max_iterations: int = MAX_ITERATIONS) -> Polished:
+                  deadline: Deadline = NEVER, max_iterations: int = MAX_ITERATIONS) -> Polished:
     """Optimize the continuous variables for fixed ``site`` from several starts (see module doc).
 
     Every IPOPT result is clipped into the bounds, scaled into the budgets (a change of the
     order of IPOPT's constraint tolerance) and re-evaluated by the model; the best feasible
     candidate wins. The starting points themselves are candidates too, so the result is
-    never worse than the best start. ``deadline`` (``time.perf_counter`` time): IPOPT stops
-    there and later starts are skipped (``timed_out``). ``max_iterations``: IPOPT's per start.
+    never worse than the best start. The random starts are drawn one by one as they are
+    tried. Past ``deadline`` nothing more starts and IPOPT stops (``_StopAt``): ``timed_out``,
+    the best of the deterministic starts, the random ones tried and IPOPT's answers. The
+    CasADi build cannot be cut: under a deadline it starts only when it is expected to end
+    before it (``BUILDS``), else the starts are the candidates. ``max_iterations``: IPOPT's
+    per start.
     """
     gen, _ = make_rng(rng)
     site = np.asarray(site, dtype=np.int64)
-    starts = start_points(scenario, site, link, gen, extra_starts)
-    if start is not None:
-        starts.insert(0, normalize(scenario, Decision(site=site, channels=start.channels, p_md=start.p_md,
-                                                      f_md=start.f_md, p_uav=start.p_uav, f_uav=start.f_uav)))
-    candidates = list(starts)
-    success, status = [], []
-    wall = None if deadline is None else deadline - time.perf_counter()
-    solver, lay, lbx, ubx, ubg, _ = _build(scenario, site, link, wall, max_iterations) if scenario.n_tasks else (None,) * 6
-    timed_out = False
-    if solver is not None and lay.size:
-        for d in starts:
-            if deadline is not None and time.perf_counter() > deadline:
+    given = [] if start is None else [normalize(scenario, Decision(site=site, channels=start.channels, p_md=start.p_md,
+                                                                   f_md=start.f_md, p_uav=start.p_uav, f_uav=start.f_uav))]
+    fixed = [*given, *fixed_starts(scenario, site)]
+    tried, results, success, status = [], [], [], []
+    timed_out = scenario.n_tasks > 0 and not _build_fits(scenario, site, link, deadline)
+    building = Stopwatch()
+    problem = _build(scenario, site, link, deadline, max_iterations) if scenario.n_tasks and not timed_out else None
+    if problem is not None:
+        BUILDS.record(scenario.n_tasks, building.elapsed())
+    if problem is not None and problem.lay.size:
+        for d in itertools.chain(fixed, (random_start(scenario, site, gen) for _ in range(extra_starts))):
+            if deadline.expired():
                 timed_out = True
                 break
-            z0 = np.clip(_to_z(lay, d), lbx, ubx)
-            sol = solver(x0=z0, lbx=lbx, ubx=ubx, lbg=-np.inf, ubg=ubg)
-            stats = solver.stats()
+            tried.append(d)
+            z0 = np.clip(_to_z(problem.lay, d), problem.lbx, problem.ubx)
+            sol = problem.solver(x0=z0, lbx=problem.lbx, ubx=problem.ubx, lbg=-np.inf, ubg=problem.ubg)
+            stats = problem.solver.stats()
             success.append(bool(stats["success"]))
             status.append(str(stats["return_status"]))
-            timed_out |= status[-1] == "Maximum_WallTime_Exceeded"
-            z = np.clip(np.asarray(sol["x"]).reshape(-1), lbx, ubx)
-            cand = _from_z(scenario, site, lay, z)
-            candidates.append(normalize(scenario, cand))
+            timed_out |= status[-1] == STOPPED
+            z = np.clip(np.asarray(sol["x"]).reshape(-1), problem.lbx, problem.ubx)
+            results.append(normalize(scenario, _from_z(scenario, site, problem.lay, z)))
+    candidates = [*fixed, *tried[len(fixed):], *results]  # the starts, then IPOPT's answers
     pop = Decision.stack(candidates)
     ev = evaluate(scenario, pop, link=link)
     obj = np.where(ev.feasible, ev.objective, np.inf)
     best = int(np.argmin(obj))
     return Polished(decision=candidates[best], objective=float(ev.objective[best]), feasible=bool(ev.feasible[best]),
                     ipopt_success=tuple(success), ipopt_status=tuple(status),
-                    objectives=tuple(float(v) for v in ev.objective[len(starts):]), timed_out=timed_out)
+                    objectives=tuple(float(v) for v in ev.objective[len(candidates) - len(results):]), timed_out=timed_out)
+
+
+def _build_fits(scenario: Scenario, site: np.ndarray, link: Links, deadline: Deadline) -> bool:
+    """Whether the CasADi build is expected to end before ``deadline`` (``BUILDS``)."""
+    if deadline.at is None:
+        return True
+    return not deadline.expired() and BUILDS.expected(scenario, site, link) < deadline.remaining()
 
 
 def polish(scenario: Scenario, site, link: Links, start: Decision | None = None) -> Decision:
@@ -255,7 +349,7 @@ def default_sites(scenario: Scenario, link: Links) -> np.ndarray:
 def _setup(scenario: Scenario, link: Links, settings: NlpSettings) -> None:
     """The set-up before IPOPT's first iteration (what ``fits`` times on a sample)."""
     site = default_sites(scenario, link) if settings.site is None else np.asarray(settings.site, dtype=np.int64)[:scenario.n_tasks]
-    _build(scenario, site, link, None, settings.max_iterations)
+    _build(scenario, site, link, NEVER, settings.max_iterations)
 
 
 def solve(scenario: Scenario, *, at=None, settings: NlpSettings | None = None, rng=None, callback=None) -> SolveResult:
@@ -268,7 +362,7 @@ def solve(scenario: Scenario, *, at=None, settings: NlpSettings | None = None, r
     fits.refuse_unless_fits("nlp", scenario, settings.time_limit, clock.elapsed(), lambda sub: _setup(sub, link, settings),
                             "the default sites' per-task staircases and the CasADi problem")
     site = default_sites(scenario, link) if settings.site is None else np.asarray(settings.site, dtype=np.int64)
-    deadline = None if settings.time_limit is None else time.perf_counter() + settings.time_limit - clock.elapsed()
+    deadline = Deadline(None if settings.time_limit is None else settings.time_limit - clock.elapsed())
     rep = polish_report(scenario, site, link, rng=gen, extra_starts=settings.extra_starts, deadline=deadline,
                         max_iterations=settings.max_iterations)
     objective, feasible = certified(scenario, rep.decision, link)

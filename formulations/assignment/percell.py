@@ -26,6 +26,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from formulations.core import costs
+from formulations.core.deadline import NEVER, Deadline
 from formulations.core.model import Links, Scenario, rate
 
 #: Golden-section iterations: the bracket shrinks by 0.618^48 ~ 1e-10.
@@ -436,13 +437,14 @@ DUAL_POINTS, DUAL_ROUNDS = 17, 6
 
 
 def improve_multipliers(scenario: Scenario, pt: PerTask, lam: float, mu: float,
-                        points: int = DUAL_POINTS, rounds: int = DUAL_ROUNDS):
+                        points: int = DUAL_POINTS, rounds: int = DUAL_ROUNDS, deadline: Deadline = NEVER):
     """Multipliers at least as good as ``(lam, mu)`` for ``staircase_dual`` (concave): a grid
     of ``points x points`` over ``[lam / 2, 2 lam] x [mu / 2, 2 mu]`` (from 0 to ``max_i md_i /
     C_min`` resp. ``max_i md_i / f_U,min`` for a zero start: beyond those nothing is
     offloaded, resp. sent to the UAV), zoomed ``rounds`` times onto the cells around its best
-    point. Returns the best pair evaluated, the start included. Any pair gives a valid bound
-    through ``lagrangian``; this only chooses one (docs/formulations.md, section 4).
+    point, no round started once ``deadline`` has passed. Returns the best pair evaluated,
+    the start included. Any pair gives a valid bound through ``lagrangian``; this only
+    chooses one (docs/formulations.md, section 4).
     """
     p = scenario.params
     if not np.any(pt.can):
@@ -452,6 +454,8 @@ def improve_multipliers(scenario: Scenario, pt: PerTask, lam: float, mu: float,
     stairs = offload_stairs(pt)
     best_value, best = float(staircase_dual(scenario, pt, [lam], [mu], stairs)[0, 0]), (lam, mu)
     for _ in range(rounds):
+        if deadline.expired():
+            break
         grids = [np.linspace(lo, hi, points) for lo, hi in ranges]
         values = staircase_dual(scenario, pt, *grids, stairs)
         a, b = np.unravel_index(np.argmax(values), values.shape)

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from formulations.assignment import fits, percell, program
+from formulations.core.deadline import Deadline
 from formulations.core.log import get_logger, solver_output
 from formulations.core.model import Scenario, links
 from formulations.core.result import IterationRecord, SolveResult, Stopwatch
@@ -85,6 +86,7 @@ def relaxation(scenario: Scenario, link, settings: RelaxSettings | None = None, 
     error names ``method``)."""
     settings = settings or RelaxSettings()
     clock = Stopwatch()
+    deadline = Deadline(settings.time_limit)
     fits.refuse_unless_fits(method, scenario, settings.time_limit, 0.0, lambda sub: _setup(sub, link, settings),
                             f"per-task staircases of {settings.n_levels} levels, their cuts and the program")
     import cvxpy as cp  # here, not at the top: a second of import that only a relaxation needs
@@ -120,8 +122,8 @@ def relaxation(scenario: Scenario, link, settings: RelaxSettings | None = None, 
         cp.SOC(u2 + xu, cp.vstack([2 * F, u2 - xu]), axis=0),  # u2 >= F^2 / x_UAV
     ]
     prob = cp.Problem(cp.Minimize(lp.cost @ z), cons)
-    left = None if settings.time_limit is None else settings.time_limit - clock.elapsed()
-    if left is not None and left <= 0:
+    left = deadline.remaining()
+    if deadline.expired():
         status = TIME_LIMIT
     else:
         try:
@@ -129,7 +131,7 @@ def relaxation(scenario: Scenario, link, settings: RelaxSettings | None = None, 
             status = prob.status
         except cp.error.SolverError as exc:
             status = f"solver_error: {exc}"
-        if left is not None and clock.elapsed() >= settings.time_limit and status not in (cp.OPTIMAL,):
+        if deadline.expired() and status not in (cp.OPTIMAL,):
             status = TIME_LIMIT
     log.debug("relaxation of %d tasks: %s status %s after %.3g s", scenario.n_tasks, settings.solver, status, clock.elapsed())
     ok = status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE)
@@ -137,8 +139,8 @@ def relaxation(scenario: Scenario, link, settings: RelaxSettings | None = None, 
     duals = np.nan_to_num(np.asarray(dual, dtype=float).reshape(-1)) if dual is not None else np.zeros(2)
     solver_pair = (max(float(duals[0]), 0.0), max(float(duals[1]) / 1e9, 0.0))
     pairs = [solver_pair] if ok else [solver_pair, (0.0, 0.0)]  # any pair >= 0 gives a valid bound
-    if settings.improve and (settings.time_limit is None or clock.elapsed() < settings.time_limit):
-        pairs = [percell.improve_multipliers(scenario, pt, *pairs[-1])]
+    if settings.improve and not deadline.expired():
+        pairs = [percell.improve_multipliers(scenario, pt, *pairs[-1], deadline=deadline)]
     bound = max((percell.lagrangian(scenario, pt, lam, mu) for lam, mu in pairs), key=lambda b: b.value)
     if ok:
         x[rows] = np.clip(z.value.reshape(len(rows), program.NV)[:, :3], 0, 1)
