@@ -16,7 +16,7 @@ from formulations.mission import global_stop as gs
 from formulations.mission.tdo import movement_energy
 from heuristics.assignment import ca
 from compare.testing import make_scenario
-from tests.support import FAST_CA
+from tests.support import FAST_CA, PassesAfter
 
 #: An 8 x 8 version of the ``small`` preset (cells of 100 m): ~55 candidates.
 EIGHT = {"S": 800.0, "G": 8, "N_o_min": 10, "N_o_max": 10}
@@ -275,3 +275,27 @@ def test_summary_counts_missions_below_the_global_optimum():
     rows = [{"layout": "uniform", "L_glob": 10.0, "tdo": d, "tdo_rel": d / 10.0} for d in (0.5, -0.2, 0.0, -1.0)]
     out = summarize(rows, methods=("tdo",))["uniform"]["tdo"]
     assert out["n_below"] == 2 and out["max_below_rel"] == pytest.approx(-0.1) and out["diff"]["n"] == 4
+
+
+@pytest.mark.parametrize("bounds", [("cheap",), pytest.param(("cheap", "dual"), marks=pytest.mark.slow)])
+def test_every_cut_of_the_search_keeps_a_valid_lower_bound(bounds):
+    """A deadline passed at a look after another (between bounds, inside a region's
+    quadrants, inside a solve; the first eight, then every fifth): a region left half
+    explored still counts in ``lower_bound``, which stays below the brute-force optimum,
+    and the answer is one of the solved stops."""
+    scen = make_scenario("small", 1, S=600.0, G=6, N_o_min=10, N_o_max=10)
+    L_glob, _, values = gs.brute_force(scen, assign="ran", rng=0)
+    settings = gs.GlobalSettings(bounds=bounds)
+    full = gs.solve(scen, assign="ran", rng=0, settings=settings)
+    looks = 1
+    while True:
+        deadline = PassesAfter(looks)
+        cut = gs.solve(scen, assign="ran", rng=0, settings=settings, deadline=deadline)
+        assert cut.lower_bound <= L_glob <= cut.L, looks
+        assert cut.L == min(cut.solved.values()) and all(values[k] == v for k, v in cut.solved.items())
+        if deadline.seen < looks:  # the search ended before its looks-th look: every cut was seen
+            assert cut.status == full.status and cut.L == full.L
+            break
+        assert cut.status == "time_limit"
+        looks += 1 if looks < 8 else 5
+    assert looks > 20

@@ -7,12 +7,13 @@ import numpy as np
 import pytest
 
 from formulations.assignment import exact
+from formulations.core.deadline import Deadline, Expired, OutOfTime
 from formulations.core.model import links
 from formulations.core.result import SolveResult
 from heuristics.assignment import ca, ran
 from formulations.mission import run as mission, tdo
 from compare.testing import make_scenario
-from tests.support import FAST_CA
+from tests.support import FAST_CA, PassesAfter
 
 CHEAP = tdo.TdoSettings(bounds=("cheap",))
 
@@ -210,3 +211,32 @@ def test_fast_search_equals_scan_paper(seed):
     solve_at = tdo.slot_solver("ca", scen, settings=FAST_CA, seed=seed)
     fast, brute = _both(scen, slots, solve_at)
     _check_same(fast, brute)
+
+
+# --- time limit -------------------------------------------------------------------------
+
+
+def test_every_interval_bound_looks_at_the_deadline():
+    """The pieces' first bounds looked at no deadline (1,015 cheap bounds ran past a 10 s
+    limit at K = 5,000): a deadline passed at the third look cuts them."""
+    scen = make_scenario("paper", 3, L=20.0)
+    slots = _slots(scen, "straight")
+    sl = tdo.SlotLinks.of(scen, slots)
+    assert len(sl.pieces()) > 3
+    cut = tdo.search(scen, slots, tdo.slot_solver("ran", scen, seed=0), settings=CHEAP, slot_links=sl,
+                     deadline=PassesAfter(3))
+    assert cut.status == "time_limit" and not cut.finished and cut.n_bounds["cheap"] == 2
+    assert set(cut.solved) == {0} and cut.L == cut.solved[0]
+
+
+def test_a_slot_solve_whose_set_up_cannot_fit_the_time_left_is_out_of_time():
+    """``best`` refuses a set-up the time left cannot hold: for the search that is the
+    deadline (``Expired``: it answers what it has); with nothing solved yet, the mission has
+    no answer, one ``OutOfTime`` saying so (it was the method's refusal of a 0.001 s limit)."""
+    scen = make_scenario("paper", 1, K=1000)
+    assert scen.n_tasks > 256  # a batch whose set-up is timed on a sample
+    solver = tdo.slot_solver("best", scen, seed=0, deadline=Deadline(1e-3))
+    with pytest.raises(Expired):
+        solver(scen.uav_start)
+    with pytest.raises(OutOfTime, match="^--time-limit: the mission has no answer: its time ran out before one best solve"):
+        solver.last(scen.uav_start)

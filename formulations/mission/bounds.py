@@ -31,7 +31,7 @@ import numpy as np
 
 from formulations.assignment import percell, relax
 from formulations.core.model import Decision, Links, Scenario, site_costs
-from formulations.core.deadline import NEVER, Deadline
+from formulations.core.deadline import NEVER, Deadline, Expired, OutOfTime
 from formulations.mission.slots import SlotLinks
 
 #: Relative safety margin subtracted from the cheap bound (float rounding of ~n sums).
@@ -73,14 +73,26 @@ def cheap_bound(scenario: Scenario, link: Links, n_levels: int = 64) -> float:
     return total - SAFETY * abs(total)
 
 
+def relaxation_within(scenario: Scenario, link: Links, deadline: Deadline = NEVER) -> relax.Relaxation:
+    """``relax.relaxation`` at ``link`` with the time left before ``deadline`` as its limit (its
+    bound is valid at whatever multipliers it reached); ``Expired`` when the time left cannot
+    hold its set-up (``OutOfTime``)."""
+    left = deadline.remaining()
+    try:
+        return relax.relaxation(scenario, link, None if left is None else relax.RelaxSettings(time_limit=max(left, 1e-3)))
+    except OutOfTime:
+        raise Expired from None
+
+
 class Bounder:
     """Interval bounds on S* (module doc) by kind, counted in ``counts``.
 
     ``dual`` evaluates ``percell.lagrangian`` at the optimistic links (``n_dual_levels``
     channel levels) at multipliers (0, 0) and at those of the relaxation of the whole path
     (one convex solve, computed on first use; skipped when the budgets' price there is
-    negligible, below 1e-6 of the bound). Its relaxations get the time left before
-    ``deadline`` as their limit (their bounds stay valid at any multipliers).
+    negligible, below 1e-6 of the bound). Every bound first checks ``deadline``
+    (``Expired`` once it has passed); its relaxations get the time left as their limit
+    (``relaxation_within``).
     """
 
     def __init__(self, scenario: Scenario, slot_links: SlotLinks, *, kinds=("cheap", "dual"),
@@ -93,13 +105,9 @@ class Bounder:
         self._multipliers = None
         self.deadline = deadline
 
-    def relaxation(self, link: Links):
-        """``relax.relaxation`` at ``link`` within the time left."""
-        left = self.deadline.remaining()
-        return relax.relaxation(self.scenario, link, None if left is None else relax.RelaxSettings(time_limit=max(left, 1e-3)))
-
     def __call__(self, kind: str, t1: int, t2: int) -> float:
         """A lower bound of kind ``kind`` on ``S*(q(t))`` for every t in [t1, t2]."""
+        self.deadline.tick()
         self.counts[kind] += 1
         return self.at(kind, self.slot_links.optimistic(t1, t2))
 
@@ -108,14 +116,14 @@ class Bounder:
         if kind == "cheap":
             return cheap_bound(self.scenario, link, self.n_levels)
         if kind == "relax":
-            return self.relaxation(link).bound.value
+            return relaxation_within(self.scenario, link, self.deadline).bound.value
         pt = percell.per_task(self.scenario, link, self.n_dual_levels)
         return max(percell.lagrangian(self.scenario, pt, lam, mu).value for lam, mu in self.multipliers())
 
     def multipliers(self) -> list[tuple[float, float]]:
         if self._multipliers is None:
             sl = self.slot_links
-            root = self.relaxation(sl.optimistic(0, len(sl.q) - 1)).bound
+            root = relaxation_within(self.scenario, sl.optimistic(0, len(sl.q) - 1), self.deadline).bound
             p = self.scenario.params
             priced = root.lam * p.N_c + root.mu * p.F_U > 1e-6 * abs(root.value)
             self._multipliers = [(0.0, 0.0)] + ([(root.lam, root.mu)] if priced else [])

@@ -89,8 +89,8 @@ from formulations.core.errors import InfeasibleError, InputError
 from formulations.core.grid import Grid
 from formulations.core.model import Links, Scenario, links, own_links, trajectory_value
 from formulations.core.result import Result, SolveResult, Stopwatch, make_rng
-from formulations.mission.bounds import BOUNDS
-from formulations.core.deadline import NEVER, Deadline, Expired
+from formulations.mission.bounds import BOUNDS, relaxation_within
+from formulations.core.deadline import NEVER, Deadline, Expired, OutOfTime
 
 # What this search shares with TDO: the slot energy, the bounds, the seeded solver, the
 # re-certification (one import block, docs/model.md section 7).
@@ -171,7 +171,7 @@ def refuse_unless_the_setup_fits(scenario: Scenario, deadline: Deadline, n_level
     on a sample (``FIELD_SAMPLE`` x ``FIELD_SAMPLE`` cells of the grid; ``fits.SAMPLE``
     tasks), extrapolated (cells to the power ``FIELD_GROWTH``, tasks linearly; times
     ``fits.SAFETY``) and refused with one line
-    (InputError, exit 2) when they could not end before the deadline (docs/interface.md
+    (``OutOfTime``, exit 2) when they could not end before the deadline (docs/interface.md
     "mission": ``--time-limit``)."""
     if deadline.at is None:
         return
@@ -186,7 +186,7 @@ def refuse_unless_the_setup_fits(scenario: Scenario, deadline: Deadline, n_level
             octile_distances(Grid(blocked.copy(), grid.cell), free[:1])  # a new grid: its cell graph is built again
             estimate = fits.SAFETY * clock.elapsed() * (n_cells / FIELD_SAMPLE ** 2) ** FIELD_GROWTH
             if estimate > deadline.remaining():
-                raise InputError(f"global: --time-limit cannot hold the flight field over {grid.width} x {grid.height} "
+                raise OutOfTime(f"global: --time-limit cannot hold the flight field over {grid.width} x {grid.height} "
                                  f"cells (about {estimate:.3g} s, timed on {FIELD_SAMPLE} x {FIELD_SAMPLE}); "
                                  "raise the limit or use a coarser city")
     fits.refuse_unless_fits("global", scenario, deadline.remaining(), 0.0,
@@ -260,7 +260,7 @@ class RegionBounder:
         if kind == "cheap":
             return cheap_bound(self.scenario, link, self.settings.n_levels)
         if kind == "relax":
-            return _relaxation(self.scenario, link, self.deadline).bound.value
+            return relaxation_within(self.scenario, link, self.deadline).bound.value
         from formulations.assignment import percell
 
         pt = percell.per_task(self.scenario, link, self.settings.n_dual_levels)
@@ -275,7 +275,7 @@ class RegionBounder:
         """(0, 0), the budget prices of the relaxation at the root links (if they matter) and
         those at the incumbent stop (``learn``)."""
         if self._multipliers is None:
-            root = _relaxation(self.scenario, self.root_link, self.deadline).bound
+            root = relaxation_within(self.scenario, self.root_link, self.deadline).bound
             p = self.scenario.params
             priced = root.lam * p.N_c + root.mu * p.F_U > 1e-6 * abs(root.value)
             self._multipliers = [(0.0, 0.0)] + ([(root.lam, root.mu)] if priced else [])
@@ -289,18 +289,9 @@ class RegionBounder:
         if "relax_lam" in info and "relax_mu" in info:
             lam, mu = float(info["relax_lam"]), float(info["relax_mu"])
         else:
-            bound = _relaxation(scenario, links(scenario, q), self.deadline).bound
+            bound = relaxation_within(scenario, links(scenario, q), self.deadline).bound
             lam, mu = bound.lam, bound.mu
         self.learned = [(lam, mu)] if (lam, mu) != (0.0, 0.0) else []
-
-
-def _relaxation(scenario: Scenario, link: Links, deadline: Deadline = NEVER):
-    """The relaxation at ``link``, within the time left (its bound is valid at whatever
-    multipliers it reached, ``formulations.assignment.relax``)."""
-    from formulations.assignment import relax
-
-    left = deadline.remaining()
-    return relax.relaxation(scenario, link, None if left is None else relax.RelaxSettings(time_limit=max(left, 1e-3)))
 
 
 # ---------------------------------------------------------------------------------------
@@ -391,7 +382,11 @@ class _Search:
         if root_box is not None:
             root = Region(*root_box, bound=-math.inf, level=-1)
             self.bounder = RegionBounder(scenario, settings, self._root_link(root), deadline)
-            self.push(self.bounded(root, 0))
+            try:
+                root = self.bounded(root, 0)
+            except Expired:  # its relaxation cannot fit the time left: the loop bounds it, or stops
+                pass
+            self.push(root)
 
     def _root_link(self, root: Region) -> Links:
         a = self.scenario.grid.cell
@@ -448,13 +443,14 @@ class _Search:
         Lq = S + flight
         lb = res.lower_bound if res.lower_bound is not None and math.isfinite(res.lower_bound) else -math.inf
         self.solved[index] = (Lq, res, S, max(lb, region_bound) + flight)
-        if (Lq, index) < self.best and math.isfinite(Lq) and self.bounder is not None and "dual" in self.settings.bounds:
-            self.bounder.learn(self.scenario, res, q)
+        improved = (Lq, index) < self.best and math.isfinite(Lq)
         self.best = min(self.best, (Lq, index))
         if self.callback is not None:
             cell = None if index < 0 else (index // self.height, index % self.height)
             self.callback(GlobalRecord(n_solves=len(self.solved), cell=cell, L=Lq, best_L=self.best[0],
                                        n_regions=self.n_regions, elapsed_s=self.clock.elapsed()))
+        if improved and not last and self.bounder is not None and "dual" in self.settings.bounds:
+            self.bounder.learn(self.scenario, res, q)  # may raise Expired: the solve is already taken in
 
     def run(self) -> bool:
         """Search until done (True) or out of time (False: the deadline passed, or a solve
@@ -475,14 +471,24 @@ class _Search:
                 if ell > self.best[0]:
                     break  # every region left has a bound >= ell
                 continue
-            if r.level + 1 < len(self.settings.bounds):
-                self.push(self.bounded(r, r.level + 1))
-            elif r.is_cell:
-                q = self.scenario.grid.centre(np.array([r.x0, r.y0]))
-                self.solve(r.first, q, r.T_min, r.bound)
-            else:
-                for child in self.children(r):
-                    self.push(self.bounded(child, 0))
+            try:
+                self._explore(r)
+            except Expired:
+                self.lower = min(self.lower, ell)  # r is left (in part): its bound still covers it
+                raise
+
+    def _explore(self, r: Region) -> None:
+        """Tighten ``r``'s bound, solve it (one cell) or bound and queue its quadrants, each
+        after a look at the deadline."""
+        if r.level + 1 < len(self.settings.bounds):
+            self.push(self.bounded(r, r.level + 1))
+        elif r.is_cell:
+            q = self.scenario.grid.centre(np.array([r.x0, r.y0]))
+            self.solve(r.first, q, r.T_min, r.bound)
+        else:
+            for child in self.children(r):
+                self.deadline.tick()
+                self.push(self.bounded(child, 0))
 
     def lower_bound(self) -> float:
         left = min((e[0] for e in self.heap), default=math.inf)
@@ -515,7 +521,8 @@ def solve(scenario: Scenario, *, assign: str = "best", assign_settings=None, set
     try:
         search.solve(-1, scenario.uav_start, 0, q0_bound)
     except Expired:
-        search.solve(-1, scenario.uav_start, 0, q0_bound, last=True)
+        if -1 not in search.solved:
+            search.solve(-1, scenario.uav_start, 0, q0_bound, last=True)
     finished = search.run()
     L, index = search.best
     if not math.isfinite(L):

@@ -236,11 +236,13 @@ class _Solver:
     """Solves slots once each through a ``_SlotWork``, tracking the incumbent key (L, t).
 
     With a ``replay`` (module doc, "Replay"), an interval's midpoint is solved with a trace
-    and ``integrate`` resolves the slots where that trace is certified to repeat.
+    and ``integrate`` resolves the slots where that trace is certified to repeat, each
+    evaluated one after a look at ``deadline``.
     """
 
-    def __init__(self, scenario, slots, solve_at, callback, slot_links: SlotLinks | None = None, *, replay=True):
-        self.scenario, self.slots, self.callback = scenario, slots, callback
+    def __init__(self, scenario, slots, solve_at, callback, slot_links: SlotLinks | None = None, *, replay=True,
+                 deadline: Deadline = NEVER):
+        self.scenario, self.slots, self.callback, self.deadline = scenario, slots, callback, deadline
         self.replay = getattr(solve_at, "replay", None) if replay and slot_links is not None else None
         self.work = _SlotWork(scenario, slots, solve_at, self.replay, slot_links.gain if self.replay is not None else None)
         self.solved: dict[int, tuple[float, SolveResult, float]] = {}
@@ -298,6 +300,7 @@ class _Solver:
             if low[k] > self.best[0]:
                 self.replayed[t] = (float(low[k]), math.nan)
                 continue
+            self.deadline.tick()
             S = certified_objective(self.scenario, res, self.slots[t])  # res.decision is X
             Lt = stop_cost(self.scenario, S, t)
             self.replayed[t] = (Lt, S)
@@ -431,7 +434,7 @@ def search(scenario: Scenario, slots: np.ndarray, solve_at: Callable, *, setting
         slot_links = slot_links or SlotLinks.of(scenario, slots, deadline=deadline)
     except Expired:  # cut before the pieces were known: the best answer is slot 0's
         return _Solver(scenario, slots, solve_at, callback).result({}, n_pieces=None, finished=False)
-    s = _Solver(scenario, slots, solve_at, callback, slot_links, replay=settings.replay)
+    s = _Solver(scenario, slots, solve_at, callback, slot_links, replay=settings.replay, deadline=deadline)
     bound = Bounder(scenario, slot_links, kinds=settings.bounds, n_levels=settings.n_levels,
                     n_dual_levels=settings.n_dual_levels, deadline=deadline)
     kinds = settings.bounds

@@ -70,15 +70,17 @@ class SlotLinks:
 
     @classmethod
     def of(cls, scenario: Scenario, slots: np.ndarray, *, deadline: Deadline = NEVER, chunk: int | None = None) -> "SlotLinks":
-        """``link_table`` at every slot, ``chunk`` slots at a time (default ``slot_chunk``);
-        ``Expired`` once ``deadline`` has passed between two chunks (a mission's time limit,
-        ``formulations.core.deadline``)."""
+        """``link_table`` at every slot, ``chunk`` slots at a time (default ``slot_chunk``), each
+        written in place into the (T+1, K) arrays; ``Expired`` once ``deadline`` has passed
+        between two chunks (a mission's time limit, ``formulations.core.deadline``)."""
         chunk = chunk or slot_chunk(scenario)
-        parts = []
-        for a in range(0, max(len(slots), 1), chunk):
+        shape = (len(slots), scenario.K)
+        distance, gain = np.empty(shape), np.empty(shape)
+        can, los = np.empty(shape, dtype=bool), np.empty(shape, dtype=bool)
+        for a in range(0, len(slots), chunk):
             deadline.tick()
-            parts.append(link_table(scenario, slots[a:a + chunk]))
-        distance, gain, can, los = (np.concatenate(col) for col in zip(*parts))
+            distance[a:a + chunk], gain[a:a + chunk], can[a:a + chunk], los[a:a + chunk] = link_table(
+                scenario, slots[a:a + chunk])
         return cls(q=slots, gain=gain, can=can, distance=distance, los=los)
 
     def optimistic(self, t1: int, t2: int) -> Links:

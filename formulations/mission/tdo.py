@@ -16,13 +16,11 @@ parts, which live in focused modules:
 
 from __future__ import annotations
 
-from dataclasses import fields
-
 import numpy as np
 
 from formulations import registry
 from formulations.core import flight
-from formulations.core.errors import InputError
+from formulations.core.errors import one_line
 from formulations.core.model import Scenario
 from formulations.core.result import make_rng
 from formulations.core.scenario import target_md
@@ -38,7 +36,7 @@ from formulations.mission.search import (
     search,
     stop_cost,
 )
-from formulations.core.deadline import NEVER, Deadline
+from formulations.core.deadline import NEVER, Deadline, Expired, OutOfTime
 from formulations.mission.slots import SlotLinks, slot_positions
 
 #: The assignment method of the paper's TDO (CA), the default of every path mission.
@@ -70,19 +68,22 @@ class SlotSolver:
 
     ``replay`` is the method's ``replayer(scenario, settings=, seed=, callback=)`` when its spec
     declares the ``replay`` capability (``formulations.registry``; docs/tdo.md "Declaring
-    replay"), else None. With a ``deadline`` (``formulations.core.deadline``) every solve
-    gets ``deadline.tick`` as its callback, and a method that takes a time limit gets the
-    time left as its own; ``last`` solves once more within what is left (the answer of a
-    search that was cut before it had one)."""
+    replay"), else None. With a ``deadline`` (``formulations.core.deadline``) a method that
+    takes a time limit and is not replayed gets the time left as its own (and answers what
+    it has at its end), every other solve gets ``deadline.tick`` as its callback (it stops
+    at its next iteration past the deadline), and a solve whose set-up the time left cannot
+    hold (``OutOfTime``) raises ``Expired``: the search is out of time. ``last`` solves once
+    more within what is left (the answer of a search that was cut before it had one); when
+    even that cannot start, the mission has no answer and is refused (``OutOfTime``)."""
 
     def __init__(self, spec: registry.MethodSpec, scenario: Scenario, *, settings=None, seed: int,
                  deadline: Deadline = NEVER):
         if spec.kind != "assignment":
             raise ValueError(f"slot_solver: {spec.name!r} is a {spec.kind}, not an assignment method")
         self.solve, self.scenario, self.settings, self.seed = spec.entry, scenario, settings, seed
-        self.deadline = deadline
-        self.limited = deadline.at is not None and _takes_time_limit(spec, settings)
+        self.name, self.deadline = spec.name, deadline
         self.spec_settings = spec.settings_class()
+        self.limited = deadline.at is not None and registry.takes_time_limit(self.spec_settings)
         callback = None if deadline.at is None else deadline.tick
         self.replay = (spec.load().replayer(scenario, settings=settings, seed=seed, callback=callback)
                        if "replay" in spec.capabilities else None)
@@ -90,36 +91,29 @@ class SlotSolver:
     def __call__(self, q):
         if self.deadline.at is None:
             return self.solve(self.scenario, at=q, settings=self.settings, rng=self.seed)
-        settings = self._within(self.deadline.remaining()) if self.replay is None else self.settings
-        return self.solve(self.scenario, at=q, settings=settings, rng=self.seed, callback=self.deadline.tick)
+        own = self.limited and self.replay is None
+        settings = self._within(self.deadline.remaining()) if own else self.settings
+        try:
+            return self.solve(self.scenario, at=q, settings=settings, rng=self.seed,
+                              callback=None if own else self.deadline.tick)
+        except OutOfTime:
+            raise Expired from None
 
     def last(self, q):
         """The solve at q with no more than the time left as its limit (methods that take one)."""
-        return self.solve(self.scenario, at=q, settings=self._within(self.deadline.remaining() or 0.0), rng=self.seed)
+        try:
+            return self.solve(self.scenario, at=q, settings=self._within(self.deadline.remaining() or 0.0), rng=self.seed)
+        except OutOfTime as exc:
+            raise OutOfTime(f"--time-limit: the mission has no answer: its time ran out before one {self.name} solve "
+                            f"could end ({one_line(exc)})") from None
 
     def _within(self, seconds: float | None):
         if not self.limited or seconds is None:
             return self.settings
         settings = self.settings if self.settings is not None else self.spec_settings()
-        own = _time_limit(settings)
+        own = settings.time_limit
         seconds = max(seconds, MIN_TIME_LIMIT)
         return registry.with_time_limit(settings, seconds if own is None else min(own, seconds))
-
-
-def _takes_time_limit(spec: registry.MethodSpec, settings) -> bool:
-    cls = spec.settings_class()
-    if cls is None:
-        return False
-    try:
-        registry.with_time_limit(settings if settings is not None else cls(), 1.0)
-    except InputError:
-        return False
-    return True
-
-
-def _time_limit(settings) -> float | None:
-    """The time limit a settings object holds (its top-level ``time_limit``)."""
-    return settings.time_limit if "time_limit" in {f.name for f in fields(settings)} else None
 
 
 def slot_solver(assign: str, scenario: Scenario, *, settings=None, seed: int, deadline: Deadline = NEVER) -> SlotSolver:
