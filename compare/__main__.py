@@ -1,4 +1,4 @@
-from compare.cli import main, process_start
+from compare.cli import exit_process, main, process_start
 from formulations.core.version import version
 
-raise SystemExit(main(version=version(), started=process_start()))
+exit_process(main(version=version(), started=process_start()))

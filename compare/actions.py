@@ -17,6 +17,7 @@ import numpy as np
 from compare import options as method_options
 from formulations import registry
 from formulations.core import scenario as scenario_io
+from formulations.core.deadline import Deadline, OutOfTime
 from formulations.core.errors import InputError
 from formulations.core.grid import Grid
 from formulations.core.jsonfile import load_json
@@ -69,6 +70,22 @@ def check_time_limit(time_limit: float | None, name: str = "time_limit") -> floa
     return float(time_limit)
 
 
+def remaining(deadline: Deadline, time_limit: float | None) -> float | None:
+    """What is left of a call's ``time_limit`` (s), counted from the call (``deadline``), when its
+    method starts: checking the input, building the settings and loading the method's module
+    count against it. None without a limit; ``OutOfTime`` when nothing is left."""
+    left = deadline.remaining()
+    if left is not None and left <= 0:
+        raise OutOfTime(f"time_limit: the {time_limit:g} s were spent before the method could start; raise the limit")
+    return left
+
+
+def limited(settings, spec: registry.MethodSpec, deadline: Deadline, time_limit: float | None):
+    """``settings`` with what is left of ``time_limit`` (``remaining``) as their own limit (unchanged without one)."""
+    left = remaining(deadline, time_limit)
+    return settings if left is None else registry.with_time_limit(settings, left, method=spec.name)
+
+
 def check_point(scenario: Scenario, point, name: str = "at") -> np.ndarray | None:
     """A position in metres inside the area and in a free cell (docs/interface.md section 1)."""
     if point is None:
@@ -81,14 +98,17 @@ def check_point(scenario: Scenario, point, name: str = "at") -> np.ndarray | Non
 
 def solve(scenario: Scenario, method: str = "best", *, at=None, options: dict | None = None,
           time_limit: float | None = None, seed=None, callback=None, option: str = "options") -> SolveResult:
-    """One registered assignment method on one batch at one UAV position (default: the start)."""
+    """One registered assignment method on one batch at one UAV position (default: the start);
+    ``time_limit`` (s) counts from this call (``remaining``)."""
+    deadline = Deadline(check_time_limit(time_limit))
     spec = registry.get("assignment", method)
     q = check_point(scenario, at)
-    settings = method_options.method_settings(spec, options, time_limit=check_time_limit(time_limit), option=option)
+    settings = method_options.method_settings(spec, options, time_limit=time_limit, option=option)
     where = scenario.uav_start if q is None else q
     log.info("solve: %s on %d tasks, K=%d MDs, UAV at (%.6g, %.6g), seed %s, settings %s",
              spec.name, scenario.n_tasks, scenario.K, where[0], where[1], seed, settings)
-    result = spec.entry(scenario, at=q, settings=settings, rng=seed, callback=callback)
+    result = spec.entry(scenario, at=q, settings=limited(settings, spec, deadline, time_limit), rng=seed,
+                        callback=callback)
     log.info("solve: %s: status %s, objective %s, lower bound %s, %d iterations, %.3g s", spec.name, result.status,
              result.objective, result.lower_bound, result.iterations or 0, result.solve_time_s)
     return result
@@ -116,17 +136,18 @@ def plan(where: Grid | Scenario, planner: str, *, start=None, goal=None, options
          time_limit: float | None = None, seed=None, option: str = "options") -> PathResult:
     """One registered planner between two cells of a grid, or from the UAV start to the
     target MD of a scenario (``plan_problem``). The planner's ``phi`` is the scenario's
-    (2 on a map) unless ``options`` set it."""
+    (2 on a map) unless ``options`` set it. ``time_limit`` (s) counts from this call (``remaining``)."""
+    deadline = Deadline(check_time_limit(time_limit))
     grid, first, last, phi = plan_problem(where, start, goal)
     validate_endpoints(grid, first, last)
     spec = registry.get("planner", planner)
     cls = spec.settings_class()
     derived = {"phi": phi} if cls is not None and "phi" in {i.key for i in method_options.describe(cls)} else {}
     settings = method_options.method_settings(spec, {**derived, **method_options.nested(options, option)},
-                                              time_limit=check_time_limit(time_limit), option=option)
+                                              time_limit=time_limit, option=option)
     log.info("plan: %s from cell %s to cell %s on a %dx%d grid with %d blocked cells, seed %s, settings %s",
              spec.name, first, last, grid.width, grid.height, int(grid.blocked.sum()), seed, settings)
-    result = spec.entry(grid, first, last, settings=settings, rng=seed)
+    result = spec.entry(grid, first, last, settings=limited(settings, spec, deadline, time_limit), rng=seed)
     log.info("plan: %s: status %s, R %s, length %s, %.3g s", spec.name, result.status, result.R, result.length,
              result.solve_time_s)
     return result
@@ -170,10 +191,11 @@ def mission(scenario: Scenario, method: str | None = "tdo", *, planner: str | No
     """A mission through the one entry point ``formulations.mission.run.run``: a
     ``MissionResult`` (stop ``end``, ``search``) or a ``GlobalResult`` (stop ``global``).
     ``*_options`` set the assignment method's, the planner's and the stop's settings
-    (``TdoSettings``; ``GlobalSettings`` for ``global``); ``time_limit`` (s) bounds the whole call."""
+    (``TdoSettings``; ``GlobalSettings`` for ``global``); ``time_limit`` (s) bounds the whole call,
+    from this call on (``remaining``)."""
+    deadline = Deadline(check_time_limit(time_limit))
     assign_name, planner_name, stop_name = names
     spec = mission_spec(method, planner=planner, assign=assign, stop=stop)
-    time_limit = check_time_limit(time_limit)
     assign_settings = method_options.method_settings(registry.get("assignment", spec.assign), assign_options, option=assign_name)
     if spec.stop == "global":
         if planner_options:
@@ -189,7 +211,8 @@ def mission(scenario: Scenario, method: str | None = "tdo", *, planner: str | No
              mission_run.method_name(spec), spec.planner, spec.assign, spec.stop, scenario.n_tasks, seed, time_limit,
              assign_settings, planner_settings, settings)
     return mission_run.run(scenario, spec, settings=settings, assign_settings=assign_settings,
-                           planner_settings=planner_settings, rng=seed, time_limit=time_limit, callback=callback)
+                           planner_settings=planner_settings, rng=seed, time_limit=remaining(deadline, time_limit),
+                           callback=callback)
 
 
 def planner_settings_for(planner: str, values: dict | None, option: str):

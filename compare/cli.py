@@ -7,12 +7,14 @@ Each subcommand lives in its own module under ``compare/commands/`` with a
 the exit codes of docs/interface.md: 2 bad input, 3 infeasible or no path, 1 internal
 error, each with a one-line message on stderr. ``main`` alone configures logging (``-v``,
 ``-vv``, ``-q``, on the ``uavfog`` logger) and the progress display (``--progress``).
-The console script is ``uavfog.cli:main``, which checks the install first.
+The console script is ``uavfog.cli:main``, which checks the install first; it and ``python
+-m compare`` end the process through ``exit_process``.
 """
 
 from __future__ import annotations
 
 import argparse
+import atexit
 import contextlib
 import difflib
 import importlib
@@ -21,6 +23,7 @@ import logging
 import os
 import re
 import sys
+import threading
 import time
 import warnings
 
@@ -191,6 +194,22 @@ def main(argv: list[str] | None = None, *, version: str | None = None, started: 
     finally:
         _remove_logging(handler)
         progress.configure("auto")
+
+
+def exit_process(code: int):
+    """End this process with ``code`` right after its output: flush stdout and stderr, run the
+    ``atexit`` handlers (logging's, temporary files', ...), then skip the interpreter's
+    teardown of the loaded modules (numba, scipy, cvxpy, casadi: up to a second on a busy
+    machine, after the answer is out but inside the process's wall clock, which a
+    ``--time-limit`` bounds). With another non-daemon thread alive, the ordinary exit
+    (``SystemExit``), which waits for it."""
+    if any(t.is_alive() and not t.daemon for t in threading.enumerate() if t is not threading.main_thread()):
+        raise SystemExit(code)
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(OSError, ValueError):
+            stream.flush()
+    os._exit(code)
 
 
 def log_level(verbose: int, quiet: bool) -> int:

@@ -7,8 +7,12 @@ import uavfog
 
 
 def main(argv: list[str] | None = None) -> int:
-    """The command line (``argv`` None: ``sys.argv``, whose time limits start at the process start)."""
+    """The command line. ``argv`` None: ``sys.argv``, as the console script, whose time limits
+    start at the process start and which ends the process (``compare.cli.exit_process``);
+    else the exit code."""
+    from compare.cli import exit_process, process_start
     from compare.cli import main as run
-    from compare.cli import process_start
 
-    return run(argv, version=uavfog.__version__, started=process_start() if argv is None else None)
+    if argv is not None:
+        return run(argv, version=uavfog.__version__)
+    exit_process(run(version=uavfog.__version__, started=process_start()))
