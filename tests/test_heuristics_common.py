@@ -19,7 +19,7 @@ from formulations.core.feasibility import all_local
 from formulations.core.scenario import save
 from heuristics.assignment import ca, ga, pso, ran
 from heuristics.assignment.encoding import random_channels
-from heuristics.assignment.swarm import Termination
+from heuristics.assignment.swarm import Termination, stop_reason
 from compare.testing import make_scenario
 
 METHODS = {
@@ -116,21 +116,48 @@ def test_generator_is_used_not_global_state(name):
     assert a == b
 
 
-def test_time_limit_stops_the_run():
+@pytest.mark.parametrize("name", ["pso", "ca", "ga"])
+def test_time_limit_stops_the_run(name):
+    module, make = METHODS[name]
     scen = make_scenario("paper", 1)
-    res = pso.solve(scen, settings=pso.PsoSettings(time_limit=1e-9, termination=Termination(patience=1000)), rng=1)
+    res = module.solve(scen, settings=make(time_limit=1e-9, termination=Termination(patience=1000)), rng=1)
     assert res.iterations == 0 and res.info["stop_reason"] == "time_limit" and res.status == "time_limit"
     # cut before its first population: the all-local decision, certified by the model
     assert np.array_equal(res.decision.site, all_local(scen).site)
     assert res.objective == float(evaluate(scen, all_local(scen)).objective)
 
 
-def test_a_limit_that_never_binds_changes_nothing():
-    """The time limit's probe draws nothing: the same seed gives the same run."""
+@pytest.mark.parametrize("name", ["pso", "ca", "ga"])
+def test_a_time_limit_ends_a_run_between_iterations(name):
+    """With no other budget left to stop it, the run stops on its time limit after some
+    iterations, each of them recorded and certified."""
+    module, make = METHODS[name]
     scen = make_scenario("small", 2)
-    free = pso.solve(scen, settings=pso.PsoSettings(max_iterations=6), rng=3)
-    limited = pso.solve(scen, settings=pso.PsoSettings(max_iterations=6, time_limit=1e6), rng=3)
+    settings = make(time_limit=0.3, max_iterations=10**6, termination=Termination(patience=10**6))
+    res = module.solve(scen, settings=settings, rng=2)
+    assert res.info["stop_reason"] == "time_limit" and res.status == "time_limit"
+    assert 1 <= res.iterations == len(res.history) < settings.max_iterations
+    assert res.objective == float(evaluate(scen, res.decision).objective) == res.history[-1]
+
+
+def test_the_time_limit_stops_a_run_whose_next_iteration_would_end_past_it():
+    settings = pso.PsoSettings(time_limit=1.0, termination=Termination(patience=3))
+    history = [5.0, 4.0]
+    assert stop_reason(settings, history, elapsed_s=0.5, next_iteration_s=0.4) is None
+    assert stop_reason(settings, history, elapsed_s=0.5, next_iteration_s=0.5) == "time_limit"
+    assert stop_reason(settings, history, elapsed_s=1.2) == "time_limit"
+    assert stop_reason(pso.PsoSettings(termination=Termination(patience=3)), history, elapsed_s=1e9) is None
+
+
+@pytest.mark.parametrize("name", ["pso", "ca", "ga"])
+def test_a_limit_that_never_binds_changes_nothing(name):
+    """The time limit's probe draws nothing: the same seed gives the same run."""
+    module, make = METHODS[name]
+    scen = make_scenario("small", 2)
+    free = module.solve(scen, settings=make(max_iterations=6), rng=3)
+    limited = module.solve(scen, settings=make(max_iterations=6, time_limit=1e6), rng=3)
     assert free.history == limited.history and np.array_equal(free.decision.channels, limited.decision.channels)
+    assert np.array_equal(free.decision.site, limited.decision.site)
 
 
 @pytest.mark.parametrize("name", ["pso", "ca", "ga"])
