@@ -503,6 +503,55 @@ def test_ompl_keeps_its_limit_on_a_1024_map_corner_to_corner(planner):
         assert res.status in ("time_limit", "feasible")
 
 
+@pytest.fixture(scope="module")
+def limited_inputs(tmp_path_factory):
+    """The paper batch of seed 3 at K = 5,000 MDs (3,573 tasks) and at its default K, and
+    the Boston map, with every kernel compiled (a cold compile cannot be cut)."""
+    from formulations.data import movingai_map
+
+    folder = tmp_path_factory.mktemp("limited")
+    paths = {"k5000": folder / "k5000.json", "paper": folder / "paper.json", "boston": movingai_map("Boston_0_256")}
+    sc.save(sc.generate(sc.preset_params("paper", {"K": 5000}), 3, preset="paper"), paths["k5000"])
+    sc.save(sc.generate(sc.preset_params("paper"), 3, preset="paper"), paths["paper"])
+    assert _subprocess(["cache", "--warm"]).returncode == 0
+    return paths
+
+
+#: Commands that ran 3-30 times their --time-limit (37-53 s for 5-10 s, ACO over 250 s for
+#: 8 s), as (argv, limit, whether an answer is sure): a mission whose method cannot set up
+#: within the time left has no answer (exit 2, one line saying so); a plan cut before it
+#: found a path answers an empty one.
+LIMITED_CALLS = {
+    "tdo": (["mission", "{k5000}", "--method", "tdo", "--seed", "1"], 10.0, True),
+    "best": (["mission", "{k5000}", "--assign", "best", "--seed", "1"], 5.0, False),
+    "ours": (["mission", "{k5000}", "--method", "ours", "--seed", "1"], 10.0, False),
+    "aco ph0": (["plan", "{boston}", "--planner", "aco", "--from", "4,4", "--to", "200,200", "--option", "ph0=1e308"],
+                8.0, True),
+    "aco no heuristic": (["plan", "{boston}", "--planner", "aco", "--from", "4,4", "--to", "200,200", "--option",
+                          "heuristic_weight=0"], 8.0, True),
+    "nlp starts": (["solve", "{paper}", "--method", "nlp", "--option", "extra_starts=1000000000000"], 8.0, True),
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(LIMITED_CALLS))
+def test_a_limited_process_ends_within_its_limit_plus_a_second(limited_inputs, name):
+    """The process's wall clock, start-up and exit included, within the limit plus 1 s: the
+    best answer so far with status ``time_limit``, or (where no answer is sure) the one-line
+    refusal of a call whose time ran out before it had one."""
+    argv, limit, sure = LIMITED_CALLS[name]
+    argv = [a.format(**limited_inputs) for a in argv]
+    started = time.monotonic()
+    proc = _subprocess([*argv, "--time-limit", limit, "--json"])
+    wall = time.monotonic() - started
+    assert wall <= limit + 1.0, f"{name}: {wall:.2f} s for a {limit:g} s limit (load {os.getloadavg()[0]:.1f})"
+    if proc.returncode == 0:
+        assert json.loads(proc.stdout)["status"] == "time_limit", name
+    else:
+        assert not sure and proc.returncode == 2, (name, proc.stderr)
+        assert "has no answer" in _one_error_line(proc.stderr) or "cannot hold the set-up" in proc.stderr, proc.stderr
+
+
 def test_a_plugins_wrong_answers_never_reach_the_gap_figure(bad_site, tmp_path, capsys):
     """``reproduce --extra-method`` with a plug-in that reports 10x below the model: its
     runs fail the gate (recorded as failed, exit 1), none is drawn, and no gap is negative
