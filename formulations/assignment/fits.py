@@ -1,11 +1,11 @@
 """Does a method's set-up fit its time limit? Measured on a sample of the batch, up front.
 
-The solvers' own limits (Clarabel's, HiGHS's, IPOPT's ``max_wall_time``) bound only the
+The solvers' own limits (Clarabel's, HiGHS's, IPOPT's deadline callback) bound only the
 solve; the set-up before it (the per-task staircases, their cuts, the program or the
 CasADi graph) grows with the number of tasks and is not interruptible. Under a time limit
 a method times its set-up on the first ``SAMPLE`` tasks, extrapolates linearly to the
-whole batch (times ``SAFETY``) and refuses with one line (``OutOfTime``, an ``InputError``:
-exit 2) when that cannot end within the limit, instead of running past it.
+whole batch (times ``SAFETY``: ``estimate``) and refuses with one line (``OutOfTime``, an
+``InputError``: exit 2) when that cannot end within the limit, instead of running past it.
 """
 
 from __future__ import annotations
