@@ -8,15 +8,16 @@ import pytest
 from formulations.paths import exact as pe
 from formulations.core.errors import InfeasibleError, InputError
 from formulations.core.grid import Grid, load_movingai
+from formulations.core.termination import Termination
 from heuristics.paths import aco
 from tests.support import MOVINGAI, PassesAfter, assert_grid_path, assert_scored, connected_pair, paper_grid
 
-FAST = aco.AcoSettings(max_iterations=25)
+FAST = aco.AcoSettings(termination=Termination(max_iterations=25))
 
 
 def test_defaults_are_the_papers_parameters():
     s = aco.AcoSettings()
-    assert (s.rho, s.ph0, s.heuristic_weight, s.max_iterations) == (0.25, 3.8, 2.5, 200)
+    assert (s.rho, s.ph0, s.heuristic_weight, s.termination.max_iterations) == (0.25, 3.8, 2.5, 200)
 
 
 def test_exact_r_is_a_lower_bound_on_aco_paths_of_paper_grids():
@@ -38,14 +39,14 @@ def test_turn_cost_exponent_reaches_the_objective():
     rng = np.random.default_rng(2)
     grid = paper_grid(rng, size=40)
     start, goal = connected_pair(rng, grid, 15, 30)
-    res = aco.plan(grid, start, goal, settings=aco.AcoSettings(max_iterations=10, phi=0.0), rng=0)
+    res = aco.plan(grid, start, goal, settings=aco.AcoSettings(termination=Termination(max_iterations=10), phi=0.0), rng=0)
     assert res.R == pytest.approx(res.length + res.turns)
 
 
 def test_on_a_real_map():
     grid = load_movingai(MOVINGAI / "Boston_0_256.map")
     start, goal = connected_pair(np.random.default_rng(0), grid, 40, 80)
-    res = aco.plan(grid, start, goal, settings=aco.AcoSettings(max_iterations=10), rng=1)
+    res = aco.plan(grid, start, goal, settings=aco.AcoSettings(termination=Termination(max_iterations=10)), rng=1)
     assert_grid_path(grid, res.path, start, goal)
     assert pe.plan(grid, start, goal).R <= res.R + 1e-9
 
@@ -58,8 +59,8 @@ def test_same_seed_same_path_and_history():
     again = aco.plan(grid, start, goal, settings=FAST, rng=np.random.default_rng(5))
     np.testing.assert_array_equal(first.path, again.path)
     assert first.history == again.history and first.seed == 5
-    other = aco.plan(grid, start, goal, settings=aco.AcoSettings(max_iterations=1), rng=6)
-    single = aco.plan(grid, start, goal, settings=aco.AcoSettings(max_iterations=1), rng=5)
+    other = aco.plan(grid, start, goal, settings=aco.AcoSettings(termination=Termination(max_iterations=1)), rng=6)
+    single = aco.plan(grid, start, goal, settings=aco.AcoSettings(termination=Termination(max_iterations=1)), rng=5)
     assert not np.array_equal(other.path, single.path)
 
 
@@ -68,7 +69,7 @@ def test_dead_ends_are_left_by_backtracking():
     blocked = np.zeros((9, 9), dtype=bool)
     blocked[1::2, :8] = True
     grid = Grid(blocked, 1.0)
-    res = aco.plan(grid, (0, 0), (8, 0), settings=aco.AcoSettings(max_iterations=5), rng=0)
+    res = aco.plan(grid, (0, 0), (8, 0), settings=aco.AcoSettings(termination=Termination(max_iterations=5)), rng=0)
     assert_grid_path(grid, res.path, (0, 0), (8, 0))
     assert res.R == pytest.approx(pe.plan(grid, (0, 0), (8, 0)).R)  # the only simple path
 
@@ -101,7 +102,8 @@ def test_a_limit_that_passes_before_any_ant_arrives_gives_no_path():
     rng = np.random.default_rng(4)
     grid = paper_grid(rng)
     start, goal = connected_pair(rng, grid)
-    res = aco.plan(grid, start, goal, settings=aco.AcoSettings(time_limit=1e-9), rng=0)
+    res = aco.plan(grid, start, goal, settings=aco.AcoSettings(termination=Termination(max_iterations=200, time_limit=1e-9)),
+                   rng=0)
     assert res.status == "time_limit" and res.R is None and len(res.path) == 0 and res.iterations == 0
 
 
@@ -127,10 +129,9 @@ def test_a_walk_cut_by_its_deadline_keeps_the_ants_that_arrived():
 
 @pytest.mark.parametrize("scale", [1e300, 1e-300])
 def test_move_weights_beyond_the_float_range_keep_their_proportions(scale):
-    """Pheromone near the float limits (PH0 = 1e308, or tiny) overflows or underflows the
-    products tau^alpha eta^beta; the draw's proportions must be those of unscaled
-    pheromone, on the allowed moves only (it hung with PH0 = 1e308: inf sums picked
-    moves that are not allowed)."""
+    """Pheromone near the float limits overflows or underflows the products
+    tau^alpha eta^beta; the draw's proportions must be those of unscaled pheromone, on the
+    allowed moves only (inf sums would pick moves that are not allowed)."""
     rng = np.random.default_rng(0)
     tau = rng.uniform(0.5, 2.0, (6, 8))
     excess = rng.uniform(0.0, 3.0, (6, 8))
@@ -144,11 +145,15 @@ def test_move_weights_beyond_the_float_range_keep_their_proportions(scale):
         assert np.all(np.diff(np.concatenate([np.zeros((6, 1)), huge], axis=1), axis=1)[~allowed] == 0)
 
 
-def test_a_huge_initial_pheromone_still_plans_simple_paths():
-    """PH0 = 1e308 on an open grid, where several moves toward the goal carry the full
-    pheromone and their sum overflows (the colony never finished)."""
+@pytest.mark.parametrize("ph0", [1e-3, 1e6])
+def test_the_corners_of_the_settings_ranges_plan_simple_paths(ph0):
+    """The extreme pheromone the ranges allow (PH0 at either end, the lowest floor ratio,
+    the largest exponents, no evaporation) on an open grid, where several moves toward the
+    goal carry the same pheromone: the colony finishes every iteration with a simple path."""
     grid = Grid(np.zeros((10, 10), dtype=bool), 1.0)
-    res = aco.plan(grid, (0, 0), (9, 9), settings=aco.AcoSettings(ph0=1e308, max_iterations=3), rng=0)
+    settings = aco.AcoSettings(ph0=ph0, min_ratio=1e-6, alpha=10.0, heuristic_weight=20.0, rho=0.0,
+                               termination=Termination(max_iterations=3))
+    res = aco.plan(grid, (0, 0), (9, 9), settings=settings, rng=0)
     assert res.status == "feasible" and res.iterations == 3
     assert_grid_path(grid, res.path, (0, 0), (9, 9))
     assert pe.plan(grid, (0, 0), (9, 9)).R <= res.R + 1e-9

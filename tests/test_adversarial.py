@@ -505,31 +505,32 @@ def test_ompl_keeps_its_limit_on_a_1024_map_corner_to_corner(planner):
 
 @pytest.fixture(scope="module")
 def limited_inputs(tmp_path_factory):
-    """The paper batch of seed 3 at K = 5,000 MDs (3,573 tasks) and at its default K, and
-    the Boston map, with every kernel compiled (a cold compile cannot be cut)."""
+    """The paper batch of seed 3 at K = 5,000 MDs (3,573 tasks) and the Boston map, with
+    every kernel compiled (a cold compile cannot be cut)."""
     from formulations.data import movingai_map
 
     folder = tmp_path_factory.mktemp("limited")
-    paths = {"k5000": folder / "k5000.json", "paper": folder / "paper.json", "boston": movingai_map("Boston_0_256")}
+    paths = {"k5000": folder / "k5000.json", "boston": movingai_map("Boston_0_256")}
     sc.save(sc.generate(sc.preset_params("paper", {"K": 5000}), 3, preset="paper"), paths["k5000"])
-    sc.save(sc.generate(sc.preset_params("paper"), 3, preset="paper"), paths["paper"])
     assert _subprocess(["cache", "--warm"]).returncode == 0
     return paths
 
 
-#: Commands that ran 3-30 times their --time-limit (37-53 s for 5-10 s, ACO over 250 s for
-#: 8 s), as (argv, limit, whether an answer is sure): a mission whose method cannot set up
-#: within the time left has no answer (exit 2, one line saying so); a plan cut before it
-#: found a path answers an empty one.
+#: Commands whose uncut runs take several times their --time-limit (a K = 5,000 stop
+#: search; an ACO iteration of about 20 s at the lowest heuristic weight; 200 iterations at
+#: the largest pheromone and exponent; 100 extra NLP starts on 3,573 tasks), as (argv,
+#: limit, whether an answer is sure): a mission whose method cannot set up within the time
+#: left has no answer (exit 2, one line saying so); a plan cut before it found a path
+#: answers an empty one.
 LIMITED_CALLS = {
     "tdo": (["mission", "{k5000}", "--method", "tdo", "--seed", "1"], 10.0, True),
     "best": (["mission", "{k5000}", "--assign", "best", "--seed", "1"], 5.0, False),
     "ours": (["mission", "{k5000}", "--method", "ours", "--seed", "1"], 10.0, False),
-    "aco ph0": (["plan", "{boston}", "--planner", "aco", "--from", "4,4", "--to", "200,200", "--option", "ph0=1e308"],
-                8.0, True),
-    "aco no heuristic": (["plan", "{boston}", "--planner", "aco", "--from", "4,4", "--to", "200,200", "--option",
-                          "heuristic_weight=0"], 8.0, True),
-    "nlp starts": (["solve", "{paper}", "--method", "nlp", "--option", "extra_starts=1000000000000"], 8.0, True),
+    "aco pheromone": (["plan", "{boston}", "--planner", "aco", "--from", "4,4", "--to", "200,200", "--option", "ph0=1e6",
+                       "--option", "alpha=10"], 8.0, True),
+    "aco heuristic": (["plan", "{boston}", "--planner", "aco", "--from", "4,4", "--to", "200,200", "--option",
+                       "heuristic_weight=1"], 8.0, True),
+    "nlp starts": (["solve", "{k5000}", "--method", "nlp", "--option", "extra_starts=100"], 8.0, True),
 }
 
 

@@ -19,7 +19,7 @@ from formulations.core.feasibility import all_local
 from formulations.core.scenario import save
 from heuristics.assignment import ca, ga, pso, ran
 from heuristics.assignment.encoding import random_channels
-from heuristics.assignment.swarm import Termination, stop_reason
+from formulations.core.termination import Termination
 from compare.testing import make_scenario
 
 METHODS = {
@@ -32,7 +32,7 @@ METHODS = {
 
 def quick(name, iterations=15):
     module, make = METHODS[name]
-    return module, make(max_iterations=iterations)
+    return module, make(termination=Termination(max_iterations=iterations, patience=5))
 
 
 def position(scen, seed):
@@ -120,7 +120,7 @@ def test_generator_is_used_not_global_state(name):
 def test_time_limit_stops_the_run(name):
     module, make = METHODS[name]
     scen = make_scenario("paper", 1)
-    res = module.solve(scen, settings=make(time_limit=1e-9, termination=Termination(patience=1000)), rng=1)
+    res = module.solve(scen, settings=make(termination=Termination(max_iterations=100, time_limit=1e-9, patience=1000)), rng=1)
     assert res.iterations == 0 and res.info["stop_reason"] == "time_limit" and res.status == "time_limit"
     # cut before its first population: the all-local decision, certified by the model
     assert np.array_equal(res.decision.site, all_local(scen).site)
@@ -133,20 +133,20 @@ def test_a_time_limit_ends_a_run_between_iterations(name):
     iterations, each of them recorded and certified."""
     module, make = METHODS[name]
     scen = make_scenario("small", 2)
-    settings = make(time_limit=0.3, max_iterations=10**6, termination=Termination(patience=10**6))
+    settings = make(termination=Termination(max_iterations=10**6, time_limit=0.3, patience=10**6))
     res = module.solve(scen, settings=settings, rng=2)
     assert res.info["stop_reason"] == "time_limit" and res.status == "time_limit"
-    assert 1 <= res.iterations == len(res.history) < settings.max_iterations
+    assert 1 <= res.iterations == len(res.history) < settings.termination.max_iterations
     assert res.objective == float(evaluate(scen, res.decision).objective) == res.history[-1]
 
 
 def test_the_time_limit_stops_a_run_whose_next_iteration_would_end_past_it():
-    settings = pso.PsoSettings(time_limit=1.0, termination=Termination(patience=3))
+    termination = Termination(time_limit=1.0, patience=3)
     history = [5.0, 4.0]
-    assert stop_reason(settings, history, elapsed_s=0.5, next_iteration_s=0.4) is None
-    assert stop_reason(settings, history, elapsed_s=0.5, next_iteration_s=0.5) == "time_limit"
-    assert stop_reason(settings, history, elapsed_s=1.2) == "time_limit"
-    assert stop_reason(pso.PsoSettings(termination=Termination(patience=3)), history, elapsed_s=1e9) is None
+    assert termination.reason(history, elapsed_s=0.5, next_iteration_s=0.4) is None
+    assert termination.reason(history, elapsed_s=0.5, next_iteration_s=0.5) == "time_limit"
+    assert termination.reason(history, elapsed_s=1.2) == "time_limit"
+    assert Termination(patience=3).reason(history, elapsed_s=1e9) is None
 
 
 @pytest.mark.parametrize("name", ["pso", "ca", "ga"])
@@ -154,8 +154,8 @@ def test_a_limit_that_never_binds_changes_nothing(name):
     """The time limit's probe draws nothing: the same seed gives the same run."""
     module, make = METHODS[name]
     scen = make_scenario("small", 2)
-    free = module.solve(scen, settings=make(max_iterations=6), rng=3)
-    limited = module.solve(scen, settings=make(max_iterations=6, time_limit=1e6), rng=3)
+    free = module.solve(scen, settings=make(termination=Termination(max_iterations=6, patience=5)), rng=3)
+    limited = module.solve(scen, settings=make(termination=Termination(max_iterations=6, patience=5, time_limit=1e6)), rng=3)
     assert free.history == limited.history and np.array_equal(free.decision.channels, limited.decision.channels)
     assert np.array_equal(free.decision.site, limited.decision.site)
 

@@ -17,6 +17,7 @@ from formulations.core import scenario as sc
 from formulations.core.errors import InputError
 from formulations.core.jobs import max_jobs
 from formulations.core.scenario import target_md
+from formulations.core.termination import Termination
 from formulations.mission import global_stop as gs
 from formulations.mission import run as mission
 from formulations.mission import tdo
@@ -26,7 +27,7 @@ from compare.testing import make_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 EIGHT = {"S": 800.0, "G": 8, "N_o_min": 10, "N_o_max": 10}
-FAST_CA = {"max_iterations": 8}
+FAST_CA = {"termination": {"max_iterations": 8}}
 
 
 def _cli(capsys, *args):
@@ -165,8 +166,8 @@ def test_a_time_limit_returns_the_best_slot_solved_with_status_time_limit():
     full = mission.run(scen, spec, settings=scan, assign_settings=settings, rng=2)
     cut = mission.run(scen, spec, settings=scan, assign_settings=settings, rng=2, time_limit=1e-6)
     assert full.status == "feasible" and cut.status == "time_limit"
-    assert cut.stop.n_solves < full.stop.n_solves and cut.L >= full.L
-    assert cut.L == min(cut.stop.solved.values())
+    assert cut.stop_result.n_solves < full.stop_result.n_solves and cut.L >= full.L
+    assert cut.L == min(cut.stop_result.solved.values())
 
 
 def test_a_time_limit_cuts_the_global_search_through_the_entry_point():
@@ -178,24 +179,28 @@ def test_a_time_limit_cuts_the_global_search_through_the_entry_point():
 
 def test_a_missions_time_limit_reaches_its_grid_planner():
     """The planner gets what is left of the mission's limit as its own (the smaller of the
-    two when its settings hold one); nothing left is ``OutOfTime`` (it was swallowed, and
-    the planner ran without a limit); a planner without a time limit runs to its end."""
+    two when its settings hold one); nothing left is ``OutOfTime``, not a planner run
+    without a limit; a planner without a time limit runs to its end."""
+    from dataclasses import replace
+
     from formulations.core.deadline import OutOfTime
     from heuristics.paths.aco import AcoSettings
 
     scen = make_scenario("small", 2, phi=3.0)
-    assert mission.planner_settings_for(scen, "aco", time_limit=2.5) == AcoSettings(phi=3.0, time_limit=2.5)
-    own = AcoSettings(time_limit=1.0)
-    assert mission.planner_settings_for(scen, "aco", own, time_limit=2.5).time_limit == 1.0
-    assert mission.planner_settings_for(scen, "exact", time_limit=0.5).time_limit == 0.5
+    default = AcoSettings(phi=3.0)
+    assert mission.planner_settings_for(scen, "aco", time_limit=2.5) == replace(
+        default, termination=replace(default.termination, time_limit=2.5))
+    own = AcoSettings(termination=Termination(max_iterations=200, time_limit=1.0))
+    assert mission.planner_settings_for(scen, "aco", own, time_limit=2.5).termination.time_limit == 1.0
+    assert mission.planner_settings_for(scen, "exact", time_limit=0.5).termination.time_limit == 0.5
     for planner in ("aco", "exact"):
         with pytest.raises(OutOfTime, match=f"before the {planner} planner could start"):
             mission.planner_settings_for(scen, planner, time_limit=0.0)
 
 
 def test_a_planner_cut_before_any_path_ends_the_mission():
-    """Under a mission's limit the planner keeps its own smaller one (it was overwritten by
-    the mission's): ACO cut before its first ant arrives has no path to fly (exit 3)."""
+    """Under a mission's limit the planner keeps its own smaller one: ACO cut before its
+    first ant arrives has no path to fly (exit 3)."""
     from formulations.core.errors import InfeasibleError
     from heuristics.paths.aco import AcoSettings
 
@@ -203,7 +208,8 @@ def test_a_planner_cut_before_any_path_ends_the_mission():
     spec = mission.MissionSpec(planner="aco", assign="ca", stop="search")
     with pytest.raises(InfeasibleError, match="no path to the target MD within the planner's budget"):
         mission.run(scen, spec, assign_settings=registry.get("assignment", "ca").make_settings(FAST_CA),
-                    planner_settings=AcoSettings(time_limit=1e-9), rng=0, time_limit=60.0)
+                    planner_settings=AcoSettings(termination=Termination(max_iterations=200, time_limit=1e-9)), rng=0,
+                    time_limit=60.0)
 
 
 @pytest.mark.slow
@@ -261,7 +267,7 @@ def test_replay_is_used_iff_the_spec_declares_it():
                                           settings="PsoSettings"))
     try:
         assert tdo.slot_solver("pso_undeclared", scen, seed=0).replay is None
-        settings = registry.get("assignment", "pso").make_settings({"max_iterations": 8})
+        settings = registry.get("assignment", "pso").make_settings({"termination": {"max_iterations": 8}})
         plain = tdo.solve(scen, assign="pso_undeclared", assign_settings=settings, rng=6)
         replayed = tdo.solve(scen, assign="pso", assign_settings=settings, rng=6)
     finally:

@@ -170,8 +170,8 @@ def test_a_build_expected_to_end_past_the_deadline_is_not_started(monkeypatch):
 
 
 def test_a_huge_number_of_starts_is_drawn_one_by_one_within_the_limit():
-    """``extra_starts=10**12`` drew every start before the first IPOPT run (and never
-    ended); they are drawn as they are tried, so the limit ends the call."""
+    """``extra_starts=10**12`` (``polish_report`` takes any count; the settings' range
+    stops at 100): the starts are drawn as they are tried, so the limit ends the call."""
     scen, link, site = _offloading()
     clock = Stopwatch()
     rep = nlp.polish_report(scen, site, link, rng=0, extra_starts=10**12, deadline=Deadline(1.0))

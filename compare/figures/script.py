@@ -10,10 +10,11 @@ reverse).
 ``--option METHOD.KEY=VALUE`` (repeatable) sets a field of a method's settings dataclass in
 every run of that method (an assignment method's ``solve`` runs and the missions it
 assigns, or a planner's runs), after the profile's budget: ``pso.n_particles=20``,
-``ga.max_iterations=50``, ``pso.termination.xi=0.001``, ``aco.max_iterations=10``. A name that is both an
+``ga.termination.max_iterations=50``, ``pso.termination.xi=0.001``,
+``aco.termination.max_iterations=10``. A name that is both an
 assignment method and a planner (``exact``) means the assignment method. VALUE is read as
 JSON (``20``, ``0.5``, ``true``, ``null``), else as a string; the key and the value's type
-are checked against the dataclass (``formulations.registry.build_settings``).
+are checked against the dataclass and its ranges (``compare.options``).
 """
 
 from __future__ import annotations
@@ -152,8 +153,6 @@ def reproduce_from(args, *, only=None, write_report: bool = True) -> dict:
 def _check_outputs(out: str, db: str | None) -> None:
     """``--out`` must be (or become) a writable directory and ``--db`` a results store
     (InputError, exit 2, before any run starts)."""
-    import sqlite3
-
     from compare.store import Store
 
     try:
@@ -165,8 +164,8 @@ def _check_outputs(out: str, db: str | None) -> None:
     db = db or str(Path(out) / "results.sqlite")
     try:
         Store(db).close()
-    except (sqlite3.DatabaseError, OSError) as exc:
-        raise InputError(f"--db: {db}: not a usable results database ({exc})") from None
+    except InputError as exc:
+        raise InputError(f"--db: {exc}") from None
 
 
 class _Parser(argparse.ArgumentParser):

@@ -46,7 +46,7 @@ limit when it takes one, then the stop search or the global search stops at the 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from typing import ClassVar
 
 import numpy as np
@@ -55,11 +55,13 @@ from formulations import registry
 from formulations.core.errors import InfeasibleError, InputError
 from formulations.core.jobs import check_jobs
 from formulations.core.model import Scenario, trajectory_value
-from formulations.core.result import Result, Stopwatch, make_rng
+from formulations.core.result import Result, Stopwatch, json_pairs, replay_seed
 from formulations.core.scenario import target_md
 from formulations.mission import global_stop
 from formulations.mission import tdo as stop_search
 from formulations.core.deadline import Deadline, OutOfTime
+from formulations.core.settings import check_allocation, problem_sizes
+from formulations.core.termination import takes_time_limit, time_limit_of, with_time_limit
 from formulations.paths.graph import PathResult
 
 #: The straight segment start -> target (the paper's TDO path); other planners come from the registry.
@@ -137,13 +139,13 @@ def planner_settings_for(scenario: Scenario, planner: str, settings=None, *, tim
         return settings
     if settings is None:
         settings = cls(**({"phi": scenario.params.phi} if "phi" in {f.name for f in fields(cls)} else {}))
-    if time_limit is None or not registry.takes_time_limit(cls):
+    if time_limit is None or not takes_time_limit(cls):
         return settings
     if not time_limit > 0:
         raise OutOfTime(f"--time-limit: the mission's time was spent before the {planner} planner could start; "
                         "raise the limit")
-    own = settings.time_limit
-    return registry.with_time_limit(settings, time_limit if own is None else min(own, time_limit), method=planner)
+    own = time_limit_of(settings)
+    return with_time_limit(settings, time_limit if own is None else min(own, time_limit), method=planner)
 
 
 def flight_path(scenario: Scenario, planner: str, *, settings=None, rng=None, time_limit: float | None = None) -> Flight:
@@ -174,34 +176,30 @@ def flight_path(scenario: Scenario, planner: str, *, settings=None, rng=None, ti
 @dataclass(frozen=True, kw_only=True, eq=False)
 class MissionResult(Result):
     """A path mission's answer (stop kinds ``end``, ``search``): the docs/interface.md
-    ``mission`` JSON via ``to_json``: the stop's fields (``StopResult``: L, t_stop, stop,
-    S_at_stop, flight_energy, T_end, stop_fraction, L_start, L_end, n_assignment_solves,
-    status, message, ...) plus the path (its R, length and the flown polyline ``path``), the
-    method and the run's time and seed. ``status`` and ``message`` are the stop's.
-    (``global`` answers a ``global_stop.GlobalResult``.)"""
+    ``mission`` JSON via ``to_json``: the stop's fields (``stop_result``, a ``StopResult``: L,
+    t_stop, stop, S_at_stop, flight_energy, T_end, stop_fraction, L_start, L_end,
+    n_assignment_solves, status, message, ...) plus the path (its R, length and the flown
+    polyline ``path``), the method and the run's time and seed; each JSON key is also an
+    attribute (``mission.t_stop``, ``mission.stop``: the stop position). ``status`` and
+    ``message`` are the stop's. (``global`` answers a ``global_stop.GlobalResult``.)"""
 
     status: str = ""
     spec: MissionSpec
     flight: Flight
-    stop: stop_search.StopResult
+    stop_result: stop_search.StopResult
     seed: int
     solve_time_s: float
 
     JSON_FIELDS: ClassVar[tuple] = (
-        ("path_R", "path_R"), "method", "solve_time_s", "planner", "assign", "stop_kind", "path_length_m", "path",
+        *(key if key in ("status", "message") else (key, f"stop_result.{attr}")
+          for key, attr in json_pairs(stop_search.StopResult.JSON_FIELDS)),
+        "path_R", "method", "solve_time_s", "planner", "assign", "stop_kind", "path_length_m", "path",
         "crosses_obstacles", "seed", "decision")
 
     def __post_init__(self):
-        object.__setattr__(self, "status", self.stop.status)
-        object.__setattr__(self, "message", self.message or self.stop.message)
+        object.__setattr__(self, "status", self.stop_result.status)
+        object.__setattr__(self, "message", self.message or self.stop_result.message)
         super().__post_init__()
-
-    def to_json(self) -> dict:
-        return {**self.stop.to_json(), **super().to_json()}
-
-    @property
-    def L(self) -> float:
-        return self.stop.L
 
     @property
     def path_R(self) -> float:
@@ -237,7 +235,7 @@ class MissionResult(Result):
 
     @property
     def decision(self):
-        return self.stop.result.decision
+        return self.stop_result.result.decision
 
 
 def check(scenario: Scenario, spec: MissionSpec, *, jobs: int = 1) -> None:
@@ -271,16 +269,16 @@ def run(scenario: Scenario, spec: MissionSpec = DEFAULT, *, settings=None, assig
     search_settings = settings if spec.stop == "search" and settings is not None else stop_search.TdoSettings()
     if jobs is not None:
         check(scenario, spec, jobs=jobs)
-        search_settings = stop_search.TdoSettings(**{**search_settings.__dict__, "jobs": jobs})
+        search_settings = replace(search_settings, jobs=jobs)
     else:
         check(scenario, spec, jobs=search_settings.jobs)
-    gen, seed = make_rng(rng)
-    if seed is None:
-        seed = int(gen.integers(2**63 - 1))
+    stop_settings = (settings or global_stop.GlobalSettings()) if spec.stop == "global" else search_settings
+    check_allocation(stop_settings, problem_sizes(scenario=scenario), f"stop {spec.stop!r}")
+    seed = replay_seed(rng)
     if spec.stop == "global":
         return global_stop.solve(scenario, assign=spec.assign, assign_settings=assign_settings, settings=settings,
                                  rng=seed, callback=callback, deadline=deadline)
     flight = flight_path(scenario, spec.planner, settings=planner_settings, rng=seed, time_limit=deadline.remaining())
     stop = stop_search.solve(scenario, flight.path, assign=spec.assign, assign_settings=assign_settings,
                              settings=search_settings, stop=spec.stop, rng=seed, callback=callback, deadline=deadline)
-    return MissionResult(spec=spec, flight=flight, stop=stop, seed=seed, solve_time_s=clock.elapsed())
+    return MissionResult(spec=spec, flight=flight, stop_result=stop, seed=seed, solve_time_s=clock.elapsed())

@@ -37,6 +37,7 @@ from formulations.mission.search import (
     stop_cost,
 )
 from formulations.core.deadline import NEVER, Deadline, Expired, OutOfTime
+from formulations.core.termination import takes_time_limit, time_limit_of, with_time_limit
 from formulations.mission.slots import SlotLinks, slot_positions
 
 #: The assignment method of the paper's TDO (CA), the default of every path mission.
@@ -83,7 +84,7 @@ class SlotSolver:
         self.solve, self.scenario, self.settings, self.seed = spec.entry, scenario, settings, seed
         self.name, self.deadline = spec.name, deadline
         self.spec_settings = spec.settings_class()
-        self.limited = deadline.at is not None and registry.takes_time_limit(self.spec_settings)
+        self.limited = deadline.at is not None and takes_time_limit(self.spec_settings)
         callback = None if deadline.at is None else deadline.tick
         self.replay = (spec.load().replayer(scenario, settings=settings, seed=seed, callback=callback)
                        if "replay" in spec.capabilities else None)
@@ -111,9 +112,9 @@ class SlotSolver:
         if not self.limited or seconds is None:
             return self.settings
         settings = self.settings if self.settings is not None else self.spec_settings()
-        own = settings.time_limit
+        own = time_limit_of(settings)
         seconds = max(seconds, MIN_TIME_LIMIT)
-        return registry.with_time_limit(settings, seconds if own is None else min(own, seconds))
+        return with_time_limit(settings, seconds if own is None else min(own, seconds))
 
 
 def slot_solver(assign: str, scenario: Scenario, *, settings=None, seed: int, deadline: Deadline = NEVER) -> SlotSolver:

@@ -24,12 +24,12 @@ choices, which the paper leaves open:
   ``Q`` = the octile distance start-goal, so a deposit is about 1. Pheromone is kept in
   ``[tau_min, inf)``, ``tau_min = PH0 * min_ratio``, so no edge becomes unselectable.
 - Ants of an iteration walk simultaneously (numpy, one step of all ants at a time).
-- The move weights are computed as products while they stay in float range; an ant's
-  row whose products overflow (a huge ``PH0``) or all underflow is computed from their
-  logarithms relative to its largest weight (the same proportions), so an ant with a free
-  neighbour always draws one of them.
+- The move weights are computed as products while they stay in float range (the
+  settings' ranges keep them there); an ant's row whose products overflow or all
+  underflow is computed from their logarithms relative to its largest weight (the same
+  proportions), so an ant with a free neighbour always draws one of them.
 
-Time limit (``time_limit``, seconds for the whole call): the walk looks at the deadline
+Time limit (``termination.time_limit``, seconds for the whole call): the walk looks at the deadline
 before every step; when it has passed, the ants still walking are dropped and the run
 answers the best path of the ants that arrived (this iteration's included), status
 ``time_limit``, or no path when none did. Between iterations the colony stops when another
@@ -45,6 +45,10 @@ import numpy as np
 
 from formulations.core.deadline import NEVER, Deadline
 from formulations.core.grid import Grid
+from formulations.core.ranges import Range
+from formulations.core.scenario import RANGES
+from formulations.core.settings import Settings, setting
+from formulations.core.termination import BUDGETED, Termination
 from formulations.paths.graph import (STEP_LENGTHS, STEPS, PathResult, cell_centres, move_mask, no_path, path_result, score,
                                       validate_endpoints)
 from formulations.core.result import make_rng
@@ -55,21 +59,24 @@ NO_HEADING = len(STEPS)
 
 
 @dataclass(frozen=True, kw_only=True)
-class AcoSettings:
-    """Paper: ``rho``, ``ph0``, ``heuristic_weight`` (beta), ``max_iterations`` (its 200
-    iterations). Ours: ``n_ants``, ``alpha`` (pheromone exponent), ``min_ratio`` (pheromone
-    floor / PH0), ``phi`` (R), ``time_limit`` (s, the whole call, module doc: status
-    ``time_limit`` when it stops the colony)."""
+class AcoSettings(Settings):
+    """Paper: ``rho``, ``ph0``, ``heuristic_weight`` (beta), ``termination.max_iterations``
+    (its 200 iterations). Ours: ``n_ants``, ``alpha`` (pheromone exponent), ``min_ratio``
+    (pheromone floor / PH0), ``phi`` (R), ``termination.time_limit`` (s, the whole call,
+    module doc: status ``time_limit`` when it stops the colony). ``heuristic_weight`` is at
+    least 1: below it the ants' walks approach random depth-first searches, whose length
+    grows with the map's free cells, not with the path; ``ph0`` in [1e-3, 1e6] and
+    ``min_ratio`` at least 1e-6 keep ``tau^alpha eta^beta`` a finite, non-zero float (a zero
+    weight on every move broke the walk)."""
 
-    n_ants: int = 20
-    max_iterations: int = 200
-    time_limit: float | None = None
-    rho: float = 0.25
-    ph0: float = 3.8
-    heuristic_weight: float = 2.5
-    alpha: float = 1.0
-    min_ratio: float = 0.01
-    phi: float = 2.0
+    n_ants: int = setting(20, Range(lo=1, hi=10_000, integer=True), scales="cells")
+    termination: Termination = setting(Termination(max_iterations=200), uses=BUDGETED, needs=("max_iterations",))
+    rho: float = setting(0.25, Range(lo=0.0, hi=1.0))
+    ph0: float = setting(3.8, Range(lo=1e-3, hi=1e6))
+    heuristic_weight: float = setting(2.5, Range(lo=1.0, hi=20.0))
+    alpha: float = setting(1.0, Range(lo=0.0, hi=10.0))
+    min_ratio: float = setting(0.01, Range(lo=1e-6, hi=1.0))
+    phi: float = setting(2.0, RANGES["phi"])
 
 
 @dataclass(frozen=True)
@@ -87,10 +94,11 @@ class _Colony:
 def plan(grid: Grid, start, goal, *, settings: AcoSettings | None = None, rng=None) -> PathResult:
     """Run Algorithm 2; status "feasible", the best path found, ``history`` = best R per iteration
     (start and goal in one cell: that cell, status "optimal", no iteration). Cut by
-    ``settings.time_limit`` (module doc): status ``time_limit``, the best path so far or none."""
+    ``settings.termination.time_limit`` (module doc): status ``time_limit``, the best path
+    so far or none."""
     settings = settings or AcoSettings()
     started = time.perf_counter()
-    deadline = Deadline(settings.time_limit)
+    deadline = Deadline(settings.termination.time_limit)
     rng, seed = make_rng(rng)
     start, goal = validate_endpoints(grid, start, goal)
     if start == goal:  # the one-cell path, R = 0: nothing to search
@@ -101,7 +109,7 @@ def plan(grid: Grid, start, goal, *, settings: AcoSettings | None = None, rng=No
     q = colony.to_goal[colony.start]
     best_cells, best_heads, best_r, history = None, None, np.inf, []
     timed_out = False
-    while len(history) < settings.max_iterations and not timed_out:
+    while len(history) < settings.termination.max_iterations and not timed_out:
         iteration_start = time.perf_counter()
         walks = _walk(colony, tau, settings, rng, deadline)
         if walks:
