@@ -105,7 +105,7 @@ def test_no_tolerance_option_makes_a_solve_claim_optimality_above_the_tolerance(
 def claims(res) -> list[tuple[str, float, float]]:
     """A mission's ``(status, value, bound)`` claims: the mission's own when it has a lower
     bound (the global stop) and the assignment's at the stop."""
-    stop = res.result if hasattr(res, "lower_bound") else res.stop.result
+    stop = res.result if hasattr(res, "lower_bound") else res.stop_result.result
     own = [(res.status, res.L, res.lower_bound)] if hasattr(res, "lower_bound") else []
     return [*own, (stop.status, stop.objective, stop.lower_bound)]
 
