@@ -132,7 +132,7 @@ def test_a_method_that_is_a_missions_part_points_at_its_option(tmp_path, capsys,
     assert code == 2 and err.count("\n") == 1
     assert f"give it as {flag} {name}" in err and f"e.g. --method tdo {flag} {name}" in err
     code, out, err = _mission(capsys, path, "--method", "tdo", flag, name, "--seed", "1",
-                              *(["--planner-option", "max_iterations=500"] if name == "ompl" else []))
+                              *(["--planner-option", "termination.max_iterations=500"] if name == "ompl" else []))
     assert code == 0, err
     assert out[flag.removeprefix("--")] == name or out["planner"].startswith(name)
 

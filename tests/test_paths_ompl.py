@@ -120,7 +120,7 @@ def test_the_printed_seed_replays_the_run(capsys, tmp_path):
     sc.save(make_scenario("small", seed=2), path)
 
     def plan(*seed):
-        assert main(["plan", str(path), "--planner", "ompl", "--option", "max_iterations=2000", *seed, "--json"]) == 0
+        assert main(["plan", str(path), "--planner", "ompl", "--option", "termination.max_iterations=2000", *seed, "--json"]) == 0
         return json.loads(capsys.readouterr().out)
 
     first = plan("--seed", "1")

@@ -157,7 +157,7 @@ def test_eps_zero_bound_is_reported_and_valid():
 @pytest.mark.parametrize("solver", ["NOSUCH", "GUROBI", "HIGHS"])
 def test_a_solver_that_cannot_take_the_relaxation_is_bad_input(capsys, tmp_path, method, key, solver):
     """``--option solver=NOSUCH`` (or GUROBI, not installed; or HiGHS, installed but with no
-    cone support) exited 0 with "a proven lower bound" at zero multipliers: exit 2 naming
+    cone support) is bad input, not a bound at zero multipliers: exit 2 in one line naming
     the installed solvers that can take the program, which do give the bound."""
     from compare.cli import main
     from formulations.core import scenario as sc
@@ -167,8 +167,8 @@ def test_a_solver_that_cannot_take_the_relaxation_is_bad_input(capsys, tmp_path,
     assert main(["solve", str(path), "--method", method, "--option", f"{key}={solver}", "--json"]) == 2
     out, err = capsys.readouterr()
     usable = relax.conic_solvers()
-    assert out == "" and err.count("\n") == 1 and f"{key}: {solver!r} is not installed" in err
-    assert err.rstrip().endswith(f"installed solvers that can: {', '.join(usable)}")
+    assert out == "" and err.count("\n") == 1 and f"{key}: must be" in err
+    assert err.rstrip().endswith(f"(installed: {', '.join(usable)}), got {solver!r}")
     assert solver not in usable
 
 
