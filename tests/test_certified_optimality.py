@@ -128,7 +128,7 @@ def test_no_tolerance_option_makes_a_mission_claim_optimality_above_the_toleranc
 def test_the_global_stop_is_optimal_only_within_the_tolerance_of_its_own_bound():
     """The stop's assignment is proven optimal at the stop, but another solved position's
     wider gap leaves the global lower bound 0.5 % below L_glob: not optimal."""
-    res = uavfog.mission(TIGHT[2], "global", assign="best", assign_options={"target_gap": 1e308, "relax.n_levels": 8},
+    res = uavfog.mission(TIGHT[2], "global", assign="best", assign_options={"target_gap": 1.0, "relax.n_levels": 8},
                          seed=0)
     assert res.result.status == "optimal"
     assert within_documented_tolerance(res.result.objective, res.result.lower_bound)
@@ -147,10 +147,12 @@ def seed400():
     return make_scenario("paper", 400, N_c=10, R_comm=5000)
 
 
+#: The loosest values the settings accept: optimality_gap at the tolerance itself (its
+#: range's top), mip_rel_gap 0.9, target_gap 1 (no local search at these gaps), 2 levels.
 @pytest.mark.parametrize(("method", "options"), [
-    ("exact", {"optimality_gap": 1e308, "mip_rel_gap": 0.9}),
-    ("exact", {"optimality_gap": 1e308, "mip_rel_gap": 0.9, "relax.n_levels": 2}),
-    ("best", {"optimality_gap": 1e308, "target_gap": 1e308, "relax.n_levels": 2}),
+    ("exact", {"optimality_gap": OPTIMALITY_TOLERANCE, "mip_rel_gap": 0.9}),
+    ("exact", {"optimality_gap": OPTIMALITY_TOLERANCE, "mip_rel_gap": 0.9, "relax.n_levels": 2}),
+    ("best", {"optimality_gap": OPTIMALITY_TOLERANCE, "target_gap": 1.0, "relax.n_levels": 2}),
 ])
 def test_loose_options_leave_a_wide_gap_feasible_not_optimal(seed400, method, options):
     res = uavfog.solve(seed400, method, options=options)
@@ -163,7 +165,7 @@ def test_the_cli_prints_feasible_for_a_wide_gap(tmp_path, capsys):
     assert main(["scenario", "--preset", "paper", "--seed", "400", "--set", "N_c=10", "--set", "R_comm=5000",
                  "--out", str(path)]) == 0
     capsys.readouterr()
-    assert main(["solve", str(path), "--method", "exact", "--option", "optimality_gap=1e308",
+    assert main(["solve", str(path), "--method", "exact", "--option", f"optimality_gap={OPTIMALITY_TOLERANCE}",
                  "--option", "mip_rel_gap=0.9", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert not within_documented_tolerance(out["objective"], out["lower_bound"])
@@ -172,7 +174,7 @@ def test_the_cli_prints_feasible_for_a_wide_gap(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_the_global_stop_with_loose_exact_options_is_not_optimal(seed400):
-    options = {"optimality_gap": 1e308, "mip_rel_gap": 0.9, "relax.n_levels": 2}
+    options = {"optimality_gap": OPTIMALITY_TOLERANCE, "mip_rel_gap": 0.9, "relax.n_levels": 2}
     res = uavfog.mission(seed400, "global", assign="exact", assign_options=options, seed=0)
     assert not within_documented_tolerance(res.L, res.lower_bound)
     assert res.status == "feasible"
