@@ -54,7 +54,7 @@ def load_map(path: str | Path) -> Grid:
 
 def load_scenario(path: str | Path, *, time_limit: float | None = None) -> Scenario:
     """A scenario file; a Moving AI map (``is_map``) is refused with the commands that take one.
-    ``time_limit`` (s): refused (``jsonfile.OutOfTime``) when reading takes longer."""
+    ``time_limit`` (s): refused (``deadline.OutOfTime``) when reading takes longer."""
     if is_map(path):
         raise InputError(f"{path}: this is a Moving AI map, not a scenario: use `uavfog plan {path}` "
                          f"or `uavfog scenario --map {path}`")

@@ -676,7 +676,7 @@ def test_a_bad_entry_is_named_as_before(case):
 def test_a_file_not_read_within_its_limit_is_refused_naming_it(small_path):
     """``load(path, time_limit=)``: past the limit while parsing, one InputError naming the
     file and the limit; within it, the same scenario as without one."""
-    from formulations.core.jsonfile import OutOfTime
+    from formulations.core.deadline import OutOfTime
 
     scen, path = small_path
     with pytest.raises(OutOfTime, match=f"^{path}: the scenario could not be read within 1e-09 s$"):

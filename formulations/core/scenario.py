@@ -356,7 +356,7 @@ def save(scenario: Scenario, path: str | Path) -> None:
 
 def load(path: str | Path, *, time_limit: float | None = None) -> Scenario:
     """Read and validate a scenario file; every problem is an ``InputError`` naming the field.
-    ``time_limit`` (seconds): ``jsonfile.OutOfTime`` (an InputError) naming the file when
+    ``time_limit`` (seconds): ``deadline.OutOfTime`` (an InputError) naming the file when
     reading it takes longer (``jsonfile.load_json``)."""
     obj = load_json(path, "scenario", time_limit=time_limit)
     try:
