@@ -41,7 +41,7 @@ from formulations.core.log import get_logger
 from formulations.core.model import Decision, Evaluation, Scenario
 from formulations.core.model import evaluate as model_evaluate
 from formulations.core.result import SolveResult
-from formulations.core.termination import with_time_limit
+from formulations.core.termination import time_limit_of, with_time_limit
 from formulations.paths.graph import PathResult, validate_endpoints
 from formulations.positions import endpoint_cells, map_cell, positions
 from formulations.sources import as_decision, as_scenario, read_scenario, read_where
@@ -170,8 +170,13 @@ def method_spec(kind: str, name: str, labels: Labels) -> registry.MethodSpec:
 
 
 def within(settings, deadline: Deadline, label: str, method: str):
-    """``settings`` with what is left of ``deadline`` as their time limit (unchanged without one)."""
+    """``settings`` with what is left of ``deadline`` as their time limit, the smaller of the
+    two when they hold one too (unchanged without a deadline); ``OutOfTime`` when nothing is
+    left (``Deadline.left``)."""
     left = deadline.left(label)
-    return settings if left is None else with_time_limit(settings, left, method=method)
+    if left is None:
+        return settings
+    own = time_limit_of(settings)
+    return with_time_limit(settings, left if own is None else min(own, left), method=method)
 
 

@@ -12,9 +12,9 @@ from pathlib import Path
 
 from formulations.core import scenario as scenario_io
 from formulations.core.errors import InputError
-from formulations.core.deadline import Deadline
+from formulations.core.deadline import Deadline, OutOfTime
 from formulations.core.grid import Grid, load_movingai
-from formulations.core.jsonfile import OutOfTime, load_json
+from formulations.core.jsonfile import load_json
 from formulations.core.log import get_logger
 from formulations.core.model import Decision, Scenario, decision_from_json
 from formulations.core.result import SolveResult
@@ -43,7 +43,7 @@ def load_map(path: str | Path) -> Grid:
 
 def load_scenario(path: str | Path, *, time_limit: float | None = None) -> Scenario:
     """A scenario file; a Moving AI map (``is_map``) is refused with the commands that take one.
-    ``time_limit`` (s): refused (``jsonfile.OutOfTime``) when reading takes longer."""
+    ``time_limit`` (s): refused (``deadline.OutOfTime``) when reading takes longer."""
     if is_map(path):
         raise InputError(f"{path}: this is a Moving AI map, not a scenario: use `uavfog plan {path}` "
                          f"or `uavfog scenario --map {path}`")

@@ -16,6 +16,7 @@ from formulations.core import scenario as sc
 from formulations.core.errors import InputError
 from formulations.core.jobs import max_jobs
 from formulations.core.scenario import target_md
+from formulations.core.termination import Termination
 from formulations.mission import global_stop as gs
 from formulations.mission import run as mission
 from formulations.mission import tdo
@@ -224,6 +225,41 @@ def test_a_time_limit_cuts_the_global_search_through_the_entry_point():
     cut = fly(scen, MissionSpec(planner=None, assign="ran", stop="global"), seed=0, time_limit=1e-6)
     full = fly(scen, MissionSpec(planner=None, assign="ran", stop="global"), seed=0)
     assert cut.status == "time_limit" and cut.lower_bound <= full.L <= cut.L
+
+
+def test_a_missions_time_limit_reaches_its_grid_planner():
+    """The planner gets what is left of the mission's limit as its own (the smaller of the
+    two when its settings hold one, ``formulations.request.within``); nothing left is
+    ``OutOfTime``, not a planner run without a limit."""
+    from formulations.core.deadline import Deadline, OutOfTime
+    from formulations.paths.exact import ExactPathSettings
+    from formulations.request import within
+    from heuristics.paths.aco import AcoSettings
+
+    given = within(AcoSettings(phi=3.0), Deadline(2.5), "time_limit", "aco")
+    assert 2.0 < given.termination.time_limit <= 2.5 and given.phi == 3.0
+    own = AcoSettings(termination=Termination(max_iterations=200, time_limit=1.0))
+    assert within(own, Deadline(2.5), "time_limit", "aco").termination.time_limit == 1.0
+    assert 0.0 < within(ExactPathSettings(), Deadline(0.5), "time_limit", "exact").termination.time_limit <= 0.5
+    scen = make_scenario("small", 2, phi=3.0)
+    for planner in ("aco", "exact"):
+        request = resolve_mission(scen, MissionSpec(planner=planner, assign="ca", stop="end"), seed=0, time_limit=1e-6)
+        time.sleep(1e-3)
+        with pytest.raises(OutOfTime, match="were spent before the method could start"):
+            mission.flight_path(request)
+
+
+def test_a_planner_cut_before_any_path_ends_the_mission():
+    """Under a mission's limit the planner keeps its own smaller one: ACO cut before its
+    first ant arrives has no path to fly (exit 3)."""
+    from formulations.core.errors import InfeasibleError
+    from heuristics.paths.aco import AcoSettings
+
+    scen = make_scenario("paper", 1)
+    spec = MissionSpec(planner="aco", assign="ca", stop="search")
+    with pytest.raises(InfeasibleError, match="no path to the target MD within the planner's budget"):
+        fly(scen, spec, assign_options=FAST_CA, seed=0, time_limit=60.0,
+            planner_options=AcoSettings(termination=Termination(max_iterations=200, time_limit=1e-9)))
 
 
 @pytest.mark.slow

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from formulations.assignment import fits, percell, program
+from formulations.core.deadline import Deadline
 from formulations.core.errors import InputError
 from formulations.core.log import get_logger, solver_output
 from formulations.core.model import Scenario, links
@@ -107,9 +108,10 @@ def relaxation(scenario: Scenario, link, settings: RelaxSettings | None = None, 
     settings = settings or RelaxSettings()
     time_limit = settings.termination.time_limit
     clock = Stopwatch()
+    deadline = Deadline(time_limit)
     import cvxpy as cp  # here, not at the top: a second of import that only a relaxation needs
 
-    fits.refuse_unless_fits(method, scenario, time_limit, 0.0, lambda sub: _setup(sub, link, settings),
+    fits.refuse_unless_fits(method, scenario, time_limit, clock.elapsed(), lambda sub: _setup(sub, link, settings),
                             f"per-task staircases of {settings.n_levels} levels, their cuts and the program")
     pt = percell.per_task(scenario, link, settings.n_levels)
     cu = percell.cuts(scenario, pt, settings.n_channel_cuts)
@@ -143,8 +145,8 @@ def relaxation(scenario: Scenario, link, settings: RelaxSettings | None = None, 
         cp.SOC(u2 + xu, cp.vstack([2 * F, u2 - xu]), axis=0),  # u2 >= F^2 / x_UAV
     ]
     prob = cp.Problem(cp.Minimize(lp.cost @ z), cons)
-    left = None if time_limit is None else time_limit - clock.elapsed()
-    if left is not None and left <= 0:
+    left = deadline.remaining()
+    if deadline.expired():
         status = TIME_LIMIT
     else:
         try:
@@ -152,7 +154,7 @@ def relaxation(scenario: Scenario, link, settings: RelaxSettings | None = None, 
             status = prob.status
         except cp.error.SolverError as exc:
             status = f"solver_error: {exc}"
-        if left is not None and clock.elapsed() >= time_limit and status not in (cp.OPTIMAL,):
+        if deadline.expired() and status not in (cp.OPTIMAL,):
             status = TIME_LIMIT
     log.debug("relaxation of %d tasks: %s status %s after %.3g s", scenario.n_tasks, settings.solver, status, clock.elapsed())
     ok = status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE)
@@ -160,8 +162,8 @@ def relaxation(scenario: Scenario, link, settings: RelaxSettings | None = None, 
     duals = np.nan_to_num(np.asarray(dual, dtype=float).reshape(-1)) if dual is not None else np.zeros(2)
     solver_pair = (max(float(duals[0]), 0.0), max(float(duals[1]) / 1e9, 0.0))
     pairs = [solver_pair] if ok else [solver_pair, (0.0, 0.0)]  # any pair >= 0 gives a valid bound
-    if settings.improve and (time_limit is None or clock.elapsed() < time_limit):
-        pairs = [percell.improve_multipliers(scenario, pt, *pairs[-1])]
+    if settings.improve and not deadline.expired():
+        pairs = [percell.improve_multipliers(scenario, pt, *pairs[-1], deadline=deadline)]
     bound = max((percell.lagrangian(scenario, pt, lam, mu) for lam, mu in pairs), key=lambda b: b.value)
     if ok:
         x[rows] = np.clip(z.value.reshape(len(rows), program.NV)[:, :3], 0, 1)
