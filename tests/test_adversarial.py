@@ -498,7 +498,7 @@ def limited_inputs(tmp_path_factory):
     folder = tmp_path_factory.mktemp("limited")
     paths = {"k5000": folder / "k5000.json", "boston": movingai_map("Boston_0_256")}
     sc.save(sc.generate(sc.preset_params("paper", {"K": 5000}), 3, preset="paper"), paths["k5000"])
-    assert _subprocess(["cache", "--warm"]).returncode == 0
+    assert run_process("-m", "compare", "cache", "--warm", timeout=600).returncode == 0
     return paths
 
 
@@ -529,7 +529,7 @@ def test_a_limited_process_ends_within_its_limit_plus_a_second(limited_inputs, n
     argv, limit, sure = LIMITED_CALLS[name]
     argv = [a.format(**limited_inputs) for a in argv]
     started = time.monotonic()
-    proc = _subprocess([*argv, "--time-limit", limit, "--json"])
+    proc = run_process("-m", "compare", *argv, "--time-limit", limit, "--json", timeout=600)
     wall = time.monotonic() - started
     assert wall <= limit + 1.0, f"{name}: {wall:.2f} s for a {limit:g} s limit (load {os.getloadavg()[0]:.1f})"
     if proc.returncode == 0:

@@ -21,6 +21,7 @@ from uavfog.envs import baselines
 from uavfog.envs.assign import AssignEnv
 from uavfog.envs.stop import STOP, StopEnv
 from uavfog.envs.world import MOVES
+from tests.support import run_process
 
 ROOT = Path(__file__).resolve().parents[1]
 
