@@ -74,7 +74,7 @@ def test_a_limit_that_passes_after_the_incumbent_is_time_limit_with_it_certified
 
     def polish_past_the_deadline(scenario, sol, link, deadline=None):
         polished = polish(scenario, sol, link, deadline)
-        time.sleep(max(0.0, deadline - time.perf_counter()) + 0.01)
+        time.sleep((deadline.remaining() or 0.0) + 0.01)
         return polished
 
     monkeypatch.setattr(exact, "polished_incumbent", polish_past_the_deadline)
