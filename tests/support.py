@@ -48,6 +48,47 @@ def connected_pair(rng: np.random.Generator, grid: Grid, lo: float = 20, hi: flo
             return tuple(int(v) for v in s), tuple(int(v) for v in g)
 
 
+def corners_seen(grid: Grid, point) -> np.ndarray:
+    """The indices of the visibility graph's corners that ``point`` (a cell centre, cell
+    units) sees along a segment tangent at the corner, by ``euclid.Sight`` on every corner:
+    the reference of the compiled point scan (``euclid._visible_corners``)."""
+    from formulations.paths import euclid
+
+    vg = euclid.visibility_graph(grid)
+    point = np.asarray(point, dtype=float)
+    d = vg.corners - point
+    candidates = np.flatnonzero(vg.kinds * d[:, 0] * d[:, 1] <= 0)
+    seen = ~euclid.Sight(grid).blocked(np.repeat(point[None], len(candidates), axis=0), vg.corners[candidates])
+    return candidates[seen]
+
+
+def euclid_reference(grid: Grid, start, goal) -> float:
+    """The Euclidean bound's length (cells) without the per-grid query tables: scipy's
+    Dijkstra over the visibility graph's corners plus start and goal, linked to the corners
+    they see (``corners_seen``) and to each other if ``euclid.Sight`` finds the segment free."""
+    from scipy import sparse
+    from scipy.sparse import csgraph
+
+    from formulations.paths import euclid
+
+    vg = euclid.visibility_graph(grid)
+    n = len(vg.corners)
+    s, g = np.asarray(start, dtype=float) + 0.5, np.asarray(goal, dtype=float) + 0.5
+    rows = [np.repeat(np.arange(n), np.diff(vg.indptr))]
+    cols = [vg.indices]
+    for node, p in ((n, s), (n + 1, g)):
+        seen = corners_seen(grid, p)
+        rows += [np.full(len(seen), node), seen]
+        cols += [seen, np.full(len(seen), node)]
+    if not euclid.Sight(grid).blocked(s, g)[0]:
+        rows.append(np.array([n]))
+        cols.append(np.array([n + 1]))
+    nodes = np.vstack([vg.corners, s, g])
+    u, v = np.concatenate(rows), np.concatenate(cols)
+    graph = sparse.csr_matrix((np.hypot(*(nodes[u] - nodes[v]).T), (u, v)), shape=(n + 2, n + 2))
+    return float(csgraph.dijkstra(graph, directed=False, indices=n)[n + 1])
+
+
 def assert_flyable(grid: Grid, points, start, goal):
     """No segment touches a blocked cell (closed test = no corner cutting); ends at the centres."""
     p = np.asarray(points, dtype=float)

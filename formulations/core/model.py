@@ -975,6 +975,13 @@ def turn_angles_deg(points) -> np.ndarray:
     return np.degrees(dh)
 
 
+def polyline_length(points, *, unit: float = 1.0) -> float:
+    """The ``length`` of ``trajectory_value``: the sum of the legs, in cells (``points`` in
+    length units, ``unit`` the cell side), without the turns."""
+    p = np.asarray(points, dtype=float).reshape(-1, 2) / unit
+    return float(np.sum(np.hypot(*np.diff(p, axis=0).T))) if len(p) > 1 else 0.0
+
+
 def trajectory_value(points, *, phi: float = 2.0, unit: float = 1.0) -> TrajectoryValue:
     """Paper eq. (3): ``R = sum_t d_u(t) + sum_z (theta_z / 180)^phi``.
 
@@ -984,7 +991,7 @@ def trajectory_value(points, *, phi: float = 2.0, unit: float = 1.0) -> Trajecto
     nothing.
     """
     p = np.asarray(points, dtype=float).reshape(-1, 2) / unit
-    length = float(np.sum(np.hypot(*np.diff(p, axis=0).T))) if len(p) > 1 else 0.0
+    length = polyline_length(p)
     theta = turn_angles_deg(p)
     theta = theta[theta > 1e-9]
     turn_cost = float(np.sum((theta / 180.0) ** phi))
