@@ -1,19 +1,23 @@
-"""Euclidean lower bound: exact visibility semantics, known geometry, the bound chain, and
-the per-grid visibility graph against the per-query reference (``method="dense"``)."""
+"""Euclidean lower bound: exact visibility semantics, known geometry, the bound chain, the
+per-grid visibility graph against the per-query reference (``method="dense"``), and the
+compiled query (cone scans from the cell centres, landmark A*) against scipy's Dijkstra on
+the graph with start and goal linked by the exact sight test (``tests.support``)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 import shapely
+from numba import njit
 from shapely.ops import unary_union
 
 from formulations.core import cache
+from formulations.core.model import read_only
 from formulations.paths import euclid as pu
 from formulations.paths import exact as pe
 from formulations.core.grid import Grid, load_movingai, load_movingai_scen
 from formulations.data import MAPS, movingai_map, movingai_scen
-from tests.support import MOVINGAI, connected_pair, paper_grid
+from tests.support import MOVINGAI, connected_pair, corners_seen, euclid_reference, paper_grid
 
 
 @pytest.fixture(autouse=True)
@@ -300,3 +304,177 @@ def test_a_corrupt_cache_entry_is_ignored_and_rebuilt(monkeypatch, private_cache
 def test_small_grids_stay_off_disk(private_cache):
     pu.visibility_graph(paper_grid(np.random.default_rng(1), size=20))
     assert not (private_cache / pu.DISK_FOLDER).exists() or not any((private_cache / pu.DISK_FOLDER).iterdir())
+
+
+@njit
+def _scan_corners(px, py, width, height, corners, kinds, scan):
+    """The compiled point scan, which has no Python entry of its own."""
+    return pu._visible_corners(px, py, width, height, corners, kinds, scan)
+
+
+def _scanned(grid: Grid, cell) -> np.ndarray:
+    t = pu.query_tables(grid)
+    return _scan_corners(cell[0] + 0.5, cell[1] + 0.5, t.width, t.height, t.corners, t.kinds, t.scan)
+
+
+def _free_cells(rng, grid: Grid, k: int) -> np.ndarray:
+    free = np.argwhere(~grid.blocked)
+    return free[rng.choice(len(free), min(k, len(free)), replace=False)]
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_a_cell_centre_sees_the_corners_the_sight_test_sees(seed):
+    rng = np.random.default_rng(200 + seed)
+    grid = _pinched_grid(rng, int(rng.integers(12, 40)))
+    for cell in _free_cells(rng, grid, 120):
+        np.testing.assert_array_equal(_scanned(grid, cell), corners_seen(grid, cell + 0.5))
+
+
+def test_a_cell_centre_of_a_city_map_sees_the_corners_the_sight_test_sees():
+    grid = load_movingai(movingai_map("Berlin_0_256"))
+    for cell in _free_cells(np.random.default_rng(9), grid, 60):
+        np.testing.assert_array_equal(_scanned(grid, cell), corners_seen(grid, cell + 0.5))
+
+
+def test_query_equals_dijkstra_on_random_grids():
+    rng = np.random.default_rng(41)
+    for _ in range(10):
+        grid = _pinched_grid(rng, int(rng.integers(15, 45)))
+        for _ in range(4):
+            start, goal = connected_pair(rng, grid, 2, grid.width)
+            res = pu.plan(grid, start, goal)
+            assert abs(res.length - euclid_reference(grid, start, goal)) <= 1e-9
+            assert not np.any(pu.Sight(grid).blocked(res.path[:-1], res.path[1:]))
+
+
+def test_query_equals_dijkstra_on_city_rows():
+    grid = load_movingai(movingai_map("Berlin_0_256"))
+    for row in _scen_rows("Berlin_0_256", 40):
+        assert abs(pu.plan(grid, row.start, row.goal).length - euclid_reference(grid, row.start, row.goal)) <= 1e-9
+
+
+#: ``optimalLength`` is printed to 8 decimals and was summed with a rounded sqrt(2): up to
+#: 3e-10 of the length below the octile optimum on the shipped files.
+OPTIMAL_ATOL, OPTIMAL_RTOL = 1e-8, 1e-9
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", MAPS)
+def test_query_equals_dijkstra_on_every_scenario_row(name):
+    grid = load_movingai(movingai_map(name))
+    for row in load_movingai_scen(movingai_scen(name)):
+        length = pu.plan(grid, row.start, row.goal).length
+        assert abs(length - euclid_reference(grid, row.start, row.goal)) <= 1e-9, row
+        assert length <= row.optimal_length * (1 + OPTIMAL_RTOL) + OPTIMAL_ATOL, row
+
+
+def _with_landmarks(tables: pu.QueryTables, landmarks: np.ndarray) -> tuple:
+    args = list(tables.kernel_arguments())
+    args[-1] = read_only(np.ascontiguousarray(landmarks, dtype=float))
+    return tuple(args)
+
+
+def _query_length(grid: Grid, args: tuple, start, goal) -> float:
+    s, g = np.array(start) + 0.5, np.array(goal) + 0.5
+    order = pu._query(s, g, *args)
+    return float(np.sum(np.hypot(*np.diff(np.vstack([s, args[2][order[1:-1]], g]), axis=0).T)))
+
+
+def _lipschitz_tables(rng, tables: pu.QueryTables) -> list[np.ndarray]:
+    """Tables that change by at most the length along every edge, but are no distances of
+    the graph: Euclidean distances to random points, random linear functions of slope up
+    to 1, and the graph distances shifted per landmark (inf outside the landmark's component)."""
+    xy = np.asarray(tables.corners)
+    points = rng.uniform(0, 40, (5, 2))
+    euclidean = np.hypot(*(xy[:, None, :] - points[None]).transpose(2, 0, 1))
+    directions = rng.normal(size=(4, 2))
+    directions *= rng.uniform(0.2, 1.0, (4, 1)) / np.hypot(*directions.T)[:, None]
+    linear = xy @ directions.T + rng.uniform(-50, 50, 4)
+    shifted = np.asarray(tables.landmarks) + rng.uniform(-30, 30, tables.landmarks.shape[1])
+    return [euclidean, linear, shifted]
+
+
+@njit
+def _heuristics(landmarks, xy, g, to_goal):
+    """The compiled A* heuristic of every corner for the goal g."""
+    lo, hi = pu._landmark_bounds(landmarks, xy, g, to_goal)
+    return np.array([pu._heuristic(landmarks, lo, hi, xy, g, v) for v in range(len(xy))])
+
+
+def test_the_heuristic_is_consistent_along_every_edge_and_to_the_goal():
+    """h(u) <= |u v| + h(v) along the graph's edges and h(b) <= |b g| from the corners the
+    goal sees (so the search's first settling of the goal is optimal), on a city map whose
+    graph distances are no distances in the plane: a corner reached tangentially only by a
+    detour can be close to the goal and to another corner the goal sees."""
+    grid = load_movingai(movingai_map("Berlin_0_256"))
+    t = pu.query_tables(grid)
+    rows = np.repeat(np.arange(len(t.corners)), np.diff(t.indptr))
+    lengths = np.hypot(*np.asarray(t.steps, float).T)
+    for cell in _free_cells(np.random.default_rng(13), grid, 20):
+        g = cell + 0.5
+        to_goal = corners_seen(grid, g)
+        h = _heuristics(t.landmarks, t.corners, g, to_goal)
+        assert np.all(h[rows] <= lengths + h[np.asarray(t.indices)] + 1e-9)
+        assert np.all(h[to_goal] <= np.hypot(*(t.corners[to_goal] - g).T) + 1e-9)
+
+
+def test_any_table_consistent_along_the_edges_gives_the_same_length():
+    rng = np.random.default_rng(5)
+    for _ in range(4):
+        grid = _pinched_grid(rng, 40)
+        tables = pu.query_tables(grid)
+        for table in _lipschitz_tables(rng, tables):
+            assert pu._consistent(tables.indptr, tables.indices, tables.steps, read_only(table))
+            args = _with_landmarks(tables, table)
+            for _ in range(4):
+                start, goal = connected_pair(rng, grid, 10, 40)
+                if pu.segments_blocked(grid, np.add(start, 0.5), np.add(goal, 0.5))[0]:
+                    assert abs(_query_length(grid, args, start, goal) - euclid_reference(grid, start, goal)) <= 1e-9
+
+
+def test_a_table_too_steep_along_an_edge_is_not_consistent_and_misleads_the_search():
+    rng = np.random.default_rng(6)
+    grid = _pinched_grid(rng, 40)
+    tables = pu.query_tables(grid)
+    steep = 5 * np.asarray(tables.landmarks)
+    assert not pu._consistent(tables.indptr, tables.indices, tables.steps, read_only(steep))
+    args = _with_landmarks(tables, steep)
+    pairs = [connected_pair(rng, grid, 10, 40) for _ in range(40)]
+    excess = [_query_length(grid, args, s, g) - euclid_reference(grid, s, g) for s, g in pairs
+              if pu.segments_blocked(grid, np.add(s, 0.5), np.add(g, 0.5))[0]]
+    assert max(excess) > 1e-6  # so the check above is what keeps the bound a bound
+
+
+def test_a_stored_landmark_table_that_is_not_consistent_is_rebuilt(monkeypatch, private_cache):
+    grid = _disk_grid(monkeypatch)
+    fresh = pu.query_tables(grid)
+    key = pu.landmark_key(grid)
+    stored = cache.load_arrays(pu.DISK_FOLDER, key, ("distances",))["distances"]
+    cache.store_arrays(pu.DISK_FOLDER, key, {"distances": 5 * stored})
+    rebuilt = pu.query_tables(Grid(grid.blocked.copy(), grid.cell))
+    np.testing.assert_array_equal(rebuilt.landmarks, fresh.landmarks)
+    np.testing.assert_array_equal(cache.load_arrays(pu.DISK_FOLDER, key, ("distances",))["distances"], stored)
+
+
+def test_a_stored_landmark_table_is_used_without_a_dijkstra_run(monkeypatch, private_cache):
+    grid = _disk_grid(monkeypatch)
+    fresh = pu.query_tables(grid)
+    monkeypatch.setattr(pu, "landmark_distances", lambda *a: pytest.fail("recomputed although the cache holds them"))
+    again = pu.query_tables(Grid(grid.blocked.copy(), grid.cell))
+    np.testing.assert_array_equal(again.landmarks, fresh.landmarks)
+
+
+def test_landmarks_are_graph_distances_from_corners_of_the_largest_component():
+    grid = _pinched_grid(np.random.default_rng(12), 40)
+    tables = pu.query_tables(grid)
+    from scipy.sparse import csgraph, csr_matrix
+
+    n = len(tables.corners)
+    graph = csr_matrix((np.hypot(*np.asarray(tables.steps, float).T), tables.indices, tables.indptr), shape=(n, n))
+    every = csgraph.dijkstra(graph)
+    table = np.asarray(tables.landmarks) / (1 - pu.LANDMARK_SLACK)
+    _, labels = csgraph.connected_components(graph, directed=False)
+    for column in table.T:
+        source = int(np.argmin(column))
+        assert column[source] == 0 and np.bincount(labels).argmax() == labels[source]
+        np.testing.assert_allclose(column, every[source], rtol=1e-12)
