@@ -4,7 +4,8 @@ Run: ``python benchmarks/bench_paths.py [--db FILE] [--only euclid]`` (needs ``n
 ``pathfinding`` and ``pyvisgraph``, the ``benchmark`` extra). Sections:
 
 0. The Euclidean bound on every shipped Moving AI map: per-map preprocessing (the cached
-   visibility graph, wall and CPU time), query time on the longest and a median scen row,
+   visibility graph and query tables, ``euclid.query_tables``, wall and CPU time), query
+   time on the longest and a median scen row (``benchmarks/bench_euclid.py`` times every row),
    the ratio to the per-query reference (``EuclidSettings(method="dense")``, the old
    implementation, run in a child process cut off after ``--old-timeout`` s) and, on the
    256^2 maps, to pyvisgraph (polygons = the shapely union of the blocked cells, see
@@ -203,14 +204,15 @@ def euclid_maps(old_timeout: float, pyvisgraph_timeout: float, n_check: int) -> 
         grid = load_movingai(movingai_map(name))
         rows = sorted(load_movingai_scen(movingai_scen(name)), key=lambda r: r.optimal_length)
         cpu = time.process_time()
-        vg, pre = timed(paths_euclid.visibility_graph, grid)
+        tables, pre = timed(paths_euclid.query_tables, grid)
         cpu = time.process_time() - cpu
         picks = {"longest": rows[-1], "median": rows[len(rows) // 2]}
         pvg = None
         if grid.width == 256:
             pvg = in_child(pyvisgraph_queries, (grid, [(r.start, r.goal) for r in picks.values()]), pyvisgraph_timeout)
         pvg_build = "did not finish" if pvg is None else f"{pvg['build']:.1f} s for {pvg['n_points']} points"
-        lines.append(f"{name}: preprocessing {pre:.2f} s wall / {cpu:.2f} s CPU ({len(vg.corners)} corners, {vg.n_edges} edges)"
+        lines.append(f"{name}: preprocessing {pre:.2f} s wall / {cpu:.2f} s CPU ({len(tables.corners)} corners, "
+                     f"{len(tables.indices) // 2} edges)"
                      + ("" if grid.width != 256 else f"; pyvisgraph build {pvg_build}"))
         lines.append(f"  {'row':>8} {'optimal':>10} {'bound':>10} {'new s':>8} {'old s':>8} {'x old':>7} {'same':>5}"
                      f" {'pvg s':>8} {'x pvg':>7} {'pvg len':>10}")
