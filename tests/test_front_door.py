@@ -161,10 +161,10 @@ def test_uavfog_functions_give_the_commands_answers(tmp_path, capsys):
     scen = uavfog.scenario("small", seed=4, out=tmp_path / "same.json")
     assert (tmp_path / "same.json").read_bytes() == path.read_bytes()
 
-    res = uavfog.solve(scen, "pso", options={"n_particles": 8, "termination.patience": 9, "max_iterations": 4}, seed=2)
+    res = uavfog.solve(scen, "pso", options={"n_particles": 8, "termination.patience": 9, "termination.max_iterations": 4}, seed=2)
     assert type(res).__name__ == "SolveResult" and res.iterations == 4
     got = cli_json(capsys, "solve", path, "--method", "pso", "--option", "n_particles=8",
-                   "--option", "termination.patience=9", "--option", "max_iterations=4", "--seed", "2")
+                   "--option", "termination.patience=9", "--option", "termination.max_iterations=4", "--seed", "2")
     assert without_time(got) == without_time(json.loads(json.dumps(res.to_json())))
     assert uavfog.evaluate(path, res).objective == res.objective  # the model re-evaluates the decision
 
@@ -174,7 +174,7 @@ def test_uavfog_functions_give_the_commands_answers(tmp_path, capsys):
 
     flown = uavfog.mission(scen, "ca", seed=3)
     assert type(flown).__name__ == "MissionResult"
-    assert flown.stop.L == cli_json(capsys, "mission", path, "--method", "ca", "--seed", "3")["L"]
+    assert flown.L == cli_json(capsys, "mission", path, "--method", "ca", "--seed", "3")["L"]
 
 
 def test_uavfog_methods_lists_the_registry():
@@ -215,17 +215,16 @@ def test_cache_lists_its_parts_and_clear_empties_them(tmp_path, monkeypatch):
     from formulations.core import cache
     monkeypatch.setenv("UAVFOG_CACHE_DIR", str(tmp_path / "c"))
     assert cache.cache_contents() == {"folder": str(tmp_path / "c"), "parts": {}}
-    cache.store_arrays("euclid", "k1", {"a": np.arange(3)})
-    cache.store_arrays("euclid", "k2", {"a": np.arange(4)})
-    (tmp_path / "c" / "numba" / "sub").mkdir(parents=True)
-    (tmp_path / "c" / "numba" / "sub" / "x.nbi").write_bytes(b"12345")
+    cache.put("euclid", "k1", {"a": np.arange(3)})
+    cache.put("euclid", "k2", {"a": np.arange(4)})
+    (cache.user_cache_dir("numba", "sub") / "x.nbi").write_bytes(b"12345")
     parts = cache.cache_contents()["parts"]
     assert parts["euclid"]["files"] == 2 and parts["euclid"]["bytes"] == sum(
-        p.stat().st_size for p in (tmp_path / "c" / "euclid").iterdir())
+        p.stat().st_size for p in (tmp_path / "c" / "euclid").iterdir() if p.name != cache.MARKER)
     assert parts["numba"] == {"files": 1, "bytes": 5}
     assert cache.clear_cache() == 3
-    assert cache.cache_contents()["parts"] == {} and (tmp_path / "c").is_dir()
-    assert cache.load_arrays("euclid", "k1", ("a",)) is None
+    assert cache.cache_contents()["parts"] == {"euclid": {"files": 0, "bytes": 0}, "numba": {"files": 0, "bytes": 0}}
+    assert cache.get("euclid", "k1", ("a",)) is None
 
 
 COUNT_COMPILES = """
