@@ -17,7 +17,11 @@ Run: ``python benchmarks/bench_euclid.py [--maps Boston_0_1024,...] [--passes 3]
   to the corners they see by the exact sight test, ``tests.support.corners_seen``, not
   timed), straight-line
   heuristic; every length must equal ours to 1e-9, and ours must not exceed
-  ``optimalLength`` on any row (to ``OPTIMAL_ATOL`` + ``OPTIMAL_RTOL`` times the length).
+  ``optimalLength`` on any row (to ``OPTIMAL_ATOL`` + ``OPTIMAL_RTOL`` times the length);
+- first, the euclid kernels' cold compile time: a child process with empty numba and
+  uavfog cache folders plans on a 24 x 24 map (``compare.kernels._small_grid``), which
+  compiles every kernel a default query uses (graph build, landmark check, query, path
+  re-check); wall and CPU seconds of that call, imports not included.
 
 The load average is printed at the start and the end of every map; timings on a shared
 machine mostly measure the other processes, the minimum over passes less so.
@@ -150,6 +154,26 @@ def bench_map(name: str, passes: int, peer_rows: int) -> None:
     print(f"[{load()}]", flush=True)
 
 
+COMPILE_CHILD = """
+import time
+from compare.kernels import _small_grid
+from formulations.paths import euclid
+wall, cpu = time.perf_counter(), time.process_time()
+euclid.plan(_small_grid(), (0, 0), (23, 23))
+print(time.perf_counter() - wall, time.process_time() - cpu)
+"""
+
+
+def compile_time() -> str:
+    """The euclid kernels' cold compile, timed in a child process with empty cache folders."""
+    with tempfile.TemporaryDirectory() as folder:
+        env = {**os.environ, cache.ENV_VAR: folder, "NUMBA_CACHE_DIR": os.path.join(folder, "numba")}
+        out = subprocess.run([sys.executable, "-c", COMPILE_CHILD], env=env, capture_output=True, text=True,
+                             cwd=Path(__file__).resolve().parents[1], check=True).stdout.split()
+    wall, cpu = map(float, out)
+    return f"euclid kernels, cold compile (empty numba cache): {wall:.1f} s wall / {cpu:.1f} s CPU"
+
+
 def commit() -> str:
     try:
         return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
@@ -165,6 +189,7 @@ def main() -> None:
     parser.add_argument("--peer-rows", type=int, default=100, help="rows for networkx's A*")
     args = parser.parse_args()
     print(f"bench_euclid {time.strftime('%Y-%m-%d %H:%M')}, commit {commit()}, {os.cpu_count()} CPUs")
+    print(f"[{load()}] {compile_time()} [{load()}]", flush=True)
     euclid.plan(_small_grid(), (0, 0), (23, 23))  # the kernels compiled or loaded, outside every timing
     for name in args.maps.split(","):
         bench_map(name, args.passes, args.peer_rows)
