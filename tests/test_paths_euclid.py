@@ -178,15 +178,20 @@ def test_visibility_graph_is_cached_per_grid():
     assert pu.visibility_graph(Grid(grid.blocked.copy(), 1.0)) is not pu.visibility_graph(grid)
 
 
-def test_graph_equals_the_dense_reference_on_random_grids():
-    rng = np.random.default_rng(31)
-    for _ in range(12):
+def _pinched_queries(seed: int, n_grids: int, per_grid: int):
+    """``(grid, start, goal)``: connected pairs on random pinch grids of 15 to 44 cells."""
+    rng = np.random.default_rng(seed)
+    for _ in range(n_grids):
         grid = _pinched_grid(rng, int(rng.integers(15, 45)))
-        for _ in range(3):
-            start, goal = connected_pair(rng, grid, 2, grid.width)
-            new, old = pu.plan(grid, start, goal), pu.plan(grid, start, goal, settings=DENSE)
-            assert abs(new.length - old.length) <= 1e-9
-            assert not np.any(pu.Sight(grid).blocked(new.path[:-1], new.path[1:]))
+        for _ in range(per_grid):
+            yield (grid, *connected_pair(rng, grid, 2, grid.width))
+
+
+def test_graph_equals_the_dense_reference_on_random_grids():
+    for grid, start, goal in _pinched_queries(31, 12, 3):
+        new, old = pu.plan(grid, start, goal), pu.plan(grid, start, goal, settings=DENSE)
+        assert abs(new.length - old.length) <= 1e-9
+        assert not np.any(pu.Sight(grid).blocked(new.path[:-1], new.path[1:]))
 
 
 def test_equal_endpoints_give_zero():
@@ -381,14 +386,10 @@ def test_a_cell_centre_of_a_city_map_sees_the_corners_the_sight_test_sees():
 
 
 def test_query_equals_dijkstra_on_random_grids():
-    rng = np.random.default_rng(41)
-    for _ in range(10):
-        grid = _pinched_grid(rng, int(rng.integers(15, 45)))
-        for _ in range(4):
-            start, goal = connected_pair(rng, grid, 2, grid.width)
-            res = pu.plan(grid, start, goal)
-            assert abs(res.length - euclid_reference(grid, start, goal)) <= 1e-9
-            assert not np.any(pu.Sight(grid).blocked(res.path[:-1], res.path[1:]))
+    for grid, start, goal in _pinched_queries(41, 10, 4):
+        res = pu.plan(grid, start, goal)
+        assert abs(res.length - euclid_reference(grid, start, goal)) <= 1e-9
+        assert not np.any(pu.Sight(grid).blocked(res.path[:-1], res.path[1:]))
 
 
 def test_query_equals_dijkstra_on_city_rows():
