@@ -157,7 +157,7 @@ def test_eps_zero_bound_is_reported_and_valid():
 @pytest.mark.parametrize("solver", ["NOSUCH", "GUROBI", "HIGHS"])
 def test_a_solver_that_cannot_take_the_relaxation_is_bad_input(capsys, tmp_path, method, key, solver):
     """``--option solver=NOSUCH`` (or GUROBI, not installed; or HiGHS, installed but with no
-    cone support) exited 0 with "a proven lower bound" at zero multipliers: exit 2 naming
+    cone support) is bad input, not a bound at zero multipliers: exit 2 in one line naming
     the installed solvers that can take the program, which do give the bound."""
     from compare.cli import main
     from formulations.core import scenario as sc
