@@ -9,8 +9,8 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
-from numba import njit
 
+from formulations.core.jit import njit
 from formulations.core.model import (DC, MD, UAV, Decision, Links, Scenario, as_rows, lead_rows, pairwise_sum, read_only,
                                      site_masks)
 

@@ -16,9 +16,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from numba import njit
 
 from formulations.core.errors import InputError
+from formulations.core.jit import njit
 from formulations.core.jsonfile import read_text
 
 #: Width of the band around a grid line inside which a point counts as lying on it.

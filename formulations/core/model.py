@@ -32,12 +32,12 @@ from dataclasses import dataclass, fields, replace
 from functools import lru_cache
 
 import numpy as np
-from numba import njit
 
 from formulations.core import costs
 from formulations.core.costs import shannon_rate
 from formulations.core.errors import InputError
 from formulations.core.grid import Grid
+from formulations.core.jit import njit
 from formulations.core.links import free_space_gain, link_model
 from formulations.core.ranges import is_number
 

@@ -54,7 +54,6 @@ import weakref
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 from scipy import sparse
 from scipy.sparse import csgraph
 
@@ -63,6 +62,7 @@ from formulations.core.cache import refuse_unless_compiled
 from formulations.core.deadline import NEVER, Deadline
 from formulations.core.errors import SolverError
 from formulations.core.grid import Grid
+from formulations.core.jit import njit
 from formulations.core.ranges import Range
 from formulations.core.scenario import RANGES
 from formulations.core.settings import Rule, Settings, setting

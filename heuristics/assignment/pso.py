@@ -30,8 +30,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
+from formulations.core.jit import njit
 from formulations.core.model import DC, Scenario, links
 from formulations.core.result import Callback, SolveResult, make_rng
 from formulations.core.ranges import Range
