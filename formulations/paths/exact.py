@@ -40,15 +40,14 @@ import heapq
 import time
 import weakref
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-from numba import njit
-from scipy import sparse
-from scipy.sparse import csgraph
 
 from formulations.core.cache import refuse_unless_compiled
 from formulations.core.deadline import NEVER, Deadline
 from formulations.core.grid import Grid
+from formulations.core.jit import njit
 from formulations.core.model import trajectory_value
 from formulations.core.scenario import RANGES
 from formulations.core.settings import Settings, setting
@@ -63,6 +62,9 @@ from formulations.paths.graph import (
     score,
     validate_endpoints,
 )
+
+if TYPE_CHECKING:
+    from scipy import sparse
 
 N_HEADINGS = len(STEPS)
 
@@ -136,6 +138,8 @@ def _offsets(grid: Grid) -> np.ndarray:
 
 def _csr(row_counts, indices, data, n) -> sparse.csr_matrix:
     """A CSR matrix from entries already in row order."""
+    from scipy import sparse
+
     indptr = np.concatenate([[0], np.cumsum(row_counts)]).astype(np.int64)
     return sparse.csr_matrix((np.asarray(data, float), np.asarray(indices, np.int32), indptr), shape=(n, n))
 
@@ -146,6 +150,8 @@ def octile_distances(grid: Grid, sources, *, limit: float = np.inf) -> np.ndarra
     inf where unreachable (or beyond ``limit``). The graph is symmetric, so this is also
     the distance *to* the sources.
     """
+    from scipy.sparse import csgraph
+
     src = np.asarray(sources, dtype=np.int64).reshape(-1, 2)
     idx = src[:, 0] * grid.height + src[:, 1]
     dist = csgraph.dijkstra(cell_graph(grid), indices=idx, limit=limit)
@@ -243,6 +249,8 @@ def _octile(dx, dy):  # pragma: no cover - compiled
 def heading_path(grid: Grid, start, goal, phi: float, *, upper_bound: float, deadline: Deadline = NEVER) -> np.ndarray | None:
     """Cells of an R-optimal grid path, given ``upper_bound`` >= the optimum (module docstring);
     None when the heading search is not predicted to end by ``deadline`` (module doc "Time limit")."""
+    from scipy.sparse import csgraph
+
     limit = upper_bound * (1 + 1e-9) + 1e-9
     clock = time.perf_counter()
     from_start, from_goal = csgraph.dijkstra(cell_graph(grid), indices=[_flat(grid, start), _flat(grid, goal)], limit=limit)

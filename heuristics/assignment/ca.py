@@ -17,9 +17,8 @@ from dataclasses import dataclass
 from functools import partial
 
 import numpy as np
-from numba import njit
-from scipy.special import gamma as gamma_fn
 
+from formulations.core.jit import njit
 from formulations.core.model import Scenario, as_rows, pairwise_sum, read_only
 from formulations.core.result import Callback, SolveResult
 from formulations.core.ranges import Range
@@ -40,6 +39,8 @@ class CaSettings(pso.PsoSettings):
 
 def gamma_weights(s_mbit, alpha: float, beta: float) -> np.ndarray:
     """Paper eq. (1): ``w = beta^alpha / Gamma(alpha) s^(alpha-1) exp(-beta s)``, s in Mbit."""
+    from scipy.special import gamma as gamma_fn
+
     s = np.asarray(s_mbit, dtype=float)
     return beta**alpha / gamma_fn(alpha) * s ** (alpha - 1.0) * np.exp(-beta * s)
 
