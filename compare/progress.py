@@ -13,8 +13,6 @@ from __future__ import annotations
 import sys
 import time
 
-from tqdm import tqdm
-
 MODES = ("auto", "on", "off")
 #: Off a terminal with ``--progress``: seconds between two progress lines.
 LINE_INTERVAL_S = 10.0
@@ -46,6 +44,8 @@ class Progress:
         shown = enabled and _mode != "off"
         live = shown and sys.stderr.isatty()
         self.lines = shown and not live and _mode == "on"
+        from tqdm import tqdm
+
         self._bar = tqdm(desc=label, total=total, initial=initial, unit=unit, file=sys.stderr, disable=not live,
                          mininterval=0.1, dynamic_ncols=True)
 
@@ -67,6 +67,8 @@ class Progress:
             self._write_line()
 
     def _write_line(self) -> None:
+        from tqdm import tqdm
+
         self._last_line = time.perf_counter()
         line = tqdm.format_meter(self.n, self.total, self._last_line - self._started, prefix=self.label,
                                  unit=self.unit, postfix=self.status or None)

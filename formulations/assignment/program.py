@@ -15,12 +15,15 @@ Variables per task i, in this order (8 per task; channels, GHz, seconds):
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.sparse as sp
 
 from formulations.core.model import Scenario
 from formulations.assignment.percell import Cuts, PerTask
+
+if TYPE_CHECKING:
+    import scipy.sparse as sp
 
 NV = 8
 XM, XU, XD, CC, TT, FF, U1, U2 = range(NV)
@@ -83,6 +86,8 @@ def build(scenario: Scenario, pt: PerTask, cu: Cuts, *, uav_tangents: bool, task
         lo.append(np.array([-np.inf]))
         hi.append(np.array([budget]))
         r += 1
+    import scipy.sparse as sp
+
     A = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(r, n * NV))
     lp = LinearProgram(A=A, lo=np.concatenate(lo), hi=np.concatenate(hi), ub=np.full(n * NV, np.inf),
                        cost=np.zeros(n * NV), n=n)

@@ -47,9 +47,7 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-import fasteners
 import numpy as np
-import platformdirs
 
 from formulations.core.errors import InputError
 from formulations.core.log import get_logger
@@ -72,7 +70,12 @@ DIGEST = "__digest__"
 
 def cache_root() -> Path:
     """ROOT: ``$UAVFOG_CACHE_DIR`` or the platform's user cache folder for uavfog (not created)."""
-    return Path(os.environ.get(ENV_VAR) or platformdirs.user_cache_dir("uavfog", appauthor=False))
+    folder = os.environ.get(ENV_VAR)
+    if not folder:
+        import platformdirs
+
+        folder = platformdirs.user_cache_dir("uavfog", appauthor=False)
+    return Path(folder)
 
 
 class NotACacheFolder(OSError):
@@ -327,6 +330,8 @@ def _empty(part: Path) -> int:
 @contextlib.contextmanager
 def _exclusive(root: Path):
     """The exclusive lock of ``root`` (module doc "Locks"), or InputError when a warm-up holds it."""
+    import fasteners
+
     lock = fasteners.InterProcessReaderWriterLock(str(root / LOCK_FILE))
     try:
         acquired = lock.acquire_write_lock(blocking=False)
@@ -346,6 +351,8 @@ def warming():
     """The shared lock of the user cache folder while kernels compile into it (module doc
     "Locks"); a folder that is not uavfog's (nothing is written into it) or cannot hold the
     lock file is used without it."""
+    import fasteners
+
     lock = fasteners.InterProcessReaderWriterLock(str(cache_root() / LOCK_FILE))
     try:
         acquired = is_marked(cache_root()) and lock.acquire_read_lock()

@@ -17,7 +17,6 @@ from dataclasses import dataclass, field
 from typing import ClassVar
 
 import numpy as np
-from scipy import ndimage
 
 from formulations.core.errors import InfeasibleError, InputError
 from formulations.core.grid import Grid
@@ -121,6 +120,8 @@ _COMPONENTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 def components(grid: Grid) -> np.ndarray:
     """4-connected component label of every free cell (0 on blocked cells); cached per grid."""
     if grid not in _COMPONENTS:
+        from scipy import ndimage
+
         _COMPONENTS[grid] = ndimage.label(~grid.blocked)[0]
     return _COMPONENTS[grid]
 
