@@ -1,7 +1,7 @@
 """Benchmark the exact TDO search (staircase branch and bound with CA replay, docs/tdo.md)
 against its named peer, the paper's every-slot scan (Algorithm 3), in the same run.
 
-For each ``paper`` mission (seed s = 0..N-1) at the calibrated M: CA (default settings) on
+For each ``paper`` mission (seed s = F..F+N-1, ``--first-seed`` F, default 0) at the calibrated M: CA (default settings) on
 the straight path, the same seed at every slot, slot length ``--slot-L`` (default 0.1 s,
 the model's 1 m slots at v_max = 10 m/s).
 
@@ -14,13 +14,13 @@ load before and after each phase. ``--no-scan`` skips phase 2 (then no ratios).
 
 ``--regimes`` runs the regimes of docs/model.md instead (MD layout uniform / clustered x link
 model distance / blocked / nlos x flight model paper / rotary, ``all`` or a comma list such
-as ``clustered/nlos/paper``): per regime the median search solves, replayed slots, wall
-and CPU seconds (this process and its workers, ``resource.getrusage``) over ``--missions``
+as ``clustered/nlos/paper``): per regime the median search solves, replayed slots, median
+and maximum wall seconds, median CPU seconds (this process and its workers, ``resource.getrusage``) over ``--missions``
 missions, the ratio to the uniform/distance/paper median, and, on the first
 ``--scan-missions`` missions only (the scan is slow: thousands of CA solves), the scan's
 solves and CPU seconds and whether both give the same t* and float L.
 
-Run: ``python benchmarks/bench_mission.py [--missions 6] [--slot-L 0.1] [--search-jobs 2] [--jobs 2]
+Run: ``python benchmarks/bench_mission.py [--missions 6] [--first-seed 0] [--slot-L 0.1] [--search-jobs 2] [--jobs 2]
 [--regimes all --scan-missions 1]``.
 """
 
@@ -68,7 +68,7 @@ def one(seed: int, slot_L: float, search: str, jobs: int, regime: str = REFERENC
 def regimes(names: list[str], args) -> list[dict]:
     """The regime table (module doc): searches one mission at a time, then the scans of the
     first ``args.scan_missions`` missions of every regime, ``args.jobs`` at a time."""
-    seeds = list(range(args.missions))
+    seeds = list(range(args.first_seed, args.first_seed + args.missions))
     out = []
     for name in names:
         searches = [one(s, args.slot_L, "bound", args.search_jobs, name) for s in seeds]
@@ -86,11 +86,12 @@ def regimes(names: list[str], args) -> list[dict]:
     med = {r["regime"]: statistics.median(x["time_s"] for x in r["searches"]) for r in out}
     med_cpu = {r["regime"]: statistics.median(x["cpu_s"] for x in r["searches"]) for r in out}
     ref, ref_cpu = med.get(REFERENCE), med_cpu.get(REFERENCE)
-    print(f"\nregimes at slot L = {args.slot_L} s, {args.missions} paper missions each, searches on {args.search_jobs} "
+    print(f"\nregimes at slot L = {args.slot_L} s, {args.missions} paper missions each (seeds {seeds[0]}-{seeds[-1]}), "
+          f"searches on {args.search_jobs} "
           f"workers; scans of the first {args.scan_missions} missions\n")
-    print("| regime | median solves | median replayed | median search s | median search CPU s | x uniform/distance/paper (wall, CPU) | "
+    print("| regime | median solves | median replayed | median search s | max search s | median search CPU s | x uniform/distance/paper (wall, CPU) | "
           "scan solves / search solves | scan CPU s / search CPU s | same t* and L | load |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for r in out:
         se, sc = r["searches"], r["scans"]
         pairs = list(zip(sc, se))
@@ -100,6 +101,7 @@ def regimes(names: list[str], args) -> list[dict]:
         cpu_ratio = ", ".join(f"{a['cpu_s'] / b['cpu_s']:.0f}" for a, b in pairs) or "-"
         print(f"| {r['regime']} | {statistics.median(x['n_assignment_solves'] for x in se):.0f} | "
               f"{statistics.median(x['n_replayed'] for x in se):.0f} | {med[r['regime']]:.1f} | "
+              f"{max(x['time_s'] for x in se):.1f} | "
               f"{med_cpu[r['regime']]:.1f} | {ratio} | {solve_ratio} | {cpu_ratio} | {same} | "
               f"{r['load']:.1f} |")
     return out
@@ -126,6 +128,7 @@ def machine_reference(repeats: int = 3) -> float:
 def main(argv=None) -> list[dict]:
     ap = argparse.ArgumentParser(description="exact TDO search vs the every-slot scan")
     ap.add_argument("--missions", type=int, default=6)
+    ap.add_argument("--first-seed", type=int, default=0, help="seed of the first mission (--regimes)")
     ap.add_argument("--slot-L", type=float, default=0.1, help="slot length L in s (model: 0.1, 1 m per slot)")
     ap.add_argument("--search-jobs", type=int, default=2, help="worker processes of each search")
     ap.add_argument("--jobs", type=int, default=2, help="scans run at the same time")
