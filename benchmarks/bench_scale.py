@@ -14,7 +14,9 @@ PSO's stop (``formulations.core.termination.Termination``: absolute xi = 0.01 ov
 iterations) is diagnosed by extra PSO runs per batch with the same seed: ``pso-100``
 (xi = 0: all 100 iterations) and, with ``--long-pso``, ``pso-1000`` (xi = 0, 1000
 iterations); their gaps show whether stopping later would help. ``--sizes`` and
-``--scenarios`` shrink the grid (e.g. one scenario per size on a busy machine). Targets: exact proves optimality at K = 1000 in
+``--scenarios`` shrink the grid (e.g. one scenario per size on a busy machine); ``--K``
+replaces the profile's sizes (``--K 10000 --scenarios 1 --methods best``), and
+``--cprofile N`` prints each run's N functions of largest cumulative time (where it goes). Targets: exact proves optimality at K = 1000 in
 <= 10 s median with <= 1 GB; relax <= 2 s at K = 1000. Prints the table on stdout,
 progress on stderr.
 """
@@ -22,9 +24,12 @@ progress on stderr.
 from __future__ import annotations
 
 import argparse
+import cProfile
+import io
 import json
 import multiprocessing
 import os
+import pstats
 import sys
 from pathlib import Path
 
@@ -39,6 +44,8 @@ from formulations import registry  # noqa: E402
 PSO_VARIANTS = {"pso-100": {"termination": {"xi": 0.0}}}
 #: With ``--long-pso`` also: 1000 iterations.
 LONG_PSO = {"pso-1000": {"termination": {"xi": 0.0, "max_iterations": 1000}}}
+#: ``--cprofile N``: functions of largest cumulative time printed per run (0: not profiled).
+PROFILE_TOP = 0
 
 
 def _status_kb(field: str) -> int:
@@ -59,17 +66,27 @@ def measure(task: tuple) -> dict:
     with open("/proc/self/clear_refs", "w") as fh:
         fh.write("5")  # reset VmHWM to the current RSS
     before = _status_kb("VmRSS")
+    profiler = cProfile.Profile() if PROFILE_TOP else None
+    if profiler:
+        profiler.enable()
     res = module.solve(scen, settings=settings, rng=seed)
     peak = _status_kb("VmHWM")
+    if profiler:
+        profiler.disable()
+        text = io.StringIO()
+        pstats.Stats(profiler, stream=text).sort_stats("cumulative").print_stats(PROFILE_TOP)
+        print(f"{method} on {scen.n_tasks} tasks:\n{text.getvalue()}", file=sys.stderr, flush=True)
     return {"method": method, "status": res.status, "objective": res.objective, "lower_bound": res.lower_bound,
             "solve_time_s": res.solve_time_s, "peak_mb": (peak - before) / 1024, "iterations": res.iterations,
             "stop_reason": (res.info or {}).get("stop_reason"), "n_tasks": scen.n_tasks}
 
 
-def run(profile: str, methods, variants: dict, sizes=None, scenarios=None) -> list[dict]:
+def run(profile: str, methods, variants: dict, sizes=None, scenarios=None, k_values=None) -> list[dict]:
     ctx = Context(profile=PROFILES[profile])
+    batches = fig_scale.batches(ctx) if k_values is None else [
+        (k, r, ctx.spec(r, K=k, R_comm=fig_scale.R_COMM)) for k in k_values for r in range(scenarios or 1)]
     tasks = []
-    for k, r, spec in fig_scale.batches(ctx):
+    for k, r, spec in batches:
         if (sizes and k not in sizes) or (scenarios is not None and r >= scenarios):
             continue
         for m in methods:
@@ -125,12 +142,17 @@ def main(argv=None) -> int:
     ap.add_argument("--long-pso", action="store_true", help="also run PSO for 1000 iterations")
     ap.add_argument("--sizes", help="comma-separated subset of the profile's K values")
     ap.add_argument("--scenarios", type=int, help="at most this many scenarios per K")
+    ap.add_argument("--K", help="comma-separated K values instead of the profile's (e.g. 10000)")
+    ap.add_argument("--cprofile", type=int, default=0, metavar="N", help="print each run's top N functions (cumulative)")
     ap.add_argument("--json", type=Path, help="also write the rows as JSON")
     args = ap.parse_args(argv)
+    global PROFILE_TOP
+    PROFILE_TOP = args.cprofile
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs at the start", file=sys.stderr)
     variants = {} if args.no_pso_variants else {**PSO_VARIANTS, **(LONG_PSO if args.long_pso else {})}
     sizes = None if args.sizes is None else {int(k) for k in args.sizes.split(",")}
-    rows = run("quick" if args.quick else "full", args.methods.split(","), variants, sizes, args.scenarios)
+    k_values = None if args.K is None else [int(k) for k in args.K.split(",")]
+    rows = run("quick" if args.quick else "full", args.methods.split(","), variants, sizes, args.scenarios, k_values)
     print(table(rows))
     print(f"load average {os.getloadavg()[0]:.1f} at the end")
     if args.json:
