@@ -3,8 +3,9 @@
 The scenario factory is ``compare.testing.make_scenario`` (the one users get); here live
 the shipped Moving AI maps, random ``paper`` grids and the path checks of the planner
 tests, random UAV positions, the cheap heuristic settings of the mission tests, the
-command line run in this process (``run_cli``) and the repository's scripts as modules
-(``load_script``).
+command line run in this process (``run_cli``), the repository's scripts as modules
+(``load_script``) and a deadline that passes after a given number of looks
+(``PassesAfter``).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import numpy as np
 import pytest
 
 from compare.cli import main
+from formulations.core.deadline import Deadline
 from formulations.core.grid import Grid
 from formulations.core.model import trajectory_value
 from formulations.core.termination import Termination
@@ -36,6 +38,23 @@ FAST_CA = ca.CaSettings(termination=Termination(max_iterations=8, patience=5))
 #: 12 iterations: runs long enough for the replay tests to have steps worth replaying.
 REPLAY_CA = ca.CaSettings(termination=Termination(max_iterations=12, patience=5))
 REPLAY_PSO = pso.PsoSettings(termination=Termination(max_iterations=12, patience=5))
+
+
+class PassesAfter(Deadline):
+    """A deadline that has passed from its ``looks``-th look on (``expired``, ``tick`` and
+    ``remaining`` look): a cut at a chosen point of a run, the same on any machine.
+    ``remaining`` is an hour until then, 0 after; ``seen`` counts the looks."""
+
+    def __init__(self, looks: int):
+        super().__init__(3600.0)
+        self.looks, self.seen = looks, 0
+
+    def expired(self) -> bool:
+        self.seen += 1
+        return self.seen >= self.looks
+
+    def remaining(self) -> float:
+        return 0.0 if self.expired() else 3600.0
 
 
 def paper_grid(rng: np.random.Generator, size: int = 100) -> Grid:
