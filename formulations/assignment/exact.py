@@ -26,6 +26,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.optimize import Bounds, LinearConstraint, milp
 
 from formulations.assignment import nlp, percell, program
 from formulations.core.model import Decision, Scenario, links
@@ -84,8 +85,6 @@ def solve_milp(scenario: Scenario, pt: percell.PerTask, cu: percell.Cuts, *, tim
     if n == 0:
         return MilpSolution(status="optimal", site=np.zeros(0, dtype=np.int64), bound=0.0, milp_objective=0.0,
                             channels=np.zeros(0), f_uav=np.zeros(0), message="empty batch")
-    from scipy.optimize import Bounds, LinearConstraint, milp
-
     lp = program.build(scenario, pt, cu, uav_tangents=True)
     integrality = np.zeros(len(lp.cost))
     integrality[np.concatenate([lp.col(program.XM), lp.col(program.XU), lp.col(program.XD)])] = 1
