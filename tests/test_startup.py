@@ -68,3 +68,22 @@ def test_kernel_built_on_first_use_matches_the_python_loop():
     assert LAZY_OUTER(a) == expected
     assert isinstance(_outer, Dispatcher) and isinstance(_inner, Dispatcher)
     assert LAZY_OUTER.signatures and _inner.signatures  # compiled, not run as Python
+
+
+@njit
+def _called_by_plain_numba(x):  # pragma: no cover - compiled
+    return x * 3.0 - 1.0
+
+
+def test_a_plain_numba_kernel_can_call_a_kernel_built_on_first_use():
+    """numba types a ``Kernel`` global through its dispatcher (``_numba_type_``), so a kernel
+    decorated with numba's own ``njit`` may call one."""
+    import numba
+
+    stand_in = _called_by_plain_numba
+
+    @numba.njit
+    def plain(x):
+        return stand_in(x) + 0.5
+
+    assert plain(2.0) == 5.5

@@ -8,8 +8,10 @@ numba and builds the dispatcher, ``numba.njit(**options)(function)``, exactly as
 decorator would have at import. Before that, every other ``Kernel`` the function names among
 its globals is built too and put in its place in the function's module, so numba, which
 resolves a called kernel through the caller's globals when it compiles, finds dispatchers
-there; the built kernel replaces its own stand-in in its module the same way. Compiled
-code and numba's on-disk cache (``cache=True``) are those of the plain decorator.
+there; the built kernel replaces its own stand-in in its module the same way. A kernel
+decorated with numba's own ``njit`` may call a ``Kernel`` too: numba types it through the
+dispatcher's ``_numba_type_``. Compiled code and numba's on-disk cache (``cache=True``) are
+those of the plain decorator.
 """
 
 from __future__ import annotations
