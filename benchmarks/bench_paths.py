@@ -1,4 +1,4 @@
-"""Trajectory planners benchmark (issue 5): speed of the exact planner, quality of ACO and OMPL.
+"""Trajectory planners benchmark: speed of the exact planner, quality of ACO and OMPL.
 
 Run: ``python benchmarks/bench_paths.py [--db FILE] [--only euclid]`` (needs ``networkx``,
 ``pathfinding`` and ``pyvisgraph``, the ``benchmark`` extra). Sections:
@@ -26,7 +26,7 @@ Run: ``python benchmarks/bench_paths.py [--db FILE] [--only euclid]`` (needs ``n
 4. OMPL (1 s, each planner) length vs the Euclidean lower bound on the same 20 grids.
 
 ``--db FILE`` also writes sections 3 and 4 as an OMPL benchmark database
-(``compare.planner_arena``: one experiment per grid; exact, euclid, ACO and every OMPL
+(``benchmarks.planner_arena``: one experiment per grid; exact, euclid, ACO and every OMPL
 planner with the same run fields), to be opened in Planner Arena.
 """
 
@@ -44,7 +44,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from compare.planner_arena import BenchmarkDatabase  # noqa: E402
+from benchmarks.planner_arena import BenchmarkDatabase  # noqa: E402
 from formulations.core.grid import Grid, load_movingai, load_movingai_scen  # noqa: E402
 from formulations.core.termination import Termination  # noqa: E402
 from formulations.data import MAPS, movingai_dir, movingai_map, movingai_scen  # noqa: E402
@@ -110,7 +110,7 @@ def pathfinding_astar(grid: Grid):
 def exact_speed(name: str) -> list[str]:
     grid, rows = longest_rows(name)
     _, build = timed(paths_exact.cell_graph, grid)
-    _, warm = timed(paths_exact.plan, grid, rows[-1].start, rows[-1].goal, settings=paths_exact.ExactSettings(octile=True))
+    _, warm = timed(paths_exact.plan, grid, rows[-1].start, rows[-1].goal, settings=paths_exact.ExactPathSettings(octile=True))
     nx_query, nx_build = networkx_astar(grid)
     pf_query, pf_build = pathfinding_astar(grid)
     lines = [f"{name}: graph build exact {build:.2f} s (+ first query {warm:.2f} s: per-grid component labels, "
@@ -118,7 +118,7 @@ def exact_speed(name: str) -> list[str]:
     lines.append(f"  {'optimal':>10} {'exact s':>8} {'nx A* s':>8} {'pf A* s':>8} {'x nx':>6} {'x pf':>6}  same length")
     ratios = []
     for r in rows:
-        ours, t_ours = timed(paths_exact.plan, grid, r.start, r.goal, settings=paths_exact.ExactSettings(octile=True))
+        ours, t_ours = timed(paths_exact.plan, grid, r.start, r.goal, settings=paths_exact.ExactPathSettings(octile=True))
         nx_len, t_nx = timed(nx_query, r.start, r.goal)
         pf_len, t_pf = timed(pf_query, r.start, r.goal)
         same = all(abs(v - r.optimal_length) < 1e-6 for v in (ours.length, nx_len, pf_len))
@@ -274,7 +274,7 @@ def aco_gap(instances, recorder: Recorder) -> list[str]:
     for k, (grid, s, g) in enumerate(instances):
         exact = paths_exact.plan(grid, s, g)
         res, t = timed(aco.plan, grid, s, g, rng=k)
-        recorder.add(k, exact, paths_exact.ExactSettings())
+        recorder.add(k, exact, paths_exact.ExactPathSettings())
         recorder.add(k, res, aco.AcoSettings())
         gaps.append(res.R / exact.R - 1)
         times.append(t)
@@ -316,7 +316,7 @@ SECTIONS = ("euclid", "exact", "heading", "aco", "ompl")
 
 
 def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(description="Trajectory planners benchmark (issues 5 and 14)")
+    ap = argparse.ArgumentParser(description="Trajectory planners benchmark: the exact planner's speed, ACO's and OMPL's quality")
     ap.add_argument("--db", type=Path, help="write sections aco and ompl as an OMPL benchmark database")
     ap.add_argument("--only", default=",".join(SECTIONS), help=f"comma-separated sections of {', '.join(SECTIONS)}")
     ap.add_argument("--old-timeout", type=float, default=300.0)

@@ -8,7 +8,7 @@ method, full settings, root seed)``, its outputs the answer object, the method's
 its wall time; a re-run skips the keys already there (like ``reproduce``). The random
 stream of a call is ``compare.sweep.run_seed(root, key)``. A method that raises on an
 instance gives a row whose reason is the error. Every answer is then judged by
-``compare.bench.answers`` (the model), never by the method's own status.
+``compare.benchset.answers`` (the model), never by the method's own status.
 """
 
 from __future__ import annotations
@@ -21,17 +21,20 @@ from dataclasses import asdict
 
 import numpy as np
 
-from compare import options as method_options
-from compare.bench import VERSION
-from compare.bench.answers import invalid, judge
-from compare.bench.board import Row, make_row
-from compare.bench.instances import build_scenario, map_grid
-from compare.bench.release import Entry
+from formulations import options as method_options
+from compare.benchset import VERSION
+from compare.benchset.answers import invalid, judge
+from compare.benchset.board import Row, make_row
+from compare.benchset.instances import build_scenario, map_grid
+from compare.benchset.release import Entry
 from compare.progress import Progress
 from compare.store import Store, dumps
 from compare.sweep import check_importable, run_seed
 from formulations import registry
+from formulations import request as requests
 from formulations.core.errors import InputError
+from formulations.mission import run as mission
+from formulations.mission.request import resolve_mission
 
 KIND_OF = {"assignment": ("assignment", "mission"), "planner": ("path",)}
 
@@ -59,7 +62,7 @@ def applicable(entries, method: str) -> list[Entry]:
 
 def full_settings(method: str, values: dict) -> dict:
     """Every settings field of ``method`` (defaults included) as plain JSON; ``values`` are
-    checked by ``compare.options`` (InputError naming ``--option`` and the key)."""
+    checked by ``formulations.options`` (InputError naming ``--option`` and the key)."""
     settings = method_options.method_settings(resolve(method), values)
     return {} if settings is None else json_plain(asdict(settings))
 
@@ -79,24 +82,26 @@ def solve_one(entry: Entry, method: str, options: dict, seed: int) -> dict:
     spec = resolve(method)
     inst = entry.instance
     try:
-        made = method_options.method_settings(spec, options)
         if inst.kind == "path":
             grid = map_grid(inst.recipe["map"])
+            request = requests.resolve_plan(grid, spec.name, start=tuple(inst.recipe["start"]),
+                                            goal=tuple(inst.recipe["goal"]), options=options, seed=seed)
             started = time.perf_counter()
-            res = spec.entry(grid, tuple(inst.recipe["start"]), tuple(inst.recipe["goal"]), settings=made, rng=seed)
+            res = requests.plan(request)
             elapsed = time.perf_counter() - started
             cells = grid.cell_of(np.asarray(res.path, dtype=float)).tolist()
             return {"answer": {"path": cells}, "status": res.status, "time_s": elapsed, "error": None}
         scen = build_scenario(inst.recipe)
-        started = time.perf_counter()
         if inst.kind == "assignment":
-            res = spec.entry(scen, at=inst.position(), settings=made, rng=seed)
+            request = requests.resolve_solve(scen, spec.name, at=inst.position(), options=options, seed=seed)
+            started = time.perf_counter()
+            res = requests.solve(request)
             elapsed = time.perf_counter() - started
             answer = None if res.decision is None else {"decision": res.decision.to_json()}
             return {"answer": answer, "status": res.status, "time_s": elapsed, "error": None}
-        from formulations.mission import global_stop
-
-        res = global_stop.solve(scen, assign=spec.name, assign_settings=made, rng=seed)
+        request = resolve_mission(scen, "global", assign=spec.name, assign_options=options, seed=seed)
+        started = time.perf_counter()
+        res = mission.run(request)
         elapsed = time.perf_counter() - started
         decision = None if res.result.decision is None else res.result.decision.to_json()
         answer = {"stop_cell": None if res.stop_cell is None else list(res.stop_cell), "decision": decision}

@@ -24,9 +24,9 @@ import time
 
 import numpy as np
 
-from compare.bench import SOLVED_GAP
-from compare.bench.answers import PATH_PHI, compact_decision, judge_decision
-from compare.bench.instances import Instance, build_scenario, map_grid
+from compare.benchset import SOLVED_GAP
+from compare.benchset.answers import PATH_PHI, compact_decision, judge_decision
+from compare.benchset.instances import Instance, build_scenario, map_grid
 from formulations.assignment import best, exact, percell
 from formulations.assignment.relax import RelaxSettings
 from formulations.core.model import links
@@ -76,8 +76,8 @@ def _assignment(inst: Instance) -> dict:
 def _path(inst: Instance) -> dict:
     grid = map_grid(inst.recipe["map"])
     start, goal = inst.recipe["start"], inst.recipe["goal"]
-    octile = exact_planner.plan(grid, start, goal, settings=exact_planner.ExactSettings(octile=True))
-    opt = exact_planner.plan(grid, start, goal, settings=exact_planner.ExactSettings(phi=PATH_PHI))
+    octile = exact_planner.plan(grid, start, goal, settings=exact_planner.ExactPathSettings(octile=True))
+    opt = exact_planner.plan(grid, start, goal, settings=exact_planner.ExactPathSettings(phi=PATH_PHI))
     bound = euclid.plan(grid, start, goal)
     cells = grid.cell_of(np.asarray(opt.path)).tolist()
     return {
@@ -91,7 +91,7 @@ def _path(inst: Instance) -> dict:
 
 def _mission(inst: Instance) -> dict:
     scen = build_scenario(inst.recipe)
-    res = global_stop.solve(scen, assign="best", rng=CERT_SEED)
+    res = global_stop.solve(scen, assign="best", seed=CERT_SEED)
     gap = relative_gap(res.L, res.lower_bound)
     return {
         "value": float(res.L), "stop_cell": None if res.stop_cell is None else list(res.stop_cell),
@@ -110,5 +110,5 @@ def deep_bound(inst: Instance) -> float:
     if inst.kind == "path":
         grid = map_grid(inst.recipe["map"])
         return float(exact_planner.plan(grid, inst.recipe["start"], inst.recipe["goal"],
-                                        settings=exact_planner.ExactSettings(phi=PATH_PHI)).R)
-    return float(global_stop.solve(build_scenario(inst.recipe), assign="best", rng=CERT_SEED).lower_bound)
+                                        settings=exact_planner.ExactPathSettings(phi=PATH_PHI)).R)
+    return float(global_stop.solve(build_scenario(inst.recipe), assign="best", seed=CERT_SEED).lower_bound)
