@@ -58,12 +58,20 @@ def test_reproduce_exits_1_when_runs_fail(tmp_path):
     assert summary["runs"]["failed"] == summary["runs"]["total"] > 0 and summary["runs"]["done"] == 0
 
 
+def _ctrl_c_as_at_a_terminal():
+    """SIGINT's default action in the child, as a terminal's foreground job has it: a suite
+    started in the background of a non-interactive shell (``pytest ... &``) hands its
+    children SIGINT ignored, and Python then installs no KeyboardInterrupt for it."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_ctrl_c_exits_130(tmp_path):
     """SIGINT to a running `reproduce` (its results store exists, so it is sweeping): exit
     130 and one line, `uavfog: interrupted`."""
     out = tmp_path / "out"
     proc = subprocess.Popen([sys.executable, "-m", "compare", "reproduce", "--tiny", "--jobs", "1", "--out", str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV, cwd=tmp_path)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV, cwd=tmp_path,
+                            preexec_fn=_ctrl_c_as_at_a_terminal)
     try:
         deadline = time.monotonic() + 240
         while not (out / "results.sqlite").exists() and proc.poll() is None and time.monotonic() < deadline:

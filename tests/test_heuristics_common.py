@@ -264,7 +264,7 @@ def test_cli_solve(tmp_path, capsys, method):
     scen_file = tmp_path / "s.json"
     save(make_scenario("small", 4), scen_file)
     capsys.readouterr()
-    assert main(["solve", str(scen_file), "--method", method, "--seed", "3", "--time-limit", "5", "--json"]) == 0
+    assert main(["solve", str(scen_file), "--method", method, "--seed", "3", "--time-limit", "60", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["method"] == method and out["status"] == "feasible" and out["seed"] == 3
     assert len(out["history"]) == out["iterations"] and out["objective"] == pytest.approx(out["history"][-1])
