@@ -133,6 +133,7 @@ def test_a_time_limit_ends_a_run_between_iterations(name):
     iterations, each of them recorded and certified."""
     module, make = METHODS[name]
     scen = make_scenario("small", 2)
+    module.solve(scen, settings=make(termination=Termination(max_iterations=1)), rng=2)  # kernels loaded
     settings = make(termination=Termination(max_iterations=10**6, time_limit=1.0, patience=10**6))
     res = module.solve(scen, settings=settings, rng=2)
     assert res.info["stop_reason"] == "time_limit" and res.status == "time_limit"
