@@ -145,9 +145,11 @@ def test_range_edges_are_accepted_and_beyond_rejected(name):
             rng.check(rng.lo, name)
     else:
         rng.check(rng.lo, name)
-    for bad in (float("inf"), float("nan"), True, "1", None):
+    for bad in (float("inf"), float("nan"), True, "1") + (() if rng.null else (None,)):
         with pytest.raises(sc.InputError):
             rng.check(bad, name)
+    if rng.null:
+        assert rng.check(None, name) is None and rng.text().endswith(f"or null ({rng.null})")
 
 
 def test_any_task_of_md_matches_a_loop_and_stays_linear():

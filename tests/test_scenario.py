@@ -216,7 +216,8 @@ def test_a_file_written_before_the_new_parameters_still_loads(tmp_path):
 
     scen = sc.generate(sc.preset_params("paper"), 2, preset="paper")
     obj = json.loads(sc.dumps(scen))
-    for key in sc.OPTIONAL_PARAMS:
+    assert sc.OMITTED_AT_DEFAULT <= sc.OPTIONAL_PARAMS and not sc.OMITTED_AT_DEFAULT & set(obj["params"])
+    for key in sc.OPTIONAL_PARAMS - sc.OMITTED_AT_DEFAULT:
         del obj["params"][key]
     path = tmp_path / "old.json"
     path.write_text(json.dumps(obj))

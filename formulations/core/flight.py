@@ -14,8 +14,11 @@
 
 The UAV always flies at ``v_max`` (docs/model.md section 6), so ``E_u`` is one number per
 scenario, and the mission's flight term of ``t`` slots is ``eps t E_u``; the mission cost of
-stopping at slot t is ``L(t) = S + eps t E_u`` (``mission_cost``). These are the only
-definitions of the flight energy; the stop searches and the global stop point use them.
+stopping at slot t is ``L(t) = S + eps t E_u`` (``mission_cost``). A stream's epoch
+(docs/model.md section 11) flies ``T`` slots and hovers for the rest of its ``epoch_s``
+seconds (``epoch_energy``): hovering is free under ``paper`` (as in a mission) and costs
+``P(0)`` under ``rotary``. These are the only definitions of the flight energy; the stop
+searches, the global stop point and the streams use them.
 """
 
 from __future__ import annotations
@@ -65,3 +68,26 @@ def flight_energy(params: Params, t):
 def mission_cost(params: Params, S, t):
     """``L(t) = S + eps t E_u``: stopping at slot t with batch cost S there (docs/model.md section 7)."""
     return S + flight_energy(params, t)
+
+
+def epoch_energy(params: Params, slots, epoch_s: float):
+    """Energy (J) of one epoch of a stream that flies ``slots`` slots at ``v_max`` and hovers
+    for the rest of its ``epoch_s`` seconds (docs/model.md section 11): ``slots E_u`` under
+    ``paper`` (hovering is free, as in a mission); ``P(v_max) L slots + P(0) max(epoch_s -
+    L slots, 0)`` under ``rotary`` (a first move out of the start that overruns the epoch
+    hovers for none of it). Vectorized over ``slots``."""
+    p = params
+    t = np.asarray(slots, dtype=float)
+    flying = np.where(t == 0, 0.0, t * slot_energy(p))
+    if p.flight_model == "rotary":
+        flying = flying + propulsion_power(p, 0.0) * np.maximum(epoch_s - p.L * t, 0.0)
+    return float(flying) if flying.ndim == 0 else flying
+
+
+def epoch_flight(params: Params, slots, epoch_s: float):
+    """The weighted flight term of an epoch, ``eps E_fly`` (``epoch_energy``): 0 where ``eps = 0``
+    or the epoch uses no energy, never ``0 * inf``; scalar for a scalar ``slots``."""
+    energy = np.asarray(epoch_energy(params, slots, epoch_s), dtype=float)
+    with np.errstate(invalid="ignore"):
+        out = np.where((params.eps == 0) | (energy == 0), 0.0, params.eps * energy)
+    return float(out) if out.ndim == 0 else out

@@ -124,6 +124,7 @@ class Params:
     rho_air: float = 1.225
     rotor_solidity: float = 0.05
     rotor_area: float = 0.503
+    epoch_s: float | None = None
     phi: float = 2.0
     eps: float = 0.5
 

@@ -21,6 +21,8 @@ MD positions by ``md_layout`` (docs/model.md section 1):
 Files written before ``flight_model``, the rotary constants, ``md_layout``,
 ``cluster_parents`` and ``cluster_sigma`` existed lack those keys; they load with the
 defaults of ``Params`` (``OPTIONAL_PARAMS``), which is what they were generated with.
+``epoch_s`` (a stream's epoch, docs/model.md section 11) is written only when it is set
+(``OMITTED_AT_DEFAULT``), so every file that does not set it keeps its bytes.
 The weight is fixed by ``generate(..., eps=X)``; ``fixed_eps`` merges the two ways a user
 fixes it (``--eps X`` and ``--set eps=X``).
 """
@@ -68,7 +70,8 @@ class Range:
     A number in ``[lo, hi]`` (``lo`` excluded when ``lo_open``), a JSON integer when
     ``integer``, or one of ``choices`` (strings). ``registered``, when set, returns the
     names accepted at run time (``choices`` are then the built-in ones the docs list, and
-    plug-ins add the rest: link models). ``text()`` is the docs' notation.
+    plug-ins add the rest: link models). ``null``, when set, says what a null value (None)
+    means, and then None is accepted too. ``text()`` is the docs' notation.
     """
 
     lo: float | None = None
@@ -77,9 +80,12 @@ class Range:
     integer: bool = False
     choices: tuple[str, ...] = ()
     registered: Callable[[], tuple[str, ...]] | None = None
+    null: str = ""
 
     def check(self, value, where: str):
         """``value`` as the parameter's Python type, or InputError naming ``where`` and the range."""
+        if value is None and self.null:
+            return None
         if self.choices:
             allowed = self.registered() if self.registered else self.choices
             if value not in allowed:
@@ -104,7 +110,8 @@ class Range:
         if self.choices:
             return " | ".join(f"`{c}`" for c in self.choices) + (", or a registered one" if self.registered else "")
         interval = f"{'(' if self.lo_open else '['}{num_text(self.lo)}, {num_text(self.hi)}]"
-        return f"integer in {interval}" if self.integer else interval
+        text = f"integer in {interval}" if self.integer else interval
+        return f"{text}, or null ({self.null})" if self.null else text
 
 
 def num_text(v: float | None) -> str:
@@ -122,7 +129,9 @@ class Param:
     """One row of the parameter table (docs/model.md section 10): the name, its accepted
     range, unit, symbol and meaning; ``note`` a rule beyond the range; ``optional``: a
     scenario file may lack it (it came after the first ``uavfog-scenario/1`` files, which
-    load with its default); ``shown``: the ``paper`` column when it is not the default.
+    load with its default); ``shown``: the ``paper`` column when it is not the default;
+    ``omitted_at_default``: a scenario file leaves the parameter out while it holds its
+    default (so the files of every scenario that does not set it keep their bytes).
     The default itself is the ``Params`` field's (one place; ``tests/test_param_table.py``
     checks that the rows are ``Params``'s fields, in order)."""
 
@@ -134,6 +143,7 @@ class Param:
     note: str = ""
     optional: bool = False
     shown: str = ""
+    omitted_at_default: bool = False
 
 
 _ROTARY = "rotary flight (section 7)"
@@ -197,6 +207,9 @@ PARAMETERS: tuple[Param, ...] = (
     Param("rho_air", Range(lo=0.0, hi=1e3), "kg/m^3", "rho", f"air density, {_ROTARY}", optional=True),
     Param("rotor_solidity", Range(lo=0.0, hi=1e3), "-", "s", f"rotor solidity, {_ROTARY}", optional=True),
     Param("rotor_area", Range(lo=0.0, hi=1e4), "m^2", "A", f"rotor disc area, {_ROTARY}", optional=True),
+    Param("epoch_s", Range(lo=0.0, hi=1e6, lo_open=True, null="one diagonal move at v_max, in whole slots"), "s", "",
+          "length of an epoch of a stream (section 11)", optional=True, omitted_at_default=True,
+          shown="null (one diagonal move: 14.2)"),
     Param("phi", Range(lo=0.0, hi=100.0), "-", "phi", "turn cost of the trajectory value (section 6)"),
     Param("eps", Range(lo=0.0, hi=1e6), "s/J", "eps", "weight of energy of this scenario",
           shown="drawn from [eps_min, eps_max]"),
@@ -206,6 +219,8 @@ PARAMETERS: tuple[Param, ...] = (
 RANGES: dict[str, Range] = {p.name: p.range for p in PARAMETERS}
 #: Parameters a scenario file may lack; a missing one takes the ``Params`` default (module doc).
 OPTIONAL_PARAMS = frozenset(p.name for p in PARAMETERS if p.optional)
+#: Parameters a scenario file leaves out while they hold their ``Params`` default.
+OMITTED_AT_DEFAULT = frozenset(p.name for p in PARAMETERS if p.omitted_at_default)
 #: A task's input and output bits and work (docs/model.md section 2); the caps keep costs finite.
 TASK_RANGES = {"s": _positive(1e15), "o": Range(lo=0.0, hi=1e15), "c": _positive(1e21)}
 #: Pairs (lower, upper) of parameters that must be ordered, lower <= upper.
@@ -259,14 +274,22 @@ def generate(params: Params, seed: int | None, *, preset: str = "custom", grid: 
         raise InputError("grid: every cell is blocked")
     uav_start = _draw_free_point(rng, grid, S / 2)
     mds = _draw_mds(rng, grid, params)
+    task_md, s, o, c = draw_tasks(rng, params)
+    drawn_eps = float(rng.uniform(params.eps_min, params.eps_max))
+    params = params.with_(eps=drawn_eps if eps is None else float(eps))
+    return Scenario(params=params, grid=grid, mds=mds, uav_start=uav_start, task_md=task_md,
+                    s=s, o=o, c=c, preset=preset, seed=seed)
+
+
+def draw_tasks(rng: np.random.Generator, params: Params):
+    """One batch (docs/model.md section 2), in the draw order of the module doc: the task
+    counts ``N_j ~ Poisson(lam)``, then every input ``s``, then every output ``o``; the
+    columns ``task_md, s, o, c`` in batch order, ``c = cycles_per_bit * s``."""
     counts = rng.poisson(params.lam, size=params.K)
     task_md = np.repeat(np.arange(params.K), counts)
     s = rng.exponential(params.s_mean, size=len(task_md))
     o = rng.exponential(params.o_mean, size=len(task_md))
-    drawn_eps = float(rng.uniform(params.eps_min, params.eps_max))
-    params = params.with_(eps=drawn_eps if eps is None else float(eps))
-    return Scenario(params=params, grid=grid, mds=mds, uav_start=uav_start, task_md=task_md,
-                    s=s, o=o, c=params.cycles_per_bit * s, preset=preset, seed=seed)
+    return task_md, s, o, params.cycles_per_bit * s
 
 
 def _draw_free_point(rng: np.random.Generator, grid: Grid, side: float, max_tries: int = 100_000) -> np.ndarray:
@@ -371,13 +394,20 @@ def to_json_dict(scenario: Scenario) -> dict:
         "format": FORMAT,
         "preset": scenario.preset,
         "seed": scenario.seed,
-        "params": {f.name: getattr(scenario.params, f.name) for f in fields(Params)},
+        "params": written_params(scenario.params),
         "obstacles": obstacles.tolist(),
         "mds": scenario.mds.tolist(),
         "uav_start": scenario.uav_start.tolist(),
         "tasks": [{"md": int(j), "s": float(s), "o": float(o), "c": float(c)}
                   for j, s, o, c in zip(scenario.task_md, scenario.s, scenario.o, scenario.c)],
     }
+
+
+def written_params(params: Params) -> dict:
+    """The ``params`` object of a scenario file: every parameter, except those of
+    ``OMITTED_AT_DEFAULT`` while they hold their default."""
+    return {f.name: getattr(params, f.name) for f in fields(Params)
+            if f.name not in OMITTED_AT_DEFAULT or getattr(params, f.name) != f.default}
 
 
 def dumps(scenario: Scenario) -> str:
