@@ -232,6 +232,57 @@ def region_links(scenario: Scenario, free_space: Scenario, lo, hi) -> Links:
                  los=np.ones(scenario.K, dtype=bool))
 
 
+def box_corners(region: Region, a: float) -> tuple[np.ndarray, np.ndarray]:
+    """The corners ``lo, hi`` (m) of the box spanned by the centres of ``region``'s cells."""
+    return (np.array([region.x0, region.y0]) + 0.5) * a, (np.array([region.x1, region.y1]) - 0.5) * a
+
+
+def box_links(scenario: Scenario, region: Region) -> Links:
+    """``region_links`` over ``region``'s box (``box_corners``), the root prices' links."""
+    free_space = replace(scenario, params=scenario.params.with_(link_model="distance"))
+    return region_links(scenario, free_space, *box_corners(region, scenario.grid.cell))
+
+
+class Quadtree:
+    """The regions of a search over the candidate cells ``candidates`` (a bool array of the
+    cells ``[x0, x0 + w) x [y0, y0 + h)`` of the grid, ``origin = (x0, y0)``; region
+    coordinates are the grid's): a box shrunk to its candidates, with ``first`` (the least
+    index ``x * height + y`` of its candidates) and ``T_min`` (the least of ``slots`` over
+    them), and its quadrants."""
+
+    def __init__(self, candidates: np.ndarray, slots: np.ndarray, *, height: int, origin=(0, 0)):
+        self.candidates, self.slots, self.height = candidates, slots, height
+        self.ox, self.oy = int(origin[0]), int(origin[1])
+
+    def root(self) -> Region | None:
+        """The region of every candidate (None when there is none), not bounded yet."""
+        w, h = self.candidates.shape
+        box = self.tight(self.ox, self.ox + w, self.oy, self.oy + h)
+        return None if box is None else Region(*box, bound=-math.inf, level=-1)
+
+    def tight(self, x0, x1, y0, y1):
+        """The box shrunk to its candidates, with ``first`` and ``T_min``; None if it has none."""
+        sub = self.candidates[x0 - self.ox:x1 - self.ox, y0 - self.oy:y1 - self.oy]
+        xs, ys = np.flatnonzero(sub.any(axis=1)), np.flatnonzero(sub.any(axis=0))
+        if len(xs) == 0:
+            return None
+        k = int(np.argmax(sub.ravel()))
+        first = (x0 + k // sub.shape[1]) * self.height + y0 + k % sub.shape[1]
+        T = self.slots[x0 - self.ox:x1 - self.ox, y0 - self.oy:y1 - self.oy][sub]
+        return x0 + int(xs[0]), x0 + int(xs[-1]) + 1, y0 + int(ys[0]), y0 + int(ys[-1]) + 1, first, int(T.min())
+
+    def children(self, r: Region):
+        """The quadrants of ``r`` that hold candidates, shrunk; they inherit its bound."""
+        xm, ym = (r.x0 + r.x1 + 1) // 2, (r.y0 + r.y1 + 1) // 2
+        xs = [(r.x0, xm), (xm, r.x1)] if r.x1 - r.x0 > 1 else [(r.x0, r.x1)]
+        ys = [(r.y0, ym), (ym, r.y1)] if r.y1 - r.y0 > 1 else [(r.y0, r.y1)]
+        for x0, x1 in xs:
+            for y0, y1 in ys:
+                box = self.tight(x0, x1, y0, y1)
+                if box is not None:
+                    yield Region(*box, bound=r.bound, level=-1)
+
+
 class RegionBounder:
     """Lower bounds on S* over a region by kind (module doc), counted in ``counts``."""
 
@@ -243,20 +294,21 @@ class RegionBounder:
         self.learned: list[tuple[float, float]] = []
 
     def link(self, region: Region) -> Links:
-        a = self.scenario.grid.cell
+        """The exact links at a cell's centre; for a larger region ``region_links`` over its box."""
         if region.is_cell:
-            return links(self.scenario, (np.array([region.x0, region.y0]) + 0.5) * a)
-        lo = (np.array([region.x0, region.y0]) + 0.5) * a
-        hi = (np.array([region.x1, region.y1]) - 0.5) * a
-        return region_links(self.scenario, self.free_space, lo, hi)
+            return links(self.scenario, box_corners(region, self.scenario.grid.cell)[0])
+        return region_links(self.scenario, self.free_space, *box_corners(region, self.scenario.grid.cell))
 
     def __call__(self, kind: str, region: Region, enough: float = math.inf) -> float:
-        """A lower bound of kind ``kind`` on S* over ``region``. ``dual`` tries the
+        """A lower bound of kind ``kind`` on S* over ``region`` (``at`` its optimistic links)."""
+        return self.at(kind, self.link(region), enough)
+
+    def at(self, kind: str, link: Links, enough: float = math.inf) -> float:
+        """A lower bound of kind ``kind`` on the optimum at links ``link``. ``dual`` tries the
         multipliers newest first (the incumbent's, the root's, (0, 0)) and stops at the first
         value above ``enough`` (the search discards the region then anyway); it returns the
         largest value it computed, valid at any multipliers."""
         self.counts[kind] += 1
-        link = self.link(region)
         if kind == "cheap":
             return cheap_bound(self.scenario, link, self.settings.n_levels)
         if kind == "relax":
@@ -291,6 +343,10 @@ class RegionBounder:
         else:
             bound = _relaxation(scenario, links(scenario, q), self.deadline).bound
             lam, mu = bound.lam, bound.mu
+        self.learn_prices(lam, mu)
+
+    def learn_prices(self, lam: float, mu: float) -> None:
+        """Try the budget prices ``lam, mu`` first from now on (valid at any prices >= 0)."""
         self.learned = [(lam, mu)] if (lam, mu) != (0.0, 0.0) else []
 
 
@@ -379,48 +435,23 @@ class _Search:
         self.scenario, self.field, self.solve_at, self.settings = scenario, field_, solve_at, settings
         self.clock, self.callback, self.deadline = clock, callback, deadline
         self.height = scenario.grid.height
-        self.candidates = field_.candidates
+        self.tree = Quadtree(field_.candidates, field_.slots, height=self.height)
         self.solved: dict[int, tuple[float, SolveResult, float, float]] = {}  # index -> (L, res, S, lb)
         self.best = (math.inf, math.inf)
         self.lower = math.inf  # least bound of the regions discarded or left
         self.n_regions = 0
         self.pushed = 0  # heap tie-breaker after (ell, first)
         self.heap: list = []
-        root_box = self.tight(0, scenario.grid.width, 0, self.height)
+        root = self.tree.root()
         self.bounder = None
-        if root_box is not None:
-            root = Region(*root_box, bound=-math.inf, level=-1)
+        if root is not None:
             self.bounder = RegionBounder(scenario, settings, self._root_link(root), deadline)
             self.push(self.bounded(root, 0))
 
     def _root_link(self, root: Region) -> Links:
-        a = self.scenario.grid.cell
-        lo = (np.array([root.x0, root.y0]) + 0.5) * a
-        hi = (np.array([root.x1, root.y1]) - 0.5) * a
-        return region_links(self.scenario, replace(self.scenario, params=self.scenario.params.with_(link_model="distance")), lo, hi)
+        return box_links(self.scenario, root)
 
     # -- regions ------------------------------------------------------------------------
-
-    def tight(self, x0, x1, y0, y1):
-        """The box shrunk to its candidates, with ``first`` and ``T_min``; None if it has none."""
-        sub = self.candidates[x0:x1, y0:y1]
-        xs, ys = np.flatnonzero(sub.any(axis=1)), np.flatnonzero(sub.any(axis=0))
-        if len(xs) == 0:
-            return None
-        k = int(np.argmax(sub.ravel()))
-        first = (x0 + k // sub.shape[1]) * self.height + y0 + k % sub.shape[1]
-        T = self.field.slots[x0:x1, y0:y1][sub]
-        return x0 + int(xs[0]), x0 + int(xs[-1]) + 1, y0 + int(ys[0]), y0 + int(ys[-1]) + 1, first, int(T.min())
-
-    def children(self, r: Region):
-        xm, ym = (r.x0 + r.x1 + 1) // 2, (r.y0 + r.y1 + 1) // 2
-        xs = [(r.x0, xm), (xm, r.x1)] if r.x1 - r.x0 > 1 else [(r.x0, r.x1)]
-        ys = [(r.y0, ym), (ym, r.y1)] if r.y1 - r.y0 > 1 else [(r.y0, r.y1)]
-        for x0, x1 in xs:
-            for y0, y1 in ys:
-                box = self.tight(x0, x1, y0, y1)
-                if box is not None:
-                    yield Region(*box, bound=r.bound, level=-1)
 
     def bounded(self, r: Region, level: int) -> Region:
         self.n_regions += level == 0
@@ -481,7 +512,7 @@ class _Search:
                 q = self.scenario.grid.centre(np.array([r.x0, r.y0]))
                 self.solve(r.first, q, r.T_min, r.bound)
             else:
-                for child in self.children(r):
+                for child in self.tree.children(r):
                     self.push(self.bounded(child, 0))
 
     def lower_bound(self) -> float:
