@@ -5,5 +5,6 @@
 - ``formulations.stream.nodes``: the batch cost ``S_h,e(q)`` at (epoch, position) nodes,
   solved once each, in parallel, optionally kept in a store (``Nodes``);
 - ``formulations.stream.hindsight``: the certified hindsight optimum ``J*`` (every batch
-  known in advance) by a lazy shortest-path search in the time-expanded grid.
+  known in advance) by a lazy shortest-path search in the time-expanded grid;
+- ``formulations.stream.policies``: the online policies (the past and the current batch only).
 """
