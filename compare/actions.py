@@ -10,11 +10,14 @@ Each function logs one INFO line saying what it runs (``formulations.core.log``)
 from __future__ import annotations
 
 import math
+from contextlib import ExitStack, contextmanager
 from pathlib import Path
 
 import numpy as np
 
 from compare import options as method_options
+from compare.store import NodeStore, Store
+from compare.sweep import DaskMap, dask_client
 from formulations import registry
 from formulations.core import scenario as scenario_io
 from formulations.core.errors import InputError
@@ -27,7 +30,13 @@ from formulations.core.result import SolveResult
 from formulations.mission import global_stop
 from formulations.mission import run as mission_run
 from formulations.mission import search as stop_search
+from formulations.core.deadline import Deadline
+from formulations.core.jobs import check_jobs
+from formulations.core.result import Stopwatch, make_rng
 from formulations.paths.graph import PathResult, validate_endpoints
+from formulations.stream import hindsight, policies
+from formulations.stream.model import Stream, StreamResult, check_epochs, trajectory_array, trajectory_result
+from formulations.stream.nodes import Nodes
 
 log = get_logger(__name__)
 
@@ -254,3 +263,119 @@ def _in_area(point, name: str, scenario: Scenario) -> np.ndarray:
     if not np.all((q >= 0) & (q < S)):
         raise InputError(f"{name}: point {q.tolist()} outside the area [0, {S:g})^2")
     return q
+
+
+#: How ``stream`` names its two groups of options in errors (the CLI passes its flags).
+STREAM_OPTIONS = ("assign_options", "options")
+#: Where a stream's nodes are solved: joblib processes here, or a Dask cluster.
+BACKENDS = ("local", "dask")
+#: ``stream``'s policies: the online ones and the certified hindsight optimum.
+STREAM_POLICIES = (*policies.POLICIES, "hindsight")
+
+
+def stream(scenario: Scenario, epochs: int | None = None, policy: str | None = None, *, trajectory=None,
+           assign: str = "best", assign_options: dict | None = None, options: dict | None = None, seed=None,
+           jobs: int = 1, time_limit: float | None = None, db: str | Path | None = None, backend: str = "local",
+           scheduler: str | None = None, callback=None, names: tuple[str, str] = STREAM_OPTIONS) -> StreamResult:
+    """A stream of ``epochs`` batches (docs/model.md section 11): the trajectory of an online
+    ``policy``, the certified hindsight optimum (``policy`` ``hindsight``, the default), or
+    the cost of a given ``trajectory`` (one cell per epoch, None for the start), all priced
+    by ``assign`` with one seed at every node. ``options`` set the policy's or the
+    hindsight search's settings; ``db`` keeps the solved nodes (a results store: a rerun
+    resumes); ``jobs`` workers (``backend`` ``local`` or ``dask``); ``time_limit`` (s)
+    bounds the whole call; ``callback(done)`` after every round or epoch."""
+    assign_name, option_name = names
+    trajectory, epochs = stream_horizon(trajectory, epochs, policy)
+    policy = None if trajectory is not None else stream_policy(policy)
+    spec = stream_assign(assign)
+    check_jobs(jobs, "jobs")
+    check_backend(backend)
+    time_limit = check_time_limit(time_limit)
+    flow = Stream(scenario, epochs)
+    settings = stream_settings(policy if trajectory is None else None, options, option_name)
+    assign_settings = method_options.method_settings(spec, assign_options, option=assign_name)
+    if seed is None:
+        gen, _ = make_rng(None)
+        seed = int(gen.integers(2**63 - 1))
+    deadline = Deadline(time_limit)
+    log.info("stream: %s over %d epochs of %s, assignment %s (%s), seed %s, %d workers (%s), time limit %s",
+             "a given trajectory" if trajectory is not None else policy, epochs, scenario.preset, assign,
+             assign_settings, seed, jobs, backend, time_limit)
+    with _node_backends(db, backend, jobs, scheduler) as (store, mapper):
+        nodes = Nodes(flow, assign, settings=assign_settings, seed=seed, jobs=jobs, mapper=mapper, store=store,
+                      deadline=deadline)
+        if trajectory is not None:
+            return _scored(flow, nodes, trajectory)
+        if policy == "hindsight":
+            return hindsight.solve(flow, nodes, settings=settings, deadline=deadline,
+                                   callback=None if callback is None else (lambda search: callback(nodes.n_solved)))
+        return policies.run(flow, nodes, policies.make_policy(policy, settings), deadline=deadline,
+                            callback=None if callback is None else (lambda epoch: callback(epoch + 1)))
+
+
+def stream_horizon(trajectory, epochs, policy) -> tuple[np.ndarray | None, int]:
+    """The trajectory as cells ``(H, 1, 2)`` (or None) and the horizon H: ``epochs``, or the
+    trajectory's length; InputError for neither, a mismatch, or a trajectory with a policy."""
+    if trajectory is None:
+        if epochs is None:
+            raise InputError("epochs: give the number of epochs (or a trajectory)")
+        return None, check_epochs(epochs)
+    if policy is not None:
+        raise InputError("trajectory: a given trajectory is scored as it is; it takes no policy")
+    if not isinstance(trajectory, (list, tuple, np.ndarray)):
+        raise InputError("trajectory: must be a list of one cell [x, y] (or null for the start) per epoch")
+    cells = trajectory_array(trajectory, len(trajectory) if epochs is None else check_epochs(epochs))
+    return cells, len(cells)
+
+
+def stream_policy(policy: str | None) -> str:
+    """``policy`` (None: ``hindsight``) if it is one of ``STREAM_POLICIES``, else InputError."""
+    policy = policy or "hindsight"
+    if policy not in STREAM_POLICIES:
+        raise InputError(f"policy: unknown policy {policy!r} (expected one of {', '.join(STREAM_POLICIES)})")
+    return policy
+
+
+def stream_assign(assign: str) -> registry.MethodSpec:
+    """The registered assignment method pricing a stream's nodes: one that gives a decision."""
+    spec = registry.get("assignment", assign)
+    if "bound_only" in spec.capabilities:
+        raise InputError(f"assign: {assign!r} gives a bound and no decision; use one of "
+                         f"{', '.join(mission_run.usable('assignment'))}")
+    return spec
+
+
+def check_backend(backend: str) -> str:
+    """``local`` (joblib) or ``dask``; InputError otherwise."""
+    if backend not in BACKENDS:
+        raise InputError(f"backend: must be one of {', '.join(BACKENDS)}, got {backend!r}")
+    return backend
+
+
+def stream_settings(policy: str | None, values: dict | None, option: str):
+    """The settings ``--option`` sets: ``HindsightSettings`` (hindsight), ``RecedingSettings``
+    (receding); the other policies and a given trajectory take none."""
+    cls = {"hindsight": hindsight.HindsightSettings, "receding": policies.RecedingSettings}.get(policy)
+    if cls is None:
+        if values:
+            raise InputError(f"{option}: {'a given trajectory' if policy is None else f'policy {policy!r}'} takes no settings")
+        return None
+    return method_options.build(cls, values, option)
+
+
+def _scored(flow: Stream, nodes: Nodes, cells) -> StreamResult:
+    """A given trajectory priced by the model (every node solved)."""
+    clock = Stopwatch()
+    flow.actions(cells)
+    values = nodes.values(list(enumerate(map(tuple, cells[:, 0].tolist()))))
+    return trajectory_result(flow, cells, values, nodes=nodes, policy="given", solve_time_s=clock.elapsed())
+
+
+@contextmanager
+def _node_backends(db, backend: str, jobs: int, scheduler: str | None):
+    """``(store, mapper)`` of a stream's nodes: a ``NodeStore`` on the results store ``db``
+    (None without), and a Dask map for ``backend`` ``dask`` (None: joblib or in-process)."""
+    with ExitStack() as stack:
+        store = NodeStore(stack.enter_context(Store(db))) if db is not None else None
+        mapper = DaskMap(stack.enter_context(dask_client(jobs, scheduler))) if backend == "dask" else None
+        yield store, mapper

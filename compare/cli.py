@@ -37,6 +37,7 @@ COMMANDS = (
     "compare.commands.solve",
     "compare.commands.plan",
     "compare.commands.mission",
+    "compare.commands.stream",
     "compare.commands.reproduce",
     "compare.commands.methods",
     "compare.commands.bench",

@@ -168,3 +168,20 @@ class _transaction:
     def __exit__(self, exc_type, exc, tb):
         self.db.execute("ROLLBACK" if exc_type else "COMMIT")
         return False
+
+
+class NodeStore:
+    """A ``Store`` as the node cache of a stream (``formulations.stream.nodes``): one row of
+    kind ``stream-node`` per solved node, so an interrupted stream resumes without solving
+    its nodes again."""
+
+    KIND = "stream-node"
+
+    def __init__(self, store: Store):
+        self.store = store
+
+    def load(self, keys) -> dict[str, dict]:
+        return {key: row["outputs"] for key, row in self.store.get(keys).items()}
+
+    def save(self, key: str, inputs: dict, outputs: dict) -> None:
+        self.store.add(key, self.KIND, inputs["assign"], inputs, outputs, float(outputs.get("solve_time_s", 0.0)))

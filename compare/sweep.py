@@ -35,6 +35,7 @@ import json
 import sys
 import time
 import traceback
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass
 from functools import lru_cache
 
@@ -390,8 +391,11 @@ def _outcomes(pending: list[Run], specs: tuple, backend: str, jobs: int, schedul
         raise ValueError(f"unknown backend {backend!r} (expected local or dask)")
 
 
-def _dask_outcomes(pending: list[Run], specs: tuple, jobs: int, scheduler: str | None):
-    from dask.distributed import Client, LocalCluster, as_completed
+@contextmanager
+def dask_client(jobs: int, scheduler: str | None):
+    """A ``dask.distributed.Client`` at ``scheduler``, or on a ``LocalCluster`` of ``jobs``
+    single-threaded workers (processes when ``jobs > 1``), closed on exit."""
+    from dask.distributed import Client, LocalCluster
 
     cluster = None
     if scheduler:
@@ -401,13 +405,36 @@ def _dask_outcomes(pending: list[Run], specs: tuple, jobs: int, scheduler: str |
                                dashboard_address=None)
         client = Client(cluster)
     try:
-        futures = client.map(execute_with, [specs] * len(pending), pending, key=[f"uavfog-{r.key}" for r in pending], pure=False)
-        for future in as_completed(futures):
-            yield future.result()
+        yield client
     finally:
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+def _dask_outcomes(pending: list[Run], specs: tuple, jobs: int, scheduler: str | None):
+    from dask.distributed import as_completed
+
+    with dask_client(jobs, scheduler) as client:
+        futures = client.map(execute_with, [specs] * len(pending), pending, key=[f"uavfog-{r.key}" for r in pending], pure=False)
+        for future in as_completed(futures):
+            yield future.result()
+
+
+def _call(function, args):
+    return function(*args)
+
+
+class DaskMap:
+    """``mapper(function, items) -> results`` (in order) on a Dask client: how a stream's
+    nodes are solved on a cluster (``formulations.stream.nodes``); ``client`` from ``dask_client``."""
+
+    def __init__(self, client):
+        self.client = client
+
+    def __call__(self, function, items) -> list:
+        futures = self.client.map(_call, [function] * len(items), list(items), pure=False)
+        return self.client.gather(futures)
 
 
 def comparable(outputs: dict) -> dict:

@@ -25,8 +25,7 @@ def test_one_epoch_of_staying_is_todays_batch_at_the_start():
     stream = Stream(scen, 1)
     assert stream.batch(0) is scen
     nodes = Nodes(stream, "best", seed=0)
-    result = trajectory_result(stream, [START], nodes.values([(0, START)]), policy="stay", assign="best", seed=0,
-                               n_solved=nodes.n_solved, solve_time_s=0.0)
+    result = trajectory_result(stream, [START], nodes.values([(0, START)]), nodes=nodes, policy="stay", solve_time_s=0.0)
     today = slot_solver("best", scen, seed=0)(scen.uav_start)
     assert result.S[0] == today.objective and result.J == today.objective
     assert result.cells[0, 0].tolist() == list(START) and np.array_equal(result.positions[0, 0], scen.uav_start)

@@ -28,11 +28,11 @@ from formulations.core.version import version as _version  # noqa: E402 (after t
 __version__ = _version()
 
 #: The functions of ``uavfog.api``, imported on first use (``import uavfog`` stays instant).
-API = ("scenario", "solve", "plan", "mission", "evaluate", "methods")
+API = ("scenario", "solve", "plan", "mission", "stream", "evaluate", "methods")
 __all__ = ["InstallError", "__version__", *API]
 
 if TYPE_CHECKING:
-    from uavfog.api import evaluate, methods, mission, plan, scenario, solve  # noqa: F401
+    from uavfog.api import evaluate, methods, mission, plan, scenario, solve, stream  # noqa: F401
 
 
 def __getattr__(name: str):

@@ -17,6 +17,7 @@ from formulations.core.result import SolveResult
 from formulations.mission.global_stop import GlobalResult
 from formulations.mission.run import MissionResult
 from formulations.paths.graph import PathResult
+from formulations.stream.model import StreamResult
 
 PathLike = str | os.PathLike
 
@@ -60,6 +61,20 @@ def mission(scen: Scenario | PathLike, method: str | None = "tdo", *, planner: s
     return actions.mission(actions.as_scenario(scen), method, planner=planner, assign=assign, stop=stop, search=search,
                            jobs=jobs, seed=seed, time_limit=time_limit, assign_options=assign_options,
                            planner_options=planner_options, stop_options=stop_options)
+
+
+def stream(scen: Scenario | PathLike, epochs: int | None = None, policy: str | None = None, *, trajectory=None,
+           assign: str = "best", assign_options: dict | None = None, options: dict | None = None,
+           seed: int | None = None, jobs: int = 1, time_limit: float | None = None, db: PathLike | None = None,
+           backend: str = "local", scheduler: str | None = None) -> StreamResult:
+    """A stream of ``epochs`` batches (``uavfog stream``): the certified hindsight optimum
+    (``policy`` None or ``hindsight``), an online policy (``stay``, ``patrol``, ``busiest``,
+    ``greedy``, ``receding``) or a given ``trajectory`` (one cell ``(x, y)`` per epoch, None
+    for the start), every node priced by ``assign`` with one seed; ``db`` keeps the solved
+    nodes (resumable); ``options`` the policy's or the search's settings."""
+    return actions.stream(actions.as_scenario(scen), epochs, policy, trajectory=trajectory, assign=assign,
+                          assign_options=assign_options, options=options, seed=seed, jobs=jobs, time_limit=time_limit,
+                          db=db, backend=backend, scheduler=scheduler)
 
 
 def evaluate(scen: Scenario | PathLike, decision: Decision | SolveResult | dict | PathLike, at=None) -> Evaluation:

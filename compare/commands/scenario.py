@@ -9,6 +9,7 @@ from compare.commands.common import add_json_flag, option, seed_type
 from formulations.core import jsonfile
 from formulations.core import scenario as scenario_io
 from formulations.core.errors import InputError
+from formulations.stream.model import check_epoch, epoch_batch
 
 
 def register(sub) -> None:
@@ -18,6 +19,8 @@ def register(sub) -> None:
     p.add_argument("--eps", type=float, default=None, help="fix the weight eps instead of drawing it (same as --set eps=X)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a parameter (repeatable)")
     p.add_argument("--map", default=None, metavar="FILE.map", help="take the obstacle grid from a Moving AI map")
+    p.add_argument("--epoch", type=int, default=0, metavar="E",
+                   help="write epoch E's batch of the seed's stream (default 0: the seed's own batch)")
     p.add_argument("--out", required=True, help="output file (JSON)")
     add_json_flag(p)
     p.set_defaults(func=run, summarize=summarize)
@@ -29,9 +32,12 @@ def run(args) -> dict:
     with option("--set"):
         overrides = parse_set_option(args.set)
         scenario_io.preset_params(args.preset, overrides)
+    with option("--epoch"):
+        check_epoch(args.epoch)
     scen = actions.make_scenario(args.preset, args.seed, eps=args.eps, overrides=overrides, map_path=args.map)
+    scen = epoch_batch(scen, args.epoch)
     scenario_io.save(scen, args.out)
-    return {"out": args.out, "preset": scen.preset, "seed": scen.seed, "n_tasks": scen.n_tasks,
+    return {"out": args.out, "preset": scen.preset, "seed": scen.seed, "epoch": args.epoch, "n_tasks": scen.n_tasks,
             "K": scen.K, "G": scen.params.G, "n_obstacles": int(scen.grid.blocked.sum()), "eps": scen.params.eps}
 
 
@@ -52,6 +58,7 @@ def parse_set_option(items) -> dict:
 def summarize(obj: dict) -> list[str]:
     return output.rows([
         ("written", obj["out"]), ("preset", obj["preset"]), ("seed", output.number(obj["seed"])),
+        ("epoch", output.number(obj["epoch"]) if obj["epoch"] else None),
         ("tasks", output.number(obj["n_tasks"])), ("MDs (K)", output.number(obj["K"])),
         ("grid", f"{obj['G']} x {obj['G']} cells, {obj['n_obstacles']} blocked"), ("eps", output.number(obj["eps"])),
     ])

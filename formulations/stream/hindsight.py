@@ -359,7 +359,6 @@ def solve(stream: Stream, nodes: Nodes, *, settings: HindsightSettings | None = 
         J, cells = search.graph.shortest(*search.solved_only())
         status, message = "time_limit", "the time limit cut the hindsight search: the best trajectory over the nodes solved by then, lower_bound valid"
     values = nodes.values(list(enumerate(map(tuple, cells.tolist())))) if math.isfinite(J) else None
-    return trajectory_result(stream, path if values is None else cells, values, policy="hindsight", assign=nodes.assign,
-                             seed=nodes.seed, status=status, message=message, lower_bound=float(lower),
-                             n_solved=nodes.n_solved, n_reachable=search.graph.n_reachable, exact=finished,
-                             solve_time_s=clock.elapsed())
+    return trajectory_result(stream, path if values is None else cells, values, nodes=nodes, policy="hindsight",
+                             status=status, message=message, lower_bound=float(lower),
+                             n_reachable=search.graph.n_reachable, exact=finished, solve_time_s=clock.elapsed())

@@ -92,6 +92,13 @@ def epoch_seconds(params: Params) -> float:
     return float(params.epoch_s)
 
 
+def check_epoch(epoch, name: str = "epoch") -> int:
+    """``epoch`` as an int in ``[0, MAX_EPOCHS)``, else InputError naming ``name``."""
+    if isinstance(epoch, bool) or not isinstance(epoch, (int, np.integer)) or not 0 <= epoch < MAX_EPOCHS:
+        raise InputError(f"{name}: must be an integer in [0, {MAX_EPOCHS}), got {epoch!r}")
+    return int(epoch)
+
+
 def check_epochs(epochs, name: str = "epochs") -> int:
     """``epochs`` as an int in ``[1, MAX_EPOCHS]``, else InputError naming ``name``."""
     if isinstance(epochs, bool) or not isinstance(epochs, (int, np.integer)) or not 1 <= epochs <= MAX_EPOCHS:
@@ -230,8 +237,9 @@ class StreamResult(Result):
     the model), ``flight`` (``eps E_fly``), ``n_tasks`` and the node ``statuses``; ``J`` their
     sum (None when a time limit cut the trajectory). ``lower_bound``: proven, no trajectory
     costs less (hindsight only); ``exact``: ``J`` is the least sum of the method's objectives
-    over every trajectory (hindsight only). ``n_solved``: nodes solved; ``n_reachable``:
-    (epoch, position) nodes of the time-expanded grid (hindsight only)."""
+    over every trajectory (hindsight only). ``n_solved``: nodes known (solved or loaded),
+    ``n_loaded``: of them, read from a results store; ``n_reachable``: (epoch, position) nodes
+    of the time-expanded grid (hindsight only)."""
 
     policy: str
     J: float | None
@@ -247,13 +255,14 @@ class StreamResult(Result):
     epoch_s: float
     flight_model: str
     n_solved: int
+    n_loaded: int
     solve_time_s: float
     n_reachable: int | None = None
     exact: bool | None = None
 
     JSON_FIELDS: ClassVar[tuple] = ("policy", "J", "status", "message", "lower_bound", "gap", "exact", "n_epochs",
-                                    "epochs", "assign", "seed", "flight_model", "epoch_s", "n_solved", "n_reachable",
-                                    "solve_time_s")
+                                    "epochs", "assign", "seed", "flight_model", "epoch_s", "n_solved", "n_loaded",
+                                    "n_reachable", "solve_time_s")
 
     @property
     def n_epochs(self) -> int:
@@ -289,11 +298,12 @@ class StreamResult(Result):
         return {"regret": ratio(self.J, other.J), "certified_regret": ratio(self.J, other.lower_bound)}
 
 
-def trajectory_result(stream: Stream, cells, values, *, policy: str, assign: str, seed: int, n_solved: int,
-                      solve_time_s: float, status: str = "feasible", message: str = "", lower_bound=None,
-                      n_reachable=None, exact=None) -> StreamResult:
+def trajectory_result(stream: Stream, cells, values, *, nodes, policy: str, solve_time_s: float,
+                      status: str = "feasible", message: str = "", lower_bound=None, n_reachable=None,
+                      exact=None) -> StreamResult:
     """The ``StreamResult`` of trajectory ``cells`` with node ``values`` (one per epoch, each
-    with ``objective`` and ``status``; None when the nodes are not all known: ``J`` None)."""
+    with ``objective`` and ``status``; None when the nodes are not all known: ``J`` None),
+    priced by ``nodes`` (``formulations.stream.nodes.Nodes``: its method, seed and counts)."""
     cells = trajectory_array(cells, stream.epochs)
     flights, prev = [], START
     for cell, action in zip(map(tuple, cells[:, 0].tolist()), stream.actions(cells)):
@@ -305,6 +315,6 @@ def trajectory_result(stream: Stream, cells, values, *, policy: str, assign: str
         positions=np.stack([stream.position(c) for c in cells[:, 0]])[:, None, :], S=S, flight=np.array(flights),
         n_tasks=np.array([stream.batch(e).n_tasks for e in range(stream.epochs)]),
         statuses=tuple(v.status for v in values) if values is not None else (None,) * stream.epochs,
-        assign=assign, seed=int(seed), epoch_s=stream.epoch_s, flight_model=stream.params.flight_model,
-        n_solved=int(n_solved), solve_time_s=float(solve_time_s), status=status, message=message,
-        n_reachable=n_reachable, exact=exact)
+        assign=nodes.assign, seed=nodes.seed, epoch_s=stream.epoch_s, flight_model=stream.params.flight_model,
+        n_solved=nodes.n_solved, n_loaded=nodes.n_loaded, solve_time_s=float(solve_time_s), status=status,
+        message=message, n_reachable=n_reachable, exact=exact)

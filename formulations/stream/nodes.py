@@ -10,9 +10,9 @@ re-evaluated by the model (``certified_objective``: +inf for an infeasible answe
 
 Missing nodes are solved together: in this process (``jobs = 1``), on ``jobs`` joblib
 processes, or by any ``mapper(function, items) -> results`` (e.g. a Dask client's,
-``compare.sweep.dask_map``), in the order asked, so the values never depend on the
+``compare.sweep.DaskMap``), in the order asked, so the values never depend on the
 workers. A ``store`` (an object with ``load(keys) -> {key: dict}`` and ``save(key,
-inputs, dict)``, e.g. ``compare.stream_store.NodeStore``) keeps solved nodes across runs,
+inputs, dict)``, e.g. ``compare.store.NodeStore``) keeps solved nodes across runs,
 keyed by the SHA-256 of the scenario file, the epoch, the position, the method, its full
 settings and the seed; a solve the time limit cut is not kept.
 """
@@ -35,24 +35,27 @@ from formulations.stream.model import Stream
 @dataclass(frozen=True)
 class NodeValue:
     """One node: the method's ``objective`` (model-certified), its proven ``lower_bound``,
-    its ``status`` and the relaxation's budget prices ``lam``, ``mu`` (nan without them)."""
+    its ``status``, the relaxation's budget prices ``lam``, ``mu`` (nan without them) and the
+    solve's wall time."""
 
     objective: float
     lower_bound: float
     status: str
     lam: float = math.nan
     mu: float = math.nan
+    solve_time_s: float = 0.0
 
     def to_json(self) -> dict:
         return {"objective": self.objective, "lower_bound": self.lower_bound, "status": self.status,
-                "lam": self.lam, "mu": self.mu}
+                "lam": self.lam, "mu": self.mu, "solve_time_s": self.solve_time_s}
 
     @classmethod
     def from_json(cls, obj: dict) -> "NodeValue":
         def number(v, missing):
             return missing if v is None else float(v)
         return cls(objective=number(obj["objective"], math.inf), lower_bound=number(obj["lower_bound"], -math.inf),
-                   status=obj["status"], lam=number(obj["lam"], math.nan), mu=number(obj["mu"], math.nan))
+                   status=obj["status"], lam=number(obj["lam"], math.nan), mu=number(obj["mu"], math.nan),
+                   solve_time_s=number(obj.get("solve_time_s"), 0.0))
 
 
 def solve_node(solve_at: SlotSolver, q) -> NodeValue:
@@ -61,19 +64,22 @@ def solve_node(solve_at: SlotSolver, q) -> NodeValue:
     lb = res.lower_bound if res.lower_bound is not None and math.isfinite(res.lower_bound) else -math.inf
     info = res.info or {}
     return NodeValue(objective=float(certified_objective(solve_at.scenario, res, q)), lower_bound=float(lb),
-                     status=res.status, lam=float(info.get("relax_lam", math.nan)), mu=float(info.get("relax_mu", math.nan)))
+                     status=res.status, lam=float(info.get("relax_lam", math.nan)), mu=float(info.get("relax_mu", math.nan)),
+                     solve_time_s=float(res.solve_time_s))
 
 
 class Nodes:
     """``S_h,e(q)`` of a stream's nodes (module doc). ``values(nodes)`` for a list of
     ``(epoch, cell)`` pairs (``cell`` a position of ``formulations.stream.model``), solving
-    the missing ones; ``n_solved`` counts the nodes known."""
+    the missing ones; ``n_solved`` counts the nodes known, ``n_loaded`` those of them read
+    from the store."""
 
     def __init__(self, stream: Stream, assign: str = "best", *, settings=None, seed: int, jobs: int = 1,
                  mapper=None, store=None, deadline: Deadline = NEVER):
         self.stream, self.assign, self.settings, self.seed = stream, assign, settings, int(seed)
         self.jobs, self.mapper, self.store, self.deadline = jobs, mapper, store, deadline
         self.known: dict[tuple, NodeValue] = {}
+        self.n_loaded = 0
         self._solvers: dict[int, SlotSolver] = {}
         self._identity = None
 
@@ -121,6 +127,7 @@ class Nodes:
         keys = {self.key(n): n for n in missing}
         for key, obj in self.store.load(list(keys)).items():
             self.known[keys[key]] = NodeValue.from_json(obj)
+            self.n_loaded += 1
         return [n for n in missing if n not in self.known]
 
     def key_inputs(self, node: tuple) -> dict:

@@ -246,7 +246,6 @@ def run(stream: Stream, nodes: Nodes, policy, *, callback=None, deadline: Deadli
         pass
     cut = len(cells) < stream.epochs
     cells += [cell] * (stream.epochs - len(cells))
-    return trajectory_result(stream, cells, None if cut else values, policy=policy.name, assign=nodes.assign,
-                             seed=nodes.seed, n_solved=nodes.n_solved, solve_time_s=clock.elapsed(),
-                             status="time_limit" if cut else "feasible",
+    return trajectory_result(stream, cells, None if cut else values, nodes=nodes, policy=policy.name,
+                             solve_time_s=clock.elapsed(), status="time_limit" if cut else "feasible",
                              message="the time limit cut the stream: the trajectory so far, J unknown" if cut else "")
