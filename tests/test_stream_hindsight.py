@@ -79,22 +79,12 @@ def test_hindsight_equals_the_exhaustive_dynamic_programme(seed, model, epochs, 
 
 
 @pytest.mark.slow
-def test_certified_hindsight_equals_the_exhaustive_dynamic_programme():
-    scen = make_scenario("small", 5, G=4, N_o_min=2, N_o_max=2)
-    stream = Stream(scen, 2)
-    result = hindsight.solve(stream, Nodes(stream, "best", seed=0))
-    J = exhaustive(scen, 2, "best")
-    assert result.J == J and result.status == "optimal"
-    assert result.lower_bound <= J <= result.lower_bound * (1 + hindsight.OPTIMALITY_GAP)
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("seed, model", [(5, "rotary"), (6, "paper"), (7, "rotary")])
-def test_certified_hindsight_equals_the_exhaustive_dynamic_programme_on_longer_streams(seed, model):
+@pytest.mark.parametrize("seed, model, epochs", [(5, "paper", 2), (5, "rotary", 3), (6, "paper", 3), (7, "rotary", 3)])
+def test_certified_hindsight_equals_the_exhaustive_dynamic_programme(seed, model, epochs):
     scen = make_scenario("small", seed, G=4, N_o_min=2, N_o_max=2, flight_model=model)
-    stream = Stream(scen, 3)
+    stream = Stream(scen, epochs)
     result = hindsight.solve(stream, Nodes(stream, "best", seed=0))
-    J = exhaustive(scen, 3, "best")
+    J = exhaustive(scen, epochs, "best")
     assert result.J == J and result.status == "optimal"
     assert result.lower_bound <= J <= result.lower_bound * (1 + hindsight.OPTIMALITY_GAP)
 

@@ -65,11 +65,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from formulations.core.deadline import NEVER, Deadline, Expired, check_time_limit
+from formulations.core.deadline import NEVER, Deadline, Expired
 from formulations.core.errors import InputError
 from formulations.core.model import links
 from formulations.core.result import Stopwatch
-from formulations.mission.bounds import BOUNDS
 from formulations.mission.global_stop import GlobalSettings, Quadtree, RegionBounder, box_links
 from formulations.paths.graph import STEPS
 from formulations.stream.model import HOVER, START, Stream, StreamResult, trajectory_result
@@ -84,22 +83,10 @@ FROM_START = 1 + len(STEPS)
 
 
 @dataclass(frozen=True, kw_only=True)
-class HindsightSettings:
-    """``bounds``: the region bounds, tried in this order (module doc); ``n_levels``,
-    ``n_dual_levels``: as ``GlobalSettings``; ``time_limit`` (s): the whole search."""
-
-    bounds: tuple[str, ...] = ("cheap", "dual")
-    n_levels: int = 64
-    n_dual_levels: int = 32
-    time_limit: float | None = None
-
-    def __post_init__(self):
-        if not self.bounds or any(b not in BOUNDS for b in self.bounds):
-            raise InputError(f"bounds must be a non-empty tuple of {BOUNDS}, got {self.bounds!r}")
-        check_time_limit("HindsightSettings", self.time_limit)
-
-    def region_settings(self) -> GlobalSettings:
-        return GlobalSettings(bounds=self.bounds, n_levels=self.n_levels, n_dual_levels=self.n_dual_levels)
+class HindsightSettings(GlobalSettings):
+    """The global stop's region settings (``GlobalSettings``: ``bounds``, tried in this order,
+    ``n_levels``, ``n_dual_levels``), which bound every epoch's nodes here, and
+    ``time_limit`` (s): the whole search."""
 
 
 def shift(values: np.ndarray, dx: int, dy: int, fill) -> np.ndarray:
@@ -206,7 +193,7 @@ class Epoch:
                              height=stream.grid.height, origin=(graph.x0, graph.y0))
         root = self.tree.root()
         root_link = links(self.batch) if root is None else box_links(self.batch, root)
-        self.bounder = RegionBounder(self.batch, settings.region_settings(), root_link, deadline)
+        self.bounder = RegionBounder(self.batch, settings, root_link, deadline)
         self.leaf = np.full(graph.shape, -1, dtype=np.int64)
         self.bound = np.full(graph.shape, np.inf)
         self.regions = []
