@@ -110,3 +110,19 @@ def test_mission(tmp_path):
     assert res["tdo"]["L"] <= res["ca"]["L"] + 1e-9  # the path's end is one of TDO's candidates
     assert "global" in res, proc.stdout  # this uavfog has the global stop
     assert res["global"]["lower_bound"] <= res["global"]["L"] + 1e-9  # its certificate
+
+
+@pytest.mark.slow  # 15 s: ten certified episodes with their hindsight optima
+def test_horizon_baselines_rows_hold_the_certificate(tmp_path):
+    """examples/horizon_baselines.py: every policy under both flight models, each episode's
+    J at least the hindsight optimum, at least its proven lower bound, regrets as defined."""
+    out = tmp_path / "horizon.csv"
+    run_example([EXAMPLES / "horizon_baselines.py", "--epochs", "2", "--held-out", "1", "--out", out], tmp_path)
+    with open(out) as fh:
+        rows = list(csv.DictReader(fh))
+    assert sorted((r["flight_model"], r["policy"]) for r in rows) == sorted(
+        (m, p) for m in ("paper", "rotary") for p in ("stay", "patrol", "busiest", "greedy", "receding"))
+    for r in rows:
+        J, J_star, lb = float(r["J"]), float(r["J_star"]), float(r["lower_bound"])
+        assert lb <= J_star <= J and float(r["regret"]) == pytest.approx(J / J_star - 1, abs=1e-15)
+        assert float(r["certified_regret"]) == pytest.approx(J / lb - 1, abs=1e-15)

@@ -131,9 +131,12 @@ class Nodes:
         return [n for n in missing if n not in self.known]
 
     def key_inputs(self, node: tuple) -> dict:
-        """What a node's value is a function of (module doc)."""
+        """What a node's value is a function of (module doc): the method's full settings,
+        its defaults included."""
         if self._identity is None:
-            settings = self.solver(0).settings
+            settings = self.settings
+            if settings is None and self.solver(0).spec_settings is not None:
+                settings = self.solver(0).spec_settings()
             self._identity = {"scenario_hash": content_hash(self.stream.scenario), "assign": self.assign,
                               "settings": json_value(asdict(settings)) if is_dataclass(settings) else None,
                               "seed": self.seed}

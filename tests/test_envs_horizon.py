@@ -1,0 +1,80 @@
+"""``uavfog/Horizon-v0`` (docs/envs.md): the API checker, one epoch per step with the
+return -J, the certified hindsight optimum in the final info equal to ``uavfog stream``'s,
+and actions outside the space refused."""
+
+import json
+import warnings
+
+import gymnasium
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import uavfog.envs  # noqa: F401  (registers the ids)
+from compare.cli import main
+from formulations.core import scenario as sc
+from formulations.core.errors import InputError
+from formulations.stream.model import HOVER, N_ACTIONS
+from uavfog.envs.horizon import HorizonEnv
+
+SMALL = {"G": 8, "N_o_min": 6, "N_o_max": 6}
+
+
+def test_check_env_passes_without_warnings():
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(gymnasium.make("uavfog/Horizon-v0", epochs=3, overrides=SMALL, assign="ca", certificate=False,
+                                 render_mode="rgb_array").unwrapped)
+    assert [str(w.message) for w in caught] == []
+
+
+def _episode(env, rng, seed):
+    obs, info = env.reset(seed=seed)
+    total, steps = 0.0, 0
+    while True:
+        action = int(rng.choice(np.flatnonzero(env.unwrapped.action_masks())))
+        obs, reward, terminated, truncated, info = env.step(action)
+        total, steps = total + reward, steps + 1
+        assert env.observation_space.contains(obs) and not truncated
+        if terminated:
+            return total, steps, info
+
+
+def test_an_episode_is_one_epoch_per_step_its_return_is_minus_J_and_J_star_is_below():
+    env = gymnasium.make("uavfog/Horizon-v0", epochs=4, overrides=SMALL, flight_model="rotary")
+    rng = np.random.default_rng(0)
+    total, steps, info = _episode(env, rng, 1)
+    assert steps == 4 and total == -info["J"]
+    assert info["lower_bound"] <= info["J_star"] <= info["J"] and info["regret"] >= 0
+    assert info["certified_regret"] >= info["regret"] and info["certificate_status"] == "optimal"
+
+
+def test_J_star_is_what_uavfog_stream_prints_for_the_same_scenario(tmp_path, capsys):
+    env = HorizonEnv(epochs=3, overrides=SMALL, solver_seed=4)
+    env.reset(seed=7)
+    while env.epoch < env.epochs:
+        *_, info = env.step(HOVER)
+    path = tmp_path / "s.json"
+    sc.save(env.stream.scenario, path)
+    assert main(["stream", str(path), "--epochs", "3", "--seed", "4", "--json"]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    assert info["J_star"] == printed["J"] and info["lower_bound"] == printed["lower_bound"]
+    stay = main(["stream", str(path), "--epochs", "3", "--policy", "stay", "--seed", "4", "--json"])
+    assert stay == 0 and info["J"] == json.loads(capsys.readouterr().out)["J"]
+
+
+def test_actions_outside_the_space_raise_and_a_masked_move_hovers():
+    env = HorizonEnv(epochs=3, overrides=SMALL, assign="ca", certificate=False)
+    seed = next(s for s in range(100) if not env.reset(seed=s)[1]["action_mask"].all())
+    env.reset(seed=seed)
+    for bad in (-1, N_ACTIONS, 2.5, True, "1"):
+        with pytest.raises(InputError, match="action"):
+            env.step(bad)
+    masked = int(np.flatnonzero(~env.action_masks())[0])
+    *_, info = env.step(masked)
+    assert info["refused"] and env.cell == (-1, -1) and info["flight"] == env.stream.hover_flight
+    while env.epoch < env.epochs:
+        *_, info = env.step(HOVER)
+    assert "J_star" not in info and "J" in info
+    with pytest.raises(InputError, match="reset"):
+        env.step(HOVER)
