@@ -4,12 +4,14 @@ model's rules alone: its own move rules and reachability, every node solved by t
 method, the model's flight energy of an epoch."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from compare.testing import make_scenario
 from formulations.core import flight
+from formulations.core.grid import grid_from_cells
 from formulations.mission.global_stop import slots_for_length
 from formulations.mission.search import certified_objective
 from formulations.mission.tdo import slot_solver
@@ -106,3 +108,16 @@ def test_a_search_cut_by_its_time_limit_keeps_a_valid_lower_bound():
     cut = hindsight.solve(stream, Nodes(stream, "ca", seed=0), settings=hindsight.HindsightSettings(time_limit=1e-3))
     assert cut.status == "time_limit" and not cut.exact
     assert cut.lower_bound <= full.J and (cut.J is None or cut.J >= full.J)
+
+
+def test_a_walled_in_start_stays():
+    """No move out of the start cell: the only trajectory hovers at q0."""
+    scen = make_scenario("small", 2, G=7, N_o_min=0, N_o_max=0)
+    cx, cy = (int(v) for v in scen.grid.cell_of(scen.uav_start))
+    walls = [(cx + dx, cy + dy) for dx in (-1, 0, 1) for dy in (-1, 0, 1)
+             if (dx, dy) != (0, 0) and 0 <= cx + dx < 7 and 0 <= cy + dy < 7]
+    scen = replace(scen, grid=grid_from_cells(7, 7, np.array(walls), scen.grid.cell))
+    stream = Stream(scen, 3)
+    result = hindsight.solve(stream, Nodes(stream, "ran", seed=0), settings=CHEAP)
+    assert result.n_reachable == 3 and result.cells[:, 0].tolist() == [[-1, -1]] * 3
+    assert result.J == exhaustive(scen, 3, "ran")

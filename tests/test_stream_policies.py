@@ -8,6 +8,7 @@ from compare.testing import make_scenario
 from formulations.mission.search import certified_objective
 from formulations.mission.tdo import slot_solver
 from formulations.paths.exact import octile_distances
+from formulations.core.deadline import Deadline
 from formulations.core.scenario import target_md
 from formulations.stream import hindsight, policies
 from formulations.stream.model import HOVER, START, Stream
@@ -106,3 +107,10 @@ def test_an_unknown_policy_or_a_setting_of_one_without_settings_is_refused():
         policies.make_policy("stay", policies.RecedingSettings())
     with pytest.raises(policies.InputError, match="horizon"):
         policies.RecedingSettings(horizon=0)
+
+
+def test_a_policy_cut_by_its_deadline_reports_the_trajectory_so_far_without_J():
+    stream = _stream(6, "paper", epochs=3)
+    result = policies.run(stream, Nodes(stream, "ran", seed=0), policies.make_policy("greedy"), deadline=Deadline(0.0))
+    assert result.status == "time_limit" and result.J is None
+    assert result.cells[:, 0].tolist() == [list(START)] * 3 and all(s is None for s in result.statuses)
