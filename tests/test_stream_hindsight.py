@@ -11,6 +11,7 @@ import pytest
 
 from compare.testing import make_scenario
 from formulations.core import flight
+from formulations.core.deadline import Deadline
 from formulations.core.grid import grid_from_cells
 from formulations.mission.global_stop import slots_for_length
 from formulations.mission.search import certified_objective
@@ -121,3 +122,25 @@ def test_a_walled_in_start_stays():
     result = hindsight.solve(stream, Nodes(stream, "ran", seed=0), settings=CHEAP)
     assert result.n_reachable == 3 and result.cells[:, 0].tolist() == [[-1, -1]] * 3
     assert result.J == exhaustive(scen, 3, "ran")
+
+
+class Closing(Deadline):
+    """A deadline that has not passed but leaves almost no time: the search must finish."""
+
+    def __init__(self):
+        super().__init__(1e-6)
+
+    def expired(self):
+        return False
+
+    def remaining(self):
+        return 1e-6
+
+
+def test_a_search_about_to_be_cut_solves_its_optimistic_path_for_an_answer():
+    scen = make_scenario("small", 9, G=8, N_o_min=6, N_o_max=6)
+    stream = Stream(scen, 6)
+    full = hindsight.solve(stream, Nodes(stream, "ran", seed=0), settings=CHEAP)
+    cut = hindsight.solve(stream, Nodes(stream, "ran", seed=0), settings=CHEAP, deadline=Closing())
+    assert cut.status == "time_limit" and cut.J is not None and not cut.exact
+    assert cut.lower_bound <= full.J <= cut.J and cut.n_solved <= stream.epochs + 1

@@ -53,9 +53,11 @@ Determinism. A round's nodes are the DP's (ties broken in a fixed order: hover, 
 the trajectory, ``J*``, ``lower_bound`` and the nodes solved are the same for any number of
 workers.
 
-Time limit. The search stops at the deadline (a solve it cuts raises ``Expired``): the
-answer is then the least-cost path over the solved nodes alone (``J`` None when none spans
-the horizon), with the valid ``lower_bound`` and status ``time_limit``.
+Time limit. The search stops at the deadline (a solve it cuts raises ``Expired``). Once the
+time left would only just hold the solves of the optimistic path's unsolved nodes (twice
+their expected time, ``must_finish``), it solves them at once and stops. The answer is then
+the least-cost path over the solved nodes alone (that path, or a better one; ``J`` None when
+none spans the horizon), with the valid ``lower_bound`` and status ``time_limit``.
 """
 
 from __future__ import annotations
@@ -78,6 +80,11 @@ from formulations.stream.nodes import Nodes
 OPTIMALITY_GAP = 1e-3
 #: Largest ``H x`` (cells within H moves of the start) the search holds (four float arrays).
 MAX_NODES = 10_000_000
+#: Under a deadline, the optimistic path's nodes are all solved once the time left is below
+#: this many times their expected solve time (``Search.must_finish``); the expected time of
+#: a solve before any was timed.
+FINISH_SAFETY = 2.0
+FIRST_SOLVE_S = 1.0
 #: DP predecessor codes: 0 hover, 1 + k a move along ``STEPS[k]``, 9 + k that move out of ``START``.
 FROM_START = 1 + len(STEPS)
 
@@ -283,7 +290,9 @@ class Search:
 
     def run(self, callback=None) -> tuple[np.ndarray, bool]:
         """Rounds until the optimistic path is solved (True) or the deadline (False), and the
-        last optimistic path."""
+        last optimistic path. When what is left of the deadline would only just hold the
+        solves of the optimistic path's unsolved nodes (``must_finish``), they are solved at
+        once, so a cut search still has a trajectory to answer."""
         while True:
             _, path = self.graph.shortest(*self.optimistic())
             if self.deadline.expired():
@@ -291,14 +300,28 @@ class Search:
             todo = [(e, tuple(c)) for e, c in enumerate(path.tolist()) if not self.is_solved(e, tuple(c))]
             if not todo:
                 return path, True
-            unsolvable = [(e, c) for e, c in todo if not self.refine(e, c)]
+            finish = self.must_finish(len(todo))
+            unsolvable = todo if finish else [(e, c) for e, c in todo if not self.refine(e, c)]
             try:
                 self.solve(unsolvable)
             except Expired:
                 return path, False
+            if finish:
+                return path, False
             self.rounds += 1
             if callback is not None:
                 callback(self)
+
+    def must_finish(self, n_unsolved: int) -> bool:
+        """Whether the deadline leaves less than ``FINISH_SAFETY`` times the time ``n_unsolved``
+        solves take on the workers (at the median wall time of the nodes solved so far,
+        ``FIRST_SOLVE_S`` before any)."""
+        left = self.deadline.remaining()
+        if left is None:
+            return False
+        times = [v.solve_time_s for v in self.nodes.known.values()]
+        per_node = float(np.median(times)) if times else FIRST_SOLVE_S
+        return left < FINISH_SAFETY * math.ceil(n_unsolved / max(self.nodes.jobs, 1)) * per_node
 
     def is_solved(self, epoch: int, cell) -> bool:
         if cell == START:
