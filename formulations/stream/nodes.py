@@ -22,6 +22,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import time
 from dataclasses import asdict, dataclass, is_dataclass
 
 from formulations.core.deadline import NEVER, Deadline
@@ -35,8 +36,8 @@ from formulations.stream.model import Stream
 @dataclass(frozen=True)
 class NodeValue:
     """One node: the method's ``objective`` (model-certified), its proven ``lower_bound``,
-    its ``status``, the relaxation's budget prices ``lam``, ``mu`` (nan without them) and the
-    solve's wall time."""
+    its ``status``, the relaxation's budget prices ``lam``, ``mu`` (nan without them), and the
+    solve's wall and CPU seconds (of the process that solved it)."""
 
     objective: float
     lower_bound: float
@@ -44,10 +45,11 @@ class NodeValue:
     lam: float = math.nan
     mu: float = math.nan
     solve_time_s: float = 0.0
+    cpu_s: float = 0.0
 
     def to_json(self) -> dict:
         return {"objective": self.objective, "lower_bound": self.lower_bound, "status": self.status,
-                "lam": self.lam, "mu": self.mu, "solve_time_s": self.solve_time_s}
+                "lam": self.lam, "mu": self.mu, "solve_time_s": self.solve_time_s, "cpu_s": self.cpu_s}
 
     @classmethod
     def from_json(cls, obj: dict) -> "NodeValue":
@@ -55,17 +57,18 @@ class NodeValue:
             return missing if v is None else float(v)
         return cls(objective=number(obj["objective"], math.inf), lower_bound=number(obj["lower_bound"], -math.inf),
                    status=obj["status"], lam=number(obj["lam"], math.nan), mu=number(obj["mu"], math.nan),
-                   solve_time_s=number(obj.get("solve_time_s"), 0.0))
+                   solve_time_s=number(obj.get("solve_time_s"), 0.0), cpu_s=number(obj.get("cpu_s"), 0.0))
 
 
 def solve_node(solve_at: SlotSolver, q) -> NodeValue:
     """One node (module doc); picklable for worker processes."""
+    cpu = time.process_time()
     res = solve_at(q)
     lb = res.lower_bound if res.lower_bound is not None and math.isfinite(res.lower_bound) else -math.inf
     info = res.info or {}
     return NodeValue(objective=float(certified_objective(solve_at.scenario, res, q)), lower_bound=float(lb),
                      status=res.status, lam=float(info.get("relax_lam", math.nan)), mu=float(info.get("relax_mu", math.nan)),
-                     solve_time_s=float(res.solve_time_s))
+                     solve_time_s=float(res.solve_time_s), cpu_s=time.process_time() - cpu)
 
 
 class Nodes:
