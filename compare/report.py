@@ -173,6 +173,7 @@ def build_summary(results: dict, *, profile, stats, wall_time_s: float, db: str,
         "mass": _section(results, "mass", tables.pop("mass", None)),
         "channels": _section(results, "channels", tables.pop("channels", None)),
         "global": _section(results, "global", tables.pop("global", None)),
+        "stream": _section(results, "stream", tables.pop("stream", None)),
         "gap": {"available": "gap" in tables, "by_method": tables.pop("gap", {}),
                 "lower_bound_source": tables.pop("lower_bound_source", None)},
         "invariants": invariants,
@@ -242,6 +243,7 @@ def markdown(summary: dict) -> str:
                    "inside its path."), ""]
     lines += _stops_section(summary["claims"]) + _mass_section(summary["mass"]) + _channels_section(summary["channels"])
     lines += _global_section(summary.get("global", {"available": False, "reason": "not run"}))
+    lines += _stream_section(summary.get("stream", {"available": False, "reason": "not run"}))
     lines += ["", "## Gap to the certified lower bound (ours)", ""]
     gap = summary["gap"]
     if not gap["available"]:
@@ -389,6 +391,37 @@ def _global_section(g: dict) -> list[str]:
     bad = g["lb_above_L"]
     lines += ["", f"- certified lower bound <= L_glob: {'holds in every run' if not bad else f'VIOLATED in {len(bad)} runs: {bad[:5]}'}", ""]
     return lines
+
+
+def _stream_section(st: dict) -> list[str]:
+    """Where moving pays in a stream: staying's regret and the best online policy's, per flight model."""
+    lines = ["## A stream of batches: where moving pays (ours, docs/model.md section 11)", ""]
+    if not st["available"]:
+        return lines + [f"Not available: {st.get('reason')}", ""]
+    sentences = []
+    for model, v in st["by_flight_model"].items():
+        stay, best = v["regret"]["stay"], v["best_policy"]
+        text = (f"Under {model} flight (H = {v['epochs']}, {v['runs']} `{st['preset']}` scenario"
+                f"{'s' if v['runs'] != 1 else ''}), moving pays {_pct4(stay['mean'])}: what staying at the start "
+                f"costs over the certified hindsight optimum J* (mean; max {_pct4(stay['max'])})")
+        if best is not None:
+            b = v["regret"][best]
+            text += f", and the best online policy, {best}, {_pct4(b['mean'])} (max {_pct4(b['max'])})"
+        gap = v["bound_gap"]
+        text += (f"; every J* is within {_pct4(gap['max'])} of its proven lower bound"
+                 + ("" if v["certified"] else " (not all certified to 1e-3)") + ".")
+        sentences.append(text)
+    lines += [" ".join(sentences), "", "| flight | policy | mean regret | max regret |", "|---|---|---|---|"]
+    for model, v in st["by_flight_model"].items():
+        for policy, s in v["regret"].items():
+            if s.get("n"):
+                lines.append(f"| {model} | {policy} | {_pct4(s['mean'])} | {_pct4(s['max'])} |")
+    return lines + [""]
+
+
+def _pct4(v) -> str:
+    """A fraction as a percentage with 4 significant digits (regrets span 1e-9 to 1e-1)."""
+    return "-" if v is None or not math.isfinite(v) else f"{100 * v:.4g} %"
 
 
 def _inv(v) -> str:

@@ -2,7 +2,9 @@
 
 A ``Run`` is one call of one method of the registry (``formulations.registry``): ``solve``
 (an assignment method at a UAV position), ``plan`` (a trajectory planner from the UAV start
-to the target MD) or ``mission`` (``formulations.mission.run.run``).
+to the target MD), ``mission`` (``formulations.mission.run.run``) or ``stream`` (a stream of
+``where["epochs"]`` batches priced by an assignment method: its certified hindsight optimum
+and every online policy, on one set of node solves; docs/model.md section 11).
 Its key is the SHA-256 of the canonical JSON of its inputs: the hash of the scenario file
 bytes (``formulations.core.scenario.dumps``), the method, its full settings (every field of
 the method's settings dataclass, defaults included), the position or mission options and
@@ -52,8 +54,11 @@ from formulations.core.model import Scenario
 from formulations.mission import global_stop, tdo
 from formulations.mission import run as mission
 from formulations.core.result import json_value
+from formulations.stream import hindsight, policies
+from formulations.stream.model import Stream
+from formulations.stream.nodes import Nodes
 
-KINDS = ("solve", "plan", "mission")
+KINDS = ("solve", "plan", "mission", "stream")
 #: How a mission run stops (``where["stop"]``): the stop kinds of ``formulations.mission.run``.
 STOPS = mission.STOPS
 #: Output fields that measure wall time: excluded when comparing two sweeps' rows.
@@ -135,7 +140,10 @@ def full_settings(kind: str, method: str, where: dict, values: dict) -> dict:
     """Every settings field (defaults included) as JSON; a mission has three parts:
     ``{"assign": <method's settings>, "search": TdoSettings, "planner": <planner's settings or {}>}``,
     a ``global`` mission two: ``{"assign": ..., "global": GlobalSettings}`` (it plans its own
-    grid path)."""
+    grid path); a stream ``{"assign": ..., "hindsight": HindsightSettings}``."""
+    if kind == "stream":
+        return {"assign": full_settings("solve", method, {}, values.get("assign", {})),
+                "hindsight": _plain(asdict(build_settings(hindsight.HindsightSettings, values.get("hindsight", {}))))}
     if kind != "mission":
         settings = method_settings(kind, method, values)
         return {} if settings is None else _plain(asdict(settings))
@@ -234,7 +242,7 @@ def used_specs(runs) -> tuple[registry.MethodSpec, ...]:
     the missions' ``method``) and planners (``plan`` and the missions' ``planner``)."""
     names = {}
     for run in runs:
-        kind = "assignment" if run.kind == "mission" else REGISTRY_KIND[run.kind]
+        kind = "assignment" if run.kind in ("mission", "stream") else REGISTRY_KIND[run.kind]
         names[(kind, run.method)] = None
         planner = run.where.get("planner", "straight") if run.kind == "mission" else "straight"
         if planner != "straight":
@@ -267,6 +275,8 @@ def _execute(run: Run) -> dict:
     seed = run_seed(run.root, run.key)
     if run.kind == "mission":
         return _mission(run, scen, seed)
+    if run.kind == "stream":
+        return _stream(run, scen, seed)
     module = method_module(run.kind, run.method)
     settings = method_settings(run.kind, run.method, run.settings)
     if run.kind == "solve":
@@ -311,6 +321,25 @@ def _mission(run: Run, scen: Scenario, seed: int) -> dict:
     result = mission.run(scen, spec, settings=settings, assign_settings=method_settings("solve", run.method, run.settings["assign"]),
                          planner_settings=planner_settings, rng=seed)
     return json_value(result.to_json())
+
+
+def _stream(run: Run, scen: Scenario, seed: int) -> dict:
+    """A stream of ``run.where["epochs"]`` batches priced by ``run.method`` with the run's seed
+    at every node (docs/model.md section 11): the hindsight optimum (``J``, ``lower_bound``,
+    ``status``, ``exact``, nodes solved and reachable) under ``"hindsight"``, and each
+    online policy's ``J`` under its name, all from one ``Nodes`` (so the policies and the
+    optimum price every node alike)."""
+    flow = Stream(scen, int(run.where["epochs"]))
+    nodes = Nodes(flow, run.method, settings=method_settings("solve", run.method, run.settings["assign"]), seed=seed)
+    best = hindsight.solve(flow, nodes, settings=build_settings(hindsight.HindsightSettings, run.settings["hindsight"]))
+    out = {"epochs": flow.epochs, "hindsight": {k: best.to_json()[k] for k in STREAM_FIELDS}}
+    for name in policies.POLICIES:
+        out[name] = {"J": policies.run(flow, nodes, policies.make_policy(name)).J}
+    return json_value(out)
+
+
+#: The hindsight keys a stream row keeps (docs/interface.md "stream").
+STREAM_FIELDS = ("J", "lower_bound", "status", "exact", "n_solved", "n_reachable")
 
 
 # ---------------------------------------------------------------------------------------

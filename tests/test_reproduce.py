@@ -385,3 +385,20 @@ def test_no_issue_numbers_in_what_a_user_reads(tiny):
     texts = [(out / "report.md").read_text(), (ROOT / "docs" / "interface.md").read_text()]
     texts += [p.read_text() for p in (ROOT / "compare" / "figures").glob("*.py")]
     assert not any(re.search(r"\bissues? \d+", t) for t in texts)
+
+
+def test_stream_figure_rows_hold_the_certificate(tiny):
+    """fig_stream: every policy's J at least the hindsight optimum J*, J* at least its proven
+    lower bound, both flight models and every horizon of the profile, and the report's sentence."""
+    out, summary = tiny
+    with open(out / "fig_stream.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    profile = PROFILES["tiny"]
+    assert {(r["flight_model"], int(r["epochs"])) for r in rows} == {
+        (m, H) for m in ("paper", "rotary") for H in profile.stream_epochs}
+    for r in rows:
+        J, J_star, lb = float(r["J"]), float(r["J_star"]), float(r["lower_bound"])
+        assert lb <= J_star <= J and float(r["regret"]) == pytest.approx(J / J_star - 1, abs=1e-15)
+    stream = summary["stream"]
+    assert stream["available"] and set(stream["by_flight_model"]) == {"paper", "rotary"}
+    assert "moving pays" in (out / "report.md").read_text()

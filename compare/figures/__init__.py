@@ -28,7 +28,8 @@ from formulations.core.errors import InputError
 
 #: Figure modules, in the paper's order, then ours.
 FIGURES = ("fig3_convergence", "fig4_assignment", "fig5_channels", "fig6_consumption",
-           "fig7_trajectory", "fig8_reduction", "fig_gap", "fig_scale", "fig_mass", "fig_channel_regime", "fig_global")
+           "fig7_trajectory", "fig8_reduction", "fig_gap", "fig_scale", "fig_mass", "fig_channel_regime", "fig_global",
+           "fig_stream")
 
 #: docs/model.md section 7: M-dependent claims are also reported at M times these factors.
 M_FACTORS = (0.1, 0.3, 1.0, 3.0, 10.0)
@@ -47,7 +48,9 @@ class Profile:
     (``fig_mass``: M sweep, flight model, MD layout, link model); ``channel_runs``:
     scenarios per (N_c, R_comm) cell of the channel regime (``fig_channel_regime``);
     ``global_runs``: scenarios per MD layout on which every mission is compared with the
-    global stop (``fig_global``), ``global_lattice``: the S*(q) field figure's lattice side.
+    global stop (``fig_global``), ``global_lattice``: the S*(q) field figure's lattice side;
+    ``stream_runs``: scenarios per flight model of the stream figure (``fig_stream``), on
+    the preset ``stream_preset`` with the horizons ``stream_epochs``.
     """
 
     name: str
@@ -59,6 +62,9 @@ class Profile:
     channel_runs: int
     global_runs: int
     global_lattice: int
+    stream_runs: int
+    stream_preset: str
+    stream_epochs: tuple[int, ...]
     settings: dict = field(default_factory=dict)
 
     def budget(self, kind: str, method: str) -> dict:
@@ -77,12 +83,18 @@ _OMPL = {"max_iterations": 20000, "time_limit": 60.0}
 #: and ``tiny`` (the test suite's end-to-end run) with 10 m slots.
 #: ``quick`` keeps 2 scenarios per regime variant and per channel cell: a TDO/ACO mission
 #: costs 10-200 s on 2 loaded cores and an exact solve at R_comm = 8000 up to ~40 s; and 2
-#: scenarios per MD layout against the global stop (~20-60 s each) with a 6 x 6 field lattice.
+#: scenarios per MD layout against the global stop (~20-60 s each) with a 6 x 6 field lattice;
+#: its streams are ``small`` scenarios (a ``best`` node solve there takes ~0.2 s, ~1 s on
+#: ``paper``, and a greedy policy solves up to 9 nodes per epoch), 1 per flight model at
+#: H = 1, 3 and 10: 6 runs, 54 s of CPU with the imports of the 3 processes (``reproduce
+#: --quick --only stream --jobs 2``, 2026-12-22: 130 s of wall time at a load of 5-7).
 #: ``full``: 50 scenarios per point of the paper's figures (as the paper), 10 per regime
 #: variant and MD layout, 20 per channel cell, the paper's own budgets (CA: 40 particles,
-#: 100 iterations) in every mission; within the 60-minute budget on 2 cores.
+#: 100 iterations) in every mission, 2 ``paper`` streams per flight model up to H = 30;
+#: within the 60-minute budget on 2 cores.
 PROFILES = {
-    "tiny": Profile(name="tiny", runs=2, preset="small", slots=3, mission_L=1.0, sensitivity_runs=1, channel_runs=1, global_runs=1, global_lattice=3, settings={
+    "tiny": Profile(name="tiny", runs=2, preset="small", slots=3, mission_L=1.0, sensitivity_runs=1, channel_runs=1, global_runs=1, global_lattice=3,
+                    stream_runs=1, stream_preset="small", stream_epochs=(1, 2), settings={
         "solve:pso": _swarm(8, 8), "solve:ca": _swarm(8, 8),
         "solve:ga": {"pop_size": 8, "max_iterations": 8},
         "plan:aco": {"n_ants": 4, "max_iterations": 5}, "plan:ompl": {"max_iterations": 2000, "time_limit": 30.0},
@@ -90,12 +102,14 @@ PROFILES = {
         "mission:pso": {"assign": _swarm(8, 8)},
         "mission:ga": {"assign": {"pop_size": 8, "max_iterations": 8}},
     }),
-    "quick": Profile(name="quick", runs=10, preset="paper", slots=6, mission_L=5.0, sensitivity_runs=2, channel_runs=2, global_runs=2, global_lattice=6, settings={
+    "quick": Profile(name="quick", runs=10, preset="paper", slots=6, mission_L=5.0, sensitivity_runs=2, channel_runs=2, global_runs=2, global_lattice=6,
+                     stream_runs=1, stream_preset="small", stream_epochs=(1, 3, 10), settings={
         "plan:aco": {"max_iterations": 50}, "plan:ompl": _OMPL,
         "mission:ca": {"assign": _swarm(20, 30), "planner": {"max_iterations": 50}},
         "mission:pso": {"assign": _swarm(20, 30)},
     }),
-    "full": Profile(name="full", runs=50, preset="paper", slots=11, mission_L=5.0, sensitivity_runs=10, channel_runs=20, global_runs=10, global_lattice=12, settings={
+    "full": Profile(name="full", runs=50, preset="paper", slots=11, mission_L=5.0, sensitivity_runs=10, channel_runs=20, global_runs=10, global_lattice=12,
+                    stream_runs=2, stream_preset="paper", stream_epochs=(1, 3, 10, 30), settings={
         "plan:ompl": _OMPL,
     }),
 }
@@ -131,7 +145,7 @@ class Context:
         least one is."""
         if self.methods is None:
             return None
-        used = tuple(dict.fromkeys(run.method for run in plan.runs() if run.kind in ("solve", "mission")))
+        used = tuple(dict.fromkeys(run.method for run in plan.runs() if run.kind in ("solve", "mission", "stream")))
         chosen = set(self.methods) | set(self.extra_methods)
         left_out = [m for m in used if m not in chosen]
         if len(left_out) == len(used):
@@ -139,7 +153,8 @@ class Context:
         return f"skipped: also needs {', '.join(left_out)}, not in --methods" if left_out else None
 
     def user_settings(self, kind: str, method: str, where: dict | None) -> dict:
-        """The ``--option`` settings of a run: its method's (a mission: ``assign`` and ``planner``)."""
+        """The ``--option`` settings of a run: its method's (a mission: ``assign`` and ``planner``;
+        a stream: ``assign``)."""
         where = where or {}
         if kind == "solve":
             return self.options.get(("assignment", method), {})
@@ -151,10 +166,11 @@ class Context:
             out["planner"] = self.options.get(("planner", planner), {})
         return {k: v for k, v in out.items() if v}
 
-    def spec(self, r: int, **overrides) -> ScenarioSpec:
-        """Scenario r: seed from the r-th ``SeedSequence(root).spawn`` child."""
+    def spec(self, r: int, *, preset: str | None = None, **overrides) -> ScenarioSpec:
+        """Scenario r of ``preset`` (default the profile's): seed from the r-th
+        ``SeedSequence(root).spawn`` child."""
         child = np.random.SeedSequence(self.root, spawn_key=(r,))
-        return scenario_spec(self.profile.preset, int(child.generate_state(1)[0]), **overrides)
+        return scenario_spec(preset or self.profile.preset, int(child.generate_state(1)[0]), **overrides)
 
     def mission_spec(self, r: int, **overrides) -> ScenarioSpec:
         """Scenario r for a mission run: ``spec`` with the profile's slot length ``mission_L``."""
