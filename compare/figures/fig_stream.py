@@ -118,11 +118,9 @@ def summarize(table: list[dict]) -> dict:
 
 
 def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
-    if plan.missing:
-        return not_available(NAME, TITLE, plan.missing)
     table = regrets(plan, rows)
-    if not table:
-        return FigureResult(name=NAME, title=TITLE, status="no stream rows", notes=["no stream rows"])
+    if plan.missing or not table:
+        return not_available(NAME, TITLE, plan.missing or {"no stream rows"})
     header = ["run", "flight_model", "epochs", "policy", "J", "J_star", "lower_bound", "regret", "certified_regret",
               "bound_gap", "status"]
     csv_name = write_csv(out / "fig_stream.csv", header, [[r[k] for k in header] for r in table])
