@@ -28,6 +28,7 @@ import statistics
 import time
 
 from formulations.core.scenario import generate, preset_params
+from formulations.core.termination import Termination
 from formulations.stream import hindsight
 from formulations.stream.model import Stream
 from formulations.stream.nodes import Nodes
@@ -41,7 +42,7 @@ def run(seed: int, epochs: int, jobs: int, flight_model: str, time_limit: float 
     stream = Stream(scen, epochs)
     nodes = Nodes(stream, "best", seed=0, jobs=jobs)
     cpu, wall = time.process_time(), time.perf_counter()
-    res = hindsight.solve(stream, nodes, settings=hindsight.HindsightSettings(time_limit=time_limit))
+    res = hindsight.solve(stream, nodes, settings=hindsight.HindsightSettings(termination=Termination(time_limit=time_limit)))
     wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
     node_cpu = statistics.median(v.cpu_s for v in nodes.known.values())
     cpu += sum(v.cpu_s for v in nodes.known.values()) if jobs > 1 else 0.0
@@ -78,7 +79,7 @@ def main(argv=None) -> int:
               f"(load {os.getloadavg()[0]:.1f})")
         rows = [run(int(s), args.epochs, args.jobs, args.flight_model, None) for s in args.seeds.split(",")]
         table(rows)
-        certified = sum(r["res"].gap is not None and r["res"].gap <= hindsight.OPTIMALITY_GAP for r in rows)
+        certified = sum(r["res"].gap is not None and r["res"].status == "optimal" for r in rows)
         median = statistics.median(r["wall"] for r in rows)
         cpu = statistics.median(r["cpu"] for r in rows)
         print(f"\nmedian {median:.1f} s wall (target <= {TARGET_S:.0f} s: {median / TARGET_S:.2f} of it), {cpu:.1f} s CPU "

@@ -1,6 +1,7 @@
 """``uavfog/Horizon-v0`` (docs/envs.md): the API checker, one epoch per step with the
 return -J, the certified hindsight optimum in the final info equal to ``uavfog stream``'s,
-and actions outside the space refused."""
+actions outside the space refused and bound-only methods refused (the rules every
+environment follows are also tested for every registered id in tests/test_env_rules.py)."""
 
 import json
 import warnings
@@ -12,6 +13,7 @@ from gymnasium.utils.env_checker import check_env
 
 import uavfog.envs  # noqa: F401  (registers the ids)
 from compare.cli import main
+from formulations import registry
 from formulations.core import scenario as sc
 from formulations.core.errors import InputError
 from formulations.stream.model import HOVER, N_ACTIONS
@@ -67,8 +69,8 @@ def test_actions_outside_the_space_raise_and_a_masked_move_hovers():
     env = HorizonEnv(epochs=3, overrides=SMALL, assign="ca", certificate=False)
     seed = next(s for s in range(100) if not env.reset(seed=s)[1]["action_mask"].all())
     env.reset(seed=seed)
-    for bad in (-1, N_ACTIONS, 2.5, True, "1"):
-        with pytest.raises(InputError, match="action"):
+    for bad in (-1, N_ACTIONS, 2.5, True, "1", np.array([0])):
+        with pytest.raises(InputError, match="not in the action space"):
             env.step(bad)
     masked = int(np.flatnonzero(~env.action_masks())[0])
     *_, info = env.step(masked)
@@ -78,3 +80,23 @@ def test_actions_outside_the_space_raise_and_a_masked_move_hovers():
     assert "J_star" not in info and "J" in info
     with pytest.raises(InputError, match="reset"):
         env.step(HOVER)
+
+
+def test_bound_only_methods_cannot_serve_the_batches():
+    bound_only = [n for n in registry.names("assignment") if "bound_only" in registry.get("assignment", n).capabilities]
+    assert bound_only
+    for name in bound_only:
+        for make in (lambda: HorizonEnv(assign=name), lambda: gymnasium.make("uavfog/Horizon-v0", assign=name)):
+            with pytest.raises(InputError, match=f"assign: '{name}' returns a bound, not a decision") as caught:
+                make()
+            assert "\n" not in str(caught.value)
+
+
+def test_action_masks_is_the_flat_boolean_mask_of_the_info():
+    env = HorizonEnv(epochs=2, overrides=SMALL, assign="ca", certificate=False)
+    _, info = env.reset(seed=3)
+    masks = gymnasium.make("uavfog/Horizon-v0", epochs=2, overrides=SMALL, assign="ca", certificate=False)
+    masks.reset(seed=3)
+    got = masks.get_wrapper_attr("action_masks")()
+    assert got.dtype == bool and got.shape == (N_ACTIONS,) and got[HOVER]
+    assert np.array_equal(got, info["action_mask"].astype(bool)) and np.array_equal(got, env.action_masks())

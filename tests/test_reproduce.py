@@ -32,7 +32,9 @@ def tiny(tmp_path_factory):
 def test_files_exist_and_csvs_parse(tiny):
     out, summary = tiny
     assert (out / "summary.json").exists() and (out / "report.md").exists()
-    assert json.loads((out / "summary.json").read_text()) == json.loads(json.dumps(summary))
+    on_disk = json.loads((out / "summary.json").read_text())
+    # the file's run counts are the store's: one row per run, every run of the profile in it
+    assert on_disk["runs"]["total"] == on_disk["runs"]["done"] + on_disk["runs"]["resumed"] == len(_store_rows(out))
     for name, fig in summary["figures"].items():
         assert fig["status"] == "ok", (name, fig)
         assert {Path(f).suffix for f in fig["files"]} == {".png", ".csv"}
@@ -311,9 +313,9 @@ def test_option_reaches_the_settings_of_the_figure_runs(tiny, tmp_path, capsys):
     out, _ = tiny
     db = str(tmp_path / "opt.sqlite")
     assert main("fig4", ["--tiny", "--db", db, "--out", str(tmp_path), "--option", "pso.n_particles=3",
-                         "--option", "pso.max_iterations=2", "--option", "pso.termination.patience=1"]) == 0
+                         "--option", "pso.termination.max_iterations=2", "--option", "pso.termination.patience=1"]) == 0
     (row,) = [r for r in Store(db).rows()]
-    assert row["inputs"]["settings"]["n_particles"] == 3 and row["inputs"]["settings"]["max_iterations"] == 2
+    assert row["inputs"]["settings"]["n_particles"] == 3 and row["inputs"]["settings"]["termination"]["max_iterations"] == 2
     assert row["inputs"]["settings"]["termination"]["patience"] == 1
     assert row["inputs"]["settings"]["partial"] is True  # the figure's own setting stays
     assert row["outputs"]["iterations"] <= 2
@@ -402,3 +404,20 @@ def test_stream_figure_rows_hold_the_certificate(tiny):
     stream = summary["stream"]
     assert stream["available"] and set(stream["by_flight_model"]) == {"paper", "rotary"}
     assert "moving pays" in (out / "report.md").read_text()
+
+
+def test_fig5_says_in_how_many_runs_the_channel_budget_binds(tiny):
+    """Fig. 5's points all sat at C = 2.5 unexplained: the figure counts the runs whose
+    offloaded channels use the whole budget N_c, from its own CSV's decisions."""
+    import csv
+
+    out, summary = tiny
+    table = summary["tables"]["fig5"]
+    runs = {}
+    with open(out / "fig5_channels.csv") as f:
+        for row in csv.DictReader(f):
+            used, most = runs.get(row["run"], (0.0, 0))
+            runs[row["run"]] = (used + float(row["channels"]), most + (row["site"] != "MD"))
+    n_c = rep.figure_module("fig5").runs(Context(profile=PROFILES["tiny"])).items[0][1].scenario.build().params.N_c
+    assert table["runs_budget_binds"] == sum(used >= n_c * (1 - 1e-6) for used, _ in runs.values())
+    assert table["most_offloaded"] == max(most for _, most in runs.values())

@@ -84,7 +84,7 @@ def test_the_python_call_gives_the_command_s_answer(tmp_path, capsys):
 @pytest.mark.parametrize("args, words", [
     (["--epochs", "0"], "--epochs"),
     (["--epochs", "2", "--policy", "teleport"], "unknown policy"),
-    (["--epochs", "2", "--assign", "relax"], "no decision"),
+    (["--epochs", "2", "--assign", "relax"], "--assign: 'relax' returns a bound, not a decision"),
     (["--epochs", "2", "--policy", "stay", "--option", "horizon=2"], "takes no settings"),
     (["--epochs", "2", "--policy", "receding", "--option", "horizon=0"], "horizon"),
     (["--epochs", "2", "--scheduler", "tcp://x:1"], "--backend dask"),

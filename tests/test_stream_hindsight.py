@@ -13,6 +13,8 @@ from compare.testing import make_scenario
 from formulations.core import flight
 from formulations.core.deadline import Deadline
 from formulations.core.grid import grid_from_cells
+from formulations.core.result import OPTIMALITY_TOLERANCE, within_tolerance
+from formulations.core.termination import Termination
 from formulations.mission.global_stop import slots_for_length
 from formulations.mission.search import certified_objective
 from formulations.mission.tdo import slot_solver
@@ -79,6 +81,7 @@ def test_hindsight_equals_the_exhaustive_dynamic_programme(seed, model, epochs, 
     assert result.J == J and result.exact
     assert result.lower_bound <= result.J and result.n_solved <= result.n_reachable
     assert result.J == pytest.approx(float(np.sum(result.cost)), rel=1e-12)
+    assert result.status == ("optimal" if within_tolerance(result.J, result.lower_bound) else "feasible")
 
 
 @pytest.mark.slow
@@ -89,7 +92,7 @@ def test_certified_hindsight_equals_the_exhaustive_dynamic_programme(seed, model
     result = hindsight.solve(stream, Nodes(stream, "best", seed=0))
     J = exhaustive(scen, epochs, "best")
     assert result.J == J and result.status == "optimal"
-    assert result.lower_bound <= J <= result.lower_bound * (1 + hindsight.OPTIMALITY_GAP)
+    assert result.lower_bound <= J <= result.lower_bound * (1 + OPTIMALITY_TOLERANCE)
 
 
 @pytest.mark.slow
@@ -106,7 +109,7 @@ def test_a_search_cut_by_its_time_limit_keeps_a_valid_lower_bound():
     scen = make_scenario("small", 9, G=8, N_o_min=6, N_o_max=6)
     stream = Stream(scen, 6)
     full = hindsight.solve(stream, Nodes(stream, "ca", seed=0))
-    cut = hindsight.solve(stream, Nodes(stream, "ca", seed=0), settings=hindsight.HindsightSettings(time_limit=1e-3))
+    cut = hindsight.solve(stream, Nodes(stream, "ca", seed=0), settings=hindsight.HindsightSettings(termination=Termination(time_limit=1e-3)))
     assert cut.status == "time_limit" and not cut.exact
     assert cut.lower_bound <= full.J and (cut.J is None or cut.J >= full.J)
 

@@ -88,19 +88,32 @@ def _summary(method: str, family: str, group: list[Row]) -> dict:
             "solved": int(np.sum(gaps <= SOLVED_GAP)), "median_time_s": float(np.median(times)) if times else None}
 
 
+#: The leaderboard's columns as people read them (``leaderboard.md``, the text output of
+#: ``bench run`` and ``bench score``): gaps in percent, times in seconds. JSON keeps fractions.
+BOARD_HEADER = ("method", "family", "instances", "feasible", "median gap (%)", "worst gap (%)", "solved",
+                "median time (s)")
+
+
+def board_cells(line: dict) -> list:
+    """One leaderboard line under ``BOARD_HEADER``: gaps as percent with 3 significant digits
+    (``inf`` when some answer has no value: infeasible, malformed or missing; a JSON null is
+    that inf), the median time with 3 (blank without times)."""
+    t = line["median_time_s"]
+    return [line["method"], line["family"], line["instances"], line["feasible"], _percent(line["median_gap"]),
+            _percent(line["worst_gap"]), line["solved"], "" if t is None else f"{t:.3g}"]
+
+
 def markdown(lines: list[dict]) -> str:
-    """The leaderboard as a markdown table (gaps in percent; an infeasible answer's gap is inf)."""
-    out = ["| method | family | instances | feasible | median gap | worst gap | solved | median time (s) |",
-           "|---|---|---:|---:|---:|---:|---:|---:|"]
+    """The leaderboard as a markdown table (``BOARD_HEADER``, ``board_cells``), families in
+    alphabetical order and each method's ``all`` line last."""
+    out = ["| " + " | ".join(BOARD_HEADER) + " |", "|---|---|---:|---:|---:|---:|---:|---:|"]
     for ln in sorted(lines, key=lambda d: (d["family"] == "all", d["family"], d["method"])):
-        t = "" if ln["median_time_s"] is None else f"{ln['median_time_s']:.3g}"
-        out.append(f"| {ln['method']} | {ln['family']} | {ln['instances']} | {ln['feasible']} | {_pct(ln['median_gap'])} "
-                   f"| {_pct(ln['worst_gap'])} | {ln['solved']} | {t} |")
+        out.append("| " + " | ".join(map(str, board_cells(ln))) + " |")
     return "\n".join(out) + "\n"
 
 
-def _pct(g: float) -> str:
-    return "inf" if not math.isfinite(g) else f"{100 * g:.3g} %"
+def _percent(g: float | None) -> str:
+    return "inf" if g is None or not math.isfinite(g) else f"{100 * g:.3g}"
 
 
 # ---------------------------------------------------------------------------------------
@@ -117,12 +130,22 @@ def profile(rows, taus=None) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     default ``taus`` are ``1 + geomspace(PROFILE_FLOOR, largest finite excess)``."""
     by_method: dict[str, list[float]] = {}
     for r in rows:
-        ratio = math.inf if r.objective is None else max(r.objective / r.best_known, 1.0) if r.best_known > 0 else 1.0
-        by_method.setdefault(r.method, []).append(ratio)
+        by_method.setdefault(r.method, []).append(performance_ratio(r.objective, r.best_known))
     if taus is None:
         top = max((v for vs in by_method.values() for v in vs if math.isfinite(v)), default=1.0) - 1.0
         taus = 1.0 + np.geomspace(PROFILE_FLOOR, max(top * 1.05, 10 * PROFILE_FLOOR), 300)
     return taus, {m: np.array([np.mean(np.array(v) <= t) for t in taus]) for m, v in by_method.items()}
+
+
+def performance_ratio(objective: float | None, best_known: float) -> float:
+    """``objective / best_known``, at least 1; inf for no answer. A best-known value of 0 (a
+    batch with nothing to serve: every cost is >= 0) is met only by an objective of 0 (ratio
+    1); any other answer is infinitely worse (ratio inf), never "as good"."""
+    if objective is None:
+        return math.inf
+    if objective <= best_known:
+        return 1.0
+    return objective / best_known if best_known > 0 else math.inf
 
 
 def plot_profile(rows, path: str | Path, title: str) -> Path:

@@ -14,18 +14,16 @@ sets any field of the planner's settings. The work is ``compare.actions.plan``.
 
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 
 from compare import actions
 from compare.commands import output
-from compare.commands.common import (add_json_flag, add_option_flag, add_seed, check_time_limit, load_scenario, option,
-                                     option_values, time_left)
+from compare.commands.common import (add_json_flag, add_option_flag, add_seed, load_scenario, option, option_values,
+                                     time_left)
 from compare.options import describe
 from formulations import registry
 from formulations.core.errors import InputError
-from formulations.core.grid import load_movingai
 from formulations.paths.graph import validate_endpoints
 
 OMPL_PLANNERS = ("rrtstar", "bitstar", "informedrrtstar")
@@ -33,7 +31,7 @@ OMPL_PLANNERS = ("rrtstar", "bitstar", "informedrrtstar")
 
 def register(sub) -> None:
     p = sub.add_parser("plan", help="plan the UAV trajectory on a scenario or a Moving AI map")
-    p.add_argument("input", help="scenario file (JSON) or Moving AI map (.map)")
+    p.add_argument("input", help="scenario file (JSON), Moving AI map (.map) or a shipped map's name (uavfog maps)")
     p.add_argument("--planner", required=True, help=" | ".join(registry.names("planner")))
     p.add_argument("--from", dest="from_", default=None, metavar="X,Y", help="start: cell (map) or metres (scenario)")
     p.add_argument("--to", default=None, metavar="X,Y", help="goal: cell (map) or metres (scenario)")
@@ -54,8 +52,7 @@ def run(args) -> dict:
         raise InputError("--from/--to: give both or neither")
     with option("--planner"):
         spec = registry.get("planner", args.planner)
-    with option("--time-limit"):
-        spec.make_settings(time_limit=check_time_limit(args.time_limit))
+    spec.time_limit(args.time_limit, "--time-limit")
     where, start, goal = _problem(args)
     try:
         grid, first, last, _ = actions.plan_problem(where, start, goal)
@@ -70,8 +67,8 @@ def run(args) -> dict:
 
 def _problem(args):
     """The grid (a map) or the scenario, and the start and goal as given (cells or metres)."""
-    if Path(args.input).suffix == ".map":
-        grid = load_movingai(args.input)
+    if actions.is_map(args.input):
+        grid = actions.load_map(args.input)
         if args.from_ is None:
             raise InputError(f"{args.input}: --from/--to: a map needs start and goal cells")
         return grid, _cell(args.from_, "--from"), _cell(args.to, "--to")

@@ -16,12 +16,13 @@ from contextlib import nullcontext
 
 from compare import actions
 from compare.commands import output
-from compare.commands.common import (add_json_flag, add_option_flag, add_seed, check_time_limit, load_scenario, option,
-                                     option_values, time_left)
+from compare.commands.common import add_json_flag, add_option_flag, add_seed, load_scenario, option, option_values, time_left
 from compare.progress import Progress
+from formulations import registry
 from formulations.core.errors import InputError
 from formulations.core.jobs import check_jobs
 from formulations.core.jsonfile import load_json
+from formulations.core.termination import check_time_limit
 from formulations.mission import run as mission
 
 
@@ -48,7 +49,7 @@ def register(sub) -> None:
 
 
 def run(args) -> dict:
-    check_time_limit(args.time_limit)
+    check_time_limit(args.time_limit, "--time-limit")
     if args.scheduler is not None and args.backend != "dask":
         raise InputError("--scheduler: only with --backend dask")
     with option("--trajectory" if args.trajectory is not None else "--epochs"):
@@ -58,7 +59,8 @@ def run(args) -> dict:
         with option("--policy"):
             actions.stream_policy(args.policy)
     with option("--assign"):
-        actions.stream_assign(args.assign)
+        registry.get("assignment", args.assign)
+    mission.serving_method(args.assign, "--assign")
     check_jobs(args.jobs)
     with option("--backend"):
         actions.check_backend(args.backend)

@@ -24,7 +24,7 @@ HiGHS is called through ``scipy.optimize.milp`` (the same HiGHS library as ``hig
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import Bounds, LinearConstraint, milp
@@ -33,7 +33,11 @@ from formulations.assignment import nlp, percell, program
 from formulations.core.model import Decision, Scenario, links
 from formulations.assignment.relax import RelaxSettings, relaxation
 from formulations.core.log import get_logger, solver_output
-from formulations.core.result import IterationRecord, SolveResult, Stopwatch, certified
+from formulations.core.result import (OPTIMALITY_TOLERANCE, IterationRecord, SolveResult, Stopwatch, certified,
+                                      certified_status, relative_gap)
+from formulations.core.ranges import Range
+from formulations.core.settings import Settings, setting
+from formulations.core.termination import TIMED, Termination, with_time_limit
 
 log = get_logger(__name__)
 
@@ -41,17 +45,24 @@ log = get_logger(__name__)
 MILP_MARGIN = 1e-6
 
 
-@dataclass(frozen=True, kw_only=True)
-class ExactSettings:
-    """``time_limit`` in seconds (None: none); ``mip_rel_gap`` HiGHS's stopping gap;
-    ``optimality_gap``: status ``optimal`` needs a final certified gap at most this;
-    ``n_milp_cuts``: staircase lines per task in the MILP (``milp_cuts``)."""
+#: What ``optimality_gap`` accepts (``exact``, ``best``): no wider than the tolerance that
+#: status ``optimal`` needs whatever the settings (``OPTIMALITY_TOLERANCE``), its default.
+OPTIMALITY_GAP = Range(lo=0.0, hi=OPTIMALITY_TOLERANCE)
 
-    time_limit: float | None = None
-    mip_rel_gap: float = 1e-7
-    optimality_gap: float = 1e-3
-    n_milp_cuts: int = 8
-    relax: RelaxSettings = RelaxSettings()
+
+@dataclass(frozen=True, kw_only=True)
+class ExactSettings(Settings):
+    """``termination.time_limit`` in seconds (None: none); ``mip_rel_gap`` HiGHS's stopping
+    gap; ``optimality_gap``: status ``optimal`` needs a final certified gap at most this, and
+    never more than ``OPTIMALITY_TOLERANCE`` (``formulations.core.result``) whatever it is;
+    ``n_milp_cuts``: staircase lines per task in the MILP (``milp_cuts``); ``relax``: the
+    relaxation's settings."""
+
+    termination: Termination = setting(Termination(), uses=TIMED)
+    mip_rel_gap: float = setting(1e-7, Range(lo=0.0, hi=1.0))
+    optimality_gap: float = setting(OPTIMALITY_TOLERANCE, OPTIMALITY_GAP)
+    n_milp_cuts: int = setting(8, Range(lo=1, hi=10_000, integer=True), scales="tasks")
+    relax: RelaxSettings = setting(RelaxSettings())
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -119,31 +130,33 @@ def polished_incumbent(scenario: Scenario, sol: MilpSolution, link, deadline: fl
 
 def relax_within(settings, time_limit: float | None):
     """``settings.relax`` with the caller's time limit, so the relaxation (setup) counts too."""
-    return settings.relax if time_limit is None else replace(settings.relax, time_limit=time_limit)
+    return settings.relax if time_limit is None else with_time_limit(settings.relax, time_limit)
 
 
 def solve(scenario: Scenario, *, at=None, settings: ExactSettings | None = None, rng=None, callback=None) -> SolveResult:
     """The MILP optimum's sites, polished by the NLP, with the proven lower bound.
 
     ``lower_bound = max(relax's weak-duality bound, HiGHS's dual bound - margin)``. Status:
-    ``optimal`` when HiGHS proved optimality and the certified gap is at most
-    ``optimality_gap``; ``feasible`` when proved but wider; ``time_limit`` when HiGHS hit
-    the limit (incumbent and bound, or null when it has none); ``error`` otherwise.
+    ``optimal`` when HiGHS proved optimality and the certified gap is at most both
+    ``optimality_gap`` and ``OPTIMALITY_TOLERANCE``; ``feasible`` when proved but wider
+    (the message gives the gap); ``time_limit`` when HiGHS hit the limit (incumbent and
+    bound, or null when it has none); ``error`` otherwise.
     """
     clock = Stopwatch()
     settings = settings or ExactSettings()
-    deadline = None if settings.time_limit is None else time.perf_counter() + settings.time_limit
+    time_limit = settings.termination.time_limit
+    deadline = None if time_limit is None else time.perf_counter() + time_limit
     link = links(scenario, at)
-    rel = relaxation(scenario, link, relax_within(settings, settings.time_limit), method="exact")
+    rel = relaxation(scenario, link, relax_within(settings, time_limit), method="exact")
     lb = rel.bound.value
-    remaining = None if settings.time_limit is None else max(settings.time_limit - clock.elapsed(), 1e-3)
+    remaining = None if time_limit is None else max(time_limit - clock.elapsed(), 1e-3)
     sol = solve_milp(scenario, rel.per_task, milp_cuts(rel, settings.n_milp_cuts), time_limit=remaining,
                      mip_rel_gap=settings.mip_rel_gap)
     if sol.bound is not None and sol.status != "error":
         lb = max(lb, sol.bound)
     info = {"milp_status": sol.status, "milp_message": sol.message, "milp_objective": sol.milp_objective,
             "milp_bound": sol.bound, "relax_bound": rel.bound.value}
-    decision, objective, feasible = None, None, False
+    decision, objective, feasible, message = None, None, False, ""
     if sol.site is not None:
         rep = polished_incumbent(scenario, sol, link, deadline)
         decision = rep.decision
@@ -152,17 +165,16 @@ def solve(scenario: Scenario, *, at=None, settings: ExactSettings | None = None,
     if decision is not None and not feasible:
         status = "error"
     elif sol.status == "optimal":
-        gap = 0.0 if objective <= lb else (objective - lb) / lb if lb > 0 else np.inf
-        info["gap"] = gap
-        status = "optimal" if gap <= settings.optimality_gap else "feasible"
+        info["gap"] = relative_gap(objective, lb)
+        status, message = certified_status(objective, lb, settings.optimality_gap)
     else:
         status = sol.status
     if status == "feasible" and deadline is not None and time.perf_counter() > deadline:
-        status = "time_limit"  # not proven optimal, and the limit cut the relaxation or the polish
+        status, message = "time_limit", ""  # not proven optimal, and the limit cut the relaxation or the polish
     if callback is not None and objective is not None:
         callback(IterationRecord(iteration=1, best_objective=objective, n_evaluations=1, elapsed_s=clock.elapsed()))
     return SolveResult(
-        method="exact", status=status, objective=objective, lower_bound=lb, decision=decision,
+        method="exact", status=status, message=message, objective=objective, lower_bound=lb, decision=decision,
         iterations=1, history=() if objective is None else (objective,), solve_time_s=clock.elapsed(),
         n_evaluations=1, at=tuple(link.q.tolist()), info=info,
     )

@@ -4,13 +4,16 @@
 ``formulations.paths.graph``, the mission results): a ``status`` from the one list
 ``STATUSES``, a ``message`` saying why in words (as scipy's ``OptimizeResult.message``;
 the status's meaning when the method gives none) and ``to_json`` written once, over the
-class's ``JSON_FIELDS``. ``SolveResult``'s fields are those of docs/interface.md's
+class's ``JSON_FIELDS``; every JSON key is also an attribute of the object, with the same
+value (``result.t_stop`` is ``result.to_json()["t_stop"]`` before JSON conversion). ``SolveResult``'s fields are those of docs/interface.md's
 ``solve`` JSON; ``X``, ``F`` and ``exec_time`` are pymoo-style aliases. ``certified``
 re-evaluates a decision with the model: a solver's status is never trusted alone.
 """
 
 from __future__ import annotations
 
+import math
+import operator
 import time
 from dataclasses import dataclass, field
 from typing import Callable, ClassVar
@@ -32,6 +35,54 @@ STATUS_MEANINGS = {
 STATUSES = tuple(STATUS_MEANINGS)
 #: Statuses whose ``objective`` belongs to a returned decision (to be re-certified).
 ANSWER_STATUSES = ("optimal", "feasible", "time_limit")
+#: The certified relative gap within which an answer may have status ``optimal``, whatever a
+#: method's settings say (docs/interface.md section 4; ``within_tolerance``).
+OPTIMALITY_TOLERANCE = 1e-3
+
+
+def relative_gap(objective: float, lower_bound: float) -> float:
+    """``(objective - lower_bound) / lower_bound``; 0 when the objective is not above the
+    bound (equal, as for an empty batch), inf when it is and the bound is ``<= 0``."""
+    if objective <= lower_bound:
+        return 0.0
+    return (objective - lower_bound) / lower_bound if lower_bound > 0 else math.inf
+
+
+def within_tolerance(objective: float | None, lower_bound: float | None) -> bool:
+    """Whether ``lower_bound`` certifies ``objective`` as optimal: ``(objective -
+    lower_bound) / lower_bound <= OPTIMALITY_TOLERANCE`` for a positive bound; for a bound
+    ``<= 0`` (a relative gap is undefined there) the absolute rule ``objective <=
+    lower_bound``, the relative rule's limit as the bound falls to 0, so a weaker bound never
+    certifies more. False without both numbers or for a non-finite one."""
+    return not optimality_shortfall(objective, lower_bound)
+
+
+def optimality_shortfall(objective: float | None, lower_bound: float | None,
+                         optimality_gap: float = OPTIMALITY_TOLERANCE) -> str:
+    """Why ``lower_bound`` does not certify ``objective`` as optimal, in words; "" when it
+    does: within ``OPTIMALITY_TOLERANCE`` (the rule of ``within_tolerance``) and within a
+    method's own ``optimality_gap``, which can tighten the tolerance but never loosen it."""
+    if objective is None or lower_bound is None:
+        return "an objective and a lower bound are both needed to certify it"
+    if not (math.isfinite(objective) and math.isfinite(lower_bound)):
+        return f"objective {objective!r} and lower bound {lower_bound!r} are not both finite"
+    gap = relative_gap(objective, lower_bound)
+    if gap > OPTIMALITY_TOLERANCE and lower_bound <= 0:
+        return f"a lower bound {lower_bound:.9g} <= 0 certifies only an objective at or below it, not {objective:.9g}"
+    if gap > OPTIMALITY_TOLERANCE:
+        return (f"the certified gap {gap:.3g} (objective {objective:.9g}, lower bound {lower_bound:.9g}) exceeds the "
+                f"tolerance {OPTIMALITY_TOLERANCE:g}")
+    if gap > optimality_gap:
+        return f"the certified gap {gap:.3g} exceeds optimality_gap {optimality_gap:g}"
+    return ""
+
+
+def certified_status(objective: float | None, lower_bound: float | None,
+                     optimality_gap: float = OPTIMALITY_TOLERANCE) -> tuple[str, str]:
+    """``("optimal", "")`` when ``lower_bound`` certifies ``objective`` (``optimality_shortfall``
+    is empty), else ``("feasible", "not proven optimal: <why>")``: a status and its message."""
+    why = optimality_shortfall(objective, lower_bound, optimality_gap)
+    return ("feasible", f"not proven optimal: {why}") if why else ("optimal", "")
 
 
 def check_status(status: str) -> str:
@@ -47,14 +98,28 @@ class Result:
     words; defaults to the status's meaning) and ``to_json``.
 
     A subclass lists its JSON object in ``JSON_FIELDS``: an attribute name, or a pair
-    ``(json_key, attribute)`` where the key differs; properties count as attributes. Each
-    value goes through ``json_value`` (non-finite floats -> null, arrays -> lists).
+    ``(json_key, attribute)`` where the key differs (the attribute may be dotted,
+    ``"stop_result.t_stop"``); properties count as attributes. Each value goes through
+    ``json_value`` (non-finite floats -> null, arrays -> lists). The key of a pair becomes a
+    read-only property of the class giving that attribute, so the Python object answers to
+    every name of its JSON; a pair whose key the class already uses for something else is a
+    TypeError when the class is defined.
     """
 
     status: str
     message: str = ""
 
     JSON_FIELDS: ClassVar[tuple] = ("status", "message")
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        for key, attr in json_pairs(cls.JSON_FIELDS):
+            if key == attr:
+                continue
+            if key in vars(cls) or key in vars(cls).get("__annotations__", {}):
+                raise TypeError(f"{cls.__name__}.JSON_FIELDS: the key {key!r} names {attr!r}, but "
+                                f"{cls.__name__}.{key} is another attribute")
+            setattr(cls, key, property(operator.attrgetter(attr), doc=f"``{attr}`` (the JSON key ``{key}``)."))
 
     def __post_init__(self):
         check_status(self.status)
@@ -63,8 +128,12 @@ class Result:
 
     def to_json(self) -> dict:
         """The result's JSON object (docs/interface.md), plain Python types."""
-        pairs = (f if isinstance(f, tuple) else (f, f) for f in self.JSON_FIELDS)
-        return {key: json_value(getattr(self, attr)) for key, attr in pairs}
+        return {key: json_value(operator.attrgetter(attr)(self)) for key, attr in json_pairs(self.JSON_FIELDS)}
+
+
+def json_pairs(fields: tuple) -> list[tuple[str, str]]:
+    """``JSON_FIELDS`` as ``(json_key, attribute)`` pairs."""
+    return [f if isinstance(f, tuple) else (f, f) for f in fields]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -180,6 +249,14 @@ def make_rng(rng) -> tuple[np.random.Generator, int | None]:
     """``np.random.default_rng(rng)`` once, and the integer seed to report (None otherwise)."""
     seed = int(rng) if isinstance(rng, (int, np.integer)) and not isinstance(rng, bool) else None
     return np.random.default_rng(rng), seed
+
+
+def replay_seed(rng) -> int:
+    """The integer seed of a run that takes ``rng`` (None | int | Generator): the int itself,
+    else one drawn from ``rng`` (fresh entropy for None). A method that derives everything
+    from it and reports it can be replayed with ``--seed`` of the reported value."""
+    gen, seed = make_rng(rng)
+    return int(gen.integers(2**63 - 1)) if seed is None else seed
 
 
 def certified(scenario: Scenario, decision: Decision, link: Links) -> tuple[float, bool]:

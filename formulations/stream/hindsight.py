@@ -46,7 +46,8 @@ and the leaf bound elsewhere, ``l <= S*_e``, so the least path cost under ``l``,
 ``lower_bound``, is at most ``min_Q sum_e [S*_e(q_e) + f]``: no trajectory can cost less,
 whatever method prices the nodes. It is below ``J*`` by at most the nodes' own certified
 gaps along that path (``l`` and ``o`` differ only at solved nodes). ``status`` is
-``optimal`` when ``J* <= (1 + OPTIMALITY_GAP) lower_bound``, else ``feasible``.
+``optimal`` only when ``lower_bound`` certifies ``J*`` within the project's one tolerance
+(``formulations.core.result.certified_status``: ``OPTIMALITY_TOLERANCE``), else ``feasible``.
 
 Determinism. A round's nodes are the DP's (ties broken in a fixed order: hover, the moves of
 ``STEPS``, then a move out of ``START``), and every node is solved with the same seed, so
@@ -70,14 +71,12 @@ import numpy as np
 from formulations.core.deadline import NEVER, Deadline, Expired
 from formulations.core.errors import InputError
 from formulations.core.model import links
-from formulations.core.result import Stopwatch
+from formulations.core.result import Stopwatch, certified_status
 from formulations.mission.global_stop import GlobalSettings, Quadtree, RegionBounder, box_links
 from formulations.paths.graph import STEPS
 from formulations.stream.model import HOVER, START, Stream, StreamResult, trajectory_result
 from formulations.stream.nodes import Nodes
 
-#: ``optimal`` needs ``J* <= (1 + OPTIMALITY_GAP) lower_bound`` (``best``'s own tolerance).
-OPTIMALITY_GAP = 1e-3
 #: Largest ``H x`` (cells within H moves of the start) the search holds (four float arrays).
 MAX_NODES = 10_000_000
 #: Under a deadline, the optimistic path's nodes are all solved once the time left is below
@@ -93,7 +92,7 @@ FROM_START = 1 + len(STEPS)
 class HindsightSettings(GlobalSettings):
     """The global stop's region settings (``GlobalSettings``: ``bounds``, tried in this order,
     ``n_levels``, ``n_dual_levels``), which bound every epoch's nodes here, and
-    ``time_limit`` (s): the whole search."""
+    ``termination.time_limit`` (s): the whole search."""
 
 
 def shift(values: np.ndarray, dx: int, dy: int, fill) -> np.ndarray:
@@ -352,19 +351,18 @@ def solve(stream: Stream, nodes: Nodes, *, settings: HindsightSettings | None = 
           deadline: Deadline = NEVER) -> StreamResult:
     """``J*``, its trajectory and the proven ``lower_bound`` (module doc). ``nodes`` prices
     the nodes (its method, seed, workers and store); the search stops at the earlier of
-    ``deadline`` and ``settings.time_limit``; ``callback(search)`` after every round."""
+    ``deadline`` and ``settings.termination.time_limit``; ``callback(search)`` after every round."""
     clock = Stopwatch()
     settings = settings or HindsightSettings()
-    if settings.time_limit is not None:
-        own = Deadline(settings.time_limit)
+    if settings.termination.time_limit is not None:
+        own = Deadline(settings.termination.time_limit)
         deadline = own if deadline.at is None or own.at < deadline.at else deadline
     search = Search(stream, nodes, settings, deadline)
     path, finished = search.run(callback)
     lower, _ = search.graph.shortest(*search.certified())
     if finished:
         J, cells = search.graph.shortest(*search.optimistic())
-        status = "optimal" if J <= (1 + OPTIMALITY_GAP) * lower else "feasible"
-        message = ""
+        status, message = certified_status(J, lower)
     else:
         J, cells = search.graph.shortest(*search.solved_only())
         status, message = "time_limit", "the time limit cut the hindsight search: the best trajectory over the nodes solved by then, lower_bound valid"

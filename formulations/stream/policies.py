@@ -34,13 +34,15 @@ import numpy as np
 from formulations.core.deadline import NEVER, Deadline, Expired
 from formulations.core.errors import InputError
 from formulations.core.model import Scenario, links
+from formulations.core.ranges import Range
 from formulations.core.result import Stopwatch
 from formulations.core.scenario import target_md
+from formulations.core.settings import Settings, setting
 from formulations.mission.global_stop import GlobalSettings, RegionBounder
 from formulations.paths.exact import octile_distances
 from formulations.paths.graph import STEPS
 from formulations.stream.hindsight import Graph, shift
-from formulations.stream.model import HOVER, N_ACTIONS, START, Stream, StreamResult, trajectory_result
+from formulations.stream.model import HOVER, MAX_EPOCHS, N_ACTIONS, START, Stream, StreamResult, trajectory_result
 from formulations.stream.nodes import Nodes
 
 POLICIES = ("stay", "patrol", "busiest", "greedy", "receding")
@@ -150,16 +152,11 @@ def mean_batch(scenario: Scenario) -> Scenario:
 
 
 @dataclass(frozen=True, kw_only=True)
-class RecedingSettings:
+class RecedingSettings(Settings):
     """``horizon``: epochs planned at every step, the current one included (None: the rest
-    of the stream)."""
+    of the stream). It has no time limit of its own: the stream call's limit bounds the policy."""
 
-    horizon: int | None = None
-
-    def __post_init__(self):
-        if self.horizon is not None and (isinstance(self.horizon, bool) or not isinstance(self.horizon, int)
-                                         or self.horizon < 1):
-            raise InputError(f"horizon must be an integer >= 1 or None, got {self.horizon!r}")
+    horizon: int | None = setting(None, Range(lo=1, hi=MAX_EPOCHS, integer=True), none="the rest of the stream")
 
 
 class Receding:

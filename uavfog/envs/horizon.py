@@ -16,17 +16,16 @@ method and seed pricing both.
 
 from __future__ import annotations
 
-import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from formulations import registry
 from formulations.core.errors import InputError
 from formulations.core.scenario import target_md
 from formulations.stream import hindsight
-from formulations.stream.model import N_ACTIONS, START, Stream, check_epochs
+from formulations.stream.model import HOVER, N_ACTIONS, START, Stream, check_epochs
 from formulations.stream.nodes import Nodes
 from formulations.stream.policies import EpochView, make_policy
+from uavfog.envs.rules import UavfogEnv, check_render_mode, checked_count, serving_method
 from uavfog.envs.stop import observation_space, occupancy_patches, static_observation
 from uavfog.envs.world import Caches, episode_scenario
 
@@ -34,7 +33,7 @@ from uavfog.envs.world import Caches, episode_scenario
 CERTIFIED = "best"
 
 
-class HorizonEnv(gym.Env):
+class HorizonEnv(UavfogEnv):
     """The stream environment (module doc; observation, action, reward and info in
     docs/envs.md). Keywords are the defaults of every episode; ``reset(options=...)`` may
     change the scenario options of ``Stop-v0`` (``preset``, ``overrides``, ``link_model``,
@@ -46,17 +45,17 @@ class HorizonEnv(gym.Env):
                  link_model: str | None = None, md_layout: str | None = None, flight_model: str | None = None,
                  assign: str = CERTIFIED, certificate: bool = True, patch_radius: int = 2, work_map: int = 8,
                  solver_seed: int = 0, render_mode: str | None = None):
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise InputError(f"render_mode: must be None or 'rgb_array', got {render_mode!r}")
-        if "bound_only" in registry.get("assignment", assign).capabilities:
-            raise InputError(f"assign: {assign!r} gives a bound and no decision; use a method that answers a batch")
+        check_render_mode(render_mode, self.metadata["render_modes"])
+        serving_method(assign)
         self.epochs = check_epochs(epochs)
         self._base = {"preset": preset, "overrides": overrides, "link_model": link_model, "md_layout": md_layout,
                       "flight_model": flight_model}
         self.assign, self.certificate, self.solver_seed = assign, certificate, solver_seed
-        self.patch_radius, self.work_map, self.render_mode = patch_radius, work_map, render_mode
+        self.patch_radius = checked_count("patch_radius", patch_radius, 0)
+        self.work_map = checked_count("work_map", work_map, 1)
+        self.render_mode = render_mode
         self.caches = Caches()
-        self.observation_space = observation_space(patch_radius, work_map)
+        self.observation_space = observation_space(self.patch_radius, self.work_map)
         self.action_space = spaces.Discrete(N_ACTIONS)
         self.stream = None
 
@@ -75,17 +74,17 @@ class HorizonEnv(gym.Env):
         self._cells = []
         return self._observation(), self._step_info()
 
-    def action_masks(self) -> np.ndarray:
+    def action_mask(self) -> np.ndarray:
         """The actions allowed now (bool, ``N_ACTIONS``): the moves the grid allows, then hover."""
         return self.stream.allowed(self.cell).copy()
 
     def step(self, action):
         if self.stream is None or self.epoch >= self.epochs:
             raise InputError("step: call reset first (the episode has ended)")
-        a = _checked_action(action)
-        refused = not self.action_masks()[a]
+        a = self.checked(action)
+        refused = not self.action_mask()[a]
         if refused:
-            a, self._n_refused = N_ACTIONS - 1, self._n_refused + 1
+            a, self._n_refused = HOVER, self._n_refused + 1
         flight = self.stream.flight(self.cell, a)
         self.cell = self.stream.next_cell(self.cell, a)
         value = self.nodes.value(self.epoch, self.cell)
@@ -140,7 +139,7 @@ class HorizonEnv(gym.Env):
         return obs
 
     def _step_info(self, refused: bool = False) -> dict:
-        return {"action_mask": self.action_masks().astype(np.int8), "epoch": self.epoch, "refused": refused}
+        return {"action_mask": self.action_mask().astype(np.int8), "epoch": self.epoch, "refused": refused}
 
     def render(self):
         if self.render_mode != "rgb_array" or self.stream is None:
@@ -149,18 +148,6 @@ class HorizonEnv(gym.Env):
 
         path = np.array([self.stream.position(START)] + [self.stream.position(c) for c in self._cells])
         return draw_mission(self.stream.batch(min(self.epoch, self.epochs - 1)), path)
-
-
-def _checked_action(action) -> int:
-    """``action`` as an int of the action space, else InputError (never a silent clip)."""
-    if isinstance(action, (bool, np.bool_)) or not isinstance(action, (int, np.integer)) and not (
-            isinstance(action, np.ndarray) and action.shape == () and np.issubdtype(action.dtype, np.integer)):
-        raise InputError(f"action: must be an integer in [0, {N_ACTIONS}), got {action!r}")
-    a = int(action)
-    if not 0 <= a < N_ACTIONS:
-        raise InputError(f"action: must be an integer in [0, {N_ACTIONS}), got {a}")
-    return a
-
 
 
 class OnlinePolicy:
