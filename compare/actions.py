@@ -31,7 +31,7 @@ from formulations.data import shipped_map
 from formulations.mission import global_stop
 from formulations.mission import run as mission_run
 from formulations.mission import search as stop_search
-from formulations.core.deadline import Deadline
+from formulations.core.deadline import Deadline, earliest
 from formulations.core.jobs import check_jobs
 from formulations.core.result import Stopwatch, make_rng
 from formulations.paths.graph import PathResult, validate_endpoints
@@ -312,14 +312,14 @@ def stream(scenario: Scenario, epochs: int | None = None, policy: str | None = N
     spec = mission_run.serving_method(assign)
     check_jobs(jobs, "jobs")
     check_backend(backend)
-    time_limit = check_time_limit(time_limit)
+    end = Deadline(check_time_limit(time_limit))
     flow = Stream(scenario, epochs)
     settings = stream_settings(policy if trajectory is None else None, options, option_name)
     assign_settings = method_options.method_settings(spec, assign_options, option=assign_name)
     if seed is None:
         gen, _ = make_rng(None)
         seed = int(gen.integers(2**63 - 1))
-    deadline = Deadline(time_limit)
+    deadline = stream_deadline(flow, policy, settings, end)
     log.info("stream: %s over %d epochs of %s, assignment %s (%s), seed %s, %d workers (%s), time limit %s",
              "a given trajectory" if trajectory is not None else policy, epochs, scenario.preset, assign,
              assign_settings, seed, jobs, backend, time_limit)
@@ -333,6 +333,15 @@ def stream(scenario: Scenario, epochs: int | None = None, policy: str | None = N
                                    callback=None if callback is None else (lambda search: callback(nodes.n_solved)))
         return policies.run(flow, nodes, policies.make_policy(policy, settings), deadline=deadline,
                             callback=None if callback is None else (lambda epoch: callback(epoch + 1)))
+
+
+def stream_deadline(flow: Stream, policy: str | None, settings, end: Deadline) -> Deadline:
+    """The deadline of a stream's node solves and search: ``end`` (the whole call's), for
+    ``hindsight`` the earlier of it and its ``termination.time_limit``, less the search's
+    finishing work (``hindsight.search_deadline``)."""
+    if policy != "hindsight":
+        return end
+    return hindsight.search_deadline(flow, earliest(end, Deadline(settings.termination.time_limit)))
 
 
 def stream_horizon(trajectory, epochs, policy) -> tuple[np.ndarray | None, int]:

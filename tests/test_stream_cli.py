@@ -1,8 +1,11 @@
 """``uavfog stream`` and ``uavfog scenario --epoch`` (docs/interface.md "stream"): today's
 batch as epoch 0, a given trajectory scored like the policy that flew it, the results store
-resuming, the Python call, and bad input exiting 2."""
+resuming, the Python call, bad input exiting 2, and a time limit that bounds the process."""
 
 import json
+import subprocess
+import sys
+import time
 
 import pytest
 
@@ -109,3 +112,22 @@ def test_a_bad_trajectory_exits_2_naming_it(tmp_path, capsys, cells, words):
     trajectory.write_text(json.dumps(cells))
     code, out, err = _run(capsys, "stream", path, "--epochs", "2", "--trajectory", str(trajectory))
     assert code == 2 and out is None and "--trajectory" in err and words in err
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_a_hindsight_process_ends_within_its_time_limit_and_a_second(tmp_path, jobs):
+    """``uavfog stream --policy hindsight --time-limit S`` as a whole process (start-up, the
+    search, its last dynamic programmes, the output and the exit) on a ``paper`` stream of
+    100 epochs, far from certified at S: wall <= S + 1 s, with a valid answer."""
+    path = _write(tmp_path, sc.generate(sc.preset_params("paper"), 100, preset="paper"))
+    limit = 20.0
+    started = time.monotonic()
+    proc = subprocess.run([sys.executable, "-m", "uavfog", "stream", path, "--epochs", "100", "--policy", "hindsight",
+                           "--time-limit", str(limit), "--jobs", str(jobs), "--seed", "0", "--json"],
+                          capture_output=True, text=True, timeout=600)
+    wall = time.monotonic() - started
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    assert out["status"] == "time_limit" and out["lower_bound"] > 0 and wall <= limit + 1.0, (wall, out["status"])
+    assert out["J"] is None or out["J"] >= out["lower_bound"]

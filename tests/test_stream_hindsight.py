@@ -128,22 +128,56 @@ def test_a_walled_in_start_stays():
 
 
 class Closing(Deadline):
-    """A deadline that has not passed but leaves almost no time: the search must finish."""
+    """A deadline that leaves almost no time (``remaining``) and passes only when told."""
 
     def __init__(self):
         super().__init__(1e-6)
+        self.passed = False
 
     def expired(self):
-        return False
+        return self.passed
 
     def remaining(self):
         return 1e-6
+
+
+class PassingAfterASolve(Nodes):
+    """Nodes whose first batch of solves ends with the deadline passed."""
+
+    def values(self, nodes):
+        out = super().values(nodes)
+        self.deadline.passed = True
+        return out
 
 
 def test_a_search_about_to_be_cut_solves_its_optimistic_path_for_an_answer():
     scen = make_scenario("small", 9, G=8, N_o_min=6, N_o_max=6)
     stream = Stream(scen, 6)
     full = hindsight.solve(stream, Nodes(stream, "ran", seed=0), settings=CHEAP)
-    cut = hindsight.solve(stream, Nodes(stream, "ran", seed=0), settings=CHEAP, deadline=Closing())
+    closing = Closing()
+    cut = hindsight.solve(stream, PassingAfterASolve(stream, "ran", seed=0, deadline=closing), settings=CHEAP,
+                          deadline=closing)
     assert cut.status == "time_limit" and cut.J is not None and not cut.exact
     assert cut.lower_bound <= full.J <= cut.J and cut.n_solved <= stream.epochs + 1
+
+
+def test_after_the_forced_solves_the_search_goes_on_while_time_is_left():
+    """The optimistic path solved at once for an answer, the rounds continue: a deadline that
+    never passes gives the exact optimum."""
+    scen = make_scenario("small", 9, G=8, N_o_min=6, N_o_max=6)
+    stream = Stream(scen, 6)
+    full = hindsight.solve(stream, Nodes(stream, "ran", seed=0), settings=CHEAP)
+    late = hindsight.solve(stream, Nodes(stream, "ran", seed=0), settings=CHEAP, deadline=Closing())
+    assert late.exact and late.J == full.J and late.status == full.status
+
+
+def test_a_deadline_passed_in_the_set_up_answers_a_valid_bound_at_once():
+    """Cut before every epoch was bounded: no trajectory, a lower bound with 0 for the epochs
+    not reached (S >= 0), below the optimum."""
+    scen = make_scenario("small", 9, G=8, N_o_min=6, N_o_max=6)
+    stream = Stream(scen, 6)
+    full = hindsight.solve(stream, Nodes(stream, "ran", seed=0), settings=CHEAP)
+    gone = Deadline(1e-9)
+    cut = hindsight.solve(stream, Nodes(stream, "ran", seed=0, deadline=gone), settings=CHEAP, deadline=gone)
+    assert cut.status == "time_limit" and cut.J is None and cut.n_solved == 0
+    assert 0 <= cut.lower_bound <= full.J

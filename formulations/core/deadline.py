@@ -38,6 +38,13 @@ class Deadline:
     def expired(self) -> bool:
         return self.at is not None and time.monotonic() >= self.at
 
+    def earlier(self, seconds: float) -> "Deadline":
+        """The deadline ``seconds`` before this one (no limit stays none): what a search
+        gets when the work after it must also end by this one."""
+        out = Deadline(None)
+        out.at = None if self.at is None else self.at - seconds
+        return out
+
     def tick(self, record=None) -> None:
         """A solve's progress callback: raises ``Expired`` past the deadline."""
         if self.expired():
@@ -46,3 +53,9 @@ class Deadline:
 
 #: No limit.
 NEVER = Deadline(None)
+
+
+def earliest(*deadlines: Deadline) -> Deadline:
+    """The one of ``deadlines`` that passes first (``NEVER`` when none has a limit)."""
+    limited = [d for d in deadlines if d.at is not None]
+    return min(limited, key=lambda d: d.at) if limited else NEVER

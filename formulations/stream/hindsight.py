@@ -54,11 +54,14 @@ Determinism. A round's nodes are the DP's (ties broken in a fixed order: hover, 
 the trajectory, ``J*``, ``lower_bound`` and the nodes solved are the same for any number of
 workers.
 
-Time limit. The search stops at the deadline (a solve it cuts raises ``Expired``). Once the
-time left would only just hold the solves of the optimistic path's unsolved nodes (twice
-their expected time, ``must_finish``), it solves them at once and stops. The answer is then
-the least-cost path over the solved nodes alone (that path, or a better one; ``J`` None when
-none spans the horizon), with the valid ``lower_bound`` and status ``time_limit``.
+Time limit. The search stops at the deadline: the set-up checks it between epochs, a round
+before every bound and every solve (a solve past it raises ``Expired``, a running solve at
+its next progress callback). While no solved path spans the horizon, once the time left
+would only just hold the solves of the optimistic path's unsolved nodes (twice their
+expected time, ``must_finish``), it solves them at once, then goes on with the rounds. The
+answer is then the least-cost path over the solved nodes alone (``J`` None when none spans
+the horizon), with the valid ``lower_bound`` (the bound of an epoch the set-up did not reach
+is 0: ``S >= 0``) and status ``time_limit``.
 """
 
 from __future__ import annotations
@@ -68,7 +71,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from formulations.core.deadline import NEVER, Deadline, Expired
+from formulations.core.deadline import NEVER, Deadline, Expired, earliest
 from formulations.core.errors import InputError
 from formulations.core.model import links
 from formulations.core.result import Stopwatch, certified_status
@@ -84,6 +87,9 @@ MAX_NODES = 10_000_000
 #: a solve before any was timed.
 FINISH_SAFETY = 2.0
 FIRST_SOLVE_S = 1.0
+#: Dynamic programmes the search runs once its deadline has passed: the optimistic path of
+#: the round it was starting, then the lower bound's and the answer's (``solve``).
+FINAL_DPS = 3
 #: DP predecessor codes: 0 hover, 1 + k a move along ``STEPS[k]``, 9 + k that move out of ``START``.
 FROM_START = 1 + len(STEPS)
 
@@ -264,12 +270,25 @@ class Search:
         self.method_bound = np.full((H, *shape), -np.inf)
         self.start_objective = np.full(H, np.nan)
         self.start_method_bound = np.full(H, -np.inf)
-        self.epochs = [Epoch(self.graph, e, settings, deadline) for e in range(H)]
+        self.epochs = []
+        for e in range(H):
+            if deadline.expired():
+                break
+            self.epochs.append(Epoch(self.graph, e, settings, deadline))
         self.rounds = 0
+        self.has_answer = False
+
+    @property
+    def set_up(self) -> bool:
+        """Whether every epoch's regions were bounded before the deadline."""
+        return len(self.epochs) == self.stream.epochs
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """The leaf bounds of every node: ``(H, w, h)`` and ``START``'s ``(H,)``."""
-        return np.stack([ep.bound for ep in self.epochs]), np.array([ep.start_bound for ep in self.epochs])
+        """The leaf bounds of every node: ``(H, w, h)`` and ``START``'s ``(H,)``; 0 (``S >= 0``)
+        in the epochs the deadline left unbounded."""
+        missing = self.stream.epochs - len(self.epochs)
+        cells = [ep.bound for ep in self.epochs] + [np.zeros(self.graph.shape)] * missing
+        return np.stack(cells), np.array([ep.start_bound for ep in self.epochs] + [0.0] * missing)
 
     def optimistic(self) -> tuple[np.ndarray, np.ndarray]:
         """``o``: the objective where solved, else the leaf bound."""
@@ -289,9 +308,13 @@ class Search:
 
     def run(self, callback=None) -> tuple[np.ndarray, bool]:
         """Rounds until the optimistic path is solved (True) or the deadline (False), and the
-        last optimistic path. When what is left of the deadline would only just hold the
-        solves of the optimistic path's unsolved nodes (``must_finish``), they are solved at
-        once, so a cut search still has a trajectory to answer."""
+        last optimistic path. The deadline is checked before every bound and every solve
+        (a solve past it raises ``Expired``), so the search ends at it. While no solved path
+        spans the horizon and what is left of the deadline would only just hold the solves of
+        the optimistic path's unsolved nodes (``must_finish``), they are solved at once, so a
+        cut search has a trajectory to answer; the rounds then go on with the time left."""
+        if not self.set_up:
+            return self.graph.shortest(*self.optimistic())[1], False
         while True:
             _, path = self.graph.shortest(*self.optimistic())
             if self.deadline.expired():
@@ -299,17 +322,25 @@ class Search:
             todo = [(e, tuple(c)) for e, c in enumerate(path.tolist()) if not self.is_solved(e, tuple(c))]
             if not todo:
                 return path, True
-            finish = self.must_finish(len(todo))
-            unsolvable = todo if finish else [(e, c) for e, c in todo if not self.refine(e, c)]
+            finish = not self.has_answer and self.must_finish(len(todo))
             try:
-                self.solve(unsolvable)
+                self.solve(todo if finish else self.refined(todo))
             except Expired:
                 return path, False
-            if finish:
-                return path, False
+            self.has_answer = self.has_answer or finish
             self.rounds += 1
             if callback is not None:
                 callback(self)
+
+    def refined(self, todo: list[tuple]) -> list[tuple]:
+        """Refine the leaf of each node of ``todo`` (``refine``); the nodes left to solve (a
+        cell with every bound). ``Expired`` once the deadline has passed."""
+        unsolvable = []
+        for epoch, cell in todo:
+            self.deadline.tick()
+            if not self.refine(epoch, cell):
+                unsolvable.append((epoch, cell))
+        return unsolvable
 
     def must_finish(self, n_unsolved: int) -> bool:
         """Whether the deadline leaves less than ``FINISH_SAFETY`` times the time ``n_unsolved``
@@ -347,16 +378,30 @@ class Search:
                 self.epochs[e].bounder.learn_prices(value.lam, value.mu)
 
 
+def search_deadline(stream: Stream, end: Deadline) -> Deadline:
+    """The deadline of the search and of its node solves when the whole call must end by
+    ``end``: earlier by the work after the search (``FINAL_DPS`` dynamic programmes over this
+    stream's time-expanded grid, one timed here, times ``FINISH_SAFETY``). ``end`` itself
+    when it is no limit."""
+    if end.at is None:
+        return end
+    clock = Stopwatch()
+    graph = Graph(stream)
+    graph.shortest(np.zeros((stream.epochs, *graph.shape)), np.zeros(stream.epochs))
+    return end.earlier(FINISH_SAFETY * FINAL_DPS * clock.elapsed())
+
+
 def solve(stream: Stream, nodes: Nodes, *, settings: HindsightSettings | None = None, callback=None,
           deadline: Deadline = NEVER) -> StreamResult:
     """``J*``, its trajectory and the proven ``lower_bound`` (module doc). ``nodes`` prices
     the nodes (its method, seed, workers and store); the search stops at the earlier of
-    ``deadline`` and ``settings.termination.time_limit``; ``callback(search)`` after every round."""
+    ``deadline`` and ``search_deadline(settings.termination.time_limit)``, and the node
+    solves at ``nodes``' own deadline (give them the same, as ``uavfog stream`` does);
+    ``callback(search)`` after every round."""
     clock = Stopwatch()
     settings = settings or HindsightSettings()
     if settings.termination.time_limit is not None:
-        own = Deadline(settings.termination.time_limit)
-        deadline = own if deadline.at is None or own.at < deadline.at else deadline
+        deadline = earliest(deadline, search_deadline(stream, Deadline(settings.termination.time_limit)))
     search = Search(stream, nodes, settings, deadline)
     path, finished = search.run(callback)
     lower, _ = search.graph.shortest(*search.certified())

@@ -14,7 +14,9 @@ processes, or by any ``mapper(function, items) -> results`` (e.g. a Dask client'
 workers. A ``store`` (an object with ``load(keys) -> {key: dict}`` and ``save(key,
 inputs, dict)``, e.g. ``compare.store.NodeStore``) keeps solved nodes across runs,
 keyed by the SHA-256 of the scenario file, the epoch, the position, the method, its full
-settings and the seed; a solve the time limit cut is not kept.
+settings and the seed; a solve the time limit cut is not kept. A solve past the deadline
+raises ``formulations.core.deadline.Expired`` (at its start, or at the method's next
+progress callback).
 """
 
 from __future__ import annotations
@@ -61,7 +63,10 @@ class NodeValue:
 
 
 def solve_node(solve_at: SlotSolver, q) -> NodeValue:
-    """One node (module doc); picklable for worker processes."""
+    """One node (module doc); picklable for worker processes. Past the solver's deadline it
+    raises ``Expired`` before any work (a worker that starts, or reaches a queued node, after
+    the deadline spends nothing on it)."""
+    solve_at.deadline.tick()
     cpu = time.process_time()
     res = solve_at(q)
     lb = res.lower_bound if res.lower_bound is not None and math.isfinite(res.lower_bound) else -math.inf

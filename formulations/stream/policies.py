@@ -61,6 +61,11 @@ class EpochView:
     def batch(self) -> Scenario:
         return self.stream.batch(self.epoch)
 
+    @property
+    def deadline(self) -> Deadline:
+        """The deadline of the call (the node solves')."""
+        return self._nodes.deadline
+
     def costs(self, cells) -> list[float]:
         """``S_h,e`` of this epoch's batch at ``cells`` (solved together)."""
         return [v.objective for v in self._nodes.values([(self.epoch, c) for c in cells])]
@@ -177,20 +182,22 @@ class Receding:
         self._proxy = np.full(self._graph.shape, np.nan)
         self._start_proxy = self._bounder.at("dual", links(self._mean))
 
-    def proxy(self, reach: np.ndarray) -> np.ndarray:
-        """The expected load's cost at the window cells of ``reach`` (inf elsewhere)."""
+    def proxy(self, reach: np.ndarray, deadline: Deadline = NEVER) -> np.ndarray:
+        """The expected load's cost at the window cells of ``reach`` (inf elsewhere); past
+        ``deadline``, ``Expired`` between two cells."""
         g = self._graph
         for wx, wy in np.argwhere(reach & np.isnan(self._proxy)):
+            deadline.tick()
             q = self._mean.grid.centre(np.array(g.cell(wx, wy)))
             self._proxy[wx, wy] = self._bounder.at("dual", links(self._mean, q))
         return np.where(reach, self._proxy, np.inf)
 
-    def future(self, stream: Stream, epoch: int, reach: np.ndarray) -> tuple[np.ndarray, float]:
+    def future(self, stream: Stream, epoch: int, reach: np.ndarray, deadline: Deadline = NEVER) -> tuple[np.ndarray, float]:
         """``V(c)``: the least expected cost of the epochs after ``epoch`` within the horizon,
         from every window cell, and from ``START``."""
         H = stream.epochs
         horizon = H if self.settings.horizon is None else self.settings.horizon
-        g, cost = self._graph, self.proxy(reach)
+        g, cost = self._graph, self.proxy(reach, deadline)
         V, V_start = np.zeros(g.shape), 0.0
         for _ in range(min(horizon - 1, H - 1 - epoch)):
             ahead = cost + V
@@ -209,7 +216,7 @@ class Receding:
         actions = allowed_actions(s, cell)
         nxt = [s.next_cell(cell, a) for a in actions]
         costs = view.costs(nxt)
-        V, V_start = self.future(s, view.epoch, self._graph.candidates[-1])
+        V, V_start = self.future(s, view.epoch, self._graph.candidates[-1], view.deadline)
         later = [V_start if c == START else V[c[0] - self._graph.x0, c[1] - self._graph.y0] for c in nxt]
         return first_best(actions, [c + s.flight(cell, a) + v for c, a, v in zip(costs, actions, later)])
 
