@@ -11,10 +11,11 @@ from dataclasses import replace
 
 import pytest
 
-from compare.bench import SOLVED_GAP, instances, release, runner
-from compare.bench.answers import expand_decision, judge
+from compare.bench import SOLVED_GAP, VERSION_1, instances, release, runner
+from compare.bench.answers import expand_decision
+from compare.bench.kinds import certificate_answer, judge
 from compare.bench.score import score
-from compare.bench.verify import certificate_answer, mismatches, verify
+from compare.bench.verify import mismatches, verify
 from compare.cli import main
 from compare.store import Store
 from formulations import registry
@@ -42,7 +43,7 @@ def toy():
 
 def test_the_released_set_has_every_family_and_bounds_below_values():
     families = {e.instance.family for e in ENTRIES}
-    assert families == set(instances.FAMILIES)
+    assert families == set(instances.FAMILIES_OF[VERSION_1])
     assert len({e.instance.id for e in ENTRIES}) == len(ENTRIES) >= 100
     for e in ENTRIES:
         c = e.certificate

@@ -23,11 +23,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from compare.bench import board, release
-from compare.bench.answers import judge
+from compare.bench.kinds import certificate_answer, judge
 from compare.bench.export import CSV_FIELDS
 from compare.bench.instances import build_scenario
 from compare.bench.score import score
-from compare.bench.verify import certificate_answer
 from compare.cli import main
 from compare.store import Store
 from compare.testing import make_scenario

@@ -1,8 +1,8 @@
-"""The value and feasibility of an answer to an instance, re-evaluated by the model.
-
-This is where ``bench run``, ``bench score`` and ``bench verify`` judge an answer (the
-certificates' answers included), so a method's own claim is never trusted. Answer objects
-(docs/bench.md "Answer format"):
+"""The value and feasibility of an answer to an instance, re-evaluated by the model: the
+judges of the kinds ``assignment``, ``path`` and ``mission`` (``compare.bench.kinds.judge``
+dispatches to them and to ``compare.bench.horizon``'s; ``bench run``, ``bench score`` and
+``bench verify`` judge every answer, the certificates' included, through it, so a method's
+own claim is never trusted). Answer objects (docs/bench.md "Answer format"):
 
 - ``assignment``: ``{"decision": <decision object of docs/interface.md>}`` (a ``uavfog
   solve`` result works as is);
@@ -17,8 +17,9 @@ Cells and indices are 0-based (cell ``[x, y]`` is column x, row y); a decision i
 ``formulations.core.model.decision_from_json``, the reader of ``uavfog evaluate``.
 
 A malformed or infeasible answer is a ``Verdict`` with ``objective`` None and a one-line
-``reason`` starting ``malformed:`` (not an answer object of the instance's kind) or
-``infeasible:`` (the model rejects it), never an exception.
+``reason`` starting ``malformed:`` (not an answer object of the instance's kind: a judge
+raises ``InputError``, which ``kinds.judge`` turns into that verdict) or ``infeasible:``
+(the model rejects it).
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from compare.bench.instances import Instance, build_scenario, map_grid
+from compare.bench.instances import Instance, map_grid
 from formulations.core.errors import InputError
 from formulations.core.model import SITE_LETTERS, SITES, Decision, decision_from_json, evaluate, links, unit_notes
 from formulations.mission.global_stop import flight_cost, flight_field
@@ -48,22 +49,6 @@ class Verdict:
 
 def invalid(reason: str) -> Verdict:
     return Verdict(objective=None, feasible=False, reason=reason)
-
-
-def judge(inst: Instance, answer, scenario=None) -> Verdict:
-    """The verdict on ``answer`` (a parsed JSON object) for ``inst``; ``scenario``: the
-    instance's scenario when the caller has it already."""
-    if not isinstance(answer, dict):
-        return invalid("malformed: answer: expected a JSON object")
-    try:
-        if inst.kind == "path":
-            return judge_path(inst, answer.get("path"))
-        scen = scenario if scenario is not None else build_scenario(inst.recipe)
-        if inst.kind == "assignment":
-            return judge_decision(scen, answer.get("decision"), inst.position())
-        return judge_mission(scen, answer)
-    except InputError as exc:
-        return invalid("malformed: " + " ".join(str(exc).split()))
 
 
 def judge_decision(scen, obj, at, flight: float = 0.0) -> Verdict:

@@ -1,9 +1,12 @@
-"""Building the set: every instance's hash and certificate, and the table of their times.
+"""Building a version of the set: every instance's hash and certificate, and the table of
+their times.
 
-``build`` certifies the instances of ``instances.definitions`` (``jobs`` processes), writes
-the set file and a CSV ``id, family, kind, time_s, gap, solved`` of how long each
-certificate took. Rebuilding on another machine must give the same hashes, values and
-bounds (up to the solvers' float64 reproducibility); the times are this machine's.
+``build`` certifies the instances of ``instances.definitions(version)`` (``jobs``
+processes), writes the set file and a CSV ``id, family, kind, time_s, gap, solved`` of how
+long each certificate took. A later version keeps an earlier released one's instances
+unchanged: those entries are copied from its shipped file (its digest checked), only the
+new families are certified. Rebuilding on another machine must give the same hashes,
+values and bounds (up to the solvers' float64 reproducibility); the times are this machine's.
 """
 
 from __future__ import annotations
@@ -13,36 +16,60 @@ import platform
 import time
 from pathlib import Path
 
+from compare.bench import VERSION_1
 from compare.bench import instances as bench_instances
-from compare.bench.certify import certify
-from compare.bench.release import Entry, dumps
+from compare.bench.kinds import KINDS, certify
+from compare.bench.release import VERSIONS, Entry, by_id, dumps, read
+from formulations.core.errors import InputError
 from compare.progress import Progress
 
 
 def certified_entry(inst: bench_instances.Instance) -> Entry:
     """One instance's entry: the hash of its scenario bytes and its certificate."""
-    digest = bench_instances.sha256(bench_instances.scenario_bytes(inst))
+    digest = bench_instances.sha256(KINDS[inst.kind].scenario_bytes(inst))
     return Entry(instance=inst, sha256=digest, certificate=certify(inst))
 
 
-def build(out: str | Path, *, table: str | Path, jobs: int = 1, family: str | None = None, progress: bool = True) -> dict:
-    """Certify the set (or one family), write the set file ``out`` and the time table."""
+def build(out: str | Path, *, table: str | Path, jobs: int = 1, family: str | None = None,
+          version: str = VERSION_1, progress: bool = True) -> dict:
+    """Certify ``version`` of the set (or one family), write the set file ``out`` and the
+    time table; the instances of an earlier released version are copied (module doc)."""
     started = time.perf_counter()
-    todo = bench_instances.select(bench_instances.definitions(), family)
-    entries = {}
+    chosen = bench_instances.select(bench_instances.definitions(version), family)
+    entries = kept_entries(chosen, version)
+    todo = [i for i in chosen if i.id not in entries]
     with Progress("bench build", total=len(todo), unit="instance", enabled=progress) as bar:
         for entry in _entries(todo, jobs):
             entries[entry.instance.id] = entry
             bar.update(len(entries), entry.instance.id)
-    ordered = [entries[i.id] for i in todo]
+    ordered = [entries[i.id] for i in chosen]
     wall = time.perf_counter() - started
     built = {**solver_versions(), "jobs": jobs, "wall_time_s": wall}
     Path(out).parent.mkdir(parents=True, exist_ok=True)
-    Path(out).write_text(dumps(ordered, built))
+    Path(out).write_text(dumps(ordered, built, version))
     write_time_table(ordered, table)
     return {"out": str(out), "table": str(table), "instances": len(ordered), "wall_time_s": wall,
             "certificate_time_s": sum(e.certificate["time_s"] for e in ordered),
             "solved": sum(bool(e.certificate["solved"]) for e in ordered)}
+
+
+def kept_entries(chosen, version: str) -> dict[str, Entry]:
+    """The entries of ``chosen`` that an earlier released version holds, from its shipped
+    file (InputError when that file is not its release, or when its instance differs)."""
+    kept = {}
+    for earlier in VERSIONS.values():
+        if earlier.name == version or earlier.sha256 is None:
+            continue
+        shipped = read(earlier.name)
+        if not shipped.released:
+            raise InputError(f"{shipped.path}: not the released {earlier.name} set (SHA-256 {shipped.sha256})")
+        theirs = by_id(shipped.entries)
+        for inst in chosen:
+            if inst.id in theirs:
+                if theirs[inst.id].instance != inst:
+                    raise InputError(f"{inst.id}: its definition differs from the released {earlier.name}'s")
+                kept[inst.id] = theirs[inst.id]
+    return kept
 
 
 def _entries(todo, jobs: int):

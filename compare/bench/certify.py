@@ -1,4 +1,7 @@
-"""The certificate of one instance: best-known answer, its value, the dual bound and its data.
+"""The certificates of the kinds ``assignment``, ``path`` and ``mission``: best-known
+answer, its value, the dual bound and its data, their deep re-proof, and the checks of a
+stored certificate beyond the common ones (``compare.bench.kinds`` names them per kind;
+``compare.bench.horizon`` holds the ``horizon`` kind's).
 
 - ``assignment``: ``formulations.assignment.best`` at the instance's position (seed 0).
   The bound is ``max(L(lam, mu), MILP)``: ``L`` the weak-duality value
@@ -20,7 +23,7 @@ optimality (HiGHS for assignments, the planner's Dijkstra, the global search fin
 
 from __future__ import annotations
 
-import time
+import math
 
 import numpy as np
 
@@ -37,14 +40,14 @@ from formulations.paths import exact as exact_planner
 
 #: Seed of the certifying runs (``best`` and the global stop are seeded).
 CERT_SEED = 0
+#: Relative tolerance of a recomputed value or bound (float64 sums in another order, other BLAS).
+RTOL = 1e-9
+#: Absolute tolerance against Moving AI's ``optimalLength`` (printed with 8 decimals).
+MOVINGAI_ATOL = 1e-6
 
 
-def certify(inst: Instance) -> dict:
-    """The certificate of ``inst`` (module doc), with ``time_s`` its wall time (s)."""
-    started = time.perf_counter()
-    cert = {"assignment": _assignment, "path": _path, "mission": _mission}[inst.kind](inst)
-    cert["time_s"] = time.perf_counter() - started
-    return cert
+def close(a: float, b: float, rtol: float = RTOL) -> bool:
+    return math.isclose(a, b, rel_tol=rtol, abs_tol=rtol)
 
 
 def lagrangian_value(scen, at, lam: float, mu: float, n_levels: int) -> float:
@@ -53,7 +56,7 @@ def lagrangian_value(scen, at, lam: float, mu: float, n_levels: int) -> float:
     return float(percell.lagrangian(scen, pt, lam, mu).value)
 
 
-def _assignment(inst: Instance) -> dict:
+def certify_assignment(inst: Instance) -> dict:
     scen = build_scenario(inst.recipe)
     at = inst.position()
     res = best.solve(scen, at=at, rng=CERT_SEED)
@@ -73,7 +76,7 @@ def _assignment(inst: Instance) -> dict:
     }
 
 
-def _path(inst: Instance) -> dict:
+def certify_path(inst: Instance) -> dict:
     grid = map_grid(inst.recipe["map"])
     start, goal = inst.recipe["start"], inst.recipe["goal"]
     octile = exact_planner.plan(grid, start, goal, settings=exact_planner.ExactSettings(octile=True))
@@ -89,7 +92,7 @@ def _path(inst: Instance) -> dict:
     }
 
 
-def _mission(inst: Instance) -> dict:
+def certify_mission(inst: Instance) -> dict:
     scen = build_scenario(inst.recipe)
     res = global_stop.solve(scen, assign="best", rng=CERT_SEED)
     gap = relative_gap(res.L, res.lower_bound)
@@ -102,13 +105,49 @@ def _mission(inst: Instance) -> dict:
     }
 
 
-def deep_bound(inst: Instance) -> float:
-    """The bound re-derived by re-running the deterministic proving procedure (``verify --deep``)."""
-    if inst.kind == "assignment":
-        scen = build_scenario(inst.recipe)
-        return float(exact.solve(scen, at=inst.position()).lower_bound)
-    if inst.kind == "path":
-        grid = map_grid(inst.recipe["map"])
-        return float(exact_planner.plan(grid, inst.recipe["start"], inst.recipe["goal"],
-                                        settings=exact_planner.ExactSettings(phi=PATH_PHI)).R)
+def deep_assignment(inst: Instance) -> float:
+    """The MILP bound of the deterministic ``exact`` re-run (``verify --deep``)."""
+    return float(exact.solve(build_scenario(inst.recipe), at=inst.position()).lower_bound)
+
+
+def deep_path(inst: Instance) -> float:
+    """The exact planner's R optimum re-run (``verify --deep``)."""
+    grid = map_grid(inst.recipe["map"])
+    return float(exact_planner.plan(grid, inst.recipe["start"], inst.recipe["goal"],
+                                    settings=exact_planner.ExactSettings(phi=PATH_PHI)).R)
+
+
+def deep_mission(inst: Instance) -> float:
+    """The global stop's certified bound re-run (``verify --deep``)."""
     return float(global_stop.solve(build_scenario(inst.recipe), assign="best", rng=CERT_SEED).lower_bound)
+
+
+def assignment_checks(inst: Instance, scen, c: dict) -> list[str]:
+    """``L(lam, mu)`` recomputed from the stored multipliers, and ``bound >= L`` (equal when
+    the bound's source is the Lagrangian)."""
+    lg = c["lagrangian"]
+    value = lagrangian_value(scen, inst.position(), lg["lam"], lg["mu"], lg["n_levels"])
+    out = []
+    if not close(value, lg["value"]):
+        out.append(f"lagrangian: stored {lg['value']!r}, recomputed {value!r} at lam={lg['lam']!r}, mu={lg['mu']!r}")
+    if c["bound_source"] == "lagrangian" and not close(value, c["bound"]):
+        out.append(f"bound: stored {c['bound']!r}, the Lagrangian gives {value!r}")
+    if not c["bound"] >= value * (1 - RTOL) - RTOL:
+        out.append(f"bound: {c['bound']!r} is below the Lagrangian {value!r}")
+    return out
+
+
+def path_checks(inst: Instance, scen, c: dict) -> list[str]:
+    """``euclid_bound <= octile optimum <= R`` and our octile optimum against Moving AI's."""
+    out = []
+    octile = c["octile"]
+    if not abs(octile["value"] - octile["movingai"]) <= MOVINGAI_ATOL * max(1.0, octile["movingai"]):
+        out.append(f"octile: ours {octile['value']!r}, Moving AI's optimalLength {octile['movingai']!r}")
+    if not c["euclid_bound"] <= octile["value"] * (1 + RTOL) <= c["value"] * (1 + 2 * RTOL):
+        out.append(f"paths: euclid {c['euclid_bound']!r} <= octile {octile['value']!r} <= R {c['value']!r} fails")
+    return out
+
+
+def no_checks(inst: Instance, scen, c: dict) -> list[str]:
+    """A kind whose certificate holds no data beyond the common fields."""
+    return []

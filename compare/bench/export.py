@@ -1,10 +1,12 @@
 """``bench export``: the set as plain files for tools outside uavfog (docs/bench.md "Export").
 
-``DIR/scenarios/<id>.json``: an assignment or mission instance's ``uavfog-scenario/1`` file
-(byte for byte what ``uavfog scenario`` writes for its recipe; its SHA-256 is the
-instance's), or a path instance's ``uavfog-bench-path/1`` object ``{"map", "start",
-"goal", "phi", "optimal_length"}`` naming ``DIR/maps/<map>.map`` (the shipped Moving AI
-file, whose SHA-256 is the instance's). ``DIR/best-known/<id>.json``: the certificate's
+``DIR/scenarios/<id>.json``, written by the instance's kind (``kinds.KINDS``): an
+assignment or mission instance's ``uavfog-scenario/1`` file (byte for byte what ``uavfog
+scenario`` writes for its recipe; its SHA-256 is the instance's), a path instance's
+``uavfog-bench-path/1`` object ``{"map", "start", "goal", "phi", "optimal_length"}`` naming
+``DIR/maps/<map>.map`` (the shipped Moving AI file, whose SHA-256 is the instance's), or a
+horizon instance's ``uavfog-bench-horizon/1`` object naming one scenario file per epoch in
+``DIR/batches/<id>/``. ``DIR/best-known/<id>.json``: the certificate's
 answer in the answer format (``compare.bench.answers``). ``DIR/index.json``: per instance
 ``id, family, kind, position, bound, best_known, gap, solved, scenario, sha256``;
 ``DIR/index.csv`` the same with the position as two columns ``x, y`` (one value per
@@ -19,13 +21,11 @@ import json
 from importlib import resources
 from pathlib import Path
 
-from compare.bench.answers import PATH_PHI
-from compare.bench.instances import scenario_bytes, sha256
-from compare.bench.verify import certificate_answer
+from compare.bench.instances import sha256
+from compare.bench.kinds import KINDS, certificate_answer
 from formulations.core.errors import InputError
 from formulations.core.result import json_value
 
-PATH_FORMAT = "uavfog-bench-path/1"
 INDEX_FIELDS = ("id", "family", "kind", "position", "bound", "best_known", "gap", "solved", "scenario", "sha256")
 #: ``index.csv``'s columns: ``INDEX_FIELDS`` with the position as ``x, y`` (metres; blank
 #: for path and mission instances).
@@ -56,16 +56,11 @@ def csv_row(row: dict) -> dict:
 
 def _write_instance(entry, out: Path) -> dict:
     inst, c = entry.instance, entry.certificate
-    data = scenario_bytes(inst)
+    kind = KINDS[inst.kind]
+    data = kind.scenario_bytes(inst)
     if sha256(data) != entry.sha256:
         raise InputError(f"{inst.id}: the recipe's scenario no longer hashes as released (run bench verify)")
-    if inst.kind == "path":
-        (out / "maps" / f"{inst.recipe['map']}.map").write_bytes(data)
-        obj = {"format": PATH_FORMAT, "map": f"maps/{inst.recipe['map']}.map", "start": inst.recipe["start"],
-               "goal": inst.recipe["goal"], "phi": PATH_PHI, "optimal_length": inst.recipe["optimal_length"]}
-        (out / "scenarios" / f"{inst.id}.json").write_text(json.dumps(obj) + "\n")
-    else:
-        (out / "scenarios" / f"{inst.id}.json").write_bytes(data)
+    kind.export(inst, data, out)
     answer = {"instance": inst.id, **certificate_answer(entry)}
     (out / "best-known" / f"{inst.id}.json").write_text(json.dumps(json_value(answer)) + "\n")
     return {"id": inst.id, "family": inst.family, "kind": inst.kind,

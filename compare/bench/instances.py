@@ -9,12 +9,14 @@ An instance is ``(id, family, kind, recipe)``; ``kind`` says what an answer is:
 - ``path``: a grid path between two cells of a shipped Moving AI map. Recipe ``{"map",
   "scen_row", "start", "goal", "optimal_length"}`` (a row of the map's ``.map.scen``);
 - ``mission``: the global stop point (docs/model.md section 9). Recipe ``{"preset",
-  "seed", "overrides"}``.
+  "seed", "overrides"}``;
+- ``horizon``: a stream of batches (docs/model.md section 11). Recipe ``{"preset",
+  "seed", "overrides", "epochs"}``: the scenario (epoch 0's batch) as for a mission, and
+  the stream of its ``epochs`` batches (``formulations.stream.model.Stream``).
 
-``scenario_bytes`` is what the instance's SHA-256 hashes: the ``uavfog-scenario/1`` file
-bytes (``formulations.core.scenario.dumps``) or the ``.map`` file bytes. ``definitions``
-builds the version's instance list from the family table below; the released set file
-(``compare.bench.release``) stores the result, so the table is the build's input only.
+``definitions(version)`` builds a version's instance list from the family tables below:
+version 2 is every instance of version 1 and the ``horizon`` family. The set file
+(``compare.bench.release``) stores the result, so the tables are the build's input only.
 """
 
 from __future__ import annotations
@@ -25,14 +27,12 @@ from functools import lru_cache
 
 import numpy as np
 
+from compare.bench import VERSION_1, VERSION_2
 from formulations.core import scenario as scenario_io
 from formulations.core.errors import InputError
 from formulations.core.grid import Grid, load_movingai, load_movingai_scen
 from formulations.core.model import Scenario
 from formulations.data import movingai_map, movingai_scen
-
-KINDS = ("assignment", "path", "mission")
-
 
 @dataclass(frozen=True)
 class Instance:
@@ -67,10 +67,13 @@ def map_grid(name: str) -> Grid:
     return load_movingai(movingai_map(name))
 
 
-def scenario_bytes(inst: Instance) -> bytes:
-    """The bytes the instance's ``sha256`` hashes (module doc)."""
-    if inst.kind == "path":
-        return movingai_map(inst.recipe["map"]).read_bytes()
+def map_bytes(inst: Instance) -> bytes:
+    """The ``.map`` file bytes of a path instance (what its ``sha256`` hashes)."""
+    return movingai_map(inst.recipe["map"]).read_bytes()
+
+
+def generated_bytes(inst: Instance) -> bytes:
+    """The ``uavfog-scenario/1`` file bytes of a generated recipe (what its ``sha256`` hashes)."""
     return scenario_io.dumps(build_scenario(inst.recipe)).encode()
 
 
@@ -79,7 +82,7 @@ def sha256(data: bytes) -> str:
 
 
 # ---------------------------------------------------------------------------------------
-# The families of version 1 (docs/bench.md lists what each stresses)
+# The families (docs/bench.md lists what each stresses)
 # ---------------------------------------------------------------------------------------
 
 #: Seed of the drawn positions: the position of instance seed s is drawn from
@@ -106,7 +109,18 @@ PATH_ROWS = {"Berlin_0_256": 5, "Boston_0_256": 5, "London_0_256": 5, "Paris_0_2
 #: Mission families: name -> (seed base, overrides, instances).
 MISSION_FAMILIES = {"mission-uniform": (700, {}, 4), "mission-clustered": (800, {"md_layout": "clustered"}, 4)}
 
-FAMILIES = (*ASSIGNMENT_FAMILIES, "eps", "scale", "paths", *MISSION_FAMILIES)
+#: The ``horizon`` family (version 2): per horizon H and MD layout, instances of seeds
+#: ``HORIZON_SEED + 100 * k + 10 * j + i``, H the k-th of ``HORIZON_EPOCHS``, the j-th layout.
+HORIZON_EPOCHS = (10, 30)
+HORIZON_LAYOUTS = {"uniform": {}, "clustered": {"md_layout": "clustered"}}
+HORIZON_SEED = 900
+HORIZON_PER = 2
+
+#: The families of each version, in the set's order (a later version keeps every earlier family).
+FAMILIES_OF = {VERSION_1: (*ASSIGNMENT_FAMILIES, "eps", "scale", "paths", *MISSION_FAMILIES)}
+FAMILIES_OF[VERSION_2] = (*FAMILIES_OF[VERSION_1], "horizon")
+#: Every family of any version.
+FAMILIES = FAMILIES_OF[VERSION_2]
 
 
 def drawn_position(scenario: Scenario, seed: int) -> list[float]:
@@ -160,17 +174,29 @@ def _mission_family(family: str, base: int, overrides: dict, n: int) -> list[Ins
                      recipe={"preset": "paper", "seed": base + k, "overrides": dict(overrides)}) for k in range(n)]
 
 
-def definitions() -> list[Instance]:
-    """Every instance of version 1, in the set's order (the build's input)."""
+def _horizon_family() -> list[Instance]:
+    return [Instance(id=f"horizon-H{H}-{layout}-s{seed}", family="horizon", kind="horizon",
+                     recipe={"preset": "paper", "seed": seed, "overrides": dict(overrides), "epochs": H})
+            for k, H in enumerate(HORIZON_EPOCHS) for j, (layout, overrides) in enumerate(HORIZON_LAYOUTS.items())
+            for seed in range(HORIZON_SEED + 100 * k + 10 * j, HORIZON_SEED + 100 * k + 10 * j + HORIZON_PER)]
+
+
+def definitions(version: str = VERSION_1) -> list[Instance]:
+    """Every instance of ``version``, in the set's order (the build's input)."""
+    out = _version_1() + (_horizon_family() if version == VERSION_2 else [])
+    ids = [i.id for i in out]
+    if len(set(ids)) != len(ids):
+        raise AssertionError("instance ids must be unique")
+    return out
+
+
+def _version_1() -> list[Instance]:
     out = []
     for family, (base, overrides, n_start, n_drawn) in ASSIGNMENT_FAMILIES.items():
         out += _assignment_family(family, base, overrides, n_start, n_drawn)
     out += _eps_family() + _scale_family() + _path_family()
     for family, (base, overrides, n) in MISSION_FAMILIES.items():
         out += _mission_family(family, base, overrides, n)
-    ids = [i.id for i in out]
-    if len(set(ids)) != len(ids):
-        raise AssertionError("instance ids must be unique")
     return out
 
 
@@ -178,7 +204,9 @@ def select(instances, family: str | None) -> list[Instance]:
     """The instances of ``family`` (all when None); InputError naming the families otherwise."""
     if family is None:
         return list(instances)
+    instances = list(instances)
     chosen = [i for i in instances if i.family == family]
     if not chosen:
-        raise InputError(f"--family: unknown family {family!r} (expected one of {', '.join(FAMILIES)})")
+        families = dict.fromkeys(i.family for i in instances)
+        raise InputError(f"--family: unknown family {family!r} (expected one of {', '.join(families)})")
     return chosen

@@ -1,44 +1,61 @@
-"""The released set file ``compare/bench/data/uavfog-bench-1.json`` (docs/bench.md "Set file").
+"""The set files: the versions shipped in ``compare/bench/data`` (docs/bench.md "Versions",
+"Set file") and any other (a rebuilt set).
 
-One JSON object: ``format`` (``uavfog-bench/1``), ``solved_gap``, ``built`` (what built
-it), ``instances``: per instance ``id``, ``family``, ``kind``, ``recipe``, ``sha256`` (of
-``instances.scenario_bytes``) and ``certificate`` (``compare.bench.certify``). Written with
-one instance per line, so a diff shows which instance changed.
+One JSON object: ``format`` (the version, ``uavfog-bench/1`` or ``uavfog-bench/2``),
+``solved_gap``, ``built`` (what built it), ``instances``: per instance ``id``, ``family``,
+``kind``, ``recipe``, ``sha256`` (of the kind's scenario bytes) and ``certificate``
+(``compare.bench.kinds``). Written with one instance per line, so a diff shows which
+instance changed.
 
-``RELEASED_SHA256`` is the published digest of the released file's bytes: ``read`` says
-whether a file is the release. Every entry is checked when it is read (``ENTRY_FIELDS``,
-``RECIPE_FIELDS``, ``CERTIFICATE_FIELDS``: presence, type and range of every field the
-commands use, ids unique), so a malformed file is one ``InputError`` naming the file, the
-instance and the field, never a failure half-way through a command.
+``VERSIONS`` names the shipped files and their published digests (none while a version is
+in preparation): ``read`` says whether a file is its version's release. Every entry is
+checked when it is read (``entry_fields`` and the kind's fields in ``kinds.KINDS``:
+presence, type and range of every field the commands use, ids unique), so a malformed file
+is one ``InputError`` naming the file, the instance and the field, never a failure half-way
+through a command.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
-import math
-import string
-import sys
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-from compare.bench import SOLVED_GAP, VERSION
-from compare.bench.instances import FAMILIES, KINDS, Instance
+from compare.bench import SOLVED_GAP, VERSION_1, VERSION_2
+from compare.bench import fields as f
+from compare.bench.instances import FAMILIES_OF, Instance
+from compare.bench.kinds import KINDS
 from formulations.core.errors import InputError
 from formulations.core.jsonfile import parse_json, read_text
-from formulations.core.model import is_number
 from formulations.core.result import json_value
-from formulations.core.scenario import PRESETS, Range, fixed_eps, preset_params
-from formulations.data import MAPS
+from formulations.core.scenario import Range, fixed_eps, preset_params
 
-FILE_NAME = "uavfog-bench-1.json"
-#: The SHA-256 of the released set file's bytes, published here and in docs/bench.md: a set
-#: file with another digest is not the release (``bench verify`` re-proves all of it).
-RELEASED_SHA256 = "694e242356b13d10945274ba071717290cbe213ce78888f065d0dbb41603bc59"
-#: Most channel levels a stored Lagrangian certificate may ask ``verify`` to recompute on
-#: (the released set uses 600; the recomputation's memory grows with levels times tasks).
-MAX_LEVELS = 10_000
+
+@dataclass(frozen=True)
+class Version:
+    """A version shipped with the package: its ``name``, its file in ``compare/bench/data``
+    and the published SHA-256 of that file's bytes (None: in preparation, not released)."""
+
+    name: str
+    file_name: str
+    sha256: str | None
+
+    @property
+    def path(self) -> Path:
+        return Path(str(resources.files("compare.bench") / "data" / self.file_name))
+
+
+VERSIONS = {v.name: v for v in (
+    Version(VERSION_1, "uavfog-bench-1.json", "694e242356b13d10945274ba071717290cbe213ce78888f065d0dbb41603bc59"),
+    Version(VERSION_2, "uavfog-bench-2.json", None),
+)}
+#: The set the commands read without ``--set``: the latest released version.
+DEFAULT_SET = VERSION_1
+#: The SHA-256 of version 1's released file, published here and in docs/bench.md: a set
+#: file with another digest is not that release (``bench verify`` re-proves it).
+RELEASED_SHA256 = VERSIONS[VERSION_1].sha256
 
 
 @dataclass(frozen=True)
@@ -56,44 +73,55 @@ class Entry:
 
 
 def released_path() -> Path:
-    """The set file shipped with the package."""
-    return Path(str(resources.files("compare.bench") / "data" / FILE_NAME))
+    """Version 1's set file shipped with the package."""
+    return VERSIONS[VERSION_1].path
 
 
 @dataclass(frozen=True)
 class SetFile:
-    """A read set file: its ``path``, ``entries``, the ``sha256`` of its bytes and whether
-    that is the published digest of the release (``released``)."""
+    """A read set file: its ``path``, ``version`` (its ``format``), ``entries``, the
+    ``sha256`` of its bytes and whether that is its version's published digest (``released``)."""
 
     path: Path
+    version: str
     entries: list[Entry]
     sha256: str
 
     @property
     def released(self) -> bool:
-        return self.sha256 == RELEASED_SHA256
+        return self.sha256 == VERSIONS[self.version].sha256
 
 
-def read(path: str | Path | None = None) -> SetFile:
-    """A set file (default: the released one), every entry checked (module doc); the digest
-    is of the very bytes parsed. InputError naming the file, instance and field otherwise."""
-    path = Path(path) if path is not None else released_path()
+def set_path(source: str | Path | None) -> Path:
+    """The file of ``source``: a shipped version by name (``VERSIONS``; None: ``DEFAULT_SET``)
+    or a set file's path."""
+    if source is None or str(source) in VERSIONS:
+        return VERSIONS[str(source or DEFAULT_SET)].path
+    return Path(source)
+
+
+def read(source: str | Path | None = None) -> SetFile:
+    """A set file (``set_path``: a version's name, a path, None for ``DEFAULT_SET``), every
+    entry checked (module doc); the digest is of the very bytes parsed. InputError naming
+    the file, instance and field otherwise."""
+    path = set_path(source)
     text = read_text(path, "benchmark set")
     obj = parse_json(text, str(path))
-    if not isinstance(obj, dict) or obj.get("format") != VERSION or not isinstance(obj.get("instances"), list):
-        raise InputError(f"{path}: not a {VERSION} set file")
+    version = obj.get("format") if isinstance(obj, dict) else None
+    if version not in VERSIONS or not isinstance(obj.get("instances"), list):
+        raise InputError(f"{path}: not a set file of {' or '.join(VERSIONS)} (its format)")
     entries, first = [], {}
     for k, item in enumerate(obj["instances"]):
         where = _instance_name(k, item)
         try:
-            entry = checked_entry(item)
+            entry = checked_entry(item, version)
         except InputError as exc:
             raise InputError(f"{path}: {where}: {exc}") from None
         if entry.instance.id in first:
             raise InputError(f"{path}: {where}: id: repeats instances[{first[entry.instance.id]}]'s id")
         first[entry.instance.id] = k
         entries.append(entry)
-    return SetFile(path=path, entries=entries, sha256=hashlib.sha256(text.encode("utf-8")).hexdigest())
+    return SetFile(path=path, version=version, entries=entries, sha256=hashlib.sha256(text.encode("utf-8")).hexdigest())
 
 
 def _instance_name(k: int, item) -> str:
@@ -102,9 +130,30 @@ def _instance_name(k: int, item) -> str:
     return f"instances[{k}]" + (f" (id {name!r})" if isinstance(name, str) else "")
 
 
-def load(path: str | Path | None = None) -> list[Entry]:
-    """The checked entries of a set file (``read``; default: the released one)."""
-    return read(path).entries
+def vouched_ids(set_file: SetFile) -> set[str]:
+    """The ids of the entries whose bounds a published digest vouches for: all of a released
+    file's; of a file of another version, each entry equal (as JSON) to the entry of the same
+    id in a released version's shipped file (a later version's copy of an earlier one's
+    instance). A file of a released version with another digest (an edited copy, a subset)
+    has none: every one of its bounds is re-proved."""
+    if set_file.released:
+        return {e.instance.id for e in set_file.entries}
+    out = set()
+    for version in VERSIONS.values():
+        if version.sha256 is None or version.name == set_file.version:
+            continue
+        shipped = read(version.name)
+        if not shipped.released:
+            continue
+        theirs = by_id(shipped.entries)
+        out |= {e.instance.id for e in set_file.entries
+                if e.instance.id in theirs and theirs[e.instance.id].to_json() == e.to_json()}
+    return out
+
+
+def load(source: str | Path | None = None) -> list[Entry]:
+    """The checked entries of a set file (``read``)."""
+    return read(source).entries
 
 
 # ---------------------------------------------------------------------------------------
@@ -112,122 +161,24 @@ def load(path: str | Path | None = None) -> list[Entry]:
 # ---------------------------------------------------------------------------------------
 
 
-def _ranged(rng: Range):
-    return lambda value, where: rng.check(value, where)
+def entry_fields(version: str) -> dict:
+    """The fields every entry of a ``version`` set file holds (then its kind's, ``KINDS``)."""
+    return {"id": f.text, "family": f.ranged(Range(choices=FAMILIES_OF[version])),
+            "kind": f.ranged(Range(choices=tuple(KINDS))), "recipe": f.obj({}), "sha256": f.digest,
+            "certificate": f.obj({})}
 
 
-def _text(value, where: str) -> None:
-    if not isinstance(value, str) or not value:
-        raise InputError(f"{where}: must be a non-empty string, got {value!r:.40}")
-
-
-def _flag(value, where: str) -> None:
-    if not isinstance(value, bool):
-        raise InputError(f"{where}: must be true or false, got {value!r:.40}")
-
-
-def _digest(value, where: str) -> None:
-    if not (isinstance(value, str) and len(value) == 64 and set(value) <= set(string.hexdigits.lower())):
-        raise InputError(f"{where}: must be 64 lowercase hexadecimal digits (a SHA-256), got {value!r:.70}")
-
-
-def _pair(kind: str, test):
-    def check(value, where: str) -> None:
-        if not (isinstance(value, list) and len(value) == 2 and all(map(test, value))):
-            raise InputError(f"{where}: must be a pair of {kind} [x, y], got {value!r:.60}")
-    return check
-
-
-_cell = _pair("integers", lambda v: isinstance(v, int) and not isinstance(v, bool))
-_point = _pair("finite numbers", lambda v: is_number(v) and math.isfinite(v))
-
-
-def _optional(check):
-    return lambda value, where: None if value is None else check(value, where)
-
-
-def _list_of(check, *, non_empty: bool = False):
-    def checks(value, where: str) -> None:
-        if not isinstance(value, list) or (non_empty and not value):
-            raise InputError(f"{where}: must be a {'non-empty ' if non_empty else ''}list")
-        for k, v in enumerate(value):
-            check(v, f"{where}[{k}]")
-    return checks
-
-
-def _object(fields: dict):
-    """An object holding every key of ``fields`` (name -> check); other keys are allowed."""
-    def check(value, where: str) -> None:
-        if not isinstance(value, dict):
-            raise InputError(f"{where + ': ' if where else ''}must be an object, got {type(value).__name__}")
-        for key, field_check in fields.items():
-            if key not in value:
-                raise InputError(f"{where + '.' if where else ''}{key}: missing field")
-            field_check(value[key], f"{where + '.' if where else ''}{key}")
-    return check
-
-
-NUMBER = _ranged(Range())
-NON_NEGATIVE = _ranged(Range(lo=0.0, hi=sys.float_info.max))
-SEED = _ranged(Range(lo=0, hi=2**64 - 1, integer=True))
-LEVELS = _ranged(Range(lo=1, hi=MAX_LEVELS, integer=True))
-
-
-def _numbers(value, where: str) -> None:
-    """A list of finite numbers, checked in bulk (a decision holds thousands), the first bad
-    entry named."""
-    if not (isinstance(value, list) and all(map(is_number, value)) and all(map(math.isfinite, value))):
-        _list_of(NUMBER)(value, where)
-
-
-def _sites(value, where: str) -> None:
-    if not isinstance(value, str) or set(value) - set("MUD"):
-        raise InputError(f"{where}: must be a string of M (MD), U (UAV) and D (DC), one per task, got {value!r:.40}")
-
-
-def _decision(value, where: str) -> None:
-    """A compact decision (``answers.compact_decision``): per-task lists as long as ``site``,
-    per-MD lists of one length; the scenario's own n and K are checked where it is built."""
-    _object({"site": _sites, **{k: _numbers for k in ("channels", "p_md", "f_md", "p_uav", "f_uav")}})(value, where)
-    for key in ("channels", "p_uav", "f_uav"):
-        if len(value[key]) != len(value["site"]):
-            raise InputError(f"{where}.{key}: {len(value[key])} entries for {len(value['site'])} tasks")
-    if len(value["p_md"]) != len(value["f_md"]):
-        raise InputError(f"{where}.f_md: {len(value['f_md'])} entries for {len(value['p_md'])} MDs in p_md")
-
-
-ENTRY_FIELDS = {"id": _text, "family": _ranged(Range(choices=FAMILIES)), "kind": _ranged(Range(choices=KINDS)),
-                "recipe": _object({}), "sha256": _digest, "certificate": _object({})}
-_GENERATED = {"preset": _ranged(Range(choices=tuple(PRESETS))), "seed": SEED, "overrides": _object({})}
-RECIPE_FIELDS = {
-    "assignment": {**_GENERATED, "at": _point},
-    "path": {"map": _ranged(Range(choices=MAPS)), "scen_row": SEED, "start": _cell, "goal": _cell,
-             "optimal_length": NON_NEGATIVE},
-    "mission": _GENERATED,
-}
-_PROVEN = {"value": NUMBER, "bound": NUMBER, "proof": _object({"procedure": _text}), "gap": NON_NEGATIVE,
-           "solved": _flag, "time_s": NON_NEGATIVE}
-CERTIFICATE_FIELDS = {
-    "assignment": {**_PROVEN, "bound_source": _ranged(Range(choices=("milp", "lagrangian"))), "decision": _decision,
-                   "lagrangian": _object({"lam": NON_NEGATIVE, "mu": NON_NEGATIVE, "n_levels": LEVELS, "value": NUMBER})},
-    "path": {**_PROVEN, "bound_source": _ranged(Range(choices=("exact-planner",))), "path": _list_of(_cell, non_empty=True),
-             "octile": _object({"value": NON_NEGATIVE, "movingai": NON_NEGATIVE}), "euclid_bound": NON_NEGATIVE},
-    "mission": {**_PROVEN, "bound_source": _ranged(Range(choices=("global-stop",))), "stop_cell": _optional(_cell),
-                "decision": _decision},
-}
-
-
-def checked_entry(item) -> Entry:
-    """One entry of a set file, every field checked (``ENTRY_FIELDS``, then the kind's
-    ``RECIPE_FIELDS`` and ``CERTIFICATE_FIELDS``, then the recipe's parameters and
+def checked_entry(item, version: str = VERSION_1) -> Entry:
+    """One entry of a ``version`` set file, every field checked (``entry_fields``, then the
+    kind's recipe and certificate fields, ``kinds.KINDS``, then the recipe's parameters and
     position), as an ``Entry``; InputError naming the field otherwise."""
-    _object(ENTRY_FIELDS)(item, "")
-    kind = item["kind"]
-    _object(RECIPE_FIELDS[kind])(item["recipe"], "recipe")
-    _object(CERTIFICATE_FIELDS[kind])(item["certificate"], "certificate")
-    if kind != "path":
+    f.obj(entry_fields(version))(item, "")
+    kind = KINDS[item["kind"]]
+    f.obj(kind.recipe)(item["recipe"], "recipe")
+    f.obj(kind.certificate)(item["certificate"], "certificate")
+    if kind.generated:
         _check_parameters(item["recipe"])
-    return Entry(Instance(item["id"], item["family"], kind, item["recipe"]), item["sha256"], item["certificate"])
+    return Entry(Instance(item["id"], item["family"], kind.name, item["recipe"]), item["sha256"], item["certificate"])
 
 
 def _check_parameters(recipe: dict) -> None:
@@ -243,9 +194,9 @@ def _check_parameters(recipe: dict) -> None:
         raise InputError(f"recipe.at: {at} lies outside the area [0, {params.S:g})^2")
 
 
-def dumps(entries, built: dict) -> str:
-    """The set file's text (module doc)."""
-    head = {"format": VERSION, "solved_gap": SOLVED_GAP, "built": built}
+def dumps(entries, built: dict, version: str = VERSION_1) -> str:
+    """The text of a ``version`` set file (module doc)."""
+    head = {"format": version, "solved_gap": SOLVED_GAP, "built": built}
     lines = [json.dumps(json_value(e.to_json()), separators=(",", ":"), allow_nan=False) for e in entries]
     head_text = json.dumps(json_value(head), separators=(",", ":"))[:-1]
     return head_text + ',"instances":[\n' + ",\n".join(lines) + "\n]}\n"

@@ -1,14 +1,17 @@
 """``bench run``: every instance solved by one registered method, resumable through the store.
 
-An assignment method answers the ``assignment`` instances (at the instance's position) and
-the ``mission`` instances (``formulations.mission.global_stop`` with it as the assignment
-method); a planner answers the ``path`` instances. Each call is one row of the results
-store (``compare.store``) under the key ``sha256(version, instance id, scenario hash,
-method, full settings, root seed)``, its outputs the answer object, the method's status and
-its wall time; a re-run skips the keys already there (like ``reproduce``). The random
+A method answers the kinds whose ``answered_by`` is its kind, by the kind's ``solve``
+(``compare.bench.kinds``): an assignment method the ``assignment`` instances (at the
+instance's position) and the ``mission`` instances (``formulations.mission.global_stop``
+with it as the assignment method); a planner the ``path`` instances; the ``horizon``
+instances are answered by answer files only (``bench score``). Each call is one row of the
+results store (``compare.store``) under the key ``sha256("uavfog-bench/1", instance id,
+scenario hash, method, full settings, root seed)`` (an instance is the same in every
+version that holds it, so is its key), its outputs the answer object, the method's status
+and its wall time; a re-run skips the keys already there (like ``reproduce``). The random
 stream of a call is ``compare.sweep.run_seed(root, key)``. A method that raises on an
 instance gives a row whose reason is the error. Every answer is then judged by
-``compare.bench.answers`` (the model), never by the method's own status.
+``kinds.judge`` (the model), never by the method's own status.
 """
 
 from __future__ import annotations
@@ -19,13 +22,11 @@ import time
 import traceback
 from dataclasses import asdict
 
-import numpy as np
-
 from compare import options as method_options
-from compare.bench import VERSION
-from compare.bench.answers import invalid, judge
+from compare.bench import VERSION_1
+from compare.bench.answers import invalid
 from compare.bench.board import Row, make_row
-from compare.bench.instances import build_scenario, map_grid
+from compare.bench.kinds import KINDS, answered_kinds, judge
 from compare.bench.release import Entry
 from compare.progress import Progress
 from compare.store import Store, dumps
@@ -33,7 +34,8 @@ from compare.sweep import check_importable, run_seed
 from formulations import registry
 from formulations.core.errors import InputError
 
-KIND_OF = {"assignment": ("assignment", "mission"), "planner": ("path",)}
+#: The method kinds ``bench run`` takes (registry kinds), each answering ``answered_kinds``.
+METHOD_KINDS = ("assignment", "planner")
 
 
 def resolve(method: str) -> registry.MethodSpec:
@@ -42,10 +44,10 @@ def resolve(method: str) -> registry.MethodSpec:
     InputError naming the choices when unknown."""
     kind, sep, name = method.partition(":")
     if sep:
-        if kind not in KIND_OF:
+        if kind not in METHOD_KINDS:
             raise InputError(f"{method!r}: the prefix must be assignment: or planner:")
         return registry.get(kind, name)
-    for kind in KIND_OF:
+    for kind in METHOD_KINDS:
         if method in registry.names(kind):
             return registry.get(kind, method)
     return registry.get("assignment", method)  # raises the InputError naming the choices
@@ -53,7 +55,7 @@ def resolve(method: str) -> registry.MethodSpec:
 
 def applicable(entries, method: str) -> list[Entry]:
     """The entries a method can answer (module doc)."""
-    kinds = KIND_OF[resolve(method).kind]
+    kinds = answered_kinds(resolve(method).kind)
     return [e for e in entries if e.instance.kind in kinds]
 
 
@@ -69,7 +71,7 @@ def json_plain(obj):
 
 
 def run_key(entry: Entry, method: str, settings: dict, root: int) -> str:
-    material = {"bench": VERSION, "id": entry.instance.id, "sha256": entry.sha256, "method": method,
+    material = {"bench": VERSION_1, "id": entry.instance.id, "sha256": entry.sha256, "method": method,
                 "settings": settings, "root": int(root)}
     return hashlib.sha256(dumps(material).encode()).hexdigest()
 
@@ -77,30 +79,10 @@ def run_key(entry: Entry, method: str, settings: dict, root: int) -> str:
 def solve_one(entry: Entry, method: str, options: dict, seed: int) -> dict:
     """Run the method on one instance: ``{"answer", "status", "time_s", "error"}`` (never raises)."""
     spec = resolve(method)
-    inst = entry.instance
     try:
         made = method_options.method_settings(spec, options)
-        if inst.kind == "path":
-            grid = map_grid(inst.recipe["map"])
-            started = time.perf_counter()
-            res = spec.entry(grid, tuple(inst.recipe["start"]), tuple(inst.recipe["goal"]), settings=made, rng=seed)
-            elapsed = time.perf_counter() - started
-            cells = grid.cell_of(np.asarray(res.path, dtype=float)).tolist()
-            return {"answer": {"path": cells}, "status": res.status, "time_s": elapsed, "error": None}
-        scen = build_scenario(inst.recipe)
-        started = time.perf_counter()
-        if inst.kind == "assignment":
-            res = spec.entry(scen, at=inst.position(), settings=made, rng=seed)
-            elapsed = time.perf_counter() - started
-            answer = None if res.decision is None else {"decision": res.decision.to_json()}
-            return {"answer": answer, "status": res.status, "time_s": elapsed, "error": None}
-        from formulations.mission import global_stop
-
-        res = global_stop.solve(scen, assign=spec.name, assign_settings=made, rng=seed)
-        elapsed = time.perf_counter() - started
-        decision = None if res.result.decision is None else res.result.decision.to_json()
-        answer = {"stop_cell": None if res.stop_cell is None else list(res.stop_cell), "decision": decision}
-        return {"answer": answer, "status": res.status, "time_s": elapsed, "error": None}
+        answer, status, elapsed = KINDS[entry.instance.kind].solve(entry.instance, spec, made, seed)
+        return {"answer": answer, "status": status, "time_s": elapsed, "error": None}
     except Exception as exc:  # noqa: BLE001 -- a method failing on an instance is a row saying why
         return {"answer": None, "status": "error", "time_s": None,
                 "error": traceback.format_exception_only(type(exc), exc)[-1].strip()}

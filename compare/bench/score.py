@@ -13,7 +13,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from compare.bench.answers import invalid, judge
+from compare.bench.answers import invalid
+from compare.bench.kinds import judge
 from compare.bench.board import Row, make_row
 from formulations.core.errors import InputError
 from formulations.core.jsonfile import load_json

@@ -1,7 +1,9 @@
-"""``uavfog bench``: the benchmark set ``uavfog-bench/1`` (docs/bench.md, docs/interface.md).
+"""``uavfog bench``: the benchmark set ``uavfog-bench`` (docs/bench.md, docs/interface.md).
 
 ``list``, ``export``, ``run``, ``score``, ``verify`` and ``build``; every one reads the
-released set file unless ``--set FILE`` names another (a rebuilt one).
+set ``--set`` names: a version shipped with the package by name (``uavfog-bench/1``, the
+default, or ``uavfog-bench/2``) or a set file (a rebuilt one). ``build --set`` names the
+version to build.
 """
 
 from __future__ import annotations
@@ -20,12 +22,13 @@ log = get_logger(__name__)
 
 
 def register(sub) -> None:
-    p = sub.add_parser("bench", help="the benchmark set uavfog-bench/1: list, export, run, score, verify, build")
+    p = sub.add_parser("bench", help="the benchmark set uavfog-bench: list, export, run, score, verify, build")
     actions = p.add_subparsers(dest="action", required=True, parser_class=type(p))
 
     def action(name, help_text, func, summarize=None):
         a = actions.add_parser(name, help=help_text)
-        a.add_argument("--set", dest="set_file", default=None, metavar="FILE", help="a set file (default: the released one)")
+        a.add_argument("--set", dest="set_file", default=None, metavar="NAME|FILE",
+                       help=f"a version of the set by name ({', '.join(set_names())}; default {default_set()}) or a set file")
         add_json_flag(a)
         a.set_defaults(func=func, summarize=summarize)
         return a
@@ -52,28 +55,47 @@ def register(sub) -> None:
     a.add_argument("--deep", action="store_true",
                    help="also re-run the procedures behind the bounds (minutes); always for a set file that is not "
                         "the release byte for byte")
-    a = action("build", "regenerate the whole set and the table of certificate times", run_build)
+    a = action("build", "regenerate a version of the set (--set NAME) and the table of certificate times", run_build)
     a.add_argument("--out", required=True, metavar="FILE.json", help="the set file to write")
     a.add_argument("--table", required=True, metavar="FILE.csv", help="the certificate times table")
     a.add_argument("--family", default=None, help=argparse.SUPPRESS)
     a.add_argument("--jobs", type=int, default=1, metavar="N", help="parallel workers (default 1)")
 
 
+def set_names() -> tuple[str, ...]:
+    from compare.bench.release import VERSIONS
+
+    return tuple(VERSIONS)
+
+
+def default_set() -> str:
+    from compare.bench.release import DEFAULT_SET
+
+    return DEFAULT_SET
+
+
+def _read(args):
+    """The set file ``--set`` names, read and checked (``release.read``)."""
+    from compare.bench import release
+
+    with option("--set"):
+        return release.read(args.set_file)
+
+
 def _entries(args, set_file=None):
     """The entries of ``--set`` (or the released file) in ``--family``; ``set_file``: the
     ``release.SetFile`` when the caller has read it already."""
-    from compare.bench import instances, release
+    from compare.bench import instances
 
-    entries = (set_file or release.read(args.set_file)).entries
+    entries = (set_file or _read(args)).entries
     ids = instances.select([e.instance for e in entries], getattr(args, "family", None))
     chosen = {i.id for i in ids}
     return [e for e in entries if e.instance.id in chosen]
 
 
 def run_list(args) -> dict:
-    from compare.bench import VERSION
-
-    entries = _entries(args)
+    set_file = _read(args)
+    entries = _entries(args, set_file)
     families: dict[str, dict] = {}
     for e in entries:
         f = families.setdefault(e.instance.family, {"kind": e.instance.kind, "instances": 0, "solved": 0})
@@ -82,7 +104,7 @@ def run_list(args) -> dict:
     rows = [{"id": e.instance.id, "family": e.instance.family, "kind": e.instance.kind,
              "bound": e.certificate["bound"], "best_known": e.certificate["value"], "gap": e.certificate["gap"],
              "solved": e.certificate["solved"]} for e in entries]
-    return {"version": VERSION, "n_instances": len(entries), "n_solved": sum(r["solved"] for r in rows),
+    return {"version": set_file.version, "released": set_file.released, "n_instances": len(entries), "n_solved": sum(r["solved"] for r in rows),
             "families": families, "instances": rows}
 
 
@@ -101,7 +123,8 @@ def run_method(args) -> dict:
         runner.resolve(args.method)
     options = option_values(args.option)
     runner.full_settings(args.method, options)
-    entries = runner.applicable(_entries(args), args.method)
+    set_file = _read(args)
+    entries = runner.applicable(_entries(args, set_file), args.method)
     if not entries:
         raise InputError(f"--family: {args.method!r} answers none of the chosen instances")
     out = _out_dir(args.out)
@@ -109,7 +132,7 @@ def run_method(args) -> dict:
         store = Store(args.db or out / "results.sqlite")
     with store:
         rows = runner.run(entries, args.method, store, options=options, root=args.seed, jobs=args.jobs)
-    written = board.write_outputs(rows, out, reference=reference_rows(), title=f"uavfog-bench/1: {args.method}")
+    written = board.write_outputs(rows, out, reference=reference_rows(), title=f"{set_file.version}: {args.method}")
     return {"method": args.method, "instances": len(rows), **written}
 
 
@@ -121,8 +144,9 @@ def run_score(args) -> dict:
     if not answers.is_dir():
         raise InputError(f"--answers: {answers}: not a directory")
     name = args.name or answers.resolve().name
-    rows = score(_entries(args), answers, name)
-    written = board.write_outputs(rows, _out_dir(args.out), reference=reference_rows(), title=f"uavfog-bench/1: {name}")
+    set_file = _read(args)
+    rows = score(_entries(args, set_file), answers, name)
+    written = board.write_outputs(rows, _out_dir(args.out), reference=reference_rows(), title=f"{set_file.version}: {name}")
     return {"method": name, "instances": len(rows), "feasible": sum(r.feasible for r in rows), **written}
 
 
@@ -137,17 +161,23 @@ def board_summary(obj: dict) -> list[str]:
 
 
 def run_verify(args) -> dict:
-    """Every certificate recomputed; deep (every bound re-proved) unless the file is the
-    release, byte for byte (``release.RELEASED_SHA256``), which is then said."""
-    from compare.bench import VERSION, release
+    """Every certificate recomputed; deep (the bound re-proved) for every entry no published
+    digest vouches for (``release.vouched_ids``: all of a released file's; in another file
+    its copies of a released version's entries), which is then said."""
+    from compare.bench import release
     from compare.bench.verify import verify
     from compare.progress import Progress
 
-    set_file = release.read(args.set_file)
+    set_file = _read(args)
     entries = _entries(args, set_file)
-    deep = args.deep or not set_file.released
-    unreleased = "" if set_file.released else (f"{set_file.path} is not the released {VERSION} set (SHA-256 "
-                                               f"{set_file.sha256}): an unreleased set, every certificate re-proved")
+    vouched = set() if args.deep else release.vouched_ids(set_file)
+    deep = {e.instance.id for e in entries if e.instance.id not in vouched}
+    unreleased = "" if set_file.released else (
+        f"{set_file.path} is not the released {set_file.version} set (SHA-256 {set_file.sha256}): an unreleased set, "
+        f"{len(deep)} of {len(entries)} certificates re-proved (the others are a released version's, unchanged)"
+        if len(deep) < len(entries) else
+        f"{set_file.path} is not the released {set_file.version} set (SHA-256 {set_file.sha256}): an unreleased set, "
+        f"every certificate re-proved")
     if unreleased:
         log.info(unreleased)
     with Progress("bench verify", total=len(entries), unit="instance") as bar:
@@ -159,15 +189,18 @@ def run_verify(args) -> dict:
         listing = "; ".join(f"{i}: {' / '.join(m)}" for i, m in failed.items())
         raise SolverError(f"{len(failed)} of {len(entries)} certificates do not recompute"
                           f"{' (' + unreleased + ')' if unreleased else ''}: {listing}")
-    return {"verified": len(entries), "deep": deep, "released": set_file.released, "sha256": set_file.sha256,
-            "mismatches": 0}
+    return {"verified": len(entries), "deep": len(deep) == len(entries) > 0, "re_proved": len(deep),
+            "version": set_file.version, "released": set_file.released, "sha256": set_file.sha256, "mismatches": 0}
 
 
 def run_build(args) -> dict:
     from compare.bench.build import build
 
     check_jobs(args.jobs)
-    return build(args.out, table=args.table, jobs=args.jobs, family=args.family)
+    version = args.set_file or default_set()
+    if version not in set_names():
+        raise InputError(f"--set: build takes a version by name ({', '.join(set_names())}), got {version!r}")
+    return build(args.out, table=args.table, jobs=args.jobs, family=args.family, version=version)
 
 
 def reference_rows():

@@ -1,0 +1,198 @@
+"""The kinds of instance, everything that differs between them in one table (docs/bench.md
+"Adding a kind").
+
+A ``Kind`` holds, for the instances of one kind: the fields of its recipe and certificate
+(checked when a set file is read, ``compare.bench.fields``), the bytes its ``sha256``
+hashes, whether its recipe generates a scenario, the judge of an answer (the model's
+value, never the method's claim), the certificate's own answer, the certifying procedure,
+its deep re-proof, the checks of the stored certificate beyond the common ones, the
+export of its scenario files, and the method kind that answers it in ``bench run`` with
+that call. Every command dispatches through ``KINDS``, so a new kind is one entry here
+(and its family in ``compare.bench.instances``).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from compare.bench import certify as cert
+from compare.bench import fields as f
+from compare.bench.answers import PATH_PHI, Verdict, expand_decision, invalid, judge_decision, judge_mission, judge_path
+from compare.bench.horizon import certify_horizon, deep_horizon, export_horizon, judge_horizon
+from compare.bench.instances import Instance, build_scenario, generated_bytes, map_bytes, map_grid
+from formulations.core.errors import InputError
+from formulations.core.scenario import PRESETS, Range
+from formulations.data import MAPS
+from formulations.mission import global_stop
+
+#: The ``format`` of an exported path instance's scenario file.
+PATH_FORMAT = "uavfog-bench-path/1"
+
+
+@dataclass(frozen=True)
+class Kind:
+    """One kind of instance (module doc). ``judge(inst, answer, scenario)`` gets a parsed
+    answer object and the instance's scenario (None for a kind without one) and may raise
+    ``InputError`` for a malformed answer; ``answer(certificate)`` is the certificate's
+    answer object; ``checks(inst, scenario, certificate)`` lists what does not recompute;
+    ``export(inst, data, out)`` writes ``out/scenarios/<id>.json`` and what it names
+    (``data``: the hashed bytes); ``solve(inst, spec, settings, seed)`` answers the
+    instance with a registered method of kind ``answered_by`` (None: only ``bench score``
+    answers it) as ``(answer, status, seconds of the method's call)``."""
+
+    name: str
+    recipe: dict
+    certificate: dict
+    scenario_bytes: Callable[[Instance], bytes]
+    generated: bool
+    judge: Callable
+    answer: Callable[[dict], dict]
+    certify: Callable[[Instance], dict]
+    deep_bound: Callable[[Instance], float]
+    checks: Callable
+    export: Callable
+    answered_by: str | None
+    solve: Callable | None
+
+
+# ---------------------------------------------------------------------------------------
+# Fields (docs/bench.md "Set file")
+# ---------------------------------------------------------------------------------------
+
+GENERATED = {"preset": f.ranged(Range(choices=tuple(PRESETS))), "seed": f.SEED, "overrides": f.obj({})}
+PROVEN = {"value": f.NUMBER, "bound": f.NUMBER, "proof": f.obj({"procedure": f.text}), "gap": f.NON_NEGATIVE,
+          "solved": f.flag, "time_s": f.NON_NEGATIVE}
+#: Largest horizon of a horizon recipe.
+MAX_EPOCHS = 10_000
+
+
+def _sources(*names: str) -> dict:
+    return {"bound_source": f.ranged(Range(choices=names))}
+
+
+# ---------------------------------------------------------------------------------------
+# Per-kind pieces that are not a kind's own module's
+# ---------------------------------------------------------------------------------------
+
+
+def _write_generated(inst: Instance, data: bytes, out: Path) -> None:
+    (out / "scenarios" / f"{inst.id}.json").write_bytes(data)
+
+
+def _write_path(inst: Instance, data: bytes, out: Path) -> None:
+    """The Moving AI map in ``out/maps`` and the ``uavfog-bench-path/1`` object naming it."""
+    (out / "maps" / f"{inst.recipe['map']}.map").write_bytes(data)
+    obj = {"format": PATH_FORMAT, "map": f"maps/{inst.recipe['map']}.map", "start": inst.recipe["start"],
+           "goal": inst.recipe["goal"], "phi": PATH_PHI, "optimal_length": inst.recipe["optimal_length"]}
+    (out / "scenarios" / f"{inst.id}.json").write_text(json.dumps(obj) + "\n")
+
+
+def _timed(call):
+    """``call()``'s result and its wall time (s)."""
+    started = time.perf_counter()
+    res = call()
+    return res, time.perf_counter() - started
+
+
+def _solve_assignment(inst: Instance, spec, settings, seed: int):
+    scen = build_scenario(inst.recipe)
+    res, elapsed = _timed(lambda: spec.entry(scen, at=inst.position(), settings=settings, rng=seed))
+    return (None if res.decision is None else {"decision": res.decision.to_json()}), res.status, elapsed
+
+
+def _solve_path(inst: Instance, spec, settings, seed: int):
+    grid = map_grid(inst.recipe["map"])
+    start, goal = tuple(inst.recipe["start"]), tuple(inst.recipe["goal"])
+    res, elapsed = _timed(lambda: spec.entry(grid, start, goal, settings=settings, rng=seed))
+    return {"path": grid.cell_of(np.asarray(res.path, dtype=float)).tolist()}, res.status, elapsed
+
+
+def _solve_mission(inst: Instance, spec, settings, seed: int):
+    scen = build_scenario(inst.recipe)
+    res, elapsed = _timed(lambda: global_stop.solve(scen, assign=spec.name, assign_settings=settings, rng=seed))
+    decision = None if res.result.decision is None else res.result.decision.to_json()
+    answer = {"stop_cell": None if res.stop_cell is None else list(res.stop_cell), "decision": decision}
+    return answer, res.status, elapsed
+
+
+def _mission_answer(c: dict) -> dict:
+    return {"decision": expand_decision(c["decision"]), "stop_cell": c["stop_cell"]}
+
+
+KINDS: dict[str, Kind] = {k.name: k for k in (
+    Kind(name="assignment", recipe={**GENERATED, "at": f.point},
+         certificate={**PROVEN, **_sources("milp", "lagrangian"), "decision": f.decision,
+                      "lagrangian": f.obj({"lam": f.NON_NEGATIVE, "mu": f.NON_NEGATIVE, "n_levels": f.LEVELS,
+                                           "value": f.NUMBER})},
+         scenario_bytes=generated_bytes, generated=True,
+         judge=lambda inst, answer, scen: judge_decision(scen, answer.get("decision"), inst.position()),
+         answer=lambda c: {"decision": expand_decision(c["decision"])},
+         certify=cert.certify_assignment, deep_bound=cert.deep_assignment, checks=cert.assignment_checks,
+         export=_write_generated, answered_by="assignment", solve=_solve_assignment),
+    Kind(name="path", recipe={"map": f.ranged(Range(choices=MAPS)), "scen_row": f.SEED, "start": f.cell,
+                              "goal": f.cell, "optimal_length": f.NON_NEGATIVE},
+         certificate={**PROVEN, **_sources("exact-planner"), "path": f.list_of(f.cell, non_empty=True),
+                      "octile": f.obj({"value": f.NON_NEGATIVE, "movingai": f.NON_NEGATIVE}),
+                      "euclid_bound": f.NON_NEGATIVE},
+         scenario_bytes=map_bytes, generated=False,
+         judge=lambda inst, answer, scen: judge_path(inst, answer.get("path")),
+         answer=lambda c: {"path": c["path"]},
+         certify=cert.certify_path, deep_bound=cert.deep_path, checks=cert.path_checks,
+         export=_write_path, answered_by="planner", solve=_solve_path),
+    Kind(name="mission", recipe=GENERATED,
+         certificate={**PROVEN, **_sources("global-stop"), "stop_cell": f.optional(f.cell), "decision": f.decision},
+         scenario_bytes=generated_bytes, generated=True,
+         judge=lambda inst, answer, scen: judge_mission(scen, answer),
+         answer=_mission_answer,
+         certify=cert.certify_mission, deep_bound=cert.deep_mission, checks=cert.no_checks,
+         export=_write_generated, answered_by="assignment", solve=_solve_mission),
+    Kind(name="horizon", recipe={**GENERATED, "epochs": f.ranged(Range(lo=1, hi=MAX_EPOCHS, integer=True))},
+         certificate={**PROVEN, **_sources("hindsight"), "trajectory": f.list_of(f.optional(f.cell), non_empty=True)},
+         scenario_bytes=generated_bytes, generated=True,
+         judge=judge_horizon,
+         answer=lambda c: {"trajectory": c["trajectory"]},
+         certify=certify_horizon, deep_bound=deep_horizon, checks=cert.no_checks,
+         export=export_horizon, answered_by=None, solve=None),
+)}
+
+
+def scenario_of(inst: Instance):
+    """The instance's generated scenario, None for a kind without one."""
+    return build_scenario(inst.recipe) if KINDS[inst.kind].generated else None
+
+
+def judge(inst: Instance, answer, scenario=None) -> Verdict:
+    """The verdict on ``answer`` (a parsed JSON object) for ``inst``; ``scenario``: the
+    instance's scenario when the caller has it already. A malformed answer is a verdict
+    whose reason starts ``malformed:``, never an exception."""
+    if not isinstance(answer, dict):
+        return invalid("malformed: answer: expected a JSON object")
+    try:
+        return KINDS[inst.kind].judge(inst, answer, scenario if scenario is not None else scenario_of(inst))
+    except InputError as exc:
+        return invalid("malformed: " + " ".join(str(exc).split()))
+
+
+def certify(inst: Instance) -> dict:
+    """The certificate of ``inst``, with ``time_s`` its wall time (s)."""
+    started = time.perf_counter()
+    out = KINDS[inst.kind].certify(inst)
+    out["time_s"] = time.perf_counter() - started
+    return out
+
+
+def certificate_answer(entry) -> dict:
+    """The best-known answer of a set file's entry (``release.Entry``) as an answer object
+    of its kind."""
+    return KINDS[entry.instance.kind].answer(entry.certificate)
+
+
+def answered_kinds(method_kind: str) -> tuple[str, ...]:
+    """The kinds of instance a registered method of ``method_kind`` answers in ``bench run``."""
+    return tuple(k.name for k in KINDS.values() if k.answered_by == method_kind)
