@@ -172,12 +172,10 @@ def run_verify(args) -> dict:
     entries = _entries(args, set_file)
     vouched = set() if args.deep else release.vouched_ids(set_file)
     deep = {e.instance.id for e in entries if e.instance.id not in vouched}
-    unreleased = "" if set_file.released else (
-        f"{set_file.path} is not the released {set_file.version} set (SHA-256 {set_file.sha256}): an unreleased set, "
-        f"{len(deep)} of {len(entries)} certificates re-proved (the others are a released version's, unchanged)"
-        if len(deep) < len(entries) else
-        f"{set_file.path} is not the released {set_file.version} set (SHA-256 {set_file.sha256}): an unreleased set, "
-        f"every certificate re-proved")
+    re_proved = ("every certificate re-proved" if len(deep) == len(entries) else
+                 f"{len(deep)} of {len(entries)} certificates re-proved (the others are a released version's, unchanged)")
+    unreleased = "" if set_file.released else (f"{set_file.path} is not the released {set_file.version} set (SHA-256 "
+                                               f"{set_file.sha256}): an unreleased set, {re_proved}")
     if unreleased:
         log.info(unreleased)
     with Progress("bench verify", total=len(entries), unit="instance") as bar:

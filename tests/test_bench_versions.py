@@ -1,0 +1,195 @@
+"""Versions of the benchmark set and the horizon kind (docs/bench.md "Versions", "Horizon"):
+``uavfog-bench/2`` holds every instance of ``uavfog-bench/1`` unchanged, ``--set`` takes a
+version by name or a file, the horizon certificates rescore by the model, their export is
+``uavfog scenario --epoch`` byte for byte, and the per-kind table covers every kind."""
+
+import dataclasses
+import hashlib
+import json
+
+import numpy as np
+import pytest
+
+from compare.bench import VERSION_1, VERSION_2, instances, kinds, release
+from compare.bench.kinds import KINDS, certificate_answer, judge
+from compare.bench.score import score
+from compare.bench.verify import mismatches
+from compare.cli import main
+from formulations.core import scenario as scenario_io
+from formulations.stream.model import Stream, epoch_batch
+
+V1 = release.read(VERSION_1)
+V2 = release.read(VERSION_2)
+HORIZON = [e for e in V2.entries if e.instance.kind == "horizon"]
+#: The smallest horizon instance: the one the default tests rescore.
+SHORT = min(HORIZON, key=lambda e: e.instance.recipe["epochs"])
+
+
+def run(argv, capsys):
+    code = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def lines_of(path) -> list[str]:
+    return path.read_text().splitlines()
+
+
+def test_version_2_holds_every_instance_of_version_1_byte_for_byte_and_the_horizon_family():
+    v1_lines = [ln.rstrip(",") for ln in lines_of(V1.path)[1:-1]]
+    v2_lines = [ln.rstrip(",") for ln in lines_of(V2.path)[1:-1]]
+    assert v2_lines[:len(v1_lines)] == v1_lines
+    assert [e.instance.family for e in V2.entries[len(v1_lines):]] == ["horizon"] * len(HORIZON)
+    assert [i.id for i in instances.definitions(VERSION_2)] == [e.instance.id for e in V2.entries]
+    assert {(e.instance.recipe["epochs"], e.instance.recipe["overrides"].get("md_layout", "uniform")) for e in HORIZON} \
+        == {(10, "uniform"), (10, "clustered"), (30, "uniform"), (30, "clustered")}
+
+
+def test_version_1_is_the_default_and_released_version_2_is_in_preparation():
+    assert release.read(None).path == V1.path and V1.released and V1.version == VERSION_1
+    assert V2.version == VERSION_2 and not V2.released and release.VERSIONS[VERSION_2].sha256 is None
+
+
+def test_the_horizon_certificates_hold_a_bound_below_the_value():
+    for e in HORIZON:
+        c = e.certificate
+        assert c["bound"] <= c["value"] and len(c["trajectory"]) == e.instance.recipe["epochs"], e.instance.id
+        assert c["proof"]["nodes_solved"] <= c["proof"]["nodes_reachable"]
+
+
+def test_a_horizon_certificate_rescores_to_its_value_and_staying_costs_no_less():
+    """The certificate's trajectory judged by the model gives its stored value; the
+    trajectory that hovers at the start is judged too and is no cheaper than the certified
+    optimum, nor than its bound."""
+    assert mismatches(SHORT) == []
+    H = SHORT.instance.recipe["epochs"]
+    stay = judge(SHORT.instance, {"trajectory": [None] * H})
+    assert stay.feasible and stay.objective >= SHORT.certificate["value"] >= SHORT.certificate["bound"]
+
+
+GRID = instances.build_scenario(SHORT.instance.recipe).grid
+BLOCKED = [int(v) for v in np.argwhere(GRID.blocked)[0]]
+START_CELL = list(Stream(instances.build_scenario(SHORT.instance.recipe), 1).start_cell)
+#: A free cell two columns or rows from the start's cell: no single move from the start reaches it.
+FAR = next([START_CELL[0] + dx, START_CELL[1] + dy] for dx, dy in ((2, 0), (-2, 0), (0, 2), (0, -2))
+           if GRID.is_free((START_CELL[0] + dx, START_CELL[1] + dy)))
+
+
+@pytest.mark.parametrize("trajectory, words", [
+    ("cells", "malformed: trajectory: must be a list"),
+    ([None], "malformed: trajectory: 1 cells for"),
+    ([[0.5, 1]] + [None] * 9, "malformed: trajectory[0]: must be a cell"),
+    ([BLOCKED] * 10, f"infeasible: trajectory[0]: cell {BLOCKED} is off the map or blocked"),
+    ([[-5, 3]] * 10, "infeasible: trajectory[0]: cell [-5, 3] is off the map or blocked"),
+    ([None, FAR] + [FAR] * 8, f"infeasible: trajectory[1]: cell {FAR} is not one allowed move"),
+])
+def test_a_bad_trajectory_is_a_verdict_naming_why(trajectory, words):
+    verdict = judge(SHORT.instance, {"trajectory": trajectory})
+    assert not verdict.feasible and verdict.objective is None and verdict.reason.startswith(words), verdict.reason
+
+
+def test_the_set_is_chosen_by_name_or_file(tmp_path, capsys):
+    code, out, _ = run(["bench", "list", "--set", VERSION_2, "--family", "horizon", "--json"], capsys)
+    obj = json.loads(out)
+    assert code == 0 and obj["version"] == VERSION_2 and not obj["released"] and obj["n_instances"] == len(HORIZON)
+    path = tmp_path / "one.json"
+    path.write_text(release.dumps([SHORT], built={}, version=VERSION_2))
+    code, out, _ = run(["bench", "list", "--set", path, "--json"], capsys)
+    assert code == 0 and [r["id"] for r in json.loads(out)["instances"]] == [SHORT.instance.id]
+    code, out, _ = run(["bench", "list", "--json"], capsys)
+    assert code == 0 and json.loads(out)["version"] == VERSION_1 and json.loads(out)["released"]
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["bench", "list", "--set", "uavfog-bench/9"], "--set"),
+    (["bench", "build", "--set", "{tmp}/x.json", "--out", "{tmp}/o.json", "--table", "{tmp}/t.csv"], "build takes a version"),
+])
+def test_an_unknown_set_is_one_line_exit_2(argv, words, tmp_path, capsys):
+    code, out, err = run([a.replace("{tmp}", str(tmp_path)) for a in argv], capsys)
+    assert code == 2 and words in err and "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_a_horizon_instance_is_refused_in_a_version_1_file(tmp_path, capsys):
+    path = tmp_path / "v1.json"
+    path.write_text(release.dumps([SHORT], built={}, version=VERSION_1))
+    code, _, err = run(["bench", "list", "--set", path], capsys)
+    assert code == 2 and "family" in err and SHORT.instance.id in err
+
+
+def test_a_malformed_trajectory_in_a_certificate_names_the_field(tmp_path, capsys):
+    raw = SHORT.to_json()
+    raw["certificate"] = {**raw["certificate"], "trajectory": [[1, 2, 3]]}
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps({"format": VERSION_2, "instances": [raw]}))
+    code, _, err = run(["bench", "list", "--set", path], capsys)
+    assert code == 2 and "certificate.trajectory[0]" in err
+
+
+def test_version_2_vouches_for_its_copies_of_released_entries_only(tmp_path):
+    assert release.vouched_ids(V2) == {e.instance.id for e in V1.entries}
+    edited = [dataclasses.replace(V2.entries[0], certificate={**V2.entries[0].certificate,
+                                                                "bound": V2.entries[0].certificate["bound"] * 0.5}),
+              *V2.entries[1:3], SHORT]
+    path = tmp_path / "edited.json"
+    path.write_text(release.dumps(edited, built={}, version=VERSION_2))
+    assert release.vouched_ids(release.read(path)) == {e.instance.id for e in V2.entries[1:3]}
+    subset = tmp_path / "subset.json"
+    subset.write_text(release.dumps(V1.entries[:2], built={}, version=VERSION_1))
+    assert release.vouched_ids(release.read(subset)) == set()
+
+
+def test_the_export_of_a_horizon_instance_is_uavfog_scenario_epoch_by_epoch(tmp_path, capsys):
+    path = tmp_path / "one.json"
+    path.write_text(release.dumps([SHORT], built={}, version=VERSION_2))
+    code, _, err = run(["bench", "export", "--set", path, "--out", tmp_path / "x"], capsys)
+    assert code == 0, err
+    head = json.loads((tmp_path / "x" / "scenarios" / f"{SHORT.instance.id}.json").read_text())
+    assert head["epochs"] == len(head["batches"]) == SHORT.instance.recipe["epochs"]
+    scen = instances.build_scenario(SHORT.instance.recipe)
+    for e, name in enumerate(head["batches"]):
+        data = (tmp_path / "x" / name).read_bytes()
+        assert data == scenario_io.dumps(epoch_batch(scen, e)).encode()
+    assert hashlib.sha256((tmp_path / "x" / head["batches"][0]).read_bytes()).hexdigest() == SHORT.sha256
+    best = json.loads((tmp_path / "x" / "best-known" / f"{SHORT.instance.id}.json").read_text())
+    answers = tmp_path / "answers"
+    answers.mkdir()
+    (answers / f"{SHORT.instance.id}.json").write_text(json.dumps(best))
+    rows = score([SHORT], answers, "best-known")
+    assert rows[0].feasible and rows[0].objective == SHORT.certificate["value"]
+    (tmp_path / "trajectory.json").write_text(json.dumps(best["trajectory"]))
+    code, out, err = run(["stream", tmp_path / "x" / head["batches"][0], "--trajectory", tmp_path / "trajectory.json",
+                          "--seed", "0", "--json"], capsys)
+    assert code == 0 and json.loads(out)["J"] == SHORT.certificate["value"], err
+
+
+def test_every_kind_of_every_version_is_in_the_one_table():
+    used = {i.kind for v in (VERSION_1, VERSION_2) for i in instances.definitions(v)}
+    assert used == set(KINDS)
+    for kind in KINDS.values():
+        assert all(callable(getattr(kind, f.name)) for f in dataclasses.fields(kind)
+                   if f.name not in ("name", "recipe", "certificate", "generated", "answered_by", "solve"))
+        assert (kind.solve is None) == (kind.answered_by is None)
+    assert kinds.answered_kinds("assignment") == ("assignment", "mission")
+
+
+@pytest.mark.slow
+def test_deep_verify_reproves_the_horizon_certificates():
+    """Re-running the hindsight search gives the stored bounds (the H = 10 instances)."""
+    for e in HORIZON:
+        if e.instance.recipe["epochs"] == 10:
+            assert mismatches(e, deep=True) == [], e.instance.id
+
+
+def test_verify_of_a_version_2_file_reproves_only_what_no_digest_vouches_for(tmp_path, capsys):
+    """A version-2 file holding a released version-1 entry unchanged and one with its bound
+    halved: the first is vouched for, the second re-proved (and caught)."""
+    kept, edited = V1.entries[0], V1.entries[1]
+    lowered = dataclasses.replace(edited, certificate={**edited.certificate, "bound": edited.certificate["bound"] * 0.5})
+    path = tmp_path / "two.json"
+    path.write_text(release.dumps([kept], built={}, version=VERSION_2))
+    code, out, err = run(["bench", "verify", "--set", path, "--json"], capsys)
+    obj = json.loads(out)
+    assert code == 0 and (obj["version"], obj["released"], obj["re_proved"], obj["verified"]) == (VERSION_2, False, 0, 1), err
+    path.write_text(release.dumps([kept, lowered], built={}, version=VERSION_2))
+    code, out, err = run(["bench", "verify", "--set", path], capsys)
+    assert code == 1 and f"{edited.instance.id}: " in err and f"{kept.instance.id}: " not in err, err
