@@ -503,6 +503,56 @@ def test_ompl_keeps_its_limit_on_a_1024_map_corner_to_corner(planner):
         assert res.status in ("time_limit", "feasible")
 
 
+@pytest.fixture(scope="module")
+def limited_inputs(tmp_path_factory):
+    """The paper batch of seed 3 at K = 5,000 MDs (3,573 tasks) and the Boston map, with
+    every kernel compiled (a cold compile cannot be cut)."""
+    from formulations.data import movingai_map
+
+    folder = tmp_path_factory.mktemp("limited")
+    paths = {"k5000": folder / "k5000.json", "boston": movingai_map("Boston_0_256")}
+    sc.save(sc.generate(sc.preset_params("paper", {"K": 5000}), 3, preset="paper"), paths["k5000"])
+    assert _subprocess(["cache", "--warm"]).returncode == 0
+    return paths
+
+
+#: Commands whose uncut runs take several times their --time-limit (a K = 5,000 stop
+#: search; an ACO iteration of about 20 s at the lowest heuristic weight; 200 iterations at
+#: the largest pheromone and exponent; 100 extra NLP starts on 3,573 tasks), as (argv,
+#: limit, whether an answer is sure): a mission whose method cannot set up within the time
+#: left has no answer (exit 2, one line saying so); a plan cut before it found a path
+#: answers an empty one.
+LIMITED_CALLS = {
+    "tdo": (["mission", "{k5000}", "--method", "tdo", "--seed", "1"], 10.0, True),
+    "best": (["mission", "{k5000}", "--assign", "best", "--seed", "1"], 5.0, False),
+    "ours": (["mission", "{k5000}", "--method", "ours", "--seed", "1"], 10.0, False),
+    "aco pheromone": (["plan", "{boston}", "--planner", "aco", "--from", "4,4", "--to", "200,200", "--option", "ph0=1e6",
+                       "--option", "alpha=10"], 8.0, True),
+    "aco heuristic": (["plan", "{boston}", "--planner", "aco", "--from", "4,4", "--to", "200,200", "--option",
+                       "heuristic_weight=1"], 8.0, True),
+    "nlp starts": (["solve", "{k5000}", "--method", "nlp", "--option", "extra_starts=100"], 8.0, True),
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(LIMITED_CALLS))
+def test_a_limited_process_ends_within_its_limit_plus_a_second(limited_inputs, name):
+    """The process's wall clock, start-up and exit included, within the limit plus 1 s: the
+    best answer so far with status ``time_limit``, or (where no answer is sure) the one-line
+    refusal of a call whose time ran out before it had one."""
+    argv, limit, sure = LIMITED_CALLS[name]
+    argv = [a.format(**limited_inputs) for a in argv]
+    started = time.monotonic()
+    proc = _subprocess([*argv, "--time-limit", limit, "--json"])
+    wall = time.monotonic() - started
+    assert wall <= limit + 1.0, f"{name}: {wall:.2f} s for a {limit:g} s limit (load {os.getloadavg()[0]:.1f})"
+    if proc.returncode == 0:
+        assert json.loads(proc.stdout)["status"] == "time_limit", name
+    else:
+        assert not sure and proc.returncode == 2, (name, proc.stderr)
+        assert "has no answer" in _one_error_line(proc.stderr) or "cannot hold the set-up" in proc.stderr, proc.stderr
+
+
 def test_a_plugins_wrong_answers_never_reach_the_gap_figure(bad_site, tmp_path, capsys):
     """``reproduce --extra-method`` with a plug-in that reports 10x below the model: its
     runs fail the gate (recorded as failed, exit 1), none is drawn, and no gap is negative
@@ -626,7 +676,7 @@ def test_a_bad_entry_is_named_as_before(case):
 def test_a_file_not_read_within_its_limit_is_refused_naming_it(small_path):
     """``load(path, time_limit=)``: past the limit while parsing, one InputError naming the
     file and the limit; within it, the same scenario as without one."""
-    from formulations.core.jsonfile import OutOfTime
+    from formulations.core.deadline import OutOfTime
 
     scen, path = small_path
     with pytest.raises(OutOfTime, match=f"^{path}: the scenario could not be read within 1e-09 s$"):

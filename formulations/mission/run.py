@@ -59,9 +59,9 @@ from formulations.core.result import Result, Stopwatch, json_pairs, replay_seed
 from formulations.core.scenario import target_md
 from formulations.mission import global_stop
 from formulations.mission import tdo as stop_search
-from formulations.core.deadline import Deadline
+from formulations.core.deadline import Deadline, OutOfTime
 from formulations.core.settings import check_allocation, problem_sizes
-from formulations.core.termination import takes_time_limit, with_time_limit
+from formulations.core.termination import takes_time_limit, time_limit_of, with_time_limit
 from formulations.paths.graph import PathResult
 
 #: The straight segment start -> target (the paper's TDO path); other planners come from the registry.
@@ -140,7 +140,10 @@ class Flight:
 
 def planner_settings_for(scenario: Scenario, planner: str, settings=None, *, time_limit: float | None = None):
     """The planner's settings: ``settings``, or its defaults with the scenario's ``phi``
-    (as ``uavfog plan``); with ``time_limit`` as its own limit when it takes one."""
+    (as ``uavfog plan``); with ``time_limit`` (what is left of the mission's) as its own limit
+    when it takes one, the smaller of the two when ``settings`` hold one too (a planner
+    without a time limit runs to its end). No time left: ``OutOfTime``, the planner cannot
+    start."""
     spec = registry.get("planner", planner)
     cls = spec.settings_class()
     if cls is None:
@@ -148,8 +151,12 @@ def planner_settings_for(scenario: Scenario, planner: str, settings=None, *, tim
     if settings is None:
         settings = cls(**({"phi": scenario.params.phi} if "phi" in {f.name for f in fields(cls)} else {}))
     if time_limit is None or not takes_time_limit(cls):
-        return settings  # a planner without a time limit runs to its end
-    return with_time_limit(settings, time_limit, method=planner)
+        return settings
+    if not time_limit > 0:
+        raise OutOfTime(f"--time-limit: the mission's time was spent before the {planner} planner could start; "
+                        "raise the limit")
+    own = time_limit_of(settings)
+    return with_time_limit(settings, time_limit if own is None else min(own, time_limit), method=planner)
 
 
 def flight_path(scenario: Scenario, planner: str, *, settings=None, rng=None, time_limit: float | None = None) -> Flight:
