@@ -116,13 +116,19 @@ def test_a_horizon_instance_is_refused_in_a_version_1_file(tmp_path, capsys):
     assert code == 2 and "family" in err and SHORT.instance.id in err
 
 
-def test_a_malformed_trajectory_in_a_certificate_names_the_field(tmp_path, capsys):
+@pytest.mark.parametrize("section, key, value, words", [
+    ("certificate", "trajectory", [[1, 2, 3]], "certificate.trajectory[0]"),
+    ("certificate", "bound_source", "milp", "certificate.bound_source"),
+    ("recipe", "epochs", 0, "recipe.epochs"),
+    ("recipe", "epochs", 2.5, "recipe.epochs"),
+])
+def test_a_malformed_horizon_entry_names_the_field(section, key, value, words, tmp_path, capsys):
     raw = SHORT.to_json()
-    raw["certificate"] = {**raw["certificate"], "trajectory": [[1, 2, 3]]}
+    raw[section] = {**raw[section], key: value}
     path = tmp_path / "bad.json"
     path.write_text(json.dumps({"format": VERSION_2, "instances": [raw]}))
     code, _, err = run(["bench", "list", "--set", path], capsys)
-    assert code == 2 and "certificate.trajectory[0]" in err
+    assert code == 2 and words in err and SHORT.instance.id in err and len(err.strip().splitlines()) == 1, err
 
 
 def test_version_2_vouches_for_its_copies_of_released_entries_only(tmp_path):

@@ -30,6 +30,7 @@ from formulations.core.errors import InputError
 from formulations.core.scenario import PRESETS, Range
 from formulations.data import MAPS
 from formulations.mission import global_stop
+from formulations.stream.model import MAX_EPOCHS
 
 #: The ``format`` of an exported path instance's scenario file.
 PATH_FORMAT = "uavfog-bench-path/1"
@@ -68,8 +69,6 @@ class Kind:
 GENERATED = {"preset": f.ranged(Range(choices=tuple(PRESETS))), "seed": f.SEED, "overrides": f.obj({})}
 PROVEN = {"value": f.NUMBER, "bound": f.NUMBER, "proof": f.obj({"procedure": f.text}), "gap": f.NON_NEGATIVE,
           "solved": f.flag, "time_s": f.NON_NEGATIVE}
-#: Largest horizon of a horizon recipe.
-MAX_EPOCHS = 10_000
 
 
 def _sources(*names: str) -> dict:
