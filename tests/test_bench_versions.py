@@ -10,13 +10,15 @@ import json
 import numpy as np
 import pytest
 
-from compare.bench import VERSION_1, VERSION_2, instances, kinds, release
+from compare.bench import VERSION_1, VERSION_2, instances, kinds, release, runner
 from compare.bench.kinds import KINDS, certificate_answer, judge
 from compare.bench.score import score
 from compare.bench.verify import mismatches
 from compare.cli import main
+from compare.store import Store
 from formulations.core import scenario as scenario_io
 from formulations.stream.model import Stream, epoch_batch
+from tests.test_registry_toy import TOY, registered
 
 V1 = release.read(VERSION_1)
 V2 = release.read(VERSION_2)
@@ -199,3 +201,21 @@ def test_verify_of_a_version_2_file_reproves_only_what_no_digest_vouches_for(tmp
     path.write_text(release.dumps([kept, lowered], built={}, version=VERSION_2))
     code, out, err = run(["bench", "verify", "--set", path], capsys)
     assert code == 1 and f"{edited.instance.id}: " in err and f"{kept.instance.id}: " not in err, err
+
+
+@pytest.fixture
+def toy():
+    yield from registered(TOY)
+
+
+def test_a_run_on_version_2_answers_what_its_method_answers_and_shares_version_1_keys(toy, tmp_path):
+    """``bench run`` on version 2: an assignment method answers the assignment instances and
+    no horizon one; its store keys are the version-1 run's (the instances are the same)."""
+    chosen = [e for e in V2.entries if e.instance.family in ("eps", "horizon")]
+    todo = runner.applicable(chosen, "toy")
+    assert {e.instance.kind for e in todo} == {"assignment"} and len(todo) == 12
+    with Store(tmp_path / "r.sqlite") as store:
+        rows = runner.run(todo[:2], "toy", store, progress=False)
+        again = runner.run([release.by_id(V1.entries)[e.instance.id] for e in todo[:2]], "toy", store, progress=False)
+        assert store.count() == 2
+    assert all(r.feasible for r in rows) and [r.objective for r in again] == [r.objective for r in rows]
