@@ -23,8 +23,8 @@ from tests.test_registry_toy import TOY, registered
 V1 = release.read(VERSION_1)
 V2 = release.read(VERSION_2)
 HORIZON = [e for e in V2.entries if e.instance.kind == "horizon"]
-#: The smallest horizon instance: the one the default tests rescore.
-SHORT = min(HORIZON, key=lambda e: e.instance.recipe["epochs"])
+#: The horizon instance the default tests rescore: of the shortest horizon, the quickest to certify.
+SHORT = min(HORIZON, key=lambda e: (e.instance.recipe["epochs"], e.certificate["time_s"]))
 
 
 def run(argv, capsys):
@@ -59,11 +59,13 @@ def test_the_horizon_certificates_hold_a_bound_below_the_value():
         assert c["proof"]["nodes_solved"] <= c["proof"]["nodes_reachable"]
 
 
-def test_a_horizon_certificate_rescores_to_its_value_and_staying_costs_no_less():
-    """The certificate's trajectory judged by the model gives its stored value; the
-    trajectory that hovers at the start is judged too and is no cheaper than the certified
-    optimum, nor than its bound."""
-    assert mismatches(SHORT) == []
+def test_a_horizon_certificate_rescores_to_its_value_and_staying_costs_no_less(tmp_path):
+    """The certificate's trajectory as an answer file, scored by ``bench score``'s judge,
+    gets its stored value; the trajectory that hovers at the start is judged too and is no
+    cheaper than the certified optimum, nor than its bound."""
+    (tmp_path / f"{SHORT.instance.id}.json").write_text(json.dumps(certificate_answer(SHORT)))
+    row = score([SHORT], tmp_path, "best-known")[0]
+    assert row.feasible and row.objective == SHORT.certificate["value"] and row.gap_best == 0.0
     H = SHORT.instance.recipe["epochs"]
     stay = judge(SHORT.instance, {"trajectory": [None] * H})
     assert stay.feasible and stay.objective >= SHORT.certificate["value"] >= SHORT.certificate["bound"]
@@ -159,11 +161,6 @@ def test_the_export_of_a_horizon_instance_is_uavfog_scenario_epoch_by_epoch(tmp_
         assert data == scenario_io.dumps(epoch_batch(scen, e)).encode()
     assert hashlib.sha256((tmp_path / "x" / head["batches"][0]).read_bytes()).hexdigest() == SHORT.sha256
     best = json.loads((tmp_path / "x" / "best-known" / f"{SHORT.instance.id}.json").read_text())
-    answers = tmp_path / "answers"
-    answers.mkdir()
-    (answers / f"{SHORT.instance.id}.json").write_text(json.dumps(best))
-    rows = score([SHORT], answers, "best-known")
-    assert rows[0].feasible and rows[0].objective == SHORT.certificate["value"]
     (tmp_path / "trajectory.json").write_text(json.dumps(best["trajectory"]))
     code, out, err = run(["stream", tmp_path / "x" / head["batches"][0], "--trajectory", tmp_path / "trajectory.json",
                           "--seed", "0", "--json"], capsys)
