@@ -74,14 +74,16 @@ def _all_result_classes() -> set[type]:
 
 @pytest.fixture(scope="module")
 def one_of_each():
-    """A real result of every class: a solve, a plan, a path mission (and its stop), a global one."""
+    """A real result of every class: a solve, a plan, a path mission (and its stop), a global
+    one, a stream."""
     import uavfog
     from compare.testing import make_scenario
 
     scen = make_scenario("small", seed=3)
     tdo = uavfog.mission(scen, "tdo", seed=1)
     return [uavfog.solve(scen, "ca", seed=1), uavfog.plan(scen, "exact"), tdo, tdo.stop_result,
-            uavfog.mission(scen, "global", assign="ca", seed=1)]
+            uavfog.mission(scen, "global", assign="ca", seed=1),
+            uavfog.stream(scen, epochs=2, policy="stay", assign="ca", seed=1)]
 
 
 def test_every_json_key_is_an_attribute_with_the_same_value(one_of_each):
