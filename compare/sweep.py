@@ -23,7 +23,7 @@ written to the store by the calling process as they arrive, one transaction per 
 
 Methods registered at run time (``formulations.registry.register`` in a script, not an
 entry point) exist only in the calling process, so the specs of every method the pending
-runs use travel with each run (``shipped_specs``) and a worker registers them before it
+runs use travel with each run (``used_specs``) and a worker registers them before it
 executes it (``execute_with``); a worker imports a method's module by its name, so a
 method whose module is ``__main__`` (or is not importable by name) is refused before the
 first run (``check_importable``), with the fix.
@@ -37,30 +37,32 @@ import json
 import sys
 import time
 import traceback
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
 from dataclasses import asdict, dataclass
 from functools import lru_cache
 
 import numpy as np
 
 from compare.progress import Progress
-from compare.store import Store, dumps
+from compare.store import NodeStore, Store, dumps
 from formulations import registry
 from formulations.core.errors import InputError, MethodError
 from formulations.core.jobs import check_jobs
 from formulations.registry import build_settings
 from formulations.core import scenario as scenario_io
 from formulations.core.model import Scenario
-from formulations.mission import global_stop, tdo
-from formulations.mission import run as mission
+from formulations import request as requests
 from formulations.core.result import json_value
+from formulations.mission import run as mission
+from formulations.mission.global_stop import GlobalSettings
+from formulations.mission.request import STRAIGHT, MissionSpec, resolve_mission
+from formulations.mission.search import TdoSettings
 from formulations.stream import hindsight, policies
-from formulations.stream.model import Stream
+from formulations.stream import request as stream_request
+from formulations.stream.model import Stream, StreamResult
 from formulations.stream.nodes import Nodes
 
 KINDS = ("solve", "plan", "mission", "stream")
-#: How a mission run stops (``where["stop"]``): the stop kinds of ``formulations.mission.run``.
-STOPS = mission.STOPS
 #: Output fields that measure wall time: excluded when comparing two sweeps' rows.
 TIMING_FIELDS = frozenset({"solve_time_s", "wall_time_s", "elapsed_s", "search_time_s"})
 
@@ -149,9 +151,9 @@ def full_settings(kind: str, method: str, where: dict, values: dict) -> dict:
         return {} if settings is None else _plain(asdict(settings))
     if where.get("stop") == "global":
         return {"assign": full_settings("solve", method, {}, values.get("assign", {})),
-                "global": _plain(asdict(build_settings(global_stop.GlobalSettings, values.get("global", {}))))}
+                "global": _plain(asdict(build_settings(GlobalSettings, values.get("global", {}))))}
     out = {"assign": full_settings("solve", method, {}, values.get("assign", {})),
-           "search": _plain(asdict(build_settings(tdo.TdoSettings, values.get("search", {})))), "planner": {}}
+           "search": _plain(asdict(build_settings(TdoSettings, values.get("search", {})))), "planner": {}}
     planner = where.get("planner", "straight")
     if planner != "straight":
         out["planner"] = full_settings("plan", planner, {}, values.get("planner", {}))
@@ -277,25 +279,16 @@ def _execute(run: Run) -> dict:
         return _mission(run, scen, seed)
     if run.kind == "stream":
         return _stream(run, scen, seed)
-    module = method_module(run.kind, run.method)
     settings = method_settings(run.kind, run.method, run.settings)
     if run.kind == "solve":
-        at = None if run.where.get("at") is None else np.asarray(run.where["at"], dtype=float)
-        result = module.solve(scen, at=at, settings=settings, rng=seed)
+        request = requests.resolve_solve(scen, run.method, at=run.where.get("at"), options=settings, seed=seed,
+                                         free_cell=False)
+        result = requests.solve(request)
         out = result.to_json()
         out["n_evaluations"] = int(result.n_evaluations)
         out["info"] = json_value(result.info)
         return out
-    return _plan(scen, module, settings, seed).to_json()
-
-
-def _plan(scen: Scenario, module, settings, seed: int):
-    """A planner from the UAV start's cell to the target MD's cell (docs/model.md section 7)."""
-    from formulations.core.scenario import target_md
-
-    start = tuple(int(v) for v in scen.grid.cell_of(scen.uav_start))
-    goal = tuple(int(v) for v in scen.grid.cell_of(scen.mds[target_md(scen)]))
-    return module.plan(scen.grid, start, goal, settings=settings, rng=seed)
+    return requests.plan(requests.resolve_plan(scen, run.method, options=settings, seed=seed)).to_json()
 
 
 def _mission(run: Run, scen: Scenario, seed: int) -> dict:
@@ -311,16 +304,14 @@ def _mission(run: Run, scen: Scenario, seed: int) -> dict:
     fly-to-the-end cost.
     """
     stop = run.where.get("stop", "end")
-    if stop not in STOPS:
-        raise ValueError(f"unknown mission stop {stop!r} (expected one of {STOPS})")
-    planner = None if stop == "global" else run.where.get("planner", mission.STRAIGHT)
-    spec = mission.MissionSpec(planner=planner, assign=run.method, stop=stop)
-    settings = build_settings(global_stop.GlobalSettings if stop == "global" else tdo.TdoSettings,
-                              run.settings["global" if stop == "global" else "search"])
-    planner_settings = None if planner in (None, mission.STRAIGHT) else method_settings("plan", planner, run.settings["planner"])
-    result = mission.run(scen, spec, settings=settings, assign_settings=method_settings("solve", run.method, run.settings["assign"]),
-                         planner_settings=planner_settings, rng=seed)
-    return json_value(result.to_json())
+    planner = None if stop == "global" else run.where.get("planner", STRAIGHT)
+    spec = MissionSpec(planner=planner, assign=run.method, stop=stop)
+    stop_settings = build_settings(GlobalSettings if stop == "global" else TdoSettings,
+                                   run.settings["global" if stop == "global" else "search"])
+    planner_settings = None if planner in (None, STRAIGHT) else method_settings("plan", planner, run.settings["planner"])
+    request = resolve_mission(scen, spec, seed=seed, stop_options=stop_settings, planner_options=planner_settings,
+                              assign_options=method_settings("solve", run.method, run.settings["assign"]))
+    return json_value(mission.run(request).to_json())
 
 
 def _stream(run: Run, scen: Scenario, seed: int) -> dict:
@@ -464,6 +455,29 @@ class DaskMap:
     def __call__(self, function, items) -> list:
         futures = self.client.map(_call, [function] * len(items), list(items), pure=False)
         return self.client.gather(futures)
+
+
+#: Where a stream's nodes are solved: joblib processes here, or a Dask cluster.
+BACKENDS = ("local", "dask")
+
+
+def check_backend(backend: str, label: str = "backend") -> str:
+    """``local`` (joblib) or ``dask``; InputError naming ``label`` otherwise."""
+    if backend not in BACKENDS:
+        raise InputError(f"{label}: must be one of {', '.join(BACKENDS)}, got {backend!r}")
+    return backend
+
+
+def run_stream(request: stream_request.StreamRequest, *, db=None, backend: str = "local", scheduler: str | None = None,
+               callback=None) -> StreamResult:
+    """Run a stream request (``formulations.stream.request.run``) with its nodes kept in the
+    results store ``db`` (a rerun resumes; None: not kept) and solved on ``backend``
+    (``local``: the request's joblib workers; ``dask``: a cluster at ``scheduler``, or a
+    local one of the request's ``jobs`` workers)."""
+    with ExitStack() as stack:
+        store = NodeStore(stack.enter_context(Store(db))) if db is not None else None
+        mapper = DaskMap(stack.enter_context(dask_client(request.jobs, scheduler))) if backend == "dask" else None
+        return stream_request.run(request, store=store, mapper=mapper, callback=callback)
 
 
 def comparable(outputs: dict) -> dict:

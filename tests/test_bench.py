@@ -11,11 +11,11 @@ from dataclasses import replace
 
 import pytest
 
-from compare.bench import SOLVED_GAP, VERSION_1, instances, release, runner
-from compare.bench.answers import expand_decision
-from compare.bench.kinds import certificate_answer, judge
-from compare.bench.score import score
-from compare.bench.verify import mismatches, verify
+from compare.benchset import SOLVED_GAP, VERSION_1, instances, release, runner
+from compare.benchset.answers import expand_decision
+from compare.benchset.kinds import KINDS, certificate_answer, certify, judge
+from compare.benchset.score import score
+from compare.benchset.verify import mismatches, verify
 from compare.cli import main
 from compare.store import Store
 from formulations import registry
@@ -72,6 +72,17 @@ def test_verify_whole_set():
 @pytest.mark.parametrize("family", ["eps", "paths"])
 def test_deep_verify_reruns_the_proofs_and_gets_the_stored_bounds(family):
     assert verify([e for e in ENTRIES if e.instance.family == family], deep=True) == {}
+
+
+def test_a_mission_certificate_and_its_deep_bound_agree():
+    """A small mission instance: its certificate (the global stop) has its bound below its
+    value, and the deep re-run of the proof derives the same bound."""
+    inst = instances.Instance(id="mission-tiny", family="mission-uniform", kind="mission",
+                              recipe={"preset": "small", "seed": 8,
+                                      "overrides": {"S": 800.0, "G": 8, "N_o_min": 10, "N_o_max": 10}})
+    cert = certify(inst)
+    assert cert["bound"] <= cert["value"] and cert["proof"]["procedure"] == "mission.global_stop"
+    assert KINDS["mission"].deep_bound(inst) == cert["bound"]
 
 
 def tampered(entry, **changes):

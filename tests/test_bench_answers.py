@@ -22,11 +22,11 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from compare.bench import board, release
-from compare.bench.kinds import certificate_answer, judge
-from compare.bench.export import CSV_FIELDS
-from compare.bench.instances import build_scenario
-from compare.bench.score import score
+from compare.benchset import board, release
+from compare.benchset.kinds import certificate_answer, judge
+from compare.benchset.export import CSV_FIELDS
+from compare.benchset.instances import build_scenario
+from compare.benchset.score import score
 from compare.cli import main
 from compare.store import Store
 from compare.testing import make_scenario

@@ -10,10 +10,10 @@ import json
 import numpy as np
 import pytest
 
-from compare.bench import VERSION_1, VERSION_2, instances, kinds, release, runner
-from compare.bench.kinds import KINDS, certificate_answer, judge
-from compare.bench.score import score
-from compare.bench.verify import mismatches
+from compare.benchset import VERSION_1, VERSION_2, instances, kinds, release, runner
+from compare.benchset.kinds import KINDS, certificate_answer, judge
+from compare.benchset.score import score
+from compare.benchset.verify import mismatches
 from compare.cli import main
 from compare.store import Store
 from formulations.core import scenario as scenario_io

@@ -11,7 +11,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from compare.cli import main
 from formulations import registry
 from formulations.core import scenario as sc
 from formulations.core.errors import InputError
@@ -21,19 +20,16 @@ from formulations.core.termination import Termination
 from formulations.mission import global_stop as gs
 from formulations.mission import run as mission
 from formulations.mission import tdo
+from formulations.mission.request import STOPS, STRAIGHT, MissionSpec, combinations, default, resolve_mission, usable
 from formulations.mission.slots import SlotLinks, count_pieces, slot_positions
 from formulations.paths import exact
 from compare.testing import make_scenario
+from tests.support import fly, run_cli_json, run_process
 
 ROOT = Path(__file__).resolve().parents[1]
 EIGHT = {"S": 800.0, "G": 8, "N_o_min": 10, "N_o_max": 10}
 FAST_CA = {"termination": {"max_iterations": 8}}
 
-
-def _cli(capsys, *args):
-    code = main(["mission", *args, "--json"])
-    out, err = capsys.readouterr()
-    return code, (json.loads(out) if code == 0 else None), err
 
 
 def _untimed(row: dict) -> dict:
@@ -47,43 +43,97 @@ def test_cli_global_is_the_entry_points_global(tmp_path, capsys):
     scen = make_scenario("small", 8, **EIGHT)
     path = tmp_path / "s.json"
     sc.save(scen, path)
-    code, out, _ = _cli(capsys, str(path), "--method", "global", "--assign", "ran", "--seed", "3")
-    spec = mission.MissionSpec(planner=None, assign="ran", stop="global")
-    assert code == 0 and _untimed(out) == _untimed(mission.run(sc.load(path), spec, rng=3).to_json())
+    code, out, _ = run_cli_json("mission", str(path), "--method", "global", "--assign", "ran", "--seed", "3")
+    spec = MissionSpec(planner=None, assign="ran", stop="global")
+    assert code == 0 and _untimed(out) == _untimed(fly(sc.load(path), spec, seed=3).to_json())
     assert out["stop_kind"] == "global"
 
 
-@pytest.mark.parametrize("stop", mission.STOPS)
+@pytest.mark.parametrize("stop", STOPS)
 def test_every_stop_kind_runs_through_run(stop):
     scen = make_scenario("small", 8, **EIGHT)
-    spec = mission.MissionSpec(planner=None if stop == "global" else mission.STRAIGHT, assign="ran", stop=stop)
-    res = mission.run(scen, spec, rng=1)
-    direct = (gs.solve(scen, assign="ran", rng=1) if stop == "global"
-              else tdo.solve(scen, assign="ran", stop=stop, rng=1))
+    spec = MissionSpec(planner=None if stop == "global" else STRAIGHT, assign="ran", stop=stop)
+    res = fly(scen, spec, seed=1)
+    direct = (gs.solve(scen, assign="ran", seed=1) if stop == "global"
+              else tdo.solve(scen, assign="ran", stop=stop, seed=1))
     assert res.L == direct.L and res.to_json()["stop_kind"] == stop
 
 
-def test_the_default_mission_is_the_papers_tdo():
-    assert mission.DEFAULT == mission.METHODS["tdo"] and mission.DEFAULT.assign == tdo.DEFAULT_ASSIGN
+def test_the_default_mission_is_the_papers_tdo_registered_by_the_heuristics():
+    """formulations' own combinations name only its methods; the paper's come with the
+    heuristics' entry point, which makes TDO (straight path, CA, the stop search) the default."""
+    from formulations.mission import request
+    from heuristics import methods
+
+    assert default() == combinations()["tdo"] == MissionSpec(planner=STRAIGHT, assign="ca", stop="search")
+    own = {name: spec for name, spec in request._COMBINATIONS.items() if name in ("ours", "global")}
+    assert all(registry.get("assignment", s.assign).module.startswith("formulations.") for s in own.values())
+    assert {s.name for s in methods.SPECS} >= {"ran", "ga", "pso", "ca", "aco", "ompl"}
+    assert not any(spec.module.startswith("heuristics.") for spec in registry.specs("assignment")
+                   if spec not in methods.SPECS)
+
+
+#: A mission run where the heuristics cannot be imported: formulations alone.
+_WITHOUT_HEURISTICS = r"""
+import sys
+sys.modules["heuristics"] = None
+from formulations import registry
+from formulations.mission import run
+from formulations.mission.request import combinations, default, resolve_mission
+print(default(), sorted(combinations()), [n for k in registry.KINDS for n in registry.names(k)], sep="\n")
+res = run.run(resolve_mission(sys.argv[1], seed=0))
+print(res.status, res.to_json()["method"])
+"""
+
+
+def test_formulations_runs_its_own_default_mission_without_the_heuristics(tmp_path):
+    """Without the heuristics the default is ``ours`` (formulations' methods only) and it runs."""
+    path = tmp_path / "s.json"
+    sc.save(make_scenario("small", 4, **EIGHT), path)
+    proc = run_process("-c", _WITHOUT_HEURISTICS, path, ok=True)
+    spec, names, methods, flown = proc.stdout.strip().splitlines()
+    assert spec == repr(MissionSpec(planner="exact", assign="best", stop="search"))
+    assert names == repr(["global", "ours"])
+    assert not set(eval(methods)) & {"ran", "ga", "pso", "ca", "aco", "ompl"}
+    assert flown.split()[1] == "ours"
+
+
+#: Which assignment methods the command line, the library API and the environments know
+#: when no installed distribution declares an entry point.
+_WITHOUT_ENTRY_POINTS = r"""
+import importlib.metadata, sys
+importlib.metadata.entry_points = lambda **_: ()
+module = __import__(sys.argv[1], fromlist=["_"])
+from formulations import registry
+from formulations.mission.request import default
+print(sorted(registry.names("assignment")), default().assign)
+"""
+
+
+@pytest.mark.parametrize("front", ["compare", "uavfog.api", "uavfog.envs.rules"])
+def test_the_fronts_know_the_papers_methods_without_entry_points(front):
+    proc = run_process("-c", _WITHOUT_ENTRY_POINTS, front, ok=True)
+    assert proc.stdout.split("]")[0] + "]" == repr(sorted(registry.names("assignment")))
+    assert proc.stdout.split()[-1] == "ca"
 
 
 # --- refused up front ------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("stop", mission.STOPS)
+@pytest.mark.parametrize("stop", STOPS)
 def test_an_empty_batch_is_refused_for_every_stop_kind(stop):
     scen = make_scenario("small", 1, **EIGHT, lam=0.0)
     assert scen.n_tasks == 0
-    spec = mission.MissionSpec(planner=None if stop == "global" else mission.STRAIGHT, assign="ran", stop=stop)
+    spec = MissionSpec(planner=None if stop == "global" else STRAIGHT, assign="ran", stop=stop)
     with pytest.raises(InputError, match="tasks: the batch is empty"):
-        mission.run(scen, spec, rng=0)
+        fly(scen, spec, seed=0)
 
 
 @pytest.mark.parametrize("extra", [["--method", "tdo"], ["--method", "global"], ["--method", "ca"]])
 def test_cli_exits_2_on_an_empty_batch(tmp_path, capsys, extra):
     path = tmp_path / "s.json"
     sc.save(make_scenario("small", 1, **EIGHT, lam=0.0), path)
-    code, _, err = _cli(capsys, str(path), *extra, "--seed", "0")
+    code, _, err = run_cli_json("mission", str(path), *extra, "--seed", "0")
     assert code == 2 and "batch is empty" in err and len(err.strip().splitlines()) == 1
 
 
@@ -92,27 +142,27 @@ def test_cli_exits_2_on_an_empty_batch(tmp_path, capsys, extra):
 def test_bound_only_methods_are_refused_naming_the_usable_ones(tmp_path, capsys, extra):
     path = tmp_path / "s.json"
     sc.save(make_scenario("small", 8, **EIGHT), path)
-    code, _, err = _cli(capsys, str(path), *extra, "--seed", "0")
+    code, _, err = run_cli_json("mission", str(path), *extra, "--seed", "0")
     kind = "planner" if "--planner" in extra else "assignment"
     assert code == 2 and len(err.strip().splitlines()) == 1
-    assert all(name in err for name in mission.usable(kind))
+    assert all(name in err for name in usable(kind))
 
 
 def test_usable_methods_exclude_the_bounds():
-    assert "relax" not in mission.usable("assignment") and "euclid" not in mission.usable("planner")
-    assert {"ca", "best"} <= set(mission.usable("assignment")) and {"straight", "exact"} <= set(mission.usable("planner"))
+    assert "relax" not in usable("assignment") and "euclid" not in usable("planner")
+    assert {"ca", "best"} <= set(usable("assignment")) and {"straight", "exact"} <= set(usable("planner"))
 
 
 @pytest.mark.parametrize("jobs", [0, max_jobs() + 1, 1_000_000_000])
 def test_jobs_outside_the_documented_range_are_refused(jobs):
     with pytest.raises(InputError, match="jobs"):
-        mission.run(make_scenario("small", 8, **EIGHT), mission.METHODS["tdo"], jobs=jobs, rng=0)
+        fly(make_scenario("small", 8, **EIGHT), combinations()["tdo"], jobs=jobs, seed=0)
 
 
 def test_cli_refuses_a_billion_jobs(tmp_path, capsys):
     path = tmp_path / "s.json"
     sc.save(make_scenario("small", 8, **EIGHT), path)
-    code, _, err = _cli(capsys, str(path), "--jobs", "1000000000", "--seed", "0")
+    code, _, err = run_cli_json("mission", str(path), "--jobs", "1000000000", "--seed", "0")
     assert code == 2 and "jobs" in err
 
 
@@ -122,12 +172,12 @@ def test_a_global_search_whose_setup_cannot_fit_its_limit_is_refused_up_front(ov
     under a limit they cannot meet, the global search refuses before starting them."""
     scen = make_scenario("paper", 1, **overrides)
     with pytest.raises(InputError, match=what):
-        mission.run(scen, mission.METHODS["global"], time_limit=1e-3)
+        fly(scen, combinations()["global"], time_limit=1e-3)
     gs.refuse_unless_the_setup_fits(scen, gs.Deadline(None), gs.GlobalSettings().n_levels)  # no limit: nothing refused
 
 
 def test_region_links_are_each_mds_own_links_at_the_nearest_point():
-    """The O(K) region links (issue 26: K = 100,000 held K x K links) against one
+    """The O(K) region links (K = 100,000 would hold K x K links) against one
     ``model.links`` call per MD, under a link model that needs line of sight."""
     from dataclasses import replace
 
@@ -149,9 +199,9 @@ def test_region_links_are_each_mds_own_links_at_the_nearest_point():
 
 def test_global_status_is_the_assignment_status_at_the_stop():
     scen = make_scenario("small", 8, **EIGHT)
-    heuristic = mission.run(scen, mission.MissionSpec(planner=None, assign="ran", stop="global"), rng=0)
+    heuristic = fly(scen, MissionSpec(planner=None, assign="ran", stop="global"), seed=0)
     assert heuristic.status == heuristic.result.status == "feasible"
-    certified = mission.run(scen, mission.METHODS["global"], rng=0)
+    certified = fly(scen, combinations()["global"], seed=0)
     assert certified.status == certified.result.status
 
 
@@ -160,11 +210,11 @@ def test_global_status_is_the_assignment_status_at_the_stop():
 
 def test_a_time_limit_returns_the_best_slot_solved_with_status_time_limit():
     scen = make_scenario("small", 3, L=0.5)
-    spec = mission.MissionSpec(planner=mission.STRAIGHT, assign="ca", stop="search")
+    spec = MissionSpec(planner=STRAIGHT, assign="ca", stop="search")
     scan = tdo.TdoSettings(search="scan")
     settings = registry.get("assignment", "ca").make_settings(FAST_CA)
-    full = mission.run(scen, spec, settings=scan, assign_settings=settings, rng=2)
-    cut = mission.run(scen, spec, settings=scan, assign_settings=settings, rng=2, time_limit=1e-6)
+    full = fly(scen, spec, stop_options=scan, assign_options=settings, seed=2)
+    cut = fly(scen, spec, stop_options=scan, assign_options=settings, seed=2, time_limit=1e-6)
     assert full.status == "feasible" and cut.status == "time_limit"
     assert cut.stop_result.n_solves < full.stop_result.n_solves and cut.L >= full.L
     assert cut.L == min(cut.stop_result.solved.values())
@@ -172,30 +222,31 @@ def test_a_time_limit_returns_the_best_slot_solved_with_status_time_limit():
 
 def test_a_time_limit_cuts_the_global_search_through_the_entry_point():
     scen = make_scenario("small", 5, **EIGHT)
-    cut = mission.run(scen, mission.MissionSpec(planner=None, assign="ran", stop="global"), rng=0, time_limit=1e-6)
-    full = mission.run(scen, mission.MissionSpec(planner=None, assign="ran", stop="global"), rng=0)
+    cut = fly(scen, MissionSpec(planner=None, assign="ran", stop="global"), seed=0, time_limit=1e-6)
+    full = fly(scen, MissionSpec(planner=None, assign="ran", stop="global"), seed=0)
     assert cut.status == "time_limit" and cut.lower_bound <= full.L <= cut.L
 
 
 def test_a_missions_time_limit_reaches_its_grid_planner():
     """The planner gets what is left of the mission's limit as its own (the smaller of the
-    two when its settings hold one); nothing left is ``OutOfTime``, not a planner run
-    without a limit; a planner without a time limit runs to its end."""
-    from dataclasses import replace
-
-    from formulations.core.deadline import OutOfTime
+    two when its settings hold one, ``formulations.request.within``); nothing left is
+    ``OutOfTime``, not a planner run without a limit."""
+    from formulations.core.deadline import Deadline, OutOfTime
+    from formulations.paths.exact import ExactPathSettings
+    from formulations.request import within
     from heuristics.paths.aco import AcoSettings
 
-    scen = make_scenario("small", 2, phi=3.0)
-    default = AcoSettings(phi=3.0)
-    assert mission.planner_settings_for(scen, "aco", time_limit=2.5) == replace(
-        default, termination=replace(default.termination, time_limit=2.5))
+    given = within(AcoSettings(phi=3.0), Deadline(2.5), "time_limit", "aco")
+    assert 2.0 < given.termination.time_limit <= 2.5 and given.phi == 3.0
     own = AcoSettings(termination=Termination(max_iterations=200, time_limit=1.0))
-    assert mission.planner_settings_for(scen, "aco", own, time_limit=2.5).termination.time_limit == 1.0
-    assert mission.planner_settings_for(scen, "exact", time_limit=0.5).termination.time_limit == 0.5
+    assert within(own, Deadline(2.5), "time_limit", "aco").termination.time_limit == 1.0
+    assert 0.0 < within(ExactPathSettings(), Deadline(0.5), "time_limit", "exact").termination.time_limit <= 0.5
+    scen = make_scenario("small", 2, phi=3.0)
     for planner in ("aco", "exact"):
-        with pytest.raises(OutOfTime, match=f"before the {planner} planner could start"):
-            mission.planner_settings_for(scen, planner, time_limit=0.0)
+        request = resolve_mission(scen, MissionSpec(planner=planner, assign="ca", stop="end"), seed=0, time_limit=1e-6)
+        time.sleep(1e-3)
+        with pytest.raises(OutOfTime, match="were spent before the method could start"):
+            mission.flight_path(request)
 
 
 def test_a_planner_cut_before_any_path_ends_the_mission():
@@ -205,11 +256,10 @@ def test_a_planner_cut_before_any_path_ends_the_mission():
     from heuristics.paths.aco import AcoSettings
 
     scen = make_scenario("paper", 1)
-    spec = mission.MissionSpec(planner="aco", assign="ca", stop="search")
+    spec = MissionSpec(planner="aco", assign="ca", stop="search")
     with pytest.raises(InfeasibleError, match="no path to the target MD within the planner's budget"):
-        mission.run(scen, spec, assign_settings=registry.get("assignment", "ca").make_settings(FAST_CA),
-                    planner_settings=AcoSettings(termination=Termination(max_iterations=200, time_limit=1e-9)), rng=0,
-                    time_limit=60.0)
+        fly(scen, spec, assign_options=FAST_CA, seed=0, time_limit=60.0,
+            planner_options=AcoSettings(termination=Termination(max_iterations=200, time_limit=1e-9)))
 
 
 @pytest.mark.slow
@@ -218,17 +268,17 @@ def test_a_planner_cut_before_any_path_ends_the_mission():
     ("global, eps = 0", dict(eps=0.0), "global"),
 ])
 def test_slow_missions_end_within_their_time_limit(name, overrides, method):
-    """Missions that ran for 80-90 s (issue 26) end within the limit plus 2 s, with an answer."""
+    """Missions that take 80-90 s unlimited end within a 5 s limit plus 2 s, with an answer."""
     scen = make_scenario("paper", 1, **overrides)
-    mission.run(make_scenario("small", 1), mission.METHODS[method], rng=0)  # compiled kernels, loaded modules
+    fly(make_scenario("small", 1), combinations()[method], seed=0)  # compiled kernels, loaded modules
     started = time.perf_counter()
-    res = mission.run(scen, mission.METHODS[method], rng=0, time_limit=5.0)
+    res = fly(scen, combinations()[method], seed=0, time_limit=5.0)
     wall = time.perf_counter() - started
     assert res.status == "time_limit" and math.isfinite(res.L)
     assert wall <= 5.0 + 2.0, f"{name}: {wall:.1f} s"
 
 
-# --- the planner's phi (issue 27, bug 1) -----------------------------------------------
+# --- the planner's phi -----------------------------------------------------------------
 
 
 def test_a_mission_plans_with_the_scenarios_phi():
@@ -236,12 +286,12 @@ def test_a_mission_plans_with_the_scenarios_phi():
     grid = scen.grid
     start = tuple(grid.cell_of(scen.uav_start).tolist())
     goal = tuple(grid.cell_of(scen.mds[target_md(scen)]).tolist())
-    with_phi = exact.plan(grid, start, goal, settings=exact.ExactSettings(phi=6.0)).R
+    with_phi = exact.plan(grid, start, goal, settings=exact.ExactPathSettings(phi=6.0)).R
     assert with_phi != exact.plan(grid, start, goal).R  # the scenario's phi matters here
-    assert mission.flight_path(scen, "exact", rng=0).R == with_phi
+    assert mission.flight_path(resolve_mission(scen, MissionSpec(planner="exact", assign="ca", stop="end"), seed=0)).R == with_phi
 
 
-# --- range pieces (issue 25) -----------------------------------------------------------
+# --- range pieces ----------------------------------------------------------------------
 
 
 def test_every_search_mode_reports_the_paths_range_pieces():
@@ -250,9 +300,9 @@ def test_every_search_mode_reports_the_paths_range_pieces():
     pieces = len(SlotLinks.of(scen, slots).pieces())
     assert pieces > 1
     assert count_pieces(scen, slots, chunk=7) == pieces
-    scan = tdo.solve(scen, assign="ran", settings=tdo.TdoSettings(search="scan"), rng=1)
-    bound = tdo.solve(scen, assign="ran", rng=1)
-    end = tdo.solve(scen, assign="ran", stop="end", rng=1)
+    scan = tdo.solve(scen, assign="ran", settings=tdo.TdoSettings(search="scan"), seed=1)
+    bound = tdo.solve(scen, assign="ran", seed=1)
+    end = tdo.solve(scen, assign="ran", stop="end", seed=1)
     assert scan.n_pieces == bound.n_pieces == pieces and end.n_pieces is None
 
 
@@ -268,8 +318,8 @@ def test_replay_is_used_iff_the_spec_declares_it():
     try:
         assert tdo.slot_solver("pso_undeclared", scen, seed=0).replay is None
         settings = registry.get("assignment", "pso").make_settings({"termination": {"max_iterations": 8}})
-        plain = tdo.solve(scen, assign="pso_undeclared", assign_settings=settings, rng=6)
-        replayed = tdo.solve(scen, assign="pso", assign_settings=settings, rng=6)
+        plain = tdo.solve(scen, assign="pso_undeclared", assign_settings=settings, seed=6)
+        replayed = tdo.solve(scen, assign="pso", assign_settings=settings, seed=6)
     finally:
         registry.unregister("assignment", "pso_undeclared")
     assert plain.n_replayed == 0 < replayed.n_replayed

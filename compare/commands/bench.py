@@ -13,8 +13,8 @@ import json
 from pathlib import Path
 
 from compare.commands import output
-from compare.commands.common import add_json_flag, add_option_flag, option, option_values, seed_type
-from formulations.core.errors import InputError, SolverError
+from compare.commands.common import add_json_flag, add_option_flag, option_values, seed_type
+from formulations.core.errors import InputError, SolverError, named
 from formulations.core.jobs import check_jobs
 from formulations.core.log import get_logger
 
@@ -63,29 +63,29 @@ def register(sub) -> None:
 
 
 def set_names() -> tuple[str, ...]:
-    from compare.bench.release import VERSIONS
+    from compare.benchset.release import VERSIONS
 
     return tuple(VERSIONS)
 
 
 def default_set() -> str:
-    from compare.bench.release import DEFAULT_SET
+    from compare.benchset.release import DEFAULT_SET
 
     return DEFAULT_SET
 
 
 def _read(args):
     """The set file ``--set`` names, read and checked (``release.read``)."""
-    from compare.bench import release
+    from compare.benchset import release
 
-    with option("--set"):
+    with named("--set"):
         return release.read(args.set_file)
 
 
 def _entries(args, set_file=None):
     """The entries of ``--set`` (or the released file) in ``--family``; ``set_file``: the
     ``release.SetFile`` when the caller has read it already."""
-    from compare.bench import instances
+    from compare.benchset import instances
 
     entries = (set_file or _read(args)).entries
     ids = instances.select([e.instance for e in entries], getattr(args, "family", None))
@@ -109,17 +109,17 @@ def run_list(args) -> dict:
 
 
 def run_export(args) -> dict:
-    from compare.bench.export import export
+    from compare.benchset.export import export
 
     return export(_entries(args), _out_dir(args.out))
 
 
 def run_method(args) -> dict:
-    from compare.bench import board, runner
+    from compare.benchset import board, runner
     from compare.store import Store
 
     check_jobs(args.jobs)
-    with option("--method"):
+    with named("--method"):
         runner.resolve(args.method)
     options = option_values(args.option)
     runner.full_settings(args.method, options)
@@ -128,7 +128,7 @@ def run_method(args) -> dict:
     if not entries:
         raise InputError(f"--family: {args.method!r} answers none of the chosen instances")
     out = _out_dir(args.out)
-    with option("--db"):
+    with named("--db"):
         store = Store(args.db or out / "results.sqlite")
     with store:
         rows = runner.run(entries, args.method, store, options=options, root=args.seed, jobs=args.jobs)
@@ -137,8 +137,8 @@ def run_method(args) -> dict:
 
 
 def run_score(args) -> dict:
-    from compare.bench import board
-    from compare.bench.score import score
+    from compare.benchset import board
+    from compare.benchset.score import score
 
     answers = Path(args.answers)
     if not answers.is_dir():
@@ -153,7 +153,7 @@ def run_score(args) -> dict:
 def board_summary(obj: dict) -> list[str]:
     """``bench run`` and ``bench score`` as text: what was scored, the files written, then each
     method's ``all`` line of the leaderboard as ``leaderboard.md`` shows it (gaps in percent)."""
-    from compare.bench import board
+    from compare.benchset import board
 
     keys = ("method", "instances", "feasible", "rows", "leaderboard", "profile")
     head = output.rows([(k, output.number(obj[k])) for k in keys if k in obj])
@@ -164,8 +164,8 @@ def run_verify(args) -> dict:
     """Every certificate recomputed; deep (the bound re-proved) for every entry no published
     digest vouches for (``release.vouched_ids``: all of a released file's; in another file
     its copies of a released version's entries), which is then said."""
-    from compare.bench import release
-    from compare.bench.verify import verify
+    from compare.benchset import release
+    from compare.benchset.verify import verify
     from compare.progress import Progress
 
     set_file = _read(args)
@@ -192,7 +192,7 @@ def run_verify(args) -> dict:
 
 
 def run_build(args) -> dict:
-    from compare.bench.build import build
+    from compare.benchset.build import build
 
     check_jobs(args.jobs)
     version = args.set_file or default_set()
@@ -205,9 +205,9 @@ def reference_rows():
     """The released leaderboard's rows (the paper's heuristics and ours), for the profile."""
     from importlib import resources
 
-    from compare.bench.board import row_from_json
+    from compare.benchset.board import row_from_json
 
-    path = Path(str(resources.files("compare.bench") / "data" / "uavfog-bench-1-board.json"))
+    path = Path(str(resources.files("compare.benchset") / "data" / "uavfog-bench-1-board.json"))
     if not path.is_file():
         return []
     return [row_from_json(r) for r in json.loads(path.read_text())]

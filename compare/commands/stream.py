@@ -6,24 +6,26 @@
 ``--trajectory FILE`` (a JSON list of one cell ``[x, y]`` per epoch, ``null`` for the start)
 scores a given trajectory instead. Every node is priced by ``--assign`` (default ``best``)
 with one seed. ``--db FILE`` keeps the solved nodes in a results store, so a long stream
-resumes after an interruption. The work is ``compare.actions.stream``; progress goes to
-stderr (``compare.progress``).
+resumes after an interruption. The command hands what was typed to the one stream request
+(``formulations.stream.request.resolve_stream``) and runs it where ``--backend`` says
+(``compare.sweep.run_stream``); progress goes to stderr (``compare.progress``).
 """
 
 from __future__ import annotations
 
-from contextlib import nullcontext
-
-from compare import actions
 from compare.commands import output
-from compare.commands.common import add_json_flag, add_option_flag, add_seed, load_scenario, option, option_values, time_left
+from compare.commands.common import add_json_flag, add_option_flag, add_seed
 from compare.progress import Progress
-from formulations import registry
-from formulations.core.errors import InputError
-from formulations.core.jobs import check_jobs
+from compare.sweep import check_backend, run_stream
+from formulations.core.errors import InputError, Labels, named
 from formulations.core.jsonfile import load_json
-from formulations.core.termination import check_time_limit
-from formulations.mission import run as mission
+from formulations.mission.request import usable
+from formulations.stream.request import POLICIES, resolve_stream
+
+#: How the stream request names its inputs on the command line.
+FLAGS = Labels({"epochs": "--epochs", "policy": "--policy", "trajectory": "--trajectory", "assign": "--assign",
+                "assign_options": "--assign-option", "options": "--option", "jobs": "--jobs",
+                "time_limit": "--time-limit"})
 
 
 def register(sub) -> None:
@@ -31,10 +33,10 @@ def register(sub) -> None:
                                       "or a given trajectory")
     p.add_argument("scenario", help="scenario file (JSON); its batch is epoch 0's")
     p.add_argument("--epochs", type=int, default=None, metavar="H", help="epochs of the stream (default: the trajectory's)")
-    p.add_argument("--policy", default=None, help=" | ".join(actions.STREAM_POLICIES) + " (default hindsight)")
+    p.add_argument("--policy", default=None, help=" | ".join(POLICIES) + " (default hindsight)")
     p.add_argument("--trajectory", default=None, metavar="FILE",
                    help="score this trajectory: a JSON list of one cell [x, y] per epoch (null: the start)")
-    p.add_argument("--assign", default="best", help=" | ".join(mission.usable("assignment")) + " (default best)")
+    p.add_argument("--assign", default="best", help=" | ".join(usable("assignment")) + " (default best)")
     add_option_flag(p, "--assign-option", "the assignment method's")
     add_option_flag(p, "--option", "the policy's (receding: horizon) or the hindsight search's (HindsightSettings)")
     p.add_argument("--jobs", type=int, default=1, metavar="N", help="worker processes solving nodes (the same answer for any N)")
@@ -49,32 +51,18 @@ def register(sub) -> None:
 
 
 def run(args) -> dict:
-    check_time_limit(args.time_limit, "--time-limit")
     if args.scheduler is not None and args.backend != "dask":
         raise InputError("--scheduler: only with --backend dask")
-    with option("--trajectory" if args.trajectory is not None else "--epochs"):
+    check_backend(args.backend, "--backend")
+    with named("--trajectory"):
         trajectory = None if args.trajectory is None else load_json(args.trajectory, "trajectory")
-        actions.stream_horizon(trajectory, args.epochs, args.policy)
-    if trajectory is None:
-        with option("--policy"):
-            actions.stream_policy(args.policy)
-    with option("--assign"):
-        registry.get("assignment", args.assign)
-    mission.serving_method(args.assign, "--assign")
-    check_jobs(args.jobs)
-    with option("--backend"):
-        actions.check_backend(args.backend)
-    scen = load_scenario(args.scenario, args)
-    hindsight = trajectory is None and args.policy in (None, "hindsight")
-    label = "stream " + ("of a given trajectory" if trajectory is not None else args.policy or "hindsight")
-    with Progress(label, total=None if hindsight else args.epochs, unit="node" if hindsight else "epoch") as bar:
-        with option("--trajectory") if trajectory is not None else nullcontext():
-            result = actions.stream(
-                scen, args.epochs, args.policy, trajectory=trajectory, assign=args.assign,
-                assign_options=option_values(args.assign_option, "--assign-option"),
-                options=option_values(args.option, "--option"), seed=args.seed, jobs=args.jobs,
-                time_limit=time_left(args), db=args.db, backend=args.backend, scheduler=args.scheduler,
-                callback=bar.update, names=("--assign-option", "--option"))
+    request = resolve_stream(args.scenario, args.epochs, args.policy, trajectory=trajectory, assign=args.assign,
+                             assign_options=args.assign_option, options=args.option, seed=args.seed, jobs=args.jobs,
+                             time_limit=args.time_limit, started=args.started, labels=FLAGS)
+    hindsight = request.policy == "hindsight"
+    label = "stream " + ("of a given trajectory" if request.policy is None else request.policy)
+    with Progress(label, total=None if hindsight else request.flow.epochs, unit="node" if hindsight else "epoch") as bar:
+        result = run_stream(request, db=args.db, backend=args.backend, scheduler=args.scheduler, callback=bar.update)
     return result.to_json()
 
 

@@ -11,7 +11,7 @@ one base class, ``UavfogEnv``, so a new environment (``Horizon-v0``, a fleet) in
   it through Gymnasium's wrappers with ``env.get_wrapper_attr("action_masks")``.
 - **Serving methods**: a method that serves a batch must return a decision; a method
   declaring ``bound_only`` (``formulations.registry``) is refused at construction with one
-  line (``serving_method``, ``formulations.mission.run``'s, which the stream commands
+  line (``serving_method``, ``formulations.mission.request``'s, which the stream requests
   also use), as a mission refuses it.
 - **Options**: a bad ``render_mode`` or count is an ``InputError`` (``check_render_mode``,
   ``checked_count``).
@@ -24,7 +24,8 @@ import numpy as np
 from gymnasium import spaces
 
 from formulations.core.errors import InputError
-from formulations.mission.run import serving_method  # noqa: F401  (the rule's one implementation)
+from formulations.mission.request import serving_method  # noqa: F401  (the rule's one implementation)
+from heuristics import methods as _paper_methods  # noqa: F401  (registers the paper's methods)
 
 
 def checked_action(space: spaces.Space, action):

@@ -16,10 +16,10 @@ import platform
 import time
 from pathlib import Path
 
-from compare.bench import VERSION_1
-from compare.bench import instances as bench_instances
-from compare.bench.kinds import KINDS, certify
-from compare.bench.release import VERSIONS, Entry, by_id, dumps, read
+from compare.benchset import VERSION_1
+from compare.benchset import instances as bench_instances
+from compare.benchset.kinds import KINDS, certify
+from compare.benchset.release import VERSIONS, Entry, by_id, dumps, read
 from formulations.core.errors import InputError
 from compare.progress import Progress
 

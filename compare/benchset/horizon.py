@@ -22,9 +22,9 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from compare.bench import SOLVED_GAP
-from compare.bench.answers import Verdict, invalid
-from compare.bench.instances import Instance, build_scenario
+from compare.benchset import SOLVED_GAP
+from compare.benchset.answers import Verdict, invalid
+from compare.benchset.instances import Instance, build_scenario
 from formulations.core import scenario as scenario_io
 from formulations.core.errors import InputError
 from formulations.core.result import relative_gap

@@ -16,11 +16,11 @@ re-proves every entry it does not vouch for (``release.vouched_ids``, ``compare.
 
 from __future__ import annotations
 
-from compare.bench import SOLVED_GAP
-from compare.bench.certify import RTOL, close
-from compare.bench.kinds import KINDS, certificate_answer, judge, scenario_of
-from compare.bench.release import Entry
-from compare.bench.instances import sha256
+from compare.benchset import SOLVED_GAP
+from compare.benchset.certify import RTOL, close
+from compare.benchset.kinds import KINDS, certificate_answer, judge, scenario_of
+from compare.benchset.release import Entry
+from compare.benchset.instances import sha256
 from formulations.core.errors import InputError
 from formulations.core.result import relative_gap
 

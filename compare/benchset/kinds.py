@@ -2,13 +2,13 @@
 "Adding a kind").
 
 A ``Kind`` holds, for the instances of one kind: the fields of its recipe and certificate
-(checked when a set file is read, ``compare.bench.fields``), the bytes its ``sha256``
+(checked when a set file is read, ``compare.benchset.fields``), the bytes its ``sha256``
 hashes, whether its recipe generates a scenario, the judge of an answer (the model's
 value, never the method's claim), the certificate's own answer, the certifying procedure,
 its deep re-proof, the checks of the stored certificate beyond the common ones, the
 export of its scenario files, and the method kind that answers it in ``bench run`` with
 that call. Every command dispatches through ``KINDS``, so a new kind is one entry here
-(and its family in ``compare.bench.instances``).
+(and its family in ``compare.benchset.instances``).
 """
 
 from __future__ import annotations
@@ -21,15 +21,17 @@ from typing import Callable
 
 import numpy as np
 
-from compare.bench import certify as cert
-from compare.bench import fields as f
-from compare.bench.answers import PATH_PHI, Verdict, expand_decision, invalid, judge_decision, judge_mission, judge_path
-from compare.bench.horizon import certify_horizon, deep_horizon, export_horizon, judge_horizon
-from compare.bench.instances import Instance, build_scenario, generated_bytes, map_bytes, map_grid
+from compare.benchset import certify as cert
+from compare.benchset import fields as f
+from compare.benchset.answers import PATH_PHI, Verdict, expand_decision, invalid, judge_decision, judge_mission, judge_path
+from compare.benchset.horizon import certify_horizon, deep_horizon, export_horizon, judge_horizon
+from compare.benchset.instances import Instance, build_scenario, generated_bytes, map_bytes, map_grid
 from formulations.core.errors import InputError
 from formulations.core.scenario import PRESETS, Range
 from formulations.data import MAPS
-from formulations.mission import global_stop
+from formulations import request as requests
+from formulations.mission import run as mission
+from formulations.mission.request import resolve_mission
 from formulations.stream.model import MAX_EPOCHS
 
 #: The ``format`` of an exported path instance's scenario file.
@@ -43,7 +45,7 @@ class Kind:
     ``InputError`` for a malformed answer; ``answer(certificate)`` is the certificate's
     answer object; ``checks(inst, scenario, certificate)`` lists what does not recompute;
     ``export(inst, data, out)`` writes ``out/scenarios/<id>.json`` and what it names
-    (``data``: the hashed bytes); ``solve(inst, spec, settings, seed)`` answers the
+    (``data``: the hashed bytes); ``solve(inst, spec, options, seed)`` answers the
     instance with a registered method of kind ``answered_by`` (None: only ``bench score``
     answers it) as ``(answer, status, seconds of the method's call)``."""
 
@@ -99,22 +101,25 @@ def _timed(call):
     return res, time.perf_counter() - started
 
 
-def _solve_assignment(inst: Instance, spec, settings, seed: int):
-    scen = build_scenario(inst.recipe)
-    res, elapsed = _timed(lambda: spec.entry(scen, at=inst.position(), settings=settings, rng=seed))
+def _solve_assignment(inst: Instance, spec, options: dict, seed: int):
+    request = requests.resolve_solve(build_scenario(inst.recipe), spec.name, at=inst.position(), options=options,
+                                     seed=seed)
+    res, elapsed = _timed(lambda: requests.solve(request))
     return (None if res.decision is None else {"decision": res.decision.to_json()}), res.status, elapsed
 
 
-def _solve_path(inst: Instance, spec, settings, seed: int):
+def _solve_path(inst: Instance, spec, options: dict, seed: int):
     grid = map_grid(inst.recipe["map"])
-    start, goal = tuple(inst.recipe["start"]), tuple(inst.recipe["goal"])
-    res, elapsed = _timed(lambda: spec.entry(grid, start, goal, settings=settings, rng=seed))
+    request = requests.resolve_plan(grid, spec.name, start=tuple(inst.recipe["start"]),
+                                    goal=tuple(inst.recipe["goal"]), options=options, seed=seed)
+    res, elapsed = _timed(lambda: requests.plan(request))
     return {"path": grid.cell_of(np.asarray(res.path, dtype=float)).tolist()}, res.status, elapsed
 
 
-def _solve_mission(inst: Instance, spec, settings, seed: int):
-    scen = build_scenario(inst.recipe)
-    res, elapsed = _timed(lambda: global_stop.solve(scen, assign=spec.name, assign_settings=settings, rng=seed))
+def _solve_mission(inst: Instance, spec, options: dict, seed: int):
+    request = resolve_mission(build_scenario(inst.recipe), "global", assign=spec.name, assign_options=options,
+                              seed=seed)
+    res, elapsed = _timed(lambda: mission.run(request))
     decision = None if res.result.decision is None else res.result.decision.to_json()
     answer = {"stop_cell": None if res.stop_cell is None else list(res.stop_cell), "decision": decision}
     return answer, res.status, elapsed

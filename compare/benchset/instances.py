@@ -16,7 +16,7 @@ An instance is ``(id, family, kind, recipe)``; ``kind`` says what an answer is:
 
 ``definitions(version)`` builds a version's instance list from the family tables below:
 version 2 is every instance of version 1 and the ``horizon`` family. The set file
-(``compare.bench.release``) stores the result, so the tables are the build's input only.
+(``compare.benchset.release``) stores the result, so the tables are the build's input only.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from compare.bench import VERSION_1, VERSION_2
+from compare.benchset import VERSION_1, VERSION_2
 from formulations.core import scenario as scenario_io
 from formulations.core.errors import InputError
 from formulations.core.grid import Grid, load_movingai, load_movingai_scen

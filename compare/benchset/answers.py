@@ -1,6 +1,6 @@
 """The value and feasibility of an answer to an instance, re-evaluated by the model: the
-judges of the kinds ``assignment``, ``path`` and ``mission`` (``compare.bench.kinds.judge``
-dispatches to them and to ``compare.bench.horizon``'s; ``bench run``, ``bench score`` and
+judges of the kinds ``assignment``, ``path`` and ``mission`` (``compare.benchset.kinds.judge``
+dispatches to them and to ``compare.benchset.horizon``'s; ``bench run``, ``bench score`` and
 ``bench verify`` judge every answer, the certificates' included, through it, so a method's
 own claim is never trusted). Answer objects (docs/bench.md "Answer format"):
 
@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from compare.bench.instances import Instance, map_grid
+from compare.benchset.instances import Instance, map_grid
 from formulations.core.errors import InputError
 from formulations.core.model import SITE_LETTERS, SITES, Decision, decision_from_json, evaluate, links, unit_notes
 from formulations.mission.global_stop import flight_cost, flight_field

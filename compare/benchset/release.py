@@ -1,10 +1,10 @@
-"""The set files: the versions shipped in ``compare/bench/data`` (docs/bench.md "Versions",
+"""The set files: the versions shipped in ``compare/benchset/data`` (docs/bench.md "Versions",
 "Set file") and any other (a rebuilt set).
 
 One JSON object: ``format`` (the version, ``uavfog-bench/1`` or ``uavfog-bench/2``),
 ``solved_gap``, ``built`` (what built it), ``instances``: per instance ``id``, ``family``,
 ``kind``, ``recipe``, ``sha256`` (of the kind's scenario bytes) and ``certificate``
-(``compare.bench.kinds``). Written with one instance per line, so a diff shows which
+(``compare.benchset.kinds``). Written with one instance per line, so a diff shows which
 instance changed.
 
 ``VERSIONS`` names the shipped files and their published digests (none while a version is
@@ -23,10 +23,10 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-from compare.bench import SOLVED_GAP, VERSION_1, VERSION_2
-from compare.bench import fields as f
-from compare.bench.instances import FAMILIES_OF, Instance
-from compare.bench.kinds import KINDS
+from compare.benchset import SOLVED_GAP, VERSION_1, VERSION_2
+from compare.benchset import fields as f
+from compare.benchset.instances import FAMILIES_OF, Instance
+from compare.benchset.kinds import KINDS
 from formulations.core.errors import InputError
 from formulations.core.jsonfile import parse_json, read_text
 from formulations.core.result import json_value
@@ -35,7 +35,7 @@ from formulations.core.scenario import Range, fixed_eps, preset_params
 
 @dataclass(frozen=True)
 class Version:
-    """A version shipped with the package: its ``name``, its file in ``compare/bench/data``
+    """A version shipped with the package: its ``name``, its file in ``compare/benchset/data``
     and the published SHA-256 of that file's bytes (None: in preparation, not released)."""
 
     name: str
@@ -44,7 +44,7 @@ class Version:
 
     @property
     def path(self) -> Path:
-        return Path(str(resources.files("compare.bench") / "data" / self.file_name))
+        return Path(str(resources.files("compare.benchset") / "data" / self.file_name))
 
 
 VERSIONS = {v.name: v for v in (

@@ -1,7 +1,7 @@
 """The certificates of the kinds ``assignment``, ``path`` and ``mission``: best-known
 answer, its value, the dual bound and its data, their deep re-proof, and the checks of a
-stored certificate beyond the common ones (``compare.bench.kinds`` names them per kind;
-``compare.bench.horizon`` holds the ``horizon`` kind's).
+stored certificate beyond the common ones (``compare.benchset.kinds`` names them per kind;
+``compare.benchset.horizon`` holds the ``horizon`` kind's).
 
 - ``assignment``: ``formulations.assignment.best`` at the instance's position (seed 0).
   The bound is ``max(L(lam, mu), MILP)``: ``L`` the weak-duality value
@@ -27,9 +27,9 @@ import math
 
 import numpy as np
 
-from compare.bench import SOLVED_GAP
-from compare.bench.answers import PATH_PHI, compact_decision, judge_decision
-from compare.bench.instances import Instance, build_scenario, map_grid
+from compare.benchset import SOLVED_GAP
+from compare.benchset.answers import PATH_PHI, compact_decision, judge_decision
+from compare.benchset.instances import Instance, build_scenario, map_grid
 from formulations.assignment import best, exact, percell
 from formulations.assignment.relax import RelaxSettings
 from formulations.core.model import links
@@ -79,8 +79,8 @@ def certify_assignment(inst: Instance) -> dict:
 def certify_path(inst: Instance) -> dict:
     grid = map_grid(inst.recipe["map"])
     start, goal = inst.recipe["start"], inst.recipe["goal"]
-    octile = exact_planner.plan(grid, start, goal, settings=exact_planner.ExactSettings(octile=True))
-    opt = exact_planner.plan(grid, start, goal, settings=exact_planner.ExactSettings(phi=PATH_PHI))
+    octile = exact_planner.plan(grid, start, goal, settings=exact_planner.ExactPathSettings(octile=True))
+    opt = exact_planner.plan(grid, start, goal, settings=exact_planner.ExactPathSettings(phi=PATH_PHI))
     bound = euclid.plan(grid, start, goal)
     cells = grid.cell_of(np.asarray(opt.path)).tolist()
     return {
@@ -94,7 +94,7 @@ def certify_path(inst: Instance) -> dict:
 
 def certify_mission(inst: Instance) -> dict:
     scen = build_scenario(inst.recipe)
-    res = global_stop.solve(scen, assign="best", rng=CERT_SEED)
+    res = global_stop.solve(scen, assign="best", seed=CERT_SEED)
     gap = relative_gap(res.L, res.lower_bound)
     return {
         "value": float(res.L), "stop_cell": None if res.stop_cell is None else list(res.stop_cell),
@@ -114,12 +114,12 @@ def deep_path(inst: Instance) -> float:
     """The exact planner's R optimum re-run (``verify --deep``)."""
     grid = map_grid(inst.recipe["map"])
     return float(exact_planner.plan(grid, inst.recipe["start"], inst.recipe["goal"],
-                                    settings=exact_planner.ExactSettings(phi=PATH_PHI)).R)
+                                    settings=exact_planner.ExactPathSettings(phi=PATH_PHI)).R)
 
 
 def deep_mission(inst: Instance) -> float:
     """The global stop's certified bound re-run (``verify --deep``)."""
-    return float(global_stop.solve(build_scenario(inst.recipe), assign="best", rng=CERT_SEED).lower_bound)
+    return float(global_stop.solve(build_scenario(inst.recipe), assign="best", seed=CERT_SEED).lower_bound)
 
 
 def assignment_checks(inst: Instance, scen, c: dict) -> list[str]:

@@ -1,7 +1,7 @@
 """``bench run``: every instance solved by one registered method, resumable through the store.
 
 A method answers the kinds whose ``answered_by`` is its kind, by the kind's ``solve``
-(``compare.bench.kinds``): an assignment method the ``assignment`` instances (at the
+(``compare.benchset.kinds``): an assignment method the ``assignment`` instances (at the
 instance's position) and the ``mission`` instances (``formulations.mission.global_stop``
 with it as the assignment method); a planner the ``path`` instances; the ``horizon``
 instances are answered by answer files only (``bench score``). Each call is one row of the
@@ -22,12 +22,12 @@ import time
 import traceback
 from dataclasses import asdict
 
-from compare import options as method_options
-from compare.bench import VERSION_1
-from compare.bench.answers import invalid
-from compare.bench.board import Row, make_row
-from compare.bench.kinds import KINDS, answered_kinds, judge
-from compare.bench.release import Entry
+from formulations import options as method_options
+from compare.benchset import VERSION_1
+from compare.benchset.answers import invalid
+from compare.benchset.board import Row, make_row
+from compare.benchset.kinds import KINDS, answered_kinds, judge
+from compare.benchset.release import Entry
 from compare.progress import Progress
 from compare.store import Store, dumps
 from compare.sweep import check_importable, run_seed
@@ -61,7 +61,7 @@ def applicable(entries, method: str) -> list[Entry]:
 
 def full_settings(method: str, values: dict) -> dict:
     """Every settings field of ``method`` (defaults included) as plain JSON; ``values`` are
-    checked by ``compare.options`` (InputError naming ``--option`` and the key)."""
+    checked by ``formulations.options`` (InputError naming ``--option`` and the key)."""
     settings = method_options.method_settings(resolve(method), values)
     return {} if settings is None else json_plain(asdict(settings))
 
@@ -80,8 +80,7 @@ def solve_one(entry: Entry, method: str, options: dict, seed: int) -> dict:
     """Run the method on one instance: ``{"answer", "status", "time_s", "error"}`` (never raises)."""
     spec = resolve(method)
     try:
-        made = method_options.method_settings(spec, options)
-        answer, status, elapsed = KINDS[entry.instance.kind].solve(entry.instance, spec, made, seed)
+        answer, status, elapsed = KINDS[entry.instance.kind].solve(entry.instance, spec, options, seed)
         return {"answer": answer, "status": status, "time_s": elapsed, "error": None}
     except Exception as exc:  # noqa: BLE001 -- a method failing on an instance is a row saying why
         return {"answer": None, "status": "error", "time_s": None,

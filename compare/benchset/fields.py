@@ -1,6 +1,6 @@
 """The checks of a set file's fields (docs/bench.md "Set file"): each takes ``(value,
 where)`` and raises an ``InputError`` naming ``where`` unless the value is of its type and in
-its range. ``compare.bench.kinds`` composes them into each kind's recipe and certificate.
+its range. ``compare.benchset.kinds`` composes them into each kind's recipe and certificate.
 """
 
 from __future__ import annotations
