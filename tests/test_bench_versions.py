@@ -14,10 +14,10 @@ from compare.benchset import VERSION_1, VERSION_2, instances, kinds, release, ru
 from compare.benchset.kinds import KINDS, certificate_answer, judge
 from compare.benchset.score import score
 from compare.benchset.verify import mismatches
-from compare.cli import main
 from compare.store import Store
 from formulations.core import scenario as scenario_io
 from formulations.stream.model import Stream, epoch_batch
+from tests.support import run_cli
 from tests.test_registry_toy import TOY, registered
 
 V1 = release.read(VERSION_1)
@@ -25,12 +25,6 @@ V2 = release.read(VERSION_2)
 HORIZON = [e for e in V2.entries if e.instance.kind == "horizon"]
 #: The horizon instance the default tests rescore: of the shortest horizon, the quickest to certify.
 SHORT = min(HORIZON, key=lambda e: (e.instance.recipe["epochs"], e.certificate["time_s"]))
-
-
-def run(argv, capsys):
-    code = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def lines_of(path) -> list[str]:
@@ -92,15 +86,15 @@ def test_a_bad_trajectory_is_a_verdict_naming_why(trajectory, words):
     assert not verdict.feasible and verdict.objective is None and verdict.reason.startswith(words), verdict.reason
 
 
-def test_the_set_is_chosen_by_name_or_file(tmp_path, capsys):
-    code, out, _ = run(["bench", "list", "--set", VERSION_2, "--family", "horizon", "--json"], capsys)
+def test_the_set_is_chosen_by_name_or_file(tmp_path):
+    code, out, _ = run_cli("bench", "list", "--set", VERSION_2, "--family", "horizon", "--json")
     obj = json.loads(out)
     assert code == 0 and obj["version"] == VERSION_2 and not obj["released"] and obj["n_instances"] == len(HORIZON)
     path = tmp_path / "one.json"
     path.write_text(release.dumps([SHORT], built={}, version=VERSION_2))
-    code, out, _ = run(["bench", "list", "--set", path, "--json"], capsys)
+    code, out, _ = run_cli("bench", "list", "--set", path, "--json")
     assert code == 0 and [r["id"] for r in json.loads(out)["instances"]] == [SHORT.instance.id]
-    code, out, _ = run(["bench", "list", "--json"], capsys)
+    code, out, _ = run_cli("bench", "list", "--json")
     assert code == 0 and json.loads(out)["version"] == VERSION_1 and json.loads(out)["released"]
 
 
@@ -108,15 +102,15 @@ def test_the_set_is_chosen_by_name_or_file(tmp_path, capsys):
     (["bench", "list", "--set", "uavfog-bench/9"], "--set"),
     (["bench", "build", "--set", "{tmp}/x.json", "--out", "{tmp}/o.json", "--table", "{tmp}/t.csv"], "build takes a version"),
 ])
-def test_an_unknown_set_is_one_line_exit_2(argv, words, tmp_path, capsys):
-    code, out, err = run([a.replace("{tmp}", str(tmp_path)) for a in argv], capsys)
+def test_an_unknown_set_is_one_line_exit_2(argv, words, tmp_path):
+    code, out, err = run_cli(*[a.replace("{tmp}", str(tmp_path)) for a in argv])
     assert code == 2 and words in err and "Traceback" not in err and len(err.strip().splitlines()) == 1, err
 
 
-def test_a_horizon_instance_is_refused_in_a_version_1_file(tmp_path, capsys):
+def test_a_horizon_instance_is_refused_in_a_version_1_file(tmp_path):
     path = tmp_path / "v1.json"
     path.write_text(release.dumps([SHORT], built={}, version=VERSION_1))
-    code, _, err = run(["bench", "list", "--set", path], capsys)
+    code, _, err = run_cli("bench", "list", "--set", path)
     assert code == 2 and "family" in err and SHORT.instance.id in err
 
 
@@ -126,12 +120,12 @@ def test_a_horizon_instance_is_refused_in_a_version_1_file(tmp_path, capsys):
     ("recipe", "epochs", 0, "recipe.epochs"),
     ("recipe", "epochs", 2.5, "recipe.epochs"),
 ])
-def test_a_malformed_horizon_entry_names_the_field(section, key, value, words, tmp_path, capsys):
+def test_a_malformed_horizon_entry_names_the_field(section, key, value, words, tmp_path):
     raw = SHORT.to_json()
     raw[section] = {**raw[section], key: value}
     path = tmp_path / "bad.json"
     path.write_text(json.dumps({"format": VERSION_2, "instances": [raw]}))
-    code, _, err = run(["bench", "list", "--set", path], capsys)
+    code, _, err = run_cli("bench", "list", "--set", path)
     assert code == 2 and words in err and SHORT.instance.id in err and len(err.strip().splitlines()) == 1, err
 
 
@@ -148,10 +142,10 @@ def test_version_2_vouches_for_its_copies_of_released_entries_only(tmp_path):
     assert release.vouched_ids(release.read(subset)) == set()
 
 
-def test_the_export_of_a_horizon_instance_is_uavfog_scenario_epoch_by_epoch(tmp_path, capsys):
+def test_the_export_of_a_horizon_instance_is_uavfog_scenario_epoch_by_epoch(tmp_path):
     path = tmp_path / "one.json"
     path.write_text(release.dumps([SHORT], built={}, version=VERSION_2))
-    code, _, err = run(["bench", "export", "--set", path, "--out", tmp_path / "x"], capsys)
+    code, _, err = run_cli("bench", "export", "--set", path, "--out", tmp_path / "x")
     assert code == 0, err
     head = json.loads((tmp_path / "x" / "scenarios" / f"{SHORT.instance.id}.json").read_text())
     assert head["epochs"] == len(head["batches"]) == SHORT.instance.recipe["epochs"]
@@ -162,8 +156,8 @@ def test_the_export_of_a_horizon_instance_is_uavfog_scenario_epoch_by_epoch(tmp_
     assert hashlib.sha256((tmp_path / "x" / head["batches"][0]).read_bytes()).hexdigest() == SHORT.sha256
     best = json.loads((tmp_path / "x" / "best-known" / f"{SHORT.instance.id}.json").read_text())
     (tmp_path / "trajectory.json").write_text(json.dumps(best["trajectory"]))
-    code, out, err = run(["stream", tmp_path / "x" / head["batches"][0], "--trajectory", tmp_path / "trajectory.json",
-                          "--seed", "0", "--json"], capsys)
+    code, out, err = run_cli("stream", tmp_path / "x" / head["batches"][0], "--trajectory", tmp_path / "trajectory.json",
+                          "--seed", "0", "--json")
     assert code == 0 and json.loads(out)["J"] == SHORT.certificate["value"], err
 
 
@@ -185,18 +179,18 @@ def test_deep_verify_reproves_the_horizon_certificates():
             assert mismatches(e, deep=True) == [], e.instance.id
 
 
-def test_verify_of_a_version_2_file_reproves_only_what_no_digest_vouches_for(tmp_path, capsys):
+def test_verify_of_a_version_2_file_reproves_only_what_no_digest_vouches_for(tmp_path):
     """A version-2 file holding a released version-1 entry unchanged and one with its bound
     halved: the first is vouched for, the second re-proved (and caught)."""
     kept, edited = V1.entries[0], V1.entries[1]
     lowered = dataclasses.replace(edited, certificate={**edited.certificate, "bound": edited.certificate["bound"] * 0.5})
     path = tmp_path / "two.json"
     path.write_text(release.dumps([kept], built={}, version=VERSION_2))
-    code, out, err = run(["bench", "verify", "--set", path, "--json"], capsys)
+    code, out, err = run_cli("bench", "verify", "--set", path, "--json")
     obj = json.loads(out)
     assert code == 0 and (obj["version"], obj["released"], obj["re_proved"], obj["verified"]) == (VERSION_2, False, 0, 1), err
     path.write_text(release.dumps([kept, lowered], built={}, version=VERSION_2))
-    code, out, err = run(["bench", "verify", "--set", path], capsys)
+    code, out, err = run_cli("bench", "verify", "--set", path)
     assert code == 1 and f"{edited.instance.id}: " in err and f"{kept.instance.id}: " not in err, err
 
 

@@ -3,7 +3,6 @@ return -J, the certified hindsight optimum in the final info equal to ``uavfog s
 actions outside the space refused and bound-only methods refused (the rules every
 environment follows are also tested for every registered id in tests/test_env_rules.py)."""
 
-import json
 import warnings
 
 import gymnasium
@@ -12,11 +11,11 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import uavfog.envs  # noqa: F401  (registers the ids)
-from compare.cli import main
 from formulations import registry
 from formulations.core import scenario as sc
 from formulations.core.errors import InputError
 from formulations.stream.model import HOVER, N_ACTIONS
+from tests.support import run_cli_json
 from uavfog.envs.horizon import HorizonEnv
 
 SMALL = {"G": 8, "N_o_min": 6, "N_o_max": 6}
@@ -51,18 +50,18 @@ def test_an_episode_is_one_epoch_per_step_its_return_is_minus_J_and_J_star_is_be
     assert info["certified_regret"] >= info["regret"] and info["certificate_status"] == "optimal"
 
 
-def test_J_star_is_what_uavfog_stream_prints_for_the_same_scenario(tmp_path, capsys):
+def test_J_star_is_what_uavfog_stream_prints_for_the_same_scenario(tmp_path):
     env = HorizonEnv(epochs=3, overrides=SMALL, solver_seed=4)
     env.reset(seed=7)
     while env.epoch < env.epochs:
         *_, info = env.step(HOVER)
     path = tmp_path / "s.json"
     sc.save(env.stream.scenario, path)
-    assert main(["stream", str(path), "--epochs", "3", "--seed", "4", "--json"]) == 0
-    printed = json.loads(capsys.readouterr().out)
+    code, printed, err = run_cli_json("stream", path, "--epochs", "3", "--seed", "4")
+    assert code == 0, err
     assert info["J_star"] == printed["J"] and info["lower_bound"] == printed["lower_bound"]
-    stay = main(["stream", str(path), "--epochs", "3", "--policy", "stay", "--seed", "4", "--json"])
-    assert stay == 0 and info["J"] == json.loads(capsys.readouterr().out)["J"]
+    code, stay, err = run_cli_json("stream", path, "--epochs", "3", "--policy", "stay", "--seed", "4")
+    assert code == 0 and info["J"] == stay["J"], err
 
 
 def test_actions_outside_the_space_raise_and_a_masked_move_hovers():

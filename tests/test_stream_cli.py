@@ -3,17 +3,15 @@ batch as epoch 0, a given trajectory scored like the policy that flew it, the re
 resuming, the Python call, bad input exiting 2, and a time limit that bounds the process."""
 
 import json
-import subprocess
-import sys
 import time
 
 import pytest
 
 import uavfog
-from compare.cli import main
 from compare.testing import make_scenario
 from formulations.core import scenario as sc
 from formulations.stream.model import Stream
+from tests.support import run_cli_json, run_process
 
 GRID = {"G": 8, "N_o_min": 6, "N_o_max": 6}
 
@@ -24,18 +22,12 @@ def _write(tmp_path, scen, name="s.json"):
     return str(path)
 
 
-def _run(capsys, *args):
-    code = main([*args, "--json"])
-    out, err = capsys.readouterr()
-    return code, (json.loads(out) if code == 0 else None), err
-
-
-def test_scenario_epoch_writes_that_epochs_batch_and_epoch_zero_is_todays_file(tmp_path, capsys):
+def test_scenario_epoch_writes_that_epochs_batch_and_epoch_zero_is_todays_file(tmp_path):
     plain, zero, third = (str(tmp_path / n) for n in ("plain.json", "zero.json", "third.json"))
     base = ["scenario", "--preset", "small", "--seed", "4", "--set", "G=8"]
-    assert _run(capsys, *base, "--out", plain)[0] == 0
-    assert _run(capsys, *base, "--epoch", "0", "--out", zero)[0] == 0
-    code, out, _ = _run(capsys, *base, "--epoch", "3", "--out", third)
+    assert run_cli_json(*base, "--out", plain)[0] == 0
+    assert run_cli_json(*base, "--epoch", "0", "--out", zero)[0] == 0
+    code, out, _ = run_cli_json(*base, "--epoch", "3", "--out", third)
     assert code == 0 and out["epoch"] == 3
     assert open(plain, "rb").read() == open(zero, "rb").read()
     expected = Stream(sc.load(plain), 4).batch(3)
@@ -44,41 +36,41 @@ def test_scenario_epoch_writes_that_epochs_batch_and_epoch_zero_is_todays_file(t
     assert written.grid.blocked.tolist() == expected.grid.blocked.tolist() and written.params == expected.params
 
 
-def test_one_epoch_of_staying_prints_todays_best_objective(tmp_path, capsys):
+def test_one_epoch_of_staying_prints_todays_best_objective(tmp_path):
     path = _write(tmp_path, make_scenario("small", 6, **GRID))
-    code, stream, err = _run(capsys, "stream", path, "--epochs", "1", "--policy", "stay", "--seed", "0")
+    code, stream, err = run_cli_json("stream", path, "--epochs", "1", "--policy", "stay", "--seed", "0")
     assert code == 0, err
-    code, solve, err = _run(capsys, "solve", path, "--method", "best", "--seed", "0")
+    code, solve, err = run_cli_json("solve", path, "--method", "best", "--seed", "0")
     assert code == 0, err
     assert stream["J"] == solve["objective"] == stream["epochs"][0]["S"] and stream["epochs"][0]["cell"] is None
 
 
-def test_a_given_trajectory_costs_what_the_policy_that_flew_it_paid(tmp_path, capsys):
+def test_a_given_trajectory_costs_what_the_policy_that_flew_it_paid(tmp_path):
     path = _write(tmp_path, make_scenario("small", 7, flight_model="rotary", **GRID))
-    code, flown, err = _run(capsys, "stream", path, "--epochs", "4", "--policy", "patrol", "--assign", "ca", "--seed", "2")
+    code, flown, err = run_cli_json("stream", path, "--epochs", "4", "--policy", "patrol", "--assign", "ca", "--seed", "2")
     assert code == 0, err
     trajectory = tmp_path / "t.json"
     trajectory.write_text(json.dumps([e["cell"] for e in flown["epochs"]]))
-    code, given, err = _run(capsys, "stream", path, "--trajectory", str(trajectory), "--assign", "ca", "--seed", "2")
+    code, given, err = run_cli_json("stream", path, "--trajectory", str(trajectory), "--assign", "ca", "--seed", "2")
     assert code == 0, err
     assert given["J"] == flown["J"] and given["policy"] == "given" and given["n_epochs"] == 4
 
 
-def test_the_results_store_resumes_a_stream(tmp_path, capsys):
+def test_the_results_store_resumes_a_stream(tmp_path):
     path = _write(tmp_path, make_scenario("small", 8, **GRID))
     db = str(tmp_path / "nodes.sqlite")
     args = ["stream", path, "--epochs", "4", "--assign", "ca", "--seed", "1", "--db", db]
-    code, first, err = _run(capsys, *args)
+    code, first, err = run_cli_json(*args)
     assert code == 0, err
     assert first["n_loaded"] == 0
-    code, again, err = _run(capsys, *args)
+    code, again, err = run_cli_json(*args)
     assert code == 0, err
     assert again["J"] == first["J"] and again["n_loaded"] == again["n_solved"] == first["n_solved"]
 
 
-def test_the_python_call_gives_the_command_s_answer(tmp_path, capsys):
+def test_the_python_call_gives_the_command_s_answer(tmp_path):
     path = _write(tmp_path, make_scenario("small", 9, **GRID))
-    code, out, err = _run(capsys, "stream", path, "--epochs", "3", "--policy", "greedy", "--assign", "ca", "--seed", "5")
+    code, out, err = run_cli_json("stream", path, "--epochs", "3", "--policy", "greedy", "--assign", "ca", "--seed", "5")
     assert code == 0, err
     mine = uavfog.stream(path, 3, "greedy", assign="ca", seed=5).to_json()
     assert {k: v for k, v in mine.items() if k != "solve_time_s"} == {k: v for k, v in out.items() if k != "solve_time_s"}
@@ -94,9 +86,9 @@ def test_the_python_call_gives_the_command_s_answer(tmp_path, capsys):
     (["--epochs", "2", "--jobs", "0"], "--jobs"),
     (["--epochs", "2", "--backend", "spark"], "--backend"),
 ])
-def test_bad_input_exits_2_with_one_line(tmp_path, capsys, args, words):
+def test_bad_input_exits_2_with_one_line(tmp_path, args, words):
     path = _write(tmp_path, make_scenario("small", 1, **GRID))
-    code, out, err = _run(capsys, "stream", path, *args)
+    code, out, err = run_cli_json("stream", path, *args)
     assert code == 2 and out is None and words in err and len(err.strip().splitlines()) == 1
 
 
@@ -106,11 +98,11 @@ def test_bad_input_exits_2_with_one_line(tmp_path, capsys, args, words):
     ({"cells": []}, "list"),
     ([None, "x"], "trajectory[1]"),
 ])
-def test_a_bad_trajectory_exits_2_naming_it(tmp_path, capsys, cells, words):
+def test_a_bad_trajectory_exits_2_naming_it(tmp_path, cells, words):
     path = _write(tmp_path, make_scenario("small", 1, **GRID))
     trajectory = tmp_path / "t.json"
     trajectory.write_text(json.dumps(cells))
-    code, out, err = _run(capsys, "stream", path, "--epochs", "2", "--trajectory", str(trajectory))
+    code, out, err = run_cli_json("stream", path, "--epochs", "2", "--trajectory", str(trajectory))
     assert code == 2 and out is None and "--trajectory" in err and words in err
 
 
@@ -123,9 +115,8 @@ def test_a_hindsight_process_ends_within_its_time_limit_and_a_second(tmp_path, j
     path = _write(tmp_path, sc.generate(sc.preset_params("paper"), 100, preset="paper"))
     limit = 20.0
     started = time.monotonic()
-    proc = subprocess.run([sys.executable, "-m", "uavfog", "stream", path, "--epochs", "100", "--policy", "hindsight",
-                           "--time-limit", str(limit), "--jobs", str(jobs), "--seed", "0", "--json"],
-                          capture_output=True, text=True, timeout=600)
+    proc = run_process("-m", "uavfog", "stream", path, "--epochs", "100", "--policy", "hindsight",
+                       "--time-limit", str(limit), "--jobs", str(jobs), "--seed", "0", "--json", timeout=600)
     wall = time.monotonic() - started
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout)
