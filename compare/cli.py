@@ -41,6 +41,7 @@ COMMANDS = (
     "compare.commands.plan",
     "compare.commands.maps",
     "compare.commands.mission",
+    "compare.commands.stream",
     "compare.commands.reproduce",
     "compare.commands.methods",
     "compare.commands.bench",

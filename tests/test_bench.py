@@ -11,10 +11,11 @@ from dataclasses import replace
 
 import pytest
 
-from compare.benchset import SOLVED_GAP, certify, instances, release, runner
-from compare.benchset.answers import expand_decision, judge
+from compare.benchset import SOLVED_GAP, VERSION_1, instances, release, runner
+from compare.benchset.answers import expand_decision
+from compare.benchset.kinds import KINDS, certificate_answer, certify, judge
 from compare.benchset.score import score
-from compare.benchset.verify import certificate_answer, mismatches, verify
+from compare.benchset.verify import mismatches, verify
 from compare.cli import main
 from compare.store import Store
 from formulations import registry
@@ -42,7 +43,7 @@ def toy():
 
 def test_the_released_set_has_every_family_and_bounds_below_values():
     families = {e.instance.family for e in ENTRIES}
-    assert families == set(instances.FAMILIES)
+    assert families == set(instances.FAMILIES_OF[VERSION_1])
     assert len({e.instance.id for e in ENTRIES}) == len(ENTRIES) >= 100
     for e in ENTRIES:
         c = e.certificate
@@ -79,9 +80,9 @@ def test_a_mission_certificate_and_its_deep_bound_agree():
     inst = instances.Instance(id="mission-tiny", family="mission-uniform", kind="mission",
                               recipe={"preset": "small", "seed": 8,
                                       "overrides": {"S": 800.0, "G": 8, "N_o_min": 10, "N_o_max": 10}})
-    cert = certify.certify(inst)
+    cert = certify(inst)
     assert cert["bound"] <= cert["value"] and cert["proof"]["procedure"] == "mission.global_stop"
-    assert certify.deep_bound(inst) == cert["bound"]
+    assert KINDS["mission"].deep_bound(inst) == cert["bound"]
 
 
 def tampered(entry, **changes):

@@ -23,11 +23,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from compare.benchset import board, release
-from compare.benchset.answers import judge
+from compare.benchset.kinds import certificate_answer, judge
 from compare.benchset.export import CSV_FIELDS
 from compare.benchset.instances import build_scenario
 from compare.benchset.score import score
-from compare.benchset.verify import certificate_answer
 from compare.cli import main
 from compare.store import Store
 from compare.testing import make_scenario

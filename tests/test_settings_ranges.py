@@ -1,7 +1,8 @@
 """Every setting of every registered method accepts a declared range, checked where the
 settings are made (``formulations.core.settings``, docs/interface.md section 10).
 
-The methods are read from the registry, so a new method is covered without editing this
+The methods are read from the registry (with the mission's stop settings and the stream's
+hindsight and receding settings), so a new method is covered without editing this
 file: each numeric or named field has a range, every value outside it is refused with an
 ``InputError`` naming the key (through ``import uavfog`` for all, through the command line
 for a sample and for each reproduction of a reported failure), and values inside it compute on a
@@ -31,6 +32,8 @@ from formulations.gate import PATH_STATUSES
 from formulations.mission.bounds import BOUNDS
 from formulations.mission.global_stop import GlobalSettings
 from formulations.mission.search import TdoSettings
+from formulations.stream.hindsight import HindsightSettings
+from formulations.stream.policies import RecedingSettings
 from tests.support import load_script, run_cli
 
 #: A batch of 3 MDs on a 20 x 20 grid: every in-range setting computes in about a second.
@@ -40,15 +43,17 @@ QUICK_CA = {"n_particles": 4, "termination": {"max_iterations": 3}}
 
 
 def owners() -> list[tuple[str, str, str, type]]:
-    """``(id, kind, name, settings class)``: every registered method with settings fields, and
-    the mission's two stop settings (``--stop-option``)."""
+    """``(id, kind, name, settings class)``: every registered method with settings fields, the
+    mission's two stop settings (``--stop-option``) and the stream's (``uavfog stream --option``)."""
     out = []
     for kind in registry.KINDS:
         for spec in registry.specs(kind):
             cls = spec.settings_class()
             if cls is not None and dataclasses.fields(cls):
                 out.append((f"{kind}-{spec.name}", kind, spec.name, cls))
-    return out + [("stop-search", "stop", "search", TdoSettings), ("stop-global", "stop", "global", GlobalSettings)]
+    return out + [("stop-search", "stop", "search", TdoSettings), ("stop-global", "stop", "global", GlobalSettings),
+                  ("stream-hindsight", "stream", "hindsight", HindsightSettings),
+                  ("stream-receding", "stream", "receding", RecedingSettings)]
 
 
 OWNERS = owners()
@@ -105,6 +110,8 @@ def through_api(kind: str, name: str, options: dict, *, time_limit=None):
         return uavfog.solve(TINY, name, options=options, seed=0, time_limit=time_limit)
     if kind == "planner":
         return uavfog.plan(TINY, name, options=options, seed=0, time_limit=time_limit)
+    if kind == "stream":
+        return uavfog.stream(TINY, 2, name, assign="ran", options=options, seed=0, time_limit=time_limit)
     if name == "search":
         return uavfog.mission(TINY, "tdo", assign_options=QUICK_CA, stop_options=options, seed=0, time_limit=time_limit)
     return uavfog.mission(TINY, "global", assign="ran", stop_options=options, seed=0, time_limit=time_limit)
@@ -294,7 +301,7 @@ def in_range_options(cls, pick) -> dict:
 
 def assert_computes(owner, values: dict) -> None:
     _, kind, name, cls = owner
-    limit = LIMIT if iterative(cls) or kind == "stop" else None
+    limit = LIMIT if iterative(cls) or kind in ("stop", "stream") else None
     result = through_api(kind, name, values, time_limit=limit)
     allowed = PATH_STATUSES if kind == "planner" else STATUSES
     assert result.status in allowed and result.status != "error", (owner[0], values, result.status, result.message)

@@ -1,6 +1,6 @@
 """``import uavfog``'s functions (docs/interface.md "Python API"): each resolves its request
-once (``formulations.request``, ``formulations.mission.request``), as the command line
-does, runs it and returns the library's own result object. Files are accepted wherever an
+once (``formulations.request``, ``formulations.mission.request``,
+``formulations.stream.request``), as the command line does, runs it and returns the library's own result object. Files are accepted wherever an
 object is (a scenario path, a Moving AI ``.map`` or a shipped map's name for ``plan``, a
 decision file).
 """
@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 
+from compare.sweep import check_backend, run_stream
 from formulations import registry
 from formulations import request as requests
 from formulations.core import scenario as scenario_io
@@ -21,6 +22,8 @@ from formulations.mission.request import resolve_mission
 from formulations.mission.run import MissionResult
 from formulations.paths.graph import PathResult
 from formulations.sources import make_scenario
+from formulations.stream.model import StreamResult
+from formulations.stream.request import resolve_stream
 from heuristics import methods as _paper_methods  # noqa: F401  (registers the paper's methods)
 
 PathLike = str | os.PathLike
@@ -69,6 +72,21 @@ def mission(scen: Scenario | PathLike, method: str | None = "tdo", *, planner: s
                               seed=seed, time_limit=time_limit, assign_options=assign_options,
                               planner_options=planner_options, stop_options=stop_options)
     return mission_run.run(request, callback=callback)
+
+
+def stream(scen: Scenario | PathLike, epochs: int | None = None, policy: str | None = None, *, trajectory=None,
+           assign: str = "best", assign_options: dict | None = None, options: dict | None = None,
+           seed: int | None = None, jobs: int = 1, time_limit: float | None = None, db: PathLike | None = None,
+           backend: str = "local", scheduler: str | None = None) -> StreamResult:
+    """A stream of ``epochs`` batches (``uavfog stream``): the certified hindsight optimum
+    (``policy`` None or ``hindsight``), an online policy (``stay``, ``patrol``, ``busiest``,
+    ``greedy``, ``receding``) or a given ``trajectory`` (one cell ``(x, y)`` per epoch, None
+    for the start), every node priced by ``assign`` with one seed; ``db`` keeps the solved
+    nodes (resumable); ``options`` the policy's or the search's settings."""
+    check_backend(backend)
+    request = resolve_stream(scen, epochs, policy, trajectory=trajectory, assign=assign, assign_options=assign_options,
+                             options=options, seed=seed, jobs=jobs, time_limit=time_limit)
+    return run_stream(request, db=db, backend=backend, scheduler=scheduler)
 
 
 def evaluate(scen: Scenario | PathLike, decision: Decision | SolveResult | dict | PathLike, at=None) -> Evaluation:

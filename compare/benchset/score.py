@@ -13,7 +13,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from compare.benchset.answers import invalid, judge
+from compare.benchset.answers import invalid
+from compare.benchset.kinds import judge
 from compare.benchset.board import Row, make_row
 from formulations.core.errors import InputError
 from formulations.core.jsonfile import load_json

@@ -123,6 +123,17 @@ def usable(kind: str) -> tuple[str, ...]:
     return (STRAIGHT, *names) if kind == "planner" else names
 
 
+def serving_method(name: str, option: str = "assign") -> registry.MethodSpec:
+    """The registered assignment method ``name`` that serves a batch (a stream's nodes, an
+    environment's steps); ``InputError`` (one line, naming ``option`` and the usable
+    methods) when it is unknown or ``bound_only``."""
+    spec = registry.get("assignment", name)
+    if "bound_only" in spec.capabilities:
+        raise InputError(f"{option}: {name!r} returns a bound, not a decision, so it cannot serve a batch; "
+                         f"use one of {', '.join(usable('assignment'))}")
+    return spec
+
+
 @dataclass(frozen=True, kw_only=True, eq=False)
 class MissionRequest:
     """A mission, checked: the scenario, the combination, the UAV's start positions

@@ -11,7 +11,8 @@ one base class, ``UavfogEnv``, so a new environment (``Horizon-v0``, a fleet) in
   it through Gymnasium's wrappers with ``env.get_wrapper_attr("action_masks")``.
 - **Serving methods**: a method that serves a batch must return a decision; a method
   declaring ``bound_only`` (``formulations.registry``) is refused at construction with one
-  line (``serving_method``), as a mission refuses it.
+  line (``serving_method``, ``formulations.mission.request``'s, which the stream requests
+  also use), as a mission refuses it.
 - **Options**: a bad ``render_mode`` or count is an ``InputError`` (``check_render_mode``,
   ``checked_count``).
 """
@@ -22,9 +23,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from formulations import registry
 from formulations.core.errors import InputError
-from formulations.mission.request import usable
+from formulations.mission.request import serving_method  # noqa: F401  (the rule's one implementation)
 from heuristics import methods as _paper_methods  # noqa: F401  (registers the paper's methods)
 
 
@@ -52,16 +52,6 @@ def _shown(action) -> str:
         text = np.array2string(action, threshold=8)
         return f"{text} (array of dtype {action.dtype}, shape {action.shape})"
     return f"{action!r} ({type(action).__name__})"
-
-
-def serving_method(name: str, option: str = "assign") -> registry.MethodSpec:
-    """The registered assignment method ``name`` that serves a batch; ``InputError`` (one
-    line, naming ``option`` and the usable methods) when it is unknown or ``bound_only``."""
-    spec = registry.get("assignment", name)
-    if "bound_only" in spec.capabilities:
-        raise InputError(f"{option}: {name!r} returns a bound, not a decision, so it cannot serve a batch; "
-                         f"use one of {', '.join(usable('assignment'))}")
-    return spec
 
 
 def checked_count(name: str, value, lo: int) -> int:
