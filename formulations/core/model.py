@@ -78,6 +78,7 @@ class Params:
     G: int = 100
     h: float = 50.0
     K: int = 50
+    n_uav: int = 1
     N_c: float = 40.0
     B: float = 1e6
     N0_dBm_Hz: float = -174.0
@@ -147,10 +148,12 @@ class Params:
 
 @dataclass(frozen=True, eq=False)
 class Scenario:
-    """One batch in one world (docs/model.md sections 1-2).
+    """One batch in one world (docs/model.md sections 1-2, 11).
 
     ``mds`` (K, 2) and ``uav_start`` (2,) in metres; tasks as parallel arrays: ``task_md``
     (n,) the MD index of each task, ``s`` input bits, ``o`` output bits, ``c`` cycles.
+    ``uav_starts`` (U, 2), ``U = params.n_uav``: the fleet's starts, the first equal to
+    ``uav_start`` (None: ``uav_start`` alone, for U = 1).
     """
 
     params: Params
@@ -163,12 +166,24 @@ class Scenario:
     c: np.ndarray
     preset: str = "custom"
     seed: int | None = None
+    uav_starts: np.ndarray | None = None
 
     def __post_init__(self):
-        for name, dtype in (("mds", float), ("uav_start", float), ("task_md", np.int64), ("s", float), ("o", float), ("c", float)):
+        if self.uav_starts is None:
+            object.__setattr__(self, "uav_starts", np.reshape(self.uav_start, (1, 2)))
+        for name, dtype in (("mds", float), ("uav_start", float), ("uav_starts", float), ("task_md", np.int64),
+                            ("s", float), ("o", float), ("c", float)):
             arr = np.array(getattr(self, name), dtype=dtype)
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
+        if self.uav_starts.shape != (self.params.n_uav, 2) or not np.array_equal(self.uav_starts[0], self.uav_start):
+            raise ValueError(f"Scenario: uav_starts must be {self.params.n_uav} points (params.n_uav), the first "
+                             f"uav_start, got shape {self.uav_starts.shape}")
+
+    @property
+    def n_uav(self) -> int:
+        """The fleet's size U (docs/model.md section 11)."""
+        return self.params.n_uav
 
     @property
     def n_tasks(self) -> int:

@@ -7,7 +7,8 @@ the obstacle count ``N_o ~ UniformInt[N_o_min, N_o_max]`` and that many distinct
 free; the MD positions (below); the task counts ``N_j ~ Poisson(lam)``; inputs
 ``s ~ Exp(s_mean)``; outputs ``o ~ Exp(o_mean)``; and the weight ``eps ~ U[eps_min, eps_max]``
 (drawn even when ``eps`` is given, so fixing the weight never changes the world). Work is
-``c = cycles_per_bit * s``.
+``c = cycles_per_bit * s``. A fleet's further starts (``n_uav > 1``) come from a stream of
+their own (``fleet_starts``, docs/model.md section 11), so they change nothing above.
 
 MD positions by ``md_layout`` (docs/model.md section 1):
 
@@ -21,6 +22,8 @@ MD positions by ``md_layout`` (docs/model.md section 1):
 Files written before ``flight_model``, the rotary constants, ``md_layout``,
 ``cluster_parents`` and ``cluster_sigma`` existed lack those keys; they load with the
 defaults of ``Params`` (``OPTIONAL_PARAMS``), which is what they were generated with.
+``n_uav`` and ``uav_starts`` are written only for a fleet (``n_uav > 1``), so a one-UAV
+file is what it was before fleets existed (``OMITTED_AT_DEFAULT``).
 The weight is fixed by ``generate(..., eps=X)``; ``fixed_eps`` merges the two ways a user
 fixes it (``--eps X`` and ``--set eps=X``).
 """
@@ -54,6 +57,11 @@ MAX_G = 2048
 MAX_K = 100_000
 #: Largest expected task count ``K lam`` of a generated batch.
 MAX_TASKS = 1_000_000
+#: Largest fleet (``n_uav``, docs/model.md section 11).
+MAX_UAV = 16
+#: The spawn key of the fleet's starts: ``SeedSequence(seed, spawn_key=(FLEET_STREAM,))``,
+#: a stream of its own (docs/model.md section 11), the bytes of ``fleet`` as an integer.
+FLEET_STREAM = int.from_bytes(b"fleet", "big")
 
 #: The presets (docs/model.md section 10): ``paper`` is the ``Params`` defaults.
 PRESETS: dict[str, Params] = {
@@ -124,7 +132,9 @@ class Param:
     scenario file may lack it (it came after the first ``uavfog-scenario/1`` files, which
     load with its default); ``shown``: the ``paper`` column when it is not the default.
     The default itself is the ``Params`` field's (one place; ``tests/test_param_table.py``
-    checks that the rows are ``Params``'s fields, in order)."""
+    checks that the rows are ``Params``'s fields, in order). ``omit_default``: a scenario
+    file holds it only when it differs from the default (and loads with the default when
+    it lacks it), so files written before it existed stay byte-identical (``n_uav``)."""
 
     name: str
     range: Range
@@ -134,6 +144,7 @@ class Param:
     note: str = ""
     optional: bool = False
     shown: str = ""
+    omit_default: bool = False
 
 
 _ROTARY = "rotary flight (section 7)"
@@ -148,6 +159,7 @@ PARAMETERS: tuple[Param, ...] = (
     Param("G", Range(lo=1, hi=MAX_G, integer=True), "cells per side", "G", "grid side; cell side a = S / G"),
     Param("h", Range(lo=1e-3, hi=1e5), "m", "h", "UAV altitude"),
     Param("K", Range(lo=0, hi=MAX_K, integer=True), "MDs", "K", "mobile devices", note="K lam <= 1e6 when generated"),
+    Param("n_uav", Range(lo=1, hi=MAX_UAV, integer=True), "UAVs", "U", "UAVs of the fleet (section 11)", omit_default=True),
     Param("N_c", _positive(1e6), "channels", "N_c", "channels shared by the offloaded tasks"),
     Param("B", Range(lo=1.0, hi=1e12), "Hz", "B", "bandwidth of one channel"),
     Param("N0_dBm_Hz", Range(lo=-250.0, hi=0.0), "dBm/Hz", "N0", "noise density"),
@@ -206,6 +218,8 @@ PARAMETERS: tuple[Param, ...] = (
 RANGES: dict[str, Range] = {p.name: p.range for p in PARAMETERS}
 #: Parameters a scenario file may lack; a missing one takes the ``Params`` default (module doc).
 OPTIONAL_PARAMS = frozenset(p.name for p in PARAMETERS if p.optional)
+#: Parameters a scenario file holds only when they differ from their default (``Param.omit_default``).
+OMITTED_AT_DEFAULT = frozenset(p.name for p in PARAMETERS if p.omit_default)
 #: A task's input and output bits and work (docs/model.md section 2); the caps keep costs finite.
 TASK_RANGES = {"s": _positive(1e15), "o": Range(lo=0.0, hi=1e15), "c": _positive(1e21)}
 #: Pairs (lower, upper) of parameters that must be ordered, lower <= upper.
@@ -266,7 +280,19 @@ def generate(params: Params, seed: int | None, *, preset: str = "custom", grid: 
     drawn_eps = float(rng.uniform(params.eps_min, params.eps_max))
     params = params.with_(eps=drawn_eps if eps is None else float(eps))
     return Scenario(params=params, grid=grid, mds=mds, uav_start=uav_start, task_md=task_md,
-                    s=s, o=o, c=params.cycles_per_bit * s, preset=preset, seed=seed)
+                    s=s, o=o, c=params.cycles_per_bit * s, preset=preset, seed=seed,
+                    uav_starts=fleet_starts(uav_start, grid, params, seed))
+
+
+def fleet_starts(first: np.ndarray, grid: Grid, params: Params, seed: int | None) -> np.ndarray:
+    """The fleet's starts (``n_uav``, 2): ``first`` (the scenario's ``uav_start``), then each
+    further UAV uniform in ``[0, S/2]^2`` until its cell is free, from the fleet's own stream
+    ``SeedSequence(seed, spawn_key=(FLEET_STREAM,))`` (docs/model.md section 11): the
+    scenario's stream is not touched, and the starts of U UAVs are the first U of U + 1's."""
+    if params.n_uav == 1:
+        return first[None, :]
+    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(FLEET_STREAM,)))
+    return np.array([first] + [_draw_free_point(rng, grid, params.S / 2) for _ in range(params.n_uav - 1)])
 
 
 def _draw_free_point(rng: np.random.Generator, grid: Grid, side: float, max_tries: int = 100_000) -> np.ndarray:
@@ -371,13 +397,21 @@ def to_json_dict(scenario: Scenario) -> dict:
         "format": FORMAT,
         "preset": scenario.preset,
         "seed": scenario.seed,
-        "params": {f.name: getattr(scenario.params, f.name) for f in fields(Params)},
+        "params": _written_params(scenario.params),
         "obstacles": obstacles.tolist(),
         "mds": scenario.mds.tolist(),
         "uav_start": scenario.uav_start.tolist(),
+        **({"uav_starts": scenario.uav_starts.tolist()} if scenario.n_uav > 1 else {}),
         "tasks": [{"md": int(j), "s": float(s), "o": float(o), "c": float(c)}
                   for j, s, o, c in zip(scenario.task_md, scenario.s, scenario.o, scenario.c)],
     }
+
+
+def _written_params(params: Params) -> dict:
+    """Every parameter, those of ``OMITTED_AT_DEFAULT`` only where they differ from the default."""
+    default = Params()
+    return {f.name: getattr(params, f.name) for f in fields(Params)
+            if f.name not in OMITTED_AT_DEFAULT or getattr(params, f.name) != getattr(default, f.name)}
 
 
 def dumps(scenario: Scenario) -> str:
@@ -443,9 +477,27 @@ def from_json_dict(obj) -> Scenario:
     start = _point(obj["uav_start"], "uav_start", S)
     _require_free(grid, start[None], "uav_start")
     _require_free(grid, mds, "mds")
+    starts = _fleet_starts(obj, start, grid, params)
     task_md, s, o, c = _tasks(obj["tasks"], params.K)
     return Scenario(params=params, grid=grid, mds=mds, uav_start=start, task_md=task_md, s=s, o=o, c=c,
-                    preset=obj["preset"], seed=seed)
+                    preset=obj["preset"], seed=seed, uav_starts=starts)
+
+
+def _fleet_starts(obj: dict, start: np.ndarray, grid: Grid, params: Params) -> np.ndarray:
+    """``uav_starts``: ``params.n_uav`` free points of the area, the first ``uav_start``;
+    required when ``n_uav > 1``, optional (then ``[uav_start]``) when it is 1."""
+    U = params.n_uav
+    if "uav_starts" not in obj:
+        if U > 1:
+            raise InputError(f"uav_starts: missing field (params.n_uav = {U} needs {U} starts)")
+        return start[None, :]
+    starts = _points(obj["uav_starts"], "uav_starts", params.S)
+    if len(starts) != U:
+        raise InputError(f"uav_starts: {len(starts)} starts listed but params.n_uav = {U}")
+    if not np.array_equal(starts[0], start):
+        raise InputError(f"uav_starts[0]: {starts[0].tolist()} must equal uav_start {start.tolist()}")
+    _require_free(grid, starts, "uav_starts")
+    return starts
 
 
 def _params_from_dict(values: dict, where: str, *, require_all: bool = False) -> Params:
@@ -455,7 +507,7 @@ def _params_from_dict(values: dict, where: str, *, require_all: bool = False) ->
             raise InputError(f"{where}.{key}: unknown parameter")
     if require_all:
         for key in names:
-            if key not in values and key not in OPTIONAL_PARAMS:
+            if key not in values and key not in OPTIONAL_PARAMS | OMITTED_AT_DEFAULT:
                 raise InputError(f"{where}.{key}: missing parameter")
     checked = {key: _check_param(key, values[key], f"{where}.{key}") for key in values}
     for lo, hi in ORDERED_PAIRS:

@@ -35,7 +35,8 @@ cell flies the one-cell path (UAV start, cell centre, MD).
 
 Refused up front (``InputError``, exit code 2): a method that declares ``bound_only`` (a bound
 with no decision or path, e.g. ``relax``, ``euclid``), an empty batch (one rule for every
-stop kind: there is no target MD and nothing to serve) and ``jobs`` outside ``1..max_jobs()``
+stop kind: there is no target MD and nothing to serve), a fleet (``n_uav > 1``: a mission
+flies one UAV, docs/model.md section 11) and ``jobs`` outside ``1..max_jobs()``
 (``formulations.core.jobs``: 4 per usable core).
 
 ``time_limit`` (seconds) bounds the whole call: the planner gets what is left as its own
@@ -247,6 +248,9 @@ def check(scenario: Scenario, spec: MissionSpec, *, jobs: int = 1) -> None:
     check_jobs(jobs, "jobs")
     if scenario.n_tasks == 0:
         raise InputError("tasks: the batch is empty, so there is no target MD and nothing to serve")
+    if scenario.n_uav > 1:
+        raise InputError(f"params.n_uav: a mission flies one UAV, the scenario has a fleet of {scenario.n_uav} "
+                         "(docs/model.md section 11); solve the fleet's batch at its positions with `uavfog solve`")
 
 
 def run(scenario: Scenario, spec: MissionSpec = DEFAULT, *, settings=None, assign_settings=None, planner_settings=None,
