@@ -98,7 +98,7 @@ def vet(spec, scenario: Scenario, at, result) -> SolveResult:
         status = "feasible"
     info = {**result.info, "gate": notes} if notes else result.info
     return replace(result, method=spec.name, status=status, objective=objective, lower_bound=lower_bound,
-                   at=tuple(float(v) for v in link.q), info=info)
+                   at=link.at, info=info)
 
 
 def vet_path(spec, grid: Grid, start, goal, result, *, phi: float = 2.0) -> PathResult:
@@ -165,7 +165,8 @@ def _close(reported: float, model: float) -> bool:
 
 
 def _check_decision(fail, scenario: Scenario, decision) -> None:
-    """Shapes, dtypes and site codes of one decision against ``scenario`` (n tasks, K MDs)."""
+    """Shapes, dtypes, site codes and UAV indices of one decision against ``scenario`` (n
+    tasks, K MDs, ``n_uav`` UAVs)."""
     if not isinstance(decision, Decision):
         fail(f"decision must be a Decision, got {type(decision).__name__}")
     n, K = scenario.n_tasks, scenario.K
@@ -187,6 +188,11 @@ def _check_decision(fail, scenario: Scenario, decision) -> None:
             fail("decision.site fractions hold non-finite values")
     else:
         fail(f"decision.site must have shape ({n},) for {n} tasks (or ({n}, 3) fractions), got {site.shape}")
+    uav, U = decision.uav, scenario.n_uav
+    if not isinstance(uav, np.ndarray) or uav.dtype.kind not in "iu" or uav.shape != (n,):
+        fail(f"decision.uav must be {n} UAV indices (one per task), got shape {np.shape(uav)}")
+    if not np.all((uav >= 0) & (uav < U)):
+        fail(f"decision.uav must hold UAV indices 0 to {U - 1} (n_uav = {U}), got {int(uav[(uav < 0) | (uav >= U)][0])}")
 
 
 def _check_path(fail, grid: Grid, start, goal, points: np.ndarray) -> None:

@@ -34,10 +34,10 @@ from formulations import registry
 from formulations.core import scenario as scenario_io
 from formulations.core import links
 from formulations.core.model import (
-    BUDGETS,
     TOL,
     Decision,
     Scenario,
+    constraint_label,
     decision_from_json,
     evaluate,
 )
@@ -187,7 +187,7 @@ def _violation_details(ev) -> list[str]:
     for name, amount in ev.amounts.items():
         a = np.asarray(amount).reshape(-1)
         for k in np.flatnonzero(a > TOL):
-            out.append(f"{name if name in BUDGETS else f'{name}[{k}]'} (relative excess {a[k]:.3g})")
+            out.append(f"{constraint_label(name, k, len(a))} (relative excess {a[k]:.3g})")
     return out
 
 
@@ -238,7 +238,7 @@ def certified_bound(scenario: Scenario, *, at=None, bound: str = "best") -> floa
     spec = registry.get("assignment", bound)
     if "lower_bound" not in spec.capabilities:
         raise ValueError(f"bound: method {bound!r} gives no certified lower bound")
-    q = None if at is None else tuple(float(v) for v in np.asarray(at, dtype=float).reshape(2))
+    q = None if at is None else tuple(np.asarray(at, dtype=float).reshape(-1).tolist())
     key = (scenario_io.content_hash(scenario), q, bound)
     if key not in _BOUNDS:
         result = spec.entry(scenario, at=q, settings=None, rng=0)

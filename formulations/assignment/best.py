@@ -97,7 +97,7 @@ def solve(scenario: Scenario, *, at=None, settings: BestSettings | None = None, 
     decision, objective = best["decision"], best["objective"]
     if decision is None:
         return SolveResult(method="best", status="time_limit" if timed_out else "error", objective=None, lower_bound=lb,
-                           solve_time_s=clock.elapsed(), seed=seed, at=tuple(link.q.tolist()), info=info)
+                           solve_time_s=clock.elapsed(), seed=seed, at=link.at, info=info)
     objective, feasible = certified(scenario, decision, link)
     gap = relative_gap(objective, lb)
     info["gap"] = gap
@@ -109,7 +109,7 @@ def solve(scenario: Scenario, *, at=None, settings: BestSettings | None = None, 
     return SolveResult(
         method="best", status=status, objective=objective, lower_bound=lb, decision=decision,
         iterations=len(history), history=tuple(history), solve_time_s=clock.elapsed(), seed=seed,
-        n_evaluations=best["evaluations"], at=tuple(link.q.tolist()), info=info,
+        n_evaluations=best["evaluations"], at=link.at, info=info,
     )
 
 

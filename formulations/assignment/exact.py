@@ -164,5 +164,5 @@ def solve(scenario: Scenario, *, at=None, settings: ExactSettings | None = None,
     return SolveResult(
         method="exact", status=status, objective=objective, lower_bound=lb, decision=decision,
         iterations=1, history=() if objective is None else (objective,), solve_time_s=clock.elapsed(),
-        n_evaluations=1, at=tuple(link.q.tolist()), info=info,
+        n_evaluations=1, at=link.at, info=info,
     )

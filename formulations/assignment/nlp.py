@@ -279,6 +279,6 @@ def solve(scenario: Scenario, *, at=None, settings: NlpSettings | None = None, r
         method="nlp", status=("time_limit" if rep.timed_out else "feasible") if feasible and (ok or rep.timed_out) else "error",
         objective=objective, decision=rep.decision,
         iterations=1, history=(objective,), solve_time_s=clock.elapsed(), seed=seed,
-        n_evaluations=len(rep.objectives), at=tuple(link.q.tolist()),
+        n_evaluations=len(rep.objectives), at=link.at,
         info={"ipopt_success": rep.ipopt_success, "ipopt_status": rep.ipopt_status},
     )

@@ -174,7 +174,7 @@ def solve(scenario: Scenario, *, at=None, settings: RelaxSettings | None = None,
     status = "time_limit" if rel.solver_status == TIME_LIMIT else "bound" if np.isfinite(lb) else "error"
     return SolveResult(
         method="relax", status=status, objective=None, lower_bound=lb,
-        iterations=1, history=(lb,), solve_time_s=clock.elapsed(), at=tuple(link.q.tolist()),
+        iterations=1, history=(lb,), solve_time_s=clock.elapsed(), at=link.at,
         info={"solver_status": rel.solver_status, "solver_objective": rel.solver_objective,
               "lam": rel.bound.lam, "mu": rel.bound.mu},
     )

@@ -11,14 +11,16 @@ from functools import lru_cache
 import numpy as np
 from numba import njit
 
-from formulations.core.model import (DC, MD, UAV, Decision, Links, Scenario, as_rows, lead_rows, pairwise_sum, read_only,
-                                     site_masks)
+from formulations.core.model import (DC, MD, UAV, Decision, Links, Scenario, as_rows, fleet_sites, lead_rows, pairwise_sum,
+                                     read_only, site_masks)
 
 
 def allowed_sites(scenario: Scenario, link: Links) -> np.ndarray:
-    """(n, 3) bool: MD always; UAV and DC where the task's MD may offload (docs/model.md section 3)."""
-    can = link.can_offload[scenario.task_md]
-    return np.stack([np.ones_like(can), can, can], axis=-1)
+    """(n, 2U + 1) bool over the sites ``k`` of ``model.fleet_sites``: MD always; UAV u and
+    the DC via u where UAV u's link lets the task's MD offload (docs/model.md sections 3, 11;
+    one UAV: (n, 3), MD, UAV, DC)."""
+    can = link.uav_can()[:, scenario.task_md].T
+    return np.concatenate([np.ones((scenario.n_tasks, 1), dtype=bool), np.repeat(can, 2, axis=1)], axis=1)
 
 
 def all_local(scenario: Scenario) -> Decision:
@@ -31,13 +33,13 @@ def all_local(scenario: Scenario) -> Decision:
 
 
 def max_uav_tasks(scenario: Scenario) -> int:
-    """``floor(F_U / f_uav_min)``: more UAV tasks cannot meet ``sum f^U <= F_U``."""
+    """``floor(F_U / f_uav_min)``: more tasks on one UAV cannot meet its ``sum f^U <= F_U``."""
     p = scenario.params
     return int(np.floor(p.F_U / p.f_uav_min * (1 + 1e-12)))
 
 
 def max_offloaded_tasks(scenario: Scenario) -> int:
-    """``floor(N_c / C_min)``: more offloaded tasks cannot meet ``sum C <= N_c``."""
+    """``floor(N_c / C_min)``: more tasks offloaded through one UAV cannot meet its ``sum C <= N_c``."""
     p = scenario.params
     return int(np.floor(p.N_c / p.C_min * (1 + 1e-12)))
 
@@ -81,80 +83,98 @@ def _budget_factor(v, used, lower, budget):  # pragma: no cover - compiled
     return min(max(factor, 0.0), 1.0)
 
 
-def excess_tasks(mask: np.ndarray, cap: int, rng: np.random.Generator) -> np.ndarray:
-    """A random choice of the tasks in ``mask`` beyond the first ``cap`` of each row: keys
-    ``rng.random`` on the masked tasks (drawn only when some row has more than ``cap``), each
-    task's rank in the ``argsort`` of its row's keys, the masked tasks of rank ``>= cap``.
+def excess_tasks(mask: np.ndarray, cap: int, rng: np.random.Generator, group=None, n_groups: int = 1) -> np.ndarray:
+    """A random choice of the tasks in ``mask`` beyond the first ``cap`` of each row and
+    ``group`` (each task's UAV, (..., n) integers in ``[0, n_groups)``; None: one group):
+    keys ``rng.random`` on the masked tasks (drawn only when some row has a group of more than
+    ``cap``), each task's rank in the ``argsort`` of its row's keys within its group, the
+    masked tasks of rank ``>= cap``.
 
-    Compiled (``_excess_rows``): the masked tasks of a row in the stable order of their keys
-    (the others' keys are inf, so they come after them), which is ``argsort``'s whenever the
-    masked keys of a row are distinct; with two equal keys (where ``argsort``'s order is its
-    own) the ranks are numpy's expression's."""
+    Compiled (``_excess_rows``): the masked tasks of a row's group in the stable order of
+    their keys (the others' keys are inf, so they come after them), which is ``argsort``'s
+    whenever the masked keys of a group are distinct; with two equal keys (where
+    ``argsort``'s order is its own) the ranks are numpy's expression's."""
     mask = np.asarray(mask, dtype=bool)
     rows = as_rows(mask)
-    if _most_per_row(rows) <= cap:
+    groups = as_rows(np.zeros(mask.shape, dtype=np.int64) if group is None else np.broadcast_to(group, mask.shape))
+    if _most_per_group(rows, groups, n_groups) <= cap:
         return np.zeros_like(mask)
     keys = rng.random(mask.shape)
-    out, tied = _excess_rows(rows, read_only(np.ascontiguousarray(keys).reshape(rows.shape)), int(cap))
-    return _ranked_excess(mask, keys, cap) if tied else out.reshape(mask.shape)
+    out, tied = _excess_rows(rows, read_only(np.ascontiguousarray(keys).reshape(rows.shape)), groups, int(cap), n_groups)
+    return _ranked_excess(mask, keys, cap, groups.reshape(mask.shape), n_groups) if tied else out.reshape(mask.shape)
 
 
-def _ranked_excess(mask: np.ndarray, keys: np.ndarray, cap: int) -> np.ndarray:
-    """``excess_tasks`` by numpy's ``argsort`` of the masked keys."""
-    rank = np.argsort(np.argsort(np.where(mask, keys, np.inf), axis=-1), axis=-1)
-    return mask & (rank >= cap)
+def _ranked_excess(mask: np.ndarray, keys: np.ndarray, cap: int, group: np.ndarray, n_groups: int) -> np.ndarray:
+    """``excess_tasks`` by numpy's ``argsort`` of each group's masked keys."""
+    mine = mask[..., None, :] & (group[..., None, :] == np.arange(n_groups)[:, None])
+    rank = np.argsort(np.argsort(np.where(mine, keys[..., None, :], np.inf), axis=-1), axis=-1)
+    return np.any(mine & (rank >= cap), axis=-2)
 
 
 @njit(cache=True)
-def _most_per_row(mask):  # pragma: no cover - compiled
-    """The largest number of True entries in a row of ``mask`` (R, n)."""
+def _most_per_group(mask, group, n_groups):  # pragma: no cover - compiled
+    """The largest number of True entries of one group in a row of ``mask`` (R, n)."""
     most = 0
+    count = np.zeros(n_groups, np.int64)
     for r in range(mask.shape[0]):
-        count = 0
+        count[:] = 0
         for i in range(mask.shape[1]):
-            count += mask[r, i]
-        most = max(most, count)
+            if mask[r, i]:
+                count[group[r, i]] += 1
+        most = max(most, count.max())
     return most
 
 
 @njit(cache=True)
-def _excess_rows(mask, keys, cap):  # pragma: no cover - compiled
-    """``excess_tasks`` on rows (R, n), and whether some row has two equal masked keys."""
+def _excess_rows(mask, keys, group, cap, n_groups):  # pragma: no cover - compiled
+    """``excess_tasks`` on rows (R, n), and whether some group of a row has two equal masked keys."""
     R, n = mask.shape
     out = np.zeros((R, n), dtype=np.bool_)
     index, values = np.empty(n, np.int64), np.empty(n)
     for r in range(R):
-        m = 0
-        for i in range(n):
-            if mask[r, i]:
-                index[m], values[m] = i, keys[r, i]
-                m += 1
-        if m <= cap:
-            continue
-        order = np.argsort(values[:m], kind="mergesort")
-        for k in range(m):
-            if k > 0 and values[order[k]] == values[order[k - 1]]:
-                return out, True
-            if k >= cap:
-                out[r, index[order[k]]] = True
+        for g in range(n_groups):
+            m = 0
+            for i in range(n):
+                if mask[r, i] and group[r, i] == g:
+                    index[m], values[m] = i, keys[r, i]
+                    m += 1
+            if m <= cap:
+                continue
+            order = np.argsort(values[:m], kind="mergesort")
+            for k in range(m):
+                if k > 0 and values[order[k]] == values[order[k - 1]]:
+                    return out, True
+                if k >= cap:
+                    out[r, index[order[k]]] = True
     return out, False
 
 
 def repair(scenario: Scenario, link: Links, decision: Decision, rng: np.random.Generator) -> Decision:
-    """Map a population of candidates (integer sites) into the feasible set.
+    """Map a population of candidates (integer sites) into the feasible set, UAV by UAV
+    (docs/model.md sections 8, 11).
 
-    1. Sites out of {MD, UAV, DC} are clipped; tasks whose MD cannot offload become MD.
-    2. At most ``max_uav_tasks`` UAV tasks per row: random excess UAV tasks go to the DC.
-    3. At most ``max_offloaded_tasks`` offloaded tasks: random excess go to MD.
-    4. Continuous variables are clipped into their bounds. 5. Channels and UAV
-    frequencies are scaled into their budgets (``scale_into_budget``). 6. Entries the
-    chosen sites do not use are set to 0 (docs/interface.md convention).
+    1. Sites out of {MD, UAV, DC} and UAVs out of the fleet are clipped; tasks whose MD
+    cannot offload to their UAV become MD. 2. At most ``max_uav_tasks`` tasks on each UAV
+    per row: random excess UAV tasks go to the DC via the same UAV. 3. At most
+    ``max_offloaded_tasks`` tasks offloaded through each UAV: random excess go to MD.
+    4. Continuous variables are clipped into their bounds. 5. Channels and UAV frequencies
+    are scaled into each UAV's budgets (``scale_into_budget``). 6. Entries the chosen sites
+    do not use are set to 0 (docs/interface.md convention), a local task's UAV too.
     """
-    can = link.can_offload[scenario.task_md]
+    U = scenario.n_uav
+    uav = np.clip(decision.uav, 0, U - 1)
+    can = link.uav_can()[uav, scenario.task_md]
     site = np.where(can, np.clip(np.asarray(decision.site, dtype=np.int64), MD, DC), MD)
-    site = np.where(excess_tasks(site == UAV, max_uav_tasks(scenario), rng), DC, site)
-    site = np.where(excess_tasks(site != MD, max_offloaded_tasks(scenario), rng), MD, site)
-    return _site_normalized(scenario, decision, site, clip=True)
+    site = np.where(excess_tasks(site == UAV, max_uav_tasks(scenario), rng, uav, U), DC, site)
+    site = np.where(excess_tasks(site != MD, max_offloaded_tasks(scenario), rng, uav, U), MD, site)
+    return _site_normalized(scenario, decision, site, clip=True, uav=uav)
+
+
+def decision_at_sites(scenario: Scenario, k: np.ndarray, values: dict) -> Decision:
+    """A decision (population) at the ``2U + 1`` sites ``k`` (``model.fleet_sites``) with the
+    continuous ``values`` (channels, ``p_md``, ``f_md``, ``p_uav``, ``f_uav``)."""
+    site, uav = fleet_sites(k)
+    return Decision(site=site, uav=uav, **values)
 
 
 def clipped(scenario: Scenario, decision: Decision, site: np.ndarray) -> Decision:
@@ -163,6 +183,7 @@ def clipped(scenario: Scenario, decision: Decision, site: np.ndarray) -> Decisio
     p = scenario.params
     return Decision(
         site=site,
+        uav=decision.uav,
         channels=_clip(decision.channels, p.C_min, p.C_max),
         p_md=_clip(decision.p_md, p.p_md_min, p.p_md_max),
         f_md=_clip(decision.f_md, p.f_md_min, p.f_md_max),
@@ -179,7 +200,7 @@ def _clip(v, lo: float, hi: float) -> np.ndarray:
 
 
 def normalize(scenario: Scenario, decision: Decision) -> Decision:
-    """Scale channels and UAV frequencies into their budgets and zero unused entries.
+    """Scale channels and UAV frequencies into each UAV's budgets and zero unused entries.
 
     Works for integer sites and fractions alike: an entry is used when the share of the
     task that needs it is positive (docs/model.md section 5, ``partial``). One compiled pass
@@ -187,31 +208,32 @@ def normalize(scenario: Scenario, decision: Decision) -> Decision:
     """
     if not decision.partial:
         return _site_normalized(scenario, decision, decision.site, clip=False)
-    p = scenario.params
     masks = site_masks(decision)
     lead = np.broadcast_shapes(*(m.shape[:-1] for m in masks), *(getattr(decision, name).shape[:-1] for name in
-                                                                     ("channels", "p_md", "f_md", "p_uav", "f_uav")))
-    n, K = scenario.n_tasks, scenario.K
+                                                                     ("channels", "p_md", "f_md", "p_uav", "f_uav", "uav")))
     rows = [lead_rows(a, lead) for a in
-            (*masks, decision.channels, decision.p_md, decision.f_md, decision.p_uav, decision.f_uav)]
-    out = _normalized_rows(*rows, read_only(scenario.task_md), K, float(p.C_min), float(p.N_c),
-                           float(p.f_uav_min), float(p.F_U))
-    channels, p_md, f_md, p_uav, f_uav = (v.reshape(lead + v.shape[-1:]) for v in out)
-    return Decision(site=decision.site, channels=channels, p_md=p_md, f_md=f_md, p_uav=p_uav, f_uav=f_uav)
+            (*masks, decision.channels, decision.p_md, decision.f_md, decision.p_uav, decision.f_uav, decision.uav)]
+    out = _normalized_rows(*rows, read_only(scenario.task_md), scenario.K, scenario.n_uav, _repair_constants(scenario.params))
+    channels, p_md, f_md, p_uav, f_uav, uav = (v.reshape(lead + v.shape[-1:]) for v in out)
+    return Decision(site=decision.site, uav=uav, channels=channels, p_md=p_md, f_md=f_md, p_uav=p_uav, f_uav=f_uav)
 
 
-def _site_normalized(scenario: Scenario, decision: Decision, site: np.ndarray, *, clip: bool) -> Decision:
-    """``normalize`` of ``decision`` with integer sites ``site``, its continuous variables
-    first clipped into their bounds if ``clip`` (``normalize(clipped(...))``, the same
-    floats), in one compiled pass (``_site_normalized_rows``)."""
-    values = (decision.channels, decision.p_md, decision.f_md, decision.p_uav, decision.f_uav)
+def _site_normalized(scenario: Scenario, decision: Decision, site: np.ndarray, *, clip: bool,
+                     uav: np.ndarray | None = None) -> Decision:
+    """``normalize`` of ``decision`` with integer sites ``site`` and UAVs ``uav`` (None: its
+    own), its continuous variables first clipped into their bounds if ``clip``
+    (``normalize(clipped(...))``, the same floats), in one compiled pass
+    (``_site_normalized_rows``)."""
+    values = (decision.channels, decision.p_md, decision.f_md, decision.p_uav, decision.f_uav,
+              decision.uav if uav is None else uav)
     lead = site.shape[:-1]
     if any(v.shape[:-1] != lead for v in values):
         lead = np.broadcast_shapes(lead, *(v.shape[:-1] for v in values))
     rows = [lead_rows(a, lead) for a in (site, *values)]
-    out = _site_normalized_rows(*rows, read_only(scenario.task_md), scenario.K, _repair_constants(scenario.params), clip)
-    channels, p_md, f_md, p_uav, f_uav = (v.reshape(lead + v.shape[-1:]) for v in out)
-    return Decision(site=site, channels=channels, p_md=p_md, f_md=f_md, p_uav=p_uav, f_uav=f_uav)
+    out = _site_normalized_rows(*rows, read_only(scenario.task_md), scenario.K, scenario.n_uav,
+                                _repair_constants(scenario.params), clip)
+    channels, p_md, f_md, p_uav, f_uav, uav = (v.reshape(lead + v.shape[-1:]) for v in out)
+    return Decision(site=site, uav=uav, channels=channels, p_md=p_md, f_md=f_md, p_uav=p_uav, f_uav=f_uav)
 
 
 @lru_cache(maxsize=16)
@@ -225,7 +247,8 @@ def _repair_constants(p) -> np.ndarray:
 
 
 @njit(cache=True)
-def _site_normalized_rows(site, channels, p_md, f_md, p_uav, f_uav, task_md, K, b, clip):  # pragma: no cover - compiled
+def _site_normalized_rows(site, channels, p_md, f_md, p_uav, f_uav, uav, task_md, K, U, b,
+                          clip):  # pragma: no cover - compiled
     """``_site_normalized`` on rows (R, n | K): the site masks (offloaded: UAV or DC, on the
     UAV, local), the five arrays clipped (``_clipped_copy``) or copied, then
     ``_normalized_rows``; ``b`` from ``_repair_constants``."""
@@ -237,8 +260,8 @@ def _site_normalized_rows(site, channels, p_md, f_md, p_uav, f_uav, task_md, K, 
             offloaded[r, i], on_uav[r, i], local[r, i] = s == UAV or s == DC, s == UAV, s == MD
     return _normalized_rows(offloaded, on_uav, local, _clipped_copy(channels, b[0], b[1], clip),
                             _clipped_copy(p_md, b[2], b[3], clip), _clipped_copy(f_md, b[4], b[5], clip),
-                            _clipped_copy(p_uav, b[6], b[7], clip), _clipped_copy(f_uav, b[8], b[9], clip), task_md, K,
-                            b[10], b[11], b[12], b[13])
+                            _clipped_copy(p_uav, b[6], b[7], clip), _clipped_copy(f_uav, b[8], b[9], clip), uav, task_md, K,
+                            U, b)
 
 
 @njit(cache=True)
@@ -253,28 +276,40 @@ def _clipped_copy(v, lo, hi, clip):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _normalized_rows(offloaded, on_uav, local, channels, p_md, f_md, p_uav, f_uav, task_md, K, C_min, N_c, f_min,
-                     F_U):  # pragma: no cover - compiled
+def _normalized_rows(offloaded, on_uav, local, channels, p_md, f_md, p_uav, f_uav, uav, task_md, K, U,
+                     b):  # pragma: no cover - compiled
     """``normalize`` on rows (R, n | K): ``p_md`` where an MD uploads a task, ``f_md`` where
-    it computes one, channels and ``p_uav`` where offloaded, ``f_uav`` where on the UAV (the
-    two scaled into their budgets), 0 elsewhere."""
+    it computes one, channels, ``p_uav`` and the UAV where offloaded, ``f_uav`` where on the
+    UAV (the two scaled into each UAV's budgets, ``C_min, N_c, f_uav_min, F_U`` = ``b[10:14]``),
+    0 elsewhere. A task whose UAV is not in ``[0, U)`` keeps it and counts in no budget."""
+    C_min, N_c, f_min, F_U = b[10], b[11], b[12], b[13]
     R, n = offloaded.shape
     C_out, pu_out, fu_out = np.zeros((R, n)), np.zeros((R, n)), np.zeros((R, n))
     pm_out, fm_out = np.zeros((R, K)), np.zeros((R, K))
+    uav_out = np.zeros((R, n), np.int64)
+    fc, ff = np.empty(U), np.empty(U)
+    mine_C, mine_f = np.empty(n, np.bool_), np.empty(n, np.bool_)
     for r in range(R):
-        fc = _budget_factor(channels[r], offloaded[r], C_min, N_c)
-        ff = _budget_factor(f_uav[r], on_uav[r], f_min, F_U)
+        for u in range(U):
+            for i in range(n):
+                mine_C[i] = offloaded[r, i] and uav[r, i] == u
+                mine_f[i] = on_uav[r, i] and uav[r, i] == u
+            fc[u] = _budget_factor(channels[r], mine_C, C_min, N_c)
+            ff[u] = _budget_factor(f_uav[r], mine_f, f_min, F_U)
         for i in range(n):
             j = task_md[i]
+            u = uav[r, i]
+            inside = 0 <= u < U
             if offloaded[r, i]:
-                C_out[r, i] = C_min + (channels[r, i] - C_min) * fc
+                C_out[r, i] = C_min + (channels[r, i] - C_min) * fc[u] if inside else channels[r, i]
                 pu_out[r, i] = p_uav[r, i]
                 pm_out[r, j] = p_md[r, j]
+                uav_out[r, i] = u
             if on_uav[r, i]:
-                fu_out[r, i] = f_min + (f_uav[r, i] - f_min) * ff
+                fu_out[r, i] = f_min + (f_uav[r, i] - f_min) * ff[u] if inside else f_uav[r, i]
             if local[r, i]:
                 fm_out[r, j] = f_md[r, j]
-    return C_out, pm_out, fm_out, pu_out, fu_out
+    return C_out, pm_out, fm_out, pu_out, fu_out, uav_out
 
 
 def uniform_continuous(scenario: Scenario, rng: np.random.Generator, size: int) -> dict:
@@ -291,14 +326,15 @@ def uniform_continuous(scenario: Scenario, rng: np.random.Generator, size: int) 
 
 
 def random_sites(scenario: Scenario, link: Links, rng: np.random.Generator, size: int) -> np.ndarray:
-    """(size, n) sites uniform among those the links allow."""
+    """(size, n) sites uniform among the ``2U + 1`` sites the links allow (``model.fleet_sites``;
+    one UAV: MD, UAV, DC)."""
     allowed = allowed_sites(scenario, link).astype(float)
     u = rng.random((size, scenario.n_tasks))
     cdf = np.cumsum(allowed / allowed.sum(axis=-1, keepdims=True), axis=-1)
-    return np.minimum((u[..., None] >= cdf[None]).sum(axis=-1), DC).astype(np.int64)
+    return np.minimum((u[..., None] >= cdf[None]).sum(axis=-1), allowed.shape[-1] - 1).astype(np.int64)
 
 
 def random_decisions(scenario: Scenario, link: Links, rng: np.random.Generator, size: int) -> Decision:
     """``size`` random feasible decisions (the RAN method of docs/model.md section 8, repaired)."""
     sites = random_sites(scenario, link, rng, size)
-    return repair(scenario, link, Decision(site=sites, **uniform_continuous(scenario, rng, size)), rng)
+    return repair(scenario, link, decision_at_sites(scenario, sites, uniform_continuous(scenario, rng, size)), rng)

@@ -45,6 +45,21 @@ MD, UAV, DC = 0, 1, 2
 FLIGHT_MODELS = ("paper", "rotary")
 MD_LAYOUTS = ("uniform", "clustered")
 
+def fleet_sites(k) -> tuple[np.ndarray, np.ndarray]:
+    """Site codes and UAV indices of the heuristics' ``2U + 1`` sites ``k`` (docs/model.md
+    section 11): ``0`` MD, ``1 + 2u`` UAV u, ``2 + 2u`` the DC via UAV u (one UAV: the site
+    codes themselves, UAV 0); a local task's UAV is 0."""
+    k = np.asarray(k, dtype=np.int64)
+    site = np.where(k <= 0, MD, np.where(k % 2 == 1, UAV, DC))
+    return site, np.where(k <= 0, 0, (k - 1) // 2)
+
+
+def fleet_site_index(site, uav) -> np.ndarray:
+    """The inverse of ``fleet_sites``: ``0`` for a local task, ``1 + 2 uav`` on a UAV, ``2 + 2 uav`` via it."""
+    site = np.asarray(site, dtype=np.int64)
+    return np.where(site == MD, 0, 2 * np.asarray(uav, dtype=np.int64) + site)
+
+
 #: Site fractions of integer sites -1..3 (row = site + 1): an out-of-range site gets none.
 _ONE_HOT = np.vstack([np.zeros(3), np.eye(3), np.zeros(3)])
 _ONE_HOT.setflags(write=False)
@@ -199,7 +214,9 @@ class Decision:
     """A decision, or a population of them (leading axes ``...``).
 
     ``site``: (..., n) integers in {MD, UAV, DC} or (..., n, 3) fractions (``partial``);
-    ``channels``, ``p_uav``, ``f_uav``: (..., n); ``p_md``, ``f_md``: (..., K).
+    ``channels``, ``p_uav``, ``f_uav``: (..., n); ``p_md``, ``f_md``: (..., K); ``uav``:
+    (..., n) integers, the UAV that serves each task (docs/model.md section 11; None: every
+    task's is UAV 0, as for one UAV).
     """
 
     site: np.ndarray
@@ -208,12 +225,16 @@ class Decision:
     f_md: np.ndarray
     p_uav: np.ndarray
     f_uav: np.ndarray
+    uav: np.ndarray | None = None
 
     def __post_init__(self):
         for name in ("channels", "p_md", "f_md", "p_uav", "f_uav"):
             object.__setattr__(self, name, np.asarray(getattr(self, name), dtype=float))
         partial = np.ndim(self.site) == self.channels.ndim + 1
         object.__setattr__(self, "site", np.asarray(self.site, dtype=float if partial else np.int64))
+        tasks = self.site.shape[:-1] if partial else self.site.shape
+        object.__setattr__(self, "uav", np.zeros(tasks, dtype=np.int64) if self.uav is None
+                           else np.asarray(self.uav, dtype=np.int64))
 
     @property
     def partial(self) -> bool:
@@ -241,6 +262,7 @@ class Decision:
             "f_md": self.f_md.tolist(),
             "p_uav": self.p_uav.tolist(),
             "f_uav": self.f_uav.tolist(),
+            "uav": self.uav.tolist(),
         }
 
     def copy(self) -> "Decision":
@@ -283,7 +305,27 @@ def decision_from_json(obj, scenario: Scenario, *, source: str = "decision") -> 
             raise InputError(f"{source}: decision.{key}: must hold numbers only")
         if not np.all(np.isfinite(np.array(v, dtype=float))):
             raise InputError(f"{source}: decision.{key}: must hold finite numbers")
-    return Decision(site=site_arr, **{k: np.array(v, dtype=float) for k, v in values.items()})
+    return Decision(site=site_arr, uav=_uav_from_json(obj, scenario, source),
+                    **{k: np.array(v, dtype=float) for k, v in values.items()})
+
+
+def _uav_from_json(obj: dict, scenario: Scenario, source: str) -> np.ndarray | None:
+    """A decision object's ``uav``: n integers (docs/model.md section 11), required for a
+    fleet, optional (None: UAV 0) for one UAV; its range is the model's check (``uav[k]``)."""
+    n, U = scenario.n_tasks, scenario.n_uav
+    if "uav" not in obj:
+        if U > 1:
+            raise InputError(f"{source}: decision.uav: missing field (the fleet has n_uav = {U}: one UAV index per task)")
+        return None
+    v = obj["uav"]
+    if not isinstance(v, list) or len(v) != n:
+        raise InputError(f"{source}: decision.uav: must be a list of {n} entries")
+    if not all(isinstance(x, int) and not isinstance(x, bool) for x in v):
+        raise InputError(f"{source}: decision.uav: must hold integer UAV indices (0 to {U - 1})")
+    try:
+        return np.array(v, dtype=np.int64).reshape(n)
+    except OverflowError:
+        raise InputError(f"{source}: decision.uav: an index beyond 64 bits (the UAVs are 0 to {U - 1})") from None
 
 
 def is_number(x) -> bool:
@@ -298,11 +340,13 @@ def is_number(x) -> bool:
 
 @dataclass(frozen=True, eq=False)
 class Links:
-    """The radio state of every MD seen from one UAV position ``q``.
+    """The radio state of every MD seen from one UAV position ``q``, or from each UAV of a
+    fleet at positions ``q`` (U, 2) (docs/model.md section 11).
 
     ``distance`` horizontal metres, ``gain`` the channel gain (after NLoS loss),
     ``can_offload`` whether MD j may offload at all, ``los`` whether the 2-D segment
-    q-w_j stays clear of obstacle cells.
+    q-w_j stays clear of obstacle cells: each (K,) for one UAV, (U, K) for a fleet (row u
+    seen from UAV u).
     """
 
     q: np.ndarray
@@ -311,16 +355,46 @@ class Links:
     can_offload: np.ndarray
     los: np.ndarray
 
+    @property
+    def n_uav(self) -> int:
+        """The UAVs seen: 1, or U for a fleet's links."""
+        return 1 if self.q.ndim == 1 else len(self.q)
+
+    @property
+    def at(self) -> tuple:
+        """The position(s) as plain floats: ``(x, y)``, or ``((x, y), ...)`` for a fleet."""
+        return tuple(self.q.tolist()) if self.q.ndim == 1 else tuple(tuple(q) for q in self.q.tolist())
+
+    def uav_gain(self) -> np.ndarray:
+        """The gains with a UAV axis, (..., U, K) (one UAV: U = 1)."""
+        return self.gain[..., None, :] if self.q.ndim == 1 else self.gain
+
+    def uav_can(self) -> np.ndarray:
+        """``can_offload`` as (U, K) bools (one UAV: U = 1)."""
+        return np.asarray(self.can_offload, dtype=bool).reshape(self.n_uav, -1)
+
+
+def positions(scenario: Scenario, at=None) -> np.ndarray:
+    """The UAV position(s) ``at`` as an array: (2,) for one UAV, (U, 2) for a fleet;
+    None gives the start(s). A fleet needs one point per UAV (ValueError otherwise; the
+    commands check and name it first, ``compare.actions.check_positions``)."""
+    if scenario.n_uav == 1:
+        return np.asarray(scenario.uav_start if at is None else at, dtype=float).reshape(2)
+    return np.asarray(scenario.uav_starts if at is None else at, dtype=float).reshape(scenario.n_uav, 2)
+
 
 def links(scenario: Scenario, q=None) -> Links:
-    """Links at UAV position q (docs/model.md section 3).
+    """Links at UAV position q (docs/model.md section 3), or at each UAV of a fleet at its
+    position ``q[u]`` (``positions``; default the starts).
 
     ``g_j = free_space_gain(d_j)``; MD j is in range iff ``d_j <= R_comm``; the link model
     ``params.link_model`` (``formulations.core.links``) then sets the gain and whether MD j
     may offload, using the exact line-of-sight test only when it asks for it.
     """
-    q = np.asarray(scenario.uav_start if q is None else q, dtype=float).reshape(2)
-    d, gain, can, los = link_table(scenario, q[None])
+    q = positions(scenario, q)
+    d, gain, can, los = link_table(scenario, q.reshape(-1, 2))
+    if q.ndim == 2:
+        return Links(q=q, distance=d, gain=gain, can_offload=can, los=los)
     return Links(q=q, distance=d[0], gain=gain[0], can_offload=can[0], los=los[0])
 
 
@@ -365,7 +439,8 @@ def own_links(scenario: Scenario, qs) -> tuple[np.ndarray, np.ndarray, np.ndarra
 
 
 def with_gains(link: Links, gain) -> Links:
-    """``link`` with the gains ``gain`` (..., K) in place of its own; ``can_offload`` and ``los`` kept.
+    """One UAV's ``link`` with the gains ``gain`` (..., K) in place of its own; ``can_offload``
+    and ``los`` kept.
 
     Leading axes of ``gain`` broadcast against a population's: ``evaluate(scenario, d,
     link=with_gains(link, G[:, None, :]))`` scores a population d (P, ...) at T gain vectors
@@ -410,7 +485,8 @@ class SiteCosts:
 def site_costs(scenario: Scenario, decision: Decision, link: Links) -> SiteCosts:
     """Delay D and energy E of each task at MD, UAV and DC: the rows of the cost table
     ``formulations.core.costs`` (docs/model.md section 4) evaluated with numpy, with
-    ``r = rate(C, p_j, g_j)`` and ``r^dl = rate(C, p^U, g_j)``.
+    ``r = rate(C, p_j, g_j)`` and ``r^dl = rate(C, p^U, g_j)``, ``g_j`` seen from the task's
+    UAV (``task_gain``).
     """
     rows = _site_rows(scenario, decision, link)
     delay = np.stack(np.broadcast_arrays(*(row[0] for row in rows)), axis=-1)
@@ -425,8 +501,20 @@ def _site_rows(scenario: Scenario, decision: Decision, link: Links) -> tuple:
     s, o, c = scenario.s, scenario.o, scenario.c
     with np.errstate(divide="ignore", invalid="ignore"):
         uav, dc = _offloaded_rows(s, o, c, decision.channels, decision.p_md[..., j], decision.p_uav, decision.f_uav,
-                                  link.gain[..., j], p)
+                                  task_gain(link, decision.uav, j), p)
         return costs.md_cost(c, decision.f_md[..., j], p), uav, dc
+
+
+def task_gain(link: Links, uav: np.ndarray, task_md: np.ndarray) -> np.ndarray:
+    """(..., n): the gain of each task's MD seen from the task's UAV ``uav`` (..., n) (an index
+    outside ``[0, U)`` reads the nearest UAV's: such a decision is infeasible, ``uav[k]``);
+    one UAV's: ``link.gain[..., task_md]``."""
+    gain = link.uav_gain()
+    U, K = gain.shape[-2:]
+    lead = np.broadcast_shapes(gain.shape[:-2], np.shape(uav)[:-1])
+    flat = np.broadcast_to(gain.reshape(gain.shape[:-2] + (U * K,)), lead + (U * K,))
+    index = np.broadcast_to(np.clip(uav, 0, U - 1) * K + task_md, lead + (len(task_md),))
+    return np.take_along_axis(flat, index, axis=-1)
 
 
 def _offloaded_rows(s, o, c, C, p_md, p_uav, f_uav, g, p: Params) -> tuple:
@@ -444,7 +532,8 @@ class Evaluation:
     ``delay``, ``energy``, ``cost`` (..., n) per task, weighted by the site fractions;
     ``amounts`` maps each named constraint to its violation amounts (..., m), relative to
     the bound's scale and 0 where satisfied; ``violation`` (...,) is their sum and
-    ``feasible`` (...,) says that no amount exceeds ``TOL``.
+    ``feasible`` (...,) says that no amount exceeds ``TOL``. ``channels_used`` and
+    ``cpu_used`` (..., U) are each UAV's budget use (``budget_use``).
     """
 
     objective: np.ndarray
@@ -454,15 +543,22 @@ class Evaluation:
     amounts: dict
     violation: np.ndarray
     feasible: np.ndarray
+    channels_used: np.ndarray
+    cpu_used: np.ndarray
 
     def violations(self, index=()) -> list[str]:
         """Named violations of the decision at population ``index`` (``()`` for a single one)."""
         out = []
         for name, amount in self.amounts.items():
-            a = np.asarray(amount[index])
-            for k in np.flatnonzero(a.reshape(-1) > TOL):
-                out.append(name if name in BUDGETS else f"{name}[{k}]")
+            a = np.asarray(amount[index]).reshape(-1)
+            out.extend(constraint_label(name, k, len(a)) for k in np.flatnonzero(a > TOL))
         return out
+
+
+def constraint_label(name: str, k: int, size: int) -> str:
+    """The name of entry ``k`` of a constraint's ``size`` amounts: ``channels[3]``; a budget
+    of one UAV unindexed (``channel_budget``), a fleet's by UAV (``channel_budget[1]``)."""
+    return name if name in BUDGETS and size == 1 else f"{name}[{k}]"
 
 
 def evaluate(scenario: Scenario, decision: Decision, at=None, *, link: Links | None = None) -> Evaluation:
@@ -473,12 +569,15 @@ def evaluate(scenario: Scenario, decision: Decision, at=None, *, link: Links | N
     ``x`` one-hot or a distribution; ``p_j``, ``f_j`` in their bounds for every MD that uses
     them; ``C_ij`` in ``[C_min, C_max]``, ``p^U_ij`` in its bounds for offloaded tasks;
     ``f^U_ij`` in its bounds for UAV tasks; ``sum C <= N_c``; ``sum f^U <= F_U``; offloading
-    only where the link allows it. Pass ``link`` to reuse links computed at ``at``.
+    only where the link allows it. A fleet (docs/model.md section 11; ``at`` (U, 2), default
+    the starts): each task priced and linked from its UAV ``uav_i``, which must be one of the
+    fleet's, the budgets per UAV. Pass ``link`` to reuse links computed at ``at``.
     """
     link = links(scenario, at) if link is None else link
     x = decision.fractions if decision.partial else None
     delay, energy, cost = task_costs(scenario, decision, link, x)
-    amounts = constraint_amounts(scenario, decision, link, x)
+    use = budget_use(scenario, decision, x)
+    amounts = constraint_amounts(scenario, decision, link, x, use=use)
     stacked = np.concatenate(list(amounts.values()), axis=-1)
     violation = np.sum(stacked, axis=-1)
     feasible = ~np.any(stacked > TOL, axis=-1)
@@ -486,6 +585,7 @@ def evaluate(scenario: Scenario, decision: Decision, at=None, *, link: Links | N
     return Evaluation(
         objective=objective, delay=delay, energy=energy, cost=cost,
         amounts=amounts, violation=violation, feasible=feasible & np.isfinite(objective),
+        channels_used=use[0], cpu_used=use[1],
     )
 
 
@@ -495,16 +595,15 @@ def scored_objective(scenario: Scenario, decision: Decision, link: Links) -> np.
     position, the costs of ``_chosen_costs`` and one compiled pass (``_scored_rows``) that sums
     them in numpy's order and checks every constraint amount of ``constraint_amounts``
     against ``TOL`` without building them."""
-    if decision.partial or link.gain.ndim != 1:
+    if decision.partial or link.uav_gain().ndim != 2:
         ev = evaluate(scenario, decision, link=link)
         return np.where(ev.feasible, ev.objective, np.inf)
     cost = _chosen_costs(scenario, decision, link)[2]
     lead, p = cost.shape[:-1], scenario.params
     rows = [lead_rows(v, lead) for v in (decision.site, decision.channels, decision.p_md, decision.f_md, decision.p_uav,
-                                         decision.f_uav)]
+                                         decision.f_uav, decision.uav)]
     b = _amount_bounds(p)
-    out = _scored_rows(as_rows(cost), *rows, read_only(scenario.task_md),
-                       read_only(np.asarray(link.can_offload, dtype=bool)), b)
+    out = _scored_rows(as_rows(cost), *rows, read_only(scenario.task_md), read_only(link.uav_can()), b)
     return out.reshape(lead)
 
 
@@ -519,13 +618,17 @@ def _amount_bounds(p: Params) -> np.ndarray:
 
 
 @njit(cache=True)
-def _scored_rows(cost, site, channels, p_md, f_md, p_uav, f_uav, task_md, can_offload, b):  # pragma: no cover - compiled
+def _scored_rows(cost, site, channels, p_md, f_md, p_uav, f_uav, uav, task_md, can_offload,
+                 b):  # pragma: no cover - compiled
     """``scored_objective`` on rows (R, n | K): per row ``0 + sum cost`` (``pairwise_sum``),
     inf if it is not finite or some amount of ``constraint_amounts`` exceeds ``TOL`` (a site
-    outside {MD, UAV, DC}; an interval amount of a used entry, ``_interval_amount_of``; a
-    forbidden offload; a budget ``max(sum - budget, 0) / budget``, nan kept as numpy does)."""
+    outside {MD, UAV, DC}; an interval amount of a used entry, ``_interval_amount_of``; an
+    offloaded task whose UAV is not one of the fleet's or whose MD it cannot reach
+    (``can_offload`` (U, K)); a UAV's budget ``max(sum - budget, 0) / budget``, its entries
+    masked as ``per_uav_sum`` masks them, nan kept as numpy does)."""
     R, n = cost.shape
     K = p_md.shape[1]
+    U = can_offload.shape[0]
     tol = b[12]
     out = np.empty(R)
     uploads, computes = np.empty(K, dtype=np.bool_), np.empty(K, dtype=np.bool_)
@@ -537,24 +640,28 @@ def _scored_rows(cost, site, channels, p_md, f_md, p_uav, f_uav, task_md, can_of
             uploads[k], computes[k] = False, False
         for i in range(n):
             s = site[r, i]
-            used_C[i], used_f[i] = 0.0, 0.0
             if s < 0 or s > 2:
                 bad = True
             if s == 1 or s == 2:
                 uploads[task_md[i]] = True
-                used_C[i] = channels[r, i]
                 bad = bad or _interval_amount_of(channels[r, i], b[4], b[5]) > tol
                 bad = bad or _interval_amount_of(p_uav[r, i], b[6], b[7]) > tol
-                bad = bad or not can_offload[task_md[i]]
+                u = uav[r, i]
+                bad = bad or u < 0 or u >= U or not can_offload[min(max(u, 0), U - 1), task_md[i]]
             if s == 1:
-                used_f[i] = f_uav[r, i]
                 bad = bad or _interval_amount_of(f_uav[r, i], b[8], b[9]) > tol
             if s == 0:
                 computes[task_md[i]] = True
         for k in range(K):
             bad = bad or (uploads[k] and _interval_amount_of(p_md[r, k], b[0], b[1]) > tol)
             bad = bad or (computes[k] and _interval_amount_of(f_md[r, k], b[2], b[3]) > tol)
-        bad = bad or _budget_excess(_row_sum(used_C, n), b[10]) > tol or _budget_excess(_row_sum(used_f, n), b[11]) > tol
+        for u in range(U):
+            for i in range(n):
+                s = site[r, i]
+                mine = uav[r, i] == u
+                used_C[i] = channels[r, i] if mine and (s == 1 or s == 2) else 0.0
+                used_f[i] = f_uav[r, i] if mine and s == 1 else 0.0
+            bad = bad or _budget_excess(_row_sum(used_C, n), b[10]) > tol or _budget_excess(_row_sum(used_f, n), b[11]) > tol
         out[r] = np.inf if bad else total
     return out
 
@@ -659,20 +766,21 @@ def _chosen_costs(scenario: Scenario, decision: Decision, link: Links) -> tuple[
     chosen nan becomes inf, and a site outside {MD, UAV, DC} costs 0, as in ``_weighted_sum``.
     """
     p = scenario.params
-    own = (decision.site, decision.channels, decision.p_md, decision.p_uav, decision.f_uav, decision.f_md)
+    own = (decision.site, decision.channels, decision.p_md, decision.p_uav, decision.f_uav, decision.f_md, decision.uav)
     dec_lead = own[0].shape[:-1]
     if any(v.shape[:-1] != dec_lead for v in own[1:]):
         dec_lead = np.broadcast_shapes(*(v.shape[:-1] for v in own))
-    g_lead = link.gain.shape[:-1]
+    gains = link.uav_gain()
+    g_lead = gains.shape[:-2]
     lead = np.broadcast_shapes(g_lead, dec_lead) if g_lead else dec_lead
-    site, C, p_md, p_uav, f_uav, f_md = (lead_rows(v, dec_lead) for v in own)
-    gain, gi, di = as_rows(link.gain), read_only(_row_index(g_lead, lead)), read_only(_row_index(dec_lead, lead))
+    site, C, p_md, p_uav, f_uav, f_md, uav = (lead_rows(v, dec_lead) for v in own)
+    gain, gi, di = as_blocks(gains), read_only(_row_index(g_lead, lead)), read_only(_row_index(dec_lead, lead))
     j, s, o, c = (read_only(v) for v in (scenario.task_md, scenario.s, scenario.o, scenario.c))
     B, N0, constants = _cost_constants(p)
-    x_up, x_down = _rate_arguments(site, C, p_md, p_uav, gain, gi, di, j, B, N0)
+    x_up, x_down = _rate_arguments(site, C, p_md, p_uav, uav, gain, gi, di, j, B, N0)
     with np.errstate(divide="ignore", invalid="ignore"):
         log_up, log_down = read_only(np.log1p(x_up)), read_only(np.log1p(x_down))
-    out = _chosen_rows(site, C, p_md, p_uav, f_uav, f_md, gain, gi, di, j, s, o, c, log_up, log_down, constants)
+    out = _chosen_rows(site, C, p_md, p_uav, f_uav, f_md, gi, di, j, s, o, c, log_up, log_down, constants)
     return tuple(v.reshape(lead + (len(j),)) for v in out)
 
 
@@ -706,6 +814,11 @@ def as_rows(v: np.ndarray) -> np.ndarray:
     return read_only(np.ascontiguousarray(v.reshape(math.prod(v.shape[:-1]), v.shape[-1])))
 
 
+def as_blocks(v: np.ndarray) -> np.ndarray:
+    """``v`` (..., U, K) as a read-only C-contiguous (rows, U, K) array (``as_rows`` of blocks)."""
+    return read_only(np.ascontiguousarray(v.reshape((math.prod(v.shape[:-2]),) + v.shape[-2:])))
+
+
 def read_only(v: np.ndarray) -> np.ndarray:
     """A read-only view of ``v``. The compiled kernels take their inputs read-only, so each is
     compiled once whether its arrays come writable or read-only (a ``DecodeMemo``'s)."""
@@ -715,10 +828,12 @@ def read_only(v: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True, error_model="numpy")
-def _rate_arguments(site, C, p_md, p_uav, gain, gi, di, task_md, B, N0):  # pragma: no cover - compiled
+def _rate_arguments(site, C, p_md, p_uav, uav, gain, gi, di, task_md, B, N0):  # pragma: no cover - compiled
     """``p g / (C B N0)`` of the uplink (``p_md``) and downlink (``p_uav``) rates at the
     offloaded entries, in the order ``_chosen_rows`` reads them; ``C <= 0`` counts as 1
-    (``rate``: its rate is set to 0 afterwards)."""
+    (``rate``: its rate is set to 0 afterwards); ``g`` the gain (rows, U, K) of the task's
+    MD seen from its UAV (``task_gain``: an index outside ``[0, U)`` reads the nearest)."""
+    top = gain.shape[1] - 1
     R, n = len(gi), len(task_md)
     count = 0
     for r in range(R):
@@ -732,7 +847,8 @@ def _rate_arguments(site, C, p_md, p_uav, gain, gi, di, task_md, B, N0):  # prag
         for i in range(n):
             if site[d, i] == 1 or site[d, i] == 2:
                 Ci = C[d, i] if C[d, i] > 0 else 1.0
-                gj = gain[g, task_md[i]]
+                u = min(max(uav[d, i], 0), top)
+                gj = gain[g, u, task_md[i]]
                 up[k] = p_md[d, task_md[i]] * gj / (Ci * B * N0)
                 down[k] = p_uav[d, i] * gj / (Ci * B * N0)
                 k += 1
@@ -740,7 +856,7 @@ def _rate_arguments(site, C, p_md, p_uav, gain, gi, di, task_md, B, N0):  # prag
 
 
 @njit(cache=True, error_model="numpy")
-def _chosen_rows(site, C, p_md, p_uav, f_uav, f_md, gain, gi, di, task_md, s, o, c, log_up, log_down,
+def _chosen_rows(site, C, p_md, p_uav, f_uav, f_md, gi, di, task_md, s, o, c, log_up, log_down,
                  k):  # pragma: no cover - compiled
     """The rows of ``_chosen_costs`` (R, n) -> delay, energy, cost; ``k`` the constants
     ``B, kappa_md, kappa_uav, R_b, f_dc, P_b, eps, ln 2``."""
@@ -786,40 +902,63 @@ def _weighted_sum(x: np.ndarray, per_site: np.ndarray) -> np.ndarray:
     return total
 
 
-def constraint_amounts(scenario: Scenario, decision: Decision, link: Links, x=None) -> dict:
+def constraint_amounts(scenario: Scenario, decision: Decision, link: Links, x=None, *, use=None) -> dict:
     """Relative violation amount of every constraint (0 where satisfied), keyed by name.
 
     Each amount is the distance outside the feasible interval divided by the interval's
-    scale (the upper bound), so amounts of different units are comparable.
+    scale (the upper bound), so amounts of different units are comparable. The budgets are
+    (..., U), one per UAV (from ``use``, ``budget_use``'s, computed when not given); ``uav``
+    (..., n) is 1 where an offloaded task's UAV is not one of the fleet's.
     """
     p = scenario.params
     masks = site_masks(decision, x)
-    offloaded, on_uav, _ = masks
-    fields_ = (decision.p_md, decision.f_md, decision.channels, decision.p_uav, decision.f_uav)
+    fields_ = (decision.p_md, decision.f_md, decision.channels, decision.p_uav, decision.f_uav, decision.uav)
     lead = np.broadcast_shapes(*(v.shape[:-1] for v in masks + fields_))
     out = _amount_rows(*(lead_rows(v, lead) for v in masks + fields_), read_only(scenario.task_md),
-                       read_only(np.asarray(link.can_offload, dtype=bool)), _amount_bounds(p))
-    p_md, f_md, channels, p_uav, f_uav, link_ = (v.reshape(lead + v.shape[-1:]) for v in out)
+                       read_only(link.uav_can()), _amount_bounds(p))
+    p_md, f_md, channels, p_uav, f_uav, link_, uav = (v.reshape(lead + v.shape[-1:]) for v in out)
+    channels_used, cpu_used = budget_use(scenario, decision, x) if use is None else use
     return {
         "site": _site_amount(decision),
         "p_md": p_md, "f_md": f_md, "channels": channels, "p_uav": p_uav, "f_uav": f_uav,
-        "channel_budget": _budget_amount(decision.channels, offloaded, p.N_c),
-        "uav_cpu_budget": _budget_amount(decision.f_uav, on_uav, p.F_U),
+        "channel_budget": _budget_amount(channels_used, p.N_c),
+        "uav_cpu_budget": _budget_amount(cpu_used, p.F_U),
         "link": link_,
+        "uav": uav,
     }
 
 
+def budget_use(scenario: Scenario, decision: Decision, x=None) -> tuple[np.ndarray, np.ndarray]:
+    """Each UAV's budget use (..., U): the channels of the offloaded tasks it serves and the
+    frequencies (Hz) of the tasks it computes (``site_masks``), sums in numpy's order."""
+    offloaded, on_uav, _ = site_masks(decision, x)
+    U = scenario.n_uav
+    return per_uav_sum(decision.channels, offloaded, decision.uav, U), per_uav_sum(decision.f_uav, on_uav, decision.uav, U)
+
+
+def per_uav_sum(values, used, uav, n_uav: int) -> np.ndarray:
+    """(..., U): ``np.sum`` over the entries of ``values`` (..., n) that are ``used`` and served
+    by UAV u, each UAV's row masked to 0 elsewhere (one UAV: ``np.sum(np.where(used, values,
+    0), axis=-1)``, its floats)."""
+    served = np.asarray(used, dtype=bool)[..., None, :] & (np.asarray(uav)[..., None, :] == np.arange(n_uav)[:, None])
+    return np.sum(np.where(served, np.asarray(values, dtype=float)[..., None, :], 0.0), axis=-1)
+
+
 @njit(cache=True)
-def _amount_rows(offloaded, on_uav, local, p_md, f_md, channels, p_uav, f_uav, task_md, can_offload,
+def _amount_rows(offloaded, on_uav, local, p_md, f_md, channels, p_uav, f_uav, uav, task_md, can_offload,
                  b):  # pragma: no cover - compiled
     """The interval amounts of ``constraint_amounts`` on rows (R, n | K): ``p_md`` of the MDs
     that upload a task, ``f_md`` of those that compute one, channels and ``p_uav`` of the
     offloaded tasks, ``f_uav`` of the UAV tasks (``_interval_amount_of``; ``b`` their bounds,
-    lo and hi in that order), and ``link``: 1 where a task is offloaded but its MD may not."""
+    lo and hi in that order), ``link``: 1 where a task is offloaded but its MD may not reach
+    its UAV (``can_offload`` (U, K)), and ``uav``: 1 where an offloaded task's UAV is not in
+    ``[0, U)``."""
     R, n = offloaded.shape
     K = p_md.shape[1]
+    U = can_offload.shape[0]
     uploads, computes = np.zeros((R, K), dtype=np.bool_), np.zeros((R, K), dtype=np.bool_)
     a_C, a_pu, a_fu, a_link = np.zeros((R, n)), np.zeros((R, n)), np.zeros((R, n)), np.zeros((R, n))
+    a_uav = np.zeros((R, n))
     a_pm, a_fm = np.zeros((R, K)), np.zeros((R, K))
     for r in range(R):
         for i in range(n):
@@ -827,7 +966,10 @@ def _amount_rows(offloaded, on_uav, local, p_md, f_md, channels, p_uav, f_uav, t
                 uploads[r, task_md[i]] = True
                 a_C[r, i] = _interval_amount_of(channels[r, i], b[4], b[5])
                 a_pu[r, i] = _interval_amount_of(p_uav[r, i], b[6], b[7])
-                if not can_offload[task_md[i]]:
+                u = uav[r, i]
+                if u < 0 or u >= U:
+                    a_uav[r, i] = 1.0
+                elif not can_offload[u, task_md[i]]:
                     a_link[r, i] = 1.0
             if on_uav[r, i]:
                 a_fu[r, i] = _interval_amount_of(f_uav[r, i], b[8], b[9])
@@ -838,7 +980,7 @@ def _amount_rows(offloaded, on_uav, local, p_md, f_md, channels, p_uav, f_uav, t
                 a_pm[r, k] = _interval_amount_of(p_md[r, k], b[0], b[1])
             if computes[r, k]:
                 a_fm[r, k] = _interval_amount_of(f_md[r, k], b[2], b[3])
-    return a_pm, a_fm, a_C, a_pu, a_fu, a_link
+    return a_pm, a_fm, a_C, a_pu, a_fu, a_link, a_uav
 
 
 @njit(cache=True)
@@ -878,9 +1020,9 @@ def _any_per_md(mask, task_md, K):  # pragma: no cover - compiled
     return out
 
 
-def _budget_amount(v, used, budget) -> np.ndarray:
-    total = np.sum(np.where(used, v, 0.0), axis=-1)
-    return np.maximum(total - budget, 0.0)[..., None] / budget
+def _budget_amount(total, budget) -> np.ndarray:
+    """``max(total - budget, 0) / budget`` of each UAV's use ``total`` (..., U)."""
+    return np.maximum(total - budget, 0.0) / budget
 
 
 def _site_amount(decision: Decision) -> np.ndarray:

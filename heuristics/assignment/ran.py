@@ -31,5 +31,5 @@ def solve(scenario: Scenario, *, at=None, settings: RanSettings | None = None, r
     return SolveResult(
         method="ran", status="feasible" if feasible else "error", objective=objective,
         decision=decision, iterations=1, history=(objective,), solve_time_s=clock.elapsed(),
-        seed=seed, n_evaluations=1, at=tuple(link.q.tolist()),
+        seed=seed, n_evaluations=1, at=link.at,
     )

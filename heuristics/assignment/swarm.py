@@ -138,5 +138,5 @@ class Progress:
             method=method, status=status, objective=objective,
             decision=decision.copy(), iterations=len(self.history), history=tuple(self.history),
             solve_time_s=self.clock.elapsed(), seed=seed, n_evaluations=self.n_evaluations,
-            at=tuple(link.q.tolist()), info={"stop_reason": self.stop_reason, **info},
+            at=link.at, info={"stop_reason": self.stop_reason, **info},
         )
