@@ -8,7 +8,9 @@ tasks (the tasks that use channels, after repair) are set by
 
 alpha = beta = 2 (the paper prints ``e^{+beta s}``, a typo: docs/model.md), so all ``N_c``
 channels go to the tasks that transmit, and finally projected onto ``[C_min, C_max]``
-keeping the sum at ``N_c`` (``project_onto_budget``). Local tasks get 0 channels.
+keeping the sum at ``N_c`` (``project_onto_budget``). Local tasks get 0 channels. A fleet
+shares each UAV's ``N_c`` channels among the tasks offloaded through it (docs/model.md
+section 11).
 """
 
 from __future__ import annotations
@@ -118,11 +120,13 @@ def _project_rows(v, used, lower, upper, total):  # pragma: no cover - compiled
     return out
 
 
-def gamma_channels(scenario: Scenario, offloaded: np.ndarray, *, alpha: float = 2.0, beta: float = 2.0) -> np.ndarray:
+def gamma_channels(scenario: Scenario, offloaded: np.ndarray, uav: np.ndarray | None = None, *, alpha: float = 2.0,
+                   beta: float = 2.0) -> np.ndarray:
     """CA's channels (P, n) for the offloaded tasks (P, n) of each candidate; 0 elsewhere.
 
-    Per row: the weights ``w`` of the offloaded tasks (0 elsewhere), the shares ``w / sum w``
-    (``1 / m`` each when the sum is not positive), ``N_c`` times them projected onto the budget
+    Per row and UAV (``uav`` (P, n), each task's; None: UAV 0): the weights ``w`` of the tasks
+    offloaded through it (0 elsewhere), the shares ``w / sum w`` (``1 / m`` each when the sum
+    is not positive), ``N_c`` times them projected onto its budget
     (``project_onto_budget``). One compiled pass (``_gamma_rows``) with numpy's floats: the
     weights from ``gamma_weights``, ``sum w`` in numpy's pairwise order."""
     p = scenario.params
@@ -130,31 +134,37 @@ def gamma_channels(scenario: Scenario, offloaded: np.ndarray, *, alpha: float = 
     if off.shape[-1] == 0:
         return np.zeros(off.shape)
     rows = as_rows(off)
+    groups = as_rows(np.zeros(off.shape, np.int64) if uav is None else np.broadcast_to(np.asarray(uav, np.int64), off.shape))
     w = read_only(np.ascontiguousarray(gamma_weights(scenario.s / 1e6, alpha, beta), dtype=float))
-    C = _gamma_rows(rows, w, float(p.N_c), float(p.C_min), float(p.C_max))
+    C = _gamma_rows(rows, groups, scenario.n_uav, w, float(p.N_c), float(p.C_min), float(p.C_max))
     return C.reshape(off.shape)
 
 
 @njit(cache=True)
-def _gamma_rows(offloaded, weights, N_c, C_min, C_max):  # pragma: no cover - compiled
-    """``gamma_channels`` on rows (R, n): ``np.where(offloaded, weights, 0)``, its sum, the
-    shares, ``N_c`` times them through ``_project_rows``, 0 where not offloaded."""
+def _gamma_rows(offloaded, uav, U, weights, N_c, C_min, C_max):  # pragma: no cover - compiled
+    """``gamma_channels`` on rows (R, n), UAV by UAV: ``np.where(offloaded & (uav == u),
+    weights, 0)``, its sum, the shares, ``N_c`` times them through ``_project_rows``, 0 where
+    not offloaded."""
     R, n = offloaded.shape
-    values = np.empty((R, n))
+    values = np.zeros((R, n))
     w = np.empty(n)
     for r in range(R):
-        m = 0
-        for i in range(n):
-            if offloaded[r, i]:
-                w[i] = weights[i]
-                m += 1
-            else:
-                w[i] = 0.0
-        total = 0.0 + pairwise_sum(w, 0, n)
-        for i in range(n):
-            share = w[i] / total if total > 0 else 1.0 / max(m, 1)
-            values[r, i] = N_c * share
-    C = _project_rows(values, offloaded, C_min, C_max, N_c)
+        for u in range(U):
+            m = 0
+            for i in range(n):
+                if offloaded[r, i] and uav[r, i] == u:
+                    w[i] = weights[i]
+                    m += 1
+                else:
+                    w[i] = 0.0
+            total = 0.0 + pairwise_sum(w, 0, n)
+            for i in range(n):
+                if uav[r, i] == u:
+                    share = w[i] / total if total > 0 else 1.0 / max(m, 1)
+                    values[r, i] = N_c * share
+    C = values
+    for u in range(U):
+        C = _project_rows(C, offloaded & (uav == u), C_min, C_max, N_c)
     for r in range(R):
         for i in range(n):
             if not offloaded[r, i]:

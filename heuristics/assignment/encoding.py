@@ -6,9 +6,11 @@ A candidate is a *site part* and a *real part*:
   ``f_md`` (K), ``p_uav`` (n), ``f_uav`` (n); each gene maps linearly onto its bounds
   (docs/model.md section 4 table), ``v = lo + u (hi - lo)``, so every dimension has the same
   scale for velocities and mutations;
-- site part: integer sites ``(P, n)`` (GA genes; PSO floors its positions first, see
-  ``heuristics.assignment.pso.sites_from_positions``), or fractions ``(P, n, 3)`` for the ``partial``
-  variant (docs/model.md section 5).
+- site part: integer sites ``(P, n)``, one of the ``2U + 1`` sites ``k`` of
+  ``formulations.core.model.fleet_sites`` per task (MD, UAV, DC for one UAV; GA genes; PSO
+  floors its positions first, see ``heuristics.assignment.pso.sites_from_positions``), or
+  fractions ``(P, n, 3)`` for the ``partial`` variant (docs/model.md section 5), with a
+  fleet's UAV per task (``uav``, (P, n)).
 
 Channels are not searched (paper, section V: "the other parameters are still randomly
 generated"): one draw ``C_ij ~ U[C_min, C_max]`` per task per solve, fixed for the whole
@@ -17,10 +19,10 @@ replaces them by a rule of the repaired sites (``heuristics.assignment.ca.gamma_
 
 Every candidate is repaired into the feasible set before it is scored, and the repaired
 decision is what is kept and returned: integer sites with ``formulations.core.feasibility.repair``
-(forbidden sites -> MD, at most ``floor(F_U / f_uav_min)`` UAV tasks, excess to the DC,
-bounds clipped, channels and UAV frequencies scaled into ``N_c`` and ``F_U``), fractions
-with ``repair_fractions`` (the same steps on fractions). The whole population is scored
-by one ``formulations.core.model.evaluate`` call.
+(forbidden sites -> MD, at most ``floor(F_U / f_uav_min)`` tasks on each UAV, excess to
+the DC via the same UAV, bounds clipped, channels and UAV frequencies scaled into each
+UAV's ``N_c`` and ``F_U``), fractions with ``repair_fractions`` (the same steps on
+fractions). The whole population is scored by one ``formulations.core.model.evaluate`` call.
 """
 
 from __future__ import annotations
@@ -32,11 +34,11 @@ from typing import Callable
 
 import numpy as np
 
-from formulations.core.model import DC, MD, UAV, Decision, Links, Scenario, scored_objective
-from formulations.core.feasibility import allowed_sites, clipped, excess_tasks, max_offloaded_tasks, max_uav_tasks, normalize, repair
+from formulations.core.model import DC, MD, UAV, Decision, Links, Scenario, fleet_sites, scored_objective
+from formulations.core.feasibility import clipped, excess_tasks, max_offloaded_tasks, max_uav_tasks, normalize, repair
 
-ChannelRule = Callable[[Scenario, np.ndarray], np.ndarray]
-"""``rule(scenario, offloaded (P, n) bool) -> channels (P, n)`` of the repaired candidates."""
+ChannelRule = Callable[[Scenario, np.ndarray, np.ndarray], np.ndarray]
+"""``rule(scenario, offloaded (P, n) bool, uav (P, n)) -> channels (P, n)`` of the repaired candidates."""
 
 
 def random_channels(scenario: Scenario, rng: np.random.Generator) -> np.ndarray:
@@ -89,24 +91,29 @@ def offloaded_mask(site: np.ndarray) -> np.ndarray:
 
 
 def repair_fractions(scenario: Scenario, link: Links, decision: Decision, rng: np.random.Generator) -> Decision:
-    """``formulations.core.feasibility.repair`` for the ``partial`` variant (fractions (P, n, 3)).
+    """``formulations.core.feasibility.repair`` for the ``partial`` variant (fractions (P, n, 3)),
+    UAV by UAV for a fleet.
 
-    1. Negative shares and shares of sites the links forbid become 0; a task left with
-    no share runs on its MD; shares are renormalized to sum 1. 2. At most
-    ``max_uav_tasks`` tasks with a UAV share: the UAV share of random excess tasks moves
-    to the DC. 3. At most ``max_offloaded_tasks`` offloaded tasks: random excess run on
-    their MD. 4. Bounds clipped, budgets scaled, unused entries zeroed (``formulations.core.feasibility.normalize``).
+    1. UAVs out of the fleet are clipped; negative shares and shares of sites the task's
+    UAV's link forbids become 0; a task left with no share runs on its MD; shares are
+    renormalized to sum 1. 2. At most ``max_uav_tasks`` tasks with a UAV share on each
+    UAV: the UAV share of random excess tasks moves to the DC. 3. At most
+    ``max_offloaded_tasks`` offloaded tasks per UAV: random excess run on their MD.
+    4. Bounds clipped, budgets scaled, unused entries zeroed (``formulations.core.feasibility.normalize``).
     """
+    U = scenario.n_uav
+    uav = np.clip(decision.uav, 0, U - 1)
+    can = link.uav_can()[uav, scenario.task_md]
     x = np.maximum(np.asarray(decision.site, dtype=float), 0.0)
-    x = np.where(allowed_sites(scenario, link), x, 0.0)
+    x = np.where(np.stack([np.ones_like(can), can, can], axis=-1), x, 0.0)
     x[..., MD] = np.where(x.sum(axis=-1) > 0, x[..., MD], 1.0)
     x = x / x.sum(axis=-1, keepdims=True)
-    move = excess_tasks(x[..., UAV] > 0, max_uav_tasks(scenario), rng)
+    move = excess_tasks(x[..., UAV] > 0, max_uav_tasks(scenario), rng, uav, U)
     x[..., DC] += np.where(move, x[..., UAV], 0.0)
     x[..., UAV] = np.where(move, 0.0, x[..., UAV])
-    local = excess_tasks(offloaded_mask(x), max_offloaded_tasks(scenario), rng)
+    local = excess_tasks(offloaded_mask(x), max_offloaded_tasks(scenario), rng, uav, U)
     x = np.where(local[..., None], np.eye(3)[MD], x)
-    return normalize(scenario, clipped(scenario, decision, x))
+    return normalize(scenario, clipped(scenario, replace(decision, uav=uav), x))
 
 
 class DecodeMemo:
@@ -130,8 +137,9 @@ class DecodeMemo:
         return len(self._entries)
 
     @staticmethod
-    def key(problem: "Problem", site: np.ndarray, reals: np.ndarray) -> tuple:
+    def key(problem: "Problem", site: np.ndarray, reals: np.ndarray, uav: np.ndarray | None = None) -> tuple:
         arrays = (problem.link.can_offload, problem.channels, np.asarray(site), np.asarray(reals))
+        arrays += () if uav is None else (np.asarray(uav),)
         return (_frozen(problem.rng.bit_generator.state),) + tuple((a.shape, a.dtype.str, a.tobytes()) for a in arrays)
 
     def get(self, key):
@@ -184,32 +192,37 @@ class Problem:
     def n_reals(self) -> int:
         return n_real_genes(self.scenario)
 
-    def decisions(self, site: np.ndarray, reals: np.ndarray) -> Decision:
-        """Decode and repair a population: integer sites (P, n) or fractions (P, n, 3)."""
+    def decisions(self, site: np.ndarray, reals: np.ndarray, uav: np.ndarray | None = None) -> Decision:
+        """Decode and repair a population: the ``2U + 1`` sites ``k`` (P, n) of
+        ``model.fleet_sites``, or fractions (P, n, 3) served by the UAVs ``uav`` (P, n)
+        (None: UAV 0)."""
         if self.memo is None:
-            return self._decode(site, reals)
-        key = self.memo.key(self, site, reals)
+            return self._decode(site, reals, uav)
+        key = self.memo.key(self, site, reals, uav)
         hit = self.memo.get(key)
         if hit is not None:
             decision, state = hit
             self.rng.bit_generator.state = state
             return decision
-        decision = self._decode(site, reals)
+        decision = self._decode(site, reals, uav)
         self.memo.put(key, decision, self.rng.bit_generator.state)
         return decision
 
-    def _decode(self, site: np.ndarray, reals: np.ndarray) -> Decision:
+    def _decode(self, site: np.ndarray, reals: np.ndarray, uav: np.ndarray | None) -> Decision:
         P = len(reals)
-        raw = Decision(site=site, channels=np.broadcast_to(self.channels, (P, self.scenario.n_tasks)),
+        if np.ndim(site) == 2:
+            site, uav = fleet_sites(site)
+        raw = Decision(site=site, uav=uav, channels=np.broadcast_to(self.channels, (P, self.scenario.n_tasks)),
                        **continuous(self.scenario, reals))
         fix = repair_fractions if raw.partial else repair
         d = fix(self.scenario, self.link, raw, self.rng)
         if self.channel_rule is None:
             return d
-        return normalize(self.scenario, replace(d, channels=self.channel_rule(self.scenario, offloaded_mask(d.site))))
+        channels = self.channel_rule(self.scenario, offloaded_mask(d.site), d.uav)
+        return normalize(self.scenario, replace(d, channels=channels))
 
-    def fitness(self, site: np.ndarray, reals: np.ndarray) -> tuple[np.ndarray, Decision]:
+    def fitness(self, site: np.ndarray, reals: np.ndarray, uav: np.ndarray | None = None) -> tuple[np.ndarray, Decision]:
         """Objective ``S(q)`` of each repaired candidate (inf if the model finds it infeasible),
         and the repaired population; one ``scored_objective`` call for the whole population."""
-        d = self.decisions(site, reals)
+        d = self.decisions(site, reals, uav)
         return scored_objective(self.scenario, d, self.link), d

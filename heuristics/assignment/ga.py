@@ -1,7 +1,9 @@
 """GA: the paper's genetic-algorithm benchmark (from [Wei2019]; docs/model.md section 8).
 
 The paper gives no GA settings; these are ours (``GaSettings``). Genome: one integer gene
-per task (its site, MD | UAV | DC) and the real genes of ``heuristics.assignment.encoding`` (``p_md``,
+per task (its site, MD | UAV | DC; for a fleet one of the ``2U + 1`` sites of
+``formulations.core.model.fleet_sites``, docs/model.md section 11) and the real genes of
+``heuristics.assignment.encoding`` (``p_md``,
 ``f_md`` per MD, ``p_uav``, ``f_uav`` per task, in the unit cube). Channels are one random
 draw per solve, as in PSO (paper: "the other parameters are still randomly generated").
 
@@ -75,10 +77,10 @@ def blend_crossover(a: np.ndarray, b: np.ndarray, alpha: float, rng: np.random.G
 
 
 def mutate_sites(sites: np.ndarray, allowed: np.ndarray, rate: float, rng: np.random.Generator) -> np.ndarray:
-    """Redraw each site gene with probability ``rate``, uniformly among its ``allowed`` (n, 3) sites."""
+    """Redraw each site gene with probability ``rate``, uniformly among its ``allowed`` (n, 2U + 1) sites."""
     u = rng.random(sites.shape)
     cdf = np.cumsum(allowed / allowed.sum(axis=-1, keepdims=True), axis=-1)
-    redrawn = np.minimum((rng.random(sites.shape)[..., None] >= cdf).sum(axis=-1), 2)
+    redrawn = np.minimum((rng.random(sites.shape)[..., None] >= cdf).sum(axis=-1), allowed.shape[-1] - 1)
     return np.where(u < rate, redrawn, sites)
 
 

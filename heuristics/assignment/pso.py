@@ -4,10 +4,13 @@ Particle (paper: ``s_m = (x_ij, p_j, f_j)``; docs/model.md section 8): a positio
 unit cube holding one site coordinate per task, then ``p_md``, ``f_md`` (per MD) and the
 UAV VMs' ``p_uav``, ``f_uav`` (per task), each real mapped linearly onto its bounds
 (``heuristics.assignment.encoding``). Site decoding: task i runs at ``min(floor(3 X_i), 2)``
-(MD | UAV | DC for ``X_i`` in [0, 1/3) | [1/3, 2/3) | [2/3, 1]); in the ``partial``
-variant each task has 3 coordinates and its site fractions are ``X_i / sum(X_i)``
-(all-zero -> MD). Every decoded particle is repaired into both budgets before it is
-scored (``heuristics.assignment.encoding.Problem``); channels are one random draw per solve.
+(MD | UAV | DC for ``X_i`` in [0, 1/3) | [1/3, 2/3) | [2/3, 1]); for a fleet of U UAVs at
+the site ``k = min(floor((2U + 1) X_i), 2U)`` of ``formulations.core.model.fleet_sites``
+(docs/model.md section 11). In the ``partial`` variant each task has 3 coordinates and its
+site fractions are ``X_i / sum(X_i)`` (all-zero -> MD); a fleet adds one coordinate per
+task after them, its UAV ``min(floor(U X), U - 1)``. Every decoded particle is repaired
+into the budgets before it is scored (``heuristics.assignment.encoding.Problem``); channels
+are one random draw per solve.
 
 Update (Algorithm 1 lines 8-15, the standard inertia-weight PSO of [Zhang2015]):
 
@@ -31,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from formulations.core.model import DC, Scenario, links
+from formulations.core.model import Scenario, links
 from formulations.core.result import Callback, SolveResult, make_rng
 from heuristics.assignment import replay
 from heuristics.assignment.encoding import ChannelRule, Problem, random_channels
@@ -104,14 +107,26 @@ def leader(pbest_fit, best_fit) -> tuple[int, bool]:
     return m, bool(pbest_fit[m] < best_fit)
 
 
-def sites_from_positions(pos: np.ndarray, partial: bool) -> np.ndarray:
-    """Site coordinates -> integer sites ``min(floor(3 X), DC)`` (P, n), or fractions (P, n, 3)."""
+def sites_from_positions(pos: np.ndarray, partial: bool, n_uav: int = 1) -> np.ndarray:
+    """Site coordinates -> integer sites ``min(floor(3 X), DC)`` (P, n) (a fleet's ``2U + 1``
+    sites ``min(floor((2U + 1) X), 2U)``), or fractions (P, n, 3)."""
     if not partial:
-        return np.minimum(np.floor(3.0 * pos), DC).astype(np.int64)
+        return np.minimum(np.floor((2 * n_uav + 1) * pos), 2 * n_uav).astype(np.int64)
     x = pos.reshape(len(pos), -1, 3)
     total = x.sum(axis=-1, keepdims=True)
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.where(total > 0, x / total, np.eye(3)[0])
+
+
+def uav_coordinates(scenario: Scenario, partial: bool) -> int:
+    """The particle's UAV coordinates: one per task for a fleet's ``partial`` variant, else 0
+    (integer sites carry their UAV, one UAV needs none)."""
+    return scenario.n_tasks if partial and scenario.n_uav > 1 else 0
+
+
+def uavs_from_positions(pos: np.ndarray, n_uav: int) -> np.ndarray | None:
+    """UAV coordinates (P, n) -> UAVs ``min(floor(U X), U - 1)``; None when there are none."""
+    return np.minimum(np.floor(n_uav * pos), n_uav - 1).astype(np.int64) if pos.shape[-1] else None
 
 
 def solve(scenario: Scenario, *, at=None, settings: PsoSettings | None = None, rng=None, callback: Callback | None = None,
@@ -137,13 +152,15 @@ def run(scenario: Scenario, *, at, settings: PsoSettings, rng, callback: Callbac
     link = links(scenario, at)
     problem = Problem(scenario, link, random_channels(scenario, gen), gen, channel_rule, memo)
     n_site = scenario.n_tasks * (3 if settings.partial else 1)
-    P, D = settings.n_particles, n_site + problem.n_reals
+    n_pick = n_site + uav_coordinates(scenario, settings.partial)
+    P, D = settings.n_particles, n_pick + problem.n_reals
     cut = progress.too_slow(scenario, link, P)
     if cut is not None:
         return progress.result(method, scenario, link, cut, seed, {"channels": problem.channels.tolist()})
 
     def fitness(x):
-        fit, decisions = problem.fitness(sites_from_positions(x[:, :n_site], settings.partial), x[:, n_site:])
+        fit, decisions = problem.fitness(sites_from_positions(x[:, :n_site], settings.partial, scenario.n_uav),
+                                         x[:, n_pick:], uavs_from_positions(x[:, n_site:n_pick], scenario.n_uav))
         if on_scored is not None:
             on_scored(decisions, fit)
         return fit, decisions
