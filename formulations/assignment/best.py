@@ -9,8 +9,9 @@
    settings. Above it ``best`` skips the MILP and may end a little above ``exact``.
 4. Every candidate site vector is polished by ``nlp.polish_report`` (exact model) and
    re-evaluated; the best feasible one is kept.
-5. While the certified gap exceeds ``target_gap``: single-task site changes, tried in order
-   of their Lagrangian regret, each polished by the NLP; improvements are accepted.
+5. While the certified gap exceeds ``target_gap``: single-task site changes (for a fleet
+   also two tasks of one MD exchanging their UAVs), tried in order of their Lagrangian
+   regret, each polished by the NLP; improvements are accepted.
 
 ``lower_bound = max(relax bound, exact MILP bound)``; ``info`` carries the relaxation's bound
 and its multipliers (``relax_lam``, ``relax_mu``: valid prices for the weak-duality bound at
@@ -21,13 +22,14 @@ gap is at most ``optimality_gap``, ``feasible`` otherwise.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from itertools import combinations
 
 import numpy as np
 
 from formulations.assignment import nlp, percell
 from formulations.assignment.exact import ExactSettings, milp_cuts, polished_incumbent, relax_within, solve_milp
-from formulations.core.model import Decision, Scenario, links
+from formulations.core.model import MD, Decision, Scenario, fleet_site_index, fleet_sites, links
 from formulations.assignment.relax import RelaxSettings, relaxation
 from formulations.core.result import IterationRecord, SolveResult, Stopwatch, certified, make_rng
 from formulations.core.feasibility import allowed_sites, repair
@@ -52,8 +54,7 @@ def as_partial(decision: Decision) -> Decision:
     The partial optimum equals the integer one (docs/formulations.md, section 7), so an
     optimal integer decision is an optimal partial one.
     """
-    return Decision(site=decision.fractions, channels=decision.channels, p_md=decision.p_md,
-                    f_md=decision.f_md, p_uav=decision.p_uav, f_uav=decision.f_uav)
+    return replace(decision, site=decision.fractions)
 
 
 def solve(scenario: Scenario, *, at=None, settings: BestSettings | None = None, rng=None, callback=None) -> SolveResult:
@@ -69,8 +70,8 @@ def solve(scenario: Scenario, *, at=None, settings: BestSettings | None = None, 
     history = []
     best = {"objective": np.inf, "decision": None, "evaluations": 0}
 
-    def consider(site, start=None, report=None):
-        rep = report or nlp.polish_report(scenario, site, link, start, rng=gen, extra_starts=0, deadline=deadline)
+    def consider(site, start=None, report=None, uav=None):
+        rep = report or nlp.polish_report(scenario, site, link, start, rng=gen, extra_starts=0, deadline=deadline, uav=uav)
         best["evaluations"] += 1
         if rep.feasible and rep.objective < best["objective"]:
             best.update(objective=rep.objective, decision=rep.decision)
@@ -80,8 +81,9 @@ def solve(scenario: Scenario, *, at=None, settings: BestSettings | None = None, 
                                      n_evaluations=best["evaluations"], elapsed_s=clock.elapsed()))
         return rep.feasible and rep.objective <= best["objective"]
 
-    rounded = repair(scenario, link, Decision.stack(nlp.start_points(scenario, rel.bound.site, link, gen, 0)[:1]), gen).site[0]
-    consider(rounded)
+    site, uav = fleet_sites(rel.bound.site)
+    rounded = repair(scenario, link, Decision.stack(nlp.start_points(scenario, site, link, gen, 0, uav)[:1]), gen)
+    consider(rounded.site[0], uav=rounded.uav[0])
     timed_out = False
     if scenario.n_tasks <= settings.exact_max_tasks:
         remaining = None if settings.time_limit is None else max(settings.time_limit - clock.elapsed(), 1e-3)
@@ -121,30 +123,61 @@ def relative_gap(objective: float, lower_bound: float) -> float:
 
 
 def _local_search(scenario, link, rel, settings, gap, incumbent, consider, clock) -> None:
-    """Single-task site moves in order of Lagrangian regret, while the gap is too wide."""
+    """Moves in order of Lagrangian regret, while the gap is too wide: a single task to
+    another of its ``2U + 1`` sites (``fleet_sites``), or, for a fleet, two offloaded tasks of
+    one MD that swap their UAVs (``_uav_swaps``: the MD's one power is shared between two
+    UAVs, which the per-task prices cannot see)."""
     pt = rel.per_task
     off, _ = percell.offload_price(pt, rel.bound.lam)
-    uav, _ = percell.uav_compute_min(scenario, rel.bound.mu)
-    priced = np.stack([pt.md, off + uav, off + pt.dc], axis=-1)
+    priced = percell.site_options(pt, off, percell.pair_compute_min(scenario, pt, rel.bound.mu))
     priced = np.where(allowed_sites(scenario, link), priced, np.inf)
     moves = 0
     while gap() > settings.target_gap and moves < settings.max_moves:
         if settings.time_limit is not None and clock.elapsed() > settings.time_limit:
             return
-        site = incumbent().site
+        site = fleet_site_index(incumbent().site, incumbent().uav)
         regret = priced - priced[np.arange(len(site)), site][:, None]
         regret[np.arange(len(site)), site] = np.inf
-        order = np.argsort(regret, axis=None)
+        swaps, swap_regret = _uav_swaps(scenario, incumbent(), priced, site)
+        order = np.argsort(np.concatenate([regret.reshape(-1), swap_regret]))
         improved = False
         for flat in order[: settings.max_moves - moves]:
-            i, k = np.unravel_index(flat, regret.shape)
-            if not np.isfinite(regret[i, k]):
-                break
-            moves += 1
             trial = site.copy()
-            trial[i] = k
-            if consider(trial, incumbent()) and not np.array_equal(incumbent().site, site):
+            if flat < regret.size:
+                i, k = np.unravel_index(flat, regret.shape)
+                if not np.isfinite(regret[i, k]):
+                    break
+                trial[i] = k
+            else:
+                if not np.isfinite(swap_regret[flat - regret.size]):
+                    break
+                i, k = swaps[flat - regret.size]
+                trial[[i, k]] = _swapped(incumbent(), i, k)
+            moves += 1
+            trial_site, trial_uav = fleet_sites(trial)
+            if consider(trial_site, incumbent(), uav=trial_uav) and not np.array_equal(
+                    fleet_site_index(incumbent().site, incumbent().uav), site):
                 improved = True
                 break
         if not improved:
             return
+
+
+def _uav_swaps(scenario, decision, priced, site) -> tuple[np.ndarray, np.ndarray]:
+    """Every pair (i, k) of offloaded tasks of one MD served by different UAVs (none for
+    one UAV), and the Lagrangian regret of exchanging their UAVs (sites kept)."""
+    offloaded = np.flatnonzero(decision.site != MD)
+    pairs = [(i, k) for j in np.unique(scenario.task_md[offloaded])
+             for i, k in combinations(offloaded[scenario.task_md[offloaded] == j], 2) if decision.uav[i] != decision.uav[k]]
+    pairs = np.array(pairs, dtype=np.int64).reshape(-1, 2)
+    if not len(pairs):
+        return pairs, np.zeros(0)
+    i, k = pairs.T
+    moved = fleet_site_index(decision.site[pairs], decision.uav[pairs][:, ::-1])
+    regret = (priced[i, moved[:, 0]] - priced[i, site[i]]) + (priced[k, moved[:, 1]] - priced[k, site[k]])
+    return pairs, regret
+
+
+def _swapped(decision, i, k) -> np.ndarray:
+    """The ``2U + 1`` sites of tasks i and k with their UAVs exchanged."""
+    return fleet_site_index(decision.site[[i, k]], decision.uav[[k, i]])

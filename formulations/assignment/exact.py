@@ -30,7 +30,7 @@ import numpy as np
 from scipy.optimize import Bounds, LinearConstraint, milp
 
 from formulations.assignment import nlp, percell, program
-from formulations.core.model import Decision, Scenario, links
+from formulations.core.model import Decision, Scenario, fleet_sites, links
 from formulations.assignment.relax import RelaxSettings, relaxation
 from formulations.core.log import get_logger, solver_output
 from formulations.core.result import IterationRecord, SolveResult, Stopwatch, certified
@@ -56,8 +56,9 @@ class ExactSettings:
 
 @dataclass(frozen=True, kw_only=True, eq=False)
 class MilpSolution:
-    """HiGHS's answer: ``status`` optimal/time_limit/error, sites (None without incumbent),
-    proven ``bound`` (margin applied; None without one), channels/f_uav of the incumbent."""
+    """HiGHS's answer: ``status`` optimal/time_limit/error, sites and UAVs (None without
+    incumbent), proven ``bound`` (margin applied; None without one), channels/f_uav of the
+    incumbent."""
 
     status: str
     site: np.ndarray | None
@@ -66,6 +67,7 @@ class MilpSolution:
     channels: np.ndarray | None
     f_uav: np.ndarray | None
     message: str
+    uav: np.ndarray | None = None
 
 
 def solve_milp(scenario: Scenario, pt: percell.PerTask, cu: percell.Cuts, *, time_limit=None, mip_rel_gap=1e-7) -> MilpSolution:
@@ -73,7 +75,7 @@ def solve_milp(scenario: Scenario, pt: percell.PerTask, cu: percell.Cuts, *, tim
     n = scenario.n_tasks
     if n == 0:
         return MilpSolution(status="optimal", site=np.zeros(0, dtype=np.int64), bound=0.0, milp_objective=0.0,
-                            channels=np.zeros(0), f_uav=np.zeros(0), message="empty batch")
+                            channels=np.zeros(0), f_uav=np.zeros(0), message="empty batch", uav=np.zeros(0, np.int64))
     lp = program.build(scenario, pt, cu, uav_tangents=True)
     integrality = np.zeros(len(lp.cost))
     integrality[np.concatenate([lp.col(program.XM), lp.col(program.XU), lp.col(program.XD)])] = 1
@@ -88,17 +90,32 @@ def solve_milp(scenario: Scenario, pt: percell.PerTask, cu: percell.Cuts, *, tim
     bound = None if bound is None or not np.isfinite(bound) else float(bound) - MILP_MARGIN * abs(float(bound))
     if res.x is None:
         return MilpSolution(status=status, site=None, bound=bound, milp_objective=None, channels=None, f_uav=None, message=str(res.message))
-    xs = res.x.reshape(n, program.NV)
-    site = np.argmax(xs[:, :3], axis=1)
+    site, uav, channels, f_uav = incumbent_of(scenario, pt, lp, res.x)
     return MilpSolution(status=status, site=site, bound=bound, milp_objective=float(res.fun),
-                        channels=xs[:, program.CC], f_uav=xs[:, program.FF] * 1e9, message=str(res.message))
+                        channels=channels, f_uav=f_uav * 1e9, message=str(res.message), uav=uav)
+
+
+def incumbent_of(scenario: Scenario, pt: percell.PerTask, lp: program.LinearProgram, z: np.ndarray):
+    """Sites, UAVs, channels and UAV frequencies (GHz) per task of the MILP point ``z``: each
+    task at its largest entry among its blocks' ``x_MD``, ``x_UAV``, ``x_DC`` (the ``2U + 1``
+    sites of ``model.fleet_sites``), with the channels and frequency of the chosen UAV's block."""
+    n, U = scenario.n_tasks, pt.n_uav
+    xs = z.reshape(lp.n, program.NV)
+    task, uav = pt.task[lp.pairs], pt.uav[lp.pairs]
+    x = np.zeros((n, 2 * U + 1))
+    np.add.at(x, (task, 0), xs[:, program.XM])
+    x[task, 1 + 2 * uav], x[task, 2 + 2 * uav] = xs[:, program.XU], xs[:, program.XD]
+    site, chosen = fleet_sites(np.argmax(x, axis=1))
+    per_uav = np.zeros((2, n, U))
+    per_uav[0, task, uav], per_uav[1, task, uav] = xs[:, program.CC], xs[:, program.FF]
+    return site, chosen, per_uav[0, np.arange(n), chosen], per_uav[1, np.arange(n), chosen]
 
 
 def milp_cuts(rel, n_lines: int = ExactSettings.n_milp_cuts) -> percell.Cuts:
-    """The relaxation's cuts with, per task, the ``n_lines`` staircase lines nearest to its
-    channel price ``lam`` (``percell.near_price``): where the budgeted channels sit. Any
-    subset of valid lines keeps the MILP a relaxation, so its dual bound stays valid."""
-    return percell.near_price(rel.cuts, rel.bound.lam, n_lines)
+    """The relaxation's cuts with, per pair, the ``n_lines`` staircase lines nearest to its
+    UAV's channel price ``lam`` (``percell.near_price``): where the budgeted channels sit.
+    Any subset of valid lines keeps the MILP a relaxation, so its dual bound stays valid."""
+    return percell.near_price(rel.cuts, rel.per_task.pair_prices(rel.bound.lam), n_lines)
 
 
 def incumbent_start(scenario: Scenario, sol: MilpSolution) -> Decision:
@@ -106,15 +123,16 @@ def incumbent_start(scenario: Scenario, sol: MilpSolution) -> Decision:
     p = scenario.params
     n, K = scenario.n_tasks, scenario.K
     _, f_md = percell._compute_min(1.0, p.kappa_md, p.eps, p.f_md_min, p.f_md_max)
-    return Decision(site=sol.site, channels=np.clip(sol.channels, p.C_min, p.C_max), p_md=np.full(K, p.p_md_max),
-                    f_md=np.full(K, float(f_md)), p_uav=np.full(n, p.p_uav_max),
+    return Decision(site=sol.site, uav=sol.uav, channels=np.clip(sol.channels, p.C_min, p.C_max),
+                    p_md=np.full(K, p.p_md_max), f_md=np.full(K, float(f_md)), p_uav=np.full(n, p.p_uav_max),
                     f_uav=np.clip(sol.f_uav, p.f_uav_min, p.f_uav_max))
 
 
 def polished_incumbent(scenario: Scenario, sol: MilpSolution, link, deadline: float | None = None) -> nlp.Polished:
     """The MILP incumbent's sites polished by the NLP from ``incumbent_start`` and the NLP's
     own starts, seeded with 0 (deterministic; ``best`` takes the same candidate)."""
-    return nlp.polish_report(scenario, sol.site, link, incumbent_start(scenario, sol), rng=0, deadline=deadline)
+    return nlp.polish_report(scenario, sol.site, link, incumbent_start(scenario, sol), rng=0, deadline=deadline,
+                             uav=sol.uav)
 
 
 def relax_within(settings, time_limit: float | None):

@@ -1,10 +1,11 @@
 """``nlp``: every continuous variable of the exact model for FIXED sites, by CasADi + IPOPT.
 
-For a site vector x (integer, docs/model.md section 5) the problem left is
+For a site vector x (integer, docs/model.md section 5; for a fleet with each task's UAV
+fixed too, section 11) the problem left is
 
     min  sum_ij D_ij + eps E_ij   at the fixed sites (the rows of ``formulations.core.costs``,
                                   built as CasADi expressions by ``task_costs``)
-    s.t. the bounds of docs/model.md section 4, sum C <= N_c, sum f^U <= F_U,
+    s.t. the bounds of docs/model.md section 4, sum C <= N_c, sum f^U <= F_U (per UAV),
 
 with ``p_j``, ``f_j`` shared by the tasks of MD j (the exact model, not the relaxation). It is
 not convex in general (the shared power), so IPOPT runs from several starting points; each
@@ -24,7 +25,7 @@ import numpy as np
 from formulations.assignment import fits, percell
 from formulations.core import costs
 from formulations.core.costs import shannon_rate
-from formulations.core.model import DC, MD, UAV, Decision, Links, Scenario, evaluate, links
+from formulations.core.model import DC, MD, UAV, Decision, Links, Scenario, evaluate, fleet_sites, links, task_gain
 from formulations.core.result import IterationRecord, SolveResult, Stopwatch, certified, make_rng
 from formulations.core.feasibility import normalize, repair
 from formulations.core.log import get_logger, solver_output
@@ -45,12 +46,14 @@ _P, _F = 0.1, 1e9
 @dataclass(frozen=True, kw_only=True)
 class NlpSettings:
     """``site``: the fixed sites (None: each task's cheapest site under the relaxation's
-    per-task costs, repaired into the budgets). ``extra_starts``: random starting points
+    per-task costs, repaired into the budgets); ``uav``: a fleet's fixed UAV per task (None:
+    UAV 0, or the cheapest with the default sites). ``extra_starts``: random starting points
     added to the deterministic ones. ``max_iterations``: IPOPT's iteration budget per start
     (its ``max_iter``). ``time_limit``: seconds for the whole call (IPOPT's
     ``max_wall_time``; starts left when it ends are skipped; status ``time_limit``)."""
 
     site: tuple | None = None
+    uav: tuple | None = None
     extra_starts: int = 1
     max_iterations: int = MAX_ITERATIONS
     time_limit: float | None = None
@@ -70,10 +73,13 @@ class Polished:
 
 
 class _Layout:
-    """Index bookkeeping of the NLP vector z = [C_O, pU_O, p_J, f_L, fU_U] (scaled)."""
+    """Index bookkeeping of the NLP vector z = [C_O, pU_O, p_J, f_L, fU_U] (scaled), and
+    each UAV's offloaded tasks (positions in O) and UAV tasks (positions in U)."""
 
-    def __init__(self, scenario: Scenario, site: np.ndarray):
+    def __init__(self, scenario: Scenario, site: np.ndarray, uav: np.ndarray | None = None):
         j = scenario.task_md
+        uav = np.zeros(len(site), np.int64) if uav is None else uav
+        self.uav = uav
         self.O = np.flatnonzero(site != MD)
         self.U = np.flatnonzero(site == UAV)
         self.L = np.flatnonzero(site == MD)
@@ -83,6 +89,8 @@ class _Layout:
         sizes = [len(self.O), len(self.O), len(self.J_up), len(self.J_loc), len(self.U)]
         self.offsets = np.concatenate([[0], np.cumsum(sizes)])
         self.size = int(self.offsets[-1])
+        self.O_of = [np.flatnonzero(uav[self.O] == u) for u in range(scenario.n_uav)]
+        self.U_of = [np.flatnonzero(uav[self.U] == u) for u in range(scenario.n_uav)]
 
     def block(self, k):
         return slice(int(self.offsets[k]), int(self.offsets[k + 1]))
@@ -119,7 +127,7 @@ def task_costs(scenario: Scenario, site: np.ndarray, link: Links, lay: _Layout, 
         at = np.searchsorted(lay.O, rows)
         ch, p_uav = pick(C, at), pick(pU, at) * _P
         p_md = pick(pJ, np.searchsorted(lay.J_up, j[rows])) * _P
-        g = link.gain[j[rows]]
+        g = task_gain(link, lay.uav[rows], j[rows])
         air = costs.radio(s[rows], o[rows], shannon_rate(ch, p_md, g, p, _CasadiNamespace),
                           shannon_rate(ch, p_uav, g, p, _CasadiNamespace), p_md, p_uav)
         if rows is lay.U:
@@ -131,14 +139,16 @@ def task_costs(scenario: Scenario, site: np.ndarray, link: Links, lay: _Layout, 
 
 
 def _build(scenario: Scenario, site: np.ndarray, link: Links, max_wall_time: float | None = None,
-           max_iterations: int = MAX_ITERATIONS):
-    """The CasADi NLP solver for fixed sites, layout, bounds, budgets and objective function."""
+           max_iterations: int = MAX_ITERATIONS, uav: np.ndarray | None = None):
+    """The CasADi NLP solver for fixed sites (and UAVs), layout, bounds, each UAV's budgets
+    (channels of UAV 0 .. U - 1, then CPU) and objective function."""
     p = scenario.params
-    lay = _Layout(scenario, site)
+    lay = _Layout(scenario, site, uav)
     z = ca.SX.sym("z", lay.size)
     obj = ca.sum1(task_costs(scenario, site, link, lay, z))
     C, fU = z[lay.block(0)], z[lay.block(4)]
-    constraints = ca.vertcat(ca.sum1(C) if len(lay.O) else 0, ca.sum1(fU) if len(lay.U) else 0)
+    constraints = ca.vertcat(*(_sum(C, lay.O_of[u]) for u in range(scenario.n_uav)),
+                             *(_sum(fU, lay.U_of[u]) for u in range(scenario.n_uav)))
     scaled = [(p.C_min, p.C_max), (p.p_uav_min / _P, p.p_uav_max / _P), (p.p_md_min / _P, p.p_md_max / _P),
               (p.f_md_min / _F, p.f_md_max / _F), (p.f_uav_min / _F, p.f_uav_max / _F)]  # block by block
     sizes = np.diff(lay.offsets)
@@ -149,7 +159,15 @@ def _build(scenario: Scenario, site: np.ndarray, link: Links, max_wall_time: flo
     if solver_output(log):
         options = {**options, "ipopt.print_level": 5, "print_time": True}
     solver = ca.nlpsol("polish", "ipopt", {"x": z, "f": obj, "g": constraints}, options)
-    return solver, lay, lbx, ubx, np.array([p.N_c, p.F_U / _F]), ca.Function("S", [z], [obj])
+    budgets = np.repeat([p.N_c, p.F_U / _F], scenario.n_uav)
+    return solver, lay, lbx, ubx, budgets, ca.Function("S", [z], [obj])
+
+
+def _sum(v, members: np.ndarray):
+    """``sum v[members]`` (0 without members; all of ``v``: ``ca.sum1(v)`` itself)."""
+    if not len(members):
+        return 0
+    return ca.sum1(v) if len(members) == v.numel() else ca.sum1(v[[int(k) for k in members]])
 
 
 def _to_z(lay: _Layout, d: Decision) -> np.ndarray:
@@ -160,6 +178,7 @@ def _to_z(lay: _Layout, d: Decision) -> np.ndarray:
 def _from_z(scenario: Scenario, site: np.ndarray, lay: _Layout, z: np.ndarray) -> Decision:
     n, K = scenario.n_tasks, scenario.K
     out = {k: np.zeros(n) for k in ("channels", "p_uav", "f_uav")}
+    out["uav"] = lay.uav
     out.update(p_md=np.zeros(K), f_md=np.zeros(K))
     out["channels"][lay.O] = z[lay.block(0)]
     out["p_uav"][lay.O] = z[lay.block(1)] * _P
@@ -169,31 +188,37 @@ def _from_z(scenario: Scenario, site: np.ndarray, lay: _Layout, z: np.ndarray) -
     return Decision(site=site, **out)
 
 
-def start_points(scenario: Scenario, site: np.ndarray, link: Links, rng: np.random.Generator, extra: int = 1) -> list[Decision]:
-    """Deterministic starts (maximal powers, channels split in proportion to sqrt(s + o) and
-    equally, per-task optimal frequencies scaled into the budget) plus ``extra`` random ones."""
+def start_points(scenario: Scenario, site: np.ndarray, link: Links, rng: np.random.Generator, extra: int = 1,
+                 uav: np.ndarray | None = None) -> list[Decision]:
+    """Deterministic starts (maximal powers, each UAV's channels split among its tasks in
+    proportion to sqrt(s + o) and equally, per-task optimal frequencies scaled into the
+    budgets) plus ``extra`` random ones; ``uav``: each task's UAV (None: UAV 0)."""
     p = scenario.params
     n, K = scenario.n_tasks, scenario.K
+    uav = np.zeros(n, np.int64) if uav is None else np.asarray(uav, dtype=np.int64)
     off = site != MD
     _, f_md = percell._compute_min(1.0, p.kappa_md, p.eps, p.f_md_min, p.f_md_max)
     _, f_uav = percell.uav_compute_min(scenario)
-    base = dict(p_md=np.full(K, p.p_md_max), f_md=np.full(K, float(f_md)), p_uav=np.full(n, p.p_uav_max), f_uav=f_uav)
+    base = dict(p_md=np.full(K, p.p_md_max), f_md=np.full(K, float(f_md)), p_uav=np.full(n, p.p_uav_max), f_uav=f_uav,
+                uav=uav)
     weight = np.sqrt(scenario.s + scenario.o)
     starts = []
     for w in (weight, np.ones(n)):
-        share = p.N_c * w / max(np.sum(w[off]), 1e-300)
+        totals = np.array([np.sum(w[off & (uav == u)]) for u in range(scenario.n_uav)])
+        share = p.N_c * w / np.maximum(totals[np.clip(uav, 0, scenario.n_uav - 1)], 1e-300)
         starts.append(Decision(site=site, channels=np.clip(share, p.C_min, p.C_max), **base))
     for _ in range(extra):
         starts.append(Decision(
-            site=site, channels=rng.uniform(p.C_min, p.C_max, n), p_md=rng.uniform(p.p_md_min, p.p_md_max, K),
+            site=site, uav=uav, channels=rng.uniform(p.C_min, p.C_max, n), p_md=rng.uniform(p.p_md_min, p.p_md_max, K),
             f_md=rng.uniform(p.f_md_min, p.f_md_max, K), p_uav=rng.uniform(p.p_uav_min, p.p_uav_max, n),
             f_uav=rng.uniform(p.f_uav_min, p.f_uav_max, n)))
     return [normalize(scenario, d) for d in starts]
 
 
 def polish_report(scenario: Scenario, site, link: Links, start: Decision | None = None, *, rng=None, extra_starts: int = 1,
-                  deadline: float | None = None, max_iterations: int = MAX_ITERATIONS) -> Polished:
-    """Optimize the continuous variables for fixed ``site`` from several starts (see module doc).
+                  deadline: float | None = None, max_iterations: int = MAX_ITERATIONS, uav=None) -> Polished:
+    """Optimize the continuous variables for fixed ``site`` (and a fleet's ``uav``; None:
+    the ``start``'s, else UAV 0) from several starts (see module doc).
 
     Every IPOPT result is clipped into the bounds, scaled into the budgets (a change of the
     order of IPOPT's constraint tolerance) and re-evaluated by the model; the best feasible
@@ -203,14 +228,18 @@ def polish_report(scenario: Scenario, site, link: Links, start: Decision | None 
     """
     gen, _ = make_rng(rng)
     site = np.asarray(site, dtype=np.int64)
-    starts = start_points(scenario, site, link, gen, extra_starts)
+    if uav is None:
+        uav = np.zeros(len(site), np.int64) if start is None else start.uav
+    uav = np.asarray(uav, dtype=np.int64)
+    starts = start_points(scenario, site, link, gen, extra_starts, uav)
     if start is not None:
-        starts.insert(0, normalize(scenario, Decision(site=site, channels=start.channels, p_md=start.p_md,
+        starts.insert(0, normalize(scenario, Decision(site=site, uav=uav, channels=start.channels, p_md=start.p_md,
                                                       f_md=start.f_md, p_uav=start.p_uav, f_uav=start.f_uav)))
     candidates = list(starts)
     success, status = [], []
     wall = None if deadline is None else deadline - time.perf_counter()
-    solver, lay, lbx, ubx, ubg, _ = _build(scenario, site, link, wall, max_iterations) if scenario.n_tasks else (None,) * 6
+    solver, lay, lbx, ubx, ubg, _ = (_build(scenario, site, link, wall, max_iterations, uav) if scenario.n_tasks
+                                     else (None,) * 6)
     timed_out = False
     if solver is not None and lay.size:
         for d in starts:
@@ -235,27 +264,36 @@ def polish_report(scenario: Scenario, site, link: Links, start: Decision | None 
                     objectives=tuple(float(v) for v in ev.objective[len(starts):]), timed_out=timed_out)
 
 
-def polish(scenario: Scenario, site, link: Links, start: Decision | None = None) -> Decision:
+def polish(scenario: Scenario, site, link: Links, start: Decision | None = None, uav=None) -> Decision:
     """The best continuous variables for fixed ``site`` (``polish_report(...).decision``)."""
-    return polish_report(scenario, site, link, start, rng=0).decision
+    return polish_report(scenario, site, link, start, rng=0, uav=uav).decision
 
 
-def default_sites(scenario: Scenario, link: Links) -> np.ndarray:
-    """Each task's cheapest site under its per-task optimal costs (budgets ignored), then
-    repaired into the UAV/offload caps (``formulations.core.feasibility.repair``, fixed seed)."""
+def default_sites(scenario: Scenario, link: Links) -> tuple[np.ndarray, np.ndarray]:
+    """Each task's cheapest site and UAV under its per-pair optimal costs (budgets ignored),
+    then repaired into each UAV's caps (``formulations.core.feasibility.repair``, fixed seed)."""
     pt = percell.per_task(scenario, link, n_levels=50)
-    uav, _ = percell.uav_compute_min(scenario)
-    off = pt.offload_ub[:, -1]
-    site = np.argmin(np.stack([pt.md, off + uav, off + pt.dc], axis=-1), axis=-1)
+    options = percell.site_options(pt, pt.offload_ub[:, -1], percell.pair_compute_min(scenario, pt, 0.0))
+    site, uav = fleet_sites(np.argmin(options, axis=-1))
     gen, _ = make_rng(0)
-    d = Decision.stack(start_points(scenario, site, link, gen, 0)[:1])  # no random starts: gen untouched
-    return repair(scenario, link, d, gen).site[0]
+    d = Decision.stack(start_points(scenario, site, link, gen, 0, uav)[:1])  # no random starts: gen untouched
+    repaired = repair(scenario, link, d, gen)
+    return repaired.site[0], repaired.uav[0]
+
+
+def fixed_sites(scenario: Scenario, link: Links, settings: NlpSettings) -> tuple[np.ndarray, np.ndarray]:
+    """The sites and UAVs the NLP polishes: the settings' (UAV 0 without ``uav``), else
+    ``default_sites``."""
+    if settings.site is None:
+        return default_sites(scenario, link)
+    site = np.asarray(settings.site, dtype=np.int64)
+    return site, np.zeros(len(site), np.int64) if settings.uav is None else np.asarray(settings.uav, dtype=np.int64)
 
 
 def _setup(scenario: Scenario, link: Links, settings: NlpSettings) -> None:
     """The set-up before IPOPT's first iteration (what ``fits`` times on a sample)."""
-    site = default_sites(scenario, link) if settings.site is None else np.asarray(settings.site, dtype=np.int64)[:scenario.n_tasks]
-    _build(scenario, site, link, None, settings.max_iterations)
+    site, uav = fixed_sites(scenario, link, settings)
+    _build(scenario, site[:scenario.n_tasks], link, None, settings.max_iterations, uav[:scenario.n_tasks])
 
 
 def solve(scenario: Scenario, *, at=None, settings: NlpSettings | None = None, rng=None, callback=None) -> SolveResult:
@@ -267,10 +305,10 @@ def solve(scenario: Scenario, *, at=None, settings: NlpSettings | None = None, r
     link = links(scenario, at)
     fits.refuse_unless_fits("nlp", scenario, settings.time_limit, clock.elapsed(), lambda sub: _setup(sub, link, settings),
                             "the default sites' per-task staircases and the CasADi problem")
-    site = default_sites(scenario, link) if settings.site is None else np.asarray(settings.site, dtype=np.int64)
+    site, uav = fixed_sites(scenario, link, settings)
     deadline = None if settings.time_limit is None else time.perf_counter() + settings.time_limit - clock.elapsed()
     rep = polish_report(scenario, site, link, rng=gen, extra_starts=settings.extra_starts, deadline=deadline,
-                        max_iterations=settings.max_iterations)
+                        max_iterations=settings.max_iterations, uav=uav)
     objective, feasible = certified(scenario, rep.decision, link)
     if callback is not None:
         callback(IterationRecord(iteration=1, best_objective=objective, n_evaluations=len(rep.objectives), elapsed_s=clock.elapsed()))

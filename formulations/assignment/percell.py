@@ -17,6 +17,11 @@ gives the channel-level staircase: on ``[l_k, l_{k+1}]``, ``T(C) >= T(l_{k+1})``
 Every piece and its derivative come from the cost table ``formulations.core.costs``
 (rates through ``formulations.core.model.rate``); tests check every piece against
 ``formulations.core.model.site_costs``.
+
+A fleet (docs/model.md section 11; docs/formulations.md section 9): the radio pieces
+depend on the serving UAV's gain, so they are taken per (task, UAV) *pair* ``p = u n + i``
+(UAV-major; one UAV: ``p = i``), the MD, UAV-compute and DC pieces per task; the budget
+prices ``lam``, ``mu`` are one per UAV (a float each for one UAV, U of them for a fleet).
 """
 
 from __future__ import annotations
@@ -62,11 +67,14 @@ def golden_bracket(fun, lo, hi, iters: int = GOLDEN_ITERS):
 
 @dataclass(frozen=True, kw_only=True, eq=False)
 class PerTask:
-    """The per-task pieces at one UAV position, on the channel levels ``levels`` (m+1,).
+    """The per-task pieces at one UAV position (or a fleet's), on the channel levels
+    ``levels`` (m+1,).
 
-    ``md`` (n,) lower bound of ``min h_M``, ``f_md`` its minimiser; ``offload`` (n, m+1) lower
-    bound of ``T(l)`` (inf where the MD cannot offload), ``offload_ub`` the value at the found
-    powers, ``p_up``/``p_down`` those powers; ``dc`` (n,) the DC constant; ``can`` (n,) bool.
+    ``md`` (n,) lower bound of ``min h_M``, ``f_md`` its minimiser; ``dc`` (n,) the DC
+    constant; ``c``, ``s``, ``o`` (n,) the tasks. Per pair (task ``task[p]`` served by UAV
+    ``uav[p]``; one UAV: the tasks themselves): ``offload`` (pairs, m+1) lower bound of
+    ``T(l)`` (inf where the MD cannot offload to that UAV), ``offload_ub`` the value at the
+    found powers, ``p_up``/``p_down`` those powers, ``can`` bool, ``gain``; ``n_uav`` the UAVs.
     """
 
     eps: float
@@ -83,6 +91,13 @@ class PerTask:
     s: np.ndarray
     o: np.ndarray
     gain: np.ndarray
+    task: np.ndarray
+    uav: np.ndarray
+    n_uav: int = 1
+
+    def pair_prices(self, price) -> np.ndarray:
+        """A price per UAV (a float for one UAV, U of them) as one per pair (pairs,)."""
+        return np.broadcast_to(np.asarray(price, dtype=float), (self.n_uav,))[self.uav]
 
 
 def channel_levels(C_min: float, C_max: float, n_levels: int) -> np.ndarray:
@@ -286,15 +301,19 @@ def uav_compute_cost(scenario: Scenario, f):
 
 
 def per_task(scenario: Scenario, link: Links, n_levels: int = 600) -> PerTask:
-    """Every per-task piece at the position of ``link`` (see the module doc)."""
+    """Every per-task piece at the position of ``link``, the radio pieces per (task, UAV)
+    pair for a fleet's links (see the module doc)."""
     p = scenario.params
     eps = p.eps
     lv = channel_levels(p.C_min, p.C_max, n_levels)
     j = scenario.task_md
-    g = link.gain[j][:, None]
-    s, o = scenario.s[:, None], scenario.o[:, None]
-    can = link.can_offload[j]
-    shape = (scenario.n_tasks, len(lv))
+    U, n = link.n_uav, scenario.n_tasks
+    task, uav = np.tile(np.arange(n), U), np.repeat(np.arange(U), n)
+    gain = link.uav_gain()[uav, j[task]]
+    g = gain[:, None]
+    s, o = scenario.s[task][:, None], scenario.o[task][:, None]
+    can = link.uav_can()[uav, j[task]]
+    shape = (len(task), len(lv))
     up_lb, up_val, p_up, dn_lb, dn_val, p_dn = (np.full(shape, np.inf) for _ in range(6))
     if np.any(can):
         up_lb[can], up_val[can], p_up[can] = _radio_min(s[can], g[can], lv[None, :], p.p_md_min, p.p_md_max, eps, p)
@@ -304,30 +323,33 @@ def per_task(scenario: Scenario, link: Links, n_levels: int = 600) -> PerTask:
     return PerTask(
         eps=eps, levels=lv, md=md_lb, f_md=f_md,
         offload=up_lb + dn_lb, offload_ub=up_val + dn_val,
-        p_up=p_up, p_down=p_dn, dc=dc, can=can, c=scenario.c, s=scenario.s, o=scenario.o, gain=link.gain[j],
+        p_up=p_up, p_down=p_dn, dc=dc, can=can, c=scenario.c, s=scenario.s, o=scenario.o, gain=gain, task=task, uav=uav,
+        n_uav=U,
     )
 
 
 def offload_at(scenario: Scenario, pt: PerTask, rows: np.ndarray, C: np.ndarray):
-    """Lower bound and value of ``T(C) = min_p U + min_p W`` for tasks ``rows`` at channels ``C``."""
+    """Lower bound and value of ``T(C) = min_p U + min_p W`` for the pairs (tasks) ``rows`` at channels ``C``."""
     p = scenario.params
-    g, s, o = pt.gain[rows], pt.s[rows], pt.o[rows]
+    g, s, o = pt.gain[rows], pt.s[pt.task[rows]], pt.o[pt.task[rows]]
     up_lb, up_val, _ = _radio_min(s, g, C, p.p_md_min, p.p_md_max, p.eps, p)
     dn_lb, dn_val, _ = _radio_min(o, g, C, p.p_uav_min, p.p_uav_max, p.eps, p)
     return up_lb + dn_lb, up_val + dn_val
 
 
 def offload_price(pt: PerTask, lam):
-    """``min_k T_lb(l_{k+1}) + lam l_k`` per task (n,) and its level index k (the staircase)."""
-    vals = pt.offload[:, 1:] + np.asarray(lam, dtype=float)[..., None, None] * pt.levels[:-1]
+    """``min_k T_lb(l_{k+1}) + lam l_k`` per pair (pairs,) at each UAV's price ``lam`` and
+    its level index k (the staircase)."""
+    vals = pt.offload[:, 1:] + pt.pair_prices(lam)[:, None] * pt.levels[:-1]
     k = np.argmin(vals, axis=-1)
     return np.take_along_axis(vals, k[..., None], axis=-1)[..., 0], k
 
 
-def refined_offload_price(scenario: Scenario, pt: PerTask, lam: float, rounds: int = 2, split: int = 8,
+def refined_offload_price(scenario: Scenario, pt: PerTask, lam, rounds: int = 2, split: int = 8,
                           tasks: np.ndarray | None = None):
-    """A certified lower bound on ``min_{C in [C_min, C_max]} T(C) + lam C`` per task (n,),
-    for the offloadable ``tasks`` (default all; inf elsewhere).
+    """A certified lower bound on ``min_{C in [C_min, C_max]} T(C) + lam C`` per pair
+    (pairs,) at its UAV's price, for the offloadable pairs ``tasks`` (default all; inf
+    elsewhere).
 
     One-dimensional branch and bound on the staircase: an interval ``[a, b]`` has the bound
     ``T_lb(b) + lam a``; ``UB`` is the best value ``T(l) + lam l`` seen at a level. Intervals
@@ -341,13 +363,14 @@ def refined_offload_price(scenario: Scenario, pt: PerTask, lam: float, rounds: i
     rows = np.flatnonzero(pt.can) if tasks is None else np.asarray(tasks, dtype=np.int64)
     if not len(rows):
         return out
+    price = pt.pair_prices(lam)
     lv = pt.levels
     task = np.repeat(rows, len(lv) - 1)
     a = np.tile(lv[:-1], len(rows))
     b = np.tile(lv[1:], len(rows))
-    bound = pt.offload[rows, 1:].reshape(-1) + lam * a
+    bound = pt.offload[rows, 1:].reshape(-1) + price[task] * a
     ub = np.full(n, np.inf)
-    ub[rows] = np.min(pt.offload_ub[rows] + lam * lv, axis=1)
+    ub[rows] = np.min(pt.offload_ub[rows] + price[rows, None] * lv, axis=1)
     for _ in range(rounds):
         keep = bound <= ub[task] * (1 + 1e-12)
         task, a, b = task[keep], a[keep], b[keep]
@@ -356,104 +379,171 @@ def refined_offload_price(scenario: Scenario, pt: PerTask, lam: float, rounds: i
         t_rows = np.repeat(task, split)
         lo_pts, hi_pts = grid[:, :-1].reshape(-1), grid[:, 1:].reshape(-1)
         t_lb, t_val = offload_at(scenario, pt, t_rows, hi_pts)
-        np.minimum.at(ub, t_rows, t_val + lam * hi_pts)
-        task, a, b, bound = t_rows, lo_pts, hi_pts, t_lb + lam * lo_pts
+        np.minimum.at(ub, t_rows, t_val + price[t_rows] * hi_pts)
+        task, a, b, bound = t_rows, lo_pts, hi_pts, t_lb + price[t_rows] * lo_pts
     np.minimum.at(out, task, bound)
     return out
 
 
 @dataclass(frozen=True, kw_only=True)
 class LagrangeBound:
-    """A certified lower bound ``value`` from weak duality at multipliers ``lam``, ``mu``.
+    """A certified lower bound ``value`` from weak duality at multipliers ``lam``, ``mu`` (a
+    float each for one UAV, a tuple of one per UAV for a fleet).
 
-    ``site`` (n,) is each task's best site under those prices (a rounding of the bound).
+    ``site`` (n,) is each task's best site under those prices (a rounding of the bound), one
+    of the ``2U + 1`` sites of ``formulations.core.model.fleet_sites`` (one UAV: MD, UAV, DC).
     """
 
     value: float
     raw: float
-    lam: float
-    mu: float
+    lam: float | tuple
+    mu: float | tuple
     site: np.ndarray
 
 
-def lagrangian(scenario: Scenario, pt: PerTask, lam: float, mu: float) -> LagrangeBound:
-    """Weak-duality bound (docs/formulations.md, section 4), valid for any ``lam, mu >= 0``:
+def uav_prices(price, n_uav: int) -> np.ndarray:
+    """Budget prices as one non-negative float per UAV (a float serves one UAV)."""
+    return np.maximum(np.broadcast_to(np.asarray(price, dtype=float), (n_uav,)), 0.0)
 
-    ``L = sum_i min(md_i, off_i(lam) + min(uav_i(mu), dc_i)) - lam N_c - mu F_U``, with
-    ``off_i(lam)`` a certified bound of ``min_C T(C) + lam C`` and ``uav_i(mu)`` the certified
-    bound of ``min_f h_U(f) + mu f``. ``off_i`` is the staircase price (``offload_price``),
-    sharpened by ``refined_offload_price`` (the larger of the two valid bounds) for the
-    contested tasks, those with ``md_i > off_i + min(uav_i, dc_i)``: elsewhere the minimum is
-    ``md_i`` and a larger ``off_i`` cannot change it. A relative margin ``SAFETY`` covers
+
+def reported_prices(prices: np.ndarray):
+    """Prices as a bound reports them: a float for one UAV, a tuple for a fleet."""
+    return float(prices[0]) if len(prices) == 1 else tuple(float(v) for v in prices)
+
+
+def pair_compute_min(scenario: Scenario, pt: PerTask, mu) -> np.ndarray:
+    """``uav_compute_min`` per pair (pairs,) at its UAV's price ``mu`` (the piece depends on
+    the task and the price only)."""
+    mus = uav_prices(mu, pt.n_uav)
+    uav, _ = uav_compute_min(scenario, mus[:, None])
+    return uav.reshape(-1)
+
+
+def site_options(pt: PerTask, off: np.ndarray, uav: np.ndarray) -> np.ndarray:
+    """(n, 2U + 1): each task's cost at its ``2U + 1`` sites (``fleet_sites``) from the pairs'
+    channel prices ``off`` and UAV compute prices ``uav`` (pairs,): its MD piece, then per
+    UAV u ``off + uav`` (on u) and ``off + dc`` (via u)."""
+    n = len(pt.md)
+    via = np.stack([off + uav, off + pt.dc[pt.task]], axis=-1).reshape(pt.n_uav, n, 2)
+    return np.concatenate([pt.md[:, None], via.transpose(1, 0, 2).reshape(n, 2 * pt.n_uav)], axis=1)
+
+
+def lagrangian(scenario: Scenario, pt: PerTask, lam, mu) -> LagrangeBound:
+    """Weak-duality bound (docs/formulations.md, sections 4 and 9), valid for any
+    ``lam, mu >= 0`` (one pair per UAV for a fleet):
+
+    ``L = sum_i min(md_i, min_u off_iu(lam_u) + min(uav_i(mu_u), dc_i)) - sum_u (lam_u N_c +
+    mu_u F_U)``, with ``off_iu(lam)`` a certified bound of ``min_C T_iu(C) + lam C`` (the
+    pair's staircase at UAV u's gain) and ``uav_i(mu)`` the certified bound of ``min_f h_U(f)
+    + mu f``. ``off_iu`` is the staircase price (``offload_price``), sharpened by
+    ``refined_offload_price`` (the larger of the two valid bounds) for the contested pairs,
+    those with ``md_i > off_iu + min(uav_i, dc_i)``: elsewhere the pair cannot attain the
+    minimum and a larger ``off_iu`` cannot change it. A relative margin ``SAFETY`` covers
     float64 rounding.
     """
     p = scenario.params
-    lam, mu = max(float(lam), 0.0), max(float(mu), 0.0)
-    off, _ = offload_price(pt, lam)
-    uav, _ = uav_compute_min(scenario, mu)
-    contested = np.flatnonzero(pt.can & (pt.md > off + np.minimum(uav, pt.dc)))
-    off[contested] = np.maximum(off[contested], refined_offload_price(scenario, pt, lam, tasks=contested)[contested])
-    options = np.stack([pt.md, off + uav, off + pt.dc], axis=-1)
+    lams, mus = uav_prices(lam, pt.n_uav), uav_prices(mu, pt.n_uav)
+    off, _ = offload_price(pt, lams)
+    uav = pair_compute_min(scenario, pt, mus)
+    md, dc = pt.md[pt.task], pt.dc[pt.task]
+    contested = np.flatnonzero(pt.can & (md > off + np.minimum(uav, dc)))
+    off[contested] = np.maximum(off[contested], refined_offload_price(scenario, pt, lams, tasks=contested)[contested])
+    options = site_options(pt, off, uav)
     site = np.argmin(options, axis=-1)
     best = np.min(options, axis=-1)
-    raw = float(np.sum(best) - lam * p.N_c - mu * p.F_U)
-    margin = SAFETY * float(np.sum(np.abs(best)) + lam * p.N_c + mu * p.F_U)
-    return LagrangeBound(value=raw - margin, raw=raw, lam=lam, mu=mu, site=site)
+    raw = float(np.sum(best) - np.sum(lams * p.N_c) - np.sum(mus * p.F_U))
+    margin = SAFETY * float(np.sum(np.abs(best)) + np.sum(lams * p.N_c) + np.sum(mus * p.F_U))
+    return LagrangeBound(value=raw - margin, raw=raw, lam=reported_prices(lams), mu=reported_prices(mus), site=site)
 
 
 def staircase_dual(scenario: Scenario, pt: PerTask, lams: np.ndarray, mus: np.ndarray,
-                   stairs: Staircase | None = None) -> np.ndarray:
-    """The staircase dual on the grid ``lams x mus`` (a (len(lams), len(mus)) array):
+                   stairs: Staircase | None = None, *, uav: int = 0, floor: np.ndarray | None = None,
+                   others: float = 0.0) -> np.ndarray:
+    """The staircase dual on the grid ``lams x mus`` of UAV ``uav``'s prices (a (len(lams),
+    len(mus)) array):
 
-    ``D(lam, mu) = sum_i min(md_i, off_i(lam) + min(uav_i(mu), dc_i)) - lam N_c - mu F_U``
-    with the plain staircase price ``off_i(lam) = min_k T_lb(l_{k+1}) + lam l_k``
-    (``staircase_support``; ``offload_price``) instead of ``lagrangian``'s refined one: a
-    lower bound too, cheaper, and concave in ``(lam, mu)`` (a sum of minima of concave
-    functions minus a linear term). No safety margin: it chooses multipliers, it is not reported.
-    ``stairs``: ``offload_stairs(pt)``, prepared once for repeated calls.
+    ``D(lam, mu) = sum_i min(floor_i, off_i(lam) + min(uav_i(mu), dc_i)) - lam N_c - mu F_U
+    - others`` over the pairs of UAV ``uav``, with the plain staircase price ``off_i(lam) =
+    min_k T_lb(l_{k+1}) + lam l_k`` (``staircase_support``; ``offload_price``) instead of
+    ``lagrangian``'s refined one: a lower bound too, cheaper, and concave in ``(lam, mu)`` (a
+    sum of minima of concave functions minus a linear term). ``floor`` (n,): each task's
+    cost without this UAV (default ``md``: one UAV); ``others``: the other UAVs' priced
+    budgets (``block_floor``). No safety margin: it chooses multipliers, it is not reported.
+    ``stairs``: ``offload_stairs(pt, uav)``, prepared once for repeated calls.
     """
     p = scenario.params
     lams, mus = np.asarray(lams, dtype=float), np.asarray(mus, dtype=float)
-    rows = np.flatnonzero(pt.can)
-    fixed_md = float(np.sum(pt.md[~pt.can]))
-    stairs = stairs or offload_stairs(pt)
+    pairs = np.flatnonzero(pt.can & (pt.uav == uav))
+    rows = pt.task[pairs]
+    floor = pt.md if floor is None else floor
+    alone = np.ones(len(floor), dtype=bool)
+    alone[rows] = False
+    fixed_md = float(np.sum(floor[alone]))
+    stairs = stairs or offload_stairs(pt, uav)
     off = stairs.support(np.broadcast_to(lams, (len(rows), len(lams)))).T
-    uav, _ = uav_compute_min(scenario, mus[:, None])
-    md, dc = pt.md[rows], pt.dc[rows]
+    uav_cost, _ = uav_compute_min(scenario, mus[:, None])
+    md, dc = floor[rows], pt.dc[rows]
     fixed = np.minimum(md, off + dc)  # (lams, rows)
-    via_uav = off[:, None, :] + uav[None, :, rows]  # (lams, mus, rows)
+    via_uav = off[:, None, :] + uav_cost[None, :, rows]  # (lams, mus, rows)
     total = np.sum(np.minimum(fixed[:, None, :], via_uav), axis=-1) + fixed_md
-    return total - lams[:, None] * p.N_c - mus[None, :] * p.F_U
+    return total - lams[:, None] * p.N_c - mus[None, :] * p.F_U - others
 
 
-def offload_stairs(pt: PerTask) -> Staircase:
-    """The staircase ``T_lb(l_{k+1})`` over ``l_k`` of the tasks that can offload."""
-    return Staircase(pt.offload[pt.can, 1:], pt.levels[:-1])
+def offload_stairs(pt: PerTask, uav: int = 0) -> Staircase:
+    """The staircase ``T_lb(l_{k+1})`` over ``l_k`` of UAV ``uav``'s pairs that can offload."""
+    return Staircase(pt.offload[pt.can & (pt.uav == uav), 1:], pt.levels[:-1])
+
+
+def block_floor(scenario: Scenario, pt: PerTask, lams: np.ndarray, mus: np.ndarray, uav: int) -> tuple[np.ndarray, float]:
+    """Each task's staircase-priced cost without UAV ``uav`` (n,), ``min(md_i, min_{v != uav}
+    off_iv(lam_v) + min(uav_i(mu_v), dc_i))``, and the other UAVs' priced budgets ``sum_{v !=
+    uav} lam_v N_c + mu_v F_U``: what ``staircase_dual`` holds fixed while it searches UAV
+    ``uav``'s prices."""
+    p = scenario.params
+    off, _ = offload_price(pt, lams)
+    options = site_options(pt, np.where(pt.uav == uav, np.inf, off), pair_compute_min(scenario, pt, mus))
+    others = np.arange(pt.n_uav) != uav
+    return np.min(options, axis=-1), float(np.sum(lams[others] * p.N_c) + np.sum(mus[others] * p.F_U))
 
 
 #: Grid points per coordinate and zoom rounds of ``improve_multipliers``.
 DUAL_POINTS, DUAL_ROUNDS = 17, 6
 
 
-def improve_multipliers(scenario: Scenario, pt: PerTask, lam: float, mu: float,
-                        points: int = DUAL_POINTS, rounds: int = DUAL_ROUNDS):
-    """Multipliers at least as good as ``(lam, mu)`` for ``staircase_dual`` (concave): a grid
-    of ``points x points`` over ``[lam / 2, 2 lam] x [mu / 2, 2 mu]`` (from 0 to ``max_i md_i /
-    C_min`` resp. ``max_i md_i / f_U,min`` for a zero start: beyond those nothing is
-    offloaded, resp. sent to the UAV), zoomed ``rounds`` times onto the cells around its best
-    point. Returns the best pair evaluated, the start included. Any pair gives a valid bound
-    through ``lagrangian``; this only chooses one (docs/formulations.md, section 4).
+def improve_multipliers(scenario: Scenario, pt: PerTask, lam, mu, points: int = DUAL_POINTS, rounds: int = DUAL_ROUNDS):
+    """Multipliers at least as good as ``(lam, mu)`` for ``staircase_dual`` (concave): UAV by
+    UAV (one sweep; one UAV: one step), a grid of ``points x points`` over ``[lam_u / 2, 2
+    lam_u] x [mu_u / 2, 2 mu_u]`` (from 0 to ``max_i md_i / C_min`` resp. ``max_i md_i /
+    f_U,min`` for a zero start: beyond those nothing is offloaded, resp. sent to the UAV),
+    zoomed ``rounds`` times onto the cells around its best point, the other UAVs' prices held
+    (``block_floor``). Returns the best prices evaluated, the start included, as
+    ``LagrangeBound`` reports them. Any prices give a valid bound through ``lagrangian``;
+    this only chooses them (docs/formulations.md, sections 4 and 9).
     """
+    lams, mus = uav_prices(lam, pt.n_uav).copy(), uav_prices(mu, pt.n_uav).copy()
+    for u in range(pt.n_uav):
+        floor, others = (None, 0.0) if pt.n_uav == 1 else block_floor(scenario, pt, lams, mus, u)
+        lams[u], mus[u] = _improve_block(scenario, pt, float(lams[u]), float(mus[u]), u, floor, others, points, rounds)
+    return reported_prices(lams), reported_prices(mus)
+
+
+def _improve_block(scenario: Scenario, pt: PerTask, lam: float, mu: float, uav: int, floor, others: float, points: int,
+                   rounds: int) -> tuple[float, float]:
+    """``improve_multipliers``'s grid search over UAV ``uav``'s prices (``staircase_dual``)."""
     p = scenario.params
-    if not np.any(pt.can):
+    if not np.any(pt.can & (pt.uav == uav)):
         return lam, mu
     top = float(np.max(pt.md, initial=0.0))
     ranges = [(x / 2, 2 * x) if x > 0 else (0.0, top / scale) for x, scale in ((lam, p.C_min), (mu, p.f_uav_min))]
-    stairs = offload_stairs(pt)
-    best_value, best = float(staircase_dual(scenario, pt, [lam], [mu], stairs)[0, 0]), (lam, mu)
+    stairs = offload_stairs(pt, uav)
+
+    def dual(lams, mus):
+        return staircase_dual(scenario, pt, lams, mus, stairs, uav=uav, floor=floor, others=others)
+
+    best_value, best = float(dual([lam], [mu])[0, 0]), (lam, mu)
     for _ in range(rounds):
         grids = [np.linspace(lo, hi, points) for lo, hi in ranges]
-        values = staircase_dual(scenario, pt, *grids, stairs)
+        values = dual(*grids)
         a, b = np.unravel_index(np.argmax(values), values.shape)
         if values[a, b] > best_value:
             best_value, best = float(values[a, b]), (float(grids[0][a]), float(grids[1][b]))
@@ -468,7 +558,8 @@ class Cuts:
     Channel cost of an offloaded task (o_i = x_UAV + x_DC): ``t_i >= b[i, s] o_i - slope[i, s]
     C_i`` for every s, with ``C_min o_i <= C_i <= l_{m-1} o_i``; ``b[i, s] = min_k T_lb(l_{k+1})
     + slope[i, s] l_k``, so every staircase point lies above every line. UAV compute (in GHz,
-    seconds): ``h_U(F/x) x >= (h(f0) - f0 h'(f0)) x + h'(f0) F`` at tangent points f0.
+    seconds): ``h_U(F/x) x >= (h(f0) - f0 h'(f0)) x + h'(f0) F`` at tangent points f0. Rows are
+    ``PerTask``'s pairs (one UAV: its tasks).
     """
 
     slope: np.ndarray
@@ -540,23 +631,26 @@ def thinned(cu: Cuts, n_lines: int) -> Cuts:
     return replace(cu, slope=cu.slope[:, keep], b=cu.b[:, keep])
 
 
-def near_price(cu: Cuts, lam: float, n_lines: int) -> Cuts:
-    """``cu`` with, per task, slope 0 and the ``n_lines`` lines whose slopes are nearest to
-    ``lam`` in log scale: at channel price ``lam`` a task's channel sits where the staircase
-    falls at rate ``lam``, so those lines carry the model there; all stay valid lines."""
+def near_price(cu: Cuts, lam, n_lines: int) -> Cuts:
+    """``cu`` with, per row, slope 0 and the ``n_lines`` lines whose slopes are nearest to
+    ``lam`` (a price, or one per row: a pair's UAV's) in log scale: at channel price ``lam``
+    a task's channel sits where the staircase falls at rate ``lam``, so those lines carry
+    the model there; all stay valid lines."""
     S = cu.slope.shape[1]
     if n_lines + 1 >= S:
         return cu
+    price = np.log(np.maximum(np.asarray(lam, dtype=float), 1e-300))
     with np.errstate(divide="ignore"):
-        dist = np.abs(np.log(cu.slope[:, 1:]) - np.log(max(float(lam), 1e-300)))
+        dist = np.abs(np.log(cu.slope[:, 1:]) - (price[:, None] if price.ndim else price))
     nearest = np.sort(np.argsort(dist, axis=1, kind="stable")[:, :n_lines], axis=1) + 1
     keep = np.concatenate([np.zeros((len(nearest), 1), dtype=int), nearest], axis=1)
     return replace(cu, slope=np.take_along_axis(cu.slope, keep, axis=1), b=np.take_along_axis(cu.b, keep, axis=1))
 
 
 def cuts(scenario: Scenario, pt: PerTask, n_channel: int = 128, n_uav: int = 32) -> Cuts:
-    """Supporting lines of the channel staircase (per task, geometric slopes spanning its
-    chord slopes, plus slope 0) and tangents of the UAV compute cost (``n_uav`` points)."""
+    """Supporting lines of the channel staircase (per pair, geometric slopes spanning its
+    chord slopes, plus slope 0) and tangents of the UAV compute cost (``n_uav`` points, the
+    pair's task's)."""
     p = scenario.params
     lv = pt.levels
     T = np.where(pt.can[:, None], pt.offload, 0.0)
@@ -569,7 +663,7 @@ def cuts(scenario: Scenario, pt: PerTask, n_channel: int = 128, n_uav: int = 32)
     slope = np.concatenate([np.zeros((len(T), 1)), lo[:, None] * (hi / lo)[:, None] ** frac], axis=1)
     b = staircase_support(T[:, 1:], lv[:-1], slope)
     f0 = np.linspace(p.f_uav_min, p.f_uav_max, n_uav) / 1e9
-    c = scenario.c[:, None] / 1e9
+    c = scenario.c[pt.task][:, None] / 1e9
     kap = p.kappa_uav * 1e27
     value = costs.weighted(costs.compute(c, f0, kap), p.eps)
     rising, falling = costs.compute_slope(c, f0, kap, p.eps)

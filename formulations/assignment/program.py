@@ -1,15 +1,19 @@
 """The linear part shared by ``relax`` (with conic UAV terms) and ``exact`` (with tangents).
 
-Variables per task i, in this order (8 per task; channels, GHz, seconds):
-``x_MD, x_UAV, x_DC, C, t, F, u1, u2``. Rows (docs/formulations.md, sections 3-5):
+Variables per block, in this order (8 per block; channels, GHz, seconds):
+``x_MD, x_UAV, x_DC, C, t, F, u1, u2``. A block is one of ``PerTask``'s (task, UAV) pairs
+(one UAV: a task); ``x_MD`` lives in the first block of its task (bound 0 in the others).
+Rows (docs/formulations.md, sections 3-5 and 9):
 
-- ``x_MD + x_UAV + x_DC = 1``; ``x_UAV, x_DC <= can_i`` (variable bounds);
-- ``C_min o <= C <= l_{m-1} o`` with ``o = x_UAV + x_DC``; ``t >= b_s o - slope_s C``;
+- per task ``x_MD + sum over its blocks (x_UAV + x_DC) = 1``; ``x_UAV, x_DC <= can`` of the
+  pair (variable bounds);
+- per block ``C_min o <= C <= l_{m-1} o`` with ``o = x_UAV + x_DC``; ``t >= b_s o - slope_s C``;
 - ``f_min x_UAV <= F <= f_max x_UAV``;
 - with ``uav_tangents``: ``u1 >= (h(f0) - f0 h'(f0)) x_UAV + h'(f0) F`` (cost 1, u2 unused);
   without: u1, u2 are the epigraphs of ``x_UAV^2/F`` and ``F^2/x_UAV`` (cones added by the
   caller; costs ``c`` and ``eps kappa_U' c``);
-- the budgets ``sum C <= N_c`` and ``sum F <= F_U`` are the LAST two rows.
+- the budgets are the LAST ``2U`` rows: ``sum C <= N_c`` over each UAV's blocks (u = 0 ..
+  U - 1), then ``sum F <= F_U`` over each UAV's blocks (one UAV: the last two rows).
 """
 
 from __future__ import annotations
@@ -28,7 +32,8 @@ XM, XU, XD, CC, TT, FF, U1, U2 = range(NV)
 
 @dataclass(frozen=True, eq=False)
 class LinearProgram:
-    """``lo <= A z <= hi``, ``0 <= z <= ub``, cost ``cost @ z``; the budgets are rows -2, -1."""
+    """``lo <= A z <= hi``, ``0 <= z <= ub``, cost ``cost @ z``; the budgets are the last
+    ``2U`` rows (channels of UAV 0 .. U - 1, then CPU); block j is pair ``pairs[j]``."""
 
     A: sp.csr_matrix
     lo: np.ndarray
@@ -36,17 +41,27 @@ class LinearProgram:
     ub: np.ndarray
     cost: np.ndarray
     n: int
+    pairs: np.ndarray
 
     def col(self, k: int) -> np.ndarray:
         return np.arange(self.n) * NV + k
 
 
+def blocks(pt: PerTask) -> np.ndarray:
+    """The pairs a whole-batch program needs: every task's UAV-0 pair (it carries ``x_MD``)
+    and every pair that can offload (one UAV: every task)."""
+    return np.flatnonzero((pt.uav == 0) | pt.can)
+
+
 def build(scenario: Scenario, pt: PerTask, cu: Cuts, *, uav_tangents: bool, tasks: np.ndarray | None = None) -> LinearProgram:
-    """The rows, bounds and costs of the module doc, for the tasks ``tasks`` (default all;
-    variable block j of the program is task ``tasks[j]``)."""
+    """The rows, bounds and costs of the module doc, for the pairs ``tasks`` (default
+    ``blocks(pt)``; variable block j of the program is pair ``tasks[j]``)."""
     p = scenario.params
-    sel = np.arange(scenario.n_tasks) if tasks is None else np.asarray(tasks)
+    sel = blocks(pt) if tasks is None else np.asarray(tasks)
     n = len(sel)
+    task_of = pt.task[sel]
+    distinct, first = np.unique(task_of, return_index=True)
+    rank = np.searchsorted(distinct, task_of)
     rows, cols, vals, lo, hi = [], [], [], [], []
     r = 0
 
@@ -63,7 +78,13 @@ def build(scenario: Scenario, pt: PerTask, cu: Cuts, *, uav_tangents: bool, task
         r += m
 
     tasks = np.arange(n)
-    add(tasks, [(XM, 1), (XU, 1), (XD, 1)], 1, 1)
+    for k, part in ((XM, first), (XU, tasks), (XD, tasks)):
+        rows.append(r + rank[part])
+        cols.append(part * NV + k)
+        vals.append(np.ones(len(part)))
+    lo.append(np.ones(len(distinct)))
+    hi.append(np.ones(len(distinct)))
+    r += len(distinct)
     add(tasks, [(CC, 1), (XU, -p.C_min), (XD, -p.C_min)], 0, np.inf)
     add(tasks, [(CC, 1), (XU, -cu.C_hi), (XD, -cu.C_hi)], -np.inf, 0)
     ts = np.repeat(tasks, cu.slope.shape[1])
@@ -76,26 +97,30 @@ def build(scenario: Scenario, pt: PerTask, cu: Cuts, *, uav_tangents: bool, task
         tt = np.repeat(tasks, len(cu.f0))
         icpt = (cu.tangent_value[sel] - cu.f0[None, :] * cu.tangent_slope[sel]).reshape(-1)
         add(tt, [(U1, 1), (XU, -icpt), (FF, -cu.tangent_slope[sel].reshape(-1))], 0, np.inf)
+    uav_of = pt.uav[sel]
     for k, budget in ((CC, p.N_c), (FF, FU)):
-        rows.append(np.full(n, r))
-        cols.append(tasks * NV + k)
-        vals.append(np.ones(n))
-        lo.append(np.array([-np.inf]))
-        hi.append(np.array([budget]))
-        r += 1
+        for u in range(pt.n_uav):
+            mine = tasks[uav_of == u]
+            rows.append(np.full(len(mine), r))
+            cols.append(mine * NV + k)
+            vals.append(np.ones(len(mine)))
+            lo.append(np.array([-np.inf]))
+            hi.append(np.array([budget]))
+            r += 1
     A = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(r, n * NV))
     lp = LinearProgram(A=A, lo=np.concatenate(lo), hi=np.concatenate(hi), ub=np.full(n * NV, np.inf),
-                       cost=np.zeros(n * NV), n=n)
+                       cost=np.zeros(n * NV), n=n, pairs=sel)
     can = pt.can[sel].astype(float)
-    lp.ub[lp.col(XM)] = 1.0
+    lp.ub[lp.col(XM)] = 0.0
+    lp.ub[lp.col(XM)[first]] = 1.0
     lp.ub[lp.col(XU)] = can
     lp.ub[lp.col(XD)] = can
     lp.ub[lp.col(CC)] = p.C_max
     lp.ub[lp.col(FF)] = fmax
-    lp.cost[lp.col(XM)] = pt.md[sel]
+    lp.cost[lp.col(XM)] = pt.md[task_of]
     lp.cost[lp.col(TT)] = 1.0
-    lp.cost[lp.col(XD)] = pt.dc[sel]
-    cG = scenario.c[sel] / 1e9
+    lp.cost[lp.col(XD)] = pt.dc[task_of]
+    cG = scenario.c[task_of] / 1e9
     if uav_tangents:
         lp.cost[lp.col(U1)] = 1.0
         lp.ub[lp.col(U2)] = 0.0

@@ -1,7 +1,8 @@
 """``relax``: a certified lower bound on S*(q) from a convex relaxation (docs/formulations.md).
 
 The relaxation (cvxpy, solved by Clarabel), in channels, GHz and seconds, per task i with
-``o_i = x_UAV + x_DC``:
+``o_i = x_UAV + x_DC`` (for a fleet per (task, UAV) pair, with each UAV's budgets and
+prices: docs/formulations.md section 9):
 
     min  sum_i  md_i x_MD,i + t_i + c_i x_UAV,i^2 / F_i + eps kappa_U' c_i F_i^2 / x_UAV,i + dc_i x_DC,i
     s.t. x_i in the simplex (tasks whose MD cannot offload stay on it and are left out),
@@ -54,14 +55,12 @@ class RelaxSettings:
 
 @dataclass(frozen=True, kw_only=True, eq=False)
 class Relaxation:
-    """What the relaxation yields: the certified bound, the multipliers, the relaxed point."""
+    """What the relaxation yields: the certified bound with its multipliers, the solver's
+    objective and status, and the pieces it was built from."""
 
     bound: percell.LagrangeBound
     solver_objective: float | None
     solver_status: str
-    x: np.ndarray | None
-    channels: np.ndarray | None
-    f_uav: np.ndarray | None
     per_task: percell.PerTask
     cuts: percell.Cuts
 
@@ -90,14 +89,14 @@ def relaxation(scenario: Scenario, link, settings: RelaxSettings | None = None, 
     import cvxpy as cp  # here, not at the top: a second of import that only a relaxation needs
     pt = percell.per_task(scenario, link, settings.n_levels)
     cu = percell.cuts(scenario, pt, settings.n_channel_cuts)
-    n = scenario.n_tasks
-    rows = np.flatnonzero(pt.can)  # the others stay on their MD: x_MD = 1 is their only choice
-    x, channels, f_uav = np.zeros((n, 3)), np.zeros(n), np.zeros(n)
-    x[:, 0] = 1.0
-    fixed = float(np.sum(pt.md[~pt.can]))
+    U = pt.n_uav
+    rows = np.flatnonzero(pt.can)  # the pairs that can offload; a task in none stays on its MD
+    covered = np.zeros(scenario.n_tasks, dtype=bool)
+    covered[pt.task[rows]] = True
+    fixed = float(np.sum(pt.md[~covered]))
     if not len(rows):
         return Relaxation(bound=percell.lagrangian(scenario, pt, 0.0, 0.0), solver_objective=fixed,
-                          solver_status="optimal", x=x, channels=channels, f_uav=f_uav, per_task=pt, cuts=cu)
+                          solver_status="optimal", per_task=pt, cuts=cu)
     conic = percell.thinned(cu, settings.n_conic_cuts)
     lp = program.build(scenario, pt, conic, uav_tangents=False, tasks=rows)
     z = cp.Variable(len(rows) * program.NV, nonneg=True)
@@ -105,7 +104,7 @@ def relaxation(scenario: Scenario, link, settings: RelaxSettings | None = None, 
     eq = fin_lo & fin_hi & (lp.lo == lp.hi)
     upper = fin_hi & ~eq
     budgets = np.zeros(len(lp.hi), dtype=bool)
-    budgets[-2:] = True
+    budgets[-2 * U:] = True
     col = lp.col
     xu, F, u1, u2 = z[col(program.XU)], z[col(program.FF)], z[col(program.U1)], z[col(program.U2)]
     lower = fin_lo & ~eq
@@ -134,19 +133,15 @@ def relaxation(scenario: Scenario, link, settings: RelaxSettings | None = None, 
     log.debug("relaxation of %d tasks: %s status %s after %.3g s", scenario.n_tasks, settings.solver, status, clock.elapsed())
     ok = status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE)
     dual = budget_rows.dual_value
-    duals = np.nan_to_num(np.asarray(dual, dtype=float).reshape(-1)) if dual is not None else np.zeros(2)
-    solver_pair = (max(float(duals[0]), 0.0), max(float(duals[1]) / 1e9, 0.0))
-    pairs = [solver_pair] if ok else [solver_pair, (0.0, 0.0)]  # any pair >= 0 gives a valid bound
+    duals = np.nan_to_num(np.asarray(dual, dtype=float).reshape(-1)) if dual is not None else np.zeros(2 * U)
+    solver_prices = (percell.reported_prices(np.maximum(duals[:U], 0.0)),
+                     percell.reported_prices(np.maximum(duals[U:] / 1e9, 0.0)))
+    prices = [solver_prices] if ok else [solver_prices, (0.0, 0.0)]  # any prices >= 0 give a valid bound
     if settings.improve and (settings.time_limit is None or clock.elapsed() < settings.time_limit):
-        pairs = [percell.improve_multipliers(scenario, pt, *pairs[-1])]
-    bound = max((percell.lagrangian(scenario, pt, lam, mu) for lam, mu in pairs), key=lambda b: b.value)
-    if ok:
-        x[rows] = np.clip(z.value.reshape(len(rows), program.NV)[:, :3], 0, 1)
-        channels[rows], f_uav[rows] = z.value[col(program.CC)], z.value[col(program.FF)] * 1e9
-    return Relaxation(
-        bound=bound, solver_objective=float(prob.value) + fixed if ok else None, solver_status=str(status),
-        x=x if ok else None, channels=channels if ok else None, f_uav=f_uav if ok else None, per_task=pt, cuts=cu,
-    )
+        prices = [percell.improve_multipliers(scenario, pt, *prices[-1])]
+    bound = max((percell.lagrangian(scenario, pt, lam, mu) for lam, mu in prices), key=lambda b: b.value)
+    return Relaxation(bound=bound, solver_objective=float(prob.value) + fixed if ok else None, solver_status=str(status),
+                      per_task=pt, cuts=cu)
 
 
 def _setup(scenario: Scenario, link, settings: RelaxSettings) -> None:
