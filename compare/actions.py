@@ -21,7 +21,7 @@ from formulations.core.errors import InputError
 from formulations.core.grid import Grid
 from formulations.core.jsonfile import load_json
 from formulations.core.log import get_logger
-from formulations.core.model import Decision, Evaluation, Scenario, decision_from_json
+from formulations.core.model import Decision, Evaluation, Scenario, decision_from_json, positions
 from formulations.core.model import evaluate as model_evaluate
 from formulations.core.result import SolveResult
 from formulations.mission import global_stop
@@ -79,15 +79,46 @@ def check_point(scenario: Scenario, point, name: str = "at") -> np.ndarray | Non
     return q
 
 
+def check_positions(scenario: Scenario, at, name: str = "at") -> np.ndarray | None:
+    """The UAV position(s) ``at`` checked (docs/interface.md section 1): None (the starts),
+    one point ``(x, y)`` for one UAV (or a list holding it), one point per UAV for a fleet
+    (docs/model.md section 11), each in the area and in a free cell; the array ``links``
+    takes ((2,) or (U, 2)). A count other than ``n_uav`` is an InputError naming it."""
+    if at is None:
+        return None
+    U = scenario.n_uav
+    points = _point_list(at, name)
+    if U == 1 and points is None:
+        return check_point(scenario, at, name)
+    if points is None or len(points) != U:
+        count = 1 if points is None else len(points)
+        given = f"{count} position{'s' if count != 1 else ''}"
+        raise InputError(f"{name}: {given} given, the scenario has n_uav = {U} UAVs: give one (x, y) position per UAV")
+    if U == 1:
+        return check_point(scenario, points[0], name)
+    return np.stack([check_point(scenario, q, f"{name} (UAV {u})") for u, q in enumerate(points)])
+
+
+def _point_list(at, name: str) -> list | None:
+    """``at`` as a list of points when it is a sequence of pairs (or of ``x,y`` pairs of any
+    shape the point check then names), None when it is one point."""
+    try:
+        shape = np.shape(at)
+    except ValueError:
+        raise InputError(f"{name}: expected (x, y) positions, got {at!r}") from None
+    return list(at) if len(shape) == 2 else None
+
+
 def solve(scenario: Scenario, method: str = "best", *, at=None, options: dict | None = None,
           time_limit: float | None = None, seed=None, callback=None, option: str = "options") -> SolveResult:
-    """One registered assignment method on one batch at one UAV position (default: the start)."""
+    """One registered assignment method on one batch at one UAV position, or at each UAV's
+    position of a fleet (``check_positions``; default: the starts)."""
     spec = registry.get("assignment", method)
-    q = check_point(scenario, at)
+    q = check_positions(scenario, at)
     settings = method_options.method_settings(spec, options, time_limit=check_time_limit(time_limit), option=option)
-    where = scenario.uav_start if q is None else q
-    log.info("solve: %s on %d tasks, K=%d MDs, UAV at (%.6g, %.6g), seed %s, settings %s",
-             spec.name, scenario.n_tasks, scenario.K, where[0], where[1], seed, settings)
+    where = positions(scenario, q)
+    log.info("solve: %s on %d tasks, K=%d MDs, %d UAV(s) at %s, seed %s, settings %s",
+             spec.name, scenario.n_tasks, scenario.K, scenario.n_uav, where.tolist(), seed, settings)
     result = spec.entry(scenario, at=q, settings=settings, rng=seed, callback=callback)
     log.info("solve: %s: status %s, objective %s, lower bound %s, %d iterations, %.3g s", spec.name, result.status,
              result.objective, result.lower_bound, result.iterations or 0, result.solve_time_s)
@@ -229,10 +260,10 @@ def as_decision(scenario: Scenario, decision: Decision | SolveResult | dict | st
 
 def evaluate(scenario: Scenario, decision: Decision | SolveResult | dict | str | Path, at=None) -> Evaluation:
     """The model's verdict (docs/model.md section 4) on a decision (``as_decision``) at ``at``
-    (metres; default: the UAV start)."""
+    (metres, one position per UAV, ``check_positions``; default: the starts)."""
     decision = as_decision(scenario, decision)
-    q = check_point(scenario, at)
-    log.info("evaluate: a decision of %d tasks at %s", scenario.n_tasks, "the UAV start" if q is None else tuple(q.tolist()))
+    q = check_positions(scenario, at)
+    log.info("evaluate: a decision of %d tasks at %s", scenario.n_tasks, "the UAV start(s)" if q is None else q.tolist())
     return model_evaluate(scenario, decision, q)
 
 

@@ -22,7 +22,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from formulations.core.errors import MethodError, UavfogError
+from formulations.core.errors import InputError, MethodError, UavfogError
 from formulations.core.grid import Grid
 from formulations.core.model import SITES, Decision, Scenario, evaluate, links
 from formulations.core.result import ANSWER_STATUSES, STATUSES, SolveResult, certified
@@ -51,6 +51,15 @@ def call(spec, function, *args, **kwargs):
         raise
     except Exception as exc:  # noqa: BLE001 -- any failure of a method is that method's error
         raise MethodError(f"method {spec.name!r}: raised {type(exc).__name__}: {exc}") from None
+
+
+def refuse_unless_fleet(spec, scenario: Scenario) -> None:
+    """A fleet (``n_uav > 1``) goes only to a method whose spec declares ``fleet``: one line
+    (``InputError``, exit 2) naming the method and the fleet, before the method runs on
+    shapes it was not written for."""
+    if scenario.n_uav > 1 and "fleet" not in spec.capabilities:
+        raise InputError(f"method {spec.name!r} serves one UAV (its spec does not declare the capability 'fleet'); "
+                         f"the scenario has a fleet of n_uav = {scenario.n_uav} UAVs")
 
 
 def vet(spec, scenario: Scenario, at, result) -> SolveResult:

@@ -20,7 +20,10 @@ proven lower bound on S*(q)), ``stochastic`` (the answer depends on ``rng``), ``
 callback=None)``: the stop search replays its seeded runs along a range piece instead of
 solving every slot; the contract is ``heuristics.assignment.replay``'s, docs/tdo.md
 "Declaring replay"), ``bound_only`` (the method returns a bound, no decision or path: a
-mission cannot use it, ``formulations.mission.run``). A method takes a time limit when its
+mission cannot use it, ``formulations.mission.run``), ``fleet`` (an assignment method that
+serves a fleet, ``n_uav > 1``, docs/model.md section 11: it reads each UAV's links, gives
+every task a ``uav`` and keeps each UAV's budgets; a method without it is refused on a
+fleet before it runs, ``formulations.gate.refuse_unless_fleet``). A method takes a time limit when its
 settings have a top-level ``time_limit`` field (seconds, the whole call); an iteration
 budget is always ``max_iterations``.
 """
@@ -36,7 +39,7 @@ from formulations.core.plugins import load_entry_points
 
 KINDS = ("assignment", "planner")
 ENTRY = {"assignment": "solve", "planner": "plan"}
-CAPABILITIES = frozenset({"lower_bound", "stochastic", "exact", "paper", "replay", "bound_only"})
+CAPABILITIES = frozenset({"lower_bound", "stochastic", "exact", "paper", "replay", "bound_only", "fleet"})
 ENTRY_POINT_GROUP = "uavfog.methods"
 
 
@@ -116,9 +119,11 @@ class MethodSpec:
 
 
 def _solve(spec: MethodSpec, scenario, **kwargs):
-    """An assignment method's ``solve(scenario, at=, settings=, rng=, callback=)``, vetted."""
+    """An assignment method's ``solve(scenario, at=, settings=, rng=, callback=)``, vetted; a
+    fleet only for a method that declares ``fleet``."""
     from formulations import gate
 
+    gate.refuse_unless_fleet(spec, scenario)
     result = gate.call(spec, spec.raw_entry(), scenario, **kwargs)
     return gate.vet(spec, scenario, kwargs.get("at"), result)
 
@@ -282,21 +287,21 @@ def _builtin(name, kind, module, settings, *caps, summary=""):
     register(MethodSpec(name=name, kind=kind, module=module, settings=settings, capabilities=frozenset(caps), summary=summary))
 
 
-_builtin("ran", "assignment", "heuristics.assignment.ran", "RanSettings", "stochastic", "paper",
+_builtin("ran", "assignment", "heuristics.assignment.ran", "RanSettings", "stochastic", "paper", "fleet",
          summary="random sites, channels, powers, frequencies (paper RAN)")
-_builtin("ga", "assignment", "heuristics.assignment.ga", "GaSettings", "stochastic", "paper",
+_builtin("ga", "assignment", "heuristics.assignment.ga", "GaSettings", "stochastic", "paper", "fleet",
          summary="genetic algorithm, random channels (paper GA)")
-_builtin("pso", "assignment", "heuristics.assignment.pso", "PsoSettings", "stochastic", "paper", "replay",
+_builtin("pso", "assignment", "heuristics.assignment.pso", "PsoSettings", "stochastic", "paper", "replay", "fleet",
          summary="particle swarm, random channels (paper Algorithm 1)")
-_builtin("ca", "assignment", "heuristics.assignment.ca", "CaSettings", "stochastic", "paper", "replay",
+_builtin("ca", "assignment", "heuristics.assignment.ca", "CaSettings", "stochastic", "paper", "replay", "fleet",
          summary="PSO with the Gamma channel rule (paper CA)")
-_builtin("relax", "assignment", "formulations.assignment.relax", "RelaxSettings", "lower_bound", "bound_only",
+_builtin("relax", "assignment", "formulations.assignment.relax", "RelaxSettings", "lower_bound", "bound_only", "fleet",
          summary="convex relaxation: a certified lower bound and its rounding")
-_builtin("exact", "assignment", "formulations.assignment.exact", "ExactSettings", "lower_bound", "exact",
+_builtin("exact", "assignment", "formulations.assignment.exact", "ExactSettings", "lower_bound", "exact", "fleet",
          summary="MILP over channel levels (HiGHS), polished by the NLP")
-_builtin("nlp", "assignment", "formulations.assignment.nlp", "NlpSettings", "stochastic",
+_builtin("nlp", "assignment", "formulations.assignment.nlp", "NlpSettings", "stochastic", "fleet",
          summary="CasADi/IPOPT over powers, frequencies and channels at fixed sites")
-_builtin("best", "assignment", "formulations.assignment.best", "BestSettings", "lower_bound", "exact",
+_builtin("best", "assignment", "formulations.assignment.best", "BestSettings", "lower_bound", "exact", "fleet",
          summary="relaxation, rounding, exact and polish: the best certified answer")
 _builtin("aco", "planner", "heuristics.paths.aco", "AcoSettings", "stochastic", "paper",
          summary="ant colony on the grid, objective R (paper Algorithm 2)")

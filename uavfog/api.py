@@ -32,9 +32,10 @@ def scenario(preset: str = "paper", seed: int | None = None, *, eps: float | Non
 
 def solve(scen: Scenario | PathLike, method: str = "best", *, at=None, options: dict | None = None,
           seed: int | None = None, time_limit: float | None = None) -> SolveResult:
-    """One assignment method at UAV position ``at`` (metres; default the start), its settings
-    the defaults with ``options`` applied (``{"max_iterations": 20, "termination.patience": 3}`` or nested
-    dicts; ``uavfog.methods()`` lists them) (``uavfog solve``)."""
+    """One assignment method at UAV position ``at`` (metres; default the start; a fleet: one
+    ``(x, y)`` per UAV, ``at=[(x, y), ...]``), its settings the defaults with ``options``
+    applied (``{"max_iterations": 20, "termination.patience": 3}`` or nested dicts;
+    ``uavfog.methods()`` lists them) (``uavfog solve``)."""
     return actions.solve(actions.as_scenario(scen), method, at=at, options=options, time_limit=time_limit, seed=seed)
 
 
@@ -63,7 +64,8 @@ def mission(scen: Scenario | PathLike, method: str | None = "tdo", *, planner: s
 
 
 def evaluate(scen: Scenario | PathLike, decision: Decision | SolveResult | dict | PathLike, at=None) -> Evaluation:
-    """The model's verdict on a decision, a solve result or a decision file (``uavfog evaluate``)."""
+    """The model's verdict on a decision, a solve result or a decision file at ``at`` (as for
+    ``solve``: one position per UAV) (``uavfog evaluate``)."""
     return actions.evaluate(actions.as_scenario(scen), decision, at)
 
 

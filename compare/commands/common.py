@@ -74,6 +74,20 @@ def load_scenario(path: str, args=None) -> Scenario:
         raise OutOfTime(f"--time-limit {args.time_limit:g} s: {exc}; raise the limit") from None
 
 
+def add_positions(parser, what: str) -> None:
+    """``--at X,Y``, once per UAV (a fleet: docs/model.md section 11)."""
+    parser.add_argument("--at", action="append", default=None, metavar="X,Y",
+                        help=f"{what} in metres, once per UAV of a fleet (default: the start(s))")
+
+
+def parse_positions(texts: list[str] | None, option: str, scenario: Scenario) -> np.ndarray | None:
+    """The ``x,y`` texts of a repeated option as the checked UAV position(s)
+    (``compare.actions.check_positions``: one per UAV); None when the option is absent."""
+    if texts is None:
+        return None
+    return actions.check_positions(scenario, [parse_point(text, option) for text in texts], option)
+
+
 def parse_point(text: str | None, option: str, scenario: Scenario | None = None) -> np.ndarray | None:
     """``x,y`` -> array; with a scenario, checks that the point lies in the area and a free cell."""
     if text is None:

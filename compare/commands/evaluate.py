@@ -5,33 +5,34 @@ from __future__ import annotations
 
 from compare import actions
 from compare.commands import output
-from compare.commands.common import add_json_flag, load_scenario, parse_point
+from compare.commands.common import add_json_flag, add_positions, load_scenario, parse_positions
 from formulations.core.model import SITES
-from formulations.core.result import json_number
+from formulations.core.result import json_number, json_value
 
 
 def register(sub) -> None:
     p = sub.add_parser("evaluate", help="evaluate a decision (or a solve result) on a scenario")
     p.add_argument("scenario", help="scenario file (JSON)")
     p.add_argument("decision", help="decision JSON: a decision object, or a solve result holding one")
-    p.add_argument("--at", default=None, metavar="X,Y", help="UAV position in metres (default: the UAV start)")
+    add_positions(p, "UAV position")
     add_json_flag(p)
     p.set_defaults(func=run, summarize=summarize)
 
 
 def run(args) -> dict:
     scen = load_scenario(args.scenario)
-    at = parse_point(args.at, "--at", scen)
+    at = parse_positions(args.at, "--at", scen)
     decision = actions.as_decision(scen, args.decision)
     ev = actions.evaluate(scen, decision, at)
     per_task = [
         {"task": k, "md": int(scen.task_md[k]),
          "site": SITES[int(decision.site[k])] if not decision.partial else decision.site[k].tolist(),
+         "uav": int(decision.uav[k]),
          "delay": json_number(ev.delay[k]), "energy": json_number(ev.energy[k]), "cost": json_number(ev.cost[k])}
         for k in range(scen.n_tasks)
     ]
     return {"objective": json_number(ev.objective), "feasible": bool(ev.feasible), "violations": ev.violations(),
-            "per_task": per_task}
+            "channels_used": json_value(ev.channels_used), "cpu_used": json_value(ev.cpu_used), "per_task": per_task}
 
 
 def summarize(obj: dict) -> list[str]:
@@ -40,7 +41,8 @@ def summarize(obj: dict) -> list[str]:
     head = output.rows([
         ("objective", output.number(obj["objective"])), ("feasible", output.number(obj["feasible"])),
         ("violations", ", ".join(obj["violations"]) or "none"), ("sites", output.site_counts(sites)),
+        ("UAV budget", output.budget_use(obj)),
     ])
-    body = [[t["task"], t["md"], t["site"] if isinstance(t["site"], str) else output.short(t["site"]),
+    body = [[t["task"], t["md"], t["site"] if isinstance(t["site"], str) else output.short(t["site"]), t["uav"],
              t["delay"], t["energy"], t["cost"]] for t in obj["per_task"]]
-    return head + [""] + output.table(["task", "MD", "site", "delay s", "energy J", "cost"], body)
+    return head + [""] + output.table(["task", "MD", "site", "UAV", "delay s", "energy J", "cost"], body)

@@ -115,6 +115,16 @@ def site_counts(decision: dict | None) -> str | None:
     return ", ".join(f"{name} {count.get(name, 0)}" for name in ("MD", "UAV", "DC")) + f"  ({len(sites)} tasks)"
 
 
+def budget_use(obj: dict) -> str | None:
+    """``channels 12.5, CPU 8 GHz`` per UAV (``UAV 0: ...; UAV 1: ...`` for a fleet) from a
+    result's ``channels_used`` and ``cpu_used``."""
+    channels, cpu = obj.get("channels_used"), obj.get("cpu_used")
+    if channels is None or cpu is None:
+        return None
+    parts = [f"channels {number(c)}, CPU {number(f / 1e9)} GHz" for c, f in zip(channels, cpu)]
+    return parts[0] if len(parts) == 1 else "; ".join(f"UAV {u}: {part}" for u, part in enumerate(parts))
+
+
 def mission_summary(obj: dict) -> list[str]:
     """``uavfog mission``: the combination, the stop slot and L with its parts, the path, the work."""
     parts = f"S {number(obj['S_at_stop'])} + flight energy {number(obj['flight_energy'])}"

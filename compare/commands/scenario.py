@@ -32,7 +32,8 @@ def run(args) -> dict:
     scen = actions.make_scenario(args.preset, args.seed, eps=args.eps, overrides=overrides, map_path=args.map)
     scenario_io.save(scen, args.out)
     return {"out": args.out, "preset": scen.preset, "seed": scen.seed, "n_tasks": scen.n_tasks,
-            "K": scen.K, "G": scen.params.G, "n_obstacles": int(scen.grid.blocked.sum()), "eps": scen.params.eps}
+            "K": scen.K, "G": scen.params.G, "n_obstacles": int(scen.grid.blocked.sum()), "eps": scen.params.eps,
+            "n_uav": scen.n_uav}
 
 
 def parse_set_option(items) -> dict:
@@ -52,6 +53,6 @@ def parse_set_option(items) -> dict:
 def summarize(obj: dict) -> list[str]:
     return output.rows([
         ("written", obj["out"]), ("preset", obj["preset"]), ("seed", output.number(obj["seed"])),
-        ("tasks", output.number(obj["n_tasks"])), ("MDs (K)", output.number(obj["K"])),
+        ("tasks", output.number(obj["n_tasks"])), ("MDs (K)", output.number(obj["K"])), ("UAVs", output.number(obj["n_uav"])),
         ("grid", f"{obj['G']} x {obj['G']} cells, {obj['n_obstacles']} blocked"), ("eps", output.number(obj["eps"])),
     ])

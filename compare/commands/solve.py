@@ -9,8 +9,8 @@ from __future__ import annotations
 
 from compare import actions
 from compare.commands import output
-from compare.commands.common import (add_json_flag, add_option_flag, add_seed, check_time_limit, load_scenario, option,
-                                     option_values, parse_point, time_left)
+from compare.commands.common import (add_json_flag, add_option_flag, add_positions, add_seed, check_time_limit,
+                                     load_scenario, option, option_values, parse_positions, time_left)
 from compare.progress import Progress
 from formulations import registry
 
@@ -19,7 +19,7 @@ def register(sub) -> None:
     p = sub.add_parser("solve", help="solve one batch at one UAV position")
     p.add_argument("scenario", help="scenario file (JSON)")
     p.add_argument("--method", required=True, help="a registered assignment method: " + " | ".join(registry.names("assignment")))
-    p.add_argument("--at", default=None, metavar="X,Y", help="UAV position in metres (default: the UAV start)")
+    add_positions(p, "UAV position")
     p.add_argument("--time-limit", type=float, default=None, metavar="S", help="wall-clock limit for solvers that take one")
     add_option_flag(p)
     add_seed(p)
@@ -34,7 +34,7 @@ def run(args) -> dict:
     with option("--time-limit"):
         spec.make_settings(time_limit=check_time_limit(args.time_limit))
     scen = load_scenario(args.scenario, args)
-    at = parse_point(args.at, "--at", scen)
+    at = parse_positions(args.at, "--at", scen)
     with Progress(f"solve {spec.name}", unit="iteration") as bar:
         def show(record):
             bar.update(record.iteration, f"best {record.best_objective:.6g}")
@@ -51,6 +51,7 @@ def summarize(obj: dict) -> list[str]:
         ("objective", output.number(obj["objective"])), ("lower bound", output.number(obj["lower_bound"])),
         ("gap", output.gap(obj["objective"], obj["lower_bound"])),
         ("sites", output.site_counts(obj["decision"])),
+        ("UAV budget", output.budget_use(obj)),
         ("iterations", output.number(obj["iterations"])), ("time", output.seconds(obj["solve_time_s"])),
         ("seed", output.number(obj["seed"])),
     ])

@@ -162,11 +162,12 @@ def _evaluated(scenario: Scenario, name: str, decision, at):
 
 
 def _check_shapes(scenario: Scenario, decision, where: str) -> None:
-    """One decision for this batch: per-task arrays (n,), per-MD arrays (K,), sites (n,) or (n, 3)."""
+    """One decision for this batch: per-task arrays (n,) (the UAVs too), per-MD arrays (K,),
+    sites (n,) or (n, 3)."""
     if not isinstance(decision, Decision):
         raise AssertionError(f"{where}: decision is a {type(decision).__name__}, not a Decision")
     n, K = scenario.n_tasks, scenario.K
-    expected = {"site": ((n,), (n, 3)), "channels": ((n,),), "p_uav": ((n,),), "f_uav": ((n,),),
+    expected = {"site": ((n,), (n, 3)), "channels": ((n,),), "p_uav": ((n,),), "f_uav": ((n,),), "uav": ((n,),),
                 "p_md": ((K,),), "f_md": ((K,),)}
     for key, shapes in expected.items():
         shape = np.shape(getattr(decision, key))

@@ -931,9 +931,14 @@ def constraint_amounts(scenario: Scenario, decision: Decision, link: Links, x=No
 def budget_use(scenario: Scenario, decision: Decision, x=None) -> tuple[np.ndarray, np.ndarray]:
     """Each UAV's budget use (..., U): the channels of the offloaded tasks it serves and the
     frequencies (Hz) of the tasks it computes (``site_masks``), sums in numpy's order."""
+    return uav_budget_use(decision, scenario.n_uav, x)
+
+
+def uav_budget_use(decision: Decision, n_uav: int, x=None) -> tuple[np.ndarray, np.ndarray]:
+    """``budget_use`` of a decision served by ``n_uav`` UAVs."""
     offloaded, on_uav, _ = site_masks(decision, x)
-    U = scenario.n_uav
-    return per_uav_sum(decision.channels, offloaded, decision.uav, U), per_uav_sum(decision.f_uav, on_uav, decision.uav, U)
+    return (per_uav_sum(decision.channels, offloaded, decision.uav, n_uav),
+            per_uav_sum(decision.f_uav, on_uav, decision.uav, n_uav))
 
 
 def per_uav_sum(values, used, uav, n_uav: int) -> np.ndarray:

@@ -17,7 +17,7 @@ from typing import Callable, ClassVar
 
 import numpy as np
 
-from formulations.core.model import Decision, Links, Scenario, evaluate
+from formulations.core.model import Decision, Links, Scenario, evaluate, uav_budget_use
 
 #: Every status a result may have, with its meaning (the default ``message``).
 STATUS_MEANINGS = {
@@ -79,7 +79,9 @@ class IterationRecord:
 
 @dataclass(frozen=True, kw_only=True, eq=False)
 class SolveResult(Result):
-    """One method's answer for one batch at one position (docs/interface.md ``solve``)."""
+    """One method's answer for one batch at one position, or a fleet's positions ``at``
+    (docs/interface.md ``solve``). ``channels_used`` and ``cpu_used``: each UAV's budget use
+    by the decision (``model.budget_use``; the UAVs are those of ``at``)."""
 
     method: str
     objective: float | None
@@ -90,11 +92,27 @@ class SolveResult(Result):
     solve_time_s: float = 0.0
     seed: int | None = None
     n_evaluations: int = 0
-    at: tuple[float, float] | None = None
+    at: tuple | None = None
     info: dict = field(default_factory=dict)
 
     JSON_FIELDS: ClassVar[tuple] = ("method", "status", "message", "objective", "lower_bound", "decision",
-                                    "iterations", "history", "solve_time_s", "seed")
+                                    "iterations", "history", "solve_time_s", "seed", "channels_used", "cpu_used")
+
+    @property
+    def channels_used(self) -> list[float] | None:
+        """Each UAV's channels (None without a decision)."""
+        return self._budget_use(0)
+
+    @property
+    def cpu_used(self) -> list[float] | None:
+        """Each UAV's CPU frequencies, Hz (None without a decision)."""
+        return self._budget_use(1)
+
+    def _budget_use(self, which: int) -> list[float] | None:
+        if self.decision is None:
+            return None
+        n_uav = 1 if self.at is None or np.ndim(self.at) == 1 else len(self.at)
+        return uav_budget_use(self.decision, n_uav)[which].tolist()
 
     @property
     def X(self) -> Decision | None:

@@ -61,9 +61,11 @@ def episode_scenario(rng: np.random.Generator, base: dict, options: dict | None,
     options = options or {}
     preset, overrides = scenario_spec(base, options)
     scenario = options.get("scenario")
-    if scenario is not None:
-        return scenario
-    return draw_scenario(rng, preset, overrides, max_tasks=max_tasks, scenario_seed=options.get("scenario_seed"))
+    if scenario is None:
+        scenario = draw_scenario(rng, preset, overrides, max_tasks=max_tasks, scenario_seed=options.get("scenario_seed"))
+    if scenario.n_uav > 1:
+        raise InputError(f"params.n_uav: the environments fly one UAV, the scenario has a fleet of {scenario.n_uav}")
+    return scenario
 
 
 def draw_scenario(rng: np.random.Generator, preset: str, overrides: dict, *, max_tasks: int | None = None,
