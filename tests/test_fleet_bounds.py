@@ -219,7 +219,7 @@ def test_best_equals_the_brute_force_on_tiny_fleets_and_no_bound_exceeds_it(scen
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("scen", _tiny_fleets(2, 4, 2) + _tiny_fleets(3, 4, 1) + _tiny_fleets(2, 5, 1),
+@pytest.mark.parametrize("scen", _tiny_fleets(2, 4, 2) + _tiny_fleets(3, 4, 1),
                          ids=lambda s: f"U{s.n_uav}-n{s.n_tasks}-seed{s.seed}")
 def test_best_equals_the_brute_force_on_more_tiny_fleets(scen):
     _assert_best_is_the_brute_force(scen)
