@@ -170,7 +170,7 @@ def repair(scenario: Scenario, link: Links, decision: Decision, rng: np.random.G
     return _site_normalized(scenario, decision, site, clip=True, uav=uav)
 
 
-def decision_at_sites(scenario: Scenario, k: np.ndarray, values: dict) -> Decision:
+def decision_at_sites(k: np.ndarray, values: dict) -> Decision:
     """A decision (population) at the ``2U + 1`` sites ``k`` (``model.fleet_sites``) with the
     continuous ``values`` (channels, ``p_md``, ``f_md``, ``p_uav``, ``f_uav``)."""
     site, uav = fleet_sites(k)
@@ -337,4 +337,4 @@ def random_sites(scenario: Scenario, link: Links, rng: np.random.Generator, size
 def random_decisions(scenario: Scenario, link: Links, rng: np.random.Generator, size: int) -> Decision:
     """``size`` random feasible decisions (the RAN method of docs/model.md section 8, repaired)."""
     sites = random_sites(scenario, link, rng, size)
-    return repair(scenario, link, decision_at_sites(scenario, sites, uniform_continuous(scenario, rng, size)), rng)
+    return repair(scenario, link, decision_at_sites(sites, uniform_continuous(scenario, rng, size)), rng)

@@ -34,8 +34,9 @@ from typing import Callable
 
 import numpy as np
 
-from formulations.core.model import DC, MD, UAV, Decision, Links, Scenario, fleet_sites, scored_objective
-from formulations.core.feasibility import clipped, excess_tasks, max_offloaded_tasks, max_uav_tasks, normalize, repair
+from formulations.core.model import DC, MD, UAV, Decision, Links, Scenario, scored_objective
+from formulations.core.feasibility import (clipped, decision_at_sites, excess_tasks, max_offloaded_tasks, max_uav_tasks,
+                                           normalize, repair)
 
 ChannelRule = Callable[[Scenario, np.ndarray, np.ndarray], np.ndarray]
 """``rule(scenario, offloaded (P, n) bool, uav (P, n)) -> channels (P, n)`` of the repaired candidates."""
@@ -209,11 +210,9 @@ class Problem:
         return decision
 
     def _decode(self, site: np.ndarray, reals: np.ndarray, uav: np.ndarray | None) -> Decision:
-        P = len(reals)
-        if np.ndim(site) == 2:
-            site, uav = fleet_sites(site)
-        raw = Decision(site=site, uav=uav, channels=np.broadcast_to(self.channels, (P, self.scenario.n_tasks)),
-                       **continuous(self.scenario, reals))
+        values = {"channels": np.broadcast_to(self.channels, (len(reals), self.scenario.n_tasks)),
+                  **continuous(self.scenario, reals)}
+        raw = decision_at_sites(site, values) if np.ndim(site) == 2 else Decision(site=site, uav=uav, **values)
         fix = repair_fractions if raw.partial else repair
         d = fix(self.scenario, self.link, raw, self.rng)
         if self.channel_rule is None:
