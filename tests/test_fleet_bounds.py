@@ -19,7 +19,7 @@ from scipy.optimize import minimize, minimize_scalar
 
 from compare.testing import make_scenario
 from formulations import registry
-from formulations.core.model import DC, MD, UAV, Decision, evaluate, links
+from formulations.core.model import DC, MD, UAV, Decision, evaluate, fleet_site_index, links
 
 #: Relative agreement of ``best`` with the brute force (the issue's done-when).
 REL = 1e-6
@@ -208,7 +208,7 @@ def _assert_best_is_the_brute_force(scen):
     for name, res in results.items():
         assert res.lower_bound <= brute * (1 + 1e-12), name
     spec = registry.get("assignment", "nlp")
-    fixed = spec.make_settings({"site": best.decision.site.tolist(), "uav": best.decision.uav.tolist()})
+    fixed = spec.make_settings({"site": fleet_site_index(best.decision.site, best.decision.uav).tolist()})
     polished = spec.entry(scen, at=None, settings=fixed, rng=0)
     assert abs(polished.objective - brute) <= REL * brute, "the NLP at the optimal sites and UAVs"
 

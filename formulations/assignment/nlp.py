@@ -45,15 +45,15 @@ _P, _F = 0.1, 1e9
 
 @dataclass(frozen=True, kw_only=True)
 class NlpSettings:
-    """``site``: the fixed sites (None: each task's cheapest site under the relaxation's
-    per-task costs, repaired into the budgets); ``uav``: a fleet's fixed UAV per task (None:
-    UAV 0, or the cheapest with the default sites). ``extra_starts``: random starting points
-    added to the deterministic ones. ``max_iterations``: IPOPT's iteration budget per start
-    (its ``max_iter``). ``time_limit``: seconds for the whole call (IPOPT's
-    ``max_wall_time``; starts left when it ends are skipped; status ``time_limit``)."""
+    """``site``: the fixed sites, MD 0, UAV 1, DC 2 per task (a fleet's: one of the ``2U + 1``
+    sites of ``formulations.core.model.fleet_sites`` per task, which fixes its UAV too; None:
+    each task's cheapest site under the relaxation's per-task costs, repaired into the
+    budgets). ``extra_starts``: random starting points added to the deterministic ones.
+    ``max_iterations``: IPOPT's iteration budget per start (its ``max_iter``).
+    ``time_limit``: seconds for the whole call (IPOPT's ``max_wall_time``; starts left when
+    it ends are skipped; status ``time_limit``)."""
 
     site: tuple | None = None
-    uav: tuple | None = None
     extra_starts: int = 1
     max_iterations: int = MAX_ITERATIONS
     time_limit: float | None = None
@@ -282,12 +282,11 @@ def default_sites(scenario: Scenario, link: Links) -> tuple[np.ndarray, np.ndarr
 
 
 def fixed_sites(scenario: Scenario, link: Links, settings: NlpSettings) -> tuple[np.ndarray, np.ndarray]:
-    """The sites and UAVs the NLP polishes: the settings' (UAV 0 without ``uav``), else
-    ``default_sites``."""
+    """The sites and UAVs the NLP polishes: the settings' ``2U + 1`` sites (``fleet_sites``),
+    else ``default_sites``."""
     if settings.site is None:
         return default_sites(scenario, link)
-    site = np.asarray(settings.site, dtype=np.int64)
-    return site, np.zeros(len(site), np.int64) if settings.uav is None else np.asarray(settings.uav, dtype=np.int64)
+    return fleet_sites(np.asarray(settings.site, dtype=np.int64))
 
 
 def _setup(scenario: Scenario, link: Links, settings: NlpSettings) -> None:
