@@ -237,7 +237,8 @@ def test_more_uavs_never_cost_more(seed, U):
     assert many.lower_bound <= one.objective * (1 + 1e-12)
 
 
-HEURISTICS = {"ran": {}, "ga": {"max_iterations": 10}, "pso": {"max_iterations": 10}, "ca": {"max_iterations": 10}}
+TEN = {"termination": {"max_iterations": 10}}
+HEURISTICS = {"ran": {}, "ga": TEN, "pso": TEN, "ca": TEN}
 
 
 def _heuristic_answers(scen, seed):

@@ -6,7 +6,7 @@ from __future__ import annotations
 from compare import actions
 from compare.commands import output
 from compare.commands.common import add_json_flag, add_positions, load_scenario, parse_positions
-from formulations.core.model import SITES
+from formulations.core.model import SITES, unit_notes
 from formulations.core.result import json_number, json_value
 
 
@@ -32,16 +32,17 @@ def run(args) -> dict:
         for k in range(scen.n_tasks)
     ]
     return {"objective": json_number(ev.objective), "feasible": bool(ev.feasible), "violations": ev.violations(),
-            "channels_used": json_value(ev.channels_used), "cpu_used": json_value(ev.cpu_used), "per_task": per_task}
+            "channels_used": json_value(ev.channels_used), "cpu_used": json_value(ev.cpu_used),
+            "notes": unit_notes(scen, decision, ev), "per_task": per_task}
 
 
 def summarize(obj: dict) -> list[str]:
-    """Objective, feasibility, violations, then the per-task table."""
+    """Objective, feasibility, violations and their unit notes, then the per-task table."""
     sites = {"site": [t["site"] for t in obj["per_task"]]}
     head = output.rows([
         ("objective", output.number(obj["objective"])), ("feasible", output.number(obj["feasible"])),
-        ("violations", ", ".join(obj["violations"]) or "none"), ("sites", output.site_counts(sites)),
-        ("UAV budget", output.budget_use(obj)),
+        ("violations", ", ".join(obj["violations"]) or "none"), ("notes", "; ".join(obj["notes"]) or None),
+        ("sites", output.site_counts(sites)), ("UAV budget", output.budget_use(obj)),
     ])
     body = [[t["task"], t["md"], t["site"] if isinstance(t["site"], str) else output.short(t["site"]), t["uav"],
              t["delay"], t["energy"], t["cost"]] for t in obj["per_task"]]

@@ -16,7 +16,8 @@
 ``lower_bound = max(relax bound, exact MILP bound)``; ``info`` carries the relaxation's bound
 and its multipliers (``relax_lam``, ``relax_mu``: valid prices for the weak-duality bound at
 nearby positions, ``formulations.mission.global_stop``); status ``optimal`` when the certified
-gap is at most ``optimality_gap``, ``feasible`` otherwise.
+gap is at most both ``optimality_gap`` and ``OPTIMALITY_TOLERANCE``
+(``formulations.core.result``), ``feasible`` otherwise.
 """
 
 from __future__ import annotations
@@ -28,24 +29,36 @@ from itertools import combinations
 import numpy as np
 
 from formulations.assignment import nlp, percell
-from formulations.assignment.exact import ExactSettings, milp_cuts, polished_incumbent, relax_within, solve_milp
+from formulations.assignment.exact import (OPTIMALITY_GAP, ExactSettings, milp_cuts, polished_incumbent,
+                                           relax_within, solve_milp)
 from formulations.core.model import MD, Decision, Scenario, fleet_site_index, fleet_sites, links
 from formulations.assignment.relax import RelaxSettings, relaxation
-from formulations.core.result import IterationRecord, SolveResult, Stopwatch, certified, make_rng
+from formulations.core.result import (OPTIMALITY_TOLERANCE, IterationRecord, SolveResult, Stopwatch, certified,
+                                      certified_status, make_rng, relative_gap)
 from formulations.core.feasibility import allowed_sites, repair
+from formulations.core.ranges import Range
+from formulations.core.scenario import MAX_TASKS
+from formulations.core.settings import Settings, setting
+from formulations.core.termination import TIMED, Termination
 
 
 @dataclass(frozen=True, kw_only=True)
-class BestSettings:
-    """Defaults reach a median certified gap far below 1 % on ``paper`` batches."""
+class BestSettings(Settings):
+    """Defaults reach a median certified gap far below 1 % on ``paper`` batches.
+    ``exact_max_tasks``: the largest batch solved by the MILP (step 3; 0: never);
+    ``target_gap``: the local search stops once the certified gap is at most this;
+    ``optimality_gap``: status ``optimal`` needs a final certified gap at most this;
+    ``max_moves``: the local search's budget of site changes; ``variant``: the shape of
+    the returned decision (``integer`` sites or one-hot ``partial`` fractions);
+    ``termination.time_limit``: seconds for the whole call."""
 
-    exact_max_tasks: int = 1000
-    time_limit: float | None = None
-    target_gap: float = 1e-3
-    optimality_gap: float = 1e-3
-    max_moves: int = 20
-    variant: str = "integer"
-    relax: RelaxSettings = RelaxSettings()
+    exact_max_tasks: int = setting(1000, Range(lo=0, hi=MAX_TASKS, integer=True))
+    termination: Termination = setting(Termination(), uses=TIMED)
+    target_gap: float = setting(1e-3, Range(lo=0.0, hi=1.0))
+    optimality_gap: float = setting(OPTIMALITY_TOLERANCE, OPTIMALITY_GAP)
+    max_moves: int = setting(20, Range(lo=0, hi=100_000, integer=True))
+    variant: str = setting("integer", Range(choices=("integer", "partial")))
+    relax: RelaxSettings = setting(RelaxSettings())
 
 
 def as_partial(decision: Decision) -> Decision:
@@ -62,9 +75,10 @@ def solve(scenario: Scenario, *, at=None, settings: BestSettings | None = None, 
     clock = Stopwatch()
     settings = settings or BestSettings()
     gen, seed = make_rng(rng)
-    deadline = None if settings.time_limit is None else time.perf_counter() + settings.time_limit
+    time_limit = settings.termination.time_limit
+    deadline = None if time_limit is None else time.perf_counter() + time_limit
     link = links(scenario, at)
-    rel = relaxation(scenario, link, relax_within(settings, settings.time_limit), method="best")
+    rel = relaxation(scenario, link, relax_within(settings, time_limit), method="best")
     lb = rel.bound.value
     info = {"relax_bound": lb, "relax_status": rel.solver_status, "relax_lam": rel.bound.lam, "relax_mu": rel.bound.mu}
     history = []
@@ -86,7 +100,7 @@ def solve(scenario: Scenario, *, at=None, settings: BestSettings | None = None, 
     consider(rounded.site[0], uav=rounded.uav[0])
     timed_out = False
     if scenario.n_tasks <= settings.exact_max_tasks:
-        remaining = None if settings.time_limit is None else max(settings.time_limit - clock.elapsed(), 1e-3)
+        remaining = None if time_limit is None else max(time_limit - clock.elapsed(), 1e-3)
         sol = solve_milp(scenario, rel.per_task, milp_cuts(rel), time_limit=remaining, mip_rel_gap=ExactSettings().mip_rel_gap)
         info["milp_status"] = sol.status
         timed_out = sol.status == "time_limit"
@@ -103,23 +117,16 @@ def solve(scenario: Scenario, *, at=None, settings: BestSettings | None = None, 
     objective, feasible = certified(scenario, decision, link)
     gap = relative_gap(objective, lb)
     info["gap"] = gap
-    status = "optimal" if feasible and gap <= settings.optimality_gap else ("feasible" if feasible else "error")
+    status, message = certified_status(objective, lb, settings.optimality_gap) if feasible else ("error", "")
     if status == "feasible" and deadline is not None and time.perf_counter() > deadline:
-        status = "time_limit"
+        status, message = "time_limit", ""
     if settings.variant == "partial":
         decision = as_partial(decision)
     return SolveResult(
-        method="best", status=status, objective=objective, lower_bound=lb, decision=decision,
+        method="best", status=status, message=message, objective=objective, lower_bound=lb, decision=decision,
         iterations=len(history), history=tuple(history), solve_time_s=clock.elapsed(), seed=seed,
         n_evaluations=best["evaluations"], at=link.at, info=info,
     )
-
-
-def relative_gap(objective: float, lower_bound: float) -> float:
-    """``(objective - lower_bound) / lower_bound``; 0 when they are equal (an empty batch)."""
-    if objective <= lower_bound:
-        return 0.0
-    return (objective - lower_bound) / lower_bound if lower_bound > 0 else np.inf
 
 
 def _local_search(scenario, link, rel, settings, gap, incumbent, consider, clock) -> None:
@@ -133,7 +140,7 @@ def _local_search(scenario, link, rel, settings, gap, incumbent, consider, clock
     priced = np.where(allowed_sites(scenario, link), priced, np.inf)
     moves = 0
     while gap() > settings.target_gap and moves < settings.max_moves:
-        if settings.time_limit is not None and clock.elapsed() > settings.time_limit:
+        if settings.termination.time_limit is not None and clock.elapsed() > settings.termination.time_limit:
             return
         site = fleet_site_index(incumbent().site, incumbent().uav)
         regret = priced - priced[np.arange(len(site)), site][:, None]
