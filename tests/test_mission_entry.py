@@ -17,6 +17,7 @@ from formulations.core import scenario as sc
 from formulations.core.errors import InputError
 from formulations.core.jobs import max_jobs
 from formulations.core.scenario import target_md
+from formulations.core.termination import Termination
 from formulations.mission import global_stop as gs
 from formulations.mission import run as mission
 from formulations.mission import tdo
@@ -174,6 +175,41 @@ def test_a_time_limit_cuts_the_global_search_through_the_entry_point():
     cut = mission.run(scen, mission.MissionSpec(planner=None, assign="ran", stop="global"), rng=0, time_limit=1e-6)
     full = mission.run(scen, mission.MissionSpec(planner=None, assign="ran", stop="global"), rng=0)
     assert cut.status == "time_limit" and cut.lower_bound <= full.L <= cut.L
+
+
+def test_a_missions_time_limit_reaches_its_grid_planner():
+    """The planner gets what is left of the mission's limit as its own (the smaller of the
+    two when its settings hold one); nothing left is ``OutOfTime``, not a planner run
+    without a limit; a planner without a time limit runs to its end."""
+    from dataclasses import replace
+
+    from formulations.core.deadline import OutOfTime
+    from heuristics.paths.aco import AcoSettings
+
+    scen = make_scenario("small", 2, phi=3.0)
+    default = AcoSettings(phi=3.0)
+    assert mission.planner_settings_for(scen, "aco", time_limit=2.5) == replace(
+        default, termination=replace(default.termination, time_limit=2.5))
+    own = AcoSettings(termination=Termination(max_iterations=200, time_limit=1.0))
+    assert mission.planner_settings_for(scen, "aco", own, time_limit=2.5).termination.time_limit == 1.0
+    assert mission.planner_settings_for(scen, "exact", time_limit=0.5).termination.time_limit == 0.5
+    for planner in ("aco", "exact"):
+        with pytest.raises(OutOfTime, match=f"before the {planner} planner could start"):
+            mission.planner_settings_for(scen, planner, time_limit=0.0)
+
+
+def test_a_planner_cut_before_any_path_ends_the_mission():
+    """Under a mission's limit the planner keeps its own smaller one: ACO cut before its
+    first ant arrives has no path to fly (exit 3)."""
+    from formulations.core.errors import InfeasibleError
+    from heuristics.paths.aco import AcoSettings
+
+    scen = make_scenario("paper", 1)
+    spec = mission.MissionSpec(planner="aco", assign="ca", stop="search")
+    with pytest.raises(InfeasibleError, match="no path to the target MD within the planner's budget"):
+        mission.run(scen, spec, assign_settings=registry.get("assignment", "ca").make_settings(FAST_CA),
+                    planner_settings=AcoSettings(termination=Termination(max_iterations=200, time_limit=1e-9)), rng=0,
+                    time_limit=60.0)
 
 
 @pytest.mark.slow
