@@ -160,6 +160,7 @@ def build_summary(results: dict, *, profile, stats, wall_time_s: float, db: str,
     invariants = {
         "lb_violations": tables.pop("lb_violations", None),
         "tdo_above_ca_runs": tables.pop("tdo_above_ca_runs", None),
+        "fleet_bound_violations": tables.pop("fleet_bound_violations", None),
     }
     return {
         "format": "uavfog-reproduce/1",
@@ -174,6 +175,7 @@ def build_summary(results: dict, *, profile, stats, wall_time_s: float, db: str,
         "mass": _section(results, "mass", tables.pop("mass", None)),
         "channels": _section(results, "channels", tables.pop("channels", None)),
         "global": _section(results, "global", tables.pop("global", None)),
+        "fleet": _section(results, "fleet", tables.pop("fleet", None)),
         "gap": {"available": "gap" in tables, "by_method": tables.pop("gap", {}),
                 "lower_bound_source": tables.pop("lower_bound_source", None)},
         "invariants": invariants,
@@ -246,6 +248,7 @@ def markdown(summary: dict) -> str:
                    "it by less)."), ""]
     lines += _stops_section(summary["claims"]) + _mass_section(summary["mass"]) + _channels_section(summary["channels"])
     lines += _global_section(summary.get("global", {"available": False, "reason": "not run"}))
+    lines += _fleet_section(summary.get("fleet", {"available": False, "reason": "not run"}))
     lines += ["", "## Gap to the certified lower bound (ours)", ""]
     gap = summary["gap"]
     if not gap["available"]:
@@ -259,7 +262,9 @@ def markdown(summary: dict) -> str:
     inv = summary["invariants"]
     lines += ["", "## Invariants", "",
               f"- lower bound <= every method's objective: {_inv(inv['lb_violations'])}",
-              f"- TDO's L <= CA's L (same run, same seed): {_inv(inv['tdo_above_ca_runs'])}", "",
+              f"- TDO's L <= CA's L (same run, same seed): {_inv(inv['tdo_above_ca_runs'])}",
+              f"- a fleet's certified lower bound <= every answer with its first UAV alone and with the fleet: "
+              f"{_inv(inv.get('fleet_bound_violations'))}", "",
               "## Figures", "", "| figure | status | files |", "|---|---|---|"]
     for f in summary["figures"].values():
         lines.append(f"| {f['title']} | {f['status']} | {', '.join(f'`{x}`' for x in f['files'])} |")
@@ -393,6 +398,31 @@ def _global_section(g: dict) -> list[str]:
     bad = g["lb_above_L"]
     lines += ["", f"- certified lower bound <= L_glob: {'holds in every run' if not bad else f'VIOLATED in {len(bad)} runs: {bad[:5]}'}", ""]
     return lines
+
+
+def _fleet_section(fleet: dict) -> list[str]:
+    """Each method's cost and offloaded share against the fleet size, and the sentence that reads it."""
+    lines = ["## A fleet: the cost of one batch against the number of UAVs (ours, docs/model.md section 11)", ""]
+    if not fleet["available"]:
+        return lines + [f"Not available: {fleet.get('reason')}", ""]
+    ref = fleet["reference"]
+    sizes = [str(U) for U in fleet["sizes"] if str(U) in fleet["by_size"]]
+    lines += [(f"On {fleet['runs']} scenario{'s' if fleet['runs'] != 1 else ''}, every UAV at its start (the first where the "
+               f"single UAV starts). `S / S1`: a method's objective over `{ref}`'s certified objective with one UAV on the "
+               "same scenario, median [q25, q75]; offloaded: the median share of tasks not run on their MD."), "",
+              "| U | method | S / S1 | offloaded |", "|---|---|---|---|"]
+    for U in sizes:
+        for m, v in fleet["by_size"][U].items():
+            r, s = v["ratio"], v["share"]
+            lines.append(f"| {U} | {m.upper()} | {r['median']:.4f} [{r['q25']:.4f}, {r['q75']:.4f}] | {_pct(s['median'])} |")
+    largest = fleet["by_size"][sizes[-1]].get(ref) if sizes else None
+    if largest:
+        lines += ["", (f"With {sizes[-1]} UAVs, `{ref}`'s certified cost is a median {_pct(largest['ratio']['median'])} of the "
+                       f"single UAV's (its lower bound {_pct(largest['bound'].get('median'))}), offloading "
+                       f"{_pct(largest['share']['median'])} of the tasks; its answer with more UAVs cost more than with the "
+                       f"first alone in {fleet['above_single']} runs (allowed only within its certified gap: every extra UAV "
+                       "can stay idle).")]
+    return lines + [""]
 
 
 def _inv(v) -> str:

@@ -164,7 +164,38 @@ def test_invariants_from_the_store(tiny):
         assert o["L"] <= min(o["L_start"], o["L_end"])
         assert 0 <= o["t_stop"] <= o["T_end"]
         assert o["stop_fraction"] == (o["t_stop"] / o["T_end"] if o["T_end"] else 0.0)
-    assert summary["invariants"] == {"lb_violations": [], "tdo_above_ca_runs": []}
+    assert summary["invariants"] == {"lb_violations": [], "tdo_above_ca_runs": [], "fleet_bound_violations": []}
+
+
+def test_fleet_figure_from_the_store(tiny):
+    """The fleet figure recomputed from the raw rows: per seed, best's certified bound with U
+    UAVs is at most every method's answer with the first UAV alone, and each CSV row's
+    objective_over_single is its objective over best's with one UAV on the same seed."""
+    out, summary = tiny
+    by_seed: dict = {}
+    for r in _store_rows(out):
+        scenario = r["inputs"]["scenario"]
+        if r["kind"] == "solve" and not r["inputs"]["where"] and set(scenario["overrides"]) <= {"n_uav"}:
+            U = scenario["overrides"].get("n_uav", 1)
+            by_seed.setdefault(scenario["seed"], {}).setdefault(U, {})[r["method"]] = r["outputs"]
+    checked = 0
+    for by_size in by_seed.values():
+        assert set(by_size) == {1, 2, 3, 4}
+        for U, outs in by_size.items():
+            for o in by_size[1].values():
+                assert outs["best"]["lower_bound"] <= o["objective"] * (1 + 1e-9), (U, o["method"])
+                checked += 1
+    assert checked >= 2 * 4 * 5
+    with open(out / "fig_fleet.csv") as fh:
+        table = list(csv.DictReader(fh))
+    ctx = Context(profile=PROFILES["tiny"])
+    assert len(table) == len(by_seed) * 4 * 5
+    for row in table:
+        by_size = by_seed[ctx.spec(int(row["run"])).seed]
+        single = by_size[1]["best"]["objective"]
+        assert float(row["objective"]) == by_size[int(row["U"])][row["method"]]["objective"]
+        assert abs(float(row["objective_over_single"]) - float(row["objective"]) / single) <= 1e-12 * float(row["objective"]) / single
+    assert summary["fleet"]["available"] and summary["fleet"]["runs"] == len(by_seed)
 
 
 def test_second_run_resumes_everything(tiny, tmp_path):
@@ -260,7 +291,7 @@ def test_quick_reproduction(tmp_path):
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert all(f["status"] == "ok" for f in summary["figures"].values())
     assert all(c["available"] for c in summary["claims"])
-    assert summary["invariants"] == {"lb_violations": [], "tdo_above_ca_runs": []}
+    assert summary["invariants"] == {"lb_violations": [], "tdo_above_ca_runs": [], "fleet_bound_violations": []}
     print(f"quick reproduction: {time.time() - started:.0f} s")
 
 

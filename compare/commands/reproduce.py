@@ -20,7 +20,7 @@ def register(sub) -> None:
     p = sub.add_parser("reproduce", help="re-run the paper's experiments: figures, summary.json, report.md")
     add_arguments(p)
     p.add_argument("--only", default=None, metavar="NAME[,NAME]",
-                   help="only these figures (fig3 ... fig8, gap, scale, mass, channels, global, or their module names)")
+                   help="only these figures (fig3 ... fig8, gap, scale, mass, channels, global, fleet, or their module names)")
     p.add_argument("--no-report", action="store_true", help="do not write summary.json and report.md")
     add_json_flag(p)
     p.set_defaults(func=run, summarize=output.reproduce_summary)

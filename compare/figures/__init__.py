@@ -28,7 +28,7 @@ from formulations.core.errors import InputError
 
 #: Figure modules, in the paper's order, then ours.
 FIGURES = ("fig3_convergence", "fig4_assignment", "fig5_channels", "fig6_consumption",
-           "fig7_trajectory", "fig8_reduction", "fig_gap", "fig_scale", "fig_mass", "fig_channel_regime", "fig_global")
+           "fig7_trajectory", "fig8_reduction", "fig_gap", "fig_scale", "fig_mass", "fig_channel_regime", "fig_global", "fig_fleet")
 
 #: docs/model.md section 7: M-dependent claims are also reported at M times these factors.
 M_FACTORS = (0.1, 0.3, 1.0, 3.0, 10.0)
