@@ -183,8 +183,9 @@ def test_fleet_figure_from_the_store(tiny):
         assert set(by_size) == {1, 2, 3, 4}
         for U, outs in by_size.items():
             for o in by_size[1].values():
-                assert outs["best"]["lower_bound"] <= o["objective"] * (1 + 1e-9), (U, o["method"])
-                checked += 1
+                if o.get("objective") is not None:  # a bound-only method (relax) has none
+                    assert outs["best"]["lower_bound"] <= o["objective"] * (1 + 1e-9), (U, o["method"])
+                    checked += 1
     assert checked >= 2 * 4 * 5
     with open(out / "fig_fleet.csv") as fh:
         table = list(csv.DictReader(fh))
