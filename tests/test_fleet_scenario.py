@@ -93,7 +93,7 @@ def test_scenario_checks_its_starts_against_n_uav():
 
 @pytest.mark.parametrize("method", ["tdo", "global"])
 def test_a_mission_refuses_a_fleet(method):
-    from formulations.mission import run
+    from formulations.mission.request import resolve_mission
 
     with pytest.raises(InputError, match=r"^params.n_uav: a mission flies one UAV, the scenario has a fleet of 2"):
-        run.run(make_scenario("small", 0, n_uav=2), run.METHODS[method], rng=0)
+        resolve_mission(make_scenario("small", 0, n_uav=2), method, seed=0)

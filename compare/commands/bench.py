@@ -11,8 +11,8 @@ import json
 from pathlib import Path
 
 from compare.commands import output
-from compare.commands.common import add_json_flag, add_option_flag, option, option_values, seed_type
-from formulations.core.errors import InputError, SolverError
+from compare.commands.common import add_json_flag, add_option_flag, option_values, seed_type
+from formulations.core.errors import InputError, SolverError, named
 from formulations.core.jobs import check_jobs
 from formulations.core.log import get_logger
 
@@ -62,7 +62,7 @@ def register(sub) -> None:
 def _entries(args, set_file=None):
     """The entries of ``--set`` (or the released file) in ``--family``; ``set_file``: the
     ``release.SetFile`` when the caller has read it already."""
-    from compare.bench import instances, release
+    from compare.benchset import instances, release
 
     entries = (set_file or release.read(args.set_file)).entries
     ids = instances.select([e.instance for e in entries], getattr(args, "family", None))
@@ -71,7 +71,7 @@ def _entries(args, set_file=None):
 
 
 def run_list(args) -> dict:
-    from compare.bench import VERSION
+    from compare.benchset import VERSION
 
     entries = _entries(args)
     families: dict[str, dict] = {}
@@ -87,17 +87,17 @@ def run_list(args) -> dict:
 
 
 def run_export(args) -> dict:
-    from compare.bench.export import export
+    from compare.benchset.export import export
 
     return export(_entries(args), _out_dir(args.out))
 
 
 def run_method(args) -> dict:
-    from compare.bench import board, runner
+    from compare.benchset import board, runner
     from compare.store import Store
 
     check_jobs(args.jobs)
-    with option("--method"):
+    with named("--method"):
         runner.resolve(args.method)
     options = option_values(args.option)
     runner.full_settings(args.method, options)
@@ -105,7 +105,7 @@ def run_method(args) -> dict:
     if not entries:
         raise InputError(f"--family: {args.method!r} answers none of the chosen instances")
     out = _out_dir(args.out)
-    with option("--db"):
+    with named("--db"):
         store = Store(args.db or out / "results.sqlite")
     with store:
         rows = runner.run(entries, args.method, store, options=options, root=args.seed, jobs=args.jobs)
@@ -114,8 +114,8 @@ def run_method(args) -> dict:
 
 
 def run_score(args) -> dict:
-    from compare.bench import board
-    from compare.bench.score import score
+    from compare.benchset import board
+    from compare.benchset.score import score
 
     answers = Path(args.answers)
     if not answers.is_dir():
@@ -129,7 +129,7 @@ def run_score(args) -> dict:
 def board_summary(obj: dict) -> list[str]:
     """``bench run`` and ``bench score`` as text: what was scored, the files written, then each
     method's ``all`` line of the leaderboard as ``leaderboard.md`` shows it (gaps in percent)."""
-    from compare.bench import board
+    from compare.benchset import board
 
     keys = ("method", "instances", "feasible", "rows", "leaderboard", "profile")
     head = output.rows([(k, output.number(obj[k])) for k in keys if k in obj])
@@ -139,8 +139,8 @@ def board_summary(obj: dict) -> list[str]:
 def run_verify(args) -> dict:
     """Every certificate recomputed; deep (every bound re-proved) unless the file is the
     release, byte for byte (``release.RELEASED_SHA256``), which is then said."""
-    from compare.bench import VERSION, release
-    from compare.bench.verify import verify
+    from compare.benchset import VERSION, release
+    from compare.benchset.verify import verify
     from compare.progress import Progress
 
     set_file = release.read(args.set_file)
@@ -164,7 +164,7 @@ def run_verify(args) -> dict:
 
 
 def run_build(args) -> dict:
-    from compare.bench.build import build
+    from compare.benchset.build import build
 
     check_jobs(args.jobs)
     return build(args.out, table=args.table, jobs=args.jobs, family=args.family)
@@ -174,9 +174,9 @@ def reference_rows():
     """The released leaderboard's rows (the paper's heuristics and ours), for the profile."""
     from importlib import resources
 
-    from compare.bench.board import row_from_json
+    from compare.benchset.board import row_from_json
 
-    path = Path(str(resources.files("compare.bench") / "data" / "uavfog-bench-1-board.json"))
+    path = Path(str(resources.files("compare.benchset") / "data" / "uavfog-bench-1-board.json"))
     if not path.is_file():
         return []
     return [row_from_json(r) for r in json.loads(path.read_text())]

@@ -413,7 +413,7 @@ class Links:
 def positions(scenario: Scenario, at=None) -> np.ndarray:
     """The UAV position(s) ``at`` as an array: (2,) for one UAV, (U, 2) for a fleet;
     None gives the start(s). A fleet needs one point per UAV (ValueError otherwise; the
-    commands check and name it first, ``compare.actions.check_positions``)."""
+    requests check and name it first, ``formulations.positions.positions``)."""
     if scenario.n_uav == 1:
         return np.asarray(scenario.uav_start if at is None else at, dtype=float).reshape(2)
     return np.asarray(scenario.uav_starts if at is None else at, dtype=float).reshape(scenario.n_uav, 2)
