@@ -24,7 +24,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from formulations.core.errors import MethodError, UavfogError
+from formulations.core.errors import InputError, MethodError, UavfogError
 from formulations.core.grid import Grid
 from formulations.core.model import SITES, Decision, Scenario, evaluate, links
 from formulations.core.result import ANSWER_STATUSES, STATUSES, SolveResult, certified, optimality_shortfall
@@ -55,6 +55,15 @@ def call(spec, function, *args, **kwargs):
         raise
     except Exception as exc:  # noqa: BLE001 -- any failure of a method is that method's error
         raise MethodError(f"method {spec.name!r}: raised {type(exc).__name__}: {exc}") from None
+
+
+def refuse_unless_fleet(spec, scenario: Scenario) -> None:
+    """A fleet (``n_uav > 1``) goes only to a method whose spec declares ``fleet``: one line
+    (``InputError``, exit 2) naming the method and the fleet, before the method runs on
+    shapes it was not written for."""
+    if scenario.n_uav > 1 and "fleet" not in spec.capabilities:
+        raise InputError(f"method {spec.name!r} serves one UAV (its spec does not declare the capability 'fleet'); "
+                         f"the scenario has a fleet of n_uav = {scenario.n_uav} UAVs")
 
 
 def vet(spec, scenario: Scenario, at, result) -> SolveResult:
@@ -105,7 +114,7 @@ def vet(spec, scenario: Scenario, at, result) -> SolveResult:
         status = "feasible"
     info = {**result.info, "gate": notes} if notes else result.info
     return replace(result, method=spec.name, status=status, message=demoted or result.message, objective=objective,
-                   lower_bound=lower_bound, at=tuple(float(v) for v in link.q), info=info)
+                   lower_bound=lower_bound, at=link.at, info=info)
 
 
 def _uncertified(spec, status: str, objective, lower_bound) -> str:
@@ -184,7 +193,8 @@ def _close(reported: float, model: float) -> bool:
 
 
 def _check_decision(fail, scenario: Scenario, decision) -> None:
-    """Shapes, dtypes and site codes of one decision against ``scenario`` (n tasks, K MDs)."""
+    """Shapes, dtypes, site codes and UAV indices of one decision against ``scenario`` (n
+    tasks, K MDs, ``n_uav`` UAVs)."""
     if not isinstance(decision, Decision):
         fail(f"decision must be a Decision, got {type(decision).__name__}")
     n, K = scenario.n_tasks, scenario.K
@@ -206,6 +216,11 @@ def _check_decision(fail, scenario: Scenario, decision) -> None:
             fail("decision.site fractions hold non-finite values")
     else:
         fail(f"decision.site must have shape ({n},) for {n} tasks (or ({n}, 3) fractions), got {site.shape}")
+    uav, U = decision.uav, scenario.n_uav
+    if not isinstance(uav, np.ndarray) or uav.dtype.kind not in "iu" or uav.shape != (n,):
+        fail(f"decision.uav must be {n} UAV indices (one per task), got shape {np.shape(uav)}")
+    if not np.all((uav >= 0) & (uav < U)):
+        fail(f"decision.uav must hold UAV indices 0 to {U - 1} (n_uav = {U}), got {int(uav[(uav < 0) | (uav >= U)][0])}")
 
 
 def _check_path(fail, grid: Grid, start, goal, points: np.ndarray) -> None:

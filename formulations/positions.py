@@ -1,7 +1,7 @@
 """Positions a request takes (docs/interface.md section 1): UAV positions in metres inside
 ``[0, S)^2`` and in a free cell, given as two numbers (a pair, an array or the text
 ``"x,y"``); a map's cells as two integers; the cells a plan on a scenario runs between.
-``positions`` are one or more UAV positions, a ``(U, 2)`` array (one UAV today).
+``positions`` are one or more UAV positions, a ``(U, 2)`` array (one per UAV of a fleet).
 """
 
 from __future__ import annotations
@@ -14,14 +14,53 @@ from formulations.core.scenario import target_md
 
 
 def positions(scenario: Scenario, value, label: str, *, free_cell: bool = True) -> np.ndarray | None:
-    """UAV positions as a ``(U, 2)`` array, each inside the area and (``free_cell``) in a
-    free cell (docs/interface.md section 1); None stays None (the UAV start). One UAV today."""
+    """UAV positions as a ``(U, 2)`` array, one per UAV of the scenario (``n_uav``; a fleet:
+    docs/model.md section 12), each inside the area and (``free_cell``) in a free cell
+    (docs/interface.md section 1); None stays None (the UAV starts). ``value`` is one point
+    (one UAV) or a sequence of points (``position_list``); a count other than ``n_uav`` is an
+    InputError naming it, a fleet's bad point is named by its UAV."""
     if value is None:
         return None
+    U = scenario.n_uav
+    points = position_list(value, label)
+    if points is None or len(points) != U:
+        if U == 1 and points is None:
+            return _position(scenario, value, label, free_cell)[None, :]
+        count = 1 if points is None else len(points)
+        given = f"{count} position{'s' if count != 1 else ''}"
+        raise InputError(f"{label}: {given} given, the scenario has n_uav = {U} UAVs: give one (x, y) position per UAV")
+    names = [label] if U == 1 else [f"{label} (UAV {u})" for u in range(U)]
+    return np.stack([_position(scenario, q, name, free_cell) for q, name in zip(points, names)])
+
+
+def position_list(value, label: str) -> list | None:
+    """``value`` as a list of points when it is a sequence of them (pairs, arrays or ``"x,y"``
+    texts, as a repeated ``--at`` gives them), None when it is one point."""
+    if isinstance(value, str):
+        return None
+    try:
+        shape = np.shape(value)
+    except ValueError:
+        raise InputError(f"{label}: expected (x, y) positions, got {value!r}") from None
+    if len(shape) == 2 or (len(shape) == 1 and shape[0] > 0 and all(isinstance(v, str) and "," in v for v in value)):
+        return list(value)
+    return None
+
+
+def method_at(q: np.ndarray | None) -> np.ndarray | None:
+    """Checked positions (``positions``) as an assignment method takes them (``at``): ``(2,)``
+    for one UAV, the ``(U, 2)`` array for a fleet; None (the starts) stays None."""
+    if q is None or len(q) > 1:
+        return q
+    return q[0]
+
+
+def _position(scenario: Scenario, value, label: str, free_cell: bool) -> np.ndarray:
+    """One UAV position (``point``), in a free cell when ``free_cell``."""
     q = point(scenario, value, label)
     if free_cell and not scenario.grid.is_free(scenario.grid.cell_of(q)):
         raise InputError(f"{label}: point {q.tolist()} lies in an obstacle cell")
-    return q[None, :]
+    return q
 
 
 def point(scenario: Scenario, value, label: str) -> np.ndarray:

@@ -21,8 +21,11 @@ certified gap within ``formulations.core.result.OPTIMALITY_TOLERANCE``), ``paper
 callback=None)``: the stop search replays its seeded runs along a range piece instead of
 solving every slot; the contract is ``heuristics.assignment.replay``'s, docs/tdo.md
 "Declaring replay"), ``bound_only`` (the method returns a bound, no decision or path: a
-mission cannot use it, ``formulations.mission.run``). A method's settings derive from
-``formulations.core.settings.Settings`` (every field with its range, checked where the
+mission cannot use it, ``formulations.mission.run``), ``fleet`` (an assignment method that
+serves a fleet, ``n_uav > 1``, docs/model.md section 12: it reads each UAV's links, gives
+every task a ``uav`` and keeps each UAV's budgets; a method without it is refused on a
+fleet before it runs, ``formulations.gate.refuse_unless_fleet``). A method's settings derive
+from ``formulations.core.settings.Settings`` (every field with its range, checked where the
 settings are made); what stops it is their ``termination``
 (``formulations.core.termination``): a method takes a time limit when that reads
 ``time_limit`` (seconds, the whole call), and an iteration budget is always
@@ -43,7 +46,7 @@ from formulations.core.termination import check_time_limit, takes_time_limit, wi
 
 KINDS = ("assignment", "planner")
 ENTRY = {"assignment": "solve", "planner": "plan"}
-CAPABILITIES = frozenset({"lower_bound", "stochastic", "exact", "paper", "replay", "bound_only"})
+CAPABILITIES = frozenset({"lower_bound", "stochastic", "exact", "paper", "replay", "bound_only", "fleet"})
 ENTRY_POINT_GROUP = "uavfog.methods"
 
 
@@ -138,9 +141,11 @@ class MethodSpec:
 
 
 def _solve(spec: MethodSpec, scenario, **kwargs):
-    """An assignment method's ``solve(scenario, at=, settings=, rng=, callback=)``, vetted."""
+    """An assignment method's ``solve(scenario, at=, settings=, rng=, callback=)``, vetted; a
+    fleet only for a method that declares ``fleet``."""
     from formulations import gate
 
+    gate.refuse_unless_fleet(spec, scenario)
     spec.check_allocation(kwargs.get("settings"), problem_sizes(scenario=scenario))
     result = gate.call(spec, spec.raw_entry(), scenario, **kwargs)
     return gate.vet(spec, scenario, kwargs.get("at"), result)
@@ -299,13 +304,13 @@ def _builtin(name, kind, module, settings, *caps, summary=""):
     register(MethodSpec(name=name, kind=kind, module=module, settings=settings, capabilities=frozenset(caps), summary=summary))
 
 
-_builtin("relax", "assignment", "formulations.assignment.relax", "RelaxSettings", "lower_bound", "bound_only",
+_builtin("relax", "assignment", "formulations.assignment.relax", "RelaxSettings", "lower_bound", "bound_only", "fleet",
          summary="convex relaxation: a certified lower bound and its rounding")
-_builtin("exact", "assignment", "formulations.assignment.exact", "ExactSettings", "lower_bound", "exact",
+_builtin("exact", "assignment", "formulations.assignment.exact", "ExactSettings", "lower_bound", "exact", "fleet",
          summary="MILP over channel levels (HiGHS), polished by the NLP")
-_builtin("nlp", "assignment", "formulations.assignment.nlp", "NlpSettings", "stochastic",
+_builtin("nlp", "assignment", "formulations.assignment.nlp", "NlpSettings", "stochastic", "fleet",
          summary="CasADi/IPOPT over powers, frequencies and channels at fixed sites")
-_builtin("best", "assignment", "formulations.assignment.best", "BestSettings", "lower_bound", "exact",
+_builtin("best", "assignment", "formulations.assignment.best", "BestSettings", "lower_bound", "exact", "fleet",
          summary="relaxation, rounding, exact and polish: the best certified answer")
 _builtin("exact", "planner", "formulations.paths.exact", "ExactPathSettings", "exact",
          summary="exact minimum of R over 8-connected grid paths")

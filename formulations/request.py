@@ -13,8 +13,9 @@ What the resolvers accept:
   also a ``Grid``, a Moving AI map file or a shipped map's name
   (``formulations.sources``);
 - a position: two numbers (a pair, an array or the text ``"x,y"``), metres inside
-  ``[0, S)^2`` and in a free cell; ``positions`` are one or more of them, a ``(U, 2)``
-  array (one UAV today); a map cell: two integers;
+  ``[0, S)^2`` and in a free cell; ``positions`` are one of them per UAV, a ``(U, 2)``
+  array (a fleet: docs/model.md section 12; one UAV also takes the point alone); a map
+  cell: two integers;
 - options: a dict of setting values (dotted keys or nested dicts), ``KEY=VALUE`` texts
   (the command line's ``--option``, ``formulations.options``), or a settings object,
   taken as it is (it was checked when it was made);
@@ -34,6 +35,7 @@ import numpy as np
 
 from formulations import options as method_options
 from formulations import registry
+from formulations.core import model
 from formulations.core.deadline import Deadline
 from formulations.core.errors import PARAMETERS, InputError, Labels, named
 from formulations.core.grid import Grid
@@ -43,7 +45,7 @@ from formulations.core.model import evaluate as model_evaluate
 from formulations.core.result import SolveResult
 from formulations.core.termination import time_limit_of, with_time_limit
 from formulations.paths.graph import PathResult, validate_endpoints
-from formulations.positions import endpoint_cells, map_cell, positions
+from formulations.positions import endpoint_cells, map_cell, method_at, positions
 from formulations.sources import as_decision, as_scenario, read_scenario, read_where
 
 log = get_logger(__name__)
@@ -52,7 +54,7 @@ log = get_logger(__name__)
 @dataclass(frozen=True, kw_only=True, eq=False)
 class SolveRequest:
     """One assignment method on one batch at the UAV positions ``positions`` (a ``(U, 2)``
-    array, metres; None: the UAV start)."""
+    array, metres, one row per UAV of a fleet; None: the UAV starts)."""
 
     scenario: Scenario
     spec: registry.MethodSpec
@@ -64,8 +66,9 @@ class SolveRequest:
 
     @property
     def at(self) -> np.ndarray | None:
-        """The position the method is given (``solve(..., at=)``)."""
-        return None if self.positions is None else self.positions[0]
+        """The position(s) the method is given (``solve(..., at=)``, ``positions.method_at``):
+        ``(2,)`` for one UAV, all ``U`` rows for a fleet."""
+        return method_at(self.positions)
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -101,9 +104,8 @@ def solve(request: SolveRequest, *, callback=None) -> SolveResult:
     """Run a solve request: the method gets what is left of the deadline as its own limit."""
     spec, scen, at = request.spec, request.scenario, request.at
     settings = within(request.settings, request.deadline, request.labels["time_limit"], spec.name)
-    where = scen.uav_start if at is None else at
-    log.info("solve: %s on %d tasks, K=%d MDs, UAV at (%.6g, %.6g), seed %s, settings %s",
-             spec.name, scen.n_tasks, scen.K, where[0], where[1], request.seed, settings)
+    log.info("solve: %s on %d tasks, K=%d MDs, %d UAV(s) at %s, seed %s, settings %s", spec.name, scen.n_tasks,
+             scen.K, scen.n_uav, model.positions(scen, at).tolist(), request.seed, settings)
     result = spec.entry(scen, at=at, settings=settings, rng=request.seed, callback=callback)
     log.info("solve: %s: status %s, objective %s, lower bound %s, %d iterations, %.3g s", spec.name, result.status,
              result.objective, result.lower_bound, result.iterations or 0, result.solve_time_s)
@@ -155,12 +157,12 @@ def plan(request: PlanRequest) -> PathResult:
 def evaluate(scenario: Scenario | str | Path, decision: Decision | SolveResult | dict | str | Path, at=None,
              *, labels: Labels = PARAMETERS) -> Evaluation:
     """The model's verdict (docs/model.md section 4) on a decision (``sources.as_decision``)
-    at ``at`` (metres; default: the UAV start)."""
+    at ``at`` (metres, one position per UAV, ``positions.positions``; default: the starts)."""
     scen = as_scenario(scenario)
     choice = as_decision(scen, decision)
     q = positions(scen, at, labels["at"])
-    log.info("evaluate: a decision of %d tasks at %s", scen.n_tasks, "the UAV start" if q is None else tuple(q[0].tolist()))
-    return model_evaluate(scen, choice, None if q is None else q[0])
+    log.info("evaluate: a decision of %d tasks at %s", scen.n_tasks, "the UAV start(s)" if q is None else q.tolist())
+    return model_evaluate(scen, choice, method_at(q))
 
 
 def method_spec(kind: str, name: str, labels: Labels) -> registry.MethodSpec:

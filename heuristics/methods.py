@@ -25,13 +25,13 @@ def _spec(name: str, kind: str, module: str, settings: str, *capabilities: str, 
 
 
 SPECS = (
-    _spec("ran", "assignment", "assignment.ran", "RanSettings", "stochastic", "paper",
+    _spec("ran", "assignment", "assignment.ran", "RanSettings", "stochastic", "paper", "fleet",
           summary="random sites, channels, powers, frequencies (paper RAN)"),
-    _spec("ga", "assignment", "assignment.ga", "GaSettings", "stochastic", "paper",
+    _spec("ga", "assignment", "assignment.ga", "GaSettings", "stochastic", "paper", "fleet",
           summary="genetic algorithm, random channels (paper GA)"),
-    _spec("pso", "assignment", "assignment.pso", "PsoSettings", "stochastic", "paper", "replay",
+    _spec("pso", "assignment", "assignment.pso", "PsoSettings", "stochastic", "paper", "replay", "fleet",
           summary="particle swarm, random channels (paper Algorithm 1)"),
-    _spec("ca", "assignment", "assignment.ca", "CaSettings", "stochastic", "paper", "replay",
+    _spec("ca", "assignment", "assignment.ca", "CaSettings", "stochastic", "paper", "replay", "fleet",
           summary="PSO with the Gamma channel rule (paper CA)"),
     _spec("aco", "planner", "paths.aco", "AcoSettings", "stochastic", "paper",
           summary="ant colony on the grid, objective R (paper Algorithm 2)"),

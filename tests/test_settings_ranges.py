@@ -77,7 +77,7 @@ def leaves(cls, prefix: str = "", offered=None, needs=()):
 RULE_VIOLATIONS = {
     "bounds": [(), ("cheap", "nearby"), "cheap"],
     "jobs": [0, max_jobs() + 1, 2.0, True],
-    "site": [(0, 3), (-1,), (0.5,), (True,)],
+    "site": [(0, 2 * sc.MAX_UAV + 1), (-1,), (0.5,), (True,)],
     "solver": ["NOSUCH", "GUROBI" if "GUROBI" not in conic_solvers() else "NOSUCH2"],
 }
 
@@ -444,6 +444,13 @@ def test_an_iteration_budget_that_ends_every_ipopt_start_still_answers():
 def test_fixed_sites_need_one_site_per_task():
     with pytest.raises(InputError, match=f"site: one site per task \\({TINY.n_tasks}\\)"):
         uavfog.solve(TINY, "nlp", options={"site": [0] * (TINY.n_tasks + 1)})
+
+
+def test_fixed_sites_beyond_the_scenarios_uavs_are_refused():
+    """The settings take a fleet's ``2U + 1`` site codes; the solve refuses those beyond this
+    scenario's UAVs (3 is UAV 1, which a one-UAV scenario has not)."""
+    with pytest.raises(InputError, match="site: 3 is not one of the fleet's 2U \\+ 1 = 3 sites"):
+        uavfog.solve(TINY, "nlp", options={"site": [3] + [0] * (TINY.n_tasks - 1)})
 
 
 def test_a_newly_registered_method_is_covered_without_editing_this_file():

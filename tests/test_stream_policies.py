@@ -11,7 +11,7 @@ from formulations.paths.exact import octile_distances
 from formulations.core.deadline import Deadline
 from formulations.core.scenario import target_md
 from formulations.stream import hindsight, policies
-from formulations.stream.model import HOVER, START, Stream
+from formulations.stream.model import START, Stream
 from formulations.stream.nodes import Nodes
 
 CHEAP = hindsight.HindsightSettings(bounds=("cheap",))

@@ -40,9 +40,10 @@ def scenario(preset: str = "paper", seed: int | None = None, *, eps: float | Non
 
 def solve(scen: Scenario | PathLike, method: str = "best", *, at=None, options: dict | None = None,
           seed: int | None = None, time_limit: float | None = None, callback=None) -> SolveResult:
-    """One assignment method at UAV position ``at`` (metres; default the start), its settings
-    the defaults with ``options`` applied (``{"termination.max_iterations": 20, "n_particles": 10}`` or nested
-    dicts; ``uavfog.methods()`` lists them) (``uavfog solve``)."""
+    """One assignment method at UAV position ``at`` (metres; default the start; a fleet: one
+    ``(x, y)`` per UAV, ``at=[(x, y), ...]``), its settings the defaults with ``options``
+    applied (``{"termination.max_iterations": 20, "n_particles": 10}`` or nested dicts;
+    ``uavfog.methods()`` lists them) (``uavfog solve``)."""
     request = requests.resolve_solve(scen, method, at=at, options=options, seed=seed, time_limit=time_limit)
     return requests.solve(request, callback=callback)
 
@@ -90,7 +91,8 @@ def stream(scen: Scenario | PathLike, epochs: int | None = None, policy: str | N
 
 
 def evaluate(scen: Scenario | PathLike, decision: Decision | SolveResult | dict | PathLike, at=None) -> Evaluation:
-    """The model's verdict on a decision, a solve result or a decision file (``uavfog evaluate``)."""
+    """The model's verdict on a decision, a solve result or a decision file at ``at`` (as for
+    ``solve``: one position per UAV) (``uavfog evaluate``)."""
     return requests.evaluate(scen, decision, at)
 
 

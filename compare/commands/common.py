@@ -27,6 +27,13 @@ def option_values(items, flag: str = "--option") -> dict:
     return method_options.parse_items(items, flag)
 
 
+def add_positions(parser: argparse.ArgumentParser, what: str = "UAV position") -> None:
+    """``--at X,Y``, once per UAV (a fleet: docs/model.md section 12): the texts go to the
+    request as a list (``formulations.positions.positions``)."""
+    parser.add_argument("--at", action="append", default=None, metavar="X,Y",
+                        help=f"{what} in metres, once per UAV of a fleet (default: the start(s))")
+
+
 def seed_type(text: str) -> int:
     """``--seed``: an integer >= 0 (what ``numpy.random.default_rng`` accepts)."""
     try:

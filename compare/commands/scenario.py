@@ -38,7 +38,8 @@ def run(args) -> dict:
     scen = epoch_batch(scen, args.epoch)
     scenario_io.save(scen, args.out)
     return {"out": args.out, "preset": scen.preset, "seed": scen.seed, "epoch": args.epoch, "n_tasks": scen.n_tasks,
-            "K": scen.K, "G": scen.params.G, "n_obstacles": int(scen.grid.blocked.sum()), "eps": scen.params.eps}
+            "K": scen.K, "G": scen.params.G, "n_obstacles": int(scen.grid.blocked.sum()), "eps": scen.params.eps,
+            "n_uav": scen.n_uav}
 
 
 def parse_set_option(items) -> dict:
@@ -59,6 +60,6 @@ def summarize(obj: dict) -> list[str]:
     return output.rows([
         ("written", obj["out"]), ("preset", obj["preset"]), ("seed", output.number(obj["seed"])),
         ("epoch", output.number(obj["epoch"]) if obj["epoch"] else None),
-        ("tasks", output.number(obj["n_tasks"])), ("MDs (K)", output.number(obj["K"])),
+        ("tasks", output.number(obj["n_tasks"])), ("MDs (K)", output.number(obj["K"])), ("UAVs", output.number(obj["n_uav"])),
         ("grid", f"{obj['G']} x {obj['G']} cells, {obj['n_obstacles']} blocked"), ("eps", output.number(obj["eps"])),
     ])

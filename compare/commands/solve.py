@@ -10,7 +10,7 @@ and ``--time-limit`` counting from the process start.
 from __future__ import annotations
 
 from compare.commands import output
-from compare.commands.common import add_json_flag, add_option_flag, add_seed
+from compare.commands.common import add_json_flag, add_option_flag, add_positions, add_seed
 from compare.progress import Progress
 from formulations import registry
 from formulations import request as requests
@@ -24,7 +24,7 @@ def register(sub) -> None:
     p = sub.add_parser("solve", help="solve one batch at one UAV position")
     p.add_argument("scenario", help="scenario file (JSON)")
     p.add_argument("--method", required=True, help="a registered assignment method: " + " | ".join(registry.names("assignment")))
-    p.add_argument("--at", default=None, metavar="X,Y", help="UAV position in metres (default: the UAV start)")
+    add_positions(p)
     p.add_argument("--time-limit", type=float, default=None, metavar="S", help="wall-clock limit for solvers that take one")
     add_option_flag(p)
     add_seed(p)
@@ -53,6 +53,7 @@ def summarize(obj: dict) -> list[str]:
         ("objective", output.number(obj["objective"])), ("lower bound", output.number(obj["lower_bound"])),
         ("gap", output.gap(obj["objective"], obj["lower_bound"])),
         ("sites", output.site_counts(obj["decision"])),
+        ("UAV budget", output.budget_use(obj)),
         ("iterations", output.number(obj["iterations"])), ("time", output.seconds(obj["solve_time_s"])),
         ("seed", output.number(obj["seed"])),
     ])

@@ -34,10 +34,10 @@ from formulations import registry
 from formulations.core import scenario as scenario_io
 from formulations.core import links
 from formulations.core.model import (
-    BUDGETS,
     TOL,
     Decision,
     Scenario,
+    constraint_label,
     decision_from_json,
     evaluate,
 )
@@ -66,6 +66,9 @@ PRESETS = tuple(scenario_io.PRESETS)
 LINK_MODELS = links.BUILTIN
 #: Result fields that measure wall time (differ between two identical runs).
 TIMING_FIELDS = frozenset({"solve_time_s"})
+#: Result fields computed from the decision (each UAV's budget use): compared after it, so a
+#: difference is named where it starts.
+DERIVED_FIELDS = frozenset({"channels_used", "cpu_used"})
 #: Relative slack of ``objective >= lower bound`` (the bounds carry their own safety margins).
 BOUND_TOL = 1e-7
 
@@ -162,11 +165,12 @@ def _evaluated(scenario: Scenario, name: str, decision, at):
 
 
 def _check_shapes(scenario: Scenario, decision, where: str) -> None:
-    """One decision for this batch: per-task arrays (n,), per-MD arrays (K,), sites (n,) or (n, 3)."""
+    """One decision for this batch: per-task arrays (n,) (the UAVs too), per-MD arrays (K,),
+    sites (n,) or (n, 3)."""
     if not isinstance(decision, Decision):
         raise AssertionError(f"{where}: decision is a {type(decision).__name__}, not a Decision")
     n, K = scenario.n_tasks, scenario.K
-    expected = {"site": ((n,), (n, 3)), "channels": ((n,),), "p_uav": ((n,),), "f_uav": ((n,),),
+    expected = {"site": ((n,), (n, 3)), "channels": ((n,),), "p_uav": ((n,),), "f_uav": ((n,),), "uav": ((n,),),
                 "p_md": ((K,),), "f_md": ((K,),)}
     for key, shapes in expected.items():
         shape = np.shape(getattr(decision, key))
@@ -187,7 +191,7 @@ def _violation_details(ev) -> list[str]:
     for name, amount in ev.amounts.items():
         a = np.asarray(amount).reshape(-1)
         for k in np.flatnonzero(a > TOL):
-            out.append(f"{name if name in BUDGETS else f'{name}[{k}]'} (relative excess {a[k]:.3g})")
+            out.append(f"{constraint_label(name, k, len(a))} (relative excess {a[k]:.3g})")
     return out
 
 
@@ -238,7 +242,7 @@ def certified_bound(scenario: Scenario, *, at=None, bound: str = "best") -> floa
     spec = registry.get("assignment", bound)
     if "lower_bound" not in spec.capabilities:
         raise ValueError(f"bound: method {bound!r} gives no certified lower bound")
-    q = None if at is None else tuple(float(v) for v in np.asarray(at, dtype=float).reshape(2))
+    q = None if at is None else tuple(np.asarray(at, dtype=float).reshape(-1).tolist())
     key = (scenario_io.content_hash(scenario), q, bound)
     if key not in _BOUNDS:
         result = spec.entry(scenario, at=q, settings=None, rng=0)
@@ -342,9 +346,10 @@ def assert_within_bound(method, seeds, pct: float, *, preset: str = "small", lin
 
 
 def _first_difference(a, b, path: str = "") -> str | None:
-    """The first path where two JSON-like objects differ, with both values."""
+    """The first path where two JSON-like objects differ, with both values (keys in sorted
+    order, a result's ``DERIVED_FIELDS`` last)."""
     if isinstance(a, dict) and isinstance(b, dict):
-        for k in sorted(set(a) | set(b), key=str):
+        for k in sorted(set(a) | set(b), key=lambda k: (not path and k in DERIVED_FIELDS, str(k))):
             if k in TIMING_FIELDS and not path:
                 continue
             d = _first_difference(a.get(k), b.get(k), f"{path}.{k}" if path else str(k))

@@ -1,10 +1,11 @@
 """``nlp``: every continuous variable of the exact model for FIXED sites, by CasADi + IPOPT.
 
-For a site vector x (integer, docs/model.md section 5) the problem left is
+For a site vector x (integer, docs/model.md section 5; for a fleet with each task's UAV
+fixed too, section 12) the problem left is
 
     min  sum_ij D_ij + eps E_ij   at the fixed sites (the rows of ``formulations.core.costs``,
                                   built as CasADi expressions by ``task_costs``)
-    s.t. the bounds of docs/model.md section 4, sum C <= N_c, sum f^U <= F_U,
+    s.t. the bounds of docs/model.md section 4, sum C <= N_c, sum f^U <= F_U (per UAV),
 
 with ``p_j``, ``f_j`` shared by the tasks of MD j (the exact model, not the relaxation). It is
 not convex in general (the shared power), so IPOPT runs from several starting points; each
@@ -25,12 +26,13 @@ from formulations.assignment import fits, percell
 from formulations.core import costs
 from formulations.core.costs import shannon_rate
 from formulations.core.errors import InputError
-from formulations.core.model import DC, MD, UAV, Decision, Links, Scenario, evaluate, links
+from formulations.core.model import DC, MD, UAV, Decision, Links, Scenario, evaluate, fleet_sites, links, task_gain
 from formulations.core.result import IterationRecord, SolveResult, Stopwatch, certified, make_rng
 from formulations.core.deadline import NEVER, Deadline
 from formulations.core.feasibility import normalize, repair
 from formulations.core.log import get_logger, solver_output
 from formulations.core.ranges import Range, is_int
+from formulations.core.scenario import MAX_UAV
 from formulations.core.settings import Rule, Settings, setting
 from formulations.core.termination import BUDGETED, Termination
 
@@ -55,16 +57,18 @@ _P, _F = 0.1, 1e9
 
 @dataclass(frozen=True, kw_only=True)
 class NlpSettings(Settings):
-    """``site``: the fixed sites (None: each task's cheapest site under the relaxation's
-    per-task costs, repaired into the budgets). ``extra_starts``: random starting points
-    added to the deterministic ones (each one IPOPT run). ``termination.max_iterations``:
+    """``site``: the fixed sites, MD 0, UAV 1, DC 2 per task (a fleet's: one of the ``2U + 1``
+    sites of ``formulations.core.model.fleet_sites`` per task, which fixes its UAV too; None:
+    each task's cheapest site under the relaxation's per-task costs, repaired into the
+    budgets). ``extra_starts``: random starting points added to the deterministic ones
+    (each one IPOPT run). ``termination.max_iterations``:
     IPOPT's iteration budget per start (its ``max_iter``); ``termination.time_limit``:
     seconds for the whole call (``polish_report``: IPOPT stops at the deadline, starts left
     then are skipped; status ``time_limit``)."""
 
     site: tuple | None = setting(None, none="the cheapest site of each task", rules=(
-        Rule("a tuple of sites 0 (MD) | 1 (UAV) | 2 (DC)",
-             lambda s: s.site is None or all(is_int(v) and 0 <= v <= 2 for v in s.site)),))
+        Rule(f"a tuple of sites 0 (MD) | 1 + 2u (UAV u) | 2 + 2u (DC via UAV u), u < {MAX_UAV}",
+             lambda s: s.site is None or all(is_int(v) and 0 <= v <= 2 * MAX_UAV for v in s.site)),))
     extra_starts: int = setting(1, Range(lo=0, hi=100, integer=True))
     termination: Termination = setting(Termination(max_iterations=MAX_ITERATIONS), uses=BUDGETED,
                                        needs=("max_iterations",))
@@ -84,10 +88,13 @@ class Polished:
 
 
 class _Layout:
-    """Index bookkeeping of the NLP vector z = [C_O, pU_O, p_J, f_L, fU_U] (scaled)."""
+    """Index bookkeeping of the NLP vector z = [C_O, pU_O, p_J, f_L, fU_U] (scaled), and
+    each UAV's offloaded tasks (positions in O) and UAV tasks (positions in U)."""
 
-    def __init__(self, scenario: Scenario, site: np.ndarray):
+    def __init__(self, scenario: Scenario, site: np.ndarray, uav: np.ndarray | None = None):
         j = scenario.task_md
+        uav = np.zeros(len(site), np.int64) if uav is None else uav
+        self.uav = uav
         self.O = np.flatnonzero(site != MD)
         self.U = np.flatnonzero(site == UAV)
         self.L = np.flatnonzero(site == MD)
@@ -97,6 +104,8 @@ class _Layout:
         sizes = [len(self.O), len(self.O), len(self.J_up), len(self.J_loc), len(self.U)]
         self.offsets = np.concatenate([[0], np.cumsum(sizes)])
         self.size = int(self.offsets[-1])
+        self.O_of = [np.flatnonzero(uav[self.O] == u) for u in range(scenario.n_uav)]
+        self.U_of = [np.flatnonzero(uav[self.U] == u) for u in range(scenario.n_uav)]
 
     def block(self, k):
         return slice(int(self.offsets[k]), int(self.offsets[k + 1]))
@@ -133,7 +142,7 @@ def task_costs(scenario: Scenario, site: np.ndarray, link: Links, lay: _Layout, 
         at = np.searchsorted(lay.O, rows)
         ch, p_uav = pick(C, at), pick(pU, at) * _P
         p_md = pick(pJ, np.searchsorted(lay.J_up, j[rows])) * _P
-        g = link.gain[j[rows]]
+        g = task_gain(link, lay.uav[rows], j[rows])
         air = costs.radio(s[rows], o[rows], shannon_rate(ch, p_md, g, p, _CasadiNamespace),
                           shannon_rate(ch, p_uav, g, p, _CasadiNamespace), p_md, p_uav)
         if rows is lay.U:
@@ -193,14 +202,16 @@ class _Problem:
 
 
 def _build(scenario: Scenario, site: np.ndarray, link: Links, deadline: Deadline = NEVER,
-           max_iterations: int = MAX_ITERATIONS) -> _Problem:
-    """The CasADi NLP for fixed sites; with a ``deadline``, IPOPT stops there (``_StopAt``)."""
+           max_iterations: int = MAX_ITERATIONS, uav: np.ndarray | None = None) -> _Problem:
+    """The CasADi NLP for fixed sites (and UAVs: each UAV's budgets, channels of UAV 0 .. U - 1
+    then CPU); with a ``deadline``, IPOPT stops there (``_StopAt``)."""
     p = scenario.params
-    lay = _Layout(scenario, site)
+    lay = _Layout(scenario, site, uav)
     z = ca.SX.sym("z", lay.size)
     obj = ca.sum1(task_costs(scenario, site, link, lay, z))
     C, fU = z[lay.block(0)], z[lay.block(4)]
-    constraints = ca.vertcat(ca.sum1(C) if len(lay.O) else 0, ca.sum1(fU) if len(lay.U) else 0)
+    constraints = ca.vertcat(*(_sum(C, lay.O_of[u]) for u in range(scenario.n_uav)),
+                             *(_sum(fU, lay.U_of[u]) for u in range(scenario.n_uav)))
     scaled = [(p.C_min, p.C_max), (p.p_uav_min / _P, p.p_uav_max / _P), (p.p_md_min / _P, p.p_md_max / _P),
               (p.f_md_min / _F, p.f_md_max / _F), (p.f_uav_min / _F, p.f_uav_max / _F)]  # block by block
     sizes = np.diff(lay.offsets)
@@ -212,8 +223,15 @@ def _build(scenario: Scenario, site: np.ndarray, link: Links, deadline: Deadline
     if solver_output(log):
         options = {**options, "ipopt.print_level": 5, "print_time": True}
     solver = ca.nlpsol("polish", "ipopt", {"x": z, "f": obj, "g": constraints}, options)
-    return _Problem(solver=solver, lay=lay, lbx=lbx, ubx=ubx, ubg=np.array([p.N_c, p.F_U / _F]),
+    return _Problem(solver=solver, lay=lay, lbx=lbx, ubx=ubx, ubg=np.repeat([p.N_c, p.F_U / _F], scenario.n_uav),
                     objective=ca.Function("S", [z], [obj]), stop=stop)
+
+
+def _sum(v, members: np.ndarray):
+    """``sum v[members]`` (0 without members; all of ``v``: ``ca.sum1(v)`` itself)."""
+    if not len(members):
+        return 0
+    return ca.sum1(v) if len(members) == v.numel() else ca.sum1(v[[int(k) for k in members]])
 
 
 def _to_z(lay: _Layout, d: Decision) -> np.ndarray:
@@ -224,6 +242,7 @@ def _to_z(lay: _Layout, d: Decision) -> np.ndarray:
 def _from_z(scenario: Scenario, site: np.ndarray, lay: _Layout, z: np.ndarray) -> Decision:
     n, K = scenario.n_tasks, scenario.K
     out = {k: np.zeros(n) for k in ("channels", "p_uav", "f_uav")}
+    out["uav"] = lay.uav
     out.update(p_md=np.zeros(K), f_md=np.zeros(K))
     out["channels"][lay.O] = z[lay.block(0)]
     out["p_uav"][lay.O] = z[lay.block(1)] * _P
@@ -233,35 +252,41 @@ def _from_z(scenario: Scenario, site: np.ndarray, lay: _Layout, z: np.ndarray) -
     return Decision(site=site, **out)
 
 
-def start_points(scenario: Scenario, site: np.ndarray, link: Links, rng: np.random.Generator, extra: int = 1) -> list[Decision]:
-    """Deterministic starts (maximal powers, channels split in proportion to sqrt(s + o) and
-    equally, per-task optimal frequencies scaled into the budget) plus ``extra`` random ones
-    (``random_start``)."""
-    return [*fixed_starts(scenario, site), *(random_start(scenario, site, rng) for _ in range(extra))]
+def start_points(scenario: Scenario, site: np.ndarray, link: Links, rng: np.random.Generator, extra: int = 1,
+                 uav: np.ndarray | None = None) -> list[Decision]:
+    """Deterministic starts (maximal powers, each UAV's channels split among its tasks in
+    proportion to sqrt(s + o) and equally, per-task optimal frequencies scaled into the
+    budgets) plus ``extra`` random ones (``random_start``); ``uav``: each task's UAV (None:
+    UAV 0)."""
+    return [*fixed_starts(scenario, site, uav), *(random_start(scenario, site, rng, uav) for _ in range(extra))]
 
 
-def fixed_starts(scenario: Scenario, site: np.ndarray) -> list[Decision]:
+def fixed_starts(scenario: Scenario, site: np.ndarray, uav: np.ndarray | None = None) -> list[Decision]:
     """The deterministic starts of ``start_points``."""
     p = scenario.params
     n, K = scenario.n_tasks, scenario.K
+    uav = np.zeros(n, np.int64) if uav is None else np.asarray(uav, dtype=np.int64)
     off = site != MD
     _, f_md = percell._compute_min(1.0, p.kappa_md, p.eps, p.f_md_min, p.f_md_max)
     _, f_uav = percell.uav_compute_min(scenario)
-    base = dict(p_md=np.full(K, p.p_md_max), f_md=np.full(K, float(f_md)), p_uav=np.full(n, p.p_uav_max), f_uav=f_uav)
+    base = dict(p_md=np.full(K, p.p_md_max), f_md=np.full(K, float(f_md)), p_uav=np.full(n, p.p_uav_max), f_uav=f_uav,
+                uav=uav)
     weight = np.sqrt(scenario.s + scenario.o)
     starts = []
     for w in (weight, np.ones(n)):
-        share = p.N_c * w / max(np.sum(w[off]), 1e-300)
+        totals = np.array([np.sum(w[off & (uav == u)]) for u in range(scenario.n_uav)])
+        share = p.N_c * w / np.maximum(totals[np.clip(uav, 0, scenario.n_uav - 1)], 1e-300)
         starts.append(Decision(site=site, channels=np.clip(share, p.C_min, p.C_max), **base))
     return [normalize(scenario, d) for d in starts]
 
 
-def random_start(scenario: Scenario, site: np.ndarray, rng: np.random.Generator) -> Decision:
-    """One random start: every continuous variable uniform within its bounds, normalized."""
+def random_start(scenario: Scenario, site: np.ndarray, rng: np.random.Generator, uav: np.ndarray | None = None) -> Decision:
+    """One random start: every continuous variable uniform within its bounds, normalized
+    (``uav``: each task's UAV, None: UAV 0)."""
     p = scenario.params
     n, K = scenario.n_tasks, scenario.K
     return normalize(scenario, Decision(
-        site=site, channels=rng.uniform(p.C_min, p.C_max, n), p_md=rng.uniform(p.p_md_min, p.p_md_max, K),
+        site=site, uav=uav, channels=rng.uniform(p.C_min, p.C_max, n), p_md=rng.uniform(p.p_md_min, p.p_md_max, K),
         f_md=rng.uniform(p.f_md_min, p.f_md_max, K), p_uav=rng.uniform(p.p_uav_min, p.p_uav_max, n),
         f_uav=rng.uniform(p.f_uav_min, p.f_uav_max, n)))
 
@@ -273,9 +298,9 @@ class _BuildClock:
     def __init__(self):
         self.per_task: float | None = None
 
-    def expected(self, scenario: Scenario, site: np.ndarray, link: Links) -> float:
+    def expected(self, scenario: Scenario, site: np.ndarray, link: Links, uav: np.ndarray) -> float:
         if self.per_task is None:
-            return fits.estimate(scenario, lambda sub: _build(sub, site[:sub.n_tasks], link))
+            return fits.estimate(scenario, lambda sub: _build(sub, site[:sub.n_tasks], link, uav=uav[:sub.n_tasks]))
         return self.per_task * scenario.n_tasks
 
     def record(self, n_tasks: int, seconds: float) -> None:
@@ -287,8 +312,9 @@ BUILDS = _BuildClock()
 
 
 def polish_report(scenario: Scenario, site, link: Links, start: Decision | None = None, *, rng=None, extra_starts: int = 1,
-                  deadline: Deadline = NEVER, max_iterations: int = MAX_ITERATIONS) -> Polished:
-    """Optimize the continuous variables for fixed ``site`` from several starts (see module doc).
+                  deadline: Deadline = NEVER, max_iterations: int = MAX_ITERATIONS, uav=None) -> Polished:
+    """Optimize the continuous variables for fixed ``site`` (and a fleet's ``uav``; None:
+    the ``start``'s, else UAV 0) from several starts (see module doc).
 
     Every IPOPT result is clipped into the bounds, scaled into the budgets (a change of the
     order of IPOPT's constraint tolerance) and re-evaluated by the model; the best feasible
@@ -302,17 +328,20 @@ def polish_report(scenario: Scenario, site, link: Links, start: Decision | None 
     """
     gen, _ = make_rng(rng)
     site = np.asarray(site, dtype=np.int64)
-    given = [] if start is None else [normalize(scenario, Decision(site=site, channels=start.channels, p_md=start.p_md,
+    if uav is None:
+        uav = np.zeros(len(site), np.int64) if start is None else start.uav
+    uav = np.asarray(uav, dtype=np.int64)
+    given = [] if start is None else [normalize(scenario, Decision(site=site, uav=uav, channels=start.channels, p_md=start.p_md,
                                                                    f_md=start.f_md, p_uav=start.p_uav, f_uav=start.f_uav))]
-    fixed = [*given, *fixed_starts(scenario, site)]
+    fixed = [*given, *fixed_starts(scenario, site, uav)]
     tried, results, success, status = [], [], [], []
-    timed_out = scenario.n_tasks > 0 and not _build_fits(scenario, site, link, deadline)
+    timed_out = scenario.n_tasks > 0 and not _build_fits(scenario, site, link, deadline, uav)
     building = Stopwatch()
-    problem = _build(scenario, site, link, deadline, max_iterations) if scenario.n_tasks and not timed_out else None
+    problem = _build(scenario, site, link, deadline, max_iterations, uav) if scenario.n_tasks and not timed_out else None
     if problem is not None:
         BUILDS.record(scenario.n_tasks, building.elapsed())
     if problem is not None and problem.lay.size:
-        for d in itertools.chain(fixed, (random_start(scenario, site, gen) for _ in range(extra_starts))):
+        for d in itertools.chain(fixed, (random_start(scenario, site, gen, uav) for _ in range(extra_starts))):
             if deadline.expired():
                 timed_out = True
                 break
@@ -335,34 +364,42 @@ def polish_report(scenario: Scenario, site, link: Links, start: Decision | None 
                     objectives=tuple(float(v) for v in ev.objective[len(candidates) - len(results):]), timed_out=timed_out)
 
 
-def _build_fits(scenario: Scenario, site: np.ndarray, link: Links, deadline: Deadline) -> bool:
+def _build_fits(scenario: Scenario, site: np.ndarray, link: Links, deadline: Deadline, uav: np.ndarray) -> bool:
     """Whether the CasADi build is expected to end before ``deadline`` (``BUILDS``)."""
     if deadline.at is None:
         return True
-    return not deadline.expired() and BUILDS.expected(scenario, site, link) < deadline.remaining()
+    return not deadline.expired() and BUILDS.expected(scenario, site, link, uav) < deadline.remaining()
 
 
-def polish(scenario: Scenario, site, link: Links, start: Decision | None = None) -> Decision:
+def polish(scenario: Scenario, site, link: Links, start: Decision | None = None, uav=None) -> Decision:
     """The best continuous variables for fixed ``site`` (``polish_report(...).decision``)."""
-    return polish_report(scenario, site, link, start, rng=0).decision
+    return polish_report(scenario, site, link, start, rng=0, uav=uav).decision
 
 
-def default_sites(scenario: Scenario, link: Links) -> np.ndarray:
-    """Each task's cheapest site under its per-task optimal costs (budgets ignored), then
-    repaired into the UAV/offload caps (``formulations.core.feasibility.repair``, fixed seed)."""
+def default_sites(scenario: Scenario, link: Links) -> tuple[np.ndarray, np.ndarray]:
+    """Each task's cheapest site and UAV under its per-pair optimal costs (budgets ignored),
+    then repaired into each UAV's caps (``formulations.core.feasibility.repair``, fixed seed)."""
     pt = percell.per_task(scenario, link, n_levels=50)
-    uav, _ = percell.uav_compute_min(scenario)
-    off = pt.offload_ub[:, -1]
-    site = np.argmin(np.stack([pt.md, off + uav, off + pt.dc], axis=-1), axis=-1)
+    options = percell.site_options(pt, pt.offload_ub[:, -1], percell.pair_compute_min(scenario, pt, 0.0))
+    site, uav = fleet_sites(np.argmin(options, axis=-1))
     gen, _ = make_rng(0)
-    d = Decision.stack(start_points(scenario, site, link, gen, 0)[:1])  # no random starts: gen untouched
-    return repair(scenario, link, d, gen).site[0]
+    d = Decision.stack(start_points(scenario, site, link, gen, 0, uav)[:1])  # no random starts: gen untouched
+    repaired = repair(scenario, link, d, gen)
+    return repaired.site[0], repaired.uav[0]
+
+
+def fixed_sites(scenario: Scenario, link: Links, settings: NlpSettings) -> tuple[np.ndarray, np.ndarray]:
+    """The sites and UAVs the NLP polishes: the settings' ``2U + 1`` sites (``fleet_sites``),
+    else ``default_sites``."""
+    if settings.site is None:
+        return default_sites(scenario, link)
+    return fleet_sites(np.asarray(settings.site, dtype=np.int64))
 
 
 def _setup(scenario: Scenario, link: Links, settings: NlpSettings) -> None:
     """The set-up before IPOPT's first iteration (what ``fits`` times on a sample)."""
-    site = default_sites(scenario, link) if settings.site is None else np.asarray(settings.site, dtype=np.int64)[:scenario.n_tasks]
-    _build(scenario, site, link, NEVER, settings.termination.max_iterations)
+    site, uav = fixed_sites(scenario, link, settings)
+    _build(scenario, site[:scenario.n_tasks], link, NEVER, settings.termination.max_iterations, uav[:scenario.n_tasks])
 
 
 def solve(scenario: Scenario, *, at=None, settings: NlpSettings | None = None, rng=None, callback=None) -> SolveResult:
@@ -375,14 +412,17 @@ def solve(scenario: Scenario, *, at=None, settings: NlpSettings | None = None, r
     time_limit = settings.termination.time_limit
     if settings.site is not None and len(settings.site) != scenario.n_tasks:
         raise InputError(f"site: one site per task ({scenario.n_tasks}), got {len(settings.site)}")
+    if settings.site is not None and max(settings.site, default=0) > 2 * scenario.n_uav:
+        raise InputError(f"site: {max(settings.site)} is not one of the fleet's 2U + 1 = {2 * scenario.n_uav + 1} sites "
+                         f"(n_uav = {scenario.n_uav})")
     gen, seed = make_rng(rng)
     link = links(scenario, at)
     fits.refuse_unless_fits("nlp", scenario, time_limit, clock.elapsed(), lambda sub: _setup(sub, link, settings),
                             "the default sites' per-task staircases and the CasADi problem")
-    site = default_sites(scenario, link) if settings.site is None else np.asarray(settings.site, dtype=np.int64)
+    site, uav = fixed_sites(scenario, link, settings)
     deadline = Deadline(None if time_limit is None else time_limit - clock.elapsed())
     rep = polish_report(scenario, site, link, rng=gen, extra_starts=settings.extra_starts, deadline=deadline,
-                        max_iterations=settings.termination.max_iterations)
+                        max_iterations=settings.termination.max_iterations, uav=uav)
     objective, feasible = certified(scenario, rep.decision, link)
     if callback is not None:
         callback(IterationRecord(iteration=1, best_objective=objective, n_evaluations=len(rep.objectives), elapsed_s=clock.elapsed()))
@@ -393,6 +433,6 @@ def solve(scenario: Scenario, *, at=None, settings: NlpSettings | None = None, r
         else "error", message=BUDGET_MESSAGE if budget_cut and not rep.timed_out else "",
         objective=objective, decision=rep.decision,
         iterations=1, history=(objective,), solve_time_s=clock.elapsed(), seed=seed,
-        n_evaluations=len(rep.objectives), at=tuple(link.q.tolist()),
+        n_evaluations=len(rep.objectives), at=link.at,
         info={"ipopt_success": rep.ipopt_success, "ipopt_status": rep.ipopt_status},
     )

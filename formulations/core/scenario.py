@@ -7,7 +7,8 @@ the obstacle count ``N_o ~ UniformInt[N_o_min, N_o_max]`` and that many distinct
 free; the MD positions (below); the task counts ``N_j ~ Poisson(lam)``; inputs
 ``s ~ Exp(s_mean)``; outputs ``o ~ Exp(o_mean)``; and the weight ``eps ~ U[eps_min, eps_max]``
 (drawn even when ``eps`` is given, so fixing the weight never changes the world). Work is
-``c = cycles_per_bit * s``.
+``c = cycles_per_bit * s``. A fleet's further starts (``n_uav > 1``) come from a stream of
+their own (``fleet_starts``, docs/model.md section 12), so they change nothing above.
 
 MD positions by ``md_layout`` (docs/model.md section 1):
 
@@ -23,6 +24,8 @@ Files written before ``flight_model``, the rotary constants, ``md_layout``,
 defaults of ``Params`` (``OPTIONAL_PARAMS``), which is what they were generated with.
 ``epoch_s`` (a stream's epoch, docs/model.md section 11) is written only when it is set
 (``OMITTED_AT_DEFAULT``), so every file that does not set it keeps its bytes.
+``n_uav`` and ``uav_starts`` are written only for a fleet (``n_uav > 1``), so a one-UAV
+file is what it was before fleets existed (``OMITTED_AT_DEFAULT``).
 The weight is fixed by ``generate(..., eps=X)``; ``fixed_eps`` merges the two ways a user
 fixes it (``--eps X`` and ``--set eps=X``).
 """
@@ -45,7 +48,7 @@ from formulations.core.grid import Grid, grid_from_cells, load_movingai
 from formulations.core.links import BUILTIN as BUILTIN_LINK_MODELS
 from formulations.core.links import names as link_model_names
 from formulations.core.model import FLIGHT_MODELS, MD_LAYOUTS, Params, Scenario, is_number
-from formulations.core.ranges import Range, is_int, num_text
+from formulations.core.ranges import Range, is_int
 from formulations.core.result import make_rng
 
 FORMAT = "uavfog-scenario/1"
@@ -55,6 +58,11 @@ MAX_G = 2048
 MAX_K = 100_000
 #: Largest expected task count ``K lam`` of a generated batch.
 MAX_TASKS = 1_000_000
+#: Largest fleet (``n_uav``, docs/model.md section 12).
+MAX_UAV = 16
+#: The spawn key of the fleet's starts: ``SeedSequence(seed, spawn_key=(FLEET_STREAM,))``,
+#: a stream of its own (docs/model.md section 12), the bytes of ``fleet`` as an integer.
+FLEET_STREAM = int.from_bytes(b"fleet", "big")
 
 #: The presets (docs/model.md section 10): ``paper`` is the ``Params`` defaults.
 PRESETS: dict[str, Params] = {
@@ -73,9 +81,9 @@ class Param:
     scenario file may lack it (it came after the first ``uavfog-scenario/1`` files, which
     load with its default); ``shown``: the ``paper`` column when it is not the default;
     ``omitted_at_default``: a scenario file leaves the parameter out while it holds its
-    default (so the files of every scenario that does not set it keep their bytes).
-    The default itself is the ``Params`` field's (one place; ``tests/test_param_table.py``
-    checks that the rows are ``Params``'s fields, in order)."""
+    default (so the files of every scenario that does not set it keep their bytes:
+    ``epoch_s``, ``n_uav``). The default itself is the ``Params`` field's (one place;
+    ``tests/test_param_table.py`` checks that the rows are ``Params``'s fields, in order)."""
 
     name: str
     range: Range
@@ -100,6 +108,7 @@ PARAMETERS: tuple[Param, ...] = (
     Param("G", Range(lo=1, hi=MAX_G, integer=True), "cells per side", "G", "grid side; cell side a = S / G"),
     Param("h", Range(lo=1e-3, hi=1e5), "m", "h", "UAV altitude"),
     Param("K", Range(lo=0, hi=MAX_K, integer=True), "MDs", "K", "mobile devices", note="K lam <= 1e6 when generated"),
+    Param("n_uav", Range(lo=1, hi=MAX_UAV, integer=True), "UAVs", "U", "UAVs of the fleet (section 12)", omitted_at_default=True),
     Param("N_c", _positive(1e6), "channels", "N_c", "channels shared by the offloaded tasks"),
     Param("B", Range(lo=1.0, hi=1e12), "Hz", "B", "bandwidth of one channel"),
     Param("N0_dBm_Hz", Range(lo=-250.0, hi=0.0), "dBm/Hz", "N0", "noise density"),
@@ -220,7 +229,8 @@ def generate(params: Params, seed: int | None, *, preset: str = "custom", grid: 
     drawn_eps = float(rng.uniform(params.eps_min, params.eps_max))
     params = params.with_(eps=drawn_eps if eps is None else float(eps))
     return Scenario(params=params, grid=grid, mds=mds, uav_start=uav_start, task_md=task_md,
-                    s=s, o=o, c=c, preset=preset, seed=seed)
+                    s=s, o=o, c=c, preset=preset, seed=seed,
+                    uav_starts=fleet_starts(uav_start, grid, params, seed))
 
 
 def draw_tasks(rng: np.random.Generator, params: Params):
@@ -232,6 +242,17 @@ def draw_tasks(rng: np.random.Generator, params: Params):
     s = rng.exponential(params.s_mean, size=len(task_md))
     o = rng.exponential(params.o_mean, size=len(task_md))
     return task_md, s, o, params.cycles_per_bit * s
+
+
+def fleet_starts(first: np.ndarray, grid: Grid, params: Params, seed: int | None) -> np.ndarray:
+    """The fleet's starts (``n_uav``, 2): ``first`` (the scenario's ``uav_start``), then each
+    further UAV uniform in ``[0, S/2]^2`` until its cell is free, from the fleet's own stream
+    ``SeedSequence(seed, spawn_key=(FLEET_STREAM,))`` (docs/model.md section 12): the
+    scenario's stream is not touched, and the starts of U UAVs are the first U of U + 1's."""
+    if params.n_uav == 1:
+        return first[None, :]
+    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(FLEET_STREAM,)))
+    return np.array([first] + [_draw_free_point(rng, grid, params.S / 2) for _ in range(params.n_uav - 1)])
 
 
 def _draw_free_point(rng: np.random.Generator, grid: Grid, side: float, max_tries: int = 100_000) -> np.ndarray:
@@ -340,6 +361,7 @@ def to_json_dict(scenario: Scenario) -> dict:
         "obstacles": obstacles.tolist(),
         "mds": scenario.mds.tolist(),
         "uav_start": scenario.uav_start.tolist(),
+        **({"uav_starts": scenario.uav_starts.tolist()} if scenario.n_uav > 1 else {}),
         "tasks": [{"md": int(j), "s": float(s), "o": float(o), "c": float(c)}
                   for j, s, o, c in zip(scenario.task_md, scenario.s, scenario.o, scenario.c)],
     }
@@ -415,9 +437,27 @@ def from_json_dict(obj) -> Scenario:
     start = _point(obj["uav_start"], "uav_start", S)
     _require_free(grid, start[None], "uav_start")
     _require_free(grid, mds, "mds")
+    starts = _fleet_starts(obj, start, grid, params)
     task_md, s, o, c = _tasks(obj["tasks"], params.K)
     return Scenario(params=params, grid=grid, mds=mds, uav_start=start, task_md=task_md, s=s, o=o, c=c,
-                    preset=obj["preset"], seed=seed)
+                    preset=obj["preset"], seed=seed, uav_starts=starts)
+
+
+def _fleet_starts(obj: dict, start: np.ndarray, grid: Grid, params: Params) -> np.ndarray:
+    """``uav_starts``: ``params.n_uav`` free points of the area, the first ``uav_start``;
+    required when ``n_uav > 1``, optional (then ``[uav_start]``) when it is 1."""
+    U = params.n_uav
+    if "uav_starts" not in obj:
+        if U > 1:
+            raise InputError(f"uav_starts: missing field (params.n_uav = {U} needs {U} starts)")
+        return start[None, :]
+    starts = _points(obj["uav_starts"], "uav_starts", params.S)
+    if len(starts) != U:
+        raise InputError(f"uav_starts: {len(starts)} starts listed but params.n_uav = {U}")
+    if not np.array_equal(starts[0], start):
+        raise InputError(f"uav_starts[0]: {starts[0].tolist()} must equal uav_start {start.tolist()}")
+    _require_free(grid, starts, "uav_starts")
+    return starts
 
 
 def _params_from_dict(values: dict, where: str, *, require_all: bool = False) -> Params:
@@ -427,7 +467,7 @@ def _params_from_dict(values: dict, where: str, *, require_all: bool = False) ->
             raise InputError(f"{where}.{key}: unknown parameter")
     if require_all:
         for key in names:
-            if key not in values and key not in OPTIONAL_PARAMS:
+            if key not in values and key not in OPTIONAL_PARAMS | OMITTED_AT_DEFAULT:
                 raise InputError(f"{where}.{key}: missing parameter")
     checked = {key: _check_param(key, values[key], f"{where}.{key}") for key in values}
     for lo, hi in ORDERED_PAIRS:

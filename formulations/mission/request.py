@@ -16,10 +16,11 @@ name or a ``MissionSpec``, its parts overridden; the parts' options as
 time limit), for the command line, ``import uavfog``, the sweeps, the benchmark set and
 the environments alike. It refuses up front (``InputError``, exit code 2) a method that
 declares ``bound_only`` (a bound with no decision or path, e.g. ``relax``, ``euclid``), an
-empty batch (there is no target MD and nothing to serve), options the stop kind does not
-use, and settings that would allocate more than the cap on this scenario. Its ``seed`` is
-one integer (drawn once when none is given): it drives the planner and every assignment
-solve, and the result reports it.
+empty batch (there is no target MD and nothing to serve), a fleet (``n_uav > 1``: a
+mission flies one UAV, docs/model.md section 12), options the stop kind does not use, and
+settings that would allocate more than the cap on this scenario. Its ``seed`` is one
+integer (drawn once when none is given): it drives the planner and every assignment solve,
+and the result reports it.
 """
 
 from __future__ import annotations
@@ -137,7 +138,7 @@ def serving_method(name: str, option: str = "assign") -> registry.MethodSpec:
 @dataclass(frozen=True, kw_only=True, eq=False)
 class MissionRequest:
     """A mission, checked: the scenario, the combination, the UAV's start positions
-    (``starts``, a ``(U, 2)`` array; one UAV today) and the target MD's position, the cells a
+    (``starts``, a ``(U, 2)`` array; a mission flies one UAV) and the target MD's position, the cells a
     planner runs between, each part's settings (``planner_settings`` None for the straight
     path and the global stop; ``stop_settings`` a ``TdoSettings`` or, for ``global``, a
     ``GlobalSettings``), the one seed and the deadline of the whole call."""
@@ -173,6 +174,9 @@ def resolve_mission(scenario: Scenario | str | Path, method: str | MissionSpec |
     scen = read_scenario(scenario, deadline, labels["time_limit"])
     if scen.n_tasks == 0:
         raise InputError("tasks: the batch is empty, so there is no target MD and nothing to serve")
+    if scen.n_uav > 1:
+        raise InputError(f"params.n_uav: a mission flies one UAV, the scenario has a fleet of {scen.n_uav} "
+                         "(docs/model.md section 12); solve the fleet's batch at its positions with `uavfog solve`")
     stop_settings = stop_settings_of(spec, stop_options, search, jobs, labels)
     check_allocation(stop_settings, problem_sizes(scenario=scen), f"stop {spec.stop!r}")
     starts, target, cells = mission_ends(scen)

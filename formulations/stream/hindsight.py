@@ -77,7 +77,7 @@ from formulations.core.model import links
 from formulations.core.result import Stopwatch, certified_status
 from formulations.mission.global_stop import GlobalSettings, Quadtree, RegionBounder, box_links
 from formulations.paths.graph import STEPS
-from formulations.stream.model import HOVER, START, Stream, StreamResult, trajectory_result
+from formulations.stream.model import START, Stream, StreamResult, trajectory_result
 from formulations.stream.nodes import Nodes
 
 #: Largest ``H x`` (cells within H moves of the start) the search holds (four float arrays).

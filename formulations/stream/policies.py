@@ -42,7 +42,7 @@ from formulations.mission.global_stop import GlobalSettings, RegionBounder
 from formulations.paths.exact import octile_distances
 from formulations.paths.graph import STEPS
 from formulations.stream.hindsight import Graph, shift
-from formulations.stream.model import HOVER, MAX_EPOCHS, N_ACTIONS, START, Stream, StreamResult, trajectory_result
+from formulations.stream.model import HOVER, MAX_EPOCHS, START, Stream, StreamResult, trajectory_result
 from formulations.stream.nodes import Nodes
 
 POLICIES = ("stay", "patrol", "busiest", "greedy", "receding")

@@ -75,5 +75,5 @@ class RunLog:
             method=method, status=status, objective=objective,
             decision=decision.copy(), iterations=len(self.history), history=tuple(self.history),
             solve_time_s=self.clock.elapsed(), seed=seed, n_evaluations=self.n_evaluations,
-            at=tuple(link.q.tolist()), info={"stop_reason": self.stop_reason, **info},
+            at=link.at, info={"stop_reason": self.stop_reason, **info},
         )

@@ -66,11 +66,13 @@ def episode_scenario(rng: np.random.Generator, base: dict, options: dict | None,
     options = options or {}
     preset, overrides = scenario_spec(base, options)
     scenario = options.get("scenario")
-    if scenario is not None:
-        return scenario
-    if pool is not None and options.get("scenario_seed") is None:
-        return pool.draw(rng, preset, overrides, max_tasks=max_tasks)
-    return draw_scenario(rng, preset, overrides, max_tasks=max_tasks, scenario_seed=options.get("scenario_seed"))
+    if scenario is None and pool is not None and options.get("scenario_seed") is None:
+        scenario = pool.draw(rng, preset, overrides, max_tasks=max_tasks)
+    elif scenario is None:
+        scenario = draw_scenario(rng, preset, overrides, max_tasks=max_tasks, scenario_seed=options.get("scenario_seed"))
+    if scenario.n_uav > 1:
+        raise InputError(f"params.n_uav: the environments fly one UAV, the scenario has a fleet of {scenario.n_uav}")
+    return scenario
 
 
 def draw_scenario(rng: np.random.Generator, preset: str, overrides: dict, *, max_tasks: int | None = None,
