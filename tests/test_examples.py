@@ -8,7 +8,6 @@ import csv
 import dataclasses
 import json
 import sqlite3
-import subprocess
 import tomllib
 from pathlib import Path
 
@@ -110,7 +109,8 @@ def test_horizon_baselines_rows_hold_the_certificate(tmp_path):
     """examples/horizon_baselines.py: every policy under both flight models, each episode's
     J at least the hindsight optimum, at least its proven lower bound, regrets as defined."""
     out = tmp_path / "horizon.csv"
-    run_example([EXAMPLES / "horizon_baselines.py", "--epochs", "2", "--held-out", "1", "--out", out], tmp_path)
+    run_process(EXAMPLES / "horizon_baselines.py", "--epochs", "2", "--held-out", "1", "--out", out, cwd=tmp_path,
+                timeout=600, ok=True)
     with open(out) as fh:
         rows = list(csv.DictReader(fh))
     assert sorted((r["flight_model"], r["policy"]) for r in rows) == sorted(

@@ -158,7 +158,6 @@ def test_the_repair_keeps_each_uav_within_its_caps(seed):
     rng = np.random.default_rng(seed)
     k = rng.integers(0, 7, (30, scen.n_tasks))
     site, uav = fleet_sites(k)
-    p = scen.params
     raw = Decision(site=site, uav=uav, channels=rng.uniform(0, 3, k.shape), p_md=rng.uniform(0, 0.1, (30, scen.K)),
                    f_md=rng.uniform(0, 3e9, (30, scen.K)), p_uav=rng.uniform(0, 0.1, k.shape),
                    f_uav=rng.uniform(0, 3e9, k.shape))
