@@ -10,6 +10,7 @@ import pytest
 import uavfog
 from compare.testing import make_scenario
 from formulations.core import scenario as sc
+from formulations.core.errors import InputError
 from formulations.stream.model import Stream
 from tests.support import run_cli_json, run_process
 
@@ -90,6 +91,16 @@ def test_bad_input_exits_2_with_one_line(tmp_path, args, words):
     path = _write(tmp_path, make_scenario("small", 1, **GRID))
     code, out, err = run_cli_json("stream", path, *args)
     assert code == 2 and out is None and words in err and len(err.strip().splitlines()) == 1
+
+
+def test_a_fleet_s_stream_exits_2_naming_n_uav(tmp_path):
+    """A stream flies one UAV: a fleet's scenario is refused up front, by the command and
+    by the Python call (before: a ValueError from the node solve's reshape, wrapped)."""
+    path = _write(tmp_path, make_scenario("small", 1, n_uav=2, **GRID))
+    code, out, err = run_cli_json("stream", path, "--epochs", "2", "--policy", "stay")
+    assert code == 2 and out is None and "params.n_uav" in err and len(err.strip().splitlines()) == 1
+    with pytest.raises(InputError, match="a stream flies one UAV"):
+        uavfog.stream(path, epochs=2, policy="stay")
 
 
 @pytest.mark.parametrize("cells, words", [

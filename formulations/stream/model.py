@@ -111,6 +111,9 @@ class Stream:
     flight costs. ``mask[x, y, k]``: move k allowed from free cell (x, y)."""
 
     def __init__(self, scenario: Scenario, epochs: int):
+        if scenario.n_uav > 1:
+            raise InputError(f"params.n_uav: a stream flies one UAV, the scenario has a fleet of {scenario.n_uav} "
+                             "(docs/model.md section 11); serve the fleet's batch with `uavfog solve`")
         self.scenario, self.epochs = scenario, check_epochs(epochs)
         p, grid = scenario.params, scenario.grid
         self.params, self.grid = p, grid
