@@ -12,7 +12,8 @@ import sys
 from pathlib import Path
 
 import marked_table
-from formulations.core.scenario import ORDERED_PAIRS, PARAMETERS, PRESETS, Param, num_text
+from formulations.core.ranges import num_text
+from formulations.core.scenario import ORDERED_PAIRS, PARAMETERS, PRESETS, Param
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "model.md"
 BEGIN = "<!-- parameter table: written by scripts/param_table.py, do not edit by hand -->"

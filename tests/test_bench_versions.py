@@ -10,7 +10,7 @@ import json
 import numpy as np
 import pytest
 
-from compare.benchset import VERSION_1, VERSION_2, instances, kinds, release, runner
+from compare.benchset import VERSION_1, VERSION_2, VERSION_NAMES, instances, kinds, release, runner
 from compare.benchset.kinds import KINDS, certificate_answer, judge
 from compare.benchset.score import score
 from compare.benchset.verify import mismatches
@@ -44,6 +44,7 @@ def test_version_2_holds_every_instance_of_version_1_byte_for_byte_and_the_horiz
 def test_version_1_is_the_default_and_released_version_2_is_in_preparation():
     assert release.read(None).path == V1.path and V1.released and V1.version == VERSION_1
     assert V2.version == VERSION_2 and not V2.released and release.VERSIONS[VERSION_2].sha256 is None
+    assert tuple(release.VERSIONS) == VERSION_NAMES  # the names the help offers are the files shipped
 
 
 def test_the_horizon_certificates_hold_a_bound_below_the_value():

@@ -22,6 +22,10 @@ in versions (``uavfog-bench/1``, released; ``uavfog-bench/2``, in preparation).
 #: is a new version.
 VERSION_1 = "uavfog-bench/1"
 VERSION_2 = "uavfog-bench/2"
+#: Every version shipped, oldest first (``release.VERSIONS`` holds their files and digests).
+VERSION_NAMES = (VERSION_1, VERSION_2)
+#: The set the commands read without ``--set``: the latest released version.
+DEFAULT_SET = VERSION_1
 #: An instance is ``solved`` when its certified relative gap is at most this and the
 #: proving procedure reported optimality (docs/bench.md "Certificates").
 SOLVED_GAP = 1e-4

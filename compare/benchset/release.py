@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-from compare.benchset import SOLVED_GAP, VERSION_1, VERSION_2
+from compare.benchset import DEFAULT_SET, SOLVED_GAP, VERSION_1, VERSION_2
 from compare.benchset import fields as f
 from compare.benchset.instances import FAMILIES_OF, Instance
 from compare.benchset.kinds import KINDS
@@ -51,8 +51,6 @@ VERSIONS = {v.name: v for v in (
     Version(VERSION_1, "uavfog-bench-1.json", "694e242356b13d10945274ba071717290cbe213ce78888f065d0dbb41603bc59"),
     Version(VERSION_2, "uavfog-bench-2.json", None),
 )}
-#: The set the commands read without ``--set``: the latest released version.
-DEFAULT_SET = VERSION_1
 #: The SHA-256 of version 1's released file, published here and in docs/bench.md: a set
 #: file with another digest is not that release (``bench verify`` re-proves it).
 RELEASED_SHA256 = VERSIONS[VERSION_1].sha256

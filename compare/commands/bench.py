@@ -63,13 +63,15 @@ def register(sub) -> None:
 
 
 def set_names() -> tuple[str, ...]:
-    from compare.benchset.release import VERSIONS
+    """The shipped versions' names (``compare.benchset``: no kind, solver or set file is
+    loaded to write the help)."""
+    from compare.benchset import VERSION_NAMES
 
-    return tuple(VERSIONS)
+    return VERSION_NAMES
 
 
 def default_set() -> str:
-    from compare.benchset.release import DEFAULT_SET
+    from compare.benchset import DEFAULT_SET
 
     return DEFAULT_SET
 
