@@ -16,7 +16,6 @@ from __future__ import annotations
 from compare.commands import output
 from compare.commands.common import add_json_flag, add_option_flag, add_seed
 from compare.progress import Progress
-from compare.sweep import check_backend, run_stream
 from formulations.core.errors import InputError, Labels, named
 from formulations.core.jsonfile import load_json
 from formulations.mission.request import usable
@@ -51,6 +50,8 @@ def register(sub) -> None:
 
 
 def run(args) -> dict:
+    from compare.sweep import check_backend, run_stream  # the results store and joblib: not for --help
+
     if args.scheduler is not None and args.backend != "dask":
         raise InputError("--scheduler: only with --backend dask")
     check_backend(args.backend, "--backend")
