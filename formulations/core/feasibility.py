@@ -165,10 +165,11 @@ def repair(scenario: Scenario, link: Links, decision: Decision, rng: np.random.G
     """
     U = scenario.n_uav
     uav = np.clip(decision.uav, 0, U - 1)
-    can = link.uav_can()[uav, scenario.task_md]
+    can = link.uav_can()[uav, scenario.task_md] if U > 1 else link.uav_can()[0, scenario.task_md]
+    group = uav if U > 1 else None  # one UAV: one group, the same ranks without the group arrays
     site = np.where(can, np.clip(np.asarray(decision.site, dtype=np.int64), MD, DC), MD)
-    site = np.where(excess_tasks(site == UAV, max_uav_tasks(scenario), rng, uav, U), DC, site)
-    site = np.where(excess_tasks(site != MD, max_offloaded_tasks(scenario), rng, uav, U), MD, site)
+    site = np.where(excess_tasks(site == UAV, max_uav_tasks(scenario), rng, group, U), DC, site)
+    site = np.where(excess_tasks(site != MD, max_offloaded_tasks(scenario), rng, group, U), MD, site)
     return _site_normalized(scenario, decision, site, clip=True, uav=uav)
 
 

@@ -51,6 +51,8 @@ def fleet_sites(k) -> tuple[np.ndarray, np.ndarray]:
     section 12): ``0`` MD, ``1 + 2u`` UAV u, ``2 + 2u`` the DC via UAV u (one UAV: the site
     codes themselves, UAV 0); a local task's UAV is 0."""
     k = np.asarray(k, dtype=np.int64)
+    if k.size and k.min() >= MD and k.max() <= DC:  # one UAV's codes: the sites themselves (the same arrays, fewer passes)
+        return k, np.zeros_like(k)
     site = np.where(k <= 0, MD, np.where(k % 2 == 1, UAV, DC))
     return site, np.where(k <= 0, 0, (k - 1) // 2)
 

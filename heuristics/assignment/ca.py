@@ -16,7 +16,7 @@ section 12).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import partial
+from functools import lru_cache, partial
 
 import numpy as np
 
@@ -41,10 +41,16 @@ class CaSettings(pso.PsoSettings):
 
 def gamma_weights(s_mbit, alpha: float, beta: float) -> np.ndarray:
     """Paper eq. (1): ``w = beta^alpha / Gamma(alpha) s^(alpha-1) exp(-beta s)``, s in Mbit."""
+    s = np.asarray(s_mbit, dtype=float)
+    return _gamma_scale(alpha, beta) * s ** (alpha - 1.0) * np.exp(-beta * s)
+
+
+@lru_cache(maxsize=8)
+def _gamma_scale(alpha: float, beta: float) -> float:
+    """``beta^alpha / Gamma(alpha)`` (scipy's Gamma), once per shape and rate."""
     from scipy.special import gamma as gamma_fn
 
-    s = np.asarray(s_mbit, dtype=float)
-    return beta**alpha / gamma_fn(alpha) * s ** (alpha - 1.0) * np.exp(-beta * s)
+    return beta**alpha / gamma_fn(alpha)
 
 
 def project_onto_budget(values, used, lower: float, upper: float, total: float) -> np.ndarray:
