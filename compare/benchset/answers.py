@@ -1,11 +1,14 @@
 """The value and feasibility of an answer to an instance, re-evaluated by the model: the
-judges of the kinds ``assignment``, ``path`` and ``mission`` (``compare.benchset.kinds.judge``
+judges of the kinds ``assignment`` (and ``fleet-assignment``), ``path`` and ``mission`` (``compare.benchset.kinds.judge``
 dispatches to them and to ``compare.benchset.horizon``'s; ``bench run``, ``bench score`` and
 ``bench verify`` judge every answer, the certificates' included, through it, so a method's
 own claim is never trusted). Answer objects (docs/bench.md "Answer format"):
 
 - ``assignment``: ``{"decision": <decision object of docs/interface.md>}`` (a ``uavfog
   solve`` result works as is);
+- ``fleet-assignment``: the same, its decision holding ``uav`` (per task the 0-based index
+  of the UAV that serves it, docs/model.md section 12), valued at the instance's U positions
+  (a ``uav`` outside ``[0, U)`` for an offloaded task is ``infeasible: uav[k]``);
 - ``path``: ``{"path": [[x, y], ...]}``, the grid cells from the start cell to the goal
   cell, each step one of the 8 moves without corner cutting (docs/model.md section 6);
 - ``mission``: ``{"stop_cell": [x, y] | null | [], "decision": {...}}``: the stop (a cell
@@ -131,10 +134,14 @@ def _cell(value, where: str) -> tuple[int, int]:
 # Compact decisions (the certificates' storage)
 # ---------------------------------------------------------------------------------------
 
-def compact_decision(decision: Decision) -> dict:
-    """A decision with its sites as one string of ``M``/``U``/``D`` (integer sites only)."""
+def compact_decision(decision: Decision, n_uav: int = 1) -> dict:
+    """A decision with its sites as one string of ``M``/``U``/``D`` (integer sites only);
+    its ``uav`` list only for a fleet (``n_uav > 1``), so a one-UAV certificate is the
+    decision object it always was."""
     obj = decision.to_json()
     obj["site"] = "".join(SITE_LETTERS[SITES.index(s)] for s in obj["site"])
+    if n_uav == 1:
+        del obj["uav"]
     return obj
 
 

@@ -5,7 +5,9 @@ their times.
 processes), writes the set file and a CSV ``id, family, kind, time_s, gap, solved`` of how
 long each certificate took. A later version keeps an earlier released one's instances
 unchanged: those entries are copied from its shipped file (its digest checked), only the
-new families are certified. Rebuilding on another machine must give the same hashes,
+new families are certified. ``keep`` (``bench build --keep FILE``) also copies the entries
+of a set file of the same version whose definition has not changed, so that adding a
+family to a version in preparation leaves its other lines byte for byte. Rebuilding on another machine must give the same hashes,
 values and bounds (up to the solvers' float64 reproducibility); the times are this machine's.
 """
 
@@ -19,7 +21,7 @@ from pathlib import Path
 from compare.benchset import VERSION_1
 from compare.benchset import instances as bench_instances
 from compare.benchset.kinds import KINDS, certify
-from compare.benchset.release import VERSIONS, Entry, by_id, dumps, read
+from compare.benchset.release import VERSIONS, Entry, SetFile, by_id, dumps, read
 from formulations.core.errors import InputError
 from compare.progress import Progress
 
@@ -31,12 +33,13 @@ def certified_entry(inst: bench_instances.Instance) -> Entry:
 
 
 def build(out: str | Path, *, table: str | Path, jobs: int = 1, family: str | None = None,
-          version: str = VERSION_1, progress: bool = True) -> dict:
+          version: str = VERSION_1, keep: SetFile | None = None, progress: bool = True) -> dict:
     """Certify ``version`` of the set (or one family), write the set file ``out`` and the
-    time table; the instances of an earlier released version are copied (module doc)."""
+    time table; the instances of an earlier released version are copied (module doc), and
+    so are those of the read set file ``keep`` (``release.read``; module doc)."""
     started = time.perf_counter()
     chosen = bench_instances.select(bench_instances.definitions(version), family)
-    entries = kept_entries(chosen, version)
+    entries = {**(unchanged_entries(chosen, keep, version) if keep is not None else {}), **kept_entries(chosen, version)}
     todo = [i for i in chosen if i.id not in entries]
     with Progress("bench build", total=len(todo), unit="instance", enabled=progress) as bar:
         for entry in _entries(todo, jobs):
@@ -70,6 +73,17 @@ def kept_entries(chosen, version: str) -> dict[str, Entry]:
                     raise InputError(f"{inst.id}: its definition differs from the released {earlier.name}'s")
                 kept[inst.id] = theirs[inst.id]
     return kept
+
+
+def unchanged_entries(chosen, kept: SetFile, version: str) -> dict[str, Entry]:
+    """The entries of the set file ``kept`` (a file of ``version``) whose instance is its
+    definition in ``chosen``, unchanged: the certificates a rebuild that adds a family keeps
+    byte for byte (InputError when ``kept`` is of another version). No digest vouches for
+    them: ``bench verify`` re-proves them as every entry of an unreleased file."""
+    if kept.version != version:
+        raise InputError(f"--keep: {kept.path} is a {kept.version} set file, not {version}")
+    theirs = by_id(kept.entries)
+    return {i.id: theirs[i.id] for i in chosen if i.id in theirs and theirs[i.id].instance == i}
 
 
 def _entries(todo, jobs: int):

@@ -1,6 +1,6 @@
-"""The certificates of the kinds ``assignment``, ``path`` and ``mission``: best-known
-answer, its value, the dual bound and its data, their deep re-proof, and the checks of a
-stored certificate beyond the common ones (``compare.benchset.kinds`` names them per kind;
+"""The certificates of the kinds ``assignment`` (and ``fleet-assignment``), ``path`` and
+``mission``: best-known answer, its value, the dual bound and its data, their deep
+re-proof, and the checks of a stored certificate beyond the common ones (``compare.benchset.kinds`` names them per kind;
 ``compare.benchset.horizon`` holds the ``horizon`` kind's).
 
 - ``assignment``: ``formulations.assignment.best`` at the instance's position (seed 0).
@@ -9,6 +9,9 @@ stored certificate beyond the common ones (``compare.benchset.kinds`` names them
   ``verify`` recomputes in float64 from them alone; ``MILP`` HiGHS's proven dual bound of
   ``exact``'s MILP (minus its margin), which can only be recomputed by re-running the
   deterministic ``exact`` (``verify --deep``). ``bound_source`` says which one is larger.
+  A ``fleet-assignment`` is certified the same way at its U positions (docs/model.md
+  section 12): ``lam`` and ``mu`` are then lists, one price per UAV, and the decision
+  holds ``uav``.
 - ``path``: the exact planner's R optimum (``formulations.paths.exact``, a Dijkstra over
   the heading graph: the bound equals the value), the octile optimum (ours and Moving AI's
   ``optimalLength``) and the Euclidean bound (``formulations.paths.euclid``), which
@@ -61,19 +64,25 @@ def certify_assignment(inst: Instance) -> dict:
     at = inst.position()
     res = best.solve(scen, at=at, rng=CERT_SEED)
     verdict = judge_decision(scen, res.decision.to_json(), at)
-    lam, mu = float(res.info["relax_lam"]), float(res.info["relax_mu"])
+    lam, mu = stored_prices(res.info["relax_lam"]), stored_prices(res.info["relax_mu"])
     n_levels = RelaxSettings().n_levels
     lagr = lagrangian_value(scen, at, lam, mu, n_levels)
     bound = float(res.lower_bound)
     gap = relative_gap(verdict.objective, bound)
     proven = res.info.get("milp_status") == "optimal"
     return {
-        "value": verdict.objective, "decision": compact_decision(res.decision),
+        "value": verdict.objective, "decision": compact_decision(res.decision, scen.n_uav),
         "bound": bound, "bound_source": "milp" if bound > lagr else "lagrangian",
         "lagrangian": {"lam": lam, "mu": mu, "n_levels": n_levels, "value": lagr},
         "proof": {"procedure": "best", "milp_status": res.info.get("milp_status")},
         "gap": gap, "solved": bool(proven and gap <= SOLVED_GAP),
     }
+
+
+def stored_prices(price):
+    """A budget price as the certificate stores it: one number for one UAV, a list of one
+    per UAV for a fleet (``best``'s ``relax_lam``/``relax_mu`` are tuples then)."""
+    return float(price) if np.ndim(price) == 0 else [float(v) for v in price]
 
 
 def certify_path(inst: Instance) -> dict:

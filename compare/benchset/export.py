@@ -8,9 +8,10 @@ scenario`` writes for its recipe; its SHA-256 is the instance's), a path instanc
 horizon instance's ``uavfog-bench-horizon/1`` object naming one scenario file per epoch in
 ``DIR/batches/<id>/``. ``DIR/best-known/<id>.json``: the certificate's
 answer in the answer format (``compare.benchset.answers``). ``DIR/index.json``: per instance
-``id, family, kind, position, bound, best_known, gap, solved, scenario, sha256``;
-``DIR/index.csv`` the same with the position as two columns ``x, y`` (one value per
-field). ``DIR/README.md``: what the files hold, their units and 0-based indices, the answer
+``id, family, kind, position, bound, best_known, gap, solved, scenario, sha256`` (a
+fleet-assignment's position: its list of U points); ``DIR/index.csv`` the same with the
+position as two columns ``x, y`` (one value per field; a fleet's U values ``;``-separated).
+``DIR/README.md``: what the files hold, their units and 0-based indices, the answer
 format and the command that scores a folder of answers (``data/export-README.md``).
 """
 
@@ -28,7 +29,7 @@ from formulations.core.result import json_value
 
 INDEX_FIELDS = ("id", "family", "kind", "position", "bound", "best_known", "gap", "solved", "scenario", "sha256")
 #: ``index.csv``'s columns: ``INDEX_FIELDS`` with the position as ``x, y`` (metres; blank
-#: for path and mission instances).
+#: for path, mission and horizon instances; one entry per UAV, ``;``-separated, for a fleet).
 CSV_FIELDS = tuple(c for f in INDEX_FIELDS for c in (("x", "y") if f == "position" else (f,)))
 
 
@@ -49,8 +50,12 @@ def export(entries, out: str | Path) -> dict:
 
 
 def csv_row(row: dict) -> dict:
-    """An ``index.json`` row under ``CSV_FIELDS``: the position split into ``x`` and ``y``."""
-    x, y = ("", "") if row["position"] is None else map(repr, row["position"])
+    """An ``index.json`` row under ``CSV_FIELDS``: the position split into ``x`` and ``y``;
+    a fleet's positions (a list of points) as ``x = "x_0;x_1;..."``, ``y = "y_0;y_1;..."``
+    (UAV u's the u-th entry of each)."""
+    position = row["position"]
+    points = [] if position is None else position if isinstance(position[0], list) else [position]
+    x, y = (";".join(repr(p[axis]) for p in points) for axis in (0, 1))
     return {**{k: v for k, v in row.items() if k != "position"}, "x": x, "y": y}
 
 

@@ -77,6 +77,7 @@ NUMBER = ranged(Range())
 NON_NEGATIVE = ranged(Range(lo=0.0, hi=sys.float_info.max))
 SEED = ranged(Range(lo=0, hi=2**64 - 1, integer=True))
 LEVELS = ranged(Range(lo=1, hi=MAX_LEVELS, integer=True))
+INDEX = ranged(Range(lo=0, hi=2**63 - 1, integer=True))
 
 
 def numbers(value, where: str) -> None:
@@ -100,3 +101,22 @@ def decision(value, where: str) -> None:
             raise InputError(f"{where}.{key}: {len(value[key])} entries for {len(value['site'])} tasks")
     if len(value["p_md"]) != len(value["f_md"]):
         raise InputError(f"{where}.f_md: {len(value['f_md'])} entries for {len(value['p_md'])} MDs in p_md")
+
+
+def fleet_decision(value, where: str) -> None:
+    """A compact fleet decision: a ``decision`` with ``uav``, one integer UAV index >= 0
+    per task (its range ``[0, U)`` is the model's check, ``uav[k]``)."""
+    decision(value, where)
+    obj({"uav": list_of(INDEX)})(value, where)
+    if len(value["uav"]) != len(value["site"]):
+        raise InputError(f"{where}.uav: {len(value['uav'])} entries for {len(value['site'])} tasks")
+
+
+def points(value, where: str) -> None:
+    """A non-empty list of points ``[x, y]`` (a fleet's positions, one per UAV)."""
+    list_of(point, non_empty=True)(value, where)
+
+
+def prices(value, where: str) -> None:
+    """A non-empty list of numbers >= 0 (a fleet's budget prices, one per UAV)."""
+    list_of(NON_NEGATIVE, non_empty=True)(value, where)

@@ -12,10 +12,13 @@ An instance is ``(id, family, kind, recipe)``; ``kind`` says what an answer is:
   "seed", "overrides"}``;
 - ``horizon``: a stream of batches (docs/model.md section 11). Recipe ``{"preset",
   "seed", "overrides", "epochs"}``: the scenario (epoch 0's batch) as for a mission, and
-  the stream of its ``epochs`` batches (``formulations.stream.model.Stream``).
+  the stream of its ``epochs`` batches (``formulations.stream.model.Stream``);
+- ``fleet-assignment``: a decision of a fleet of ``n_uav`` UAVs (docs/model.md section 12)
+  at U positions. Recipe ``{"preset", "seed", "overrides", "at"}`` as an assignment's, with
+  ``n_uav`` among the overrides and ``at`` a list of U points (``drawn_fleet_positions``).
 
 ``definitions(version)`` builds a version's instance list from the family tables below:
-version 2 is every instance of version 1 and the ``horizon`` family. The set file
+version 2 is every instance of version 1 and the ``horizon`` and fleet families. The set file
 (``compare.benchset.release``) stores the result, so the tables are the build's input only.
 """
 
@@ -34,6 +37,10 @@ from formulations.core.grid import Grid, load_movingai, load_movingai_scen
 from formulations.core.model import Scenario
 from formulations.data import movingai_map, movingai_scen
 
+#: The kinds whose recipe holds the UAV position(s) ``at``.
+POSITIONED_KINDS = ("assignment", "fleet-assignment")
+
+
 @dataclass(frozen=True)
 class Instance:
     """One instance of the set; ``recipe`` is a plain JSON object (module doc)."""
@@ -44,8 +51,9 @@ class Instance:
     recipe: dict
 
     def position(self):
-        """The UAV position of an assignment instance (metres), else None."""
-        return None if self.kind != "assignment" else np.asarray(self.recipe["at"], dtype=float)
+        """The UAV position of an assignment instance (metres, (2,)), the positions of a
+        fleet-assignment one ((U, 2)), else None."""
+        return np.asarray(self.recipe["at"], dtype=float) if self.kind in POSITIONED_KINDS else None
 
 
 # ---------------------------------------------------------------------------------------
@@ -116,16 +124,38 @@ HORIZON_LAYOUTS = {"uniform": {}, "clustered": {"md_layout": "clustered"}}
 HORIZON_SEED = 900
 HORIZON_PER = 2
 
+#: The fleet families (version 2): name -> (seed base, overrides); each has the instances
+#: of seeds ``base .. base + FLEET_PER - 1`` with every fleet size of ``FLEET_SIZES`` (the
+#: same scenario seeds for every U, so a seed's MDs and tasks are the same for each U).
+FLEET_FAMILIES = {"fleet-uniform": (1100, {}), "fleet-clustered": (1110, {"md_layout": "clustered"})}
+FLEET_SIZES = (2, 3, 4)
+FLEET_PER = 3
+#: The stream of a fleet instance's drawn positions: ``default_rng([POSITION_SEED, seed,
+#: FLEET_POSITION_STREAM])``, apart from the one-UAV drawn points and the scenario's streams.
+FLEET_POSITION_STREAM = int.from_bytes(b"fleet-at", "big")
+
 #: The families of each version, in the set's order (a later version keeps every earlier family).
 FAMILIES_OF = {VERSION_1: (*ASSIGNMENT_FAMILIES, "eps", "scale", "paths", *MISSION_FAMILIES)}
-FAMILIES_OF[VERSION_2] = (*FAMILIES_OF[VERSION_1], "horizon")
+FAMILIES_OF[VERSION_2] = (*FAMILIES_OF[VERSION_1], "horizon", *FLEET_FAMILIES)
 #: Every family of any version.
 FAMILIES = FAMILIES_OF[VERSION_2]
 
 
 def drawn_position(scenario: Scenario, seed: int) -> list[float]:
     """A uniform point of ``[0, S)^2`` in a free cell, from ``default_rng([POSITION_SEED, seed])``."""
-    rng = np.random.default_rng([POSITION_SEED, seed])
+    return free_point(scenario, np.random.default_rng([POSITION_SEED, seed]))
+
+
+def drawn_fleet_positions(scenario: Scenario, seed: int, n_uav: int) -> list[list[float]]:
+    """``n_uav`` points drawn one after the other as ``drawn_position``'s, from
+    ``default_rng([POSITION_SEED, seed, FLEET_POSITION_STREAM])``: a fleet's positions are
+    the first U of a larger fleet's of the same seed."""
+    rng = np.random.default_rng([POSITION_SEED, seed, FLEET_POSITION_STREAM])
+    return [free_point(scenario, rng) for _ in range(n_uav)]
+
+
+def free_point(scenario: Scenario, rng: np.random.Generator) -> list[float]:
+    """Uniform points of ``[0, S)^2`` drawn from ``rng`` until one lies in a free cell."""
     grid, S = scenario.grid, scenario.params.S
     while True:
         point = rng.uniform(0.0, S, size=2)
@@ -181,9 +211,27 @@ def _horizon_family() -> list[Instance]:
             for seed in range(HORIZON_SEED + 100 * k + 10 * j, HORIZON_SEED + 100 * k + 10 * j + HORIZON_PER)]
 
 
+def _fleet_family(family: str, base: int, overrides: dict) -> list[Instance]:
+    """Ids ``<family>-U<U>-s<seed>-q``: the seed's scenario with ``n_uav = U`` at U drawn points."""
+    out = []
+    for U in FLEET_SIZES:
+        for seed in range(base, base + FLEET_PER):
+            recipe = {"preset": "paper", "seed": seed, "overrides": {**overrides, "n_uav": U}}
+            recipe["at"] = drawn_fleet_positions(build_scenario(recipe), seed, U)
+            out.append(Instance(id=f"{family}-U{U}-s{seed}-q", family=family, kind="fleet-assignment", recipe=recipe))
+    return out
+
+
+def _version_2_families() -> list[Instance]:
+    out = _horizon_family()
+    for family, (base, overrides) in FLEET_FAMILIES.items():
+        out += _fleet_family(family, base, overrides)
+    return out
+
+
 def definitions(version: str = VERSION_1) -> list[Instance]:
     """Every instance of ``version``, in the set's order (the build's input)."""
-    out = _version_1() + (_horizon_family() if version == VERSION_2 else [])
+    out = _version_1() + (_version_2_families() if version == VERSION_2 else [])
     ids = [i.id for i in out]
     if len(set(ids)) != len(ids):
         raise AssertionError("instance ids must be unique")

@@ -7,7 +7,8 @@ hashes, whether its recipe generates a scenario, the judge of an answer (the mod
 value, never the method's claim), the certificate's own answer, the certifying procedure,
 its deep re-proof, the checks of the stored certificate beyond the common ones, the
 export of its scenario files, and the method kind that answers it in ``bench run`` with
-that call. Every command dispatches through ``KINDS``, so a new kind is one entry here
+that call, and the capability such a method must declare (a fleet kind: ``fleet``).
+Every command dispatches through ``KINDS``, so a new kind is one entry here
 (and its family in ``compare.benchset.instances``).
 """
 
@@ -47,7 +48,9 @@ class Kind:
     ``export(inst, data, out)`` writes ``out/scenarios/<id>.json`` and what it names
     (``data``: the hashed bytes); ``solve(inst, spec, options, seed)`` answers the
     instance with a registered method of kind ``answered_by`` (None: only ``bench score``
-    answers it) as ``(answer, status, seconds of the method's call)``."""
+    answers it) as ``(answer, status, seconds of the method's call)``; ``capability``: what
+    such a method must declare (``formulations.registry.CAPABILITIES``) to answer the kind
+    (None: every method of ``answered_by``)."""
 
     name: str
     recipe: dict
@@ -62,6 +65,7 @@ class Kind:
     export: Callable
     answered_by: str | None
     solve: Callable | None
+    capability: str | None = None
 
 
 # ---------------------------------------------------------------------------------------
@@ -129,16 +133,21 @@ def _mission_answer(c: dict) -> dict:
     return {"decision": expand_decision(c["decision"]), "stop_cell": c["stop_cell"]}
 
 
+def _assignment_kind(name: str, at, decision, price, capability: str | None = None) -> Kind:
+    """An assignment kind: ``at`` checks its position(s), ``decision`` its compact decision,
+    ``price`` each of its budget prices ``lam``, ``mu``."""
+    return Kind(name=name, recipe={**GENERATED, "at": at},
+                certificate={**PROVEN, **_sources("milp", "lagrangian"), "decision": decision,
+                             "lagrangian": f.obj({"lam": price, "mu": price, "n_levels": f.LEVELS, "value": f.NUMBER})},
+                scenario_bytes=generated_bytes, generated=True,
+                judge=lambda inst, answer, scen: judge_decision(scen, answer.get("decision"), inst.position()),
+                answer=lambda c: {"decision": expand_decision(c["decision"])},
+                certify=cert.certify_assignment, deep_bound=cert.deep_assignment, checks=cert.assignment_checks,
+                export=_write_generated, answered_by="assignment", solve=_solve_assignment, capability=capability)
+
+
 KINDS: dict[str, Kind] = {k.name: k for k in (
-    Kind(name="assignment", recipe={**GENERATED, "at": f.point},
-         certificate={**PROVEN, **_sources("milp", "lagrangian"), "decision": f.decision,
-                      "lagrangian": f.obj({"lam": f.NON_NEGATIVE, "mu": f.NON_NEGATIVE, "n_levels": f.LEVELS,
-                                           "value": f.NUMBER})},
-         scenario_bytes=generated_bytes, generated=True,
-         judge=lambda inst, answer, scen: judge_decision(scen, answer.get("decision"), inst.position()),
-         answer=lambda c: {"decision": expand_decision(c["decision"])},
-         certify=cert.certify_assignment, deep_bound=cert.deep_assignment, checks=cert.assignment_checks,
-         export=_write_generated, answered_by="assignment", solve=_solve_assignment),
+    _assignment_kind("assignment", f.point, f.decision, f.NON_NEGATIVE),
     Kind(name="path", recipe={"map": f.ranged(Range(choices=MAPS)), "scen_row": f.SEED, "start": f.cell,
                               "goal": f.cell, "optimal_length": f.NON_NEGATIVE},
          certificate={**PROVEN, **_sources("exact-planner"), "path": f.list_of(f.cell, non_empty=True),
@@ -163,6 +172,7 @@ KINDS: dict[str, Kind] = {k.name: k for k in (
          answer=lambda c: {"trajectory": c["trajectory"]},
          certify=certify_horizon, deep_bound=deep_horizon, checks=cert.no_checks,
          export=export_horizon, answered_by=None, solve=None),
+    _assignment_kind("fleet-assignment", f.points, f.fleet_decision, f.prices, capability="fleet"),
 )}
 
 
@@ -197,6 +207,8 @@ def certificate_answer(entry) -> dict:
     return KINDS[entry.instance.kind].answer(entry.certificate)
 
 
-def answered_kinds(method_kind: str) -> tuple[str, ...]:
-    """The kinds of instance a registered method of ``method_kind`` answers in ``bench run``."""
-    return tuple(k.name for k in KINDS.values() if k.answered_by == method_kind)
+def answered_kinds(method_kind: str, capabilities=frozenset()) -> tuple[str, ...]:
+    """The kinds of instance a registered method of ``method_kind`` with ``capabilities``
+    answers in ``bench run`` (a single-UAV method no fleet kind)."""
+    return tuple(k.name for k in KINDS.values()
+                 if k.answered_by == method_kind and (k.capability is None or k.capability in capabilities))

@@ -177,21 +177,28 @@ def checked_entry(item, version: str = VERSION_1) -> Entry:
     f.obj(kind.recipe)(item["recipe"], "recipe")
     f.obj(kind.certificate)(item["certificate"], "certificate")
     if kind.generated:
-        _check_parameters(item["recipe"])
+        _check_parameters(item["recipe"], kind.name)
     return Entry(Instance(item["id"], item["family"], kind.name, item["recipe"]), item["sha256"], item["certificate"])
 
 
-def _check_parameters(recipe: dict) -> None:
+def _check_parameters(recipe: dict, kind: str) -> None:
     """The recipe's preset with its overrides is a valid parameter set (``preset_params``),
-    and an assignment's position lies in its area ``[0, S)^2``."""
+    an assignment's position lies in its area ``[0, S)^2``, and a fleet-assignment's
+    positions do, one per UAV (``n_uav``)."""
     try:
         params = preset_params(recipe["preset"], recipe["overrides"])
         fixed_eps(recipe["overrides"], option="eps")
     except InputError as exc:
         raise InputError(f"recipe.overrides: {exc}") from None
-    at = recipe.get("at")
-    if at is not None and not all(0.0 <= v < params.S for v in at):
-        raise InputError(f"recipe.at: {at} lies outside the area [0, {params.S:g})^2")
+    if "at" not in recipe:
+        return
+    points = recipe["at"] if kind == "fleet-assignment" else [recipe["at"]]
+    if kind == "fleet-assignment" and len(points) != params.n_uav:
+        raise InputError(f"recipe.at: {len(points)} positions for a fleet of n_uav = {params.n_uav} UAVs")
+    for k, point in enumerate(points):
+        if not all(0.0 <= v < params.S for v in point):
+            where = "recipe.at" + (f"[{k}]" if kind == "fleet-assignment" else "")
+            raise InputError(f"{where}: {point} lies outside the area [0, {params.S:g})^2")
 
 
 def dumps(entries, built: dict, version: str = VERSION_1) -> str:

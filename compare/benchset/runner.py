@@ -3,7 +3,8 @@
 A method answers the kinds whose ``answered_by`` is its kind, by the kind's ``solve``
 (``compare.benchset.kinds``): an assignment method the ``assignment`` instances (at the
 instance's position) and the ``mission`` instances (``formulations.mission.global_stop``
-with it as the assignment method); a planner the ``path`` instances; the ``horizon``
+with it as the assignment method) and, when it declares the capability ``fleet``, the
+``fleet-assignment`` instances (at their U positions); a planner the ``path`` instances; the ``horizon``
 instances are answered by answer files only (``bench score``). Each call is one row of the
 results store (``compare.store``) under the key ``sha256("uavfog-bench/1", instance id,
 scenario hash, method, full settings, root seed)`` (an instance is the same in every
@@ -54,7 +55,8 @@ def resolve(method: str) -> registry.MethodSpec:
 
 def applicable(entries, method: str) -> list[Entry]:
     """The entries a method can answer (module doc)."""
-    kinds = answered_kinds(resolve(method).kind)
+    spec = resolve(method)
+    kinds = answered_kinds(spec.kind, spec.capabilities)
     return [e for e in entries if e.instance.kind in kinds]
 
 

@@ -59,6 +59,9 @@ def register(sub) -> None:
     a.add_argument("--out", required=True, metavar="FILE.json", help="the set file to write")
     a.add_argument("--table", required=True, metavar="FILE.csv", help="the certificate times table")
     a.add_argument("--family", default=None, help=argparse.SUPPRESS)
+    a.add_argument("--keep", default=None, metavar="NAME|FILE",
+                   help="copy the entries of this set file of the same version whose definition is unchanged "
+                        "(certify only the new ones)")
     a.add_argument("--jobs", type=int, default=1, metavar="N", help="parallel workers (default 1)")
 
 
@@ -192,13 +195,16 @@ def run_verify(args) -> dict:
 
 
 def run_build(args) -> dict:
+    from compare.benchset import release
     from compare.benchset.build import build
 
     check_jobs(args.jobs)
     version = args.set_file or default_set()
     if version not in set_names():
         raise InputError(f"--set: build takes a version by name ({', '.join(set_names())}), got {version!r}")
-    return build(args.out, table=args.table, jobs=args.jobs, family=args.family, version=version)
+    with named("--keep"):
+        keep = None if args.keep is None else release.read(args.keep)
+    return build(args.out, table=args.table, jobs=args.jobs, family=args.family, version=version, keep=keep)
 
 
 def reference_rows():
