@@ -31,11 +31,13 @@ def lines_of(path) -> list[str]:
     return path.read_text().splitlines()
 
 
-def test_version_2_holds_every_instance_of_version_1_byte_for_byte_and_the_horizon_family():
+def test_version_2_holds_every_instance_of_version_1_byte_for_byte_then_the_horizon_and_fleet_families():
     v1_lines = [ln.rstrip(",") for ln in lines_of(V1.path)[1:-1]]
     v2_lines = [ln.rstrip(",") for ln in lines_of(V2.path)[1:-1]]
     assert v2_lines[:len(v1_lines)] == v1_lines
-    assert [e.instance.family for e in V2.entries[len(v1_lines):]] == ["horizon"] * len(HORIZON)
+    added = [e.instance.family for e in V2.entries[len(v1_lines):]]
+    assert added[:len(HORIZON)] == ["horizon"] * len(HORIZON)
+    assert set(added[len(HORIZON):]) == set(instances.FLEET_FAMILIES)
     assert [i.id for i in instances.definitions(VERSION_2)] == [e.instance.id for e in V2.entries]
     assert {(e.instance.recipe["epochs"], e.instance.recipe["overrides"].get("md_layout", "uniform")) for e in HORIZON} \
         == {(10, "uniform"), (10, "clustered"), (30, "uniform"), (30, "clustered")}
@@ -166,7 +168,7 @@ def test_every_kind_of_every_version_is_in_the_one_table():
     assert used == set(KINDS)
     for kind in KINDS.values():
         assert all(callable(getattr(kind, f.name)) for f in dataclasses.fields(kind)
-                   if f.name not in ("name", "recipe", "certificate", "generated", "answered_by", "solve"))
+                   if f.name not in ("name", "recipe", "certificate", "generated", "answered_by", "solve", "capability"))
         assert (kind.solve is None) == (kind.answered_by is None)
     assert kinds.answered_kinds("assignment") == ("assignment", "mission")
 
