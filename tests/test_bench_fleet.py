@@ -132,12 +132,24 @@ def test_the_first_uav_alone_is_a_fleet_answer_no_cheaper_than_the_bound(entry, 
     assert row.gap_bound == pytest.approx(relative_gap(row.objective, entry.certificate["bound"]))
 
 
-def test_the_drawn_positions_are_free_nested_and_not_the_starts():
+def test_a_larger_fleet_of_a_seed_is_never_proved_dearer_than_a_smaller_ones_answer():
+    """Nested fleets (the first U positions of U + 1's): the optimum with U + 1 UAVs is at
+    most that with U, so the bound of U + 1 is at most the value of U."""
+    by_size = {(e.instance.family, e.instance.recipe["seed"], n_uav(e)): e.certificate for e in FLEET}
+    pairs = [(c, by_size[(fam, seed, U + 1)]) for (fam, seed, U), c in by_size.items() if (fam, seed, U + 1) in by_size]
+    assert len(pairs) == len(FLEET) - len(by_size) // len(instances.FLEET_SIZES)
+    for smaller, larger in pairs:
+        assert larger["bound"] <= smaller["value"] * (1 + 1e-9)
+
+
+def test_the_drawn_positions_are_free_nested_near_an_md_and_not_the_starts():
     for e in FLEET:
         scen = instances.build_scenario(e.instance.recipe)
         at = np.asarray(e.instance.recipe["at"])
         assert at.shape == (n_uav(e), 2) and all(scen.grid.is_free(scen.grid.cell_of(q)) for q in at)
         assert not np.allclose(at, scen.uav_starts)
+        nearest = np.linalg.norm(at[:, None, :] - scen.mds[None, :, :], axis=2).min(axis=1)
+        assert np.all(nearest <= scen.params.R_comm / 2), e.instance.id
         larger = instances.drawn_fleet_positions(scen, e.instance.recipe["seed"], n_uav(e) + 1)
         assert larger[:n_uav(e)] == e.instance.recipe["at"]
 

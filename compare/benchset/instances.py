@@ -147,11 +147,25 @@ def drawn_position(scenario: Scenario, seed: int) -> list[float]:
 
 
 def drawn_fleet_positions(scenario: Scenario, seed: int, n_uav: int) -> list[list[float]]:
-    """``n_uav`` points drawn one after the other as ``drawn_position``'s, from
+    """``n_uav`` points drawn one after the other by ``near_md_point`` from
     ``default_rng([POSITION_SEED, seed, FLEET_POSITION_STREAM])``: a fleet's positions are
     the first U of a larger fleet's of the same seed."""
     rng = np.random.default_rng([POSITION_SEED, seed, FLEET_POSITION_STREAM])
-    return [free_point(scenario, rng) for _ in range(n_uav)]
+    return [near_md_point(scenario, rng) for _ in range(n_uav)]
+
+
+def near_md_point(scenario: Scenario, rng: np.random.Generator) -> list[float]:
+    """A uniform point of the disc of radius ``R_comm / 2`` around an MD drawn uniformly,
+    both drawn again until the point lies in ``[0, S)^2`` and in a free cell (docs/bench.md
+    "Positions": every UAV of a fleet is within link range of some MD, and the fleet
+    follows the MDs' density)."""
+    grid, p = scenario.grid, scenario.params
+    while True:
+        md = scenario.mds[rng.integers(scenario.K)]
+        radius, angle = p.R_comm / 2 * np.sqrt(rng.uniform()), rng.uniform(0.0, 2 * np.pi)
+        point = md + radius * np.array([np.cos(angle), np.sin(angle)])
+        if np.all((point >= 0.0) & (point < p.S)) and grid.is_free(grid.cell_of(point)):
+            return [float(v) for v in point]
 
 
 def free_point(scenario: Scenario, rng: np.random.Generator) -> list[float]:
