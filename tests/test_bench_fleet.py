@@ -184,6 +184,17 @@ def test_a_malformed_fleet_entry_names_the_field(section, change, words, tmp_pat
     assert code == 2 and words in err and ONE.instance.id in err and len(err.strip().splitlines()) == 1, err
 
 
+@pytest.mark.parametrize("kind", ["assignment", "mission", "horizon"])
+def test_a_one_uav_kind_with_a_fleet_is_refused_by_name(kind, tmp_path):
+    entry = next(e for e in V2.entries if e.instance.kind == kind)
+    raw = entry.to_json()
+    raw["recipe"] = {**raw["recipe"], "overrides": {**raw["recipe"]["overrides"], "n_uav": 2}}
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps({"format": VERSION_2, "instances": [raw]}))
+    code, _, err = run_cli("bench", "list", "--set", path)
+    assert code == 2 and "recipe.overrides.n_uav" in err and entry.instance.id in err, err
+
+
 @pytest.fixture
 def toy():
     yield from registered(TOY)

@@ -7,8 +7,9 @@ long each certificate took. A later version keeps an earlier released one's inst
 unchanged: those entries are copied from its shipped file (its digest checked), only the
 new families are certified. ``keep`` (``bench build --keep FILE``) also copies the entries
 of a set file of the same version whose definition has not changed, so that adding a
-family to a version in preparation leaves its other lines byte for byte. Rebuilding on another machine must give the same hashes,
-values and bounds (up to the solvers' float64 reproducibility); the times are this machine's.
+family to a version in preparation leaves its other lines byte for byte. Rebuilding on
+another machine must give the same hashes, values and bounds (up to the solvers' float64
+reproducibility); the times are this machine's.
 """
 
 from __future__ import annotations

@@ -182,22 +182,25 @@ def checked_entry(item, version: str = VERSION_1) -> Entry:
 
 
 def _check_parameters(recipe: dict, kind: str) -> None:
-    """The recipe's preset with its overrides is a valid parameter set (``preset_params``),
-    an assignment's position lies in its area ``[0, S)^2``, and a fleet-assignment's
-    positions do, one per UAV (``n_uav``)."""
+    """The recipe's preset with its overrides is a valid parameter set (``preset_params``)
+    of one UAV unless ``kind`` is ``fleet-assignment``, an assignment's position lies in
+    its area ``[0, S)^2``, and a fleet-assignment's positions do, one per UAV (``n_uav``)."""
     try:
         params = preset_params(recipe["preset"], recipe["overrides"])
         fixed_eps(recipe["overrides"], option="eps")
     except InputError as exc:
         raise InputError(f"recipe.overrides: {exc}") from None
+    fleet = kind == "fleet-assignment"
+    if not fleet and params.n_uav != 1:
+        raise InputError(f"recipe.overrides.n_uav: a {kind} instance has one UAV (a fleet is a fleet-assignment)")
     if "at" not in recipe:
         return
-    points = recipe["at"] if kind == "fleet-assignment" else [recipe["at"]]
-    if kind == "fleet-assignment" and len(points) != params.n_uav:
+    points = recipe["at"] if fleet else [recipe["at"]]
+    if fleet and len(points) != params.n_uav:
         raise InputError(f"recipe.at: {len(points)} positions for a fleet of n_uav = {params.n_uav} UAVs")
     for k, point in enumerate(points):
         if not all(0.0 <= v < params.S for v in point):
-            where = "recipe.at" + (f"[{k}]" if kind == "fleet-assignment" else "")
+            where = "recipe.at" + (f"[{k}]" if fleet else "")
             raise InputError(f"{where}: {point} lies outside the area [0, {params.S:g})^2")
 
 
