@@ -98,12 +98,18 @@ def excess_tasks(mask: np.ndarray, cap: int, rng: np.random.Generator, group=Non
     ``argsort``'s order is its own) the ranks are numpy's expression's."""
     mask = np.asarray(mask, dtype=bool)
     rows = as_rows(mask)
-    groups = as_rows(np.zeros(mask.shape, dtype=np.int64) if group is None else np.broadcast_to(group, mask.shape))
+    groups = _one_group(mask.shape) if group is None else as_rows(np.broadcast_to(group, mask.shape))
     if _most_per_group(rows, groups, n_groups) <= cap:
         return np.zeros_like(mask)
     keys = rng.random(mask.shape)
     out, tied = _excess_rows(rows, read_only(np.ascontiguousarray(keys).reshape(rows.shape)), groups, int(cap), n_groups)
     return _ranked_excess(mask, keys, cap, groups.reshape(mask.shape), n_groups) if tied else out.reshape(mask.shape)
+
+
+@lru_cache(maxsize=32)
+def _one_group(shape: tuple) -> np.ndarray:
+    """Every task in group 0: read-only zero rows of ``shape`` (``as_rows``), kept per shape."""
+    return as_rows(np.zeros(shape, dtype=np.int64))
 
 
 def _ranked_excess(mask: np.ndarray, keys: np.ndarray, cap: int, group: np.ndarray, n_groups: int) -> np.ndarray:
