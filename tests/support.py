@@ -7,6 +7,8 @@ tests, random UAV positions, and the cheap heuristic settings of the mission tes
 
 from __future__ import annotations
 
+import heapq
+import math
 from pathlib import Path
 
 import numpy as np
@@ -71,6 +73,33 @@ def assert_scored(result, grid: Grid, phi: float = 2.0):
     assert result.R == pytest.approx(value.R, abs=1e-9)
     assert result.length == pytest.approx(value.length, abs=1e-9)
     assert result.turns == value.turns
+
+
+def reference_lengths(scen, start=None) -> np.ndarray:
+    """``l(q)`` by a Dijkstra written here: 8 moves of 1 / sqrt 2 cells, a diagonal only when
+    both side cells are free, from the cell of ``start`` (default the UAV start), plus the
+    leg from ``start`` to that cell's centre."""
+    blocked, a = scen.grid.blocked, scen.grid.cell
+    q0 = scen.uav_start if start is None else np.asarray(start, dtype=float)
+    W, H = blocked.shape
+    free = lambda x, y: 0 <= x < W and 0 <= y < H and not blocked[x, y]
+    c0 = tuple(int(v) for v in np.floor(q0 / a))
+    dist = np.full((W, H), np.inf)
+    dist[c0] = 0.0
+    heap = [(0.0, c0)]
+    while heap:
+        d, (x, y) = heapq.heappop(heap)
+        if d > dist[x, y]:
+            continue
+        for dx in (-1, 0, 1):
+            for dy in (-1, 0, 1):
+                if (dx or dy) and free(x + dx, y + dy) and free(x + dx, y) and free(x, y + dy):
+                    nd = d + math.hypot(dx, dy)
+                    if nd < dist[x + dx, y + dy] - 1e-12:
+                        dist[x + dx, y + dy] = nd
+                        heapq.heappush(heap, (nd, (x + dx, y + dy)))
+    lead = math.dist(q0, (np.array(c0) + 0.5) * a)
+    return lead + a * dist
 
 
 def random_position(scen, rng: np.random.Generator) -> np.ndarray:

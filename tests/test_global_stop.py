@@ -2,7 +2,6 @@
 field against an independent Dijkstra, optimistic region links, and the branch and bound
 against a brute-force scan of every reachable free cell."""
 
-import heapq
 import math
 from dataclasses import replace
 
@@ -16,7 +15,7 @@ from formulations.mission import global_stop as gs
 from formulations.mission.tdo import movement_energy
 from heuristics.assignment import ca
 from compare.testing import make_scenario
-from tests.support import FAST_CA
+from tests.support import FAST_CA, reference_lengths
 
 #: An 8 x 8 version of the ``small`` preset (cells of 100 m): ~55 candidates.
 EIGHT = {"S": 800.0, "G": 8, "N_o_min": 10, "N_o_max": 10}
@@ -25,31 +24,6 @@ FIVE = {"S": 500.0, "G": 5, "N_o_min": 3, "N_o_max": 3}
 #: The solver-free bound only: RAN's objective is far above S*, so the dual bound would
 #: rarely prune more, and it costs ~0.1 s a region.
 CHEAP = gs.GlobalSettings(bounds=("cheap",))
-
-
-def reference_lengths(scen) -> np.ndarray:
-    """``l(q)`` by a Dijkstra written here: 8 moves of 1 / sqrt 2 cells, a diagonal only when
-    both side cells are free, from the start cell, plus the leg from q0 to its centre."""
-    blocked, a = scen.grid.blocked, scen.grid.cell
-    W, H = blocked.shape
-    free = lambda x, y: 0 <= x < W and 0 <= y < H and not blocked[x, y]
-    c0 = tuple(int(v) for v in np.floor(scen.uav_start / a))
-    dist = np.full((W, H), np.inf)
-    dist[c0] = 0.0
-    heap = [(0.0, c0)]
-    while heap:
-        d, (x, y) = heapq.heappop(heap)
-        if d > dist[x, y]:
-            continue
-        for dx in (-1, 0, 1):
-            for dy in (-1, 0, 1):
-                if (dx or dy) and free(x + dx, y + dy) and free(x + dx, y) and free(x, y + dy):
-                    nd = d + math.hypot(dx, dy)
-                    if nd < dist[x + dx, y + dy] - 1e-12:
-                        dist[x + dx, y + dy] = nd
-                        heapq.heappush(heap, (nd, (x + dx, y + dy)))
-    lead = math.dist(scen.uav_start, (np.array(c0) + 0.5) * a)
-    return lead + a * dist
 
 
 def scan(scen, assign, settings=None, rng=0):

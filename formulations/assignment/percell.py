@@ -441,19 +441,32 @@ def lagrangian(scenario: Scenario, pt: PerTask, lam, mu) -> LagrangeBound:
     minimum and a larger ``off_iu`` cannot change it. A relative margin ``SAFETY`` covers
     float64 rounding.
     """
-    p = scenario.params
     lams, mus = uav_prices(lam, pt.n_uav), uav_prices(mu, pt.n_uav)
+    options = priced_site_options(scenario, pt, lams, mus)
+    site = np.argmin(options, axis=-1)
+    value, raw = dual_value(scenario, np.min(options, axis=-1), lams, mus)
+    return LagrangeBound(value=value, raw=raw, lam=reported_prices(lams), mu=reported_prices(mus), site=site)
+
+
+def priced_site_options(scenario: Scenario, pt: PerTask, lams: np.ndarray, mus: np.ndarray) -> np.ndarray:
+    """(n, 2U + 1): each task's priced cost at its sites (``site_options``) at the UAVs'
+    prices ``lams``, ``mus`` (U,), the contested pairs' channel prices refined
+    (``lagrangian``). Every entry depends on its own pair only."""
     off, _ = offload_price(pt, lams)
     uav = pair_compute_min(scenario, pt, mus)
     md, dc = pt.md[pt.task], pt.dc[pt.task]
     contested = np.flatnonzero(pt.can & (md > off + np.minimum(uav, dc)))
     off[contested] = np.maximum(off[contested], refined_offload_price(scenario, pt, lams, tasks=contested)[contested])
-    options = site_options(pt, off, uav)
-    site = np.argmin(options, axis=-1)
-    best = np.min(options, axis=-1)
+    return site_options(pt, off, uav)
+
+
+def dual_value(scenario: Scenario, best: np.ndarray, lams: np.ndarray, mus: np.ndarray) -> tuple[float, float]:
+    """``(value, raw)``: the dual ``raw = sum best - sum_u (lam_u N_c + mu_u F_U)`` of the
+    tasks' least priced costs ``best`` (n,), and ``value`` = raw less the ``SAFETY`` margin."""
+    p = scenario.params
     raw = float(np.sum(best) - np.sum(lams * p.N_c) - np.sum(mus * p.F_U))
     margin = SAFETY * float(np.sum(np.abs(best)) + np.sum(lams * p.N_c) + np.sum(mus * p.F_U))
-    return LagrangeBound(value=raw - margin, raw=raw, lam=reported_prices(lams), mu=reported_prices(mus), site=site)
+    return raw - margin, raw
 
 
 def staircase_dual(scenario: Scenario, pt: PerTask, lams: np.ndarray, mus: np.ndarray,

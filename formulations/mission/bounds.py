@@ -42,14 +42,23 @@ BOUNDS = ("cheap", "dual", "relax")
 def cheap_bound(scenario: Scenario, link: Links, n_levels: int = 64) -> float:
     """Lower bound on S* at ``link`` without a solver (module doc, ``cheap``).
 
-    Per task: ``min_site min_k [D(hi_k) + eps E(lo_k)]`` with decisions ``hi_k`` (C_max, p and
-    p^U at their maxima, frequencies f_{k+1}) and ``lo_k`` (C_max, powers at their minima,
-    frequencies f_k); sites the links forbid are excluded; summed over tasks.
+    Per task: ``min_site min_k [D(hi_k) + eps E(lo_k)]`` (``cheap_site_costs``), summed over
+    tasks.
     """
+    if scenario.n_tasks == 0:
+        return 0.0
+    best = np.min(cheap_site_costs(scenario, link, n_levels), axis=1)
+    total = float(np.sum(best))
+    return total - SAFETY * abs(total)
+
+
+def cheap_site_costs(scenario: Scenario, link: Links, n_levels: int = 64) -> np.ndarray:
+    """(n, 3): per task and site (MD, UAV, DC) ``min_k [D(hi_k) + eps E(lo_k)]`` with
+    decisions ``hi_k`` (C_max, p and p^U at their maxima, frequencies f_{k+1}) and ``lo_k``
+    (C_max, powers at their minima, frequencies f_k); inf at the sites one UAV's ``link``
+    forbids. Each entry is a lower bound on the task's cost at that site (module doc)."""
     p = scenario.params
     n, K = scenario.n_tasks, scenario.K
-    if n == 0:
-        return 0.0
     f_md = np.linspace(p.f_md_min, p.f_md_max, n_levels + 1)
     f_uav = np.linspace(p.f_uav_min, p.f_uav_max, n_levels + 1)
 
@@ -68,9 +77,7 @@ def cheap_bound(scenario: Scenario, link: Links, n_levels: int = 64) -> float:
     per = np.min(hi.delay + p.eps * lo.energy, axis=0)  # (n, 3)
     can = link.can_offload[scenario.task_md]
     per[~can, 1:] = np.inf
-    best = np.min(per, axis=1)
-    total = float(np.sum(best))
-    return total - SAFETY * abs(total)
+    return per
 
 
 class Bounder:

@@ -147,12 +147,14 @@ def slots_for_length(length, v_max: float, L: float) -> np.ndarray:
     return np.ceil(np.asarray(length, dtype=float) / step * (1 - 1e-12)).astype(np.int64)
 
 
-def flight_field(scenario: Scenario) -> FlightField:
+def flight_field(scenario: Scenario, start=None) -> FlightField:
     """``l(q) = |q0 - c0| + a octile(c0, q)`` and ``T(q)`` for every free cell reachable from
-    the start cell (one Dijkstra on the cell graph, ``octile_distances``)."""
+    the start cell (one Dijkstra on the cell graph, ``octile_distances``); ``q0`` is
+    ``start`` (a fleet's UAV, docs/model.md section 11), default the UAV start."""
     grid, p = scenario.grid, scenario.params
-    c0 = grid.cell_of(scenario.uav_start)
-    lead = float(np.hypot(*(scenario.uav_start - grid.centre(c0))))
+    q0 = scenario.uav_start if start is None else np.asarray(start, dtype=float)
+    c0 = grid.cell_of(q0)
+    lead = float(np.hypot(*(q0 - grid.centre(c0))))
     length = lead + grid.cell * octile_distances(grid, [c0])[0]
     slots = np.where(np.isfinite(length), slots_for_length(np.where(np.isfinite(length), length, 0.0), p.v_max, p.L), -1)
     return FlightField(start_cell=(int(c0[0]), int(c0[1])), length=length, slots=slots)
@@ -201,6 +203,31 @@ def flight_cost(scenario: Scenario, slots) -> float:
 # ---------------------------------------------------------------------------------------
 # Region bounds
 # ---------------------------------------------------------------------------------------
+
+
+def tight_box(field_: FlightField, x0, x1, y0, y1):
+    """The cell box ``[x0, x1) x [y0, y1)`` shrunk to its candidates, with ``first`` (the
+    least candidate index ``x G + y``) and ``T_min``: ``(x0, x1, y0, y1, first, T_min)``;
+    None if it holds none."""
+    sub = field_.candidates[x0:x1, y0:y1]
+    xs, ys = np.flatnonzero(sub.any(axis=1)), np.flatnonzero(sub.any(axis=0))
+    if len(xs) == 0:
+        return None
+    height = field_.candidates.shape[1]
+    k = int(np.argmax(sub.ravel()))
+    first = (x0 + k // sub.shape[1]) * height + y0 + k % sub.shape[1]
+    T = field_.slots[x0:x1, y0:y1][sub]
+    return x0 + int(xs[0]), x0 + int(xs[-1]) + 1, y0 + int(ys[0]), y0 + int(ys[-1]) + 1, first, int(T.min())
+
+
+def quadrants(x0, x1, y0, y1):
+    """The quadtree children of a box: its halves along each side longer than one cell."""
+    xm, ym = (x0 + x1 + 1) // 2, (y0 + y1 + 1) // 2
+    xs = [(x0, xm), (xm, x1)] if x1 - x0 > 1 else [(x0, x1)]
+    ys = [(y0, ym), (ym, y1)] if y1 - y0 > 1 else [(y0, y1)]
+    for a, b in xs:
+        for c, d in ys:
+            yield a, b, c, d
 
 
 @dataclass(frozen=True, eq=False)
@@ -403,24 +430,13 @@ class _Search:
 
     def tight(self, x0, x1, y0, y1):
         """The box shrunk to its candidates, with ``first`` and ``T_min``; None if it has none."""
-        sub = self.candidates[x0:x1, y0:y1]
-        xs, ys = np.flatnonzero(sub.any(axis=1)), np.flatnonzero(sub.any(axis=0))
-        if len(xs) == 0:
-            return None
-        k = int(np.argmax(sub.ravel()))
-        first = (x0 + k // sub.shape[1]) * self.height + y0 + k % sub.shape[1]
-        T = self.field.slots[x0:x1, y0:y1][sub]
-        return x0 + int(xs[0]), x0 + int(xs[-1]) + 1, y0 + int(ys[0]), y0 + int(ys[-1]) + 1, first, int(T.min())
+        return tight_box(self.field, x0, x1, y0, y1)
 
     def children(self, r: Region):
-        xm, ym = (r.x0 + r.x1 + 1) // 2, (r.y0 + r.y1 + 1) // 2
-        xs = [(r.x0, xm), (xm, r.x1)] if r.x1 - r.x0 > 1 else [(r.x0, r.x1)]
-        ys = [(r.y0, ym), (ym, r.y1)] if r.y1 - r.y0 > 1 else [(r.y0, r.y1)]
-        for x0, x1 in xs:
-            for y0, y1 in ys:
-                box = self.tight(x0, x1, y0, y1)
-                if box is not None:
-                    yield Region(*box, bound=r.bound, level=-1)
+        for box in quadrants(r.x0, r.x1, r.y0, r.y1):
+            tight = self.tight(*box)
+            if tight is not None:
+                yield Region(*tight, bound=r.bound, level=-1)
 
     def bounded(self, r: Region, level: int) -> Region:
         self.n_regions += level == 0
