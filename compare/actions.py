@@ -167,7 +167,8 @@ def mission_spec(method: str | None = None, *, planner: str | None = None, assig
                  stop: str | None = None) -> mission_run.MissionSpec:
     """A combination of ``formulations.mission.run.METHODS`` (``method``; None: ``run.DEFAULT``,
     the paper's TDO) with its parts overridden. ``stop`` may switch a path method between
-    ``end`` and ``search``; switching to or from ``global`` contradicts an explicit ``method``.
+    ``end`` and ``search``; switching to or from a placement (``global``, ``kmeans``, ``stay``)
+    contradicts an explicit ``method``.
     A switch of stop kind takes that kind's default assignment unless ``assign`` is given."""
     base = mission_run.DEFAULT
     if method is not None:
@@ -177,17 +178,18 @@ def mission_spec(method: str | None = None, *, planner: str | None = None, assig
     stop = base.stop if stop is None else stop
     if stop not in mission_run.STOPS:
         raise InputError(f"stop: unknown stop kind {stop!r} (expected one of {', '.join(mission_run.STOPS)})")
-    if method is not None and (stop == "global") != (base.stop == "global"):
+    placement = stop in mission_run.PLACEMENTS
+    if method is not None and stop != base.stop and (placement or base.stop in mission_run.PLACEMENTS):
         raise InputError(f"stop: {stop!r} contradicts method {method!r} (stop {base.stop!r})")
-    if stop == "global":
+    if placement:
         if planner is not None:
-            raise InputError("planner: not used by the global stop (it searches every reachable cell)")
+            raise InputError(f"planner: not used by the {stop} stop (it places the UAVs on the grid itself)")
     else:
         planner = planner or base.planner or mission_run.DEFAULT.planner
     if assign is None:
-        assign = base.assign if stop == base.stop else (mission_run.METHODS["global"] if stop == "global"
+        assign = base.assign if stop == base.stop else (mission_run.METHODS[stop] if placement
                                                          else mission_run.DEFAULT).assign
-    return mission_run.MissionSpec(planner=None if stop == "global" else planner, assign=assign, stop=stop)
+    return mission_run.MissionSpec(planner=None if placement else planner, assign=assign, stop=stop)
 
 
 #: How ``mission`` names its three groups of options in errors (the CLI passes its flags).
@@ -199,18 +201,21 @@ def mission(scenario: Scenario, method: str | None = "tdo", *, planner: str | No
             assign_options: dict | None = None, planner_options: dict | None = None,
             stop_options: dict | None = None, callback=None, names: tuple[str, str, str] = MISSION_OPTIONS):
     """A mission through the one entry point ``formulations.mission.run.run``: a
-    ``MissionResult`` (stop ``end``, ``search``) or a ``GlobalResult`` (stop ``global``).
+    ``MissionResult`` (stop ``end``, ``search``), a ``GlobalResult`` (stop ``global``) or, for a
+    fleet or the ``kmeans`` and ``stay`` stops, a ``fleet_stop.FleetMissionResult``.
     ``*_options`` set the assignment method's, the planner's and the stop's settings
     (``TdoSettings``; ``GlobalSettings`` for ``global``); ``time_limit`` (s) bounds the whole call."""
     assign_name, planner_name, stop_name = names
     spec = mission_spec(method, planner=planner, assign=assign, stop=stop)
     time_limit = check_time_limit(time_limit)
     assign_settings = method_options.method_settings(registry.get("assignment", spec.assign), assign_options, option=assign_name)
-    if spec.stop == "global":
+    if spec.stop in mission_run.PLACEMENTS:
         if planner_options:
-            raise InputError(f"{planner_name}: not used by the global stop (it searches every reachable cell)")
+            raise InputError(f"{planner_name}: not used by the {spec.stop} stop (it places the UAVs on the grid itself)")
+        if stop_options and spec.stop != "global":
+            raise InputError(f"{stop_name}: the {spec.stop} stop takes no settings")
         planner_settings = None
-        settings = method_options.build(global_stop.GlobalSettings, stop_options, stop_name)
+        settings = method_options.build(global_stop.GlobalSettings, stop_options, stop_name) if spec.stop == "global" else None
     else:
         planner_settings = planner_settings_for(spec.planner, planner_options, planner_name)
         settings = method_options.build(stop_search.TdoSettings,

@@ -302,7 +302,7 @@ def _mission(run: Run, scen: Scenario, seed: int) -> dict:
     stop = run.where.get("stop", "end")
     if stop not in STOPS:
         raise ValueError(f"unknown mission stop {stop!r} (expected one of {STOPS})")
-    planner = None if stop == "global" else run.where.get("planner", mission.STRAIGHT)
+    planner = None if stop in mission.PLACEMENTS else run.where.get("planner", mission.STRAIGHT)
     spec = mission.MissionSpec(planner=planner, assign=run.method, stop=stop)
     settings = build_settings(global_stop.GlobalSettings if stop == "global" else tdo.TdoSettings,
                               run.settings["global" if stop == "global" else "search"])

@@ -141,9 +141,9 @@ def test_every_built_in_assignment_method_declares_fleet():
                                                                       "best"}
 
 
-def test_mission_and_environments_refuse_a_fleet(fleet_file, capsys):
-    assert main(["mission", str(fleet_file), "--method", "tdo"]) == 2
-    assert "params.n_uav: a mission flies one UAV, the scenario has a fleet of 3" in capsys.readouterr().err
+def test_path_missions_and_environments_refuse_a_fleet(fleet_file, capsys):
+    assert main(["mission", str(fleet_file), "--method", "ours"]) == 2
+    assert "params.n_uav: a fleet of 3 flies --stop global, kmeans, stay" in capsys.readouterr().err
     from uavfog.envs.stop import StopEnv
 
     with pytest.raises(InputError, match=r"^params.n_uav: the environments fly one UAV, the scenario has a fleet of 2"):

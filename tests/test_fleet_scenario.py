@@ -91,9 +91,9 @@ def test_scenario_checks_its_starts_against_n_uav():
                  s=scen.s, o=scen.o, c=scen.c, uav_starts=scen.uav_starts[::-1])
 
 
-@pytest.mark.parametrize("method", ["tdo", "global"])
-def test_a_mission_refuses_a_fleet(method):
+@pytest.mark.parametrize("method", ["ca", "aco", "ours"])
+def test_a_path_mission_refuses_a_fleet(method):
     from formulations.mission import run
 
-    with pytest.raises(InputError, match=r"^params.n_uav: a mission flies one UAV, the scenario has a fleet of 2"):
+    with pytest.raises(InputError, match=r"^params.n_uav: a fleet of 2 flies --stop global, kmeans, stay"):
         run.run(make_scenario("small", 0, n_uav=2), run.METHODS[method], rng=0)

@@ -17,6 +17,7 @@ from formulations.core import scenario as sc
 from formulations.core.errors import InputError
 from formulations.core.jobs import max_jobs
 from formulations.core.scenario import target_md
+from formulations.mission import fleet_missions
 from formulations.mission import global_stop as gs
 from formulations.mission import run as mission
 from formulations.mission import tdo
@@ -55,9 +56,10 @@ def test_cli_global_is_the_entry_points_global(tmp_path, capsys):
 @pytest.mark.parametrize("stop", mission.STOPS)
 def test_every_stop_kind_runs_through_run(stop):
     scen = make_scenario("small", 8, **EIGHT)
-    spec = mission.MissionSpec(planner=None if stop == "global" else mission.STRAIGHT, assign="ran", stop=stop)
+    spec = mission.MissionSpec(planner=None if stop in mission.PLACEMENTS else mission.STRAIGHT, assign="ran", stop=stop)
     res = mission.run(scen, spec, rng=1)
     direct = (gs.solve(scen, assign="ran", rng=1) if stop == "global"
+              else fleet_missions.solve(scen, stop, assign="ran", rng=1) if stop in fleet_missions.KINDS
               else tdo.solve(scen, assign="ran", stop=stop, rng=1))
     assert res.L == direct.L and res.to_json()["stop_kind"] == stop
 
@@ -73,7 +75,7 @@ def test_the_default_mission_is_the_papers_tdo():
 def test_an_empty_batch_is_refused_for_every_stop_kind(stop):
     scen = make_scenario("small", 1, **EIGHT, lam=0.0)
     assert scen.n_tasks == 0
-    spec = mission.MissionSpec(planner=None if stop == "global" else mission.STRAIGHT, assign="ran", stop=stop)
+    spec = mission.MissionSpec(planner=None if stop in mission.PLACEMENTS else mission.STRAIGHT, assign="ran", stop=stop)
     with pytest.raises(InputError, match="tasks: the batch is empty"):
         mission.run(scen, spec, rng=0)
 

@@ -7,7 +7,9 @@ set or override its parts (default: the paper's TDO, ``run.DEFAULT``). ``--plann
 ignores obstacles (the paper's obstacle-free setting; see ``formulations.mission.run``).
 ``--search scan`` runs the paper's every-slot Algorithm 3 instead of the exact bound search.
 ``--stop global`` (``--method global`` with ``best``) is the certified best stop over every
-reachable free cell (docs/model.md section 9); it takes no planner, search or jobs option.
+reachable free cell (docs/model.md section 9; a fleet's certified placement, section 12);
+``--stop kmeans`` and ``--stop stay`` are the fleet baselines (section 12); these take no
+planner, search or jobs option. A fleet flies these or ``--method tdo`` (per-UAV TDO).
 ``--time-limit S`` bounds the whole call. Progress of long missions goes to stderr
 (``compare.progress``).
 """
@@ -21,7 +23,7 @@ from compare.commands.common import (add_json_flag, add_option_flag, add_seed, c
 from compare.progress import Progress
 from formulations import registry
 from formulations.core.errors import InputError
-from formulations.mission import global_stop, tdo
+from formulations.mission import fleet_stop, global_stop, tdo
 from formulations.mission import run as mission
 
 
@@ -34,7 +36,7 @@ def register(sub) -> None:
     p.add_argument("--assign", default=None,
                    help=" | ".join(mission.usable("assignment")) + f" (default {mission.DEFAULT.assign})")
     p.add_argument("--stop", default=None, help=" | ".join(mission.STOPS) + " (path end, stop search on the path, "
-                   f"best stop anywhere; default {mission.DEFAULT.stop})")
+                   f"best stop anywhere, k-means placement, stay at the starts; default {mission.DEFAULT.stop})")
     p.add_argument("--search", default=None, help="bound (exact, few solves; default) | scan (every slot)")
     p.add_argument("--jobs", type=int, default=None, metavar="N",
                    help="worker processes of the bound search (1 to 4 per core, default 1; the same stop for any N)")
@@ -52,11 +54,11 @@ def spec_from_args(args) -> mission.MissionSpec:
     """The combination of ``--method`` with the parts overridden (``actions.mission_spec``)."""
     with option("--stop" if args.stop is not None else "--method"):
         spec = actions.mission_spec(args.method, planner=None, assign=args.assign, stop=args.stop)
-    if spec.stop == "global":
+    if spec.stop in mission.PLACEMENTS:
         for name, value in (("--planner", args.planner), ("--search", args.search), ("--jobs", args.jobs),
                             ("--planner-option", args.planner_option or None)):
             if value is not None:
-                raise InputError(f"{name}: not used by the global stop (it searches every reachable cell)")
+                raise InputError(f"{name}: not used by the {spec.stop} stop (it places the UAVs on the grid itself)")
         return spec
     return mission.MissionSpec(planner=args.planner or spec.planner, assign=spec.assign, stop=spec.stop)
 
@@ -83,7 +85,7 @@ def run(args) -> dict:
     jobs = 1 if args.jobs is None else args.jobs
     scen = load_scenario(args.scenario, args)
     mission.check(scen, spec, jobs=jobs)
-    with Progress("mission" if spec.stop != "global" else "global stop", unit="solve") as bar:
+    with Progress("mission" if spec.stop not in mission.PLACEMENTS else f"{spec.stop} stop", unit="solve") as bar:
         result = actions.mission(scen, None, planner=spec.planner, assign=spec.assign, stop=spec.stop, search=search,
                                  jobs=jobs, seed=args.seed, time_limit=time_left(args), callback=_progress(bar),
                                  **mission_options(args))
@@ -94,6 +96,8 @@ def _progress(bar):
     def show(record):
         if isinstance(record, global_stop.GlobalRecord):
             bar.update(record.n_solves, f"{record.n_regions} regions bounded, best L {record.best_L:.6g}")
+        elif isinstance(record, fleet_stop.FleetStopRecord):
+            bar.update(record.n_solves, f"{record.n_products} products bounded, best L {record.best_L:.6g}")
         else:
             bar.update(record.n_solves, f"last slot {record.t}/{record.T_end}, best L {record.best_L:.6g} at slot {record.best_t}")
 

@@ -126,7 +126,10 @@ def budget_use(obj: dict) -> str | None:
 
 
 def mission_summary(obj: dict) -> list[str]:
-    """``uavfog mission``: the combination, the stop slot and L with its parts, the path, the work."""
+    """``uavfog mission``: the combination, the stop slot and L with its parts, the path, the work
+    (a fleet's: ``fleet_summary``)."""
+    if "stops" in obj:
+        return fleet_summary(obj)
     parts = f"S {number(obj['S_at_stop'])} + flight energy {number(obj['flight_energy'])}"
     slot = f"{obj['t_stop']}" + (f" of {obj['T_end']} ({100 * obj['stop_fraction']:.3g} % of the way)" if "T_end" in obj else "")
     how = obj.get("planner"), obj.get("assign"), {"search": "stop search (TDO)", "end": "path end",
@@ -144,6 +147,22 @@ def mission_summary(obj: dict) -> list[str]:
         ("solves", number(obj["n_assignment_solves"]) + (f" ({obj['n_replayed']} replayed)" if obj.get("n_replayed") else "")),
         ("time", seconds(obj["solve_time_s"])), ("seed", number(obj["seed"])),
     ])
+
+
+def fleet_summary(obj: dict) -> list[str]:
+    """A fleet mission: L with its parts and bound, one row per UAV's stop, the work."""
+    head = rows([
+        ("method", obj["method"]), ("status", obj["status"]), ("L", number(obj["L"])),
+        ("L parts", f"S {number(obj['S_at_stop'])} + flight energy {number(obj['flight_energy'])}"),
+        ("lower bound", number(obj["lower_bound"]) if "lower_bound" in obj else None),
+        ("gap", gap(obj["L"], obj.get("lower_bound"))), ("sites at stops", site_counts(obj.get("decision"))),
+        ("solves", number(obj["n_assignment_solves"]) + (f" of {number(obj['n_tuples'])} placements"
+                                                          if "n_tuples" in obj else "")),
+        ("time", seconds(obj["solve_time_s"])), ("seed", number(obj["seed"])),
+    ])
+    stops = [[str(s["uav"]), "start" if s["cell"] is None else f"({s['cell'][0]}, {s['cell'][1]})",
+              _point(s["position"]) + " m", str(s["slots"])] for s in obj["stops"]]
+    return head + ["", *table(["UAV", "cell", "position", "slots"], stops)]
 
 
 def reproduce_summary(obj: dict) -> list[str]:

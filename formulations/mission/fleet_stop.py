@@ -491,37 +491,33 @@ class _Search:
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
-class FleetStopResult(Result):
-    """The fleet's global placement (docs/model.md section 12); ``to_json`` is the ``mission``
-    JSON of docs/interface.md for a fleet. ``stops``: per UAV ``{"uav", "cell" (None at its
-    start), "position", "slots"}``; ``paths``: each UAV's grid path to its stop; ``solved``:
-    ``L`` of every tuple solved, by its candidate indices."""
+class FleetMissionResult(Result):
+    """A fleet mission (docs/model.md section 12); ``to_json`` is the ``mission`` JSON of
+    docs/interface.md for a fleet. ``stops``: per UAV ``{"uav", "cell", "position",
+    "slots"}`` (``cell`` the candidate cell when the stop is a cell centre, None at the start
+    or at a point of a straight path); ``paths``: each UAV's flown path to its stop; ``kind``
+    the mission (``global``, ``kmeans``, ``tdo``, ``stay``); ``result`` the assignment at
+    the stops."""
 
     L: float
-    lower_bound: float
     S: float
     flight_energy: float
     stops: list
     paths: list
     result: SolveResult
     assign: str
-    n_tuples: int
+    kind: str
     n_solves: int
-    n_products: int
-    n_bounds: dict
     seed: int
     solve_time_s: float
-    solved: dict = field(default_factory=dict)
-    kind: str = "global"
 
     JSON_FIELDS: ClassVar[tuple] = (
-        "L", "lower_bound", ("S_at_stop", "S"), "flight_energy", "stops", "method", "stop_kind", "solve_time_s",
-        "assign", "n_uav", "n_tuples", ("n_assignment_solves", "n_solves"), "n_products", "n_bounds", "status",
-        "message", "assign_status", "seed", "paths", "decision")
+        "L", ("S_at_stop", "S"), "flight_energy", "stops", "method", "stop_kind", "solve_time_s", "assign", "n_uav",
+        ("n_assignment_solves", "n_solves"), "status", "message", "assign_status", "seed", "paths", "decision")
 
     @property
     def method(self) -> str:
-        return METHOD if self.assign == "best" and self.kind == "global" else f"{self.assign}+{self.kind}"
+        return self.kind if self.assign == DEFAULT_ASSIGN.get(self.kind) else f"{self.assign}+{self.kind}"
 
     @property
     def stop_kind(self) -> str:
@@ -547,6 +543,28 @@ class FleetStopResult(Result):
     @property
     def decision(self):
         return self.result.decision
+
+
+#: Each fleet mission's assignment method by default (the method's bare name stands for it).
+DEFAULT_ASSIGN = {"global": "best", "kmeans": "best", "stay": "best", "tdo": "ca"}
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class FleetStopResult(FleetMissionResult):
+    """The fleet's certified global placement: a ``FleetMissionResult`` with its proven
+    ``lower_bound`` on ``L_glob``, the tuples that exist (``n_tuples``), the products
+    bounded and the bounds computed; ``solved``: ``L`` of every tuple solved, by its
+    candidate indices."""
+
+    lower_bound: float
+    n_tuples: int
+    n_products: int
+    n_bounds: dict
+    solved: dict = field(default_factory=dict)
+    kind: str = "global"
+
+    JSON_FIELDS: ClassVar[tuple] = (*FleetMissionResult.JSON_FIELDS[:1], "lower_bound", *FleetMissionResult.JSON_FIELDS[1:],
+                                    "n_tuples", "n_products", "n_bounds")
 
 
 def placement_status(L: float, lower_bound: float, leaf_status: str) -> str:

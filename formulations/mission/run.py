@@ -10,8 +10,16 @@ A mission is a ``MissionSpec``: a planner, an assignment method and a stop kind
 - ``search``: the stop search on the planned path (``formulations.mission.tdo``: TDO, the
   paper's Algorithm 3, by the exact bound search or the scan);
 - ``global``: the certified best stop over every reachable free cell
-  (``formulations.mission.global_stop``, docs/model.md section 9); it flies its own
-  8-connected grid path to the stop, so it takes no planner (``planner`` None).
+  (``formulations.mission.global_stop``, docs/model.md section 9; a fleet's certified
+  placement, ``formulations.mission.fleet_stop``, section 12); it flies its own
+  8-connected grid path to the stop, so it takes no planner (``planner`` None);
+- ``kmeans``, ``stay``: the fleet baselines of ``formulations.mission.fleet_missions``
+  (k-means placement; every UAV at its start), no planner either.
+
+A fleet (``n_uav > 1``, docs/model.md sections 11-12) flies ``global``, ``kmeans``, ``stay``
+or ``search`` with the ``straight`` planner (``fleet_missions``' per-UAV TDO: each UAV's TDO
+toward the busiest MD of its k-means cluster); a fleet answer is a
+``fleet_stop.FleetMissionResult``.
 
 The paper's methods (docs/model.md section 8) and ours are the combinations in ``METHODS``:
 ``ca`` (straight, CA, end), ``tdo`` (straight, CA, search: the paper's TDO), ``aco`` (ACO
@@ -35,8 +43,8 @@ cell flies the one-cell path (UAV start, cell centre, MD).
 
 Refused up front (``InputError``, exit code 2): a method that declares ``bound_only`` (a bound
 with no decision or path, e.g. ``relax``, ``euclid``), an empty batch (one rule for every
-stop kind: there is no target MD and nothing to serve), a fleet (``n_uav > 1``: a mission
-flies one UAV, docs/model.md section 11) and ``jobs`` outside ``1..max_jobs()``
+stop kind: there is no target MD and nothing to serve), a fleet on any other combination
+and ``jobs`` outside ``1..max_jobs()``
 (``formulations.core.jobs``: 4 per usable core).
 
 ``time_limit`` (seconds) bounds the whole call: the planner gets what is left as its own
@@ -58,7 +66,7 @@ from formulations.core.jobs import check_jobs
 from formulations.core.model import Scenario, trajectory_value
 from formulations.core.result import Result, Stopwatch, make_rng
 from formulations.core.scenario import target_md
-from formulations.mission import global_stop
+from formulations.mission import fleet_missions, fleet_stop, global_stop
 from formulations.mission import tdo as stop_search
 from formulations.core.deadline import Deadline
 from formulations.paths.graph import PathResult
@@ -66,14 +74,16 @@ from formulations.paths.graph import PathResult
 #: The straight segment start -> target (the paper's TDO path); other planners come from the registry.
 STRAIGHT = "straight"
 #: How a mission stops (module doc).
-STOPS = ("end", "search", "global")
+STOPS = ("end", "search", "global", "kmeans", "stay")
+#: The stop kinds that place the UAVs themselves (no planner).
+PLACEMENTS = ("global", "kmeans", "stay")
 #: Most worker processes of a stop search (``jobs``); more cannot help on any machine we know
 #: and would only fork until the process limit.
 
 
 @dataclass(frozen=True, kw_only=True)
 class MissionSpec:
-    """One combination: planner (None for ``global``), assignment method, stop kind."""
+    """One combination: planner (None for the ``PLACEMENTS``), assignment method, stop kind."""
 
     planner: str | None
     assign: str
@@ -82,9 +92,9 @@ class MissionSpec:
     def __post_init__(self):
         if self.stop not in STOPS:
             raise InputError(f"stop: unknown stop kind {self.stop!r} (expected one of {', '.join(STOPS)})")
-        if self.stop == "global" and self.planner is not None:
-            raise InputError(f"planner: not used by the global stop (it flies its own grid path), got {self.planner!r}")
-        if self.stop != "global" and self.planner is None:
+        if self.stop in PLACEMENTS and self.planner is not None:
+            raise InputError(f"planner: not used by the {self.stop} stop (it flies its own grid path), got {self.planner!r}")
+        if self.stop not in PLACEMENTS and self.planner is None:
             raise InputError(f"planner: a {self.stop!r} mission needs a planner ({STRAIGHT} or a registered one)")
 
 
@@ -94,6 +104,8 @@ METHODS = {
     "aco": MissionSpec(planner="aco", assign=stop_search.DEFAULT_ASSIGN, stop="search"),
     "ours": MissionSpec(planner="exact", assign="best", stop="search"),
     "global": MissionSpec(planner=None, assign="best", stop="global"),
+    "kmeans": MissionSpec(planner=None, assign="best", stop="kmeans"),
+    "stay": MissionSpec(planner=None, assign="best", stop="stay"),
 }
 #: The mission when nothing is chosen: the paper's TDO.
 DEFAULT = METHODS["tdo"]
@@ -248,9 +260,14 @@ def check(scenario: Scenario, spec: MissionSpec, *, jobs: int = 1) -> None:
     check_jobs(jobs, "jobs")
     if scenario.n_tasks == 0:
         raise InputError("tasks: the batch is empty, so there is no target MD and nothing to serve")
-    if scenario.n_uav > 1:
-        raise InputError(f"params.n_uav: a mission flies one UAV, the scenario has a fleet of {scenario.n_uav} "
-                         "(docs/model.md section 11); solve the fleet's batch at its positions with `uavfog solve`")
+    if scenario.n_uav > 1 and not flies_a_fleet(spec):
+        raise InputError(f"params.n_uav: a fleet of {scenario.n_uav} flies --stop {', '.join(PLACEMENTS)} or --stop "
+                         f"search with --planner {STRAIGHT} (docs/model.md section 12), not {method_name(spec)!r}")
+
+
+def flies_a_fleet(spec: MissionSpec) -> bool:
+    """Whether the combination has a fleet mission (module doc)."""
+    return spec.stop in PLACEMENTS or (spec.stop == "search" and spec.planner == STRAIGHT)
 
 
 def run(scenario: Scenario, spec: MissionSpec = DEFAULT, *, settings=None, assign_settings=None, planner_settings=None,
@@ -277,6 +294,9 @@ def run(scenario: Scenario, spec: MissionSpec = DEFAULT, *, settings=None, assig
     gen, seed = make_rng(rng)
     if seed is None:
         seed = int(gen.integers(2**63 - 1))
+    if scenario.n_uav > 1 or spec.stop in fleet_missions.KINDS:
+        return fleet_mission(scenario, spec, settings=settings, assign_settings=assign_settings, rng=seed,
+                             callback=callback, deadline=deadline)
     if spec.stop == "global":
         return global_stop.solve(scenario, assign=spec.assign, assign_settings=assign_settings, settings=settings,
                                  rng=seed, callback=callback, deadline=deadline)
@@ -284,3 +304,15 @@ def run(scenario: Scenario, spec: MissionSpec = DEFAULT, *, settings=None, assig
     stop = stop_search.solve(scenario, flight.path, assign=spec.assign, assign_settings=assign_settings,
                              settings=search_settings, stop=spec.stop, rng=seed, callback=callback, deadline=deadline)
     return MissionResult(spec=spec, flight=flight, stop=stop, seed=seed, solve_time_s=clock.elapsed())
+
+
+def fleet_mission(scenario: Scenario, spec: MissionSpec, *, settings, assign_settings, rng: int, callback,
+                  deadline: Deadline) -> fleet_stop.FleetMissionResult:
+    """A fleet's mission (module doc): the certified placement for ``global``, else the
+    ``fleet_missions`` baseline (``search``: the per-UAV TDO)."""
+    if spec.stop == "global":
+        return fleet_stop.solve(scenario, assign=spec.assign, assign_settings=assign_settings, settings=settings,
+                                rng=rng, callback=callback, deadline=deadline)
+    kind = "tdo" if spec.stop == "search" else spec.stop
+    return fleet_missions.solve(scenario, kind, assign=spec.assign, assign_settings=assign_settings, rng=rng,
+                                deadline=deadline)
