@@ -84,7 +84,6 @@ left).
 
 from __future__ import annotations
 
-import heapq
 import math
 from dataclasses import dataclass, field, replace
 from typing import ClassVar
@@ -96,15 +95,17 @@ from formulations.core.deadline import NEVER, Deadline, Expired
 from formulations.core.errors import InfeasibleError
 from formulations.core.model import Links, Scenario, link_table, links
 from formulations.core.result import Result, SolveResult, Stopwatch, make_rng
+from formulations.mission.bestfirst import BestFirst
 from formulations.mission.bounds import SAFETY, cheap_site_costs
 from formulations.mission.global_stop import (
     FlightField,
     GlobalSettings,
+    ServedAtStop,
     flight_cost,
     flight_field,
     quadrants,
-    refuse_unless_the_setup_fits,
     region_links,
+    search_start,
     tight_box,
 )
 from formulations.mission.tdo import certified_objective, slot_solver
@@ -377,22 +378,19 @@ class ProductBounder:
         self.learned = [(lam, mu)] if np.any(lam) or np.any(mu) else []
 
 
-class _Search:
-    """The best-first branch and bound over products (module doc)."""
+class _Search(BestFirst):
+    """The best-first branch and bound over products (module doc, ``bestfirst.BestFirst``)."""
 
     def __init__(self, scenario: Scenario, settings: GlobalSettings, solve_at, clock, callback, deadline: Deadline):
+        super().__init__()
         self.scenario, self.settings, self.solve_at = scenario, settings, solve_at
         self.clock, self.callback, self.deadline = clock, callback, deadline
         free_space = replace(scenario, params=scenario.params.with_(link_model="distance"))
         self.trees = [UavTree(scenario, u, settings, free_space) for u in range(scenario.n_uav)]
         self.classes = symmetric_classes(scenario)
         self.bounder = ProductBounder(scenario, self.trees, settings, deadline)
-        self.solved: dict[tuple, tuple[float, SolveResult, float, float]] = {}  # indices -> (L, res, S, lb)
         self.best = (math.inf, ())
-        self.lower = math.inf
         self.n_products = 0
-        self.pushed = 0
-        self.heap: list = []
         self._flights: dict[int, float] = {}
 
     def flights(self, nodes) -> float:
@@ -411,14 +409,6 @@ class _Search:
 
     def ell(self, prod: Product) -> float:
         return prod.bound + self.flights(prod.nodes)
-
-    def push(self, prod: Product) -> None:
-        self.pushed += 1
-        heapq.heappush(self.heap, (self.ell(prod), prod.first, self.pushed, prod))
-
-    def discard(self, ell: float, first: tuple) -> bool:
-        L_inc, i_inc = self.best
-        return ell > L_inc or (ell >= L_inc and first > i_inc)
 
     def start(self) -> None:
         """Solve the all-starts tuple, then queue the root product."""
@@ -450,7 +440,7 @@ class _Search:
     def cell_of(self, index: int):
         return None if index == START else (index // self.scenario.grid.height, index % self.scenario.grid.height)
 
-    def split(self, prod: Product):
+    def children(self, prod: Product):
         """The products of ``prod`` with its largest node split into its children (those that
         may hold a canonical tuple)."""
         u = max(range(len(prod.nodes)), key=lambda k: (prod.nodes[k].size * (not prod.nodes[k].is_single), -k))
@@ -459,39 +449,15 @@ class _Search:
             if may_hold_canonical(nodes, self.classes):
                 yield Product(nodes=nodes, bound=prod.bound, level=-1)
 
-    def run(self) -> bool:
-        """Search until done (True) or out of time (False)."""
-        try:
-            self._loop()
-        except Expired:
-            return False
-        return True
+    def is_leaf(self, prod: Product) -> bool:
+        return prod.is_leaf
 
-    def _loop(self) -> None:
-        while self.heap:
-            if self.deadline.expired():
-                raise Expired
-            ell, first, _, prod = heapq.heappop(self.heap)
-            if self.discard(ell, first):
-                self.lower = min(self.lower, ell)
-                if ell > self.best[0]:
-                    break
-                continue
-            if prod.level + 1 < len(self.settings.bounds):
-                self.push(self.bounded(prod, prod.level + 1))
-            elif prod.is_leaf:
-                self.solve(prod.nodes, prod.bound)
-            else:
-                for child in self.split(prod):
-                    self.push(self.bounded(child, 0))
-
-    def lower_bound(self) -> float:
-        left = min((e[0] for e in self.heap), default=math.inf)
-        return min(self.lower, left, min((v[3] for v in self.solved.values()), default=math.inf))
+    def solve_leaf(self, prod: Product) -> None:
+        self.solve(prod.nodes, prod.bound)
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
-class FleetMissionResult(Result):
+class FleetMissionResult(ServedAtStop, Result):
     """A fleet mission (docs/model.md section 12); ``to_json`` is the ``mission`` JSON of
     docs/interface.md for a fleet. ``stops``: per UAV ``{"uav", "cell", "position",
     "slots"}`` (``cell`` the candidate cell when the stop is a cell centre, None at the start
@@ -536,14 +502,6 @@ class FleetMissionResult(Result):
         """The stop positions (U, 2)."""
         return np.array([s["position"] for s in self.stops], dtype=float)
 
-    @property
-    def assign_status(self) -> str:
-        return self.result.status
-
-    @property
-    def decision(self):
-        return self.result.decision
-
 
 #: Each fleet mission's assignment method by default (the method's bare name stands for it).
 DEFAULT_ASSIGN = {"global": "best", "kmeans": "best", "stay": "best", "tdo": "ca"}
@@ -586,13 +544,7 @@ def solve(scenario: Scenario, *, assign: str = "best", assign_settings=None, set
     assignment at any tuple it solved."""
     clock = Stopwatch()
     settings = settings or GlobalSettings()
-    if settings.time_limit is not None:
-        own = Deadline(settings.time_limit)
-        deadline = own if deadline.at is None or own.at < deadline.at else deadline
-    gen, seed = make_rng(rng)
-    if seed is None:
-        seed = int(gen.integers(2**63 - 1))
-    refuse_unless_the_setup_fits(scenario, deadline, settings.n_levels)
+    deadline, seed = search_start(scenario, settings, rng, deadline)
     solve_at = slot_solver(assign, scenario, settings=assign_settings, seed=seed, deadline=deadline)
     search = _Search(scenario, settings, solve_at, clock, callback, deadline)
     search.start()

@@ -76,7 +76,6 @@ left).
 
 from __future__ import annotations
 
-import heapq
 import math
 from dataclasses import dataclass, field, replace
 from typing import ClassVar
@@ -89,6 +88,7 @@ from formulations.core.errors import InfeasibleError, InputError
 from formulations.core.grid import Grid
 from formulations.core.model import Links, Scenario, links, own_links, trajectory_value
 from formulations.core.result import Result, SolveResult, Stopwatch, make_rng
+from formulations.mission.bestfirst import BestFirst
 from formulations.mission.bounds import BOUNDS
 from formulations.core.deadline import NEVER, Deadline, Expired
 
@@ -347,8 +347,21 @@ class GlobalRecord:
     elapsed_s: float
 
 
+class ServedAtStop:
+    """A placement result's ``assign_status`` and ``decision``: those of ``result``, the
+    assignment at the stop (or stops)."""
+
+    @property
+    def assign_status(self) -> str:
+        return self.result.status
+
+    @property
+    def decision(self):
+        return self.result.decision
+
+
 @dataclass(frozen=True, kw_only=True, eq=False)
-class GlobalResult(Result):
+class GlobalResult(ServedAtStop, Result):
     """The global stop (docs/model.md section 9); ``to_json`` is the ``mission`` JSON of
     docs/interface.md for ``stop_kind = "global"``, with ``lower_bound`` and ``path``.
     ``status``: the assignment status at the stop, ``time_limit`` for a cut search
@@ -390,29 +403,18 @@ class GlobalResult(Result):
     def stop_kind(self) -> str:
         return "global"
 
-    @property
-    def assign_status(self) -> str:
-        return self.result.status
 
-    @property
-    def decision(self):
-        return self.result.decision
-
-
-class _Search:
-    """The best-first branch and bound of the module doc."""
+class _Search(BestFirst):
+    """The best-first branch and bound of the module doc (``bestfirst.BestFirst``)."""
 
     def __init__(self, scenario, field_, solve_at, settings, clock, callback, deadline: Deadline = NEVER):
+        super().__init__()
         self.scenario, self.field, self.solve_at, self.settings = scenario, field_, solve_at, settings
         self.clock, self.callback, self.deadline = clock, callback, deadline
         self.height = scenario.grid.height
         self.candidates = field_.candidates
-        self.solved: dict[int, tuple[float, SolveResult, float, float]] = {}  # index -> (L, res, S, lb)
         self.best = (math.inf, math.inf)
-        self.lower = math.inf  # least bound of the regions discarded or left
         self.n_regions = 0
-        self.pushed = 0  # heap tie-breaker after (ell, first)
-        self.heap: list = []
         root_box = self.tight(0, scenario.grid.width, 0, self.height)
         self.bounder = None
         if root_box is not None:
@@ -447,14 +449,6 @@ class _Search:
     def ell(self, r: Region) -> float:
         return r.bound + flight_cost(self.scenario, r.T_min)
 
-    def push(self, r: Region) -> None:
-        self.pushed += 1
-        heapq.heappush(self.heap, (self.ell(r), r.first, self.pushed, r))
-
-    def discard(self, ell: float, first: int) -> bool:
-        L_inc, i_inc = self.best
-        return ell > L_inc or (ell >= L_inc and first > i_inc)
-
     # -- candidates ---------------------------------------------------------------------
 
     def solve(self, index: int, q, T: int, region_bound: float, *, last: bool = False) -> None:
@@ -472,37 +466,26 @@ class _Search:
             self.callback(GlobalRecord(n_solves=len(self.solved), cell=cell, L=Lq, best_L=self.best[0],
                                        n_regions=self.n_regions, elapsed_s=self.clock.elapsed()))
 
-    def run(self) -> bool:
-        """Search until done (True) or out of time (False: the deadline passed, or a solve
-        raised ``Expired``)."""
-        try:
-            self._loop()
-        except Expired:
-            return False
-        return True
+    def is_leaf(self, r: Region) -> bool:
+        return r.is_cell
 
-    def _loop(self) -> None:
-        while self.heap:
-            if self.deadline.expired():
-                raise Expired
-            ell, first, _, r = heapq.heappop(self.heap)
-            if self.discard(ell, first):
-                self.lower = min(self.lower, ell)
-                if ell > self.best[0]:
-                    break  # every region left has a bound >= ell
-                continue
-            if r.level + 1 < len(self.settings.bounds):
-                self.push(self.bounded(r, r.level + 1))
-            elif r.is_cell:
-                q = self.scenario.grid.centre(np.array([r.x0, r.y0]))
-                self.solve(r.first, q, r.T_min, r.bound)
-            else:
-                for child in self.children(r):
-                    self.push(self.bounded(child, 0))
+    def solve_leaf(self, r: Region) -> None:
+        self.solve(r.first, self.scenario.grid.centre(np.array([r.x0, r.y0])), r.T_min, r.bound)
 
-    def lower_bound(self) -> float:
-        left = min((e[0] for e in self.heap), default=math.inf)
-        return min(self.lower, left, min((v[3] for v in self.solved.values()), default=math.inf))
+
+def search_start(scenario: Scenario, settings: GlobalSettings, rng, deadline: Deadline) -> tuple[Deadline, int]:
+    """A global search's ``(deadline, seed)``: the earlier of ``deadline`` and
+    ``settings.time_limit`` (from now), the one seed of every solve (drawn once from
+    ``make_rng`` when ``rng`` is not an int); refused up front when its set-up cannot end
+    in time (``refuse_unless_the_setup_fits``)."""
+    if settings.time_limit is not None:
+        own = Deadline(settings.time_limit)
+        deadline = own if deadline.at is None or own.at < deadline.at else deadline
+    gen, seed = make_rng(rng)
+    if seed is None:
+        seed = int(gen.integers(2**63 - 1))
+    refuse_unless_the_setup_fits(scenario, deadline, settings.n_levels)
+    return deadline, seed
 
 
 def solve(scenario: Scenario, *, assign: str = "best", assign_settings=None, settings: GlobalSettings | None = None,
@@ -517,13 +500,7 @@ def solve(scenario: Scenario, *, assign: str = "best", assign_settings=None, set
     """
     clock = Stopwatch()
     settings = settings or GlobalSettings()
-    if settings.time_limit is not None:
-        own = Deadline(settings.time_limit)
-        deadline = own if deadline.at is None or own.at < deadline.at else deadline
-    gen, seed = make_rng(rng)
-    if seed is None:
-        seed = int(gen.integers(2**63 - 1))
-    refuse_unless_the_setup_fits(scenario, deadline, settings.n_levels)
+    deadline, seed = search_start(scenario, settings, rng, deadline)
     field_ = flight_field(scenario)
     solve_at = slot_solver(assign, scenario, settings=assign_settings, seed=seed, deadline=deadline)
     search = _Search(scenario, field_, solve_at, settings, clock, callback, deadline)
