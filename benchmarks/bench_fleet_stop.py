@@ -23,6 +23,7 @@ import statistics
 import time
 
 from formulations.core.scenario import generate, preset_params
+from formulations.core.termination import with_time_limit
 from formulations.mission import fleet_stop
 from formulations.mission.global_stop import GlobalSettings
 
@@ -36,7 +37,7 @@ def certified_gap(res) -> float:
 
 def timed(scen, limit: float):
     wall, cpu = time.perf_counter(), time.process_time()
-    res = fleet_stop.solve(scen, settings=GlobalSettings(time_limit=limit), rng=0)
+    res = fleet_stop.solve(scen, settings=with_time_limit(GlobalSettings(), limit), rng=0)
     return res, time.perf_counter() - wall, time.process_time() - cpu
 
 

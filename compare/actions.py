@@ -9,7 +9,6 @@ Each function logs one INFO line saying what it runs (``formulations.core.log``)
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
@@ -18,12 +17,14 @@ from compare import options as method_options
 from formulations import registry
 from formulations.core import scenario as scenario_io
 from formulations.core.errors import InputError
-from formulations.core.grid import Grid
+from formulations.core.grid import Grid, load_movingai
 from formulations.core.jsonfile import load_json
 from formulations.core.log import get_logger
 from formulations.core.model import Decision, Evaluation, Scenario, decision_from_json, positions
 from formulations.core.model import evaluate as model_evaluate
 from formulations.core.result import SolveResult
+from formulations.core.termination import check_time_limit
+from formulations.data import shipped_map
 from formulations.mission import global_stop
 from formulations.mission import run as mission_run
 from formulations.mission import search as stop_search
@@ -32,10 +33,28 @@ from formulations.paths.graph import PathResult, validate_endpoints
 log = get_logger(__name__)
 
 
+def map_source(path: str | Path) -> Path:
+    """What a map argument names: the file ``path`` when it exists, else the shipped map of
+    that name (``Boston_0_256``, with or without ``.map``: ``formulations.data.shipped_map``),
+    else ``path`` as given (reading it then says what is wrong)."""
+    given = Path(path)
+    return given if given.exists() else shipped_map(path) or given
+
+
+def is_map(path: str | Path) -> bool:
+    """Whether a file argument is a Moving AI map (a ``.map`` file, or a shipped map's name)."""
+    return map_source(path).suffix == ".map"
+
+
+def load_map(path: str | Path) -> Grid:
+    """The grid of a Moving AI map file or shipped map (``map_source``)."""
+    return load_movingai(map_source(path))
+
+
 def load_scenario(path: str | Path, *, time_limit: float | None = None) -> Scenario:
-    """A scenario file; a Moving AI map is refused with the commands that take one.
+    """A scenario file; a Moving AI map (``is_map``) is refused with the commands that take one.
     ``time_limit`` (s): refused (``jsonfile.OutOfTime``) when reading takes longer."""
-    if Path(path).suffix == ".map":
+    if is_map(path):
         raise InputError(f"{path}: this is a Moving AI map, not a scenario: use `uavfog plan {path}` "
                          f"or `uavfog scenario --map {path}`")
     return scenario_io.load(path, time_limit=time_limit)
@@ -52,21 +71,13 @@ def make_scenario(preset: str = "paper", seed: int | None = None, *, eps: float 
     params = scenario_io.preset_params(preset, overrides)
     eps = scenario_io.fixed_eps(overrides, eps)
     if map_path is not None:
-        scen = scenario_io.scenario_from_map(map_path, params, seed, eps=eps)
+        scen = scenario_io.scenario_from_map(map_source(map_path), params, seed, eps=eps)
     else:
         scen = scenario_io.generate(params, seed, preset=preset, eps=eps)
     log.info("scenario %s, seed %s: %d tasks, K=%d MDs, %dx%d grid with %d blocked cells, eps %g",
              scen.preset, scen.seed, scen.n_tasks, scen.K, scen.params.G, scen.params.G,
              int(scen.grid.blocked.sum()), scen.params.eps)
     return scen
-
-
-def check_time_limit(time_limit: float | None, name: str = "time_limit") -> float | None:
-    if time_limit is None:
-        return None
-    if isinstance(time_limit, bool) or not isinstance(time_limit, (int, float)) or not (math.isfinite(time_limit) and time_limit > 0):
-        raise InputError(f"{name}: must be a finite number > 0, got {time_limit}")
-    return float(time_limit)
 
 
 def check_point(scenario: Scenario, point, name: str = "at") -> np.ndarray | None:
@@ -115,7 +126,7 @@ def solve(scenario: Scenario, method: str = "best", *, at=None, options: dict | 
     position of a fleet (``check_positions``; default: the starts)."""
     spec = registry.get("assignment", method)
     q = check_positions(scenario, at)
-    settings = method_options.method_settings(spec, options, time_limit=check_time_limit(time_limit), option=option)
+    settings = method_options.method_settings(spec, options, time_limit=time_limit, option=option)
     where = positions(scenario, q)
     log.info("solve: %s on %d tasks, K=%d MDs, %d UAV(s) at %s, seed %s, settings %s",
              spec.name, scenario.n_tasks, scenario.K, scenario.n_uav, where.tolist(), seed, settings)
@@ -154,7 +165,7 @@ def plan(where: Grid | Scenario, planner: str, *, start=None, goal=None, options
     cls = spec.settings_class()
     derived = {"phi": phi} if cls is not None and "phi" in {i.key for i in method_options.describe(cls)} else {}
     settings = method_options.method_settings(spec, {**derived, **method_options.nested(options, option)},
-                                              time_limit=check_time_limit(time_limit), option=option)
+                                              time_limit=time_limit, option=option)
     log.info("plan: %s from cell %s to cell %s on a %dx%d grid with %d blocked cells, seed %s, settings %s",
              spec.name, first, last, grid.width, grid.height, int(grid.blocked.sum()), seed, settings)
     result = spec.entry(grid, first, last, settings=settings, rng=seed)
@@ -173,7 +184,8 @@ def mission_spec(method: str | None = None, *, planner: str | None = None, assig
     base = mission_run.DEFAULT
     if method is not None:
         if method not in mission_run.METHODS:
-            raise InputError(f"method: unknown method {method!r} (expected one of {', '.join(mission_run.METHODS)})")
+            raise InputError(f"method: unknown method {method!r} (expected one of {', '.join(mission_run.METHODS)})"
+                             f"{_mission_part_hint(method)}")
         base = mission_run.METHODS[method]
     stop = base.stop if stop is None else stop
     if stop not in mission_run.STOPS:
@@ -190,6 +202,16 @@ def mission_spec(method: str | None = None, *, planner: str | None = None, assig
         assign = base.assign if stop == base.stop else (mission_run.METHODS[stop] if placement
                                                          else mission_run.DEFAULT).assign
     return mission_run.MissionSpec(planner=None if placement else planner, assign=assign, stop=stop)
+
+
+def _mission_part_hint(name: str) -> str:
+    """For a ``--method`` that names a mission's part instead of a combination: which
+    option takes it (an assignment method is ``--assign``, a planner ``--planner``)."""
+    for kind, flag in (("assignment", "assign"), ("planner", "planner")):
+        if name in mission_run.usable(kind):
+            return (f"; {name!r} is {'an assignment method' if kind == 'assignment' else 'a planner'}: give it as "
+                    f"--{flag} {name} ({flag}={name!r} in Python), e.g. --method {mission_run.method_name(mission_run.DEFAULT)} --{flag} {name}")
+    return ""
 
 
 #: How ``mission`` names its three groups of options in errors (the CLI passes its flags).

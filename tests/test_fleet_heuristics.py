@@ -6,10 +6,13 @@ import pytest
 
 from compare.testing import make_scenario
 from formulations.core.model import MD, UAV, DC, evaluate
+from formulations.core.termination import Termination
 from heuristics.assignment import ca, ga, pso, ran
 
-FAST = {"pso": pso.PsoSettings(max_iterations=15), "ca": ca.CaSettings(max_iterations=15),
-        "ga": ga.GaSettings(max_iterations=15), "pso-partial": pso.PsoSettings(max_iterations=15, partial=True),
+#: Fifteen iterations each (an iteration budget, no patience).
+SHORT = Termination(max_iterations=15)
+FAST = {"pso": pso.PsoSettings(termination=SHORT), "ca": ca.CaSettings(termination=SHORT),
+        "ga": ga.GaSettings(termination=SHORT), "pso-partial": pso.PsoSettings(termination=SHORT, partial=True),
         "ran": None}
 MODULES = {"pso": pso, "ca": ca, "ga": ga, "pso-partial": pso, "ran": ran}
 
@@ -41,7 +44,7 @@ def test_the_swarm_uses_every_uav_site_of_the_fleet():
         off = decisions.site != MD
         seen.update(zip(decisions.site[off].tolist(), decisions.uav[off].tolist()))
 
-    ca.solve(scen, settings=ca.CaSettings(max_iterations=5), rng=0, on_scored=record)
+    ca.solve(scen, settings=ca.CaSettings(termination=Termination(max_iterations=5)), rng=0, on_scored=record)
     assert seen == {(site, u) for site in (UAV, DC) for u in range(3)}
 
 

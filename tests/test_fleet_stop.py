@@ -14,6 +14,7 @@ from compare.testing import make_scenario
 from formulations import registry
 from formulations.core.model import evaluate
 from formulations.core.scenario import preset_params
+from formulations.core.termination import with_time_limit
 from formulations.mission import fleet_stop as fs
 from formulations.mission import global_stop as gs
 from formulations.mission.tdo import movement_energy
@@ -180,7 +181,7 @@ def test_stops_and_paths_are_the_flight_fields():
 def test_time_limit_cuts_the_search_with_a_valid_bound():
     scen = make_scenario("paper", 11, n_uav=2)
     t = time.perf_counter()
-    res = fs.solve(scen, settings=gs.GlobalSettings(time_limit=2.0), rng=0)
+    res = fs.solve(scen, settings=with_time_limit(gs.GlobalSettings(), 2.0), rng=0)
     assert time.perf_counter() - t <= 2.0 + 1.0
     assert res.status == "time_limit" and res.message
     assert res.lower_bound <= res.L

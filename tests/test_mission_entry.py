@@ -27,7 +27,7 @@ from compare.testing import make_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 EIGHT = {"S": 800.0, "G": 8, "N_o_min": 10, "N_o_max": 10}
-FAST_CA = {"max_iterations": 8}
+FAST_CA = {"termination": {"max_iterations": 8}}
 
 
 def _cli(capsys, *args):
@@ -167,8 +167,8 @@ def test_a_time_limit_returns_the_best_slot_solved_with_status_time_limit():
     full = mission.run(scen, spec, settings=scan, assign_settings=settings, rng=2)
     cut = mission.run(scen, spec, settings=scan, assign_settings=settings, rng=2, time_limit=1e-6)
     assert full.status == "feasible" and cut.status == "time_limit"
-    assert cut.stop.n_solves < full.stop.n_solves and cut.L >= full.L
-    assert cut.L == min(cut.stop.solved.values())
+    assert cut.stop_result.n_solves < full.stop_result.n_solves and cut.L >= full.L
+    assert cut.L == min(cut.stop_result.solved.values())
 
 
 def test_a_time_limit_cuts_the_global_search_through_the_entry_point():
@@ -233,7 +233,7 @@ def test_replay_is_used_iff_the_spec_declares_it():
                                           settings="PsoSettings"))
     try:
         assert tdo.slot_solver("pso_undeclared", scen, seed=0).replay is None
-        settings = registry.get("assignment", "pso").make_settings({"max_iterations": 8})
+        settings = registry.get("assignment", "pso").make_settings({"termination": {"max_iterations": 8}})
         plain = tdo.solve(scen, assign="pso_undeclared", assign_settings=settings, rng=6)
         replayed = tdo.solve(scen, assign="pso", assign_settings=settings, rng=6)
     finally:

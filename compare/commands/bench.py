@@ -10,42 +10,48 @@ import argparse
 import json
 from pathlib import Path
 
-from compare.commands.common import add_json_flag, add_option_flag, option, option_values
+from compare.commands import output
+from compare.commands.common import add_json_flag, add_option_flag, option, option_values, seed_type
 from formulations.core.errors import InputError, SolverError
 from formulations.core.jobs import check_jobs
+from formulations.core.log import get_logger
+
+log = get_logger(__name__)
 
 
 def register(sub) -> None:
     p = sub.add_parser("bench", help="the benchmark set uavfog-bench/1: list, export, run, score, verify, build")
     actions = p.add_subparsers(dest="action", required=True, parser_class=type(p))
 
-    def action(name, help_text, func):
+    def action(name, help_text, func, summarize=None):
         a = actions.add_parser(name, help=help_text)
         a.add_argument("--set", dest="set_file", default=None, metavar="FILE", help="a set file (default: the released one)")
         add_json_flag(a)
-        a.set_defaults(func=func)
+        a.set_defaults(func=func, summarize=summarize)
         return a
 
     a = action("list", "the instances, families and certificate status", run_list)
     a.add_argument("--family", default=None, help="only this family")
     a = action("export", "every scenario as JSON, an index and the best-known answers", run_export)
     a.add_argument("--out", required=True, metavar="DIR")
-    a = action("run", "solve every instance with a registered method and score it", run_method)
+    a = action("run", "solve every instance with a registered method and score it", run_method, board_summary)
     a.add_argument("--method", required=True, help="a registered assignment method or planner (plug-ins included); planner:NAME for a planner that shares an assignment method's name")
     a.add_argument("--family", default=None, help="only this family")
     a.add_argument("--jobs", type=int, default=1, metavar="N", help="parallel workers (default 1)")
     add_option_flag(a)
-    a.add_argument("--seed", type=int, default=1, metavar="ROOT", help="root seed of the runs' streams (default 1)")
+    a.add_argument("--seed", type=seed_type, default=1, metavar="ROOT", help="root seed >= 0 of the runs' streams (default 1)")
     a.add_argument("--db", default=None, metavar="FILE.sqlite", help="results store (default: OUT/results.sqlite)")
     a.add_argument("--out", required=True, metavar="DIR")
-    a = action("score", "score answers written by an outside tool", run_score)
+    a = action("score", "score answers written by an outside tool", run_score, board_summary)
     a.add_argument("--answers", required=True, metavar="DIR", help="one <id>.json answer per instance")
     a.add_argument("--name", default=None, help="the method's name in the table (default: the folder's name)")
     a.add_argument("--family", default=None, help="only this family")
     a.add_argument("--out", required=True, metavar="DIR")
     a = action("verify", "recompute every certificate; exit 1 listing any mismatch", run_verify)
     a.add_argument("--family", default=None, help="only this family")
-    a.add_argument("--deep", action="store_true", help="also re-run the procedures behind the bounds (minutes)")
+    a.add_argument("--deep", action="store_true",
+                   help="also re-run the procedures behind the bounds (minutes); always for a set file that is not "
+                        "the release byte for byte")
     a = action("build", "regenerate the whole set and the table of certificate times", run_build)
     a.add_argument("--out", required=True, metavar="FILE.json", help="the set file to write")
     a.add_argument("--table", required=True, metavar="FILE.csv", help="the certificate times table")
@@ -53,10 +59,12 @@ def register(sub) -> None:
     a.add_argument("--jobs", type=int, default=1, metavar="N", help="parallel workers (default 1)")
 
 
-def _entries(args):
+def _entries(args, set_file=None):
+    """The entries of ``--set`` (or the released file) in ``--family``; ``set_file``: the
+    ``release.SetFile`` when the caller has read it already."""
     from compare.bench import instances, release
 
-    entries = release.load(args.set_file)
+    entries = (set_file or release.read(args.set_file)).entries
     ids = instances.select([e.instance for e in entries], getattr(args, "family", None))
     chosen = {i.id for i in ids}
     return [e for e in entries if e.instance.id in chosen]
@@ -97,7 +105,9 @@ def run_method(args) -> dict:
     if not entries:
         raise InputError(f"--family: {args.method!r} answers none of the chosen instances")
     out = _out_dir(args.out)
-    with Store(args.db or out / "results.sqlite") as store:
+    with option("--db"):
+        store = Store(args.db or out / "results.sqlite")
+    with store:
         rows = runner.run(entries, args.method, store, options=options, root=args.seed, jobs=args.jobs)
     written = board.write_outputs(rows, out, reference=reference_rows(), title=f"uavfog-bench/1: {args.method}")
     return {"method": args.method, "instances": len(rows), **written}
@@ -116,15 +126,41 @@ def run_score(args) -> dict:
     return {"method": name, "instances": len(rows), "feasible": sum(r.feasible for r in rows), **written}
 
 
-def run_verify(args) -> dict:
-    from compare.bench.verify import verify
+def board_summary(obj: dict) -> list[str]:
+    """``bench run`` and ``bench score`` as text: what was scored, the files written, then each
+    method's ``all`` line of the leaderboard as ``leaderboard.md`` shows it (gaps in percent)."""
+    from compare.bench import board
 
-    entries = _entries(args)
-    failed = verify(entries, deep=args.deep)
+    keys = ("method", "instances", "feasible", "rows", "leaderboard", "profile")
+    head = output.rows([(k, output.number(obj[k])) for k in keys if k in obj])
+    return head + ["", *output.table(list(board.BOARD_HEADER), [board.board_cells(ln) for ln in obj["summary"]])]
+
+
+def run_verify(args) -> dict:
+    """Every certificate recomputed; deep (every bound re-proved) unless the file is the
+    release, byte for byte (``release.RELEASED_SHA256``), which is then said."""
+    from compare.bench import VERSION, release
+    from compare.bench.verify import verify
+    from compare.progress import Progress
+
+    set_file = release.read(args.set_file)
+    entries = _entries(args, set_file)
+    deep = args.deep or not set_file.released
+    unreleased = "" if set_file.released else (f"{set_file.path} is not the released {VERSION} set (SHA-256 "
+                                               f"{set_file.sha256}): an unreleased set, every certificate re-proved")
+    if unreleased:
+        log.info(unreleased)
+    with Progress("bench verify", total=len(entries), unit="instance") as bar:
+        try:
+            failed = verify(entries, deep=deep, progress=bar.update)
+        except InputError as exc:
+            raise InputError(f"{set_file.path}: {exc}") from None
     if failed:
         listing = "; ".join(f"{i}: {' / '.join(m)}" for i, m in failed.items())
-        raise SolverError(f"{len(failed)} of {len(entries)} certificates do not recompute: {listing}")
-    return {"verified": len(entries), "deep": args.deep, "mismatches": 0}
+        raise SolverError(f"{len(failed)} of {len(entries)} certificates do not recompute"
+                          f"{' (' + unreleased + ')' if unreleased else ''}: {listing}")
+    return {"verified": len(entries), "deep": deep, "released": set_file.released, "sha256": set_file.sha256,
+            "mismatches": 0}
 
 
 def run_build(args) -> dict:

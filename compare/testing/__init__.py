@@ -66,6 +66,9 @@ PRESETS = tuple(scenario_io.PRESETS)
 LINK_MODELS = links.BUILTIN
 #: Result fields that measure wall time (differ between two identical runs).
 TIMING_FIELDS = frozenset({"solve_time_s"})
+#: Result fields computed from the decision (each UAV's budget use): compared after it, so a
+#: difference is named where it starts.
+DERIVED_FIELDS = frozenset({"channels_used", "cpu_used"})
 #: Relative slack of ``objective >= lower bound`` (the bounds carry their own safety margins).
 BOUND_TOL = 1e-7
 
@@ -343,9 +346,10 @@ def assert_within_bound(method, seeds, pct: float, *, preset: str = "small", lin
 
 
 def _first_difference(a, b, path: str = "") -> str | None:
-    """The first path where two JSON-like objects differ, with both values."""
+    """The first path where two JSON-like objects differ, with both values (keys in sorted
+    order, a result's ``DERIVED_FIELDS`` last)."""
     if isinstance(a, dict) and isinstance(b, dict):
-        for k in sorted(set(a) | set(b), key=str):
+        for k in sorted(set(a) | set(b), key=lambda k: (not path and k in DERIVED_FIELDS, str(k))):
             if k in TIMING_FIELDS and not path:
                 continue
             d = _first_difference(a.get(k), b.get(k), f"{path}.{k}" if path else str(k))

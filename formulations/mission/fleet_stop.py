@@ -77,8 +77,8 @@ solved leaf (``L >= lb + flights``, ``lb`` the method's certified ``lower_bound`
 one, else the leaf's bound), or is the exchange of one of these (symmetry); ``lower_bound``
 is the least of these numbers, so ``lower_bound <= L_glob``. ``status`` is ``optimal`` only
 when the method proved its answer at the chosen tuple and ``L`` is within
-``OPTIMALITY_TOLERANCE`` of ``lower_bound``, ``feasible`` otherwise, ``time_limit`` for a run
-cut by its limit (the best tuple solved by then, its valid bound; open products count as
+``formulations.core.result.OPTIMALITY_TOLERANCE`` of ``lower_bound``
+(``global_stop.stop_status``), ``feasible`` otherwise, ``time_limit`` for a run cut by its limit (the best tuple solved by then, its valid bound; open products count as
 left).
 """
 
@@ -90,11 +90,11 @@ from typing import ClassVar
 
 import numpy as np
 
-from formulations.assignment import percell, relax
+from formulations.assignment import percell
 from formulations.core.deadline import NEVER, Deadline, Expired
 from formulations.core.errors import InfeasibleError
 from formulations.core.model import Links, Scenario, link_table, links
-from formulations.core.result import Result, SolveResult, Stopwatch, make_rng
+from formulations.core.result import Result, SolveResult, Stopwatch
 from formulations.mission.bestfirst import BestFirst
 from formulations.mission.bounds import SAFETY, cheap_site_costs
 from formulations.mission.global_stop import (
@@ -105,15 +105,15 @@ from formulations.mission.global_stop import (
     flight_field,
     quadrants,
     region_links,
+    relaxation_within,
     search_start,
+    stop_status,
     tight_box,
 )
 from formulations.mission.tdo import certified_objective, slot_solver
 from formulations.paths.exact import octile_path
 
 METHOD = "global"
-#: Relative gap within which a proven answer is reported ``optimal`` (the gate's tolerance).
-OPTIMALITY_TOLERANCE = 1e-3
 #: The index of a UAV's start among its candidates.
 START = -1
 
@@ -348,8 +348,7 @@ class ProductBounder:
         return total - SAFETY * abs(total)
 
     def relaxation(self, link: Links):
-        left = self.deadline.remaining()
-        return relax.relaxation(self.scenario, link, None if left is None else relax.RelaxSettings(time_limit=max(left, 1e-3)))
+        return relaxation_within(self.scenario, link, self.deadline)
 
     def prices(self) -> list:
         """Zero prices, the relaxation's at the root product's links (if they matter) and
@@ -525,22 +524,13 @@ class FleetStopResult(FleetMissionResult):
                                     "n_tuples", "n_products", "n_bounds")
 
 
-def placement_status(L: float, lower_bound: float, leaf_status: str) -> str:
-    """``optimal`` when the method proved its answer and ``L`` is within
-    ``OPTIMALITY_TOLERANCE`` (relative) of ``lower_bound``, else ``feasible``."""
-    if leaf_status != "optimal" or not math.isfinite(lower_bound):
-        return "feasible"
-    gap = 0.0 if L <= lower_bound else (L - lower_bound) / lower_bound if lower_bound > 0 else math.inf
-    return "optimal" if gap <= OPTIMALITY_TOLERANCE else "feasible"
-
-
 def solve(scenario: Scenario, *, assign: str = "best", assign_settings=None, settings: GlobalSettings | None = None,
           rng=None, callback=None, deadline: Deadline = NEVER) -> FleetStopResult:
     """``L_glob`` of a fleet and its stops by branch and bound over products (module doc).
 
     ``assign``: a registered assignment method (``best``: certified), called with one seed at
     every tuple (``rng``, drawn once when not an int). Stops at the earlier of ``deadline``
-    and ``settings.time_limit``. Raises ``InfeasibleError`` if the method finds no feasible
+    and ``settings.termination.time_limit``. Raises ``InfeasibleError`` if the method finds no feasible
     assignment at any tuple it solved."""
     clock = Stopwatch()
     settings = settings or GlobalSettings()
@@ -554,8 +544,7 @@ def solve(scenario: Scenario, *, assign: str = "best", assign_settings=None, set
         raise InfeasibleError(f"no feasible assignment by {assign!r} at any placement of the fleet")
     lower = search.lower_bound()
     _, res, S, _ = search.solved[index]
-    status = placement_status(L, lower, res.status) if finished else "time_limit"
-    message = "" if finished else "the time limit cut the fleet's global search: the best placement solved by then, lower_bound valid"
+    status, message = stop_status(res, L, lower, finished)
     stops, paths = placement(scenario, [t.field for t in search.trees], index)
     return FleetStopResult(
         L=L, lower_bound=lower, S=S, flight_energy=fleet_flight_cost(scenario, [s["slots"] for s in stops]),

@@ -69,9 +69,10 @@ certified ``lower_bound`` on ``S*(q)`` when it has one (``best``), else the boun
 region that solved it. ``lower_bound`` is the minimum of these numbers, so
 ``lower_bound <= L_glob``; with ``best`` at the optimum it is within best's own gap of
 ``L_glob``. ``status`` is the assignment status at the stop (``optimal`` only from a method
-that proves it, as ``best``), or ``time_limit`` for a run cut by its time limit, which
-reports the best stop solved so far with the same valid bound (its open regions count as
-left).
+that proves it, as ``best``, and only when ``L_glob`` is within
+``formulations.core.result.OPTIMALITY_TOLERANCE`` of ``lower_bound``: else ``feasible``), or
+``time_limit`` for a run cut by its time limit, which reports the best stop solved so far
+with the same valid bound (its open regions count as left).
 """
 
 from __future__ import annotations
@@ -87,10 +88,12 @@ from formulations.assignment import fits
 from formulations.core.errors import InfeasibleError, InputError
 from formulations.core.grid import Grid
 from formulations.core.model import Links, Scenario, links, own_links, trajectory_value
-from formulations.core.result import Result, SolveResult, Stopwatch, make_rng
+from formulations.core.result import Result, SolveResult, Stopwatch, certified_status, make_rng
 from formulations.mission.bestfirst import BestFirst
-from formulations.mission.bounds import BOUNDS
+from formulations.mission.bounds import bounds_setting, levels_setting
 from formulations.core.deadline import NEVER, Deadline, Expired
+from formulations.core.settings import Settings, setting
+from formulations.core.termination import TIMED, Termination, with_time_limit
 
 # What this search shares with TDO: the slot energy, the bounds, the seeded solver, the
 # re-certification (one import block, docs/model.md section 7).
@@ -105,20 +108,17 @@ METHOD = "global"
 
 
 @dataclass(frozen=True, kw_only=True)
-class GlobalSettings:
+class GlobalSettings(Settings):
     """``bounds``: the region bounds, tried in this order (module doc); ``n_levels``,
     ``n_dual_levels``: as ``TdoSettings`` (the dual's refined offload price makes its bound
-    the same at 32 levels as at 100 on paper batches, at a third of the cost); ``time_limit`` (s): the whole call, setup
-    included; a cut run has status ``time_limit`` and a valid ``lower_bound``."""
+    the same at 32 levels as at 100 on paper batches, at a third of the cost);
+    ``termination.time_limit`` (s): the whole call, setup included; a cut run has status
+    ``time_limit`` and a valid ``lower_bound``."""
 
-    bounds: tuple[str, ...] = ("cheap", "dual")
-    n_levels: int = 64
-    n_dual_levels: int = 32
-    time_limit: float | None = None
-
-    def __post_init__(self):
-        if not self.bounds or any(b not in BOUNDS for b in self.bounds):
-            raise InputError(f"bounds must be a non-empty tuple of {BOUNDS}, got {self.bounds!r}")
+    bounds: tuple[str, ...] = bounds_setting(("cheap", "dual"))
+    n_levels: int = levels_setting(64, 1)
+    n_dual_levels: int = levels_setting(32, 2)
+    termination: Termination = setting(Termination(), uses=TIMED)
 
 
 # ---------------------------------------------------------------------------------------
@@ -287,7 +287,7 @@ class RegionBounder:
         if kind == "cheap":
             return cheap_bound(self.scenario, link, self.settings.n_levels)
         if kind == "relax":
-            return _relaxation(self.scenario, link, self.deadline).bound.value
+            return relaxation_within(self.scenario, link, self.deadline).bound.value
         from formulations.assignment import percell
 
         pt = percell.per_task(self.scenario, link, self.settings.n_dual_levels)
@@ -302,7 +302,7 @@ class RegionBounder:
         """(0, 0), the budget prices of the relaxation at the root links (if they matter) and
         those at the incumbent stop (``learn``)."""
         if self._multipliers is None:
-            root = _relaxation(self.scenario, self.root_link, self.deadline).bound
+            root = relaxation_within(self.scenario, self.root_link, self.deadline).bound
             p = self.scenario.params
             priced = root.lam * p.N_c + root.mu * p.F_U > 1e-6 * abs(root.value)
             self._multipliers = [(0.0, 0.0)] + ([(root.lam, root.mu)] if priced else [])
@@ -316,18 +316,18 @@ class RegionBounder:
         if "relax_lam" in info and "relax_mu" in info:
             lam, mu = float(info["relax_lam"]), float(info["relax_mu"])
         else:
-            bound = _relaxation(scenario, links(scenario, q), self.deadline).bound
+            bound = relaxation_within(scenario, links(scenario, q), self.deadline).bound
             lam, mu = bound.lam, bound.mu
         self.learned = [(lam, mu)] if (lam, mu) != (0.0, 0.0) else []
 
 
-def _relaxation(scenario: Scenario, link: Links, deadline: Deadline = NEVER):
+def relaxation_within(scenario: Scenario, link: Links, deadline: Deadline = NEVER):
     """The relaxation at ``link``, within the time left (its bound is valid at whatever
     multipliers it reached, ``formulations.assignment.relax``)."""
     from formulations.assignment import relax
 
     left = deadline.remaining()
-    return relax.relaxation(scenario, link, None if left is None else relax.RelaxSettings(time_limit=max(left, 1e-3)))
+    return relax.relaxation(scenario, link, None if left is None else with_time_limit(relax.RelaxSettings(), max(left, 1e-3)))
 
 
 # ---------------------------------------------------------------------------------------
@@ -364,8 +364,9 @@ class ServedAtStop:
 class GlobalResult(ServedAtStop, Result):
     """The global stop (docs/model.md section 9); ``to_json`` is the ``mission`` JSON of
     docs/interface.md for ``stop_kind = "global"``, with ``lower_bound`` and ``path``.
-    ``status``: the assignment status at the stop, ``time_limit`` for a cut search
-    (the result protocol, ``formulations.core.result.Result``).
+    ``status``: ``stop_status`` (the assignment status at the stop, ``optimal`` only within
+    the tolerance of ``lower_bound``; ``time_limit`` for a cut search; the result protocol,
+    ``formulations.core.result.Result``).
 
     ``stop_cell`` is None when the best stop is the start ``q0`` itself."""
 
@@ -475,11 +476,11 @@ class _Search(BestFirst):
 
 def search_start(scenario: Scenario, settings: GlobalSettings, rng, deadline: Deadline) -> tuple[Deadline, int]:
     """A global search's ``(deadline, seed)``: the earlier of ``deadline`` and
-    ``settings.time_limit`` (from now), the one seed of every solve (drawn once from
+    ``settings.termination.time_limit`` (from now), the one seed of every solve (drawn once from
     ``make_rng`` when ``rng`` is not an int); refused up front when its set-up cannot end
     in time (``refuse_unless_the_setup_fits``)."""
-    if settings.time_limit is not None:
-        own = Deadline(settings.time_limit)
+    if settings.termination.time_limit is not None:
+        own = Deadline(settings.termination.time_limit)
         deadline = own if deadline.at is None or own.at < deadline.at else deadline
     gen, seed = make_rng(rng)
     if seed is None:
@@ -495,7 +496,7 @@ def solve(scenario: Scenario, *, assign: str = "best", assign_settings=None, set
     ``assign``: a registered assignment method (``best``: certified; any other gives a
     heuristic mission). ``rng`` gives the one seed used at every position (drawn once from
     ``make_rng`` when not an int). The search stops at the earlier of ``deadline`` and
-    ``settings.time_limit`` (from the call). Raises ``InfeasibleError`` if the method finds
+    ``settings.termination.time_limit`` (from the call). Raises ``InfeasibleError`` if the method finds
     no feasible assignment anywhere.
     """
     clock = Stopwatch()
@@ -513,14 +514,24 @@ def solve(scenario: Scenario, *, assign: str = "best", assign_settings=None, set
     L, index = search.best
     if not math.isfinite(L):
         raise InfeasibleError(f"no feasible assignment by {assign!r} at any reachable position")
-    status = search.solved[int(index)][1].status if finished else "time_limit"
-    message = "" if finished else "the time limit cut the global search: the best stop solved by then, lower_bound valid"
-    return _result(scenario, field_, search, int(index), assign, seed, status, clock, message)
+    return _result(scenario, field_, search, int(index), assign, seed, finished, clock)
 
 
-def _result(scenario, field_, search: _Search, index: int, assign, seed, status, clock, message="") -> GlobalResult:
+def stop_status(res: SolveResult, L: float, lower_bound: float, finished: bool) -> tuple[str, str]:
+    """The global stop's ``(status, message)``: ``time_limit`` for a cut search, else the
+    assignment status at the stop, where ``optimal`` stands only when ``L`` is within
+    ``OPTIMALITY_TOLERANCE`` of the search's ``lower_bound`` (``within_tolerance``: the other
+    solved positions' bounds count too), else it is ``feasible`` and the message says why."""
+    if not finished:
+        return "time_limit", "the time limit cut the global search: the best stop solved by then, lower_bound valid"
+    return certified_status(L, lower_bound) if res.status == "optimal" else (res.status, "")
+
+
+def _result(scenario, field_, search: _Search, index: int, assign, seed, finished: bool, clock) -> GlobalResult:
     grid, p = scenario.grid, scenario.params
     Lq, res, S, _ = search.solved[index]
+    lower_bound = search.lower_bound()
+    status, message = stop_status(res, Lq, lower_bound, finished)
     if index < 0:
         cell, T, path = None, 0, scenario.uav_start[None, :]
     else:
@@ -530,7 +541,7 @@ def _result(scenario, field_, search: _Search, index: int, assign, seed, status,
     legs = np.hypot(*np.diff(path, axis=0).T)
     R = trajectory_value(path, phi=p.phi, unit=grid.cell).R if len(path) > 1 else 0.0
     return GlobalResult(
-        L=Lq, lower_bound=search.lower_bound(), S=S, flight_energy=flight_cost(scenario, T), t_stop=T,
+        L=Lq, lower_bound=lower_bound, S=S, flight_energy=flight_cost(scenario, T), t_stop=T,
         stop=np.asarray(path[-1], dtype=float), stop_cell=cell, path=path, path_R=float(R), path_length_m=float(legs.sum()),
         result=res, assign=assign, status=status, message=message, n_candidates=int(field_.candidates.sum()) + 1,
         n_solves=len(search.solved), n_regions=search.n_regions, n_bounds=dict(search.bounder.counts) if search.bounder else {},
