@@ -60,6 +60,7 @@ def test_ompl_without_a_path_reports_a_listed_status():
 
 def _all_result_classes() -> set[type]:
     """Every Result subclass the library defines (after importing the modules that hold them)."""
+    import formulations.mission.fleet_missions  # noqa: F401
     import formulations.mission.global_stop  # noqa: F401
     import formulations.mission.run  # noqa: F401
 
@@ -74,14 +75,17 @@ def _all_result_classes() -> set[type]:
 
 @pytest.fixture(scope="module")
 def one_of_each():
-    """A real result of every class: a solve, a plan, a path mission (and its stop), a global one."""
+    """A real result of every class: a solve, a plan, a path mission (and its stop), a global
+    one, and a fleet's k-means and global placements."""
     import uavfog
     from compare.testing import make_scenario
 
     scen = make_scenario("small", seed=3)
+    fleet = make_scenario("small", seed=3, S=400.0, G=4, N_o_min=2, N_o_max=2, n_uav=2)
     tdo = uavfog.mission(scen, "tdo", seed=1)
     return [uavfog.solve(scen, "ca", seed=1), uavfog.plan(scen, "exact"), tdo, tdo.stop_result,
-            uavfog.mission(scen, "global", assign="ca", seed=1)]
+            uavfog.mission(scen, "global", assign="ca", seed=1), uavfog.mission(fleet, "kmeans", assign="ca", seed=1),
+            uavfog.mission(fleet, "global", assign="ca", seed=1)]
 
 
 def test_every_json_key_is_an_attribute_with_the_same_value(one_of_each):
