@@ -146,5 +146,5 @@ def test_path_missions_and_environments_refuse_a_fleet(fleet_file, capsys):
     assert "params.n_uav: a fleet of 3 flies --stop global, kmeans, stay" in capsys.readouterr().err
     from uavfog.envs.stop import StopEnv
 
-    with pytest.raises(InputError, match=r"^params.n_uav: the environments fly one UAV, the scenario has a fleet of 2"):
+    with pytest.raises(InputError, match=r"^params.n_uav: this environment flies one UAV, the scenario has a fleet of 2 \(uavfog/Fleet-v0"):
         StopEnv(overrides={"n_uav": 2}).reset(seed=0)

@@ -1,8 +1,9 @@
 """Gymnasium environments of the uavfog problem, with the certified optimum in ``info``
-(docs/envs.md): ``uavfog/Stop-v0`` (where to serve the batch) and ``uavfog/Assign-v0``
-(the sites of one batch).
+(docs/envs.md): ``uavfog/Stop-v0`` (where to serve the batch), ``uavfog/Assign-v0``
+(the sites of one batch) and ``uavfog/Fleet-v0`` (where each UAV of a fleet serves it; its
+PettingZoo form, one agent per UAV, is ``uavfog.envs.fleet_v0``).
 
-Importing this package registers both ids. Gymnasium 1.x no longer loads third-party
+Importing this package registers these ids. Gymnasium 1.x no longer loads third-party
 plug-ins by entry point, so make them either way::
 
     gymnasium.make("uavfog.envs:uavfog/Stop-v0")   # gymnasium imports uavfog.envs first
@@ -22,6 +23,7 @@ import gymnasium
 ENV_IDS = {
     "uavfog/Stop-v0": "uavfog.envs.stop:StopEnv",
     "uavfog/Assign-v0": "uavfog.envs.assign:AssignEnv",
+    "uavfog/Fleet-v0": "uavfog.envs.fleet:FleetEnv",
 }
 
 

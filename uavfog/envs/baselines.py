@@ -12,6 +12,16 @@ reset (``env`` unwrapped, or any wrapper of a ``StopEnv``).
   the reachable free cell nearest ``q(t*)`` (the straight segment ignores obstacles, so
   ``q(t*)`` may lie in a blocked cell) and stop there;
 - ``stop_at_once``: serve the batch from the start ``q0``.
+
+Fleet baselines (``uavfog/Fleet-v0`` and ``uavfog.envs.fleet_v0``; ``fleet_policy(env,
+kind)``, actions (U,) from ``act(info)``): each UAV flies a shortest grid path to a cell of
+its own and stops there, or stops at once. ``kind``: ``stay`` (every UAV stops at once),
+``kmeans`` and ``tdo`` (the fleet missions of ``formulations.mission.fleet_missions`` with
+their default assignment methods and ``solver_seed``: the k-means cells; each UAV's TDO
+stop point, stop at once at ``t* = 0``, else its reachable free cell nearest the point),
+``global`` (the certified placement's cells). ``FleetRandomPolicy``: each UAV uniform over
+its allowed actions. A goal that is the UAV's start cell is served from ``q0`` (a grid path
+cannot end at the start cell's centre without leaving it: docs/envs.md).
 """
 
 from __future__ import annotations
@@ -20,7 +30,7 @@ import numpy as np
 
 from formulations import registry
 from formulations.core.scenario import target_md
-from formulations.mission import tdo
+from formulations.mission import fleet_missions, tdo
 from formulations.paths.exact import octile_distances, octile_path
 from uavfog.envs.stop import STOP
 from uavfog.envs.world import MOVES
@@ -97,3 +107,46 @@ def run_episode(env, make_policy, *, seed=None, options=None) -> dict:
         obs, _, terminated, truncated, info = env.step(policy.act(obs, info))
         if terminated or truncated:
             return info
+
+
+class FleetRandomPolicy:
+    """Each UAV uniform over the actions its mask allows (``info["action_mask"]``, (U, 9))."""
+
+    def __init__(self, rng):
+        self.rng = rng
+
+    def act(self, info) -> np.ndarray:
+        return np.array([self.rng.choice(np.flatnonzero(m)) for m in info["action_mask"]], dtype=np.int64)
+
+
+class FleetPathPolicy:
+    """Each UAV follows its list of grid cells from its start cell, then stops."""
+
+    def __init__(self, paths):
+        self.policies = [PathPolicy(cells) for cells in paths]
+        self.k = 0
+
+    def act(self, info=None) -> np.ndarray:
+        self.k += 1
+        return np.array([p.actions[min(self.k, len(p.actions)) - 1] for p in self.policies], dtype=np.int64)
+
+
+def fleet_policy(env, kind: str) -> FleetPathPolicy:
+    """The fleet baseline ``kind`` (module doc) for the episode ``env`` has just reset."""
+    mission = env.unwrapped.mission
+    scen, fields = mission.scenario, mission.tables()["fields"]
+    H = scen.grid.height
+    if kind == "global":
+        goals = [s["cell"] for s in mission.certificate_of_scenario().stops]
+    elif kind == "stay":
+        goals = [None] * scen.n_uav
+    else:
+        res = fleet_missions.solve(scen, kind, rng=mission.solver_seed)
+        goals = [None if s["slots"] == 0 else s["cell"] if s["cell"] is not None else
+                 divmod(fleet_missions.nearest_candidate(scen, f, s["position"]), H) for s, f in zip(res.stops, fields)]
+    paths = []
+    for f, goal in zip(fields, goals):
+        start = tuple(int(v) for v in f.start_cell)
+        goal = None if goal is None else tuple(int(v) for v in goal)
+        paths.append([start] if goal is None or goal == start else octile_path(scen.grid, start, goal))
+    return FleetPathPolicy(paths)

@@ -329,13 +329,21 @@ def static_observation(scenario, patch_radius: int, size: int) -> np.ndarray:
     return obs
 
 
+def gaps(L: float, L_glob: float, lower_bound: float) -> dict:
+    """``L_glob``, ``lower_bound``, the episode's gap ``L / L_glob - 1`` and its certified gap
+    ``L / lower_bound - 1`` (differences where the reference is not positive)."""
+    return {
+        "L_glob": float(L_glob), "lower_bound": float(lower_bound),
+        "gap": float(L / L_glob - 1.0) if L_glob > 0 else float(L - L_glob),
+        "certified_gap": float(L / lower_bound - 1.0) if lower_bound > 0 else float(L - lower_bound),
+    }
+
+
 def certificate_info(glob: global_stop.GlobalResult, L: float) -> dict:
     """The certificate keys of the final ``info`` (docs/envs.md): ``L_glob``, ``lower_bound``,
     the gap of this episode to ``L_glob`` and the certified gap to the lower bound."""
     return {
-        "L_glob": float(glob.L), "lower_bound": float(glob.lower_bound),
-        "gap": float(L / glob.L - 1.0) if glob.L > 0 else float(L - glob.L),
-        "certified_gap": float(L / glob.lower_bound - 1.0) if glob.lower_bound > 0 else float(L - glob.lower_bound),
+        **gaps(L, glob.L, glob.lower_bound),
         "glob_stop": np.asarray(glob.stop, dtype=float),
         "glob_stop_cell": np.array(glob.stop_cell if glob.stop_cell is not None else (-1, -1), dtype=np.int64),
         "glob_t_stop": int(glob.t_stop), "certificate_status": glob.status,

@@ -59,19 +59,26 @@ def scenario_spec(base: dict, options: dict | None) -> tuple[str, dict]:
 
 
 def episode_scenario(rng: np.random.Generator, base: dict, options: dict | None, *,
-                     max_tasks: int | None = None, pool: "ScenarioPool | None" = None) -> Scenario:
+                     max_tasks: int | None = None, pool: "ScenarioPool | None" = None, n_uav: int = 1) -> Scenario:
     """The scenario of an episode that ``reset(options=...)`` starts: ``options["scenario"]``
     as is, else that of ``options["scenario_seed"]``, else one of ``pool`` (when given), else
-    drawn (``draw_scenario``) from the preset and overrides of ``scenario_spec``."""
+    drawn (``draw_scenario``) from the preset and overrides of ``scenario_spec`` (with
+    ``n_uav`` UAVs unless the overrides name their own). A scenario whose fleet is not of
+    ``n_uav`` UAVs is an ``InputError``."""
     options = options or {}
     preset, overrides = scenario_spec(base, options)
+    if n_uav > 1:
+        overrides.setdefault("n_uav", n_uav)
     scenario = options.get("scenario")
     if scenario is None and pool is not None and options.get("scenario_seed") is None:
         scenario = pool.draw(rng, preset, overrides, max_tasks=max_tasks)
     elif scenario is None:
         scenario = draw_scenario(rng, preset, overrides, max_tasks=max_tasks, scenario_seed=options.get("scenario_seed"))
-    if scenario.n_uav > 1:
-        raise InputError(f"params.n_uav: the environments fly one UAV, the scenario has a fleet of {scenario.n_uav}")
+    if scenario.n_uav != n_uav:
+        flies = "one UAV" if n_uav == 1 else f"a fleet of {n_uav} UAVs"
+        has = "one UAV" if scenario.n_uav == 1 else f"a fleet of {scenario.n_uav}"
+        raise InputError(f"params.n_uav: this environment flies {flies}, the scenario has {has}"
+                         + (" (uavfog/Fleet-v0 and uavfog.envs.fleet_v0 fly a fleet)" if n_uav == 1 else ""))
     return scenario
 
 
@@ -131,6 +138,15 @@ class Caches:
 
     def __init__(self, size: int = 256):
         self.size, self._items = size, {}
+        self._keys = weakref.WeakKeyDictionary()
+
+    def __getstate__(self) -> dict:
+        """Picklable (vector wrappers copy environments): the memo of hashes by scenario object
+        is left behind and rebuilt."""
+        return {"size": self.size, "_items": self._items}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
         self._keys = weakref.WeakKeyDictionary()
 
     def get(self, scenario: Scenario) -> ScenarioCache:
