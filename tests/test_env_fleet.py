@@ -225,12 +225,12 @@ def test_looping_and_wall_bumping_policies_end_and_pay_at_least_L_glob(fleet, sc
     move = [int(np.flatnonzero(m[:STOP])[0]) for m in masks]
     back = [(a + 4) % STOP for a in move]  # back and forth until each UAV's slot cap
     total, _, info = play(fleet, lambda info, k: np.array(move if k % 2 == 0 else back), scenario=scen)
-    assert info["forced_stops"].all() and not info["refused"].any() and np.all(info["t_stops"] >= fleet.mission.tables()["cap"])
+    assert info["forced_stops"].all() and not info["refused_stops"].any() and np.all(info["t_stops"] >= fleet.mission.tables()["cap"])
     check_bounded(total, info)
     refused = [np.flatnonzero(~m[:STOP].astype(bool)) for m in masks]
     if all(len(r) for r in refused):  # every UAV into a wall: one step, served from the starts
         total, steps, info = play(fleet, lambda info, k: np.array([r[0] for r in refused]), scenario=scen)
-        assert steps == 1 and info["refused"].all() and not info["t_stops"].any()
+        assert steps == 1 and info["refused_stops"].all() and not info["t_stops"].any()
         check_bounded(total, info)
 
 
@@ -358,3 +358,40 @@ def test_L_glob_equals_the_mission_command(fleet, tmp_path, capsys):
     assert info["L_glob"] == cli["L"] and info["lower_bound"] == cli["lower_bound"]
     assert np.array_equal(info["glob_stops"], [s["position"] for s in cli["stops"]])
 
+
+
+def test_fleet_v0_gymnasium_check_env_passes_without_warnings():
+    import gymnasium
+    from gymnasium.utils.env_checker import check_env
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(gymnasium.make("uavfog.envs:uavfog/Fleet-v0", n_uav=2, overrides=COARSE).unwrapped)
+    assert [str(w.message) for w in caught] == []
+
+
+@pytest.mark.parametrize("vector", ["SyncVectorEnv", "AsyncVectorEnv"])
+def test_fleet_under_vector_envs_matches_single_envs(vector):
+    import gymnasium
+
+    seeds, actions = [3, 4], [[[0, STOP], [STOP, 2]], [[STOP, STOP], [1, 0]], [[STOP, STOP], [STOP, STOP]]]
+    make = lambda: FleetEnv(n_uav=2, overrides=COARSE, certificate=False)  # noqa: E731
+    venv = getattr(gymnasium.vector, vector)([make for _ in seeds], autoreset_mode=gymnasium.vector.AutoresetMode.SAME_STEP)
+    L_vec = [None, None]
+    try:
+        venv.reset(seed=seeds)
+        for step in actions:
+            _, _, term, _, info = venv.step(np.array(step))
+            for k in range(2):
+                if term[k] and L_vec[k] is None:
+                    L_vec[k] = float(info["final_info"]["L"][k])
+    finally:
+        venv.close()
+    for k, seed in enumerate(seeds):
+        single = make()
+        single.reset(seed=seed)
+        for step in actions:
+            *_, term, _, info = single.step(np.array(step[k]))
+            if term:
+                break
+        assert L_vec[k] == info["L"]

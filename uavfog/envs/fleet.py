@@ -186,7 +186,7 @@ class FleetMission:
         cells = np.where(self._moved[:, None], self._cells, -1)
         info = {"L": L, "S": S, "flight_energy": flights, "t_stops": self._slots.copy(), "stops": self.positions,
                 "stop_cells": cells.astype(np.int64), "assign": self.assign, "assign_status": status,
-                "refused": self._refused.copy(), "forced_stops": self._forced.copy(),
+                "refused_stops": self._refused.copy(), "forced_stops": self._forced.copy(),
                 "scenario_seed": -1 if scen.seed is None else int(scen.seed)}
         if self.certificate:
             glob = self.certificate_of_scenario()
