@@ -3,8 +3,9 @@
 The scenario factory is ``compare.testing.make_scenario`` (the one users get); here live
 the shipped Moving AI maps, random ``paper`` grids and the path checks of the planner
 tests, random UAV positions, the cheap heuristic settings of the mission tests, the
-command line run in this process (``run_cli``) and the repository's scripts as modules
-(``load_script``).
+command line run in this process (``run_cli``), the repository's scripts as modules
+(``load_script``), and the environments' helpers (actions outside a space, an
+environment's scenario by seed, the final ``L`` of vector and single environments).
 """
 
 from __future__ import annotations
@@ -248,3 +249,72 @@ def run_cli(*argv) -> tuple[int, str, str]:
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
         code = main([str(a) for a in argv])
     return code, out.getvalue(), err.getvalue()
+
+
+def out_of_space(space) -> list:
+    """Actions outside the Gymnasium space ``space``: wrong type, dtype, shape or range."""
+    from gymnasium import spaces
+
+    if isinstance(space, spaces.Discrete):
+        n = int(space.n)
+        return [-1, n, n + 7, -(2**40), 0.0, float(n - 1), True, np.array([0]), np.int64(-1), "0", None]
+    nvec = np.asarray(space.nvec)
+    return [np.array([], dtype=np.int64), np.full(nvec.shape, -1), nvec.copy(), np.zeros(nvec.shape, dtype=float),
+            np.zeros(nvec.size + 1, dtype=np.int64), np.zeros((1, nvec.size), dtype=np.int64), [0] * (nvec.size - 1),
+            np.zeros(nvec.shape, dtype=bool), None]
+
+
+_SCENARIOS: dict = {}
+
+
+def scenario_of(env, scenario_seed: int):
+    """The scenario of ``scenario_seed`` under ``env``'s preset and overrides, generated once."""
+    key = (id(env), scenario_seed)
+    if key not in _SCENARIOS:
+        env.reset(seed=0, options={"scenario_seed": scenario_seed})
+        _SCENARIOS[key] = env.scenario
+    return _SCENARIOS[key]
+
+
+def vector_and_single_L(vector, make, seeds, actions) -> tuple[list, list]:
+    """The final ``L`` of each sub-environment of ``vector([make] * len(seeds))`` reset with
+    ``seeds`` and stepped with the rows of ``actions`` (one action per sub-environment), and
+    of a single ``make()`` played the same way on each seed."""
+    import gymnasium
+
+    venv = vector([make for _ in seeds], autoreset_mode=gymnasium.vector.AutoresetMode.SAME_STEP)
+    L_vec = [None] * len(seeds)
+    try:
+        venv.reset(seed=list(seeds))
+        for step in actions:
+            _, _, term, _, info = venv.step(np.array(step))
+            for k in range(len(seeds)):
+                if term[k] and L_vec[k] is None:
+                    L_vec[k] = float(info["final_info"]["L"][k])
+    finally:
+        venv.close()
+    L_single = []
+    for k, seed in enumerate(seeds):
+        single = make()
+        single.reset(seed=seed)
+        for step in actions:
+            *_, term, _, info = single.step(np.asarray(step[k]) if np.ndim(step[k]) else step[k])
+            if term:
+                break
+        L_single.append(info["L"])
+    return L_vec, L_single
+
+
+def play_episode(env, act, *, scenario, seed: int = 0) -> tuple[float, int, dict]:
+    """Reset ``env`` to ``scenario`` and play ``act(info, k)`` (the action of step k) until
+    the episode ends: the undiscounted return, the steps and the last info; fails past
+    ``env.max_steps`` steps or on a truncation."""
+    _, info = env.reset(seed=seed, options={"scenario": scenario})
+    total, k = 0.0, 0
+    while True:
+        _, reward, terminated, truncated, info = env.step(act(info, k))
+        total += reward
+        k += 1
+        assert not truncated and k <= env.max_steps
+        if terminated:
+            return total, k, info

@@ -11,7 +11,9 @@ import warnings
 from dataclasses import replace
 
 import numpy as np
+import pettingzoo.test as pettingzoo_test
 import pytest
+import supersuit as ss
 from hypothesis import given, settings, strategies as st
 
 from compare.cli import main
@@ -19,13 +21,12 @@ from formulations.core import scenario as scenario_io
 from formulations.core.errors import InputError
 from formulations.core.scenario import preset_params
 from formulations.mission import fleet_missions
-from uavfog.envs import baselines
+from uavfog.envs import baselines, fleet_v0
 from uavfog.envs.fleet import FleetEnv
 from uavfog.envs.stop import STOP
 from uavfog.envs.world import move_table
 
-pettingzoo_test = pytest.importorskip("pettingzoo.test", reason="the fleet's parallel environment needs pettingzoo")
-from uavfog.envs import fleet_v0  # noqa: E402
+from tests.support import out_of_space, play_episode, scenario_of, vector_and_single_L
 
 #: Coarse worlds (4 x 4 cells on 400 m, a tenth of the mass): flying pays, and every joint
 #: stop a policy reaches is solved in a fraction of a second.
@@ -39,30 +40,9 @@ def fleet():
     return FleetEnv(n_uav=2, overrides=COARSE)
 
 
-SCENARIOS: dict = {}
-
-
-def scenario_of(env, scenario_seed: int):
-    key = (id(env), scenario_seed)
-    if key not in SCENARIOS:
-        env.reset(seed=0, options={"scenario_seed": scenario_seed})
-        SCENARIOS[key] = env.scenario
-    return SCENARIOS[key]
-
-
-def play(env, act, *, scenario_seed=None, scenario=None, seed=0) -> tuple[float, int, dict]:
-    """One episode of ``act(info, k) -> actions (U,)``: the undiscounted return, the steps
-    and the last info; fails past ``env.max_steps`` steps."""
-    scenario = scenario if scenario is not None else scenario_of(env, scenario_seed)
-    _, info = env.reset(seed=seed, options={"scenario": scenario})
-    total, k = 0.0, 0
-    while True:
-        _, reward, terminated, truncated, info = env.step(act(info, k))
-        total += reward
-        k += 1
-        assert not truncated and k <= env.max_steps
-        if terminated:
-            return total, k, info
+def play(env, act, *, scenario_seed=None, scenario=None) -> tuple[float, int, dict]:
+    """``play_episode`` of ``act(info, k) -> actions (U,)`` on ``scenario`` or that of ``scenario_seed``."""
+    return play_episode(env, act, scenario=scenario if scenario is not None else scenario_of(env, scenario_seed))
 
 
 def check_bounded(total: float, info: dict) -> None:
@@ -91,7 +71,6 @@ def test_aec_api_test_passes():
 
 
 def test_supersuit_vector_env_runs_the_fleet():
-    ss = pytest.importorskip("supersuit", reason="SuperSuit's vector wrappers are optional")
     par = fleet_v0.parallel_env(n_uav=2, overrides=COARSE, certificate=False)
     venv = ss.concat_vec_envs_v1(ss.pettingzoo_env_to_vec_env_v1(par),
                                  num_vec_envs=2, num_cpus=0, base_class="gymnasium")
@@ -147,8 +126,6 @@ def test_the_parallel_and_the_gymnasium_forms_play_the_same_game():
 
 
 def test_actions_outside_the_space_or_the_episode_raise():
-    from tests.test_env_rules import out_of_space
-
     env = fleet_v0.parallel_env(n_uav=2, overrides=COARSE, certificate=False)
     env.reset(seed=0)
     for action in out_of_space(env.action_space("uav_0")):
@@ -374,24 +351,7 @@ def test_fleet_v0_gymnasium_check_env_passes_without_warnings():
 def test_fleet_under_vector_envs_matches_single_envs(vector):
     import gymnasium
 
-    seeds, actions = [3, 4], [[[0, STOP], [STOP, 2]], [[STOP, STOP], [1, 0]], [[STOP, STOP], [STOP, STOP]]]
-    make = lambda: FleetEnv(n_uav=2, overrides=COARSE, certificate=False)  # noqa: E731
-    venv = getattr(gymnasium.vector, vector)([make for _ in seeds], autoreset_mode=gymnasium.vector.AutoresetMode.SAME_STEP)
-    L_vec = [None, None]
-    try:
-        venv.reset(seed=seeds)
-        for step in actions:
-            _, _, term, _, info = venv.step(np.array(step))
-            for k in range(2):
-                if term[k] and L_vec[k] is None:
-                    L_vec[k] = float(info["final_info"]["L"][k])
-    finally:
-        venv.close()
-    for k, seed in enumerate(seeds):
-        single = make()
-        single.reset(seed=seed)
-        for step in actions:
-            *_, term, _, info = single.step(np.array(step[k]))
-            if term:
-                break
-        assert L_vec[k] == info["L"]
+    actions = [[[0, STOP], [STOP, 2]], [[STOP, STOP], [1, 0]], [[STOP, STOP], [STOP, STOP]]]
+    L_vec, L_single = vector_and_single_L(getattr(gymnasium.vector, vector),
+                                          lambda: FleetEnv(n_uav=2, overrides=COARSE, certificate=False), [3, 4], actions)
+    assert L_vec == L_single

@@ -25,20 +25,11 @@ from formulations.paths.exact import octile_path
 from uavfog.envs import ENV_IDS, baselines, field
 from uavfog.envs.stop import STOP, StopEnv, default_slot_cap
 
+from tests.support import out_of_space, play_episode, scenario_of
+
 #: Tiny worlds (3 x 3 cells, 2 obstacles): every stop a policy reaches is solved in seconds.
 TINY = {"G": 3, "N_o_min": 2, "N_o_max": 2}
 TINY_SEEDS = (0, 1, 2)
-
-
-def out_of_space(space) -> list:
-    """Actions outside ``space``: wrong type, dtype, shape or range."""
-    if isinstance(space, spaces.Discrete):
-        n = int(space.n)
-        return [-1, n, n + 7, -(2**40), 0.0, float(n - 1), True, np.array([0]), np.int64(-1), "0", None]
-    nvec = np.asarray(space.nvec)
-    return [np.array([], dtype=np.int64), np.full(nvec.shape, -1), nvec.copy(), np.zeros(nvec.shape, dtype=float),
-            np.zeros(nvec.size + 1, dtype=np.int64), np.zeros((1, nvec.size), dtype=np.int64), [0] * (nvec.size - 1),
-            np.zeros(nvec.shape, dtype=bool), None]
 
 
 @pytest.mark.parametrize("env_id", sorted(ENV_IDS))
@@ -105,30 +96,9 @@ def tiny_env():
     return StopEnv(overrides=TINY)
 
 
-SCENARIOS: dict = {}
-
-
-def scenario_of(env, scenario_seed: int):
-    """The scenario of ``scenario_seed`` under ``env``'s preset and overrides, generated once."""
-    key = (id(env), scenario_seed)
-    if key not in SCENARIOS:
-        env.reset(seed=0, options={"scenario_seed": scenario_seed})
-        SCENARIOS[key] = env.scenario
-    return SCENARIOS[key]
-
-
 def play(env, actions, *, scenario_seed) -> tuple[float, int, dict]:
-    """Reset to ``scenario_seed`` and play ``actions`` (cycled) until the episode ends: the
-    undiscounted return, the steps and the last info; fails past ``env.max_steps`` steps."""
-    env.reset(seed=0, options={"scenario": scenario_of(env, scenario_seed)})
-    total, k = 0.0, 0
-    while True:
-        _, reward, terminated, truncated, info = env.step(int(actions[k % len(actions)]))
-        total += reward
-        k += 1
-        assert not truncated and k <= env.max_steps
-        if terminated:
-            return total, k, info
+    """``play_episode`` of ``actions`` (cycled) on the scenario of ``scenario_seed``."""
+    return play_episode(env, lambda info, k: int(actions[k % len(actions)]), scenario=scenario_of(env, scenario_seed))
 
 
 def check_bounded(total: float, info: dict) -> None:

@@ -24,6 +24,8 @@ from uavfog.envs.assign import AssignEnv
 from uavfog.envs.stop import STOP, StopEnv
 from uavfog.envs.world import MOVES
 
+from tests.support import vector_and_single_L
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -109,27 +111,8 @@ def test_same_seed_same_episode():
 
 @pytest.mark.parametrize("vector", [gymnasium.vector.SyncVectorEnv, gymnasium.vector.AsyncVectorEnv])
 def test_vector_envs_match_single_envs(vector):
-    seeds = [3, 4]
-    actions = [[0, 2], [STOP, 1], [0, STOP]]
-    venv = vector([lambda: StopEnv(certificate=False) for _ in seeds], autoreset_mode=gymnasium.vector.AutoresetMode.SAME_STEP)
-    try:
-        obs, _ = venv.reset(seed=seeds)
-        L_vec = [None, None]
-        for step in actions:
-            obs, reward, term, trunc, info = venv.step(np.array(step))
-            for k in range(2):
-                if term[k] and L_vec[k] is None:
-                    L_vec[k] = float(info["final_info"]["L"][k])
-    finally:
-        venv.close()
-    for k, seed in enumerate(seeds):
-        single = StopEnv(certificate=False)
-        single.reset(seed=seed)
-        for step in actions:
-            *_, term, _, info = single.step(step[k])
-            if term:
-                break
-        assert L_vec[k] == info["L"]
+    L_vec, L_single = vector_and_single_L(vector, lambda: StopEnv(certificate=False), [3, 4], [[0, 2], [STOP, 1], [0, STOP]])
+    assert L_vec == L_single
 
 
 def test_assign_under_async_vector_env_matches_single_envs():

@@ -256,7 +256,25 @@ def canonical_order(indices: tuple, classes: list[list[int]]) -> list[int]:
     return order
 
 
-class FleetEnv(UavfogEnv):
+class MissionView:
+    """What both fleet environments read from their ``FleetMission`` (``self.mission``)."""
+
+    mission: FleetMission
+
+    @property
+    def scenario(self):
+        return self.mission.scenario
+
+    @property
+    def max_steps(self) -> int:
+        return self.mission.max_steps
+
+    def state(self) -> np.ndarray:
+        """The global state: every UAV's observation, concatenated (``Fleet-v0``'s observation)."""
+        return np.concatenate([self.mission.observation(u) for u in range(self.mission.n_uav)])
+
+
+class FleetEnv(MissionView, UavfogEnv):
     """``uavfog/Fleet-v0``: the fleet mission (module doc) for one centralised agent: action
     ``MultiDiscrete([9] * U)``, one entry per UAV; observation the UAVs' observations of
     ``uavfog.envs.fleet_v0`` concatenated; reward the team's. Keywords: ``FleetMission``'s
@@ -286,16 +304,8 @@ class FleetEnv(UavfogEnv):
     def action_mask(self) -> np.ndarray:
         return self.mission.action_mask()
 
-    @property
-    def scenario(self):
-        return self.mission.scenario
-
-    @property
-    def max_steps(self) -> int:
-        return self.mission.max_steps
-
     def _observation(self) -> np.ndarray:
-        return np.concatenate([self.mission.observation(u) for u in range(self.mission.n_uav)])
+        return self.state()
 
     def _info(self) -> dict:
         m = self.mission

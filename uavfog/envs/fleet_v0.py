@@ -24,7 +24,7 @@ from gymnasium import spaces
 from gymnasium.utils import seeding
 
 from formulations.core.errors import InputError
-from uavfog.envs.fleet import FleetMission, agent_names
+from uavfog.envs.fleet import FleetMission, MissionView, agent_names
 from uavfog.envs.rules import check_render_mode, checked_action
 from uavfog.envs.stop import STOP
 from uavfog.envs.world import RESET_KEYS
@@ -36,10 +36,11 @@ except ImportError as error:  # pragma: no cover - the extra is installed in the
     raise ImportError("uavfog.envs.fleet_v0 needs pettingzoo: pip install 'uavfog[rl]'") from error
 
 
-class FleetParallelEnv(ParallelEnv):
+class FleetParallelEnv(MissionView, ParallelEnv):
     """The fleet mission, one agent per UAV (module doc). Keywords: ``FleetMission``'s
     (``n_uav``, scenario options, ``assign``, ``certificate``, ``reward``, ``slot_cap``,
-    ``patch_radius``, ``work_map``, ``solver_seed``) and ``render_mode`` (None only)."""
+    ``patch_radius``, ``work_map``, ``solver_seed``) and ``render_mode`` (None only);
+    ``state()`` is ``Fleet-v0``'s observation."""
 
     metadata = {"name": "uavfog_fleet_v0", "render_modes": [], "is_parallelizable": True}
 
@@ -108,18 +109,6 @@ class FleetParallelEnv(ParallelEnv):
     def action_masks(self, agent: str) -> np.ndarray:
         """(9,) bool: ``action_mask(agent)``, as sb3-contrib reads a mask."""
         return self.action_mask(agent).astype(bool)
-
-    @property
-    def scenario(self):
-        return self.mission.scenario
-
-    @property
-    def max_steps(self) -> int:
-        return self.mission.max_steps
-
-    def state(self) -> np.ndarray:
-        """The global state: every UAV's observation, concatenated (``uavfog/Fleet-v0``'s)."""
-        return np.concatenate([self.mission.observation(u) for u in range(self.mission.n_uav)])
 
     def render(self):
         return None
