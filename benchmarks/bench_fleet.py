@@ -1,4 +1,4 @@
-"""Benchmark ``best`` on a fleet (docs/model.md section 11, docs/formulations.md section 9).
+"""Benchmark ``best`` on a fleet (docs/model.md section 12, docs/formulations.md section 9).
 
 Target (issue "a fleet: several UAVs serve one batch"): on the ``paper`` preset with U = 4
 UAVs at their starts, ``best`` is certified (relative gap ``<= 1e-3``) in at most U times

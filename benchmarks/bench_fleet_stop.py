@@ -1,4 +1,4 @@
-"""Benchmark the certified global placement of a fleet (docs/model.md section 12).
+"""Benchmark the certified global placement of a fleet (docs/model.md section 13).
 
 Targets: U = 2 and U = 3 on the ``paper`` preset certified (relative gap ``<= 1e-3``) within
 60 s of wall time on 2 cores, median over 5 seeds; U = 4 reports its certified gap when a
@@ -37,7 +37,7 @@ def certified_gap(res) -> float:
 
 def timed(scen, limit: float):
     wall, cpu = time.perf_counter(), time.process_time()
-    res = fleet_stop.solve(scen, settings=with_time_limit(GlobalSettings(), limit), rng=0)
+    res = fleet_stop.solve(scen, settings=with_time_limit(GlobalSettings(), limit), seed=0)
     return res, time.perf_counter() - wall, time.process_time() - cpu
 
 

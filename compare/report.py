@@ -31,7 +31,7 @@ import math
 from pathlib import Path
 
 from formulations.core.result import json_value
-from formulations.mission import run as mission_run
+from formulations.mission.request import combinations
 
 CLAIMS = (
     {"id": "convergence", "figure": "fig3", "paper": "PSO converges in about 25 iterations, GA in about 35",
@@ -160,6 +160,7 @@ def build_summary(results: dict, *, profile, stats, wall_time_s: float, db: str,
     invariants = {
         "lb_violations": tables.pop("lb_violations", None),
         "tdo_above_ca_runs": tables.pop("tdo_above_ca_runs", None),
+        "fleet_bound_violations": tables.pop("fleet_bound_violations", None),
     }
     return {
         "format": "uavfog-reproduce/1",
@@ -174,6 +175,8 @@ def build_summary(results: dict, *, profile, stats, wall_time_s: float, db: str,
         "mass": _section(results, "mass", tables.pop("mass", None)),
         "channels": _section(results, "channels", tables.pop("channels", None)),
         "global": _section(results, "global", tables.pop("global", None)),
+        "stream": _section(results, "stream", tables.pop("stream", None)),
+        "fleet": _section(results, "fleet", tables.pop("fleet", None)),
         "gap": {"available": "gap" in tables, "by_method": tables.pop("gap", {}),
                 "lower_bound_source": tables.pop("lower_bound_source", None)},
         "invariants": invariants,
@@ -246,6 +249,8 @@ def markdown(summary: dict) -> str:
                    "it by less)."), ""]
     lines += _stops_section(summary["claims"]) + _mass_section(summary["mass"]) + _channels_section(summary["channels"])
     lines += _global_section(summary.get("global", {"available": False, "reason": "not run"}))
+    lines += _stream_section(summary.get("stream", {"available": False, "reason": "not run"}))
+    lines += _fleet_section(summary.get("fleet", {"available": False, "reason": "not run"}))
     lines += ["", "## Gap to the certified lower bound (ours)", ""]
     gap = summary["gap"]
     if not gap["available"]:
@@ -259,7 +264,9 @@ def markdown(summary: dict) -> str:
     inv = summary["invariants"]
     lines += ["", "## Invariants", "",
               f"- lower bound <= every method's objective: {_inv(inv['lb_violations'])}",
-              f"- TDO's L <= CA's L (same run, same seed): {_inv(inv['tdo_above_ca_runs'])}", "",
+              f"- TDO's L <= CA's L (same run, same seed): {_inv(inv['tdo_above_ca_runs'])}",
+              f"- a fleet's certified lower bound <= every answer with its first UAV alone and with the fleet: "
+              f"{_inv(inv.get('fleet_bound_violations'))}", "",
               "## Figures", "", "| figure | status | files |", "|---|---|---|"]
     for f in summary["figures"].values():
         lines.append(f"| {f['title']} | {f['status']} | {', '.join(f'`{x}`' for x in f['files'])} |")
@@ -387,12 +394,69 @@ def _global_section(g: dict) -> list[str]:
             lines.append(f"| {layout} | {m.upper()} | {v['n']} | {_pct(r['median'])} [{_pct(r['q25'])}, {_pct(r['q75'])}] | "
                          f"{d['median']:.4g} | {_pct(r['max'])} | {v['n_below']} of {v['n']} | "
                          f"{_pct(v['max_below_rel']) if v['n_below'] else '-'} | {v['n_below_crossing'] if v['n_below'] else '-'} |")
+    named = combinations()
     lines += ["", "Missions (docs/interface.md section 6): " + "; ".join(
-        f"{m.upper()} = planner {mission_run.METHODS[m].planner}, assignment {mission_run.METHODS[m].assign}, "
-        f"stop {STOP_WORDS[mission_run.METHODS[m].stop]}" for m in GLOBAL_MISSIONS) + "."]
+        f"{m.upper()} = planner {named[m].planner}, assignment {named[m].assign}, "
+        f"stop {STOP_WORDS[named[m].stop]}" for m in GLOBAL_MISSIONS) + "."]
     bad = g["lb_above_L"]
     lines += ["", f"- certified lower bound <= L_glob: {'holds in every run' if not bad else f'VIOLATED in {len(bad)} runs: {bad[:5]}'}", ""]
     return lines
+
+
+def _stream_section(st: dict) -> list[str]:
+    """Where moving pays in a stream: staying's regret and the best online policy's, per flight model."""
+    lines = ["## A stream of batches: where moving pays (ours, docs/model.md section 11)", ""]
+    if not st["available"]:
+        return lines + [f"Not available: {st.get('reason')}", ""]
+    sentences = []
+    for model, v in st["by_flight_model"].items():
+        stay, best = v["regret"]["stay"], v["best_policy"]
+        text = (f"Under {model} flight (H = {v['epochs']}, {v['runs']} `{st['preset']}` scenario"
+                f"{'s' if v['runs'] != 1 else ''}), moving pays {_pct4(stay['mean'])}: what staying at the start "
+                f"costs over the certified hindsight optimum J* (mean; max {_pct4(stay['max'])})")
+        if best is not None:
+            b = v["regret"][best]
+            text += f", and the best online policy, {best}, {_pct4(b['mean'])} (max {_pct4(b['max'])})"
+        gap = v["bound_gap"]
+        text += (f"; every J* is within {_pct4(gap['max'])} of its proven lower bound"
+                 + ("" if v["certified"] else " (not all certified to 1e-3)") + ".")
+        sentences.append(text)
+    lines += [" ".join(sentences), "", "| flight | policy | mean regret | max regret |", "|---|---|---|---|"]
+    for model, v in st["by_flight_model"].items():
+        for policy, s in v["regret"].items():
+            if s.get("n"):
+                lines.append(f"| {model} | {policy} | {_pct4(s['mean'])} | {_pct4(s['max'])} |")
+    return lines + [""]
+
+
+def _pct4(v) -> str:
+    """A fraction as a percentage with 4 significant digits (regrets span 1e-9 to 1e-1)."""
+    return "-" if v is None or not math.isfinite(v) else f"{100 * v:.4g} %"
+
+
+def _fleet_section(fleet: dict) -> list[str]:
+    """Each method's cost and offloaded share against the fleet size, and the sentence that reads it."""
+    lines = ["## A fleet: the cost of one batch against the number of UAVs (ours, docs/model.md section 12)", ""]
+    if not fleet["available"]:
+        return lines + [f"Not available: {fleet.get('reason')}", ""]
+    ref = fleet["reference"]
+    sizes = [str(U) for U in fleet["sizes"] if str(U) in fleet["by_size"]]
+    lines += [(f"On {fleet['runs']} scenario{'s' if fleet['runs'] != 1 else ''}, every UAV at its start (the first where the "
+               f"single UAV starts). `S / S1`: a method's objective over `{ref}`'s certified objective with one UAV on the "
+               "same scenario, median [q25, q75]; offloaded: the median share of tasks not run on their MD."), "",
+              "| U | method | S / S1 | offloaded |", "|---|---|---|---|"]
+    for U in sizes:
+        for m, v in fleet["by_size"][U].items():
+            r, s = v["ratio"], v["share"]
+            lines.append(f"| {U} | {m.upper()} | {r['median']:.4f} [{r['q25']:.4f}, {r['q75']:.4f}] | {_pct(s['median'])} |")
+    largest = fleet["by_size"][sizes[-1]].get(ref) if sizes else None
+    if largest:
+        lines += ["", (f"With {sizes[-1]} UAVs, `{ref}`'s certified cost is a median {_pct(largest['ratio']['median'])} of the "
+                       f"single UAV's (its lower bound {_pct(largest['bound'].get('median'))}), offloading "
+                       f"{_pct(largest['share']['median'])} of the tasks; its answer with more UAVs cost more than with the "
+                       f"first alone in {fleet['above_single']} runs (allowed only within its certified gap: every extra UAV "
+                       "can stay idle).")]
+    return lines + [""]
 
 
 def _inv(v) -> str:

@@ -2,7 +2,9 @@
 
 A ``Run`` is one call of one method of the registry (``formulations.registry``): ``solve``
 (an assignment method at a UAV position), ``plan`` (a trajectory planner from the UAV start
-to the target MD) or ``mission`` (``formulations.mission.run.run``).
+to the target MD), ``mission`` (``formulations.mission.run.run``) or ``stream`` (a stream of
+``where["epochs"]`` batches priced by an assignment method: its certified hindsight optimum
+and every online policy, on one set of node solves; docs/model.md section 11).
 Its key is the SHA-256 of the canonical JSON of its inputs: the hash of the scenario file
 bytes (``formulations.core.scenario.dumps``), the method, its full settings (every field of
 the method's settings dataclass, defaults included), the position or mission options and
@@ -21,7 +23,7 @@ written to the store by the calling process as they arrive, one transaction per 
 
 Methods registered at run time (``formulations.registry.register`` in a script, not an
 entry point) exist only in the calling process, so the specs of every method the pending
-runs use travel with each run (``shipped_specs``) and a worker registers them before it
+runs use travel with each run (``used_specs``) and a worker registers them before it
 executes it (``execute_with``); a worker imports a method's module by its name, so a
 method whose module is ``__main__`` (or is not importable by name) is refused before the
 first run (``check_importable``), with the fix.
@@ -35,26 +37,32 @@ import json
 import sys
 import time
 import traceback
+from contextlib import ExitStack, contextmanager
 from dataclasses import asdict, dataclass
 from functools import lru_cache
 
 import numpy as np
 
 from compare.progress import Progress
-from compare.store import Store, dumps
+from compare.store import NodeStore, Store, dumps
 from formulations import registry
 from formulations.core.errors import InputError, MethodError
 from formulations.core.jobs import check_jobs
 from formulations.registry import build_settings
 from formulations.core import scenario as scenario_io
 from formulations.core.model import Scenario
-from formulations.mission import global_stop, tdo
-from formulations.mission import run as mission
+from formulations import request as requests
 from formulations.core.result import json_value
+from formulations.mission import run as mission
+from formulations.mission.global_stop import GlobalSettings
+from formulations.mission.request import PLACEMENTS, STRAIGHT, MissionSpec, resolve_mission
+from formulations.mission.search import TdoSettings
+from formulations.stream import hindsight, policies
+from formulations.stream import request as stream_request
+from formulations.stream.model import Stream, StreamResult
+from formulations.stream.nodes import Nodes
 
-KINDS = ("solve", "plan", "mission")
-#: How a mission run stops (``where["stop"]``): the stop kinds of ``formulations.mission.run``.
-STOPS = mission.STOPS
+KINDS = ("solve", "plan", "mission", "stream")
 #: Output fields that measure wall time: excluded when comparing two sweeps' rows.
 TIMING_FIELDS = frozenset({"solve_time_s", "wall_time_s", "elapsed_s", "search_time_s"})
 
@@ -134,15 +142,18 @@ def full_settings(kind: str, method: str, where: dict, values: dict) -> dict:
     """Every settings field (defaults included) as JSON; a mission has three parts:
     ``{"assign": <method's settings>, "search": TdoSettings, "planner": <planner's settings or {}>}``,
     a ``global`` mission two: ``{"assign": ..., "global": GlobalSettings}`` (it plans its own
-    grid path)."""
+    grid path); a stream ``{"assign": ..., "hindsight": HindsightSettings}``."""
+    if kind == "stream":
+        return {"assign": full_settings("solve", method, {}, values.get("assign", {})),
+                "hindsight": _plain(asdict(build_settings(hindsight.HindsightSettings, values.get("hindsight", {}))))}
     if kind != "mission":
         settings = method_settings(kind, method, values)
         return {} if settings is None else _plain(asdict(settings))
     if where.get("stop") == "global":
         return {"assign": full_settings("solve", method, {}, values.get("assign", {})),
-                "global": _plain(asdict(build_settings(global_stop.GlobalSettings, values.get("global", {}))))}
+                "global": _plain(asdict(build_settings(GlobalSettings, values.get("global", {}))))}
     out = {"assign": full_settings("solve", method, {}, values.get("assign", {})),
-           "search": _plain(asdict(build_settings(tdo.TdoSettings, values.get("search", {})))), "planner": {}}
+           "search": _plain(asdict(build_settings(TdoSettings, values.get("search", {})))), "planner": {}}
     planner = where.get("planner", "straight")
     if planner != "straight":
         out["planner"] = full_settings("plan", planner, {}, values.get("planner", {}))
@@ -233,7 +244,7 @@ def used_specs(runs) -> tuple[registry.MethodSpec, ...]:
     the missions' ``method``) and planners (``plan`` and the missions' ``planner``)."""
     names = {}
     for run in runs:
-        kind = "assignment" if run.kind == "mission" else REGISTRY_KIND[run.kind]
+        kind = "assignment" if run.kind in ("mission", "stream") else REGISTRY_KIND[run.kind]
         names[(kind, run.method)] = None
         planner = run.where.get("planner", "straight") if run.kind == "mission" else "straight"
         if planner != "straight":
@@ -266,25 +277,18 @@ def _execute(run: Run) -> dict:
     seed = run_seed(run.root, run.key)
     if run.kind == "mission":
         return _mission(run, scen, seed)
-    module = method_module(run.kind, run.method)
+    if run.kind == "stream":
+        return _stream(run, scen, seed)
     settings = method_settings(run.kind, run.method, run.settings)
     if run.kind == "solve":
-        at = None if run.where.get("at") is None else np.asarray(run.where["at"], dtype=float)
-        result = module.solve(scen, at=at, settings=settings, rng=seed)
+        request = requests.resolve_solve(scen, run.method, at=run.where.get("at"), options=settings, seed=seed,
+                                         free_cell=False)
+        result = requests.solve(request)
         out = result.to_json()
         out["n_evaluations"] = int(result.n_evaluations)
         out["info"] = json_value(result.info)
         return out
-    return _plan(scen, module, settings, seed).to_json()
-
-
-def _plan(scen: Scenario, module, settings, seed: int):
-    """A planner from the UAV start's cell to the target MD's cell (docs/model.md section 7)."""
-    from formulations.core.scenario import target_md
-
-    start = tuple(int(v) for v in scen.grid.cell_of(scen.uav_start))
-    goal = tuple(int(v) for v in scen.grid.cell_of(scen.mds[target_md(scen)]))
-    return module.plan(scen.grid, start, goal, settings=settings, rng=seed)
+    return requests.plan(requests.resolve_plan(scen, run.method, options=settings, seed=seed)).to_json()
 
 
 def _mission(run: Run, scen: Scenario, seed: int) -> dict:
@@ -300,16 +304,33 @@ def _mission(run: Run, scen: Scenario, seed: int) -> dict:
     fly-to-the-end cost.
     """
     stop = run.where.get("stop", "end")
-    if stop not in STOPS:
-        raise ValueError(f"unknown mission stop {stop!r} (expected one of {STOPS})")
-    planner = None if stop in mission.PLACEMENTS else run.where.get("planner", mission.STRAIGHT)
-    spec = mission.MissionSpec(planner=planner, assign=run.method, stop=stop)
-    settings = build_settings(global_stop.GlobalSettings if stop == "global" else tdo.TdoSettings,
-                              run.settings["global" if stop == "global" else "search"])
-    planner_settings = None if planner in (None, mission.STRAIGHT) else method_settings("plan", planner, run.settings["planner"])
-    result = mission.run(scen, spec, settings=settings, assign_settings=method_settings("solve", run.method, run.settings["assign"]),
-                         planner_settings=planner_settings, rng=seed)
-    return json_value(result.to_json())
+    planner = None if stop in PLACEMENTS else run.where.get("planner", STRAIGHT)
+    spec = MissionSpec(planner=planner, assign=run.method, stop=stop)
+    stop_settings = build_settings(GlobalSettings if stop == "global" else TdoSettings,
+                                   run.settings["global" if stop == "global" else "search"])
+    planner_settings = None if planner in (None, STRAIGHT) else method_settings("plan", planner, run.settings["planner"])
+    request = resolve_mission(scen, spec, seed=seed, stop_options=stop_settings, planner_options=planner_settings,
+                              assign_options=method_settings("solve", run.method, run.settings["assign"]))
+    return json_value(mission.run(request).to_json())
+
+
+def _stream(run: Run, scen: Scenario, seed: int) -> dict:
+    """A stream of ``run.where["epochs"]`` batches priced by ``run.method`` with the run's seed
+    at every node (docs/model.md section 11): the hindsight optimum (``J``, ``lower_bound``,
+    ``status``, ``exact``, nodes solved and reachable) under ``"hindsight"``, and each
+    online policy's ``J`` under its name, all from one ``Nodes`` (so the policies and the
+    optimum price every node alike)."""
+    flow = Stream(scen, int(run.where["epochs"]))
+    nodes = Nodes(flow, run.method, settings=method_settings("solve", run.method, run.settings["assign"]), seed=seed)
+    best = hindsight.solve(flow, nodes, settings=build_settings(hindsight.HindsightSettings, run.settings["hindsight"]))
+    out = {"epochs": flow.epochs, "hindsight": {k: best.to_json()[k] for k in STREAM_FIELDS}}
+    for name in policies.POLICIES:
+        out[name] = {"J": policies.run(flow, nodes, policies.make_policy(name)).J}
+    return json_value(out)
+
+
+#: The hindsight keys a stream row keeps (docs/interface.md "stream").
+STREAM_FIELDS = ("J", "lower_bound", "status", "exact", "n_solved", "n_reachable")
 
 
 # ---------------------------------------------------------------------------------------
@@ -390,8 +411,11 @@ def _outcomes(pending: list[Run], specs: tuple, backend: str, jobs: int, schedul
         raise ValueError(f"unknown backend {backend!r} (expected local or dask)")
 
 
-def _dask_outcomes(pending: list[Run], specs: tuple, jobs: int, scheduler: str | None):
-    from dask.distributed import Client, LocalCluster, as_completed
+@contextmanager
+def dask_client(jobs: int, scheduler: str | None):
+    """A ``dask.distributed.Client`` at ``scheduler``, or on a ``LocalCluster`` of ``jobs``
+    single-threaded workers (processes when ``jobs > 1``), closed on exit."""
+    from dask.distributed import Client, LocalCluster
 
     cluster = None
     if scheduler:
@@ -401,13 +425,59 @@ def _dask_outcomes(pending: list[Run], specs: tuple, jobs: int, scheduler: str |
                                dashboard_address=None)
         client = Client(cluster)
     try:
-        futures = client.map(execute_with, [specs] * len(pending), pending, key=[f"uavfog-{r.key}" for r in pending], pure=False)
-        for future in as_completed(futures):
-            yield future.result()
+        yield client
     finally:
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+def _dask_outcomes(pending: list[Run], specs: tuple, jobs: int, scheduler: str | None):
+    from dask.distributed import as_completed
+
+    with dask_client(jobs, scheduler) as client:
+        futures = client.map(execute_with, [specs] * len(pending), pending, key=[f"uavfog-{r.key}" for r in pending], pure=False)
+        for future in as_completed(futures):
+            yield future.result()
+
+
+def _call(function, args):
+    return function(*args)
+
+
+class DaskMap:
+    """``mapper(function, items) -> results`` (in order) on a Dask client: how a stream's
+    nodes are solved on a cluster (``formulations.stream.nodes``); ``client`` from ``dask_client``."""
+
+    def __init__(self, client):
+        self.client = client
+
+    def __call__(self, function, items) -> list:
+        futures = self.client.map(_call, [function] * len(items), list(items), pure=False)
+        return self.client.gather(futures)
+
+
+#: Where a stream's nodes are solved: joblib processes here, or a Dask cluster.
+BACKENDS = ("local", "dask")
+
+
+def check_backend(backend: str, label: str = "backend") -> str:
+    """``local`` (joblib) or ``dask``; InputError naming ``label`` otherwise."""
+    if backend not in BACKENDS:
+        raise InputError(f"{label}: must be one of {', '.join(BACKENDS)}, got {backend!r}")
+    return backend
+
+
+def run_stream(request: stream_request.StreamRequest, *, db=None, backend: str = "local", scheduler: str | None = None,
+               callback=None) -> StreamResult:
+    """Run a stream request (``formulations.stream.request.run``) with its nodes kept in the
+    results store ``db`` (a rerun resumes; None: not kept) and solved on ``backend``
+    (``local``: the request's joblib workers; ``dask``: a cluster at ``scheduler``, or a
+    local one of the request's ``jobs`` workers)."""
+    with ExitStack() as stack:
+        store = NodeStore(stack.enter_context(Store(db))) if db is not None else None
+        mapper = DaskMap(stack.enter_context(dask_client(request.jobs, scheduler))) if backend == "dask" else None
+        return stream_request.run(request, store=store, mapper=mapper, callback=callback)
 
 
 def comparable(outputs: dict) -> dict:

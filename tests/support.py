@@ -4,7 +4,8 @@ The scenario factory is ``compare.testing.make_scenario`` (the one users get); h
 the shipped Moving AI maps, random ``paper`` grids and the path checks of the planner
 tests, random UAV positions, the cheap heuristic settings of the mission tests, the
 command line run in this process (``run_cli``), the repository's scripts as modules
-(``load_script``), and the environments' helpers (actions outside a space, an
+(``load_script``), a deadline that passes after a given number of looks
+(``PassesAfter``), and the environments' helpers (actions outside a space, an
 environment's scenario by seed, the final ``L`` of vector and single environments).
 """
 
@@ -14,7 +15,10 @@ import contextlib
 import heapq
 import importlib.util
 import io
+import json
 import math
+import os
+import subprocess
 import sys
 from pathlib import Path
 
@@ -22,16 +26,20 @@ import numpy as np
 import pytest
 
 from compare.cli import main
+from formulations.core.deadline import Deadline
 from formulations.core.grid import Grid
 from formulations.core.model import trajectory_value
 from formulations.core.termination import Termination
 from formulations.data import movingai_dir
+from formulations.mission import run as mission
+from formulations.mission.request import resolve_mission
 from heuristics.assignment import ca, pso
 
 #: The Moving AI maps shipped in the package.
 MOVINGAI = movingai_dir()
-#: The repository's scripts (``scripts/``).
-SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
+#: The repository and its scripts (``scripts/``).
+ROOT = Path(__file__).resolve().parents[1]
+SCRIPTS = ROOT / "scripts"
 
 #: CA stopped after 8 iterations: the stop and global searches solve many positions, and
 #: their tests compare two searches run with the same settings, not CA's quality.
@@ -39,6 +47,23 @@ FAST_CA = ca.CaSettings(termination=Termination(max_iterations=8, patience=5))
 #: 12 iterations: runs long enough for the replay tests to have steps worth replaying.
 REPLAY_CA = ca.CaSettings(termination=Termination(max_iterations=12, patience=5))
 REPLAY_PSO = pso.PsoSettings(termination=Termination(max_iterations=12, patience=5))
+
+
+class PassesAfter(Deadline):
+    """A deadline that has passed from its ``looks``-th look on (``expired``, ``tick`` and
+    ``remaining`` look): a cut at a chosen point of a run, the same on any machine.
+    ``remaining`` is an hour until then, 0 after; ``seen`` counts the looks."""
+
+    def __init__(self, looks: int):
+        super().__init__(3600.0)
+        self.looks, self.seen = looks, 0
+
+    def expired(self) -> bool:
+        self.seen += 1
+        return self.seen >= self.looks
+
+    def remaining(self) -> float:
+        return 0.0 if self.expired() else 3600.0
 
 
 def paper_grid(rng: np.random.Generator, size: int = 100) -> Grid:
@@ -59,6 +84,47 @@ def connected_pair(rng: np.random.Generator, grid: Grid, lo: float = 20, hi: flo
         s, g = free[rng.integers(len(free), size=2)]
         if lo <= np.hypot(*(s - g)) <= hi and labels[tuple(s)] == labels[tuple(g)]:
             return tuple(int(v) for v in s), tuple(int(v) for v in g)
+
+
+def corners_seen(grid: Grid, point) -> np.ndarray:
+    """The indices of the visibility graph's corners that ``point`` (a cell centre, cell
+    units) sees along a segment tangent at the corner, by ``euclid.Sight`` on every corner:
+    the reference of the compiled point scan (``euclid._visible_corners``)."""
+    from formulations.paths import euclid
+
+    vg = euclid.visibility_graph(grid)
+    point = np.asarray(point, dtype=float)
+    d = vg.corners - point
+    candidates = np.flatnonzero(vg.kinds * d[:, 0] * d[:, 1] <= 0)
+    seen = ~euclid.Sight(grid).blocked(np.repeat(point[None], len(candidates), axis=0), vg.corners[candidates])
+    return candidates[seen]
+
+
+def euclid_reference(grid: Grid, start, goal) -> float:
+    """The Euclidean bound's length (cells) without the per-grid query tables: scipy's
+    Dijkstra over the visibility graph's corners plus start and goal, linked to the corners
+    they see (``corners_seen``) and to each other if ``euclid.Sight`` finds the segment free."""
+    from scipy import sparse
+    from scipy.sparse import csgraph
+
+    from formulations.paths import euclid
+
+    vg = euclid.visibility_graph(grid)
+    n = len(vg.corners)
+    s, g = np.asarray(start, dtype=float) + 0.5, np.asarray(goal, dtype=float) + 0.5
+    rows = [np.repeat(np.arange(n), np.diff(vg.indptr))]
+    cols = [vg.indices]
+    for node, p in ((n, s), (n + 1, g)):
+        seen = corners_seen(grid, p)
+        rows += [np.full(len(seen), node), seen]
+        cols += [seen, np.full(len(seen), node)]
+    if not euclid.Sight(grid).blocked(s, g)[0]:
+        rows.append(np.array([n]))
+        cols.append(np.array([n + 1]))
+    nodes = np.vstack([vg.corners, s, g])
+    u, v = np.concatenate(rows), np.concatenate(cols)
+    graph = sparse.csr_matrix((np.hypot(*(nodes[u] - nodes[v]).T), (u, v)), shape=(n + 2, n + 2))
+    return float(csgraph.dijkstra(graph, directed=False, indices=n)[n + 1])
 
 
 def assert_flyable(grid: Grid, points, start, goal):
@@ -249,6 +315,35 @@ def run_cli(*argv) -> tuple[int, str, str]:
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
         code = main([str(a) for a in argv])
     return code, out.getvalue(), err.getvalue()
+
+
+def run_cli_json(*argv) -> tuple[int, dict | None, str]:
+    """``run_cli(*ARGV, "--json")``: exit code, stdout read as the one JSON object (None on a
+    non-zero exit), stderr."""
+    code, out, err = run_cli(*argv, "--json")
+    return code, (json.loads(out) if code == 0 else None), err
+
+
+def run_process(*args, cwd=None, paths=(), env: dict | None = None, timeout: float = 300,
+                ok: bool = False) -> subprocess.CompletedProcess:
+    """``python ARGS`` in a fresh process (``-m uavfog ...`` for the command line, ``-c CODE``,
+    a script), from ``cwd`` (default: the repository), with ``paths`` (folders of installed
+    plug-ins or example packages) and the repository on ``PYTHONPATH``, matplotlib on
+    ``Agg`` and ``env``'s variables set. ``ok``: assert it exits 0, showing its output when
+    it does not."""
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([*map(str, paths), str(ROOT)]), "MPLBACKEND": "Agg",
+           **(env or {})}
+    proc = subprocess.run([sys.executable, *map(str, args)], cwd=ROOT if cwd is None else cwd, env=env,
+                          capture_output=True, text=True, timeout=timeout, check=False)
+    if ok:
+        assert proc.returncode == 0, f"exit {proc.returncode}\nstdout:\n{proc.stdout}\nstderr:\n{proc.stderr}"
+    return proc
+
+
+def fly(scenario, method=None, **inputs):
+    """A mission through its request: ``resolve_mission(scenario, method, **inputs)`` run by
+    the one entry point ``formulations.mission.run.run``."""
+    return mission.run(resolve_mission(scenario, method, **inputs))
 
 
 def out_of_space(space) -> list:

@@ -12,8 +12,8 @@ from pathlib import Path
 
 import pytest
 
-from compare.bench import release
-from compare.bench.verify import DEEP_RTOL
+from compare.benchset import release
+from compare.benchset.verify import DEEP_RTOL
 from compare.cli import main
 from formulations.core.result import relative_gap
 

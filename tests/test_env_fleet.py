@@ -314,7 +314,7 @@ def test_the_outcome_is_the_fleet_mission_of_the_same_stops(fleet, kind):
     for scenario_seed in SEEDS:
         scen = scenario_of(fleet, scenario_seed)
         fleet.reset(seed=0, options={"scenario": scen})
-        mission = fleet_missions.solve(scen, kind, rng=fleet.mission.solver_seed)
+        mission = fleet_missions.solve(scen, kind, seed=fleet.mission.solver_seed)
         if stops_at_a_start_cell(fleet, mission.stops):
             continue  # a start cell's centre: the grid policy serves from q0 instead (docs/envs.md)
         policy = baselines.fleet_policy(fleet, kind)

@@ -21,7 +21,6 @@ from formulations.core.grid import Grid
 from formulations.core.model import decision_from_json, evaluate
 from formulations.core.scenario import generate, preset_params
 from formulations.mission import global_stop
-from formulations.paths.exact import octile_path
 from uavfog.envs import ENV_IDS, baselines, field
 from uavfog.envs.stop import STOP, StopEnv, default_slot_cap
 

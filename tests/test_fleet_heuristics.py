@@ -1,4 +1,4 @@
-"""RAN, GA, PSO and CA for a fleet (docs/model.md section 11): the 2U + 1 sites, the Gamma
+"""RAN, GA, PSO and CA for a fleet (docs/model.md section 12): the 2U + 1 sites, the Gamma
 rule per UAV, feasibility and reproducibility."""
 
 import numpy as np

@@ -1,5 +1,5 @@
 """The fleet's heuristic missions (formulations.mission.fleet_missions, docs/model.md section
-12) and the fleet through the one mission entry point and ``uavfog mission``: the certified
+13) and the fleet through the one mission entry point and ``uavfog mission``: the certified
 placement's bound below every baseline, the baselines' own definitions, U = 1 the paper's TDO."""
 
 import itertools
@@ -18,6 +18,7 @@ from formulations.mission import fleet_missions as fm
 from formulations.mission import fleet_stop as fs
 from formulations.mission import run as mission
 from formulations.mission.global_stop import flight_field
+from tests.support import fly
 
 COARSE4 = {"S": 400.0, "G": 4, "N_o_min": 2, "N_o_max": 2, "M": preset_params("small").M / 10}
 
@@ -46,7 +47,7 @@ def test_weighted_kmeans_finds_the_optimum_of_a_tiny_set():
 
 def test_kmeans_stops_are_the_candidates_nearest_the_centres():
     scen = make_scenario("small", 3, **COARSE4, n_uav=2)
-    res = fm.solve(scen, "kmeans", assign="ran", rng=0)
+    res = fm.solve(scen, "kmeans", assign="ran", seed=0)
     centres, _ = fm.weighted_kmeans(scen.mds, fm.md_work(scen), 2, res.seed)
     for u, stop in enumerate(res.stops):
         field = flight_field(scen, scen.uav_starts[u])
@@ -58,7 +59,7 @@ def test_kmeans_stops_are_the_candidates_nearest_the_centres():
 
 def test_stay_is_the_assignment_at_the_starts():
     scen = make_scenario("small", 2, **COARSE4, n_uav=3)
-    res = fm.solve(scen, "stay", assign="ca", rng=5)
+    res = fm.solve(scen, "stay", assign="ca", seed=5)
     direct = registry.load("assignment", "ca").solve(scen, at=scen.uav_starts, rng=5)
     assert res.L == float(evaluate(scen, direct.decision, at=scen.uav_starts).objective)
     assert res.flight_energy == 0 and all(s["cell"] is None for s in res.stops)
@@ -66,8 +67,8 @@ def test_stay_is_the_assignment_at_the_starts():
 
 def test_one_uav_tdo_is_the_papers_tdo_mission():
     scen = make_scenario("small", 1)
-    fleet = fm.solve(scen, "tdo", rng=3)
-    paper = mission.run(scen, mission.METHODS["tdo"], rng=3)
+    fleet = fm.solve(scen, "tdo", seed=3)
+    paper = fly(scen, "tdo", seed=3)
     assert fleet.L == pytest.approx(paper.L, rel=1e-12)
     np.testing.assert_allclose(fleet.at[0], paper.to_json()["stop"])
 
@@ -77,11 +78,11 @@ def test_the_certified_bound_is_below_every_grid_placement(seed):
     # kmeans and stay place the UAVs where the global search does (starts, cell centres);
     # tdo stops between cell centres on segments through obstacles, so it may come out below
     scen = make_scenario("small", seed, **COARSE4, n_uav=2, K=4)
-    glob = fs.solve(scen, rng=0)
+    glob = fs.solve(scen, seed=0)
     assert glob.status == "optimal"
     for kind in ("kmeans", "stay"):
         for assign in ("best", "ca"):
-            other = fm.solve(scen, kind, assign=assign, rng=0)
+            other = fm.solve(scen, kind, assign=assign, seed=0)
             assert glob.lower_bound <= other.L, (kind, assign)
             if assign == "best":  # the same leaf method: the placement can only be better, within best's gap
                 assert glob.L <= other.L * (1 + 1e-3), kind
@@ -90,7 +91,7 @@ def test_the_certified_bound_is_below_every_grid_placement(seed):
 def test_same_seed_same_baselines():
     scen = make_scenario("small", 4, **COARSE4, n_uav=3)
     for kind in fm.KINDS:
-        a, b = (fm.solve(scen, kind, assign="ca", rng=11) for _ in range(2))
+        a, b = (fm.solve(scen, kind, assign="ca", seed=11) for _ in range(2))
         assert (a.L, a.stops) == (b.L, b.stops)
 
 
@@ -111,7 +112,7 @@ def test_cli_fleet_missions(fleet_file, capsys):
     code, glob, _ = _cli(capsys, str(fleet_file), "--stop", "global", "--seed", "0", "--json")
     assert code == 0 and glob["method"] == "global" and glob["status"] == "optimal" and glob["n_uav"] == 2
     assert len(glob["stops"]) == 2 and glob["lower_bound"] <= glob["L"]
-    assert glob["L"] == fs.solve(scenario_io.load(fleet_file), rng=0).L
+    assert glob["L"] == fs.solve(scenario_io.load(fleet_file), seed=0).L
     for method in ("kmeans", "stay", "tdo"):
         code, obj, _ = _cli(capsys, str(fleet_file), "--method", method, "--seed", "0", "--json")
         assert code == 0 and obj["stop_kind"] == ("tdo" if method == "tdo" else method)

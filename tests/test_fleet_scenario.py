@@ -1,4 +1,4 @@
-"""A fleet's scenario (docs/model.md section 11): the starts, the file format and its checks."""
+"""A fleet's scenario (docs/model.md section 12): the starts, the file format and its checks."""
 
 import json
 
@@ -93,7 +93,7 @@ def test_scenario_checks_its_starts_against_n_uav():
 
 @pytest.mark.parametrize("method", ["ca", "aco", "ours"])
 def test_a_path_mission_refuses_a_fleet(method):
-    from formulations.mission import run
+    from formulations.mission.request import resolve_mission
 
     with pytest.raises(InputError, match=r"^params.n_uav: a fleet of 2 flies --stop global, kmeans, stay"):
-        run.run(make_scenario("small", 0, n_uav=2), run.METHODS[method], rng=0)
+        resolve_mission(make_scenario("small", 0, n_uav=2), method, seed=0)

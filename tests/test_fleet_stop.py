@@ -1,5 +1,5 @@
 """The certified global placement of a fleet (formulations.mission.fleet_stop, docs/model.md
-section 12): the branch and bound over products of cell regions against a brute-force scan
+section 13): the branch and bound over products of cell regions against a brute-force scan
 of every U-tuple of candidates, written here (its own Dijkstra per UAV, its own solves)."""
 
 import itertools
@@ -17,7 +17,7 @@ from formulations.core.scenario import preset_params
 from formulations.core.termination import with_time_limit
 from formulations.mission import fleet_stop as fs
 from formulations.mission import global_stop as gs
-from formulations.mission.tdo import movement_energy
+from formulations.core.flight import slot_energy
 from tests.support import FAST_CA, reference_lengths
 
 #: Coarse cities: 3 x 3 and 4 x 4 cells of 100 m, two obstacles, flight ten times cheaper
@@ -47,7 +47,7 @@ def scan(scen, assign, settings=None, *, canonical=False):
     share one start): ``(least (L, indices), {indices: L})``; S is the method's answer at the
     tuple (seed 0) re-evaluated by the model, +inf if infeasible."""
     module = registry.load("assignment", assign)
-    E = scen.params.eps * movement_energy(scen)
+    E = scen.params.eps * slot_energy(scen.params)
     values = {}
     for combo in itertools.product(*(candidates(scen, u) for u in range(scen.n_uav))):
         index = tuple(c[0] for c in combo)
@@ -64,7 +64,7 @@ def scan(scen, assign, settings=None, *, canonical=False):
 
 def check_against_scan(scen, assign, settings=None, search=None, *, canonical=False, scanned=None):
     """The search equals the scan (``scanned``: one already made, else ``scan``)."""
-    res = fs.solve(scen, assign=assign, assign_settings=settings, settings=search, rng=0)
+    res = fs.solve(scen, assign=assign, assign_settings=settings, settings=search, seed=0)
     (L, index), values = scanned or scan(scen, assign, settings, canonical=canonical)
     assert res.L == pytest.approx(L, rel=1e-12, abs=1e-12)
     H = scen.grid.height
@@ -143,7 +143,7 @@ def test_symmetric_uavs_search_only_sorted_tuples(U):
 def test_symmetric_uavs_keep_a_valid_bound_over_every_tuple():
     # the bound holds for the tuples the symmetry leaves out: below every tuple's L with best
     scen = shared_start(make_scenario("small", 1, **COARSE3, n_uav=2, K=2))
-    res = fs.solve(scen, rng=0)
+    res = fs.solve(scen, seed=0)
     _, values = scan(scen, "best")
     assert res.lower_bound <= min(values.values()) * (1 + 1e-9)
     assert res.L <= min(values.values()) * (1 + 1e-3)
@@ -152,8 +152,8 @@ def test_symmetric_uavs_keep_a_valid_bound_over_every_tuple():
 @pytest.mark.parametrize("seed", [0, 4])
 def test_one_uav_is_the_global_stop(seed):
     scen = make_scenario("small", seed, **COARSE4, K=3)
-    one = gs.solve(scen, assign="ran", settings=CHEAP, rng=0)
-    fleet = fs.solve(scen, assign="ran", settings=CHEAP, rng=0)
+    one = gs.solve(scen, assign="ran", settings=CHEAP, seed=0)
+    fleet = fs.solve(scen, assign="ran", settings=CHEAP, seed=0)
     assert fleet.L == one.L
     assert fleet.stop_cells == [None if one.stop_cell is None else list(one.stop_cell)]
     np.testing.assert_array_equal(fleet.at[0], one.stop)
@@ -161,27 +161,27 @@ def test_one_uav_is_the_global_stop(seed):
 
 def test_same_seed_same_placement():
     scen = make_scenario("small", 5, **COARSE4, n_uav=2)
-    a, b = (fs.solve(scen, assign="ran", settings=CHEAP, rng=7) for _ in range(2))
+    a, b = (fs.solve(scen, assign="ran", settings=CHEAP, seed=7) for _ in range(2))
     assert (a.L, a.stop_cells, a.n_solves, a.lower_bound) == (b.L, b.stop_cells, b.n_solves, b.lower_bound)
 
 
 def test_stops_and_paths_are_the_flight_fields():
     scen = make_scenario("small", 3, **COARSE4, n_uav=2, K=3)
-    res = fs.solve(scen, assign="ran", settings=CHEAP, rng=0)
+    res = fs.solve(scen, assign="ran", settings=CHEAP, seed=0)
     for u, (stop, path) in enumerate(zip(res.stops, res.paths)):
         np.testing.assert_array_equal(path[0], scen.uav_starts[u])
         np.testing.assert_allclose(path[-1], stop["position"])
         if stop["cell"] is not None:
             length = float(np.sum(np.hypot(*np.diff(path, axis=0).T)))
             assert length == pytest.approx(reference_lengths(scen, scen.uav_starts[u])[tuple(stop["cell"])])
-    E = scen.params.eps * movement_energy(scen)
+    E = scen.params.eps * slot_energy(scen.params)
     assert res.L == pytest.approx(res.S + E * sum(s["slots"] for s in res.stops), rel=1e-12)
 
 
 def test_time_limit_cuts_the_search_with_a_valid_bound():
     scen = make_scenario("paper", 11, n_uav=2)
     t = time.perf_counter()
-    res = fs.solve(scen, settings=with_time_limit(gs.GlobalSettings(), 2.0), rng=0)
+    res = fs.solve(scen, settings=with_time_limit(gs.GlobalSettings(), 2.0), seed=0)
     assert time.perf_counter() - t <= 2.0 + 1.0
     assert res.status == "time_limit" and res.message
     assert res.lower_bound <= res.L

@@ -14,10 +14,11 @@ from pathlib import Path
 
 import pytest
 
-from compare import reproduce as rep
+from compare.figures import reproduce as rep
 from compare import sweep
 from compare.figures import FIGURES, PROFILES, Context
 from compare.store import Store
+from tests.support import run_process
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -164,7 +165,39 @@ def test_invariants_from_the_store(tiny):
         assert o["L"] <= min(o["L_start"], o["L_end"])
         assert 0 <= o["t_stop"] <= o["T_end"]
         assert o["stop_fraction"] == (o["t_stop"] / o["T_end"] if o["T_end"] else 0.0)
-    assert summary["invariants"] == {"lb_violations": [], "tdo_above_ca_runs": []}
+    assert summary["invariants"] == {"lb_violations": [], "tdo_above_ca_runs": [], "fleet_bound_violations": []}
+
+
+def test_fleet_figure_from_the_store(tiny):
+    """The fleet figure recomputed from the raw rows: per seed, best's certified bound with U
+    UAVs is at most every method's answer with the first UAV alone, and each CSV row's
+    objective_over_single is its objective over best's with one UAV on the same seed."""
+    out, summary = tiny
+    by_seed: dict = {}
+    for r in _store_rows(out):
+        scenario = r["inputs"]["scenario"]
+        if r["kind"] == "solve" and not r["inputs"]["where"] and set(scenario["overrides"]) <= {"n_uav"}:
+            U = scenario["overrides"].get("n_uav", 1)
+            by_seed.setdefault(scenario["seed"], {}).setdefault(U, {})[r["method"]] = r["outputs"]
+    checked = 0
+    for by_size in by_seed.values():
+        assert set(by_size) == {1, 2, 3, 4}
+        for U, outs in by_size.items():
+            for o in by_size[1].values():
+                if o.get("objective") is not None:  # a bound-only method (relax) has none
+                    assert outs["best"]["lower_bound"] <= o["objective"] * (1 + 1e-9), (U, o["method"])
+                    checked += 1
+    assert checked >= 2 * 4 * 5
+    with open(out / "fig_fleet.csv") as fh:
+        table = list(csv.DictReader(fh))
+    ctx = Context(profile=PROFILES["tiny"])
+    assert len(table) == len(by_seed) * 4 * 5
+    for row in table:
+        by_size = by_seed[ctx.spec(int(row["run"])).seed]
+        single = by_size[1]["best"]["objective"]
+        assert float(row["objective"]) == by_size[int(row["U"])][row["method"]]["objective"]
+        assert abs(float(row["objective_over_single"]) - float(row["objective"]) / single) <= 1e-12 * float(row["objective"]) / single
+    assert summary["fleet"]["available"] and summary["fleet"]["runs"] == len(by_seed)
 
 
 def test_second_run_resumes_everything(tiny, tmp_path):
@@ -242,8 +275,8 @@ def test_a_figure_script_runs_alone_on_the_same_store(tiny, tmp_path):
     out, _ = tiny
     for name in FIGURES:
         assert 'if __name__ == "__main__":' in (ROOT / "compare" / "figures" / f"{name}.py").read_text()
-    done = subprocess.run([sys.executable, "-m", "compare.figures.fig4_assignment", "--tiny", "--db", str(out / "results.sqlite"),
-                           "--out", str(tmp_path), "--json"], cwd=ROOT, capture_output=True, text=True, check=False, timeout=120)
+    done = run_process("-m", "compare.figures.fig4_assignment", "--tiny", "--db", out / "results.sqlite",
+                       "--out", tmp_path, "--json", timeout=120)
     assert done.returncode == 0, done.stderr[-2000:]
     result = json.loads(done.stdout)
     assert result["runs"] == {"total": 1, "resumed": 1, "done": 0, "failed": 0}
@@ -254,13 +287,12 @@ def test_a_figure_script_runs_alone_on_the_same_store(tiny, tmp_path):
 @pytest.mark.slow
 def test_quick_reproduction(tmp_path):
     started = time.time()
-    done = subprocess.run([sys.executable, "-m", "compare", "reproduce", "--quick", "--jobs", "2", "--out", str(tmp_path), "--json"],
-                          cwd=ROOT, capture_output=True, text=True, check=False, timeout=1800)
+    done = run_process("-m", "compare", "reproduce", "--quick", "--jobs", "2", "--out", tmp_path, "--json", timeout=1800)
     assert done.returncode == 0, done.stderr[-2000:]
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert all(f["status"] == "ok" for f in summary["figures"].values())
     assert all(c["available"] for c in summary["claims"])
-    assert summary["invariants"] == {"lb_violations": [], "tdo_above_ca_runs": []}
+    assert summary["invariants"] == {"lb_violations": [], "tdo_above_ca_runs": [], "fleet_bound_violations": []}
     print(f"quick reproduction: {time.time() - started:.0f} s")
 
 
@@ -389,6 +421,23 @@ def test_no_issue_numbers_in_what_a_user_reads(tiny):
     assert not any(re.search(r"\bissues? \d+", t) for t in texts)
 
 
+def test_stream_figure_rows_hold_the_certificate(tiny):
+    """fig_stream: every policy's J at least the hindsight optimum J*, J* at least its proven
+    lower bound, both flight models and every horizon of the profile, and the report's sentence."""
+    out, summary = tiny
+    with open(out / "fig_stream.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    profile = PROFILES["tiny"]
+    assert {(r["flight_model"], int(r["epochs"])) for r in rows} == {
+        (m, H) for m in ("paper", "rotary") for H in profile.stream_epochs}
+    for r in rows:
+        J, J_star, lb = float(r["J"]), float(r["J_star"]), float(r["lower_bound"])
+        assert lb <= J_star <= J and float(r["regret"]) == pytest.approx(J / J_star - 1, abs=1e-15)
+    stream = summary["stream"]
+    assert stream["available"] and set(stream["by_flight_model"]) == {"paper", "rotary"}
+    assert "moving pays" in (out / "report.md").read_text()
+
+
 def test_fig5_says_in_how_many_runs_the_channel_budget_binds(tiny):
     """Fig. 5's points all sat at C = 2.5 unexplained: the figure counts the runs whose
     offloaded channels use the whole budget N_c, from its own CSV's decisions."""
@@ -404,4 +453,3 @@ def test_fig5_says_in_how_many_runs_the_channel_budget_binds(tiny):
     n_c = rep.figure_module("fig5").runs(Context(profile=PROFILES["tiny"])).items[0][1].scenario.build().params.N_c
     assert table["runs_budget_binds"] == sum(used >= n_c * (1 - 1e-6) for used, _ in runs.values())
     assert table["most_offloaded"] == max(most for _, most in runs.values())
-

@@ -76,7 +76,7 @@ def _all_result_classes() -> set[type]:
 @pytest.fixture(scope="module")
 def one_of_each():
     """A real result of every class: a solve, a plan, a path mission (and its stop), a global
-    one, and a fleet's k-means and global placements."""
+    one, a stream, and a fleet's k-means and global placements."""
     import uavfog
     from compare.testing import make_scenario
 
@@ -84,8 +84,9 @@ def one_of_each():
     fleet = make_scenario("small", seed=3, S=400.0, G=4, N_o_min=2, N_o_max=2, n_uav=2)
     tdo = uavfog.mission(scen, "tdo", seed=1)
     return [uavfog.solve(scen, "ca", seed=1), uavfog.plan(scen, "exact"), tdo, tdo.stop_result,
-            uavfog.mission(scen, "global", assign="ca", seed=1), uavfog.mission(fleet, "kmeans", assign="ca", seed=1),
-            uavfog.mission(fleet, "global", assign="ca", seed=1)]
+            uavfog.mission(scen, "global", assign="ca", seed=1),
+            uavfog.stream(scen, epochs=2, policy="stay", assign="ca", seed=1),
+            uavfog.mission(fleet, "kmeans", assign="ca", seed=1), uavfog.mission(fleet, "global", assign="ca", seed=1)]
 
 
 def test_every_json_key_is_an_attribute_with_the_same_value(one_of_each):

@@ -7,7 +7,7 @@
     uavfog.evaluate(scen, res).objective == res.objective
 
 The functions (``uavfog.api``) are the ones behind the CLI's subcommands
-(``compare.actions``), so a call and its command give the same answer for the same seed
+(``formulations.request``, ``formulations.mission.request``), so a call and its command give the same answer for the same seed
 (docs/interface.md "Python API"). Importing uavfog first checks that ``formulations``,
 ``heuristics`` and ``compare`` are its own packages (``uavfog._install``): a foreign
 package of one of those names raises ``InstallError`` with one line naming the
@@ -28,11 +28,11 @@ from formulations.core.version import version as _version  # noqa: E402 (after t
 __version__ = _version()
 
 #: The functions of ``uavfog.api``, imported on first use (``import uavfog`` stays instant).
-API = ("scenario", "solve", "plan", "mission", "evaluate", "methods")
+API = ("scenario", "solve", "plan", "mission", "stream", "evaluate", "methods")
 __all__ = ["InstallError", "__version__", *API]
 
 if TYPE_CHECKING:
-    from uavfog.api import evaluate, methods, mission, plan, scenario, solve  # noqa: F401
+    from uavfog.api import evaluate, methods, mission, plan, scenario, solve, stream  # noqa: F401
 
 
 def __getattr__(name: str):

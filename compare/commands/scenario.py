@@ -1,14 +1,15 @@
 """``uavfog scenario``: write a seeded scenario file (docs/interface.md "Scenarios").
-The scenario itself is ``compare.actions.make_scenario``."""
+The scenario itself is ``formulations.sources.make_scenario``."""
 
 from __future__ import annotations
 
-from compare import actions
 from compare.commands import output
-from compare.commands.common import add_json_flag, option, seed_type
+from compare.commands.common import add_json_flag, seed_type
 from formulations.core import jsonfile
 from formulations.core import scenario as scenario_io
-from formulations.core.errors import InputError
+from formulations.core.errors import InputError, named
+from formulations.sources import make_scenario
+from formulations.stream.model import check_epoch, epoch_batch
 
 
 def register(sub) -> None:
@@ -18,20 +19,25 @@ def register(sub) -> None:
     p.add_argument("--eps", type=float, default=None, help="fix the weight eps instead of drawing it (same as --set eps=X)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a parameter (repeatable)")
     p.add_argument("--map", default=None, metavar="FILE.map", help="take the obstacle grid from a Moving AI map (a file, or a shipped map's name: uavfog maps)")
+    p.add_argument("--epoch", type=int, default=0, metavar="E",
+                   help="write epoch E's batch of the seed's stream (default 0: the seed's own batch)")
     p.add_argument("--out", required=True, help="output file (JSON)")
     add_json_flag(p)
     p.set_defaults(func=run, summarize=summarize)
 
 
 def run(args) -> dict:
-    with option("--preset"):
+    with named("--preset"):
         scenario_io.preset_params(args.preset)
-    with option("--set"):
+    with named("--set"):
         overrides = parse_set_option(args.set)
         scenario_io.preset_params(args.preset, overrides)
-    scen = actions.make_scenario(args.preset, args.seed, eps=args.eps, overrides=overrides, map_path=args.map)
+    with named("--epoch"):
+        check_epoch(args.epoch)
+    scen = make_scenario(args.preset, args.seed, eps=args.eps, overrides=overrides, map_path=args.map)
+    scen = epoch_batch(scen, args.epoch)
     scenario_io.save(scen, args.out)
-    return {"out": args.out, "preset": scen.preset, "seed": scen.seed, "n_tasks": scen.n_tasks,
+    return {"out": args.out, "preset": scen.preset, "seed": scen.seed, "epoch": args.epoch, "n_tasks": scen.n_tasks,
             "K": scen.K, "G": scen.params.G, "n_obstacles": int(scen.grid.blocked.sum()), "eps": scen.params.eps,
             "n_uav": scen.n_uav}
 
@@ -53,6 +59,7 @@ def parse_set_option(items) -> dict:
 def summarize(obj: dict) -> list[str]:
     return output.rows([
         ("written", obj["out"]), ("preset", obj["preset"]), ("seed", output.number(obj["seed"])),
+        ("epoch", output.number(obj["epoch"]) if obj["epoch"] else None),
         ("tasks", output.number(obj["n_tasks"])), ("MDs (K)", output.number(obj["K"])), ("UAVs", output.number(obj["n_uav"])),
         ("grid", f"{obj['G']} x {obj['G']} cells, {obj['n_obstacles']} blocked"), ("eps", output.number(obj["eps"])),
     ])

@@ -1,7 +1,7 @@
 """``nlp``: every continuous variable of the exact model for FIXED sites, by CasADi + IPOPT.
 
 For a site vector x (integer, docs/model.md section 5; for a fleet with each task's UAV
-fixed too, section 11) the problem left is
+fixed too, section 12) the problem left is
 
     min  sum_ij D_ij + eps E_ij   at the fixed sites (the rows of ``formulations.core.costs``,
                                   built as CasADi expressions by ``task_costs``)
@@ -16,7 +16,7 @@ function other methods call.
 
 from __future__ import annotations
 
-import time
+import itertools
 from dataclasses import dataclass
 
 import casadi as ca
@@ -28,6 +28,7 @@ from formulations.core.costs import shannon_rate
 from formulations.core.errors import InputError
 from formulations.core.model import DC, MD, UAV, Decision, Links, Scenario, evaluate, fleet_sites, links, task_gain
 from formulations.core.result import IterationRecord, SolveResult, Stopwatch, certified, make_rng
+from formulations.core.deadline import NEVER, Deadline
 from formulations.core.feasibility import normalize, repair
 from formulations.core.log import get_logger, solver_output
 from formulations.core.ranges import Range, is_int
@@ -60,9 +61,10 @@ class NlpSettings(Settings):
     sites of ``formulations.core.model.fleet_sites`` per task, which fixes its UAV too; None:
     each task's cheapest site under the relaxation's per-task costs, repaired into the
     budgets). ``extra_starts``: random starting points added to the deterministic ones
-    (each one IPOPT run). ``termination.max_iterations``: IPOPT's iteration budget per start
-    (its ``max_iter``); ``termination.time_limit``: seconds for the whole call (IPOPT's
-    ``max_wall_time``; starts left when it ends are skipped; status ``time_limit``)."""
+    (each one IPOPT run). ``termination.max_iterations``:
+    IPOPT's iteration budget per start (its ``max_iter``); ``termination.time_limit``:
+    seconds for the whole call (``polish_report``: IPOPT stops at the deadline, starts left
+    then are skipped; status ``time_limit``)."""
 
     site: tuple | None = setting(None, none="the cheapest site of each task", rules=(
         Rule(f"a tuple of sites 0 (MD) | 1 + 2u (UAV u) | 2 + 2u (DC via UAV u), u < {MAX_UAV}",
@@ -151,10 +153,58 @@ def task_costs(scenario: Scenario, site: np.ndarray, link: Links, lay: _Layout, 
     return ca.vertcat(*out)
 
 
-def _build(scenario: Scenario, site: np.ndarray, link: Links, max_wall_time: float | None = None,
-           max_iterations: int = MAX_ITERATIONS, uav: np.ndarray | None = None):
-    """The CasADi NLP solver for fixed sites (and UAVs), layout, bounds, each UAV's budgets
-    (channels of UAV 0 .. U - 1, then CPU) and objective function."""
+class _StopAt(ca.Callback):
+    """IPOPT's iteration callback: asks it to stop (``User_Requested_Stop``) once
+    ``deadline`` has passed, so every start ends by the one deadline of the call."""
+
+    def __init__(self, deadline: Deadline, nx: int, ng: int):
+        ca.Callback.__init__(self)
+        self.deadline, self.nx, self.ng = deadline, nx, ng
+        self.construct("stop_at_deadline", {})
+
+    def get_n_in(self):
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i):
+        return "stop"
+
+    def get_sparsity_in(self, i):
+        size = {"f": 1, "x": self.nx, "lam_x": self.nx, "g": self.ng, "lam_g": self.ng}.get(ca.nlpsol_out(i))
+        return ca.Sparsity(0, 0) if size is None else ca.Sparsity.dense(size)
+
+    def eval(self, arg):
+        return [float(self.deadline.expired())]
+
+
+#: IPOPT's status when ``_StopAt`` stopped it.
+STOPPED = "User_Requested_Stop"
+
+
+@dataclass(frozen=True, eq=False)
+class _Problem:
+    """The CasADi NLP of fixed sites: its IPOPT ``solver``, layout, variable bounds, budgets
+    and objective function; ``stop``: the solver's ``_StopAt`` (held here: CasADi keeps no
+    reference to a Python callback), None without a deadline."""
+
+    solver: ca.Function
+    lay: _Layout
+    lbx: np.ndarray
+    ubx: np.ndarray
+    ubg: np.ndarray
+    objective: ca.Function
+    stop: _StopAt | None
+
+
+def _build(scenario: Scenario, site: np.ndarray, link: Links, deadline: Deadline = NEVER,
+           max_iterations: int = MAX_ITERATIONS, uav: np.ndarray | None = None) -> _Problem:
+    """The CasADi NLP for fixed sites (and UAVs: each UAV's budgets, channels of UAV 0 .. U - 1
+    then CPU); with a ``deadline``, IPOPT stops there (``_StopAt``)."""
     p = scenario.params
     lay = _Layout(scenario, site, uav)
     z = ca.SX.sym("z", lay.size)
@@ -167,13 +217,14 @@ def _build(scenario: Scenario, site: np.ndarray, link: Links, max_wall_time: flo
     sizes = np.diff(lay.offsets)
     lbx, ubx = (np.repeat([b[side] for b in scaled], sizes) for side in (0, 1))
     options = {**_IPOPT, "ipopt.max_iter": int(max_iterations)}
-    if max_wall_time is not None:
-        options["ipopt.max_wall_time"] = max(max_wall_time, 1e-3)
+    stop = None if deadline.at is None else _StopAt(deadline, lay.size, constraints.numel())
+    if stop is not None:
+        options["iteration_callback"] = stop
     if solver_output(log):
         options = {**options, "ipopt.print_level": 5, "print_time": True}
     solver = ca.nlpsol("polish", "ipopt", {"x": z, "f": obj, "g": constraints}, options)
-    budgets = np.repeat([p.N_c, p.F_U / _F], scenario.n_uav)
-    return solver, lay, lbx, ubx, budgets, ca.Function("S", [z], [obj])
+    return _Problem(solver=solver, lay=lay, lbx=lbx, ubx=ubx, ubg=np.repeat([p.N_c, p.F_U / _F], scenario.n_uav),
+                    objective=ca.Function("S", [z], [obj]), stop=stop)
 
 
 def _sum(v, members: np.ndarray):
@@ -205,7 +256,13 @@ def start_points(scenario: Scenario, site: np.ndarray, link: Links, rng: np.rand
                  uav: np.ndarray | None = None) -> list[Decision]:
     """Deterministic starts (maximal powers, each UAV's channels split among its tasks in
     proportion to sqrt(s + o) and equally, per-task optimal frequencies scaled into the
-    budgets) plus ``extra`` random ones; ``uav``: each task's UAV (None: UAV 0)."""
+    budgets) plus ``extra`` random ones (``random_start``); ``uav``: each task's UAV (None:
+    UAV 0)."""
+    return [*fixed_starts(scenario, site, uav), *(random_start(scenario, site, rng, uav) for _ in range(extra))]
+
+
+def fixed_starts(scenario: Scenario, site: np.ndarray, uav: np.ndarray | None = None) -> list[Decision]:
+    """The deterministic starts of ``start_points``."""
     p = scenario.params
     n, K = scenario.n_tasks, scenario.K
     uav = np.zeros(n, np.int64) if uav is None else np.asarray(uav, dtype=np.int64)
@@ -220,61 +277,98 @@ def start_points(scenario: Scenario, site: np.ndarray, link: Links, rng: np.rand
         totals = np.array([np.sum(w[off & (uav == u)]) for u in range(scenario.n_uav)])
         share = p.N_c * w / np.maximum(totals[np.clip(uav, 0, scenario.n_uav - 1)], 1e-300)
         starts.append(Decision(site=site, channels=np.clip(share, p.C_min, p.C_max), **base))
-    for _ in range(extra):
-        starts.append(Decision(
-            site=site, uav=uav, channels=rng.uniform(p.C_min, p.C_max, n), p_md=rng.uniform(p.p_md_min, p.p_md_max, K),
-            f_md=rng.uniform(p.f_md_min, p.f_md_max, K), p_uav=rng.uniform(p.p_uav_min, p.p_uav_max, n),
-            f_uav=rng.uniform(p.f_uav_min, p.f_uav_max, n)))
     return [normalize(scenario, d) for d in starts]
 
 
+def random_start(scenario: Scenario, site: np.ndarray, rng: np.random.Generator, uav: np.ndarray | None = None) -> Decision:
+    """One random start: every continuous variable uniform within its bounds, normalized
+    (``uav``: each task's UAV, None: UAV 0)."""
+    p = scenario.params
+    n, K = scenario.n_tasks, scenario.K
+    return normalize(scenario, Decision(
+        site=site, uav=uav, channels=rng.uniform(p.C_min, p.C_max, n), p_md=rng.uniform(p.p_md_min, p.p_md_max, K),
+        f_md=rng.uniform(p.f_md_min, p.f_md_max, K), p_uav=rng.uniform(p.p_uav_min, p.p_uav_max, n),
+        f_uav=rng.uniform(p.f_uav_min, p.f_uav_max, n)))
+
+
+class _BuildClock:
+    """What a CasADi build is expected to take: the seconds per task of the last build this
+    process timed (``record``), or before the first one ``fits.estimate`` on a sample."""
+
+    def __init__(self):
+        self.per_task: float | None = None
+
+    def expected(self, scenario: Scenario, site: np.ndarray, link: Links, uav: np.ndarray) -> float:
+        if self.per_task is None:
+            return fits.estimate(scenario, lambda sub: _build(sub, site[:sub.n_tasks], link, uav=uav[:sub.n_tasks]))
+        return self.per_task * scenario.n_tasks
+
+    def record(self, n_tasks: int, seconds: float) -> None:
+        self.per_task = seconds / max(n_tasks, 1)
+
+
+#: The builds of this process (``polish_report`` under a deadline).
+BUILDS = _BuildClock()
+
+
 def polish_report(scenario: Scenario, site, link: Links, start: Decision | None = None, *, rng=None, extra_starts: int = 1,
-                  deadline: float | None = None, max_iterations: int = MAX_ITERATIONS, uav=None) -> Polished:
+                  deadline: Deadline = NEVER, max_iterations: int = MAX_ITERATIONS, uav=None) -> Polished:
     """Optimize the continuous variables for fixed ``site`` (and a fleet's ``uav``; None:
     the ``start``'s, else UAV 0) from several starts (see module doc).
 
     Every IPOPT result is clipped into the bounds, scaled into the budgets (a change of the
     order of IPOPT's constraint tolerance) and re-evaluated by the model; the best feasible
     candidate wins. The starting points themselves are candidates too, so the result is
-    never worse than the best start. ``deadline`` (``time.perf_counter`` time): IPOPT stops
-    there and later starts are skipped (``timed_out``). ``max_iterations``: IPOPT's per start.
+    never worse than the best start. The random starts are drawn one by one as they are
+    tried. Past ``deadline`` nothing more starts and IPOPT stops (``_StopAt``): ``timed_out``,
+    the best of the deterministic starts, the random ones tried and IPOPT's answers. The
+    CasADi build cannot be cut: under a deadline it starts only when it is expected to end
+    before it (``BUILDS``), else the starts are the candidates. ``max_iterations``: IPOPT's
+    per start.
     """
     gen, _ = make_rng(rng)
     site = np.asarray(site, dtype=np.int64)
     if uav is None:
         uav = np.zeros(len(site), np.int64) if start is None else start.uav
     uav = np.asarray(uav, dtype=np.int64)
-    starts = start_points(scenario, site, link, gen, extra_starts, uav)
-    if start is not None:
-        starts.insert(0, normalize(scenario, Decision(site=site, uav=uav, channels=start.channels, p_md=start.p_md,
-                                                      f_md=start.f_md, p_uav=start.p_uav, f_uav=start.f_uav)))
-    candidates = list(starts)
-    success, status = [], []
-    wall = None if deadline is None else deadline - time.perf_counter()
-    solver, lay, lbx, ubx, ubg, _ = (_build(scenario, site, link, wall, max_iterations, uav) if scenario.n_tasks
-                                     else (None,) * 6)
-    timed_out = False
-    if solver is not None and lay.size:
-        for d in starts:
-            if deadline is not None and time.perf_counter() > deadline:
+    given = [] if start is None else [normalize(scenario, Decision(site=site, uav=uav, channels=start.channels, p_md=start.p_md,
+                                                                   f_md=start.f_md, p_uav=start.p_uav, f_uav=start.f_uav))]
+    fixed = [*given, *fixed_starts(scenario, site, uav)]
+    tried, results, success, status = [], [], [], []
+    timed_out = scenario.n_tasks > 0 and not _build_fits(scenario, site, link, deadline, uav)
+    building = Stopwatch()
+    problem = _build(scenario, site, link, deadline, max_iterations, uav) if scenario.n_tasks and not timed_out else None
+    if problem is not None:
+        BUILDS.record(scenario.n_tasks, building.elapsed())
+    if problem is not None and problem.lay.size:
+        for d in itertools.chain(fixed, (random_start(scenario, site, gen, uav) for _ in range(extra_starts))):
+            if deadline.expired():
                 timed_out = True
                 break
-            z0 = np.clip(_to_z(lay, d), lbx, ubx)
-            sol = solver(x0=z0, lbx=lbx, ubx=ubx, lbg=-np.inf, ubg=ubg)
-            stats = solver.stats()
+            tried.append(d)
+            z0 = np.clip(_to_z(problem.lay, d), problem.lbx, problem.ubx)
+            sol = problem.solver(x0=z0, lbx=problem.lbx, ubx=problem.ubx, lbg=-np.inf, ubg=problem.ubg)
+            stats = problem.solver.stats()
             success.append(bool(stats["success"]))
             status.append(str(stats["return_status"]))
-            timed_out |= status[-1] == "Maximum_WallTime_Exceeded"
-            z = np.clip(np.asarray(sol["x"]).reshape(-1), lbx, ubx)
-            cand = _from_z(scenario, site, lay, z)
-            candidates.append(normalize(scenario, cand))
+            timed_out |= status[-1] == STOPPED
+            z = np.clip(np.asarray(sol["x"]).reshape(-1), problem.lbx, problem.ubx)
+            results.append(normalize(scenario, _from_z(scenario, site, problem.lay, z)))
+    candidates = [*fixed, *tried[len(fixed):], *results]  # the starts, then IPOPT's answers
     pop = Decision.stack(candidates)
     ev = evaluate(scenario, pop, link=link)
     obj = np.where(ev.feasible, ev.objective, np.inf)
     best = int(np.argmin(obj))
     return Polished(decision=candidates[best], objective=float(ev.objective[best]), feasible=bool(ev.feasible[best]),
                     ipopt_success=tuple(success), ipopt_status=tuple(status),
-                    objectives=tuple(float(v) for v in ev.objective[len(starts):]), timed_out=timed_out)
+                    objectives=tuple(float(v) for v in ev.objective[len(candidates) - len(results):]), timed_out=timed_out)
+
+
+def _build_fits(scenario: Scenario, site: np.ndarray, link: Links, deadline: Deadline, uav: np.ndarray) -> bool:
+    """Whether the CasADi build is expected to end before ``deadline`` (``BUILDS``)."""
+    if deadline.at is None:
+        return True
+    return not deadline.expired() and BUILDS.expected(scenario, site, link, uav) < deadline.remaining()
 
 
 def polish(scenario: Scenario, site, link: Links, start: Decision | None = None, uav=None) -> Decision:
@@ -305,7 +399,7 @@ def fixed_sites(scenario: Scenario, link: Links, settings: NlpSettings) -> tuple
 def _setup(scenario: Scenario, link: Links, settings: NlpSettings) -> None:
     """The set-up before IPOPT's first iteration (what ``fits`` times on a sample)."""
     site, uav = fixed_sites(scenario, link, settings)
-    _build(scenario, site[:scenario.n_tasks], link, None, settings.termination.max_iterations, uav[:scenario.n_tasks])
+    _build(scenario, site[:scenario.n_tasks], link, NEVER, settings.termination.max_iterations, uav[:scenario.n_tasks])
 
 
 def solve(scenario: Scenario, *, at=None, settings: NlpSettings | None = None, rng=None, callback=None) -> SolveResult:
@@ -326,7 +420,7 @@ def solve(scenario: Scenario, *, at=None, settings: NlpSettings | None = None, r
     fits.refuse_unless_fits("nlp", scenario, time_limit, clock.elapsed(), lambda sub: _setup(sub, link, settings),
                             "the default sites' per-task staircases and the CasADi problem")
     site, uav = fixed_sites(scenario, link, settings)
-    deadline = None if time_limit is None else time.perf_counter() + time_limit - clock.elapsed()
+    deadline = Deadline(None if time_limit is None else time_limit - clock.elapsed())
     rep = polish_report(scenario, site, link, rng=gen, extra_starts=settings.extra_starts, deadline=deadline,
                         max_iterations=settings.termination.max_iterations, uav=uav)
     objective, feasible = certified(scenario, rep.decision, link)

@@ -18,7 +18,7 @@ Every piece and its derivative come from the cost table ``formulations.core.cost
 (rates through ``formulations.core.model.rate``); tests check every piece against
 ``formulations.core.model.site_costs``.
 
-A fleet (docs/model.md section 11; docs/formulations.md section 9): the radio pieces
+A fleet (docs/model.md section 12; docs/formulations.md section 9): the radio pieces
 depend on the serving UAV's gain, so they are taken per (task, UAV) *pair* ``p = u n + i``
 (UAV-major; one UAV: ``p = i``), the MD, UAV-compute and DC pieces per task; the budget
 prices ``lam``, ``mu`` are one per UAV (a float each for one UAV, U of them for a fleet).
@@ -31,6 +31,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from formulations.core import costs
+from formulations.core.deadline import NEVER, Deadline
 from formulations.core.model import Links, Scenario, rate
 
 #: Golden-section iterations: the bracket shrinks by 0.618^48 ~ 1e-10.
@@ -523,25 +524,28 @@ def block_floor(scenario: Scenario, pt: PerTask, lams: np.ndarray, mus: np.ndarr
 DUAL_POINTS, DUAL_ROUNDS = 17, 6
 
 
-def improve_multipliers(scenario: Scenario, pt: PerTask, lam, mu, points: int = DUAL_POINTS, rounds: int = DUAL_ROUNDS):
+def improve_multipliers(scenario: Scenario, pt: PerTask, lam, mu, points: int = DUAL_POINTS, rounds: int = DUAL_ROUNDS,
+                        deadline: Deadline = NEVER):
     """Multipliers at least as good as ``(lam, mu)`` for ``staircase_dual`` (concave): UAV by
     UAV (one sweep; one UAV: one step), a grid of ``points x points`` over ``[lam_u / 2, 2
     lam_u] x [mu_u / 2, 2 mu_u]`` (from 0 to ``max_i md_i / C_min`` resp. ``max_i md_i /
     f_U,min`` for a zero start: beyond those nothing is offloaded, resp. sent to the UAV),
     zoomed ``rounds`` times onto the cells around its best point, the other UAVs' prices held
-    (``block_floor``). Returns the best prices evaluated, the start included, as
-    ``LagrangeBound`` reports them. Any prices give a valid bound through ``lagrangian``;
-    this only chooses them (docs/formulations.md, sections 4 and 9).
+    (``block_floor``), no round started once ``deadline`` has passed. Returns the best prices
+    evaluated, the start included, as ``LagrangeBound`` reports them. Any prices give a valid
+    bound through ``lagrangian``; this only chooses them (docs/formulations.md, sections 4
+    and 9).
     """
     lams, mus = uav_prices(lam, pt.n_uav).copy(), uav_prices(mu, pt.n_uav).copy()
     for u in range(pt.n_uav):
         floor, others = (None, 0.0) if pt.n_uav == 1 else block_floor(scenario, pt, lams, mus, u)
-        lams[u], mus[u] = _improve_block(scenario, pt, float(lams[u]), float(mus[u]), u, floor, others, points, rounds)
+        lams[u], mus[u] = _improve_block(scenario, pt, float(lams[u]), float(mus[u]), u, floor, others, points, rounds,
+                                         deadline)
     return reported_prices(lams), reported_prices(mus)
 
 
 def _improve_block(scenario: Scenario, pt: PerTask, lam: float, mu: float, uav: int, floor, others: float, points: int,
-                   rounds: int) -> tuple[float, float]:
+                   rounds: int, deadline: Deadline) -> tuple[float, float]:
     """``improve_multipliers``'s grid search over UAV ``uav``'s prices (``staircase_dual``)."""
     p = scenario.params
     if not np.any(pt.can & (pt.uav == uav)):
@@ -555,6 +559,8 @@ def _improve_block(scenario: Scenario, pt: PerTask, lam: float, mu: float, uav: 
 
     best_value, best = float(dual([lam], [mu])[0, 0]), (lam, mu)
     for _ in range(rounds):
+        if deadline.expired():
+            break
         grids = [np.linspace(lo, hi, points) for lo, hi in ranges]
         values = dual(*grids)
         a, b = np.unravel_index(np.argmax(values), values.shape)

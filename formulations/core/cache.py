@@ -47,10 +47,9 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-import fasteners
 import numpy as np
-import platformdirs
 
+from formulations.core.deadline import OutOfTime
 from formulations.core.errors import InputError
 from formulations.core.log import get_logger
 
@@ -72,7 +71,12 @@ DIGEST = "__digest__"
 
 def cache_root() -> Path:
     """ROOT: ``$UAVFOG_CACHE_DIR`` or the platform's user cache folder for uavfog (not created)."""
-    return Path(os.environ.get(ENV_VAR) or platformdirs.user_cache_dir("uavfog", appauthor=False))
+    folder = os.environ.get(ENV_VAR)
+    if not folder:
+        import platformdirs
+
+        folder = platformdirs.user_cache_dir("uavfog", appauthor=False)
+    return Path(folder)
 
 
 class NotACacheFolder(OSError):
@@ -248,14 +252,14 @@ def kernels_cached(*kernels) -> bool:
 
 
 def refuse_unless_compiled(method: str, time_limit: float | None, compile_s: float, *kernels) -> None:
-    """InputError naming ``method`` when ``time_limit`` is below ``compile_s`` (the kernels'
+    """``OutOfTime`` naming ``method`` when ``time_limit`` is below ``compile_s`` (the kernels'
     cold compile time) and some kernel is not compiled yet (``kernels_cached``): compiling
     cannot be cut, so it would run past the limit. Nothing happens without a limit."""
     if time_limit is None or time_limit >= compile_s or kernels_cached(*kernels):
         return
-    raise InputError(f"{method}: --time-limit {time_limit:.3g} s cannot hold compiling its kernels, which are not "
-                     f"cached yet (about {compile_s:g} s, once per install); run `uavfog cache --warm` first, "
-                     "or give a limit of at least that")
+    raise OutOfTime(f"{method}: --time-limit {time_limit:.3g} s cannot hold compiling its kernels, which are not "
+                    f"cached yet (about {compile_s:g} s, once per install); run `uavfog cache --warm` first, "
+                    "or give a limit of at least that")
 
 
 def cache_contents() -> dict:
@@ -327,6 +331,8 @@ def _empty(part: Path) -> int:
 @contextlib.contextmanager
 def _exclusive(root: Path):
     """The exclusive lock of ``root`` (module doc "Locks"), or InputError when a warm-up holds it."""
+    import fasteners
+
     lock = fasteners.InterProcessReaderWriterLock(str(root / LOCK_FILE))
     try:
         acquired = lock.acquire_write_lock(blocking=False)
@@ -346,6 +352,8 @@ def warming():
     """The shared lock of the user cache folder while kernels compile into it (module doc
     "Locks"); a folder that is not uavfog's (nothing is written into it) or cannot hold the
     lock file is used without it."""
+    import fasteners
+
     lock = fasteners.InterProcessReaderWriterLock(str(cache_root() / LOCK_FILE))
     try:
         acquired = is_marked(cache_root()) and lock.acquire_read_lock()

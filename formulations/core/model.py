@@ -32,12 +32,12 @@ from dataclasses import dataclass, fields, replace
 from functools import lru_cache
 
 import numpy as np
-from numba import njit
 
 from formulations.core import costs
 from formulations.core.costs import shannon_rate
 from formulations.core.errors import InputError
 from formulations.core.grid import Grid
+from formulations.core.jit import njit
 from formulations.core.links import free_space_gain, link_model
 from formulations.core.ranges import is_number
 
@@ -48,7 +48,7 @@ MD_LAYOUTS = ("uniform", "clustered")
 
 def fleet_sites(k) -> tuple[np.ndarray, np.ndarray]:
     """Site codes and UAV indices of the heuristics' ``2U + 1`` sites ``k`` (docs/model.md
-    section 11): ``0`` MD, ``1 + 2u`` UAV u, ``2 + 2u`` the DC via UAV u (one UAV: the site
+    section 12): ``0`` MD, ``1 + 2u`` UAV u, ``2 + 2u`` the DC via UAV u (one UAV: the site
     codes themselves, UAV 0); a local task's UAV is 0."""
     k = np.asarray(k, dtype=np.int64)
     site = np.where(k <= 0, MD, np.where(k % 2 == 1, UAV, DC))
@@ -141,6 +141,7 @@ class Params:
     rho_air: float = 1.225
     rotor_solidity: float = 0.05
     rotor_area: float = 0.503
+    epoch_s: float | None = None
     phi: float = 2.0
     eps: float = 0.5
 
@@ -199,7 +200,7 @@ class Scenario:
 
     @property
     def n_uav(self) -> int:
-        """The fleet's size U (docs/model.md section 11)."""
+        """The fleet's size U (docs/model.md section 12)."""
         return self.params.n_uav
 
     @property
@@ -217,7 +218,7 @@ class Decision:
 
     ``site``: (..., n) integers in {MD, UAV, DC} or (..., n, 3) fractions (``partial``);
     ``channels``, ``p_uav``, ``f_uav``: (..., n); ``p_md``, ``f_md``: (..., K); ``uav``:
-    (..., n) integers, the UAV that serves each task (docs/model.md section 11; None: every
+    (..., n) integers, the UAV that serves each task (docs/model.md section 12; None: every
     task's is UAV 0, as for one UAV).
     """
 
@@ -310,7 +311,7 @@ def decision_from_json(obj, scenario: Scenario, *, source: str = "decision") -> 
 
 
 def _uav_from_json(obj: dict, scenario: Scenario, source: str) -> np.ndarray | None:
-    """A decision object's ``uav``: n integers (docs/model.md section 11; a single one for a
+    """A decision object's ``uav``: n integers (docs/model.md section 12; a single one for a
     one-task batch, as ``_entries`` reads), required for a fleet, optional (None: UAV 0) for
     one UAV; its range is the model's check (``uav[k]``)."""
     n, U = scenario.n_tasks, scenario.n_uav
@@ -377,7 +378,7 @@ def _finite(values: list, where: str) -> np.ndarray:
 @dataclass(frozen=True, eq=False)
 class Links:
     """The radio state of every MD seen from one UAV position ``q``, or from each UAV of a
-    fleet at positions ``q`` (U, 2) (docs/model.md section 11).
+    fleet at positions ``q`` (U, 2) (docs/model.md section 12).
 
     ``distance`` horizontal metres, ``gain`` the channel gain (after NLoS loss),
     ``can_offload`` whether MD j may offload at all, ``los`` whether the 2-D segment
@@ -413,7 +414,7 @@ class Links:
 def positions(scenario: Scenario, at=None) -> np.ndarray:
     """The UAV position(s) ``at`` as an array: (2,) for one UAV, (U, 2) for a fleet;
     None gives the start(s). A fleet needs one point per UAV (ValueError otherwise; the
-    commands check and name it first, ``compare.actions.check_positions``)."""
+    requests check and name it first, ``formulations.positions.positions``)."""
     if scenario.n_uav == 1:
         return np.asarray(scenario.uav_start if at is None else at, dtype=float).reshape(2)
     return np.asarray(scenario.uav_starts if at is None else at, dtype=float).reshape(scenario.n_uav, 2)
@@ -634,7 +635,7 @@ def evaluate(scenario: Scenario, decision: Decision, at=None, *, link: Links | N
     ``x`` one-hot or a distribution; ``p_j``, ``f_j`` in their bounds for every MD that uses
     them; ``C_ij`` in ``[C_min, C_max]``, ``p^U_ij`` in its bounds for offloaded tasks;
     ``f^U_ij`` in its bounds for UAV tasks; ``sum C <= N_c``; ``sum f^U <= F_U``; offloading
-    only where the link allows it. A fleet (docs/model.md section 11; ``at`` (U, 2), default
+    only where the link allows it. A fleet (docs/model.md section 12; ``at`` (U, 2), default
     the starts): each task priced and linked from its UAV ``uav_i``, which must be one of the
     fleet's, the budgets per UAV. Pass ``link`` to reuse links computed at ``at``.
     """
@@ -1132,6 +1133,13 @@ def turn_angles_deg(points) -> np.ndarray:
     return np.degrees(dh)
 
 
+def polyline_length(points, *, unit: float = 1.0) -> float:
+    """The ``length`` of ``trajectory_value``: the sum of the legs, in cells (``points`` in
+    length units, ``unit`` the cell side), without the turns."""
+    p = np.asarray(points, dtype=float).reshape(-1, 2) / unit
+    return float(np.sum(np.hypot(*np.diff(p, axis=0).T))) if len(p) > 1 else 0.0
+
+
 def trajectory_value(points, *, phi: float = 2.0, unit: float = 1.0) -> TrajectoryValue:
     """Paper eq. (3): ``R = sum_t d_u(t) + sum_z (theta_z / 180)^phi``.
 
@@ -1141,7 +1149,7 @@ def trajectory_value(points, *, phi: float = 2.0, unit: float = 1.0) -> Trajecto
     nothing.
     """
     p = np.asarray(points, dtype=float).reshape(-1, 2) / unit
-    length = float(np.sum(np.hypot(*np.diff(p, axis=0).T))) if len(p) > 1 else 0.0
+    length = polyline_length(p)
     theta = turn_angles_deg(p)
     theta = theta[theta > 1e-9]
     turn_cost = float(np.sum((theta / 180.0) ** phi))

@@ -29,7 +29,8 @@ class Range:
     A number in ``[lo, hi]`` (``lo`` excluded when ``lo_open``), a JSON integer when
     ``integer``, or one of ``choices`` (strings). ``registered``, when set, returns the
     names accepted at run time (``choices`` are then the built-in ones the docs list, and
-    plug-ins add the rest: link models). ``text()`` is the docs' notation.
+    plug-ins add the rest: link models). ``null``, when set, says what a null value (None)
+    means, and then None is accepted too. ``text()`` is the docs' notation.
     """
 
     lo: float | None = None
@@ -38,9 +39,12 @@ class Range:
     integer: bool = False
     choices: tuple[str, ...] = ()
     registered: Callable[[], tuple[str, ...]] | None = None
+    null: str = ""
 
     def check(self, value, where: str):
         """``value`` as the parameter's Python type, or InputError naming ``where`` and the range."""
+        if value is None and self.null:
+            return None
         if self.choices:
             allowed = self.registered() if self.registered else self.choices
             if value not in allowed:
@@ -65,7 +69,8 @@ class Range:
         if self.choices:
             return " | ".join(f"`{c}`" for c in self.choices) + (", or a registered one" if self.registered else "")
         interval = f"{'(' if self.lo_open else '['}{num_text(self.lo)}, {num_text(self.hi)}]"
-        return f"integer in {interval}" if self.integer else interval
+        text = f"integer in {interval}" if self.integer else interval
+        return f"{text}, or null ({self.null})" if self.null else text
 
 
 def num_text(v: float | None) -> str:

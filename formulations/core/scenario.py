@@ -8,7 +8,7 @@ free; the MD positions (below); the task counts ``N_j ~ Poisson(lam)``; inputs
 ``s ~ Exp(s_mean)``; outputs ``o ~ Exp(o_mean)``; and the weight ``eps ~ U[eps_min, eps_max]``
 (drawn even when ``eps`` is given, so fixing the weight never changes the world). Work is
 ``c = cycles_per_bit * s``. A fleet's further starts (``n_uav > 1``) come from a stream of
-their own (``fleet_starts``, docs/model.md section 11), so they change nothing above.
+their own (``fleet_starts``, docs/model.md section 12), so they change nothing above.
 
 MD positions by ``md_layout`` (docs/model.md section 1):
 
@@ -22,6 +22,8 @@ MD positions by ``md_layout`` (docs/model.md section 1):
 Files written before ``flight_model``, the rotary constants, ``md_layout``,
 ``cluster_parents`` and ``cluster_sigma`` existed lack those keys; they load with the
 defaults of ``Params`` (``OPTIONAL_PARAMS``), which is what they were generated with.
+``epoch_s`` (a stream's epoch, docs/model.md section 11) is written only when it is set
+(``OMITTED_AT_DEFAULT``), so every file that does not set it keeps its bytes.
 ``n_uav`` and ``uav_starts`` are written only for a fleet (``n_uav > 1``), so a one-UAV
 file is what it was before fleets existed (``OMITTED_AT_DEFAULT``).
 The weight is fixed by ``generate(..., eps=X)``; ``fixed_eps`` merges the two ways a user
@@ -46,7 +48,7 @@ from formulations.core.grid import Grid, grid_from_cells, load_movingai
 from formulations.core.links import BUILTIN as BUILTIN_LINK_MODELS
 from formulations.core.links import names as link_model_names
 from formulations.core.model import FLIGHT_MODELS, MD_LAYOUTS, Params, Scenario, is_number
-from formulations.core.ranges import Range, is_int, num_text
+from formulations.core.ranges import Range, is_int
 from formulations.core.result import make_rng
 
 FORMAT = "uavfog-scenario/1"
@@ -56,10 +58,10 @@ MAX_G = 2048
 MAX_K = 100_000
 #: Largest expected task count ``K lam`` of a generated batch.
 MAX_TASKS = 1_000_000
-#: Largest fleet (``n_uav``, docs/model.md section 11).
+#: Largest fleet (``n_uav``, docs/model.md section 12).
 MAX_UAV = 16
 #: The spawn key of the fleet's starts: ``SeedSequence(seed, spawn_key=(FLEET_STREAM,))``,
-#: a stream of its own (docs/model.md section 11), the bytes of ``fleet`` as an integer.
+#: a stream of its own (docs/model.md section 12), the bytes of ``fleet`` as an integer.
 FLEET_STREAM = int.from_bytes(b"fleet", "big")
 
 #: The presets (docs/model.md section 10): ``paper`` is the ``Params`` defaults.
@@ -77,11 +79,11 @@ class Param:
     """One row of the parameter table (docs/model.md section 10): the name, its accepted
     range, unit, symbol and meaning; ``note`` a rule beyond the range; ``optional``: a
     scenario file may lack it (it came after the first ``uavfog-scenario/1`` files, which
-    load with its default); ``shown``: the ``paper`` column when it is not the default.
-    The default itself is the ``Params`` field's (one place; ``tests/test_param_table.py``
-    checks that the rows are ``Params``'s fields, in order). ``omit_default``: a scenario
-    file holds it only when it differs from the default (and loads with the default when
-    it lacks it), so files written before it existed stay byte-identical (``n_uav``)."""
+    load with its default); ``shown``: the ``paper`` column when it is not the default;
+    ``omitted_at_default``: a scenario file leaves the parameter out while it holds its
+    default (so the files of every scenario that does not set it keep their bytes:
+    ``epoch_s``, ``n_uav``). The default itself is the ``Params`` field's (one place;
+    ``tests/test_param_table.py`` checks that the rows are ``Params``'s fields, in order)."""
 
     name: str
     range: Range
@@ -91,7 +93,7 @@ class Param:
     note: str = ""
     optional: bool = False
     shown: str = ""
-    omit_default: bool = False
+    omitted_at_default: bool = False
 
 
 _ROTARY = "rotary flight (section 7)"
@@ -106,7 +108,7 @@ PARAMETERS: tuple[Param, ...] = (
     Param("G", Range(lo=1, hi=MAX_G, integer=True), "cells per side", "G", "grid side; cell side a = S / G"),
     Param("h", Range(lo=1e-3, hi=1e5), "m", "h", "UAV altitude"),
     Param("K", Range(lo=0, hi=MAX_K, integer=True), "MDs", "K", "mobile devices", note="K lam <= 1e6 when generated"),
-    Param("n_uav", Range(lo=1, hi=MAX_UAV, integer=True), "UAVs", "U", "UAVs of the fleet (section 11)", omit_default=True),
+    Param("n_uav", Range(lo=1, hi=MAX_UAV, integer=True), "UAVs", "U", "UAVs of the fleet (section 12)", omitted_at_default=True),
     Param("N_c", _positive(1e6), "channels", "N_c", "channels shared by the offloaded tasks"),
     Param("B", Range(lo=1.0, hi=1e12), "Hz", "B", "bandwidth of one channel"),
     Param("N0_dBm_Hz", Range(lo=-250.0, hi=0.0), "dBm/Hz", "N0", "noise density"),
@@ -156,6 +158,9 @@ PARAMETERS: tuple[Param, ...] = (
     Param("rho_air", Range(lo=0.0, hi=1e3), "kg/m^3", "rho", f"air density, {_ROTARY}", optional=True),
     Param("rotor_solidity", Range(lo=0.0, hi=1e3), "-", "s", f"rotor solidity, {_ROTARY}", optional=True),
     Param("rotor_area", Range(lo=0.0, hi=1e4), "m^2", "A", f"rotor disc area, {_ROTARY}", optional=True),
+    Param("epoch_s", Range(lo=0.0, hi=1e6, lo_open=True, null="one diagonal move at v_max, in whole slots"), "s", "",
+          "length of an epoch of a stream (section 11)", optional=True, omitted_at_default=True,
+          shown="null (one diagonal move: 14.2)"),
     Param("phi", Range(lo=0.0, hi=100.0), "-", "phi", "turn cost of the trajectory value (section 6)"),
     Param("eps", Range(lo=0.0, hi=1e6), "s/J", "eps", "weight of energy of this scenario",
           shown="drawn from [eps_min, eps_max]"),
@@ -165,8 +170,8 @@ PARAMETERS: tuple[Param, ...] = (
 RANGES: dict[str, Range] = {p.name: p.range for p in PARAMETERS}
 #: Parameters a scenario file may lack; a missing one takes the ``Params`` default (module doc).
 OPTIONAL_PARAMS = frozenset(p.name for p in PARAMETERS if p.optional)
-#: Parameters a scenario file holds only when they differ from their default (``Param.omit_default``).
-OMITTED_AT_DEFAULT = frozenset(p.name for p in PARAMETERS if p.omit_default)
+#: Parameters a scenario file leaves out while they hold their ``Params`` default.
+OMITTED_AT_DEFAULT = frozenset(p.name for p in PARAMETERS if p.omitted_at_default)
 #: A task's input and output bits and work (docs/model.md section 2); the caps keep costs finite.
 TASK_RANGES = {"s": _positive(1e15), "o": Range(lo=0.0, hi=1e15), "c": _positive(1e21)}
 #: Pairs (lower, upper) of parameters that must be ordered, lower <= upper.
@@ -220,21 +225,29 @@ def generate(params: Params, seed: int | None, *, preset: str = "custom", grid: 
         raise InputError("grid: every cell is blocked")
     uav_start = _draw_free_point(rng, grid, S / 2)
     mds = _draw_mds(rng, grid, params)
+    task_md, s, o, c = draw_tasks(rng, params)
+    drawn_eps = float(rng.uniform(params.eps_min, params.eps_max))
+    params = params.with_(eps=drawn_eps if eps is None else float(eps))
+    return Scenario(params=params, grid=grid, mds=mds, uav_start=uav_start, task_md=task_md,
+                    s=s, o=o, c=c, preset=preset, seed=seed,
+                    uav_starts=fleet_starts(uav_start, grid, params, seed))
+
+
+def draw_tasks(rng: np.random.Generator, params: Params):
+    """One batch (docs/model.md section 2), in the draw order of the module doc: the task
+    counts ``N_j ~ Poisson(lam)``, then every input ``s``, then every output ``o``; the
+    columns ``task_md, s, o, c`` in batch order, ``c = cycles_per_bit * s``."""
     counts = rng.poisson(params.lam, size=params.K)
     task_md = np.repeat(np.arange(params.K), counts)
     s = rng.exponential(params.s_mean, size=len(task_md))
     o = rng.exponential(params.o_mean, size=len(task_md))
-    drawn_eps = float(rng.uniform(params.eps_min, params.eps_max))
-    params = params.with_(eps=drawn_eps if eps is None else float(eps))
-    return Scenario(params=params, grid=grid, mds=mds, uav_start=uav_start, task_md=task_md,
-                    s=s, o=o, c=params.cycles_per_bit * s, preset=preset, seed=seed,
-                    uav_starts=fleet_starts(uav_start, grid, params, seed))
+    return task_md, s, o, params.cycles_per_bit * s
 
 
 def fleet_starts(first: np.ndarray, grid: Grid, params: Params, seed: int | None) -> np.ndarray:
     """The fleet's starts (``n_uav``, 2): ``first`` (the scenario's ``uav_start``), then each
     further UAV uniform in ``[0, S/2]^2`` until its cell is free, from the fleet's own stream
-    ``SeedSequence(seed, spawn_key=(FLEET_STREAM,))`` (docs/model.md section 11): the
+    ``SeedSequence(seed, spawn_key=(FLEET_STREAM,))`` (docs/model.md section 12): the
     scenario's stream is not touched, and the starts of U UAVs are the first U of U + 1's."""
     if params.n_uav == 1:
         return first[None, :]
@@ -344,7 +357,7 @@ def to_json_dict(scenario: Scenario) -> dict:
         "format": FORMAT,
         "preset": scenario.preset,
         "seed": scenario.seed,
-        "params": _written_params(scenario.params),
+        "params": written_params(scenario.params),
         "obstacles": obstacles.tolist(),
         "mds": scenario.mds.tolist(),
         "uav_start": scenario.uav_start.tolist(),
@@ -354,11 +367,11 @@ def to_json_dict(scenario: Scenario) -> dict:
     }
 
 
-def _written_params(params: Params) -> dict:
-    """Every parameter, those of ``OMITTED_AT_DEFAULT`` only where they differ from the default."""
-    default = Params()
+def written_params(params: Params) -> dict:
+    """The ``params`` object of a scenario file: every parameter, except those of
+    ``OMITTED_AT_DEFAULT`` while they hold their default."""
     return {f.name: getattr(params, f.name) for f in fields(Params)
-            if f.name not in OMITTED_AT_DEFAULT or getattr(params, f.name) != getattr(default, f.name)}
+            if f.name not in OMITTED_AT_DEFAULT or getattr(params, f.name) != f.default}
 
 
 def dumps(scenario: Scenario) -> str:
@@ -390,7 +403,7 @@ def save(scenario: Scenario, path: str | Path) -> None:
 
 def load(path: str | Path, *, time_limit: float | None = None) -> Scenario:
     """Read and validate a scenario file; every problem is an ``InputError`` naming the field.
-    ``time_limit`` (seconds): ``jsonfile.OutOfTime`` (an InputError) naming the file when
+    ``time_limit`` (seconds): ``deadline.OutOfTime`` (an InputError) naming the file when
     reading it takes longer (``jsonfile.load_json``)."""
     obj = load_json(path, "scenario", time_limit=time_limit)
     try:

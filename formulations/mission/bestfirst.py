@@ -7,7 +7,8 @@ strongest bound computed for it) and ``first`` (the least key index of what it h
 The queue is ordered by ``(ell, first)``, ``ell`` the item's bound on ``L``; an item is
 discarded when ``ell > L_inc``, or ``ell >= L_inc`` and ``first > i_inc`` (the incumbent
 key ``(L_inc, i_inc)``), tightened by the next bound kind while there is one, solved when it
-is a leaf, else split. The loop stops when the least ``ell`` left exceeds ``L_inc``.
+is a leaf, else split. The loop stops when the least ``ell`` left exceeds ``L_inc``; out of
+time (``Expired``), the item being explored counts as left, so ``lower_bound`` stays valid.
 """
 
 from __future__ import annotations
@@ -37,9 +38,18 @@ class BestFirst:
         L_inc, i_inc = self.best
         return ell > L_inc or (ell >= L_inc and first > i_inc)
 
+    def push_root(self, root) -> None:
+        """Queue the root, bounded when its first bound fits the time left (else the loop
+        bounds it, or stops)."""
+        try:
+            root = self.bounded(root, 0)
+        except Expired:
+            pass
+        self.push(root)
+
     def run(self) -> bool:
         """Search until done (True) or out of time (False: the deadline passed, or a solve
-        raised ``Expired``)."""
+        or a bound raised ``Expired``)."""
         try:
             self._loop()
         except Expired:
@@ -56,13 +66,23 @@ class BestFirst:
                 if ell > self.best[0]:
                     break  # every item left has a bound >= ell
                 continue
-            if item.level + 1 < len(self.settings.bounds):
-                self.push(self.bounded(item, item.level + 1))
-            elif self.is_leaf(item):
-                self.solve_leaf(item)
-            else:
-                for child in self.children(item):
-                    self.push(self.bounded(child, 0))
+            try:
+                self._explore(item)
+            except Expired:
+                self.lower = min(self.lower, ell)  # the item is left (in part): its bound still covers it
+                raise
+
+    def _explore(self, item) -> None:
+        """Tighten ``item``'s bound, solve it (a leaf) or bound and queue its children, each
+        after a look at the deadline."""
+        if item.level + 1 < len(self.settings.bounds):
+            self.push(self.bounded(item, item.level + 1))
+        elif self.is_leaf(item):
+            self.solve_leaf(item)
+        else:
+            for child in self.children(item):
+                self.deadline.tick()
+                self.push(self.bounded(child, 0))
 
     def lower_bound(self) -> float:
         """The least of the bounds discarded or left and the solved indices' ``lb``."""

@@ -1,4 +1,4 @@
-"""The heuristic missions of a fleet (docs/model.md section 12): the literature's baselines
+"""The heuristic missions of a fleet (docs/model.md section 13): the literature's baselines
 the certified placement (``fleet_stop``) is compared against, every one scored by the model
 as ``L = S(q_1, ..., q_U) + eps sum_u T_u E_u`` (``S`` the assignment method's answer at the
 stops, re-evaluated by the model).
@@ -27,7 +27,6 @@ import math
 from dataclasses import replace
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 from formulations.core.deadline import NEVER, Deadline, Expired
 from formulations.core.errors import InfeasibleError
@@ -105,6 +104,8 @@ def nearest_candidate(scenario: Scenario, field_: FlightField, point) -> int:
 def clusters(scenario: Scenario, fields: list[FlightField], rng) -> tuple[list[int], list[int], np.ndarray]:
     """The k-means placement (module doc): per UAV its snapped candidate index and its
     cluster, and the MDs' cluster labels."""
+    from scipy.optimize import linear_sum_assignment  # scipy only when a placement runs (uavfog --help imports this module)
+
     U, H = scenario.n_uav, scenario.grid.height
     centres, labels = weighted_kmeans(scenario.mds, md_work(scenario), U, rng)
     snapped = [[nearest_candidate(scenario, f, c) for c in centres] for f in fields]
@@ -132,24 +133,22 @@ class _Scorer:
         return self.solved[key]
 
 
-def solve(scenario: Scenario, kind: str, *, assign: str | None = None, assign_settings=None, rng=None,
-          deadline: Deadline = NEVER) -> FleetMissionResult:
+def solve(scenario: Scenario, kind: str, *, assign: str | None = None, assign_settings=None,
+          settings: stop_search.TdoSettings | None = None, seed: int, deadline: Deadline = NEVER) -> FleetMissionResult:
     """The fleet mission ``kind`` (one of ``KINDS``, module doc) with the registered
-    assignment method ``assign`` (default ``DEFAULT_ASSIGN[kind]``). ``rng``: the seed of
-    the k-means seedings and of every assignment solve. Raises ``InfeasibleError`` if the
-    method finds no feasible assignment at the stops."""
+    assignment method ``assign`` (default ``DEFAULT_ASSIGN[kind]``); ``settings``: the
+    ``tdo`` mission's stop search. ``seed``: the seed of the k-means seedings and of every
+    assignment solve. Raises ``InfeasibleError`` if the method finds no feasible assignment
+    at the stops."""
     if kind not in KINDS:
         raise ValueError(f"kind must be one of {KINDS}, got {kind!r}")
     clock = Stopwatch()
     assign = assign or DEFAULT_ASSIGN[kind]
-    gen, seed = make_rng(rng)
-    if seed is None:
-        seed = int(gen.integers(2**63 - 1))
     scorer = _Scorer(scenario, assign, assign_settings, seed, deadline)
     fields = [flight_field(scenario, q0) for q0 in scenario.uav_starts]
     n_path_solves = 0
     if kind == "tdo":
-        at, flown, n_path_solves, finished = tdo_stops(scenario, fields, assign, assign_settings, seed, deadline)
+        at, flown, n_path_solves, finished = tdo_stops(scenario, fields, assign, assign_settings, settings, seed, deadline)
         stops, paths = path_stops(flown, at)
     else:
         index = tuple(START for _ in fields) if kind == "stay" else tuple(clusters(scenario, fields, seed)[0])
@@ -171,7 +170,7 @@ def solve(scenario: Scenario, kind: str, *, assign: str | None = None, assign_se
         message="" if finished else f"the time limit cut the fleet's {kind} mission: the best stops found by then")
 
 
-def tdo_stops(scenario: Scenario, fields, assign: str, assign_settings, seed: int, deadline: Deadline):
+def tdo_stops(scenario: Scenario, fields, assign: str, assign_settings, settings, seed: int, deadline: Deadline):
     """``(at (U, 2), per UAV (its flown path, t_stop), TDO's solves, finished)``: each UAV's TDO stop
     (``tdo.solve``, the bound search) for its own cluster's tasks (module doc); cut by
     ``deadline``, the UAV being searched keeps its best slot so far and the later ones stay
@@ -184,7 +183,8 @@ def tdo_stops(scenario: Scenario, fields, assign: str, assign_settings, seed: in
         own = cluster_batch(scenario, u, labels == cluster[u])
         if own is None:
             continue
-        stop = stop_search.solve(own, assign=assign, assign_settings=assign_settings, rng=seed, deadline=deadline)
+        stop = stop_search.solve(own, assign=assign, assign_settings=assign_settings, settings=settings, seed=seed,
+                                 deadline=deadline)
         n_solves += stop.n_solves
         at[u] = stop.stop
         path = slot_positions(np.stack([own.uav_start, own.mds[target_md(own)]]), scenario.params.v_max, scenario.params.L)

@@ -1,4 +1,4 @@
-"""The certified global placement of a fleet (docs/model.md section 12): where each of U
+"""The certified global placement of a fleet (docs/model.md section 13): where each of U
 UAVs should stop to serve one batch.
 
     L_glob = min over (q_1, ..., q_U) of  L(q) = S*(q_1, ..., q_U) + eps sum_u T_u(q_u) E_u,
@@ -6,7 +6,7 @@ UAVs should stop to serve one batch.
 each ``q_u`` over UAV u's start ``q0_u`` (``T_u = 0``) and the centres of the free cells
 reachable from its start cell, ``T_u`` its shortest-path slots exactly as the single-UAV
 global stop measures them (``global_stop.flight_field`` from ``q0_u``), ``S*`` the fleet's
-batch optimum at those positions (docs/model.md section 11; ``best`` by default, re-evaluated
+batch optimum at those positions (docs/model.md section 12; ``best`` by default, re-evaluated
 by the model) and ``E_u`` the flight energy of one slot. U = 1 is ``global_stop``'s problem.
 
 Nodes and products
@@ -25,7 +25,7 @@ A node's links are optimistic for every point in it: a single candidate's are ex
 point of the box spanned by its candidates' centres (and the start, for the root) nearest
 ``w_j`` (``global_stop.region_links``). The fleet's cost of a task served by UAV u depends
 on u's position only through the gain ``g_uj`` and whether u's link allows MD j
-(docs/model.md section 11), both at least as good at the node's links as at any point of
+(docs/model.md section 12), both at least as good at the node's links as at any point of
 it, and every delay and energy is non-increasing in the gain; so the fleet optimum ``B(P)``
 at the stacked node links satisfies ``B(P) <= S*(q)`` for every tuple q of P, and so does
 every lower bound on ``B(P)``: ``cheap`` (per task the least, over MD and each UAV's two
@@ -56,7 +56,7 @@ search stops when the least ``ell`` left exceeds ``L_inc``.
 Symmetric UAVs (proof)
 ----------------------
 UAVs with the same start point are *symmetric*: they have the same flight field, hence the
-same candidates and the same ``T``, and the same resources (docs/model.md section 11), and
+same candidates and the same ``T``, and the same resources (docs/model.md section 12), and
 a UAV's position enters the cost only through the tasks it serves. Exchanging the positions
 of two symmetric UAVs u, v and the labels ``uav = u``, ``uav = v`` of a decision maps fleet
 decisions onto fleet decisions of the same cost, so ``S*`` and the flight sum, hence
@@ -96,19 +96,19 @@ from formulations.core.errors import InfeasibleError
 from formulations.core.model import Links, Scenario, link_table, links
 from formulations.core.result import Result, SolveResult, Stopwatch
 from formulations.mission.bestfirst import BestFirst
-from formulations.mission.bounds import SAFETY, cheap_site_costs
+from formulations.mission.bounds import SAFETY, cheap_site_costs, relaxation_within
 from formulations.mission.global_stop import (
     FlightField,
     GlobalSettings,
+    Quadtree,
     ServedAtStop,
+    box_corners,
     flight_cost,
     flight_field,
     quadrants,
     region_links,
-    relaxation_within,
-    search_start,
+    search_deadline,
     stop_status,
-    tight_box,
 )
 from formulations.mission.tdo import certified_objective, slot_solver
 from formulations.paths.exact import octile_path
@@ -153,6 +153,7 @@ class UavTree:
         self.q0 = np.asarray(scenario.uav_starts[uav], dtype=float)
         self.field: FlightField = flight_field(scenario, self.q0)
         self.height = scenario.grid.height
+        self.tree = Quadtree(self.field.candidates, self.field.slots, height=self.height)
         self._links: dict = {}
         self._cheap: dict = {}
         self._priced: dict = {}
@@ -162,7 +163,7 @@ class UavTree:
         return int(self.field.candidates.sum()) + 1
 
     def box(self, x0, x1, y0, y1, *, start: bool = False) -> Node | None:
-        tight = tight_box(self.field, x0, x1, y0, y1)
+        tight = self.tree.tight(x0, x1, y0, y1)
         if tight is None:
             return None
         bx0, bx1, by0, by1, first, T_min = tight
@@ -209,9 +210,7 @@ class UavTree:
             q = self.point(node)
             d, gain, can, los = (v[0] for v in link_table(self.scenario, q[None, :]))
             return Links(q=q, distance=d, gain=gain, can_offload=can, los=los)
-        a = self.scenario.grid.cell
-        lo = (np.array([node.x0, node.y0]) + 0.5) * a
-        hi = (np.array([node.x1, node.y1]) - 0.5) * a
+        lo, hi = box_corners(node, self.scenario.grid.cell)
         if node.start:
             lo, hi = np.minimum(lo, self.q0), np.maximum(hi, self.q0)
         return region_links(self.scenario, self.free_space, lo, hi)
@@ -416,7 +415,7 @@ class _Search(BestFirst):
             self.solve(starts, self.bounder("cheap", starts))
         except Expired:
             self.solve(starts, self.bounder("cheap", starts), last=True)
-        self.push(self.bounded(Product(nodes=tuple(t.root() for t in self.trees), bound=-math.inf, level=-1), 0))
+        self.push_root(Product(nodes=tuple(t.root() for t in self.trees), bound=-math.inf, level=-1))
 
     def solve(self, nodes, bound: float, *, last: bool = False) -> None:
         index = tuple(n.first for n in nodes)
@@ -429,12 +428,13 @@ class _Search(BestFirst):
         Lq = S + flights
         lb = res.lower_bound if res.lower_bound is not None and math.isfinite(res.lower_bound) else -math.inf
         self.solved[index] = (Lq, res, S, max(lb, bound) + flights)
-        if (Lq, index) < self.best and math.isfinite(Lq) and "dual" in self.settings.bounds:
-            self.bounder.learn(res, q)
+        improved = (Lq, index) < self.best and math.isfinite(Lq)
         self.best = min(self.best, (Lq, index))
         if self.callback is not None:
             self.callback(FleetStopRecord(n_solves=len(self.solved), cells=tuple(self.cell_of(i) for i in index), L=Lq,
                                           best_L=self.best[0], n_products=self.n_products, elapsed_s=self.clock.elapsed()))
+        if improved and not last and "dual" in self.settings.bounds:
+            self.bounder.learn(res, q)  # may raise Expired: the solve is already taken in
 
     def cell_of(self, index: int):
         return None if index == START else (index // self.scenario.grid.height, index % self.scenario.grid.height)
@@ -457,7 +457,7 @@ class _Search(BestFirst):
 
 @dataclass(frozen=True, kw_only=True, eq=False)
 class FleetMissionResult(ServedAtStop, Result):
-    """A fleet mission (docs/model.md section 12); ``to_json`` is the ``mission`` JSON of
+    """A fleet mission (docs/model.md section 13); ``to_json`` is the ``mission`` JSON of
     docs/interface.md for a fleet. ``stops``: per UAV ``{"uav", "cell", "position",
     "slots"}`` (``cell`` the candidate cell when the stop is a cell centre, None at the start
     or at a point of a straight path); ``paths``: each UAV's flown path to its stop; ``kind``
@@ -525,16 +525,16 @@ class FleetStopResult(FleetMissionResult):
 
 
 def solve(scenario: Scenario, *, assign: str = "best", assign_settings=None, settings: GlobalSettings | None = None,
-          rng=None, callback=None, deadline: Deadline = NEVER) -> FleetStopResult:
+          seed: int, callback=None, deadline: Deadline = NEVER) -> FleetStopResult:
     """``L_glob`` of a fleet and its stops by branch and bound over products (module doc).
 
-    ``assign``: a registered assignment method (``best``: certified), called with one seed at
-    every tuple (``rng``, drawn once when not an int). Stops at the earlier of ``deadline``
-    and ``settings.termination.time_limit``. Raises ``InfeasibleError`` if the method finds no feasible
-    assignment at any tuple it solved."""
+    ``assign``: a registered assignment method (``best``: certified), called with the one
+    ``seed`` at every tuple. Stops at the earlier of ``deadline`` and
+    ``settings.termination.time_limit``. Raises ``InfeasibleError`` if the method finds no
+    feasible assignment at any tuple it solved."""
     clock = Stopwatch()
     settings = settings or GlobalSettings()
-    deadline, seed = search_start(scenario, settings, rng, deadline)
+    deadline = search_deadline(scenario, settings, deadline)
     solve_at = slot_solver(assign, scenario, settings=assign_settings, seed=seed, deadline=deadline)
     search = _Search(scenario, settings, solve_at, clock, callback, deadline)
     search.start()

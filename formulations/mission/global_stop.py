@@ -85,15 +85,15 @@ import numpy as np
 
 from formulations.core import flight
 from formulations.assignment import fits
-from formulations.core.errors import InfeasibleError, InputError
+from formulations.core.errors import InfeasibleError
 from formulations.core.grid import Grid
 from formulations.core.model import Links, Scenario, links, own_links, trajectory_value
-from formulations.core.result import Result, SolveResult, Stopwatch, certified_status, make_rng
+from formulations.core.result import Result, SolveResult, Stopwatch, certified_status
 from formulations.mission.bestfirst import BestFirst
-from formulations.mission.bounds import bounds_setting, levels_setting
-from formulations.core.deadline import NEVER, Deadline, Expired
+from formulations.mission.bounds import bounds_setting, levels_setting, relaxation_within
+from formulations.core.deadline import NEVER, Deadline, Expired, OutOfTime
 from formulations.core.settings import Settings, setting
-from formulations.core.termination import TIMED, Termination, with_time_limit
+from formulations.core.termination import TIMED, Termination
 
 # What this search shares with TDO: the slot energy, the bounds, the seeded solver, the
 # re-certification (one import block, docs/model.md section 7).
@@ -150,7 +150,7 @@ def slots_for_length(length, v_max: float, L: float) -> np.ndarray:
 def flight_field(scenario: Scenario, start=None) -> FlightField:
     """``l(q) = |q0 - c0| + a octile(c0, q)`` and ``T(q)`` for every free cell reachable from
     the start cell (one Dijkstra on the cell graph, ``octile_distances``); ``q0`` is
-    ``start`` (a fleet's UAV, docs/model.md section 11), default the UAV start."""
+    ``start`` (a fleet's UAV, docs/model.md section 13), default the UAV start."""
     grid, p = scenario.grid, scenario.params
     q0 = scenario.uav_start if start is None else np.asarray(start, dtype=float)
     c0 = grid.cell_of(q0)
@@ -173,7 +173,7 @@ def refuse_unless_the_setup_fits(scenario: Scenario, deadline: Deadline, n_level
     on a sample (``FIELD_SAMPLE`` x ``FIELD_SAMPLE`` cells of the grid; ``fits.SAMPLE``
     tasks), extrapolated (cells to the power ``FIELD_GROWTH``, tasks linearly; times
     ``fits.SAFETY``) and refused with one line
-    (InputError, exit 2) when they could not end before the deadline (docs/interface.md
+    (``OutOfTime``, exit 2) when they could not end before the deadline (docs/interface.md
     "mission": ``--time-limit``)."""
     if deadline.at is None:
         return
@@ -188,7 +188,7 @@ def refuse_unless_the_setup_fits(scenario: Scenario, deadline: Deadline, n_level
             octile_distances(Grid(blocked.copy(), grid.cell), free[:1])  # a new grid: its cell graph is built again
             estimate = fits.SAFETY * clock.elapsed() * (n_cells / FIELD_SAMPLE ** 2) ** FIELD_GROWTH
             if estimate > deadline.remaining():
-                raise InputError(f"global: --time-limit cannot hold the flight field over {grid.width} x {grid.height} "
+                raise OutOfTime(f"global: --time-limit cannot hold the flight field over {grid.width} x {grid.height} "
                                  f"cells (about {estimate:.3g} s, timed on {FIELD_SAMPLE} x {FIELD_SAMPLE}); "
                                  "raise the limit or use a coarser city")
     fits.refuse_unless_fits("global", scenario, deadline.remaining(), 0.0,
@@ -203,31 +203,6 @@ def flight_cost(scenario: Scenario, slots) -> float:
 # ---------------------------------------------------------------------------------------
 # Region bounds
 # ---------------------------------------------------------------------------------------
-
-
-def tight_box(field_: FlightField, x0, x1, y0, y1):
-    """The cell box ``[x0, x1) x [y0, y1)`` shrunk to its candidates, with ``first`` (the
-    least candidate index ``x G + y``) and ``T_min``: ``(x0, x1, y0, y1, first, T_min)``;
-    None if it holds none."""
-    sub = field_.candidates[x0:x1, y0:y1]
-    xs, ys = np.flatnonzero(sub.any(axis=1)), np.flatnonzero(sub.any(axis=0))
-    if len(xs) == 0:
-        return None
-    height = field_.candidates.shape[1]
-    k = int(np.argmax(sub.ravel()))
-    first = (x0 + k // sub.shape[1]) * height + y0 + k % sub.shape[1]
-    T = field_.slots[x0:x1, y0:y1][sub]
-    return x0 + int(xs[0]), x0 + int(xs[-1]) + 1, y0 + int(ys[0]), y0 + int(ys[-1]) + 1, first, int(T.min())
-
-
-def quadrants(x0, x1, y0, y1):
-    """The quadtree children of a box: its halves along each side longer than one cell."""
-    xm, ym = (x0 + x1 + 1) // 2, (y0 + y1 + 1) // 2
-    xs = [(x0, xm), (xm, x1)] if x1 - x0 > 1 else [(x0, x1)]
-    ys = [(y0, ym), (ym, y1)] if y1 - y0 > 1 else [(y0, y1)]
-    for a, b in xs:
-        for c, d in ys:
-            yield a, b, c, d
 
 
 @dataclass(frozen=True, eq=False)
@@ -259,6 +234,63 @@ def region_links(scenario: Scenario, free_space: Scenario, lo, hi) -> Links:
                  los=np.ones(scenario.K, dtype=bool))
 
 
+def box_corners(region: Region, a: float) -> tuple[np.ndarray, np.ndarray]:
+    """The corners ``lo, hi`` (m) of the box spanned by the centres of ``region``'s cells."""
+    return (np.array([region.x0, region.y0]) + 0.5) * a, (np.array([region.x1, region.y1]) - 0.5) * a
+
+
+def box_links(scenario: Scenario, region: Region) -> Links:
+    """``region_links`` over ``region``'s box (``box_corners``), the root prices' links."""
+    free_space = replace(scenario, params=scenario.params.with_(link_model="distance"))
+    return region_links(scenario, free_space, *box_corners(region, scenario.grid.cell))
+
+
+class Quadtree:
+    """The regions of a search over the candidate cells ``candidates`` (a bool array of the
+    cells ``[x0, x0 + w) x [y0, y0 + h)`` of the grid, ``origin = (x0, y0)``; region
+    coordinates are the grid's): a box shrunk to its candidates, with ``first`` (the least
+    index ``x * height + y`` of its candidates) and ``T_min`` (the least of ``slots`` over
+    them), and its quadrants."""
+
+    def __init__(self, candidates: np.ndarray, slots: np.ndarray, *, height: int, origin=(0, 0)):
+        self.candidates, self.slots, self.height = candidates, slots, height
+        self.ox, self.oy = int(origin[0]), int(origin[1])
+
+    def root(self) -> Region | None:
+        """The region of every candidate (None when there is none), not bounded yet."""
+        w, h = self.candidates.shape
+        box = self.tight(self.ox, self.ox + w, self.oy, self.oy + h)
+        return None if box is None else Region(*box, bound=-math.inf, level=-1)
+
+    def tight(self, x0, x1, y0, y1):
+        """The box shrunk to its candidates, with ``first`` and ``T_min``; None if it has none."""
+        sub = self.candidates[x0 - self.ox:x1 - self.ox, y0 - self.oy:y1 - self.oy]
+        xs, ys = np.flatnonzero(sub.any(axis=1)), np.flatnonzero(sub.any(axis=0))
+        if len(xs) == 0:
+            return None
+        k = int(np.argmax(sub.ravel()))
+        first = (x0 + k // sub.shape[1]) * self.height + y0 + k % sub.shape[1]
+        T = self.slots[x0 - self.ox:x1 - self.ox, y0 - self.oy:y1 - self.oy][sub]
+        return x0 + int(xs[0]), x0 + int(xs[-1]) + 1, y0 + int(ys[0]), y0 + int(ys[-1]) + 1, first, int(T.min())
+
+    def children(self, r: Region):
+        """The quadrants of ``r`` that hold candidates, shrunk; they inherit its bound."""
+        for quadrant in quadrants(r.x0, r.x1, r.y0, r.y1):
+            box = self.tight(*quadrant)
+            if box is not None:
+                yield Region(*box, bound=r.bound, level=-1)
+
+
+def quadrants(x0, x1, y0, y1):
+    """The quadtree children of a box: its halves along each side longer than one cell."""
+    xm, ym = (x0 + x1 + 1) // 2, (y0 + y1 + 1) // 2
+    xs = [(x0, xm), (xm, x1)] if x1 - x0 > 1 else [(x0, x1)]
+    ys = [(y0, ym), (ym, y1)] if y1 - y0 > 1 else [(y0, y1)]
+    for a, b in xs:
+        for c, d in ys:
+            yield a, b, c, d
+
+
 class RegionBounder:
     """Lower bounds on S* over a region by kind (module doc), counted in ``counts``."""
 
@@ -270,20 +302,21 @@ class RegionBounder:
         self.learned: list[tuple[float, float]] = []
 
     def link(self, region: Region) -> Links:
-        a = self.scenario.grid.cell
+        """The exact links at a cell's centre; for a larger region ``region_links`` over its box."""
         if region.is_cell:
-            return links(self.scenario, (np.array([region.x0, region.y0]) + 0.5) * a)
-        lo = (np.array([region.x0, region.y0]) + 0.5) * a
-        hi = (np.array([region.x1, region.y1]) - 0.5) * a
-        return region_links(self.scenario, self.free_space, lo, hi)
+            return links(self.scenario, box_corners(region, self.scenario.grid.cell)[0])
+        return region_links(self.scenario, self.free_space, *box_corners(region, self.scenario.grid.cell))
 
     def __call__(self, kind: str, region: Region, enough: float = math.inf) -> float:
-        """A lower bound of kind ``kind`` on S* over ``region``. ``dual`` tries the
+        """A lower bound of kind ``kind`` on S* over ``region`` (``at`` its optimistic links)."""
+        return self.at(kind, self.link(region), enough)
+
+    def at(self, kind: str, link: Links, enough: float = math.inf) -> float:
+        """A lower bound of kind ``kind`` on the optimum at links ``link``. ``dual`` tries the
         multipliers newest first (the incumbent's, the root's, (0, 0)) and stops at the first
         value above ``enough`` (the search discards the region then anyway); it returns the
         largest value it computed, valid at any multipliers."""
         self.counts[kind] += 1
-        link = self.link(region)
         if kind == "cheap":
             return cheap_bound(self.scenario, link, self.settings.n_levels)
         if kind == "relax":
@@ -318,16 +351,11 @@ class RegionBounder:
         else:
             bound = relaxation_within(scenario, links(scenario, q), self.deadline).bound
             lam, mu = bound.lam, bound.mu
+        self.learn_prices(lam, mu)
+
+    def learn_prices(self, lam: float, mu: float) -> None:
+        """Try the budget prices ``lam, mu`` first from now on (valid at any prices >= 0)."""
         self.learned = [(lam, mu)] if (lam, mu) != (0.0, 0.0) else []
-
-
-def relaxation_within(scenario: Scenario, link: Links, deadline: Deadline = NEVER):
-    """The relaxation at ``link``, within the time left (its bound is valid at whatever
-    multipliers it reached, ``formulations.assignment.relax``)."""
-    from formulations.assignment import relax
-
-    left = deadline.remaining()
-    return relax.relaxation(scenario, link, None if left is None else with_time_limit(relax.RelaxSettings(), max(left, 1e-3)))
 
 
 # ---------------------------------------------------------------------------------------
@@ -413,33 +441,19 @@ class _Search(BestFirst):
         self.scenario, self.field, self.solve_at, self.settings = scenario, field_, solve_at, settings
         self.clock, self.callback, self.deadline = clock, callback, deadline
         self.height = scenario.grid.height
-        self.candidates = field_.candidates
+        self.tree = Quadtree(field_.candidates, field_.slots, height=self.height)
         self.best = (math.inf, math.inf)
         self.n_regions = 0
-        root_box = self.tight(0, scenario.grid.width, 0, self.height)
+        root = self.tree.root()
         self.bounder = None
-        if root_box is not None:
-            root = Region(*root_box, bound=-math.inf, level=-1)
+        if root is not None:
             self.bounder = RegionBounder(scenario, settings, self._root_link(root), deadline)
-            self.push(self.bounded(root, 0))
+            self.push_root(root)
 
     def _root_link(self, root: Region) -> Links:
-        a = self.scenario.grid.cell
-        lo = (np.array([root.x0, root.y0]) + 0.5) * a
-        hi = (np.array([root.x1, root.y1]) - 0.5) * a
-        return region_links(self.scenario, replace(self.scenario, params=self.scenario.params.with_(link_model="distance")), lo, hi)
+        return box_links(self.scenario, root)
 
     # -- regions ------------------------------------------------------------------------
-
-    def tight(self, x0, x1, y0, y1):
-        """The box shrunk to its candidates, with ``first`` and ``T_min``; None if it has none."""
-        return tight_box(self.field, x0, x1, y0, y1)
-
-    def children(self, r: Region):
-        for box in quadrants(r.x0, r.x1, r.y0, r.y1):
-            tight = self.tight(*box)
-            if tight is not None:
-                yield Region(*tight, bound=r.bound, level=-1)
 
     def bounded(self, r: Region, level: int) -> Region:
         self.n_regions += level == 0
@@ -450,6 +464,9 @@ class _Search(BestFirst):
     def ell(self, r: Region) -> float:
         return r.bound + flight_cost(self.scenario, r.T_min)
 
+    def children(self, r: Region):
+        return self.tree.children(r)
+
     # -- candidates ---------------------------------------------------------------------
 
     def solve(self, index: int, q, T: int, region_bound: float, *, last: bool = False) -> None:
@@ -459,13 +476,14 @@ class _Search(BestFirst):
         Lq = S + flight
         lb = res.lower_bound if res.lower_bound is not None and math.isfinite(res.lower_bound) else -math.inf
         self.solved[index] = (Lq, res, S, max(lb, region_bound) + flight)
-        if (Lq, index) < self.best and math.isfinite(Lq) and self.bounder is not None and "dual" in self.settings.bounds:
-            self.bounder.learn(self.scenario, res, q)
+        improved = (Lq, index) < self.best and math.isfinite(Lq)
         self.best = min(self.best, (Lq, index))
         if self.callback is not None:
             cell = None if index < 0 else (index // self.height, index % self.height)
             self.callback(GlobalRecord(n_solves=len(self.solved), cell=cell, L=Lq, best_L=self.best[0],
                                        n_regions=self.n_regions, elapsed_s=self.clock.elapsed()))
+        if improved and not last and self.bounder is not None and "dual" in self.settings.bounds:
+            self.bounder.learn(self.scenario, res, q)  # may raise Expired: the solve is already taken in
 
     def is_leaf(self, r: Region) -> bool:
         return r.is_cell
@@ -474,34 +492,29 @@ class _Search(BestFirst):
         self.solve(r.first, self.scenario.grid.centre(np.array([r.x0, r.y0])), r.T_min, r.bound)
 
 
-def search_start(scenario: Scenario, settings: GlobalSettings, rng, deadline: Deadline) -> tuple[Deadline, int]:
-    """A global search's ``(deadline, seed)``: the earlier of ``deadline`` and
-    ``settings.termination.time_limit`` (from now), the one seed of every solve (drawn once from
-    ``make_rng`` when ``rng`` is not an int); refused up front when its set-up cannot end
-    in time (``refuse_unless_the_setup_fits``)."""
+def search_deadline(scenario: Scenario, settings: GlobalSettings, deadline: Deadline) -> Deadline:
+    """A global search's deadline: the earlier of ``deadline`` and
+    ``settings.termination.time_limit`` (from now); refused up front when its set-up cannot
+    end in time (``refuse_unless_the_setup_fits``)."""
     if settings.termination.time_limit is not None:
         own = Deadline(settings.termination.time_limit)
         deadline = own if deadline.at is None or own.at < deadline.at else deadline
-    gen, seed = make_rng(rng)
-    if seed is None:
-        seed = int(gen.integers(2**63 - 1))
     refuse_unless_the_setup_fits(scenario, deadline, settings.n_levels)
-    return deadline, seed
+    return deadline
 
 
 def solve(scenario: Scenario, *, assign: str = "best", assign_settings=None, settings: GlobalSettings | None = None,
-          rng=None, callback=None, deadline: Deadline = NEVER) -> GlobalResult:
+          seed: int, callback=None, deadline: Deadline = NEVER) -> GlobalResult:
     """``L_glob`` and its stop by branch and bound over quadtree regions (module doc).
 
     ``assign``: a registered assignment method (``best``: certified; any other gives a
-    heuristic mission). ``rng`` gives the one seed used at every position (drawn once from
-    ``make_rng`` when not an int). The search stops at the earlier of ``deadline`` and
+    heuristic mission). ``seed``: the one seed used at every position. The search stops at the earlier of ``deadline`` and
     ``settings.termination.time_limit`` (from the call). Raises ``InfeasibleError`` if the method finds
     no feasible assignment anywhere.
     """
     clock = Stopwatch()
     settings = settings or GlobalSettings()
-    deadline, seed = search_start(scenario, settings, rng, deadline)
+    deadline = search_deadline(scenario, settings, deadline)
     field_ = flight_field(scenario)
     solve_at = slot_solver(assign, scenario, settings=assign_settings, seed=seed, deadline=deadline)
     search = _Search(scenario, field_, solve_at, settings, clock, callback, deadline)
@@ -509,7 +522,8 @@ def solve(scenario: Scenario, *, assign: str = "best", assign_settings=None, set
     try:
         search.solve(-1, scenario.uav_start, 0, q0_bound)
     except Expired:
-        search.solve(-1, scenario.uav_start, 0, q0_bound, last=True)
+        if -1 not in search.solved:
+            search.solve(-1, scenario.uav_start, 0, q0_bound, last=True)
     finished = search.run()
     L, index = search.best
     if not math.isfinite(L):
@@ -549,12 +563,10 @@ def _result(scenario, field_, search: _Search, index: int, assign, seed, finishe
     )
 
 
-def brute_force(scenario: Scenario, *, assign: str = "best", assign_settings=None, rng=None) -> tuple[float, int, dict]:
+def brute_force(scenario: Scenario, *, assign: str = "best", assign_settings=None, seed: int) -> tuple[float, int, dict]:
     """The scan the search must agree with: ``(L_glob, index, {index: L})`` over q0 (index -1)
-    and every candidate cell (index ``x G + y``), the least key ``(L, index)``."""
-    gen, seed = make_rng(rng)
-    if seed is None:
-        seed = int(gen.integers(2**63 - 1))
+    and every candidate cell (index ``x G + y``), the least key ``(L, index)``, with the
+    assignment method at ``seed`` everywhere."""
     solve_at = slot_solver(assign, scenario, settings=assign_settings, seed=seed)
     field_ = flight_field(scenario)
     grid = scenario.grid

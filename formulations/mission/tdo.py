@@ -1,7 +1,7 @@
 """The stop search on a planned path (the mission's stop kinds ``search`` and ``end``): TDO,
 the paper's Algorithm 3 (travel distance optimisation), with an exact fast search
-(docs/model.md section 7, docs/tdo.md). The paper's method ``tdo`` (``formulations.mission.run.METHODS``)
-is the straight path with this search.
+(docs/model.md section 7, docs/tdo.md). The paper's method ``tdo`` (a combination of ``formulations.mission.request.combinations()``,
+registered by ``heuristics.methods``) is the straight path with this search.
 
 This module is the stop search's entry point (``solve``) and keeps the public names of the
 parts, which live in focused modules:
@@ -19,9 +19,8 @@ from __future__ import annotations
 import numpy as np
 
 from formulations import registry
-from formulations.core import flight
+from formulations.core.errors import one_line
 from formulations.core.model import Scenario
-from formulations.core.result import make_rng
 from formulations.core.scenario import target_md
 from formulations.mission.bounds import BOUNDS, SAFETY, Bounder, cheap_bound
 from formulations.mission.search import (
@@ -35,30 +34,16 @@ from formulations.mission.search import (
     search,
     stop_cost,
 )
-from formulations.core.deadline import NEVER, Deadline
+from formulations.core.deadline import NEVER, Deadline, Expired, OutOfTime
 from formulations.core.termination import takes_time_limit, time_limit_of, with_time_limit
 from formulations.mission.slots import SlotLinks, slot_positions
 
-#: The assignment method of the paper's TDO (CA), the default of every path mission.
-DEFAULT_ASSIGN = "ca"
 #: The least time limit handed to a solve (s): time limits must be positive.
 MIN_TIME_LIMIT = 1e-3
-#: The stop kinds on a planned path: the stop search, or the path's end.
-PATH_STOPS = ("search", "end")
 
-__all__ = ["DEFAULT_ASSIGN", "PATH_STOPS", "BOUNDS", "SAFETY", "SEARCHES", "Bounder", "SlotLinks", "StopResult", "TdoRecord", "TdoSettings",
-           "certified_objective", "cheap_bound", "end_only", "flight_energy", "movement_energy", "scan", "search",
+__all__ = ["BOUNDS", "SAFETY", "SEARCHES", "Bounder", "SlotLinks", "StopResult", "TdoRecord", "TdoSettings",
+           "certified_objective", "cheap_bound", "end_only", "scan", "search",
            "SlotSolver", "slot_positions", "slot_solver", "solve", "stop_cost"]
-
-
-def movement_energy(scenario: Scenario) -> float:
-    """``E_u``, the energy of one flying slot (``formulations.core.flight.slot_energy``)."""
-    return flight.slot_energy(scenario.params)
-
-
-def flight_energy(scenario: Scenario, t: int) -> float:
-    """The weighted flight term of t slots, ``eps t E_u`` (``formulations.core.flight.flight_energy``)."""
-    return flight.flight_energy(scenario.params, t)
 
 
 class SlotSolver:
@@ -68,19 +53,22 @@ class SlotSolver:
 
     ``replay`` is the method's ``replayer(scenario, settings=, seed=, callback=)`` when its spec
     declares the ``replay`` capability (``formulations.registry``; docs/tdo.md "Declaring
-    replay"), else None. With a ``deadline`` (``formulations.core.deadline``) every solve
-    gets ``deadline.tick`` as its callback, and a method that takes a time limit gets the
-    time left as its own; ``last`` solves once more within what is left (the answer of a
-    search that was cut before it had one)."""
+    replay"), else None. With a ``deadline`` (``formulations.core.deadline``) a method that
+    takes a time limit and is not replayed gets the time left as its own (and answers what
+    it has at its end), every other solve gets ``deadline.tick`` as its callback (it stops
+    at its next iteration past the deadline), and a solve whose set-up the time left cannot
+    hold (``OutOfTime``) raises ``Expired``: the search is out of time. ``last`` solves once
+    more within what is left (the answer of a search that was cut before it had one); when
+    even that cannot start, the mission has no answer and is refused (``OutOfTime``)."""
 
     def __init__(self, spec: registry.MethodSpec, scenario: Scenario, *, settings=None, seed: int,
                  deadline: Deadline = NEVER):
         if spec.kind != "assignment":
             raise ValueError(f"slot_solver: {spec.name!r} is a {spec.kind}, not an assignment method")
         self.solve, self.scenario, self.settings, self.seed = spec.entry, scenario, settings, seed
-        self.deadline = deadline
-        self.limited = deadline.at is not None and takes_time_limit(spec.settings_class())
+        self.name, self.deadline = spec.name, deadline
         self.spec_settings = spec.settings_class()
+        self.limited = deadline.at is not None and takes_time_limit(self.spec_settings)
         callback = None if deadline.at is None else deadline.tick
         self.replay = (spec.load().replayer(scenario, settings=settings, seed=seed, callback=callback)
                        if "replay" in spec.capabilities else None)
@@ -88,12 +76,21 @@ class SlotSolver:
     def __call__(self, q):
         if self.deadline.at is None:
             return self.solve(self.scenario, at=q, settings=self.settings, rng=self.seed)
-        settings = self._within(self.deadline.remaining()) if self.replay is None else self.settings
-        return self.solve(self.scenario, at=q, settings=settings, rng=self.seed, callback=self.deadline.tick)
+        own = self.limited and self.replay is None
+        settings = self._within(self.deadline.remaining()) if own else self.settings
+        try:
+            return self.solve(self.scenario, at=q, settings=settings, rng=self.seed,
+                              callback=None if own else self.deadline.tick)
+        except OutOfTime:
+            raise Expired from None
 
     def last(self, q):
         """The solve at q with no more than the time left as its limit (methods that take one)."""
-        return self.solve(self.scenario, at=q, settings=self._within(self.deadline.remaining() or 0.0), rng=self.seed)
+        try:
+            return self.solve(self.scenario, at=q, settings=self._within(self.deadline.remaining() or 0.0), rng=self.seed)
+        except OutOfTime as exc:
+            raise OutOfTime(f"--time-limit: the mission has no answer: its time ran out before one {self.name} solve "
+                            f"could end ({one_line(exc)})") from None
 
     def _within(self, seconds: float | None):
         if not self.limited or seconds is None:
@@ -109,23 +106,18 @@ def slot_solver(assign: str, scenario: Scenario, *, settings=None, seed: int, de
     return SlotSolver(registry.get("assignment", assign), scenario, settings=settings, seed=seed, deadline=deadline)
 
 
-def solve(scenario: Scenario, path=None, *, assign: str = DEFAULT_ASSIGN, assign_settings=None,
-          settings: TdoSettings | None = None, stop: str = "search", rng=None, callback=None,
+def solve(scenario: Scenario, path=None, *, assign: str, assign_settings=None,
+          settings: TdoSettings | None = None, stop: str = "search", seed: int, callback=None,
           deadline: Deadline = NEVER) -> StopResult:
     """The mission's stop point on ``path`` (default: the straight segment from the UAV
     start to the target MD) with the registered assignment method ``assign``.
 
     ``stop``: ``search`` (the stop search of ``settings.search``) or ``end`` (only the path's
-    end, and its start for ``L_start``, are solved: methods without TDO). ``rng`` gives the
-    one seed used at every slot (drawn once from ``make_rng`` when not an int). Past
-    ``deadline`` the best slot solved so far, status ``time_limit``.
+    end, and its start for ``L_start``, are solved: methods without TDO), as a
+    ``MissionSpec`` holds it. ``seed``: the one seed used at every slot. Past ``deadline``
+    the best slot solved so far, status ``time_limit``.
     """
-    if stop not in PATH_STOPS:
-        raise ValueError(f"stop must be one of {PATH_STOPS}, got {stop!r}")
     settings = settings or TdoSettings()
-    gen, seed = make_rng(rng)
-    if seed is None:
-        seed = int(gen.integers(2**63 - 1))
     if path is None:
         path = np.stack([scenario.uav_start, scenario.mds[target_md(scenario)]])
     slots = slot_positions(path, scenario.params.v_max, scenario.params.L)

@@ -40,15 +40,14 @@ import heapq
 import time
 import weakref
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-from numba import njit
-from scipy import sparse
-from scipy.sparse import csgraph
 
 from formulations.core.cache import refuse_unless_compiled
 from formulations.core.deadline import NEVER, Deadline
 from formulations.core.grid import Grid
+from formulations.core.jit import njit
 from formulations.core.model import trajectory_value
 from formulations.core.scenario import RANGES
 from formulations.core.settings import Settings, setting
@@ -59,10 +58,14 @@ from formulations.paths.graph import (
     PathResult,
     cell_centres,
     move_mask,
+    no_path,
     path_result,
     score,
     validate_endpoints,
 )
+
+if TYPE_CHECKING:
+    from scipy import sparse
 
 N_HEADINGS = len(STEPS)
 
@@ -77,7 +80,7 @@ HEADING_COST = 2.0
 
 
 @dataclass(frozen=True, kw_only=True)
-class ExactSettings(Settings):
+class ExactPathSettings(Settings):
     """``octile``: minimize pure 8-connected length (no turn cost); ``phi``: turn exponent of R;
     ``termination.time_limit``: seconds for the whole call (module doc), None for none."""
 
@@ -136,6 +139,8 @@ def _offsets(grid: Grid) -> np.ndarray:
 
 def _csr(row_counts, indices, data, n) -> sparse.csr_matrix:
     """A CSR matrix from entries already in row order."""
+    from scipy import sparse
+
     indptr = np.concatenate([[0], np.cumsum(row_counts)]).astype(np.int64)
     return sparse.csr_matrix((np.asarray(data, float), np.asarray(indices, np.int32), indptr), shape=(n, n))
 
@@ -146,27 +151,28 @@ def octile_distances(grid: Grid, sources, *, limit: float = np.inf) -> np.ndarra
     inf where unreachable (or beyond ``limit``). The graph is symmetric, so this is also
     the distance *to* the sources.
     """
+    from scipy.sparse import csgraph
+
     src = np.asarray(sources, dtype=np.int64).reshape(-1, 2)
     idx = src[:, 0] * grid.height + src[:, 1]
     dist = csgraph.dijkstra(cell_graph(grid), indices=idx, limit=limit)
     return dist.reshape(len(src), grid.width, grid.height)
 
 
-def plan(grid: Grid, start, goal, *, settings: ExactSettings | None = None, rng=None) -> PathResult:
+def plan(grid: Grid, start, goal, *, settings: ExactPathSettings | None = None, rng=None) -> PathResult:
     """The exact optimum (status "optimal") of R, or of octile length with ``settings.octile``.
 
     ``rng`` is accepted for the common planner signature and unused (deterministic).
     """
-    settings = settings or ExactSettings()
+    settings = settings or ExactPathSettings()
     started = time.perf_counter()
     deadline = Deadline(settings.termination.time_limit)
     start, goal = validate_endpoints(grid, start, goal)
     refuse_unless_compiled("exact", settings.termination.time_limit, COMPILE_S, _astar)
     cell_graph(grid)
     if deadline.expired():
-        return PathResult(planner="exact", status="time_limit", R=None, length=None, turns=None, path=np.zeros((0, 2)),
-                          lower_bound=None, solve_time_s=time.perf_counter() - started,
-                          message="the time limit passed while the cell graph was built: no path")
+        return no_path("exact", status="time_limit", started=started,
+                       message="the time limit passed while the cell graph was built: no path")
     cells = octile_path(grid, start, goal)
     if not settings.octile:
         upper_bound = score(grid, cell_centres(grid, cells), settings.phi).R
@@ -243,6 +249,8 @@ def _octile(dx, dy):  # pragma: no cover - compiled
 def heading_path(grid: Grid, start, goal, phi: float, *, upper_bound: float, deadline: Deadline = NEVER) -> np.ndarray | None:
     """Cells of an R-optimal grid path, given ``upper_bound`` >= the optimum (module docstring);
     None when the heading search is not predicted to end by ``deadline`` (module doc "Time limit")."""
+    from scipy.sparse import csgraph
+
     limit = upper_bound * (1 + 1e-9) + 1e-9
     clock = time.perf_counter()
     from_start, from_goal = csgraph.dijkstra(cell_graph(grid), indices=[_flat(grid, start), _flat(grid, goal)], limit=limit)

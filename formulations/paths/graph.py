@@ -17,7 +17,6 @@ from dataclasses import dataclass, field
 from typing import ClassVar
 
 import numpy as np
-from scipy import ndimage
 
 from formulations.core.errors import InfeasibleError, InputError
 from formulations.core.grid import Grid
@@ -86,6 +85,13 @@ def path_result(
     )
 
 
+def no_path(planner: str, *, status: str, started: float, lower_bound=None, **extra) -> PathResult:
+    """A PathResult without a path (R, length and turns None, an empty ``path``): a planner
+    stopped before it found one, with ``lower_bound`` where it has one."""
+    return PathResult(planner=planner, status=status, R=None, length=None, turns=None, path=np.zeros((0, 2)),
+                      lower_bound=lower_bound, solve_time_s=time.perf_counter() - started, **extra)
+
+
 def as_cell(cell, name: str) -> tuple[int, int]:
     """An (x, y) integer cell from a pair; InputError naming ``name`` otherwise."""
     try:
@@ -121,6 +127,8 @@ _COMPONENTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 def components(grid: Grid) -> np.ndarray:
     """4-connected component label of every free cell (0 on blocked cells); cached per grid."""
     if grid not in _COMPONENTS:
+        from scipy import ndimage
+
         _COMPONENTS[grid] = ndimage.label(~grid.blocked)[0]
     return _COMPONENTS[grid]
 

@@ -10,7 +10,7 @@ alpha = beta = 2 (the paper prints ``e^{+beta s}``, a typo: docs/model.md), so a
 channels go to the tasks that transmit, and finally projected onto ``[C_min, C_max]``
 keeping the sum at ``N_c`` (``project_onto_budget``). Local tasks get 0 channels. A fleet
 shares each UAV's ``N_c`` channels among the tasks offloaded through it (docs/model.md
-section 11).
+section 12).
 """
 
 from __future__ import annotations
@@ -19,9 +19,8 @@ from dataclasses import dataclass
 from functools import partial
 
 import numpy as np
-from numba import njit
-from scipy.special import gamma as gamma_fn
 
+from formulations.core.jit import njit
 from formulations.core.model import Scenario, as_rows, pairwise_sum, read_only
 from formulations.core.result import Callback, SolveResult
 from formulations.core.ranges import Range
@@ -42,6 +41,8 @@ class CaSettings(pso.PsoSettings):
 
 def gamma_weights(s_mbit, alpha: float, beta: float) -> np.ndarray:
     """Paper eq. (1): ``w = beta^alpha / Gamma(alpha) s^(alpha-1) exp(-beta s)``, s in Mbit."""
+    from scipy.special import gamma as gamma_fn
+
     s = np.asarray(s_mbit, dtype=float)
     return beta**alpha / gamma_fn(alpha) * s ** (alpha - 1.0) * np.exp(-beta * s)
 

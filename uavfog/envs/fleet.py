@@ -1,6 +1,6 @@
 """Where should each UAV of a fleet serve the batch? The fleet mission of ``uavfog/Fleet-v0``
 (this module, one centralised Gymnasium agent) and of ``uavfog.envs.fleet_v0`` (PettingZoo,
-one agent per UAV): docs/envs.md, docs/model.md sections 11 and 12.
+one agent per UAV): docs/envs.md, docs/model.md sections 12 and 13.
 
 An episode is one mission of U UAVs on a seeded scenario with a fleet (``n_uav``). Every UAV
 starts at its ``q0_u`` and moves between free cells as in ``Stop-v0`` (8 grid moves, no
@@ -36,6 +36,8 @@ from gymnasium import spaces
 from formulations.core.errors import InputError
 from formulations.core.scenario import MAX_UAV, preset_params, target_md
 from formulations.mission import fleet_stop, global_stop
+from formulations.mission import run as mission
+from formulations.mission.request import resolve_mission
 from formulations.mission.search import certified_objective
 from formulations.mission.tdo import slot_solver
 from uavfog.envs.rules import UavfogEnv, check_render_mode, checked_count, serving_method
@@ -222,7 +224,8 @@ class FleetMission:
     def certificate_of_scenario(self) -> fleet_stop.FleetStopResult:
         """The certified placement of the episode's scenario (computed once per scenario)."""
         if self._cache.certificate is None:
-            self._cache.certificate = fleet_stop.solve(self.scenario, assign=CERTIFIED, rng=self.solver_seed)
+            request = resolve_mission(self.scenario, "global", assign=CERTIFIED, seed=self.solver_seed)
+            self._cache.certificate = mission.fly_fleet(request)
         return self._cache.certificate
 
     # -- observations ---------------------------------------------------------------------
