@@ -177,6 +177,7 @@ def build_summary(results: dict, *, profile, stats, wall_time_s: float, db: str,
         "global": _section(results, "global", tables.pop("global", None)),
         "stream": _section(results, "stream", tables.pop("stream", None)),
         "fleet": _section(results, "fleet", tables.pop("fleet", None)),
+        "fleet_stop": _section(results, "fleet_stop", tables.pop("fleet_stop", None)),
         "gap": {"available": "gap" in tables, "by_method": tables.pop("gap", {}),
                 "lower_bound_source": tables.pop("lower_bound_source", None)},
         "invariants": invariants,
@@ -251,6 +252,7 @@ def markdown(summary: dict) -> str:
     lines += _global_section(summary.get("global", {"available": False, "reason": "not run"}))
     lines += _stream_section(summary.get("stream", {"available": False, "reason": "not run"}))
     lines += _fleet_section(summary.get("fleet", {"available": False, "reason": "not run"}))
+    lines += _fleet_stop_section(summary.get("fleet_stop", {"available": False, "reason": "not run"}))
     lines += ["", "## Gap to the certified lower bound (ours)", ""]
     gap = summary["gap"]
     if not gap["available"]:
@@ -457,6 +459,37 @@ def _fleet_section(fleet: dict) -> list[str]:
                        f"first alone in {fleet['above_single']} runs (allowed only within its certified gap: every extra UAV "
                        "can stay idle).")]
     return lines + [""]
+
+
+def _fleet_stop_section(fs: dict) -> list[str]:
+    """Each fleet mission's L against the fleet size, and the sentence that reads it."""
+    lines = ["## Where a fleet should stand: the certified placement against its baselines (ours, docs/model.md "
+             "section 13)", ""]
+    if not fs["available"]:
+        return lines + [f"Not available: {fs.get('reason')}", ""]
+    sizes = [str(U) for U in fs["sizes"] if str(U) in fs["by_size"]]
+    lines += [(f"On {fs['runs']} `{fs['preset']}` scenario{'s' if fs['runs'] != 1 else ''} (8 MDs, a tenth of the mass), "
+               "U = 1 to 4 UAVs: `L / L1` is a mission's cost over the certified placement's with one UAV on the same "
+               "scenario, `excess` its cost over the certified placement's with the same U, median [q25, q75]; "
+               f"each certified placement stops at {fs['limit_s']:g} s (a cut one keeps its valid bound)."), "",
+              "| U | mission | L / L1 | excess | certified |", "|---|---|---|---|---|"]
+    for U in sizes:
+        for m, v in fs["by_size"][U].items():
+            r, e = v["ratio"], v["excess"]
+            certified = f"{v['certified']} / {v['n']}" if "certified" in v else ""
+            lines.append(f"| {U} | {m} | {r['median']:.4f} [{r['q25']:.4f}, {r['q75']:.4f}] | {_pct(e['median'])} | "
+                         f"{certified} |")
+    largest = fs["by_size"][sizes[-1]] if sizes else {}
+    if "global" in largest:
+        g = largest["global"]
+        others = ", ".join(f"{m} {_pct(v['excess']['median'])}" for m, v in largest.items() if m != "global")
+        lines += ["", (f"With {sizes[-1]} UAVs the certified placement costs a median {_pct(g['ratio']['median'])} of one "
+                       f"UAV's optimum (its bound {_pct(g['bound'].get('median'))}; {g['certified']} of {g['n']} "
+                       f"certified within the limit); the baselines cost more by a median {others}.")]
+    bad = fs["bound_violations"]
+    lines += ["", "- the certified placement's lower bound <= every grid placement's L (global, kmeans, stay; same U): "
+              + ("holds in every run" if not bad else f"VIOLATED in {len(bad)} runs: {bad[:5]}"), ""]
+    return lines
 
 
 def _inv(v) -> str:

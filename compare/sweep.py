@@ -55,7 +55,7 @@ from formulations import request as requests
 from formulations.core.result import json_value
 from formulations.mission import run as mission
 from formulations.mission.global_stop import GlobalSettings
-from formulations.mission.request import PLACEMENTS, STRAIGHT, MissionSpec, resolve_mission
+from formulations.mission.request import PLACEMENTS, STRAIGHT, MissionSpec, resolve_mission, stop_settings_class
 from formulations.mission.search import TdoSettings
 from formulations.stream import hindsight, policies
 from formulations.stream import request as stream_request
@@ -142,16 +142,18 @@ def full_settings(kind: str, method: str, where: dict, values: dict) -> dict:
     """Every settings field (defaults included) as JSON; a mission has three parts:
     ``{"assign": <method's settings>, "search": TdoSettings, "planner": <planner's settings or {}>}``,
     a ``global`` mission two: ``{"assign": ..., "global": GlobalSettings}`` (it plans its own
-    grid path); a stream ``{"assign": ..., "hindsight": HindsightSettings}``."""
+    grid path), a ``kmeans`` or ``stay`` mission one (``assign``); a stream ``{"assign": ..., "hindsight": HindsightSettings}``."""
     if kind == "stream":
         return {"assign": full_settings("solve", method, {}, values.get("assign", {})),
                 "hindsight": _plain(asdict(build_settings(hindsight.HindsightSettings, values.get("hindsight", {}))))}
     if kind != "mission":
         settings = method_settings(kind, method, values)
         return {} if settings is None else _plain(asdict(settings))
-    if where.get("stop") == "global":
-        return {"assign": full_settings("solve", method, {}, values.get("assign", {})),
-                "global": _plain(asdict(build_settings(GlobalSettings, values.get("global", {}))))}
+    if where.get("stop") in PLACEMENTS:
+        out = {"assign": full_settings("solve", method, {}, values.get("assign", {}))}
+        if where["stop"] == "global":
+            out["global"] = _plain(asdict(build_settings(GlobalSettings, values.get("global", {}))))
+        return out
     out = {"assign": full_settings("solve", method, {}, values.get("assign", {})),
            "search": _plain(asdict(build_settings(TdoSettings, values.get("search", {})))), "planner": {}}
     planner = where.get("planner", "straight")
@@ -299,15 +301,17 @@ def _mission(run: Run, scen: Scenario, seed: int) -> dict:
     registered planner) and ``stop``: ``end`` (methods without TDO: stop at the path's end),
     ``search`` (the exact stop search, ``formulations.mission.tdo``) or ``global`` (the best
     stop anywhere, no planner; the row is ``GlobalResult.to_json``: ``L``, ``lower_bound``,
-    ``stop_cell``, ``path``, ...). Every path row carries ``L_start`` and ``L_end`` (both
+    ``stop_cell``, ``path``, ...; a fleet's certified placement, or ``kmeans``, ``stay``: the
+    row is ``FleetMissionResult.to_json``, docs/interface.md section 6). Every path row carries ``L_start`` and ``L_end`` (both
     endpoints are solved with the run's seed), so a search row also gives its path's
     fly-to-the-end cost.
     """
     stop = run.where.get("stop", "end")
     planner = None if stop in PLACEMENTS else run.where.get("planner", STRAIGHT)
     spec = MissionSpec(planner=planner, assign=run.method, stop=stop)
-    stop_settings = build_settings(GlobalSettings if stop == "global" else TdoSettings,
-                                   run.settings["global" if stop == "global" else "search"])
+    settings_class = stop_settings_class(stop)
+    stop_settings = None if settings_class is None else build_settings(
+        settings_class, run.settings["global" if stop == "global" else "search"])
     planner_settings = None if planner in (None, STRAIGHT) else method_settings("plan", planner, run.settings["planner"])
     request = resolve_mission(scen, spec, seed=seed, stop_options=stop_settings, planner_options=planner_settings,
                               assign_options=method_settings("solve", run.method, run.settings["assign"]))

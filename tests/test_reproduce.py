@@ -159,7 +159,8 @@ def test_invariants_from_the_store(tiny):
         if outs.get("relax", {}).get("lower_bound") is not None:
             assert outs["relax"]["lower_bound"] <= outs["best"]["objective"] * (1 + 1e-9)
     assert checked >= 2 * 7
-    missions = [r["outputs"] for r in rows if r["kind"] == "mission" and r["inputs"]["where"].get("stop") == "search"]
+    missions = [r["outputs"] for r in rows if r["kind"] == "mission" and r["inputs"]["where"].get("stop") == "search"
+                and r["inputs"]["scenario"]["overrides"].get("n_uav", 1) == 1]  # a fleet's per-UAV TDO: no path
     assert len(missions) >= 4
     for o in missions:
         assert o["L"] <= min(o["L_start"], o["L_end"])
@@ -198,6 +199,36 @@ def test_fleet_figure_from_the_store(tiny):
         assert float(row["objective"]) == by_size[int(row["U"])][row["method"]]["objective"]
         assert abs(float(row["objective_over_single"]) - float(row["objective"]) / single) <= 1e-12 * float(row["objective"]) / single
     assert summary["fleet"]["available"] and summary["fleet"]["runs"] == len(by_seed)
+
+
+def test_fleet_stop_figure_from_the_store(tiny):
+    """The fleet placement figure recomputed from the raw mission rows: per seed and U, the
+    certified placement's bound is at most the L of the k-means placement and of staying,
+    and each CSV row's L_over_single is its L over the certified L with one UAV."""
+    out, summary = tiny
+    by_seed: dict = {}
+    for r in _store_rows(out):
+        scenario = r["inputs"]["scenario"]
+        if r["kind"] == "mission" and scenario["preset"] == "small" and scenario["overrides"].get("K") == 8:
+            U = scenario["overrides"].get("n_uav", 1)
+            by_seed.setdefault(scenario["seed"], {}).setdefault(U, {})[r["inputs"]["where"]["stop"]] = r["outputs"]
+    assert len(by_seed) == PROFILES["tiny"].fleet_stop_runs
+    for by_size in by_seed.values():
+        assert set(by_size) == {1, 2, 3, 4}
+        for U, outs in by_size.items():
+            assert set(outs) == {"global", "kmeans", "stay", "search"}
+            for stop in ("global", "kmeans", "stay"):
+                assert outs["global"]["lower_bound"] <= outs[stop]["L"] * (1 + 1e-9), (U, stop)
+    with open(out / "fig_fleet_stop.csv") as fh:
+        table = list(csv.DictReader(fh))
+    assert len(table) == len(by_seed) * 4 * 4
+    stops = {"global": "global", "kmeans": "kmeans", "stay": "stay", "tdo": "search"}
+    for row in table:
+        (by_size,) = by_seed.values()
+        L = by_size[int(row["U"])][stops[row["mission"]]]["L"]
+        assert float(row["L"]) == L
+        assert abs(float(row["L_over_single"]) - L / by_size[1]["global"]["L"]) <= 1e-12
+    assert summary["fleet_stop"]["available"] and summary["fleet_stop"]["bound_violations"] == []
 
 
 def test_second_run_resumes_everything(tiny, tmp_path):

@@ -29,7 +29,7 @@ from formulations.core.errors import InputError
 #: Figure modules, in the paper's order, then ours.
 FIGURES = ("fig3_convergence", "fig4_assignment", "fig5_channels", "fig6_consumption",
            "fig7_trajectory", "fig8_reduction", "fig_gap", "fig_scale", "fig_mass", "fig_channel_regime", "fig_global",
-           "fig_stream", "fig_fleet")
+           "fig_stream", "fig_fleet", "fig_fleet_stop")
 
 #: docs/model.md section 7: M-dependent claims are also reported at M times these factors.
 M_FACTORS = (0.1, 0.3, 1.0, 3.0, 10.0)
@@ -50,7 +50,9 @@ class Profile:
     ``global_runs``: scenarios per MD layout on which every mission is compared with the
     global stop (``fig_global``), ``global_lattice``: the S*(q) field figure's lattice side;
     ``stream_runs``: scenarios per flight model of the stream figure (``fig_stream``), on
-    the preset ``stream_preset`` with the horizons ``stream_epochs``.
+    the preset ``stream_preset`` with the horizons ``stream_epochs``; ``fleet_stop_runs``:
+    scenarios of the fleet placement figure (``fig_fleet_stop``), whose certified placements
+    stop at ``fleet_stop_limit`` seconds each (a cut one keeps its valid bound).
     """
 
     name: str
@@ -65,6 +67,8 @@ class Profile:
     stream_runs: int
     stream_preset: str
     stream_epochs: tuple[int, ...]
+    fleet_stop_runs: int
+    fleet_stop_limit: float
     settings: dict = field(default_factory=dict)
 
     def budget(self, kind: str, method: str) -> dict:
@@ -92,14 +96,16 @@ _OMPL = {"termination": {"max_iterations": 20000, "time_limit": 60.0}}
 #: its streams are ``small`` scenarios (a ``best`` node solve there takes ~0.2 s, ~1 s on
 #: ``paper``, and a greedy policy solves up to 9 nodes per epoch), 1 per flight model at
 #: H = 1, 3 and 10: 6 runs, 54 s of CPU with the imports of the 3 processes (``reproduce
-#: --quick --only stream --jobs 2``, 2026-12-22: 130 s of wall time at a load of 5-7).
+#: --quick --only stream --jobs 2``, 2026-12-22: 130 s of wall time at a load of 5-7); its
+#: fleet placements are 2 scenarios at U = 1..4 with a 20 s limit per certified placement
+#: (``fig_fleet_stop``).
 #: ``full``: 50 scenarios per point of the paper's figures (as the paper), 10 per regime
 #: variant and MD layout, 20 per channel cell, the paper's own budgets (CA: 40 particles,
 #: 100 iterations) in every mission, 2 ``paper`` streams per flight model up to H = 30;
 #: within the 60-minute budget on 2 cores.
 PROFILES = {
     "tiny": Profile(name="tiny", runs=2, preset="small", slots=3, mission_L=1.0, sensitivity_runs=1, channel_runs=1, global_runs=1, global_lattice=3,
-                    stream_runs=1, stream_preset="small", stream_epochs=(1, 2), settings={
+                    stream_runs=1, stream_preset="small", stream_epochs=(1, 2), fleet_stop_runs=1, fleet_stop_limit=2.0, settings={
         "solve:pso": _swarm(8, 8), "solve:ca": _swarm(8, 8),
         "solve:ga": _budget(8, pop_size=8),
         "plan:aco": _budget(5, n_ants=4), "plan:ompl": {"termination": {"max_iterations": 2000, "time_limit": 30.0}},
@@ -108,13 +114,15 @@ PROFILES = {
         "mission:ga": {"assign": _budget(8, pop_size=8)},
     }),
     "quick": Profile(name="quick", runs=10, preset="paper", slots=6, mission_L=5.0, sensitivity_runs=2, channel_runs=2, global_runs=2, global_lattice=6,
-                     stream_runs=1, stream_preset="small", stream_epochs=(1, 3, 10), settings={
+                     stream_runs=1, stream_preset="small", stream_epochs=(1, 3, 10), fleet_stop_runs=2, fleet_stop_limit=20.0,
+                     settings={
         "plan:aco": _budget(50), "plan:ompl": _OMPL,
         "mission:ca": {"assign": _swarm(20, 30), "planner": _budget(50)},
         "mission:pso": {"assign": _swarm(20, 30)},
     }),
     "full": Profile(name="full", runs=50, preset="paper", slots=11, mission_L=5.0, sensitivity_runs=10, channel_runs=20, global_runs=10, global_lattice=12,
-                    stream_runs=2, stream_preset="paper", stream_epochs=(1, 3, 10, 30), settings={
+                    stream_runs=2, stream_preset="paper", stream_epochs=(1, 3, 10, 30), fleet_stop_runs=5,
+                    fleet_stop_limit=60.0, settings={
         "plan:ompl": _OMPL,
     }),
 }
@@ -309,14 +317,29 @@ def write_csv(path: Path, header, rows) -> str:
     return path.name
 
 
-def figure():
-    """A new matplotlib figure on the Agg backend."""
+def figure(ncols: int = 1, figsize=(6.4, 4.2)):
+    """A new matplotlib figure of ``ncols`` panels side by side on the Agg backend."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    return plt.subplots(figsize=(6.4, 4.2))
+    return plt.subplots(1, ncols, figsize=figsize)
+
+
+def size_axes(axes, sizes, xlabel: str) -> None:
+    """Panels against the fleet size: ticks at ``sizes``, ``xlabel``, a small legend."""
+    for ax in axes:
+        ax.set_xticks(sizes)
+        ax.set_xlabel(xlabel)
+        ax.legend(fontsize=7)
+
+
+def size_median(by_size: dict, U: int, name: str, key: str) -> float:
+    """The median of the spread ``by_size[str(U)][name][key]`` (NaN without data): a point
+    of a curve against the fleet size."""
+    s = by_size.get(str(U), {}).get(name, {}).get(key, {})
+    return s["median"] if s.get("n") else math.nan
 
 
 def save(fig, path: Path, image_format: str = "png", **layout) -> str:

@@ -21,7 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
-from compare.figures import FigureResult, Plan, joined, not_available, save, spread, write_csv
+from compare.figures import (FigureResult, Plan, figure, joined, not_available, save, size_axes, size_median, spread,
+                             write_csv)
 from formulations.core.result import ANSWER_STATUSES
 
 NAME = "fleet"
@@ -133,31 +134,18 @@ def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
         "fleet": fleet, "fleet_bound_violations": bound_violations(values)})
 
 
-def _median(by_size: dict, U: int, method: str, key: str) -> float:
-    s = by_size.get(str(U), {}).get(method, {}).get(key, {})
-    return s["median"] if s.get("n") else np.nan
-
-
 def _plot(by_size: dict, path: Path, image_format: str) -> str:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, (cost, share) = plt.subplots(1, 2, figsize=(11, 4.4))
+    fig, (cost, share) = figure(2, (11, 4.4))
     for m in METHODS:
-        cost.plot(SIZES, [_median(by_size, U, m, "ratio") for U in SIZES], marker="o", label=m.upper())
-        share.plot(SIZES, [_median(by_size, U, m, "share") for U in SIZES], marker="o", label=m.upper())
-    cost.plot(SIZES, [_median(by_size, U, REFERENCE, "bound") for U in SIZES], color="k", ls="--", marker="v",
+        cost.plot(SIZES, [size_median(by_size, U, m, "ratio") for U in SIZES], marker="o", label=m.upper())
+        share.plot(SIZES, [size_median(by_size, U, m, "share") for U in SIZES], marker="o", label=m.upper())
+    cost.plot(SIZES, [size_median(by_size, U, REFERENCE, "bound") for U in SIZES], color="k", ls="--", marker="v",
               label=f"{REFERENCE}'s certified lower bound")
     cost.axhline(1.0, color="0.5", ls=":", label=f"one UAV, {REFERENCE} (the reference)")
     cost.set_ylabel(f"median S / S_{REFERENCE}(one UAV)")
     share.set_ylabel("median share of tasks offloaded")
     share.set_ylim(-0.02, 1.02)
-    for ax in (cost, share):
-        ax.set_xticks(SIZES)
-        ax.set_xlabel("UAVs U (at their starts)")
-        ax.legend(fontsize=7)
+    size_axes((cost, share), SIZES, "UAVs U (at their starts)")
     fig.suptitle(TITLE)
     return save(fig, path, image_format)
 

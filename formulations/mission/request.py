@@ -286,14 +286,20 @@ def stop_settings_of(spec: MissionSpec, options, search: str | None, jobs: int |
     ``kmeans`` and ``stay``, which take none, else ``TdoSettings`` with ``search`` and
     ``jobs`` when given)."""
     label = labels["stop_options"]
-    if spec.stop in PLACEMENTS and spec.stop != "global":
+    cls = stop_settings_class(spec.stop)
+    if cls is None:
         if options:
             raise InputError(f"{label}: the {spec.stop} stop takes no settings")
         return None
-    cls = GlobalSettings if spec.stop == "global" else TdoSettings
     settings = options if isinstance(options, cls) else method_options.build(cls, method_options.option_values(options, label), label)
     for key, value in (("search", search), ("jobs", jobs)):
         if value is not None:
             with named(labels[key]):
                 settings = replace(settings, **{key: value})
     return settings
+
+
+def stop_settings_class(stop: str) -> type | None:
+    """The settings of a stop kind: ``GlobalSettings`` for ``global``, none for ``kmeans``
+    and ``stay``, ``TdoSettings`` for the path stops."""
+    return GlobalSettings if stop == "global" else None if stop in PLACEMENTS else TdoSettings
