@@ -98,7 +98,9 @@ _OMPL = {"termination": {"max_iterations": 20000, "time_limit": 60.0}}
 #: H = 1, 3 and 10: 6 runs, 54 s of CPU with the imports of the 3 processes (``reproduce
 #: --quick --only stream --jobs 2``, 2026-12-22: 130 s of wall time at a load of 5-7); its
 #: fleet placements are 2 scenarios at U = 1..4 with a 20 s limit per certified placement
-#: (``fig_fleet_stop``).
+#: (``fig_fleet_stop``; ``reproduce --quick --only fleet_stop``, 2026-12-22, nice 19: 32 runs,
+#: 38 s of wall time at a load of 1-2, every placement certified; 129 s at a load of 2.4-4.2,
+#: where two were cut by the limit).
 #: ``full``: 50 scenarios per point of the paper's figures (as the paper), 10 per regime
 #: variant and MD layout, 20 per channel cell, the paper's own budgets (CA: 40 particles,
 #: 100 iterations) in every mission, 2 ``paper`` streams per flight model up to H = 30;
