@@ -4,16 +4,19 @@ The scenario factory is ``compare.testing.make_scenario`` (the one users get); h
 the shipped Moving AI maps, random ``paper`` grids and the path checks of the planner
 tests, random UAV positions, the cheap heuristic settings of the mission tests, the
 command line run in this process (``run_cli``), the repository's scripts as modules
-(``load_script``) and a deadline that passes after a given number of looks
-(``PassesAfter``).
+(``load_script``), a deadline that passes after a given number of looks
+(``PassesAfter``), and the environments' helpers (actions outside a space, an
+environment's scenario by seed, the final ``L`` of vector and single environments).
 """
 
 from __future__ import annotations
 
 import contextlib
+import heapq
 import importlib.util
 import io
 import json
+import math
 import os
 import subprocess
 import sys
@@ -147,6 +150,33 @@ def assert_scored(result, grid: Grid, phi: float = 2.0):
     assert result.R == pytest.approx(value.R, abs=1e-9)
     assert result.length == pytest.approx(value.length, abs=1e-9)
     assert result.turns == value.turns
+
+
+def reference_lengths(scen, start=None) -> np.ndarray:
+    """``l(q)`` by a Dijkstra written here: 8 moves of 1 / sqrt 2 cells, a diagonal only when
+    both side cells are free, from the cell of ``start`` (default the UAV start), plus the
+    leg from ``start`` to that cell's centre."""
+    blocked, a = scen.grid.blocked, scen.grid.cell
+    q0 = scen.uav_start if start is None else np.asarray(start, dtype=float)
+    W, H = blocked.shape
+    free = lambda x, y: 0 <= x < W and 0 <= y < H and not blocked[x, y]
+    c0 = tuple(int(v) for v in np.floor(q0 / a))
+    dist = np.full((W, H), np.inf)
+    dist[c0] = 0.0
+    heap = [(0.0, c0)]
+    while heap:
+        d, (x, y) = heapq.heappop(heap)
+        if d > dist[x, y]:
+            continue
+        for dx in (-1, 0, 1):
+            for dy in (-1, 0, 1):
+                if (dx or dy) and free(x + dx, y + dy) and free(x + dx, y) and free(x, y + dy):
+                    nd = d + math.hypot(dx, dy)
+                    if nd < dist[x + dx, y + dy] - 1e-12:
+                        dist[x + dx, y + dy] = nd
+                        heapq.heappush(heap, (nd, (x + dx, y + dy)))
+    lead = math.dist(q0, (np.array(c0) + 0.5) * a)
+    return lead + a * dist
 
 
 def random_position(scen, rng: np.random.Generator) -> np.ndarray:
@@ -314,3 +344,72 @@ def fly(scenario, method=None, **inputs):
     """A mission through its request: ``resolve_mission(scenario, method, **inputs)`` run by
     the one entry point ``formulations.mission.run.run``."""
     return mission.run(resolve_mission(scenario, method, **inputs))
+
+
+def out_of_space(space) -> list:
+    """Actions outside the Gymnasium space ``space``: wrong type, dtype, shape or range."""
+    from gymnasium import spaces
+
+    if isinstance(space, spaces.Discrete):
+        n = int(space.n)
+        return [-1, n, n + 7, -(2**40), 0.0, float(n - 1), True, np.array([0]), np.int64(-1), "0", None]
+    nvec = np.asarray(space.nvec)
+    return [np.array([], dtype=np.int64), np.full(nvec.shape, -1), nvec.copy(), np.zeros(nvec.shape, dtype=float),
+            np.zeros(nvec.size + 1, dtype=np.int64), np.zeros((1, nvec.size), dtype=np.int64), [0] * (nvec.size - 1),
+            np.zeros(nvec.shape, dtype=bool), None]
+
+
+_SCENARIOS: dict = {}
+
+
+def scenario_of(env, scenario_seed: int):
+    """The scenario of ``scenario_seed`` under ``env``'s preset and overrides, generated once."""
+    key = (id(env), scenario_seed)
+    if key not in _SCENARIOS:
+        env.reset(seed=0, options={"scenario_seed": scenario_seed})
+        _SCENARIOS[key] = env.scenario
+    return _SCENARIOS[key]
+
+
+def vector_and_single_L(vector, make, seeds, actions) -> tuple[list, list]:
+    """The final ``L`` of each sub-environment of ``vector([make] * len(seeds))`` reset with
+    ``seeds`` and stepped with the rows of ``actions`` (one action per sub-environment), and
+    of a single ``make()`` played the same way on each seed."""
+    import gymnasium
+
+    venv = vector([make for _ in seeds], autoreset_mode=gymnasium.vector.AutoresetMode.SAME_STEP)
+    L_vec = [None] * len(seeds)
+    try:
+        venv.reset(seed=list(seeds))
+        for step in actions:
+            _, _, term, _, info = venv.step(np.array(step))
+            for k in range(len(seeds)):
+                if term[k] and L_vec[k] is None:
+                    L_vec[k] = float(info["final_info"]["L"][k])
+    finally:
+        venv.close()
+    L_single = []
+    for k, seed in enumerate(seeds):
+        single = make()
+        single.reset(seed=seed)
+        for step in actions:
+            *_, term, _, info = single.step(np.asarray(step[k]) if np.ndim(step[k]) else step[k])
+            if term:
+                break
+        L_single.append(info["L"])
+    return L_vec, L_single
+
+
+def play_episode(env, act, *, scenario, seed: int = 0) -> tuple[float, int, dict]:
+    """Reset ``env`` to ``scenario`` and play ``act(info, k)`` (the action of step k) until
+    the episode ends: the undiscounted return, the steps and the last info; fails past
+    ``env.max_steps`` steps or on a truncation."""
+    _, info = env.reset(seed=seed, options={"scenario": scenario})
+    total, k = 0.0, 0
+    while True:
+        _, reward, terminated, truncated, info = env.step(act(info, k))
+        total += reward
+        k += 1
+        assert not truncated and k <= env.max_steps
+        if terminated:
+            return total, k, info

@@ -17,10 +17,11 @@ from formulations.core.errors import InputError
 from formulations.core.jobs import max_jobs
 from formulations.core.scenario import target_md
 from formulations.core.termination import Termination
+from formulations.mission import fleet_missions
 from formulations.mission import global_stop as gs
 from formulations.mission import run as mission
 from formulations.mission import tdo
-from formulations.mission.request import STOPS, STRAIGHT, MissionSpec, combinations, default, resolve_mission, usable
+from formulations.mission.request import PLACEMENTS, STOPS, STRAIGHT, MissionSpec, combinations, default, resolve_mission, usable
 from formulations.mission.slots import SlotLinks, count_pieces, slot_positions
 from formulations.paths import exact
 from compare.testing import make_scenario
@@ -52,9 +53,10 @@ def test_cli_global_is_the_entry_points_global(tmp_path, capsys):
 @pytest.mark.parametrize("stop", STOPS)
 def test_every_stop_kind_runs_through_run(stop):
     scen = make_scenario("small", 8, **EIGHT)
-    spec = MissionSpec(planner=None if stop == "global" else STRAIGHT, assign="ran", stop=stop)
+    spec = MissionSpec(planner=None if stop in PLACEMENTS else STRAIGHT, assign="ran", stop=stop)
     res = fly(scen, spec, seed=1)
     direct = (gs.solve(scen, assign="ran", seed=1) if stop == "global"
+              else fleet_missions.solve(scen, stop, assign="ran", seed=1) if stop in fleet_missions.KINDS
               else tdo.solve(scen, assign="ran", stop=stop, seed=1))
     assert res.L == direct.L and res.to_json()["stop_kind"] == stop
 
@@ -93,7 +95,7 @@ def test_formulations_runs_its_own_default_mission_without_the_heuristics(tmp_pa
     proc = run_process("-c", _WITHOUT_HEURISTICS, path, ok=True)
     spec, names, methods, flown = proc.stdout.strip().splitlines()
     assert spec == repr(MissionSpec(planner="exact", assign="best", stop="search"))
-    assert names == repr(["global", "ours"])
+    assert names == repr(["global", "kmeans", "ours", "stay"])
     assert not set(eval(methods)) & {"ran", "ga", "pso", "ca", "aco", "ompl"}
     assert flown.split()[1] == "ours"
 
@@ -124,7 +126,7 @@ def test_the_fronts_know_the_papers_methods_without_entry_points(front):
 def test_an_empty_batch_is_refused_for_every_stop_kind(stop):
     scen = make_scenario("small", 1, **EIGHT, lam=0.0)
     assert scen.n_tasks == 0
-    spec = MissionSpec(planner=None if stop == "global" else STRAIGHT, assign="ran", stop=stop)
+    spec = MissionSpec(planner=None if stop in PLACEMENTS else STRAIGHT, assign="ran", stop=stop)
     with pytest.raises(InputError, match="tasks: the batch is empty"):
         fly(scen, spec, seed=0)
 

@@ -77,7 +77,6 @@ with the same valid bound (its open regions count as left).
 
 from __future__ import annotations
 
-import heapq
 import math
 from dataclasses import dataclass, field, replace
 from typing import ClassVar
@@ -90,6 +89,7 @@ from formulations.core.errors import InfeasibleError
 from formulations.core.grid import Grid
 from formulations.core.model import Links, Scenario, links, own_links, trajectory_value
 from formulations.core.result import Result, SolveResult, Stopwatch, certified_status
+from formulations.mission.bestfirst import BestFirst
 from formulations.mission.bounds import bounds_setting, levels_setting, relaxation_within
 from formulations.core.deadline import NEVER, Deadline, Expired, OutOfTime
 from formulations.core.settings import Settings, setting
@@ -147,12 +147,14 @@ def slots_for_length(length, v_max: float, L: float) -> np.ndarray:
     return np.ceil(np.asarray(length, dtype=float) / step * (1 - 1e-12)).astype(np.int64)
 
 
-def flight_field(scenario: Scenario) -> FlightField:
+def flight_field(scenario: Scenario, start=None) -> FlightField:
     """``l(q) = |q0 - c0| + a octile(c0, q)`` and ``T(q)`` for every free cell reachable from
-    the start cell (one Dijkstra on the cell graph, ``octile_distances``)."""
+    the start cell (one Dijkstra on the cell graph, ``octile_distances``); ``q0`` is
+    ``start`` (a fleet's UAV, docs/model.md section 13), default the UAV start."""
     grid, p = scenario.grid, scenario.params
-    c0 = grid.cell_of(scenario.uav_start)
-    lead = float(np.hypot(*(scenario.uav_start - grid.centre(c0))))
+    q0 = scenario.uav_start if start is None else np.asarray(start, dtype=float)
+    c0 = grid.cell_of(q0)
+    lead = float(np.hypot(*(q0 - grid.centre(c0))))
     length = lead + grid.cell * octile_distances(grid, [c0])[0]
     slots = np.where(np.isfinite(length), slots_for_length(np.where(np.isfinite(length), length, 0.0), p.v_max, p.L), -1)
     return FlightField(start_cell=(int(c0[0]), int(c0[1])), length=length, slots=slots)
@@ -273,14 +275,20 @@ class Quadtree:
 
     def children(self, r: Region):
         """The quadrants of ``r`` that hold candidates, shrunk; they inherit its bound."""
-        xm, ym = (r.x0 + r.x1 + 1) // 2, (r.y0 + r.y1 + 1) // 2
-        xs = [(r.x0, xm), (xm, r.x1)] if r.x1 - r.x0 > 1 else [(r.x0, r.x1)]
-        ys = [(r.y0, ym), (ym, r.y1)] if r.y1 - r.y0 > 1 else [(r.y0, r.y1)]
-        for x0, x1 in xs:
-            for y0, y1 in ys:
-                box = self.tight(x0, x1, y0, y1)
-                if box is not None:
-                    yield Region(*box, bound=r.bound, level=-1)
+        for quadrant in quadrants(r.x0, r.x1, r.y0, r.y1):
+            box = self.tight(*quadrant)
+            if box is not None:
+                yield Region(*box, bound=r.bound, level=-1)
+
+
+def quadrants(x0, x1, y0, y1):
+    """The quadtree children of a box: its halves along each side longer than one cell."""
+    xm, ym = (x0 + x1 + 1) // 2, (y0 + y1 + 1) // 2
+    xs = [(x0, xm), (xm, x1)] if x1 - x0 > 1 else [(x0, x1)]
+    ys = [(y0, ym), (ym, y1)] if y1 - y0 > 1 else [(y0, y1)]
+    for a, b in xs:
+        for c, d in ys:
+            yield a, b, c, d
 
 
 class RegionBounder:
@@ -367,8 +375,21 @@ class GlobalRecord:
     elapsed_s: float
 
 
+class ServedAtStop:
+    """A placement result's ``assign_status`` and ``decision``: those of ``result``, the
+    assignment at the stop (or stops)."""
+
+    @property
+    def assign_status(self) -> str:
+        return self.result.status
+
+    @property
+    def decision(self):
+        return self.result.decision
+
+
 @dataclass(frozen=True, kw_only=True, eq=False)
-class GlobalResult(Result):
+class GlobalResult(ServedAtStop, Result):
     """The global stop (docs/model.md section 9); ``to_json`` is the ``mission`` JSON of
     docs/interface.md for ``stop_kind = "global"``, with ``lower_bound`` and ``path``.
     ``status``: ``stop_status`` (the assignment status at the stop, ``optimal`` only within
@@ -411,38 +432,23 @@ class GlobalResult(Result):
     def stop_kind(self) -> str:
         return "global"
 
-    @property
-    def assign_status(self) -> str:
-        return self.result.status
 
-    @property
-    def decision(self):
-        return self.result.decision
-
-
-class _Search:
-    """The best-first branch and bound of the module doc."""
+class _Search(BestFirst):
+    """The best-first branch and bound of the module doc (``bestfirst.BestFirst``)."""
 
     def __init__(self, scenario, field_, solve_at, settings, clock, callback, deadline: Deadline = NEVER):
+        super().__init__()
         self.scenario, self.field, self.solve_at, self.settings = scenario, field_, solve_at, settings
         self.clock, self.callback, self.deadline = clock, callback, deadline
         self.height = scenario.grid.height
         self.tree = Quadtree(field_.candidates, field_.slots, height=self.height)
-        self.solved: dict[int, tuple[float, SolveResult, float, float]] = {}  # index -> (L, res, S, lb)
         self.best = (math.inf, math.inf)
-        self.lower = math.inf  # least bound of the regions discarded or left
         self.n_regions = 0
-        self.pushed = 0  # heap tie-breaker after (ell, first)
-        self.heap: list = []
         root = self.tree.root()
         self.bounder = None
         if root is not None:
             self.bounder = RegionBounder(scenario, settings, self._root_link(root), deadline)
-            try:
-                root = self.bounded(root, 0)
-            except Expired:  # its relaxation cannot fit the time left: the loop bounds it, or stops
-                pass
-            self.push(root)
+            self.push_root(root)
 
     def _root_link(self, root: Region) -> Links:
         return box_links(self.scenario, root)
@@ -458,13 +464,8 @@ class _Search:
     def ell(self, r: Region) -> float:
         return r.bound + flight_cost(self.scenario, r.T_min)
 
-    def push(self, r: Region) -> None:
-        self.pushed += 1
-        heapq.heappush(self.heap, (self.ell(r), r.first, self.pushed, r))
-
-    def discard(self, ell: float, first: int) -> bool:
-        L_inc, i_inc = self.best
-        return ell > L_inc or (ell >= L_inc and first > i_inc)
+    def children(self, r: Region):
+        return self.tree.children(r)
 
     # -- candidates ---------------------------------------------------------------------
 
@@ -484,47 +485,22 @@ class _Search:
         if improved and not last and self.bounder is not None and "dual" in self.settings.bounds:
             self.bounder.learn(self.scenario, res, q)  # may raise Expired: the solve is already taken in
 
-    def run(self) -> bool:
-        """Search until done (True) or out of time (False: the deadline passed, or a solve
-        raised ``Expired``)."""
-        try:
-            self._loop()
-        except Expired:
-            return False
-        return True
+    def is_leaf(self, r: Region) -> bool:
+        return r.is_cell
 
-    def _loop(self) -> None:
-        while self.heap:
-            if self.deadline.expired():
-                raise Expired
-            ell, first, _, r = heapq.heappop(self.heap)
-            if self.discard(ell, first):
-                self.lower = min(self.lower, ell)
-                if ell > self.best[0]:
-                    break  # every region left has a bound >= ell
-                continue
-            try:
-                self._explore(r)
-            except Expired:
-                self.lower = min(self.lower, ell)  # r is left (in part): its bound still covers it
-                raise
+    def solve_leaf(self, r: Region) -> None:
+        self.solve(r.first, self.scenario.grid.centre(np.array([r.x0, r.y0])), r.T_min, r.bound)
 
-    def _explore(self, r: Region) -> None:
-        """Tighten ``r``'s bound, solve it (one cell) or bound and queue its quadrants, each
-        after a look at the deadline."""
-        if r.level + 1 < len(self.settings.bounds):
-            self.push(self.bounded(r, r.level + 1))
-        elif r.is_cell:
-            q = self.scenario.grid.centre(np.array([r.x0, r.y0]))
-            self.solve(r.first, q, r.T_min, r.bound)
-        else:
-            for child in self.tree.children(r):
-                self.deadline.tick()
-                self.push(self.bounded(child, 0))
 
-    def lower_bound(self) -> float:
-        left = min((e[0] for e in self.heap), default=math.inf)
-        return min(self.lower, left, min((v[3] for v in self.solved.values()), default=math.inf))
+def search_deadline(scenario: Scenario, settings: GlobalSettings, deadline: Deadline) -> Deadline:
+    """A global search's deadline: the earlier of ``deadline`` and
+    ``settings.termination.time_limit`` (from now); refused up front when its set-up cannot
+    end in time (``refuse_unless_the_setup_fits``)."""
+    if settings.termination.time_limit is not None:
+        own = Deadline(settings.termination.time_limit)
+        deadline = own if deadline.at is None or own.at < deadline.at else deadline
+    refuse_unless_the_setup_fits(scenario, deadline, settings.n_levels)
+    return deadline
 
 
 def solve(scenario: Scenario, *, assign: str = "best", assign_settings=None, settings: GlobalSettings | None = None,
@@ -538,10 +514,7 @@ def solve(scenario: Scenario, *, assign: str = "best", assign_settings=None, set
     """
     clock = Stopwatch()
     settings = settings or GlobalSettings()
-    if settings.termination.time_limit is not None:
-        own = Deadline(settings.termination.time_limit)
-        deadline = own if deadline.at is None or own.at < deadline.at else deadline
-    refuse_unless_the_setup_fits(scenario, deadline, settings.n_levels)
+    deadline = search_deadline(scenario, settings, deadline)
     field_ = flight_field(scenario)
     solve_at = slot_solver(assign, scenario, settings=assign_settings, seed=seed, deadline=deadline)
     search = _Search(scenario, field_, solve_at, settings, clock, callback, deadline)

@@ -11,13 +11,22 @@ method and a stop kind (``STOPS``):
 - ``search``: the stop search on the planned path (``formulations.mission.tdo``: TDO, the
   paper's Algorithm 3, by the exact bound search or the scan);
 - ``global``: the certified best stop over every reachable free cell
-  (``formulations.mission.global_stop``, docs/model.md section 9); it flies its own
-  8-connected grid path to the stop, so it takes no planner (``planner`` None).
+  (``formulations.mission.global_stop``, docs/model.md section 9; a fleet's certified
+  placement, ``formulations.mission.fleet_stop``, section 13); it flies its own
+  8-connected grid path to the stop, so it takes no planner (``planner`` None);
+- ``kmeans``, ``stay``: the fleet baselines of ``formulations.mission.fleet_missions``
+  (k-means placement; every UAV at its start), no planner either.
+
+A fleet (``n_uav > 1``, docs/model.md sections 12-13) flies ``global``, ``kmeans``, ``stay``
+or ``search`` with the ``straight`` planner (``fleet_missions``' per-UAV TDO: each UAV's TDO
+toward the busiest MD of its k-means cluster); a fleet answer is a
+``fleet_stop.FleetMissionResult``.
 
 The named combinations are ``request.combinations()``: ours, ``ours`` (exact grid path,
 ``best``, search) and ``global`` (``best``, global), and the paper's (docs/model.md section 8,
 registered by ``heuristics.methods``): ``ca`` (straight, CA, end), ``tdo`` (straight, CA,
-search: the paper's TDO, the default ``request.default()``) and ``aco`` (ACO path, CA, search).
+search: the paper's TDO, the default ``request.default()``) and ``aco`` (ACO path, CA, search);
+``kmeans`` and ``stay`` (``best``) are the fleet baselines.
 
 The flown polyline runs from the UAV start to the target MD's position. A grid planner
 plans between their cells; the flown path is the UAV start, the planned cell centres, and
@@ -52,7 +61,7 @@ from formulations.core.log import get_logger
 from formulations.core.model import trajectory_value
 from formulations.core.result import Result, Stopwatch, json_pairs
 from formulations.core.termination import takes_time_limit
-from formulations.mission import global_stop
+from formulations.mission import fleet_missions, fleet_stop, global_stop
 from formulations.mission import tdo
 from formulations.mission.request import STRAIGHT, MissionRequest, MissionSpec, method_name
 from formulations.paths.graph import PathResult
@@ -164,16 +173,20 @@ class MissionResult(Result):
 
 
 def run(request: MissionRequest, *, callback=None):
-    """The mission of ``request`` (module doc) by its stop kind's flight (``FLIGHTS``): a
-    ``MissionResult`` (stop ``end``, ``search``) or a ``global_stop.GlobalResult`` (stop
-    ``global``), both with ``L``, ``status`` and ``to_json()`` (the docs/interface.md
-    ``mission`` object). The request's seed drives the planner and every assignment solve.
-    ``callback``: a ``TdoRecord`` (path stops) or ``GlobalRecord`` (global) per solve."""
+    """The mission of ``request`` (module doc) by its stop kind's flight (``FLIGHTS``; a
+    fleet's, ``FLEET_FLIGHTS``, for ``n_uav > 1`` and the fleet baselines): a
+    ``MissionResult`` (stop ``end``, ``search``), a ``global_stop.GlobalResult`` (stop
+    ``global``) or a ``fleet_stop.FleetMissionResult`` (a fleet; ``kmeans``, ``stay``), each with
+    ``L``, ``status`` and ``to_json()`` (the docs/interface.md ``mission`` object). The
+    request's seed drives the planner and every assignment solve. ``callback``: a
+    ``TdoRecord`` (path stops), ``GlobalRecord`` (global) or ``FleetStopRecord`` (a fleet's
+    global) per solve."""
     spec = request.spec
     log.info("mission: %s (planner %s, assignment %s, stop %s) on %d tasks, seed %s, time limit %s; %s, %s, %s",
              method_name(spec), spec.planner, spec.assign, spec.stop, request.scenario.n_tasks, request.seed,
              request.deadline.limit, request.assign_settings, request.planner_settings, request.stop_settings)
-    result = FLIGHTS[spec.stop](request, callback)
+    fleet = request.scenario.n_uav > 1 or spec.stop not in FLIGHTS
+    result = fly_fleet(request, callback) if fleet else FLIGHTS[spec.stop](request, callback)
     log.info("mission: %s: status %s, L %s, %.3g s", method_name(spec), result.status, result.L, result.solve_time_s)
     return result
 
@@ -199,3 +212,30 @@ def fly_global(request: MissionRequest, callback=None) -> global_stop.GlobalResu
 
 #: How each stop kind (``STOPS``) flies its request.
 FLIGHTS = {"end": fly_path, "search": fly_path, "global": fly_global}
+
+
+def fly_fleet_global(request: MissionRequest, callback=None) -> fleet_stop.FleetStopResult:
+    """A fleet's ``global``: the certified placement (``formulations.mission.fleet_stop``)."""
+    return fleet_stop.solve(request.scenario, assign=request.spec.assign, assign_settings=request.assign_settings,
+                            settings=request.stop_settings, seed=request.seed, callback=callback,
+                            deadline=request.deadline)
+
+
+def fly_fleet_baseline(request: MissionRequest, callback=None) -> fleet_stop.FleetMissionResult:
+    """A fleet baseline (``formulations.mission.fleet_missions``): ``kmeans``, ``stay``, or
+    for ``search`` each UAV's TDO (the stop settings are its stop search's)."""
+    kind = "tdo" if request.spec.stop == "search" else request.spec.stop
+    return fleet_missions.solve(request.scenario, kind, assign=request.spec.assign,
+                                assign_settings=request.assign_settings, settings=request.stop_settings,
+                                seed=request.seed, deadline=request.deadline)
+
+
+#: How a fleet flies each stop kind it has a mission for (``request.flies_a_fleet``).
+FLEET_FLIGHTS = {"search": fly_fleet_baseline, "global": fly_fleet_global, "kmeans": fly_fleet_baseline,
+                 "stay": fly_fleet_baseline}
+
+
+def fly_fleet(request: MissionRequest, callback=None) -> fleet_stop.FleetMissionResult:
+    """The request flown as a fleet's mission (``FLEET_FLIGHTS``), one UAV included: the
+    fleet environments' answer shape for any U."""
+    return FLEET_FLIGHTS[request.spec.stop](request, callback)
