@@ -25,6 +25,7 @@ import numpy as np
 
 from compare.sweep import Run, ScenarioSpec, Unavailable, make_run, scenario_spec
 from formulations.core.errors import InputError
+from formulations.core.result import ANSWER_STATUSES
 
 #: Figure modules, in the paper's order, then ours.
 FIGURES = ("fig3_convergence", "fig4_assignment", "fig5_channels", "fig6_consumption",
@@ -259,6 +260,16 @@ def not_available(name: str, title: str, missing) -> FigureResult:
 def joined(plan: Plan, rows: dict) -> list[tuple[dict, dict]]:
     """``(tags, outputs)`` for every planned run that has a row."""
     return [(tags, rows[run.key]["outputs"]) for tags, run in plan.items if run.key in rows]
+
+
+def answers_by_size(plan: Plan, rows: dict, tag: str, value: str, entry) -> dict:
+    """``(run, U) -> tags[tag] -> entry(outputs)`` of the planned runs that answered: a row
+    whose ``value`` is set and whose status is an answer (``ANSWER_STATUSES``)."""
+    out: dict = {}
+    for tags, o in joined(plan, rows):
+        if o.get(value) is not None and o.get("status") in ANSWER_STATUSES:
+            out.setdefault((tags["run"], tags["U"]), {})[tags[tag]] = entry(o)
+    return out
 
 
 def spread(values) -> dict:

@@ -21,9 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
-from compare.figures import (FigureResult, Plan, figure, joined, not_available, save, size_axes, size_median, spread,
+from compare.figures import (FigureResult, Plan, answers_by_size, figure, not_available, save, size_axes, size_median, spread,
                              write_csv)
-from formulations.core.result import ANSWER_STATUSES
 
 NAME = "fleet"
 TITLE = "Cost of one batch against the fleet size"
@@ -58,13 +57,8 @@ def offloaded_share(decision: dict) -> float:
 
 def collect(plan: Plan, rows: dict) -> dict:
     """``(run, U) -> method -> {"S", "share", "LB"}`` of the runs with an answer."""
-    out: dict = {}
-    for tags, o in joined(plan, rows):
-        if o.get("objective") is None or o.get("status") not in ANSWER_STATUSES:
-            continue
-        out.setdefault((tags["run"], tags["U"]), {})[tags["method"]] = {
-            "S": o["objective"], "share": offloaded_share(o["decision"]), "LB": o.get("lower_bound")}
-    return out
+    return answers_by_size(plan, rows, "method", "objective", lambda o: {
+        "S": o["objective"], "share": offloaded_share(o["decision"]), "LB": o.get("lower_bound")})
 
 
 def relative(values: dict) -> list[tuple]:

@@ -25,9 +25,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from compare.figures import (FigureResult, Plan, figure, joined, not_available, save, size_axes, size_median, spread,
+from compare.figures import (FigureResult, Plan, answers_by_size, figure, not_available, save, size_axes, size_median, spread,
                              write_csv)
-from formulations.core.result import ANSWER_STATUSES
 from formulations.core.scenario import preset_params
 
 NAME = "fleet_stop"
@@ -66,13 +65,8 @@ def runs(ctx) -> Plan:
 
 def collect(plan: Plan, rows: dict) -> dict:
     """``(run, U) -> mission -> {"L", "LB", "status"}`` of the runs with an answer."""
-    out: dict = {}
-    for tags, o in joined(plan, rows):
-        if o.get("L") is None or o.get("status") not in ANSWER_STATUSES:
-            continue
-        out.setdefault((tags["run"], tags["U"]), {})[tags["mission"]] = {
-            "L": o["L"], "LB": o.get("lower_bound"), "status": o["status"]}
-    return out
+    return answers_by_size(plan, rows, "mission", "L", lambda o: {
+        "L": o["L"], "LB": o.get("lower_bound"), "status": o["status"]})
 
 
 def relative(values: dict) -> list[tuple]:
