@@ -272,6 +272,18 @@ def answers_by_size(plan: Plan, rows: dict, tag: str, value: str, entry) -> dict
     return out
 
 
+def per_size(table: list[tuple], sizes, names, entry) -> dict:
+    """``str(U) -> name -> entry(name, rows)`` for each size U and name with CSV rows
+    ``(run, U, name, ...)`` in ``table``."""
+    out: dict = {}
+    for U in sizes:
+        for name in names:
+            mine = [row for row in table if row[1] == U and row[2] == name]
+            if mine:
+                out.setdefault(str(U), {})[name] = entry(name, mine)
+    return out
+
+
 def spread(values) -> dict:
     """Spread over runs: n, mean, std (ddof 1), min, quartiles, max of the finite values."""
     v = np.asarray([x for x in values if x is not None and math.isfinite(x)], dtype=float)

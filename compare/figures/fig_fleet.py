@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from compare.figures import (FigureResult, Plan, answers_by_size, figure, not_available, save, size_axes, size_median, spread,
+from compare.figures import (FigureResult, Plan, answers_by_size, figure, not_available, per_size, save, size_axes, size_median, spread,
                              write_csv)
 
 NAME = "fleet"
@@ -92,17 +92,13 @@ def bound_violations(values: dict) -> list[tuple]:
 
 def summarise(table: list[tuple]) -> dict:
     """``U -> method -> {"ratio", "share"[, "bound"]: spread}`` over runs."""
-    out: dict = {}
-    for U in SIZES:
-        for m in METHODS:
-            mine = [row for row in table if row[1] == U and row[2] == m]
-            if not mine:
-                continue
-            entry = {"ratio": spread([row[6] for row in mine]), "share": spread([row[5] for row in mine])}
-            if m == REFERENCE:
-                entry["bound"] = spread([row[7] for row in mine])
-            out.setdefault(str(U), {})[m] = entry
-    return out
+    def entry(m, mine):
+        out = {"ratio": spread([row[6] for row in mine]), "share": spread([row[5] for row in mine])}
+        if m == REFERENCE:
+            out["bound"] = spread([row[7] for row in mine])
+        return out
+
+    return per_size(table, SIZES, METHODS, entry)
 
 
 def above_single(table: list[tuple]) -> int:

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from compare.figures import (FigureResult, Plan, answers_by_size, figure, not_available, save, size_axes, size_median, spread,
+from compare.figures import (FigureResult, Plan, answers_by_size, figure, not_available, per_size, save, size_axes, size_median, spread,
                              write_csv)
 from formulations.core.scenario import preset_params
 
@@ -101,18 +101,14 @@ def summarise(table: list[tuple]) -> dict:
     """``U -> mission -> {"ratio", "excess"[, "bound", "certified", "n"]}`` over runs: spreads
     of ``L / L_glob(1)`` and ``L / L_glob(U) - 1``; the placement's bound ratio and how many
     of its runs are certified (status ``optimal``)."""
-    out: dict = {}
-    for U in SIZES:
-        for m in MISSIONS:
-            mine = [row for row in table if row[1] == U and row[2] == m]
-            if not mine:
-                continue
-            entry = {"ratio": spread([row[6] for row in mine]), "excess": spread([row[7] - 1 for row in mine])}
-            if m == REFERENCE:
-                entry.update(bound=spread([row[8] for row in mine]), certified=sum(row[5] == "optimal" for row in mine),
-                             n=len(mine))
-            out.setdefault(str(U), {})[m] = entry
-    return out
+    def entry(m, mine):
+        out = {"ratio": spread([row[6] for row in mine]), "excess": spread([row[7] - 1 for row in mine])}
+        if m == REFERENCE:
+            out.update(bound=spread([row[8] for row in mine]), certified=sum(row[5] == "optimal" for row in mine),
+                       n=len(mine))
+        return out
+
+    return per_size(table, SIZES, MISSIONS, entry)
 
 
 def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
