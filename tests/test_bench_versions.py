@@ -31,13 +31,14 @@ def lines_of(path) -> list[str]:
     return path.read_text().splitlines()
 
 
-def test_version_2_holds_every_instance_of_version_1_byte_for_byte_then_the_horizon_and_fleet_families():
+def test_version_2_holds_every_instance_of_version_1_byte_for_byte_then_the_horizon_fleet_and_fleet_mission_families():
     v1_lines = [ln.rstrip(",") for ln in lines_of(V1.path)[1:-1]]
     v2_lines = [ln.rstrip(",") for ln in lines_of(V2.path)[1:-1]]
     assert v2_lines[:len(v1_lines)] == v1_lines
     added = [e.instance.family for e in V2.entries[len(v1_lines):]]
     assert added[:len(HORIZON)] == ["horizon"] * len(HORIZON)
-    assert set(added[len(HORIZON):]) == set(instances.FLEET_FAMILIES)
+    assert added[len(HORIZON):] == sorted(added[len(HORIZON):], key=list(instances.FAMILIES_OF[VERSION_2]).index)
+    assert set(added[len(HORIZON):]) == {*instances.FLEET_FAMILIES, *instances.FLEET_MISSION_FAMILIES}
     assert [i.id for i in instances.definitions(VERSION_2)] == [e.instance.id for e in V2.entries]
     assert {(e.instance.recipe["epochs"], e.instance.recipe["overrides"].get("md_layout", "uniform")) for e in HORIZON} \
         == {(10, "uniform"), (10, "clustered"), (30, "uniform"), (30, "clustered")}

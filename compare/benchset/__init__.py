@@ -4,12 +4,13 @@ in versions (``uavfog-bench/1``, released; ``uavfog-bench/2``, in preparation).
 - ``instances``: the families of each version and their recipes (how each instance's
   scenario is rebuilt);
 - ``kinds``: the table of the kinds of instance (``assignment``, ``path``, ``mission``,
-  ``horizon``, ``fleet-assignment``): per kind its fields, its judge, its certificate, its deep re-proof, its
+  ``horizon``, ``fleet-assignment``, ``fleet-mission``): per kind its fields, its judge, its certificate, its deep re-proof, its
   export and its ``bench run`` call, the one place a kind is defined;
 - ``fields``: the checks of a set file's fields;
 - ``answers``: the judges of a decision, a path, a stop and a decision, re-evaluated by
   the model (``kinds.judge``: the one place ``run``, ``score`` and ``verify`` judge);
-- ``certify``: the certificates of the assignment (and fleet-assignment), path and mission kinds;
+- ``certify``: the certificates of the assignment (and fleet-assignment), path and mission
+  (and fleet-mission) kinds;
 - ``horizon``: the ``horizon`` kind (a stream of batches and its trajectory);
 - ``release``: the versions, reading and writing set files;
 - ``verify``: recomputing every certificate from its stored data;

@@ -1,5 +1,5 @@
 """The value and feasibility of an answer to an instance, re-evaluated by the model: the
-judges of the kinds ``assignment`` (and ``fleet-assignment``), ``path`` and ``mission`` (``compare.benchset.kinds.judge``
+judges of the kinds ``assignment`` (and ``fleet-assignment``), ``path``, ``mission`` and ``fleet-mission`` (``compare.benchset.kinds.judge``
 dispatches to them and to ``compare.benchset.horizon``'s; ``bench run``, ``bench score`` and
 ``bench verify`` judge every answer, the certificates' included, through it, so a method's
 own claim is never trusted). Answer objects (docs/bench.md "Answer format"):
@@ -14,7 +14,14 @@ own claim is never trusted). Answer objects (docs/bench.md "Answer format"):
 - ``mission``: ``{"stop_cell": [x, y] | null | [], "decision": {...}}``: the stop (a cell
   centre reachable from the start, or null or ``[]`` for the UAV start itself: MATLAB's
   ``jsonencode`` writes ``NaN`` as null and an empty matrix as ``[]``) and the decision
-  there; the value is ``L(q) = S(q) + eps T(q) E_u`` (docs/model.md section 9).
+  there; the value is ``L(q) = S(q) + eps T(q) E_u`` (docs/model.md section 9);
+- ``fleet-mission``: ``{"stop_cells": [[x, y] | null | [], ...], "decision": {...}}``: per
+  UAV (``n_uav`` entries, in UAV order) its stop, a cell centre reachable from its own
+  start (``uav_starts[u]``) or null or ``[]`` for that start, and the fleet's decision
+  there (with ``uav``); the value is ``S(q_1, ..., q_U) + eps sum_u T_u(q_u) E_u``, each
+  ``T_u`` the shortest-path slots from UAV u's start as the certified placement measures
+  them (docs/model.md section 13). A list of another length is ``malformed:
+  stop_cells``, a blocked or unreachable cell ``infeasible: stop_cells[u]``.
 
 Cells and indices are 0-based (cell ``[x, y]`` is column x, row y); a decision is read by
 ``formulations.core.model.decision_from_json``, the reader of ``uavfog evaluate``.
@@ -34,6 +41,7 @@ import numpy as np
 from compare.benchset.instances import Instance, map_grid
 from formulations.core.errors import InputError
 from formulations.core.model import SITE_LETTERS, SITES, Decision, decision_from_json, evaluate, links, unit_notes
+from formulations.mission.fleet_stop import fleet_flight_cost
 from formulations.mission.global_stop import flight_cost, flight_field
 from formulations.paths.graph import STEPS, cell_centres, move_mask, score
 
@@ -79,15 +87,42 @@ def judge_mission(scen, answer: dict) -> Verdict:
     """A stop cell (or null: the start) and the decision there, valued ``S(q) + eps T E_u``."""
     if "stop_cell" not in answer:
         return invalid("malformed: stop_cell: missing field (a cell [x, y], or null or [] for the UAV start)")
-    cell = answer["stop_cell"]
+    stop = _stop(scen, scen.uav_start, answer["stop_cell"], "stop_cell", "the UAV start")
+    if isinstance(stop, Verdict):
+        return stop
+    q, slots = stop
+    return judge_decision(scen, answer.get("decision"), q, flight_cost(scen, slots))
+
+
+def judge_fleet_mission(scen, answer: dict) -> Verdict:
+    """Per UAV a stop cell (or null: its start) and the fleet's decision there, valued
+    ``S(q_1, ..., q_U) + eps sum_u T_u E_u`` (docs/model.md section 13)."""
+    if "stop_cells" not in answer:
+        return invalid("malformed: stop_cells: missing field (per UAV a cell [x, y], or null or [] for its start)")
+    cells = answer["stop_cells"]
+    if not isinstance(cells, list) or len(cells) != scen.n_uav:
+        got = f"{len(cells)} entries" if isinstance(cells, list) else "not a list"
+        raise InputError(f"stop_cells: expected a list of {scen.n_uav} entries, one per UAV (got {got})")
+    stops = [_stop(scen, q0, cell, f"stop_cells[{u}]", f"UAV {u}'s start") for u, (q0, cell) in
+             enumerate(zip(scen.uav_starts, cells))]
+    refused = next((s for s in stops if isinstance(s, Verdict)), None)
+    if refused is not None:
+        return refused
+    at = np.array([q for q, _ in stops], dtype=float)
+    return judge_decision(scen, answer.get("decision"), at, fleet_flight_cost(scen, [T for _, T in stops]))
+
+
+def _stop(scen, q0, cell, where: str, start: str):
+    """``(position, slots)`` of a stop from ``q0``: the start itself (``cell`` null or ``[]``,
+    0 slots) or a free cell's centre reachable from it with its shortest-path slots
+    (``global_stop.flight_field``); an ``infeasible:`` verdict for any other cell."""
     if cell is None or cell == []:
-        return judge_decision(scen, answer.get("decision"), scen.uav_start)
-    cell = _cell(cell, "stop_cell")
-    field_ = flight_field(scen)
+        return np.asarray(q0, dtype=float), 0
+    cell = _cell(cell, where)
+    field_ = flight_field(scen, q0)
     if not (0 <= cell[0] < scen.grid.width and 0 <= cell[1] < scen.grid.height) or not field_.candidates[cell]:
-        return invalid(f"infeasible: stop_cell: {list(cell)} is not a free cell reachable from the UAV start")
-    q = scen.grid.centre(np.array(cell))
-    return judge_decision(scen, answer.get("decision"), q, flight_cost(scen, int(field_.slots[cell])))
+        return invalid(f"infeasible: {where}: {list(cell)} is not a free cell reachable from {start}")
+    return scen.grid.centre(np.array(cell)), int(field_.slots[cell])
 
 
 def judge_path(inst: Instance, cells) -> Verdict:

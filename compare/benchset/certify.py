@@ -1,5 +1,5 @@
-"""The certificates of the kinds ``assignment`` (and ``fleet-assignment``), ``path`` and
-``mission``: best-known answer, its value, the dual bound and its data, their deep
+"""The certificates of the kinds ``assignment`` (and ``fleet-assignment``), ``path``,
+``mission`` and ``fleet-mission``: best-known answer, its value, the dual bound and its data, their deep
 re-proof, and the checks of a stored certificate beyond the common ones (``compare.benchset.kinds`` names them per kind;
 ``compare.benchset.horizon`` holds the ``horizon`` kind's).
 
@@ -19,6 +19,10 @@ re-proof, and the checks of a stored certificate beyond the common ones (``compa
 - ``mission``: ``formulations.mission.global_stop`` with ``best`` (seed 0): ``L_glob``, its
   stop and decision, and the branch and bound's certified lower bound (re-run by ``verify
   --deep``).
+- ``fleet-mission``: ``formulations.mission.fleet_stop`` with ``best`` (seed 0): the
+  fleet's ``L_glob``, its stop cells per UAV (null: the UAV's start) and decision (with
+  ``uav``), the branch and bound's certified lower bound (re-run by ``verify --deep``), and
+  in ``proof`` the tuples solved (``n_solves``) against those that exist (``n_tuples``).
 
 ``solved``: the relative gap is at most ``SOLVED_GAP`` and the proving procedure reported
 optimality (HiGHS for assignments, the planner's Dijkstra, the global search finished).
@@ -37,7 +41,7 @@ from formulations.assignment import best, exact, percell
 from formulations.assignment.relax import RelaxSettings
 from formulations.core.model import links
 from formulations.core.result import relative_gap
-from formulations.mission import global_stop
+from formulations.mission import fleet_stop, global_stop
 from formulations.paths import euclid
 from formulations.paths import exact as exact_planner
 
@@ -104,12 +108,29 @@ def certify_path(inst: Instance) -> dict:
 def certify_mission(inst: Instance) -> dict:
     scen = build_scenario(inst.recipe)
     res = global_stop.solve(scen, assign="best", seed=CERT_SEED)
+    stop = {"stop_cell": None if res.stop_cell is None else list(res.stop_cell)}
+    return _stop_certificate(res, stop, compact_decision(res.result.decision), "global-stop")
+
+
+def certify_fleet_mission(inst: Instance) -> dict:
+    scen = build_scenario(inst.recipe)
+    res = fleet_stop.solve(scen, assign="best", seed=CERT_SEED)
+    stops = {"stop_cells": [None if c is None else [int(v) for v in c] for c in res.stop_cells]}
+    return _stop_certificate(res, stops, compact_decision(res.result.decision, scen.n_uav), "fleet-stop",
+                             products={"n_solves": res.n_solves, "n_tuples": res.n_tuples})
+
+
+def _stop_certificate(res, stops: dict, decision: dict, source: str, products: dict | None = None) -> dict:
+    """The certificate of a certified stop search's result ``res`` (``global_stop`` or
+    ``fleet_stop``, run with ``best`` and ``CERT_SEED``): its ``L``, the ``stops`` (the
+    answer's stop field), the compact ``decision``, the proven bound and the search's
+    ``products`` (a fleet's: tuples solved against the tuples that exist) in ``proof``."""
     gap = relative_gap(res.L, res.lower_bound)
+    procedure = f"mission.{source.replace('-', '_')}"
     return {
-        "value": float(res.L), "stop_cell": None if res.stop_cell is None else list(res.stop_cell),
-        "decision": compact_decision(res.result.decision),
-        "bound": float(res.lower_bound), "bound_source": "global-stop",
-        "proof": {"procedure": "mission.global_stop", "status": res.status, "assign": "best", "seed": CERT_SEED},
+        "value": float(res.L), **stops, "decision": decision,
+        "bound": float(res.lower_bound), "bound_source": source,
+        "proof": {"procedure": procedure, "status": res.status, "assign": "best", "seed": CERT_SEED, **(products or {})},
         "gap": gap, "solved": bool(res.status == "optimal" and gap <= SOLVED_GAP),
     }
 
@@ -129,6 +150,11 @@ def deep_path(inst: Instance) -> float:
 def deep_mission(inst: Instance) -> float:
     """The global stop's certified bound re-run (``verify --deep``)."""
     return float(global_stop.solve(build_scenario(inst.recipe), assign="best", seed=CERT_SEED).lower_bound)
+
+
+def deep_fleet_mission(inst: Instance) -> float:
+    """The certified placement's bound re-run (``verify --deep``)."""
+    return float(fleet_stop.solve(build_scenario(inst.recipe), assign="best", seed=CERT_SEED).lower_bound)
 
 
 def assignment_checks(inst: Instance, scen, c: dict) -> list[str]:

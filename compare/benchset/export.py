@@ -29,7 +29,7 @@ from formulations.core.result import json_value
 
 INDEX_FIELDS = ("id", "family", "kind", "position", "bound", "best_known", "gap", "solved", "scenario", "sha256")
 #: ``index.csv``'s columns: ``INDEX_FIELDS`` with the position as ``x, y`` (metres; blank
-#: for path, mission and horizon instances; one entry per UAV, ``;``-separated, for a fleet).
+#: for path, mission, fleet-mission and horizon instances; one entry per UAV, ``;``-separated, for a fleet).
 CSV_FIELDS = tuple(c for f in INDEX_FIELDS for c in (("x", "y") if f == "position" else (f,)))
 
 

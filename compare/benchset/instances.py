@@ -15,10 +15,13 @@ An instance is ``(id, family, kind, recipe)``; ``kind`` says what an answer is:
   the stream of its ``epochs`` batches (``formulations.stream.model.Stream``);
 - ``fleet-assignment``: a decision of a fleet of ``n_uav`` UAVs (docs/model.md section 12)
   at U positions. Recipe ``{"preset", "seed", "overrides", "at"}`` as an assignment's, with
-  ``n_uav`` among the overrides and ``at`` a list of U points (``drawn_fleet_positions``).
+  ``n_uav`` among the overrides and ``at`` a list of U points (``drawn_fleet_positions``);
+- ``fleet-mission``: the certified global placement of a fleet (docs/model.md section 13):
+  where each of ``n_uav`` UAVs stops, from the scenario's ``uav_starts``. Recipe
+  ``{"preset", "seed", "overrides"}`` as a mission's, with ``n_uav`` among the overrides.
 
 ``definitions(version)`` builds a version's instance list from the family tables below:
-version 2 is every instance of version 1 and the ``horizon`` and fleet families. The set file
+version 2 is every instance of version 1 and the ``horizon``, fleet and fleet-mission families. The set file
 (``compare.benchset.release``) stores the result, so the tables are the build's input only.
 """
 
@@ -130,13 +133,25 @@ HORIZON_PER = 2
 FLEET_FAMILIES = {"fleet-uniform": (1100, {}), "fleet-clustered": (1110, {"md_layout": "clustered"})}
 FLEET_SIZES = (2, 3, 4)
 FLEET_PER = 3
+#: The fleet-mission families (version 2): name -> (seed base, overrides); each has the
+#: instances of seeds ``base .. base + FLEET_MISSION_PER - 1`` with every fleet size of
+#: ``FLEET_MISSION_SIZES``, on the paper's area and MDs with a coarse grid
+#: (``FLEET_MISSION_GRID``: 20 x 20 cells of 500 m, the paper's 20-30 % of them blocked),
+#: where the certified placement of U = 3 takes seconds, not the minutes of the 100 x 100 grid.
+#: The bases are the first seeds of two in a row whose U = 3 placement certified within 40 s
+#: (docs/bench.md "Fleet-mission families": uniform 1201, clustered 1210 and 1212 took minutes).
+FLEET_MISSION_GRID = {"G": 20, "N_o_min": 80, "N_o_max": 120}
+FLEET_MISSION_FAMILIES = {"fleet-mission-uniform": (1202, FLEET_MISSION_GRID),
+                          "fleet-mission-clustered": (1213, {**FLEET_MISSION_GRID, "md_layout": "clustered"})}
+FLEET_MISSION_SIZES = (2, 3)
+FLEET_MISSION_PER = 2
 #: The stream of a fleet instance's drawn positions: ``default_rng([POSITION_SEED, seed,
 #: FLEET_POSITION_STREAM])``, apart from the one-UAV drawn points and the scenario's streams.
 FLEET_POSITION_STREAM = int.from_bytes(b"fleet-at", "big")
 
 #: The families of each version, in the set's order (a later version keeps every earlier family).
 FAMILIES_OF = {VERSION_1: (*ASSIGNMENT_FAMILIES, "eps", "scale", "paths", *MISSION_FAMILIES)}
-FAMILIES_OF[VERSION_2] = (*FAMILIES_OF[VERSION_1], "horizon", *FLEET_FAMILIES)
+FAMILIES_OF[VERSION_2] = (*FAMILIES_OF[VERSION_1], "horizon", *FLEET_FAMILIES, *FLEET_MISSION_FAMILIES)
 #: Every family of any version.
 FAMILIES = FAMILIES_OF[VERSION_2]
 
@@ -236,10 +251,19 @@ def _fleet_family(family: str, base: int, overrides: dict) -> list[Instance]:
     return out
 
 
+def _fleet_mission_family(family: str, base: int, overrides: dict) -> list[Instance]:
+    """Ids ``<family>-U<U>-s<seed>``: the seed's scenario with ``n_uav = U`` (its own starts)."""
+    return [Instance(id=f"{family}-U{U}-s{seed}", family=family, kind="fleet-mission",
+                     recipe={"preset": "paper", "seed": seed, "overrides": {**overrides, "n_uav": U}})
+            for U in FLEET_MISSION_SIZES for seed in range(base, base + FLEET_MISSION_PER)]
+
+
 def _version_2_families() -> list[Instance]:
     out = _horizon_family()
     for family, (base, overrides) in FLEET_FAMILIES.items():
         out += _fleet_family(family, base, overrides)
+    for family, (base, overrides) in FLEET_MISSION_FAMILIES.items():
+        out += _fleet_mission_family(family, base, overrides)
     return out
 
 

@@ -24,7 +24,8 @@ import numpy as np
 
 from compare.benchset import certify as cert
 from compare.benchset import fields as f
-from compare.benchset.answers import PATH_PHI, Verdict, expand_decision, invalid, judge_decision, judge_mission, judge_path
+from compare.benchset.answers import (PATH_PHI, Verdict, expand_decision, invalid, judge_decision, judge_fleet_mission,
+                                      judge_mission, judge_path)
 from compare.benchset.horizon import certify_horizon, deep_horizon, export_horizon, judge_horizon
 from compare.benchset.instances import Instance, build_scenario, generated_bytes, map_bytes, map_grid
 from formulations.core.errors import InputError
@@ -32,6 +33,7 @@ from formulations.core.scenario import PRESETS, Range
 from formulations.data import MAPS
 from formulations import request as requests
 from formulations.mission import run as mission
+from formulations.mission.fleet_stop import FleetMissionResult
 from formulations.mission.request import resolve_mission
 from formulations.stream.model import MAX_EPOCHS
 
@@ -121,16 +123,25 @@ def _solve_path(inst: Instance, spec, options: dict, seed: int):
 
 
 def _solve_mission(inst: Instance, spec, options: dict, seed: int):
+    """The global stop (a fleet's: the certified placement) with the method as its assignment."""
     request = resolve_mission(build_scenario(inst.recipe), "global", assign=spec.name, assign_options=options,
                               seed=seed)
     res, elapsed = _timed(lambda: mission.run(request))
     decision = None if res.result.decision is None else res.result.decision.to_json()
-    answer = {"stop_cell": None if res.stop_cell is None else list(res.stop_cell), "decision": decision}
-    return answer, res.status, elapsed
+    return {**_stops_answer(res), "decision": decision}, res.status, elapsed
 
 
-def _mission_answer(c: dict) -> dict:
-    return {"decision": expand_decision(c["decision"]), "stop_cell": c["stop_cell"]}
+def _stops_answer(res) -> dict:
+    """The stop field of a mission answer: ``stop_cells`` per UAV of a fleet's placement,
+    ``stop_cell`` of one UAV's global stop."""
+    if isinstance(res, FleetMissionResult):
+        return {"stop_cells": [None if c is None else [int(v) for v in c] for c in res.stop_cells]}
+    return {"stop_cell": None if res.stop_cell is None else list(res.stop_cell)}
+
+
+def _mission_answer(stops: str):
+    """The certificate's answer of a mission kind whose stop field is ``stops``."""
+    return lambda c: {"decision": expand_decision(c["decision"]), stops: c[stops]}
 
 
 def _assignment_kind(name: str, at, decision, price, capability: str | None = None) -> Kind:
@@ -162,7 +173,7 @@ KINDS: dict[str, Kind] = {k.name: k for k in (
          certificate={**PROVEN, **_sources("global-stop"), "stop_cell": f.optional(f.cell), "decision": f.decision},
          scenario_bytes=generated_bytes, generated=True,
          judge=lambda inst, answer, scen: judge_mission(scen, answer),
-         answer=_mission_answer,
+         answer=_mission_answer("stop_cell"),
          certify=cert.certify_mission, deep_bound=cert.deep_mission, checks=cert.no_checks,
          export=_write_generated, answered_by="assignment", solve=_solve_mission),
     Kind(name="horizon", recipe={**GENERATED, "epochs": f.ranged(Range(lo=1, hi=MAX_EPOCHS, integer=True))},
@@ -173,6 +184,14 @@ KINDS: dict[str, Kind] = {k.name: k for k in (
          certify=certify_horizon, deep_bound=deep_horizon, checks=cert.no_checks,
          export=export_horizon, answered_by=None, solve=None),
     _assignment_kind("fleet-assignment", f.points, f.fleet_decision, f.prices, capability="fleet"),
+    Kind(name="fleet-mission", recipe=GENERATED,
+         certificate={**PROVEN, **_sources("fleet-stop"), "stop_cells": f.list_of(f.optional(f.cell), non_empty=True),
+                      "decision": f.fleet_decision},
+         scenario_bytes=generated_bytes, generated=True,
+         judge=lambda inst, answer, scen: judge_fleet_mission(scen, answer),
+         answer=_mission_answer("stop_cells"),
+         certify=cert.certify_fleet_mission, deep_bound=cert.deep_fleet_mission, checks=cert.no_checks,
+         export=_write_generated, answered_by="assignment", solve=_solve_mission, capability="fleet"),
 )}
 
 

@@ -181,16 +181,16 @@ def checked_entry(item, version: str = VERSION_1) -> Entry:
 
 def _check_parameters(recipe: dict, kind: str) -> None:
     """The recipe's preset with its overrides is a valid parameter set (``preset_params``)
-    of one UAV unless ``kind`` is ``fleet-assignment``, an assignment's position lies in
-    its area ``[0, S)^2``, and a fleet-assignment's positions do, one per UAV (``n_uav``)."""
+    of one UAV unless ``kind`` is a fleet's (``FLEET_KINDS``), an assignment's position lies
+    in its area ``[0, S)^2``, and a fleet-assignment's positions do, one per UAV (``n_uav``)."""
     try:
         params = preset_params(recipe["preset"], recipe["overrides"])
         fixed_eps(recipe["overrides"], option="eps")
     except InputError as exc:
         raise InputError(f"recipe.overrides: {exc}") from None
-    fleet = kind == "fleet-assignment"
+    fleet = kind in FLEET_KINDS
     if not fleet and params.n_uav != 1:
-        raise InputError(f"recipe.overrides.n_uav: a {kind} instance has one UAV (a fleet is a fleet-assignment)")
+        raise InputError(f"recipe.overrides.n_uav: a {kind} instance has one UAV (a fleet's kinds: {', '.join(FLEET_KINDS)})")
     if "at" not in recipe:
         return
     points = recipe["at"] if fleet else [recipe["at"]]
@@ -200,6 +200,10 @@ def _check_parameters(recipe: dict, kind: str) -> None:
         if not all(0.0 <= v < params.S for v in point):
             where = "recipe.at" + (f"[{k}]" if fleet else "")
             raise InputError(f"{where}: {point} lies outside the area [0, {params.S:g})^2")
+
+
+#: The kinds whose recipe may have ``n_uav > 1`` (every other kind has one UAV).
+FLEET_KINDS = ("fleet-assignment", "fleet-mission")
 
 
 def dumps(entries, built: dict, version: str = VERSION_1) -> str:

@@ -4,7 +4,8 @@ A method answers the kinds whose ``answered_by`` is its kind, by the kind's ``so
 (``compare.benchset.kinds``): an assignment method the ``assignment`` instances (at the
 instance's position) and the ``mission`` instances (``formulations.mission.global_stop``
 with it as the assignment method) and, when it declares the capability ``fleet``, the
-``fleet-assignment`` instances (at their U positions); a planner the ``path`` instances; the ``horizon``
+``fleet-assignment`` instances (at their U positions) and the ``fleet-mission`` instances
+(``formulations.mission.fleet_stop`` with it as the assignment method); a planner the ``path`` instances; the ``horizon``
 instances are answered by answer files only (``bench score``). Each call is one row of the
 results store (``compare.store``) under the key ``sha256("uavfog-bench/1", instance id,
 scenario hash, method, full settings, root seed)`` (an instance is the same in every
