@@ -158,6 +158,30 @@ def test_bench_run_answers_fleet_missions_with_fleet_methods_only(toy, tmp_path)
     assert rows[0].objective >= ONE.certificate["bound"] * (1 - 1e-9)
 
 
+def test_bench_run_flies_the_named_fleet_placements_on_the_fleet_missions_only(tmp_path):
+    """``mission:stay`` (every UAV at its start) and ``mission:kmeans`` answer the
+    fleet-mission instances alone, judged by the model, never below the certified bound."""
+    assert runner.applicable(V2.entries, "mission:kmeans") == MISSIONS
+    with Store(tmp_path / "r.sqlite") as store:
+        stay, kmeans = (runner.run([ONE], f"mission:{m}", store, progress=False)[0] for m in ("stay", "kmeans"))
+        answer = next(iter(store.get([runner.run_key(ONE, "mission:stay", {}, 1)]).values()))["outputs"]["answer"]
+    assert answer["stop_cells"] == [None] * n_uav(ONE)
+    for row in (stay, kmeans):
+        assert row.feasible and row.objective >= ONE.certificate["bound"] * (1 - 1e-9), row
+
+
+@pytest.mark.parametrize("method, words", [
+    ("mission:tdo", "mission:tdo: its stops lie on straight segments"),
+    ("mission:ours", "mission:ours: not a fleet placement"),
+])
+def test_bench_run_refuses_a_mission_that_is_no_fleet_placement_by_name(method, words, tmp_path):
+    code, _, err = run_cli("bench", "run", "--set", VERSION_2, "--method", method, "--out", tmp_path / "o")
+    assert code == 2 and words in err and "mission:kmeans" in err and len(err.strip().splitlines()) == 1, err
+    code, _, err = run_cli("bench", "run", "--set", VERSION_2, "--method", "mission:stay", "--option", "a=1",
+                           "--out", tmp_path / "o")
+    assert code == 2 and "--option" in err and len(err.strip().splitlines()) == 1, err
+
+
 def test_export_writes_the_fleet_scenario_and_the_answer_format(tmp_path):
     path = tmp_path / "one.json"
     path.write_text(release.dumps([FLOWN], built={}, version=VERSION_2))

@@ -170,9 +170,11 @@ def test_every_kind_of_every_version_is_in_the_one_table():
     assert used == set(KINDS)
     for kind in KINDS.values():
         assert all(callable(getattr(kind, f.name)) for f in dataclasses.fields(kind)
-                   if f.name not in ("name", "recipe", "certificate", "generated", "answered_by", "solve", "capability"))
+                   if f.name not in ("name", "recipe", "certificate", "generated", "answered_by", "solve", "capability",
+                                     "missions"))
         assert (kind.solve is None) == (kind.answered_by is None)
     assert kinds.answered_kinds("assignment") == ("assignment", "mission")
+    assert kinds.answered_kinds("mission") == ("fleet-mission",)
 
 
 @pytest.mark.slow

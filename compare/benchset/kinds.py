@@ -52,7 +52,8 @@ class Kind:
     instance with a registered method of kind ``answered_by`` (None: only ``bench score``
     answers it) as ``(answer, status, seconds of the method's call)``; ``capability``: what
     such a method must declare (``formulations.registry.CAPABILITIES``) to answer the kind
-    (None: every method of ``answered_by``)."""
+    (None: every method of ``answered_by``); ``missions``: the named fleet placements
+    answer it too (``bench run --method mission:NAME``, kind ``mission``)."""
 
     name: str
     recipe: dict
@@ -68,6 +69,7 @@ class Kind:
     answered_by: str | None
     solve: Callable | None
     capability: str | None = None
+    missions: bool = False
 
 
 # ---------------------------------------------------------------------------------------
@@ -123,17 +125,21 @@ def _solve_path(inst: Instance, spec, options: dict, seed: int):
 
 
 def _solve_mission(inst: Instance, spec, options: dict, seed: int):
-    """The global stop (a fleet's: the certified placement) with the method as its assignment."""
-    request = resolve_mission(build_scenario(inst.recipe), "global", assign=spec.name, assign_options=options,
-                              seed=seed)
+    """The global stop (a fleet's: the certified placement) with an assignment method as its
+    assignment, or a named mission (a method of kind ``mission``) as it is."""
+    scen = build_scenario(inst.recipe)
+    if spec.kind == "mission":
+        request = resolve_mission(scen, spec.name, seed=seed)
+    else:
+        request = resolve_mission(scen, "global", assign=spec.name, assign_options=options, seed=seed)
     res, elapsed = _timed(lambda: mission.run(request))
     decision = None if res.result.decision is None else res.result.decision.to_json()
     return {**_stops_answer(res), "decision": decision}, res.status, elapsed
 
 
 def _stops_answer(res) -> dict:
-    """The stop field of a mission answer: ``stop_cells`` per UAV of a fleet's placement,
-    ``stop_cell`` of one UAV's global stop."""
+    """The stop field of a mission answer: ``stop_cells`` per UAV of a fleet's placement
+    (a cell, or null at its start), ``stop_cell`` of one UAV's global stop."""
     if isinstance(res, FleetMissionResult):
         return {"stop_cells": [None if c is None else [int(v) for v in c] for c in res.stop_cells]}
     return {"stop_cell": None if res.stop_cell is None else list(res.stop_cell)}
@@ -191,7 +197,7 @@ KINDS: dict[str, Kind] = {k.name: k for k in (
          judge=lambda inst, answer, scen: judge_fleet_mission(scen, answer),
          answer=_mission_answer("stop_cells"),
          certify=cert.certify_fleet_mission, deep_bound=cert.deep_fleet_mission, checks=cert.no_checks,
-         export=_write_generated, answered_by="assignment", solve=_solve_mission, capability="fleet"),
+         export=_write_generated, answered_by="assignment", solve=_solve_mission, capability="fleet", missions=True),
 )}
 
 
@@ -228,6 +234,9 @@ def certificate_answer(entry) -> dict:
 
 def answered_kinds(method_kind: str, capabilities=frozenset()) -> tuple[str, ...]:
     """The kinds of instance a registered method of ``method_kind`` with ``capabilities``
-    answers in ``bench run`` (a single-UAV method no fleet kind)."""
+    answers in ``bench run`` (a single-UAV method no fleet kind); a named fleet mission
+    (``method_kind`` ``mission``) the kinds with ``missions``."""
+    if method_kind == "mission":
+        return tuple(k.name for k in KINDS.values() if k.missions)
     return tuple(k.name for k in KINDS.values()
                  if k.answered_by == method_kind and (k.capability is None or k.capability in capabilities))

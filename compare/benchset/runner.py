@@ -5,7 +5,8 @@ A method answers the kinds whose ``answered_by`` is its kind, by the kind's ``so
 instance's position) and the ``mission`` instances (``formulations.mission.global_stop``
 with it as the assignment method) and, when it declares the capability ``fleet``, the
 ``fleet-assignment`` instances (at their U positions) and the ``fleet-mission`` instances
-(``formulations.mission.fleet_stop`` with it as the assignment method); a planner the ``path`` instances; the ``horizon``
+(``formulations.mission.fleet_stop`` with it as the assignment method); a named fleet
+mission (``mission:NAME``, ``MissionMethod``) the ``fleet-mission`` instances; a planner the ``path`` instances; the ``horizon``
 instances are answered by answer files only (``bench score``). Each call is one row of the
 results store (``compare.store``) under the key ``sha256("uavfog-bench/1", instance id,
 scenario hash, method, full settings, root seed)`` (an instance is the same in every
@@ -21,7 +22,7 @@ from __future__ import annotations
 import hashlib
 import json
 import traceback
-from dataclasses import asdict
+from dataclasses import asdict, dataclass
 
 from formulations import options as method_options
 from compare.benchset import VERSION_1
@@ -34,24 +35,53 @@ from compare.store import Store, dumps
 from compare.sweep import check_importable, run_seed
 from formulations import registry
 from formulations.core.errors import InputError
+from formulations.mission import request as requests
 
 #: The method kinds ``bench run`` takes (registry kinds), each answering ``answered_kinds``.
 METHOD_KINDS = ("assignment", "planner")
+#: The prefix of a named fleet mission (``mission:kmeans``), not a registry kind.
+MISSION = "mission"
 
 
-def resolve(method: str) -> registry.MethodSpec:
+@dataclass(frozen=True)
+class MissionMethod:
+    """A named fleet placement (``mission:NAME``: ``global``, ``kmeans``, ``stay``, the
+    combinations whose stop is one of ``request.PLACEMENTS``) as a ``bench run`` method: it
+    answers the kinds of ``answered_kinds("mission")`` with its defaults. The fleet's
+    ``tdo`` is not one: its stops lie on straight segments, not at the cell centres an
+    answer names (as a polyline planner answers no path instance)."""
+
+    name: str
+    kind: str = MISSION
+    capabilities: frozenset = frozenset()
+
+
+def resolve(method: str) -> registry.MethodSpec | MissionMethod:
     """The registry spec of ``method``: ``NAME`` (an assignment method, else a planner) or
-    ``assignment:NAME`` / ``planner:NAME`` (``planner:exact`` is the exact planner);
-    InputError naming the choices when unknown."""
+    ``assignment:NAME`` / ``planner:NAME`` (``planner:exact`` is the exact planner), or a
+    fleet mission ``mission:NAME``; InputError naming the choices when unknown."""
     kind, sep, name = method.partition(":")
+    if sep and kind == MISSION:
+        return mission_method(name)
     if sep:
         if kind not in METHOD_KINDS:
-            raise InputError(f"{method!r}: the prefix must be assignment: or planner:")
+            raise InputError(f"{method!r}: the prefix must be assignment:, planner: or mission:")
         return registry.get(kind, name)
     for kind in METHOD_KINDS:
         if method in registry.names(kind):
             return registry.get(kind, method)
     return registry.get("assignment", method)  # raises the InputError naming the choices
+
+
+def mission_method(name: str) -> MissionMethod:
+    """``mission:NAME``: a named fleet placement (``MissionMethod``; InputError naming them)."""
+    combos = requests.combinations()
+    placements = [k for k, spec in combos.items() if spec.stop in requests.PLACEMENTS]
+    if name in placements:
+        return MissionMethod(name)
+    why = ("its stops lie on straight segments, not at the cell centres a fleet-mission answer names"
+           if name in combos and requests.flies_a_fleet(combos[name]) else "not a fleet placement")
+    raise InputError(f"mission:{name}: {why} (expected one of {', '.join('mission:' + k for k in placements)})")
 
 
 def applicable(entries, method: str) -> list[Entry]:
@@ -64,7 +94,12 @@ def applicable(entries, method: str) -> list[Entry]:
 def full_settings(method: str, values: dict) -> dict:
     """Every settings field of ``method`` (defaults included) as plain JSON; ``values`` are
     checked by ``formulations.options`` (InputError naming ``--option`` and the key)."""
-    settings = method_options.method_settings(resolve(method), values)
+    spec = resolve(method)
+    if isinstance(spec, MissionMethod):
+        if values:
+            raise InputError(f"--option: {method} flies with its defaults (it takes no --option)")
+        return {}
+    settings = method_options.method_settings(spec, values)
     return {} if settings is None else json_plain(asdict(settings))
 
 
@@ -142,7 +177,8 @@ def _outcomes(pending, method: str, options: dict, root: int, jobs: int):
         return
     from joblib import Parallel, delayed
 
-    specs = (resolve(method),)
+    spec = resolve(method)
+    specs = () if isinstance(spec, MissionMethod) else (spec,)
     check_importable(specs)
     yield from Parallel(n_jobs=jobs, return_as="generator_unordered")(
         delayed(_call)(k, e, method, options, root, specs) for k, e in pending)

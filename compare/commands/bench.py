@@ -38,7 +38,7 @@ def register(sub) -> None:
     a = action("export", "every scenario as JSON, an index and the best-known answers", run_export)
     a.add_argument("--out", required=True, metavar="DIR")
     a = action("run", "solve every instance with a registered method and score it", run_method, board_summary)
-    a.add_argument("--method", required=True, help="a registered assignment method or planner (plug-ins included); planner:NAME for a planner that shares an assignment method's name")
+    a.add_argument("--method", required=True, help="a registered assignment method or planner (plug-ins included); planner:NAME for a planner that shares an assignment method's name; mission:NAME for a fleet placement (global, kmeans, stay) on the fleet-mission instances")
     a.add_argument("--family", default=None, help="only this family")
     a.add_argument("--jobs", type=int, default=1, metavar="N", help="parallel workers (default 1)")
     add_option_flag(a)
