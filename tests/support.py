@@ -413,3 +413,15 @@ def play_episode(env, act, *, scenario, seed: int = 0) -> tuple[float, int, dict
         assert not truncated and k <= env.max_steps
         if terminated:
             return total, k, info
+
+
+def exported(entries, tmp_path: Path, version: str) -> Path:
+    """The folder ``bench export`` writes for a ``version`` set file holding ``entries``
+    (``tmp_path/one.json``, exported to ``tmp_path/x``); the export must succeed."""
+    from compare.benchset import release
+
+    path = tmp_path / "one.json"
+    path.write_text(release.dumps(list(entries), built={}, version=version))
+    code, _, err = run_cli("bench", "export", "--set", path, "--out", tmp_path / "x")
+    assert code == 0, err
+    return tmp_path / "x"

@@ -20,7 +20,7 @@ from compare.benchset.verify import mismatches
 from compare.store import Store
 from formulations.assignment import best
 from formulations.core.result import relative_gap
-from tests.support import run_cli
+from tests.support import exported, run_cli
 from tests.test_registry_toy import TOY, registered
 
 V2 = release.read(VERSION_2)
@@ -59,10 +59,7 @@ def test_the_fleet_bound_is_re_proved_by_exact(entry):
 def test_the_certificate_rescored_by_uavfog_evaluate_at_every_uav_equals_its_value(tmp_path):
     """The exported scenario and best-known answer, through ``uavfog evaluate --at`` once
     per UAV (the positions of ``index.csv``): the stored value."""
-    path = tmp_path / "one.json"
-    path.write_text(release.dumps([ONE], built={}, version=VERSION_2))
-    code, _, err = run_cli("bench", "export", "--set", path, "--out", tmp_path / "x")
-    assert code == 0, err
+    exported([ONE], tmp_path, VERSION_2)
     with open(tmp_path / "x" / "index.csv", newline="") as fh:
         row = next(csv.DictReader(fh))
     at = [f"{x},{y}" for x, y in zip(row["x"].split(";"), row["y"].split(";"))]

@@ -18,7 +18,7 @@ from compare.store import Store
 from formulations.assignment import best
 from formulations.core.model import decision_from_json, evaluate, links
 from formulations.mission.global_stop import flight_cost, flight_field
-from tests.support import run_cli
+from tests.support import exported, run_cli
 from tests.test_registry_toy import TOY, registered
 
 V2 = release.read(VERSION_2)
@@ -183,15 +183,12 @@ def test_bench_run_refuses_a_mission_that_is_no_fleet_placement_by_name(method, 
 
 
 def test_export_writes_the_fleet_scenario_and_the_answer_format(tmp_path):
-    path = tmp_path / "one.json"
-    path.write_text(release.dumps([FLOWN], built={}, version=VERSION_2))
-    code, _, err = run_cli("bench", "export", "--set", path, "--out", tmp_path / "x")
-    assert code == 0, err
-    scen = json.loads((tmp_path / "x" / "scenarios" / f"{FLOWN.instance.id}.json").read_text())
+    out = exported([FLOWN], tmp_path, VERSION_2)
+    scen = json.loads((out / "scenarios" / f"{FLOWN.instance.id}.json").read_text())
     assert len(scen["uav_starts"]) == n_uav(FLOWN)
-    answer = json.loads((tmp_path / "x" / "best-known" / f"{FLOWN.instance.id}.json").read_text())
+    answer = json.loads((out / "best-known" / f"{FLOWN.instance.id}.json").read_text())
     assert answer["stop_cells"] == FLOWN.certificate["stop_cells"]
-    row = score([FLOWN], tmp_path / "x" / "best-known", "best-known")[0]
+    row = score([FLOWN], out / "best-known", "best-known")[0]
     assert row.feasible and row.objective == pytest.approx(FLOWN.certificate["value"], rel=1e-12)
 
 

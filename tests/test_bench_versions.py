@@ -17,7 +17,7 @@ from compare.benchset.verify import mismatches
 from compare.store import Store
 from formulations.core import scenario as scenario_io
 from formulations.stream.model import Stream, epoch_batch
-from tests.support import run_cli
+from tests.support import exported, run_cli
 from tests.test_registry_toy import TOY, registered
 
 V1 = release.read(VERSION_1)
@@ -147,10 +147,7 @@ def test_version_2_vouches_for_its_copies_of_released_entries_only(tmp_path):
 
 
 def test_the_export_of_a_horizon_instance_is_uavfog_scenario_epoch_by_epoch(tmp_path):
-    path = tmp_path / "one.json"
-    path.write_text(release.dumps([SHORT], built={}, version=VERSION_2))
-    code, _, err = run_cli("bench", "export", "--set", path, "--out", tmp_path / "x")
-    assert code == 0, err
+    exported([SHORT], tmp_path, VERSION_2)
     head = json.loads((tmp_path / "x" / "scenarios" / f"{SHORT.instance.id}.json").read_text())
     assert head["epochs"] == len(head["batches"]) == SHORT.instance.recipe["epochs"]
     scen = instances.build_scenario(SHORT.instance.recipe)
