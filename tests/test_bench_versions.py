@@ -17,7 +17,7 @@ from compare.benchset.verify import mismatches
 from compare.store import Store
 from formulations.core import scenario as scenario_io
 from formulations.stream.model import Stream, epoch_batch
-from tests.support import run_cli
+from tests.support import exported, run_cli
 from tests.test_registry_toy import TOY, registered
 
 V1 = release.read(VERSION_1)
@@ -31,13 +31,14 @@ def lines_of(path) -> list[str]:
     return path.read_text().splitlines()
 
 
-def test_version_2_holds_every_instance_of_version_1_byte_for_byte_then_the_horizon_and_fleet_families():
+def test_version_2_holds_every_instance_of_version_1_byte_for_byte_then_the_horizon_fleet_and_fleet_mission_families():
     v1_lines = [ln.rstrip(",") for ln in lines_of(V1.path)[1:-1]]
     v2_lines = [ln.rstrip(",") for ln in lines_of(V2.path)[1:-1]]
     assert v2_lines[:len(v1_lines)] == v1_lines
     added = [e.instance.family for e in V2.entries[len(v1_lines):]]
     assert added[:len(HORIZON)] == ["horizon"] * len(HORIZON)
-    assert set(added[len(HORIZON):]) == set(instances.FLEET_FAMILIES)
+    assert added[len(HORIZON):] == sorted(added[len(HORIZON):], key=list(instances.FAMILIES_OF[VERSION_2]).index)
+    assert set(added[len(HORIZON):]) == {*instances.FLEET_FAMILIES, *instances.FLEET_MISSION_FAMILIES}
     assert [i.id for i in instances.definitions(VERSION_2)] == [e.instance.id for e in V2.entries]
     assert {(e.instance.recipe["epochs"], e.instance.recipe["overrides"].get("md_layout", "uniform")) for e in HORIZON} \
         == {(10, "uniform"), (10, "clustered"), (30, "uniform"), (30, "clustered")}
@@ -146,10 +147,7 @@ def test_version_2_vouches_for_its_copies_of_released_entries_only(tmp_path):
 
 
 def test_the_export_of_a_horizon_instance_is_uavfog_scenario_epoch_by_epoch(tmp_path):
-    path = tmp_path / "one.json"
-    path.write_text(release.dumps([SHORT], built={}, version=VERSION_2))
-    code, _, err = run_cli("bench", "export", "--set", path, "--out", tmp_path / "x")
-    assert code == 0, err
+    exported([SHORT], tmp_path, VERSION_2)
     head = json.loads((tmp_path / "x" / "scenarios" / f"{SHORT.instance.id}.json").read_text())
     assert head["epochs"] == len(head["batches"]) == SHORT.instance.recipe["epochs"]
     scen = instances.build_scenario(SHORT.instance.recipe)
@@ -169,9 +167,11 @@ def test_every_kind_of_every_version_is_in_the_one_table():
     assert used == set(KINDS)
     for kind in KINDS.values():
         assert all(callable(getattr(kind, f.name)) for f in dataclasses.fields(kind)
-                   if f.name not in ("name", "recipe", "certificate", "generated", "answered_by", "solve", "capability"))
+                   if f.name not in ("name", "recipe", "certificate", "generated", "answered_by", "solve", "capability",
+                                     "missions"))
         assert (kind.solve is None) == (kind.answered_by is None)
     assert kinds.answered_kinds("assignment") == ("assignment", "mission")
+    assert kinds.answered_kinds("mission") == ("fleet-mission",)
 
 
 @pytest.mark.slow
