@@ -37,21 +37,34 @@ class RunLog:
     def too_slow(self, scenario: Scenario, link: Links, population: int) -> Decision | None:
         """Under a time limit, before the first population is scored: time one model call
         on the all-local decision (``feasibility.all_local``); if ``population`` such
-        calls would end past the limit, that decision (the run is cut before it starts:
-        ``result`` gives status ``time_limit``), else None. Without a limit: None, nothing
-        is evaluated (the run's draws are the same with and without a limit)."""
+        calls would end past the limit, time it once more (a call the machine preempted is
+        not what a call costs) and, if the faster of the two still predicts the end past
+        the limit, that decision (the run is cut before it starts: ``result`` gives status
+        ``time_limit``), else None. Without a limit: None, nothing is evaluated (the run's
+        draws are the same with and without a limit)."""
         if self.termination.time_limit is None:
             return None
         fallback = all_local(scenario)
-        before = self.clock.elapsed()
-        evaluate(scenario, fallback, link=link)
-        after = self.clock.elapsed()
-        self._last_record_s = after
-        if after + POPULATION_COST * population * (after - before) < self.termination.time_limit:
+        call_s = self._timed_evaluation(scenario, fallback, link)
+        if not self._fits(call_s, population):
+            call_s = min(call_s, self._timed_evaluation(scenario, fallback, link))
+        if self._fits(call_s, population):
             return None
         self.stop_reason = "time_limit"
         self.n_evaluations = 1
         return fallback
+
+    def _timed_evaluation(self, scenario: Scenario, decision: Decision, link: Links) -> float:
+        """Seconds of one model call on ``decision``; the clock's last record is its end."""
+        before = self.clock.elapsed()
+        evaluate(scenario, decision, link=link)
+        self._last_record_s = self.clock.elapsed()
+        return self._last_record_s - before
+
+    def _fits(self, call_s: float, population: int) -> bool:
+        """Whether ``population`` calls of ``call_s`` each (times the safety factor) end
+        within the time limit from now."""
+        return self._last_record_s + POPULATION_COST * population * call_s < self.termination.time_limit
 
     def record(self, best_objective: float, n_new_evaluations: int) -> bool:
         """Log one iteration; True when the run must stop."""
