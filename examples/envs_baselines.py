@@ -2,8 +2,8 @@
 
 Policies: random (uniform over allowed actions), "fly to the target MD and stop" (the
 paper's CA mission on the grid), TDO (the stop search on the straight path, with ``best``),
-stop at once, and tabular Double Q-learning (numpy only) over a coarse discretisation of the
-observation. Each is scored by its gap ``L / L_glob - 1`` to the certified global stop on
+stop at once, and tabular Double Q-learning (``uavfog.envs.learning``, numpy only) over a
+coarse discretisation of the observation. Each is scored by its gap ``L / L_glob - 1`` to the certified global stop on
 held-out scenario seeds. Writes ``envs_baselines.csv`` (one row per policy and seed),
 ``envs_learning.csv`` (the learner's held-out mean L and gap after every block of
 training episodes) and ``envs_learning.png`` (that curve, with the certified optimum
@@ -23,78 +23,11 @@ import numpy as np
 
 from formulations.core.scenario import preset_params
 from uavfog.envs import baselines
+from uavfog.envs.learning import STOP_STATES, DoubleQ, QPolicy, explore_rate, q_learning_episode
 from uavfog.envs.stop import STOP, StopEnv
 
 #: Reset seeds of the held-out evaluation and of the training scenarios (disjoint ranges).
 HELD_OUT, TRAIN = 10_000, 0
-
-
-def discretise(obs: np.ndarray) -> int:
-    """A state index of the observation: elapsed slots (5 levels), the direction (8
-    octants, or "here") and distance (4 levels) to the target MD, and eps (3 levels)."""
-    elapsed = 0 if obs[2] == 0 else 1 + min(int(obs[2] * 20), 3)
-    v = obs[4:6]
-    dist = float(np.hypot(*v))
-    direction = 8 if dist < 0.05 else int(((np.arctan2(v[1], v[0]) + np.pi / 8) % (2 * np.pi)) // (np.pi / 4))
-    level = int(np.searchsorted([0.05, 0.15, 0.3], dist, side="right"))
-    eps = min(int(obs[3] * 3), 2)
-    return ((elapsed * 9 + direction) * 4 + level) * 3 + eps
-
-
-N_STATES = 5 * 9 * 4 * 3
-
-
-class QPolicy:
-    """Greedy (or epsilon-greedy, from ``rng``) in the Q table over the allowed actions;
-    among equal values "stop" first, then the higher action index."""
-
-    def __init__(self, Q, explore: float = 0.0, rng=None):
-        self.Q, self.explore, self.rng = Q, explore, rng
-
-    def act(self, obs, info) -> int:
-        allowed = np.flatnonzero(info["action_mask"])
-        if self.explore and self.rng.random() < self.explore:
-            return int(self.rng.choice(allowed))
-        q = self.Q[discretise(obs), allowed[::-1]]
-        return int(allowed[::-1][int(np.argmax(q))])  # ties go to "stop" (last): an unseen state serves the batch
-
-
-class DoubleQ:
-    """Double Q-learning (van Hasselt 2010): two tables, each updated toward the other's
-    value of its own greedy action, so the max over noisy estimates does not inflate the
-    value of moving on; step size 1/n per (state, action) (sample means: the returns of
-    different scenarios share a state). ``Q`` (their mean) drives the policy."""
-
-    def __init__(self, init: float):
-        self.tables = np.full((2, N_STATES, STOP + 1), init)
-        self.counts = np.zeros((2, N_STATES, STOP + 1))
-
-    @property
-    def Q(self) -> np.ndarray:
-        return self.tables.mean(axis=0)
-
-    def update(self, rng, s, a, reward, next_s, next_allowed) -> None:
-        k = int(rng.integers(2))
-        this, other = self.tables[k], self.tables[1 - k]
-        target = reward
-        if next_s is not None:
-            target += other[next_s, next_allowed[int(np.argmax(this[next_s, next_allowed]))]]
-        self.counts[k, s, a] += 1
-        this[s, a] += (target - this[s, a]) / self.counts[k, s, a]
-
-
-def q_learning_episode(env, learner: DoubleQ, *, seed, explore, rng) -> float:
-    """One training episode (undiscounted, sparse return ``-L``); returns L."""
-    obs, info = env.reset(seed=seed)
-    policy = QPolicy(learner.Q, explore, rng)
-    while True:
-        s, a = discretise(obs), policy.act(obs, info)
-        obs, reward, terminated, truncated, info = env.step(a)
-        done = terminated or truncated
-        learner.update(rng, s, a, reward, None if done else discretise(obs), np.flatnonzero(info["action_mask"]))
-        policy.Q = learner.Q
-        if done:
-            return info["L"]
 
 
 def evaluate(env, make_policy, seeds) -> list[dict]:
@@ -135,7 +68,7 @@ def main(argv=None) -> None:
         return
     # Q-learning: Q starts at the mean return of random warm-up episodes (neither optimistic nor pessimistic)
     warm = [baselines.run_episode(trainer, policies["random"], seed=int(TRAIN + k % args.train_scenarios))["L"] for k in range(20)]
-    learner = DoubleQ(-float(np.mean(warm)))
+    learner = DoubleQ(STOP_STATES, STOP + 1, -float(np.mean(warm)))
     curve = []
     for episode in range(args.episodes + 1):
         if episode % args.block == 0:
@@ -147,8 +80,8 @@ def main(argv=None) -> None:
                           "mean_lower_bound": float(np.mean([i["lower_bound"] for i in infos]))})
             print(f"episode {episode}: held-out mean L {curve[-1]['mean_L']:.4f}, mean gap {100 * curve[-1]['mean_gap']:.2f} %", flush=True)
         if episode < args.episodes:
-            explore = max(0.05, 1.0 - episode / (0.6 * args.episodes))
-            q_learning_episode(trainer, learner, seed=int(TRAIN + rng.integers(args.train_scenarios)), explore=explore, rng=rng)
+            q_learning_episode(trainer, learner, seed=int(TRAIN + rng.integers(args.train_scenarios)),
+                               explore=explore_rate(episode, args.episodes), rng=rng)
     rows += [{"policy": "Q-learning", "seed": int(s), **pick(info)} for s, info in zip(held_out, infos)]
     write_csv(args.out / "envs_baselines.csv", rows)
     write_csv(args.out / "envs_learning.csv", curve)
