@@ -3,14 +3,15 @@
 Policies (``uavfog.envs.baselines``): random (each UAV uniform over its allowed actions),
 every UAV stays, the k-means placement, each UAV's TDO, the certified placement's own
 cells, and a learner (``uavfog.envs.learning.train_fleet``: tabular Double Q-learning, one
-table shared by the UAVs, trained on reset seeds 0.. ``--train-scenarios`` - 1 without the
-certificate; ``--learner-episodes 0`` leaves it out). Each is scored by its gap ``L / L_glob - 1`` to the certified optimum and its
-certified gap ``L / lower_bound - 1`` on held-out reset seeds. Writes
-``--name`` (default ``envs_fleet_baselines.csv``, one row per policy and seed) to ``--out``
-and prints a summary table and the learner's training time.
+table per UAV, trained on reset seeds 0 .. ``--train-scenarios`` - 1 without the
+certificate, then greedy; ``--learner-episodes 0`` leaves it out). Each is scored by its
+gap ``L / L_glob - 1`` to the certified optimum and its certified gap ``L / lower_bound -
+1`` on held-out reset seeds. Writes ``--name`` (default ``envs_fleet_baselines.csv``, one
+row per policy and seed) to ``--out`` and prints a summary table and the learner's
+training time.
 
     python examples/envs_fleet_baselines.py --out docs/figures             # 2 UAVs, small, 10 seeds
-    python examples/envs_fleet_baselines.py --out /tmp/x --held-out 2      # a smoke run
+    python examples/envs_fleet_baselines.py --out /tmp/x --held-out 2 --learner-episodes 20   # a smoke run
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ POLICIES = ("random", "stay", "kmeans", "tdo", "global", "learner")
 def episode(env: FleetEnv, policy: str, seed: int, Q=None) -> dict:
     """One episode of ``policy`` after ``reset(seed)`` (``learner``: greedy in ``Q``): the final info."""
     if policy == "learner":
-        return learning.play_fleet(env, learning.FleetQPolicy(Q, env.mission.n_uav), seed=seed)
+        return baselines.run_episode(env, lambda env: learning.FleetQPolicy(Q, env.mission.n_uav), seed=seed)
     _, info = env.reset(seed=seed)
     player = baselines.FleetRandomPolicy(np.random.default_rng(seed)) if policy == "random" else \
         baselines.fleet_policy(env, policy)
@@ -54,8 +55,6 @@ def main(argv=None) -> None:
     ap.add_argument("--learner-episodes", type=int, default=600, help="the learner's training episodes (0: no learner)")
     ap.add_argument("--learner-seed", type=int, default=0, help="the learner's rng seed (exploration and training seeds)")
     ap.add_argument("--train-scenarios", type=int, default=40, help="the learner's training reset seeds 0..N-1")
-    ap.add_argument("--learner-return", choices=("raw", "relative"), default="raw",
-                    help="train on -L, or on the relative saving 1 - L / L_stay (learning.train_fleet)")
     ap.add_argument("--name", default="envs_fleet_baselines.csv", help="the CSV file written to --out")
     args = ap.parse_args(argv)
     overrides = {"M": preset_params(args.preset).M * args.M_factor} if args.M_factor != 1.0 else None
@@ -65,8 +64,8 @@ def main(argv=None) -> None:
     if args.learner_episodes > 0:
         wall, cpu = time.perf_counter(), time.process_time()
         trainer = FleetEnv(n_uav=args.n_uav, preset=args.preset, overrides=overrides, certificate=False)
-        Q = learning.train_fleet(trainer, episodes=args.learner_episodes, train_seeds=TRAIN + np.arange(args.train_scenarios),
-                                 rng=args.learner_seed, relative=args.learner_return == "relative").Q
+        train_seeds = TRAIN + np.arange(args.train_scenarios)
+        Q = learning.train_fleet(trainer, episodes=args.learner_episodes, train_seeds=train_seeds, rng=args.learner_seed).Q
         print(f"learner: {args.learner_episodes} training episodes on {args.train_scenarios} training seeds in "
               f"{time.perf_counter() - wall:.1f} s wall, {time.process_time() - cpu:.1f} s CPU", flush=True)
     rows = []

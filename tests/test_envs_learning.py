@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from formulations.core.scenario import preset_params
-from uavfog.envs import learning
+from uavfog.envs import baselines, learning
 from uavfog.envs.fleet import FleetEnv
 from uavfog.envs.stop import STOP
 
@@ -65,8 +65,9 @@ def test_fleet_state_sees_the_nearest_other_uav_and_whether_all_others_stopped(w
 
 
 def test_the_fleet_learner_is_deterministic_in_its_seed(worlds):
-    _, train = worlds
-    a, b, c = (learning.train_fleet(train, episodes=25, train_seeds=[0, 1], rng=seed) for seed in (3, 3, 4))
+    env, train = worlds
+    options = {"scenario": scenario_of(env, FLIES)}
+    a, b, c = (learning.train_fleet(train, episodes=40, train_seeds=[0], rng=seed, options=options) for seed in (3, 3, 4))
     assert np.array_equal(a.tables, b.tables) and np.array_equal(a.counts, b.counts)
     assert not np.array_equal(a.tables, c.tables)
 
@@ -79,10 +80,12 @@ def test_the_fleet_learner_beats_staying_and_random_play_where_flying_pays(world
     options = {"scenario": scenario_of(env, FLIES)}
     q = learning.train_fleet(train, episodes=200, train_seeds=[0], rng=0, options=options)
     U = env.mission.n_uav
-    learned = learning.play_fleet(env, learning.FleetQPolicy(q.Q, U), options=options)
-    stay = learning.play_fleet(env, learning.FleetQPolicy(np.zeros_like(q.Q), U), options=options)
+    def play(policy) -> dict:
+        return baselines.run_episode(env, lambda env: policy, options=options)
+
+    learned = play(learning.FleetQPolicy(q.Q, U))
+    stay = play(learning.FleetQPolicy(np.zeros_like(q.Q), U))  # every tie goes to "stop"
     rng = np.random.default_rng(1)
-    random_mean = np.mean([learning.play_fleet(env, learning.FleetQPolicy(None, U, 1.0, rng), options=options)["L"]
-                           for _ in range(20)])
+    random_mean = np.mean([play(learning.FleetQPolicy(None, U, 1.0, rng))["L"] for _ in range(20)])
     assert stay["gap"] > 0.005 and learned["L"] < min(stay["L"], random_mean)
     assert learned["gap"] <= 1e-9 and learned["certificate_status"] == "optimal"

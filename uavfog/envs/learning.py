@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from uavfog.envs.baselines import run_episode
 from uavfog.envs.stop import STOP
 
 #: ``stop_state``'s levels: elapsed slots, direction to the target MD (8 octants or "here"),
@@ -150,18 +151,14 @@ class FleetQPolicy:
         return actions
 
 
-def fleet_q_learning_episode(env, learner: DoubleQ, *, seed, explore, rng, L_ref: float | None = None,
-                             options: dict | None = None) -> float:
-    """One ``Fleet-v0`` training episode of the independent learners; returns L. Each UAV's
-    transitions run from its states while it flies to the step at which it stops, the end
-    of its own episode: a flying step's reward is the team's reward of that step, the
-    stopping step's the team's rewards from then to the end (with ``sparse``: 0 and ``-L``,
-    the team's return). The updates are applied when the episode ends, UAV by UAV in time
-    order (a stopped UAV's return depends on what the others do after it stopped). With
-    ``L_ref`` (the scenario's L when every UAV stays) the rewards are divided by it and the
-    last one gets 1 more: the return is the relative saving ``1 - L / L_ref``, on one scale
-    across scenarios whose L differ (each scenario's best policy is the same). ``options``:
-    those of ``env.reset``."""
+def fleet_q_learning_episode(env, learner: DoubleQ, *, seed, explore, rng, options: dict | None = None) -> float:
+    """One ``Fleet-v0`` training episode of the independent learners after
+    ``env.reset(seed, options)``; returns L. Each UAV's transitions run from its states
+    while it flies to the step at which it stops, the end of its own episode: a flying
+    step's reward is the team's reward of that step, the stopping step's the team's rewards
+    from then to the end (with ``sparse``: 0 and ``-L``, the team's return). The updates are
+    applied when the episode ends, UAV by UAV in time order (a stopped UAV's return depends
+    on what the others do after it stopped)."""
     obs, info = env.reset(seed=seed, options=options)
     U = env.unwrapped.mission.n_uav
     policy = FleetQPolicy(learner.Q, U, explore, rng)
@@ -179,52 +176,28 @@ def fleet_q_learning_episode(env, learner: DoubleQ, *, seed, explore, rng, L_ref
                              np.flatnonzero(info["action_mask"][u])))
         if terminated or truncated:
             break
-    rewards = np.array(rewards)
-    if L_ref is not None:
-        rewards /= L_ref
-        rewards[-1] += 1.0
     to_go = np.cumsum(rewards[::-1])[::-1]  # the team's rewards from each step to the end
     for u in range(U):
         for k, s, a, next_s, next_allowed in steps[u]:
-            learner.update(rng, s, a, float(rewards[k] if next_s is not None else to_go[k]), next_s, next_allowed)
+            learner.update(rng, s, a, rewards[k] if next_s is not None else float(to_go[k]), next_s, next_allowed)
     return info["L"]
 
 
-def train_fleet(env, *, episodes: int, train_seeds, rng=None, relative: bool = False, init: float = 0.0,
-                warm_up: int = 20, options: dict | None = None) -> DoubleQ:
+def train_fleet(env, *, episodes: int, train_seeds, rng=None, warm_up: int = 20, options: dict | None = None) -> DoubleQ:
     """The UAVs' Double Q tables after ``episodes`` training episodes on ``Fleet-v0``
     ``env`` (``certificate=False`` keeps them cheap), each reset to a seed drawn from
-    ``train_seeds``, epsilon ``explore_rate``. The raw return ``-L`` (default), the table
-    starting at the mean return of ``warm_up`` uniformly random episodes on the first
-    training seeds (neither optimistic nor pessimistic); or, ``relative``, returns as
-    relative savings over staying (``fleet_q_learning_episode``'s ``L_ref``, one "stay"
-    episode per training seed), the table starting at ``init`` (0: as good as staying). ``rng``: None, a seed or a Generator; the same
-    seed, the same table. ``options``: every reset's (e.g. ``{"scenario": scenario}``: train
-    on that one)."""
+    ``train_seeds`` (with ``options``, e.g. ``{"scenario": scenario}`` to train on that one),
+    epsilon ``explore_rate``, on the raw return ``-L``. The tables start at the mean return
+    of ``warm_up`` uniformly random episodes on the first training seeds (neither optimistic
+    nor pessimistic). ``rng``: None, a seed or a Generator; the same seed, the same tables."""
     rng = np.random.default_rng(rng)
     train_seeds = np.asarray(train_seeds, dtype=np.int64)
     U = env.unwrapped.mission.n_uav
-    refs = {}
-    if relative:
-        stay = FleetQPolicy(np.zeros((U * FLEET_STATES, STOP + 1)), U)  # every tie goes to "stop"
-        refs = {int(s): play_fleet(env, stay, seed=int(s), options=options)["L"] for s in train_seeds}
-    else:
-        warm = [play_fleet(env, FleetQPolicy(None, U, 1.0, rng), seed=int(train_seeds[k % len(train_seeds)]),
-                           options=options)["L"]
-                for k in range(warm_up)]
-        init = -float(np.mean(warm))
-    learner = DoubleQ(U * FLEET_STATES, STOP + 1, init)
+    randomly = FleetQPolicy(None, U, 1.0, rng)
+    warm = [run_episode(env, lambda env: randomly, seed=int(train_seeds[k % len(train_seeds)]), options=options)["L"]
+            for k in range(warm_up)]
+    learner = DoubleQ(U * FLEET_STATES, STOP + 1, -float(np.mean(warm)) if warm else 0.0)
     for episode in range(episodes):
-        seed = int(rng.choice(train_seeds))
-        fleet_q_learning_episode(env, learner, seed=seed, explore=explore_rate(episode, episodes), rng=rng,
-                                 L_ref=refs.get(seed), options=options)
+        fleet_q_learning_episode(env, learner, seed=int(rng.choice(train_seeds)), explore=explore_rate(episode, episodes),
+                                 rng=rng, options=options)
     return learner
-
-
-def play_fleet(env, policy, *, seed=None, options=None) -> dict:
-    """One ``Fleet-v0`` episode of ``policy.act(obs, info)`` after ``env.reset(seed, options)``; the final info."""
-    obs, info = env.reset(seed=seed, options=options)
-    while True:
-        obs, _, terminated, truncated, info = env.step(policy.act(obs, info))
-        if terminated or truncated:
-            return info
