@@ -5,6 +5,8 @@ where flying pays it learns a placement better than staying and than random play
 
 from __future__ import annotations
 
+import csv
+
 import numpy as np
 import pytest
 
@@ -13,7 +15,7 @@ from uavfog.envs import baselines, learning
 from uavfog.envs.fleet import FleetEnv
 from uavfog.envs.stop import STOP
 
-from tests.support import scenario_of
+from tests.support import ROOT, run_process, scenario_of
 
 #: 4 x 4 cells on 400 m and a hundredth of the mass: flying pays, and every joint stop is
 #: solved in a fraction of a second.
@@ -89,3 +91,14 @@ def test_the_fleet_learner_beats_staying_and_random_play_where_flying_pays(world
     random_mean = np.mean([play(learning.FleetQPolicy(None, U, 1.0, rng))["L"] for _ in range(20)])
     assert stay["gap"] > 0.005 and learned["L"] < min(stay["L"], random_mean)
     assert learned["gap"] <= 1e-9 and learned["certificate_status"] == "optimal"
+
+
+@pytest.mark.slow
+def test_the_fleet_baselines_example_adds_the_learners_rows(tmp_path):
+    run_process(ROOT / "examples" / "envs_fleet_baselines.py", "--out", tmp_path, "--held-out", "1", "--M-factor", "0.1",
+                "--learner-episodes", "10", "--train-scenarios", "2", "--name", "x.csv", timeout=900, ok=True)
+    rows = list(csv.DictReader(open(tmp_path / "x.csv")))
+    assert [r["policy"] for r in rows] == ["random", "stay", "kmeans", "tdo", "global", "learner"]
+    for row in rows:
+        L, L_glob = float(row["L"]), float(row["L_glob"])
+        assert float(row["lower_bound"]) <= L_glob <= L and float(row["gap"]) == pytest.approx(L / L_glob - 1)
