@@ -12,7 +12,7 @@ import numpy as np
 
 from formulations.core.jit import njit
 from formulations.core.model import (DC, MD, UAV, Decision, Links, Scenario, as_rows, fleet_sites, lead_rows, pairwise_sum,
-                                     read_only, site_masks)
+                                     read_only, site_masks, zero_uavs)
 
 
 def allowed_sites(scenario: Scenario, link: Links) -> np.ndarray:
@@ -97,19 +97,20 @@ def excess_tasks(mask: np.ndarray, cap: int, rng: np.random.Generator, group=Non
     whenever the masked keys of a group are distinct; with two equal keys (where
     ``argsort``'s order is its own) the ranks are numpy's expression's."""
     mask = np.asarray(mask, dtype=bool)
+    out = _excess(mask, cap, rng, group, n_groups)
+    return np.zeros_like(mask) if out is None else out
+
+
+def _excess(mask: np.ndarray, cap: int, rng: np.random.Generator, group, n_groups: int) -> np.ndarray | None:
+    """``excess_tasks`` of a bool ``mask``, None when no group of a row has more than ``cap``
+    (nothing drawn, nothing to move: ``repair`` then keeps its sites as they are)."""
     rows = as_rows(mask)
-    groups = _one_group(mask.shape) if group is None else as_rows(np.broadcast_to(group, mask.shape))
+    groups = as_rows(zero_uavs(mask.shape) if group is None else np.broadcast_to(group, mask.shape))
     if _most_per_group(rows, groups, n_groups) <= cap:
-        return np.zeros_like(mask)
+        return None
     keys = rng.random(mask.shape)
     out, tied = _excess_rows(rows, read_only(np.ascontiguousarray(keys).reshape(rows.shape)), groups, int(cap), n_groups)
     return _ranked_excess(mask, keys, cap, groups.reshape(mask.shape), n_groups) if tied else out.reshape(mask.shape)
-
-
-@lru_cache(maxsize=32)
-def _one_group(shape: tuple) -> np.ndarray:
-    """Every task in group 0: read-only zero rows of ``shape`` (``as_rows``), kept per shape."""
-    return as_rows(np.zeros(shape, dtype=np.int64))
 
 
 def _ranked_excess(mask: np.ndarray, keys: np.ndarray, cap: int, group: np.ndarray, n_groups: int) -> np.ndarray:
@@ -170,12 +171,18 @@ def repair(scenario: Scenario, link: Links, decision: Decision, rng: np.random.G
     do not use are set to 0 (docs/interface.md convention), a local task's UAV too.
     """
     U = scenario.n_uav
-    uav = np.clip(decision.uav, 0, U - 1)
-    can = link.uav_can()[uav, scenario.task_md] if U > 1 else link.uav_can()[0, scenario.task_md]
-    group = uav if U > 1 else None  # one UAV: one group, the same ranks without the group arrays
+    if U > 1:
+        uav = np.clip(decision.uav, 0, U - 1)
+        can, group = link.can_rows[uav, scenario.task_md], uav
+    else:  # one UAV: every task's UAV is 0 (the shared zeros), one group, the same ranks without the group arrays
+        uav, can, group = zero_uavs(decision.uav.shape), link.can_rows[0][scenario.task_md], None
     site = np.where(can, np.clip(np.asarray(decision.site, dtype=np.int64), MD, DC), MD)
-    site = np.where(excess_tasks(site == UAV, max_uav_tasks(scenario), rng, group, U), DC, site)
-    site = np.where(excess_tasks(site != MD, max_offloaded_tasks(scenario), rng, group, U), MD, site)
+    move = _excess(site == UAV, max_uav_tasks(scenario), rng, group, U)
+    if move is not None:
+        site = np.where(move, DC, site)
+    move = _excess(site != MD, max_offloaded_tasks(scenario), rng, group, U)
+    if move is not None:
+        site = np.where(move, MD, site)
     return _site_normalized(scenario, decision, site, clip=True, uav=uav)
 
 

@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields, replace
-from functools import lru_cache
+from functools import cached_property, lru_cache
 
 import numpy as np
 
@@ -49,10 +49,10 @@ MD_LAYOUTS = ("uniform", "clustered")
 def fleet_sites(k) -> tuple[np.ndarray, np.ndarray]:
     """Site codes and UAV indices of the heuristics' ``2U + 1`` sites ``k`` (docs/model.md
     section 12): ``0`` MD, ``1 + 2u`` UAV u, ``2 + 2u`` the DC via UAV u (one UAV: the site
-    codes themselves, UAV 0); a local task's UAV is 0."""
+    codes themselves, UAV 0, ``zero_uavs``); a local task's UAV is 0."""
     k = np.asarray(k, dtype=np.int64)
-    if k.size and k.min() >= MD and k.max() <= DC:  # one UAV's codes: the sites themselves (the same arrays, fewer passes)
-        return k, np.zeros_like(k)
+    if k.size and k.view(np.uint64).max() <= DC:  # one UAV's codes 0..2 (a negative one is a large uint64): the sites themselves
+        return k, zero_uavs(k.shape)
     site = np.where(k <= 0, MD, np.where(k % 2 == 1, UAV, DC))
     return site, np.where(k <= 0, 0, (k - 1) // 2)
 
@@ -61,6 +61,16 @@ def fleet_site_index(site, uav) -> np.ndarray:
     """The inverse of ``fleet_sites``: ``0`` for a local task, ``1 + 2 uav`` on a UAV, ``2 + 2 uav`` via it."""
     site = np.asarray(site, dtype=np.int64)
     return np.where(site == MD, 0, 2 * np.asarray(uav, dtype=np.int64) + site)
+
+
+@lru_cache(maxsize=64)
+def zero_uavs(shape: tuple) -> np.ndarray:
+    """Every task served by UAV 0: one read-only int64 array of zeros per ``shape``, shared
+    (the ``uav`` of every one-UAV decision of that shape, so one UAV allocates no index per
+    candidate and the kernels' ``as_rows`` take it as it is)."""
+    z = np.zeros(shape, dtype=np.int64)
+    z.setflags(write=False)
+    return z
 
 
 #: Site fractions of integer sites -1..3 (row = site + 1): an out-of-range site gets none.
@@ -221,7 +231,7 @@ class Decision:
     ``site``: (..., n) integers in {MD, UAV, DC} or (..., n, 3) fractions (``partial``);
     ``channels``, ``p_uav``, ``f_uav``: (..., n); ``p_md``, ``f_md``: (..., K); ``uav``:
     (..., n) integers, the UAV that serves each task (docs/model.md section 12; None: every
-    task's is UAV 0, as for one UAV).
+    task's is UAV 0, as for one UAV: the shared read-only ``zero_uavs``).
     """
 
     site: np.ndarray
@@ -238,8 +248,7 @@ class Decision:
         partial = np.ndim(self.site) == self.channels.ndim + 1
         object.__setattr__(self, "site", np.asarray(self.site, dtype=float if partial else np.int64))
         tasks = self.site.shape[:-1] if partial else self.site.shape
-        object.__setattr__(self, "uav", np.zeros(tasks, dtype=np.int64) if self.uav is None
-                           else np.asarray(self.uav, dtype=np.int64))
+        object.__setattr__(self, "uav", zero_uavs(tasks) if self.uav is None else np.asarray(self.uav, dtype=np.int64))
 
     @property
     def partial(self) -> bool:
@@ -411,6 +420,17 @@ class Links:
     def uav_can(self) -> np.ndarray:
         """``can_offload`` as (U, K) bools (one UAV: U = 1)."""
         return np.asarray(self.can_offload, dtype=bool).reshape(self.n_uav, -1)
+
+    @cached_property
+    def can_rows(self) -> np.ndarray:
+        """``uav_can()`` read-only (the kernels' input), computed once per links (the links'
+        arrays are not changed in place)."""
+        return read_only(np.ascontiguousarray(self.uav_can()))
+
+    @cached_property
+    def gain_blocks(self) -> np.ndarray:
+        """``uav_gain()`` as read-only (rows, U, K) blocks (``as_blocks``), computed once per links."""
+        return as_blocks(self.uav_gain())
 
 
 def positions(scenario: Scenario, at=None) -> np.ndarray:
@@ -671,7 +691,7 @@ def scored_objective(scenario: Scenario, decision: Decision, link: Links) -> np.
     rows = [lead_rows(v, lead) for v in (decision.site, decision.channels, decision.p_md, decision.f_md, decision.p_uav,
                                          decision.f_uav, decision.uav)]
     b = _amount_bounds(p)
-    out = _scored_rows(as_rows(cost), *rows, read_only(scenario.task_md), read_only(link.uav_can()), b)
+    out = _scored_rows(as_rows(cost), *rows, read_only(scenario.task_md), link.can_rows, b)
     return out.reshape(lead)
 
 
@@ -842,7 +862,7 @@ def _chosen_costs(scenario: Scenario, decision: Decision, link: Links) -> tuple[
     g_lead = gains.shape[:-2]
     lead = np.broadcast_shapes(g_lead, dec_lead) if g_lead else dec_lead
     site, C, p_md, p_uav, f_uav, f_md, uav = (lead_rows(v, dec_lead) for v in own)
-    gain, gi, di = as_blocks(gains), read_only(_row_index(g_lead, lead)), read_only(_row_index(dec_lead, lead))
+    gain, gi, di = link.gain_blocks, read_only(_row_index(g_lead, lead)), read_only(_row_index(dec_lead, lead))
     j, s, o, c = (read_only(v) for v in (scenario.task_md, scenario.s, scenario.o, scenario.c))
     B, N0, constants = _cost_constants(p)
     x_up, x_down = _rate_arguments(site, C, p_md, p_uav, uav, gain, gi, di, j, B, N0)
@@ -878,7 +898,9 @@ def lead_rows(v: np.ndarray, lead: tuple) -> np.ndarray:
 
 def as_rows(v: np.ndarray) -> np.ndarray:
     """``v`` (..., m) as a read-only C-contiguous (rows, m) array (a view when it is one
-    already; ``read_only``)."""
+    already; ``read_only``; ``v`` itself when it is a read-only one)."""
+    if v.ndim == 2 and v.flags.c_contiguous:
+        return read_only(v)
     return read_only(np.ascontiguousarray(v.reshape(math.prod(v.shape[:-1]), v.shape[-1])))
 
 
@@ -889,7 +911,10 @@ def as_blocks(v: np.ndarray) -> np.ndarray:
 
 def read_only(v: np.ndarray) -> np.ndarray:
     """A read-only view of ``v``. The compiled kernels take their inputs read-only, so each is
-    compiled once whether its arrays come writable or read-only (a ``DecodeMemo``'s)."""
+    compiled once whether its arrays come writable or read-only (a ``DecodeMemo``'s); a
+    read-only ``v`` is returned as it is."""
+    if not v.flags.writeable:
+        return v
     view = v.view()
     view.flags.writeable = False
     return view
@@ -983,7 +1008,7 @@ def constraint_amounts(scenario: Scenario, decision: Decision, link: Links, x=No
     fields_ = (decision.p_md, decision.f_md, decision.channels, decision.p_uav, decision.f_uav, decision.uav)
     lead = np.broadcast_shapes(*(v.shape[:-1] for v in masks + fields_))
     out = _amount_rows(*(lead_rows(v, lead) for v in masks + fields_), read_only(scenario.task_md),
-                       read_only(link.uav_can()), _amount_bounds(p))
+                       link.can_rows, _amount_bounds(p))
     p_md, f_md, channels, p_uav, f_uav, link_, uav = (v.reshape(lead + v.shape[-1:]) for v in out)
     channels_used, cpu_used = budget_use(scenario, decision, x) if use is None else use
     return {

@@ -21,7 +21,7 @@ from functools import lru_cache, partial
 import numpy as np
 
 from formulations.core.jit import njit
-from formulations.core.model import Scenario, as_rows, pairwise_sum, read_only
+from formulations.core.model import Scenario, as_rows, pairwise_sum, read_only, zero_uavs
 from formulations.core.result import Callback, SolveResult
 from formulations.core.ranges import Range
 from formulations.core.settings import setting
@@ -146,7 +146,8 @@ def gamma_channels(scenario: Scenario, offloaded: np.ndarray, uav: np.ndarray | 
     if off.shape[-1] == 0:
         return np.zeros(off.shape)
     rows = as_rows(off)
-    groups = as_rows(np.zeros(off.shape, np.int64) if uav is None else np.broadcast_to(np.asarray(uav, np.int64), off.shape))
+    uav = zero_uavs(off.shape) if uav is None else np.asarray(uav, np.int64)
+    groups = as_rows(uav if uav.shape == off.shape else np.broadcast_to(uav, off.shape))
     w = read_only(np.ascontiguousarray(gamma_weights(scenario.s / 1e6, alpha, beta), dtype=float))
     C = _gamma_rows(rows, groups, scenario.n_uav, w, float(p.N_c), float(p.C_min), float(p.C_max))
     return C.reshape(off.shape)
