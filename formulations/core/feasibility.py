@@ -6,13 +6,11 @@ All functions work on populations (leading axis P) so heuristics stay vectorized
 
 from __future__ import annotations
 
-from functools import lru_cache
-
 import numpy as np
 
 from formulations.core.jit import njit
 from formulations.core.model import (DC, MD, UAV, Decision, Links, Scenario, as_rows, fleet_sites, lead_rows, pairwise_sum,
-                                     read_only, site_masks, zero_uavs)
+                                     per_params, read_only, site_masks, zero_uavs)
 
 
 def allowed_sites(scenario: Scenario, link: Links) -> np.ndarray:
@@ -252,7 +250,7 @@ def _site_normalized(scenario: Scenario, decision: Decision, site: np.ndarray, *
     return Decision(site=site, uav=uav, channels=channels, p_md=p_md, f_md=f_md, p_uav=p_uav, f_uav=f_uav)
 
 
-@lru_cache(maxsize=16)
+@per_params
 def _repair_constants(p) -> np.ndarray:
     """The bounds of ``clipped`` (channels, ``p_md``, ``f_md``, ``p_uav``, ``f_uav``: lo, hi)
     and ``normalize``'s ``C_min, N_c, f_uav_min, F_U`` of one parameter set (read-only)."""

@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields, replace
-from functools import cached_property, lru_cache
+from functools import cached_property, lru_cache, wraps
 
 import numpy as np
 
@@ -61,6 +61,27 @@ def fleet_site_index(site, uav) -> np.ndarray:
     """The inverse of ``fleet_sites``: ``0`` for a local task, ``1 + 2 uav`` on a UAV, ``2 + 2 uav`` via it."""
     site = np.asarray(site, dtype=np.int64)
     return np.where(site == MD, 0, 2 * np.asarray(uav, dtype=np.int64) + site)
+
+
+def per_params(fn):
+    """``fn(p, *args)`` of a parameter set ``p`` (``Params``, frozen) computed once and kept in
+    ``p`` itself, keyed by ``fn`` and ``args``: the model's constant arrays of one parameter set
+    without hashing its ~50 fields at every call (as an ``lru_cache`` keyed by ``p`` does). The
+    values must be read-only (they are shared); ``replace``/``with_`` give a fresh set."""
+    name = f"{fn.__module__}.{fn.__qualname__}"
+
+    @wraps(fn)
+    def cached(p, *args):
+        store = p.__dict__.get("_per_params")
+        if store is None:
+            store = p.__dict__["_per_params"] = {}
+        key = (name,) + args
+        value = store.get(key)
+        if value is None:
+            value = store[key] = fn(p, *args)
+        return value
+
+    return cached
 
 
 @lru_cache(maxsize=64)
@@ -173,6 +194,11 @@ class Params:
 
     def with_(self, **changes) -> "Params":
         return replace(self, **changes)
+
+    def __getstate__(self) -> dict:
+        """The fields only: the constants ``per_params`` keeps in the set are computed again
+        where it is unpickled or copied (read-only there too)."""
+        return {k: v for k, v in self.__dict__.items() if k != "_per_params"}
 
 
 @dataclass(frozen=True, eq=False)
@@ -695,7 +721,7 @@ def scored_objective(scenario: Scenario, decision: Decision, link: Links) -> np.
     return out.reshape(lead)
 
 
-@lru_cache(maxsize=16)
+@per_params
 def _amount_bounds(p: Params) -> np.ndarray:
     """The bounds of ``_amount_rows`` (lo, hi of ``p_md``, ``f_md``, ``C``, ``p_uav``, ``f_uav``),
     then the budgets ``N_c``, ``F_U`` and ``TOL`` (read-only)."""
@@ -872,7 +898,7 @@ def _chosen_costs(scenario: Scenario, decision: Decision, link: Links) -> tuple[
     return tuple(v.reshape(lead + (len(j),)) for v in out)
 
 
-@lru_cache(maxsize=16)
+@per_params
 def _cost_constants(p: Params) -> tuple[float, float, np.ndarray]:
     """``B``, ``N0`` and the constants of ``_chosen_rows`` (``B, kappa_md, kappa_uav, R_b,
     f_dc, P_b, eps, ln 2``) of one parameter set."""

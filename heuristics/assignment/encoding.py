@@ -29,12 +29,11 @@ from __future__ import annotations
 
 from collections import OrderedDict
 from dataclasses import dataclass, fields, replace
-from functools import lru_cache
 from typing import Callable
 
 import numpy as np
 
-from formulations.core.model import DC, MD, UAV, Decision, Links, Scenario, scored_objective
+from formulations.core.model import DC, MD, UAV, Decision, Links, Scenario, per_params, scored_objective
 from formulations.core.feasibility import (clipped, decision_at_sites, excess_tasks, max_offloaded_tasks, max_uav_tasks,
                                            normalize, repair)
 
@@ -54,7 +53,7 @@ def real_bounds(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
     return lo.copy(), hi.copy()
 
 
-@lru_cache(maxsize=32)
+@per_params
 def _gene_scale(p, K: int, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``lo``, ``hi`` and ``hi - lo`` of the real genes (read-only), per parameter set and size."""
     lo = np.concatenate([np.full(K, p.p_md_min), np.full(K, p.f_md_min), np.full(n, p.p_uav_min), np.full(n, p.f_uav_min)])
