@@ -1064,7 +1064,11 @@ def per_uav_sum(values, used, uav, n_uav: int) -> np.ndarray:
     """(..., U): ``np.sum`` over the entries of ``values`` (..., n) that are ``used`` and served
     by UAV u, each UAV's row masked to 0 elsewhere (one UAV: ``np.sum(np.where(used, values,
     0), axis=-1)``, its floats)."""
-    served = np.asarray(used, dtype=bool)[..., None, :] & (np.asarray(uav)[..., None, :] == np.arange(n_uav)[:, None])
+    used, uav = np.asarray(used, dtype=bool), np.asarray(uav)
+    if n_uav == 1:  # one UAV's row, without the UAV axis's comparison table
+        served = (used & (uav == 0))[..., None, :]
+    else:
+        served = used[..., None, :] & (uav[..., None, :] == np.arange(n_uav)[:, None])
     return np.sum(np.where(served, np.asarray(values, dtype=float)[..., None, :], 0.0), axis=-1)
 
 
