@@ -51,7 +51,7 @@ def fleet_sites(k) -> tuple[np.ndarray, np.ndarray]:
     section 12): ``0`` MD, ``1 + 2u`` UAV u, ``2 + 2u`` the DC via UAV u (one UAV: the site
     codes themselves, UAV 0, ``zero_uavs``); a local task's UAV is 0."""
     k = np.asarray(k, dtype=np.int64)
-    if k.size and k.view(np.uint64).max() <= DC:  # one UAV's codes 0..2 (a negative one is a large uint64): the sites themselves
+    if k.size and np.maximum.reduce(k.view(np.uint64), axis=None) <= DC:  # one UAV's codes 0..2 (a negative one is a large uint64): the sites themselves
         return k, zero_uavs(k.shape)
     site = np.where(k <= 0, MD, np.where(k % 2 == 1, UAV, DC))
     return site, np.where(k <= 0, 0, (k - 1) // 2)

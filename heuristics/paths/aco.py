@@ -162,25 +162,26 @@ def _walk(colony: _Colony, tau: np.ndarray, settings: AcoSettings, rng: np.rando
     stack_heads = np.full((n_ants, n_cells + 1), NO_HEADING, dtype=np.int64)
     depth = np.zeros(n_ants, dtype=np.int64)
     walking = np.arange(n_ants)
-    while len(walking) and not deadline.expired():
-        here = stack_cells[walking, depth[walking]]
-        heading = stack_heads[walking, depth[walking]]
-        nxt = colony.neighbour[here]
-        allowed = colony.moves[here] & ~visited[walking[:, None], nxt]
-        excess = colony.move_cost[heading] + colony.to_goal[nxt] - colony.to_goal[here][:, None]
-        cumulative = _cumulative_weights(tau[here], excess, allowed, settings.alpha, settings.heuristic_weight)
-        stuck = cumulative[:, -1] <= 0
-        draw = rng.random(len(walking)) * cumulative[:, -1]
-        choice = np.minimum(np.sum(cumulative <= draw[:, None], axis=1), len(STEPS) - 1)
-        movers, backers = walking[~stuck], walking[stuck]
-        target = nxt[~stuck, choice[~stuck]]
-        depth[movers] += 1
-        stack_cells[movers, depth[movers]] = target
-        stack_heads[movers, depth[movers]] = choice[~stuck]
-        visited[movers, target] = True
-        depth[backers] -= 1
-        walking = np.concatenate([movers[target != colony.goal], backers])
-        walking.sort()
+    with np.errstate(over="ignore", under="ignore", invalid="ignore"):  # the move weights (_quiet_cumulative_weights)
+        while len(walking) and not deadline.expired():
+            here = stack_cells[walking, depth[walking]]
+            heading = stack_heads[walking, depth[walking]]
+            nxt = colony.neighbour[here]
+            allowed = colony.moves[here] & ~visited[walking[:, None], nxt]
+            excess = colony.move_cost[heading] + colony.to_goal[nxt] - colony.to_goal[here][:, None]
+            cumulative = _quiet_cumulative_weights(tau[here], excess, allowed, settings.alpha, settings.heuristic_weight)
+            stuck = cumulative[:, -1] <= 0
+            draw = rng.random(len(walking)) * cumulative[:, -1]
+            choice = np.minimum(np.sum(cumulative <= draw[:, None], axis=1), len(STEPS) - 1)
+            movers, backers = walking[~stuck], walking[stuck]
+            target = nxt[~stuck, choice[~stuck]]
+            depth[movers] += 1
+            stack_cells[movers, depth[movers]] = target
+            stack_heads[movers, depth[movers]] = choice[~stuck]
+            visited[movers, target] = True
+            depth[backers] -= 1
+            walking = np.concatenate([movers[target != colony.goal], backers])
+            walking.sort()
     arrived = np.flatnonzero(stack_cells[np.arange(n_ants), depth] == colony.goal)
     return [(stack_cells[k, : depth[k] + 1].copy(), stack_heads[k, : depth[k] + 1].copy()) for k in arrived.tolist()]
 
@@ -193,8 +194,16 @@ def _cumulative_weights(tau, excess, allowed, alpha: float, beta: float) -> np.n
     doc); where even those are not finite (pheromone 0 or inf on every move), the moves
     with the largest weight share the draw equally."""
     with np.errstate(over="ignore", under="ignore", invalid="ignore"):
-        cumulative = np.cumsum(np.where(allowed, tau ** alpha * (1.0 + excess) ** -beta, 0.0), axis=1)
+        return _quiet_cumulative_weights(tau, excess, allowed, alpha, beta)
+
+
+def _quiet_cumulative_weights(tau, excess, allowed, alpha: float, beta: float) -> np.ndarray:
+    """``_cumulative_weights`` under the caller's ``np.errstate`` (over, under and invalid
+    ignored: ``_walk`` enters it once per walk, not at every step)."""
+    cumulative = np.cumsum(np.where(allowed, tau ** alpha * (1.0 + excess) ** -beta, 0.0), axis=1)
     total = cumulative[:, -1]
+    if len(total) and np.minimum.reduce(total) > 0 and np.maximum.reduce(total) < np.inf:  # all finite, > 0 (nan fails both)
+        return cumulative
     bad = allowed.any(axis=1) & ~(np.isfinite(total) & (total > 0))
     if np.any(bad):
         with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
