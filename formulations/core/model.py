@@ -690,8 +690,9 @@ def evaluate(scenario: Scenario, decision: Decision, at=None, *, link: Links | N
     link = links(scenario, at) if link is None else link
     x = decision.fractions if decision.partial else None
     delay, energy, cost = task_costs(scenario, decision, link, x)
-    use = budget_use(scenario, decision, x)
-    amounts = constraint_amounts(scenario, decision, link, x, use=use)
+    masks = site_masks(decision, x)
+    use = uav_budget_use(decision, scenario.n_uav, x, masks=masks)
+    amounts = constraint_amounts(scenario, decision, link, x, use=use, masks=masks)
     stacked = np.concatenate(list(amounts.values()), axis=-1)
     violation = np.sum(stacked, axis=-1)
     feasible = ~np.any(stacked > TOL, axis=-1)
@@ -1021,18 +1022,21 @@ def _weighted_sum(x: np.ndarray, per_site: np.ndarray) -> np.ndarray:
     return total
 
 
-def constraint_amounts(scenario: Scenario, decision: Decision, link: Links, x=None, *, use=None) -> dict:
+def constraint_amounts(scenario: Scenario, decision: Decision, link: Links, x=None, *, use=None, masks=None) -> dict:
     """Relative violation amount of every constraint (0 where satisfied), keyed by name.
 
     Each amount is the distance outside the feasible interval divided by the interval's
     scale (the upper bound), so amounts of different units are comparable. The budgets are
     (..., U), one per UAV (from ``use``, ``budget_use``'s, computed when not given); ``uav``
-    (..., n) is 1 where an offloaded task's UAV is not one of the fleet's.
+    (..., n) is 1 where an offloaded task's UAV is not one of the fleet's. ``masks``: the
+    decision's ``site_masks`` when the caller has them.
     """
     p = scenario.params
-    masks = site_masks(decision, x)
+    masks = site_masks(decision, x) if masks is None else masks
     fields_ = (decision.p_md, decision.f_md, decision.channels, decision.p_uav, decision.f_uav, decision.uav)
-    lead = np.broadcast_shapes(*(v.shape[:-1] for v in masks + fields_))
+    lead = masks[0].shape[:-1]
+    if any(v.shape[:-1] != lead for v in masks[1:] + fields_):
+        lead = np.broadcast_shapes(*(v.shape[:-1] for v in masks + fields_))
     out = _amount_rows(*(lead_rows(v, lead) for v in masks + fields_), read_only(scenario.task_md),
                        link.can_rows, _amount_bounds(p))
     p_md, f_md, channels, p_uav, f_uav, link_, uav = (v.reshape(lead + v.shape[-1:]) for v in out)
@@ -1053,9 +1057,10 @@ def budget_use(scenario: Scenario, decision: Decision, x=None) -> tuple[np.ndarr
     return uav_budget_use(decision, scenario.n_uav, x)
 
 
-def uav_budget_use(decision: Decision, n_uav: int, x=None) -> tuple[np.ndarray, np.ndarray]:
-    """``budget_use`` of a decision served by ``n_uav`` UAVs."""
-    offloaded, on_uav, _ = site_masks(decision, x)
+def uav_budget_use(decision: Decision, n_uav: int, x=None, *, masks=None) -> tuple[np.ndarray, np.ndarray]:
+    """``budget_use`` of a decision served by ``n_uav`` UAVs (``masks``: its ``site_masks``
+    when the caller has them)."""
+    offloaded, on_uav, _ = site_masks(decision, x) if masks is None else masks
     return (per_uav_sum(decision.channels, offloaded, decision.uav, n_uav),
             per_uav_sum(decision.f_uav, on_uav, decision.uav, n_uav))
 
