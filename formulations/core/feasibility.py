@@ -17,8 +17,10 @@ def allowed_sites(scenario: Scenario, link: Links) -> np.ndarray:
     """(n, 2U + 1) bool over the sites ``k`` of ``model.fleet_sites``: MD always; UAV u and
     the DC via u where UAV u's link lets the task's MD offload (docs/model.md sections 3, 11;
     one UAV: (n, 3), MD, UAV, DC)."""
-    can = link.uav_can()[:, scenario.task_md].T
-    return np.concatenate([np.ones((scenario.n_tasks, 1), dtype=bool), np.repeat(can, 2, axis=1)], axis=1)
+    can = link.can_rows[:, scenario.task_md].T
+    allowed = np.ones((scenario.n_tasks, 2 * len(can.T) + 1), dtype=bool)
+    allowed[:, 1::2], allowed[:, 2::2] = can, can
+    return allowed
 
 
 def all_local(scenario: Scenario) -> Decision:
