@@ -158,8 +158,11 @@ def _walk(colony: _Colony, tau: np.ndarray, settings: AcoSettings, rng: np.rando
     n_cells = colony.moves.shape[0]
     visited = np.zeros((n_ants, n_cells), dtype=bool)
     visited[:, colony.start] = True
-    stack_cells = np.full((n_ants, n_cells + 1), colony.start, dtype=np.int64)
-    stack_heads = np.full((n_ants, n_cells + 1), NO_HEADING, dtype=np.int64)
+    # The stacks' entries are read only where written, or at the start (column 0; column -1
+    # for an ant stuck at the start): those two columns as np.full would fill them, the rest
+    # left unfilled (the pages of a deep stack are touched only when a walk gets there).
+    stack_cells, stack_heads = np.empty((n_ants, n_cells + 1), dtype=np.int64), np.empty((n_ants, n_cells + 1), dtype=np.int64)
+    stack_cells[:, 0], stack_cells[:, -1], stack_heads[:, 0], stack_heads[:, -1] = colony.start, colony.start, NO_HEADING, NO_HEADING
     depth = np.zeros(n_ants, dtype=np.int64)
     walking = np.arange(n_ants)
     with np.errstate(over="ignore", under="ignore", invalid="ignore"):  # the move weights (_quiet_cumulative_weights)
