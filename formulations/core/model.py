@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields, replace
-from functools import lru_cache
+from functools import cached_property, lru_cache, wraps
 
 import numpy as np
 
@@ -49,10 +49,10 @@ MD_LAYOUTS = ("uniform", "clustered")
 def fleet_sites(k) -> tuple[np.ndarray, np.ndarray]:
     """Site codes and UAV indices of the heuristics' ``2U + 1`` sites ``k`` (docs/model.md
     section 12): ``0`` MD, ``1 + 2u`` UAV u, ``2 + 2u`` the DC via UAV u (one UAV: the site
-    codes themselves, UAV 0); a local task's UAV is 0."""
+    codes themselves, UAV 0, ``zero_uavs``); a local task's UAV is 0."""
     k = np.asarray(k, dtype=np.int64)
-    if k.size and k.min() >= MD and k.max() <= DC:  # one UAV's codes: the sites themselves (the same arrays, fewer passes)
-        return k, np.zeros_like(k)
+    if k.size and np.maximum.reduce(k.view(np.uint64), axis=None) <= DC:  # one UAV's codes 0..2 (a negative one is a large uint64): the sites themselves
+        return k, zero_uavs(k.shape)
     site = np.where(k <= 0, MD, np.where(k % 2 == 1, UAV, DC))
     return site, np.where(k <= 0, 0, (k - 1) // 2)
 
@@ -61,6 +61,37 @@ def fleet_site_index(site, uav) -> np.ndarray:
     """The inverse of ``fleet_sites``: ``0`` for a local task, ``1 + 2 uav`` on a UAV, ``2 + 2 uav`` via it."""
     site = np.asarray(site, dtype=np.int64)
     return np.where(site == MD, 0, 2 * np.asarray(uav, dtype=np.int64) + site)
+
+
+def per_params(fn):
+    """``fn(p, *args)`` of a parameter set ``p`` (``Params``, frozen) computed once and kept in
+    ``p`` itself, keyed by ``fn`` and ``args``: the model's constant arrays of one parameter set
+    without hashing its ~50 fields at every call (as an ``lru_cache`` keyed by ``p`` does). The
+    values must be read-only (they are shared); ``replace``/``with_`` give a fresh set."""
+    name = f"{fn.__module__}.{fn.__qualname__}"
+
+    @wraps(fn)
+    def cached(p, *args):
+        store = p.__dict__.get("_per_params")
+        if store is None:
+            store = p.__dict__["_per_params"] = {}
+        key = (name,) + args
+        value = store.get(key)
+        if value is None:
+            value = store[key] = fn(p, *args)
+        return value
+
+    return cached
+
+
+@lru_cache(maxsize=64)
+def zero_uavs(shape: tuple) -> np.ndarray:
+    """Every task served by UAV 0: one read-only int64 array of zeros per ``shape``, shared
+    (the ``uav`` of every one-UAV decision of that shape, so one UAV allocates no index per
+    candidate and the kernels' ``as_rows`` take it as it is)."""
+    z = np.zeros(shape, dtype=np.int64)
+    z.setflags(write=False)
+    return z
 
 
 #: Site fractions of integer sites -1..3 (row = site + 1): an out-of-range site gets none.
@@ -164,6 +195,11 @@ class Params:
     def with_(self, **changes) -> "Params":
         return replace(self, **changes)
 
+    def __getstate__(self) -> dict:
+        """The fields only: the constants ``per_params`` keeps in the set are computed again
+        where it is unpickled or copied (read-only there too)."""
+        return {k: v for k, v in self.__dict__.items() if k != "_per_params"}
+
 
 @dataclass(frozen=True, eq=False)
 class Scenario:
@@ -221,7 +257,7 @@ class Decision:
     ``site``: (..., n) integers in {MD, UAV, DC} or (..., n, 3) fractions (``partial``);
     ``channels``, ``p_uav``, ``f_uav``: (..., n); ``p_md``, ``f_md``: (..., K); ``uav``:
     (..., n) integers, the UAV that serves each task (docs/model.md section 12; None: every
-    task's is UAV 0, as for one UAV).
+    task's is UAV 0, as for one UAV: the shared read-only ``zero_uavs``).
     """
 
     site: np.ndarray
@@ -238,8 +274,7 @@ class Decision:
         partial = np.ndim(self.site) == self.channels.ndim + 1
         object.__setattr__(self, "site", np.asarray(self.site, dtype=float if partial else np.int64))
         tasks = self.site.shape[:-1] if partial else self.site.shape
-        object.__setattr__(self, "uav", np.zeros(tasks, dtype=np.int64) if self.uav is None
-                           else np.asarray(self.uav, dtype=np.int64))
+        object.__setattr__(self, "uav", zero_uavs(tasks) if self.uav is None else np.asarray(self.uav, dtype=np.int64))
 
     @property
     def partial(self) -> bool:
@@ -411,6 +446,17 @@ class Links:
     def uav_can(self) -> np.ndarray:
         """``can_offload`` as (U, K) bools (one UAV: U = 1)."""
         return np.asarray(self.can_offload, dtype=bool).reshape(self.n_uav, -1)
+
+    @cached_property
+    def can_rows(self) -> np.ndarray:
+        """``uav_can()`` read-only (the kernels' input), computed once per links (the links'
+        arrays are not changed in place)."""
+        return read_only(np.ascontiguousarray(self.uav_can()))
+
+    @cached_property
+    def gain_blocks(self) -> np.ndarray:
+        """``uav_gain()`` as read-only (rows, U, K) blocks (``as_blocks``), computed once per links."""
+        return as_blocks(self.uav_gain())
 
 
 def positions(scenario: Scenario, at=None) -> np.ndarray:
@@ -644,8 +690,9 @@ def evaluate(scenario: Scenario, decision: Decision, at=None, *, link: Links | N
     link = links(scenario, at) if link is None else link
     x = decision.fractions if decision.partial else None
     delay, energy, cost = task_costs(scenario, decision, link, x)
-    use = budget_use(scenario, decision, x)
-    amounts = constraint_amounts(scenario, decision, link, x, use=use)
+    masks = site_masks(decision, x)
+    use = uav_budget_use(decision, scenario.n_uav, x, masks=masks)
+    amounts = constraint_amounts(scenario, decision, link, x, use=use, masks=masks)
     stacked = np.concatenate(list(amounts.values()), axis=-1)
     violation = np.sum(stacked, axis=-1)
     feasible = ~np.any(stacked > TOL, axis=-1)
@@ -671,11 +718,11 @@ def scored_objective(scenario: Scenario, decision: Decision, link: Links) -> np.
     rows = [lead_rows(v, lead) for v in (decision.site, decision.channels, decision.p_md, decision.f_md, decision.p_uav,
                                          decision.f_uav, decision.uav)]
     b = _amount_bounds(p)
-    out = _scored_rows(as_rows(cost), *rows, read_only(scenario.task_md), read_only(link.uav_can()), b)
+    out = _scored_rows(as_rows(cost), *rows, read_only(scenario.task_md), link.can_rows, b)
     return out.reshape(lead)
 
 
-@lru_cache(maxsize=16)
+@per_params
 def _amount_bounds(p: Params) -> np.ndarray:
     """The bounds of ``_amount_rows`` (lo, hi of ``p_md``, ``f_md``, ``C``, ``p_uav``, ``f_uav``),
     then the budgets ``N_c``, ``F_U`` and ``TOL`` (read-only)."""
@@ -842,7 +889,7 @@ def _chosen_costs(scenario: Scenario, decision: Decision, link: Links) -> tuple[
     g_lead = gains.shape[:-2]
     lead = np.broadcast_shapes(g_lead, dec_lead) if g_lead else dec_lead
     site, C, p_md, p_uav, f_uav, f_md, uav = (lead_rows(v, dec_lead) for v in own)
-    gain, gi, di = as_blocks(gains), read_only(_row_index(g_lead, lead)), read_only(_row_index(dec_lead, lead))
+    gain, gi, di = link.gain_blocks, read_only(_row_index(g_lead, lead)), read_only(_row_index(dec_lead, lead))
     j, s, o, c = (read_only(v) for v in (scenario.task_md, scenario.s, scenario.o, scenario.c))
     B, N0, constants = _cost_constants(p)
     x_up, x_down = _rate_arguments(site, C, p_md, p_uav, uav, gain, gi, di, j, B, N0)
@@ -852,7 +899,7 @@ def _chosen_costs(scenario: Scenario, decision: Decision, link: Links) -> tuple[
     return tuple(v.reshape(lead + (len(j),)) for v in out)
 
 
-@lru_cache(maxsize=16)
+@per_params
 def _cost_constants(p: Params) -> tuple[float, float, np.ndarray]:
     """``B``, ``N0`` and the constants of ``_chosen_rows`` (``B, kappa_md, kappa_uav, R_b,
     f_dc, P_b, eps, ln 2``) of one parameter set."""
@@ -878,7 +925,9 @@ def lead_rows(v: np.ndarray, lead: tuple) -> np.ndarray:
 
 def as_rows(v: np.ndarray) -> np.ndarray:
     """``v`` (..., m) as a read-only C-contiguous (rows, m) array (a view when it is one
-    already; ``read_only``)."""
+    already; ``read_only``; ``v`` itself when it is a read-only one)."""
+    if v.ndim == 2 and v.flags.c_contiguous:
+        return read_only(v)
     return read_only(np.ascontiguousarray(v.reshape(math.prod(v.shape[:-1]), v.shape[-1])))
 
 
@@ -889,7 +938,10 @@ def as_blocks(v: np.ndarray) -> np.ndarray:
 
 def read_only(v: np.ndarray) -> np.ndarray:
     """A read-only view of ``v``. The compiled kernels take their inputs read-only, so each is
-    compiled once whether its arrays come writable or read-only (a ``DecodeMemo``'s)."""
+    compiled once whether its arrays come writable or read-only (a ``DecodeMemo``'s); a
+    read-only ``v`` is returned as it is."""
+    if not v.flags.writeable:
+        return v
     view = v.view()
     view.flags.writeable = False
     return view
@@ -970,20 +1022,23 @@ def _weighted_sum(x: np.ndarray, per_site: np.ndarray) -> np.ndarray:
     return total
 
 
-def constraint_amounts(scenario: Scenario, decision: Decision, link: Links, x=None, *, use=None) -> dict:
+def constraint_amounts(scenario: Scenario, decision: Decision, link: Links, x=None, *, use=None, masks=None) -> dict:
     """Relative violation amount of every constraint (0 where satisfied), keyed by name.
 
     Each amount is the distance outside the feasible interval divided by the interval's
     scale (the upper bound), so amounts of different units are comparable. The budgets are
     (..., U), one per UAV (from ``use``, ``budget_use``'s, computed when not given); ``uav``
-    (..., n) is 1 where an offloaded task's UAV is not one of the fleet's.
+    (..., n) is 1 where an offloaded task's UAV is not one of the fleet's. ``masks``: the
+    decision's ``site_masks`` when the caller has them.
     """
     p = scenario.params
-    masks = site_masks(decision, x)
+    masks = site_masks(decision, x) if masks is None else masks
     fields_ = (decision.p_md, decision.f_md, decision.channels, decision.p_uav, decision.f_uav, decision.uav)
-    lead = np.broadcast_shapes(*(v.shape[:-1] for v in masks + fields_))
+    lead = masks[0].shape[:-1]
+    if any(v.shape[:-1] != lead for v in masks[1:] + fields_):
+        lead = np.broadcast_shapes(*(v.shape[:-1] for v in masks + fields_))
     out = _amount_rows(*(lead_rows(v, lead) for v in masks + fields_), read_only(scenario.task_md),
-                       read_only(link.uav_can()), _amount_bounds(p))
+                       link.can_rows, _amount_bounds(p))
     p_md, f_md, channels, p_uav, f_uav, link_, uav = (v.reshape(lead + v.shape[-1:]) for v in out)
     channels_used, cpu_used = budget_use(scenario, decision, x) if use is None else use
     return {
@@ -1002,9 +1057,10 @@ def budget_use(scenario: Scenario, decision: Decision, x=None) -> tuple[np.ndarr
     return uav_budget_use(decision, scenario.n_uav, x)
 
 
-def uav_budget_use(decision: Decision, n_uav: int, x=None) -> tuple[np.ndarray, np.ndarray]:
-    """``budget_use`` of a decision served by ``n_uav`` UAVs."""
-    offloaded, on_uav, _ = site_masks(decision, x)
+def uav_budget_use(decision: Decision, n_uav: int, x=None, *, masks=None) -> tuple[np.ndarray, np.ndarray]:
+    """``budget_use`` of a decision served by ``n_uav`` UAVs (``masks``: its ``site_masks``
+    when the caller has them)."""
+    offloaded, on_uav, _ = site_masks(decision, x) if masks is None else masks
     return (per_uav_sum(decision.channels, offloaded, decision.uav, n_uav),
             per_uav_sum(decision.f_uav, on_uav, decision.uav, n_uav))
 
@@ -1013,7 +1069,11 @@ def per_uav_sum(values, used, uav, n_uav: int) -> np.ndarray:
     """(..., U): ``np.sum`` over the entries of ``values`` (..., n) that are ``used`` and served
     by UAV u, each UAV's row masked to 0 elsewhere (one UAV: ``np.sum(np.where(used, values,
     0), axis=-1)``, its floats)."""
-    served = np.asarray(used, dtype=bool)[..., None, :] & (np.asarray(uav)[..., None, :] == np.arange(n_uav)[:, None])
+    used, uav = np.asarray(used, dtype=bool), np.asarray(uav)
+    if n_uav == 1:  # one UAV's row, without the UAV axis's comparison table
+        served = (used & (uav == 0))[..., None, :]
+    else:
+        served = used[..., None, :] & (uav[..., None, :] == np.arange(n_uav)[:, None])
     return np.sum(np.where(served, np.asarray(values, dtype=float)[..., None, :], 0.0), axis=-1)
 
 
