@@ -182,12 +182,13 @@ def run(request: MissionRequest, *, callback=None):
     ``TdoRecord`` (path stops), ``GlobalRecord`` (global) or ``FleetStopRecord`` (a fleet's
     global) per solve."""
     spec = request.spec
+    name = method_name(spec)
     log.info("mission: %s (planner %s, assignment %s, stop %s) on %d tasks, seed %s, time limit %s; %s, %s, %s",
-             method_name(spec), spec.planner, spec.assign, spec.stop, request.scenario.n_tasks, request.seed,
+             name, spec.planner, spec.assign, spec.stop, request.scenario.n_tasks, request.seed,
              request.deadline.limit, request.assign_settings, request.planner_settings, request.stop_settings)
     fleet = request.scenario.n_uav > 1 or spec.stop not in FLIGHTS
     result = fly_fleet(request, callback) if fleet else FLIGHTS[spec.stop](request, callback)
-    log.info("mission: %s: status %s, L %s, %.3g s", method_name(spec), result.status, result.L, result.solve_time_s)
+    log.info("mission: %s: status %s, L %s, %.3g s", name, result.status, result.L, result.solve_time_s)
     return result
 
 
