@@ -139,8 +139,12 @@ class FleetQPolicy:
         return [u * FLEET_STATES + fleet_state(o, self.n_uav) for u, o in enumerate(np.asarray(obs).reshape(self.n_uav, -1))]
 
     def act(self, obs, info) -> np.ndarray:
+        return self.act_in(self.states(obs), info)
+
+    def act_in(self, states, info) -> np.ndarray:
+        """``act`` at the UAVs' table rows ``states`` (``states(obs)``)."""
         actions = np.full(self.n_uav, STOP, dtype=np.int64)
-        for u, (s, mask) in enumerate(zip(self.states(obs), info["action_mask"])):
+        for u, (s, mask) in enumerate(zip(states, info["action_mask"])):
             if info["stopped"][u]:
                 continue
             allowed = np.flatnonzero(mask)
@@ -163,10 +167,10 @@ def fleet_q_learning_episode(env, learner: DoubleQ, *, seed, explore, rng, optio
     U = env.unwrapped.mission.n_uav
     policy = FleetQPolicy(learner.Q, U, explore, rng)
     rewards, steps = [], [[] for _ in range(U)]  # steps[u]: (step index, s, a, next_s, next_allowed)
+    states = policy.states(obs)
     while True:
         flying = ~np.asarray(info["stopped"])
-        states = policy.states(obs)
-        actions = policy.act(obs, info)
+        actions = policy.act_in(states, info)
         obs, reward, terminated, truncated, info = env.step(actions)
         rewards.append(float(reward))
         after = policy.states(obs)
@@ -176,6 +180,7 @@ def fleet_q_learning_episode(env, learner: DoubleQ, *, seed, explore, rng, optio
                              np.flatnonzero(info["action_mask"][u])))
         if terminated or truncated:
             break
+        states = after
     to_go = np.cumsum(rewards[::-1])[::-1]  # the team's rewards from each step to the end
     for u in range(U):
         for k, s, a, next_s, next_allowed in steps[u]:
