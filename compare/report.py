@@ -471,7 +471,8 @@ def _fleet_stop_section(fs: dict) -> list[str]:
     lines += [(f"On {fs['runs']} `{fs['preset']}` scenario{'s' if fs['runs'] != 1 else ''} (8 MDs, a tenth of the mass), "
                "U = 1 to 4 UAVs: `L / L1` is a mission's cost over the certified placement's with one UAV on the same "
                "scenario, `excess` its cost over the certified placement's with the same U, median [q25, q75]; "
-               f"each certified placement stops at {fs['limit_s']:g} s (a cut one keeps its valid bound)."), "",
+               f"each certified placement stops after at most {fs['iterations']:,} iterations of its search (a cut one "
+               "keeps its valid bound)."), "",
               "| U | mission | L / L1 | excess | certified |", "|---|---|---|---|---|"]
     for U in sizes:
         for m, v in fs["by_size"][U].items():
@@ -485,7 +486,7 @@ def _fleet_stop_section(fs: dict) -> list[str]:
         others = ", ".join(f"{m} {_pct(v['excess']['median'])}" for m, v in largest.items() if m != "global")
         lines += ["", (f"With {sizes[-1]} UAVs the certified placement costs a median {_pct(g['ratio']['median'])} of one "
                        f"UAV's optimum (its bound {_pct(g['bound'].get('median'))}; {g['certified']} of {g['n']} "
-                       f"certified within the limit); the baselines cost more by a median {others}.")]
+                       f"certified within the budget); the baselines cost more by a median {others}.")]
     bad = fs["bound_violations"]
     lines += ["", "- the certified placement's lower bound <= every grid placement's L (global, kmeans, stay; same U): "
               + ("holds in every run" if not bad else f"VIOLATED in {len(bad)} runs: {bad[:5]}"), ""]

@@ -55,7 +55,7 @@ def test_the_summary_counts_the_certified_placements():
 
 def summary_of(vals) -> dict:
     result = FigureResult(name=fig.NAME, title=fig.TITLE, files=["fig_fleet_stop.png", "fig_fleet_stop.csv"], tables={
-        "fleet_stop": {"runs": 2, "sizes": [1, 2], "preset": fig.PRESET, "limit_s": 20.0,
+        "fleet_stop": {"runs": 2, "sizes": [1, 2], "preset": fig.PRESET, "iterations": 100_000,
                        "by_size": fig.summarise(fig.relative(vals)), "bound_violations": fig.bound_violations(vals)}})
     stats = sweep.SweepStats(total=1, resumed=0, done=1, failed=0, wall_time_s=1.0)
     return report.build_summary({fig.NAME: result}, profile=PROFILES["quick"], stats=stats, wall_time_s=1.0, db="x",
@@ -71,7 +71,7 @@ def test_report_section_reads_the_largest_fleet():
     assert "| 2 | stay | 0.9500 [0.9250, 0.9750] | 18.8 % |  |" in section  # medians of 0.9, 1.0 and of 12.5 %, 25 %
     assert "| 2 | global | 0.8000 [0.8000, 0.8000] | 0.0 % | 1 / 2 |" in section
     assert ("With 2 UAVs the certified placement costs a median 80.0 % of one UAV's optimum (its bound 77.5 %; "
-            "1 of 2 certified within the limit)") in section
+            "1 of 2 certified within the budget)") in section
     assert "kmeans 10.0 %, stay 18.8 %" in section
     assert section.rstrip().endswith("holds in every run")
 

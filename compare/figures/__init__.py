@@ -53,7 +53,9 @@ class Profile:
     ``stream_runs``: scenarios per flight model of the stream figure (``fig_stream``), on
     the preset ``stream_preset`` with the horizons ``stream_epochs``; ``fleet_stop_runs``:
     scenarios of the fleet placement figure (``fig_fleet_stop``), whose certified placements
-    stop at ``fleet_stop_limit`` seconds each (a cut one keeps its valid bound).
+    stop after ``fleet_stop_iterations`` iterations of their search each (``termination.max_iterations``:
+    a budget of work, not of time, so the figure is the same on any machine; a cut one keeps
+    its valid bound).
     """
 
     name: str
@@ -69,7 +71,7 @@ class Profile:
     stream_preset: str
     stream_epochs: tuple[int, ...]
     fleet_stop_runs: int
-    fleet_stop_limit: float
+    fleet_stop_iterations: int
     settings: dict = field(default_factory=dict)
 
     def budget(self, kind: str, method: str) -> dict:
@@ -98,17 +100,18 @@ _OMPL = {"termination": {"max_iterations": 20000, "time_limit": 60.0}}
 #: ``paper``, and a greedy policy solves up to 9 nodes per epoch), 1 per flight model at
 #: H = 1, 3 and 10: 6 runs, 54 s of CPU with the imports of the 3 processes (``reproduce
 #: --quick --only stream --jobs 2``, 2026-12-22: 130 s of wall time at a load of 5-7); its
-#: fleet placements are 2 scenarios at U = 1..4 with a 20 s limit per certified placement
-#: (``fig_fleet_stop``; ``reproduce --quick --only fleet_stop``, 2026-12-22, nice 19: 32 runs,
-#: 38 s of wall time at a load of 1-2, every placement certified; 129 s at a load of 2.4-4.2,
-#: where two were cut by the limit).
+#: fleet placements are 2 scenarios at U = 1..4, each certified placement within 100,000
+#: iterations of its search (``fig_fleet_stop``; the two scenarios need 65, 433, 10,649 and
+#: 73,983 iterations at U = 1..4, and 11, 139, 756 and 2,030: every placement certified, the
+#: largest in 21 s of CPU, 0.28 ms per iteration, 2026-12-22). A budget of work, where a 20 s
+#: wall-clock limit had cut two placements on a loaded machine and none on an idle one.
 #: ``full``: 50 scenarios per point of the paper's figures (as the paper), 10 per regime
 #: variant and MD layout, 20 per channel cell, the paper's own budgets (CA: 40 particles,
 #: 100 iterations) in every mission, 2 ``paper`` streams per flight model up to H = 30;
 #: within the 60-minute budget on 2 cores.
 PROFILES = {
     "tiny": Profile(name="tiny", runs=2, preset="small", slots=3, mission_L=1.0, sensitivity_runs=1, channel_runs=1, global_runs=1, global_lattice=3,
-                    stream_runs=1, stream_preset="small", stream_epochs=(1, 2), fleet_stop_runs=1, fleet_stop_limit=2.0, settings={
+                    stream_runs=1, stream_preset="small", stream_epochs=(1, 2), fleet_stop_runs=1, fleet_stop_iterations=2_000, settings={
         "solve:pso": _swarm(8, 8), "solve:ca": _swarm(8, 8),
         "solve:ga": _budget(8, pop_size=8),
         "plan:aco": _budget(5, n_ants=4), "plan:ompl": {"termination": {"max_iterations": 2000, "time_limit": 30.0}},
@@ -117,7 +120,7 @@ PROFILES = {
         "mission:ga": {"assign": _budget(8, pop_size=8)},
     }),
     "quick": Profile(name="quick", runs=10, preset="paper", slots=6, mission_L=5.0, sensitivity_runs=2, channel_runs=2, global_runs=2, global_lattice=6,
-                     stream_runs=1, stream_preset="small", stream_epochs=(1, 3, 10), fleet_stop_runs=2, fleet_stop_limit=20.0,
+                     stream_runs=1, stream_preset="small", stream_epochs=(1, 3, 10), fleet_stop_runs=2, fleet_stop_iterations=100_000,
                      settings={
         "plan:aco": _budget(50), "plan:ompl": _OMPL,
         "mission:ca": {"assign": _swarm(20, 30), "planner": _budget(50)},
@@ -125,7 +128,7 @@ PROFILES = {
     }),
     "full": Profile(name="full", runs=50, preset="paper", slots=11, mission_L=5.0, sensitivity_runs=10, channel_runs=20, global_runs=10, global_lattice=12,
                     stream_runs=2, stream_preset="paper", stream_epochs=(1, 3, 10, 30), fleet_stop_runs=5,
-                    fleet_stop_limit=60.0, settings={
+                    fleet_stop_iterations=250_000, settings={
         "plan:ompl": _OMPL,
     }),
 }

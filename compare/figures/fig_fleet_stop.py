@@ -7,8 +7,9 @@ obstacles and tasks of a seed are the same for every U, the first UAV starts whe
 single one does), four fleet missions through the one mission entry point:
 
 - ``global``: the certified global placement (``formulations.mission.fleet_stop``; U = 1 is
-  the global stop of section 9) with ``best``, stopped at ``profile.fleet_stop_limit``
-  seconds (a cut run answers its best placement so far with a valid ``lower_bound``);
+  the global stop of section 9) with ``best``, stopped after ``profile.fleet_stop_iterations``
+  iterations of its search (a cut run answers its best placement so far with a valid
+  ``lower_bound``; a budget of work, so the figure does not depend on the machine's load);
 - ``kmeans``: the k-means placement with ``best``; ``stay``: every UAV at its start with
   ``best``; ``tdo``: per-UAV TDO (each UAV the paper's TDO toward the busiest MD of its
   k-means cluster, CA), all from ``formulations.mission.fleet_missions``.
@@ -53,13 +54,13 @@ def fleet_spec(ctx, r: int, U: int):
 
 def runs(ctx) -> Plan:
     plan = Plan(ctx)
-    limit = {"global": {"termination": {"time_limit": ctx.profile.fleet_stop_limit}}}
+    budget = {"global": {"termination": {"max_iterations": ctx.profile.fleet_stop_iterations}}}
     for r in range(ctx.profile.fleet_stop_runs):
         for U in SIZES:
             spec = fleet_spec(ctx, r, U)
             for name, (method, where) in MISSIONS.items():
                 plan.add({"run": r, "U": U, "mission": name}, "mission", method, spec, where=where,
-                         settings=limit if name == REFERENCE else None)
+                         settings=budget if name == REFERENCE else None)
     return plan
 
 
@@ -123,7 +124,7 @@ def draw(ctx, plan: Plan, rows: dict, out: Path) -> FigureResult:
     by_size = summarise(table)
     png = _plot(by_size, out / "fig_fleet_stop.png", ctx.image_format)
     fleet = {"runs": len({row[0] for row in table}), "sizes": list(SIZES), "preset": PRESET,
-             "limit_s": ctx.profile.fleet_stop_limit, "by_size": by_size, "bound_violations": bound_violations(values)}
+             "iterations": ctx.profile.fleet_stop_iterations, "by_size": by_size, "bound_violations": bound_violations(values)}
     return FigureResult(name=NAME, title=TITLE, files=[png, csv_name], tables={"fleet_stop": fleet})
 
 

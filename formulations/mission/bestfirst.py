@@ -9,6 +9,10 @@ discarded when ``ell > L_inc``, or ``ell >= L_inc`` and ``first > i_inc`` (the i
 key ``(L_inc, i_inc)``), tightened by the next bound kind while there is one, solved when it
 is a leaf, else split. The loop stops when the least ``ell`` left exceeds ``L_inc``; out of
 time (``Expired``), the item being explored counts as left, so ``lower_bound`` stays valid.
+An *iteration* is one item explored (its bound tightened, its leaf solved or its children
+bounded); ``settings.termination.max_iterations`` stops the loop before the item that would
+exceed it, which then counts as left: a cut that depends on the work done, not on the
+clock, so the same call gives the same answer and bound on any machine.
 """
 
 from __future__ import annotations
@@ -19,13 +23,19 @@ import math
 from formulations.core.deadline import Expired
 
 
+class BudgetSpent(Exception):
+    """The loop's iteration budget (``termination.max_iterations``) is spent."""
+
+
 class BestFirst:
     """The loop (module doc). A subclass sets ``settings``, ``deadline`` and ``best`` (the
     incumbent key) and provides ``ell``, ``is_leaf``, ``solve_leaf``, ``children`` and
-    ``bounded``; ``solved`` maps a solved index to ``(L, result, S, lb)``."""
+    ``bounded``; ``solved`` maps a solved index to ``(L, result, S, lb)``; ``n_iterations``
+    counts the items explored."""
 
     def __init__(self):
         self.solved: dict = {}
+        self.n_iterations = 0
         self.lower = math.inf  # least bound of the items discarded
         self.pushed = 0  # heap tie-breaker after (ell, first)
         self.heap: list = []
@@ -47,16 +57,19 @@ class BestFirst:
             pass
         self.push(root)
 
-    def run(self) -> bool:
-        """Search until done (True) or out of time (False: the deadline passed, or a solve
-        or a bound raised ``Expired``)."""
+    def run(self) -> str | None:
+        """Search until done (None) or stopped: ``time_limit`` (the deadline passed, or a
+        solve or a bound raised ``Expired``) or ``max_iterations`` (the budget is spent)."""
         try:
             self._loop()
         except Expired:
-            return False
-        return True
+            return "time_limit"
+        except BudgetSpent:
+            return "max_iterations"
+        return None
 
     def _loop(self) -> None:
+        budget = self.settings.termination.max_iterations
         while self.heap:
             if self.deadline.expired():
                 raise Expired
@@ -67,8 +80,11 @@ class BestFirst:
                     break  # every item left has a bound >= ell
                 continue
             try:
+                if budget is not None and self.n_iterations >= budget:
+                    raise BudgetSpent
+                self.n_iterations += 1
                 self._explore(item)
-            except Expired:
+            except (Expired, BudgetSpent):
                 self.lower = min(self.lower, ell)  # the item is left (in part): its bound still covers it
                 raise
 

@@ -79,7 +79,8 @@ is the least of these numbers, so ``lower_bound <= L_glob``. ``status`` is ``opt
 when the method proved its answer at the chosen tuple and ``L`` is within
 ``formulations.core.result.OPTIMALITY_TOLERANCE`` of ``lower_bound``
 (``global_stop.stop_status``), ``feasible`` otherwise, ``time_limit`` for a run cut by its limit (the best tuple solved by then, its valid bound; open products count as
-left).
+left); a run its iteration budget (``termination.max_iterations``: products explored) stops answers the same
+way with the status of a finished run and a message that says so.
 """
 
 from __future__ import annotations
@@ -510,18 +511,20 @@ DEFAULT_ASSIGN = {"global": "best", "kmeans": "best", "stay": "best", "tdo": "ca
 class FleetStopResult(FleetMissionResult):
     """The fleet's certified global placement: a ``FleetMissionResult`` with its proven
     ``lower_bound`` on ``L_glob``, the tuples that exist (``n_tuples``), the products
-    bounded and the bounds computed; ``solved``: ``L`` of every tuple solved, by its
+    bounded, the bounds computed and the items its loop explored (``n_iterations``,
+    ``bestfirst``); ``solved``: ``L`` of every tuple solved, by its
     candidate indices."""
 
     lower_bound: float
     n_tuples: int
     n_products: int
     n_bounds: dict
+    n_iterations: int
     solved: dict = field(default_factory=dict)
     kind: str = "global"
 
     JSON_FIELDS: ClassVar[tuple] = (*FleetMissionResult.JSON_FIELDS[:1], "lower_bound", *FleetMissionResult.JSON_FIELDS[1:],
-                                    "n_tuples", "n_products", "n_bounds")
+                                    "n_tuples", "n_products", "n_bounds", "n_iterations")
 
 
 def solve(scenario: Scenario, *, assign: str = "best", assign_settings=None, settings: GlobalSettings | None = None,
@@ -538,19 +541,19 @@ def solve(scenario: Scenario, *, assign: str = "best", assign_settings=None, set
     solve_at = slot_solver(assign, scenario, settings=assign_settings, seed=seed, deadline=deadline)
     search = _Search(scenario, settings, solve_at, clock, callback, deadline)
     search.start()
-    finished = search.run()
+    stopped = search.run()
     L, index = search.best
     if not math.isfinite(L):
         raise InfeasibleError(f"no feasible assignment by {assign!r} at any placement of the fleet")
     lower = search.lower_bound()
     _, res, S, _ = search.solved[index]
-    status, message = stop_status(res, L, lower, finished)
+    status, message = stop_status(res, L, lower, stopped)
     stops, paths = placement(scenario, [t.field for t in search.trees], index)
     return FleetStopResult(
         L=L, lower_bound=lower, S=S, flight_energy=fleet_flight_cost(scenario, [s["slots"] for s in stops]),
         stops=stops, paths=paths, result=res, assign=assign, status=status, message=message,
         n_tuples=math.prod(t.n_candidates for t in search.trees), n_solves=len(search.solved),
-        n_products=search.n_products, n_bounds=dict(search.bounder.counts), seed=seed, solve_time_s=clock.elapsed(),
+        n_products=search.n_products, n_bounds=dict(search.bounder.counts), n_iterations=search.n_iterations, seed=seed, solve_time_s=clock.elapsed(),
         solved={k: v[0] for k, v in search.solved.items()})
 
 

@@ -72,7 +72,10 @@ region that solved it. ``lower_bound`` is the minimum of these numbers, so
 that proves it, as ``best``, and only when ``L_glob`` is within
 ``formulations.core.result.OPTIMALITY_TOLERANCE`` of ``lower_bound``: else ``feasible``), or
 ``time_limit`` for a run cut by its time limit, which reports the best stop solved so far
-with the same valid bound (its open regions count as left).
+with the same valid bound (its open regions count as left). A run that its iteration budget
+(``termination.max_iterations``, ``bestfirst``) stops answers the same way, with the
+status of a finished run and a message that says so: the cut depends on the work done,
+not on the clock.
 """
 
 from __future__ import annotations
@@ -93,7 +96,7 @@ from formulations.mission.bestfirst import BestFirst
 from formulations.mission.bounds import bounds_setting, levels_setting, relaxation_within
 from formulations.core.deadline import NEVER, Deadline, Expired, OutOfTime
 from formulations.core.settings import Settings, setting
-from formulations.core.termination import TIMED, Termination
+from formulations.core.termination import BUDGETED, Termination
 
 # What this search shares with TDO: the slot energy, the bounds, the seeded solver, the
 # re-certification (one import block, docs/model.md section 7).
@@ -113,12 +116,14 @@ class GlobalSettings(Settings):
     ``n_dual_levels``: as ``TdoSettings`` (the dual's refined offload price makes its bound
     the same at 32 levels as at 100 on paper batches, at a third of the cost);
     ``termination.time_limit`` (s): the whole call, setup included; a cut run has status
-    ``time_limit`` and a valid ``lower_bound``."""
+    ``time_limit`` and a valid ``lower_bound``; ``termination.max_iterations``: the regions
+    (products of a fleet) explored (``bestfirst``), a run it stops keeps a valid
+    ``lower_bound`` and is the same on every machine."""
 
     bounds: tuple[str, ...] = bounds_setting(("cheap", "dual"))
     n_levels: int = levels_setting(64, 1)
     n_dual_levels: int = levels_setting(32, 2)
-    termination: Termination = setting(Termination(), uses=TIMED)
+    termination: Termination = setting(Termination(), uses=BUDGETED)
 
 
 # ---------------------------------------------------------------------------------------
@@ -414,6 +419,7 @@ class GlobalResult(ServedAtStop, Result):
     n_solves: int
     n_regions: int
     n_bounds: dict
+    n_iterations: int
     seed: int
     solve_time_s: float
     solved: dict = field(default_factory=dict)
@@ -421,7 +427,7 @@ class GlobalResult(ServedAtStop, Result):
     JSON_FIELDS: ClassVar[tuple] = (
         "L", "t_stop", "stop", ("S_at_stop", "S"), "flight_energy", "path_R", "method", "stop_kind", "solve_time_s",
         "lower_bound", "path", "stop_cell", "assign", "path_length_m", "n_candidates",
-        ("n_assignment_solves", "n_solves"), "n_regions", "n_bounds", "status", "message", "assign_status", "seed",
+        ("n_assignment_solves", "n_solves"), "n_regions", "n_bounds", "n_iterations", "status", "message", "assign_status", "seed",
         "decision")
 
     @property
@@ -524,28 +530,33 @@ def solve(scenario: Scenario, *, assign: str = "best", assign_settings=None, set
     except Expired:
         if -1 not in search.solved:
             search.solve(-1, scenario.uav_start, 0, q0_bound, last=True)
-    finished = search.run()
+    stopped = search.run()
     L, index = search.best
     if not math.isfinite(L):
         raise InfeasibleError(f"no feasible assignment by {assign!r} at any reachable position")
-    return _result(scenario, field_, search, int(index), assign, seed, finished, clock)
+    return _result(scenario, field_, search, int(index), assign, seed, stopped, clock)
 
 
-def stop_status(res: SolveResult, L: float, lower_bound: float, finished: bool) -> tuple[str, str]:
-    """The global stop's ``(status, message)``: ``time_limit`` for a cut search, else the
-    assignment status at the stop, where ``optimal`` stands only when ``L`` is within
-    ``OPTIMALITY_TOLERANCE`` of the search's ``lower_bound`` (``within_tolerance``: the other
-    solved positions' bounds count too), else it is ``feasible`` and the message says why."""
-    if not finished:
+def stop_status(res: SolveResult, L: float, lower_bound: float, stopped: str | None) -> tuple[str, str]:
+    """The global stop's ``(status, message)``: ``time_limit`` for a search its time limit cut
+    (``stopped``, ``BestFirst.run``), else the assignment status at the stop, where ``optimal``
+    stands only when ``L`` is within ``OPTIMALITY_TOLERANCE`` of the search's ``lower_bound``
+    (``within_tolerance``: the other solved positions' bounds count too), else it is
+    ``feasible`` and the message says why; a search its iteration budget stopped says so."""
+    if stopped == "time_limit":
         return "time_limit", "the time limit cut the global search: the best stop solved by then, lower_bound valid"
-    return certified_status(L, lower_bound) if res.status == "optimal" else (res.status, "")
+    status, why = certified_status(L, lower_bound) if res.status == "optimal" else (res.status, "")
+    if stopped == "max_iterations":
+        why = "; ".join(filter(None, ("the iteration budget (termination.max_iterations) stopped the global search: "
+                                      "the best stop solved by then, lower_bound valid", why)))
+    return status, why
 
 
-def _result(scenario, field_, search: _Search, index: int, assign, seed, finished: bool, clock) -> GlobalResult:
+def _result(scenario, field_, search: _Search, index: int, assign, seed, stopped: str | None, clock) -> GlobalResult:
     grid, p = scenario.grid, scenario.params
     Lq, res, S, _ = search.solved[index]
     lower_bound = search.lower_bound()
-    status, message = stop_status(res, Lq, lower_bound, finished)
+    status, message = stop_status(res, Lq, lower_bound, stopped)
     if index < 0:
         cell, T, path = None, 0, scenario.uav_start[None, :]
     else:
@@ -559,7 +570,8 @@ def _result(scenario, field_, search: _Search, index: int, assign, seed, finishe
         stop=np.asarray(path[-1], dtype=float), stop_cell=cell, path=path, path_R=float(R), path_length_m=float(legs.sum()),
         result=res, assign=assign, status=status, message=message, n_candidates=int(field_.candidates.sum()) + 1,
         n_solves=len(search.solved), n_regions=search.n_regions, n_bounds=dict(search.bounder.counts) if search.bounder else {},
-        seed=seed, solve_time_s=clock.elapsed(), solved={k: v[0] for k, v in search.solved.items()},
+        n_iterations=search.n_iterations, seed=seed, solve_time_s=clock.elapsed(),
+        solved={k: v[0] for k, v in search.solved.items()},
     )
 
 
