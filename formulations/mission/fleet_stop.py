@@ -78,9 +78,10 @@ one, else the leaf's bound), or is the exchange of one of these (symmetry); ``lo
 is the least of these numbers, so ``lower_bound <= L_glob``. ``status`` is ``optimal`` only
 when the method proved its answer at the chosen tuple and ``L`` is within
 ``formulations.core.result.OPTIMALITY_TOLERANCE`` of ``lower_bound``
-(``global_stop.stop_status``), ``feasible`` otherwise, ``time_limit`` for a run cut by its limit (the best tuple solved by then, its valid bound; open products count as
-left); a run its iteration budget (``termination.max_iterations``: products explored) stops answers the same
-way with the status of a finished run and a message that says so.
+(``global_stop.stop_status``), ``feasible`` otherwise, ``time_limit`` for a run cut by its limit (the best tuple
+solved by then, its valid bound; open products count as left); a run its iteration budget
+(``termination.max_iterations``: products explored) stops answers the same way with the status of a finished
+run and a message that says so.
 """
 
 from __future__ import annotations
@@ -553,8 +554,8 @@ def solve(scenario: Scenario, *, assign: str = "best", assign_settings=None, set
         L=L, lower_bound=lower, S=S, flight_energy=fleet_flight_cost(scenario, [s["slots"] for s in stops]),
         stops=stops, paths=paths, result=res, assign=assign, status=status, message=message,
         n_tuples=math.prod(t.n_candidates for t in search.trees), n_solves=len(search.solved),
-        n_products=search.n_products, n_bounds=dict(search.bounder.counts), n_iterations=search.n_iterations, seed=seed, solve_time_s=clock.elapsed(),
-        solved={k: v[0] for k, v in search.solved.items()})
+        n_products=search.n_products, n_bounds=dict(search.bounder.counts), n_iterations=search.n_iterations, seed=seed,
+        solve_time_s=clock.elapsed(), solved={k: v[0] for k, v in search.solved.items()})
 
 
 def placement(scenario: Scenario, fields: list[FlightField], index: tuple) -> tuple[list, list]:
