@@ -7,6 +7,7 @@ median mission stops strictly inside its path.
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -265,7 +266,11 @@ def test_the_report_quotes_no_number_it_did_not_measure():
     is ours, xi and every mission name are defined."""
     summary = json.loads((ROOT / "docs" / "fullrun" / "summary.json").read_text())
     md = report.markdown(summary)
-    assert "ndependent" not in md and "21.7" not in md
+    assert "ndependent" not in md and "B = 1 MHz" not in md
+    cmp = summary["channels"]["comparison"]
+    sentence = md.split("The paper's 'up to 30 %' of CA over PSO:")[1].split("\n")[0]
+    numbers = [float(x) for x in re.findall(r"-?\d+\.\d+(?= %)", sentence)]
+    assert numbers == pytest.approx([100 * cmp["ca_vs_pso_binding_mean"], 100 * cmp["exact_vs_pso_max"]], abs=0.05)
     assert "xi is PSO's and GA's termination tolerance (`termination.xi`" in md
     assert "OURS = planner exact, assignment best, stop by the stop search" in md
     assert md == (ROOT / "docs" / "fullrun" / "report.md").read_text()  # the committed report is this code's
