@@ -49,6 +49,27 @@ REPLAY_CA = ca.CaSettings(termination=Termination(max_iterations=12, patience=5)
 REPLAY_PSO = pso.PsoSettings(termination=Termination(max_iterations=12, patience=5))
 
 
+def check_iteration_budgets(cut, full, budgets, L_glob: float, values: dict) -> None:
+    """A placement search that ``termination.max_iterations`` stops (``formulations.mission.bestfirst``):
+    ``cut(k)`` runs it with budget k, ``full`` is its run without one, ``L_glob`` and ``values``
+    the brute force's optimum and its value at every index. At each budget of ``budgets``
+    (increasing): the same answer and bound at a second call (a cut by work, not by the
+    clock), the budget spent and said, a bound below the brute force and an answer above it,
+    the bound only rising and the answer only falling with the budget; once the budget covers
+    the full run's iterations, the full run's answer."""
+    previous = None
+    for k in budgets:
+        res, again = cut(k), cut(k)
+        assert (res.L, res.lower_bound, res.solved, res.status) == (again.L, again.lower_bound, again.solved, again.status)
+        assert res.n_iterations == k and "iteration budget" in res.message
+        assert res.lower_bound <= L_glob <= res.L and all(values[i] == v for i, v in res.solved.items())
+        if previous is not None:
+            assert res.lower_bound >= previous.lower_bound and res.L <= previous.L
+        previous = res
+    enough = cut(full.n_iterations)
+    assert (enough.L, enough.lower_bound, enough.status, enough.message) == (full.L, full.lower_bound, full.status, full.message)
+
+
 class PassesAfter(Deadline):
     """A deadline that has passed from its ``looks``-th look on (``expired``, ``tick`` and
     ``remaining`` look): a cut at a chosen point of a run, the same on any machine.

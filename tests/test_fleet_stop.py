@@ -18,7 +18,7 @@ from formulations.core.termination import with_time_limit
 from formulations.mission import fleet_stop as fs
 from formulations.mission import global_stop as gs
 from formulations.core.flight import slot_energy
-from tests.support import FAST_CA, reference_lengths
+from tests.support import FAST_CA, check_iteration_budgets, reference_lengths
 
 #: Coarse cities: 3 x 3 and 4 x 4 cells of 100 m, two obstacles, flight ten times cheaper
 #: than the ``small`` preset's (so the best placement leaves the starts).
@@ -179,9 +179,8 @@ def test_stops_and_paths_are_the_flight_fields():
 
 
 def test_an_iteration_budget_cuts_the_search_by_its_work_with_a_valid_bound():
-    """``termination.max_iterations`` (products explored): the same answer and bound at every
-    call, a bound below the brute-force optimum that only rises with the budget while the
-    answer only falls, and the full search's answer once the budget covers its iterations."""
+    """``termination.max_iterations`` (products explored) at budgets below the full run's
+    (``check_iteration_budgets``)."""
     scen = make_scenario("small", 3, **COARSE4, n_uav=2, K=3)
     (L_glob, _), values = scan(scen, "ran")
     full = fs.solve(scen, assign="ran", settings=CHEAP, seed=0)
@@ -191,17 +190,8 @@ def test_an_iteration_budget_cuts_the_search_by_its_work_with_a_valid_bound():
         return fs.solve(scen, assign="ran", settings=replace(CHEAP, termination=replace(CHEAP.termination, max_iterations=k)),
                         seed=0)
 
-    previous = None
-    for k in sorted({1, 2, 5, full.n_iterations // 4, full.n_iterations // 2, full.n_iterations - 1}):
-        res, again = cut(k), cut(k)
-        assert (res.L, res.lower_bound, res.solved, res.status) == (again.L, again.lower_bound, again.solved, again.status)
-        assert res.n_iterations == k and "iteration budget" in res.message
-        assert res.lower_bound <= L_glob <= res.L and all(values[i] == v for i, v in res.solved.items())
-        if previous is not None:
-            assert res.lower_bound >= previous.lower_bound and res.L <= previous.L
-        previous = res
-    enough = cut(full.n_iterations)
-    assert (enough.L, enough.lower_bound, enough.status, enough.message) == (full.L, full.lower_bound, full.status, full.message)
+    check_iteration_budgets(cut, full, sorted({1, 2, 5, full.n_iterations // 4, full.n_iterations // 2, full.n_iterations - 1}),
+                            L_glob, values)
 
 
 def test_time_limit_cuts_the_search_with_a_valid_bound():

@@ -17,7 +17,7 @@ from formulations.mission import global_stop as gs
 from formulations.core.flight import slot_energy
 from heuristics.assignment import ca
 from compare.testing import make_scenario
-from tests.support import FAST_CA, PassesAfter, reference_lengths, run_cli_json
+from tests.support import FAST_CA, PassesAfter, check_iteration_budgets, reference_lengths, run_cli_json
 
 #: An 8 x 8 version of the ``small`` preset (cells of 100 m): ~55 candidates.
 EIGHT = {"S": 800.0, "G": 8, "N_o_min": 10, "N_o_max": 10}
@@ -242,10 +242,8 @@ def test_time_limit_cuts_the_search_with_a_valid_bound():
 
 
 def test_an_iteration_budget_cuts_the_search_by_its_work_with_a_valid_bound():
-    """``termination.max_iterations`` stops the loop after that many items explored: the same
-    answer and bound at every call (a cut by work, not by the clock), a bound below the
-    brute-force optimum that only rises with the budget while the answer only falls, and
-    the full search's answer once the budget covers its iterations."""
+    """``termination.max_iterations`` stops the loop after that many items explored, at every
+    budget below the full run's (``check_iteration_budgets``)."""
     scen = make_scenario("small", 1, S=600.0, G=6, N_o_min=10, N_o_max=10)
     L_glob, _, values = gs.brute_force(scen, assign="ran", seed=0)
     full = gs.solve(scen, assign="ran", seed=0, settings=CHEAP)
@@ -254,18 +252,7 @@ def test_an_iteration_budget_cuts_the_search_by_its_work_with_a_valid_bound():
     def cut(k):
         return gs.solve(scen, assign="ran", seed=0, settings=replace(CHEAP, termination=Termination(max_iterations=k)))
 
-    previous = None
-    for k in range(1, full.n_iterations):
-        res = cut(k)
-        again = cut(k)
-        assert (res.L, res.lower_bound, res.solved, res.status) == (again.L, again.lower_bound, again.solved, again.status)
-        assert res.n_iterations == k and "iteration budget" in res.message
-        assert res.lower_bound <= L_glob <= res.L and all(values[i] == v for i, v in res.solved.items())
-        if previous is not None:
-            assert res.lower_bound >= previous.lower_bound and res.L <= previous.L
-        previous = res
-    enough = cut(full.n_iterations)
-    assert (enough.L, enough.lower_bound, enough.status, enough.message) == (full.L, full.lower_bound, full.status, full.message)
+    check_iteration_budgets(cut, full, range(1, full.n_iterations), L_glob, values)
 
 
 def test_summary_counts_missions_below_the_global_optimum():
