@@ -138,8 +138,9 @@ def test_move_weights_beyond_the_float_range_keep_their_proportions(scale):
     allowed = rng.random((6, 8)) < 0.6
     allowed[:, 0] = True
     for alpha in (1.0, 3.0):
-        plain = aco._cumulative_weights(tau, excess, allowed, alpha, 2.5)
-        huge = aco._cumulative_weights(tau * scale, excess, allowed, alpha, 2.5)
+        with np.errstate(over="ignore", under="ignore", invalid="ignore"):  # as _walk calls it
+            plain = aco._cumulative_weights(tau, excess, allowed, alpha, 2.5)
+            huge = aco._cumulative_weights(tau * scale, excess, allowed, alpha, 2.5)
         assert np.all(np.isfinite(huge)) and np.all(huge[:, -1] > 0)
         np.testing.assert_allclose(huge / huge[:, -1:], plain / plain[:, -1:], rtol=1e-9, atol=1e-12)
         assert np.all(np.diff(np.concatenate([np.zeros((6, 1)), huge], axis=1), axis=1)[~allowed] == 0)

@@ -165,14 +165,14 @@ def _walk(colony: _Colony, tau: np.ndarray, settings: AcoSettings, rng: np.rando
     stack_cells[:, 0], stack_cells[:, -1], stack_heads[:, 0], stack_heads[:, -1] = colony.start, colony.start, NO_HEADING, NO_HEADING
     depth = np.zeros(n_ants, dtype=np.int64)
     walking = np.arange(n_ants)
-    with np.errstate(over="ignore", under="ignore", invalid="ignore"):  # the move weights (_quiet_cumulative_weights)
+    with np.errstate(over="ignore", under="ignore", invalid="ignore"):  # the move weights (_cumulative_weights)
         while len(walking) and not deadline.expired():
             here = stack_cells[walking, depth[walking]]
             heading = stack_heads[walking, depth[walking]]
             nxt = colony.neighbour[here]
             allowed = colony.moves[here] & ~visited[walking[:, None], nxt]
             excess = colony.move_cost[heading] + colony.to_goal[nxt] - colony.to_goal[here][:, None]
-            cumulative = _quiet_cumulative_weights(tau[here], excess, allowed, settings.alpha, settings.heuristic_weight)
+            cumulative = _cumulative_weights(tau[here], excess, allowed, settings.alpha, settings.heuristic_weight)
             stuck = cumulative[:, -1] <= 0
             draw = rng.random(len(walking)) * cumulative[:, -1]
             choice = np.minimum(np.sum(cumulative <= draw[:, None], axis=1), len(STEPS) - 1)
@@ -195,14 +195,8 @@ def _cumulative_weights(tau, excess, allowed, alpha: float, beta: float) -> np.n
     float range (an overflow to inf or nan, or every product 0) is computed from the
     logarithms instead, relative to the row's largest weight (the same proportions, module
     doc); where even those are not finite (pheromone 0 or inf on every move), the moves
-    with the largest weight share the draw equally."""
-    with np.errstate(over="ignore", under="ignore", invalid="ignore"):
-        return _quiet_cumulative_weights(tau, excess, allowed, alpha, beta)
-
-
-def _quiet_cumulative_weights(tau, excess, allowed, alpha: float, beta: float) -> np.ndarray:
-    """``_cumulative_weights`` under the caller's ``np.errstate`` (over, under and invalid
-    ignored: ``_walk`` enters it once per walk, not at every step)."""
+    with the largest weight share the draw equally. Called under ``np.errstate`` with over,
+    under and invalid ignored (``_walk`` enters it once per walk, not at every step)."""
     cumulative = np.cumsum(np.where(allowed, tau ** alpha * (1.0 + excess) ** -beta, 0.0), axis=1)
     total = cumulative[:, -1]
     if len(total) and np.minimum.reduce(total) > 0 and np.maximum.reduce(total) < np.inf:  # all finite, > 0 (nan fails both)
