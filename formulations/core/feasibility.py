@@ -17,8 +17,8 @@ def allowed_sites(scenario: Scenario, link: Links) -> np.ndarray:
     """(n, 2U + 1) bool over the sites ``k`` of ``model.fleet_sites``: MD always; UAV u and
     the DC via u where UAV u's link lets the task's MD offload (docs/model.md sections 3, 11;
     one UAV: (n, 3), MD, UAV, DC)."""
-    can = link.can_rows[:, scenario.task_md].T
-    allowed = np.ones((scenario.n_tasks, 2 * len(can.T) + 1), dtype=bool)
+    can = link.can_rows[:, scenario.task_md].T  # (n, U)
+    allowed = np.ones((scenario.n_tasks, 2 * can.shape[1] + 1), dtype=bool)
     allowed[:, 1::2], allowed[:, 2::2] = can, can
     return allowed
 
