@@ -33,18 +33,15 @@ def main() -> None:
     scens = [generate(preset_params("paper"), s, preset="paper") for s in range(args.seeds)]
     for module in modules:
         module.solve(scens[0], rng=99)
-    digest, n = hashlib.sha256(), 0
     cpu = time.process_time()
-    for scen in scens:
-        for r in range(args.rngs):
-            for module in modules:
-                res = module.solve(scen, rng=r)
-                for name in FIELDS:
-                    digest.update(np.ascontiguousarray(getattr(res.decision, name)).tobytes())
-                digest.update(np.float64(res.objective).tobytes())
-                n += 1
+    results = [module.solve(scen, rng=r) for scen in scens for r in range(args.rngs) for module in modules]
     cpu = time.process_time() - cpu
-    print(f"{n} solves ({args.methods}): solve loop CPU {cpu:.3f} s, answers digest {digest.hexdigest()[:16]}")
+    digest = hashlib.sha256()  # outside the timed loop
+    for res in results:
+        for name in FIELDS:
+            digest.update(np.ascontiguousarray(getattr(res.decision, name)).tobytes())
+        digest.update(np.float64(res.objective).tobytes())
+    print(f"{len(results)} solves ({args.methods}): solve loop CPU {cpu:.3f} s, answers digest {digest.hexdigest()[:16]}")
 
 
 if __name__ == "__main__":
